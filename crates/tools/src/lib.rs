@@ -1,0 +1,1 @@
+//! MCAP logging of freeflyer telemetry and ground truth in Foxglove's well-known schemas.
