@@ -169,7 +169,11 @@ pub fn quantize_signed(counts: f64) -> i16 {
     if counts.is_nan() {
         return 0;
     }
-    let c = if counts >= 0.0 { counts + 0.5 } else { counts - 0.5 };
+    let c = if counts >= 0.0 {
+        counts + 0.5
+    } else {
+        counts - 0.5
+    };
     // `as` saturates on overflow and truncates toward zero.
     c as i16
 }

@@ -7,4 +7,5 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod hw;
+pub mod sched;
 pub mod time;

@@ -120,6 +120,19 @@ impl WallClock {
 }
 
 #[cfg(feature = "std")]
+impl WallClock {
+    /// Sleeps until the absolute instant `t` of this clock (returns at once if it has passed).
+    /// Sleeping to absolute instants, rather than for durations, keeps a periodic loop from
+    /// drifting by the loop's own execution time.
+    pub fn sleep_until(&self, t: Nanos) {
+        let now = self.now();
+        if t > now {
+            std::thread::sleep(std::time::Duration::from_nanos((t - now).0));
+        }
+    }
+}
+
+#[cfg(feature = "std")]
 impl Default for WallClock {
     fn default() -> Self {
         Self::new()

@@ -1,0 +1,749 @@
+//! Fixed-rate scheduler: a base tick divided into rate groups by divisor and offset.
+//!
+//! # Timing rules
+//!
+//! - The base tick runs at `base_hz` (1 kHz on the robot). Tick `k` starts at the absolute instant
+//!   `t(k) = epoch + ⌊k · 10⁹ / base_hz⌋` ns, computed from integers every time and never by adding
+//!   periods, so the error of any tick is below 1 ns and does not grow with `k`: rates never drift,
+//!   even when the base period is not a whole number of nanoseconds.
+//! - Rate group `g` with divisor `d` and offset `o` (ticks, `0 ≤ o < d`) is released on every tick
+//!   with `k mod d = o`; its rate is `base_hz / d`.
+//! - The slot of the release at tick `k` ends at the group's next release, `t(k + d)`: work that
+//!   ends after that instant is an **overrun**. A release whose tick passed before the scheduler was
+//!   polled (because earlier work ran long) is a **cycle slip**: it is counted, not run late; the
+//!   scheduler resumes at the current tick, and the deadlines stay on the absolute grid.
+//! - The schedule repeats every hyperperiod `H = lcm(d₁, …, dₙ)` ticks.
+//!
+//! # Driving it
+//!
+//! In lockstep the simulator sets its clock to [`Scheduler::next_release_time`] and calls
+//! [`Scheduler::poll`]; against the wall a runner sleeps until that same absolute instant. Each due
+//! group is bracketed by [`Scheduler::begin`] and [`Scheduler::end`] with the clock's readings, which
+//! measure its execution time.
+
+use crate::time::Nanos;
+
+/// Most rate groups one schedule can hold (the due sets are 32-bit masks).
+pub const MAX_GROUPS: usize = 32;
+
+/// Largest hyperperiod accepted (ticks): 1 h at 1 kHz.
+pub const MAX_HYPERPERIOD_TICKS: u64 = 3_600_000;
+
+/// Index of a rate group in its schedule (the order it was given in; lower runs first).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct GroupId(pub u8);
+
+/// One rate group as configured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RateGroupSpec {
+    /// Name for telemetry and events.
+    pub name: &'static str,
+    /// Base ticks per release; rate = base rate / divisor.
+    pub divisor: u32,
+    /// Tick within the period at which the group is released (`0 ≤ offset < divisor`).
+    pub offset: u32,
+}
+
+impl RateGroupSpec {
+    /// A group released every `divisor` ticks at `offset`.
+    pub const fn new(name: &'static str, divisor: u32, offset: u32) -> Self {
+        Self {
+            name,
+            divisor,
+            offset,
+        }
+    }
+}
+
+/// The robot's schedule on a 1 kHz base: fast 250 Hz (sense–estimate–control–allocate–actuate),
+/// medium 50 Hz (guidance), slow 10 Hz (modes, FDIR, housekeeping), health 1 Hz. Offsets stagger the
+/// slower groups so they never share a tick with the fast group.
+pub const ROBOT_GROUPS: [RateGroupSpec; 4] = [
+    RateGroupSpec::new("fast", 4, 0),
+    RateGroupSpec::new("medium", 20, 1),
+    RateGroupSpec::new("slow", 100, 2),
+    RateGroupSpec::new("health", 1000, 3),
+];
+
+/// Base tick rate of the robot's schedule (Hz).
+pub const ROBOT_BASE_HZ: u32 = 1000;
+
+/// Why a schedule was refused when built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScheduleError {
+    /// The base rate is zero.
+    ZeroBaseRate,
+    /// No groups were given.
+    NoGroups,
+    /// More groups than the scheduler's capacity (or than [`MAX_GROUPS`]).
+    TooManyGroups {
+        /// Groups given.
+        given: usize,
+        /// Capacity.
+        capacity: usize,
+    },
+    /// A group's divisor is zero.
+    ZeroDivisor {
+        /// The group.
+        group: GroupId,
+    },
+    /// A group's offset is not inside its period (`offset ≥ divisor`).
+    OffsetOutsidePeriod {
+        /// The group.
+        group: GroupId,
+    },
+    /// The hyperperiod (least common multiple of the divisors) exceeds [`MAX_HYPERPERIOD_TICKS`].
+    HyperperiodTooLong {
+        /// The hyperperiod (ticks), saturated at `u64::MAX`.
+        ticks: u64,
+    },
+}
+
+/// Misuse of the begin/end protocol (never a panic).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GroupError {
+    /// No such group.
+    UnknownGroup(GroupId),
+    /// `end` without a matching `begin`.
+    NotStarted(GroupId),
+    /// `begin` for a group that has never been released.
+    NeverReleased(GroupId),
+}
+
+/// A set of rate groups, as a bit mask (bit `i` = group `i`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct DueSet(pub u32);
+
+impl DueSet {
+    /// The empty set.
+    pub const EMPTY: DueSet = DueSet(0);
+
+    /// Whether group `g` is in the set.
+    pub const fn contains(self, g: GroupId) -> bool {
+        (g.0 as usize) < MAX_GROUPS && self.0 & (1 << g.0) != 0
+    }
+
+    /// Whether the set is empty.
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// Number of groups in the set.
+    pub const fn len(self) -> u32 {
+        self.0.count_ones()
+    }
+
+    fn insert(&mut self, g: usize) {
+        self.0 |= 1 << g;
+    }
+
+    /// The groups in the set, lowest index (highest priority) first.
+    pub fn iter(self) -> DueIter {
+        DueIter(self.0)
+    }
+}
+
+impl IntoIterator for DueSet {
+    type Item = GroupId;
+    type IntoIter = DueIter;
+    fn into_iter(self) -> DueIter {
+        self.iter()
+    }
+}
+
+/// Iterator over a [`DueSet`].
+#[derive(Clone, Copy, Debug)]
+pub struct DueIter(u32);
+
+impl Iterator for DueIter {
+    type Item = GroupId;
+    fn next(&mut self) -> Option<GroupId> {
+        if self.0 == 0 {
+            return None;
+        }
+        let i = self.0.trailing_zeros();
+        self.0 &= self.0 - 1;
+        Some(GroupId(i as u8))
+    }
+}
+
+/// One base tick handed out by [`Scheduler::poll`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Release {
+    /// Tick index since the epoch.
+    pub tick: u64,
+    /// The tick's absolute start `t(tick)`.
+    pub time: Nanos,
+    /// Groups released on this tick, to be run in index order.
+    pub due: DueSet,
+    /// Ticks that passed unserved since the previous poll.
+    pub skipped_ticks: u64,
+    /// Groups that lost at least one release in those ticks (cycle slips).
+    pub slipped: DueSet,
+}
+
+/// What [`Scheduler::end`] measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Completion {
+    /// Execution time of this run (ns).
+    pub exec: Nanos,
+    /// End of the group's slot for this release.
+    pub deadline: Nanos,
+    /// The work ended after its deadline.
+    pub overrun: bool,
+}
+
+/// Per-group timing statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GroupStats {
+    /// Releases handed out.
+    pub releases: u64,
+    /// Runs completed (`end` calls).
+    pub runs: u64,
+    /// Execution time of the last run (ns).
+    pub last_exec: Nanos,
+    /// Longest execution time seen (ns).
+    pub max_exec: Nanos,
+    /// Sum of execution times (ns), for the mean.
+    pub total_exec: Nanos,
+    /// Runs that ended after their deadline.
+    pub overruns: u64,
+    /// Releases lost because their tick passed unserved.
+    pub slips: u64,
+}
+
+impl GroupStats {
+    /// Mean execution time (ns), zero before the first run.
+    pub fn mean_exec(&self) -> Nanos {
+        if self.runs == 0 {
+            Nanos::ZERO
+        } else {
+            Nanos(self.total_exec.0 / self.runs)
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Group {
+    spec: RateGroupSpec,
+    stats: GroupStats,
+    /// Tick of the latest release.
+    last_release: Option<u64>,
+    /// Start of the run in progress.
+    started: Option<Nanos>,
+}
+
+/// The rate-group scheduler, for at most `N` groups.
+#[derive(Clone, Debug)]
+pub struct Scheduler<const N: usize> {
+    base_hz: u32,
+    epoch: Nanos,
+    groups: heapless::Vec<Group, N>,
+    hyperperiod: u64,
+    next_tick: u64,
+}
+
+/// Greatest common divisor (Euclid).
+const fn gcd(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        let t = a % b;
+        a = b;
+        b = t;
+    }
+    a
+}
+
+/// Number of `r` with `r ≡ off (mod d)` and `0 ≤ r < x`: `⌈(x − off) / d⌉` for `x > off`, else 0.
+const fn releases_below(x: u64, d: u64, off: u64) -> u64 {
+    if x > off { (x - off).div_ceil(d) } else { 0 }
+}
+
+impl<const N: usize> Scheduler<N> {
+    /// Builds and validates a schedule whose tick 0 starts at `epoch`.
+    ///
+    /// Checks: non-zero base rate, 1 ≤ groups ≤ min(`N`, [`MAX_GROUPS`]), every divisor non-zero,
+    /// every offset inside its period, hyperperiod = lcm(divisors) ≤ [`MAX_HYPERPERIOD_TICKS`].
+    pub fn new(base_hz: u32, epoch: Nanos, specs: &[RateGroupSpec]) -> Result<Self, ScheduleError> {
+        if base_hz == 0 {
+            return Err(ScheduleError::ZeroBaseRate);
+        }
+        if specs.is_empty() {
+            return Err(ScheduleError::NoGroups);
+        }
+        let capacity = if N < MAX_GROUPS { N } else { MAX_GROUPS };
+        if specs.len() > capacity {
+            return Err(ScheduleError::TooManyGroups {
+                given: specs.len(),
+                capacity,
+            });
+        }
+        let mut groups = heapless::Vec::new();
+        let mut hyper: u64 = 1;
+        for (i, s) in specs.iter().enumerate() {
+            let group = GroupId(i as u8);
+            if s.divisor == 0 {
+                return Err(ScheduleError::ZeroDivisor { group });
+            }
+            if s.offset >= s.divisor {
+                return Err(ScheduleError::OffsetOutsidePeriod { group });
+            }
+            let d = u64::from(s.divisor);
+            hyper = match (hyper / gcd(hyper, d)).checked_mul(d) {
+                Some(h) if h <= MAX_HYPERPERIOD_TICKS => h,
+                Some(h) => return Err(ScheduleError::HyperperiodTooLong { ticks: h }),
+                None => return Err(ScheduleError::HyperperiodTooLong { ticks: u64::MAX }),
+            };
+            // Capacity was checked above, so this cannot fail; stay panic-free regardless.
+            if groups
+                .push(Group {
+                    spec: *s,
+                    stats: GroupStats::default(),
+                    last_release: None,
+                    started: None,
+                })
+                .is_err()
+            {
+                return Err(ScheduleError::TooManyGroups {
+                    given: specs.len(),
+                    capacity,
+                });
+            }
+        }
+        Ok(Self {
+            base_hz,
+            epoch,
+            groups,
+            hyperperiod: hyper,
+            next_tick: 0,
+        })
+    }
+
+    /// Base tick rate (Hz).
+    pub fn base_hz(&self) -> u32 {
+        self.base_hz
+    }
+
+    /// Instant of tick 0.
+    pub fn epoch(&self) -> Nanos {
+        self.epoch
+    }
+
+    /// Hyperperiod (ticks): lcm of the divisors.
+    pub fn hyperperiod(&self) -> u64 {
+        self.hyperperiod
+    }
+
+    /// Number of groups.
+    pub fn len(&self) -> usize {
+        self.groups.len()
+    }
+
+    /// Whether the schedule has no groups (never, once built).
+    pub fn is_empty(&self) -> bool {
+        self.groups.is_empty()
+    }
+
+    /// The spec of group `g`.
+    pub fn spec(&self, g: GroupId) -> Option<&RateGroupSpec> {
+        self.groups.get(usize::from(g.0)).map(|x| &x.spec)
+    }
+
+    /// The statistics of group `g`.
+    pub fn stats(&self, g: GroupId) -> Option<&GroupStats> {
+        self.groups.get(usize::from(g.0)).map(|x| &x.stats)
+    }
+
+    /// Group `g`'s period (ns, rounded down): divisor / base rate.
+    pub fn period(&self, g: GroupId) -> Option<Nanos> {
+        self.spec(g)
+            .map(|s| self.span(u64::from(s.divisor)))
+            .map(Nanos)
+    }
+
+    /// Resets every group's statistics (for a ground command); keeps the schedule's position.
+    pub fn reset_stats(&mut self) {
+        for g in self.groups.iter_mut() {
+            g.stats = GroupStats::default();
+        }
+    }
+
+    /// Duration of `ticks` ticks from tick 0 (ns): `⌊ticks · 10⁹ / base_hz⌋`.
+    fn span(&self, ticks: u64) -> u64 {
+        let ns = u128::from(ticks) * 1_000_000_000 / u128::from(self.base_hz);
+        u64::try_from(ns).unwrap_or(u64::MAX)
+    }
+
+    /// Absolute start of tick `k`: `epoch + ⌊k · 10⁹ / base_hz⌋` (ns), exact integer arithmetic.
+    pub fn tick_time(&self, k: u64) -> Nanos {
+        self.epoch + Nanos(self.span(k))
+    }
+
+    /// The tick in progress at `now`: the largest `k` with `t(k) ≤ now` (0 before the epoch).
+    pub fn tick_at(&self, now: Nanos) -> u64 {
+        let d = now.saturating_sub(self.epoch).0;
+        let est = u128::from(d) * u128::from(self.base_hz) / 1_000_000_000;
+        let mut k = u64::try_from(est).unwrap_or(u64::MAX - 1);
+        // `est` is exact or one short because `t` rounds down; settle it.
+        while k < u64::MAX - 1 && self.tick_time(k + 1) <= now {
+            k += 1;
+        }
+        k
+    }
+
+    /// Index of the next tick to be released.
+    pub fn next_tick(&self) -> u64 {
+        self.next_tick
+    }
+
+    /// Absolute instant of the next release: what a lockstep driver sets its clock to, and what a
+    /// wall-clock runner sleeps until.
+    pub fn next_release_time(&self) -> Nanos {
+        self.tick_time(self.next_tick)
+    }
+
+    /// Groups released on tick `k` (`k mod divisor = offset`).
+    pub fn due_at(&self, k: u64) -> DueSet {
+        let mut due = DueSet::EMPTY;
+        for (i, g) in self.groups.iter().enumerate() {
+            if k % u64::from(g.spec.divisor) == u64::from(g.spec.offset) {
+                due.insert(i);
+            }
+        }
+        due
+    }
+
+    /// Releases the current tick if its start has come: `None` while `now < t(next)`.
+    ///
+    /// When more than one tick has passed since the last release, the ticks in between are skipped
+    /// and every release they held is counted as a slip of its group; the tick in progress at `now`
+    /// is released.
+    pub fn poll(&mut self, now: Nanos) -> Option<Release> {
+        if now < self.next_release_time() {
+            return None;
+        }
+        let k = self.tick_at(now);
+        let skipped = k - self.next_tick;
+        let mut slipped = DueSet::EMPTY;
+        if skipped > 0 {
+            for (i, g) in self.groups.iter_mut().enumerate() {
+                let d = u64::from(g.spec.divisor);
+                let o = u64::from(g.spec.offset);
+                let lost = releases_below(k, d, o) - releases_below(self.next_tick, d, o);
+                if lost > 0 {
+                    g.stats.slips += lost;
+                    slipped.insert(i);
+                }
+            }
+        }
+        let due = self.due_at(k);
+        for g in due {
+            if let Some(x) = self.groups.get_mut(usize::from(g.0)) {
+                x.last_release = Some(k);
+                x.stats.releases += 1;
+            }
+        }
+        self.next_tick = k + 1;
+        Some(Release {
+            tick: k,
+            time: self.tick_time(k),
+            due,
+            skipped_ticks: skipped,
+            slipped,
+        })
+    }
+
+    /// Marks the start of group `g`'s work at clock reading `now`.
+    pub fn begin(&mut self, g: GroupId, now: Nanos) -> Result<(), GroupError> {
+        let x = self
+            .groups
+            .get_mut(usize::from(g.0))
+            .ok_or(GroupError::UnknownGroup(g))?;
+        if x.last_release.is_none() {
+            return Err(GroupError::NeverReleased(g));
+        }
+        x.started = Some(now);
+        Ok(())
+    }
+
+    /// Marks the end of group `g`'s work at clock reading `now`: records the execution time and
+    /// its maximum, and flags an overrun when `now` is past the slot's end `t(release + divisor)`.
+    pub fn end(&mut self, g: GroupId, now: Nanos) -> Result<Completion, GroupError> {
+        let i = usize::from(g.0);
+        let (start, release, divisor) = {
+            let x = self.groups.get(i).ok_or(GroupError::UnknownGroup(g))?;
+            let start = x.started.ok_or(GroupError::NotStarted(g))?;
+            let release = x.last_release.ok_or(GroupError::NeverReleased(g))?;
+            (start, release, u64::from(x.spec.divisor))
+        };
+        let deadline = self.tick_time(release.saturating_add(divisor));
+        let exec = now - start;
+        let overrun = now > deadline;
+        let x = self.groups.get_mut(i).ok_or(GroupError::UnknownGroup(g))?;
+        x.started = None;
+        let s = &mut x.stats;
+        s.runs += 1;
+        s.last_exec = exec;
+        s.total_exec += exec;
+        if exec > s.max_exec {
+            s.max_exec = exec;
+        }
+        if overrun {
+            s.overruns += 1;
+        }
+        Ok(Completion {
+            exec,
+            deadline,
+            overrun,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::time::{Clock, LockstepClock};
+
+    fn robot() -> Scheduler<4> {
+        Scheduler::new(ROBOT_BASE_HZ, Nanos::ZERO, &ROBOT_GROUPS).unwrap()
+    }
+
+    /// Runs `ticks` ticks in lockstep with zero-time work; returns the scheduler.
+    fn run_lockstep(mut s: Scheduler<4>, ticks: u64) -> Scheduler<4> {
+        let mut clock = LockstepClock::new(s.epoch());
+        for _ in 0..ticks {
+            clock.set(s.next_release_time());
+            let r = s.poll(clock.now()).expect("tick due");
+            assert_eq!(r.skipped_ticks, 0);
+            for g in r.due {
+                s.begin(g, clock.now()).unwrap();
+                let c = s.end(g, clock.now()).unwrap();
+                assert!(!c.overrun);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn validation_rejects_bad_schedules() {
+        type S = Scheduler<4>;
+        let g = |d, o| RateGroupSpec::new("g", d, o);
+        assert_eq!(
+            S::new(0, Nanos::ZERO, &ROBOT_GROUPS).err(),
+            Some(ScheduleError::ZeroBaseRate)
+        );
+        assert_eq!(
+            S::new(1000, Nanos::ZERO, &[]).err(),
+            Some(ScheduleError::NoGroups)
+        );
+        assert_eq!(
+            S::new(1000, Nanos::ZERO, &[g(1, 0); 5]).err(),
+            Some(ScheduleError::TooManyGroups {
+                given: 5,
+                capacity: 4
+            })
+        );
+        assert_eq!(
+            S::new(1000, Nanos::ZERO, &[g(4, 0), g(0, 0)]).err(),
+            Some(ScheduleError::ZeroDivisor { group: GroupId(1) })
+        );
+        assert_eq!(
+            S::new(1000, Nanos::ZERO, &[g(4, 4)]).err(),
+            Some(ScheduleError::OffsetOutsidePeriod { group: GroupId(0) })
+        );
+        // lcm(1999, 2003) = 4 003 997 ticks > 1 h at 1 kHz.
+        assert_eq!(
+            S::new(1000, Nanos::ZERO, &[g(1999, 0), g(2003, 0)]).err(),
+            Some(ScheduleError::HyperperiodTooLong { ticks: 4_003_997 })
+        );
+        assert_eq!(
+            S::new(1000, Nanos::ZERO, &[g(u32::MAX, 0)]).err(),
+            Some(ScheduleError::HyperperiodTooLong {
+                ticks: u64::from(u32::MAX)
+            })
+        );
+    }
+
+    #[test]
+    fn hyperperiod_is_lcm() {
+        assert_eq!(robot().hyperperiod(), 1000);
+        let s = Scheduler::<3>::new(
+            1000,
+            Nanos::ZERO,
+            &[
+                RateGroupSpec::new("a", 4, 0),
+                RateGroupSpec::new("b", 6, 1),
+                RateGroupSpec::new("c", 10, 9),
+            ],
+        )
+        .unwrap();
+        assert_eq!(s.hyperperiod(), 60);
+    }
+
+    #[test]
+    fn exact_rates_under_lockstep_clock() {
+        // 10 s of robot time.
+        let s = run_lockstep(robot(), 10_000);
+        let runs: [u64; 4] = core::array::from_fn(|i| s.stats(GroupId(i as u8)).unwrap().runs);
+        assert_eq!(runs, [2500, 500, 100, 10]);
+        assert_eq!(s.period(GroupId(0)), Some(Nanos::from_millis(4)));
+        assert_eq!(s.period(GroupId(3)), Some(Nanos::from_secs(1)));
+        for i in 0..4 {
+            let st = s.stats(GroupId(i)).unwrap();
+            assert_eq!((st.overruns, st.slips, st.max_exec), (0, 0, Nanos::ZERO));
+        }
+    }
+
+    #[test]
+    fn offsets_honoured() {
+        let s = robot();
+        for k in 0..s.hyperperiod() {
+            let due = s.due_at(k);
+            for (i, spec) in ROBOT_GROUPS.iter().enumerate() {
+                let expect = k % u64::from(spec.divisor) == u64::from(spec.offset);
+                assert_eq!(due.contains(GroupId(i as u8)), expect, "tick {k} group {i}");
+            }
+            // The staggered offsets keep the fast group alone on its ticks.
+            if due.contains(GroupId(0)) {
+                assert_eq!(due.len(), 1);
+            }
+        }
+        assert_eq!(
+            s.due_at(1).iter().collect::<heapless::Vec<_, 4>>(),
+            [GroupId(1)]
+        );
+        assert_eq!(s.due_at(2).0, 0b0100);
+        assert_eq!(s.due_at(3).0, 0b1000);
+        assert_eq!(s.due_at(7).0, 0);
+        assert_eq!(s.due_at(21).0, 0b0010);
+        assert_eq!(s.due_at(1003).0, 0b1000);
+    }
+
+    #[test]
+    fn measures_exec_time_and_counts_injected_overrun() {
+        let mut s = robot();
+        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let fast = GroupId(0);
+        // Tick 0: fast group takes 1.5 ms (inside its 4 ms slot).
+        let r = s.poll(clock.now()).unwrap();
+        assert!(r.due.contains(fast));
+        s.begin(fast, clock.now()).unwrap();
+        clock.advance(Nanos::from_micros(1500));
+        let c = s.end(fast, clock.now()).unwrap();
+        assert_eq!(c.exec, Nanos::from_micros(1500));
+        assert!(!c.overrun);
+        // Serve ticks up to 4 with no work.
+        while s.next_tick() <= 4 {
+            clock.set(s.next_release_time());
+            let r = s.poll(clock.now()).unwrap();
+            if r.tick == 4 {
+                // Injected overrun: the fast group runs 6.3 ms, past its deadline t(8) = 8 ms.
+                s.begin(fast, clock.now()).unwrap();
+                clock.advance(Nanos::from_micros(6300));
+                let c = s.end(fast, clock.now()).unwrap();
+                assert!(c.overrun);
+                assert_eq!(c.deadline, Nanos::from_millis(8));
+            }
+        }
+        // The next poll finds ticks 5..=9 passed: the fast release at tick 8 slipped.
+        let r = s.poll(clock.now()).unwrap();
+        assert_eq!(r.tick, 10);
+        assert_eq!(r.skipped_ticks, 5);
+        assert_eq!(r.slipped, DueSet(0b0001));
+        let st = s.stats(fast).unwrap();
+        assert_eq!(st.overruns, 1);
+        assert_eq!(st.slips, 1);
+        assert_eq!(st.max_exec, Nanos::from_micros(6300));
+        assert_eq!(st.last_exec, Nanos::from_micros(6300));
+        assert_eq!(st.mean_exec(), Nanos::from_micros(3900));
+        assert_eq!(s.stats(GroupId(1)).unwrap().slips, 0);
+        // Deadlines stay on the absolute grid after the slip.
+        assert_eq!(s.next_release_time(), Nanos::from_millis(11));
+    }
+
+    #[test]
+    fn protocol_misuse_is_an_error_not_a_panic() {
+        let mut s = robot();
+        assert_eq!(
+            s.begin(GroupId(9), Nanos::ZERO),
+            Err(GroupError::UnknownGroup(GroupId(9)))
+        );
+        assert_eq!(
+            s.begin(GroupId(1), Nanos::ZERO),
+            Err(GroupError::NeverReleased(GroupId(1)))
+        );
+        s.poll(Nanos::ZERO).unwrap();
+        assert_eq!(
+            s.end(GroupId(0), Nanos::ZERO),
+            Err(GroupError::NotStarted(GroupId(0)))
+        );
+        assert_eq!(s.poll(Nanos(999_999)), None);
+    }
+
+    #[test]
+    fn no_drift_over_a_million_ticks() {
+        // 10⁶ ticks of the robot schedule at 1 kHz: exactly 1000 s, exact counts.
+        let s = run_lockstep(robot(), 1_000_000);
+        assert_eq!(s.next_release_time(), Nanos::from_secs(1000));
+        assert_eq!(s.stats(GroupId(0)).unwrap().runs, 250_000);
+        assert_eq!(s.stats(GroupId(3)).unwrap().runs, 1000);
+
+        // A base period that is not a whole number of nanoseconds (3 kHz: 333 333.3 ns) and a
+        // non-zero epoch: tick k still lands within 1 ns of epoch + k/3000 s, for every k.
+        let epoch = Nanos(123_456_789);
+        let mut s = Scheduler::<1>::new(3000, epoch, &[RateGroupSpec::new("x", 3, 2)]).unwrap();
+        let mut clock = LockstepClock::new(epoch);
+        let mut naive = epoch; // what adding a rounded period each tick would give
+        let period = Nanos::period_of_hz(3000).unwrap();
+        for k in 0..1_000_000u64 {
+            clock.set(s.next_release_time());
+            let r = s.poll(clock.now()).unwrap();
+            assert_eq!(r.tick, k);
+            let exact_ns = u128::from(k) * 1_000_000_000 / 3000 + u128::from(epoch.0);
+            assert_eq!(u128::from(r.time.0), exact_ns);
+            naive += period;
+        }
+        let t = s.next_release_time();
+        assert_eq!(t, epoch + Nanos(333_333_333_333));
+        // Accumulating the rounded period would have drifted by a third of a millisecond.
+        assert_eq!(t.0 - naive.0, 333_333);
+        assert_eq!(s.stats(GroupId(0)).unwrap().releases, 333_333);
+    }
+
+    #[test]
+    fn tick_at_inverts_tick_time() {
+        let s = Scheduler::<1>::new(3000, Nanos(7), &[RateGroupSpec::new("x", 1, 0)]).unwrap();
+        for k in [0u64, 1, 2, 3, 999, 1_000_000, 123_456_789] {
+            let t = s.tick_time(k);
+            assert_eq!(s.tick_at(t), k);
+            assert_eq!(s.tick_at(t + Nanos(1)), k);
+            assert_eq!(s.tick_at(s.tick_time(k + 1) - Nanos(1)), k);
+        }
+        assert_eq!(s.tick_at(Nanos(0)), 0);
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn wall_clock_runner_sleeps_to_absolute_deadlines() {
+        use crate::time::WallClock;
+        let clock = WallClock::new();
+        let mut s = Scheduler::<4>::new(ROBOT_BASE_HZ, clock.now(), &ROBOT_GROUPS).unwrap();
+        let mut served = 0;
+        while s.next_tick() < 20 {
+            clock.sleep_until(s.next_release_time());
+            if let Some(r) = s.poll(clock.now()) {
+                served += 1;
+                for g in r.due {
+                    s.begin(g, clock.now()).unwrap();
+                    s.end(g, clock.now()).unwrap();
+                }
+            }
+        }
+        // Whatever the host's jitter, the grid is absolute: 20 ticks end at epoch + 20 ms.
+        assert!(served >= 1);
+        assert_eq!(
+            s.next_release_time(),
+            s.epoch() + Nanos::from_millis(s.next_tick())
+        );
+        assert!(clock.now() >= s.epoch() + Nanos::from_millis(19));
+    }
+}
