@@ -6,6 +6,8 @@
 //! clock.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod events;
 pub mod hw;
+pub mod modes;
 pub mod sched;
 pub mod time;

@@ -1,0 +1,498 @@
+//! Operating modes: a state machine with guarded transitions, commanded or automatic.
+//!
+//! # Modes
+//!
+//! | mode | valves | arms |
+//! |---|---|---|
+//! | Safe | shut | limp (zero torque), grippers retracted |
+//! | Idle | shut | hold their joint angles |
+//! | StationKeep | base pose held by thrusters | hold or follow joint trajectories |
+//! | Slew | base/centre-of-mass trajectory by thrusters | hold |
+//! | EndpointTrack | shut (base free-floating) | both tips follow trajectories (augmented Jacobian) |
+//! | Capture | intercept the target | reach and grasp |
+//! | TwoArmCarry | as needed | closed chain: object trajectory + squeeze |
+//! | Release | hold base | open grippers, back away |
+//!
+//! # Commanded transitions (from → to: guard)
+//!
+//! - any → Safe: always allowed (except Safe → Safe).
+//! - Safe → Idle: no fault latched.
+//! - Idle → StationKeep, Slew: estimator healthy, gas ok.
+//! - Idle → EndpointTrack: estimator healthy.
+//! - StationKeep → Slew: estimator healthy, gas ok.
+//! - StationKeep → EndpointTrack: estimator healthy.
+//! - StationKeep → Capture: estimator healthy, gas ok, target tracked, no gripper engaged.
+//! - StationKeep, Slew, EndpointTrack → Idle: no gripper engaged (nothing held).
+//! - Slew, EndpointTrack → StationKeep: estimator healthy, gas ok.
+//! - Capture → StationKeep (abort): no gripper engaged.
+//! - Capture → TwoArmCarry: both grippers engaged.
+//! - Capture, TwoArmCarry → Release: always.
+//! - Release → StationKeep: no gripper engaged, estimator healthy, gas ok.
+//! - Release → Idle: no gripper engaged.
+//! - every other pair is not reachable; a command to the current mode is refused.
+//!
+//! # Automatic transitions (checked in this order each slow cycle)
+//!
+//! 1. Not Safe, and FDIR requests Safe → Safe.
+//! 2. A thrusting or estimator-driven mode (StationKeep, Slew, EndpointTrack, Capture, TwoArmCarry,
+//!    Release) with the estimator unhealthy → Safe.
+//! 3. StationKeep, Slew or Capture with gas not ok → Idle if nothing is held, else Release.
+//! 4. Capture with both grippers engaged → TwoArmCarry (capture complete).
+//! 5. Release with no gripper engaged → StationKeep (if gas ok) else Idle.
+//! 6. Slew with the slew complete → StationKeep.
+
+/// An operating mode. The discriminant is its number on the link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[repr(u8)]
+pub enum Mode {
+    /// Valves shut, arms limp.
+    Safe = 0,
+    /// Valves shut, arms holding.
+    Idle = 1,
+    /// Base pose held by the thrusters.
+    StationKeep = 2,
+    /// Large base or centre-of-mass slew.
+    Slew = 3,
+    /// Free-floating base; both tips track trajectories.
+    EndpointTrack = 4,
+    /// Intercept and grasp a drifting target.
+    Capture = 5,
+    /// Closed-chain carry of a grasped object.
+    TwoArmCarry = 6,
+    /// Let go of the object.
+    Release = 7,
+}
+
+impl Mode {
+    /// Every mode, in discriminant order.
+    pub const ALL: [Mode; 8] = [
+        Mode::Safe,
+        Mode::Idle,
+        Mode::StationKeep,
+        Mode::Slew,
+        Mode::EndpointTrack,
+        Mode::Capture,
+        Mode::TwoArmCarry,
+        Mode::Release,
+    ];
+
+    /// The mode for its link number.
+    pub const fn from_u8(v: u8) -> Option<Mode> {
+        if (v as usize) < Self::ALL.len() {
+            Some(Self::ALL[v as usize])
+        } else {
+            None
+        }
+    }
+
+    /// Whether the thrusters may fire in this mode.
+    pub const fn thrusters_enabled(self) -> bool {
+        matches!(
+            self,
+            Mode::StationKeep | Mode::Slew | Mode::Capture | Mode::TwoArmCarry | Mode::Release
+        )
+    }
+
+    /// Whether the arm motors are powered in this mode (everything but Safe).
+    pub const fn arms_powered(self) -> bool {
+        !matches!(self, Mode::Safe)
+    }
+
+    /// Whether the mode needs a healthy estimator.
+    pub const fn needs_estimator(self) -> bool {
+        !matches!(self, Mode::Safe | Mode::Idle)
+    }
+}
+
+/// What the guards look at, sampled each cycle by the caller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Facts {
+    /// The estimator's covariance and innovations are within bounds.
+    pub estimator_healthy: bool,
+    /// Tank pressure above the gas-low threshold.
+    pub gas_ok: bool,
+    /// Grippers whose switches say "engaged" (0–2).
+    pub grippers_engaged: u8,
+    /// Vision has a fresh track of the capture target.
+    pub target_tracked: bool,
+    /// A fault is latched (FDIR); cleared by command.
+    pub fault_latched: bool,
+    /// FDIR asks for Safe now.
+    pub safe_requested: bool,
+    /// The slew trajectory has finished.
+    pub slew_complete: bool,
+}
+
+impl Facts {
+    /// Everything nominal, nothing held.
+    pub const NOMINAL: Facts = Facts {
+        estimator_healthy: true,
+        gas_ok: true,
+        grippers_engaged: 0,
+        target_tracked: true,
+        fault_latched: false,
+        safe_requested: false,
+        slew_complete: false,
+    };
+}
+
+/// Why a transition was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum ModeReject {
+    /// Already in the requested mode.
+    AlreadyInMode = 1,
+    /// No transition between these two modes exists.
+    NotReachable = 2,
+    /// A fault is latched: clear it first.
+    FaultLatched = 3,
+    /// The estimator is not healthy.
+    EstimatorUnhealthy = 4,
+    /// Gas is low.
+    GasLow = 5,
+    /// The target is not tracked.
+    TargetNotTracked = 6,
+    /// Both grippers must be engaged.
+    GrippersNotEngaged = 7,
+    /// An object is still held: release it first.
+    ObjectHeld = 8,
+}
+
+/// Why the mode changed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cause {
+    /// A ground command.
+    Commanded,
+    /// An automatic rule (the number of the rule in the module documentation).
+    Automatic(u8),
+}
+
+/// A mode change that happened.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Transition {
+    /// Mode before.
+    pub from: Mode,
+    /// Mode after.
+    pub to: Mode,
+    /// Why.
+    pub cause: Cause,
+}
+
+/// The guard of the commanded transition `from → to` under `f`: `Ok` if allowed.
+pub fn check_transition(from: Mode, to: Mode, f: &Facts) -> Result<(), ModeReject> {
+    use Mode::*;
+    use ModeReject as R;
+    let need = |ok: bool, r: ModeReject| if ok { Ok(()) } else { Err(r) };
+    let est = || need(f.estimator_healthy, R::EstimatorUnhealthy);
+    let gas = || need(f.gas_ok, R::GasLow);
+    let empty = || need(f.grippers_engaged == 0, R::ObjectHeld);
+    if from == to {
+        return Err(R::AlreadyInMode);
+    }
+    match (from, to) {
+        (_, Safe) => Ok(()),
+        (Safe, Idle) => need(!f.fault_latched, R::FaultLatched),
+        (Idle, StationKeep) | (Idle, Slew) | (StationKeep, Slew) => est().and_then(|_| gas()),
+        (Idle, EndpointTrack) | (StationKeep, EndpointTrack) => est(),
+        (StationKeep, Capture) => est()
+            .and_then(|_| gas())
+            .and_then(|_| need(f.target_tracked, R::TargetNotTracked))
+            .and_then(|_| empty()),
+        (StationKeep, Idle) | (Slew, Idle) | (EndpointTrack, Idle) => empty(),
+        (Slew, StationKeep) | (EndpointTrack, StationKeep) => est().and_then(|_| gas()),
+        (Capture, StationKeep) => empty(),
+        (Capture, TwoArmCarry) => need(f.grippers_engaged >= 2, R::GrippersNotEngaged),
+        (Capture, Release) | (TwoArmCarry, Release) => Ok(()),
+        (Release, StationKeep) => empty().and_then(|_| est()).and_then(|_| gas()),
+        (Release, Idle) => empty(),
+        _ => Err(R::NotReachable),
+    }
+}
+
+/// The automatic transition due from `m` under `f`, if any, and the number of its rule.
+pub fn automatic_transition(m: Mode, f: &Facts) -> Option<(Mode, u8)> {
+    use Mode::*;
+    if m != Safe && f.safe_requested {
+        return Some((Safe, 1));
+    }
+    if m.needs_estimator() && !f.estimator_healthy {
+        return Some((Safe, 2));
+    }
+    if matches!(m, StationKeep | Slew | Capture) && !f.gas_ok {
+        return Some((
+            if f.grippers_engaged == 0 {
+                Idle
+            } else {
+                Release
+            },
+            3,
+        ));
+    }
+    match m {
+        Capture if f.grippers_engaged >= 2 => Some((TwoArmCarry, 4)),
+        Release if f.grippers_engaged == 0 => Some((if f.gas_ok { StationKeep } else { Idle }, 5)),
+        Slew if f.slew_complete => Some((StationKeep, 6)),
+        _ => None,
+    }
+}
+
+/// Keeps the current mode and applies transitions.
+#[derive(Clone, Copy, Debug)]
+pub struct ModeManager {
+    mode: Mode,
+    changes: u32,
+}
+
+impl Default for ModeManager {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ModeManager {
+    /// Starts in Safe.
+    pub const fn new() -> Self {
+        Self {
+            mode: Mode::Safe,
+            changes: 0,
+        }
+    }
+
+    /// The current mode.
+    pub const fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Mode changes since start.
+    pub const fn changes(&self) -> u32 {
+        self.changes
+    }
+
+    /// Whether a command to go to `to` would be accepted now (no change made).
+    pub fn can_command(&self, to: Mode, f: &Facts) -> Result<(), ModeReject> {
+        check_transition(self.mode, to, f)
+    }
+
+    /// A commanded transition: applied if its guard passes, else refused with the reason.
+    pub fn command(&mut self, to: Mode, f: &Facts) -> Result<Transition, ModeReject> {
+        check_transition(self.mode, to, f)?;
+        Ok(self.go(to, Cause::Commanded))
+    }
+
+    /// Applies the automatic transition due now, if any (at most one per call).
+    pub fn step(&mut self, f: &Facts) -> Option<Transition> {
+        let (to, rule) = automatic_transition(self.mode, f)?;
+        Some(self.go(to, Cause::Automatic(rule)))
+    }
+
+    fn go(&mut self, to: Mode, cause: Cause) -> Transition {
+        let t = Transition {
+            from: self.mode,
+            to,
+            cause,
+        };
+        self.mode = to;
+        self.changes = self.changes.wrapping_add(1);
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Mode::*;
+
+    /// The expected outcome of every commanded pair under nominal facts (nothing held), written
+    /// out independently of `check_transition`: `Y` allowed, `N` not reachable, `A` already in mode,
+    /// `G` refused until both grippers are engaged.
+    /// Rows: from; columns: to; order Safe Idle SK Slew ET Capture Carry Release.
+    const EXPECTED: [&str; 8] = [
+        "AYNNNNNN", // Safe
+        "YAYYYNNN", // Idle
+        "YYAYYYNN", // StationKeep
+        "YYYANNNN", // Slew
+        "YYYNANNN", // EndpointTrack
+        "YNYNNAGY", // Capture
+        "YNNNNNAY", // TwoArmCarry
+        "YYYNNNNA", // Release
+    ];
+
+    #[test]
+    fn every_pair_under_nominal_facts() {
+        let f = Facts::NOMINAL;
+        let mut allowed = 0;
+        for (i, from) in Mode::ALL.iter().enumerate() {
+            for (j, to) in Mode::ALL.iter().enumerate() {
+                let want = match EXPECTED[i].as_bytes()[j] {
+                    b'Y' => Ok(()),
+                    b'N' => Err(ModeReject::NotReachable),
+                    b'A' => Err(ModeReject::AlreadyInMode),
+                    b'G' => Err(ModeReject::GrippersNotEngaged),
+                    _ => unreachable!(),
+                };
+                assert_eq!(check_transition(*from, *to, &f), want, "{from:?} -> {to:?}");
+                // The manager agrees with the table and moves only when allowed.
+                let mut m = ModeManager {
+                    mode: *from,
+                    changes: 0,
+                };
+                let r = m.command(*to, &f);
+                assert_eq!(r.is_ok(), want.is_ok());
+                assert_eq!(m.mode(), if want.is_ok() { *to } else { *from });
+                allowed += usize::from(want.is_ok());
+            }
+        }
+        assert_eq!(allowed, 24);
+    }
+
+    /// Every allowed transition fails with the right reason when one of its guard facts fails.
+    #[test]
+    fn guards_refuse_with_reason() {
+        use ModeReject as R;
+        let with = |g: fn(&mut Facts)| {
+            let mut f = Facts::NOMINAL;
+            g(&mut f);
+            f
+        };
+        let no_est = with(|f| f.estimator_healthy = false);
+        let no_gas = with(|f| f.gas_ok = false);
+        let no_target = with(|f| f.target_tracked = false);
+        let holding = with(|f| f.grippers_engaged = 1);
+        let both = with(|f| f.grippers_engaged = 2);
+        let fault = with(|f| f.fault_latched = true);
+        let cases: &[(Mode, Mode, Facts, Result<(), ModeReject>)] = &[
+            (Safe, Idle, fault, Err(R::FaultLatched)),
+            (Idle, StationKeep, no_est, Err(R::EstimatorUnhealthy)),
+            (Idle, StationKeep, no_gas, Err(R::GasLow)),
+            (Idle, Slew, no_est, Err(R::EstimatorUnhealthy)),
+            (Idle, Slew, no_gas, Err(R::GasLow)),
+            (Idle, EndpointTrack, no_est, Err(R::EstimatorUnhealthy)),
+            (Idle, EndpointTrack, no_gas, Ok(())),
+            (StationKeep, Slew, no_gas, Err(R::GasLow)),
+            (
+                StationKeep,
+                EndpointTrack,
+                no_est,
+                Err(R::EstimatorUnhealthy),
+            ),
+            (StationKeep, Capture, no_est, Err(R::EstimatorUnhealthy)),
+            (StationKeep, Capture, no_gas, Err(R::GasLow)),
+            (StationKeep, Capture, no_target, Err(R::TargetNotTracked)),
+            (StationKeep, Capture, holding, Err(R::ObjectHeld)),
+            (StationKeep, Idle, holding, Err(R::ObjectHeld)),
+            (Slew, Idle, holding, Err(R::ObjectHeld)),
+            (EndpointTrack, Idle, holding, Err(R::ObjectHeld)),
+            (Slew, StationKeep, no_est, Err(R::EstimatorUnhealthy)),
+            (EndpointTrack, StationKeep, no_gas, Err(R::GasLow)),
+            (Capture, StationKeep, holding, Err(R::ObjectHeld)),
+            (Capture, TwoArmCarry, holding, Err(R::GrippersNotEngaged)),
+            (Capture, TwoArmCarry, both, Ok(())),
+            (Capture, Release, no_est, Ok(())),
+            (TwoArmCarry, Release, no_gas, Ok(())),
+            (Release, StationKeep, holding, Err(R::ObjectHeld)),
+            (Release, StationKeep, no_est, Err(R::EstimatorUnhealthy)),
+            (Release, StationKeep, no_gas, Err(R::GasLow)),
+            (Release, Idle, holding, Err(R::ObjectHeld)),
+            (TwoArmCarry, Safe, holding, Ok(())),
+        ];
+        for (from, to, f, want) in cases {
+            assert_eq!(
+                check_transition(*from, *to, f),
+                *want,
+                "{from:?} -> {to:?} {f:?}"
+            );
+        }
+        // Any → Safe passes whatever the facts.
+        let worst = Facts {
+            estimator_healthy: false,
+            gas_ok: false,
+            grippers_engaged: 2,
+            target_tracked: false,
+            fault_latched: true,
+            safe_requested: true,
+            slew_complete: false,
+        };
+        for m in Mode::ALL.iter().filter(|m| **m != Safe) {
+            assert_eq!(check_transition(*m, Safe, &worst), Ok(()));
+        }
+    }
+
+    #[test]
+    fn automatic_rules() {
+        let f = Facts::NOMINAL;
+        for m in Mode::ALL {
+            let want = if m == Release {
+                Some((StationKeep, 5))
+            } else {
+                None
+            };
+            assert_eq!(automatic_transition(m, &f), want, "{m:?} nominal");
+            let safe = Facts {
+                safe_requested: true,
+                ..f
+            };
+            let want = if m == Safe { None } else { Some((Safe, 1)) };
+            assert_eq!(automatic_transition(m, &safe), want);
+            let no_est = Facts {
+                estimator_healthy: false,
+                ..f
+            };
+            let want = if m.needs_estimator() {
+                Some((Safe, 2))
+            } else {
+                None
+            };
+            assert_eq!(automatic_transition(m, &no_est), want);
+        }
+        let no_gas = Facts { gas_ok: false, ..f };
+        assert_eq!(automatic_transition(StationKeep, &no_gas), Some((Idle, 3)));
+        assert_eq!(automatic_transition(Slew, &no_gas), Some((Idle, 3)));
+        let no_gas_holding = Facts {
+            grippers_engaged: 1,
+            ..no_gas
+        };
+        assert_eq!(
+            automatic_transition(Capture, &no_gas_holding),
+            Some((Release, 3))
+        );
+        assert_eq!(automatic_transition(EndpointTrack, &no_gas), None);
+        let both = Facts {
+            grippers_engaged: 2,
+            ..f
+        };
+        assert_eq!(automatic_transition(Capture, &both), Some((TwoArmCarry, 4)));
+        assert_eq!(automatic_transition(TwoArmCarry, &both), None);
+        assert_eq!(automatic_transition(Release, &both), None);
+        assert_eq!(automatic_transition(Release, &f), Some((StationKeep, 5)));
+        assert_eq!(automatic_transition(Release, &no_gas), Some((Idle, 5)));
+        let done = Facts {
+            slew_complete: true,
+            ..f
+        };
+        assert_eq!(automatic_transition(Slew, &done), Some((StationKeep, 6)));
+    }
+
+    #[test]
+    fn manager_capture_sequence() {
+        let mut m = ModeManager::new();
+        let mut f = Facts::NOMINAL;
+        assert_eq!(m.mode(), Safe);
+        m.command(Idle, &f).unwrap();
+        m.command(StationKeep, &f).unwrap();
+        m.command(Capture, &f).unwrap();
+        assert_eq!(m.step(&f), None);
+        f.grippers_engaged = 2;
+        let t = m.step(&f).unwrap();
+        assert_eq!(
+            (t.from, t.to, t.cause),
+            (Capture, TwoArmCarry, Cause::Automatic(4))
+        );
+        assert_eq!(m.command(StationKeep, &f), Err(ModeReject::NotReachable));
+        m.command(Release, &f).unwrap();
+        f.grippers_engaged = 0;
+        assert_eq!(m.step(&f).map(|t| t.to), Some(StationKeep));
+        assert_eq!(m.changes(), 6);
+        assert_eq!(Mode::from_u8(6), Some(TwoArmCarry));
+        assert_eq!(Mode::from_u8(8), None);
+    }
+}
