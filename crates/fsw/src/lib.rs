@@ -6,8 +6,10 @@
 //! clock.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod cmd;
 pub mod events;
 pub mod hw;
 pub mod modes;
+pub mod params;
 pub mod sched;
 pub mod time;

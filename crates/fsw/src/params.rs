@@ -1,0 +1,191 @@
+//! Parameters: gains and limits with defaults and bounds, settable from the ground.
+//!
+//! Rule: a value is accepted only if it is finite and `min ≤ value ≤ max` of its [`ParamSpec`];
+//! a refused set leaves the old value in place.
+
+macro_rules! params {
+    ($( $(#[$m:meta])* $name:ident = $id:expr, $unit:expr, $default:expr, $min:expr, $max:expr; )*) => {
+        /// A parameter. The discriminant is its id on the link.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        #[repr(u16)]
+        pub enum ParamId {
+            $( $(#[$m])* $name = $id, )*
+        }
+
+        /// The parameter table: id, unit, default, bounds, in id order.
+        pub const SPECS: &[ParamSpec] = &[
+            $( ParamSpec {
+                id: ParamId::$name,
+                name: stringify!($name),
+                unit: $unit,
+                default: $default,
+                min: $min,
+                max: $max,
+            }, )*
+        ];
+
+        impl ParamId {
+            /// The parameter for its link id.
+            pub const fn from_u16(v: u16) -> Option<ParamId> {
+                match v {
+                    $( $id => Some(ParamId::$name), )*
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+params! {
+    /// Base position stiffness for station keeping, kp (s⁻²): a = kp·e + kd·ė.
+    StationKpPos = 0, "1/s^2", 4.0, 0.0, 100.0;
+    /// Base position damping for station keeping, kd (s⁻¹).
+    StationKdPos = 1, "1/s", 4.0, 0.0, 50.0;
+    /// Base attitude stiffness, kp (s⁻²).
+    StationKpAtt = 2, "1/s^2", 4.0, 0.0, 100.0;
+    /// Base attitude damping, kd (s⁻¹).
+    StationKdAtt = 3, "1/s", 4.0, 0.0, 50.0;
+    /// Tip (endpoint) stiffness, kp (s⁻²).
+    TipKp = 4, "1/s^2", 100.0, 0.0, 2500.0;
+    /// Tip (endpoint) damping, kd (s⁻¹).
+    TipKd = 5, "1/s", 20.0, 0.0, 200.0;
+    /// Largest commanded squeeze on a carried object (N).
+    SqueezeMax = 6, "N", 5.0, 0.0, 20.0;
+    /// Motor torque limit applied to every joint command (N·m).
+    TorqueLimit = 7, "N*m", 2.0, 0.0, 10.0;
+    /// Allocation weight on force error (N⁻²).
+    AllocForceWeight = 8, "1/N^2", 1.0, 0.0, 1000.0;
+    /// Allocation weight on torque error ((N·m)⁻²).
+    AllocTorqueWeight = 9, "1/(N*m)^2", 32.0, 0.0, 10000.0;
+    /// Allocation cost of one open valve (cost units per valve).
+    AllocGasWeight = 10, "1", 0.01, 0.0, 10.0;
+    /// Valve minimum on-time (s).
+    ValveMinOn = 11, "s", 0.002, 0.001, 0.004;
+    /// Tank pressure below which gas is low (Pa).
+    GasLowPressure = 12, "Pa", 5.0e5, 0.0, 2.0e7;
+    /// Vision loss timeout (s).
+    VisionTimeout = 13, "s", 0.5, 0.05, 10.0;
+    /// Joint-limit approach margin (rad).
+    JointLimitMargin = 14, "rad", 0.1, 0.0, 1.0;
+    /// Thruster anomaly threshold on |a_expected − a_observed| (m/s²).
+    ThrusterAnomalyAccel = 15, "m/s^2", 0.01, 0.0, 1.0;
+    /// Estimator divergence threshold on the position innovation (m).
+    EstimatorInnovationLimit = 16, "m", 0.05, 0.001, 1.0;
+}
+
+/// Number of parameters.
+pub const PARAM_COUNT: usize = SPECS.len();
+
+/// One parameter's description.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamSpec {
+    /// Id.
+    pub id: ParamId,
+    /// Name.
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// Value at start.
+    pub default: f64,
+    /// Smallest accepted value.
+    pub min: f64,
+    /// Largest accepted value.
+    pub max: f64,
+}
+
+impl ParamSpec {
+    /// Whether `v` is acceptable: finite and inside `[min, max]`.
+    pub fn accepts(&self, v: f64) -> Result<(), ParamError> {
+        if !v.is_finite() {
+            Err(ParamError::NotFinite)
+        } else if v < self.min || v > self.max {
+            Err(ParamError::OutOfBounds)
+        } else {
+            Ok(())
+        }
+    }
+}
+
+impl ParamId {
+    /// This parameter's spec.
+    pub fn spec(self) -> &'static ParamSpec {
+        // SPECS is in id order with ids 0..PARAM_COUNT (checked by a test).
+        &SPECS[self as usize]
+    }
+}
+
+/// Why a set was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamError {
+    /// NaN or infinite.
+    NotFinite,
+    /// Outside the parameter's bounds.
+    OutOfBounds,
+}
+
+/// The live parameter values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    values: [f64; PARAM_COUNT],
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Params {
+    /// Every parameter at its default.
+    pub fn new() -> Self {
+        let mut values = [0.0; PARAM_COUNT];
+        for (v, s) in values.iter_mut().zip(SPECS) {
+            *v = s.default;
+        }
+        Self { values }
+    }
+
+    /// The current value of `id` (in its unit).
+    pub fn get(&self, id: ParamId) -> f64 {
+        self.values[id as usize]
+    }
+
+    /// Sets `id` to `v` if its spec accepts it.
+    pub fn set(&mut self, id: ParamId, v: f64) -> Result<(), ParamError> {
+        id.spec().accepts(v)?;
+        self.values[id as usize] = v;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_is_consistent() {
+        for (i, s) in SPECS.iter().enumerate() {
+            assert_eq!(s.id as usize, i);
+            assert_eq!(ParamId::from_u16(i as u16), Some(s.id));
+            assert!(s.min <= s.default && s.default <= s.max, "{}", s.name);
+        }
+        assert_eq!(ParamId::from_u16(PARAM_COUNT as u16), None);
+    }
+
+    #[test]
+    fn set_honours_bounds() {
+        let mut p = Params::new();
+        assert_eq!(p.get(ParamId::TipKp), 100.0);
+        assert_eq!(p.set(ParamId::TipKp, 400.0), Ok(()));
+        assert_eq!(p.get(ParamId::TipKp), 400.0);
+        assert_eq!(p.set(ParamId::TipKp, 2500.1), Err(ParamError::OutOfBounds));
+        assert_eq!(p.set(ParamId::TipKp, -1.0), Err(ParamError::OutOfBounds));
+        assert_eq!(p.set(ParamId::TipKp, f64::NAN), Err(ParamError::NotFinite));
+        assert_eq!(
+            p.set(ParamId::TipKp, f64::INFINITY),
+            Err(ParamError::NotFinite)
+        );
+        assert_eq!(p.get(ParamId::TipKp), 400.0);
+        assert_eq!(p.set(ParamId::ValveMinOn, 0.001), Ok(()));
+    }
+}
