@@ -1,0 +1,36 @@
+#![allow(dead_code)]
+
+use plant::{Plant, PlantConfig, RobotSpec, Scenario, TableSpec};
+
+pub fn spec() -> RobotSpec {
+    RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").expect("shipped robot file parses")
+}
+
+/// An ideal table (no drag, no tilt), robot at the centre with the arms bent.
+pub fn scenario() -> Scenario {
+    let mut s = Scenario { table: TableSpec::ideal(), ..Scenario::default() };
+    s.initial.joint_angles = [0.3, 0.8, -0.3, -0.8];
+    s
+}
+
+pub fn plant_with(scenario: &Scenario, config: &PlantConfig) -> Plant {
+    Plant::new(&spec(), scenario, config).expect("plant builds")
+}
+
+/// A small deterministic generator for test inputs (xorshift64*).
+pub struct TestRng(pub u64);
+
+impl TestRng {
+    pub fn next_f64(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [-1, 1).
+    pub fn signed(&mut self) -> f64 {
+        2.0 * self.next_f64() - 1.0
+    }
+}
