@@ -1,2 +1,37 @@
-//! Planar multibody dynamics for a free-flying robot (Koningstein, Ullman & Cannon, 1989).
+//! Planar multibody dynamics for a free-flying robot, after Koningstein, Ullman & Cannon,
+//! "Computed Torque Control of a Free-Flying Cooperating-Arm Robot" (Stanford ARL, 1989).
+//!
+//! - [`model`]: a fixed-capacity tree of rigid bodies; body 0 the base (free or fixed), every
+//!   other body on a revolute joint of its parent; named points.
+//! - [`kinematics`]: poses, velocities, bias accelerations, centre of mass and momenta.
+//! - [`rows`]: every objective as rows `a = J u̇ + b(q, u)` from partial velocities (§2).
+//! - [`jacobian`]: the augmented Jacobian J^S and the solution for u̇ (§3), with a condition
+//!   estimate and damped least squares near singularities.
+//! - [`inverse`]: the O(n) Newton–Euler recursion for joint torques (§4) and the closed-chain
+//!   squeeze split.
+//! - [`mass_matrix`]: the baseline mass-matrix method and forward dynamics.
+//! - [`arl`]: the laboratory robot and its configurations.
+//!
+//! No heap, no I/O, no clock: `no_std` with `libm` when built without the `std` feature. All
+//! quantities are SI and f64; vectors are in the world (table) frame unless said otherwise.
 #![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
+
+pub mod arl;
+pub mod inverse;
+pub mod jacobian;
+pub mod kinematics;
+pub mod linalg;
+pub mod mass_matrix;
+pub mod model;
+pub mod planar;
+pub mod rows;
+
+pub use arl::{ArlParams, ArlRobot, Configuration, ObjectParams};
+pub use inverse::{ChainCut, ClosedChainDynamics, InverseDynamics, inverse_dynamics};
+pub use jacobian::{AugmentedJacobian, SolveError};
+pub use kinematics::Kinematics;
+pub use mass_matrix::{forward_dynamics, mass_matrix, mass_matrix_method};
+pub use model::{BaseJoint, Body, BodyId, Inertial, Model, ModelError, PointId};
+pub use nalgebra::{SMatrix, SVector, Vector2};
+pub use rows::{ExternalLoad, Objective, momentum_rates};

@@ -1,0 +1,223 @@
+//! The augmented Jacobian J^S and the joint-acceleration solution (paper §3).
+//!
+//! J^S = [J; J^L; J^H; J^C] stacks endpoint rows, momentum rows and closure rows;
+//! a^S = [a^endpoint; ΣF^ext; ΣT^ext + Σ(r^ext − r*)×F^ext; 0] and
+//! u̇ = (J^S)⁻¹ (a^S − J̇^S u), with J̇^S u the bias b^S of the rows.
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::kinematics::Kinematics;
+use crate::linalg::{Cholesky, FactorError, Lu};
+use crate::model::Model;
+use crate::rows::{Objective, RowError, write_objective};
+
+/// Smallest reciprocal condition number [`AugmentedJacobian::solve`] accepts by default.
+pub const DEFAULT_MIN_RCOND: f64 = 1e-9;
+
+/// Why the joint accelerations could not be solved for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SolveError {
+    /// J^S is not square: the objectives do not pin down every generalized speed.
+    NotSquare {
+        /// Rows.
+        rows: usize,
+        /// Generalized speeds.
+        cols: usize,
+    },
+    /// J^S is singular or too ill-conditioned (an arm stretched out, an object at the edge of
+    /// reach). `rcond` estimates 1/κ₁ of the row-equilibrated matrix (0 when exactly singular).
+    Singular {
+        /// Reciprocal condition estimate.
+        rcond: f64,
+    },
+    /// The targets or the state hold a NaN or an infinity.
+    NonFinite,
+    /// Damped least squares needs a positive, finite damping.
+    BadDamping,
+}
+
+/// J^S and its bias b^S = J̇^S u at one state, for a list of objectives.
+#[derive(Clone, Debug)]
+pub struct AugmentedJacobian<const N: usize> {
+    /// J^S, `rows` × `cols` leading block.
+    pub j: SMatrix<f64, N, N>,
+    /// b^S = J̇^S u, first `rows` entries.
+    pub bias: SVector<f64, N>,
+    rows: usize,
+    cols: usize,
+}
+
+impl<const N: usize> AugmentedJacobian<N> {
+    /// Stacks the rows of `objectives`, in order, at the state of `kin`.
+    pub fn assemble(
+        model: &Model<N>,
+        kin: &Kinematics<N>,
+        objectives: &[Objective],
+    ) -> Result<Self, RowError> {
+        let mut j = SMatrix::<f64, N, N>::zeros();
+        let mut bias = SVector::<f64, N>::zeros();
+        let mut row = 0;
+        for &o in objectives {
+            write_objective(model, kin, o, row, &mut j, &mut bias)?;
+            row += o.rows();
+        }
+        Ok(Self {
+            j,
+            bias,
+            rows: row,
+            cols: model.dofs(),
+        })
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Number of generalized speeds.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// The objectives' values J^S u̇ + b^S for given accelerations `udot`.
+    pub fn evaluate(&self, udot: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut a = self.bias;
+        for r in 0..self.rows {
+            for c in 0..self.cols {
+                a[r] += self.j[(r, c)] * udot[c];
+            }
+        }
+        a
+    }
+
+    /// Rows scaled to unit max-norm (units differ row to row: m/s², N, N·m) and the scales.
+    fn equilibrated(&self) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), SolveError> {
+        let mut js = self.j;
+        let mut scale = SVector::<f64, N>::zeros();
+        for r in 0..self.rows {
+            let mut m = 0.0f64;
+            for c in 0..self.cols {
+                let v = self.j[(r, c)];
+                if !v.is_finite() {
+                    return Err(SolveError::NonFinite);
+                }
+                m = m.max(v.abs());
+            }
+            if m == 0.0 {
+                return Err(SolveError::Singular { rcond: 0.0 });
+            }
+            scale[r] = 1.0 / m;
+            for c in 0..self.cols {
+                js[(r, c)] *= scale[r];
+            }
+        }
+        Ok((js, scale))
+    }
+
+    /// u̇ = (J^S)⁻¹ (a^S − b^S) by pivoted LU, refusing matrices whose reciprocal condition
+    /// estimate is below [`DEFAULT_MIN_RCOND`].
+    pub fn solve(&self, targets: &SVector<f64, N>) -> Result<SVector<f64, N>, SolveError> {
+        self.solve_with(targets, DEFAULT_MIN_RCOND)
+    }
+
+    /// As [`Self::solve`], with the caller's conditioning limit `min_rcond`.
+    pub fn solve_with(
+        &self,
+        targets: &SVector<f64, N>,
+        min_rcond: f64,
+    ) -> Result<SVector<f64, N>, SolveError> {
+        if self.rows != self.cols {
+            return Err(SolveError::NotSquare {
+                rows: self.rows,
+                cols: self.cols,
+            });
+        }
+        let rhs = self.residual_targets(targets)?;
+        let (js, scale) = self.equilibrated()?;
+        let lu = Lu::new(&js, self.rows).map_err(|_| SolveError::Singular { rcond: 0.0 })?;
+        let rcond = lu.rcond(&js);
+        if rcond.is_nan() || rcond < min_rcond {
+            return Err(SolveError::Singular { rcond });
+        }
+        let mut r = rhs;
+        for i in 0..self.rows {
+            r[i] *= scale[i];
+        }
+        let x = lu.solve(&r);
+        if (0..self.cols).any(|i| !x[i].is_finite()) {
+            return Err(SolveError::Singular { rcond: 0.0 });
+        }
+        Ok(x)
+    }
+
+    /// Reciprocal condition estimate of the row-equilibrated J^S (1 best, 0 singular).
+    pub fn rcond(&self) -> f64 {
+        if self.rows != self.cols {
+            return 0.0;
+        }
+        match self.equilibrated() {
+            Ok((js, _)) => Lu::new(&js, self.rows).map_or(0.0, |lu| lu.rcond(&js)),
+            Err(_) => 0.0,
+        }
+    }
+
+    /// Damped least squares u̇ = J̃ᵀ (J̃ J̃ᵀ + μ² I)⁻¹ r̃ on the row-equilibrated system: the
+    /// smallest-norm compromise near a singularity, always finite. `damping` is μ (dimensionless,
+    /// relative to the equilibrated rows); 1e-3 to 1e-1 is typical.
+    pub fn solve_damped(
+        &self,
+        targets: &SVector<f64, N>,
+        damping: f64,
+    ) -> Result<SVector<f64, N>, SolveError> {
+        if !(damping.is_finite() && damping > 0.0) {
+            return Err(SolveError::BadDamping);
+        }
+        let rhs = self.residual_targets(targets)?;
+        let (js, scale) = self.equilibrated()?;
+        let (n_r, n_c) = (self.rows, self.cols);
+        let mut g = SMatrix::<f64, N, N>::zeros();
+        for a in 0..n_r {
+            for b in 0..=a {
+                let mut s = 0.0;
+                for c in 0..n_c {
+                    s += js[(a, c)] * js[(b, c)];
+                }
+                g[(a, b)] = s;
+                g[(b, a)] = s;
+            }
+            g[(a, a)] += damping * damping;
+        }
+        let ch = Cholesky::new(&g, n_r).map_err(|e| match e {
+            FactorError::TooLarge => SolveError::NotSquare {
+                rows: n_r,
+                cols: n_c,
+            },
+            _ => SolveError::Singular { rcond: 0.0 },
+        })?;
+        let mut r = rhs;
+        for i in 0..n_r {
+            r[i] *= scale[i];
+        }
+        let y = ch.solve(&r);
+        let mut x = SVector::<f64, N>::zeros();
+        for c in 0..n_c {
+            let mut s = 0.0;
+            for a in 0..n_r {
+                s += js[(a, c)] * y[a];
+            }
+            x[c] = s;
+        }
+        Ok(x)
+    }
+
+    fn residual_targets(&self, targets: &SVector<f64, N>) -> Result<SVector<f64, N>, SolveError> {
+        let mut r = SVector::<f64, N>::zeros();
+        for i in 0..self.rows {
+            r[i] = targets[i] - self.bias[i];
+            if !r[i].is_finite() {
+                return Err(SolveError::NonFinite);
+            }
+        }
+        Ok(r)
+    }
+}

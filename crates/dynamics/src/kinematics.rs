@@ -1,0 +1,189 @@
+//! Kinematics of the tree: body poses, point positions, velocities and bias accelerations,
+//! the system centre of mass and the momenta (paper §1.1, §2.2).
+
+use nalgebra::{SVector, Vector2};
+
+use crate::model::{BaseJoint, BodyId, Model, PointId};
+use crate::planar::{cross, perp, rotate};
+
+/// Everything the rows and the recursion need about one state (q, u), from one outward pass.
+///
+/// "Bias" accelerations are those with u̇ = 0: the J̇u part of every acceleration (paper §2.1).
+/// In the plane only the centripetal −ω²r terms survive.
+#[derive(Clone, Debug)]
+pub struct Kinematics<const N: usize> {
+    n_bodies: usize,
+    /// Absolute heading φⁱ of each body frame (rad).
+    pub angle: [f64; N],
+    /// (cos φⁱ, sin φⁱ).
+    pub rot: [(f64, f64); N],
+    /// World position of each body's frame origin (its joint; the base's reference point) (m).
+    pub origin: [Vector2<f64>; N],
+    /// World position of each centre of mass rⁱ* (m).
+    pub com: [Vector2<f64>; N],
+    /// Angular velocity ωⁱ (rad/s).
+    pub omega: [f64; N],
+    /// Velocity of each frame origin (m/s).
+    pub v_origin: [Vector2<f64>; N],
+    /// Velocity of each centre of mass vⁱ* (m/s).
+    pub v_com: [Vector2<f64>; N],
+    /// Bias acceleration of each frame origin (m/s²).
+    pub a_origin_bias: [Vector2<f64>; N],
+    /// Bias acceleration of each centre of mass (m/s²).
+    pub a_com_bias: [Vector2<f64>; N],
+    /// Total mass (kg).
+    pub total_mass: f64,
+    /// System centre of mass r^cm (m).
+    pub system_com: Vector2<f64>,
+    /// Velocity of the system centre of mass (m/s).
+    pub system_com_velocity: Vector2<f64>,
+}
+
+impl<const N: usize> Kinematics<N> {
+    /// One outward pass over the tree at coordinates `q` and speeds `u` (first `model.dofs()`
+    /// entries used).
+    pub fn new(model: &Model<N>, q: &SVector<f64, N>, u: &SVector<f64, N>) -> Self {
+        let z = Vector2::zeros();
+        let mut k = Self {
+            n_bodies: model.n_bodies(),
+            angle: [0.0; N],
+            rot: [(1.0, 0.0); N],
+            origin: [z; N],
+            com: [z; N],
+            omega: [0.0; N],
+            v_origin: [z; N],
+            v_com: [z; N],
+            a_origin_bias: [z; N],
+            a_com_bias: [z; N],
+            total_mass: 0.0,
+            system_com: z,
+            system_com_velocity: z,
+        };
+        match model.base() {
+            BaseJoint::Free => {
+                k.origin[0] = Vector2::new(q[0], q[1]);
+                k.angle[0] = q[2];
+                k.v_origin[0] = Vector2::new(u[0], u[1]);
+                k.omega[0] = u[2];
+            }
+            BaseJoint::Fixed { x, y, theta } => {
+                k.origin[0] = Vector2::new(x, y);
+                k.angle[0] = theta;
+            }
+        }
+        for (i, b) in model.bodies().iter().enumerate() {
+            if i > 0 {
+                let p = b.parent;
+                let dof = model.joint_dof(i);
+                let d = rotate(k.rot[p], &b.joint);
+                k.angle[i] = k.angle[p] + b.joint_offset + q[dof];
+                k.origin[i] = k.origin[p] + d;
+                k.omega[i] = k.omega[p] + u[dof];
+                k.v_origin[i] = k.v_origin[p] + perp(&d) * k.omega[p];
+                k.a_origin_bias[i] = k.a_origin_bias[p] - d * (k.omega[p] * k.omega[p]);
+            }
+            let (s, c) = libm::sincos(k.angle[i]);
+            k.rot[i] = (c, s);
+            let c_rel = rotate(k.rot[i], &b.inertial.com);
+            k.com[i] = k.origin[i] + c_rel;
+            k.v_com[i] = k.v_origin[i] + perp(&c_rel) * k.omega[i];
+            k.a_com_bias[i] = k.a_origin_bias[i] - c_rel * (k.omega[i] * k.omega[i]);
+            let m = b.inertial.mass;
+            k.total_mass += m;
+            k.system_com += k.com[i] * m;
+            k.system_com_velocity += k.v_com[i] * m;
+        }
+        k.system_com /= k.total_mass;
+        k.system_com_velocity /= k.total_mass;
+        k
+    }
+
+    /// Number of bodies this pass covered.
+    pub fn n_bodies(&self) -> usize {
+        self.n_bodies
+    }
+
+    /// World position of a body-fixed point given in body `i`'s frame (m).
+    pub fn world_point(&self, i: BodyId, local: &Vector2<f64>) -> Vector2<f64> {
+        self.origin[i] + rotate(self.rot[i], local)
+    }
+
+    /// Velocity of the point of body `i` at world position `r` (m/s).
+    pub fn velocity_at(&self, i: BodyId, r: &Vector2<f64>) -> Vector2<f64> {
+        self.v_origin[i] + perp(&(r - self.origin[i])) * self.omega[i]
+    }
+
+    /// Bias acceleration (u̇ = 0) of the point of body `i` at world position `r` (m/s²).
+    pub fn bias_acceleration_at(&self, i: BodyId, r: &Vector2<f64>) -> Vector2<f64> {
+        self.a_origin_bias[i] - (r - self.origin[i]) * (self.omega[i] * self.omega[i])
+    }
+
+    /// World position of a named point (m); `None` if the point is not in the model.
+    pub fn point_position(&self, model: &Model<N>, p: PointId) -> Option<Vector2<f64>> {
+        let pt = model.point(p)?;
+        Some(self.world_point(pt.body, &pt.local))
+    }
+
+    /// Velocity of a named point (m/s).
+    pub fn point_velocity(&self, model: &Model<N>, p: PointId) -> Option<Vector2<f64>> {
+        let pt = model.point(p)?;
+        Some(self.velocity_at(pt.body, &self.world_point(pt.body, &pt.local)))
+    }
+
+    /// Linear momentum L = Σ mⁱ vⁱ* (N·s), paper §2.2.
+    pub fn linear_momentum(&self) -> Vector2<f64> {
+        self.system_com_velocity * self.total_mass
+    }
+
+    /// Central angular momentum H = Σ (Iⁱ/ⁱ* ωⁱ + (rⁱ* − r^cm) × mⁱ vⁱ*) (N·m·s), paper §2.2.
+    pub fn central_angular_momentum(&self, model: &Model<N>) -> f64 {
+        model
+            .bodies()
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                b.inertial.inertia * self.omega[i]
+                    + cross(&(self.com[i] - self.system_com), &self.v_com[i]) * b.inertial.mass
+            })
+            .sum()
+    }
+
+    /// Kinetic energy T = ½ Σ (mⁱ |vⁱ*|² + Iⁱ (ωⁱ)²) (J).
+    pub fn kinetic_energy(&self, model: &Model<N>) -> f64 {
+        model
+            .bodies()
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                0.5 * (b.inertial.mass * self.v_com[i].norm_squared()
+                    + b.inertial.inertia * self.omega[i] * self.omega[i])
+            })
+            .sum()
+    }
+
+    /// Calls `f(dof, v_r, ω_r)` for every generalized speed r that moves the point of body `i` at
+    /// world position `r_p`: its partial velocity v_r (m/s per unit u_r) and the body's partial
+    /// angular velocity ω_r (paper §1.1). Speeds not on the path to the base have zero partials
+    /// and are skipped.
+    ///
+    /// Base x → x̂, base y → ŷ, base θ → ẑ×(r_P − r_base), joint j on the path → ẑ×(r_P − r_j).
+    #[inline]
+    pub fn for_each_partial(
+        &self,
+        model: &Model<N>,
+        i: BodyId,
+        r_p: &Vector2<f64>,
+        mut f: impl FnMut(usize, Vector2<f64>, f64),
+    ) {
+        let mut j = i;
+        while j > 0 {
+            f(model.joint_dof(j), perp(&(r_p - self.origin[j])), 1.0);
+            j = model.bodies()[j].parent;
+        }
+        if model.base_dofs() == 3 {
+            f(0, Vector2::new(1.0, 0.0), 0.0);
+            f(1, Vector2::new(0.0, 1.0), 0.0);
+            f(2, perp(&(r_p - self.origin[0])), 1.0);
+        }
+    }
+}

@@ -1,0 +1,21 @@
+//! Planar vector algebra. ẑ×v = (−v_y, v_x); a×b = a_x b_y − a_y b_x (a scalar along ẑ).
+
+use nalgebra::Vector2;
+
+/// ẑ × v.
+#[inline]
+pub fn perp(v: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+/// a × b, the ẑ component.
+#[inline]
+pub fn cross(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// R(φ) v for (cos φ, sin φ).
+#[inline]
+pub fn rotate((c, s): (f64, f64), v: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}

@@ -1,0 +1,224 @@
+//! Objectives as row sets `a = J u̇ + b(q, u)` built from partial velocities (paper §2).
+//!
+//! One code path gives J and the bias b = J̇u for endpoints, momenta and constraints alike: J from
+//! the partial velocities, b as the value of the objective with u̇ = 0.
+
+use nalgebra::{SMatrix, SVector, Vector2};
+
+use crate::kinematics::Kinematics;
+use crate::model::{BodyId, Model, PointId};
+use crate::planar::cross;
+
+/// One control objective or constraint: a set of rows of the augmented Jacobian J^S.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// Linear acceleration of a point, x and y (m/s²): the endpoint rows J (§2.1).
+    PointAcceleration(PointId),
+    /// Angular acceleration of a body (rad/s²) (§2.1, last remark).
+    BodyAngularAcceleration(BodyId),
+    /// Rate of the linear momentum L̇ = J^L u̇ + J̇^L u, x and y (N) (§2.2).
+    LinearMomentumRate,
+    /// Rate of the central angular momentum Ḣ = J^H u̇ + J̇^H u (N·m) (§2.2).
+    AngularMomentumRate,
+    /// Pin closure between two points: a₁ − a₂ = J^C u̇ + J̇^C u = 0, x and y (m/s²) (§2.3).
+    PinClosure(PointId, PointId),
+    /// Rigid closure: the pin rows plus the bodies' relative angular acceleration (§2.3).
+    RigidClosure(PointId, PointId),
+}
+
+impl Objective {
+    /// Number of rows this objective adds.
+    pub const fn rows(&self) -> usize {
+        match self {
+            Objective::PointAcceleration(_)
+            | Objective::LinearMomentumRate
+            | Objective::PinClosure(..) => 2,
+            Objective::BodyAngularAcceleration(_) | Objective::AngularMomentumRate => 1,
+            Objective::RigidClosure(..) => 3,
+        }
+    }
+}
+
+/// Why rows could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowError {
+    /// An objective names a point the model does not have.
+    NoSuchPoint(PointId),
+    /// An objective names a body the model does not have.
+    NoSuchBody(BodyId),
+    /// The rows would exceed the capacity `N`.
+    TooManyRows {
+        /// Rows asked for.
+        requested: usize,
+        /// Capacity.
+        capacity: usize,
+    },
+}
+
+/// Adds `sign` × (the point's partial velocities) into rows `row`, `row + 1` of `j` and its bias
+/// acceleration into `b`.
+fn add_point_rows<const N: usize>(
+    model: &Model<N>,
+    kin: &Kinematics<N>,
+    p: PointId,
+    sign: f64,
+    row: usize,
+    j: &mut SMatrix<f64, N, N>,
+    b: &mut SVector<f64, N>,
+) -> Result<BodyId, RowError> {
+    let pt = model.point(p).ok_or(RowError::NoSuchPoint(p))?;
+    let r = kin.world_point(pt.body, &pt.local);
+    kin.for_each_partial(model, pt.body, &r, |s, v, _| {
+        j[(row, s)] += sign * v.x;
+        j[(row + 1, s)] += sign * v.y;
+    });
+    let a = kin.bias_acceleration_at(pt.body, &r);
+    b[row] += sign * a.x;
+    b[row + 1] += sign * a.y;
+    Ok(pt.body)
+}
+
+/// Adds `sign` × body `i`'s partial angular velocities into row `row` (bias: zero in the plane).
+fn add_angular_row<const N: usize>(
+    model: &Model<N>,
+    i: BodyId,
+    sign: f64,
+    row: usize,
+    j: &mut SMatrix<f64, N, N>,
+) {
+    let mut k = i;
+    while k > 0 {
+        j[(row, model.joint_dof(k))] += sign;
+        k = model.bodies()[k].parent;
+    }
+    if model.base_dofs() == 3 {
+        j[(row, 2)] += sign;
+    }
+}
+
+/// Writes the rows of `obj` at `row` into `j` (rows × n) and `b`; the rows must be zero before.
+pub fn write_objective<const N: usize>(
+    model: &Model<N>,
+    kin: &Kinematics<N>,
+    obj: Objective,
+    row: usize,
+    j: &mut SMatrix<f64, N, N>,
+    b: &mut SVector<f64, N>,
+) -> Result<(), RowError> {
+    if row + obj.rows() > N {
+        return Err(RowError::TooManyRows {
+            requested: row + obj.rows(),
+            capacity: N,
+        });
+    }
+    match obj {
+        Objective::PointAcceleration(p) => {
+            add_point_rows(model, kin, p, 1.0, row, j, b)?;
+        }
+        Objective::BodyAngularAcceleration(i) => {
+            if i >= model.n_bodies() {
+                return Err(RowError::NoSuchBody(i));
+            }
+            add_angular_row(model, i, 1.0, row, j);
+        }
+        Objective::LinearMomentumRate => {
+            // J^L_r = Σ mⁱ vⁱ*_r ; b^L = Σ mⁱ aⁱ*_bias.
+            for (i, body) in model.bodies().iter().enumerate() {
+                let m = body.inertial.mass;
+                kin.for_each_partial(model, i, &kin.com[i], |s, v, _| {
+                    j[(row, s)] += m * v.x;
+                    j[(row + 1, s)] += m * v.y;
+                });
+                b[row] += m * kin.a_com_bias[i].x;
+                b[row + 1] += m * kin.a_com_bias[i].y;
+            }
+        }
+        Objective::AngularMomentumRate => {
+            // J^H_r = Σ (Iⁱ ωⁱ_r + (rⁱ* − r^cm) × mⁱ vⁱ*_r) ; because Σ mⁱ(rⁱ* − r^cm) = 0,
+            // Ḣ = Σ (Iⁱ αⁱ + (rⁱ* − r^cm) × mⁱ aⁱ*) exactly, so b^H = Σ (rⁱ* − r^cm) × mⁱ aⁱ*_bias.
+            for (i, body) in model.bodies().iter().enumerate() {
+                let m = body.inertial.mass;
+                let inertia = body.inertial.inertia;
+                let rel = kin.com[i] - kin.system_com;
+                kin.for_each_partial(model, i, &kin.com[i], |s, v, w| {
+                    j[(row, s)] += inertia * w + m * cross(&rel, &v);
+                });
+                b[row] += m * cross(&rel, &kin.a_com_bias[i]);
+            }
+        }
+        Objective::PinClosure(p1, p2) | Objective::RigidClosure(p1, p2) => {
+            let b1 = add_point_rows(model, kin, p1, 1.0, row, j, b)?;
+            let b2 = add_point_rows(model, kin, p2, -1.0, row, j, b)?;
+            if matches!(obj, Objective::RigidClosure(..)) {
+                add_angular_row(model, b1, 1.0, row + 2, j);
+                add_angular_row(model, b2, -1.0, row + 2, j);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A force at a point and a pure torque, applied to one body from outside the system (a
+/// thruster, gravity tilt, contact, or a cut constraint force).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExternalLoad {
+    /// The body it acts on.
+    pub body: BodyId,
+    /// Point of application in world coordinates (m).
+    pub point: Vector2<f64>,
+    /// Force in world coordinates (N).
+    pub force: Vector2<f64>,
+    /// Pure torque about +z (N·m).
+    pub torque: f64,
+}
+
+impl ExternalLoad {
+    /// A force `force` (N, world) at a named point, at the state `kin`.
+    pub fn at_point<const N: usize>(
+        model: &Model<N>,
+        kin: &Kinematics<N>,
+        p: PointId,
+        force: Vector2<f64>,
+    ) -> Option<Self> {
+        let pt = model.point(p)?;
+        Some(Self {
+            body: pt.body,
+            point: kin.world_point(pt.body, &pt.local),
+            force,
+            torque: 0.0,
+        })
+    }
+}
+
+/// The momentum targets of paper §3: L̇ = Σ F^ext (N) and the central
+/// Ḣ = Σ T^ext + Σ (r^ext − r^cm) × F^ext (N·m).
+pub fn momentum_rates<const N: usize>(
+    kin: &Kinematics<N>,
+    loads: &[ExternalLoad],
+) -> (Vector2<f64>, f64) {
+    let mut l_dot = Vector2::zeros();
+    let mut h_dot = 0.0;
+    for e in loads {
+        l_dot += e.force;
+        h_dot += e.torque + cross(&(e.point - kin.system_com), &e.force);
+    }
+    (l_dot, h_dot)
+}
+
+/// Generalized active forces of external loads, Q_r = Σ (v_r · F + ω_r T) (Kane's F_r).
+pub fn generalized_loads<const N: usize>(
+    model: &Model<N>,
+    kin: &Kinematics<N>,
+    loads: &[ExternalLoad],
+) -> SVector<f64, N> {
+    let mut q = SVector::<f64, N>::zeros();
+    for e in loads {
+        if e.body >= model.n_bodies() {
+            continue;
+        }
+        kin.for_each_partial(model, e.body, &e.point, |s, v, w| {
+            q[s] += v.dot(&e.force) + w * e.torque;
+        });
+    }
+    q
+}

@@ -1,0 +1,226 @@
+//! Rows against finite differences and direct sums (paper §2).
+
+mod common;
+
+use common::*;
+use dynamics::jacobian::AugmentedJacobian;
+use dynamics::model::Model;
+use dynamics::rows::Objective;
+use dynamics::{Kinematics, SVector};
+use proptest::collection::vec;
+use proptest::prop_assert;
+
+/// The quantity a row set is the rate of, evaluated directly: point velocity, body angular
+/// velocity, L, H, or a closure velocity.
+fn direct_rate<const N: usize>(model: &Model<N>, k: &Kinematics<N>, o: Objective) -> [f64; 3] {
+    let omega_of = |b: usize| k.omega[b];
+    match o {
+        Objective::PointAcceleration(p) => {
+            let v = k.point_velocity(model, p).unwrap();
+            [v.x, v.y, 0.0]
+        }
+        Objective::BodyAngularAcceleration(b) => [omega_of(b), 0.0, 0.0],
+        Objective::LinearMomentumRate => {
+            let l = k.linear_momentum();
+            [l.x, l.y, 0.0]
+        }
+        Objective::AngularMomentumRate => [k.central_angular_momentum(model), 0.0, 0.0],
+        Objective::PinClosure(a, b) | Objective::RigidClosure(a, b) => {
+            let va = k.point_velocity(model, a).unwrap();
+            let vb = k.point_velocity(model, b).unwrap();
+            let wa = omega_of(model.point(a).unwrap().body);
+            let wb = omega_of(model.point(b).unwrap().body);
+            [va.x - vb.x, va.y - vb.y, wa - wb]
+        }
+    }
+}
+
+/// Position-level quantity whose time derivative is the velocity-level one, where one exists.
+fn position_of<const N: usize>(
+    model: &Model<N>,
+    k: &Kinematics<N>,
+    o: Objective,
+) -> Option<[f64; 3]> {
+    match o {
+        Objective::PointAcceleration(p) => {
+            let r = k.point_position(model, p).unwrap();
+            Some([r.x, r.y, 0.0])
+        }
+        Objective::BodyAngularAcceleration(b) => Some([k.angle[b], 0.0, 0.0]),
+        Objective::PinClosure(a, b) | Objective::RigidClosure(a, b) => {
+            let ra = k.point_position(model, a).unwrap();
+            let rb = k.point_position(model, b).unwrap();
+            let ta = k.angle[model.point(a).unwrap().body];
+            let tb = k.angle[model.point(b).unwrap().body];
+            Some([ra.x - rb.x, ra.y - rb.y, ta - tb])
+        }
+        // L and H are not rates of a coordinate function.
+        _ => None,
+    }
+}
+
+/// J against central differences of positions (J u = d/dt position) and J u̇ + b against central
+/// differences of the velocity-level quantity along (q ± h u, u ± h u̇).
+fn check_rows<const N: usize>(
+    model: &Model<N>,
+    objectives: &[Objective],
+    q: &SVector<f64, N>,
+    u: &SVector<f64, N>,
+    udot: &SVector<f64, N>,
+) -> f64 {
+    let h = 1e-5;
+    let k = Kinematics::new(model, q, u);
+    let js = AugmentedJacobian::assemble(model, &k, objectives).unwrap();
+    let mut worst = 0.0f64;
+    let mut row = 0;
+    for &o in objectives {
+        let rows = o.rows();
+        // Velocity level: J u.
+        let mut ju = [0.0; 3];
+        let mut a = [0.0; 3];
+        for r in 0..rows {
+            for c in 0..model.dofs() {
+                ju[r] += js.j[(row + r, c)] * u[c];
+                a[r] += js.j[(row + r, c)] * udot[c];
+            }
+            a[r] += js.bias[row + r];
+        }
+        let direct = direct_rate(model, &k, o);
+        let kp = Kinematics::new(model, &(q + u * h), &(u + udot * h));
+        let km = Kinematics::new(model, &(q - u * h), &(u - udot * h));
+        let vp = direct_rate(model, &kp, o);
+        let vm = direct_rate(model, &km, o);
+        let pp = position_of(model, &kp, o);
+        let pm = position_of(model, &km, o);
+        for r in 0..rows {
+            let scale_v = direct[r].abs().max(1.0);
+            // The direct velocity equals J u (to rounding: same kinematics, different sums).
+            worst = worst.max((ju[r] - direct[r]).abs() / scale_v);
+            if let (Some(pp), Some(pm)) = (pp, pm) {
+                let fd = (pp[r] - pm[r]) / (2.0 * h);
+                worst = worst.max((ju[r] - fd).abs() / scale_v);
+            }
+            let fd_a = (vp[r] - vm[r]) / (2.0 * h);
+            worst = worst.max((a[r] - fd_a).abs() / fd_a.abs().max(a[r].abs()).max(1.0));
+        }
+        row += rows;
+    }
+    worst
+}
+
+#[test]
+fn arl_rows_match_finite_differences() {
+    let worst = std::cell::Cell::new(0.0f64);
+    runner(64, 0xA11)
+        .run(&vec(0.0..1.0f64, 32), |unit| {
+            let mut d = Draws::new(&unit);
+            let mut robot = arl();
+            robot.grasp(0, 0, &object()).unwrap();
+            let n = robot.model.dofs();
+            let q: Arl = random_vec(n, 1.2, &mut d);
+            let u: Arl = random_vec(n, 1.5, &mut d);
+            let udot: Arl = random_vec(n, 2.0, &mut d);
+            let (body, reference, cups) = robot.held_object().unwrap();
+            let all = [
+                Objective::PointAcceleration(robot.tips[0]),
+                Objective::PointAcceleration(robot.tips[1]),
+                Objective::PointAcceleration(reference),
+                Objective::BodyAngularAcceleration(body),
+                Objective::LinearMomentumRate,
+                Objective::AngularMomentumRate,
+                Objective::RigidClosure(robot.tips[1], cups[1]),
+            ];
+            // 13 rows do not fit in the 8-row buffer: check in two batches.
+            let e1 = check_rows(&robot.model, &all[..4], &q, &u, &udot);
+            let e2 = check_rows(&robot.model, &all[4..], &q, &u, &udot);
+            let e = e1.max(e2);
+            worst.set(worst.get().max(e));
+            prop_assert!(e <= 1e-7, "relative error {e:e}");
+            Ok(())
+        })
+        .unwrap();
+    println!(
+        "ARL rows vs central differences: worst relative error {:.2e}",
+        worst.get()
+    );
+}
+
+#[test]
+fn chain_rows_match_finite_differences() {
+    runner(16, 0xC4A1)
+        .run(&vec(0.0..1.0f64, 256), |unit| {
+            let mut d = Draws::new(&unit);
+            let model = random_chain::<12>(9, &mut d);
+            let n = model.dofs();
+            let q = random_vec(n, 1.0, &mut d);
+            let u = random_vec(n, 1.0, &mut d);
+            let udot = random_vec(n, 1.0, &mut d);
+            let tip = model.point_by_name("tip").unwrap();
+            let objs = [
+                Objective::PointAcceleration(tip),
+                Objective::BodyAngularAcceleration(5),
+                Objective::LinearMomentumRate,
+                Objective::AngularMomentumRate,
+            ];
+            let e = check_rows(&model, &objs, &q, &u, &udot);
+            prop_assert!(e <= 1e-7, "relative error {e:e}");
+            Ok(())
+        })
+        .unwrap();
+}
+
+#[test]
+fn momentum_rows_equal_direct_sums() {
+    let worst = std::cell::Cell::new(0.0f64);
+    runner(128, 0x4D)
+        .run(&vec(0.0..1.0f64, 32), |unit| {
+            let mut d = Draws::new(&unit);
+            let mut robot = arl();
+            if d.next(0.0, 1.0) < 0.5 {
+                robot.grasp(1, 1, &object()).unwrap();
+            }
+            let m = &robot.model;
+            let n = m.dofs();
+            let q: Arl = random_vec(n, 2.0, &mut d);
+            let u: Arl = random_vec(n, 2.0, &mut d);
+            let k = Kinematics::new(m, &q, &u);
+            let js = AugmentedJacobian::assemble(
+                m,
+                &k,
+                &[
+                    Objective::LinearMomentumRate,
+                    Objective::AngularMomentumRate,
+                ],
+            )
+            .unwrap();
+            // Σ m v and Σ (I ω + m (r − r_cm) × v), body by body, without the rows' machinery.
+            let (mut lx, mut ly, mut h) = (0.0, 0.0, 0.0);
+            for (i, b) in m.bodies().iter().enumerate() {
+                let mi = b.inertial.mass;
+                lx += mi * k.v_com[i].x;
+                ly += mi * k.v_com[i].y;
+                let r = k.com[i] - k.system_com;
+                h += b.inertial.inertia * k.omega[i]
+                    + mi * (r.x * k.v_com[i].y - r.y * k.v_com[i].x);
+            }
+            let mut ju = [0.0; 3];
+            for (r, v) in ju.iter_mut().enumerate() {
+                for c in 0..n {
+                    *v += js.j[(r, c)] * u[c];
+                }
+            }
+            let scale = lx.abs().max(ly.abs()).max(h.abs()).max(1.0);
+            let e = [(ju[0] - lx).abs(), (ju[1] - ly).abs(), (ju[2] - h).abs()]
+                .into_iter()
+                .fold(0.0, f64::max)
+                / scale;
+            worst.set(worst.get().max(e));
+            prop_assert!(e <= 1e-12, "relative error {e:e}");
+            Ok(())
+        })
+        .unwrap();
+    println!(
+        "J^L u, J^H u vs direct sums: worst relative error {:.2e}",
+        worst.get()
+    );
+}
