@@ -151,11 +151,11 @@ impl<const Q: usize> EventLog<Q> {
     /// Reports event `id` at `now`, subject to the throttle.
     pub fn emit(&mut self, id: EventId, severity: Severity, now: Nanos, data: u32) -> Emitted {
         let i = id as usize;
-        if let Some(last) = self.last_queued[i] {
-            if now < last + id.min_interval() && id.min_interval() > Nanos::ZERO {
-                self.suppressed[i] = self.suppressed[i].saturating_add(1);
-                return Emitted::Throttled;
-            }
+        if let Some(last) = self.last_queued[i]
+            && now < last + id.min_interval()
+        {
+            self.suppressed[i] = self.suppressed[i].saturating_add(1);
+            return Emitted::Throttled;
         }
         let ev = Event {
             id,

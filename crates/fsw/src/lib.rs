@@ -12,4 +12,5 @@ pub mod hw;
 pub mod modes;
 pub mod params;
 pub mod sched;
+pub mod thrusters;
 pub mod time;

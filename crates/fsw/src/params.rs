@@ -58,7 +58,7 @@ params! {
     /// Allocation weight on torque error ((N·m)⁻²).
     AllocTorqueWeight = 9, "1/(N*m)^2", 32.0, 0.0, 10000.0;
     /// Allocation cost of one open valve (cost units per valve).
-    AllocGasWeight = 10, "1", 0.01, 0.0, 10.0;
+    AllocGasWeight = 10, "1", 1.0, 0.0, 10.0;
     /// Valve minimum on-time (s).
     ValveMinOn = 11, "s", 0.002, 0.001, 0.004;
     /// Tank pressure below which gas is low (Pa).

@@ -215,11 +215,7 @@ pub struct GroupStats {
 impl GroupStats {
     /// Mean execution time (ns), zero before the first run.
     pub fn mean_exec(&self) -> Nanos {
-        if self.runs == 0 {
-            Nanos::ZERO
-        } else {
-            Nanos(self.total_exec.0 / self.runs)
-        }
+        Nanos(self.total_exec.0.checked_div(self.runs).unwrap_or(0))
     }
 }
 

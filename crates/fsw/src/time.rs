@@ -27,10 +27,9 @@ impl Nanos {
 
     /// The period of a rate in hertz, rounded down to a nanosecond; `None` for zero.
     pub const fn period_of_hz(hz: u64) -> Option<Self> {
-        if hz == 0 {
-            None
-        } else {
-            Some(Nanos(1_000_000_000 / hz))
+        match 1_000_000_000u64.checked_div(hz) {
+            Some(ns) => Some(Nanos(ns)),
+            None => None,
         }
     }
 
