@@ -701,7 +701,10 @@ impl Plant {
         let base_rb = &self.world.bodies[self.base];
         let base_theta = base_rb.rotation().angle();
         let base_origin = arr(base_rb.translation());
-        let base_com = arr(base_rb.center_of_mass());
+        let base_com = {
+            let c = rotate(base_theta, self.spec.base.com);
+            [base_origin[0] + c[0], base_origin[1] + c[1]]
+        };
         if self.gas.has_gas() {
             for jet in self.thrusters.jets.iter().filter(|j| j.flowing()) {
                 let d = rotate(base_theta, jet.spec.direction);
@@ -766,11 +769,11 @@ impl Plant {
         let mu = self.spec.gas.grounded_friction;
         let base = self.base;
         let radius = self.spec.base.radius;
-        for (h, rb) in self.world.bodies.iter_mut() {
-            if !rb.is_dynamic() {
-                continue;
-            }
-            let m = rb.mass();
+        let mut bodies = vec![(self.base, self.spec.base.mass)];
+        bodies.extend((0..JOINT_COUNT).map(|j| (self.links[j], self.spec.link(j).mass)));
+        bodies.extend(self.objects.iter().map(|o| (o.handle, o.spec.mass)));
+        for (h, m) in bodies {
+            let rb = &mut self.world.bodies[h];
             let vel = arr(rb.linvel());
             let speed = vel[0].hypot(vel[1]);
             if ratio > 0.0 && speed > 0.0 {
@@ -850,38 +853,50 @@ impl Plant {
         self.faults = f;
     }
 
-    fn body_state(&self, h: RigidBodyHandle, inertia: f64) -> BodyState {
+    /// Ground truth of a body from its rapier pose and velocity and its known mass properties
+    /// (rapier refreshes its own centre of mass only inside a step, so it is not used here).
+    fn body_state(
+        &self,
+        h: RigidBodyHandle,
+        mass: f64,
+        inertia: f64,
+        local_com: [f64; 2],
+    ) -> BodyState {
         let rb = &self.world.bodies[h];
         let p = rb.translation();
+        let theta = rb.rotation().angle();
+        let c = rotate(theta, local_com);
         BodyState {
             pose: Pose2 {
                 x: p.x,
                 y: p.y,
-                theta: rb.rotation().angle(),
+                theta,
             },
-            com: arr(rb.center_of_mass()),
+            com: [p.x + c[0], p.y + c[1]],
             velocity: arr(rb.linvel()),
             omega: rb.angvel(),
-            mass: rb.mass(),
+            mass,
             inertia,
         }
     }
 
     /// Ground truth of the base.
     pub fn base_state(&self) -> BodyState {
-        self.body_state(self.base, self.spec.base.inertia)
+        let b = &self.spec.base;
+        self.body_state(self.base, b.mass, b.inertia, b.com)
     }
 
     /// Ground truth of link `j` (child of joint `j`).
     pub fn link_state(&self, j: usize) -> BodyState {
-        self.body_state(self.links[j], self.spec.link(j).inertia)
+        let l = self.spec.link(j);
+        self.body_state(self.links[j], l.mass, l.inertia, [l.com, 0.0])
     }
 
     /// Ground truth of object `i`, if it exists.
     pub fn object_state(&self, i: usize) -> Option<BodyState> {
         self.objects
             .get(i)
-            .map(|o| self.body_state(o.handle, o.spec.inertia))
+            .map(|o| self.body_state(o.handle, o.spec.mass, o.spec.inertia, [0.0, 0.0]))
     }
 
     /// Number of objects.

@@ -8,7 +8,10 @@ pub fn spec() -> RobotSpec {
 
 /// An ideal table (no drag, no tilt), robot at the centre with the arms bent.
 pub fn scenario() -> Scenario {
-    let mut s = Scenario { table: TableSpec::ideal(), ..Scenario::default() };
+    let mut s = Scenario {
+        table: TableSpec::ideal(),
+        ..Scenario::default()
+    };
     s.initial.joint_angles = [0.3, 0.8, -0.3, -0.8];
     s
 }
