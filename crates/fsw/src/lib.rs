@@ -8,9 +8,11 @@
 
 pub mod cmd;
 pub mod events;
+pub mod fdir;
 pub mod hw;
 pub mod modes;
 pub mod params;
 pub mod sched;
 pub mod thrusters;
 pub mod time;
+pub mod tlm;

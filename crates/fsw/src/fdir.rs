@@ -1,0 +1,502 @@
+//! Fault detection, isolation and recovery: persistence-counter monitors over measured values.
+//!
+//! # Monitor rule
+//!
+//! Each sample is either a violation or not. A monitor trips when it has seen `persistence`
+//! consecutive violations; a single good sample resets the count. A tripped monitor raises its
+//! event once, and asks for its [`Response`] every sample until it clears: after `clear_after`
+//! consecutive good samples, or never when `clear_after = 0` (latched until a ground
+//! [`Monitor::clear`]).
+//!
+//! # The monitors ([`Fdir`])
+//!
+//! | monitor | violation | response |
+//! |---|---|---|
+//! | joint-limit approach | any joint within `JointLimitMargin` of its limit | degrade |
+//! | torque saturation | any `|τ_cmd| ≥ TorqueLimit` | degrade |
+//! | estimator divergence | position innovation `> EstimatorInnovationLimit` | Safe |
+//! | vision loss | `now − last vision packet > VisionTimeout` | degrade |
+//! | gas low | tank pressure `< GasLowPressure` | degrade |
+//! | thruster anomaly | `‖a_expected − a_observed‖ > ThrusterAnomalyAccel` | Safe |
+//! | cycle slips | new slips in each of `persistence` samples | Safe |
+//!
+//! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
+//! violation.
+
+use crate::events::{EventId, EventLog, Severity};
+use crate::hw::JOINT_COUNT;
+use crate::params::{ParamId, Params};
+use crate::time::Nanos;
+
+/// What a tripped monitor asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Response {
+    /// Nothing.
+    None,
+    /// Keep the mode but degrade (limit motion, hold, use another sensor).
+    Degrade,
+    /// Go to Safe.
+    Safe,
+}
+
+/// What one sample did to a monitor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MonitorState {
+    /// No violation pending.
+    Nominal,
+    /// Violations counted, not yet persistent (count so far).
+    Pending(u16),
+    /// Tripped on this sample.
+    Tripped,
+    /// Still tripped.
+    Active,
+    /// Cleared on this sample.
+    Cleared,
+}
+
+/// A generic persistence-counter monitor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Monitor {
+    persistence: u16,
+    clear_after: u16,
+    bad: u16,
+    good: u16,
+    tripped: bool,
+    trips: u32,
+}
+
+impl Monitor {
+    /// Trips after `persistence` (≥ 1) consecutive violations; clears after `clear_after`
+    /// consecutive good samples (0 = latched).
+    pub const fn new(persistence: u16, clear_after: u16) -> Self {
+        Self {
+            persistence: if persistence == 0 { 1 } else { persistence },
+            clear_after,
+            bad: 0,
+            good: 0,
+            tripped: false,
+            trips: 0,
+        }
+    }
+
+    /// Feeds one sample.
+    pub fn update(&mut self, violated: bool) -> MonitorState {
+        if violated {
+            self.good = 0;
+            self.bad = self.bad.saturating_add(1);
+            if self.tripped {
+                MonitorState::Active
+            } else if self.bad >= self.persistence {
+                self.tripped = true;
+                self.trips = self.trips.saturating_add(1);
+                MonitorState::Tripped
+            } else {
+                MonitorState::Pending(self.bad)
+            }
+        } else {
+            self.bad = 0;
+            if !self.tripped {
+                return MonitorState::Nominal;
+            }
+            self.good = self.good.saturating_add(1);
+            if self.clear_after > 0 && self.good >= self.clear_after {
+                self.tripped = false;
+                self.good = 0;
+                MonitorState::Cleared
+            } else {
+                MonitorState::Active
+            }
+        }
+    }
+
+    /// Whether tripped.
+    pub const fn is_tripped(&self) -> bool {
+        self.tripped
+    }
+
+    /// Times tripped since start.
+    pub const fn trips(&self) -> u32 {
+        self.trips
+    }
+
+    /// Clears a trip (ground command).
+    pub fn clear(&mut self) {
+        self.tripped = false;
+        self.bad = 0;
+        self.good = 0;
+    }
+}
+
+/// The monitors, by index in [`Fdir`]'s masks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[repr(u8)]
+pub enum MonitorId {
+    /// Joint-limit approach.
+    JointLimit = 0,
+    /// Persistent torque saturation.
+    TorqueSaturation = 1,
+    /// Estimator divergence.
+    EstimatorDivergence = 2,
+    /// Vision loss timeout.
+    VisionLoss = 3,
+    /// Gas low.
+    GasLow = 4,
+    /// Thruster anomaly.
+    ThrusterAnomaly = 5,
+    /// Persistent cycle slips.
+    CycleSlips = 6,
+}
+
+/// Number of monitors.
+pub const MONITOR_COUNT: usize = 7;
+
+impl MonitorId {
+    /// Every monitor, in index order.
+    pub const ALL: [MonitorId; MONITOR_COUNT] = [
+        MonitorId::JointLimit,
+        MonitorId::TorqueSaturation,
+        MonitorId::EstimatorDivergence,
+        MonitorId::VisionLoss,
+        MonitorId::GasLow,
+        MonitorId::ThrusterAnomaly,
+        MonitorId::CycleSlips,
+    ];
+
+    /// The event raised when it trips.
+    pub const fn event(self) -> EventId {
+        match self {
+            MonitorId::JointLimit => EventId::JointLimitApproach,
+            MonitorId::TorqueSaturation => EventId::TorqueSaturation,
+            MonitorId::EstimatorDivergence => EventId::EstimatorDivergence,
+            MonitorId::VisionLoss => EventId::VisionLoss,
+            MonitorId::GasLow => EventId::GasLow,
+            MonitorId::ThrusterAnomaly => EventId::ThrusterAnomaly,
+            MonitorId::CycleSlips => EventId::SlipsPersistent,
+        }
+    }
+
+    /// What it asks for when tripped.
+    pub const fn response(self) -> Response {
+        match self {
+            MonitorId::EstimatorDivergence | MonitorId::ThrusterAnomaly | MonitorId::CycleSlips => {
+                Response::Safe
+            }
+            _ => Response::Degrade,
+        }
+    }
+}
+
+/// Per-monitor persistence settings (samples) and joint limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FdirConfig {
+    /// Joint angle limits (rad), (min, max) per joint.
+    pub joint_limits: [(f64, f64); JOINT_COUNT],
+    /// (persistence, clear_after) per monitor, in [`MonitorId`] order.
+    pub persistence: [(u16, u16); MONITOR_COUNT],
+}
+
+impl FdirConfig {
+    /// Representative settings for a 10 Hz FDIR sample: joint-limit and vision 1 sample, torque
+    /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
+    /// slips 3 (latched); the degrade monitors clear after 5 good samples.
+    pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
+        Self {
+            joint_limits,
+            persistence: [(1, 5), (5, 5), (3, 0), (1, 5), (10, 0), (5, 0), (3, 0)],
+        }
+    }
+}
+
+/// One FDIR sample's measurements.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FdirInputs {
+    /// Flight time of the sample.
+    pub now: Nanos,
+    /// Joint angles (rad).
+    pub joint_angle: [f64; JOINT_COUNT],
+    /// Joint torque commands before limiting (N·m).
+    pub joint_torque_cmd: [f64; JOINT_COUNT],
+    /// Norm of the estimator's position innovation (m); 0 when no vision update.
+    pub innovation: f64,
+    /// Arrival time of the latest vision packet, if any has arrived.
+    pub last_vision: Option<Nanos>,
+    /// Tank pressure (Pa).
+    pub tank_pressure: f64,
+    /// Base acceleration the commanded thrust should give (m/s², table frame).
+    pub accel_expected: [f64; 2],
+    /// Base acceleration observed by the estimator, if it has one (m/s², table frame).
+    pub accel_observed: Option<[f64; 2]>,
+    /// Cycle slips since the previous sample (all groups).
+    pub new_slips: u64,
+}
+
+/// The outcome of one FDIR sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Verdict {
+    /// Monitors tripped now (bit mask by [`MonitorId`]).
+    pub tripped: u8,
+    /// The strongest response asked for.
+    pub response: Response,
+    /// Some Safe-response monitor is tripped and latched (fault to clear from the ground).
+    pub fault_latched: bool,
+}
+
+impl Verdict {
+    /// Whether monitor `m` is tripped.
+    pub const fn is_tripped(&self, m: MonitorId) -> bool {
+        self.tripped & (1 << m as u8) != 0
+    }
+}
+
+/// All the monitors.
+#[derive(Clone, Copy, Debug)]
+pub struct Fdir {
+    config: FdirConfig,
+    monitors: [Monitor; MONITOR_COUNT],
+}
+
+impl Fdir {
+    /// Monitors built from `config`.
+    pub fn new(config: FdirConfig) -> Self {
+        let mut monitors = [Monitor::new(1, 0); MONITOR_COUNT];
+        for (m, (p, c)) in monitors.iter_mut().zip(config.persistence) {
+            *m = Monitor::new(p, c);
+        }
+        Self { config, monitors }
+    }
+
+    /// Monitor `m`.
+    pub fn monitor(&self, m: MonitorId) -> &Monitor {
+        &self.monitors[m as usize]
+    }
+
+    /// Clears every monitor (ground command).
+    pub fn clear_all(&mut self) {
+        for m in self.monitors.iter_mut() {
+            m.clear();
+        }
+    }
+
+    /// The violations of one sample, by monitor, with the event data of each (e.g. the joint).
+    pub fn violations(&self, x: &FdirInputs, p: &Params) -> [(bool, u32); MONITOR_COUNT] {
+        let bad = |v: f64, limit: f64| !v.is_finite() || v > limit;
+        let margin = p.get(ParamId::JointLimitMargin);
+        let mut joint = (false, 0);
+        let mut torque = (false, 0);
+        for j in 0..JOINT_COUNT {
+            let q = x.joint_angle[j];
+            let (lo, hi) = self.config.joint_limits[j];
+            if !joint.0 && (!q.is_finite() || q < lo + margin || q > hi - margin) {
+                joint = (true, j as u32);
+            }
+            let t = x.joint_torque_cmd[j];
+            if !torque.0 && (!t.is_finite() || libm::fabs(t) >= p.get(ParamId::TorqueLimit)) {
+                torque = (true, j as u32);
+            }
+        }
+        let vision = match x.last_vision {
+            None => true,
+            Some(t) => (x.now - t).as_secs_f64() > p.get(ParamId::VisionTimeout),
+        };
+        let thruster = match x.accel_observed {
+            None => false,
+            Some(a) => {
+                let dx = x.accel_expected[0] - a[0];
+                let dy = x.accel_expected[1] - a[1];
+                bad(
+                    libm::sqrt(dx * dx + dy * dy),
+                    p.get(ParamId::ThrusterAnomalyAccel),
+                )
+            }
+        };
+        [
+            joint,
+            torque,
+            (
+                bad(x.innovation, p.get(ParamId::EstimatorInnovationLimit)),
+                0,
+            ),
+            (vision, 0),
+            (
+                !x.tank_pressure.is_finite() || x.tank_pressure < p.get(ParamId::GasLowPressure),
+                0,
+            ),
+            (thruster, 0),
+            (x.new_slips > 0, x.new_slips.min(u64::from(u32::MAX)) as u32),
+        ]
+    }
+
+    /// Feeds one sample to every monitor, raises events for trips and clears, and returns the
+    /// verdict.
+    pub fn evaluate<const Q: usize>(
+        &mut self,
+        x: &FdirInputs,
+        p: &Params,
+        events: &mut EventLog<Q>,
+    ) -> Verdict {
+        let v = self.violations(x, p);
+        let mut tripped = 0u8;
+        let mut response = Response::None;
+        let mut fault_latched = false;
+        for (i, id) in MonitorId::ALL.iter().enumerate() {
+            let (violated, data) = v[i];
+            let m = &mut self.monitors[i];
+            match m.update(violated) {
+                MonitorState::Tripped => {
+                    let sev = match id.response() {
+                        Response::Safe => Severity::Critical,
+                        _ => Severity::Error,
+                    };
+                    events.emit(id.event(), sev, x.now, data);
+                }
+                MonitorState::Cleared => {
+                    events.emit(EventId::MonitorCleared, Severity::Info, x.now, i as u32);
+                }
+                _ => {}
+            }
+            if m.is_tripped() {
+                tripped |= 1 << i;
+                response = response.max(id.response());
+                if id.response() == Response::Safe && m.clear_after == 0 {
+                    fault_latched = true;
+                }
+            }
+        }
+        Verdict {
+            tripped,
+            response,
+            fault_latched,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nominal() -> FdirInputs {
+        FdirInputs {
+            now: Nanos::from_secs(10),
+            joint_angle: [0.0; JOINT_COUNT],
+            joint_torque_cmd: [0.1; JOINT_COUNT],
+            innovation: 0.001,
+            last_vision: Some(Nanos::from_millis(9_900)),
+            tank_pressure: 1.0e6,
+            accel_expected: [0.01, 0.0],
+            accel_observed: Some([0.011, 0.0]),
+            new_slips: 0,
+        }
+    }
+
+    fn fdir() -> Fdir {
+        Fdir::new(FdirConfig::with_joint_limits([(-2.0, 2.0); JOINT_COUNT]))
+    }
+
+    #[test]
+    fn persistence_counter() {
+        let mut m = Monitor::new(3, 2);
+        assert_eq!(m.update(true), MonitorState::Pending(1));
+        assert_eq!(m.update(true), MonitorState::Pending(2));
+        assert_eq!(m.update(false), MonitorState::Nominal);
+        assert_eq!(m.update(true), MonitorState::Pending(1));
+        assert_eq!(m.update(true), MonitorState::Pending(2));
+        assert_eq!(m.update(true), MonitorState::Tripped);
+        assert_eq!(m.update(true), MonitorState::Active);
+        assert_eq!(m.update(false), MonitorState::Active);
+        assert_eq!(m.update(false), MonitorState::Cleared);
+        assert!(!m.is_tripped());
+        assert_eq!(m.trips(), 1);
+        let mut latched = Monitor::new(1, 0);
+        assert_eq!(latched.update(true), MonitorState::Tripped);
+        for _ in 0..100 {
+            assert_eq!(latched.update(false), MonitorState::Active);
+        }
+        latched.clear();
+        assert_eq!(latched.update(false), MonitorState::Nominal);
+    }
+
+    #[test]
+    fn nominal_inputs_trip_nothing() {
+        let mut f = fdir();
+        let mut ev = EventLog::<16>::new();
+        for _ in 0..50 {
+            let v = f.evaluate(&nominal(), &Params::new(), &mut ev);
+            assert_eq!(v.tripped, 0);
+            assert_eq!(v.response, Response::None);
+        }
+        assert!(ev.is_empty());
+    }
+
+    /// Each fault, held, trips exactly its own monitor after its persistence, with its event and
+    /// its response.
+    #[test]
+    fn each_fault_trips_its_monitor() {
+        let p = Params::new();
+        let faults: [(MonitorId, fn(&mut FdirInputs)); MONITOR_COUNT] = [
+            (MonitorId::JointLimit, |x| x.joint_angle[2] = 1.95),
+            (MonitorId::TorqueSaturation, |x| {
+                x.joint_torque_cmd[1] = -2.0
+            }),
+            (MonitorId::EstimatorDivergence, |x| x.innovation = 0.2),
+            (MonitorId::VisionLoss, |x| {
+                x.last_vision = Some(Nanos::from_secs(9))
+            }),
+            (MonitorId::GasLow, |x| x.tank_pressure = 4.0e5),
+            (MonitorId::ThrusterAnomaly, |x| {
+                x.accel_observed = Some([-0.01, 0.0])
+            }),
+            (MonitorId::CycleSlips, |x| x.new_slips = 2),
+        ];
+        for (id, inject) in faults {
+            let mut f = fdir();
+            let mut ev = EventLog::<16>::new();
+            let mut x = nominal();
+            inject(&mut x);
+            let persistence = f.config.persistence[id as usize].0;
+            for k in 1..=persistence {
+                let v = f.evaluate(&x, &p, &mut ev);
+                assert_eq!(v.is_tripped(id), k == persistence, "{id:?} sample {k}");
+                assert_eq!(v.tripped & !(1 << id as u8), 0, "{id:?} only");
+                if k == persistence {
+                    assert_eq!(v.response, id.response());
+                }
+            }
+            let e = ev.pop().unwrap();
+            assert_eq!(e.id, id.event());
+            assert!(ev.is_empty());
+        }
+    }
+
+    #[test]
+    fn non_finite_measurements_are_violations() {
+        let mut x = nominal();
+        x.joint_angle[0] = f64::NAN;
+        x.joint_torque_cmd[3] = f64::INFINITY;
+        x.innovation = f64::NAN;
+        x.tank_pressure = f64::NAN;
+        x.accel_observed = Some([f64::NAN, 0.0]);
+        let v = fdir().violations(&x, &Params::new());
+        // Vision loss is judged on time stamps, not values.
+        for m in [0, 1, 2, 4, 5] {
+            assert!(v[m].0, "{m}: {v:?}");
+        }
+        assert_eq!(v[1].1, 3);
+    }
+
+    #[test]
+    fn safe_faults_latch_and_clear_by_command() {
+        let mut f = fdir();
+        let mut ev = EventLog::<16>::new();
+        let mut x = nominal();
+        x.innovation = 1.0;
+        for _ in 0..3 {
+            f.evaluate(&x, &Params::new(), &mut ev);
+        }
+        let v = f.evaluate(&nominal(), &Params::new(), &mut ev);
+        assert!(v.fault_latched);
+        assert_eq!(v.response, Response::Safe);
+        f.clear_all();
+        let v = f.evaluate(&nominal(), &Params::new(), &mut ev);
+        assert_eq!((v.tripped, v.fault_latched), (0, false));
+    }
+}
