@@ -432,7 +432,8 @@ mod tests {
     #[test]
     fn each_fault_trips_its_monitor() {
         let p = Params::new();
-        let faults: [(MonitorId, fn(&mut FdirInputs)); MONITOR_COUNT] = [
+        type Inject = fn(&mut FdirInputs);
+        let faults: [(MonitorId, Inject); MONITOR_COUNT] = [
             (MonitorId::JointLimit, |x| x.joint_angle[2] = 1.95),
             (MonitorId::TorqueSaturation, |x| {
                 x.joint_torque_cmd[1] = -2.0
