@@ -188,6 +188,8 @@ pub struct Truth {
     pub joint_forces: [[f64; 2]; JOINT_COUNT],
     /// Gripper pin constraint forces (N), when engaged.
     pub pin_forces: [Option<[f64; 2]>; GRIPPER_COUNT],
+    /// Where each engaged plunger sits relative to its cup centre, object frame (m).
+    pub grasp_offsets: [Option<[f64; 2]>; GRIPPER_COUNT],
     /// Largest separation of any joint's two anchor points (m): the joints' constraint error.
     pub max_joint_gap: f64,
 }
@@ -239,6 +241,20 @@ struct Sensors {
     frame_seq: u32,
 }
 
+/// An engaged gripper's pin joint. It is made where the plunger landed, within the capture
+/// radius of the cup centre, not at the centre itself: a pin whose two anchors start apart makes
+/// rapier's joint correction act as a couple and changes angular momentum (measured: ≈3e-6
+/// kg·m²/s for a 1 mm offset, whether the anchor jumps or slides to the centre), while a pin
+/// made at the landing point captures with a pure point impulse. The offset is reported.
+#[derive(Clone, Copy, Debug)]
+struct Pin {
+    handle: ImpulseJointHandle,
+    /// Anchor on the object, object frame (m).
+    anchor: [f64; 2],
+    /// Cup centre, object frame (m).
+    cup: [f64; 2],
+}
+
 struct ObjectBody {
     spec: ObjectSpec,
     handle: RigidBodyHandle,
@@ -256,7 +272,7 @@ pub struct Plant {
     links: [RigidBodyHandle; JOINT_COUNT],
     joints: [ImpulseJointHandle; JOINT_COUNT],
     objects: Vec<ObjectBody>,
-    pins: [Option<ImpulseJointHandle>; GRIPPER_COUNT],
+    pins: [Option<Pin>; GRIPPER_COUNT],
     thrusters: ThrusterBank,
     grippers: [Gripper; GRIPPER_COUNT],
     gas: GasTank,
@@ -315,6 +331,7 @@ fn hz_period(hz: f64, field: &str) -> Result<u64, PlantError> {
 const WALLS: Group = Group::GROUP_1;
 const ROBOT: Group = Group::GROUP_2;
 const OBJECTS: Group = Group::GROUP_3;
+const LINKS: Group = Group::GROUP_4;
 
 impl Plant {
     /// Builds the table, the robot at its initial state and the objects.
@@ -451,6 +468,9 @@ impl Plant {
         }
 
         let robot_groups = InteractionGroups::new(ROBOT, WALLS | OBJECTS, InteractionTestMode::And);
+        // The arms ride above the objects (the plunger comes down into a cup on top of the
+        // object) and above the edge bumpers: links touch nothing.
+        let link_groups = InteractionGroups::new(LINKS, Group::NONE, InteractionTestMode::And);
         let b = &spec.base;
         let base = world.insert_body(
             RigidBodyBuilder::dynamic()
@@ -481,7 +501,7 @@ impl Plant {
                     .translation(Vector::new(l.length / 2.0, 0.0))
                     .density(0.0)
                     .friction(0.1)
-                    .collision_groups(robot_groups),
+                    .collision_groups(link_groups),
                 Some(h),
             );
             *link = h;
@@ -529,7 +549,7 @@ impl Plant {
                     .friction(0.1)
                     .collision_groups(InteractionGroups::new(
                         OBJECTS,
-                        Group::ALL,
+                        WALLS | ROBOT | OBJECTS,
                         InteractionTestMode::And,
                     )),
                 Some(h),
@@ -667,8 +687,8 @@ impl Plant {
                 GripperEvent::None => {}
                 GripperEvent::StrokeEnd => self.seat_gripper(g),
                 GripperEvent::Release => {
-                    if let Some(h) = self.pins[g].take() {
-                        self.world.remove_impulse_joint(h);
+                    if let Some(pin) = self.pins[g].take() {
+                        self.world.remove_impulse_joint(pin.handle);
                     }
                 }
             }
@@ -822,16 +842,23 @@ impl Plant {
                 let fore = self.links[2 * g + 1];
                 let len = self.spec.arms[g].fore.length;
                 let cup = self.objects[oi].spec.cups[ci].position;
+                let landed = arr(self.world.bodies[self.objects[oi].handle]
+                    .position()
+                    .inverse_transform_point(v(tip)));
                 let mut joint: GenericJoint = RevoluteJointBuilder::new()
                     .local_anchor1(Vector::new(len, 0.0))
-                    .local_anchor2(v(cup))
+                    .local_anchor2(v(landed))
                     .contacts_enabled(false)
                     .into();
                 joint.set_contacts_enabled(false);
                 let h = self
                     .world
                     .insert_impulse_joint(fore, self.objects[oi].handle, joint);
-                self.pins[g] = Some(h);
+                self.pins[g] = Some(Pin {
+                    handle: h,
+                    anchor: landed,
+                    cup,
+                });
                 self.grippers[g].state = GripperState::Engaged {
                     object: oi,
                     cup: ci,
@@ -1080,7 +1107,7 @@ impl Plant {
     pub fn max_joint_gap(&self) -> f64 {
         self.joints
             .iter()
-            .chain(self.pins.iter().flatten())
+            .chain(self.pins.iter().flatten().map(|p| &p.handle))
             .filter_map(|h| self.joint_gap_and_force(*h).map(|x| x.0))
             .fold(0.0, f64::max)
     }
@@ -1139,9 +1166,12 @@ impl Plant {
                 self.joint_gap_and_force(self.joints[j])
                     .map_or([0.0; 2], |x| x.1)
             }),
+            grasp_offsets: core::array::from_fn(|g| {
+                self.pins[g].map(|p| [p.anchor[0] - p.cup[0], p.anchor[1] - p.cup[1]])
+            }),
             pin_forces: core::array::from_fn(|g| {
                 self.pins[g]
-                    .and_then(|h| self.joint_gap_and_force(h))
+                    .and_then(|p| self.joint_gap_and_force(p.handle))
                     .map(|x| x.1)
             }),
             max_joint_gap: self.max_joint_gap(),

@@ -6,13 +6,14 @@ pub fn spec() -> RobotSpec {
     RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").expect("shipped robot file parses")
 }
 
-/// An ideal table (no drag, no tilt), robot at the centre with the arms bent.
+/// An ideal table (no drag, no tilt), robot at the centre, both arms reaching forward with
+/// their tips about 0.2 m apart, 0.84 m ahead of the base centre.
 pub fn scenario() -> Scenario {
     let mut s = Scenario {
         table: TableSpec::ideal(),
         ..Scenario::default()
     };
-    s.initial.joint_angles = [0.3, 0.8, -0.3, -0.8];
+    s.initial.joint_angles = [-0.6, -0.6, 0.6, 0.6];
     s
 }
 
