@@ -296,8 +296,17 @@ pub fn decode_args(opcode: u8, a: &[u8; ARGS_LEN], params: &Params) -> Result<Co
         Opcode::SetParam => {
             let raw = arg_u16(a, 0);
             let id = ParamId::from_u16(raw).ok_or(Reject::UnknownParam(raw))?;
-            let value = f64::from(arg_f32(a, 2));
-            id.spec().accepts(value).map_err(Reject::Param)?;
+            // Bounds are compared in the packet's own precision, so a bound itself (which f32 may
+            // not represent exactly) can be sent; the value is then held inside the f64 bounds.
+            let v = arg_f32(a, 2);
+            let spec = id.spec();
+            if !v.is_finite() {
+                return Err(Reject::Param(ParamError::NotFinite));
+            }
+            if v < spec.min as f32 || v > spec.max as f32 {
+                return Err(Reject::Param(ParamError::OutOfBounds));
+            }
+            let value = f64::from(v).clamp(spec.min, spec.max);
             unused_zero(a, 6)?;
             Command::SetParam { id, value }
         }
@@ -415,6 +424,12 @@ impl CommandDecoder {
             self.last_accepted = None;
         }
         self.accepted = self.accepted.wrapping_sub(1);
+        self.rejected = self.rejected.wrapping_add(1);
+    }
+
+    /// Counts a packet rejected before it reached [`CommandDecoder::decode`] (e.g. too long for
+    /// the uplink buffer).
+    pub fn note_rejected(&mut self) {
         self.rejected = self.rejected.wrapping_add(1);
     }
 
@@ -633,6 +648,32 @@ mod tests {
         // Rejections after the frame checks carry the sequence number; before, they cannot.
         assert_eq!(decode(&sq(1.0), Mode::Idle, &p()).unwrap_err().seq, Some(1));
         assert_eq!(decode(&good[..3], m, &p()).unwrap_err().seq, None);
+    }
+
+    #[test]
+    fn parameter_bounds_are_sendable() {
+        let min_on = |v: f64| {
+            encode(
+                1,
+                &Command::SetParam {
+                    id: ParamId::ValveMinOn,
+                    value: v,
+                },
+            )
+        };
+        // 0.004 is not exact in f32 (it rounds up) but is the bound: accepted, held at 0.004.
+        let a = decode(&min_on(0.004), Mode::Safe, &p()).unwrap();
+        assert_eq!(
+            a.command,
+            Command::SetParam {
+                id: ParamId::ValveMinOn,
+                value: 0.004
+            }
+        );
+        assert_eq!(
+            reason(&min_on(0.0041), Mode::Safe),
+            Reject::Param(ParamError::OutOfBounds)
+        );
     }
 
     #[test]

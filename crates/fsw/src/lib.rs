@@ -8,6 +8,7 @@
 
 pub mod cmd;
 pub mod events;
+pub mod exec;
 pub mod fdir;
 pub mod hw;
 pub mod modes;

@@ -1,0 +1,945 @@
+//! The flight executive: the rate groups wired to modes, commands, FDIR, telemetry and thruster
+//! allocation, with the estimator and controller plugged in through [`Controller`].
+//!
+//! # One base tick ([`FlightSoftware::tick`])
+//!
+//! 1. Poll the scheduler; lost releases raise [`EventId::CycleSlip`].
+//! 2. Run the groups due, each bracketed by execution-time measurement; an overrun raises
+//!    [`EventId::Overrun`]:
+//!    - **fast** (250 Hz): estimate → base wrench demand → 256-pattern allocation and sigma-delta
+//!      modulation into one valve pattern per base tick → arm torques given that cycle's thrust
+//!      → DAC counts (limited to `TorqueLimit`), grippers.
+//!    - **medium** (50 Hz): guidance ([`Controller::guidance`]).
+//!    - **slow** (10 Hz): ground commands, FDIR, automatic mode transitions, housekeeping telemetry.
+//!    - **health** (1 Hz): heartbeat event, timing telemetry.
+//! 3. Write the actuator frame: the valve pattern of this tick's slot (shut outside a planned
+//!    cycle and whenever the mode does not allow thrust), the torques and gripper bits of the
+//!    latest fast cycle.
+//!
+//! Mode rules applied here: Safe writes [`ActuatorFrame::SAFE`] contents (valves shut, zero
+//! torque, grippers retracted); modes without thrust shut the valves; Idle and up power the arms.
+
+use crate::cmd::{Accepted, Command, CommandDecoder, PACKET_LEN, Reject, Rejection, Response};
+use crate::events::{EventId, EventLog, Severity};
+use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
+use crate::hw::{ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
+use crate::modes::{Facts, Mode, ModeManager, Transition};
+use crate::params::{ParamId, Params};
+use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
+use crate::thrusters::{
+    AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveSchedule, Wrench,
+};
+use crate::time::{Clock, Nanos};
+use crate::tlm::{Point, TLM_PACKET_LEN, Telemetry};
+
+/// The fast group (250 Hz).
+pub const FAST: GroupId = GroupId(0);
+/// The medium group (50 Hz).
+pub const MEDIUM: GroupId = GroupId(1);
+/// The slow group (10 Hz).
+pub const SLOW: GroupId = GroupId(2);
+/// The health group (1 Hz).
+pub const HEALTH: GroupId = GroupId(3);
+/// Valve slots per fast cycle: one per base tick.
+pub const SLOTS: usize = ROBOT_GROUPS[0].divisor as usize;
+/// Capacity of the event queue.
+pub const EVENT_QUEUE: usize = 64;
+/// Uplink packets held between slow cycles.
+pub const UPLINK_QUEUE: usize = 8;
+/// Command responses held for the downlink.
+pub const RESPONSE_QUEUE: usize = 16;
+
+/// What the estimator reports each fast cycle.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EstimatorStatus {
+    /// Covariance and innovations within bounds.
+    pub healthy: bool,
+    /// Norm of the latest position innovation (m).
+    pub innovation: f64,
+    /// Base acceleration the commanded thrust should give (m/s², table frame).
+    pub accel_expected: [f64; 2],
+    /// Base acceleration observed (m/s², table frame), if estimated.
+    pub accel_observed: Option<[f64; 2]>,
+    /// Vision tracks the capture target.
+    pub target_tracked: bool,
+    /// The slew trajectory has finished.
+    pub slew_complete: bool,
+}
+
+/// What the controller may read in the fast and medium groups.
+#[derive(Clone, Copy, Debug)]
+pub struct FastContext<'a> {
+    /// Release time of this cycle.
+    pub now: Nanos,
+    /// Base tick of this cycle.
+    pub tick: u64,
+    /// Control period (s).
+    pub dt: f64,
+    /// Current mode.
+    pub mode: Mode,
+    /// Latest sensor frame.
+    pub sensors: &'a SensorFrame,
+    /// Counts ↔ units.
+    pub calibration: &'a Calibration,
+    /// Live parameters (gains, limits).
+    pub params: &'a Params,
+    /// Station-keeping point (table frame).
+    pub station_point: Pose2,
+    /// Commanded squeeze (N).
+    pub squeeze: f64,
+    /// Mean base wrench (base frame) the valves made over the previous cycle.
+    pub last_thrust: Wrench,
+}
+
+/// Arm commands from one fast cycle.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ArmCommand {
+    /// Joint torques (N·m), before the torque limit.
+    pub torque: [f64; JOINT_COUNT],
+    /// Grippers to extend (bit mask), added to those the ground commanded.
+    pub gripper_extend: u8,
+}
+
+/// The estimator and controller, plugged into the fast and medium groups.
+///
+/// Call order each fast cycle: [`Controller::estimate`], then (if the mode allows thrust)
+/// [`Controller::base_wrench`], then [`Controller::arms`] with the mean wrench the valves will
+/// actually make this cycle, so the arm controller's momentum targets use the thrust commanded in
+/// the same cycle.
+pub trait Controller {
+    /// Sense and estimate.
+    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus;
+    /// Base wrench demand (N, N, N·m; base frame).
+    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench;
+    /// Arm torques given the thrust this cycle (base frame).
+    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand;
+    /// Guidance, in the medium group.
+    fn guidance(&mut self, _ctx: &FastContext<'_>) {}
+}
+
+/// A stand-in controller: fixed outputs, for tests and bring-up.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FixedController {
+    /// Status reported every cycle.
+    pub status: EstimatorStatus,
+    /// Wrench demanded every cycle.
+    pub wrench: Wrench,
+    /// Arm command every cycle.
+    pub arms: ArmCommand,
+}
+
+impl Controller for FixedController {
+    fn estimate(&mut self, _: &FastContext<'_>) -> EstimatorStatus {
+        self.status
+    }
+    fn base_wrench(&mut self, _: &FastContext<'_>) -> Wrench {
+        self.wrench
+    }
+    fn arms(&mut self, _: &FastContext<'_>, _: &Wrench) -> ArmCommand {
+        self.arms
+    }
+}
+
+/// What the flight software is built from.
+#[derive(Clone, Copy, Debug)]
+pub struct FswConfig {
+    /// Instant of base tick 0.
+    pub epoch: Nanos,
+    /// Thruster layout.
+    pub geometry: ThrusterGeometry,
+    /// Counts ↔ units.
+    pub calibration: Calibration,
+    /// FDIR settings.
+    pub fdir: FdirConfig,
+}
+
+/// Why the flight software could not start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitError {
+    /// The schedule is invalid.
+    Schedule(ScheduleError),
+    /// The modulator settings are invalid.
+    Modulator(ModulatorError),
+}
+
+#[derive(Clone, Copy, Debug)]
+struct UplinkPacket {
+    bytes: [u8; PACKET_LEN],
+    /// Length as received (may exceed `PACKET_LEN`; then only the length matters).
+    len: usize,
+}
+
+/// What the controller sees, kept apart so it can be lent while the controller is borrowed.
+#[derive(Clone, Copy, Debug)]
+struct Inputs {
+    sensors: SensorFrame,
+    calibration: Calibration,
+    params: Params,
+    station_point: Pose2,
+    squeeze: f64,
+    /// Mean wrench of the current fast cycle's valve schedule (base frame).
+    thrust: Wrench,
+}
+
+impl Inputs {
+    fn context(&self, now: Nanos, tick: u64, mode: Mode) -> FastContext<'_> {
+        FastContext {
+            now,
+            tick,
+            dt: SLOTS as f64 / f64::from(ROBOT_BASE_HZ),
+            mode,
+            sensors: &self.sensors,
+            calibration: &self.calibration,
+            params: &self.params,
+            station_point: self.station_point,
+            squeeze: self.squeeze,
+            last_thrust: self.thrust,
+        }
+    }
+}
+
+/// The flight software.
+pub struct FlightSoftware<C: Controller> {
+    sched: Scheduler<4>,
+    modes: ModeManager,
+    decoder: CommandDecoder,
+    events: EventLog<EVENT_QUEUE>,
+    tlm: Telemetry,
+    geometry: ThrusterGeometry,
+    table: PatternTable,
+    modulator: Modulator<SLOTS>,
+    min_on_slots: u8,
+    fdir: Fdir,
+    verdict: Verdict,
+    controller: C,
+    uplink: heapless::Deque<UplinkPacket, UPLINK_QUEUE>,
+    responses: heapless::Deque<Response, RESPONSE_QUEUE>,
+    schedule: ValveSchedule<SLOTS>,
+    schedule_tick: u64,
+    frame: ActuatorFrame,
+    torque_cmd: [f64; JOINT_COUNT],
+    status: EstimatorStatus,
+    ground_gripper: u8,
+    fault_latched: bool,
+    vision_seq: Option<u32>,
+    vision_arrival: Option<Nanos>,
+    io: Inputs,
+    slips_seen: u64,
+    valve_slots: u64,
+    uplink_dropped: u32,
+}
+
+/// Slots of minimum on-time for `seconds` at the base rate, within `1..=SLOTS`.
+fn min_on_slots(seconds: f64) -> u8 {
+    let s = libm::round(seconds * f64::from(ROBOT_BASE_HZ));
+    if s.is_nan() || s < 1.0 {
+        1
+    } else if s > SLOTS as f64 {
+        SLOTS as u8
+    } else {
+        s as u8
+    }
+}
+
+fn weights(p: &Params) -> AllocWeights {
+    AllocWeights {
+        force: p.get(ParamId::AllocForceWeight),
+        torque: p.get(ParamId::AllocTorqueWeight),
+        gas: p.get(ParamId::AllocGasWeight),
+    }
+}
+
+impl<C: Controller> FlightSoftware<C> {
+    /// Builds everything (the only place that sets up tables), starting in Safe.
+    pub fn new(config: FswConfig, controller: C) -> Result<Self, InitError> {
+        let params = Params::new();
+        let sched = Scheduler::new(ROBOT_BASE_HZ, config.epoch, &ROBOT_GROUPS)
+            .map_err(InitError::Schedule)?;
+        let min_on = min_on_slots(params.get(ParamId::ValveMinOn));
+        let modulator = Modulator::new(min_on, true).map_err(InitError::Modulator)?;
+        Ok(Self {
+            sched,
+            modes: ModeManager::new(),
+            decoder: CommandDecoder::new(),
+            table: PatternTable::new(&config.geometry, weights(&params)),
+            events: EventLog::new(),
+            tlm: Telemetry::new(),
+            geometry: config.geometry,
+            modulator,
+            min_on_slots: min_on,
+            fdir: Fdir::new(config.fdir),
+            verdict: Verdict {
+                tripped: 0,
+                response: FdirResponse::None,
+                fault_latched: false,
+            },
+            controller,
+            uplink: heapless::Deque::new(),
+            responses: heapless::Deque::new(),
+            schedule: ValveSchedule::SHUT,
+            schedule_tick: 0,
+            frame: ActuatorFrame::SAFE,
+            torque_cmd: [0.0; JOINT_COUNT],
+            status: EstimatorStatus::default(),
+            ground_gripper: 0,
+            fault_latched: false,
+            vision_seq: None,
+            vision_arrival: None,
+            io: Inputs {
+                sensors: SensorFrame::default(),
+                calibration: config.calibration,
+                params,
+                station_point: Pose2::default(),
+                squeeze: 0.0,
+                thrust: Wrench::ZERO,
+            },
+            slips_seen: 0,
+            valve_slots: 0,
+            uplink_dropped: 0,
+        })
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> Mode {
+        self.modes.mode()
+    }
+
+    /// The scheduler (timing statistics, next release).
+    pub fn scheduler(&self) -> &Scheduler<4> {
+        &self.sched
+    }
+
+    /// When the next base tick is due: what a lockstep driver sets its clock to, and what a
+    /// wall-clock runner sleeps until.
+    pub fn next_release_time(&self) -> Nanos {
+        self.sched.next_release_time()
+    }
+
+    /// Live parameters.
+    pub fn params(&self) -> &Params {
+        &self.io.params
+    }
+
+    /// The event queue (pop events for the downlink).
+    pub fn events_mut(&mut self) -> &mut EventLog<EVENT_QUEUE> {
+        &mut self.events
+    }
+
+    /// The telemetry points as last sampled.
+    pub fn telemetry(&self) -> &Telemetry {
+        &self.tlm
+    }
+
+    /// A telemetry packet of the points as last sampled.
+    pub fn telemetry_packet(&mut self, now: Nanos) -> [u8; TLM_PACKET_LEN] {
+        self.tlm.encode(now)
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// The controller, mutably (for a test or the simulator to steer a stand-in).
+    pub fn controller_mut(&mut self) -> &mut C {
+        &mut self.controller
+    }
+
+    /// The latest FDIR verdict.
+    pub fn fdir_verdict(&self) -> &Verdict {
+        &self.verdict
+    }
+
+    /// The valve schedule of the current fast cycle.
+    pub fn valve_schedule(&self) -> &ValveSchedule<SLOTS> {
+        &self.schedule
+    }
+
+    /// Mean base wrench the valves make over the current fast cycle (base frame).
+    pub fn thrust(&self) -> Wrench {
+        self.io.thrust
+    }
+
+    /// Valve-seconds of gas spent since start (s).
+    pub fn gas_used(&self) -> f64 {
+        self.valve_slots as f64 / f64::from(ROBOT_BASE_HZ)
+    }
+
+    /// Takes the oldest command response for the downlink.
+    pub fn pop_response(&mut self) -> Option<Response> {
+        self.responses.pop_front()
+    }
+
+    /// Queues one uplinked packet for the next slow cycle; `false` (and counted) if the queue is
+    /// full.
+    pub fn uplink(&mut self, bytes: &[u8]) -> bool {
+        let mut p = UplinkPacket {
+            bytes: [0; PACKET_LEN],
+            len: bytes.len(),
+        };
+        let n = bytes.len().min(PACKET_LEN);
+        p.bytes[..n].copy_from_slice(&bytes[..n]);
+        if self.uplink.push_back(p).is_err() {
+            self.uplink_dropped = self.uplink_dropped.saturating_add(1);
+            return false;
+        }
+        true
+    }
+
+    /// Runs one base tick if it is due at `clock.now()`, measuring the groups with `clock`.
+    /// Returns the actuator frame to write, or `None` when no tick is due yet.
+    pub fn tick<K: Clock>(&mut self, clock: &K, sensors: &SensorFrame) -> Option<ActuatorFrame> {
+        let now = clock.now();
+        let rel = self.sched.poll(now)?;
+        self.io.sensors = *sensors;
+        if self.vision_seq != Some(sensors.vision.seq) {
+            self.vision_seq = Some(sensors.vision.seq);
+            self.vision_arrival = Some(now);
+        }
+        for g in rel.slipped {
+            let lost = self.sched.stats(g).map_or(0, |s| s.slips);
+            self.events.emit(
+                EventId::CycleSlip,
+                Severity::Warning,
+                now,
+                u32::from(g.0) << 16 | (lost.min(0xFFFF) as u32),
+            );
+        }
+        for g in rel.due {
+            // `g` came from this scheduler, so begin/end cannot fail; ignore rather than panic.
+            let _ = self.sched.begin(g, clock.now());
+            match g {
+                FAST => self.fast(rel.time, rel.tick),
+                MEDIUM => {
+                    let ctx = self.io.context(rel.time, rel.tick, self.modes.mode());
+                    self.controller.guidance(&ctx);
+                }
+                SLOW => self.slow(rel.time),
+                HEALTH => self.health(rel.time),
+                _ => {}
+            }
+            if let Ok(c) = self.sched.end(g, clock.now())
+                && c.overrun
+            {
+                self.events
+                    .emit(EventId::Overrun, Severity::Warning, now, u32::from(g.0));
+            }
+        }
+        let slot = rel.tick.saturating_sub(self.schedule_tick);
+        let valves = if self.mode().thrusters_enabled() && slot < SLOTS as u64 {
+            self.schedule.slot(slot as usize)
+        } else {
+            0
+        };
+        self.valve_slots += u64::from(valves.count_ones());
+        self.frame.seq = self.frame.seq.wrapping_add(1);
+        self.frame.valves = valves;
+        self.tlm.set(Point::Tick, rel.tick as f64);
+        self.tlm.set(Point::Valves, f64::from(valves));
+        Some(self.frame)
+    }
+
+    fn fast(&mut self, now: Nanos, tick: u64) {
+        let mode = self.modes.mode();
+        let ctx = self.io.context(now, tick, mode);
+        self.status = self.controller.estimate(&ctx);
+        let demand = if mode.thrusters_enabled() {
+            let d = self.controller.base_wrench(&ctx);
+            self.schedule = self.modulator.plan(&self.table, d);
+            d
+        } else {
+            self.modulator.force_shut();
+            self.schedule = ValveSchedule::SHUT;
+            Wrench::ZERO
+        };
+        self.schedule_tick = tick;
+        let thrust = self.schedule.mean_wrench(&self.table);
+        let arms = self.controller.arms(&ctx, &thrust);
+        self.io.thrust = thrust;
+        self.torque_cmd = arms.torque;
+        let limit = self.io.params.get(ParamId::TorqueLimit);
+        for j in 0..JOINT_COUNT {
+            let t = arms.torque[j];
+            let t = if mode.arms_powered() && t.is_finite() {
+                t.clamp(-limit, limit)
+            } else {
+                0.0
+            };
+            self.frame.motor_dac[j] = self.io.calibration.dac_counts(j, t);
+        }
+        let grip_mask = (1u8 << GRIPPER_COUNT) - 1;
+        self.frame.gripper_extend = if mode == Mode::Safe {
+            0
+        } else {
+            (self.ground_gripper | arms.gripper_extend) & grip_mask
+        };
+        let points = [
+            (Point::DemandFx, demand.fx),
+            (Point::DemandFy, demand.fy),
+            (Point::DemandTz, demand.tz),
+            (Point::ThrustFx, self.io.thrust.fx),
+            (Point::ThrustFy, self.io.thrust.fy),
+            (Point::ThrustTz, self.io.thrust.tz),
+            (
+                Point::Torque0,
+                self.io.calibration.torque(0, self.frame.motor_dac[0]),
+            ),
+            (
+                Point::Torque1,
+                self.io.calibration.torque(1, self.frame.motor_dac[1]),
+            ),
+            (
+                Point::Torque2,
+                self.io.calibration.torque(2, self.frame.motor_dac[2]),
+            ),
+            (
+                Point::Torque3,
+                self.io.calibration.torque(3, self.frame.motor_dac[3]),
+            ),
+        ];
+        for (p, v) in points {
+            self.tlm.set(p, v);
+        }
+    }
+
+    fn facts(&self, now: Nanos) -> Facts {
+        let engaged = self
+            .io
+            .sensors
+            .grippers
+            .iter()
+            .filter(|g| g.engaged)
+            .count() as u8;
+        let pressure = self
+            .io
+            .calibration
+            .pressure(self.io.sensors.tank_pressure_adc);
+        let vision_fresh = self
+            .vision_arrival
+            .is_some_and(|t| (now - t).as_secs_f64() <= self.io.params.get(ParamId::VisionTimeout));
+        Facts {
+            estimator_healthy: self.status.healthy,
+            gas_ok: pressure >= self.io.params.get(ParamId::GasLowPressure)
+                && !self.verdict.is_tripped(MonitorId::GasLow),
+            grippers_engaged: engaged,
+            target_tracked: self.status.target_tracked && vision_fresh,
+            fault_latched: self.fault_latched,
+            safe_requested: self.verdict.response == FdirResponse::Safe,
+            slew_complete: self.status.slew_complete,
+        }
+    }
+
+    fn slow(&mut self, now: Nanos) {
+        let mut facts = self.facts(now);
+        while let Some(p) = self.uplink.pop_front() {
+            let r = self.handle(&p, &facts, now);
+            if self.responses.push_back(r).is_err() {
+                self.responses.pop_front();
+                let _ = self.responses.push_back(r);
+            }
+            facts = self.facts(now);
+        }
+        let slips: u64 = (0..self.sched.len())
+            .filter_map(|i| self.sched.stats(GroupId(i as u8)))
+            .map(|s| s.slips)
+            .sum();
+        let inputs = FdirInputs {
+            now,
+            joint_angle: core::array::from_fn(|j| {
+                self.io
+                    .calibration
+                    .angle(self.io.sensors.joint_angle_adc[j])
+            }),
+            joint_torque_cmd: self.torque_cmd,
+            innovation: self.status.innovation,
+            last_vision: self.vision_arrival,
+            tank_pressure: self
+                .io
+                .calibration
+                .pressure(self.io.sensors.tank_pressure_adc),
+            accel_expected: self.status.accel_expected,
+            accel_observed: self.status.accel_observed,
+            new_slips: slips - self.slips_seen.min(slips),
+        };
+        self.slips_seen = slips;
+        self.verdict = self
+            .fdir
+            .evaluate(&inputs, &self.io.params, &mut self.events);
+        self.fault_latched |= self.verdict.fault_latched;
+        let facts = self.facts(now);
+        if let Some(t) = self.modes.step(&facts) {
+            self.mode_changed(&t, now);
+        }
+        let overruns: u64 = (0..self.sched.len())
+            .filter_map(|i| self.sched.stats(GroupId(i as u8)))
+            .map(|s| s.overruns)
+            .sum();
+        let points = [
+            (Point::Mode, f64::from(self.modes.mode() as u8)),
+            (Point::Slips, slips as f64),
+            (Point::Overruns, overruns as f64),
+            (Point::GasUsed, self.gas_used()),
+            (Point::TankPressure, inputs.tank_pressure),
+            (
+                Point::Battery,
+                self.io
+                    .calibration
+                    .battery_voltage(self.io.sensors.battery_voltage_adc),
+            ),
+            (Point::GrippersEngaged, f64::from(facts.grippers_engaged)),
+            (Point::CmdAccepted, f64::from(self.decoder.accepted())),
+            (Point::CmdRejected, f64::from(self.decoder.rejected())),
+            (Point::EventsDropped, f64::from(self.events.dropped())),
+            (Point::FdirTripped, f64::from(self.verdict.tripped)),
+        ];
+        for (p, v) in points {
+            self.tlm.set(p, v);
+        }
+    }
+
+    fn health(&mut self, now: Nanos) {
+        if let Some(s) = self.sched.stats(FAST) {
+            self.tlm.set(Point::FastMaxExec, s.max_exec.as_secs_f64());
+            self.tlm.set(Point::FastLastExec, s.last_exec.as_secs_f64());
+        }
+        self.events.emit(
+            EventId::Heartbeat,
+            Severity::Debug,
+            now,
+            u32::from(self.modes.mode() as u8),
+        );
+    }
+
+    fn mode_changed(&mut self, t: &Transition, now: Nanos) {
+        if t.to == Mode::Safe {
+            self.ground_gripper = 0;
+        }
+        self.events.emit(
+            EventId::ModeChanged,
+            Severity::Info,
+            now,
+            u32::from(t.from as u8) << 8 | u32::from(t.to as u8),
+        );
+    }
+
+    fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Nanos) -> Response {
+        let decoded = if p.len > PACKET_LEN {
+            self.decoder.note_rejected();
+            Err(Rejection {
+                seq: None,
+                reason: Reject::TooLong { len: p.len },
+            })
+        } else {
+            self.decoder
+                .decode(&p.bytes[..p.len], self.modes.mode(), &self.io.params)
+        };
+        let result = decoded.and_then(|a| {
+            self.execute(&a, facts, now).map_err(|reason| {
+                self.decoder.refused(a.seq);
+                Rejection {
+                    seq: Some(a.seq),
+                    reason,
+                }
+            })?;
+            Ok(a)
+        });
+        match result {
+            Ok(a) => {
+                self.events.emit(
+                    EventId::CommandAccepted,
+                    Severity::Info,
+                    now,
+                    u32::from(a.command.opcode() as u8) << 16 | u32::from(a.seq),
+                );
+                Response::Ack {
+                    seq: a.seq,
+                    opcode: a.command.opcode(),
+                }
+            }
+            Err(r) => {
+                self.events.emit(
+                    EventId::CommandRejected,
+                    Severity::Warning,
+                    now,
+                    u32::from(r.reason.code()) << 16 | u32::from(r.seq.unwrap_or(0)),
+                );
+                Response::Nak(r)
+            }
+        }
+    }
+
+    fn execute(&mut self, a: &Accepted, facts: &Facts, now: Nanos) -> Result<(), Reject> {
+        match a.command {
+            Command::NoOp => {}
+            Command::SetMode(m) => {
+                let t = self.modes.command(m, facts).map_err(|r| {
+                    self.events
+                        .emit(EventId::ModeRejected, Severity::Warning, now, r as u32);
+                    Reject::Mode(r)
+                })?;
+                self.mode_changed(&t, now);
+            }
+            Command::SetParam { id, value } => {
+                self.io.params.set(id, value).map_err(Reject::Param)?;
+                self.events
+                    .emit(EventId::ParameterSet, Severity::Info, now, id as u32);
+                match id {
+                    ParamId::AllocForceWeight
+                    | ParamId::AllocTorqueWeight
+                    | ParamId::AllocGasWeight => {
+                        self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
+                    }
+                    ParamId::ValveMinOn => {
+                        let n = min_on_slots(value);
+                        if n != self.min_on_slots
+                            && let Ok(m) = Modulator::new(n, true)
+                        {
+                            self.modulator = m;
+                            self.min_on_slots = n;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Command::SetStationPoint(p) => self.io.station_point = p,
+            Command::Gripper { index, extend } => {
+                let bit = 1u8 << index;
+                if extend {
+                    self.ground_gripper |= bit;
+                } else {
+                    self.ground_gripper &= !bit;
+                }
+            }
+            Command::SetSqueeze(f) => self.io.squeeze = f,
+            Command::ClearFaults => {
+                self.fdir.clear_all();
+                self.fault_latched = false;
+                self.verdict = Verdict {
+                    tripped: 0,
+                    response: FdirResponse::None,
+                    fault_latched: false,
+                };
+            }
+            Command::ResetStats => self.sched.reset_stats(),
+        }
+        Ok(())
+    }
+}
+
+/// Representative calibration for tests and bring-up: 12-bit-ish scales (assumed values).
+pub const TEST_CALIBRATION: Calibration = Calibration {
+    angle_rad_per_count: 1e-4,
+    rate_rad_s_per_count: 1e-3,
+    motor_nm_per_count: [1e-3; JOINT_COUNT],
+    pressure_pa_per_count: 500.0,
+    battery_v_per_count: 0.01,
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cmd::encode;
+    use crate::time::LockstepClock;
+
+    fn config() -> FswConfig {
+        FswConfig {
+            epoch: Nanos::ZERO,
+            geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
+            calibration: TEST_CALIBRATION,
+            fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
+        }
+    }
+
+    fn healthy() -> FixedController {
+        FixedController {
+            status: EstimatorStatus {
+                healthy: true,
+                target_tracked: true,
+                ..EstimatorStatus::default()
+            },
+            wrench: Wrench::new(0.3, -0.1, 0.02),
+            arms: ArmCommand {
+                torque: [0.5, -0.2, 5.0, f64::NAN],
+                gripper_extend: 0,
+            },
+        }
+    }
+
+    /// Sensors with a full tank and a fresh vision packet every 40 ms.
+    fn sensors(k: u64) -> SensorFrame {
+        let mut s = SensorFrame {
+            tank_pressure_adc: 2000,
+            battery_voltage_adc: 1200,
+            ..SensorFrame::default()
+        };
+        s.vision.seq = (k / 40) as u32;
+        s
+    }
+
+    /// Runs ticks until `until` (exclusive), uplinking `cmds` at their ticks; returns the frames
+    /// of the last 64 ticks.
+    fn run(
+        fsw: &mut FlightSoftware<FixedController>,
+        clock: &mut LockstepClock,
+        from: u64,
+        until: u64,
+        cmds: &[(u64, [u8; PACKET_LEN])],
+    ) -> heapless::Vec<ActuatorFrame, 64> {
+        let mut out = heapless::Deque::<ActuatorFrame, 64>::new();
+        for k in from..until {
+            for (_, c) in cmds.iter().filter(|(t, _)| *t == k) {
+                fsw.uplink(c);
+            }
+            clock.set(fsw.next_release_time());
+            let f = fsw.tick(clock, &sensors(k)).unwrap();
+            if out.is_full() {
+                out.pop_front();
+            }
+            let _ = out.push_back(f);
+        }
+        out.iter().copied().collect()
+    }
+
+    #[test]
+    fn safe_until_commanded_then_thrusts_and_limits_torque() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let frames = run(&mut fsw, &mut clock, 0, 100, &[]);
+        assert_eq!(fsw.mode(), Mode::Safe);
+        assert!(
+            frames
+                .iter()
+                .all(|f| f.valves == 0 && f.motor_dac == [0; 4])
+        );
+        // Idle then StationKeep: commands take effect at the next slow cycle (ticks 202, 302).
+        run(
+            &mut fsw,
+            &mut clock,
+            100,
+            310,
+            &[
+                (150, encode(1, &Command::SetMode(Mode::Idle))),
+                (250, encode(2, &Command::SetMode(Mode::StationKeep))),
+            ],
+        );
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        assert_eq!(
+            fsw.pop_response(),
+            Some(Response::Ack {
+                seq: 1,
+                opcode: crate::cmd::Opcode::SetMode
+            })
+        );
+        assert!(matches!(
+            fsw.pop_response(),
+            Some(Response::Ack { seq: 2, .. })
+        ));
+        let frames = run(&mut fsw, &mut clock, 310, 374, &[]);
+        // Torques: 0.5 N·m → 500 counts; 5 N·m limited to 2 N·m; NaN → 0.
+        assert_eq!(frames[0].motor_dac, [500, -200, 2000, 0]);
+        assert!(frames.iter().any(|f| f.valves != 0));
+        // Valve patterns change only at base ticks and follow the fast cycle's schedule.
+        let t = fsw.thrust();
+        assert!(t.is_finite());
+        assert!(fsw.gas_used() > 0.0);
+    }
+
+    #[test]
+    fn commands_rejected_with_reasons_and_faults_go_safe() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut bad_crc = encode(5, &Command::NoOp);
+        bad_crc[3] ^= 0x10;
+        run(
+            &mut fsw,
+            &mut clock,
+            0,
+            110,
+            &[
+                (10, encode(3, &Command::SetMode(Mode::Slew))),
+                (11, bad_crc),
+                (12, encode(4, &Command::SetSqueeze(1.0))),
+            ],
+        );
+        fsw.uplink(&[0u8; 40]);
+        run(&mut fsw, &mut clock, 110, 210, &[]);
+        let reasons: heapless::Vec<Reject, 4> = core::iter::from_fn(|| fsw.pop_response())
+            .map(|r| match r {
+                Response::Nak(n) => n.reason,
+                Response::Ack { .. } => panic!("unexpected ack"),
+            })
+            .collect();
+        assert_eq!(
+            reasons,
+            [
+                Reject::Mode(crate::modes::ModeReject::NotReachable),
+                Reject::BadCrc,
+                Reject::NotInMode(Mode::Safe),
+                Reject::TooLong { len: 40 },
+            ]
+        );
+        // Estimator goes bad in StationKeep: automatic Safe at the next slow cycle.
+        run(
+            &mut fsw,
+            &mut clock,
+            210,
+            410,
+            &[
+                (210, encode(6, &Command::SetMode(Mode::Idle))),
+                (310, encode(7, &Command::SetMode(Mode::StationKeep))),
+            ],
+        );
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        fsw.controller_mut().status.healthy = false;
+        let frames = run(&mut fsw, &mut clock, 410, 510, &[]);
+        assert_eq!(fsw.mode(), Mode::Safe);
+        let last = frames.last().unwrap();
+        assert_eq!(
+            (last.valves, last.motor_dac, last.gripper_extend),
+            (0, [0; 4], 0)
+        );
+        let mut saw_change = false;
+        while let Some(e) = fsw.events_mut().pop() {
+            saw_change |=
+                e.id == EventId::ModeChanged && e.data == (u32::from(Mode::StationKeep as u8) << 8);
+        }
+        assert!(saw_change);
+    }
+
+    #[test]
+    fn parameter_changes_rebuild_allocation() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Nanos::ZERO);
+        run(
+            &mut fsw,
+            &mut clock,
+            0,
+            110,
+            &[
+                (
+                    1,
+                    encode(
+                        1,
+                        &Command::SetParam {
+                            id: ParamId::ValveMinOn,
+                            value: 0.004,
+                        },
+                    ),
+                ),
+                (
+                    2,
+                    encode(
+                        2,
+                        &Command::SetParam {
+                            id: ParamId::AllocGasWeight,
+                            value: 3.0,
+                        },
+                    ),
+                ),
+            ],
+        );
+        assert_eq!(fsw.params().get(ParamId::ValveMinOn), 0.004);
+        assert_eq!(fsw.min_on_slots, 4);
+        assert_eq!(fsw.table.weights().gas, 3.0);
+    }
+}
