@@ -1,0 +1,271 @@
+//! No heap after initialisation: a counting global allocator watches 10 000 fast control cycles
+//! (40 000 base ticks) of the flight software in lockstep — scheduler, mode logic, command decoding
+//! (good and malformed packets), FDIR, telemetry, events, thruster allocation and modulation — and
+//! must see zero allocations.
+//!
+//! Runs without the libtest harness so that no other thread allocates while it counts.
+//!
+//! To extend the loop (e.g. with the real estimator and controller), replace `Stub` in
+//! [`Harness`] with the new [`Controller`] and add any per-tick work to [`Harness::step`].
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use fsw::cmd::{ARGS_LEN, Command, PACKET_LEN, encode, encode_raw};
+use fsw::exec::{
+    ArmCommand, Controller, EstimatorStatus, FastContext, FlightSoftware, FswConfig,
+    TEST_CALIBRATION,
+};
+use fsw::fdir::FdirConfig;
+use fsw::hw::{JOINT_COUNT, Pose2, SensorFrame};
+use fsw::modes::Mode;
+use fsw::params::ParamId;
+use fsw::thrusters::{ThrusterGeometry, Wrench};
+use fsw::time::{Clock, LockstepClock, Nanos};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// A stand-in controller that does real arithmetic on the inputs: a PD on a made-up base pose
+/// error from the vision packet, and torques that sweep with time.
+struct Stub;
+
+impl Controller for Stub {
+    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
+        EstimatorStatus {
+            healthy: true,
+            innovation: 1e-3,
+            target_tracked: true,
+            accel_expected: [ctx.last_thrust.fx / 50.0, ctx.last_thrust.fy / 50.0],
+            accel_observed: Some([ctx.last_thrust.fx / 50.0, ctx.last_thrust.fy / 50.0]),
+            slew_complete: false,
+        }
+    }
+
+    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
+        let kp = ctx.params.get(ParamId::StationKpPos);
+        let pose = ctx.sensors.vision.base.unwrap_or_default();
+        let e = Pose2 {
+            x: ctx.station_point.x - pose.x,
+            y: ctx.station_point.y - pose.y,
+            theta: ctx.station_point.theta - pose.theta,
+        };
+        Wrench::new(50.0 * kp * e.x, 50.0 * kp * e.y, 2.0 * e.theta)
+    }
+
+    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
+        let t = ctx.now.as_secs_f64();
+        let mut torque = [0.0; JOINT_COUNT];
+        for (j, tq) in torque.iter_mut().enumerate() {
+            *tq = 0.5 * libm::sin(t + j as f64) + 0.01 * thrust.tz;
+        }
+        ArmCommand {
+            torque,
+            gripper_extend: 0,
+        }
+    }
+}
+
+/// The loop under test.
+struct Harness {
+    fsw: FlightSoftware<Stub>,
+    clock: LockstepClock,
+    sensors: SensorFrame,
+    /// Uplink script: (tick, packet, length sent).
+    script: [(u64, [u8; 24], usize); 12],
+    frames: u64,
+    valve_ticks: u64,
+    events: u64,
+    responses: u64,
+    tlm_bytes: u64,
+}
+
+impl Harness {
+    fn new() -> Self {
+        let config = FswConfig {
+            epoch: Nanos::ZERO,
+            geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
+            calibration: TEST_CALIBRATION,
+            fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
+        };
+        let pk = |p: [u8; PACKET_LEN]| {
+            let mut b = [0u8; 24];
+            b[..PACKET_LEN].copy_from_slice(&p);
+            b
+        };
+        let mut bad_crc = encode(90, &Command::NoOp);
+        bad_crc[5] ^= 1;
+        let script = [
+            (50, pk(encode(1, &Command::SetMode(Mode::Idle))), PACKET_LEN),
+            (
+                60,
+                pk(encode(
+                    2,
+                    &Command::SetStationPoint(Pose2 {
+                        x: 0.01,
+                        y: -0.02,
+                        theta: 0.01,
+                    }),
+                )),
+                PACKET_LEN,
+            ),
+            (
+                150,
+                pk(encode(3, &Command::SetMode(Mode::StationKeep))),
+                PACKET_LEN,
+            ),
+            (160, pk(bad_crc), PACKET_LEN),
+            (170, pk(encode_raw(0x55, 4, [0; ARGS_LEN])), PACKET_LEN),
+            (180, pk(encode(5, &Command::NoOp)), 10),
+            (190, pk(encode(6, &Command::NoOp)), 24),
+            (
+                5_000,
+                pk(encode(
+                    7,
+                    &Command::SetParam {
+                        id: ParamId::AllocGasWeight,
+                        value: 0.5,
+                    },
+                )),
+                PACKET_LEN,
+            ),
+            (9_000, pk(encode(8, &Command::SetSqueeze(1.0))), PACKET_LEN),
+            (
+                20_000,
+                pk(encode(9, &Command::SetMode(Mode::Slew))),
+                PACKET_LEN,
+            ),
+            (
+                30_000,
+                pk(encode(10, &Command::SetMode(Mode::StationKeep))),
+                PACKET_LEN,
+            ),
+            (
+                35_000,
+                pk(encode(11, &Command::SetMode(Mode::Idle))),
+                PACKET_LEN,
+            ),
+        ];
+        let mut sensors = SensorFrame {
+            tank_pressure_adc: 2000,
+            battery_voltage_adc: 1200,
+            ..SensorFrame::default()
+        };
+        sensors.vision.base = Some(Pose2::default());
+        Self {
+            fsw: FlightSoftware::new(config, Stub).unwrap(),
+            clock: LockstepClock::new(Nanos::ZERO),
+            sensors,
+            script,
+            frames: 0,
+            valve_ticks: 0,
+            events: 0,
+            responses: 0,
+            tlm_bytes: 0,
+        }
+    }
+
+    /// One base tick: feed the sensors and uplink, run the flight software, drain its outputs.
+    fn step(&mut self, k: u64) {
+        // The plant's stand-in: vision at 25 Hz with a small drift, joint sensors moving.
+        if k.is_multiple_of(40) {
+            self.sensors.vision.seq += 1;
+            self.sensors.vision.stamp = self.clock.now();
+            let t = self.clock.now().as_secs_f64();
+            self.sensors.vision.base = Some(Pose2 {
+                x: 0.002 * libm::sin(t),
+                y: 0.002 * libm::cos(t),
+                theta: 0.001,
+            });
+        }
+        self.sensors.seq = k as u32;
+        self.sensors.stamp = self.clock.now();
+        self.sensors.joint_angle_adc = [(k % 1000) as i16, 0, -((k % 700) as i16), 5];
+        for (t, bytes, len) in self.script {
+            if t == k {
+                self.fsw.uplink(&bytes[..len]);
+            }
+        }
+        self.clock.set(self.fsw.next_release_time());
+        if let Some(f) = self.fsw.tick(&self.clock, &self.sensors) {
+            self.frames += 1;
+            self.valve_ticks += u64::from(f.valves != 0);
+        }
+        while self.fsw.events_mut().pop().is_some() {
+            self.events += 1;
+        }
+        while self.fsw.pop_response().is_some() {
+            self.responses += 1;
+        }
+        if k.is_multiple_of(100) {
+            self.tlm_bytes += self.fsw.telemetry_packet(self.clock.now()).len() as u64;
+        }
+    }
+}
+
+fn main() {
+    let mut h = Harness::new();
+    // Warm-up outside the count: anything lazily set up by the test process itself.
+    h.step(0);
+    // The counter itself works: one allocation seen, then reset.
+    COUNTING.store(true, Ordering::SeqCst);
+    drop(std::hint::black_box(Vec::<u8>::with_capacity(8)));
+    assert_eq!(ALLOCS.swap(0, Ordering::SeqCst), 1);
+    let ticks = 40_000u64; // 10 000 fast cycles at 250 Hz on the 1 kHz base
+    for k in 1..=ticks {
+        h.step(k);
+    }
+    COUNTING.store(false, Ordering::SeqCst);
+    let allocs = ALLOCS.load(Ordering::SeqCst);
+    let fast = h.fsw.scheduler().stats(fsw::exec::FAST).unwrap();
+    println!(
+        "no_alloc: {} base ticks, {} fast cycles, {} ticks with valves open, {} events, {} responses, {} telemetry bytes, final mode {:?}: {} allocations",
+        h.frames,
+        fast.runs,
+        h.valve_ticks,
+        h.events,
+        h.responses,
+        h.tlm_bytes,
+        h.fsw.mode(),
+        allocs
+    );
+    let ok = allocs == 0
+        && fast.runs >= 10_000
+        && h.valve_ticks > 0
+        && h.responses == 12
+        && h.fsw.mode() == Mode::Idle;
+    if ok {
+        println!("test no_alloc_over_10000_fast_cycles ... ok");
+        println!("1 passed, 0 failed");
+    } else {
+        println!("test no_alloc_over_10000_fast_cycles ... FAILED");
+        println!("0 passed, 1 failed");
+        std::process::exit(1);
+    }
+}
