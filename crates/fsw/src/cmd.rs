@@ -235,6 +235,29 @@ pub enum Response {
     Nak(Rejection),
 }
 
+/// Length of an encoded [`Response`] (bytes).
+pub const RESPONSE_LEN: usize = 8;
+
+impl Response {
+    /// Downlink form: \[0\] 0x06 ack / 0x15 nak, \[1\] opcode (ack) or [`Reject::code`] (nak),
+    /// \[2\] 1 if the sequence number is known, \[3\] 0, \[4..6\] sequence number u16 LE,
+    /// \[6..8\] CRC-16/CCITT-FALSE of bytes 0..6, big-endian.
+    pub fn encode(&self) -> [u8; RESPONSE_LEN] {
+        let (kind, code, seq) = match self {
+            Response::Ack { seq, opcode } => (0x06, *opcode as u8, Some(*seq)),
+            Response::Nak(r) => (0x15, r.reason.code(), r.seq),
+        };
+        let mut b = [0u8; RESPONSE_LEN];
+        b[0] = kind;
+        b[1] = code;
+        b[2] = u8::from(seq.is_some());
+        b[4..6].copy_from_slice(&seq.unwrap_or(0).to_le_bytes());
+        let crc = crc16(&b[..6]);
+        b[6..8].copy_from_slice(&crc.to_be_bytes());
+        b
+    }
+}
+
 fn arg_u16(a: &[u8; ARGS_LEN], i: usize) -> u16 {
     u16::from_le_bytes([a[i], a[i + 1]])
 }
@@ -674,6 +697,23 @@ mod tests {
             reason(&min_on(0.0041), Mode::Safe),
             Reject::Param(ParamError::OutOfBounds)
         );
+    }
+
+    #[test]
+    fn responses_encode() {
+        let ack = Response::Ack {
+            seq: 0x1234,
+            opcode: Opcode::SetMode,
+        }
+        .encode();
+        assert_eq!(&ack[..6], &[0x06, 0x02, 1, 0, 0x34, 0x12]);
+        assert_eq!(crc16(&ack[..6]), u16::from_be_bytes([ack[6], ack[7]]));
+        let nak = Response::Nak(Rejection {
+            seq: None,
+            reason: Reject::BadCrc,
+        })
+        .encode();
+        assert_eq!(&nak[..6], &[0x15, 3, 0, 0, 0, 0]);
     }
 
     #[test]

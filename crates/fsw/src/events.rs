@@ -107,6 +107,26 @@ pub struct Event {
     pub suppressed: u16,
 }
 
+/// Length of an encoded [`Event`] (bytes).
+pub const EVENT_LEN: usize = 18;
+
+impl Event {
+    /// Downlink form, little-endian: \[0\] id, \[1\] severity, \[2..10\] time (ns) u64,
+    /// \[10..14\] data u32, \[14..16\] suppressed u16, \[16..18\] CRC-16/CCITT-FALSE of bytes
+    /// 0..16, big-endian.
+    pub fn encode(&self) -> [u8; EVENT_LEN] {
+        let mut b = [0u8; EVENT_LEN];
+        b[0] = self.id as u8;
+        b[1] = self.severity as u8;
+        b[2..10].copy_from_slice(&self.time.0.to_le_bytes());
+        b[10..14].copy_from_slice(&self.data.to_le_bytes());
+        b[14..16].copy_from_slice(&self.suppressed.to_le_bytes());
+        let crc = crate::cmd::crc16(&b[..16]);
+        b[16..18].copy_from_slice(&crc.to_be_bytes());
+        b
+    }
+}
+
 /// What [`EventLog::emit`] did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Emitted {
@@ -269,6 +289,25 @@ mod tests {
                 Emitted::Queued
             );
         }
+    }
+
+    #[test]
+    fn event_encodes() {
+        let e = Event {
+            id: EventId::GasLow,
+            severity: Severity::Error,
+            time: Nanos(0x0102),
+            data: 7,
+            suppressed: 3,
+        };
+        let b = e.encode();
+        assert_eq!(&b[..4], &[11, 3, 2, 1]);
+        assert_eq!(b[10], 7);
+        assert_eq!(b[14], 3);
+        assert_eq!(
+            crate::cmd::crc16(&b[..16]),
+            u16::from_be_bytes([b[16], b[17]])
+        );
     }
 
     #[test]

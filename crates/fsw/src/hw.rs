@@ -28,7 +28,9 @@ pub struct Pose2 {
     pub theta: f64,
 }
 
-/// Commands to the actuators, written once per fast cycle.
+/// Commands to the actuators. The flight software returns one every base tick (1 kHz): motor and
+/// gripper commands change once per fast cycle, the valve byte every tick, because the thruster
+/// modulator plans one valve pattern per 1 ms slot of the fast cycle.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ActuatorFrame {
     /// Incremented by the flight software every frame.

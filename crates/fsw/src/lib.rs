@@ -4,6 +4,17 @@
 //! through the hardware frames of [`hw`], as the target computer saw its ADC/DAC boards, valve
 //! drivers and vision link, so the same code runs in lockstep with the simulator and against a wall
 //! clock.
+//!
+//! - [`sched`]: rate groups on a 1 kHz base tick at absolute integer deadlines; execution time,
+//!   overruns and cycle slips.
+//! - [`modes`]: the mode state machine with guarded commanded and automatic transitions.
+//! - [`cmd`], [`events`], [`tlm`], [`params`]: command packets (CRC-16) decoded with validation,
+//!   throttled events, telemetry points, bounded parameters.
+//! - [`thrusters`]: 256-pattern allocation with sigma-delta modulation and minimum on-time, and
+//!   the pseudo-inverse + PWM baseline it is compared with.
+//! - [`fdir`]: persistence-counter monitors with events and responses.
+//! - [`exec`]: the executive wiring all of it; the estimator and controller plug in through
+//!   [`exec::Controller`].
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod cmd;
