@@ -906,6 +906,51 @@ mod tests {
         assert!(saw_change);
     }
 
+    /// At the actuator frames, every valve pulse lasts at least the minimum on-time (2 ticks),
+    /// across fast-cycle boundaries, and the mean thrust follows the demand.
+    #[test]
+    fn frames_honour_min_on_time_and_follow_demand() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        fsw.controller_mut().wrench = Wrench::new(0.15, -0.05, 0.01);
+        let mut clock = LockstepClock::new(Nanos::ZERO);
+        run(
+            &mut fsw,
+            &mut clock,
+            0,
+            310,
+            &[
+                (10, encode(1, &Command::SetMode(Mode::Idle))),
+                (110, encode(2, &Command::SetMode(Mode::StationKeep))),
+            ],
+        );
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        let table = PatternTable::new(&config().geometry, weights(&Params::new()));
+        let mut run_len = [0u32; 8];
+        let mut shortest = u32::MAX;
+        let mut sum = Wrench::ZERO;
+        let n = 4000u64;
+        for k in 310..310 + n {
+            clock.set(fsw.next_release_time());
+            let f = fsw.tick(&clock, &sensors(k)).unwrap();
+            sum += table.wrench(f.valves);
+            for (i, r) in run_len.iter_mut().enumerate() {
+                if f.valves & (1 << i) != 0 {
+                    *r += 1;
+                } else if *r > 0 {
+                    shortest = shortest.min(*r);
+                    *r = 0;
+                }
+            }
+        }
+        assert!((2..u32::MAX).contains(&shortest), "{shortest}");
+        let mean = sum * (1.0 / n as f64);
+        let e = mean - Wrench::new(0.15, -0.05, 0.01);
+        assert!(
+            e.fx.abs() < 5e-3 && e.fy.abs() < 5e-3 && e.tz.abs() < 1e-3,
+            "{mean:?}"
+        );
+    }
+
     #[test]
     fn parameter_changes_rebuild_allocation() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
