@@ -382,7 +382,14 @@ impl PatternTable {
     /// shut (lowest pattern number on a tie). A conflicting request (`must_on & must_off ≠ 0`)
     /// honours `must_on`.
     pub fn best_with(&self, demand: Wrench, must_on: u8, must_off: u8) -> Choice {
-        let must_off = must_off & !must_on;
+        self.best_in(demand, must_on, !(must_on | must_off))
+    }
+
+    /// The cheapest `p = base ∪ s` over the subsets `s` of `free` (disjoint from `base`), lowest
+    /// pattern number on a tie. Enumerates only those `2^|free|` patterns, with the precomputed
+    /// form `J = c(p) − 2 W(p)ᵀ Q D + ‖D‖²_Q`.
+    fn best_in(&self, demand: Wrench, base: u8, free: u8) -> Choice {
+        let free = free & !base;
         let q = &self.weights;
         let (dx, dy, dt) = (
             q.force * demand.fx,
@@ -390,21 +397,24 @@ impl PatternTable {
             q.torque * demand.tz,
         );
         let mut best = Choice {
-            pattern: must_on,
+            pattern: base,
             cost: f64::INFINITY,
         };
-        for p in 0..PATTERN_COUNT {
-            let pb = p as u8;
-            if pb & must_on != must_on || pb & must_off != 0 {
-                continue;
-            }
-            let w = &self.wrench[p];
-            let c = self.base_cost[p] - 2.0 * (w.fx * dx + w.fy * dy + w.tz * dt);
+        // Subsets of `free` in ascending order: 0, then (s − free) & free until it wraps to 0.
+        let mut sub = 0u8;
+        loop {
+            let p = base | sub;
+            let w = &self.wrench[usize::from(p)];
+            let c = self.base_cost[usize::from(p)] - 2.0 * (w.fx * dx + w.fy * dy + w.tz * dt);
             if c < best.cost {
                 best = Choice {
-                    pattern: pb,
+                    pattern: p,
                     cost: c,
                 };
+            }
+            sub = sub.wrapping_sub(free) & free;
+            if sub == 0 {
+                break;
             }
         }
         best.cost += q.norm2(demand);
@@ -415,33 +425,54 @@ impl PatternTable {
 impl PatternTable {
     /// The slot pattern for a modulator whose valves, once opened, stay open `h` slots: among the
     /// patterns with every `forced` valve open, the one whose commitment over the next `h` slots
-    /// best makes `h·D + e`. A candidate `p` commits `W(p)` now and the wrench of the valves it
+    /// best makes `T = h·D + e`. A candidate `p` commits `W(p)` now and the wrench of the valves it
     /// newly opens, `W(p ∖ open)`, for the `h − 1` slots after:
     ///
     /// ```text
-    /// J_h(p) = ‖h·D + e − W(p) − (h−1)·W(p ∖ open)‖²_Q / h² + w_gas (n(p) + (h−1) n(p ∖ open)) / h
+    /// J_h(p) = ‖T − W(p) − (h−1)·W(p ∖ open)‖²_Q / h² + w_gas (n(p) + (h−1) n(p ∖ open)) / h
     /// ```
     ///
-    /// With `h = 1` this is [`PatternTable::best`] against `D + e`.
-    pub fn best_committed(&self, demand: Wrench, err: Wrench, forced: u8, open: u8, h: u8) -> u8 {
+    /// Splitting `p` into the valves kept open, `s = p ∩ open` (which must include `forced`), and
+    /// those newly opened, `m = p ∖ open`, gives
+    ///
+    /// ```text
+    /// J_h = ‖(T − W(s))/h − W(m)‖²_Q + w_gas n(m) + w_gas n(s)/h
+    /// ```
+    ///
+    /// so for each `s` the best `m` is a precomputed-form search over the shut valves: at most 256
+    /// candidates in all. With `h = 1` this is [`PatternTable::best`] against `D + e`. Returns the
+    /// pattern and `J_h`.
+    pub fn best_committed(
+        &self,
+        demand: Wrench,
+        err: Wrench,
+        forced: u8,
+        open: u8,
+        h: u8,
+    ) -> Choice {
         let hf = f64::from(h.max(1));
-        let k = hf - 1.0;
+        let open = open | forced;
         let target = demand * hf + err;
-        let q = &self.weights;
-        let mut best = forced;
-        let mut best_cost = f64::INFINITY;
-        for p in 0..PATTERN_COUNT {
-            let pb = p as u8;
-            if pb & forced != forced {
-                continue;
+        let kept_free = open & !forced;
+        let mut best = Choice {
+            pattern: forced,
+            cost: f64::INFINITY,
+        };
+        let mut sub = 0u8;
+        loop {
+            let s = forced | sub;
+            let d = (target - self.wrench[usize::from(s)]) * (1.0 / hf);
+            let m = self.best_in(d, 0, !open);
+            let c = m.cost + self.weights.gas * f64::from(s.count_ones()) / hf;
+            if c < best.cost {
+                best = Choice {
+                    pattern: s | m.pattern,
+                    cost: c,
+                };
             }
-            let new = pb & !open;
-            let w = self.wrench[p] + self.wrench[usize::from(new)] * k;
-            let gas = f64::from(pb.count_ones()) + k * f64::from(new.count_ones());
-            let c = q.norm2(target - w) / (hf * hf) + q.gas * gas / hf;
-            if c < best_cost {
-                best_cost = c;
-                best = pb;
+            sub = sub.wrapping_sub(kept_free) & kept_free;
+            if sub == 0 {
+                break;
             }
         }
         best
@@ -570,7 +601,9 @@ impl<const S: usize> Modulator<S> {
         let reach = table.reach() * f64::from(h);
         let mut out = ValveSchedule::SHUT;
         for slot in out.slots.iter_mut() {
-            let p = table.best_committed(demand, self.err, self.must_stay_on(), self.open(), h);
+            let p = table
+                .best_committed(demand, self.err, self.must_stay_on(), self.open(), h)
+                .pattern;
             *slot = p;
             let e = self.err + demand - table.wrench(p);
             self.err = Wrench::new(
@@ -835,6 +868,39 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The split search of `best_committed` equals the direct formula evaluated over all 256.
+    #[test]
+    fn committed_search_equals_direct() {
+        let q = AllocWeights::DEFAULT;
+        let table = PatternTable::new(&geom(), q);
+        let mut rng = Rng(0xC0FFEE);
+        for _ in 0..5_000 {
+            let d = Wrench::new(rng.sym(1.5), rng.sym(1.5), rng.sym(0.3));
+            let e = Wrench::new(rng.sym(2.0), rng.sym(2.0), rng.sym(0.4));
+            let open = (rng.next_u64() & 0xFF) as u8;
+            let forced = open & (rng.next_u64() & 0xFF) as u8;
+            let h = 1 + (rng.next_u64() % 4) as u8;
+            let hf = f64::from(h);
+            let direct = |p: u8| {
+                let new = p & !open;
+                let w = table.wrench(p) + table.wrench(new) * (hf - 1.0);
+                let gas = f64::from(p.count_ones()) + (hf - 1.0) * f64::from(new.count_ones());
+                q.norm2(d * hf + e - w) / (hf * hf) + q.gas * gas / hf
+            };
+            let mut best = (0u8, f64::INFINITY);
+            for p in 0..=255u8 {
+                if p & forced == forced && direct(p) < best.1 {
+                    best = (p, direct(p));
+                }
+            }
+            let c = table.best_committed(d, e, forced, open, h);
+            assert_eq!(c.pattern & forced, forced);
+            let tol = 1e-9 * (1.0 + best.1.abs());
+            assert!((c.cost - best.1).abs() <= tol, "{c:?} vs {best:?}");
+            assert!((direct(c.pattern) - best.1).abs() <= tol);
         }
     }
 
