@@ -951,6 +951,14 @@ mod tests {
         );
     }
 
+    /// The whole flight state is one fixed-size value; keep it within a small RAM budget.
+    #[test]
+    fn state_fits_in_32_kib() {
+        let n = core::mem::size_of::<FlightSoftware<FixedController>>();
+        std::println!("FlightSoftware<FixedController>: {n} bytes");
+        assert!(n < 32 * 1024, "{n}");
+    }
+
     #[test]
     fn parameter_changes_rebuild_allocation() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
