@@ -320,6 +320,11 @@ fn wrap(a: f64) -> f64 {
     x
 }
 
+/// Largest count of an unsigned converter of `bits` bits.
+fn adc_max(bits: u32) -> f64 {
+    ((1u64 << bits.min(16)) - 1) as f64
+}
+
 fn hz_period(hz: f64, field: &str) -> Result<u64, PlantError> {
     let p = (1e9 / hz).round();
     if !(p.is_finite() && p >= 1.0) {
@@ -341,6 +346,13 @@ impl Plant {
         config: &PlantConfig,
     ) -> Result<Plant, PlantError> {
         spec.validate().map_err(|(f, r)| err(f, r))?;
+        // Jet directions are unit vectors whatever the caller built.
+        let mut spec = spec.clone();
+        for t in &mut spec.thrusters {
+            let n = t.direction[0].hypot(t.direction[1]);
+            t.direction = [t.direction[0] / n, t.direction[1] / n];
+        }
+        let spec = &spec;
         if config.step_ns == 0 || config.step_ns > 1_000_000 {
             return Err(err("config.step_ns", "plant step must be 1 ns ..= 1 ms"));
         }
@@ -1262,8 +1274,10 @@ impl Plant {
             }
         }
         s.frame_seq = s.frame_seq.wrapping_add(1);
-        let pressure = self.gas.pressure() / cal.pressure_pa_per_count;
-        let volts = self.battery.voltage() / cal.battery_v_per_count;
+        let pressure =
+            (self.gas.pressure() / cal.pressure_pa_per_count).min(adc_max(self.spec.gas.adc_bits));
+        let volts = (self.battery.voltage() / cal.battery_v_per_count)
+            .min(adc_max(self.spec.battery.adc_bits));
         self.frame = SensorFrame {
             seq: s.frame_seq,
             stamp: Nanos(now),

@@ -236,6 +236,13 @@ pub struct Scenario {
     pub faults: Vec<ScheduledFault>,
 }
 
+impl Scenario {
+    /// Parses scenario TOML text; `file` names the source in errors, which name the field.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Scenario, crate::SpecError> {
+        toml::from_str(text).map_err(|e| crate::spec::toml_error(text, file, &e))
+    }
+}
+
 /// Integration settings.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -133,15 +133,15 @@ fn drift(kind: Kind, substeps: usize) -> (f64, f64) {
             rb.reset_torques(false);
         }
         // Joint j acts between body 1 + j and its parent (base for shoulders).
-        for j in 0..4 {
+        for (j, &t) in tau.iter().enumerate() {
             let child = r.bodies[1 + j].0;
-            let parent = if j % 2 == 0 {
+            let parent = if j.is_multiple_of(2) {
                 r.bodies[0].0
             } else {
                 r.bodies[j].0
             };
-            r.world.bodies[child].add_torque(tau[j], true);
-            r.world.bodies[parent].add_torque(-tau[j], true);
+            r.world.bodies[child].add_torque(t, true);
+            r.world.bodies[parent].add_torque(-t, true);
         }
         r.world.step();
         let (l, h, lsk, hsk) = momentum(&r);

@@ -45,8 +45,8 @@ fn joint_rate_channel_follows_a_spinning_joint() {
     }
     let f = p.sensor_frame();
     let qd = p.state().qd;
-    for j in 0..4 {
-        let e = cal.rate(f.joint_rate_adc[j]) - qd[j];
+    for (j, &rate) in qd.iter().enumerate() {
+        let e = cal.rate(f.joint_rate_adc[j]) - rate;
         // Noise 5e-3 rad/s, count 2.4e-3 rad/s; 30 Hz bandwidth settled after 0.1 s.
         assert!(e.abs() < 0.03, "joint {j}: rate error {e}");
     }
