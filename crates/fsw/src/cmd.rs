@@ -684,17 +684,18 @@ mod tests {
                 },
             )
         };
-        // 0.004 is not exact in f32 (it rounds up) but is the bound: accepted, held at 0.004.
-        let a = decode(&min_on(0.004), Mode::Safe, &p()).unwrap();
+        // 0.05 is not exact in f32 (it rounds up) but is the bound: accepted, held at 0.05.
+        assert!(f64::from(0.05f32) > 0.05);
+        let a = decode(&min_on(0.05), Mode::Safe, &p()).unwrap();
         assert_eq!(
             a.command,
             Command::SetParam {
                 id: ParamId::ValveMinOn,
-                value: 0.004
+                value: 0.05
             }
         );
         assert_eq!(
-            reason(&min_on(0.0041), Mode::Safe),
+            reason(&min_on(0.0501), Mode::Safe),
             Reject::Param(ParamError::OutOfBounds)
         );
     }

@@ -229,13 +229,16 @@ pub struct FlightSoftware<C: Controller> {
     uplink_dropped: u32,
 }
 
-/// Slots of minimum on-time for `seconds` at the base rate, within `1..=SLOTS`.
+/// Longest minimum on-time the modulator is given (slots).
+pub const MAX_MIN_ON_SLOTS: u8 = 50;
+
+/// Slots of minimum on-time for `seconds` at the base rate, within `1..=MAX_MIN_ON_SLOTS`.
 fn min_on_slots(seconds: f64) -> u8 {
     let s = libm::round(seconds * f64::from(ROBOT_BASE_HZ));
     if s.is_nan() || s < 1.0 {
         1
-    } else if s > SLOTS as f64 {
-        SLOTS as u8
+    } else if s > f64::from(MAX_MIN_ON_SLOTS) {
+        MAX_MIN_ON_SLOTS
     } else {
         s as u8
     }
@@ -906,7 +909,7 @@ mod tests {
         assert!(saw_change);
     }
 
-    /// At the actuator frames, every valve pulse lasts at least the minimum on-time (2 ticks),
+    /// At the actuator frames, every valve pulse lasts at least the minimum on-time (12 ticks),
     /// across fast-cycle boundaries, and the mean thrust follows the demand.
     #[test]
     fn frames_honour_min_on_time_and_follow_demand() {
@@ -942,7 +945,8 @@ mod tests {
                 }
             }
         }
-        assert!((2..u32::MAX).contains(&shortest), "{shortest}");
+        assert_eq!(fsw.min_on_slots, 12);
+        assert!((12..u32::MAX).contains(&shortest), "{shortest}");
         let mean = sum * (1.0 / n as f64);
         let e = mean - Wrench::new(0.15, -0.05, 0.01);
         assert!(
@@ -991,7 +995,7 @@ mod tests {
                 ),
             ],
         );
-        assert_eq!(fsw.params().get(ParamId::ValveMinOn), 0.004);
+        assert!((fsw.params().get(ParamId::ValveMinOn) - 0.004).abs() < 1e-9);
         assert_eq!(fsw.min_on_slots, 4);
         assert_eq!(fsw.table.weights().gas, 3.0);
     }

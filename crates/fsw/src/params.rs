@@ -59,8 +59,8 @@ params! {
     AllocTorqueWeight = 9, "1/(N*m)^2", 32.0, 0.0, 10000.0;
     /// Allocation cost of one open valve (cost units per valve).
     AllocGasWeight = 10, "1", 1.0, 0.0, 10.0;
-    /// Valve minimum on-time (s).
-    ValveMinOn = 11, "s", 0.002, 0.001, 0.004;
+    /// Valve minimum on-time (s); the robot description's valves hold 12 ms.
+    ValveMinOn = 11, "s", 0.012, 0.001, 0.05;
     /// Tank pressure below which gas is low (Pa).
     GasLowPressure = 12, "Pa", 5.0e5, 0.0, 2.0e7;
     /// Vision loss timeout (s).

@@ -128,9 +128,9 @@ impl Harness {
                 pk(encode(
                     2,
                     &Command::SetStationPoint(Pose2 {
-                        x: 0.01,
-                        y: -0.02,
-                        theta: 0.01,
+                        x: 0.001,
+                        y: -0.001,
+                        theta: 0.0,
                     }),
                 )),
                 PACKET_LEN,
