@@ -23,10 +23,10 @@
 //!   7e-5..4e-3 (linear) and 5e-4..7e-2 (angular, default joint damping) of the motion's
 //!   momentum scale, and discarded body velocities set before their first step.
 //! - Angular momentum about the system centre of mass drifts at first order in the substep
-//!   (a joint-anchor gap of order ω²·r·h² acting as a couple): at 1 kHz, 8 substeps give
-//!   ~3e-5 relative with the arms kept off their stops and ~5e-3 when they slam into them
-//!   repeatedly; the joint gap stays ~2e-7 m (stops: ~2e-4 m at impact). Hence the default
-//!   [`PlantConfig`]: 1 ms step, 8 substeps.
+//!   (joint-anchor gaps acting as couples): at 1 kHz, 16 substeps give ~2e-5 relative with
+//!   the arms kept off their stops and ~1.3e-3 when they slam into them again and again; the
+//!   joint gap stays ~6e-8 m (stops: ~3e-5 m at impact). Hence the default [`PlantConfig`]:
+//!   1 ms step, 16 substeps (≈0.75 s of wall time per 10 s simulated on this machine).
 //! - Gripper pins are made where the plunger lands (within the capture radius of the cup
 //!   centre): a pin whose anchors start apart changes angular momentum through rapier's joint
 //!   correction. Capture then changes H by ~5e-10 kg·m²/s; the offset is in [`Truth`].

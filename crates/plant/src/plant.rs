@@ -184,9 +184,12 @@ pub struct Truth {
     pub tips: [[f64; 2]; GRIPPER_COUNT],
     /// Momentum of the robot and all objects about their joint centre of mass.
     pub momentum: Momentum,
-    /// Arm joint constraint forces from rapier's last substep, world frame (N).
+    /// Arm joint constraint forces: force on the child link from its parent, world frame (N).
+    /// Rapier's last substep; within ~1 % of the step average in smooth motion, further off on
+    /// the step where the loads jump (tests/constraint_forces.rs).
     pub joint_forces: [[f64; 2]; JOINT_COUNT],
-    /// Gripper pin constraint forces (N), when engaged.
+    /// Gripper pin constraint forces: force on the object from the tip, world frame (N), when
+    /// engaged; same caveats as `joint_forces`.
     pub pin_forces: [Option<[f64; 2]>; GRIPPER_COUNT],
     /// Where each engaged plunger sits relative to its cup centre, object frame (m).
     pub grasp_offsets: [Option<[f64; 2]>; GRIPPER_COUNT],
@@ -1111,7 +1114,8 @@ impl Plant {
         let gap = (a1 - a2).length();
         let rot: Rotation = b1.rotation() * j.data.local_frame1.rotation;
         let sub_dt = self.dt() / self.config.substeps as f64;
-        let f = rot.transform_vector(Vector::new(j.impulses[0], j.impulses[1])) / sub_dt;
+        // Rapier stores the impulse on body 1; the force on body 2 is its opposite.
+        let f = -rot.transform_vector(Vector::new(j.impulses[0], j.impulses[1])) / sub_dt;
         Some((gap, arr(f)))
     }
 

@@ -256,11 +256,14 @@ pub struct PlantConfig {
 }
 
 impl Default for PlantConfig {
-    /// 1 kHz with 4 substeps: see the crate docs for the measured momentum figures.
+    /// 1 kHz with 16 substeps. Measured (tests/momentum.rs, 10 s of random arm torques, ideal
+    /// table): linear momentum drift ~7e-14 relative; angular ~2e-5 relative with the arms off
+    /// their stops, ~1.3e-3 when they slam into the stops again and again; joint gap ~6e-8 m.
+    /// The angular drift is first order in the substep length (0.5 ms × 16 halves it again).
     fn default() -> Self {
         PlantConfig {
             step_ns: 1_000_000,
-            substeps: 4,
+            substeps: 16,
             seed: 1,
         }
     }

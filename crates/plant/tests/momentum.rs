@@ -70,7 +70,7 @@ fn run(config: &PlantConfig, seconds: f64, scale: f64, centred: bool) -> Drift {
 fn momentum_conserved_under_random_arm_torques_for_10_s() {
     let d = run(&PlantConfig::default(), 10.0, 0.5, true);
     println!(
-        "default config (1 kHz, 8 substeps): linear drift {:.3e}, angular drift {:.3e}, max joint gap {:.3e} m",
+        "default config (1 kHz, 16 substeps): linear drift {:.3e}, angular drift {:.3e}, max joint gap {:.3e} m",
         d.linear, d.angular, d.gap
     );
     assert!(d.linear <= 1e-9, "linear momentum drift {:e}", d.linear);
