@@ -600,16 +600,18 @@ impl Plant {
             frame: SensorFrame::default(),
             spec: spec.clone(),
         };
-        plant.set_state(&GeneralizedState {
-            base: base_pose,
-            base_velocity: [
-                init.base_velocity.vx,
-                init.base_velocity.vy,
-                init.base_velocity.omega,
-            ],
-            q: init.joint_angles,
-            qd: init.joint_rates,
-        })?;
+        plant
+            .set_state(&GeneralizedState {
+                base: base_pose,
+                base_velocity: [
+                    init.base_velocity.vx,
+                    init.base_velocity.vy,
+                    init.base_velocity.omega,
+                ],
+                q: init.joint_angles,
+                qd: init.joint_rates,
+            })
+            .map_err(|e| err(format!("initial.{}", e.field), e.reason))?;
         plant.update_faults();
         plant.sample_sensors();
         Ok(plant)
@@ -967,6 +969,11 @@ impl Plant {
         Momentum::of(&self.bodies())
     }
 
+    /// Momentum of the robot alone (base and links), objects excluded.
+    pub fn robot_momentum(&self) -> Momentum {
+        Momentum::of(&self.bodies()[..1 + JOINT_COUNT])
+    }
+
     /// Generalized coordinates and speeds of the robot.
     pub fn state(&self) -> GeneralizedState {
         let b = self.base_state();
@@ -1010,6 +1017,19 @@ impl Plant {
             .any(|x| !x.is_finite())
         {
             return Err(err("state", "must be finite"));
+        }
+        // Outside the stops the joint limits would fling the links back.
+        for j in 0..JOINT_COUNT {
+            let js = self.spec.joint(j);
+            if !(js.lower_limit..=js.upper_limit).contains(&s.q[j]) {
+                return Err(err(
+                    format!("joint_angles[{j}]"),
+                    format!(
+                        "{} rad is outside the stops [{}, {}] rad",
+                        s.q[j], js.lower_limit, js.upper_limit
+                    ),
+                ));
+            }
         }
         let bo = [s.base.x, s.base.y];
         let w0 = s.base_velocity[2];

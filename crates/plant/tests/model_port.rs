@@ -57,6 +57,17 @@ fn set_state_round_trips() {
         })
         .is_err()
     );
+    let e = p.set_state(&GeneralizedState {
+        q: [0.0, 3.0, 0.0, 0.0],
+        ..Default::default()
+    });
+    assert_eq!(e.unwrap_err().field, "joint_angles[1]");
+    let mut sc = scenario();
+    sc.initial.joint_angles[2] = -2.0;
+    let e = plant::Plant::new(&common::spec(), &sc, &PlantConfig::default())
+        .err()
+        .unwrap();
+    assert_eq!(e.field, "initial.joint_angles[2]");
 }
 
 #[test]
