@@ -27,7 +27,8 @@ use crate::modes::{Facts, Mode, ModeManager, Transition};
 use crate::params::{ParamId, Params};
 use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
 use crate::thrusters::{
-    AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveSchedule, Wrench,
+    AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
+    ValveSchedule, ValveTiming, Wrench,
 };
 use crate::time::{Clock, Nanos};
 use crate::tlm::{Point, TLM_PACKET_LEN, Telemetry};
@@ -208,7 +209,7 @@ pub struct FlightSoftware<C: Controller> {
     geometry: ThrusterGeometry,
     table: PatternTable,
     modulator: Modulator<SLOTS>,
-    min_on_slots: u8,
+    valves: ValveModel,
     fdir: Fdir,
     verdict: Verdict,
     controller: C,
@@ -229,19 +230,14 @@ pub struct FlightSoftware<C: Controller> {
     uplink_dropped: u32,
 }
 
-/// Longest minimum on-time the modulator is given (slots).
-pub const MAX_MIN_ON_SLOTS: u8 = 50;
-
-/// Slots of minimum on-time for `seconds` at the base rate, within `1..=MAX_MIN_ON_SLOTS`.
-fn min_on_slots(seconds: f64) -> u8 {
-    let s = libm::round(seconds * f64::from(ROBOT_BASE_HZ));
-    if s.is_nan() || s < 1.0 {
-        1
-    } else if s > f64::from(MAX_MIN_ON_SLOTS) {
-        MAX_MIN_ON_SLOTS
-    } else {
-        s as u8
-    }
+/// The valve timing the parameters describe, in base ticks.
+fn valve_timing(p: &Params) -> ValveTiming {
+    ValveTiming::from_secs(
+        p.get(ParamId::ValveOpenDelay),
+        p.get(ParamId::ValveCloseDelay),
+        p.get(ParamId::ValveMinOn),
+        1.0 / f64::from(ROBOT_BASE_HZ),
+    )
 }
 
 fn weights(p: &Params) -> AllocWeights {
@@ -258,8 +254,8 @@ impl<C: Controller> FlightSoftware<C> {
         let params = Params::new();
         let sched = Scheduler::new(ROBOT_BASE_HZ, config.epoch, &ROBOT_GROUPS)
             .map_err(InitError::Schedule)?;
-        let min_on = min_on_slots(params.get(ParamId::ValveMinOn));
-        let modulator = Modulator::new(min_on, true).map_err(InitError::Modulator)?;
+        let timing = valve_timing(&params);
+        let modulator = Modulator::for_valves(&timing, true).map_err(InitError::Modulator)?;
         Ok(Self {
             sched,
             modes: ModeManager::new(),
@@ -269,7 +265,7 @@ impl<C: Controller> FlightSoftware<C> {
             tlm: Telemetry::new(),
             geometry: config.geometry,
             modulator,
-            min_on_slots: min_on,
+            valves: ValveModel::new(timing),
             fdir: Fdir::new(config.fdir),
             verdict: Verdict {
                 tripped: 0,
@@ -358,12 +354,13 @@ impl<C: Controller> FlightSoftware<C> {
         &self.schedule
     }
 
-    /// Mean base wrench the valves make over the current fast cycle (base frame).
+    /// Mean base wrench the valves are predicted to make over the current fast cycle (base
+    /// frame), valve delays and minimum on-time included.
     pub fn thrust(&self) -> Wrench {
         self.io.thrust
     }
 
-    /// Valve-seconds of gas spent since start (s).
+    /// Valve-seconds of gas spent since start (s), as the valve model predicts them flowing.
     pub fn gas_used(&self) -> f64 {
         self.valve_slots as f64 / f64::from(ROBOT_BASE_HZ)
     }
@@ -434,7 +431,8 @@ impl<C: Controller> FlightSoftware<C> {
         } else {
             0
         };
-        self.valve_slots += u64::from(valves.count_ones());
+        let flowing = self.valves.step(valves);
+        self.valve_slots += u64::from(flowing.count_ones());
         self.frame.seq = self.frame.seq.wrapping_add(1);
         self.frame.valves = valves;
         self.tlm.set(Point::Tick, rel.tick as f64);
@@ -456,7 +454,8 @@ impl<C: Controller> FlightSoftware<C> {
             Wrench::ZERO
         };
         self.schedule_tick = tick;
-        let thrust = self.schedule.mean_wrench(&self.table);
+        // What the valves will actually push this cycle, delays and minimum on-time included.
+        let thrust = self.valves.predict(&self.schedule).mean_wrench(&self.table);
         let arms = self.controller.arms(&ctx, &thrust);
         self.io.thrust = thrust;
         self.torque_cmd = arms.torque;
@@ -692,13 +691,13 @@ impl<C: Controller> FlightSoftware<C> {
                     | ParamId::AllocGasWeight => {
                         self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
                     }
-                    ParamId::ValveMinOn => {
-                        let n = min_on_slots(value);
-                        if n != self.min_on_slots
-                            && let Ok(m) = Modulator::new(n, true)
+                    ParamId::ValveMinOn | ParamId::ValveOpenDelay | ParamId::ValveCloseDelay => {
+                        let t = valve_timing(&self.io.params);
+                        if t != *self.valves.timing()
+                            && let Ok(m) = Modulator::for_valves(&t, true)
                         {
                             self.modulator = m;
-                            self.min_on_slots = n;
+                            self.valves.set_timing(t);
                         }
                     }
                     _ => {}
@@ -909,8 +908,9 @@ mod tests {
         assert!(saw_change);
     }
 
-    /// At the actuator frames, every valve pulse lasts at least the minimum on-time (12 ticks),
-    /// across fast-cycle boundaries, and the mean thrust follows the demand.
+    /// At the actuator frames, every commanded valve pulse lasts at least minimum on-time plus
+    /// opening delay (20 ticks), across fast-cycle boundaries, and the thrust of valves behaving as
+    /// the robot description says follows the demand on average.
     #[test]
     fn frames_honour_min_on_time_and_follow_demand() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
@@ -928,14 +928,15 @@ mod tests {
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
         let table = PatternTable::new(&config().geometry, weights(&Params::new()));
+        let mut truth = ValveModel::new(valve_timing(&Params::new()));
         let mut run_len = [0u32; 8];
         let mut shortest = u32::MAX;
         let mut sum = Wrench::ZERO;
-        let n = 4000u64;
+        let n = 10_000u64;
         for k in 310..310 + n {
             clock.set(fsw.next_release_time());
             let f = fsw.tick(&clock, &sensors(k)).unwrap();
-            sum += table.wrench(f.valves);
+            sum += table.wrench(truth.step(f.valves));
             for (i, r) in run_len.iter_mut().enumerate() {
                 if f.valves & (1 << i) != 0 {
                     *r += 1;
@@ -945,8 +946,9 @@ mod tests {
                 }
             }
         }
-        assert_eq!(fsw.min_on_slots, 12);
-        assert!((12..u32::MAX).contains(&shortest), "{shortest}");
+        // Commanded pulses: at least minimum open (12) + opening delay (8) ticks.
+        assert_eq!(fsw.modulator.min_on(), 20);
+        assert!((20..u32::MAX).contains(&shortest), "{shortest}");
         let mean = sum * (1.0 / n as f64);
         let e = mean - Wrench::new(0.15, -0.05, 0.01);
         assert!(
@@ -996,7 +998,7 @@ mod tests {
             ],
         );
         assert!((fsw.params().get(ParamId::ValveMinOn) - 0.004).abs() < 1e-9);
-        assert_eq!(fsw.min_on_slots, 4);
+        assert_eq!(fsw.modulator.min_on(), 4 + 8);
         assert_eq!(fsw.table.weights().gas, 3.0);
     }
 }

@@ -59,7 +59,7 @@ params! {
     AllocTorqueWeight = 9, "1/(N*m)^2", 32.0, 0.0, 10000.0;
     /// Allocation cost of one open valve (cost units per valve).
     AllocGasWeight = 10, "1", 1.0, 0.0, 10.0;
-    /// Valve minimum on-time (s); the robot description's valves hold 12 ms.
+    /// Valve minimum time open once open (s); the robot description's valves hold 12 ms.
     ValveMinOn = 11, "s", 0.012, 0.001, 0.05;
     /// Tank pressure below which gas is low (Pa).
     GasLowPressure = 12, "Pa", 5.0e5, 0.0, 2.0e7;
@@ -71,6 +71,10 @@ params! {
     ThrusterAnomalyAccel = 15, "m/s^2", 0.01, 0.0, 1.0;
     /// Estimator divergence threshold on the position innovation (m).
     EstimatorInnovationLimit = 16, "m", 0.05, 0.001, 1.0;
+    /// Valve opening delay, drive bit to gas flowing (s); robot description: 8 ms.
+    ValveOpenDelay = 17, "s", 0.008, 0.0, 0.05;
+    /// Valve closing delay, drive bit cleared to gas stopped (s); robot description: 6 ms.
+    ValveCloseDelay = 18, "s", 0.006, 0.0, 0.05;
 }
 
 /// Number of parameters.

@@ -384,13 +384,14 @@ impl PatternTable {
     /// shut (lowest pattern number on a tie). A conflicting request (`must_on & must_off ≠ 0`)
     /// honours `must_on`.
     pub fn best_with(&self, demand: Wrench, must_on: u8, must_off: u8) -> Choice {
-        self.best_in(demand, must_on, !(must_on | must_off))
+        self.best_in(demand, must_on, !(must_on | must_off), 0.0)
     }
 
     /// The cheapest `p = base ∪ s` over the subsets `s` of `free` (disjoint from `base`), lowest
     /// pattern number on a tie. Enumerates only those `2^|free|` patterns, with the precomputed
-    /// form `J = c(p) − 2 W(p)ᵀ Q D + ‖D‖²_Q`.
-    fn best_in(&self, demand: Wrench, base: u8, free: u8) -> Choice {
+    /// form `J = c(p) − 2 W(p)ᵀ Q D + ‖D‖²_Q + gas_adjust · n(p)` (`gas_adjust` shifts the gas
+    /// weight from the table's).
+    fn best_in(&self, demand: Wrench, base: u8, free: u8, gas_adjust: f64) -> Choice {
         let free = free & !base;
         let q = &self.weights;
         let (dx, dy, dt) = (
@@ -407,7 +408,8 @@ impl PatternTable {
         loop {
             let p = base | sub;
             let w = &self.wrench[usize::from(p)];
-            let c = self.base_cost[usize::from(p)] - 2.0 * (w.fx * dx + w.fy * dy + w.tz * dt);
+            let c = self.base_cost[usize::from(p)] - 2.0 * (w.fx * dx + w.fy * dy + w.tz * dt)
+                + gas_adjust * f64::from(p.count_ones());
             if c < best.cost {
                 best = Choice {
                     pattern: p,
@@ -425,25 +427,21 @@ impl PatternTable {
 }
 
 impl PatternTable {
-    /// The slot pattern for a modulator whose valves, once opened, stay open `h` slots: among the
-    /// patterns with every `forced` valve open, the one whose commitment over the next `h` slots
-    /// best makes `T = h·D + e`. A candidate `p` commits `W(p)` now and the wrench of the valves it
-    /// newly opens, `W(p ∖ open)`, for the `h − 1` slots after:
+    /// The slot pattern for a modulator whose valves, once opened, stay commanded `h` slots and
+    /// then flow `h' = h + δ` slots (δ = close delay − open delay, in slots; 0 for ideal valves):
+    /// among the patterns with every `forced` valve open, the one whose commitment best makes
+    /// `T = h·D + e` over the next `h` slots. A candidate `p` splits into the valves kept open,
+    /// `s = p ∩ open` (which must include `forced`), giving `W(s)` for this slot, and those newly
+    /// opened, `m = p ∖ open`, giving `h'·W(m)` over their minimum pulse:
     ///
     /// ```text
-    /// J_h(p) = ‖T − W(p) − (h−1)·W(p ∖ open)‖²_Q / h² + w_gas (n(p) + (h−1) n(p ∖ open)) / h
-    /// ```
-    ///
-    /// Splitting `p` into the valves kept open, `s = p ∩ open` (which must include `forced`), and
-    /// those newly opened, `m = p ∖ open`, gives
-    ///
-    /// ```text
-    /// J_h = ‖(T − W(s))/h − W(m)‖²_Q + w_gas n(m) + w_gas n(s)/h
+    /// J_h(p) = ‖T − W(s) − h'·W(m)‖²_Q / h² + w_gas (n(s) + h'·n(m)) / h
+    ///        = (h'/h)² (‖(T − W(s))/h' − W(m)‖²_Q + w_gas (h/h') n(m)) + w_gas n(s)/h
     /// ```
     ///
     /// so for each `s` the best `m` is a precomputed-form search over the shut valves: at most 256
-    /// candidates in all. With `h = 1` this is [`PatternTable::best`] against `D + e`. Returns the
-    /// pattern and `J_h`.
+    /// candidates in all. With `h = 1, δ = 0` this is [`PatternTable::best`] against `D + e`.
+    /// Returns the pattern and `J_h`.
     pub fn best_committed(
         &self,
         demand: Wrench,
@@ -451,11 +449,15 @@ impl PatternTable {
         forced: u8,
         open: u8,
         h: u8,
+        delta: i8,
     ) -> Choice {
         let hf = f64::from(h.max(1));
+        let h2 = (hf + f64::from(delta)).max(1.0);
         let open = open | forced;
         let target = demand * hf + err;
         let kept_free = open & !forced;
+        let g = self.weights.gas;
+        let scale = (h2 / hf) * (h2 / hf);
         let mut best = Choice {
             pattern: forced,
             cost: f64::INFINITY,
@@ -463,9 +465,9 @@ impl PatternTable {
         let mut sub = 0u8;
         loop {
             let s = forced | sub;
-            let d = (target - self.wrench[usize::from(s)]) * (1.0 / hf);
-            let m = self.best_in(d, 0, !open);
-            let c = m.cost + self.weights.gas * f64::from(s.count_ones()) / hf;
+            let d = (target - self.wrench[usize::from(s)]) * (1.0 / h2);
+            let m = self.best_in(d, 0, !open, g * (hf / h2 - 1.0));
+            let c = scale * m.cost + g * f64::from(s.count_ones()) / hf;
             if c < best.cost {
                 best = Choice {
                     pattern: s | m.pattern,
@@ -529,6 +531,8 @@ impl<const S: usize> ValveSchedule<S> {
 #[derive(Clone, Copy, Debug)]
 pub struct Modulator<const S: usize> {
     min_on: u8,
+    /// Flow time minus command time of a pulse (slots): close delay − open delay.
+    delta: i8,
     /// Consecutive slots each valve has been open (0 = shut).
     on_run: [u8; THRUSTER_COUNT],
     /// Accumulated shortfall (wrench × slots).
@@ -548,10 +552,25 @@ impl<const S: usize> Modulator<S> {
         }
         Ok(Self {
             min_on: min_on_slots,
+            delta: 0,
             on_run: [0; THRUSTER_COUNT],
             err: Wrench::ZERO,
             carry,
         })
+    }
+
+    /// A modulator for real valves with timing `t` (slots): pulses are commanded at least
+    /// [`ValveTiming::command_min_on`] slots so that the flow time is linear in the command time,
+    /// `flow = command + δ`, and every rising edge books the pulse's offset δ.
+    pub fn for_valves(t: &ValveTiming, carry: bool) -> Result<Self, ModulatorError> {
+        let mut m = Self::new(t.command_min_on(), carry)?;
+        m.delta = t.pulse_offset();
+        Ok(m)
+    }
+
+    /// Commanded minimum pulse (slots).
+    pub fn min_on(&self) -> u8 {
+        self.min_on
     }
 
     /// The accumulated shortfall (wrench × slots).
@@ -603,11 +622,15 @@ impl<const S: usize> Modulator<S> {
         let reach = table.reach() * f64::from(h);
         let mut out = ValveSchedule::SHUT;
         for slot in out.slots.iter_mut() {
+            let open = self.open();
             let p = table
-                .best_committed(demand, self.err, self.must_stay_on(), self.open(), h)
+                .best_committed(demand, self.err, self.must_stay_on(), open, h, self.delta)
                 .pattern;
             *slot = p;
-            let e = self.err + demand - table.wrench(p);
+            // A pulse flows δ slots longer (or shorter) than commanded: book it at its rising edge.
+            let rising = p & !open;
+            let e =
+                self.err + demand - table.wrench(p) - table.wrench(rising) * f64::from(self.delta);
             self.err = Wrench::new(
                 e.fx.clamp(-reach.fx, reach.fx),
                 e.fy.clamp(-reach.fy, reach.fy),
@@ -622,6 +645,144 @@ impl<const S: usize> Modulator<S> {
             }
         }
         out
+    }
+}
+
+/// Solenoid valve timing, in slots (base ticks), as the valve behaves: it opens `open_delay`
+/// after its drive bit is set, stays open at least `min_on` once open, starts closing when the bit
+/// is clear and the minimum is served, and shuts `close_delay` later (gas flows while closing).
+///
+/// A commanded pulse of `L` slots therefore flows `max(L − open_delay, min_on) + close_delay`
+/// slots: linear, `L + δ` with `δ = close_delay − open_delay`, once `L ≥ min_on + open_delay`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ValveTiming {
+    /// Drive bit set to gas flowing (slots).
+    pub open_delay: u8,
+    /// Drive bit cleared (after the minimum on-time) to gas stopped (slots).
+    pub close_delay: u8,
+    /// Least time open once open (slots).
+    pub min_on: u8,
+}
+
+impl ValveTiming {
+    /// Ideal valves: no delays, minimum on-time `min_on` slots.
+    pub const fn ideal(min_on: u8) -> Self {
+        Self {
+            open_delay: 0,
+            close_delay: 0,
+            min_on,
+        }
+    }
+
+    /// From times in seconds and the slot length `slot` (s), each rounded to the nearest slot
+    /// (minimum on-time at least 1, all at most 100).
+    pub fn from_secs(open_delay: f64, close_delay: f64, min_on: f64, slot: f64) -> Self {
+        let q = |t: f64, lo: f64| {
+            let n = libm::round(t / slot);
+            if n.is_nan() || n < lo {
+                lo as u8
+            } else if n > 100.0 {
+                100
+            } else {
+                n as u8
+            }
+        };
+        Self {
+            open_delay: q(open_delay, 0.0),
+            close_delay: q(close_delay, 0.0),
+            min_on: q(min_on, 1.0),
+        }
+    }
+
+    /// Shortest commanded pulse whose flow time is linear in its length: `min_on + open_delay`.
+    pub fn command_min_on(&self) -> u8 {
+        self.min_on.saturating_add(self.open_delay).max(1)
+    }
+
+    /// Flow time minus command time for such pulses: `close_delay − open_delay` (slots).
+    pub fn pulse_offset(&self) -> i8 {
+        (i16::from(self.close_delay) - i16::from(self.open_delay)).clamp(-127, 127) as i8
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    Shut,
+    Opening(u8),
+    Open(u8),
+    Closing(u8),
+}
+
+/// A model of the eight valves at slot resolution, stepped with the drive bits of each slot:
+/// predicts which jets are flowing, for the thrust the controller and FDIR should expect.
+#[derive(Clone, Copy, Debug)]
+pub struct ValveModel {
+    timing: ValveTiming,
+    phase: [Phase; THRUSTER_COUNT],
+}
+
+impl ValveModel {
+    /// All valves shut.
+    pub const fn new(timing: ValveTiming) -> Self {
+        Self {
+            timing,
+            phase: [Phase::Shut; THRUSTER_COUNT],
+        }
+    }
+
+    /// The timing modelled.
+    pub fn timing(&self) -> &ValveTiming {
+        &self.timing
+    }
+
+    /// Changes the timing, keeping each valve's phase.
+    pub fn set_timing(&mut self, timing: ValveTiming) {
+        self.timing = timing;
+    }
+
+    /// Applies one slot's drive bits; returns the jets flowing during that slot.
+    pub fn step(&mut self, drive: u8) -> u8 {
+        let t = self.timing;
+        let mut flowing = 0u8;
+        for (i, ph) in self.phase.iter_mut().enumerate() {
+            let cmd = drive & (1 << i) != 0;
+            *ph = match *ph {
+                Phase::Shut if cmd && t.open_delay == 0 => Phase::Open(0),
+                Phase::Shut if cmd => Phase::Opening(0),
+                Phase::Shut => Phase::Shut,
+                Phase::Opening(n) if n + 1 >= t.open_delay => Phase::Open(0),
+                Phase::Opening(n) => Phase::Opening(n + 1),
+                Phase::Open(n) if !cmd && n.saturating_add(1) >= t.min_on => {
+                    if t.close_delay == 0 {
+                        Phase::Shut
+                    } else {
+                        Phase::Closing(0)
+                    }
+                }
+                Phase::Open(n) => Phase::Open(n.saturating_add(1)),
+                Phase::Closing(n) if n + 1 >= t.close_delay => Phase::Shut,
+                Phase::Closing(n) => Phase::Closing(n + 1),
+            };
+            if matches!(*ph, Phase::Open(_) | Phase::Closing(_)) {
+                flowing |= 1 << i;
+            }
+        }
+        flowing
+    }
+
+    /// What [`ValveModel::step`] would return over `slots`, without changing the model.
+    pub fn predict<const S: usize>(&self, slots: &ValveSchedule<S>) -> ValveSchedule<S> {
+        let mut m = *self;
+        let mut out = ValveSchedule::SHUT;
+        for (o, d) in out.slots.iter_mut().zip(slots.slots) {
+            *o = m.step(d);
+        }
+        out
+    }
+
+    /// Forgets everything: all shut (after power to the valves was cut).
+    pub fn reset(&mut self) {
+        self.phase = [Phase::Shut; THRUSTER_COUNT];
     }
 }
 
@@ -925,12 +1086,15 @@ mod tests {
             let e = Wrench::new(rng.sym(2.0), rng.sym(2.0), rng.sym(0.4));
             let open = (rng.next_u64() & 0xFF) as u8;
             let forced = open & (rng.next_u64() & 0xFF) as u8;
-            let h = 1 + (rng.next_u64() % 4) as u8;
+            let h = 1 + (rng.next_u64() % 20) as u8;
+            let delta = -((rng.next_u64() % 3) as i8);
             let hf = f64::from(h);
+            let h2 = (hf + f64::from(delta)).max(1.0);
             let direct = |p: u8| {
                 let new = p & !open;
-                let w = table.wrench(p) + table.wrench(new) * (hf - 1.0);
-                let gas = f64::from(p.count_ones()) + (hf - 1.0) * f64::from(new.count_ones());
+                let kept = p & open;
+                let w = table.wrench(kept) + table.wrench(new) * h2;
+                let gas = f64::from(kept.count_ones()) + h2 * f64::from(new.count_ones());
                 q.norm2(d * hf + e - w) / (hf * hf) + q.gas * gas / hf
             };
             let mut best = (0u8, f64::INFINITY);
@@ -939,11 +1103,74 @@ mod tests {
                     best = (p, direct(p));
                 }
             }
-            let c = table.best_committed(d, e, forced, open, h);
+            let c = table.best_committed(d, e, forced, open, h, delta);
             assert_eq!(c.pattern & forced, forced);
             let tol = 1e-9 * (1.0 + best.1.abs());
             assert!((c.cost - best.1).abs() <= tol, "{c:?} vs {best:?}");
             assert!((direct(c.pattern) - best.1).abs() <= tol);
+        }
+    }
+
+    /// The robot description's valves: open 8 ms, close 6 ms, minimum open 12 ms, 1 ms slots.
+    fn robot_valves() -> ValveTiming {
+        ValveTiming::from_secs(0.008, 0.006, 0.012, 1e-3)
+    }
+
+    #[test]
+    fn valve_model_pulse_shapes() {
+        let t = robot_valves();
+        assert_eq!((t.open_delay, t.close_delay, t.min_on), (8, 6, 12));
+        assert_eq!((t.command_min_on(), t.pulse_offset()), (20, -2));
+        for len in [1usize, 5, 12, 20, 21, 30] {
+            let mut m = ValveModel::new(t);
+            let mut first = None;
+            let mut flow = 0;
+            for k in 0..100 {
+                let f = m.step(if k < len { 0x01 } else { 0 });
+                if f != 0 {
+                    first.get_or_insert(k);
+                    flow += 1;
+                }
+            }
+            // Flow starts 8 slots after the command and lasts max(L − 8, 12) + 6 slots.
+            assert_eq!(first, Some(8), "{len}");
+            assert_eq!(flow, len.saturating_sub(8).max(12) + 6, "{len}");
+        }
+        let mut ideal = ValveModel::new(ValveTiming::ideal(1));
+        assert_eq!([ideal.step(3), ideal.step(1), ideal.step(0)], [3, 1, 0]);
+    }
+
+    /// With the robot's valves as the truth, the modulator that knows their timing delivers the
+    /// demanded mean wrench; one that takes them for ideal (same 12 ms minimum) over-delivers.
+    #[test]
+    fn modulator_with_valve_timing_delivers_mean_demand() {
+        let table = PatternTable::new(&geom(), AllocWeights::DEFAULT);
+        let t = robot_valves();
+        let demands = [
+            Wrench::new(0.1, 0.0, 0.0),
+            Wrench::new(-0.05, 0.2, 0.01),
+            Wrench::new(0.3, -0.3, -0.03),
+        ];
+        for d in demands {
+            let mean_of = |mut m: Modulator<4>| {
+                let mut valves = ValveModel::new(t);
+                let mut sum = Wrench::ZERO;
+                let cycles = 2500; // 10 s
+                for _ in 0..cycles {
+                    for p in m.plan(&table, d).slots {
+                        sum += table.wrench(valves.step(p));
+                    }
+                }
+                sum * (1.0 / (4 * cycles) as f64)
+            };
+            let aware = mean_of(Modulator::for_valves(&t, true).unwrap());
+            let naive = mean_of(Modulator::new(t.min_on, true).unwrap());
+            let q = AllocWeights::DEFAULT;
+            let ea = libm::sqrt(q.norm2(aware - d));
+            let en = libm::sqrt(q.norm2(naive - d));
+            std::println!("demand {d:?}: timing-aware error {ea:.4}, naive error {en:.4}");
+            assert!(ea < 0.01, "{aware:?}");
+            assert!(ea < en);
         }
     }
 
