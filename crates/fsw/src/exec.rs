@@ -7,8 +7,9 @@
 //! 2. Run the groups due, each bracketed by execution-time measurement; an overrun raises
 //!    [`EventId::Overrun`]:
 //!    - **fast** (250 Hz): estimate → base wrench demand → 256-pattern allocation and sigma-delta
-//!      modulation into one valve pattern per base tick → arm torques given that cycle's thrust
-//!      → DAC counts (limited to `TorqueLimit`), grippers.
+//!      modulation into one valve pattern per base tick → arm torques given the thrust the valve
+//!      model predicts for this cycle (delays included) → DAC counts (limited to `TorqueLimit`),
+//!      grippers.
 //!    - **medium** (50 Hz): guidance ([`Controller::guidance`]).
 //!    - **slow** (10 Hz): ground commands, FDIR, automatic mode transitions, housekeeping telemetry.
 //!    - **health** (1 Hz): heartbeat event, timing telemetry.

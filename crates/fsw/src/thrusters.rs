@@ -30,6 +30,14 @@
 //! for the whole commitment it makes (see [`PatternTable::best_committed`]), which keeps the
 //! modulator from opening a jet and then fighting it with its twin.
 //!
+//! Real valves ([`ValveTiming`]) open late, hold a minimum time once open and close late, so a
+//! commanded pulse of `L` slots flows `max(L − t_open, t_min) + t_close`. The modulator built with
+//! [`Modulator::for_valves`] commands pulses of at least `t_min + t_open`, where the flow is
+//! linear, `L + δ` with `δ = t_close − t_open`, and books δ at each rising edge, so its
+//! bookkeeping matches the gas that flows. [`ValveModel`] mirrors the valves slot by slot and
+//! predicts the thrust the base will actually feel (for the controller's momentum targets and
+//! FDIR's expected acceleration).
+//!
 //! # Baseline
 //!
 //! [`PinvPwm`] is the textbook alternative used for comparison: duties `u = B⁺ D` from the
