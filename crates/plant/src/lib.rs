@@ -11,6 +11,24 @@
 //!   frame; [`Plant::truth`] gives ground truth; [`Plant::set_state`] and
 //!   [`Plant::accelerations`] serve model checks.
 //!
+//! ```
+//! use fsw::hw::ActuatorFrame;
+//! use plant::{Plant, PlantConfig, RobotSpec, Scenario};
+//!
+//! let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml")?;
+//! let calibration = spec.calibration(); // shared with the flight software
+//! let mut plant = Plant::new(&spec, &Scenario::default(), &PlantConfig::default())?;
+//! let cmd = ActuatorFrame { valves: 0b1, ..ActuatorFrame::SAFE };
+//! for _ in 0..100 {
+//!     let frame = plant.step(&cmd);
+//!     assert_eq!(frame.stamp, plant.time());
+//! }
+//! let truth = plant.truth();
+//! assert!(truth.thrusters_firing & 1 != 0); // open after its 8 ms delay
+//! assert!(calibration.angle(plant.sensor_frame().joint_angle_adc[0]).abs() < 1e-2);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Mechanics: every body is a rapier dynamic body; arm joints and gripper pins are impulse
 //! joints (contacts between linked bodies off, sleeping off). Joint torques are applied as equal
 //! and opposite torques on the joint's two bodies, jets as forces at their nozzles; all user
