@@ -49,6 +49,15 @@
 //!   centre): a pin whose anchors start apart changes angular momentum through rapier's joint
 //!   correction. Capture then changes H by ~5e-10 kg·m²/s; the offset is in [`Truth`].
 
+//!
+//! Simplifications (each a modelling assumption, not a property of the testbed):
+//! thrust is constant while the tank has gas (regulated supply); grippers draw no gas; the
+//! motors are ideal torque sources up to their peak (no back-EMF, no angle dependence); the
+//! elbow cable is rigid (a pure ratio); grounded friction acts on the base only; the links ride
+//! above objects and bumpers and touch nothing, while base, objects and walls collide; vision
+//! reports the first [`fsw::hw::MAX_VISION_OBJECTS`] objects; a flat battery cuts motors,
+//! valves and gripper solenoids.
+
 mod gripper;
 mod noise;
 mod plant;
