@@ -934,10 +934,25 @@ mod tests {
         let mut shortest = u32::MAX;
         let mut sum = Wrench::ZERO;
         let n = 10_000u64;
+        // The thrust predicted at each fast release against what the valves then do.
+        let mut predicted = Wrench::ZERO;
+        let mut cycle = Wrench::ZERO;
+        let mut worst: f64 = 0.0;
         for k in 310..310 + n {
             clock.set(fsw.next_release_time());
             let f = fsw.tick(&clock, &sensors(k)).unwrap();
-            sum += table.wrench(truth.step(f.valves));
+            let w = table.wrench(truth.step(f.valves));
+            sum += w;
+            if k % 4 == 0 {
+                predicted = fsw.thrust();
+                cycle = Wrench::ZERO;
+            }
+            cycle += w * 0.25;
+            // After 1 s the two models have seen the same commands long enough to agree.
+            if k % 4 == 3 && k > 1310 {
+                let d = cycle - predicted;
+                worst = worst.max(d.fx.abs() + d.fy.abs() + d.tz.abs());
+            }
             for (i, r) in run_len.iter_mut().enumerate() {
                 if f.valves & (1 << i) != 0 {
                     *r += 1;
@@ -947,6 +962,7 @@ mod tests {
                 }
             }
         }
+        assert!(worst < 1e-12, "predicted thrust off by {worst}");
         // Commanded pulses: at least minimum open (12) + opening delay (8) ticks.
         assert_eq!(fsw.modulator.min_on(), 20);
         assert!((20..u32::MAX).contains(&shortest), "{shortest}");
