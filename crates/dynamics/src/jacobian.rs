@@ -90,28 +90,54 @@ impl<const N: usize> AugmentedJacobian<N> {
         a
     }
 
-    /// Rows scaled to unit max-norm (units differ row to row: m/s², N, N·m) and the scales.
-    fn equilibrated(&self) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), SolveError> {
-        let mut js = self.j;
-        let mut scale = SVector::<f64, N>::zeros();
-        for r in 0..self.rows {
+    /// Rows scaled to unit max-norm (units differ row to row: m/s², N, N·m), row-major and
+    /// padded with the identity to N × N, with the scales and the scaled matrix's 1-norm.
+    fn equilibrated(&self) -> Result<([[f64; N]; N], [f64; N], f64), SolveError> {
+        let mut rows = [[0.0; N]; N];
+        let mut scale = [1.0; N];
+        let mut col_sums = [0.0; N];
+        for (r, row) in rows.iter_mut().enumerate() {
+            if r >= self.rows {
+                row[r] = 1.0;
+                continue;
+            }
             let mut m = 0.0f64;
-            for c in 0..self.cols {
-                let v = self.j[(r, c)];
-                if !v.is_finite() {
-                    return Err(SolveError::NonFinite);
-                }
+            for (c, v) in row.iter_mut().enumerate().take(self.cols) {
+                *v = self.j[(r, c)];
                 m = m.max(v.abs());
+            }
+            if !m.is_finite() {
+                return Err(SolveError::NonFinite);
             }
             if m == 0.0 {
                 return Err(SolveError::Singular { rcond: 0.0 });
             }
             scale[r] = 1.0 / m;
-            for c in 0..self.cols {
-                js[(r, c)] *= scale[r];
+            for (v, s) in row.iter_mut().zip(col_sums.iter_mut()) {
+                *v *= scale[r];
+                *s += v.abs();
             }
         }
-        Ok((js, scale))
+        let norm = col_sums
+            .iter()
+            .take(self.cols)
+            .fold(0.0f64, |a, &b| a.max(b));
+        Ok((rows, scale, norm))
+    }
+
+    /// The LU factors of the equilibrated J^S, the row scales and the reciprocal condition.
+    fn factor(&self) -> Result<(Lu<N>, [f64; N], f64), SolveError> {
+        if self.rows != self.cols {
+            return Err(SolveError::NotSquare {
+                rows: self.rows,
+                cols: self.cols,
+            });
+        }
+        let (rows, scale, norm) = self.equilibrated()?;
+        let lu = Lu::from_padded_rows(rows, self.rows)
+            .map_err(|_| SolveError::Singular { rcond: 0.0 })?;
+        let rcond = lu.rcond_with_norm(norm);
+        Ok((lu, scale, rcond))
     }
 
     /// u̇ = (J^S)⁻¹ (a^S − b^S) by pivoted LU, refusing matrices whose reciprocal condition
@@ -126,20 +152,11 @@ impl<const N: usize> AugmentedJacobian<N> {
         targets: &SVector<f64, N>,
         min_rcond: f64,
     ) -> Result<SVector<f64, N>, SolveError> {
-        if self.rows != self.cols {
-            return Err(SolveError::NotSquare {
-                rows: self.rows,
-                cols: self.cols,
-            });
-        }
-        let rhs = self.residual_targets(targets)?;
-        let (js, scale) = self.equilibrated()?;
-        let lu = Lu::new(&js, self.rows).map_err(|_| SolveError::Singular { rcond: 0.0 })?;
-        let rcond = lu.rcond(&js);
+        let mut r = self.residual_targets(targets)?;
+        let (lu, scale, rcond) = self.factor()?;
         if rcond.is_nan() || rcond < min_rcond {
             return Err(SolveError::Singular { rcond });
         }
-        let mut r = rhs;
         for i in 0..self.rows {
             r[i] *= scale[i];
         }
@@ -152,13 +169,7 @@ impl<const N: usize> AugmentedJacobian<N> {
 
     /// Reciprocal condition estimate of the row-equilibrated J^S (1 best, 0 singular).
     pub fn rcond(&self) -> f64 {
-        if self.rows != self.cols {
-            return 0.0;
-        }
-        match self.equilibrated() {
-            Ok((js, _)) => Lu::new(&js, self.rows).map_or(0.0, |lu| lu.rcond(&js)),
-            Err(_) => 0.0,
-        }
+        self.factor().map_or(0.0, |(_, _, rc)| rc)
     }
 
     /// Damped least squares u̇ = J̃ᵀ (J̃ J̃ᵀ + μ² I)⁻¹ r̃ on the row-equilibrated system: the
@@ -173,14 +184,14 @@ impl<const N: usize> AugmentedJacobian<N> {
             return Err(SolveError::BadDamping);
         }
         let rhs = self.residual_targets(targets)?;
-        let (js, scale) = self.equilibrated()?;
+        let (js, scale, _) = self.equilibrated()?;
         let (n_r, n_c) = (self.rows, self.cols);
         let mut g = SMatrix::<f64, N, N>::zeros();
         for a in 0..n_r {
             for b in 0..=a {
                 let mut s = 0.0;
                 for c in 0..n_c {
-                    s += js[(a, c)] * js[(b, c)];
+                    s += js[a][c] * js[b][c];
                 }
                 g[(a, b)] = s;
                 g[(b, a)] = s;
@@ -203,7 +214,7 @@ impl<const N: usize> AugmentedJacobian<N> {
         for c in 0..n_c {
             let mut s = 0.0;
             for a in 0..n_r {
-                s += js[(a, c)] * y[a];
+                s += js[a][c] * y[a];
             }
             x[c] = s;
         }

@@ -4,7 +4,7 @@
 use nalgebra::{SVector, Vector2};
 
 use crate::model::{BaseJoint, BodyId, Model, PointId};
-use crate::planar::{cross, perp, rotate};
+use crate::planar::{cross, perp, rotate, sin_cos};
 
 /// Everything the rows and the recursion need about one state (q, u), from one outward pass.
 ///
@@ -82,7 +82,7 @@ impl<const N: usize> Kinematics<N> {
                 k.v_origin[i] = k.v_origin[p] + perp(&d) * k.omega[p];
                 k.a_origin_bias[i] = k.a_origin_bias[p] - d * (k.omega[p] * k.omega[p]);
             }
-            let (s, c) = libm::sincos(k.angle[i]);
+            let (s, c) = sin_cos(k.angle[i]);
             k.rot[i] = (c, s);
             let c_rel = rotate(k.rot[i], &b.inertial.com);
             k.com[i] = k.origin[i] + c_rel;

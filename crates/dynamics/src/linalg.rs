@@ -1,16 +1,20 @@
 //! Dense kernels on the active n × n block of a fixed-capacity matrix: pivoted LU with a
 //! condition estimate, and Cholesky.
 //!
-//! nalgebra's decompositions take ownership of a matrix of the full static size; the active size
-//! here changes with the configuration (7 speeds free-flying, 8 holding an object), so these work
-//! in place on the leading block and never touch the heap.
+//! The active size n changes with the configuration (7 speeds free-flying, 8 holding an object)
+//! while the storage is N × N. The factorizations embed the active block in an N × N matrix padded
+//! with the identity, diag(A, I), and run every loop to the compile-time N: the loops unroll and
+//! vectorize, which for the ARL robot (n = 7, N = 8) is several times faster than loops to a
+//! run-time n. The padding changes neither the solution nor singularity; no heap is touched.
 
 use nalgebra::{SMatrix, SVector};
 
 /// An LU factorization P A = L U with partial (row) pivoting, of the leading n × n block.
+///
+/// Stored row-major so that the elimination's inner loops run over contiguous slices.
 #[derive(Clone, Debug)]
 pub struct Lu<const N: usize> {
-    lu: SMatrix<f64, N, N>,
+    lu: [[f64; N]; N],
     perm: [usize; N],
     n: usize,
 }
@@ -30,15 +34,35 @@ pub enum FactorError {
 fn norm1<const N: usize>(a: &SMatrix<f64, N, N>, n: usize) -> f64 {
     let mut best = 0.0f64;
     for c in 0..n {
-        let mut s = 0.0;
-        for r in 0..n {
-            s += a[(r, c)].abs();
-        }
+        let s: f64 = a.column(c).iter().take(n).map(|v| v.abs()).sum();
         if s > best || s.is_nan() {
             best = s;
         }
     }
     best
+}
+
+/// diag(leading n × n block of `a`, I) as row-major rows.
+fn padded_rows<const N: usize>(a: &SMatrix<f64, N, N>, n: usize) -> [[f64; N]; N] {
+    let mut r = [[0.0; N]; N];
+    for (i, row) in r.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = if i < n && j < n {
+                a[(i, j)]
+            } else if i == j {
+                1.0
+            } else {
+                0.0
+            };
+        }
+    }
+    r
+}
+
+/// Σ a_k b_k.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 impl<const N: usize> Lu<N> {
@@ -47,18 +71,24 @@ impl<const N: usize> Lu<N> {
         if n > N {
             return Err(FactorError::TooLarge);
         }
-        let mut lu = *a;
+        Self::from_padded_rows(padded_rows(a, n), n)
+    }
+
+    /// Factorizes diag(A, I) given row-major with A the leading `n` × `n` block.
+    pub fn from_padded_rows(mut lu: [[f64; N]; N], n: usize) -> Result<Self, FactorError> {
+        if n > N {
+            return Err(FactorError::TooLarge);
+        }
         let mut perm = [0usize; N];
         for (i, p) in perm.iter_mut().enumerate() {
             *p = i;
         }
-        for k in 0..n {
+        for k in 0..N {
             let mut piv = k;
-            let mut best = lu[(k, k)].abs();
-            for r in k + 1..n {
-                let v = lu[(r, k)].abs();
-                if v > best {
-                    best = v;
+            let mut best = lu[k][k].abs();
+            for (r, row) in lu.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > best {
+                    best = row[k].abs();
                     piv = r;
                 }
             }
@@ -66,17 +96,17 @@ impl<const N: usize> Lu<N> {
                 return Err(FactorError::Singular);
             }
             if piv != k {
-                lu.swap_rows(k, piv);
+                lu.swap(k, piv);
                 perm.swap(k, piv);
             }
-            let d = lu[(k, k)];
-            for r in k + 1..n {
-                let f = lu[(r, k)] / d;
-                lu[(r, k)] = f;
-                if f != 0.0 {
-                    for c in k + 1..n {
-                        lu[(r, c)] -= f * lu[(k, c)];
-                    }
+            let (upper, lower) = lu.split_at_mut(k + 1);
+            let pivot_row = &upper[k];
+            let d = pivot_row[k];
+            for row in lower.iter_mut() {
+                let f = row[k] / d;
+                row[k] = f;
+                for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                    *x -= f * y;
                 }
             }
         }
@@ -90,59 +120,63 @@ impl<const N: usize> Lu<N> {
 
     /// Solves A x = b.
     pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
-        let n = self.n;
-        let mut x = SVector::<f64, N>::zeros();
-        for i in 0..n {
-            let mut s = b[self.perm[i]];
-            for k in 0..i {
-                s -= self.lu[(i, k)] * x[k];
-            }
-            x[i] = s;
+        let mut x = [0.0; N];
+        for i in 0..N {
+            let p = self.perm[i];
+            let bp = if p < self.n { b[p] } else { 0.0 };
+            x[i] = bp - dot(&self.lu[i][..i], &x[..i]);
         }
-        for i in (0..n).rev() {
-            let mut s = x[i];
-            for k in i + 1..n {
-                s -= self.lu[(i, k)] * x[k];
-            }
-            x[i] = s / self.lu[(i, i)];
+        for i in (0..N).rev() {
+            let row = &self.lu[i];
+            x[i] = (x[i] - dot(&row[i + 1..], &x[i + 1..])) / row[i];
         }
-        x
+        SVector::from(x)
     }
 
     /// Solves Aᵀ x = b.
     pub fn solve_transpose(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
         let n = self.n;
-        // Aᵀ = Uᵀ Lᵀ P: solve Uᵀ w = b, Lᵀ z = w, then x = Pᵀ z.
-        let mut w = SVector::<f64, N>::zeros();
-        for i in 0..n {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= self.lu[(k, i)] * w[k];
+        // Aᵀ = Uᵀ Lᵀ P: solve Uᵀ w = b, Lᵀ z = w (column sweeps), then x = Pᵀ z.
+        let mut w = [0.0; N];
+        w[..n].copy_from_slice(&b.as_slice()[..n]);
+        for i in 0..N {
+            let row = &self.lu[i];
+            w[i] /= row[i];
+            let wi = w[i];
+            for (x, u) in w[i + 1..].iter_mut().zip(&row[i + 1..]) {
+                *x -= u * wi;
             }
-            w[i] = s / self.lu[(i, i)];
         }
-        for i in (0..n).rev() {
-            let mut s = w[i];
-            for k in i + 1..n {
-                s -= self.lu[(k, i)] * w[k];
+        for i in (0..N).rev() {
+            let row = &self.lu[i];
+            let wi = w[i];
+            for (x, l) in w[..i].iter_mut().zip(&row[..i]) {
+                *x -= l * wi;
             }
-            w[i] = s;
         }
         let mut x = SVector::<f64, N>::zeros();
-        for i in 0..n {
-            x[self.perm[i]] = w[i];
+        for i in 0..N {
+            if self.perm[i] < n {
+                x[self.perm[i]] = w[i];
+            }
         }
         x
     }
 
     /// Estimate of the reciprocal 1-norm condition number 1 / (‖A‖₁ ‖A⁻¹‖₁) of the factored
-    /// matrix `a` (Hager's method as refined by Higham: a few solves, O(n²)). Zero means singular.
+    /// matrix `a` (Hager's method as refined by Higham, as in LAPACK's dgecon: a few solves,
+    /// O(n²)). Zero means singular. It never overestimates ‖A⁻¹‖₁, so the true reciprocal
+    /// condition is at most the value returned.
     pub fn rcond(&self, a: &SMatrix<f64, N, N>) -> f64 {
+        self.rcond_with_norm(norm1(a, self.n))
+    }
+
+    /// As [`Self::rcond`], given ‖A‖₁ of the factored matrix.
+    pub fn rcond_with_norm(&self, anorm: f64) -> f64 {
         let n = self.n;
         if n == 0 {
             return 1.0;
         }
-        let anorm = norm1(a, n);
         if anorm == 0.0 || !anorm.is_finite() {
             return 0.0;
         }
@@ -151,6 +185,7 @@ impl<const N: usize> Lu<N> {
             x[i] = 1.0 / n as f64;
         }
         let mut est = 0.0;
+        // Hager's iteration settles in two or three steps; LAPACK caps it at five.
         for _ in 0..5 {
             let y = self.solve(&x);
             let y1: f64 = (0..n).map(|i| y[i].abs()).sum();
@@ -196,7 +231,8 @@ impl<const N: usize> Lu<N> {
 /// Cholesky factor A = L Lᵀ of the leading n × n block of a symmetric positive definite matrix.
 #[derive(Clone, Debug)]
 pub struct Cholesky<const N: usize> {
-    l: SMatrix<f64, N, N>,
+    /// Row-major lower triangle.
+    l: [[f64; N]; N],
     n: usize,
 }
 
@@ -206,47 +242,39 @@ impl<const N: usize> Cholesky<N> {
         if n > N {
             return Err(FactorError::TooLarge);
         }
-        let mut l = SMatrix::<f64, N, N>::zeros();
-        for j in 0..n {
-            let mut d = a[(j, j)];
-            for k in 0..j {
-                d -= l[(j, k)] * l[(j, k)];
+        let mut l = padded_rows(a, n);
+        for j in 0..N {
+            let (done, rest) = l.split_at_mut(j);
+            let row_j = &mut rest[0];
+            for (k, row_k) in done.iter().enumerate() {
+                row_j[k] = (row_j[k] - dot(&row_j[..k], &row_k[..k])) / row_k[k];
             }
+            let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
             if !(d > 0.0 && d.is_finite()) {
                 return Err(FactorError::NotPositiveDefinite);
             }
-            let d = libm::sqrt(d);
-            l[(j, j)] = d;
-            for i in j + 1..n {
-                let mut s = a[(i, j)];
-                for k in 0..j {
-                    s -= l[(i, k)] * l[(j, k)];
-                }
-                l[(i, j)] = s / d;
-            }
+            row_j[j] = libm::sqrt(d);
         }
         Ok(Self { l, n })
     }
 
     /// Solves A x = b.
     pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
-        let n = self.n;
-        let mut x = SVector::<f64, N>::zeros();
-        for i in 0..n {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= self.l[(i, k)] * x[k];
-            }
-            x[i] = s / self.l[(i, i)];
+        let mut x = [0.0; N];
+        for i in 0..N {
+            let row = &self.l[i];
+            let bi = if i < self.n { b[i] } else { 0.0 };
+            x[i] = (bi - dot(&row[..i], &x[..i])) / row[i];
         }
-        for i in (0..n).rev() {
-            let mut s = x[i];
-            for k in i + 1..n {
-                s -= self.l[(k, i)] * x[k];
+        for i in (0..N).rev() {
+            let row = &self.l[i];
+            x[i] /= row[i];
+            let xi = x[i];
+            for (v, l) in x[..i].iter_mut().zip(&row[..i]) {
+                *v -= l * xi;
             }
-            x[i] = s / self.l[(i, i)];
         }
-        x
+        SVector::from(x)
     }
 }
 

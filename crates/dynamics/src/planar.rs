@@ -19,3 +19,16 @@ pub fn cross(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
 pub fn rotate((c, s): (f64, f64), v: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
+
+/// (sin x, cos x): the platform's routine with `std`, `libm` without.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    #[cfg(feature = "std")]
+    {
+        x.sin_cos()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sincos(x)
+    }
+}
