@@ -36,6 +36,14 @@ pub enum SolveError {
     BadDamping,
 }
 
+/// Row-equilibrated J^S: row-major rows padded with the identity to N × N, the row scales,
+/// and the scaled matrix's 1-norm.
+struct Equilibrated<const N: usize> {
+    rows: [[f64; N]; N],
+    scale: [f64; N],
+    norm: f64,
+}
+
 /// J^S and its bias b^S = J̇^S u at one state, for a list of objectives.
 #[derive(Clone, Debug)]
 pub struct AugmentedJacobian<const N: usize> {
@@ -92,7 +100,7 @@ impl<const N: usize> AugmentedJacobian<N> {
 
     /// Rows scaled to unit max-norm (units differ row to row: m/s², N, N·m), row-major and
     /// padded with the identity to N × N, with the scales and the scaled matrix's 1-norm.
-    fn equilibrated(&self) -> Result<([[f64; N]; N], [f64; N], f64), SolveError> {
+    fn equilibrated(&self) -> Result<Equilibrated<N>, SolveError> {
         let mut rows = [[0.0; N]; N];
         let mut scale = [1.0; N];
         let mut col_sums = [0.0; N];
@@ -122,7 +130,7 @@ impl<const N: usize> AugmentedJacobian<N> {
             .iter()
             .take(self.cols)
             .fold(0.0f64, |a, &b| a.max(b));
-        Ok((rows, scale, norm))
+        Ok(Equilibrated { rows, scale, norm })
     }
 
     /// The LU factors of the equilibrated J^S, the row scales and the reciprocal condition.
@@ -133,7 +141,7 @@ impl<const N: usize> AugmentedJacobian<N> {
                 cols: self.cols,
             });
         }
-        let (rows, scale, norm) = self.equilibrated()?;
+        let Equilibrated { rows, scale, norm } = self.equilibrated()?;
         let lu = Lu::from_padded_rows(rows, self.rows)
             .map_err(|_| SolveError::Singular { rcond: 0.0 })?;
         let rcond = lu.rcond_with_norm(norm);
@@ -184,15 +192,18 @@ impl<const N: usize> AugmentedJacobian<N> {
             return Err(SolveError::BadDamping);
         }
         let rhs = self.residual_targets(targets)?;
-        let (js, scale, _) = self.equilibrated()?;
+        let Equilibrated {
+            rows: js, scale, ..
+        } = self.equilibrated()?;
         let (n_r, n_c) = (self.rows, self.cols);
         let mut g = SMatrix::<f64, N, N>::zeros();
         for a in 0..n_r {
             for b in 0..=a {
-                let mut s = 0.0;
-                for c in 0..n_c {
-                    s += js[a][c] * js[b][c];
-                }
+                let s: f64 = js[a][..n_c]
+                    .iter()
+                    .zip(&js[b][..n_c])
+                    .map(|(x, y)| x * y)
+                    .sum();
                 g[(a, b)] = s;
                 g[(b, a)] = s;
             }
