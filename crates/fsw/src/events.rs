@@ -125,6 +125,32 @@ impl Event {
         b[16..18].copy_from_slice(&crc.to_be_bytes());
         b
     }
+
+    /// Ground side: reads an encoded event back; `None` if the length, CRC, id or severity is
+    /// wrong.
+    pub fn decode(b: &[u8]) -> Option<Event> {
+        if b.len() != EVENT_LEN || crate::cmd::crc16(&b[..16]) != u16::from_be_bytes([b[16], b[17]])
+        {
+            return None;
+        }
+        let severity = match b[1] {
+            0 => Severity::Debug,
+            1 => Severity::Info,
+            2 => Severity::Warning,
+            3 => Severity::Error,
+            4 => Severity::Critical,
+            _ => return None,
+        };
+        let mut t = [0u8; 8];
+        t.copy_from_slice(&b[2..10]);
+        Some(Event {
+            id: EventId::from_u8(b[0])?,
+            severity,
+            time: Nanos(u64::from_le_bytes(t)),
+            data: u32::from_le_bytes([b[10], b[11], b[12], b[13]]),
+            suppressed: u16::from_le_bytes([b[14], b[15]]),
+        })
+    }
 }
 
 /// What [`EventLog::emit`] did.

@@ -25,7 +25,7 @@ use crate::events::{EventId, EventLog, Severity};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::hw::{ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
 use crate::modes::{Facts, Mode, ModeManager, Transition};
-use crate::params::{ParamId, Params};
+use crate::params::{ParamError, ParamId, Params};
 use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
 use crate::thrusters::{
     AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
@@ -366,6 +366,30 @@ impl<C: Controller> FlightSoftware<C> {
         self.valve_slots as f64 / f64::from(ROBOT_BASE_HZ)
     }
 
+    /// Sets a parameter as the ground command does (bounds checked), and rebuilds what depends
+    /// on it: the pattern table for the allocation weights, the modulator and valve model for the
+    /// valve timing. For the binary to load its configuration before the first tick; it allocates
+    /// nothing.
+    pub fn set_param(&mut self, id: ParamId, value: f64) -> Result<(), ParamError> {
+        self.io.params.set(id, value)?;
+        match id {
+            ParamId::AllocForceWeight | ParamId::AllocTorqueWeight | ParamId::AllocGasWeight => {
+                self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
+            }
+            ParamId::ValveMinOn | ParamId::ValveOpenDelay | ParamId::ValveCloseDelay => {
+                let t = valve_timing(&self.io.params);
+                if t != *self.valves.timing()
+                    && let Ok(m) = Modulator::for_valves(&t, true)
+                {
+                    self.modulator = m;
+                    self.valves.set_timing(t);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
     /// Takes the oldest command response for the downlink.
     pub fn pop_response(&mut self) -> Option<Response> {
         self.responses.pop_front()
@@ -683,26 +707,9 @@ impl<C: Controller> FlightSoftware<C> {
                 self.mode_changed(&t, now);
             }
             Command::SetParam { id, value } => {
-                self.io.params.set(id, value).map_err(Reject::Param)?;
+                self.set_param(id, value).map_err(Reject::Param)?;
                 self.events
                     .emit(EventId::ParameterSet, Severity::Info, now, id as u32);
-                match id {
-                    ParamId::AllocForceWeight
-                    | ParamId::AllocTorqueWeight
-                    | ParamId::AllocGasWeight => {
-                        self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
-                    }
-                    ParamId::ValveMinOn | ParamId::ValveOpenDelay | ParamId::ValveCloseDelay => {
-                        let t = valve_timing(&self.io.params);
-                        if t != *self.valves.timing()
-                            && let Ok(m) = Modulator::for_valves(&t, true)
-                        {
-                            self.modulator = m;
-                            self.valves.set_timing(t);
-                        }
-                    }
-                    _ => {}
-                }
             }
             Command::SetStationPoint(p) => self.io.station_point = p,
             Command::Gripper { index, extend } => {
@@ -980,6 +987,18 @@ mod tests {
         let n = core::mem::size_of::<FlightSoftware<FixedController>>();
         std::println!("FlightSoftware<FixedController>: {n} bytes");
         assert!(n < 32 * 1024, "{n}");
+    }
+
+    #[test]
+    fn set_param_directly() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        assert_eq!(fsw.set_param(ParamId::ValveOpenDelay, 0.0), Ok(()));
+        assert_eq!(fsw.modulator.min_on(), 12);
+        assert_eq!(
+            fsw.set_param(ParamId::ValveOpenDelay, 1.0),
+            Err(ParamError::OutOfBounds)
+        );
+        assert_eq!(fsw.params().get(ParamId::ValveOpenDelay), 0.0);
     }
 
     #[test]
