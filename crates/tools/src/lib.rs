@@ -1,1 +1,87 @@
 //! MCAP logging of freeflyer telemetry and ground truth in Foxglove's well-known schemas.
+//!
+//! The binary converts simulator and flight-software data into this crate's plain types
+//! ([`FrameTransform`], [`SceneEntity`], [`LogEvent`], [`CommandRecord`], telemetry samples) and
+//! hands them to a [`Logger`]; the logger writes one MCAP file per run that Foxglove opens without
+//! configuration:
+//!
+//! | topic | schema | content |
+//! |---|---|---|
+//! | `/tf` | `foxglove.FrameTransforms` | world → table, base, links, objects |
+//! | `/scene` | `foxglove.SceneUpdate` | table, base, links, grippers, plumes, objects, paths |
+//! | `/events` | `foxglove.Log` | mode changes, FDIR, verdicts, with severity |
+//! | `/commands` | `freeflyer.CommandRecord` | each command and its ack or rejection |
+//! | `/telemetry/...` | declared by [`TelemetrySpec`] | named f64 fields for plots |
+//!
+//! plus a metadata record per run ([`RunMetadata`]), attachments (scenario and robot files) and,
+//! on finishing, a `freeflyer.logger` metadata record with the message and drop counts.
+//!
+//! # Encoding: JSON with JSON Schema
+//!
+//! Every channel is `json` encoded with a `jsonschema` schema. Foxglove recognises its
+//! well-known schemas by name in any encoding, so `/tf`, `/scene` and `/events` drive the 3D and
+//! Log panels as the protobuf forms would. The embedded `foxglove.*` schemas are the subset of
+//! Foxglove's published JSON Schemas for the fields written (same names, types, enumeration
+//! values and required lists), and the tests check every message against them.
+//!
+//! The other route, the `foxglove` crate (default features off) for protobuf types and
+//! descriptors, was measured on the project's 2-core machine while other builds shared it
+//! (load average 3–6): a cold build of `mcap` + `serde_json` alone took about 6 min, the same
+//! plus `foxglove` about 8.5 min (+54 units: prost, prost-derive, prost-types, tracing,
+//! parking_lot, indexmap, delegate, ...; about 215 s of extra compile time). Affordable against
+//! CI's budget, but it buys nothing Foxglove needs here: it would add a second encoding next to
+//! the JSON telemetry channels, a protobuf decoder for every test that reads a log, and a fast
+//! moving 0.x SDK dependency, while JSON costs one small crate (`serde_json`), is deterministic
+//! (same run, same bytes) and can be read with any text tool. Files are larger before
+//! compression; zstd takes most of that back.
+//!
+//! # Never blocking the control loop
+//!
+//! The `log_*` methods put a record on a bounded queue (`try_send`) and return; a full queue
+//! drops the record and counts it ([`Logger::dropped`], [`LogStats::dropped`]). Encoding,
+//! compression and I/O happen on the writer thread. Setup calls (registering telemetry,
+//! metadata, attachments, [`Logger::flush`], [`Logger::finish`]) wait for room instead, since
+//! they must not be lost.
+//!
+//! # Finishing, and what a kill leaves
+//!
+//! [`Logger::finish`] writes the summary and footer; it is idempotent and callable from any
+//! thread (a Ctrl-C handler), and `Drop` calls it, so a normal end, an error return and an unwind
+//! all finish the file. A write error is kept and returned by `finish`, which still tries to
+//! write the summary.
+//!
+//! A process killed outright (SIGKILL, abort, power loss) cannot finish. The mcap writer writes a
+//! chunk's header as a placeholder and patches it when the chunk ends, so the open chunk is lost;
+//! every *closed* chunk is complete on disk, because the writer thread closes a chunk and flushes
+//! its buffer to the OS whenever the chunk holds [`LoggerOptions::chunk_bytes`] of messages or
+//! spans [`LoggerOptions::chunk_span_ns`] of log time (default 512 KiB, 1 s), and before
+//! metadata and attachments. Schemas and channels of the fixed topics fill a first chunk that is
+//! closed and flushed when the logger is created. The test `killed_process_leaves_readable_chunks` kills a child process mid-run
+//! and finds: there is no footer, so [`mcap::Summary::read`] fails and indexed readers refuse
+//! the file; [`mcap::MessageStream`] yields every message of every closed chunk in order, then one
+//! error for the cut-off chunk. Foxglove opens such a file by reading it linearly; `mcap recover`
+//! (the MCAP command-line tool) rewrites it into a complete, indexed file.
+
+mod logger;
+mod records;
+mod scene;
+pub mod schema;
+mod telemetry;
+mod wire;
+
+pub use logger::{
+    LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, TOPIC_COMMANDS, TOPIC_EVENTS,
+    TOPIC_SCENE, TOPIC_TF,
+};
+pub use records::{CommandRecord, CommandStage, LogEvent, RunMetadata, Severity};
+pub use scene::{
+    Arrow, Disk, FrameTransform, Label, Name, Polyline, Primitive, Rectangle, Rgba, SceneEntity,
+    SceneUpdate,
+};
+pub use telemetry::{FieldKind, SpecError, TelemetryChannel, TelemetryField, TelemetrySpec};
+
+/// Nanoseconds in `seconds` (s), rounded to the nearest; negative and NaN give 0.
+pub fn ns_from_secs(seconds: f64) -> u64 {
+    // `as` saturates, which is what a log time wants for out-of-range input.
+    (seconds * 1e9).round() as u64
+}

@@ -1,0 +1,777 @@
+//! The logger: a cheap handle for the control loop and a writer thread that owns the file.
+
+use std::borrow::Cow;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::thread::JoinHandle;
+
+use mcap::records::MessageHeader;
+use mcap::{Attachment, McapError, WriteOptions, Writer};
+
+use crate::records::{CommandRecord, LogEvent, RunMetadata};
+use crate::scene::{FrameTransform, SceneUpdate};
+use crate::schema;
+use crate::telemetry::{SpecError, TelemetryChannel, TelemetrySpec};
+use crate::wire;
+
+/// Topic of the frame transforms (`foxglove.FrameTransforms`).
+pub const TOPIC_TF: &str = "/tf";
+/// Topic of the 3D scene (`foxglove.SceneUpdate`).
+pub const TOPIC_SCENE: &str = "/scene";
+/// Topic of the event log (`foxglove.Log`).
+pub const TOPIC_EVENTS: &str = "/events";
+/// Topic of command records (`freeflyer.CommandRecord`).
+pub const TOPIC_COMMANDS: &str = "/commands";
+/// Name of the metadata record the logger writes on finishing.
+pub const LOGGER_METADATA: &str = "freeflyer.logger";
+
+/// Tuning of a [`Logger`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LoggerOptions {
+    /// Records the queue holds before new ones are dropped (and counted).
+    pub queue_capacity: usize,
+    /// A chunk is closed and flushed to the OS once its messages reach this many bytes
+    /// (uncompressed). Smaller chunks lose less data when the process is killed.
+    pub chunk_bytes: u64,
+    /// A chunk is closed and flushed to the OS before a message more than this much log time
+    /// (ns) after the chunk's first message. Chunk boundaries follow log time, not the wall
+    /// clock, so the same run gives the same file.
+    pub chunk_span_ns: u64,
+    /// zstd level, 1 (fast) ..= 19; 0 is zstd's default (3).
+    pub compression_level: u32,
+}
+
+impl Default for LoggerOptions {
+    fn default() -> Self {
+        Self {
+            queue_capacity: 8192,
+            chunk_bytes: 512 * 1024,
+            chunk_span_ns: 1_000_000_000,
+            compression_level: 0,
+        }
+    }
+}
+
+/// What went wrong. File errors name the file.
+#[derive(Debug, Clone)]
+pub enum LogError {
+    /// The log file could not be created.
+    Create {
+        path: PathBuf,
+        source: Arc<std::io::Error>,
+    },
+    /// Writing the log file failed; the file is readable up to its last complete chunk.
+    Write {
+        path: PathBuf,
+        source: Arc<McapError>,
+    },
+    /// A file to attach could not be read.
+    ReadAttachment {
+        path: PathBuf,
+        source: Arc<std::io::Error>,
+    },
+    /// The writer thread could not be started.
+    Spawn(Arc<std::io::Error>),
+    /// The logger was already finished.
+    Finished,
+    /// The writer thread stopped (after a write error, or a panic).
+    WriterStopped { path: PathBuf },
+    /// A telemetry spec was rejected.
+    Spec { topic: String, source: SpecError },
+    /// A topic was registered twice.
+    DuplicateTopic(String),
+    /// A telemetry sample had the wrong number of values.
+    SampleLength {
+        topic: String,
+        expected: usize,
+        got: usize,
+    },
+}
+
+impl fmt::Display for LogError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Create { path, source } => {
+                write!(f, "cannot create log file {}: {source}", path.display())
+            }
+            Self::Write { path, source } => {
+                write!(f, "cannot write log file {}: {source}", path.display())
+            }
+            Self::ReadAttachment { path, source } => {
+                write!(f, "cannot read {} to attach it: {source}", path.display())
+            }
+            Self::Spawn(source) => write!(f, "cannot start the log writer thread: {source}"),
+            Self::Finished => write!(f, "the log is already finished"),
+            Self::WriterStopped { path } => {
+                write!(f, "the writer of log file {} has stopped", path.display())
+            }
+            Self::Spec { topic, source } => write!(f, "telemetry channel {topic}: {source}"),
+            Self::DuplicateTopic(topic) => write!(f, "topic {topic} is registered twice"),
+            Self::SampleLength {
+                topic,
+                expected,
+                got,
+            } => write!(
+                f,
+                "telemetry sample for {topic} has {got} values, the channel declares {expected}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for LogError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Create { source, .. } | Self::ReadAttachment { source, .. } => Some(&**source),
+            Self::Spawn(source) => Some(&**source),
+            Self::Write { source, .. } => Some(&**source),
+            Self::Spec { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+impl std::error::Error for SpecError {}
+
+/// What a finished log holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogStats {
+    pub path: PathBuf,
+    /// Messages written.
+    pub messages: u64,
+    /// Messages dropped because the queue was full.
+    pub dropped: u64,
+    /// Chunks written (the first holds only the fixed channels' schemas and channels).
+    pub chunks: u64,
+    /// Earliest and latest message log time (ns), if any message was written.
+    pub time_span_ns: Option<(u64, u64)>,
+}
+
+/// A record in the queue. Data records are dropped when the queue is full; control records wait.
+enum Record {
+    Transforms(u64, Vec<FrameTransform>),
+    Scene(u64, SceneUpdate),
+    Event(u64, LogEvent),
+    Command(u64, CommandRecord),
+    Telemetry(u64, usize, Vec<f64>),
+    RegisterTelemetry(TelemetrySpec),
+    Metadata(String, BTreeMap<String, String>),
+    Attachment {
+        t_ns: u64,
+        name: String,
+        media_type: String,
+        data: Vec<u8>,
+    },
+    Flush(SyncSender<Result<(), LogError>>),
+    #[cfg(test)]
+    Pause {
+        paused: SyncSender<()>,
+        resume: Receiver<()>,
+    },
+    Finish,
+}
+
+/// An MCAP logger for one run.
+///
+/// The `log_*` methods never block: they put the record on a bounded queue and return; when the
+/// queue is full the record is dropped and counted ([`Logger::dropped`]). A writer thread encodes
+/// records as JSON and writes zstd chunks.
+///
+/// The file is finished (summary and footer written) by [`Logger::finish`], which may be called
+/// from any thread (e.g. a Ctrl-C handler) and more than once, and by `Drop`. A process killed
+/// without either leaves a file whose complete chunks are readable by a linear reader
+/// (see the crate docs).
+///
+/// Every message's `timestamp` field is its log time `t_ns` (ns of simulated time since the run
+/// start); give records to the logger in non-decreasing `t_ns`.
+pub struct Logger {
+    path: PathBuf,
+    queue: SyncSender<Record>,
+    dropped: Arc<AtomicU64>,
+    finished: AtomicBool,
+    writer: Mutex<WriterState>,
+    topics: Mutex<BTreeSet<String>>,
+}
+
+enum WriterState {
+    Running(JoinHandle<Result<LogStats, LogError>>),
+    Done(Result<LogStats, LogError>),
+}
+
+impl fmt::Debug for Logger {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Logger")
+            .field("path", &self.path)
+            .field("dropped", &self.dropped())
+            .field("finished", &self.finished.load(Ordering::Relaxed))
+            .finish_non_exhaustive()
+    }
+}
+
+impl Logger {
+    /// Creates (or truncates) the MCAP file at `path` with the fixed channels `/tf`, `/scene`,
+    /// `/events` and `/commands`, and starts its writer thread.
+    pub fn create(path: impl AsRef<Path>, options: LoggerOptions) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        let file = File::create(&path).map_err(|e| LogError::Create {
+            path: path.clone(),
+            source: Arc::new(e),
+        })?;
+        let write_error = |e: McapError| LogError::Write {
+            path: path.clone(),
+            source: Arc::new(e),
+        };
+        let mcap_options = WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(options.compression_level)
+            // Compress on the writer thread only: the control loop needs the other core.
+            .compression_threads(0)
+            // Chunks are closed by the writer thread's own policy, so that each closed chunk is
+            // also flushed to the OS (the mcap writer's size-based split does not flush).
+            .chunk_size(None)
+            .profile("")
+            .library(format!("freeflyer-tools {}", env!("CARGO_PKG_VERSION")));
+        let mut mcap = mcap_options
+            .create(BufWriter::with_capacity(64 * 1024, file))
+            .map_err(write_error)?;
+        let mut channels = Vec::new();
+        for (topic, name, body) in [
+            (
+                TOPIC_TF,
+                schema::FRAME_TRANSFORMS,
+                schema::frame_transforms(),
+            ),
+            (TOPIC_SCENE, schema::SCENE_UPDATE, schema::scene_update()),
+            (TOPIC_EVENTS, schema::LOG, schema::log()),
+            (
+                TOPIC_COMMANDS,
+                schema::COMMAND_RECORD,
+                schema::command_record(),
+            ),
+        ] {
+            channels.push(add_channel(&mut mcap, topic, name, &body).map_err(write_error)?);
+        }
+        // The fixed channels' schemas and channels fill a first chunk of their own, closed and
+        // flushed now, so even a file cut short early knows every fixed channel.
+        mcap.flush().map_err(write_error)?;
+
+        let (queue, inbox) = mpsc::sync_channel(options.queue_capacity);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let thread = WriterThread {
+            path: path.clone(),
+            options,
+            mcap,
+            fixed: [channels[0], channels[1], channels[2], channels[3]],
+            telemetry: Vec::new(),
+            sequences: BTreeMap::new(),
+            chunk_bytes: 0,
+            chunk_start_ns: None,
+            messages: 0,
+            time_span_ns: None,
+            dropped: Arc::clone(&dropped),
+            error: None,
+        };
+        let handle = std::thread::Builder::new()
+            .name("mcap-writer".to_owned())
+            .spawn(move || thread.run(inbox))
+            .map_err(|e| LogError::Spawn(Arc::new(e)))?;
+        let topics = [TOPIC_TF, TOPIC_SCENE, TOPIC_EVENTS, TOPIC_COMMANDS]
+            .into_iter()
+            .map(str::to_owned)
+            .collect();
+        Ok(Self {
+            path,
+            queue,
+            dropped,
+            finished: AtomicBool::new(false),
+            writer: Mutex::new(WriterState::Running(handle)),
+            topics: Mutex::new(topics),
+        })
+    }
+
+    /// The log file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Records dropped so far because the queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Logs frame transforms on `/tf` at `t_ns`. Never blocks.
+    pub fn log_transforms(
+        &self,
+        t_ns: u64,
+        transforms: Vec<FrameTransform>,
+    ) -> Result<(), LogError> {
+        self.offer(Record::Transforms(t_ns, transforms))
+    }
+
+    /// Logs a scene update on `/scene` at `t_ns`. Never blocks.
+    pub fn log_scene(&self, t_ns: u64, update: SceneUpdate) -> Result<(), LogError> {
+        self.offer(Record::Scene(t_ns, update))
+    }
+
+    /// Logs an event on `/events` at `t_ns`. Never blocks.
+    pub fn log_event(&self, t_ns: u64, event: LogEvent) -> Result<(), LogError> {
+        self.offer(Record::Event(t_ns, event))
+    }
+
+    /// Logs a command record on `/commands` at `t_ns`. Never blocks.
+    pub fn log_command(&self, t_ns: u64, record: CommandRecord) -> Result<(), LogError> {
+        self.offer(Record::Command(t_ns, record))
+    }
+
+    /// Logs a telemetry sample at `t_ns`: `values` laid out as the channel's fields, in order.
+    /// Never blocks.
+    pub fn log_telemetry(
+        &self,
+        t_ns: u64,
+        channel: &TelemetryChannel,
+        values: &[f64],
+    ) -> Result<(), LogError> {
+        if values.len() != channel.sample_len {
+            return Err(LogError::SampleLength {
+                topic: channel.topic.clone(),
+                expected: channel.sample_len,
+                got: values.len(),
+            });
+        }
+        self.offer(Record::Telemetry(t_ns, channel.index, values.to_vec()))
+    }
+
+    /// Declares a telemetry channel. Waits for room in the queue: call it before the loop.
+    pub fn register_telemetry(&self, spec: TelemetrySpec) -> Result<TelemetryChannel, LogError> {
+        spec.validate().map_err(|source| LogError::Spec {
+            topic: spec.topic.clone(),
+            source,
+        })?;
+        let mut topics = self.topics.lock().unwrap_or_else(PoisonError::into_inner);
+        if topics.contains(&spec.topic) {
+            return Err(LogError::DuplicateTopic(spec.topic));
+        }
+        // Indexes count the telemetry topics registered before this one.
+        let index = topics.len() - 4;
+        let channel = TelemetryChannel {
+            index,
+            sample_len: spec.sample_len(),
+            topic: spec.topic.clone(),
+        };
+        let topic = spec.topic.clone();
+        self.send(Record::RegisterTelemetry(spec))?;
+        topics.insert(topic);
+        Ok(channel)
+    }
+
+    /// Writes the run's metadata record ([`RunMetadata::RECORD_NAME`]). Waits for room in the
+    /// queue.
+    pub fn write_run_metadata(&self, metadata: &RunMetadata) -> Result<(), LogError> {
+        self.write_metadata(RunMetadata::RECORD_NAME, metadata.to_map())
+    }
+
+    /// Writes a metadata record. Waits for room in the queue.
+    pub fn write_metadata(
+        &self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.send(Record::Metadata(name.to_owned(), entries))
+    }
+
+    /// Attaches `data` as `name` (e.g. `robot.toml`, media type `application/toml`) at `t_ns`.
+    /// Waits for room in the queue.
+    pub fn attach(
+        &self,
+        t_ns: u64,
+        name: &str,
+        media_type: &str,
+        data: Vec<u8>,
+    ) -> Result<(), LogError> {
+        self.send(Record::Attachment {
+            t_ns,
+            name: name.to_owned(),
+            media_type: media_type.to_owned(),
+            data,
+        })
+    }
+
+    /// Attaches the file at `path` under its file name. Waits for room in the queue.
+    pub fn attach_file(&self, t_ns: u64, path: &Path, media_type: &str) -> Result<(), LogError> {
+        let data = std::fs::read(path).map_err(|e| LogError::ReadAttachment {
+            path: path.to_path_buf(),
+            source: Arc::new(e),
+        })?;
+        let name = path
+            .file_name()
+            .map_or_else(|| path.to_string_lossy(), |n| n.to_string_lossy());
+        self.attach(t_ns, &name, media_type, data)
+    }
+
+    /// Closes the current chunk and hands it to the OS, waiting until done: what was logged
+    /// before survives a kill. Not for the control loop.
+    pub fn flush(&self) -> Result<(), LogError> {
+        let (done, wait) = mpsc::sync_channel(1);
+        self.send(Record::Flush(done))?;
+        wait.recv().map_err(|_| self.stopped())?
+    }
+
+    /// Finishes the file: queued records are written, then the summary and footer. Safe to call
+    /// from any thread and more than once; later calls return the first call's result. Records
+    /// logged after it are refused with [`LogError::Finished`].
+    pub fn finish(&self) -> Result<LogStats, LogError> {
+        let mut writer = self.writer.lock().unwrap_or_else(PoisonError::into_inner);
+        if let WriterState::Done(result) = &*writer {
+            return result.clone();
+        }
+        self.finished.store(true, Ordering::SeqCst);
+        // If the thread already stopped, the send fails and joining gives its result.
+        let _ = self.queue.send(Record::Finish);
+        let WriterState::Running(handle) =
+            std::mem::replace(&mut *writer, WriterState::Done(Err(LogError::Finished)))
+        else {
+            unreachable!("checked above");
+        };
+        let result = handle.join().unwrap_or_else(|_| Err(self.stopped()));
+        *writer = WriterState::Done(result.clone());
+        result
+    }
+
+    fn offer(&self, record: Record) -> Result<(), LogError> {
+        if self.finished.load(Ordering::Relaxed) {
+            return Err(LogError::Finished);
+        }
+        match self.queue.try_send(record) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(_)) => {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+                Ok(())
+            }
+            Err(TrySendError::Disconnected(_)) => Err(self.stopped()),
+        }
+    }
+
+    fn send(&self, record: Record) -> Result<(), LogError> {
+        if self.finished.load(Ordering::Relaxed) {
+            return Err(LogError::Finished);
+        }
+        self.queue.send(record).map_err(|_| self.stopped())
+    }
+
+    fn stopped(&self) -> LogError {
+        LogError::WriterStopped {
+            path: self.path.clone(),
+        }
+    }
+
+    /// Blocks the writer thread until the returned sender is dropped or sent to, so that a test
+    /// can fill the queue deterministically.
+    #[cfg(test)]
+    fn pause_writer(&self) -> SyncSender<()> {
+        let (paused, is_paused) = mpsc::sync_channel(1);
+        let (resume_tx, resume) = mpsc::sync_channel(1);
+        self.queue
+            .send(Record::Pause { paused, resume })
+            .expect("writer running");
+        is_paused.recv().expect("writer paused");
+        resume_tx
+    }
+}
+
+impl Drop for Logger {
+    fn drop(&mut self) {
+        let _ = self.finish();
+    }
+}
+
+fn add_channel(
+    mcap: &mut Writer<BufWriter<File>>,
+    topic: &str,
+    schema_name: &str,
+    body: &serde_json::Value,
+) -> Result<u16, McapError> {
+    let data = serde_json::to_vec(body).unwrap_or_default();
+    let schema_id = mcap.add_schema(schema_name, schema::SCHEMA_ENCODING, &data)?;
+    mcap.add_channel(schema_id, topic, schema::MESSAGE_ENCODING, &BTreeMap::new())
+}
+
+struct WriterThread {
+    path: PathBuf,
+    options: LoggerOptions,
+    mcap: Writer<BufWriter<File>>,
+    /// Channel ids of `/tf`, `/scene`, `/events`, `/commands`.
+    fixed: [u16; 4],
+    telemetry: Vec<(TelemetrySpec, u16)>,
+    sequences: BTreeMap<u16, u32>,
+    /// Message bytes in the open chunk.
+    chunk_bytes: u64,
+    /// Log time of the open chunk's first message.
+    chunk_start_ns: Option<u64>,
+    messages: u64,
+    time_span_ns: Option<(u64, u64)>,
+    dropped: Arc<AtomicU64>,
+    /// The first write error; after it records are drained unwritten.
+    error: Option<LogError>,
+}
+
+impl WriterThread {
+    fn run(mut self, inbox: Receiver<Record>) -> Result<LogStats, LogError> {
+        // Ends on Finish, or when the Logger is gone without finishing (it always finishes in
+        // Drop, so that is only a panic in progress).
+        while let Ok(record) = inbox.recv() {
+            if let Record::Finish = record {
+                break;
+            }
+            if let Err(e) = self.handle(record) {
+                self.error.get_or_insert(e);
+            }
+        }
+        self.finish()
+    }
+
+    fn write_error(&self, e: McapError) -> LogError {
+        LogError::Write {
+            path: self.path.clone(),
+            source: Arc::new(e),
+        }
+    }
+
+    fn handle(&mut self, record: Record) -> Result<(), LogError> {
+        if let Record::Flush(done) = record {
+            let result = match &self.error {
+                Some(e) => Err(e.clone()),
+                None => self.close_chunk(),
+            };
+            let _ = done.send(result);
+            return Ok(());
+        }
+        #[cfg(test)]
+        if let Record::Pause { paused, resume } = record {
+            let _ = paused.send(());
+            let _ = resume.recv();
+            return Ok(());
+        }
+        if self.error.is_some() {
+            return Ok(());
+        }
+        let [tf, scene, events, commands] = self.fixed;
+        match record {
+            Record::Transforms(t, transforms) => {
+                self.message(tf, t, &wire::frame_transforms(t, &transforms))
+            }
+            Record::Scene(t, update) => self.message(scene, t, &wire::scene_update(t, &update)),
+            Record::Event(t, event) => self.message(events, t, &wire::log(t, &event)),
+            Record::Command(t, record) => self.message(commands, t, &wire::command(t, &record)),
+            Record::Telemetry(t, index, values) => {
+                let Some((spec, channel)) = self.telemetry.get(index) else {
+                    return Ok(());
+                };
+                let data = wire::telemetry(t, spec, &values);
+                let channel = *channel;
+                self.message(channel, t, &data)
+            }
+            Record::RegisterTelemetry(spec) => {
+                let body = schema::telemetry(&spec);
+                let channel = add_channel(&mut self.mcap, &spec.topic, &spec.schema_name, &body)
+                    .map_err(|e| self.write_error(e))?;
+                self.telemetry.push((spec, channel));
+                Ok(())
+            }
+            Record::Metadata(name, metadata) => {
+                // Metadata lives between chunks: close the open one (and flush) first.
+                self.close_chunk()?;
+                self.mcap
+                    .write_metadata(&mcap::records::Metadata { name, metadata })
+                    .map_err(|e| self.write_error(e))
+            }
+            Record::Attachment {
+                t_ns,
+                name,
+                media_type,
+                data,
+            } => {
+                // Attachments live between chunks: close the open one (and flush) first.
+                self.close_chunk()?;
+                self.mcap
+                    .attach(&Attachment {
+                        log_time: t_ns,
+                        create_time: t_ns,
+                        name,
+                        media_type,
+                        data: Cow::Owned(data),
+                    })
+                    .map_err(|e| self.write_error(e))
+            }
+            Record::Flush(_) | Record::Finish => Ok(()),
+            #[cfg(test)]
+            Record::Pause { .. } => Ok(()),
+        }
+    }
+
+    fn message(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<(), LogError> {
+        if let Some(start) = self.chunk_start_ns
+            && t_ns.saturating_sub(start) > self.options.chunk_span_ns
+        {
+            self.close_chunk()?;
+        }
+        let sequence = self.sequences.entry(channel).or_insert(0);
+        *sequence = sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: *sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        self.mcap
+            .write_to_known_channel(&header, data)
+            .map_err(|e| self.write_error(e))?;
+        self.messages += 1;
+        self.time_span_ns = Some(match self.time_span_ns {
+            None => (t_ns, t_ns),
+            Some((a, b)) => (a.min(t_ns), b.max(t_ns)),
+        });
+        self.chunk_start_ns.get_or_insert(t_ns);
+        self.chunk_bytes += data.len() as u64;
+        if self.chunk_bytes >= self.options.chunk_bytes {
+            self.close_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Ends the open chunk (if any) and flushes the file buffer to the OS.
+    fn close_chunk(&mut self) -> Result<(), LogError> {
+        self.chunk_bytes = 0;
+        self.chunk_start_ns = None;
+        self.mcap.flush().map_err(|e| self.write_error(e))
+    }
+
+    fn finish(mut self) -> Result<LogStats, LogError> {
+        let dropped = self.dropped.load(Ordering::Relaxed);
+        let mut result = self.error.take().map_or(Ok(()), Err);
+        if result.is_ok() {
+            let mut summary = BTreeMap::new();
+            summary.insert("messages".to_owned(), self.messages.to_string());
+            summary.insert("dropped_messages".to_owned(), dropped.to_string());
+            let written = self
+                .mcap
+                .write_metadata(&mcap::records::Metadata {
+                    name: LOGGER_METADATA.to_owned(),
+                    metadata: summary,
+                })
+                .map_err(|e| self.write_error(e));
+            result = written;
+        }
+        // Summary and footer are written even after an error, so that as much as possible of
+        // the file stays indexed; a failing stream fails here too and the first error is kept.
+        let finished = self.mcap.finish().map_err(|e| self.write_error(e));
+        let summary = result.and(finished)?;
+        Ok(LogStats {
+            path: self.path.clone(),
+            messages: self.messages,
+            dropped,
+            chunks: summary.chunk_indexes.len() as u64,
+            time_span_ns: self.time_span_ns,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::records::Severity;
+
+    fn event(i: usize) -> LogEvent {
+        LogEvent::new(Severity::Info, "test", format!("event {i}"))
+    }
+
+    #[test]
+    fn full_queue_drops_and_counts_instead_of_blocking() {
+        let dir = std::env::temp_dir().join(format!("freeflyer-tools-drop-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let path = dir.join("drop.mcap");
+        let options = LoggerOptions {
+            queue_capacity: 2,
+            ..LoggerOptions::default()
+        };
+        let logger = Logger::create(&path, options).expect("create");
+        // With the writer held, the queue takes exactly its capacity; the rest is dropped.
+        let resume = logger.pause_writer();
+        let start = std::time::Instant::now();
+        for i in 0..10 {
+            logger
+                .log_event(i as u64, event(i))
+                .expect("never an error");
+        }
+        // Ten offers against a stalled writer return at once (generous bound for a busy CI).
+        assert!(start.elapsed() < std::time::Duration::from_secs(2));
+        assert_eq!(logger.dropped(), 8);
+        resume.send(()).expect("resume writer");
+        let stats = logger.finish().expect("finish");
+        assert_eq!(stats.dropped, 8);
+        assert_eq!(stats.messages, 2);
+
+        let bytes = std::fs::read(&path).expect("read log");
+        let messages: Vec<String> = mcap::MessageStream::new(&bytes)
+            .expect("stream")
+            .map(|m| {
+                let m = m.expect("message");
+                let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+                v["message"].as_str().expect("message text").to_owned()
+            })
+            .collect();
+        // The first two were kept: dropping refuses new records, it never evicts queued ones.
+        assert_eq!(messages, ["event 0", "event 1"]);
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary")
+            .expect("present");
+        let logger_meta = summary
+            .metadata_indexes
+            .iter()
+            .find(|i| i.name == LOGGER_METADATA)
+            .expect("logger metadata");
+        let meta = mcap::read::metadata(&bytes, logger_meta).expect("metadata");
+        assert_eq!(meta.metadata["dropped_messages"], "8");
+    }
+
+    #[test]
+    fn finish_from_another_thread_while_logging() {
+        let dir =
+            std::env::temp_dir().join(format!("freeflyer-tools-ctrlc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let path = dir.join("ctrlc.mcap");
+        let logger = Arc::new(Logger::create(&path, LoggerOptions::default()).expect("create"));
+        let handler = {
+            let logger = Arc::clone(&logger);
+            // Stands for a Ctrl-C handler: finishes while the loop below still logs.
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                logger.finish()
+            })
+        };
+        let mut refused = false;
+        for i in 0..1_000_000u64 {
+            match logger.log_event(i, event(i as usize)) {
+                Ok(()) => {}
+                Err(LogError::Finished | LogError::WriterStopped { .. }) => {
+                    refused = true;
+                    break;
+                }
+                Err(e) => panic!("unexpected {e}"),
+            }
+        }
+        let stats = handler.join().expect("handler").expect("finish");
+        assert!(refused, "logging after finish is refused");
+        let bytes = std::fs::read(&path).expect("read");
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary")
+            .expect("present");
+        assert_eq!(summary.stats.expect("stats").message_count, stats.messages);
+        assert!(stats.messages > 0);
+    }
+}
