@@ -66,6 +66,7 @@ mod logger;
 mod records;
 mod scene;
 pub mod schema;
+pub mod standard;
 mod telemetry;
 mod wire;
 

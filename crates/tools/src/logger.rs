@@ -737,6 +737,7 @@ mod tests {
             .expect("logger metadata");
         let meta = mcap::read::metadata(&bytes, logger_meta).expect("metadata");
         assert_eq!(meta.metadata["dropped_messages"], "8");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
@@ -773,5 +774,6 @@ mod tests {
             .expect("present");
         assert_eq!(summary.stats.expect("stats").message_count, stats.messages);
         assert!(stats.messages > 0);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

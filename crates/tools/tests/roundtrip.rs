@@ -30,7 +30,11 @@ fn expected_counts() -> BTreeMap<&'static str, usize> {
 
 fn scene_at(k: usize) -> SceneUpdate {
     let thrust = (k % 10) as f64 / 10.0; // N
-    let gripper = if k % 2 == 0 { Rgba::GREEN } else { Rgba::RED };
+    let gripper = if k.is_multiple_of(2) {
+        Rgba::GREEN
+    } else {
+        Rgba::RED
+    };
     SceneUpdate {
         entities: vec![
             SceneEntity::new("table", "table").with(Rectangle {
@@ -73,10 +77,17 @@ fn scene_at(k: usize) -> SceneUpdate {
                     height: 0.05,
                     color: gripper,
                 })
-                .with_metadata("state", if k % 2 == 0 { "open" } else { "engaged" }),
+                .with_metadata(
+                    "state",
+                    if k.is_multiple_of(2) {
+                        "open"
+                    } else {
+                        "engaged"
+                    },
+                ),
             SceneEntity::new("desired.tip0", "world").with(Polyline {
                 points: vec![[0.0, 0.0], [0.1, 0.05], [0.2, 0.0]],
-                closed: k % 3 == 0,
+                closed: k.is_multiple_of(3),
                 z: 0.01,
                 thickness: 0.005,
                 color: Rgba::CYAN.with_alpha(0.8),
@@ -147,16 +158,16 @@ fn write_full_log(path: &Path) -> LogStats {
                 ],
             )
             .expect("tf");
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             logger.log_scene(t, scene_at(k / 10)).expect("scene");
         }
-        if k % 60 == 0 && k / 60 < severities.len() {
+        if k.is_multiple_of(60) && k / 60 < severities.len() {
             let severity = severities[k / 60];
             logger
                 .log_event(t, LogEvent::new(severity, "fsw.fdir", format!("event {k}")))
                 .expect("event");
         }
-        if k % 70 == 0 && k / 70 < CommandStage::ALL.len() {
+        if k.is_multiple_of(70) && k / 70 < CommandStage::ALL.len() {
             let stage = CommandStage::ALL[k / 70];
             logger
                 .log_command(
@@ -324,62 +335,63 @@ fn same_input_gives_identical_file() {
 /// published field of the same type, and every field the published schema requires (inside an
 /// object the embedded schema describes) is present and required here too, so a message valid
 /// against the embedded schema is valid against the published one.
-fn assert_matches_published(name: &str, embedded: &Value) {
-    assert_eq!(embedded["title"], name);
+fn matches_published(name: &str, embedded: &Value) -> Result<(), String> {
+    if embedded["title"] != name {
+        return Err(format!("title {} is not {name}", embedded["title"]));
+    }
     let ours = common::flatten_schema(embedded);
     let theirs = published_fields(name);
-    assert!(!theirs.is_empty(), "fixture has no {name}");
+    if theirs.is_empty() {
+        return Err(format!("fixture has no {name}"));
+    }
     for (path, field) in &ours {
         let Some(published) = theirs.get(path) else {
-            panic!("{name}: {path} is not a published field");
+            return Err(format!("{name}: {path} is not a published field"));
         };
-        assert_eq!(field.ty, published.ty, "{name}: type of {path}");
-        if published.required {
-            assert!(field.required, "{name}: {path} must be required");
+        if field.ty != published.ty {
+            return Err(format!(
+                "{name}: {path} is {}, published {}",
+                field.ty, published.ty
+            ));
+        }
+        if published.required && !field.required {
+            return Err(format!("{name}: {path} must be required"));
         }
     }
     for (path, published) in &theirs {
-        let parent = path
-            .rsplit_once('.')
-            .map(|(p, _)| p)
-            .unwrap_or("")
-            .to_owned();
-        let parent_described = parent.is_empty()
-            || ours
-                .keys()
-                .any(|k| k.starts_with(&format!("{parent}.")) && k != path);
-        if published.required && parent_described {
-            assert!(ours.contains_key(path), "{name}: required {path} missing");
+        let parent = path.rsplit_once('.').map_or("", |(p, _)| p);
+        let parent_described =
+            parent.is_empty() || ours.keys().any(|k| k.starts_with(&format!("{parent}.")));
+        if published.required && parent_described && !ours.contains_key(path) {
+            return Err(format!("{name}: required {path} missing"));
         }
     }
+    Ok(())
 }
 
 #[test]
 fn embedded_schemas_match_published_foxglove_fields() {
-    assert_matches_published(schema::FRAME_TRANSFORMS, &schema::frame_transforms());
-    assert_matches_published(schema::SCENE_UPDATE, &schema::scene_update());
-    assert_matches_published(schema::LOG, &schema::log());
+    matches_published(schema::FRAME_TRANSFORMS, &schema::frame_transforms()).unwrap();
+    matches_published(schema::SCENE_UPDATE, &schema::scene_update()).unwrap();
+    matches_published(schema::LOG, &schema::log()).unwrap();
 }
 
 #[test]
 fn published_check_catches_a_wrong_field() {
-    // The comparison above must be able to fail: a misspelt or mistyped field is caught.
+    // The comparison above must be able to fail: a mistyped, missing or unknown field is caught.
     let mut wrong = schema::frame_transforms();
-    wrong["properties"]["transforms"]["items"]["properties"]["translation"]["properties"]["x"]["type"] =
-        Value::from("integer");
-    let caught = std::panic::catch_unwind(|| {
-        assert_matches_published(schema::FRAME_TRANSFORMS, &wrong);
-    });
-    assert!(caught.is_err());
+    let translation = &mut wrong["properties"]["transforms"]["items"]["properties"]["translation"];
+    translation["properties"]["x"]["type"] = Value::from("integer");
+    assert!(matches_published(schema::FRAME_TRANSFORMS, &wrong).is_err());
+
     let mut missing = schema::log();
-    missing["properties"]
-        .as_object_mut()
-        .expect("properties")
-        .remove("line");
-    let caught = std::panic::catch_unwind(|| {
-        assert_matches_published(schema::LOG, &missing);
-    });
-    assert!(caught.is_err());
+    let properties = missing["properties"].as_object_mut().expect("properties");
+    properties.remove("line");
+    assert!(matches_published(schema::LOG, &missing).is_err());
+
+    let mut unknown = schema::log();
+    unknown["properties"]["severity"] = serde_json::json!({ "type": "integer" });
+    assert!(matches_published(schema::LOG, &unknown).is_err());
 }
 
 fn messages_on(path: &Path, topic: &str) -> Vec<Value> {

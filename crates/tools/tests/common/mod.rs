@@ -8,12 +8,27 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-/// A fresh scratch directory for one test.
-pub fn scratch_dir(test: &str) -> PathBuf {
+/// A fresh scratch directory for one test, removed when dropped.
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+pub fn scratch_dir(test: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("freeflyer-tools-{test}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir
+    Scratch(dir)
 }
 
 /// Validates `value` against `schema`, supporting the keywords the embedded schemas use:
