@@ -24,16 +24,19 @@
 //! Foxglove's published JSON Schemas for the fields written (same names, types, enumeration
 //! values and required lists), and the tests check every message against them.
 //!
-//! The other route, the `foxglove` crate (default features off) for protobuf types and
-//! descriptors, was measured on the project's 2-core machine while other builds shared it
-//! (load average 3–6): a cold build of `mcap` + `serde_json` alone took about 6 min, the same
-//! plus `foxglove` about 8.5 min (+54 units: prost, prost-derive, prost-types, tracing,
-//! parking_lot, indexmap, delegate, ...; about 215 s of extra compile time). Affordable against
-//! CI's budget, but it buys nothing Foxglove needs here: it would add a second encoding next to
-//! the JSON telemetry channels, a protobuf decoder for every test that reads a log, and a fast
-//! moving 0.x SDK dependency, while JSON costs one small crate (`serde_json`), is deterministic
-//! (same run, same bytes) and can be read with any text tool. Files are larger before
-//! compression; zstd takes most of that back.
+//! The other route, the `foxglove` crate 0.30 (default features off) for protobuf types and
+//! descriptors, was measured on the project's 2-core machine: cold `cargo build -j2` of a
+//! scratch crate with `mcap` (zstd) + `serde` + `serde_json`, against the same plus `foxglove`,
+//! twice each while other builds shared the machine (load average 2–8): 360 s and 612 s
+//! without, 513 s and 784 s with, i.e. +150–170 s wall (+30–40 %). `foxglove` adds 24 crates
+//! (prost, prost-derive, prost-types, tracing and its macros, parking_lot, indexmap, delegate,
+//! bytes, ...; some, such as smallvec and hashbrown, the workspace builds already), 32 build
+//! units and about 300 s of summed compile time. CI could afford it, but it buys nothing
+//! Foxglove needs here: it would add a second encoding next to the JSON telemetry channels, a
+//! protobuf decoder to every test that reads a log, and a fast-moving 0.x SDK to keep up with.
+//! JSON costs one small crate (`serde_json`), is deterministic (same run, same bytes; tested)
+//! and reads with any text tool. Files are larger before compression; zstd takes most of that
+//! back (a 3 s test run with every channel kind: 62 KB).
 //!
 //! # Never blocking the control loop
 //!
@@ -57,9 +60,11 @@
 //! spans [`LoggerOptions::chunk_span_ns`] of log time (default 512 KiB, 1 s), and before
 //! metadata and attachments. Schemas and channels of the fixed topics fill a first chunk that is
 //! closed and flushed when the logger is created. The test `killed_process_leaves_readable_chunks` kills a child process mid-run
-//! and finds: there is no footer, so [`mcap::Summary::read`] fails and indexed readers refuse
-//! the file; [`mcap::MessageStream`] yields every message of every closed chunk in order, then one
-//! error for the cut-off chunk. Foxglove opens such a file by reading it linearly; `mcap recover`
+//! and finds: the file ends with the open chunk's placeholder header (record length `u64::MAX`)
+//! and no footer, so [`mcap::Summary::read`] finds no summary and indexed readers refuse the
+//! file; [`mcap::MessageStream`] yields every message of every closed chunk in order, then one
+//! error ("Chunk ended in the middle of a record") for the cut-off chunk. At the default policy a
+//! kill loses at most the last second (or 512 KiB) of log time. Foxglove opens such a file by reading it linearly; `mcap recover`
 //! (the MCAP command-line tool) rewrites it into a complete, indexed file.
 
 mod logger;

@@ -71,9 +71,9 @@ fn killed_process_leaves_readable_chunks() {
         let logger = Logger::create(&path, LoggerOptions::default()).expect("create");
         write_partial(&logger);
         println!("written");
-        loop {
-            std::thread::sleep(Duration::from_secs(1));
-        }
+        // Wait for the kill; give up after a while so that a failed parent leaves no orphan.
+        std::thread::sleep(Duration::from_secs(120));
+        std::process::exit(1);
     }
     let dir = scratch_dir("kill");
     let path = dir.join("killed.mcap");
