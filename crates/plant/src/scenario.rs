@@ -256,14 +256,16 @@ pub struct PlantConfig {
 }
 
 impl Default for PlantConfig {
-    /// 1 kHz with 16 substeps. Measured (tests/momentum.rs, 10 s of random arm torques, ideal
-    /// table): linear momentum drift ~7e-14 relative; angular ~2e-5 relative with the arms off
-    /// their stops, ~1.3e-3 when they slam into the stops again and again; joint gap ~6e-8 m.
-    /// The angular drift is first order in the substep length (0.5 ms × 16 halves it again).
+    /// 1 kHz with 32 substeps. The joint solve's error is first order in the substep length:
+    /// against the flight software's model (tests/plant_vs_model.rs) the worst acceleration
+    /// departs by 1.56 % at 16 substeps, 0.80 % at 32, 0.42 % at 64; at 16 substeps
+    /// (tests/momentum.rs, 10 s of random arm torques, ideal table) linear momentum drifts
+    /// ~7e-14 relative, angular ~2e-5 with the arms off their stops and ~1.3e-3 when they slam
+    /// into the stops again and again, and both halve at 32.
     fn default() -> Self {
         PlantConfig {
             step_ns: 1_000_000,
-            substeps: 16,
+            substeps: 32,
             seed: 1,
         }
     }

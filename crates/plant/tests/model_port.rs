@@ -94,9 +94,10 @@ fn accelerations_at_rest_are_linear_in_torque_and_conserve_momentum() {
             a12[k]
         );
     }
-    // Zero torque at rest: nothing moves.
+    // Zero torque at rest: nothing moves, but for the joint solver's correction of anchor gaps
+    // of ~1e-12 m (measured: 1.3e-9 rad/s² at 32 substeps, against accelerations of order 1 here).
     let a0 = accel(&mut p, &s, [0.0; 4]);
-    assert!(a0.iter().all(|x| x.abs() < 1e-9), "{a0:?}");
+    assert!(a0.iter().all(|x| x.abs() < 1e-8 * scale), "{a0:?}");
     // A shoulder torque spins the link one way and the base the other.
     let a = accel(&mut p, &s, [0.5, 0.0, 0.0, 0.0]);
     assert!(a[3] > 0.0 && a[2] < 0.0, "{a:?}");

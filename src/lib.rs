@@ -1,0 +1,7 @@
+//! Wiring between the robot file, the plant, the flight software and the logger.
+//!
+//! The flight software carries its own model of the robot (`dynamics`); the plant simulates the
+//! hardware on rapier2d. Both are built here from the same robot file, the way the laboratory's
+//! flight code was configured from the robot's measured parameters.
+
+pub mod config;
