@@ -41,7 +41,9 @@
 //! # Never blocking the control loop
 //!
 //! The `log_*` methods put a record on a bounded queue (`try_send`) and return; a full queue
-//! drops the record and counts it ([`Logger::dropped`], [`LogStats::dropped`]). Encoding,
+//! drops the record and counts it ([`Logger::dropped`], [`LogStats::dropped`]). A lockstep run,
+//! which has no wall-clock deadline and may outrun the writer, should choose [`Overflow::Wait`]
+//! instead: nothing is dropped and the same run gives the same file. Encoding,
 //! compression and I/O happen on the writer thread. Setup calls (registering telemetry,
 //! metadata, attachments, [`Logger::flush`], [`Logger::finish`]) wait for room instead, since
 //! they must not be lost.
@@ -53,19 +55,24 @@
 //! all finish the file. A write error is kept and returned by `finish`, which still tries to
 //! write the summary.
 //!
-//! A process killed outright (SIGKILL, abort, power loss) cannot finish. The mcap writer writes a
-//! chunk's header as a placeholder and patches it when the chunk ends, so the open chunk is lost;
-//! every *closed* chunk is complete on disk, because the writer thread closes a chunk and flushes
-//! its buffer to the OS whenever the chunk holds [`LoggerOptions::chunk_bytes`] of messages or
-//! spans [`LoggerOptions::chunk_span_ns`] of log time (default 512 KiB, 1 s), and before
-//! metadata and attachments. Schemas and channels of the fixed topics fill a first chunk that is
-//! closed and flushed when the logger is created. The test `killed_process_leaves_readable_chunks` kills a child process mid-run
-//! and finds: the file ends with the open chunk's placeholder header (record length `u64::MAX`)
-//! and no footer, so [`mcap::Summary::read`] finds no summary and indexed readers refuse the
-//! file; [`mcap::MessageStream`] yields every message of every closed chunk in order, then one
-//! error ("Chunk ended in the middle of a record") for the cut-off chunk. At the default policy a
-//! kill loses at most the last second (or 512 KiB) of log time. Foxglove opens such a file by reading it linearly; `mcap recover`
-//! (the MCAP command-line tool) rewrites it into a complete, indexed file.
+//! A process killed outright (SIGKILL, abort, power loss) cannot finish. The writer builds each
+//! chunk in memory and writes it whole when it closes (the mcap writer with seeking disabled; a
+//! seeking writer would leave a placeholder chunk header of length `u64::MAX` that some readers
+//! reject the whole file for), so the open chunk is lost and every *closed* chunk is complete on
+//! disk: the writer thread closes a chunk and flushes it to the OS whenever the chunk holds
+//! [`LoggerOptions::chunk_bytes`] of messages or spans [`LoggerOptions::chunk_span_ns`] of log
+//! time (default 512 KiB, 1 s), and before metadata and attachments; the fixed channels'
+//! schemas and channels fill a first chunk that is written when the logger is created. At the
+//! default policy a kill loses at most the last second (or 512 KiB) of data.
+//!
+//! The test `killed_process_leaves_readable_chunks` kills a child process mid-run and finds a
+//! file that ends cleanly after its last closed chunk, with no summary or footer:
+//! [`mcap::Summary::read`] finds none, so indexed readers refuse the file, while
+//! [`mcap::MessageStream`] yields every message of every closed chunk in order and then one
+//! error ("MCAP file ended in the middle of a record") for the missing end. The Python `mcap`
+//! package's non-seeking reader does the same with `log_time_order=False` (with the default
+//! `True` it raises before yielding anything). Foxglove reads a file without a summary linearly;
+//! `mcap recover` (the MCAP command-line tool) rewrites it into a complete, indexed file.
 
 mod logger;
 mod records;
@@ -76,8 +83,8 @@ mod telemetry;
 mod wire;
 
 pub use logger::{
-    LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, TOPIC_COMMANDS, TOPIC_EVENTS,
-    TOPIC_SCENE, TOPIC_TF,
+    LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, Overflow, TOPIC_COMMANDS,
+    TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF,
 };
 pub use records::{CommandRecord, CommandStage, LogEvent, RunMetadata, Severity};
 pub use scene::{

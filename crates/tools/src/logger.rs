@@ -31,11 +31,25 @@ pub const TOPIC_COMMANDS: &str = "/commands";
 /// Name of the metadata record the logger writes on finishing.
 pub const LOGGER_METADATA: &str = "freeflyer.logger";
 
+/// What a `log_*` call does when the queue is full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Overflow {
+    /// Drop the new record and count it: the caller never waits. For a loop paced by the wall
+    /// clock, where a late cycle is worse than a gap in the log.
+    #[default]
+    Drop,
+    /// Wait for room: nothing is lost and the same run gives the same file. For lockstep
+    /// simulation, where no wall-clock deadline exists and the simulation may outrun the writer.
+    Wait,
+}
+
 /// Tuning of a [`Logger`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LoggerOptions {
-    /// Records the queue holds before new ones are dropped (and counted).
+    /// Records the queue holds before [`LoggerOptions::overflow`] applies.
     pub queue_capacity: usize,
+    /// What happens to a record when the queue is full.
+    pub overflow: Overflow,
     /// A chunk is closed and flushed to the OS once its messages reach this many bytes
     /// (uncompressed). Smaller chunks lose less data when the process is killed.
     pub chunk_bytes: u64,
@@ -51,6 +65,7 @@ impl Default for LoggerOptions {
     fn default() -> Self {
         Self {
             queue_capacity: 8192,
+            overflow: Overflow::Drop,
             chunk_bytes: 512 * 1024,
             chunk_span_ns: 1_000_000_000,
             compression_level: 0,
@@ -179,9 +194,10 @@ enum Record {
 
 /// An MCAP logger for one run.
 ///
-/// The `log_*` methods never block: they put the record on a bounded queue and return; when the
-/// queue is full the record is dropped and counted ([`Logger::dropped`]). A writer thread encodes
-/// records as JSON and writes zstd chunks.
+/// The `log_*` methods never block (with the default [`Overflow::Drop`]): they put the record on
+/// a bounded queue and return; when the queue is full the record is dropped and counted
+/// ([`Logger::dropped`]). With [`Overflow::Wait`] they wait for room instead. A writer thread
+/// encodes records as JSON and writes zstd chunks.
 ///
 /// The file is finished (summary and footer written) by [`Logger::finish`], which may be called
 /// from any thread (e.g. a Ctrl-C handler) and more than once, and by `Drop`. A process killed
@@ -192,6 +208,7 @@ enum Record {
 /// start); give records to the logger in non-decreasing `t_ns`.
 pub struct Logger {
     path: PathBuf,
+    overflow: Overflow,
     queue: SyncSender<Record>,
     dropped: Arc<AtomicU64>,
     finished: AtomicBool,
@@ -235,6 +252,10 @@ impl Logger {
             // Chunks are closed by the writer thread's own policy, so that each closed chunk is
             // also flushed to the OS (the mcap writer's size-based split does not flush).
             .chunk_size(None)
+            // Build each chunk in memory and write it whole when it closes: a seeking writer
+            // writes a placeholder chunk header first, and a kill then leaves a record of length
+            // u64::MAX that some readers reject the whole file for.
+            .disable_seeking(true)
             .profile("")
             .library(format!("freeflyer-tools {}", env!("CARGO_PKG_VERSION")));
         let mut mcap = mcap_options
@@ -261,6 +282,7 @@ impl Logger {
         // flushed now, so even a file cut short early knows every fixed channel.
         mcap.flush().map_err(write_error)?;
 
+        let overflow = options.overflow;
         let (queue, inbox) = mpsc::sync_channel(options.queue_capacity);
         let dropped = Arc::new(AtomicU64::new(0));
         let thread = WriterThread {
@@ -287,6 +309,7 @@ impl Logger {
             .collect();
         Ok(Self {
             path,
+            overflow,
             queue,
             dropped,
             finished: AtomicBool::new(false),
@@ -305,7 +328,7 @@ impl Logger {
         self.dropped.load(Ordering::Relaxed)
     }
 
-    /// Logs frame transforms on `/tf` at `t_ns`. Never blocks.
+    /// Logs frame transforms on `/tf` at `t_ns`.
     pub fn log_transforms(
         &self,
         t_ns: u64,
@@ -314,23 +337,22 @@ impl Logger {
         self.offer(Record::Transforms(t_ns, transforms))
     }
 
-    /// Logs a scene update on `/scene` at `t_ns`. Never blocks.
+    /// Logs a scene update on `/scene` at `t_ns`.
     pub fn log_scene(&self, t_ns: u64, update: SceneUpdate) -> Result<(), LogError> {
         self.offer(Record::Scene(t_ns, update))
     }
 
-    /// Logs an event on `/events` at `t_ns`. Never blocks.
+    /// Logs an event on `/events` at `t_ns`.
     pub fn log_event(&self, t_ns: u64, event: LogEvent) -> Result<(), LogError> {
         self.offer(Record::Event(t_ns, event))
     }
 
-    /// Logs a command record on `/commands` at `t_ns`. Never blocks.
+    /// Logs a command record on `/commands` at `t_ns`.
     pub fn log_command(&self, t_ns: u64, record: CommandRecord) -> Result<(), LogError> {
         self.offer(Record::Command(t_ns, record))
     }
 
     /// Logs a telemetry sample at `t_ns`: `values` laid out as the channel's fields, in order.
-    /// Never blocks.
     pub fn log_telemetry(
         &self,
         t_ns: u64,
@@ -446,6 +468,9 @@ impl Logger {
     fn offer(&self, record: Record) -> Result<(), LogError> {
         if self.finished.load(Ordering::Relaxed) {
             return Err(LogError::Finished);
+        }
+        if self.overflow == Overflow::Wait {
+            return self.queue.send(record).map_err(|_| self.stopped());
         }
         match self.queue.try_send(record) {
             Ok(()) => Ok(()),
@@ -737,6 +762,41 @@ mod tests {
             .expect("logger metadata");
         let meta = mcap::read::metadata(&bytes, logger_meta).expect("metadata");
         assert_eq!(meta.metadata["dropped_messages"], "8");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn waiting_overflow_loses_nothing() {
+        let dir = std::env::temp_dir().join(format!("freeflyer-tools-wait-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let path = dir.join("wait.mcap");
+        let options = LoggerOptions {
+            queue_capacity: 1,
+            overflow: Overflow::Wait,
+            ..LoggerOptions::default()
+        };
+        let logger = Logger::create(&path, options).expect("create");
+        // A stalled writer makes a waiting producer wait: the third offer blocks until resumed.
+        let resume = logger.pause_writer();
+        let producer = std::thread::scope(|scope| {
+            let handle = scope.spawn(|| {
+                for i in 0..3 {
+                    logger.log_event(i as u64, event(i)).expect("log");
+                }
+            });
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            let blocked = !handle.is_finished();
+            resume.send(()).expect("resume writer");
+            handle.join().expect("producer");
+            blocked
+        });
+        assert!(producer, "the producer waited for room");
+        for i in 3..2000 {
+            logger.log_event(i as u64, event(i)).expect("log");
+        }
+        let stats = logger.finish().expect("finish");
+        assert_eq!(stats.dropped, 0);
+        assert_eq!(stats.messages, 2000);
         let _ = std::fs::remove_dir_all(&dir);
     }
 
