@@ -711,6 +711,13 @@ mod tests {
     use super::*;
     use crate::records::Severity;
 
+    #[test]
+    fn logger_can_be_shared_across_threads() {
+        // The control loop logs and a Ctrl-C handler finishes, from different threads.
+        fn shared<T: Send + Sync>() {}
+        shared::<Logger>();
+    }
+
     fn event(i: usize) -> LogEvent {
         LogEvent::new(Severity::Info, "test", format!("event {i}"))
     }
