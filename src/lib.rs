@@ -5,3 +5,4 @@
 //! flight code was configured from the robot's measured parameters.
 
 pub mod config;
+pub mod sim;

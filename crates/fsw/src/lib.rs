@@ -15,9 +15,12 @@
 //! - [`fdir`]: persistence-counter monitors with events and responses.
 //! - [`exec`]: the executive wiring all of it; the estimator and controller plug in through
 //!   [`exec::Controller`].
+//! - [`control`]: the momentum-based estimator and the computed-torque controller of the ARL
+//!   robot (augmented Jacobian, O(n) recursion).
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod cmd;
+pub mod control;
 pub mod events;
 pub mod exec;
 pub mod fdir;

@@ -16,6 +16,7 @@ use fsw::exec::{
     ArmCommand, Controller, EstimatorStatus, FastContext, FlightSoftware, FswConfig,
     TEST_CALIBRATION,
 };
+use fsw::control::{ArlController, ControlConfig};
 use fsw::fdir::FdirConfig;
 use fsw::hw::{JOINT_COUNT, Pose2, SensorFrame};
 use fsw::modes::Mode;
@@ -93,8 +94,8 @@ impl Controller for Stub {
 }
 
 /// The loop under test.
-struct Harness {
-    fsw: FlightSoftware<Stub>,
+struct Harness<C: Controller> {
+    fsw: FlightSoftware<C>,
     clock: LockstepClock,
     sensors: SensorFrame,
     /// Uplink script: (tick, packet, length sent).
@@ -106,8 +107,8 @@ struct Harness {
     tlm_bytes: u64,
 }
 
-impl Harness {
-    fn new() -> Self {
+impl<C: Controller> Harness<C> {
+    fn new(controller: C) -> Self {
         let config = FswConfig {
             epoch: Nanos::ZERO,
             geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
@@ -179,7 +180,7 @@ impl Harness {
         };
         sensors.vision.base = Some(Pose2::default());
         Self {
-            fsw: FlightSoftware::new(config, Stub).unwrap(),
+            fsw: FlightSoftware::new(config, controller).unwrap(),
             clock: LockstepClock::new(Nanos::ZERO),
             sensors,
             script,
@@ -229,23 +230,33 @@ impl Harness {
     }
 }
 
-fn main() {
-    let mut h = Harness::new();
+/// Runs 40 000 base ticks with the counter on; returns the allocations seen.
+fn count_allocations<C: Controller>(h: &mut Harness<C>, mut each: impl FnMut(&Harness<C>)) -> usize {
     // Warm-up outside the count: anything lazily set up by the test process itself.
     h.step(0);
+    ALLOCS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    let ticks = 40_000u64; // 10 000 fast cycles at 250 Hz on the 1 kHz base
+    for k in 1..=ticks {
+        h.step(k);
+        each(h);
+    }
+    COUNTING.store(false, Ordering::SeqCst);
+    ALLOCS.load(Ordering::SeqCst)
+}
+
+fn main() {
     // The counter itself works: one allocation seen, then reset.
     COUNTING.store(true, Ordering::SeqCst);
     drop(std::hint::black_box(Vec::<u8>::with_capacity(8)));
     assert_eq!(ALLOCS.swap(0, Ordering::SeqCst), 1);
-    let ticks = 40_000u64; // 10 000 fast cycles at 250 Hz on the 1 kHz base
-    for k in 1..=ticks {
-        h.step(k);
-    }
     COUNTING.store(false, Ordering::SeqCst);
-    let allocs = ALLOCS.load(Ordering::SeqCst);
+
+    let mut h = Harness::new(Stub);
+    let allocs = count_allocations(&mut h, |_| {});
     let fast = h.fsw.scheduler().stats(fsw::exec::FAST).unwrap();
     println!(
-        "no_alloc: {} base ticks, {} fast cycles, {} ticks with valves open, {} events, {} responses, {} telemetry bytes, final mode {:?}: {} allocations",
+        "no_alloc (stand-in controller): {} base ticks, {} fast cycles, {} ticks with valves open, {} events, {} responses, {} telemetry bytes, final mode {:?}: {} allocations",
         h.frames,
         fast.runs,
         h.valve_ticks,
@@ -255,17 +266,38 @@ fn main() {
         h.fsw.mode(),
         allocs
     );
-    let ok = allocs == 0
+    let ok_stub = allocs == 0
         && fast.runs >= 10_000
         && h.valve_ticks > 0
         && h.responses == 12
         && h.fsw.mode() == Mode::Idle;
-    if ok {
-        println!("test no_alloc_over_10000_fast_cycles ... ok");
-        println!("1 passed, 0 failed");
-    } else {
-        println!("test no_alloc_over_10000_fast_cycles ... FAILED");
-        println!("0 passed, 1 failed");
+
+    // The real estimator and computed-torque controller (augmented Jacobian, recursion).
+    let model = dynamics::arl::ArlParams::representative();
+    let arl = ArlController::new(ControlConfig::new(model)).unwrap();
+    let mut h = Harness::new(arl);
+    let mut solves = 0u64;
+    let allocs_arl = count_allocations(&mut h, |h| {
+        if h.fsw.controller().telemetry().rcond > 0.0 {
+            solves += 1;
+        }
+    });
+    let fast = h.fsw.scheduler().stats(fsw::exec::FAST).unwrap();
+    println!(
+        "no_alloc (ARL controller): {} fast cycles, {} base ticks after a computed-torque solve, final mode {:?}: {} allocations",
+        fast.runs,
+        solves,
+        h.fsw.mode(),
+        allocs_arl
+    );
+    let ok_arl = allocs_arl == 0 && fast.runs >= 10_000 && solves > 1_000;
+    let ok = ok_stub && ok_arl;
+    let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
+    println!("test no_alloc_stand_in_controller ... {}", verdict(ok_stub));
+    println!("test no_alloc_arl_controller ... {}", verdict(ok_arl));
+    let passed = usize::from(ok_stub) + usize::from(ok_arl);
+    println!("{passed} passed, {} failed", 2 - passed);
+    if !ok {
         std::process::exit(1);
     }
 }

@@ -1,0 +1,672 @@
+//! The estimator and the computed-torque controller of the ARL robot (paper §3–4, §8), plugged
+//! into the executive through [`Controller`].
+//!
+//! # Estimator
+//! Joint angles and rates come from the RVDT and analog-rate channels. The base is estimated
+//! through the momenta, which the arms cannot change: L and the central H move only with the
+//! thrust the flight software itself commanded, so
+//! [J^L; J^H]_base v_base = [L; H] − [J^L; J^H]_joints q̇ gives the base velocity every cycle from
+//! the joint rates, and the pose is its integral. The vision packets (late, noisy, 30 Hz) correct
+//! the pose against the estimate of the instant the image was taken, and the momenta by the
+//! velocity that correction implies (a fixed-gain observer). The momentum corrections are the
+//! unmodelled force: they give the observed acceleration the thruster monitor compares with the
+//! commanded one.
+//!
+//! # Control
+//! Tip targets a = a_ff + k_p e + k_d ė, the momentum targets L̇ = ΣF, Ḣ = ΣT + Σ r×F from the
+//! thrust the valves make in the same cycle, solved through the augmented Jacobian for u̇, then
+//! the O(n) recursion gives the joint torques. Near a singularity (reciprocal condition below
+//! [`CONTROL_MIN_RCOND`]) the solve falls back to damped least squares and says so. The base is
+//! held or slewed by a PD law on its pose (station keeping) or on the system centre of mass
+//! (slew), whose wrench the thruster allocation turns into valve patterns.
+
+// Index loops over 2- and 3-vectors read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot};
+use dynamics::jacobian::AugmentedJacobian;
+use dynamics::rows::Objective;
+use dynamics::{BaseJoint, Kinematics, SVector, Vector2, inverse_dynamics};
+
+use crate::exec::{ArmCommand, Controller, EstimatorStatus, FastContext};
+use crate::hw::{JOINT_COUNT, Pose2};
+use crate::modes::Mode;
+use crate::params::ParamId;
+use crate::thrusters::Wrench;
+use crate::time::Nanos;
+
+type V = SVector<f64, ARL_CAPACITY>;
+
+/// Reciprocal condition of J^S below which the controller switches to damped least squares.
+/// Measured on the ARL model: 1.0e-2 with the elbows bent 1 rad, 7.8e-4 with one arm stretched.
+pub const CONTROL_MIN_RCOND: f64 = 2e-3;
+
+/// Damping μ of the fallback solve (relative to the equilibrated rows).
+const DLS_DAMPING: f64 = 0.05;
+
+/// Averaging time of the unmodelled-acceleration estimate (s).
+const UNMODELLED_TIME: f64 = 2.0;
+
+/// Past base poses kept for matching late vision packets (one per fast cycle).
+const HISTORY: usize = 64;
+
+/// Circles the tips follow in endpoint tracking and, with the base held, in station keeping.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TipCircle {
+    /// Radius (m).
+    pub radius: f64,
+    /// Period of one revolution (s).
+    pub period: f64,
+    /// Time over which the angular rate ramps up from rest (s).
+    pub ramp: f64,
+}
+
+/// A centre-of-mass slew.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlewProfile {
+    /// Duration of the minimum-jerk move (s).
+    pub duration: f64,
+}
+
+/// Fixed settings of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlConfig {
+    /// The robot's rigid-body parameters.
+    pub model: ArlParams,
+    /// Tip circles.
+    pub circle: TipCircle,
+    /// Slew timing.
+    pub slew: SlewProfile,
+    /// Vision correction gain on the position, per packet (0..1).
+    pub vision_position_gain: f64,
+    /// Vision correction gain on the velocity, per packet (0..1).
+    pub vision_velocity_gain: f64,
+    /// Vision correction gain on the heading, per packet (0..1).
+    pub vision_heading_gain: f64,
+    /// Vision correction gain on the angular rate, per packet (0..1).
+    pub vision_rate_gain: f64,
+    /// Joint damping while Idle (N·m·s/rad).
+    pub idle_damping: f64,
+}
+
+impl ControlConfig {
+    /// Defaults for `model`: 0.1 m circles in 10 s, 10 s slews, observer gains for 30 Hz vision
+    /// with 1 mm and 3 mrad noise.
+    pub fn new(model: ArlParams) -> Self {
+        Self {
+            model,
+            circle: TipCircle {
+                radius: 0.05,
+                period: 10.0,
+                ramp: 2.0,
+            },
+            slew: SlewProfile { duration: 12.0 },
+            vision_position_gain: 0.15,
+            vision_velocity_gain: 0.02,
+            vision_heading_gain: 0.08,
+            vision_rate_gain: 0.01,
+            idle_damping: 0.3,
+        }
+    }
+}
+
+/// What the controller reports each fast cycle, for telemetry and the ground.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlTelemetry {
+    /// Estimated base pose (m, m, rad).
+    pub base: Pose2,
+    /// Estimated base velocity [vx, vy (m/s), ω (rad/s)].
+    pub base_velocity: [f64; 3],
+    /// Estimated joint angles (rad).
+    pub joint_angle: [f64; JOINT_COUNT],
+    /// Estimated joint rates (rad/s).
+    pub joint_rate: [f64; JOINT_COUNT],
+    /// Estimated linear momentum (N·s) and central angular momentum (N·m·s).
+    pub momentum: [f64; 3],
+    /// Estimated system centre of mass (m).
+    pub com: [f64; 2],
+    /// Desired tip positions (m), when tips are controlled.
+    pub tip_desired: [[f64; 2]; 2],
+    /// Estimated tip positions (m).
+    pub tip: [[f64; 2]; 2],
+    /// Commanded joint torques (N·m).
+    pub torque: [f64; JOINT_COUNT],
+    /// Reciprocal condition of the last J^S.
+    pub rcond: f64,
+    /// The last solve used damped least squares.
+    pub degraded: bool,
+    /// Base residual of the recursion: ‖(F, M)‖ (N, N·m), the consistency check.
+    pub base_residual: f64,
+    /// Last vision position innovation (m).
+    pub innovation: f64,
+    /// Observed minus commanded base acceleration (m/s², table frame).
+    pub unmodelled_accel: [f64; 2],
+    /// Base wrench demanded (base frame).
+    pub demand: Wrench,
+}
+
+/// Estimator and controller of the two-armed robot.
+pub struct ArlController {
+    robot: ArlRobot,
+    cfg: ControlConfig,
+    total_mass: f64,
+    initialized: bool,
+    pose: [f64; 3],
+    momentum: [f64; 3],
+    base_velocity: [f64; 3],
+    q: [f64; JOINT_COUNT],
+    qd: [f64; JOINT_COUNT],
+    history: [(Nanos, [f64; 3]); HISTORY],
+    history_len: usize,
+    history_head: usize,
+    vision_seq: Option<u32>,
+    vision_stamp: Option<Nanos>,
+    unmodelled: [f64; 2],
+    mode: Mode,
+    mode_entry: Nanos,
+    circle_centre: [[f64; 2]; 2],
+    held_tips: [[f64; 2]; 2],
+    slew_start: [f64; 2],
+    slew_complete: bool,
+    tlm: ControlTelemetry,
+}
+
+/// Why the controller could not be built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControlError {
+    /// The model rejected the robot parameters.
+    Model(dynamics::arl::ArlError),
+}
+
+fn wrap(a: f64) -> f64 {
+    let two_pi = 2.0 * core::f64::consts::PI;
+    let mut x = a % two_pi;
+    if x > core::f64::consts::PI {
+        x -= two_pi;
+    } else if x < -core::f64::consts::PI {
+        x += two_pi;
+    }
+    x
+}
+
+fn rot(theta: f64, v: [f64; 2]) -> [f64; 2] {
+    let (s, c) = (libm::sin(theta), libm::cos(theta));
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// Minimum-jerk blend s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives in τ.
+fn min_jerk(tau: f64) -> (f64, f64, f64) {
+    let t = tau.clamp(0.0, 1.0);
+    let (t2, t3) = (t * t, t * t * t);
+    (
+        10.0 * t3 - 15.0 * t3 * t + 6.0 * t3 * t2,
+        30.0 * t2 - 60.0 * t3 + 30.0 * t3 * t,
+        60.0 * t - 180.0 * t2 + 120.0 * t3,
+    )
+}
+
+impl ArlController {
+    /// A controller for the robot of `cfg`, not yet initialized (it waits for the first vision
+    /// packet before it reports a healthy estimate).
+    pub fn new(cfg: ControlConfig) -> Result<Self, ControlError> {
+        let robot = ArlRobot::new(&cfg.model, BaseJoint::Free).map_err(ControlError::Model)?;
+        let total_mass = robot.model.total_mass();
+        Ok(Self {
+            robot,
+            cfg,
+            total_mass,
+            initialized: false,
+            pose: [0.0; 3],
+            momentum: [0.0; 3],
+            base_velocity: [0.0; 3],
+            q: [0.0; JOINT_COUNT],
+            qd: [0.0; JOINT_COUNT],
+            history: [(Nanos::ZERO, [0.0; 3]); HISTORY],
+            history_len: 0,
+            history_head: 0,
+            vision_seq: None,
+            vision_stamp: None,
+            unmodelled: [0.0; 2],
+            mode: Mode::Safe,
+            mode_entry: Nanos::ZERO,
+            circle_centre: [[0.0; 2]; 2],
+            held_tips: [[0.0; 2]; 2],
+            slew_start: [0.0; 2],
+            slew_complete: false,
+            tlm: ControlTelemetry::default(),
+        })
+    }
+
+    /// The latest telemetry.
+    pub fn telemetry(&self) -> &ControlTelemetry {
+        &self.tlm
+    }
+
+    /// The model the controller runs.
+    pub fn robot(&self) -> &ArlRobot {
+        &self.robot
+    }
+
+    fn state(&self) -> (V, V) {
+        let mut q = V::zeros();
+        let mut u = V::zeros();
+        for i in 0..3 {
+            q[i] = self.pose[i];
+            u[i] = self.base_velocity[i];
+        }
+        for j in 0..JOINT_COUNT {
+            q[3 + j] = self.q[j];
+            u[3 + j] = self.qd[j];
+        }
+        (q, u)
+    }
+
+    /// Base columns and joint part of [J^L; J^H] at the estimated pose.
+    fn momentum_rows(&self) -> Option<AugmentedJacobian<ARL_CAPACITY>> {
+        let (q, mut u) = self.state();
+        for i in 0..3 {
+            u[i] = 0.0;
+        }
+        let k = Kinematics::new(&self.robot.model, &q, &u);
+        AugmentedJacobian::assemble(
+            &self.robot.model,
+            &k,
+            &[
+                Objective::LinearMomentumRate,
+                Objective::AngularMomentumRate,
+            ],
+        )
+        .ok()
+    }
+
+    /// Base velocity from the momenta and the joint rates.
+    fn base_velocity_from_momentum(&self) -> Option<[f64; 3]> {
+        let js = self.momentum_rows()?;
+        let mut a = dynamics::SMatrix::<f64, 3, 3>::zeros();
+        let mut b = SVector::<f64, 3>::zeros();
+        for r in 0..3 {
+            let mut s = self.momentum[r];
+            for j in 0..JOINT_COUNT {
+                s -= js.j[(r, 3 + j)] * self.qd[j];
+            }
+            b[r] = s;
+            for c in 0..3 {
+                a[(r, c)] = js.j[(r, c)];
+            }
+        }
+        let v = a.lu().solve(&b)?;
+        Some([v[0], v[1], v[2]])
+    }
+
+    /// The momenta that make the base move at `v` with the current joint rates.
+    fn momentum_for(&self, v: [f64; 3]) -> Option<[f64; 3]> {
+        let js = self.momentum_rows()?;
+        let mut m = [0.0; 3];
+        for (r, mr) in m.iter_mut().enumerate() {
+            for c in 0..3 {
+                *mr += js.j[(r, c)] * v[c];
+            }
+            for j in 0..JOINT_COUNT {
+                *mr += js.j[(r, 3 + j)] * self.qd[j];
+            }
+        }
+        Some(m)
+    }
+
+    fn pose_at(&self, t: Nanos) -> Option<[f64; 3]> {
+        // Newest first; the first entry at or before `t`.
+        for k in 0..self.history_len {
+            let idx = (self.history_head + HISTORY - 1 - k) % HISTORY;
+            if self.history[idx].0 <= t {
+                return Some(self.history[idx].1);
+            }
+        }
+        None
+    }
+
+    fn record(&mut self, now: Nanos) {
+        self.history[self.history_head] = (now, self.pose);
+        self.history_head = (self.history_head + 1) % HISTORY;
+        self.history_len = (self.history_len + 1).min(HISTORY);
+    }
+
+    fn shift_history(&mut self, d: [f64; 3]) {
+        for h in self.history.iter_mut() {
+            for i in 0..3 {
+                h.1[i] += d[i];
+            }
+        }
+    }
+
+    fn read_joints(&mut self, ctx: &FastContext<'_>) {
+        for j in 0..JOINT_COUNT {
+            self.q[j] = ctx.calibration.angle(ctx.sensors.joint_angle_adc[j]);
+            self.qd[j] = ctx.calibration.rate(ctx.sensors.joint_rate_adc[j]);
+        }
+    }
+
+    /// Propagates the base over one cycle with the thrust the valves made.
+    fn propagate(&mut self, ctx: &FastContext<'_>) {
+        let (q, u) = self.state();
+        let k = Kinematics::new(&self.robot.model, &q, &u);
+        let f = rot(self.pose[2], [ctx.last_thrust.fx, ctx.last_thrust.fy]);
+        let r = k.origin[0] - k.system_com;
+        let h_dot = ctx.last_thrust.tz + r.x * f[1] - r.y * f[0];
+        self.momentum[0] += f[0] * ctx.dt;
+        self.momentum[1] += f[1] * ctx.dt;
+        self.momentum[2] += h_dot * ctx.dt;
+        if let Some(v) = self.base_velocity_from_momentum() {
+            self.base_velocity = v;
+        }
+        for i in 0..3 {
+            self.pose[i] += self.base_velocity[i] * ctx.dt;
+        }
+    }
+
+    /// Folds in a new vision packet, if one arrived.
+    fn correct(&mut self, ctx: &FastContext<'_>) {
+        let v = &ctx.sensors.vision;
+        if self.vision_seq == Some(v.seq) {
+            return;
+        }
+        self.vision_seq = Some(v.seq);
+        let Some(z) = v.base else {
+            return;
+        };
+        if !self.initialized {
+            self.pose = [z.x, z.y, z.theta];
+            self.momentum = self.momentum_for([0.0; 3]).unwrap_or([0.0; 3]);
+            self.initialized = true;
+            self.vision_stamp = Some(v.stamp);
+            self.history_len = 0;
+            return;
+        }
+        let period = match self.vision_stamp {
+            Some(t0) if v.stamp > t0 => (v.stamp - t0).as_secs_f64(),
+            _ => 1.0 / 30.0,
+        };
+        self.vision_stamp = Some(v.stamp);
+        let then = self.pose_at(v.stamp).unwrap_or(self.pose);
+        let e = [z.x - then[0], z.y - then[1], wrap(z.theta - then[2])];
+        self.tlm.innovation = libm::hypot(e[0], e[1]);
+        let c = self.cfg;
+        let d = [
+            c.vision_position_gain * e[0],
+            c.vision_position_gain * e[1],
+            c.vision_heading_gain * e[2],
+        ];
+        for i in 0..3 {
+            self.pose[i] += d[i];
+        }
+        self.shift_history(d);
+        let dv = [
+            c.vision_velocity_gain * e[0] / period,
+            c.vision_velocity_gain * e[1] / period,
+            c.vision_rate_gain * e[2] / period,
+        ];
+        let v_new = [
+            self.base_velocity[0] + dv[0],
+            self.base_velocity[1] + dv[1],
+            self.base_velocity[2] + dv[2],
+        ];
+        if let Some(m) = self.momentum_for(v_new) {
+            // The momentum the corrections add per second is the force nobody commanded. One
+            // packet's correction is mostly vision noise (≈0.02 m/s² for 1 mm), so average
+            // over UNMODELLED_TIME: noise falls below 0.002 m/s², a 1 N jet on 50 kg is 0.02.
+            let alpha = (period / UNMODELLED_TIME).min(1.0);
+            for i in 0..2 {
+                let a = (m[i] - self.momentum[i]) / (self.total_mass * period);
+                self.unmodelled[i] += alpha * (a - self.unmodelled[i]);
+            }
+            self.momentum = m;
+            self.base_velocity = v_new;
+        }
+    }
+
+    fn on_mode(&mut self, ctx: &FastContext<'_>, k: &Kinematics<ARL_CAPACITY>) {
+        if ctx.mode == self.mode {
+            return;
+        }
+        self.mode = ctx.mode;
+        self.mode_entry = ctx.now;
+        let r = self.cfg.circle.radius;
+        for a in 0..2 {
+            let tip = k
+                .point_position(&self.robot.model, self.robot.tips[a])
+                .unwrap_or_else(Vector2::zeros);
+            self.circle_centre[a] = [tip.x - r, tip.y];
+            let rel = rot(-self.pose[2], [tip.x - self.pose[0], tip.y - self.pose[1]]);
+            self.held_tips[a] = rel;
+        }
+        self.slew_start = [k.system_com.x, k.system_com.y];
+        self.slew_complete = false;
+    }
+
+    /// Desired tip position, velocity and acceleration for arm `a` at `t` s into the mode.
+    fn circle(&self, a: usize, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let c = &self.cfg.circle;
+        let w = 2.0 * core::f64::consts::PI / c.period;
+        // φ̇ ramps linearly to ω over `ramp` seconds, then holds.
+        let (phi, phid, phidd) = if t < c.ramp {
+            (w * t * t / (2.0 * c.ramp), w * t / c.ramp, w / c.ramp)
+        } else {
+            (w * (t - c.ramp / 2.0), w, 0.0)
+        };
+        let s = if a == 0 { 1.0 } else { -1.0 };
+        let (sn, cs) = (libm::sin(phi), libm::cos(phi));
+        let r = c.radius;
+        let o = self.circle_centre[a];
+        let p = [o[0] + r * cs, o[1] + s * r * sn];
+        let v = [-r * sn * phid, s * r * cs * phid];
+        let acc = [
+            -r * (sn * phidd + cs * phid * phid),
+            s * r * (cs * phidd - sn * phid * phid),
+        ];
+        (p, v, acc)
+    }
+
+    /// Tip targets for the current mode: (position, velocity, feed-forward acceleration).
+    fn tip_targets(&self, t: f64) -> [([f64; 2], [f64; 2], [f64; 2]); 2] {
+        core::array::from_fn(|a| match self.mode {
+            Mode::EndpointTrack | Mode::StationKeep => self.circle(a, t),
+            _ => {
+                // Held in the base frame: follow the base's estimated motion.
+                let rel = self.held_tips[a];
+                let off = rot(self.pose[2], rel);
+                let w = self.base_velocity[2];
+                (
+                    [self.pose[0] + off[0], self.pose[1] + off[1]],
+                    [
+                        self.base_velocity[0] - w * off[1],
+                        self.base_velocity[1] + w * off[0],
+                    ],
+                    [0.0; 2],
+                )
+            }
+        })
+    }
+
+    fn computed_torque(
+        &mut self,
+        ctx: &FastContext<'_>,
+        thrust: &Wrench,
+        k: &Kinematics<ARL_CAPACITY>,
+    ) -> [f64; JOINT_COUNT] {
+        let m = &self.robot.model;
+        let t = (ctx.now - self.mode_entry).as_secs_f64();
+        let kp = ctx.params.get(ParamId::TipKp);
+        let kd = ctx.params.get(ParamId::TipKd);
+        let mut targets = V::zeros();
+        let goals = self.tip_targets(t);
+        for (a, (p, v, acc)) in goals.iter().enumerate() {
+            let tip = k
+                .point_position(m, self.robot.tips[a])
+                .unwrap_or_else(Vector2::zeros);
+            let tv = k
+                .point_velocity(m, self.robot.tips[a])
+                .unwrap_or_else(Vector2::zeros);
+            self.tlm.tip[a] = [tip.x, tip.y];
+            self.tlm.tip_desired[a] = *p;
+            for i in 0..2 {
+                targets[2 * a + i] = acc[i] + kp * (p[i] - tip[i]) + kd * (v[i] - tv[i]);
+            }
+        }
+        // Momentum targets from the thrust the valves make this cycle (paper §3).
+        let f = rot(self.pose[2], [thrust.fx, thrust.fy]);
+        let r = k.origin[0] - k.system_com;
+        targets[4] = f[0];
+        targets[5] = f[1];
+        targets[6] = thrust.tz + r.x * f[1] - r.y * f[0];
+        let Ok(js) = AugmentedJacobian::assemble(m, k, self.robot.objectives().as_slice()) else {
+            return [0.0; JOINT_COUNT];
+        };
+        self.tlm.rcond = js.rcond();
+        let udot = match js.solve_with(&targets, CONTROL_MIN_RCOND) {
+            Ok(x) => {
+                self.tlm.degraded = false;
+                x
+            }
+            Err(_) => {
+                self.tlm.degraded = true;
+                match js.solve_damped(&targets, DLS_DAMPING) {
+                    Ok(x) => x,
+                    Err(_) => return [0.0; JOINT_COUNT],
+                }
+            }
+        };
+        let jet = dynamics::ExternalLoad {
+            body: 0,
+            point: k.origin[0],
+            force: Vector2::new(f[0], f[1]),
+            torque: thrust.tz,
+        };
+        let id = inverse_dynamics(m, k, &udot, &[jet]);
+        let (fr, mr) = id.base_residual();
+        self.tlm.base_residual = libm::hypot(fr.norm(), mr);
+        let tau: [f64; JOINT_COUNT] = core::array::from_fn(|j| id.tau[3 + j]);
+        if tau.iter().all(|x| x.is_finite()) {
+            tau
+        } else {
+            [0.0; JOINT_COUNT]
+        }
+    }
+}
+
+impl Controller for ArlController {
+    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
+        self.read_joints(ctx);
+        if self.initialized {
+            self.propagate(ctx);
+        }
+        self.correct(ctx);
+        if self.initialized {
+            self.record(ctx.now);
+        }
+        let (q, u) = self.state();
+        let k = Kinematics::new(&self.robot.model, &q, &u);
+        self.tlm.base = Pose2 {
+            x: self.pose[0],
+            y: self.pose[1],
+            theta: self.pose[2],
+        };
+        self.tlm.base_velocity = self.base_velocity;
+        self.tlm.joint_angle = self.q;
+        self.tlm.joint_rate = self.qd;
+        self.tlm.momentum = self.momentum;
+        self.tlm.com = [k.system_com.x, k.system_com.y];
+        self.tlm.unmodelled_accel = self.unmodelled;
+        let f = rot(self.pose[2], [ctx.last_thrust.fx, ctx.last_thrust.fy]);
+        let expected = [f[0] / self.total_mass, f[1] / self.total_mass];
+        EstimatorStatus {
+            healthy: self.initialized
+                && self.tlm.innovation <= ctx.params.get(ParamId::EstimatorInnovationLimit),
+            innovation: self.tlm.innovation,
+            accel_expected: expected,
+            accel_observed: self.initialized.then(|| {
+                [
+                    expected[0] + self.unmodelled[0],
+                    expected[1] + self.unmodelled[1],
+                ]
+            }),
+            target_tracked: ctx.sensors.vision.objects.iter().any(|o| o.is_some()),
+            slew_complete: self.slew_complete,
+        }
+    }
+
+    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
+        let (q, u) = self.state();
+        let k = Kinematics::new(&self.robot.model, &q, &u);
+        self.on_mode(ctx, &k);
+        let p = &ctx.params;
+        let goal = ctx.station_point;
+        let m = self.total_mass;
+        // Rotational inertia the base sees: the system's about its centre of mass.
+        let inertia = self
+            .momentum_rows()
+            .map_or(1.0, |js| js.j[(2, 2)].max(1e-3));
+        let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
+        let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
+        let (force, heading_goal) = match self.mode {
+            Mode::Slew => {
+                // Centre of mass along a minimum-jerk line to the station point (paper §8).
+                let d = self.cfg.slew.duration;
+                let t = (ctx.now - self.mode_entry).as_secs_f64();
+                let (s, sd, sdd) = min_jerk(t / d);
+                let delta = [goal.x - self.slew_start[0], goal.y - self.slew_start[1]];
+                let c = k.system_com;
+                let cv = k.system_com_velocity;
+                let mut f = [0.0; 2];
+                for i in 0..2 {
+                    let pd = self.slew_start[i] + s * delta[i];
+                    let vd = sd / d * delta[i];
+                    let ad = sdd / (d * d) * delta[i];
+                    f[i] = m * (ad + kp * (pd - c[i]) + kd * (vd - cv[i]));
+                }
+                let err = libm::hypot(goal.x - c.x, goal.y - c.y);
+                if t >= d && err < 0.01 && libm::hypot(cv.x, cv.y) < 0.005 {
+                    self.slew_complete = true;
+                }
+                (f, goal.theta)
+            }
+            _ => {
+                let e = [goal.x - self.pose[0], goal.y - self.pose[1]];
+                let v = self.base_velocity;
+                (
+                    [m * (kp * e[0] - kd * v[0]), m * (kp * e[1] - kd * v[1])],
+                    goal.theta,
+                )
+            }
+        };
+        let eth = wrap(heading_goal - self.pose[2]);
+        let tz = inertia * (kpa * eth - kda * self.base_velocity[2]);
+        let fb = rot(-self.pose[2], force);
+        let w = Wrench {
+            fx: fb[0],
+            fy: fb[1],
+            tz,
+        };
+        self.tlm.demand = w;
+        w
+    }
+
+    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
+        let (q, u) = self.state();
+        let k = Kinematics::new(&self.robot.model, &q, &u);
+        self.on_mode(ctx, &k);
+        if !ctx.mode.thrusters_enabled() {
+            self.tlm.demand = Wrench::ZERO;
+        }
+        let torque = match self.mode {
+            Mode::Safe => [0.0; JOINT_COUNT],
+            Mode::EndpointTrack | Mode::StationKeep | Mode::Slew if self.initialized => {
+                self.computed_torque(ctx, thrust, &k)
+            }
+            _ => core::array::from_fn(|j| -self.cfg.idle_damping * self.qd[j]),
+        };
+        self.tlm.torque = torque;
+        ArmCommand {
+            torque,
+            gripper_extend: 0,
+        }
+    }
+}

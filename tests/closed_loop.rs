@@ -1,0 +1,128 @@
+//! The flight software closing the loop on the rapier plant: station keeping against arm
+//! reaction, and free-floating endpoint tracking, judged against the plant's ground truth.
+
+use freeflyer::sim::Simulation;
+use fsw::cmd::Command;
+use fsw::hw::Pose2;
+use fsw::modes::Mode;
+use fsw::time::Nanos;
+use plant::{PlantConfig, RobotSpec, Scenario};
+
+fn spec() -> RobotSpec {
+    RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap()
+}
+
+/// The robot at rest near the table centre, elbows bent, tips 0.34 m apart.
+fn scenario() -> Scenario {
+    let mut s = Scenario::default();
+    s.initial.base.x = 0.1;
+    s.initial.base.y = -0.2;
+    s.initial.base.theta = 0.3;
+    s.initial.joint_angles = [-0.2, -1.2, 0.2, 1.2];
+    s
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
+}
+
+fn settle_to(sim: &mut Simulation, mode: Mode) {
+    sim.run_until(Nanos::from_millis(200));
+    sim.command(&Command::SetMode(Mode::Idle));
+    sim.run_until(Nanos::from_millis(500));
+    let start = sim.plant.truth().state.base;
+    sim.command(&Command::SetStationPoint(start));
+    sim.command(&Command::SetMode(mode));
+    sim.run_until(Nanos::from_millis(800));
+    assert_eq!(sim.fsw.mode(), mode, "mode reached");
+}
+
+#[test]
+fn station_keeping_holds_the_base_while_the_arms_move() {
+    let mut sim = Simulation::new(&spec(), &scenario(), &PlantConfig::default(), |c| c).unwrap();
+    settle_to(&mut sim, Mode::StationKeep);
+    let goal: Pose2 = sim.plant.truth().state.base;
+    let (mut worst_p, mut worst_th, mut worst_est) = (0.0f64, 0.0f64, 0.0f64);
+    let t_end = Nanos::from_secs(30);
+    let mut n = 0;
+    while sim.time() < t_end {
+        sim.step();
+        n += 1;
+        if sim.time() >= Nanos::from_secs(5) && n % 10 == 0 {
+            let truth = sim.plant.truth();
+            let b = truth.state.base;
+            worst_p = worst_p.max((b.x - goal.x).hypot(b.y - goal.y));
+            worst_th = worst_th.max(wrap(b.theta - goal.theta).abs());
+            let est = sim.fsw.controller().telemetry().base;
+            worst_est = worst_est.max((est.x - b.x).hypot(est.y - b.y));
+        }
+    }
+    let truth = sim.plant.truth();
+    let tlm = sim.fsw.controller().telemetry();
+    println!(
+        "station keeping, 5–30 s: base within {:.2} mm and {:.3}°, estimate within {:.2} mm; \
+         gas {:.4} kg; tip error at the end {:.2} mm",
+        worst_p * 1e3,
+        worst_th.to_degrees(),
+        worst_est * 1e3,
+        truth.gas_used_by_thrusters,
+        (truth.tips[0][0] - tlm.tip_desired[0][0]).hypot(truth.tips[0][1] - tlm.tip_desired[0][1])
+            * 1e3
+    );
+    assert_eq!(
+        sim.fsw.mode(),
+        Mode::StationKeep,
+        "no fault response on the way"
+    );
+    assert!(worst_p <= 5e-3, "base position error {worst_p} m");
+    assert!(
+        worst_th.to_degrees() <= 0.5,
+        "base attitude error {worst_th} rad"
+    );
+}
+
+/// Radius of the tip circles (m): 0.1 m across and more.
+const RADIUS: f64 = 0.1;
+
+#[test]
+fn free_floating_tips_track_circles() {
+    let mut sim = Simulation::new(&spec(), &scenario(), &PlantConfig::default(), |mut c| {
+        c.circle.radius = RADIUS;
+        c
+    })
+    .unwrap();
+    settle_to(&mut sim, Mode::EndpointTrack);
+    let (mut sum2, mut count, mut worst) = (0.0, 0usize, 0.0f64);
+    let t_end = Nanos::from_secs(25);
+    let mut n = 0;
+    while sim.time() < t_end {
+        sim.step();
+        n += 1;
+        if sim.time() >= Nanos::from_secs(5) && n % 4 == 0 {
+            let truth = sim.plant.truth();
+            let tlm = sim.fsw.controller().telemetry();
+            for a in 0..2 {
+                let e = (truth.tips[a][0] - tlm.tip_desired[a][0])
+                    .hypot(truth.tips[a][1] - tlm.tip_desired[a][1]);
+                sum2 += e * e;
+                count += 1;
+                worst = worst.max(e);
+            }
+        }
+    }
+    let rms = (sum2 / count as f64).sqrt();
+    let gas = sim.plant.truth().gas_used_by_thrusters;
+    println!(
+        "endpoint tracking of {RADIUS} m circles, 5–25 s: RMS tip error {:.3} mm, worst {:.3} mm, \
+         thruster gas {gas} kg",
+        rms * 1e3,
+        worst * 1e3,
+    );
+    assert_eq!(
+        sim.fsw.mode(),
+        Mode::EndpointTrack,
+        "no fault response on the way"
+    );
+    assert_eq!(gas, 0.0, "the base floats free: no jet fires");
+    assert!(rms <= 2e-3, "RMS tip error {rms} m");
+}
