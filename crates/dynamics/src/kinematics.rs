@@ -6,6 +6,17 @@ use nalgebra::{SVector, Vector2};
 use crate::model::{BaseJoint, BodyId, Model, PointId};
 use crate::planar::{cross, perp, rotate, sin_cos};
 
+/// Per-subtree mass moments, from [`Kinematics::subtree_moments`].
+#[derive(Clone, Debug)]
+pub struct SubtreeMoments<const N: usize> {
+    /// Subtree mass (kg).
+    pub mass: [f64; N],
+    /// Subtree first moment Σ m r* about the world origin (kg·m).
+    pub first: [Vector2<f64>; N],
+    /// Subtree second moment Σ (I + m |r*|²) about the world origin (kg·m²).
+    pub second: [f64; N],
+}
+
 /// Everything the rows and the recursion need about one state (q, u), from one outward pass.
 ///
 /// "Bias" accelerations are those with u̇ = 0: the J̇u part of every acceleration (paper §2.1).
@@ -159,6 +170,31 @@ impl<const N: usize> Kinematics<N> {
                     + b.inertial.inertia * self.omega[i] * self.omega[i])
             })
             .sum()
+    }
+
+    /// Mass, first moment Σ mⁱ rⁱ* (kg·m) and second moment Σ (Iⁱ + mⁱ |rⁱ*|²) (kg·m²) about the
+    /// world origin of the subtree rooted at each body: one inward pass, O(ν). The momentum rows
+    /// and the composite-rigid-body mass matrix are built from these.
+    pub fn subtree_moments(&self, model: &Model<N>) -> SubtreeMoments<N> {
+        let mut m = SubtreeMoments {
+            mass: [0.0; N],
+            first: [Vector2::zeros(); N],
+            second: [0.0; N],
+        };
+        for (i, b) in model.bodies().iter().enumerate() {
+            let mi = b.inertial.mass;
+            m.mass[i] = mi;
+            m.first[i] = self.com[i] * mi;
+            m.second[i] = b.inertial.inertia + mi * self.com[i].norm_squared();
+        }
+        for i in (1..model.n_bodies()).rev() {
+            let p = model.bodies()[i].parent;
+            m.mass[p] += m.mass[i];
+            let f = m.first[i];
+            m.first[p] += f;
+            m.second[p] += m.second[i];
+        }
+        m
     }
 
     /// Calls `f(dof, v_r, ω_r)` for every generalized speed r that moves the point of body `i` at

@@ -5,9 +5,9 @@
 //! kinematics (Kane's generalized inertia forces with u̇ = 0): neither uses the Newton–Euler
 //! recursion, so each checks the other.
 
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{SMatrix, SVector};
 
-use crate::kinematics::Kinematics;
+use crate::kinematics::{Kinematics, SubtreeMoments};
 use crate::linalg::{Cholesky, FactorError};
 use crate::model::Model;
 use crate::planar::perp;
@@ -20,22 +20,11 @@ use crate::rows::{ExternalLoad, generalized_loads};
 /// mass, first and second moments. Base x, y rows: M_xx = M_yy = Σm, M_{x,r} = x̂·ẑ×S_r.
 pub fn mass_matrix<const N: usize>(model: &Model<N>, kin: &Kinematics<N>) -> SMatrix<f64, N, N> {
     let nb = model.n_bodies();
-    // Subtree mass, first moment Σ m r* and second moment Σ (I + m |r*|²), about the world origin.
-    let mut mass = [0.0; N];
-    let mut first = [Vector2::zeros(); N];
-    let mut second = [0.0; N];
-    for (i, b) in model.bodies().iter().enumerate() {
-        let m = b.inertial.mass;
-        mass[i] = m;
-        first[i] = kin.com[i] * m;
-        second[i] = b.inertial.inertia + m * kin.com[i].norm_squared();
-    }
-    for i in (1..nb).rev() {
-        let p = model.bodies()[i].parent;
-        mass[p] += mass[i];
-        first[p] += first[i];
-        second[p] += second[i];
-    }
+    let SubtreeMoments {
+        mass,
+        first,
+        second,
+    } = kin.subtree_moments(model);
     let free = model.base_dofs() == 3;
     let mut mm = SMatrix::<f64, N, N>::zeros();
     // Rotational speed of body j (base θ for j = 0 when free): column against each rotational

@@ -7,7 +7,7 @@ use nalgebra::{SMatrix, SVector, Vector2};
 
 use crate::kinematics::Kinematics;
 use crate::model::{BodyId, Model, PointId};
-use crate::planar::cross;
+use crate::planar::{cross, perp};
 
 /// One control objective or constraint: a set of rows of the augmented Jacobian J^S.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -121,30 +121,9 @@ pub fn write_objective<const N: usize>(
             }
             add_angular_row(model, i, 1.0, row, j);
         }
-        Objective::LinearMomentumRate => {
-            // J^L_r = Σ mⁱ vⁱ*_r ; b^L = Σ mⁱ aⁱ*_bias.
-            for (i, body) in model.bodies().iter().enumerate() {
-                let m = body.inertial.mass;
-                kin.for_each_partial(model, i, &kin.com[i], |s, v, _| {
-                    j[(row, s)] += m * v.x;
-                    j[(row + 1, s)] += m * v.y;
-                });
-                b[row] += m * kin.a_com_bias[i].x;
-                b[row + 1] += m * kin.a_com_bias[i].y;
-            }
-        }
-        Objective::AngularMomentumRate => {
-            // J^H_r = Σ (Iⁱ ωⁱ_r + (rⁱ* − r^cm) × mⁱ vⁱ*_r) ; because Σ mⁱ(rⁱ* − r^cm) = 0,
-            // Ḣ = Σ (Iⁱ αⁱ + (rⁱ* − r^cm) × mⁱ aⁱ*) exactly, so b^H = Σ (rⁱ* − r^cm) × mⁱ aⁱ*_bias.
-            for (i, body) in model.bodies().iter().enumerate() {
-                let m = body.inertial.mass;
-                let inertia = body.inertial.inertia;
-                let rel = kin.com[i] - kin.system_com;
-                kin.for_each_partial(model, i, &kin.com[i], |s, v, w| {
-                    j[(row, s)] += inertia * w + m * cross(&rel, &v);
-                });
-                b[row] += m * cross(&rel, &kin.a_com_bias[i]);
-            }
+        Objective::LinearMomentumRate | Objective::AngularMomentumRate => {
+            let linear = matches!(obj, Objective::LinearMomentumRate);
+            write_momentum_rows(model, kin, linear, row, j, b);
         }
         Objective::PinClosure(p1, p2) | Objective::RigidClosure(p1, p2) => {
             let b1 = add_point_rows(model, kin, p1, 1.0, row, j, b)?;
@@ -156,6 +135,55 @@ pub fn write_objective<const N: usize>(
         }
     }
     Ok(())
+}
+
+/// The momentum rows from subtree moments, O(ν) (paper §2.2).
+///
+/// A rotational speed r whose "joint" sits at p_r (base θ: the base reference point) moves its
+/// subtree only, so with subtree mass M, first moment S and second moment Q:
+/// J^L_r = ẑ × (S − M p_r) and J^H_r = Σ [Iⁱ + mⁱ (rⁱ* − r^cm)·(rⁱ* − p_r)]
+/// = Q − (r^cm + p_r)·S + M r^cm·p_r. Base x, y: J^L = M_total x̂, ŷ and J^H = 0 (a translation
+/// carries no angular momentum about the centre of mass). Biases: b^L = Σ mⁱ aⁱ*_bias and,
+/// because Σ mⁱ (rⁱ* − r^cm) = 0, b^H = Σ (rⁱ* − r^cm) × mⁱ aⁱ*_bias.
+fn write_momentum_rows<const N: usize>(
+    model: &Model<N>,
+    kin: &Kinematics<N>,
+    linear: bool,
+    row: usize,
+    j: &mut SMatrix<f64, N, N>,
+    b: &mut SVector<f64, N>,
+) {
+    let sub = kin.subtree_moments(model);
+    let c = kin.system_com;
+    let free = model.base_dofs() == 3;
+    for i in 0..model.n_bodies() {
+        let dof = match (i, free) {
+            (0, true) => 2,
+            (0, false) => continue,
+            _ => model.joint_dof(i),
+        };
+        let p = kin.origin[i];
+        if linear {
+            let v = perp(&(sub.first[i] - p * sub.mass[i]));
+            j[(row, dof)] += v.x;
+            j[(row + 1, dof)] += v.y;
+        } else {
+            j[(row, dof)] += sub.second[i] - (c + p).dot(&sub.first[i]) + sub.mass[i] * c.dot(&p);
+        }
+    }
+    if free && linear {
+        j[(row, 0)] += sub.mass[0];
+        j[(row + 1, 1)] += sub.mass[0];
+    }
+    for (i, body) in model.bodies().iter().enumerate() {
+        let ma = kin.a_com_bias[i] * body.inertial.mass;
+        if linear {
+            b[row] += ma.x;
+            b[row + 1] += ma.y;
+        } else {
+            b[row] += cross(&(kin.com[i] - c), &ma);
+        }
+    }
 }
 
 /// A force at a point and a pure torque, applied to one body from outside the system (a
