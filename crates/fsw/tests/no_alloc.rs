@@ -12,11 +12,11 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use fsw::cmd::{ARGS_LEN, Command, PACKET_LEN, encode, encode_raw};
+use fsw::control::{ArlController, ControlConfig};
 use fsw::exec::{
     ArmCommand, Controller, EstimatorStatus, FastContext, FlightSoftware, FswConfig,
     TEST_CALIBRATION,
 };
-use fsw::control::{ArlController, ControlConfig};
 use fsw::fdir::FdirConfig;
 use fsw::hw::{JOINT_COUNT, Pose2, SensorFrame};
 use fsw::modes::Mode;
@@ -231,7 +231,10 @@ impl<C: Controller> Harness<C> {
 }
 
 /// Runs 40 000 base ticks with the counter on; returns the allocations seen.
-fn count_allocations<C: Controller>(h: &mut Harness<C>, mut each: impl FnMut(&Harness<C>)) -> usize {
+fn count_allocations<C: Controller>(
+    h: &mut Harness<C>,
+    mut each: impl FnMut(&Harness<C>),
+) -> usize {
     // Warm-up outside the count: anything lazily set up by the test process itself.
     h.step(0);
     ALLOCS.store(0, Ordering::SeqCst);
