@@ -126,3 +126,50 @@ fn free_floating_tips_track_circles() {
     assert_eq!(gas, 0.0, "the base floats free: no jet fires");
     assert!(rms <= 2e-3, "RMS tip error {rms} m");
 }
+
+#[test]
+fn vision_tracks_a_drifting_object() {
+    let mut s = scenario();
+    s.objects.push(plant::ObjectSpec {
+        name: "target".into(),
+        mass: 3.0,
+        inertia: 0.03,
+        radius: 0.1,
+        pose: plant::PoseSpec {
+            x: 1.0,
+            y: 0.6,
+            theta: 0.2,
+        },
+        velocity: plant::TwistSpec {
+            vx: -0.01,
+            vy: -0.005,
+            omega: 0.02,
+        },
+        cups: vec![],
+    });
+    let mut sim = Simulation::new(&spec(), &s, &PlantConfig::default(), |c| c).unwrap();
+    sim.command(&Command::SetMode(Mode::Idle));
+    let (mut worst_p, mut worst_v) = (0.0f64, 0.0f64);
+    let mut n = 0;
+    while sim.time() < Nanos::from_secs(10) {
+        sim.step();
+        n += 1;
+        if sim.time() >= Nanos::from_secs(3) && n % 10 == 0 {
+            let truth = sim.plant.object_state(0).unwrap();
+            let track = sim.fsw.controller().telemetry().objects[0].expect("object tracked");
+            let p = track.pose;
+            worst_p = worst_p.max((p.x - truth.pose.x).hypot(p.y - truth.pose.y));
+            worst_v = worst_v.max(
+                (track.velocity[0] - truth.velocity[0])
+                    .hypot(track.velocity[1] - truth.velocity[1]),
+            );
+        }
+    }
+    println!(
+        "object track, 3–10 s: position within {:.2} mm, velocity within {:.2} mm/s of truth",
+        worst_p * 1e3,
+        worst_v * 1e3
+    );
+    assert!(worst_p < 3e-3, "object position error {worst_p} m");
+    assert!(worst_v < 3e-3, "object velocity error {worst_v} m/s");
+}

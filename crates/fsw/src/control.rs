@@ -29,7 +29,7 @@ use dynamics::rows::Objective;
 use dynamics::{BaseJoint, Kinematics, SVector, Vector2, inverse_dynamics};
 
 use crate::exec::{ArmCommand, Controller, EstimatorStatus, FastContext};
-use crate::hw::{JOINT_COUNT, Pose2};
+use crate::hw::{JOINT_COUNT, MAX_VISION_OBJECTS, Pose2};
 use crate::modes::Mode;
 use crate::params::ParamId;
 use crate::thrusters::Wrench;
@@ -143,6 +143,54 @@ pub struct ControlTelemetry {
     pub unmodelled_accel: [f64; 2],
     /// Base wrench demanded (base frame).
     pub demand: Wrench,
+    /// Tracked objects.
+    pub objects: [Option<ObjectTrack>; MAX_VISION_OBJECTS],
+}
+
+/// A free object tracked from vision: pose and velocity by a fixed-gain α-β filter whose
+/// measurements are carried forward from the instant of their image to now.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObjectTrack {
+    /// Vision id of the object.
+    pub id: u8,
+    /// Pose now (m, m, rad).
+    pub pose: Pose2,
+    /// Velocity [vx, vy (m/s), ω (rad/s)].
+    pub velocity: [f64; 3],
+    /// Time of the last image that saw it.
+    pub seen: Nanos,
+}
+
+/// α-β gains of the object tracker, per vision packet.
+const OBJECT_ALPHA: f64 = 0.2;
+const OBJECT_BETA: f64 = 0.01;
+
+impl ObjectTrack {
+    fn predict(&mut self, dt: f64) {
+        self.pose.x += self.velocity[0] * dt;
+        self.pose.y += self.velocity[1] * dt;
+        self.pose.theta += self.velocity[2] * dt;
+    }
+
+    /// Folds in a sighting taken at `stamp`, `age` seconds before now, `period` after the
+    /// previous one.
+    fn update(&mut self, z: Pose2, stamp: Nanos, age: f64, period: f64) {
+        let v = self.velocity;
+        // Where the object was when the image was taken, by the track.
+        let then = [
+            self.pose.x - v[0] * age,
+            self.pose.y - v[1] * age,
+            self.pose.theta - v[2] * age,
+        ];
+        let e = [z.x - then[0], z.y - then[1], wrap(z.theta - then[2])];
+        self.pose.x += OBJECT_ALPHA * e[0];
+        self.pose.y += OBJECT_ALPHA * e[1];
+        self.pose.theta += OBJECT_ALPHA * e[2];
+        for i in 0..3 {
+            self.velocity[i] += OBJECT_BETA * e[i] / period;
+        }
+        self.seen = stamp;
+    }
 }
 
 /// Estimator and controller of the two-armed robot.
@@ -370,6 +418,7 @@ impl ArlController {
             return;
         }
         self.vision_seq = Some(v.seq);
+        self.track_objects(ctx);
         let Some(z) = v.base else {
             return;
         };
@@ -420,6 +469,36 @@ impl ArlController {
             }
             self.momentum = m;
             self.base_velocity = v_new;
+        }
+    }
+
+    /// Folds the packet's object sightings into their tracks.
+    fn track_objects(&mut self, ctx: &FastContext<'_>) {
+        let v = &ctx.sensors.vision;
+        let age = (ctx.now - v.stamp).as_secs_f64();
+        let period = match self.vision_stamp {
+            Some(t0) if v.stamp > t0 => (v.stamp - t0).as_secs_f64(),
+            _ => 1.0 / 30.0,
+        };
+        for seen in v.objects.iter().flatten() {
+            let slot = self
+                .tlm
+                .objects
+                .iter()
+                .position(|t| t.is_some_and(|t| t.id == seen.id))
+                .or_else(|| self.tlm.objects.iter().position(|t| t.is_none()));
+            let Some(k) = slot else { continue };
+            match &mut self.tlm.objects[k] {
+                Some(t) => t.update(seen.pose, v.stamp, age, period),
+                empty => {
+                    *empty = Some(ObjectTrack {
+                        id: seen.id,
+                        pose: seen.pose,
+                        velocity: [0.0; 3],
+                        seen: v.stamp,
+                    })
+                }
+            }
         }
     }
 
@@ -558,6 +637,9 @@ impl Controller for ArlController {
         if self.initialized {
             self.propagate(ctx);
         }
+        for t in self.tlm.objects.iter_mut().flatten() {
+            t.predict(ctx.dt);
+        }
         self.correct(ctx);
         if self.initialized {
             self.record(ctx.now);
@@ -588,7 +670,9 @@ impl Controller for ArlController {
                     expected[1] + self.unmodelled[1],
                 ]
             }),
-            target_tracked: ctx.sensors.vision.objects.iter().any(|o| o.is_some()),
+            target_tracked: self.tlm.objects.iter().flatten().any(|t| {
+                (ctx.now - t.seen).as_secs_f64() <= ctx.params.get(ParamId::VisionTimeout)
+            }),
             slew_complete: self.slew_complete,
         }
     }
