@@ -5,4 +5,7 @@
 //! flight code was configured from the robot's measured parameters.
 
 pub mod config;
+pub mod logging;
+pub mod run;
+pub mod scenario;
 pub mod sim;

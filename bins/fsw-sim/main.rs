@@ -1,1 +1,368 @@
-fn main() {}
+//! `fsw-sim`: fly a scenario with the flight software in the loop with the simulated robot, judge
+//! it by the scenario's pass/fail criteria, and log the run for Foxglove.
+//!
+//! Exit status: 0 every criterion met; 1 a criterion failed; 2 bad arguments, scenario or robot
+//! file; 3 the log could not be written; 130 interrupted (Ctrl-C), the log finished cleanly.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use clap::Parser;
+use freeflyer::logging::RunLog;
+use freeflyer::run::{Report, Run, RunOptions, Verdict, display};
+use freeflyer::scenario::{BUILTIN, DEFAULT_SCENARIO, ScenarioFile, mode_name};
+use fsw::time::WallClock;
+use plant::{PlantConfig, RobotSpec};
+
+const EXIT_FAILED: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+const EXIT_LOG: u8 = 3;
+const EXIT_INTERRUPTED: u8 = 130;
+
+/// Fly a scenario: flight software and simulated robot in lockstep at 1 kHz.
+///
+/// The run is judged by the scenario's pass/fail criteria (printed at the end) and logged as an
+/// MCAP file to open in Foxglove (import assets/foxglove/layout.json for the ready layout).
+/// The shipped scenarios are built into the binary; --scenario also takes a path to a file.
+///
+/// Exit status: 0 all criteria met, 1 a criterion failed, 2 bad arguments or files,
+/// 3 log write error, 130 interrupted by Ctrl-C (the log is finished cleanly).
+#[derive(Parser, Debug)]
+#[command(name = "fsw-sim", version, about, long_about)]
+struct Args {
+    /// Scenario to fly: a shipped name (see --list) or a path to a scenario .toml file.
+    #[arg(long, short, value_name = "NAME|PATH", default_value = DEFAULT_SCENARIO)]
+    scenario: String,
+
+    /// Simulated run length in seconds (default: the scenario's own). Criteria whose window
+    /// starts after the end are reported n/a.
+    #[arg(long, short, value_name = "S")]
+    duration: Option<f64>,
+
+    /// Seed of the plant's sensor noise; the same seed gives the same run and the same log.
+    #[arg(long, value_name = "N", default_value_t = PlantConfig::default().seed)]
+    seed: u64,
+
+    /// MCAP log file to write (default: <scenario>.mcap in the working directory).
+    #[arg(long, short, value_name = "PATH")]
+    out: Option<PathBuf>,
+
+    /// Pace the run by the wall clock (1 simulated second per second) instead of lockstep as
+    /// fast as it goes. The log then drops records rather than hold up the loop.
+    #[arg(long)]
+    realtime: bool,
+
+    /// Do not write a log.
+    #[arg(long)]
+    no_log: bool,
+
+    /// List the shipped scenarios and exit.
+    #[arg(long)]
+    list: bool,
+
+    /// Robot description to use instead of the built-in assets/robot.toml.
+    #[arg(long, value_name = "PATH")]
+    robot: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    if args.list {
+        list();
+        return ExitCode::SUCCESS;
+    }
+    match fly(&args) {
+        Ok(code) => ExitCode::from(code),
+        Err((code, msg)) => {
+            eprintln!("fsw-sim: {msg}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn list() {
+    println!("shipped scenarios (fsw-sim --scenario NAME):");
+    for (name, _) in BUILTIN {
+        match ScenarioFile::builtin(name) {
+            Some(Ok(s)) => println!("  {name:<18} {:>5.1} s  {}", s.duration, s.description),
+            Some(Err(e)) => println!("  {name:<18} (does not parse: {e})"),
+            None => {}
+        }
+    }
+}
+
+fn fly(args: &Args) -> Result<u8, (u8, String)> {
+    let bad = |m: String| (EXIT_BAD_INPUT, m);
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(bad(format!(
+            "--duration {d}: must be a positive number of seconds"
+        )));
+    }
+    let (robot_text, robot_name) = match &args.robot {
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .map_err(|e| bad(format!("{}: cannot read the file: {e}", p.display())))?,
+            p.display().to_string(),
+        ),
+        None => (
+            plant::ROBOT_TOML.to_string(),
+            "assets/robot.toml".to_string(),
+        ),
+    };
+    let spec =
+        RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(|e| bad(e.to_string()))?;
+    let file = ScenarioFile::resolve(&args.scenario).map_err(|e| bad(e.to_string()))?;
+    let opts = RunOptions {
+        seed: args.seed,
+        duration: args.duration,
+    };
+    let mut run = Run::new(file, &spec, &opts).map_err(|e| bad(e.to_string()))?;
+
+    if !args.no_log {
+        let path = args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(format!("{}.mcap", run.file.name)));
+        let log = RunLog::create(
+            &path,
+            &run.file,
+            &spec,
+            &robot_text,
+            args.seed,
+            !args.realtime,
+        )
+        .map_err(|e| (EXIT_LOG, e.to_string()))?;
+        println!("logging to {}", path.display());
+        run.attach_log(log);
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // Without a handler Ctrl-C would kill the process mid-chunk; with it the loop ends and
+        // the log is finished. A failure to install it only loses that nicety.
+        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
+            eprintln!("fsw-sim: note: Ctrl-C handler not installed ({e})");
+        }
+    }
+
+    println!(
+        "flying {} ({}): {:.1} s simulated, seed {}, {}",
+        run.file.name,
+        run.file.source,
+        run.end().as_secs_f64(),
+        args.seed,
+        if args.realtime {
+            "paced by the wall clock"
+        } else {
+            "lockstep"
+        }
+    );
+    let wall = WallClock::new();
+    let started = Instant::now();
+    let end_ms = run.end().0 / 1_000_000;
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(end_ms);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} ms simulated  {msg}",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b
+    });
+    let mut next_line = 0.1;
+    while !run.done() && !stop.load(Ordering::SeqCst) {
+        run.step();
+        if args.realtime {
+            wall.sleep_until(run.sim.time());
+        }
+        let t = run.sim.time();
+        if t.0.is_multiple_of(100_000_000) {
+            let frac = t.as_secs_f64() / run.end().as_secs_f64();
+            let mode = mode_name(run.sim.fsw.mode());
+            match &bar {
+                Some(b) => {
+                    b.set_position(t.0 / 1_000_000);
+                    b.set_message(mode);
+                }
+                None if frac + 1e-9 >= next_line => {
+                    println!(
+                        "  t = {:6.1} s  ({:3.0} %)  mode {mode}",
+                        t.as_secs_f64(),
+                        frac * 100.0
+                    );
+                    next_line += 0.1;
+                }
+                None => {}
+            }
+        }
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let interrupted = !run.done();
+    let report = run.report(interrupted);
+    print_summary(&report, wall_s);
+
+    let mut code = if interrupted {
+        EXIT_INTERRUPTED
+    } else if report.passed() {
+        0
+    } else {
+        EXIT_FAILED
+    };
+    if let Some(log) = run.take_log() {
+        log.verdict(&report);
+        let dropped = log.dropped();
+        match log.finish() {
+            Ok(stats) => {
+                println!(
+                    "log: {} ({} messages, {} dropped, {:.1} MB)",
+                    stats.path.display(),
+                    stats.messages,
+                    stats.dropped.max(dropped),
+                    std::fs::metadata(&stats.path).map_or(0.0, |m| m.len() as f64 / 1e6)
+                );
+            }
+            Err(e) => {
+                eprintln!("fsw-sim: {e}");
+                if code == 0 {
+                    code = EXIT_LOG;
+                }
+            }
+        }
+    }
+    if interrupted {
+        println!("interrupted at {:.2} s simulated", report.simulated);
+    }
+    Ok(code)
+}
+
+fn fmt_value(v: Option<f64>, unit: &str) -> String {
+    display(v, unit)
+}
+
+fn print_summary(r: &Report, wall_s: f64) {
+    println!();
+    println!(
+        "scenario {}: {:.2} s simulated in {:.2} s wall ({:.2} sim s per wall s)",
+        r.scenario,
+        r.simulated,
+        wall_s,
+        r.simulated / wall_s.max(1e-9)
+    );
+    println!();
+    println!(
+        "  {:<52} {:>16} {:>22}  verdict",
+        "criterion", "measured", "threshold"
+    );
+    for o in &r.outcomes {
+        let verdict = match o.verdict {
+            Verdict::Pass => "PASS",
+            Verdict::Fail => "FAIL",
+            Verdict::NotApplicable => "n/a",
+        };
+        let note = if o.note.is_empty() || o.verdict == Verdict::Pass {
+            String::new()
+        } else {
+            format!("  ({})", o.note)
+        };
+        println!(
+            "  {:<52} {:>16} {:>22}  {verdict}{note}",
+            o.label,
+            fmt_value(o.measured, o.unit),
+            o.threshold
+        );
+    }
+    println!();
+    println!(
+        "  tip error (tips under control): RMS {}, max {}",
+        fmt_value(r.tip_error_rms, "m"),
+        fmt_value(r.tip_error_max, "m")
+    );
+    println!(
+        "  base error in station keeping: max {}; base estimate error: max {}",
+        fmt_value(r.base_error_max, "m"),
+        fmt_value(Some(r.estimate_error_max), "m")
+    );
+    println!("  gas used by the jets: {:.4} kg", r.gas_used);
+    println!(
+        "  peak joint torque commanded / applied (N·m): {}",
+        (0..r.peak_torque_cmd.len())
+            .map(|j| format!(
+                "{:.3}/{:.3}",
+                r.peak_torque_cmd[j], r.peak_torque_applied[j]
+            ))
+            .collect::<Vec<_>>()
+            .join("  ")
+    );
+    println!(
+        "  commands accepted {}, rejected {}; final mode {}",
+        r.commands.0,
+        r.commands.1,
+        mode_name(r.final_mode)
+    );
+    if !r.event_counts.is_empty() {
+        println!(
+            "  events: {}",
+            r.event_counts
+                .iter()
+                .map(|(k, v)| format!("{k} ×{v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    println!();
+    println!("  rate group   scheduler max exec   slips   fsw tick max (wall, measured)");
+    for (i, (name, max_exec, slips)) in r.groups.iter().enumerate() {
+        println!(
+            "  {name:<12} {:>15.1} µs {:>7}   {:>10.1} µs",
+            max_exec * 1e6,
+            slips,
+            r.timing.max_by_group[i] * 1e6
+        );
+    }
+    println!(
+        "  (the lockstep clock reads zero execution time; the last column is the wall time of \
+         ticks whose heaviest due group is that one; mean tick {:.1} µs over {} ticks)",
+        if r.timing.ticks > 0 {
+            r.timing.total / r.timing.ticks as f64 * 1e6
+        } else {
+            0.0
+        },
+        r.timing.ticks
+    );
+    println!();
+    let failed: Vec<&str> = r
+        .outcomes
+        .iter()
+        .filter(|o| o.verdict == Verdict::Fail)
+        .map(|o| o.label.as_str())
+        .collect();
+    if r.interrupted {
+        println!("INTERRUPTED: criteria judged on the part that ran");
+    } else if failed.is_empty() {
+        let unjudged = r
+            .outcomes
+            .iter()
+            .filter(|o| o.verdict == Verdict::NotApplicable)
+            .count();
+        if unjudged == 0 {
+            println!("PASSED: every criterion met");
+        } else {
+            println!(
+                "PASSED: every judged criterion met; {unjudged} n/a (the run ended before \
+                 their window or deadline)"
+            );
+        }
+    } else {
+        println!("FAILED: {} of {} criteria", failed.len(), r.outcomes.len());
+    }
+}

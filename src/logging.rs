@@ -1,0 +1,716 @@
+//! The run's MCAP log through `tools`: transforms and the 3D scene at 50 Hz, telemetry for plots
+//! at 100 Hz, every event and command, the run's metadata and its files as attachments.
+//!
+//! Frames: `world` (table centre) → `table`, `base` (truth), `base_estimate` (the FSW's),
+//! `arm{a}.link{k}` (truth), `object{i}` (truth). Every scene entity is drawn in one of them.
+//!
+//! Every topic is a function of the simulated run alone, so the same seed gives the same
+//! messages, except `/telemetry/host_timing`: the flight software's tick measured on the wall
+//! clock of the machine that ran it.
+
+use std::collections::BTreeMap;
+use std::f64::consts::FRAC_PI_2;
+use std::path::Path;
+
+use fsw::cmd::Response;
+use fsw::events::{EventId, Severity as FswSeverity};
+use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2, THRUSTER_COUNT};
+use fsw::modes::Mode;
+use plant::{GripperState, RobotSpec};
+use tools::{
+    Arrow, CommandRecord, CommandStage, Disk, FrameTransform, Label, LogError, LogEvent, LogStats,
+    Logger, LoggerOptions, Overflow, Polyline, Rectangle, Rgba, RunMetadata, SceneEntity,
+    SceneUpdate, Severity, TelemetryChannel, TelemetrySpec, standard,
+};
+
+use crate::run::{Issued, Report, SeenEvent, TickTiming, Verdict};
+use crate::scenario::{ScenarioFile, event_name, mode_name};
+use crate::sim::Simulation;
+
+/// Base ticks between two `/tf` and `/scene` messages (50 Hz).
+pub const SCENE_EVERY: u64 = 20;
+/// Base ticks between two telemetry samples (100 Hz).
+pub const TELEMETRY_EVERY: u64 = 10;
+/// Base ticks between two redraws of the desired tip paths (5 Hz).
+const PATH_EVERY: u64 = 200;
+/// Base ticks between two re-sends of the static table (1 Hz), so that a seek finds it.
+const TABLE_EVERY: u64 = 1000;
+/// Points kept of each tip path (10 s at 50 Hz).
+const PATH_POINTS: usize = 500;
+/// Thruster plume length per newton of thrust (m/N).
+const PLUME_PER_NEWTON: f64 = 0.15;
+/// Topic of the wall-clock measurements (the one topic that differs between identical runs).
+pub const TOPIC_HOST_TIMING: &str = "/telemetry/host_timing";
+
+/// Mode names as the `/telemetry/mode` enumeration writes them.
+pub fn mode_names() -> Vec<&'static str> {
+    Mode::ALL.iter().map(|m| mode_name(*m)).collect()
+}
+
+fn ns(t: f64) -> u64 {
+    tools::ns_from_secs(t)
+}
+
+struct Channels {
+    base: TelemetryChannel,
+    joints: TelemetryChannel,
+    tracking: TelemetryChannel,
+    momentum: TelemetryChannel,
+    thrusters: TelemetryChannel,
+    resources: TelemetryChannel,
+    mode: TelemetryChannel,
+    timing: TelemetryChannel,
+    host: TelemetryChannel,
+}
+
+/// The log of one run.
+pub struct RunLog {
+    logger: Logger,
+    ch: Channels,
+    spec: RobotSpec,
+    error: Option<LogError>,
+    expected_momentum: Option<([f64; 2], f64)>,
+    tip_paths: [Vec<[f64; 2]>; 2],
+    object_radius: Vec<(f64, Vec<[f64; 2]>)>,
+    /// Table extent along x and y (m).
+    table: [f64; 2],
+}
+
+fn host_timing() -> TelemetrySpec {
+    TelemetrySpec::new(TOPIC_HOST_TIMING, "freeflyer.HostTiming")
+        .scalar(
+            "fsw_tick",
+            "s",
+            "wall time of the last flight-software tick",
+        )
+        .array(
+            "fsw_tick_max",
+            5,
+            "s",
+            "longest tick by heaviest group due: fast, medium, slow, health, none",
+        )
+        .scalar("fsw_tick_mean", "s", "mean flight-software tick")
+}
+
+impl RunLog {
+    /// Creates the log at `path` for `file` on robot `spec` (whose text is `robot_toml`) with
+    /// `seed`. `lockstep`: wait for the writer rather than drop (same run, same file).
+    pub fn create(
+        path: &Path,
+        file: &ScenarioFile,
+        spec: &RobotSpec,
+        robot_toml: &str,
+        seed: u64,
+        lockstep: bool,
+    ) -> Result<Self, LogError> {
+        let logger = Logger::create(
+            path,
+            LoggerOptions {
+                overflow: if lockstep {
+                    Overflow::Wait
+                } else {
+                    Overflow::Drop
+                },
+                ..LoggerOptions::default()
+            },
+        )?;
+        let modes = mode_names();
+        let ch = Channels {
+            base: logger.register_telemetry(standard::base())?,
+            joints: logger.register_telemetry(standard::joints(JOINT_COUNT))?,
+            tracking: logger.register_telemetry(standard::tracking(GRIPPER_COUNT))?,
+            momentum: logger.register_telemetry(standard::momentum())?,
+            thrusters: logger.register_telemetry(standard::thrusters(THRUSTER_COUNT))?,
+            resources: logger.register_telemetry(standard::resources())?,
+            mode: logger.register_telemetry(standard::mode(&modes))?,
+            timing: logger.register_telemetry(standard::timing())?,
+            host: logger.register_telemetry(host_timing())?,
+        };
+        logger.write_run_metadata(&RunMetadata {
+            scenario: file.name.clone(),
+            seed,
+            project_version: env!("CARGO_PKG_VERSION").to_string(),
+            robot: robot_metadata(spec),
+        })?;
+        let mut scenario_meta = BTreeMap::new();
+        scenario_meta.insert("name".to_string(), file.name.clone());
+        scenario_meta.insert("description".to_string(), file.description.clone());
+        scenario_meta.insert("duration_s".to_string(), file.duration.to_string());
+        scenario_meta.insert("source".to_string(), file.source.clone());
+        logger.write_metadata("freeflyer.scenario", scenario_meta)?;
+        logger.attach(
+            0,
+            &format!("{}.toml", file.name),
+            "application/toml",
+            file.text.clone().into_bytes(),
+        )?;
+        logger.attach(
+            0,
+            "robot.toml",
+            "application/toml",
+            robot_toml.as_bytes().to_vec(),
+        )?;
+        let object_radius = file
+            .plant
+            .objects
+            .iter()
+            .map(|o| (o.radius, o.cups.iter().map(|c| c.position).collect()))
+            .collect();
+        Ok(Self {
+            logger,
+            ch,
+            spec: spec.clone(),
+            error: None,
+            expected_momentum: None,
+            tip_paths: [Vec::new(), Vec::new()],
+            object_radius,
+            table: [file.plant.table.width, file.plant.table.length],
+        })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        self.logger.path()
+    }
+
+    /// Records dropped because the writer fell behind (only without lockstep).
+    pub fn dropped(&self) -> u64 {
+        self.logger.dropped()
+    }
+
+    fn keep(&mut self, r: Result<(), LogError>) {
+        if let Err(e) = r
+            && self.error.is_none()
+        {
+            self.error = Some(e);
+        }
+    }
+
+    /// An event from the flight software.
+    pub fn event(&self, e: &SeenEvent) {
+        let severity = match e.severity {
+            FswSeverity::Debug => Severity::Debug,
+            FswSeverity::Info => Severity::Info,
+            FswSeverity::Warning => Severity::Warning,
+            FswSeverity::Error => Severity::Error,
+            FswSeverity::Critical => Severity::Fatal,
+        };
+        let detail = match e.id {
+            EventId::ModeChanged => {
+                let from = Mode::from_u8((e.data >> 8) as u8).map_or("?", mode_name);
+                let to = Mode::from_u8(e.data as u8).map_or("?", mode_name);
+                format!("{from} → {to}")
+            }
+            EventId::Heartbeat => format!(
+                "mode {}",
+                Mode::from_u8(e.data as u8).map_or("?", mode_name)
+            ),
+            _ => format!("data 0x{:08x}", e.data),
+        };
+        let _ = self.logger.log_event(
+            ns(e.t),
+            LogEvent::new(severity, "fsw", format!("{}: {detail}", event_name(e.id))),
+        );
+    }
+
+    /// A command as the ground sends it.
+    pub fn issued(&self, t: f64, seq: u16, c: &Issued) {
+        let _ = self.logger.log_command(
+            ns(t),
+            CommandRecord {
+                sequence: u32::from(seq),
+                command: c.name.into(),
+                arguments: c.args.clone(),
+                stage: CommandStage::Issued,
+                reason: String::new(),
+            },
+        );
+    }
+
+    /// A command response as it comes down.
+    pub fn response(&self, t: f64, r: &Response, issued: Option<&Issued>) {
+        let (seq, stage, reason) = match r {
+            Response::Ack { seq, .. } => (u32::from(*seq), CommandStage::Accepted, String::new()),
+            Response::Nak(n) => (
+                u32::from(n.seq.unwrap_or(0)),
+                CommandStage::Rejected,
+                format!("{:?}", n.reason),
+            ),
+        };
+        let _ = self.logger.log_command(
+            ns(t),
+            CommandRecord {
+                sequence: seq,
+                command: issued.map_or("UNKNOWN", |i| i.name).into(),
+                arguments: issued.map_or(String::new(), |i| i.args.clone()),
+                stage,
+                reason,
+            },
+        );
+    }
+
+    /// Called after every base tick `tick` (1-based); logs at the channel rates.
+    pub fn tick(&mut self, tick: u64, sim: &Simulation, station: Pose2, timing: &TickTiming) {
+        let t_ns = sim.time().0;
+        let truth = sim.plant.truth();
+        // The impulse the flight software believes it commanded, integrated every tick.
+        let dt = sim.plant.dt();
+        let thrust = sim.fsw.thrust();
+        let th = truth.state.base.theta;
+        let f = [
+            th.cos() * thrust.fx - th.sin() * thrust.fy,
+            th.sin() * thrust.fx + th.cos() * thrust.fy,
+        ];
+        let r = [
+            truth.base.com[0] - truth.momentum.com[0],
+            truth.base.com[1] - truth.momentum.com[1],
+        ];
+        let (mut l, mut h) = self
+            .expected_momentum
+            .unwrap_or((truth.momentum.linear, truth.momentum.angular));
+        if self.expected_momentum.is_some() && sim.fsw.mode().thrusters_enabled() {
+            l[0] += f[0] * dt;
+            l[1] += f[1] * dt;
+            h += (thrust.tz + r[0] * f[1] - r[1] * f[0]) * dt;
+        }
+        self.expected_momentum = Some((l, h));
+
+        let tlm = *sim.fsw.controller().telemetry();
+        if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
+            for a in 0..2 {
+                let path = &mut self.tip_paths[a];
+                if path.len() == PATH_POINTS {
+                    path.remove(0);
+                }
+                path.push(tlm.tip_desired[a]);
+            }
+            let mut tf = vec![
+                FrameTransform::new("world", "table", 0.0, 0.0, 0.0),
+                FrameTransform::new(
+                    "world",
+                    "base",
+                    truth.base.pose.x,
+                    truth.base.pose.y,
+                    truth.base.pose.theta,
+                ),
+                FrameTransform::new(
+                    "world",
+                    "base_estimate",
+                    tlm.base.x,
+                    tlm.base.y,
+                    tlm.base.theta,
+                ),
+            ];
+            for (j, link) in truth.links.iter().enumerate() {
+                tf.push(FrameTransform::new(
+                    "world",
+                    link_frame(j),
+                    link.pose.x,
+                    link.pose.y,
+                    link.pose.theta,
+                ));
+            }
+            for (i, o) in truth.objects.iter().enumerate() {
+                tf.push(FrameTransform::new(
+                    "world",
+                    format!("object{i}"),
+                    o.pose.x,
+                    o.pose.y,
+                    o.pose.theta,
+                ));
+            }
+            let r = self.logger.log_transforms(t_ns, tf);
+            self.keep(r);
+            let scene = self.scene(tick, sim, &truth);
+            let r = self.logger.log_scene(t_ns, scene);
+            self.keep(r);
+        }
+        if tick.is_multiple_of(TELEMETRY_EVERY) || tick == 1 {
+            let cal = sim.plant.calibration();
+            let sensors = sim.sensors();
+            let b = truth.state.base;
+            let bv = truth.state.base_velocity;
+            let mut v = vec![
+                b.x,
+                b.y,
+                b.theta,
+                tlm.base.x,
+                tlm.base.y,
+                tlm.base.theta,
+                bv[0],
+                bv[1],
+                bv[2],
+                tlm.base_velocity[0],
+                tlm.base_velocity[1],
+                tlm.base_velocity[2],
+            ];
+            let r = self.logger.log_telemetry(t_ns, &self.ch.base, &v);
+            self.keep(r);
+
+            v.clear();
+            v.extend_from_slice(&truth.state.q);
+            v.extend((0..JOINT_COUNT).map(|j| cal.angle(sensors.joint_angle_adc[j])));
+            v.extend_from_slice(&truth.state.qd);
+            v.extend((0..JOINT_COUNT).map(|j| cal.rate(sensors.joint_rate_adc[j])));
+            v.extend_from_slice(&tlm.torque);
+            v.extend_from_slice(&truth.joint_torques);
+            let r = self.logger.log_telemetry(t_ns, &self.ch.joints, &v);
+            self.keep(r);
+
+            v.clear();
+            let controlled = matches!(
+                sim.fsw.mode(),
+                Mode::StationKeep | Mode::EndpointTrack | Mode::Slew
+            );
+            for a in 0..2 {
+                v.push(if controlled {
+                    dist(truth.tips[a], tlm.tip_desired[a])
+                } else {
+                    0.0
+                });
+            }
+            // No object trajectory is commanded yet: the object error stays zero.
+            v.push(0.0);
+            v.push(0.0);
+            v.push(dist([b.x, b.y], [station.x, station.y]));
+            v.push(wrap(b.theta - station.theta));
+            let r = self.logger.log_telemetry(t_ns, &self.ch.tracking, &v);
+            self.keep(r);
+
+            v.clear();
+            v.extend_from_slice(&truth.momentum.linear);
+            v.push(truth.momentum.angular);
+            v.extend_from_slice(&l);
+            v.push(h);
+            let r = self.logger.log_telemetry(t_ns, &self.ch.momentum, &v);
+            self.keep(r);
+
+            v.clear();
+            for k in 0..THRUSTER_COUNT {
+                let on = truth.thrusters_firing & (1 << k) != 0;
+                v.push(if on {
+                    self.spec.thrusters[k].thrust
+                } else {
+                    0.0
+                });
+            }
+            let valves = sim.actuators().valves;
+            v.extend((0..THRUSTER_COUNT).map(|k| f64::from((valves >> k) & 1)));
+            v.extend_from_slice(&truth.thrust_force);
+            v.push(truth.thrust_torque);
+            let r = self.logger.log_telemetry(t_ns, &self.ch.thrusters, &v);
+            self.keep(r);
+
+            v.clear();
+            v.push(cal.pressure(sensors.tank_pressure_adc));
+            v.push(truth.gas_mass);
+            v.push(truth.battery_voltage);
+            v.push(truth.battery_energy / self.spec.battery.capacity);
+            let r = self.logger.log_telemetry(t_ns, &self.ch.resources, &v);
+            self.keep(r);
+
+            let r =
+                self.logger
+                    .log_telemetry(t_ns, &self.ch.mode, &[f64::from(sim.fsw.mode() as u8)]);
+            self.keep(r);
+
+            v.clear();
+            let sched = sim.fsw.scheduler();
+            let groups = [fsw::exec::FAST, fsw::exec::MEDIUM, fsw::exec::SLOW];
+            v.extend(
+                groups
+                    .iter()
+                    .map(|g| sched.stats(*g).map_or(0.0, |s| s.last_exec.as_secs_f64())),
+            );
+            v.extend(
+                groups
+                    .iter()
+                    .map(|g| sched.stats(*g).map_or(0.0, |s| s.max_exec.as_secs_f64())),
+            );
+            v.extend(
+                groups
+                    .iter()
+                    .map(|g| sched.stats(*g).map_or(0.0, |s| s.slips as f64)),
+            );
+            let r = self.logger.log_telemetry(t_ns, &self.ch.timing, &v);
+            self.keep(r);
+
+            v.clear();
+            v.push(timing.last_by_group.iter().copied().fold(0.0, f64::max));
+            v.extend_from_slice(&timing.max_by_group);
+            v.push(if timing.ticks > 0 {
+                timing.total / timing.ticks as f64
+            } else {
+                0.0
+            });
+            let r = self.logger.log_telemetry(t_ns, &self.ch.host, &v);
+            self.keep(r);
+        }
+    }
+
+    fn scene(&self, tick: u64, sim: &Simulation, truth: &plant::Truth) -> SceneUpdate {
+        let spec = &self.spec;
+        let mut entities = Vec::new();
+        if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
+            entities.push(table_entity(self.table[0], self.table[1]));
+        }
+        let mode = sim.fsw.mode();
+        entities.push(
+            SceneEntity::new("base", "base")
+                .with(Disk {
+                    center: spec.base.com,
+                    radius: spec.base.radius,
+                    z: 0.0,
+                    height: 0.26,
+                    color: Rgba::BLUE.with_alpha(0.9),
+                })
+                // A heading mark: the base frame's +x.
+                .with(Rectangle {
+                    center: [0.5 * spec.base.radius, 0.0],
+                    theta: 0.0,
+                    length: spec.base.radius,
+                    width: 0.02,
+                    z: 0.26,
+                    height: 0.01,
+                    color: Rgba::WHITE,
+                })
+                .with(Label {
+                    position: [0.0, 0.0],
+                    z: 0.45,
+                    text: mode_name(mode).to_string(),
+                    font_size: 0.08,
+                    color: Rgba::WHITE,
+                })
+                .with_metadata("mode", mode_name(mode)),
+        );
+        entities.push(
+            SceneEntity::new("base_estimate", "base_estimate").with(Polyline {
+                points: (0..=32)
+                    .map(|k| {
+                        let a = k as f64 * std::f64::consts::TAU / 32.0;
+                        [spec.base.radius * a.cos(), spec.base.radius * a.sin()]
+                    })
+                    .collect(),
+                closed: true,
+                z: 0.27,
+                thickness: 0.01,
+                color: Rgba::CYAN,
+            }),
+        );
+        for j in 0..JOINT_COUNT {
+            let l = spec.link(j);
+            entities.push(
+                SceneEntity::new(link_frame(j), link_frame(j)).with(Rectangle {
+                    center: [0.5 * l.length, 0.0],
+                    theta: 0.0,
+                    length: l.length,
+                    width: 0.05,
+                    z: 0.30 + 0.02 * (j % 2) as f64,
+                    height: 0.04,
+                    color: if j % 2 == 0 {
+                        Rgba::GREY
+                    } else {
+                        Rgba::new(0.7, 0.7, 0.7, 1.0)
+                    },
+                }),
+            );
+        }
+        for g in 0..GRIPPER_COUNT {
+            let state = truth.grippers[g];
+            let (color, name) = match state {
+                GripperState::Retracted => (Rgba::DARK_GREY, "retracted"),
+                GripperState::Extending { .. } => (Rgba::YELLOW, "extending"),
+                GripperState::Engaged { .. } => (Rgba::GREEN, "engaged"),
+                GripperState::Missed => (Rgba::RED, "missed"),
+                GripperState::Retracting { .. } => (Rgba::ORANGE, "retracting"),
+            };
+            let fore = spec.link(2 * g + 1);
+            entities.push(
+                SceneEntity::new(format!("gripper{g}"), link_frame(2 * g + 1))
+                    .with(Disk {
+                        center: [fore.length, 0.0],
+                        radius: 0.03,
+                        z: 0.28,
+                        height: 0.08,
+                        color,
+                    })
+                    .with_metadata("state", name),
+            );
+        }
+        let mut plumes = SceneEntity::new("thrusters", "base");
+        for (k, jet) in spec.thrusters.iter().enumerate() {
+            let on = truth.thrusters_firing & (1 << k) != 0;
+            // The plume leaves the nozzle opposite to the force on the base.
+            let theta = (-jet.direction[1]).atan2(-jet.direction[0]);
+            plumes = plumes.with(Arrow {
+                tail: jet.position,
+                theta,
+                length: if on {
+                    PLUME_PER_NEWTON * jet.thrust
+                } else {
+                    0.0
+                },
+                diameter: 0.02,
+                z: 0.1,
+                color: Rgba::ORANGE,
+            });
+        }
+        entities.push(plumes.with_metadata("firing", format!("{:08b}", truth.thrusters_firing)));
+        for (i, (radius, cups)) in self.object_radius.iter().enumerate() {
+            let mut e = SceneEntity::new(format!("object{i}"), format!("object{i}")).with(Disk {
+                center: [0.0, 0.0],
+                radius: *radius,
+                z: 0.0,
+                height: 0.2,
+                color: Rgba::MAGENTA.with_alpha(0.8),
+            });
+            for c in cups {
+                e = e.with(Disk {
+                    center: *c,
+                    radius: 0.02,
+                    z: 0.2,
+                    height: 0.02,
+                    color: Rgba::WHITE,
+                });
+            }
+            entities.push(e);
+        }
+        if tick == 1 || tick.is_multiple_of(PATH_EVERY) {
+            let mut paths = SceneEntity::new("tip_paths", "world");
+            for (a, path) in self.tip_paths.iter().enumerate() {
+                if path.len() >= 2 {
+                    paths = paths.with(Polyline {
+                        points: path.clone(),
+                        closed: false,
+                        z: 0.35,
+                        thickness: 0.005,
+                        color: if a == 0 { Rgba::GREEN } else { Rgba::YELLOW },
+                    });
+                }
+            }
+            entities.push(paths);
+        }
+        SceneUpdate {
+            entities,
+            deletions: Vec::new(),
+        }
+    }
+
+    /// The run's verdict as an event at the end.
+    pub fn verdict(&self, report: &Report) {
+        let t = ns(report.simulated);
+        for o in &report.outcomes {
+            let sev = match o.verdict {
+                Verdict::Pass => Severity::Info,
+                Verdict::Fail => Severity::Error,
+                Verdict::NotApplicable => Severity::Warning,
+            };
+            let measured = o
+                .measured
+                .map_or("-".to_string(), |m| format!("{m:.6} {}", o.unit));
+            let _ = self.logger.log_event(
+                t,
+                LogEvent::new(
+                    sev,
+                    "scenario",
+                    format!("{:?}: {}: {measured} ({})", o.verdict, o.label, o.threshold),
+                ),
+            );
+        }
+        let _ = self.logger.log_event(
+            t,
+            LogEvent::new(
+                if report.passed() {
+                    Severity::Info
+                } else {
+                    Severity::Error
+                },
+                "scenario",
+                format!(
+                    "scenario {} {}",
+                    report.scenario,
+                    if report.passed() { "passed" } else { "failed" }
+                ),
+            ),
+        );
+    }
+
+    /// Finishes the file; returns what it holds, or the first error met while logging.
+    pub fn finish(self) -> Result<LogStats, LogError> {
+        let stats = self.logger.finish();
+        match self.error {
+            Some(e) => Err(e),
+            None => stats,
+        }
+    }
+}
+
+/// Frame (and entity) name of link `j` in joint order.
+pub fn link_frame(j: usize) -> String {
+    format!("arm{}.link{}", j / 2, j % 2)
+}
+
+/// The table slab and its edge rails; `w` × `l` (m) along x × y.
+fn table_entity(w: f64, l: f64) -> SceneEntity {
+    let mut e = SceneEntity::new("table", "table").with(Rectangle {
+        center: [0.0, 0.0],
+        theta: 0.0,
+        length: w,
+        width: l,
+        z: -0.05,
+        height: 0.05,
+        color: Rgba::DARK_GREY,
+    });
+    for (center, length, theta) in [
+        ([0.0, 0.5 * l], w, 0.0),
+        ([0.0, -0.5 * l], w, 0.0),
+        ([0.5 * w, 0.0], l, FRAC_PI_2),
+        ([-0.5 * w, 0.0], l, FRAC_PI_2),
+    ] {
+        e = e.with(Rectangle {
+            center,
+            theta,
+            length,
+            width: 0.05,
+            z: 0.0,
+            height: 0.08,
+            color: Rgba::GREY,
+        });
+    }
+    e
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
+}
+
+fn robot_metadata(spec: &RobotSpec) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("base.mass".into(), format!("{} kg", spec.base.mass));
+    m.insert(
+        "base.inertia".into(),
+        format!("{} kg·m²", spec.base.inertia),
+    );
+    m.insert("base.radius".into(), format!("{} m", spec.base.radius));
+    m.insert("total_mass".into(), format!("{} kg", spec.total_mass()));
+    for j in 0..JOINT_COUNT {
+        let l = spec.link(j);
+        let n = link_frame(j);
+        m.insert(format!("{n}.length"), format!("{} m", l.length));
+        m.insert(format!("{n}.mass"), format!("{} kg", l.mass));
+        m.insert(format!("{n}.inertia"), format!("{} kg·m²", l.inertia));
+        m.insert(
+            format!("{n}.max_joint_torque"),
+            format!("{} N·m", spec.joint(j).max_joint_torque()),
+        );
+    }
+    for (k, t) in spec.thrusters.iter().enumerate() {
+        m.insert(format!("thruster{k}.thrust"), format!("{} N", t.thrust));
+    }
+    m.insert("gas.mass".into(), format!("{} kg", spec.gas.mass));
+    m
+}

@@ -1,0 +1,1069 @@
+//! Scenario files (`assets/scenarios/*.toml`): what a run starts from, the ground commands it
+//! sends and when, and the pass/fail criteria it is judged by.
+//!
+//! ```toml
+//! name = "station-keep"
+//! description = "Base held by the thrusters while both tips circle."
+//! duration = 30.0            # s
+//!
+//! [plant.initial]            # plant::Scenario: table, initial, objects, faults
+//! base = { x = 0.1, y = -0.2, theta = 0.3 }
+//! joint_angles = [-0.2, -1.2, 0.2, 1.2]
+//!
+//! [[timeline]]               # one ground command per entry, at `at` s
+//! at = 0.2
+//! set_mode = "idle"
+//!
+//! [[timeline]]
+//! at = 0.5
+//! hold_here = true           # station point := the base pose the FSW reports
+//!
+//! [[criteria]]
+//! kind = "base_position_error"
+//! from = 5.0                 # s; `to` defaults to the end of the run
+//! max = 0.005                # m
+//! ```
+//!
+//! Quantities follow [`plant::units`]: a bare number is SI, `"5 mm"` or `"0.5 deg"` name a unit.
+//! A file that does not parse or does not make sense gets a [`ScenarioError`] naming the file,
+//! the field (dotted, with array indices) and the reason.
+
+use std::path::{Path, PathBuf};
+
+use fsw::cmd::Command;
+use fsw::events::EventId;
+use fsw::hw::Pose2;
+use fsw::modes::Mode;
+use fsw::params::{ParamId, SPECS};
+use plant::Scenario;
+use plant::units;
+use serde::{Deserialize, Deserializer};
+
+/// The shipped scenario files, embedded so that the binary runs from any directory:
+/// (name, file text). The first is the default.
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "station-keep",
+        include_str!("../assets/scenarios/station-keep.toml"),
+    ),
+    (
+        "free-float-track",
+        include_str!("../assets/scenarios/free-float-track.toml"),
+    ),
+    ("slew", include_str!("../assets/scenarios/slew.toml")),
+    (
+        "grasp-one",
+        include_str!("../assets/scenarios/grasp-one.toml"),
+    ),
+    (
+        "two-arm-carry",
+        include_str!("../assets/scenarios/two-arm-carry.toml"),
+    ),
+    ("capture", include_str!("../assets/scenarios/capture.toml")),
+    (
+        "valve-stuck-open",
+        include_str!("../assets/scenarios/valve-stuck-open.toml"),
+    ),
+    (
+        "valve-stuck-shut",
+        include_str!("../assets/scenarios/valve-stuck-shut.toml"),
+    ),
+    (
+        "vision-dropout",
+        include_str!("../assets/scenarios/vision-dropout.toml"),
+    ),
+    ("gas-out", include_str!("../assets/scenarios/gas-out.toml")),
+    (
+        "gripper-miss",
+        include_str!("../assets/scenarios/gripper-miss.toml"),
+    ),
+];
+
+/// The scenario run when none is named.
+pub const DEFAULT_SCENARIO: &str = "station-keep";
+
+/// A problem with a scenario file: which file, which field, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioError {
+    /// The file (or the built-in scenario's name).
+    pub file: String,
+    /// Dotted path of the offending field, e.g. `timeline[2].set_mode`; empty if not known.
+    pub field: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+impl core::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.field.is_empty() {
+            write!(f, "{}: {}", self.file, self.reason)
+        } else {
+            write!(f, "{}: field `{}`: {}", self.file, self.field, self.reason)
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// Optional overrides of the controller's fixed settings ([`fsw::control::ControlConfig`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlOverrides {
+    /// Radius of the tip circles (m).
+    #[serde(default, deserialize_with = "opt_m")]
+    pub circle_radius: Option<f64>,
+    /// Period of one revolution of the tip circles (s).
+    #[serde(default, deserialize_with = "opt_s")]
+    pub circle_period: Option<f64>,
+    /// Time over which the circles' angular rate ramps up (s).
+    #[serde(default, deserialize_with = "opt_s")]
+    pub circle_ramp: Option<f64>,
+    /// Duration of the centre-of-mass slew (s).
+    #[serde(default, deserialize_with = "opt_s")]
+    pub slew_duration: Option<f64>,
+}
+
+/// A station point in a scenario file (table frame).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StationPoint {
+    /// x (m).
+    #[serde(default, deserialize_with = "units::m")]
+    pub x: f64,
+    /// y (m).
+    #[serde(default, deserialize_with = "units::m")]
+    pub y: f64,
+    /// Heading (rad).
+    #[serde(default, deserialize_with = "units::rad")]
+    pub theta: f64,
+}
+
+/// A gripper command.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperAction {
+    /// Gripper (arm) index.
+    pub index: u8,
+    /// Extend (`true`) or retract the plunger.
+    pub extend: bool,
+}
+
+/// A parameter command, by the parameter's name in [`fsw::params`].
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamAction {
+    /// Parameter, e.g. `TipKp`.
+    #[serde(deserialize_with = "param_id")]
+    pub name: ParamId,
+    /// Value in the parameter's unit.
+    pub value: f64,
+}
+
+/// One timeline entry as written: `at` and exactly one action key.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTimed {
+    #[serde(deserialize_with = "units::s")]
+    at: f64,
+    #[serde(default, deserialize_with = "opt_mode")]
+    set_mode: Option<Mode>,
+    #[serde(default)]
+    station_point: Option<StationPoint>,
+    #[serde(default)]
+    hold_here: Option<bool>,
+    #[serde(default)]
+    gripper: Option<GripperAction>,
+    #[serde(default, deserialize_with = "opt_n")]
+    squeeze: Option<f64>,
+    #[serde(default)]
+    set_param: Option<ParamAction>,
+    #[serde(default)]
+    clear_faults: Option<bool>,
+    #[serde(default)]
+    reset_stats: Option<bool>,
+    #[serde(default)]
+    noop: Option<bool>,
+}
+
+/// What a timeline entry does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action {
+    /// A ground command as is.
+    Command(Command),
+    /// Set the station point to the base pose the flight software reports at that moment
+    /// (what a ground operator would do: hold here).
+    HoldHere,
+}
+
+/// A ground action at a time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimedAction {
+    /// When (s since the start of the run).
+    pub at: f64,
+    /// What.
+    pub action: Action,
+}
+
+/// A window of the run (s); `to` absent means the end of the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Window {
+    /// Start (s).
+    #[serde(default, deserialize_with = "units::s")]
+    pub from: f64,
+    /// End (s); the end of the run if absent.
+    #[serde(default, deserialize_with = "opt_s")]
+    pub to: Option<f64>,
+}
+
+/// A pass/fail criterion with its threshold.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Criterion {
+    /// Largest distance of the true base from the station point over the window (m).
+    BasePositionError {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        max: f64,
+    },
+    /// Largest true base heading error from the station point over the window (rad).
+    BaseAttitudeError {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (rad).
+        #[serde(deserialize_with = "units::rad")]
+        max: f64,
+    },
+    /// Largest distance of the system centre of mass (truth) from the station point (m).
+    ComError {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        max: f64,
+    },
+    /// Largest distance between the estimated and the true base position (m).
+    EstimateError {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        max: f64,
+    },
+    /// RMS over both arms of the true tip's distance from its desired point (m).
+    TipErrorRms {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        max: f64,
+    },
+    /// Largest true tip distance from its desired point, either arm (m).
+    TipErrorMax {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        max: f64,
+    },
+    /// Largest change of the system's linear momentum (truth) from the window's start (N·s).
+    LinearMomentumDrift {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (N·s).
+        max: f64,
+    },
+    /// Largest change of the system's central angular momentum (truth) from the window's
+    /// start (N·m·s).
+    AngularMomentumDrift {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (N·m·s).
+        max: f64,
+    },
+    /// The flight software is in `mode` at some time in [`after`, `by`] (s).
+    ModeReached {
+        /// The mode.
+        #[serde(deserialize_with = "mode")]
+        mode: Mode,
+        /// Earliest time that counts (s).
+        #[serde(default, deserialize_with = "units::s")]
+        after: f64,
+        /// Deadline (s).
+        #[serde(deserialize_with = "units::s")]
+        by: f64,
+    },
+    /// The flight software stays in `mode` over the whole window.
+    ModeHeld {
+        /// The mode.
+        #[serde(deserialize_with = "mode")]
+        mode: Mode,
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+    },
+    /// The flight software emits `event` at some time in [`after`, `by`] (s).
+    EventSeen {
+        /// The event, e.g. `thruster_anomaly`.
+        #[serde(deserialize_with = "event_id")]
+        event: EventId,
+        /// Earliest time that counts (s).
+        #[serde(default, deserialize_with = "units::s")]
+        after: f64,
+        /// Deadline (s).
+        #[serde(deserialize_with = "units::s")]
+        by: f64,
+    },
+    /// The flight software never emits `event` in the window.
+    EventAbsent {
+        /// The event.
+        #[serde(deserialize_with = "event_id")]
+        event: EventId,
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+    },
+    /// Gas drawn by the jets over the run (plant truth) at most `max` (kg).
+    GasUsed {
+        /// Threshold (kg).
+        #[serde(deserialize_with = "units::kg")]
+        max: f64,
+    },
+    /// At least `count` grippers engaged in cups at some time before `by` (s).
+    GrippersEngaged {
+        /// How many (1 or 2).
+        count: u8,
+        /// Deadline (s).
+        #[serde(deserialize_with = "units::s")]
+        by: f64,
+    },
+    /// The plant reports a miss of gripper `gripper` before `by` (s).
+    GripperMissed {
+        /// Gripper index.
+        gripper: usize,
+        /// Deadline (s).
+        #[serde(deserialize_with = "units::s")]
+        by: f64,
+    },
+    /// The flight software stops driving gripper `gripper` down (its solenoid bit clears) at
+    /// some time in [`after`, `by`] (s): the answer to a miss.
+    GripperRetracted {
+        /// Gripper index.
+        gripper: usize,
+        /// Earliest time that counts (s).
+        #[serde(default, deserialize_with = "units::s")]
+        after: f64,
+        /// Deadline (s).
+        #[serde(deserialize_with = "units::s")]
+        by: f64,
+    },
+    /// Largest departure of the internal (squeeze) force on a two-arm-held object from
+    /// `force` over the window (N); fails where the object is not held by both grippers.
+    SqueezeError {
+        /// Squeeze expected (N), compressive positive.
+        #[serde(deserialize_with = "units::n")]
+        force: f64,
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (N).
+        #[serde(deserialize_with = "units::n")]
+        max: f64,
+    },
+    /// No gripper is engaged anywhere in the window.
+    NothingHeld {
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+    },
+    /// Largest distance of object `object`'s centre of mass from (x, y) over the window (m).
+    ObjectError {
+        /// Object index in `plant.objects`.
+        object: usize,
+        /// Goal x (m).
+        #[serde(deserialize_with = "units::m")]
+        x: f64,
+        /// Goal y (m).
+        #[serde(deserialize_with = "units::m")]
+        y: f64,
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        max: f64,
+    },
+    /// Largest speed of object `object` relative to the robot's centre of mass while a gripper
+    /// holds it (m/s); a sample with nothing held fails.
+    RelativeSpeed {
+        /// Object index.
+        object: usize,
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m/s).
+        #[serde(deserialize_with = "units::m_s")]
+        max: f64,
+    },
+    /// Ground commands rejected over the run at most `max`.
+    CommandsRejected {
+        /// Threshold (count).
+        max: u32,
+    },
+}
+
+/// A parsed, checked scenario file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioFile {
+    /// Short name, e.g. `station-keep`.
+    pub name: String,
+    /// What the scenario shows.
+    pub description: String,
+    /// Run length (s).
+    pub duration: f64,
+    /// What the plant starts from.
+    pub plant: Scenario,
+    /// Controller settings for this run.
+    pub control: ControlOverrides,
+    /// Ground actions in time order.
+    pub timeline: Vec<TimedAction>,
+    /// Pass/fail criteria.
+    pub criteria: Vec<Criterion>,
+    /// Where it came from (file path or `builtin:<name>`), for messages.
+    pub source: String,
+    /// The file's text, for the log's attachment.
+    pub text: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    name: String,
+    description: String,
+    #[serde(deserialize_with = "units::s")]
+    duration: f64,
+    #[serde(default)]
+    plant: Scenario,
+    #[serde(default)]
+    control: ControlOverrides,
+    #[serde(default)]
+    timeline: Vec<RawTimed>,
+    /// Criteria as tables with a `kind` key, turned into [`Criterion`] one by one so that errors
+    /// name the field inside (serde loses the path inside internally tagged enums).
+    #[serde(default)]
+    criteria: Vec<toml::Table>,
+}
+
+fn err(file: &str, field: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
+    ScenarioError {
+        file: file.to_string(),
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+impl ScenarioFile {
+    /// Parses and checks scenario TOML; `source` names the file in errors.
+    pub fn from_toml_str(text: &str, source: &str) -> Result<Self, ScenarioError> {
+        let de = toml::Deserializer::parse(text).map_err(|e| toml_err(text, source, "", &e))?;
+        let raw: RawFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let path = if path == "." { String::new() } else { path };
+            toml_err(text, source, &path, e.inner())
+        })?;
+        let file = Self::check(raw, source, text)?;
+        Ok(file)
+    }
+
+    /// Reads and parses the file at `path`.
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(&shown, "", format!("cannot read the file: {e}")))?;
+        Self::from_toml_str(&text, &shown)
+    }
+
+    /// A shipped scenario by name.
+    pub fn builtin(name: &str) -> Option<Result<Self, ScenarioError>> {
+        BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(n, text)| Self::from_toml_str(text, &format!("assets/scenarios/{n}.toml")))
+    }
+
+    /// A scenario by shipped name, or by path to a file (anything with a `/` or ending `.toml`).
+    pub fn resolve(name_or_path: &str) -> Result<Self, ScenarioError> {
+        if let Some(s) = Self::builtin(name_or_path) {
+            return s;
+        }
+        let looks_like_path = name_or_path.contains('/')
+            || name_or_path.contains(std::path::MAIN_SEPARATOR)
+            || name_or_path.ends_with(".toml");
+        let path = PathBuf::from(name_or_path);
+        if looks_like_path || path.exists() {
+            return Self::from_file(&path);
+        }
+        let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+        Err(err(
+            name_or_path,
+            "",
+            format!(
+                "no such scenario: expected one of {} or a path to a .toml file",
+                names.join(", ")
+            ),
+        ))
+    }
+
+    fn check(raw: RawFile, source: &str, text: &str) -> Result<Self, ScenarioError> {
+        if raw.name.trim().is_empty() {
+            return Err(err(source, "name", "must not be empty"));
+        }
+        if !(raw.duration.is_finite() && raw.duration > 0.0) {
+            return Err(err(
+                source,
+                "duration",
+                "must be a positive number of seconds",
+            ));
+        }
+        let mut timeline = Vec::with_capacity(raw.timeline.len());
+        let mut last = 0.0;
+        for (i, t) in raw.timeline.iter().enumerate() {
+            let field = format!("timeline[{i}]");
+            if !(t.at.is_finite() && t.at >= 0.0 && t.at <= raw.duration) {
+                return Err(err(
+                    source,
+                    format!("{field}.at"),
+                    format!("{} s is outside the run (0 to {} s)", t.at, raw.duration),
+                ));
+            }
+            if t.at < last {
+                return Err(err(
+                    source,
+                    format!("{field}.at"),
+                    format!(
+                        "entries must be in time order ({} s after {} s)",
+                        t.at, last
+                    ),
+                ));
+            }
+            last = t.at;
+            timeline.push(TimedAction {
+                at: t.at,
+                action: action(t).map_err(|r| err(source, field.clone(), r))?,
+            });
+        }
+        let objects = raw.plant.objects.len();
+        let mut criteria = Vec::with_capacity(raw.criteria.len());
+        for (i, table) in raw.criteria.into_iter().enumerate() {
+            let c =
+                criterion(table).map_err(|(f, r)| err(source, format!("criteria[{i}]{f}"), r))?;
+            check_criterion(&c, raw.duration, objects)
+                .map_err(|(f, r)| err(source, format!("criteria[{i}].{f}"), r))?;
+            criteria.push(c);
+        }
+        for (k, f) in raw.plant.faults.iter().enumerate() {
+            if !(f.start.is_finite() && f.start >= 0.0) {
+                return Err(err(
+                    source,
+                    format!("plant.faults[{k}].start"),
+                    "must be a time at or after 0 s",
+                ));
+            }
+            if let Some(end) = f.end
+                && (end <= f.start || end.is_nan())
+            {
+                return Err(err(
+                    source,
+                    format!("plant.faults[{k}].end"),
+                    "must be after `start`",
+                ));
+            }
+        }
+        Ok(ScenarioFile {
+            name: raw.name,
+            description: raw.description,
+            duration: raw.duration,
+            plant: raw.plant,
+            control: raw.control,
+            timeline,
+            criteria,
+            source: source.to_string(),
+            text: text.to_string(),
+        })
+    }
+}
+
+fn action(t: &RawTimed) -> Result<Action, String> {
+    let mut found: Vec<(&str, Action)> = Vec::new();
+    if let Some(m) = t.set_mode {
+        found.push(("set_mode", Action::Command(Command::SetMode(m))));
+    }
+    if let Some(p) = t.station_point {
+        found.push((
+            "station_point",
+            Action::Command(Command::SetStationPoint(Pose2 {
+                x: p.x,
+                y: p.y,
+                theta: p.theta,
+            })),
+        ));
+    }
+    if let Some(g) = t.gripper {
+        found.push((
+            "gripper",
+            Action::Command(Command::Gripper {
+                index: g.index,
+                extend: g.extend,
+            }),
+        ));
+    }
+    if let Some(f) = t.squeeze {
+        found.push(("squeeze", Action::Command(Command::SetSqueeze(f))));
+    }
+    if let Some(p) = t.set_param {
+        found.push((
+            "set_param",
+            Action::Command(Command::SetParam {
+                id: p.name,
+                value: p.value,
+            }),
+        ));
+    }
+    for (key, flag, act) in [
+        ("hold_here", t.hold_here, Action::HoldHere),
+        (
+            "clear_faults",
+            t.clear_faults,
+            Action::Command(Command::ClearFaults),
+        ),
+        (
+            "reset_stats",
+            t.reset_stats,
+            Action::Command(Command::ResetStats),
+        ),
+        ("noop", t.noop, Action::Command(Command::NoOp)),
+    ] {
+        match flag {
+            Some(true) => found.push((key, act)),
+            Some(false) => return Err(format!("`{key} = false` does nothing: leave it out")),
+            None => {}
+        }
+    }
+    match found.as_slice() {
+        [(_, a)] => Ok(*a),
+        [] => Err(
+            "no action: give one of set_mode, station_point, hold_here, gripper, \
+                   squeeze, set_param, clear_faults, reset_stats, noop"
+                .into(),
+        ),
+        many => Err(format!(
+            "one action per entry, found {}",
+            many.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(", ")
+        )),
+    }
+}
+
+/// One criterion from its table: `kind` names the variant, the other keys are its fields.
+/// Errors: (path suffix starting with `.`, reason).
+fn criterion(mut table: toml::Table) -> Result<Criterion, (String, String)> {
+    let kind = match table.remove("kind") {
+        Some(toml::Value::String(k)) => k,
+        Some(_) => return Err((".kind".into(), "must be a string".into())),
+        None => return Err((".kind".into(), "missing field `kind`".into())),
+    };
+    let mut outer = toml::Table::new();
+    outer.insert(kind, toml::Value::Table(table));
+    serde_path_to_error::deserialize(toml::Value::Table(outer)).map_err(|e| {
+        let path = e.path().to_string();
+        // The first segment is the variant (the `kind`); the rest is the field inside.
+        let field = match path.split_once('.') {
+            Some((_, rest)) => format!(".{rest}"),
+            None => ".kind".to_string(),
+        };
+        let msg = e.inner().message().trim().to_string();
+        let field = match backticked(&msg) {
+            Some(name)
+                if (msg.starts_with("missing field") || msg.starts_with("unknown field"))
+                    && !field.ends_with(name) =>
+            {
+                if field == ".kind" {
+                    format!(".{name}")
+                } else {
+                    format!("{field}.{name}")
+                }
+            }
+            _ => field,
+        };
+        (field, msg)
+    })
+}
+
+fn check_window(from: f64, to: Option<f64>, duration: f64) -> Result<(), (String, String)> {
+    if !(from.is_finite() && from >= 0.0 && from < duration) {
+        return Err((
+            "from".into(),
+            format!("{from} s is outside the run (0 to {duration} s)"),
+        ));
+    }
+    if let Some(to) = to
+        && !(to > from && to <= duration)
+    {
+        return Err((
+            "to".into(),
+            format!("{to} s must be after `from` ({from} s) and within the run ({duration} s)"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_positive(name: &str, v: f64) -> Result<(), (String, String)> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err((
+            name.into(),
+            "must be a finite threshold at or above 0".into(),
+        ))
+    }
+}
+
+fn check_deadline(after: f64, by: f64, duration: f64) -> Result<(), (String, String)> {
+    if !(by.is_finite() && by > 0.0 && by <= duration) {
+        return Err((
+            "by".into(),
+            format!("{by} s is outside the run (0 to {duration} s)"),
+        ));
+    }
+    if !(after.is_finite() && after >= 0.0 && after < by) {
+        return Err(("after".into(), format!("{after} s must be before `by`")));
+    }
+    Ok(())
+}
+
+fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (String, String)> {
+    use Criterion::*;
+    let object_ok = |o: usize| {
+        if o < objects {
+            Ok(())
+        } else {
+            Err((
+                "object".to_string(),
+                format!("object {o} does not exist: the scenario has {objects} objects"),
+            ))
+        }
+    };
+    match *c {
+        BasePositionError { from, to, max }
+        | BaseAttitudeError { from, to, max }
+        | ComError { from, to, max }
+        | EstimateError { from, to, max }
+        | TipErrorRms { from, to, max }
+        | TipErrorMax { from, to, max }
+        | LinearMomentumDrift { from, to, max }
+        | AngularMomentumDrift { from, to, max } => {
+            check_window(from, to, duration)?;
+            check_positive("max", max)
+        }
+        ModeReached { after, by, .. } | EventSeen { after, by, .. } => {
+            check_deadline(after, by, duration)
+        }
+        ModeHeld { from, to, .. } | EventAbsent { from, to, .. } | NothingHeld { from, to } => {
+            check_window(from, to, duration)
+        }
+        GasUsed { max } => check_positive("max", max),
+        GrippersEngaged { count, by } => {
+            if !(1..=2).contains(&count) {
+                return Err(("count".into(), "must be 1 or 2".into()));
+            }
+            check_deadline(0.0, by, duration)
+        }
+        GripperMissed { gripper, by } => {
+            if gripper >= fsw::hw::GRIPPER_COUNT {
+                return Err(("gripper".into(), "must be 0 or 1".into()));
+            }
+            check_deadline(0.0, by, duration)
+        }
+        GripperRetracted { gripper, after, by } => {
+            if gripper >= fsw::hw::GRIPPER_COUNT {
+                return Err(("gripper".into(), "must be 0 or 1".into()));
+            }
+            check_deadline(after, by, duration)
+        }
+        SqueezeError { from, to, max, .. } => {
+            check_window(from, to, duration)?;
+            check_positive("max", max)
+        }
+        ObjectError {
+            object,
+            from,
+            to,
+            max,
+            ..
+        }
+        | RelativeSpeed {
+            object,
+            from,
+            to,
+            max,
+        } => {
+            object_ok(object)?;
+            check_window(from, to, duration)?;
+            check_positive("max", max)
+        }
+        CommandsRejected { .. } => Ok(()),
+    }
+}
+
+fn toml_err(text: &str, file: &str, path: &str, e: &toml::de::Error) -> ScenarioError {
+    let mut msg = e.message().trim().to_string();
+    if let Some(span) = e.span() {
+        let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+        msg = format!("{msg} (line {line})");
+    }
+    let mut field = path.to_string();
+    // A missing or unknown key is reported at its table: name the key in the path.
+    if let Some(name) = backticked(&msg)
+        && (msg.starts_with("missing field") || msg.starts_with("unknown field"))
+        && !field.ends_with(name)
+    {
+        field = if field.is_empty() {
+            name.to_string()
+        } else {
+            format!("{field}.{name}")
+        };
+    }
+    err(file, field, msg)
+}
+
+fn backticked(msg: &str) -> Option<&str> {
+    let a = msg.find('`')?;
+    let b = msg[a + 1..].find('`')?;
+    Some(&msg[a + 1..a + 1 + b])
+}
+
+/// The scenario-file name of a mode: `station_keep`, `two_arm_carry`, ...
+pub fn mode_name(m: Mode) -> &'static str {
+    match m {
+        Mode::Safe => "safe",
+        Mode::Idle => "idle",
+        Mode::StationKeep => "station_keep",
+        Mode::Slew => "slew",
+        Mode::EndpointTrack => "endpoint_track",
+        Mode::Capture => "capture",
+        Mode::TwoArmCarry => "two_arm_carry",
+        Mode::Release => "release",
+    }
+}
+
+/// The scenario-file name of an event: its id in snake case (`thruster_anomaly`).
+pub fn event_name(e: EventId) -> String {
+    snake(&format!("{e:?}"))
+}
+
+fn snake(camel: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in camel.chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 {
+                out.push('_');
+            }
+            out.push(c.to_ascii_lowercase());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn parse_mode(s: &str) -> Result<Mode, String> {
+    Mode::ALL
+        .iter()
+        .copied()
+        .find(|m| mode_name(*m) == s)
+        .ok_or_else(|| {
+            let names: Vec<&str> = Mode::ALL.iter().map(|m| mode_name(*m)).collect();
+            format!("unknown mode `{s}`: expected one of {}", names.join(", "))
+        })
+}
+
+fn mode<'de, D: Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
+    let s = String::deserialize(d)?;
+    parse_mode(&s).map_err(serde::de::Error::custom)
+}
+
+fn opt_mode<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Mode>, D::Error> {
+    mode(d).map(Some)
+}
+
+fn event_id<'de, D: Deserializer<'de>>(d: D) -> Result<EventId, D::Error> {
+    let s = String::deserialize(d)?;
+    EventId::ALL
+        .iter()
+        .copied()
+        .find(|e| event_name(*e) == s)
+        .ok_or_else(|| {
+            let names: Vec<String> = EventId::ALL.iter().map(|e| event_name(*e)).collect();
+            serde::de::Error::custom(format!(
+                "unknown event `{s}`: expected one of {}",
+                names.join(", ")
+            ))
+        })
+}
+
+fn param_id<'de, D: Deserializer<'de>>(d: D) -> Result<ParamId, D::Error> {
+    let s = String::deserialize(d)?;
+    SPECS
+        .iter()
+        .find(|p| p.name == s)
+        .map(|p| p.id)
+        .ok_or_else(|| {
+            let names: Vec<&str> = SPECS.iter().map(|p| p.name).collect();
+            serde::de::Error::custom(format!(
+                "unknown parameter `{s}`: expected one of {}",
+                names.join(", ")
+            ))
+        })
+}
+
+fn opt_s<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::s(d).map(Some)
+}
+
+fn opt_m<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::m(d).map(Some)
+}
+
+fn opt_n<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::n(d).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = "name = \"x\"\ndescription = \"d\"\nduration = 2.0\n";
+
+    fn parse(extra: &str) -> Result<ScenarioFile, ScenarioError> {
+        ScenarioFile::from_toml_str(&format!("{MINIMAL}{extra}"), "bad.toml")
+    }
+
+    #[test]
+    fn every_builtin_parses() {
+        for (name, _) in BUILTIN {
+            let s = ScenarioFile::builtin(name).unwrap().unwrap();
+            assert_eq!(&s.name, name);
+            assert!(!s.criteria.is_empty(), "{name} has no criteria");
+        }
+    }
+
+    #[test]
+    fn errors_name_file_field_and_reason() {
+        let e = parse("[[timeline]]\nat = 1.0\nset_mode = \"warp\"\n").unwrap_err();
+        assert_eq!(e.file, "bad.toml");
+        assert_eq!(e.field, "timeline[0].set_mode", "{e}");
+        assert!(e.reason.contains("unknown mode `warp`"), "{e}");
+
+        let e = parse("[[timeline]]\nat = 5.0\nnoop = true\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].at", "{e}");
+
+        let e = parse("[[timeline]]\nat = 1.0\nnoop = true\nclear_faults = true\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0]", "{e}");
+        assert!(e.reason.contains("one action per entry"), "{e}");
+
+        let e = parse("[[criteria]]\nkind = \"tip_error_rms\"\nmax = \"3 kg\"\n").unwrap_err();
+        assert_eq!(e.field, "criteria[0].max", "{e}");
+        assert!(e.reason.contains("not a length"), "{e}");
+
+        let e = parse("[[criteria]]\nkind = \"tip_error_rms\"\n").unwrap_err();
+        assert_eq!(e.field, "criteria[0].max", "{e}");
+
+        let e = parse("[[criteria]]\nkind = \"warp_speed\"\nmax = 1\n").unwrap_err();
+        assert!(e.field.starts_with("criteria[0]"), "{e}");
+
+        let e = parse("[[criteria]]\nkind = \"event_seen\"\nevent = \"explosion\"\nby = 1\n")
+            .unwrap_err();
+        assert_eq!(e.field, "criteria[0].event", "{e}");
+        assert!(e.reason.contains("thruster_anomaly"), "{e}");
+
+        let e = parse("[[criteria]]\nkind = \"object_error\"\nobject = 0\nx = 0\ny = 0\nmax = 1\n")
+            .unwrap_err();
+        assert_eq!(e.field, "criteria[0].object", "{e}");
+
+        let e = parse("[plant.initial]\njoint_angles = [0.0, 0.0]\n").unwrap_err();
+        assert_eq!(e.field, "plant.initial.joint_angles", "{e}");
+
+        let e = parse("[plant]\nbogus = 1\n").unwrap_err();
+        assert_eq!(e.field, "plant.bogus", "{e}");
+
+        let e = parse("[[timeline]]\nat = 1.0\nset_param = { name = \"Kp\", value = 1 }\n")
+            .unwrap_err();
+        assert_eq!(e.field, "timeline[0].set_param.name", "{e}");
+
+        let e = ScenarioFile::from_toml_str("name = \"x\"\n", "short.toml").unwrap_err();
+        assert_eq!(e.field, "description", "{e}");
+
+        let e = ScenarioFile::from_toml_str("name = [\n", "broken.toml").unwrap_err();
+        assert_eq!(e.file, "broken.toml");
+        assert!(e.reason.contains("line"), "{e}");
+    }
+
+    #[test]
+    fn unknown_scenario_lists_the_shipped_ones() {
+        let e = ScenarioFile::resolve("no-such").unwrap_err();
+        assert!(e.reason.contains("station-keep"), "{e}");
+        let e = ScenarioFile::resolve("missing/dir/x.toml").unwrap_err();
+        assert!(e.reason.contains("cannot read"), "{e}");
+    }
+}
