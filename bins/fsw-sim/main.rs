@@ -167,8 +167,11 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     let wall = WallClock::new();
     let started = Instant::now();
     let end_ms = run.end().0 / 1_000_000;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(end_ms);
+    let bar = std::io::stdout().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::with_draw_target(
+            Some(end_ms),
+            indicatif::ProgressDrawTarget::stdout(),
+        );
         if let Ok(style) = indicatif::ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] {pos}/{len} ms simulated  {msg}",
         ) {
