@@ -42,11 +42,11 @@
 //!   momentum scale, and discarded body velocities set before their first step.
 //! - Angular momentum about the system centre of mass drifts at first order in the substep
 //!   (joint-anchor gaps acting as couples): at 1 kHz, 16 substeps give ~2e-5 relative with
-//!   the arms kept off their stops and ~1.3e-3 when they slam into them again and again; the
-//!   joint gap stays ~6e-8 m (stops: ~3e-5 m at impact). The same first-order error shows in
-//!   accelerations against the flight software's model: 1.56 % worst at 16 substeps, 0.80 %
-//!   at 32. Hence the default [`PlantConfig`]: 1 ms step, 32 substeps (≈1.5 s of wall time
-//!   per 10 s simulated on this machine at 16 substeps ≈0.75 s).
+//!   the arms kept off their stops and ~1.3e-3 when they slam into them again and again, 32
+//!   substeps 9.9e-6 off the stops; the joint gap stays below 6e-8 m (stops: ~3e-5 m at
+//!   impact). The same first-order error shows in accelerations against the flight software's
+//!   model: 1.56 % worst at 16 substeps, 0.80 % at 32. Hence the default [`PlantConfig`]: 1 ms
+//!   step, 32 substeps (10 s of the momentum test take 0.4 s of wall time here).
 //! - Gripper pins are made where the plunger lands (within the capture radius of the cup
 //!   centre): a pin whose anchors start apart changes angular momentum through rapier's joint
 //!   correction. Capture then changes H by ~5e-10 kg·m²/s; the offset is in [`Truth`].

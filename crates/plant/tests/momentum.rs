@@ -68,10 +68,11 @@ fn run(config: &PlantConfig, seconds: f64, scale: f64, centred: bool) -> Drift {
 
 #[test]
 fn momentum_conserved_under_random_arm_torques_for_10_s() {
-    let d = run(&PlantConfig::default(), 10.0, 0.5, true);
+    let config = PlantConfig::default();
+    let d = run(&config, 10.0, 0.5, true);
     println!(
-        "default config (1 kHz, 16 substeps): linear drift {:.3e}, angular drift {:.3e}, max joint gap {:.3e} m",
-        d.linear, d.angular, d.gap
+        "default config ({} ns step, {} substeps): linear drift {:.3e}, angular drift {:.3e}, max joint gap {:.3e} m",
+        config.step_ns, config.substeps, d.linear, d.angular, d.gap
     );
     assert!(d.linear <= 1e-9, "linear momentum drift {:e}", d.linear);
     assert!(d.angular <= 1e-3, "angular momentum drift {:e}", d.angular);
