@@ -216,6 +216,10 @@ pub struct ArlController {
     held_tips: [[f64; 2]; 2],
     slew_start: [f64; 2],
     slew_complete: bool,
+    /// Kinematics at the current estimate, refreshed when the estimate moves.
+    kin: Kinematics<ARL_CAPACITY>,
+    /// The momentum rows [J^L; J^H] at the current estimate (J does not depend on the speeds).
+    momentum_jacobian: Option<AugmentedJacobian<ARL_CAPACITY>>,
     tlm: ControlTelemetry,
 }
 
@@ -259,6 +263,7 @@ impl ArlController {
     pub fn new(cfg: ControlConfig) -> Result<Self, ControlError> {
         let robot = ArlRobot::new(&cfg.model, BaseJoint::Free).map_err(ControlError::Model)?;
         let total_mass = robot.model.total_mass();
+        let kin = Kinematics::new(&robot.model, &V::zeros(), &V::zeros());
         Ok(Self {
             robot,
             cfg,
@@ -281,6 +286,8 @@ impl ArlController {
             held_tips: [[0.0; 2]; 2],
             slew_start: [0.0; 2],
             slew_complete: false,
+            kin,
+            momentum_jacobian: None,
             tlm: ControlTelemetry::default(),
         })
     }
@@ -309,27 +316,24 @@ impl ArlController {
         (q, u)
     }
 
-    /// Base columns and joint part of [J^L; J^H] at the estimated pose.
-    fn momentum_rows(&self) -> Option<AugmentedJacobian<ARL_CAPACITY>> {
-        let (q, mut u) = self.state();
-        for i in 0..3 {
-            u[i] = 0.0;
-        }
-        let k = Kinematics::new(&self.robot.model, &q, &u);
-        AugmentedJacobian::assemble(
+    /// Recomputes the kinematics and the momentum rows at the current estimate.
+    fn refresh(&mut self) {
+        let (q, u) = self.state();
+        self.kin = Kinematics::new(&self.robot.model, &q, &u);
+        self.momentum_jacobian = AugmentedJacobian::assemble(
             &self.robot.model,
-            &k,
+            &self.kin,
             &[
                 Objective::LinearMomentumRate,
                 Objective::AngularMomentumRate,
             ],
         )
-        .ok()
+        .ok();
     }
 
     /// Base velocity from the momenta and the joint rates.
     fn base_velocity_from_momentum(&self) -> Option<[f64; 3]> {
-        let js = self.momentum_rows()?;
+        let js = self.momentum_jacobian.as_ref()?;
         let mut a = dynamics::SMatrix::<f64, 3, 3>::zeros();
         let mut b = SVector::<f64, 3>::zeros();
         for r in 0..3 {
@@ -348,7 +352,7 @@ impl ArlController {
 
     /// The momenta that make the base move at `v` with the current joint rates.
     fn momentum_for(&self, v: [f64; 3]) -> Option<[f64; 3]> {
-        let js = self.momentum_rows()?;
+        let js = self.momentum_jacobian.as_ref()?;
         let mut m = [0.0; 3];
         for (r, mr) in m.iter_mut().enumerate() {
             for c in 0..3 {
@@ -395,10 +399,8 @@ impl ArlController {
 
     /// Propagates the base over one cycle with the thrust the valves made.
     fn propagate(&mut self, ctx: &FastContext<'_>) {
-        let (q, u) = self.state();
-        let k = Kinematics::new(&self.robot.model, &q, &u);
         let f = rot(self.pose[2], [ctx.last_thrust.fx, ctx.last_thrust.fy]);
-        let r = k.origin[0] - k.system_com;
+        let r = self.kin.origin[0] - self.kin.system_com;
         let h_dot = ctx.last_thrust.tz + r.x * f[1] - r.y * f[0];
         self.momentum[0] += f[0] * ctx.dt;
         self.momentum[1] += f[1] * ctx.dt;
@@ -424,6 +426,7 @@ impl ArlController {
         };
         if !self.initialized {
             self.pose = [z.x, z.y, z.theta];
+            self.refresh();
             self.momentum = self.momentum_for([0.0; 3]).unwrap_or([0.0; 3]);
             self.initialized = true;
             self.vision_stamp = Some(v.stamp);
@@ -635,6 +638,7 @@ impl Controller for ArlController {
     fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
         self.read_joints(ctx);
         if self.initialized {
+            self.refresh();
             self.propagate(ctx);
         }
         for t in self.tlm.objects.iter_mut().flatten() {
@@ -644,8 +648,9 @@ impl Controller for ArlController {
         if self.initialized {
             self.record(ctx.now);
         }
-        let (q, u) = self.state();
-        let k = Kinematics::new(&self.robot.model, &q, &u);
+        // The kinematics the base and arm laws of this cycle use.
+        self.refresh();
+        let k = &self.kin;
         self.tlm.base = Pose2 {
             x: self.pose[0],
             y: self.pose[1],
@@ -678,15 +683,15 @@ impl Controller for ArlController {
     }
 
     fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
-        let (q, u) = self.state();
-        let k = Kinematics::new(&self.robot.model, &q, &u);
+        let k = self.kin.clone();
         self.on_mode(ctx, &k);
         let p = &ctx.params;
         let goal = ctx.station_point;
         let m = self.total_mass;
         // Rotational inertia the base sees: the system's about its centre of mass.
         let inertia = self
-            .momentum_rows()
+            .momentum_jacobian
+            .as_ref()
             .map_or(1.0, |js| js.j[(2, 2)].max(1e-3));
         let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
         let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
@@ -734,8 +739,7 @@ impl Controller for ArlController {
     }
 
     fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
-        let (q, u) = self.state();
-        let k = Kinematics::new(&self.robot.model, &q, &u);
+        let k = self.kin.clone();
         self.on_mode(ctx, &k);
         if !ctx.mode.thrusters_enabled() {
             self.tlm.demand = Wrench::ZERO;
