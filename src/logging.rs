@@ -458,7 +458,8 @@ impl RunLog {
         entities.push(
             SceneEntity::new("base", "base")
                 .with(Disk {
-                    center: spec.base.com,
+                    // The base frame's origin is the disk's geometric centre.
+                    center: [0.0, 0.0],
                     radius: spec.base.radius,
                     z: 0.0,
                     height: 0.26,

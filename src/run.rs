@@ -588,6 +588,7 @@ pub fn display(v: Option<f64>, unit: &str) -> String {
             "m/s" => format!("{:.2} mm/s", x * 1e3),
             "s" => format!("{x:.3} s"),
             "kg" => format!("{:.2} g", x * 1e3),
+            "N" => format!("{x:.3} N"),
             "" | "events" => format!("{x:.0} {unit}").trim_end().to_string(),
             _ => format!("{x:.3e} {unit}"),
         },
