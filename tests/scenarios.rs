@@ -71,15 +71,11 @@ fn slew_meets_its_criteria() {
 }
 
 #[test]
-#[ignore = "detected and answered (Safe) 2.1 s after the fault, against the file's 2 s: the \
-            thruster-anomaly observer is being tuned (issue 4)"]
 fn valve_stuck_open_is_detected_and_answered() {
     assert_passes(&fly("valve-stuck-open", None));
 }
 
 #[test]
-#[ignore = "detected and answered (Safe) at 9.5 s, against the file's 9 s: the thruster-anomaly \
-            observer is being tuned (issue 4)"]
 fn valve_stuck_shut_is_detected_and_answered() {
     assert_passes(&fly("valve-stuck-shut", None));
 }

@@ -45,7 +45,7 @@ pub const CONTROL_MIN_RCOND: f64 = 2e-3;
 const DLS_DAMPING: f64 = 0.05;
 
 /// Averaging time of the unmodelled-acceleration estimate (s).
-const UNMODELLED_TIME: f64 = 2.0;
+const UNMODELLED_TIME: f64 = 1.0;
 
 /// Past base poses kept for matching late vision packets (one per fast cycle).
 const HISTORY: usize = 64;
@@ -464,7 +464,7 @@ impl ArlController {
         if let Some(m) = self.momentum_for(v_new) {
             // The momentum the corrections add per second is the force nobody commanded. One
             // packet's correction is mostly vision noise (≈0.02 m/s² for 1 mm), so average
-            // over UNMODELLED_TIME: noise falls below 0.002 m/s², a 1 N jet on 50 kg is 0.02.
+            // over UNMODELLED_TIME: noise falls to ≈0.002 m/s², a 1 N jet on 50 kg is 0.02.
             let alpha = (period / UNMODELLED_TIME).min(1.0);
             for i in 0..2 {
                 let a = (m[i] - self.momentum[i]) / (self.total_mass * period);
