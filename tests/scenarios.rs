@@ -109,7 +109,6 @@ fn capture_meets_its_criteria() {
 }
 
 #[test]
-#[ignore = "the FSW has no gripper-miss monitor yet: the plunger stays driven after a miss"]
 fn gripper_miss_is_detected_and_answered() {
     assert_passes(&fly("gripper-miss", None));
 }

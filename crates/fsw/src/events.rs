@@ -90,6 +90,9 @@ event_ids! {
     MonitorCleared = 14, 1000;
     /// Housekeeping heartbeat.
     Heartbeat = 15, 0;
+    /// A gripper's plunger reached full stroke without seating in a cup; its drive was released
+    /// (data: gripper).
+    GripperMiss = 16, 1000;
 }
 
 /// One queued event.

@@ -495,11 +495,19 @@ impl<C: Controller> FlightSoftware<C> {
             self.frame.motor_dac[j] = self.io.calibration.dac_counts(j, t);
         }
         let grip_mask = (1u8 << GRIPPER_COUNT) - 1;
-        self.frame.gripper_extend = if mode == Mode::Safe {
-            0
-        } else {
-            (self.ground_gripper | arms.gripper_extend) & grip_mask
-        };
+        let mut extend = (self.ground_gripper | arms.gripper_extend) & grip_mask;
+        // A plunger at full stroke and not seated missed its cup: release the drive (the ground
+        // or the capture logic may try again) rather than leave it pressing.
+        for (g, sw) in self.io.sensors.grippers.iter().enumerate() {
+            let bit = 1u8 << g;
+            if extend & bit != 0 && sw.extended && !sw.engaged {
+                extend &= !bit;
+                self.ground_gripper &= !bit;
+                self.events
+                    .emit(EventId::GripperMiss, Severity::Warning, now, g as u32);
+            }
+        }
+        self.frame.gripper_extend = if mode == Mode::Safe { 0 } else { extend };
         let points = [
             (Point::DemandFx, demand.fx),
             (Point::DemandFy, demand.fy),
