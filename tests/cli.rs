@@ -54,11 +54,21 @@ fn bad_input_exits_2_with_file_field_and_reason() {
 
 #[test]
 fn a_failed_criterion_exits_1_and_a_short_run_logs_where_told() {
-    // gripper-miss fails today (no gripper-miss monitor): the status says so.
+    // A scenario whose criterion cannot be met: no command ever asks for Slew.
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let never = dir.join(format!("never-{}.toml", std::process::id()));
+    std::fs::write(
+        &never,
+        "name = \"never\"\ndescription = \"d\"\nduration = 1.0\n\
+         [[criteria]]\nkind = \"mode_reached\"\nmode = \"slew\"\nby = 1.0\n",
+    )
+    .unwrap();
     let out = fsw_sim()
-        .args(["--no-log", "--scenario", "gripper-miss"])
+        .args(["--no-log", "--scenario"])
+        .arg(&never)
         .output()
         .unwrap();
+    let _ = std::fs::remove_file(&never);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("FAIL"));
 
