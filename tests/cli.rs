@@ -92,3 +92,42 @@ fn a_failed_criterion_exits_1_and_a_short_run_logs_where_told() {
         "log finished"
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_finishes_the_log_and_exits_130() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+
+    let log =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("int-{}.mcap", std::process::id()));
+    let mut child = fsw_sim()
+        .args(["--scenario", "capture", "--out"])
+        .arg(&log)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    // Wait until the run is under way (the first progress line), then interrupt it.
+    for line in lines.by_ref() {
+        if line.unwrap().trim_start().starts_with("t =") {
+            break;
+        }
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let status = child.wait().unwrap();
+    let bytes = std::fs::read(&log).unwrap_or_default();
+    let _ = std::fs::remove_file(&log);
+    assert_eq!(status.code(), Some(130), "{rest:?}");
+    assert!(
+        rest.iter().any(|l| l.starts_with("INTERRUPTED")),
+        "{rest:?}"
+    );
+    let summary = mcap::Summary::read(&bytes).unwrap();
+    assert!(summary.is_some(), "the interrupted log has its summary");
+}
