@@ -18,6 +18,14 @@ use freeflyer::scenario::{BUILTIN, DEFAULT_SCENARIO, ScenarioFile, mode_name};
 use fsw::time::WallClock;
 use plant::{PlantConfig, RobotSpec};
 
+/// `println!` that ignores a closed stdout (`fsw-sim | head`): the run and its log go on.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 const EXIT_FAILED: u8 = 1;
 const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_LOG: u8 = 3;
@@ -85,11 +93,11 @@ fn main() -> ExitCode {
 }
 
 fn list() {
-    println!("shipped scenarios (fsw-sim --scenario NAME):");
+    out!("shipped scenarios (fsw-sim --scenario NAME):");
     for (name, _) in BUILTIN {
         match ScenarioFile::builtin(name) {
-            Some(Ok(s)) => println!("  {name:<18} {:>5.1} s  {}", s.duration, s.description),
-            Some(Err(e)) => println!("  {name:<18} (does not parse: {e})"),
+            Some(Ok(s)) => out!("  {name:<18} {:>5.1} s  {}", s.duration, s.description),
+            Some(Err(e)) => out!("  {name:<18} (does not parse: {e})"),
             None => {}
         }
     }
@@ -138,7 +146,8 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             !args.realtime,
         )
         .map_err(|e| (EXIT_LOG, e.to_string()))?;
-        println!("logging to {}", path.display());
+        let shown = std::path::absolute(&path).unwrap_or_else(|_| path.clone());
+        out!("logging to {}", shown.display());
         run.attach_log(log);
     }
 
@@ -152,7 +161,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         }
     }
 
-    println!(
+    out!(
         "flying {} ({}): {:.1} s simulated, seed {}, {}",
         run.file.name,
         run.file.source,
@@ -195,7 +204,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
                     b.set_message(mode);
                 }
                 None if frac + 1e-9 >= next_line => {
-                    println!(
+                    out!(
                         "  t = {:6.1} s  ({:3.0} %)  mode {mode}",
                         t.as_secs_f64(),
                         frac * 100.0
@@ -226,7 +235,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         let dropped = log.dropped();
         match log.finish() {
             Ok(stats) => {
-                println!(
+                out!(
                     "log: {} ({} messages, {} dropped, {:.1} MB)",
                     stats.path.display(),
                     stats.messages,
@@ -243,7 +252,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         }
     }
     if interrupted {
-        println!("interrupted at {:.2} s simulated", report.simulated);
+        out!("interrupted at {:.2} s simulated", report.simulated);
     }
     Ok(code)
 }
@@ -253,18 +262,20 @@ fn fmt_value(v: Option<f64>, unit: &str) -> String {
 }
 
 fn print_summary(r: &Report, wall_s: f64) {
-    println!();
-    println!(
+    out!();
+    out!(
         "scenario {}: {:.2} s simulated in {:.2} s wall ({:.2} sim s per wall s)",
         r.scenario,
         r.simulated,
         wall_s,
         r.simulated / wall_s.max(1e-9)
     );
-    println!();
-    println!(
+    out!();
+    out!(
         "  {:<52} {:>16} {:>22}  verdict",
-        "criterion", "measured", "threshold"
+        "criterion",
+        "measured",
+        "threshold"
     );
     for o in &r.outcomes {
         let verdict = match o.verdict {
@@ -277,26 +288,26 @@ fn print_summary(r: &Report, wall_s: f64) {
         } else {
             format!("  ({})", o.note)
         };
-        println!(
+        out!(
             "  {:<52} {:>16} {:>22}  {verdict}{note}",
             o.label,
             fmt_value(o.measured, o.unit),
             o.threshold
         );
     }
-    println!();
-    println!(
+    out!();
+    out!(
         "  tip error (tips under control): RMS {}, max {}",
         fmt_value(r.tip_error_rms, "m"),
         fmt_value(r.tip_error_max, "m")
     );
-    println!(
+    out!(
         "  base error in station keeping: max {}; base estimate error: max {}",
         fmt_value(r.base_error_max, "m"),
         fmt_value(Some(r.estimate_error_max), "m")
     );
-    println!("  gas used by the jets: {:.4} kg", r.gas_used);
-    println!(
+    out!("  gas used by the jets: {:.4} kg", r.gas_used);
+    out!(
         "  peak joint torque commanded / applied (N·m): {}",
         (0..r.peak_torque_cmd.len())
             .map(|j| format!(
@@ -306,14 +317,14 @@ fn print_summary(r: &Report, wall_s: f64) {
             .collect::<Vec<_>>()
             .join("  ")
     );
-    println!(
+    out!(
         "  commands accepted {}, rejected {}; final mode {}",
         r.commands.0,
         r.commands.1,
         mode_name(r.final_mode)
     );
     if !r.event_counts.is_empty() {
-        println!(
+        out!(
             "  events: {}",
             r.event_counts
                 .iter()
@@ -322,17 +333,17 @@ fn print_summary(r: &Report, wall_s: f64) {
                 .join(", ")
         );
     }
-    println!();
-    println!("  rate group   scheduler max exec   slips   fsw tick max (wall, measured)");
+    out!();
+    out!("  rate group   scheduler max exec   slips   fsw tick max (wall, measured)");
     for (i, (name, max_exec, slips)) in r.groups.iter().enumerate() {
-        println!(
+        out!(
             "  {name:<12} {:>15.1} µs {:>7}   {:>10.1} µs",
             max_exec * 1e6,
             slips,
             r.timing.max_by_group[i] * 1e6
         );
     }
-    println!(
+    out!(
         "  (the lockstep clock reads zero execution time; the last column is the wall time of \
          ticks whose heaviest due group is that one; mean tick {:.1} µs over {} ticks)",
         if r.timing.ticks > 0 {
@@ -342,7 +353,7 @@ fn print_summary(r: &Report, wall_s: f64) {
         },
         r.timing.ticks
     );
-    println!();
+    out!();
     let failed: Vec<&str> = r
         .outcomes
         .iter()
@@ -350,7 +361,7 @@ fn print_summary(r: &Report, wall_s: f64) {
         .map(|o| o.label.as_str())
         .collect();
     if r.interrupted {
-        println!("INTERRUPTED: criteria judged on the part that ran");
+        out!("INTERRUPTED: criteria judged on the part that ran");
     } else if failed.is_empty() {
         let unjudged = r
             .outcomes
@@ -358,14 +369,14 @@ fn print_summary(r: &Report, wall_s: f64) {
             .filter(|o| o.verdict == Verdict::NotApplicable)
             .count();
         if unjudged == 0 {
-            println!("PASSED: every criterion met");
+            out!("PASSED: every criterion met");
         } else {
-            println!(
+            out!(
                 "PASSED: every judged criterion met; {unjudged} n/a (the run ended before \
                  their window or deadline)"
             );
         }
     } else {
-        println!("FAILED: {} of {} criteria", failed.len(), r.outcomes.len());
+        out!("FAILED: {} of {} criteria", failed.len(), r.outcomes.len());
     }
 }
