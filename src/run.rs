@@ -275,6 +275,24 @@ pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfi
     if let Some(d) = o.slew_duration {
         c.slew.duration = d;
     }
+    // The first object with two cups is the one the grippers may close the chain on; its frame's
+    // origin is its centre of mass.
+    c.object = file
+        .plant
+        .objects
+        .iter()
+        .find(|obj| obj.cups.len() >= 2)
+        .map(|obj| dynamics::ObjectParams {
+            inertial: dynamics::Inertial {
+                mass: obj.mass,
+                com: dynamics::Vector2::zeros(),
+                inertia: obj.inertia,
+            },
+            cups: core::array::from_fn(|k| {
+                let p = obj.cups[k].position;
+                dynamics::Vector2::new(p[0], p[1])
+            }),
+        });
     c
 }
 

@@ -173,3 +173,65 @@ fn vision_tracks_a_drifting_object() {
     assert!(worst_p < 3e-3, "object position error {worst_p} m");
     assert!(worst_v < 3e-3, "object velocity error {worst_v} m/s");
 }
+
+/// The internal force between the two grasps (N, squeezing positive), from the plant's pin
+/// constraint forces: half the difference of the two pins' forces along the grasp line.
+fn plant_squeeze(t: &plant::Truth) -> Option<f64> {
+    let (f0, f1) = (t.pin_forces[0]?, t.pin_forces[1]?);
+    let d = [t.tips[1][0] - t.tips[0][0], t.tips[1][1] - t.tips[0][1]];
+    let n = d[0].hypot(d[1]);
+    Some(0.5 * ((f0[0] * d[0] + f0[1] * d[1]) - (f1[0] * d[0] + f1[1] * d[1])) / n)
+}
+
+#[test]
+fn closed_chain_carry_squeezes_as_commanded() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenarios/two-arm-carry.toml"
+    ))
+    .unwrap();
+    let file =
+        freeflyer::scenario::ScenarioFile::from_toml_str(&text, "two-arm-carry.toml").unwrap();
+    let mut sim = Simulation::new(&spec(), &file.plant, &PlantConfig::default(), |c| {
+        freeflyer::run::control_config(&file, c)
+    })
+    .unwrap();
+    settle_to(&mut sim, Mode::StationKeep);
+    sim.command(&Command::SetMode(Mode::Capture));
+    sim.run_until(Nanos::from_millis(1500));
+    sim.command(&Command::Gripper {
+        index: 0,
+        extend: true,
+    });
+    sim.command(&Command::Gripper {
+        index: 1,
+        extend: true,
+    });
+    sim.run_until(Nanos::from_secs(4));
+    assert_eq!(sim.fsw.mode(), Mode::TwoArmCarry, "both grippers seated");
+    let squeeze = 2.0;
+    sim.command(&Command::SetSqueeze(squeeze));
+    let (mut sum, mut n, mut worst_passive) = (0.0, 0usize, 0.0f64);
+    while sim.time() < Nanos::from_secs(16) {
+        sim.step();
+        if sim.time() >= Nanos::from_secs(6) {
+            let t = sim.plant.truth();
+            sum += plant_squeeze(&t).expect("both pins in place");
+            n += 1;
+            let c = sim.fsw.controller().telemetry();
+            assert!(c.holding);
+            assert!((c.internal_force - squeeze).abs() < 1e-9, "commanded split");
+            worst_passive = worst_passive.max(c.passive_torque.abs());
+        }
+    }
+    let mean = sum / n as f64;
+    println!(
+        "closed-chain carry, 6–16 s: plant pin forces squeeze {mean:.3} N on average for \
+         {squeeze} N commanded; passive pin torque ≤ {worst_passive:.1e} N·m"
+    );
+    assert!(worst_passive < 1e-9);
+    assert!(
+        (mean - squeeze).abs() < 0.1 * squeeze,
+        "mean squeeze {mean} N"
+    );
+}

@@ -91,19 +91,21 @@ fn gas_out_is_detected_and_answered() {
 }
 
 #[test]
-#[ignore = "Capture is not implemented in the controller yet (it damps the arms)"]
+#[ignore = "one-arm grasp is not implemented: Capture reaches only for the cups of a two-cup object"]
 fn grasp_one_meets_its_criteria() {
     assert_passes(&fly("grasp-one", None));
 }
 
 #[test]
-#[ignore = "TwoArmCarry is not implemented in the controller yet (no squeeze, no object control)"]
+#[ignore = "grasp, closed chain and squeeze (error 0.30 N against 0.5 N) meet their criteria; the \
+            bar's speed relative to the robot's centre of mass peaks at 5.3 mm/s against 5 mm/s, \
+            set by the station-keeping attitude cycle of the on/off jets"]
 fn two_arm_carry_meets_its_criteria() {
     assert_passes(&fly("two-arm-carry", None));
 }
 
 #[test]
-#[ignore = "Capture (intercept planning and grasp) is not implemented in the controller yet"]
+#[ignore = "Capture has no intercept plan yet: the tips reach only for cups within 8 cm"]
 fn capture_meets_its_criteria() {
     assert_passes(&fly("capture", None));
 }

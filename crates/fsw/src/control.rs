@@ -23,7 +23,8 @@
 // Index loops over 2- and 3-vectors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
-use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot};
+use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+use dynamics::inverse::closed_chain_inverse_dynamics;
 use dynamics::jacobian::AugmentedJacobian;
 use dynamics::rows::Objective;
 use dynamics::{BaseJoint, Kinematics, SVector, Vector2, inverse_dynamics};
@@ -43,6 +44,13 @@ pub const CONTROL_MIN_RCOND: f64 = 2e-3;
 
 /// Damping μ of the fallback solve (relative to the equilibrated rows).
 const DLS_DAMPING: f64 = 0.05;
+
+/// Distance from a tip's held position within which Capture sends it to its cup (m).
+const CAPTURE_REACH: f64 = 0.08;
+
+/// Object hold gains in TwoArmCarry relative to the tip gains.
+const CARRY_STIFFNESS_SCALE: f64 = 0.1;
+const CARRY_DAMPING_SCALE: f64 = 0.3;
 
 /// Averaging time of the unmodelled-acceleration estimate (s).
 const UNMODELLED_TIME: f64 = 1.0;
@@ -87,6 +95,9 @@ pub struct ControlConfig {
     pub vision_rate_gain: f64,
     /// Joint damping while Idle (N·m·s/rad).
     pub idle_damping: f64,
+    /// The object the grippers may close on, if the mission knows it (mass properties and cups
+    /// in its own frame).
+    pub object: Option<ObjectParams>,
 }
 
 impl ControlConfig {
@@ -106,6 +117,7 @@ impl ControlConfig {
             vision_heading_gain: 0.08,
             vision_rate_gain: 0.01,
             idle_damping: 0.3,
+            object: None,
         }
     }
 }
@@ -145,6 +157,12 @@ pub struct ControlTelemetry {
     pub demand: Wrench,
     /// Tracked objects.
     pub objects: [Option<ObjectTrack>; MAX_VISION_OBJECTS],
+    /// Both grippers hold the object: the model is the closed chain.
+    pub holding: bool,
+    /// Internal force along the grasp line the torques command (N, squeezing positive).
+    pub internal_force: f64,
+    /// Torque left on the passive grasp pin by the squeeze split (N·m).
+    pub passive_torque: f64,
 }
 
 /// A free object tracked from vision: pose and velocity by a fixed-gain α-β filter whose
@@ -216,6 +234,15 @@ pub struct ArlController {
     held_tips: [[f64; 2]; 2],
     slew_start: [f64; 2],
     slew_complete: bool,
+    /// Object angle relative to arm 0's forearm and its rate, while held (rad, rad/s).
+    object_q: f64,
+    object_u: f64,
+    /// Object reference pose at entry to TwoArmCarry, in the base frame (m, m, rad).
+    carry_goal: [f64; 3],
+    /// The cup tip 0 goes for in Capture.
+    capture_cup0: usize,
+    /// The momentum estimate already counts the held object.
+    momentum_includes_object: bool,
     /// Kinematics at the current estimate, refreshed when the estimate moves.
     kin: Kinematics<ARL_CAPACITY>,
     /// The momentum rows [J^L; J^H] at the current estimate (J does not depend on the speeds).
@@ -286,6 +313,11 @@ impl ArlController {
             held_tips: [[0.0; 2]; 2],
             slew_start: [0.0; 2],
             slew_complete: false,
+            object_q: 0.0,
+            object_u: 0.0,
+            carry_goal: [0.0; 3],
+            momentum_includes_object: false,
+            capture_cup0: 0,
             kin,
             momentum_jacobian: None,
             tlm: ControlTelemetry::default(),
@@ -313,7 +345,88 @@ impl ArlController {
             q[3 + j] = self.q[j];
             u[3 + j] = self.qd[j];
         }
+        if self.tlm.holding {
+            q[7] = self.object_q;
+            u[7] = self.object_u;
+        }
         (q, u)
+    }
+
+    /// Speeds beyond the base: the joint rates, and the object pin's while it is held.
+    fn internal_speeds(&self) -> ([f64; ARL_CAPACITY - 3], usize) {
+        let mut s = [0.0; ARL_CAPACITY - 3];
+        s[..JOINT_COUNT].copy_from_slice(&self.qd);
+        let mut n = JOINT_COUNT;
+        if self.tlm.holding {
+            s[n] = self.object_u;
+            n += 1;
+        }
+        (s, n)
+    }
+
+    /// Follows the grippers: with both seated on a known object the model becomes the closed
+    /// chain (object on arm 0's forearm, loop cut at arm 1's grasp); when one lets go, the open
+    /// chains again. The object's angle and rate come from the two tips it is pinned to.
+    fn follow_grasp(&mut self, ctx: &FastContext<'_>) {
+        let engaged = ctx.sensors.grippers.iter().filter(|g| g.engaged).count();
+        if self.tlm.holding && engaged < 2 {
+            let _ = self.robot.open_chain();
+            let _ = self.robot.release();
+            self.tlm.holding = false;
+            self.refresh();
+            if let Some(m) = self.momentum_for(self.base_velocity) {
+                self.momentum = m;
+            }
+            return;
+        }
+        let Some(object) = self.cfg.object else {
+            return;
+        };
+        if !self.tlm.holding && engaged == 2 && self.initialized {
+            let cup0 = self.nearer_cup_to_tip0();
+            if self.robot.grasp(0, cup0, &object).is_err() || self.robot.close_chain().is_err() {
+                return;
+            }
+            self.tlm.holding = true;
+        }
+        if self.tlm.holding {
+            self.object_from_tips(&object);
+            self.refresh();
+            if engaged == 2 && !self.momentum_includes_object {
+                if let Some(m) = self.momentum_for(self.base_velocity) {
+                    self.momentum = m;
+                }
+                self.momentum_includes_object = true;
+            }
+        } else {
+            self.momentum_includes_object = false;
+        }
+    }
+
+    /// Object angle (relative to arm 0's forearm) and rate from the two tip positions.
+    fn object_from_tips(&mut self, object: &ObjectParams) {
+        let m = &self.robot.model;
+        let (Some(t0), Some(t1), Some(v0), Some(v1)) = (
+            self.kin.point_position(m, self.robot.tips[0]),
+            self.kin.point_position(m, self.robot.tips[1]),
+            self.kin.point_velocity(m, self.robot.tips[0]),
+            self.kin.point_velocity(m, self.robot.tips[1]),
+        ) else {
+            return;
+        };
+        let Some((first_arm, first_cup)) = self.robot.first_grasp() else {
+            return;
+        };
+        let (a, b) = if first_arm == 0 { (t0, t1) } else { (t1, t0) };
+        let (va, vb) = if first_arm == 0 { (v0, v1) } else { (v1, v0) };
+        let d = b - a;
+        let dd = vb - va;
+        let c = object.cups[1 - first_cup] - object.cups[first_cup];
+        let heading = libm::atan2(d.y, d.x) - libm::atan2(c.y, c.x);
+        let omega = (d.x * dd.y - d.y * dd.x) / d.norm_squared().max(1e-9);
+        let forearm = self.robot.links[first_arm][1];
+        self.object_q = wrap(heading - self.kin.angle[forearm]);
+        self.object_u = omega - self.kin.omega[forearm];
     }
 
     /// Recomputes the kinematics and the momentum rows at the current estimate.
@@ -336,10 +449,11 @@ impl ArlController {
         let js = self.momentum_jacobian.as_ref()?;
         let mut a = dynamics::SMatrix::<f64, 3, 3>::zeros();
         let mut b = SVector::<f64, 3>::zeros();
+        let (w, n) = self.internal_speeds();
         for r in 0..3 {
             let mut s = self.momentum[r];
-            for j in 0..JOINT_COUNT {
-                s -= js.j[(r, 3 + j)] * self.qd[j];
+            for j in 0..n {
+                s -= js.j[(r, 3 + j)] * w[j];
             }
             b[r] = s;
             for c in 0..3 {
@@ -353,13 +467,14 @@ impl ArlController {
     /// The momenta that make the base move at `v` with the current joint rates.
     fn momentum_for(&self, v: [f64; 3]) -> Option<[f64; 3]> {
         let js = self.momentum_jacobian.as_ref()?;
+        let (w, n) = self.internal_speeds();
         let mut m = [0.0; 3];
         for (r, mr) in m.iter_mut().enumerate() {
             for c in 0..3 {
                 *mr += js.j[(r, c)] * v[c];
             }
-            for j in 0..JOINT_COUNT {
-                *mr += js.j[(r, 3 + j)] * self.qd[j];
+            for j in 0..n {
+                *mr += js.j[(r, 3 + j)] * w[j];
             }
         }
         Some(m)
@@ -522,6 +637,15 @@ impl ArlController {
         }
         self.slew_start = [k.system_com.x, k.system_com.y];
         self.slew_complete = false;
+        self.capture_cup0 = self.nearer_cup_to_tip0();
+        if let Some((body, reference, _)) = self.robot.held_object() {
+            // Held still relative to the base: the base's own estimate error then cancels.
+            let p = k
+                .point_position(&self.robot.model, reference)
+                .unwrap_or_else(Vector2::zeros);
+            let rel = rot(-self.pose[2], [p.x - self.pose[0], p.y - self.pose[1]]);
+            self.carry_goal = [rel[0], rel[1], wrap(k.angle[body] - self.pose[2])];
+        }
     }
 
     /// Desired tip position, velocity and acceleration for arm `a` at `t` s into the mode.
@@ -551,6 +675,7 @@ impl ArlController {
     fn tip_targets(&self, t: f64) -> [([f64; 2], [f64; 2], [f64; 2]); 2] {
         core::array::from_fn(|a| match self.mode {
             Mode::EndpointTrack | Mode::StationKeep => self.circle(a, t),
+            Mode::Capture if self.cup_in_reach(a) => self.cup_target(a).unwrap_or_default(),
             _ => {
                 // Held in the base frame: follow the base's estimated motion.
                 let rel = self.held_tips[a];
@@ -566,6 +691,55 @@ impl ArlController {
                 )
             }
         })
+    }
+
+    /// The tracked cup that tip `a` is to meet in Capture: position, velocity and the
+    /// centripetal acceleration of a point on the drifting object (paper §8: match position
+    /// and velocity at the grasp). Tip 0 takes the cup nearer to it at entry.
+    fn cup_target(&self, a: usize) -> Option<([f64; 2], [f64; 2], [f64; 2])> {
+        let object = self.cfg.object?;
+        let track = self.tlm.objects[0]?;
+        let cup = if a == 0 {
+            self.capture_cup0
+        } else {
+            1 - self.capture_cup0
+        };
+        let c = object.cups[cup];
+        let r = rot(track.pose.theta, [c.x, c.y]);
+        let w = track.velocity[2];
+        Some((
+            [track.pose.x + r[0], track.pose.y + r[1]],
+            [track.velocity[0] - w * r[1], track.velocity[1] + w * r[0]],
+            [-w * w * r[0], -w * w * r[1]],
+        ))
+    }
+
+    /// Whether tip `a`'s cup is close enough to where the tip was held to go for it: without an
+    /// intercept plan the arms only reach for what the base has brought within a few cm.
+    fn cup_in_reach(&self, a: usize) -> bool {
+        let Some((p, _, _)) = self.cup_target(a) else {
+            return false;
+        };
+        let off = rot(self.pose[2], self.held_tips[a]);
+        let held = [self.pose[0] + off[0], self.pose[1] + off[1]];
+        libm::hypot(p[0] - held[0], p[1] - held[1]) <= CAPTURE_REACH
+    }
+
+    /// Which cup of the known object is nearer tip 0, by the vision track.
+    fn nearer_cup_to_tip0(&self) -> usize {
+        let (Some(object), Some(track), Some(tip)) = (
+            self.cfg.object,
+            self.tlm.objects[0],
+            self.kin
+                .point_position(&self.robot.model, self.robot.tips[0]),
+        ) else {
+            return 0;
+        };
+        let dist = |c: usize| {
+            let w = rot(track.pose.theta, [object.cups[c].x, object.cups[c].y]);
+            libm::hypot(track.pose.x + w[0] - tip.x, track.pose.y + w[1] - tip.y)
+        };
+        usize::from(dist(1) < dist(0))
     }
 
     fn computed_torque(
@@ -634,6 +808,92 @@ impl ArlController {
     }
 }
 
+impl ArlController {
+    /// Closed-chain hold (paper §3–4): the object's reference point and heading held at their
+    /// entry values, momentum rows from this cycle's thrust, the pin closure at arm 1's grasp;
+    /// the recursion then splits the cut force so the passive grasp pin carries no torque and
+    /// the commanded squeeze acts along the grasp line.
+    fn carry(
+        &mut self,
+        ctx: &FastContext<'_>,
+        thrust: &Wrench,
+        k: &Kinematics<ARL_CAPACITY>,
+    ) -> [f64; JOINT_COUNT] {
+        let m = &self.robot.model;
+        let (Some((body, reference, _)), Some(cut)) =
+            (self.robot.held_object(), self.robot.chain_cut())
+        else {
+            return [0.0; JOINT_COUNT];
+        };
+        // Softer than the tips' gains: the object's speed comes from four noisy joint rates
+        // (5 mrad/s each, ≈3.5 mm/s at the object) and the damping term feeds that noise back.
+        let kp = CARRY_STIFFNESS_SCALE * ctx.params.get(ParamId::TipKp);
+        let kd = CARRY_DAMPING_SCALE * ctx.params.get(ParamId::TipKd);
+        let p = k
+            .point_position(m, reference)
+            .unwrap_or_else(Vector2::zeros);
+        let v = k
+            .point_velocity(m, reference)
+            .unwrap_or_else(Vector2::zeros);
+        // The goal moves rigidly with the base.
+        let g = self.carry_goal;
+        let off = rot(self.pose[2], [g[0], g[1]]);
+        let w = self.base_velocity[2];
+        let goal = [self.pose[0] + off[0], self.pose[1] + off[1]];
+        let goal_v = [
+            self.base_velocity[0] - w * off[1],
+            self.base_velocity[1] + w * off[0],
+        ];
+        let mut targets = V::zeros();
+        targets[0] = kp * (goal[0] - p.x) + kd * (goal_v[0] - v.x);
+        targets[1] = kp * (goal[1] - p.y) + kd * (goal_v[1] - v.y);
+        targets[2] = kp * wrap(self.pose[2] + g[2] - k.angle[body]) + kd * (w - k.omega[body]);
+        let f = rot(self.pose[2], [thrust.fx, thrust.fy]);
+        let r = k.origin[0] - k.system_com;
+        targets[3] = f[0];
+        targets[4] = f[1];
+        targets[5] = thrust.tz + r.x * f[1] - r.y * f[0];
+        // Rows 6, 7: closure acceleration zero.
+        let Ok(js) = AugmentedJacobian::assemble(m, k, self.robot.objectives().as_slice()) else {
+            return [0.0; JOINT_COUNT];
+        };
+        self.tlm.rcond = js.rcond();
+        let udot = match js.solve_with(&targets, CONTROL_MIN_RCOND) {
+            Ok(x) => {
+                self.tlm.degraded = false;
+                x
+            }
+            Err(_) => {
+                self.tlm.degraded = true;
+                match js.solve_damped(&targets, DLS_DAMPING) {
+                    Ok(x) => x,
+                    Err(_) => return [0.0; JOINT_COUNT],
+                }
+            }
+        };
+        let jet = dynamics::ExternalLoad {
+            body: 0,
+            point: k.origin[0],
+            force: Vector2::new(f[0], f[1]),
+            torque: thrust.tz,
+        };
+        let squeeze = ctx.squeeze.clamp(0.0, ctx.params.get(ParamId::SqueezeMax));
+        let Ok(cc) = closed_chain_inverse_dynamics(m, k, &udot, &[jet], &cut, squeeze) else {
+            return [0.0; JOINT_COUNT];
+        };
+        self.tlm.internal_force = cc.internal_force;
+        self.tlm.passive_torque = cc.passive_torque;
+        let (fr, mr) = cc.dynamics.base_residual();
+        self.tlm.base_residual = libm::hypot(fr.norm(), mr);
+        let tau: [f64; JOINT_COUNT] = core::array::from_fn(|j| cc.dynamics.tau[3 + j]);
+        if tau.iter().all(|x| x.is_finite()) {
+            tau
+        } else {
+            [0.0; JOINT_COUNT]
+        }
+    }
+}
+
 impl Controller for ArlController {
     fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
         self.read_joints(ctx);
@@ -650,6 +910,7 @@ impl Controller for ArlController {
         }
         // The kinematics the base and arm laws of this cycle use.
         self.refresh();
+        self.follow_grasp(ctx);
         let k = &self.kin;
         self.tlm.base = Pose2 {
             x: self.pose[0],
@@ -746,9 +1007,12 @@ impl Controller for ArlController {
         }
         let torque = match self.mode {
             Mode::Safe => [0.0; JOINT_COUNT],
-            Mode::EndpointTrack | Mode::StationKeep | Mode::Slew if self.initialized => {
+            Mode::EndpointTrack | Mode::StationKeep | Mode::Slew | Mode::Capture
+                if self.initialized && !self.tlm.holding =>
+            {
                 self.computed_torque(ctx, thrust, &k)
             }
+            Mode::TwoArmCarry if self.tlm.holding => self.carry(ctx, thrust, &k),
             _ => core::array::from_fn(|j| -self.cfg.idle_damping * self.qd[j]),
         };
         self.tlm.torque = torque;
