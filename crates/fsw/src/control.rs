@@ -241,8 +241,6 @@ pub struct ArlController {
     carry_goal: [f64; 3],
     /// The cup tip 0 goes for in Capture.
     capture_cup0: usize,
-    /// The momentum estimate already counts the held object.
-    momentum_includes_object: bool,
     /// Kinematics at the current estimate, refreshed when the estimate moves.
     kin: Kinematics<ARL_CAPACITY>,
     /// The momentum rows [J^L; J^H] at the current estimate (J does not depend on the speeds).
@@ -316,7 +314,6 @@ impl ArlController {
             object_q: 0.0,
             object_u: 0.0,
             carry_goal: [0.0; 3],
-            momentum_includes_object: false,
             capture_cup0: 0,
             kin,
             momentum_jacobian: None,
@@ -388,18 +385,15 @@ impl ArlController {
                 return;
             }
             self.tlm.holding = true;
-        }
-        if self.tlm.holding {
             self.object_from_tips(&object);
             self.refresh();
-            if engaged == 2 && !self.momentum_includes_object {
-                if let Some(m) = self.momentum_for(self.base_velocity) {
-                    self.momentum = m;
-                }
-                self.momentum_includes_object = true;
+            // The momenta now count the object, moving with the tips that hold it.
+            if let Some(m) = self.momentum_for(self.base_velocity) {
+                self.momentum = m;
             }
-        } else {
-            self.momentum_includes_object = false;
+        } else if self.tlm.holding {
+            self.object_from_tips(&object);
+            self.refresh();
         }
     }
 
