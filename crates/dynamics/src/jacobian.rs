@@ -160,6 +160,16 @@ impl<const N: usize> AugmentedJacobian<N> {
         targets: &SVector<f64, N>,
         min_rcond: f64,
     ) -> Result<SVector<f64, N>, SolveError> {
+        self.solve_with_rcond(targets, min_rcond).map(|(x, _)| x)
+    }
+
+    /// As [`Self::solve_with`], also returning the reciprocal condition estimate of the one
+    /// factorization it made.
+    pub fn solve_with_rcond(
+        &self,
+        targets: &SVector<f64, N>,
+        min_rcond: f64,
+    ) -> Result<(SVector<f64, N>, f64), SolveError> {
         let mut r = self.residual_targets(targets)?;
         let (lu, scale, rcond) = self.factor()?;
         if rcond.is_nan() || rcond < min_rcond {
@@ -172,7 +182,7 @@ impl<const N: usize> AugmentedJacobian<N> {
         if (0..self.cols).any(|i| !x[i].is_finite()) {
             return Err(SolveError::Singular { rcond: 0.0 });
         }
-        Ok(x)
+        Ok((x, rcond))
     }
 
     /// Reciprocal condition estimate of the row-equilibrated J^S (1 best, 0 singular).

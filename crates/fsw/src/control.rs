@@ -736,6 +736,48 @@ impl ArlController {
         usize::from(dist(1) < dist(0))
     }
 
+    /// Writes the momentum targets of this cycle's thrust at rows `row..row + 3` (L̇ = ΣF,
+    /// Ḣ = ΣT + Σ r×F, paper §3), solves the augmented Jacobian of the current configuration
+    /// for u̇ (damped least squares below [`CONTROL_MIN_RCOND`]), and returns u̇ with the thrust
+    /// as a load on the base for the recursion.
+    fn solve_accelerations(
+        &mut self,
+        k: &Kinematics<ARL_CAPACITY>,
+        thrust: &Wrench,
+        targets: &mut V,
+        row: usize,
+    ) -> Option<(V, dynamics::ExternalLoad)> {
+        let f = rot(self.pose[2], [thrust.fx, thrust.fy]);
+        let r = k.origin[0] - k.system_com;
+        targets[row] = f[0];
+        targets[row + 1] = f[1];
+        targets[row + 2] = thrust.tz + r.x * f[1] - r.y * f[0];
+        let m = &self.robot.model;
+        let js = AugmentedJacobian::assemble(m, k, self.robot.objectives().as_slice()).ok()?;
+        let udot = match js.solve_with_rcond(targets, CONTROL_MIN_RCOND) {
+            Ok((x, rcond)) => {
+                self.tlm.rcond = rcond;
+                self.tlm.degraded = false;
+                x
+            }
+            Err(e) => {
+                self.tlm.rcond = match e {
+                    dynamics::SolveError::Singular { rcond } => rcond,
+                    _ => 0.0,
+                };
+                self.tlm.degraded = true;
+                js.solve_damped(targets, DLS_DAMPING).ok()?
+            }
+        };
+        let jet = dynamics::ExternalLoad {
+            body: 0,
+            point: k.origin[0],
+            force: Vector2::new(f[0], f[1]),
+            torque: thrust.tz,
+        };
+        Some((udot, jet))
+    }
+
     fn computed_torque(
         &mut self,
         ctx: &FastContext<'_>,
@@ -761,35 +803,10 @@ impl ArlController {
                 targets[2 * a + i] = acc[i] + kp * (p[i] - tip[i]) + kd * (v[i] - tv[i]);
             }
         }
-        // Momentum targets from the thrust the valves make this cycle (paper §3).
-        let f = rot(self.pose[2], [thrust.fx, thrust.fy]);
-        let r = k.origin[0] - k.system_com;
-        targets[4] = f[0];
-        targets[5] = f[1];
-        targets[6] = thrust.tz + r.x * f[1] - r.y * f[0];
-        let Ok(js) = AugmentedJacobian::assemble(m, k, self.robot.objectives().as_slice()) else {
+        let Some((udot, jet)) = self.solve_accelerations(k, thrust, &mut targets, 4) else {
             return [0.0; JOINT_COUNT];
         };
-        self.tlm.rcond = js.rcond();
-        let udot = match js.solve_with(&targets, CONTROL_MIN_RCOND) {
-            Ok(x) => {
-                self.tlm.degraded = false;
-                x
-            }
-            Err(_) => {
-                self.tlm.degraded = true;
-                match js.solve_damped(&targets, DLS_DAMPING) {
-                    Ok(x) => x,
-                    Err(_) => return [0.0; JOINT_COUNT],
-                }
-            }
-        };
-        let jet = dynamics::ExternalLoad {
-            body: 0,
-            point: k.origin[0],
-            force: Vector2::new(f[0], f[1]),
-            torque: thrust.tz,
-        };
+        let m = &self.robot.model;
         let id = inverse_dynamics(m, k, &udot, &[jet]);
         let (fr, mr) = id.base_residual();
         self.tlm.base_residual = libm::hypot(fr.norm(), mr);
@@ -842,35 +859,11 @@ impl ArlController {
         targets[0] = kp * (goal[0] - p.x) + kd * (goal_v[0] - v.x);
         targets[1] = kp * (goal[1] - p.y) + kd * (goal_v[1] - v.y);
         targets[2] = kp * wrap(self.pose[2] + g[2] - k.angle[body]) + kd * (w - k.omega[body]);
-        let f = rot(self.pose[2], [thrust.fx, thrust.fy]);
-        let r = k.origin[0] - k.system_com;
-        targets[3] = f[0];
-        targets[4] = f[1];
-        targets[5] = thrust.tz + r.x * f[1] - r.y * f[0];
-        // Rows 6, 7: closure acceleration zero.
-        let Ok(js) = AugmentedJacobian::assemble(m, k, self.robot.objectives().as_slice()) else {
+        // Rows 3..6: momentum; rows 6, 7: closure acceleration zero.
+        let Some((udot, jet)) = self.solve_accelerations(k, thrust, &mut targets, 3) else {
             return [0.0; JOINT_COUNT];
         };
-        self.tlm.rcond = js.rcond();
-        let udot = match js.solve_with(&targets, CONTROL_MIN_RCOND) {
-            Ok(x) => {
-                self.tlm.degraded = false;
-                x
-            }
-            Err(_) => {
-                self.tlm.degraded = true;
-                match js.solve_damped(&targets, DLS_DAMPING) {
-                    Ok(x) => x,
-                    Err(_) => return [0.0; JOINT_COUNT],
-                }
-            }
-        };
-        let jet = dynamics::ExternalLoad {
-            body: 0,
-            point: k.origin[0],
-            force: Vector2::new(f[0], f[1]),
-            torque: thrust.tz,
-        };
+        let m = &self.robot.model;
         let squeeze = ctx.squeeze.clamp(0.0, ctx.params.get(ParamId::SqueezeMax));
         let Ok(cc) = closed_chain_inverse_dynamics(m, k, &udot, &[jet], &cut, squeeze) else {
             return [0.0; JOINT_COUNT];
