@@ -34,17 +34,17 @@ impl<const N: usize> InverseDynamics<N> {
     }
 }
 
-/// Accelerations of the outward pass: αⁱ (rad/s²), frame-origin and centre-of-mass
-/// accelerations aⁱ, aⁱ* (m/s²).
-pub fn accelerations<const N: usize>(
+/// The outward pass for accelerations `udot`: calls `visit(i, αⁱ, aⁱ*)` body by body, parents
+/// first. aⁱ = a^p + α^p × d + ω^p × ω^p × d (the link recursion of §4), αⁱ = α^p + u̇ⁱ.
+#[inline(always)]
+fn outward<const N: usize>(
     model: &Model<N>,
     kin: &Kinematics<N>,
     udot: &SVector<f64, N>,
-) -> ([f64; N], [Vector2<f64>; N], [Vector2<f64>; N]) {
-    let z = Vector2::zeros();
+    mut visit: impl FnMut(usize, f64, Vector2<f64>),
+) {
     let mut alpha = [0.0; N];
-    let mut a = [z; N];
-    let mut a_com = [z; N];
+    let mut a = [Vector2::zeros(); N];
     if model.base_dofs() == 3 {
         a[0] = Vector2::new(udot[0], udot[1]);
         alpha[0] = udot[2];
@@ -54,13 +54,31 @@ pub fn accelerations<const N: usize>(
             let p = b.parent;
             let d = kin.origin[i] - kin.origin[p];
             alpha[i] = alpha[p] + udot[model.joint_dof(i)];
-            // a_start→end link recursion of §4: a_i = a_p + α_p × d + ω_p × ω_p × d.
             a[i] = a[p] + perp(&d) * alpha[p] - d * (kin.omega[p] * kin.omega[p]);
         }
         let c = kin.com[i] - kin.origin[i];
-        a_com[i] = a[i] + perp(&c) * alpha[i] - c * (kin.omega[i] * kin.omega[i]);
+        visit(
+            i,
+            alpha[i],
+            a[i] + perp(&c) * alpha[i] - c * (kin.omega[i] * kin.omega[i]),
+        );
     }
-    (alpha, a, a_com)
+}
+
+/// Accelerations of the outward pass: αⁱ (rad/s²) and centre-of-mass accelerations aⁱ*
+/// (m/s²).
+pub fn accelerations<const N: usize>(
+    model: &Model<N>,
+    kin: &Kinematics<N>,
+    udot: &SVector<f64, N>,
+) -> ([f64; N], [Vector2<f64>; N]) {
+    let mut alpha = [0.0; N];
+    let mut a_com = [Vector2::zeros(); N];
+    outward(model, kin, udot, |i, al, ac| {
+        alpha[i] = al;
+        a_com[i] = ac;
+    });
+    (alpha, a_com)
 }
 
 /// Joint torques for accelerations `udot` under external `loads`: the O(n) Newton–Euler
@@ -77,18 +95,17 @@ pub fn inverse_dynamics<const N: usize>(
     udot: &SVector<f64, N>,
     loads: &[ExternalLoad],
 ) -> InverseDynamics<N> {
-    let (alpha, _a, a_com) = accelerations(model, kin, udot);
     let nb = model.n_bodies();
-    let z = Vector2::zeros();
     // Per body: net force still to supply (F) and moment about its joint (M), children included.
-    let mut f = [z; N];
+    let mut f = [Vector2::zeros(); N];
     let mut m = [0.0; N];
-    for (i, b) in model.bodies().iter().enumerate() {
-        let c = kin.com[i] - kin.origin[i];
-        let ma = a_com[i] * b.inertial.mass;
+    let bodies = model.bodies();
+    outward(model, kin, udot, |i, alpha, a_com| {
+        let b = &bodies[i].inertial;
+        let ma = a_com * b.mass;
         f[i] = ma;
-        m[i] = b.inertial.inertia * alpha[i] + cross(&c, &ma);
-    }
+        m[i] = b.inertia * alpha + cross(&(kin.com[i] - kin.origin[i]), &ma);
+    });
     add_loads(kin, loads, nb, &mut f, &mut m);
     inward(model, kin, f, m)
 }
