@@ -97,9 +97,6 @@ fn grasp_one_meets_its_criteria() {
 }
 
 #[test]
-#[ignore = "grasp, closed chain and squeeze (error 0.30 N against 0.5 N) meet their criteria; the \
-            bar's speed relative to the robot's centre of mass peaks at 5.3 mm/s against 5 mm/s, \
-            set by the station-keeping attitude cycle of the on/off jets"]
 fn two_arm_carry_meets_its_criteria() {
     assert_passes(&fly("two-arm-carry", None));
 }

@@ -51,6 +51,10 @@ const CAPTURE_REACH: f64 = 0.08;
 /// Object hold gains in TwoArmCarry relative to the tip gains.
 const CARRY_STIFFNESS_SCALE: f64 = 0.1;
 const CARRY_DAMPING_SCALE: f64 = 0.3;
+/// Base attitude stiffness while carrying, relative to station keeping (damping scales by its
+/// square root, keeping the damping ratio): every attitude pulse of the jets shakes the held
+/// object, and softer attitude control pulses less often.
+const CARRY_ATTITUDE_SCALE: f64 = 0.25;
 
 /// Averaging time of the unmodelled-acceleration estimate (s).
 const UNMODELLED_TIME: f64 = 1.0;
@@ -943,6 +947,12 @@ impl Controller for ArlController {
             .map_or(1.0, |js| js.j[(2, 2)].max(1e-3));
         let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
         let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
+        let soft = if self.mode == Mode::TwoArmCarry {
+            CARRY_ATTITUDE_SCALE
+        } else {
+            1.0
+        };
+        let (kpa, kda) = (soft * kpa, soft.sqrt() * kda);
         let (force, heading_goal) = match self.mode {
             Mode::Slew => {
                 // Centre of mass along a minimum-jerk line to the station point (paper §8).
