@@ -952,7 +952,7 @@ impl Controller for ArlController {
         } else {
             1.0
         };
-        let (kpa, kda) = (soft * kpa, soft.sqrt() * kda);
+        let (kpa, kda) = (soft * kpa, libm::sqrt(soft) * kda);
         let (force, heading_goal) = match self.mode {
             Mode::Slew => {
                 // Centre of mass along a minimum-jerk line to the station point (paper §8).
