@@ -141,11 +141,6 @@ impl Simulation {
         self.seq
     }
 
-    /// Uplinks raw bytes as received from the ground link.
-    pub fn uplink_raw(&mut self, bytes: &[u8]) {
-        self.fsw.uplink(bytes);
-    }
-
     /// One base tick: the flight software reads the latest sensor frame and writes actuators,
     /// then the plant advances by its step and samples its sensors.
     pub fn step(&mut self) {

@@ -27,7 +27,7 @@ use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
 use dynamics::inverse::closed_chain_inverse_dynamics;
 use dynamics::jacobian::AugmentedJacobian;
 use dynamics::rows::Objective;
-use dynamics::{BaseJoint, Kinematics, SVector, Vector2, inverse_dynamics};
+use dynamics::{BaseJoint, InverseDynamics, Kinematics, SVector, Vector2, inverse_dynamics};
 
 use crate::exec::{ArmCommand, Controller, EstimatorStatus, FastContext};
 use crate::hw::{JOINT_COUNT, MAX_VISION_OBJECTS, Pose2};
@@ -328,11 +328,6 @@ impl ArlController {
     /// The latest telemetry.
     pub fn telemetry(&self) -> &ControlTelemetry {
         &self.tlm
-    }
-
-    /// The model the controller runs.
-    pub fn robot(&self) -> &ArlRobot {
-        &self.robot
     }
 
     fn state(&self) -> (V, V) {
@@ -812,6 +807,12 @@ impl ArlController {
         };
         let m = &self.robot.model;
         let id = inverse_dynamics(m, k, &udot, &[jet]);
+        self.arm_torques(&id)
+    }
+
+    /// The arm joints' entries of the recursion's result, with its base residual reported;
+    /// zero torques rather than a non-finite one.
+    fn arm_torques(&mut self, id: &InverseDynamics<ARL_CAPACITY>) -> [f64; JOINT_COUNT] {
         let (fr, mr) = id.base_residual();
         self.tlm.base_residual = libm::hypot(fr.norm(), mr);
         let tau: [f64; JOINT_COUNT] = core::array::from_fn(|j| id.tau[3 + j]);
@@ -821,11 +822,9 @@ impl ArlController {
             [0.0; JOINT_COUNT]
         }
     }
-}
 
-impl ArlController {
-    /// Closed-chain hold (paper §3–4): the object's reference point and heading held at their
-    /// entry values, momentum rows from this cycle's thrust, the pin closure at arm 1's grasp;
+    /// Closed-chain hold (paper §3–4): the object's reference point and heading held where they
+    /// were at entry relative to the base, momentum rows from this cycle's thrust, the pin closure at arm 1's grasp;
     /// the recursion then splits the cut force so the passive grasp pin carries no torque and
     /// the commanded squeeze acts along the grasp line.
     fn carry(
@@ -874,14 +873,7 @@ impl ArlController {
         };
         self.tlm.internal_force = cc.internal_force;
         self.tlm.passive_torque = cc.passive_torque;
-        let (fr, mr) = cc.dynamics.base_residual();
-        self.tlm.base_residual = libm::hypot(fr.norm(), mr);
-        let tau: [f64; JOINT_COUNT] = core::array::from_fn(|j| cc.dynamics.tau[3 + j]);
-        if tau.iter().all(|x| x.is_finite()) {
-            tau
-        } else {
-            [0.0; JOINT_COUNT]
-        }
+        self.arm_torques(&cc.dynamics)
     }
 }
 
