@@ -197,16 +197,8 @@ fn closed_chain_carry_squeezes_as_commanded() {
     })
     .unwrap();
     settle_to(&mut sim, Mode::StationKeep);
+    // The cups start under the tips: Capture sends both plungers down by itself.
     sim.command(&Command::SetMode(Mode::Capture));
-    sim.run_until(Nanos::from_millis(1500));
-    sim.command(&Command::Gripper {
-        index: 0,
-        extend: true,
-    });
-    sim.command(&Command::Gripper {
-        index: 1,
-        extend: true,
-    });
     sim.run_until(Nanos::from_secs(4));
     assert_eq!(sim.fsw.mode(), Mode::TwoArmCarry, "both grippers seated");
     let squeeze = 2.0;

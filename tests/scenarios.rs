@@ -102,7 +102,6 @@ fn two_arm_carry_meets_its_criteria() {
 }
 
 #[test]
-#[ignore = "Capture has no intercept plan yet: the tips reach only for cups within 8 cm"]
 fn capture_meets_its_criteria() {
     assert_passes(&fly("capture", None));
 }

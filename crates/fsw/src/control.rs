@@ -48,6 +48,24 @@ const DLS_DAMPING: f64 = 0.05;
 /// Distance from a tip's held position within which Capture sends it to its cup (m).
 const CAPTURE_REACH: f64 = 0.08;
 
+/// Capture extends a gripper when its tip is this close to its cup (m) and moves with it to
+/// within this speed (m/s): over the plunger's 0.2 s stroke the tip then stays well inside the
+/// cup's 1 cm lead-in.
+const GRIP_DISTANCE: f64 = 0.004;
+const GRIP_SPEED: f64 = 0.008;
+
+/// Time over which a tip's reference moves from its held position onto its cup once the cup is
+/// in reach (s): a step would ask the arm for several N·m.
+const CAPTURE_BLEND: f64 = 1.5;
+
+/// Peak acceleration the capture approach plans for (m/s²): a quarter of what the jets give
+/// the 50 kg robot, leaving the rest for the feedback (a plan at the jets' limit saturates
+/// them for seconds and the base estimate drifts).
+const CAPTURE_ACCEL: f64 = 0.04;
+
+/// Shortest capture approach (s).
+const CAPTURE_MIN_DURATION: f64 = 2.0;
+
 /// Object hold gains in TwoArmCarry relative to the tip gains.
 const CARRY_STIFFNESS_SCALE: f64 = 0.1;
 const CARRY_DAMPING_SCALE: f64 = 0.3;
@@ -215,6 +233,57 @@ impl ObjectTrack {
     }
 }
 
+/// The base's approach to a drifting target in Capture (paper §8): a quintic from the pose and
+/// velocity at entry, (p0, v0), to the intercept and the target's velocity, (p1, v1), in
+/// `duration` s, zero acceleration at both ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct CapturePlan {
+    p0: [f64; 2],
+    v0: [f64; 2],
+    p1: [f64; 2],
+    v1: [f64; 2],
+    duration: f64,
+}
+
+impl CapturePlan {
+    /// Position, velocity and acceleration of the plan `t` s after its start.
+    fn at(&self, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let d = self.duration;
+        let x = (t / d).clamp(0.0, 1.0);
+        let (x2, x3) = (x * x, x * x * x);
+        let (x4, x5) = (x3 * x, x3 * x2);
+        // Cubic-Hermite-like quintic basis: p0, d·v0, p1, d·v1 with zero end accelerations.
+        let h = [
+            1.0 - 10.0 * x3 + 15.0 * x4 - 6.0 * x5,
+            x - 6.0 * x3 + 8.0 * x4 - 3.0 * x5,
+            10.0 * x3 - 15.0 * x4 + 6.0 * x5,
+            -4.0 * x3 + 7.0 * x4 - 3.0 * x5,
+        ];
+        let dh = [
+            -30.0 * x2 + 60.0 * x3 - 30.0 * x4,
+            1.0 - 18.0 * x2 + 32.0 * x3 - 15.0 * x4,
+            30.0 * x2 - 60.0 * x3 + 30.0 * x4,
+            -12.0 * x2 + 28.0 * x3 - 15.0 * x4,
+        ];
+        let ddh = [
+            -60.0 * x + 180.0 * x2 - 120.0 * x3,
+            -36.0 * x + 96.0 * x2 - 60.0 * x3,
+            60.0 * x - 180.0 * x2 + 120.0 * x3,
+            -24.0 * x + 84.0 * x2 - 60.0 * x3,
+        ];
+        let (mut p, mut v, mut a) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        for i in 0..2 {
+            let k = [self.p0[i], d * self.v0[i], self.p1[i], d * self.v1[i]];
+            for j in 0..4 {
+                p[i] += h[j] * k[j];
+                v[i] += dh[j] * k[j] / d;
+                a[i] += ddh[j] * k[j] / (d * d);
+            }
+        }
+        (p, v, a)
+    }
+}
+
 /// Estimator and controller of the two-armed robot.
 pub struct ArlController {
     robot: ArlRobot,
@@ -245,6 +314,14 @@ pub struct ArlController {
     carry_goal: [f64; 3],
     /// The cup tip 0 goes for in Capture.
     capture_cup0: usize,
+    /// The base's approach in Capture.
+    capture_plan: Option<CapturePlan>,
+    /// When each tip's cup came within reach in this Capture.
+    reach_since: [Option<Nanos>; 2],
+    /// Grippers Capture has sent down (bit per gripper); they stay down until the mode ends.
+    grip_latched: u8,
+    /// Base pose at entry to the current mode (m, m, rad).
+    entry_pose: [f64; 3],
     /// Kinematics at the current estimate, refreshed when the estimate moves.
     kin: Kinematics<ARL_CAPACITY>,
     /// The momentum rows [J^L; J^H] at the current estimate (J does not depend on the speeds).
@@ -319,6 +396,10 @@ impl ArlController {
             object_u: 0.0,
             carry_goal: [0.0; 3],
             capture_cup0: 0,
+            capture_plan: None,
+            grip_latched: 0,
+            reach_since: [None; 2],
+            entry_pose: [0.0; 3],
             kin,
             momentum_jacobian: None,
             tlm: ControlTelemetry::default(),
@@ -630,7 +711,13 @@ impl ArlController {
         }
         self.slew_start = [k.system_com.x, k.system_com.y];
         self.slew_complete = false;
-        self.capture_cup0 = self.nearer_cup_to_tip0();
+        self.entry_pose = self.pose;
+        self.capture_cup0 = self.capture_pairing();
+        self.capture_plan = None;
+        self.reach_since = [None; 2];
+        if self.mode == Mode::Capture {
+            self.capture_plan = self.plan_capture();
+        }
         if let Some((body, reference, _)) = self.robot.held_object() {
             // Held still relative to the base: the base's own estimate error then cancels.
             let p = k
@@ -665,25 +752,56 @@ impl ArlController {
     }
 
     /// Tip targets for the current mode: (position, velocity, feed-forward acceleration).
-    fn tip_targets(&self, t: f64) -> [([f64; 2], [f64; 2], [f64; 2]); 2] {
-        core::array::from_fn(|a| match self.mode {
-            Mode::EndpointTrack | Mode::StationKeep => self.circle(a, t),
-            Mode::Capture if self.cup_in_reach(a) => self.cup_target(a).unwrap_or_default(),
-            _ => {
-                // Held in the base frame: follow the base's estimated motion.
-                let rel = self.held_tips[a];
-                let off = rot(self.pose[2], rel);
-                let w = self.base_velocity[2];
-                (
-                    [self.pose[0] + off[0], self.pose[1] + off[1]],
-                    [
-                        self.base_velocity[0] - w * off[1],
-                        self.base_velocity[1] + w * off[0],
-                    ],
-                    [0.0; 2],
-                )
-            }
-        })
+    fn tip_targets(&self, now: Nanos, t: f64) -> [([f64; 2], [f64; 2], [f64; 2]); 2] {
+        core::array::from_fn(
+            |a| match (self.mode, self.reach_since[a], self.cup_target(a)) {
+                (Mode::EndpointTrack | Mode::StationKeep, _, _) => self.circle(a, t),
+                (Mode::Capture, Some(since), Some(cup)) => {
+                    // Minimum-jerk blend from the held reference onto the cup.
+                    let held = self.held_tip(a);
+                    let (s, sd, sdd) = min_jerk((now - since).as_secs_f64() / CAPTURE_BLEND);
+                    let (sd, sdd) = (sd / CAPTURE_BLEND, sdd / (CAPTURE_BLEND * CAPTURE_BLEND));
+                    let mut out = ([0.0; 2], [0.0; 2], [0.0; 2]);
+                    for i in 0..2 {
+                        let d = cup.0[i] - held.0[i];
+                        let dv = cup.1[i] - held.1[i];
+                        out.0[i] = held.0[i] + s * d;
+                        out.1[i] = held.1[i] + s * dv + sd * d;
+                        out.2[i] = (1.0 - s) * held.2[i] + s * cup.2[i] + 2.0 * sd * dv + sdd * d;
+                    }
+                    out
+                }
+                _ => self.held_tip(a),
+            },
+        )
+    }
+
+    /// Tip `a` held where it was at mode entry in the base frame, following the base's
+    /// estimated motion.
+    fn held_tip(&self, a: usize) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let off = rot(self.pose[2], self.held_tips[a]);
+        let w = self.base_velocity[2];
+        (
+            [self.pose[0] + off[0], self.pose[1] + off[1]],
+            [
+                self.base_velocity[0] - w * off[1],
+                self.base_velocity[1] + w * off[0],
+            ],
+            [0.0; 2],
+        )
+    }
+
+    /// Starts a tip's move onto its cup when the cup comes within [`CAPTURE_REACH`] of where the
+    /// tip is held; the move is dropped if the cup gets away to twice that.
+    fn follow_reach(&mut self, now: Nanos) {
+        for a in 0..2 {
+            let d = self.cup_distance_from_held(a);
+            self.reach_since[a] = match (self.reach_since[a], d) {
+                (None, Some(d)) if d <= CAPTURE_REACH => Some(now),
+                (Some(t), Some(d)) if d <= 2.0 * CAPTURE_REACH => Some(t),
+                _ => None,
+            };
+        }
     }
 
     /// The tracked cup that tip `a` is to meet in Capture: position, velocity and the
@@ -707,15 +825,12 @@ impl ArlController {
         ))
     }
 
-    /// Whether tip `a`'s cup is close enough to where the tip was held to go for it: without an
-    /// intercept plan the arms only reach for what the base has brought within a few cm.
-    fn cup_in_reach(&self, a: usize) -> bool {
-        let Some((p, _, _)) = self.cup_target(a) else {
-            return false;
-        };
-        let off = rot(self.pose[2], self.held_tips[a]);
-        let held = [self.pose[0] + off[0], self.pose[1] + off[1]];
-        libm::hypot(p[0] - held[0], p[1] - held[1]) <= CAPTURE_REACH
+    /// How far tip `a`'s cup is from where the tip is held (m): the arms reach only for what
+    /// the base's approach has brought within a few cm.
+    fn cup_distance_from_held(&self, a: usize) -> Option<f64> {
+        let (p, _, _) = self.cup_target(a)?;
+        let (held, _, _) = self.held_tip(a);
+        Some(libm::hypot(p[0] - held[0], p[1] - held[1]))
     }
 
     /// Which cup of the known object is nearer tip 0, by the vision track.
@@ -733,6 +848,103 @@ impl ArlController {
             libm::hypot(track.pose.x + w[0] - tip.x, track.pose.y + w[1] - tip.y)
         };
         usize::from(dist(1) < dist(0))
+    }
+
+    /// Which cup tip 0 takes in Capture: the pairing whose cup-to-cup line points the way the
+    /// held tips' line does, so that one translation of the base brings both tips onto their
+    /// cups.
+    fn capture_pairing(&self) -> usize {
+        let (Some(object), Some(track)) = (self.cfg.object, self.tlm.objects[0]) else {
+            return 0;
+        };
+        let tips = rot(
+            self.pose[2],
+            [
+                self.held_tips[1][0] - self.held_tips[0][0],
+                self.held_tips[1][1] - self.held_tips[0][1],
+            ],
+        );
+        let d = object.cups[1] - object.cups[0];
+        let cups = rot(track.pose.theta, [d.x, d.y]);
+        usize::from(tips[0] * cups[0] + tips[1] * cups[1] < 0.0)
+    }
+
+    /// Where the base should be, and how fast it should move, for the tracked cups to sit where
+    /// the tips were held at Capture entry, `ahead` s from now on the target's drift.
+    fn intercept(&self, ahead: f64) -> Option<([f64; 2], [f64; 2])> {
+        let object = self.cfg.object?;
+        let track = self.tlm.objects[0]?;
+        let c0 = self.capture_cup0;
+        let mid = (object.cups[c0] + object.cups[1 - c0]) * 0.5;
+        let heading = track.pose.theta + track.velocity[2] * ahead;
+        let r = rot(heading, [mid.x, mid.y]);
+        let cup_mid = [
+            track.pose.x + track.velocity[0] * ahead + r[0],
+            track.pose.y + track.velocity[1] * ahead + r[1],
+        ];
+        let held_mid = [
+            0.5 * (self.held_tips[0][0] + self.held_tips[1][0]),
+            0.5 * (self.held_tips[0][1] + self.held_tips[1][1]),
+        ];
+        let off = rot(self.pose[2], held_mid);
+        let w = track.velocity[2];
+        Some((
+            [cup_mid[0] - off[0], cup_mid[1] - off[1]],
+            [track.velocity[0] - w * r[1], track.velocity[1] + w * r[0]],
+        ))
+    }
+
+    /// The approach: its duration from the distance at [`CAPTURE_ACCEL`] (a minimum-jerk move
+    /// of length d in T peaks at 5.77 d / T²), aimed at where the target will be by then.
+    fn plan_capture(&self) -> Option<CapturePlan> {
+        let (p_now, _) = self.intercept(0.0)?;
+        let dist = libm::hypot(p_now[0] - self.pose[0], p_now[1] - self.pose[1]);
+        let duration = libm::sqrt(5.77 * dist / CAPTURE_ACCEL).max(CAPTURE_MIN_DURATION);
+        let (p1, v1) = self.intercept(duration)?;
+        Some(CapturePlan {
+            p0: [self.pose[0], self.pose[1]],
+            v0: [self.base_velocity[0], self.base_velocity[1]],
+            p1,
+            v1,
+            duration,
+        })
+    }
+
+    /// The base reference in Capture: the planned approach, then the live intercept (position
+    /// and velocity matched to the target's track).
+    fn capture_reference(&self, plan: &CapturePlan, now: Nanos) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let t = (now - self.mode_entry).as_secs_f64();
+        if t >= plan.duration
+            && let Some((p, v)) = self.intercept(0.0)
+        {
+            return (p, v, [0.0; 2]);
+        }
+        plan.at(t)
+    }
+
+    /// Grippers ready to go down in Capture: a tip within [`GRIP_DISTANCE`] of its cup and
+    /// moving with it to within [`GRIP_SPEED`] (bit per gripper).
+    fn grip_ready(&self) -> u8 {
+        let m = &self.robot.model;
+        let mut bits = 0;
+        for a in 0..2 {
+            if self.reach_since[a].is_none() {
+                continue;
+            }
+            let (Some((p, v, _)), Some(tip), Some(tv)) = (
+                self.cup_target(a),
+                self.kin.point_position(m, self.robot.tips[a]),
+                self.kin.point_velocity(m, self.robot.tips[a]),
+            ) else {
+                continue;
+            };
+            if libm::hypot(p[0] - tip.x, p[1] - tip.y) < GRIP_DISTANCE
+                && libm::hypot(v[0] - tv.x, v[1] - tv.y) < GRIP_SPEED
+            {
+                bits |= 1 << a;
+            }
+        }
+        bits
     }
 
     /// Writes the momentum targets of this cycle's thrust at rows `row..row + 3` (L̇ = ΣF,
@@ -788,7 +1000,7 @@ impl ArlController {
         let kp = ctx.params.get(ParamId::TipKp);
         let kd = ctx.params.get(ParamId::TipKd);
         let mut targets = V::zeros();
-        let goals = self.tip_targets(t);
+        let goals = self.tip_targets(ctx.now, t);
         for (a, (p, v, acc)) in goals.iter().enumerate() {
             let tip = k
                 .point_position(m, self.robot.tips[a])
@@ -946,6 +1158,34 @@ impl Controller for ArlController {
         };
         let (kpa, kda) = (soft * kpa, libm::sqrt(soft) * kda);
         let (force, heading_goal) = match self.mode {
+            Mode::Capture if !self.tlm.holding && self.capture_plan.is_some() => {
+                let plan = self.capture_plan.unwrap_or(CapturePlan {
+                    p0: [0.0; 2],
+                    v0: [0.0; 2],
+                    p1: [0.0; 2],
+                    v1: [0.0; 2],
+                    duration: 1.0,
+                });
+                let (pd, vd, ad) = self.capture_reference(&plan, ctx.now);
+                let v = self.base_velocity;
+                let mut f = [0.0; 2];
+                for i in 0..2 {
+                    f[i] = m * (ad[i] + kp * (pd[i] - self.pose[i]) + kd * (vd[i] - v[i]));
+                }
+                (f, goal.theta)
+            }
+            Mode::TwoArmCarry => {
+                // Hold where the grasp was made, not at a station point set before the approach.
+                let e = [
+                    self.entry_pose[0] - self.pose[0],
+                    self.entry_pose[1] - self.pose[1],
+                ];
+                let v = self.base_velocity;
+                (
+                    [m * (kp * e[0] - kd * v[0]), m * (kp * e[1] - kd * v[1])],
+                    self.entry_pose[2],
+                )
+            }
             Mode::Slew => {
                 // Centre of mass along a minimum-jerk line to the station point (paper §8).
                 let d = self.cfg.slew.duration;
@@ -994,6 +1234,9 @@ impl Controller for ArlController {
         if !ctx.mode.thrusters_enabled() {
             self.tlm.demand = Wrench::ZERO;
         }
+        if self.mode == Mode::Capture {
+            self.follow_reach(ctx.now);
+        }
         let torque = match self.mode {
             Mode::Safe => [0.0; JOINT_COUNT],
             Mode::EndpointTrack | Mode::StationKeep | Mode::Slew | Mode::Capture
@@ -1005,9 +1248,16 @@ impl Controller for ArlController {
             _ => core::array::from_fn(|j| -self.cfg.idle_damping * self.qd[j]),
         };
         self.tlm.torque = torque;
+        // A plunger sent down stays down through the capture and the carry that follows: the
+        // grasp latches until the mode is left.
+        match self.mode {
+            Mode::Capture if self.initialized => self.grip_latched |= self.grip_ready(),
+            Mode::Capture | Mode::TwoArmCarry => {}
+            _ => self.grip_latched = 0,
+        }
         ArmCommand {
             torque,
-            gripper_extend: 0,
+            gripper_extend: self.grip_latched,
         }
     }
 }
