@@ -82,6 +82,9 @@ impl<const N: usize> Kinematics<N> {
                 k.angle[0] = theta;
             }
         }
+        // Sums in locals: the struct is never borrowed while it is built, so it is built in the
+        // caller's place rather than copied there.
+        let (mut total_mass, mut mass_com, mut mass_v_com) = (0.0, z, z);
         for (i, b) in model.bodies().iter().enumerate() {
             if i > 0 {
                 let p = b.parent;
@@ -100,12 +103,13 @@ impl<const N: usize> Kinematics<N> {
             k.v_com[i] = k.v_origin[i] + perp(&c_rel) * k.omega[i];
             k.a_com_bias[i] = k.a_origin_bias[i] - c_rel * (k.omega[i] * k.omega[i]);
             let m = b.inertial.mass;
-            k.total_mass += m;
-            k.system_com += k.com[i] * m;
-            k.system_com_velocity += k.v_com[i] * m;
+            total_mass += m;
+            mass_com += k.com[i] * m;
+            mass_v_com += k.v_com[i] * m;
         }
-        k.system_com /= k.total_mass;
-        k.system_com_velocity /= k.total_mass;
+        k.total_mass = total_mass;
+        k.system_com = mass_com / total_mass;
+        k.system_com_velocity = mass_v_com / total_mass;
         k
     }
 
