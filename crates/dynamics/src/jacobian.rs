@@ -9,7 +9,7 @@ use nalgebra::{SMatrix, SVector};
 use crate::kinematics::Kinematics;
 use crate::linalg::{Cholesky, FactorError, Lu};
 use crate::model::Model;
-use crate::rows::{Objective, RowError, write_objective};
+use crate::rows::{MomentumTerms, Objective, RowError, write_objective_with};
 
 /// Smallest reciprocal condition number [`AugmentedJacobian::solve`] accepts by default.
 pub const DEFAULT_MIN_RCOND: f64 = 1e-9;
@@ -65,8 +65,9 @@ impl<const N: usize> AugmentedJacobian<N> {
         let mut j = SMatrix::<f64, N, N>::zeros();
         let mut bias = SVector::<f64, N>::zeros();
         let mut row = 0;
+        let mut terms = MomentumTerms::new();
         for &o in objectives {
-            write_objective(model, kin, o, row, &mut j, &mut bias)?;
+            write_objective_with(model, kin, o, row, &mut j, &mut bias, &mut terms)?;
             row += o.rows();
         }
         Ok(Self {

@@ -185,6 +185,12 @@ impl<const N: usize> Kinematics<N> {
             first: [Vector2::zeros(); N],
             second: [0.0; N],
         };
+        self.subtree_moments_into(model, &mut m);
+        m
+    }
+
+    /// As [`Self::subtree_moments`], into `m` (entries past the model's bodies untouched).
+    pub fn subtree_moments_into(&self, model: &Model<N>, m: &mut SubtreeMoments<N>) {
         for (i, b) in model.bodies().iter().enumerate() {
             let mi = b.inertial.mass;
             m.mass[i] = mi;
@@ -198,7 +204,6 @@ impl<const N: usize> Kinematics<N> {
             m.first[p] += f;
             m.second[p] += m.second[i];
         }
-        m
     }
 
     /// Calls `f(dof, v_r, ω_r)` for every generalized speed r that moves the point of body `i` at

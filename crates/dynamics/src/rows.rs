@@ -5,7 +5,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector2};
 
-use crate::kinematics::Kinematics;
+use crate::kinematics::{Kinematics, SubtreeMoments};
 use crate::model::{BodyId, Model, PointId};
 use crate::planar::{cross, perp};
 
@@ -56,7 +56,7 @@ pub enum RowError {
 }
 
 /// Adds `sign` × (the point's partial velocities) into rows `row`, `row + 1` of `j` and its bias
-/// acceleration into `b`.
+/// acceleration into `b`; `row + 1 < N`.
 fn add_point_rows<const N: usize>(
     model: &Model<N>,
     kin: &Kinematics<N>,
@@ -68,9 +68,12 @@ fn add_point_rows<const N: usize>(
 ) -> Result<BodyId, RowError> {
     let pt = model.point(p).ok_or(RowError::NoSuchPoint(p))?;
     let r = kin.world_point(pt.body, &pt.local);
+    // Column-major: rows `row`, `row + 1` of column s are adjacent.
+    let cols = j.as_mut_slice();
     kin.for_each_partial(model, pt.body, &r, |s, v, _| {
-        j[(row, s)] += sign * v.x;
-        j[(row + 1, s)] += sign * v.y;
+        let c = &mut cols[s * N + row..s * N + row + 2];
+        c[0] += sign * v.x;
+        c[1] += sign * v.y;
     });
     let a = kin.bias_acceleration_at(pt.body, &r);
     b[row] += sign * a.x;
@@ -105,6 +108,20 @@ pub fn write_objective<const N: usize>(
     j: &mut SMatrix<f64, N, N>,
     b: &mut SVector<f64, N>,
 ) -> Result<(), RowError> {
+    write_objective_with(model, kin, obj, row, j, b, &mut MomentumTerms::new())
+}
+
+/// As [`write_objective`], with the momentum rows' subtree pass made at most once in `terms`
+/// however many momentum objectives share it.
+pub(crate) fn write_objective_with<const N: usize>(
+    model: &Model<N>,
+    kin: &Kinematics<N>,
+    obj: Objective,
+    row: usize,
+    j: &mut SMatrix<f64, N, N>,
+    b: &mut SVector<f64, N>,
+    terms: &mut MomentumTerms<N>,
+) -> Result<(), RowError> {
     if row + obj.rows() > N {
         return Err(RowError::TooManyRows {
             requested: row + obj.rows(),
@@ -123,7 +140,7 @@ pub fn write_objective<const N: usize>(
         }
         Objective::LinearMomentumRate | Objective::AngularMomentumRate => {
             let linear = matches!(obj, Objective::LinearMomentumRate);
-            write_momentum_rows(model, kin, linear, row, j, b);
+            write_momentum_rows(model, kin, linear, row, j, b, terms);
         }
         Objective::PinClosure(p1, p2) | Objective::RigidClosure(p1, p2) => {
             let b1 = add_point_rows(model, kin, p1, 1.0, row, j, b)?;
@@ -135,6 +152,49 @@ pub fn write_objective<const N: usize>(
         }
     }
     Ok(())
+}
+
+/// The subtree moments and momentum biases the momentum rows are built from, filled by the first
+/// momentum objective that needs them.
+pub(crate) struct MomentumTerms<const N: usize> {
+    sub: SubtreeMoments<N>,
+    /// b^L = Σ mⁱ aⁱ*_bias (N).
+    bias_l: Vector2<f64>,
+    /// b^H = Σ (rⁱ* − r^cm) × mⁱ aⁱ*_bias (N·m).
+    bias_h: f64,
+    ready: bool,
+}
+
+impl<const N: usize> MomentumTerms<N> {
+    pub(crate) const fn new() -> Self {
+        Self {
+            sub: SubtreeMoments {
+                mass: [0.0; N],
+                first: [Vector2::new(0.0, 0.0); N],
+                second: [0.0; N],
+            },
+            bias_l: Vector2::new(0.0, 0.0),
+            bias_h: 0.0,
+            ready: false,
+        }
+    }
+
+    fn fill(&mut self, model: &Model<N>, kin: &Kinematics<N>) {
+        if self.ready {
+            return;
+        }
+        kin.subtree_moments_into(model, &mut self.sub);
+        let c = kin.system_com;
+        let (mut bl, mut bh) = (Vector2::zeros(), 0.0);
+        for (i, body) in model.bodies().iter().enumerate() {
+            let ma = kin.a_com_bias[i] * body.inertial.mass;
+            bl += ma;
+            bh += cross(&(kin.com[i] - c), &ma);
+        }
+        self.bias_l = bl;
+        self.bias_h = bh;
+        self.ready = true;
+    }
 }
 
 /// The momentum rows from subtree moments, O(ν) (paper §2.2).
@@ -152,10 +212,13 @@ fn write_momentum_rows<const N: usize>(
     row: usize,
     j: &mut SMatrix<f64, N, N>,
     b: &mut SVector<f64, N>,
+    terms: &mut MomentumTerms<N>,
 ) {
-    let sub = kin.subtree_moments(model);
+    terms.fill(model, kin);
+    let sub = &terms.sub;
     let c = kin.system_com;
     let free = model.base_dofs() == 3;
+    let cols = j.as_mut_slice();
     for i in 0..model.n_bodies() {
         let dof = match (i, free) {
             (0, true) => 2,
@@ -165,24 +228,23 @@ fn write_momentum_rows<const N: usize>(
         let p = kin.origin[i];
         if linear {
             let v = perp(&(sub.first[i] - p * sub.mass[i]));
-            j[(row, dof)] += v.x;
-            j[(row + 1, dof)] += v.y;
+            let col = &mut cols[dof * N + row..dof * N + row + 2];
+            col[0] += v.x;
+            col[1] += v.y;
         } else {
-            j[(row, dof)] += sub.second[i] - (c + p).dot(&sub.first[i]) + sub.mass[i] * c.dot(&p);
+            cols[dof * N + row] +=
+                sub.second[i] - (c + p).dot(&sub.first[i]) + sub.mass[i] * c.dot(&p);
         }
     }
-    if free && linear {
-        j[(row, 0)] += sub.mass[0];
-        j[(row + 1, 1)] += sub.mass[0];
-    }
-    for (i, body) in model.bodies().iter().enumerate() {
-        let ma = kin.a_com_bias[i] * body.inertial.mass;
-        if linear {
-            b[row] += ma.x;
-            b[row + 1] += ma.y;
-        } else {
-            b[row] += cross(&(kin.com[i] - c), &ma);
+    if linear {
+        if free {
+            j[(row, 0)] += sub.mass[0];
+            j[(row + 1, 1)] += sub.mass[0];
         }
+        b[row] += terms.bias_l.x;
+        b[row + 1] += terms.bias_l.y;
+    } else {
+        b[row] += terms.bias_h;
     }
 }
 
