@@ -25,9 +25,10 @@ pub enum SolveError {
         cols: usize,
     },
     /// J^S is singular or too ill-conditioned (an arm stretched out, an object at the edge of
-    /// reach). `rcond` estimates 1/κ₁ of the row-equilibrated matrix (0 when exactly singular).
+    /// reach). `rcond` is 1/κ₁ of the row-equilibrated matrix, from its LU factors (0 when
+    /// exactly singular).
     Singular {
-        /// Reciprocal condition estimate.
+        /// Reciprocal condition number 1/κ₁.
         rcond: f64,
     },
     /// The targets or the state hold a NaN or an infinity.
@@ -36,12 +37,11 @@ pub enum SolveError {
     BadDamping,
 }
 
-/// Row-equilibrated J^S: row-major rows padded with the identity to N × N, the row scales,
-/// and the scaled matrix's 1-norm.
+/// Row-equilibrated J^S: row-major in the leading rows × cols block (the rest zero), and the
+/// row scales.
 struct Equilibrated<const N: usize> {
     rows: [[f64; N]; N],
     scale: [f64; N],
-    norm: f64,
 }
 
 /// J^S and its bias b^S = J̇^S u at one state, for a list of objectives.
@@ -99,58 +99,75 @@ impl<const N: usize> AugmentedJacobian<N> {
         a
     }
 
-    /// Rows scaled to unit max-norm (units differ row to row: m/s², N, N·m), row-major and
-    /// padded with the identity to N × N, with the scales and the scaled matrix's 1-norm.
-    fn equilibrated(&self) -> Result<Equilibrated<N>, SolveError> {
-        let mut rows = [[0.0; N]; N];
-        let mut scale = [1.0; N];
-        let mut col_sums = [0.0; N];
-        for (r, row) in rows.iter_mut().enumerate() {
-            if r >= self.rows {
-                row[r] = 1.0;
-                continue;
-            }
+    /// Rows scaled to unit max-norm (units differ row to row: m/s², N, N·m), written row-major
+    /// into the leading rows × cols block of `rows`; returns the scales and the scaled matrix's
+    /// 1-norm.
+    #[inline]
+    fn equilibrate_into(&self, rows: &mut [[f64; N]; N]) -> Result<([f64; N], f64), SolveError> {
+        let (n_r, n_c) = (self.rows, self.cols);
+        let j = &self.j;
+        let mut scale = [0.0f64; N];
+        // Transpose into the row-major storage, with each row's max-norm.
+        for (r, (row, s)) in rows.iter_mut().zip(scale.iter_mut()).take(n_r).enumerate() {
             let mut m = 0.0f64;
-            for (c, v) in row.iter_mut().enumerate().take(self.cols) {
-                *v = self.j[(r, c)];
-                m = m.max(v.abs());
+            for (c, v) in row.iter_mut().enumerate().take(n_c) {
+                *v = j[(r, c)];
+                let a = v.abs();
+                m = if a > m { a } else { m };
             }
-            if !m.is_finite() {
-                return Err(SolveError::NonFinite);
-            }
-            if m == 0.0 {
-                return Err(SolveError::Singular { rcond: 0.0 });
-            }
-            scale[r] = 1.0 / m;
-            for (v, s) in row.iter_mut().zip(col_sums.iter_mut()) {
-                *v *= scale[r];
-                *s += v.abs();
+            *s = m;
+        }
+        // Scale the rows, whole width (the rest of each row is zero), summing the columns.
+        // A zero row scales by 0 for now, so that only NaN and ∞ entries make NaN below.
+        let mut zero_row = false;
+        let mut col_sums = [0.0; N];
+        for (row, s) in rows.iter_mut().zip(scale.iter_mut()).take(n_r) {
+            zero_row |= *s == 0.0;
+            *s = if *s > 0.0 { 1.0 / *s } else { 0.0 };
+            for (v, sum) in row.iter_mut().zip(col_sums.iter_mut()) {
+                *v *= *s;
+                *sum += v.abs();
             }
         }
-        let norm = col_sums
-            .iter()
-            .take(self.cols)
-            .fold(0.0f64, |a, &b| a.max(b));
-        Ok(Equilibrated { rows, scale, norm })
+        let mut norm = 0.0f64;
+        for &sum in &col_sums[..n_c] {
+            // Not max(): a NaN column sum must carry through.
+            norm = if sum <= norm { norm } else { sum };
+        }
+        if norm.is_nan() {
+            return Err(SolveError::NonFinite);
+        }
+        if zero_row {
+            return Err(SolveError::Singular { rcond: 0.0 });
+        }
+        Ok((scale, norm))
     }
 
-    /// The LU factors of the equilibrated J^S, the row scales and the reciprocal condition.
-    fn factor(&self) -> Result<(Lu<N>, [f64; N], f64), SolveError> {
+    /// The equilibrated J^S with its scales, for damped least squares.
+    fn equilibrated(&self) -> Result<Equilibrated<N>, SolveError> {
+        let mut rows = [[0.0; N]; N];
+        let (scale, _) = self.equilibrate_into(&mut rows)?;
+        Ok(Equilibrated { rows, scale })
+    }
+
+    /// LU-factors the equilibrated J^S into `lu`; returns the row scales and the scaled matrix's
+    /// 1-norm.
+    #[inline]
+    fn factor_into(&self, lu: &mut Lu<N>) -> Result<([f64; N], f64), SolveError> {
         if self.rows != self.cols {
             return Err(SolveError::NotSquare {
                 rows: self.rows,
                 cols: self.cols,
             });
         }
-        let Equilibrated { rows, scale, norm } = self.equilibrated()?;
-        let lu = Lu::from_padded_rows(rows, self.rows)
+        let (scale, norm) = self.equilibrate_into(lu.rows_mut())?;
+        lu.factor(self.rows)
             .map_err(|_| SolveError::Singular { rcond: 0.0 })?;
-        let rcond = lu.rcond_with_norm(norm);
-        Ok((lu, scale, rcond))
+        Ok((scale, norm))
     }
 
     /// u̇ = (J^S)⁻¹ (a^S − b^S) by pivoted LU, refusing matrices whose reciprocal condition
-    /// estimate is below [`DEFAULT_MIN_RCOND`].
+    /// number is below [`DEFAULT_MIN_RCOND`].
     pub fn solve(&self, targets: &SVector<f64, N>) -> Result<SVector<f64, N>, SolveError> {
         self.solve_with(targets, DEFAULT_MIN_RCOND)
     }
@@ -164,31 +181,35 @@ impl<const N: usize> AugmentedJacobian<N> {
         self.solve_with_rcond(targets, min_rcond).map(|(x, _)| x)
     }
 
-    /// As [`Self::solve_with`], also returning the reciprocal condition estimate of the one
-    /// factorization it made.
+    /// As [`Self::solve_with`], also returning the reciprocal condition number of the one
+    /// factorization it made: [`Lu::solve_and_rcond`] on the row-equilibrated J^S.
     pub fn solve_with_rcond(
         &self,
         targets: &SVector<f64, N>,
         min_rcond: f64,
     ) -> Result<(SVector<f64, N>, f64), SolveError> {
         let mut r = self.residual_targets(targets)?;
-        let (lu, scale, rcond) = self.factor()?;
-        if rcond.is_nan() || rcond < min_rcond {
-            return Err(SolveError::Singular { rcond });
-        }
+        let mut lu = Lu::empty();
+        let (scale, norm) = self.factor_into(&mut lu)?;
         for i in 0..self.rows {
             r[i] *= scale[i];
         }
-        let x = lu.solve(&r);
+        let (x, rcond) = lu.solve_and_rcond(&r, norm);
+        if rcond.is_nan() || rcond < min_rcond {
+            return Err(SolveError::Singular { rcond });
+        }
         if (0..self.cols).any(|i| !x[i].is_finite()) {
             return Err(SolveError::Singular { rcond: 0.0 });
         }
         Ok((x, rcond))
     }
 
-    /// Reciprocal condition estimate of the row-equilibrated J^S (1 best, 0 singular).
+    /// Reciprocal 1-norm condition number 1/κ₁ of the row-equilibrated J^S, from its LU factors
+    /// as in [`Lu::solve_and_rcond`] (1 best, 0 singular).
     pub fn rcond(&self) -> f64 {
-        self.factor().map_or(0.0, |(_, _, rc)| rc)
+        let mut lu = Lu::empty();
+        self.factor_into(&mut lu)
+            .map_or(0.0, |(_, norm)| lu.rcond_with_norm(norm))
     }
 
     /// Damped least squares u̇ = J̃ᵀ (J̃ J̃ᵀ + μ² I)⁻¹ r̃ on the row-equilibrated system: the

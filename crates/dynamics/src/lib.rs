@@ -5,8 +5,8 @@
 //!   other body on a revolute joint of its parent; named points.
 //! - [`kinematics`]: poses, velocities, bias accelerations, centre of mass and momenta.
 //! - [`rows`]: every objective as rows `a = J u̇ + b(q, u)` from partial velocities (§2).
-//! - [`jacobian`]: the augmented Jacobian J^S and the solution for u̇ (§3), with a condition
-//!   estimate and damped least squares near singularities.
+//! - [`jacobian`]: the augmented Jacobian J^S and the solution for u̇ (§3), with its condition
+//!   number and damped least squares near singularities.
 //! - [`inverse`]: the O(n) Newton–Euler recursion for joint torques (§4) and the closed-chain
 //!   squeeze split.
 //! - [`mass_matrix`]: the baseline mass-matrix method and forward dynamics.

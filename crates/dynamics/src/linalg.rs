@@ -1,20 +1,28 @@
-//! Dense kernels on the active n × n block of a fixed-capacity matrix: pivoted LU with a
-//! condition estimate, and Cholesky.
+//! Dense kernels on the active n × n block of a fixed-capacity matrix: pivoted LU with its
+//! reciprocal condition number, and Cholesky.
 //!
 //! The active size n changes with the configuration (7 speeds free-flying, 8 holding an object)
-//! while the storage is N × N. The factorizations embed the active block in an N × N matrix padded
-//! with the identity, diag(A, I), and run every loop to the compile-time N: the loops unroll and
-//! vectorize, which for the ARL robot (n = 7, N = 8) is several times faster than loops to a
-//! run-time n. The padding changes neither the solution nor singularity; no heap is touched.
+//! while the storage is N × N. The LU's loops over pivots and rows run to the run-time n, and its
+//! row operations span the fixed width N, whose unused columns are zero: no run-time trimming in
+//! the innermost loops, no work on unused rows. The Cholesky embeds the active block in an N × N
+//! matrix padded with the identity, diag(A, I), and runs its loops to the compile-time N; the
+//! padding changes neither the solution nor definiteness. No heap is touched.
 
 use nalgebra::{SMatrix, SVector};
 
 /// An LU factorization P A = L U with partial (row) pivoting, of the leading n × n block.
 ///
-/// Stored row-major so that the elimination's inner loops run over contiguous slices.
+/// L and U are kept apart, row-major, each zero outside its triangle and outside the active
+/// block: the elimination then updates whole rows of the fixed width N, with no run-time
+/// trimming of the loops, and entries already eliminated stay exactly zero.
 #[derive(Clone, Debug)]
 pub struct Lu<const N: usize> {
-    lu: [[f64; N]; N],
+    /// U, upper triangle of the active block; zero elsewhere.
+    u: [[f64; N]; N],
+    /// L's multipliers, strictly lower triangle of the active block (the unit diagonal implied).
+    l: [[f64; N]; N],
+    /// 1 / u_ii, for the multipliers and the inverse.
+    inv_diag: [f64; N],
     perm: [usize; N],
     n: usize,
 }
@@ -71,24 +79,72 @@ impl<const N: usize> Lu<N> {
         if n > N {
             return Err(FactorError::TooLarge);
         }
-        Self::from_padded_rows(padded_rows(a, n), n)
+        let mut f = Self::empty();
+        for (i, row) in f.u.iter_mut().enumerate().take(n) {
+            for (j, v) in row.iter_mut().enumerate().take(n) {
+                *v = a[(i, j)];
+            }
+        }
+        f.factor(n)?;
+        Ok(f)
     }
 
-    /// Factorizes diag(A, I) given row-major with A the leading `n` × `n` block.
-    pub fn from_padded_rows(mut lu: [[f64; N]; N], n: usize) -> Result<Self, FactorError> {
+    /// Factorizes diag(A, I) given row-major with A the leading `n` × `n` block. The padding is
+    /// not read: the factors of diag(A, I) are diag(L, I), diag(U, I).
+    pub fn from_padded_rows(rows: [[f64; N]; N], n: usize) -> Result<Self, FactorError> {
+        Self::from_rows(rows, n)
+    }
+
+    /// Factorizes the leading `n` × `n` block of the row-major `rows`; the rest is not read.
+    pub fn from_rows(rows: [[f64; N]; N], n: usize) -> Result<Self, FactorError> {
         if n > N {
             return Err(FactorError::TooLarge);
         }
-        let mut perm = [0usize; N];
-        for (i, p) in perm.iter_mut().enumerate() {
+        let mut f = Self::empty();
+        for (dst, src) in f.u.iter_mut().zip(&rows).take(n) {
+            dst[..n].copy_from_slice(&src[..n]);
+        }
+        f.factor(n)?;
+        Ok(f)
+    }
+
+    /// Zeroed storage for a factorization, to be filled through [`Self::rows_mut`] and factored
+    /// in place by [`Self::factor`]: no N × N copies on the way.
+    pub(crate) const fn empty() -> Self {
+        Self {
+            u: [[0.0; N]; N],
+            l: [[0.0; N]; N],
+            inv_diag: [1.0; N],
+            perm: [0; N],
+            n: 0,
+        }
+    }
+
+    /// The row-major storage whose leading n × n block [`Self::factor`] factors; the rest of
+    /// each of the first n rows must stay zero.
+    pub(crate) fn rows_mut(&mut self) -> &mut [[f64; N]; N] {
+        &mut self.u
+    }
+
+    /// Factorizes the leading `n` × `n` block of the storage in place: right-looking
+    /// elimination, multipliers by the reciprocal pivot (as LAPACK's dgetf2), zero multipliers
+    /// skipped (as the reference BLAS does).
+    #[inline]
+    pub(crate) fn factor(&mut self, n: usize) -> Result<(), FactorError> {
+        if n > N {
+            return Err(FactorError::TooLarge);
+        }
+        self.n = n;
+        for (i, p) in self.perm.iter_mut().enumerate() {
             *p = i;
         }
-        for k in 0..N {
+        for k in 0..n {
             let mut piv = k;
-            let mut best = lu[k][k].abs();
-            for (r, row) in lu.iter().enumerate().skip(k + 1) {
-                if row[k].abs() > best {
-                    best = row[k].abs();
+            let mut best = self.u[k][k].abs();
+            for r in k + 1..n {
+                let v = self.u[r][k].abs();
+                if v > best {
+                    best = v;
                     piv = r;
                 }
             }
@@ -96,21 +152,27 @@ impl<const N: usize> Lu<N> {
                 return Err(FactorError::Singular);
             }
             if piv != k {
-                lu.swap(k, piv);
-                perm.swap(k, piv);
+                self.u.swap(k, piv);
+                self.l.swap(k, piv);
+                self.perm.swap(k, piv);
             }
-            let (upper, lower) = lu.split_at_mut(k + 1);
-            let pivot_row = &upper[k];
-            let d = pivot_row[k];
-            for row in lower.iter_mut() {
-                let f = row[k] / d;
-                row[k] = f;
-                for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
-                    *x -= f * y;
+            let pivot_row = self.u[k];
+            let inv = 1.0 / pivot_row[k];
+            self.inv_diag[k] = inv;
+            for r in k + 1..n {
+                let row = &mut self.u[r];
+                let f = row[k] * inv;
+                if f != 0.0 {
+                    self.l[r][k] = f;
+                    // Columns before k are zero in the pivot row: the whole row is updated.
+                    for (x, y) in row.iter_mut().zip(&pivot_row) {
+                        *x -= f * y;
+                    }
+                    row[k] = 0.0;
                 }
             }
         }
-        Ok(Self { lu, perm, n })
+        Ok(())
     }
 
     /// Active size n.
@@ -118,113 +180,123 @@ impl<const N: usize> Lu<N> {
         self.n
     }
 
-    /// Solves A x = b.
+    /// Solves A x = b; entries n.. of x are zero.
     pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let n = self.n;
         let mut x = [0.0; N];
-        for i in 0..N {
-            let p = self.perm[i];
-            let bp = if p < self.n { b[p] } else { 0.0 };
-            x[i] = bp - dot(&self.lu[i][..i], &x[..i]);
+        for i in 0..n {
+            x[i] = b[self.perm[i]] - dot(&self.l[i][..i], &x[..i]);
         }
-        for i in (0..N).rev() {
-            let row = &self.lu[i];
-            x[i] = (x[i] - dot(&row[i + 1..], &x[i + 1..])) / row[i];
+        for i in (0..n).rev() {
+            let row = &self.u[i];
+            x[i] = (x[i] - dot(&row[i + 1..n], &x[i + 1..n])) / row[i];
         }
         SVector::from(x)
     }
 
-    /// Solves Aᵀ x = b.
+    /// Solves Aᵀ x = b; entries n.. of x are zero.
     pub fn solve_transpose(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
         let n = self.n;
-        // Aᵀ = Uᵀ Lᵀ P: solve Uᵀ w = b, Lᵀ z = w (column sweeps), then x = Pᵀ z.
+        // Aᵀ = Uᵀ Lᵀ P: solve Uᵀ w = b, Lᵀ z = w (row sweeps), then x = Pᵀ z.
         let mut w = [0.0; N];
         w[..n].copy_from_slice(&b.as_slice()[..n]);
-        for i in 0..N {
-            let row = &self.lu[i];
+        for i in 0..n {
+            let row = &self.u[i];
             w[i] /= row[i];
             let wi = w[i];
-            for (x, u) in w[i + 1..].iter_mut().zip(&row[i + 1..]) {
+            for (x, u) in w[i + 1..n].iter_mut().zip(&row[i + 1..n]) {
                 *x -= u * wi;
             }
         }
-        for i in (0..N).rev() {
-            let row = &self.lu[i];
+        for i in (1..n).rev() {
             let wi = w[i];
-            for (x, l) in w[..i].iter_mut().zip(&row[..i]) {
+            for (x, l) in w[..i].iter_mut().zip(&self.l[i][..i]) {
                 *x -= l * wi;
             }
         }
         let mut x = SVector::<f64, N>::zeros();
-        for i in 0..N {
-            if self.perm[i] < n {
-                x[self.perm[i]] = w[i];
-            }
+        for i in 0..n {
+            x[self.perm[i]] = w[i];
         }
         x
     }
 
-    /// Estimate of the reciprocal 1-norm condition number 1 / (‖A‖₁ ‖A⁻¹‖₁) of the factored
-    /// matrix `a` (Hager's method as refined by Higham, as in LAPACK's dgecon: a few solves,
-    /// O(n²)). Zero means singular. It never overestimates ‖A⁻¹‖₁, so the true reciprocal
-    /// condition is at most the value returned.
+    /// The reciprocal 1-norm condition number 1 / (‖A‖₁ ‖A⁻¹‖₁) of the factored matrix `a`;
+    /// zero means singular. See [`Self::solve_and_rcond`].
     pub fn rcond(&self, a: &SMatrix<f64, N, N>) -> f64 {
         self.rcond_with_norm(norm1(a, self.n))
     }
 
     /// As [`Self::rcond`], given ‖A‖₁ of the factored matrix.
     pub fn rcond_with_norm(&self, anorm: f64) -> f64 {
+        self.solve_and_rcond(&SVector::zeros(), anorm).1
+    }
+
+    /// Solves A x = b and gives the reciprocal 1-norm condition number 1 / (‖A‖₁ ‖A⁻¹‖₁),
+    /// given ‖A‖₁ of the factored matrix. Zero means singular.
+    ///
+    /// ‖A⁻¹‖₁, the largest column sum of |A⁻¹|, is not estimated but computed from the factors:
+    /// the substitutions that solve for x carry the n columns of A⁻¹ = U⁻¹ L⁻¹ P along, one
+    /// fixed-width row operation per entry of L and U. At these sizes that costs less than the
+    /// few sequential solves of Hager's estimator (LAPACK's dgecon), and it is exact up to
+    /// rounding, which grows like κ₁ u and only matters for matrices refused anyway.
+    pub fn solve_and_rcond(&self, b: &SVector<f64, N>, anorm: f64) -> (SVector<f64, N>, f64) {
         let n = self.n;
-        if n == 0 {
-            return 1.0;
-        }
-        if anorm == 0.0 || !anorm.is_finite() {
-            return 0.0;
-        }
-        let mut x = SVector::<f64, N>::zeros();
+        // Forward: [y | Y] = L⁻¹ P [b | I]. Each row is built in a local array indexed only by
+        // constants, which the compiler keeps in registers.
+        let mut inv = [[0.0; N]; N];
+        let mut x = [0.0; N];
         for i in 0..n {
-            x[i] = 1.0 / n as f64;
-        }
-        let mut est = 0.0;
-        // Hager's iteration settles in two or three steps; LAPACK caps it at five.
-        for _ in 0..5 {
-            let y = self.solve(&x);
-            let y1: f64 = (0..n).map(|i| y[i].abs()).sum();
-            if !y1.is_finite() {
-                return 0.0;
-            }
-            let mut xi = SVector::<f64, N>::zeros();
-            for i in 0..n {
-                xi[i] = if y[i] >= 0.0 { 1.0 } else { -1.0 };
-            }
-            let z = self.solve_transpose(&xi);
-            let mut jmax = 0;
-            for i in 1..n {
-                if z[i].abs() > z[jmax].abs() {
-                    jmax = i;
+            let p = self.perm[i];
+            let mut row = [0.0; N];
+            let mut acc = b[p];
+            for ((&l, yj), &xj) in self.l[i][..i].iter().zip(&inv[..i]).zip(&x[..i]) {
+                if l != 0.0 {
+                    acc -= l * xj;
+                    for (v, w) in row.iter_mut().zip(yj) {
+                        *v -= l * w;
+                    }
                 }
             }
-            let ztx: f64 = (0..n).map(|i| z[i] * x[i]).sum();
-            if y1 <= est || z[jmax].abs() <= ztx {
-                est = est.max(y1);
-                break;
+            x[i] = acc;
+            inv[i] = row;
+            inv[i][p] += 1.0;
+        }
+        // Back: [x | A⁻¹] = U⁻¹ [y | Y], with the column sums of |A⁻¹| on the way.
+        let mut col_sums = [0.0; N];
+        for i in (0..n).rev() {
+            let u = &self.u[i];
+            let mut row = inv[i];
+            let mut acc = x[i];
+            for ((&uij, xj), &xv) in u[i + 1..n].iter().zip(&inv[i + 1..n]).zip(&x[i + 1..n]) {
+                if uij != 0.0 {
+                    acc -= uij * xv;
+                    for (v, w) in row.iter_mut().zip(xj) {
+                        *v -= uij * w;
+                    }
+                }
             }
-            est = y1;
-            x = SVector::zeros();
-            x[jmax] = 1.0;
+            x[i] = acc / u[i];
+            let d = self.inv_diag[i];
+            for (v, s) in row.iter_mut().zip(col_sums.iter_mut()) {
+                *v *= d;
+                *s += v.abs();
+            }
+            inv[i] = row;
         }
-        // Higham's alternative vector guards against the estimator's known blind spots.
-        let mut alt = SVector::<f64, N>::zeros();
-        for i in 0..n {
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-            alt[i] = sign * (1.0 + i as f64 / (n as f64 - 1.0).max(1.0));
+        let x = SVector::from(x);
+        if n == 0 {
+            return (x, 1.0);
         }
-        let y = self.solve(&alt);
-        let alt_est = 2.0 * (0..n).map(|i| y[i].abs()).sum::<f64>() / (3.0 * n as f64);
-        let inv_norm = est.max(alt_est);
-        if !inv_norm.is_finite() || inv_norm == 0.0 {
-            return 0.0;
+        let mut inv_norm = 0.0f64;
+        for &s in &col_sums[..n] {
+            // Not max(): a NaN column sum must carry through.
+            inv_norm = if s <= inv_norm { inv_norm } else { s };
         }
-        1.0 / (anorm * inv_norm)
+        if anorm == 0.0 || !anorm.is_finite() || !inv_norm.is_finite() || inv_norm == 0.0 {
+            return (x, 0.0);
+        }
+        (x, 1.0 / (anorm * inv_norm))
     }
 }
 
@@ -318,6 +390,11 @@ mod tests {
             est >= exact * 0.999 && est <= exact * 3.0 + 1e-15,
             "{est} vs {exact}"
         );
+        // Computed from the factors, not estimated: equal to rounding, with the same solution.
+        assert!((est / exact - 1.0).abs() < 1e-12, "{est} vs {exact}");
+        let (x2, rc) = lu.solve_and_rcond(&b, norm1_3(&m3));
+        assert!((x2 - x_true).norm() < 1e-14);
+        assert_eq!(rc, est);
     }
 
     fn norm1_3(m: &SMatrix<f64, 3, 3>) -> f64 {
