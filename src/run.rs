@@ -275,23 +275,29 @@ pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfi
     if let Some(d) = o.slew_duration {
         c.slew.duration = d;
     }
-    // The first object with two cups is the one the grippers may close the chain on; its frame's
-    // origin is its centre of mass.
+    // The first object with cups is the one the grippers may close on (one arm on a one-cup
+    // object, both on a two-cup one); its frame's origin is its centre of mass.
     c.object = file
         .plant
         .objects
         .iter()
-        .find(|obj| obj.cups.len() >= 2)
-        .map(|obj| dynamics::ObjectParams {
-            inertial: dynamics::Inertial {
-                mass: obj.mass,
-                com: dynamics::Vector2::zeros(),
-                inertia: obj.inertia,
-            },
-            cups: core::array::from_fn(|k| {
-                let p = obj.cups[k].position;
-                dynamics::Vector2::new(p[0], p[1])
-            }),
+        .find(|obj| !obj.cups.is_empty())
+        .map(|obj| {
+            let cups = obj.cups.len().min(2);
+            fsw::control::KnownObject {
+                params: dynamics::ObjectParams {
+                    inertial: dynamics::Inertial {
+                        mass: obj.mass,
+                        com: dynamics::Vector2::zeros(),
+                        inertia: obj.inertia,
+                    },
+                    cups: core::array::from_fn(|k| {
+                        let p = obj.cups[k.min(cups - 1)].position;
+                        dynamics::Vector2::new(p[0], p[1])
+                    }),
+                },
+                cups,
+            }
         });
     c
 }

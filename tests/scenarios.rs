@@ -91,7 +91,6 @@ fn gas_out_is_detected_and_answered() {
 }
 
 #[test]
-#[ignore = "one-arm grasp is not implemented: Capture reaches only for the cups of a two-cup object"]
 fn grasp_one_meets_its_criteria() {
     assert_passes(&fly("grasp-one", None));
 }

@@ -23,7 +23,7 @@
 // Index loops over 2- and 3-vectors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
-use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, Configuration, ObjectParams};
 use dynamics::inverse::closed_chain_inverse_dynamics;
 use dynamics::jacobian::AugmentedJacobian;
 use dynamics::rows::Objective;
@@ -69,13 +69,17 @@ const CAPTURE_MIN_DURATION: f64 = 2.0;
 /// Object hold gains in TwoArmCarry relative to the tip gains.
 const CARRY_STIFFNESS_SCALE: f64 = 0.1;
 const CARRY_DAMPING_SCALE: f64 = 0.3;
-/// Base attitude stiffness while carrying, relative to station keeping (damping scales by its
+/// Base attitude stiffness while holding an object, relative to station keeping (damping scales by its
 /// square root, keeping the damping ratio): every attitude pulse of the jets shakes the held
 /// object, and softer attitude control pulses less often.
 const CARRY_ATTITUDE_SCALE: f64 = 0.25;
 
 /// Averaging time of the unmodelled-acceleration estimate (s).
 const UNMODELLED_TIME: f64 = 1.0;
+
+/// The held object's pin angle among the generalized coordinates: after the base (3) and the
+/// four arm joints.
+const OBJECT_COORDINATE: usize = 3 + JOINT_COUNT;
 
 /// Past base poses kept for matching late vision packets (one per fast cycle).
 const HISTORY: usize = 64;
@@ -117,9 +121,17 @@ pub struct ControlConfig {
     pub vision_rate_gain: f64,
     /// Joint damping while Idle (N·m·s/rad).
     pub idle_damping: f64,
-    /// The object the grippers may close on, if the mission knows it (mass properties and cups
-    /// in its own frame).
-    pub object: Option<ObjectParams>,
+    /// The object the grippers may close on, if the mission knows it.
+    pub object: Option<KnownObject>,
+}
+
+/// An object the mission knows: its mass properties and cups in its own frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KnownObject {
+    /// Mass properties and cup positions; with one cup, `cups[1]` repeats `cups[0]`.
+    pub params: ObjectParams,
+    /// Number of cups (1 or 2): one arm holds a one-cup object, both arms a two-cup one.
+    pub cups: usize,
 }
 
 impl ControlConfig {
@@ -312,8 +324,8 @@ pub struct ArlController {
     object_u: f64,
     /// Object reference pose at entry to TwoArmCarry, in the base frame (m, m, rad).
     carry_goal: [f64; 3],
-    /// The cup tip 0 goes for in Capture.
-    capture_cup0: usize,
+    /// The cup each tip goes for in Capture (none: that tip stays held).
+    capture_cups: [Option<usize>; 2],
     /// The base's approach in Capture.
     capture_plan: Option<CapturePlan>,
     /// When each tip's cup came within reach in this Capture.
@@ -395,7 +407,7 @@ impl ArlController {
             object_q: 0.0,
             object_u: 0.0,
             carry_goal: [0.0; 3],
-            capture_cup0: 0,
+            capture_cups: [None; 2],
             capture_plan: None,
             grip_latched: 0,
             reach_since: [None; 2],
@@ -422,9 +434,9 @@ impl ArlController {
             q[3 + j] = self.q[j];
             u[3 + j] = self.qd[j];
         }
-        if self.tlm.holding {
-            q[7] = self.object_q;
-            u[7] = self.object_u;
+        if self.robot.held_object().is_some() {
+            q[OBJECT_COORDINATE] = self.object_q;
+            u[OBJECT_COORDINATE] = self.object_u;
         }
         (q, u)
     }
@@ -434,19 +446,27 @@ impl ArlController {
         let mut s = [0.0; ARL_CAPACITY - 3];
         s[..JOINT_COUNT].copy_from_slice(&self.qd);
         let mut n = JOINT_COUNT;
-        if self.tlm.holding {
+        if self.robot.held_object().is_some() {
             s[n] = self.object_u;
             n += 1;
         }
         (s, n)
     }
 
-    /// Follows the grippers: with both seated on a known object the model becomes the closed
-    /// chain (object on arm 0's forearm, loop cut at arm 1's grasp); when one lets go, the open
-    /// chains again. The object's angle and rate come from the two tips it is pinned to.
+    /// Follows the grippers. On a known two-cup object, both seated make the model the closed
+    /// chain (object on the first arm's forearm, loop cut at the other grasp); on a one-cup
+    /// object, its gripper seated appends the object to that arm through the pin. When a grasp
+    /// lets go, the open chains again. The object's angle and rate come from the two tips it is
+    /// pinned to, or for one arm from the vision track.
     fn follow_grasp(&mut self, ctx: &FastContext<'_>) {
-        let engaged = ctx.sensors.grippers.iter().filter(|g| g.engaged).count();
-        if self.tlm.holding && engaged < 2 {
+        let engaged: [bool; 2] = core::array::from_fn(|g| ctx.sensors.grippers[g].engaged);
+        let count = engaged.iter().filter(|&&e| e).count();
+        let let_go = match self.robot.configuration() {
+            Configuration::TwoArmHolding { .. } => count < 2,
+            Configuration::OneArmHolding { arm } => !engaged[arm],
+            _ => false,
+        };
+        if let_go {
             let _ = self.robot.open_chain();
             let _ = self.robot.release();
             self.tlm.holding = false;
@@ -459,22 +479,70 @@ impl ArlController {
         let Some(object) = self.cfg.object else {
             return;
         };
-        if !self.tlm.holding && engaged == 2 && self.initialized {
-            let cup0 = self.nearer_cup_to_tip0();
-            if self.robot.grasp(0, cup0, &object).is_err() || self.robot.close_chain().is_err() {
-                return;
+        match self.robot.configuration() {
+            Configuration::FreeFlying if self.initialized => {
+                if object.cups >= 2 && count == 2 {
+                    let cup0 = self.nearer_cup_to_tip0();
+                    if self.robot.grasp(0, cup0, &object.params).is_err()
+                        || self.robot.close_chain().is_err()
+                    {
+                        return;
+                    }
+                    self.tlm.holding = true;
+                    self.object_from_tips(&object.params);
+                } else if object.cups == 1 && count == 1 {
+                    let arm = usize::from(engaged[1]);
+                    if self.robot.grasp(arm, 0, &object.params).is_err() {
+                        return;
+                    }
+                    self.object_from_track(arm);
+                    // Hold what was caught where it is: tips and base stay as they are now.
+                    self.refresh();
+                    self.hold_here();
+                } else {
+                    return;
+                }
+                self.refresh();
+                // The momenta now count the object, moving with the tips that hold it.
+                if let Some(m) = self.momentum_for(self.base_velocity) {
+                    self.momentum = m;
+                }
             }
-            self.tlm.holding = true;
-            self.object_from_tips(&object);
-            self.refresh();
-            // The momenta now count the object, moving with the tips that hold it.
-            if let Some(m) = self.momentum_for(self.base_velocity) {
-                self.momentum = m;
+            Configuration::TwoArmHolding { .. } => {
+                self.object_from_tips(&object.params);
+                self.refresh();
             }
-        } else if self.tlm.holding {
-            self.object_from_tips(&object);
-            self.refresh();
+            Configuration::OneArmHolding { arm } => {
+                self.object_from_track(arm);
+                self.refresh();
+            }
+            _ => {}
         }
+    }
+
+    /// Object angle (relative to arm `arm`'s forearm) and rate from its vision track.
+    fn object_from_track(&mut self, arm: usize) {
+        let Some(track) = self.tlm.objects[0] else {
+            return;
+        };
+        let forearm = self.robot.links[arm][1];
+        self.object_q = wrap(track.pose.theta - self.kin.angle[forearm]);
+        self.object_u = track.velocity[2] - self.kin.omega[forearm];
+    }
+
+    /// References from here: both tips held where they are relative to the base, the base held
+    /// where it is, no approach under way.
+    fn hold_here(&mut self) {
+        for a in 0..2 {
+            let tip = self
+                .kin
+                .point_position(&self.robot.model, self.robot.tips[a])
+                .unwrap_or_else(Vector2::zeros);
+            self.held_tips[a] = rot(-self.pose[2], [tip.x - self.pose[0], tip.y - self.pose[1]]);
+        }
+        self.reach_since = [None; 2];
+        self.capture_plan = None;
+        self.entry_pose = self.pose;
     }
 
     /// Object angle (relative to arm 0's forearm) and rate from the two tip positions.
@@ -712,7 +780,7 @@ impl ArlController {
         self.slew_start = [k.system_com.x, k.system_com.y];
         self.slew_complete = false;
         self.entry_pose = self.pose;
-        self.capture_cup0 = self.capture_pairing();
+        self.capture_cups = self.capture_pairing();
         self.capture_plan = None;
         self.reach_since = [None; 2];
         if self.mode == Mode::Capture {
@@ -810,12 +878,7 @@ impl ArlController {
     fn cup_target(&self, a: usize) -> Option<([f64; 2], [f64; 2], [f64; 2])> {
         let object = self.cfg.object?;
         let track = self.tlm.objects[0]?;
-        let cup = if a == 0 {
-            self.capture_cup0
-        } else {
-            1 - self.capture_cup0
-        };
-        let c = object.cups[cup];
+        let c = object.params.cups[self.capture_cups[a]?];
         let r = rot(track.pose.theta, [c.x, c.y]);
         let w = track.velocity[2];
         Some((
@@ -844,19 +907,34 @@ impl ArlController {
             return 0;
         };
         let dist = |c: usize| {
-            let w = rot(track.pose.theta, [object.cups[c].x, object.cups[c].y]);
+            let cup = object.params.cups[c];
+            let w = rot(track.pose.theta, [cup.x, cup.y]);
             libm::hypot(track.pose.x + w[0] - tip.x, track.pose.y + w[1] - tip.y)
         };
         usize::from(dist(1) < dist(0))
     }
 
-    /// Which cup tip 0 takes in Capture: the pairing whose cup-to-cup line points the way the
-    /// held tips' line does, so that one translation of the base brings both tips onto their
-    /// cups.
-    fn capture_pairing(&self) -> usize {
+    /// The cup each tip takes in Capture. Two cups: the pairing whose cup-to-cup line points the
+    /// way the held tips' line does, so that one translation of the base brings both tips onto
+    /// their cups. One cup: the tip held nearer to it; the other stays held.
+    fn capture_pairing(&self) -> [Option<usize>; 2] {
         let (Some(object), Some(track)) = (self.cfg.object, self.tlm.objects[0]) else {
-            return 0;
+            return [None; 2];
         };
+        if object.cups < 2 {
+            let c = object.params.cups[0];
+            let r = rot(track.pose.theta, [c.x, c.y]);
+            let cup = [track.pose.x + r[0], track.pose.y + r[1]];
+            let dist = |a: usize| {
+                let (p, _, _) = self.held_tip(a);
+                libm::hypot(cup[0] - p[0], cup[1] - p[1])
+            };
+            return if dist(1) < dist(0) {
+                [None, Some(0)]
+            } else {
+                [Some(0), None]
+            };
+        }
         let tips = rot(
             self.pose[2],
             [
@@ -864,29 +942,38 @@ impl ArlController {
                 self.held_tips[1][1] - self.held_tips[0][1],
             ],
         );
-        let d = object.cups[1] - object.cups[0];
+        let d = object.params.cups[1] - object.params.cups[0];
         let cups = rot(track.pose.theta, [d.x, d.y]);
-        usize::from(tips[0] * cups[0] + tips[1] * cups[1] < 0.0)
+        let c0 = usize::from(tips[0] * cups[0] + tips[1] * cups[1] < 0.0);
+        [Some(c0), Some(1 - c0)]
     }
 
     /// Where the base should be, and how fast it should move, for the tracked cups to sit where
-    /// the tips were held at Capture entry, `ahead` s from now on the target's drift.
+    /// their tips were held at Capture entry (on average over the tips that have a cup), `ahead`
+    /// s from now on the target's drift.
     fn intercept(&self, ahead: f64) -> Option<([f64; 2], [f64; 2])> {
         let object = self.cfg.object?;
         let track = self.tlm.objects[0]?;
-        let c0 = self.capture_cup0;
-        let mid = (object.cups[c0] + object.cups[1 - c0]) * 0.5;
+        let (mut mid, mut held_mid, mut n) = (Vector2::zeros(), [0.0; 2], 0.0);
+        for a in 0..2 {
+            if let Some(c) = self.capture_cups[a] {
+                mid += object.params.cups[c];
+                held_mid[0] += self.held_tips[a][0];
+                held_mid[1] += self.held_tips[a][1];
+                n += 1.0;
+            }
+        }
+        if n == 0.0 {
+            return None;
+        }
+        let mid = mid / n;
         let heading = track.pose.theta + track.velocity[2] * ahead;
         let r = rot(heading, [mid.x, mid.y]);
         let cup_mid = [
             track.pose.x + track.velocity[0] * ahead + r[0],
             track.pose.y + track.velocity[1] * ahead + r[1],
         ];
-        let held_mid = [
-            0.5 * (self.held_tips[0][0] + self.held_tips[1][0]),
-            0.5 * (self.held_tips[0][1] + self.held_tips[1][1]),
-        ];
-        let off = rot(self.pose[2], held_mid);
+        let off = rot(self.pose[2], [held_mid[0] / n, held_mid[1] / n]);
         let w = track.velocity[2];
         Some((
             [cup_mid[0] - off[0], cup_mid[1] - off[1]],
@@ -951,12 +1038,17 @@ impl ArlController {
     /// Ḣ = ΣT + Σ r×F, paper §3), solves the augmented Jacobian of the current configuration
     /// for u̇ (damped least squares below [`CONTROL_MIN_RCOND`]), and returns u̇ with the thrust
     /// as a load on the base for the recursion.
+    ///
+    /// `objectives` are the rows in order; with `passive` = Some(r), row r (whatever objective
+    /// holds its place) is replaced by the held object's free pin: zero torque on it.
     fn solve_accelerations(
         &mut self,
         k: &Kinematics<ARL_CAPACITY>,
         thrust: &Wrench,
         targets: &mut V,
         row: usize,
+        objectives: &[Objective],
+        passive: Option<usize>,
     ) -> Option<(V, dynamics::ExternalLoad)> {
         let f = rot(self.pose[2], [thrust.fx, thrust.fy]);
         let r = k.origin[0] - k.system_com;
@@ -964,7 +1056,11 @@ impl ArlController {
         targets[row + 1] = f[1];
         targets[row + 2] = thrust.tz + r.x * f[1] - r.y * f[0];
         let m = &self.robot.model;
-        let js = AugmentedJacobian::assemble(m, k, self.robot.objectives().as_slice()).ok()?;
+        let mut js = AugmentedJacobian::assemble(m, k, objectives).ok()?;
+        if let Some(p) = passive {
+            free_pin_row(m, k, &mut js, p);
+            targets[p] = 0.0;
+        }
         let udot = match js.solve_with_rcond(targets, CONTROL_MIN_RCOND) {
             Ok((x, rcond)) => {
                 self.tlm.rcond = rcond;
@@ -997,11 +1093,28 @@ impl ArlController {
     ) -> [f64; JOINT_COUNT] {
         let m = &self.robot.model;
         let t = (ctx.now - self.mode_entry).as_secs_f64();
-        let kp = ctx.params.get(ParamId::TipKp);
-        let kd = ctx.params.get(ParamId::TipKd);
+        // One arm holding an object on its pin: both tips, the momenta, and the pin torque-free.
+        let held = match self.robot.configuration() {
+            Configuration::OneArmHolding { arm } => {
+                self.robot.held_object().map(|(body, _, _)| (arm, body))
+            }
+            _ => None,
+        };
         let mut targets = V::zeros();
         let goals = self.tip_targets(ctx.now, t);
         for (a, (p, v, acc)) in goals.iter().enumerate() {
+            // The holding tip is softer: its damping term feeds joint-rate noise (≈3.5 mm/s at
+            // the tip) straight into the swing of the object on its pin.
+            let (kp, kd) = match held {
+                Some((arm, _)) if arm == a => (
+                    CARRY_STIFFNESS_SCALE * ctx.params.get(ParamId::TipKp),
+                    CARRY_DAMPING_SCALE * ctx.params.get(ParamId::TipKd),
+                ),
+                _ => (
+                    ctx.params.get(ParamId::TipKp),
+                    ctx.params.get(ParamId::TipKd),
+                ),
+            };
             let tip = k
                 .point_position(m, self.robot.tips[a])
                 .unwrap_or_else(Vector2::zeros);
@@ -1014,11 +1127,32 @@ impl ArlController {
                 targets[2 * a + i] = acc[i] + kp * (p[i] - tip[i]) + kd * (v[i] - tv[i]);
             }
         }
-        let Some((udot, jet)) = self.solve_accelerations(k, thrust, &mut targets, 4) else {
+        let objectives = self.robot.objectives();
+        let one_arm_rows;
+        let rows: &[Objective] = match held {
+            Some((_, body)) => {
+                one_arm_rows = [
+                    Objective::PointAcceleration(self.robot.tips[0]),
+                    Objective::PointAcceleration(self.robot.tips[1]),
+                    Objective::LinearMomentumRate,
+                    Objective::AngularMomentumRate,
+                    // Its place is taken by the free pin's row.
+                    Objective::BodyAngularAcceleration(body),
+                ];
+                &one_arm_rows
+            }
+            None => objectives.as_slice(),
+        };
+        let passive = held.map(|_| 7);
+        let Some((udot, jet)) = self.solve_accelerations(k, thrust, &mut targets, 4, rows, passive)
+        else {
             return [0.0; JOINT_COUNT];
         };
         let m = &self.robot.model;
         let id = inverse_dynamics(m, k, &udot, &[jet]);
+        if held.is_some() {
+            self.tlm.passive_torque = id.tau[OBJECT_COORDINATE];
+        }
         self.arm_torques(&id)
     }
 
@@ -1075,7 +1209,10 @@ impl ArlController {
         targets[1] = kp * (goal[1] - p.y) + kd * (goal_v[1] - v.y);
         targets[2] = kp * wrap(self.pose[2] + g[2] - k.angle[body]) + kd * (w - k.omega[body]);
         // Rows 3..6: momentum; rows 6, 7: closure acceleration zero.
-        let Some((udot, jet)) = self.solve_accelerations(k, thrust, &mut targets, 3) else {
+        let objectives = self.robot.objectives();
+        let Some((udot, jet)) =
+            self.solve_accelerations(k, thrust, &mut targets, 3, objectives.as_slice(), None)
+        else {
             return [0.0; JOINT_COUNT];
         };
         let m = &self.robot.model;
@@ -1087,6 +1224,26 @@ impl ArlController {
         self.tlm.passive_torque = cc.passive_torque;
         self.arm_torques(&cc.dynamics)
     }
+}
+
+/// Writes at row `row` of J^S the held object's free pin (paper §4: a passive joint carries no
+/// torque): τ_pin = M_pin· u̇ + C_pin = 0, with b = C_pin. By symmetry of M the row is the
+/// column M·e_pin, which the O(n) recursion gives as τ(e_pin) − τ(0) at the current speeds; τ(0)
+/// is C. Loads on the base do not reach the pin's generalized force, so none are needed here.
+fn free_pin_row(
+    m: &dynamics::Model<ARL_CAPACITY>,
+    k: &Kinematics<ARL_CAPACITY>,
+    js: &mut AugmentedJacobian<ARL_CAPACITY>,
+    row: usize,
+) {
+    let c = inverse_dynamics(m, k, &V::zeros(), &[]).tau;
+    let mut e = V::zeros();
+    e[OBJECT_COORDINATE] = 1.0;
+    let column = inverse_dynamics(m, k, &e, &[]).tau;
+    for i in 0..ARL_CAPACITY {
+        js.j[(row, i)] = column[i] - c[i];
+    }
+    js.bias[row] = c[OBJECT_COORDINATE];
 }
 
 impl Controller for ArlController {
@@ -1151,21 +1308,18 @@ impl Controller for ArlController {
             .map_or(1.0, |js| js.j[(2, 2)].max(1e-3));
         let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
         let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
-        let soft = if self.mode == Mode::TwoArmCarry {
+        let soft = if self.robot.held_object().is_some() {
             CARRY_ATTITUDE_SCALE
         } else {
             1.0
         };
         let (kpa, kda) = (soft * kpa, libm::sqrt(soft) * kda);
-        let (force, heading_goal) = match self.mode {
-            Mode::Capture if !self.tlm.holding && self.capture_plan.is_some() => {
-                let plan = self.capture_plan.unwrap_or(CapturePlan {
-                    p0: [0.0; 2],
-                    v0: [0.0; 2],
-                    p1: [0.0; 2],
-                    v1: [0.0; 2],
-                    duration: 1.0,
-                });
+        let held = self.robot.held_object().is_some();
+        let approach = self
+            .capture_plan
+            .filter(|_| self.mode == Mode::Capture && !held);
+        let (force, heading_goal) = match (self.mode, approach) {
+            (Mode::Capture, Some(plan)) => {
                 let (pd, vd, ad) = self.capture_reference(&plan, ctx.now);
                 let v = self.base_velocity;
                 let mut f = [0.0; 2];
@@ -1174,7 +1328,7 @@ impl Controller for ArlController {
                 }
                 (f, goal.theta)
             }
-            Mode::TwoArmCarry => {
+            (Mode::TwoArmCarry, _) | (Mode::Capture, _) if held => {
                 // Hold where the grasp was made, not at a station point set before the approach.
                 let e = [
                     self.entry_pose[0] - self.pose[0],
@@ -1186,7 +1340,7 @@ impl Controller for ArlController {
                     self.entry_pose[2],
                 )
             }
-            Mode::Slew => {
+            (Mode::Slew, _) => {
                 // Centre of mass along a minimum-jerk line to the station point (paper §8).
                 let d = self.cfg.slew.duration;
                 let t = (ctx.now - self.mode_entry).as_secs_f64();
@@ -1234,7 +1388,7 @@ impl Controller for ArlController {
         if !ctx.mode.thrusters_enabled() {
             self.tlm.demand = Wrench::ZERO;
         }
-        if self.mode == Mode::Capture {
+        if self.mode == Mode::Capture && self.robot.held_object().is_none() {
             self.follow_reach(ctx.now);
         }
         let torque = match self.mode {
@@ -1259,5 +1413,109 @@ impl Controller for ArlController {
             torque,
             gripper_extend: self.grip_latched,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dynamics::{BodyId, Inertial, forward_dynamics, mass_matrix};
+
+    /// The ARL robot holding a puck on arm 0's pin, in a general state (nothing aligned, every
+    /// speed non-zero).
+    fn one_arm_holding() -> (ArlRobot, Kinematics<ARL_CAPACITY>, BodyId) {
+        let mut robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let puck = ObjectParams {
+            inertial: Inertial {
+                mass: 5.0,
+                com: Vector2::zeros(),
+                inertia: 0.025,
+            },
+            cups: [Vector2::new(-0.08, 0.01); 2],
+        };
+        robot.grasp(0, 0, &puck).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.25, -1.1, 0.3, 1.3, 0.4]);
+        let u = V::from_column_slice(&[0.01, -0.02, 0.03, 0.2, -0.1, 0.15, 0.05, -0.3]);
+        let kin = Kinematics::new(&robot.model, &q, &u);
+        let body = robot.held_object().unwrap().0;
+        (robot, kin, body)
+    }
+
+    fn one_arm_rows(robot: &ArlRobot, body: BodyId) -> [Objective; 5] {
+        [
+            Objective::PointAcceleration(robot.tips[0]),
+            Objective::PointAcceleration(robot.tips[1]),
+            Objective::LinearMomentumRate,
+            Objective::AngularMomentumRate,
+            Objective::BodyAngularAcceleration(body),
+        ]
+    }
+
+    #[test]
+    fn free_pin_row_is_the_mass_matrix_row_and_bias() {
+        let (robot, kin, body) = one_arm_holding();
+        let m = &robot.model;
+        let mut js = AugmentedJacobian::assemble(m, &kin, &one_arm_rows(&robot, body)).unwrap();
+        free_pin_row(m, &kin, &mut js, 7);
+        // The composite-rigid-body M and Kane's velocity terms: a second algorithm.
+        let mm = mass_matrix(m, &kin);
+        let c = dynamics::mass_matrix::bias_forces(m, &kin);
+        let scale = mm.abs().max();
+        for col in 0..m.dofs() {
+            let d = (js.j[(7, col)] - mm[(OBJECT_COORDINATE, col)]).abs();
+            assert!(d <= 1e-12 * scale, "column {col}: {d}");
+        }
+        let d = (js.bias[7] - c[OBJECT_COORDINATE]).abs();
+        assert!(d <= 1e-12 * c.abs().max().max(1e-3), "bias: {d}");
+    }
+
+    #[test]
+    fn one_arm_torques_leave_the_pin_free_and_give_the_commanded_accelerations() {
+        let (robot, kin, body) = one_arm_holding();
+        let m = &robot.model;
+        let mut js = AugmentedJacobian::assemble(m, &kin, &one_arm_rows(&robot, body)).unwrap();
+        free_pin_row(m, &kin, &mut js, 7);
+        // Tip accelerations (m/s²), then L̇ and Ḣ of a jet on the base (N, N·m), then τ_pin = 0.
+        let jet = dynamics::ExternalLoad {
+            body: 0,
+            point: kin.origin[0],
+            force: Vector2::new(0.6, -0.3),
+            torque: 0.05,
+        };
+        let r = kin.origin[0] - kin.system_com;
+        let targets = V::from_column_slice(&[
+            0.02,
+            -0.01,
+            0.015,
+            0.03,
+            0.6,
+            -0.3,
+            0.05 + r.x * -0.3 - r.y * 0.6,
+            0.0,
+        ]);
+        let udot = js.solve(&targets).unwrap();
+        let id = inverse_dynamics(m, &kin, &udot, &[jet]);
+        assert!(
+            id.tau[OBJECT_COORDINATE].abs() < 1e-12,
+            "pin torque {}",
+            id.tau[7]
+        );
+        let (fr, mr) = id.base_residual();
+        assert!(
+            fr.norm() < 1e-12 && mr.abs() < 1e-12,
+            "base residual {fr} {mr}"
+        );
+        // Apply only what the hardware can (arm torques; the pin and the base get nothing but
+        // the jet) and integrate forward with the mass matrix: the same accelerations come back.
+        let mut applied = V::zeros();
+        for j in 0..JOINT_COUNT {
+            applied[3 + j] = id.tau[3 + j];
+        }
+        let back = forward_dynamics(m, &kin, &applied, &[jet]).unwrap();
+        let d = (back - udot).abs().max();
+        assert!(
+            d <= 1e-10 * udot.abs().max(),
+            "forward dynamics differ by {d}"
+        );
     }
 }
