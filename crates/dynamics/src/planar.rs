@@ -20,15 +20,10 @@ pub fn rotate((c, s): (f64, f64), v: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
 
-/// (sin x, cos x): the platform's routine with `std`, `libm` without.
+/// (sin x, cos x) from `libm` (musl's kernels, error below 1 ulp) on every target: the flight
+/// build has no other, host and target then compute the same poses, and on the host it is
+/// cheaper than the platform's routine (five calls per kinematics pass of the ARL robot).
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    #[cfg(feature = "std")]
-    {
-        x.sin_cos()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::sincos(x)
-    }
+    libm::sincos(x)
 }
