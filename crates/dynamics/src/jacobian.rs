@@ -62,20 +62,19 @@ impl<const N: usize> AugmentedJacobian<N> {
         kin: &Kinematics<N>,
         objectives: &[Objective],
     ) -> Result<Self, RowError> {
-        let mut j = SMatrix::<f64, N, N>::zeros();
-        let mut bias = SVector::<f64, N>::zeros();
-        let mut row = 0;
+        // Filled in place: one copy into the result, not one per field.
+        let mut js = Self {
+            j: SMatrix::zeros(),
+            bias: SVector::zeros(),
+            rows: 0,
+            cols: model.dofs(),
+        };
         let mut terms = MomentumTerms::new();
         for &o in objectives {
-            write_objective_with(model, kin, o, row, &mut j, &mut bias, &mut terms)?;
-            row += o.rows();
+            write_objective_with(model, kin, o, js.rows, &mut js.j, &mut js.bias, &mut terms)?;
+            js.rows += o.rows();
         }
-        Ok(Self {
-            j,
-            bias,
-            rows: row,
-            cols: model.dofs(),
-        })
+        Ok(js)
     }
 
     /// Number of rows.
