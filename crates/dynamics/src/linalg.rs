@@ -268,7 +268,13 @@ impl<const N: usize> Lu<N> {
             let u = &self.u[i];
             let mut row = inv[i];
             let mut acc = x[i];
-            for ((&uij, xj), &xv) in u[i + 1..n].iter().zip(&inv[i + 1..n]).zip(&x[i + 1..n]) {
+            // Last-finished row last: only its term waits for it.
+            for ((&uij, xj), &xv) in u[i + 1..n]
+                .iter()
+                .zip(&inv[i + 1..n])
+                .zip(&x[i + 1..n])
+                .rev()
+            {
                 if uij != 0.0 {
                     acc -= uij * xv;
                     for (v, w) in row.iter_mut().zip(xj) {
@@ -276,8 +282,8 @@ impl<const N: usize> Lu<N> {
                     }
                 }
             }
-            x[i] = acc / u[i];
             let d = self.inv_diag[i];
+            x[i] = acc * d;
             for (v, s) in row.iter_mut().zip(col_sums.iter_mut()) {
                 *v *= d;
                 *s += v.abs();
