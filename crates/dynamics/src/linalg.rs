@@ -237,9 +237,11 @@ impl<const N: usize> Lu<N> {
     ///
     /// ‖A⁻¹‖₁, the largest column sum of |A⁻¹|, is not estimated but computed from the factors:
     /// the substitutions that solve for x carry the n columns of A⁻¹ = U⁻¹ L⁻¹ P along, one
-    /// fixed-width row operation per entry of L and U. At these sizes that costs less than the
-    /// few sequential solves of Hager's estimator (LAPACK's dgecon), and it is exact up to
-    /// rounding, which grows like κ₁ u and only matters for matrices refused anyway.
+    /// fixed-width row operation per entry of L and U. That is O(n³) like the factorization,
+    /// but one pass with no solve waiting on another, which for n ≤ 8 is quicker than the four
+    /// to six sequential triangular solves of Hager's estimator (LAPACK's dgecon). It is exact
+    /// up to rounding, which grows like κ₁ u and only matters for matrices refused anyway; being
+    /// exact it is never above the estimate, which can miss the largest column of A⁻¹.
     pub fn solve_and_rcond(&self, b: &SVector<f64, N>, anorm: f64) -> (SVector<f64, N>, f64) {
         let n = self.n;
         // Forward: [y | Y] = L⁻¹ P [b | I]. Each row is built in a local array indexed only by
