@@ -231,6 +231,16 @@ pub fn describe(cmd: &Command) -> (&'static str, String) {
         Command::SetSqueeze(f) => ("SET_SQUEEZE", format!("force={f} N")),
         Command::ClearFaults => ("CLEAR_FAULTS", String::new()),
         Command::ResetStats => ("RESET_STATS", String::new()),
+        Command::MoveObject(m) => (
+            "MOVE_OBJECT",
+            format!(
+                "dx={:.1} mm dy={:.1} mm dtheta={:.4} rad duration={:.2} s",
+                m.dx * 1e3,
+                m.dy * 1e3,
+                m.dtheta,
+                m.duration
+            ),
+        ),
     }
 }
 
@@ -1026,5 +1036,28 @@ pub fn evaluate(
             },
             note: String::new(),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fsw::cmd::ObjectMove;
+
+    #[test]
+    fn describes_an_object_move_in_link_resolution() {
+        let m = Command::MoveObject(ObjectMove {
+            dx: 0.05,
+            dy: -0.0123,
+            dtheta: 0.1,
+            duration: 5.0,
+        });
+        assert_eq!(
+            describe(&m),
+            (
+                "MOVE_OBJECT",
+                "dx=50.0 mm dy=-12.3 mm dtheta=0.1000 rad duration=5.00 s".to_string()
+            )
+        );
     }
 }

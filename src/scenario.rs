@@ -30,11 +30,14 @@
 
 use std::path::{Path, PathBuf};
 
-use fsw::cmd::Command;
+use fsw::cmd::{
+    Command, OBJECT_MOVE_MAX_M, OBJECT_MOVE_MAX_RAD, OBJECT_MOVE_MAX_S, OBJECT_MOVE_MIN_S,
+    ObjectMove, Reject, Rejection,
+};
 use fsw::events::EventId;
 use fsw::hw::Pose2;
 use fsw::modes::Mode;
-use fsw::params::{ParamId, SPECS};
+use fsw::params::{ParamId, Params, SPECS};
 use plant::Scenario;
 use plant::units;
 use serde::{Deserialize, Deserializer};
@@ -148,6 +151,24 @@ pub struct GripperAction {
     pub extend: bool,
 }
 
+/// An object move in TwoArmCarry (base frame, relative to where the object is).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MoveObjectAction {
+    /// Along the base's x axis (m).
+    #[serde(default, deserialize_with = "units::m")]
+    pub dx: f64,
+    /// Along the base's y axis (m).
+    #[serde(default, deserialize_with = "units::m")]
+    pub dy: f64,
+    /// Rotation (rad).
+    #[serde(default, deserialize_with = "units::rad")]
+    pub dtheta: f64,
+    /// Length of the minimum-jerk path (s).
+    #[serde(deserialize_with = "units::s")]
+    pub duration: f64,
+}
+
 /// A parameter command, by the parameter's name in [`fsw::params`].
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -175,6 +196,8 @@ struct RawTimed {
     gripper: Option<GripperAction>,
     #[serde(default, deserialize_with = "opt_n")]
     squeeze: Option<f64>,
+    #[serde(default)]
+    move_object: Option<MoveObjectAction>,
     #[serde(default)]
     set_param: Option<ParamAction>,
     #[serde(default)]
@@ -599,10 +622,12 @@ impl ScenarioFile {
                 ));
             }
             last = t.at;
-            timeline.push(TimedAction {
-                at: t.at,
-                action: action(t).map_err(|r| err(source, field.clone(), r))?,
-            });
+            let action = action(t).map_err(|r| err(source, field.clone(), r))?;
+            if let Some(m) = &t.move_object {
+                check_move(m)
+                    .map_err(|(f, r)| err(source, format!("{field}.move_object{f}"), r))?;
+            }
+            timeline.push(TimedAction { at: t.at, action });
         }
         let objects = raw.plant.objects.len();
         let mut criteria = Vec::with_capacity(raw.criteria.len());
@@ -672,6 +697,12 @@ fn action(t: &RawTimed) -> Result<Action, String> {
     if let Some(f) = t.squeeze {
         found.push(("squeeze", Action::Command(Command::SetSqueeze(f))));
     }
+    if let Some(m) = t.move_object {
+        found.push((
+            "move_object",
+            Action::Command(Command::MoveObject(object_move(&m))),
+        ));
+    }
     if let Some(p) = t.set_param {
         found.push((
             "set_param",
@@ -705,12 +736,71 @@ fn action(t: &RawTimed) -> Result<Action, String> {
         [(_, a)] => Ok(*a),
         [] => Err(
             "no action: give one of set_mode, station_point, hold_here, gripper, \
-                   squeeze, set_param, clear_faults, reset_stats, noop"
+                   squeeze, move_object, set_param, clear_faults, reset_stats, noop"
                 .into(),
         ),
         many => Err(format!(
             "one action per entry, found {}",
             many.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(", ")
+        )),
+    }
+}
+
+fn object_move(m: &MoveObjectAction) -> ObjectMove {
+    ObjectMove {
+        dx: m.dx,
+        dy: m.dy,
+        dtheta: m.dtheta,
+        duration: m.duration,
+    }
+}
+
+/// Refuses a move the flight software would reject: its own range check on the values as the
+/// link carries them, so a limit written in other units still passes. Errors: (path suffix
+/// starting with `.`, reason).
+fn check_move(m: &MoveObjectAction) -> Result<(), (&'static str, String)> {
+    let fields = [
+        (".dx", m.dx),
+        (".dy", m.dy),
+        (".dtheta", m.dtheta),
+        (".duration", m.duration),
+    ];
+    // The link would quietly carry NaN as 0.
+    if let Some((name, _)) = fields.iter().find(|(_, v)| !v.is_finite()) {
+        return Err((name, "must be a finite number".into()));
+    }
+    let packet = fsw::cmd::encode(0, &Command::MoveObject(object_move(m)));
+    match fsw::cmd::decode(&packet, Mode::TwoArmCarry, &Params::new()) {
+        Ok(_) => Ok(()),
+        Err(Rejection {
+            reason: Reject::OutOfRange { offset },
+            ..
+        }) => Err(match offset {
+            0 | 2 => (
+                if offset == 0 { ".dx" } else { ".dy" },
+                format!(
+                    "{} m is beyond the command's limit of ±{OBJECT_MOVE_MAX_M} m",
+                    if offset == 0 { m.dx } else { m.dy }
+                ),
+            ),
+            4 => (
+                ".dtheta",
+                format!(
+                    "{} rad is beyond the command's limit of ±{OBJECT_MOVE_MAX_RAD} rad",
+                    m.dtheta
+                ),
+            ),
+            _ => (
+                ".duration",
+                format!(
+                    "{} s is outside the command's {OBJECT_MOVE_MIN_S} to {OBJECT_MOVE_MAX_S} s",
+                    m.duration
+                ),
+            ),
+        }),
+        Err(r) => Err((
+            "",
+            format!("the flight software would reject it: {:?}", r.reason),
         )),
     }
 }
@@ -1057,6 +1147,64 @@ mod tests {
         let e = ScenarioFile::from_toml_str("name = [\n", "broken.toml").unwrap_err();
         assert_eq!(e.file, "broken.toml");
         assert!(e.reason.contains("line"), "{e}");
+    }
+
+    #[test]
+    fn move_object_parses_with_units_and_is_range_checked() {
+        let s = parse(
+            "[[timeline]]\nat = 1.0\nmove_object = { dx = \"5 cm\", dy = \"0 m\", \
+             dtheta = \"0.1 rad\", duration = \"6 s\" }\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.timeline,
+            [TimedAction {
+                at: 1.0,
+                action: Action::Command(Command::MoveObject(ObjectMove {
+                    dx: 0.05,
+                    dy: 0.0,
+                    dtheta: 0.1,
+                    duration: 6.0,
+                })),
+            }]
+        );
+        // The limits themselves, in other units, pass.
+        let ok = "[[timeline]]\nat = 1.0\nmove_object = { dx = \"-150 mm\", \
+                  dtheta = \"-500 mrad\", duration = \"1 min\" }\n";
+        assert!(parse(ok).is_ok(), "{:?}", parse(ok));
+
+        let bad = |value: &str| {
+            parse(&format!(
+                "[[timeline]]\nat = 0.5\nnoop = true\n\
+                 [[timeline]]\nat = 1.0\nmove_object = {{ {value} }}\n"
+            ))
+            .unwrap_err()
+        };
+        let e = bad("dx = \"1 m\", duration = \"5 s\"");
+        assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
+        assert!(e.reason.contains("±0.15 m"), "{e}");
+        let e = bad("dy = -0.2, duration = 5");
+        assert_eq!(e.field, "timeline[1].move_object.dy", "{e}");
+        let e = bad("dtheta = \"90 deg\", duration = 5");
+        assert_eq!(e.field, "timeline[1].move_object.dtheta", "{e}");
+        assert!(e.reason.contains("±0.5 rad"), "{e}");
+        let e = bad("dx = 0.01, duration = \"0 s\"");
+        assert_eq!(e.field, "timeline[1].move_object.duration", "{e}");
+        assert!(e.reason.contains("1 to 60 s"), "{e}");
+        let e = bad("dx = nan, duration = 5");
+        assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
+        assert!(e.reason.contains("finite"), "{e}");
+        let e = bad("dx = \"3 kg\", duration = 5");
+        assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
+        assert!(e.reason.contains("not a length"), "{e}");
+        let e = bad("dx = 0.01");
+        assert_eq!(e.field, "timeline[1].move_object.duration", "{e}");
+        assert!(e.reason.contains("missing field"), "{e}");
+        let e = bad("dz = 0.01, duration = 5");
+        assert_eq!(e.field, "timeline[1].move_object.dz", "{e}");
+
+        let e = parse("[[timeline]]\nat = 1.0\n").unwrap_err();
+        assert!(e.reason.contains("move_object"), "{e}");
     }
 
     #[test]

@@ -35,6 +35,25 @@ pub const THETA_RAD_PER_COUNT: f64 = 1e-4;
 /// Largest heading count accepted: ⌈π / 10⁻⁴⌉.
 pub const THETA_MAX_COUNTS: i16 = 31_416;
 
+/// Resolution of an object move's dx and dy on the link (m per count).
+pub const OBJECT_MOVE_M_PER_COUNT: f64 = 1e-4;
+/// Resolution of an object move's duration on the link (s per count).
+pub const OBJECT_MOVE_S_PER_COUNT: f64 = 0.01;
+/// Largest |dx| and |dy| of one object move (m).
+pub const OBJECT_MOVE_MAX_M: f64 = 0.15;
+/// Largest |dθ| of one object move (rad).
+pub const OBJECT_MOVE_MAX_RAD: f64 = 0.5;
+/// Shortest object move (s).
+pub const OBJECT_MOVE_MIN_S: f64 = 1.0;
+/// Longest object move (s).
+pub const OBJECT_MOVE_MAX_S: f64 = 60.0;
+
+// The limits in link counts, rounded to the nearest count so that a limit itself can be sent.
+const MOVE_XY_MAX_COUNTS: u16 = (OBJECT_MOVE_MAX_M / OBJECT_MOVE_M_PER_COUNT + 0.5) as u16;
+const MOVE_THETA_MAX_COUNTS: u16 = (OBJECT_MOVE_MAX_RAD / THETA_RAD_PER_COUNT + 0.5) as u16;
+const MOVE_MIN_COUNTS: u16 = (OBJECT_MOVE_MIN_S / OBJECT_MOVE_S_PER_COUNT + 0.5) as u16;
+const MOVE_MAX_COUNTS: u16 = (OBJECT_MOVE_MAX_S / OBJECT_MOVE_S_PER_COUNT + 0.5) as u16;
+
 const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
 
 /// CRC-16/CCITT-FALSE of `bytes`.
@@ -63,6 +82,9 @@ pub enum Opcode {
     ClearFaults = 0x07,
     /// Resets scheduler statistics.
     ResetStats = 0x08,
+    /// Moves the object held in TwoArmCarry. Args: \[0..2\] dx i16 (10⁻⁴ m), \[2..4\] dy i16
+    /// (10⁻⁴ m), \[4..6\] dθ i16 (10⁻⁴ rad), \[6..8\] duration u16 (10 ms).
+    MoveObject = 0x09,
 }
 
 impl Opcode {
@@ -77,9 +99,23 @@ impl Opcode {
             0x06 => Opcode::SetSqueeze,
             0x07 => Opcode::ClearFaults,
             0x08 => Opcode::ResetStats,
+            0x09 => Opcode::MoveObject,
             _ => return None,
         })
     }
+}
+
+/// A relative move of the object held in TwoArmCarry.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObjectMove {
+    /// Displacement along the base's x axis (m).
+    pub dx: f64,
+    /// Displacement along the base's y axis (m).
+    pub dy: f64,
+    /// Rotation of the object (rad).
+    pub dtheta: f64,
+    /// Time the minimum-jerk path takes (s).
+    pub duration: f64,
 }
 
 /// A decoded command.
@@ -111,6 +147,9 @@ pub enum Command {
     ClearFaults,
     /// Reset scheduler statistics.
     ResetStats,
+    /// Move the object held in TwoArmCarry by (dx, dy, dθ) relative to where it is now, in the
+    /// base frame, on a minimum-jerk path lasting `duration`.
+    MoveObject(ObjectMove),
 }
 
 impl Command {
@@ -125,6 +164,7 @@ impl Command {
             Command::SetSqueeze(_) => Opcode::SetSqueeze,
             Command::ClearFaults => Opcode::ClearFaults,
             Command::ResetStats => Opcode::ResetStats,
+            Command::MoveObject(_) => Opcode::MoveObject,
         }
     }
 
@@ -140,7 +180,7 @@ impl Command {
             Command::SetStationPoint(_) => matches!(m, Idle | StationKeep),
             // Not in Safe (grippers stay retracted), not while carrying (go through Release).
             Command::Gripper { .. } => matches!(m, Idle | Capture | Release),
-            Command::SetSqueeze(_) => matches!(m, TwoArmCarry),
+            Command::SetSqueeze(_) | Command::MoveObject(_) => matches!(m, TwoArmCarry),
         }
     }
 }
@@ -270,6 +310,12 @@ fn arg_f32(a: &[u8; ARGS_LEN], i: usize) -> f32 {
     f32::from_le_bytes([a[i], a[i + 1], a[i + 2], a[i + 3]])
 }
 
+/// Rounds to the nearest count and clamps to `u16`; NaN gives 0.
+fn quantize_unsigned(counts: f64) -> u16 {
+    // `as` saturates (negatives and NaN to 0) and truncates toward zero.
+    (counts + 0.5) as u16
+}
+
 fn unused_zero(a: &[u8; ARGS_LEN], used: usize) -> Result<(), Reject> {
     if a[used..].iter().all(|b| *b == 0) {
         Ok(())
@@ -373,6 +419,28 @@ pub fn decode_args(opcode: u8, a: &[u8; ARGS_LEN], params: &Params) -> Result<Co
             }
             unused_zero(a, 4)?;
             Command::SetSqueeze(f)
+        }
+        Opcode::MoveObject => {
+            let (dx, dy, th, dur) = (arg_i16(a, 0), arg_i16(a, 2), arg_i16(a, 4), arg_u16(a, 6));
+            if dx.unsigned_abs() > MOVE_XY_MAX_COUNTS {
+                return Err(Reject::OutOfRange { offset: 0 });
+            }
+            if dy.unsigned_abs() > MOVE_XY_MAX_COUNTS {
+                return Err(Reject::OutOfRange { offset: 2 });
+            }
+            if th.unsigned_abs() > MOVE_THETA_MAX_COUNTS {
+                return Err(Reject::OutOfRange { offset: 4 });
+            }
+            if !(MOVE_MIN_COUNTS..=MOVE_MAX_COUNTS).contains(&dur) {
+                return Err(Reject::OutOfRange { offset: 6 });
+            }
+            unused_zero(a, 8)?;
+            Command::MoveObject(ObjectMove {
+                dx: f64::from(dx) * OBJECT_MOVE_M_PER_COUNT,
+                dy: f64::from(dy) * OBJECT_MOVE_M_PER_COUNT,
+                dtheta: f64::from(th) * THETA_RAD_PER_COUNT,
+                duration: f64::from(dur) * OBJECT_MOVE_S_PER_COUNT,
+            })
         }
     };
     Ok(cmd)
@@ -479,7 +547,8 @@ pub fn encode_raw(opcode: u8, seq: u16, args: [u8; ARGS_LEN]) -> [u8; PACKET_LEN
 }
 
 /// Ground side: the packet for `cmd` with sequence number `seq`. Values are narrowed to the
-/// packet's field types (f32; heading rounded to 10⁻⁴ rad and saturated).
+/// packet's field types (f32; headings rounded to 10⁻⁴ rad, object moves to 10⁻⁴ m and 10 ms,
+/// saturated).
 pub fn encode(seq: u16, cmd: &Command) -> [u8; PACKET_LEN] {
     let mut a = [0u8; ARGS_LEN];
     match *cmd {
@@ -500,6 +569,14 @@ pub fn encode(seq: u16, cmd: &Command) -> [u8; PACKET_LEN] {
             a[1] = u8::from(extend);
         }
         Command::SetSqueeze(f) => a[0..4].copy_from_slice(&(f as f32).to_le_bytes()),
+        Command::MoveObject(m) => {
+            let q = |v: f64, per: f64| crate::hw::quantize_signed(v / per).to_le_bytes();
+            a[0..2].copy_from_slice(&q(m.dx, OBJECT_MOVE_M_PER_COUNT));
+            a[2..4].copy_from_slice(&q(m.dy, OBJECT_MOVE_M_PER_COUNT));
+            a[4..6].copy_from_slice(&q(m.dtheta, THETA_RAD_PER_COUNT));
+            let dur = quantize_unsigned(m.duration / OBJECT_MOVE_S_PER_COUNT);
+            a[6..8].copy_from_slice(&dur.to_le_bytes());
+        }
     }
     encode_raw(cmd.opcode() as u8, seq, a)
 }
@@ -559,6 +636,15 @@ mod tests {
             (Command::SetSqueeze(2.5), Mode::TwoArmCarry),
             (Command::ClearFaults, Mode::Safe),
             (Command::ResetStats, Mode::EndpointTrack),
+            (
+                Command::MoveObject(ObjectMove {
+                    dx: 500.0 * OBJECT_MOVE_M_PER_COUNT,
+                    dy: -1234.0 * OBJECT_MOVE_M_PER_COUNT,
+                    dtheta: 1000.0 * THETA_RAD_PER_COUNT,
+                    duration: 550.0 * OBJECT_MOVE_S_PER_COUNT,
+                }),
+                Mode::TwoArmCarry,
+            ),
         ];
         for (i, (c, m)) in cmds.iter().enumerate() {
             let bytes = encode(i as u16 + 100, c);
@@ -593,7 +679,7 @@ mod tests {
         b[14..].copy_from_slice(&crc.to_be_bytes());
         assert_eq!(reason(&b, m), Reject::ReservedNonZero);
         // Opcode.
-        for op in [0x00, 0x09, 0x7F, 0xFF] {
+        for op in [0x00, 0x0A, 0x7F, 0xFF] {
             let b = encode_raw(op, 1, [0; ARGS_LEN]);
             assert_eq!(reason(&b, m), Reject::UnknownOpcode(op));
         }
@@ -658,6 +744,42 @@ mod tests {
             reason(&sq(f32::NAN), carry),
             Reject::OutOfRange { offset: 0 }
         );
+        // Object moves: each field just past its limit, either sign, names its offset.
+        let mv = |dx: i16, dy: i16, th: i16, dur: u16| {
+            let mut a = [0u8; ARGS_LEN];
+            a[0..2].copy_from_slice(&dx.to_le_bytes());
+            a[2..4].copy_from_slice(&dy.to_le_bytes());
+            a[4..6].copy_from_slice(&th.to_le_bytes());
+            a[6..8].copy_from_slice(&dur.to_le_bytes());
+            a
+        };
+        let mvp = |a| encode_raw(Opcode::MoveObject as u8, 1, a);
+        assert!(decode(&mvp(mv(1500, -1500, 5000, 6000)), carry, &p()).is_ok());
+        assert!(decode(&mvp(mv(-1500, 1500, -5000, 100)), carry, &p()).is_ok());
+        for (a, offset) in [
+            (mv(1501, 0, 0, 500), 0),
+            (mv(-1501, 0, 0, 500), 0),
+            (mv(i16::MIN, 0, 0, 500), 0),
+            (mv(0, 1501, 0, 500), 2),
+            (mv(0, -1501, 0, 500), 2),
+            (mv(0, 0, 5001, 500), 4),
+            (mv(0, 0, -5001, 500), 4),
+            (mv(0, 0, 0, 99), 6),
+            (mv(0, 0, 0, 0), 6),
+            (mv(0, 0, 0, 6001), 6),
+            (mv(0, 0, 0, u16::MAX), 6),
+        ] {
+            assert_eq!(
+                reason(&mvp(a), carry),
+                Reject::OutOfRange { offset },
+                "{a:?}"
+            );
+        }
+        for i in 8..ARGS_LEN {
+            let mut a = mv(0, 0, 0, 500);
+            a[i] = 1;
+            assert_eq!(reason(&mvp(a), carry), Reject::UnusedArgsNonZero);
+        }
         // Mode.
         assert_eq!(reason(&sq(1.0), Mode::Idle), Reject::NotInMode(Mode::Idle));
         assert_eq!(
@@ -671,6 +793,109 @@ mod tests {
         // Rejections after the frame checks carry the sequence number; before, they cannot.
         assert_eq!(decode(&sq(1.0), Mode::Idle, &p()).unwrap_err().seq, Some(1));
         assert_eq!(decode(&good[..3], m, &p()).unwrap_err().seq, None);
+    }
+
+    /// Which modes allow which command, written out apart from `allowed_in`, and the decoder
+    /// rejecting the rest with the mode.
+    #[test]
+    fn commands_allowed_by_mode() {
+        let mv = ObjectMove {
+            dx: 0.05,
+            dy: 0.0,
+            dtheta: 0.1,
+            duration: 5.0,
+        };
+        // Columns: Safe, Idle, StationKeep, Slew, EndpointTrack, Capture, TwoArmCarry, Release.
+        let table = [
+            (Command::NoOp, "YYYYYYYY"),
+            (Command::SetMode(Mode::Safe), "YYYYYYYY"),
+            (
+                Command::SetParam {
+                    id: ParamId::TipKp,
+                    value: 10.0,
+                },
+                "YYYYYYYY",
+            ),
+            (Command::SetStationPoint(Pose2::default()), "NYYNNNNN"),
+            (
+                Command::Gripper {
+                    index: 0,
+                    extend: true,
+                },
+                "NYNNNYNY",
+            ),
+            (Command::SetSqueeze(1.0), "NNNNNNYN"),
+            (Command::ClearFaults, "YYNNNNNN"),
+            (Command::ResetStats, "YYYYYYYY"),
+            (Command::MoveObject(mv), "NNNNNNYN"),
+        ];
+        // Every opcode has a row.
+        for v in 0..=u8::MAX {
+            if let Some(op) = Opcode::from_u8(v) {
+                assert!(table.iter().any(|(c, _)| c.opcode() == op), "{op:?}");
+            }
+        }
+        for (c, row) in table {
+            for (m, want) in Mode::ALL.iter().zip(row.chars()) {
+                assert_eq!(c.allowed_in(*m), want == 'Y', "{c:?} in {m:?}");
+                let r = decode(&encode(1, &c), *m, &p()).map(|a| a.command);
+                if want == 'Y' {
+                    assert!(r.is_ok(), "{c:?} in {m:?}: {r:?}");
+                } else {
+                    assert_eq!(r.unwrap_err().reason, Reject::NotInMode(*m), "{c:?}");
+                }
+            }
+        }
+    }
+
+    /// Object moves are quantized to the link's counts (nearest, saturating), so a limit itself
+    /// can be sent and a value past it cannot sneak in by rounding.
+    #[test]
+    fn object_move_quantization() {
+        let carry = Mode::TwoArmCarry;
+        let sent = |dx, dy, dtheta, duration| {
+            let c = Command::MoveObject(ObjectMove {
+                dx,
+                dy,
+                dtheta,
+                duration,
+            });
+            decode(&encode(1, &c), carry, &p()).map(|a| a.command)
+        };
+        let limits = sent(
+            OBJECT_MOVE_MAX_M,
+            -OBJECT_MOVE_MAX_M,
+            OBJECT_MOVE_MAX_RAD,
+            OBJECT_MOVE_MAX_S,
+        );
+        let Ok(Command::MoveObject(m)) = limits else {
+            panic!("{limits:?}")
+        };
+        assert!((m.dx - OBJECT_MOVE_MAX_M).abs() < 1e-12);
+        assert!((m.dy + OBJECT_MOVE_MAX_M).abs() < 1e-12);
+        assert!((m.dtheta - OBJECT_MOVE_MAX_RAD).abs() < 1e-12);
+        assert!((m.duration - OBJECT_MOVE_MAX_S).abs() < 1e-12);
+        assert!(sent(0.0, 0.0, 0.0, OBJECT_MOVE_MIN_S).is_ok());
+        // 0.05 mm rounds up to one count; half a count under the shortest duration rounds to it.
+        let Ok(Command::MoveObject(m)) = sent(0.000_05, 0.0, 0.0, 0.995) else {
+            panic!()
+        };
+        assert_eq!((m.dx, m.duration), (1e-4, 1.0));
+        let off = |r: Result<Command, Rejection>| match r {
+            Err(Rejection {
+                reason: Reject::OutOfRange { offset },
+                ..
+            }) => offset,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(off(sent(0.150_06, 0.0, 0.0, 5.0)), 0);
+        assert_eq!(off(sent(1.0, 0.0, 0.0, 5.0)), 0);
+        assert_eq!(off(sent(0.0, -1e9, 0.0, 5.0)), 2);
+        assert_eq!(off(sent(0.0, 0.0, 0.500_06, 5.0)), 4);
+        assert_eq!(off(sent(0.0, 0.0, 0.0, 0.0)), 6);
+        assert_eq!(off(sent(0.0, 0.0, 0.0, -5.0)), 6);
+        assert_eq!(off(sent(0.0, 0.0, 0.0, f64::NAN)), 6);
+        assert_eq!(off(sent(0.0, 0.0, 0.0, 60.01)), 6);
     }
 
     #[test]
@@ -794,13 +1019,69 @@ mod tests {
                 |(op, seq, args, mode)| {
                     let mode = Mode::from_u8(mode).unwrap();
                     let b = encode_raw(op, seq, args);
-                    if let Err(r) = decode(&b, mode, &params) {
-                        prop_assert_eq!(r.seq, Some(seq));
-                        let frame_error = matches!(
-                            r.reason,
-                            Reject::TooShort { .. } | Reject::TooLong { .. } | Reject::BadCrc
-                        );
-                        prop_assert!(!frame_error, "frame error on a well-framed packet");
+                    match decode(&b, mode, &params) {
+                        Ok(a) => {
+                            let again = decode(&encode(a.seq, &a.command), mode, &params);
+                            prop_assert_eq!(again, Ok(a));
+                        }
+                        Err(r) => {
+                            prop_assert_eq!(r.seq, Some(seq));
+                            let frame_error = matches!(
+                                r.reason,
+                                Reject::TooShort { .. } | Reject::TooLong { .. } | Reject::BadCrc
+                            );
+                            prop_assert!(!frame_error, "frame error on a well-framed packet");
+                        }
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+        // Object moves around their limits: accepted exactly when every field is in range (else
+        // the first field out of range is named), and an accepted one re-encodes to its bytes.
+        let mut runner = TestRunner::new_with_rng(
+            Config {
+                cases: 20_000,
+                failure_persistence: None,
+                ..Config::default()
+            },
+            TestRng::from_seed(RngAlgorithm::ChaCha, &[13u8; 32]),
+        );
+        runner
+            .run(
+                &(
+                    -1600i16..=1600,
+                    -1600i16..=1600,
+                    -5100i16..=5100,
+                    50u16..=6100,
+                    0u8..8,
+                ),
+                |(dx, dy, th, dur, mode)| {
+                    let mode = Mode::from_u8(mode).unwrap();
+                    let mut a = [0u8; ARGS_LEN];
+                    a[0..2].copy_from_slice(&dx.to_le_bytes());
+                    a[2..4].copy_from_slice(&dy.to_le_bytes());
+                    a[4..6].copy_from_slice(&th.to_le_bytes());
+                    a[6..8].copy_from_slice(&dur.to_le_bytes());
+                    let b = encode_raw(Opcode::MoveObject as u8, 9, a);
+                    let first_bad = [
+                        (dx.abs() > 1500, 0),
+                        (dy.abs() > 1500, 2),
+                        (th.abs() > 5000, 4),
+                        (!(100..=6000).contains(&dur), 6),
+                    ]
+                    .into_iter()
+                    .find(|(bad, _)| *bad)
+                    .map(|(_, offset)| offset);
+                    let want = match first_bad {
+                        Some(offset) => Err(Reject::OutOfRange { offset }),
+                        None if mode != Mode::TwoArmCarry => Err(Reject::NotInMode(mode)),
+                        None => Ok(()),
+                    };
+                    let got = decode(&b, mode, &params);
+                    prop_assert_eq!(got.map(|_| ()).map_err(|r| r.reason), want);
+                    if let Ok(acc) = got {
+                        prop_assert_eq!(encode(acc.seq, &acc.command), b);
                     }
                     Ok(())
                 },

@@ -20,7 +20,9 @@
 //! Mode rules applied here: Safe writes [`ActuatorFrame::SAFE`] contents (valves shut, zero
 //! torque, grippers retracted); modes without thrust shut the valves; Idle and up power the arms.
 
-use crate::cmd::{Accepted, Command, CommandDecoder, PACKET_LEN, Reject, Rejection, Response};
+use crate::cmd::{
+    Accepted, Command, CommandDecoder, ObjectMove, PACKET_LEN, Reject, Rejection, Response,
+};
 use crate::events::{EventId, EventLog, Severity};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::hw::{ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
@@ -89,6 +91,8 @@ pub struct FastContext<'a> {
     pub station_point: Pose2,
     /// Commanded squeeze (N).
     pub squeeze: f64,
+    /// The last object move accepted and when it was accepted (None until one is).
+    pub object_move: Option<(ObjectMove, Nanos)>,
     /// Mean base wrench (base frame) the valves made over the previous cycle.
     pub last_thrust: Wrench,
 }
@@ -179,6 +183,8 @@ struct Inputs {
     params: Params,
     station_point: Pose2,
     squeeze: f64,
+    /// Last object move accepted in this carry, stamped with the slow cycle that took it.
+    object_move: Option<(ObjectMove, Nanos)>,
     /// Mean wrench of the current fast cycle's valve schedule (base frame).
     thrust: Wrench,
 }
@@ -195,6 +201,7 @@ impl Inputs {
             params: &self.params,
             station_point: self.station_point,
             squeeze: self.squeeze,
+            object_move: self.object_move,
             last_thrust: self.thrust,
         }
     }
@@ -291,6 +298,7 @@ impl<C: Controller> FlightSoftware<C> {
                 params,
                 station_point: Pose2::default(),
                 squeeze: 0.0,
+                object_move: None,
                 thrust: Wrench::ZERO,
             },
             slips_seen: 0,
@@ -649,6 +657,10 @@ impl<C: Controller> FlightSoftware<C> {
         if t.to == Mode::Safe {
             self.ground_gripper = 0;
         }
+        // A move belongs to the carry it was sent in: a later carry must not replay it.
+        if t.to != Mode::TwoArmCarry {
+            self.io.object_move = None;
+        }
         self.events.emit(
             EventId::ModeChanged,
             Severity::Info,
@@ -729,6 +741,7 @@ impl<C: Controller> FlightSoftware<C> {
                 }
             }
             Command::SetSqueeze(f) => self.io.squeeze = f,
+            Command::MoveObject(m) => self.io.object_move = Some((m, now)),
             Command::ClearFaults => {
                 self.fdir.clear_all();
                 self.fault_latched = false;
@@ -987,6 +1000,87 @@ mod tests {
             e.fx.abs() < 5e-3 && e.fy.abs() < 5e-3 && e.tz.abs() < 1e-3,
             "{mean:?}"
         );
+    }
+
+    /// A stand-in that remembers the object move it was last shown.
+    struct Recorder {
+        inner: FixedController,
+        object_move: Option<(ObjectMove, Nanos)>,
+    }
+
+    impl Controller for Recorder {
+        fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
+            self.object_move = ctx.object_move;
+            self.inner.estimate(ctx)
+        }
+        fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
+            self.inner.base_wrench(ctx)
+        }
+        fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
+            self.inner.arms(ctx, thrust)
+        }
+    }
+
+    /// An accepted object move reaches the controller stamped with the slow cycle that took it,
+    /// and is gone once the carry ends.
+    #[test]
+    fn object_move_lasts_for_its_carry() {
+        let recorder = Recorder {
+            inner: healthy(),
+            object_move: None,
+        };
+        let mut fsw = FlightSoftware::new(config(), recorder).unwrap();
+        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mv = ObjectMove {
+            dx: 0.05,
+            dy: -0.02,
+            dtheta: 0.1,
+            duration: 5.0,
+        };
+        let cmds = [
+            (10, encode(1, &Command::SetMode(Mode::Idle))),
+            (110, encode(2, &Command::SetMode(Mode::StationKeep))),
+            // Refused outside the carry: nothing recorded.
+            (150, encode(3, &Command::MoveObject(mv))),
+            (210, encode(4, &Command::SetMode(Mode::Capture))),
+            // Both grippers seat from tick 350: Capture → TwoArmCarry at the slow cycle of 402.
+            (410, encode(5, &Command::MoveObject(mv))),
+            (550, encode(6, &Command::SetMode(Mode::Release))),
+        ];
+        let mut seen = None;
+        for k in 0..610u64 {
+            for (_, c) in cmds.iter().filter(|(t, _)| *t == k) {
+                fsw.uplink(c);
+            }
+            let mut s = sensors(k);
+            if k >= 350 {
+                for g in &mut s.grippers {
+                    g.engaged = true;
+                }
+            }
+            clock.set(fsw.next_release_time());
+            fsw.tick(&clock, &s).unwrap();
+            match k {
+                400 => assert_eq!(fsw.mode(), Mode::Capture),
+                449 => assert_eq!(fsw.mode(), Mode::TwoArmCarry),
+                510 => seen = fsw.controller().object_move,
+                _ => {}
+            }
+            if k < 502 {
+                assert_eq!(fsw.controller().object_move, None, "tick {k}");
+            }
+        }
+        // Taken in the slow cycle at tick 502 (1 ms base ticks).
+        assert_eq!(seen, Some((mv, Nanos::from_millis(502))));
+        assert_eq!(fsw.mode(), Mode::Release);
+        assert_eq!(fsw.controller().object_move, None);
+        let naks: heapless::Vec<Reject, 8> = core::iter::from_fn(|| fsw.pop_response())
+            .filter_map(|r| match r {
+                Response::Nak(n) => Some(n.reason),
+                Response::Ack { .. } => None,
+            })
+            .collect();
+        assert_eq!(naks, [Reject::NotInMode(Mode::StationKeep)]);
     }
 
     /// The whole flight state is one fixed-size value; keep it within a small RAM budget.
