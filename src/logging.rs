@@ -369,9 +369,18 @@ impl RunLog {
                     0.0
                 });
             }
-            // No object trajectory is commanded yet: the object error stays zero.
-            v.push(0.0);
-            v.push(0.0);
+            // The carried object's reference point (its centre of mass) against the carry's
+            // reference; zero when nothing is carried.
+            match (tlm.object_desired, truth.objects.first()) {
+                (Some(d), Some(o)) => {
+                    v.push(dist(o.com, [d.x, d.y]));
+                    v.push(wrap(o.pose.theta - d.theta));
+                }
+                _ => {
+                    v.push(0.0);
+                    v.push(0.0);
+                }
+            }
             v.push(dist([b.x, b.y], [station.x, station.y]));
             v.push(wrap(b.theta - station.theta));
             let r = self.logger.log_telemetry(t_ns, &self.ch.tracking, &v);

@@ -659,21 +659,28 @@ pub fn evaluate(
     };
     // A window the run did not reach cannot be judged; one it cut short is judged on what ran.
     let unreached = |from: f64| from >= end;
-    let max_of = |label: String,
-                  from: f64,
-                  to: Option<f64>,
-                  max: f64,
-                  unit: &'static str,
-                  f: &dyn Fn(&Sample) -> Option<f64>| {
+    // The worst value over the window against a bound: the largest against `≤ max`
+    // (`at_least` false), the smallest against `≥ min` (`at_least` true).
+    let worst_of = |label: String,
+                    from: f64,
+                    to: Option<f64>,
+                    bound: f64,
+                    at_least: bool,
+                    unit: &'static str,
+                    f: &dyn Fn(&Sample) -> Option<f64>| {
         let mut worst: Option<f64> = None;
         let mut n = 0usize;
         for s in window(from, to) {
             if let Some(v) = f(s) {
                 n += 1;
-                worst = Some(worst.map_or(v, |w: f64| w.max(v)));
+                worst = Some(worst.map_or(v, |w: f64| if at_least { w.min(v) } else { w.max(v) }));
             }
         }
-        let threshold = format!("≤ {}", display(Some(max), unit));
+        let threshold = format!(
+            "{} {}",
+            if at_least { "≥" } else { "≤" },
+            display(Some(bound), unit)
+        );
         if unreached(from) {
             return Outcome {
                 label,
@@ -690,7 +697,7 @@ pub fn evaluate(
                 measured: Some(w),
                 threshold,
                 unit,
-                verdict: if w <= max {
+                verdict: if (at_least && w >= bound) || (!at_least && w <= bound) {
                     Verdict::Pass
                 } else {
                     Verdict::Fail
@@ -706,6 +713,14 @@ pub fn evaluate(
                 note: "nothing to measure in the window (mode not controlling it)".into(),
             },
         }
+    };
+    let max_of = |label: String,
+                  from: f64,
+                  to: Option<f64>,
+                  max: f64,
+                  unit: &'static str,
+                  f: &dyn Fn(&Sample) -> Option<f64>| {
+        worst_of(label, from, to, max, false, unit, f)
     };
     let first_time = |label: String, after: f64, by: f64, threshold: String, hit: Option<f64>| {
         let (verdict, note) = match hit {
@@ -998,6 +1013,24 @@ pub fn evaluate(
             max,
             "m",
             &|s| s.objects.get(object).map(|o| dist(o.0, [x, y])),
+        ),
+        ObjectClearance {
+            object,
+            from,
+            to,
+            min,
+        } => worst_of(
+            format!("base clear of object {object} {}", span(from, to)),
+            from,
+            to,
+            min,
+            true,
+            "m",
+            &|s| {
+                s.objects
+                    .get(object)
+                    .map(|o| dist(o.0, [s.base.x, s.base.y]))
+            },
         ),
         RelativeSpeed {
             object,

@@ -445,6 +445,21 @@ pub enum Criterion {
         #[serde(default, deserialize_with = "opt_s")]
         to: Option<f64>,
     },
+    /// Smallest distance between the base's centre and object `object`'s centre of mass over
+    /// the window must be at least `min` (m): the robot has backed away from what it let go.
+    ObjectClearance {
+        /// Object index in `plant.objects`.
+        object: usize,
+        /// Window start (s).
+        #[serde(default, deserialize_with = "units::s")]
+        from: f64,
+        /// Window end (s).
+        #[serde(default, deserialize_with = "opt_s")]
+        to: Option<f64>,
+        /// Threshold (m).
+        #[serde(deserialize_with = "units::m")]
+        min: f64,
+    },
     /// Largest distance of object `object`'s centre of mass from (x, y) over the window (m).
     ObjectError {
         /// Object index in `plant.objects`.
@@ -951,6 +966,16 @@ fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (
             object_ok(object)?;
             check_window(from, to, duration)?;
             check_positive("max", max)
+        }
+        ObjectClearance {
+            object,
+            from,
+            to,
+            min,
+        } => {
+            object_ok(object)?;
+            check_window(from, to, duration)?;
+            check_positive("min", min)
         }
         CommandsRejected { .. } => Ok(()),
     }

@@ -29,6 +29,7 @@ use dynamics::jacobian::AugmentedJacobian;
 use dynamics::rows::Objective;
 use dynamics::{BaseJoint, InverseDynamics, Kinematics, SVector, Vector2, inverse_dynamics};
 
+use crate::cmd::ObjectMove;
 use crate::exec::{ArmCommand, Controller, EstimatorStatus, FastContext};
 use crate::hw::{JOINT_COUNT, MAX_VISION_OBJECTS, Pose2};
 use crate::modes::Mode;
@@ -65,6 +66,10 @@ const CAPTURE_ACCEL: f64 = 0.04;
 
 /// Shortest capture approach (s).
 const CAPTURE_MIN_DURATION: f64 = 2.0;
+
+/// How far the base backs away from a released object (m), and in how long (s).
+const RELEASE_BACKOFF: f64 = 0.1;
+const RELEASE_TIME: f64 = 4.0;
 
 /// Object hold gains in TwoArmCarry relative to the tip gains.
 const CARRY_STIFFNESS_SCALE: f64 = 0.1;
@@ -197,6 +202,8 @@ pub struct ControlTelemetry {
     pub internal_force: f64,
     /// Torque left on the passive grasp pin by the squeeze split (N·m).
     pub passive_torque: f64,
+    /// Where the carried object's reference should be now (table frame), while carrying.
+    pub object_desired: Option<Pose2>,
 }
 
 /// A free object tracked from vision: pose and velocity by a fixed-gain α-β filter whose
@@ -322,8 +329,11 @@ pub struct ArlController {
     /// Object angle relative to arm 0's forearm and its rate, while held (rad, rad/s).
     object_q: f64,
     object_u: f64,
-    /// Object reference pose at entry to TwoArmCarry, in the base frame (m, m, rad).
+    /// Object reference pose in the base frame (m, m, rad): where it was at entry to
+    /// TwoArmCarry, then where the last commanded move started.
     carry_goal: [f64; 3],
+    /// The object move being flown from `carry_goal`, and when it was commanded.
+    carry_move: Option<(ObjectMove, Nanos)>,
     /// The cup each tip goes for in Capture (none: that tip stays held).
     capture_cups: [Option<usize>; 2],
     /// The base's approach in Capture.
@@ -334,6 +344,8 @@ pub struct ArlController {
     grip_latched: u8,
     /// Base pose at entry to the current mode (m, m, rad).
     entry_pose: [f64; 3],
+    /// Unit direction the base backs away along in Release (table frame).
+    backoff: [f64; 2],
     /// Kinematics at the current estimate, refreshed when the estimate moves.
     kin: Kinematics<ARL_CAPACITY>,
     /// The momentum rows [J^L; J^H] at the current estimate (J does not depend on the speeds).
@@ -407,11 +419,13 @@ impl ArlController {
             object_q: 0.0,
             object_u: 0.0,
             carry_goal: [0.0; 3],
+            carry_move: None,
             capture_cups: [None; 2],
             capture_plan: None,
             grip_latched: 0,
             reach_since: [None; 2],
             entry_pose: [0.0; 3],
+            backoff: [0.0; 2],
             kin,
             momentum_jacobian: None,
             tlm: ControlTelemetry::default(),
@@ -786,6 +800,9 @@ impl ArlController {
         if self.mode == Mode::Capture {
             self.capture_plan = self.plan_capture();
         }
+        if self.mode == Mode::Release {
+            self.backoff = self.backoff_direction();
+        }
         if let Some((body, reference, _)) = self.robot.held_object() {
             // Held still relative to the base: the base's own estimate error then cancels.
             let p = k
@@ -793,7 +810,21 @@ impl ArlController {
                 .unwrap_or_else(Vector2::zeros);
             let rel = rot(-self.pose[2], [p.x - self.pose[0], p.y - self.pose[1]]);
             self.carry_goal = [rel[0], rel[1], wrap(k.angle[body] - self.pose[2])];
+            self.carry_move = None;
         }
+    }
+
+    /// Away from the object being let go: from its tracked centre to the base, or straight back
+    /// along the base's −x (the arms reach along +x) when it is not tracked.
+    fn backoff_direction(&self) -> [f64; 2] {
+        if let Some(t) = self.tlm.objects[0] {
+            let d = [self.pose[0] - t.pose.x, self.pose[1] - t.pose.y];
+            let n = libm::hypot(d[0], d[1]);
+            if n > 1e-3 {
+                return [d[0] / n, d[1] / n];
+            }
+        }
+        rot(self.pose[2], [-1.0, 0.0])
     }
 
     /// Desired tip position, velocity and acceleration for arm `a` at `t` s into the mode.
@@ -1178,6 +1209,7 @@ impl ArlController {
         ctx: &FastContext<'_>,
         thrust: &Wrench,
         k: &Kinematics<ARL_CAPACITY>,
+        squeeze: f64,
     ) -> [f64; JOINT_COUNT] {
         let m = &self.robot.model;
         let (Some((body, reference, _)), Some(cut)) =
@@ -1195,19 +1227,29 @@ impl ArlController {
         let v = k
             .point_velocity(m, reference)
             .unwrap_or_else(Vector2::zeros);
-        // The goal moves rigidly with the base.
-        let g = self.carry_goal;
+        // The goal lives in the base frame (held, or on its commanded path) and moves rigidly
+        // with the base: p = r_b + R g, ṗ = v_b + ω × R g + R ġ, feed-forward R g̈.
+        let (g, gd, gdd) = self.carry_reference(ctx);
         let off = rot(self.pose[2], [g[0], g[1]]);
+        let off_d = rot(self.pose[2], [gd[0], gd[1]]);
+        let acc = rot(self.pose[2], [gdd[0], gdd[1]]);
         let w = self.base_velocity[2];
         let goal = [self.pose[0] + off[0], self.pose[1] + off[1]];
         let goal_v = [
-            self.base_velocity[0] - w * off[1],
-            self.base_velocity[1] + w * off[0],
+            self.base_velocity[0] - w * off[1] + off_d[0],
+            self.base_velocity[1] + w * off[0] + off_d[1],
         ];
+        self.tlm.object_desired = Some(Pose2 {
+            x: goal[0],
+            y: goal[1],
+            theta: wrap(self.pose[2] + g[2]),
+        });
         let mut targets = V::zeros();
-        targets[0] = kp * (goal[0] - p.x) + kd * (goal_v[0] - v.x);
-        targets[1] = kp * (goal[1] - p.y) + kd * (goal_v[1] - v.y);
-        targets[2] = kp * wrap(self.pose[2] + g[2] - k.angle[body]) + kd * (w - k.omega[body]);
+        targets[0] = acc[0] + kp * (goal[0] - p.x) + kd * (goal_v[0] - v.x);
+        targets[1] = acc[1] + kp * (goal[1] - p.y) + kd * (goal_v[1] - v.y);
+        targets[2] = gdd[2]
+            + kp * wrap(self.pose[2] + g[2] - k.angle[body])
+            + kd * (w + gd[2] - k.omega[body]);
         // Rows 3..6: momentum; rows 6, 7: closure acceleration zero.
         let objectives = self.robot.objectives();
         let Some((udot, jet)) =
@@ -1216,13 +1258,43 @@ impl ArlController {
             return [0.0; JOINT_COUNT];
         };
         let m = &self.robot.model;
-        let squeeze = ctx.squeeze.clamp(0.0, ctx.params.get(ParamId::SqueezeMax));
+        let squeeze = squeeze.clamp(0.0, ctx.params.get(ParamId::SqueezeMax));
         let Ok(cc) = closed_chain_inverse_dynamics(m, k, &udot, &[jet], &cut, squeeze) else {
             return [0.0; JOINT_COUNT];
         };
         self.tlm.internal_force = cc.internal_force;
         self.tlm.passive_torque = cc.passive_torque;
         self.arm_torques(&cc.dynamics)
+    }
+
+    /// The carried object's reference in the base frame: pose, rate and acceleration (m, rad).
+    /// A newly commanded move starts from where the reference is, so moves chain; each runs on
+    /// a minimum-jerk profile, s(τ) with τ = t / duration.
+    fn carry_reference(&mut self, ctx: &FastContext<'_>) -> ([f64; 3], [f64; 3], [f64; 3]) {
+        if let Some((mv, stamp)) = ctx.object_move
+            && self.carry_move.is_none_or(|(_, t)| t != stamp)
+        {
+            if let Some((old, t0)) = self.carry_move {
+                let (s, _, _) = min_jerk((ctx.now - t0).as_secs_f64() / old.duration);
+                let d = [old.dx, old.dy, old.dtheta];
+                for i in 0..3 {
+                    self.carry_goal[i] += s * d[i];
+                }
+            }
+            self.carry_move = Some((mv, stamp));
+        }
+        let g = self.carry_goal;
+        let Some((mv, t0)) = self.carry_move else {
+            return (g, [0.0; 3], [0.0; 3]);
+        };
+        let t = mv.duration.max(1e-3);
+        let (s, sd, sdd) = min_jerk((ctx.now - t0).as_secs_f64() / t);
+        let d = [mv.dx, mv.dy, mv.dtheta];
+        (
+            core::array::from_fn(|i| g[i] + s * d[i]),
+            core::array::from_fn(|i| sd / t * d[i]),
+            core::array::from_fn(|i| sdd / (t * t) * d[i]),
+        )
     }
 }
 
@@ -1292,6 +1364,11 @@ impl Controller for ArlController {
                 (ctx.now - t.seen).as_secs_f64() <= ctx.params.get(ParamId::VisionTimeout)
             }),
             slew_complete: self.slew_complete,
+            release_complete: ctx.mode == Mode::Release
+                && self.mode == Mode::Release
+                && self.robot.held_object().is_none()
+                && (ctx.now - self.mode_entry).as_secs_f64() >= RELEASE_TIME,
+            base: self.tlm.base,
         }
     }
 
@@ -1327,6 +1404,21 @@ impl Controller for ArlController {
                     f[i] = m * (ad[i] + kp * (pd[i] - self.pose[i]) + kd * (vd[i] - v[i]));
                 }
                 (f, goal.theta)
+            }
+            (Mode::Release, _) => {
+                // Back away on a minimum-jerk line from where the release began.
+                let t = (ctx.now - self.mode_entry).as_secs_f64();
+                let (s, sd, sdd) = min_jerk(t / RELEASE_TIME);
+                let v = self.base_velocity;
+                let mut f = [0.0; 2];
+                for i in 0..2 {
+                    let d = RELEASE_BACKOFF * self.backoff[i];
+                    let pd = self.entry_pose[i] + s * d;
+                    let vd = sd / RELEASE_TIME * d;
+                    let ad = sdd / (RELEASE_TIME * RELEASE_TIME) * d;
+                    f[i] = m * (ad + kp * (pd - self.pose[i]) + kd * (vd - v[i]));
+                }
+                (f, self.entry_pose[2])
             }
             (Mode::TwoArmCarry, _) | (Mode::Capture, _) if held => {
                 // Hold where the grasp was made, not at a station point set before the approach.
@@ -1391,14 +1483,27 @@ impl Controller for ArlController {
         if self.mode == Mode::Capture && self.robot.held_object().is_none() {
             self.follow_reach(ctx.now);
         }
+        self.tlm.object_desired = None;
         let torque = match self.mode {
             Mode::Safe => [0.0; JOINT_COUNT],
-            Mode::EndpointTrack | Mode::StationKeep | Mode::Slew | Mode::Capture
+            Mode::EndpointTrack
+            | Mode::StationKeep
+            | Mode::Slew
+            | Mode::Capture
+            | Mode::Release
                 if self.initialized && !self.tlm.holding =>
             {
                 self.computed_torque(ctx, thrust, &k)
             }
-            Mode::TwoArmCarry if self.tlm.holding => self.carry(ctx, thrust, &k),
+            // Until both plungers are out the chain is closed: hold the object, squeeze off.
+            Mode::TwoArmCarry | Mode::Release if self.tlm.holding => {
+                let squeeze = if self.mode == Mode::Release {
+                    0.0
+                } else {
+                    ctx.squeeze
+                };
+                self.carry(ctx, thrust, &k, squeeze)
+            }
             _ => core::array::from_fn(|j| -self.cfg.idle_damping * self.qd[j]),
         };
         self.tlm.torque = torque;

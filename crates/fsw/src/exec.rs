@@ -68,6 +68,10 @@ pub struct EstimatorStatus {
     pub target_tracked: bool,
     /// The slew trajectory has finished.
     pub slew_complete: bool,
+    /// The release's back-away from the object has finished.
+    pub release_complete: bool,
+    /// Estimated base pose (table frame): where station keeping holds once a release ends.
+    pub base: Pose2,
 }
 
 /// What the controller may read in the fast and medium groups.
@@ -569,6 +573,7 @@ impl<C: Controller> FlightSoftware<C> {
             fault_latched: self.fault_latched,
             safe_requested: self.verdict.response == FdirResponse::Safe,
             slew_complete: self.status.slew_complete,
+            release_complete: self.status.release_complete,
         }
     }
 
@@ -656,6 +661,11 @@ impl<C: Controller> FlightSoftware<C> {
     fn mode_changed(&mut self, t: &Transition, now: Nanos) {
         if t.to == Mode::Safe {
             self.ground_gripper = 0;
+        }
+        // A release ends with the base held where it backed away to, not flown back to a
+        // station point set before the grasp.
+        if t.from == Mode::Release && t.to == Mode::StationKeep {
+            self.io.station_point = self.status.base;
         }
         // A move belongs to the carry it was sent in: a later carry must not replay it.
         if t.to != Mode::TwoArmCarry {

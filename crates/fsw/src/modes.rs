@@ -38,7 +38,8 @@
 //!    Release) with the estimator unhealthy → Safe.
 //! 3. StationKeep, Slew or Capture with gas not ok → Idle if nothing is held, else Release.
 //! 4. Capture with both grippers engaged → TwoArmCarry (capture complete).
-//! 5. Release with no gripper engaged → StationKeep (if gas ok) else Idle.
+//! 5. Release with no gripper engaged and the back-away done → StationKeep (station point where
+//!    the base then is); with gas not ok → Idle without waiting.
 //! 6. Slew with the slew complete → StationKeep.
 
 /// An operating mode. The discriminant is its number on the link.
@@ -121,6 +122,8 @@ pub struct Facts {
     pub safe_requested: bool,
     /// The slew trajectory has finished.
     pub slew_complete: bool,
+    /// The release's back-away from the object has finished.
+    pub release_complete: bool,
 }
 
 impl Facts {
@@ -133,6 +136,7 @@ impl Facts {
         fault_latched: false,
         safe_requested: false,
         slew_complete: false,
+        release_complete: false,
     };
 }
 
@@ -230,7 +234,8 @@ pub fn automatic_transition(m: Mode, f: &Facts) -> Option<(Mode, u8)> {
     }
     match m {
         Capture if f.grippers_engaged >= 2 => Some((TwoArmCarry, 4)),
-        Release if f.grippers_engaged == 0 => Some((if f.gas_ok { StationKeep } else { Idle }, 5)),
+        Release if f.grippers_engaged == 0 && !f.gas_ok => Some((Idle, 5)),
+        Release if f.grippers_engaged == 0 && f.release_complete => Some((StationKeep, 5)),
         Slew if f.slew_complete => Some((StationKeep, 6)),
         _ => None,
     }
@@ -411,6 +416,7 @@ mod tests {
             fault_latched: true,
             safe_requested: true,
             slew_complete: false,
+            release_complete: false,
         };
         for m in Mode::ALL.iter().filter(|m| **m != Safe) {
             assert_eq!(check_transition(*m, Safe, &worst), Ok(()));
@@ -421,12 +427,7 @@ mod tests {
     fn automatic_rules() {
         let f = Facts::NOMINAL;
         for m in Mode::ALL {
-            let want = if m == Release {
-                Some((StationKeep, 5))
-            } else {
-                None
-            };
-            assert_eq!(automatic_transition(m, &f), want, "{m:?} nominal");
+            assert_eq!(automatic_transition(m, &f), None, "{m:?} nominal");
             let safe = Facts {
                 safe_requested: true,
                 ..f
@@ -463,7 +464,21 @@ mod tests {
         assert_eq!(automatic_transition(Capture, &both), Some((TwoArmCarry, 4)));
         assert_eq!(automatic_transition(TwoArmCarry, &both), None);
         assert_eq!(automatic_transition(Release, &both), None);
-        assert_eq!(automatic_transition(Release, &f), Some((StationKeep, 5)));
+        // Let go, but still backing away: stay; backed away: station keep; no gas: Idle now.
+        assert_eq!(automatic_transition(Release, &f), None);
+        let backed_off = Facts {
+            release_complete: true,
+            ..f
+        };
+        assert_eq!(
+            automatic_transition(Release, &backed_off),
+            Some((StationKeep, 5))
+        );
+        let backed_off_holding = Facts {
+            grippers_engaged: 1,
+            ..backed_off
+        };
+        assert_eq!(automatic_transition(Release, &backed_off_holding), None);
         assert_eq!(automatic_transition(Release, &no_gas), Some((Idle, 5)));
         let done = Facts {
             slew_complete: true,
@@ -490,6 +505,9 @@ mod tests {
         assert_eq!(m.command(StationKeep, &f), Err(ModeReject::NotReachable));
         m.command(Release, &f).unwrap();
         f.grippers_engaged = 0;
+        // Let go; Release stays until the base has backed away.
+        assert_eq!(m.step(&f), None);
+        f.release_complete = true;
         assert_eq!(m.step(&f).map(|t| t.to), Some(StationKeep));
         assert_eq!(m.changes(), 6);
         assert_eq!(Mode::from_u8(6), Some(TwoArmCarry));

@@ -66,6 +66,7 @@ impl Controller for Stub {
             accel_expected: [ctx.last_thrust.fx / 50.0, ctx.last_thrust.fy / 50.0],
             accel_observed: Some([ctx.last_thrust.fx / 50.0, ctx.last_thrust.fy / 50.0]),
             slew_complete: false,
+            ..EstimatorStatus::default()
         }
     }
 
