@@ -2,9 +2,7 @@
 //!
 //! Runs are shortened only where the scenario's criteria still fit the shorter run (a window
 //! the run does not reach is reported n/a, which would hide a failure, so every test also
-//! checks that nothing it relies on came out n/a). Scenarios whose FSW mode is not implemented
-//! yet are `#[ignore]`d with the reason; `cargo test -- --ignored` flies them and shows what
-//! fails.
+//! checks that nothing it relies on came out n/a).
 
 use freeflyer::run::{Report, Run, RunOptions, Verdict};
 use freeflyer::scenario::{BUILTIN, ScenarioFile};
