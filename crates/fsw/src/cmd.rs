@@ -964,18 +964,23 @@ mod tests {
         assert_eq!((d.accepted(), d.rejected()), (2, 2));
     }
 
-    /// Random bytes of every length 0..=40, fixed seed: the decoder never panics, anything not 16
-    /// bytes is a length rejection, and anything it accepts re-encodes to the same bytes.
-    #[test]
-    fn random_bytes_never_panic() {
-        let mut runner = TestRunner::new_with_rng(
+    /// 20 000 cases from a fixed seed, nothing persisted: the same cases every run.
+    fn seeded_runner(seed: u8) -> TestRunner {
+        TestRunner::new_with_rng(
             Config {
                 cases: 20_000,
                 failure_persistence: None,
                 ..Config::default()
             },
-            TestRng::from_seed(RngAlgorithm::ChaCha, &[7u8; 32]),
-        );
+            TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]),
+        )
+    }
+
+    /// Random bytes of every length 0..=40, fixed seed: the decoder never panics, anything not 16
+    /// bytes is a length rejection, and anything it accepts re-encodes to the same bytes.
+    #[test]
+    fn random_bytes_never_panic() {
+        let mut runner = seeded_runner(7);
         let params = p();
         runner
             .run(
@@ -1005,14 +1010,7 @@ mod tests {
             )
             .unwrap();
         // Random 16-byte packets with a valid CRC exercise the later checks.
-        let mut runner = TestRunner::new_with_rng(
-            Config {
-                cases: 20_000,
-                failure_persistence: None,
-                ..Config::default()
-            },
-            TestRng::from_seed(RngAlgorithm::ChaCha, &[11u8; 32]),
-        );
+        let mut runner = seeded_runner(11);
         runner
             .run(
                 &(0u8..12, any::<u16>(), any::<[u8; ARGS_LEN]>(), 0u8..8),
@@ -1039,14 +1037,7 @@ mod tests {
             .unwrap();
         // Object moves around their limits: accepted exactly when every field is in range (else
         // the first field out of range is named), and an accepted one re-encodes to its bytes.
-        let mut runner = TestRunner::new_with_rng(
-            Config {
-                cases: 20_000,
-                failure_persistence: None,
-                ..Config::default()
-            },
-            TestRng::from_seed(RngAlgorithm::ChaCha, &[13u8; 32]),
-        );
+        let mut runner = seeded_runner(13);
         runner
             .run(
                 &(

@@ -1162,14 +1162,7 @@ impl ArlController {
         let one_arm_rows;
         let rows: &[Objective] = match held {
             Some((_, body)) => {
-                one_arm_rows = [
-                    Objective::PointAcceleration(self.robot.tips[0]),
-                    Objective::PointAcceleration(self.robot.tips[1]),
-                    Objective::LinearMomentumRate,
-                    Objective::AngularMomentumRate,
-                    // Its place is taken by the free pin's row.
-                    Objective::BodyAngularAcceleration(body),
-                ];
+                one_arm_rows = one_arm_objectives(&self.robot, body);
                 &one_arm_rows
             }
             None => objectives.as_slice(),
@@ -1296,6 +1289,18 @@ impl ArlController {
             core::array::from_fn(|i| sdd / (t * t) * d[i]),
         )
     }
+}
+
+/// The rows of one arm holding an object on its pin: both tips (rows 0–3), L̇ and Ḣ (4–6), and
+/// at row 7 a placeholder whose place [`free_pin_row`] takes.
+fn one_arm_objectives(robot: &ArlRobot, body: dynamics::BodyId) -> [Objective; 5] {
+    [
+        Objective::PointAcceleration(robot.tips[0]),
+        Objective::PointAcceleration(robot.tips[1]),
+        Objective::LinearMomentumRate,
+        Objective::AngularMomentumRate,
+        Objective::BodyAngularAcceleration(body),
+    ]
 }
 
 /// Writes at row `row` of J^S the held object's free pin (paper §4: a passive joint carries no
@@ -1546,21 +1551,12 @@ mod tests {
         (robot, kin, body)
     }
 
-    fn one_arm_rows(robot: &ArlRobot, body: BodyId) -> [Objective; 5] {
-        [
-            Objective::PointAcceleration(robot.tips[0]),
-            Objective::PointAcceleration(robot.tips[1]),
-            Objective::LinearMomentumRate,
-            Objective::AngularMomentumRate,
-            Objective::BodyAngularAcceleration(body),
-        ]
-    }
-
     #[test]
     fn free_pin_row_is_the_mass_matrix_row_and_bias() {
         let (robot, kin, body) = one_arm_holding();
         let m = &robot.model;
-        let mut js = AugmentedJacobian::assemble(m, &kin, &one_arm_rows(&robot, body)).unwrap();
+        let mut js =
+            AugmentedJacobian::assemble(m, &kin, &one_arm_objectives(&robot, body)).unwrap();
         free_pin_row(m, &kin, &mut js, 7);
         // The composite-rigid-body M and Kane's velocity terms: a second algorithm.
         let mm = mass_matrix(m, &kin);
@@ -1578,7 +1574,8 @@ mod tests {
     fn one_arm_torques_leave_the_pin_free_and_give_the_commanded_accelerations() {
         let (robot, kin, body) = one_arm_holding();
         let m = &robot.model;
-        let mut js = AugmentedJacobian::assemble(m, &kin, &one_arm_rows(&robot, body)).unwrap();
+        let mut js =
+            AugmentedJacobian::assemble(m, &kin, &one_arm_objectives(&robot, body)).unwrap();
         free_pin_row(m, &kin, &mut js, 7);
         // Tip accelerations (m/s²), then L̇ and Ḣ of a jet on the base (N, N·m), then τ_pin = 0.
         let jet = dynamics::ExternalLoad {
