@@ -358,10 +358,7 @@ impl RunLog {
             self.keep(r);
 
             v.clear();
-            let controlled = matches!(
-                sim.fsw.mode(),
-                Mode::StationKeep | Mode::EndpointTrack | Mode::Slew
-            );
+            let controlled = crate::run::tips_controlled(sim.fsw.mode());
             for a in 0..2 {
                 v.push(if controlled {
                     dist(truth.tips[a], tlm.tip_desired[a])

@@ -312,6 +312,15 @@ pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfi
     c
 }
 
+/// Modes in which the controller drives the tips to references it reports (`tip_desired`):
+/// the tip errors of the summary and the log are taken in these.
+pub fn tips_controlled(mode: Mode) -> bool {
+    matches!(
+        mode,
+        Mode::StationKeep | Mode::EndpointTrack | Mode::Slew | Mode::Capture
+    )
+}
+
 /// A plant error from the scenario's `plant` table, named as in the file.
 fn sim_error(file: &ScenarioFile, e: SimError) -> RunError {
     match e {
@@ -454,8 +463,7 @@ impl Run {
             if mode != self.mode.0 {
                 self.mode = (mode, t);
             }
-            let tips_controlled =
-                matches!(mode, Mode::StationKeep | Mode::EndpointTrack | Mode::Slew);
+            let tips_controlled = tips_controlled(mode);
             let robot = self.sim.plant.robot_momentum();
             let sample = Sample {
                 t,

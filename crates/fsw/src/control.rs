@@ -504,6 +504,9 @@ impl ArlController {
                     }
                     self.tlm.holding = true;
                     self.object_from_tips(&object.params);
+                    self.refresh();
+                    let k = self.kin.clone();
+                    self.hold_object_here(&k);
                 } else if object.cups == 1 && count == 1 {
                     let arm = usize::from(engaged[1]);
                     if self.robot.grasp(arm, 0, &object.params).is_err() {
@@ -803,8 +806,13 @@ impl ArlController {
         if self.mode == Mode::Release {
             self.backoff = self.backoff_direction();
         }
+        self.hold_object_here(k);
+    }
+
+    /// The carry's reference: the held object where it is now, relative to the base (held still
+    /// relative to the base, the base's own estimate error cancels), no move under way.
+    fn hold_object_here(&mut self, k: &Kinematics<ARL_CAPACITY>) {
         if let Some((body, reference, _)) = self.robot.held_object() {
-            // Held still relative to the base: the base's own estimate error then cancels.
             let p = k
                 .point_position(&self.robot.model, reference)
                 .unwrap_or_else(Vector2::zeros);
@@ -1500,12 +1508,14 @@ impl Controller for ArlController {
             {
                 self.computed_torque(ctx, thrust, &k)
             }
-            // Until both plungers are out the chain is closed: hold the object, squeeze off.
-            Mode::TwoArmCarry | Mode::Release if self.tlm.holding => {
-                let squeeze = if self.mode == Mode::Release {
-                    0.0
-                } else {
+            // The chain is closed: carry. Squeeze only in TwoArmCarry; in Capture (both seated,
+            // the mode change due at the next slow cycle) and Release (until both plungers are
+            // out) the object is just held.
+            Mode::TwoArmCarry | Mode::Release | Mode::Capture if self.tlm.holding => {
+                let squeeze = if self.mode == Mode::TwoArmCarry {
                     ctx.squeeze
+                } else {
+                    0.0
                 };
                 self.carry(ctx, thrust, &k, squeeze)
             }
