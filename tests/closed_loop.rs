@@ -204,11 +204,18 @@ fn closed_chain_carry_squeezes_as_commanded() {
     let squeeze = 2.0;
     sim.command(&Command::SetSqueeze(squeeze));
     let (mut sum, mut n, mut worst_passive) = (0.0, 0usize, 0.0f64);
+    let (mut sum2, mut worst, mut worst_at) = (0.0, 0.0f64, 0.0);
     while sim.time() < Nanos::from_secs(16) {
         sim.step();
         if sim.time() >= Nanos::from_secs(6) {
             let t = sim.plant.truth();
-            sum += plant_squeeze(&t).expect("both pins in place");
+            let s = plant_squeeze(&t).expect("both pins in place");
+            sum += s;
+            sum2 += (s - squeeze) * (s - squeeze);
+            if (s - squeeze).abs() > worst {
+                worst = (s - squeeze).abs();
+                worst_at = t.time.0 as f64 * 1e-9;
+            }
             n += 1;
             let c = sim.fsw.controller().telemetry();
             assert!(c.holding);
@@ -217,13 +224,19 @@ fn closed_chain_carry_squeezes_as_commanded() {
         }
     }
     let mean = sum / n as f64;
+    let rms = (sum2 / n as f64).sqrt();
     println!(
-        "closed-chain carry, 6–16 s: plant pin forces squeeze {mean:.3} N on average for \
-         {squeeze} N commanded; passive pin torque ≤ {worst_passive:.1e} N·m"
+        "closed-chain carry, 6–16 s: plant pin forces squeeze {mean:.4} N on average for \
+         {squeeze} N commanded (RMS error {rms:.4} N, worst {worst:.3} N at {worst_at:.3} s); \
+         passive pin torque ≤ {worst_passive:.1e} N·m; grasp offsets {:?} mm",
+        sim.plant
+            .truth()
+            .grasp_offsets
+            .map(|o| o.map(|o| [(o[0] * 1e4).round() / 10.0, (o[1] * 1e4).round() / 10.0]))
     );
     assert!(worst_passive < 1e-9);
     assert!(
-        (mean - squeeze).abs() < 0.1 * squeeze,
+        (mean - squeeze).abs() < 0.01 * squeeze,
         "mean squeeze {mean} N"
     );
 }

@@ -4,8 +4,8 @@ use std::collections::VecDeque;
 
 use rapier2d_f64::prelude::{
     CoefficientCombineRule, ColliderBuilder, GenericJoint, Group, ImpulseJointHandle,
-    InteractionGroups, InteractionTestMode, JointAxis, MassProperties, PhysicsWorld, Pose,
-    RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
+    InteractionGroups, InteractionTestMode, JointAxesMask, JointAxis, MassProperties, PhysicsWorld,
+    Pose, RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
 };
 
 use crate::G;
@@ -185,8 +185,10 @@ pub struct Truth {
     /// Momentum of the robot and all objects about their joint centre of mass.
     pub momentum: Momentum,
     /// Arm joint constraint forces: force on the child link from its parent, world frame (N).
-    /// Rapier's last substep; within ~1 % of the step average in smooth motion, further off on
-    /// the step where the loads jump (tests/constraint_forces.rs).
+    /// Rapier's last substep, its impulses taken back through the solver's row
+    /// orthogonalisation (exact in statics: tests/squeeze_static.rs); within ~1 % of the step
+    /// average in smooth motion, further off on the step where the loads jump
+    /// (tests/constraint_forces.rs).
     pub joint_forces: [[f64; 2]; JOINT_COUNT],
     /// Gripper pin constraint forces: force on the object from the tip, world frame (N), when
     /// engaged; same caveats as `joint_forces`.
@@ -242,6 +244,77 @@ struct Sensors {
     vision: VisionPacket,
     vision_seq: u32,
     frame_seq: u32,
+}
+
+/// A revolute joint's constraint rows as rapier's solver builds them, to turn the impulses it
+/// writes back into the impulse it applied.
+///
+/// Rapier solves a joint's rows (lock along the two axes of joint frame 1, then the angular
+/// limit) after a modified Gram–Schmidt orthogonalisation in the inverse-mass metric
+/// (`JointConstraintHelper::finalize_constraints`): row i's Jacobian loses its projection on
+/// every earlier unbounded row, and the impulse it writes back for row i is the multiplier of
+/// that modified Jacobian. The lock rows couple through the anchors' lever arms (r × e terms),
+/// so `impulses[1]` is not the force along axis 1 alone: reading the written-back impulses as
+/// plain components along the frame axes misreports the force whenever an anchor sits off
+/// its body's centre of mass. For the two-arm-carry bar squeezed with 2 N that read 1.848 N,
+/// each pin's force turned 6.6° off the grasp line and 0.43 N net on a bar at rest
+/// (tests/squeeze_static.rs).
+struct JointRows {
+    /// Joint frame 1's axes, world.
+    axes: [[f64; 2]; 2],
+    /// Anchors from each body's centre of mass, world (m).
+    r1: [f64; 2],
+    r2: [f64; 2],
+    /// Sum of the two bodies' inverse masses per world axis (1/kg).
+    inv_mass: [f64; 2],
+    /// The bodies' inverse inertias (1/(kg·m²)).
+    inv_inertia: [f64; 2],
+    /// Whether the joint carries an angular limit row.
+    limited: bool,
+}
+
+impl JointRows {
+    /// Linear impulse on body 1 (world, N·s) from the written-back lock impulses along the two
+    /// axes and the limit impulse.
+    fn linear_impulse(&self, lambda: [f64; 3]) -> [f64; 2] {
+        // Each row: linear Jacobian, angular Jacobians on body 1 and body 2.
+        let mut rows: Vec<([f64; 2], f64, f64)> = self
+            .axes
+            .iter()
+            .map(|&e| (e, cross(self.r1, e), cross(self.r2, e)))
+            .collect();
+        if self.limited {
+            rows.push(([0.0; 2], 1.0, 1.0));
+        }
+        let dot = |a: &([f64; 2], f64, f64), b: &([f64; 2], f64, f64)| {
+            a.0[0] * self.inv_mass[0] * b.0[0]
+                + a.0[1] * self.inv_mass[1] * b.0[1]
+                + self.inv_inertia[0] * a.1 * b.1
+                + self.inv_inertia[1] * a.2 * b.2
+        };
+        // The lock rows have unbounded impulses and are orthogonalised against; the limit row
+        // (bounded) comes last and is not.
+        for j in 0..2 {
+            let djj = dot(&rows[j], &rows[j]);
+            if djj <= 0.0 {
+                continue;
+            }
+            for i in j + 1..rows.len() {
+                let c = dot(&rows[i], &rows[j]) / djj;
+                let rj = rows[j];
+                let ri = &mut rows[i];
+                ri.0 = [ri.0[0] - c * rj.0[0], ri.0[1] - c * rj.0[1]];
+                ri.1 -= c * rj.1;
+                ri.2 -= c * rj.2;
+            }
+        }
+        let mut out = [0.0; 2];
+        for (row, l) in rows.iter().zip(lambda) {
+            out[0] += l * row.0[0];
+            out[1] += l * row.0[1];
+        }
+        out
+    }
 }
 
 /// An engaged gripper's pin joint. It is made where the plunger landed, within the capture
@@ -1134,9 +1207,26 @@ impl Plant {
         let gap = (a1 - a2).length();
         let rot: Rotation = b1.rotation() * j.data.local_frame1.rotation;
         let sub_dt = self.dt() / self.config.substeps as f64;
-        // Rapier stores the impulse on body 1; the force on body 2 is its opposite.
-        let f = -rot.transform_vector(Vector::new(j.impulses[0], j.impulses[1])) / sub_dt;
-        Some((gap, arr(f)))
+        let p1 = b1.mass_properties();
+        let p2 = b2.mass_properties();
+        let rows = JointRows {
+            axes: [
+                arr(rot.transform_vector(Vector::new(1.0, 0.0))),
+                arr(rot.transform_vector(Vector::new(0.0, 1.0))),
+            ],
+            r1: arr(a1 - b1.center_of_mass()),
+            r2: arr(a2 - b2.center_of_mass()),
+            inv_mass: arr(p1.effective_inv_mass + p2.effective_inv_mass),
+            inv_inertia: [
+                p1.effective_world_inv_inertia,
+                p2.effective_world_inv_inertia,
+            ],
+            limited: j.data.limit_axes.contains(JointAxesMask::ANG_X),
+        };
+        let limit = j.data.limits[JointAxis::AngX as usize].impulse;
+        let impulse = rows.linear_impulse([j.impulses[0], j.impulses[1], limit]);
+        // Rapier applies the impulse to body 1; the force on body 2 is its opposite.
+        Some((gap, [-impulse[0] / sub_dt, -impulse[1] / sub_dt]))
     }
 
     /// Largest anchor separation over all arm joints and engaged pins (m).
