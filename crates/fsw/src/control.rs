@@ -86,6 +86,9 @@ const UNMODELLED_TIME: f64 = 1.0;
 /// four arm joints.
 const OBJECT_COORDINATE: usize = 3 + JOINT_COUNT;
 
+/// The row of J^S that the free pin's equation takes while one arm holds an object.
+const FREE_PIN_ROW: usize = 7;
+
 /// Past base poses kept for matching late vision packets (one per fast cycle).
 const HISTORY: usize = 64;
 
@@ -225,6 +228,12 @@ const OBJECT_ALPHA: f64 = 0.2;
 const OBJECT_BETA: f64 = 0.01;
 
 impl ObjectTrack {
+    /// Where a point fixed in the object's frame is now, by the track (table frame, m).
+    fn point(&self, local: Vector2<f64>) -> [f64; 2] {
+        let r = rot(self.pose.theta, [local.x, local.y]);
+        [self.pose.x + r[0], self.pose.y + r[1]]
+    }
+
     fn predict(&mut self, dt: f64) {
         self.pose.x += self.velocity[0] * dt;
         self.pose.y += self.velocity[1] * dt;
@@ -387,6 +396,22 @@ fn min_jerk(tau: f64) -> (f64, f64, f64) {
     )
 }
 
+/// A minimum-jerk move from `start` by `delta` in `duration` s, `t` s after it began: position,
+/// velocity and acceleration, each component p = start + s(τ) δ with τ = t / duration.
+fn min_jerk_path<const K: usize>(
+    start: [f64; K],
+    delta: [f64; K],
+    duration: f64,
+    t: f64,
+) -> ([f64; K], [f64; K], [f64; K]) {
+    let (s, sd, sdd) = min_jerk(t / duration);
+    (
+        core::array::from_fn(|i| start[i] + s * delta[i]),
+        core::array::from_fn(|i| sd / duration * delta[i]),
+        core::array::from_fn(|i| sdd / (duration * duration) * delta[i]),
+    )
+}
+
 impl ArlController {
     /// A controller for the robot of `cfg`, not yet initialized (it waits for the first vision
     /// packet before it reports a healthy estimate).
@@ -504,18 +529,12 @@ impl ArlController {
                     }
                     self.tlm.holding = true;
                     self.object_from_tips(&object.params);
-                    self.refresh();
-                    let k = self.kin.clone();
-                    self.hold_object_here(&k);
                 } else if object.cups == 1 && count == 1 {
                     let arm = usize::from(engaged[1]);
                     if self.robot.grasp(arm, 0, &object.params).is_err() {
                         return;
                     }
                     self.object_from_track(arm);
-                    // Hold what was caught where it is: tips and base stay as they are now.
-                    self.refresh();
-                    self.hold_here();
                 } else {
                     return;
                 }
@@ -523,6 +542,12 @@ impl ArlController {
                 // The momenta now count the object, moving with the tips that hold it.
                 if let Some(m) = self.momentum_for(self.base_velocity) {
                     self.momentum = m;
+                }
+                if self.tlm.holding {
+                    self.hold_object_here();
+                } else {
+                    // Hold what was caught where it is: tips and base stay as they are now.
+                    self.hold_here();
                 }
             }
             Configuration::TwoArmHolding { .. } => {
@@ -535,6 +560,15 @@ impl ArlController {
             }
             _ => {}
         }
+    }
+
+    /// Tip `a`'s estimated position relative to the base, in the base frame (m).
+    fn tip_in_base_frame(&self, a: usize) -> [f64; 2] {
+        let tip = self
+            .kin
+            .point_position(&self.robot.model, self.robot.tips[a])
+            .unwrap_or_else(Vector2::zeros);
+        rot(-self.pose[2], [tip.x - self.pose[0], tip.y - self.pose[1]])
     }
 
     /// Object angle (relative to arm `arm`'s forearm) and rate from its vision track.
@@ -550,13 +584,7 @@ impl ArlController {
     /// References from here: both tips held where they are relative to the base, the base held
     /// where it is, no approach under way.
     fn hold_here(&mut self) {
-        for a in 0..2 {
-            let tip = self
-                .kin
-                .point_position(&self.robot.model, self.robot.tips[a])
-                .unwrap_or_else(Vector2::zeros);
-            self.held_tips[a] = rot(-self.pose[2], [tip.x - self.pose[0], tip.y - self.pose[1]]);
-        }
+        self.held_tips = core::array::from_fn(|a| self.tip_in_base_frame(a));
         self.reach_since = [None; 2];
         self.capture_plan = None;
         self.entry_pose = self.pose;
@@ -791,8 +819,7 @@ impl ArlController {
                 .point_position(&self.robot.model, self.robot.tips[a])
                 .unwrap_or_else(Vector2::zeros);
             self.circle_centre[a] = [tip.x - r, tip.y];
-            let rel = rot(-self.pose[2], [tip.x - self.pose[0], tip.y - self.pose[1]]);
-            self.held_tips[a] = rel;
+            self.held_tips[a] = self.tip_in_base_frame(a);
         }
         self.slew_start = [k.system_com.x, k.system_com.y];
         self.slew_complete = false;
@@ -806,18 +833,19 @@ impl ArlController {
         if self.mode == Mode::Release {
             self.backoff = self.backoff_direction();
         }
-        self.hold_object_here(k);
+        self.hold_object_here();
     }
 
     /// The carry's reference: the held object where it is now, relative to the base (held still
     /// relative to the base, the base's own estimate error cancels), no move under way.
-    fn hold_object_here(&mut self, k: &Kinematics<ARL_CAPACITY>) {
+    fn hold_object_here(&mut self) {
         if let Some((body, reference, _)) = self.robot.held_object() {
-            let p = k
+            let p = self
+                .kin
                 .point_position(&self.robot.model, reference)
                 .unwrap_or_else(Vector2::zeros);
             let rel = rot(-self.pose[2], [p.x - self.pose[0], p.y - self.pose[1]]);
-            self.carry_goal = [rel[0], rel[1], wrap(k.angle[body] - self.pose[2])];
+            self.carry_goal = [rel[0], rel[1], wrap(self.kin.angle[body] - self.pose[2])];
             self.carry_move = None;
         }
     }
@@ -946,9 +974,8 @@ impl ArlController {
             return 0;
         };
         let dist = |c: usize| {
-            let cup = object.params.cups[c];
-            let w = rot(track.pose.theta, [cup.x, cup.y]);
-            libm::hypot(track.pose.x + w[0] - tip.x, track.pose.y + w[1] - tip.y)
+            let cup = track.point(object.params.cups[c]);
+            libm::hypot(cup[0] - tip.x, cup[1] - tip.y)
         };
         usize::from(dist(1) < dist(0))
     }
@@ -961,9 +988,7 @@ impl ArlController {
             return [None; 2];
         };
         if object.cups < 2 {
-            let c = object.params.cups[0];
-            let r = rot(track.pose.theta, [c.x, c.y]);
-            let cup = [track.pose.x + r[0], track.pose.y + r[1]];
+            let cup = track.point(object.params.cups[0]);
             let dist = |a: usize| {
                 let (p, _, _) = self.held_tip(a);
                 libm::hypot(cup[0] - p[0], cup[1] - p[1])
@@ -1175,7 +1200,7 @@ impl ArlController {
             }
             None => objectives.as_slice(),
         };
-        let passive = held.map(|_| 7);
+        let passive = held.map(|_| FREE_PIN_ROW);
         let Some((udot, jet)) = self.solve_accelerations(k, thrust, &mut targets, 4, rows, passive)
         else {
             return [0.0; JOINT_COUNT];
@@ -1288,19 +1313,17 @@ impl ArlController {
         let Some((mv, t0)) = self.carry_move else {
             return (g, [0.0; 3], [0.0; 3]);
         };
-        let t = mv.duration.max(1e-3);
-        let (s, sd, sdd) = min_jerk((ctx.now - t0).as_secs_f64() / t);
-        let d = [mv.dx, mv.dy, mv.dtheta];
-        (
-            core::array::from_fn(|i| g[i] + s * d[i]),
-            core::array::from_fn(|i| sd / t * d[i]),
-            core::array::from_fn(|i| sdd / (t * t) * d[i]),
+        min_jerk_path(
+            g,
+            [mv.dx, mv.dy, mv.dtheta],
+            mv.duration.max(1e-3),
+            (ctx.now - t0).as_secs_f64(),
         )
     }
 }
 
 /// The rows of one arm holding an object on its pin: both tips (rows 0–3), L̇ and Ḣ (4–6), and
-/// at row 7 a placeholder whose place [`free_pin_row`] takes.
+/// at [`FREE_PIN_ROW`] a placeholder whose place [`free_pin_row`] takes.
 fn one_arm_objectives(robot: &ArlRobot, body: dynamics::BodyId) -> [Objective; 5] {
     [
         Objective::PointAcceleration(robot.tips[0]),
@@ -1398,83 +1421,63 @@ impl Controller for ArlController {
             .map_or(1.0, |js| js.j[(2, 2)].max(1e-3));
         let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
         let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
-        let soft = if self.robot.held_object().is_some() {
-            CARRY_ATTITUDE_SCALE
-        } else {
-            1.0
-        };
-        let (kpa, kda) = (soft * kpa, libm::sqrt(soft) * kda);
         let held = self.robot.held_object().is_some();
+        let soft = if held { CARRY_ATTITUDE_SCALE } else { 1.0 };
+        let (kpa, kda) = (soft * kpa, libm::sqrt(soft) * kda);
         let approach = self
             .capture_plan
             .filter(|_| self.mode == Mode::Capture && !held);
-        let (force, heading_goal) = match (self.mode, approach) {
-            (Mode::Capture, Some(plan)) => {
-                let (pd, vd, ad) = self.capture_reference(&plan, ctx.now);
-                let v = self.base_velocity;
-                let mut f = [0.0; 2];
-                for i in 0..2 {
-                    f[i] = m * (ad[i] + kp * (pd[i] - self.pose[i]) + kd * (vd[i] - v[i]));
-                }
-                (f, goal.theta)
-            }
-            (Mode::Release, _) => {
-                // Back away on a minimum-jerk line from where the release began.
-                let t = (ctx.now - self.mode_entry).as_secs_f64();
-                let (s, sd, sdd) = min_jerk(t / RELEASE_TIME);
-                let v = self.base_velocity;
-                let mut f = [0.0; 2];
-                for i in 0..2 {
-                    let d = RELEASE_BACKOFF * self.backoff[i];
-                    let pd = self.entry_pose[i] + s * d;
-                    let vd = sd / RELEASE_TIME * d;
-                    let ad = sdd / (RELEASE_TIME * RELEASE_TIME) * d;
-                    f[i] = m * (ad + kp * (pd - self.pose[i]) + kd * (vd - v[i]));
-                }
-                (f, self.entry_pose[2])
-            }
+        let t = (ctx.now - self.mode_entry).as_secs_f64();
+        let still = |p: [f64; 2]| (p, [0.0; 2], [0.0; 2]);
+        let entry = [self.entry_pose[0], self.entry_pose[1]];
+        // The reference (position, velocity, acceleration) of the base's reference point, or in
+        // a slew of the system centre of mass, and the heading goal.
+        let ((pd, vd, ad), heading_goal) = match (self.mode, approach) {
+            (Mode::Capture, Some(plan)) => (self.capture_reference(&plan, ctx.now), goal.theta),
+            // Back away on a minimum-jerk line from where the release began.
+            (Mode::Release, _) => (
+                min_jerk_path(
+                    entry,
+                    [
+                        RELEASE_BACKOFF * self.backoff[0],
+                        RELEASE_BACKOFF * self.backoff[1],
+                    ],
+                    RELEASE_TIME,
+                    t,
+                ),
+                self.entry_pose[2],
+            ),
+            // Hold where the grasp was made, not at a station point set before the approach.
             (Mode::TwoArmCarry, _) | (Mode::Capture, _) if held => {
-                // Hold where the grasp was made, not at a station point set before the approach.
-                let e = [
-                    self.entry_pose[0] - self.pose[0],
-                    self.entry_pose[1] - self.pose[1],
-                ];
-                let v = self.base_velocity;
-                (
-                    [m * (kp * e[0] - kd * v[0]), m * (kp * e[1] - kd * v[1])],
-                    self.entry_pose[2],
-                )
+                (still(entry), self.entry_pose[2])
             }
-            (Mode::Slew, _) => {
-                // Centre of mass along a minimum-jerk line to the station point (paper §8).
-                let d = self.cfg.slew.duration;
-                let t = (ctx.now - self.mode_entry).as_secs_f64();
-                let (s, sd, sdd) = min_jerk(t / d);
-                let delta = [goal.x - self.slew_start[0], goal.y - self.slew_start[1]];
-                let c = k.system_com;
-                let cv = k.system_com_velocity;
-                let mut f = [0.0; 2];
-                for i in 0..2 {
-                    let pd = self.slew_start[i] + s * delta[i];
-                    let vd = sd / d * delta[i];
-                    let ad = sdd / (d * d) * delta[i];
-                    f[i] = m * (ad + kp * (pd - c[i]) + kd * (vd - cv[i]));
-                }
-                let err = libm::hypot(goal.x - c.x, goal.y - c.y);
-                if t >= d && err < 0.01 && libm::hypot(cv.x, cv.y) < 0.005 {
-                    self.slew_complete = true;
-                }
-                (f, goal.theta)
-            }
-            _ => {
-                let e = [goal.x - self.pose[0], goal.y - self.pose[1]];
-                let v = self.base_velocity;
-                (
-                    [m * (kp * e[0] - kd * v[0]), m * (kp * e[1] - kd * v[1])],
-                    goal.theta,
-                )
-            }
+            // Centre of mass along a minimum-jerk line to the station point (paper §8).
+            (Mode::Slew, _) => (
+                min_jerk_path(
+                    self.slew_start,
+                    [goal.x - self.slew_start[0], goal.y - self.slew_start[1]],
+                    self.cfg.slew.duration,
+                    t,
+                ),
+                goal.theta,
+            ),
+            _ => (still([goal.x, goal.y]), goal.theta),
         };
+        let (p, v) = if self.mode == Mode::Slew {
+            let (c, cv) = (k.system_com, k.system_com_velocity);
+            let err = libm::hypot(goal.x - c.x, goal.y - c.y);
+            if t >= self.cfg.slew.duration && err < 0.01 && libm::hypot(cv.x, cv.y) < 0.005 {
+                self.slew_complete = true;
+            }
+            ([c.x, c.y], [cv.x, cv.y])
+        } else {
+            (
+                [self.pose[0], self.pose[1]],
+                [self.base_velocity[0], self.base_velocity[1]],
+            )
+        };
+        let force: [f64; 2] =
+            core::array::from_fn(|i| m * (ad[i] + kp * (pd[i] - p[i]) + kd * (vd[i] - v[i])));
         let eth = wrap(heading_goal - self.pose[2]);
         let tz = inertia * (kpa * eth - kda * self.base_velocity[2]);
         let fb = rot(-self.pose[2], force);
@@ -1567,16 +1570,16 @@ mod tests {
         let m = &robot.model;
         let mut js =
             AugmentedJacobian::assemble(m, &kin, &one_arm_objectives(&robot, body)).unwrap();
-        free_pin_row(m, &kin, &mut js, 7);
+        free_pin_row(m, &kin, &mut js, FREE_PIN_ROW);
         // The composite-rigid-body M and Kane's velocity terms: a second algorithm.
         let mm = mass_matrix(m, &kin);
         let c = dynamics::mass_matrix::bias_forces(m, &kin);
         let scale = mm.abs().max();
         for col in 0..m.dofs() {
-            let d = (js.j[(7, col)] - mm[(OBJECT_COORDINATE, col)]).abs();
+            let d = (js.j[(FREE_PIN_ROW, col)] - mm[(OBJECT_COORDINATE, col)]).abs();
             assert!(d <= 1e-12 * scale, "column {col}: {d}");
         }
-        let d = (js.bias[7] - c[OBJECT_COORDINATE]).abs();
+        let d = (js.bias[FREE_PIN_ROW] - c[OBJECT_COORDINATE]).abs();
         assert!(d <= 1e-12 * c.abs().max().max(1e-3), "bias: {d}");
     }
 
@@ -1586,7 +1589,7 @@ mod tests {
         let m = &robot.model;
         let mut js =
             AugmentedJacobian::assemble(m, &kin, &one_arm_objectives(&robot, body)).unwrap();
-        free_pin_row(m, &kin, &mut js, 7);
+        free_pin_row(m, &kin, &mut js, FREE_PIN_ROW);
         // Tip accelerations (m/s²), then L̇ and Ḣ of a jet on the base (N, N·m), then τ_pin = 0.
         let jet = dynamics::ExternalLoad {
             body: 0,
