@@ -251,7 +251,7 @@ impl RunLog {
 
     /// Called after every base tick `tick` (1-based); logs at the channel rates.
     pub fn tick(&mut self, tick: u64, sim: &Simulation, station: Pose2, timing: &TickTiming) {
-        let t_ns = sim.time().0;
+        let t_ns = sim.time().as_nanos();
         let truth = sim.plant.truth();
         // The impulse the flight software believes it commanded, integrated every tick.
         let dt = sim.plant.dt();

@@ -9,7 +9,7 @@ use fsw::events::{EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
-use fsw::time::Nanos;
+use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
 use crate::logging::RunLog;
@@ -250,7 +250,7 @@ pub struct Run {
     pub sim: Simulation,
     /// The scenario.
     pub file: ScenarioFile,
-    end: Nanos,
+    end: Instant,
     next_action: usize,
     station: Pose2,
     tick: u64,
@@ -353,7 +353,7 @@ impl Run {
         let i = file.plant.initial.base;
         Ok(Self {
             sim,
-            end: Nanos((duration * 1e9).round() as u64),
+            end: Instant::from_nanos((duration * 1e9).round() as u64),
             next_action: 0,
             station: Pose2 {
                 x: i.x,
@@ -391,7 +391,7 @@ impl Run {
     }
 
     /// The run's end (plant clock).
-    pub fn end(&self) -> Nanos {
+    pub fn end(&self) -> Instant {
         self.end
     }
 
@@ -409,7 +409,7 @@ impl Run {
     pub fn step(&mut self) {
         let now = self.sim.time();
         while let Some(a) = self.file.timeline.get(self.next_action) {
-            if Nanos((a.at * 1e9).round() as u64) > now {
+            if Instant::from_nanos((a.at * 1e9).round() as u64) > now {
                 break;
             }
             let cmd = match a.action {

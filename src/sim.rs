@@ -7,7 +7,7 @@ use fsw::fdir::FdirConfig;
 use fsw::hw::{ActuatorFrame, SensorFrame};
 use fsw::params::{ParamError, ParamId};
 use fsw::thrusters::{GeometryError, Thruster, ThrusterGeometry};
-use fsw::time::{LockstepClock, Nanos};
+use fsw::time::{Instant, LockstepClock};
 use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
 
 use crate::config::{ConfigError, arl_params};
@@ -118,7 +118,7 @@ impl Simulation {
     }
 
     /// Simulated time (plant clock).
-    pub fn time(&self) -> Nanos {
+    pub fn time(&self) -> Instant {
         self.plant.time()
     }
 
@@ -167,7 +167,7 @@ impl Simulation {
     }
 
     /// Steps until `t` (plant clock).
-    pub fn run_until(&mut self, t: Nanos) {
+    pub fn run_until(&mut self, t: Instant) {
         while self.plant.time() < t {
             self.step();
         }

@@ -5,7 +5,7 @@ use freeflyer::sim::Simulation;
 use fsw::cmd::Command;
 use fsw::hw::Pose2;
 use fsw::modes::Mode;
-use fsw::time::Nanos;
+use fsw::time::{Duration, Instant};
 use plant::{PlantConfig, RobotSpec, Scenario};
 
 fn spec() -> RobotSpec {
@@ -27,13 +27,13 @@ fn wrap(a: f64) -> f64 {
 }
 
 fn settle_to(sim: &mut Simulation, mode: Mode) {
-    sim.run_until(Nanos::from_millis(200));
+    sim.run_until(Instant::EPOCH + Duration::from_millis(200));
     sim.command(&Command::SetMode(Mode::Idle));
-    sim.run_until(Nanos::from_millis(500));
+    sim.run_until(Instant::EPOCH + Duration::from_millis(500));
     let start = sim.plant.truth().state.base;
     sim.command(&Command::SetStationPoint(start));
     sim.command(&Command::SetMode(mode));
-    sim.run_until(Nanos::from_millis(800));
+    sim.run_until(Instant::EPOCH + Duration::from_millis(800));
     assert_eq!(sim.fsw.mode(), mode, "mode reached");
 }
 
@@ -43,12 +43,12 @@ fn station_keeping_holds_the_base_while_the_arms_move() {
     settle_to(&mut sim, Mode::StationKeep);
     let goal: Pose2 = sim.plant.truth().state.base;
     let (mut worst_p, mut worst_th, mut worst_est) = (0.0f64, 0.0f64, 0.0f64);
-    let t_end = Nanos::from_secs(30);
+    let t_end = Instant::EPOCH + Duration::from_secs(30);
     let mut n = 0;
     while sim.time() < t_end {
         sim.step();
         n += 1;
-        if sim.time() >= Nanos::from_secs(5) && n % 10 == 0 {
+        if sim.time() >= Instant::EPOCH + Duration::from_secs(5) && n % 10 == 0 {
             let truth = sim.plant.truth();
             let b = truth.state.base;
             worst_p = worst_p.max((b.x - goal.x).hypot(b.y - goal.y));
@@ -93,12 +93,12 @@ fn free_floating_tips_track_circles() {
     .unwrap();
     settle_to(&mut sim, Mode::EndpointTrack);
     let (mut sum2, mut count, mut worst) = (0.0, 0usize, 0.0f64);
-    let t_end = Nanos::from_secs(25);
+    let t_end = Instant::EPOCH + Duration::from_secs(25);
     let mut n = 0;
     while sim.time() < t_end {
         sim.step();
         n += 1;
-        if sim.time() >= Nanos::from_secs(5) && n % 4 == 0 {
+        if sim.time() >= Instant::EPOCH + Duration::from_secs(5) && n % 4 == 0 {
             let truth = sim.plant.truth();
             let tlm = sim.fsw.controller().telemetry();
             for a in 0..2 {
@@ -151,10 +151,10 @@ fn vision_tracks_a_drifting_object() {
     sim.command(&Command::SetMode(Mode::Idle));
     let (mut worst_p, mut worst_v) = (0.0f64, 0.0f64);
     let mut n = 0;
-    while sim.time() < Nanos::from_secs(10) {
+    while sim.time() < Instant::EPOCH + Duration::from_secs(10) {
         sim.step();
         n += 1;
-        if sim.time() >= Nanos::from_secs(3) && n % 10 == 0 {
+        if sim.time() >= Instant::EPOCH + Duration::from_secs(3) && n % 10 == 0 {
             let truth = sim.plant.object_state(0).unwrap();
             let track = sim.fsw.controller().telemetry().objects[0].expect("object tracked");
             let p = track.pose;
@@ -199,22 +199,22 @@ fn closed_chain_carry_squeezes_as_commanded() {
     settle_to(&mut sim, Mode::StationKeep);
     // The cups start under the tips: Capture sends both plungers down by itself.
     sim.command(&Command::SetMode(Mode::Capture));
-    sim.run_until(Nanos::from_secs(4));
+    sim.run_until(Instant::EPOCH + Duration::from_secs(4));
     assert_eq!(sim.fsw.mode(), Mode::TwoArmCarry, "both grippers seated");
     let squeeze = 2.0;
     sim.command(&Command::SetSqueeze(squeeze));
     let (mut sum, mut n, mut worst_passive) = (0.0, 0usize, 0.0f64);
     let (mut sum2, mut worst, mut worst_at) = (0.0, 0.0f64, 0.0);
-    while sim.time() < Nanos::from_secs(16) {
+    while sim.time() < Instant::EPOCH + Duration::from_secs(16) {
         sim.step();
-        if sim.time() >= Nanos::from_secs(6) {
+        if sim.time() >= Instant::EPOCH + Duration::from_secs(6) {
             let t = sim.plant.truth();
             let s = plant_squeeze(&t).expect("both pins in place");
             sum += s;
             sum2 += (s - squeeze) * (s - squeeze);
             if (s - squeeze).abs() > worst {
                 worst = (s - squeeze).abs();
-                worst_at = t.time.0 as f64 * 1e-9;
+                worst_at = t.time.as_secs_f64();
             }
             n += 1;
             let c = sim.fsw.controller().telemetry();

@@ -175,7 +175,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     );
     let wall = WallClock::new();
     let started = Instant::now();
-    let end_ms = run.end().0 / 1_000_000;
+    let end_ms = run.end().as_nanos() / 1_000_000;
     let bar = std::io::stdout().is_terminal().then(|| {
         let b = indicatif::ProgressBar::with_draw_target(
             Some(end_ms),
@@ -195,12 +195,12 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             wall.sleep_until(run.sim.time());
         }
         let t = run.sim.time();
-        if t.0.is_multiple_of(100_000_000) {
+        if t.as_nanos().is_multiple_of(100_000_000) {
             let frac = t.as_secs_f64() / run.end().as_secs_f64();
             let mode = mode_name(run.sim.fsw.mode());
             match &bar {
                 Some(b) => {
-                    b.set_position(t.0 / 1_000_000);
+                    b.set_position(t.as_nanos() / 1_000_000);
                     b.set_message(mode);
                 }
                 None if frac + 1e-9 >= next_line => {

@@ -35,7 +35,7 @@ use crate::hw::{JOINT_COUNT, MAX_VISION_OBJECTS, Pose2};
 use crate::modes::Mode;
 use crate::params::ParamId;
 use crate::thrusters::Wrench;
-use crate::time::Nanos;
+use crate::time::Instant;
 
 type V = SVector<f64, ARL_CAPACITY>;
 
@@ -220,7 +220,7 @@ pub struct ObjectTrack {
     /// Velocity [vx, vy (m/s), ω (rad/s)].
     pub velocity: [f64; 3],
     /// Time of the last image that saw it.
-    pub seen: Nanos,
+    pub seen: Instant,
 }
 
 /// α-β gains of the object tracker, per vision packet.
@@ -242,7 +242,7 @@ impl ObjectTrack {
 
     /// Folds in a sighting taken at `stamp`, `age` seconds before now, `period` after the
     /// previous one.
-    fn update(&mut self, z: Pose2, stamp: Nanos, age: f64, period: f64) {
+    fn update(&mut self, z: Pose2, stamp: Instant, age: f64, period: f64) {
         let v = self.velocity;
         // Where the object was when the image was taken, by the track.
         let then = [
@@ -323,14 +323,14 @@ pub struct ArlController {
     base_velocity: [f64; 3],
     q: [f64; JOINT_COUNT],
     qd: [f64; JOINT_COUNT],
-    history: [(Nanos, [f64; 3]); HISTORY],
+    history: [(Instant, [f64; 3]); HISTORY],
     history_len: usize,
     history_head: usize,
     vision_seq: Option<u32>,
-    vision_stamp: Option<Nanos>,
+    vision_stamp: Option<Instant>,
     unmodelled: [f64; 2],
     mode: Mode,
-    mode_entry: Nanos,
+    mode_entry: Instant,
     circle_centre: [[f64; 2]; 2],
     held_tips: [[f64; 2]; 2],
     slew_start: [f64; 2],
@@ -342,13 +342,13 @@ pub struct ArlController {
     /// TwoArmCarry, then where the last commanded move started.
     carry_goal: [f64; 3],
     /// The object move being flown from `carry_goal`, and when it was commanded.
-    carry_move: Option<(ObjectMove, Nanos)>,
+    carry_move: Option<(ObjectMove, Instant)>,
     /// The cup each tip goes for in Capture (none: that tip stays held).
     capture_cups: [Option<usize>; 2],
     /// The base's approach in Capture.
     capture_plan: Option<CapturePlan>,
     /// When each tip's cup came within reach in this Capture.
-    reach_since: [Option<Nanos>; 2],
+    reach_since: [Option<Instant>; 2],
     /// Grippers Capture has sent down (bit per gripper); they stay down until the mode ends.
     grip_latched: u8,
     /// Base pose at entry to the current mode (m, m, rad).
@@ -429,14 +429,14 @@ impl ArlController {
             base_velocity: [0.0; 3],
             q: [0.0; JOINT_COUNT],
             qd: [0.0; JOINT_COUNT],
-            history: [(Nanos::ZERO, [0.0; 3]); HISTORY],
+            history: [(Instant::EPOCH, [0.0; 3]); HISTORY],
             history_len: 0,
             history_head: 0,
             vision_seq: None,
             vision_stamp: None,
             unmodelled: [0.0; 2],
             mode: Mode::Safe,
-            mode_entry: Nanos::ZERO,
+            mode_entry: Instant::EPOCH,
             circle_centre: [[0.0; 2]; 2],
             held_tips: [[0.0; 2]; 2],
             slew_start: [0.0; 2],
@@ -667,7 +667,7 @@ impl ArlController {
         Some(m)
     }
 
-    fn pose_at(&self, t: Nanos) -> Option<[f64; 3]> {
+    fn pose_at(&self, t: Instant) -> Option<[f64; 3]> {
         // Newest first; the first entry at or before `t`.
         for k in 0..self.history_len {
             let idx = (self.history_head + HISTORY - 1 - k) % HISTORY;
@@ -678,7 +678,7 @@ impl ArlController {
         None
     }
 
-    fn record(&mut self, now: Nanos) {
+    fn record(&mut self, now: Instant) {
         self.history[self.history_head] = (now, self.pose);
         self.history_head = (self.history_head + 1) % HISTORY;
         self.history_len = (self.history_len + 1).min(HISTORY);
@@ -736,7 +736,7 @@ impl ArlController {
             return;
         }
         let period = match self.vision_stamp {
-            Some(t0) if v.stamp > t0 => (v.stamp - t0).as_secs_f64(),
+            Some(t0) if v.stamp > t0 => v.stamp.seconds_since(t0),
             _ => 1.0 / 30.0,
         };
         self.vision_stamp = Some(v.stamp);
@@ -780,9 +780,9 @@ impl ArlController {
     /// Folds the packet's object sightings into their tracks.
     fn track_objects(&mut self, ctx: &FastContext<'_>) {
         let v = &ctx.sensors.vision;
-        let age = (ctx.now - v.stamp).as_secs_f64();
+        let age = ctx.now.seconds_since(v.stamp);
         let period = match self.vision_stamp {
-            Some(t0) if v.stamp > t0 => (v.stamp - t0).as_secs_f64(),
+            Some(t0) if v.stamp > t0 => v.stamp.seconds_since(t0),
             _ => 1.0 / 30.0,
         };
         for seen in v.objects.iter().flatten() {
@@ -887,14 +887,14 @@ impl ArlController {
     }
 
     /// Tip targets for the current mode: (position, velocity, feed-forward acceleration).
-    fn tip_targets(&self, now: Nanos, t: f64) -> [([f64; 2], [f64; 2], [f64; 2]); 2] {
+    fn tip_targets(&self, now: Instant, t: f64) -> [([f64; 2], [f64; 2], [f64; 2]); 2] {
         core::array::from_fn(
             |a| match (self.mode, self.reach_since[a], self.cup_target(a)) {
                 (Mode::EndpointTrack | Mode::StationKeep, _, _) => self.circle(a, t),
                 (Mode::Capture, Some(since), Some(cup)) => {
                     // Minimum-jerk blend from the held reference onto the cup.
                     let held = self.held_tip(a);
-                    let (s, sd, sdd) = min_jerk((now - since).as_secs_f64() / CAPTURE_BLEND);
+                    let (s, sd, sdd) = min_jerk(now.seconds_since(since) / CAPTURE_BLEND);
                     let (sd, sdd) = (sd / CAPTURE_BLEND, sdd / (CAPTURE_BLEND * CAPTURE_BLEND));
                     let mut out = ([0.0; 2], [0.0; 2], [0.0; 2]);
                     for i in 0..2 {
@@ -928,7 +928,7 @@ impl ArlController {
 
     /// Starts a tip's move onto its cup when the cup comes within [`CAPTURE_REACH`] of where the
     /// tip is held; the move is dropped if the cup gets away to twice that.
-    fn follow_reach(&mut self, now: Nanos) {
+    fn follow_reach(&mut self, now: Instant) {
         for a in 0..2 {
             let d = self.cup_distance_from_held(a);
             self.reach_since[a] = match (self.reach_since[a], d) {
@@ -1063,8 +1063,12 @@ impl ArlController {
 
     /// The base reference in Capture: the planned approach, then the live intercept (position
     /// and velocity matched to the target's track).
-    fn capture_reference(&self, plan: &CapturePlan, now: Nanos) -> ([f64; 2], [f64; 2], [f64; 2]) {
-        let t = (now - self.mode_entry).as_secs_f64();
+    fn capture_reference(
+        &self,
+        plan: &CapturePlan,
+        now: Instant,
+    ) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let t = now.seconds_since(self.mode_entry);
         if t >= plan.duration
             && let Some((p, v)) = self.intercept(0.0)
         {
@@ -1156,7 +1160,7 @@ impl ArlController {
         k: &Kinematics<ARL_CAPACITY>,
     ) -> [f64; JOINT_COUNT] {
         let m = &self.robot.model;
-        let t = (ctx.now - self.mode_entry).as_secs_f64();
+        let t = ctx.now.seconds_since(self.mode_entry);
         // One arm holding an object on its pin: both tips, the momenta, and the pin torque-free.
         let held = match self.robot.configuration() {
             Configuration::OneArmHolding { arm } => {
@@ -1301,7 +1305,7 @@ impl ArlController {
             && self.carry_move.is_none_or(|(_, t)| t != stamp)
         {
             if let Some((old, t0)) = self.carry_move {
-                let (s, _, _) = min_jerk((ctx.now - t0).as_secs_f64() / old.duration);
+                let (s, _, _) = min_jerk(ctx.now.seconds_since(t0) / old.duration);
                 let d = [old.dx, old.dy, old.dtheta];
                 for i in 0..3 {
                     self.carry_goal[i] += s * d[i];
@@ -1317,7 +1321,7 @@ impl ArlController {
             g,
             [mv.dx, mv.dy, mv.dtheta],
             mv.duration.max(1e-3),
-            (ctx.now - t0).as_secs_f64(),
+            ctx.now.seconds_since(t0),
         )
     }
 }
@@ -1396,14 +1400,17 @@ impl Controller for ArlController {
                     expected[1] + self.unmodelled[1],
                 ]
             }),
-            target_tracked: self.tlm.objects.iter().flatten().any(|t| {
-                (ctx.now - t.seen).as_secs_f64() <= ctx.params.get(ParamId::VisionTimeout)
-            }),
+            target_tracked: self
+                .tlm
+                .objects
+                .iter()
+                .flatten()
+                .any(|t| ctx.now.seconds_since(t.seen) <= ctx.params.get(ParamId::VisionTimeout)),
             slew_complete: self.slew_complete,
             release_complete: ctx.mode == Mode::Release
                 && self.mode == Mode::Release
                 && self.robot.held_object().is_none()
-                && (ctx.now - self.mode_entry).as_secs_f64() >= RELEASE_TIME,
+                && ctx.now.seconds_since(self.mode_entry) >= RELEASE_TIME,
             base: self.tlm.base,
         }
     }
@@ -1427,7 +1434,7 @@ impl Controller for ArlController {
         let approach = self
             .capture_plan
             .filter(|_| self.mode == Mode::Capture && !held);
-        let t = (ctx.now - self.mode_entry).as_secs_f64();
+        let t = ctx.now.seconds_since(self.mode_entry);
         let still = |p: [f64; 2]| (p, [0.0; 2], [0.0; 2]);
         let entry = [self.entry_pose[0], self.entry_pose[1]];
         // The reference (position, velocity, acceleration) of the base's reference point, or in

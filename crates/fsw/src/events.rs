@@ -8,7 +8,7 @@
 //! queued. When the queue is full the oldest event is dropped (the newest news matters most) and a
 //! drop counter is kept for telemetry.
 
-use crate::time::Nanos;
+use crate::time::{Duration, Instant};
 
 /// How serious an event is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -40,9 +40,9 @@ macro_rules! event_ids {
             pub const ALL: &'static [EventId] = &[$(EventId::$name,)*];
 
             /// Minimum interval between two queued events of this id (ns).
-            pub const fn min_interval(self) -> Nanos {
+            pub const fn min_interval(self) -> Duration {
                 match self {
-                    $( EventId::$name => Nanos::from_millis($interval_ms), )*
+                    $( EventId::$name => Duration::from_millis($interval_ms), )*
                 }
             }
 
@@ -103,7 +103,7 @@ pub struct Event {
     /// How serious.
     pub severity: Severity,
     /// When (flight clock).
-    pub time: Nanos,
+    pub time: Instant,
     /// Event-specific data (see the id's documentation).
     pub data: u32,
     /// Events of this id suppressed by the throttle since the previous one queued.
@@ -121,7 +121,7 @@ impl Event {
         let mut b = [0u8; EVENT_LEN];
         b[0] = self.id as u8;
         b[1] = self.severity as u8;
-        b[2..10].copy_from_slice(&self.time.0.to_le_bytes());
+        b[2..10].copy_from_slice(&self.time.as_nanos().to_le_bytes());
         b[10..14].copy_from_slice(&self.data.to_le_bytes());
         b[14..16].copy_from_slice(&self.suppressed.to_le_bytes());
         let crc = crate::cmd::crc16(&b[..16]);
@@ -149,7 +149,7 @@ impl Event {
         Some(Event {
             id: EventId::from_u8(b[0])?,
             severity,
-            time: Nanos(u64::from_le_bytes(t)),
+            time: Instant::from_nanos(u64::from_le_bytes(t)),
             data: u32::from_le_bytes([b[10], b[11], b[12], b[13]]),
             suppressed: u16::from_le_bytes([b[14], b[15]]),
         })
@@ -173,7 +173,7 @@ const ID_SLOTS: usize = 256;
 #[derive(Clone, Debug)]
 pub struct EventLog<const Q: usize> {
     queue: heapless::Deque<Event, Q>,
-    last_queued: [Option<Nanos>; ID_SLOTS],
+    last_queued: [Option<Instant>; ID_SLOTS],
     suppressed: [u16; ID_SLOTS],
     dropped: u32,
     emitted: u32,
@@ -198,7 +198,7 @@ impl<const Q: usize> EventLog<Q> {
     }
 
     /// Reports event `id` at `now`, subject to the throttle.
-    pub fn emit(&mut self, id: EventId, severity: Severity, now: Nanos, data: u32) -> Emitted {
+    pub fn emit(&mut self, id: EventId, severity: Severity, now: Instant, data: u32) -> Emitted {
         let i = id as usize;
         if let Some(last) = self.last_queued[i]
             && now < last + id.min_interval()
@@ -280,7 +280,7 @@ mod tests {
     #[test]
     fn throttle_per_id() {
         let mut log = EventLog::<8>::new();
-        let t = Nanos::from_millis;
+        let t = |ms: u64| Instant::from_nanos(ms * 1_000_000);
         assert_eq!(
             log.emit(EventId::Overrun, Severity::Warning, t(0), 0),
             Emitted::Queued
@@ -325,7 +325,7 @@ mod tests {
         let e = Event {
             id: EventId::GasLow,
             severity: Severity::Error,
-            time: Nanos(0x0102),
+            time: Instant::from_nanos(0x0102),
             data: 7,
             suppressed: 3,
         };
@@ -343,7 +343,12 @@ mod tests {
     fn full_queue_drops_oldest() {
         let mut log = EventLog::<3>::new();
         for k in 0..5u32 {
-            let r = log.emit(EventId::Heartbeat, Severity::Info, Nanos(u64::from(k)), k);
+            let r = log.emit(
+                EventId::Heartbeat,
+                Severity::Info,
+                Instant::from_nanos(u64::from(k)),
+                k,
+            );
             assert_eq!(
                 r,
                 if k < 3 {

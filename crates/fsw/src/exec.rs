@@ -33,7 +33,7 @@ use crate::thrusters::{
     AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
     ValveSchedule, ValveTiming, Wrench,
 };
-use crate::time::{Clock, Nanos};
+use crate::time::{Clock, Instant};
 use crate::tlm::{Point, TLM_PACKET_LEN, Telemetry};
 
 /// The fast group (250 Hz).
@@ -78,7 +78,7 @@ pub struct EstimatorStatus {
 #[derive(Clone, Copy, Debug)]
 pub struct FastContext<'a> {
     /// Release time of this cycle.
-    pub now: Nanos,
+    pub now: Instant,
     /// Base tick of this cycle.
     pub tick: u64,
     /// Control period (s).
@@ -96,7 +96,7 @@ pub struct FastContext<'a> {
     /// Commanded squeeze (N).
     pub squeeze: f64,
     /// The last object move accepted and when it was accepted (None until one is).
-    pub object_move: Option<(ObjectMove, Nanos)>,
+    pub object_move: Option<(ObjectMove, Instant)>,
     /// Mean base wrench (base frame) the valves made over the previous cycle.
     pub last_thrust: Wrench,
 }
@@ -154,7 +154,7 @@ impl Controller for FixedController {
 #[derive(Clone, Copy, Debug)]
 pub struct FswConfig {
     /// Instant of base tick 0.
-    pub epoch: Nanos,
+    pub epoch: Instant,
     /// Thruster layout.
     pub geometry: ThrusterGeometry,
     /// Counts ↔ units.
@@ -188,13 +188,13 @@ struct Inputs {
     station_point: Pose2,
     squeeze: f64,
     /// Last object move accepted in this carry, stamped with the slow cycle that took it.
-    object_move: Option<(ObjectMove, Nanos)>,
+    object_move: Option<(ObjectMove, Instant)>,
     /// Mean wrench of the current fast cycle's valve schedule (base frame).
     thrust: Wrench,
 }
 
 impl Inputs {
-    fn context(&self, now: Nanos, tick: u64, mode: Mode) -> FastContext<'_> {
+    fn context(&self, now: Instant, tick: u64, mode: Mode) -> FastContext<'_> {
         FastContext {
             now,
             tick,
@@ -235,7 +235,7 @@ pub struct FlightSoftware<C: Controller> {
     ground_gripper: u8,
     fault_latched: bool,
     vision_seq: Option<u32>,
-    vision_arrival: Option<Nanos>,
+    vision_arrival: Option<Instant>,
     io: Inputs,
     slips_seen: u64,
     valve_slots: u64,
@@ -323,7 +323,7 @@ impl<C: Controller> FlightSoftware<C> {
 
     /// When the next base tick is due: what a lockstep driver sets its clock to, and what a
     /// wall-clock runner sleeps until.
-    pub fn next_release_time(&self) -> Nanos {
+    pub fn next_release_time(&self) -> Instant {
         self.sched.next_release_time()
     }
 
@@ -343,7 +343,7 @@ impl<C: Controller> FlightSoftware<C> {
     }
 
     /// A telemetry packet of the points as last sampled.
-    pub fn telemetry_packet(&mut self, now: Nanos) -> [u8; TLM_PACKET_LEN] {
+    pub fn telemetry_packet(&mut self, now: Instant) -> [u8; TLM_PACKET_LEN] {
         self.tlm.encode(now)
     }
 
@@ -477,7 +477,7 @@ impl<C: Controller> FlightSoftware<C> {
         Some(self.frame)
     }
 
-    fn fast(&mut self, now: Nanos, tick: u64) {
+    fn fast(&mut self, now: Instant, tick: u64) {
         let mode = self.modes.mode();
         let ctx = self.io.context(now, tick, mode);
         self.status = self.controller.estimate(&ctx);
@@ -549,7 +549,7 @@ impl<C: Controller> FlightSoftware<C> {
         }
     }
 
-    fn facts(&self, now: Nanos) -> Facts {
+    fn facts(&self, now: Instant) -> Facts {
         let engaged = self
             .io
             .sensors
@@ -563,7 +563,7 @@ impl<C: Controller> FlightSoftware<C> {
             .pressure(self.io.sensors.tank_pressure_adc);
         let vision_fresh = self
             .vision_arrival
-            .is_some_and(|t| (now - t).as_secs_f64() <= self.io.params.get(ParamId::VisionTimeout));
+            .is_some_and(|t| now.seconds_since(t) <= self.io.params.get(ParamId::VisionTimeout));
         Facts {
             estimator_healthy: self.status.healthy,
             gas_ok: pressure >= self.io.params.get(ParamId::GasLowPressure)
@@ -577,7 +577,7 @@ impl<C: Controller> FlightSoftware<C> {
         }
     }
 
-    fn slow(&mut self, now: Nanos) {
+    fn slow(&mut self, now: Instant) {
         let mut facts = self.facts(now);
         while let Some(p) = self.uplink.pop_front() {
             let r = self.handle(&p, &facts, now);
@@ -645,7 +645,7 @@ impl<C: Controller> FlightSoftware<C> {
         }
     }
 
-    fn health(&mut self, now: Nanos) {
+    fn health(&mut self, now: Instant) {
         if let Some(s) = self.sched.stats(FAST) {
             self.tlm.set(Point::FastMaxExec, s.max_exec.as_secs_f64());
             self.tlm.set(Point::FastLastExec, s.last_exec.as_secs_f64());
@@ -658,7 +658,7 @@ impl<C: Controller> FlightSoftware<C> {
         );
     }
 
-    fn mode_changed(&mut self, t: &Transition, now: Nanos) {
+    fn mode_changed(&mut self, t: &Transition, now: Instant) {
         if t.to == Mode::Safe {
             self.ground_gripper = 0;
         }
@@ -679,7 +679,7 @@ impl<C: Controller> FlightSoftware<C> {
         );
     }
 
-    fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Nanos) -> Response {
+    fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Instant) -> Response {
         let decoded = if p.len > PACKET_LEN {
             self.decoder.note_rejected();
             Err(Rejection {
@@ -725,7 +725,7 @@ impl<C: Controller> FlightSoftware<C> {
         }
     }
 
-    fn execute(&mut self, a: &Accepted, facts: &Facts, now: Nanos) -> Result<(), Reject> {
+    fn execute(&mut self, a: &Accepted, facts: &Facts, now: Instant) -> Result<(), Reject> {
         match a.command {
             Command::NoOp => {}
             Command::SetMode(m) => {
@@ -784,7 +784,7 @@ mod tests {
 
     fn config() -> FswConfig {
         FswConfig {
-            epoch: Nanos::ZERO,
+            epoch: Instant::EPOCH,
             geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
             calibration: TEST_CALIBRATION,
             fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
@@ -844,7 +844,7 @@ mod tests {
     #[test]
     fn safe_until_commanded_then_thrusts_and_limits_torque() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut clock = LockstepClock::new(Instant::EPOCH);
         let frames = run(&mut fsw, &mut clock, 0, 100, &[]);
         assert_eq!(fsw.mode(), Mode::Safe);
         assert!(
@@ -888,7 +888,7 @@ mod tests {
     #[test]
     fn commands_rejected_with_reasons_and_faults_go_safe() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut clock = LockstepClock::new(Instant::EPOCH);
         let mut bad_crc = encode(5, &Command::NoOp);
         bad_crc[3] ^= 0x10;
         run(
@@ -954,7 +954,7 @@ mod tests {
     fn frames_honour_min_on_time_and_follow_demand() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
         fsw.controller_mut().wrench = Wrench::new(0.15, -0.05, 0.01);
-        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut clock = LockstepClock::new(Instant::EPOCH);
         run(
             &mut fsw,
             &mut clock,
@@ -1015,7 +1015,7 @@ mod tests {
     /// A stand-in that remembers the object move it was last shown.
     struct Recorder {
         inner: FixedController,
-        object_move: Option<(ObjectMove, Nanos)>,
+        object_move: Option<(ObjectMove, Instant)>,
     }
 
     impl Controller for Recorder {
@@ -1040,7 +1040,7 @@ mod tests {
             object_move: None,
         };
         let mut fsw = FlightSoftware::new(config(), recorder).unwrap();
-        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut clock = LockstepClock::new(Instant::EPOCH);
         let mv = ObjectMove {
             dx: 0.05,
             dy: -0.02,
@@ -1081,7 +1081,7 @@ mod tests {
             }
         }
         // Taken in the slow cycle at tick 502 (1 ms base ticks).
-        assert_eq!(seen, Some((mv, Nanos::from_millis(502))));
+        assert_eq!(seen, Some((mv, Instant::from_nanos(502_000_000))));
         assert_eq!(fsw.mode(), Mode::Release);
         assert_eq!(fsw.controller().object_move, None);
         let naks: heapless::Vec<Reject, 8> = core::iter::from_fn(|| fsw.pop_response())
@@ -1116,7 +1116,7 @@ mod tests {
     #[test]
     fn parameter_changes_rebuild_allocation() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut clock = LockstepClock::new(Instant::EPOCH);
         run(
             &mut fsw,
             &mut clock,

@@ -26,7 +26,7 @@
 use crate::events::{EventId, EventLog, Severity};
 use crate::hw::JOINT_COUNT;
 use crate::params::{ParamId, Params};
-use crate::time::Nanos;
+use crate::time::Instant;
 
 /// What a tripped monitor asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -211,7 +211,7 @@ impl FdirConfig {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FdirInputs {
     /// Flight time of the sample.
-    pub now: Nanos,
+    pub now: Instant,
     /// Joint angles (rad).
     pub joint_angle: [f64; JOINT_COUNT],
     /// Joint torque commands before limiting (N·m).
@@ -219,7 +219,7 @@ pub struct FdirInputs {
     /// Norm of the estimator's position innovation (m); 0 when no vision update.
     pub innovation: f64,
     /// Arrival time of the latest vision packet, if any has arrived.
-    pub last_vision: Option<Nanos>,
+    pub last_vision: Option<Instant>,
     /// Tank pressure (Pa).
     pub tank_pressure: f64,
     /// Base acceleration the commanded thrust should give (m/s², table frame).
@@ -296,7 +296,7 @@ impl Fdir {
         }
         let vision = match x.last_vision {
             None => true,
-            Some(t) => (x.now - t).as_secs_f64() > p.get(ParamId::VisionTimeout),
+            Some(t) => x.now.seconds_since(t) > p.get(ParamId::VisionTimeout),
         };
         let thruster = match x.accel_observed {
             None => false,
@@ -376,11 +376,11 @@ mod tests {
 
     fn nominal() -> FdirInputs {
         FdirInputs {
-            now: Nanos::from_secs(10),
+            now: Instant::from_nanos(10_000_000_000),
             joint_angle: [0.0; JOINT_COUNT],
             joint_torque_cmd: [0.1; JOINT_COUNT],
             innovation: 0.001,
-            last_vision: Some(Nanos::from_millis(9_900)),
+            last_vision: Some(Instant::from_nanos(9_900_000_000)),
             tank_pressure: 1.0e6,
             accel_expected: [0.01, 0.0],
             accel_observed: Some([0.011, 0.0]),
@@ -440,7 +440,7 @@ mod tests {
             }),
             (MonitorId::EstimatorDivergence, |x| x.innovation = 0.2),
             (MonitorId::VisionLoss, |x| {
-                x.last_vision = Some(Nanos::from_secs(9))
+                x.last_vision = Some(Instant::from_nanos(9_000_000_000))
             }),
             (MonitorId::GasLow, |x| x.tank_pressure = 4.0e5),
             (MonitorId::ThrusterAnomaly, |x| {

@@ -6,7 +6,7 @@
 //!
 //! Joint order everywhere: arm 0 shoulder, arm 0 elbow, arm 1 shoulder, arm 1 elbow.
 
-use crate::time::Nanos;
+use crate::time::Instant;
 
 /// Arm joints (two arms × shoulder and elbow).
 pub const JOINT_COUNT: usize = 4;
@@ -90,7 +90,7 @@ pub struct VisionPacket {
     /// Packet counter; unchanged while no new packet has arrived.
     pub seq: u32,
     /// Time the image was taken (plant clock).
-    pub stamp: Nanos,
+    pub stamp: Instant,
     /// The base's pose, if the base was seen.
     pub base: Option<Pose2>,
     /// Objects seen, in no particular order.
@@ -103,7 +103,7 @@ pub struct SensorFrame {
     /// Frame counter.
     pub seq: u32,
     /// Time of sampling (plant clock).
-    pub stamp: Nanos,
+    pub stamp: Instant,
     /// RVDT joint angles, signed ADC counts; angle = counts × [`Calibration::angle_rad_per_count`].
     pub joint_angle_adc: [i16; JOINT_COUNT],
     /// Analog-differentiator joint rates, signed ADC counts.

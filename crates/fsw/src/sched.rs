@@ -21,7 +21,7 @@
 //! group is bracketed by [`Scheduler::begin`] and [`Scheduler::end`] with the clock's readings, which
 //! measure its execution time.
 
-use crate::time::Nanos;
+use crate::time::{Duration, Instant};
 
 /// Most rate groups one schedule can hold (the due sets are 32-bit masks).
 pub const MAX_GROUPS: usize = 32;
@@ -173,7 +173,7 @@ pub struct Release {
     /// Tick index since the epoch.
     pub tick: u64,
     /// The tick's absolute start `t(tick)`.
-    pub time: Nanos,
+    pub time: Instant,
     /// Groups released on this tick, to be run in index order.
     pub due: DueSet,
     /// Ticks that passed unserved since the previous poll.
@@ -186,9 +186,9 @@ pub struct Release {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Completion {
     /// Execution time of this run (ns).
-    pub exec: Nanos,
+    pub exec: Duration,
     /// End of the group's slot for this release.
-    pub deadline: Nanos,
+    pub deadline: Instant,
     /// The work ended after its deadline.
     pub overrun: bool,
 }
@@ -201,11 +201,11 @@ pub struct GroupStats {
     /// Runs completed (`end` calls).
     pub runs: u64,
     /// Execution time of the last run (ns).
-    pub last_exec: Nanos,
+    pub last_exec: Duration,
     /// Longest execution time seen (ns).
-    pub max_exec: Nanos,
+    pub max_exec: Duration,
     /// Sum of execution times (ns), for the mean.
-    pub total_exec: Nanos,
+    pub total_exec: Duration,
     /// Runs that ended after their deadline.
     pub overruns: u64,
     /// Releases lost because their tick passed unserved.
@@ -214,8 +214,10 @@ pub struct GroupStats {
 
 impl GroupStats {
     /// Mean execution time (ns), zero before the first run.
-    pub fn mean_exec(&self) -> Nanos {
-        Nanos(self.total_exec.0.checked_div(self.runs).unwrap_or(0))
+    pub fn mean_exec(&self) -> Duration {
+        self.total_exec
+            .checked_div(self.runs)
+            .unwrap_or(Duration::ZERO)
     }
 }
 
@@ -226,14 +228,14 @@ struct Group {
     /// Tick of the latest release.
     last_release: Option<u64>,
     /// Start of the run in progress.
-    started: Option<Nanos>,
+    started: Option<Instant>,
 }
 
 /// The rate-group scheduler, for at most `N` groups.
 #[derive(Clone, Debug)]
 pub struct Scheduler<const N: usize> {
     base_hz: u32,
-    epoch: Nanos,
+    epoch: Instant,
     groups: heapless::Vec<Group, N>,
     hyperperiod: u64,
     next_tick: u64,
@@ -259,7 +261,11 @@ impl<const N: usize> Scheduler<N> {
     ///
     /// Checks: non-zero base rate, 1 ≤ groups ≤ min(`N`, [`MAX_GROUPS`]), every divisor non-zero,
     /// every offset inside its period, hyperperiod = lcm(divisors) ≤ [`MAX_HYPERPERIOD_TICKS`].
-    pub fn new(base_hz: u32, epoch: Nanos, specs: &[RateGroupSpec]) -> Result<Self, ScheduleError> {
+    pub fn new(
+        base_hz: u32,
+        epoch: Instant,
+        specs: &[RateGroupSpec],
+    ) -> Result<Self, ScheduleError> {
         if base_hz == 0 {
             return Err(ScheduleError::ZeroBaseRate);
         }
@@ -320,7 +326,7 @@ impl<const N: usize> Scheduler<N> {
     }
 
     /// Instant of tick 0.
-    pub fn epoch(&self) -> Nanos {
+    pub fn epoch(&self) -> Instant {
         self.epoch
     }
 
@@ -350,10 +356,8 @@ impl<const N: usize> Scheduler<N> {
     }
 
     /// Group `g`'s period (ns, rounded down): divisor / base rate.
-    pub fn period(&self, g: GroupId) -> Option<Nanos> {
-        self.spec(g)
-            .map(|s| self.span(u64::from(s.divisor)))
-            .map(Nanos)
+    pub fn period(&self, g: GroupId) -> Option<Duration> {
+        self.spec(g).map(|s| self.span(u64::from(s.divisor)))
     }
 
     /// Resets every group's statistics (for a ground command); keeps the schedule's position.
@@ -364,19 +368,22 @@ impl<const N: usize> Scheduler<N> {
     }
 
     /// Duration of `ticks` ticks from tick 0 (ns): `⌊ticks · 10⁹ / base_hz⌋`.
-    fn span(&self, ticks: u64) -> u64 {
+    fn span(&self, ticks: u64) -> Duration {
         let ns = u128::from(ticks) * 1_000_000_000 / u128::from(self.base_hz);
-        u64::try_from(ns).unwrap_or(u64::MAX)
+        Duration::from_nanos(u64::try_from(ns).unwrap_or(u64::MAX))
     }
 
     /// Absolute start of tick `k`: `epoch + ⌊k · 10⁹ / base_hz⌋` (ns), exact integer arithmetic.
-    pub fn tick_time(&self, k: u64) -> Nanos {
-        self.epoch + Nanos(self.span(k))
+    pub fn tick_time(&self, k: u64) -> Instant {
+        self.epoch + self.span(k)
     }
 
     /// The tick in progress at `now`: the largest `k` with `t(k) ≤ now` (0 before the epoch).
-    pub fn tick_at(&self, now: Nanos) -> u64 {
-        let d = now.saturating_sub(self.epoch).0;
+    pub fn tick_at(&self, now: Instant) -> u64 {
+        let Some(d) = now.checked_duration_since(self.epoch) else {
+            return 0;
+        };
+        let d = d.as_nanos();
         let est = u128::from(d) * u128::from(self.base_hz) / 1_000_000_000;
         let mut k = u64::try_from(est).unwrap_or(u64::MAX - 1);
         // `est` is exact or one short because `t` rounds down; settle it.
@@ -393,7 +400,7 @@ impl<const N: usize> Scheduler<N> {
 
     /// Absolute instant of the next release: what a lockstep driver sets its clock to, and what a
     /// wall-clock runner sleeps until.
-    pub fn next_release_time(&self) -> Nanos {
+    pub fn next_release_time(&self) -> Instant {
         self.tick_time(self.next_tick)
     }
 
@@ -413,7 +420,7 @@ impl<const N: usize> Scheduler<N> {
     /// When more than one tick has passed since the last release, the ticks in between are skipped
     /// and every release they held is counted as a slip of its group; the tick in progress at `now`
     /// is released.
-    pub fn poll(&mut self, now: Nanos) -> Option<Release> {
+    pub fn poll(&mut self, now: Instant) -> Option<Release> {
         if now < self.next_release_time() {
             return None;
         }
@@ -449,7 +456,7 @@ impl<const N: usize> Scheduler<N> {
     }
 
     /// Marks the start of group `g`'s work at clock reading `now`.
-    pub fn begin(&mut self, g: GroupId, now: Nanos) -> Result<(), GroupError> {
+    pub fn begin(&mut self, g: GroupId, now: Instant) -> Result<(), GroupError> {
         let x = self
             .groups
             .get_mut(usize::from(g.0))
@@ -463,7 +470,7 @@ impl<const N: usize> Scheduler<N> {
 
     /// Marks the end of group `g`'s work at clock reading `now`: records the execution time and
     /// its maximum, and flags an overrun when `now` is past the slot's end `t(release + divisor)`.
-    pub fn end(&mut self, g: GroupId, now: Nanos) -> Result<Completion, GroupError> {
+    pub fn end(&mut self, g: GroupId, now: Instant) -> Result<Completion, GroupError> {
         let i = usize::from(g.0);
         let (start, release, divisor) = {
             let x = self.groups.get(i).ok_or(GroupError::UnknownGroup(g))?;
@@ -472,7 +479,8 @@ impl<const N: usize> Scheduler<N> {
             (start, release, u64::from(x.spec.divisor))
         };
         let deadline = self.tick_time(release.saturating_add(divisor));
-        let exec = now - start;
+        // A clock read before the start (a wall clock set back) counts as no time, not as a wrap.
+        let exec = now.checked_duration_since(start).unwrap_or(Duration::ZERO);
         let overrun = now > deadline;
         let x = self.groups.get_mut(i).ok_or(GroupError::UnknownGroup(g))?;
         x.started = None;
@@ -500,7 +508,7 @@ mod tests {
     use crate::time::{Clock, LockstepClock};
 
     fn robot() -> Scheduler<4> {
-        Scheduler::new(ROBOT_BASE_HZ, Nanos::ZERO, &ROBOT_GROUPS).unwrap()
+        Scheduler::new(ROBOT_BASE_HZ, Instant::EPOCH, &ROBOT_GROUPS).unwrap()
     }
 
     /// Runs `ticks` ticks in lockstep with zero-time work; returns the scheduler.
@@ -524,35 +532,35 @@ mod tests {
         type S = Scheduler<4>;
         let g = |d, o| RateGroupSpec::new("g", d, o);
         assert_eq!(
-            S::new(0, Nanos::ZERO, &ROBOT_GROUPS).err(),
+            S::new(0, Instant::EPOCH, &ROBOT_GROUPS).err(),
             Some(ScheduleError::ZeroBaseRate)
         );
         assert_eq!(
-            S::new(1000, Nanos::ZERO, &[]).err(),
+            S::new(1000, Instant::EPOCH, &[]).err(),
             Some(ScheduleError::NoGroups)
         );
         assert_eq!(
-            S::new(1000, Nanos::ZERO, &[g(1, 0); 5]).err(),
+            S::new(1000, Instant::EPOCH, &[g(1, 0); 5]).err(),
             Some(ScheduleError::TooManyGroups {
                 given: 5,
                 capacity: 4
             })
         );
         assert_eq!(
-            S::new(1000, Nanos::ZERO, &[g(4, 0), g(0, 0)]).err(),
+            S::new(1000, Instant::EPOCH, &[g(4, 0), g(0, 0)]).err(),
             Some(ScheduleError::ZeroDivisor { group: GroupId(1) })
         );
         assert_eq!(
-            S::new(1000, Nanos::ZERO, &[g(4, 4)]).err(),
+            S::new(1000, Instant::EPOCH, &[g(4, 4)]).err(),
             Some(ScheduleError::OffsetOutsidePeriod { group: GroupId(0) })
         );
         // lcm(1999, 2003) = 4 003 997 ticks > 1 h at 1 kHz.
         assert_eq!(
-            S::new(1000, Nanos::ZERO, &[g(1999, 0), g(2003, 0)]).err(),
+            S::new(1000, Instant::EPOCH, &[g(1999, 0), g(2003, 0)]).err(),
             Some(ScheduleError::HyperperiodTooLong { ticks: 4_003_997 })
         );
         assert_eq!(
-            S::new(1000, Nanos::ZERO, &[g(u32::MAX, 0)]).err(),
+            S::new(1000, Instant::EPOCH, &[g(u32::MAX, 0)]).err(),
             Some(ScheduleError::HyperperiodTooLong {
                 ticks: u64::from(u32::MAX)
             })
@@ -564,7 +572,7 @@ mod tests {
         assert_eq!(robot().hyperperiod(), 1000);
         let s = Scheduler::<3>::new(
             1000,
-            Nanos::ZERO,
+            Instant::EPOCH,
             &[
                 RateGroupSpec::new("a", 4, 0),
                 RateGroupSpec::new("b", 6, 1),
@@ -581,11 +589,11 @@ mod tests {
         let s = run_lockstep(robot(), 10_000);
         let runs: [u64; 4] = core::array::from_fn(|i| s.stats(GroupId(i as u8)).unwrap().runs);
         assert_eq!(runs, [2500, 500, 100, 10]);
-        assert_eq!(s.period(GroupId(0)), Some(Nanos::from_millis(4)));
-        assert_eq!(s.period(GroupId(3)), Some(Nanos::from_secs(1)));
+        assert_eq!(s.period(GroupId(0)), Some(Duration::from_millis(4)));
+        assert_eq!(s.period(GroupId(3)), Some(Duration::from_secs(1)));
         for i in 0..4 {
             let st = s.stats(GroupId(i)).unwrap();
-            assert_eq!((st.overruns, st.slips, st.max_exec), (0, 0, Nanos::ZERO));
+            assert_eq!((st.overruns, st.slips, st.max_exec), (0, 0, Duration::ZERO));
         }
     }
 
@@ -617,15 +625,15 @@ mod tests {
     #[test]
     fn measures_exec_time_and_counts_injected_overrun() {
         let mut s = robot();
-        let mut clock = LockstepClock::new(Nanos::ZERO);
+        let mut clock = LockstepClock::new(Instant::EPOCH);
         let fast = GroupId(0);
         // Tick 0: fast group takes 1.5 ms (inside its 4 ms slot).
         let r = s.poll(clock.now()).unwrap();
         assert!(r.due.contains(fast));
         s.begin(fast, clock.now()).unwrap();
-        clock.advance(Nanos::from_micros(1500));
+        clock.advance(Duration::from_micros(1500));
         let c = s.end(fast, clock.now()).unwrap();
-        assert_eq!(c.exec, Nanos::from_micros(1500));
+        assert_eq!(c.exec, Duration::from_micros(1500));
         assert!(!c.overrun);
         // Serve ticks up to 4 with no work.
         while s.next_tick() <= 4 {
@@ -634,10 +642,10 @@ mod tests {
             if r.tick == 4 {
                 // Injected overrun: the fast group runs 6.3 ms, past its deadline t(8) = 8 ms.
                 s.begin(fast, clock.now()).unwrap();
-                clock.advance(Nanos::from_micros(6300));
+                clock.advance(Duration::from_micros(6300));
                 let c = s.end(fast, clock.now()).unwrap();
                 assert!(c.overrun);
-                assert_eq!(c.deadline, Nanos::from_millis(8));
+                assert_eq!(c.deadline, Instant::from_nanos(8_000_000));
             }
         }
         // The next poll finds ticks 5..=9 passed: the fast release at tick 8 slipped.
@@ -648,73 +656,84 @@ mod tests {
         let st = s.stats(fast).unwrap();
         assert_eq!(st.overruns, 1);
         assert_eq!(st.slips, 1);
-        assert_eq!(st.max_exec, Nanos::from_micros(6300));
-        assert_eq!(st.last_exec, Nanos::from_micros(6300));
-        assert_eq!(st.mean_exec(), Nanos::from_micros(3900));
+        assert_eq!(st.max_exec, Duration::from_micros(6300));
+        assert_eq!(st.last_exec, Duration::from_micros(6300));
+        assert_eq!(st.mean_exec(), Duration::from_micros(3900));
         assert_eq!(s.stats(GroupId(1)).unwrap().slips, 0);
         // Deadlines stay on the absolute grid after the slip.
-        assert_eq!(s.next_release_time(), Nanos::from_millis(11));
+        assert_eq!(s.next_release_time(), Instant::from_nanos(11_000_000));
     }
 
     #[test]
     fn protocol_misuse_is_an_error_not_a_panic() {
         let mut s = robot();
         assert_eq!(
-            s.begin(GroupId(9), Nanos::ZERO),
+            s.begin(GroupId(9), Instant::EPOCH),
             Err(GroupError::UnknownGroup(GroupId(9)))
         );
         assert_eq!(
-            s.begin(GroupId(1), Nanos::ZERO),
+            s.begin(GroupId(1), Instant::EPOCH),
             Err(GroupError::NeverReleased(GroupId(1)))
         );
-        s.poll(Nanos::ZERO).unwrap();
+        s.poll(Instant::EPOCH).unwrap();
         assert_eq!(
-            s.end(GroupId(0), Nanos::ZERO),
+            s.end(GroupId(0), Instant::EPOCH),
             Err(GroupError::NotStarted(GroupId(0)))
         );
-        assert_eq!(s.poll(Nanos(999_999)), None);
+        assert_eq!(s.poll(Instant::from_nanos(999_999)), None);
     }
 
     #[test]
     fn no_drift_over_a_million_ticks() {
         // 10⁶ ticks of the robot schedule at 1 kHz: exactly 1000 s, exact counts.
         let s = run_lockstep(robot(), 1_000_000);
-        assert_eq!(s.next_release_time(), Nanos::from_secs(1000));
+        assert_eq!(
+            s.next_release_time(),
+            Instant::from_nanos(1_000_000_000_000)
+        );
         assert_eq!(s.stats(GroupId(0)).unwrap().runs, 250_000);
         assert_eq!(s.stats(GroupId(3)).unwrap().runs, 1000);
 
         // A base period that is not a whole number of nanoseconds (3 kHz: 333 333.3 ns) and a
         // non-zero epoch: tick k still lands within 1 ns of epoch + k/3000 s, for every k.
-        let epoch = Nanos(123_456_789);
+        let epoch = Instant::from_nanos(123_456_789);
         let mut s = Scheduler::<1>::new(3000, epoch, &[RateGroupSpec::new("x", 3, 2)]).unwrap();
         let mut clock = LockstepClock::new(epoch);
         let mut naive = epoch; // what adding a rounded period each tick would give
-        let period = Nanos::period_of_hz(3000).unwrap();
+        let period = Duration::period_of_hz(3000).unwrap();
         for k in 0..1_000_000u64 {
             clock.set(s.next_release_time());
             let r = s.poll(clock.now()).unwrap();
             assert_eq!(r.tick, k);
-            let exact_ns = u128::from(k) * 1_000_000_000 / 3000 + u128::from(epoch.0);
-            assert_eq!(u128::from(r.time.0), exact_ns);
+            let exact_ns = u128::from(k) * 1_000_000_000 / 3000 + u128::from(epoch.as_nanos());
+            assert_eq!(u128::from(r.time.as_nanos()), exact_ns);
             naive += period;
         }
         let t = s.next_release_time();
-        assert_eq!(t, epoch + Nanos(333_333_333_333));
+        assert_eq!(t, epoch + Duration::from_nanos(333_333_333_333));
         // Accumulating the rounded period would have drifted by a third of a millisecond.
-        assert_eq!(t.0 - naive.0, 333_333);
+        assert_eq!(t.as_nanos() - naive.as_nanos(), 333_333);
         assert_eq!(s.stats(GroupId(0)).unwrap().releases, 333_333);
     }
 
     #[test]
     fn tick_at_inverts_tick_time() {
-        let s = Scheduler::<1>::new(3000, Nanos(7), &[RateGroupSpec::new("x", 1, 0)]).unwrap();
+        let s = Scheduler::<1>::new(
+            3000,
+            Instant::from_nanos(7),
+            &[RateGroupSpec::new("x", 1, 0)],
+        )
+        .unwrap();
         for k in [0u64, 1, 2, 3, 999, 1_000_000, 123_456_789] {
             let t = s.tick_time(k);
             assert_eq!(s.tick_at(t), k);
-            assert_eq!(s.tick_at(t + Nanos(1)), k);
-            assert_eq!(s.tick_at(s.tick_time(k + 1) - Nanos(1)), k);
+            assert_eq!(s.tick_at(t + Duration::from_nanos(1)), k);
+            assert_eq!(
+                s.tick_at(Instant::from_nanos(s.tick_time(k + 1).as_nanos() - 1)),
+                k
+            );
         }
-        assert_eq!(s.tick_at(Nanos(0)), 0);
+        assert_eq!(s.tick_at(Instant::EPOCH), 0);
     }
 
     #[cfg(feature = "std")]
@@ -738,8 +757,8 @@ mod tests {
         assert!(served >= 1);
         assert_eq!(
             s.next_release_time(),
-            s.epoch() + Nanos::from_millis(s.next_tick())
+            s.epoch() + Duration::from_millis(s.next_tick())
         );
-        assert!(clock.now() >= s.epoch() + Nanos::from_millis(19));
+        assert!(clock.now() >= s.epoch() + Duration::from_millis(19));
     }
 }

@@ -1,36 +1,137 @@
-//! Time as integer nanoseconds, and the clocks the scheduler runs against.
+//! Time as integer nanoseconds: [`Instant`]s on a clock and the [`Duration`]s between them, and
+//! the clocks the scheduler runs against.
+//!
+//! An instant minus an instant is not an operator: the interval may be negative (a vision packet
+//! stamped after the cycle that reads it, a clock that was set back), so it is either checked
+//! ([`Instant::checked_duration_since`]) or signed ([`Instant::seconds_since`]), never silently
+//! zero.
 
-use core::ops::{Add, AddAssign, Sub};
+use core::fmt;
+use core::ops::{Add, AddAssign, Mul};
 
-/// A duration in integer nanoseconds.
+/// Nanoseconds per second.
+const NS_PER_S: u64 = 1_000_000_000;
+
+/// A point in time: nanoseconds since the clock's epoch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct Nanos(pub u64);
+pub struct Instant(u64);
 
-impl Nanos {
-    /// Zero duration.
-    pub const ZERO: Nanos = Nanos(0);
+/// A non-negative length of time in nanoseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Duration(u64);
 
-    /// From whole microseconds.
+impl Instant {
+    /// The clock's epoch.
+    pub const EPOCH: Instant = Instant(0);
+
+    /// The instant `ns` nanoseconds after the epoch.
+    pub const fn from_nanos(ns: u64) -> Self {
+        Instant(ns)
+    }
+
+    /// The instant `d` after the epoch.
+    pub const fn after_epoch(d: Duration) -> Self {
+        Instant(d.0)
+    }
+
+    /// Nanoseconds since the epoch.
+    pub const fn as_nanos(self) -> u64 {
+        self.0
+    }
+
+    /// Time since the epoch.
+    pub const fn since_epoch(self) -> Duration {
+        Duration(self.0)
+    }
+
+    /// Seconds since the epoch (s).
+    pub fn as_secs_f64(self) -> f64 {
+        self.0 as f64 * 1e-9
+    }
+
+    /// The duration from `earlier` to `self`; `None` if `earlier` is later than `self`.
+    pub const fn checked_duration_since(self, earlier: Instant) -> Option<Duration> {
+        match self.0.checked_sub(earlier.0) {
+            Some(d) => Some(Duration(d)),
+            None => None,
+        }
+    }
+
+    /// Signed seconds from `earlier` to `self` (s): negative when `earlier` is later. Exact to
+    /// the nanosecond for intervals under 104 days (2⁵³ ns).
+    pub fn seconds_since(self, earlier: Instant) -> f64 {
+        if self.0 >= earlier.0 {
+            (self.0 - earlier.0) as f64 * 1e-9
+        } else {
+            -((earlier.0 - self.0) as f64 * 1e-9)
+        }
+    }
+
+    /// `self + d`, or `None` past the end of the clock (584 years after the epoch).
+    pub const fn checked_add(self, d: Duration) -> Option<Instant> {
+        match self.0.checked_add(d.0) {
+            Some(t) => Some(Instant(t)),
+            None => None,
+        }
+    }
+
+    /// `self − d`, or `None` before the epoch.
+    pub const fn checked_sub(self, d: Duration) -> Option<Instant> {
+        match self.0.checked_sub(d.0) {
+            Some(t) => Some(Instant(t)),
+            None => None,
+        }
+    }
+}
+
+impl Duration {
+    /// No time.
+    pub const ZERO: Duration = Duration(0);
+    /// The longest duration there is.
+    pub const MAX: Duration = Duration(u64::MAX);
+
+    /// From nanoseconds.
+    pub const fn from_nanos(ns: u64) -> Self {
+        Duration(ns)
+    }
+
+    /// From whole microseconds (saturating).
     pub const fn from_micros(us: u64) -> Self {
-        Nanos(us * 1_000)
+        Duration(us.saturating_mul(1_000))
     }
 
-    /// From whole milliseconds.
+    /// From whole milliseconds (saturating).
     pub const fn from_millis(ms: u64) -> Self {
-        Nanos(ms * 1_000_000)
+        Duration(ms.saturating_mul(1_000_000))
     }
 
-    /// From whole seconds.
+    /// From whole seconds (saturating).
     pub const fn from_secs(s: u64) -> Self {
-        Nanos(s * 1_000_000_000)
+        Duration(s.saturating_mul(NS_PER_S))
+    }
+
+    /// From seconds (s), rounded to the nearest nanosecond; `None` if negative, not finite or
+    /// beyond [`Duration::MAX`].
+    pub fn from_secs_f64(s: f64) -> Option<Self> {
+        let ns = s * 1e9;
+        // 2⁶⁴ as f64 is exact; anything at or above it does not fit.
+        if !(0.0..18_446_744_073_709_551_616.0).contains(&ns) {
+            return None;
+        }
+        Some(Duration(libm::round(ns) as u64))
     }
 
     /// The period of a rate in hertz, rounded down to a nanosecond; `None` for zero.
     pub const fn period_of_hz(hz: u64) -> Option<Self> {
-        match 1_000_000_000u64.checked_div(hz) {
-            Some(ns) => Some(Nanos(ns)),
+        match NS_PER_S.checked_div(hz) {
+            Some(ns) => Some(Duration(ns)),
             None => None,
         }
+    }
+
+    /// Nanoseconds.
+    pub const fn as_nanos(self) -> u64 {
+        self.0
     }
 
     /// Seconds as `f64` (s).
@@ -38,57 +139,97 @@ impl Nanos {
         self.0 as f64 * 1e-9
     }
 
-    /// Difference that stops at zero instead of wrapping.
-    pub const fn saturating_sub(self, rhs: Nanos) -> Nanos {
-        Nanos(self.0.saturating_sub(rhs.0))
+    /// `self − rhs`, or `None` if `rhs` is longer.
+    pub const fn checked_sub(self, rhs: Duration) -> Option<Duration> {
+        match self.0.checked_sub(rhs.0) {
+            Some(d) => Some(Duration(d)),
+            None => None,
+        }
+    }
+
+    /// `self / n` rounded down; `None` for `n = 0`.
+    pub const fn checked_div(self, n: u64) -> Option<Duration> {
+        match self.0.checked_div(n) {
+            Some(d) => Some(Duration(d)),
+            None => None,
+        }
     }
 }
 
-impl Add for Nanos {
-    type Output = Nanos;
-    fn add(self, rhs: Nanos) -> Nanos {
-        Nanos(self.0.saturating_add(rhs.0))
+/// Adding a duration saturates at the end of the clock, 584 years after its epoch: no run
+/// reaches it, and a flight loop must not panic if a corrupt input asks for it.
+impl Add<Duration> for Instant {
+    type Output = Instant;
+    fn add(self, rhs: Duration) -> Instant {
+        Instant(self.0.saturating_add(rhs.0))
     }
 }
 
-impl AddAssign for Nanos {
-    fn add_assign(&mut self, rhs: Nanos) {
+impl AddAssign<Duration> for Instant {
+    fn add_assign(&mut self, rhs: Duration) {
         *self = *self + rhs;
     }
 }
 
-impl Sub for Nanos {
-    type Output = Nanos;
-    fn sub(self, rhs: Nanos) -> Nanos {
-        self.saturating_sub(rhs)
+/// Saturating, as for instants.
+impl Add for Duration {
+    type Output = Duration;
+    fn add(self, rhs: Duration) -> Duration {
+        Duration(self.0.saturating_add(rhs.0))
     }
 }
 
-/// A monotonic time source. Instants are nanoseconds since the clock's own epoch.
+impl AddAssign for Duration {
+    fn add_assign(&mut self, rhs: Duration) {
+        *self = *self + rhs;
+    }
+}
+
+/// Saturating multiple.
+impl Mul<u64> for Duration {
+    type Output = Duration;
+    fn mul(self, rhs: u64) -> Duration {
+        Duration(self.0.saturating_mul(rhs))
+    }
+}
+
+impl fmt::Display for Instant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{:09} s", self.0 / NS_PER_S, self.0 % NS_PER_S)
+    }
+}
+
+impl fmt::Display for Duration {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{:09} s", self.0 / NS_PER_S, self.0 % NS_PER_S)
+    }
+}
+
+/// A monotonic time source.
 pub trait Clock {
     /// The current instant.
-    fn now(&self) -> Nanos;
+    fn now(&self) -> Instant;
 }
 
 /// A clock that only moves when the simulator advances it: lockstep, deterministic runs.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LockstepClock {
-    now: Nanos,
+    now: Instant,
 }
 
 impl LockstepClock {
     /// A clock standing at `start`.
-    pub const fn new(start: Nanos) -> Self {
+    pub const fn new(start: Instant) -> Self {
         Self { now: start }
     }
 
     /// Move time forward by `dt`.
-    pub fn advance(&mut self, dt: Nanos) {
+    pub fn advance(&mut self, dt: Duration) {
         self.now += dt;
     }
 
     /// Set the time; it never goes backward.
-    pub fn set(&mut self, t: Nanos) {
+    pub fn set(&mut self, t: Instant) {
         if t > self.now {
             self.now = t;
         }
@@ -96,7 +237,7 @@ impl LockstepClock {
 }
 
 impl Clock for LockstepClock {
-    fn now(&self) -> Nanos {
+    fn now(&self) -> Instant {
         self.now
     }
 }
@@ -116,17 +257,13 @@ impl WallClock {
             epoch: std::time::Instant::now(),
         }
     }
-}
 
-#[cfg(feature = "std")]
-impl WallClock {
     /// Sleeps until the absolute instant `t` of this clock (returns at once if it has passed).
     /// Sleeping to absolute instants, rather than for durations, keeps a periodic loop from
     /// drifting by the loop's own execution time.
-    pub fn sleep_until(&self, t: Nanos) {
-        let now = self.now();
-        if t > now {
-            std::thread::sleep(std::time::Duration::from_nanos((t - now).0));
+    pub fn sleep_until(&self, t: Instant) {
+        if let Some(d) = t.checked_duration_since(self.now()) {
+            std::thread::sleep(std::time::Duration::from_nanos(d.as_nanos()));
         }
     }
 }
@@ -140,8 +277,8 @@ impl Default for WallClock {
 
 #[cfg(feature = "std")]
 impl Clock for WallClock {
-    fn now(&self) -> Nanos {
-        Nanos(self.epoch.elapsed().as_nanos() as u64)
+    fn now(&self) -> Instant {
+        Instant(u64::try_from(self.epoch.elapsed().as_nanos()).unwrap_or(u64::MAX))
     }
 }
 
@@ -151,13 +288,63 @@ mod tests {
 
     #[test]
     fn lockstep_clock_moves_only_forward() {
-        let mut c = LockstepClock::new(Nanos::from_millis(5));
-        c.advance(Nanos::from_micros(250));
-        assert_eq!(c.now(), Nanos(5_250_000));
-        c.set(Nanos::from_millis(1));
-        assert_eq!(c.now(), Nanos(5_250_000));
-        assert_eq!(Nanos::period_of_hz(250), Some(Nanos(4_000_000)));
-        assert_eq!(Nanos::period_of_hz(0), None);
-        assert_eq!(Nanos(3) - Nanos(5), Nanos::ZERO);
+        let mut c = LockstepClock::new(Instant::from_nanos(5_000_000));
+        c.advance(Duration::from_micros(250));
+        assert_eq!(c.now(), Instant::from_nanos(5_250_000));
+        c.set(Instant::from_nanos(1_000_000));
+        assert_eq!(c.now(), Instant::from_nanos(5_250_000));
+        assert_eq!(Duration::period_of_hz(250), Some(Duration::from_millis(4)));
+        assert_eq!(Duration::period_of_hz(0), None);
+    }
+
+    #[test]
+    fn intervals_are_checked_or_signed_never_silently_zero() {
+        let (a, b) = (Instant::from_nanos(3), Instant::from_nanos(5));
+        assert_eq!(b.checked_duration_since(a), Some(Duration::from_nanos(2)));
+        assert_eq!(a.checked_duration_since(b), None);
+        assert_eq!(a.seconds_since(b), -2e-9);
+        assert_eq!(b.seconds_since(a), 2e-9);
+        assert_eq!(a.checked_sub(Duration::from_nanos(4)), None);
+        assert_eq!(
+            Instant::from_nanos(u64::MAX - 1).checked_add(Duration::from_nanos(2)),
+            None
+        );
+        assert_eq!(
+            Duration::from_nanos(1).checked_sub(Duration::from_nanos(2)),
+            None
+        );
+        // Saturating addition at the end of the clock, not a wrap to the epoch.
+        assert_eq!(
+            Instant::from_nanos(u64::MAX - 1) + Duration::from_secs(1),
+            Instant::from_nanos(u64::MAX)
+        );
+    }
+
+    #[test]
+    fn durations_from_seconds_refuse_what_does_not_fit() {
+        assert_eq!(
+            Duration::from_secs_f64(0.0333),
+            Some(Duration::from_micros(33_300))
+        );
+        assert_eq!(Duration::from_secs_f64(-1e-9), None);
+        assert_eq!(Duration::from_secs_f64(f64::NAN), None);
+        assert_eq!(Duration::from_secs_f64(f64::INFINITY), None);
+        assert_eq!(Duration::from_secs_f64(1e11), None);
+        assert_eq!(
+            Duration::from_secs_f64(1.8e10),
+            Some(Duration::from_secs(18_000_000_000))
+        );
+        assert_eq!(Duration::from_secs(u64::MAX), Duration::MAX);
+    }
+
+    #[test]
+    fn display_is_seconds_to_the_nanosecond() {
+        extern crate std;
+        use std::string::ToString;
+        assert_eq!(
+            Instant::from_nanos(1_500_000_001).to_string(),
+            "1.500000001 s"
+        );
+        assert_eq!(Duration::from_millis(4).to_string(), "0.004000000 s");
     }
 }

@@ -10,7 +10,7 @@
 //! | last 2 | CRC-16/CCITT-FALSE of everything before, big-endian |
 
 use crate::cmd::crc16;
-use crate::time::Nanos;
+use crate::time::Instant;
 
 macro_rules! points {
     ($( $(#[$m:meta])* $name:ident, $unit:expr; )*) => {
@@ -128,10 +128,10 @@ impl Telemetry {
     }
 
     /// Packs the points into a packet stamped `now`, and advances the packet counter.
-    pub fn encode(&mut self, now: Nanos) -> [u8; TLM_PACKET_LEN] {
+    pub fn encode(&mut self, now: Instant) -> [u8; TLM_PACKET_LEN] {
         let mut b = [0u8; TLM_PACKET_LEN];
         b[0..4].copy_from_slice(&self.counter.to_le_bytes());
-        b[4..12].copy_from_slice(&now.0.to_le_bytes());
+        b[4..12].copy_from_slice(&now.as_nanos().to_le_bytes());
         for (i, v) in self.values.iter().enumerate() {
             b[12 + 4 * i..16 + 4 * i].copy_from_slice(&v.to_le_bytes());
         }
@@ -143,7 +143,7 @@ impl Telemetry {
     }
 
     /// Ground side: reads a packet back into (counter, time, points).
-    pub fn decode(bytes: &[u8]) -> Result<(u32, Nanos, Telemetry), TlmError> {
+    pub fn decode(bytes: &[u8]) -> Result<(u32, Instant, Telemetry), TlmError> {
         if bytes.len() != TLM_PACKET_LEN {
             return Err(TlmError::Length(bytes.len()));
         }
@@ -163,7 +163,7 @@ impl Telemetry {
         }
         let counter = u32::from_le_bytes(c);
         tl.counter = counter;
-        Ok((counter, Nanos(u64::from_le_bytes(t)), tl))
+        Ok((counter, Instant::from_nanos(u64::from_le_bytes(t)), tl))
     }
 }
 
@@ -184,12 +184,12 @@ mod tests {
         t.set(Point::Mode, 2.0);
         t.set(Point::TankPressure, 6.5e5);
         t.set(Point::FdirTripped, 5.0);
-        let b = t.encode(Nanos::from_millis(1234));
+        let b = t.encode(Instant::from_nanos(1_234_000_000));
         let (c, time, back) = Telemetry::decode(&b).unwrap();
-        assert_eq!((c, time), (0, Nanos::from_millis(1234)));
+        assert_eq!((c, time), (0, Instant::from_nanos(1_234_000_000)));
         assert_eq!(back.get(Point::TankPressure), 6.5e5);
         assert_eq!(back.get(Point::Mode), 2.0);
-        assert_eq!(t.encode(Nanos::ZERO)[0], 1);
+        assert_eq!(t.encode(Instant::EPOCH)[0], 1);
         let mut bad = b;
         bad[20] ^= 4;
         assert_eq!(Telemetry::decode(&bad), Err(TlmError::BadCrc));

@@ -22,7 +22,7 @@ use fsw::hw::{JOINT_COUNT, Pose2, SensorFrame};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
 use fsw::thrusters::{ThrusterGeometry, Wrench};
-use fsw::time::{Clock, LockstepClock, Nanos};
+use fsw::time::{Clock, Instant, LockstepClock};
 
 struct Counting;
 
@@ -111,7 +111,7 @@ struct Harness<C: Controller> {
 impl<C: Controller> Harness<C> {
     fn new(controller: C) -> Self {
         let config = FswConfig {
-            epoch: Nanos::ZERO,
+            epoch: Instant::EPOCH,
             geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
             calibration: TEST_CALIBRATION,
             fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
@@ -182,7 +182,7 @@ impl<C: Controller> Harness<C> {
         sensors.vision.base = Some(Pose2::default());
         Self {
             fsw: FlightSoftware::new(config, controller).unwrap(),
-            clock: LockstepClock::new(Nanos::ZERO),
+            clock: LockstepClock::new(Instant::EPOCH),
             sensors,
             script,
             frames: 0,

@@ -8,13 +8,13 @@ use fsw::exec::{
 use fsw::fdir::FdirConfig;
 use fsw::hw::{JOINT_COUNT, SensorFrame};
 use fsw::thrusters::{ThrusterGeometry, Wrench};
-use fsw::time::{Clock, Nanos, WallClock};
+use fsw::time::{Clock, Duration, WallClock};
 
 #[test]
 fn runs_against_the_wall_clock() {
     let clock = WallClock::new();
     let config = FswConfig {
-        epoch: clock.now() + Nanos::from_millis(1),
+        epoch: clock.now() + Duration::from_millis(1),
         geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
@@ -49,8 +49,8 @@ fn runs_against_the_wall_clock() {
             "{:>6}: runs {:>3}, mean exec {:>7} ns, max exec {:>8} ns, overruns {}, slips {}",
             s.spec(g).unwrap().name,
             st.runs,
-            st.mean_exec().0,
-            st.max_exec.0,
+            st.mean_exec().as_nanos(),
+            st.max_exec.as_nanos(),
             st.overruns,
             st.slips
         );
@@ -60,5 +60,8 @@ fn runs_against_the_wall_clock() {
     assert!(s.next_tick() >= ticks);
     assert!(s.stats(FAST).unwrap().runs + slips >= 75);
     // The grid is absolute whatever the jitter.
-    assert_eq!(s.next_release_time(), s.epoch() + Nanos::from_millis(ticks));
+    assert_eq!(
+        s.next_release_time(),
+        s.epoch() + Duration::from_millis(ticks)
+    );
 }

@@ -19,7 +19,7 @@ use fsw::hw::{
     ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, MAX_VISION_OBJECTS, ObjectSighting,
     Pose2, SensorFrame, THRUSTER_COUNT, VisionPacket, quantize_signed,
 };
-use fsw::time::Nanos;
+use fsw::time::{Duration, Instant};
 
 /// Generalized coordinates count: base x, y, θ and four joints.
 pub const DOF: usize = 3 + JOINT_COUNT;
@@ -144,7 +144,7 @@ impl Momentum {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Truth {
     /// Plant time.
-    pub time: Nanos,
+    pub time: Instant,
     /// The base.
     pub base: BodyState,
     /// Links, joint order (link `j` is the child of joint `j`).
@@ -701,8 +701,8 @@ impl Plant {
     }
 
     /// Plant time.
-    pub fn time(&self) -> Nanos {
-        Nanos(self.now)
+    pub fn time(&self) -> Instant {
+        Instant::from_nanos(self.now)
     }
 
     /// Plant step (s).
@@ -711,8 +711,8 @@ impl Plant {
     }
 
     /// Plant step.
-    pub fn step_period(&self) -> Nanos {
-        Nanos(self.config.step_ns)
+    pub fn step_period(&self) -> Duration {
+        Duration::from_nanos(self.config.step_ns)
     }
 
     /// The latest sensor frame.
@@ -1373,7 +1373,7 @@ impl Plant {
                     now + s.vision_latency,
                     VisionPacket {
                         seq: 0,
-                        stamp: Nanos(now),
+                        stamp: Instant::from_nanos(now),
                         base: Some(base),
                         objects,
                     },
@@ -1394,7 +1394,7 @@ impl Plant {
             .min(adc_max(self.spec.battery.adc_bits));
         self.frame = SensorFrame {
             seq: s.frame_seq,
-            stamp: Nanos(now),
+            stamp: Instant::from_nanos(now),
             joint_angle_adc: s.angle_counts,
             joint_rate_adc: s.rate_counts,
             grippers: core::array::from_fn(|g| self.grippers[g].switches()),

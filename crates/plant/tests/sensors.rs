@@ -4,7 +4,7 @@ mod common;
 
 use common::{plant_with, scenario};
 use fsw::hw::ActuatorFrame;
-use fsw::time::Nanos;
+use fsw::time::Duration;
 use plant::{Fault, PlantConfig};
 
 #[test]
@@ -77,13 +77,13 @@ fn vision_packets_arrive_late_at_their_own_rate() {
         arrivals.len()
     );
     for (arrived, taken) in &arrivals {
-        let late = (*arrived - *taken).as_secs_f64();
+        let late = arrived.seconds_since(*taken);
         assert!(
             late >= spec.latency - 1e-9 && late < spec.latency + 1.5e-3,
             "latency {late}"
         );
     }
-    let gap = (arrivals[5].1 - arrivals[4].1).as_secs_f64();
+    let gap = arrivals[5].1.seconds_since(arrivals[4].1);
     assert!((gap - 1.0 / spec.rate).abs() < 1e-3, "image interval {gap}");
 }
 
@@ -115,7 +115,7 @@ fn sensor_faults_freeze_drop_and_silence() {
         f.vision.seq,
         before.vision.seq
     );
-    assert!(f.stamp - f.vision.stamp > Nanos::from_millis(150));
+    assert!(f.stamp.checked_duration_since(f.vision.stamp).unwrap() > Duration::from_millis(150));
     p.clear_faults();
     for _ in 0..100 {
         p.step(&ActuatorFrame::SAFE);
