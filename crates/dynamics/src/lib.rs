@@ -34,4 +34,5 @@ pub use kinematics::Kinematics;
 pub use mass_matrix::{forward_dynamics, mass_matrix, mass_matrix_method};
 pub use model::{BaseJoint, Body, BodyId, Inertial, Model, ModelError, PointId};
 pub use nalgebra::{SMatrix, SVector, Vector2};
-pub use rows::{ExternalLoad, Objective, momentum_rates};
+pub use planar::{Reference, rotate_by, wrap_angle};
+pub use rows::{ExternalLoad, Objective, momentum_rates, momentum_rates_about};

@@ -286,11 +286,17 @@ pub fn momentum_rates<const N: usize>(
     kin: &Kinematics<N>,
     loads: &[ExternalLoad],
 ) -> (Vector2<f64>, f64) {
+    momentum_rates_about(&kin.system_com, loads)
+}
+
+/// As [`momentum_rates`], about a centre of mass `com` (m, world) known otherwise (a plant's
+/// truth, say): L̇ = Σ F and Ḣ = Σ T + Σ (r − r_cm) × F.
+pub fn momentum_rates_about(com: &Vector2<f64>, loads: &[ExternalLoad]) -> (Vector2<f64>, f64) {
     let mut l_dot = Vector2::zeros();
     let mut h_dot = 0.0;
     for e in loads {
         l_dot += e.force;
-        h_dot += e.torque + cross(&(e.point - kin.system_com), &e.force);
+        h_dot += e.torque + cross(&(e.point - com), &e.force);
     }
     (l_dot, h_dot)
 }
