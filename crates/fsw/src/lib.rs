@@ -21,6 +21,7 @@
 
 pub mod cmd;
 pub mod control;
+pub mod estimator;
 pub mod events;
 pub mod exec;
 pub mod fdir;
@@ -28,6 +29,8 @@ pub mod hw;
 pub mod modes;
 pub mod params;
 pub mod sched;
+pub mod segment;
 pub mod thrusters;
 pub mod time;
 pub mod tlm;
+pub mod tracker;

@@ -1,0 +1,1006 @@
+//! The base estimator (fast group): joint angles and rates from the RVDT and analog-rate
+//! channels; the base from the momenta, which the arms cannot change.
+//!
+//! L and the central H move only with the thrust the flight software itself commanded
+//! (L̇ = ΣF, Ḣ = ΣT + Σ (r − r_cm) × F, paper §3), so
+//! [J^L; J^H]_base v_base = [L; H] − [J^L; J^H]_joints q̇ gives the base velocity every cycle
+//! from the joint rates, and the pose is its integral. A vision packet (late, noisy, 30 Hz)
+//! corrects the pose against the estimate of the instant its image was taken, and the momenta by
+//! the velocity that correction implies (a fixed-gain observer). The momentum corrections are
+//! the force nobody commanded: averaged, they give the observed acceleration the thruster monitor
+//! compares with the commanded one.
+//!
+//! The model follows what the grippers hold ([`Estimator::follow_grasp`]): an object seated on
+//! one gripper is appended to that arm through the pin at its tip (paper §4), on both grippers
+//! the chain closes. The held object's pin angle comes from the two tips that hold it, or for one
+//! arm from its vision track.
+
+// Index loops over 2- and 3-vectors read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+use dynamics::arl::{ARL_CAPACITY, ArlError, ArlParams, ArlRobot, Configuration, ObjectParams};
+use dynamics::jacobian::AugmentedJacobian;
+use dynamics::rows::Objective;
+use dynamics::{
+    BaseJoint, ExternalLoad, Kinematics, SVector, Vector2, momentum_rates, rotate_by, wrap_angle,
+};
+
+use crate::hw::{Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
+use crate::segment::{BaseState, Vector3};
+use crate::thrusters::Wrench;
+use crate::time::Instant;
+use crate::tracker::Tracks;
+
+type V = SVector<f64, ARL_CAPACITY>;
+
+/// Past base poses kept for matching late vision packets (one per fast cycle: 256 ms).
+const HISTORY: usize = 64;
+
+/// Averaging time of the unmodelled-acceleration estimate (s).
+const UNMODELLED_TIME: f64 = 1.0;
+
+/// Vision's nominal period, before two packets have been seen (s).
+const NOMINAL_PERIOD: f64 = 1.0 / 30.0;
+
+/// The held object's pin angle among the generalized coordinates: after the base (3) and the
+/// four arm joints.
+pub const OBJECT_COORDINATE: usize = 3 + JOINT_COUNT;
+
+/// Observer gains per vision packet (0..1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisionGains {
+    /// On the position.
+    pub position: f64,
+    /// On the velocity.
+    pub velocity: f64,
+    /// On the heading.
+    pub heading: f64,
+    /// On the angular rate.
+    pub rate: f64,
+}
+
+impl VisionGains {
+    /// Gains for 30 Hz vision with 1 mm and 3 mrad noise.
+    pub const DEFAULT: VisionGains = VisionGains {
+        position: 0.15,
+        velocity: 0.02,
+        heading: 0.08,
+        rate: 0.01,
+    };
+}
+
+/// An object the mission knows: its mass properties and cups in its own frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KnownObject {
+    /// Mass properties and cup positions; with one cup, `cups[1]` repeats `cups[0]`.
+    pub params: ObjectParams,
+    /// Number of cups (1 or 2): a one-cup object hangs on one arm's pin; a two-cup object on
+    /// both arms closes the chain, and on one arm (the other missed) hangs on that arm's pin.
+    pub cups: usize,
+}
+
+/// What the fast group hands the estimator each cycle.
+#[derive(Clone, Copy, Debug)]
+pub struct EstimatorInput<'a> {
+    /// Release time of this cycle.
+    pub now: Instant,
+    /// Cycle period (s).
+    pub dt: f64,
+    /// The sensor frame.
+    pub sensors: &'a SensorFrame,
+    /// Counts ↔ units.
+    pub calibration: &'a Calibration,
+    /// The frame carries a vision packet not seen before.
+    pub new_vision: bool,
+    /// Mean wrench the valves made over the previous cycle (base frame: N, N, N·m).
+    pub thrust: Wrench,
+}
+
+/// A change of what the model holds, reported in the cycle it is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GraspChange {
+    /// The object is now held: by one arm on its pin, or by both (closed chain).
+    Took(Configuration),
+    /// Fewer grippers hold it than before (`Configuration` is what remains).
+    LetGo(Configuration),
+}
+
+/// The estimate: the robot model in its configuration, the state, and the kinematics at it.
+#[derive(Clone, Debug)]
+pub struct Estimate {
+    /// The model (bodies, points, what is held).
+    pub robot: ArlRobot,
+    /// Total mass of the model (kg).
+    pub total_mass: f64,
+    /// A vision fix has been taken: the base pose is known.
+    pub initialized: bool,
+    /// Base pose (m, m, rad), table frame.
+    pub pose: [f64; 3],
+    /// Base velocity (m/s, m/s, rad/s), table frame.
+    pub velocity: [f64; 3],
+    /// Joint angles (rad).
+    pub q: [f64; JOINT_COUNT],
+    /// Joint rates (rad/s).
+    pub qd: [f64; JOINT_COUNT],
+    /// Held object's angle relative to its holding forearm and its rate (rad, rad/s).
+    pub object_q: f64,
+    /// Rate of `object_q` (rad/s).
+    pub object_u: f64,
+    /// Linear momentum (N·s) and central angular momentum (N·m·s).
+    pub momentum: [f64; 3],
+    /// Norm of the last vision position innovation (m).
+    pub innovation: f64,
+    /// Observed minus commanded base acceleration (m/s², table frame), averaged over 1 s.
+    pub unmodelled: [f64; 2],
+    /// Kinematics at the estimate.
+    pub kin: Kinematics<ARL_CAPACITY>,
+    /// [J^L; J^H] at the estimate (it does not depend on the speeds); `None` if the model would
+    /// not assemble.
+    pub momentum_rows: Option<AugmentedJacobian<ARL_CAPACITY>>,
+}
+
+impl Estimate {
+    /// Base pose and velocity as the segments carry base-frame references.
+    pub fn base(&self) -> BaseState {
+        BaseState {
+            pose: Vector3::from(self.pose),
+            velocity: Vector3::from(self.velocity),
+        }
+    }
+
+    /// Base pose.
+    pub fn pose2(&self) -> Pose2 {
+        Pose2 {
+            x: self.pose[0],
+            y: self.pose[1],
+            theta: self.pose[2],
+        }
+    }
+
+    /// Tip `a`'s position (m, table frame).
+    pub fn tip(&self, a: usize) -> Vector2<f64> {
+        self.kin
+            .point_position(&self.robot.model, self.robot.tips[a])
+            .unwrap_or_else(Vector2::zeros)
+    }
+
+    /// Tip `a`'s velocity (m/s, table frame).
+    pub fn tip_velocity(&self, a: usize) -> Vector2<f64> {
+        self.kin
+            .point_velocity(&self.robot.model, self.robot.tips[a])
+            .unwrap_or_else(Vector2::zeros)
+    }
+
+    /// Tip `a`'s position relative to the base, in the base frame (m).
+    pub fn tip_in_base_frame(&self, a: usize) -> Vector2<f64> {
+        let tip = self.tip(a);
+        rotate_by(
+            -self.pose[2],
+            &Vector2::new(tip.x - self.pose[0], tip.y - self.pose[1]),
+        )
+    }
+
+    /// The held object's reference point (its centre of mass) and heading, table frame, and
+    /// their rates; `None` unless one is held.
+    pub fn object(&self) -> Option<(Vector3, Vector3)> {
+        let (body, reference, _) = self.robot.held_object()?;
+        let m = &self.robot.model;
+        let p = self.kin.point_position(m, reference)?;
+        let v = self.kin.point_velocity(m, reference)?;
+        Some((
+            Vector3::new(p.x, p.y, self.kin.angle[body]),
+            Vector3::new(v.x, v.y, self.kin.omega[body]),
+        ))
+    }
+
+    /// Rotational inertia the base sees: the system's about its centre of mass (kg·m²).
+    pub fn system_inertia(&self) -> f64 {
+        self.momentum_rows
+            .as_ref()
+            .map_or(1.0, |js| js.j[(2, 2)].max(1e-3))
+    }
+
+    /// The thrust `w` (base frame) as a load on the base at the estimate.
+    pub fn thrust_load(&self, w: &Wrench) -> ExternalLoad {
+        let f = rotate_by(self.pose[2], &Vector2::new(w.fx, w.fy));
+        ExternalLoad {
+            body: 0,
+            point: self.kin.origin[0],
+            force: f,
+            torque: w.tz,
+        }
+    }
+
+    /// Base acceleration the thrust `w` (base frame) gives the whole robot (m/s², table frame).
+    pub fn thrust_acceleration(&self, w: &Wrench) -> [f64; 2] {
+        let f = rotate_by(self.pose[2], &Vector2::new(w.fx, w.fy));
+        [f.x / self.total_mass, f.y / self.total_mass]
+    }
+
+    fn state(&self) -> (V, V) {
+        let mut q = V::zeros();
+        let mut u = V::zeros();
+        for i in 0..3 {
+            q[i] = self.pose[i];
+            u[i] = self.velocity[i];
+        }
+        for j in 0..JOINT_COUNT {
+            q[3 + j] = self.q[j];
+            u[3 + j] = self.qd[j];
+        }
+        if self.robot.held_object().is_some() {
+            q[OBJECT_COORDINATE] = self.object_q;
+            u[OBJECT_COORDINATE] = self.object_u;
+        }
+        (q, u)
+    }
+
+    /// Speeds beyond the base: the joint rates, and the object pin's while it is held.
+    fn internal_speeds(&self) -> ([f64; ARL_CAPACITY - 3], usize) {
+        let mut s = [0.0; ARL_CAPACITY - 3];
+        s[..JOINT_COUNT].copy_from_slice(&self.qd);
+        let mut n = JOINT_COUNT;
+        if self.robot.held_object().is_some() {
+            s[n] = self.object_u;
+            n += 1;
+        }
+        (s, n)
+    }
+
+    /// Recomputes the kinematics and the momentum rows at the current state.
+    fn refresh(&mut self) {
+        let (q, u) = self.state();
+        self.kin = Kinematics::new(&self.robot.model, &q, &u);
+        self.momentum_rows = AugmentedJacobian::assemble(
+            &self.robot.model,
+            &self.kin,
+            &[
+                Objective::LinearMomentumRate,
+                Objective::AngularMomentumRate,
+            ],
+        )
+        .ok();
+    }
+
+    /// Base velocity from the momenta and the internal speeds.
+    fn base_velocity_from_momentum(&self) -> Option<[f64; 3]> {
+        let js = self.momentum_rows.as_ref()?;
+        let mut a = dynamics::SMatrix::<f64, 3, 3>::zeros();
+        let mut b = SVector::<f64, 3>::zeros();
+        let (w, n) = self.internal_speeds();
+        for r in 0..3 {
+            let mut s = self.momentum[r];
+            for j in 0..n {
+                s -= js.j[(r, 3 + j)] * w[j];
+            }
+            b[r] = s;
+            for c in 0..3 {
+                a[(r, c)] = js.j[(r, c)];
+            }
+        }
+        let v = a.lu().solve(&b)?;
+        Some([v[0], v[1], v[2]])
+    }
+
+    /// The momenta that make the base move at `v` with the current internal speeds.
+    fn momentum_for(&self, v: [f64; 3]) -> Option<[f64; 3]> {
+        let js = self.momentum_rows.as_ref()?;
+        let (w, n) = self.internal_speeds();
+        let mut m = [0.0; 3];
+        for (r, mr) in m.iter_mut().enumerate() {
+            for c in 0..3 {
+                *mr += js.j[(r, c)] * v[c];
+            }
+            for j in 0..n {
+                *mr += js.j[(r, 3 + j)] * w[j];
+            }
+        }
+        Some(m)
+    }
+}
+
+/// Settings of the estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimatorConfig {
+    /// The robot's rigid-body parameters.
+    pub model: ArlParams,
+    /// Vision observer gains.
+    pub gains: VisionGains,
+    /// The object the grippers may close on, if the mission knows it.
+    pub object: Option<KnownObject>,
+}
+
+/// The estimator.
+#[derive(Clone, Debug)]
+pub struct Estimator {
+    cfg: EstimatorConfig,
+    est: Estimate,
+    history: [(Instant, [f64; 3]); HISTORY],
+    history_len: usize,
+    history_head: usize,
+    vision_stamp: Option<Instant>,
+}
+
+impl Estimator {
+    /// An estimator for the robot of `cfg`, waiting for its first vision fix.
+    pub fn new(cfg: EstimatorConfig) -> Result<Self, ArlError> {
+        let robot = ArlRobot::new(&cfg.model, BaseJoint::Free)?;
+        let total_mass = robot.model.total_mass();
+        let kin = Kinematics::new(&robot.model, &V::zeros(), &V::zeros());
+        Ok(Self {
+            cfg,
+            est: Estimate {
+                robot,
+                total_mass,
+                initialized: false,
+                pose: [0.0; 3],
+                velocity: [0.0; 3],
+                q: [0.0; JOINT_COUNT],
+                qd: [0.0; JOINT_COUNT],
+                object_q: 0.0,
+                object_u: 0.0,
+                momentum: [0.0; 3],
+                innovation: 0.0,
+                unmodelled: [0.0; 2],
+                kin,
+                momentum_rows: None,
+            },
+            history: [(Instant::EPOCH, [0.0; 3]); HISTORY],
+            history_len: 0,
+            history_head: 0,
+            vision_stamp: None,
+        })
+    }
+
+    /// The latest estimate.
+    pub fn estimate(&self) -> &Estimate {
+        &self.est
+    }
+
+    /// One fast cycle: joints, propagation with last cycle's thrust, the vision correction if a
+    /// packet came, and the model following the grippers (`tracks` give a one-arm object's
+    /// angle). Returns the change of what is held, if any.
+    pub fn step(&mut self, input: &EstimatorInput<'_>, tracks: &Tracks) -> Option<GraspChange> {
+        self.read_joints(input);
+        if self.est.initialized {
+            self.est.refresh();
+            self.propagate(input);
+        }
+        if input.new_vision {
+            self.correct(input);
+        }
+        if self.est.initialized {
+            self.record(input.now);
+        }
+        self.est.refresh();
+        let engaged = core::array::from_fn(|g| input.sensors.grippers[g].engaged);
+        self.follow_grasp(engaged, tracks)
+    }
+
+    fn read_joints(&mut self, input: &EstimatorInput<'_>) {
+        let (s, c) = (input.sensors, input.calibration);
+        for j in 0..JOINT_COUNT {
+            self.est.q[j] = c.angle(s.joint_angle_adc[j]);
+            self.est.qd[j] = c.rate(s.joint_rate_adc[j]);
+        }
+    }
+
+    /// Propagates the base over one cycle with the thrust the valves made.
+    fn propagate(&mut self, input: &EstimatorInput<'_>) {
+        let e = &mut self.est;
+        let (l_dot, h_dot) = momentum_rates(&e.kin, &[e.thrust_load(&input.thrust)]);
+        e.momentum[0] += l_dot.x * input.dt;
+        e.momentum[1] += l_dot.y * input.dt;
+        e.momentum[2] += h_dot * input.dt;
+        if let Some(v) = e.base_velocity_from_momentum() {
+            e.velocity = v;
+        }
+        for i in 0..3 {
+            e.pose[i] += e.velocity[i] * input.dt;
+        }
+    }
+
+    /// Folds in the new vision packet's base sighting.
+    fn correct(&mut self, input: &EstimatorInput<'_>) {
+        let v = &input.sensors.vision;
+        let Some(z) = v.base else {
+            return;
+        };
+        if !self.est.initialized {
+            let e = &mut self.est;
+            e.pose = [z.x, z.y, z.theta];
+            e.refresh();
+            e.momentum = e.momentum_for([0.0; 3]).unwrap_or([0.0; 3]);
+            e.initialized = true;
+            self.vision_stamp = Some(v.stamp);
+            self.history_len = 0;
+            return;
+        }
+        let period = match self.vision_stamp {
+            Some(t0) if v.stamp > t0 => v.stamp.seconds_since(t0),
+            _ => NOMINAL_PERIOD,
+        };
+        self.vision_stamp = Some(v.stamp);
+        let then = self.pose_at(v.stamp, input.now).unwrap_or(self.est.pose);
+        let e = [z.x - then[0], z.y - then[1], wrap_angle(z.theta - then[2])];
+        self.est.innovation = libm::hypot(e[0], e[1]);
+        let g = self.cfg.gains;
+        let d = [g.position * e[0], g.position * e[1], g.heading * e[2]];
+        for i in 0..3 {
+            self.est.pose[i] += d[i];
+        }
+        self.shift_history(d);
+        let dv = [
+            g.velocity * e[0] / period,
+            g.velocity * e[1] / period,
+            g.rate * e[2] / period,
+        ];
+        let est = &mut self.est;
+        let v_new: [f64; 3] = core::array::from_fn(|i| est.velocity[i] + dv[i]);
+        if let Some(m) = est.momentum_for(v_new) {
+            // The momentum the corrections add per second is the force nobody commanded. One
+            // packet's correction is mostly vision noise (≈0.02 m/s² for 1 mm), so average
+            // over UNMODELLED_TIME: noise falls to ≈0.002 m/s², a 1 N jet on 50 kg is 0.02.
+            let alpha = (period / UNMODELLED_TIME).min(1.0);
+            for i in 0..2 {
+                let a = (m[i] - est.momentum[i]) / (est.total_mass * period);
+                est.unmodelled[i] += alpha * (a - est.unmodelled[i]);
+            }
+            est.momentum = m;
+            est.velocity = v_new;
+        }
+    }
+
+    /// The estimated pose at `t`, interpolated between the fast cycles around it (the current
+    /// pose stands at `now`): an image is taken between cycles, and the pose a cycle earlier is
+    /// off by the base's velocity times up to a cycle, an error that grows with the speed.
+    fn pose_at(&self, t: Instant, now: Instant) -> Option<[f64; 3]> {
+        // Newest first; the first entry at or before `t`, and the one after it.
+        let mut after = (now, self.est.pose);
+        for k in 0..self.history_len {
+            let idx = (self.history_head + HISTORY - 1 - k) % HISTORY;
+            let (tk, pk) = self.history[idx];
+            if tk <= t {
+                let span = after.0.seconds_since(tk);
+                if span <= 0.0 {
+                    return Some(pk);
+                }
+                let f = (t.seconds_since(tk) / span).clamp(0.0, 1.0);
+                return Some(core::array::from_fn(|i| pk[i] + f * (after.1[i] - pk[i])));
+            }
+            after = (tk, pk);
+        }
+        None
+    }
+
+    fn record(&mut self, now: Instant) {
+        self.history[self.history_head] = (now, self.est.pose);
+        self.history_head = (self.history_head + 1) % HISTORY;
+        self.history_len = (self.history_len + 1).min(HISTORY);
+    }
+
+    fn shift_history(&mut self, d: [f64; 3]) {
+        for h in self.history.iter_mut() {
+            for i in 0..3 {
+                h.1[i] += d[i];
+            }
+        }
+    }
+
+    /// Follows the grippers' seat switches. A known object seated on one gripper is appended
+    /// to that arm through the pin (its cup: the one nearer that tip by the track); seated on
+    /// both (two cups), the chain closes, cut at the second grasp. A gripper letting go opens
+    /// the chain back to the arm that still holds, or frees the model. The momenta are recounted
+    /// at every change: the object moves with what holds it.
+    fn follow_grasp(
+        &mut self,
+        engaged: [bool; GRIPPER_COUNT],
+        tracks: &Tracks,
+    ) -> Option<GraspChange> {
+        let count = engaged.iter().filter(|&&e| e).count();
+        let object = self.cfg.object;
+        let before = self.est.robot.configuration();
+        let robot = &mut self.est.robot;
+        let changed = match (before, object) {
+            (Configuration::TwoArmHolding { first }, Some(_)) if count < 2 => {
+                // The arm in the tree keeps the object if it still holds; else let go of it
+                // all (the other arm takes it next cycle, on its own pin).
+                let _ = robot.open_chain();
+                if !engaged[first] {
+                    let _ = robot.release();
+                }
+                true
+            }
+            (Configuration::OneArmHolding { arm }, _) if !engaged[arm] => {
+                let _ = robot.release();
+                true
+            }
+            (Configuration::OneArmHolding { arm }, Some(o)) if o.cups >= 2 && engaged[1 - arm] => {
+                robot.close_chain().is_ok()
+            }
+            (Configuration::FreeFlying, Some(o)) if self.est.initialized && count > 0 => {
+                if o.cups >= 2 && count == 2 {
+                    let cup0 = nearer_cup(&self.est, &o, tracks, 0);
+                    let robot = &mut self.est.robot;
+                    robot.grasp(0, cup0, &o.params).is_ok() && robot.close_chain().is_ok()
+                } else {
+                    let arm = usize::from(!engaged[0]);
+                    let cup = if o.cups >= 2 {
+                        nearer_cup(&self.est, &o, tracks, arm)
+                    } else {
+                        0
+                    };
+                    self.est.robot.grasp(arm, cup, &o.params).is_ok()
+                }
+            }
+            _ => false,
+        };
+        let after = self.est.robot.configuration();
+        match after {
+            Configuration::TwoArmHolding { .. } => self.object_from_tips(),
+            Configuration::OneArmHolding { arm } => self.object_from_track(arm, tracks),
+            _ => {}
+        }
+        if after != before || !matches!(after, Configuration::FreeFlying) {
+            self.est.refresh();
+        }
+        if !changed || after == before {
+            return None;
+        }
+        // The momenta now count what is held, moving with what holds it.
+        let e = &mut self.est;
+        if let Some(m) = e.momentum_for(e.velocity) {
+            e.momentum = m;
+        }
+        Some(if held_count(after) > held_count(before) {
+            GraspChange::Took(after)
+        } else {
+            GraspChange::LetGo(after)
+        })
+    }
+
+    /// Object angle (relative to arm `arm`'s forearm) and rate from its vision track.
+    fn object_from_track(&mut self, arm: usize, tracks: &Tracks) {
+        let Some(track) = tracks[0] else {
+            return;
+        };
+        let e = &mut self.est;
+        let forearm = e.robot.links[arm][1];
+        e.object_q = wrap_angle(track.pose.theta - e.kin.angle[forearm]);
+        e.object_u = track.velocity[2] - e.kin.omega[forearm];
+    }
+
+    /// Object angle (relative to the first arm's forearm) and rate from the two tip positions.
+    fn object_from_tips(&mut self) {
+        let Some(object) = self.cfg.object else {
+            return;
+        };
+        let e = &mut self.est;
+        let (t0, t1, v0, v1) = (e.tip(0), e.tip(1), e.tip_velocity(0), e.tip_velocity(1));
+        let Some((first_arm, first_cup)) = e.robot.first_grasp() else {
+            return;
+        };
+        let (a, b) = if first_arm == 0 { (t0, t1) } else { (t1, t0) };
+        let (va, vb) = if first_arm == 0 { (v0, v1) } else { (v1, v0) };
+        let d = b - a;
+        let dd = vb - va;
+        let c = object.params.cups[1 - first_cup] - object.params.cups[first_cup];
+        let heading = libm::atan2(d.y, d.x) - libm::atan2(c.y, c.x);
+        let omega = (d.x * dd.y - d.y * dd.x) / d.norm_squared().max(1e-9);
+        let forearm = e.robot.links[first_arm][1];
+        e.object_q = wrap_angle(heading - e.kin.angle[forearm]);
+        e.object_u = omega - e.kin.omega[forearm];
+    }
+}
+
+fn held_count(c: Configuration) -> u8 {
+    match c {
+        Configuration::OneArmHolding { .. } => 1,
+        Configuration::TwoArmHolding { .. } => 2,
+        _ => 0,
+    }
+}
+
+/// Which cup of `object` is nearer tip `arm`, by the vision track (cup 0 if not tracked).
+fn nearer_cup(est: &Estimate, object: &KnownObject, tracks: &Tracks, arm: usize) -> usize {
+    let Some(track) = tracks[0] else {
+        return 0;
+    };
+    let tip = est.tip(arm);
+    let dist = |c: usize| (track.point(&object.params.cups[c]) - tip).norm();
+    usize::from(dist(1) < dist(0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hw::{GripperSwitches, VisionPacket};
+    use crate::time::Duration;
+    use dynamics::Inertial;
+
+    /// Calibration fine enough that quantisation is far below the figures tested.
+    const CAL: Calibration = Calibration {
+        angle_rad_per_count: 1e-4,
+        rate_rad_s_per_count: 1e-4,
+        motor_nm_per_count: [1e-3; JOINT_COUNT],
+        pressure_pa_per_count: 500.0,
+        battery_v_per_count: 0.01,
+    };
+
+    /// A known trajectory of the free-floating robot, integrated with the model's own forward
+    /// dynamics (RK4 at 1 kHz) under a constant thrust and joint torques that swing the arms
+    /// about their starting angles (internal torques: the momenta do not see them): the truth
+    /// the synthesised sensor frames are read from.
+    struct Truth {
+        robot: ArlRobot,
+        q: V,
+        u: V,
+        t: f64,
+    }
+
+    impl Truth {
+        fn new() -> Self {
+            let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+            let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+            let u = V::from_column_slice(&[0.0, 0.0, 0.0, 0.05, -0.04, -0.03, 0.06, 0.0]);
+            Self {
+                robot,
+                q,
+                u,
+                t: 0.0,
+            }
+        }
+
+        fn accel(&self, q: &V, u: &V, w: &Wrench, t: f64) -> V {
+            let m = &self.robot.model;
+            let k = Kinematics::new(m, q, u);
+            let start = [-0.2, -1.2, 0.2, 1.2];
+            let mut tau = V::zeros();
+            for j in 0..JOINT_COUNT {
+                let swing = 0.2 * libm::sin(0.7 * t + j as f64);
+                tau[3 + j] = 0.1 * swing - 0.3 * (q[3 + j] - start[j]) - 0.1 * u[3 + j];
+            }
+            let f = rotate_by(q[2], &Vector2::new(w.fx, w.fy));
+            let load = ExternalLoad {
+                body: 0,
+                point: k.origin[0],
+                force: f,
+                torque: w.tz,
+            };
+            dynamics::forward_dynamics(m, &k, &tau, &[load]).unwrap()
+        }
+
+        fn step(&mut self, dt: f64, w: &Wrench) {
+            let (q, u, t) = (self.q, self.u, self.t);
+            let h = dt / 2.0;
+            let k1 = self.accel(&q, &u, w, t);
+            let k2 = self.accel(&(q + u * h), &(u + k1 * h), w, t + h);
+            let k3 = self.accel(&(q + (u + k1 * h) * h), &(u + k2 * h), w, t + h);
+            let k4 = self.accel(&(q + (u + k2 * h) * dt), &(u + k3 * dt), w, t + dt);
+            self.t += dt;
+            self.q = q + (u * 6.0 + (k1 + k2 + k3) * dt) * (dt / 6.0);
+            self.u = u + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+        }
+
+        fn frame(&self, stamp: Instant) -> SensorFrame {
+            SensorFrame {
+                stamp,
+                joint_angle_adc: core::array::from_fn(|j| {
+                    crate::hw::quantize_signed(self.q[3 + j] / CAL.angle_rad_per_count)
+                }),
+                joint_rate_adc: core::array::from_fn(|j| {
+                    crate::hw::quantize_signed(self.u[3 + j] / CAL.rate_rad_s_per_count)
+                }),
+                ..SensorFrame::default()
+            }
+        }
+    }
+
+    fn estimator() -> Estimator {
+        Estimator::new(EstimatorConfig {
+            model: ArlParams::representative(),
+            gains: VisionGains::DEFAULT,
+            object: None,
+        })
+        .unwrap()
+    }
+
+    /// Flies `seconds` of a known trajectory with `thrust` (base frame), vision at 30 Hz,
+    /// `latency` s late, with `noise` m (and 3× that in rad) of deterministic noise. Returns
+    /// the worst base position error after the first 0.5 s and the final estimate.
+    fn fly(seconds: f64, thrust: Wrench, latency: f64, noise: f64) -> (f64, Estimator, Truth) {
+        fly_told(seconds, thrust, thrust, latency, noise)
+    }
+
+    /// As [`fly`], with the truth thrusting `actual` while the estimator is told `told`.
+    fn fly_told(
+        seconds: f64,
+        actual: Wrench,
+        told: Wrench,
+        latency: f64,
+        noise: f64,
+    ) -> (f64, Estimator, Truth) {
+        let mut truth = Truth::new();
+        let mut est = estimator();
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut vision = VisionPacket::default();
+        let mut pending: heapless::Deque<(f64, VisionPacket), 8> = heapless::Deque::new();
+        let mut next_image = 0.0;
+        let mut seen = 0;
+        let mut worst: f64 = 0.0;
+        let steps = (seconds * 1000.0) as u32;
+        for k in 0..steps {
+            let t = f64::from(k) * 1e-3;
+            let now = Instant::EPOCH + Duration::from_micros(u64::from(k) * 1000);
+            if t + 1e-9 >= next_image {
+                let p = Pose2 {
+                    x: truth.q[0] + noise * rnd(),
+                    y: truth.q[1] + noise * rnd(),
+                    theta: truth.q[2] + 3.0 * noise * rnd(),
+                };
+                let _ = pending.push_back((
+                    next_image + latency,
+                    VisionPacket {
+                        seq: 0,
+                        stamp: now,
+                        base: Some(p),
+                        objects: [None; 2],
+                    },
+                ));
+                next_image += 1.0 / 30.0;
+            }
+            while pending.front().is_some_and(|(due, _)| *due <= t + 1e-9) {
+                if let Some((_, mut p)) = pending.pop_front() {
+                    p.seq = vision.seq + 1;
+                    vision = p;
+                }
+            }
+            // The fast group at 250 Hz; the thrust is constant, so last cycle's is this one's.
+            let flying = est.estimate().initialized;
+            if k % 4 == 0 {
+                let mut frame = truth.frame(now);
+                frame.vision = vision;
+                let input = EstimatorInput {
+                    now,
+                    dt: 0.004,
+                    sensors: &frame,
+                    calibration: &CAL,
+                    new_vision: vision.seq != seen,
+                    thrust: if flying { told } else { Wrench::ZERO },
+                };
+                seen = vision.seq;
+                est.step(&input, &tracks);
+                let e = est.estimate();
+                if t >= 0.5 {
+                    worst = worst.max(libm::hypot(e.pose[0] - truth.q[0], e.pose[1] - truth.q[1]));
+                }
+            }
+            // Thrust acts only once the estimator flies (as the flight software thrusts only
+            // once healthy).
+            truth.step(1e-3, &if flying { actual } else { Wrench::ZERO });
+        }
+        (worst, est, truth)
+    }
+
+    #[test]
+    fn dead_reckons_through_the_momenta_with_the_arms_moving() {
+        // Noise-free, on time: the estimate follows a base driven by the arms' reaction and a
+        // thrust, to well inside a millimetre.
+        let thrust = Wrench::new(0.4, -0.2, 0.02);
+        let (worst, est, truth) = fly(10.0, thrust, 0.0, 0.0);
+        assert!(worst < 2e-4, "worst {worst}");
+        let e = est.estimate();
+        for i in 0..3 {
+            assert!(
+                (e.velocity[i] - truth.u[i]).abs() < 2e-4,
+                "v{i}: {} vs {}",
+                e.velocity[i],
+                truth.u[i]
+            );
+        }
+        // What the thrust should give is what it gave: nothing unmodelled.
+        assert!(
+            libm::hypot(e.unmodelled[0], e.unmodelled[1]) < 1e-3,
+            "{:?}",
+            e.unmodelled
+        );
+    }
+
+    #[test]
+    fn late_noisy_vision_is_matched_against_its_own_instant() {
+        let thrust = Wrench::new(0.4, -0.2, 0.02);
+        let (worst, est, _) = fly(20.0, thrust, 0.033, 0.001);
+        // 1 mm of noise per packet, 33 ms late, filtered: within 2 mm throughout.
+        assert!(worst < 2e-3, "worst {worst}");
+        assert!(est.estimate().innovation < 5e-3);
+    }
+
+    #[test]
+    fn an_unmodelled_force_shows_as_unmodelled_acceleration() {
+        // The truth thrusts 1 N more along the base's x than the estimator is told.
+        let (_, est, truth) = fly_told(
+            8.0,
+            Wrench::new(1.4, -0.2, 0.0),
+            Wrench::new(0.4, -0.2, 0.0),
+            0.033,
+            0.0,
+        );
+        let e = est.estimate();
+        // 1 N on the whole robot, in the table frame: rotated by the heading.
+        let want = rotate_by(truth.q[2], &Vector2::new(1.0 / e.total_mass, 0.0));
+        let got = Vector2::new(e.unmodelled[0], e.unmodelled[1]);
+        assert!(
+            (got - want).norm() < 0.25 * want.norm(),
+            "{got:?} vs {want:?}"
+        );
+        // And nothing like it when told the truth.
+        let (_, est, _) = fly(8.0, Wrench::new(1.4, -0.2, 0.0), 0.033, 0.0);
+        let u = est.estimate().unmodelled;
+        assert!(libm::hypot(u[0], u[1]) < 0.05 * want.norm(), "{u:?}");
+    }
+
+    fn puck() -> KnownObject {
+        KnownObject {
+            params: ObjectParams {
+                inertial: Inertial {
+                    mass: 4.0,
+                    com: Vector2::zeros(),
+                    inertia: 0.06,
+                },
+                cups: [Vector2::new(-0.1, 0.15), Vector2::new(0.0, -0.18)],
+            },
+            cups: 2,
+        }
+    }
+
+    fn switches(engaged: [bool; 2]) -> SensorFrame {
+        let mut f = Truth::new().frame(Instant::EPOCH);
+        for g in 0..2 {
+            f.grippers[g] = GripperSwitches {
+                retracted: false,
+                extended: true,
+                engaged: engaged[g],
+            };
+        }
+        f.vision = VisionPacket {
+            seq: 1,
+            stamp: Instant::EPOCH,
+            base: Some(Pose2::default()),
+            objects: [None; 2],
+        };
+        f
+    }
+
+    /// The model follows the seat switches through every configuration, a two-cup object held
+    /// by one gripper included, and the momenta are recounted at each change.
+    #[test]
+    fn model_follows_the_grippers() {
+        let mut est = Estimator::new(EstimatorConfig {
+            model: ArlParams::representative(),
+            gains: VisionGains::DEFAULT,
+            object: Some(puck()),
+        })
+        .unwrap();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let step = |e: &mut Estimator, engaged: [bool; 2], k: u64| {
+            let frame = switches(engaged);
+            let input = EstimatorInput {
+                now: Instant::EPOCH + Duration::from_millis(4 * k),
+                dt: 0.004,
+                sensors: &frame,
+                calibration: &CAL,
+                new_vision: k == 0,
+                thrust: Wrench::ZERO,
+            };
+            (e.step(&input, &tracks), e.estimate().robot.configuration())
+        };
+        use Configuration::*;
+        assert_eq!(step(&mut est, [false, false], 0), (None, FreeFlying));
+        let m0 = est.estimate().total_mass;
+        // Gripper 1 alone on a two-cup object: one arm holds it on its pin.
+        assert_eq!(
+            step(&mut est, [false, true], 1),
+            (
+                Some(GraspChange::Took(OneArmHolding { arm: 1 })),
+                OneArmHolding { arm: 1 }
+            )
+        );
+        assert!((est.estimate().robot.model.total_mass() - m0 - 4.0).abs() < 1e-12);
+        assert_eq!(
+            step(&mut est, [false, true], 2),
+            (None, OneArmHolding { arm: 1 })
+        );
+        // The other seats: the chain closes, cut at gripper 0.
+        assert_eq!(
+            step(&mut est, [true, true], 3),
+            (
+                Some(GraspChange::Took(TwoArmHolding { first: 1 })),
+                TwoArmHolding { first: 1 }
+            )
+        );
+        // Gripper 0 lets go: arm 1 still holds.
+        assert_eq!(
+            step(&mut est, [false, true], 4),
+            (
+                Some(GraspChange::LetGo(OneArmHolding { arm: 1 })),
+                OneArmHolding { arm: 1 }
+            )
+        );
+        // Both seat again, then the tree's arm (1) lets go: freed, then taken by arm 0 alone.
+        step(&mut est, [true, true], 5);
+        assert_eq!(
+            step(&mut est, [true, false], 6),
+            (Some(GraspChange::LetGo(FreeFlying)), FreeFlying)
+        );
+        assert_eq!(
+            step(&mut est, [true, false], 7),
+            (
+                Some(GraspChange::Took(OneArmHolding { arm: 0 })),
+                OneArmHolding { arm: 0 }
+            )
+        );
+        assert_eq!(
+            step(&mut est, [false, false], 8),
+            (Some(GraspChange::LetGo(FreeFlying)), FreeFlying)
+        );
+        assert!((est.estimate().robot.model.total_mass() - m0).abs() < 1e-12);
+        // Both at once: closed chain on arm 0 directly.
+        assert_eq!(
+            step(&mut est, [true, true], 9),
+            (
+                Some(GraspChange::Took(TwoArmHolding { first: 0 })),
+                TwoArmHolding { first: 0 }
+            )
+        );
+    }
+
+    /// The recount keeps the base velocity: taking the object changes the momenta, not the
+    /// motion the base is estimated to have.
+    #[test]
+    fn a_grasp_recounts_the_momenta_not_the_velocity() {
+        let mut est = Estimator::new(EstimatorConfig {
+            model: ArlParams::representative(),
+            gains: VisionGains::DEFAULT,
+            object: Some(puck()),
+        })
+        .unwrap();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut frame = switches([false, false]);
+        fn input(frame: &SensorFrame, k: u64) -> EstimatorInput<'_> {
+            EstimatorInput {
+                now: Instant::EPOCH + Duration::from_millis(4 * k),
+                dt: 0.004,
+                sensors: frame,
+                calibration: &CAL,
+                new_vision: k == 0,
+                thrust: Wrench::new(0.5, 0.0, 0.0),
+            }
+        }
+        for k in 0..50 {
+            est.step(&input(&frame, k), &tracks);
+        }
+        let v = est.estimate().velocity;
+        frame.grippers[0].engaged = true;
+        frame.grippers[1].engaged = true;
+        est.step(&input(&frame, 50), &tracks);
+        let after = est.estimate();
+        assert!(matches!(
+            after.robot.configuration(),
+            Configuration::TwoArmHolding { .. }
+        ));
+        // One cycle of thrust on the heavier robot, nothing more.
+        for i in 0..2 {
+            assert!(
+                (after.velocity[i] - v[i]).abs() < 0.5 * 0.004 / 40.0 + 1e-9,
+                "{i}"
+            );
+        }
+    }
+}
