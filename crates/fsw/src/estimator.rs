@@ -140,6 +140,29 @@ pub struct Estimate {
 }
 
 impl Estimate {
+    /// The estimate of `robot` (in its configuration) at coordinates `q` and speeds `u`
+    /// ([x, y, θ, joints…, held object's pin]): a state to check the control laws at.
+    pub fn at_state(robot: ArlRobot, q: &V, u: &V) -> Self {
+        let mut e = Self {
+            total_mass: robot.model.total_mass(),
+            kin: Kinematics::new(&robot.model, q, u),
+            robot,
+            initialized: true,
+            pose: [q[0], q[1], q[2]],
+            velocity: [u[0], u[1], u[2]],
+            q: core::array::from_fn(|j| q[3 + j]),
+            qd: core::array::from_fn(|j| u[3 + j]),
+            object_q: q[OBJECT_COORDINATE],
+            object_u: u[OBJECT_COORDINATE],
+            momentum: [0.0; 3],
+            innovation: 0.0,
+            unmodelled: [0.0; 2],
+            momentum_rows: None,
+        };
+        e.refresh();
+        e
+    }
+
     /// Base pose and velocity as the segments carry base-frame references.
     pub fn base(&self) -> BaseState {
         BaseState {

@@ -21,10 +21,12 @@
 
 pub mod cmd;
 pub mod control;
+pub mod controller;
 pub mod estimator;
 pub mod events;
 pub mod exec;
 pub mod fdir;
+pub mod grippers;
 pub mod hw;
 pub mod modes;
 pub mod params;
