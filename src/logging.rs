@@ -13,8 +13,9 @@ use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
 
 use fsw::cmd::Response;
+use fsw::controller::BasePoint;
 use fsw::events::{EventId, Severity as FswSeverity};
-use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2, THRUSTER_COUNT};
+use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, THRUSTER_COUNT};
 use fsw::modes::Mode;
 use plant::{GripperState, RobotSpec};
 use tools::{
@@ -250,7 +251,7 @@ impl RunLog {
     }
 
     /// Called after every base tick `tick` (1-based); logs at the channel rates.
-    pub fn tick(&mut self, tick: u64, sim: &Simulation, station: Pose2, timing: &TickTiming) {
+    pub fn tick(&mut self, tick: u64, sim: &Simulation, timing: &TickTiming) {
         let t_ns = sim.time().as_nanos();
         let truth = sim.plant.truth();
         // The impulse the flight software believes it commanded, integrated every tick.
@@ -277,12 +278,13 @@ impl RunLog {
 
         let tlm = *sim.fsw.controller().telemetry();
         if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
-            for a in 0..2 {
-                let path = &mut self.tip_paths[a];
-                if path.len() == PATH_POINTS {
-                    path.remove(0);
+            if let Some(desired) = tlm.tip_desired {
+                for (path, d) in self.tip_paths.iter_mut().zip(desired) {
+                    if path.len() == PATH_POINTS {
+                        path.remove(0);
+                    }
+                    path.push(d);
                 }
-                path.push(tlm.tip_desired[a]);
             }
             let mut tf = vec![
                 FrameTransform::new("world", "table", 0.0, 0.0, 0.0),
@@ -358,13 +360,10 @@ impl RunLog {
             self.keep(r);
 
             v.clear();
-            let controlled = crate::run::tips_controlled(sim.fsw.mode());
+            // Each error against the reference the flight software flew this cycle; zero where
+            // it flew none.
             for a in 0..2 {
-                v.push(if controlled {
-                    dist(truth.tips[a], tlm.tip_desired[a])
-                } else {
-                    0.0
-                });
+                v.push(tlm.tip_desired.map_or(0.0, |d| dist(truth.tips[a], d[a])));
             }
             // The carried object's reference point (its centre of mass) against the carry's
             // reference; zero when nothing is carried.
@@ -378,8 +377,20 @@ impl RunLog {
                     v.push(0.0);
                 }
             }
-            v.push(dist([b.x, b.y], [station.x, station.y]));
-            v.push(wrap(b.theta - station.theta));
+            match tlm.base_desired {
+                Some((point, d)) => {
+                    let at = match point {
+                        BasePoint::Origin => [b.x, b.y],
+                        BasePoint::CentreOfMass => sim.plant.robot_momentum().com,
+                    };
+                    v.push(dist(at, [d.x, d.y]));
+                    v.push(wrap(b.theta - d.theta));
+                }
+                None => {
+                    v.push(0.0);
+                    v.push(0.0);
+                }
+            }
             let r = self.logger.log_telemetry(t_ns, &self.ch.tracking, &v);
             self.keep(r);
 

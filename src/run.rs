@@ -312,15 +312,6 @@ pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfi
     c
 }
 
-/// Modes in which the controller drives the tips to references it reports (`tip_desired`):
-/// the tip errors of the summary and the log are taken in these.
-pub fn tips_controlled(mode: Mode) -> bool {
-    matches!(
-        mode,
-        Mode::StationKeep | Mode::EndpointTrack | Mode::Slew | Mode::Capture
-    )
-}
-
 /// A plant error from the scenario's `plant` table, named as in the file.
 fn sim_error(file: &ScenarioFile, e: SimError) -> RunError {
     match e {
@@ -463,7 +454,6 @@ impl Run {
             if mode != self.mode.0 {
                 self.mode = (mode, t);
             }
-            let tips_controlled = tips_controlled(mode);
             let robot = self.sim.plant.robot_momentum();
             let sample = Sample {
                 t,
@@ -474,8 +464,9 @@ impl Run {
                 station: self.station,
                 com: robot.com,
                 com_velocity: robot.com_velocity,
-                tip_error: tips_controlled
-                    .then(|| core::array::from_fn(|a| dist(truth.tips[a], tlm.tip_desired[a]))),
+                tip_error: tlm
+                    .tip_desired
+                    .map(|d| core::array::from_fn(|a| dist(truth.tips[a], d[a]))),
                 linear: truth.momentum.linear,
                 angular: truth.momentum.angular,
                 gas_used: truth.gas_used_by_thrusters,
@@ -492,7 +483,7 @@ impl Run {
             self.samples.push(sample);
         }
         if let Some(log) = &mut self.log {
-            log.tick(self.tick, &self.sim, self.station, &self.timing);
+            log.tick(self.tick, &self.sim, &self.timing);
         }
     }
 

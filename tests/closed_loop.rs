@@ -66,8 +66,10 @@ fn station_keeping_holds_the_base_while_the_arms_move() {
         worst_th.to_degrees(),
         worst_est * 1e3,
         truth.gas_used_by_thrusters,
-        (truth.tips[0][0] - tlm.tip_desired[0][0]).hypot(truth.tips[0][1] - tlm.tip_desired[0][1])
-            * 1e3
+        {
+            let d = tlm.tip_desired.expect("tips flown");
+            (truth.tips[0][0] - d[0][0]).hypot(truth.tips[0][1] - d[0][1])
+        } * 1e3
     );
     assert_eq!(
         sim.fsw.mode(),
@@ -102,8 +104,8 @@ fn free_floating_tips_track_circles() {
             let truth = sim.plant.truth();
             let tlm = sim.fsw.controller().telemetry();
             for a in 0..2 {
-                let e = (truth.tips[a][0] - tlm.tip_desired[a][0])
-                    .hypot(truth.tips[a][1] - tlm.tip_desired[a][1]);
+                let d = tlm.tip_desired.expect("tips flown");
+                let e = (truth.tips[a][0] - d[a][0]).hypot(truth.tips[a][1] - d[a][1]);
                 sum2 += e * e;
                 count += 1;
                 worst = worst.max(e);
@@ -219,8 +221,11 @@ fn closed_chain_carry_squeezes_as_commanded() {
             n += 1;
             let c = sim.fsw.controller().telemetry();
             assert!(c.holding);
-            assert!((c.internal_force - squeeze).abs() < 1e-9, "commanded split");
-            worst_passive = worst_passive.max(c.passive_torque.abs());
+            assert!(
+                (c.arms.internal_force - squeeze).abs() < 1e-9,
+                "commanded split"
+            );
+            worst_passive = worst_passive.max(c.arms.passive_torque.abs());
         }
     }
     let mean = sum / n as f64;

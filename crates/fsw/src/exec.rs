@@ -25,7 +25,8 @@ use crate::cmd::{
 };
 use crate::events::{EventId, EventLog, Severity};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
-use crate::hw::{ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
+use crate::grippers::{GripperInputs, GripperManager};
+use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
 use crate::modes::{Facts, Mode, ModeManager, Transition};
 use crate::params::{ParamError, ParamId, Params};
 use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
@@ -91,12 +92,8 @@ pub struct FastContext<'a> {
     pub calibration: &'a Calibration,
     /// Live parameters (gains, limits).
     pub params: &'a Params,
-    /// Station-keeping point (table frame).
-    pub station_point: Pose2,
-    /// Commanded squeeze (N).
-    pub squeeze: f64,
-    /// The last object move accepted and when it was accepted (None until one is).
-    pub object_move: Option<(ObjectMove, Instant)>,
+    /// The sensor frame carries a vision packet not seen before.
+    pub new_vision: bool,
     /// Mean base wrench (base frame) the valves made over the previous cycle.
     pub last_thrust: Wrench,
 }
@@ -106,16 +103,31 @@ pub struct FastContext<'a> {
 pub struct ArmCommand {
     /// Joint torques (N·m), before the torque limit.
     pub torque: [f64; JOINT_COUNT],
-    /// Grippers to extend (bit mask), added to those the ground commanded.
-    pub gripper_extend: u8,
+    /// Grippers whose tips are ready over their cups (bit mask): the gripper manager seats them
+    /// in Capture.
+    pub seat_request: u8,
 }
 
-/// The estimator and controller, plugged into the fast and medium groups.
+/// A ground command for the controller's components, delivered as a message in the slow cycle
+/// that accepts it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControllerCommand {
+    /// A new station point (table frame).
+    SetStationPoint(Pose2),
+    /// The squeeze for a carry (N).
+    SetSqueeze(f64),
+    /// Move the carried object (base frame), from where it is now.
+    MoveObject(ObjectMove),
+}
+
+/// The estimator, guidance and controller, plugged into the rate groups.
 ///
 /// Call order each fast cycle: [`Controller::estimate`], then (if the mode allows thrust)
 /// [`Controller::base_wrench`], then [`Controller::arms`] with the mean wrench the valves will
 /// actually make this cycle, so the arm controller's momentum targets use the thrust commanded in
-/// the same cycle.
+/// the same cycle. [`Controller::guidance`] runs in the medium group. A mode transition is
+/// delivered once, in the slow cycle it happens ([`Controller::on_transition`]); a command for
+/// the controller likewise ([`Controller::on_command`]).
 pub trait Controller {
     /// Sense and estimate.
     fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus;
@@ -125,6 +137,10 @@ pub trait Controller {
     fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand;
     /// Guidance, in the medium group.
     fn guidance(&mut self, _ctx: &FastContext<'_>) {}
+    /// The mode changed (`ctx.mode` is the new one): entry and exit actions.
+    fn on_transition(&mut self, _t: &Transition, _ctx: &FastContext<'_>) {}
+    /// A ground command for the controller.
+    fn on_command(&mut self, _c: &ControllerCommand, _ctx: &FastContext<'_>) {}
 }
 
 /// A stand-in controller: fixed outputs, for tests and bring-up.
@@ -185,10 +201,8 @@ struct Inputs {
     sensors: SensorFrame,
     calibration: Calibration,
     params: Params,
-    station_point: Pose2,
-    squeeze: f64,
-    /// Last object move accepted in this carry, stamped with the slow cycle that took it.
-    object_move: Option<(ObjectMove, Instant)>,
+    /// The sensor frame carries a vision packet not yet shown to the fast group.
+    new_vision: bool,
     /// Mean wrench of the current fast cycle's valve schedule (base frame).
     thrust: Wrench,
 }
@@ -203,9 +217,7 @@ impl Inputs {
             sensors: &self.sensors,
             calibration: &self.calibration,
             params: &self.params,
-            station_point: self.station_point,
-            squeeze: self.squeeze,
-            object_move: self.object_move,
+            new_vision: self.new_vision,
             last_thrust: self.thrust,
         }
     }
@@ -232,7 +244,7 @@ pub struct FlightSoftware<C: Controller> {
     frame: ActuatorFrame,
     torque_cmd: [f64; JOINT_COUNT],
     status: EstimatorStatus,
-    ground_gripper: u8,
+    grippers: GripperManager,
     fault_latched: bool,
     vision_seq: Option<u32>,
     vision_arrival: Option<Instant>,
@@ -292,7 +304,7 @@ impl<C: Controller> FlightSoftware<C> {
             frame: ActuatorFrame::SAFE,
             torque_cmd: [0.0; JOINT_COUNT],
             status: EstimatorStatus::default(),
-            ground_gripper: 0,
+            grippers: GripperManager::new(),
             fault_latched: false,
             vision_seq: None,
             vision_arrival: None,
@@ -300,9 +312,7 @@ impl<C: Controller> FlightSoftware<C> {
                 sensors: SensorFrame::default(),
                 calibration: config.calibration,
                 params,
-                station_point: Pose2::default(),
-                squeeze: 0.0,
-                object_move: None,
+                new_vision: false,
                 thrust: Wrench::ZERO,
             },
             slips_seen: 0,
@@ -432,6 +442,7 @@ impl<C: Controller> FlightSoftware<C> {
         if self.vision_seq != Some(sensors.vision.seq) {
             self.vision_seq = Some(sensors.vision.seq);
             self.vision_arrival = Some(now);
+            self.io.new_vision = true;
         }
         for g in rel.slipped {
             let lost = self.sched.stats(g).map_or(0, |s| s.slips);
@@ -506,20 +517,18 @@ impl<C: Controller> FlightSoftware<C> {
             };
             self.frame.motor_dac[j] = self.io.calibration.dac_counts(j, t);
         }
-        let grip_mask = (1u8 << GRIPPER_COUNT) - 1;
-        let mut extend = (self.ground_gripper | arms.gripper_extend) & grip_mask;
-        // A plunger at full stroke and not seated missed its cup: release the drive (the ground
-        // or the capture logic may try again) rather than leave it pressing.
-        for (g, sw) in self.io.sensors.grippers.iter().enumerate() {
-            let bit = 1u8 << g;
-            if extend & bit != 0 && sw.extended && !sw.engaged {
-                extend &= !bit;
-                self.ground_gripper &= !bit;
+        let grippers = self.grippers.step(&GripperInputs {
+            mode,
+            switches: self.io.sensors.grippers,
+            seat_request: arms.seat_request,
+        });
+        for g in 0..8u32 {
+            if grippers.missed & (1 << g) != 0 {
                 self.events
-                    .emit(EventId::GripperMiss, Severity::Warning, now, g as u32);
+                    .emit(EventId::GripperMiss, Severity::Warning, now, g);
             }
         }
-        self.frame.gripper_extend = if mode == Mode::Safe { 0 } else { extend };
+        self.frame.gripper_extend = grippers.extend;
         let points = [
             (Point::DemandFx, demand.fx),
             (Point::DemandFy, demand.fy),
@@ -547,6 +556,7 @@ impl<C: Controller> FlightSoftware<C> {
         for (p, v) in points {
             self.tlm.set(p, v);
         }
+        self.io.new_vision = false;
     }
 
     fn facts(&self, now: Instant) -> Facts {
@@ -658,25 +668,24 @@ impl<C: Controller> FlightSoftware<C> {
         );
     }
 
+    /// Delivers a mode change, once, to every component that acts on it.
     fn mode_changed(&mut self, t: &Transition, now: Instant) {
-        if t.to == Mode::Safe {
-            self.ground_gripper = 0;
-        }
-        // A release ends with the base held where it backed away to, not flown back to a
-        // station point set before the grasp.
-        if t.from == Mode::Release && t.to == Mode::StationKeep {
-            self.io.station_point = self.status.base;
-        }
-        // A move belongs to the carry it was sent in: a later carry must not replay it.
-        if t.to != Mode::TwoArmCarry {
-            self.io.object_move = None;
-        }
+        self.grippers.on_transition(t);
+        let ctx = self.io.context(now, self.sched.next_tick(), t.to);
+        self.controller.on_transition(t, &ctx);
         self.events.emit(
             EventId::ModeChanged,
             Severity::Info,
             now,
             u32::from(t.from as u8) << 8 | u32::from(t.to as u8),
         );
+    }
+
+    fn deliver(&mut self, c: ControllerCommand, now: Instant) {
+        let ctx = self
+            .io
+            .context(now, self.sched.next_tick(), self.modes.mode());
+        self.controller.on_command(&c, &ctx);
     }
 
     fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Instant) -> Response {
@@ -741,17 +750,10 @@ impl<C: Controller> FlightSoftware<C> {
                 self.events
                     .emit(EventId::ParameterSet, Severity::Info, now, id as u32);
             }
-            Command::SetStationPoint(p) => self.io.station_point = p,
-            Command::Gripper { index, extend } => {
-                let bit = 1u8 << index;
-                if extend {
-                    self.ground_gripper |= bit;
-                } else {
-                    self.ground_gripper &= !bit;
-                }
-            }
-            Command::SetSqueeze(f) => self.io.squeeze = f,
-            Command::MoveObject(m) => self.io.object_move = Some((m, now)),
+            Command::SetStationPoint(p) => self.deliver(ControllerCommand::SetStationPoint(p), now),
+            Command::Gripper { index, extend } => self.grippers.command(index, extend),
+            Command::SetSqueeze(f) => self.deliver(ControllerCommand::SetSqueeze(f), now),
+            Command::MoveObject(m) => self.deliver(ControllerCommand::MoveObject(m), now),
             Command::ClearFaults => {
                 self.fdir.clear_all();
                 self.fault_latched = false;
@@ -801,7 +803,7 @@ mod tests {
             wrench: Wrench::new(0.3, -0.1, 0.02),
             arms: ArmCommand {
                 torque: [0.5, -0.2, 5.0, f64::NAN],
-                gripper_extend: 0,
+                seat_request: 0,
             },
         }
     }
@@ -1012,15 +1014,16 @@ mod tests {
         );
     }
 
-    /// A stand-in that remembers the object move it was last shown.
+    /// A stand-in that records every transition and command delivered to it, with the
+    /// instant of delivery.
     struct Recorder {
         inner: FixedController,
-        object_move: Option<(ObjectMove, Instant)>,
+        transitions: heapless::Vec<(Transition, Instant, Mode), 16>,
+        commands: heapless::Vec<(ControllerCommand, Instant), 16>,
     }
 
     impl Controller for Recorder {
         fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
-            self.object_move = ctx.object_move;
             self.inner.estimate(ctx)
         }
         fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
@@ -1029,15 +1032,24 @@ mod tests {
         fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
             self.inner.arms(ctx, thrust)
         }
+        fn on_transition(&mut self, t: &Transition, ctx: &FastContext<'_>) {
+            let _ = self.transitions.push((*t, ctx.now, ctx.mode));
+        }
+        fn on_command(&mut self, c: &ControllerCommand, ctx: &FastContext<'_>) {
+            let _ = self.commands.push((*c, ctx.now));
+        }
     }
 
-    /// An accepted object move reaches the controller stamped with the slow cycle that took it,
-    /// and is gone once the carry ends.
+    /// Every mode change — commanded or automatic — reaches the controller exactly once, in
+    /// the slow cycle it happens, with the new mode in its context; and matches the mode
+    /// manager's own record (the ModeChanged events). Commands reach it as messages, once each,
+    /// only when accepted.
     #[test]
-    fn object_move_lasts_for_its_carry() {
+    fn every_transition_and_command_is_delivered_once() {
         let recorder = Recorder {
             inner: healthy(),
-            object_move: None,
+            transitions: heapless::Vec::new(),
+            commands: heapless::Vec::new(),
         };
         let mut fsw = FlightSoftware::new(config(), recorder).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
@@ -1047,43 +1059,75 @@ mod tests {
             dtheta: 0.1,
             duration: 5.0,
         };
+        // Exact in the packet's f32.
+        let point = Pose2 {
+            x: 0.125,
+            y: 0.25,
+            theta: 0.0,
+        };
         let cmds = [
             (10, encode(1, &Command::SetMode(Mode::Idle))),
-            (110, encode(2, &Command::SetMode(Mode::StationKeep))),
-            // Refused outside the carry: nothing recorded.
-            (150, encode(3, &Command::MoveObject(mv))),
-            (210, encode(4, &Command::SetMode(Mode::Capture))),
+            (20, encode(2, &Command::SetStationPoint(point))),
+            (110, encode(3, &Command::SetMode(Mode::StationKeep))),
+            // Refused outside the carry: nothing delivered.
+            (150, encode(4, &Command::MoveObject(mv))),
+            (210, encode(5, &Command::SetMode(Mode::Capture))),
             // Both grippers seat from tick 350: Capture → TwoArmCarry at the slow cycle of 402.
-            (410, encode(5, &Command::MoveObject(mv))),
-            (550, encode(6, &Command::SetMode(Mode::Release))),
+            (410, encode(6, &Command::MoveObject(mv))),
+            (420, encode(7, &Command::SetSqueeze(1.5))),
+            (550, encode(8, &Command::SetMode(Mode::Release))),
         ];
-        let mut seen = None;
+        let mut changes = heapless::Vec::<(Mode, Mode, Instant), 16>::new();
         for k in 0..610u64 {
             for (_, c) in cmds.iter().filter(|(t, _)| *t == k) {
                 fsw.uplink(c);
             }
             let mut s = sensors(k);
-            if k >= 350 {
+            if (350..560).contains(&k) {
                 for g in &mut s.grippers {
                     g.engaged = true;
                 }
             }
             clock.set(fsw.next_release_time());
             fsw.tick(&clock, &s).unwrap();
-            match k {
-                400 => assert_eq!(fsw.mode(), Mode::Capture),
-                449 => assert_eq!(fsw.mode(), Mode::TwoArmCarry),
-                510 => seen = fsw.controller().object_move,
-                _ => {}
-            }
-            if k < 502 {
-                assert_eq!(fsw.controller().object_move, None, "tick {k}");
+            while let Some(e) = fsw.events_mut().pop() {
+                if e.id == EventId::ModeChanged {
+                    let from = Mode::from_u8((e.data >> 8) as u8).unwrap();
+                    let to = Mode::from_u8(e.data as u8).unwrap();
+                    let _ = changes.push((from, to, e.time));
+                }
             }
         }
-        // Taken in the slow cycle at tick 502 (1 ms base ticks).
-        assert_eq!(seen, Some((mv, Instant::from_nanos(502_000_000))));
-        assert_eq!(fsw.mode(), Mode::Release);
-        assert_eq!(fsw.controller().object_move, None);
+        // Release with nothing engaged, back-away not reported done: stays in Release.
+        let got: heapless::Vec<(Mode, Mode, Instant), 16> = fsw
+            .controller()
+            .transitions
+            .iter()
+            .map(|(t, at, mode)| {
+                assert_eq!(*mode, t.to, "context carries the new mode");
+                (t.from, t.to, *at)
+            })
+            .collect();
+        assert_eq!(got, changes);
+        let slow = |ms: u64| Instant::EPOCH + crate::time::Duration::from_millis(ms);
+        assert_eq!(
+            got,
+            [
+                (Mode::Safe, Mode::Idle, slow(102)),
+                (Mode::Idle, Mode::StationKeep, slow(202)),
+                (Mode::StationKeep, Mode::Capture, slow(302)),
+                (Mode::Capture, Mode::TwoArmCarry, slow(402)),
+                (Mode::TwoArmCarry, Mode::Release, slow(602)),
+            ]
+        );
+        assert_eq!(
+            fsw.controller().commands,
+            [
+                (ControllerCommand::SetStationPoint(point), slow(102)),
+                (ControllerCommand::MoveObject(mv), slow(502)),
+                (ControllerCommand::SetSqueeze(1.5), slow(502)),
+            ]
+        );
         let naks: heapless::Vec<Reject, 8> = core::iter::from_fn(|| fsw.pop_response())
             .filter_map(|r| match r {
                 Response::Nak(n) => Some(n.reason),

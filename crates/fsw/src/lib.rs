@@ -27,6 +27,7 @@ pub mod events;
 pub mod exec;
 pub mod fdir;
 pub mod grippers;
+pub mod guidance;
 pub mod hw;
 pub mod modes;
 pub mod params;

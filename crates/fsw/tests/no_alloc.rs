@@ -74,9 +74,9 @@ impl Controller for Stub {
         let kp = ctx.params.get(ParamId::StationKpPos);
         let pose = ctx.sensors.vision.base.unwrap_or_default();
         let e = Pose2 {
-            x: ctx.station_point.x - pose.x,
-            y: ctx.station_point.y - pose.y,
-            theta: ctx.station_point.theta - pose.theta,
+            x: 0.001 - pose.x,
+            y: -0.001 - pose.y,
+            theta: -pose.theta,
         };
         Wrench::new(50.0 * kp * e.x, 50.0 * kp * e.y, 2.0 * e.theta)
     }
@@ -89,7 +89,7 @@ impl Controller for Stub {
         }
         ArmCommand {
             torque,
-            gripper_extend: 0,
+            seat_request: 0,
         }
     }
 }
@@ -282,7 +282,7 @@ fn main() {
     let mut h = Harness::new(arl);
     let mut solves = 0u64;
     let allocs_arl = count_allocations(&mut h, |h| {
-        if h.fsw.controller().telemetry().rcond > 0.0 {
+        if h.fsw.controller().telemetry().arms.rcond > 0.0 {
             solves += 1;
         }
     });
