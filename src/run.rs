@@ -13,7 +13,10 @@ use fsw::time::Nanos;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
 use crate::logging::RunLog;
-use crate::scenario::{Action, Criterion, ScenarioError, ScenarioFile, event_name, mode_name};
+use crate::scenario::{
+    Action, Bound, BoundKey, Criterion, Kind, ScenarioError, ScenarioFile, Unit, Window,
+    WindowKeys, event_name, mode_name,
+};
 use crate::sim::{SimError, Simulation};
 
 /// Base ticks between two samples of the measurements (4 ms: the fast rate group's period).
@@ -637,6 +640,11 @@ pub fn display(v: Option<f64>, unit: &str) -> String {
     }
 }
 
+/// A pose's position.
+fn xy(p: &Pose2) -> [f64; 2] {
+    [p.x, p.y]
+}
+
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
@@ -652,6 +660,264 @@ fn span(from: f64, to: Option<f64>) -> String {
     }
 }
 
+/// A criterion kind's declaration: how its table is written (window and bound keys, unit) and
+/// how it is judged (family, label, per-sample measure). Its file name and parameters are read in
+/// `scenario`; everything else about a kind is here, in [`Kind::spec`].
+pub(crate) struct KindSpec {
+    /// The keys of its window.
+    pub window: WindowKeys,
+    /// The key of its bound.
+    pub bound: BoundKey,
+    /// Unit of the measured value and of the bound.
+    pub unit: Unit,
+    /// What it measures, as the summary names it before the window (`base position error`).
+    pub label: String,
+    /// How it is judged.
+    pub family: Family,
+}
+
+/// A per-sample value: (the window's first sample, the sample) → the value; `None` where the
+/// sample has nothing to measure.
+pub(crate) type Measure = Box<dyn Fn(&Sample, &Sample) -> Option<f64>>;
+
+/// A condition on one sample.
+pub(crate) type Condition = Box<dyn Fn(&Sample) -> bool>;
+
+/// How a criterion is judged: one evaluation function per family.
+pub(crate) enum Family {
+    /// The worst per-sample value in the window against the bound: the largest against `≤`,
+    /// the smallest against `≥` ([`worst`]).
+    Worst(Measure),
+    /// The RMS of the per-sample values (one per arm) in the window against the bound; a sample
+    /// without values fails the criterion, `missing` says why ([`rms`]).
+    Rms {
+        values: fn(&Sample) -> Option<[f64; 2]>,
+        missing: &'static str,
+    },
+    /// The first sample at or after the window's start that meets the condition, against the
+    /// deadline ([`first_time`]).
+    FirstSample(Condition),
+    /// The first time at or after the window's start that the flight software emits the event,
+    /// against the deadline ([`first_time`]).
+    FirstEvent(EventId),
+    /// Time in the window spent in a state not tolerated; `what` names the state in the
+    /// threshold, `note` tells of the first sample in it ([`time_in`]).
+    TimeIn {
+        state: Condition,
+        what: &'static str,
+        note: fn(&Sample) -> String,
+    },
+    /// Times the flight software emits the event in the window ([`event_count`]).
+    EventCount(EventId),
+    /// A total over the run ([`run_total`]).
+    Total(fn(&RunTotals) -> f64),
+}
+
+/// Totals over the whole run.
+pub(crate) struct RunTotals {
+    /// Gas drawn by the jets (kg).
+    pub gas_used: f64,
+    /// Ground commands the flight software rejected.
+    pub commands_rejected: u32,
+}
+
+impl KindSpec {
+    /// The worst of `measure` over `from`–`to`, against `max` or `min` as `bound` says.
+    fn worst(
+        bound: BoundKey,
+        unit: Unit,
+        label: impl Into<String>,
+        measure: impl Fn(&Sample, &Sample) -> Option<f64> + 'static,
+    ) -> Self {
+        Self {
+            window: WindowKeys::FromTo,
+            bound,
+            unit,
+            label: label.into(),
+            family: Family::Worst(Box::new(measure)),
+        }
+    }
+
+    /// The first time `condition` holds, by `by`; searched from `after` if `window` says so.
+    fn first_sample(
+        window: WindowKeys,
+        label: String,
+        condition: impl Fn(&Sample) -> bool + 'static,
+    ) -> Self {
+        Self {
+            window,
+            bound: BoundKey::By,
+            unit: Unit::Second,
+            label,
+            family: Family::FirstSample(Box::new(condition)),
+        }
+    }
+
+    /// Over `from`–`to`, tolerating nothing (bound 0).
+    fn tolerating_nothing(unit: Unit, label: String, family: Family) -> Self {
+        Self {
+            window: WindowKeys::FromTo,
+            bound: BoundKey::Zero,
+            unit,
+            label,
+            family,
+        }
+    }
+
+    /// A run total held to `max`.
+    fn total(unit: Unit, label: &str, total: fn(&RunTotals) -> f64) -> Self {
+        Self {
+            window: WindowKeys::None,
+            bound: BoundKey::Max,
+            unit,
+            label: label.into(),
+            family: Family::Total(total),
+        }
+    }
+}
+
+impl Kind {
+    /// What the kind measures and how it is judged: the one table of kinds.
+    pub(crate) fn spec(&self) -> KindSpec {
+        use BoundKey::{Max, Min};
+        match *self {
+            Kind::BasePositionError => {
+                KindSpec::worst(Max, Unit::Metre, "base position error", |_, s| {
+                    Some(dist(xy(&s.base), xy(&s.station)))
+                })
+            }
+            Kind::BaseAttitudeError => {
+                KindSpec::worst(Max, Unit::Radian, "base attitude error", |_, s| {
+                    Some(wrap(s.base.theta - s.station.theta).abs())
+                })
+            }
+            Kind::ComError => KindSpec::worst(Max, Unit::Metre, "centre-of-mass error", |_, s| {
+                Some(dist(s.com, xy(&s.station)))
+            }),
+            Kind::EstimateError => {
+                KindSpec::worst(Max, Unit::Metre, "base estimate error", |_, s| {
+                    Some(dist(xy(&s.base), xy(&s.estimate)))
+                })
+            }
+            Kind::TipErrorRms => KindSpec {
+                window: WindowKeys::FromTo,
+                bound: Max,
+                unit: Unit::Metre,
+                label: "tip error, RMS".into(),
+                family: Family::Rms {
+                    values: |s| s.tip_error,
+                    missing: "tips not under control",
+                },
+            },
+            Kind::TipErrorMax => KindSpec::worst(Max, Unit::Metre, "tip error, max", |_, s| {
+                s.tip_error.map(|e| e[0].max(e[1]))
+            }),
+            Kind::LinearMomentumDrift => KindSpec::worst(
+                Max,
+                Unit::NewtonSecond,
+                "linear momentum drift",
+                |start, s| Some(dist(s.linear, start.linear)),
+            ),
+            Kind::AngularMomentumDrift => KindSpec::worst(
+                Max,
+                Unit::NewtonMetreSecond,
+                "angular momentum drift",
+                |start, s| Some((s.angular - start.angular).abs()),
+            ),
+            Kind::ModeReached { mode } => KindSpec::first_sample(
+                WindowKeys::After,
+                format!("mode {} reached", mode_name(mode)),
+                move |s| s.mode == mode,
+            ),
+            Kind::ModeHeld { mode } => KindSpec::tolerating_nothing(
+                Unit::Second,
+                format!("mode {} held", mode_name(mode)),
+                Family::TimeIn {
+                    state: Box::new(move |s| s.mode != mode),
+                    what: "out of mode",
+                    note: |s| format!("left for {} at {:.2} s", mode_name(s.mode), s.t),
+                },
+            ),
+            Kind::EventSeen { event } => KindSpec {
+                window: WindowKeys::After,
+                bound: BoundKey::By,
+                unit: Unit::Second,
+                label: format!("event {}", event_name(event)),
+                family: Family::FirstEvent(event),
+            },
+            Kind::EventAbsent { event } => KindSpec::tolerating_nothing(
+                Unit::Events,
+                format!("no event {}", event_name(event)),
+                Family::EventCount(event),
+            ),
+            Kind::GasUsed => {
+                KindSpec::total(Unit::Kilogram, "gas used by the jets", |t| t.gas_used)
+            }
+            Kind::GrippersEngaged { count } => KindSpec::first_sample(
+                WindowKeys::None,
+                format!("{count} gripper(s) engaged"),
+                move |s| s.engaged >= count,
+            ),
+            Kind::GripperMissed { gripper } => KindSpec::first_sample(
+                WindowKeys::None,
+                format!("gripper {gripper} miss reported"),
+                move |s| s.missed[gripper],
+            ),
+            Kind::GripperRetracted { gripper } => KindSpec::first_sample(
+                WindowKeys::After,
+                format!("gripper {gripper} drive released"),
+                move |s| s.gripper_cmd & (1 << gripper) == 0,
+            ),
+            Kind::SqueezeError { force } => KindSpec::worst(
+                Max,
+                Unit::Newton,
+                format!("squeeze error from {force} N"),
+                // Not held by both grippers: no squeeze, which no bound admits.
+                move |_, s| Some(s.squeeze.map_or(f64::INFINITY, |q| (q - force).abs())),
+            ),
+            Kind::NothingHeld => KindSpec::tolerating_nothing(
+                Unit::Second,
+                "nothing held".into(),
+                Family::TimeIn {
+                    state: Box::new(|s| s.engaged > 0),
+                    what: "held",
+                    note: |_| String::new(),
+                },
+            ),
+            Kind::ObjectClearance { object } => KindSpec::worst(
+                Min,
+                Unit::Metre,
+                format!("base clear of object {object}"),
+                move |_, s| s.objects.get(object).map(|o| dist(o.0, xy(&s.base))),
+            ),
+            Kind::ObjectError { object, x, y } => KindSpec::worst(
+                Max,
+                Unit::Metre,
+                format!("object {object} distance from ({x}, {y}) m"),
+                move |_, s| s.objects.get(object).map(|o| dist(o.0, [x, y])),
+            ),
+            Kind::RelativeSpeed { object } => KindSpec::worst(
+                Max,
+                Unit::MetrePerSecond,
+                format!("object {object} held, speed relative to robot"),
+                // Only a held object counts: a loose one that happens to drift slowly does not.
+                move |_, s| {
+                    s.objects.get(object).map(|o| {
+                        if s.engaged > 0 {
+                            dist(o.1, s.com_velocity)
+                        } else {
+                            f64::INFINITY
+                        }
+                    })
+                },
+            ),
+            Kind::CommandsRejected => KindSpec::total(Unit::Commands, "commands rejected", |t| {
+                f64::from(t.commands_rejected)
+            }),
+        }
+    }
+}
+
 /// Judges `c` on a run's measurements; `end` is the simulated time reached (s).
 pub fn evaluate(
     c: &Criterion,
@@ -660,424 +926,241 @@ pub fn evaluate(
     end: f64,
     rejected: u32,
 ) -> Outcome {
-    use Criterion::*;
-    let window = |from: f64, to: Option<f64>| {
-        let to = to.unwrap_or(f64::INFINITY);
-        samples.iter().filter(move |s| s.t >= from && s.t <= to)
+    let spec = c.kind.spec();
+    let label = match spec.window {
+        WindowKeys::FromTo => format!("{} {}", spec.label, span(c.window.from, c.window.to)),
+        WindowKeys::After => format!("{} after {} s", spec.label, c.window.from),
+        WindowKeys::None => spec.label,
     };
-    // A window the run did not reach cannot be judged; one it cut short is judged on what ran.
-    let unreached = |from: f64| from >= end;
-    // The worst value over the window against a bound: the largest against `≤ max`
-    // (`at_least` false), the smallest against `≥ min` (`at_least` true).
-    let worst_of = |label: String,
-                    from: f64,
-                    to: Option<f64>,
-                    bound: f64,
-                    at_least: bool,
-                    unit: &'static str,
-                    f: &dyn Fn(&Sample) -> Option<f64>| {
-        let mut worst: Option<f64> = None;
-        let mut n = 0usize;
-        for s in window(from, to) {
-            if let Some(v) = f(s) {
-                n += 1;
-                worst = Some(worst.map_or(v, |w: f64| if at_least { w.min(v) } else { w.max(v) }));
-            }
+    let judged = Judged {
+        label,
+        unit: spec.unit.symbol(),
+        window: c.window,
+        bound: c.bound,
+        end,
+    };
+    let from = c.window.from;
+    match spec.family {
+        Family::Worst(measure) => worst(judged, samples, &*measure),
+        Family::Rms { values, missing } => rms(judged, samples, values, missing),
+        Family::FirstSample(condition) => {
+            let hit = samples.iter().find(|s| s.t >= from && condition(s));
+            first_time(judged, hit.map(|s| s.t))
         }
-        let threshold = format!(
-            "{} {}",
-            if at_least { "≥" } else { "≤" },
-            display(Some(bound), unit)
-        );
-        if unreached(from) {
-            return Outcome {
-                label,
-                measured: None,
-                threshold,
-                unit,
-                verdict: Verdict::NotApplicable,
-                note: format!("the run ended at {end:.2} s"),
+        Family::FirstEvent(id) => {
+            let hit = events.iter().find(|e| e.t >= from && e.id == id);
+            first_time(judged, hit.map(|e| e.t))
+        }
+        Family::TimeIn { state, what, note } => time_in(judged, samples, &*state, what, note),
+        Family::EventCount(id) => event_count(judged, events, id),
+        Family::Total(total) => {
+            let totals = RunTotals {
+                gas_used: samples.last().map_or(0.0, |s| s.gas_used),
+                commands_rejected: rejected,
             };
+            run_total(judged, total(&totals))
         }
-        match worst {
-            Some(w) => Outcome {
-                label,
-                measured: Some(w),
-                threshold,
-                unit,
-                verdict: if (at_least && w >= bound) || (!at_least && w <= bound) {
-                    Verdict::Pass
-                } else {
-                    Verdict::Fail
-                },
-                note: format!("{n} samples"),
-            },
-            None => Outcome {
-                label,
-                measured: None,
-                threshold,
-                unit,
-                verdict: Verdict::Fail,
-                note: "nothing to measure in the window (mode not controlling it)".into(),
-            },
-        }
-    };
-    let max_of = |label: String,
-                  from: f64,
-                  to: Option<f64>,
-                  max: f64,
-                  unit: &'static str,
-                  f: &dyn Fn(&Sample) -> Option<f64>| {
-        worst_of(label, from, to, max, false, unit, f)
-    };
-    let first_time = |label: String, after: f64, by: f64, threshold: String, hit: Option<f64>| {
-        let (verdict, note) = match hit {
-            Some(t) if t <= by => (Verdict::Pass, String::new()),
-            Some(_) => (Verdict::Fail, "too late".into()),
-            None if by > end => (
-                Verdict::NotApplicable,
-                format!("not yet at {end:.2} s, when the run ended"),
-            ),
-            None => (Verdict::Fail, "never".into()),
-        };
-        let _ = after;
+    }
+}
+
+/// A criterion being judged: what every family needs besides the measurements.
+struct Judged {
+    label: String,
+    unit: &'static str,
+    window: Window,
+    bound: Bound,
+    /// Simulated time reached (s).
+    end: f64,
+}
+
+impl Judged {
+    /// The run ended before the window opened. Such a window cannot be judged; one the run cut
+    /// short is judged on what ran.
+    fn unreached(&self) -> bool {
+        self.window.from >= self.end
+    }
+
+    fn outcome(
+        self,
+        threshold: String,
+        measured: Option<f64>,
+        verdict: Verdict,
+        note: String,
+    ) -> Outcome {
         Outcome {
-            label,
-            measured: hit,
+            label: self.label,
+            measured,
             threshold,
-            unit: "s",
+            unit: self.unit,
             verdict,
             note,
         }
-    };
-    match *c {
-        BasePositionError { from, to, max } => max_of(
-            format!("base position error {}", span(from, to)),
-            from,
-            to,
-            max,
-            "m",
-            &|s| Some(dist([s.base.x, s.base.y], [s.station.x, s.station.y])),
-        ),
-        BaseAttitudeError { from, to, max } => max_of(
-            format!("base attitude error {}", span(from, to)),
-            from,
-            to,
-            max,
-            "rad",
-            &|s| Some(wrap(s.base.theta - s.station.theta).abs()),
-        ),
-        ComError { from, to, max } => max_of(
-            format!("centre-of-mass error {}", span(from, to)),
-            from,
-            to,
-            max,
-            "m",
-            &|s| Some(dist(s.com, [s.station.x, s.station.y])),
-        ),
-        EstimateError { from, to, max } => max_of(
-            format!("base estimate error {}", span(from, to)),
-            from,
-            to,
-            max,
-            "m",
-            &|s| Some(dist([s.base.x, s.base.y], [s.estimate.x, s.estimate.y])),
-        ),
-        TipErrorMax { from, to, max } => max_of(
-            format!("tip error, max {}", span(from, to)),
-            from,
-            to,
-            max,
-            "m",
-            &|s| s.tip_error.map(|e| e[0].max(e[1])),
-        ),
-        TipErrorRms { from, to, max } => {
-            let label = format!("tip error, RMS {}", span(from, to));
-            let threshold = format!("≤ {}", display(Some(max), "m"));
-            if unreached(from) {
-                return Outcome {
-                    label,
-                    measured: None,
-                    threshold,
-                    unit: "m",
-                    verdict: Verdict::NotApplicable,
-                    note: format!("the run ended at {end:.2} s"),
-                };
-            }
-            let (mut sum, mut n, mut skipped) = (0.0, 0usize, 0usize);
-            for s in window(from, to) {
-                match s.tip_error {
-                    Some(e) => {
-                        sum += e[0] * e[0] + e[1] * e[1];
-                        n += 2;
-                    }
-                    None => skipped += 1,
-                }
-            }
-            if n == 0 || skipped > 0 {
-                return Outcome {
-                    label,
-                    measured: (n > 0).then(|| (sum / n as f64).sqrt()),
-                    threshold,
-                    unit: "m",
-                    verdict: Verdict::Fail,
-                    note: format!("tips not under control in {skipped} samples of the window"),
-                };
-            }
-            let rms = (sum / n as f64).sqrt();
-            Outcome {
-                label,
-                measured: Some(rms),
-                threshold,
-                unit: "m",
-                verdict: if rms <= max {
-                    Verdict::Pass
-                } else {
-                    Verdict::Fail
-                },
-                note: format!("{} samples", n / 2),
-            }
-        }
-        LinearMomentumDrift { from, to, max } => {
-            let start = window(from, to).next().map(|s| s.linear);
-            max_of(
-                format!("linear momentum drift {}", span(from, to)),
-                from,
-                to,
-                max,
-                "N·s",
-                &|s| start.map(|l| dist(s.linear, l)),
-            )
-        }
-        AngularMomentumDrift { from, to, max } => {
-            let start = window(from, to).next().map(|s| s.angular);
-            max_of(
-                format!("angular momentum drift {}", span(from, to)),
-                from,
-                to,
-                max,
-                "N·m·s",
-                &|s| start.map(|h| (s.angular - h).abs()),
-            )
-        }
-        ModeReached { mode, after, by } => first_time(
-            format!("mode {} reached after {after} s", mode_name(mode)),
-            after,
-            by,
-            format!("by {by} s"),
-            samples
-                .iter()
-                .find(|s| s.t >= after && s.mode == mode)
-                .map(|s| s.t),
-        ),
-        EventSeen { event, after, by } => first_time(
-            format!("event {} after {after} s", event_name(event)),
-            after,
-            by,
-            format!("by {by} s"),
-            events
-                .iter()
-                .find(|e| e.t >= after && e.id == event)
-                .map(|e| e.t),
-        ),
-        ModeHeld { mode, from, to } => {
-            let label = format!("mode {} held {}", mode_name(mode), span(from, to));
-            let threshold = "0 s out of mode".to_string();
-            if unreached(from) {
-                return Outcome {
-                    label,
-                    measured: None,
-                    threshold,
-                    unit: "s",
-                    verdict: Verdict::NotApplicable,
-                    note: format!("the run ended at {end:.2} s"),
-                };
-            }
-            let out = window(from, to).filter(|s| s.mode != mode).count();
-            let first_out = window(from, to).find(|s| s.mode != mode);
-            Outcome {
-                label,
-                measured: Some(out as f64 * SAMPLE_EVERY as f64 * 1e-3),
-                threshold,
-                unit: "s",
-                verdict: if out == 0 {
-                    Verdict::Pass
-                } else {
-                    Verdict::Fail
-                },
-                note: first_out.map_or(String::new(), |s| {
-                    format!("left for {} at {:.2} s", mode_name(s.mode), s.t)
-                }),
-            }
-        }
-        EventAbsent { event, from, to } => {
-            let label = format!("no event {} {}", event_name(event), span(from, to));
-            let hi = to.unwrap_or(f64::INFINITY);
-            let hits: Vec<&SeenEvent> = events
-                .iter()
-                .filter(|e| e.id == event && e.t >= from && e.t <= hi)
-                .collect();
-            Outcome {
-                label,
-                measured: Some(hits.len() as f64),
-                threshold: "= 0".into(),
-                unit: "events",
-                verdict: if unreached(from) {
-                    Verdict::NotApplicable
-                } else if hits.is_empty() {
-                    Verdict::Pass
-                } else {
-                    Verdict::Fail
-                },
-                note: hits
-                    .first()
-                    .map_or(String::new(), |e| format!("first at {:.2} s", e.t)),
-            }
-        }
-        GasUsed { max } => {
-            let used = samples.last().map_or(0.0, |s| s.gas_used);
-            Outcome {
-                label: "gas used by the jets".into(),
-                measured: Some(used),
-                threshold: format!("≤ {}", display(Some(max), "kg")),
-                unit: "kg",
-                verdict: if used <= max {
-                    Verdict::Pass
-                } else {
-                    Verdict::Fail
-                },
-                note: String::new(),
-            }
-        }
-        GrippersEngaged { count, by } => first_time(
-            format!("{count} gripper(s) engaged"),
-            0.0,
-            by,
-            format!("by {by} s"),
-            samples.iter().find(|s| s.engaged >= count).map(|s| s.t),
-        ),
-        GripperMissed { gripper, by } => first_time(
-            format!("gripper {gripper} miss reported"),
-            0.0,
-            by,
-            format!("by {by} s"),
-            samples.iter().find(|s| s.missed[gripper]).map(|s| s.t),
-        ),
-        GripperRetracted { gripper, after, by } => first_time(
-            format!("gripper {gripper} drive released after {after} s"),
-            after,
-            by,
-            format!("by {by} s"),
-            samples
-                .iter()
-                .find(|s| s.t >= after && s.gripper_cmd & (1 << gripper) == 0)
-                .map(|s| s.t),
-        ),
-        SqueezeError {
-            force,
-            from,
-            to,
-            max,
-        } => max_of(
-            format!("squeeze error from {force} N {}", span(from, to)),
-            from,
-            to,
-            max,
-            "N",
-            &|s| Some(s.squeeze.map_or(f64::INFINITY, |q| (q - force).abs())),
-        ),
-        NothingHeld { from, to } => {
-            let label = format!("nothing held {}", span(from, to));
-            let held = window(from, to).filter(|s| s.engaged > 0).count();
-            Outcome {
-                label,
-                measured: Some(held as f64 * SAMPLE_EVERY as f64 * 1e-3),
-                threshold: "0 s held".into(),
-                unit: "s",
-                verdict: if unreached(from) {
-                    Verdict::NotApplicable
-                } else if held == 0 {
-                    Verdict::Pass
-                } else {
-                    Verdict::Fail
-                },
-                note: String::new(),
-            }
-        }
-        ObjectError {
-            object,
-            x,
-            y,
-            from,
-            to,
-            max,
-        } => max_of(
-            format!(
-                "object {object} distance from ({x}, {y}) m {}",
-                span(from, to)
-            ),
-            from,
-            to,
-            max,
-            "m",
-            &|s| s.objects.get(object).map(|o| dist(o.0, [x, y])),
-        ),
-        ObjectClearance {
-            object,
-            from,
-            to,
-            min,
-        } => worst_of(
-            format!("base clear of object {object} {}", span(from, to)),
-            from,
-            to,
-            min,
-            true,
-            "m",
-            &|s| {
-                s.objects
-                    .get(object)
-                    .map(|o| dist(o.0, [s.base.x, s.base.y]))
-            },
-        ),
-        RelativeSpeed {
-            object,
-            from,
-            to,
-            max,
-        } => max_of(
-            format!(
-                "object {object} held, speed relative to robot {}",
-                span(from, to)
-            ),
-            from,
-            to,
-            max,
-            "m/s",
-            // Only a held object counts: a loose one that happens to drift slowly does not.
-            &|s| {
-                s.objects.get(object).map(|o| {
-                    if s.engaged > 0 {
-                        dist(o.1, s.com_velocity)
-                    } else {
-                        f64::INFINITY
-                    }
-                })
-            },
-        ),
-        CommandsRejected { max } => Outcome {
-            label: "commands rejected".into(),
-            measured: Some(f64::from(rejected)),
-            threshold: format!("≤ {max}"),
-            unit: "",
-            verdict: if rejected <= max {
-                Verdict::Pass
-            } else {
-                Verdict::Fail
-            },
-            note: String::new(),
-        },
     }
+
+    fn not_applicable(self, threshold: String) -> Outcome {
+        let note = format!("the run ended at {:.2} s", self.end);
+        self.outcome(threshold, None, Verdict::NotApplicable, note)
+    }
+
+    fn verdict(&self, value: f64) -> Verdict {
+        if self.bound.admits(value) {
+            Verdict::Pass
+        } else {
+            Verdict::Fail
+        }
+    }
+
+    /// The bound for people: `≤ 5.000 mm`, `≥ 940.000 mm`.
+    fn bound_text(&self) -> String {
+        let sign = match self.bound {
+            Bound::AtMost(_) => "≤",
+            Bound::AtLeast(_) => "≥",
+        };
+        format!("{sign} {}", display(Some(self.bound.limit()), self.unit))
+    }
+}
+
+/// The worst per-sample value in the window against the bound: the largest against `≤`, the
+/// smallest against `≥`. A window with nothing to measure in it fails.
+fn worst(
+    j: Judged,
+    samples: &[Sample],
+    measure: &dyn Fn(&Sample, &Sample) -> Option<f64>,
+) -> Outcome {
+    let threshold = j.bound_text();
+    if j.unreached() {
+        return j.not_applicable(threshold);
+    }
+    let mut in_window = samples.iter().filter(|s| j.window.contains(s.t)).peekable();
+    let (mut found, mut n) = (None::<f64>, 0usize);
+    if let Some(&first) = in_window.peek() {
+        for s in in_window {
+            if let Some(v) = measure(first, s) {
+                n += 1;
+                found = Some(found.map_or(v, |w| match j.bound {
+                    Bound::AtMost(_) => w.max(v),
+                    Bound::AtLeast(_) => w.min(v),
+                }));
+            }
+        }
+    }
+    match found {
+        Some(w) => {
+            let verdict = j.verdict(w);
+            j.outcome(threshold, Some(w), verdict, format!("{n} samples"))
+        }
+        None => j.outcome(
+            threshold,
+            None,
+            Verdict::Fail,
+            "nothing to measure in the window (mode not controlling it)".into(),
+        ),
+    }
+}
+
+/// The RMS of every per-arm value of the samples in the window against the bound; a sample
+/// without values fails the criterion (the RMS of the others is still reported).
+fn rms(
+    j: Judged,
+    samples: &[Sample],
+    values: fn(&Sample) -> Option<[f64; 2]>,
+    missing: &str,
+) -> Outcome {
+    let threshold = j.bound_text();
+    if j.unreached() {
+        return j.not_applicable(threshold);
+    }
+    let (mut sum, mut n, mut skipped) = (0.0, 0usize, 0usize);
+    for s in samples.iter().filter(|s| j.window.contains(s.t)) {
+        match values(s) {
+            Some(e) => {
+                sum += e[0] * e[0] + e[1] * e[1];
+                n += 2;
+            }
+            None => skipped += 1,
+        }
+    }
+    if n == 0 || skipped > 0 {
+        let partial = (n > 0).then(|| (sum / n as f64).sqrt());
+        let note = format!("{missing} in {skipped} samples of the window");
+        return j.outcome(threshold, partial, Verdict::Fail, note);
+    }
+    let rms = (sum / n as f64).sqrt();
+    let verdict = j.verdict(rms);
+    j.outcome(threshold, Some(rms), verdict, format!("{} samples", n / 2))
+}
+
+/// `hit`, the first time (s) at or after the window's start that the condition held, against
+/// the deadline: late fails, never fails, and not yet when the run ended before the deadline is
+/// n/a.
+fn first_time(j: Judged, hit: Option<f64>) -> Outcome {
+    let by = j.bound.limit();
+    let threshold = format!("by {by} s");
+    let (verdict, note) = match hit {
+        Some(t) if j.bound.admits(t) => (Verdict::Pass, String::new()),
+        Some(_) => (Verdict::Fail, "too late".into()),
+        None if by > j.end => (
+            Verdict::NotApplicable,
+            format!("not yet at {:.2} s, when the run ended", j.end),
+        ),
+        None => (Verdict::Fail, "never".into()),
+    };
+    j.outcome(threshold, hit, verdict, note)
+}
+
+/// Time the samples in the window spend in `state` (s), against the bound; the note tells of
+/// the first sample in it.
+fn time_in(
+    j: Judged,
+    samples: &[Sample],
+    state: &dyn Fn(&Sample) -> bool,
+    what: &str,
+    note: fn(&Sample) -> String,
+) -> Outcome {
+    let threshold = format!("{} s {what}", j.bound.limit());
+    if j.unreached() {
+        return j.not_applicable(threshold);
+    }
+    let mut inside = samples
+        .iter()
+        .filter(|s| j.window.contains(s.t) && state(s));
+    let first = inside.next();
+    let count = first.map_or(0, |_| 1 + inside.count());
+    let time = count as f64 * SAMPLE_EVERY as f64 * 1e-3;
+    let verdict = j.verdict(time);
+    j.outcome(
+        threshold,
+        Some(time),
+        verdict,
+        first.map_or(String::new(), note),
+    )
+}
+
+/// How many times the flight software emits `id` in the window, against the bound.
+fn event_count(j: Judged, events: &[SeenEvent], id: EventId) -> Outcome {
+    let threshold = if j.bound == Bound::AtMost(0.0) {
+        "= 0".to_string()
+    } else {
+        j.bound_text()
+    };
+    if j.unreached() {
+        return j.not_applicable(threshold);
+    }
+    let mut hits = events
+        .iter()
+        .filter(|e| e.id == id && j.window.contains(e.t));
+    let first = hits.next();
+    let count = first.map_or(0, |_| 1 + hits.count());
+    let verdict = j.verdict(count as f64);
+    let note = first.map_or(String::new(), |e| format!("first at {:.2} s", e.t));
+    j.outcome(threshold, Some(count as f64), verdict, note)
+}
+
+/// A total over the run against the bound.
+fn run_total(j: Judged, total: f64) -> Outcome {
+    let threshold = j.bound_text();
+    let verdict = j.verdict(total);
+    j.outcome(threshold, Some(total), verdict, String::new())
 }
 
 #[cfg(test)]
@@ -1100,5 +1183,324 @@ mod tests {
                 "dx=50.0 mm dy=-12.3 mm dtheta=0.1000 rad duration=5.00 s".to_string()
             )
         );
+    }
+
+    /// A sample at `t` s: StationKeep, everything at rest at the origin, nothing held.
+    fn at(t: f64) -> Sample {
+        Sample {
+            t,
+            mode: Mode::StationKeep,
+            mode_since: 0.0,
+            base: Pose2::default(),
+            estimate: Pose2::default(),
+            station: Pose2::default(),
+            com: [0.0; 2],
+            com_velocity: [0.0; 2],
+            tip_error: Some([0.0; 2]),
+            linear: [0.0; 2],
+            angular: 0.0,
+            gas_used: 0.0,
+            engaged: 0,
+            missed: [false; GRIPPER_COUNT],
+            objects: vec![([1.0, 0.0], [0.0; 2])],
+            gripper_cmd: 0,
+            squeeze: None,
+        }
+    }
+
+    /// Samples at 0, 1, 2, 3 s, each changed by `f` (given the sample and its index).
+    fn run_of(f: impl Fn(&mut Sample, usize)) -> Vec<Sample> {
+        (0..4)
+            .map(|i| {
+                let mut s = at(i as f64);
+                f(&mut s, i);
+                s
+            })
+            .collect()
+    }
+
+    fn event(t: f64, id: EventId) -> SeenEvent {
+        SeenEvent {
+            t,
+            id,
+            severity: Severity::Info,
+            data: 0,
+        }
+    }
+
+    fn judge(kind: Kind, from: f64, to: Option<f64>, bound: Bound, samples: &[Sample]) -> Outcome {
+        let c = Criterion {
+            kind,
+            window: Window { from, to },
+            bound,
+        };
+        evaluate(&c, samples, &[], 3.0, 0)
+    }
+
+    #[test]
+    fn worst_takes_the_largest_in_the_window_ends_included() {
+        // Base 0, 1, 2, 3 mm from the station point at 0, 1, 2, 3 s.
+        let samples = run_of(|s, i| s.base.x = i as f64 * 1e-3);
+        let kind = Kind::BasePositionError;
+        let o = judge(kind, 1.0, Some(2.0), Bound::AtMost(2e-3), &samples);
+        assert_eq!(o.label, "base position error 1–2 s");
+        assert_eq!(o.measured, Some(2e-3));
+        assert_eq!(
+            (o.verdict, o.threshold.as_str()),
+            (Verdict::Pass, "≤ 2.000 mm")
+        );
+        assert_eq!(o.note, "2 samples");
+        let o = judge(kind, 1.0, Some(2.0), Bound::AtMost(1.9e-3), &samples);
+        assert_eq!(o.verdict, Verdict::Fail);
+        // To the end: the sample at 3 s counts.
+        let o = judge(kind, 1.0, None, Bound::AtMost(2e-3), &samples);
+        assert_eq!((o.measured, o.verdict), (Some(3e-3), Verdict::Fail));
+        assert_eq!(o.label, "base position error 1 s–end");
+    }
+
+    #[test]
+    fn worst_takes_the_smallest_against_a_minimum() {
+        // The object 1.0, 0.9, 0.8, 0.7 m from the base.
+        let samples = run_of(|s, i| s.base.x = i as f64 * 0.1);
+        let kind = Kind::ObjectClearance { object: 0 };
+        let o = judge(kind, 0.0, Some(2.0), Bound::AtLeast(0.8), &samples);
+        assert_eq!(o.label, "base clear of object 0 0–2 s");
+        assert_eq!(o.threshold, "≥ 800.000 mm");
+        assert_eq!((o.measured, o.verdict), (Some(0.8), Verdict::Pass));
+        let o = judge(kind, 0.0, None, Bound::AtLeast(0.8), &samples);
+        assert_eq!(o.verdict, Verdict::Fail);
+    }
+
+    #[test]
+    fn worst_measures_drift_from_the_windows_first_sample() {
+        // Linear momentum 0, 1, 3, 6 N·s along x.
+        let samples = run_of(|s, i| s.linear[0] = (i * (i + 1) / 2) as f64);
+        let o = judge(
+            Kind::LinearMomentumDrift,
+            1.0,
+            None,
+            Bound::AtMost(5.0),
+            &samples,
+        );
+        assert_eq!((o.measured, o.verdict), (Some(5.0), Verdict::Pass));
+        assert_eq!(o.unit, "N·s");
+    }
+
+    #[test]
+    fn worst_fails_with_nothing_to_measure_and_is_na_past_the_end() {
+        let samples = run_of(|s, _| s.tip_error = None);
+        let o = judge(Kind::TipErrorMax, 0.0, None, Bound::AtMost(1.0), &samples);
+        assert_eq!((o.measured, o.verdict), (None, Verdict::Fail));
+        assert!(o.note.contains("nothing to measure"), "{}", o.note);
+        // The run ended (3 s) at the window's start.
+        let o = judge(
+            Kind::BasePositionError,
+            3.0,
+            None,
+            Bound::AtMost(1.0),
+            &samples,
+        );
+        assert_eq!((o.measured, o.verdict), (None, Verdict::NotApplicable));
+        assert_eq!(o.note, "the run ended at 3.00 s");
+    }
+
+    #[test]
+    fn rms_over_both_arms_passes_at_the_bound_and_fails_on_a_sample_without_tips() {
+        let samples = run_of(|s, i| {
+            s.tip_error = (i != 0).then_some([3e-3, 4e-3]);
+        });
+        let rms = (12.5e-6_f64).sqrt();
+        let o = judge(Kind::TipErrorRms, 1.0, None, Bound::AtMost(rms), &samples);
+        assert_eq!(o.label, "tip error, RMS 1 s–end");
+        assert!((o.measured.unwrap() - rms).abs() < 1e-15, "{o:?}");
+        assert_eq!((o.verdict, o.note.as_str()), (Verdict::Pass, "3 samples"));
+        let o = judge(
+            Kind::TipErrorRms,
+            1.0,
+            None,
+            Bound::AtMost(3.5e-3),
+            &samples,
+        );
+        assert_eq!(o.verdict, Verdict::Fail);
+        // The sample at 0 s has no tips under control: in the window, it fails the criterion.
+        let o = judge(Kind::TipErrorRms, 0.0, None, Bound::AtMost(1.0), &samples);
+        assert_eq!(o.verdict, Verdict::Fail);
+        assert!(o.measured.is_some());
+        assert_eq!(o.note, "tips not under control in 1 samples of the window");
+        let o = judge(Kind::TipErrorRms, 3.5, None, Bound::AtMost(1.0), &samples);
+        assert_eq!(o.verdict, Verdict::NotApplicable);
+    }
+
+    #[test]
+    fn first_time_is_searched_from_after_and_judged_against_the_deadline() {
+        // Idle at 1 s, StationKeep at 2 s, Idle again at 3 s.
+        let samples = run_of(|s, i| {
+            if i % 2 == 1 {
+                s.mode = Mode::Idle;
+            }
+        });
+        let idle = Kind::ModeReached { mode: Mode::Idle };
+        let o = judge(idle, 0.0, None, Bound::AtMost(1.0), &samples);
+        assert_eq!(o.label, "mode idle reached after 0 s");
+        assert_eq!((o.threshold.as_str(), o.unit), ("by 1 s", "s"));
+        assert_eq!((o.measured, o.verdict), (Some(1.0), Verdict::Pass));
+        let o = judge(idle, 1.5, None, Bound::AtMost(2.5), &samples);
+        assert_eq!((o.measured, o.verdict), (Some(3.0), Verdict::Fail));
+        assert_eq!(o.note, "too late");
+        let safe = Kind::ModeReached { mode: Mode::Safe };
+        let o = judge(safe, 0.0, None, Bound::AtMost(3.0), &samples);
+        assert_eq!((o.measured, o.verdict), (None, Verdict::Fail));
+        assert_eq!(o.note, "never");
+        // The deadline lies past the end of the run (3 s): not yet, cannot be judged.
+        let o = judge(safe, 0.0, None, Bound::AtMost(5.0), &samples);
+        assert_eq!(o.verdict, Verdict::NotApplicable);
+        assert_eq!(o.note, "not yet at 3.00 s, when the run ended");
+        // A kind without `after` says nothing of it in its label.
+        let o = judge(
+            Kind::GrippersEngaged { count: 1 },
+            0.0,
+            None,
+            Bound::AtMost(3.0),
+            &run_of(|s, i| s.engaged = (i >= 2) as u8),
+        );
+        assert_eq!(o.label, "1 gripper(s) engaged");
+        assert_eq!(o.measured, Some(2.0));
+    }
+
+    #[test]
+    fn first_event_at_or_after_the_windows_start() {
+        let events = [
+            event(1.0, EventId::Heartbeat),
+            event(2.0, EventId::ThrusterAnomaly),
+            event(2.5, EventId::Heartbeat),
+        ];
+        let c = |from, by| Criterion {
+            kind: Kind::EventSeen {
+                event: EventId::Heartbeat,
+            },
+            window: Window { from, to: None },
+            bound: Bound::AtMost(by),
+        };
+        let o = evaluate(&c(1.0, 1.0), &[], &events, 3.0, 0);
+        assert_eq!(o.label, "event heartbeat after 1 s");
+        assert_eq!((o.measured, o.verdict), (Some(1.0), Verdict::Pass));
+        let o = evaluate(&c(1.5, 2.4), &[], &events, 3.0, 0);
+        assert_eq!((o.measured, o.verdict), (Some(2.5), Verdict::Fail));
+    }
+
+    #[test]
+    fn time_in_a_state_counts_sample_periods_in_the_window() {
+        // Idle at 2 s and 3 s.
+        let samples = run_of(|s, i| {
+            if i >= 2 {
+                s.mode = Mode::Idle;
+            }
+        });
+        let held = Kind::ModeHeld {
+            mode: Mode::StationKeep,
+        };
+        let o = judge(held, 0.0, Some(1.0), Bound::AtMost(0.0), &samples);
+        assert_eq!(o.label, "mode station_keep held 0–1 s");
+        assert_eq!(o.threshold, "0 s out of mode");
+        assert_eq!((o.measured, o.verdict), (Some(0.0), Verdict::Pass));
+        // The window's end is included: the sample at 2 s is out of mode.
+        let o = judge(held, 0.0, Some(2.0), Bound::AtMost(0.0), &samples);
+        let period = SAMPLE_EVERY as f64 * 1e-3;
+        assert_eq!((o.measured, o.verdict), (Some(period), Verdict::Fail));
+        assert_eq!(o.note, "left for idle at 2.00 s");
+        let o = judge(held, 0.0, None, Bound::AtMost(0.0), &samples);
+        assert_eq!(o.measured, Some(2.0 * period));
+        let o = judge(held, 3.0, None, Bound::AtMost(0.0), &samples);
+        assert_eq!((o.measured, o.verdict), (None, Verdict::NotApplicable));
+
+        let holding = run_of(|s, i| s.engaged = (i == 1) as u8);
+        let o = judge(Kind::NothingHeld, 1.5, None, Bound::AtMost(0.0), &holding);
+        assert_eq!(
+            (o.threshold.as_str(), o.verdict),
+            ("0 s held", Verdict::Pass)
+        );
+        let o = judge(Kind::NothingHeld, 1.0, None, Bound::AtMost(0.0), &holding);
+        assert_eq!((o.measured, o.verdict), (Some(period), Verdict::Fail));
+    }
+
+    #[test]
+    fn events_are_counted_in_the_window_ends_included() {
+        let events = [
+            event(1.0, EventId::ThrusterAnomaly),
+            event(1.5, EventId::Heartbeat),
+            event(2.0, EventId::ThrusterAnomaly),
+        ];
+        let c = |from, to| Criterion {
+            kind: Kind::EventAbsent {
+                event: EventId::ThrusterAnomaly,
+            },
+            window: Window { from, to },
+            bound: Bound::AtMost(0.0),
+        };
+        let o = evaluate(&c(0.0, Some(1.0)), &[], &events, 3.0, 0);
+        assert_eq!(o.label, "no event thruster_anomaly 0–1 s");
+        assert_eq!((o.threshold.as_str(), o.unit), ("= 0", "events"));
+        assert_eq!((o.measured, o.verdict), (Some(1.0), Verdict::Fail));
+        assert_eq!(o.note, "first at 1.00 s");
+        let o = evaluate(&c(0.0, None), &[], &events, 3.0, 0);
+        assert_eq!(o.measured, Some(2.0));
+        let o = evaluate(&c(1.1, Some(1.9)), &[], &events, 3.0, 0);
+        assert_eq!((o.measured, o.verdict), (Some(0.0), Verdict::Pass));
+        let o = evaluate(&c(2.0, None), &[], &events, 2.0, 0);
+        assert_eq!((o.measured, o.verdict), (None, Verdict::NotApplicable));
+    }
+
+    #[test]
+    fn run_totals_pass_at_the_bound() {
+        let samples = run_of(|s, i| s.gas_used = i as f64 * 0.01);
+        let gas = |max| Criterion {
+            kind: Kind::GasUsed,
+            window: Window::WHOLE_RUN,
+            bound: Bound::AtMost(max),
+        };
+        let o = evaluate(&gas(0.03), &samples, &[], 3.0, 0);
+        assert_eq!(o.label, "gas used by the jets");
+        assert_eq!(o.threshold, "≤ 30.00 g");
+        assert_eq!((o.measured, o.verdict), (Some(0.03), Verdict::Pass));
+        assert_eq!(
+            evaluate(&gas(0.029), &samples, &[], 3.0, 0).verdict,
+            Verdict::Fail
+        );
+        let rejected = |max| Criterion {
+            kind: Kind::CommandsRejected,
+            window: Window::WHOLE_RUN,
+            bound: Bound::AtMost(max),
+        };
+        let o = evaluate(&rejected(2.0), &samples, &[], 3.0, 2);
+        assert_eq!((o.threshold.as_str(), o.unit), ("≤ 2", ""));
+        assert_eq!((o.measured, o.verdict), (Some(2.0), Verdict::Pass));
+        assert_eq!(
+            evaluate(&rejected(1.0), &samples, &[], 3.0, 2).verdict,
+            Verdict::Fail
+        );
+    }
+
+    #[test]
+    fn squeeze_and_relative_speed_fail_where_nothing_is_held() {
+        let samples = run_of(|s, i| {
+            s.squeeze = (i < 3).then_some(2.05);
+            s.engaged = if i < 3 { 2 } else { 0 };
+            s.objects[0].1 = [0.003, 0.004];
+        });
+        let squeeze = Kind::SqueezeError { force: 2.0 };
+        let o = judge(squeeze, 0.0, Some(2.0), Bound::AtMost(0.1), &samples);
+        assert_eq!(o.label, "squeeze error from 2 N 0–2 s");
+        assert!((o.measured.unwrap() - 0.05).abs() < 1e-12, "{o:?}");
+        assert_eq!(o.verdict, Verdict::Pass);
+        let o = judge(squeeze, 0.0, None, Bound::AtMost(0.1), &samples);
+        assert_eq!(
+            (o.measured, o.verdict),
+            (Some(f64::INFINITY), Verdict::Fail)
+        );
+        let speed = Kind::RelativeSpeed { object: 0 };
+        let o = judge(speed, 0.0, Some(2.0), Bound::AtMost(5e-3), &samples);
+        assert_eq!((o.measured, o.verdict), (Some(5e-3), Verdict::Pass));
+        let o = judge(speed, 0.0, None, Bound::AtMost(5e-3), &samples);
+        assert_eq!(o.verdict, Verdict::Fail);
     }
 }

@@ -227,279 +227,242 @@ pub struct TimedAction {
     pub action: Action,
 }
 
-/// A window of the run (s); `to` absent means the end of the run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// A pass/fail criterion as data: what is measured, over which part of the run, and the bound
+/// the measured value is held to. How each kind is judged (its family of evaluation, label,
+/// unit and per-sample measure) is declared in one place, `Kind::spec` in [`crate::run`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Criterion {
+    /// What is measured, with the kind's own parameters.
+    pub kind: Kind,
+    /// The part of the run looked at.
+    pub window: Window,
+    /// What the measured value must stay within, in the kind's unit.
+    pub bound: Bound,
+}
+
+/// The part of the run a criterion looks at: samples and events at `from` ≤ t ≤ `to` (s), `to`
+/// absent meaning the end of the run. A deadline's window opens at its `after` (0 s if the kind
+/// has none) and runs to the end, so that a late first time is reported as late; a run total's
+/// window is the whole run.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Window {
     /// Start (s).
-    #[serde(default, deserialize_with = "units::s")]
     pub from: f64,
     /// End (s); the end of the run if absent.
-    #[serde(default, deserialize_with = "opt_s")]
     pub to: Option<f64>,
 }
 
-/// A pass/fail criterion with its threshold.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
-pub enum Criterion {
-    /// Largest distance of the true base from the station point over the window (m).
-    BasePositionError {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        max: f64,
-    },
-    /// Largest true base heading error from the station point over the window (rad).
-    BaseAttitudeError {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (rad).
-        #[serde(deserialize_with = "units::rad")]
-        max: f64,
-    },
-    /// Largest distance of the system centre of mass (truth) from the station point (m).
-    ComError {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        max: f64,
-    },
-    /// Largest distance between the estimated and the true base position (m).
-    EstimateError {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        max: f64,
-    },
+impl Window {
+    /// From the start to the end of the run.
+    pub const WHOLE_RUN: Window = Window {
+        from: 0.0,
+        to: None,
+    };
+
+    /// Whether time `t` (s) lies in the window, its ends included.
+    pub fn contains(&self, t: f64) -> bool {
+        t >= self.from && t <= self.to.unwrap_or(f64::INFINITY)
+    }
+}
+
+/// The bound on a criterion's measured value, in the kind's unit (SI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bound {
+    /// At most this: a `max`, a deadline's `by`, or 0 for the kinds that tolerate nothing (a
+    /// mode left, an event seen, something held).
+    AtMost(f64),
+    /// At least this: a `min`.
+    AtLeast(f64),
+}
+
+impl Bound {
+    /// The limit itself.
+    pub fn limit(self) -> f64 {
+        match self {
+            Bound::AtMost(v) | Bound::AtLeast(v) => v,
+        }
+    }
+
+    /// Whether `value` meets the bound (the limit itself does).
+    pub fn admits(self, value: f64) -> bool {
+        match self {
+            Bound::AtMost(max) => value <= max,
+            Bound::AtLeast(min) => value >= min,
+        }
+    }
+}
+
+/// What a criterion measures, with the kind's own parameters (`kind = "..."` in the file names
+/// the variant in snake case).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// Distance of the true base from the station point (m).
+    BasePositionError,
+    /// True base heading error from the station point (rad).
+    BaseAttitudeError,
+    /// Distance of the system centre of mass (truth) from the station point (m).
+    ComError,
+    /// Distance between the estimated and the true base position (m).
+    EstimateError,
     /// RMS over both arms of the true tip's distance from its desired point (m).
-    TipErrorRms {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        max: f64,
-    },
-    /// Largest true tip distance from its desired point, either arm (m).
-    TipErrorMax {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        max: f64,
-    },
-    /// Largest change of the system's linear momentum (truth) from the window's start (N·s).
-    LinearMomentumDrift {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (N·s).
-        max: f64,
-    },
-    /// Largest change of the system's central angular momentum (truth) from the window's
-    /// start (N·m·s).
-    AngularMomentumDrift {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (N·m·s).
-        max: f64,
-    },
+    TipErrorRms,
+    /// True tip distance from its desired point, either arm (m).
+    TipErrorMax,
+    /// Change of the system's linear momentum (truth) from the window's start (N·s).
+    LinearMomentumDrift,
+    /// Change of the system's central angular momentum (truth) from the window's start (N·m·s).
+    AngularMomentumDrift,
     /// The flight software is in `mode` at some time in [`after`, `by`] (s).
     ModeReached {
         /// The mode.
-        #[serde(deserialize_with = "mode")]
         mode: Mode,
-        /// Earliest time that counts (s).
-        #[serde(default, deserialize_with = "units::s")]
-        after: f64,
-        /// Deadline (s).
-        #[serde(deserialize_with = "units::s")]
-        by: f64,
     },
     /// The flight software stays in `mode` over the whole window.
     ModeHeld {
         /// The mode.
-        #[serde(deserialize_with = "mode")]
         mode: Mode,
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
     },
     /// The flight software emits `event` at some time in [`after`, `by`] (s).
     EventSeen {
         /// The event, e.g. `thruster_anomaly`.
-        #[serde(deserialize_with = "event_id")]
         event: EventId,
-        /// Earliest time that counts (s).
-        #[serde(default, deserialize_with = "units::s")]
-        after: f64,
-        /// Deadline (s).
-        #[serde(deserialize_with = "units::s")]
-        by: f64,
     },
     /// The flight software never emits `event` in the window.
     EventAbsent {
         /// The event.
-        #[serde(deserialize_with = "event_id")]
         event: EventId,
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
     },
-    /// Gas drawn by the jets over the run (plant truth) at most `max` (kg).
-    GasUsed {
-        /// Threshold (kg).
-        #[serde(deserialize_with = "units::kg")]
-        max: f64,
-    },
+    /// Gas drawn by the jets over the run (plant truth) (kg).
+    GasUsed,
     /// At least `count` grippers engaged in cups at some time before `by` (s).
     GrippersEngaged {
         /// How many (1 or 2).
         count: u8,
-        /// Deadline (s).
-        #[serde(deserialize_with = "units::s")]
-        by: f64,
     },
     /// The plant reports a miss of gripper `gripper` before `by` (s).
     GripperMissed {
         /// Gripper index.
         gripper: usize,
-        /// Deadline (s).
-        #[serde(deserialize_with = "units::s")]
-        by: f64,
     },
     /// The flight software stops driving gripper `gripper` down (its solenoid bit clears) at
     /// some time in [`after`, `by`] (s): the answer to a miss.
     GripperRetracted {
         /// Gripper index.
         gripper: usize,
-        /// Earliest time that counts (s).
-        #[serde(default, deserialize_with = "units::s")]
-        after: f64,
-        /// Deadline (s).
-        #[serde(deserialize_with = "units::s")]
-        by: f64,
     },
-    /// Largest departure of the internal (squeeze) force on a two-arm-held object from
-    /// `force` over the window (N); fails where the object is not held by both grippers.
+    /// Departure of the internal (squeeze) force on a two-arm-held object from `force` (N);
+    /// fails where the object is not held by both grippers.
     SqueezeError {
         /// Squeeze expected (N), compressive positive.
-        #[serde(deserialize_with = "units::n")]
         force: f64,
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (N).
-        #[serde(deserialize_with = "units::n")]
-        max: f64,
     },
     /// No gripper is engaged anywhere in the window.
-    NothingHeld {
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-    },
-    /// Smallest distance between the base's centre and object `object`'s centre of mass over
-    /// the window must be at least `min` (m): the robot has backed away from what it let go.
+    NothingHeld,
+    /// Distance between the base's centre and object `object`'s centre of mass (m), held to a
+    /// `min`: the robot has backed away from what it let go.
     ObjectClearance {
         /// Object index in `plant.objects`.
         object: usize,
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        min: f64,
     },
-    /// Largest distance of object `object`'s centre of mass from (x, y) over the window (m).
+    /// Distance of object `object`'s centre of mass from (x, y) (m).
     ObjectError {
         /// Object index in `plant.objects`.
         object: usize,
         /// Goal x (m).
-        #[serde(deserialize_with = "units::m")]
         x: f64,
         /// Goal y (m).
-        #[serde(deserialize_with = "units::m")]
         y: f64,
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m).
-        #[serde(deserialize_with = "units::m")]
-        max: f64,
     },
-    /// Largest speed of object `object` relative to the robot's centre of mass while a gripper
-    /// holds it (m/s); a sample with nothing held fails.
+    /// Speed of object `object` relative to the robot's centre of mass while a gripper holds it
+    /// (m/s); a sample with nothing held fails.
     RelativeSpeed {
         /// Object index.
         object: usize,
-        /// Window start (s).
-        #[serde(default, deserialize_with = "units::s")]
-        from: f64,
-        /// Window end (s).
-        #[serde(default, deserialize_with = "opt_s")]
-        to: Option<f64>,
-        /// Threshold (m/s).
-        #[serde(deserialize_with = "units::m_s")]
-        max: f64,
     },
-    /// Ground commands rejected over the run at most `max`.
-    CommandsRejected {
-        /// Threshold (count).
-        max: u32,
-    },
+    /// Ground commands rejected over the run.
+    CommandsRejected,
+}
+
+/// The keys that give a criterion's window in its table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WindowKeys {
+    /// `from` (default 0 s) and `to` (default the end of the run).
+    FromTo,
+    /// `after` (default 0 s): where a deadline's search starts.
+    After,
+    /// None: a deadline counted from the start, or a run total.
+    None,
+}
+
+/// The key that gives a criterion's bound in its table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BoundKey {
+    /// `max`, required: [`Bound::AtMost`].
+    Max,
+    /// `min`, required: [`Bound::AtLeast`].
+    Min,
+    /// `by`, required: the deadline, [`Bound::AtMost`] on the first time.
+    By,
+    /// None: the kind tolerates nothing, [`Bound::AtMost`] 0.
+    Zero,
+}
+
+/// The unit of a criterion's measured value and bound (SI), which also says how a bound is
+/// written: a quantity with a unit (`"5 mm"`), a bare number, or a count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// m.
+    Metre,
+    /// rad.
+    Radian,
+    /// m/s.
+    MetrePerSecond,
+    /// s.
+    Second,
+    /// kg.
+    Kilogram,
+    /// N.
+    Newton,
+    /// N·s, written as a bare number.
+    NewtonSecond,
+    /// N·m·s, written as a bare number.
+    NewtonMetreSecond,
+    /// Events counted.
+    Events,
+    /// Commands counted (no unit shown).
+    Commands,
+}
+
+impl Unit {
+    /// The symbol shown with a measured value.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Unit::Metre => "m",
+            Unit::Radian => "rad",
+            Unit::MetrePerSecond => "m/s",
+            Unit::Second => "s",
+            Unit::Kilogram => "kg",
+            Unit::Newton => "N",
+            Unit::NewtonSecond => "N·s",
+            Unit::NewtonMetreSecond => "N·m·s",
+            Unit::Events => "events",
+            Unit::Commands => "",
+        }
+    }
+
+    /// A bound in this unit from the file, in SI.
+    fn read(self, value: toml::Value) -> Result<f64, toml::de::Error> {
+        match self {
+            Unit::Metre => units::m(value),
+            Unit::Radian => units::rad(value),
+            Unit::MetrePerSecond => units::m_s(value),
+            Unit::Second => units::s(value),
+            Unit::Kilogram => units::kg(value),
+            Unit::Newton => units::n(value),
+            Unit::NewtonSecond | Unit::NewtonMetreSecond => f64::deserialize(value),
+            Unit::Events | Unit::Commands => u32::deserialize(value).map(f64::from),
+        }
+    }
 }
 
 /// A parsed, checked scenario file.
@@ -538,8 +501,8 @@ struct RawFile {
     control: ControlOverrides,
     #[serde(default)]
     timeline: Vec<RawTimed>,
-    /// Criteria as tables with a `kind` key, turned into [`Criterion`] one by one so that errors
-    /// name the field inside (serde loses the path inside internally tagged enums).
+    /// Criteria as tables with a `kind` key, read into [`Criterion`] one by one ([`criterion`])
+    /// so that errors name the key inside.
     #[serde(default)]
     criteria: Vec<toml::Table>,
 }
@@ -820,38 +783,182 @@ fn check_move(m: &MoveObjectAction) -> Result<(), (&'static str, String)> {
     }
 }
 
-/// One criterion from its table: `kind` names the variant, the other keys are its fields.
-/// Errors: (path suffix starting with `.`, reason).
-fn criterion(mut table: toml::Table) -> Result<Criterion, (String, String)> {
-    let kind = match table.remove("kind") {
+/// A criterion table's error: (path suffix starting with `.`, reason).
+type FieldError = (String, String);
+
+/// Reads a kind's own parameters from its table.
+type ReadKind = fn(&mut Fields) -> Result<Kind, FieldError>;
+
+/// The kinds as written (`kind = "..."`), each with the reader of its own parameters. Its
+/// window and bound keys and its unit come from the kind's spec ([`Kind::spec`]), so they are
+/// read the same way for every kind.
+const KINDS: &[(&str, ReadKind)] = &[
+    ("base_position_error", |_| Ok(Kind::BasePositionError)),
+    ("base_attitude_error", |_| Ok(Kind::BaseAttitudeError)),
+    ("com_error", |_| Ok(Kind::ComError)),
+    ("estimate_error", |_| Ok(Kind::EstimateError)),
+    ("tip_error_rms", |_| Ok(Kind::TipErrorRms)),
+    ("tip_error_max", |_| Ok(Kind::TipErrorMax)),
+    ("linear_momentum_drift", |_| Ok(Kind::LinearMomentumDrift)),
+    ("angular_momentum_drift", |_| Ok(Kind::AngularMomentumDrift)),
+    ("mode_reached", |f| {
+        Ok(Kind::ModeReached {
+            mode: f.required("mode", mode)?,
+        })
+    }),
+    ("mode_held", |f| {
+        Ok(Kind::ModeHeld {
+            mode: f.required("mode", mode)?,
+        })
+    }),
+    ("event_seen", |f| {
+        Ok(Kind::EventSeen {
+            event: f.required("event", event_id)?,
+        })
+    }),
+    ("event_absent", |f| {
+        Ok(Kind::EventAbsent {
+            event: f.required("event", event_id)?,
+        })
+    }),
+    ("gas_used", |_| Ok(Kind::GasUsed)),
+    ("grippers_engaged", |f| {
+        Ok(Kind::GrippersEngaged {
+            count: f.required("count", u8::deserialize)?,
+        })
+    }),
+    ("gripper_missed", |f| {
+        Ok(Kind::GripperMissed {
+            gripper: f.required("gripper", usize::deserialize)?,
+        })
+    }),
+    ("gripper_retracted", |f| {
+        Ok(Kind::GripperRetracted {
+            gripper: f.required("gripper", usize::deserialize)?,
+        })
+    }),
+    ("squeeze_error", |f| {
+        Ok(Kind::SqueezeError {
+            force: f.required("force", units::n)?,
+        })
+    }),
+    ("nothing_held", |_| Ok(Kind::NothingHeld)),
+    ("object_clearance", |f| {
+        Ok(Kind::ObjectClearance {
+            object: f.required("object", usize::deserialize)?,
+        })
+    }),
+    ("object_error", |f| {
+        Ok(Kind::ObjectError {
+            object: f.required("object", usize::deserialize)?,
+            x: f.required("x", units::m)?,
+            y: f.required("y", units::m)?,
+        })
+    }),
+    ("relative_speed", |f| {
+        Ok(Kind::RelativeSpeed {
+            object: f.required("object", usize::deserialize)?,
+        })
+    }),
+    ("commands_rejected", |_| Ok(Kind::CommandsRejected)),
+];
+
+/// A criterion's table, read key by key. Each read takes its key out of the table, so that the
+/// keys left at the end are the ones the kind does not know, and remembers it, so that the
+/// message for such a key lists the kind's keys in the order they are read.
+struct Fields {
+    table: toml::Table,
+    keys: Vec<&'static str>,
+}
+
+impl Fields {
+    fn optional<T>(
+        &mut self,
+        key: &'static str,
+        read: impl FnOnce(toml::Value) -> Result<T, toml::de::Error>,
+    ) -> Result<Option<T>, FieldError> {
+        self.keys.push(key);
+        self.table
+            .remove(key)
+            .map(|v| read(v).map_err(|e| (format!(".{key}"), e.message().trim().to_string())))
+            .transpose()
+    }
+
+    fn required<T>(
+        &mut self,
+        key: &'static str,
+        read: impl FnOnce(toml::Value) -> Result<T, toml::de::Error>,
+    ) -> Result<T, FieldError> {
+        self.optional(key, read)?
+            .ok_or_else(|| (format!(".{key}"), format!("missing field `{key}`")))
+    }
+
+    /// Refuses a key the kind did not read.
+    fn finish(self) -> Result<(), FieldError> {
+        let Some(unknown) = self.table.keys().next() else {
+            return Ok(());
+        };
+        let quoted: Vec<String> = self.keys.iter().map(|k| format!("`{k}`")).collect();
+        let expected = match quoted.as_slice() {
+            [] => "there are no fields".to_string(),
+            [one] => format!("expected {one}"),
+            [a, b] => format!("expected {a} or {b}"),
+            all => format!("expected one of {}", all.join(", ")),
+        };
+        Err((
+            format!(".{unknown}"),
+            format!("unknown field `{unknown}`, {expected}"),
+        ))
+    }
+}
+
+/// One criterion from its table: `kind` names the kind; its parameters, then the window and
+/// bound keys its spec gives, are read; any other key is refused.
+fn criterion(mut table: toml::Table) -> Result<Criterion, FieldError> {
+    let name = match table.remove("kind") {
         Some(toml::Value::String(k)) => k,
         Some(_) => return Err((".kind".into(), "must be a string".into())),
         None => return Err((".kind".into(), "missing field `kind`".into())),
     };
-    let mut outer = toml::Table::new();
-    outer.insert(kind, toml::Value::Table(table));
-    serde_path_to_error::deserialize(toml::Value::Table(outer)).map_err(|e| {
-        let path = e.path().to_string();
-        // The first segment is the variant (the `kind`); the rest is the field inside.
-        let field = match path.split_once('.') {
-            Some((_, rest)) => format!(".{rest}"),
-            None => ".kind".to_string(),
-        };
-        let msg = e.inner().message().trim().to_string();
-        let field = match backticked(&msg) {
-            Some(name)
-                if (msg.starts_with("missing field") || msg.starts_with("unknown field"))
-                    && !field.ends_with(name) =>
-            {
-                if field == ".kind" {
-                    format!(".{name}")
-                } else {
-                    format!("{field}.{name}")
-                }
-            }
-            _ => field,
-        };
-        (field, msg)
+    let Some((_, read_kind)) = KINDS.iter().find(|(n, _)| *n == name) else {
+        let names: Vec<&str> = KINDS.iter().map(|(n, _)| *n).collect();
+        return Err((
+            ".kind".into(),
+            format!(
+                "unknown kind `{name}`: expected one of {}",
+                names.join(", ")
+            ),
+        ));
+    };
+    let mut fields = Fields {
+        table,
+        keys: Vec::new(),
+    };
+    let kind = read_kind(&mut fields)?;
+    let spec = kind.spec();
+    let window = match spec.window {
+        WindowKeys::FromTo => Window {
+            from: fields.optional("from", units::s)?.unwrap_or(0.0),
+            to: fields.optional("to", units::s)?,
+        },
+        WindowKeys::After => Window {
+            from: fields.optional("after", units::s)?.unwrap_or(0.0),
+            to: None,
+        },
+        WindowKeys::None => Window::WHOLE_RUN,
+    };
+    let limit = |fields: &mut Fields, key| fields.required(key, |v| spec.unit.read(v));
+    let bound = match spec.bound {
+        BoundKey::Max => Bound::AtMost(limit(&mut fields, "max")?),
+        BoundKey::Min => Bound::AtLeast(limit(&mut fields, "min")?),
+        BoundKey::By => Bound::AtMost(limit(&mut fields, "by")?),
+        BoundKey::Zero => Bound::AtMost(0.0),
+    };
+    fields.finish()?;
+    Ok(Criterion {
+        kind,
+        window,
+        bound,
     })
 }
 
@@ -897,87 +1004,39 @@ fn check_deadline(after: f64, by: f64, duration: f64) -> Result<(), (String, Str
     Ok(())
 }
 
+/// The kind's parameters against the robot and the scenario's objects, then the window and the
+/// bound against the run. Errors: (field, reason).
 fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (String, String)> {
-    use Criterion::*;
-    let object_ok = |o: usize| {
-        if o < objects {
-            Ok(())
-        } else {
-            Err((
-                "object".to_string(),
-                format!("object {o} does not exist: the scenario has {objects} objects"),
-            ))
+    match c.kind {
+        Kind::GrippersEngaged { count } if !(1..=2).contains(&count) => {
+            return Err(("count".into(), "must be 1 or 2".into()));
         }
-    };
-    match *c {
-        BasePositionError { from, to, max }
-        | BaseAttitudeError { from, to, max }
-        | ComError { from, to, max }
-        | EstimateError { from, to, max }
-        | TipErrorRms { from, to, max }
-        | TipErrorMax { from, to, max }
-        | LinearMomentumDrift { from, to, max }
-        | AngularMomentumDrift { from, to, max } => {
-            check_window(from, to, duration)?;
-            check_positive("max", max)
+        Kind::GripperMissed { gripper } | Kind::GripperRetracted { gripper }
+            if gripper >= fsw::hw::GRIPPER_COUNT =>
+        {
+            return Err(("gripper".into(), "must be 0 or 1".into()));
         }
-        ModeReached { after, by, .. } | EventSeen { after, by, .. } => {
-            check_deadline(after, by, duration)
+        Kind::ObjectClearance { object }
+        | Kind::ObjectError { object, .. }
+        | Kind::RelativeSpeed { object }
+            if object >= objects =>
+        {
+            return Err((
+                "object".into(),
+                format!("object {object} does not exist: the scenario has {objects} objects"),
+            ));
         }
-        ModeHeld { from, to, .. } | EventAbsent { from, to, .. } | NothingHeld { from, to } => {
-            check_window(from, to, duration)
-        }
-        GasUsed { max } => check_positive("max", max),
-        GrippersEngaged { count, by } => {
-            if !(1..=2).contains(&count) {
-                return Err(("count".into(), "must be 1 or 2".into()));
-            }
-            check_deadline(0.0, by, duration)
-        }
-        GripperMissed { gripper, by } => {
-            if gripper >= fsw::hw::GRIPPER_COUNT {
-                return Err(("gripper".into(), "must be 0 or 1".into()));
-            }
-            check_deadline(0.0, by, duration)
-        }
-        GripperRetracted { gripper, after, by } => {
-            if gripper >= fsw::hw::GRIPPER_COUNT {
-                return Err(("gripper".into(), "must be 0 or 1".into()));
-            }
-            check_deadline(after, by, duration)
-        }
-        SqueezeError { from, to, max, .. } => {
-            check_window(from, to, duration)?;
-            check_positive("max", max)
-        }
-        ObjectError {
-            object,
-            from,
-            to,
-            max,
-            ..
-        }
-        | RelativeSpeed {
-            object,
-            from,
-            to,
-            max,
-        } => {
-            object_ok(object)?;
-            check_window(from, to, duration)?;
-            check_positive("max", max)
-        }
-        ObjectClearance {
-            object,
-            from,
-            to,
-            min,
-        } => {
-            object_ok(object)?;
-            check_window(from, to, duration)?;
-            check_positive("min", min)
-        }
-        CommandsRejected { .. } => Ok(()),
+        _ => {}
+    }
+    let spec = c.kind.spec();
+    if spec.window == WindowKeys::FromTo {
+        check_window(c.window.from, c.window.to, duration)?;
+    }
+    match spec.bound {
+        BoundKey::Max => check_positive("max", c.bound.limit()),
+        BoundKey::Min => check_positive("min", c.bound.limit()),
+        BoundKey::By => check_deadline(c.window.from, c.bound.limit(), duration),
+        BoundKey::Zero => Ok(()),
     }
 }
 
@@ -1145,7 +1204,11 @@ mod tests {
         assert_eq!(e.field, "criteria[0].max", "{e}");
 
         let e = parse("[[criteria]]\nkind = \"warp_speed\"\nmax = 1\n").unwrap_err();
-        assert!(e.field.starts_with("criteria[0]"), "{e}");
+        assert_eq!(e.field, "criteria[0].kind", "{e}");
+        assert!(
+            e.reason.contains("unknown kind `warp_speed`") && e.reason.contains("tip_error_rms"),
+            "{e}"
+        );
 
         let e = parse("[[criteria]]\nkind = \"event_seen\"\nevent = \"explosion\"\nby = 1\n")
             .unwrap_err();
@@ -1172,6 +1235,275 @@ mod tests {
         let e = ScenarioFile::from_toml_str("name = [\n", "broken.toml").unwrap_err();
         assert_eq!(e.file, "broken.toml");
         assert!(e.reason.contains("line"), "{e}");
+    }
+
+    /// The kind's name in a file. Exhaustive, so that a new kind cannot be left out of the test
+    /// below.
+    fn file_name(k: Kind) -> &'static str {
+        match k {
+            Kind::BasePositionError => "base_position_error",
+            Kind::BaseAttitudeError => "base_attitude_error",
+            Kind::ComError => "com_error",
+            Kind::EstimateError => "estimate_error",
+            Kind::TipErrorRms => "tip_error_rms",
+            Kind::TipErrorMax => "tip_error_max",
+            Kind::LinearMomentumDrift => "linear_momentum_drift",
+            Kind::AngularMomentumDrift => "angular_momentum_drift",
+            Kind::ModeReached { .. } => "mode_reached",
+            Kind::ModeHeld { .. } => "mode_held",
+            Kind::EventSeen { .. } => "event_seen",
+            Kind::EventAbsent { .. } => "event_absent",
+            Kind::GasUsed => "gas_used",
+            Kind::GrippersEngaged { .. } => "grippers_engaged",
+            Kind::GripperMissed { .. } => "gripper_missed",
+            Kind::GripperRetracted { .. } => "gripper_retracted",
+            Kind::SqueezeError { .. } => "squeeze_error",
+            Kind::NothingHeld => "nothing_held",
+            Kind::ObjectClearance { .. } => "object_clearance",
+            Kind::ObjectError { .. } => "object_error",
+            Kind::RelativeSpeed { .. } => "relative_speed",
+            Kind::CommandsRejected => "commands_rejected",
+        }
+    }
+
+    /// One criterion table (with one object in the plant) parsed, or its error.
+    fn one(table: &str) -> Result<Criterion, ScenarioError> {
+        parse(&format!(
+            "[[plant.objects]]\nname = \"bar\"\nmass = 1.0\ninertia = 0.01\nradius = 0.05\n\
+             [[criteria]]\n{table}\n"
+        ))
+        .map(|s| s.criteria[0])
+    }
+
+    #[test]
+    fn each_kind_reads_its_parameters_window_and_bound() {
+        let cases: &[(&str, Criterion)] = &[
+            (
+                "kind = \"base_position_error\"\nfrom = 0.5\nto = \"1500 ms\"\nmax = \"5 mm\"",
+                Criterion {
+                    kind: Kind::BasePositionError,
+                    window: Window {
+                        from: 0.5,
+                        to: Some(1.5),
+                    },
+                    bound: Bound::AtMost(0.005),
+                },
+            ),
+            (
+                "kind = \"base_attitude_error\"\nmax = \"0.5 deg\"",
+                Criterion {
+                    kind: Kind::BaseAttitudeError,
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtMost(0.5_f64.to_radians()),
+                },
+            ),
+            (
+                "kind = \"angular_momentum_drift\"\nfrom = 1\nmax = 1e-4",
+                Criterion {
+                    kind: Kind::AngularMomentumDrift,
+                    window: Window {
+                        from: 1.0,
+                        to: None,
+                    },
+                    bound: Bound::AtMost(1e-4),
+                },
+            ),
+            (
+                // A deadline: the window opens at `after`, the bound is `by`.
+                "kind = \"mode_reached\"\nmode = \"slew\"\nafter = 0.5\nby = 1.0",
+                Criterion {
+                    kind: Kind::ModeReached { mode: Mode::Slew },
+                    window: Window {
+                        from: 0.5,
+                        to: None,
+                    },
+                    bound: Bound::AtMost(1.0),
+                },
+            ),
+            (
+                "kind = \"grippers_engaged\"\ncount = 2\nby = 1.5",
+                Criterion {
+                    kind: Kind::GrippersEngaged { count: 2 },
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtMost(1.5),
+                },
+            ),
+            (
+                // Nothing tolerated: the bound is 0.
+                "kind = \"event_absent\"\nevent = \"thruster_anomaly\"\nto = 1",
+                Criterion {
+                    kind: Kind::EventAbsent {
+                        event: EventId::ThrusterAnomaly,
+                    },
+                    window: Window {
+                        from: 0.0,
+                        to: Some(1.0),
+                    },
+                    bound: Bound::AtMost(0.0),
+                },
+            ),
+            (
+                "kind = \"object_clearance\"\nobject = 0\nmin = \"94 cm\"",
+                Criterion {
+                    kind: Kind::ObjectClearance { object: 0 },
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtLeast(0.94),
+                },
+            ),
+            (
+                "kind = \"object_error\"\nobject = 0\nx = \"90 cm\"\ny = -0.1\nmax = \"5 mm\"",
+                Criterion {
+                    kind: Kind::ObjectError {
+                        object: 0,
+                        x: 0.9,
+                        y: -0.1,
+                    },
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtMost(0.005),
+                },
+            ),
+            (
+                "kind = \"squeeze_error\"\nforce = \"2000 mN\"\nmax = \"0.25 N\"",
+                Criterion {
+                    kind: Kind::SqueezeError { force: 2.0 },
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtMost(0.25),
+                },
+            ),
+            (
+                "kind = \"gas_used\"\nmax = \"50 g\"",
+                Criterion {
+                    kind: Kind::GasUsed,
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtMost(0.05),
+                },
+            ),
+            (
+                "kind = \"commands_rejected\"\nmax = 3",
+                Criterion {
+                    kind: Kind::CommandsRejected,
+                    window: Window::WHOLE_RUN,
+                    bound: Bound::AtMost(3.0),
+                },
+            ),
+        ];
+        for (table, want) in cases {
+            let got = one(table).unwrap_or_else(|e| panic!("{table}: {e}"));
+            assert_eq!(got.kind, want.kind, "{table}");
+            assert_eq!(got.window, want.window, "{table}");
+            match (got.bound, want.bound) {
+                (Bound::AtMost(a), Bound::AtMost(b)) | (Bound::AtLeast(a), Bound::AtLeast(b)) => {
+                    assert!((a - b).abs() <= 1e-12 * b.abs(), "{table}: {a} vs {b}")
+                }
+                (g, w) => panic!("{table}: bound {g:?}, expected {w:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn every_kind_is_named_once_and_reads_back_as_itself() {
+        let mut names: Vec<&str> = KINDS.iter().map(|(n, _)| *n).collect();
+        for (name, read) in KINDS {
+            // Every parameter present and valid, so that the kind's own reader succeeds.
+            let mut table: toml::Table = toml::from_str(
+                "mode = \"idle\"\nevent = \"heartbeat\"\ncount = 1\ngripper = 0\n\
+                 force = 2.0\nobject = 0\nx = 0.0\ny = 0.0\n",
+            )
+            .unwrap();
+            table.insert("kind".into(), toml::Value::String((*name).into()));
+            let mut fields = Fields {
+                table,
+                keys: Vec::new(),
+            };
+            let kind = read(&mut fields).unwrap();
+            assert_eq!(file_name(kind), *name);
+        }
+        names.sort_unstable();
+        let before = names.len();
+        names.dedup();
+        assert_eq!(names.len(), before, "a kind named twice");
+    }
+
+    #[test]
+    fn criterion_errors_name_the_key_and_say_what_it_takes() {
+        let e = one("kind = \"tip_error_rms\"\nmax = 1\nbogus = 2").unwrap_err();
+        assert_eq!(e.field, "criteria[0].bogus", "{e}");
+        assert_eq!(
+            e.reason,
+            "unknown field `bogus`, expected one of `from`, `to`, `max`"
+        );
+        // A key of another kind: a mode is held with no bound, a total has no window.
+        let e = one("kind = \"mode_held\"\nmode = \"idle\"\nmax = 1").unwrap_err();
+        assert_eq!(e.field, "criteria[0].max", "{e}");
+        assert_eq!(
+            e.reason,
+            "unknown field `max`, expected one of `mode`, `from`, `to`"
+        );
+        let e = one("kind = \"gas_used\"\nmax = 1\nfrom = 1").unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.reason.as_str()),
+            ("criteria[0].from", "unknown field `from`, expected `max`")
+        );
+        let e = one("kind = \"nothing_held\"\nafter = 1").unwrap_err();
+        assert_eq!(e.reason, "unknown field `after`, expected `from` or `to`");
+
+        let e = one("kind = \"mode_reached\"\nmode = \"idle\"").unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.reason.as_str()),
+            ("criteria[0].by", "missing field `by`")
+        );
+        let e = one("kind = \"object_error\"\nobject = 0\ny = 0\nmax = 1").unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.reason.as_str()),
+            ("criteria[0].x", "missing field `x`")
+        );
+        let e = one("kind = \"gas_used\"\nmax = \"5 parsecs\"").unwrap_err();
+        assert_eq!(e.field, "criteria[0].max", "{e}");
+        assert!(e.reason.contains("unit `parsecs` is not a mass"), "{e}");
+        let e = one("kind = \"relative_speed\"\nobject = 0\nmax = \"5 mm\"").unwrap_err();
+        assert!(e.reason.contains("not a speed"), "{e}");
+        let e = one("kind = \"commands_rejected\"\nmax = 0.5").unwrap_err();
+        assert_eq!(e.field, "criteria[0].max", "{e}");
+        assert!(e.reason.contains("expected u32"), "{e}");
+        let e = one("kind = \"linear_momentum_drift\"\nmax = \"1 N·s\"").unwrap_err();
+        assert!(e.reason.contains("expected f64"), "{e}");
+        let e = one("kind = \"kind\"").unwrap_err();
+        assert_eq!(e.field, "criteria[0].kind", "{e}");
+        let e = one("kind = 3\nmax = 1").unwrap_err();
+        assert_eq!(
+            (e.field.as_str(), e.reason.as_str()),
+            ("criteria[0].kind", "must be a string")
+        );
+    }
+
+    #[test]
+    fn criteria_are_checked_against_the_run_and_the_robot() {
+        let check = |table: &str| {
+            let e = one(table).unwrap_err();
+            (e.field, e.reason)
+        };
+        let (field, reason) = check("kind = \"tip_error_rms\"\nfrom = 1.5\nto = 1\nmax = 1");
+        assert_eq!(field, "criteria[0].to");
+        assert!(reason.contains("must be after `from` (1.5 s)"), "{reason}");
+        let (field, _) = check("kind = \"base_position_error\"\nfrom = 2\nmax = 1");
+        assert_eq!(field, "criteria[0].from");
+        let (field, reason) = check("kind = \"base_position_error\"\nmax = -1");
+        assert_eq!(field, "criteria[0].max");
+        assert!(reason.contains("at or above 0"), "{reason}");
+        let (field, _) = check("kind = \"object_clearance\"\nobject = 0\nmin = nan");
+        assert_eq!(field, "criteria[0].min");
+        let (field, _) = check("kind = \"event_seen\"\nevent = \"gas_low\"\nby = 3");
+        assert_eq!(field, "criteria[0].by");
+        let (field, reason) = check("kind = \"gripper_retracted\"\ngripper = 0\nafter = 1\nby = 1");
+        assert_eq!(field, "criteria[0].after");
+        assert!(reason.contains("before `by`"), "{reason}");
+        let (field, _) = check("kind = \"gripper_missed\"\ngripper = 2\nby = 1");
+        assert_eq!(field, "criteria[0].gripper");
+        let (field, _) = check("kind = \"grippers_engaged\"\ncount = 3\nby = 1");
+        assert_eq!(field, "criteria[0].count");
+        let (field, reason) = check("kind = \"relative_speed\"\nobject = 1\nmax = 1");
+        assert_eq!(field, "criteria[0].object");
+        assert!(reason.contains("the scenario has 1 objects"), "{reason}");
     }
 
     #[test]
