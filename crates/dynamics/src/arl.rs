@@ -129,6 +129,34 @@ pub enum ArlError {
     FixedBase,
 }
 
+impl core::fmt::Display for ArlError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ArlError::Model(e) => write!(f, "the model refused the change: {e}"),
+            ArlError::NoSuchArm(a) => write!(f, "there is no arm {a}: the robot has arms 0 and 1"),
+            ArlError::NoSuchCup(c) => {
+                write!(f, "there is no cup {c}: an object has cups 0 and 1")
+            }
+            ArlError::WrongConfiguration(c) => {
+                write!(f, "the change is not possible in configuration {c:?}")
+            }
+            ArlError::FixedBase => write!(
+                f,
+                "the fixed-base model has no momentum rows; holding an object needs a free base"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ArlError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            ArlError::Model(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
 impl From<ModelError> for ArlError {
     fn from(e: ModelError) -> Self {
         ArlError::Model(e)

@@ -192,6 +192,19 @@ pub enum ClosedChainError {
     Degenerate,
 }
 
+impl core::fmt::Display for ClosedChainError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ClosedChainError::BadCut => "the cut names a point or body the model does not have",
+            ClosedChainError::Degenerate => {
+                "no force at the cut balances the passive pin (the cut cup lies on the pin axis)"
+            }
+        })
+    }
+}
+
+impl core::error::Error for ClosedChainError {}
+
 /// The squeeze split of DESIGN.md: the cut force λ (2 components) is not free, for the passive
 /// grasp pin must carry zero torque. τ_passive(λ) = τ₀ + g·λ is affine in λ, so
 /// λ = λ_particular + s n̂ with n̂ ⟂ g along the grasp line and s the commanded `squeeze` (N).

@@ -37,6 +37,28 @@ pub enum SolveError {
     BadDamping,
 }
 
+impl core::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            SolveError::NotSquare { rows, cols } => write!(
+                f,
+                "the augmented Jacobian has {rows} rows for {cols} generalized speeds: the \
+                 objectives do not pin down every speed"
+            ),
+            SolveError::Singular { rcond } => write!(
+                f,
+                "the augmented Jacobian is singular or too ill-conditioned (1/κ₁ = {rcond:e})"
+            ),
+            SolveError::NonFinite => write!(f, "a target or the state is not finite"),
+            SolveError::BadDamping => {
+                write!(f, "damped least squares needs a positive, finite damping")
+            }
+        }
+    }
+}
+
+impl core::error::Error for SolveError {}
+
 /// Row-equilibrated J^S: row-major in the leading rows × cols block (the rest zero), and the
 /// row scales.
 struct Equilibrated<const N: usize> {

@@ -38,6 +38,18 @@ pub enum FactorError {
     TooLarge,
 }
 
+impl core::fmt::Display for FactorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            FactorError::Singular => "the matrix is singular to working precision",
+            FactorError::NotPositiveDefinite => "the matrix is not positive definite",
+            FactorError::TooLarge => "the matrix is larger than the factorization's capacity",
+        })
+    }
+}
+
+impl core::error::Error for FactorError {}
+
 /// 1-norm of the leading n × n block.
 fn norm1<const N: usize>(a: &SMatrix<f64, N, N>, n: usize) -> f64 {
     let mut best = 0.0f64;

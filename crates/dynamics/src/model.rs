@@ -149,6 +149,46 @@ pub enum ModelError {
     },
 }
 
+impl core::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            ModelError::NonPositiveMass { body, mass } => write!(
+                f,
+                "body {body} has mass {mass} kg, which is not finite and positive"
+            ),
+            ModelError::NonPositiveInertia { body, inertia } => write!(
+                f,
+                "body {body} has central inertia {inertia} kg·m², which is not finite and positive"
+            ),
+            ModelError::NonFiniteGeometry { body } => {
+                write!(f, "a geometric parameter of body {body} is not finite")
+            }
+            ModelError::ParentAfterChild { body, parent } => write!(
+                f,
+                "body {body} names parent {parent}, which does not come before it"
+            ),
+            ModelError::CapacityExceeded {
+                requested,
+                capacity,
+            } => write!(
+                f,
+                "{requested} bodies or coordinates asked for, but the model holds {capacity}"
+            ),
+            ModelError::TooManyPoints => write!(
+                f,
+                "more than {MAX_POINTS} named points, or a name longer than {POINT_NAME_LEN} bytes"
+            ),
+            ModelError::NoSuchBody { body } => write!(f, "the model has no body {body}"),
+            ModelError::NotRemovableBody { body } => write!(
+                f,
+                "body {body} cannot be removed: only the last body added, a leaf, can"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ModelError {}
+
 /// A planar tree of at most `N` bodies with at most `N` generalized coordinates.
 ///
 /// Coordinates q: for a free base x, y, θ first, then one joint angle qᵢ per body i ≥ 1, in body

@@ -55,6 +55,28 @@ pub enum RowError {
     },
 }
 
+impl core::fmt::Display for RowError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            RowError::NoSuchPoint(p) => {
+                write!(f, "an objective names point {}, which the model lacks", p.0)
+            }
+            RowError::NoSuchBody(b) => {
+                write!(f, "an objective names body {b}, which the model lacks")
+            }
+            RowError::TooManyRows {
+                requested,
+                capacity,
+            } => write!(
+                f,
+                "the objectives need {requested} rows, but the rows hold {capacity}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for RowError {}
+
 /// Adds `sign` × (the point's partial velocities) into rows `row`, `row + 1` of `j` and its bias
 /// acceleration into `b`; `row + 1 < N`.
 fn add_point_rows<const N: usize>(

@@ -172,6 +172,24 @@ pub enum InitError {
     Modulator(ModulatorError),
 }
 
+impl core::fmt::Display for InitError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            InitError::Schedule(e) => write!(f, "the rate-group schedule is invalid: {e}"),
+            InitError::Modulator(e) => write!(f, "the valve modulator settings are invalid: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for InitError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            InitError::Schedule(e) => Some(e),
+            InitError::Modulator(e) => Some(e),
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct UplinkPacket {
     bytes: [u8; PACKET_LEN],

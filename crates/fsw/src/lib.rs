@@ -21,6 +21,7 @@
 
 pub mod cmd;
 pub mod control;
+mod control_error;
 pub mod events;
 pub mod exec;
 pub mod fdir;

@@ -99,6 +99,33 @@ pub enum ScheduleError {
     },
 }
 
+impl core::fmt::Display for ScheduleError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            ScheduleError::ZeroBaseRate => write!(f, "the base rate is zero"),
+            ScheduleError::NoGroups => write!(f, "the schedule has no rate groups"),
+            ScheduleError::TooManyGroups { given, capacity } => write!(
+                f,
+                "{given} rate groups given, but the scheduler holds {capacity}"
+            ),
+            ScheduleError::ZeroDivisor { group } => {
+                write!(f, "rate group {} has a divisor of zero", group.0)
+            }
+            ScheduleError::OffsetOutsidePeriod { group } => write!(
+                f,
+                "rate group {}'s offset is not inside its period",
+                group.0
+            ),
+            ScheduleError::HyperperiodTooLong { ticks } => write!(
+                f,
+                "the hyperperiod of {ticks} ticks exceeds {MAX_HYPERPERIOD_TICKS}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ScheduleError {}
+
 /// Misuse of the begin/end protocol (never a panic).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GroupError {
@@ -109,6 +136,22 @@ pub enum GroupError {
     /// `begin` for a group that has never been released.
     NeverReleased(GroupId),
 }
+
+impl core::fmt::Display for GroupError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            GroupError::UnknownGroup(g) => write!(f, "there is no rate group {}", g.0),
+            GroupError::NotStarted(g) => {
+                write!(f, "rate group {} ended without having begun", g.0)
+            }
+            GroupError::NeverReleased(g) => {
+                write!(f, "rate group {} began before its first release", g.0)
+            }
+        }
+    }
+}
+
+impl core::error::Error for GroupError {}
 
 /// A set of rate groups, as a bit mask (bit `i` = group `i`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

@@ -143,6 +143,26 @@ pub enum GeometryError {
     Uncontrollable,
 }
 
+impl core::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            GeometryError::NotFinite(k) => write!(f, "thruster {k} has a value that is not finite"),
+            GeometryError::NotUnit(k) => {
+                write!(f, "thruster {k}'s direction is not a unit vector")
+            }
+            GeometryError::NonPositiveThrust(k) => {
+                write!(f, "thruster {k}'s thrust is not positive")
+            }
+            GeometryError::Uncontrollable => write!(
+                f,
+                "the jets cannot make every direction of base force and torque"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for GeometryError {}
+
 /// Eight thrusters on the base.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThrusterGeometry {
@@ -503,6 +523,19 @@ pub enum ModulatorError {
     ZeroMinOn,
 }
 
+impl core::fmt::Display for ModulatorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ModulatorError::BadSlotCount => {
+                write!(f, "the slot count is zero or above {MAX_SLOTS}")
+            }
+            ModulatorError::ZeroMinOn => write!(f, "the minimum on-time is zero slots"),
+        }
+    }
+}
+
+impl core::error::Error for ModulatorError {}
+
 /// The valve patterns of one control cycle, one per slot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ValveSchedule<const S: usize> {
@@ -802,6 +835,20 @@ pub enum BaselineError {
     /// B Bᵀ is singular.
     Singular,
 }
+
+impl core::fmt::Display for BaselineError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            BaselineError::Unpaired(k) => write!(
+                f,
+                "jet {k} has no antiparallel partner on the same line of action"
+            ),
+            BaselineError::Singular => write!(f, "B·Bᵀ of the jets is singular"),
+        }
+    }
+}
+
+impl core::error::Error for BaselineError {}
 
 /// Pseudo-inverse-plus-PWM allocation, the comparison baseline.
 ///

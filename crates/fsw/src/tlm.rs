@@ -95,6 +95,20 @@ pub enum TlmError {
     BadCrc,
 }
 
+impl core::fmt::Display for TlmError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            TlmError::Length(n) => write!(
+                f,
+                "a telemetry packet is {TLM_PACKET_LEN} bytes, this one {n}"
+            ),
+            TlmError::BadCrc => write!(f, "the telemetry packet's CRC does not match"),
+        }
+    }
+}
+
+impl core::error::Error for TlmError {}
+
 /// The current value of every point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Telemetry {
