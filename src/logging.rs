@@ -234,7 +234,7 @@ impl RunLog {
             Response::Nak(n) => (
                 u32::from(n.seq.unwrap_or(0)),
                 CommandStage::Rejected,
-                format!("{:?}", n.reason),
+                n.reason.to_string(),
             ),
         };
         let _ = self.logger.log_command(

@@ -202,46 +202,16 @@ impl Report {
 pub struct Issued {
     /// Time sent (s).
     pub t: f64,
-    /// Name, e.g. `SET_MODE`.
+    /// Name in the command dictionary, e.g. `set_mode`.
     pub name: &'static str,
     /// Arguments as text.
     pub args: String,
 }
 
-/// The name and argument text of a command, for the log and the summary.
+/// The name and argument text of a command (`move_object`, `dx=0.0500 m dy=...`), from the
+/// command dictionary, for the log and the summary.
 pub fn describe(cmd: &Command) -> (&'static str, String) {
-    match cmd {
-        Command::NoOp => ("NOOP", String::new()),
-        Command::SetMode(m) => ("SET_MODE", format!("mode={}", mode_name(*m))),
-        Command::SetParam { id, value } => (
-            "SET_PARAM",
-            format!("{}={value} {}", id.spec().name, id.spec().unit),
-        ),
-        Command::SetStationPoint(p) => (
-            "SET_STATION_POINT",
-            format!("x={:.4} m y={:.4} m theta={:.4} rad", p.x, p.y, p.theta),
-        ),
-        Command::Gripper { index, extend } => (
-            "GRIPPER",
-            format!(
-                "index={index} {}",
-                if *extend { "extend" } else { "retract" }
-            ),
-        ),
-        Command::SetSqueeze(f) => ("SET_SQUEEZE", format!("force={f} N")),
-        Command::ClearFaults => ("CLEAR_FAULTS", String::new()),
-        Command::ResetStats => ("RESET_STATS", String::new()),
-        Command::MoveObject(m) => (
-            "MOVE_OBJECT",
-            format!(
-                "dx={:.1} mm dy={:.1} mm dtheta={:.4} rad duration={:.2} s",
-                m.dx * 1e3,
-                m.dy * 1e3,
-                m.dtheta,
-                m.duration
-            ),
-        ),
-    }
+    (cmd.name(), cmd.args_text().to_string())
 }
 
 /// A scenario being flown.
@@ -415,7 +385,7 @@ impl Run {
             let cmd = match a.action {
                 Action::Command(c) => c,
                 Action::HoldHere => {
-                    Command::SetStationPoint(self.sim.fsw.controller().telemetry().base)
+                    Command::set_station_point(self.sim.fsw.controller().telemetry().base)
                 }
             };
             self.send(&cmd);
@@ -512,8 +482,8 @@ impl Run {
     /// Uplinks `cmd` now, remembering it for its response.
     pub fn send(&mut self, cmd: &Command) {
         let t = self.sim.time().as_secs_f64();
-        if let Command::SetStationPoint(p) = cmd {
-            self.station = *p;
+        if let Command::SetStationPoint { x, y, theta } = *cmd {
+            self.station = Pose2 { x, y, theta };
         }
         let seq = self.sim.command(cmd);
         let (name, args) = describe(cmd);
@@ -1087,7 +1057,7 @@ mod tests {
 
     #[test]
     fn describes_an_object_move_in_link_resolution() {
-        let m = Command::MoveObject(ObjectMove {
+        let m = Command::move_object(ObjectMove {
             dx: 0.05,
             dy: -0.0123,
             dtheta: 0.1,
@@ -1096,8 +1066,20 @@ mod tests {
         assert_eq!(
             describe(&m),
             (
-                "MOVE_OBJECT",
-                "dx=50.0 mm dy=-12.3 mm dtheta=0.1000 rad duration=5.00 s".to_string()
+                "move_object",
+                "dx=0.0500 m dy=-0.0123 m dtheta=0.1000 rad duration=5.00 s".to_string()
+            )
+        );
+        let sp = Command::set_station_point(Pose2 {
+            x: 0.7,
+            y: 0.123_456_789,
+            theta: 0.3,
+        });
+        assert_eq!(
+            describe(&sp),
+            (
+                "set_station_point",
+                "x=0.7 m y=0.12345679 m theta=0.3000 rad".to_string()
             )
         );
     }

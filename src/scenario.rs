@@ -27,17 +27,31 @@
 //! Quantities follow [`plant::units`]: a bare number is SI, `"5 mm"` or `"0.5 deg"` name a unit.
 //! A file that does not parse or does not make sense gets a [`ScenarioError`] naming the file,
 //! the field (dotted, with array indices) and the reason.
+//!
+//! # Timeline entries
+//!
+//! Each entry has `at` and one action: `hold_here = true`, or a command of the flight
+//! software's dictionary ([`fsw::cmd::SPECS`]) by its name, with its arguments as the
+//! dictionary declares them:
+//!
+//! | arguments | written as |
+//! |---|---|
+//! | none | `clear_faults = true` |
+//! | one | its value, `set_mode = "idle"`, `set_squeeze = "2 N"` (or a table naming it) |
+//! | several | a table naming each, `move_object = { dx = "5 cm", dy = 0, dtheta = "0.1 rad", duration = "6 s" }` |
+//!
+//! A real number is in the argument's unit, bare or with any unit of its dimension; a mode or a
+//! parameter is its name (`set_param = { param = "TipKp", value = 400 }`, the value in the
+//! parameter's unit); a gripper index is a whole number, a flag a boolean. Every argument is
+//! range-checked at load exactly as the flight software will check it on the link, and the
+//! error names the argument's field, its value and the range.
 
 use std::path::{Path, PathBuf};
 
-use fsw::cmd::{
-    Command, OBJECT_MOVE_MAX_M, OBJECT_MOVE_MAX_RAD, OBJECT_MOVE_MAX_S, OBJECT_MOVE_MIN_S,
-    ObjectMove, Reject, Rejection,
-};
+use fsw::cmd::{ArgError, ArgKind, ArgSpec, ArgValue, Command, CommandSpec, Reject, SPECS};
 use fsw::events::EventId;
-use fsw::hw::Pose2;
 use fsw::modes::Mode;
-use fsw::params::{ParamId, Params, SPECS};
+use fsw::params::{ParamId, Params, SPECS as SPECS_PARAMS};
 use plant::Scenario;
 use plant::units;
 use serde::{Deserialize, Deserializer};
@@ -124,88 +138,6 @@ pub struct ControlOverrides {
     /// Duration of the centre-of-mass slew (s).
     #[serde(default, deserialize_with = "opt_s")]
     pub slew_duration: Option<f64>,
-}
-
-/// A station point in a scenario file (table frame).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StationPoint {
-    /// x (m).
-    #[serde(default, deserialize_with = "units::m")]
-    pub x: f64,
-    /// y (m).
-    #[serde(default, deserialize_with = "units::m")]
-    pub y: f64,
-    /// Heading (rad).
-    #[serde(default, deserialize_with = "units::rad")]
-    pub theta: f64,
-}
-
-/// A gripper command.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GripperAction {
-    /// Gripper (arm) index.
-    pub index: u8,
-    /// Extend (`true`) or retract the plunger.
-    pub extend: bool,
-}
-
-/// An object move in TwoArmCarry (base frame, relative to where the object is).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MoveObjectAction {
-    /// Along the base's x axis (m).
-    #[serde(default, deserialize_with = "units::m")]
-    pub dx: f64,
-    /// Along the base's y axis (m).
-    #[serde(default, deserialize_with = "units::m")]
-    pub dy: f64,
-    /// Rotation (rad).
-    #[serde(default, deserialize_with = "units::rad")]
-    pub dtheta: f64,
-    /// Length of the minimum-jerk path (s).
-    #[serde(deserialize_with = "units::s")]
-    pub duration: f64,
-}
-
-/// A parameter command, by the parameter's name in [`fsw::params`].
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ParamAction {
-    /// Parameter, e.g. `TipKp`.
-    #[serde(deserialize_with = "param_id")]
-    pub name: ParamId,
-    /// Value in the parameter's unit.
-    pub value: f64,
-}
-
-/// One timeline entry as written: `at` and exactly one action key.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTimed {
-    #[serde(deserialize_with = "units::s")]
-    at: f64,
-    #[serde(default, deserialize_with = "opt_mode")]
-    set_mode: Option<Mode>,
-    #[serde(default)]
-    station_point: Option<StationPoint>,
-    #[serde(default)]
-    hold_here: Option<bool>,
-    #[serde(default)]
-    gripper: Option<GripperAction>,
-    #[serde(default, deserialize_with = "opt_n")]
-    squeeze: Option<f64>,
-    #[serde(default)]
-    move_object: Option<MoveObjectAction>,
-    #[serde(default)]
-    set_param: Option<ParamAction>,
-    #[serde(default)]
-    clear_faults: Option<bool>,
-    #[serde(default)]
-    reset_stats: Option<bool>,
-    #[serde(default)]
-    noop: Option<bool>,
 }
 
 /// What a timeline entry does.
@@ -536,8 +468,10 @@ struct RawFile {
     plant: Scenario,
     #[serde(default)]
     control: ControlOverrides,
+    /// Timeline entries as tables: `at` and one action key, read against the command
+    /// dictionary one by one.
     #[serde(default)]
-    timeline: Vec<RawTimed>,
+    timeline: Vec<toml::Table>,
     /// Criteria as tables with a `kind` key, turned into [`Criterion`] one by one so that errors
     /// name the field inside (serde loses the path inside internally tagged enums).
     #[serde(default)]
@@ -617,32 +551,35 @@ impl ScenarioFile {
         }
         let mut timeline = Vec::with_capacity(raw.timeline.len());
         let mut last = 0.0;
+        // The parameters as the flight software will hold them when each entry arrives, so that
+        // a range that follows a parameter (the squeeze) is judged as it will be.
+        let mut params = Params::new();
         for (i, t) in raw.timeline.iter().enumerate() {
             let field = format!("timeline[{i}]");
-            if !(t.at.is_finite() && t.at >= 0.0 && t.at <= raw.duration) {
+            let entry =
+                timed(t, &mut params).map_err(|(f, r)| err(source, format!("{field}{f}"), r))?;
+            if !(entry.at.is_finite() && entry.at >= 0.0 && entry.at <= raw.duration) {
                 return Err(err(
                     source,
                     format!("{field}.at"),
-                    format!("{} s is outside the run (0 to {} s)", t.at, raw.duration),
+                    format!(
+                        "{} s is outside the run (0 to {} s)",
+                        entry.at, raw.duration
+                    ),
                 ));
             }
-            if t.at < last {
+            if entry.at < last {
                 return Err(err(
                     source,
                     format!("{field}.at"),
                     format!(
                         "entries must be in time order ({} s after {} s)",
-                        t.at, last
+                        entry.at, last
                     ),
                 ));
             }
-            last = t.at;
-            let action = action(t).map_err(|r| err(source, field.clone(), r))?;
-            if let Some(m) = &t.move_object {
-                check_move(m)
-                    .map_err(|(f, r)| err(source, format!("{field}.move_object{f}"), r))?;
-            }
-            timeline.push(TimedAction { at: t.at, action });
+            last = entry.at;
+            timeline.push(entry);
         }
         let objects = raw.plant.objects.len();
         let mut criteria = Vec::with_capacity(raw.criteria.len());
@@ -685,139 +622,258 @@ impl ScenarioFile {
     }
 }
 
-fn action(t: &RawTimed) -> Result<Action, String> {
-    let mut found: Vec<(&str, Action)> = Vec::new();
-    if let Some(m) = t.set_mode {
-        found.push(("set_mode", Action::Command(Command::SetMode(m))));
+/// The host-only action: station point := the base pose the flight software reports.
+const HOLD_HERE: &str = "hold_here";
+
+/// One timeline entry from its table: `at` and exactly one action, a command of the
+/// dictionary by name or `hold_here`. Errors: (path suffix starting with `.`, reason).
+fn timed(t: &toml::Table, params: &mut Params) -> Result<TimedAction, (String, String)> {
+    let at = match t.get("at") {
+        Some(v) => quantity(v, "s").map_err(|r| (".at".to_string(), r))?,
+        None => return Err((".at".into(), "missing field `at`".into())),
+    };
+    let actions: Vec<&String> = t.keys().filter(|k| *k != "at").collect();
+    let (key, value) = match actions.as_slice() {
+        [k] => (k.as_str(), &t[k.as_str()]),
+        [] => {
+            return Err((
+                "".into(),
+                format!("no action: give one of {}", action_names()),
+            ));
+        }
+        many => {
+            let keys: Vec<&str> = many.iter().map(|k| k.as_str()).collect();
+            return Err((
+                "".into(),
+                format!("one action per entry, found {}", keys.join(", ")),
+            ));
+        }
+    };
+    let here = format!(".{key}");
+    let action = if key == HOLD_HERE {
+        flag(value).map_err(|r| (here.clone(), r))?;
+        Action::HoldHere
+    } else {
+        let spec = CommandSpec::by_name(key).ok_or_else(|| {
+            (
+                here.clone(),
+                format!("unknown action `{key}`: expected one of {}", action_names()),
+            )
+        })?;
+        let c = command(spec, value).map_err(|(f, r)| (format!("{here}{f}"), r))?;
+        c.check(params)
+            .map_err(|r| argument_error(&c, value, &here, r))?;
+        if let Command::SetParam { param, value } = c {
+            // Checked against the same bounds just above.
+            let _ = params.set(param, value);
+        }
+        Action::Command(c)
+    };
+    Ok(TimedAction { at, action })
+}
+
+/// Every action a timeline entry may name.
+fn action_names() -> String {
+    let mut names: Vec<&str> = SPECS.iter().map(|s| s.name).collect();
+    names.push(HOLD_HERE);
+    names.join(", ")
+}
+
+/// `true`, the value of an action without arguments.
+fn flag(v: &toml::Value) -> Result<(), String> {
+    match v {
+        toml::Value::Boolean(true) => Ok(()),
+        toml::Value::Boolean(false) => Err("`false` does nothing: leave the entry out".into()),
+        _ => Err("takes no arguments: write `true`".into()),
     }
-    if let Some(p) = t.station_point {
-        found.push((
-            "station_point",
-            Action::Command(Command::SetStationPoint(Pose2 {
-                x: p.x,
-                y: p.y,
-                theta: p.theta,
-            })),
-        ));
-    }
-    if let Some(g) = t.gripper {
-        found.push((
-            "gripper",
-            Action::Command(Command::Gripper {
-                index: g.index,
-                extend: g.extend,
-            }),
-        ));
-    }
-    if let Some(f) = t.squeeze {
-        found.push(("squeeze", Action::Command(Command::SetSqueeze(f))));
-    }
-    if let Some(m) = t.move_object {
-        found.push((
-            "move_object",
-            Action::Command(Command::MoveObject(object_move(&m))),
-        ));
-    }
-    if let Some(p) = t.set_param {
-        found.push((
-            "set_param",
-            Action::Command(Command::SetParam {
-                id: p.name,
-                value: p.value,
-            }),
-        ));
-    }
-    for (key, flag, act) in [
-        ("hold_here", t.hold_here, Action::HoldHere),
-        (
-            "clear_faults",
-            t.clear_faults,
-            Action::Command(Command::ClearFaults),
-        ),
-        (
-            "reset_stats",
-            t.reset_stats,
-            Action::Command(Command::ResetStats),
-        ),
-        ("noop", t.noop, Action::Command(Command::NoOp)),
-    ] {
-        match flag {
-            Some(true) => found.push((key, act)),
-            Some(false) => return Err(format!("`{key} = false` does nothing: leave it out")),
-            None => {}
+}
+
+/// The command `spec` from its value in the file: `true` without arguments, the value itself
+/// for one argument (or a table naming it), else a table of every argument by name. Errors:
+/// (path suffix, reason).
+fn command(spec: &CommandSpec, v: &toml::Value) -> Result<Command, (String, String)> {
+    let mut values = fsw::cmd::ArgValues::new();
+    match (spec.args, v) {
+        ([], v) => flag(v).map_err(|r| (String::new(), r))?,
+        ([a], v) if !v.is_table() => {
+            let _ = values.push(argument(a, v, None).map_err(|r| (String::new(), r))?);
+        }
+        (args, toml::Value::Table(t)) => {
+            let names: Vec<&str> = args.iter().map(|a| a.name).collect();
+            if let Some(k) = t.keys().find(|k| !names.contains(&k.as_str())) {
+                return Err((
+                    format!(".{k}"),
+                    format!("unknown argument `{k}`: expected {}", names.join(", ")),
+                ));
+            }
+            let mut param = None;
+            for a in args {
+                let v = t.get(a.name).ok_or_else(|| {
+                    (
+                        format!(".{}", a.name),
+                        format!("missing argument `{}`", a.name),
+                    )
+                })?;
+                let value = argument(a, v, param).map_err(|r| (format!(".{}", a.name), r))?;
+                if let ArgValue::Param(p) = value {
+                    param = Some(p);
+                }
+                let _ = values.push(value);
+            }
+        }
+        (args, _) => {
+            let names: Vec<String> = args.iter().map(|a| format!("{} = ...", a.name)).collect();
+            return Err((
+                String::new(),
+                format!("takes its arguments as a table: {{ {} }}", names.join(", ")),
+            ));
         }
     }
-    match found.as_slice() {
-        [(_, a)] => Ok(*a),
-        [] => Err(
-            "no action: give one of set_mode, station_point, hold_here, gripper, \
-                   squeeze, move_object, set_param, clear_faults, reset_stats, noop"
-                .into(),
-        ),
-        many => Err(format!(
-            "one action per entry, found {}",
-            many.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(", ")
-        )),
+    Command::from_values(spec.opcode, &values)
+        .ok_or_else(|| (String::new(), "arguments do not fit the command".into()))
+}
+
+/// One argument's value as the file writes it: a real number as a bare SI number or with a
+/// unit (`"5 mm"`), a mode or a parameter by name, an index as a whole number, a flag as a
+/// boolean. `param` is the command's parameter, whose unit a parameter's value takes.
+fn argument(a: &ArgSpec, v: &toml::Value, param: Option<ParamId>) -> Result<ArgValue, String> {
+    match a.kind {
+        ArgKind::Real { range, .. } => {
+            let unit = match range {
+                fsw::cmd::Range::OfParam => param.map_or("", |p| p.spec().unit),
+                _ => a.unit,
+            };
+            quantity(v, unit).map(ArgValue::Real)
+        }
+        ArgKind::Mode => {
+            let s = v.as_str().ok_or("must be a mode's name")?;
+            parse_mode(s).map(ArgValue::Mode)
+        }
+        ArgKind::Param => {
+            let s = v.as_str().ok_or("must be a parameter's name")?;
+            ParamId::from_name(s).map(ArgValue::Param).ok_or_else(|| {
+                let names: Vec<&str> = SPECS_PARAMS.iter().map(|p| p.name).collect();
+                format!(
+                    "unknown parameter `{s}`: expected one of {}",
+                    names.join(", ")
+                )
+            })
+        }
+        ArgKind::Index { count } => match v.as_integer() {
+            Some(i) if (0..i64::from(count)).contains(&i) => Ok(ArgValue::Index(i as u8)),
+            Some(i) => Err(format!("{i} is outside 0 to {}", count.saturating_sub(1))),
+            None => Err("must be a whole number".into()),
+        },
+        ArgKind::Flag => v
+            .as_bool()
+            .map(ArgValue::Flag)
+            .ok_or_else(|| "must be true or false".into()),
     }
 }
 
-fn object_move(m: &MoveObjectAction) -> ObjectMove {
-    ObjectMove {
-        dx: m.dx,
-        dy: m.dy,
-        dtheta: m.dtheta,
-        duration: m.duration,
-    }
-}
-
-/// Refuses a move the flight software would reject: its own range check on the values as the
-/// link carries them, so a limit written in other units still passes. Errors: (path suffix
-/// starting with `.`, reason).
-fn check_move(m: &MoveObjectAction) -> Result<(), (&'static str, String)> {
-    let fields = [
-        (".dx", m.dx),
-        (".dy", m.dy),
-        (".dtheta", m.dtheta),
-        (".duration", m.duration),
-    ];
-    // The link would quietly carry NaN as 0.
-    if let Some((name, _)) = fields.iter().find(|(_, v)| !v.is_finite()) {
-        return Err((name, "must be a finite number".into()));
-    }
-    let packet = fsw::cmd::encode(0, &Command::MoveObject(object_move(m)));
-    match fsw::cmd::decode(&packet, Mode::TwoArmCarry, &Params::new()) {
-        Ok(_) => Ok(()),
-        Err(Rejection {
-            reason: Reject::OutOfRange { offset },
-            ..
-        }) => Err(match offset {
-            0 | 2 => (
-                if offset == 0 { ".dx" } else { ".dy" },
-                format!(
-                    "{} m is beyond the command's limit of ±{OBJECT_MOVE_MAX_M} m",
-                    if offset == 0 { m.dx } else { m.dy }
-                ),
+/// A quantity in `unit` (SI): a number, or a string `"<number> <unit>"` in any unit of its
+/// dimension ([`plant::units`]), or in `unit` itself when the dimension has no name there.
+fn quantity(v: &toml::Value, unit: &str) -> Result<f64, String> {
+    let dim = dimension(unit);
+    match v {
+        toml::Value::Float(x) => Ok(*x),
+        toml::Value::Integer(i) => Ok(*i as f64),
+        toml::Value::String(s) => match dim {
+            Some(d) => d.parse(s),
+            None => {
+                let text = s.trim();
+                let number = text.strip_suffix(unit).unwrap_or(text).trim();
+                number
+                    .parse()
+                    .map_err(|_| format!("`{text}` is not a number in {unit}"))
+            }
+        },
+        _ => Err(match dim {
+            Some(d) => format!(
+                "must be a number in {} or a string \"<number> <unit>\"",
+                d.si()
             ),
-            4 => (
-                ".dtheta",
-                format!(
-                    "{} rad is beyond the command's limit of ±{OBJECT_MOVE_MAX_RAD} rad",
-                    m.dtheta
-                ),
-            ),
-            _ => (
-                ".duration",
-                format!(
-                    "{} s is outside the command's {OBJECT_MOVE_MIN_S} to {OBJECT_MOVE_MAX_S} s",
-                    m.duration
-                ),
-            ),
+            None => format!("must be a number in {unit}"),
         }),
-        Err(r) => Err((
-            "",
-            format!("the flight software would reject it: {:?}", r.reason),
-        )),
     }
+}
+
+/// The [`units::Dim`] of a dictionary unit, when the unit files know it.
+fn dimension(unit: &str) -> Option<units::Dim> {
+    use units::Dim;
+    Some(match unit {
+        "m" => Dim::Length,
+        "s" => Dim::Time,
+        "rad" => Dim::Angle,
+        "N" => Dim::Force,
+        "N*m" => Dim::Torque,
+        "Pa" => Dim::Pressure,
+        "m/s^2" => Dim::Acceleration,
+        "V" => Dim::Voltage,
+        _ => return None,
+    })
+}
+
+/// An argument the flight software would refuse, at its field, with its value and range.
+fn argument_error(c: &Command, v: &toml::Value, here: &str, r: Reject) -> (String, String) {
+    let Reject::BadArgument { arg, why } = r else {
+        return (
+            here.to_string(),
+            format!("the flight software would reject it: {r}"),
+        );
+    };
+    let Some(spec) = arg.spec() else {
+        return (
+            here.to_string(),
+            format!("the flight software would reject it: {r}"),
+        );
+    };
+    // A lone argument written as the entry's value sits at the entry's key.
+    let field = if v.is_table() {
+        format!("{here}.{}", spec.name)
+    } else {
+        here.to_string()
+    };
+    let value = c.values().get(usize::from(arg.index)).copied();
+    let unit = match (spec.kind, c) {
+        (
+            ArgKind::Real {
+                range: fsw::cmd::Range::OfParam,
+                ..
+            },
+            Command::SetParam { param, .. },
+        ) => param.spec().unit,
+        _ => spec.unit,
+    };
+    let reason = match (why, value) {
+        (ArgError::NotFinite, _) => "must be a finite number".to_string(),
+        (ArgError::OutOfRange, Some(v)) => {
+            let shown = if unit.is_empty() {
+                v.to_string()
+            } else {
+                format!("{v} {unit}")
+            };
+            match (spec.kind, c) {
+                (
+                    ArgKind::Real {
+                        range: fsw::cmd::Range::OfParam,
+                        ..
+                    },
+                    Command::SetParam { param, .. },
+                ) => format!(
+                    "{shown} is outside the bounds of {param}, {} to {} {unit}",
+                    param.spec().min,
+                    param.spec().max
+                ),
+                _ => match spec.range_text() {
+                    Some(range) => format!("{shown} is outside the command's range {range}"),
+                    None => format!("{shown} is outside the command's range"),
+                },
+            }
+        }
+        _ => format!("the flight software would reject it: {r}"),
+    };
+    (field, reason)
 }
 
 /// One criterion from its table: `kind` names the variant, the other keys are its fields.
@@ -1008,18 +1064,9 @@ fn backticked(msg: &str) -> Option<&str> {
     Some(&msg[a + 1..a + 1 + b])
 }
 
-/// The scenario-file name of a mode: `station_keep`, `two_arm_carry`, ...
+/// The scenario-file name of a mode, from the modes' names: `station_keep`, `two_arm_carry`, ...
 pub fn mode_name(m: Mode) -> &'static str {
-    match m {
-        Mode::Safe => "safe",
-        Mode::Idle => "idle",
-        Mode::StationKeep => "station_keep",
-        Mode::Slew => "slew",
-        Mode::EndpointTrack => "endpoint_track",
-        Mode::Capture => "capture",
-        Mode::TwoArmCarry => "two_arm_carry",
-        Mode::Release => "release",
-    }
+    m.name()
 }
 
 /// The scenario-file name of an event: its id in snake case (`thruster_anomaly`).
@@ -1058,10 +1105,6 @@ fn mode<'de, D: Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
     parse_mode(&s).map_err(serde::de::Error::custom)
 }
 
-fn opt_mode<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Mode>, D::Error> {
-    mode(d).map(Some)
-}
-
 fn event_id<'de, D: Deserializer<'de>>(d: D) -> Result<EventId, D::Error> {
     let s = String::deserialize(d)?;
     EventId::ALL
@@ -1077,31 +1120,12 @@ fn event_id<'de, D: Deserializer<'de>>(d: D) -> Result<EventId, D::Error> {
         })
 }
 
-fn param_id<'de, D: Deserializer<'de>>(d: D) -> Result<ParamId, D::Error> {
-    let s = String::deserialize(d)?;
-    SPECS
-        .iter()
-        .find(|p| p.name == s)
-        .map(|p| p.id)
-        .ok_or_else(|| {
-            let names: Vec<&str> = SPECS.iter().map(|p| p.name).collect();
-            serde::de::Error::custom(format!(
-                "unknown parameter `{s}`: expected one of {}",
-                names.join(", ")
-            ))
-        })
-}
-
 fn opt_s<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     units::s(d).map(Some)
 }
 
 fn opt_m<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     units::m(d).map(Some)
-}
-
-fn opt_n<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
-    units::n(d).map(Some)
 }
 
 #[cfg(test)]
@@ -1162,9 +1186,54 @@ mod tests {
         let e = parse("[plant]\nbogus = 1\n").unwrap_err();
         assert_eq!(e.field, "plant.bogus", "{e}");
 
-        let e = parse("[[timeline]]\nat = 1.0\nset_param = { name = \"Kp\", value = 1 }\n")
+        let e = parse("[[timeline]]\nat = 1.0\nset_param = { param = \"Kp\", value = 1 }\n")
             .unwrap_err();
-        assert_eq!(e.field, "timeline[0].set_param.name", "{e}");
+        assert_eq!(e.field, "timeline[0].set_param.param", "{e}");
+        assert!(e.reason.contains("unknown parameter `Kp`"), "{e}");
+        assert!(e.reason.contains("TipKp"), "{e}");
+
+        let e = parse("[[timeline]]\nat = 1.0\nwarp = true\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].warp", "{e}");
+        assert!(e.reason.contains("unknown action `warp`"), "{e}");
+        assert!(e.reason.contains("set_station_point") && e.reason.contains("hold_here"));
+
+        let e = parse("[[timeline]]\nat = 1.0\nnoop = false\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].noop", "{e}");
+        assert!(e.reason.contains("does nothing"), "{e}");
+
+        let e = parse("[[timeline]]\nnoop = true\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].at", "{e}");
+
+        let e =
+            parse("[[timeline]]\nat = 1.0\ngripper = { index = 2, extend = true }\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].gripper.index", "{e}");
+        assert!(e.reason.contains("0 to 1"), "{e}");
+
+        let e = parse("[[timeline]]\nat = 1.0\ngripper = 1\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].gripper", "{e}");
+        assert!(e.reason.contains("index = ..., extend = ..."), "{e}");
+
+        let e = parse("[[timeline]]\nat = 1.0\nset_squeeze = \"6 N\"\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].set_squeeze", "{e}");
+        assert!(
+            e.reason.contains("6 N is outside") && e.reason.contains("SqueezeMax"),
+            "{e}"
+        );
+        // A SqueezeMax set earlier in the timeline widens the squeeze's range at load.
+        let ok = parse(
+            "[[timeline]]\nat = 0.5\nset_param = { param = \"SqueezeMax\", value = \"8 N\" }\n\
+             [[timeline]]\nat = 1.0\nset_squeeze = { force = \"6 N\" }\n",
+        );
+        assert!(ok.is_ok(), "{ok:?}");
+
+        let e = parse("[[timeline]]\nat = 1.0\nset_param = { param = \"TipKp\", value = 3000 }\n")
+            .unwrap_err();
+        assert_eq!(e.field, "timeline[0].set_param.value", "{e}");
+        assert!(
+            e.reason
+                .contains("3000 1/s^2 is outside the bounds of TipKp, 0 to 2500"),
+            "{e}"
+        );
 
         let e = ScenarioFile::from_toml_str("name = \"x\"\n", "short.toml").unwrap_err();
         assert_eq!(e.field, "description", "{e}");
@@ -1185,16 +1254,16 @@ mod tests {
             s.timeline,
             [TimedAction {
                 at: 1.0,
-                action: Action::Command(Command::MoveObject(ObjectMove {
+                action: Action::Command(Command::MoveObject {
                     dx: 0.05,
                     dy: 0.0,
                     dtheta: 0.1,
                     duration: 6.0,
-                })),
+                }),
             }]
         );
         // The limits themselves, in other units, pass.
-        let ok = "[[timeline]]\nat = 1.0\nmove_object = { dx = \"-150 mm\", \
+        let ok = "[[timeline]]\nat = 1.0\nmove_object = { dx = \"-150 mm\", dy = 0, \
                   dtheta = \"-500 mrad\", duration = \"1 min\" }\n";
         assert!(parse(ok).is_ok(), "{:?}", parse(ok));
 
@@ -1205,31 +1274,119 @@ mod tests {
             ))
             .unwrap_err()
         };
-        let e = bad("dx = \"1 m\", duration = \"5 s\"");
+        let e = bad("dx = \"1 m\", dy = 0, dtheta = 0, duration = \"5 s\"");
         assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
-        assert!(e.reason.contains("±0.15 m"), "{e}");
-        let e = bad("dy = -0.2, duration = 5");
+        assert_eq!(e.file, "bad.toml");
+        assert_eq!(
+            e.reason, "1 m is outside the command's range ±0.15 m",
+            "{e}"
+        );
+        let e = bad("dx = 0, dy = -0.2, dtheta = 0, duration = 5");
         assert_eq!(e.field, "timeline[1].move_object.dy", "{e}");
-        let e = bad("dtheta = \"90 deg\", duration = 5");
+        assert!(e.reason.contains("-0.2 m"), "{e}");
+        let e = bad("dx = 0, dy = 0, dtheta = \"90 deg\", duration = 5");
         assert_eq!(e.field, "timeline[1].move_object.dtheta", "{e}");
         assert!(e.reason.contains("±0.5 rad"), "{e}");
-        let e = bad("dx = 0.01, duration = \"0 s\"");
+        let e = bad("dx = 0.01, dy = 0, dtheta = 0, duration = \"0 s\"");
         assert_eq!(e.field, "timeline[1].move_object.duration", "{e}");
-        assert!(e.reason.contains("1 to 60 s"), "{e}");
-        let e = bad("dx = nan, duration = 5");
+        assert!(
+            e.reason.contains("0 s is outside") && e.reason.contains("1 to 60 s"),
+            "{e}"
+        );
+        let e = bad("dx = nan, dy = 0, dtheta = 0, duration = 5");
         assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
         assert!(e.reason.contains("finite"), "{e}");
-        let e = bad("dx = \"3 kg\", duration = 5");
+        let e = bad("dx = \"3 kg\", dy = 0, dtheta = 0, duration = 5");
         assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
         assert!(e.reason.contains("not a length"), "{e}");
-        let e = bad("dx = 0.01");
+        let e = bad("dx = 0.01, dy = 0, dtheta = 0");
         assert_eq!(e.field, "timeline[1].move_object.duration", "{e}");
-        assert!(e.reason.contains("missing field"), "{e}");
+        assert!(e.reason.contains("missing argument `duration`"), "{e}");
         let e = bad("dz = 0.01, duration = 5");
         assert_eq!(e.field, "timeline[1].move_object.dz", "{e}");
+        assert!(
+            e.reason.contains("expected dx, dy, dtheta, duration"),
+            "{e}"
+        );
 
         let e = parse("[[timeline]]\nat = 1.0\n").unwrap_err();
         assert!(e.reason.contains("move_object"), "{e}");
+    }
+
+    /// Every command of the dictionary, written as a scenario writes it, parses to the command.
+    #[test]
+    fn timeline_with_every_command_kind() {
+        let s = parse(
+            "[[timeline]]\nat = 0.1\nnoop = true\n\
+             [[timeline]]\nat = 0.2\nset_mode = \"idle\"\n\
+             [[timeline]]\nat = 0.3\nset_param = { param = \"GasLowPressure\", value = \"4 bar\" }\n\
+             [[timeline]]\nat = 0.4\nset_station_point = { x = \"70 cm\", y = 0.5, theta = \"-10 deg\" }\n\
+             [[timeline]]\nat = 0.5\ngripper = { index = 1, extend = true }\n\
+             [[timeline]]\nat = 0.6\nset_squeeze = \"2000 mN\"\n\
+             [[timeline]]\nat = 0.7\nclear_faults = true\n\
+             [[timeline]]\nat = 0.8\nreset_stats = true\n\
+             [[timeline]]\nat = 0.9\nmove_object = { dx = \"5 cm\", dy = \"-3 cm\", dtheta = \"0.1 rad\", duration = \"6 s\" }\n\
+             [[timeline]]\nat = 1.0\nhold_here = true\n\
+             [[timeline]]\nat = 1.1\nset_mode = { mode = \"station_keep\" }\n",
+        )
+        .unwrap();
+        let got: Vec<Action> = s.timeline.iter().map(|t| t.action).collect();
+        let want = [
+            Action::Command(Command::NoOp {}),
+            Action::Command(Command::SetMode { mode: Mode::Idle }),
+            Action::Command(Command::SetParam {
+                param: ParamId::GasLowPressure,
+                value: 4e5,
+            }),
+            Action::Command(Command::SetStationPoint {
+                x: 0.7,
+                y: 0.5,
+                theta: -10f64.to_radians(),
+            }),
+            Action::Command(Command::Gripper {
+                index: 1,
+                extend: true,
+            }),
+            Action::Command(Command::SetSqueeze { force: 2.0 }),
+            Action::Command(Command::ClearFaults {}),
+            Action::Command(Command::ResetStats {}),
+            Action::Command(Command::MoveObject {
+                dx: 0.05,
+                dy: -0.03,
+                dtheta: 0.1,
+                duration: 6.0,
+            }),
+            Action::HoldHere,
+            Action::Command(Command::SetMode {
+                mode: Mode::StationKeep,
+            }),
+        ];
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(&want) {
+            match (g, w) {
+                (Action::Command(g), Action::Command(w)) => {
+                    assert_eq!(g.opcode(), w.opcode());
+                    for (a, b) in g.values().iter().zip(w.values().iter()) {
+                        match (a, b) {
+                            (ArgValue::Real(a), ArgValue::Real(b)) => {
+                                assert!((a - b).abs() < 1e-12, "{g:?} vs {w:?}")
+                            }
+                            _ => assert_eq!(a, b),
+                        }
+                    }
+                }
+                _ => assert_eq!(g, w),
+            }
+        }
+        // Every command of the dictionary is in that timeline.
+        for spec in SPECS {
+            assert!(
+                got.iter()
+                    .any(|a| matches!(a, Action::Command(c) if c.opcode() == spec.opcode)),
+                "{}",
+                spec.name
+            );
+        }
     }
 
     #[test]

@@ -34,10 +34,16 @@ impl core::fmt::Display for SimError {
         match self {
             SimError::Plant(e) => write!(f, "{e}"),
             SimError::Config(e) => write!(f, "{e}"),
-            SimError::Geometry(e) => write!(f, "thrusters: {e:?}"),
-            SimError::Control(e) => write!(f, "flight model: {e:?}"),
-            SimError::Init(e) => write!(f, "flight software: {e:?}"),
-            SimError::Param(id, e) => write!(f, "parameter {}: {e:?}", id.spec().name),
+            SimError::Geometry(e) => write!(f, "the robot file's thrusters do not work: {e}"),
+            SimError::Control(e) => write!(f, "the flight model cannot be built: {e}"),
+            SimError::Init(e) => write!(f, "the flight software cannot start: {e}"),
+            SimError::Param(id, e) => write!(
+                f,
+                "parameter {id} from the robot file was refused: {e} (bounds {} to {} {})",
+                id.spec().min,
+                id.spec().max,
+                id.spec().unit
+            ),
         }
     }
 }

@@ -28,11 +28,11 @@ fn wrap(a: f64) -> f64 {
 
 fn settle_to(sim: &mut Simulation, mode: Mode) {
     sim.run_until(Instant::EPOCH + Duration::from_millis(200));
-    sim.command(&Command::SetMode(Mode::Idle));
+    sim.command(&Command::SetMode { mode: Mode::Idle });
     sim.run_until(Instant::EPOCH + Duration::from_millis(500));
     let start = sim.plant.truth().state.base;
-    sim.command(&Command::SetStationPoint(start));
-    sim.command(&Command::SetMode(mode));
+    sim.command(&Command::set_station_point(start));
+    sim.command(&Command::SetMode { mode });
     sim.run_until(Instant::EPOCH + Duration::from_millis(800));
     assert_eq!(sim.fsw.mode(), mode, "mode reached");
 }
@@ -148,7 +148,7 @@ fn vision_tracks_a_drifting_object() {
         cups: vec![],
     });
     let mut sim = Simulation::new(&spec(), &s, &PlantConfig::default(), |c| c).unwrap();
-    sim.command(&Command::SetMode(Mode::Idle));
+    sim.command(&Command::SetMode { mode: Mode::Idle });
     let (mut worst_p, mut worst_v) = (0.0f64, 0.0f64);
     let mut n = 0;
     while sim.time() < Instant::EPOCH + Duration::from_secs(10) {
@@ -198,11 +198,13 @@ fn closed_chain_carry_squeezes_as_commanded() {
     .unwrap();
     settle_to(&mut sim, Mode::StationKeep);
     // The cups start under the tips: Capture sends both plungers down by itself.
-    sim.command(&Command::SetMode(Mode::Capture));
+    sim.command(&Command::SetMode {
+        mode: Mode::Capture,
+    });
     sim.run_until(Instant::EPOCH + Duration::from_secs(4));
     assert_eq!(sim.fsw.mode(), Mode::TwoArmCarry, "both grippers seated");
     let squeeze = 2.0;
-    sim.command(&Command::SetSqueeze(squeeze));
+    sim.command(&Command::SetSqueeze { force: squeeze });
     let (mut sum, mut n, mut worst_passive) = (0.0, 0usize, 0.0f64);
     let (mut sum2, mut worst, mut worst_at) = (0.0, 0.0f64, 0.0);
     while sim.time() < Instant::EPOCH + Duration::from_secs(16) {

@@ -1,40 +1,46 @@
-//! Ground commands: fixed-size packets, decoded with validation into an accepted command or a
-//! rejection with its reason.
+//! Ground commands: the command dictionary and its argument codec.
 //!
-//! # Packet layout ([`PACKET_LEN`] = 16 bytes)
+//! Every command is one entry of the table in `commands!` below: its doc comment, opcode, name,
+//! the modes it is allowed in, and its arguments, each with its Rust type, how it travels
+//! ([`ArgKind`]: wire form and range), its SI unit and its doc comment. The table generates
+//! [`Opcode`], [`Command`] (one variant per command, one field per argument), the dictionary
+//! the ground reads ([`SPECS`], [`CommandSpec`], [`ArgSpec`]), the argument codec
+//! ([`Command::encode_args`], [`decode_args`]), the mode check ([`Command::allowed_in`]) and the
+//! argument text ([`Command::args_text`]). What a command does is its arm in
+//! [`crate::exec`]'s `execute`; a command added to the table without one does not compile.
 //!
-//! | bytes | field |
-//! |---|---|
-//! | 0 | opcode ([`Opcode`]) |
-//! | 1 | reserved, must be 0 |
-//! | 2..4 | sequence number, u16 little-endian |
-//! | 4..14 | arguments, 10 bytes, little-endian, opcode-specific; unused bytes must be 0 |
-//! | 14..16 | CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF; the catalogue's CRC-16/IBM-3740) of bytes 0..14, big-endian |
+//! # Argument field
 //!
-//! # Validation order
+//! Arguments are packed in table order from byte 0, little-endian, each in its wire form
+//! ([`ArgKind::width`] bytes); the bytes after the last argument must be zero. The field is
+//! [`ARGS_LEN`] bytes at most. The packet around it is [`crate::packet`]'s business.
 //!
-//! length → CRC → reserved byte → opcode → argument ranges → allowed in the current mode →
-//! not a repeat of the last accepted sequence number. The first failure is the reason reported.
-//! Mode transitions and parameter bounds are checked again where they are applied
-//! ([`crate::modes::ModeManager::command`], [`crate::params::Params::set`]).
+//! # Validation order of an argument field
+//!
+//! opcode → each argument in table order: a known code (mode, parameter, flag), finite, within
+//! its range → unused bytes zero. The first failure is the reason, naming the argument. Ranges
+//! are compared in the link's own precision (f32, or whole counts rounded from the SI limits),
+//! so a limit itself can be sent. Mode transitions and parameter bounds are checked again where
+//! they are applied ([`crate::modes::ModeManager::command`], [`crate::params::Params::set`]).
 
-use crate::hw::{GRIPPER_COUNT, Pose2};
-use crate::modes::{Mode, ModeReject};
+use core::fmt;
+
+use crate::hw::{GRIPPER_COUNT, Pose2, quantize_signed};
+use crate::modes::{Mode, ModeReject, ModeSet};
 use crate::params::{ParamError, ParamId, Params};
 
-/// Length of every command packet (bytes).
-pub const PACKET_LEN: usize = 16;
-/// Length of the argument field (bytes).
+pub use crate::packet::{PACKET_LEN, crc16, decode, encode, encode_raw};
+
+/// Longest argument field of any command, and the argument field of today's packet (bytes).
 pub const ARGS_LEN: usize = 10;
+/// Most arguments of any command.
+pub const MAX_ARGS: usize = 4;
 
 /// Largest station-point coordinate accepted (m), from the table's centre: the 12 ft table's
 /// half-length with margin.
-pub const STATION_LIMIT_M: f32 = 2.0;
-/// Heading resolution of the station point (rad per count).
+pub const STATION_LIMIT_M: f64 = 2.0;
+/// Heading resolution of the station point and of an object move's rotation (rad per count).
 pub const THETA_RAD_PER_COUNT: f64 = 1e-4;
-/// Largest heading count accepted: ⌈π / 10⁻⁴⌉.
-pub const THETA_MAX_COUNTS: i16 = 31_416;
-
 /// Resolution of an object move's dx and dy on the link (m per count).
 pub const OBJECT_MOVE_M_PER_COUNT: f64 = 1e-4;
 /// Resolution of an object move's duration on the link (s per count).
@@ -48,64 +54,526 @@ pub const OBJECT_MOVE_MIN_S: f64 = 1.0;
 /// Longest object move (s).
 pub const OBJECT_MOVE_MAX_S: f64 = 60.0;
 
-// The limits in link counts, rounded to the nearest count so that a limit itself can be sent.
-const MOVE_XY_MAX_COUNTS: u16 = (OBJECT_MOVE_MAX_M / OBJECT_MOVE_M_PER_COUNT + 0.5) as u16;
-const MOVE_THETA_MAX_COUNTS: u16 = (OBJECT_MOVE_MAX_RAD / THETA_RAD_PER_COUNT + 0.5) as u16;
-const MOVE_MIN_COUNTS: u16 = (OBJECT_MOVE_MIN_S / OBJECT_MOVE_S_PER_COUNT + 0.5) as u16;
-const MOVE_MAX_COUNTS: u16 = (OBJECT_MOVE_MAX_S / OBJECT_MOVE_S_PER_COUNT + 0.5) as u16;
-
-const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
-
-/// CRC-16/CCITT-FALSE of `bytes`.
-pub fn crc16(bytes: &[u8]) -> u16 {
-    CRC16.checksum(bytes)
+/// How a real-valued argument travels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RealWire {
+    /// An f32 in the argument's SI unit.
+    F32,
+    /// Signed 16-bit counts of `per_count` SI units (rounded to the nearest, saturating).
+    I16 {
+        /// SI units per count.
+        per_count: f64,
+    },
+    /// Unsigned 16-bit counts of `per_count` SI units (rounded to the nearest, saturating).
+    U16 {
+        /// SI units per count.
+        per_count: f64,
+    },
 }
 
-/// Command opcodes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum Opcode {
-    /// Does nothing; checks the link.
-    NoOp = 0x01,
-    /// Requests a mode. Args: \[0\] mode.
-    SetMode = 0x02,
-    /// Sets a parameter. Args: \[0..2\] id u16, \[2..6\] value f32.
-    SetParam = 0x03,
-    /// Sets the station-keeping point. Args: \[0..4\] x f32 (m), \[4..8\] y f32 (m),
-    /// \[8..10\] heading i16 (10⁻⁴ rad).
-    SetStationPoint = 0x04,
-    /// Extends or retracts a gripper. Args: \[0\] gripper index, \[1\] 1 extend / 0 retract.
-    Gripper = 0x05,
-    /// Sets the squeeze on a carried object. Args: \[0..4\] force f32 (N).
-    SetSqueeze = 0x06,
-    /// Clears latched faults.
-    ClearFaults = 0x07,
-    /// Resets scheduler statistics.
-    ResetStats = 0x08,
-    /// Moves the object held in TwoArmCarry. Args: \[0..2\] dx i16 (10⁻⁴ m), \[2..4\] dy i16
-    /// (10⁻⁴ m), \[4..6\] dθ i16 (10⁻⁴ rad), \[6..8\] duration u16 (10 ms).
-    MoveObject = 0x09,
+/// The values a real-valued argument may take (SI units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Range {
+    /// `min ≤ v ≤ max`.
+    Fixed {
+        /// Smallest accepted.
+        min: f64,
+        /// Largest accepted.
+        max: f64,
+    },
+    /// `min ≤ v ≤` the live value of parameter `max`.
+    UpToParam {
+        /// Smallest accepted.
+        min: f64,
+        /// The parameter that holds the largest accepted.
+        max: ParamId,
+    },
+    /// Within the bounds of the parameter named by the command's [`ArgKind::Param`] argument.
+    OfParam,
 }
 
-impl Opcode {
-    /// The opcode for its byte.
-    pub const fn from_u8(v: u8) -> Option<Opcode> {
-        Some(match v {
-            0x01 => Opcode::NoOp,
-            0x02 => Opcode::SetMode,
-            0x03 => Opcode::SetParam,
-            0x04 => Opcode::SetStationPoint,
-            0x05 => Opcode::Gripper,
-            0x06 => Opcode::SetSqueeze,
-            0x07 => Opcode::ClearFaults,
-            0x08 => Opcode::ResetStats,
-            0x09 => Opcode::MoveObject,
-            _ => return None,
-        })
+impl Range {
+    /// `-limit ≤ v ≤ limit`.
+    pub const fn symmetric(limit: f64) -> Range {
+        Range::Fixed {
+            min: -limit,
+            max: limit,
+        }
+    }
+
+    /// The bounds now, given the live parameters and the command's parameter argument.
+    pub fn bounds(&self, params: &Params, param: Option<ParamId>) -> Option<(f64, f64)> {
+        match *self {
+            Range::Fixed { min, max } => Some((min, max)),
+            Range::UpToParam { min, max } => Some((min, params.get(max))),
+            Range::OfParam => param.map(|p| (p.spec().min, p.spec().max)),
+        }
     }
 }
 
-/// A relative move of the object held in TwoArmCarry.
+/// What an argument is and how it travels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ArgKind {
+    /// A real number in its SI unit.
+    Real {
+        /// Wire form.
+        wire: RealWire,
+        /// Accepted values.
+        range: Range,
+    },
+    /// A mode, by its number (one byte).
+    Mode,
+    /// A parameter, by its id (two bytes).
+    Param,
+    /// An index `0 ≤ i < count` (one byte).
+    Index {
+        /// How many there are.
+        count: u8,
+    },
+    /// Yes or no (one byte, 1 or 0).
+    Flag,
+}
+
+impl ArgKind {
+    /// A real number sent as an f32.
+    pub const fn f32(range: Range) -> ArgKind {
+        ArgKind::Real {
+            wire: RealWire::F32,
+            range,
+        }
+    }
+
+    /// A real number sent as signed counts of `per_count`.
+    pub const fn i16(per_count: f64, range: Range) -> ArgKind {
+        ArgKind::Real {
+            wire: RealWire::I16 { per_count },
+            range,
+        }
+    }
+
+    /// A real number sent as unsigned counts of `per_count`.
+    pub const fn u16(per_count: f64, range: Range) -> ArgKind {
+        ArgKind::Real {
+            wire: RealWire::U16 { per_count },
+            range,
+        }
+    }
+
+    /// Bytes it takes in the argument field.
+    pub const fn width(&self) -> usize {
+        match self {
+            ArgKind::Real {
+                wire: RealWire::F32,
+                ..
+            } => 4,
+            ArgKind::Real { .. } | ArgKind::Param => 2,
+            ArgKind::Mode | ArgKind::Index { .. } | ArgKind::Flag => 1,
+        }
+    }
+
+    /// Reads and checks one argument; `param` is the command's parameter argument, if read.
+    fn decode(
+        &self,
+        b: &[u8],
+        params: &Params,
+        param: Option<ParamId>,
+    ) -> Result<ArgValue, ArgError> {
+        let byte = |i: usize| b.get(i).copied().unwrap_or(0);
+        let u16_at = || u16::from_le_bytes([byte(0), byte(1)]);
+        match *self {
+            ArgKind::Mode => Mode::from_u8(byte(0))
+                .map(ArgValue::Mode)
+                .ok_or(ArgError::Unknown),
+            ArgKind::Param => ParamId::from_u16(u16_at())
+                .map(ArgValue::Param)
+                .ok_or(ArgError::Unknown),
+            ArgKind::Index { count } => {
+                if byte(0) < count {
+                    Ok(ArgValue::Index(byte(0)))
+                } else {
+                    Err(ArgError::OutOfRange)
+                }
+            }
+            ArgKind::Flag => match byte(0) {
+                0 => Ok(ArgValue::Flag(false)),
+                1 => Ok(ArgValue::Flag(true)),
+                _ => Err(ArgError::Unknown),
+            },
+            ArgKind::Real { wire, range } => {
+                let (lo, hi) = range.bounds(params, param).ok_or(ArgError::OutOfRange)?;
+                match wire {
+                    RealWire::F32 => {
+                        let v = f32::from_le_bytes([byte(0), byte(1), byte(2), byte(3)]);
+                        if !v.is_finite() {
+                            return Err(ArgError::NotFinite);
+                        }
+                        // Compared in the packet's precision so that a bound f32 does not
+                        // represent exactly can be sent; the value is then held inside the f64
+                        // bounds.
+                        if v < lo as f32 || v > hi as f32 {
+                            return Err(ArgError::OutOfRange);
+                        }
+                        Ok(ArgValue::Real(f64::from(v).clamp(lo, hi)))
+                    }
+                    RealWire::I16 { per_count } => {
+                        let c = f64::from(i16::from_le_bytes([byte(0), byte(1)]));
+                        counts_in_range(c, lo, hi, per_count)
+                    }
+                    RealWire::U16 { per_count } => {
+                        counts_in_range(f64::from(u16_at()), lo, hi, per_count)
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes one argument; a value of the wrong kind writes zeros (the table's types and kinds
+    /// agree, which a test checks for every command).
+    fn encode(&self, v: ArgValue, out: &mut [u8]) {
+        let mut b = [0u8; 4];
+        match (*self, v) {
+            (ArgKind::Mode, ArgValue::Mode(m)) => b[0] = m as u8,
+            (ArgKind::Param, ArgValue::Param(p)) => {
+                b[..2].copy_from_slice(&(p as u16).to_le_bytes())
+            }
+            (ArgKind::Index { .. }, ArgValue::Index(i)) => b[0] = i,
+            (ArgKind::Flag, ArgValue::Flag(f)) => b[0] = u8::from(f),
+            (ArgKind::Real { wire, .. }, ArgValue::Real(x)) => match wire {
+                RealWire::F32 => b.copy_from_slice(&(x as f32).to_le_bytes()),
+                RealWire::I16 { per_count } => {
+                    b[..2].copy_from_slice(&quantize_signed(x / per_count).to_le_bytes())
+                }
+                RealWire::U16 { per_count } => {
+                    b[..2].copy_from_slice(&quantize_unsigned(x / per_count).to_le_bytes())
+                }
+            },
+            _ => {}
+        }
+        let n = self.width().min(out.len());
+        out[..n].copy_from_slice(&b[..n]);
+    }
+}
+
+/// Accepts `counts` of `per_count` when inside [lo, hi] rounded to whole counts (so the limit
+/// itself can be sent and a value past it cannot sneak in by rounding).
+fn counts_in_range(counts: f64, lo: f64, hi: f64, per_count: f64) -> Result<ArgValue, ArgError> {
+    let (lo_c, hi_c) = (libm::round(lo / per_count), libm::round(hi / per_count));
+    if counts < lo_c || counts > hi_c {
+        Err(ArgError::OutOfRange)
+    } else {
+        Ok(ArgValue::Real(counts * per_count))
+    }
+}
+
+/// Rounds to the nearest count and clamps to `u16`; NaN gives 0.
+fn quantize_unsigned(counts: f64) -> u16 {
+    // `as` saturates (negatives and NaN to 0) and truncates toward zero.
+    (counts + 0.5) as u16
+}
+
+/// One argument's entry in the dictionary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArgSpec {
+    /// Name, as the ground writes it (`dx`).
+    pub name: &'static str,
+    /// SI unit of a real number (empty otherwise, and for a parameter's value, which is in the
+    /// parameter's unit).
+    pub unit: &'static str,
+    /// What it is and how it travels.
+    pub kind: ArgKind,
+    /// What it means (the table's doc comment).
+    pub description: &'static str,
+}
+
+impl ArgSpec {
+    /// Its range as text for people (`±0.15 m`, `1 to 60 s`, `0 N to SqueezeMax`, `0 to 1`),
+    /// `None` for an argument that is a name or a flag.
+    pub fn range_text(&self) -> Option<impl fmt::Display + '_> {
+        match self.kind {
+            ArgKind::Real { range, .. } => Some(RangeText {
+                range: Some(range),
+                count: 0,
+                unit: self.unit,
+            }),
+            ArgKind::Index { count } => Some(RangeText {
+                range: None,
+                count,
+                unit: "",
+            }),
+            _ => None,
+        }
+    }
+}
+
+struct RangeText {
+    range: Option<Range>,
+    count: u8,
+    unit: &'static str,
+}
+
+impl fmt::Display for RangeText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let u = self.unit;
+        let sp = if u.is_empty() { "" } else { " " };
+        match self.range {
+            None => write!(f, "0 to {}", self.count.saturating_sub(1)),
+            Some(Range::Fixed { min, max }) if min == -max => write!(f, "±{max}{sp}{u}"),
+            Some(Range::Fixed { min, max }) => write!(f, "{min} to {max}{sp}{u}"),
+            Some(Range::UpToParam { min, max }) => {
+                write!(f, "{min}{sp}{u} to the value of parameter {max}")
+            }
+            Some(Range::OfParam) => write!(f, "the parameter's bounds"),
+        }
+    }
+}
+
+/// One command's entry in the dictionary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandSpec {
+    /// Opcode.
+    pub opcode: Opcode,
+    /// Name, as the ground writes it (`move_object`).
+    pub name: &'static str,
+    /// What it does (the table's doc comment).
+    pub description: &'static str,
+    /// Where it may be executed.
+    pub modes: ModeSet,
+    /// Its arguments, in wire order.
+    pub args: &'static [ArgSpec],
+}
+
+impl CommandSpec {
+    /// Bytes its arguments take.
+    pub const fn args_len(&self) -> usize {
+        let mut n = 0;
+        let mut i = 0;
+        while i < self.args.len() {
+            n += self.args[i].kind.width();
+            i += 1;
+        }
+        n
+    }
+
+    /// The command called `name`.
+    pub fn by_name(name: &str) -> Option<&'static CommandSpec> {
+        SPECS.iter().copied().find(|s| s.name == name)
+    }
+}
+
+/// A typed argument value, between the wire and a [`Command`]'s fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ArgValue {
+    /// A real number (SI units).
+    Real(f64),
+    /// A mode.
+    Mode(Mode),
+    /// A parameter.
+    Param(ParamId),
+    /// An index.
+    Index(u8),
+    /// A flag.
+    Flag(bool),
+}
+
+impl fmt::Display for ArgValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ArgValue::Real(x) => write!(f, "{x}"),
+            ArgValue::Mode(m) => write!(f, "{m}"),
+            ArgValue::Param(p) => write!(f, "{p}"),
+            ArgValue::Index(i) => write!(f, "{i}"),
+            ArgValue::Flag(b) => write!(f, "{b}"),
+        }
+    }
+}
+
+/// The Rust types a command's fields may have, to and from [`ArgValue`].
+pub trait Arg: Copy {
+    /// As a typed value.
+    fn into_value(self) -> ArgValue;
+    /// From a typed value of its own kind.
+    fn from_value(v: ArgValue) -> Option<Self>;
+}
+
+macro_rules! arg_types {
+    ($($t:ty => $variant:ident),* $(,)?) => {$(
+        impl Arg for $t {
+            fn into_value(self) -> ArgValue {
+                ArgValue::$variant(self)
+            }
+            fn from_value(v: ArgValue) -> Option<Self> {
+                match v {
+                    ArgValue::$variant(x) => Some(x),
+                    _ => None,
+                }
+            }
+        }
+    )*};
+}
+
+arg_types!(f64 => Real, Mode => Mode, ParamId => Param, u8 => Index, bool => Flag);
+
+/// A command's arguments as typed values.
+pub type ArgValues = heapless::Vec<ArgValue, MAX_ARGS>;
+
+macro_rules! commands {
+    ($(
+        $(#[doc = $doc:literal])*
+        $name:ident = $op:literal, $text:literal, modes: $modes:expr, {
+            $( $(#[doc = $adoc:literal])* $arg:ident: $ty:ty = $kind:expr, $unit:literal; )*
+        };
+    )*) => {
+        /// Command opcodes. The discriminant is the opcode byte.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        #[repr(u8)]
+        pub enum Opcode {
+            $( $(#[doc = $doc])* $name = $op, )*
+        }
+
+        /// A command with its typed arguments (SI units).
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum Command {
+            $( $(#[doc = $doc])* $name { $( $(#[doc = $adoc])* $arg: $ty, )* }, )*
+        }
+
+        impl Opcode {
+            /// Every opcode, in table order.
+            pub const ALL: &'static [Opcode] = &[$(Opcode::$name,)*];
+
+            /// The opcode for its byte.
+            pub const fn from_u8(v: u8) -> Option<Opcode> {
+                match v {
+                    $( $op => Some(Opcode::$name), )*
+                    _ => None,
+                }
+            }
+
+            /// Its dictionary entry.
+            pub const fn spec(self) -> &'static CommandSpec {
+                match self {
+                    $( Opcode::$name => {
+                        const SPEC: CommandSpec = CommandSpec {
+                            opcode: Opcode::$name,
+                            name: $text,
+                            description: concat!($($doc),*),
+                            modes: $modes,
+                            args: &[$( ArgSpec {
+                                name: stringify!($arg),
+                                unit: $unit,
+                                kind: $kind,
+                                description: concat!($($adoc),*),
+                            }, )*],
+                        };
+                        const _: () = assert!(SPEC.args_len() <= ARGS_LEN);
+                        const _: () = assert!(SPEC.args.len() <= MAX_ARGS);
+                        &SPEC
+                    } )*
+                }
+            }
+        }
+
+        impl Command {
+            /// This command's opcode.
+            pub const fn opcode(&self) -> Opcode {
+                match self {
+                    $( Command::$name { .. } => Opcode::$name, )*
+                }
+            }
+
+            /// Its arguments as typed values, in table order.
+            pub fn values(&self) -> ArgValues {
+                #[allow(unused_mut)]
+                let mut v = ArgValues::new();
+                match *self {
+                    $( Command::$name { $($arg),* } => {
+                        // MAX_ARGS holds every command's arguments (asserted with the table).
+                        $( let _ = v.push(Arg::into_value($arg)); )*
+                    } )*
+                }
+                v
+            }
+
+            /// The command `opcode` with `values` in table order; `None` if they do not fit its
+            /// arguments.
+            pub fn from_values(opcode: Opcode, values: &[ArgValue]) -> Option<Command> {
+                #[allow(unused_mut, unused_variables)]
+                let mut it = values.iter().copied();
+                let c = match opcode {
+                    $( Opcode::$name => Command::$name {
+                        $( $arg: <$ty as Arg>::from_value(it.next()?)?, )*
+                    }, )*
+                };
+                match it.next() {
+                    None => Some(c),
+                    Some(_) => None,
+                }
+            }
+        }
+
+        /// The command dictionary, in table order.
+        pub const SPECS: &[&CommandSpec] = &[$(Opcode::$name.spec(),)*];
+    };
+}
+
+commands! {
+    /// Does nothing; checks the link.
+    NoOp = 0x01, "noop", modes: ModeSet::ALL, {};
+    /// Requests a mode; the transition's guard is checked when it is executed.
+    SetMode = 0x02, "set_mode", modes: ModeSet::ALL, {
+        /// The mode to go to.
+        mode: Mode = ArgKind::Mode, "";
+    };
+    /// Sets a parameter, within its bounds.
+    SetParam = 0x03, "set_param", modes: ModeSet::ALL, {
+        /// The parameter.
+        param: ParamId = ArgKind::Param, "";
+        /// The new value, in the parameter's unit.
+        value: f64 = ArgKind::f32(Range::OfParam), "";
+    };
+    /// Sets the station-keeping point (table frame).
+    SetStationPoint = 0x04, "set_station_point", modes: ModeSet::of(&[Mode::Idle, Mode::StationKeep]), {
+        /// x from the table's centre.
+        x: f64 = ArgKind::f32(Range::symmetric(STATION_LIMIT_M)), "m";
+        /// y from the table's centre.
+        y: f64 = ArgKind::f32(Range::symmetric(STATION_LIMIT_M)), "m";
+        /// Heading.
+        theta: f64 = ArgKind::i16(THETA_RAD_PER_COUNT, Range::symmetric(core::f64::consts::PI)), "rad";
+    };
+    /// Extends or retracts a gripper's plunger. Not in Safe (the grippers stay retracted), not
+    /// while carrying (go through Release).
+    Gripper = 0x05, "gripper", modes: ModeSet::of(&[Mode::Idle, Mode::Capture, Mode::Release]), {
+        /// The gripper (its arm's index).
+        index: u8 = ArgKind::Index { count: GRIPPER_COUNT as u8 }, "";
+        /// Extend (`true`) or retract the plunger.
+        extend: bool = ArgKind::Flag, "";
+    };
+    /// Sets the squeeze on the object carried in TwoArmCarry.
+    SetSqueeze = 0x06, "set_squeeze", modes: ModeSet::of(&[Mode::TwoArmCarry]), {
+        /// Internal force between the grasps, compressive positive.
+        force: f64 = ArgKind::f32(Range::UpToParam { min: 0.0, max: ParamId::SqueezeMax }), "N";
+    };
+    /// Clears latched faults.
+    ClearFaults = 0x07, "clear_faults", modes: ModeSet::of(&[Mode::Safe, Mode::Idle]), {};
+    /// Resets the scheduler's statistics.
+    ResetStats = 0x08, "reset_stats", modes: ModeSet::ALL, {};
+    /// Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base
+    /// frame, on a minimum-jerk path.
+    MoveObject = 0x09, "move_object", modes: ModeSet::of(&[Mode::TwoArmCarry]), {
+        /// Along the base's x axis.
+        dx: f64 = ArgKind::i16(OBJECT_MOVE_M_PER_COUNT, Range::symmetric(OBJECT_MOVE_MAX_M)), "m";
+        /// Along the base's y axis.
+        dy: f64 = ArgKind::i16(OBJECT_MOVE_M_PER_COUNT, Range::symmetric(OBJECT_MOVE_MAX_M)), "m";
+        /// Rotation of the object.
+        dtheta: f64 = ArgKind::i16(THETA_RAD_PER_COUNT, Range::symmetric(OBJECT_MOVE_MAX_RAD)), "rad";
+        /// Time the path takes.
+        duration: f64 = ArgKind::u16(
+            OBJECT_MOVE_S_PER_COUNT,
+            Range::Fixed { min: OBJECT_MOVE_MIN_S, max: OBJECT_MOVE_MAX_S },
+        ), "s";
+    };
+}
+
+/// A relative move of the object held in TwoArmCarry (what [`Command::MoveObject`] carries).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObjectMove {
     /// Displacement along the base's x axis (m).
@@ -118,70 +586,237 @@ pub struct ObjectMove {
     pub duration: f64,
 }
 
-/// A decoded command.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Command {
-    /// Does nothing.
-    NoOp,
-    /// Go to a mode.
-    SetMode(Mode),
-    /// Set a parameter (value in the parameter's unit).
-    SetParam {
-        /// Which.
-        id: ParamId,
-        /// New value.
-        value: f64,
-    },
-    /// Station-keeping point (table frame: m, m, rad).
-    SetStationPoint(Pose2),
-    /// Extend (`true`) or retract a gripper.
-    Gripper {
-        /// Gripper index.
-        index: u8,
-        /// Extend the plunger.
-        extend: bool,
-    },
-    /// Squeeze on a carried object (N).
-    SetSqueeze(f64),
-    /// Clear latched faults.
-    ClearFaults,
-    /// Reset scheduler statistics.
-    ResetStats,
-    /// Move the object held in TwoArmCarry by (dx, dy, dθ) relative to where it is now, in the
-    /// base frame, on a minimum-jerk path lasting `duration`.
-    MoveObject(ObjectMove),
+impl Opcode {
+    /// Its name (`move_object`).
+    pub const fn name(self) -> &'static str {
+        self.spec().name
+    }
+}
+
+impl fmt::Display for Opcode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl Command {
-    /// This command's opcode.
-    pub const fn opcode(&self) -> Opcode {
-        match self {
-            Command::NoOp => Opcode::NoOp,
-            Command::SetMode(_) => Opcode::SetMode,
-            Command::SetParam { .. } => Opcode::SetParam,
-            Command::SetStationPoint(_) => Opcode::SetStationPoint,
-            Command::Gripper { .. } => Opcode::Gripper,
-            Command::SetSqueeze(_) => Opcode::SetSqueeze,
-            Command::ClearFaults => Opcode::ClearFaults,
-            Command::ResetStats => Opcode::ResetStats,
-            Command::MoveObject(_) => Opcode::MoveObject,
+    /// Sets the station point to `p` (table frame).
+    pub const fn set_station_point(p: Pose2) -> Command {
+        Command::SetStationPoint {
+            x: p.x,
+            y: p.y,
+            theta: p.theta,
         }
     }
 
-    /// The modes in which this command may be executed.
-    pub fn allowed_in(&self, m: Mode) -> bool {
-        use Mode::*;
-        match self {
-            Command::NoOp
-            | Command::SetMode(_)
-            | Command::SetParam { .. }
-            | Command::ResetStats => true,
-            Command::ClearFaults => matches!(m, Safe | Idle),
-            Command::SetStationPoint(_) => matches!(m, Idle | StationKeep),
-            // Not in Safe (grippers stay retracted), not while carrying (go through Release).
-            Command::Gripper { .. } => matches!(m, Idle | Capture | Release),
-            Command::SetSqueeze(_) | Command::MoveObject(_) => matches!(m, TwoArmCarry),
+    /// Moves the carried object by `m`.
+    pub const fn move_object(m: ObjectMove) -> Command {
+        Command::MoveObject {
+            dx: m.dx,
+            dy: m.dy,
+            dtheta: m.dtheta,
+            duration: m.duration,
         }
+    }
+
+    /// Its dictionary entry.
+    pub const fn spec(&self) -> &'static CommandSpec {
+        self.opcode().spec()
+    }
+
+    /// Its name (`move_object`).
+    pub const fn name(&self) -> &'static str {
+        self.spec().name
+    }
+
+    /// Whether it may be executed in mode `m`.
+    pub const fn allowed_in(&self, m: Mode) -> bool {
+        self.spec().modes.contains(m)
+    }
+
+    /// Its argument field: the arguments in wire form, then zeros.
+    pub fn encode_args(&self) -> [u8; ARGS_LEN] {
+        let mut out = [0u8; ARGS_LEN];
+        let mut at = 0;
+        for (a, v) in self.spec().args.iter().zip(self.values()) {
+            let w = a.kind.width();
+            if let Some(field) = out.get_mut(at..at + w) {
+                a.kind.encode(v, field);
+            }
+            at += w;
+        }
+        out
+    }
+
+    /// Ground side: whether the flight software would accept these arguments (under `params`),
+    /// judged on the values as the link carries them. Non-finite values are refused before
+    /// encoding, since counts would carry NaN as 0.
+    pub fn check(&self, params: &Params) -> Result<(), Reject> {
+        let op = self.opcode();
+        for (i, v) in self.values().iter().enumerate() {
+            if let ArgValue::Real(x) = v
+                && !x.is_finite()
+            {
+                return Err(Reject::BadArgument {
+                    arg: ArgRef {
+                        opcode: op,
+                        index: i as u8,
+                    },
+                    why: ArgError::NotFinite,
+                });
+            }
+        }
+        decode_args(op as u8, &self.encode_args(), params).map(|_| ())
+    }
+
+    /// Its arguments as text with their units, as the link carries them: `x=0.7 m y=0.5 m
+    /// theta=0.3000 rad` (f32 values at their shortest, counts at their resolution).
+    pub fn args_text(&self) -> impl fmt::Display + '_ {
+        ArgsText(self)
+    }
+}
+
+struct ArgsText<'a>(&'a Command);
+
+impl fmt::Display for ArgsText<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let values = self.0.values();
+        let param = values.iter().find_map(|v| match v {
+            ArgValue::Param(p) => Some(*p),
+            _ => None,
+        });
+        for (i, (a, v)) in self.0.spec().args.iter().zip(values.iter()).enumerate() {
+            if i > 0 {
+                f.write_str(" ")?;
+            }
+            write!(f, "{}=", a.name)?;
+            let unit = match a.kind {
+                ArgKind::Real {
+                    range: Range::OfParam,
+                    ..
+                } => param.map_or("", |p| p.spec().unit),
+                _ => a.unit,
+            };
+            match (a.kind, v) {
+                (ArgKind::Real { wire, .. }, ArgValue::Real(x)) => match wire {
+                    RealWire::F32 => write!(f, "{}", *x as f32)?,
+                    RealWire::I16 { per_count } | RealWire::U16 { per_count } => {
+                        let digits = decimals(per_count);
+                        write!(f, "{x:.digits$}")?
+                    }
+                },
+                _ => write!(f, "{v}")?,
+            }
+            if !unit.is_empty() {
+                write!(f, " {unit}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Decimal places that show a resolution of `per_count` (0.01 → 2).
+fn decimals(per_count: f64) -> usize {
+    let mut d = 0;
+    let mut p = per_count;
+    while p < 0.999 && d < 9 {
+        p *= 10.0;
+        d += 1;
+    }
+    d
+}
+
+/// Decodes the argument field `args` of `opcode`, checking every argument's range (a parameter's
+/// value against its bounds, the squeeze against the live [`ParamId::SqueezeMax`]).
+pub fn decode_args(opcode: u8, args: &[u8], params: &Params) -> Result<Command, Reject> {
+    let op = Opcode::from_u8(opcode).ok_or(Reject::UnknownOpcode(opcode))?;
+    let spec = op.spec();
+    let mut values = ArgValues::new();
+    let mut param = None;
+    let mut at = 0;
+    for (i, a) in spec.args.iter().enumerate() {
+        let w = a.kind.width();
+        let field = args.get(at..at + w).ok_or(Reject::ArgsTooShort {
+            len: args.len() as u8,
+        })?;
+        let v = a
+            .kind
+            .decode(field, params, param)
+            .map_err(|why| Reject::BadArgument {
+                arg: ArgRef {
+                    opcode: op,
+                    index: i as u8,
+                },
+                why,
+            })?;
+        if let ArgValue::Param(p) = v {
+            param = Some(p);
+        }
+        let _ = values.push(v);
+        at += w;
+    }
+    if args
+        .get(at..)
+        .is_some_and(|rest| rest.iter().any(|b| *b != 0))
+    {
+        return Err(Reject::UnusedArgsNonZero);
+    }
+    // The table's kinds decode to its fields' types (a test checks every command).
+    Command::from_values(op, &values).ok_or(Reject::UnknownOpcode(opcode))
+}
+
+/// One argument of one command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ArgRef {
+    /// The command.
+    pub opcode: Opcode,
+    /// The argument's index in the command's table entry.
+    pub index: u8,
+}
+
+impl ArgRef {
+    /// The argument's dictionary entry, `None` if the command has no such argument.
+    pub fn spec(&self) -> Option<&'static ArgSpec> {
+        self.opcode.spec().args.get(usize::from(self.index))
+    }
+
+    /// The argument's name (`?` if the command has no such argument).
+    pub fn name(&self) -> &'static str {
+        self.spec().map_or("?", |a| a.name)
+    }
+}
+
+/// What is wrong with an argument. The discriminant is its code on the downlink.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum ArgError {
+    /// Not a known mode, parameter or flag value.
+    Unknown = 1,
+    /// NaN or infinite.
+    NotFinite = 2,
+    /// Outside its range.
+    OutOfRange = 3,
+}
+
+impl ArgError {
+    /// The error for its downlink code.
+    pub const fn from_u8(v: u8) -> Option<ArgError> {
+        match v {
+            1 => Some(ArgError::Unknown),
+            2 => Some(ArgError::NotFinite),
+            3 => Some(ArgError::OutOfRange),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for ArgError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            ArgError::Unknown => "is not a known value",
+            ArgError::NotFinite => "is not a finite number",
+            ArgError::OutOfRange => "is outside its range",
+        })
     }
 }
 
@@ -204,16 +839,16 @@ pub enum Reject {
     ReservedNonZero,
     /// No such opcode.
     UnknownOpcode(u8),
-    /// An argument is out of its range (the argument's byte offset in the argument field).
-    OutOfRange {
-        /// Offset of the argument in the argument field.
-        offset: u8,
+    /// An argument is unknown, not finite or out of its range.
+    BadArgument {
+        /// Which argument.
+        arg: ArgRef,
+        /// What is wrong with it.
+        why: ArgError,
     },
     /// An unused argument byte is not zero.
     UnusedArgsNonZero,
-    /// No such parameter.
-    UnknownParam(u16),
-    /// The parameter value is outside its bounds or not finite.
+    /// The parameter value was refused where it is applied.
     Param(ParamError),
     /// Not allowed in the current mode.
     NotInMode(Mode),
@@ -221,7 +856,15 @@ pub enum Reject {
     Mode(ModeReject),
     /// Same sequence number as the last accepted command (a repeat).
     Duplicate,
+    /// The argument field is shorter than the command's arguments.
+    ArgsTooShort {
+        /// Bytes of argument field received.
+        len: u8,
+    },
 }
+
+/// Length of an encoded [`Reject`] (bytes).
+pub const REJECT_LEN: usize = 4;
 
 impl Reject {
     /// The reason's code on the downlink.
@@ -232,16 +875,108 @@ impl Reject {
             Reject::BadCrc => 3,
             Reject::ReservedNonZero => 4,
             Reject::UnknownOpcode(_) => 5,
-            Reject::OutOfRange { .. } => 6,
+            Reject::BadArgument { .. } => 6,
             Reject::UnusedArgsNonZero => 7,
-            Reject::UnknownParam(_) => 8,
+            // 8 was an unknown parameter, now a `BadArgument` of `set_param`.
             Reject::Param(_) => 9,
             Reject::NotInMode(_) => 10,
             Reject::Mode(_) => 11,
             Reject::Duplicate => 12,
+            Reject::ArgsTooShort { .. } => 13,
+        }
+    }
+
+    /// Downlink form: \[0\] [`Reject::code`], \[1..4\] its detail: a length as u16 LE
+    /// (saturated), the opcode byte, (opcode, argument index, [`ArgError`] code), the mode's
+    /// number, or the [`ModeReject`] or [`ParamError`] code; zeros otherwise.
+    pub fn encode(&self) -> [u8; REJECT_LEN] {
+        let mut b = [self.code(), 0, 0, 0];
+        match *self {
+            Reject::TooShort { len } | Reject::TooLong { len } => {
+                b[1..3].copy_from_slice(&(len.min(usize::from(u16::MAX)) as u16).to_le_bytes())
+            }
+            Reject::UnknownOpcode(op) => b[1] = op,
+            Reject::BadArgument { arg, why } => {
+                b[1] = arg.opcode as u8;
+                b[2] = arg.index;
+                b[3] = why as u8;
+            }
+            Reject::Param(e) => b[1] = e as u8,
+            Reject::NotInMode(m) => b[1] = m as u8,
+            Reject::Mode(r) => b[1] = r as u8,
+            Reject::ArgsTooShort { len } => b[1] = len,
+            Reject::BadCrc | Reject::ReservedNonZero | Reject::UnusedArgsNonZero => {}
+            Reject::Duplicate => {}
+        }
+        b
+    }
+
+    /// Ground side: reads an encoded reason back; `None` if it names nothing known.
+    pub fn decode(b: &[u8; REJECT_LEN]) -> Option<Reject> {
+        let len = usize::from(u16::from_le_bytes([b[1], b[2]]));
+        Some(match b[0] {
+            1 => Reject::TooShort { len },
+            2 => Reject::TooLong { len },
+            3 => Reject::BadCrc,
+            4 => Reject::ReservedNonZero,
+            5 => Reject::UnknownOpcode(b[1]),
+            6 => {
+                let arg = ArgRef {
+                    opcode: Opcode::from_u8(b[1])?,
+                    index: b[2],
+                };
+                arg.spec()?;
+                Reject::BadArgument {
+                    arg,
+                    why: ArgError::from_u8(b[3])?,
+                }
+            }
+            7 => Reject::UnusedArgsNonZero,
+            9 => Reject::Param(ParamError::from_u8(b[1])?),
+            10 => Reject::NotInMode(Mode::from_u8(b[1])?),
+            11 => Reject::Mode(ModeReject::from_u8(b[1])?),
+            12 => Reject::Duplicate,
+            13 => Reject::ArgsTooShort { len: b[1] },
+            _ => return None,
+        })
+    }
+}
+
+impl fmt::Display for Reject {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Reject::TooShort { len } => {
+                write!(f, "the packet is {len} bytes, shorter than {PACKET_LEN}")
+            }
+            Reject::TooLong { len } => {
+                write!(f, "the packet is {len} bytes, longer than {PACKET_LEN}")
+            }
+            Reject::BadCrc => write!(f, "the packet's CRC does not match"),
+            Reject::ReservedNonZero => write!(f, "the packet's reserved byte is not zero"),
+            Reject::UnknownOpcode(op) => write!(f, "there is no command with opcode 0x{op:02x}"),
+            Reject::BadArgument { arg, why } => {
+                write!(f, "argument `{}` of {} {why}", arg.name(), arg.opcode)?;
+                match arg.spec().and_then(|a| a.range_text()) {
+                    Some(r) if why == ArgError::OutOfRange => write!(f, " ({r})"),
+                    _ => Ok(()),
+                }
+            }
+            Reject::UnusedArgsNonZero => write!(f, "an unused argument byte is not zero"),
+            Reject::Param(e) => write!(f, "the parameter was not set: {e}"),
+            Reject::NotInMode(m) => write!(f, "the command is not allowed in mode {m}"),
+            Reject::Mode(r) => write!(f, "the mode change was refused: {r}"),
+            Reject::Duplicate => write!(f, "the sequence number repeats the last accepted one"),
+            Reject::ArgsTooShort { len } => {
+                write!(
+                    f,
+                    "the argument field of {len} bytes is too short for the command"
+                )
+            }
         }
     }
 }
+
+impl core::error::Error for Reject {}
 
 /// A command that passed validation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -296,170 +1031,6 @@ impl Response {
         b[6..8].copy_from_slice(&crc.to_be_bytes());
         b
     }
-}
-
-fn arg_u16(a: &[u8; ARGS_LEN], i: usize) -> u16 {
-    u16::from_le_bytes([a[i], a[i + 1]])
-}
-
-fn arg_i16(a: &[u8; ARGS_LEN], i: usize) -> i16 {
-    i16::from_le_bytes([a[i], a[i + 1]])
-}
-
-fn arg_f32(a: &[u8; ARGS_LEN], i: usize) -> f32 {
-    f32::from_le_bytes([a[i], a[i + 1], a[i + 2], a[i + 3]])
-}
-
-/// Rounds to the nearest count and clamps to `u16`; NaN gives 0.
-fn quantize_unsigned(counts: f64) -> u16 {
-    // `as` saturates (negatives and NaN to 0) and truncates toward zero.
-    (counts + 0.5) as u16
-}
-
-fn unused_zero(a: &[u8; ARGS_LEN], used: usize) -> Result<(), Reject> {
-    if a[used..].iter().all(|b| *b == 0) {
-        Ok(())
-    } else {
-        Err(Reject::UnusedArgsNonZero)
-    }
-}
-
-/// Checks length, CRC and the reserved byte; returns opcode byte, sequence number and arguments.
-pub fn parse_frame(bytes: &[u8]) -> Result<(u8, u16, [u8; ARGS_LEN]), Reject> {
-    if bytes.len() < PACKET_LEN {
-        return Err(Reject::TooShort { len: bytes.len() });
-    }
-    if bytes.len() > PACKET_LEN {
-        return Err(Reject::TooLong { len: bytes.len() });
-    }
-    let crc = u16::from_be_bytes([bytes[14], bytes[15]]);
-    if crc16(&bytes[..14]) != crc {
-        return Err(Reject::BadCrc);
-    }
-    if bytes[1] != 0 {
-        return Err(Reject::ReservedNonZero);
-    }
-    let mut args = [0u8; ARGS_LEN];
-    args.copy_from_slice(&bytes[4..14]);
-    Ok((bytes[0], u16::from_le_bytes([bytes[2], bytes[3]]), args))
-}
-
-/// Decodes the opcode and arguments, checking every argument's range (parameter values against
-/// their bounds, squeeze against the current [`ParamId::SqueezeMax`]).
-pub fn decode_args(opcode: u8, a: &[u8; ARGS_LEN], params: &Params) -> Result<Command, Reject> {
-    let op = Opcode::from_u8(opcode).ok_or(Reject::UnknownOpcode(opcode))?;
-    let cmd = match op {
-        Opcode::NoOp | Opcode::ClearFaults | Opcode::ResetStats => {
-            unused_zero(a, 0)?;
-            match op {
-                Opcode::NoOp => Command::NoOp,
-                Opcode::ClearFaults => Command::ClearFaults,
-                _ => Command::ResetStats,
-            }
-        }
-        Opcode::SetMode => {
-            let m = Mode::from_u8(a[0]).ok_or(Reject::OutOfRange { offset: 0 })?;
-            unused_zero(a, 1)?;
-            Command::SetMode(m)
-        }
-        Opcode::SetParam => {
-            let raw = arg_u16(a, 0);
-            let id = ParamId::from_u16(raw).ok_or(Reject::UnknownParam(raw))?;
-            // Bounds are compared in the packet's own precision, so a bound itself (which f32 may
-            // not represent exactly) can be sent; the value is then held inside the f64 bounds.
-            let v = arg_f32(a, 2);
-            let spec = id.spec();
-            if !v.is_finite() {
-                return Err(Reject::Param(ParamError::NotFinite));
-            }
-            if v < spec.min as f32 || v > spec.max as f32 {
-                return Err(Reject::Param(ParamError::OutOfBounds));
-            }
-            let value = f64::from(v).clamp(spec.min, spec.max);
-            unused_zero(a, 6)?;
-            Command::SetParam { id, value }
-        }
-        Opcode::SetStationPoint => {
-            let x = arg_f32(a, 0);
-            let y = arg_f32(a, 4);
-            let th = arg_i16(a, 8);
-            let in_range = |v: f32| v.is_finite() && v.abs() <= STATION_LIMIT_M;
-            if !in_range(x) {
-                return Err(Reject::OutOfRange { offset: 0 });
-            }
-            if !in_range(y) {
-                return Err(Reject::OutOfRange { offset: 4 });
-            }
-            if th.unsigned_abs() > THETA_MAX_COUNTS as u16 {
-                return Err(Reject::OutOfRange { offset: 8 });
-            }
-            Command::SetStationPoint(Pose2 {
-                x: f64::from(x),
-                y: f64::from(y),
-                theta: f64::from(th) * THETA_RAD_PER_COUNT,
-            })
-        }
-        Opcode::Gripper => {
-            if usize::from(a[0]) >= GRIPPER_COUNT {
-                return Err(Reject::OutOfRange { offset: 0 });
-            }
-            if a[1] > 1 {
-                return Err(Reject::OutOfRange { offset: 1 });
-            }
-            unused_zero(a, 2)?;
-            Command::Gripper {
-                index: a[0],
-                extend: a[1] == 1,
-            }
-        }
-        Opcode::SetSqueeze => {
-            let f = f64::from(arg_f32(a, 0));
-            if !(f.is_finite() && (0.0..=params.get(ParamId::SqueezeMax)).contains(&f)) {
-                return Err(Reject::OutOfRange { offset: 0 });
-            }
-            unused_zero(a, 4)?;
-            Command::SetSqueeze(f)
-        }
-        Opcode::MoveObject => {
-            let (dx, dy, th, dur) = (arg_i16(a, 0), arg_i16(a, 2), arg_i16(a, 4), arg_u16(a, 6));
-            if dx.unsigned_abs() > MOVE_XY_MAX_COUNTS {
-                return Err(Reject::OutOfRange { offset: 0 });
-            }
-            if dy.unsigned_abs() > MOVE_XY_MAX_COUNTS {
-                return Err(Reject::OutOfRange { offset: 2 });
-            }
-            if th.unsigned_abs() > MOVE_THETA_MAX_COUNTS {
-                return Err(Reject::OutOfRange { offset: 4 });
-            }
-            if !(MOVE_MIN_COUNTS..=MOVE_MAX_COUNTS).contains(&dur) {
-                return Err(Reject::OutOfRange { offset: 6 });
-            }
-            unused_zero(a, 8)?;
-            Command::MoveObject(ObjectMove {
-                dx: f64::from(dx) * OBJECT_MOVE_M_PER_COUNT,
-                dy: f64::from(dy) * OBJECT_MOVE_M_PER_COUNT,
-                dtheta: f64::from(th) * THETA_RAD_PER_COUNT,
-                duration: f64::from(dur) * OBJECT_MOVE_S_PER_COUNT,
-            })
-        }
-    };
-    Ok(cmd)
-}
-
-/// Validates a packet completely except for repeats: frame, opcode, arguments, and whether the
-/// command is allowed in `mode`.
-pub fn decode(bytes: &[u8], mode: Mode, params: &Params) -> Result<Accepted, Rejection> {
-    let (opcode, seq, args) =
-        parse_frame(bytes).map_err(|reason| Rejection { seq: None, reason })?;
-    let nak = |reason| Rejection {
-        seq: Some(seq),
-        reason,
-    };
-    let command = decode_args(opcode, &args, params).map_err(nak)?;
-    if !command.allowed_in(mode) {
-        return Err(nak(Reject::NotInMode(mode)));
-    }
-    Ok(Accepted { seq, command })
 }
 
 /// The flight side's decoder: [`decode`] plus the repeat check on sequence numbers.
@@ -535,52 +1106,6 @@ impl CommandDecoder {
     }
 }
 
-/// Ground side: a packet from opcode byte, sequence number and raw arguments (CRC filled in).
-pub fn encode_raw(opcode: u8, seq: u16, args: [u8; ARGS_LEN]) -> [u8; PACKET_LEN] {
-    let mut p = [0u8; PACKET_LEN];
-    p[0] = opcode;
-    p[2..4].copy_from_slice(&seq.to_le_bytes());
-    p[4..14].copy_from_slice(&args);
-    let crc = crc16(&p[..14]);
-    p[14..16].copy_from_slice(&crc.to_be_bytes());
-    p
-}
-
-/// Ground side: the packet for `cmd` with sequence number `seq`. Values are narrowed to the
-/// packet's field types (f32; headings rounded to 10⁻⁴ rad, object moves to 10⁻⁴ m and 10 ms,
-/// saturated).
-pub fn encode(seq: u16, cmd: &Command) -> [u8; PACKET_LEN] {
-    let mut a = [0u8; ARGS_LEN];
-    match *cmd {
-        Command::NoOp | Command::ClearFaults | Command::ResetStats => {}
-        Command::SetMode(m) => a[0] = m as u8,
-        Command::SetParam { id, value } => {
-            a[0..2].copy_from_slice(&(id as u16).to_le_bytes());
-            a[2..6].copy_from_slice(&(value as f32).to_le_bytes());
-        }
-        Command::SetStationPoint(p) => {
-            a[0..4].copy_from_slice(&(p.x as f32).to_le_bytes());
-            a[4..8].copy_from_slice(&(p.y as f32).to_le_bytes());
-            let th = crate::hw::quantize_signed(p.theta / THETA_RAD_PER_COUNT);
-            a[8..10].copy_from_slice(&th.to_le_bytes());
-        }
-        Command::Gripper { index, extend } => {
-            a[0] = index;
-            a[1] = u8::from(extend);
-        }
-        Command::SetSqueeze(f) => a[0..4].copy_from_slice(&(f as f32).to_le_bytes()),
-        Command::MoveObject(m) => {
-            let q = |v: f64, per: f64| crate::hw::quantize_signed(v / per).to_le_bytes();
-            a[0..2].copy_from_slice(&q(m.dx, OBJECT_MOVE_M_PER_COUNT));
-            a[2..4].copy_from_slice(&q(m.dy, OBJECT_MOVE_M_PER_COUNT));
-            a[4..6].copy_from_slice(&q(m.dtheta, THETA_RAD_PER_COUNT));
-            let dur = quantize_unsigned(m.duration / OBJECT_MOVE_S_PER_COUNT);
-            a[6..8].copy_from_slice(&dur.to_le_bytes());
-        }
-    }
-    encode_raw(cmd.opcode() as u8, seq, a)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -595,156 +1120,346 @@ mod tests {
         decode(bytes, mode, &p()).unwrap_err().reason
     }
 
-    fn args_f32(off: usize, v: f32) -> [u8; ARGS_LEN] {
-        let mut a = [0u8; ARGS_LEN];
-        a[off..off + 4].copy_from_slice(&v.to_le_bytes());
-        a
+    fn bad(opcode: Opcode, index: u8, why: ArgError) -> Reject {
+        Reject::BadArgument {
+            arg: ArgRef { opcode, index },
+            why,
+        }
+    }
+
+    /// A mode each command is allowed in.
+    fn home(c: &Command) -> Mode {
+        Mode::ALL
+            .into_iter()
+            .find(|m| c.allowed_in(*m))
+            .expect("every command is allowed somewhere")
+    }
+
+    /// Every command once, with values that are exact on the link.
+    fn every_command() -> [Command; 9] {
+        [
+            Command::NoOp {},
+            Command::SetMode {
+                mode: Mode::TwoArmCarry,
+            },
+            Command::SetParam {
+                param: ParamId::TipKd,
+                value: 12.5,
+            },
+            Command::SetStationPoint {
+                x: 0.5,
+                y: -1.25,
+                theta: 1234.0 * THETA_RAD_PER_COUNT,
+            },
+            Command::Gripper {
+                index: 1,
+                extend: true,
+            },
+            Command::SetSqueeze { force: 2.5 },
+            Command::ClearFaults {},
+            Command::ResetStats {},
+            Command::MoveObject {
+                dx: 500.0 * OBJECT_MOVE_M_PER_COUNT,
+                dy: -1234.0 * OBJECT_MOVE_M_PER_COUNT,
+                dtheta: 1000.0 * THETA_RAD_PER_COUNT,
+                duration: 550.0 * OBJECT_MOVE_S_PER_COUNT,
+            },
+        ]
     }
 
     #[test]
-    fn crc_is_ccitt_false() {
-        assert_eq!(crc16(b"123456789"), 0x29B1);
+    fn dictionary_is_consistent() {
+        // Opcodes, names and argument names unique; every opcode byte that decodes has a row.
+        for (i, a) in SPECS.iter().enumerate() {
+            assert_eq!(a.opcode.spec(), *a);
+            assert_eq!(Opcode::from_u8(a.opcode as u8), Some(a.opcode));
+            assert_eq!(
+                CommandSpec::by_name(a.name).map(|s| s.opcode),
+                Some(a.opcode)
+            );
+            assert!(
+                !a.description.trim().is_empty(),
+                "{} has no description",
+                a.name
+            );
+            assert!(a.args_len() <= ARGS_LEN && a.args.len() <= MAX_ARGS);
+            assert!(
+                a.name.chars().all(|c| c.is_ascii_lowercase() || c == '_'),
+                "{}",
+                a.name
+            );
+            for b in &SPECS[i + 1..] {
+                assert_ne!(a.opcode, b.opcode);
+                assert_ne!(a.name, b.name);
+            }
+            for (k, x) in a.args.iter().enumerate() {
+                assert!(!x.description.trim().is_empty(), "{}.{}", a.name, x.name);
+                assert!(a.args[k + 1..].iter().all(|y| y.name != x.name));
+                // A real number has a unit, unless it takes its parameter's.
+                if let ArgKind::Real { range, .. } = x.kind {
+                    assert_eq!(x.unit.is_empty(), range == Range::OfParam, "{}", x.name);
+                }
+                // A parameter's value needs the parameter before it.
+                if let ArgKind::Real {
+                    range: Range::OfParam,
+                    ..
+                } = x.kind
+                {
+                    assert!(a.args[..k].iter().any(|y| y.kind == ArgKind::Param));
+                }
+            }
+        }
+        assert_eq!(SPECS.len(), Opcode::ALL.len());
+        let decodable = (0..=u8::MAX).filter_map(Opcode::from_u8).count();
+        assert_eq!(decodable, SPECS.len());
+        // Each command's field types agree with its kinds: its values fit it, one per argument.
+        for c in every_command() {
+            let v = c.values();
+            assert_eq!(v.len(), c.spec().args.len(), "{c:?}");
+            assert_eq!(Command::from_values(c.opcode(), &v), Some(c));
+            assert_eq!(
+                Command::from_values(c.opcode(), &v[..v.len().saturating_sub(1)]).is_some(),
+                v.is_empty()
+            );
+        }
+        assert_eq!(every_command().len(), SPECS.len());
     }
 
     #[test]
     fn round_trip_every_command() {
-        let cmds = [
-            (Command::NoOp, Mode::Safe),
-            (Command::SetMode(Mode::TwoArmCarry), Mode::Capture),
-            (
-                Command::SetParam {
-                    id: ParamId::TipKd,
-                    value: 12.5,
-                },
-                Mode::Slew,
-            ),
-            (
-                Command::SetStationPoint(Pose2 {
-                    x: 0.5,
-                    y: -1.25,
-                    theta: 1234.0 * THETA_RAD_PER_COUNT,
-                }),
-                Mode::StationKeep,
-            ),
-            (
-                Command::Gripper {
-                    index: 1,
-                    extend: true,
-                },
-                Mode::Capture,
-            ),
-            (Command::SetSqueeze(2.5), Mode::TwoArmCarry),
-            (Command::ClearFaults, Mode::Safe),
-            (Command::ResetStats, Mode::EndpointTrack),
-            (
-                Command::MoveObject(ObjectMove {
-                    dx: 500.0 * OBJECT_MOVE_M_PER_COUNT,
-                    dy: -1234.0 * OBJECT_MOVE_M_PER_COUNT,
-                    dtheta: 1000.0 * THETA_RAD_PER_COUNT,
-                    duration: 550.0 * OBJECT_MOVE_S_PER_COUNT,
-                }),
-                Mode::TwoArmCarry,
-            ),
-        ];
-        for (i, (c, m)) in cmds.iter().enumerate() {
-            let bytes = encode(i as u16 + 100, c);
-            let a = decode(&bytes, *m, &p()).unwrap();
-            assert_eq!(a.seq, i as u16 + 100);
-            assert_eq!(a.command, *c, "{c:?}");
+        for (i, c) in every_command().iter().enumerate() {
+            let m = home(c);
+            let seq = i as u16 + 100;
+            let a = decode(&encode(seq, c), m, &p()).unwrap();
+            assert_eq!((a.seq, a.command), (seq, *c), "{c:?}");
+            // The codec alone, without the frame.
+            let args = c.encode_args();
+            assert_eq!(decode_args(c.opcode() as u8, &args, &p()), Ok(*c));
+            assert_eq!(c.check(&p()), Ok(()));
+            // The argument field is exactly the arguments, then zeros.
+            assert!(args[c.spec().args_len()..].iter().all(|b| *b == 0));
+        }
+        // A hand-packed field reads as documented (move: i16 10⁻⁴ m, 10⁻⁴ rad, u16 10 ms).
+        let mut a = [0u8; ARGS_LEN];
+        a[0..2].copy_from_slice(&500i16.to_le_bytes());
+        a[2..4].copy_from_slice(&(-20i16).to_le_bytes());
+        a[4..6].copy_from_slice(&1000i16.to_le_bytes());
+        a[6..8].copy_from_slice(&600u16.to_le_bytes());
+        let Ok(Command::MoveObject {
+            dx,
+            dy,
+            dtheta,
+            duration,
+        }) = decode_args(Opcode::MoveObject as u8, &a, &p())
+        else {
+            panic!()
+        };
+        assert_eq!((dx, dy, dtheta, duration), (0.05, -0.002, 0.1, 6.0));
+        // A field shorter than the arguments (a framing that carries less) is refused.
+        assert_eq!(
+            decode_args(Opcode::MoveObject as u8, &a[..7], &p()),
+            Err(Reject::ArgsTooShort { len: 7 })
+        );
+        assert_eq!(
+            decode_args(Opcode::NoOp as u8, &[], &p()),
+            Ok(Command::NoOp {})
+        );
+    }
+
+    /// A value of `kind` at the middle of its range (or its first choice).
+    fn nominal(kind: ArgKind, param: ParamId) -> ArgValue {
+        match kind {
+            ArgKind::Real { range, .. } => {
+                let (lo, hi) = range.bounds(&p(), Some(param)).unwrap();
+                ArgValue::Real(0.5 * (lo + hi))
+            }
+            ArgKind::Mode => ArgValue::Mode(Mode::Safe),
+            ArgKind::Param => ArgValue::Param(param),
+            ArgKind::Index { .. } => ArgValue::Index(0),
+            ArgKind::Flag => ArgValue::Flag(false),
         }
     }
 
+    /// The next value past `x` on the link, away from zero in direction `dir` (±1).
+    fn step(wire: RealWire, x: f64, dir: f64) -> f64 {
+        match wire {
+            RealWire::F32 => {
+                let f = x as f32;
+                let up = if dir > 0.0 {
+                    f.next_up()
+                } else {
+                    f.next_down()
+                };
+                f64::from(up)
+            }
+            RealWire::I16 { per_count } | RealWire::U16 { per_count } => x + dir * per_count,
+        }
+    }
+
+    /// For every real-valued argument of every command: the range's ends and just inside them
+    /// are accepted, just outside them and NaN refused, naming that argument.
     #[test]
-    fn malformed_packets_rejected_with_reason() {
-        let good = encode(7, &Command::NoOp);
-        let m = Mode::Idle;
-        // Length.
-        assert_eq!(reason(&[], m), Reject::TooShort { len: 0 });
-        assert_eq!(reason(&good[..15], m), Reject::TooShort { len: 15 });
-        let mut long = [0u8; 17];
-        long[..16].copy_from_slice(&good);
-        assert_eq!(reason(&long, m), Reject::TooLong { len: 17 });
-        // CRC: every single-bit flip anywhere is caught.
-        for byte in 0..PACKET_LEN {
-            for bit in 0..8 {
-                let mut b = good;
-                b[byte] ^= 1 << bit;
-                assert_eq!(reason(&b, m), Reject::BadCrc, "byte {byte} bit {bit}");
+    fn every_range_edge_names_its_argument() {
+        let param = ParamId::TipKp;
+        let mut checked = 0;
+        for spec in SPECS {
+            for (i, a) in spec.args.iter().enumerate() {
+                let ArgKind::Real { wire, range } = a.kind else {
+                    continue;
+                };
+                let (lo, hi) = range.bounds(&p(), Some(param)).unwrap();
+                let with = |x: f64| {
+                    let mut v: ArgValues =
+                        spec.args.iter().map(|b| nominal(b.kind, param)).collect();
+                    v[i] = ArgValue::Real(x);
+                    Command::from_values(spec.opcode, &v).unwrap()
+                };
+                let name = format!("{}.{}", spec.name, a.name);
+                for x in [lo, hi, step(wire, lo, 1.0), step(wire, hi, -1.0)] {
+                    let c = with(x);
+                    assert_eq!(c.check(&p()), Ok(()), "{name} = {x}");
+                    let got = decode_args(spec.opcode as u8, &c.encode_args(), &p()).unwrap();
+                    let back = got.values()[i];
+                    let ArgValue::Real(back) = back else { panic!() };
+                    // The link carries the nearest count, or the f32 held inside the bounds.
+                    let tolerance = match wire {
+                        RealWire::F32 => 1e-6 * x.abs().max(1.0),
+                        RealWire::I16 { per_count } | RealWire::U16 { per_count } => {
+                            0.5 * per_count
+                        }
+                    };
+                    assert!((back - x).abs() <= tolerance, "{name}: {x} → {back}");
+                }
+                for x in [step(wire, lo, -1.0), step(wire, hi, 1.0), -1e9, 1e9] {
+                    let c = with(x);
+                    assert_eq!(
+                        c.check(&p()),
+                        Err(bad(spec.opcode, i as u8, ArgError::OutOfRange)),
+                        "{name} = {x}"
+                    );
+                }
+                for x in [f64::NAN, f64::INFINITY] {
+                    assert_eq!(
+                        with(x).check(&p()),
+                        Err(bad(spec.opcode, i as u8, ArgError::NotFinite)),
+                        "{name} = {x}"
+                    );
+                }
+                checked += 1;
             }
         }
-        // Reserved byte (CRC recomputed so it is the reserved check that fails).
-        let mut b = good;
-        b[1] = 1;
-        let crc = crc16(&b[..14]);
-        b[14..].copy_from_slice(&crc.to_be_bytes());
-        assert_eq!(reason(&b, m), Reject::ReservedNonZero);
-        // Opcode.
+        // set_param.value, set_station_point.{x,y,theta}, set_squeeze.force, move_object × 4.
+        assert_eq!(checked, 9);
+    }
+
+    /// The same edges written out by hand on the wire, apart from the table.
+    #[test]
+    fn malformed_arguments_rejected_with_reason() {
+        let m = Mode::Idle;
+        let raw = |op: Opcode, a: [u8; ARGS_LEN]| encode_raw(op as u8, 1, a);
+        let f32_at = |off: usize, v: f32| {
+            let mut a = [0u8; ARGS_LEN];
+            a[off..off + 4].copy_from_slice(&v.to_le_bytes());
+            a
+        };
+        // Opcodes and unused bytes.
         for op in [0x00, 0x0A, 0x7F, 0xFF] {
-            let b = encode_raw(op, 1, [0; ARGS_LEN]);
-            assert_eq!(reason(&b, m), Reject::UnknownOpcode(op));
+            assert_eq!(
+                reason(&encode_raw(op, 1, [0; ARGS_LEN]), m),
+                Reject::UnknownOpcode(op)
+            );
         }
-        // Unused argument bytes.
         let mut a = [0u8; ARGS_LEN];
         a[9] = 1;
-        assert_eq!(
-            reason(&encode_raw(Opcode::NoOp as u8, 1, a), m),
-            Reject::UnusedArgsNonZero
-        );
-        // Ranges.
+        assert_eq!(reason(&raw(Opcode::NoOp, a), m), Reject::UnusedArgsNonZero);
+        // Codes.
         let mut a = [0u8; ARGS_LEN];
         a[0] = 8;
         assert_eq!(
-            reason(&encode_raw(Opcode::SetMode as u8, 1, a), m),
-            Reject::OutOfRange { offset: 0 }
+            reason(&raw(Opcode::SetMode, a), m),
+            bad(Opcode::SetMode, 0, ArgError::Unknown)
         );
         let mut a = [0u8; ARGS_LEN];
         a[0..2].copy_from_slice(&999u16.to_le_bytes());
         assert_eq!(
-            reason(&encode_raw(Opcode::SetParam as u8, 1, a), m),
-            Reject::UnknownParam(999)
+            reason(&raw(Opcode::SetParam, a), m),
+            bad(Opcode::SetParam, 0, ArgError::Unknown)
         );
-        let set_tipkp = |v: f32| {
-            let mut a = args_f32(2, v);
+        // A parameter's value against its own bounds (TipKp: 0 to 2500).
+        let tip_kp = |v: f32| {
+            let mut a = f32_at(2, v);
             a[0..2].copy_from_slice(&(ParamId::TipKp as u16).to_le_bytes());
-            encode_raw(Opcode::SetParam as u8, 1, a)
+            raw(Opcode::SetParam, a)
         };
+        assert!(decode(&tip_kp(2500.0), m, &p()).is_ok());
+        for (v, why) in [
+            (2500.001, ArgError::OutOfRange),
+            (-0.001, ArgError::OutOfRange),
+            (f32::NAN, ArgError::NotFinite),
+        ] {
+            assert_eq!(reason(&tip_kp(v), m), bad(Opcode::SetParam, 1, why), "{v}");
+        }
+        // Station point: x and y as f32 within ±2 m, heading i16 within ±31 416 counts.
+        let sp = |a| raw(Opcode::SetStationPoint, a);
+        assert!(decode(&sp(f32_at(0, 2.0)), m, &p()).is_ok());
         assert_eq!(
-            reason(&set_tipkp(1e6), m),
-            Reject::Param(ParamError::OutOfBounds)
+            reason(&sp(f32_at(0, 2.000_001)), m),
+            bad(Opcode::SetStationPoint, 0, ArgError::OutOfRange)
         );
         assert_eq!(
-            reason(&set_tipkp(f32::NAN), m),
-            Reject::Param(ParamError::NotFinite)
+            reason(&sp(f32_at(4, f32::INFINITY)), m),
+            bad(Opcode::SetStationPoint, 1, ArgError::NotFinite)
         );
-        let sp = |a| encode_raw(Opcode::SetStationPoint as u8, 1, a);
-        assert_eq!(
-            reason(&sp(args_f32(0, 2.5)), m),
-            Reject::OutOfRange { offset: 0 }
-        );
-        assert_eq!(
-            reason(&sp(args_f32(4, f32::INFINITY)), m),
-            Reject::OutOfRange { offset: 4 }
-        );
-        let mut a = [0u8; ARGS_LEN];
-        a[8..10].copy_from_slice(&(-31_417i16).to_le_bytes());
-        assert_eq!(reason(&sp(a), m), Reject::OutOfRange { offset: 8 });
+        for (th, ok) in [
+            (31_416i16, true),
+            (-31_416, true),
+            (-31_417, false),
+            (i16::MAX, false),
+        ] {
+            let mut a = [0u8; ARGS_LEN];
+            a[8..10].copy_from_slice(&th.to_le_bytes());
+            match ok {
+                true => assert!(decode(&sp(a), m, &p()).is_ok(), "{th}"),
+                false => assert_eq!(
+                    reason(&sp(a), m),
+                    bad(Opcode::SetStationPoint, 2, ArgError::OutOfRange)
+                ),
+            }
+        }
+        // Gripper: index below 2, a flag 0 or 1.
         let grip = |i: u8, e: u8| {
             let mut a = [0u8; ARGS_LEN];
             a[0] = i;
             a[1] = e;
-            encode_raw(Opcode::Gripper as u8, 1, a)
+            raw(Opcode::Gripper, a)
         };
-        assert_eq!(reason(&grip(2, 1), m), Reject::OutOfRange { offset: 0 });
-        assert_eq!(reason(&grip(0, 2), m), Reject::OutOfRange { offset: 1 });
-        let sq = |f: f32| encode_raw(Opcode::SetSqueeze as u8, 1, args_f32(0, f));
-        let carry = Mode::TwoArmCarry;
-        assert_eq!(reason(&sq(-0.1), carry), Reject::OutOfRange { offset: 0 });
-        assert_eq!(reason(&sq(5.01), carry), Reject::OutOfRange { offset: 0 });
         assert_eq!(
-            reason(&sq(f32::NAN), carry),
-            Reject::OutOfRange { offset: 0 }
+            reason(&grip(2, 1), m),
+            bad(Opcode::Gripper, 0, ArgError::OutOfRange)
         );
-        // Object moves: each field just past its limit, either sign, names its offset.
+        assert_eq!(
+            reason(&grip(0, 2), m),
+            bad(Opcode::Gripper, 1, ArgError::Unknown)
+        );
+        // Squeeze: 0 to the live SqueezeMax (5 N at start).
+        let carry = Mode::TwoArmCarry;
+        let sq = |f: f32| raw(Opcode::SetSqueeze, f32_at(0, f));
+        assert!(decode(&sq(5.0), carry, &p()).is_ok());
+        for (f, why) in [
+            (-0.1, ArgError::OutOfRange),
+            (5.01, ArgError::OutOfRange),
+            (f32::NAN, ArgError::NotFinite),
+        ] {
+            assert_eq!(
+                reason(&sq(f), carry),
+                bad(Opcode::SetSqueeze, 0, why),
+                "{f}"
+            );
+        }
+        let mut looser = p();
+        looser.set(ParamId::SqueezeMax, 10.0).unwrap();
+        assert!(decode(&sq(5.01), carry, &looser).is_ok());
+        // Object moves: each field just past its limit, either sign, names its argument.
         let mv = |dx: i16, dy: i16, th: i16, dur: u16| {
             let mut a = [0u8; ARGS_LEN];
             a[0..2].copy_from_slice(&dx.to_le_bytes());
@@ -753,25 +1468,25 @@ mod tests {
             a[6..8].copy_from_slice(&dur.to_le_bytes());
             a
         };
-        let mvp = |a| encode_raw(Opcode::MoveObject as u8, 1, a);
+        let mvp = |a| raw(Opcode::MoveObject, a);
         assert!(decode(&mvp(mv(1500, -1500, 5000, 6000)), carry, &p()).is_ok());
         assert!(decode(&mvp(mv(-1500, 1500, -5000, 100)), carry, &p()).is_ok());
-        for (a, offset) in [
+        for (a, index) in [
             (mv(1501, 0, 0, 500), 0),
             (mv(-1501, 0, 0, 500), 0),
             (mv(i16::MIN, 0, 0, 500), 0),
-            (mv(0, 1501, 0, 500), 2),
-            (mv(0, -1501, 0, 500), 2),
-            (mv(0, 0, 5001, 500), 4),
-            (mv(0, 0, -5001, 500), 4),
-            (mv(0, 0, 0, 99), 6),
-            (mv(0, 0, 0, 0), 6),
-            (mv(0, 0, 0, 6001), 6),
-            (mv(0, 0, 0, u16::MAX), 6),
+            (mv(0, 1501, 0, 500), 1),
+            (mv(0, -1501, 0, 500), 1),
+            (mv(0, 0, 5001, 500), 2),
+            (mv(0, 0, -5001, 500), 2),
+            (mv(0, 0, 0, 99), 3),
+            (mv(0, 0, 0, 0), 3),
+            (mv(0, 0, 0, 6001), 3),
+            (mv(0, 0, 0, u16::MAX), 3),
         ] {
             assert_eq!(
                 reason(&mvp(a), carry),
-                Reject::OutOfRange { offset },
+                bad(Opcode::MoveObject, index, ArgError::OutOfRange),
                 "{a:?}"
             );
         }
@@ -786,56 +1501,30 @@ mod tests {
             reason(&grip(0, 1), Mode::TwoArmCarry),
             Reject::NotInMode(Mode::TwoArmCarry)
         );
-        assert_eq!(
-            reason(&encode(1, &Command::ClearFaults), Mode::Slew),
-            Reject::NotInMode(Mode::Slew)
-        );
         // Rejections after the frame checks carry the sequence number; before, they cannot.
         assert_eq!(decode(&sq(1.0), Mode::Idle, &p()).unwrap_err().seq, Some(1));
-        assert_eq!(decode(&good[..3], m, &p()).unwrap_err().seq, None);
+        assert_eq!(decode(&sq(1.0)[..3], m, &p()).unwrap_err().seq, None);
     }
 
-    /// Which modes allow which command, written out apart from `allowed_in`, and the decoder
+    /// Which modes allow which command, written out apart from the table, and the decoder
     /// rejecting the rest with the mode.
     #[test]
     fn commands_allowed_by_mode() {
-        let mv = ObjectMove {
-            dx: 0.05,
-            dy: 0.0,
-            dtheta: 0.1,
-            duration: 5.0,
-        };
         // Columns: Safe, Idle, StationKeep, Slew, EndpointTrack, Capture, TwoArmCarry, Release.
-        let table = [
-            (Command::NoOp, "YYYYYYYY"),
-            (Command::SetMode(Mode::Safe), "YYYYYYYY"),
-            (
-                Command::SetParam {
-                    id: ParamId::TipKp,
-                    value: 10.0,
-                },
-                "YYYYYYYY",
-            ),
-            (Command::SetStationPoint(Pose2::default()), "NYYNNNNN"),
-            (
-                Command::Gripper {
-                    index: 0,
-                    extend: true,
-                },
-                "NYNNNYNY",
-            ),
-            (Command::SetSqueeze(1.0), "NNNNNNYN"),
-            (Command::ClearFaults, "YYNNNNNN"),
-            (Command::ResetStats, "YYYYYYYY"),
-            (Command::MoveObject(mv), "NNNNNNYN"),
+        let rows = [
+            (Opcode::NoOp, "YYYYYYYY"),
+            (Opcode::SetMode, "YYYYYYYY"),
+            (Opcode::SetParam, "YYYYYYYY"),
+            (Opcode::SetStationPoint, "NYYNNNNN"),
+            (Opcode::Gripper, "NYNNNYNY"),
+            (Opcode::SetSqueeze, "NNNNNNYN"),
+            (Opcode::ClearFaults, "YYNNNNNN"),
+            (Opcode::ResetStats, "YYYYYYYY"),
+            (Opcode::MoveObject, "NNNNNNYN"),
         ];
-        // Every opcode has a row.
-        for v in 0..=u8::MAX {
-            if let Some(op) = Opcode::from_u8(v) {
-                assert!(table.iter().any(|(c, _)| c.opcode() == op), "{op:?}");
-            }
-        }
-        for (c, row) in table {
+        assert_eq!(rows.len(), SPECS.len());
+        for c in every_command() {
+            let (_, row) = rows.iter().find(|(op, _)| *op == c.opcode()).unwrap();
             for (m, want) in Mode::ALL.iter().zip(row.chars()) {
                 assert_eq!(c.allowed_in(*m), want == 'Y', "{c:?} in {m:?}");
                 let r = decode(&encode(1, &c), *m, &p()).map(|a| a.command);
@@ -848,54 +1537,46 @@ mod tests {
         }
     }
 
-    /// Object moves are quantized to the link's counts (nearest, saturating), so a limit itself
-    /// can be sent and a value past it cannot sneak in by rounding.
+    /// Counts round to the nearest (saturating), so a limit itself can be sent and a value past
+    /// it cannot sneak in by rounding.
     #[test]
     fn object_move_quantization() {
-        let carry = Mode::TwoArmCarry;
         let sent = |dx, dy, dtheta, duration| {
-            let c = Command::MoveObject(ObjectMove {
+            let c = Command::MoveObject {
                 dx,
                 dy,
                 dtheta,
                 duration,
-            });
-            decode(&encode(1, &c), carry, &p()).map(|a| a.command)
+            };
+            decode(&encode(1, &c), Mode::TwoArmCarry, &p()).map(|a| a.command)
         };
-        let limits = sent(
-            OBJECT_MOVE_MAX_M,
-            -OBJECT_MOVE_MAX_M,
-            OBJECT_MOVE_MAX_RAD,
-            OBJECT_MOVE_MAX_S,
-        );
-        let Ok(Command::MoveObject(m)) = limits else {
-            panic!("{limits:?}")
-        };
-        assert!((m.dx - OBJECT_MOVE_MAX_M).abs() < 1e-12);
-        assert!((m.dy + OBJECT_MOVE_MAX_M).abs() < 1e-12);
-        assert!((m.dtheta - OBJECT_MOVE_MAX_RAD).abs() < 1e-12);
-        assert!((m.duration - OBJECT_MOVE_MAX_S).abs() < 1e-12);
-        assert!(sent(0.0, 0.0, 0.0, OBJECT_MOVE_MIN_S).is_ok());
-        // 0.05 mm rounds up to one count; half a count under the shortest duration rounds to it.
-        let Ok(Command::MoveObject(m)) = sent(0.000_05, 0.0, 0.0, 0.995) else {
+        let Ok(Command::MoveObject { dx, duration, .. }) = sent(0.000_05, 0.0, 0.0, 0.995) else {
             panic!()
         };
-        assert_eq!((m.dx, m.duration), (1e-4, 1.0));
-        let off = |r: Result<Command, Rejection>| match r {
+        // 0.05 mm rounds up to one count; half a count under the shortest duration rounds to it.
+        assert_eq!((dx, duration), (1e-4, 1.0));
+        let arg = |r: Result<Command, Rejection>| match r {
             Err(Rejection {
-                reason: Reject::OutOfRange { offset },
+                reason: Reject::BadArgument { arg, .. },
                 ..
-            }) => offset,
+            }) => arg.name(),
             other => panic!("{other:?}"),
         };
-        assert_eq!(off(sent(0.150_06, 0.0, 0.0, 5.0)), 0);
-        assert_eq!(off(sent(1.0, 0.0, 0.0, 5.0)), 0);
-        assert_eq!(off(sent(0.0, -1e9, 0.0, 5.0)), 2);
-        assert_eq!(off(sent(0.0, 0.0, 0.500_06, 5.0)), 4);
-        assert_eq!(off(sent(0.0, 0.0, 0.0, 0.0)), 6);
-        assert_eq!(off(sent(0.0, 0.0, 0.0, -5.0)), 6);
-        assert_eq!(off(sent(0.0, 0.0, 0.0, f64::NAN)), 6);
-        assert_eq!(off(sent(0.0, 0.0, 0.0, 60.01)), 6);
+        assert_eq!(arg(sent(0.150_06, 0.0, 0.0, 5.0)), "dx");
+        assert_eq!(arg(sent(0.0, -1e9, 0.0, 5.0)), "dy");
+        assert_eq!(arg(sent(0.0, 0.0, 0.500_06, 5.0)), "dtheta");
+        assert_eq!(arg(sent(0.0, 0.0, 0.0, -5.0)), "duration");
+        // NaN quantizes to 0 on the link: the ground's check refuses it first.
+        let nan = Command::move_object(ObjectMove {
+            dx: 0.0,
+            dy: 0.0,
+            dtheta: 0.0,
+            duration: f64::NAN,
+        });
+        assert_eq!(
+            nan.check(&p()),
+            Err(bad(Opcode::MoveObject, 3, ArgError::NotFinite))
+        );
     }
 
     #[test]
@@ -904,7 +1585,7 @@ mod tests {
             encode(
                 1,
                 &Command::SetParam {
-                    id: ParamId::ValveMinOn,
+                    param: ParamId::ValveMinOn,
                     value: v,
                 },
             )
@@ -915,13 +1596,105 @@ mod tests {
         assert_eq!(
             a.command,
             Command::SetParam {
-                id: ParamId::ValveMinOn,
+                param: ParamId::ValveMinOn,
                 value: 0.05
             }
         );
         assert_eq!(
             reason(&min_on(0.0501), Mode::Safe),
-            Reject::Param(ParamError::OutOfBounds)
+            bad(Opcode::SetParam, 1, ArgError::OutOfRange)
+        );
+    }
+
+    #[test]
+    fn text_names_arguments_units_and_ranges() {
+        let t = |c: &Command| std::format!("{}", c.args_text());
+        assert_eq!(
+            t(&Command::move_object(ObjectMove {
+                dx: 0.05,
+                dy: -0.0123,
+                dtheta: 0.1,
+                duration: 5.0,
+            })),
+            "dx=0.0500 m dy=-0.0123 m dtheta=0.1000 rad duration=5.00 s"
+        );
+        assert_eq!(
+            t(&Command::SetParam {
+                param: ParamId::GasLowPressure,
+                value: 4e5
+            }),
+            "param=GasLowPressure value=400000 Pa"
+        );
+        assert_eq!(
+            t(&Command::Gripper {
+                index: 1,
+                extend: false
+            }),
+            "index=1 extend=false"
+        );
+        assert_eq!(t(&Command::SetMode { mode: Mode::Slew }), "mode=slew");
+        assert_eq!(t(&Command::NoOp {}), "");
+        let r = |c: Command| std::format!("{}", c.check(&p()).unwrap_err());
+        assert_eq!(
+            r(Command::SetSqueeze { force: 6.0 }),
+            "argument `force` of set_squeeze is outside its range (0 N to the value of \
+             parameter SqueezeMax)"
+        );
+        assert_eq!(
+            r(Command::move_object(ObjectMove {
+                dx: 1.0,
+                dy: 0.0,
+                dtheta: 0.0,
+                duration: 5.0
+            })),
+            "argument `dx` of move_object is outside its range (±0.15 m)"
+        );
+        assert_eq!(
+            r(Command::move_object(ObjectMove {
+                dx: 0.0,
+                dy: 0.0,
+                dtheta: 0.0,
+                duration: 0.5
+            })),
+            "argument `duration` of move_object is outside its range (1 to 60 s)"
+        );
+    }
+
+    #[test]
+    fn rejections_encode_and_read_as_sentences() {
+        let all = [
+            Reject::TooShort { len: 3 },
+            Reject::TooLong { len: 70_000 },
+            Reject::BadCrc,
+            Reject::ReservedNonZero,
+            Reject::UnknownOpcode(0x7F),
+            bad(Opcode::MoveObject, 3, ArgError::OutOfRange),
+            Reject::UnusedArgsNonZero,
+            Reject::Param(ParamError::OutOfBounds),
+            Reject::NotInMode(Mode::Capture),
+            Reject::Mode(ModeReject::GasLow),
+            Reject::Duplicate,
+            Reject::ArgsTooShort { len: 2 },
+        ];
+        for r in all {
+            let back = Reject::decode(&r.encode()).unwrap();
+            match r {
+                // Lengths saturate at u16.
+                Reject::TooLong { .. } => assert_eq!(back, Reject::TooLong { len: 65_535 }),
+                _ => assert_eq!(back, r),
+            }
+            assert_eq!(r.encode()[0], r.code());
+            let s = std::format!("{r}");
+            assert!(
+                !s.is_empty() && !s.contains("::") && !s.contains('{'),
+                "{s}"
+            );
+        }
+        assert_eq!(Reject::decode(&[8, 0, 0, 0]), None);
+        assert_eq!(Reject::decode(&[6, Opcode::NoOp as u8, 0, 3]), None);
+        assert_eq!(
+            std::format!("{}", Reject::NotInMode(Mode::Idle)),
+            "the command is not allowed in mode idle"
         );
     }
 
@@ -945,20 +1718,20 @@ mod tests {
     #[test]
     fn decoder_refuses_repeats() {
         let mut d = CommandDecoder::new();
-        let pk = encode(42, &Command::NoOp);
+        let pk = encode(42, &Command::NoOp {});
         assert!(d.decode(&pk, Mode::Safe, &p()).is_ok());
         assert_eq!(
             d.decode(&pk, Mode::Safe, &p()).unwrap_err().reason,
             Reject::Duplicate
         );
         assert!(
-            d.decode(&encode(43, &Command::NoOp), Mode::Safe, &p())
+            d.decode(&encode(43, &Command::NoOp {}), Mode::Safe, &p())
                 .is_ok()
         );
         // A refused execution frees the number for a retry.
         d.refused(43);
         assert!(
-            d.decode(&encode(43, &Command::NoOp), Mode::Safe, &p())
+            d.decode(&encode(43, &Command::NoOp {}), Mode::Safe, &p())
                 .is_ok()
         );
         assert_eq!((d.accepted(), d.rejected()), (2, 2));
@@ -977,7 +1750,7 @@ mod tests {
     }
 
     /// Random bytes of every length 0..=40, fixed seed: the decoder never panics, anything not 16
-    /// bytes is a length rejection, and anything it accepts re-encodes to the same bytes.
+    /// bytes is a length rejection, and anything it accepts re-encodes to the same command.
     #[test]
     fn random_bytes_never_panic() {
         let mut runner = seeded_runner(7);
@@ -990,8 +1763,6 @@ mod tests {
                     match decode(&bytes, mode, &params) {
                         Ok(a) => {
                             prop_assert_eq!(bytes.len(), PACKET_LEN);
-                            // Accepted packets are canonical except for f32 payload bits that
-                            // decode to the same value; re-decoding the re-encoding agrees.
                             let again = decode(&encode(a.seq, &a.command), mode, &params);
                             prop_assert_eq!(again, Ok(a));
                         }
@@ -1009,18 +1780,18 @@ mod tests {
                 },
             )
             .unwrap();
-        // Random 16-byte packets with a valid CRC exercise the later checks.
+        // Random argument fields of every opcode exercise the codec; accepted ones re-encode.
         let mut runner = seeded_runner(11);
         runner
             .run(
                 &(0u8..12, any::<u16>(), any::<[u8; ARGS_LEN]>(), 0u8..8),
                 |(op, seq, args, mode)| {
                     let mode = Mode::from_u8(mode).unwrap();
-                    let b = encode_raw(op, seq, args);
-                    match decode(&b, mode, &params) {
+                    match decode(&encode_raw(op, seq, args), mode, &params) {
                         Ok(a) => {
                             let again = decode(&encode(a.seq, &a.command), mode, &params);
                             prop_assert_eq!(again, Ok(a));
+                            prop_assert_eq!(decode_args(op, &args, &params), Ok(a.command));
                         }
                         Err(r) => {
                             prop_assert_eq!(r.seq, Some(seq));
@@ -1029,6 +1800,8 @@ mod tests {
                                 Reject::TooShort { .. } | Reject::TooLong { .. } | Reject::BadCrc
                             );
                             prop_assert!(!frame_error, "frame error on a well-framed packet");
+                            let s = std::format!("{}", r.reason);
+                            prop_assert!(!s.is_empty());
                         }
                     }
                     Ok(())
@@ -1056,16 +1829,15 @@ mod tests {
                     a[6..8].copy_from_slice(&dur.to_le_bytes());
                     let b = encode_raw(Opcode::MoveObject as u8, 9, a);
                     let first_bad = [
-                        (dx.abs() > 1500, 0),
-                        (dy.abs() > 1500, 2),
-                        (th.abs() > 5000, 4),
-                        (!(100..=6000).contains(&dur), 6),
+                        dx.abs() > 1500,
+                        dy.abs() > 1500,
+                        th.abs() > 5000,
+                        !(100..=6000).contains(&dur),
                     ]
                     .into_iter()
-                    .find(|(bad, _)| *bad)
-                    .map(|(_, offset)| offset);
+                    .position(|bad| bad);
                     let want = match first_bad {
-                        Some(offset) => Err(Reject::OutOfRange { offset }),
+                        Some(i) => Err(bad(Opcode::MoveObject, i as u8, ArgError::OutOfRange)),
                         None if mode != Mode::TwoArmCarry => Err(Reject::NotInMode(mode)),
                         None => Ok(()),
                     };

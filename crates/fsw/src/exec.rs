@@ -745,21 +745,23 @@ impl<C: Controller> FlightSoftware<C> {
 
     fn execute(&mut self, a: &Accepted, facts: &Facts, now: Instant) -> Result<(), Reject> {
         match a.command {
-            Command::NoOp => {}
-            Command::SetMode(m) => {
-                let t = self.modes.command(m, facts).map_err(|r| {
+            Command::NoOp {} => {}
+            Command::SetMode { mode } => {
+                let t = self.modes.command(mode, facts).map_err(|r| {
                     self.events
                         .emit(EventId::ModeRejected, Severity::Warning, now, r as u32);
                     Reject::Mode(r)
                 })?;
                 self.mode_changed(&t, now);
             }
-            Command::SetParam { id, value } => {
+            Command::SetParam { param: id, value } => {
                 self.set_param(id, value).map_err(Reject::Param)?;
                 self.events
                     .emit(EventId::ParameterSet, Severity::Info, now, id as u32);
             }
-            Command::SetStationPoint(p) => self.io.station_point = p,
+            Command::SetStationPoint { x, y, theta } => {
+                self.io.station_point = Pose2 { x, y, theta }
+            }
             Command::Gripper { index, extend } => {
                 let bit = 1u8 << index;
                 if extend {
@@ -768,9 +770,22 @@ impl<C: Controller> FlightSoftware<C> {
                     self.ground_gripper &= !bit;
                 }
             }
-            Command::SetSqueeze(f) => self.io.squeeze = f,
-            Command::MoveObject(m) => self.io.object_move = Some((m, now)),
-            Command::ClearFaults => {
+            Command::SetSqueeze { force } => self.io.squeeze = force,
+            Command::MoveObject {
+                dx,
+                dy,
+                dtheta,
+                duration,
+            } => {
+                let m = ObjectMove {
+                    dx,
+                    dy,
+                    dtheta,
+                    duration,
+                };
+                self.io.object_move = Some((m, now));
+            }
+            Command::ClearFaults {} => {
                 self.fdir.clear_all();
                 self.fault_latched = false;
                 self.verdict = Verdict {
@@ -779,7 +794,7 @@ impl<C: Controller> FlightSoftware<C> {
                     fault_latched: false,
                 };
             }
-            Command::ResetStats => self.sched.reset_stats(),
+            Command::ResetStats {} => self.sched.reset_stats(),
         }
         Ok(())
     }
@@ -877,8 +892,16 @@ mod tests {
             100,
             310,
             &[
-                (150, encode(1, &Command::SetMode(Mode::Idle))),
-                (250, encode(2, &Command::SetMode(Mode::StationKeep))),
+                (150, encode(1, &Command::SetMode { mode: Mode::Idle })),
+                (
+                    250,
+                    encode(
+                        2,
+                        &Command::SetMode {
+                            mode: Mode::StationKeep,
+                        },
+                    ),
+                ),
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -907,7 +930,7 @@ mod tests {
     fn commands_rejected_with_reasons_and_faults_go_safe() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
-        let mut bad_crc = encode(5, &Command::NoOp);
+        let mut bad_crc = encode(5, &Command::NoOp {});
         bad_crc[3] ^= 0x10;
         run(
             &mut fsw,
@@ -915,9 +938,9 @@ mod tests {
             0,
             110,
             &[
-                (10, encode(3, &Command::SetMode(Mode::Slew))),
+                (10, encode(3, &Command::SetMode { mode: Mode::Slew })),
                 (11, bad_crc),
-                (12, encode(4, &Command::SetSqueeze(1.0))),
+                (12, encode(4, &Command::SetSqueeze { force: 1.0 })),
             ],
         );
         fsw.uplink(&[0u8; 40]);
@@ -944,8 +967,16 @@ mod tests {
             210,
             410,
             &[
-                (210, encode(6, &Command::SetMode(Mode::Idle))),
-                (310, encode(7, &Command::SetMode(Mode::StationKeep))),
+                (210, encode(6, &Command::SetMode { mode: Mode::Idle })),
+                (
+                    310,
+                    encode(
+                        7,
+                        &Command::SetMode {
+                            mode: Mode::StationKeep,
+                        },
+                    ),
+                ),
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -979,8 +1010,16 @@ mod tests {
             0,
             310,
             &[
-                (10, encode(1, &Command::SetMode(Mode::Idle))),
-                (110, encode(2, &Command::SetMode(Mode::StationKeep))),
+                (10, encode(1, &Command::SetMode { mode: Mode::Idle })),
+                (
+                    110,
+                    encode(
+                        2,
+                        &Command::SetMode {
+                            mode: Mode::StationKeep,
+                        },
+                    ),
+                ),
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -1066,14 +1105,38 @@ mod tests {
             duration: 5.0,
         };
         let cmds = [
-            (10, encode(1, &Command::SetMode(Mode::Idle))),
-            (110, encode(2, &Command::SetMode(Mode::StationKeep))),
+            (10, encode(1, &Command::SetMode { mode: Mode::Idle })),
+            (
+                110,
+                encode(
+                    2,
+                    &Command::SetMode {
+                        mode: Mode::StationKeep,
+                    },
+                ),
+            ),
             // Refused outside the carry: nothing recorded.
-            (150, encode(3, &Command::MoveObject(mv))),
-            (210, encode(4, &Command::SetMode(Mode::Capture))),
+            (150, encode(3, &Command::move_object(mv))),
+            (
+                210,
+                encode(
+                    4,
+                    &Command::SetMode {
+                        mode: Mode::Capture,
+                    },
+                ),
+            ),
             // Both grippers seat from tick 350: Capture → TwoArmCarry at the slow cycle of 402.
-            (410, encode(5, &Command::MoveObject(mv))),
-            (550, encode(6, &Command::SetMode(Mode::Release))),
+            (410, encode(5, &Command::move_object(mv))),
+            (
+                550,
+                encode(
+                    6,
+                    &Command::SetMode {
+                        mode: Mode::Release,
+                    },
+                ),
+            ),
         ];
         let mut seen = None;
         for k in 0..610u64 {
@@ -1146,7 +1209,7 @@ mod tests {
                     encode(
                         1,
                         &Command::SetParam {
-                            id: ParamId::ValveMinOn,
+                            param: ParamId::ValveMinOn,
                             value: 0.004,
                         },
                     ),
@@ -1156,7 +1219,7 @@ mod tests {
                     encode(
                         2,
                         &Command::SetParam {
-                            id: ParamId::AllocGasWeight,
+                            param: ParamId::AllocGasWeight,
                             value: 3.0,
                         },
                     ),

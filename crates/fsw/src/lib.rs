@@ -8,8 +8,9 @@
 //! - [`sched`]: rate groups on a 1 kHz base tick at absolute integer deadlines; execution time,
 //!   overruns and cycle slips.
 //! - [`modes`]: the mode state machine with guarded commanded and automatic transitions.
-//! - [`cmd`], [`events`], [`tlm`], [`params`]: command packets (CRC-16) decoded with validation,
-//!   throttled events, telemetry points, bounded parameters.
+//! - [`cmd`], [`events`], [`tlm`], [`params`]: the dictionaries (one table each) of commands with
+//!   their argument codec, throttled events with typed arguments, telemetry points, bounded
+//!   parameters; [`packet`]: the 16-byte CRC-16 command frame around the argument codec.
 //! - [`thrusters`]: 256-pattern allocation with sigma-delta modulation and minimum on-time, and
 //!   the pseudo-inverse + PWM baseline it is compared with.
 //! - [`fdir`]: persistence-counter monitors with events and responses.
@@ -27,6 +28,7 @@ pub mod exec;
 pub mod fdir;
 pub mod hw;
 pub mod modes;
+pub mod packet;
 pub mod params;
 pub mod sched;
 pub mod thrusters;

@@ -103,6 +103,64 @@ impl Mode {
     pub const fn needs_estimator(self) -> bool {
         !matches!(self, Mode::Safe | Mode::Idle)
     }
+
+    /// Every mode's name, in discriminant order: what the ground writes (`station_keep`).
+    pub const NAMES: [&'static str; 8] = [
+        "safe",
+        "idle",
+        "station_keep",
+        "slew",
+        "endpoint_track",
+        "capture",
+        "two_arm_carry",
+        "release",
+    ];
+
+    /// Its name (`two_arm_carry`).
+    pub const fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The mode called `name`.
+    pub fn from_name(name: &str) -> Option<Mode> {
+        Self::ALL.iter().copied().find(|m| m.name() == name)
+    }
+}
+
+impl core::fmt::Display for Mode {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A set of modes (one bit per mode number): where a command is allowed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ModeSet(u8);
+
+impl ModeSet {
+    /// Every mode.
+    pub const ALL: ModeSet = ModeSet(u8::MAX);
+
+    /// The set of `modes`.
+    pub const fn of(modes: &[Mode]) -> ModeSet {
+        let mut bits = 0u8;
+        let mut i = 0;
+        while i < modes.len() {
+            bits |= 1 << modes[i] as u8;
+            i += 1;
+        }
+        ModeSet(bits)
+    }
+
+    /// Whether `m` is in the set.
+    pub const fn contains(self, m: Mode) -> bool {
+        self.0 & (1 << m as u8) != 0
+    }
+
+    /// The modes in the set, in discriminant order.
+    pub fn iter(self) -> impl Iterator<Item = Mode> {
+        Mode::ALL.into_iter().filter(move |m| self.contains(*m))
+    }
 }
 
 /// What the guards look at, sampled each cycle by the caller.
@@ -161,6 +219,41 @@ pub enum ModeReject {
     /// An object is still held: release it first.
     ObjectHeld = 8,
 }
+
+impl ModeReject {
+    /// The reason for its downlink code.
+    pub const fn from_u8(v: u8) -> Option<ModeReject> {
+        use ModeReject::*;
+        Some(match v {
+            1 => AlreadyInMode,
+            2 => NotReachable,
+            3 => FaultLatched,
+            4 => EstimatorUnhealthy,
+            5 => GasLow,
+            6 => TargetNotTracked,
+            7 => GrippersNotEngaged,
+            8 => ObjectHeld,
+            _ => return None,
+        })
+    }
+}
+
+impl core::fmt::Display for ModeReject {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ModeReject::AlreadyInMode => "the robot is already in that mode",
+            ModeReject::NotReachable => "no transition leads from the current mode to that one",
+            ModeReject::FaultLatched => "a fault is latched: clear it first",
+            ModeReject::EstimatorUnhealthy => "the estimator is not healthy",
+            ModeReject::GasLow => "gas is low",
+            ModeReject::TargetNotTracked => "the target is not tracked",
+            ModeReject::GrippersNotEngaged => "both grippers must be engaged",
+            ModeReject::ObjectHeld => "an object is still held: release it first",
+        })
+    }
+}
+
+impl core::error::Error for ModeReject {}
 
 /// Why the mode changed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -512,5 +605,25 @@ mod tests {
         assert_eq!(m.changes(), 6);
         assert_eq!(Mode::from_u8(6), Some(TwoArmCarry));
         assert_eq!(Mode::from_u8(8), None);
+    }
+
+    #[test]
+    fn names_and_sets() {
+        for (i, m) in Mode::ALL.iter().enumerate() {
+            assert_eq!(Mode::from_name(m.name()), Some(*m));
+            assert!(!Mode::NAMES[..i].contains(&m.name()), "{m:?} named twice");
+        }
+        assert_eq!(Mode::from_name("warp"), None);
+        let s = ModeSet::of(&[Idle, Release]);
+        assert!(s.contains(Idle) && s.contains(Release) && !s.contains(Safe));
+        assert_eq!(s.iter().count(), 2);
+        assert_eq!(ModeSet::ALL.iter().count(), 8);
+        for v in 0..=u8::MAX {
+            if let Some(r) = ModeReject::from_u8(v) {
+                assert_eq!(r as u8, v);
+            }
+        }
+        assert_eq!(ModeReject::from_u8(0), None);
+        assert_eq!(ModeReject::from_u8(9), None);
     }
 }

@@ -1,22 +1,27 @@
 //! Parameters: gains and limits with defaults and bounds, settable from the ground.
 //!
+//! The table in `params!` below is the parameter dictionary: each entry's doc comment, id, name,
+//! SI unit, default and bounds. It generates [`ParamId`], [`SPECS`] and the look-ups by id and
+//! by name that the command codec and the ground use.
+//!
 //! Rule: a value is accepted only if it is finite and `min ≤ value ≤ max` of its [`ParamSpec`];
 //! a refused set leaves the old value in place.
 
 macro_rules! params {
-    ($( $(#[$m:meta])* $name:ident = $id:expr, $unit:expr, $default:expr, $min:expr, $max:expr; )*) => {
+    ($( $(#[doc = $doc:literal])* $name:ident = $id:expr, $unit:expr, $default:expr, $min:expr, $max:expr; )*) => {
         /// A parameter. The discriminant is its id on the link.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
         #[repr(u16)]
         pub enum ParamId {
-            $( $(#[$m])* $name = $id, )*
+            $( $(#[doc = $doc])* $name = $id, )*
         }
 
-        /// The parameter table: id, unit, default, bounds, in id order.
+        /// The parameter table: id, name, unit, default, bounds, in id order.
         pub const SPECS: &[ParamSpec] = &[
             $( ParamSpec {
                 id: ParamId::$name,
                 name: stringify!($name),
+                description: concat!($($doc),*),
                 unit: $unit,
                 default: $default,
                 min: $min,
@@ -25,6 +30,9 @@ macro_rules! params {
         ];
 
         impl ParamId {
+            /// Every parameter, in id order.
+            pub const ALL: &'static [ParamId] = &[$(ParamId::$name,)*];
+
             /// The parameter for its link id.
             pub const fn from_u16(v: u16) -> Option<ParamId> {
                 match v {
@@ -85,8 +93,10 @@ pub const PARAM_COUNT: usize = SPECS.len();
 pub struct ParamSpec {
     /// Id.
     pub id: ParamId,
-    /// Name.
+    /// Name, as the ground writes it (`TipKp`).
     pub name: &'static str,
+    /// What it is (the table's doc comment).
+    pub description: &'static str,
     /// SI unit.
     pub unit: &'static str,
     /// Value at start.
@@ -116,16 +126,55 @@ impl ParamId {
         // SPECS is in id order with ids 0..PARAM_COUNT (checked by a test).
         &SPECS[self as usize]
     }
+
+    /// Its name (`TipKp`).
+    pub fn name(self) -> &'static str {
+        self.spec().name
+    }
+
+    /// The parameter called `name`.
+    pub fn from_name(name: &str) -> Option<ParamId> {
+        SPECS.iter().find(|s| s.name == name).map(|s| s.id)
+    }
 }
 
-/// Why a set was refused.
+impl core::fmt::Display for ParamId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why a set was refused. The discriminant is its code on the downlink.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
 pub enum ParamError {
     /// NaN or infinite.
-    NotFinite,
+    NotFinite = 1,
     /// Outside the parameter's bounds.
-    OutOfBounds,
+    OutOfBounds = 2,
 }
+
+impl ParamError {
+    /// The reason for its downlink code.
+    pub const fn from_u8(v: u8) -> Option<ParamError> {
+        match v {
+            1 => Some(ParamError::NotFinite),
+            2 => Some(ParamError::OutOfBounds),
+            _ => None,
+        }
+    }
+}
+
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ParamError::NotFinite => "the value is not a finite number",
+            ParamError::OutOfBounds => "the value is outside the parameter's bounds",
+        })
+    }
+}
+
+impl core::error::Error for ParamError {}
 
 /// The live parameter values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -174,6 +223,24 @@ mod tests {
             assert!(s.min <= s.default && s.default <= s.max, "{}", s.name);
         }
         assert_eq!(ParamId::from_u16(PARAM_COUNT as u16), None);
+        assert_eq!(ParamId::ALL.len(), PARAM_COUNT);
+        for (i, a) in SPECS.iter().enumerate() {
+            assert_eq!(ParamId::from_name(a.name), Some(a.id));
+            assert!(
+                !a.description.trim().is_empty(),
+                "{} has no description",
+                a.name
+            );
+            assert!(!a.unit.is_empty(), "{} has no unit", a.name);
+            for b in &SPECS[i + 1..] {
+                assert_ne!(a.name, b.name);
+            }
+        }
+        assert_eq!(ParamId::from_name("Kp"), None);
+        assert_eq!(
+            ParamError::from_u8(ParamError::OutOfBounds as u8),
+            Some(ParamError::OutOfBounds)
+        );
     }
 
     #[test]

@@ -121,15 +121,19 @@ impl<C: Controller> Harness<C> {
             b[..PACKET_LEN].copy_from_slice(&p);
             b
         };
-        let mut bad_crc = encode(90, &Command::NoOp);
+        let mut bad_crc = encode(90, &Command::NoOp {});
         bad_crc[5] ^= 1;
         let script = [
-            (50, pk(encode(1, &Command::SetMode(Mode::Idle))), PACKET_LEN),
+            (
+                50,
+                pk(encode(1, &Command::SetMode { mode: Mode::Idle })),
+                PACKET_LEN,
+            ),
             (
                 60,
                 pk(encode(
                     2,
-                    &Command::SetStationPoint(Pose2 {
+                    &Command::set_station_point(Pose2 {
                         x: 0.001,
                         y: -0.001,
                         theta: 0.0,
@@ -139,38 +143,52 @@ impl<C: Controller> Harness<C> {
             ),
             (
                 150,
-                pk(encode(3, &Command::SetMode(Mode::StationKeep))),
+                pk(encode(
+                    3,
+                    &Command::SetMode {
+                        mode: Mode::StationKeep,
+                    },
+                )),
                 PACKET_LEN,
             ),
             (160, pk(bad_crc), PACKET_LEN),
             (170, pk(encode_raw(0x55, 4, [0; ARGS_LEN])), PACKET_LEN),
-            (180, pk(encode(5, &Command::NoOp)), 10),
-            (190, pk(encode(6, &Command::NoOp)), 24),
+            (180, pk(encode(5, &Command::NoOp {})), 10),
+            (190, pk(encode(6, &Command::NoOp {})), 24),
             (
                 5_000,
                 pk(encode(
                     7,
                     &Command::SetParam {
-                        id: ParamId::AllocGasWeight,
+                        param: ParamId::AllocGasWeight,
                         value: 0.5,
                     },
                 )),
                 PACKET_LEN,
             ),
-            (9_000, pk(encode(8, &Command::SetSqueeze(1.0))), PACKET_LEN),
+            (
+                9_000,
+                pk(encode(8, &Command::SetSqueeze { force: 1.0 })),
+                PACKET_LEN,
+            ),
             (
                 20_000,
-                pk(encode(9, &Command::SetMode(Mode::Slew))),
+                pk(encode(9, &Command::SetMode { mode: Mode::Slew })),
                 PACKET_LEN,
             ),
             (
                 30_000,
-                pk(encode(10, &Command::SetMode(Mode::StationKeep))),
+                pk(encode(
+                    10,
+                    &Command::SetMode {
+                        mode: Mode::StationKeep,
+                    },
+                )),
                 PACKET_LEN,
             ),
             (
                 35_000,
-                pk(encode(11, &Command::SetMode(Mode::Idle))),
+                pk(encode(11, &Command::SetMode { mode: Mode::Idle })),
                 PACKET_LEN,
             ),
         ];
