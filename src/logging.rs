@@ -13,7 +13,7 @@ use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
 
 use fsw::cmd::Response;
-use fsw::events::{EventId, Severity as FswSeverity};
+use fsw::events::Severity as FswSeverity;
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2, THRUSTER_COUNT};
 use fsw::modes::Mode;
 use plant::{GripperState, RobotSpec};
@@ -195,21 +195,9 @@ impl RunLog {
             FswSeverity::Error => Severity::Error,
             FswSeverity::Critical => Severity::Fatal,
         };
-        let detail = match e.id {
-            EventId::ModeChanged => {
-                let from = Mode::from_u8((e.data >> 8) as u8).map_or("?", mode_name);
-                let to = Mode::from_u8(e.data as u8).map_or("?", mode_name);
-                format!("{from} → {to}")
-            }
-            EventId::Heartbeat => format!(
-                "mode {}",
-                Mode::from_u8(e.data as u8).map_or("?", mode_name)
-            ),
-            _ => format!("data 0x{:08x}", e.data),
-        };
         let _ = self.logger.log_event(
             ns(e.t),
-            LogEvent::new(severity, "fsw", format!("{}: {detail}", event_name(e.id))),
+            LogEvent::new(severity, "fsw", format!("{}: {}", event_name(e.id), e.args)),
         );
     }
 

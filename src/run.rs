@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use fsw::cmd::{Command, Response};
 use fsw::control::ControlConfig;
-use fsw::events::{EventId, Severity};
+use fsw::events::{Event, EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
@@ -106,8 +106,8 @@ pub struct SeenEvent {
     pub id: EventId,
     /// How serious.
     pub severity: Severity,
-    /// Its data word.
-    pub data: u32,
+    /// Its arguments.
+    pub args: EventArgs,
 }
 
 /// Whether a criterion held.
@@ -188,6 +188,8 @@ pub struct Report {
     pub event_counts: BTreeMap<String, u32>,
     /// Commands accepted and rejected.
     pub commands: (u32, u32),
+    /// Downlinked events the event dictionary could not read (0 unless the codec is broken).
+    pub undecodable_events: u32,
 }
 
 impl Report {
@@ -234,6 +236,8 @@ pub struct Run {
     pub pending: BTreeMap<u16, Issued>,
     accepted: u32,
     rejected: u32,
+    /// Downlinked events the dictionary could not read (a codec fault; counted, never seen).
+    undecodable: u32,
     peak_cmd: [f64; JOINT_COUNT],
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
@@ -337,6 +341,7 @@ impl Run {
             pending: BTreeMap::new(),
             accepted: 0,
             rejected: 0,
+            undecodable: 0,
             peak_cmd: [0.0; JOINT_COUNT],
             peak_applied: [0.0; JOINT_COUNT],
             timing: TickTiming::default(),
@@ -397,11 +402,19 @@ impl Run {
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
         while let Some(e) = self.sim.fsw.events_mut().pop() {
+            // Through the downlink's bytes and back with the dictionary, as the ground sees it.
+            let e = match Event::decode(&e.encode()) {
+                Ok(e) => e,
+                Err(_) => {
+                    self.undecodable += 1;
+                    continue;
+                }
+            };
             let seen = SeenEvent {
                 t: e.time.as_secs_f64(),
-                id: e.id,
-                severity: e.severity,
-                data: e.data,
+                id: e.id(),
+                severity: e.severity(),
+                args: e.args,
             };
             if let Some(log) = &self.log {
                 log.event(&seen);
@@ -568,6 +581,7 @@ impl Run {
             final_mode: self.sim.fsw.mode(),
             event_counts,
             commands: (self.accepted, self.rejected),
+            undecodable_events: self.undecodable,
         }
     }
 }

@@ -1069,24 +1069,9 @@ pub fn mode_name(m: Mode) -> &'static str {
     m.name()
 }
 
-/// The scenario-file name of an event: its id in snake case (`thruster_anomaly`).
+/// The scenario-file name of an event, from the event dictionary (`thruster_anomaly`).
 pub fn event_name(e: EventId) -> String {
-    snake(&format!("{e:?}"))
-}
-
-fn snake(camel: &str) -> String {
-    let mut out = String::new();
-    for (i, c) in camel.chars().enumerate() {
-        if c.is_ascii_uppercase() {
-            if i > 0 {
-                out.push('_');
-            }
-            out.push(c.to_ascii_lowercase());
-        } else {
-            out.push(c);
-        }
-    }
-    out
+    e.name().to_string()
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {

@@ -187,7 +187,7 @@ fn the_log_reads_back_complete() {
     assert!(
         events
             .iter()
-            .any(|e| e.contains("mode_changed: idle → station_keep")),
+            .any(|e| e.contains("mode_changed: from idle to station_keep")),
         "{events:?}"
     );
     assert!(events.iter().any(|e| e.contains("scenario station-keep")));

@@ -333,6 +333,12 @@ fn print_summary(r: &Report, wall_s: f64) {
                 .join(", ")
         );
     }
+    if r.undecodable_events > 0 {
+        out!(
+            "  {} downlinked events could not be read with the event dictionary",
+            r.undecodable_events
+        );
+    }
     out!();
     out!("  rate group   scheduler max exec   slips   fsw tick max (wall, measured)");
     for (i, (name, max_exec, slips)) in r.groups.iter().enumerate() {

@@ -1,4 +1,11 @@
-//! Events: severity-tagged reports in a fixed-size queue, throttled per event id.
+//! Events: the event dictionary, typed arguments, and a fixed-size queue throttled per event id.
+//!
+//! Every event is one entry of the table in `events!` below: its doc comment, id, name,
+//! severity, minimum interval, format text and typed arguments. The table generates [`EventId`],
+//! [`EventArgs`] (one variant per event, one field per argument, what the flight code emits),
+//! the dictionary the ground reads ([`EventId::spec`]), the arguments' fixed-size downlink form
+//! and its decoder, and the text of an event ([`EventArgs`]'s `Display`: the format text with
+//! each `{argument}` replaced by its value).
 //!
 //! # Throttling rule
 //!
@@ -8,6 +15,13 @@
 //! queued. When the queue is full the oldest event is dropped (the newest news matters most) and a
 //! drop counter is kept for telemetry.
 
+use core::fmt;
+
+use crate::cmd::{Opcode, REJECT_LEN, Reject};
+use crate::fdir::MonitorId;
+use crate::modes::{Mode, ModeReject};
+use crate::packet::crc16;
+use crate::params::ParamId;
 use crate::time::{Duration, Instant};
 
 /// How serious an event is.
@@ -26,132 +40,496 @@ pub enum Severity {
     Critical = 4,
 }
 
-macro_rules! event_ids {
-    ($( $(#[$m:meta])* $name:ident = $val:expr, $interval_ms:expr; )*) => {
-        /// What happened. The discriminant is the id on the downlink.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-        #[repr(u8)]
-        pub enum EventId {
-            $( $(#[$m])* $name = $val, )*
-        }
-
-        impl EventId {
-            /// Every event id, in discriminant order.
-            pub const ALL: &'static [EventId] = &[$(EventId::$name,)*];
-
-            /// Minimum interval between two queued events of this id (ns).
-            pub const fn min_interval(self) -> Duration {
-                match self {
-                    $( EventId::$name => Duration::from_millis($interval_ms), )*
-                }
-            }
-
-            /// The id for its downlink number.
-            pub const fn from_u8(v: u8) -> Option<EventId> {
-                match v {
-                    $( $val => Some(EventId::$name), )*
-                    _ => None,
-                }
-            }
-        }
-    };
-}
-
-event_ids! {
-    /// A ground command was accepted (data: opcode << 16 | sequence).
-    CommandAccepted = 0, 0;
-    /// A ground command was rejected (data: reason code << 16 | sequence).
-    CommandRejected = 1, 100;
-    /// The mode changed (data: from << 8 | to).
-    ModeChanged = 2, 0;
-    /// A requested transition was refused (data: reason code).
-    ModeRejected = 3, 100;
-    /// A parameter was set (data: parameter id).
-    ParameterSet = 4, 0;
-    /// A rate group's work ended after its deadline (data: group).
-    Overrun = 5, 1000;
-    /// A rate group lost releases (data: group << 16 | releases lost).
-    CycleSlip = 6, 1000;
-    /// A joint is near its limit (data: joint).
-    JointLimitApproach = 7, 1000;
-    /// A motor's torque stayed saturated (data: joint).
-    TorqueSaturation = 8, 1000;
-    /// The estimator's innovations diverged.
-    EstimatorDivergence = 9, 1000;
-    /// No vision packet for longer than the timeout.
-    VisionLoss = 10, 1000;
-    /// Tank pressure below its threshold.
-    GasLow = 11, 5000;
-    /// Observed base acceleration does not match the thrusters commanded.
-    ThrusterAnomaly = 12, 1000;
-    /// Too many cycle slips in a row.
-    SlipsPersistent = 13, 1000;
-    /// An FDIR monitor returned to nominal (data: monitor).
-    MonitorCleared = 14, 1000;
-    /// Housekeeping heartbeat.
-    Heartbeat = 15, 0;
-    /// A gripper's plunger reached full stroke without seating in a cup; its drive was released
-    /// (data: gripper).
-    GripperMiss = 16, 1000;
-}
-
-/// One queued event.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Event {
-    /// What happened.
-    pub id: EventId,
-    /// How serious.
-    pub severity: Severity,
-    /// When (flight clock).
-    pub time: Instant,
-    /// Event-specific data (see the id's documentation).
-    pub data: u32,
-    /// Events of this id suppressed by the throttle since the previous one queued.
-    pub suppressed: u16,
-}
-
-/// Length of an encoded [`Event`] (bytes).
-pub const EVENT_LEN: usize = 18;
-
-impl Event {
-    /// Downlink form, little-endian: \[0\] id, \[1\] severity, \[2..10\] time (ns) u64,
-    /// \[10..14\] data u32, \[14..16\] suppressed u16, \[16..18\] CRC-16/CCITT-FALSE of bytes
-    /// 0..16, big-endian.
-    pub fn encode(&self) -> [u8; EVENT_LEN] {
-        let mut b = [0u8; EVENT_LEN];
-        b[0] = self.id as u8;
-        b[1] = self.severity as u8;
-        b[2..10].copy_from_slice(&self.time.as_nanos().to_le_bytes());
-        b[10..14].copy_from_slice(&self.data.to_le_bytes());
-        b[14..16].copy_from_slice(&self.suppressed.to_le_bytes());
-        let crc = crate::cmd::crc16(&b[..16]);
-        b[16..18].copy_from_slice(&crc.to_be_bytes());
-        b
-    }
-
-    /// Ground side: reads an encoded event back; `None` if the length, CRC, id or severity is
-    /// wrong.
-    pub fn decode(b: &[u8]) -> Option<Event> {
-        if b.len() != EVENT_LEN || crate::cmd::crc16(&b[..16]) != u16::from_be_bytes([b[16], b[17]])
-        {
-            return None;
-        }
-        let severity = match b[1] {
+impl Severity {
+    /// The severity for its downlink number.
+    pub const fn from_u8(v: u8) -> Option<Severity> {
+        Some(match v {
             0 => Severity::Debug,
             1 => Severity::Info,
             2 => Severity::Warning,
             3 => Severity::Error,
             4 => Severity::Critical,
             _ => return None,
+        })
+    }
+}
+
+/// A sequence number an event refers to, if the packet got far enough to have one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Sequence(pub Option<u16>);
+
+impl fmt::Display for Sequence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(s) => write!(f, "{s}"),
+            None => f.write_str("unknown"),
+        }
+    }
+}
+
+/// A type an event argument may have: its fixed-size downlink form and its text.
+pub trait EventArg: Copy + fmt::Display {
+    /// Bytes it takes.
+    const WIDTH: usize;
+    /// Writes it into `out` (`WIDTH` bytes), little-endian.
+    fn put(self, out: &mut [u8]);
+    /// Reads it back; `None` if the bytes name nothing of its type.
+    fn get(b: &[u8]) -> Option<Self>;
+}
+
+fn bytes<const N: usize>(b: &[u8]) -> Option<[u8; N]> {
+    b.get(..N)?.try_into().ok()
+}
+
+macro_rules! number_args {
+    ($($t:ty),*) => {$(
+        impl EventArg for $t {
+            const WIDTH: usize = core::mem::size_of::<$t>();
+            fn put(self, out: &mut [u8]) {
+                let b = self.to_le_bytes();
+                let n = b.len().min(out.len());
+                out[..n].copy_from_slice(&b[..n]);
+            }
+            fn get(b: &[u8]) -> Option<Self> {
+                bytes(b).map(<$t>::from_le_bytes)
+            }
+        }
+    )*};
+}
+
+number_args!(u8, u16, u32, f32);
+
+macro_rules! code_args {
+    ($($t:ty => $from:path),*) => {$(
+        impl EventArg for $t {
+            const WIDTH: usize = 1;
+            fn put(self, out: &mut [u8]) {
+                if let Some(b) = out.first_mut() {
+                    *b = self as u8;
+                }
+            }
+            fn get(b: &[u8]) -> Option<Self> {
+                $from(*b.first()?)
+            }
+        }
+    )*};
+}
+
+code_args!(Mode => Mode::from_u8, Opcode => Opcode::from_u8, ModeReject => ModeReject::from_u8,
+    MonitorId => MonitorId::from_u8);
+
+impl EventArg for ParamId {
+    const WIDTH: usize = 2;
+    fn put(self, out: &mut [u8]) {
+        (self as u16).put(out)
+    }
+    fn get(b: &[u8]) -> Option<Self> {
+        ParamId::from_u16(u16::get(b)?)
+    }
+}
+
+impl EventArg for Reject {
+    const WIDTH: usize = REJECT_LEN;
+    fn put(self, out: &mut [u8]) {
+        let b = self.encode();
+        let n = b.len().min(out.len());
+        out[..n].copy_from_slice(&b[..n]);
+    }
+    fn get(b: &[u8]) -> Option<Self> {
+        Reject::decode(&bytes(b)?)
+    }
+}
+
+impl EventArg for Sequence {
+    const WIDTH: usize = 3;
+    fn put(self, out: &mut [u8]) {
+        if out.len() >= 3 {
+            out[0] = u8::from(self.0.is_some());
+            out[1..3].copy_from_slice(&self.0.unwrap_or(0).to_le_bytes());
+        }
+    }
+    fn get(b: &[u8]) -> Option<Self> {
+        let [known, lo, hi] = bytes(b)?;
+        match known {
+            0 => Some(Sequence(None)),
+            1 => Some(Sequence(Some(u16::from_le_bytes([lo, hi])))),
+            _ => None,
+        }
+    }
+}
+
+/// Bytes of an event's arguments on the downlink.
+pub const EVENT_ARGS_LEN: usize = 8;
+
+/// One argument's entry in the dictionary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EventArgSpec {
+    /// Name, as the format text writes it.
+    pub name: &'static str,
+    /// Its Rust type.
+    pub type_name: &'static str,
+    /// Bytes it takes on the downlink.
+    pub width: usize,
+}
+
+/// One event's entry in the dictionary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EventSpec {
+    /// Id.
+    pub id: EventId,
+    /// Name, as the ground writes it (`mode_changed`).
+    pub name: &'static str,
+    /// What it means (the table's doc comment).
+    pub description: &'static str,
+    /// How serious it is.
+    pub severity: Severity,
+    /// Least time between two queued events of this id.
+    pub min_interval: Duration,
+    /// Its text, with `{argument}` for each argument's value.
+    pub format: &'static str,
+    /// Its arguments, in downlink order.
+    pub args: &'static [EventArgSpec],
+}
+
+impl EventSpec {
+    /// Bytes its arguments take.
+    pub const fn args_len(&self) -> usize {
+        let mut n = 0;
+        let mut i = 0;
+        while i < self.args.len() {
+            n += self.args[i].width;
+            i += 1;
+        }
+        n
+    }
+}
+
+/// Writes `format` with each `{name}` replaced by the value of the argument called so.
+fn render(
+    f: &mut fmt::Formatter<'_>,
+    format: &str,
+    args: &[(&str, &dyn fmt::Display)],
+) -> fmt::Result {
+    let mut rest = format;
+    while let Some(open) = rest.find('{') {
+        f.write_str(&rest[..open])?;
+        let after = &rest[open + 1..];
+        let Some(close) = after.find('}') else {
+            return f.write_str(&rest[open..]);
         };
+        let name = &after[..close];
+        match args.iter().find(|(n, _)| *n == name) {
+            Some((_, v)) => v.fmt(f)?,
+            None => write!(f, "{{{name}}}")?,
+        }
+        rest = &after[close + 1..];
+    }
+    f.write_str(rest)
+}
+
+macro_rules! events {
+    ($(
+        $(#[doc = $doc:literal])*
+        $name:ident = $id:literal, $text:literal, $severity:ident, $interval_ms:literal ms,
+            $format:literal, { $($arg:ident: $ty:ty),* $(,)? };
+    )*) => {
+        /// What happened. The discriminant is the id on the downlink.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        #[repr(u8)]
+        pub enum EventId {
+            $( $(#[doc = $doc])* $name = $id, )*
+        }
+
+        /// An event with its typed arguments: what the flight code emits.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum EventArgs {
+            $( $(#[doc = $doc])* $name { $( #[doc = stringify!($arg)] $arg: $ty, )* }, )*
+        }
+
+        impl EventId {
+            /// Every event id, in discriminant order.
+            pub const ALL: &'static [EventId] = &[$(EventId::$name,)*];
+
+            /// The id for its downlink number.
+            pub const fn from_u8(v: u8) -> Option<EventId> {
+                match v {
+                    $( $id => Some(EventId::$name), )*
+                    _ => None,
+                }
+            }
+
+            /// Its dictionary entry.
+            pub const fn spec(self) -> &'static EventSpec {
+                match self {
+                    $( EventId::$name => {
+                        const SPEC: EventSpec = EventSpec {
+                            id: EventId::$name,
+                            name: $text,
+                            description: concat!($($doc),*),
+                            severity: Severity::$severity,
+                            min_interval: Duration::from_millis($interval_ms),
+                            format: $format,
+                            args: &[$( EventArgSpec {
+                                name: stringify!($arg),
+                                type_name: stringify!($ty),
+                                width: <$ty as EventArg>::WIDTH,
+                            }, )*],
+                        };
+                        const _: () = assert!(SPEC.args_len() <= EVENT_ARGS_LEN);
+                        &SPEC
+                    } )*
+                }
+            }
+        }
+
+        impl EventArgs {
+            /// Which event it is.
+            pub const fn id(&self) -> EventId {
+                match self {
+                    $( EventArgs::$name { .. } => EventId::$name, )*
+                }
+            }
+
+            /// The arguments' downlink form: each in table order, then zeros.
+            #[allow(unused_assignments)]
+            pub fn encode(&self) -> [u8; EVENT_ARGS_LEN] {
+                #[allow(unused_mut)]
+                let mut b = [0u8; EVENT_ARGS_LEN];
+                #[allow(unused_mut, unused_variables)]
+                let mut at = 0;
+                match *self {
+                    $( EventArgs::$name { $($arg),* } => {
+                        $(
+                            let w = <$ty as EventArg>::WIDTH;
+                            if let Some(out) = b.get_mut(at..at + w) {
+                                $arg.put(out);
+                            }
+                            at += w;
+                        )*
+                    } )*
+                }
+                b
+            }
+
+            /// Ground side: the arguments of event `id` from their downlink form.
+            #[allow(unused_assignments)]
+            pub fn decode(id: EventId, b: &[u8; EVENT_ARGS_LEN]) -> Option<EventArgs> {
+                #[allow(unused_mut, unused_variables)]
+                let mut at = 0;
+                Some(match id {
+                    $( EventId::$name => EventArgs::$name {
+                        $( $arg: {
+                            let w = <$ty as EventArg>::WIDTH;
+                            let v = <$ty as EventArg>::get(b.get(at..at + w)?)?;
+                            at += w;
+                            v
+                        }, )*
+                    }, )*
+                })
+            }
+        }
+
+        impl fmt::Display for EventArgs {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                match self {
+                    $( EventArgs::$name { $($arg),* } => render(
+                        f,
+                        $format,
+                        &[$( (stringify!($arg), $arg as &dyn fmt::Display), )*],
+                    ), )*
+                }
+            }
+        }
+    };
+}
+
+events! {
+    /// A ground command was accepted and executed.
+    CommandAccepted = 0, "command_accepted", Info, 0 ms,
+        "{opcode} accepted (sequence {seq})", { opcode: Opcode, seq: u16 };
+    /// A ground command was rejected.
+    CommandRejected = 1, "command_rejected", Warning, 100 ms,
+        "command with sequence {seq} rejected: {reason}", { reason: Reject, seq: Sequence };
+    /// The mode changed.
+    ModeChanged = 2, "mode_changed", Info, 0 ms, "from {from} to {to}", { from: Mode, to: Mode };
+    /// A commanded transition was refused by its guard.
+    ModeRejected = 3, "mode_rejected", Warning, 100 ms,
+        "mode {to} refused: {reason}", { to: Mode, reason: ModeReject };
+    /// A parameter was set (the value in the parameter's unit).
+    ParameterSet = 4, "parameter_set", Info, 0 ms,
+        "{param} set to {value}", { param: ParamId, value: f32 };
+    /// A rate group's work ended after its deadline.
+    Overrun = 5, "overrun", Warning, 1000 ms,
+        "rate group {group} ended after its deadline", { group: u8 };
+    /// A rate group lost releases (its count of lost releases so far).
+    CycleSlip = 6, "cycle_slip", Warning, 1000 ms,
+        "rate group {group} has lost {lost} releases", { group: u8, lost: u32 };
+    /// A joint is near its limit.
+    JointLimitApproach = 7, "joint_limit_approach", Error, 1000 ms,
+        "joint {joint} is near its limit", { joint: u8 };
+    /// A motor's torque command stayed at the torque limit.
+    TorqueSaturation = 8, "torque_saturation", Error, 1000 ms,
+        "joint {joint}'s torque command stays at the limit", { joint: u8 };
+    /// The estimator's position innovation diverged (m).
+    EstimatorDivergence = 9, "estimator_divergence", Critical, 1000 ms,
+        "the estimator diverged: position innovation {innovation} m", { innovation: f32 };
+    /// No vision packet for longer than the timeout.
+    VisionLoss = 10, "vision_loss", Error, 1000 ms, "no vision packet within the timeout", {};
+    /// Tank pressure below its threshold (Pa).
+    GasLow = 11, "gas_low", Error, 5000 ms,
+        "tank pressure {pressure} Pa is below the gas-low threshold", { pressure: f32 };
+    /// Observed base acceleration does not match the thrusters commanded (the difference, m/s²).
+    ThrusterAnomaly = 12, "thruster_anomaly", Critical, 1000 ms,
+        "the base accelerates {accel_error} m/s^2 off what the thrusters should give",
+        { accel_error: f32 };
+    /// Cycle slips in too many samples in a row (the slips of the last one).
+    SlipsPersistent = 13, "slips_persistent", Critical, 1000 ms,
+        "cycle slips persist: {slips} in the last sample", { slips: u32 };
+    /// An FDIR monitor returned to nominal.
+    MonitorCleared = 14, "monitor_cleared", Info, 1000 ms,
+        "monitor {monitor} is nominal again", { monitor: MonitorId };
+    /// Housekeeping heartbeat.
+    Heartbeat = 15, "heartbeat", Debug, 0 ms, "mode {mode}", { mode: Mode };
+    /// A gripper's plunger reached full stroke without seating in a cup; its drive was released.
+    GripperMiss = 16, "gripper_miss", Warning, 1000 ms,
+        "gripper {gripper} reached full stroke without seating; its drive was released",
+        { gripper: u8 };
+}
+
+/// Every event's dictionary entry, in id order.
+pub const SPECS: &[&EventSpec] = &{
+    let mut out = [EventId::CommandAccepted.spec(); EventId::ALL.len()];
+    let mut i = 0;
+    while i < out.len() {
+        out[i] = EventId::ALL[i].spec();
+        i += 1;
+    }
+    out
+};
+
+impl EventId {
+    /// Minimum interval between two queued events of this id.
+    pub const fn min_interval(self) -> Duration {
+        self.spec().min_interval
+    }
+
+    /// Its name (`mode_changed`).
+    pub const fn name(self) -> &'static str {
+        self.spec().name
+    }
+
+    /// How serious it is.
+    pub const fn severity(self) -> Severity {
+        self.spec().severity
+    }
+
+    /// The event called `name`.
+    pub fn from_name(name: &str) -> Option<EventId> {
+        EventId::ALL.iter().copied().find(|e| e.name() == name)
+    }
+}
+
+impl fmt::Display for EventId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One queued event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    /// When (flight clock).
+    pub time: Instant,
+    /// What happened, with its arguments.
+    pub args: EventArgs,
+    /// Events of this id suppressed by the throttle since the previous one queued.
+    pub suppressed: u16,
+}
+
+/// Length of an encoded [`Event`] (bytes).
+pub const EVENT_LEN: usize = 12 + EVENT_ARGS_LEN + 4;
+
+/// Why a downlinked event could not be read (ground side).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventDecodeError {
+    /// Not [`EVENT_LEN`] bytes.
+    Length(usize),
+    /// The CRC does not match.
+    BadCrc,
+    /// No event has this id.
+    UnknownId(u8),
+    /// The severity is not the one the dictionary gives the event.
+    WrongSeverity(EventId, u8),
+    /// The arguments do not decode as the event's.
+    BadArguments(EventId),
+}
+
+impl fmt::Display for EventDecodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            EventDecodeError::Length(n) => write!(f, "an event is {EVENT_LEN} bytes, this one {n}"),
+            EventDecodeError::BadCrc => write!(f, "the event's CRC does not match"),
+            EventDecodeError::UnknownId(id) => write!(f, "no event has id {id}"),
+            EventDecodeError::WrongSeverity(id, s) => {
+                write!(f, "event {id} came with severity {s}, not its own")
+            }
+            EventDecodeError::BadArguments(id) => {
+                write!(f, "the arguments of event {id} do not decode")
+            }
+        }
+    }
+}
+
+impl core::error::Error for EventDecodeError {}
+
+impl Event {
+    /// Which event.
+    pub const fn id(&self) -> EventId {
+        self.args.id()
+    }
+
+    /// How serious (the dictionary's severity for its id).
+    pub const fn severity(&self) -> Severity {
+        self.id().severity()
+    }
+
+    /// Downlink form, little-endian: \[0\] id, \[1\] severity, \[2..10\] time (ns) u64,
+    /// \[10..18\] arguments ([`EventArgs::encode`]), \[18..20\] suppressed u16, \[20..22\] 0,
+    /// \[22..24\] CRC-16/CCITT-FALSE of bytes 0..22, big-endian.
+    pub fn encode(&self) -> [u8; EVENT_LEN] {
+        let mut b = [0u8; EVENT_LEN];
+        b[0] = self.id() as u8;
+        b[1] = self.severity() as u8;
+        b[2..10].copy_from_slice(&self.time.as_nanos().to_le_bytes());
+        b[10..18].copy_from_slice(&self.args.encode());
+        b[18..20].copy_from_slice(&self.suppressed.to_le_bytes());
+        let n = EVENT_LEN - 2;
+        let crc = crc16(&b[..n]);
+        b[n..].copy_from_slice(&crc.to_be_bytes());
+        b
+    }
+
+    /// Ground side: reads an encoded event back with the dictionary.
+    pub fn decode(b: &[u8]) -> Result<Event, EventDecodeError> {
+        if b.len() != EVENT_LEN {
+            return Err(EventDecodeError::Length(b.len()));
+        }
+        let n = EVENT_LEN - 2;
+        if crc16(&b[..n]) != u16::from_be_bytes([b[n], b[n + 1]]) {
+            return Err(EventDecodeError::BadCrc);
+        }
+        let id = EventId::from_u8(b[0]).ok_or(EventDecodeError::UnknownId(b[0]))?;
+        if Severity::from_u8(b[1]) != Some(id.severity()) {
+            return Err(EventDecodeError::WrongSeverity(id, b[1]));
+        }
         let mut t = [0u8; 8];
         t.copy_from_slice(&b[2..10]);
-        Some(Event {
-            id: EventId::from_u8(b[0])?,
-            severity,
+        let mut a = [0u8; EVENT_ARGS_LEN];
+        a.copy_from_slice(&b[10..18]);
+        Ok(Event {
             time: Instant::from_nanos(u64::from_le_bytes(t)),
-            data: u32::from_le_bytes([b[10], b[11], b[12], b[13]]),
-            suppressed: u16::from_le_bytes([b[14], b[15]]),
+            args: EventArgs::decode(id, &a).ok_or(EventDecodeError::BadArguments(id))?,
+            suppressed: u16::from_le_bytes([b[18], b[19]]),
         })
     }
 }
@@ -166,7 +544,6 @@ pub enum Emitted {
     /// Suppressed by the per-id throttle.
     Throttled,
 }
-
 const ID_SLOTS: usize = 256;
 
 /// A fixed-capacity event queue of `Q` events with a per-id throttle.
@@ -197,8 +574,9 @@ impl<const Q: usize> EventLog<Q> {
         }
     }
 
-    /// Reports event `id` at `now`, subject to the throttle.
-    pub fn emit(&mut self, id: EventId, severity: Severity, now: Instant, data: u32) -> Emitted {
+    /// Reports the event `args` at `now`, subject to its id's throttle.
+    pub fn emit(&mut self, now: Instant, args: EventArgs) -> Emitted {
+        let id = args.id();
         let i = id as usize;
         if let Some(last) = self.last_queued[i]
             && now < last + id.min_interval()
@@ -207,10 +585,8 @@ impl<const Q: usize> EventLog<Q> {
             return Emitted::Throttled;
         }
         let ev = Event {
-            id,
-            severity,
             time: now,
-            data,
+            args,
             suppressed: self.suppressed[i],
         };
         self.suppressed[i] = 0;
@@ -267,87 +643,218 @@ impl<const Q: usize> EventLog<Q> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cmd::ArgError;
+    use crate::cmd::ArgRef;
+
+    /// One of every event, with arguments that use their whole width.
+    fn every_event() -> [EventArgs; 17] {
+        use EventArgs::*;
+        [
+            CommandAccepted {
+                opcode: Opcode::MoveObject,
+                seq: 0xBEEF,
+            },
+            CommandRejected {
+                reason: Reject::BadArgument {
+                    arg: ArgRef {
+                        opcode: Opcode::MoveObject,
+                        index: 3,
+                    },
+                    why: ArgError::OutOfRange,
+                },
+                seq: Sequence(Some(513)),
+            },
+            ModeChanged {
+                from: Mode::StationKeep,
+                to: Mode::Safe,
+            },
+            ModeRejected {
+                to: Mode::Capture,
+                reason: ModeReject::TargetNotTracked,
+            },
+            ParameterSet {
+                param: ParamId::GasLowPressure,
+                value: 4.5e5,
+            },
+            Overrun { group: 2 },
+            CycleSlip {
+                group: 1,
+                lost: 70_000,
+            },
+            JointLimitApproach { joint: 3 },
+            TorqueSaturation { joint: 1 },
+            EstimatorDivergence { innovation: 0.25 },
+            VisionLoss {},
+            GasLow { pressure: 4.0e5 },
+            ThrusterAnomaly {
+                accel_error: 0.0125,
+            },
+            SlipsPersistent { slips: 7 },
+            MonitorCleared {
+                monitor: MonitorId::VisionLoss,
+            },
+            Heartbeat {
+                mode: Mode::TwoArmCarry,
+            },
+            GripperMiss { gripper: 1 },
+        ]
+    }
 
     #[test]
-    fn ids_round_trip() {
+    fn dictionary_is_consistent() {
         for (n, id) in EventId::ALL.iter().enumerate() {
             assert_eq!(*id as usize, n);
             assert_eq!(EventId::from_u8(*id as u8), Some(*id));
+            let s = id.spec();
+            assert_eq!((s.id, SPECS[n].id), (*id, *id));
+            assert_eq!(EventId::from_name(s.name), Some(*id));
+            assert!(
+                s.name.chars().all(|c| c.is_ascii_lowercase() || c == '_'),
+                "{}",
+                s.name
+            );
+            assert!(
+                !s.description.trim().is_empty(),
+                "{} has no description",
+                s.name
+            );
+            assert!(s.args_len() <= EVENT_ARGS_LEN);
+            for other in &EventId::ALL[n + 1..] {
+                assert_ne!(s.name, other.name());
+            }
+            // The format text names every argument once and nothing else.
+            let mut named = 0;
+            let mut rest = s.format;
+            while let Some(open) = rest.find('{') {
+                let close = rest[open..].find('}').expect("closed placeholder") + open;
+                let name = &rest[open + 1..close];
+                assert!(
+                    s.args.iter().any(|a| a.name == name),
+                    "{}: {{{name}}}",
+                    s.name
+                );
+                named += 1;
+                rest = &rest[close + 1..];
+            }
+            assert_eq!(named, s.args.len(), "{}: {}", s.name, s.format);
         }
         assert_eq!(EventId::from_u8(200), None);
+        assert_eq!(EventId::from_name("explosion"), None);
+        assert_eq!(every_event().len(), EventId::ALL.len());
+        for (e, id) in every_event().iter().zip(EventId::ALL) {
+            assert_eq!(e.id(), *id);
+        }
+    }
+
+    /// Every event through its downlink form and back, and its text.
+    #[test]
+    fn every_event_encodes_decodes_and_formats() {
+        for (k, args) in every_event().into_iter().enumerate() {
+            let e = Event {
+                time: Instant::from_nanos(1_234_567_890 + k as u64),
+                args,
+                suppressed: k as u16,
+            };
+            let b = e.encode();
+            assert_eq!(Event::decode(&b), Ok(e), "{args:?}");
+            assert_eq!((b[0], b[1]), (e.id() as u8, e.severity() as u8));
+            let text = std::format!("{args}");
+            assert!(!text.contains('{') && !text.contains('}'), "{text}");
+            for (bit, i) in [(0x01, 10), (0x80, 17)] {
+                let mut bad = b;
+                bad[i] ^= bit;
+                assert_eq!(Event::decode(&bad), Err(EventDecodeError::BadCrc));
+            }
+        }
+        let text = |a: EventArgs| std::format!("{a}");
+        let [accepted, rejected, changed, refused, set, ..] = every_event();
+        assert_eq!(text(accepted), "move_object accepted (sequence 48879)");
+        assert_eq!(
+            text(rejected),
+            "command with sequence 513 rejected: argument `duration` of move_object is outside \
+             its range (1 to 60 s)"
+        );
+        assert_eq!(text(changed), "from station_keep to safe");
+        assert_eq!(
+            text(refused),
+            "mode capture refused: the target is not tracked"
+        );
+        assert_eq!(text(set), "GasLowPressure set to 450000");
+        assert_eq!(
+            text(EventArgs::CommandRejected {
+                reason: Reject::BadCrc,
+                seq: Sequence(None)
+            }),
+            "command with sequence unknown rejected: the packet's CRC does not match"
+        );
+        // Bytes that name nothing are refused, not guessed at.
+        let mut b = Event {
+            time: Instant::EPOCH,
+            args: changed,
+            suppressed: 0,
+        }
+        .encode();
+        b[10] = 9;
+        let n = EVENT_LEN - 2;
+        let crc = crc16(&b[..n]);
+        b[n..].copy_from_slice(&crc.to_be_bytes());
+        assert_eq!(
+            Event::decode(&b),
+            Err(EventDecodeError::BadArguments(EventId::ModeChanged))
+        );
+        b[1] = Severity::Critical as u8;
+        let crc = crc16(&b[..n]);
+        b[n..].copy_from_slice(&crc.to_be_bytes());
+        assert_eq!(
+            Event::decode(&b),
+            Err(EventDecodeError::WrongSeverity(EventId::ModeChanged, 4))
+        );
+        assert_eq!(
+            Event::decode(&b[1..]),
+            Err(EventDecodeError::Length(EVENT_LEN - 1))
+        );
     }
 
     #[test]
     fn throttle_per_id() {
         let mut log = EventLog::<8>::new();
         let t = |ms: u64| Instant::from_nanos(ms * 1_000_000);
-        assert_eq!(
-            log.emit(EventId::Overrun, Severity::Warning, t(0), 0),
-            Emitted::Queued
-        );
+        let overrun = |group| EventArgs::Overrun { group };
+        assert_eq!(log.emit(t(0), overrun(0)), Emitted::Queued);
         // Within 1 s: suppressed, but another id is unaffected.
-        assert_eq!(
-            log.emit(EventId::Overrun, Severity::Warning, t(10), 0),
-            Emitted::Throttled
-        );
-        assert_eq!(
-            log.emit(EventId::Overrun, Severity::Warning, t(999), 0),
-            Emitted::Throttled
-        );
+        assert_eq!(log.emit(t(10), overrun(0)), Emitted::Throttled);
+        assert_eq!(log.emit(t(999), overrun(0)), Emitted::Throttled);
         assert_eq!(log.suppressed(EventId::Overrun), 2);
         assert_eq!(
-            log.emit(EventId::CycleSlip, Severity::Warning, t(10), 1),
+            log.emit(t(10), EventArgs::CycleSlip { group: 1, lost: 1 }),
             Emitted::Queued
         );
         // After the interval it is queued again carrying the suppressed count.
-        assert_eq!(
-            log.emit(EventId::Overrun, Severity::Warning, t(1000), 7),
-            Emitted::Queued
-        );
+        assert_eq!(log.emit(t(1000), overrun(3)), Emitted::Queued);
         let evs: heapless::Vec<Event, 8> = core::iter::from_fn(|| log.pop()).collect();
         assert_eq!(evs.len(), 3);
-        assert_eq!(
-            (evs[2].id, evs[2].suppressed, evs[2].data),
-            (EventId::Overrun, 2, 7)
-        );
+        assert_eq!((evs[2].args, evs[2].suppressed), (overrun(3), 2));
+        assert_eq!(evs[2].severity(), Severity::Warning);
         assert_eq!(log.suppressed(EventId::Overrun), 0);
         // Unthrottled ids pass every time.
-        for k in 0..5 {
-            assert_eq!(
-                log.emit(EventId::ModeChanged, Severity::Info, t(2000), k),
-                Emitted::Queued
-            );
+        for _ in 0..5 {
+            let changed = EventArgs::ModeChanged {
+                from: Mode::Safe,
+                to: Mode::Idle,
+            };
+            assert_eq!(log.emit(t(2000), changed), Emitted::Queued);
         }
-    }
-
-    #[test]
-    fn event_encodes() {
-        let e = Event {
-            id: EventId::GasLow,
-            severity: Severity::Error,
-            time: Instant::from_nanos(0x0102),
-            data: 7,
-            suppressed: 3,
-        };
-        let b = e.encode();
-        assert_eq!(&b[..4], &[11, 3, 2, 1]);
-        assert_eq!(b[10], 7);
-        assert_eq!(b[14], 3);
-        assert_eq!(
-            crate::cmd::crc16(&b[..16]),
-            u16::from_be_bytes([b[16], b[17]])
-        );
     }
 
     #[test]
     fn full_queue_drops_oldest() {
         let mut log = EventLog::<3>::new();
-        for k in 0..5u32 {
+        for k in 0..5u8 {
             let r = log.emit(
-                EventId::Heartbeat,
-                Severity::Info,
                 Instant::from_nanos(u64::from(k)),
-                k,
+                EventArgs::Heartbeat {
+                    mode: Mode::ALL[usize::from(k)],
+                },
             );
             assert_eq!(
                 r,
@@ -361,7 +868,8 @@ mod tests {
         assert_eq!(log.len(), 3);
         assert_eq!(log.dropped(), 2);
         assert_eq!(log.emitted(), 5);
-        let data: heapless::Vec<u32, 3> = log.iter().map(|e| e.data).collect();
-        assert_eq!(data, [2, 3, 4]);
+        let kept: heapless::Vec<EventArgs, 3> = log.iter().map(|e| e.args).collect();
+        let beat = |k: usize| EventArgs::Heartbeat { mode: Mode::ALL[k] };
+        assert_eq!(kept, [beat(2), beat(3), beat(4)]);
     }
 }

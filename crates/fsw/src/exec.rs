@@ -3,9 +3,9 @@
 //!
 //! # One base tick ([`FlightSoftware::tick`])
 //!
-//! 1. Poll the scheduler; lost releases raise [`EventId::CycleSlip`].
+//! 1. Poll the scheduler; lost releases raise [`EventArgs::CycleSlip`].
 //! 2. Run the groups due, each bracketed by execution-time measurement; an overrun raises
-//!    [`EventId::Overrun`]:
+//!    [`EventArgs::Overrun`]:
 //!    - **fast** (250 Hz): estimate → base wrench demand → 256-pattern allocation and sigma-delta
 //!      modulation into one valve pattern per base tick → arm torques given the thrust the valve
 //!      model predicts for this cycle (delays included) → DAC counts (limited to `TorqueLimit`),
@@ -23,7 +23,7 @@
 use crate::cmd::{
     Accepted, Command, CommandDecoder, ObjectMove, PACKET_LEN, Reject, Rejection, Response,
 };
-use crate::events::{EventId, EventLog, Severity};
+use crate::events::{EventArgs, EventLog, Sequence};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::hw::{ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
 use crate::modes::{Facts, Mode, ModeManager, Transition};
@@ -454,10 +454,11 @@ impl<C: Controller> FlightSoftware<C> {
         for g in rel.slipped {
             let lost = self.sched.stats(g).map_or(0, |s| s.slips);
             self.events.emit(
-                EventId::CycleSlip,
-                Severity::Warning,
                 now,
-                u32::from(g.0) << 16 | (lost.min(0xFFFF) as u32),
+                EventArgs::CycleSlip {
+                    group: g.0,
+                    lost: lost.min(u64::from(u32::MAX)) as u32,
+                },
             );
         }
         for g in rel.due {
@@ -476,8 +477,7 @@ impl<C: Controller> FlightSoftware<C> {
             if let Ok(c) = self.sched.end(g, clock.now())
                 && c.overrun
             {
-                self.events
-                    .emit(EventId::Overrun, Severity::Warning, now, u32::from(g.0));
+                self.events.emit(now, EventArgs::Overrun { group: g.0 });
             }
         }
         let slot = rel.tick.saturating_sub(self.schedule_tick);
@@ -534,7 +534,7 @@ impl<C: Controller> FlightSoftware<C> {
                 extend &= !bit;
                 self.ground_gripper &= !bit;
                 self.events
-                    .emit(EventId::GripperMiss, Severity::Warning, now, g as u32);
+                    .emit(now, EventArgs::GripperMiss { gripper: g as u8 });
             }
         }
         self.frame.gripper_extend = if mode == Mode::Safe { 0 } else { extend };
@@ -669,10 +669,10 @@ impl<C: Controller> FlightSoftware<C> {
             self.tlm.set(Point::FastLastExec, s.last_exec.as_secs_f64());
         }
         self.events.emit(
-            EventId::Heartbeat,
-            Severity::Debug,
             now,
-            u32::from(self.modes.mode() as u8),
+            EventArgs::Heartbeat {
+                mode: self.modes.mode(),
+            },
         );
     }
 
@@ -690,10 +690,11 @@ impl<C: Controller> FlightSoftware<C> {
             self.io.object_move = None;
         }
         self.events.emit(
-            EventId::ModeChanged,
-            Severity::Info,
             now,
-            u32::from(t.from as u8) << 8 | u32::from(t.to as u8),
+            EventArgs::ModeChanged {
+                from: t.from,
+                to: t.to,
+            },
         );
     }
 
@@ -721,10 +722,11 @@ impl<C: Controller> FlightSoftware<C> {
         match result {
             Ok(a) => {
                 self.events.emit(
-                    EventId::CommandAccepted,
-                    Severity::Info,
                     now,
-                    u32::from(a.command.opcode() as u8) << 16 | u32::from(a.seq),
+                    EventArgs::CommandAccepted {
+                        opcode: a.command.opcode(),
+                        seq: a.seq,
+                    },
                 );
                 Response::Ack {
                     seq: a.seq,
@@ -733,10 +735,11 @@ impl<C: Controller> FlightSoftware<C> {
             }
             Err(r) => {
                 self.events.emit(
-                    EventId::CommandRejected,
-                    Severity::Warning,
                     now,
-                    u32::from(r.reason.code()) << 16 | u32::from(r.seq.unwrap_or(0)),
+                    EventArgs::CommandRejected {
+                        reason: r.reason,
+                        seq: Sequence(r.seq),
+                    },
                 );
                 Response::Nak(r)
             }
@@ -747,17 +750,18 @@ impl<C: Controller> FlightSoftware<C> {
         match a.command {
             Command::NoOp {} => {}
             Command::SetMode { mode } => {
-                let t = self.modes.command(mode, facts).map_err(|r| {
+                let t = self.modes.command(mode, facts).map_err(|reason| {
                     self.events
-                        .emit(EventId::ModeRejected, Severity::Warning, now, r as u32);
-                    Reject::Mode(r)
+                        .emit(now, EventArgs::ModeRejected { to: mode, reason });
+                    Reject::Mode(reason)
                 })?;
                 self.mode_changed(&t, now);
             }
             Command::SetParam { param: id, value } => {
                 self.set_param(id, value).map_err(Reject::Param)?;
+                let value = value as f32;
                 self.events
-                    .emit(EventId::ParameterSet, Severity::Info, now, id as u32);
+                    .emit(now, EventArgs::ParameterSet { param: id, value });
             }
             Command::SetStationPoint { x, y, theta } => {
                 self.io.station_point = Pose2 { x, y, theta }
@@ -990,8 +994,11 @@ mod tests {
         );
         let mut saw_change = false;
         while let Some(e) = fsw.events_mut().pop() {
-            saw_change |=
-                e.id == EventId::ModeChanged && e.data == (u32::from(Mode::StationKeep as u8) << 8);
+            saw_change |= e.args
+                == EventArgs::ModeChanged {
+                    from: Mode::StationKeep,
+                    to: Mode::Safe,
+                };
         }
         assert!(saw_change);
     }

@@ -23,7 +23,7 @@
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
 
-use crate::events::{EventId, EventLog, Severity};
+use crate::events::{EventArgs, EventId, EventLog};
 use crate::hw::JOINT_COUNT;
 use crate::params::{ParamId, Params};
 use crate::time::Instant;
@@ -162,6 +162,28 @@ impl MonitorId {
         MonitorId::CycleSlips,
     ];
 
+    /// The monitor for its index.
+    pub const fn from_u8(v: u8) -> Option<MonitorId> {
+        if (v as usize) < MONITOR_COUNT {
+            Some(Self::ALL[v as usize])
+        } else {
+            None
+        }
+    }
+
+    /// Its name (`vision_loss`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            MonitorId::JointLimit => "joint_limit",
+            MonitorId::TorqueSaturation => "torque_saturation",
+            MonitorId::EstimatorDivergence => "estimator_divergence",
+            MonitorId::VisionLoss => "vision_loss",
+            MonitorId::GasLow => "gas_low",
+            MonitorId::ThrusterAnomaly => "thruster_anomaly",
+            MonitorId::CycleSlips => "cycle_slips",
+        }
+    }
+
     /// The event raised when it trips.
     pub const fn event(self) -> EventId {
         match self {
@@ -183,6 +205,12 @@ impl MonitorId {
             }
             _ => Response::Degrade,
         }
+    }
+}
+
+impl core::fmt::Display for MonitorId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -277,52 +305,73 @@ impl Fdir {
         }
     }
 
-    /// The violations of one sample, by monitor, with the event data of each (e.g. the joint).
-    pub fn violations(&self, x: &FdirInputs, p: &Params) -> [(bool, u32); MONITOR_COUNT] {
+    /// The violations of one sample, by monitor, each with the event it raises on tripping
+    /// (naming the joint, the innovation, the pressure, ...).
+    pub fn violations(&self, x: &FdirInputs, p: &Params) -> [(bool, EventArgs); MONITOR_COUNT] {
         let bad = |v: f64, limit: f64| !v.is_finite() || v > limit;
         let margin = p.get(ParamId::JointLimitMargin);
-        let mut joint = (false, 0);
-        let mut torque = (false, 0);
+        let mut joint = None;
+        let mut torque = None;
         for j in 0..JOINT_COUNT {
             let q = x.joint_angle[j];
             let (lo, hi) = self.config.joint_limits[j];
-            if !joint.0 && (!q.is_finite() || q < lo + margin || q > hi - margin) {
-                joint = (true, j as u32);
+            if joint.is_none() && (!q.is_finite() || q < lo + margin || q > hi - margin) {
+                joint = Some(j as u8);
             }
             let t = x.joint_torque_cmd[j];
-            if !torque.0 && (!t.is_finite() || libm::fabs(t) >= p.get(ParamId::TorqueLimit)) {
-                torque = (true, j as u32);
+            if torque.is_none() && (!t.is_finite() || libm::fabs(t) >= p.get(ParamId::TorqueLimit))
+            {
+                torque = Some(j as u8);
             }
         }
         let vision = match x.last_vision {
             None => true,
             Some(t) => x.now.seconds_since(t) > p.get(ParamId::VisionTimeout),
         };
-        let thruster = match x.accel_observed {
-            None => false,
-            Some(a) => {
-                let dx = x.accel_expected[0] - a[0];
-                let dy = x.accel_expected[1] - a[1];
-                bad(
-                    libm::sqrt(dx * dx + dy * dy),
-                    p.get(ParamId::ThrusterAnomalyAccel),
-                )
-            }
-        };
+        let accel_error = x.accel_observed.map(|a| {
+            let dx = x.accel_expected[0] - a[0];
+            let dy = x.accel_expected[1] - a[1];
+            libm::sqrt(dx * dx + dy * dy)
+        });
+        let thruster = accel_error.is_some_and(|e| bad(e, p.get(ParamId::ThrusterAnomalyAccel)));
         [
-            joint,
-            torque,
+            (
+                joint.is_some(),
+                EventArgs::JointLimitApproach {
+                    joint: joint.unwrap_or(0),
+                },
+            ),
+            (
+                torque.is_some(),
+                EventArgs::TorqueSaturation {
+                    joint: torque.unwrap_or(0),
+                },
+            ),
             (
                 bad(x.innovation, p.get(ParamId::EstimatorInnovationLimit)),
-                0,
+                EventArgs::EstimatorDivergence {
+                    innovation: x.innovation as f32,
+                },
             ),
-            (vision, 0),
+            (vision, EventArgs::VisionLoss {}),
             (
                 !x.tank_pressure.is_finite() || x.tank_pressure < p.get(ParamId::GasLowPressure),
-                0,
+                EventArgs::GasLow {
+                    pressure: x.tank_pressure as f32,
+                },
             ),
-            (thruster, 0),
-            (x.new_slips > 0, x.new_slips.min(u64::from(u32::MAX)) as u32),
+            (
+                thruster,
+                EventArgs::ThrusterAnomaly {
+                    accel_error: accel_error.unwrap_or(0.0) as f32,
+                },
+            ),
+            (
+                x.new_slips > 0,
+                EventArgs::SlipsPersistent {
+                    slips: x.new_slips.min(u64::from(u32::MAX)) as u32,
+                },
+            ),
         ]
     }
 
@@ -339,18 +388,14 @@ impl Fdir {
         let mut response = Response::None;
         let mut fault_latched = false;
         for (i, id) in MonitorId::ALL.iter().enumerate() {
-            let (violated, data) = v[i];
+            let (violated, event) = v[i];
             let m = &mut self.monitors[i];
             match m.update(violated) {
                 MonitorState::Tripped => {
-                    let sev = match id.response() {
-                        Response::Safe => Severity::Critical,
-                        _ => Severity::Error,
-                    };
-                    events.emit(id.event(), sev, x.now, data);
+                    events.emit(x.now, event);
                 }
                 MonitorState::Cleared => {
-                    events.emit(EventId::MonitorCleared, Severity::Info, x.now, i as u32);
+                    events.emit(x.now, EventArgs::MonitorCleared { monitor: *id });
                 }
                 _ => {}
             }
@@ -463,7 +508,19 @@ mod tests {
                 }
             }
             let e = ev.pop().unwrap();
-            assert_eq!(e.id, id.event());
+            assert_eq!(e.id(), id.event());
+            // Safe-response monitors raise a critical event, the others an error.
+            let sev = match id.response() {
+                Response::Safe => crate::events::Severity::Critical,
+                _ => crate::events::Severity::Error,
+            };
+            assert_eq!(e.severity(), sev, "{id:?}");
+            if id == MonitorId::JointLimit {
+                assert_eq!(e.args, EventArgs::JointLimitApproach { joint: 2 });
+            }
+            if id == MonitorId::GasLow {
+                assert_eq!(e.args, EventArgs::GasLow { pressure: 4.0e5 });
+            }
             assert!(ev.is_empty());
         }
     }
@@ -481,7 +538,7 @@ mod tests {
         for m in [0, 1, 2, 4, 5] {
             assert!(v[m].0, "{m}: {v:?}");
         }
-        assert_eq!(v[1].1, 3);
+        assert_eq!(v[1].1, EventArgs::TorqueSaturation { joint: 3 });
     }
 
     #[test]
