@@ -18,9 +18,9 @@ use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2, THRUSTER_COUNT};
 use fsw::modes::Mode;
 use plant::{GripperState, RobotSpec};
 use tools::{
-    Arrow, CommandRecord, CommandStage, Disk, FrameTransform, Label, LogError, LogEvent, LogStats,
-    Logger, LoggerOptions, Overflow, Polyline, Rectangle, Rgba, RunMetadata, SceneEntity,
-    SceneUpdate, Severity, TelemetryChannel, TelemetrySpec, standard,
+    Arrow, ChannelOf, CommandRecord, CommandStage, Disk, FrameTransform, Label, LogError, LogEvent,
+    LogStats, Logger, LoggerOptions, Overflow, Polyline, Rectangle, Rgba, RunMetadata, SceneEntity,
+    SceneUpdate, Severity, standard,
 };
 
 use crate::run::{Issued, Report, SeenEvent, TickTiming, Verdict};
@@ -42,25 +42,40 @@ const PLUME_PER_NEWTON: f64 = 0.15;
 /// Topic of the wall-clock measurements (the one topic that differs between identical runs).
 pub const TOPIC_HOST_TIMING: &str = "/telemetry/host_timing";
 
-/// Mode names as the `/telemetry/mode` enumeration writes them.
-pub fn mode_names() -> Vec<&'static str> {
-    Mode::ALL.iter().map(|m| mode_name(*m)).collect()
-}
-
 fn ns(t: f64) -> u64 {
     tools::ns_from_secs(t)
 }
 
+tools::telemetry_channel! {
+    /// `/telemetry/mode`: the FSW mode, an index into the mode names of [`Mode`].
+    pub struct ModeState = ("/telemetry/mode", "freeflyer.Mode") {
+        /// FSW mode
+        mode: enumeration[&Mode::NAMES], "";
+    }
+}
+
+tools::telemetry_channel! {
+    /// `/telemetry/host_timing`: the flight software's tick on the host's wall clock.
+    pub struct HostTiming = (TOPIC_HOST_TIMING, "freeflyer.HostTiming") {
+        /// wall time of the last flight-software tick
+        fsw_tick: scalar, "s";
+        /// longest tick by heaviest group due: fast, medium, slow, health, none
+        fsw_tick_max: array[5], "s";
+        /// mean flight-software tick
+        fsw_tick_mean: scalar, "s";
+    }
+}
+
 struct Channels {
-    base: TelemetryChannel,
-    joints: TelemetryChannel,
-    tracking: TelemetryChannel,
-    momentum: TelemetryChannel,
-    thrusters: TelemetryChannel,
-    resources: TelemetryChannel,
-    mode: TelemetryChannel,
-    timing: TelemetryChannel,
-    host: TelemetryChannel,
+    base: ChannelOf<standard::BaseState>,
+    joints: ChannelOf<standard::Joints<JOINT_COUNT>>,
+    tracking: ChannelOf<standard::Tracking<GRIPPER_COUNT>>,
+    momentum: ChannelOf<standard::Momentum>,
+    thrusters: ChannelOf<standard::Thrusters<THRUSTER_COUNT>>,
+    resources: ChannelOf<standard::Resources>,
+    mode: ChannelOf<ModeState>,
+    timing: ChannelOf<standard::RateGroups>,
+    host: ChannelOf<HostTiming>,
 }
 
 /// The log of one run.
@@ -74,22 +89,6 @@ pub struct RunLog {
     object_radius: Vec<(f64, Vec<[f64; 2]>)>,
     /// Table extent along x and y (m).
     table: [f64; 2],
-}
-
-fn host_timing() -> TelemetrySpec {
-    TelemetrySpec::new(TOPIC_HOST_TIMING, "freeflyer.HostTiming")
-        .scalar(
-            "fsw_tick",
-            "s",
-            "wall time of the last flight-software tick",
-        )
-        .array(
-            "fsw_tick_max",
-            5,
-            "s",
-            "longest tick by heaviest group due: fast, medium, slow, health, none",
-        )
-        .scalar("fsw_tick_mean", "s", "mean flight-software tick")
 }
 
 impl RunLog {
@@ -114,17 +113,16 @@ impl RunLog {
                 ..LoggerOptions::default()
             },
         )?;
-        let modes = mode_names();
         let ch = Channels {
-            base: logger.register_telemetry(standard::base())?,
-            joints: logger.register_telemetry(standard::joints(JOINT_COUNT))?,
-            tracking: logger.register_telemetry(standard::tracking(GRIPPER_COUNT))?,
-            momentum: logger.register_telemetry(standard::momentum())?,
-            thrusters: logger.register_telemetry(standard::thrusters(THRUSTER_COUNT))?,
-            resources: logger.register_telemetry(standard::resources())?,
-            mode: logger.register_telemetry(standard::mode(&modes))?,
-            timing: logger.register_telemetry(standard::timing())?,
-            host: logger.register_telemetry(host_timing())?,
+            base: logger.register_channel()?,
+            joints: logger.register_channel()?,
+            tracking: logger.register_channel()?,
+            momentum: logger.register_channel()?,
+            thrusters: logger.register_channel()?,
+            resources: logger.register_channel()?,
+            mode: logger.register_channel()?,
+            timing: logger.register_channel()?,
+            host: logger.register_channel()?,
         };
         logger.write_run_metadata(&RunMetadata {
             scenario: file.name.clone(),
@@ -318,126 +316,124 @@ impl RunLog {
             let sensors = sim.sensors();
             let b = truth.state.base;
             let bv = truth.state.base_velocity;
-            let mut v = vec![
-                b.x,
-                b.y,
-                b.theta,
-                tlm.base.x,
-                tlm.base.y,
-                tlm.base.theta,
-                bv[0],
-                bv[1],
-                bv[2],
-                tlm.base_velocity[0],
-                tlm.base_velocity[1],
-                tlm.base_velocity[2],
-            ];
-            let r = self.logger.log_telemetry(t_ns, &self.ch.base, &v);
+            let base = standard::BaseState {
+                x_true: b.x,
+                y_true: b.y,
+                theta_true: b.theta,
+                x_est: tlm.base.x,
+                y_est: tlm.base.y,
+                theta_est: tlm.base.theta,
+                vx_true: bv[0],
+                vy_true: bv[1],
+                omega_true: bv[2],
+                vx_est: tlm.base_velocity[0],
+                vy_est: tlm.base_velocity[1],
+                omega_est: tlm.base_velocity[2],
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.base, &base);
             self.keep(r);
 
-            v.clear();
-            v.extend_from_slice(&truth.state.q);
-            v.extend((0..JOINT_COUNT).map(|j| cal.angle(sensors.joint_angle_adc[j])));
-            v.extend_from_slice(&truth.state.qd);
-            v.extend((0..JOINT_COUNT).map(|j| cal.rate(sensors.joint_rate_adc[j])));
-            v.extend_from_slice(&tlm.torque);
-            v.extend_from_slice(&truth.joint_torques);
-            let r = self.logger.log_telemetry(t_ns, &self.ch.joints, &v);
+            let joints = standard::Joints::<JOINT_COUNT> {
+                q_true: truth.state.q,
+                q_meas: core::array::from_fn(|j| cal.angle(sensors.joint_angle_adc[j])),
+                rate_true: truth.state.qd,
+                rate_meas: core::array::from_fn(|j| cal.rate(sensors.joint_rate_adc[j])),
+                torque_cmd: tlm.torque,
+                torque_applied: truth.joint_torques,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.joints, &joints);
             self.keep(r);
 
-            v.clear();
             let controlled = crate::run::tips_controlled(sim.fsw.mode());
-            for a in 0..2 {
-                v.push(if controlled {
-                    dist(truth.tips[a], tlm.tip_desired[a])
-                } else {
-                    0.0
-                });
-            }
             // The carried object's reference point (its centre of mass) against the carry's
             // reference; zero when nothing is carried.
-            match (tlm.object_desired, truth.objects.first()) {
-                (Some(d), Some(o)) => {
-                    v.push(dist(o.com, [d.x, d.y]));
-                    v.push(wrap(o.pose.theta - d.theta));
-                }
-                _ => {
-                    v.push(0.0);
-                    v.push(0.0);
-                }
-            }
-            v.push(dist([b.x, b.y], [station.x, station.y]));
-            v.push(wrap(b.theta - station.theta));
-            let r = self.logger.log_telemetry(t_ns, &self.ch.tracking, &v);
+            let (object_error, object_angle_error) =
+                match (tlm.object_desired, truth.objects.first()) {
+                    (Some(d), Some(o)) => (dist(o.com, [d.x, d.y]), wrap(o.pose.theta - d.theta)),
+                    _ => (0.0, 0.0),
+                };
+            let tracking = standard::Tracking::<GRIPPER_COUNT> {
+                tip_error: core::array::from_fn(|a| {
+                    if controlled {
+                        dist(truth.tips[a], tlm.tip_desired[a])
+                    } else {
+                        0.0
+                    }
+                }),
+                object_error,
+                object_angle_error,
+                base_error: dist([b.x, b.y], [station.x, station.y]),
+                base_angle_error: wrap(b.theta - station.theta),
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.tracking, &tracking);
             self.keep(r);
 
-            v.clear();
-            v.extend_from_slice(&truth.momentum.linear);
-            v.push(truth.momentum.angular);
-            v.extend_from_slice(&l);
-            v.push(h);
-            let r = self.logger.log_telemetry(t_ns, &self.ch.momentum, &v);
+            let momentum = standard::Momentum {
+                linear_x: truth.momentum.linear[0],
+                linear_y: truth.momentum.linear[1],
+                angular: truth.momentum.angular,
+                linear_x_expected: l[0],
+                linear_y_expected: l[1],
+                angular_expected: h,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.momentum, &momentum);
             self.keep(r);
 
-            v.clear();
-            for k in 0..THRUSTER_COUNT {
-                let on = truth.thrusters_firing & (1 << k) != 0;
-                v.push(if on {
-                    self.spec.thrusters[k].thrust
-                } else {
-                    0.0
-                });
-            }
             let valves = sim.actuators().valves;
-            v.extend((0..THRUSTER_COUNT).map(|k| f64::from((valves >> k) & 1)));
-            v.extend_from_slice(&truth.thrust_force);
-            v.push(truth.thrust_torque);
-            let r = self.logger.log_telemetry(t_ns, &self.ch.thrusters, &v);
+            let thrusters = standard::Thrusters::<THRUSTER_COUNT> {
+                thrust: core::array::from_fn(|k| {
+                    if truth.thrusters_firing & (1 << k) != 0 {
+                        self.spec.thrusters[k].thrust
+                    } else {
+                        0.0
+                    }
+                }),
+                valve_cmd: core::array::from_fn(|k| f64::from((valves >> k) & 1)),
+                force_x: truth.thrust_force[0],
+                force_y: truth.thrust_force[1],
+                torque: truth.thrust_torque,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.thrusters, &thrusters);
             self.keep(r);
 
-            v.clear();
-            v.push(cal.pressure(sensors.tank_pressure_adc));
-            v.push(truth.gas_mass);
-            v.push(truth.battery_voltage);
-            v.push(truth.battery_energy / self.spec.battery.capacity);
-            let r = self.logger.log_telemetry(t_ns, &self.ch.resources, &v);
+            let resources = standard::Resources {
+                gas_pressure: cal.pressure(sensors.tank_pressure_adc),
+                gas_mass: truth.gas_mass,
+                battery_voltage: truth.battery_voltage,
+                battery_charge: truth.battery_energy / self.spec.battery.capacity,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.resources, &resources);
             self.keep(r);
 
-            let r =
-                self.logger
-                    .log_telemetry(t_ns, &self.ch.mode, &[f64::from(sim.fsw.mode() as u8)]);
+            let mode = ModeState {
+                mode: sim.fsw.mode() as usize,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.mode, &mode);
             self.keep(r);
 
-            v.clear();
             let sched = sim.fsw.scheduler();
             let groups = [fsw::exec::FAST, fsw::exec::MEDIUM, fsw::exec::SLOW];
-            v.extend(
-                groups
-                    .iter()
-                    .map(|g| sched.stats(*g).map_or(0.0, |s| s.last_exec.as_secs_f64())),
-            );
-            v.extend(
-                groups
-                    .iter()
-                    .map(|g| sched.stats(*g).map_or(0.0, |s| s.max_exec.as_secs_f64())),
-            );
-            v.extend(
-                groups
-                    .iter()
-                    .map(|g| sched.stats(*g).map_or(0.0, |s| s.slips as f64)),
-            );
-            let r = self.logger.log_telemetry(t_ns, &self.ch.timing, &v);
+            let stat = |f: &dyn Fn(&fsw::sched::GroupStats) -> f64| {
+                groups.map(|g| sched.stats(g).map_or(0.0, f))
+            };
+            let rate_groups = standard::RateGroups {
+                exec_time: stat(&|s| s.last_exec.as_secs_f64()),
+                exec_time_max: stat(&|s| s.max_exec.as_secs_f64()),
+                slips: stat(&|s| s.slips as f64),
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.timing, &rate_groups);
             self.keep(r);
 
-            v.clear();
-            v.push(timing.last_by_group.iter().copied().fold(0.0, f64::max));
-            v.extend_from_slice(&timing.max_by_group);
-            v.push(if timing.ticks > 0 {
-                timing.total / timing.ticks as f64
-            } else {
-                0.0
-            });
-            let r = self.logger.log_telemetry(t_ns, &self.ch.host, &v);
+            let host = HostTiming {
+                fsw_tick: timing.last_by_group.iter().copied().fold(0.0, f64::max),
+                fsw_tick_max: timing.max_by_group,
+                fsw_tick_mean: if timing.ticks > 0 {
+                    timing.total / timing.ticks as f64
+                } else {
+                    0.0
+                },
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.host, &host);
             self.keep(r);
         }
     }

@@ -29,6 +29,14 @@ const JET_THRUST: f64 = 1.0;
 const PLUME_PER_NEWTON: f64 = 0.25;
 const MODES: [&str; 3] = ["SAFE", "STATION_KEEP", "TRACK"];
 
+tools::telemetry_channel! {
+    /// `/telemetry/mode` with the demo's modes.
+    struct ModeState = ("/telemetry/mode", "freeflyer.Mode") {
+        /// FSW mode
+        mode: enumeration[&MODES], "";
+    }
+}
+
 /// The run's state at time `t` (s), made up to look plausible.
 struct State {
     base: [f64; 3],
@@ -254,12 +262,12 @@ fn run(path: &str) -> Result<(), tools::LogError> {
         "application/toml",
         b"name = \"demo\"\n".to_vec(),
     )?;
-    let base = logger.register_telemetry(standard::base())?;
-    let joints = logger.register_telemetry(standard::joints(4))?;
-    let tracking = logger.register_telemetry(standard::tracking(2))?;
-    let momentum = logger.register_telemetry(standard::momentum())?;
-    let thrusters = logger.register_telemetry(standard::thrusters(8))?;
-    let mode = logger.register_telemetry(standard::mode(&MODES))?;
+    let base = logger.register_channel::<standard::BaseState>()?;
+    let joints = logger.register_channel::<standard::Joints<4>>()?;
+    let tracking = logger.register_channel::<standard::Tracking<2>>()?;
+    let momentum = logger.register_channel::<standard::Momentum>()?;
+    let thrusters = logger.register_channel::<standard::Thrusters<8>>()?;
+    let mode = logger.register_channel::<ModeState>()?;
 
     let started = Instant::now();
     let duration = 20.0; // s
@@ -275,46 +283,48 @@ fn run(path: &str) -> Result<(), tools::LogError> {
             logger.log_transforms(t_ns, transforms(&s))?;
             logger.log_scene(t_ns, scene(&s, t))?;
         }
-        logger.log_telemetry(
-            t_ns,
-            &base,
-            &[
-                s.base[0],
-                s.base[1],
-                s.base[2],
-                s.base[0] + 0.002 * (7.0 * t).sin(),
-                s.base[1] + 0.002 * (5.0 * t).cos(),
-                s.base[2],
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-            ],
-        )?;
-        let mut j = Vec::with_capacity(24);
-        j.extend_from_slice(&s.q);
-        j.extend(s.q.iter().map(|q| q + 0.001));
-        j.extend([0.0; 4]);
-        j.extend([0.0; 4]);
-        j.extend(s.q.iter().map(|q| -0.5 * q));
-        j.extend(s.q.iter().map(|q| (-0.5 * q).clamp(-0.4, 0.4)));
-        logger.log_telemetry(t_ns, &joints, &j)?;
+        let estimate_x = s.base[0] + 0.002 * (7.0 * t).sin();
+        let estimate_y = s.base[1] + 0.002 * (5.0 * t).cos();
+        let sample = standard::BaseState {
+            x_true: s.base[0],
+            y_true: s.base[1],
+            theta_true: s.base[2],
+            x_est: estimate_x,
+            y_est: estimate_y,
+            theta_est: s.base[2],
+            ..Default::default()
+        };
+        logger.log_sample(t_ns, &base, &sample)?;
+        let sample = standard::Joints::<4> {
+            q_true: s.q,
+            q_meas: s.q.map(|q| q + 0.001),
+            torque_cmd: s.q.map(|q| -0.5 * q),
+            torque_applied: s.q.map(|q| (-0.5 * q).clamp(-0.4, 0.4)),
+            ..Default::default()
+        };
+        logger.log_sample(t_ns, &joints, &sample)?;
         let e = 0.01 * (-0.3 * t).exp();
-        logger.log_telemetry(t_ns, &tracking, &[e, 1.5 * e, 0.0, 0.0, 0.5 * e, 0.0])?;
+        let sample = standard::Tracking::<2> {
+            tip_error: [e, 1.5 * e],
+            base_error: 0.5 * e,
+            ..Default::default()
+        };
+        logger.log_sample(t_ns, &tracking, &sample)?;
         let h = 0.05 * (t / duration);
-        logger.log_telemetry(t_ns, &momentum, &[0.0, 0.0, h, 0.0, 0.0, h])?;
-        let mut th: Vec<f64> = s
-            .jets
-            .iter()
-            .map(|on| JET_THRUST * f64::from(u8::from(*on)))
-            .collect();
-        th.extend(s.jets.iter().map(|on| f64::from(u8::from(*on))));
-        th.extend([0.0, 0.0, 0.0]);
-        logger.log_telemetry(t_ns, &thrusters, &th)?;
+        let sample = standard::Momentum {
+            angular: h,
+            angular_expected: h,
+            ..Default::default()
+        };
+        logger.log_sample(t_ns, &momentum, &sample)?;
+        let sample = standard::Thrusters::<8> {
+            thrust: s.jets.map(|on| JET_THRUST * f64::from(u8::from(on))),
+            valve_cmd: s.jets.map(|on| f64::from(u8::from(on))),
+            ..Default::default()
+        };
+        logger.log_sample(t_ns, &thrusters, &sample)?;
         let m = mode_index(t);
-        logger.log_telemetry(t_ns, &mode, &[m as f64])?;
+        logger.log_sample(t_ns, &mode, &ModeState { mode: m })?;
         if m != last_mode {
             logger.log_event(
                 t_ns,

@@ -11,7 +11,7 @@
 //! | `/scene` | `foxglove.SceneUpdate` | table, base, links, grippers, plumes, objects, paths |
 //! | `/events` | `foxglove.Log` | mode changes, FDIR, verdicts, with severity |
 //! | `/commands` | `freeflyer.CommandRecord` | each command and its ack or rejection |
-//! | `/telemetry/...` | declared by [`TelemetrySpec`] | named f64 fields for plots |
+//! | `/telemetry/...` | declared by [`telemetry_channel!`] | named f64 fields for plots |
 //!
 //! plus a metadata record per run ([`RunMetadata`]), attachments (scenario and robot files) and,
 //! on finishing, a `freeflyer.logger` metadata record with the message and drop counts.
@@ -91,7 +91,9 @@ pub use scene::{
     Arrow, Disk, FrameTransform, Label, Name, Polyline, Primitive, Rectangle, Rgba, SceneEntity,
     SceneUpdate,
 };
-pub use telemetry::{FieldKind, SpecError, TelemetryChannel, TelemetryField, TelemetrySpec};
+pub use telemetry::{
+    Channel, ChannelOf, FieldKind, SpecError, TelemetryChannel, TelemetryField, TelemetrySpec,
+};
 
 /// Nanoseconds in `seconds` (s), rounded to the nearest; negative and NaN give 0.
 pub fn ns_from_secs(seconds: f64) -> u64 {

@@ -11,6 +11,8 @@ use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
+use crate::telemetry::{Channel, ChannelOf};
+
 use mcap::records::MessageHeader;
 use mcap::{Attachment, McapError, WriteOptions, Writer};
 
@@ -367,6 +369,32 @@ impl Logger {
             });
         }
         self.offer(Record::Telemetry(t_ns, channel.index, values.to_vec()))
+    }
+
+    /// Logs a typed sample of channel `C` at `t_ns`, its fields laid out by its declaration.
+    pub fn log_sample<C: Channel>(
+        &self,
+        t_ns: u64,
+        channel: &ChannelOf<C>,
+        sample: &C,
+    ) -> Result<(), LogError> {
+        let ch = channel.untyped();
+        let mut values = Vec::with_capacity(ch.sample_len);
+        sample.values(&mut values);
+        if values.len() != ch.sample_len {
+            return Err(LogError::SampleLength {
+                topic: ch.topic.clone(),
+                expected: ch.sample_len,
+                got: values.len(),
+            });
+        }
+        self.offer(Record::Telemetry(t_ns, ch.index, values))
+    }
+
+    /// Declares the typed telemetry channel `C` ([`Channel::spec`]). Waits for room in the
+    /// queue: call it before the loop.
+    pub fn register_channel<C: Channel>(&self) -> Result<ChannelOf<C>, LogError> {
+        self.register_telemetry(C::spec()).map(ChannelOf::new)
     }
 
     /// Declares a telemetry channel. Waits for room in the queue: call it before the loop.

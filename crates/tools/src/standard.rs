@@ -1,150 +1,182 @@
-//! The run's standard telemetry channels. `assets/foxglove/layout.json` plots these topics and
-//! fields, and a test checks that every path it plots is declared here; add fields freely, but
-//! rename one only together with the layout.
+//! The run's standard telemetry channels, each a struct declared with
+//! [`telemetry_channel!`](crate::telemetry_channel): fill a sample's fields by name and log it
+//! with [`Logger::log_sample`](crate::Logger::log_sample). `assets/foxglove/layout.json` plots
+//! these topics and fields, and a test checks that every path it plots is declared here; add
+//! fields freely, but rename one only together with the layout. (`/telemetry/mode`, whose
+//! names are the flight software's modes, is declared where those are known.)
 //!
 //! Joints are ordered arm 0 shoulder, arm 0 elbow, arm 1 shoulder, arm 1 elbow (and so on for
-//! more arms); thrusters in the robot file's order. Values are logged as a flat `&[f64]` in the
-//! order the fields are declared (see [`TelemetrySpec::sample_len`]).
+//! more arms); thrusters in the robot file's order.
 
-use crate::telemetry::TelemetrySpec;
-
-/// `/telemetry/base`: base pose and velocity, plant truth and FSW estimate.
-pub fn base() -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/base", "freeflyer.BaseState")
-        .scalar("x_true", "m", "base x, plant truth")
-        .scalar("y_true", "m", "base y, plant truth")
-        .scalar("theta_true", "rad", "base heading, plant truth")
-        .scalar("x_est", "m", "base x, FSW estimate")
-        .scalar("y_est", "m", "base y, FSW estimate")
-        .scalar("theta_est", "rad", "base heading, FSW estimate")
-        .scalar("vx_true", "m/s", "base x velocity, plant truth")
-        .scalar("vy_true", "m/s", "base y velocity, plant truth")
-        .scalar("omega_true", "rad/s", "base angular velocity, plant truth")
-        .scalar("vx_est", "m/s", "base x velocity, FSW estimate")
-        .scalar("vy_est", "m/s", "base y velocity, FSW estimate")
-        .scalar("omega_est", "rad/s", "base angular velocity, FSW estimate")
+crate::telemetry_channel! {
+    /// `/telemetry/base`: base pose and velocity, plant truth and FSW estimate.
+    pub struct BaseState = ("/telemetry/base", "freeflyer.BaseState") {
+        /// base x, plant truth
+        x_true: scalar, "m";
+        /// base y, plant truth
+        y_true: scalar, "m";
+        /// base heading, plant truth
+        theta_true: scalar, "rad";
+        /// base x, FSW estimate
+        x_est: scalar, "m";
+        /// base y, FSW estimate
+        y_est: scalar, "m";
+        /// base heading, FSW estimate
+        theta_est: scalar, "rad";
+        /// base x velocity, plant truth
+        vx_true: scalar, "m/s";
+        /// base y velocity, plant truth
+        vy_true: scalar, "m/s";
+        /// base angular velocity, plant truth
+        omega_true: scalar, "rad/s";
+        /// base x velocity, FSW estimate
+        vx_est: scalar, "m/s";
+        /// base y velocity, FSW estimate
+        vy_est: scalar, "m/s";
+        /// base angular velocity, FSW estimate
+        omega_est: scalar, "rad/s";
+    }
 }
 
-/// `/telemetry/joints`: angles, rates and torques of `joints` joints.
-pub fn joints(joints: usize) -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/joints", "freeflyer.Joints")
-        .array("q_true", joints, "rad", "joint angles, plant truth")
-        .array(
-            "q_meas",
-            joints,
-            "rad",
-            "joint angles, RVDT as read by the FSW",
-        )
-        .array("rate_true", joints, "rad/s", "joint rates, plant truth")
-        .array(
-            "rate_meas",
-            joints,
-            "rad/s",
-            "joint rates, tachometer as read by the FSW",
-        )
-        .array(
-            "torque_cmd",
-            joints,
-            "N·m",
-            "motor torques commanded by the FSW",
-        )
-        .array(
-            "torque_applied",
-            joints,
-            "N·m",
-            "motor torques applied by the plant (limited)",
-        )
+crate::telemetry_channel! {
+    /// `/telemetry/joints`: angles, rates and torques of `J` joints.
+    pub struct Joints<const J: usize> = ("/telemetry/joints", "freeflyer.Joints") {
+        /// joint angles, plant truth
+        q_true: array[J], "rad";
+        /// joint angles, RVDT as read by the FSW
+        q_meas: array[J], "rad";
+        /// joint rates, plant truth
+        rate_true: array[J], "rad/s";
+        /// joint rates, tachometer as read by the FSW
+        rate_meas: array[J], "rad/s";
+        /// motor torques commanded by the FSW
+        torque_cmd: array[J], "N·m";
+        /// motor torques applied by the plant (limited)
+        torque_applied: array[J], "N·m";
+    }
 }
 
-/// `/telemetry/tracking`: tracking errors of `arms` tips, the carried object and the base.
-pub fn tracking(arms: usize) -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/tracking", "freeflyer.Tracking")
-        .array(
-            "tip_error",
-            arms,
-            "m",
-            "tip distance from its desired point, per arm",
-        )
-        .scalar(
-            "object_error",
-            "m",
-            "object distance from its desired position",
-        )
-        .scalar("object_angle_error", "rad", "object heading error")
-        .scalar("base_error", "m", "base distance from its desired position")
-        .scalar("base_angle_error", "rad", "base heading error")
+crate::telemetry_channel! {
+    /// `/telemetry/tracking`: tracking errors of `A` tips, the carried object and the base.
+    pub struct Tracking<const A: usize> = ("/telemetry/tracking", "freeflyer.Tracking") {
+        /// tip distance from its desired point, per arm
+        tip_error: array[A], "m";
+        /// object distance from its desired position
+        object_error: scalar, "m";
+        /// object heading error
+        object_angle_error: scalar, "rad";
+        /// base distance from its desired position
+        base_error: scalar, "m";
+        /// base heading error
+        base_angle_error: scalar, "rad";
+    }
 }
 
-/// `/telemetry/momentum`: system momentum about the centre of mass, from plant truth.
-pub fn momentum() -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/momentum", "freeflyer.Momentum")
-        .scalar("linear_x", "kg·m/s", "linear momentum, x")
-        .scalar("linear_y", "kg·m/s", "linear momentum, y")
-        .scalar("angular", "kg·m²/s", "central angular momentum")
-        .scalar(
-            "linear_x_expected",
-            "kg·m/s",
-            "x momentum from the commanded thrust impulse",
-        )
-        .scalar(
-            "linear_y_expected",
-            "kg·m/s",
-            "y momentum from the commanded thrust impulse",
-        )
-        .scalar(
-            "angular_expected",
-            "kg·m²/s",
-            "angular momentum from the commanded impulse",
-        )
+crate::telemetry_channel! {
+    /// `/telemetry/momentum`: system momentum about the centre of mass, from plant truth.
+    pub struct Momentum = ("/telemetry/momentum", "freeflyer.Momentum") {
+        /// linear momentum, x
+        linear_x: scalar, "kg·m/s";
+        /// linear momentum, y
+        linear_y: scalar, "kg·m/s";
+        /// central angular momentum
+        angular: scalar, "kg·m²/s";
+        /// x momentum from the commanded thrust impulse
+        linear_x_expected: scalar, "kg·m/s";
+        /// y momentum from the commanded thrust impulse
+        linear_y_expected: scalar, "kg·m/s";
+        /// angular momentum from the commanded impulse
+        angular_expected: scalar, "kg·m²/s";
+    }
 }
 
-/// `/telemetry/thrusters`: per-thruster thrust and valve state, and their resultant.
-pub fn thrusters(thrusters: usize) -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/thrusters", "freeflyer.Thrusters")
-        .array(
-            "thrust",
-            thrusters,
-            "N",
-            "thrust produced by each jet (plant)",
-        )
-        .array(
-            "valve_cmd",
-            thrusters,
-            "",
-            "valve commanded open (1) or shut (0)",
-        )
-        .scalar("force_x", "N", "resultant thrust on the base, world x")
-        .scalar("force_y", "N", "resultant thrust on the base, world y")
-        .scalar(
-            "torque",
-            "N·m",
-            "resultant thrust torque about the base centre",
-        )
+crate::telemetry_channel! {
+    /// `/telemetry/thrusters`: per-thruster thrust and valve state of `T` jets, and their
+    /// resultant.
+    pub struct Thrusters<const T: usize> = ("/telemetry/thrusters", "freeflyer.Thrusters") {
+        /// thrust produced by each jet (plant)
+        thrust: array[T], "N";
+        /// valve commanded open (1) or shut (0)
+        valve_cmd: array[T], "";
+        /// resultant thrust on the base, world x
+        force_x: scalar, "N";
+        /// resultant thrust on the base, world y
+        force_y: scalar, "N";
+        /// resultant thrust torque about the base centre
+        torque: scalar, "N·m";
+    }
 }
 
-/// `/telemetry/resources`: gas and battery.
-pub fn resources() -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/resources", "freeflyer.Resources")
-        .scalar("gas_pressure", "Pa", "tank pressure as read by the FSW")
-        .scalar("gas_mass", "kg", "gas left in the tank, plant truth")
-        .scalar("battery_voltage", "V", "battery voltage")
-        .scalar("battery_charge", "", "battery charge left, fraction 0..1")
+crate::telemetry_channel! {
+    /// `/telemetry/resources`: gas and battery.
+    pub struct Resources = ("/telemetry/resources", "freeflyer.Resources") {
+        /// tank pressure as read by the FSW
+        gas_pressure: scalar, "Pa";
+        /// gas left in the tank, plant truth
+        gas_mass: scalar, "kg";
+        /// battery voltage
+        battery_voltage: scalar, "V";
+        /// battery charge left, fraction 0..1
+        battery_charge: scalar, "";
+    }
 }
 
-/// `/telemetry/mode`: the FSW mode, an index into `modes` (the FSW's mode names).
-pub fn mode(modes: &[&str]) -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/mode", "freeflyer.Mode").enumeration("mode", modes, "FSW mode")
+crate::telemetry_channel! {
+    /// `/telemetry/timing`: execution time and slips of each rate group, ordered fast, medium,
+    /// slow.
+    pub struct RateGroups = ("/telemetry/timing", "freeflyer.RateGroups") {
+        /// last execution time per rate group
+        exec_time: array[3], "s";
+        /// longest execution time so far per rate group
+        exec_time_max: array[3], "s";
+        /// deadlines missed so far per rate group
+        slips: array[3], "";
+    }
 }
 
-/// `/telemetry/timing`: execution time and slips of each rate group, ordered fast, medium, slow.
-pub fn timing() -> TelemetrySpec {
-    TelemetrySpec::new("/telemetry/timing", "freeflyer.RateGroups")
-        .array("exec_time", 3, "s", "last execution time per rate group")
-        .array(
-            "exec_time_max",
-            3,
-            "s",
-            "longest execution time so far per rate group",
-        )
-        .array("slips", 3, "", "deadlines missed so far per rate group")
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Channel, FieldKind, TelemetrySpec};
+
+    fn check<C: Channel + Default>() -> TelemetrySpec {
+        let spec = C::spec();
+        spec.validate().unwrap();
+        let mut v = Vec::new();
+        C::default().values(&mut v);
+        assert_eq!(v.len(), spec.sample_len(), "{}", spec.topic);
+        for f in &spec.fields {
+            assert!(!f.description.is_empty(), "{}.{}", spec.topic, f.name);
+        }
+        spec
+    }
+
+    #[test]
+    fn declarations_make_valid_specs_of_the_right_length() {
+        check::<BaseState>();
+        let joints = check::<Joints<4>>();
+        assert_eq!(joints.fields[0].kind, FieldKind::Array(4));
+        assert_eq!(joints.fields[0].description, "joint angles, plant truth");
+        assert_eq!(joints.fields[4].unit, "N·m");
+        check::<Tracking<2>>();
+        check::<Momentum>();
+        assert_eq!(check::<Thrusters<8>>().sample_len(), 19);
+        check::<Resources>();
+        check::<RateGroups>();
+    }
+
+    #[test]
+    fn values_follow_the_declaration_not_the_literal() {
+        // Fields written in another order than declared still land in declaration order.
+        let s = Tracking::<2> {
+            base_angle_error: 5.0,
+            base_error: 4.0,
+            object_angle_error: 3.0,
+            object_error: 2.0,
+            tip_error: [0.0, 1.0],
+        };
+        let mut v = Vec::new();
+        s.values(&mut v);
+        assert_eq!(v, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+    }
 }

@@ -1,5 +1,12 @@
 //! Telemetry channels for plots: a named struct of f64 scalars, fixed-length f64 arrays and
-//! enumerations, declared once and then logged as a flat `&[f64]` in declaration order.
+//! enumerations, declared once.
+//!
+//! [`telemetry_channel!`](crate::telemetry_channel) declares a channel as a struct: it
+//! generates the struct (one field per channel field, filled by name), its [`TelemetrySpec`]
+//! and the flattening of a sample into the declaration's order ([`Channel`]); log it with
+//! [`Logger::register_channel`](crate::Logger::register_channel) and
+//! [`Logger::log_sample`](crate::Logger::log_sample). Underneath, a sample is a flat `&[f64]` in
+//! declaration order ([`Logger::log_telemetry`](crate::Logger::log_telemetry)).
 //!
 //! A sample on `/telemetry/joints` with fields `q` (array of 4) and `mode` (enumeration) is written
 //! as `{"timestamp":{"sec":..,"nsec":..},"q":[..4 numbers..],"mode":2,"mode_name":"HOLD"}`; plot
@@ -176,4 +183,111 @@ impl TelemetryChannel {
     pub fn sample_len(&self) -> usize {
         self.sample_len
     }
+}
+
+/// A typed telemetry sample: its channel's declaration and its values in declaration order.
+/// Implemented by [`telemetry_channel!`](crate::telemetry_channel).
+pub trait Channel {
+    /// The channel's declaration.
+    fn spec() -> TelemetrySpec;
+    /// Appends this sample's values in declaration order.
+    fn values(&self, out: &mut Vec<f64>);
+}
+
+/// Handle to a registered typed channel `C`, returned by
+/// [`Logger::register_channel`](crate::Logger::register_channel).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelOf<C> {
+    channel: TelemetryChannel,
+    sample: std::marker::PhantomData<fn(&C)>,
+}
+
+impl<C> ChannelOf<C> {
+    pub(crate) fn new(channel: TelemetryChannel) -> Self {
+        Self {
+            channel,
+            sample: std::marker::PhantomData,
+        }
+    }
+
+    /// The channel underneath.
+    pub fn untyped(&self) -> &TelemetryChannel {
+        &self.channel
+    }
+}
+
+/// Declares a telemetry channel as a struct whose fields are its fields:
+///
+/// ```
+/// tools::telemetry_channel! {
+///     /// `/telemetry/arm`: one arm.
+///     pub struct Arm<const J: usize> = ("/telemetry/arm", "example.Arm") {
+///         /// Joint angles.
+///         q: array[J], "rad";
+///         /// Tip speed.
+///         speed: scalar, "m/s";
+///         /// Controller state.
+///         state: enumeration[&["OFF", "ON"]], "";
+///     }
+/// }
+/// let sample = Arm::<2> { q: [0.1, 0.2], speed: 0.5, state: 1 };
+/// # let _ = sample;
+/// ```
+///
+/// A `scalar` field is an `f64`, an `array[N]` field `[f64; N]` (N a literal or one of the
+/// struct's `const` parameters), an `enumeration[NAMES]` field a `usize` index into the
+/// `&[&str]` expression `NAMES`. Each field's doc comment is its description in the schema. The
+/// struct implements [`Channel`] and `Default` (zeros).
+#[macro_export]
+macro_rules! telemetry_channel {
+    (
+        $(#[doc = $doc:literal])*
+        $vis:vis struct $name:ident $(<$(const $n:ident: usize),+>)? = ($topic:expr, $schema:expr) {
+            $( $(#[doc = $fdoc:literal])* $field:ident: $kind:ident $([$arg:expr])?, $unit:literal; )*
+        }
+    ) => {
+        $(#[doc = $doc])*
+        #[derive(Debug, Clone, PartialEq)]
+        $vis struct $name $(<$(const $n: usize),+>)? {
+            $( $(#[doc = $fdoc])* pub $field: $crate::telemetry_channel!(@type $kind $([$arg])?), )*
+        }
+
+        impl $(<$(const $n: usize),+>)? ::core::default::Default for $name $(<$($n),+>)? {
+            fn default() -> Self {
+                Self { $( $field: $crate::telemetry_channel!(@zero $kind $([$arg])?), )* }
+            }
+        }
+
+        impl $(<$(const $n: usize),+>)? $crate::Channel for $name $(<$($n),+>)? {
+            fn spec() -> $crate::TelemetrySpec {
+                let spec = $crate::TelemetrySpec::new($topic, $schema);
+                $( let spec = $crate::telemetry_channel!(
+                    @spec spec, $field, $kind $([$arg])?, $unit, concat!($($fdoc),*).trim()
+                ); )*
+                spec
+            }
+
+            fn values(&self, out: &mut ::std::vec::Vec<f64>) {
+                $( $crate::telemetry_channel!(@push out, self.$field, $kind); )*
+            }
+        }
+    };
+    (@type scalar) => { f64 };
+    (@type array [$n:expr]) => { [f64; $n] };
+    (@type enumeration [$names:expr]) => { usize };
+    (@zero scalar) => { 0.0 };
+    (@zero array [$n:expr]) => { [0.0; $n] };
+    (@zero enumeration [$names:expr]) => { 0 };
+    (@spec $s:ident, $f:ident, scalar, $unit:literal, $d:expr) => {
+        $s.scalar(stringify!($f), $unit, $d)
+    };
+    (@spec $s:ident, $f:ident, array [$n:expr], $unit:literal, $d:expr) => {
+        $s.array(stringify!($f), $n, $unit, $d)
+    };
+    (@spec $s:ident, $f:ident, enumeration [$names:expr], $unit:literal, $d:expr) => {
+        $s.enumeration(stringify!($f), $names, $d)
+    };
+    (@push $out:ident, $v:expr, scalar) => { $out.push($v) };
+    (@push $out:ident, $v:expr, array) => { $out.extend_from_slice(&$v) };
+    (@push $out:ident, $v:expr, enumeration) => { $out.push($v as f64) };
 }

@@ -7,7 +7,15 @@ use std::collections::BTreeSet;
 
 use common::{read_file, read_messages, scratch_dir};
 use serde_json::Value;
-use tools::{LogEvent, Logger, LoggerOptions, Severity, standard};
+use tools::{Channel, LogEvent, Logger, LoggerOptions, Severity, TelemetrySpec, standard};
+
+tools::telemetry_channel! {
+    /// `/telemetry/mode` as the binary declares it, with stand-in mode names.
+    struct ModeState = ("/telemetry/mode", "freeflyer.Mode") {
+        /// FSW mode
+        mode: enumeration[&["SAFE", "HOLD", "TRACK"]], "";
+    }
+}
 
 const LAYOUT: &str = include_str!("../../../assets/foxglove/layout.json");
 const PANEL_TYPES: [&str; 4] = ["3D", "Plot", "StateTransitions", "RosOut"];
@@ -99,15 +107,15 @@ fn layout_plots_fields_the_standard_channels_write() {
     let dir = scratch_dir("layout");
     let file = dir.join("standard.mcap");
     let logger = Logger::create(&file, LoggerOptions::default()).expect("create");
-    let specs = [
-        standard::base(),
-        standard::joints(4),
-        standard::tracking(2),
-        standard::momentum(),
-        standard::thrusters(8),
-        standard::resources(),
-        standard::mode(&["SAFE", "HOLD", "TRACK"]),
-        standard::timing(),
+    let specs: [TelemetrySpec; 8] = [
+        standard::BaseState::spec(),
+        standard::Joints::<4>::spec(),
+        standard::Tracking::<2>::spec(),
+        standard::Momentum::spec(),
+        standard::Thrusters::<8>::spec(),
+        standard::Resources::spec(),
+        ModeState::spec(),
+        standard::RateGroups::spec(),
     ];
     for spec in specs {
         let len = spec.sample_len();

@@ -479,6 +479,57 @@ fn scene_primitives_become_foxglove_primitives() {
     assert_eq!(later["deletions"][0]["type"], 0);
 }
 
+tools::telemetry_channel! {
+    /// A channel with every field kind, a const size among them.
+    struct Probe<const N: usize> = ("/telemetry/probe", "freeflyer.Probe") {
+        /// an array
+        pair: array[N], "m";
+        /// a scalar
+        speed: scalar, "m/s";
+        /// an enumeration
+        mode: enumeration[&["SAFE", "HOLD", "TRACK"]], "";
+    }
+}
+
+/// A typed sample's fields, filled by name, land under their names with their declarations.
+#[test]
+fn typed_samples_land_in_their_fields() {
+    let dir = scratch_dir("typed");
+    let path = dir.join("typed.mcap");
+    let logger = Logger::create(&path, LoggerOptions::default()).expect("create");
+    let channel = logger.register_channel::<Probe<2>>().expect("register");
+    assert_eq!(channel.untyped().sample_len(), 4);
+    let sample = Probe::<2> {
+        mode: 2,
+        speed: -0.5,
+        pair: [3.0, 4.0],
+    };
+    logger.log_sample(10, &channel, &sample).expect("sample");
+    logger
+        .log_sample(20, &channel, &Probe::default())
+        .expect("sample");
+    logger.finish().expect("finish");
+    let msgs = messages_on(&path, "/telemetry/probe");
+    assert_eq!(msgs.len(), 2);
+    assert_eq!(msgs[0]["pair"], serde_json::json!([3.0, 4.0]));
+    assert_eq!(msgs[0]["speed"], -0.5);
+    assert_eq!(
+        (msgs[0]["mode"].clone(), msgs[0]["mode_name"].clone()),
+        (2.into(), "TRACK".into())
+    );
+    assert_eq!(msgs[1]["pair"], serde_json::json!([0.0, 0.0]));
+    let schema = read_messages(&read_file(&path))
+        .into_iter()
+        .find(|m| m.topic == "/telemetry/probe")
+        .expect("message")
+        .schema;
+    assert_eq!(schema["title"], "freeflyer.Probe");
+    assert_eq!(
+        schema["properties"]["speed"]["description"],
+        "a scalar [m/s]"
+    );
+}
+
 #[test]
 fn telemetry_values_land_in_named_fields() {
     let dir = scratch_dir("telemetry");
