@@ -604,7 +604,16 @@ impl RunLog {
                 LogEvent::new(
                     sev,
                     "scenario",
-                    format!("{:?}: {}: {measured} ({})", o.verdict, o.label, o.threshold),
+                    format!(
+                        "{}: {}: {measured} ({})",
+                        match o.verdict {
+                            Verdict::Pass => "passed",
+                            Verdict::Fail => "failed",
+                            Verdict::NotApplicable => "not judged",
+                        },
+                        o.label,
+                        o.threshold
+                    ),
                 ),
             );
         }

@@ -662,7 +662,7 @@ fn timed(t: &toml::Table, params: &mut Params) -> Result<TimedAction, (String, S
         })?;
         let c = command(spec, value).map_err(|(f, r)| (format!("{here}{f}"), r))?;
         c.check(params)
-            .map_err(|r| argument_error(&c, value, &here, r))?;
+            .map_err(|r| argument_error(&c, value, &here, r, params))?;
         if let Command::SetParam { param, value } = c {
             // Checked against the same bounds just above.
             let _ = params.set(param, value);
@@ -815,7 +815,13 @@ fn dimension(unit: &str) -> Option<units::Dim> {
 }
 
 /// An argument the flight software would refuse, at its field, with its value and range.
-fn argument_error(c: &Command, v: &toml::Value, here: &str, r: Reject) -> (String, String) {
+fn argument_error(
+    c: &Command,
+    v: &toml::Value,
+    here: &str,
+    r: Reject,
+    params: &Params,
+) -> (String, String) {
     let Reject::BadArgument { arg, why } = r else {
         return (
             here.to_string(),
@@ -864,6 +870,17 @@ fn argument_error(c: &Command, v: &toml::Value, here: &str, r: Reject) -> (Strin
                     "{shown} is outside the bounds of {param}, {} to {} {unit}",
                     param.spec().min,
                     param.spec().max
+                ),
+                (
+                    ArgKind::Real {
+                        range: fsw::cmd::Range::UpToParam { max, .. },
+                        ..
+                    },
+                    _,
+                ) => format!(
+                    "{shown} is outside the command's range {} ({max} is {} {unit} by then)",
+                    spec.range_text().map_or(String::new(), |t| t.to_string()),
+                    params.get(max)
                 ),
                 _ => match spec.range_text() {
                     Some(range) => format!("{shown} is outside the command's range {range}"),

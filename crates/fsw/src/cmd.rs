@@ -810,6 +810,7 @@ impl ArgError {
     }
 }
 
+/// Completes "argument `x` of set_station_point ...".
 impl fmt::Display for ArgError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
@@ -819,6 +820,8 @@ impl fmt::Display for ArgError {
         })
     }
 }
+
+impl core::error::Error for ArgError {}
 
 /// Why a packet was rejected. [`Reject::code`] is its number on the downlink.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -994,6 +997,21 @@ pub struct Rejection {
     pub seq: Option<u16>,
     /// Why.
     pub reason: Reject,
+}
+
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.seq {
+            Some(seq) => write!(f, "command with sequence {seq} rejected: {}", self.reason),
+            None => write!(f, "packet rejected: {}", self.reason),
+        }
+    }
+}
+
+impl core::error::Error for Rejection {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        Some(&self.reason)
+    }
 }
 
 /// The answer to the ground for one packet.
@@ -1695,6 +1713,14 @@ mod tests {
         assert_eq!(
             std::format!("{}", Reject::NotInMode(Mode::Idle)),
             "the command is not allowed in mode idle"
+        );
+        let r = Rejection {
+            seq: Some(4),
+            reason: Reject::Duplicate,
+        };
+        assert_eq!(
+            std::format!("{r}"),
+            "command with sequence 4 rejected: the sequence number repeats the last accepted one"
         );
     }
 
