@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use fsw::cmd::{Command, Response};
 use fsw::control::ControlConfig;
-use fsw::events::{EventId, Severity};
+use fsw::events::{Event, EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
@@ -109,8 +109,8 @@ pub struct SeenEvent {
     pub id: EventId,
     /// How serious.
     pub severity: Severity,
-    /// Its data word.
-    pub data: u32,
+    /// Its arguments.
+    pub args: EventArgs,
 }
 
 /// Whether a criterion held.
@@ -191,6 +191,8 @@ pub struct Report {
     pub event_counts: BTreeMap<String, u32>,
     /// Commands accepted and rejected.
     pub commands: (u32, u32),
+    /// Downlinked events the event dictionary could not read (0 unless the codec is broken).
+    pub undecodable_events: u32,
 }
 
 impl Report {
@@ -205,46 +207,16 @@ impl Report {
 pub struct Issued {
     /// Time sent (s).
     pub t: f64,
-    /// Name, e.g. `SET_MODE`.
+    /// Name in the command dictionary, e.g. `set_mode`.
     pub name: &'static str,
     /// Arguments as text.
     pub args: String,
 }
 
-/// The name and argument text of a command, for the log and the summary.
+/// The name and argument text of a command (`move_object`, `dx=0.0500 m dy=...`), from the
+/// command dictionary, for the log and the summary.
 pub fn describe(cmd: &Command) -> (&'static str, String) {
-    match cmd {
-        Command::NoOp => ("NOOP", String::new()),
-        Command::SetMode(m) => ("SET_MODE", format!("mode={}", mode_name(*m))),
-        Command::SetParam { id, value } => (
-            "SET_PARAM",
-            format!("{}={value} {}", id.spec().name, id.spec().unit),
-        ),
-        Command::SetStationPoint(p) => (
-            "SET_STATION_POINT",
-            format!("x={:.4} m y={:.4} m theta={:.4} rad", p.x, p.y, p.theta),
-        ),
-        Command::Gripper { index, extend } => (
-            "GRIPPER",
-            format!(
-                "index={index} {}",
-                if *extend { "extend" } else { "retract" }
-            ),
-        ),
-        Command::SetSqueeze(f) => ("SET_SQUEEZE", format!("force={f} N")),
-        Command::ClearFaults => ("CLEAR_FAULTS", String::new()),
-        Command::ResetStats => ("RESET_STATS", String::new()),
-        Command::MoveObject(m) => (
-            "MOVE_OBJECT",
-            format!(
-                "dx={:.1} mm dy={:.1} mm dtheta={:.4} rad duration={:.2} s",
-                m.dx * 1e3,
-                m.dy * 1e3,
-                m.dtheta,
-                m.duration
-            ),
-        ),
-    }
+    (cmd.name(), cmd.args_text().to_string())
 }
 
 /// A scenario being flown.
@@ -267,6 +239,8 @@ pub struct Run {
     pub pending: BTreeMap<u16, Issued>,
     accepted: u32,
     rejected: u32,
+    /// Downlinked events the dictionary could not read (a codec fault; counted, never seen).
+    undecodable: u32,
     peak_cmd: [f64; JOINT_COUNT],
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
@@ -361,6 +335,7 @@ impl Run {
             pending: BTreeMap::new(),
             accepted: 0,
             rejected: 0,
+            undecodable: 0,
             peak_cmd: [0.0; JOINT_COUNT],
             peak_applied: [0.0; JOINT_COUNT],
             timing: TickTiming::default(),
@@ -409,7 +384,7 @@ impl Run {
             let cmd = match a.action {
                 Action::Command(c) => c,
                 Action::HoldHere => {
-                    Command::SetStationPoint(self.sim.fsw.controller().telemetry().base)
+                    Command::set_station_point(self.sim.fsw.controller().telemetry().base)
                 }
             };
             self.send(&cmd);
@@ -421,11 +396,19 @@ impl Run {
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
         while let Some(e) = self.sim.fsw.events_mut().pop() {
+            // Through the downlink's bytes and back with the dictionary, as the ground sees it.
+            let e = match Event::decode(&e.encode()) {
+                Ok(e) => e,
+                Err(_) => {
+                    self.undecodable += 1;
+                    continue;
+                }
+            };
             let seen = SeenEvent {
                 t: e.time.as_secs_f64(),
-                id: e.id,
-                severity: e.severity,
-                data: e.data,
+                id: e.id(),
+                severity: e.severity(),
+                args: e.args,
             };
             if let Some(log) = &self.log {
                 log.event(&seen);
@@ -506,8 +489,8 @@ impl Run {
     /// Uplinks `cmd` now, remembering it for its response.
     pub fn send(&mut self, cmd: &Command) {
         let t = self.sim.time().as_secs_f64();
-        if let Command::SetStationPoint(p) = cmd {
-            self.station = *p;
+        if let Command::SetStationPoint { x, y, theta } = *cmd {
+            self.station = Pose2 { x, y, theta };
         }
         let seq = self.sim.command(cmd);
         let (name, args) = describe(cmd);
@@ -592,6 +575,7 @@ impl Run {
             final_mode: self.sim.fsw.mode(),
             event_counts,
             commands: (self.accepted, self.rejected),
+            undecodable_events: self.undecodable,
         }
     }
 }
@@ -1161,7 +1145,7 @@ mod tests {
 
     #[test]
     fn describes_an_object_move_in_link_resolution() {
-        let m = Command::MoveObject(ObjectMove {
+        let m = Command::move_object(ObjectMove {
             dx: 0.05,
             dy: -0.0123,
             dtheta: 0.1,
@@ -1170,8 +1154,20 @@ mod tests {
         assert_eq!(
             describe(&m),
             (
-                "MOVE_OBJECT",
-                "dx=50.0 mm dy=-12.3 mm dtheta=0.1000 rad duration=5.00 s".to_string()
+                "move_object",
+                "dx=0.0500 m dy=-0.0123 m dtheta=0.1000 rad duration=5.00 s".to_string()
+            )
+        );
+        let sp = Command::set_station_point(Pose2 {
+            x: 0.7,
+            y: 0.123_456_789,
+            theta: 0.3,
+        });
+        assert_eq!(
+            describe(&sp),
+            (
+                "set_station_point",
+                "x=0.7 m y=0.12345679 m theta=0.3000 rad".to_string()
             )
         );
     }
@@ -1211,11 +1207,16 @@ mod tests {
     }
 
     fn event(t: f64, id: EventId) -> SeenEvent {
+        let args = match id {
+            EventId::Heartbeat => EventArgs::Heartbeat { mode: Mode::Idle },
+            EventId::ThrusterAnomaly => EventArgs::ThrusterAnomaly { accel_error: 0.02 },
+            other => panic!("no test arguments for {other:?}"),
+        };
         SeenEvent {
             t,
             id,
             severity: Severity::Info,
-            data: 0,
+            args,
         }
     }
 

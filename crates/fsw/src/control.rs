@@ -110,12 +110,18 @@ pub enum ControlError {
 impl core::fmt::Display for ControlError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            ControlError::Model(e) => write!(f, "the flight model rejected the robot: {e:?}"),
+            ControlError::Model(e) => write!(f, "the robot parameters do not make a model: {e}"),
         }
     }
 }
 
-impl core::error::Error for ControlError {}
+impl core::error::Error for ControlError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            ControlError::Model(e) => Some(e),
+        }
+    }
+}
 
 /// The ARL robot's components.
 pub struct ArlController {

@@ -3,9 +3,9 @@
 //!
 //! # One base tick ([`FlightSoftware::tick`])
 //!
-//! 1. Poll the scheduler; lost releases raise [`EventId::CycleSlip`].
+//! 1. Poll the scheduler; lost releases raise [`EventArgs::CycleSlip`].
 //! 2. Run the groups due, each bracketed by execution-time measurement; an overrun raises
-//!    [`EventId::Overrun`]:
+//!    [`EventArgs::Overrun`]:
 //!    - **fast** (250 Hz): estimate → base wrench demand → 256-pattern allocation and sigma-delta
 //!      modulation into one valve pattern per base tick → arm torques given the thrust the valve
 //!      model predicts for this cycle (delays included) → DAC counts (limited to `TorqueLimit`),
@@ -23,7 +23,7 @@
 use crate::cmd::{
     Accepted, Command, CommandDecoder, ObjectMove, PACKET_LEN, Reject, Rejection, Response,
 };
-use crate::events::{EventId, EventLog, Severity};
+use crate::events::{EventArgs, EventLog, Sequence};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::grippers::{GripperInputs, GripperManager};
 use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
@@ -186,6 +186,24 @@ pub enum InitError {
     Schedule(ScheduleError),
     /// The modulator settings are invalid.
     Modulator(ModulatorError),
+}
+
+impl core::fmt::Display for InitError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            InitError::Schedule(e) => write!(f, "the rate-group schedule is invalid: {e}"),
+            InitError::Modulator(e) => write!(f, "the valve modulator settings are invalid: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for InitError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            InitError::Schedule(e) => Some(e),
+            InitError::Modulator(e) => Some(e),
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -447,10 +465,11 @@ impl<C: Controller> FlightSoftware<C> {
         for g in rel.slipped {
             let lost = self.sched.stats(g).map_or(0, |s| s.slips);
             self.events.emit(
-                EventId::CycleSlip,
-                Severity::Warning,
                 now,
-                u32::from(g.0) << 16 | (lost.min(0xFFFF) as u32),
+                EventArgs::CycleSlip {
+                    group: g.0,
+                    lost: lost.min(u64::from(u32::MAX)) as u32,
+                },
             );
         }
         for g in rel.due {
@@ -469,8 +488,7 @@ impl<C: Controller> FlightSoftware<C> {
             if let Ok(c) = self.sched.end(g, clock.now())
                 && c.overrun
             {
-                self.events
-                    .emit(EventId::Overrun, Severity::Warning, now, u32::from(g.0));
+                self.events.emit(now, EventArgs::Overrun { group: g.0 });
             }
         }
         let slot = rel.tick.saturating_sub(self.schedule_tick);
@@ -525,7 +543,7 @@ impl<C: Controller> FlightSoftware<C> {
         for g in 0..8u32 {
             if grippers.missed & (1 << g) != 0 {
                 self.events
-                    .emit(EventId::GripperMiss, Severity::Warning, now, g);
+                    .emit(now, EventArgs::GripperMiss { gripper: g as u8 });
             }
         }
         self.frame.gripper_extend = grippers.extend;
@@ -661,10 +679,10 @@ impl<C: Controller> FlightSoftware<C> {
             self.tlm.set(Point::FastLastExec, s.last_exec.as_secs_f64());
         }
         self.events.emit(
-            EventId::Heartbeat,
-            Severity::Debug,
             now,
-            u32::from(self.modes.mode() as u8),
+            EventArgs::Heartbeat {
+                mode: self.modes.mode(),
+            },
         );
     }
 
@@ -674,10 +692,11 @@ impl<C: Controller> FlightSoftware<C> {
         let ctx = self.io.context(now, self.sched.next_tick(), t.to);
         self.controller.on_transition(t, &ctx);
         self.events.emit(
-            EventId::ModeChanged,
-            Severity::Info,
             now,
-            u32::from(t.from as u8) << 8 | u32::from(t.to as u8),
+            EventArgs::ModeChanged {
+                from: t.from,
+                to: t.to,
+            },
         );
     }
 
@@ -712,10 +731,11 @@ impl<C: Controller> FlightSoftware<C> {
         match result {
             Ok(a) => {
                 self.events.emit(
-                    EventId::CommandAccepted,
-                    Severity::Info,
                     now,
-                    u32::from(a.command.opcode() as u8) << 16 | u32::from(a.seq),
+                    EventArgs::CommandAccepted {
+                        opcode: a.command.opcode(),
+                        seq: a.seq,
+                    },
                 );
                 Response::Ack {
                     seq: a.seq,
@@ -724,10 +744,11 @@ impl<C: Controller> FlightSoftware<C> {
             }
             Err(r) => {
                 self.events.emit(
-                    EventId::CommandRejected,
-                    Severity::Warning,
                     now,
-                    u32::from(r.reason.code()) << 16 | u32::from(r.seq.unwrap_or(0)),
+                    EventArgs::CommandRejected {
+                        reason: r.reason,
+                        seq: Sequence(r.seq),
+                    },
                 );
                 Response::Nak(r)
             }
@@ -736,25 +757,44 @@ impl<C: Controller> FlightSoftware<C> {
 
     fn execute(&mut self, a: &Accepted, facts: &Facts, now: Instant) -> Result<(), Reject> {
         match a.command {
-            Command::NoOp => {}
-            Command::SetMode(m) => {
-                let t = self.modes.command(m, facts).map_err(|r| {
+            Command::NoOp {} => {}
+            Command::SetMode { mode } => {
+                let t = self.modes.command(mode, facts).map_err(|reason| {
                     self.events
-                        .emit(EventId::ModeRejected, Severity::Warning, now, r as u32);
-                    Reject::Mode(r)
+                        .emit(now, EventArgs::ModeRejected { to: mode, reason });
+                    Reject::Mode(reason)
                 })?;
                 self.mode_changed(&t, now);
             }
-            Command::SetParam { id, value } => {
+            Command::SetParam { param: id, value } => {
                 self.set_param(id, value).map_err(Reject::Param)?;
+                let value = value as f32;
                 self.events
-                    .emit(EventId::ParameterSet, Severity::Info, now, id as u32);
+                    .emit(now, EventArgs::ParameterSet { param: id, value });
             }
-            Command::SetStationPoint(p) => self.deliver(ControllerCommand::SetStationPoint(p), now),
+            Command::SetStationPoint { x, y, theta } => self.deliver(
+                ControllerCommand::SetStationPoint(Pose2 { x, y, theta }),
+                now,
+            ),
             Command::Gripper { index, extend } => self.grippers.command(index, extend),
-            Command::SetSqueeze(f) => self.deliver(ControllerCommand::SetSqueeze(f), now),
-            Command::MoveObject(m) => self.deliver(ControllerCommand::MoveObject(m), now),
-            Command::ClearFaults => {
+            Command::SetSqueeze { force } => {
+                self.deliver(ControllerCommand::SetSqueeze(force), now)
+            }
+            Command::MoveObject {
+                dx,
+                dy,
+                dtheta,
+                duration,
+            } => {
+                let m = ObjectMove {
+                    dx,
+                    dy,
+                    dtheta,
+                    duration,
+                };
+                self.deliver(ControllerCommand::MoveObject(m), now)
+            }
+            Command::ClearFaults {} => {
                 self.fdir.clear_all();
                 self.fault_latched = false;
                 self.verdict = Verdict {
@@ -763,7 +803,7 @@ impl<C: Controller> FlightSoftware<C> {
                     fault_latched: false,
                 };
             }
-            Command::ResetStats => self.sched.reset_stats(),
+            Command::ResetStats {} => self.sched.reset_stats(),
         }
         Ok(())
     }
@@ -861,8 +901,16 @@ mod tests {
             100,
             310,
             &[
-                (150, encode(1, &Command::SetMode(Mode::Idle))),
-                (250, encode(2, &Command::SetMode(Mode::StationKeep))),
+                (150, encode(1, &Command::SetMode { mode: Mode::Idle })),
+                (
+                    250,
+                    encode(
+                        2,
+                        &Command::SetMode {
+                            mode: Mode::StationKeep,
+                        },
+                    ),
+                ),
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -891,7 +939,7 @@ mod tests {
     fn commands_rejected_with_reasons_and_faults_go_safe() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
-        let mut bad_crc = encode(5, &Command::NoOp);
+        let mut bad_crc = encode(5, &Command::NoOp {});
         bad_crc[3] ^= 0x10;
         run(
             &mut fsw,
@@ -899,9 +947,9 @@ mod tests {
             0,
             110,
             &[
-                (10, encode(3, &Command::SetMode(Mode::Slew))),
+                (10, encode(3, &Command::SetMode { mode: Mode::Slew })),
                 (11, bad_crc),
-                (12, encode(4, &Command::SetSqueeze(1.0))),
+                (12, encode(4, &Command::SetSqueeze { force: 1.0 })),
             ],
         );
         fsw.uplink(&[0u8; 40]);
@@ -928,8 +976,16 @@ mod tests {
             210,
             410,
             &[
-                (210, encode(6, &Command::SetMode(Mode::Idle))),
-                (310, encode(7, &Command::SetMode(Mode::StationKeep))),
+                (210, encode(6, &Command::SetMode { mode: Mode::Idle })),
+                (
+                    310,
+                    encode(
+                        7,
+                        &Command::SetMode {
+                            mode: Mode::StationKeep,
+                        },
+                    ),
+                ),
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -943,8 +999,11 @@ mod tests {
         );
         let mut saw_change = false;
         while let Some(e) = fsw.events_mut().pop() {
-            saw_change |=
-                e.id == EventId::ModeChanged && e.data == (u32::from(Mode::StationKeep as u8) << 8);
+            saw_change |= e.args
+                == EventArgs::ModeChanged {
+                    from: Mode::StationKeep,
+                    to: Mode::Safe,
+                };
         }
         assert!(saw_change);
     }
@@ -963,8 +1022,16 @@ mod tests {
             0,
             310,
             &[
-                (10, encode(1, &Command::SetMode(Mode::Idle))),
-                (110, encode(2, &Command::SetMode(Mode::StationKeep))),
+                (10, encode(1, &Command::SetMode { mode: Mode::Idle })),
+                (
+                    110,
+                    encode(
+                        2,
+                        &Command::SetMode {
+                            mode: Mode::StationKeep,
+                        },
+                    ),
+                ),
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -1065,17 +1132,18 @@ mod tests {
             y: 0.25,
             theta: 0.0,
         };
+        let mode = |m| Command::SetMode { mode: m };
         let cmds = [
-            (10, encode(1, &Command::SetMode(Mode::Idle))),
-            (20, encode(2, &Command::SetStationPoint(point))),
-            (110, encode(3, &Command::SetMode(Mode::StationKeep))),
+            (10, encode(1, &mode(Mode::Idle))),
+            (20, encode(2, &Command::set_station_point(point))),
+            (110, encode(3, &mode(Mode::StationKeep))),
             // Refused outside the carry: nothing delivered.
-            (150, encode(4, &Command::MoveObject(mv))),
-            (210, encode(5, &Command::SetMode(Mode::Capture))),
+            (150, encode(4, &Command::move_object(mv))),
+            (210, encode(5, &mode(Mode::Capture))),
             // Both grippers seat from tick 350: Capture → TwoArmCarry at the slow cycle of 402.
-            (410, encode(6, &Command::MoveObject(mv))),
-            (420, encode(7, &Command::SetSqueeze(1.5))),
-            (550, encode(8, &Command::SetMode(Mode::Release))),
+            (410, encode(6, &Command::move_object(mv))),
+            (420, encode(7, &Command::SetSqueeze { force: 1.5 })),
+            (550, encode(8, &mode(Mode::Release))),
         ];
         let mut changes = heapless::Vec::<(Mode, Mode, Instant), 16>::new();
         for k in 0..610u64 {
@@ -1091,9 +1159,7 @@ mod tests {
             clock.set(fsw.next_release_time());
             fsw.tick(&clock, &s).unwrap();
             while let Some(e) = fsw.events_mut().pop() {
-                if e.id == EventId::ModeChanged {
-                    let from = Mode::from_u8((e.data >> 8) as u8).unwrap();
-                    let to = Mode::from_u8(e.data as u8).unwrap();
+                if let EventArgs::ModeChanged { from, to } = e.args {
                     let _ = changes.push((from, to, e.time));
                 }
             }
@@ -1172,7 +1238,7 @@ mod tests {
                     encode(
                         1,
                         &Command::SetParam {
-                            id: ParamId::ValveMinOn,
+                            param: ParamId::ValveMinOn,
                             value: 0.004,
                         },
                     ),
@@ -1182,7 +1248,7 @@ mod tests {
                     encode(
                         2,
                         &Command::SetParam {
-                            id: ParamId::AllocGasWeight,
+                            param: ParamId::AllocGasWeight,
                             value: 3.0,
                         },
                     ),
