@@ -65,6 +65,12 @@ pub const RELEASE_TIME: f64 = 4.0;
 const BASE_FOLLOW: f64 = 1.5;
 const TIP_FOLLOW: f64 = 0.3;
 
+/// Before a planned arrival, re-plans aim at the arrival itself (a shrinking horizon) until
+/// this long before it, then let the last plan land (s): a re-plan's initial jerk grows as
+/// 1/T³, so a late change of the target is better left to the follower after the arrival.
+const BASE_LAST_CALL: f64 = 0.5;
+const TIP_LAST_CALL: f64 = 0.1;
+
 /// Peak acceleration of a tip's transitions (m/s²): an 8 cm reach then takes the 1.5 s of
 /// [`REACH_TIME`], and a tip already over its cup only the time to match the cup's velocity.
 const TIP_ACCEL: f64 = 0.2;
@@ -651,8 +657,9 @@ impl Guidance {
         if let (Some(arrival), Some(target)) =
             (plan.arrival, self.intercept_target(plan, now, est, tracks))
         {
-            let left = arrival.seconds_since(now).max(BASE_FOLLOW);
-            self.fly_base(now, est, target, left);
+            if let Some(h) = horizon(now, arrival, BASE_LAST_CALL, BASE_FOLLOW) {
+                self.fly_base(now, est, target, h);
+            }
         }
         let base = est.base();
         for a in 0..2 {
@@ -679,12 +686,28 @@ impl Guidance {
                     None
                 }
                 Some(due) => {
-                    ch.replan(now, &base, onto_cup, due.seconds_since(now).max(TIP_FOLLOW));
+                    if let Some(h) = horizon(now, due, TIP_LAST_CALL, TIP_FOLLOW) {
+                        ch.replan(now, &base, onto_cup, h);
+                    }
                     Some(due)
                 }
                 None => None,
             };
         }
+    }
+}
+
+/// The horizon of a re-plan at `now` onto a target due at `due`: the time left while more than
+/// `last_call` is; none in the last call (the plan in flight lands); after the arrival, the
+/// follower's `follow`.
+fn horizon(now: Instant, due: Instant, last_call: f64, follow: f64) -> Option<f64> {
+    let left = due.seconds_since(now);
+    if left >= last_call {
+        Some(left)
+    } else if left > 0.0 {
+        None
+    } else {
+        Some(follow)
     }
 }
 
@@ -711,4 +734,475 @@ fn backoff_direction(est: &Estimate, tracks: &Tracks) -> Vector2<f64> {
         }
     }
     rotate_by(est.pose[2], &Vector2::new(-1.0, 0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::OBJECT_COORDINATE;
+    use crate::modes::Cause;
+    use crate::tracker::Track;
+    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+    use dynamics::{BaseJoint, Inertial, SVector};
+
+    type V = SVector<f64, ARL_CAPACITY>;
+
+    fn at(s: f64) -> Instant {
+        Instant::EPOCH + Duration::from_secs_f64(s).unwrap()
+    }
+
+    fn bar() -> KnownObject {
+        KnownObject {
+            params: ObjectParams {
+                inertial: Inertial {
+                    mass: 4.0,
+                    com: Vector2::zeros(),
+                    inertia: 0.065,
+                },
+                cups: [Vector2::new(-0.098, 0.146), Vector2::new(0.002, -0.176)],
+            },
+            cups: 2,
+        }
+    }
+
+    /// The robot standing at `base` with the laboratory's arm angles.
+    fn robot_at(base: [f64; 3]) -> Estimate {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[base[0], base[1], base[2], -0.2, -1.2, 0.2, 1.2, 0.0]);
+        Estimate::at_state(robot, &q, &V::zeros())
+    }
+
+    fn guidance(object: Option<KnownObject>) -> Guidance {
+        Guidance::new(GuidanceConfig {
+            object,
+            ..GuidanceConfig::DEFAULT
+        })
+    }
+
+    fn go(g: &mut Guidance, from: Mode, to: Mode, now: Instant, est: &Estimate, tracks: &Tracks) {
+        g.on_transition(
+            &Transition {
+                from,
+                to,
+                cause: Cause::Commanded,
+            },
+            now,
+            est,
+            tracks,
+        );
+    }
+
+    /// A bar drifting at a constant velocity, its track exact (or off by `noise` m).
+    fn bar_track(t: f64, noise: f64) -> Tracks {
+        let v = [-0.01, -0.015, 0.002];
+        let wobble = noise * libm::sin(37.0 * t);
+        [
+            Some(Track {
+                id: 0,
+                pose: Pose2 {
+                    x: 1.0 + v[0] * t + wobble,
+                    y: 1.2 + v[1] * t - wobble,
+                    theta: v[2] * t,
+                },
+                velocity: v,
+                seen: at(t),
+            }),
+            None,
+        ]
+    }
+
+    fn base_ref(g: &Guidance, t: f64, est: &Estimate) -> Ref3 {
+        g.sample(at(t), est).base.unwrap().r
+    }
+
+    /// The references sampled just before a re-plan at `t` and at `t` after it agree in
+    /// position, velocity and acceleration.
+    fn continuous(before: &References, after: &References, tol: f64) -> Result<(), &'static str> {
+        let same = |a: &Ref3, b: &Ref3| {
+            (a.p - b.p).norm() <= tol && (a.v - b.v).norm() <= tol && (a.a - b.a).norm() <= tol
+        };
+        if let (Some(a), Some(b)) = (before.base, after.base)
+            && a.point == b.point
+            && !same(&a.r, &b.r)
+        {
+            return Err("base");
+        }
+        for k in 0..2 {
+            if let (Some(a), Some(b)) = (before.tips[k], after.tips[k])
+                && !same(&a, &b)
+            {
+                return Err("tip");
+            }
+        }
+        if let (Some(a), Some(b)) = (before.object, after.object)
+            && !same(&a, &b)
+        {
+            return Err("object");
+        }
+        Ok(())
+    }
+
+    /// Capture: the approach, re-planned every 20 ms as the track moves (here with a 2 mm
+    /// wobble the real track does not have), stays continuous at every re-plan, within the
+    /// plan's acceleration limit, and arrives on the intercept with the target's velocity.
+    #[test]
+    fn capture_approach_arrives_with_the_targets_velocity_within_limits() {
+        for noise in [0.0, 0.002] {
+            let est = robot_at([0.1, -0.2, 0.3]);
+            let mut g = guidance(Some(bar()));
+            g.set_station_point(est.pose2(), at(0.0), &est);
+            go(
+                &mut g,
+                Mode::Idle,
+                Mode::StationKeep,
+                at(0.0),
+                &est,
+                &bar_track(0.0, noise),
+            );
+            let t0 = 1.0;
+            go(
+                &mut g,
+                Mode::StationKeep,
+                Mode::Capture,
+                at(t0),
+                &est,
+                &bar_track(t0, noise),
+            );
+            let Phase::Capture(plan) = g.phase else {
+                panic!("not capturing")
+            };
+            let arrival = plan.arrival.expect("an approach").seconds_since(at(0.0));
+            assert!(arrival > t0 + CAPTURE_MIN_DURATION, "{arrival}");
+            let mut peak: f64 = 0.0;
+            let mut on_arrival = None;
+            let mut k = 0u32;
+            loop {
+                // The medium group's 20 ms, the fast group's 4 ms, on the integer grid.
+                let t = t0 + f64::from(k) * 0.004;
+                if t > arrival + 3.0 {
+                    break;
+                }
+                if k % 5 == 0 {
+                    let before = g.sample(at(t), &est);
+                    g.step(at(t), &est, &bar_track(t, noise));
+                    let after = g.sample(at(t), &est);
+                    assert_eq!(continuous(&before, &after, 1e-9), Ok(()), "re-plan at {t}");
+                }
+                let r = base_ref(&g, t, &est);
+                peak = peak.max(libm::hypot(r.a[0], r.a[1]));
+                if on_arrival.is_none() && t >= arrival {
+                    on_arrival = Some((t, r));
+                }
+                k += 1;
+            }
+            // Arrival: on the intercept, at the target's velocity.
+            let (t, r) = on_arrival.unwrap();
+            let (p, v) = g.intercept(&plan, &est, &bar_track(t, noise)).unwrap();
+            let tol = if noise == 0.0 { 1e-6 } else { 3.0 * noise };
+            assert!(
+                libm::hypot(r.p[0] - p.x, r.p[1] - p.y) < tol,
+                "{:?} vs {p:?}",
+                r.p
+            );
+            assert!(
+                libm::hypot(r.v[0] - v.x, r.v[1] - v.y) < 1e-6 + 0.1 * noise,
+                "{:?} vs {v:?}",
+                r.v
+            );
+            // The jets give four times the plan's limit; the plan keeps to it, re-plans and all.
+            let limit = if noise == 0.0 { 1.05 } else { 1.5 } * BASE_ACCEL;
+            assert!(peak <= limit, "peak {peak} m/s² with {noise} m of noise");
+        }
+    }
+
+    /// A cup within reach draws its tip onto it, arriving at the planned time on the cup's
+    /// motion, within the tips' acceleration limit; a cup that gets away lets the tip go back.
+    #[test]
+    fn reach_draws_the_tip_onto_its_cup_and_lets_go_of_one_that_gets_away() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        // Put the bar where its cups sit 5 cm from the held tips: cup pairing then reach.
+        let mut g = guidance(Some(bar()));
+        let held = [est.tip_in_base_frame(0), est.tip_in_base_frame(1)];
+        let plan = CapturePlan {
+            cups: [Some(0), Some(1)],
+            held,
+            arrival: None,
+            reach: [None; 2],
+            holding: false,
+        };
+        let probe = |pose: Pose2| -> Tracks {
+            [
+                Some(Track {
+                    id: 0,
+                    pose,
+                    velocity: [0.004, 0.0, 0.0],
+                    seen: at(0.0),
+                }),
+                None,
+            ]
+        };
+        // The bar's pose that puts the cups' midpoint on the held tips' midpoint plus 5 cm.
+        let mid_tips = (est.tip(0) + est.tip(1)) / 2.0;
+        let mut pose = Pose2 {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let cups = bar().params.cups;
+        let d = rotate_by(est.pose[2], &(held[1] - held[0]));
+        pose.theta =
+            libm::atan2(d.y, d.x) - libm::atan2(cups[1].y - cups[0].y, cups[1].x - cups[0].x);
+        let mid_cups = rotate_by(pose.theta, &((cups[0] + cups[1]) / 2.0));
+        pose.x = mid_tips.x - mid_cups.x + 0.05;
+        pose.y = mid_tips.y - mid_cups.y;
+        let track_at = |t: f64| {
+            let mut p = pose;
+            p.x += 0.004 * t;
+            probe(p)
+        };
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &track_at(0.0),
+        );
+        g.phase = Phase::Capture(plan);
+        g.hold_tips(at(0.0), &est);
+        let mut due = [None; 2];
+        let mut on_cup = [None; 2];
+        let mut peak: f64 = 0.0;
+        for k in 0..750u32 {
+            let t = f64::from(k) * 0.004;
+            if k % 5 == 0 {
+                let before = g.sample(at(t), &est);
+                g.step(at(t), &est, &track_at(t));
+                let after = g.sample(at(t), &est);
+                assert_eq!(continuous(&before, &after, 1e-9), Ok(()), "re-plan at {t}");
+                if let Phase::Capture(p) = g.phase {
+                    for a in 0..2 {
+                        due[a] = due[a].or(p.reach[a]);
+                    }
+                }
+            }
+            let refs = g.sample(at(t), &est);
+            for a in 0..2 {
+                let r = refs.tips[a].unwrap();
+                peak = peak.max(libm::hypot(r.a[0], r.a[1]));
+                if on_cup[a].is_none() && due[a].is_some_and(|d| at(t) >= d) {
+                    on_cup[a] = Some((t, r));
+                }
+            }
+        }
+        assert!(peak <= 1.05 * TIP_ACCEL, "peak {peak}");
+        for a in 0..2 {
+            let due = due[a].expect("reached for").seconds_since(at(0.0));
+            assert!(due < 1.6, "tip {a} due at {due}");
+            // At its due time the tip's reference is on its cup, moving with it.
+            let (t, r) = on_cup[a].unwrap();
+            let cup = g.cup_motion(&plan, a, &track_at(t)).unwrap();
+            assert!(
+                libm::hypot(r.p[0] - cup.p[0], r.p[1] - cup.p[1]) < 1e-6,
+                "tip {a}"
+            );
+            assert!(
+                libm::hypot(r.v[0] - cup.v[0], r.v[1] - cup.v[1]) < 1e-6,
+                "tip {a}"
+            );
+        }
+        // The bar jumps 20 cm away: both tips go back to where they were held.
+        let gone = |t: f64| {
+            let mut p = pose;
+            p.x += 0.2 + 0.004 * t;
+            probe(p)
+        };
+        g.step(at(3.0), &est, &gone(3.0));
+        let Phase::Capture(p) = g.phase else { panic!() };
+        assert_eq!(p.reach, [None; 2]);
+        let r = g.sample(at(3.0 + REACH_TIME), &est);
+        for a in 0..2 {
+            let back = est.tip(a);
+            let tip = r.tips[a].unwrap();
+            assert!(
+                libm::hypot(tip.p[0] - back.x, tip.p[1] - back.y) < 1e-9,
+                "tip {a}"
+            );
+        }
+        // Nothing asks to seat unless a tip is over its cup.
+        assert_eq!(g.seat_request(&est, &gone(3.0)), 0);
+    }
+
+    /// Every mode change re-plans from the references as they are: nothing steps in position,
+    /// velocity or acceleration, whichever mode follows which.
+    #[test]
+    fn mode_changes_keep_the_references_continuous() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = bar_track(0.0, 0.0);
+        let mut g = guidance(Some(bar()));
+        g.set_station_point(est.pose2(), at(0.0), &est);
+        let path = [
+            (Mode::Idle, Mode::StationKeep),
+            (Mode::StationKeep, Mode::EndpointTrack),
+            (Mode::EndpointTrack, Mode::StationKeep),
+            (Mode::StationKeep, Mode::Slew),
+            (Mode::Slew, Mode::StationKeep),
+            (Mode::StationKeep, Mode::Capture),
+            (Mode::Capture, Mode::Release),
+            (Mode::Release, Mode::StationKeep),
+            (Mode::StationKeep, Mode::Idle),
+        ];
+        let mut t = 0.3;
+        for (from, to) in path {
+            let before = g.sample(at(t), &est);
+            go(&mut g, from, to, at(t), &est, &tracks);
+            let after = g.sample(at(t), &est);
+            assert_eq!(
+                continuous(&before, &after, 1e-9),
+                Ok(()),
+                "{from:?} → {to:?} at {t}"
+            );
+            // Mid-transition, a second later, still finite and moving on.
+            let r = g.sample(at(t + 1.0), &est);
+            assert!(r.tips.iter().flatten().all(|r| r.is_finite()));
+            t += 1.7;
+        }
+        let r = g.sample(at(t), &est);
+        assert!(
+            r.base.is_none() && r.tips == [None; 2],
+            "Idle flies nothing"
+        );
+    }
+
+    /// Object moves chain: a move commanded during another starts from where the reference is,
+    /// with its velocity, and ends its own displacement from there, at rest.
+    #[test]
+    fn object_moves_chain_smoothly() {
+        let mut robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        robot.grasp(0, 0, &bar().params).unwrap();
+        robot.close_chain().unwrap();
+        let mut q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+        q[OBJECT_COORDINATE] = 0.4;
+        let est = Estimate::at_state(robot, &q, &V::zeros());
+        let mut g = guidance(Some(bar()));
+        g.phase = Phase::Carry;
+        g.on_grasp(
+            GraspChange::Took(Configuration::TwoArmHolding { first: 0 }),
+            at(0.0),
+            &est,
+        );
+        let start = est
+            .base()
+            .to_base(&Ref3::at_rest(est.object().unwrap().0))
+            .p;
+        let m1 = ObjectMove {
+            dx: 0.05,
+            dy: -0.03,
+            dtheta: 0.1,
+            duration: 6.0,
+        };
+        let m2 = ObjectMove {
+            dx: -0.02,
+            dy: 0.04,
+            dtheta: -0.05,
+            duration: 4.0,
+        };
+        assert!(g.move_object(&m1, at(1.0), &est));
+        let before = g.sample(at(3.0), &est);
+        assert!(g.move_object(&m2, at(3.0), &est));
+        let after = g.sample(at(3.0), &est);
+        assert_eq!(continuous(&before, &after, 1e-9), Ok(()));
+        assert!(
+            before.object.unwrap().v.norm() > 1e-3,
+            "the first move was under way"
+        );
+        // The second move is from where the reference was when it came, by its own amount:
+        // the rest of the first is dropped, as the command says ("relative to where it is").
+        let then = est.base().to_base(&after.object.unwrap()).p;
+        assert!(
+            (then - start).norm() > 0.01,
+            "the first move had gone some way"
+        );
+        let end = est.base().to_base(&g.sample(at(7.5), &est).object.unwrap());
+        let want = then + Vector3::new(m2.dx, m2.dy, m2.dtheta);
+        assert!((end.p - want).norm() < 1e-9, "{:?} vs {want:?}", end.p);
+        assert!(end.v.norm() < 1e-9 && end.a.norm() < 1e-9);
+        // Nothing carried: a move is refused.
+        let mut free = guidance(None);
+        assert!(!free.move_object(&m1, at(0.0), &robot_at([0.0; 3])));
+    }
+
+    /// The slew ends when its time is up and the centre of mass has arrived and stopped; the
+    /// release when its back-away is over and nothing is held.
+    #[test]
+    fn slew_and_release_report_their_end() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let c = est.kin.system_com;
+        let mut g = guidance(None);
+        g.set_station_point(
+            Pose2 {
+                x: c.x,
+                y: c.y,
+                theta: 0.3,
+            },
+            at(0.0),
+            &est,
+        );
+        go(
+            &mut g,
+            Mode::StationKeep,
+            Mode::Slew,
+            at(0.0),
+            &est,
+            &[None; 2],
+        );
+        let d = GuidanceConfig::DEFAULT.slew.duration;
+        g.step(at(d - 0.1), &est, &[None; 2]);
+        assert!(!g.slew_complete(), "not before its time");
+        g.step(at(d + 0.02), &est, &[None; 2]);
+        assert!(g.slew_complete());
+        // A station point a metre away: not arrived.
+        let mut g = guidance(None);
+        g.set_station_point(
+            Pose2 {
+                x: c.x + 1.0,
+                y: c.y,
+                theta: 0.3,
+            },
+            at(0.0),
+            &est,
+        );
+        go(
+            &mut g,
+            Mode::StationKeep,
+            Mode::Slew,
+            at(0.0),
+            &est,
+            &[None; 2],
+        );
+        g.step(at(d + 0.02), &est, &[None; 2]);
+        assert!(!g.slew_complete());
+        go(
+            &mut g,
+            Mode::Capture,
+            Mode::Release,
+            at(20.0),
+            &est,
+            &[None; 2],
+        );
+        assert!(!g.release_complete(at(20.0 + RELEASE_TIME - 0.01), &est));
+        assert!(g.release_complete(at(20.0 + RELEASE_TIME), &est));
+        // The back-away: 10 cm along the base's −x when nothing is tracked.
+        let r = g
+            .sample(at(20.0 + RELEASE_TIME + 1.0), &est)
+            .base
+            .unwrap()
+            .r;
+        let back = rotate_by(0.3, &Vector2::new(-RELEASE_BACKOFF, 0.0));
+        assert!(
+            libm::hypot(r.p[0] - 0.1 - back.x, r.p[1] + 0.2 - back.y) < 1e-9,
+            "{:?}",
+            r.p
+        );
+    }
 }
