@@ -656,10 +656,9 @@ impl Guidance {
     ) {
         if let (Some(arrival), Some(target)) =
             (plan.arrival, self.intercept_target(plan, now, est, tracks))
+            && let Some(h) = horizon(now, arrival, BASE_LAST_CALL, BASE_FOLLOW)
         {
-            if let Some(h) = horizon(now, arrival, BASE_LAST_CALL, BASE_FOLLOW) {
-                self.fly_base(now, est, target, h);
-            }
+            self.fly_base(now, est, target, h);
         }
         let base = est.base();
         for a in 0..2 {
@@ -882,7 +881,7 @@ mod tests {
                 if t > arrival + 3.0 {
                     break;
                 }
-                if k % 5 == 0 {
+                if k.is_multiple_of(5) {
                     let before = g.sample(at(t), &est);
                     g.step(at(t), &est, &bar_track(t, noise));
                     let after = g.sample(at(t), &est);
@@ -975,7 +974,7 @@ mod tests {
         let mut peak: f64 = 0.0;
         for k in 0..750u32 {
             let t = f64::from(k) * 0.004;
-            if k % 5 == 0 {
+            if k.is_multiple_of(5) {
                 let before = g.sample(at(t), &est);
                 g.step(at(t), &est, &track_at(t));
                 let after = g.sample(at(t), &est);
