@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
 
+use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by, wrap_angle as wrap};
 use fsw::cmd::Response;
 use fsw::controller::BasePoint;
 use fsw::events::Severity as FswSeverity;
@@ -243,22 +244,21 @@ impl RunLog {
         // The impulse the flight software believes it commanded, integrated every tick.
         let dt = sim.plant.dt();
         let thrust = sim.fsw.thrust();
-        let th = truth.state.base.theta;
-        let f = [
-            th.cos() * thrust.fx - th.sin() * thrust.fy,
-            th.sin() * thrust.fx + th.cos() * thrust.fy,
-        ];
-        let r = [
-            truth.base.com[0] - truth.momentum.com[0],
-            truth.base.com[1] - truth.momentum.com[1],
-        ];
+        let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
+        let jet = ExternalLoad {
+            body: 0,
+            point: vec(truth.base.com),
+            force: rotate_by(truth.state.base.theta, &Vector2::new(thrust.fx, thrust.fy)),
+            torque: thrust.tz,
+        };
+        let (l_dot, h_dot) = momentum_rates_about(&vec(truth.momentum.com), &[jet]);
         let (mut l, mut h) = self
             .expected_momentum
             .unwrap_or((truth.momentum.linear, truth.momentum.angular));
         if self.expected_momentum.is_some() && sim.fsw.mode().thrusters_enabled() {
-            l[0] += f[0] * dt;
-            l[1] += f[1] * dt;
-            h += (thrust.tz + r[0] * f[1] - r[1] * f[0]) * dt;
+            l[0] += l_dot.x * dt;
+            l[1] += l_dot.y * dt;
+            h += h_dot * dt;
         }
         self.expected_momentum = Some((l, h));
 
@@ -689,10 +689,6 @@ fn table_entity(w: f64, l: f64) -> SceneEntity {
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
 }
 
 fn robot_metadata(spec: &RobotSpec) -> BTreeMap<String, String> {

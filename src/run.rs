@@ -3,6 +3,8 @@
 
 use std::collections::BTreeMap;
 
+use dynamics::wrap_angle as wrap;
+
 use fsw::cmd::{Command, Response};
 use fsw::control::ControlConfig;
 use fsw::events::{Event, EventArgs, EventId, Severity};
@@ -622,10 +624,6 @@ fn xy(p: &Pose2) -> [f64; 2] {
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
 }
 
 fn span(from: f64, to: Option<f64>) -> String {

@@ -1,6 +1,7 @@
 //! The flight software closing the loop on the rapier plant: station keeping against arm
 //! reaction, and free-floating endpoint tracking, judged against the plant's ground truth.
 
+use dynamics::wrap_angle as wrap;
 use freeflyer::sim::Simulation;
 use fsw::cmd::Command;
 use fsw::hw::Pose2;
@@ -20,10 +21,6 @@ fn scenario() -> Scenario {
     s.initial.base.theta = 0.3;
     s.initial.joint_angles = [-0.2, -1.2, 0.2, 1.2];
     s
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
 }
 
 fn settle_to(sim: &mut Simulation, mode: Mode) {

@@ -980,8 +980,8 @@ mod tests {
                 let after = g.sample(at(t), &est);
                 assert_eq!(continuous(&before, &after, 1e-9), Ok(()), "re-plan at {t}");
                 if let Phase::Capture(p) = g.phase {
-                    for a in 0..2 {
-                        due[a] = due[a].or(p.reach[a]);
+                    for (d, r) in due.iter_mut().zip(p.reach) {
+                        *d = d.or(r);
                     }
                 }
             }

@@ -15,6 +15,7 @@ use crate::power::{Battery, GasTank};
 use crate::scenario::{Fault, ObjectSpec, PlantConfig, Scenario, TableSpec};
 use crate::spec::RobotSpec;
 use crate::thrusters::{ThrusterBank, ValveFault};
+use dynamics::wrap_angle as wrap;
 use fsw::hw::{
     ActuatorFrame, Calibration, GRIPPER_COUNT, JOINT_COUNT, MAX_VISION_OBJECTS, ObjectSighting,
     Pose2, SensorFrame, THRUSTER_COUNT, VisionPacket, quantize_signed,
@@ -383,17 +384,6 @@ fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// ẑ × r scaled by ω: the velocity of a point at offset r on a body spinning at ω.
 fn spin(omega: f64, r: [f64; 2]) -> [f64; 2] {
     [-omega * r[1], omega * r[0]]
-}
-
-fn wrap(a: f64) -> f64 {
-    let t = core::f64::consts::TAU;
-    let mut x = a % t;
-    if x > core::f64::consts::PI {
-        x -= t;
-    } else if x <= -core::f64::consts::PI {
-        x += t;
-    }
-    x
 }
 
 /// Largest count of an unsigned converter of `bits` bits.
