@@ -73,6 +73,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/grasp-one.toml"),
     ),
     (
+        "grasp-one-of-two",
+        include_str!("../assets/scenarios/grasp-one-of-two.toml"),
+    ),
+    (
         "two-arm-carry",
         include_str!("../assets/scenarios/two-arm-carry.toml"),
     ),

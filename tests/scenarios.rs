@@ -103,6 +103,34 @@ fn capture_meets_its_criteria() {
     assert_passes(&fly("capture", None));
 }
 
+/// A two-cup bar on one gripper (the other misses) is held on that gripper's pin: the flight
+/// model is one arm holding an object, as for a one-cup puck, and the bar moves with the robot.
+#[test]
+fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
+    let file = ScenarioFile::builtin("grasp-one-of-two").unwrap().unwrap();
+    let mut run = Run::new(file, &spec(), &RunOptions::default()).unwrap();
+    let mut seen = Vec::new();
+    while !run.done() {
+        run.step();
+        let t = run.sim.time().as_secs_f64();
+        let c = run.sim.fsw.controller().estimate().robot.configuration();
+        if seen.last().is_none_or(|(_, last)| *last != c) {
+            seen.push((t, c));
+        }
+    }
+    use dynamics::Configuration::*;
+    let configs: Vec<_> = seen.iter().map(|(_, c)| *c).collect();
+    assert_eq!(
+        configs,
+        [FreeFlying, OneArmHolding { arm: 0 }, FreeFlying],
+        "{seen:?}"
+    );
+    // Taken when gripper 0 seats, let go in the Release commanded at 10 s.
+    assert!((1.1..1.4).contains(&seen[1].0), "{seen:?}");
+    assert!((10.0..11.0).contains(&seen[2].0), "{seen:?}");
+    assert_passes(&run.report(false));
+}
+
 #[test]
 fn gripper_miss_is_detected_and_answered() {
     assert_passes(&fly("gripper-miss", None));

@@ -8,7 +8,7 @@
 //! | ground extend / retract | drive on / off (kept until the next ground command, a miss or Safe) |
 //! | seat request in Capture | drive on, latched through Capture and the TwoArmCarry that follows |
 //! | leaving Capture or TwoArmCarry (but not for the other) | the seat latch drops: the plunger retracts unless the ground holds it down (Release lets go this way) |
-//! | plunger at full stroke and not seated | a miss: drive off this cycle, the ground's command dropped, reported once per miss; a latched seat tries again once the plunger is back |
+//! | plunger at full stroke and not seated | a miss: drive off, the ground's command and the seat latch dropped, reported once; a new seat request once the plunger is back tries again |
 //! | entering Safe | every drive off, every latch and ground command dropped |
 
 use crate::hw::{GRIPPER_COUNT, GripperSwitches};
@@ -84,21 +84,24 @@ impl GripperManager {
 
     /// One fast cycle.
     pub fn step(&mut self, x: &GripperInputs) -> GripperOutput {
+        for (g, sw) in x.switches.iter().enumerate() {
+            if sw.retracted {
+                self.missing &= !(1u8 << g);
+            }
+        }
         if x.mode == Mode::Capture {
-            self.seating |= x.seat_request & ALL;
+            self.seating |= x.seat_request & !self.missing & ALL;
         }
         let mut extend = (self.ground | self.seating) & ALL;
         let mut missed = 0;
         for (g, sw) in x.switches.iter().enumerate() {
             let bit = 1u8 << g;
-            if sw.retracted {
-                self.missing &= !bit;
-            }
             if self.missing & bit != 0 {
                 extend &= !bit;
             } else if extend & bit != 0 && sw.extended && !sw.engaged {
                 extend &= !bit;
                 self.ground &= !bit;
+                self.seating &= !bit;
                 self.missing |= bit;
                 missed |= bit;
             }
@@ -195,7 +198,7 @@ mod tests {
     }
 
     #[test]
-    fn a_miss_releases_the_drive_once_and_a_latched_seat_tries_again() {
+    fn a_miss_releases_the_drive_once_and_only_a_new_request_tries_again() {
         let mut g = GripperManager::new();
         g.command(0, true);
         let missed = [sw(false, true, false), IN];
@@ -216,12 +219,15 @@ mod tests {
             g.step(&inputs(Mode::Idle, [IN; 2], 0)),
             GripperOutput::default()
         );
-        // In Capture, the latch brings the plunger down again once it is back.
+        // In Capture a miss drops the seat latch too: only a new request, once the plunger is
+        // back, sends it down again.
         go(&mut g, Mode::Idle, Mode::Capture);
         assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0b01)).extend, 0b01);
         assert_eq!(g.step(&inputs(Mode::Capture, missed, 0)).missed, 0b01);
+        assert_eq!(g.step(&inputs(Mode::Capture, missed, 0b01)).extend, 0);
         assert_eq!(g.step(&inputs(Mode::Capture, [MOVING, IN], 0)).extend, 0);
-        assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0)).extend, 0b01);
+        assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0)).extend, 0);
+        assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0b01)).extend, 0b01);
         // Seated is not a miss.
         let seated = [sw(false, true, true), IN];
         assert_eq!(

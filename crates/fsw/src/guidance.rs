@@ -322,14 +322,10 @@ impl Guidance {
     pub fn on_grasp(&mut self, change: GraspChange, now: Instant, est: &Estimate) {
         match change {
             GraspChange::Took(config) => {
-                // A two-cup object on one gripper in Capture is half caught: the capture goes
-                // on as planned until the other seats (or misses).
-                let two_cups = self.cfg.object.is_some_and(|o| o.cups >= 2);
-                let half = two_cups && matches!(config, Configuration::OneArmHolding { .. });
+                // Whatever was caught now moves with the robot: nothing more to chase. A
+                // gripper already sent down stays down (the gripper manager's latch), so a
+                // two-cup object whose second plunger is on its way seats on both.
                 if let Phase::Capture(plan) = &mut self.phase {
-                    if half {
-                        return;
-                    }
                     plan.holding = true;
                     plan.arrival = None;
                     plan.reach = [None; 2];
