@@ -1,7 +1,9 @@
 //! No heap after initialisation: a counting global allocator watches 10 000 fast control cycles
 //! (40 000 base ticks) of the flight software in lockstep — scheduler, mode logic, command decoding
 //! (good and malformed packets), FDIR, telemetry, events, thruster allocation and modulation — and
-//! must see zero allocations.
+//! must see zero allocations: with a stand-in controller, with the ARL components in station
+//! keeping and a slew, and with them through Capture, the closed-chain carry (squeeze and a move)
+//! and Release (tracker, estimator grasp changes, guidance's re-plans, the gripper manager).
 //!
 //! Runs without the libtest harness so that no other thread allocates while it counts.
 //!
@@ -12,13 +14,13 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use fsw::cmd::{ARGS_LEN, Command, PACKET_LEN, encode, encode_raw};
-use fsw::control::{ArlController, ControlConfig};
+use fsw::control::{ArlController, ControlConfig, KnownObject};
 use fsw::exec::{
     ArmCommand, Controller, EstimatorStatus, FastContext, FlightSoftware, FswConfig,
     TEST_CALIBRATION,
 };
 use fsw::fdir::FdirConfig;
-use fsw::hw::{JOINT_COUNT, Pose2, SensorFrame};
+use fsw::hw::{GripperSwitches, JOINT_COUNT, ObjectSighting, Pose2, SensorFrame};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
 use fsw::thrusters::{ThrusterGeometry, Wrench};
@@ -94,13 +96,24 @@ impl Controller for Stub {
     }
 }
 
+/// A packet in a 24-byte uplink buffer.
+fn pk(p: [u8; PACKET_LEN]) -> [u8; 24] {
+    let mut b = [0u8; 24];
+    b[..PACKET_LEN].copy_from_slice(&p);
+    b
+}
+
 /// The loop under test.
 struct Harness<C: Controller> {
     fsw: FlightSoftware<C>,
     clock: LockstepClock,
     sensors: SensorFrame,
     /// Uplink script: (tick, packet, length sent).
-    script: [(u64, [u8; 24], usize); 12],
+    script: Vec<(u64, [u8; 24], usize)>,
+    /// An object for vision to see, and the ticks over which both grippers read seated.
+    object: Option<(Pose2, core::ops::Range<u64>)>,
+    /// Modes the flight software was in (bit per mode).
+    modes_seen: u16,
     frames: u64,
     valve_ticks: u64,
     events: u64,
@@ -110,20 +123,14 @@ struct Harness<C: Controller> {
 
 impl<C: Controller> Harness<C> {
     fn new(controller: C) -> Self {
-        let config = FswConfig {
-            epoch: Instant::EPOCH,
-            geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
-            calibration: TEST_CALIBRATION,
-            fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
-        };
-        let pk = |p: [u8; PACKET_LEN]| {
-            let mut b = [0u8; 24];
-            b[..PACKET_LEN].copy_from_slice(&p);
-            b
-        };
+        Self::with_script(controller, Self::station_script(), None)
+    }
+
+    /// Station keeping, a slew, malformed packets, parameters: the first run's script.
+    fn station_script() -> Vec<(u64, [u8; 24], usize)> {
         let mut bad_crc = encode(90, &Command::NoOp {});
         bad_crc[5] ^= 1;
-        let script = [
+        vec![
             (
                 50,
                 pk(encode(1, &Command::SetMode { mode: Mode::Idle })),
@@ -191,7 +198,73 @@ impl<C: Controller> Harness<C> {
                 pk(encode(11, &Command::SetMode { mode: Mode::Idle })),
                 PACKET_LEN,
             ),
-        ];
+        ]
+    }
+
+    /// Capture, both grippers seated, TwoArmCarry with a squeeze and a move, Release: every
+    /// component of the real controller (tracker, guidance's re-plans, the closed chain, the
+    /// gripper manager) in the loop.
+    fn capture_script() -> Vec<(u64, [u8; 24], usize)> {
+        let mode = |seq, m| (pk(encode(seq, &Command::SetMode { mode: m })), PACKET_LEN);
+        let at = |t, (b, l): ([u8; 24], usize)| (t, b, l);
+        let param = |seq, id, value| {
+            (
+                pk(encode(seq, &Command::SetParam { param: id, value })),
+                PACKET_LEN,
+            )
+        };
+        vec![
+            at(50, mode(1, Mode::Idle)),
+            at(
+                60,
+                (
+                    pk(encode(2, &Command::set_station_point(Pose2::default()))),
+                    PACKET_LEN,
+                ),
+            ),
+            // The stand-in world does not move with the thrust: let the estimator and the
+            // thruster monitor tolerate it, so the modes run their course.
+            at(70, param(8, ParamId::EstimatorInnovationLimit, 1.0)),
+            at(80, param(9, ParamId::ThrusterAnomalyAccel, 1.0)),
+            at(150, mode(3, Mode::StationKeep)),
+            at(1_000, mode(4, Mode::Capture)),
+            at(
+                12_000,
+                (
+                    pk(encode(5, &Command::SetSqueeze { force: 2.0 })),
+                    PACKET_LEN,
+                ),
+            ),
+            at(
+                14_000,
+                (
+                    pk(encode(
+                        6,
+                        &Command::move_object(fsw::cmd::ObjectMove {
+                            dx: 0.05,
+                            dy: -0.03,
+                            dtheta: 0.1,
+                            duration: 6.0,
+                        }),
+                    )),
+                    PACKET_LEN,
+                ),
+            ),
+            at(25_000, mode(7, Mode::Release)),
+        ]
+    }
+
+    fn with_script(
+        controller: C,
+        script: Vec<(u64, [u8; 24], usize)>,
+        object: Option<(Pose2, core::ops::Range<u64>)>,
+    ) -> Self {
+        let config = FswConfig {
+            epoch: Instant::EPOCH,
+            geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
+            calibration: TEST_CALIBRATION,
+            fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
+        };
         let mut sensors = SensorFrame {
             tank_pressure_adc: 2000,
             battery_voltage_adc: 1200,
@@ -203,6 +276,8 @@ impl<C: Controller> Harness<C> {
             clock: LockstepClock::new(Instant::EPOCH),
             sensors,
             script,
+            object,
+            modes_seen: 0,
             frames: 0,
             valve_ticks: 0,
             events: 0,
@@ -224,12 +299,25 @@ impl<C: Controller> Harness<C> {
                 theta: 0.001,
             });
         }
+        if let Some((pose, seated)) = &self.object {
+            if k.is_multiple_of(40) {
+                self.sensors.vision.objects[0] = Some(ObjectSighting { id: 3, pose: *pose });
+            }
+            for g in &mut self.sensors.grippers {
+                let on = seated.contains(&k);
+                *g = GripperSwitches {
+                    retracted: !on,
+                    extended: on,
+                    engaged: on,
+                };
+            }
+        }
         self.sensors.seq = k as u32;
         self.sensors.stamp = self.clock.now();
         self.sensors.joint_angle_adc = [(k % 1000) as i16, 0, -((k % 700) as i16), 5];
-        for (t, bytes, len) in self.script {
-            if t == k {
-                self.fsw.uplink(&bytes[..len]);
+        for (t, bytes, len) in &self.script {
+            if *t == k {
+                self.fsw.uplink(&bytes[..*len]);
             }
         }
         self.clock.set(self.fsw.next_release_time());
@@ -237,6 +325,7 @@ impl<C: Controller> Harness<C> {
             self.frames += 1;
             self.valve_ticks += u64::from(f.valves != 0);
         }
+        self.modes_seen |= 1 << (self.fsw.mode() as u16);
         while self.fsw.events_mut().pop().is_some() {
             self.events += 1;
         }
@@ -313,12 +402,60 @@ fn main() {
         allocs_arl
     );
     let ok_arl = allocs_arl == 0 && fast.runs >= 10_000 && solves > 1_000;
-    let ok = ok_stub && ok_arl;
+
+    // The same components through Capture, the closed-chain carry and Release, with a bar in
+    // view and both grippers seated from 3 s to 26 s.
+    let mut cfg = ControlConfig::new(model);
+    cfg.object = Some(KnownObject {
+        params: dynamics::arl::ObjectParams {
+            inertial: dynamics::Inertial {
+                mass: 4.0,
+                com: dynamics::Vector2::zeros(),
+                inertia: 0.065,
+            },
+            cups: [
+                dynamics::Vector2::new(-0.098, 0.146),
+                dynamics::Vector2::new(0.002, -0.176),
+            ],
+        },
+        cups: 2,
+    });
+    let bar = Pose2 {
+        x: 0.75,
+        y: 0.05,
+        theta: 0.0,
+    };
+    let mut h = Harness::with_script(
+        ArlController::new(cfg).unwrap(),
+        Harness::<ArlController>::capture_script(),
+        Some((bar, 3_000..26_000)),
+    );
+    let allocs_capture = count_allocations(&mut h, |_| {});
+    let want = [
+        Mode::StationKeep,
+        Mode::Capture,
+        Mode::TwoArmCarry,
+        Mode::Release,
+    ];
+    let flew_all = want.iter().all(|m| h.modes_seen & (1 << (*m as u16)) != 0);
+    println!(
+        "no_alloc (ARL controller, capture and carry): modes seen {:#010b}, final mode {:?}: {} allocations",
+        h.modes_seen,
+        h.fsw.mode(),
+        allocs_capture
+    );
+    let ok_capture = allocs_capture == 0 && flew_all;
+
+    let ok = ok_stub && ok_arl && ok_capture;
     let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
     println!("test no_alloc_stand_in_controller ... {}", verdict(ok_stub));
     println!("test no_alloc_arl_controller ... {}", verdict(ok_arl));
-    let passed = usize::from(ok_stub) + usize::from(ok_arl);
-    println!("{passed} passed, {} failed", 2 - passed);
+    println!(
+        "test no_alloc_capture_and_carry ... {}",
+        verdict(ok_capture)
+    );
+    let passed = usize::from(ok_stub) + usize::from(ok_arl) + usize::from(ok_capture);
+    println!("{passed} passed, {} failed", 3 - passed);
     if !ok {
         std::process::exit(1);
     }
