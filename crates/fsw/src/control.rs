@@ -130,8 +130,8 @@ pub struct ArlController {
     guidance: Guidance,
     /// Squeeze commanded for a carry (N).
     squeeze: f64,
-    /// This fast cycle's references, sampled once after the estimate.
-    refs: References,
+    /// This fast cycle's base reference, when the base law flew one.
+    base_ref: Option<BaseReference>,
     tlm: ControlTelemetry,
 }
 
@@ -161,7 +161,7 @@ impl ArlController {
                 object: cfg.object,
             }),
             squeeze: 0.0,
-            refs: References::default(),
+            base_ref: None,
             tlm: ControlTelemetry::default(),
         })
     }
@@ -224,8 +224,7 @@ impl Controller for ArlController {
             self.guidance
                 .on_grasp(change, ctx.now, self.estimator.estimate());
         }
-        let est = self.estimator.estimate();
-        self.refs = self.guidance.sample(ctx.now, est);
+        self.base_ref = None;
         self.write_estimate_telemetry();
         let est = self.estimator.estimate();
         let expected = est.thrust_acceleration(&ctx.last_thrust);
@@ -251,8 +250,9 @@ impl Controller for ArlController {
 
     fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
         let est = self.estimator.estimate();
-        let demand = match self.refs.base {
-            Some(r) => controller::base_wrench(est, &r, ctx.params),
+        self.base_ref = self.guidance.sample_base(ctx.now, est);
+        let demand = match &self.base_ref {
+            Some(r) => controller::base_wrench(est, r, ctx.params),
             None => Wrench::ZERO,
         };
         self.tlm.demand = demand;
@@ -270,7 +270,19 @@ impl Controller for ArlController {
             est.initialized,
             self.squeeze,
         );
-        let out = arm_torques(est, law, &self.refs, thrust, ctx.params);
+        // Only the references the law flies.
+        let refs = References {
+            base: None,
+            tips: match law {
+                ArmLaw::Tips => self.guidance.sample_tips(ctx.now, est),
+                _ => [None; 2],
+            },
+            object: match law {
+                ArmLaw::Carry { .. } => self.guidance.sample_object(ctx.now, est),
+                _ => None,
+            },
+        };
+        let out = arm_torques(est, law, &refs, thrust, ctx.params);
         let t = &mut self.tlm;
         t.torque = out.torque;
         t.arms = out.diagnostics;
@@ -279,9 +291,7 @@ impl Controller for ArlController {
             .map(|r| core::array::from_fn(|a| [r[a].p[0], r[a].p[1]]));
         t.object_desired = out.object_flown.as_ref().map(pose);
         t.base_desired = self
-            .refs
-            .base
-            .filter(|_| ctx.mode.thrusters_enabled())
+            .base_ref
             .map(|BaseReference { point, r }| (point, pose(&r)));
         ArmCommand {
             torque: out.torque,

@@ -218,17 +218,33 @@ impl Guidance {
             && est.robot.held_object().is_none()
     }
 
-    /// The references at `now` in the table frame, base-frame segments carried by the estimate.
+    /// Every reference at `now` in the table frame, base-frame segments carried by the estimate.
     pub fn sample(&self, now: Instant, est: &Estimate) -> References {
-        let base = est.base();
         References {
-            base: self.base.map(|(point, ch)| BaseReference {
-                point,
-                r: ch.at(now, &base),
-            }),
-            tips: self.tips.map(|c| c.map(|c| c.at(now, &base))),
-            object: self.object.map(|c| c.at(now, &base)),
+            base: self.sample_base(now, est),
+            tips: self.sample_tips(now, est),
+            object: self.sample_object(now, est),
         }
+    }
+
+    /// The base's reference at `now` (table frame), if it has one.
+    pub fn sample_base(&self, now: Instant, est: &Estimate) -> Option<BaseReference> {
+        // By reference: a channel is two segments, a few hundred bytes to copy.
+        self.base.as_ref().map(|(point, ch)| BaseReference {
+            point: *point,
+            r: ch.at(now, &est.base()),
+        })
+    }
+
+    /// The tips' references at `now` (table frame).
+    pub fn sample_tips(&self, now: Instant, est: &Estimate) -> [Option<Ref3>; 2] {
+        let base = est.base();
+        [0, 1].map(|a| self.tips[a].as_ref().map(|c| c.at(now, &base)))
+    }
+
+    /// The carried object's reference at `now` (table frame), while one is carried.
+    pub fn sample_object(&self, now: Instant, est: &Estimate) -> Option<Ref3> {
+        self.object.as_ref().map(|c| c.at(now, &est.base()))
     }
 
     /// A mode change: the new mode's references, each a transition from what was flown.
@@ -425,7 +441,7 @@ impl Guidance {
     /// Where the base's reference has its origin now, or the estimate if it has none (or
     /// flies the centre of mass).
     fn base_position(&self, now: Instant, est: &Estimate) -> Vector3 {
-        match self.base {
+        match &self.base {
             Some((BasePoint::Origin, ch)) => ch.at(now, &est.base()).p,
             _ => Vector3::from(est.pose),
         }
@@ -453,7 +469,7 @@ impl Guidance {
     /// As [`Guidance::fly_base`], the transition as short as the base's acceleration limits
     /// allow (at least [`BASE_SETTLE_MIN`]).
     fn fly_base_sized(&mut self, now: Instant, est: &Estimate, target: Segment) {
-        let from = match self.base {
+        let from = match &self.base {
             Some((BasePoint::Origin, ch)) => ch.at(now, &est.base()),
             _ => Ref3 {
                 p: Vector3::from(est.pose),
@@ -498,7 +514,7 @@ impl Guidance {
         let base = est.base();
         let c = self.cfg.circle;
         for a in 0..2 {
-            let start = match self.tips[a] {
+            let start = match &self.tips[a] {
                 Some(ch) => {
                     let p = ch.at(now, &base).p;
                     Vector2::new(p[0], p[1])

@@ -118,13 +118,18 @@ pub struct Circle {
 /// The closed form of a segment.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Path {
+    /// At rest there (m, m, rad): the commonest reference, kept apart so that sampling it costs
+    /// nothing.
+    Rest(Vector3),
     /// p(τ) = Σ cᵢ τⁱ (i = 0..=5) for 0 ≤ τ ≤ `until`, τ the time since the start (s); after
-    /// `until` it stays where it ended, at rest.
+    /// `until` it stays at `rest`, where it ended.
     Polynomial {
         /// Coefficients c₀…c₅ (m, m/s, m/s², …; rad likewise).
         c: [Vector3; 6],
         /// Where the polynomial ends (s); infinite for one that does not.
         until: f64,
+        /// Where it ends (m, m, rad), if it does.
+        rest: Vector3,
     },
     /// A ramped circle in (x, y); θ stays zero.
     Circle(Circle),
@@ -137,6 +142,8 @@ pub struct Segment {
     pub start: Instant,
     /// The frame the path is written in.
     pub frame: Frame,
+    /// When the path stops changing shape (a polynomial's end); `None` for one that goes on.
+    end: Option<Instant>,
     /// The path.
     pub path: Path,
 }
@@ -181,15 +188,11 @@ fn quintic(from: &Ref3, to: &Ref3, duration: f64) -> [Vector3; 6] {
 impl Segment {
     /// Standing still at `p` in `frame` from `start` on.
     pub fn hold(start: Instant, frame: Frame, p: Vector3) -> Self {
-        let mut c = [Vector3::zeros(); 6];
-        c[0] = p;
         Self {
             start,
             frame,
-            path: Path::Polynomial {
-                c,
-                until: f64::INFINITY,
-            },
+            end: None,
+            path: Path::Rest(p),
         }
     }
 
@@ -206,11 +209,14 @@ impl Segment {
         if !(duration > 0.0 && duration.is_finite() && from.is_finite() && to.is_finite()) {
             return None;
         }
+        let c = quintic(from, to, duration);
         Some(Self {
             start,
             frame,
+            end: Some(start + crate::time::Duration::from_secs_f64(duration)?),
             path: Path::Polynomial {
-                c: quintic(from, to, duration),
+                rest: polynomial(&c, duration).p,
+                c,
                 until: duration,
             },
         })
@@ -242,9 +248,11 @@ impl Segment {
         Self {
             start,
             frame,
+            end: None,
             path: Path::Polynomial {
                 c,
                 until: f64::INFINITY,
+                rest: r.p,
             },
         }
     }
@@ -254,6 +262,7 @@ impl Segment {
         Self {
             start,
             frame: Frame::Table,
+            end: None,
             path: Path::Circle(circle),
         }
     }
@@ -261,26 +270,22 @@ impl Segment {
     /// The instant after which the segment no longer changes shape (a polynomial's end); `None`
     /// for one that goes on.
     pub fn end(&self) -> Option<Instant> {
-        match self.path {
-            Path::Polynomial { until, .. } if until.is_finite() => {
-                crate::time::Duration::from_secs_f64(until).map(|d| self.start + d)
-            }
-            _ => None,
-        }
+        self.end
     }
 
     /// The reference at `t`, in the segment's own frame. Before the start it is the start.
     pub fn at(&self, t: Instant) -> Ref3 {
-        let tau = t.seconds_since(self.start).max(0.0);
         match &self.path {
-            Path::Polynomial { c, until } => {
+            Path::Rest(p) => Ref3::at_rest(*p),
+            Path::Polynomial { c, until, rest } => {
+                let tau = t.seconds_since(self.start).max(0.0);
                 if tau <= *until {
                     polynomial(c, tau)
                 } else {
-                    Ref3::at_rest(polynomial(c, *until).p)
+                    Ref3::at_rest(*rest)
                 }
             }
-            Path::Circle(c) => circle_at(c, tau),
+            Path::Circle(c) => circle_at(c, t.seconds_since(self.start).max(0.0)),
         }
     }
 }
@@ -330,13 +335,14 @@ impl Channel {
     /// Whether a transition is still under way at `t`.
     pub fn settling(&self, t: Instant) -> bool {
         self.transition
+            .as_ref()
             .and_then(|s| s.end())
             .is_some_and(|end| t < end)
     }
 
     /// The reference at `t` in the target's frame.
     pub fn local(&self, t: Instant) -> Ref3 {
-        match self.transition {
+        match &self.transition {
             Some(tr) if tr.end().is_some_and(|end| t < end) => tr.at(t),
             _ => self.target.at(t),
         }
