@@ -1148,49 +1148,34 @@ mod tests {
     #[test]
     fn slew_and_release_report_their_end() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let c = est.kin.system_com;
-        let mut g = guidance(None);
-        g.set_station_point(
-            Pose2 {
-                x: c.x,
+        // A slew to a station point `dx` from where the centre of mass stands still.
+        let slewing = |dx: f64| {
+            let c = est.kin.system_com;
+            let mut g = guidance(None);
+            let p = Pose2 {
+                x: c.x + dx,
                 y: c.y,
                 theta: 0.3,
-            },
-            at(0.0),
-            &est,
-        );
-        go(
-            &mut g,
-            Mode::StationKeep,
-            Mode::Slew,
-            at(0.0),
-            &est,
-            &[None; 2],
-        );
+            };
+            g.set_station_point(p, at(0.0), &est);
+            go(
+                &mut g,
+                Mode::StationKeep,
+                Mode::Slew,
+                at(0.0),
+                &est,
+                &[None; 2],
+            );
+            g
+        };
         let d = GuidanceConfig::DEFAULT.slew.duration;
+        let mut g = slewing(0.0);
         g.step(at(d - 0.1), &est, &[None; 2]);
         assert!(!g.slew_complete(), "not before its time");
         g.step(at(d + 0.02), &est, &[None; 2]);
         assert!(g.slew_complete());
         // A station point a metre away: not arrived.
-        let mut g = guidance(None);
-        g.set_station_point(
-            Pose2 {
-                x: c.x + 1.0,
-                y: c.y,
-                theta: 0.3,
-            },
-            at(0.0),
-            &est,
-        );
-        go(
-            &mut g,
-            Mode::StationKeep,
-            Mode::Slew,
-            at(0.0),
-            &est,
-            &[None; 2],
-        );
+        let mut g = slewing(1.0);
         g.step(at(d + 0.02), &est, &[None; 2]);
         assert!(!g.slew_complete());
         go(
