@@ -59,9 +59,9 @@ impl GripperManager {
     }
 
     /// A ground command for gripper `index` (out-of-range indices are refused by the command's
-    /// validation before they get here, and ignored if they do).
+    /// validation before they get here; a drive that does not exist is never driven).
     pub fn command(&mut self, index: u8, extend: bool) {
-        let Some(bit) = 1u8.checked_shl(u32::from(index)).filter(|b| b & ALL != 0) else {
+        let Some(bit) = 1u8.checked_shl(u32::from(index)) else {
             return;
         };
         if extend {
@@ -167,6 +167,59 @@ mod tests {
         assert_eq!(g.step(&inputs(Mode::Idle, [IN; 2], 0)).extend, 0);
     }
 
+    /// Each gripper's miss is its own: gripper 1 misses while gripper 0 stays driven, and only
+    /// gripper 1's own plunger coming back lets it be sent down again.
+    #[test]
+    fn grippers_miss_and_recover_independently() {
+        let mut g = GripperManager::new();
+        go(&mut g, Mode::StationKeep, Mode::Capture);
+        assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0b11)).extend, 0b11);
+        let one_missed = [sw(false, true, true), sw(false, true, false)];
+        assert_eq!(
+            g.step(&inputs(Mode::Capture, one_missed, 0b11)),
+            GripperOutput {
+                extend: 0b01,
+                missed: 0b10
+            }
+        );
+        // Gripper 0 seated and driven, gripper 1 on its way back: still out of it.
+        let coming_back = [sw(false, true, true), MOVING];
+        assert_eq!(
+            g.step(&inputs(Mode::Capture, coming_back, 0b11)).extend,
+            0b01
+        );
+        // Gripper 0's switches say retracted (a switch fault): that does not end gripper 1's miss.
+        let wrong_one_back = [IN, MOVING];
+        assert_eq!(
+            g.step(&inputs(Mode::Capture, wrong_one_back, 0b10)).extend,
+            0b01
+        );
+        // Gripper 1 back: asked again, it goes down again.
+        let back = [sw(false, true, true), IN];
+        assert_eq!(g.step(&inputs(Mode::Capture, back, 0b10)).extend, 0b11);
+        // A ground drive on gripper 1 that misses leaves gripper 0's ground drive alone.
+        let mut g = GripperManager::new();
+        g.command(0, true);
+        g.command(1, true);
+        let out = g.step(&inputs(
+            Mode::Idle,
+            [sw(false, true, true), sw(false, true, false)],
+            0,
+        ));
+        assert_eq!(
+            out,
+            GripperOutput {
+                extend: 0b01,
+                missed: 0b10
+            }
+        );
+        assert_eq!(
+            g.step(&inputs(Mode::Idle, [sw(false, true, true), IN], 0))
+                .extend,
+            0b01
+        );
+    }
+
     #[test]
     fn seat_requests_latch_in_capture_through_the_carry_and_drop_on_release() {
         let mut g = GripperManager::new();
@@ -224,7 +277,11 @@ mod tests {
         go(&mut g, Mode::Idle, Mode::Capture);
         assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0b01)).extend, 0b01);
         assert_eq!(g.step(&inputs(Mode::Capture, missed, 0)).missed, 0b01);
-        assert_eq!(g.step(&inputs(Mode::Capture, missed, 0b01)).extend, 0);
+        // Still out at full stroke, asked again: neither driven nor reported again.
+        assert_eq!(
+            g.step(&inputs(Mode::Capture, missed, 0b01)),
+            GripperOutput::default()
+        );
         assert_eq!(g.step(&inputs(Mode::Capture, [MOVING, IN], 0)).extend, 0);
         assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0)).extend, 0);
         assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0b01)).extend, 0b01);
@@ -236,6 +293,12 @@ mod tests {
                 extend: 0b01,
                 missed: 0
             }
+        );
+        // A plunger out and unseated that nobody drives (on its way back) is no miss.
+        let mut g = GripperManager::new();
+        assert_eq!(
+            g.step(&inputs(Mode::Idle, [sw(false, true, false); 2], 0)),
+            GripperOutput::default()
         );
     }
 }

@@ -277,6 +277,42 @@ mod tests {
         assert!(!tr.any_fresh(Instant::EPOCH + Duration::from_millis(600), 0.5));
     }
 
+    /// Before two packets have been seen, the velocity update takes vision's nominal 30 Hz
+    /// period: β e / (1/30 s).
+    #[test]
+    fn the_first_update_uses_the_nominal_period() {
+        let mut tr = ObjectTracker::new();
+        let packet = |x: f64, stamp: Instant| VisionPacket {
+            seq: 1,
+            stamp,
+            base: None,
+            objects: [
+                Some(ObjectSighting {
+                    id: 2,
+                    pose: Pose2 {
+                        x,
+                        y: 0.0,
+                        theta: 0.0,
+                    },
+                }),
+                None,
+            ],
+        };
+        // The first packet starts the track and is taken as the previous packet's instant.
+        tr.update(&packet(1.0, Instant::EPOCH), Instant::EPOCH);
+        // An older image than the last: no interval to use, the nominal one again.
+        let mut t = ObjectTracker::new();
+        t.tracks[0] = tr.tracks[0];
+        t.update(&packet(1.003, Instant::EPOCH), Instant::EPOCH);
+        let v = t.tracks()[0].unwrap().velocity[0];
+        assert!((v - BETA * 0.003 * 30.0).abs() < 1e-12, "{v}");
+        // With an interval of 40 ms, that one.
+        let later = Instant::EPOCH + Duration::from_millis(40);
+        tr.update(&packet(1.003, later), later);
+        let v = tr.tracks()[0].unwrap().velocity[0];
+        assert!((v - BETA * 0.003 / 0.04).abs() < 1e-12, "{v}");
+    }
+
     #[test]
     fn point_motion_is_rigid_body_motion() {
         let t = Track {
