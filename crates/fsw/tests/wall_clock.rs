@@ -59,9 +59,10 @@ fn runs_against_the_wall_clock() {
     assert!(served >= 1);
     assert!(s.next_tick() >= ticks);
     assert!(s.stats(FAST).unwrap().runs + slips >= 75);
-    // The grid is absolute whatever the jitter.
+    // The grid is absolute whatever the jitter: the next release is on it, however many ticks
+    // a late wake-up skipped at the end (a loaded host can overshoot the last sleep).
     assert_eq!(
         s.next_release_time(),
-        s.epoch() + Duration::from_millis(ticks)
+        s.epoch() + Duration::from_millis(s.next_tick())
     );
 }
