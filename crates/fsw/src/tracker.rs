@@ -228,6 +228,8 @@ mod tests {
         );
         assert!((t.velocity[0] - v[0]).abs() < 1e-4 && (t.velocity[1] - v[1]).abs() < 1e-4);
         assert!((t.velocity[2] - v[2]).abs() < 1e-4);
+        // The heading too: 33 ms late at 0.02 rad/s would be 0.7 mrad behind uncompensated.
+        assert!((t.pose.theta - truth.theta).abs() < 1e-4, "{t:?}");
         assert!(tr.tracks()[1].is_none());
     }
 
