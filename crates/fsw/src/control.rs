@@ -176,11 +176,6 @@ impl ArlController {
         self.estimator.estimate()
     }
 
-    /// Guidance (its station point and phase).
-    pub fn guidance_state(&self) -> &Guidance {
-        &self.guidance
-    }
-
     /// The tracks as they stand.
     pub fn tracks(&self) -> &Tracks {
         self.tracker.tracks()

@@ -202,11 +202,6 @@ impl Guidance {
         }
     }
 
-    /// The station point (table frame).
-    pub fn station_point(&self) -> Pose2 {
-        self.station
-    }
-
     /// The slew has ended where it was aimed.
     pub fn slew_complete(&self) -> bool {
         matches!(self.phase, Phase::Slew { complete: true, .. })
