@@ -300,19 +300,19 @@ mod tests {
                 None,
             ],
         };
-        // The first packet starts the track and is taken as the previous packet's instant.
+        // The first packet starts the track (at rest) and its image time becomes the last.
         tr.update(&packet(1.0, Instant::EPOCH), Instant::EPOCH);
-        // An older image than the last: no interval to use, the nominal one again.
-        let mut t = ObjectTracker::new();
-        t.tracks[0] = tr.tracks[0];
-        t.update(&packet(1.003, Instant::EPOCH), Instant::EPOCH);
-        let v = t.tracks()[0].unwrap().velocity[0];
-        assert!((v - BETA * 0.003 * 30.0).abs() < 1e-12, "{v}");
-        // With an interval of 40 ms, that one.
+        // An image of the same instant: no interval to use, the nominal one.
+        tr.update(&packet(1.003, Instant::EPOCH), Instant::EPOCH);
+        let v0 = tr.tracks()[0].unwrap().velocity[0];
+        assert!((v0 - BETA * 0.003 * 30.0).abs() < 1e-12, "{v0}");
+        // 40 ms later: that interval.
         let later = Instant::EPOCH + Duration::from_millis(40);
-        tr.update(&packet(1.003, later), later);
+        let x = tr.tracks()[0].unwrap().pose.x;
+        tr.predict(0.04);
+        tr.update(&packet(x + v0 * 0.04 + 0.002, later), later);
         let v = tr.tracks()[0].unwrap().velocity[0];
-        assert!((v - BETA * 0.003 / 0.04).abs() < 1e-12, "{v}");
+        assert!((v - v0 - BETA * 0.002 / 0.04).abs() < 1e-12, "{v}");
     }
 
     #[test]
