@@ -64,6 +64,7 @@ mod gripper;
 mod noise;
 mod plant;
 mod power;
+pub mod ranges;
 pub mod scenario;
 pub mod spec;
 mod thrusters;
@@ -71,7 +72,7 @@ pub mod units;
 
 pub use gripper::{Gripper, GripperState};
 pub use noise::Noise;
-pub use plant::{BodyState, DOF, GeneralizedState, Momentum, Plant, PlantError, Truth};
+pub use plant::{BodyState, DOF, GeneralizedState, Momentum, Part, Plant, PlantError, Truth};
 pub use power::{Battery, GasTank};
 pub use scenario::{
     CupSpec, Fault, InitialState, ObjectSpec, PlantConfig, PoseSpec, Scenario, ScheduledFault,

@@ -30,10 +30,23 @@ const DRAG_SPEED_SCALE: f64 = 1e-3;
 /// Angular speed below which grounded friction torque fades linearly (rad/s).
 const FRICTION_SPIN_SCALE: f64 = 1e-3;
 
+/// Which input of [`Plant::new`] a [`PlantError`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// The robot description ([`RobotSpec`]): the field is a path in the robot file.
+    Robot,
+    /// The scenario ([`Scenario`]): the field is a path in the scenario's plant table.
+    Scenario,
+    /// The integration settings ([`PlantConfig`]).
+    Config,
+}
+
 /// Why a plant could not be built.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlantError {
-    /// Dotted path of the offending scenario or configuration field.
+    /// Which input is at fault, so that a message can name its file.
+    pub part: Part,
+    /// Dotted path of the offending field in that input.
     pub field: String,
     /// What is wrong.
     pub reason: String,
@@ -41,14 +54,27 @@ pub struct PlantError {
 
 impl core::fmt::Display for PlantError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "field `{}`: {}", self.field, self.reason)
+        let part = match self.part {
+            Part::Robot => "robot",
+            Part::Scenario => "scenario",
+            Part::Config => "plant configuration",
+        };
+        write!(f, "{part} field `{}`: {}", self.field, self.reason)
     }
 }
 
 impl std::error::Error for PlantError {}
 
+impl PlantError {
+    fn in_part(mut self, part: Part) -> Self {
+        self.part = part;
+        self
+    }
+}
+
 fn err(field: impl Into<String>, reason: impl Into<String>) -> PlantError {
     PlantError {
+        part: Part::Scenario,
         field: field.into(),
         reason: reason.into(),
     }
@@ -394,7 +420,7 @@ fn adc_max(bits: u32) -> f64 {
 fn hz_period(hz: f64, field: &str) -> Result<u64, PlantError> {
     let p = (1e9 / hz).round();
     if !(p.is_finite() && p >= 1.0) {
-        return Err(err(field, "rate must be positive and below 1 GHz"));
+        return Err(err(field, "rate must be positive and below 1 GHz").in_part(Part::Robot));
     }
     Ok(p as u64)
 }
@@ -411,7 +437,8 @@ impl Plant {
         scenario: &Scenario,
         config: &PlantConfig,
     ) -> Result<Plant, PlantError> {
-        spec.validate().map_err(|(f, r)| err(f, r))?;
+        spec.validate()
+            .map_err(|(f, r)| err(f, r).in_part(Part::Robot))?;
         // Jet directions are unit vectors whatever the caller built.
         let mut spec = spec.clone();
         for t in &mut spec.thrusters {
@@ -420,88 +447,27 @@ impl Plant {
         }
         let spec = &spec;
         if config.step_ns == 0 || config.step_ns > 1_000_000 {
-            return Err(err("config.step_ns", "plant step must be 1 ns ..= 1 ms"));
+            return Err(err("step_ns", "plant step must be 1 ns ..= 1 ms").in_part(Part::Config));
         }
         if config.substeps == 0 || config.substeps > 1000 {
-            return Err(err("config.substeps", "must be 1..=1000"));
+            return Err(err("substeps", "must be 1..=1000").in_part(Part::Config));
         }
+        scenario
+            .validate_for(spec)
+            .map_err(|(f, r)| err(f, r).in_part(Part::Scenario))?;
         let t = &scenario.table;
-        for (f, x) in [("table.width", t.width), ("table.length", t.length)] {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(err(f, "must be positive"));
-            }
-        }
-        if !(t.drag_ratio.is_finite() && t.drag_ratio >= 0.0) {
-            return Err(err("table.drag_ratio", "must be zero or positive"));
-        }
-        if !(t.tilt[0].is_finite() && t.tilt[1].is_finite()) {
-            return Err(err("table.tilt", "must be finite"));
-        }
-        if !(0.0..=1.0).contains(&t.wall_restitution) {
-            return Err(err("table.wall_restitution", "must be within 0..=1"));
-        }
-        for (i, o) in scenario.objects.iter().enumerate() {
-            let p = |f: &str| format!("objects[{i}].{f}");
-            for (f, x) in [
-                ("mass", o.mass),
-                ("inertia", o.inertia),
-                ("radius", o.radius),
-            ] {
-                if !(x.is_finite() && x > 0.0) {
-                    return Err(err(p(f), format!("must be positive and finite, got {x}")));
-                }
-            }
-            let all = [
-                o.pose.x,
-                o.pose.y,
-                o.pose.theta,
-                o.velocity.vx,
-                o.velocity.vy,
-                o.velocity.omega,
-            ];
-            if all.iter().any(|x| !x.is_finite()) {
-                return Err(err(p("pose"), "pose and velocity must be finite"));
-            }
-            if o.pose.x.abs() + o.radius > t.width / 2.0
-                || o.pose.y.abs() + o.radius > t.length / 2.0
-            {
-                return Err(err(p("pose"), "object is not on the table"));
-            }
-        }
-        for (i, f) in scenario.faults.iter().enumerate() {
-            let bad = match f.fault {
-                Fault::ValveStuckOpen { thruster } | Fault::ValveStuckShut { thruster } => {
-                    thruster >= THRUSTER_COUNT
-                }
-                Fault::JointSensorDropout { joint }
-                | Fault::JointSensorFrozen { joint }
-                | Fault::MotorDead { joint } => joint >= JOINT_COUNT,
-                Fault::GripperNoEngage { gripper } => gripper >= GRIPPER_COUNT,
-                Fault::GasLeak { mass_flow } => !(mass_flow.is_finite() && mass_flow >= 0.0),
-                Fault::VisionDropout => false,
-            };
-            if bad || !f.start.is_finite() || f.start < 0.0 {
-                return Err(err(
-                    format!("faults[{i}]"),
-                    "index out of range or bad time/rate",
-                ));
-            }
-        }
         let init = &scenario.initial;
         let base_pose = Pose2 {
             x: init.base.x,
             y: init.base.y,
             theta: init.base.theta,
         };
-        let r = spec.base.radius;
-        if base_pose.x.abs() + r > t.width / 2.0 || base_pose.y.abs() + r > t.length / 2.0 {
-            return Err(err("initial.base", "base is not on the table"));
-        }
         let s = &spec.sensors;
         let sensors = Sensors {
             rvdt_period: hz_period(s.rvdt.sample_rate, "sensors.rvdt.sample_rate")?,
             rate_period: hz_period(s.rate.sample_rate, "sensors.rate.sample_rate")?,
             vision_period: hz_period(s.vision.rate, "sensors.vision.rate")?,
+            // At most 0.25 s by the robot file's ranges; `as` saturates whatever a caller built.
             vision_latency: (s.vision.latency * 1e9).round() as u64,
             next_rvdt: 0,
             next_rate: 0,
@@ -674,7 +640,7 @@ impl Plant {
                 q: init.joint_angles,
                 qd: init.joint_rates,
             })
-            .map_err(|e| err(format!("initial.{}", e.field), e.reason))?;
+            .map_err(|e| err(format!("initial.{}", e.field), e.reason).in_part(Part::Scenario))?;
         plant.update_faults();
         plant.sample_sensors();
         Ok(plant)
@@ -1360,7 +1326,8 @@ impl Plant {
                     }
                 }
                 s.pending.push_back((
-                    now + s.vision_latency,
+                    // Saturating: a packet due past the end of time never arrives.
+                    now.saturating_add(s.vision_latency),
                     VisionPacket {
                         seq: 0,
                         stamp: Instant::from_nanos(now),

@@ -6,6 +6,7 @@
 
 use serde::Deserialize;
 
+use crate::ranges::{self, Checker};
 use crate::units;
 
 fn default_table_width() -> f64 {
@@ -112,11 +113,11 @@ pub struct InitialState {
     /// Velocity of the base frame's origin, and the base's angular velocity.
     #[serde(default)]
     pub base_velocity: TwistSpec,
-    /// Joint angles (rad), joint order of [`fsw::hw`].
-    #[serde(default)]
+    /// Joint angles (rad), joint order of [`fsw::hw`]: exactly four.
+    #[serde(default, deserialize_with = "units::rad4")]
     pub joint_angles: [f64; 4],
-    /// Joint rates (rad/s).
-    #[serde(default)]
+    /// Joint rates (rad/s): exactly four.
+    #[serde(default, deserialize_with = "units::rad_s4")]
     pub joint_rates: [f64; 4],
 }
 
@@ -237,9 +238,152 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// Parses scenario TOML text; `file` names the source in errors, which name the field.
+    /// Parses scenario TOML text and checks every field's range; `file` names the source in
+    /// errors, which name the field.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Scenario, crate::SpecError> {
-        toml::from_str(text).map_err(|e| crate::spec::toml_error(text, file, &e))
+        let s: Scenario =
+            toml::from_str(text).map_err(|e| crate::spec::toml_error(text, file, &e))?;
+        s.validate().map_err(|(field, reason)| crate::SpecError {
+            file: file.to_string(),
+            field,
+            reason,
+        })?;
+        Ok(s)
+    }
+
+    /// Checks every field against its declared range ([`crate::ranges::SCENARIO`], under
+    /// `plant.`) and the table, the base, the objects, their cups and the faults against each
+    /// other. Errors: (the field's path in this table, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let mut c = Checker::new(ranges::SCENARIO, "plant.");
+        let t = &self.table;
+        c.range("table.width", t.width);
+        c.range("table.length", t.length);
+        c.range("table.drag_ratio", t.drag_ratio);
+        c.each("table.tilt", &t.tilt);
+        c.range("table.wall_restitution", t.wall_restitution);
+        let i = &self.initial;
+        c.range("initial.base.x", i.base.x);
+        c.range("initial.base.y", i.base.y);
+        c.range("initial.base.theta", i.base.theta);
+        c.range("initial.base_velocity.vx", i.base_velocity.vx);
+        c.range("initial.base_velocity.vy", i.base_velocity.vy);
+        c.range("initial.base_velocity.omega", i.base_velocity.omega);
+        c.each("initial.joint_angles", &i.joint_angles);
+        c.each("initial.joint_rates", &i.joint_rates);
+        for (k, o) in self.objects.iter().enumerate() {
+            let p = |f: &str| format!("objects[{k}].{f}");
+            c.range(&p("mass"), o.mass);
+            c.range(&p("inertia"), o.inertia);
+            c.range(&p("radius"), o.radius);
+            c.range(&p("pose.x"), o.pose.x);
+            c.range(&p("pose.y"), o.pose.y);
+            c.range(&p("pose.theta"), o.pose.theta);
+            c.range(&p("velocity.vx"), o.velocity.vx);
+            c.range(&p("velocity.vy"), o.velocity.vy);
+            c.range(&p("velocity.omega"), o.velocity.omega);
+            for (n, cup) in o.cups.iter().enumerate() {
+                c.each(&p(&format!("cups[{n}].position")), &cup.position);
+            }
+            if c.failed() {
+                break;
+            }
+            let (x, y) = (o.pose.x, o.pose.y);
+            if let Some(field) = off_table(t, x, y, o.radius) {
+                c.fail(
+                    &p(&format!("pose.{field}")),
+                    format!(
+                        "the object (radius {} m) at ({x}, {y}) m is not on the {} m × {} m \
+                         table",
+                        o.radius, t.width, t.length
+                    ),
+                );
+            }
+            for (n, cup) in o.cups.iter().enumerate() {
+                // The cup in the table frame, where a gripper would have to reach it.
+                let (s, co) = o.pose.theta.sin_cos();
+                let [cx, cy] = cup.position;
+                let (wx, wy) = (x + co * cx - s * cy, y + s * cx + co * cy);
+                if off_table(t, wx, wy, 0.0).is_some() {
+                    c.fail(
+                        &p(&format!("cups[{n}].position")),
+                        format!(
+                            "the cup at ({cx}, {cy}) m on the object is at ({wx:.3}, {wy:.3}) m \
+                             on the table, off its {} m × {} m",
+                            t.width, t.length
+                        ),
+                    );
+                }
+            }
+        }
+        for (k, f) in self.faults.iter().enumerate() {
+            let p = |x: &str| format!("faults[{k}].{x}");
+            c.range(&p("start"), f.start);
+            if let Some(end) = f.end {
+                c.range(&p("end"), end);
+                if !c.failed() && end <= f.start {
+                    c.fail(
+                        &p("end"),
+                        format!("{end} s must be after `start` ({} s)", f.start),
+                    );
+                }
+            }
+            match f.fault {
+                Fault::ValveStuckOpen { thruster } | Fault::ValveStuckShut { thruster } => {
+                    c.whole(&p("fault.thruster"), thruster as f64)
+                }
+                Fault::JointSensorDropout { joint }
+                | Fault::JointSensorFrozen { joint }
+                | Fault::MotorDead { joint } => c.whole(&p("fault.joint"), joint as f64),
+                Fault::GripperNoEngage { gripper } => c.whole(&p("fault.gripper"), gripper as f64),
+                Fault::GasLeak { mass_flow } => c.range(&p("fault.mass_flow"), mass_flow),
+                Fault::VisionDropout => {}
+            }
+        }
+        c.result()
+    }
+
+    /// [`Scenario::validate`], then the robot against the scenario: the base on the table and
+    /// the joints within their stops. Errors: (the field's path in this table, reason).
+    pub fn validate_for(&self, spec: &crate::RobotSpec) -> Result<(), (String, String)> {
+        self.validate()?;
+        let (t, i) = (&self.table, &self.initial);
+        let r = spec.base.radius;
+        if let Some(field) = off_table(t, i.base.x, i.base.y, r) {
+            return Err((
+                format!("initial.base.{field}"),
+                format!(
+                    "the base (radius {r} m) at ({}, {}) m is not on the {} m × {} m table",
+                    i.base.x, i.base.y, t.width, t.length
+                ),
+            ));
+        }
+        if spec.arms.len() * 2 == fsw::hw::JOINT_COUNT {
+            for (j, q) in i.joint_angles.iter().enumerate() {
+                let js = spec.joint(j);
+                if !(js.lower_limit..=js.upper_limit).contains(q) {
+                    return Err((
+                        format!("initial.joint_angles[{j}]"),
+                        format!(
+                            "{q} rad is outside the joint's stops, {} to {} rad (robot file)",
+                            js.lower_limit, js.upper_limit
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Which coordinate (`x` or `y`) puts a disc of `radius` at (`x`, `y`) off the table, if any.
+fn off_table(t: &TableSpec, x: f64, y: f64, radius: f64) -> Option<&'static str> {
+    if x.abs() + radius > t.width / 2.0 {
+        Some("x")
+    } else if y.abs() + radius > t.length / 2.0 {
+        Some("y")
+    } else {
+        None
     }
 }
 

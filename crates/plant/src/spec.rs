@@ -15,8 +15,10 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use crate::ranges::{self, Checker};
 use crate::units;
 use fsw::hw::{Calibration, GRIPPER_COUNT, JOINT_COUNT, THRUSTER_COUNT};
+use fsw::params::ParamId;
 
 /// A problem with a spec file: which file, which field (dotted path), and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +59,9 @@ pub struct RobotSpec {
     pub gas: GasSpec,
     /// The battery.
     pub battery: BatterySpec,
+    /// Where it was read from (the file's path or name), for messages about it.
+    #[serde(skip)]
+    pub source: String,
 }
 
 /// The base: a rigid disc floating on air bearings.
@@ -333,6 +338,7 @@ impl RobotSpec {
     /// Parses and validates robot TOML text; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<RobotSpec, SpecError> {
         let mut spec: RobotSpec = toml::from_str(text).map_err(|e| toml_error(text, file, &e))?;
+        spec.source = file.to_string();
         spec.validate().map_err(|(field, reason)| SpecError {
             file: file.to_string(),
             field,
@@ -345,14 +351,15 @@ impl RobotSpec {
         Ok(spec)
     }
 
-    /// Checks physical sense; the error is (dotted field path, reason).
+    /// Checks every field against its declared range ([`crate::ranges::ROBOT`]) and the fields
+    /// against each other; the error is (the field's path as written in the file, reason).
     pub fn validate(&self) -> Result<(), (String, String)> {
-        let mut c = Checker::default();
+        let mut c = Checker::new(ranges::ROBOT, "");
         let b = &self.base;
-        c.positive("base.mass", b.mass);
-        c.positive("base.inertia", b.inertia);
-        c.positive("base.radius", b.radius);
-        c.finite2("base.com", b.com);
+        c.range("base.mass", b.mass);
+        c.range("base.inertia", b.inertia);
+        c.range("base.radius", b.radius);
+        c.each("base.com", &b.com);
         if self.thrusters.len() != THRUSTER_COUNT {
             c.fail(
                 "thrusters",
@@ -364,17 +371,37 @@ impl RobotSpec {
         }
         for (i, t) in self.thrusters.iter().enumerate() {
             let p = |f: &str| format!("thrusters[{i}].{f}");
-            c.finite2(&p("position"), t.position);
-            c.finite2(&p("direction"), t.direction);
-            if t.direction[0].hypot(t.direction[1]) < 1e-9 {
-                c.fail(&p("direction"), "must not be the zero vector".into());
+            c.each(&p("position"), &t.position);
+            c.each(&p("direction"), &t.direction);
+            if !c.failed() && t.direction[0].hypot(t.direction[1]) < 1e-9 {
+                c.fail(&p("direction"), "must not be the zero vector");
             }
-            c.positive(&p("thrust"), t.thrust);
-            c.non_negative(&p("open_delay"), t.open_delay);
-            c.non_negative(&p("close_delay"), t.close_delay);
-            c.non_negative(&p("min_on_time"), t.min_on_time);
-            c.non_negative(&p("mass_flow"), t.mass_flow);
-            c.non_negative(&p("solenoid_power"), t.solenoid_power);
+            c.range(&p("thrust"), t.thrust);
+            c.range(&p("open_delay"), t.open_delay);
+            c.range(&p("close_delay"), t.close_delay);
+            c.range(&p("min_on_time"), t.min_on_time);
+            c.range(&p("mass_flow"), t.mass_flow);
+            c.range(&p("solenoid_power"), t.solenoid_power);
+        }
+        // The flight software has one value of each valve timing for all jets.
+        if let Some(first) = self.thrusters.first() {
+            for (i, t) in self.thrusters.iter().enumerate().skip(1) {
+                for (name, mine, theirs) in [
+                    ("open_delay", t.open_delay, first.open_delay),
+                    ("close_delay", t.close_delay, first.close_delay),
+                    ("min_on_time", t.min_on_time, first.min_on_time),
+                ] {
+                    if mine != theirs {
+                        c.fail(
+                            &format!("thrusters[{i}].{name}"),
+                            format!(
+                                "{mine} s differs from thrusters[0].{name} ({theirs} s): the \
+                                 flight software models every valve with one {name}"
+                            ),
+                        );
+                    }
+                }
+            }
         }
         if self.arms.len() != GRIPPER_COUNT || 2 * self.arms.len() != JOINT_COUNT {
             c.fail(
@@ -387,69 +414,96 @@ impl RobotSpec {
         }
         for (i, a) in self.arms.iter().enumerate() {
             let p = |f: &str| format!("arms[{i}].{f}");
-            c.finite2(&p("mount"), a.mount);
-            c.finite(&p("mount_angle"), a.mount_angle);
+            c.each(&p("mount"), &a.mount);
+            c.range(&p("mount_angle"), a.mount_angle);
             for (name, l) in [("upper", &a.upper), ("fore", &a.fore)] {
-                c.positive(&p(&format!("{name}.length")), l.length);
-                c.positive(&p(&format!("{name}.mass")), l.mass);
-                c.finite(&p(&format!("{name}.com")), l.com);
-                c.positive(&p(&format!("{name}.inertia")), l.inertia);
-                c.positive(&p(&format!("{name}.half_width")), l.half_width);
+                c.range(&p(&format!("{name}.length")), l.length);
+                c.range(&p(&format!("{name}.mass")), l.mass);
+                c.range(&p(&format!("{name}.com")), l.com);
+                c.range(&p(&format!("{name}.inertia")), l.inertia);
+                c.range(&p(&format!("{name}.half_width")), l.half_width);
             }
             for (name, j) in [("shoulder", &a.shoulder), ("elbow", &a.elbow)] {
                 let q = |f: &str| p(&format!("{name}.{f}"));
-                c.finite(&q("lower_limit"), j.lower_limit);
-                c.finite(&q("upper_limit"), j.upper_limit);
-                if j.lower_limit >= j.upper_limit {
-                    c.fail(&q("upper_limit"), "must exceed lower_limit".into());
-                }
-                if j.lower_limit <= -core::f64::consts::PI || j.upper_limit >= core::f64::consts::PI
-                {
+                c.range(&q("lower_limit"), j.lower_limit);
+                c.range(&q("upper_limit"), j.upper_limit);
+                if !c.failed() && j.lower_limit >= j.upper_limit {
                     c.fail(
                         &q("upper_limit"),
-                        "limits must lie within (-π, π) rad".into(),
+                        format!(
+                            "{} rad must exceed lower_limit ({} rad)",
+                            j.upper_limit, j.lower_limit
+                        ),
                     );
                 }
-                c.positive(&q("motor_max_torque"), j.motor_max_torque);
-                c.positive(&q("drive_ratio"), j.drive_ratio);
-                c.bits(&q("dac_bits"), j.dac_bits);
-                c.non_negative(&q("power_at_max_torque"), j.power_at_max_torque);
+                c.range(&q("motor_max_torque"), j.motor_max_torque);
+                c.range(&q("drive_ratio"), j.drive_ratio);
+                c.whole(&q("dac_bits"), j.dac_bits);
+                c.range(&q("power_at_max_torque"), j.power_at_max_torque);
             }
-            c.positive(&p("gripper.stroke_time"), a.gripper.stroke_time);
-            c.positive(&p("gripper.capture_radius"), a.gripper.capture_radius);
-            c.non_negative(&p("gripper.solenoid_power"), a.gripper.solenoid_power);
+            c.range(&p("gripper.stroke_time"), a.gripper.stroke_time);
+            c.range(&p("gripper.capture_radius"), a.gripper.capture_radius);
+            c.range(&p("gripper.solenoid_power"), a.gripper.solenoid_power);
+        }
+        // The flight software limits every joint to the weakest joint's peak torque.
+        if !c.failed() && self.arms.len() * 2 == JOINT_COUNT {
+            let limit = ParamId::TorqueLimit.spec();
+            let (weakest, torque) = (0..JOINT_COUNT)
+                .map(|j| (j, self.joint(j).max_joint_torque()))
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            if limit.accepts(torque).is_err() {
+                let name = if weakest % 2 == 0 {
+                    "shoulder"
+                } else {
+                    "elbow"
+                };
+                c.fail(
+                    &format!("arms[{}].{name}.motor_max_torque", weakest / 2),
+                    format!(
+                        "the weakest joint's peak torque, motor_max_torque × drive_ratio = {torque} \
+                         N·m, is outside the flight software's TorqueLimit bounds, {} to {} N·m",
+                        limit.min, limit.max
+                    ),
+                );
+            }
         }
         let s = &self.sensors;
-        c.bits("sensors.rvdt.adc_bits", s.rvdt.adc_bits);
-        c.positive("sensors.rvdt.full_scale", s.rvdt.full_scale);
-        c.non_negative("sensors.rvdt.noise", s.rvdt.noise);
-        c.positive("sensors.rvdt.sample_rate", s.rvdt.sample_rate);
-        c.bits("sensors.rate.adc_bits", s.rate.adc_bits);
-        c.positive("sensors.rate.full_scale", s.rate.full_scale);
-        c.non_negative("sensors.rate.noise", s.rate.noise);
-        c.positive("sensors.rate.bandwidth", s.rate.bandwidth);
-        c.positive("sensors.rate.sample_rate", s.rate.sample_rate);
-        c.positive("sensors.vision.rate", s.vision.rate);
-        c.non_negative("sensors.vision.latency", s.vision.latency);
-        c.non_negative("sensors.vision.position_noise", s.vision.position_noise);
-        c.non_negative("sensors.vision.heading_noise", s.vision.heading_noise);
+        c.whole("sensors.rvdt.adc_bits", s.rvdt.adc_bits);
+        c.range("sensors.rvdt.full_scale", s.rvdt.full_scale);
+        c.range("sensors.rvdt.noise", s.rvdt.noise);
+        c.range("sensors.rvdt.sample_rate", s.rvdt.sample_rate);
+        c.whole("sensors.rate.adc_bits", s.rate.adc_bits);
+        c.range("sensors.rate.full_scale", s.rate.full_scale);
+        c.range("sensors.rate.noise", s.rate.noise);
+        c.range("sensors.rate.bandwidth", s.rate.bandwidth);
+        c.range("sensors.rate.sample_rate", s.rate.sample_rate);
+        c.range("sensors.vision.rate", s.vision.rate);
+        c.range("sensors.vision.latency", s.vision.latency);
+        c.range("sensors.vision.position_noise", s.vision.position_noise);
+        c.range("sensors.vision.heading_noise", s.vision.heading_noise);
         let g = &self.gas;
-        c.non_negative("gas.mass", g.mass);
-        c.positive("gas.full_pressure", g.full_pressure);
-        c.non_negative("gas.flotation_mass_flow", g.flotation_mass_flow);
-        c.bits("gas.adc_bits", g.adc_bits);
-        c.positive("gas.adc_full_scale", g.adc_full_scale);
-        c.non_negative("gas.grounded_friction", g.grounded_friction);
+        c.range("gas.mass", g.mass);
+        c.range("gas.full_pressure", g.full_pressure);
+        c.range("gas.flotation_mass_flow", g.flotation_mass_flow);
+        c.whole("gas.adc_bits", g.adc_bits);
+        c.range("gas.adc_full_scale", g.adc_full_scale);
+        c.range("gas.grounded_friction", g.grounded_friction);
         let bt = &self.battery;
-        c.positive("battery.capacity", bt.capacity);
-        c.positive("battery.full_voltage", bt.full_voltage);
-        c.non_negative("battery.empty_voltage", bt.empty_voltage);
-        if bt.empty_voltage >= bt.full_voltage {
-            c.fail("battery.empty_voltage", "must be below full_voltage".into());
+        c.range("battery.capacity", bt.capacity);
+        c.range("battery.full_voltage", bt.full_voltage);
+        c.range("battery.empty_voltage", bt.empty_voltage);
+        if !c.failed() && bt.empty_voltage >= bt.full_voltage {
+            c.fail(
+                "battery.empty_voltage",
+                format!(
+                    "{} V must be below full_voltage ({} V)",
+                    bt.empty_voltage, bt.full_voltage
+                ),
+            );
         }
-        c.non_negative("battery.base_load", bt.base_load);
-        c.bits("battery.adc_bits", bt.adc_bits);
-        c.positive("battery.adc_full_scale", bt.adc_full_scale);
+        c.range("battery.base_load", bt.base_load);
+        c.whole("battery.adc_bits", bt.adc_bits);
+        c.range("battery.adc_full_scale", bt.adc_full_scale);
         c.result()
     }
 
@@ -496,62 +550,27 @@ impl RobotSpec {
     }
 }
 
-#[derive(Default)]
-struct Checker {
-    first: Option<(String, String)>,
-}
-
-impl Checker {
-    fn fail(&mut self, field: &str, reason: String) {
-        if self.first.is_none() {
-            self.first = Some((field.to_string(), reason));
-        }
-    }
-    fn finite(&mut self, field: &str, v: f64) {
-        if !v.is_finite() {
-            self.fail(field, format!("must be finite, got {v}"));
-        }
-    }
-    fn finite2(&mut self, field: &str, v: [f64; 2]) {
-        if !(v[0].is_finite() && v[1].is_finite()) {
-            self.fail(field, format!("must be finite, got {v:?}"));
-        }
-    }
-    fn positive(&mut self, field: &str, v: f64) {
-        if !(v.is_finite() && v > 0.0) {
-            self.fail(field, format!("must be positive and finite, got {v}"));
-        }
-    }
-    fn non_negative(&mut self, field: &str, v: f64) {
-        if !(v.is_finite() && v >= 0.0) {
-            self.fail(
-                field,
-                format!("must be zero or positive and finite, got {v}"),
-            );
-        }
-    }
-    fn bits(&mut self, field: &str, v: u32) {
-        if !(2..=16).contains(&v) {
-            self.fail(
-                field,
-                format!("converter resolution must be 2..=16 bits, got {v}"),
-            );
-        }
-    }
-    fn result(self) -> Result<(), (String, String)> {
-        match self.first {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
+/// The reason of a TOML error in words a user acts on: the reader's messages for a duplicate
+/// key and for nesting past its depth limit say neither what to do nor that the file is at fault.
+pub fn toml_reason(msg: &str) -> String {
+    let msg = msg.trim();
+    if msg.contains("cannot recurse further") || msg.contains("recursion limit") {
+        "the file nests arrays or tables deeper than the TOML reader's limit; no robot or \
+         scenario field is nested that deeply"
+            .to_string()
+    } else if msg.starts_with("duplicate key") {
+        format!("{msg}: each key may be given once per table")
+    } else {
+        msg.to_string()
     }
 }
 
 /// Turns a TOML/serde error into a [`SpecError`], recovering the dotted key path from the span.
 pub(crate) fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> SpecError {
-    let msg = e.message().to_string();
+    let msg = toml_reason(e.message());
     let mut field = e
         .span()
-        .map(|s| key_path_at(text, s.start))
+        .map(|s| field_at(text, s.start))
         .unwrap_or_default();
     // For a missing or unknown key the span covers the table: append the key named in the message.
     if let Some(name) = backticked(&msg)
@@ -566,9 +585,7 @@ pub(crate) fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> SpecErr
             };
         }
     }
-    let line = e
-        .span()
-        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    let line = e.span().map(|s| line_at(text, s.start));
     let reason = match line {
         Some(l) => format!("{msg} (line {l})"),
         None => msg,
@@ -580,6 +597,15 @@ pub(crate) fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> SpecErr
     }
 }
 
+/// The line (from 1) of byte `offset` of `text`.
+pub fn line_at(text: &str, offset: usize) -> usize {
+    text.bytes()
+        .take(offset.min(text.len()))
+        .filter(|b| *b == b'\n')
+        .count()
+        + 1
+}
+
 fn backticked(msg: &str) -> Option<&str> {
     let a = msg.find('`')?;
     let b = msg[a + 1..].find('`')?;
@@ -588,8 +614,11 @@ fn backticked(msg: &str) -> Option<&str> {
 
 /// Best-effort dotted path of the key at byte `offset`: the enclosing `[table]` or `[[array]]`
 /// header (with the array index) and, if the offset is on a `key = value` line, the key.
-fn key_path_at(text: &str, offset: usize) -> String {
-    let offset = offset.min(text.len());
+pub fn field_at(text: &str, offset: usize) -> String {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
     let begin = text[..offset].rfind('\n').map_or(0, |i| i + 1);
     let end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
     let mut header = String::new();

@@ -205,24 +205,38 @@ pub fn quantity<'de, D: Deserializer<'de>>(d: D, dim: Dim) -> Result<f64, D::Err
     d.deserialize_any(QuantityVisitor(dim))
 }
 
-struct PairVisitor(Dim);
+/// An array of exactly `N` quantities: a missing or an extra entry is an error, never dropped.
+struct ArrayVisitor<const N: usize>(Dim);
 
-impl<'de> Visitor<'de> for PairVisitor {
-    type Value = [f64; 2];
+impl<'de, const N: usize> Visitor<'de> for ArrayVisitor<N> {
+    type Value = [f64; N];
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "a pair [x, y] of {} in {}", self.0.name(), self.0.si())
+        if N == 2 {
+            write!(f, "a pair [x, y] of {} in {}", self.0.name(), self.0.si())
+        } else {
+            write!(
+                f,
+                "an array of exactly {N} entries, each {} in {}",
+                self.0.name(),
+                self.0.si()
+            )
+        }
     }
 
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; 2], A::Error> {
-        let mut out = [0.0; 2];
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; N], A::Error> {
+        let mut out = [0.0; N];
         for (i, slot) in out.iter_mut().enumerate() {
             *slot = seq
                 .next_element_seed(QuantitySeed(self.0))?
                 .ok_or_else(|| de::Error::invalid_length(i, &self))?;
         }
-        if seq.next_element_seed(QuantitySeed(self.0))?.is_some() {
-            return Err(de::Error::invalid_length(3, &self));
+        let mut found = N;
+        while seq.next_element::<de::IgnoredAny>()?.is_some() {
+            found += 1;
+        }
+        if found > N {
+            return Err(de::Error::invalid_length(found, &self));
         }
         Ok(out)
     }
@@ -239,7 +253,25 @@ impl<'de> de::DeserializeSeed<'de> for QuantitySeed {
 
 /// Deserializes a pair `[x, y]` of quantities of dimension `dim` to SI.
 pub fn pair<'de, D: Deserializer<'de>>(d: D, dim: Dim) -> Result<[f64; 2], D::Error> {
-    d.deserialize_seq(PairVisitor(dim))
+    array(d, dim)
+}
+
+/// Deserializes exactly `N` quantities of dimension `dim` to SI.
+pub fn array<'de, D: Deserializer<'de>, const N: usize>(
+    d: D,
+    dim: Dim,
+) -> Result<[f64; N], D::Error> {
+    d.deserialize_seq(ArrayVisitor::<N>(dim))
+}
+
+/// Serde `deserialize_with` for four angles in rad (one per joint).
+pub fn rad4<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 4], D::Error> {
+    array(d, Dim::Angle)
+}
+
+/// Serde `deserialize_with` for four angular rates in rad/s (one per joint).
+pub fn rad_s4<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 4], D::Error> {
+    array(d, Dim::AngularRate)
 }
 
 macro_rules! field_fns {

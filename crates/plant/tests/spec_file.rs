@@ -74,7 +74,11 @@ fn negative_mass_is_named() {
     let text = plant::ROBOT_TOML.replacen("mass = 1.6", "mass = -1.6", 1);
     let e = load(&text).unwrap_err();
     assert_eq!(e.field, "arms[0].upper.mass", "{e}");
-    assert!(e.reason.contains("positive"), "{e}");
+    assert_eq!(
+        e.reason,
+        "-1.6 kg is outside the field's range: must be more than 0, at most 100 kg \
+         (a laboratory-sized rigid body)"
+    );
     assert!(e.to_string().contains("robot.toml") && e.to_string().contains("arms[0].upper.mass"));
 }
 
@@ -97,4 +101,164 @@ fn garbage_does_not_panic() {
         assert!(load(text).is_err());
     }
     assert!(RobotSpec::from_file(std::path::Path::new("/nonexistent/robot.toml")).is_err());
+}
+
+/// `text` with the `n`-th (from 0) occurrence of `from` replaced by `to`.
+fn replace_nth(text: &str, from: &str, to: &str, n: usize) -> String {
+    let at = text
+        .match_indices(from)
+        .nth(n)
+        .unwrap_or_else(|| panic!("{from} #{n}"))
+        .0;
+    format!("{}{to}{}", &text[..at], &text[at + from.len()..])
+}
+
+fn refused(from: &str, to: &str, n: usize) -> plant::SpecError {
+    load(&replace_nth(plant::ROBOT_TOML, from, to, n)).unwrap_err()
+}
+
+#[test]
+fn vision_latency_past_the_estimators_history_is_refused() {
+    let e = refused("latency = 0.033", "latency = 1e11", 0);
+    assert_eq!(e.field, "sensors.vision.latency");
+    assert!(e.reason.contains("must be 0 to 0.25 s"), "{e}");
+}
+
+#[test]
+fn valve_timings_name_their_thruster_and_the_flight_softwares_bounds() {
+    let e = refused("open_delay = 0.008", "open_delay = 0.2", 0);
+    assert_eq!(e.field, "thrusters[0].open_delay");
+    assert!(
+        e.reason.contains("0 to 0.05 s") && e.reason.contains("ValveOpenDelay"),
+        "{e}"
+    );
+    let e = refused("min_on_time = 0.012", "min_on_time = 0", 0);
+    assert_eq!(e.field, "thrusters[0].min_on_time");
+    assert!(e.reason.contains("0.001 to 0.05 s"), "{e}");
+    // Every jet's delays reach the one value the flight software has, or are refused.
+    let e = refused("open_delay = 0.008", "open_delay = 0.009", 3);
+    assert_eq!(e.field, "thrusters[3].open_delay");
+    assert!(
+        e.reason.contains("differs from thrusters[0].open_delay"),
+        "{e}"
+    );
+    let e = refused("close_delay = 0.006", "close_delay = 0.004", 7);
+    assert_eq!(e.field, "thrusters[7].close_delay");
+}
+
+#[test]
+fn absurd_thrusts_and_directions_are_refused() {
+    let e = refused("thrust = 1.0", "thrust = 1e300", 0);
+    assert_eq!(e.field, "thrusters[0].thrust");
+    assert!(e.reason.contains("at most 100 N"), "{e}");
+    let e = refused(
+        "direction = [-0.707107, 0.707107]",
+        "direction = [1e308, 1e308]",
+        0,
+    );
+    assert_eq!(e.field, "thrusters[0].direction[0]");
+    let e = refused("direction = [-0.707107, 0.707107]", "direction = [0, 0]", 0);
+    assert_eq!(e.field, "thrusters[0].direction");
+    assert!(e.reason.contains("zero vector"), "{e}");
+}
+
+#[test]
+fn the_weakest_joint_must_fit_the_torque_limit() {
+    let mut text = plant::ROBOT_TOML.to_string();
+    for _ in 0..4 {
+        text = text.replacen("motor_max_torque = 3.0 ", "motor_max_torque = 20.0 ", 1);
+        text = text.replacen("motor_max_torque = 1.0 ", "motor_max_torque = 20.0 ", 1);
+    }
+    let e = load(&text).unwrap_err();
+    assert_eq!(e.field, "arms[0].shoulder.motor_max_torque", "{e}");
+    assert!(e.reason.contains("TorqueLimit bounds, 0 to 10 N·m"), "{e}");
+}
+
+#[test]
+fn sample_rates_are_refused_in_the_robot_file() {
+    let e = refused("sample_rate = 1000.0", "sample_rate = 1e12", 0);
+    assert_eq!(e.file, "robot.toml");
+    assert_eq!(e.field, "sensors.rvdt.sample_rate");
+}
+
+#[test]
+fn duplicate_keys_and_deep_nesting_name_the_field_and_say_why() {
+    let e = refused("radius = 0.25 ", "radius = 0.25\nradius = 0.3 ", 0);
+    assert_eq!(e.field, "base.radius", "{e}");
+    assert!(
+        e.reason.contains("duplicate key") && e.reason.contains("once"),
+        "{e}"
+    );
+    let deep = format!(
+        "{}{}",
+        plant::ROBOT_TOML,
+        format!("x = {}1{}\n", "[".repeat(200), "]".repeat(200))
+    );
+    let e = load(&deep).unwrap_err();
+    assert!(e.reason.contains("nests arrays or tables deeper"), "{e}");
+    assert_eq!(e.field, "battery.x", "{e}");
+}
+
+/// Every numeric leaf of the shipped file, with its path as written (`arms[1].fore.mass`,
+/// `base.com[0]`).
+fn numeric_leaves(v: &toml::Value, path: String, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                numeric_leaves(v, p, out);
+            }
+        }
+        toml::Value::Array(a) => {
+            for (i, v) in a.iter().enumerate() {
+                numeric_leaves(v, format!("{path}[{i}]"), out);
+            }
+        }
+        toml::Value::Integer(_) | toml::Value::Float(_) => out.push(path),
+        _ => {}
+    }
+}
+
+fn set_leaf(v: &mut toml::Value, path: &str, to: toml::Value) {
+    let mut cur = v;
+    for part in path.split('.') {
+        let (key, indices) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        cur = &mut cur[key];
+        for idx in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            cur = &mut cur[idx.parse::<usize>().unwrap()];
+        }
+    }
+    *cur = to;
+}
+
+/// Each numeric field of the shipped robot file, set to NaN, ±1e300 or a huge whole number, is
+/// refused with an error at that very field: no field goes unchecked.
+#[test]
+fn every_numeric_field_of_the_robot_file_is_range_checked() {
+    let root: toml::Value = toml::from_str(plant::ROBOT_TOML).unwrap();
+    let mut leaves = Vec::new();
+    numeric_leaves(&root, String::new(), &mut leaves);
+    assert!(leaves.len() > 150, "{}", leaves.len());
+    for path in &leaves {
+        for bad in [
+            toml::Value::Float(f64::NAN),
+            toml::Value::Float(1e300),
+            toml::Value::Float(-1e300),
+            toml::Value::Integer(1 << 40),
+            toml::Value::Integer(-(1 << 40)),
+        ] {
+            let mut v = root.clone();
+            set_leaf(&mut v, path, bad.clone());
+            let text = toml::to_string(&v).unwrap();
+            let e = load(&text).expect_err(&format!("{path} = {bad} accepted"));
+            assert_eq!(&e.field, path, "{path} = {bad}: {e}");
+        }
+    }
 }
