@@ -50,32 +50,35 @@
 //!
 //! # Finishing, and what a kill leaves
 //!
-//! [`Logger::finish`] writes the summary and footer; it is idempotent and callable from any
-//! thread (a Ctrl-C handler), and `Drop` calls it, so a normal end, an error return and an unwind
-//! all finish the file. A write error is kept and returned by `finish`, which still tries to
-//! write the summary.
+//! A log is written to a partial file beside its target, `<name>.<pid>-<n>.partial`
+//! ([`Logger::partial_path`]), and renamed to the target when [`Logger::finish`] has written
+//! the summary and footer and the file is on disk: a reader never finds a half-written log under
+//! the final name, and two runs logging to the same path each write their own file (the last to
+//! finish leaves its log there). [`Logger::finish`] is idempotent and callable from any thread
+//! (a signal handler), and `Drop` calls it, so a normal end, an error return and an unwind all
+//! finish the file. A write error is kept, with the OS's reason, and returned by `finish`; the
+//! partial file is then left where it is.
 //!
-//! A process killed outright (SIGKILL, abort, power loss) cannot finish. The writer builds each
-//! chunk in memory and writes it whole when it closes (the mcap writer with seeking disabled; a
-//! seeking writer would leave a placeholder chunk header of length `u64::MAX` that some readers
-//! reject the whole file for), so the open chunk is lost and every *closed* chunk is complete on
-//! disk: the writer thread closes a chunk and flushes it to the OS whenever the chunk holds
-//! [`LoggerOptions::chunk_bytes`] of messages or spans [`LoggerOptions::chunk_span_ns`] of log
-//! time (default 512 KiB, 1 s), and before metadata and attachments; the fixed channels'
-//! schemas and channels fill a first chunk that is written when the logger is created. At the
-//! default policy a kill loses at most the last second (or 512 KiB) of data.
+//! A process killed outright (SIGKILL, abort, power loss) cannot finish, and leaves the partial
+//! file. The writer builds each chunk in memory and writes it whole when it closes (the mcap
+//! writer with seeking disabled; a seeking writer would leave a placeholder chunk header of
+//! length `u64::MAX` that some readers reject the whole file for), so the open chunk is lost and
+//! every *closed* chunk is complete on disk: the writer thread closes a chunk and flushes it to
+//! the OS whenever the chunk holds [`LoggerOptions::chunk_bytes`] of messages or spans
+//! [`LoggerOptions::chunk_span_ns`] of log time (default 512 KiB, 1 s), and before metadata and
+//! attachments; the fixed channels' schemas and channels fill a first chunk that is written when
+//! the logger is created. At the default policy a kill loses at most the last second (or
+//! 512 KiB) of data.
 //!
-//! The test `killed_process_leaves_readable_chunks` kills a child process mid-run and finds a
-//! file that ends cleanly after its last closed chunk, with no summary or footer:
-//! [`mcap::Summary::read`] finds none, so indexed readers refuse the file, while
-//! [`mcap::MessageStream`] yields every message of every closed chunk in order and then one
-//! error ("MCAP file ended in the middle of a record") for the missing end. The Python `mcap`
-//! package's non-seeking reader does the same with `log_time_order=False` (with the default
-//! `True` it raises before yielding anything). Foxglove reads a file without a summary linearly;
-//! `mcap recover` (the MCAP command-line tool) rewrites it into a complete, indexed file.
+//! Such a file has no summary or footer: [`mcap::Summary::read`] finds none, so indexed readers
+//! refuse it, while [`mcap::MessageStream`] yields every message of every closed chunk in order
+//! and then one error ("MCAP file ended in the middle of a record") for the missing end (tested
+//! by `killed_process_leaves_readable_chunks`). [`recover`] rewrites it into a complete, indexed
+//! file with everything up to the last whole chunk (`fsw-sim recover FILE`).
 
 mod logger;
 mod records;
+mod recover;
 mod scene;
 pub mod schema;
 pub mod standard;
@@ -84,9 +87,10 @@ mod wire;
 
 pub use logger::{
     LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, Overflow, TOPIC_COMMANDS,
-    TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF,
+    TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF, partial_path, partial_target,
 };
 pub use records::{CommandRecord, CommandStage, LogEvent, RunMetadata, Severity};
+pub use recover::{RECOVERY_METADATA, RecoverError, Recovered, recover};
 pub use scene::{
     Arrow, Disk, FrameTransform, Label, Name, Polyline, Primitive, Rectangle, Rgba, SceneEntity,
     SceneUpdate,

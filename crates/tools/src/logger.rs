@@ -83,10 +83,18 @@ pub enum LogError {
         path: PathBuf,
         source: Arc<std::io::Error>,
     },
-    /// Writing the log file failed; the file is readable up to its last complete chunk.
+    /// Writing the log file failed. It stays under its partial name, readable up to its last
+    /// complete chunk (and [`crate::recover`] makes it a complete, indexed file).
     Write {
         path: PathBuf,
+        partial: PathBuf,
         source: Arc<McapError>,
+    },
+    /// The finished log could not be renamed from its partial name to its own.
+    Publish {
+        path: PathBuf,
+        partial: PathBuf,
+        source: Arc<std::io::Error>,
     },
     /// A file to attach could not be read.
     ReadAttachment {
@@ -117,9 +125,28 @@ impl fmt::Display for LogError {
             Self::Create { path, source } => {
                 write!(f, "cannot create log file {}: {source}", path.display())
             }
-            Self::Write { path, source } => {
-                write!(f, "cannot write log file {}: {source}", path.display())
-            }
+            Self::Write {
+                path,
+                partial,
+                source,
+            } => write!(
+                f,
+                "cannot write log file {}: {}; what was written is left in {}, readable up to \
+                 its last complete chunk",
+                path.display(),
+                mcap_reason(source),
+                partial.display()
+            ),
+            Self::Publish {
+                path,
+                partial,
+                source,
+            } => write!(
+                f,
+                "cannot rename the finished log {} to {}: {source}",
+                partial.display(),
+                path.display()
+            ),
             Self::ReadAttachment { path, source } => {
                 write!(f, "cannot read {} to attach it: {source}", path.display())
             }
@@ -145,7 +172,9 @@ impl fmt::Display for LogError {
 impl std::error::Error for LogError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            Self::Create { source, .. } | Self::ReadAttachment { source, .. } => Some(&**source),
+            Self::Create { source, .. }
+            | Self::ReadAttachment { source, .. }
+            | Self::Publish { source, .. } => Some(&**source),
             Self::Spawn(source) => Some(&**source),
             Self::Write { source, .. } => Some(&**source),
             Self::Spec { source, .. } => Some(source),
@@ -155,6 +184,46 @@ impl std::error::Error for LogError {
 }
 
 impl std::error::Error for SpecError {}
+
+/// An mcap error in words, with the OS's own reason for an I/O error ("No space left on
+/// device"), which the mcap error's text leaves out.
+pub(crate) fn mcap_reason(e: &McapError) -> String {
+    match e {
+        McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// Files made by this process so far, so that each partial file has its own name.
+static PARTIAL_FILES: AtomicU64 = AtomicU64::new(0);
+
+/// A new name beside `target` for the file that becomes `target` once finished:
+/// `<name>.<pid>-<n>.partial`. Unique per process and file, so that concurrent writers of the
+/// same target never share a file.
+pub fn partial_path(target: &Path) -> std::io::Result<PathBuf> {
+    let name = target.file_name().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the path does not end in a file name",
+        )
+    })?;
+    let n = PARTIAL_FILES.fetch_add(1, Ordering::Relaxed);
+    Ok(target.with_file_name(format!(
+        "{}.{}-{n}.partial",
+        name.to_string_lossy(),
+        std::process::id()
+    )))
+}
+
+/// Whether `path` is a partial file name made by [`partial_path`]; if so, the target's name.
+pub fn partial_target(path: &Path) -> Option<PathBuf> {
+    let name = path.file_name()?.to_str()?;
+    let stem = name.strip_suffix(".partial")?;
+    let (target, tag) = stem.rsplit_once('.')?;
+    let (pid, n) = tag.split_once('-')?;
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    (digits(pid) && digits(n) && !target.is_empty()).then(|| path.with_file_name(target))
+}
 
 /// What a finished log holds.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -210,6 +279,7 @@ enum Record {
 /// start); give records to the logger in non-decreasing `t_ns`.
 pub struct Logger {
     path: PathBuf,
+    partial: PathBuf,
     overflow: Overflow,
     queue: SyncSender<Record>,
     dropped: Arc<AtomicU64>,
@@ -234,16 +304,33 @@ impl fmt::Debug for Logger {
 }
 
 impl Logger {
-    /// Creates (or truncates) the MCAP file at `path` with the fixed channels `/tf`, `/scene`,
-    /// `/events` and `/commands`, and starts its writer thread.
+    /// Starts the MCAP log that becomes the file at `path`, with the fixed channels `/tf`,
+    /// `/scene`, `/events` and `/commands`, and its writer thread.
+    ///
+    /// The log is written to a new file beside `path` ([`Logger::partial_path`]) and renamed to
+    /// `path` when finished, replacing any file there: a reader never finds a half-written log
+    /// under its final name, and two loggers of the same `path` never write the same file.
     pub fn create(path: impl AsRef<Path>, options: LoggerOptions) -> Result<Self, LogError> {
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|e| LogError::Create {
+        let create_error = |e: std::io::Error| LogError::Create {
             path: path.clone(),
             source: Arc::new(e),
-        })?;
+        };
+        // The finished log replaces what is at `path`: only ever a regular file (never a
+        // device, a directory or a pipe).
+        if let Ok(m) = std::fs::metadata(&path)
+            && !m.is_file()
+        {
+            return Err(create_error(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "it exists and is not a regular file",
+            )));
+        }
+        let partial = partial_path(&path).map_err(create_error)?;
+        let file = File::create_new(&partial).map_err(create_error)?;
         let write_error = |e: McapError| LogError::Write {
             path: path.clone(),
+            partial: partial.clone(),
             source: Arc::new(e),
         };
         let mcap_options = WriteOptions::new()
@@ -289,6 +376,7 @@ impl Logger {
         let dropped = Arc::new(AtomicU64::new(0));
         let thread = WriterThread {
             path: path.clone(),
+            partial: partial.clone(),
             options,
             mcap,
             fixed: [channels[0], channels[1], channels[2], channels[3]],
@@ -311,6 +399,7 @@ impl Logger {
             .collect();
         Ok(Self {
             path,
+            partial,
             overflow,
             queue,
             dropped,
@@ -320,9 +409,15 @@ impl Logger {
         })
     }
 
-    /// The log file.
+    /// The log file, once finished.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The file being written until the log is finished (and where a killed process leaves
+    /// what it wrote).
+    pub fn partial_path(&self) -> &Path {
+        &self.partial
     }
 
     /// Records dropped so far because the queue was full.
@@ -556,6 +651,7 @@ fn add_channel(
 
 struct WriterThread {
     path: PathBuf,
+    partial: PathBuf,
     options: LoggerOptions,
     mcap: Writer<BufWriter<File>>,
     /// Channel ids of `/tf`, `/scene`, `/events`, `/commands`.
@@ -591,6 +687,7 @@ impl WriterThread {
     fn write_error(&self, e: McapError) -> LogError {
         LogError::Write {
             path: self.path.clone(),
+            partial: self.partial.clone(),
             source: Arc::new(e),
         }
     }
@@ -724,8 +821,28 @@ impl WriterThread {
         // the file stays indexed; a failing stream fails here too and the first error is kept.
         let finished = self.mcap.finish().map_err(|e| self.write_error(e));
         let summary = result.and(finished)?;
+        // On disk before it takes its name, so that the name never points at a file a power
+        // loss could leave empty.
+        let (path, partial) = (self.path.clone(), self.partial.clone());
+        let io_error = |e: std::io::Error| LogError::Write {
+            path: path.clone(),
+            partial: partial.clone(),
+            source: Arc::new(McapError::Io(e)),
+        };
+        let file = self
+            .mcap
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io_error(e.into_error()))?;
+        file.sync_all().map_err(io_error)?;
+        drop(file);
+        std::fs::rename(&partial, &path).map_err(|e| LogError::Publish {
+            path: path.clone(),
+            partial: partial.clone(),
+            source: Arc::new(e),
+        })?;
         Ok(LogStats {
-            path: self.path.clone(),
+            path,
             messages: self.messages,
             dropped,
             chunks: summary.chunk_indexes.len() as u64,
@@ -738,6 +855,69 @@ impl WriterThread {
 mod tests {
     use super::*;
     use crate::records::Severity;
+
+    #[test]
+    fn write_errors_keep_the_os_reason() {
+        let e = LogError::Write {
+            path: PathBuf::from("run.mcap"),
+            partial: PathBuf::from("run.mcap.1-0.partial"),
+            source: Arc::new(McapError::Io(std::io::Error::from_raw_os_error(28))),
+        };
+        let text = e.to_string();
+        assert!(text.contains("No space left on device"), "{text}");
+        assert!(text.contains("run.mcap.1-0.partial"), "{text}");
+    }
+
+    #[test]
+    fn partial_names_are_unique_and_lead_back_to_their_target() {
+        let a = partial_path(Path::new("dir/run.mcap")).expect("name");
+        let b = partial_path(Path::new("dir/run.mcap")).expect("name");
+        assert_ne!(a, b);
+        assert_eq!(a.parent(), Some(Path::new("dir")));
+        assert_eq!(partial_target(&a), Some(PathBuf::from("dir/run.mcap")));
+        assert_eq!(partial_target(Path::new("run.mcap")), None);
+        assert_eq!(partial_target(Path::new("run.mcap.x-1.partial")), None);
+        assert!(partial_path(Path::new("/")).is_err());
+    }
+
+    #[test]
+    fn two_loggers_of_one_path_do_not_corrupt_each_other() {
+        let dir = std::env::temp_dir().join(format!("freeflyer-tools-same-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let path = dir.join("same.mcap");
+        let a = Logger::create(&path, LoggerOptions::default()).expect("create a");
+        let b = Logger::create(&path, LoggerOptions::default()).expect("create b");
+        assert_ne!(a.partial_path(), b.partial_path());
+        for i in 0..500 {
+            a.log_event(i as u64, event(i)).expect("log a");
+            b.log_event(i as u64, event(i + 1000)).expect("log b");
+        }
+        a.finish().expect("finish a");
+        b.finish().expect("finish b");
+        // The last to finish owns the name, whole.
+        let bytes = std::fs::read(&path).expect("read");
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary")
+            .expect("present");
+        assert_eq!(summary.stats.expect("stats").message_count, 500);
+        let first: Vec<String> = mcap::MessageStream::new(&bytes)
+            .expect("stream")
+            .take(1)
+            .map(|m| {
+                let v: serde_json::Value =
+                    serde_json::from_slice(&m.expect("message").data).expect("json");
+                v["message"].as_str().expect("text").to_owned()
+            })
+            .collect();
+        assert_eq!(first, ["event 1000"]);
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .expect("dir")
+            .filter_map(Result::ok)
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".partial"))
+            .collect();
+        assert!(left.is_empty(), "no partial file left behind");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn logger_can_be_shared_across_threads() {

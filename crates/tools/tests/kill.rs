@@ -70,7 +70,7 @@ fn killed_process_leaves_readable_chunks() {
         // Child: write, say so, and wait to be killed.
         let logger = Logger::create(&path, LoggerOptions::default()).expect("create");
         write_partial(&logger);
-        println!("written");
+        println!("written {}", logger.partial_path().display());
         // Wait for the kill; give up after a while so that a failed parent leaves no orphan.
         std::thread::sleep(Duration::from_secs(120));
         std::process::exit(1);
@@ -88,16 +88,54 @@ fn killed_process_leaves_readable_chunks() {
         .spawn()
         .expect("spawn child");
     let stdout = child.stdout.take().expect("child stdout");
-    let written = BufReader::new(stdout)
+    let partial = BufReader::new(stdout)
         .lines()
         .map_while(Result::ok)
-        .any(|l| l.contains("written"));
-    assert!(written, "child did not write");
+        .find_map(|l| l.strip_prefix("written ").map(std::path::PathBuf::from))
+        .expect("child did not write");
     // Let the writer thread take the unflushed samples into its open chunk, then kill -9.
     std::thread::sleep(Duration::from_millis(300));
     child.kill().expect("kill child");
     child.wait().expect("reap child");
-    assert_flushed_prefix(&read_file(&path));
+    // Nothing under the final name: only the partial file, with the closed chunks.
+    assert!(!path.exists(), "a killed log never takes its final name");
+    assert_eq!(
+        tools::partial_target(&partial).as_deref(),
+        Some(path.as_path())
+    );
+    let bytes = read_file(&partial);
+    assert_flushed_prefix(&bytes);
+
+    // Recovered: complete and indexed, every message of the closed chunks read by the
+    // summary's chunk indexes.
+    let recovered = dir.join("recovered.mcap");
+    let kept = tools::recover(&partial, &recovered).expect("recover");
+    assert_eq!(kept.messages, FLUSHED as u64);
+    assert!(kept.cut.is_some(), "the cut-off end is reported");
+    let bytes = read_file(&recovered);
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("a recovered file has its summary");
+    let mut xs = Vec::new();
+    for index in &summary.chunk_indexes {
+        for m in summary.stream_chunk(&bytes, index).expect("chunk") {
+            xs.push(
+                to_read_message(m.expect("message")).json["x"]
+                    .as_f64()
+                    .expect("x"),
+            );
+        }
+    }
+    xs.sort_by(f64::total_cmp);
+    let expected: Vec<f64> = (0..FLUSHED).map(|k| k as f64).collect();
+    assert_eq!(xs, expected);
+    assert_eq!(summary.stats.expect("stats").message_count, FLUSHED as u64);
+    assert!(
+        summary
+            .metadata_indexes
+            .iter()
+            .any(|m| m.name == tools::RECOVERY_METADATA)
+    );
 }
 
 #[test]
@@ -107,11 +145,45 @@ fn bytes_copied_before_finish_are_readable() {
     let logger = Logger::create(&path, LoggerOptions::default()).expect("create");
     write_partial(&logger);
     std::thread::sleep(Duration::from_millis(300));
-    // A copy taken while the logger still runs stands for a kill at that moment.
-    assert_flushed_prefix(&read_file(&path));
+    // A copy taken while the logger still runs stands for a kill at that moment; the final
+    // name has nothing yet.
+    assert!(!path.exists());
+    let partial = logger.partial_path().to_path_buf();
+    assert_flushed_prefix(&read_file(&partial));
     logger.finish().expect("finish");
     let (xs, error) = read_linearly(&read_file(&path));
     assert_eq!(error, None);
     assert_eq!(xs.len(), FLUSHED + UNFLUSHED);
     assert!(Path::new(&path).exists());
+    assert!(!partial.exists(), "renamed into place");
+}
+
+#[test]
+fn recovering_a_finished_log_keeps_everything() {
+    let dir = scratch_dir("recover-whole");
+    let path = dir.join("whole.mcap");
+    let logger = Logger::create(&path, LoggerOptions::default()).expect("create");
+    write_partial(&logger);
+    logger
+        .attach(0, "robot.toml", "application/toml", b"x = 1".to_vec())
+        .expect("attach");
+    logger.finish().expect("finish");
+    let kept = tools::recover(&path, &path).expect("recover in place");
+    assert_eq!(kept.messages, (FLUSHED + UNFLUSHED) as u64);
+    assert_eq!(kept.cut, None);
+    assert_eq!(kept.attachments, 1);
+    let bytes = read_file(&path);
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("present");
+    assert_eq!(summary.attachment_indexes.len(), 1);
+    assert_eq!(
+        summary.stats.expect("stats").message_count,
+        (FLUSHED + UNFLUSHED) as u64
+    );
+    let e = tools::recover(&dir.join("none.mcap"), &dir.join("out.mcap")).unwrap_err();
+    assert!(e.to_string().contains("cannot read"), "{e}");
+    std::fs::write(dir.join("text.mcap"), "not a log").expect("write");
+    let e = tools::recover(&dir.join("text.mcap"), &dir.join("out.mcap")).unwrap_err();
+    assert!(e.to_string().contains("not an MCAP file"), "{e}");
 }

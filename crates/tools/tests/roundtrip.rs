@@ -660,13 +660,27 @@ fn create_errors_name_the_path() {
     assert!(err.to_string().contains("missing-dir"), "{err}");
 }
 
-#[cfg(target_os = "linux")]
+#[cfg(unix)]
 #[test]
-fn write_errors_name_the_path() {
-    // /dev/full accepts the open and fails every write with ENOSPC.
-    let err = Logger::create("/dev/full", LoggerOptions::default()).expect_err("disk full");
-    assert!(matches!(err, LogError::Write { .. }), "{err:?}");
-    assert!(err.to_string().contains("/dev/full"), "{err}");
+fn a_target_that_is_not_a_regular_file_is_refused() {
+    use std::os::unix::fs::FileTypeExt;
+    // The finished log is renamed onto its target: a device or a pipe must never be replaced.
+    let dir = scratch_dir("special-target");
+    let fifo = dir.join("pipe");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo");
+    assert!(made.success());
+    let err = Logger::create(&fifo, LoggerOptions::default()).expect_err("a pipe");
+    assert!(matches!(err, LogError::Create { .. }), "{err:?}");
+    assert!(err.to_string().contains("not a regular file"), "{err}");
+    let kind = std::fs::metadata(&fifo).expect("pipe").file_type();
+    assert!(kind.is_fifo(), "the pipe is untouched");
+    let err = Logger::create(&*dir, LoggerOptions::default()).expect_err("a directory");
+    assert!(err.to_string().contains("not a regular file"), "{err}");
+    let left = std::fs::read_dir(&*dir).expect("dir").count();
+    assert_eq!(left, 1, "no partial file made");
 }
 
 #[test]
