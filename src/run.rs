@@ -11,6 +11,7 @@ use fsw::events::{Event, EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
+use fsw::params::ParamId;
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
@@ -47,6 +48,8 @@ impl Default for RunOptions {
 pub enum RunError {
     /// The scenario file is wrong.
     Scenario(ScenarioError),
+    /// The robot file is wrong, or does not fit the flight software.
+    Robot(plant::SpecError),
     /// The simulation could not be built from the robot and scenario files.
     Sim(SimError),
 }
@@ -55,6 +58,7 @@ impl core::fmt::Display for RunError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             RunError::Scenario(e) => write!(f, "{e}"),
+            RunError::Robot(e) => write!(f, "{e}"),
             RunError::Sim(e) => write!(f, "{e}"),
         }
     }
@@ -291,14 +295,48 @@ pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfi
     c
 }
 
-/// A plant error from the scenario's `plant` table, named as in the file.
-fn sim_error(file: &ScenarioFile, e: SimError) -> RunError {
+/// A simulation error blamed on the file it comes from, with the field as written there: the
+/// scenario's `plant` table, or the robot file.
+fn sim_error(file: &ScenarioFile, spec: &RobotSpec, e: SimError) -> RunError {
+    let robot = |field: String, reason: String| {
+        RunError::Robot(plant::SpecError {
+            file: spec.source.clone(),
+            field,
+            reason,
+        })
+    };
     match e {
-        SimError::Plant(p) => RunError::Scenario(ScenarioError {
-            file: file.source.clone(),
-            field: format!("plant.{}", p.field),
-            reason: p.reason,
-        }),
+        SimError::Plant(p) if p.part == plant::Part::Scenario => {
+            RunError::Scenario(ScenarioError {
+                file: file.source.clone(),
+                field: format!("plant.{}", p.field),
+                reason: p.reason,
+            })
+        }
+        SimError::Plant(p) if p.part == plant::Part::Robot => robot(p.field, p.reason),
+        SimError::Config(c) => robot(c.field, c.reason),
+        SimError::Geometry(g) => robot(
+            "thrusters".into(),
+            format!("the jets as laid out cannot be allocated: {g}"),
+        ),
+        SimError::Control(c) => robot(String::new(), format!("no flight model: {c}")),
+        SimError::Param(id, e) => {
+            let field = match id {
+                ParamId::ValveOpenDelay => "thrusters[0].open_delay",
+                ParamId::ValveCloseDelay => "thrusters[0].close_delay",
+                ParamId::ValveMinOn => "thrusters[0].min_on_time",
+                _ => "arms",
+            };
+            let p = id.spec();
+            robot(
+                field.into(),
+                format!(
+                    "the flight software's parameter {id} refuses it ({e:?}): its bounds are {} \
+                     to {} {}",
+                    p.min, p.max, p.unit
+                ),
+            )
+        }
         other => RunError::Sim(other),
     }
 }
@@ -307,19 +345,21 @@ impl Run {
     /// Builds the simulation for `file` on the robot `spec`.
     pub fn new(file: ScenarioFile, spec: &RobotSpec, opts: &RunOptions) -> Result<Self, RunError> {
         let duration = opts.duration.unwrap_or(file.duration);
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(RunError::Scenario(ScenarioError {
-                file: file.source.clone(),
-                field: "duration".into(),
-                reason: format!("{duration} s: must be a positive number of seconds"),
-            }));
-        }
+        plant::ranges::check(plant::ranges::SCENARIO, "duration", duration).map_err(
+            |(field, reason)| {
+                RunError::Scenario(ScenarioError {
+                    file: file.source.clone(),
+                    field,
+                    reason,
+                })
+            },
+        )?;
         let config = PlantConfig {
             seed: opts.seed,
             ..PlantConfig::default()
         };
         let sim = Simulation::new(spec, &file.plant, &config, |c| control_config(&file, c))
-            .map_err(|e| sim_error(&file, e))?;
+            .map_err(|e| sim_error(&file, spec, e))?;
         let i = file.plant.initial.base;
         Ok(Self {
             sim,
@@ -332,7 +372,11 @@ impl Run {
             },
             tick: 0,
             mode: (Mode::Safe, 0.0),
-            samples: Vec::with_capacity((duration * 1000.0 / SAMPLE_EVERY as f64) as usize + 1),
+            // Grown as the run goes: a capacity from the duration alone would reserve for a run
+            // that may be cut short (at most a minute's worth up front).
+            samples: Vec::with_capacity(
+                ((duration.min(60.0) * 1000.0 / SAMPLE_EVERY as f64) as usize) + 1,
+            ),
             events: Vec::new(),
             pending: BTreeMap::new(),
             accepted: 0,
@@ -517,7 +561,16 @@ impl Run {
             .file
             .criteria
             .iter()
-            .map(|c| evaluate(c, &self.samples, &self.events, end, self.rejected))
+            .map(|c| {
+                evaluate_for(
+                    c,
+                    &self.samples,
+                    &self.events,
+                    end,
+                    self.file.duration,
+                    self.rejected,
+                )
+            })
             .collect();
         // Summary figures leave out the first second in each mode (the step of a new target)
         // and the estimate before its first vision fix.
@@ -682,8 +735,13 @@ pub(crate) enum Family {
     },
     /// Times the flight software emits the event in the window ([`event_count`]).
     EventCount(EventId),
-    /// A total over the run ([`run_total`]).
-    Total(fn(&RunTotals) -> f64),
+    /// A total over the run ([`run_total`]). `pro_rata`: the bound is for the scenario's
+    /// nominal duration and grows in proportion for a longer run (gas is drawn all along); else
+    /// it holds for any length (commands come from a timeline within the nominal duration).
+    Total {
+        total: fn(&RunTotals) -> f64,
+        pro_rata: bool,
+    },
 }
 
 /// Totals over the whole run.
@@ -737,14 +795,14 @@ impl KindSpec {
         }
     }
 
-    /// A run total held to `max`.
-    fn total(unit: Unit, label: &str, total: fn(&RunTotals) -> f64) -> Self {
+    /// A run total held to `max`, pro rata for a run longer than nominal if `pro_rata`.
+    fn total(unit: Unit, label: &str, pro_rata: bool, total: fn(&RunTotals) -> f64) -> Self {
         Self {
             window: WindowKeys::None,
             bound: BoundKey::Max,
             unit,
             label: label.into(),
-            family: Family::Total(total),
+            family: Family::Total { total, pro_rata },
         }
     }
 }
@@ -824,7 +882,7 @@ impl Kind {
                 Family::EventCount(event),
             ),
             Kind::GasUsed => {
-                KindSpec::total(Unit::Kilogram, "gas used by the jets", |t| t.gas_used)
+                KindSpec::total(Unit::Kilogram, "gas used by the jets", true, |t| t.gas_used)
             }
             Kind::GrippersEngaged { count } => KindSpec::first_sample(
                 WindowKeys::None,
@@ -884,19 +942,35 @@ impl Kind {
                     })
                 },
             ),
-            Kind::CommandsRejected => KindSpec::total(Unit::Commands, "commands rejected", |t| {
-                f64::from(t.commands_rejected)
-            }),
+            Kind::CommandsRejected => {
+                KindSpec::total(Unit::Commands, "commands rejected", false, |t| {
+                    f64::from(t.commands_rejected)
+                })
+            }
         }
     }
 }
 
-/// Judges `c` on a run's measurements; `end` is the simulated time reached (s).
+/// Judges `c` on a run's measurements; `end` is the simulated time reached (s), which is also
+/// taken as the scenario's nominal duration.
 pub fn evaluate(
     c: &Criterion,
     samples: &[Sample],
     events: &[SeenEvent],
     end: f64,
+    rejected: u32,
+) -> Outcome {
+    evaluate_for(c, samples, events, end, end, rejected)
+}
+
+/// Judges `c` on a run's measurements: `end` is the simulated time reached (s), `nominal` the
+/// scenario's own duration (s), which a bound on a total over the run is written for.
+pub fn evaluate_for(
+    c: &Criterion,
+    samples: &[Sample],
+    events: &[SeenEvent],
+    end: f64,
+    nominal: f64,
     rejected: u32,
 ) -> Outcome {
     let spec = c.kind.spec();
@@ -926,12 +1000,12 @@ pub fn evaluate(
         }
         Family::TimeIn { state, what, note } => time_in(judged, samples, &*state, what, note),
         Family::EventCount(id) => event_count(judged, events, id),
-        Family::Total(total) => {
+        Family::Total { total, pro_rata } => {
             let totals = RunTotals {
                 gas_used: samples.last().map_or(0.0, |s| s.gas_used),
                 commands_rejected: rejected,
             };
-            run_total(judged, total(&totals))
+            run_total(judged, total(&totals), pro_rata.then_some(nominal))
         }
     }
 }
@@ -1129,11 +1203,37 @@ fn event_count(j: Judged, events: &[SeenEvent], id: EventId) -> Outcome {
     j.outcome(threshold, Some(count as f64), verdict, note)
 }
 
-/// A total over the run against the bound.
-fn run_total(j: Judged, total: f64) -> Outcome {
-    let threshold = j.bound_text();
+/// A total over the run against the bound. With `nominal` (s), the bound is for a run of that
+/// length: a longer run is held to it in proportion; a shorter one to the bound itself, which
+/// a total that only grows cannot exceed then unless it would at the nominal length.
+fn run_total(mut j: Judged, total: f64, nominal: Option<f64>) -> Outcome {
+    let scaled = nominal.filter(|n| *n > 0.0 && j.end > n * (1.0 + 1e-9));
+    let per = j.bound_text();
+    if let Some(n) = scaled {
+        j.bound = match j.bound {
+            Bound::AtMost(b) => Bound::AtMost(b * j.end / n),
+            Bound::AtLeast(b) => Bound::AtLeast(b * j.end / n),
+        };
+    }
+    let threshold = match scaled {
+        Some(n) => format!("{} ({per} per {n} s)", j.bound_text()),
+        None => j.bound_text(),
+    };
     let verdict = j.verdict(total);
-    j.outcome(threshold, Some(total), verdict, String::new())
+    let note = match (nominal, scaled) {
+        (_, Some(n)) => format!(
+            "bound scaled from the nominal {n} s to the {:.2} s flown",
+            j.end
+        ),
+        (Some(n), None) if j.end < n * (1.0 - 1e-9) => {
+            format!(
+                "bound for the nominal {n} s; the run ended at {:.2} s",
+                j.end
+            )
+        }
+        _ => String::new(),
+    };
+    j.outcome(threshold, Some(total), verdict, note)
 }
 
 #[cfg(test)]
@@ -1456,6 +1556,22 @@ mod tests {
             evaluate(&gas(0.029), &samples, &[], 3.0, 0).verdict,
             Verdict::Fail
         );
+        // A longer run than nominal: gas is held to its bound pro rata, a count is not.
+        let o = evaluate_for(&gas(0.02), &samples, &[], 3.0, 2.0, 0);
+        assert_eq!(o.threshold, "≤ 30.00 g (≤ 20.00 g per 2 s)");
+        assert_eq!(o.verdict, Verdict::Pass);
+        assert!(o.note.contains("scaled from the nominal 2 s"), "{}", o.note);
+        assert_eq!(
+            evaluate_for(&gas(0.0199), &samples, &[], 3.0, 2.0, 0).verdict,
+            Verdict::Fail
+        );
+        // A shorter one: the nominal bound itself.
+        let o = evaluate_for(&gas(0.03), &samples, &[], 3.0, 6.0, 0);
+        assert_eq!(
+            (o.threshold.as_str(), o.verdict),
+            ("≤ 30.00 g", Verdict::Pass)
+        );
+        assert!(o.note.contains("bound for the nominal 6 s"), "{}", o.note);
         let rejected = |max| Criterion {
             kind: Kind::CommandsRejected,
             window: Window::WHOLE_RUN,
@@ -1468,6 +1584,8 @@ mod tests {
             evaluate(&rejected(1.0), &samples, &[], 3.0, 2).verdict,
             Verdict::Fail
         );
+        let o = evaluate_for(&rejected(2.0), &samples, &[], 3.0, 1.0, 2);
+        assert_eq!((o.threshold.as_str(), o.verdict), ("≤ 2", Verdict::Pass));
     }
 
     #[test]

@@ -456,11 +456,11 @@ fn err(file: &str, field: impl Into<String>, reason: impl Into<String>) -> Scena
 impl ScenarioFile {
     /// Parses and checks scenario TOML; `source` names the file in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, ScenarioError> {
-        let de = toml::Deserializer::parse(text).map_err(|e| toml_err(text, source, "", &e))?;
+        let de = toml::Deserializer::parse(text).map_err(|e| toml_err(text, source, None, &e))?;
         let raw: RawFile = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let path = if path == "." { String::new() } else { path };
-            toml_err(text, source, &path, e.inner())
+            toml_err(text, source, Some(&path), e.inner())
         })?;
         let file = Self::check(raw, source, text)?;
         Ok(file)
@@ -506,16 +506,14 @@ impl ScenarioFile {
     }
 
     fn check(raw: RawFile, source: &str, text: &str) -> Result<Self, ScenarioError> {
-        if raw.name.trim().is_empty() {
-            return Err(err(source, "name", "must not be empty"));
-        }
-        if !(raw.duration.is_finite() && raw.duration > 0.0) {
-            return Err(err(
-                source,
-                "duration",
-                "must be a positive number of seconds",
-            ));
-        }
+        check_name(&raw.name).map_err(|r| err(source, "name", r))?;
+        range("duration", raw.duration).map_err(|(f, r)| err(source, f, r))?;
+        raw.control
+            .validate()
+            .map_err(|(f, r)| err(source, format!("control.{f}"), r))?;
+        raw.plant
+            .validate()
+            .map_err(|(f, r)| err(source, format!("plant.{f}"), r))?;
         let mut timeline = Vec::with_capacity(raw.timeline.len());
         let mut last = 0.0;
         // The parameters as the flight software will hold them when each entry arrives, so that
@@ -525,7 +523,8 @@ impl ScenarioFile {
             let field = format!("timeline[{i}]");
             let entry =
                 timed(t, &mut params).map_err(|(f, r)| err(source, format!("{field}{f}"), r))?;
-            if !(entry.at.is_finite() && entry.at >= 0.0 && entry.at <= raw.duration) {
+            range(&format!("{field}.at"), entry.at).map_err(|(f, r)| err(source, f, r))?;
+            if entry.at > raw.duration {
                 return Err(err(
                     source,
                     format!("{field}.at"),
@@ -557,24 +556,6 @@ impl ScenarioFile {
                 .map_err(|(f, r)| err(source, format!("criteria[{i}].{f}"), r))?;
             criteria.push(c);
         }
-        for (k, f) in raw.plant.faults.iter().enumerate() {
-            if !(f.start.is_finite() && f.start >= 0.0) {
-                return Err(err(
-                    source,
-                    format!("plant.faults[{k}].start"),
-                    "must be a time at or after 0 s",
-                ));
-            }
-            if let Some(end) = f.end
-                && (end <= f.start || end.is_nan())
-            {
-                return Err(err(
-                    source,
-                    format!("plant.faults[{k}].end"),
-                    "must be after `start`",
-                ));
-            }
-        }
         Ok(ScenarioFile {
             name: raw.name,
             description: raw.description,
@@ -586,6 +567,76 @@ impl ScenarioFile {
             source: source.to_string(),
             text: text.to_string(),
         })
+    }
+}
+
+/// The longest scenario name: it names the log file.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// A scenario's name, which is also the default log file's name (`<name>.mcap`): letters,
+/// digits, `-`, `_` and `.`, not starting with `.`, at most [`MAX_NAME_LEN`] characters, so that
+/// the log lands in the working directory under that name and nowhere else.
+fn check_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("must not be empty".into());
+    }
+    if name.chars().count() > MAX_NAME_LEN {
+        return Err(format!(
+            "is {} characters long: at most {MAX_NAME_LEN}, since it names the log file",
+            name.chars().count()
+        ));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.')))
+    {
+        return Err(format!(
+            "{c:?} is not allowed: a name is letters, digits, `-`, `_` and `.`, since it names \
+             the log file <name>.mcap in the working directory"
+        ));
+    }
+    if name.starts_with('.') {
+        return Err(
+            "must not start with `.`: it names the log file <name>.mcap in the working directory"
+                .into(),
+        );
+    }
+    Ok(())
+}
+
+/// `value` of the scenario field at `path` against its declared range
+/// ([`plant::ranges::SCENARIO`]). Errors: (path, reason).
+fn range(path: &str, value: f64) -> Result<(), (String, String)> {
+    plant::ranges::check(plant::ranges::SCENARIO, path, value)
+}
+
+impl ControlOverrides {
+    /// Each override against its declared range. Errors: (the key, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (key, v) in [
+            ("circle_radius", self.circle_radius),
+            ("circle_period", self.circle_period),
+            ("circle_ramp", self.circle_ramp),
+            ("slew_duration", self.slew_duration),
+        ] {
+            if let Some(v) = v {
+                range(&format!("control.{key}"), v).map_err(|(_, r)| (key.to_string(), r))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A key as a path segment: bare when TOML allows it bare, else quoted (`""`, `"a b"`), so that
+/// a path never ends in a dot or hides a key.
+fn key_segment(k: &str) -> String {
+    if !k.is_empty()
+        && k.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        k.to_string()
+    } else {
+        format!("{k:?}")
     }
 }
 
@@ -616,7 +667,7 @@ fn timed(t: &toml::Table, params: &mut Params) -> Result<TimedAction, (String, S
             ));
         }
     };
-    let here = format!(".{key}");
+    let here = format!(".{}", key_segment(key));
     let action = if key == HOLD_HERE {
         flag(value).map_err(|r| (here.clone(), r))?;
         Action::HoldHere
@@ -669,7 +720,7 @@ fn command(spec: &CommandSpec, v: &toml::Value) -> Result<Command, (String, Stri
             let names: Vec<&str> = args.iter().map(|a| a.name).collect();
             if let Some(k) = t.keys().find(|k| !names.contains(&k.as_str())) {
                 return Err((
-                    format!(".{k}"),
+                    format!(".{}", key_segment(k)),
                     format!("unknown argument `{k}`: expected {}", names.join(", ")),
                 ));
             }
@@ -983,7 +1034,7 @@ impl Fields {
             all => format!("expected one of {}", all.join(", ")),
         };
         Err((
-            format!(".{unknown}"),
+            format!(".{}", key_segment(unknown)),
             format!("unknown field `{unknown}`, {expected}"),
         ))
     }
@@ -1057,15 +1108,9 @@ fn check_window(from: f64, to: Option<f64>, duration: f64) -> Result<(), (String
     Ok(())
 }
 
-fn check_positive(name: &str, v: f64) -> Result<(), (String, String)> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err((
-            name.into(),
-            "must be a finite threshold at or above 0".into(),
-        ))
-    }
+/// A criterion's `key` against its declared range. Errors: (key, reason).
+fn criterion_range(key: &str, v: f64) -> Result<(), (String, String)> {
+    range(&format!("criteria[].{key}"), v).map_err(|(_, r)| (key.to_string(), r))
 }
 
 fn check_deadline(after: f64, by: f64, duration: f64) -> Result<(), (String, String)> {
@@ -1085,13 +1130,34 @@ fn check_deadline(after: f64, by: f64, duration: f64) -> Result<(), (String, Str
 /// bound against the run. Errors: (field, reason).
 fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (String, String)> {
     match c.kind {
-        Kind::GrippersEngaged { count } if !(1..=2).contains(&count) => {
-            return Err(("count".into(), "must be 1 or 2".into()));
+        Kind::SqueezeError { force } => criterion_range("force", force)?,
+        Kind::ObjectError { x, y, .. } => {
+            criterion_range("x", x)?;
+            criterion_range("y", y)?;
         }
-        Kind::GripperMissed { gripper } | Kind::GripperRetracted { gripper }
-            if gripper >= fsw::hw::GRIPPER_COUNT =>
-        {
-            return Err(("gripper".into(), "must be 0 or 1".into()));
+        _ => {}
+    }
+    let spec = c.kind.spec();
+    match spec.window {
+        WindowKeys::FromTo => {
+            criterion_range("from", c.window.from)?;
+            if let Some(to) = c.window.to {
+                criterion_range("to", to)?;
+            }
+        }
+        WindowKeys::After => criterion_range("after", c.window.from)?,
+        WindowKeys::None => {}
+    }
+    match spec.bound {
+        BoundKey::Max => criterion_range("max", c.bound.limit())?,
+        BoundKey::Min => criterion_range("min", c.bound.limit())?,
+        BoundKey::By => criterion_range("by", c.bound.limit())?,
+        BoundKey::Zero => {}
+    }
+    match c.kind {
+        Kind::GrippersEngaged { count } => criterion_range("count", f64::from(count))?,
+        Kind::GripperMissed { gripper } | Kind::GripperRetracted { gripper } => {
+            criterion_range("gripper", gripper as f64)?
         }
         Kind::ObjectClearance { object }
         | Kind::ObjectError { object, .. }
@@ -1105,25 +1171,28 @@ fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (
         }
         _ => {}
     }
-    let spec = c.kind.spec();
     if spec.window == WindowKeys::FromTo {
         check_window(c.window.from, c.window.to, duration)?;
     }
     match spec.bound {
-        BoundKey::Max => check_positive("max", c.bound.limit()),
-        BoundKey::Min => check_positive("min", c.bound.limit()),
         BoundKey::By => check_deadline(c.window.from, c.bound.limit(), duration),
-        BoundKey::Zero => Ok(()),
+        _ => Ok(()),
     }
 }
 
-fn toml_err(text: &str, file: &str, path: &str, e: &toml::de::Error) -> ScenarioError {
-    let mut msg = e.message().trim().to_string();
+/// A TOML error as a [`ScenarioError`]: `path` is the serde path of a value's error, `None` for
+/// a syntax error, whose field is the key the error points at.
+fn toml_err(text: &str, file: &str, path: Option<&str>, e: &toml::de::Error) -> ScenarioError {
+    let mut msg = plant::spec::toml_reason(e.message());
+    let mut field = path.unwrap_or_default().to_string();
     if let Some(span) = e.span() {
-        let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-        msg = format!("{msg} (line {line})");
+        msg = format!("{msg} (line {})", plant::spec::line_at(text, span.start));
+        // A syntax error (a duplicate key, nesting too deep) has no serde path: take the key
+        // the error points at.
+        if path.is_none() {
+            field = plant::spec::field_at(text, span.start);
+        }
     }
-    let mut field = path.to_string();
     // A missing or unknown key is reported at its table: name the key in the path.
     if let Some(name) = backticked(&msg)
         && (msg.starts_with("missing field") || msg.starts_with("unknown field"))
@@ -1564,7 +1633,7 @@ mod tests {
         assert_eq!(field, "criteria[0].from");
         let (field, reason) = check("kind = \"base_position_error\"\nmax = -1");
         assert_eq!(field, "criteria[0].max");
-        assert!(reason.contains("at or above 0"), "{reason}");
+        assert!(reason.contains("must be 0 to 1e6"), "{reason}");
         let (field, _) = check("kind = \"object_clearance\"\nobject = 0\nmin = nan");
         assert_eq!(field, "criteria[0].min");
         let (field, _) = check("kind = \"event_seen\"\nevent = \"gas_low\"\nby = 3");
@@ -1725,6 +1794,90 @@ mod tests {
                 spec.name
             );
         }
+    }
+
+    #[test]
+    fn a_name_is_refused_unless_it_makes_a_log_file_in_the_working_directory() {
+        let named = |name: &str| {
+            ScenarioFile::from_toml_str(
+                &format!("name = {name:?}\ndescription = \"d\"\nduration = 2.0\n"),
+                "n.toml",
+            )
+        };
+        for bad in ["../escape", "a/b", "a\0b", ".hidden", "", "two words"] {
+            let e = named(bad).unwrap_err();
+            assert_eq!(e.field, "name", "{bad:?}: {e}");
+        }
+        let e = named(&"x".repeat(5000)).unwrap_err();
+        assert!(e.reason.contains("5000 characters long"), "{e}");
+        for good in ["station-keep", "run_2.v1", "A9"] {
+            assert!(named(good).is_ok(), "{good}");
+        }
+    }
+
+    #[test]
+    fn control_overrides_are_range_checked_at_load() {
+        for (line, field) in [
+            ("circle_radius = nan", "control.circle_radius"),
+            ("circle_period = 0", "control.circle_period"),
+            ("slew_duration = nan", "control.slew_duration"),
+            ("slew_duration = 0", "control.slew_duration"),
+            ("slew_duration = -15", "control.slew_duration"),
+            ("circle_ramp = 1e300", "control.circle_ramp"),
+        ] {
+            let e = parse(&format!("[control]\n{line}\n")).unwrap_err();
+            assert_eq!(e.field, field, "{line}: {e}");
+            assert!(e.reason.contains("must be"), "{line}: {e}");
+        }
+        assert!(parse("[control]\nslew_duration = \"15 s\"\ncircle_radius = \"5 cm\"\n").is_ok());
+    }
+
+    #[test]
+    fn a_duration_past_the_longest_run_is_refused() {
+        let e = ScenarioFile::from_toml_str(
+            "name = \"x\"\ndescription = \"d\"\nduration = 1e12\n",
+            "long.toml",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "duration", "{e}");
+        assert!(e.reason.contains("at most 3600 s"), "{e}");
+    }
+
+    #[test]
+    fn syntax_errors_name_the_key_they_point_at() {
+        let e = parse("[control]\nslew_duration = 10\nslew_duration = 12\n").unwrap_err();
+        assert_eq!(e.field, "control.slew_duration", "{e}");
+        assert!(
+            e.reason.contains("duplicate key") && e.reason.contains("once"),
+            "{e}"
+        );
+        let deep = format!("[control]\nx = {}1{}\n", "[".repeat(300), "]".repeat(300));
+        let e = parse(&deep).unwrap_err();
+        assert_eq!(e.field, "control.x", "{e}");
+        assert!(
+            e.reason.contains("deeper than the TOML reader's limit"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn odd_keys_are_quoted_in_paths_never_left_as_a_trailing_dot() {
+        let e = parse("[[criteria]]\nkind = \"gas_used\"\nmax = 1\n\"\" = 2\n").unwrap_err();
+        assert_eq!(e.field, "criteria[0].\"\"", "{e}");
+        let e = parse("[[timeline]]\nat = 1\n\"a b\" = true\n").unwrap_err();
+        assert_eq!(e.field, "timeline[0].\"a b\"", "{e}");
+    }
+
+    #[test]
+    fn plant_fields_are_named_under_plant() {
+        let e = parse("[plant.initial]\nbase = { x = nan }\n").unwrap_err();
+        assert_eq!(e.field, "plant.initial.base.x", "{e}");
+        let e = parse("[plant.initial]\nbase_velocity = { vx = 1e300 }\n").unwrap_err();
+        assert_eq!(e.field, "plant.initial.base_velocity.vx", "{e}");
+        let e = parse("[plant.initial]\njoint_angles = [-0.2, -1.2, 0.2, 1.2, 99]\n").unwrap_err();
+        assert_eq!(e.field, "plant.initial.joint_angles", "{e}");
+        let e = parse("[plant.table]\nwidth = 1e300\n").unwrap_err();
+        assert_eq!(e.field, "plant.table.width", "{e}");
     }
 
     #[test]

@@ -98,6 +98,8 @@ impl Simulation {
             fdir: FdirConfig::with_joint_limits(limits),
         };
         let mut fsw = FlightSoftware::new(config, controller).map_err(SimError::Init)?;
+        // The flight software has one value of each valve timing; `RobotSpec::validate` refuses
+        // a robot whose jets differ, so the first jet's are every jet's.
         if let Some(t) = spec.thrusters.first() {
             for (id, v) in [
                 (ParamId::ValveOpenDelay, t.open_delay),

@@ -100,11 +100,16 @@ impl FieldRange {
             }
         };
         let (a, b) = (self.low.value(), self.high.value());
+        let (a, b) = (number(a), number(b));
         match (self.low, self.high) {
-            (End::Closed(_), _) if b == f64::INFINITY => with(format!("at least {a}")),
-            (End::Open(_), _) if b == f64::INFINITY => with(format!("more than {a}")),
-            (End::Closed(_), End::Closed(_)) if a == -b && b > 0.0 => with(format!("±{b}")),
-            (End::Open(_), End::Open(_)) if a == -b && b > 0.0 => {
+            (End::Closed(_), _) if self.high.value() == f64::INFINITY => {
+                with(format!("at least {a}"))
+            }
+            (End::Open(_), _) if self.high.value() == f64::INFINITY => {
+                with(format!("more than {a}"))
+            }
+            (End::Closed(_), End::Closed(_)) if self.symmetric() => with(format!("±{b}")),
+            (End::Open(_), End::Open(_)) if self.symmetric() => {
                 with(format!("strictly within ±{b}"))
             }
             (End::Closed(_), End::Closed(_)) => with(format!("{a} to {b}")),
@@ -114,16 +119,26 @@ impl FieldRange {
         }
     }
 
+    fn symmetric(&self) -> bool {
+        let (a, b) = (self.low.value(), self.high.value());
+        a == -b && b > 0.0
+    }
+
     /// Checks `v`; the error is the reason, with the value, the range and why.
     pub fn check(&self, v: f64) -> Result<(), String> {
         if self.admits(v) {
             return Ok(());
         }
         let unit = self.quantity.unit();
-        let shown = if unit.is_empty() {
-            format!("{v}")
+        let value = if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+            format!("{v:e}")
         } else {
-            format!("{v} {unit}")
+            format!("{v}")
+        };
+        let shown = if unit.is_empty() {
+            value
+        } else {
+            format!("{value} {unit}")
         };
         let what = if v.is_nan() {
             "NaN is not a number".to_string()
@@ -133,6 +148,20 @@ impl FieldRange {
             format!("{shown} is outside the field's range")
         };
         Err(format!("{what}: must be {} ({})", self.text(), self.why))
+    }
+}
+
+/// A range's end for people: `π` and `2π` for those, `1e9` for large round numbers.
+fn number(v: f64) -> String {
+    for (k, name) in [(1.0, "π"), (2.0, "2π")] {
+        if (v.abs() - k * PI).abs() < 1e-12 {
+            return format!("{}{name}", if v < 0.0 { "-" } else { "" });
+        }
+    }
+    if v.abs() >= 1e5 && v.fract() == 0.0 {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -988,15 +1017,15 @@ pub const SCENARIO: &[FieldRange] = &[
         path: "criteria[].max",
         quantity: Quantity::KindUnit,
         low: Closed(0.0),
-        high: Open(f64::INFINITY),
-        why: "a finite bound, in the kind's unit",
+        high: Closed(1e6),
+        why: "a bound in the kind's SI unit; a larger one would pass any run",
     },
     FieldRange {
         path: "criteria[].min",
         quantity: Quantity::KindUnit,
         low: Closed(0.0),
-        high: Open(f64::INFINITY),
-        why: "a finite bound, in the kind's unit",
+        high: Closed(1e6),
+        why: "a bound in the kind's SI unit; a larger one would pass any run",
     },
     real(
         "criteria[].force",
@@ -1010,14 +1039,14 @@ pub const SCENARIO: &[FieldRange] = &[
         Dim::Length,
         Closed(-10.0),
         Closed(10.0),
-        ON_TABLE,
+        "a goal on a table of at most 20 m",
     ),
     real(
         "criteria[].y",
         Dim::Length,
         Closed(-10.0),
         Closed(10.0),
-        ON_TABLE,
+        "a goal on a table of at most 20 m",
     ),
     whole(
         "criteria[].count",
@@ -1081,8 +1110,8 @@ mod tests {
         assert_eq!(e.0, "sensors.vision.latency");
         assert_eq!(
             e.1,
-            "100000000000 s is outside the field's range: must be 0 to 0.25 s (the estimator \
-             matches a late packet to its own past, of which it keeps 64 fast cycles (256 ms))"
+            "1e11 s is outside the field's range: must be 0 to 0.25 s (the estimator matches a \
+             late packet to its own past, of which it keeps 64 fast cycles (256 ms))"
         );
         let e = check(ROBOT, "base.mass", f64::NAN).unwrap_err();
         assert!(e.1.starts_with("NaN is not a number: must be more than 0, at most 1000 kg"));
@@ -1093,7 +1122,9 @@ mod tests {
             e.1
         );
         let e = check(SCENARIO, "plant.initial.base.theta", 1e300).unwrap_err();
-        assert!(e.1.contains("±6.28"), "{}", e.1);
+        assert!(e.1.contains("must be ±2π rad"), "{}", e.1);
+        let e = check(ROBOT, "gas.full_pressure", 2e9).unwrap_err();
+        assert!(e.1.contains("at most 1e9 Pa"), "{}", e.1);
         let e = check(ROBOT, "base.no_such", 1.0).unwrap_err();
         assert!(e.1.contains("no declared range"));
     }

@@ -157,9 +157,9 @@ pub struct ObjectSpec {
     pub cups: Vec<CupSpec>,
 }
 
-/// A hardware fault.
+/// A hardware fault, written `{ kind = "valve_stuck_open", thruster = 0 }`.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(try_from = "FaultTable")]
 pub enum Fault {
     /// Thruster valve stuck open: the jet fires whatever the command.
     ValveStuckOpen {
@@ -199,6 +199,88 @@ pub enum Fault {
         /// Gripper index.
         gripper: usize,
     },
+}
+
+/// A fault's table as written: its kind and the keys of every kind, each read at its own path
+/// (an internally tagged enum would report a bad index at the table, not at the key).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultTable {
+    kind: String,
+    thruster: Option<usize>,
+    joint: Option<usize>,
+    gripper: Option<usize>,
+    #[serde(default, deserialize_with = "opt_kg_s")]
+    mass_flow: Option<f64>,
+}
+
+fn opt_kg_s<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::kg_s(d).map(Some)
+}
+
+/// The kinds of fault as written, each with the one key it takes (if any).
+const FAULT_KINDS: &[(&str, Option<&str>)] = &[
+    ("valve_stuck_open", Some("thruster")),
+    ("valve_stuck_shut", Some("thruster")),
+    ("joint_sensor_dropout", Some("joint")),
+    ("joint_sensor_frozen", Some("joint")),
+    ("vision_dropout", None),
+    ("gas_leak", Some("mass_flow")),
+    ("motor_dead", Some("joint")),
+    ("gripper_no_engage", Some("gripper")),
+];
+
+impl TryFrom<FaultTable> for Fault {
+    type Error = String;
+
+    fn try_from(t: FaultTable) -> Result<Fault, String> {
+        let Some((_, key)) = FAULT_KINDS.iter().find(|(k, _)| *k == t.kind) else {
+            let names: Vec<&str> = FAULT_KINDS.iter().map(|(k, _)| *k).collect();
+            return Err(format!(
+                "unknown variant `{}`, expected one of {}",
+                t.kind,
+                names.join(", ")
+            ));
+        };
+        let given = [
+            ("thruster", t.thruster.is_some()),
+            ("joint", t.joint.is_some()),
+            ("gripper", t.gripper.is_some()),
+            ("mass_flow", t.mass_flow.is_some()),
+        ];
+        if let Some((other, _)) = given.iter().find(|(k, g)| *g && Some(*k) != *key) {
+            return Err(format!(
+                "unknown field `{other}`, {} takes {}",
+                t.kind,
+                key.map_or("no other key".to_string(), |k| format!("`{k}`"))
+            ));
+        }
+        let missing = |k: &str| format!("missing field `{k}`");
+        Ok(match t.kind.as_str() {
+            "valve_stuck_open" => Fault::ValveStuckOpen {
+                thruster: t.thruster.ok_or_else(|| missing("thruster"))?,
+            },
+            "valve_stuck_shut" => Fault::ValveStuckShut {
+                thruster: t.thruster.ok_or_else(|| missing("thruster"))?,
+            },
+            "joint_sensor_dropout" => Fault::JointSensorDropout {
+                joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
+            "joint_sensor_frozen" => Fault::JointSensorFrozen {
+                joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
+            "vision_dropout" => Fault::VisionDropout,
+            "gas_leak" => Fault::GasLeak {
+                mass_flow: t.mass_flow.ok_or_else(|| missing("mass_flow"))?,
+            },
+            "motor_dead" => Fault::MotorDead {
+                joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
+            _ => Fault::GripperNoEngage {
+                gripper: t.gripper.ok_or_else(|| missing("gripper"))?,
+            },
+        })
+    }
 }
 
 /// A fault active from `start` until `end` (forever if absent).

@@ -190,9 +190,10 @@ fn duplicate_keys_and_deep_nesting_name_the_field_and_say_why() {
         "{e}"
     );
     let deep = format!(
-        "{}{}",
+        "{}x = {}1{}\n",
         plant::ROBOT_TOML,
-        format!("x = {}1{}\n", "[".repeat(200), "]".repeat(200))
+        "[".repeat(200),
+        "]".repeat(200)
     );
     let e = load(&deep).unwrap_err();
     assert!(e.reason.contains("nests arrays or tables deeper"), "{e}");
