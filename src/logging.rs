@@ -168,9 +168,14 @@ impl RunLog {
         })
     }
 
-    /// The file being written.
+    /// The log file, once finished.
     pub fn path(&self) -> &Path {
         self.logger.path()
+    }
+
+    /// The file being written until the log is finished.
+    pub fn partial_path(&self) -> &Path {
+        self.logger.partial_path()
     }
 
     /// Records dropped because the writer fell behind (only without lockstep).
@@ -636,7 +641,13 @@ impl RunLog {
                 format!(
                     "scenario {} {}",
                     report.scenario,
-                    if report.passed() { "passed" } else { "failed" }
+                    if report.outcomes.is_empty() {
+                        "has no criteria: not judged"
+                    } else if report.passed() {
+                        "passed"
+                    } else {
+                        "failed"
+                    }
                 ),
             ),
         );

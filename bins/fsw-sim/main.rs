@@ -1,17 +1,19 @@
 //! `fsw-sim`: fly a scenario with the flight software in the loop with the simulated robot, judge
-//! it by the scenario's pass/fail criteria, and log the run for Foxglove.
+//! it by the scenario's pass/fail criteria, and log the run for Foxglove; `fsw-sim recover`
+//! makes a log cut short by a kill complete and indexed.
 //!
-//! Exit status: 0 every criterion met; 1 a criterion failed; 2 bad arguments, scenario or robot
-//! file; 3 the log could not be written; 130 interrupted (Ctrl-C), the log finished cleanly.
+//! Exit status: 0 no criterion failed; 1 a criterion failed; 2 bad arguments, scenario or robot
+//! file; 3 the log could not be written (whatever the criteria); 128 + the signal's number after
+//! SIGINT (130), SIGTERM (143) or SIGHUP (129), the log finished cleanly.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use freeflyer::logging::RunLog;
 use freeflyer::run::{Report, Run, RunOptions, Verdict, display};
 use freeflyer::scenario::{BUILTIN, DEFAULT_SCENARIO, ScenarioFile, mode_name};
@@ -29,33 +31,66 @@ macro_rules! out {
 const EXIT_FAILED: u8 = 1;
 const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_LOG: u8 = 3;
-const EXIT_INTERRUPTED: u8 = 130;
+/// A signal's exit status is this plus its number, as a shell reports a process it killed.
+const EXIT_SIGNAL_BASE: u8 = 128;
 
 /// Fly a scenario: flight software and simulated robot in lockstep at 1 kHz.
 ///
 /// The run is judged by the scenario's pass/fail criteria (printed at the end) and logged as an
 /// MCAP file to open in Foxglove (import assets/foxglove/layout.json for the ready layout).
 /// The shipped scenarios are built into the binary; --scenario also takes a path to a file.
+/// The log is written beside its path as <name>.<pid>-<n>.partial and renamed into place when
+/// finished; `fsw-sim recover` completes one left by a kill.
 ///
-/// Exit status: 0 all criteria met, 1 a criterion failed, 2 bad arguments or files,
-/// 3 log write error, 130 interrupted by Ctrl-C (the log is finished cleanly).
+/// Exit status: 0 no criterion failed, 1 a criterion failed, 2 bad arguments or files,
+/// 3 log write error (whatever the criteria), 128 + the signal after SIGINT (130), SIGTERM (143)
+/// or SIGHUP (129); the log is then finished cleanly.
 #[derive(Parser, Debug)]
-#[command(name = "fsw-sim", version, about, long_about)]
+#[command(
+    name = "fsw-sim",
+    version,
+    about,
+    long_about,
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Tool>,
+
+    #[command(flatten)]
+    fly: Args,
+}
+
+#[derive(Subcommand, Debug)]
+enum Tool {
+    /// Rewrite a log cut short (killed, or a power loss: no summary or footer) into a complete,
+    /// indexed MCAP file with everything up to its last whole chunk.
+    Recover {
+        /// The log to recover, e.g. station-keep.mcap.4711-0.partial.
+        file: PathBuf,
+        /// Where to write it (default: <name>.recovered.mcap beside it).
+        #[arg(long, short, value_name = "PATH")]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args, Debug)]
 struct Args {
     /// Scenario to fly: a shipped name (see --list) or a path to a scenario .toml file.
     #[arg(long, short, value_name = "NAME|PATH", default_value = DEFAULT_SCENARIO)]
     scenario: String,
 
-    /// Simulated run length in seconds (default: the scenario's own). Criteria whose window
-    /// starts after the end are reported n/a.
-    #[arg(long, short, value_name = "S")]
+    /// Simulated run length in seconds, at most 3600 (default: the scenario's own). Criteria
+    /// whose window starts after the end are reported n/a.
+    #[arg(long, short, value_name = "S", allow_negative_numbers = true)]
     duration: Option<f64>,
 
     /// Seed of the plant's sensor noise; the same seed gives the same run and the same log.
     #[arg(long, value_name = "N", default_value_t = PlantConfig::default().seed)]
     seed: u64,
 
-    /// MCAP log file to write (default: <scenario>.mcap in the working directory).
+    /// MCAP log file to write (default: <scenario>.mcap in the working directory). It replaces
+    /// an MCAP file there, never an input of the run or a file of another kind.
     #[arg(long, short, value_name = "PATH")]
     out: Option<PathBuf>,
 
@@ -78,18 +113,139 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    if args.list {
-        list();
-        return ExitCode::SUCCESS;
-    }
-    match fly(&args) {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Tool::Recover { file, out }) => recover(file, out.as_deref()),
+        None if cli.fly.list => {
+            list();
+            Ok(0)
+        }
+        None => fly(&cli.fly),
+    };
+    match result {
         Ok(code) => ExitCode::from(code),
         Err((code, msg)) => {
             eprintln!("fsw-sim: {msg}");
             ExitCode::from(code)
         }
     }
+}
+
+/// `fsw-sim recover FILE [-o OUT]`.
+fn recover(file: &Path, out: Option<&Path>) -> Result<u8, (u8, String)> {
+    let out = match out {
+        Some(o) => o.to_path_buf(),
+        None => {
+            let base = tools::partial_target(file).unwrap_or_else(|| file.to_path_buf());
+            let name = base
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "log".into());
+            let stem = name.strip_suffix(".mcap").unwrap_or(&name);
+            base.with_file_name(format!("{stem}.recovered.mcap"))
+        }
+    };
+    if !same_file(&out, file) {
+        check_replaceable(&out)
+            .map_err(|m| (EXIT_BAD_INPUT, format!("-o {}: {m}", out.display())))?;
+    }
+    match tools::recover(file, &out) {
+        Ok(kept) => {
+            out!(
+                "recovered {} messages, {} attachments and {} metadata records ({} channels) into {}",
+                kept.messages,
+                kept.attachments,
+                kept.metadata,
+                kept.channels,
+                out.display()
+            );
+            if let Some(cut) = &kept.cut {
+                out!("  {} ended early: {cut}", file.display());
+            }
+            if kept.orphans > 0 {
+                out!("  {} messages of undeclared channels dropped", kept.orphans);
+            }
+            Ok(0)
+        }
+        Err(e @ tools::RecoverError::Write { .. }) => Err((EXIT_LOG, e.to_string())),
+        Err(e) => Err((EXIT_BAD_INPUT, e.to_string())),
+    }
+}
+
+/// The MCAP magic a log file starts with.
+const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// Whether a file may be replaced by a log: absent, empty, or an MCAP file. Anything else (a
+/// scenario, a robot file, a directory) is refused, so that a slip of `-o` loses nothing.
+fn check_replaceable(path: &Path) -> Result<(), String> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if !meta.is_file() {
+        return Err("exists and is not a regular file".into());
+    }
+    if meta.len() == 0 {
+        return Ok(());
+    }
+    let mut head = [0u8; 8];
+    let is_mcap = std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok()
+        && head == MCAP_MAGIC;
+    if is_mcap {
+        Ok(())
+    } else {
+        Err("exists and is not an MCAP log: a log replaces only another log".into())
+    }
+}
+
+/// Whether `a` and `b` name the same file (through links and `..`); false if either is absent.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) if x == y => true,
+        #[cfg(unix)]
+        (Ok(_), Ok(_)) => {
+            use std::os::unix::fs::MetadataExt;
+            match (std::fs::metadata(a), std::fs::metadata(b)) {
+                (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+                _ => false,
+            }
+        }
+        _ => false,
+    }
+}
+
+/// The signal that asked the run to stop (0 while none has); a second one ends the process at
+/// once.
+fn install_stop_signals() -> Arc<AtomicUsize> {
+    let signal = Arc::new(AtomicUsize::new(0));
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        let asked = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        for sig in [SIGINT, SIGTERM, SIGHUP] {
+            // Without handlers a signal would kill the process mid-chunk; with them the loop
+            // ends and the log is finished. A failure to install one only loses that nicety.
+            let status = i32::from(EXIT_SIGNAL_BASE) + sig;
+            let installed =
+                signal_hook::flag::register_conditional_shutdown(sig, status, Arc::clone(&asked))
+                    .and_then(|_| {
+                        signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
+                    })
+                    .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&asked)));
+            if let Err(e) = installed {
+                eprintln!("fsw-sim: note: handler of signal {sig} not installed ({e})");
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let stop = Arc::clone(&signal);
+        if let Err(e) = ctrlc::set_handler(move || stop.store(2, Ordering::SeqCst)) {
+            eprintln!("fsw-sim: note: Ctrl-C handler not installed ({e})");
+        }
+    }
+    signal
 }
 
 fn list() {
@@ -105,12 +261,9 @@ fn list() {
 
 fn fly(args: &Args) -> Result<u8, (u8, String)> {
     let bad = |m: String| (EXIT_BAD_INPUT, m);
-    if let Some(d) = args.duration
-        && !(d.is_finite() && d > 0.0)
-    {
-        return Err(bad(format!(
-            "--duration {d}: must be a positive number of seconds"
-        )));
+    if let Some(d) = args.duration {
+        plant::ranges::check(plant::ranges::SCENARIO, "duration", d)
+            .map_err(|(_, reason)| bad(format!("--duration {d}: {reason}")))?;
     }
     let (robot_text, robot_name) = match &args.robot {
         Some(p) => (
@@ -126,6 +279,15 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     let spec =
         RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(|e| bad(e.to_string()))?;
     let file = ScenarioFile::resolve(&args.scenario).map_err(|e| bad(e.to_string()))?;
+    // The files this run reads, which its log must not replace.
+    let builtin = BUILTIN.iter().any(|(n, _)| *n == args.scenario);
+    let inputs: Vec<(&str, PathBuf)> = [
+        (!builtin).then(|| ("the scenario", PathBuf::from(&args.scenario))),
+        args.robot.clone().map(|p| ("the robot file", p)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let opts = RunOptions {
         seed: args.seed,
         duration: args.duration,
@@ -137,6 +299,16 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from(format!("{}.mcap", run.file.name)));
+        let flag = if args.out.is_some() { "--out " } else { "log " };
+        for (what, input) in &inputs {
+            if same_file(&path, input) {
+                return Err(bad(format!(
+                    "{flag}{}: is {what} of this run; write the log elsewhere",
+                    path.display()
+                )));
+            }
+        }
+        check_replaceable(&path).map_err(|m| bad(format!("{flag}{}: {m}", path.display())))?;
         let log = RunLog::create(
             &path,
             &run.file,
@@ -147,19 +319,17 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         )
         .map_err(|e| (EXIT_LOG, e.to_string()))?;
         let shown = std::path::absolute(&path).unwrap_or_else(|_| path.clone());
-        out!("logging to {}", shown.display());
+        out!(
+            "logging to {} (written as {} until finished)",
+            shown.display(),
+            log.partial_path()
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        );
         run.attach_log(log);
     }
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // Without a handler Ctrl-C would kill the process mid-chunk; with it the loop ends and
-        // the log is finished. A failure to install it only loses that nicety.
-        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
-            eprintln!("fsw-sim: note: Ctrl-C handler not installed ({e})");
-        }
-    }
+    let signal = install_stop_signals();
 
     out!(
         "flying {} ({}): {:.1} s simulated, seed {}, {}",
@@ -189,7 +359,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         b
     });
     let mut next_line = 0.1;
-    while !run.done() && !stop.load(Ordering::SeqCst) {
+    while !run.done() && signal.load(Ordering::SeqCst) == 0 {
         run.step();
         if args.realtime {
             wall.sleep_until(run.sim.time());
@@ -224,7 +394,8 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     print_summary(&report, wall_s);
 
     let mut code = if interrupted {
-        EXIT_INTERRUPTED
+        let sig = signal.load(Ordering::SeqCst);
+        EXIT_SIGNAL_BASE.saturating_add(u8::try_from(sig).unwrap_or(0))
     } else if report.passed() {
         0
     } else {
@@ -244,15 +415,18 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
                 );
             }
             Err(e) => {
+                // A broken log goes unnoticed otherwise: its status wins over the verdict's.
                 eprintln!("fsw-sim: {e}");
-                if code == 0 {
-                    code = EXIT_LOG;
-                }
+                code = EXIT_LOG;
             }
         }
     }
     if interrupted {
-        out!("interrupted at {:.2} s simulated", report.simulated);
+        out!(
+            "interrupted at {:.2} s simulated (signal {})",
+            report.simulated,
+            signal.load(Ordering::SeqCst)
+        );
     }
     Ok(code)
 }
@@ -366,14 +540,21 @@ fn print_summary(r: &Report, wall_s: f64) {
         .filter(|o| o.verdict == Verdict::Fail)
         .map(|o| o.label.as_str())
         .collect();
+    let unjudged = r
+        .outcomes
+        .iter()
+        .filter(|o| o.verdict == Verdict::NotApplicable)
+        .count();
     if r.interrupted {
         out!("INTERRUPTED: criteria judged on the part that ran");
+    } else if r.outcomes.is_empty() {
+        out!("NOT JUDGED: the scenario has no criteria");
+    } else if failed.is_empty() && unjudged == r.outcomes.len() {
+        out!(
+            "NOT JUDGED: the run ended before the window or deadline of every criterion \
+             ({unjudged} n/a)"
+        );
     } else if failed.is_empty() {
-        let unjudged = r
-            .outcomes
-            .iter()
-            .filter(|o| o.verdict == Verdict::NotApplicable)
-            .count();
         if unjudged == 0 {
             out!("PASSED: every criterion met");
         } else {
