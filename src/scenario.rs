@@ -95,6 +95,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ),
     ("gas-out", include_str!("../assets/scenarios/gas-out.toml")),
     (
+        "brown-out",
+        include_str!("../assets/scenarios/brown-out.toml"),
+    ),
+    (
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),

@@ -89,6 +89,11 @@ fn gas_out_is_detected_and_answered() {
 }
 
 #[test]
+fn brown_out_is_detected_and_answered() {
+    assert_passes(&fly("brown-out", None));
+}
+
+#[test]
 fn grasp_one_meets_its_criteria() {
     assert_passes(&fly("grasp-one", None));
 }

@@ -636,6 +636,10 @@ impl<C: Controller> FlightSoftware<C> {
             accel_expected: self.status.accel_expected,
             accel_observed: self.status.accel_observed,
             new_slips: slips - self.slips_seen.min(slips),
+            battery_voltage: self
+                .io
+                .calibration
+                .battery_voltage(self.io.sensors.battery_voltage_adc),
         };
         self.slips_seen = slips;
         self.verdict = self
@@ -852,7 +856,7 @@ mod tests {
     fn sensors(k: u64) -> SensorFrame {
         let mut s = SensorFrame {
             tank_pressure_adc: 2000,
-            battery_voltage_adc: 1200,
+            battery_voltage_adc: 2400,
             ..SensorFrame::default()
         };
         s.vision.seq = (k / 40) as u32;

@@ -19,6 +19,7 @@
 //! | gas low | tank pressure `< GasLowPressure` | degrade |
 //! | thruster anomaly | `‖a_expected − a_observed‖ > ThrusterAnomalyAccel` | Safe |
 //! | cycle slips | new slips in each of `persistence` samples | Safe |
+//! | battery low | battery voltage `< BatteryLowVoltage` (a brown-out) | Safe |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
@@ -145,10 +146,12 @@ pub enum MonitorId {
     ThrusterAnomaly = 5,
     /// Persistent cycle slips.
     CycleSlips = 6,
+    /// Battery brown-out.
+    BatteryLow = 7,
 }
 
 /// Number of monitors.
-pub const MONITOR_COUNT: usize = 7;
+pub const MONITOR_COUNT: usize = 8;
 
 impl MonitorId {
     /// Every monitor, in index order.
@@ -160,6 +163,7 @@ impl MonitorId {
         MonitorId::GasLow,
         MonitorId::ThrusterAnomaly,
         MonitorId::CycleSlips,
+        MonitorId::BatteryLow,
     ];
 
     /// The monitor for its index.
@@ -181,6 +185,7 @@ impl MonitorId {
             MonitorId::GasLow => "gas_low",
             MonitorId::ThrusterAnomaly => "thruster_anomaly",
             MonitorId::CycleSlips => "cycle_slips",
+            MonitorId::BatteryLow => "battery_low",
         }
     }
 
@@ -194,15 +199,17 @@ impl MonitorId {
             MonitorId::GasLow => EventId::GasLow,
             MonitorId::ThrusterAnomaly => EventId::ThrusterAnomaly,
             MonitorId::CycleSlips => EventId::SlipsPersistent,
+            MonitorId::BatteryLow => EventId::BatteryLow,
         }
     }
 
     /// What it asks for when tripped.
     pub const fn response(self) -> Response {
         match self {
-            MonitorId::EstimatorDivergence | MonitorId::ThrusterAnomaly | MonitorId::CycleSlips => {
-                Response::Safe
-            }
+            MonitorId::EstimatorDivergence
+            | MonitorId::ThrusterAnomaly
+            | MonitorId::CycleSlips
+            | MonitorId::BatteryLow => Response::Safe,
             _ => Response::Degrade,
         }
     }
@@ -226,11 +233,21 @@ pub struct FdirConfig {
 impl FdirConfig {
     /// Representative settings for a 10 Hz FDIR sample: joint-limit and vision 1 sample, torque
     /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
-    /// slips 3 (latched); the degrade monitors clear after 5 good samples.
+    /// slips 3 (latched), battery 3 (latched: a brown-out is not trusted to recover by itself);
+    /// the degrade monitors clear after 5 good samples.
     pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
         Self {
             joint_limits,
-            persistence: [(1, 5), (5, 5), (3, 0), (1, 5), (10, 0), (5, 0), (3, 0)],
+            persistence: [
+                (1, 5),
+                (5, 5),
+                (3, 0),
+                (1, 5),
+                (10, 0),
+                (5, 0),
+                (3, 0),
+                (3, 0),
+            ],
         }
     }
 }
@@ -256,6 +273,8 @@ pub struct FdirInputs {
     pub accel_observed: Option<[f64; 2]>,
     /// Cycle slips since the previous sample (all groups).
     pub new_slips: u64,
+    /// Battery voltage (V).
+    pub battery_voltage: f64,
 }
 
 /// The outcome of one FDIR sample.
@@ -372,6 +391,13 @@ impl Fdir {
                     slips: x.new_slips.min(u64::from(u32::MAX)) as u32,
                 },
             ),
+            (
+                !x.battery_voltage.is_finite()
+                    || x.battery_voltage < p.get(ParamId::BatteryLowVoltage),
+                EventArgs::BatteryLow {
+                    voltage: x.battery_voltage as f32,
+                },
+            ),
         ]
     }
 
@@ -430,6 +456,7 @@ mod tests {
             accel_expected: [0.01, 0.0],
             accel_observed: Some([0.011, 0.0]),
             new_slips: 0,
+            battery_voltage: 24.0,
         }
     }
 
@@ -492,6 +519,7 @@ mod tests {
                 x.accel_observed = Some([-0.01, 0.0])
             }),
             (MonitorId::CycleSlips, |x| x.new_slips = 2),
+            (MonitorId::BatteryLow, |x| x.battery_voltage = 19.5),
         ];
         for (id, inject) in faults {
             let mut f = fdir();
@@ -521,8 +549,23 @@ mod tests {
             if id == MonitorId::GasLow {
                 assert_eq!(e.args, EventArgs::GasLow { pressure: 4.0e5 });
             }
+            if id == MonitorId::BatteryLow {
+                assert_eq!(e.args, EventArgs::BatteryLow { voltage: 19.5 });
+            }
             assert!(ev.is_empty());
         }
+    }
+
+    /// The brown-out limit itself is good; a millivolt below it is not.
+    #[test]
+    fn battery_low_at_its_threshold() {
+        let p = Params::new();
+        let limit = p.get(ParamId::BatteryLowVoltage);
+        let mut x = nominal();
+        x.battery_voltage = limit;
+        assert!(!fdir().violations(&x, &p)[MonitorId::BatteryLow as usize].0);
+        x.battery_voltage = limit - 1e-3;
+        assert!(fdir().violations(&x, &p)[MonitorId::BatteryLow as usize].0);
     }
 
     #[test]
@@ -533,9 +576,10 @@ mod tests {
         x.innovation = f64::NAN;
         x.tank_pressure = f64::NAN;
         x.accel_observed = Some([f64::NAN, 0.0]);
+        x.battery_voltage = f64::NAN;
         let v = fdir().violations(&x, &Params::new());
         // Vision loss is judged on time stamps, not values.
-        for m in [0, 1, 2, 4, 5] {
+        for m in [0, 1, 2, 4, 5, 7] {
             assert!(v[m].0, "{m}: {v:?}");
         }
         assert_eq!(v[1].1, EventArgs::TorqueSaturation { joint: 3 });

@@ -83,6 +83,9 @@ params! {
     ValveOpenDelay = 17, "s", 0.008, 0.0, 0.05;
     /// Valve closing delay, drive bit cleared to gas stopped (s); robot description: 6 ms.
     ValveCloseDelay = 18, "s", 0.006, 0.0, 0.05;
+    /// Battery voltage below which the motor amplifiers and valve drivers brown out (V); the
+    /// robot description's battery runs 25.2 V full to 21 V empty.
+    BatteryLowVoltage = 19, "V", 20.0, 0.0, 50.0;
 }
 
 /// Number of parameters.

@@ -267,7 +267,7 @@ impl<C: Controller> Harness<C> {
         };
         let mut sensors = SensorFrame {
             tank_pressure_adc: 2000,
-            battery_voltage_adc: 1200,
+            battery_voltage_adc: 2400,
             ..SensorFrame::default()
         };
         sensors.vision.base = Some(Pose2::default());

@@ -236,6 +236,8 @@ struct ActiveFaults {
     leak: f64,
     motor_dead: [bool; JOINT_COUNT],
     gripper_no_engage: [bool; GRIPPER_COUNT],
+    /// Battery voltage lost (V).
+    battery_sag: f64,
 }
 
 impl ActiveFaults {
@@ -249,6 +251,7 @@ impl ActiveFaults {
             Fault::GasLeak { mass_flow } => self.leak += mass_flow,
             Fault::MotorDead { joint } => self.motor_dead[joint] = true,
             Fault::GripperNoEngage { gripper } => self.gripper_no_engage[gripper] = true,
+            Fault::BatterySag { drop } => self.battery_sag += drop,
         }
     }
 }
@@ -1204,6 +1207,11 @@ impl Plant {
         &self.gas
     }
 
+    /// The battery's terminal voltage with any sag a fault puts on it (V).
+    pub fn battery_voltage(&self) -> f64 {
+        (self.battery.voltage() - self.faults.battery_sag).max(0.0)
+    }
+
     /// The battery.
     pub fn battery(&self) -> &Battery {
         &self.battery
@@ -1240,7 +1248,7 @@ impl Plant {
             gas_used_by_thrusters: self.gas.used_by_thrusters,
             floating: self.gas.has_gas(),
             battery_energy: self.battery.energy,
-            battery_voltage: self.battery.voltage(),
+            battery_voltage: self.battery_voltage(),
             grippers: self.grippers(),
             tips: core::array::from_fn(|g| self.tip(g)),
             momentum: self.momentum(),
@@ -1347,7 +1355,8 @@ impl Plant {
         s.frame_seq = s.frame_seq.wrapping_add(1);
         let pressure =
             (self.gas.pressure() / cal.pressure_pa_per_count).min(adc_max(self.spec.gas.adc_bits));
-        let volts = (self.battery.voltage() / cal.battery_v_per_count)
+        let volts = ((self.battery.voltage() - self.faults.battery_sag).max(0.0)
+            / cal.battery_v_per_count)
             .min(adc_max(self.spec.battery.adc_bits));
         self.frame = SensorFrame {
             seq: s.frame_seq,

@@ -986,6 +986,13 @@ pub const SCENARIO: &[FieldRange] = &[
         "a leak from the tank",
     ),
     real(
+        "plant.faults[].fault.drop",
+        Dim::Voltage,
+        Closed(0.0),
+        Closed(50.0),
+        "the battery's lost voltage",
+    ),
+    real(
         "criteria[].from",
         Dim::Time,
         Closed(0.0),

@@ -199,6 +199,13 @@ pub enum Fault {
         /// Gripper index.
         gripper: usize,
     },
+    /// The battery's terminal voltage falls by `drop` (a failed cell, a shorted load): a
+    /// brown-out once it is below what the motor amplifiers and valve drivers need.
+    BatterySag {
+        /// Voltage lost (V).
+        #[serde(deserialize_with = "units::v")]
+        drop: f64,
+    },
 }
 
 /// A fault's table as written: its kind and the keys of every kind, each read at its own path
@@ -212,10 +219,16 @@ struct FaultTable {
     gripper: Option<usize>,
     #[serde(default, deserialize_with = "opt_kg_s")]
     mass_flow: Option<f64>,
+    #[serde(default, deserialize_with = "opt_v")]
+    drop: Option<f64>,
 }
 
 fn opt_kg_s<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     units::kg_s(d).map(Some)
+}
+
+fn opt_v<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::v(d).map(Some)
 }
 
 /// The kinds of fault as written, each with the one key it takes (if any).
@@ -228,6 +241,7 @@ const FAULT_KINDS: &[(&str, Option<&str>)] = &[
     ("gas_leak", Some("mass_flow")),
     ("motor_dead", Some("joint")),
     ("gripper_no_engage", Some("gripper")),
+    ("battery_sag", Some("drop")),
 ];
 
 impl TryFrom<FaultTable> for Fault {
@@ -247,6 +261,7 @@ impl TryFrom<FaultTable> for Fault {
             ("joint", t.joint.is_some()),
             ("gripper", t.gripper.is_some()),
             ("mass_flow", t.mass_flow.is_some()),
+            ("drop", t.drop.is_some()),
         ];
         if let Some((other, _)) = given.iter().find(|(k, g)| *g && Some(*k) != *key) {
             return Err(format!(
@@ -275,6 +290,9 @@ impl TryFrom<FaultTable> for Fault {
             },
             "motor_dead" => Fault::MotorDead {
                 joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
+            "battery_sag" => Fault::BatterySag {
+                drop: t.drop.ok_or_else(|| missing("drop"))?,
             },
             _ => Fault::GripperNoEngage {
                 gripper: t.gripper.ok_or_else(|| missing("gripper"))?,
@@ -419,6 +437,7 @@ impl Scenario {
                 | Fault::MotorDead { joint } => c.whole(&p("fault.joint"), joint as f64),
                 Fault::GripperNoEngage { gripper } => c.whole(&p("fault.gripper"), gripper as f64),
                 Fault::GasLeak { mass_flow } => c.range(&p("fault.mass_flow"), mass_flow),
+                Fault::BatterySag { drop } => c.range(&p("fault.drop"), drop),
                 Fault::VisionDropout => {}
             }
         }

@@ -192,3 +192,39 @@ fn dac_counts_saturate_at_the_motor_limit() {
     assert_eq!(t[1], -s.joint(1).max_joint_torque());
     assert!((t[2] - 100.0 * p.calibration().motor_nm_per_count[2]).abs() < 1e-15);
 }
+
+/// A battery sag drops the voltage the sensor frame reports (and the truth) by its amount, from
+/// its start to its end.
+#[test]
+fn battery_sag_lowers_the_reported_voltage() {
+    let mut sc = scenario();
+    sc.faults.push(plant::ScheduledFault {
+        start: 0.5,
+        end: Some(1.0),
+        fault: Fault::BatterySag { drop: 6.0 },
+    });
+    let mut p = plant_with(&sc, &PlantConfig::default());
+    let cal = p.calibration();
+    let read = |p: &mut plant::Plant| {
+        let f = p.step(&ActuatorFrame::SAFE);
+        cal.battery_voltage(f.battery_voltage_adc)
+    };
+    let before = read(&mut p);
+    while p.time().as_secs_f64() < 0.7 {
+        read(&mut p);
+    }
+    let sagged = read(&mut p);
+    assert!(
+        (before - sagged - 6.0).abs() < 2.0 * cal.battery_v_per_count,
+        "{before} → {sagged}"
+    );
+    assert!((p.truth().battery_voltage - sagged).abs() < 2.0 * cal.battery_v_per_count);
+    while p.time().as_secs_f64() < 1.2 {
+        read(&mut p);
+    }
+    let after = read(&mut p);
+    assert!(
+        (after - before).abs() < 2.0 * cal.battery_v_per_count,
+        "{before} → {after}"
+    );
+}
