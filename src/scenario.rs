@@ -99,6 +99,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/brown-out.toml"),
     ),
     (
+        "rvdt-stuck",
+        include_str!("../assets/scenarios/rvdt-stuck.toml"),
+    ),
+    (
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),

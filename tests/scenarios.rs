@@ -94,6 +94,11 @@ fn brown_out_is_detected_and_answered() {
 }
 
 #[test]
+fn rvdt_stuck_is_isolated_and_flown_through() {
+    assert_passes(&fly("rvdt-stuck", None));
+}
+
+#[test]
 fn grasp_one_meets_its_criteria() {
     assert_passes(&fly("grasp-one", None));
 }

@@ -19,7 +19,9 @@ use crate::controller::{
     self, ArmDiagnostics, ArmLaw, BasePoint, BaseReference, References, arm_torques,
 };
 use crate::estimator::{Estimate, Estimator, EstimatorConfig, EstimatorInput, VisionGains};
-use crate::exec::{ArmCommand, Controller, ControllerCommand, EstimatorStatus, FastContext};
+use crate::exec::{
+    ArmCommand, Controller, ControllerCommand, EstimatorStatus, FastContext, Isolation,
+};
 use crate::guidance::{Guidance, GuidanceConfig};
 use crate::hw::{JOINT_COUNT, Pose2};
 use crate::modes::Transition;
@@ -240,6 +242,7 @@ impl Controller for ArlController {
             slew_complete: self.guidance.slew_complete(),
             release_complete: self.guidance.release_complete(ctx.now, est),
             base: est.pose2(),
+            rvdt_residual: est.rvdt_residual,
         }
     }
 
@@ -302,6 +305,12 @@ impl Controller for ArlController {
     fn on_transition(&mut self, t: &Transition, ctx: &FastContext<'_>) {
         self.guidance
             .on_transition(t, ctx.now, self.estimator.estimate(), self.tracker.tracks());
+    }
+
+    fn on_isolation(&mut self, i: &Isolation, _ctx: &FastContext<'_>) {
+        match *i {
+            Isolation::RvdtStuck { joint } => self.estimator.distrust_rvdt(usize::from(joint)),
+        }
     }
 
     fn on_command(&mut self, c: &ControllerCommand, ctx: &FastContext<'_>) {

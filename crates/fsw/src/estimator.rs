@@ -42,6 +42,12 @@ const UNMODELLED_TIME: f64 = 1.0;
 /// Vision's nominal period, before two packets have been seen (s).
 const NOMINAL_PERIOD: f64 = 1.0 / 30.0;
 
+/// Time constant of the RVDT-against-rate residual (s): long enough that little of the
+/// disagreement leaks away before FDIR acts on it (the angle carried on from the rate starts
+/// from the stuck reading less the residual), short enough that a rate channel's bias of a
+/// count or two does not add up to the limit.
+const RVDT_WINDOW: f64 = 3.0;
+
 /// The held object's pin angle among the generalized coordinates: after the base (3) and the
 /// four arm joints.
 pub const OBJECT_COORDINATE: usize = 3 + JOINT_COUNT;
@@ -132,6 +138,11 @@ pub struct Estimate {
     pub innovation: f64,
     /// Observed minus commanded base acceleration (m/s², table frame), averaged over 1 s.
     pub unmodelled: [f64; 2],
+    /// Each joint's RVDT change minus its integrated rate, leaking over [`RVDT_WINDOW`] (rad):
+    /// noise for a healthy pair, −∫q̇ dt for an RVDT stuck on a moving joint.
+    pub rvdt_residual: [f64; JOINT_COUNT],
+    /// Joints whose angle comes from their integrated rate, their RVDT judged stuck.
+    pub angle_from_rate: [bool; JOINT_COUNT],
     /// Kinematics at the estimate.
     pub kin: Kinematics<ARL_CAPACITY>,
     /// [J^L; J^H] at the estimate (it does not depend on the speeds); `None` if the model would
@@ -157,6 +168,8 @@ impl Estimate {
             momentum: [0.0; 3],
             innovation: 0.0,
             unmodelled: [0.0; 2],
+            rvdt_residual: [0.0; JOINT_COUNT],
+            angle_from_rate: [false; JOINT_COUNT],
             momentum_rows: None,
         };
         e.refresh();
@@ -342,6 +355,8 @@ pub struct Estimator {
     history_len: usize,
     history_head: usize,
     vision_stamp: Option<Instant>,
+    /// Last cycle's joint readings (rad, rad/s), once there has been one.
+    last_joints: Option<([f64; JOINT_COUNT], [f64; JOINT_COUNT])>,
 }
 
 impl Estimator {
@@ -365,6 +380,8 @@ impl Estimator {
                 momentum: [0.0; 3],
                 innovation: 0.0,
                 unmodelled: [0.0; 2],
+                rvdt_residual: [0.0; JOINT_COUNT],
+                angle_from_rate: [false; JOINT_COUNT],
                 kin,
                 momentum_rows: None,
             },
@@ -372,6 +389,7 @@ impl Estimator {
             history_len: 0,
             history_head: 0,
             vision_stamp: None,
+            last_joints: None,
         })
     }
 
@@ -400,11 +418,39 @@ impl Estimator {
         self.follow_grasp(engaged, tracks)
     }
 
+    /// The joints from their RVDT and rate channels, and each pair's consistency: the angle's
+    /// change against the rate integrated over the cycle (trapezoid). A joint whose RVDT FDIR
+    /// has judged stuck takes its angle from its rate.
     fn read_joints(&mut self, input: &EstimatorInput<'_>) {
         let (s, c) = (input.sensors, input.calibration);
+        let angle: [f64; JOINT_COUNT] = core::array::from_fn(|j| c.angle(s.joint_angle_adc[j]));
+        let rate: [f64; JOINT_COUNT] = core::array::from_fn(|j| c.rate(s.joint_rate_adc[j]));
+        let e = &mut self.est;
+        let leak = 1.0 - (input.dt / RVDT_WINDOW).min(1.0);
         for j in 0..JOINT_COUNT {
-            self.est.q[j] = c.angle(s.joint_angle_adc[j]);
-            self.est.qd[j] = c.rate(s.joint_rate_adc[j]);
+            let moved = self
+                .last_joints
+                .map(|(a, r)| (angle[j] - a[j], 0.5 * (rate[j] + r[j]) * input.dt));
+            if let Some((by_rvdt, by_rate)) = moved {
+                e.rvdt_residual[j] = leak * e.rvdt_residual[j] + by_rvdt - by_rate;
+            }
+            e.q[j] = match (e.angle_from_rate[j], moved) {
+                (true, Some((_, by_rate))) => e.q[j] + by_rate,
+                (true, None) => e.q[j],
+                (false, _) => angle[j],
+            };
+            e.qd[j] = rate[j];
+        }
+        self.last_joints = Some((angle, rate));
+    }
+
+    /// FDIR judged joint `j`'s RVDT stuck: from now on its angle is its rate's integral, from
+    /// the stuck reading less the disagreement that built up since it stuck (the residual).
+    pub fn distrust_rvdt(&mut self, j: usize) {
+        let e = &mut self.est;
+        if j < JOINT_COUNT && !e.angle_from_rate[j] {
+            e.angle_from_rate[j] = true;
+            e.q[j] -= e.rvdt_residual[j];
         }
     }
 
@@ -863,6 +909,68 @@ mod tests {
         let (_, est, _) = fly(8.0, Wrench::new(1.4, -0.2, 0.0), 0.033, 0.0);
         let u = est.estimate().unmodelled;
         assert!(libm::hypot(u[0], u[1]) < 0.05 * want.norm(), "{u:?}");
+    }
+
+    /// A joint's RVDT stuck while the arms swing: its residual grows past 0.02 rad while the
+    /// healthy joints' stay within noise; once distrusted, its angle follows the truth from the
+    /// rate channel.
+    #[test]
+    fn a_stuck_rvdt_shows_in_its_residual_and_the_rate_carries_the_angle() {
+        let mut truth = Truth::new();
+        let mut est = estimator();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let stuck_from = 3000u32;
+        let mut stuck_counts = 0i16;
+        let mut detected = None;
+        let mut healthy_worst: f64 = 0.0;
+        let mut after_worst: f64 = 0.0;
+        for k in 0..9000u32 {
+            let now = Instant::EPOCH + Duration::from_micros(u64::from(k) * 1000);
+            if k % 4 == 0 {
+                let mut frame = truth.frame(now);
+                if k < stuck_from {
+                    stuck_counts = frame.joint_angle_adc[1];
+                } else {
+                    frame.joint_angle_adc[1] = stuck_counts;
+                }
+                let input = EstimatorInput {
+                    now,
+                    dt: 0.004,
+                    sensors: &frame,
+                    calibration: &CAL,
+                    new_vision: false,
+                    thrust: Wrench::ZERO,
+                };
+                est.step(&input, &tracks);
+                let e = est.estimate();
+                for j in [0, 2, 3] {
+                    healthy_worst = healthy_worst.max(e.rvdt_residual[j].abs());
+                }
+                if k < stuck_from {
+                    healthy_worst = healthy_worst.max(e.rvdt_residual[1].abs());
+                }
+                if detected.is_none() && e.rvdt_residual[1].abs() > 0.02 {
+                    detected = Some(k);
+                    est.distrust_rvdt(1);
+                }
+                if detected.is_some() {
+                    after_worst = after_worst.max((est.estimate().q[1] - truth.q[4]).abs());
+                }
+            }
+            truth.step(1e-3, &Wrench::ZERO);
+        }
+        let k = detected.expect("the stuck RVDT stood out");
+        assert!(
+            k - stuck_from < 1500,
+            "detected {} ms after sticking",
+            k - stuck_from
+        );
+        assert!(healthy_worst < 0.005, "healthy residual {healthy_worst}");
+        assert!(est.estimate().angle_from_rate[1] && !est.estimate().angle_from_rate[0]);
+        // The residual's leak loses a little of the disagreement before the switch, and the
+        // rate's counts are 1e-4 rad/s.
+        // Measured: detected 436 ms after sticking, the angle within 1.5 mrad afterwards.
+        assert!(after_worst < 3e-3, "angle off by {after_worst}");
     }
 
     fn puck() -> KnownObject {

@@ -397,6 +397,11 @@ events! {
     /// The battery's voltage is below the brown-out limit (V).
     BatteryLow = 17, "battery_low", Critical, 1000 ms,
         "battery at {voltage} V, below the brown-out limit", { voltage: f32 };
+    /// A joint's RVDT disagrees with its rate channel: judged stuck, the joint's angle is
+    /// carried on from its rate (the disagreement, rad).
+    RvdtStuck = 18, "rvdt_stuck", Error, 1000 ms,
+        "joint {joint}'s RVDT is stuck ({residual} rad off its rate); its angle now comes from its rate",
+        { joint: u8, residual: f32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -650,7 +655,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 18] {
+    fn every_event() -> [EventArgs; 19] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -701,6 +706,10 @@ mod tests {
             },
             GripperMiss { gripper: 1 },
             BatteryLow { voltage: 19.5 },
+            RvdtStuck {
+                joint: 1,
+                residual: -0.03,
+            },
         ]
     }
 

@@ -73,6 +73,8 @@ pub struct EstimatorStatus {
     pub release_complete: bool,
     /// Estimated base pose (table frame): where station keeping holds once a release ends.
     pub base: Pose2,
+    /// Each joint's RVDT against its integrated rate (rad): the stuck-RVDT monitor's input.
+    pub rvdt_residual: [f64; JOINT_COUNT],
 }
 
 /// What the controller may read in the fast and medium groups.
@@ -141,6 +143,18 @@ pub trait Controller {
     fn on_transition(&mut self, _t: &Transition, _ctx: &FastContext<'_>) {}
     /// A ground command for the controller.
     fn on_command(&mut self, _c: &ControllerCommand, _ctx: &FastContext<'_>) {}
+    /// FDIR isolated a failed sensor: carry on without it.
+    fn on_isolation(&mut self, _i: &Isolation, _ctx: &FastContext<'_>) {}
+}
+
+/// A failure FDIR has isolated, for the components to work around.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isolation {
+    /// This joint's RVDT is stuck: its angle is to come from its rate.
+    RvdtStuck {
+        /// Joint index.
+        joint: u8,
+    },
 }
 
 /// A stand-in controller: fixed outputs, for tests and bring-up.
@@ -313,6 +327,7 @@ impl<C: Controller> FlightSoftware<C> {
                 tripped: 0,
                 response: FdirResponse::None,
                 fault_latched: false,
+                rvdt_stuck: None,
             },
             controller,
             uplink: heapless::Deque::new(),
@@ -640,12 +655,20 @@ impl<C: Controller> FlightSoftware<C> {
                 .io
                 .calibration
                 .battery_voltage(self.io.sensors.battery_voltage_adc),
+            rvdt_residual: self.status.rvdt_residual,
         };
         self.slips_seen = slips;
         self.verdict = self
             .fdir
             .evaluate(&inputs, &self.io.params, &mut self.events);
         self.fault_latched |= self.verdict.fault_latched;
+        if let Some(joint) = self.verdict.rvdt_stuck {
+            let ctx = self
+                .io
+                .context(now, self.sched.next_tick(), self.modes.mode());
+            self.controller
+                .on_isolation(&Isolation::RvdtStuck { joint }, &ctx);
+        }
         let facts = self.facts(now);
         if let Some(t) = self.modes.step(&facts) {
             self.mode_changed(&t, now);
@@ -805,6 +828,7 @@ impl<C: Controller> FlightSoftware<C> {
                     tripped: 0,
                     response: FdirResponse::None,
                     fault_latched: false,
+                    rvdt_stuck: None,
                 };
             }
             Command::ResetStats {} => self.sched.reset_stats(),

@@ -20,6 +20,7 @@
 //! | thruster anomaly | `‖a_expected − a_observed‖ > ThrusterAnomalyAccel` | Safe |
 //! | cycle slips | new slips in each of `persistence` samples | Safe |
 //! | battery low | battery voltage `< BatteryLowVoltage` (a brown-out) | Safe |
+//! | RVDT stuck | a joint's angle off its integrated rate by `> RvdtResidualLimit`; isolated to the joint furthest off | degrade: that joint's angle from its rate |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
@@ -148,10 +149,12 @@ pub enum MonitorId {
     CycleSlips = 6,
     /// Battery brown-out.
     BatteryLow = 7,
+    /// A joint's RVDT stuck.
+    RvdtStuck = 8,
 }
 
 /// Number of monitors.
-pub const MONITOR_COUNT: usize = 8;
+pub const MONITOR_COUNT: usize = 9;
 
 impl MonitorId {
     /// Every monitor, in index order.
@@ -164,6 +167,7 @@ impl MonitorId {
         MonitorId::ThrusterAnomaly,
         MonitorId::CycleSlips,
         MonitorId::BatteryLow,
+        MonitorId::RvdtStuck,
     ];
 
     /// The monitor for its index.
@@ -186,6 +190,7 @@ impl MonitorId {
             MonitorId::ThrusterAnomaly => "thruster_anomaly",
             MonitorId::CycleSlips => "cycle_slips",
             MonitorId::BatteryLow => "battery_low",
+            MonitorId::RvdtStuck => "rvdt_stuck",
         }
     }
 
@@ -200,6 +205,7 @@ impl MonitorId {
             MonitorId::ThrusterAnomaly => EventId::ThrusterAnomaly,
             MonitorId::CycleSlips => EventId::SlipsPersistent,
             MonitorId::BatteryLow => EventId::BatteryLow,
+            MonitorId::RvdtStuck => EventId::RvdtStuck,
         }
     }
 
@@ -233,8 +239,9 @@ pub struct FdirConfig {
 impl FdirConfig {
     /// Representative settings for a 10 Hz FDIR sample: joint-limit and vision 1 sample, torque
     /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
-    /// slips 3 (latched), battery 3 (latched: a brown-out is not trusted to recover by itself);
-    /// the degrade monitors clear after 5 good samples.
+    /// slips 3 (latched), battery 3 (latched: a brown-out is not trusted to recover by itself),
+    /// RVDT 2 (latched: the joint stays on its rate until the ground clears it); the other
+    /// degrade monitors clear after 5 good samples.
     pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
         Self {
             joint_limits,
@@ -247,6 +254,7 @@ impl FdirConfig {
                 (5, 0),
                 (3, 0),
                 (3, 0),
+                (2, 0),
             ],
         }
     }
@@ -275,23 +283,27 @@ pub struct FdirInputs {
     pub new_slips: u64,
     /// Battery voltage (V).
     pub battery_voltage: f64,
+    /// Each joint's RVDT against its integrated rate (rad), from the estimator.
+    pub rvdt_residual: [f64; JOINT_COUNT],
 }
 
 /// The outcome of one FDIR sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Verdict {
     /// Monitors tripped now (bit mask by [`MonitorId`]).
-    pub tripped: u8,
+    pub tripped: u16,
     /// The strongest response asked for.
     pub response: Response,
     /// Some Safe-response monitor is tripped and latched (fault to clear from the ground).
     pub fault_latched: bool,
+    /// A joint whose RVDT was judged stuck on this sample (isolation, reported once).
+    pub rvdt_stuck: Option<u8>,
 }
 
 impl Verdict {
     /// Whether monitor `m` is tripped.
     pub const fn is_tripped(&self, m: MonitorId) -> bool {
-        self.tripped & (1 << m as u8) != 0
+        self.tripped & (1 << m as u16) != 0
     }
 }
 
@@ -398,6 +410,16 @@ impl Fdir {
                     voltage: x.battery_voltage as f32,
                 },
             ),
+            {
+                let (joint, residual) = furthest_off(&x.rvdt_residual);
+                (
+                    bad(libm::fabs(residual), p.get(ParamId::RvdtResidualLimit)),
+                    EventArgs::RvdtStuck {
+                        joint,
+                        residual: residual as f32,
+                    },
+                )
+            },
         ]
     }
 
@@ -410,14 +432,18 @@ impl Fdir {
         events: &mut EventLog<Q>,
     ) -> Verdict {
         let v = self.violations(x, p);
-        let mut tripped = 0u8;
+        let mut tripped = 0u16;
         let mut response = Response::None;
         let mut fault_latched = false;
+        let mut rvdt_stuck = None;
         for (i, id) in MonitorId::ALL.iter().enumerate() {
             let (violated, event) = v[i];
             let m = &mut self.monitors[i];
             match m.update(violated) {
                 MonitorState::Tripped => {
+                    if let EventArgs::RvdtStuck { joint, .. } = event {
+                        rvdt_stuck = Some(joint);
+                    }
                     events.emit(x.now, event);
                 }
                 MonitorState::Cleared => {
@@ -437,8 +463,24 @@ impl Fdir {
             tripped,
             response,
             fault_latched,
+            rvdt_stuck,
         }
     }
+}
+
+/// The joint whose residual is largest in magnitude, and that residual (a non-finite one
+/// counts as the largest).
+fn furthest_off(r: &[f64; JOINT_COUNT]) -> (u8, f64) {
+    let mut worst = (0u8, r[0]);
+    for (j, v) in r.iter().enumerate().skip(1) {
+        if !worst.1.is_finite() {
+            break;
+        }
+        if !v.is_finite() || libm::fabs(*v) > libm::fabs(worst.1) {
+            worst = (j as u8, *v);
+        }
+    }
+    worst
 }
 
 #[cfg(test)]
@@ -457,6 +499,7 @@ mod tests {
             accel_observed: Some([0.011, 0.0]),
             new_slips: 0,
             battery_voltage: 24.0,
+            rvdt_residual: [0.001, -0.002, 0.0, 0.001],
         }
     }
 
@@ -520,6 +563,7 @@ mod tests {
             }),
             (MonitorId::CycleSlips, |x| x.new_slips = 2),
             (MonitorId::BatteryLow, |x| x.battery_voltage = 19.5),
+            (MonitorId::RvdtStuck, |x| x.rvdt_residual[2] = -0.03),
         ];
         for (id, inject) in faults {
             let mut f = fdir();
@@ -530,10 +574,13 @@ mod tests {
             for k in 1..=persistence {
                 let v = f.evaluate(&x, &p, &mut ev);
                 assert_eq!(v.is_tripped(id), k == persistence, "{id:?} sample {k}");
-                assert_eq!(v.tripped & !(1 << id as u8), 0, "{id:?} only");
+                assert_eq!(v.tripped & !(1 << id as u16), 0, "{id:?} only");
                 if k == persistence {
                     assert_eq!(v.response, id.response());
                 }
+                // The isolation is reported on the sample that trips, and only for its monitor.
+                let isolated = id == MonitorId::RvdtStuck && k == persistence;
+                assert_eq!(v.rvdt_stuck, isolated.then_some(2), "{id:?} sample {k}");
             }
             let e = ev.pop().unwrap();
             assert_eq!(e.id(), id.event());
@@ -552,8 +599,47 @@ mod tests {
             if id == MonitorId::BatteryLow {
                 assert_eq!(e.args, EventArgs::BatteryLow { voltage: 19.5 });
             }
+            if id == MonitorId::RvdtStuck {
+                assert_eq!(
+                    e.args,
+                    EventArgs::RvdtStuck {
+                        joint: 2,
+                        residual: -0.03
+                    }
+                );
+            }
             assert!(ev.is_empty());
         }
+    }
+
+    /// The RVDT limit itself is good, either sign; just past it is not, and the isolation names
+    /// the joint furthest off.
+    #[test]
+    fn rvdt_stuck_at_its_threshold_names_the_joint() {
+        let p = Params::new();
+        let limit = p.get(ParamId::RvdtResidualLimit);
+        let mut x = nominal();
+        x.rvdt_residual = [0.0, limit, -limit, 0.0];
+        assert!(!fdir().violations(&x, &p)[MonitorId::RvdtStuck as usize].0);
+        x.rvdt_residual = [0.0, 0.9 * limit, -1.001 * limit, 0.5 * limit];
+        let v = fdir().violations(&x, &p)[MonitorId::RvdtStuck as usize];
+        assert!(v.0);
+        assert_eq!(
+            v.1,
+            EventArgs::RvdtStuck {
+                joint: 2,
+                residual: (-1.001 * limit) as f32
+            }
+        );
+        x.rvdt_residual = [1.5 * limit, 0.0, 0.0, -2.0 * limit];
+        let v = fdir().violations(&x, &p)[MonitorId::RvdtStuck as usize];
+        assert_eq!(
+            v.1,
+            EventArgs::RvdtStuck {
+                joint: 3,
+                residual: (-2.0 * limit) as f32
+            }
+        );
     }
 
     /// The brown-out limit itself is good; a millivolt below it is not.
@@ -577,9 +663,10 @@ mod tests {
         x.tank_pressure = f64::NAN;
         x.accel_observed = Some([f64::NAN, 0.0]);
         x.battery_voltage = f64::NAN;
+        x.rvdt_residual[1] = f64::NAN;
         let v = fdir().violations(&x, &Params::new());
         // Vision loss is judged on time stamps, not values.
-        for m in [0, 1, 2, 4, 5, 7] {
+        for m in [0, 1, 2, 4, 5, 7, 8] {
             assert!(v[m].0, "{m}: {v:?}");
         }
         assert_eq!(v[1].1, EventArgs::TorqueSaturation { joint: 3 });

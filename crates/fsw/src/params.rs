@@ -86,6 +86,9 @@ params! {
     /// Battery voltage below which the motor amplifiers and valve drivers brown out (V); the
     /// robot description's battery runs 25.2 V full to 21 V empty.
     BatteryLowVoltage = 19, "V", 20.0, 0.0, 50.0;
+    /// Disagreement of a joint's RVDT with its integrated rate, over the estimator's 3 s window,
+    /// beyond which the RVDT is judged stuck (rad).
+    RvdtResidualLimit = 20, "rad", 0.02, 0.001, 1.0;
 }
 
 /// Number of parameters.

@@ -156,7 +156,7 @@ points! {
     /// Events dropped from a full queue (count).
     EventsDropped, "events_dropped", "1", U32;
     /// FDIR monitors tripped (bit mask).
-    FdirTripped, "fdir_tripped", "1", U8;
+    FdirTripped, "fdir_tripped", "1", U32;
 }
 
 /// Number of points.

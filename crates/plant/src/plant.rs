@@ -232,6 +232,7 @@ struct ActiveFaults {
     valve: [ValveFault; THRUSTER_COUNT],
     sensor_dropout: [bool; JOINT_COUNT],
     sensor_frozen: [bool; JOINT_COUNT],
+    rvdt_stuck: [bool; JOINT_COUNT],
     vision_dropout: bool,
     leak: f64,
     motor_dead: [bool; JOINT_COUNT],
@@ -247,6 +248,7 @@ impl ActiveFaults {
             Fault::ValveStuckShut { thruster } => self.valve[thruster] = ValveFault::StuckShut,
             Fault::JointSensorDropout { joint } => self.sensor_dropout[joint] = true,
             Fault::JointSensorFrozen { joint } => self.sensor_frozen[joint] = true,
+            Fault::RvdtStuck { joint } => self.rvdt_stuck[joint] = true,
             Fault::VisionDropout => self.vision_dropout = true,
             Fault::GasLeak { mass_flow } => self.leak += mass_flow,
             Fault::MotorDead { joint } => self.motor_dead[joint] = true,
@@ -1289,7 +1291,7 @@ impl Plant {
                 let c = quantize_signed(reading / cal.angle_rad_per_count);
                 if self.faults.sensor_dropout[j] {
                     s.angle_counts[j] = 0;
-                } else if !self.faults.sensor_frozen[j] {
+                } else if !self.faults.sensor_frozen[j] && !self.faults.rvdt_stuck[j] {
                     s.angle_counts[j] = c;
                 }
             }

@@ -181,6 +181,12 @@ pub enum Fault {
         /// Joint index.
         joint: usize,
     },
+    /// The joint's RVDT (its angle channel) sticks at its last reading; the rate channel goes
+    /// on working.
+    RvdtStuck {
+        /// Joint index.
+        joint: usize,
+    },
     /// No vision packets arrive.
     VisionDropout,
     /// The tank leaks.
@@ -237,6 +243,7 @@ const FAULT_KINDS: &[(&str, Option<&str>)] = &[
     ("valve_stuck_shut", Some("thruster")),
     ("joint_sensor_dropout", Some("joint")),
     ("joint_sensor_frozen", Some("joint")),
+    ("rvdt_stuck", Some("joint")),
     ("vision_dropout", None),
     ("gas_leak", Some("mass_flow")),
     ("motor_dead", Some("joint")),
@@ -282,6 +289,9 @@ impl TryFrom<FaultTable> for Fault {
                 joint: t.joint.ok_or_else(|| missing("joint"))?,
             },
             "joint_sensor_frozen" => Fault::JointSensorFrozen {
+                joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
+            "rvdt_stuck" => Fault::RvdtStuck {
                 joint: t.joint.ok_or_else(|| missing("joint"))?,
             },
             "vision_dropout" => Fault::VisionDropout,
@@ -434,6 +444,7 @@ impl Scenario {
                 }
                 Fault::JointSensorDropout { joint }
                 | Fault::JointSensorFrozen { joint }
+                | Fault::RvdtStuck { joint }
                 | Fault::MotorDead { joint } => c.whole(&p("fault.joint"), joint as f64),
                 Fault::GripperNoEngage { gripper } => c.whole(&p("fault.gripper"), gripper as f64),
                 Fault::GasLeak { mass_flow } => c.range(&p("fault.mass_flow"), mass_flow),
