@@ -2,11 +2,16 @@
 //!
 //! This is the flight software's interface definition. The plant implements the hardware side;
 //! the flight software reads a [`SensorFrame`] and writes an [`ActuatorFrame`] every fast cycle.
-//! Nothing here allocates.
+//! Nothing here allocates. [`wire`] gives both frames a fixed little-endian form with a
+//! time stamp, a sequence number and a CRC-32, for a flight computer on the far side of a link.
 //!
 //! Joint order everywhere: arm 0 shoulder, arm 0 elbow, arm 1 shoulder, arm 1 elbow.
 
 use crate::time::Instant;
+
+pub mod wire;
+
+pub use wire::{ACTUATOR_WIRE_LEN, FrameDigest, SENSOR_WIRE_LEN, SequenceCheck, WireError};
 
 /// Arm joints (two arms × shoulder and elbow).
 pub const JOINT_COUNT: usize = 4;
