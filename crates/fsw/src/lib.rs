@@ -16,6 +16,8 @@
 //! - [`fdir`]: persistence-counter monitors with events and responses.
 //! - [`exec`]: the executive wiring all of it; the estimator and controller plug in through
 //!   [`exec::Controller`].
+//! - [`node`]: the flight computer's end of a link to the plant: its messages, its
+//!   configuration and the loop a flight computer process or board runs.
 //! - [`control`]: the momentum-based estimator and the computed-torque controller of the ARL
 //!   robot (augmented Jacobian, O(n) recursion).
 #![cfg_attr(not(feature = "std"), no_std)]
@@ -31,6 +33,7 @@ pub mod grippers;
 pub mod guidance;
 pub mod hw;
 pub mod modes;
+pub mod node;
 pub mod packet;
 pub mod params;
 pub mod sched;

@@ -1,0 +1,1332 @@
+//! The flight computer's end of the link: the messages it exchanges with the plant's side, its
+//! configuration, and the loop a flight computer runs ([`serve`]) — the same code in the
+//! `fsw-node` process and in the Cortex-M7 firmware. Nothing here allocates.
+//!
+//! # Messages
+//!
+//! Every message is `[kind u8][version u8][length u16][body][CRC-32]`, little-endian; the
+//! length counts the whole message and the CRC-32 (ISO-HDLC) covers everything before it. On a
+//! datagram socket one message is one datagram; on a byte stream the header's length frames it.
+//!
+//! | kind | from | body |
+//! |---|---|---|
+//! | `C` config | plant side | [`FlightConfig`]: robot model, thrusters, calibration, joint limits, parameters, control settings, the known object |
+//! | `R` ready | flight side | 0 when the flight software started, else a [`BootError`] code and a parameter id |
+//! | `T` tick | plant side | flags (bit 0: a sensor frame follows), uplink packet count, the plant time of this base tick (ns), the sensor frame (wire form), the 16-byte command packets |
+//! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), event and response counts, the actuator frame (wire form), the [`TickReport`], the events (24 bytes each, [`Event::encode`]) and responses (10 bytes each, [`encode_response`]) |
+//! | `Q` stop | plant side | — |
+//! | `D` done | flight side | ticks run, the flight side's own digest of the frames, sensor frames refused and lost, the [`Meter`]'s figures |
+//!
+//! The plant side owns time: the flight clock is set to each tick message's stamp. A tick
+//! without a sensor frame (the plant's frame was lost on the way) still advances the clock, so
+//! the flight software sees its sensor frame grow stale, as it would on its own oscillator.
+
+use core::fmt;
+
+use crate::cmd::{Opcode, PACKET_LEN, REJECT_LEN, Reject, Rejection, Response};
+use crate::control::{
+    ArlController, ControlConfig, ControlError, KnownObject, SlewProfile, TipCircle,
+};
+use crate::controller::BasePoint;
+use crate::estimator::VisionGains;
+use crate::events::{EVENT_LEN, Event};
+use crate::exec::{EVENT_QUEUE, FlightSoftware, FswConfig, InitError, RESPONSE_QUEUE};
+use crate::fdir::{FdirConfig, MONITOR_COUNT};
+use crate::hw::wire::{Reader, Writer, crc32, seal};
+use crate::hw::{
+    ACTUATOR_WIRE_LEN, Calibration, FrameDigest, JOINT_COUNT, Pose2, SENSOR_WIRE_LEN, SensorFrame,
+    SequenceCheck, THRUSTER_COUNT, WireError,
+};
+use crate::modes::Mode;
+use crate::params::{PARAM_COUNT, ParamError, ParamId};
+use crate::sched::DueSet;
+use crate::thrusters::{GeometryError, Thruster, ThrusterGeometry, Wrench};
+use crate::time::{Duration, Instant, LockstepClock};
+
+use dynamics::Vector2;
+use dynamics::arl::{ArlParams, ArmParams, LinkParams};
+use dynamics::model::Inertial;
+
+/// Version of the message layouts.
+pub const LINK_VERSION: u8 = 1;
+/// Kind byte of a config message.
+pub const MSG_CONFIG: u8 = b'C';
+/// Kind byte of a ready message.
+pub const MSG_READY: u8 = b'R';
+/// Kind byte of a tick message.
+pub const MSG_TICK: u8 = b'T';
+/// Kind byte of a reply message.
+pub const MSG_REPLY: u8 = b'Y';
+/// Kind byte of a stop message.
+pub const MSG_STOP: u8 = b'Q';
+/// Kind byte of a done message.
+pub const MSG_DONE: u8 = b'D';
+/// Header bytes before a message's body.
+pub const HEADER_LEN: usize = 4;
+/// The longest message (bytes): a reply with every queued event and response.
+pub const MAX_MESSAGE: usize = 2048;
+/// Command packets one tick message may carry.
+pub const MAX_UPLINK: usize = crate::exec::UPLINK_QUEUE;
+/// Length of a [`TickReport`] on the wire (bytes).
+pub const REPORT_LEN: usize = 16 + 23 * 8 + 4 * 24;
+
+const _: () = assert!(
+    HEADER_LEN
+        + 4
+        + ACTUATOR_WIRE_LEN
+        + REPORT_LEN
+        + EVENT_QUEUE * EVENT_LEN
+        + RESPONSE_QUEUE * RESPONSE_WIRE_LEN
+        + 4
+        <= MAX_MESSAGE
+);
+
+/// Why a message was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MessageError {
+    /// Shorter than its header and CRC, or not the length its header gives.
+    Length {
+        /// Length the header gives (0 when there was no header).
+        declared: usize,
+        /// Bytes received.
+        got: usize,
+    },
+    /// The CRC does not match.
+    Crc,
+    /// A layout version this build does not read.
+    Version(u8),
+    /// A kind of message not expected here (its kind byte).
+    Unexpected(u8),
+    /// The body does not have the layout of its kind.
+    Body,
+    /// A frame inside it was refused.
+    Frame(WireError),
+}
+
+impl fmt::Display for MessageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            MessageError::Length { declared, got } => {
+                write!(
+                    f,
+                    "a message of {got} bytes where its header says {declared}"
+                )
+            }
+            MessageError::Crc => write!(f, "the message's CRC does not match"),
+            MessageError::Version(v) => write!(
+                f,
+                "message layout version {v}, this build reads version {LINK_VERSION}"
+            ),
+            MessageError::Unexpected(k) => {
+                write!(f, "a message of kind {:?} not expected here", char::from(k))
+            }
+            MessageError::Body => write!(f, "the message's body does not have its kind's layout"),
+            MessageError::Frame(e) => write!(f, "a frame in the message was refused: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for MessageError {}
+
+/// Starts a message of `kind` in `buf`; [`finish`] writes its length and CRC.
+fn begin(buf: &mut [u8], kind: u8) -> Writer<'_> {
+    let mut w = Writer::new(buf, 0);
+    w.u8(kind);
+    w.u8(LINK_VERSION);
+    w.u16(0);
+    w
+}
+
+/// Writes the length and CRC of the message `w` wrote; its length, or `Body` if it did not fit.
+fn finish(w: Writer<'_>) -> Result<usize, MessageError> {
+    let (buf, at, overrun) = w.into_parts();
+    let len = at + 4;
+    if overrun || len > buf.len() || len > usize::from(u16::MAX) {
+        return Err(MessageError::Body);
+    }
+    buf[2..4].copy_from_slice(&(len as u16).to_le_bytes());
+    seal(&mut buf[..len]);
+    Ok(len)
+}
+
+/// The kind of a well-formed message, after its length, CRC and version are checked.
+pub fn check_message(b: &[u8]) -> Result<u8, MessageError> {
+    if b.len() < HEADER_LEN + 4 {
+        return Err(MessageError::Length {
+            declared: 0,
+            got: b.len(),
+        });
+    }
+    let declared = usize::from(u16::from_le_bytes([b[2], b[3]]));
+    if declared != b.len() {
+        return Err(MessageError::Length {
+            declared,
+            got: b.len(),
+        });
+    }
+    let n = b.len() - 4;
+    if crc32(&b[..n]) != u32::from_le_bytes([b[n], b[n + 1], b[n + 2], b[n + 3]]) {
+        return Err(MessageError::Crc);
+    }
+    if b[1] != LINK_VERSION {
+        return Err(MessageError::Version(b[1]));
+    }
+    Ok(b[0])
+}
+
+/// The length a stream reader must read in all, from a message's first [`HEADER_LEN`] bytes.
+pub fn declared_length(header: &[u8; HEADER_LEN]) -> usize {
+    usize::from(u16::from_le_bytes([header[2], header[3]]))
+}
+
+/// The body of a checked message of kind `kind`.
+fn body(b: &[u8], kind: u8) -> Result<Reader<'_>, MessageError> {
+    let k = check_message(b)?;
+    if k != kind {
+        return Err(MessageError::Unexpected(k));
+    }
+    Ok(Reader::new(&b[..b.len() - 4], HEADER_LEN))
+}
+
+/// A reader that must have read its body exactly.
+fn done_reading(r: &Reader<'_>, len: usize) -> Result<(), MessageError> {
+    if r.overrun() || r.position() != len - 4 {
+        return Err(MessageError::Body);
+    }
+    Ok(())
+}
+
+/// Everything the flight software is built from, sent to the flight computer at start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlightConfig {
+    /// Instant of base tick 0 (plant clock).
+    pub epoch: Instant,
+    /// The thruster layout.
+    pub jets: [Thruster; THRUSTER_COUNT],
+    /// Counts ↔ units.
+    pub calibration: Calibration,
+    /// FDIR's joint limits and persistence settings.
+    pub fdir: FdirConfig,
+    /// Parameters set before the first tick, in this order (the robot file's valve timing and
+    /// torque limit).
+    pub params: heapless::Vec<(ParamId, f64), PARAM_COUNT>,
+    /// The robot model and the estimation, guidance and control settings.
+    pub control: ControlConfig,
+}
+
+/// Why the flight software would not start from a configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BootError {
+    /// The thruster layout is invalid.
+    Geometry(GeometryError),
+    /// The controller rejected the model.
+    Control(ControlError),
+    /// The executive would not start.
+    Init(InitError),
+    /// A parameter was refused.
+    Param(ParamId, ParamError),
+    /// The flight computer could not read the configuration.
+    Unreadable(MessageError),
+    /// The flight computer refused it for a reason this side cannot decode (code, detail).
+    Remote(u8, u16),
+}
+
+impl fmt::Display for BootError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BootError::Geometry(e) => write!(f, "the thrusters do not work: {e}"),
+            BootError::Control(e) => write!(f, "the flight model cannot be built: {e}"),
+            BootError::Init(e) => write!(f, "the flight software cannot start: {e}"),
+            BootError::Param(id, e) => write!(
+                f,
+                "parameter {id} was refused: {e} (bounds {} to {} {})",
+                id.spec().min,
+                id.spec().max,
+                id.spec().unit
+            ),
+            BootError::Unreadable(e) => write!(f, "the configuration could not be read: {e}"),
+            BootError::Remote(code, detail) => write!(
+                f,
+                "the flight computer refused its configuration (code {code}, detail {detail})"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for BootError {}
+
+impl BootError {
+    /// Code and detail for the ready message.
+    fn code(&self) -> (u8, u16) {
+        match *self {
+            BootError::Geometry(_) => (1, 0),
+            BootError::Control(_) => (2, 0),
+            BootError::Init(_) => (3, 0),
+            BootError::Param(id, _) => (4, id as u16),
+            BootError::Unreadable(_) => (5, 0),
+            BootError::Remote(c, d) => (c, d),
+        }
+    }
+}
+
+/// Builds the flight software from `c`, starting in Safe: the one way every flight computer
+/// (in the simulator's process, in `fsw-node`, on the board) starts.
+pub fn boot(c: &FlightConfig) -> Result<FlightSoftware<ArlController>, BootError> {
+    let geometry = ThrusterGeometry::new(c.jets).map_err(BootError::Geometry)?;
+    let controller = ArlController::new(c.control).map_err(BootError::Control)?;
+    let config = FswConfig {
+        epoch: c.epoch,
+        geometry,
+        calibration: c.calibration,
+        fdir: c.fdir,
+    };
+    let mut fsw = FlightSoftware::new(config, controller).map_err(BootError::Init)?;
+    for &(id, v) in &c.params {
+        fsw.set_param(id, v).map_err(|e| BootError::Param(id, e))?;
+    }
+    Ok(fsw)
+}
+
+fn put_inertial(w: &mut Writer<'_>, i: &Inertial) {
+    w.f64(i.mass);
+    w.f64(i.com.x);
+    w.f64(i.com.y);
+    w.f64(i.inertia);
+}
+
+fn get_inertial(r: &mut Reader<'_>) -> Inertial {
+    Inertial {
+        mass: r.f64(),
+        com: Vector2::new(r.f64(), r.f64()),
+        inertia: r.f64(),
+    }
+}
+
+fn get_vec(r: &mut Reader<'_>) -> Vector2<f64> {
+    Vector2::new(r.f64(), r.f64())
+}
+
+impl FlightConfig {
+    /// The config message.
+    pub fn encode(&self, buf: &mut [u8]) -> Result<usize, MessageError> {
+        let mut w = begin(buf, MSG_CONFIG);
+        w.u64(self.epoch.as_nanos());
+        for j in &self.jets {
+            for v in [
+                j.position[0],
+                j.position[1],
+                j.direction[0],
+                j.direction[1],
+                j.thrust,
+            ] {
+                w.f64(v);
+            }
+        }
+        let c = &self.calibration;
+        w.f64(c.angle_rad_per_count);
+        w.f64(c.rate_rad_s_per_count);
+        for m in c.motor_nm_per_count {
+            w.f64(m);
+        }
+        w.f64(c.pressure_pa_per_count);
+        w.f64(c.battery_v_per_count);
+        for (lo, hi) in self.fdir.joint_limits {
+            w.f64(lo);
+            w.f64(hi);
+        }
+        for (p, clear) in self.fdir.persistence {
+            w.u16(p);
+            w.u16(clear);
+        }
+        let m = &self.control.model;
+        put_inertial(&mut w, &m.base);
+        for a in &m.arms {
+            w.f64(a.mount.x);
+            w.f64(a.mount.y);
+            w.f64(a.mount_angle);
+            for l in &a.links {
+                w.f64(l.length);
+                w.f64(l.mass);
+                w.f64(l.com);
+                w.f64(l.inertia);
+            }
+        }
+        for t in &m.thruster_mounts {
+            w.f64(t.x);
+            w.f64(t.y);
+        }
+        let k = &self.control;
+        for v in [
+            k.circle.radius,
+            k.circle.period,
+            k.circle.ramp,
+            k.slew.duration,
+            k.vision.position,
+            k.vision.velocity,
+            k.vision.heading,
+            k.vision.rate,
+        ] {
+            w.f64(v);
+        }
+        match &k.object {
+            None => {
+                w.u8(0);
+                for _ in 0..8 {
+                    w.f64(0.0);
+                }
+            }
+            Some(o) => {
+                w.u8(o.cups.min(u8::MAX as usize) as u8);
+                put_inertial(&mut w, &o.params.inertial);
+                for c in &o.params.cups {
+                    w.f64(c.x);
+                    w.f64(c.y);
+                }
+            }
+        }
+        w.u8(self.params.len() as u8);
+        for &(id, v) in &self.params {
+            w.u16(id as u16);
+            w.f64(v);
+        }
+        finish(w)
+    }
+
+    /// Reads a config message.
+    pub fn decode(b: &[u8]) -> Result<FlightConfig, MessageError> {
+        let mut r = body(b, MSG_CONFIG)?;
+        let epoch = Instant::from_nanos(r.u64());
+        let jets = core::array::from_fn(|_| Thruster {
+            position: [r.f64(), r.f64()],
+            direction: [r.f64(), r.f64()],
+            thrust: r.f64(),
+        });
+        let calibration = Calibration {
+            angle_rad_per_count: r.f64(),
+            rate_rad_s_per_count: r.f64(),
+            motor_nm_per_count: core::array::from_fn(|_| r.f64()),
+            pressure_pa_per_count: r.f64(),
+            battery_v_per_count: r.f64(),
+        };
+        let joint_limits: [(f64, f64); JOINT_COUNT] = core::array::from_fn(|_| (r.f64(), r.f64()));
+        let persistence: [(u16, u16); MONITOR_COUNT] = core::array::from_fn(|_| (r.u16(), r.u16()));
+        let base = get_inertial(&mut r);
+        let arms = core::array::from_fn(|_| ArmParams {
+            mount: get_vec(&mut r),
+            mount_angle: r.f64(),
+            links: core::array::from_fn(|_| LinkParams {
+                length: r.f64(),
+                mass: r.f64(),
+                com: r.f64(),
+                inertia: r.f64(),
+            }),
+        });
+        let thruster_mounts = core::array::from_fn(|_| get_vec(&mut r));
+        let circle = TipCircle {
+            radius: r.f64(),
+            period: r.f64(),
+            ramp: r.f64(),
+        };
+        let slew = SlewProfile { duration: r.f64() };
+        let vision = VisionGains {
+            position: r.f64(),
+            velocity: r.f64(),
+            heading: r.f64(),
+            rate: r.f64(),
+        };
+        let cups = usize::from(r.u8());
+        let inertial = get_inertial(&mut r);
+        let cup_at: [Vector2<f64>; 2] = core::array::from_fn(|_| get_vec(&mut r));
+        let object = (cups > 0).then_some(KnownObject {
+            params: dynamics::ObjectParams {
+                inertial,
+                cups: cup_at,
+            },
+            cups,
+        });
+        let n = usize::from(r.u8());
+        let mut params = heapless::Vec::new();
+        for _ in 0..n {
+            let id = ParamId::from_u16(r.u16()).ok_or(MessageError::Body)?;
+            params.push((id, r.f64())).map_err(|_| MessageError::Body)?;
+        }
+        done_reading(&r, b.len())?;
+        Ok(FlightConfig {
+            epoch,
+            jets,
+            calibration,
+            fdir: FdirConfig {
+                joint_limits,
+                persistence,
+            },
+            params,
+            control: ControlConfig {
+                model: ArlParams {
+                    base,
+                    arms,
+                    thruster_mounts,
+                },
+                circle,
+                slew,
+                vision,
+                object,
+            },
+        })
+    }
+}
+
+/// A ready message: `Ok` or the reason the flight software did not start.
+pub fn encode_ready(result: Result<(), BootError>, buf: &mut [u8]) -> Result<usize, MessageError> {
+    let mut w = begin(buf, MSG_READY);
+    let (code, detail) = match result {
+        Ok(()) => (0, 0),
+        Err(e) => e.code(),
+    };
+    w.u8(code);
+    w.u8(0);
+    w.u16(detail);
+    finish(w)
+}
+
+/// Reads a ready message.
+pub fn decode_ready(b: &[u8]) -> Result<Result<(), BootError>, MessageError> {
+    let mut r = body(b, MSG_READY)?;
+    let code = r.u8();
+    let _ = r.u8();
+    let detail = r.u16();
+    done_reading(&r, b.len())?;
+    Ok(if code == 0 {
+        Ok(())
+    } else {
+        Err(BootError::Remote(code, detail))
+    })
+}
+
+/// A stop message.
+pub fn encode_stop(buf: &mut [u8]) -> Result<usize, MessageError> {
+    let w = begin(buf, MSG_STOP);
+    finish(w)
+}
+
+/// One base tick as the plant side sends it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickMessage<'a> {
+    /// Plant time of this base tick: the flight clock is set to it.
+    pub stamp: Instant,
+    /// The sensor frame's wire form, unless it was lost on the way.
+    pub sensors: Option<&'a [u8]>,
+    /// Command packets uplinked since the last tick, each [`PACKET_LEN`] bytes.
+    pub uplink: &'a [[u8; PACKET_LEN]],
+}
+
+impl TickMessage<'_> {
+    /// The tick message.
+    pub fn encode(&self, buf: &mut [u8]) -> Result<usize, MessageError> {
+        if self.uplink.len() > MAX_UPLINK {
+            return Err(MessageError::Body);
+        }
+        let mut w = begin(buf, MSG_TICK);
+        w.u8(u8::from(self.sensors.is_some()));
+        w.u8(self.uplink.len() as u8);
+        w.u16(0);
+        w.u64(self.stamp.as_nanos());
+        if let Some(s) = self.sensors {
+            w.put(s);
+        }
+        for p in self.uplink {
+            w.put(p);
+        }
+        finish(w)
+    }
+}
+
+/// A tick message read on the flight side: the stamp, the sensor frame's bytes and the packets.
+#[derive(Clone, Copy, Debug)]
+pub struct ReceivedTick<'a> {
+    /// Plant time of this base tick.
+    pub stamp: Instant,
+    /// The sensor frame's bytes, unless the plant side had none to send.
+    pub sensors: Option<&'a [u8]>,
+    /// The command packets, [`PACKET_LEN`] bytes each.
+    pub uplink: &'a [u8],
+}
+
+/// Reads a tick message (the sensor frame inside is checked by its own decoder).
+pub fn decode_tick(b: &[u8]) -> Result<ReceivedTick<'_>, MessageError> {
+    let mut r = body(b, MSG_TICK)?;
+    let flags = r.u8();
+    let n = usize::from(r.u8());
+    let _ = r.u16();
+    let stamp = Instant::from_nanos(r.u64());
+    if flags & !1 != 0 || n > MAX_UPLINK {
+        return Err(MessageError::Body);
+    }
+    let sensors = (flags & 1 != 0).then(|| r.slice(SENSOR_WIRE_LEN));
+    let uplink = r.slice(n * PACKET_LEN);
+    done_reading(&r, b.len())?;
+    Ok(ReceivedTick {
+        stamp,
+        sensors,
+        uplink,
+    })
+}
+
+/// Execution figures of one rate group, as the scheduler keeps them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GroupTiming {
+    /// Execution time of its last run.
+    pub last_exec: Duration,
+    /// Its longest run.
+    pub max_exec: Duration,
+    /// Releases it lost.
+    pub slips: u64,
+}
+
+/// What the flight side reports after each base tick, besides the actuator frame: what the
+/// plant side's log and criteria read of the flight software.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickReport {
+    /// The base tick this was.
+    pub tick: u64,
+    /// The groups due in it.
+    pub due: DueSet,
+    /// The mode after it.
+    pub mode: Mode,
+    /// Mean base wrench the valves are predicted to make over the current fast cycle (base
+    /// frame).
+    pub thrust: Wrench,
+    /// Estimated base pose.
+    pub base: Pose2,
+    /// Estimated base velocity [vx, vy (m/s), ω (rad/s)].
+    pub base_velocity: [f64; 3],
+    /// Commanded joint torques (N·m).
+    pub torque: [f64; JOINT_COUNT],
+    /// The tips' references flown in the last fast cycle (m), when the arms fly the tips.
+    pub tip_desired: Option<[[f64; 2]; 2]>,
+    /// The base's reference flown: which point, and where it should be.
+    pub base_desired: Option<(BasePoint, Pose2)>,
+    /// The carried object's reference (table frame), while carrying.
+    pub object_desired: Option<Pose2>,
+    /// Fast, medium, slow and health groups' execution figures.
+    pub groups: [GroupTiming; 4],
+}
+
+impl Default for TickReport {
+    /// Before the first tick: Safe, nothing flown.
+    fn default() -> Self {
+        TickReport {
+            tick: 0,
+            due: DueSet::EMPTY,
+            mode: Mode::Safe,
+            thrust: Wrench::ZERO,
+            base: Pose2::default(),
+            base_velocity: [0.0; 3],
+            torque: [0.0; JOINT_COUNT],
+            tip_desired: None,
+            base_desired: None,
+            object_desired: None,
+            groups: [GroupTiming::default(); 4],
+        }
+    }
+}
+
+impl TickReport {
+    /// The report of `fsw` after running base tick `tick`, in which `due` were due.
+    pub fn of(fsw: &FlightSoftware<ArlController>, tick: u64, due: DueSet) -> TickReport {
+        let t = fsw.controller().telemetry();
+        let sched = fsw.scheduler();
+        TickReport {
+            tick,
+            due,
+            mode: fsw.mode(),
+            thrust: fsw.thrust(),
+            base: t.base,
+            base_velocity: t.base_velocity,
+            torque: t.torque,
+            tip_desired: t.tip_desired,
+            base_desired: t.base_desired,
+            object_desired: t.object_desired,
+            groups: core::array::from_fn(|g| {
+                sched
+                    .stats(crate::sched::GroupId(g as u8))
+                    .map_or(GroupTiming::default(), |s| GroupTiming {
+                        last_exec: s.last_exec,
+                        max_exec: s.max_exec,
+                        slips: s.slips,
+                    })
+            }),
+        }
+    }
+
+    fn put(&self, w: &mut Writer<'_>) {
+        w.u64(self.tick);
+        w.u32(self.due.0);
+        w.u8(self.mode as u8);
+        let mut flags = 0u8;
+        flags |= u8::from(self.tip_desired.is_some());
+        flags |= u8::from(self.base_desired.is_some()) << 1;
+        flags |= u8::from(self.object_desired.is_some()) << 2;
+        flags |= u8::from(matches!(
+            self.base_desired,
+            Some((BasePoint::CentreOfMass, _))
+        )) << 3;
+        w.u8(flags);
+        w.u16(0);
+        for v in [self.thrust.fx, self.thrust.fy, self.thrust.tz] {
+            w.f64(v);
+        }
+        w.pose(Some(self.base));
+        for v in self.base_velocity {
+            w.f64(v);
+        }
+        for v in self.torque {
+            w.f64(v);
+        }
+        let tips = self.tip_desired.unwrap_or_default();
+        for v in [tips[0][0], tips[0][1], tips[1][0], tips[1][1]] {
+            w.f64(v);
+        }
+        w.pose(self.base_desired.map(|(_, p)| p));
+        w.pose(self.object_desired);
+        for g in &self.groups {
+            w.u64(g.last_exec.as_nanos());
+            w.u64(g.max_exec.as_nanos());
+            w.u64(g.slips);
+        }
+    }
+
+    fn get(r: &mut Reader<'_>) -> Result<TickReport, MessageError> {
+        let tick = r.u64();
+        let due = DueSet(r.u32());
+        let mode = Mode::from_u8(r.u8()).ok_or(MessageError::Body)?;
+        let flags = r.u8();
+        let _ = r.u16();
+        if flags & !0x0f != 0 {
+            return Err(MessageError::Body);
+        }
+        let thrust = Wrench::new(r.f64(), r.f64(), r.f64());
+        let base = r.pose();
+        let base_velocity = core::array::from_fn(|_| r.f64());
+        let torque = core::array::from_fn(|_| r.f64());
+        let tips = [[r.f64(), r.f64()], [r.f64(), r.f64()]];
+        let base_desired = r.pose();
+        let object_desired = r.pose();
+        let groups = core::array::from_fn(|_| GroupTiming {
+            last_exec: Duration::from_nanos(r.u64()),
+            max_exec: Duration::from_nanos(r.u64()),
+            slips: r.u64(),
+        });
+        let point = if flags & 8 != 0 {
+            BasePoint::CentreOfMass
+        } else {
+            BasePoint::Origin
+        };
+        Ok(TickReport {
+            tick,
+            due,
+            mode,
+            thrust,
+            base,
+            base_velocity,
+            torque,
+            tip_desired: (flags & 1 != 0).then_some(tips),
+            base_desired: (flags & 2 != 0).then_some((point, base_desired)),
+            object_desired: (flags & 4 != 0).then_some(object_desired),
+            groups,
+        })
+    }
+}
+
+/// The reply to one tick, as the plant side reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct ReceivedReply<'a> {
+    /// The actuator frame's wire form, when the flight software wrote one.
+    pub actuators: Option<&'a [u8]>,
+    /// The report.
+    pub report: TickReport,
+    /// Events drained in this tick, [`EVENT_LEN`] bytes each (the event dictionary reads them).
+    pub events: &'a [u8],
+    /// Responses drained in this tick, [`RESPONSE_WIRE_LEN`] bytes each ([`decode_response`]).
+    pub responses: &'a [u8],
+}
+
+/// Reads a reply message.
+pub fn decode_reply(b: &[u8]) -> Result<ReceivedReply<'_>, MessageError> {
+    let mut r = body(b, MSG_REPLY)?;
+    let flags = r.u8();
+    let events = usize::from(r.u8());
+    let responses = usize::from(r.u8());
+    let _ = r.u8();
+    if flags & !1 != 0 || events > EVENT_QUEUE || responses > RESPONSE_QUEUE {
+        return Err(MessageError::Body);
+    }
+    let actuators = (flags & 1 != 0).then(|| r.slice(ACTUATOR_WIRE_LEN));
+    let report = TickReport::get(&mut r)?;
+    let events = r.slice(events * EVENT_LEN);
+    let responses = r.slice(responses * RESPONSE_WIRE_LEN);
+    done_reading(&r, b.len())?;
+    Ok(ReceivedReply {
+        actuators,
+        report,
+        events,
+        responses,
+    })
+}
+
+/// Length of a command response in a reply (bytes).
+pub const RESPONSE_WIRE_LEN: usize = 2 + 2 + 2 + REJECT_LEN;
+
+/// A response in a reply: \[0\] 0x06 ack / 0x15 nak, \[1\] opcode (ack), \[2\] 1 if the
+/// sequence number is known, \[3\] 0, \[4..6\] sequence number u16, \[6..10\] the reason
+/// ([`Reject::encode`], nak) — the whole reason, where the ground's 8-byte form keeps its code.
+pub fn encode_response(r: &Response) -> [u8; RESPONSE_WIRE_LEN] {
+    let mut b = [0u8; RESPONSE_WIRE_LEN];
+    match r {
+        Response::Ack { seq, opcode } => {
+            b[0] = 0x06;
+            b[1] = *opcode as u8;
+            b[2] = 1;
+            b[4..6].copy_from_slice(&seq.to_le_bytes());
+        }
+        Response::Nak(n) => {
+            b[0] = 0x15;
+            b[2] = u8::from(n.seq.is_some());
+            b[4..6].copy_from_slice(&n.seq.unwrap_or(0).to_le_bytes());
+            b[6..10].copy_from_slice(&n.reason.encode());
+        }
+    }
+    b
+}
+
+/// Reads a response of a reply; `None` if it names nothing known.
+pub fn decode_response(b: &[u8]) -> Option<Response> {
+    if b.len() != RESPONSE_WIRE_LEN || b[3] != 0 {
+        return None;
+    }
+    let seq = u16::from_le_bytes([b[4], b[5]]);
+    match (b[0], b[2]) {
+        (0x06, 1) => Some(Response::Ack {
+            seq,
+            opcode: Opcode::from_u8(b[1])?,
+        }),
+        (0x15, known @ (0 | 1)) => {
+            let mut reason = [0u8; REJECT_LEN];
+            reason.copy_from_slice(&b[6..10]);
+            Some(Response::Nak(Rejection {
+                seq: (known == 1).then_some(seq),
+                reason: Reject::decode(&reason)?,
+            }))
+        }
+        _ => None,
+    }
+}
+
+/// The responses of a reply, in order; `None` for one that does not decode.
+pub fn responses(bytes: &[u8]) -> impl Iterator<Item = Option<Response>> + '_ {
+    bytes.chunks(RESPONSE_WIRE_LEN).map(decode_response)
+}
+
+/// What the flight side reports when a run stops.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunSummary {
+    /// Tick messages served.
+    pub ticks: u64,
+    /// The flight side's digest of the sensor frames it accepted and the actuator frames it
+    /// sent, in order.
+    pub digest: u64,
+    /// Sensor frames refused (CRC, length, sequence).
+    pub refused: u64,
+    /// Sensor frames the sequence numbers say were lost on the way.
+    pub lost: u64,
+    /// The [`Meter`]'s figures.
+    pub meter: MeterFigures,
+}
+
+/// Cost figures a [`Meter`] keeps: total and largest over the ticks it measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MeterFigures {
+    /// Ticks measured (those with the fast group due).
+    pub ticks: u64,
+    /// Sum over them (the meter's unit: instructions on the emulated board).
+    pub total: u64,
+    /// Largest.
+    pub max: u64,
+}
+
+impl RunSummary {
+    /// The done message.
+    pub fn encode(&self, buf: &mut [u8]) -> Result<usize, MessageError> {
+        let mut w = begin(buf, MSG_DONE);
+        for v in [
+            self.ticks,
+            self.digest,
+            self.refused,
+            self.lost,
+            self.meter.ticks,
+            self.meter.total,
+            self.meter.max,
+        ] {
+            w.u64(v);
+        }
+        finish(w)
+    }
+
+    /// Reads a done message.
+    pub fn decode(b: &[u8]) -> Result<RunSummary, MessageError> {
+        let mut r = body(b, MSG_DONE)?;
+        let s = RunSummary {
+            ticks: r.u64(),
+            digest: r.u64(),
+            refused: r.u64(),
+            lost: r.u64(),
+            meter: MeterFigures {
+                ticks: r.u64(),
+                total: r.u64(),
+                max: r.u64(),
+            },
+        };
+        done_reading(&r, b.len())?;
+        Ok(s)
+    }
+}
+
+/// One message at a time each way: a datagram socket, a pair of FIFOs, a serial line.
+pub trait Transport {
+    /// The transport's own failure.
+    type Error: fmt::Debug;
+    /// Receives one whole message into `buf`; returns its length.
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error>;
+    /// Sends one whole message.
+    fn send(&mut self, msg: &[u8]) -> Result<(), Self::Error>;
+}
+
+/// Measures the flight software's cost per base tick (a cycle counter on a board); the
+/// figures come back in the done message.
+pub trait Meter {
+    /// Called just before the tick.
+    fn start(&mut self);
+    /// Called just after it, with the groups that were due.
+    fn stop(&mut self, due: DueSet);
+    /// Figures so far.
+    fn figures(&self) -> MeterFigures;
+}
+
+/// A meter that measures nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoMeter;
+
+impl Meter for NoMeter {
+    fn start(&mut self) {}
+    fn stop(&mut self, _: DueSet) {}
+    fn figures(&self) -> MeterFigures {
+        MeterFigures::default()
+    }
+}
+
+/// Why [`serve`] ended a run early.
+#[derive(Debug)]
+pub enum NodeError<E> {
+    /// The transport failed.
+    Transport(E),
+    /// A message could not be read or was not expected.
+    Message(MessageError),
+    /// The configuration was refused (the ready message said so).
+    Boot(BootError),
+}
+
+impl<E: fmt::Debug> fmt::Display for NodeError<E> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NodeError::Transport(e) => write!(f, "the link failed: {e:?}"),
+            NodeError::Message(e) => write!(f, "{e}"),
+            NodeError::Boot(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// The buffers and state of one flight computer: its flight software once configured, the
+/// last sensor frame accepted, the message buffers. A board keeps it in a static.
+pub struct Node {
+    fsw: Option<FlightSoftware<ArlController>>,
+    clock: LockstepClock,
+    sensors: SensorFrame,
+    sequence: SequenceCheck,
+    digest: FrameDigest,
+    ticks: u64,
+    refused: u64,
+    rx: [u8; MAX_MESSAGE],
+    tx: [u8; MAX_MESSAGE],
+}
+
+impl Default for Node {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Node {
+    /// A flight computer waiting for its configuration.
+    pub const fn new() -> Self {
+        Self {
+            fsw: None,
+            clock: LockstepClock::new(Instant::EPOCH),
+            sensors: SensorFrame {
+                seq: 0,
+                stamp: Instant::EPOCH,
+                joint_angle_adc: [0; JOINT_COUNT],
+                joint_rate_adc: [0; JOINT_COUNT],
+                grippers: [crate::hw::GripperSwitches {
+                    retracted: false,
+                    extended: false,
+                    engaged: false,
+                }; crate::hw::GRIPPER_COUNT],
+                tank_pressure_adc: 0,
+                battery_voltage_adc: 0,
+                vision: crate::hw::VisionPacket {
+                    seq: 0,
+                    stamp: Instant::EPOCH,
+                    base: None,
+                    objects: [None; crate::hw::MAX_VISION_OBJECTS],
+                },
+            },
+            sequence: SequenceCheck::new(),
+            digest: FrameDigest::new(),
+            ticks: 0,
+            refused: 0,
+            rx: [0; MAX_MESSAGE],
+            tx: [0; MAX_MESSAGE],
+        }
+    }
+
+    /// The flight software, once configured.
+    pub fn flight_software(&self) -> Option<&FlightSoftware<ArlController>> {
+        self.fsw.as_ref()
+    }
+
+    /// Serves one run on `link`: waits for a config message (anything else is refused and
+    /// waited past), starts the flight software from it, answers every tick message with a
+    /// reply, and returns its summary after the stop message, which it answers with a done
+    /// message. Allocates nothing.
+    pub fn serve<T: Transport>(
+        &mut self,
+        link: &mut T,
+        meter: &mut impl Meter,
+    ) -> Result<RunSummary, NodeError<T::Error>> {
+        self.fsw = None;
+        loop {
+            let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
+            let msg = &self.rx[..n.min(MAX_MESSAGE)];
+            if check_message(msg) != Ok(MSG_CONFIG) {
+                continue;
+            }
+            let started = FlightConfig::decode(msg)
+                .map_err(BootError::Unreadable)
+                .and_then(|c| {
+                    self.clock = LockstepClock::new(c.epoch);
+                    boot(&c)
+                });
+            let result = started.as_ref().map(|_| ()).map_err(|e| *e);
+            let len = encode_ready(result, &mut self.tx).map_err(NodeError::Message)?;
+            link.send(&self.tx[..len]).map_err(NodeError::Transport)?;
+            match started {
+                Ok(fsw) => {
+                    self.fsw = Some(fsw);
+                    break;
+                }
+                Err(e) => return Err(NodeError::Boot(e)),
+            }
+        }
+        self.sequence = SequenceCheck::new();
+        self.digest = FrameDigest::new();
+        self.ticks = 0;
+        self.refused = 0;
+        loop {
+            let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
+            let n = n.min(MAX_MESSAGE);
+            match check_message(&self.rx[..n]) {
+                Ok(MSG_TICK) => {
+                    let len = self.tick(n, meter).map_err(NodeError::Message)?;
+                    link.send(&self.tx[..len]).map_err(NodeError::Transport)?;
+                }
+                Ok(MSG_STOP) => {
+                    let summary = RunSummary {
+                        ticks: self.ticks,
+                        digest: self.digest.value(),
+                        refused: self.refused,
+                        lost: self.sequence.lost(),
+                        meter: meter.figures(),
+                    };
+                    let len = summary.encode(&mut self.tx).map_err(NodeError::Message)?;
+                    link.send(&self.tx[..len]).map_err(NodeError::Transport)?;
+                    return Ok(summary);
+                }
+                Ok(k) => return Err(NodeError::Message(MessageError::Unexpected(k))),
+                Err(e) => return Err(NodeError::Message(e)),
+            }
+        }
+    }
+
+    /// Runs the tick message in `rx[..n]`; the reply's length in `tx`.
+    fn tick(&mut self, n: usize, meter: &mut impl Meter) -> Result<usize, MessageError> {
+        let Some(fsw) = self.fsw.as_mut() else {
+            return Err(MessageError::Unexpected(MSG_TICK));
+        };
+        let t = decode_tick(&self.rx[..n])?;
+        for p in t.uplink.chunks(PACKET_LEN) {
+            fsw.uplink(p);
+        }
+        if let Some(bytes) = t.sensors {
+            // A refused frame is as good as lost: the flight software keeps the last one and
+            // sees it age.
+            match SensorFrame::from_wire(bytes).and_then(|f| self.sequence.accept(f.seq).map(|_| f))
+            {
+                Ok(f) => {
+                    self.sensors = f;
+                    self.digest.add(bytes);
+                }
+                Err(_) => self.refused += 1,
+            }
+        }
+        self.clock.set(t.stamp);
+        let k = fsw.scheduler().next_tick();
+        let due = fsw.scheduler().due_at(k);
+        meter.start();
+        let frame = fsw.tick(&self.clock, &self.sensors);
+        meter.stop(due);
+        self.ticks += 1;
+        let report = TickReport::of(fsw, k, due);
+        let mut w = begin(&mut self.tx, MSG_REPLY);
+        w.u8(u8::from(frame.is_some()));
+        let events_at = w.position();
+        w.u8(0);
+        w.u8(0);
+        w.u8(0);
+        if let Some(f) = frame {
+            let bytes = f.to_wire(t.stamp);
+            self.digest.add(&bytes);
+            w.put(&bytes);
+        }
+        report.put(&mut w);
+        let mut events = 0u8;
+        while let Some(e) = fsw.events_mut().pop() {
+            w.put(&e.encode());
+            events += 1;
+        }
+        let mut responses = 0u8;
+        while let Some(r) = fsw.pop_response() {
+            w.put(&encode_response(&r));
+            responses += 1;
+        }
+        let len = finish(w)?;
+        self.tx[events_at] = events;
+        self.tx[events_at + 1] = responses;
+        seal(&mut self.tx[..len]);
+        Ok(len)
+    }
+}
+
+/// Reads the events of a reply with the event dictionary, in order; `Err` for one that does
+/// not decode.
+pub fn events(
+    bytes: &[u8],
+) -> impl Iterator<Item = Result<Event, crate::events::EventDecodeError>> + '_ {
+    bytes.chunks(EVENT_LEN).map(Event::decode)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exec::TEST_CALIBRATION;
+    use crate::hw::ActuatorFrame;
+
+    fn config() -> FlightConfig {
+        let r = 0.25;
+        let jets = core::array::from_fn(|k| {
+            let a = core::f64::consts::FRAC_PI_4 * k as f64;
+            let (s, c) = (libm::sin(a), libm::cos(a));
+            Thruster {
+                position: [r * c, r * s],
+                direction: if k % 2 == 0 { [-s, c] } else { [s, -c] },
+                thrust: 1.0,
+            }
+        });
+        let mut params = heapless::Vec::new();
+        params.push((ParamId::TorqueLimit, 1.5)).unwrap();
+        let mut control = ControlConfig::new(ArlParams::representative());
+        control.object = Some(KnownObject {
+            params: dynamics::ObjectParams {
+                inertial: Inertial {
+                    mass: 2.0,
+                    com: Vector2::zeros(),
+                    inertia: 0.1,
+                },
+                cups: [Vector2::new(-0.2, 0.0), Vector2::new(0.2, 0.0)],
+            },
+            cups: 2,
+        });
+        FlightConfig {
+            epoch: Instant::from_nanos(5),
+            jets,
+            calibration: TEST_CALIBRATION,
+            fdir: FdirConfig::with_joint_limits([(-3.0, 3.0); JOINT_COUNT]),
+            params,
+            control,
+        }
+    }
+
+    #[test]
+    fn a_config_round_trips_and_boots() {
+        let c = config();
+        let mut buf = [0u8; MAX_MESSAGE];
+        let n = c.encode(&mut buf).unwrap();
+        let back = FlightConfig::decode(&buf[..n]).unwrap();
+        assert_eq!(back, c);
+        let fsw = boot(&back).unwrap();
+        assert_eq!(fsw.params().get(ParamId::TorqueLimit), 1.5);
+        buf[10] ^= 1;
+        assert_eq!(
+            FlightConfig::decode(&buf[..n]).unwrap_err(),
+            MessageError::Crc
+        );
+        assert!(matches!(
+            FlightConfig::decode(&buf[..n - 1]),
+            Err(MessageError::Length { .. })
+        ));
+    }
+
+    /// An in-memory link: the plant side's messages queued, the flight side's replies kept.
+    struct Script {
+        inbox: heapless::Deque<heapless::Vec<u8, MAX_MESSAGE>, 8>,
+        outbox: heapless::Vec<heapless::Vec<u8, MAX_MESSAGE>, 8>,
+    }
+
+    impl Transport for Script {
+        type Error = ();
+        fn recv(&mut self, buf: &mut [u8]) -> Result<usize, ()> {
+            let m = self.inbox.pop_front().ok_or(())?;
+            buf[..m.len()].copy_from_slice(&m);
+            Ok(m.len())
+        }
+        fn send(&mut self, msg: &[u8]) -> Result<(), ()> {
+            self.outbox
+                .push(heapless::Vec::from_slice(msg).map_err(|_| ())?)
+                .map_err(|_| ())
+        }
+    }
+
+    fn message(
+        f: impl FnOnce(&mut [u8]) -> Result<usize, MessageError>,
+    ) -> heapless::Vec<u8, MAX_MESSAGE> {
+        let mut buf = [0u8; MAX_MESSAGE];
+        let n = f(&mut buf).unwrap();
+        heapless::Vec::from_slice(&buf[..n]).unwrap()
+    }
+
+    #[test]
+    fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
+        let c = config();
+        let sensors = SensorFrame {
+            seq: 1,
+            stamp: Instant::from_nanos(5),
+            ..SensorFrame::default()
+        };
+        let s = sensors.to_wire();
+        let later = SensorFrame {
+            seq: 2,
+            stamp: Instant::from_nanos(1_000_005),
+            ..sensors
+        }
+        .to_wire();
+        let packet = crate::cmd::encode(1, &crate::cmd::Command::NoOp {});
+        let mut link = Script {
+            inbox: heapless::Deque::new(),
+            outbox: heapless::Vec::new(),
+        };
+        let _ = link.inbox.push_back(message(|b| c.encode(b)));
+        for (stamp, frame) in [
+            (5, Some(&s[..])),
+            (1_000_005, Some(&later[..])),
+            (2_000_005, None),
+        ] {
+            let _ = link.inbox.push_back(message(|b| {
+                TickMessage {
+                    stamp: Instant::from_nanos(stamp),
+                    sensors: frame,
+                    uplink: &[packet],
+                }
+                .encode(b)
+            }));
+        }
+        let _ = link.inbox.push_back(message(encode_stop));
+        let mut node = Box::new(Node::new());
+        let summary = node.serve(&mut link, &mut NoMeter).unwrap();
+        assert_eq!(summary.ticks, 3);
+        assert_eq!(decode_ready(&link.outbox[0]).unwrap(), Ok(()));
+        let mut digest = FrameDigest::new();
+        let mut ticks = 0;
+        for (i, m) in link.outbox[1..4].iter().enumerate() {
+            let reply = decode_reply(m).unwrap();
+            assert_eq!(reply.report.tick, i as u64);
+            if i < 2 {
+                digest.add(if i == 0 { &s } else { &later });
+            }
+            let a = reply.actuators.expect("a frame every tick");
+            let (frame, stamp) = ActuatorFrame::from_wire(a).unwrap();
+            assert_eq!(
+                frame,
+                ActuatorFrame {
+                    seq: i as u32 + 1,
+                    ..ActuatorFrame::SAFE
+                },
+                "Safe"
+            );
+            assert_eq!(stamp.as_nanos(), 5 + 1_000_000 * i as u64);
+            digest.add(a);
+            ticks += 1;
+        }
+        assert_eq!(ticks, 3);
+        assert_eq!(summary.digest, digest.value());
+        assert_eq!(RunSummary::decode(&link.outbox[4]).unwrap(), summary);
+    }
+
+    #[test]
+    fn a_reply_round_trips_its_report() {
+        let report = TickReport {
+            tick: 9,
+            due: DueSet(0b101),
+            mode: Mode::TwoArmCarry,
+            thrust: Wrench::new(1.0, -2.0, 0.5),
+            base: Pose2 {
+                x: 0.1,
+                y: 0.2,
+                theta: 0.3,
+            },
+            base_velocity: [1.0, 2.0, 3.0],
+            torque: [0.1, 0.2, 0.3, 0.4],
+            tip_desired: Some([[1.0, 2.0], [3.0, 4.0]]),
+            base_desired: Some((
+                BasePoint::CentreOfMass,
+                Pose2 {
+                    x: 5.0,
+                    y: 6.0,
+                    theta: 7.0,
+                },
+            )),
+            object_desired: None,
+            groups: [GroupTiming {
+                last_exec: Duration::from_nanos(3),
+                max_exec: Duration::from_nanos(4),
+                slips: 5,
+            }; 4],
+        };
+        let mut buf = [0u8; MAX_MESSAGE];
+        let mut w = begin(&mut buf, MSG_REPLY);
+        w.put(&[0, 0, 0, 0]);
+        report.put(&mut w);
+        let n = finish(w).unwrap();
+        assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + 4);
+        let back = decode_reply(&buf[..n]).unwrap();
+        assert_eq!(back.report, report);
+        assert!(back.actuators.is_none() && back.events.is_empty());
+    }
+}
