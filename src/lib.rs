@@ -5,7 +5,9 @@
 //! flight code was configured from the robot's measured parameters.
 
 pub mod config;
+pub mod link;
 pub mod logging;
+pub mod qemu;
 pub mod run;
 pub mod scenario;
 pub mod sim;

@@ -243,7 +243,7 @@ impl RunLog {
         let truth = sim.plant.truth();
         // The impulse the flight software believes it commanded, integrated every tick.
         let dt = sim.plant.dt();
-        let thrust = sim.fsw.thrust();
+        let thrust = sim.flight().thrust;
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
         let jet = ExternalLoad {
             body: 0,
@@ -255,14 +255,14 @@ impl RunLog {
         let (mut l, mut h) = self
             .expected_momentum
             .unwrap_or((truth.momentum.linear, truth.momentum.angular));
-        if self.expected_momentum.is_some() && sim.fsw.mode().thrusters_enabled() {
+        if self.expected_momentum.is_some() && sim.flight().mode.thrusters_enabled() {
             l[0] += l_dot.x * dt;
             l[1] += l_dot.y * dt;
             h += h_dot * dt;
         }
         self.expected_momentum = Some((l, h));
 
-        let tlm = *sim.fsw.controller().telemetry();
+        let tlm = *sim.flight();
         if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
             if let Some(desired) = tlm.tip_desired {
                 for (path, d) in self.tip_paths.iter_mut().zip(desired) {
@@ -413,15 +413,15 @@ impl RunLog {
             self.keep(r);
 
             let mode = ModeState {
-                mode: sim.fsw.mode() as usize,
+                mode: sim.flight().mode as usize,
             };
             let r = self.logger.log_sample(t_ns, &self.ch.mode, &mode);
             self.keep(r);
 
-            let sched = sim.fsw.scheduler();
-            let groups = [fsw::exec::FAST, fsw::exec::MEDIUM, fsw::exec::SLOW];
-            let stat = |f: &dyn Fn(&fsw::sched::GroupStats) -> f64| {
-                groups.map(|g| sched.stats(g).map_or(0.0, f))
+            // Fast, medium, slow.
+            let groups = &sim.flight().groups;
+            let stat = |f: &dyn Fn(&fsw::node::GroupTiming) -> f64| -> [f64; 3] {
+                core::array::from_fn(|g| f(&groups[g]))
             };
             let rate_groups = standard::RateGroups {
                 exec_time: stat(&|s| s.last_exec.as_secs_f64()),
@@ -451,7 +451,7 @@ impl RunLog {
         if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
             entities.push(table_entity(self.table[0], self.table[1]));
         }
-        let mode = sim.fsw.mode();
+        let mode = sim.flight().mode;
         entities.push(
             SceneEntity::new("base", "base")
                 .with(Disk {

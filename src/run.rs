@@ -14,6 +14,7 @@ use fsw::modes::Mode;
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
+use crate::link::Placement;
 use crate::logging::RunLog;
 use crate::scenario::{
     Action, Bound, BoundKey, Criterion, Kind, ScenarioError, ScenarioFile, Unit, Window,
@@ -193,8 +194,36 @@ pub struct Report {
     pub event_counts: BTreeMap<String, u32>,
     /// Commands accepted and rejected.
     pub commands: (u32, u32),
-    /// Downlinked events the event dictionary could not read (0 unless the codec is broken).
+    /// Downlinked events the event dictionary could not read and command responses that did
+    /// not decode (0 unless a codec is broken).
     pub undecodable_events: u32,
+    /// Where the flight software ran, in words.
+    pub placement: String,
+    /// The digest of every sensor frame delivered and actuator frame received.
+    pub digest: u64,
+    /// The flight computer's own summary, when it ran on the far side of a link.
+    pub remote: Option<fsw::node::RunSummary>,
+    /// Round trips of the flight software's ticks (s): median, 99th percentile, largest; ticks
+    /// whose answer took longer than the base tick; sensor frames lost by the scenario's link
+    /// faults.
+    pub link: LinkFigures,
+    /// Why the link to the flight computer failed, if it did.
+    pub link_error: Option<String>,
+}
+
+/// Round-trip and loss figures of the flight software's ticks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinkFigures {
+    /// Median round trip (s).
+    pub p50: f64,
+    /// 99th-percentile round trip (s).
+    pub p99: f64,
+    /// Largest round trip (s).
+    pub max: f64,
+    /// Ticks answered later than the base tick.
+    pub late: u64,
+    /// Sensor frames lost on the way (the scenario's link faults).
+    pub dropped: u64,
 }
 
 impl Report {
@@ -247,6 +276,7 @@ pub struct Run {
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
     log: Option<RunLog>,
+    remote: Option<fsw::node::RunSummary>,
 }
 
 /// The controller settings with the scenario's overrides.
@@ -304,8 +334,19 @@ fn sim_error(file: &ScenarioFile, e: SimError) -> RunError {
 }
 
 impl Run {
-    /// Builds the simulation for `file` on the robot `spec`.
+    /// Builds the simulation for `file` on the robot `spec`, the flight software in this
+    /// process.
     pub fn new(file: ScenarioFile, spec: &RobotSpec, opts: &RunOptions) -> Result<Self, RunError> {
+        Self::placed(file, spec, opts, &Placement::InProcess)
+    }
+
+    /// As [`Run::new`], the flight software where `placement` says.
+    pub fn placed(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        opts: &RunOptions,
+        placement: &Placement,
+    ) -> Result<Self, RunError> {
         let duration = opts.duration.unwrap_or(file.duration);
         if !(duration.is_finite() && duration > 0.0) {
             return Err(RunError::Scenario(ScenarioError {
@@ -318,8 +359,14 @@ impl Run {
             seed: opts.seed,
             ..PlantConfig::default()
         };
-        let sim = Simulation::new(spec, &file.plant, &config, |c| control_config(&file, c))
-            .map_err(|e| sim_error(&file, e))?;
+        let sim = Simulation::placed(
+            spec,
+            &file.plant,
+            &config,
+            |c| control_config(&file, c),
+            placement,
+        )
+        .map_err(|e| sim_error(&file, e))?;
         let i = file.plant.initial.base;
         Ok(Self {
             sim,
@@ -342,6 +389,7 @@ impl Run {
             peak_applied: [0.0; JOINT_COUNT],
             timing: TickTiming::default(),
             log: None,
+            remote: None,
             file,
         })
     }
@@ -366,9 +414,17 @@ impl Run {
         self.end
     }
 
-    /// Whether the run has reached its end.
+    /// Whether the run has reached its end, or cannot go on (its flight computer's link failed).
     pub fn done(&self) -> bool {
-        self.sim.time() >= self.end
+        self.sim.time() >= self.end || self.sim.link_error().is_some()
+    }
+
+    /// Ends the run with the flight computer, keeping its own summary for the report.
+    pub fn finish(&mut self) -> Result<(), crate::link::LinkError> {
+        if let Some(s) = self.sim.finish()? {
+            self.remote = Some(s);
+        }
+        Ok(())
     }
 
     /// The station point last sent.
@@ -385,21 +441,18 @@ impl Run {
             }
             let cmd = match a.action {
                 Action::Command(c) => c,
-                Action::HoldHere => {
-                    Command::set_station_point(self.sim.fsw.controller().telemetry().base)
-                }
+                Action::HoldHere => Command::set_station_point(self.sim.flight().base),
             };
             self.send(&cmd);
             self.next_action += 1;
         }
-        let k = self.sim.fsw.scheduler().next_tick();
         let took = self.sim.step_timed().as_secs_f64();
-        self.account(k, took);
+        self.account(took);
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
-        while let Some(e) = self.sim.fsw.events_mut().pop() {
+        for bytes in &self.sim.output().events {
             // Through the downlink's bytes and back with the dictionary, as the ground sees it.
-            let e = match Event::decode(&e.encode()) {
+            let e = match Event::decode(bytes) {
                 Ok(e) => e,
                 Err(_) => {
                     self.undecodable += 1;
@@ -417,7 +470,11 @@ impl Run {
             }
             self.events.push(seen);
         }
-        while let Some(r) = self.sim.fsw.pop_response() {
+        for r in &self.sim.output().responses {
+            let Some(r) = *r else {
+                self.undecodable += 1;
+                continue;
+            };
             match r {
                 Response::Ack { .. } => self.accepted += 1,
                 Response::Nak(_) => self.rejected += 1,
@@ -431,14 +488,14 @@ impl Run {
                 log.response(t, &r, issued.as_ref());
             }
         }
-        let tlm = *self.sim.fsw.controller().telemetry();
+        let tlm = *self.sim.flight();
         if self.tick.is_multiple_of(SAMPLE_EVERY) {
             let truth = self.sim.plant.truth();
             for j in 0..JOINT_COUNT {
                 self.peak_cmd[j] = self.peak_cmd[j].max(tlm.torque[j].abs());
                 self.peak_applied[j] = self.peak_applied[j].max(truth.joint_torques[j].abs());
             }
-            let mode = self.sim.fsw.mode();
+            let mode = self.sim.flight().mode;
             if mode != self.mode.0 {
                 self.mode = (mode, t);
             }
@@ -475,8 +532,8 @@ impl Run {
         }
     }
 
-    fn account(&mut self, k: u64, took: f64) {
-        let due = self.sim.fsw.scheduler().due_at(k);
+    fn account(&mut self, took: f64) {
+        let due = self.sim.flight().due;
         let g = [FAST, MEDIUM, SLOW, HEALTH]
             .iter()
             .rposition(|g| due.contains(*g))
@@ -545,15 +602,13 @@ impl Run {
             .filter(|s| s.t >= 0.5)
             .map(|s| dist([s.base.x, s.base.y], [s.estimate.x, s.estimate.y]))
             .fold(0.0, f64::max);
-        let sched = self.sim.fsw.scheduler();
+        let flight = self.sim.flight();
         let groups = core::array::from_fn(|i| {
-            let g = [FAST, MEDIUM, SLOW, HEALTH][i];
-            let name = sched.spec(g).map_or("?", |s| s.name);
-            let st = sched.stats(g);
+            let st = &flight.groups[i];
             (
-                name,
-                st.map_or(0.0, |s| s.max_exec.as_secs_f64()),
-                st.map_or(0, |s| s.slips),
+                fsw::sched::ROBOT_GROUPS[i].name,
+                st.max_exec.as_secs_f64(),
+                st.slips,
             )
         });
         let mut event_counts = BTreeMap::new();
@@ -574,10 +629,24 @@ impl Run {
             peak_torque_applied: self.peak_applied,
             groups,
             timing: self.timing,
-            final_mode: self.sim.fsw.mode(),
+            final_mode: self.sim.flight().mode,
             event_counts,
             commands: (self.accepted, self.rejected),
             undecodable_events: self.undecodable,
+            placement: self.sim.placement(),
+            digest: self.sim.digest(),
+            remote: self.remote,
+            link: {
+                let l = self.sim.link_stats();
+                LinkFigures {
+                    p50: l.quantile(0.5).unwrap_or(0.0),
+                    p99: l.quantile(0.99).unwrap_or(0.0),
+                    max: l.round_trips.iter().copied().fold(0.0, f64::max),
+                    late: l.late,
+                    dropped: l.dropped,
+                }
+            },
+            link_error: self.sim.link_error().map(|e| e.to_string()),
         }
     }
 }

@@ -1,16 +1,19 @@
-//! One simulated robot: the rapier plant and the flight software in lockstep at the base tick.
+//! One simulated robot: the rapier plant and the flight software in lockstep at the base tick,
+//! the flight software in this process or on the far side of a link ([`crate::link`]).
 
-use fsw::cmd::{Command, encode};
+use fsw::cmd::{Command, PACKET_LEN, encode};
 use fsw::control::{ArlController, ControlConfig, ControlError};
-use fsw::exec::{FlightSoftware, FswConfig, InitError};
+use fsw::exec::{FlightSoftware, InitError};
 use fsw::fdir::FdirConfig;
-use fsw::hw::{ActuatorFrame, SensorFrame};
+use fsw::hw::{ActuatorFrame, FrameDigest, SensorFrame};
+use fsw::node::{BootError, FlightConfig, RunSummary, TickReport, boot};
 use fsw::params::{ParamError, ParamId};
 use fsw::thrusters::{GeometryError, Thruster, ThrusterGeometry};
-use fsw::time::{Instant, LockstepClock};
+use fsw::time::Instant;
 use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
 
 use crate::config::{ConfigError, arl_params};
+use crate::link::{FlightComputer, InProcess, LinkError, LinkStats, Placement, TickOutput, start};
 
 /// Why a simulation could not be built.
 #[derive(Debug)]
@@ -27,6 +30,8 @@ pub enum SimError {
     Init(InitError),
     /// A parameter from the robot file is out of the flight software's bounds.
     Param(ParamId, ParamError),
+    /// The flight computer on the far side of the link could not be started or reached.
+    Link(LinkError),
 }
 
 impl core::fmt::Display for SimError {
@@ -44,82 +49,139 @@ impl core::fmt::Display for SimError {
                 id.spec().max,
                 id.spec().unit
             ),
+            SimError::Link(e) => write!(f, "the flight computer: {e}"),
         }
     }
 }
 
 impl std::error::Error for SimError {}
 
-/// The flight software's thruster layout from the robot file.
-pub fn thruster_geometry(spec: &RobotSpec) -> Result<ThrusterGeometry, SimError> {
-    let jets: [Thruster; 8] = core::array::from_fn(|k| {
+impl From<BootError> for SimError {
+    fn from(e: BootError) -> Self {
+        match e {
+            BootError::Geometry(e) => SimError::Geometry(e),
+            BootError::Control(e) => SimError::Control(e),
+            BootError::Init(e) => SimError::Init(e),
+            BootError::Param(id, e) => SimError::Param(id, e),
+            e => SimError::Link(LinkError::Boot(e)),
+        }
+    }
+}
+
+/// The flight software's thruster jets from the robot file.
+fn jets(spec: &RobotSpec) -> [Thruster; 8] {
+    core::array::from_fn(|k| {
         let t = spec.thrusters.get(k);
         Thruster {
             position: t.map_or([0.0; 2], |t| t.position),
             direction: t.map_or([1.0, 0.0], |t| t.direction),
             thrust: t.map_or(0.0, |t| t.thrust),
         }
+    })
+}
+
+/// The flight software's thruster layout from the robot file.
+pub fn thruster_geometry(spec: &RobotSpec) -> Result<ThrusterGeometry, SimError> {
+    ThrusterGeometry::new(jets(spec)).map_err(SimError::Geometry)
+}
+
+/// Everything the flight software is built from, from the robot file and the controller
+/// settings: what a flight computer is sent at start.
+pub fn flight_config(
+    spec: &RobotSpec,
+    control: ControlConfig,
+    epoch: Instant,
+) -> Result<FlightConfig, SimError> {
+    let limits = core::array::from_fn(|j| {
+        let js = spec.joint(j);
+        (js.lower_limit, js.upper_limit)
     });
-    ThrusterGeometry::new(jets).map_err(SimError::Geometry)
+    let mut params = heapless::Vec::new();
+    if let Some(t) = spec.thrusters.first() {
+        for p in [
+            (ParamId::ValveOpenDelay, t.open_delay),
+            (ParamId::ValveCloseDelay, t.close_delay),
+            (ParamId::ValveMinOn, t.min_on_time),
+        ] {
+            let _ = params.push(p);
+        }
+    }
+    let torque = (0..4)
+        .map(|j| spec.joint(j).max_joint_torque())
+        .fold(f64::INFINITY, f64::min);
+    let _ = params.push((ParamId::TorqueLimit, torque));
+    Ok(FlightConfig {
+        epoch,
+        jets: jets(spec),
+        calibration: spec.calibration(),
+        fdir: FdirConfig::with_joint_limits(limits),
+        params,
+        control,
+    })
 }
 
 /// Plant and flight software stepping together.
 pub struct Simulation {
     /// The hardware stand-in.
     pub plant: Plant,
-    /// The flight software.
-    pub fsw: FlightSoftware<ArlController>,
-    clock: LockstepClock,
+    flight: Box<dyn FlightComputer>,
+    out: TickOutput,
     sensors: SensorFrame,
     frame: ActuatorFrame,
     seq: u16,
+    uplink: Vec<[u8; PACKET_LEN]>,
+    digest: FrameDigest,
+    dropouts: Vec<(Instant, Instant)>,
+    stats: LinkStats,
+    failed: Option<LinkError>,
 }
 
 impl Simulation {
-    /// Builds both sides from one robot file and scenario; the flight software starts in Safe.
+    /// Builds both sides from one robot file and scenario, the flight software in this process;
+    /// it starts in Safe.
     pub fn new(
         spec: &RobotSpec,
         scenario: &Scenario,
         plant_config: &PlantConfig,
         control: impl FnOnce(ControlConfig) -> ControlConfig,
     ) -> Result<Self, SimError> {
+        Self::placed(spec, scenario, plant_config, control, &Placement::InProcess)
+    }
+
+    /// As [`Simulation::new`], the flight software where `placement` says.
+    pub fn placed(
+        spec: &RobotSpec,
+        scenario: &Scenario,
+        plant_config: &PlantConfig,
+        control: impl FnOnce(ControlConfig) -> ControlConfig,
+        placement: &Placement,
+    ) -> Result<Self, SimError> {
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
         let model = arl_params(spec).map_err(SimError::Config)?;
-        let controller =
-            ArlController::new(control(ControlConfig::new(model))).map_err(SimError::Control)?;
-        let limits = core::array::from_fn(|j| {
-            let js = spec.joint(j);
-            (js.lower_limit, js.upper_limit)
-        });
-        let config = FswConfig {
-            epoch: plant.time(),
-            geometry: thruster_geometry(spec)?,
-            calibration: spec.calibration(),
-            fdir: FdirConfig::with_joint_limits(limits),
-        };
-        let mut fsw = FlightSoftware::new(config, controller).map_err(SimError::Init)?;
-        if let Some(t) = spec.thrusters.first() {
-            for (id, v) in [
-                (ParamId::ValveOpenDelay, t.open_delay),
-                (ParamId::ValveCloseDelay, t.close_delay),
-                (ParamId::ValveMinOn, t.min_on_time),
-            ] {
-                fsw.set_param(id, v).map_err(|e| SimError::Param(id, e))?;
-            }
-        }
-        let torque = (0..4)
-            .map(|j| spec.joint(j).max_joint_torque())
-            .fold(f64::INFINITY, f64::min);
-        fsw.set_param(ParamId::TorqueLimit, torque)
-            .map_err(|e| SimError::Param(ParamId::TorqueLimit, e))?;
+        let config = flight_config(spec, control(ControlConfig::new(model)), plant.time())?;
+        // Built here in every case: a configuration the flight software refuses is reported
+        // with its reason before any flight computer is started.
+        let fsw = boot(&config)?;
         let sensors = plant.sensor_frame();
+        let flight: Box<dyn FlightComputer> = match placement {
+            Placement::InProcess => Box::new(InProcess::new(fsw, plant.time(), sensors)),
+            other => {
+                drop(fsw);
+                start(other, &config).map_err(SimError::Link)?
+            }
+        };
         Ok(Self {
-            clock: LockstepClock::new(plant.time()),
             plant,
-            fsw,
+            flight,
+            out: TickOutput::default(),
             sensors,
             frame: ActuatorFrame::SAFE,
             seq: 0,
+            uplink: Vec::new(),
+            digest: FrameDigest::new(),
+            dropouts: Vec::new(),
+            stats: LinkStats::default(),
+            failed: None,
         })
     }
 
@@ -138,38 +200,120 @@ impl Simulation {
         &self.sensors
     }
 
+    /// What the flight side reported after the last tick.
+    pub fn flight(&self) -> &TickReport {
+        &self.out.report
+    }
+
+    /// Everything the last tick gave: actuators, report, events, responses.
+    pub fn output(&self) -> &TickOutput {
+        &self.out
+    }
+
+    /// The flight software itself, when it runs in this process.
+    pub fn local(&self) -> Option<&FlightSoftware<ArlController>> {
+        self.flight.local()
+    }
+
+    /// Where the flight software runs, in words.
+    pub fn placement(&self) -> String {
+        self.flight.describe()
+    }
+
+    /// The process id of the flight computer process this simulation started, if any.
+    pub fn flight_pid(&self) -> Option<u32> {
+        self.flight.pid()
+    }
+
+    /// The digest of every sensor frame delivered and actuator frame received so far.
+    pub fn digest(&self) -> u64 {
+        self.digest.value()
+    }
+
+    /// Round trips and losses so far.
+    pub fn link_stats(&self) -> &LinkStats {
+        &self.stats
+    }
+
+    /// The link's failure, once it failed: the run cannot go on.
+    pub fn link_error(&self) -> Option<&LinkError> {
+        self.failed.as_ref()
+    }
+
+    /// Sensor frames are lost on the way to the flight software in each `[from, to)` window
+    /// (plant clock).
+    pub fn set_dropouts(&mut self, windows: Vec<(Instant, Instant)>) {
+        self.dropouts = windows;
+    }
+
     /// Uplinks a command; the flight software takes it at its next slow cycle. Returns the
     /// sequence number used.
     pub fn command(&mut self, cmd: &Command) -> u16 {
         self.seq = self.seq.wrapping_add(1);
-        let packet = encode(self.seq, cmd);
-        self.fsw.uplink(&packet);
+        self.uplink.push(encode(self.seq, cmd));
         self.seq
     }
 
     /// One base tick: the flight software reads the latest sensor frame and writes actuators,
     /// then the plant advances by its step and samples its sensors.
     pub fn step(&mut self) {
-        self.clock.set(self.plant.time());
-        if let Some(frame) = self.fsw.tick(&self.clock, &self.sensors) {
-            self.frame = frame;
-        }
-        self.sensors = self.plant.step(&self.frame);
+        self.step_timed();
     }
 
-    /// As [`Simulation::step`], and returns the wall time the flight software's tick took: under
-    /// the lockstep clock the scheduler's own execution times read zero, so a driver that
-    /// wants the flight code's cost measures it here.
+    /// As [`Simulation::step`], and returns the wall time the flight software's tick took (its
+    /// round trip over a link): under the lockstep clock the scheduler's own execution times
+    /// read zero, so a driver that wants the flight code's cost measures it here.
     pub fn step_timed(&mut self) -> std::time::Duration {
-        self.clock.set(self.plant.time());
-        let start = std::time::Instant::now();
-        let frame = self.fsw.tick(&self.clock, &self.sensors);
-        let took = start.elapsed();
-        if let Some(frame) = frame {
-            self.frame = frame;
+        let now = self.plant.time();
+        let lost = self.dropouts.iter().any(|(a, b)| *a <= now && now < *b);
+        let wire = self.sensors.to_wire();
+        let sensors = if lost {
+            self.stats.dropped += 1;
+            None
+        } else {
+            self.digest.add(&wire);
+            Some((&self.sensors, &wire))
+        };
+        let took = if self.failed.is_none() {
+            let start = std::time::Instant::now();
+            let r = self.flight.tick(now, sensors, &self.uplink, &mut self.out);
+            let took = start.elapsed();
+            match r {
+                Ok(()) => {
+                    let sent = self.uplink.len().min(fsw::node::MAX_UPLINK);
+                    self.uplink.drain(..sent);
+                    if let Some((frame, wire)) = &self.out.actuators {
+                        self.digest.add(wire);
+                        self.frame = *frame;
+                    }
+                }
+                Err(e) => {
+                    // Without a flight computer the plant's drivers fall back to everything off.
+                    self.failed = Some(e);
+                    self.frame = ActuatorFrame::SAFE;
+                    self.out.events.clear();
+                    self.out.responses.clear();
+                }
+            }
+            took
+        } else {
+            std::time::Duration::ZERO
+        };
+        let t = took.as_secs_f64();
+        self.stats.round_trips.push(t);
+        if t > self.plant.dt() {
+            self.stats.late += 1;
         }
         self.sensors = self.plant.step(&self.frame);
         took
+    }
+
+    /// Ends the run with the flight computer: its own summary when it keeps one (a link).
+    pub fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
+        if self.failed.is_some() {
+            return Ok(None);
+        }
+        self.flight.finish()
     }
 
     /// Steps until `t` (plant clock).

@@ -23,6 +23,12 @@ fn scenario() -> Scenario {
     s
 }
 
+/// The flight software, which these tests fly in this process.
+fn fsw(sim: &Simulation) -> &fsw::exec::FlightSoftware<fsw::control::ArlController> {
+    sim.local()
+        .expect("the flight software runs in this process")
+}
+
 fn settle_to(sim: &mut Simulation, mode: Mode) {
     sim.run_until(Instant::EPOCH + Duration::from_millis(200));
     sim.command(&Command::SetMode { mode: Mode::Idle });
@@ -31,7 +37,7 @@ fn settle_to(sim: &mut Simulation, mode: Mode) {
     sim.command(&Command::set_station_point(start));
     sim.command(&Command::SetMode { mode });
     sim.run_until(Instant::EPOCH + Duration::from_millis(800));
-    assert_eq!(sim.fsw.mode(), mode, "mode reached");
+    assert_eq!(sim.flight().mode, mode, "mode reached");
 }
 
 #[test]
@@ -50,12 +56,12 @@ fn station_keeping_holds_the_base_while_the_arms_move() {
             let b = truth.state.base;
             worst_p = worst_p.max((b.x - goal.x).hypot(b.y - goal.y));
             worst_th = worst_th.max(wrap(b.theta - goal.theta).abs());
-            let est = sim.fsw.controller().telemetry().base;
+            let est = fsw(&sim).controller().telemetry().base;
             worst_est = worst_est.max((est.x - b.x).hypot(est.y - b.y));
         }
     }
     let truth = sim.plant.truth();
-    let tlm = sim.fsw.controller().telemetry();
+    let tlm = fsw(&sim).controller().telemetry();
     println!(
         "station keeping, 5–30 s: base within {:.2} mm and {:.3}°, estimate within {:.2} mm; \
          gas {:.4} kg; tip error at the end {:.2} mm",
@@ -69,7 +75,7 @@ fn station_keeping_holds_the_base_while_the_arms_move() {
         } * 1e3
     );
     assert_eq!(
-        sim.fsw.mode(),
+        sim.flight().mode,
         Mode::StationKeep,
         "no fault response on the way"
     );
@@ -99,7 +105,7 @@ fn free_floating_tips_track_circles() {
         n += 1;
         if sim.time() >= Instant::EPOCH + Duration::from_secs(5) && n % 4 == 0 {
             let truth = sim.plant.truth();
-            let tlm = sim.fsw.controller().telemetry();
+            let tlm = fsw(&sim).controller().telemetry();
             for a in 0..2 {
                 let d = tlm.tip_desired.expect("tips flown");
                 let e = (truth.tips[a][0] - d[a][0]).hypot(truth.tips[a][1] - d[a][1]);
@@ -118,7 +124,7 @@ fn free_floating_tips_track_circles() {
         worst * 1e3,
     );
     assert_eq!(
-        sim.fsw.mode(),
+        sim.flight().mode,
         Mode::EndpointTrack,
         "no fault response on the way"
     );
@@ -155,7 +161,7 @@ fn vision_tracks_a_drifting_object() {
         n += 1;
         if sim.time() >= Instant::EPOCH + Duration::from_secs(3) && n % 10 == 0 {
             let truth = sim.plant.object_state(0).unwrap();
-            let track = sim.fsw.controller().telemetry().objects[0].expect("object tracked");
+            let track = fsw(&sim).controller().telemetry().objects[0].expect("object tracked");
             let p = track.pose;
             worst_p = worst_p.max((p.x - truth.pose.x).hypot(p.y - truth.pose.y));
             worst_v = worst_v.max(
@@ -201,7 +207,7 @@ fn closed_chain_carry_squeezes_as_commanded() {
         mode: Mode::Capture,
     });
     sim.run_until(Instant::EPOCH + Duration::from_secs(4));
-    assert_eq!(sim.fsw.mode(), Mode::TwoArmCarry, "both grippers seated");
+    assert_eq!(sim.flight().mode, Mode::TwoArmCarry, "both grippers seated");
     let squeeze = 2.0;
     sim.command(&Command::SetSqueeze { force: squeeze });
     let (mut sum, mut n, mut worst_passive) = (0.0, 0usize, 0.0f64);
@@ -218,7 +224,7 @@ fn closed_chain_carry_squeezes_as_commanded() {
                 worst_at = t.time.as_secs_f64();
             }
             n += 1;
-            let c = sim.fsw.controller().telemetry();
+            let c = fsw(&sim).controller().telemetry();
             assert!(c.holding);
             assert!(
                 (c.arms.internal_force - squeeze).abs() < 1e-9,

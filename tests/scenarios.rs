@@ -113,7 +113,14 @@ fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
     while !run.done() {
         run.step();
         let t = run.sim.time().as_secs_f64();
-        let c = run.sim.fsw.controller().estimate().robot.configuration();
+        let c = run
+            .sim
+            .local()
+            .expect("in process")
+            .controller()
+            .estimate()
+            .robot
+            .configuration();
         if seen.last().is_none_or(|(_, last)| *last != c) {
             seen.push((t, c));
         }

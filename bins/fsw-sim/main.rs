@@ -2,7 +2,10 @@
 //! it by the scenario's pass/fail criteria, and log the run for Foxglove.
 //!
 //! Exit status: 0 every criterion met; 1 a criterion failed; 2 bad arguments, scenario or robot
-//! file; 3 the log could not be written; 130 interrupted (Ctrl-C), the log finished cleanly.
+//! file; 3 the log could not be written; 4 the flight computer could not be started or its link
+//! failed; 130 interrupted (Ctrl-C), the log finished cleanly.
+
+mod flight;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -29,6 +32,7 @@ macro_rules! out {
 const EXIT_FAILED: u8 = 1;
 const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_LOG: u8 = 3;
+const EXIT_LINK: u8 = 4;
 const EXIT_INTERRUPTED: u8 = 130;
 
 /// Fly a scenario: flight software and simulated robot in lockstep at 1 kHz.
@@ -75,6 +79,24 @@ struct Args {
     /// Robot description to use instead of the built-in assets/robot.toml.
     #[arg(long, value_name = "PATH")]
     robot: Option<PathBuf>,
+
+    /// Where the flight software runs: in this process, in an fsw-node process over a socket,
+    /// or on the emulated Cortex-M7 under QEMU.
+    #[arg(long, value_enum, default_value = "inproc")]
+    fsw: flight::Where,
+
+    /// The socket to the flight computer process (--fsw process).
+    #[arg(long, value_enum, default_value = "udp")]
+    link: flight::Link,
+
+    /// Fly against a flight computer already listening at ADDR (udp:HOST:PORT or unix:PATH),
+    /// e.g. one started with `fsw-node --listen udp:127.0.0.1:4000`.
+    #[arg(long, value_name = "ADDR")]
+    connect: Option<String>,
+
+    /// The fsw-node executable for --fsw process (default: beside fsw-sim).
+    #[arg(long, value_name = "PATH")]
+    node: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -130,7 +152,19 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         seed: args.seed,
         duration: args.duration,
     };
-    let mut run = Run::new(file, &spec, &opts).map_err(|e| bad(e.to_string()))?;
+    let placement = flight::placement(
+        args.fsw,
+        args.link,
+        args.connect.as_deref(),
+        args.node.clone(),
+    )
+    .map_err(bad)?;
+    let mut run = Run::placed(file, &spec, &opts, &placement).map_err(|e| match e {
+        freeflyer::run::RunError::Sim(freeflyer::sim::SimError::Link(l)) => {
+            (EXIT_LINK, format!("the flight computer: {l}"))
+        }
+        e => bad(e.to_string()),
+    })?;
 
     if !args.no_log {
         let path = args
@@ -197,7 +231,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         let t = run.sim.time();
         if t.as_nanos().is_multiple_of(100_000_000) {
             let frac = t.as_secs_f64() / run.end().as_secs_f64();
-            let mode = mode_name(run.sim.fsw.mode());
+            let mode = mode_name(run.sim.flight().mode);
             match &bar {
                 Some(b) => {
                     b.set_position(t.as_nanos() / 1_000_000);
@@ -219,11 +253,17 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         b.finish_and_clear();
     }
     let wall_s = started.elapsed().as_secs_f64();
-    let interrupted = !run.done();
+    let interrupted = run.sim.time() < run.end() && run.sim.link_error().is_none();
+    let finished = run.finish();
     let report = run.report(interrupted);
     print_summary(&report, wall_s);
 
-    let mut code = if interrupted {
+    let mut code = if report.link_error.is_some() || finished.is_err() {
+        if let Err(e) = &finished {
+            eprintln!("fsw-sim: the flight computer did not end the run cleanly: {e}");
+        }
+        EXIT_LINK
+    } else if interrupted {
         EXIT_INTERRUPTED
     } else if report.passed() {
         0
@@ -338,6 +378,9 @@ fn print_summary(r: &Report, wall_s: f64) {
             "  {} downlinked events could not be read with the event dictionary",
             r.undecodable_events
         );
+    }
+    for line in flight::summary_lines(r) {
+        out!("{line}");
     }
     out!();
     out!("  rate group   scheduler max exec   slips   fsw tick max (wall, measured)");

@@ -1,0 +1,143 @@
+//! The flight software in its own process: the same scenario and seed give the same frames
+//! (digest) and the same log, message for message except `/telemetry/host_timing`, whether the
+//! flight software runs in this process or in `fsw-node` over a UDP or a Unix datagram socket on
+//! this machine; the flight computer's own digest agrees, and its process has ended.
+
+use std::path::{Path, PathBuf};
+
+use freeflyer::link::{LinkKind, Placement};
+use freeflyer::logging::{RunLog, TOPIC_HOST_TIMING};
+use freeflyer::run::{Report, Run, RunOptions};
+use freeflyer::scenario::ScenarioFile;
+use plant::RobotSpec;
+
+/// A scratch file under the target directory, removed on drop.
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let _ = std::fs::create_dir_all(&dir);
+    Scratch(dir.join(format!("hil-{name}-{}.mcap", std::process::id())))
+}
+
+fn node() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_fsw-node"))
+}
+
+/// Flies `scenario` with seed 1 where `placement` says, logged to `path`.
+fn fly(scenario: &str, placement: &Placement, path: &Path) -> Report {
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let file = ScenarioFile::builtin(scenario).unwrap().unwrap();
+    let log = RunLog::create(path, &file, &spec, plant::ROBOT_TOML, 1, true).unwrap();
+    let opts = RunOptions {
+        seed: 1,
+        duration: None,
+    };
+    let mut run = Run::placed(file, &spec, &opts, placement).unwrap();
+    let pid = run.sim.flight_pid();
+    assert_eq!(pid.is_some(), *placement != Placement::InProcess);
+    run.attach_log(log);
+    run.run_to_end();
+    run.finish().unwrap();
+    let report = run.report(false);
+    let log = run.take_log().unwrap();
+    log.verdict(&report);
+    assert_eq!(log.finish().unwrap().dropped, 0);
+    drop(run);
+    if let Some(pid) = pid {
+        // Ended and reaped: the flight computer process is gone.
+        #[cfg(target_os = "linux")]
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "flight computer process {pid} still there"
+        );
+    }
+    report
+}
+
+/// Every message of the log but the wall-clock one: (topic, log time, bytes).
+fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic != TOPIC_HOST_TIMING)
+        .map(|m| (m.channel.topic.clone(), m.log_time, m.data.to_vec()))
+        .collect()
+}
+
+fn same_run_every_way(scenario: &str) {
+    let here = scratch(&format!("{scenario}-inproc"));
+    let inproc = fly(scenario, &Placement::InProcess, &here.0);
+    assert!(inproc.passed(), "{scenario} passes in process");
+    assert!(inproc.remote.is_none());
+    let expected = messages(&here.0);
+    assert!(expected.len() > 1000, "{} messages", expected.len());
+    for link in [LinkKind::Udp, LinkKind::Unix] {
+        let there = scratch(&format!("{scenario}-{link:?}"));
+        let placement = Placement::Process { link, node: node() };
+        let r = fly(scenario, &placement, &there.0);
+        assert_eq!(
+            format!("{:016x}", r.digest),
+            format!("{:016x}", inproc.digest),
+            "{scenario} over {link:?}: digest"
+        );
+        let remote = r.remote.expect("the flight computer's summary");
+        assert_eq!(
+            remote.digest, r.digest,
+            "the flight computer saw the same frames"
+        );
+        assert_eq!(remote.ticks, (r.simulated * 1000.0).round() as u64);
+        assert_eq!((remote.refused, remote.lost), (0, 0));
+        assert_eq!(
+            r.outcomes, inproc.outcomes,
+            "{scenario} over {link:?}: criteria"
+        );
+        let got = messages(&there.0);
+        assert_eq!(
+            got.len(),
+            expected.len(),
+            "{scenario} over {link:?}: message count"
+        );
+        if let Some(i) = (0..got.len()).find(|&i| got[i] != expected[i]) {
+            panic!(
+                "{scenario} over {link:?}: message {i} differs: {} at {} ns",
+                got[i].0, got[i].1
+            );
+        }
+    }
+}
+
+#[test]
+fn station_keep_flies_the_same_in_process_and_over_udp_and_unix_sockets() {
+    same_run_every_way("station-keep");
+}
+
+#[test]
+fn two_arm_carry_flies_the_same_in_process_and_over_udp_and_unix_sockets() {
+    same_run_every_way("two-arm-carry");
+}
+
+#[test]
+fn a_flight_computer_that_is_not_there_is_reported_not_waited_for() {
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let file = ScenarioFile::builtin("station-keep").unwrap().unwrap();
+    let missing = Placement::Process {
+        link: LinkKind::Udp,
+        node: PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("no-such-fsw-node"),
+    };
+    let e = match Run::placed(file, &spec, &RunOptions::default(), &missing) {
+        Ok(_) => panic!("a run without its flight computer"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("no-such-fsw-node") && e.contains("fsw-node"),
+        "{e}"
+    );
+}
