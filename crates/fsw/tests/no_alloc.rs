@@ -22,6 +22,10 @@ use fsw::exec::{
 use fsw::fdir::FdirConfig;
 use fsw::hw::{GripperSwitches, JOINT_COUNT, ObjectSighting, Pose2, SensorFrame};
 use fsw::modes::Mode;
+use fsw::node::{
+    FlightConfig, MAX_MESSAGE, NoMeter, Node, RunSummary, TickMessage, Transport, decode_reply,
+    encode_stop,
+};
 use fsw::params::ParamId;
 use fsw::thrusters::{ThrusterGeometry, Wrench};
 use fsw::time::{Clock, Instant, LockstepClock};
@@ -338,6 +342,112 @@ impl<C: Controller> Harness<C> {
     }
 }
 
+/// The plant's side of a link, made up as it goes without allocating: the config message, then
+/// `ticks` tick messages (sensor frames from a stand-in world, the station script's packets, a
+/// frame lost every 500 ticks), then a stop; the replies are read back and counted.
+struct ScriptedLink {
+    config: [u8; MAX_MESSAGE],
+    config_len: usize,
+    script: Vec<(u64, [u8; 24], usize)>,
+    sent: u64,
+    ticks: u64,
+    replies: u64,
+    frames: u64,
+    events: u64,
+    done: bool,
+}
+
+impl Transport for ScriptedLink {
+    type Error = ();
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, ()> {
+        if self.sent == 0 {
+            self.sent = 1;
+            buf[..self.config_len].copy_from_slice(&self.config[..self.config_len]);
+            return Ok(self.config_len);
+        }
+        let k = self.sent - 1;
+        self.sent += 1;
+        if k == self.ticks {
+            return encode_stop(buf).map_err(|_| ());
+        }
+        let stamp = Instant::from_nanos(k * 1_000_000);
+        let mut sensors = SensorFrame {
+            seq: k as u32 + 1,
+            stamp,
+            tank_pressure_adc: 2000,
+            battery_voltage_adc: 1200,
+            joint_angle_adc: [(k % 1000) as i16, 0, -((k % 700) as i16), 5],
+            ..SensorFrame::default()
+        };
+        sensors.vision.seq = (k / 40) as u32;
+        sensors.vision.stamp = Instant::from_nanos(k / 40 * 40_000_000);
+        sensors.vision.base = Some(Pose2 {
+            x: 0.002 * libm::sin(k as f64 * 1e-3),
+            y: 0.0,
+            theta: 0.001,
+        });
+        let wire = sensors.to_wire();
+        let mut uplink = [[0u8; PACKET_LEN]; 1];
+        let mut n = 0;
+        for (t, bytes, len) in &self.script {
+            if *t == k && *len == PACKET_LEN {
+                uplink[0].copy_from_slice(&bytes[..PACKET_LEN]);
+                n = 1;
+            }
+        }
+        TickMessage {
+            stamp,
+            sensors: (k % 500 != 499).then_some(&wire[..]),
+            uplink: &uplink[..n],
+        }
+        .encode(buf)
+        .map_err(|_| ())
+    }
+    fn send(&mut self, msg: &[u8]) -> Result<(), ()> {
+        if let Ok(r) = decode_reply(msg) {
+            self.replies += 1;
+            self.frames += u64::from(r.actuators.is_some());
+            self.events += (r.events.len() / fsw::events::EVENT_LEN) as u64;
+        } else if RunSummary::decode(msg).is_ok() {
+            self.done = true;
+        }
+        Ok(())
+    }
+}
+
+/// The flight computer's loop ([`Node::serve`]) from its configuration to the stop, with the
+/// counter on; returns the allocations seen, the link and the summary.
+fn count_node_allocations() -> (usize, ScriptedLink, RunSummary) {
+    let geometry = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
+    let config = FlightConfig {
+        epoch: Instant::EPOCH,
+        jets: *geometry.thrusters(),
+        calibration: TEST_CALIBRATION,
+        fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
+        params: heapless::Vec::new(),
+        control: ControlConfig::new(dynamics::arl::ArlParams::representative()),
+    };
+    let mut link = ScriptedLink {
+        config: [0; MAX_MESSAGE],
+        config_len: 0,
+        script: Harness::<ArlController>::station_script(),
+        sent: 0,
+        ticks: 40_000,
+        replies: 0,
+        frames: 0,
+        events: 0,
+        done: false,
+    };
+    link.config_len = config.encode(&mut link.config).unwrap();
+    let mut node = Box::new(Node::new());
+    ALLOCS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    let summary = node.serve(&mut link, &mut NoMeter);
+    COUNTING.store(false, Ordering::SeqCst);
+    let allocs = ALLOCS.load(Ordering::SeqCst);
+    (allocs, link, summary.unwrap())
+}
+
 /// Runs 40 000 base ticks with the counter on; returns the allocations seen.
 fn count_allocations<C: Controller>(
     h: &mut Harness<C>,
@@ -446,7 +556,21 @@ fn main() {
     );
     let ok_capture = allocs_capture == 0 && flew_all;
 
-    let ok = ok_stub && ok_arl && ok_capture;
+    // The flight computer's whole loop, as fsw-node and the firmware run it: booting from the
+    // config message, every tick message decoded, every reply encoded.
+    let (allocs_node, link, summary) = count_node_allocations();
+    println!(
+        "no_alloc (flight computer loop): {} replies, {} actuator frames, {} events, {} sensor frames lost, done {}: {} allocations",
+        link.replies, link.frames, link.events, summary.lost, link.done, allocs_node
+    );
+    let ok_node = allocs_node == 0
+        && link.done
+        && link.replies == 40_000
+        && link.frames == 40_000
+        && summary.lost == 79
+        && link.events > 0;
+
+    let ok = ok_stub && ok_arl && ok_capture && ok_node;
     let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
     println!("test no_alloc_stand_in_controller ... {}", verdict(ok_stub));
     println!("test no_alloc_arl_controller ... {}", verdict(ok_arl));
@@ -454,8 +578,13 @@ fn main() {
         "test no_alloc_capture_and_carry ... {}",
         verdict(ok_capture)
     );
-    let passed = usize::from(ok_stub) + usize::from(ok_arl) + usize::from(ok_capture);
-    println!("{passed} passed, {} failed", 3 - passed);
+    println!(
+        "test no_alloc_flight_computer_loop ... {}",
+        verdict(ok_node)
+    );
+    let passed =
+        usize::from(ok_stub) + usize::from(ok_arl) + usize::from(ok_capture) + usize::from(ok_node);
+    println!("{passed} passed, {} failed", 4 - passed);
     if !ok {
         std::process::exit(1);
     }
