@@ -464,6 +464,11 @@ impl Owned {
         self.child.id()
     }
 
+    /// Whether it has ended.
+    pub fn exited(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(Some(_)))
+    }
+
     /// Waits up to `grace` for it to end, then kills it.
     pub fn end(&mut self, grace: WallDuration) {
         let until = std::time::Instant::now() + grace;
@@ -787,9 +792,7 @@ pub fn start(
                 _dir: dir,
             }))
         }
-        Placement::Qemu { .. } => Err(LinkError::Start(
-            "the emulated board is not supported by this build".into(),
-        )),
+        Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config),
     }
 }
 

@@ -1,8 +1,214 @@
-//! The flight software on the emulated Cortex-M7.
+//! The flight software on the emulated Cortex-M7: the firmware (`bins/fsw-firmware`, its own
+//! workspace, built for `thumbv7em-none-eabihf` with `-C target-cpu=cortex-m7`) booted on
+//! QEMU's `mps2-an500`, talking over semihosting file I/O on two FIFOs in a scratch directory
+//! (`fsw.in` to the board, `fsw.out` from it). QEMU runs with `-icount shift=0`: the board's
+//! virtual time is its instruction count, which the firmware reads back as its cost per tick.
 
-use crate::link::Placement;
+use std::fs::{File, OpenOptions};
+use std::path::{Path, PathBuf};
+use std::process::{Command as Process, Stdio};
+use std::sync::mpsc;
+use std::time::Duration as WallDuration;
 
-/// The placement for `--fsw qemu`.
-pub fn placement() -> Result<Placement, String> {
-    Err("--fsw qemu: the firmware is not part of this build yet".into())
+use fsw::node::FlightConfig;
+
+use crate::link::{FlightComputer, LinkError, Linked, Owned, Placement, ScratchDir, Stream};
+
+/// The QEMU machine: an MPS2 board with the AN500 image, a Cortex-M7 with a double-precision
+/// FPU.
+pub const MACHINE: &str = "mps2-an500";
+
+/// The firmware package's directory in this source tree.
+pub fn firmware_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("bins/fsw-firmware")
+}
+
+/// `qemu-system-arm` on the `PATH`, if there is one.
+pub fn find_qemu() -> Option<PathBuf> {
+    let name = format!("qemu-system-arm{}", std::env::consts::EXE_SUFFIX);
+    std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join(&name))
+            .find(|p| p.is_file())
+    })
+}
+
+/// Builds the firmware (a no-op when it is up to date) and returns its ELF image.
+pub fn build_firmware() -> Result<PathBuf, String> {
+    let dir = firmware_dir();
+    if !dir.join("Cargo.toml").is_file() {
+        return Err(format!(
+            "the firmware's sources are not at {} (this fsw-sim was built from another tree)",
+            dir.display()
+        ));
+    }
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = Process::new(cargo)
+        .args([
+            "build",
+            "--release",
+            "--locked",
+            "--message-format=json-render-diagnostics",
+        ])
+        .current_dir(&dir)
+        .stdin(Stdio::null())
+        .stderr(Stdio::inherit())
+        .output()
+        .map_err(|e| format!("cannot run cargo to build the firmware: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "the firmware did not build (cargo: {}); it needs `rustup target add \
+             thumbv7em-none-eabihf`",
+            out.status
+        ));
+    }
+    // The one compiler artifact with an executable is the firmware's ELF.
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines()
+        .filter(|l| l.contains("\"reason\":\"compiler-artifact\""))
+        .find_map(|l| {
+            let at = l.find("\"executable\":\"")? + "\"executable\":\"".len();
+            let end = l[at..].find('"')?;
+            Some(PathBuf::from(&l[at..at + end]))
+        })
+        .ok_or_else(|| "cargo built the firmware but named no executable".to_string())
+}
+
+/// The placement `--fsw qemu` asks for: QEMU found, the firmware built.
+pub fn placement(firmware: Option<PathBuf>) -> Result<Placement, String> {
+    let qemu = find_qemu().ok_or(
+        "--fsw qemu: qemu-system-arm is not on the PATH (Debian: apt-get install qemu-system-arm)",
+    )?;
+    let firmware = match firmware {
+        Some(f) => f,
+        None => build_firmware().map_err(|e| format!("--fsw qemu: {e}"))?,
+    };
+    Ok(Placement::Qemu { qemu, firmware })
+}
+
+/// The flight computer behind the FIFOs, with the directory that holds them.
+struct OnBoard {
+    inner: Linked<Stream<File, File>>,
+    _dir: ScratchDir,
+}
+
+impl FlightComputer for OnBoard {
+    fn tick(
+        &mut self,
+        stamp: fsw::time::Instant,
+        sensors: Option<(&fsw::hw::SensorFrame, &[u8; fsw::hw::SENSOR_WIRE_LEN])>,
+        uplink: &[[u8; fsw::cmd::PACKET_LEN]],
+        out: &mut crate::link::TickOutput,
+    ) -> Result<(), LinkError> {
+        self.inner.tick(stamp, sensors, uplink, out)
+    }
+    fn finish(&mut self) -> Result<Option<fsw::node::RunSummary>, LinkError> {
+        self.inner.finish()
+    }
+    fn local(&self) -> Option<&fsw::exec::FlightSoftware<fsw::control::ArlController>> {
+        None
+    }
+    fn describe(&self) -> String {
+        self.inner.describe()
+    }
+    fn pid(&self) -> Option<u32> {
+        self.inner.pid()
+    }
+}
+
+fn mkfifo(p: &Path) -> Result<(), LinkError> {
+    let ok = Process::new("mkfifo")
+        .arg(p)
+        .status()
+        .map_err(|e| LinkError::Io(format!("cannot run mkfifo for {}", p.display()), e))?;
+    if ok.success() {
+        Ok(())
+    } else {
+        Err(LinkError::Start(format!(
+            "mkfifo {} failed ({ok})",
+            p.display()
+        )))
+    }
+}
+
+/// Boots `firmware` under `qemu` and configures it with `config`.
+pub fn start(
+    qemu: &Path,
+    firmware: &Path,
+    config: &FlightConfig,
+) -> Result<Box<dyn FlightComputer>, LinkError> {
+    let dir = ScratchDir::new("qemu")?;
+    let (to_board, from_board) = (dir.0.join("fsw.in"), dir.0.join("fsw.out"));
+    mkfifo(&to_board)?;
+    mkfifo(&from_board)?;
+    // The board's console (semihosting) goes to our standard error.
+    let console = std::io::stderr()
+        .lock()
+        .as_fd_clone()
+        .map_err(|e| LinkError::Io("cannot share standard error".into(), e))?;
+    let child = Process::new(qemu)
+        .args(["-machine", MACHINE, "-cpu", "cortex-m7"])
+        .args(["-display", "none", "-monitor", "none", "-serial", "none"])
+        .args(["-semihosting-config", "enable=on,target=native"])
+        .args(["-icount", "shift=0"])
+        .arg("-kernel")
+        .arg(firmware)
+        .current_dir(&dir.0)
+        .stdin(Stdio::null())
+        .stdout(console)
+        .spawn()
+        .map_err(|e| LinkError::Io(format!("cannot start {}", qemu.display()), e))?;
+    let mut board = Owned::new(child, "emulated board (QEMU)");
+    // Opening a FIFO blocks until the other end opens it: in a thread, so that a board that
+    // never comes up is noticed.
+    let (tx, rx) = mpsc::channel();
+    {
+        let (to_board, from_board) = (to_board.clone(), from_board.clone());
+        std::thread::spawn(move || {
+            let w = OpenOptions::new().write(true).open(&to_board);
+            let r = w.and_then(|w| File::open(&from_board).map(|r| (r, w)));
+            let _ = tx.send(r);
+        });
+    }
+    let deadline = std::time::Instant::now() + crate::link::ANSWER_TIMEOUT;
+    let (r, w) = loop {
+        match rx.recv_timeout(WallDuration::from_millis(20)) {
+            Ok(files) => {
+                break files.map_err(|e| LinkError::Io("cannot open the FIFOs".into(), e))?;
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                if board.exited() || std::time::Instant::now() > deadline {
+                    // Unblock the opener thread before giving up: open the ends it waits on.
+                    let _ = OpenOptions::new().read(true).write(true).open(&to_board);
+                    let _ = OpenOptions::new().read(true).write(true).open(&from_board);
+                    board.end(WallDuration::ZERO);
+                    return Err(LinkError::Start(
+                        "the emulated board did not open its link (QEMU ended or hung)".into(),
+                    ));
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(LinkError::Start("the FIFO opener ended".into()));
+            }
+        }
+    };
+    let what = format!(
+        "QEMU {MACHINE} (Cortex-M7, pid {}) over semihosting FIFOs",
+        board.pid()
+    );
+    let inner = Linked::start(Stream { rx: r, tx: w }, config, what, Some(board))?;
+    Ok(Box::new(OnBoard { inner, _dir: dir }))
+}
+
+/// Shares a standard stream as a child's.
+trait AsFdClone {
+    fn as_fd_clone(&self) -> std::io::Result<Stdio>;
+}
+
+#[cfg(unix)]
+impl AsFdClone for std::io::StderrLock<'_> {
+    fn as_fd_clone(&self) -> std::io::Result<Stdio> {
+        use std::os::fd::AsFd;
+        Ok(Stdio::from(self.as_fd().try_clone_to_owned()?))
+    }
 }

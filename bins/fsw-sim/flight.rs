@@ -31,6 +31,7 @@ pub fn placement(
     link: Link,
     connect: Option<&str>,
     node: Option<PathBuf>,
+    firmware: Option<PathBuf>,
 ) -> Result<Placement, String> {
     if let Some(at) = connect {
         let at: Endpoint = at.parse().map_err(|e| format!("--connect {e}"))?;
@@ -45,7 +46,7 @@ pub fn placement(
             },
             node: node.unwrap_or_else(node_beside_me),
         },
-        Where::Qemu => freeflyer::qemu::placement()?,
+        Where::Qemu => freeflyer::qemu::placement(firmware)?,
     })
 }
 

@@ -97,6 +97,10 @@ struct Args {
     /// The fsw-node executable for --fsw process (default: beside fsw-sim).
     #[arg(long, value_name = "PATH")]
     node: Option<PathBuf>,
+
+    /// The firmware image for --fsw qemu (default: bins/fsw-firmware, built if needed).
+    #[arg(long, value_name = "PATH")]
+    firmware: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -157,6 +161,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         args.link,
         args.connect.as_deref(),
         args.node.clone(),
+        args.firmware.clone(),
     )
     .map_err(bad)?;
     let mut run = Run::placed(file, &spec, &opts, &placement).map_err(|e| match e {

@@ -1,0 +1,269 @@
+//! The flight computer on a board: the same `FlightSoftware<ArlController>` and the same loop
+//! as `fsw-node` ([`fsw::node::Node`]), built for the Cortex-M7 (`thumbv7em-none-eabihf`,
+//! `-C target-cpu=cortex-m7`: double precision in the FPU), booting on QEMU's `mps2-an500`.
+//!
+//! The link is semihosting file I/O on two host FIFOs, `fsw.in` (the plant's messages) and
+//! `fsw.out` (the flight computer's), opened relative to QEMU's working directory. A semihosting
+//! call stops the guest until the host answers, so each tick waits for its sensor frame:
+//! lockstep with no clock of its own.
+//!
+//! There is no allocator: nothing in the flight software needs one, and the link would fail if
+//! anything did. The cost of each base tick is measured on SysTick; under QEMU's `-icount
+//! shift=0` virtual time advances one nanosecond per instruction, so SysTick counts
+//! instructions, in units measured at boot on a loop of known length.
+
+#![no_std]
+#![no_main]
+
+use core::cell::UnsafeCell;
+use core::panic::PanicInfo;
+
+use cortex_m_rt::entry;
+use fsw::exec::FAST;
+use fsw::node::{Meter, MeterFigures, Node, Transport};
+use fsw::sched::DueSet;
+
+mod semihosting {
+    //! The few ARM semihosting calls the firmware makes (`bkpt 0xAB`).
+
+    const SYS_OPEN: usize = 0x01;
+    const SYS_WRITE0: usize = 0x04;
+    const SYS_WRITE: usize = 0x05;
+    const SYS_READ: usize = 0x06;
+    const SYS_EXIT: usize = 0x18;
+    /// `ADP_Stopped_ApplicationExit`: QEMU exits with status 0.
+    const EXIT_OK: usize = 0x20026;
+    /// `ADP_Stopped_RunTimeErrorUnknown`: QEMU exits with status 1.
+    const EXIT_ERROR: usize = 0x20023;
+    /// fopen mode "rb".
+    pub const READ: usize = 1;
+    /// fopen mode "wb".
+    pub const WRITE: usize = 5;
+
+    fn call(op: usize, arg: usize) -> usize {
+        let mut r0 = op;
+        // SAFETY: the semihosting trap reads the block `arg` points to (valid for the call,
+        // built by the callers below) and returns in r0; it touches no other guest state.
+        unsafe {
+            core::arch::asm!("bkpt #0xab", inout("r0") r0, in("r1") arg, options(nostack));
+        }
+        r0
+    }
+
+    /// Opens the host file `path` (NUL-terminated) in `mode`; its handle, `None` if refused.
+    pub fn open(path: &[u8], mode: usize) -> Option<usize> {
+        let len = path.len().saturating_sub(1);
+        let args = [path.as_ptr() as usize, mode, len];
+        let h = call(SYS_OPEN, args.as_ptr() as usize);
+        (h as isize >= 0).then_some(h)
+    }
+
+    /// Writes all of `bytes` to `handle`; `false` if the host wrote less.
+    pub fn write(handle: usize, bytes: &[u8]) -> bool {
+        let args = [handle, bytes.as_ptr() as usize, bytes.len()];
+        call(SYS_WRITE, args.as_ptr() as usize) == 0
+    }
+
+    /// Reads exactly `buf.len()` bytes from `handle`; `false` at end of file or on error.
+    pub fn read_exact(handle: usize, buf: &mut [u8]) -> bool {
+        let mut at = 0;
+        while at < buf.len() {
+            let want = buf.len() - at;
+            let args = [handle, buf[at..].as_mut_ptr() as usize, want];
+            // The call returns the bytes it did not read; all of them means end of file.
+            let left = call(SYS_READ, args.as_ptr() as usize);
+            if left >= want {
+                return false;
+            }
+            at += want - left;
+        }
+        true
+    }
+
+    /// Prints a NUL-terminated message on the host's console.
+    pub fn print(message: &[u8]) {
+        call(SYS_WRITE0, message.as_ptr() as usize);
+    }
+
+    /// Ends the emulation: QEMU exits 0 when `ok`, 1 otherwise.
+    pub fn exit(ok: bool) -> ! {
+        loop {
+            call(SYS_EXIT, if ok { EXIT_OK } else { EXIT_ERROR });
+        }
+    }
+}
+
+/// The link: one message at a time from `fsw.in`, one to `fsw.out`, framed by the length in
+/// each message's header.
+struct Fifos {
+    rx: usize,
+    tx: usize,
+}
+
+/// What failed on the link.
+#[derive(Debug)]
+enum LinkFault {
+    /// The host closed its end, or a read failed.
+    Read,
+    /// A message's header gives a length that is not a message's.
+    Length,
+    /// A write failed.
+    Write,
+}
+
+impl Transport for Fifos {
+    type Error = LinkFault;
+
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkFault> {
+        let mut header = [0u8; fsw::node::HEADER_LEN];
+        if !semihosting::read_exact(self.rx, &mut header) {
+            return Err(LinkFault::Read);
+        }
+        let n = fsw::node::declared_length(&header);
+        if n < header.len() + 4 || n > buf.len() {
+            return Err(LinkFault::Length);
+        }
+        buf[..header.len()].copy_from_slice(&header);
+        if !semihosting::read_exact(self.rx, &mut buf[header.len()..n]) {
+            return Err(LinkFault::Read);
+        }
+        Ok(n)
+    }
+
+    fn send(&mut self, msg: &[u8]) -> Result<(), LinkFault> {
+        if semihosting::write(self.tx, msg) {
+            Ok(())
+        } else {
+            Err(LinkFault::Write)
+        }
+    }
+}
+
+mod systick {
+    //! SysTick as a free-running 24-bit down-counter on the processor clock.
+
+    const CSR: *mut u32 = 0xE000_E010 as *mut u32;
+    const RVR: *mut u32 = 0xE000_E014 as *mut u32;
+    const CVR: *mut u32 = 0xE000_E018 as *mut u32;
+    /// The counter's range.
+    pub const MASK: u32 = 0x00FF_FFFF;
+
+    /// Starts the counter: full range, processor clock, no interrupt.
+    pub fn start() {
+        // SAFETY: SysTick's architectural registers on every Armv7-M core; nothing else in
+        // this firmware uses SysTick.
+        unsafe {
+            RVR.write_volatile(MASK);
+            CVR.write_volatile(0);
+            CSR.write_volatile(0b101);
+        }
+    }
+
+    /// The current count.
+    pub fn now() -> u32 {
+        // SAFETY: as above; a read has no side effect.
+        unsafe { CVR.read_volatile() & MASK }
+    }
+
+    /// Counts from `earlier` to `later` (it counts down, and wraps).
+    pub fn elapsed(earlier: u32, later: u32) -> u32 {
+        earlier.wrapping_sub(later) & MASK
+    }
+}
+
+/// Instructions per SysTick count, from a loop of 2 000 000 instructions (`subs`, `bne`); 0
+/// when SysTick does not advance (no instruction counting).
+fn instructions_per_count() -> u64 {
+    const LOOPS: u32 = 1_000_000;
+    let start = systick::now();
+    // SAFETY: a register-only countdown loop.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, #1",
+            "bne 2b",
+            n = inout(reg) LOOPS => _,
+            options(nomem, nostack)
+        );
+    }
+    let counts = u64::from(systick::elapsed(start, systick::now()));
+    if counts == 0 {
+        return 0;
+    }
+    (2 * u64::from(LOOPS) + counts / 2) / counts
+}
+
+/// Instructions per base tick with the fast group due, from SysTick.
+struct TickMeter {
+    per_count: u64,
+    start: u32,
+    figures: MeterFigures,
+}
+
+impl Meter for TickMeter {
+    fn start(&mut self) {
+        self.start = systick::now();
+    }
+
+    fn stop(&mut self, due: DueSet) {
+        let counts = systick::elapsed(self.start, systick::now());
+        if self.per_count == 0 || !due.contains(FAST) {
+            return;
+        }
+        let n = u64::from(counts) * self.per_count;
+        let f = &mut self.figures;
+        f.ticks += 1;
+        f.total += n;
+        f.max = f.max.max(n);
+    }
+
+    fn figures(&self) -> MeterFigures {
+        self.figures
+    }
+}
+
+/// The flight computer's state, in RAM from boot (`Node::new` is a constant).
+struct Slot(UnsafeCell<Node>);
+
+// SAFETY: one core, no interrupts that touch it; `main` takes the only reference.
+unsafe impl Sync for Slot {}
+
+static NODE: Slot = Slot(UnsafeCell::new(Node::new()));
+
+#[entry]
+fn main() -> ! {
+    systick::start();
+    let per_count = instructions_per_count();
+    semihosting::print(b"fsw-firmware: Cortex-M7 up; opening fsw.in and fsw.out\n\0");
+    let (Some(rx), Some(tx)) = (
+        semihosting::open(b"fsw.in\0", semihosting::READ),
+        semihosting::open(b"fsw.out\0", semihosting::WRITE),
+    ) else {
+        semihosting::print(b"fsw-firmware: the host's FIFOs cannot be opened\n\0");
+        semihosting::exit(false);
+    };
+    // SAFETY: the only reference to NODE, taken once here.
+    let node = unsafe { &mut *NODE.0.get() };
+    let mut link = Fifos { rx, tx };
+    let mut meter = TickMeter {
+        per_count,
+        start: 0,
+        figures: MeterFigures::default(),
+    };
+    match node.serve(&mut link, &mut meter) {
+        Ok(_) => {
+            semihosting::print(b"fsw-firmware: run done\n\0");
+            semihosting::exit(true)
+        }
+        Err(_) => {
+            semihosting::print(b"fsw-firmware: the run ended on a link or configuration error\n\0");
+            semihosting::exit(false)
+        }
+    }
+}
+
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    semihosting::print(b"fsw-firmware: panic\n\0");
+    semihosting::exit(false)
+}
