@@ -367,6 +367,15 @@ impl Run {
             placement,
         )
         .map_err(|e| sim_error(&file, e))?;
+        let mut sim = sim;
+        let at = |t: f64| Instant::from_nanos((t * 1e9).round() as u64);
+        sim.set_dropouts(
+            file.link
+                .dropouts
+                .iter()
+                .map(|d| (at(d.start), at(d.end)))
+                .collect(),
+        );
         let i = file.plant.initial.base;
         Ok(Self {
             sim,

@@ -98,6 +98,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),
+    (
+        "link-loss",
+        include_str!("../assets/scenarios/link-loss.toml"),
+    ),
 ];
 
 /// The scenario run when none is named.
@@ -142,6 +146,27 @@ pub struct ControlOverrides {
     /// Duration of the centre-of-mass slew (s).
     #[serde(default, deserialize_with = "opt_s")]
     pub slew_duration: Option<f64>,
+}
+
+/// Faults of the link between the plant and the flight software (`[link]`).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkFaults {
+    /// Windows in which the plant's sensor frames are lost on their way to the flight software.
+    #[serde(default)]
+    pub dropouts: Vec<Dropout>,
+}
+
+/// A window of lost sensor frames: from `start` (inclusive) to `end` (exclusive), in s.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dropout {
+    /// First base tick without a frame (s).
+    #[serde(deserialize_with = "units::s")]
+    pub start: f64,
+    /// First base tick with frames again (s).
+    #[serde(deserialize_with = "units::s")]
+    pub end: f64,
 }
 
 /// What a timeline entry does.
@@ -414,6 +439,8 @@ pub struct ScenarioFile {
     pub plant: Scenario,
     /// Controller settings for this run.
     pub control: ControlOverrides,
+    /// Faults of the link to the flight software.
+    pub link: LinkFaults,
     /// Ground actions in time order.
     pub timeline: Vec<TimedAction>,
     /// Pass/fail criteria.
@@ -435,6 +462,8 @@ struct RawFile {
     plant: Scenario,
     #[serde(default)]
     control: ControlOverrides,
+    #[serde(default)]
+    link: LinkFaults,
     /// Timeline entries as tables: `at` and one action key, read against the command
     /// dictionary one by one.
     #[serde(default)]
@@ -575,12 +604,25 @@ impl ScenarioFile {
                 ));
             }
         }
+        for (k, d) in raw.link.dropouts.iter().enumerate() {
+            if !(d.start >= 0.0 && d.start < d.end && d.end <= raw.duration) {
+                return Err(err(
+                    source,
+                    format!("link.dropouts[{k}]"),
+                    format!(
+                        "{} s to {} s: must be a window inside the run (0 to {} s), start before end",
+                        d.start, d.end, raw.duration
+                    ),
+                ));
+            }
+        }
         Ok(ScenarioFile {
             name: raw.name,
             description: raw.description,
             duration: raw.duration,
             plant: raw.plant,
             control: raw.control,
+            link: raw.link,
             timeline,
             criteria,
             source: source.to_string(),

@@ -125,6 +125,25 @@ fn two_arm_carry_flies_the_same_in_process_and_over_udp_and_unix_sockets() {
 }
 
 #[test]
+fn link_loss_over_udp_is_the_in_process_run_and_the_flight_computer_counts_the_lost_frames() {
+    let here = scratch("link-loss-inproc");
+    let inproc = fly("link-loss", &Placement::InProcess, &here.0);
+    let there = scratch("link-loss-udp");
+    let placement = Placement::Process {
+        link: LinkKind::Udp,
+        node: node(),
+    };
+    let r = fly("link-loss", &placement, &there.0);
+    assert!(r.passed(), "detected, safed, recovered");
+    assert_eq!(r.digest, inproc.digest);
+    assert_eq!(r.outcomes, inproc.outcomes);
+    let remote = r.remote.expect("the flight computer's summary");
+    assert_eq!((remote.lost, remote.refused), (200, 0));
+    assert_eq!(r.link.dropped, 200);
+    assert_eq!(messages(&there.0), messages(&here.0));
+}
+
+#[test]
 fn a_flight_computer_that_is_not_there_is_reported_not_waited_for() {
     let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
     let file = ScenarioFile::builtin("station-keep").unwrap().unwrap();

@@ -139,6 +139,23 @@ fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
 }
 
 #[test]
+fn link_loss_is_detected_safed_and_recovered_on_command() {
+    let r = fly("link-loss", None);
+    assert_passes(&r);
+    assert_eq!(r.link.dropped, 200, "200 ms of frames lost");
+    assert_eq!(r.event_counts.get("link_loss"), Some(&1));
+}
+
+#[test]
+fn a_link_dropout_outside_the_run_is_refused() {
+    let text = "name = \"x\"\ndescription = \"d\"\nduration = 5.0\n\
+                [[link.dropouts]]\nstart = 4.0\nend = 6.0\n";
+    let e = ScenarioFile::from_toml_str(text, "mine.toml").unwrap_err();
+    assert_eq!(e.field, "link.dropouts[0]");
+    assert!(e.reason.contains("inside the run"), "{e}");
+}
+
+#[test]
 fn gripper_miss_is_detected_and_answered() {
     assert_passes(&fly("gripper-miss", None));
 }

@@ -394,6 +394,9 @@ events! {
     GripperMiss = 16, "gripper_miss", Warning, 1000 ms,
         "gripper {gripper} reached full stroke without seating; its drive was released",
         { gripper: u8 };
+    /// No fresh sensor frame from the I/O link for longer than the timeout (the frame's age, s).
+    LinkLoss = 17, "link_loss", Critical, 1000 ms,
+        "no fresh sensor frame: the last one is {age} s old", { age: f32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -647,7 +650,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 17] {
+    fn every_event() -> [EventArgs; 18] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -697,6 +700,7 @@ mod tests {
                 mode: Mode::TwoArmCarry,
             },
             GripperMiss { gripper: 1 },
+            LinkLoss { age: 0.25 },
         ]
     }
 

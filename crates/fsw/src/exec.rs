@@ -492,7 +492,14 @@ impl<C: Controller> FlightSoftware<C> {
             }
         }
         let slot = rel.tick.saturating_sub(self.schedule_tick);
-        let valves = if self.mode().thrusters_enabled() && slot < SLOTS as u64 {
+        // A frame older than the link timeout is no ground to act on: valves shut and motors
+        // at zero from this tick, before FDIR's next sample takes the mode to Safe.
+        let stale =
+            now.seconds_since(self.io.sensors.stamp) > self.io.params.get(ParamId::LinkTimeout);
+        if stale {
+            self.frame.motor_dac = [0; JOINT_COUNT];
+        }
+        let valves = if self.mode().thrusters_enabled() && slot < SLOTS as u64 && !stale {
             self.schedule.slot(slot as usize)
         } else {
             0
@@ -636,6 +643,7 @@ impl<C: Controller> FlightSoftware<C> {
             accel_expected: self.status.accel_expected,
             accel_observed: self.status.accel_observed,
             new_slips: slips - self.slips_seen.min(slips),
+            sensor_age: now.seconds_since(self.io.sensors.stamp),
         };
         self.slips_seen = slips;
         self.verdict = self
@@ -822,6 +830,7 @@ pub const TEST_CALIBRATION: Calibration = Calibration {
 mod tests {
     use super::*;
     use crate::cmd::encode;
+    use crate::events::EventId;
     use crate::time::LockstepClock;
 
     fn config() -> FswConfig {
@@ -856,6 +865,9 @@ mod tests {
             ..SensorFrame::default()
         };
         s.vision.seq = (k / 40) as u32;
+        // Sampled at its tick (epoch 0, 1 kHz), as the plant's are.
+        s.stamp = Instant::from_nanos(k * 1_000_000);
+        s.seq = k as u32;
         s
     }
 
@@ -881,6 +893,83 @@ mod tests {
             let _ = out.push_back(f);
         }
         out.iter().copied().collect()
+    }
+
+    /// Sensor frames that stop coming: the actuators off from the first tick the frame is older
+    /// than the link timeout (20 ms), link loss evented and Safe at the next FDIR sample,
+    /// latched; with the frames back, the ground clears the fault and the mode can be left.
+    #[test]
+    fn a_lost_link_shuts_the_actuators_at_once_and_goes_safe_until_cleared() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = |seq| encode(seq, &Command::SetMode { mode: Mode::Idle });
+        let keep = encode(
+            2,
+            &Command::SetMode {
+                mode: Mode::StationKeep,
+            },
+        );
+        run(&mut fsw, &mut clock, 0, 400, &[(150, idle(1)), (250, keep)]);
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        while fsw.pop_response().is_some() {}
+        while fsw.events_mut().pop().is_some() {}
+        // The last frame to arrive was sampled at tick 399.
+        let last = sensors(399);
+        for k in 400..600 {
+            clock.set(fsw.next_release_time());
+            let f = fsw.tick(&clock, &last).unwrap();
+            if k <= 415 {
+                assert_eq!(f.motor_dac, [500, -200, 2000, 0], "tick {k}: still fresh");
+            }
+            if k >= 425 {
+                assert_eq!((f.valves, f.motor_dac), (0, [0; 4]), "tick {k}: stale");
+            }
+            // The FDIR sample at tick 502 sees a frame 103 ms old.
+            let want = if k < 502 {
+                Mode::StationKeep
+            } else {
+                Mode::Safe
+            };
+            assert_eq!(fsw.mode(), want, "tick {k}");
+        }
+        // (The stand-in controller's 5 N·m saturates the torque limit too.)
+        let mut link = None;
+        while let Some(e) = fsw.events_mut().pop() {
+            if e.id() == EventId::LinkLoss {
+                assert!(link.replace(e).is_none(), "one link loss event");
+            }
+        }
+        let e = link.expect("link loss evented");
+        assert_eq!(e.time, Instant::from_nanos(502_000_000));
+        assert!(matches!(e.args, EventArgs::LinkLoss { age } if (age - 0.103).abs() < 1e-6));
+        // Frames again from tick 600: the fault stays latched until cleared.
+        run(
+            &mut fsw,
+            &mut clock,
+            600,
+            850,
+            &[
+                (610, idle(3)),
+                (650, encode(4, &Command::ClearFaults {})),
+                (750, idle(5)),
+            ],
+        );
+        assert!(matches!(
+            fsw.pop_response(),
+            Some(Response::Nak(Rejection {
+                seq: Some(3),
+                reason: Reject::Mode(crate::modes::ModeReject::FaultLatched)
+            }))
+        ));
+        assert!(matches!(
+            fsw.pop_response(),
+            Some(Response::Ack { seq: 4, .. })
+        ));
+        assert!(matches!(
+            fsw.pop_response(),
+            Some(Response::Ack { seq: 5, .. })
+        ));
+        assert_eq!(fsw.mode(), Mode::Idle);
     }
 
     #[test]

@@ -19,6 +19,7 @@
 //! | gas low | tank pressure `< GasLowPressure` | degrade |
 //! | thruster anomaly | `‖a_expected − a_observed‖ > ThrusterAnomalyAccel` | Safe |
 //! | cycle slips | new slips in each of `persistence` samples | Safe |
+//! | link loss | the sensor frame is older than `LinkTimeout` (frames missing or stale) | Safe |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
@@ -145,10 +146,12 @@ pub enum MonitorId {
     ThrusterAnomaly = 5,
     /// Persistent cycle slips.
     CycleSlips = 6,
+    /// No fresh sensor frame from the I/O link.
+    LinkLoss = 7,
 }
 
 /// Number of monitors.
-pub const MONITOR_COUNT: usize = 7;
+pub const MONITOR_COUNT: usize = 8;
 
 impl MonitorId {
     /// Every monitor, in index order.
@@ -160,6 +163,7 @@ impl MonitorId {
         MonitorId::GasLow,
         MonitorId::ThrusterAnomaly,
         MonitorId::CycleSlips,
+        MonitorId::LinkLoss,
     ];
 
     /// The monitor for its index.
@@ -181,6 +185,7 @@ impl MonitorId {
             MonitorId::GasLow => "gas_low",
             MonitorId::ThrusterAnomaly => "thruster_anomaly",
             MonitorId::CycleSlips => "cycle_slips",
+            MonitorId::LinkLoss => "link_loss",
         }
     }
 
@@ -194,15 +199,17 @@ impl MonitorId {
             MonitorId::GasLow => EventId::GasLow,
             MonitorId::ThrusterAnomaly => EventId::ThrusterAnomaly,
             MonitorId::CycleSlips => EventId::SlipsPersistent,
+            MonitorId::LinkLoss => EventId::LinkLoss,
         }
     }
 
     /// What it asks for when tripped.
     pub const fn response(self) -> Response {
         match self {
-            MonitorId::EstimatorDivergence | MonitorId::ThrusterAnomaly | MonitorId::CycleSlips => {
-                Response::Safe
-            }
+            MonitorId::EstimatorDivergence
+            | MonitorId::ThrusterAnomaly
+            | MonitorId::CycleSlips
+            | MonitorId::LinkLoss => Response::Safe,
             _ => Response::Degrade,
         }
     }
@@ -226,11 +233,21 @@ pub struct FdirConfig {
 impl FdirConfig {
     /// Representative settings for a 10 Hz FDIR sample: joint-limit and vision 1 sample, torque
     /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
-    /// slips 3 (latched); the degrade monitors clear after 5 good samples.
+    /// slips 3 (latched), link loss 1 (latched); the degrade monitors clear after 5 good
+    /// samples.
     pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
         Self {
             joint_limits,
-            persistence: [(1, 5), (5, 5), (3, 0), (1, 5), (10, 0), (5, 0), (3, 0)],
+            persistence: [
+                (1, 5),
+                (5, 5),
+                (3, 0),
+                (1, 5),
+                (10, 0),
+                (5, 0),
+                (3, 0),
+                (1, 0),
+            ],
         }
     }
 }
@@ -256,6 +273,8 @@ pub struct FdirInputs {
     pub accel_observed: Option<[f64; 2]>,
     /// Cycle slips since the previous sample (all groups).
     pub new_slips: u64,
+    /// Age of the sensor frame in hand: the flight time now less its sampling time (s).
+    pub sensor_age: f64,
 }
 
 /// The outcome of one FDIR sample.
@@ -372,6 +391,12 @@ impl Fdir {
                     slips: x.new_slips.min(u64::from(u32::MAX)) as u32,
                 },
             ),
+            (
+                bad(x.sensor_age, p.get(ParamId::LinkTimeout)),
+                EventArgs::LinkLoss {
+                    age: x.sensor_age as f32,
+                },
+            ),
         ]
     }
 
@@ -430,6 +455,7 @@ mod tests {
             accel_expected: [0.01, 0.0],
             accel_observed: Some([0.011, 0.0]),
             new_slips: 0,
+            sensor_age: 0.0,
         }
     }
 
@@ -492,6 +518,7 @@ mod tests {
                 x.accel_observed = Some([-0.01, 0.0])
             }),
             (MonitorId::CycleSlips, |x| x.new_slips = 2),
+            (MonitorId::LinkLoss, |x| x.sensor_age = 0.5),
         ];
         for (id, inject) in faults {
             let mut f = fdir();

@@ -83,6 +83,9 @@ params! {
     ValveOpenDelay = 17, "s", 0.008, 0.0, 0.05;
     /// Valve closing delay, drive bit cleared to gas stopped (s); robot description: 6 ms.
     ValveCloseDelay = 18, "s", 0.006, 0.0, 0.05;
+    /// Age of the sensor frame beyond which the I/O link is lost (s): actuators off at once,
+    /// link loss evented and Safe at the next FDIR sample.
+    LinkTimeout = 19, "s", 0.02, 0.002, 1.0;
 }
 
 /// Number of parameters.
