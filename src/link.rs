@@ -31,6 +31,11 @@ use fsw::time::{Instant, LockstepClock};
 /// (lockstep): long enough for a loaded 2-core machine, short enough to notice a dead one.
 pub const ANSWER_TIMEOUT: WallDuration = WallDuration::from_secs(20);
 
+/// In real time, how long an answer may take before its tick is given up on (the actuators
+/// hold their last frame): five base ticks. An answer after the base tick but within this is
+/// late.
+pub const REALTIME_DEADLINE: WallDuration = WallDuration::from_millis(5);
+
 /// Why the link to the flight computer failed.
 #[derive(Debug)]
 pub enum LinkError {
@@ -97,14 +102,27 @@ pub struct TickOutput {
 /// A flight computer, wherever it runs.
 pub trait FlightComputer {
     /// Runs one base tick at plant time `stamp` on `sensors` (the frame and its wire form;
-    /// `None` when the frame was lost), after the command packets in `uplink`.
+    /// `None` when the frame was lost), after the command packets in `uplink`. `Ok(false)`: no
+    /// answer by the real-time deadline ([`FlightComputer::set_deadline`]); `out` is then
+    /// untouched.
     fn tick(
         &mut self,
         stamp: Instant,
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
         uplink: &[[u8; PACKET_LEN]],
         out: &mut TickOutput,
-    ) -> Result<(), LinkError>;
+    ) -> Result<bool, LinkError>;
+
+    /// Paced by the wall clock: an answer later than `deadline` is lost to its tick (and
+    /// thrown away when it comes); `None`: wait for every answer (lockstep).
+    fn set_deadline(&mut self, _deadline: Option<WallDuration>) -> Result<(), LinkError> {
+        Ok(())
+    }
+
+    /// Answers that came after their tick's deadline and were thrown away.
+    fn discarded(&self) -> u64 {
+        0
+    }
 
     /// Ends the run: the flight side's summary, when it keeps one.
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError>;
@@ -147,7 +165,7 @@ impl FlightComputer for InProcess {
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
         uplink: &[[u8; PACKET_LEN]],
         out: &mut TickOutput,
-    ) -> Result<(), LinkError> {
+    ) -> Result<bool, LinkError> {
         for p in uplink {
             self.fsw.uplink(p);
         }
@@ -170,7 +188,7 @@ impl FlightComputer for InProcess {
         while let Some(r) = self.fsw.pop_response() {
             out.responses.push(Some(r));
         }
-        Ok(())
+        Ok(true)
     }
 
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
@@ -503,6 +521,8 @@ pub struct LinkStats {
     pub round_trips: Vec<f64>,
     /// Ticks whose answer took longer than the base tick.
     pub late: u64,
+    /// Ticks with no answer by the real-time deadline (the actuators held their last frame).
+    pub lost: u64,
     /// Sensor frames not delivered (dropped by the scenario's link faults).
     pub dropped: u64,
 }
@@ -529,6 +549,34 @@ pub struct Linked<T: Transport<Error = LinkError>> {
     /// The process behind the link, when this side started it.
     child: Option<Owned>,
     finished: bool,
+    /// Real time: how long an answer may take.
+    deadline: Option<WallDuration>,
+    discarded: u64,
+}
+
+/// A transport whose receive can be given a timeout.
+pub trait Timed {
+    /// How long a receive waits (`None`: for ever).
+    fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError>;
+}
+
+impl Timed for Datagram {
+    fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError> {
+        Datagram::set_timeout(self, t)
+    }
+}
+
+impl<R: Read, W: Write> Timed for Stream<R, W> {
+    fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError> {
+        match t {
+            Some(t) if t < ANSWER_TIMEOUT => Err(LinkError::Start(
+                "the emulated board's FIFOs cannot be paced by the wall clock; fly it in \
+                 lockstep"
+                    .into(),
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 impl<T: Transport<Error = LinkError>> Linked<T> {
@@ -557,18 +605,20 @@ impl<T: Transport<Error = LinkError>> Linked<T> {
             rx,
             child,
             finished: false,
+            deadline: None,
+            discarded: 0,
         })
     }
 }
 
-impl<T: Transport<Error = LinkError>> FlightComputer for Linked<T> {
+impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
     fn tick(
         &mut self,
         stamp: Instant,
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
         uplink: &[[u8; PACKET_LEN]],
         out: &mut TickOutput,
-    ) -> Result<(), LinkError> {
+    ) -> Result<bool, LinkError> {
         // More packets than one message carries go in the ticks after (the flight side holds
         // no more than that between slow cycles anyway).
         let uplink = &uplink[..uplink.len().min(MAX_UPLINK)];
@@ -580,25 +630,38 @@ impl<T: Transport<Error = LinkError>> FlightComputer for Linked<T> {
         .encode(&mut self.tx)
         .map_err(LinkError::Message)?;
         self.link.send(&self.tx[..n])?;
-        let m = self.link.recv(&mut self.rx)?;
-        let reply = decode_reply(&self.rx[..m]).map_err(LinkError::Message)?;
-        out.actuators = match reply.actuators {
-            None => None,
-            Some(bytes) => {
-                let (frame, echoed) = ActuatorFrame::from_wire(bytes)
-                    .map_err(|e| LinkError::Message(MessageError::Frame(e)))?;
-                if echoed != stamp {
-                    return Err(LinkError::Stale(format!(
-                        "an actuator frame for {} ns in answer to the tick at {} ns",
-                        echoed.as_nanos(),
-                        stamp.as_nanos()
-                    )));
+        let (frame, reply) = loop {
+            let m = match self.link.recv(&mut self.rx) {
+                Ok(m) => m,
+                Err(LinkError::Timeout(_)) if self.deadline.is_some() => return Ok(false),
+                Err(e) => return Err(e),
+            };
+            let reply = decode_reply(&self.rx[..m]).map_err(LinkError::Message)?;
+            let frame = match reply.actuators {
+                None => None,
+                Some(bytes) => {
+                    let (frame, echoed) = ActuatorFrame::from_wire(bytes)
+                        .map_err(|e| LinkError::Message(MessageError::Frame(e)))?;
+                    if echoed < stamp && self.deadline.is_some() {
+                        // The late answer to a tick already given up on.
+                        self.discarded += 1;
+                        continue;
+                    }
+                    if echoed != stamp {
+                        return Err(LinkError::Stale(format!(
+                            "an actuator frame for {} ns in answer to the tick at {} ns",
+                            echoed.as_nanos(),
+                            stamp.as_nanos()
+                        )));
+                    }
+                    let mut wire = [0u8; ACTUATOR_WIRE_LEN];
+                    wire.copy_from_slice(bytes);
+                    Some((frame, wire))
                 }
-                let mut wire = [0u8; ACTUATOR_WIRE_LEN];
-                wire.copy_from_slice(bytes);
-                Some((frame, wire))
-            }
+            };
+            break (frame, reply);
         };
+        out.actuators = frame;
         out.report = reply.report;
         out.events.clear();
         for e in reply.events.chunks(EVENT_LEN) {
@@ -608,7 +671,16 @@ impl<T: Transport<Error = LinkError>> FlightComputer for Linked<T> {
         }
         out.responses.clear();
         out.responses.extend(responses(reply.responses));
-        Ok(())
+        Ok(true)
+    }
+
+    fn set_deadline(&mut self, deadline: Option<WallDuration>) -> Result<(), LinkError> {
+        self.deadline = deadline;
+        self.link.set_timeout(deadline.or(Some(ANSWER_TIMEOUT)))
+    }
+
+    fn discarded(&self) -> u64 {
+        self.discarded
     }
 
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
@@ -707,8 +779,14 @@ impl<F: FlightComputer> FlightComputer for WithScratch<F> {
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
         uplink: &[[u8; PACKET_LEN]],
         out: &mut TickOutput,
-    ) -> Result<(), LinkError> {
+    ) -> Result<bool, LinkError> {
         self.inner.tick(stamp, sensors, uplink, out)
+    }
+    fn set_deadline(&mut self, d: Option<WallDuration>) -> Result<(), LinkError> {
+        self.inner.set_deadline(d)
+    }
+    fn discarded(&self) -> u64 {
+        self.inner.discarded()
     }
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
         self.inner.finish()

@@ -43,6 +43,8 @@ const PATH_POINTS: usize = 500;
 const PLUME_PER_NEWTON: f64 = 0.15;
 /// Topic of the wall-clock measurements (the one topic that differs between identical runs).
 pub const TOPIC_HOST_TIMING: &str = "/telemetry/host_timing";
+/// Topic of the flight software's round trips and losses, logged in real time only (wall clock).
+pub const TOPIC_LINK: &str = "/telemetry/link";
 
 fn ns(t: f64) -> u64 {
     tools::ns_from_secs(t)
@@ -68,6 +70,23 @@ tools::telemetry_channel! {
     }
 }
 
+tools::telemetry_channel! {
+    /// `/telemetry/link`: the flight software's round trips on the wall clock and what was lost,
+    /// in real time only.
+    pub struct LinkTiming = (TOPIC_LINK, "freeflyer.LinkTiming") {
+        /// round trip of the last tick
+        round_trip: scalar, "s";
+        /// longest round trip since the previous sample
+        round_trip_max: scalar, "s";
+        /// ticks answered after their base tick, so far
+        late: scalar, "";
+        /// ticks not answered by the real-time deadline, so far
+        lost: scalar, "";
+        /// sensor frames the scenario's link faults dropped, so far
+        dropped: scalar, "";
+    }
+}
+
 struct Channels {
     base: ChannelOf<standard::BaseState>,
     joints: ChannelOf<standard::Joints<JOINT_COUNT>>,
@@ -78,6 +97,8 @@ struct Channels {
     mode: ChannelOf<ModeState>,
     timing: ChannelOf<standard::RateGroups>,
     host: ChannelOf<HostTiming>,
+    /// Real time only: lockstep runs stay the same message for message.
+    link: Option<ChannelOf<LinkTiming>>,
 }
 
 /// The log of one run.
@@ -125,6 +146,11 @@ impl RunLog {
             mode: logger.register_channel()?,
             timing: logger.register_channel()?,
             host: logger.register_channel()?,
+            link: if lockstep {
+                None
+            } else {
+                Some(logger.register_channel()?)
+            },
         };
         logger.write_run_metadata(&RunMetadata {
             scenario: file.name.clone(),
@@ -442,6 +468,21 @@ impl RunLog {
             };
             let r = self.logger.log_sample(t_ns, &self.ch.host, &host);
             self.keep(r);
+
+            if let Some(ch) = &self.ch.link {
+                let l = sim.link_stats();
+                let recent =
+                    &l.round_trips[l.round_trips.len().saturating_sub(TELEMETRY_EVERY as usize)..];
+                let link = LinkTiming {
+                    round_trip: recent.last().copied().unwrap_or(0.0),
+                    round_trip_max: recent.iter().copied().fold(0.0, f64::max),
+                    late: l.late as f64,
+                    lost: l.lost as f64,
+                    dropped: l.dropped as f64,
+                };
+                let r = self.logger.log_sample(t_ns, ch, &link);
+                self.keep(r);
+            }
         }
     }
 

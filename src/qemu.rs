@@ -99,8 +99,11 @@ impl FlightComputer for OnBoard {
         sensors: Option<(&fsw::hw::SensorFrame, &[u8; fsw::hw::SENSOR_WIRE_LEN])>,
         uplink: &[[u8; fsw::cmd::PACKET_LEN]],
         out: &mut crate::link::TickOutput,
-    ) -> Result<(), LinkError> {
+    ) -> Result<bool, LinkError> {
         self.inner.tick(stamp, sensors, uplink, out)
+    }
+    fn set_deadline(&mut self, d: Option<WallDuration>) -> Result<(), LinkError> {
+        self.inner.set_deadline(d)
     }
     fn finish(&mut self) -> Result<Option<fsw::node::RunSummary>, LinkError> {
         self.inner.finish()

@@ -222,6 +222,10 @@ pub struct LinkFigures {
     pub max: f64,
     /// Ticks answered later than the base tick.
     pub late: u64,
+    /// Ticks not answered by the real-time deadline (the actuators held their last frame).
+    pub lost: u64,
+    /// Late answers thrown away when they came.
+    pub discarded: u64,
     /// Sensor frames lost on the way (the scenario's link faults).
     pub dropped: u64,
 }
@@ -652,6 +656,8 @@ impl Run {
                     p99: l.quantile(0.99).unwrap_or(0.0),
                     max: l.round_trips.iter().copied().fold(0.0, f64::max),
                     late: l.late,
+                    lost: l.lost,
+                    discarded: self.sim.discarded(),
                     dropped: l.dropped,
                 }
             },

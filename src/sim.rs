@@ -240,6 +240,16 @@ impl Simulation {
         self.failed.as_ref()
     }
 
+    /// Paces the link by the wall clock: an answer later than `deadline` is lost to its tick.
+    pub fn set_deadline(&mut self, deadline: Option<std::time::Duration>) -> Result<(), LinkError> {
+        self.flight.set_deadline(deadline)
+    }
+
+    /// Late answers thrown away so far (real time over a link).
+    pub fn discarded(&self) -> u64 {
+        self.flight.discarded()
+    }
+
     /// Sensor frames are lost on the way to the flight software in each `[from, to)` window
     /// (plant clock).
     pub fn set_dropouts(&mut self, windows: Vec<(Instant, Instant)>) {
@@ -279,7 +289,16 @@ impl Simulation {
             let r = self.flight.tick(now, sensors, &self.uplink, &mut self.out);
             let took = start.elapsed();
             match r {
-                Ok(()) => {
+                Ok(false) => {
+                    // No answer in time: the actuators hold their last frame. The commands went
+                    // with the tick.
+                    let sent = self.uplink.len().min(fsw::node::MAX_UPLINK);
+                    self.uplink.drain(..sent);
+                    self.stats.lost += 1;
+                    self.out.events.clear();
+                    self.out.responses.clear();
+                }
+                Ok(true) => {
                     let sent = self.uplink.len().min(fsw::node::MAX_UPLINK);
                     self.uplink.drain(..sent);
                     if let Some((frame, wire)) = &self.out.actuators {

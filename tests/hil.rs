@@ -143,6 +143,118 @@ fn link_loss_over_udp_is_the_in_process_run_and_the_flight_computer_counts_the_l
     assert_eq!(messages(&there.0), messages(&here.0));
 }
 
+/// `fsw-sim --realtime --fsw process`: paced by the wall clock, it reports the round trips and
+/// logs them on `/telemetry/link`, which lockstep runs do not have.
+#[test]
+fn a_real_time_run_over_udp_reports_its_round_trips() {
+    let log = scratch("realtime");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
+        .args([
+            "--realtime",
+            "--fsw",
+            "process",
+            "--duration",
+            "0.5",
+            "--node",
+        ])
+        .arg(node())
+        .arg("--out")
+        .arg(&log.0)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.contains("round trip"))
+        .unwrap_or_else(|| panic!("no round trip figures:\n{text}"));
+    assert!(
+        line.contains("p50") && line.contains("p99") && line.contains("lost"),
+        "{line}"
+    );
+    assert!(text.contains("over udp:127.0.0.1:"), "{text}");
+    let bytes = std::fs::read(&log.0).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a finished log");
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    assert!(topics.contains(&"/telemetry/link"), "{topics:?}");
+    let lockstep = scratch("lockstep-no-link-topic");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
+        .args(["--duration", "0.5", "--out"])
+        .arg(&lockstep.0)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let bytes = std::fs::read(&lockstep.0).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a finished log");
+    assert!(
+        summary
+            .channels
+            .values()
+            .all(|c| c.topic != "/telemetry/link"),
+        "lockstep logs carry no wall-clock link channel"
+    );
+}
+
+/// A flight computer someone else started: `fsw-node --listen` serves two runs of
+/// `fsw-sim --connect` in a row, each with the in-process digest; the test ends it by its pid.
+#[test]
+fn fsw_sim_connects_to_a_flight_computer_started_by_someone_else() {
+    use std::io::BufRead;
+    /// Ends the node by its pid however the test ends.
+    struct Ended(std::process::Child);
+    impl Drop for Ended {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let node = std::process::Command::new(node())
+        .args(["--listen", "udp:127.0.0.1:0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut node = Ended(node);
+    let mut line = String::new();
+    std::io::BufReader::new(node.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let at = line
+        .trim()
+        .strip_prefix(freeflyer::link::LISTENING)
+        .unwrap_or_else(|| panic!("{line:?}"))
+        .to_string();
+    let digest = |extra: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
+            .args(["--no-log", "--duration", "1"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        assert_eq!(out.status.code(), Some(0), "{text}");
+        text.lines()
+            .find_map(|l| l.split("frame digest ").nth(1).map(str::to_string))
+            .unwrap_or_else(|| panic!("no digest:\n{text}"))
+    };
+    let inproc = digest(&[]);
+    let first = digest(&["--connect", &at]);
+    let second = digest(&["--connect", &at]);
+    let pid = node.0.id();
+    let still_serving = node.0.try_wait().unwrap().is_none();
+    drop(node);
+    assert!(still_serving, "fsw-node (pid {pid}) serves run after run");
+    assert_eq!(first, inproc);
+    assert_eq!(second, inproc);
+}
+
 #[test]
 fn a_flight_computer_that_is_not_there_is_reported_not_waited_for() {
     let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();

@@ -58,9 +58,14 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
     )];
     if let Some(s) = &r.remote {
         let agrees = if s.digest == r.digest {
-            "the same digest"
+            "the same digest".to_string()
+        } else if r.link.lost > 0 {
+            format!(
+                "a different digest, {} of its answers having missed their deadline",
+                r.link.lost
+            )
         } else {
-            "A DIFFERENT DIGEST"
+            "A DIFFERENT DIGEST".to_string()
         };
         out.push(format!(
             "  the flight computer ran {} ticks and computed {agrees} ({:016x}); sensor frames \
@@ -82,11 +87,14 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
     let l = &r.link;
     out.push(format!(
         "  flight tick round trip (wall): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; late (over \
-         1 ms) {}; sensor frames dropped by the scenario {}",
+         1 ms) {}, lost (no answer within 5 ms, real time only) {}, late answers thrown away {}; \
+         sensor frames dropped by the scenario {}",
         l.p50 * 1e6,
         l.p99 * 1e6,
         l.max * 1e6,
         l.late,
+        l.lost,
+        l.discarded,
         l.dropped
     ));
     if let Some(e) = &r.link_error {

@@ -189,6 +189,11 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         out!("logging to {}", shown.display());
         run.attach_log(log);
     }
+    if args.realtime {
+        run.sim
+            .set_deadline(Some(freeflyer::link::REALTIME_DEADLINE))
+            .map_err(|e| (EXIT_LINK, format!("the flight computer: {e}")))?;
+    }
 
     let stop = Arc::new(AtomicBool::new(false));
     {
