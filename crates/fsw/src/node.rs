@@ -245,10 +245,21 @@ impl fmt::Display for BootError {
                 id.spec().unit
             ),
             BootError::Unreadable(e) => write!(f, "the configuration could not be read: {e}"),
-            BootError::Remote(code, detail) => write!(
-                f,
-                "the flight computer refused its configuration (code {code}, detail {detail})"
-            ),
+            BootError::Remote(code, detail) => {
+                let why = match code {
+                    1 => "the thrusters do not work",
+                    2 => "the flight model cannot be built",
+                    3 => "the flight software cannot start",
+                    4 => "a parameter was refused",
+                    5 => "it could not read the message (a build of another layout?)",
+                    _ => "a reason this build does not know",
+                };
+                write!(f, "the flight computer refused its configuration: {why}")?;
+                match ParamId::from_u16(*detail) {
+                    Some(id) if *code == 4 => write!(f, " ({id})"),
+                    _ => Ok(()),
+                }
+            }
         }
     }
 }
