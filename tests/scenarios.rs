@@ -123,7 +123,14 @@ fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
     while !run.done() {
         run.step();
         let t = run.sim.time().as_secs_f64();
-        let c = run.sim.fsw.controller().estimate().robot.configuration();
+        let c = run
+            .sim
+            .local()
+            .expect("in process")
+            .controller()
+            .estimate()
+            .robot
+            .configuration();
         if seen.last().is_none_or(|(_, last)| *last != c) {
             seen.push((t, c));
         }
@@ -139,6 +146,23 @@ fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
     assert!((1.1..1.4).contains(&seen[1].0), "{seen:?}");
     assert!((10.0..11.0).contains(&seen[2].0), "{seen:?}");
     assert_passes(&run.report(false));
+}
+
+#[test]
+fn link_loss_is_detected_safed_and_recovered_on_command() {
+    let r = fly("link-loss", None);
+    assert_passes(&r);
+    assert_eq!(r.link.dropped, 200, "200 ms of frames lost");
+    assert_eq!(r.event_counts.get("link_loss"), Some(&1));
+}
+
+#[test]
+fn a_link_dropout_outside_the_run_is_refused() {
+    let text = "name = \"x\"\ndescription = \"d\"\nduration = 5.0\n\
+                [[link.dropouts]]\nstart = 4.0\nend = 6.0\n";
+    let e = ScenarioFile::from_toml_str(text, "mine.toml").unwrap_err();
+    assert_eq!(e.field, "link.dropouts[0].end");
+    assert!(e.reason.contains("at most the run's duration (5 s)"), "{e}");
 }
 
 #[test]

@@ -21,6 +21,7 @@
 //! | cycle slips | new slips in each of `persistence` samples | Safe |
 //! | battery low | battery voltage `< BatteryLowVoltage` (a brown-out) | Safe |
 //! | RVDT stuck | a joint's angle off its integrated rate by `> RvdtResidualLimit`; isolated to the joint furthest off | degrade: that joint's angle from its rate |
+//! | link loss | the sensor frame is older than `LinkTimeout` (frames missing or stale) | Safe |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
@@ -151,10 +152,12 @@ pub enum MonitorId {
     BatteryLow = 7,
     /// A joint's RVDT stuck.
     RvdtStuck = 8,
+    /// No fresh sensor frame from the I/O link.
+    LinkLoss = 9,
 }
 
 /// Number of monitors.
-pub const MONITOR_COUNT: usize = 9;
+pub const MONITOR_COUNT: usize = 10;
 
 impl MonitorId {
     /// Every monitor, in index order.
@@ -168,6 +171,7 @@ impl MonitorId {
         MonitorId::CycleSlips,
         MonitorId::BatteryLow,
         MonitorId::RvdtStuck,
+        MonitorId::LinkLoss,
     ];
 
     /// The monitor for its index.
@@ -191,6 +195,7 @@ impl MonitorId {
             MonitorId::CycleSlips => "cycle_slips",
             MonitorId::BatteryLow => "battery_low",
             MonitorId::RvdtStuck => "rvdt_stuck",
+            MonitorId::LinkLoss => "link_loss",
         }
     }
 
@@ -206,6 +211,7 @@ impl MonitorId {
             MonitorId::CycleSlips => EventId::SlipsPersistent,
             MonitorId::BatteryLow => EventId::BatteryLow,
             MonitorId::RvdtStuck => EventId::RvdtStuck,
+            MonitorId::LinkLoss => EventId::LinkLoss,
         }
     }
 
@@ -215,7 +221,8 @@ impl MonitorId {
             MonitorId::EstimatorDivergence
             | MonitorId::ThrusterAnomaly
             | MonitorId::CycleSlips
-            | MonitorId::BatteryLow => Response::Safe,
+            | MonitorId::BatteryLow
+            | MonitorId::LinkLoss => Response::Safe,
             _ => Response::Degrade,
         }
     }
@@ -240,7 +247,8 @@ impl FdirConfig {
     /// Representative settings for a 10 Hz FDIR sample: joint-limit and vision 1 sample, torque
     /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
     /// slips 3 (latched), battery 3 (latched: a brown-out is not trusted to recover by itself),
-    /// RVDT 2 (latched: the joint stays on its rate until the ground clears it); the other
+    /// RVDT 2 (latched: the joint stays on its rate until the ground clears it), link loss 1
+    /// (latched); the other
     /// degrade monitors clear after 5 good samples.
     pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
         Self {
@@ -255,6 +263,7 @@ impl FdirConfig {
                 (3, 0),
                 (3, 0),
                 (2, 0),
+                (1, 0),
             ],
         }
     }
@@ -285,6 +294,8 @@ pub struct FdirInputs {
     pub battery_voltage: f64,
     /// Each joint's RVDT against its integrated rate (rad), from the estimator.
     pub rvdt_residual: [f64; JOINT_COUNT],
+    /// Age of the sensor frame in hand: the flight time now less its sampling time (s).
+    pub sensor_age: f64,
 }
 
 /// The outcome of one FDIR sample.
@@ -420,6 +431,12 @@ impl Fdir {
                     },
                 )
             },
+            (
+                bad(x.sensor_age, p.get(ParamId::LinkTimeout)),
+                EventArgs::LinkLoss {
+                    age: x.sensor_age as f32,
+                },
+            ),
         ]
     }
 
@@ -500,6 +517,7 @@ mod tests {
             new_slips: 0,
             battery_voltage: 24.0,
             rvdt_residual: [0.001, -0.002, 0.0, 0.001],
+            sensor_age: 0.0,
         }
     }
 
@@ -564,6 +582,7 @@ mod tests {
             (MonitorId::CycleSlips, |x| x.new_slips = 2),
             (MonitorId::BatteryLow, |x| x.battery_voltage = 19.5),
             (MonitorId::RvdtStuck, |x| x.rvdt_residual[2] = -0.03),
+            (MonitorId::LinkLoss, |x| x.sensor_age = 0.5),
         ];
         for (id, inject) in faults {
             let mut f = fdir();

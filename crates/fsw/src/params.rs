@@ -89,6 +89,9 @@ params! {
     /// Disagreement of a joint's RVDT with its integrated rate, over the estimator's 3 s window,
     /// beyond which the RVDT is judged stuck (rad).
     RvdtResidualLimit = 20, "rad", 0.02, 0.001, 1.0;
+    /// Age of the sensor frame beyond which the I/O link is lost (s): actuators off at once,
+    /// link loss evented and Safe at the next FDIR sample.
+    LinkTimeout = 21, "s", 0.02, 0.002, 1.0;
 }
 
 /// Number of parameters.
