@@ -47,8 +47,9 @@ const EXIT_LINK: u8 = 4;
 /// finished; `fsw-sim recover` completes one left by a kill.
 ///
 /// Exit status: 0 no criterion failed, 1 a criterion failed, 2 bad arguments or files,
-/// 3 log write error (whatever the criteria), 128 + the signal after SIGINT (130), SIGTERM (143)
-/// or SIGHUP (129); the log is then finished cleanly.
+/// 3 log write error (whatever the criteria), 4 the flight computer could not be started or its
+/// link failed, 128 + the signal after SIGINT (130), SIGTERM (143) or SIGHUP (129); the log is
+/// then finished cleanly.
 #[derive(Parser, Debug)]
 #[command(
     name = "fsw-sim",

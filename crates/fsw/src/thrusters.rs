@@ -347,12 +347,32 @@ pub struct Choice {
     pub cost: f64,
 }
 
+/// `n(p)`, the valves a pattern opens, as a real: a table, because a Cortex-M7 has no
+/// population-count instruction and the allocation search weighs gas for up to 1 024 candidate
+/// patterns per fast cycle.
+const OPEN_VALVES: [f64; PATTERN_COUNT] = {
+    let mut t = [0.0; PATTERN_COUNT];
+    let mut p = 0;
+    while p < PATTERN_COUNT {
+        t[p] = (p as u8).count_ones() as f64;
+        p += 1;
+    }
+    t
+};
+
+/// One pattern's wrench and demand-free cost, side by side: the search reads both for every
+/// candidate, and 32 bytes make its index a shift.
+#[derive(Clone, Copy, Debug)]
+struct PatternEntry {
+    wrench: Wrench,
+    /// `c(p) = ‖W(p)‖²_Q + w_gas n(p)`.
+    base_cost: f64,
+}
+
 /// The 256 pattern wrenches and demand-free costs, computed once.
 #[derive(Clone, Debug)]
 pub struct PatternTable {
-    wrench: [Wrench; PATTERN_COUNT],
-    /// `c(p) = ‖W(p)‖²_Q + w_gas n(p)`.
-    base_cost: [f64; PATTERN_COUNT],
+    entries: [PatternEntry; PATTERN_COUNT],
     weights: AllocWeights,
     /// Largest |component| any pattern reaches, per axis (N, N, N·m).
     reach: Wrench,
@@ -361,20 +381,23 @@ pub struct PatternTable {
 impl PatternTable {
     /// Precomputes every pattern's wrench and demand-free cost.
     pub fn new(g: &ThrusterGeometry, weights: AllocWeights) -> Self {
-        let mut wrench = [Wrench::ZERO; PATTERN_COUNT];
-        let mut base_cost = [0.0; PATTERN_COUNT];
+        let mut entries = [PatternEntry {
+            wrench: Wrench::ZERO,
+            base_cost: 0.0,
+        }; PATTERN_COUNT];
         let mut reach = Wrench::ZERO;
         for p in 0..PATTERN_COUNT {
             let w = g.pattern_wrench(p as u8);
-            wrench[p] = w;
-            base_cost[p] = weights.norm2(w) + weights.gas * f64::from((p as u8).count_ones());
+            entries[p] = PatternEntry {
+                wrench: w,
+                base_cost: weights.norm2(w) + weights.gas * OPEN_VALVES[p],
+            };
             reach.fx = reach.fx.max(libm::fabs(w.fx));
             reach.fy = reach.fy.max(libm::fabs(w.fy));
             reach.tz = reach.tz.max(libm::fabs(w.tz));
         }
         Self {
-            wrench,
-            base_cost,
+            entries,
             weights,
             reach,
         }
@@ -387,7 +410,7 @@ impl PatternTable {
 
     /// Pattern `p`'s wrench.
     pub fn wrench(&self, p: u8) -> Wrench {
-        self.wrench[usize::from(p)]
+        self.entries[usize::from(p)].wrench
     }
 
     /// Largest |component| any pattern reaches, per axis.
@@ -397,10 +420,13 @@ impl PatternTable {
 
     /// `J(p)` against `demand`, from the precomputed terms.
     pub fn cost(&self, p: u8, demand: Wrench) -> f64 {
-        let w = self.wrench[usize::from(p)];
+        let PatternEntry {
+            wrench: w,
+            base_cost,
+        } = self.entries[usize::from(p)];
         let q = &self.weights;
         let cross = q.force * (w.fx * demand.fx + w.fy * demand.fy) + q.torque * w.tz * demand.tz;
-        self.base_cost[usize::from(p)] - 2.0 * cross + q.norm2(demand)
+        base_cost - 2.0 * cross + q.norm2(demand)
     }
 
     /// The cheapest of all 256 patterns (lowest pattern number on a tie).
@@ -420,37 +446,39 @@ impl PatternTable {
     /// form `J = c(p) − 2 W(p)ᵀ Q D + ‖D‖²_Q + gas_adjust · n(p)` (`gas_adjust` shifts the gas
     /// weight from the table's).
     fn best_in(&self, demand: Wrench, base: u8, free: u8, gas_adjust: f64) -> Choice {
-        let free = free & !base;
         let q = &self.weights;
+        // Twice the weighted demand: `2 (a b) = (2 a) b` exactly in binary floating point, so
+        // the cost is bit for bit `c(p) − 2 W(p)ᵀ Q D` with one multiplication less.
         let (dx, dy, dt) = (
-            q.force * demand.fx,
-            q.force * demand.fy,
-            q.torque * demand.tz,
+            2.0 * (q.force * demand.fx),
+            2.0 * (q.force * demand.fy),
+            2.0 * (q.torque * demand.tz),
         );
-        let mut best = Choice {
-            pattern: base,
-            cost: f64::INFINITY,
-        };
+        // Word-sized pattern arithmetic: no narrowing after every step.
+        let base = usize::from(base);
+        let free = usize::from(free) & !base;
+        let (mut best_p, mut best_c) = (base, f64::INFINITY);
         // Subsets of `free` in ascending order: 0, then (s − free) & free until it wraps to 0.
-        let mut sub = 0u8;
+        let mut sub = 0usize;
         loop {
             let p = base | sub;
-            let w = &self.wrench[usize::from(p)];
-            let c = self.base_cost[usize::from(p)] - 2.0 * (w.fx * dx + w.fy * dy + w.tz * dt)
-                + gas_adjust * f64::from(p.count_ones());
-            if c < best.cost {
-                best = Choice {
-                    pattern: p,
-                    cost: c,
-                };
+            let e = &self.entries[p & (PATTERN_COUNT - 1)];
+            let w = &e.wrench;
+            let c = e.base_cost - (w.fx * dx + w.fy * dy + w.tz * dt)
+                + gas_adjust * OPEN_VALVES[p & (PATTERN_COUNT - 1)];
+            if c < best_c {
+                best_p = p;
+                best_c = c;
             }
             sub = sub.wrapping_sub(free) & free;
             if sub == 0 {
                 break;
             }
         }
-        best.cost += q.norm2(demand);
-        best
+        Choice {
+            pattern: best_p as u8,
+            cost: best_c + q.norm2(demand),
+        }
     }
 }
 
@@ -493,9 +521,9 @@ impl PatternTable {
         let mut sub = 0u8;
         loop {
             let s = forced | sub;
-            let d = (target - self.wrench[usize::from(s)]) * (1.0 / h2);
+            let d = (target - self.wrench(s)) * (1.0 / h2);
             let m = self.best_in(d, 0, !open, g * (hf / h2 - 1.0));
-            let c = scale * m.cost + g * f64::from(s.count_ones()) / hf;
+            let c = scale * m.cost + g * OPEN_VALVES[usize::from(s)] / hf;
             if c < best.cost {
                 best = Choice {
                     pattern: s | m.pattern,
@@ -968,6 +996,18 @@ impl<const S: usize> PinvPwm<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_open_valve_table_counts_each_patterns_bits() {
+        for p in 0..=255u8 {
+            let bits = (0..8).filter(|i| p & (1 << i) != 0).count();
+            assert_eq!(
+                OPEN_VALVES[usize::from(p)],
+                bits as f64,
+                "pattern {p:#010b}"
+            );
+        }
+    }
 
     /// The testbed: Ø 0.5 m base, 1 N jets.
     fn geom() -> ThrusterGeometry {
