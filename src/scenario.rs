@@ -469,8 +469,7 @@ impl ScenarioFile {
     /// Reads and parses the file at `path`.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| err(&shown, "", format!("cannot read the file: {e}")))?;
+        let text = plant::spec::read_text(path).map_err(|r| err(&shown, "", r))?;
         Self::from_toml_str(&text, &shown)
     }
 
@@ -1204,7 +1203,7 @@ fn toml_err(text: &str, file: &str, path: Option<&str>, e: &toml::de::Error) -> 
             format!("{field}.{name}")
         };
     }
-    err(file, field, msg)
+    err(file, plant::spec::toml_path(&field), msg)
 }
 
 fn backticked(msg: &str) -> Option<&str> {

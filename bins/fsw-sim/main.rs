@@ -14,11 +14,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+use freeflyer::inputs::{Inputs, Loaded};
 use freeflyer::logging::RunLog;
-use freeflyer::run::{Report, Run, RunOptions, Verdict, display};
+use freeflyer::run::{Report, RunOptions, Verdict, display};
 use freeflyer::scenario::{BUILTIN, DEFAULT_SCENARIO, ScenarioFile, mode_name};
 use fsw::time::WallClock;
-use plant::{PlantConfig, RobotSpec};
+use plant::PlantConfig;
 
 /// `println!` that ignores a closed stdout (`fsw-sim | head`): the run and its log go on.
 macro_rules! out {
@@ -265,20 +266,19 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         plant::ranges::check(plant::ranges::SCENARIO, "duration", d)
             .map_err(|(_, reason)| bad(format!("--duration {d}: {reason}")))?;
     }
-    let (robot_text, robot_name) = match &args.robot {
-        Some(p) => (
-            std::fs::read_to_string(p)
-                .map_err(|e| bad(format!("{}: cannot read the file: {e}", p.display())))?,
-            p.display().to_string(),
-        ),
-        None => (
-            plant::ROBOT_TOML.to_string(),
-            "assets/robot.toml".to_string(),
-        ),
+    let inputs = Inputs {
+        scenario: &args.scenario,
+        robot: args.robot.as_deref(),
+        options: RunOptions {
+            seed: args.seed,
+            duration: args.duration,
+        },
     };
-    let spec =
-        RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(|e| bad(e.to_string()))?;
-    let file = ScenarioFile::resolve(&args.scenario).map_err(|e| bad(e.to_string()))?;
+    let Loaded {
+        mut run,
+        spec,
+        robot_text,
+    } = inputs.load().map_err(|e| bad(e.to_string()))?;
     // The files this run reads, which its log must not replace.
     let builtin = BUILTIN.iter().any(|(n, _)| *n == args.scenario);
     let inputs: Vec<(&str, PathBuf)> = [
@@ -288,11 +288,6 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     .into_iter()
     .flatten()
     .collect();
-    let opts = RunOptions {
-        seed: args.seed,
-        duration: args.duration,
-    };
-    let mut run = Run::new(file, &spec, &opts).map_err(|e| bad(e.to_string()))?;
 
     if !args.no_log {
         let path = args

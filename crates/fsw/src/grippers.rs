@@ -229,7 +229,10 @@ mod tests {
         assert_eq!(g.step(&inputs(Mode::Capture, [IN; 2], 0b01)).extend, 0b01);
         // Asked down by the ground as well: still down, once.
         g.command(0, true);
-        assert_eq!(g.step(&inputs(Mode::Capture, [MOVING; 2], 0b01)).extend, 0b01);
+        assert_eq!(
+            g.step(&inputs(Mode::Capture, [MOVING; 2], 0b01)).extend,
+            0b01
+        );
         g.command(0, false);
         // Latched: the request may go away.
         assert_eq!(g.step(&inputs(Mode::Capture, [MOVING; 2], 0)).extend, 0b01);

@@ -327,10 +327,10 @@ impl RobotSpec {
     /// Reads and validates a robot file.
     pub fn from_file(path: &Path) -> Result<RobotSpec, SpecError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+        let text = read_text(path).map_err(|reason| SpecError {
             file: name.clone(),
             field: String::new(),
-            reason: format!("cannot read: {e}"),
+            reason,
         })?;
         RobotSpec::from_toml_str(&text, &name)
     }
@@ -550,6 +550,35 @@ impl RobotSpec {
     }
 }
 
+/// The largest robot or scenario file read (1 MiB): the shipped ones are a few kB, and a file
+/// larger than this is a wrong path (a log, a device) rather than a description to parse.
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// The text of a robot or scenario file: at most [`MAX_FILE_BYTES`] read, UTF-8. The error is
+/// the reason, to go with the file's name: the OS's for a file that cannot be read, the size
+/// for one too large (read no further than the limit, so that a huge or endless file neither
+/// fills the memory nor hangs the reader), the line of the first byte that is not UTF-8.
+pub fn read_text(path: &Path) -> Result<String, String> {
+    use std::io::Read as _;
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot read the file: {e}"))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read the file: {e}"))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(format!(
+            "the file is larger than {} MiB: a robot or scenario file is a few kB of TOML, is \
+             this the right path?",
+            MAX_FILE_BYTES >> 20
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        format!("the file is not UTF-8 text: byte {at} (line {line}) is not valid UTF-8; TOML files are UTF-8")
+    })
+}
+
 /// The reason of a TOML error in words a user acts on: the reader's messages for a duplicate
 /// key and for nesting past its depth limit say neither what to do nor that the file is at fault.
 pub fn toml_reason(msg: &str) -> String {
@@ -560,8 +589,29 @@ pub fn toml_reason(msg: &str) -> String {
             .to_string()
     } else if msg.starts_with("duplicate key") {
         format!("{msg}: each key may be given once per table")
+    } else if msg.contains(DATETIME_KEY) {
+        match msg.split_once("expected one of ") {
+            Some((_, keys)) => {
+                format!("invalid type: date-time, expected a table (of {keys})")
+            }
+            None => "invalid type: date-time, expected a table".to_string(),
+        }
     } else {
         msg.to_string()
+    }
+}
+
+/// The key the TOML reader hands a date-time to a table under: a date-time where a table belongs
+/// reads as an unknown field of that name, which [`toml_reason`] and [`toml_path`] turn back into
+/// what it is.
+const DATETIME_KEY: &str = "$__toml_private_datetime";
+
+/// A field's path from a TOML error as written in the file: without the reader's private key of
+/// a date-time given where a table belongs (the field is the table's).
+pub fn toml_path(field: &str) -> &str {
+    match field.strip_suffix(DATETIME_KEY) {
+        Some(f) => f.strip_suffix('.').unwrap_or(f),
+        None => field,
     }
 }
 
@@ -585,6 +635,7 @@ pub(crate) fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> SpecErr
             };
         }
     }
+    let field = toml_path(&field).to_string();
     let line = e.span().map(|s| line_at(text, s.start));
     let reason = match line {
         Some(l) => format!("{msg} (line {l})"),
@@ -613,7 +664,8 @@ fn backticked(msg: &str) -> Option<&str> {
 }
 
 /// Best-effort dotted path of the key at byte `offset`: the enclosing `[table]` or `[[array]]`
-/// header (with the array index) and, if the offset is on a `key = value` line, the key.
+/// header (with the index of each array of tables it is in, `plant.objects[1].cups[0]`) and, if
+/// the offset is on a `key = value` line, the key.
 pub fn field_at(text: &str, offset: usize) -> String {
     let mut offset = offset.min(text.len());
     while !text.is_char_boundary(offset) {
@@ -622,24 +674,22 @@ pub fn field_at(text: &str, offset: usize) -> String {
     let begin = text[..offset].rfind('\n').map_or(0, |i| i + 1);
     let end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
     let mut header = String::new();
-    let mut counts: Vec<(String, usize)> = Vec::new();
+    // Each array of tables seen so far (its dotted name as written) and its current entry.
+    let mut arrays: Vec<(String, usize)> = Vec::new();
     for line in text[..end].lines() {
         let t = line.trim();
         if let Some(h) = t.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
-            let h = h.trim().to_string();
-            let n = match counts.iter_mut().find(|(k, _)| *k == h) {
-                Some((_, n)) => {
-                    *n += 1;
-                    *n
-                }
-                None => {
-                    counts.push((h.clone(), 0));
-                    0
-                }
-            };
-            header = format!("{h}[{n}]");
+            let h = dotted(h);
+            match arrays.iter_mut().find(|(k, _)| *k == h) {
+                Some((_, n)) => *n += 1,
+                None => arrays.push((h.clone(), 0)),
+            }
+            // A new entry starts its own nested arrays afresh.
+            let nested = format!("{h}.");
+            arrays.retain(|(k, _)| !k.starts_with(&nested));
+            header = indexed_header(&h, &arrays);
         } else if let Some(h) = t.strip_prefix('[').and_then(|r| r.split(']').next()) {
-            header = indexed_header(h.trim(), &counts);
+            header = indexed_header(&dotted(h), &arrays);
         }
     }
     let this_line = &text[begin..end];
@@ -647,8 +697,7 @@ pub fn field_at(text: &str, offset: usize) -> String {
     let key = if t.starts_with('[') || t.starts_with('#') {
         None
     } else {
-        t.split_once('=')
-            .map(|(k, _)| k.trim().trim_matches('"').to_string())
+        t.split_once('=').map(|(k, _)| dotted(k))
     };
     match (header.is_empty(), key) {
         (_, Some(k)) if header.is_empty() => k,
@@ -657,14 +706,29 @@ pub fn field_at(text: &str, offset: usize) -> String {
     }
 }
 
-/// Rewrites `arms.upper` to `arms[1].upper` when `arms` is an array of tables seen so far.
-fn indexed_header(h: &str, counts: &[(String, usize)]) -> String {
-    for (k, n) in counts {
-        if let Some(rest) = h.strip_prefix(k.as_str())
-            && rest.starts_with('.')
-        {
-            return format!("{k}[{n}]{rest}");
+/// A dotted key as written (`a . "b"`) in the form the paths use (`a.b`).
+fn dotted(key: &str) -> String {
+    key.split('.')
+        .map(|part| part.trim().trim_matches('"').trim_matches('\''))
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
+/// Indexes each prefix of `h` that is an array of tables at its current entry:
+/// `plant.objects.cups` → `plant.objects[1].cups[0]`.
+fn indexed_header(h: &str, arrays: &[(String, usize)]) -> String {
+    let mut prefix = String::new();
+    let mut out = String::new();
+    for part in h.split('.') {
+        if !prefix.is_empty() {
+            prefix.push('.');
+            out.push('.');
+        }
+        prefix.push_str(part);
+        out.push_str(part);
+        if let Some((_, n)) = arrays.iter().find(|(k, _)| *k == prefix) {
+            out.push_str(&format!("[{n}]"));
         }
     }
-    h.to_string()
+    out
 }

@@ -1,0 +1,65 @@
+//! What `fsw-sim` is asked to fly, read and built: the robot file (or the built-in one) and the
+//! scenario (a shipped name or a path to a file), each read, parsed and checked, then the run
+//! built from them. The binary comes in here, and so does the input fuzz test
+//! (`tests/fuzz_inputs.rs`), so that what it tries is what a user's files meet.
+
+use std::path::Path;
+
+use plant::RobotSpec;
+
+use crate::run::{Run, RunError, RunOptions};
+use crate::scenario::ScenarioFile;
+
+/// The name the built-in robot file goes by in messages.
+pub const BUILTIN_ROBOT: &str = "assets/robot.toml";
+
+/// A run's inputs as given on the command line.
+#[derive(Clone, Debug)]
+pub struct Inputs<'a> {
+    /// A shipped scenario's name or a path to a scenario file (`--scenario`).
+    pub scenario: &'a str,
+    /// A robot file instead of the built-in one (`--robot`).
+    pub robot: Option<&'a Path>,
+    /// Seed and duration.
+    pub options: RunOptions,
+}
+
+/// The inputs read and the run built from them.
+pub struct Loaded {
+    /// The run, at its start.
+    pub run: Run,
+    /// The robot as read.
+    pub spec: RobotSpec,
+    /// The robot file's text, for the log's attachment.
+    pub robot_text: String,
+}
+
+impl Inputs<'_> {
+    /// Reads the robot file and the scenario and builds the run. Every error names the file, the
+    /// field as written there (empty when the file as a whole is at fault: unreadable, too large,
+    /// not UTF-8, not TOML) and the reason.
+    pub fn load(&self) -> Result<Loaded, RunError> {
+        let (robot_text, robot_name) = match self.robot {
+            Some(p) => {
+                let name = p.display().to_string();
+                let text = plant::spec::read_text(p).map_err(|reason| {
+                    RunError::Robot(plant::SpecError {
+                        file: name.clone(),
+                        field: String::new(),
+                        reason,
+                    })
+                })?;
+                (text, name)
+            }
+            None => (plant::ROBOT_TOML.to_string(), BUILTIN_ROBOT.to_string()),
+        };
+        let spec = RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(RunError::Robot)?;
+        let file = ScenarioFile::resolve(self.scenario).map_err(RunError::Scenario)?;
+        let run = Run::new(file, &spec, &self.options)?;
+        Ok(Loaded {
+            run,
+            spec,
+            robot_text,
+        })
+    }
+}
