@@ -95,6 +95,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ),
     ("gas-out", include_str!("../assets/scenarios/gas-out.toml")),
     (
+        "brown-out",
+        include_str!("../assets/scenarios/brown-out.toml"),
+    ),
+    (
+        "rvdt-stuck",
+        include_str!("../assets/scenarios/rvdt-stuck.toml"),
+    ),
+    (
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),

@@ -181,6 +181,12 @@ pub enum Fault {
         /// Joint index.
         joint: usize,
     },
+    /// The joint's RVDT (its angle channel) sticks at its last reading; the rate channel goes
+    /// on working.
+    RvdtStuck {
+        /// Joint index.
+        joint: usize,
+    },
     /// No vision packets arrive.
     VisionDropout,
     /// The tank leaks.
@@ -199,6 +205,13 @@ pub enum Fault {
         /// Gripper index.
         gripper: usize,
     },
+    /// The battery's terminal voltage falls by `drop` (a failed cell, a shorted load): a
+    /// brown-out once it is below what the motor amplifiers and valve drivers need.
+    BatterySag {
+        /// Voltage lost (V).
+        #[serde(deserialize_with = "units::v")]
+        drop: f64,
+    },
 }
 
 /// A fault's table as written: its kind and the keys of every kind, each read at its own path
@@ -212,10 +225,16 @@ struct FaultTable {
     gripper: Option<usize>,
     #[serde(default, deserialize_with = "opt_kg_s")]
     mass_flow: Option<f64>,
+    #[serde(default, deserialize_with = "opt_v")]
+    drop: Option<f64>,
 }
 
 fn opt_kg_s<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     units::kg_s(d).map(Some)
+}
+
+fn opt_v<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::v(d).map(Some)
 }
 
 /// The kinds of fault as written, each with the one key it takes (if any).
@@ -224,10 +243,12 @@ const FAULT_KINDS: &[(&str, Option<&str>)] = &[
     ("valve_stuck_shut", Some("thruster")),
     ("joint_sensor_dropout", Some("joint")),
     ("joint_sensor_frozen", Some("joint")),
+    ("rvdt_stuck", Some("joint")),
     ("vision_dropout", None),
     ("gas_leak", Some("mass_flow")),
     ("motor_dead", Some("joint")),
     ("gripper_no_engage", Some("gripper")),
+    ("battery_sag", Some("drop")),
 ];
 
 impl TryFrom<FaultTable> for Fault {
@@ -247,6 +268,7 @@ impl TryFrom<FaultTable> for Fault {
             ("joint", t.joint.is_some()),
             ("gripper", t.gripper.is_some()),
             ("mass_flow", t.mass_flow.is_some()),
+            ("drop", t.drop.is_some()),
         ];
         if let Some((other, _)) = given.iter().find(|(k, g)| *g && Some(*k) != *key) {
             return Err(format!(
@@ -269,12 +291,18 @@ impl TryFrom<FaultTable> for Fault {
             "joint_sensor_frozen" => Fault::JointSensorFrozen {
                 joint: t.joint.ok_or_else(|| missing("joint"))?,
             },
+            "rvdt_stuck" => Fault::RvdtStuck {
+                joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
             "vision_dropout" => Fault::VisionDropout,
             "gas_leak" => Fault::GasLeak {
                 mass_flow: t.mass_flow.ok_or_else(|| missing("mass_flow"))?,
             },
             "motor_dead" => Fault::MotorDead {
                 joint: t.joint.ok_or_else(|| missing("joint"))?,
+            },
+            "battery_sag" => Fault::BatterySag {
+                drop: t.drop.ok_or_else(|| missing("drop"))?,
             },
             _ => Fault::GripperNoEngage {
                 gripper: t.gripper.ok_or_else(|| missing("gripper"))?,
@@ -416,9 +444,11 @@ impl Scenario {
                 }
                 Fault::JointSensorDropout { joint }
                 | Fault::JointSensorFrozen { joint }
+                | Fault::RvdtStuck { joint }
                 | Fault::MotorDead { joint } => c.whole(&p("fault.joint"), joint as f64),
                 Fault::GripperNoEngage { gripper } => c.whole(&p("fault.gripper"), gripper as f64),
                 Fault::GasLeak { mass_flow } => c.range(&p("fault.mass_flow"), mass_flow),
+                Fault::BatterySag { drop } => c.range(&p("fault.drop"), drop),
                 Fault::VisionDropout => {}
             }
         }
