@@ -1,48 +1,90 @@
-//! Every shipped scenario flown end to end and judged by its own criteria.
+//! Every shipped scenario flown end to end over several seeds and judged by its own criteria.
 //!
-//! Runs are shortened only where the scenario's criteria still fit the shorter run (a window
-//! the run does not reach is reported n/a, which would hide a failure, so every test also
-//! checks that nothing it relies on came out n/a).
+//! Each criterion's bound is within about twice the worst case measured over seeds 1–5 (the
+//! figures the README quotes), so that a change that costs accuracy or time fails here; the
+//! suite flies the first [`SEEDS`] of them, each run judged on its own, and a criterion left
+//! unjudged (n/a: its window or deadline past the run's end) fails as well.
 
 use freeflyer::run::{Report, Run, RunOptions, Verdict};
 use freeflyer::scenario::{BUILTIN, ScenarioFile};
 use plant::RobotSpec;
 
+/// The seeds (of the plant's sensor noise) every scenario is flown with.
+const SEEDS: [u64; 3] = [1, 2, 3];
+
 fn spec() -> RobotSpec {
     RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").expect("shipped robot file")
 }
 
-/// Flies shipped scenario `name` for `duration` s (its own if `None`) and prints its outcomes.
-fn fly(name: &str, duration: Option<f64>) -> Report {
+fn build(name: &str, seed: u64) -> Run {
     let file = ScenarioFile::builtin(name)
         .expect("shipped scenario")
         .expect("parses");
-    let mut run = Run::new(file, &spec(), &RunOptions { seed: 1, duration }).expect("builds");
+    Run::new(
+        file,
+        &spec(),
+        &RunOptions {
+            seed,
+            duration: None,
+        },
+    )
+    .expect("builds")
+}
+
+/// Flies shipped scenario `name` with `seed` for its own duration and prints its outcomes.
+fn fly(name: &str, seed: u64) -> Report {
+    let mut run = build(name, seed);
     run.run_to_end();
     let report = run.report(false);
-    for o in &report.outcomes {
-        println!(
-            "{name}: {:?} {} = {:?} {} ({}) {}",
-            o.verdict, o.label, o.measured, o.unit, o.threshold, o.note
-        );
-    }
+    print_outcomes(&report, seed);
     report
 }
 
-/// Asserts every criterion passed and none was left unjudged.
-fn assert_passes(r: &Report) {
-    let bad: Vec<String> = r
-        .outcomes
+fn print_outcomes(r: &Report, seed: u64) {
+    for o in &r.outcomes {
+        println!(
+            "{} seed {seed}: {:?} {} = {:?} {} ({}) {}",
+            r.scenario, o.verdict, o.label, o.measured, o.unit, o.threshold, o.note
+        );
+    }
+}
+
+/// The criteria of `r` that did not pass (failed or unjudged), one line each.
+fn not_passed(r: &Report, seed: u64) -> Vec<String> {
+    r.outcomes
         .iter()
         .filter(|o| o.verdict != Verdict::Pass)
         .map(|o| {
             format!(
-                "{:?}: {} measured {:?} {} ({}) {}",
-                o.verdict, o.label, o.measured, o.unit, o.threshold, o.note
+                "{} seed {seed}: {:?}: {} measured {:?} {} ({}) {}",
+                r.scenario, o.verdict, o.label, o.measured, o.unit, o.threshold, o.note
             )
         })
+        .collect()
+}
+
+/// Asserts every criterion passed, none left unjudged, and that there were criteria to judge.
+fn assert_passes(r: &Report, seed: u64) {
+    assert!(!r.outcomes.is_empty(), "{}: no criteria", r.scenario);
+    let bad = not_passed(r, seed);
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// Flies `name` with each of [`SEEDS`] and asserts each run passes every criterion; every
+/// seed is flown before the verdict, so that a failure lists all the seeds it fails for.
+fn passes_over_seeds(name: &str) {
+    let bad: Vec<String> = SEEDS
+        .iter()
+        .flat_map(|&seed| {
+            let r = fly(name, seed);
+            if r.outcomes.is_empty() {
+                vec![format!("{name} seed {seed}: no criteria")]
+            } else {
+                not_passed(&r, seed)
+            }
+        })
         .collect();
-    assert!(bad.is_empty(), "{}:\n{}", r.scenario, bad.join("\n"));
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
 #[test]
@@ -55,95 +97,98 @@ fn every_shipped_scenario_builds() {
 
 #[test]
 fn station_keep_meets_its_criteria() {
-    assert_passes(&fly("station-keep", None));
+    passes_over_seeds("station-keep");
 }
 
 #[test]
 fn free_float_track_meets_its_criteria() {
-    assert_passes(&fly("free-float-track", None));
+    passes_over_seeds("free-float-track");
 }
 
 #[test]
 fn slew_meets_its_criteria() {
-    assert_passes(&fly("slew", None));
+    passes_over_seeds("slew");
 }
 
 #[test]
 fn valve_stuck_open_is_detected_and_answered() {
-    assert_passes(&fly("valve-stuck-open", None));
+    passes_over_seeds("valve-stuck-open");
 }
 
 #[test]
 fn valve_stuck_shut_is_detected_and_answered() {
-    assert_passes(&fly("valve-stuck-shut", None));
+    passes_over_seeds("valve-stuck-shut");
 }
 
 #[test]
 fn vision_dropout_is_detected_and_answered() {
-    assert_passes(&fly("vision-dropout", None));
+    passes_over_seeds("vision-dropout");
 }
 
 #[test]
 fn gas_out_is_detected_and_answered() {
-    assert_passes(&fly("gas-out", None));
+    passes_over_seeds("gas-out");
 }
 
 #[test]
 fn brown_out_is_detected_and_answered() {
-    assert_passes(&fly("brown-out", None));
+    passes_over_seeds("brown-out");
 }
 
 #[test]
 fn rvdt_stuck_is_isolated_and_flown_through() {
-    assert_passes(&fly("rvdt-stuck", None));
+    passes_over_seeds("rvdt-stuck");
 }
 
 #[test]
 fn grasp_one_meets_its_criteria() {
-    assert_passes(&fly("grasp-one", None));
+    passes_over_seeds("grasp-one");
 }
 
 #[test]
 fn two_arm_carry_meets_its_criteria() {
-    assert_passes(&fly("two-arm-carry", None));
+    passes_over_seeds("two-arm-carry");
 }
 
 #[test]
 fn capture_meets_its_criteria() {
-    assert_passes(&fly("capture", None));
+    passes_over_seeds("capture");
 }
 
 /// A two-cup bar on one gripper (the other misses) is held on that gripper's pin: the flight
 /// model is one arm holding an object, as for a one-cup puck, and the bar moves with the robot.
 #[test]
 fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
-    let file = ScenarioFile::builtin("grasp-one-of-two").unwrap().unwrap();
-    let mut run = Run::new(file, &spec(), &RunOptions::default()).unwrap();
-    let mut seen = Vec::new();
-    while !run.done() {
-        run.step();
-        let t = run.sim.time().as_secs_f64();
-        let c = run.sim.fsw.controller().estimate().robot.configuration();
-        if seen.last().is_none_or(|(_, last)| *last != c) {
-            seen.push((t, c));
+    for seed in SEEDS {
+        let mut run = build("grasp-one-of-two", seed);
+        let mut seen = Vec::new();
+        while !run.done() {
+            run.step();
+            let t = run.sim.time().as_secs_f64();
+            let c = run.sim.fsw.controller().estimate().robot.configuration();
+            if seen.last().is_none_or(|(_, last)| *last != c) {
+                seen.push((t, c));
+            }
         }
+        use dynamics::Configuration::*;
+        let configs: Vec<_> = seen.iter().map(|(_, c)| *c).collect();
+        assert_eq!(
+            configs,
+            [FreeFlying, OneArmHolding { arm: 0 }, FreeFlying],
+            "seed {seed}: {seen:?}"
+        );
+        // Taken when gripper 0 seats, let go in the Release commanded at 10 s.
+        assert!((1.1..1.4).contains(&seen[1].0), "seed {seed}: {seen:?}");
+        assert!((10.0..11.0).contains(&seen[2].0), "seed {seed}: {seen:?}");
+        let report = run.report(false);
+        print_outcomes(&report, seed);
+        assert_passes(&report, seed);
     }
-    use dynamics::Configuration::*;
-    let configs: Vec<_> = seen.iter().map(|(_, c)| *c).collect();
-    assert_eq!(
-        configs,
-        [FreeFlying, OneArmHolding { arm: 0 }, FreeFlying],
-        "{seen:?}"
-    );
-    // Taken when gripper 0 seats, let go in the Release commanded at 10 s.
-    assert!((1.1..1.4).contains(&seen[1].0), "{seen:?}");
-    assert!((10.0..11.0).contains(&seen[2].0), "{seen:?}");
-    assert_passes(&run.report(false));
 }
 
 #[test]
 fn gripper_miss_is_detected_and_answered() {
-    assert_passes(&fly("gripper-miss", None));
+    passes_over_seeds("gripper-miss");
 }
 
 #[test]
