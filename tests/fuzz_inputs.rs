@@ -472,7 +472,7 @@ fn mutate_text(text: &str, op: Op, rng: &mut Rng) -> Option<(Vec<u8>, String)> {
                 &[0xed, 0xa0, 0x80],
                 &[0xf8, 0x88, 0x80, 0x80, 0x80],
             ];
-            let bad: &[u8] = *rng.pick(&BAD);
+            let bad = *rng.pick(&BAD);
             // Anywhere: in a key, a value, a string, a comment.
             let mut at = rng.below(text.len() + 1);
             while !text.is_char_boundary(at) {
@@ -797,6 +797,9 @@ struct Tally {
     ops: BTreeMap<Op, usize>,
 }
 
+/// Per worker, the mutant it is on and since when (for the hang watchdog).
+type Busy = Vec<Mutex<Option<(usize, Instant)>>>;
+
 fn env_or(name: &str, default: u64) -> u64 {
     std::env::var(name)
         .ok()
@@ -834,8 +837,7 @@ fn seeded_mutants_of_every_shipped_file_are_refused_with_file_and_field_or_fly()
         .clamp(1, 4);
     let next = Arc::new(AtomicUsize::new(0));
     // What each worker is on and since when, for the hang watchdog.
-    let busy: Arc<Vec<Mutex<Option<(usize, Instant)>>>> =
-        Arc::new((0..workers).map(|_| Mutex::new(None)).collect());
+    let busy: Arc<Busy> = Arc::new((0..workers).map(|_| Mutex::new(None)).collect());
     let tally = Arc::new(Mutex::new(Tally {
         mutants: 0,
         refused: 0,

@@ -151,3 +151,16 @@ fn absurd_poses_velocities_and_tables_are_refused() {
     assert_eq!(field, "faults[0].end");
     assert!(reason.contains("after `start`"), "{reason}");
 }
+
+/// A date-time where a table belongs is named at that table's key, with what it is, and not at
+/// the TOML reader's private key for date-times.
+#[test]
+fn a_date_time_for_a_table_is_named_at_the_table() {
+    let (field, reason) = refused("pose = { x = 0.9, y = 0.0 }", "pose = 1989-05-15T12:00:00Z");
+    assert_eq!(field, "objects[0].pose");
+    assert!(
+        reason.starts_with("invalid type: date-time, expected a table"),
+        "{reason}"
+    );
+    assert!(!reason.contains("$__"), "{reason}");
+}

@@ -263,3 +263,76 @@ fn every_numeric_field_of_the_robot_file_is_range_checked() {
         }
     }
 }
+
+/// The path of a key from its offset: each array of tables it is in at its current entry, a
+/// nested array starting afresh in each new entry of its parent, dotted keys as written with
+/// spaces or quotes in the form the messages use.
+#[test]
+fn field_paths_index_nested_arrays_of_tables() {
+    use plant::spec::field_at;
+    let text = "name = \"x\"\n\
+                [[plant.objects]]\nmass = 1.0\n\
+                [[plant.objects.cups]]\nposition = [0.0, 0.1]\n\
+                [[plant.objects.cups]]\nposition = [0.0, 0.2]\n\
+                [[plant.objects]]\nmass = 2.0\n\
+                [[plant.objects.cups]]\nposition = [0.0, 0.3]\n\
+                [plant.objects.pose]\nx = 1.0\n\
+                [ control ]\n\"circle radius\" . 'm' = 5\n";
+    let at = |needle: &str| field_at(text, text.find(needle).expect("in the text"));
+    assert_eq!(at("[0.0, 0.1]"), "plant.objects[0].cups[0].position");
+    assert_eq!(at("[0.0, 0.2]"), "plant.objects[0].cups[1].position");
+    assert_eq!(at("mass = 2.0"), "plant.objects[1].mass");
+    // The second object's cups count from 0 again.
+    assert_eq!(at("[0.0, 0.3]"), "plant.objects[1].cups[0].position");
+    assert_eq!(at("x = 1.0"), "plant.objects[1].pose.x");
+    assert_eq!(at("= 5"), "control.circle radius.m");
+    assert_eq!(at("name"), "name");
+}
+
+/// A scratch file under the target directory, for the file-reading checks.
+fn scratch(name: &str, bytes: &[u8]) -> std::path::PathBuf {
+    let p = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spec-file-{}-{name}", std::process::id()));
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+/// A file too large, not UTF-8 or not there is refused as a whole, with the reason, before it
+/// is parsed; one just under the limit is read.
+#[test]
+fn files_too_large_or_not_utf8_are_refused_as_a_whole() {
+    use plant::spec::MAX_FILE_BYTES;
+    let limit = MAX_FILE_BYTES as usize;
+    let mut big = plant::ROBOT_TOML.as_bytes().to_vec();
+    big.push(b'#');
+    big.resize(limit + 1, b'x');
+    let p = scratch("big.toml", &big);
+    let e = RobotSpec::from_file(&p).unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), e.field.as_str()),
+        (p.to_str().unwrap(), "")
+    );
+    assert!(e.reason.contains("larger than 1 MiB"), "{e}");
+    // One byte less is read and parses: the padding is a comment.
+    big.truncate(limit);
+    std::fs::write(&p, &big).unwrap();
+    assert!(RobotSpec::from_file(&p).is_ok());
+    std::fs::remove_file(&p).unwrap();
+
+    // A Latin-1 'é' on the third line.
+    let mut text = b"# robot\n# two\n# caf".to_vec();
+    text.push(0xe9);
+    text.extend_from_slice(b"\n");
+    text.extend_from_slice(plant::ROBOT_TOML.as_bytes());
+    let p = scratch("latin1.toml", &text);
+    let e = RobotSpec::from_file(&p).unwrap_err();
+    assert_eq!(e.field, "", "{e}");
+    assert!(
+        e.reason.contains("not UTF-8") && e.reason.contains("byte 19 (line 3)"),
+        "{e}"
+    );
+    std::fs::remove_file(&p).unwrap();
+
+    let e = RobotSpec::from_file(std::path::Path::new("no/such/robot.toml")).unwrap_err();
+    assert!(e.reason.starts_with("cannot read the file: "), "{e}");
+}
