@@ -1042,3 +1042,66 @@ fn seeded_mutants_of_every_shipped_file_are_refused_with_file_and_field_or_fly()
         );
     }
 }
+
+/// The judge itself: an error is accepted only when it starts with a file of the run and names
+/// a field that is there, that the mutant removed, or a missing key whose table is there; a
+/// message without a field only when the file does not parse.
+#[test]
+fn the_judge_refuses_errors_that_name_the_wrong_file_or_field() {
+    let parsed = parse_doc(b"[a]\nb = 1\nc = [1, 2]\n").expect("parses");
+    let original = parse_doc(b"[a]\nb = 1\nd = 2\n").expect("parses");
+    let files = [FileView {
+        shown: "x.toml".into(),
+        parsed: Some(parsed),
+        made_from: vec![&original],
+    }];
+    let judge = |file: &str, field: &str, message: &str| judge_error(file, field, message, &files);
+    assert_eq!(
+        judge("x.toml", "a.b", "x.toml: field `a.b`: bad"),
+        Ok(false)
+    );
+    assert_eq!(
+        judge("x.toml", "a.c[1]", "x.toml: field `a.c[1]`: bad"),
+        Ok(false)
+    );
+    // Removed by the mutant: it is in the file the mutant was made from.
+    assert_eq!(
+        judge("x.toml", "a.d", "x.toml: field `a.d`: bad"),
+        Ok(false)
+    );
+    assert_eq!(
+        judge("x.toml", "a.e", "x.toml: field `a.e`: missing field `e`"),
+        Ok(false)
+    );
+    assert!(judge("x.toml", "a.e", "x.toml: field `a.e`: bad").is_err());
+    assert!(judge("x.toml", "a.c[2]", "x.toml: field `a.c[2]`: bad").is_err());
+    assert!(judge("x.toml", "a.b", "x.toml: field `a.c`: bad").is_err());
+    assert!(judge("x.toml", "a..b", "x.toml: field `a..b`: bad").is_err());
+    assert!(judge("y.toml", "a.b", "y.toml: field `a.b`: bad").is_err());
+    assert!(judge("x.toml", "a.b", "field `a.b`: bad").is_err());
+    // No field: only for a file that does not parse.
+    assert!(judge("x.toml", "", "x.toml: bad").is_err());
+    let unparsed = [FileView {
+        shown: "x.toml".into(),
+        parsed: None,
+        made_from: vec![],
+    }];
+    assert_eq!(
+        judge_error("x.toml", "", "x.toml: not UTF-8", &unparsed),
+        Ok(true)
+    );
+}
+
+/// The same seed gives the same mutant, another seed another one, and a mutant differs from
+/// the file it was made from.
+#[test]
+fn mutants_are_seeded() {
+    let doc = Value::Table(plant::ROBOT_TOML.parse().expect("the robot file parses"));
+    let make = |seed| make_mutant(&doc, plant::ROBOT_TOML, &mut Rng::new(seed)).bytes;
+    for seed in 0..50 {
+        let m = make(seed);
+        assert_eq!(m, make(seed), "seed {seed}");
+        assert_ne!(m, plant::ROBOT_TOML.as_bytes(), "seed {seed}");
+    }
+    assert_ne!(make(1), make(2));
+}
