@@ -7,6 +7,7 @@ use std::path::Path;
 
 use plant::RobotSpec;
 
+use crate::link::Placement;
 use crate::run::{Run, RunError, RunOptions};
 use crate::scenario::ScenarioFile;
 
@@ -35,10 +36,16 @@ pub struct Loaded {
 }
 
 impl Inputs<'_> {
-    /// Reads the robot file and the scenario and builds the run. Every error names the file, the
-    /// field as written there (empty when the file as a whole is at fault: unreadable, too large,
-    /// not UTF-8, not TOML) and the reason.
+    /// Reads the robot file and the scenario and builds the run, the flight software in this
+    /// process. Every error names the file, the field as written there (empty when the file as a
+    /// whole is at fault: unreadable, too large, not UTF-8, not TOML) and the reason.
     pub fn load(&self) -> Result<Loaded, RunError> {
+        self.load_placed(&Placement::InProcess)
+    }
+
+    /// As [`Inputs::load`], the flight software where `placement` says; a flight computer that
+    /// cannot be started or reached is a [`RunError::Sim`].
+    pub fn load_placed(&self, placement: &Placement) -> Result<Loaded, RunError> {
         let (robot_text, robot_name) = match self.robot {
             Some(p) => {
                 let name = p.display().to_string();
@@ -55,7 +62,7 @@ impl Inputs<'_> {
         };
         let spec = RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(RunError::Robot)?;
         let file = ScenarioFile::resolve(self.scenario).map_err(RunError::Scenario)?;
-        let run = Run::new(file, &spec, &self.options)?;
+        let run = Run::placed(file, &spec, &self.options, placement)?;
         Ok(Loaded {
             run,
             spec,

@@ -6,7 +6,9 @@
 
 pub mod config;
 pub mod inputs;
+pub mod link;
 pub mod logging;
+pub mod qemu;
 pub mod run;
 pub mod scenario;
 pub mod sim;

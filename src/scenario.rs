@@ -106,6 +106,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),
+    (
+        "link-loss",
+        include_str!("../assets/scenarios/link-loss.toml"),
+    ),
 ];
 
 /// The scenario run when none is named.
@@ -150,6 +154,27 @@ pub struct ControlOverrides {
     /// Duration of the centre-of-mass slew (s).
     #[serde(default, deserialize_with = "opt_s")]
     pub slew_duration: Option<f64>,
+}
+
+/// Faults of the link between the plant and the flight software (`[link]`).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkFaults {
+    /// Windows in which the plant's sensor frames are lost on their way to the flight software.
+    #[serde(default)]
+    pub dropouts: Vec<Dropout>,
+}
+
+/// A window of lost sensor frames: from `start` (inclusive) to `end` (exclusive), in s.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dropout {
+    /// First base tick without a frame (s).
+    #[serde(deserialize_with = "units::s")]
+    pub start: f64,
+    /// First base tick with frames again (s).
+    #[serde(deserialize_with = "units::s")]
+    pub end: f64,
 }
 
 /// What a timeline entry does.
@@ -422,6 +447,8 @@ pub struct ScenarioFile {
     pub plant: Scenario,
     /// Controller settings for this run.
     pub control: ControlOverrides,
+    /// Faults of the link to the flight software.
+    pub link: LinkFaults,
     /// Ground actions in time order.
     pub timeline: Vec<TimedAction>,
     /// Pass/fail criteria.
@@ -443,6 +470,8 @@ struct RawFile {
     plant: Scenario,
     #[serde(default)]
     control: ControlOverrides,
+    #[serde(default)]
+    link: LinkFaults,
     /// Timeline entries as tables: `at` and one action key, read against the command
     /// dictionary one by one.
     #[serde(default)]
@@ -563,12 +592,30 @@ impl ScenarioFile {
                 .map_err(|(f, r)| err(source, format!("criteria[{i}].{f}"), r))?;
             criteria.push(c);
         }
+        for (k, d) in raw.link.dropouts.iter().enumerate() {
+            let field = |x: &str| format!("link.dropouts[{k}].{x}");
+            for (x, v) in [("start", d.start), ("end", d.end)] {
+                range(&format!("link.dropouts[].{x}"), v)
+                    .map_err(|(_, r)| err(source, field(x), r))?;
+            }
+            if d.end <= d.start || d.end > raw.duration {
+                return Err(err(
+                    source,
+                    field("end"),
+                    format!(
+                        "{} s: must be after `start` ({} s) and at most the run's duration ({} s)",
+                        d.end, d.start, raw.duration
+                    ),
+                ));
+            }
+        }
         Ok(ScenarioFile {
             name: raw.name,
             description: raw.description,
             duration: raw.duration,
             plant: raw.plant,
             control: raw.control,
+            link: raw.link,
             timeline,
             criteria,
             source: source.to_string(),

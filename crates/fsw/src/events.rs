@@ -402,6 +402,9 @@ events! {
     RvdtStuck = 18, "rvdt_stuck", Error, 1000 ms,
         "joint {joint}'s RVDT is stuck ({residual} rad off its rate); its angle now comes from its rate",
         { joint: u8, residual: f32 };
+    /// No fresh sensor frame from the I/O link for longer than the timeout (the frame's age, s).
+    LinkLoss = 19, "link_loss", Critical, 1000 ms,
+        "no fresh sensor frame: the last one is {age} s old", { age: f32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -655,7 +658,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 19] {
+    fn every_event() -> [EventArgs; 20] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -710,6 +713,7 @@ mod tests {
                 joint: 1,
                 residual: -0.03,
             },
+            LinkLoss { age: 0.25 },
         ]
     }
 
