@@ -377,6 +377,11 @@ impl Channel {
 /// `to` keeps every (x, y) acceleration within `accel` (m/s²) and θ's within `angular`
 /// (rad/s²); `longest` if none does. Sampled at 32 points: a quintic's acceleration is a cubic,
 /// so between samples it overshoots by far less than the margin a limit leaves.
+///
+/// An end that already accelerates harder than a limit raises that limit to its own
+/// acceleration: no duration changes where the quintic starts or ends, and refusing every
+/// duration would hand back `longest`, a transition so slow that the reference wanders off on
+/// the velocity it started with.
 pub fn settle_time(
     from: &Ref3,
     to: &Ref3,
@@ -385,6 +390,11 @@ pub fn settle_time(
     shortest: f64,
     longest: f64,
 ) -> f64 {
+    let linear = |r: &Ref3| libm::hypot(r.a[0], r.a[1]);
+    let accel = accel.max(linear(from)).max(linear(to));
+    let angular = angular
+        .max(libm::fabs(from.a[2]))
+        .max(libm::fabs(to.a[2]));
     let mut t = shortest;
     while t < longest {
         let c = quintic(from, to, t);
@@ -419,6 +429,30 @@ mod tests {
 
     fn close(a: &Ref3, b: &Ref3, tol: f64) -> bool {
         (a.p - b.p).norm() <= tol && (a.v - b.v).norm() <= tol && (a.a - b.a).norm() <= tol
+    }
+
+    #[test]
+    fn a_start_already_past_the_limit_settles_in_a_short_time_not_the_longest() {
+        // The capture follower hands over a reference accelerating at 0.06 m/s² against a
+        // 0.04 m/s² limit: the transition to a hold must still be short, and no harder than
+        // where it starts.
+        let from = state([0.30, -0.14, 0.30], [0.02, 0.01, 0.0], [-0.06, 0.0, 0.0]);
+        let to = state([0.30, -0.138, 0.296], [0.0; 3], [0.0; 3]);
+        let t = settle_time(&from, &to, 0.04, 0.05, 1.0, 60.0);
+        assert!(t < 5.0, "settle {t} s");
+        let c = quintic(&from, &to, t);
+        for k in 0..=200 {
+            let r = polynomial(&c, t * f64::from(k) / 200.0);
+            assert!(libm::hypot(r.a[0], r.a[1]) <= 0.06 * 1.05, "{k}: {:?}", r.a);
+        }
+        // Within the limit at the start, the limit is the limit.
+        let calm = state([0.30, -0.14, 0.30], [0.02, 0.01, 0.0], [-0.01, 0.0, 0.0]);
+        let t = settle_time(&calm, &to, 0.04, 0.05, 1.0, 60.0);
+        let c = quintic(&calm, &to, t);
+        assert!((0..=200).all(|k| {
+            let r = polynomial(&c, t * f64::from(k) / 200.0);
+            libm::hypot(r.a[0], r.a[1]) <= 0.04 * 1.05
+        }));
     }
 
     #[test]
