@@ -4,6 +4,7 @@
 //! hardware on rapier2d. Both are built here from the same robot file, the way the laboratory's
 //! flight code was configured from the robot's measured parameters.
 
+pub mod campaign;
 pub mod config;
 pub mod logging;
 pub mod run;

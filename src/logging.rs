@@ -168,6 +168,17 @@ impl RunLog {
         })
     }
 
+    /// Writes a metadata record `name` (e.g. a campaign run's seed and drawn values).
+    pub fn metadata(&self, name: &str, entries: BTreeMap<String, String>) -> Result<(), LogError> {
+        self.logger.write_metadata(name, entries)
+    }
+
+    /// Attaches a file's bytes to the log (e.g. the flight model's robot file when it differs
+    /// from the plant's).
+    pub fn attach(&self, name: &str, media_type: &str, data: Vec<u8>) -> Result<(), LogError> {
+        self.logger.attach(0, name, media_type, data)
+    }
+
     /// The log file, once finished.
     pub fn path(&self) -> &Path {
         self.logger.path()

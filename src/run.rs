@@ -344,6 +344,26 @@ fn sim_error(file: &ScenarioFile, spec: &RobotSpec, e: SimError) -> RunError {
 impl Run {
     /// Builds the simulation for `file` on the robot `spec`.
     pub fn new(file: ScenarioFile, spec: &RobotSpec, opts: &RunOptions) -> Result<Self, RunError> {
+        Self::build(file, spec, None, opts)
+    }
+
+    /// As [`Run::new`], with the flight software's model from `model` (its robot file and its
+    /// copy of the scenario, whose objects it knows) instead of the plant's own files.
+    pub fn with_model(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        model: (&ScenarioFile, &RobotSpec),
+        opts: &RunOptions,
+    ) -> Result<Self, RunError> {
+        Self::build(file, spec, Some(model), opts)
+    }
+
+    fn build(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        model: Option<(&ScenarioFile, &RobotSpec)>,
+        opts: &RunOptions,
+    ) -> Result<Self, RunError> {
         let duration = opts.duration.unwrap_or(file.duration);
         plant::ranges::check(plant::ranges::SCENARIO, "duration", duration).map_err(
             |(field, reason)| {
@@ -358,8 +378,20 @@ impl Run {
             seed: opts.seed,
             ..PlantConfig::default()
         };
-        let sim = Simulation::new(spec, &file.plant, &config, |c| control_config(&file, c))
-            .map_err(|e| sim_error(&file, spec, e))?;
+        let sim = match model {
+            None => Simulation::new(spec, &file.plant, &config, |c| control_config(&file, c))
+                .map_err(|e| sim_error(&file, spec, e))?,
+            Some((mfile, mspec)) => {
+                Simulation::with_model(spec, &file.plant, &config, mspec, |c| {
+                    control_config(mfile, c)
+                })
+                // A plant error is the plant's files'; every other is the model's.
+                .map_err(|e| match e {
+                    SimError::Plant(_) => sim_error(&file, spec, e),
+                    e => sim_error(mfile, mspec, e),
+                })?
+            }
+        };
         let i = file.plant.initial.base;
         Ok(Self {
             sim,

@@ -83,7 +83,21 @@ impl Simulation {
         plant_config: &PlantConfig,
         control: impl FnOnce(ControlConfig) -> ControlConfig,
     ) -> Result<Self, SimError> {
+        Self::with_model(spec, scenario, plant_config, spec, control)
+    }
+
+    /// As [`Simulation::new`], with the plant built from `spec` and the flight software from
+    /// `model`: its rigid-body model, thruster layout, I/O calibration, joint limits, valve
+    /// timings and torque limit. The two differ when a campaign disperses the model's error.
+    pub fn with_model(
+        spec: &RobotSpec,
+        scenario: &Scenario,
+        plant_config: &PlantConfig,
+        model_spec: &RobotSpec,
+        control: impl FnOnce(ControlConfig) -> ControlConfig,
+    ) -> Result<Self, SimError> {
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
+        let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
         let controller =
             ArlController::new(control(ControlConfig::new(model))).map_err(SimError::Control)?;

@@ -72,6 +72,71 @@ enum Tool {
         #[arg(long, short, value_name = "PATH")]
         out: Option<PathBuf>,
     },
+    /// Fly a Monte Carlo campaign (a scenario many times, each run with its own seed and
+    /// dispersed plant and model), or one share of it (--shard), and sum it up in DIR:
+    /// summary.csv, summary.json and report.html. `campaign merge DIR` sums up the shards of a
+    /// split campaign; `campaign replay DIR RUN` flies one run again, with its log.
+    Campaign(CampaignCmd),
+}
+
+#[derive(clap::Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+struct CampaignCmd {
+    #[command(subcommand)]
+    tool: Option<CampaignTool>,
+
+    #[command(flatten)]
+    run: CampaignArgs,
+}
+
+#[derive(clap::Args, Debug)]
+struct CampaignArgs {
+    /// The campaign file (assets/campaigns/*.toml).
+    #[arg(value_name = "FILE", required = true)]
+    file: Option<PathBuf>,
+
+    /// The campaign's directory: inputs, shard results, logs, summary and report.
+    #[arg(long, short, value_name = "DIR", required = true)]
+    out: Option<PathBuf>,
+
+    /// Runs flown at once (default: every core).
+    #[arg(long, short, value_name = "N")]
+    jobs: Option<usize>,
+
+    /// Fly the first N runs instead of the file's number (the runs and their seeds are the
+    /// same whatever N).
+    #[arg(long, value_name = "N")]
+    runs: Option<u64>,
+
+    /// Fly share K of N (every N-th run from run K-1) and write only its results; `campaign
+    /// merge DIR` sums up the shards once all have finished.
+    #[arg(long, value_name = "K/N", value_parser = freeflyer::campaign::Shard::parse)]
+    shard: Option<freeflyer::campaign::Shard>,
+
+    /// Which runs keep their MCAP log in DIR/logs: all, failed (flown again with the log) or
+    /// none.
+    #[arg(long, value_name = "WHICH", default_value = "failed", value_parser = ["all", "failed", "none"])]
+    logs: String,
+}
+
+#[derive(Subcommand, Debug)]
+enum CampaignTool {
+    /// Sum up a campaign's shards (DIR/shards) into DIR/summary.{csv,json} and report.html.
+    Merge {
+        /// The campaign's directory.
+        dir: PathBuf,
+    },
+    /// Fly run RUN of the campaign in DIR again, alone, with its log, and check that it gives
+    /// the campaign's results for it.
+    Replay {
+        /// The campaign's directory.
+        dir: PathBuf,
+        /// The run (from 0, as in the summary).
+        run: u64,
+        /// Where to write the log (default: DIR/logs/replay-NNNNNN.mcap).
+        #[arg(long, short, value_name = "PATH")]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -116,6 +181,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Tool::Recover { file, out }) => recover(file, out.as_deref()),
+        Some(Tool::Campaign(c)) => campaign(c),
         None if cli.fly.list => {
             list();
             Ok(0)
@@ -170,6 +236,221 @@ fn recover(file: &Path, out: Option<&Path>) -> Result<u8, (u8, String)> {
         Err(e @ tools::RecoverError::Write { .. }) => Err((EXIT_LOG, e.to_string())),
         Err(e) => Err((EXIT_BAD_INPUT, e.to_string())),
     }
+}
+
+/// `fsw-sim campaign ...`: exit 0 once the campaign has flown and been summed up, whatever
+/// its success rate (a shard must end well for the merge queued after it); 2 for bad input;
+/// 3 when results or logs could not be written.
+fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
+    use freeflyer::campaign::{self, Campaign, KeepLogs, Shard, summary};
+    let bad = |e: campaign::CampaignError| (EXIT_BAD_INPUT, e.to_string());
+    match &c.tool {
+        Some(CampaignTool::Merge { dir }) => {
+            let (s, shards) = summary::merge(dir).map_err(bad)?;
+            let wall: f64 = shards.iter().map(|s| s.wall_s).sum();
+            let line = format!(
+                "{} shards, {:.1} s of wall time in all ({:.2} s per run)",
+                shards.len(),
+                wall,
+                wall / s.runs.max(1) as f64
+            );
+            summary::write_summary(dir, &s, &line).map_err(|e| (EXIT_LOG, e.to_string()))?;
+            print_campaign(&s, dir);
+            Ok(0)
+        }
+        Some(CampaignTool::Replay { dir, run, out }) => {
+            let inputs = summary::read_inputs(dir).map_err(bad)?;
+            let camp = Campaign::from_inputs(inputs).map_err(bad)?;
+            let drawn = camp.draw(*run).map_err(bad)?;
+            let path = out
+                .clone()
+                .unwrap_or_else(|| dir.join("logs").join(format!("replay-{run:06}.mcap")));
+            check_replaceable(&path)
+                .map_err(|m| (EXIT_BAD_INPUT, format!("{}: {m}", path.display())))?;
+            out!(
+                "replaying run {run} of {} (seed {}):",
+                camp.name,
+                drawn.seed
+            );
+            for (f, v) in &drawn.values {
+                out!("  {f} = {v}");
+            }
+            let row = campaign::fly(&camp, &drawn, Some(&path)).map_err(bad)?;
+            let heads = summary::heads(&camp);
+            for (h, r) in heads.iter().zip(&row.criteria) {
+                out!(
+                    "  {:<52} {:>16} {:>22}  {}",
+                    h.label,
+                    display(r.measured, &h.unit),
+                    h.threshold,
+                    r.verdict
+                );
+            }
+            out!("log: {}", path.display());
+            // The campaign's own row for this run, if it has been summed up or a shard has it.
+            let recorded = summary::read_summary(dir)
+                .ok()
+                .and_then(|s| s.rows.into_iter().find(|r| r.run == *run));
+            match recorded {
+                Some(r) if r == row => out!("same results as the campaign's run {run}"),
+                Some(_) => {
+                    return Err((
+                        EXIT_FAILED,
+                        format!("run {run} replayed gives other results than the campaign's"),
+                    ));
+                }
+                None => out!("(no summary in {} to compare with)", dir.display()),
+            }
+            Ok(if row.passed { 0 } else { EXIT_FAILED })
+        }
+        None => {
+            let a = &c.run;
+            let (Some(file), Some(dir)) = (&a.file, &a.out) else {
+                return Err((EXIT_BAD_INPUT, "campaign FILE --out DIR".into()));
+            };
+            let mut camp = Campaign::from_file(file).map_err(bad)?;
+            if let Some(n) = a.runs {
+                if !(1..=campaign::MAX_RUNS).contains(&n) {
+                    return Err((
+                        EXIT_BAD_INPUT,
+                        format!("--runs {n}: must be 1 to {}", campaign::MAX_RUNS),
+                    ));
+                }
+                camp.runs = n;
+            }
+            let logs = match a.logs.as_str() {
+                "all" => KeepLogs::All,
+                "none" => KeepLogs::None,
+                _ => KeepLogs::Failed,
+            };
+            let jobs = a
+                .jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let shard = a.shard.unwrap_or(Shard::ALL);
+            let total = camp.shard_runs(shard).count();
+            out!(
+                "campaign {} ({}): {} runs of {}{}, {jobs} at a time, into {}",
+                camp.name,
+                camp.source(),
+                total,
+                camp.scenario.name,
+                if a.shard.is_some() {
+                    format!(" (shard {shard} of {} runs)", camp.runs)
+                } else {
+                    String::new()
+                },
+                dir.display()
+            );
+            let started = Instant::now();
+            let bar = std::io::stdout().is_terminal().then(|| {
+                let b = indicatif::ProgressBar::with_draw_target(
+                    Some(total as u64),
+                    indicatif::ProgressDrawTarget::stdout(),
+                );
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40}] {pos}/{len} runs  {msg}  (eta {eta})",
+                ) {
+                    b.set_style(style.progress_chars("=> "));
+                }
+                b
+            });
+            let shard_file = campaign::run_shard(&camp, dir, shard, jobs, logs, |p| {
+                let msg = format!("{} failed", p.failed);
+                match &bar {
+                    Some(b) => {
+                        b.set_position(p.done as u64);
+                        b.set_message(msg);
+                    }
+                    None => {
+                        let t = started.elapsed().as_secs_f64();
+                        let left = t / p.done as f64 * (p.total - p.done) as f64;
+                        out!(
+                            "  run {:>5} {}  ({}/{} done, {msg}, {t:.0} s, about {left:.0} s left)",
+                            p.row.run,
+                            if p.row.passed { "pass" } else { "FAIL" },
+                            p.done,
+                            p.total
+                        );
+                    }
+                }
+            })
+            .map_err(|e| {
+                let code = if e.reason.starts_with("cannot ") {
+                    EXIT_LOG
+                } else {
+                    EXIT_BAD_INPUT
+                };
+                (code, e.to_string())
+            })?;
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            let wall = started.elapsed().as_secs_f64();
+            let line = format!(
+                "{} runs in {wall:.1} s of wall time with {} jobs ({:.2} s per run)",
+                shard_file.rows.len(),
+                shard_file.jobs,
+                wall / shard_file.rows.len().max(1) as f64
+            );
+            out!("{line}");
+            if a.shard.is_some() {
+                out!(
+                    "shard {shard} written to {}; once every shard has finished: fsw-sim campaign merge {}",
+                    summary::shard_path(dir, shard).display(),
+                    dir.display()
+                );
+                return Ok(0);
+            }
+            let (s, _) = summary::merge(dir).map_err(bad)?;
+            summary::write_summary(dir, &s, &line).map_err(|e| (EXIT_LOG, e.to_string()))?;
+            print_campaign(&s, dir);
+            Ok(0)
+        }
+    }
+}
+
+/// A campaign's outcome in a few lines.
+fn print_campaign(s: &freeflyer::campaign::summary::Summary, dir: &Path) {
+    let (lo, hi) = s.interval();
+    out!();
+    out!(
+        "campaign {}: {} of {} runs passed, {:.1} % (95 % Wilson interval {:.1} to {:.1} %)",
+        s.campaign,
+        s.passed,
+        s.runs,
+        100.0 * s.passed as f64 / s.runs.max(1) as f64,
+        100.0 * lo,
+        100.0 * hi
+    );
+    for (i, c) in s.criteria.iter().enumerate() {
+        let failed = s
+            .rows
+            .iter()
+            .filter(|r| r.criteria.get(i).is_some_and(|x| x.verdict == "fail"))
+            .count();
+        if failed > 0 {
+            out!("  {failed:>5} failed {}  ({})", c.label, c.threshold);
+        }
+    }
+    for (r, failed, _) in freeflyer::campaign::report::worst(s).into_iter().take(5) {
+        if failed == 0 {
+            break;
+        }
+        out!(
+            "  worst: run {} (seed {}), {failed} criteria failed, final mode {}: fsw-sim campaign replay {} {}",
+            r.run,
+            r.seed,
+            r.final_mode,
+            dir.display(),
+            r.run
+        );
+    }
+    out!(
+        "summary: {}, {}; report: {}",
+        dir.join("summary.csv").display(),
+        dir.join("summary.json").display(),
+        dir.join("report.html").display()
+    );
 }
 
 /// The MCAP magic a log file starts with.

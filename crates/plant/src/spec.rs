@@ -566,7 +566,7 @@ pub fn toml_reason(msg: &str) -> String {
 }
 
 /// Turns a TOML/serde error into a [`SpecError`], recovering the dotted key path from the span.
-pub(crate) fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> SpecError {
+pub fn toml_error(text: &str, file: &str, e: &toml::de::Error) -> SpecError {
     let msg = toml_reason(e.message());
     let mut field = e
         .span()
