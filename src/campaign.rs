@@ -681,9 +681,11 @@ fn number(v: &toml::Value, dim: Dim) -> Result<f64, String> {
     }
 }
 
-/// Parses a path `robot.arms[].upper.mass` into its root and steps; `[]` stays an open index
-/// (`None` inside `Some`).
-fn parse_path(path: &str) -> Result<(Root, Vec<(String, Option<Option<usize>>)>), String> {
+/// A step of a path as written: a key and, if indexed, `Some(index)` or `Some(None)` for `[]`.
+type WrittenStep = (String, Option<Option<usize>>);
+
+/// Parses a path `robot.arms[].upper.mass` into its root and steps.
+fn parse_path(path: &str) -> Result<(Root, Vec<WrittenStep>), String> {
     let (root, rest) = path.split_once('.').ok_or_else(|| {
         format!("`{path}` must start with `robot.` or `scenario.` (which file it is in)")
     })?;

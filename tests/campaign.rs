@@ -239,6 +239,25 @@ fn shards_merged_equal_one_local_run() {
     let again = freeflyer::campaign::fly(&c, &d, None).unwrap();
     assert_eq!(again, whole.rows[3]);
     assert_eq!(again.seed, run_seed(11, 3));
+    // A kept log carries the run's seed and drawn values in its metadata.
+    let log = freeflyer::campaign::log_path(&dir, 3);
+    freeflyer::campaign::fly(&c, &d, Some(&log)).unwrap();
+    let bytes = std::fs::read(&log).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "freeflyer.campaign")
+        .expect("campaign metadata");
+    let meta = mcap::read::metadata(&bytes, index).unwrap().metadata;
+    assert_eq!(meta["seed"], run_seed(11, 3).to_string());
+    assert_eq!(meta["run"], "3");
+    for (field, value) in &d.values {
+        assert_eq!(
+            meta[&format!("drawn.{field}")].parse::<f64>().unwrap(),
+            *value
+        );
+    }
     // A missing shard is named.
     std::fs::remove_file(summary::shard_path(&split, Shard { k: 2, n: 3 })).unwrap();
     let e = summary::merge(&split).unwrap_err();

@@ -191,19 +191,19 @@ th{{background:#f3f3f3}}code{{background:#f5f5f5;padding:1px 4px}}.big{{font-siz
 .fail{{color:#c33}}.pass{{color:#284}}</style></head><body>\n",
         name = esc(&s.campaign)
     );
-    let _ = write!(
+    let _ = writeln!(
         h,
-        "<h1>Campaign {}</h1><p>scenario <b>{}</b>, {} runs, master seed {}, file <code>{}</code></p>\n",
+        "<h1>Campaign {}</h1><p>scenario <b>{}</b>, {} runs, master seed {}, file <code>{}</code></p>",
         esc(&s.campaign),
         esc(&s.scenario),
         s.runs,
         s.master_seed,
         esc(&s.campaign_file)
     );
-    let _ = write!(
+    let _ = writeln!(
         h,
         "<p class=\"big\">{:.1} % success</p><p>{} of {} runs passed every criterion; 95 % \
-         interval {:.1} % to {:.1} % (Wilson score interval).</p><p>{}</p>\n",
+         interval {:.1} % to {:.1} % (Wilson score interval).</p><p>{}</p>",
         rate * 100.0,
         s.passed,
         s.runs,
