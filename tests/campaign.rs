@@ -264,3 +264,54 @@ fn shards_merged_equal_one_local_run() {
     assert!(e.reason.contains("2/3"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_command_line_flies_merges_and_replays() {
+    let dir = scratch("cli");
+    let file = campaign_in(&dir, CAMPAIGN);
+    let out = dir.join("out");
+    let exe = env!("CARGO_BIN_EXE_fsw-sim");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(exe).args(args).output().unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (f, o) = (file.to_str().unwrap(), out.to_str().unwrap());
+    let (code, stdout, stderr) = run(&[
+        "campaign", f, "--out", o, "--runs", "2", "--jobs", "2", "--logs", "all",
+    ]);
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+    assert!(stdout.contains("of 2 runs passed"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .contains("model:robot.base.mass")
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Wilson") && html.contains("<svg"));
+    assert!(html.contains(&format!("fsw-sim campaign replay {o} 1")));
+    assert!(freeflyer::campaign::log_path(&out, 1).exists());
+    // Replayed alone, run 1 gives the summary's row.
+    let (code, stdout, stderr) = run(&["campaign", "replay", o, "1"]);
+    let s = summary::read_summary(&out).unwrap();
+    assert_eq!(
+        code,
+        Some(if s.rows[1].passed { 0 } else { 1 }),
+        "{stdout}{stderr}"
+    );
+    assert!(
+        stdout.contains("same results as the campaign's run 1"),
+        "{stdout}"
+    );
+    // A merge of a directory with no shards is refused with the reason.
+    let (code, _, stderr) = run(&["campaign", "merge", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("inputs.json"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
