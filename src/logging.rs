@@ -43,6 +43,8 @@ const PATH_POINTS: usize = 500;
 const PLUME_PER_NEWTON: f64 = 0.15;
 /// Topic of the wall-clock measurements (the one topic that differs between identical runs).
 pub const TOPIC_HOST_TIMING: &str = "/telemetry/host_timing";
+/// Topic of the flight software's round trips and losses, logged in real time only (wall clock).
+pub const TOPIC_LINK: &str = "/telemetry/link";
 
 fn ns(t: f64) -> u64 {
     tools::ns_from_secs(t)
@@ -68,6 +70,23 @@ tools::telemetry_channel! {
     }
 }
 
+tools::telemetry_channel! {
+    /// `/telemetry/link`: the flight software's round trips on the wall clock and what was lost,
+    /// in real time only.
+    pub struct LinkTiming = (TOPIC_LINK, "freeflyer.LinkTiming") {
+        /// round trip of the last tick
+        round_trip: scalar, "s";
+        /// longest round trip since the previous sample
+        round_trip_max: scalar, "s";
+        /// ticks answered after their base tick, so far
+        late: scalar, "";
+        /// ticks not answered by the real-time deadline, so far
+        lost: scalar, "";
+        /// sensor frames the scenario's link faults dropped, so far
+        dropped: scalar, "";
+    }
+}
+
 struct Channels {
     base: ChannelOf<standard::BaseState>,
     joints: ChannelOf<standard::Joints<JOINT_COUNT>>,
@@ -78,6 +97,8 @@ struct Channels {
     mode: ChannelOf<ModeState>,
     timing: ChannelOf<standard::RateGroups>,
     host: ChannelOf<HostTiming>,
+    /// Real time only: lockstep runs stay the same message for message.
+    link: Option<ChannelOf<LinkTiming>>,
 }
 
 /// The log of one run.
@@ -125,6 +146,11 @@ impl RunLog {
             mode: logger.register_channel()?,
             timing: logger.register_channel()?,
             host: logger.register_channel()?,
+            link: if lockstep {
+                None
+            } else {
+                Some(logger.register_channel()?)
+            },
         };
         logger.write_run_metadata(&RunMetadata {
             scenario: file.name.clone(),
@@ -259,7 +285,7 @@ impl RunLog {
         let truth = sim.plant.truth();
         // The impulse the flight software believes it commanded, integrated every tick.
         let dt = sim.plant.dt();
-        let thrust = sim.fsw.thrust();
+        let thrust = sim.flight().thrust;
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
         let jet = ExternalLoad {
             body: 0,
@@ -271,14 +297,14 @@ impl RunLog {
         let (mut l, mut h) = self
             .expected_momentum
             .unwrap_or((truth.momentum.linear, truth.momentum.angular));
-        if self.expected_momentum.is_some() && sim.fsw.mode().thrusters_enabled() {
+        if self.expected_momentum.is_some() && sim.flight().mode.thrusters_enabled() {
             l[0] += l_dot.x * dt;
             l[1] += l_dot.y * dt;
             h += h_dot * dt;
         }
         self.expected_momentum = Some((l, h));
 
-        let tlm = *sim.fsw.controller().telemetry();
+        let tlm = *sim.flight();
         if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
             if let Some(desired) = tlm.tip_desired {
                 for (path, d) in self.tip_paths.iter_mut().zip(desired) {
@@ -429,15 +455,15 @@ impl RunLog {
             self.keep(r);
 
             let mode = ModeState {
-                mode: sim.fsw.mode() as usize,
+                mode: sim.flight().mode as usize,
             };
             let r = self.logger.log_sample(t_ns, &self.ch.mode, &mode);
             self.keep(r);
 
-            let sched = sim.fsw.scheduler();
-            let groups = [fsw::exec::FAST, fsw::exec::MEDIUM, fsw::exec::SLOW];
-            let stat = |f: &dyn Fn(&fsw::sched::GroupStats) -> f64| {
-                groups.map(|g| sched.stats(g).map_or(0.0, f))
+            // Fast, medium, slow.
+            let groups = &sim.flight().groups;
+            let stat = |f: &dyn Fn(&fsw::node::GroupTiming) -> f64| -> [f64; 3] {
+                core::array::from_fn(|g| f(&groups[g]))
             };
             let rate_groups = standard::RateGroups {
                 exec_time: stat(&|s| s.last_exec.as_secs_f64()),
@@ -458,6 +484,21 @@ impl RunLog {
             };
             let r = self.logger.log_sample(t_ns, &self.ch.host, &host);
             self.keep(r);
+
+            if let Some(ch) = &self.ch.link {
+                let l = sim.link_stats();
+                let recent =
+                    &l.round_trips[l.round_trips.len().saturating_sub(TELEMETRY_EVERY as usize)..];
+                let link = LinkTiming {
+                    round_trip: recent.last().copied().unwrap_or(0.0),
+                    round_trip_max: recent.iter().copied().fold(0.0, f64::max),
+                    late: l.late as f64,
+                    lost: l.lost as f64,
+                    dropped: l.dropped as f64,
+                };
+                let r = self.logger.log_sample(t_ns, ch, &link);
+                self.keep(r);
+            }
         }
     }
 
@@ -467,7 +508,7 @@ impl RunLog {
         if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
             entities.push(table_entity(self.table[0], self.table[1]));
         }
-        let mode = sim.fsw.mode();
+        let mode = sim.flight().mode;
         entities.push(
             SceneEntity::new("base", "base")
                 .with(Disk {

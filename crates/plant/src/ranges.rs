@@ -947,6 +947,20 @@ pub const SCENARIO: &[FieldRange] = &[
         "a cup on the object, in its frame; the cup must also lie on the table",
     ),
     real(
+        "link.dropouts[].start",
+        Dim::Time,
+        Closed(0.0),
+        Closed(MAX_DURATION),
+        "a time in the run: every sensor frame is lost from here",
+    ),
+    real(
+        "link.dropouts[].end",
+        Dim::Time,
+        Open(0.0),
+        Closed(MAX_DURATION),
+        "a time in the run, after `start`, at most the run's duration",
+    ),
+    real(
         "plant.faults[].start",
         Dim::Time,
         Closed(0.0),
