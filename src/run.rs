@@ -389,6 +389,27 @@ impl Run {
         opts: &RunOptions,
         placement: &Placement,
     ) -> Result<Self, RunError> {
+        Self::build(file, spec, None, opts, placement)
+    }
+
+    /// As [`Run::new`], with the flight software's model from `model` (its robot file and its
+    /// copy of the scenario, whose objects it knows) instead of the plant's own files.
+    pub fn with_model(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        model: (&ScenarioFile, &RobotSpec),
+        opts: &RunOptions,
+    ) -> Result<Self, RunError> {
+        Self::build(file, spec, Some(model), opts, &Placement::InProcess)
+    }
+
+    fn build(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        model: Option<(&ScenarioFile, &RobotSpec)>,
+        opts: &RunOptions,
+        placement: &Placement,
+    ) -> Result<Self, RunError> {
         let duration = opts.duration.unwrap_or(file.duration);
         plant::ranges::check(plant::ranges::SCENARIO, "duration", duration).map_err(
             |(field, reason)| {
@@ -403,15 +424,29 @@ impl Run {
             seed: opts.seed,
             ..PlantConfig::default()
         };
-        let sim = Simulation::placed(
-            spec,
-            &file.plant,
-            &config,
-            |c| control_config(&file, c),
-            placement,
-        )
-        .map_err(|e| sim_error(&file, spec, e))?;
-        let mut sim = sim;
+        let mut sim = match model {
+            None => Simulation::placed(
+                spec,
+                &file.plant,
+                &config,
+                |c| control_config(&file, c),
+                placement,
+            )
+            .map_err(|e| sim_error(&file, spec, e))?,
+            Some((mfile, mspec)) => Simulation::with_model(
+                spec,
+                &file.plant,
+                &config,
+                mspec,
+                |c| control_config(mfile, c),
+                placement,
+            )
+            // A plant error is the plant's files'; every other is the model's.
+            .map_err(|e| match e {
+                SimError::Plant(_) => sim_error(&file, spec, e),
+                e => sim_error(mfile, mspec, e),
+            })?,
+        };
         let at = |t: f64| Instant::from_nanos((t * 1e9).round() as u64);
         sim.set_dropouts(
             file.link

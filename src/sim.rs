@@ -156,7 +156,22 @@ impl Simulation {
         control: impl FnOnce(ControlConfig) -> ControlConfig,
         placement: &Placement,
     ) -> Result<Self, SimError> {
+        Self::with_model(spec, scenario, plant_config, spec, control, placement)
+    }
+
+    /// As [`Simulation::placed`], with the plant built from `spec` and the flight software from
+    /// `model_spec`: its rigid-body model, thruster layout, I/O calibration, joint limits, valve
+    /// timings and torque limit. The two differ when a campaign disperses the model's error.
+    pub fn with_model(
+        spec: &RobotSpec,
+        scenario: &Scenario,
+        plant_config: &PlantConfig,
+        model_spec: &RobotSpec,
+        control: impl FnOnce(ControlConfig) -> ControlConfig,
+        placement: &Placement,
+    ) -> Result<Self, SimError> {
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
+        let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
         let config = flight_config(spec, control(ControlConfig::new(model)), plant.time())?;
         // Built here in every case: a configuration the flight software refuses is reported
