@@ -103,6 +103,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/rvdt-stuck.toml"),
     ),
     (
+        "thruster-weak",
+        include_str!("../assets/scenarios/thruster-weak.toml"),
+    ),
+    (
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),

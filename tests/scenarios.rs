@@ -98,6 +98,30 @@ fn rvdt_stuck_is_isolated_and_flown_through() {
     assert_passes(&fly("rvdt-stuck", None));
 }
 
+/// The weak jet is named, with an efficiency near the half it gives, once.
+#[test]
+fn thruster_weak_is_isolated_and_the_slew_goes_on() {
+    let file = ScenarioFile::builtin("thruster-weak").unwrap().unwrap();
+    let mut run = Run::new(file, &spec(), &RunOptions::default()).expect("builds");
+    run.run_to_end();
+    let weak: Vec<_> = run
+        .events
+        .iter()
+        .filter_map(|e| match e.args {
+            fsw::events::EventArgs::ThrusterWeak {
+                thruster,
+                efficiency,
+            } => Some((e.t, thruster, efficiency)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(weak.len(), 1, "{weak:?}");
+    let (t, jet, eta) = weak[0];
+    assert_eq!(jet, 5, "at {t} s");
+    assert!((0.4..=0.6).contains(&eta), "efficiency {eta} at {t} s");
+    assert_passes(&run.report(false));
+}
+
 #[test]
 fn grasp_one_meets_its_criteria() {
     assert_passes(&fly("grasp-one", None));

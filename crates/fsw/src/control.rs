@@ -243,6 +243,11 @@ impl Controller for ArlController {
             release_complete: self.guidance.release_complete(ctx.now, est),
             base: est.pose2(),
             rvdt_residual: est.rvdt_residual,
+            unmodelled_wrench: [
+                est.total_mass * est.unmodelled[0],
+                est.total_mass * est.unmodelled[1],
+                est.unmodelled_torque,
+            ],
         }
     }
 

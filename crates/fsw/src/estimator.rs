@@ -138,6 +138,9 @@ pub struct Estimate {
     pub innovation: f64,
     /// Observed minus commanded base acceleration (m/s², table frame), averaged over 1 s.
     pub unmodelled: [f64; 2],
+    /// The torque about the centre of mass nobody commanded (N·m), averaged as
+    /// [`Estimate::unmodelled`].
+    pub unmodelled_torque: f64,
     /// Each joint's RVDT change minus its integrated rate, leaking over [`RVDT_WINDOW`] (rad):
     /// noise for a healthy pair, −∫q̇ dt for an RVDT stuck on a moving joint.
     pub rvdt_residual: [f64; JOINT_COUNT],
@@ -168,6 +171,7 @@ impl Estimate {
             momentum: [0.0; 3],
             innovation: 0.0,
             unmodelled: [0.0; 2],
+            unmodelled_torque: 0.0,
             rvdt_residual: [0.0; JOINT_COUNT],
             angle_from_rate: [false; JOINT_COUNT],
             momentum_rows: None,
@@ -380,6 +384,7 @@ impl Estimator {
                 momentum: [0.0; 3],
                 innovation: 0.0,
                 unmodelled: [0.0; 2],
+                unmodelled_torque: 0.0,
                 rvdt_residual: [0.0; JOINT_COUNT],
                 angle_from_rate: [false; JOINT_COUNT],
                 kin,
@@ -515,6 +520,8 @@ impl Estimator {
                 let a = (m[i] - est.momentum[i]) / (est.total_mass * period);
                 est.unmodelled[i] += alpha * (a - est.unmodelled[i]);
             }
+            let torque = (m[2] - est.momentum[2]) / period;
+            est.unmodelled_torque += alpha * (torque - est.unmodelled_torque);
             est.momentum = m;
             est.velocity = v_new;
         }

@@ -405,6 +405,11 @@ events! {
     /// No fresh sensor frame from the I/O link for longer than the timeout (the frame's age, s).
     LinkLoss = 19, "link_loss", Critical, 1000 ms,
         "no fresh sensor frame: the last one is {age} s old", { age: f32 };
+    /// A jet gives part of its thrust: judged from the acceleration residual, the allocation
+    /// now counts it at its efficiency (1).
+    ThrusterWeak = 20, "thruster_weak", Error, 1000 ms,
+        "jet {thruster} gives {efficiency} of its thrust; the allocation now counts it so",
+        { thruster: u8, efficiency: f32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -658,7 +663,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 20] {
+    fn every_event() -> [EventArgs; 21] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -714,6 +719,10 @@ mod tests {
                 residual: -0.03,
             },
             LinkLoss { age: 0.25 },
+            ThrusterWeak {
+                thruster: 7,
+                efficiency: 0.5,
+            },
         ]
     }
 

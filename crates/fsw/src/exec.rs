@@ -26,7 +26,8 @@ use crate::cmd::{
 use crate::events::{EventArgs, EventLog, Sequence};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::grippers::{GripperInputs, GripperManager};
-use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
+use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame, THRUSTER_COUNT};
+use crate::jets::JetHealth;
 use crate::modes::{Facts, Mode, ModeManager, Transition};
 use crate::params::{ParamError, ParamId, Params};
 use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
@@ -75,6 +76,8 @@ pub struct EstimatorStatus {
     pub base: Pose2,
     /// Each joint's RVDT against its integrated rate (rad): the stuck-RVDT monitor's input.
     pub rvdt_residual: [f64; JOINT_COUNT],
+    /// Force and torque nobody commanded (N, N, N·m; table frame): the jet-health fit's input.
+    pub unmodelled_wrench: [f64; 3],
 }
 
 /// What the controller may read in the fast and medium groups.
@@ -262,8 +265,13 @@ pub struct FlightSoftware<C: Controller> {
     decoder: CommandDecoder,
     events: EventLog<EVENT_QUEUE>,
     tlm: Telemetry,
+    /// The layout the allocation counts on: the rated one, less any jet FDIR judged weak.
     geometry: ThrusterGeometry,
+    rated: ThrusterGeometry,
     table: PatternTable,
+    jets: JetHealth,
+    /// Share of the current fast cycle each jet is predicted to flow (1).
+    flow: [f64; THRUSTER_COUNT],
     modulator: Modulator<SLOTS>,
     valves: ValveModel,
     fdir: Fdir,
@@ -320,6 +328,9 @@ impl<C: Controller> FlightSoftware<C> {
             events: EventLog::new(),
             tlm: Telemetry::new(),
             geometry: config.geometry,
+            rated: config.geometry,
+            jets: JetHealth::new(&config.geometry),
+            flow: [0.0; THRUSTER_COUNT],
             modulator,
             valves: ValveModel::new(timing),
             fdir: Fdir::new(config.fdir),
@@ -328,6 +339,7 @@ impl<C: Controller> FlightSoftware<C> {
                 response: FdirResponse::None,
                 fault_latched: false,
                 rvdt_stuck: None,
+                thruster_weak: None,
             },
             controller,
             uplink: heapless::Deque::new(),
@@ -445,6 +457,17 @@ impl<C: Controller> FlightSoftware<C> {
         Ok(())
     }
 
+    /// A jet FDIR judged weak: the allocation counts it at `efficiency` (1) from the next fast
+    /// cycle (a layout that would no longer make every wrench is not taken: the thruster-anomaly
+    /// monitor answers that one), and the jet-health fit starts over on the new layout.
+    fn derate(&mut self, jet: usize, efficiency: f64) {
+        if let Some(g) = self.geometry.derated(jet, efficiency) {
+            self.geometry = g;
+            self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
+            self.jets.derated(jet, efficiency);
+        }
+    }
+
     /// Takes the oldest command response for the downlink.
     pub fn pop_response(&mut self) -> Option<Response> {
         self.responses.pop_front()
@@ -532,6 +555,14 @@ impl<C: Controller> FlightSoftware<C> {
         let mode = self.modes.mode();
         let ctx = self.io.context(now, tick, mode);
         self.status = self.controller.estimate(&ctx);
+        // The residual the estimate reports is of the thrust of the cycle just gone.
+        self.jets.step(
+            &self.geometry,
+            &self.flow,
+            self.status.base.theta,
+            self.status.unmodelled_wrench,
+            ctx.dt,
+        );
         let demand = if mode.thrusters_enabled() {
             let d = self.controller.base_wrench(&ctx);
             self.schedule = self.modulator.plan(&self.table, d);
@@ -543,7 +574,14 @@ impl<C: Controller> FlightSoftware<C> {
         };
         self.schedule_tick = tick;
         // What the valves will actually push this cycle, delays and minimum on-time included.
-        let thrust = self.valves.predict(&self.schedule).mean_wrench(&self.table);
+        let flowing = self.valves.predict(&self.schedule);
+        let thrust = flowing.mean_wrench(&self.table);
+        self.flow = core::array::from_fn(|i| {
+            (0..SLOTS)
+                .filter(|&k| flowing.slot(k) & (1 << i) != 0)
+                .count() as f64
+                / SLOTS as f64
+        });
         let arms = self.controller.arms(&ctx, &thrust);
         self.io.thrust = thrust;
         self.torque_cmd = arms.torque;
@@ -664,6 +702,7 @@ impl<C: Controller> FlightSoftware<C> {
                 .battery_voltage(self.io.sensors.battery_voltage_adc),
             rvdt_residual: self.status.rvdt_residual,
             sensor_age: now.seconds_since(self.io.sensors.stamp),
+            jet_suspect: self.jets.suspect(),
         };
         self.slips_seen = slips;
         self.verdict = self
@@ -676,6 +715,9 @@ impl<C: Controller> FlightSoftware<C> {
                 .context(now, self.sched.next_tick(), self.modes.mode());
             self.controller
                 .on_isolation(&Isolation::RvdtStuck { joint }, &ctx);
+        }
+        if let Some((jet, efficiency)) = self.verdict.thruster_weak {
+            self.derate(usize::from(jet), efficiency);
         }
         let facts = self.facts(now);
         if let Some(t) = self.modes.step(&facts) {
@@ -831,12 +873,16 @@ impl<C: Controller> FlightSoftware<C> {
             }
             Command::ClearFaults {} => {
                 self.fdir.clear_all();
+                self.geometry = self.rated;
+                self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
+                self.jets.restart();
                 self.fault_latched = false;
                 self.verdict = Verdict {
                     tripped: 0,
                     response: FdirResponse::None,
                     fault_latched: false,
                     rvdt_stuck: None,
+                    thruster_weak: None,
                 };
             }
             Command::ResetStats {} => self.sched.reset_stats(),

@@ -22,12 +22,14 @@
 //! | battery low | battery voltage `< BatteryLowVoltage` (a brown-out) | Safe |
 //! | RVDT stuck | a joint's angle off its integrated rate by `> RvdtResidualLimit`; isolated to the joint furthest off | degrade: that joint's angle from its rate |
 //! | link loss | the sensor frame is older than `LinkTimeout` (frames missing or stale) | Safe |
+//! | thruster weak | the jet that best explains the acceleration residual ([`crate::jets`]) gives `< ThrusterWeakEfficiency` of its thrust but `≥ ThrusterDeadEfficiency`; isolated to that jet | degrade: the allocation counts the jet at its efficiency |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
 
 use crate::events::{EventArgs, EventId, EventLog};
 use crate::hw::JOINT_COUNT;
+use crate::jets::JetSuspect;
 use crate::params::{ParamId, Params};
 use crate::time::Instant;
 
@@ -154,10 +156,12 @@ pub enum MonitorId {
     RvdtStuck = 8,
     /// No fresh sensor frame from the I/O link.
     LinkLoss = 9,
+    /// A jet giving part of its thrust.
+    ThrusterWeak = 10,
 }
 
 /// Number of monitors.
-pub const MONITOR_COUNT: usize = 10;
+pub const MONITOR_COUNT: usize = 11;
 
 impl MonitorId {
     /// Every monitor, in index order.
@@ -172,6 +176,7 @@ impl MonitorId {
         MonitorId::BatteryLow,
         MonitorId::RvdtStuck,
         MonitorId::LinkLoss,
+        MonitorId::ThrusterWeak,
     ];
 
     /// The monitor for its index.
@@ -196,6 +201,7 @@ impl MonitorId {
             MonitorId::BatteryLow => "battery_low",
             MonitorId::RvdtStuck => "rvdt_stuck",
             MonitorId::LinkLoss => "link_loss",
+            MonitorId::ThrusterWeak => "thruster_weak",
         }
     }
 
@@ -212,6 +218,7 @@ impl MonitorId {
             MonitorId::BatteryLow => EventId::BatteryLow,
             MonitorId::RvdtStuck => EventId::RvdtStuck,
             MonitorId::LinkLoss => EventId::LinkLoss,
+            MonitorId::ThrusterWeak => EventId::ThrusterWeak,
         }
     }
 
@@ -248,8 +255,8 @@ impl FdirConfig {
     /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
     /// slips 3 (latched), battery 3 (latched: a brown-out is not trusted to recover by itself),
     /// RVDT 2 (latched: the joint stays on its rate until the ground clears it), link loss 1
-    /// (latched); the other
-    /// degrade monitors clear after 5 good samples.
+    /// (latched), thruster weak 3 (latched: the jet stays derated until the ground clears it);
+    /// the other degrade monitors clear after 5 good samples.
     pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
         Self {
             joint_limits,
@@ -264,6 +271,7 @@ impl FdirConfig {
                 (3, 0),
                 (2, 0),
                 (1, 0),
+                (3, 0),
             ],
         }
     }
@@ -296,10 +304,12 @@ pub struct FdirInputs {
     pub rvdt_residual: [f64; JOINT_COUNT],
     /// Age of the sensor frame in hand: the flight time now less its sampling time (s).
     pub sensor_age: f64,
+    /// The jet that best explains the acceleration residual, if one does.
+    pub jet_suspect: Option<JetSuspect>,
 }
 
 /// The outcome of one FDIR sample.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Verdict {
     /// Monitors tripped now (bit mask by [`MonitorId`]).
     pub tripped: u16,
@@ -309,6 +319,8 @@ pub struct Verdict {
     pub fault_latched: bool,
     /// A joint whose RVDT was judged stuck on this sample (isolation, reported once).
     pub rvdt_stuck: Option<u8>,
+    /// A jet judged weak on this sample and its efficiency (1) (isolation, reported once).
+    pub thruster_weak: Option<(u8, f64)>,
 }
 
 impl Verdict {
@@ -376,6 +388,11 @@ impl Fdir {
             libm::sqrt(dx * dx + dy * dy)
         });
         let thruster = accel_error.is_some_and(|e| bad(e, p.get(ParamId::ThrusterAnomalyAccel)));
+        // A jet below the dead limit is a stuck-shut valve: the thruster anomaly's to answer.
+        let weak = x.jet_suspect.filter(|s| {
+            s.efficiency < p.get(ParamId::ThrusterWeakEfficiency)
+                && s.efficiency >= p.get(ParamId::ThrusterDeadEfficiency)
+        });
         [
             (
                 joint.is_some(),
@@ -437,6 +454,13 @@ impl Fdir {
                     age: x.sensor_age as f32,
                 },
             ),
+            (
+                weak.is_some(),
+                EventArgs::ThrusterWeak {
+                    thruster: weak.map_or(0, |s| s.thruster),
+                    efficiency: weak.map_or(1.0, |s| s.efficiency) as f32,
+                },
+            ),
         ]
     }
 
@@ -453,13 +477,20 @@ impl Fdir {
         let mut response = Response::None;
         let mut fault_latched = false;
         let mut rvdt_stuck = None;
+        let mut thruster_weak = None;
         for (i, id) in MonitorId::ALL.iter().enumerate() {
             let (violated, event) = v[i];
             let m = &mut self.monitors[i];
             match m.update(violated) {
                 MonitorState::Tripped => {
-                    if let EventArgs::RvdtStuck { joint, .. } = event {
-                        rvdt_stuck = Some(joint);
+                    match event {
+                        EventArgs::RvdtStuck { joint, .. } => rvdt_stuck = Some(joint),
+                        EventArgs::ThrusterWeak { thruster, .. } => {
+                            // The estimate itself, not the event's narrowed copy.
+                            let eta = x.jet_suspect.map_or(1.0, |s| s.efficiency);
+                            thruster_weak = Some((thruster, eta));
+                        }
+                        _ => {}
                     }
                     events.emit(x.now, event);
                 }
@@ -481,6 +512,7 @@ impl Fdir {
             response,
             fault_latched,
             rvdt_stuck,
+            thruster_weak,
         }
     }
 }
@@ -518,6 +550,7 @@ mod tests {
             battery_voltage: 24.0,
             rvdt_residual: [0.001, -0.002, 0.0, 0.001],
             sensor_age: 0.0,
+            jet_suspect: None,
         }
     }
 
@@ -583,6 +616,9 @@ mod tests {
             (MonitorId::BatteryLow, |x| x.battery_voltage = 19.5),
             (MonitorId::RvdtStuck, |x| x.rvdt_residual[2] = -0.03),
             (MonitorId::LinkLoss, |x| x.sensor_age = 0.5),
+            (MonitorId::ThrusterWeak, |x| {
+                x.jet_suspect = Some(weak_jet(3, 0.5))
+            }),
         ];
         for (id, inject) in faults {
             let mut f = fdir();
@@ -600,6 +636,12 @@ mod tests {
                 // The isolation is reported on the sample that trips, and only for its monitor.
                 let isolated = id == MonitorId::RvdtStuck && k == persistence;
                 assert_eq!(v.rvdt_stuck, isolated.then_some(2), "{id:?} sample {k}");
+                let isolated = id == MonitorId::ThrusterWeak && k == persistence;
+                assert_eq!(
+                    v.thruster_weak,
+                    isolated.then_some((3, 0.5)),
+                    "{id:?} sample {k}"
+                );
             }
             let e = ev.pop().unwrap();
             assert_eq!(e.id(), id.event());
@@ -627,8 +669,56 @@ mod tests {
                     }
                 );
             }
+            if id == MonitorId::ThrusterWeak {
+                assert_eq!(
+                    e.args,
+                    EventArgs::ThrusterWeak {
+                        thruster: 3,
+                        efficiency: 0.5
+                    }
+                );
+            }
             assert!(ev.is_empty());
         }
+    }
+
+    fn weak_jet(thruster: u8, efficiency: f64) -> JetSuspect {
+        JetSuspect {
+            thruster,
+            efficiency,
+            explained: 0.9,
+        }
+    }
+
+    /// A jet is weak below `ThrusterWeakEfficiency` and down to `ThrusterDeadEfficiency`
+    /// itself; at the weak limit it is healthy, below the dead limit it is the thruster
+    /// anomaly's (a stuck-shut valve), not this monitor's.
+    #[test]
+    fn thruster_weak_between_its_limits() {
+        let p = Params::new();
+        let (weak, dead) = (
+            p.get(ParamId::ThrusterWeakEfficiency),
+            p.get(ParamId::ThrusterDeadEfficiency),
+        );
+        let judged = |eta: f64| {
+            let mut x = nominal();
+            x.jet_suspect = Some(weak_jet(5, eta));
+            fdir().violations(&x, &p)[MonitorId::ThrusterWeak as usize]
+        };
+        assert!(!judged(weak).0);
+        assert!(!judged(1.2).0);
+        assert!(judged(weak - 1e-3).0);
+        assert!(judged(dead).0);
+        assert!(!judged(dead - 1e-3).0);
+        assert!(!judged(0.0).0);
+        assert_eq!(
+            judged(0.5).1,
+            EventArgs::ThrusterWeak {
+                thruster: 5,
+                efficiency: 0.5
+            }
+        );
+        assert!(!fdir().violations(&nominal(), &p)[MonitorId::ThrusterWeak as usize].0);
     }
 
     /// The RVDT limit itself is good, either sign; just past it is not, and the isolation names
@@ -689,6 +779,192 @@ mod tests {
             assert!(v[m].0, "{m}: {v:?}");
         }
         assert_eq!(v[1].1, EventArgs::TorqueSaturation { joint: 3 });
+    }
+
+    /// A joint is judged by both stops: at `lo + margin` or `hi − margin` it is still clear; a
+    /// hair inside either it is approaching, and the event names that joint.
+    #[test]
+    fn joint_limits_at_both_margins() {
+        let p = Params::new();
+        let margin = p.get(ParamId::JointLimitMargin);
+        let f = Fdir::new(FdirConfig::with_joint_limits([
+            (-2.0, 2.0),
+            (-1.5, 0.5),
+            (-2.5, 1.0),
+            (0.2, 2.2),
+        ]));
+        let judged = |j: usize, q: f64| {
+            let mut x = nominal();
+            x.joint_angle = [0.0, -0.5, 0.0, 1.0];
+            x.joint_angle[j] = q;
+            f.violations(&x, &p)[MonitorId::JointLimit as usize]
+        };
+        for (j, (lo, hi)) in f.config.joint_limits.iter().copied().enumerate() {
+            assert!(!judged(j, lo + margin).0, "joint {j} at its lower margin");
+            assert!(!judged(j, hi - margin).0, "joint {j} at its upper margin");
+            let low = judged(j, lo + margin - 1e-6);
+            assert!(low.0, "joint {j} toward its lower stop");
+            assert_eq!(low.1, EventArgs::JointLimitApproach { joint: j as u8 });
+            assert!(
+                judged(j, hi - margin + 1e-6).0,
+                "joint {j} toward its upper stop"
+            );
+        }
+    }
+
+    /// Every threshold: the limit itself is on the good side of `>` or `<`, and the torque
+    /// limit (`≥`) on the bad side.
+    #[test]
+    fn every_threshold_at_its_limit() {
+        let p = Params::new();
+        let f = fdir();
+        let at = |m: MonitorId, set: &dyn Fn(&mut FdirInputs)| {
+            let mut x = nominal();
+            set(&mut x);
+            f.violations(&x, &p)[m as usize].0
+        };
+        let innov = p.get(ParamId::EstimatorInnovationLimit);
+        assert!(!at(MonitorId::EstimatorDivergence, &|x| x.innovation = innov));
+        assert!(at(MonitorId::EstimatorDivergence, &|x| x.innovation =
+            innov + 1e-9));
+        let torque = p.get(ParamId::TorqueLimit);
+        assert!(at(MonitorId::TorqueSaturation, &|x| x.joint_torque_cmd
+            [2] = -torque));
+        assert!(!at(MonitorId::TorqueSaturation, &|x| x.joint_torque_cmd
+            [2] =
+            torque - 1e-9));
+        let gas = p.get(ParamId::GasLowPressure);
+        assert!(!at(MonitorId::GasLow, &|x| x.tank_pressure = gas));
+        assert!(at(MonitorId::GasLow, &|x| x.tank_pressure = gas - 1.0));
+        let timeout = p.get(ParamId::VisionTimeout);
+        let nanos = (timeout * 1e9) as u64;
+        assert!(!at(MonitorId::VisionLoss, &|x| x.last_vision =
+            Some(Instant::from_nanos(10_000_000_000 - nanos))));
+        assert!(at(MonitorId::VisionLoss, &|x| x.last_vision =
+            Some(Instant::from_nanos(10_000_000_000 - nanos - 1_000))));
+        assert!(at(MonitorId::VisionLoss, &|x| x.last_vision = None));
+        let anomaly = p.get(ParamId::ThrusterAnomalyAccel);
+        assert!(!at(MonitorId::ThrusterAnomaly, &|x| {
+            x.accel_expected = [anomaly, 0.0];
+            x.accel_observed = Some([0.0, 0.0]);
+        }));
+        assert!(at(MonitorId::ThrusterAnomaly, &|x| {
+            x.accel_expected = [anomaly + 1e-9, 0.0];
+            x.accel_observed = Some([0.0, 0.0]);
+        }));
+        assert!(!at(MonitorId::ThrusterAnomaly, &|x| x.accel_observed = None));
+        let age = p.get(ParamId::LinkTimeout);
+        assert!(!at(MonitorId::LinkLoss, &|x| x.sensor_age = age));
+        assert!(at(MonitorId::LinkLoss, &|x| x.sensor_age = age + 1e-9));
+        assert!(!at(MonitorId::CycleSlips, &|x| x.new_slips = 0));
+        assert!(at(MonitorId::CycleSlips, &|x| x.new_slips = 1));
+    }
+
+    /// The anomaly is the norm of the error in x and y: an error mostly in y, just inside the
+    /// limit, is not one; the same with y a little larger is, and the event carries the norm.
+    #[test]
+    fn thruster_anomaly_is_the_norm_of_both_axes() {
+        let p = Params::new();
+        let mut x = nominal();
+        x.accel_expected = [0.004, 0.02];
+        x.accel_observed = Some([0.0, 0.011]);
+        let v = fdir().violations(&x, &p)[MonitorId::ThrusterAnomaly as usize];
+        assert!(!v.0, "‖(0.004, 0.009)‖ = 0.00985 m/s²");
+        x.accel_observed = Some([0.0, 0.0105]);
+        let v = fdir().violations(&x, &p)[MonitorId::ThrusterAnomaly as usize];
+        assert!(v.0, "‖(0.004, 0.0095)‖ = 0.01031 m/s²");
+        let EventArgs::ThrusterAnomaly { accel_error } = v.1 else {
+            panic!("{:?}", v.1)
+        };
+        assert!((f64::from(accel_error) - libm::hypot(0.004, 0.0095)).abs() < 1e-7);
+    }
+
+    /// A degrade monitor that clears raises `monitor_cleared` naming it, and a latched degrade
+    /// monitor (gas low) is no latched fault: only a latched Safe one is.
+    #[test]
+    fn clearing_is_evented_and_only_safe_monitors_latch_a_fault() {
+        let p = Params::new();
+        let mut f = fdir();
+        let mut ev = EventLog::<16>::new();
+        let mut x = nominal();
+        x.joint_angle[1] = 1.95;
+        let v = f.evaluate(&x, &p, &mut ev);
+        assert!(v.is_tripped(MonitorId::JointLimit) && !v.fault_latched);
+        assert_eq!(ev.pop().unwrap().id(), EventId::JointLimitApproach);
+        let clear_after = f.config.persistence[MonitorId::JointLimit as usize].1;
+        for k in 1..=clear_after {
+            let v = f.evaluate(&nominal(), &p, &mut ev);
+            assert_eq!(
+                v.is_tripped(MonitorId::JointLimit),
+                k < clear_after,
+                "good {k}"
+            );
+        }
+        let e = ev.pop().expect("a cleared event");
+        assert_eq!(
+            e.args,
+            EventArgs::MonitorCleared {
+                monitor: MonitorId::JointLimit
+            }
+        );
+        assert_eq!(e.severity(), crate::events::Severity::Info);
+        assert!(ev.is_empty());
+
+        let mut x = nominal();
+        x.tank_pressure = 1.0e5;
+        let mut v = f.evaluate(&x, &p, &mut ev);
+        for _ in 1..20 {
+            v = f.evaluate(&x, &p, &mut ev);
+        }
+        assert!(v.is_tripped(MonitorId::GasLow), "{v:?}");
+        assert_eq!(v.response, Response::Degrade);
+        assert!(!v.fault_latched, "gas low latches its monitor, not a fault");
+        assert_eq!(f.monitor(MonitorId::GasLow).trips(), 1);
+    }
+
+    /// Trips are counted, each time.
+    #[test]
+    fn trips_are_counted() {
+        let mut m = Monitor::new(1, 1);
+        for _ in 0..3 {
+            assert_eq!(m.update(true), MonitorState::Tripped);
+            assert_eq!(m.update(false), MonitorState::Cleared);
+        }
+        assert_eq!(m.trips(), 3);
+    }
+
+    /// Names, index round trip and display.
+    #[test]
+    fn monitor_names_and_indices() {
+        let names = [
+            "joint_limit",
+            "torque_saturation",
+            "estimator_divergence",
+            "vision_loss",
+            "gas_low",
+            "thruster_anomaly",
+            "cycle_slips",
+            "battery_low",
+            "rvdt_stuck",
+            "link_loss",
+            "thruster_weak",
+        ];
+        for (i, m) in MonitorId::ALL.iter().enumerate() {
+            assert_eq!(MonitorId::from_u8(i as u8), Some(*m));
+            assert_eq!(*m as usize, i);
+            assert_eq!(m.name(), names[i]);
+            assert_eq!(std::format!("{m}"), names[i]);
+        }
+        assert_eq!(MonitorId::from_u8(MONITOR_COUNT as u8), None);
+        assert_eq!(MonitorId::from_u8(u8::MAX), None);
+    }
+
+    /// Of two joints equally far off, the first is named.
+    #[test]
+    fn rvdt_isolation_names_the_first_of_equals() {
+        assert_eq!(furthest_off(&[0.0, 0.03, -0.03, 0.01]), (1, 0.03));
+        assert_eq!(furthest_off(&[0.0, 0.0, 0.0, 0.0]), (0, 0.0));
+        assert_eq!(furthest_off(&[0.01, f64::NAN, 0.5, 0.0]).0, 1);
     }
 
     #[test]

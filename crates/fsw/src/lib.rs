@@ -13,7 +13,8 @@
 //!   parameters; [`packet`]: the 16-byte CRC-16 command frame around the argument codec.
 //! - [`thrusters`]: 256-pattern allocation with sigma-delta modulation and minimum on-time, and
 //!   the pseudo-inverse + PWM baseline it is compared with.
-//! - [`fdir`]: persistence-counter monitors with events and responses.
+//! - [`fdir`]: persistence-counter monitors with events and responses; [`jets`]: each jet's
+//!   efficiency from the base's acceleration residual.
 //! - [`exec`]: the executive wiring all of it; the estimator and controller plug in through
 //!   [`exec::Controller`].
 //! - [`node`]: the flight computer's end of a link to the plant: its messages, its
@@ -32,6 +33,7 @@ pub mod fdir;
 pub mod grippers;
 pub mod guidance;
 pub mod hw;
+pub mod jets;
 pub mod modes;
 pub mod node;
 pub mod packet;

@@ -92,6 +92,12 @@ params! {
     /// Age of the sensor frame beyond which the I/O link is lost (s): actuators off at once,
     /// link loss evented and Safe at the next FDIR sample.
     LinkTimeout = 21, "s", 0.02, 0.002, 1.0;
+    /// Efficiency below which the jet that explains the acceleration residual is judged weak
+    /// and the allocation counts it at what it gives (1).
+    ThrusterWeakEfficiency = 22, "1", 0.8, 0.0, 1.0;
+    /// Efficiency below which a jet is not weak but dead (a valve stuck shut): left to the
+    /// thruster-anomaly monitor and Safe (1).
+    ThrusterDeadEfficiency = 23, "1", 0.25, 0.0, 1.0;
 }
 
 /// Number of parameters.

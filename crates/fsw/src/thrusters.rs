@@ -278,6 +278,18 @@ impl ThrusterGeometry {
         &self.thrusters
     }
 
+    /// The same layout with jet `i`'s thrust scaled by `efficiency` (1): what a weak jet gives,
+    /// for the allocation to count on. `None` if `i` is no jet, the efficiency is not in (0, 1]
+    /// or the jets could no longer make every wrench.
+    pub fn derated(&self, i: usize, efficiency: f64) -> Option<Self> {
+        if i >= THRUSTER_COUNT || !(efficiency > 0.0 && efficiency <= 1.0) {
+            return None;
+        }
+        let mut t = self.thrusters;
+        t[i].thrust *= efficiency;
+        Self::new(t).ok()
+    }
+
     /// Column `i` of the thrust matrix B (3×8): the wrench of jet `i` at full thrust.
     pub fn column(&self, i: usize) -> Wrench {
         self.thrusters[i].wrench()
@@ -1167,6 +1179,156 @@ mod tests {
     }
 
     /// The robot description's valves: open 8 ms, close 6 ms, minimum open 12 ms, 1 ms slots.
+    /// Every component counts: a NaN or infinity in any one is not finite.
+    #[test]
+    fn wrench_is_finite_in_every_component() {
+        assert!(Wrench::new(0.1, -0.2, 0.3).is_finite());
+        for w in [
+            Wrench::new(f64::NAN, 0.0, 0.0),
+            Wrench::new(0.0, f64::NAN, 0.0),
+            Wrench::new(0.0, 0.0, f64::NAN),
+            Wrench::new(0.0, f64::INFINITY, 0.0),
+            Wrench::new(0.0, 0.0, f64::NEG_INFINITY),
+        ] {
+            assert!(!w.is_finite(), "{w:?}");
+        }
+    }
+
+    /// A demand with a NaN in fy or tz shuts every valve for that cycle (as a NaN in fx does),
+    /// and leaves nothing behind: the cycles after follow the demand as if it never came.
+    #[test]
+    fn a_non_finite_demand_is_zero_and_forgotten() {
+        let table = PatternTable::new(&geom(), AllocWeights::DEFAULT);
+        let d = Wrench::new(0.3, -0.2, 0.05);
+        let fly = |bad: Option<Wrench>| {
+            let mut m = Modulator::<4>::new(2, true).unwrap();
+            let mut p = PinvPwm::<4>::new(&geom(), 2).unwrap();
+            let mut sum = Wrench::ZERO;
+            let mut pwm = Wrench::ZERO;
+            for k in 0..250 {
+                let demand = match bad {
+                    Some(b) if k == 10 => b,
+                    _ if k == 10 => Wrench::ZERO,
+                    _ => d,
+                };
+                let s = m.plan(&table, demand);
+                let q = p.plan(demand);
+                if k == 10 {
+                    assert_eq!(s.valve_slots(), 0, "{demand:?}");
+                }
+                sum += s.mean_wrench(&table);
+                pwm += q.mean_wrench(&table);
+            }
+            (sum, pwm)
+        };
+        let clean = fly(None);
+        for bad in [
+            Wrench::new(0.3, f64::NAN, 0.05),
+            Wrench::new(0.3, -0.2, f64::NAN),
+            Wrench::new(f64::INFINITY, -0.2, 0.05),
+        ] {
+            assert_eq!(fly(Some(bad)), clean, "{bad:?}");
+        }
+        // And the clean run follows the demand over the 249 cycles it was asked for.
+        let mean = clean.0 * (1.0 / 250.0);
+        let want = d * (249.0 / 250.0);
+        assert!((mean - want).is_finite());
+        assert!(libm::fabs(mean.fx - want.fx) < 0.02, "{mean:?}");
+        assert!(libm::fabs(mean.fy - want.fy) < 0.02, "{mean:?}");
+        assert!(libm::fabs(mean.tz - want.tz) < 0.005, "{mean:?}");
+    }
+
+    /// A matrix with every term non-zero: the determinant by hand, the inverse checked by its
+    /// product, and singular or non-finite matrices refused.
+    #[test]
+    fn det3_and_inv3_on_a_full_matrix() {
+        let m = [[4.0, -1.0, 2.0], [3.0, 5.0, -2.0], [1.0, 0.5, 6.0]];
+        // 4(30 + 1) + 1(18 + 2) + 2(1.5 − 5) = 124 + 20 − 7
+        assert_eq!(det3(&m), 137.0);
+        let inv = inv3(&m).expect("regular");
+        for r in 0..3 {
+            for c in 0..3 {
+                let p: f64 = (0..3).map(|k| m[r][k] * inv[k][c]).sum();
+                let i = if r == c { 1.0 } else { 0.0 };
+                assert!(libm::fabs(p - i) < 1e-12, "({r}, {c}): {p}");
+            }
+        }
+        // Cofactor (0, 1) of the inverse by hand: −(−1·6 − 2·0.5)/137 = 7/137.
+        assert!(libm::fabs(inv[0][1] - 7.0 / 137.0) < 1e-15);
+        let singular = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.5, -1.0, 2.0]];
+        assert_eq!(det3(&singular), 0.0);
+        assert!(inv3(&singular).is_none());
+        assert!(inv3(&[[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).is_none());
+    }
+
+    /// The square layout moved off the base's centre (the arms' mass shifts the centre of the
+    /// base frame): the Gram matrix gains off-diagonal terms. The pseudo-inverse baseline's
+    /// duties still make the demand, checked against the jets' own wrenches, and its PWM frame
+    /// delivers those duties to the slot.
+    #[test]
+    fn pinv_pwm_reproduces_the_demand_on_an_offset_layout() {
+        let mut t = *geom().thrusters();
+        for j in t.iter_mut() {
+            j.position = [j.position[0] + 0.04, j.position[1] - 0.03];
+        }
+        let g = ThrusterGeometry::new(t).unwrap();
+        let gram = g.gram();
+        assert!(
+            libm::fabs(gram[0][2]) > 1e-3 && libm::fabs(gram[1][2]) > 1e-3,
+            "{gram:?}"
+        );
+        let mut p = PinvPwm::<4>::new(&g, 2).unwrap();
+        let mut rng = Rng(7);
+        for _ in 0..200 {
+            let d = Wrench::new(rng.sym(0.3), rng.sym(0.3), rng.sym(0.05));
+            let duty = p.duties(d);
+            assert!(duty.iter().all(|u| (0.0..=1.0).contains(u)), "{duty:?}");
+            let mut made = Wrench::ZERO;
+            for (i, u) in duty.iter().enumerate() {
+                let j = t[i];
+                let [dx, dy] = j.direction;
+                made +=
+                    Wrench::new(dx, dy, j.position[0] * dy - j.position[1] * dx) * (j.thrust * u);
+            }
+            let e = made - d;
+            assert!(
+                libm::fabs(e.fx) < 1e-9 && libm::fabs(e.fy) < 1e-9 && libm::fabs(e.tz) < 1e-9,
+                "{d:?} made {made:?}"
+            );
+        }
+        // One PWM frame of a demand: each jet open for its duty's share of the frame.
+        let d = Wrench::new(0.4, -0.3, 0.02);
+        let duty = p.duties(d);
+        let frame = usize::from(p.frame_slots());
+        let mut open = [0usize; THRUSTER_COUNT];
+        for _ in 0..frame / 4 {
+            let s = p.plan(d);
+            for k in 0..4 {
+                for (i, n) in open.iter_mut().enumerate() {
+                    *n += usize::from(s.slot(k) & (1 << i) != 0);
+                }
+            }
+        }
+        // Whole slots, nearest; a pulse shorter than the minimum on-time (2) goes to 0 or 2,
+        // whichever is nearer.
+        for i in 0..THRUSTER_COUNT {
+            let want = duty[i] * frame as f64;
+            let slots = match libm::round(want) {
+                r if r > 0.0 && r < 2.0 => {
+                    if want >= 1.0 {
+                        2.0
+                    } else {
+                        0.0
+                    }
+                }
+                r => r,
+            };
+            assert_eq!(open[i] as f64, slots, "jet {i}: for duty {}", duty[i]);
+            assert!(libm::fabs(open[i] as f64 - want) <= 1.0, "jet {i}");
+        }
+        assert!(open.iter().sum::<usize>() > 0);
+    }
+
     fn robot_valves() -> ValveTiming {
         ValveTiming::from_secs(0.008, 0.006, 0.012, 1e-3)
     }

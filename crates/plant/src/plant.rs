@@ -239,6 +239,8 @@ struct ActiveFaults {
     gripper_no_engage: [bool; GRIPPER_COUNT],
     /// Battery voltage lost (V).
     battery_sag: f64,
+    /// Fraction of each jet's thrust (and flow) lost (1).
+    thrust_lost: [f64; THRUSTER_COUNT],
 }
 
 impl ActiveFaults {
@@ -254,6 +256,10 @@ impl ActiveFaults {
             Fault::MotorDead { joint } => self.motor_dead[joint] = true,
             Fault::GripperNoEngage { gripper } => self.gripper_no_engage[gripper] = true,
             Fault::BatterySag { drop } => self.battery_sag += drop,
+            Fault::ThrusterWeak {
+                thruster,
+                efficiency,
+            } => self.thrust_lost[thruster] = 1.0 - efficiency,
         }
     }
 }
@@ -777,15 +783,23 @@ impl Plant {
             [base_origin[0] + c[0], base_origin[1] + c[1]]
         };
         if self.gas.has_gas() {
-            for jet in self.thrusters.jets.iter().filter(|j| j.flowing()) {
+            for (i, jet) in self.thrusters.jets.iter().enumerate() {
+                if !jet.flowing() {
+                    continue;
+                }
+                // A weak jet: a partly blocked nozzle passes less gas at the same exhaust speed.
+                let share = 1.0 - self.faults.thrust_lost[i];
                 let d = rotate(base_theta, jet.spec.direction);
-                let f = [d[0] * jet.spec.thrust, d[1] * jet.spec.thrust];
+                let f = [
+                    d[0] * jet.spec.thrust * share,
+                    d[1] * jet.spec.thrust * share,
+                ];
                 let p = rotate(base_theta, jet.spec.position);
                 let p = [base_origin[0] + p[0], base_origin[1] + p[1]];
                 force[0] += f[0];
                 force[1] += f[1];
                 torque += cross([p[0] - base_com[0], p[1] - base_com[1]], f);
-                thrust_flow += jet.spec.mass_flow;
+                thrust_flow += jet.spec.mass_flow * share;
             }
         }
         self.thrust = (force, torque, base_com);

@@ -1000,6 +1000,13 @@ pub const SCENARIO: &[FieldRange] = &[
         "a leak from the tank",
     ),
     real(
+        "plant.faults[].fault.efficiency",
+        Dim::Ratio,
+        Closed(0.0),
+        Closed(1.0),
+        "a jet giving at most its rated thrust",
+    ),
+    real(
         "plant.faults[].fault.drop",
         Dim::Voltage,
         Closed(0.0),

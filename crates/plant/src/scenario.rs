@@ -171,6 +171,14 @@ pub enum Fault {
         /// Thruster index.
         thruster: usize,
     },
+    /// The jet gives only a fraction of its thrust (a partly blocked nozzle, a regulator
+    /// starving it); its valve works. A fraction of 0 is a jet that never fires.
+    ThrusterWeak {
+        /// Thruster index.
+        thruster: usize,
+        /// Thrust given over thrust rated (1).
+        efficiency: f64,
+    },
     /// Joint sensor channels read zero counts (angle and rate).
     JointSensorDropout {
         /// Joint index.
@@ -227,35 +235,42 @@ struct FaultTable {
     mass_flow: Option<f64>,
     #[serde(default, deserialize_with = "opt_v")]
     drop: Option<f64>,
+    #[serde(default, deserialize_with = "opt_ratio")]
+    efficiency: Option<f64>,
 }
 
 fn opt_kg_s<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     units::kg_s(d).map(Some)
 }
 
+fn opt_ratio<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    units::ratio(d).map(Some)
+}
+
 fn opt_v<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     units::v(d).map(Some)
 }
 
-/// The kinds of fault as written, each with the one key it takes (if any).
-const FAULT_KINDS: &[(&str, Option<&str>)] = &[
-    ("valve_stuck_open", Some("thruster")),
-    ("valve_stuck_shut", Some("thruster")),
-    ("joint_sensor_dropout", Some("joint")),
-    ("joint_sensor_frozen", Some("joint")),
-    ("rvdt_stuck", Some("joint")),
-    ("vision_dropout", None),
-    ("gas_leak", Some("mass_flow")),
-    ("motor_dead", Some("joint")),
-    ("gripper_no_engage", Some("gripper")),
-    ("battery_sag", Some("drop")),
+/// The kinds of fault as written, each with the keys it takes.
+const FAULT_KINDS: &[(&str, &[&str])] = &[
+    ("valve_stuck_open", &["thruster"]),
+    ("valve_stuck_shut", &["thruster"]),
+    ("thruster_weak", &["thruster", "efficiency"]),
+    ("joint_sensor_dropout", &["joint"]),
+    ("joint_sensor_frozen", &["joint"]),
+    ("rvdt_stuck", &["joint"]),
+    ("vision_dropout", &[]),
+    ("gas_leak", &["mass_flow"]),
+    ("motor_dead", &["joint"]),
+    ("gripper_no_engage", &["gripper"]),
+    ("battery_sag", &["drop"]),
 ];
 
 impl TryFrom<FaultTable> for Fault {
     type Error = String;
 
     fn try_from(t: FaultTable) -> Result<Fault, String> {
-        let Some((_, key)) = FAULT_KINDS.iter().find(|(k, _)| *k == t.kind) else {
+        let Some((_, keys)) = FAULT_KINDS.iter().find(|(k, _)| *k == t.kind) else {
             let names: Vec<&str> = FAULT_KINDS.iter().map(|(k, _)| *k).collect();
             return Err(format!(
                 "unknown variant `{}`, expected one of {}",
@@ -269,13 +284,18 @@ impl TryFrom<FaultTable> for Fault {
             ("gripper", t.gripper.is_some()),
             ("mass_flow", t.mass_flow.is_some()),
             ("drop", t.drop.is_some()),
+            ("efficiency", t.efficiency.is_some()),
         ];
-        if let Some((other, _)) = given.iter().find(|(k, g)| *g && Some(*k) != *key) {
-            return Err(format!(
-                "unknown field `{other}`, {} takes {}",
-                t.kind,
-                key.map_or("no other key".to_string(), |k| format!("`{k}`"))
-            ));
+        if let Some((other, _)) = given.iter().find(|(k, g)| *g && !keys.contains(k)) {
+            let takes = match *keys {
+                [] => "no other key".to_string(),
+                _ => keys
+                    .iter()
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(" and "),
+            };
+            return Err(format!("unknown field `{other}`, {} takes {takes}", t.kind));
         }
         let missing = |k: &str| format!("missing field `{k}`");
         Ok(match t.kind.as_str() {
@@ -284,6 +304,10 @@ impl TryFrom<FaultTable> for Fault {
             },
             "valve_stuck_shut" => Fault::ValveStuckShut {
                 thruster: t.thruster.ok_or_else(|| missing("thruster"))?,
+            },
+            "thruster_weak" => Fault::ThrusterWeak {
+                thruster: t.thruster.ok_or_else(|| missing("thruster"))?,
+                efficiency: t.efficiency.ok_or_else(|| missing("efficiency"))?,
             },
             "joint_sensor_dropout" => Fault::JointSensorDropout {
                 joint: t.joint.ok_or_else(|| missing("joint"))?,
@@ -441,6 +465,13 @@ impl Scenario {
             match f.fault {
                 Fault::ValveStuckOpen { thruster } | Fault::ValveStuckShut { thruster } => {
                     c.whole(&p("fault.thruster"), thruster as f64)
+                }
+                Fault::ThrusterWeak {
+                    thruster,
+                    efficiency,
+                } => {
+                    c.whole(&p("fault.thruster"), thruster as f64);
+                    c.range(&p("fault.efficiency"), efficiency);
                 }
                 Fault::JointSensorDropout { joint }
                 | Fault::JointSensorFrozen { joint }
