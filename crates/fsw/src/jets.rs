@@ -136,25 +136,24 @@ impl JetHealth {
         let fade = 1.0 - (dt / WINDOW).min(1.0);
         self.age += dt;
         self.w = fade * self.w + 1.0;
-        for k in 0..3 {
-            self.sy[k] = fade * self.sy[k] + y[k];
+        for (sy, yk) in self.sy.iter_mut().zip(y) {
+            *sy = fade * *sy + yk;
         }
         self.syy = fade * self.syy + dot(&y, &y);
-        for i in 0..THRUSTER_COUNT {
+        for (i, &u) in flow.iter().enumerate() {
             let b = geometry.column(i);
-            let u = if flow[i].is_finite() { flow[i] } else { 0.0 };
+            let u = if u.is_finite() { u } else { 0.0 };
             let now = [
                 (c * b.fx - s * b.fy) * u,
                 (s * b.fx + c * b.fy) * u,
                 b.tz / self.arm * u,
             ];
-            let phi = &mut self.regressor[i];
-            for k in 0..3 {
-                phi[k] += alpha * (now[k] - phi[k]);
+            for (p, n) in self.regressor[i].iter_mut().zip(now) {
+                *p += alpha * (n - *p);
             }
             let phi = self.regressor[i];
-            for k in 0..3 {
-                self.si[i][k] = fade * self.si[i][k] + phi[k];
+            for (si, pk) in self.si[i].iter_mut().zip(phi) {
+                *si = fade * *si + pk;
             }
             self.sii[i] = fade * self.sii[i] + dot(&phi, &phi);
             self.siy[i] = fade * self.siy[i] + dot(&phi, &y);
@@ -265,6 +264,7 @@ mod tests {
     /// Nothing is judged in the first two seconds, nor after a derating until two more have
     /// passed; the derated jet's average is scaled with its column, so it is not suspected again.
     #[test]
+    #[allow(clippy::needless_range_loop)] // three components, indexed alike
     fn nothing_is_judged_before_the_window_settles() {
         assert_eq!(fly(Some((3, 0.5)), SETTLE_TIME - 0.01, 0.3).suspect(), None);
         let mut h = fly(Some((3, 0.5)), 12.0, 0.3);

@@ -1241,6 +1241,7 @@ mod tests {
     /// A matrix with every term non-zero: the determinant by hand, the inverse checked by its
     /// product, and singular or non-finite matrices refused.
     #[test]
+    #[allow(clippy::needless_range_loop)] // matrix indices read as written
     fn det3_and_inv3_on_a_full_matrix() {
         let m = [[4.0, -1.0, 2.0], [3.0, 5.0, -2.0], [1.0, 0.5, 6.0]];
         // 4(30 + 1) + 1(18 + 2) + 2(1.5 − 5) = 124 + 20 − 7
