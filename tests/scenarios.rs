@@ -140,28 +140,37 @@ fn rvdt_stuck_is_isolated_and_flown_through() {
     passes_over_seeds("rvdt-stuck");
 }
 
-/// The weak jet is named, with an efficiency near the half it gives, once.
+/// The weak jet is named, with an efficiency near the half it gives, once, on every seed.
 #[test]
 fn thruster_weak_is_isolated_and_the_slew_goes_on() {
-    let file = ScenarioFile::builtin("thruster-weak").unwrap().unwrap();
-    let mut run = Run::new(file, &spec(), &RunOptions::default()).expect("builds");
-    run.run_to_end();
-    let weak: Vec<_> = run
-        .events
-        .iter()
-        .filter_map(|e| match e.args {
-            fsw::events::EventArgs::ThrusterWeak {
-                thruster,
-                efficiency,
-            } => Some((e.t, thruster, efficiency)),
-            _ => None,
-        })
-        .collect();
-    assert_eq!(weak.len(), 1, "{weak:?}");
-    let (t, jet, eta) = weak[0];
-    assert_eq!(jet, 5, "at {t} s");
-    assert!((0.4..=0.6).contains(&eta), "efficiency {eta} at {t} s");
-    assert_passes(&run.report(false));
+    for seed in SEEDS {
+        let file = ScenarioFile::builtin("thruster-weak").unwrap().unwrap();
+        let opts = RunOptions {
+            seed,
+            duration: None,
+        };
+        let mut run = Run::new(file, &spec(), &opts).expect("builds");
+        run.run_to_end();
+        let weak: Vec<_> = run
+            .events
+            .iter()
+            .filter_map(|e| match e.args {
+                fsw::events::EventArgs::ThrusterWeak {
+                    thruster,
+                    efficiency,
+                } => Some((e.t, thruster, efficiency)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(weak.len(), 1, "seed {seed}: {weak:?}");
+        let (t, jet, eta) = weak[0];
+        assert_eq!(jet, 5, "seed {seed}: at {t} s");
+        assert!(
+            (0.4..=0.6).contains(&eta),
+            "seed {seed}: efficiency {eta} at {t} s"
+        );
+        assert_passes(&run.report(false), seed);
+    }
 }
 
 #[test]

@@ -392,9 +392,7 @@ pub fn settle_time(
 ) -> f64 {
     let linear = |r: &Ref3| libm::hypot(r.a[0], r.a[1]);
     let accel = accel.max(linear(from)).max(linear(to));
-    let angular = angular
-        .max(libm::fabs(from.a[2]))
-        .max(libm::fabs(to.a[2]));
+    let angular = angular.max(libm::fabs(from.a[2])).max(libm::fabs(to.a[2]));
     let mut t = shortest;
     while t < longest {
         let c = quintic(from, to, t);
