@@ -1302,6 +1302,39 @@ mod tests {
         assert!(inv3(&[[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).is_none());
     }
 
+    /// Singular is judged against the matrix's own scale cubed: a determinant of 1e-4 is
+    /// singular for terms of 1 000 (1e-12 of 1e9), and the same matrix scaled down is not.
+    #[test]
+    fn inv3_judges_singularity_against_the_scale_cubed() {
+        let big = [[1000.0, 0.0, 0.0], [0.0, 1000.0, 0.0], [0.0, 0.0, 1e-10]];
+        assert_eq!(det3(&big), 1e-4);
+        assert!(inv3(&big).is_none(), "1e-4 against 1e-3");
+        let small = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1e-10]];
+        let inv = inv3(&small).expect("1e-10 against 1e-12");
+        assert!(libm::fabs(inv[2][2] - 1e10) < 1.0, "{inv:?}");
+    }
+
+    /// A demand beyond the jets' reach: the duties are scaled together so the largest is
+    /// exactly 1, keeping the direction of the within-reach solution.
+    #[test]
+    fn pinv_duties_beyond_reach_are_scaled_together_onto_one() {
+        let p = PinvPwm::<4>::new(&geom(), 2).unwrap();
+        let within = Wrench::new(0.3, -0.2, 0.04);
+        let a = p.duties(within);
+        let peak_a = a.iter().fold(0.0f64, |m, v| m.max(*v));
+        assert!(peak_a > 0.0 && peak_a < 1.0, "{a:?}");
+        let k = 3.0 / peak_a;
+        let b = p.duties(within * k);
+        let peak_b = b.iter().fold(0.0f64, |m, v| m.max(*v));
+        assert!(libm::fabs(peak_b - 1.0) < 1e-12, "{b:?}");
+        for i in 0..THRUSTER_COUNT {
+            assert!(
+                libm::fabs(b[i] - a[i] / peak_a) < 1e-12,
+                "jet {i}: {a:?} → {b:?}"
+            );
+        }
+    }
+
     /// The square layout moved off the base's centre (the arms' mass shifts the centre of the
     /// base frame): the Gram matrix gains off-diagonal terms. The pseudo-inverse baseline's
     /// duties still make the demand, checked against the jets' own wrenches, and its PWM frame
