@@ -415,6 +415,77 @@ mod tests {
         "YYYNNNNA", // Release
     ];
 
+    /// Which modes fly on the estimate, written out: all but Safe and Idle.
+    #[test]
+    fn the_modes_that_need_the_estimator() {
+        let table = [
+            (Safe, false),
+            (Idle, false),
+            (StationKeep, true),
+            (Slew, true),
+            (EndpointTrack, true),
+            (Capture, true),
+            (TwoArmCarry, true),
+            (Release, true),
+        ];
+        for (m, want) in table {
+            assert_eq!(m.needs_estimator(), want, "{m:?}");
+        }
+    }
+
+    /// Every refusal's downlink code reads back as itself; codes outside 1–8 are none.
+    #[test]
+    fn refusal_codes_round_trip() {
+        use ModeReject::*;
+        let all = [
+            AlreadyInMode,
+            NotReachable,
+            FaultLatched,
+            EstimatorUnhealthy,
+            GasLow,
+            TargetNotTracked,
+            GrippersNotEngaged,
+            ObjectHeld,
+        ];
+        for (k, r) in all.iter().enumerate() {
+            assert_eq!(*r as u8, k as u8 + 1);
+            assert_eq!(ModeReject::from_u8(*r as u8), Some(*r));
+        }
+        assert_eq!(ModeReject::from_u8(0), None);
+        assert_eq!(ModeReject::from_u8(9), None);
+    }
+
+    /// Asking whether a command would pass gives the command's own answer and changes nothing.
+    #[test]
+    fn can_command_answers_as_command_would_without_acting() {
+        let mut m = ModeManager::new();
+        assert_eq!(
+            m.can_command(Safe, &Facts::NOMINAL),
+            Err(ModeReject::AlreadyInMode)
+        );
+        assert_eq!(
+            m.can_command(StationKeep, &Facts::NOMINAL),
+            Err(ModeReject::NotReachable)
+        );
+        assert_eq!(m.can_command(Idle, &Facts::NOMINAL), Ok(()));
+        assert_eq!(m.mode(), Safe, "asking changes nothing");
+        assert!(m.command(Idle, &Facts::NOMINAL).is_ok());
+        let sick = Facts {
+            estimator_healthy: false,
+            ..Facts::NOMINAL
+        };
+        assert_eq!(
+            m.can_command(StationKeep, &sick),
+            Err(ModeReject::EstimatorUnhealthy)
+        );
+        assert_eq!(
+            m.can_command(StationKeep, &sick),
+            m.command(StationKeep, &sick).map(|_| ())
+        );
+        assert_eq!(m.mode(), Idle);
+        assert_eq!(m.changes(), 1);
+    }
+
     #[test]
     fn every_pair_under_nominal_facts() {
         let f = Facts::NOMINAL;
