@@ -13,11 +13,12 @@ use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
 
 use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by, wrap_angle as wrap};
-use fsw::cmd::Response;
+use fsw::cmd::Reject;
 use fsw::controller::BasePoint;
 use fsw::events::Severity as FswSeverity;
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, THRUSTER_COUNT};
 use fsw::modes::Mode;
+use fsw::pus::Stage;
 use plant::{GripperState, RobotSpec};
 use tools::{
     Arrow, ChannelOf, CommandRecord, CommandStage, Disk, FrameTransform, Label, LogError, LogEvent,
@@ -220,20 +221,25 @@ impl RunLog {
         );
     }
 
-    /// A command response as it comes down.
-    pub fn response(&self, t: f64, r: &Response, issued: Option<&Issued>) {
-        let (seq, stage, reason) = match r {
-            Response::Ack { seq, .. } => (u32::from(*seq), CommandStage::Accepted, String::new()),
-            Response::Nak(n) => (
-                u32::from(n.seq.unwrap_or(0)),
-                CommandStage::Rejected,
-                n.reason.to_string(),
-            ),
+    /// A stage of a command's verification as it comes down (PUS 1): accepted, completed, or
+    /// refused with its reason.
+    pub fn verification(
+        &self,
+        t: f64,
+        seq: u16,
+        stage: Stage,
+        result: Result<(), Reject>,
+        issued: Option<&Issued>,
+    ) {
+        let (stage, reason) = match (stage, result) {
+            (_, Err(r)) => (CommandStage::Rejected, r.to_string()),
+            (Stage::Completed, Ok(())) => (CommandStage::Completed, String::new()),
+            (_, Ok(())) => (CommandStage::Accepted, String::new()),
         };
         let _ = self.logger.log_command(
             ns(t),
             CommandRecord {
-                sequence: seq,
+                sequence: u32::from(seq),
                 command: issued.map_or("UNKNOWN", |i| i.name).into(),
                 arguments: issued.map_or(String::new(), |i| i.args.clone()),
                 stage,

@@ -5,13 +5,14 @@ use std::collections::BTreeMap;
 
 use dynamics::wrap_angle as wrap;
 
-use fsw::cmd::{Command, Response};
+use fsw::cmd::Command;
 use fsw::control::ControlConfig;
-use fsw::events::{Event, EventArgs, EventId, Severity};
+use fsw::events::{EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
+use fsw::pus::{Report as Tm, Stage, TM_MAX_LEN, decode_tm};
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
@@ -441,38 +442,53 @@ impl Run {
         self.account(k, took);
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
-        while let Some(e) = self.sim.fsw.events_mut().pop() {
-            // Through the downlink's bytes and back with the dictionary, as the ground sees it.
-            let e = match Event::decode(&e.encode()) {
-                Ok(e) => e,
+        // The downlink's packets, read with the dictionaries as the ground reads them.
+        let mut buf = [0u8; TM_MAX_LEN];
+        while let Some(n) = self.sim.fsw.downlink(&mut buf) {
+            let tm = match decode_tm(&buf[..n]) {
+                Ok(tm) => tm,
                 Err(_) => {
                     self.undecodable += 1;
                     continue;
                 }
             };
-            let seen = SeenEvent {
-                t: e.time.as_secs_f64(),
-                id: e.id(),
-                severity: e.severity(),
-                args: e.args,
-            };
-            if let Some(log) = &self.log {
-                log.event(&seen);
-            }
-            self.events.push(seen);
-        }
-        while let Some(r) = self.sim.fsw.pop_response() {
-            match r {
-                Response::Ack { .. } => self.accepted += 1,
-                Response::Nak(_) => self.rejected += 1,
-            }
-            let seq = match r {
-                Response::Ack { seq, .. } => Some(seq),
-                Response::Nak(n) => n.seq,
-            };
-            let issued = seq.and_then(|s| self.pending.remove(&s));
-            if let Some(log) = &self.log {
-                log.response(t, &r, issued.as_ref());
+            match tm.report {
+                Tm::Event(e) => {
+                    let seen = SeenEvent {
+                        t: e.time.as_secs_f64(),
+                        id: e.id(),
+                        severity: e.severity(),
+                        args: e.args,
+                    };
+                    if let Some(log) = &self.log {
+                        log.event(&seen);
+                    }
+                    self.events.push(seen);
+                }
+                Tm::Verification {
+                    request,
+                    stage,
+                    result,
+                } => {
+                    let seq = request.seq();
+                    let last = stage == Stage::Completed || result.is_err();
+                    match (stage, result) {
+                        (Stage::Completed, Ok(())) => self.accepted += 1,
+                        (_, Err(_)) => self.rejected += 1,
+                        _ => {}
+                    }
+                    let issued = if last {
+                        self.pending.remove(&seq)
+                    } else {
+                        self.pending.get(&seq).cloned()
+                    };
+                    if stage != Stage::Started
+                        && let Some(log) = &self.log
+                    {
+                        log.verification(t, seq, stage, result, issued.as_ref());
+                    }
+                }
+                _ => {}
             }
         }
         let tlm = *self.sim.fsw.controller().telemetry();

@@ -1740,6 +1740,10 @@ mod tests {
              [[timeline]]\nat = 0.6\nset_squeeze = \"2000 mN\"\n\
              [[timeline]]\nat = 0.7\nclear_faults = true\n\
              [[timeline]]\nat = 0.8\nreset_stats = true\n\
+             [[timeline]]\nat = 0.81\nhk_enable = 2\n\
+             [[timeline]]\nat = 0.82\nhk_disable = { structure = 0 }\n\
+             [[timeline]]\nat = 0.83\nhk_interval = { structure = 1, interval = \"500 ms\" }\n\
+             [[timeline]]\nat = 0.84\nreport_param = \"TorqueLimit\"\n\
              [[timeline]]\nat = 0.9\nmove_object = { dx = \"5 cm\", dy = \"-3 cm\", dtheta = \"0.1 rad\", duration = \"6 s\" }\n\
              [[timeline]]\nat = 1.0\nhold_here = true\n\
              [[timeline]]\nat = 1.1\nset_mode = { mode = \"station_keep\" }\n",
@@ -1765,6 +1769,15 @@ mod tests {
             Action::Command(Command::SetSqueeze { force: 2.0 }),
             Action::Command(Command::ClearFaults {}),
             Action::Command(Command::ResetStats {}),
+            Action::Command(Command::HkEnable { structure: 2 }),
+            Action::Command(Command::HkDisable { structure: 0 }),
+            Action::Command(Command::HkInterval {
+                structure: 1,
+                interval: 0.5,
+            }),
+            Action::Command(Command::ReportParam {
+                param: ParamId::TorqueLimit,
+            }),
             Action::Command(Command::MoveObject {
                 dx: 0.05,
                 dy: -0.03,

@@ -1,11 +1,12 @@
 //! One simulated robot: the rapier plant and the flight software in lockstep at the base tick.
 
-use fsw::cmd::{Command, encode};
+use fsw::cmd::Command;
 use fsw::control::{ArlController, ControlConfig, ControlError};
 use fsw::exec::{FlightSoftware, FswConfig, InitError};
 use fsw::fdir::FdirConfig;
 use fsw::hw::{ActuatorFrame, SensorFrame};
 use fsw::params::{ParamError, ParamId};
+use fsw::pus::{SEQ_MODULO, encode_tc};
 use fsw::thrusters::{GeometryError, Thruster, ThrusterGeometry};
 use fsw::time::{Instant, LockstepClock};
 use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
@@ -140,11 +141,11 @@ impl Simulation {
         &self.sensors
     }
 
-    /// Uplinks a command; the flight software takes it at its next slow cycle. Returns the
-    /// sequence number used.
+    /// Uplinks a command as a PUS telecommand; the flight software takes it at its next slow
+    /// cycle. Returns the sequence count used (modulo 2¹⁴).
     pub fn command(&mut self, cmd: &Command) -> u16 {
-        self.seq = self.seq.wrapping_add(1);
-        let packet = encode(self.seq, cmd);
+        self.seq = (self.seq + 1) % SEQ_MODULO;
+        let packet = encode_tc(self.seq, cmd);
         self.fsw.uplink(&packet);
         self.seq
     }

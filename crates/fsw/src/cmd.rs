@@ -13,7 +13,7 @@
 //!
 //! Arguments are packed in table order from byte 0, little-endian, each in its wire form
 //! ([`ArgKind::width`] bytes); the bytes after the last argument must be zero. The field is
-//! [`ARGS_LEN`] bytes at most. The packet around it is [`crate::packet`]'s business.
+//! [`ARGS_LEN`] bytes at most. The packet around it is [`crate::pus`]'s business.
 //!
 //! # Validation order of an argument field
 //!
@@ -29,9 +29,7 @@ use crate::hw::{GRIPPER_COUNT, Pose2, quantize_signed};
 use crate::modes::{Mode, ModeReject, ModeSet};
 use crate::params::{ParamError, ParamId, Params};
 
-pub use crate::packet::{PACKET_LEN, crc16, decode, encode, encode_raw};
-
-/// Longest argument field of any command, and the argument field of today's packet (bytes).
+/// Longest argument field of any command (bytes).
 pub const ARGS_LEN: usize = 10;
 /// Most arguments of any command.
 pub const MAX_ARGS: usize = 4;
@@ -53,6 +51,8 @@ pub const OBJECT_MOVE_MAX_RAD: f64 = 0.5;
 pub const OBJECT_MOVE_MIN_S: f64 = 1.0;
 /// Longest object move (s).
 pub const OBJECT_MOVE_MAX_S: f64 = 60.0;
+/// Resolution of a housekeeping interval on the link (s per count): the slow cycle.
+pub const HK_INTERVAL_S_PER_COUNT: f64 = 0.1;
 
 /// How a real-valued argument travels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -556,6 +556,28 @@ commands! {
     ClearFaults = 0x07, "clear_faults", modes: ModeSet::of(&[Mode::Safe, Mode::Idle]), {};
     /// Resets the scheduler's statistics.
     ResetStats = 0x08, "reset_stats", modes: ModeSet::ALL, {};
+    /// Starts generating a housekeeping structure (PUS 3,5).
+    HkEnable = 0x0A, "hk_enable", modes: ModeSet::ALL, {
+        /// The structure ([`crate::pus::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::pus::HK_COUNT as u8 }, "";
+    };
+    /// Stops generating a housekeeping structure (PUS 3,6).
+    HkDisable = 0x0B, "hk_disable", modes: ModeSet::ALL, {
+        /// The structure ([`crate::pus::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::pus::HK_COUNT as u8 }, "";
+    };
+    /// Sets a housekeeping structure's collection interval (PUS 3,31), in whole slow cycles.
+    HkInterval = 0x0C, "hk_interval", modes: ModeSet::ALL, {
+        /// The structure ([`crate::pus::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::pus::HK_COUNT as u8 }, "";
+        /// Time between two reports.
+        interval: f64 = ArgKind::u16(HK_INTERVAL_S_PER_COUNT, Range::Fixed { min: 0.1, max: 60.0 }), "s";
+    };
+    /// Reports a parameter's value (PUS 20,1; the answer is a 20,2).
+    ReportParam = 0x0D, "report_param", modes: ModeSet::ALL, {
+        /// The parameter.
+        param: ParamId = ArgKind::Param, "";
+    };
     /// Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base
     /// frame, on a minimum-jerk path.
     MoveObject = 0x09, "move_object", modes: ModeSet::of(&[Mode::TwoArmCarry]), {
@@ -826,20 +848,21 @@ impl core::error::Error for ArgError {}
 /// Why a packet was rejected. [`Reject::code`] is its number on the downlink.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reject {
-    /// Fewer than [`PACKET_LEN`] bytes.
+    /// Fewer bytes than a telecommand or its header declares.
     TooShort {
         /// Bytes received.
         len: usize,
     },
-    /// More than [`PACKET_LEN`] bytes.
+    /// More bytes than its header declares or a telecommand carries.
     TooLong {
         /// Bytes received.
         len: usize,
     },
     /// The CRC does not match.
     BadCrc,
-    /// The reserved byte is not zero.
-    ReservedNonZero,
+    /// A header field is not this link's: version, packet type, secondary header flag,
+    /// sequence flags (unsegmented) or PUS version (C).
+    BadHeader,
     /// No such opcode.
     UnknownOpcode(u8),
     /// An argument is unknown, not finite or out of its range.
@@ -857,12 +880,24 @@ pub enum Reject {
     NotInMode(Mode),
     /// The mode transition was refused.
     Mode(ModeReject),
-    /// Same sequence number as the last accepted command (a repeat).
-    Duplicate,
+    /// The sequence count of a telecommand executed recently: a repeat, not executed again.
+    Duplicate {
+        /// How the first one ended: `None` completed, or its failure's [`Reject::code`].
+        failed: Option<u8>,
+    },
     /// The argument field is shorter than the command's arguments.
     ArgsTooShort {
         /// Bytes of argument field received.
         len: u8,
+    },
+    /// Another application's APID.
+    WrongApid(u16),
+    /// A service or subtype the flight software does not serve.
+    UnknownService {
+        /// Service type.
+        service: u8,
+        /// Message subtype.
+        subtype: u8,
     },
 }
 
@@ -876,7 +911,7 @@ impl Reject {
             Reject::TooShort { .. } => 1,
             Reject::TooLong { .. } => 2,
             Reject::BadCrc => 3,
-            Reject::ReservedNonZero => 4,
+            Reject::BadHeader => 4,
             Reject::UnknownOpcode(_) => 5,
             Reject::BadArgument { .. } => 6,
             Reject::UnusedArgsNonZero => 7,
@@ -884,14 +919,17 @@ impl Reject {
             Reject::Param(_) => 9,
             Reject::NotInMode(_) => 10,
             Reject::Mode(_) => 11,
-            Reject::Duplicate => 12,
+            Reject::Duplicate { .. } => 12,
             Reject::ArgsTooShort { .. } => 13,
+            Reject::WrongApid(_) => 14,
+            Reject::UnknownService { .. } => 15,
         }
     }
 
-    /// Downlink form: \[0\] [`Reject::code`], \[1..4\] its detail: a length as u16 LE
-    /// (saturated), the opcode byte, (opcode, argument index, [`ArgError`] code), the mode's
-    /// number, or the [`ModeReject`] or [`ParamError`] code; zeros otherwise.
+    /// Downlink form: \[0\] [`Reject::code`], \[1..4\] its detail: a length or an APID as
+    /// u16 LE (saturated), the opcode byte, (opcode, argument index, [`ArgError`] code), the
+    /// mode's number, the [`ModeReject`] or [`ParamError`] code, (service, subtype), or (0
+    /// completed / 1 failed, the failure's code) of a repeat; zeros otherwise.
     pub fn encode(&self) -> [u8; REJECT_LEN] {
         let mut b = [self.code(), 0, 0, 0];
         match *self {
@@ -908,8 +946,18 @@ impl Reject {
             Reject::NotInMode(m) => b[1] = m as u8,
             Reject::Mode(r) => b[1] = r as u8,
             Reject::ArgsTooShort { len } => b[1] = len,
-            Reject::BadCrc | Reject::ReservedNonZero | Reject::UnusedArgsNonZero => {}
-            Reject::Duplicate => {}
+            Reject::WrongApid(a) => b[1..3].copy_from_slice(&a.to_le_bytes()),
+            Reject::UnknownService { service, subtype } => {
+                b[1] = service;
+                b[2] = subtype;
+            }
+            Reject::Duplicate { failed } => {
+                if let Some(code) = failed {
+                    b[1] = 1;
+                    b[2] = code;
+                }
+            }
+            Reject::BadCrc | Reject::BadHeader | Reject::UnusedArgsNonZero => {}
         }
         b
     }
@@ -921,7 +969,7 @@ impl Reject {
             1 => Reject::TooShort { len },
             2 => Reject::TooLong { len },
             3 => Reject::BadCrc,
-            4 => Reject::ReservedNonZero,
+            4 => Reject::BadHeader,
             5 => Reject::UnknownOpcode(b[1]),
             6 => {
                 let arg = ArgRef {
@@ -938,8 +986,19 @@ impl Reject {
             9 => Reject::Param(ParamError::from_u8(b[1])?),
             10 => Reject::NotInMode(Mode::from_u8(b[1])?),
             11 => Reject::Mode(ModeReject::from_u8(b[1])?),
-            12 => Reject::Duplicate,
+            12 => Reject::Duplicate {
+                failed: match b[1] {
+                    0 => None,
+                    1 => Some(b[2]),
+                    _ => return None,
+                },
+            },
             13 => Reject::ArgsTooShort { len: b[1] },
+            14 => Reject::WrongApid(u16::from_le_bytes([b[1], b[2]])),
+            15 => Reject::UnknownService {
+                service: b[1],
+                subtype: b[2],
+            },
             _ => return None,
         })
     }
@@ -948,14 +1007,20 @@ impl Reject {
 impl fmt::Display for Reject {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Reject::TooShort { len } => {
-                write!(f, "the packet is {len} bytes, shorter than {PACKET_LEN}")
-            }
-            Reject::TooLong { len } => {
-                write!(f, "the packet is {len} bytes, longer than {PACKET_LEN}")
-            }
+            Reject::TooShort { len } => write!(
+                f,
+                "the packet of {len} bytes is shorter than a telecommand or its header declares"
+            ),
+            Reject::TooLong { len } => write!(
+                f,
+                "the packet of {len} bytes is longer than its header declares or a telecommand carries"
+            ),
             Reject::BadCrc => write!(f, "the packet's CRC does not match"),
-            Reject::ReservedNonZero => write!(f, "the packet's reserved byte is not zero"),
+            Reject::BadHeader => write!(f, "a header field is not a PUS-C telecommand's"),
+            Reject::WrongApid(a) => write!(f, "APID {a} is not the flight software's"),
+            Reject::UnknownService { service, subtype } => {
+                write!(f, "no telecommand of service {service},{subtype}")
+            }
             Reject::UnknownOpcode(op) => write!(f, "there is no command with opcode 0x{op:02x}"),
             Reject::BadArgument { arg, why } => {
                 write!(f, "argument `{}` of {} {why}", arg.name(), arg.opcode)?;
@@ -968,7 +1033,14 @@ impl fmt::Display for Reject {
             Reject::Param(e) => write!(f, "the parameter was not set: {e}"),
             Reject::NotInMode(m) => write!(f, "the command is not allowed in mode {m}"),
             Reject::Mode(r) => write!(f, "the mode change was refused: {r}"),
-            Reject::Duplicate => write!(f, "the sequence number repeats the last accepted one"),
+            Reject::Duplicate { failed: None } => write!(
+                f,
+                "the sequence count repeats a telecommand that completed; not executed again"
+            ),
+            Reject::Duplicate { failed: Some(c) } => write!(
+                f,
+                "the sequence count repeats a telecommand that failed (reason {c}); not executed again"
+            ),
             Reject::ArgsTooShort { len } => {
                 write!(
                     f,
@@ -981,154 +1053,59 @@ impl fmt::Display for Reject {
 
 impl core::error::Error for Reject {}
 
-/// A command that passed validation.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Accepted {
-    /// Sequence number.
-    pub seq: u16,
-    /// The command.
-    pub command: Command,
-}
-
-/// A rejected packet: what could be read of it, and why.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Rejection {
-    /// Sequence number, if the packet got far enough (length and CRC) to trust it.
-    pub seq: Option<u16>,
-    /// Why.
-    pub reason: Reject,
-}
-
-impl fmt::Display for Rejection {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.seq {
-            Some(seq) => write!(f, "command with sequence {seq} rejected: {}", self.reason),
-            None => write!(f, "packet rejected: {}", self.reason),
-        }
-    }
-}
-
-impl core::error::Error for Rejection {
-    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
-        Some(&self.reason)
-    }
-}
-
-/// The answer to the ground for one packet.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Response {
-    /// Accepted and executed.
-    Ack {
-        /// Sequence number.
-        seq: u16,
-        /// Opcode.
-        opcode: Opcode,
-    },
-    /// Rejected.
-    Nak(Rejection),
-}
-
-/// Length of an encoded [`Response`] (bytes).
-pub const RESPONSE_LEN: usize = 8;
-
-impl Response {
-    /// Downlink form: \[0\] 0x06 ack / 0x15 nak, \[1\] opcode (ack) or [`Reject::code`] (nak),
-    /// \[2\] 1 if the sequence number is known, \[3\] 0, \[4..6\] sequence number u16 LE,
-    /// \[6..8\] CRC-16/CCITT-FALSE of bytes 0..6, big-endian.
-    pub fn encode(&self) -> [u8; RESPONSE_LEN] {
-        let (kind, code, seq) = match self {
-            Response::Ack { seq, opcode } => (0x06, *opcode as u8, Some(*seq)),
-            Response::Nak(r) => (0x15, r.reason.code(), r.seq),
-        };
-        let mut b = [0u8; RESPONSE_LEN];
-        b[0] = kind;
-        b[1] = code;
-        b[2] = u8::from(seq.is_some());
-        b[4..6].copy_from_slice(&seq.unwrap_or(0).to_le_bytes());
-        let crc = crc16(&b[..6]);
-        b[6..8].copy_from_slice(&crc.to_be_bytes());
-        b
-    }
-}
-
-/// The flight side's decoder: [`decode`] plus the repeat check on sequence numbers.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CommandDecoder {
-    last_accepted: Option<u16>,
-    accepted: u32,
-    rejected: u32,
-}
-
-impl CommandDecoder {
-    /// A decoder that has seen nothing.
-    pub const fn new() -> Self {
-        Self {
-            last_accepted: None,
-            accepted: 0,
-            rejected: 0,
-        }
-    }
-
-    /// Decodes and validates one packet. A command whose execution is later refused (a mode
-    /// guard) should be reported with [`CommandDecoder::refused`].
-    pub fn decode(
-        &mut self,
-        bytes: &[u8],
-        mode: Mode,
-        params: &Params,
-    ) -> Result<Accepted, Rejection> {
-        let r = decode(bytes, mode, params).and_then(|a| {
-            if self.last_accepted == Some(a.seq) {
-                Err(Rejection {
-                    seq: Some(a.seq),
-                    reason: Reject::Duplicate,
-                })
-            } else {
-                Ok(a)
-            }
-        });
-        match r {
-            Ok(a) => {
-                self.last_accepted = Some(a.seq);
-                self.accepted = self.accepted.wrapping_add(1);
-            }
-            Err(_) => self.rejected = self.rejected.wrapping_add(1),
-        }
-        r
-    }
-
-    /// Counts a command that decoded but whose execution was refused; the sequence number stays
-    /// usable for a retry.
-    pub fn refused(&mut self, seq: u16) {
-        if self.last_accepted == Some(seq) {
-            self.last_accepted = None;
-        }
-        self.accepted = self.accepted.wrapping_sub(1);
-        self.rejected = self.rejected.wrapping_add(1);
-    }
-
-    /// Counts a packet rejected before it reached [`CommandDecoder::decode`] (e.g. too long for
-    /// the uplink buffer).
-    pub fn note_rejected(&mut self) {
-        self.rejected = self.rejected.wrapping_add(1);
-    }
-
-    /// Packets accepted.
-    pub const fn accepted(&self) -> u32 {
-        self.accepted
-    }
-
-    /// Packets rejected.
-    pub const fn rejected(&self) -> u32 {
-        self.rejected
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+    use crate::pus::{
+        FSW_APID, TcBytes, decode_tc, encode_tc, encode_tc_raw, is_function, tc_type,
+    };
+
+    /// A telecommand that decoded, as these tests look at it.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    struct Accepted {
+        seq: u16,
+        command: Command,
+    }
+
+    /// A refused telecommand: its sequence count when it could be told.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    struct Rejection {
+        seq: Option<u16>,
+        reason: Reject,
+    }
+
+    fn encode(seq: u16, c: &Command) -> TcBytes {
+        encode_tc(seq, c)
+    }
+
+    /// The telecommand carrying opcode byte `op` and a whole argument field, as the ground
+    /// would send it: a function's opcode first; an unknown opcode as a function.
+    fn encode_raw(op: u8, seq: u16, args: [u8; ARGS_LEN]) -> TcBytes {
+        match Opcode::from_u8(op) {
+            Some(o) if !is_function(o) => encode_tc_raw(FSW_APID, seq, tc_type(o), &args),
+            _ => {
+                let mut app = [0u8; 1 + ARGS_LEN];
+                app[0] = op;
+                app[1..].copy_from_slice(&args);
+                encode_tc_raw(FSW_APID, seq, tc_type(Opcode::Gripper), &app)
+            }
+        }
+    }
+
+    fn decode(bytes: &[u8], mode: Mode, params: &Params) -> Result<Accepted, Rejection> {
+        decode_tc(bytes, mode, params)
+            .map(|t| Accepted {
+                seq: t.request.seq(),
+                command: t.command,
+            })
+            .map_err(|r| Rejection {
+                seq: (r.request != crate::pus::RequestId::NONE).then_some(r.request.seq()),
+                reason: r.reason,
+            })
+    }
 
     fn p() -> Params {
         Params::new()
@@ -1154,7 +1131,7 @@ mod tests {
     }
 
     /// Every command once, with values that are exact on the link.
-    fn every_command() -> [Command; 9] {
+    fn every_command() -> [Command; 13] {
         [
             Command::NoOp {},
             Command::SetMode {
@@ -1176,6 +1153,15 @@ mod tests {
             Command::SetSqueeze { force: 2.5 },
             Command::ClearFaults {},
             Command::ResetStats {},
+            Command::HkEnable { structure: 2 },
+            Command::HkDisable { structure: 0 },
+            Command::HkInterval {
+                structure: 1,
+                interval: 2.5,
+            },
+            Command::ReportParam {
+                param: ParamId::SqueezeMax,
+            },
             Command::MoveObject {
                 dx: 500.0 * OBJECT_MOVE_M_PER_COUNT,
                 dy: -1234.0 * OBJECT_MOVE_M_PER_COUNT,
@@ -1366,8 +1352,9 @@ mod tests {
                 checked += 1;
             }
         }
-        // set_param.value, set_station_point.{x,y,theta}, set_squeeze.force, move_object × 4.
-        assert_eq!(checked, 9);
+        // set_param.value, set_station_point.{x,y,theta}, set_squeeze.force, hk_interval.interval,
+        // move_object × 4.
+        assert_eq!(checked, 10);
     }
 
     /// The same edges written out by hand on the wire, apart from the table.
@@ -1381,7 +1368,7 @@ mod tests {
             a
         };
         // Opcodes and unused bytes.
-        for op in [0x00, 0x0A, 0x7F, 0xFF] {
+        for op in [0x00, 0x0E, 0x7F, 0xFF] {
             assert_eq!(
                 reason(&encode_raw(op, 1, [0; ARGS_LEN]), m),
                 Reject::UnknownOpcode(op)
@@ -1538,6 +1525,10 @@ mod tests {
             (Opcode::SetSqueeze, "NNNNNNYN"),
             (Opcode::ClearFaults, "YYNNNNNN"),
             (Opcode::ResetStats, "YYYYYYYY"),
+            (Opcode::HkEnable, "YYYYYYYY"),
+            (Opcode::HkDisable, "YYYYYYYY"),
+            (Opcode::HkInterval, "YYYYYYYY"),
+            (Opcode::ReportParam, "YYYYYYYY"),
             (Opcode::MoveObject, "NNNNNNYN"),
         ];
         assert_eq!(rows.len(), SPECS.len());
@@ -1684,15 +1675,21 @@ mod tests {
             Reject::TooShort { len: 3 },
             Reject::TooLong { len: 70_000 },
             Reject::BadCrc,
-            Reject::ReservedNonZero,
+            Reject::BadHeader,
             Reject::UnknownOpcode(0x7F),
             bad(Opcode::MoveObject, 3, ArgError::OutOfRange),
             Reject::UnusedArgsNonZero,
             Reject::Param(ParamError::OutOfBounds),
             Reject::NotInMode(Mode::Capture),
             Reject::Mode(ModeReject::GasLow),
-            Reject::Duplicate,
+            Reject::Duplicate { failed: None },
+            Reject::Duplicate { failed: Some(11) },
             Reject::ArgsTooShort { len: 2 },
+            Reject::WrongApid(0x7FF),
+            Reject::UnknownService {
+                service: 9,
+                subtype: 4,
+            },
         ];
         for r in all {
             let back = Reject::decode(&r.encode()).unwrap();
@@ -1714,53 +1711,6 @@ mod tests {
             std::format!("{}", Reject::NotInMode(Mode::Idle)),
             "the command is not allowed in mode idle"
         );
-        let r = Rejection {
-            seq: Some(4),
-            reason: Reject::Duplicate,
-        };
-        assert_eq!(
-            std::format!("{r}"),
-            "command with sequence 4 rejected: the sequence number repeats the last accepted one"
-        );
-    }
-
-    #[test]
-    fn responses_encode() {
-        let ack = Response::Ack {
-            seq: 0x1234,
-            opcode: Opcode::SetMode,
-        }
-        .encode();
-        assert_eq!(&ack[..6], &[0x06, 0x02, 1, 0, 0x34, 0x12]);
-        assert_eq!(crc16(&ack[..6]), u16::from_be_bytes([ack[6], ack[7]]));
-        let nak = Response::Nak(Rejection {
-            seq: None,
-            reason: Reject::BadCrc,
-        })
-        .encode();
-        assert_eq!(&nak[..6], &[0x15, 3, 0, 0, 0, 0]);
-    }
-
-    #[test]
-    fn decoder_refuses_repeats() {
-        let mut d = CommandDecoder::new();
-        let pk = encode(42, &Command::NoOp {});
-        assert!(d.decode(&pk, Mode::Safe, &p()).is_ok());
-        assert_eq!(
-            d.decode(&pk, Mode::Safe, &p()).unwrap_err().reason,
-            Reject::Duplicate
-        );
-        assert!(
-            d.decode(&encode(43, &Command::NoOp {}), Mode::Safe, &p())
-                .is_ok()
-        );
-        // A refused execution frees the number for a retry.
-        d.refused(43);
-        assert!(
-            d.decode(&encode(43, &Command::NoOp {}), Mode::Safe, &p())
-                .is_ok()
-        );
-        assert_eq!((d.accepted(), d.rejected()), (2, 2));
     }
 
     /// 20 000 cases from a fixed seed, nothing persisted: the same cases every run.
@@ -1775,8 +1725,9 @@ mod tests {
         )
     }
 
-    /// Random bytes of every length 0..=40, fixed seed: the decoder never panics, anything not 16
-    /// bytes is a length rejection, and anything it accepts re-encodes to the same command.
+    /// Random bytes of every length 0..=40, fixed seed: the decoder never panics, anything shorter
+    /// than a telecommand is a length rejection, and anything it accepts re-encodes to the same
+    /// command.
     #[test]
     fn random_bytes_never_panic() {
         let mut runner = seeded_runner(7);
@@ -1788,19 +1739,14 @@ mod tests {
                     let mode = Mode::from_u8(mode).unwrap();
                     match decode(&bytes, mode, &params) {
                         Ok(a) => {
-                            prop_assert_eq!(bytes.len(), PACKET_LEN);
                             let again = decode(&encode(a.seq, &a.command), mode, &params);
                             prop_assert_eq!(again, Ok(a));
                         }
-                        Err(r) => match bytes.len() {
-                            n if n < PACKET_LEN => {
-                                prop_assert_eq!(r.reason, Reject::TooShort { len: n })
+                        Err(r) => {
+                            if bytes.len() < crate::pus::TC_MIN_LEN {
+                                prop_assert_eq!(r.reason, Reject::TooShort { len: bytes.len() });
                             }
-                            n if n > PACKET_LEN => {
-                                prop_assert_eq!(r.reason, Reject::TooLong { len: n })
-                            }
-                            _ => {}
-                        },
+                        }
                     }
                     Ok(())
                 },
@@ -1810,7 +1756,7 @@ mod tests {
         let mut runner = seeded_runner(11);
         runner
             .run(
-                &(0u8..12, any::<u16>(), any::<[u8; ARGS_LEN]>(), 0u8..8),
+                &(0u8..16, any::<u16>(), any::<[u8; ARGS_LEN]>(), 0u8..8),
                 |(op, seq, args, mode)| {
                     let mode = Mode::from_u8(mode).unwrap();
                     match decode(&encode_raw(op, seq, args), mode, &params) {
@@ -1820,7 +1766,7 @@ mod tests {
                             prop_assert_eq!(decode_args(op, &args, &params), Ok(a.command));
                         }
                         Err(r) => {
-                            prop_assert_eq!(r.seq, Some(seq));
+                            prop_assert_eq!(r.seq, Some(seq % crate::pus::SEQ_MODULO));
                             let frame_error = matches!(
                                 r.reason,
                                 Reject::TooShort { .. } | Reject::TooLong { .. } | Reject::BadCrc
@@ -1870,7 +1816,8 @@ mod tests {
                     let got = decode(&b, mode, &params);
                     prop_assert_eq!(got.map(|_| ()).map_err(|r| r.reason), want);
                     if let Ok(acc) = got {
-                        prop_assert_eq!(encode(acc.seq, &acc.command), b);
+                        let again = decode(&encode(acc.seq, &acc.command), mode, &params);
+                        prop_assert_eq!(again, Ok(acc));
                     }
                     Ok(())
                 },

@@ -20,9 +20,15 @@ use core::fmt;
 use crate::cmd::{Opcode, REJECT_LEN, Reject};
 use crate::fdir::MonitorId;
 use crate::modes::{Mode, ModeReject};
-use crate::packet::crc16;
 use crate::params::ParamId;
 use crate::time::{Duration, Instant};
+
+const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
+
+/// CRC-16/CCITT-FALSE of `bytes`, the one PUS prescribes.
+fn crc16(bytes: &[u8]) -> u16 {
+    CRC16.checksum(bytes)
+}
 
 /// How serious an event is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -402,6 +408,9 @@ events! {
     RvdtStuck = 18, "rvdt_stuck", Error, 1000 ms,
         "joint {joint}'s RVDT is stuck ({residual} rad off its rate); its angle now comes from its rate",
         { joint: u8, residual: f32 };
+    /// The downlink queue was full: reports were dropped (the count so far).
+    DownlinkOverflow = 19, "downlink_overflow", Warning, 1000 ms,
+        "the downlink queue overflowed: {dropped} reports dropped so far", { dropped: u32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -655,7 +664,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 19] {
+    fn every_event() -> [EventArgs; 20] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -710,6 +719,7 @@ mod tests {
                 joint: 1,
                 residual: -0.03,
             },
+            DownlinkOverflow { dropped: 12 },
         ]
     }
 

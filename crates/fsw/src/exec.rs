@@ -11,31 +11,33 @@
 //!      model predicts for this cycle (delays included) → DAC counts (limited to `TorqueLimit`),
 //!      grippers.
 //!    - **medium** (50 Hz): guidance ([`Controller::guidance`]).
-//!    - **slow** (10 Hz): ground commands, FDIR, automatic mode transitions, housekeeping telemetry.
+//!    - **slow** (10 Hz): telecommands (each verified on the downlink: accepted, started,
+//!      completed or failed), FDIR, automatic mode transitions, housekeeping reports of the
+//!      structures due.
 //!    - **health** (1 Hz): heartbeat event, timing telemetry.
-//! 3. Write the actuator frame: the valve pattern of this tick's slot (shut outside a planned
+//! 3. Queue the tick's events for the downlink ([`crate::pus::Downlink`]).
+//! 4. Write the actuator frame: the valve pattern of this tick's slot (shut outside a planned
 //!    cycle and whenever the mode does not allow thrust), the torques and gripper bits of the
 //!    latest fast cycle.
 //!
 //! Mode rules applied here: Safe writes [`ActuatorFrame::SAFE`] contents (valves shut, zero
 //! torque, grippers retracted); modes without thrust shut the valves; Idle and up power the arms.
 
-use crate::cmd::{
-    Accepted, Command, CommandDecoder, ObjectMove, PACKET_LEN, Reject, Rejection, Response,
-};
+use crate::cmd::{Command, HK_INTERVAL_S_PER_COUNT, ObjectMove, Reject};
 use crate::events::{EventArgs, EventLog, Sequence};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::grippers::{GripperInputs, GripperManager};
 use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
 use crate::modes::{Facts, Mode, ModeManager, Transition};
 use crate::params::{ParamError, ParamId, Params};
+use crate::pus::{Downlink, HK_COUNT, Housekeeping, RequestId, Stage, TC_MAX_LEN, Tc, TcDecoder};
 use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
 use crate::thrusters::{
     AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
     ValveSchedule, ValveTiming, Wrench,
 };
 use crate::time::{Clock, Instant};
-use crate::tlm::{Point, TLM_PACKET_LEN, Telemetry};
+use crate::tlm::{Point, Telemetry};
 
 /// The fast group (250 Hz).
 pub const FAST: GroupId = GroupId(0);
@@ -51,8 +53,10 @@ pub const SLOTS: usize = ROBOT_GROUPS[0].divisor as usize;
 pub const EVENT_QUEUE: usize = 64;
 /// Uplink packets held between slow cycles.
 pub const UPLINK_QUEUE: usize = 8;
-/// Command responses held for the downlink.
-pub const RESPONSE_QUEUE: usize = 16;
+/// Verification, event, ping and parameter reports the downlink queue holds.
+pub const DOWNLINK_URGENT: usize = 32;
+/// Housekeeping reports the downlink queue holds.
+pub const DOWNLINK_HK: usize = 16;
 
 /// What the estimator reports each fast cycle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -222,8 +226,8 @@ impl core::error::Error for InitError {
 
 #[derive(Clone, Copy, Debug)]
 struct UplinkPacket {
-    bytes: [u8; PACKET_LEN],
-    /// Length as received (may exceed `PACKET_LEN`; then only the length matters).
+    bytes: [u8; TC_MAX_LEN],
+    /// Length as received (may exceed `TC_MAX_LEN`; then only the length matters).
     len: usize,
 }
 
@@ -259,7 +263,7 @@ impl Inputs {
 pub struct FlightSoftware<C: Controller> {
     sched: Scheduler<4>,
     modes: ModeManager,
-    decoder: CommandDecoder,
+    decoder: TcDecoder,
     events: EventLog<EVENT_QUEUE>,
     tlm: Telemetry,
     geometry: ThrusterGeometry,
@@ -270,7 +274,9 @@ pub struct FlightSoftware<C: Controller> {
     verdict: Verdict,
     controller: C,
     uplink: heapless::Deque<UplinkPacket, UPLINK_QUEUE>,
-    responses: heapless::Deque<Response, RESPONSE_QUEUE>,
+    downlink: Downlink<DOWNLINK_URGENT, DOWNLINK_HK>,
+    hk: Housekeeping,
+    tm_dropped_seen: u32,
     schedule: ValveSchedule<SLOTS>,
     schedule_tick: u64,
     frame: ActuatorFrame,
@@ -315,7 +321,7 @@ impl<C: Controller> FlightSoftware<C> {
         Ok(Self {
             sched,
             modes: ModeManager::new(),
-            decoder: CommandDecoder::new(),
+            decoder: TcDecoder::new(),
             table: PatternTable::new(&config.geometry, weights(&params)),
             events: EventLog::new(),
             tlm: Telemetry::new(),
@@ -331,7 +337,9 @@ impl<C: Controller> FlightSoftware<C> {
             },
             controller,
             uplink: heapless::Deque::new(),
-            responses: heapless::Deque::new(),
+            downlink: Downlink::new(),
+            hk: Housekeeping::new(),
+            tm_dropped_seen: 0,
             schedule: ValveSchedule::SHUT,
             schedule_tick: 0,
             frame: ActuatorFrame::SAFE,
@@ -375,9 +383,9 @@ impl<C: Controller> FlightSoftware<C> {
         &self.io.params
     }
 
-    /// The event queue (pop events for the downlink).
-    pub fn events_mut(&mut self) -> &mut EventLog<EVENT_QUEUE> {
-        &mut self.events
+    /// The event queue: what this tick raised until it ends, when it goes to the downlink.
+    pub fn events(&self) -> &EventLog<EVENT_QUEUE> {
+        &self.events
     }
 
     /// The telemetry points as last sampled.
@@ -385,9 +393,9 @@ impl<C: Controller> FlightSoftware<C> {
         &self.tlm
     }
 
-    /// A telemetry packet of the points as last sampled.
-    pub fn telemetry_packet(&mut self, now: Instant) -> [u8; TLM_PACKET_LEN] {
-        self.tlm.encode(now)
+    /// Which housekeeping structures are generated, and how often.
+    pub fn housekeeping(&self) -> &Housekeeping {
+        &self.hk
     }
 
     /// The controller.
@@ -445,19 +453,31 @@ impl<C: Controller> FlightSoftware<C> {
         Ok(())
     }
 
-    /// Takes the oldest command response for the downlink.
-    pub fn pop_response(&mut self) -> Option<Response> {
-        self.responses.pop_front()
+    /// Takes the next telemetry packet for the link into `out` (at least
+    /// [`crate::pus::TM_MAX_LEN`] bytes): verification and events before housekeeping. Its
+    /// length, or `None` when nothing waits.
+    pub fn downlink(&mut self, out: &mut [u8]) -> Option<usize> {
+        self.downlink.pop_packet(out)
+    }
+
+    /// Reports waiting for the link.
+    pub fn downlink_len(&self) -> usize {
+        self.downlink.len()
+    }
+
+    /// Reports dropped from the full downlink queue since start.
+    pub fn downlink_dropped(&self) -> u32 {
+        self.downlink.dropped()
     }
 
     /// Queues one uplinked packet for the next slow cycle; `false` (and counted) if the queue is
     /// full.
     pub fn uplink(&mut self, bytes: &[u8]) -> bool {
         let mut p = UplinkPacket {
-            bytes: [0; PACKET_LEN],
+            bytes: [0; TC_MAX_LEN],
             len: bytes.len(),
         };
-        let n = bytes.len().min(PACKET_LEN);
+        let n = bytes.len().min(TC_MAX_LEN);
         p.bytes[..n].copy_from_slice(&bytes[..n]);
         if self.uplink.push_back(p).is_err() {
             self.uplink_dropped = self.uplink_dropped.saturating_add(1);
@@ -518,6 +538,9 @@ impl<C: Controller> FlightSoftware<C> {
         self.frame.valves = valves;
         self.tlm.set(Point::Tick, rel.tick as f64);
         self.tlm.set(Point::Valves, f64::from(valves));
+        while let Some(e) = self.events.pop() {
+            self.downlink.event(&e);
+        }
         Some(self.frame)
     }
 
@@ -623,11 +646,7 @@ impl<C: Controller> FlightSoftware<C> {
     fn slow(&mut self, now: Instant) {
         let mut facts = self.facts(now);
         while let Some(p) = self.uplink.pop_front() {
-            let r = self.handle(&p, &facts, now);
-            if self.responses.push_back(r).is_err() {
-                self.responses.pop_front();
-                let _ = self.responses.push_back(r);
-            }
+            self.handle(&p, &facts, now);
             facts = self.facts(now);
         }
         let slips: u64 = (0..self.sched.len())
@@ -694,9 +713,22 @@ impl<C: Controller> FlightSoftware<C> {
             (Point::CmdRejected, f64::from(self.decoder.rejected())),
             (Point::EventsDropped, f64::from(self.events.dropped())),
             (Point::FdirTripped, f64::from(self.verdict.tripped)),
+            (Point::TmDropped, f64::from(self.downlink.dropped())),
         ];
         for (p, v) in points {
             self.tlm.set(p, v);
+        }
+        let due = self.hk.step();
+        for sid in 0..HK_COUNT as u8 {
+            if due & (1 << sid) != 0 {
+                self.downlink.housekeeping(now, sid, &self.tlm);
+            }
+        }
+        let dropped = self.downlink.dropped();
+        if dropped > self.tm_dropped_seen {
+            self.tm_dropped_seen = dropped;
+            self.events
+                .emit(now, EventArgs::DownlinkOverflow { dropped });
         }
     }
 
@@ -734,57 +766,67 @@ impl<C: Controller> FlightSoftware<C> {
         self.controller.on_command(&c, &ctx);
     }
 
-    fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Instant) -> Response {
-        let decoded = if p.len > PACKET_LEN {
-            self.decoder.note_rejected();
-            Err(Rejection {
-                seq: None,
-                reason: Reject::TooLong { len: p.len },
-            })
-        } else {
-            self.decoder
-                .decode(&p.bytes[..p.len], self.modes.mode(), &self.io.params)
-        };
-        let result = decoded.and_then(|a| {
-            self.execute(&a, facts, now).map_err(|reason| {
-                self.decoder.refused(a.seq);
-                Rejection {
-                    seq: Some(a.seq),
-                    reason,
-                }
-            })?;
-            Ok(a)
-        });
-        match result {
-            Ok(a) => {
-                self.events.emit(
-                    now,
-                    EventArgs::CommandAccepted {
-                        opcode: a.command.opcode(),
-                        seq: a.seq,
-                    },
-                );
-                Response::Ack {
-                    seq: a.seq,
-                    opcode: a.command.opcode(),
-                }
+    /// Decodes, checks and executes one telecommand, reporting each stage of its verification.
+    fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Instant) {
+        let decoded = match p.bytes.get(..p.len) {
+            Some(bytes) => self
+                .decoder
+                .decode(bytes, self.modes.mode(), &self.io.params),
+            None => {
+                self.decoder.note_rejected();
+                Err(crate::pus::TcRefusal {
+                    request: RequestId::NONE,
+                    reason: Reject::TooLong { len: p.len },
+                })
             }
+        };
+        let seq = |r: RequestId| Sequence((r != RequestId::NONE).then_some(r.seq()));
+        let tc = match decoded {
+            Ok(tc) => tc,
             Err(r) => {
+                self.downlink
+                    .verification(now, Stage::Accepted, r.request, Err(r.reason));
                 self.events.emit(
                     now,
                     EventArgs::CommandRejected {
                         reason: r.reason,
-                        seq: Sequence(r.seq),
+                        seq: seq(r.request),
                     },
                 );
-                Response::Nak(r)
+                return;
             }
-        }
+        };
+        self.downlink
+            .verification(now, Stage::Accepted, tc.request, Ok(()));
+        self.downlink
+            .verification(now, Stage::Started, tc.request, Ok(()));
+        let result = self.execute(&tc, facts, now);
+        self.decoder.executed(tc.request, result);
+        self.downlink
+            .verification(now, Stage::Completed, tc.request, result);
+        match result {
+            Ok(()) => self.events.emit(
+                now,
+                EventArgs::CommandAccepted {
+                    opcode: tc.command.opcode(),
+                    seq: tc.request.seq(),
+                },
+            ),
+            Err(reason) => self.events.emit(
+                now,
+                EventArgs::CommandRejected {
+                    reason,
+                    seq: seq(tc.request),
+                },
+            ),
+        };
     }
 
-    fn execute(&mut self, a: &Accepted, facts: &Facts, now: Instant) -> Result<(), Reject> {
-        match a.command {
-            Command::NoOp {} => {}
+    fn execute(&mut self, tc: &Tc, facts: &Facts, now: Instant) -> Result<(), Reject> {
+        match tc.command {
+            Command::NoOp {} => {
+                self.downlink.alive(now);
+            }
             Command::SetMode { mode } => {
                 let t = self.modes.command(mode, facts).map_err(|reason| {
                     self.events
@@ -832,6 +874,20 @@ impl<C: Controller> FlightSoftware<C> {
                 };
             }
             Command::ResetStats {} => self.sched.reset_stats(),
+            Command::HkEnable { structure } => self.hk.set_enabled(structure, true),
+            Command::HkDisable { structure } => self.hk.set_enabled(structure, false),
+            Command::HkInterval {
+                structure,
+                interval,
+            } => {
+                // The dictionary holds the interval to 0.1..60 s, so the count fits.
+                let cycles = libm::round(interval / HK_INTERVAL_S_PER_COUNT) as u16;
+                self.hk.set_interval(structure, cycles);
+            }
+            Command::ReportParam { param } => {
+                self.downlink
+                    .parameter(now, param, self.io.params.get(param));
+            }
         }
         Ok(())
     }
@@ -849,8 +905,33 @@ pub const TEST_CALIBRATION: Calibration = Calibration {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cmd::encode;
+    use crate::pus::{Report, TM_MAX_LEN, TcBytes, decode_tm, encode_tc as encode};
     use crate::time::LockstepClock;
+
+    /// Everything the downlink holds, read back as the ground reads it.
+    fn reports(fsw: &mut FlightSoftware<impl Controller>) -> std::vec::Vec<Report> {
+        let mut buf = [0u8; TM_MAX_LEN];
+        let mut out = std::vec::Vec::new();
+        while let Some(n) = fsw.downlink(&mut buf) {
+            let tm = decode_tm(&buf[..n]).expect("the flight software's own packets decode");
+            out.push(tm.report);
+        }
+        out
+    }
+
+    /// The verification failures among `r`, with their stage, in order.
+    fn failures(r: &[Report]) -> std::vec::Vec<(Stage, Reject)> {
+        r.iter()
+            .filter_map(|r| match r {
+                Report::Verification {
+                    stage,
+                    result: Err(reason),
+                    ..
+                } => Some((*stage, *reason)),
+                _ => None,
+            })
+            .collect()
+    }
 
     fn config() -> FswConfig {
         FswConfig {
@@ -894,7 +975,7 @@ mod tests {
         clock: &mut LockstepClock,
         from: u64,
         until: u64,
-        cmds: &[(u64, [u8; PACKET_LEN])],
+        cmds: &[(u64, TcBytes)],
     ) -> heapless::Vec<ActuatorFrame, 64> {
         let mut out = heapless::Deque::<ActuatorFrame, 64>::new();
         for k in from..until {
@@ -942,17 +1023,30 @@ mod tests {
             ],
         );
         assert_eq!(fsw.mode(), Mode::StationKeep);
-        assert_eq!(
-            fsw.pop_response(),
-            Some(Response::Ack {
-                seq: 1,
-                opcode: crate::cmd::Opcode::SetMode
+        // Each telecommand's verification trail, in order: accepted, started, completed.
+        let trail: std::vec::Vec<(u16, Stage)> = reports(&mut fsw)
+            .iter()
+            .filter_map(|r| match r {
+                Report::Verification {
+                    request,
+                    stage,
+                    result: Ok(()),
+                } => Some((request.seq(), *stage)),
+                _ => None,
             })
+            .collect();
+        use Stage::{Accepted, Completed, Started};
+        assert_eq!(
+            trail,
+            [
+                (1, Accepted),
+                (1, Started),
+                (1, Completed),
+                (2, Accepted),
+                (2, Started),
+                (2, Completed)
+            ]
         );
-        assert!(matches!(
-            fsw.pop_response(),
-            Some(Response::Ack { seq: 2, .. })
-        ));
         let frames = run(&mut fsw, &mut clock, 310, 374, &[]);
         // Torques: 0.5 N·m → 500 counts; 5 N·m limited to 2 N·m; NaN → 0.
         assert_eq!(frames[0].motor_dac, [500, -200, 2000, 0]);
@@ -982,19 +1076,17 @@ mod tests {
         );
         fsw.uplink(&[0u8; 40]);
         run(&mut fsw, &mut clock, 110, 210, &[]);
-        let reasons: heapless::Vec<Reject, 4> = core::iter::from_fn(|| fsw.pop_response())
-            .map(|r| match r {
-                Response::Nak(n) => n.reason,
-                Response::Ack { .. } => panic!("unexpected ack"),
-            })
-            .collect();
         assert_eq!(
-            reasons,
+            failures(&reports(&mut fsw)),
             [
-                Reject::Mode(crate::modes::ModeReject::NotReachable),
-                Reject::BadCrc,
-                Reject::NotInMode(Mode::Safe),
-                Reject::TooLong { len: 40 },
+                // Accepted, then refused by the mode's guard when executed.
+                (
+                    Stage::Completed,
+                    Reject::Mode(crate::modes::ModeReject::NotReachable)
+                ),
+                (Stage::Accepted, Reject::BadCrc),
+                (Stage::Accepted, Reject::NotInMode(Mode::Safe)),
+                (Stage::Accepted, Reject::TooLong { len: 40 }),
             ]
         );
         // Estimator goes bad in StationKeep: automatic Safe at the next slow cycle.
@@ -1025,14 +1117,12 @@ mod tests {
             (last.valves, last.motor_dac, last.gripper_extend),
             (0, [0; 4], 0)
         );
-        let mut saw_change = false;
-        while let Some(e) = fsw.events_mut().pop() {
-            saw_change |= e.args
-                == EventArgs::ModeChanged {
-                    from: Mode::StationKeep,
-                    to: Mode::Safe,
-                };
-        }
+        let saw_change = reports(&mut fsw).iter().any(|r| {
+            matches!(r, Report::Event(e) if e.args == EventArgs::ModeChanged {
+                from: Mode::StationKeep,
+                to: Mode::Safe,
+            })
+        });
         assert!(saw_change);
     }
 
@@ -1174,6 +1264,7 @@ mod tests {
             (550, encode(8, &mode(Mode::Release))),
         ];
         let mut changes = heapless::Vec::<(Mode, Mode, Instant), 16>::new();
+        let mut all = std::vec::Vec::new();
         for k in 0..610u64 {
             for (_, c) in cmds.iter().filter(|(t, _)| *t == k) {
                 fsw.uplink(c);
@@ -1186,10 +1277,13 @@ mod tests {
             }
             clock.set(fsw.next_release_time());
             fsw.tick(&clock, &s).unwrap();
-            while let Some(e) = fsw.events_mut().pop() {
-                if let EventArgs::ModeChanged { from, to } = e.args {
+            for r in reports(&mut fsw) {
+                if let Report::Event(e) = r
+                    && let EventArgs::ModeChanged { from, to } = e.args
+                {
                     let _ = changes.push((from, to, e.time));
                 }
+                all.push(r);
             }
         }
         // Release with nothing engaged, back-away not reported done: stays in Release.
@@ -1222,13 +1316,10 @@ mod tests {
                 (ControllerCommand::SetSqueeze(1.5), slow(502)),
             ]
         );
-        let naks: heapless::Vec<Reject, 8> = core::iter::from_fn(|| fsw.pop_response())
-            .filter_map(|r| match r {
-                Response::Nak(n) => Some(n.reason),
-                Response::Ack { .. } => None,
-            })
-            .collect();
-        assert_eq!(naks, [Reject::NotInMode(Mode::StationKeep)]);
+        assert_eq!(
+            failures(&all),
+            [(Stage::Accepted, Reject::NotInMode(Mode::StationKeep))]
+        );
     }
 
     /// The whole flight state is one fixed-size value; keep it within a small RAM budget.

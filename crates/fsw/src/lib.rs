@@ -10,7 +10,9 @@
 //! - [`modes`]: the mode state machine with guarded commanded and automatic transitions.
 //! - [`cmd`], [`events`], [`tlm`], [`params`]: the dictionaries (one table each) of commands with
 //!   their argument codec, throttled events with typed arguments, telemetry points, bounded
-//!   parameters; [`packet`]: the 16-byte CRC-16 command frame around the argument codec.
+//!   parameters; [`pus`]: the ground link, telecommands and telemetry as CCSDS Space Packets
+//!   with PUS-C services (verification, housekeeping, events, functions, test, parameters),
+//!   the on-board downlink queue and the telecommand sequence check.
 //! - [`thrusters`]: 256-pattern allocation with sigma-delta modulation and minimum on-time, and
 //!   the pseudo-inverse + PWM baseline it is compared with.
 //! - [`fdir`]: persistence-counter monitors with events and responses.
@@ -31,8 +33,8 @@ pub mod grippers;
 pub mod guidance;
 pub mod hw;
 pub mod modes;
-pub mod packet;
 pub mod params;
+pub mod pus;
 pub mod sched;
 pub mod segment;
 pub mod thrusters;

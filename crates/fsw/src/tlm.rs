@@ -1,20 +1,9 @@
-//! Telemetry points: the point dictionary, sampled into a fixed-size packet.
+//! Telemetry points: the point dictionary and the points' current values.
 //!
 //! Every point is one entry of the table in `points!` below: its doc comment, name, SI unit
-//! and downlink type. The table generates [`Point`], [`POINTS`] (the dictionary the ground
-//! reads: name, unit, type, description, byte offset) and the packet's layout.
-//!
-//! # Packet layout ([`TLM_PACKET_LEN`] bytes, little-endian)
-//!
-//! | bytes | field |
-//! |---|---|
-//! | 0..4 | packet counter, u32 |
-//! | 4..12 | flight time (ns), u64 |
-//! | 12.. | the points in [`Point`] order, each in its [`PointType`] ([`PointSpec::offset`]) |
-//! | last 2 | CRC-16/CCITT-FALSE of everything before, big-endian |
-
-use crate::packet::crc16;
-use crate::time::Instant;
+//! and downlink type. The table generates [`Point`] and [`POINTS`] (the dictionary the ground
+//! reads: name, unit, type, description). Points travel in the housekeeping structures of
+//! [`crate::pus`], each little-endian in its [`PointType`].
 
 /// How a point travels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -36,7 +25,7 @@ impl PointType {
         }
     }
 
-    fn put(self, v: f64, out: &mut [u8]) {
+    pub(crate) fn put(self, v: f64, out: &mut [u8]) {
         // `as` saturates and takes NaN to 0, which is what a count on the downlink wants.
         let b: [u8; 4] = match self {
             PointType::F32 => (v as f32).to_le_bytes(),
@@ -47,7 +36,7 @@ impl PointType {
         out[..n].copy_from_slice(&b[..n]);
     }
 
-    fn get(self, b: &[u8]) -> f64 {
+    pub(crate) fn get(self, b: &[u8]) -> f64 {
         let at = |i: usize| b.get(i).copied().unwrap_or(0);
         let four = [at(0), at(1), at(2), at(3)];
         match self {
@@ -71,8 +60,6 @@ pub struct PointSpec {
     pub kind: PointType,
     /// What it is (the table's doc comment).
     pub description: &'static str,
-    /// Byte offset of its value in the packet.
-    pub offset: usize,
 }
 
 macro_rules! points {
@@ -85,24 +72,13 @@ macro_rules! points {
         }
 
         /// The point dictionary, in packet order.
-        pub const POINTS: &[PointSpec] = &{
-            let mut specs = [$( PointSpec {
-                point: Point::$name,
-                name: $text,
-                unit: $unit,
-                kind: PointType::$kind,
-                description: concat!($($doc),*),
-                offset: 0,
-            }, )*];
-            let mut at = 12;
-            let mut i = 0;
-            while i < specs.len() {
-                specs[i].offset = at;
-                at += specs[i].kind.width();
-                i += 1;
-            }
-            specs
-        };
+        pub const POINTS: &[PointSpec] = &[$( PointSpec {
+            point: Point::$name,
+            name: $text,
+            unit: $unit,
+            kind: PointType::$kind,
+            description: concat!($($doc),*),
+        }, )*];
     };
 }
 
@@ -157,16 +133,12 @@ points! {
     EventsDropped, "events_dropped", "1", U32;
     /// FDIR monitors tripped (bit mask).
     FdirTripped, "fdir_tripped", "1", U32;
+    /// Telemetry reports dropped from a full downlink queue (count).
+    TmDropped, "tm_dropped", "1", U32;
 }
 
 /// Number of points.
 pub const POINT_COUNT: usize = POINTS.len();
-/// Length of a telemetry packet (bytes).
-pub const TLM_PACKET_LEN: usize = {
-    let last = &POINTS[POINT_COUNT - 1];
-    last.offset + last.kind.width() + 2
-};
-
 impl Point {
     /// Its dictionary entry.
     pub const fn spec(self) -> &'static PointSpec {
@@ -180,34 +152,10 @@ impl Point {
     }
 }
 
-/// Why a telemetry packet could not be read (ground side).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TlmError {
-    /// Wrong length.
-    Length(usize),
-    /// CRC mismatch.
-    BadCrc,
-}
-
-impl core::fmt::Display for TlmError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            TlmError::Length(n) => write!(
-                f,
-                "a telemetry packet is {TLM_PACKET_LEN} bytes, this one {n}"
-            ),
-            TlmError::BadCrc => write!(f, "the telemetry packet's CRC does not match"),
-        }
-    }
-}
-
-impl core::error::Error for TlmError {}
-
 /// The current value of every point (in its unit, as its type will carry it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Telemetry {
     values: [f64; POINT_COUNT],
-    counter: u32,
 }
 
 impl Default for Telemetry {
@@ -221,7 +169,6 @@ impl Telemetry {
     pub const fn new() -> Self {
         Self {
             values: [0.0; POINT_COUNT],
-            counter: 0,
         }
     }
 
@@ -237,47 +184,6 @@ impl Telemetry {
     pub fn get(&self, p: Point) -> f64 {
         self.values[p as usize]
     }
-
-    /// Packs the points into a packet stamped `now`, and advances the packet counter.
-    pub fn encode(&mut self, now: Instant) -> [u8; TLM_PACKET_LEN] {
-        let mut b = [0u8; TLM_PACKET_LEN];
-        b[0..4].copy_from_slice(&self.counter.to_le_bytes());
-        b[4..12].copy_from_slice(&now.as_nanos().to_le_bytes());
-        for (spec, v) in POINTS.iter().zip(self.values) {
-            if let Some(out) = b.get_mut(spec.offset..spec.offset + spec.kind.width()) {
-                spec.kind.put(v, out);
-            }
-        }
-        let n = TLM_PACKET_LEN - 2;
-        let crc = crc16(&b[..n]);
-        b[n..].copy_from_slice(&crc.to_be_bytes());
-        self.counter = self.counter.wrapping_add(1);
-        b
-    }
-
-    /// Ground side: reads a packet back into (counter, time, points).
-    pub fn decode(bytes: &[u8]) -> Result<(u32, Instant, Telemetry), TlmError> {
-        if bytes.len() != TLM_PACKET_LEN {
-            return Err(TlmError::Length(bytes.len()));
-        }
-        let n = TLM_PACKET_LEN - 2;
-        if crc16(&bytes[..n]) != u16::from_be_bytes([bytes[n], bytes[n + 1]]) {
-            return Err(TlmError::BadCrc);
-        }
-        let mut c = [0u8; 4];
-        c.copy_from_slice(&bytes[0..4]);
-        let mut t = [0u8; 8];
-        t.copy_from_slice(&bytes[4..12]);
-        let mut tl = Telemetry::new();
-        for (spec, v) in POINTS.iter().zip(tl.values.iter_mut()) {
-            *v = spec
-                .kind
-                .get(&bytes[spec.offset..spec.offset + spec.kind.width()]);
-        }
-        let counter = u32::from_le_bytes(c);
-        tl.counter = counter;
-        Ok((counter, Instant::from_nanos(u64::from_le_bytes(t)), tl))
-    }
 }
 
 #[cfg(test)]
@@ -286,13 +192,10 @@ mod tests {
 
     #[test]
     fn dictionary_is_consistent() {
-        let mut at = 12;
         for (i, s) in POINTS.iter().enumerate() {
             assert_eq!(s.point as usize, i);
             assert_eq!(s.point.spec(), s);
             assert_eq!(Point::from_name(s.name), Some(s.point));
-            assert_eq!(s.offset, at, "{}", s.name);
-            at += s.kind.width();
             assert!(
                 !s.unit.is_empty() && !s.description.trim().is_empty(),
                 "{}",
@@ -304,36 +207,21 @@ mod tests {
                 s.name
             );
         }
-        assert_eq!(TLM_PACKET_LEN, at + 2);
     }
 
     #[test]
-    fn packet_round_trip_and_crc() {
+    fn values_take_their_downlink_type() {
         let mut t = Telemetry::new();
-        t.set(Point::Mode, 2.0);
         t.set(Point::TankPressure, 6.5e5);
-        t.set(Point::FdirTripped, 5.0);
         t.set(Point::Tick, 123_456_789.0);
         t.set(Point::Slips, -3.0);
-        let b = t.encode(Instant::from_nanos(1_234_000_000));
-        let (c, time, back) = Telemetry::decode(&b).unwrap();
-        assert_eq!((c, time), (0, Instant::from_nanos(1_234_000_000)));
-        assert_eq!(back.get(Point::TankPressure), 6.5e5);
-        assert_eq!(back.get(Point::Mode), 2.0);
-        // Counts travel exactly (an f32 would round this tick), and saturate.
-        assert_eq!(back.get(Point::Tick), 123_456_789.0);
-        assert_eq!(back.get(Point::Slips), 0.0);
-        assert_eq!(back.get(Point::FdirTripped), 5.0);
-        let mut big = Telemetry::new();
-        big.set(Point::Valves, 300.0);
-        assert_eq!(big.get(Point::Valves), 255.0);
-        assert_eq!(t.encode(Instant::EPOCH)[0], 1);
-        let mut bad = b;
-        bad[20] ^= 4;
-        assert_eq!(Telemetry::decode(&bad), Err(TlmError::BadCrc));
-        assert_eq!(
-            Telemetry::decode(&b[1..]),
-            Err(TlmError::Length(TLM_PACKET_LEN - 1))
-        );
+        t.set(Point::Valves, 300.0);
+        t.set(Point::DemandFx, 0.1);
+        // Counts travel exactly (an f32 would round this tick), saturate, and reals are f32.
+        assert_eq!(t.get(Point::Tick), 123_456_789.0);
+        assert_eq!(t.get(Point::Slips), 0.0);
+        assert_eq!(t.get(Point::Valves), 255.0);
+        assert_eq!(t.get(Point::TankPressure), 6.5e5);
+        assert_eq!(t.get(Point::DemandFx), f64::from(0.1f32));
     }
 }

@@ -1,6 +1,7 @@
 //! No heap after initialisation: a counting global allocator watches 10 000 fast control cycles
 //! (40 000 base ticks) of the flight software in lockstep — scheduler, mode logic, command decoding
-//! (good and malformed packets), FDIR, telemetry, events, thruster allocation and modulation — and
+//! (good and malformed telecommands), FDIR, housekeeping, events, the downlink's packets, thruster
+//! allocation and modulation — and
 //! must see zero allocations: with a stand-in controller, with the ARL components in station
 //! keeping and a slew, and with them through Capture, the closed-chain carry (squeeze and a move)
 //! and Release (tracker, estimator grasp changes, guidance's re-plans, the gripper manager).
@@ -13,7 +14,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use fsw::cmd::{ARGS_LEN, Command, PACKET_LEN, encode, encode_raw};
+use fsw::cmd::Command;
 use fsw::control::{ArlController, ControlConfig, KnownObject};
 use fsw::exec::{
     ArmCommand, Controller, EstimatorStatus, FastContext, FlightSoftware, FswConfig,
@@ -23,6 +24,10 @@ use fsw::fdir::FdirConfig;
 use fsw::hw::{GripperSwitches, JOINT_COUNT, ObjectSighting, Pose2, SensorFrame};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
+use fsw::pus::{
+    FSW_APID, MessageTypeId, Report, Stage, TC_MAX_LEN, TM_MAX_LEN, TcBytes, decode_tm,
+    encode_tc as encode, encode_tc_raw,
+};
 use fsw::thrusters::{ThrusterGeometry, Wrench};
 use fsw::time::{Clock, Instant, LockstepClock};
 
@@ -96,12 +101,17 @@ impl Controller for Stub {
     }
 }
 
-/// A packet in a 24-byte uplink buffer.
-fn pk(p: [u8; PACKET_LEN]) -> [u8; 24] {
+/// A telecommand in a 24-byte uplink buffer.
+fn pk(p: TcBytes) -> [u8; 24] {
     let mut b = [0u8; 24];
-    b[..PACKET_LEN].copy_from_slice(&p);
+    b[..p.len()].copy_from_slice(&p);
     b
 }
+
+/// In a script, sends the telecommand's whole length (as its header declares it).
+const PACKET_LEN: usize = 0;
+
+const _: () = assert!(TC_MAX_LEN == 24);
 
 /// The loop under test.
 struct Harness<C: Controller> {
@@ -119,6 +129,7 @@ struct Harness<C: Controller> {
     events: u64,
     responses: u64,
     tlm_bytes: u64,
+    undecodable: u64,
 }
 
 impl<C: Controller> Harness<C> {
@@ -129,7 +140,7 @@ impl<C: Controller> Harness<C> {
     /// Station keeping, a slew, malformed packets, parameters: the first run's script.
     fn station_script() -> Vec<(u64, [u8; 24], usize)> {
         let mut bad_crc = encode(90, &Command::NoOp {});
-        bad_crc[5] ^= 1;
+        bad_crc[7] ^= 1;
         vec![
             (
                 50,
@@ -159,7 +170,16 @@ impl<C: Controller> Harness<C> {
                 PACKET_LEN,
             ),
             (160, pk(bad_crc), PACKET_LEN),
-            (170, pk(encode_raw(0x55, 4, [0; ARGS_LEN])), PACKET_LEN),
+            (
+                170,
+                pk(encode_tc_raw(
+                    FSW_APID,
+                    4,
+                    MessageTypeId::new(8, 1),
+                    &[0x55],
+                )),
+                PACKET_LEN,
+            ),
             (180, pk(encode(5, &Command::NoOp {})), 10),
             (190, pk(encode(6, &Command::NoOp {})), 24),
             (
@@ -283,6 +303,7 @@ impl<C: Controller> Harness<C> {
             events: 0,
             responses: 0,
             tlm_bytes: 0,
+            undecodable: 0,
         }
     }
 
@@ -317,7 +338,9 @@ impl<C: Controller> Harness<C> {
         self.sensors.joint_angle_adc = [(k % 1000) as i16, 0, -((k % 700) as i16), 5];
         for (t, bytes, len) in &self.script {
             if *t == k {
-                self.fsw.uplink(&bytes[..*len]);
+                let declared = usize::from(u16::from_be_bytes([bytes[4], bytes[5]])) + 7;
+                let n = if *len == PACKET_LEN { declared } else { *len };
+                self.fsw.uplink(&bytes[..n]);
             }
         }
         self.clock.set(self.fsw.next_release_time());
@@ -326,14 +349,18 @@ impl<C: Controller> Harness<C> {
             self.valve_ticks += u64::from(f.valves != 0);
         }
         self.modes_seen |= 1 << (self.fsw.mode() as u16);
-        while self.fsw.events_mut().pop().is_some() {
-            self.events += 1;
-        }
-        while self.fsw.pop_response().is_some() {
-            self.responses += 1;
-        }
-        if k.is_multiple_of(100) {
-            self.tlm_bytes += self.fsw.telemetry_packet(self.clock.now()).len() as u64;
+        let mut buf = [0u8; TM_MAX_LEN];
+        while let Some(n) = self.fsw.downlink(&mut buf) {
+            self.tlm_bytes += n as u64;
+            match decode_tm(&buf[..n]).map(|t| t.report) {
+                Ok(Report::Event(_)) => self.events += 1,
+                Ok(Report::Verification {
+                    stage: Stage::Accepted,
+                    ..
+                }) => self.responses += 1,
+                Ok(_) => {}
+                Err(_) => self.undecodable += 1,
+            }
         }
     }
 }
@@ -367,7 +394,7 @@ fn main() {
     let allocs = count_allocations(&mut h, |_| {});
     let fast = h.fsw.scheduler().stats(fsw::exec::FAST).unwrap();
     println!(
-        "no_alloc (stand-in controller): {} base ticks, {} fast cycles, {} ticks with valves open, {} events, {} responses, {} telemetry bytes, final mode {:?}: {} allocations",
+        "no_alloc (stand-in controller): {} base ticks, {} fast cycles, {} ticks with valves open, {} events, {} acceptance reports, {} telemetry bytes, final mode {:?}: {} allocations",
         h.frames,
         fast.runs,
         h.valve_ticks,
@@ -381,6 +408,7 @@ fn main() {
         && fast.runs >= 10_000
         && h.valve_ticks > 0
         && h.responses == 12
+        && h.undecodable == 0
         && h.fsw.mode() == Mode::Idle;
 
     // The real estimator and computed-torque controller (augmented Jacobian, recursion).

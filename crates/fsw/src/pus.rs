@@ -1,0 +1,1420 @@
+//! The ground link: telecommands up and telemetry down as CCSDS Space Packets (CCSDS 133.0-B-2)
+//! with ECSS PUS-C secondary headers (ECSS-E-ST-70-41C), built and parsed with `spacepackets`.
+//!
+//! One APID, [`FSW_APID`], carries both directions; each direction counts its packets modulo
+//! 2¹⁴ (the ground numbers its telecommands, the flight software its telemetry when a packet
+//! leaves the [`Downlink`] queue), so a gap in either is a lost packet. Every packet ends in the
+//! CRC-16/CCITT-FALSE PUS prescribes. Application data is little-endian, in the dictionaries'
+//! own wire forms ([`crate::cmd`], [`crate::events`], [`crate::tlm`]).
+//!
+//! # Services
+//!
+//! | service, subtype | direction | what | data |
+//! |---|---|---|---|
+//! | 1,1 / 1,2 | TM | acceptance success / failure | request ID u32 BE; failure: [`Reject::encode`] |
+//! | 1,3 | TM | start of execution | request ID |
+//! | 1,7 / 1,8 | TM | completion success / failure | request ID; failure: [`Reject::encode`] |
+//! | 3,5 / 3,6 | TC | enable / disable a housekeeping structure (`hk_enable`, `hk_disable`) | the command's arguments |
+//! | 3,31 | TC | change a structure's collection interval (`hk_interval`) | the command's arguments |
+//! | 3,25 | TM | housekeeping report | structure ID u8, its points in [`HK_STRUCTURES`] order |
+//! | 5,1 … 5,4 | TM | event: informative, low, medium, high severity | event id u8, arguments, suppressed u16 |
+//! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
+//! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
+//! | 20,1 / 20,2 | TC / TM | report a parameter (`report_param`) / its value | param u16; value f64 |
+//! | 20,3 | TC | set a parameter (`set_param`) | the command's arguments |
+//!
+//! The request ID of a verification report is the first four octets of the telecommand's primary
+//! header (packet ID and sequence control). A packet refused before its CRC is checked (too short,
+//! too long, bad CRC) cannot be trusted to say which telecommand it was: its failure carries
+//! request ID 0, which no telecommand has (the packet-type bit of a TC is 1).
+//!
+//! # Validation order of a telecommand ([`TcDecoder::decode`])
+//!
+//! length against the primary header → CRC → header fields (version, type, secondary header,
+//! unsegmented, PUS-C) → APID → service and subtype (and the function's opcode) → repeated
+//! sequence count → the arguments ([`crate::cmd::decode_args`]) → allowed in the current mode.
+
+use arbitrary_int::{u11, u14};
+pub use spacepackets::ecss::MessageTypeId;
+use spacepackets::ecss::tc::{PusTcCreator, PusTcReader, PusTcSecondaryHeader};
+use spacepackets::ecss::tm::{PusTmCreator, PusTmReader, PusTmSecondaryHeader};
+use spacepackets::ecss::{CreatorConfig, PusError, PusPacket};
+use spacepackets::{CcsdsPacket, PacketType, SequenceFlags, SpHeader};
+
+use crate::cmd::{ARGS_LEN, Command, Opcode, REJECT_LEN, Reject, decode_args};
+use crate::events::{EVENT_ARGS_LEN, Event, EventArgs, EventId, Severity};
+use crate::modes::Mode;
+use crate::params::{ParamId, Params};
+use crate::time::Instant;
+use crate::tlm::{Point, Telemetry};
+
+/// The flight software's application process ID.
+pub const FSW_APID: u16 = 0x065;
+/// Sequence counts run modulo this.
+pub const SEQ_MODULO: u16 = 1 << 14;
+/// Length of the telemetry timestamp: CCSDS CUC, 4 octets of seconds and 4 of fraction, P-field
+/// implicit (resolution 2⁻³² s, so a flight instant in nanoseconds comes back exact).
+pub const TIMESTAMP_LEN: usize = 8;
+const PRIMARY_LEN: usize = 6;
+const TC_SEC_LEN: usize = 5;
+const TM_SEC_LEN: usize = 7;
+const CRC_LEN: usize = 2;
+/// Shortest telecommand: headers and CRC, no application data (bytes).
+pub const TC_MIN_LEN: usize = PRIMARY_LEN + TC_SEC_LEN + CRC_LEN;
+/// Longest telecommand: a function's opcode and the longest argument field (bytes).
+pub const TC_MAX_LEN: usize = TC_MIN_LEN + 1 + ARGS_LEN;
+/// Shortest telemetry packet: headers, timestamp and CRC (bytes).
+pub const TM_MIN_LEN: usize = PRIMARY_LEN + TM_SEC_LEN + TIMESTAMP_LEN + CRC_LEN;
+/// Longest telemetry source data (bytes): the largest housekeeping structure.
+pub const TM_DATA_MAX: usize = {
+    let mut max = 16;
+    let mut i = 0;
+    while i < HK_STRUCTURES.len() {
+        let n = HK_STRUCTURES[i].data_len();
+        if n > max {
+            max = n;
+        }
+        i += 1;
+    }
+    max
+};
+/// Longest telemetry packet (bytes).
+pub const TM_MAX_LEN: usize = TM_MIN_LEN + TM_DATA_MAX;
+
+/// Service type numbers.
+pub mod service {
+    /// Request verification.
+    pub const VERIFICATION: u8 = 1;
+    /// Housekeeping.
+    pub const HOUSEKEEPING: u8 = 3;
+    /// Event reporting.
+    pub const EVENT: u8 = 5;
+    /// Function management.
+    pub const FUNCTION: u8 = 8;
+    /// Test (are-you-alive).
+    pub const TEST: u8 = 17;
+    /// On-board parameter management.
+    pub const PARAMETER: u8 = 20;
+}
+
+/// The PUS message type that carries a command of the dictionary.
+pub const fn tc_type(op: Opcode) -> MessageTypeId {
+    match op {
+        Opcode::NoOp => MessageTypeId::new(service::TEST, 1),
+        Opcode::SetParam => MessageTypeId::new(service::PARAMETER, 3),
+        Opcode::ReportParam => MessageTypeId::new(service::PARAMETER, 1),
+        Opcode::HkEnable => MessageTypeId::new(service::HOUSEKEEPING, 5),
+        Opcode::HkDisable => MessageTypeId::new(service::HOUSEKEEPING, 6),
+        Opcode::HkInterval => MessageTypeId::new(service::HOUSEKEEPING, 31),
+        _ => MessageTypeId::new(service::FUNCTION, 1),
+    }
+}
+
+/// Whether the command travels as a PUS 8 function (its opcode first in the application data).
+pub const fn is_function(op: Opcode) -> bool {
+    tc_type(op).type_id == service::FUNCTION
+}
+
+/// Identifies a telecommand in its verification reports: the first four octets of its primary
+/// header. 0 is no telecommand.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RequestId(pub u32);
+
+impl RequestId {
+    /// What no telecommand is: a packet that could not be attributed.
+    pub const NONE: RequestId = RequestId(0);
+
+    /// The telecommand's sequence count.
+    pub const fn seq(self) -> u16 {
+        (self.0 & 0x3FFF) as u16
+    }
+
+    /// The telecommand's APID.
+    pub const fn apid(self) -> u16 {
+        ((self.0 >> 16) & 0x7FF) as u16
+    }
+
+    /// The request ID of the packet starting with `bytes`.
+    pub fn of(bytes: &[u8]) -> RequestId {
+        match bytes {
+            [a, b, c, d, ..] => RequestId(u32::from_be_bytes([*a, *b, *c, *d])),
+            _ => RequestId::NONE,
+        }
+    }
+}
+
+/// A telecommand owned by the ground: its bytes (at most [`TC_MAX_LEN`]).
+pub type TcBytes = heapless::Vec<u8, TC_MAX_LEN>;
+
+/// Ground side: the telecommand for `cmd` with sequence count `seq` (taken modulo 2¹⁴).
+pub fn encode_tc(seq: u16, cmd: &Command) -> TcBytes {
+    let op = cmd.opcode();
+    let args = cmd.encode_args();
+    let n = op.spec().args_len();
+    let mut app = [0u8; 1 + ARGS_LEN];
+    let mut len = 0;
+    if is_function(op) {
+        app[0] = op as u8;
+        len = 1;
+    }
+    app[len..len + n].copy_from_slice(&args[..n]);
+    len += n;
+    encode_tc_raw(FSW_APID, seq, tc_type(op), &app[..len])
+}
+
+/// Ground side, and tests: a telecommand of any APID and message type around `app_data`
+/// (truncated to the longest a telecommand carries).
+pub fn encode_tc_raw(apid: u16, seq: u16, msg: MessageTypeId, app_data: &[u8]) -> TcBytes {
+    let app = &app_data[..app_data.len().min(TC_MAX_LEN - TC_MIN_LEN)];
+    let sp = SpHeader::new_for_unseg_tc(u11::new(apid & 0x7FF), u14::new(seq & 0x3FFF), 0);
+    let tc = PusTcCreator::new(
+        sp,
+        PusTcSecondaryHeader::new_simple(msg),
+        app,
+        CreatorConfig::default(),
+    );
+    let mut buf = [0u8; TC_MAX_LEN];
+    let n = tc.write_to_slice(&mut buf).unwrap_or(0);
+    let mut out = TcBytes::new();
+    let _ = out.extend_from_slice(&buf[..n]);
+    out
+}
+
+/// A telecommand that passed acceptance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tc {
+    /// Which telecommand.
+    pub request: RequestId,
+    /// What it asks.
+    pub command: Command,
+}
+
+/// A refused telecommand: which one, if it could be told, and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TcRefusal {
+    /// [`RequestId::NONE`] when refused before the CRC was checked.
+    pub request: RequestId,
+    /// Why.
+    pub reason: Reject,
+}
+
+/// A telecommand whose frame (length, CRC, header, APID, type) checked out.
+struct Frame<'a> {
+    request: RequestId,
+    opcode: u8,
+    args: &'a [u8],
+}
+
+fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
+    let n = bytes.len();
+    let early = |reason| TcRefusal {
+        request: RequestId::NONE,
+        reason,
+    };
+    if n < TC_MIN_LEN {
+        return Err(early(Reject::TooShort { len: n }));
+    }
+    let declared = usize::from(u16::from_be_bytes([bytes[4], bytes[5]])) + PRIMARY_LEN + 1;
+    if n < declared {
+        return Err(early(Reject::TooShort { len: n }));
+    }
+    if n > declared {
+        return Err(early(Reject::TooLong { len: n }));
+    }
+    let tc = PusTcReader::new(bytes).map_err(|e| match e {
+        PusError::ChecksumFailure(_) | PusError::CrcCalculationMissing => early(Reject::BadCrc),
+        _ => early(Reject::TooShort { len: n }),
+    })?;
+    let request = RequestId::of(bytes);
+    let refuse = |reason| TcRefusal { request, reason };
+    if bytes[0] >> 5 != 0
+        || tc.packet_type() != PacketType::Tc
+        || !tc.sec_header_flag()
+        || tc.sequence_flags() != SequenceFlags::Unsegmented
+        || bytes[PRIMARY_LEN] >> 4 != 2
+    {
+        return Err(refuse(Reject::BadHeader));
+    }
+    let apid = tc.apid().value();
+    if apid != FSW_APID {
+        return Err(refuse(Reject::WrongApid(apid)));
+    }
+    let msg = tc.message_type_id();
+    let app = tc.app_data();
+    if app.len() > 1 + ARGS_LEN {
+        return Err(early(Reject::TooLong { len: n }));
+    }
+    let (opcode, args) = if msg == MessageTypeId::new(service::FUNCTION, 1) {
+        let (&op, args) = app
+            .split_first()
+            .ok_or(refuse(Reject::ArgsTooShort { len: 0 }))?;
+        match Opcode::from_u8(op) {
+            Some(o) if is_function(o) => (op, args),
+            _ => return Err(refuse(Reject::UnknownOpcode(op))),
+        }
+    } else {
+        let op = Opcode::ALL
+            .iter()
+            .find(|o| !is_function(**o) && tc_type(**o) == msg)
+            .ok_or(refuse(Reject::UnknownService {
+                service: msg.type_id,
+                subtype: msg.subtype_id,
+            }))?;
+        (*op as u8, app)
+    };
+    if args.len() > ARGS_LEN {
+        return Err(refuse(Reject::TooLong { len: n }));
+    }
+    Ok(Frame {
+        request,
+        opcode,
+        args,
+    })
+}
+
+fn check_request(frame: &Frame<'_>, mode: Mode, params: &Params) -> Result<Tc, TcRefusal> {
+    let refuse = |reason| TcRefusal {
+        request: frame.request,
+        reason,
+    };
+    let command = decode_args(frame.opcode, frame.args, params).map_err(refuse)?;
+    if !command.allowed_in(mode) {
+        return Err(refuse(Reject::NotInMode(mode)));
+    }
+    Ok(Tc {
+        request: frame.request,
+        command,
+    })
+}
+
+/// Validates a telecommand completely except for repeats (the [`TcDecoder`]'s business).
+pub fn decode_tc(bytes: &[u8], mode: Mode, params: &Params) -> Result<Tc, TcRefusal> {
+    check_request(&check_frame(bytes)?, mode, params)
+}
+
+/// Telecommands remembered for the repeat check.
+pub const SEQ_WINDOW: usize = 32;
+
+/// The flight side's telecommand decoder: [`decode_tc`] plus the sequence check that makes a
+/// resent telecommand execute once. The last [`SEQ_WINDOW`] executed telecommands are
+/// remembered with their outcome; one that comes again is refused as
+/// [`Reject::Duplicate`], naming how the first one ended, so the ground can close its
+/// verification even when the first reports were lost.
+#[derive(Clone, Copy, Debug)]
+pub struct TcDecoder {
+    recent: [Option<(u16, Option<u8>)>; SEQ_WINDOW],
+    next: usize,
+    accepted: u32,
+    rejected: u32,
+}
+
+impl Default for TcDecoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl TcDecoder {
+    /// A decoder that has seen nothing.
+    pub const fn new() -> Self {
+        Self {
+            recent: [None; SEQ_WINDOW],
+            next: 0,
+            accepted: 0,
+            rejected: 0,
+        }
+    }
+
+    /// Decodes and validates one telecommand. Report how its execution ended with
+    /// [`TcDecoder::executed`].
+    pub fn decode(&mut self, bytes: &[u8], mode: Mode, params: &Params) -> Result<Tc, TcRefusal> {
+        let r = check_frame(bytes).and_then(|f| {
+            let seq = f.request.seq();
+            if let Some((_, failed)) = self.recent.iter().flatten().find(|(s, _)| *s == seq) {
+                return Err(TcRefusal {
+                    request: f.request,
+                    reason: Reject::Duplicate { failed: *failed },
+                });
+            }
+            check_request(&f, mode, params)
+        });
+        if r.is_err() {
+            self.rejected = self.rejected.wrapping_add(1);
+        }
+        r
+    }
+
+    /// Records how an accepted telecommand's execution ended.
+    pub fn executed(&mut self, request: RequestId, result: Result<(), Reject>) {
+        self.recent[self.next] = Some((request.seq(), result.err().map(|r| r.code())));
+        self.next = (self.next + 1) % SEQ_WINDOW;
+        match result {
+            Ok(()) => self.accepted = self.accepted.wrapping_add(1),
+            Err(_) => self.rejected = self.rejected.wrapping_add(1),
+        }
+    }
+
+    /// Counts a packet refused before [`TcDecoder::decode`] (e.g. too long for the uplink
+    /// buffer).
+    pub fn note_rejected(&mut self) {
+        self.rejected = self.rejected.wrapping_add(1);
+    }
+
+    /// Telecommands executed successfully.
+    pub const fn accepted(&self) -> u32 {
+        self.accepted
+    }
+
+    /// Telecommands refused or failed.
+    pub const fn rejected(&self) -> u32 {
+        self.rejected
+    }
+}
+
+/// A stage of a telecommand's verification.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Stage {
+    /// Acceptance (1,1 / 1,2).
+    Accepted,
+    /// Start of execution (1,3 / 1,4).
+    Started,
+    /// Completion of execution (1,7 / 1,8).
+    Completed,
+}
+
+impl Stage {
+    const fn subtypes(self) -> (u8, u8) {
+        match self {
+            Stage::Accepted => (1, 2),
+            Stage::Started => (3, 4),
+            Stage::Completed => (7, 8),
+        }
+    }
+}
+
+/// One housekeeping structure: points collected together at one interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HkStructure {
+    /// Structure ID.
+    pub sid: u8,
+    /// Name, as the ground writes it.
+    pub name: &'static str,
+    /// Its points, in report order.
+    pub points: &'static [Point],
+    /// Default collection interval (slow cycles of 0.1 s).
+    pub interval: u16,
+    /// Generated from start.
+    pub enabled: bool,
+}
+
+impl HkStructure {
+    /// Bytes of its report's source data.
+    pub const fn data_len(&self) -> usize {
+        let mut n = 1;
+        let mut i = 0;
+        while i < self.points.len() {
+            n += self.points[i].spec().kind.width();
+            i += 1;
+        }
+        n
+    }
+}
+
+/// The housekeeping structures, by structure ID. Default intervals keep every one at or below
+/// 10 Hz.
+pub const HK_STRUCTURES: &[HkStructure] = &[
+    HkStructure {
+        sid: 0,
+        name: "control",
+        points: &[
+            Point::Tick,
+            Point::Valves,
+            Point::DemandFx,
+            Point::DemandFy,
+            Point::DemandTz,
+            Point::ThrustFx,
+            Point::ThrustFy,
+            Point::ThrustTz,
+            Point::Torque0,
+            Point::Torque1,
+            Point::Torque2,
+            Point::Torque3,
+        ],
+        interval: 1,
+        enabled: true,
+    },
+    HkStructure {
+        sid: 1,
+        name: "status",
+        points: &[
+            Point::Mode,
+            Point::GasUsed,
+            Point::TankPressure,
+            Point::Battery,
+            Point::GrippersEngaged,
+            Point::CmdAccepted,
+            Point::CmdRejected,
+            Point::EventsDropped,
+            Point::TmDropped,
+            Point::FdirTripped,
+        ],
+        interval: 2,
+        enabled: true,
+    },
+    HkStructure {
+        sid: 2,
+        name: "timing",
+        points: &[
+            Point::FastMaxExec,
+            Point::FastLastExec,
+            Point::Slips,
+            Point::Overruns,
+        ],
+        interval: 10,
+        enabled: true,
+    },
+];
+/// Number of housekeeping structures.
+pub const HK_COUNT: usize = HK_STRUCTURES.len();
+
+/// Which structures are generated, and when: counted in slow cycles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Housekeeping {
+    enabled: [bool; HK_COUNT],
+    interval: [u16; HK_COUNT],
+    countdown: [u16; HK_COUNT],
+}
+
+impl Default for Housekeeping {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Housekeeping {
+    /// The structures' defaults.
+    pub const fn new() -> Self {
+        let mut enabled = [false; HK_COUNT];
+        let mut interval = [1; HK_COUNT];
+        let mut i = 0;
+        while i < HK_COUNT {
+            enabled[i] = HK_STRUCTURES[i].enabled;
+            interval[i] = HK_STRUCTURES[i].interval;
+            i += 1;
+        }
+        Self {
+            enabled,
+            interval,
+            countdown: [0; HK_COUNT],
+        }
+    }
+
+    /// Starts or stops generating structure `sid` (ignored if there is none).
+    pub fn set_enabled(&mut self, sid: u8, on: bool) {
+        if let Some(e) = self.enabled.get_mut(usize::from(sid)) {
+            *e = on;
+        }
+    }
+
+    /// Sets structure `sid`'s interval (slow cycles, at least 1); the next report is one
+    /// interval from now.
+    pub fn set_interval(&mut self, sid: u8, cycles: u16) {
+        let i = usize::from(sid);
+        if let (Some(v), Some(c)) = (self.interval.get_mut(i), self.countdown.get_mut(i)) {
+            *v = cycles.max(1);
+            *c = *v - 1;
+        }
+    }
+
+    /// Whether structure `sid` is generated.
+    pub fn enabled(&self, sid: u8) -> bool {
+        self.enabled.get(usize::from(sid)).copied().unwrap_or(false)
+    }
+
+    /// Structure `sid`'s interval (slow cycles).
+    pub fn interval(&self, sid: u8) -> u16 {
+        self.interval.get(usize::from(sid)).copied().unwrap_or(0)
+    }
+
+    /// Advances one slow cycle; the structures due now, as a bit mask by structure ID.
+    pub fn step(&mut self) -> u32 {
+        let mut due = 0;
+        for i in 0..HK_COUNT {
+            if !self.enabled[i] {
+                continue;
+            }
+            if self.countdown[i] == 0 {
+                due |= 1 << i;
+                self.countdown[i] = self.interval[i].max(1) - 1;
+            } else {
+                self.countdown[i] -= 1;
+            }
+        }
+        due
+    }
+}
+
+/// One report waiting for the downlink.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Pending {
+    service: u8,
+    subtype: u8,
+    time: Instant,
+    len: u8,
+    data: [u8; TM_DATA_MAX],
+}
+
+/// The on-board downlink queue: reports wait as source data and become packets, numbered then,
+/// when the link takes them. Verification, events, pings and parameter reports (`HI` of them)
+/// go before housekeeping (`LO`). A full queue drops: the newest of the urgent reports, the
+/// oldest housekeeping report (a newer one says more); every drop is counted.
+#[derive(Clone, Debug)]
+pub struct Downlink<const HI: usize, const LO: usize> {
+    urgent: heapless::Deque<Pending, HI>,
+    hk: heapless::Deque<Pending, LO>,
+    seq: u16,
+    dropped: u32,
+}
+
+impl<const HI: usize, const LO: usize> Default for Downlink<HI, LO> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
+    /// Empty; the first packet is number 0.
+    pub const fn new() -> Self {
+        Self {
+            urgent: heapless::Deque::new(),
+            hk: heapless::Deque::new(),
+            seq: 0,
+            dropped: 0,
+        }
+    }
+
+    /// Queues a report of `service`, `subtype` stamped `time`; `false` if something was dropped
+    /// (this report, or the oldest housekeeping report).
+    pub fn push(&mut self, service: u8, subtype: u8, time: Instant, data: &[u8]) -> bool {
+        let mut p = Pending {
+            service,
+            subtype,
+            time,
+            len: 0,
+            data: [0; TM_DATA_MAX],
+        };
+        let n = data.len().min(TM_DATA_MAX);
+        p.data[..n].copy_from_slice(&data[..n]);
+        p.len = n as u8;
+        if service == service::HOUSEKEEPING {
+            let mut ok = true;
+            if self.hk.is_full() {
+                self.hk.pop_front();
+                ok = false;
+            }
+            let _ = self.hk.push_back(p);
+            if !ok {
+                self.dropped = self.dropped.saturating_add(1);
+            }
+            ok
+        } else if self.urgent.push_back(p).is_err() {
+            self.dropped = self.dropped.saturating_add(1);
+            false
+        } else {
+            true
+        }
+    }
+
+    /// Takes the next report as a packet into `out` (at least [`TM_MAX_LEN`] bytes); its length,
+    /// or `None` if nothing waits (or `out` is too short, the report then kept).
+    pub fn pop_packet(&mut self, out: &mut [u8]) -> Option<usize> {
+        let p = self.urgent.front().or(self.hk.front())?;
+        let n = write_tm(
+            out,
+            self.seq,
+            p.service,
+            p.subtype,
+            p.time,
+            &p.data[..usize::from(p.len)],
+        )?;
+        if self.urgent.pop_front().is_none() {
+            self.hk.pop_front();
+        }
+        self.seq = (self.seq + 1) % SEQ_MODULO;
+        Some(n)
+    }
+
+    /// Reports waiting.
+    pub fn len(&self) -> usize {
+        self.urgent.len() + self.hk.len()
+    }
+
+    /// Nothing waits.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Reports dropped from a full queue since start.
+    pub const fn dropped(&self) -> u32 {
+        self.dropped
+    }
+
+    /// Queues a verification report.
+    pub fn verification(
+        &mut self,
+        now: Instant,
+        stage: Stage,
+        request: RequestId,
+        result: Result<(), Reject>,
+    ) -> bool {
+        let mut d = [0u8; 4 + REJECT_LEN];
+        d[..4].copy_from_slice(&request.0.to_be_bytes());
+        let (ok, failed) = stage.subtypes();
+        match result {
+            Ok(()) => self.push(service::VERIFICATION, ok, now, &d[..4]),
+            Err(r) => {
+                d[4..].copy_from_slice(&r.encode());
+                self.push(service::VERIFICATION, failed, now, &d)
+            }
+        }
+    }
+
+    /// Queues an event report, its subtype from the event's severity.
+    pub fn event(&mut self, e: &Event) -> bool {
+        let mut d = [0u8; 1 + EVENT_ARGS_LEN + 2];
+        d[0] = e.id() as u8;
+        d[1..1 + EVENT_ARGS_LEN].copy_from_slice(&e.args.encode());
+        d[1 + EVENT_ARGS_LEN..].copy_from_slice(&e.suppressed.to_le_bytes());
+        self.push(service::EVENT, event_subtype(e.severity()), e.time, &d)
+    }
+
+    /// Queues a housekeeping report of structure `sid` from `tlm`.
+    pub fn housekeeping(&mut self, now: Instant, sid: u8, tlm: &Telemetry) -> bool {
+        let Some(s) = HK_STRUCTURES.get(usize::from(sid)) else {
+            return true;
+        };
+        let mut d = [0u8; TM_DATA_MAX];
+        d[0] = sid;
+        let mut at = 1;
+        for p in s.points {
+            let k = p.spec().kind;
+            if let Some(out) = d.get_mut(at..at + k.width()) {
+                k.put(tlm.get(*p), out);
+            }
+            at += k.width();
+        }
+        self.push(service::HOUSEKEEPING, 25, now, &d[..at.min(TM_DATA_MAX)])
+    }
+
+    /// Queues the answer to an are-you-alive.
+    pub fn alive(&mut self, now: Instant) -> bool {
+        self.push(service::TEST, 2, now, &[])
+    }
+
+    /// Queues a parameter value report.
+    pub fn parameter(&mut self, now: Instant, id: ParamId, value: f64) -> bool {
+        let mut d = [0u8; 10];
+        d[..2].copy_from_slice(&(id as u16).to_le_bytes());
+        d[2..].copy_from_slice(&value.to_le_bytes());
+        self.push(service::PARAMETER, 2, now, &d)
+    }
+}
+
+const fn event_subtype(s: Severity) -> u8 {
+    match s {
+        Severity::Debug | Severity::Info => 1,
+        Severity::Warning => 2,
+        Severity::Error => 3,
+        Severity::Critical => 4,
+    }
+}
+
+/// CUC 4+4 of `t` since the flight epoch (seconds saturate at 2³² − 1).
+fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
+    let ns = t.as_nanos();
+    let secs = (ns / 1_000_000_000).min(u64::from(u32::MAX)) as u32;
+    // The fraction rounds down by less than 0.24 ns, so reading it back to the nearest
+    // nanosecond gives `ns` exactly.
+    let frac = (((ns % 1_000_000_000) << 32) / 1_000_000_000) as u32;
+    let mut b = [0u8; TIMESTAMP_LEN];
+    b[..4].copy_from_slice(&secs.to_be_bytes());
+    b[4..].copy_from_slice(&frac.to_be_bytes());
+    b
+}
+
+/// The instant a CUC 4+4 stamp names, to the nearest nanosecond.
+fn from_cuc(b: &[u8]) -> Instant {
+    let word = |at: usize| {
+        let mut w = [0u8; 4];
+        if let Some(s) = b.get(at..at + 4) {
+            w.copy_from_slice(s);
+        }
+        u64::from(u32::from_be_bytes(w))
+    };
+    let frac_ns = (word(4) * 1_000_000_000 + (1 << 31)) >> 32;
+    Instant::from_nanos(word(0) * 1_000_000_000 + frac_ns)
+}
+
+fn write_tm(
+    out: &mut [u8],
+    seq: u16,
+    service: u8,
+    subtype: u8,
+    time: Instant,
+    data: &[u8],
+) -> Option<usize> {
+    let stamp = cuc(time);
+    let sp = SpHeader::new_for_unseg_tm(u11::new(FSW_APID), u14::new(seq & 0x3FFF), 0);
+    let sec = PusTmSecondaryHeader::new(MessageTypeId::new(service, subtype), 0, 0, &stamp);
+    PusTmCreator::new(sp, sec, data, CreatorConfig::default())
+        .write_to_slice(out)
+        .ok()
+}
+
+/// What a telemetry packet reports (ground side).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Report {
+    /// A stage of a telecommand's verification; `Err` for a failure with its reason.
+    Verification {
+        /// Which telecommand.
+        request: RequestId,
+        /// Which stage.
+        stage: Stage,
+        /// Success, or the failure's reason.
+        result: Result<(), Reject>,
+    },
+    /// A housekeeping structure's values.
+    Housekeeping {
+        /// Its structure.
+        sid: u8,
+        /// Its points' values in structure order, as the link carries them; the rest zero.
+        values: [f64; MAX_HK_POINTS],
+    },
+    /// An event.
+    Event(Event),
+    /// The answer to an are-you-alive.
+    Alive,
+    /// A parameter's value.
+    Parameter {
+        /// Which.
+        param: ParamId,
+        /// Its value, in its unit.
+        value: f64,
+    },
+}
+
+/// Most points in one housekeeping structure.
+pub const MAX_HK_POINTS: usize = 16;
+
+/// A telemetry packet read back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tm {
+    /// Its sequence count.
+    pub seq: u16,
+    /// Its timestamp (flight clock).
+    pub time: Instant,
+    /// What it says.
+    pub report: Report,
+}
+
+/// Why a telemetry packet could not be read (ground side).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TmError {
+    /// Not the length its header declares, or shorter than any telemetry packet.
+    Length(usize),
+    /// The CRC does not match.
+    BadCrc,
+    /// Not a PUS-C telemetry packet of an unsegmented sequence.
+    BadHeader,
+    /// Another application's packet.
+    WrongApid(u16),
+    /// A service or subtype the flight software does not send.
+    UnknownService(u8, u8),
+    /// The source data do not decode with the dictionaries.
+    BadData(u8, u8),
+}
+
+impl core::fmt::Display for TmError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            TmError::Length(n) => write!(
+                f,
+                "a telemetry packet of {n} bytes is not the length its header declares"
+            ),
+            TmError::BadCrc => write!(f, "the telemetry packet's CRC does not match"),
+            TmError::BadHeader => write!(f, "not a PUS-C telemetry packet"),
+            TmError::WrongApid(a) => write!(f, "APID {a} is not the flight software's"),
+            TmError::UnknownService(s, t) => write!(f, "no telemetry of service {s},{t}"),
+            TmError::BadData(s, t) => write!(f, "the data of a {s},{t} report do not decode"),
+        }
+    }
+}
+
+impl core::error::Error for TmError {}
+
+/// Ground side: reads a telemetry packet with the dictionaries.
+pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
+    let n = bytes.len();
+    if n < TM_MIN_LEN
+        || usize::from(u16::from_be_bytes([bytes[4], bytes[5]])) + PRIMARY_LEN + 1 != n
+    {
+        return Err(TmError::Length(n));
+    }
+    let tm = PusTmReader::new(bytes, TIMESTAMP_LEN).map_err(|e| match e {
+        PusError::ChecksumFailure(_) => TmError::BadCrc,
+        PusError::VersionNotSupported(_) => TmError::BadHeader,
+        _ => TmError::Length(n),
+    })?;
+    if bytes[0] >> 5 != 0
+        || tm.packet_type() != PacketType::Tm
+        || !tm.sec_header_flag()
+        || tm.sequence_flags() != SequenceFlags::Unsegmented
+        || bytes[PRIMARY_LEN] >> 4 != 2
+    {
+        return Err(TmError::BadHeader);
+    }
+    let apid = tm.apid().value();
+    if apid != FSW_APID {
+        return Err(TmError::WrongApid(apid));
+    }
+    let (s, st) = (tm.service_type_id(), tm.message_subtype_id());
+    let d = tm.source_data();
+    let bad = TmError::BadData(s, st);
+    let report = match (s, st) {
+        (service::VERIFICATION, 1 | 2 | 3 | 4 | 7 | 8) => {
+            let request = RequestId(u32::from_be_bytes(
+                d.get(..4).ok_or(bad)?.try_into().map_err(|_| bad)?,
+            ));
+            let stage = match st {
+                1 | 2 => Stage::Accepted,
+                3 | 4 => Stage::Started,
+                _ => Stage::Completed,
+            };
+            let result = if st % 2 == 1 {
+                if d.len() != 4 {
+                    return Err(bad);
+                }
+                Ok(())
+            } else {
+                let r: &[u8; REJECT_LEN] = d.get(4..).ok_or(bad)?.try_into().map_err(|_| bad)?;
+                Err(Reject::decode(r).ok_or(bad)?)
+            };
+            Report::Verification {
+                request,
+                stage,
+                result,
+            }
+        }
+        (service::HOUSEKEEPING, 25) => {
+            let sid = *d.first().ok_or(bad)?;
+            let s = HK_STRUCTURES.get(usize::from(sid)).ok_or(bad)?;
+            if d.len() != s.data_len() {
+                return Err(bad);
+            }
+            let mut values = [0.0; MAX_HK_POINTS];
+            let mut at = 1;
+            for (v, p) in values.iter_mut().zip(s.points) {
+                let k = p.spec().kind;
+                *v = k.get(&d[at..at + k.width()]);
+                at += k.width();
+            }
+            Report::Housekeeping { sid, values }
+        }
+        (service::EVENT, 1..=4) => {
+            if d.len() != 1 + EVENT_ARGS_LEN + 2 {
+                return Err(bad);
+            }
+            let id = EventId::from_u8(d[0]).ok_or(bad)?;
+            if event_subtype(id.severity()) != st {
+                return Err(bad);
+            }
+            let args: &[u8; EVENT_ARGS_LEN] =
+                d[1..1 + EVENT_ARGS_LEN].try_into().map_err(|_| bad)?;
+            Report::Event(Event {
+                time: from_cuc(tm.timestamp()),
+                args: EventArgs::decode(id, args).ok_or(bad)?,
+                suppressed: u16::from_le_bytes([d[1 + EVENT_ARGS_LEN], d[2 + EVENT_ARGS_LEN]]),
+            })
+        }
+        (service::TEST, 2) => {
+            if !d.is_empty() {
+                return Err(bad);
+            }
+            Report::Alive
+        }
+        (service::PARAMETER, 2) => {
+            if d.len() != 10 {
+                return Err(bad);
+            }
+            let param = ParamId::from_u16(u16::from_le_bytes([d[0], d[1]])).ok_or(bad)?;
+            let mut v = [0u8; 8];
+            v.copy_from_slice(&d[2..]);
+            Report::Parameter {
+                param,
+                value: f64::from_le_bytes(v),
+            }
+        }
+        _ => return Err(TmError::UnknownService(s, st)),
+    };
+    Ok(Tm {
+        seq: tm.seq_count().value(),
+        time: from_cuc(tm.timestamp()),
+        report,
+    })
+}
+
+const _: () = {
+    let mut i = 0;
+    while i < HK_STRUCTURES.len() {
+        assert!(HK_STRUCTURES[i].sid as usize == i);
+        assert!(HK_STRUCTURES[i].points.len() <= MAX_HK_POINTS);
+        assert!(HK_STRUCTURES[i].data_len() <= 255);
+        i += 1;
+    }
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cmd::{ArgError, ArgRef, SPECS};
+    use crate::events::Sequence;
+
+    fn p() -> Params {
+        Params::new()
+    }
+
+    /// Every command of the dictionary once, with values exact on the link.
+    fn every_command() -> std::vec::Vec<Command> {
+        std::vec![
+            Command::NoOp {},
+            Command::SetMode {
+                mode: Mode::StationKeep
+            },
+            Command::SetParam {
+                param: ParamId::TipKd,
+                value: 12.5
+            },
+            Command::SetStationPoint {
+                x: 0.5,
+                y: -1.25,
+                theta: 1234.0 * crate::cmd::THETA_RAD_PER_COUNT,
+            },
+            Command::Gripper {
+                index: 1,
+                extend: true
+            },
+            Command::SetSqueeze { force: 2.5 },
+            Command::ClearFaults {},
+            Command::ResetStats {},
+            Command::HkEnable { structure: 1 },
+            Command::HkDisable { structure: 2 },
+            Command::HkInterval {
+                structure: 0,
+                interval: 0.5
+            },
+            Command::ReportParam {
+                param: ParamId::TorqueLimit
+            },
+            Command::MoveObject {
+                dx: 0.05,
+                dy: -0.0123,
+                dtheta: 0.1,
+                duration: 5.5,
+            },
+        ]
+    }
+
+    fn home(c: &Command) -> Mode {
+        Mode::ALL.into_iter().find(|m| c.allowed_in(*m)).unwrap()
+    }
+
+    /// The CRC PUS prescribes, from the `crc` catalogue rather than the packet library.
+    fn crc_ccitt_false(b: &[u8]) -> u16 {
+        crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740).checksum(b)
+    }
+
+    #[test]
+    fn telecommand_bytes_are_ccsds_and_pus_c() {
+        let b = encode_tc(5, &Command::NoOp {});
+        // Packet ID: version 0, TC, secondary header, APID 0x065; unsegmented, count 5; data
+        // length = octets after the primary header − 1; PUS-C with every acknowledgement
+        // requested, service 17,1, source 0; CRC over all before it.
+        assert_eq!(&b[..11], &[0x18, 0x65, 0xC0, 5, 0, 6, 0x2F, 17, 1, 0, 0]);
+        assert_eq!(b.len(), TC_MIN_LEN);
+        assert_eq!(
+            u16::from_be_bytes([b[11], b[12]]),
+            crc_ccitt_false(&b[..11])
+        );
+        // A function carries its opcode before the arguments.
+        let g = encode_tc(
+            0x3FFF,
+            &Command::Gripper {
+                index: 1,
+                extend: true,
+            },
+        );
+        assert_eq!(&g[2..4], &[0xFF, 0xFF]);
+        assert_eq!(&g[7..9], &[8, 1]);
+        assert_eq!(&g[11..14], &[Opcode::Gripper as u8, 1, 1]);
+        // Counts wrap at 2¹⁴.
+        assert_eq!(
+            RequestId::of(&encode_tc(SEQ_MODULO + 3, &Command::NoOp {})).seq(),
+            3
+        );
+    }
+
+    #[test]
+    fn every_command_round_trips() {
+        let all = every_command();
+        // Every opcode once.
+        assert_eq!(all.len(), SPECS.len());
+        for s in SPECS {
+            assert_eq!(all.iter().filter(|c| c.opcode() == s.opcode).count(), 1);
+        }
+        for (i, c) in all.iter().enumerate() {
+            let seq = 1000 + i as u16;
+            let b = encode_tc(seq, c);
+            let t = decode_tc(&b, home(c), &p()).unwrap();
+            assert_eq!((t.request.seq(), t.command), (seq, *c), "{c:?}");
+            assert_eq!(t.request, RequestId::of(&b));
+            assert_eq!(t.request.apid(), FSW_APID);
+            let want = tc_type(c.opcode());
+            assert_eq!((b[7], b[8]), (want.type_id, want.subtype_id), "{c:?}");
+            // Length: headers, the opcode of a function, exactly the arguments, CRC.
+            let n = TC_MIN_LEN + usize::from(is_function(c.opcode())) + c.spec().args_len();
+            assert_eq!(b.len(), n, "{c:?}");
+        }
+        // The services the issue names carry what they should.
+        assert_eq!(tc_type(Opcode::NoOp), MessageTypeId::new(17, 1));
+        assert_eq!(tc_type(Opcode::SetParam), MessageTypeId::new(20, 3));
+        assert_eq!(tc_type(Opcode::HkInterval), MessageTypeId::new(3, 31));
+        assert_eq!(tc_type(Opcode::MoveObject), MessageTypeId::new(8, 1));
+    }
+
+    #[test]
+    fn corrupted_and_foreign_telecommands_refused() {
+        let good = encode_tc(9, &Command::SetMode { mode: Mode::Idle });
+        let reason = |b: &[u8]| decode_tc(b, Mode::Safe, &p()).unwrap_err();
+        // Every single-bit flip is refused; outside the length field, by the CRC.
+        for byte in 0..good.len() {
+            for bit in 0..8 {
+                let mut b = good.clone();
+                b[byte] ^= 1 << bit;
+                let r = reason(&b);
+                assert_eq!(r.request, RequestId::NONE, "byte {byte} bit {bit}");
+                if !(4..6).contains(&byte) {
+                    assert_eq!(r.reason, Reject::BadCrc, "byte {byte} bit {bit}");
+                } else {
+                    assert!(matches!(
+                        r.reason,
+                        Reject::TooShort { .. } | Reject::TooLong { .. }
+                    ));
+                }
+            }
+        }
+        assert_eq!(reason(&good[..12]).reason, Reject::TooShort { len: 12 });
+        let mut long = good.clone();
+        long.push(0).unwrap();
+        assert_eq!(
+            reason(&long).reason,
+            Reject::TooLong {
+                len: good.len() + 1
+            }
+        );
+        // Well formed but not ours: another APID, a telemetry packet, an unknown service, a
+        // function that is not one, a service's command sent as a function.
+        let other = encode_tc_raw(0x066, 4, MessageTypeId::new(17, 1), &[]);
+        let r = reason(&other);
+        assert_eq!((r.request.seq(), r.reason), (4, Reject::WrongApid(0x066)));
+        let mut tm = [0u8; TM_MAX_LEN];
+        let n = write_tm(&mut tm, 4, 17, 2, Instant::EPOCH, &[]).unwrap();
+        // A telemetry packet's secondary header is two octets longer: resize the TC view.
+        let r = reason(&tm[..n]);
+        assert!(
+            matches!(r.reason, Reject::BadHeader | Reject::BadCrc),
+            "{r:?}"
+        );
+        let mut as_tm = good.clone();
+        as_tm[0] &= !0x10;
+        let crc = crc_ccitt_false(&as_tm[..as_tm.len() - 2]);
+        let k = as_tm.len();
+        as_tm[k - 2..].copy_from_slice(&crc.to_be_bytes());
+        assert_eq!(reason(&as_tm).reason, Reject::BadHeader);
+        let svc = encode_tc_raw(FSW_APID, 5, MessageTypeId::new(11, 4), &[]);
+        assert_eq!(
+            reason(&svc).reason,
+            Reject::UnknownService {
+                service: 11,
+                subtype: 4
+            }
+        );
+        let f = encode_tc_raw(FSW_APID, 6, MessageTypeId::new(8, 1), &[Opcode::NoOp as u8]);
+        assert_eq!(reason(&f).reason, Reject::UnknownOpcode(Opcode::NoOp as u8));
+        let f = encode_tc_raw(FSW_APID, 6, MessageTypeId::new(8, 1), &[]);
+        assert_eq!(reason(&f).reason, Reject::ArgsTooShort { len: 0 });
+        // Past the frame: the dictionary's reasons, with the request.
+        let r = reason(&encode_tc_raw(
+            FSW_APID,
+            7,
+            MessageTypeId::new(8, 1),
+            &[2, 9],
+        ));
+        assert_eq!(
+            (r.request.seq(), r.reason),
+            (
+                7,
+                Reject::BadArgument {
+                    arg: ArgRef {
+                        opcode: Opcode::SetMode,
+                        index: 0
+                    },
+                    why: ArgError::Unknown
+                }
+            )
+        );
+        let sq = encode_tc(8, &Command::SetSqueeze { force: 1.0 });
+        assert_eq!(reason(&sq).reason, Reject::NotInMode(Mode::Safe));
+    }
+
+    #[test]
+    fn a_resent_telecommand_executes_once() {
+        let mut d = TcDecoder::new();
+        let noop = encode_tc(42, &Command::NoOp {});
+        let t = d.decode(&noop, Mode::Safe, &p()).unwrap();
+        d.executed(t.request, Ok(()));
+        let dup = d.decode(&noop, Mode::Safe, &p()).unwrap_err();
+        assert_eq!(dup.reason, Reject::Duplicate { failed: None });
+        assert_eq!(dup.request, t.request);
+        // A repeat is told apart before the mode check: it says how the first one ended.
+        let mode = encode_tc(43, &Command::SetMode { mode: Mode::Slew });
+        let t = d.decode(&mode, Mode::Safe, &p()).unwrap();
+        let refused = Reject::Mode(crate::modes::ModeReject::NotReachable);
+        d.executed(t.request, Err(refused));
+        assert_eq!(
+            d.decode(&mode, Mode::Idle, &p()).unwrap_err().reason,
+            Reject::Duplicate {
+                failed: Some(refused.code())
+            }
+        );
+        // The window: after SEQ_WINDOW others, 42 is forgotten.
+        for s in 100..100 + SEQ_WINDOW as u16 {
+            let t = d
+                .decode(&encode_tc(s, &Command::NoOp {}), Mode::Safe, &p())
+                .unwrap();
+            d.executed(t.request, Ok(()));
+        }
+        assert!(d.decode(&noop, Mode::Safe, &p()).is_ok());
+        assert_eq!(d.accepted(), 1 + SEQ_WINDOW as u32);
+        assert_eq!(d.rejected(), 3);
+    }
+
+    fn pop(q: &mut Downlink<4, 2>) -> Option<Tm> {
+        let mut b = [0u8; TM_MAX_LEN];
+        let n = q.pop_packet(&mut b)?;
+        Some(decode_tm(&b[..n]).unwrap())
+    }
+
+    #[test]
+    fn telemetry_round_trips_in_priority_order() {
+        let mut q = Downlink::<4, 2>::new();
+        let t = Instant::from_nanos(3_456_789_123);
+        let mut tlm = Telemetry::new();
+        tlm.set(Point::Mode, 2.0);
+        tlm.set(Point::TankPressure, 6.5e5);
+        tlm.set(Point::FdirTripped, 5.0);
+        tlm.set(Point::TmDropped, 7.0);
+        assert!(q.housekeeping(t, 1, &tlm));
+        let req = RequestId::of(&encode_tc(77, &Command::NoOp {}));
+        let failure = Reject::NotInMode(Mode::Capture);
+        assert!(q.verification(t, Stage::Accepted, req, Err(failure)));
+        let e = Event {
+            time: t,
+            args: EventArgs::CommandRejected {
+                reason: Reject::BadCrc,
+                seq: Sequence(Some(77)),
+            },
+            suppressed: 3,
+        };
+        assert!(q.event(&e));
+        assert!(q.parameter(t, ParamId::SqueezeMax, 4.25));
+        assert!(q.alive(t));
+        assert_eq!(q.len(), 5);
+        // Urgent reports first, in the order queued; numbered as they leave.
+        let v = pop(&mut q).unwrap();
+        assert_eq!((v.seq, v.time), (0, t));
+        assert_eq!(
+            v.report,
+            Report::Verification {
+                request: req,
+                stage: Stage::Accepted,
+                result: Err(failure)
+            }
+        );
+        let ev = pop(&mut q).unwrap();
+        assert_eq!((ev.seq, ev.report), (1, Report::Event(e)));
+        assert_eq!(
+            pop(&mut q).unwrap().report,
+            Report::Parameter {
+                param: ParamId::SqueezeMax,
+                value: 4.25
+            }
+        );
+        assert_eq!(pop(&mut q).unwrap().report, Report::Alive);
+        let hk = pop(&mut q).unwrap();
+        assert_eq!(hk.seq, 4);
+        let Report::Housekeeping { sid: 1, values } = hk.report else {
+            panic!("{hk:?}")
+        };
+        let status = &HK_STRUCTURES[1];
+        for (v, pt) in values.iter().zip(status.points) {
+            assert_eq!(*v, tlm.get(*pt), "{}", pt.spec().name);
+        }
+        assert!(pop(&mut q).is_none());
+        // The event's subtype is its severity's: a warning is 5,2.
+        let mut b = [0u8; TM_MAX_LEN];
+        q.event(&e);
+        let n = q.pop_packet(&mut b).unwrap();
+        assert_eq!((b[7], b[8]), (5, 2));
+        // Every single-bit flip of a telemetry packet is caught.
+        for byte in 0..n {
+            let mut c = b;
+            c[byte] ^= 0x08;
+            assert!(decode_tm(&c[..n]).is_err(), "byte {byte}");
+        }
+    }
+
+    #[test]
+    fn overflow_is_counted_and_keeps_the_newest_housekeeping() {
+        let mut q = Downlink::<4, 2>::new();
+        let tlm = Telemetry::new();
+        let at = |ms: u64| Instant::from_nanos(ms * 1_000_000);
+        for k in 0..6 {
+            assert_eq!(q.alive(at(k)), k < 4);
+        }
+        for k in 0..5 {
+            assert_eq!(q.housekeeping(at(100 + k), 0, &tlm), k < 2);
+        }
+        assert_eq!(q.dropped(), 2 + 3);
+        let times: std::vec::Vec<u64> = core::iter::from_fn(|| pop(&mut q))
+            .map(|t| t.time.as_nanos() / 1_000_000)
+            .collect();
+        // The first four pings, then the last two housekeeping reports.
+        assert_eq!(times, [0, 1, 2, 3, 103, 104]);
+    }
+
+    #[test]
+    fn housekeeping_intervals_enable_disable_and_retime() {
+        let mut hk = Housekeeping::new();
+        let mut count = [0u32; HK_COUNT];
+        let run = |hk: &mut Housekeeping, cycles: u32, count: &mut [u32; HK_COUNT]| {
+            for _ in 0..cycles {
+                let due = hk.step();
+                for (i, c) in count.iter_mut().enumerate() {
+                    *c += (due >> i) & 1;
+                }
+            }
+        };
+        run(&mut hk, 100, &mut count);
+        // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz.
+        assert_eq!(count, [100, 50, 10]);
+        hk.set_enabled(0, false);
+        hk.set_interval(2, 4);
+        count = [0; HK_COUNT];
+        run(&mut hk, 100, &mut count);
+        assert_eq!(count, [0, 50, 25]);
+        assert_eq!((hk.enabled(0), hk.interval(2)), (false, 4));
+        // Every default at or below 10 Hz, every structure fits a packet.
+        for s in HK_STRUCTURES {
+            assert!(s.interval >= 1 && s.data_len() <= TM_DATA_MAX, "{}", s.name);
+        }
+    }
+
+    /// 100 000 seeded random and corrupted packets: the decoder never panics, refuses every
+    /// one it does not accept with a reason whose PUS 1,2 report reads back the same, and
+    /// anything it accepts is a command that re-encodes to itself.
+    #[test]
+    fn random_and_corrupted_packets_never_panic() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            // xorshift64*
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        };
+        let all = every_command();
+        let mut d = TcDecoder::new();
+        let mut q = Downlink::<1, 1>::new();
+        let (mut accepted, mut refused) = (0u32, 0u32);
+        for i in 0..100_000u32 {
+            let r = next();
+            let mut b = heapless::Vec::<u8, 40>::new();
+            if i % 4 == 0 {
+                // Pure noise, 0..40 bytes.
+                for _ in 0..(r % 41) {
+                    let _ = b.push(next() as u8);
+                }
+            } else {
+                let c = &all[(r % all.len() as u64) as usize];
+                let _ = b.extend_from_slice(&encode_tc(i as u16, c));
+                match (r >> 8) % 4 {
+                    0 => {
+                        let n = b.len();
+                        b[(next() % n as u64) as usize] ^= 1 << (next() % 8);
+                    }
+                    1 => b.truncate((next() % b.len() as u64) as usize),
+                    2 => {
+                        let _ = b.push(next() as u8);
+                    }
+                    _ => {
+                        // CRC repaired after a flip past the primary header: the content
+                        // checks are what refuse it, if anything.
+                        let n = b.len();
+                        let at = 6 + (next() % (n as u64 - 8)) as usize;
+                        b[at] ^= 1 << (next() % 8);
+                        let crc = crc_ccitt_false(&b[..n - 2]);
+                        b[n - 2..].copy_from_slice(&crc.to_be_bytes());
+                    }
+                }
+            }
+            let mode = Mode::ALL[(r >> 16) as usize % Mode::ALL.len()];
+            match d.decode(&b, mode, &p()) {
+                Ok(t) => {
+                    accepted += 1;
+                    d.executed(t.request, Ok(()));
+                    let again = decode_tc(&encode_tc(t.request.seq(), &t.command), mode, &p());
+                    assert_eq!(again.map(|a| a.command), Ok(t.command));
+                }
+                Err(e) => {
+                    refused += 1;
+                    assert!(!std::format!("{}", e.reason).is_empty());
+                    q.verification(Instant::EPOCH, Stage::Accepted, e.request, Err(e.reason));
+                    let back = pop1(&mut q);
+                    assert_eq!(
+                        back,
+                        Report::Verification {
+                            request: e.request,
+                            stage: Stage::Accepted,
+                            result: Err(saturated(e.reason)),
+                        }
+                    );
+                }
+            }
+        }
+        assert_eq!(accepted + refused, 100_000);
+        // Most are refused; some corrupted arguments still make sense and pass.
+        assert!(refused > 90_000, "{refused}");
+        assert!(accepted > 0, "{accepted}");
+    }
+
+    fn pop1(q: &mut Downlink<1, 1>) -> Report {
+        let mut b = [0u8; TM_MAX_LEN];
+        let n = q.pop_packet(&mut b).unwrap();
+        decode_tm(&b[..n]).unwrap().report
+    }
+
+    /// A reason as the downlink carries it (lengths saturate at u16).
+    fn saturated(r: Reject) -> Reject {
+        Reject::decode(&r.encode()).unwrap()
+    }
+}
