@@ -5,6 +5,7 @@
 //! flight code was configured from the robot's measured parameters.
 
 pub mod config;
+pub mod ground;
 pub mod logging;
 pub mod run;
 pub mod scenario;

@@ -1,0 +1,436 @@
+//! The ground station and the radio link between it and the flight software.
+//!
+//! The ground knows only what comes down the link: it sends telecommands ([`fsw::pus`]), reads
+//! the downlink with the flight software's dictionaries, tracks each telecommand's verification
+//! (accepted, started, completed or failed, with the times the reports came down), resends one
+//! not finally verified within a timeout up to a limit, and counts the gaps in the downlink's
+//! sequence counts.
+//!
+//! Each direction of the [`Link`] is a [`Channel`]: packets go out one after another at its
+//! bandwidth, arrive after its latency, are lost with its loss probability, and have each bit
+//! flipped with its bit-error rate (a corrupted packet then fails its CRC where it lands). The
+//! random draws come from a seeded generator, so a run is repeatable.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use fsw::cmd::{Command, Reject};
+use fsw::events::Event;
+use fsw::pus::{
+    Report, RequestId, SEQ_MODULO, Stage, TM_MAX_LEN, TcBytes, TmError, decode_tm, encode_tc,
+};
+use fsw::tlm::{POINT_COUNT, Point};
+
+use crate::sim::Simulation;
+
+/// One direction of the link.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChannelConfig {
+    /// Bandwidth (bit/s).
+    pub bandwidth: f64,
+    /// One-way latency (s).
+    pub latency: f64,
+    /// Probability that a packet is lost (0..1).
+    pub loss: f64,
+    /// Probability that any one bit is flipped (0..1).
+    pub bit_error_rate: f64,
+}
+
+impl ChannelConfig {
+    /// A fast, clean channel: 1 Mbit/s, no latency, no loss, no errors.
+    pub const IDEAL: ChannelConfig = ChannelConfig {
+        bandwidth: 1e6,
+        latency: 0.0,
+        loss: 0.0,
+        bit_error_rate: 0.0,
+    };
+}
+
+/// SplitMix64: small, seeded, good enough for drawing losses and bit errors.
+#[derive(Clone, Copy, Debug)]
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// What a channel did with the packets given to it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ChannelStats {
+    /// Packets sent.
+    pub sent: u32,
+    /// Packets lost.
+    pub lost: u32,
+    /// Packets delivered with at least one bit flipped.
+    pub corrupted: u32,
+}
+
+/// One direction of the link, in flight.
+#[derive(Clone, Debug)]
+pub struct Channel {
+    config: ChannelConfig,
+    rng: Rng,
+    busy_until: f64,
+    in_flight: VecDeque<(f64, Vec<u8>)>,
+    stats: ChannelStats,
+    /// Sequence counts of the packets lost or corrupted (read before the damage).
+    damaged: Vec<u16>,
+}
+
+impl Channel {
+    /// An idle channel drawing from `seed`.
+    pub fn new(config: ChannelConfig, seed: u64) -> Self {
+        Self {
+            config,
+            rng: Rng(seed),
+            busy_until: 0.0,
+            in_flight: VecDeque::new(),
+            stats: ChannelStats::default(),
+            damaged: Vec::new(),
+        }
+    }
+
+    /// Whether a packet given now would start at once (nothing still being sent).
+    pub fn is_free(&self, now: f64) -> bool {
+        self.busy_until <= now
+    }
+
+    /// Sends `bytes` at `now` (after what is still going out).
+    pub fn send(&mut self, now: f64, bytes: &[u8]) {
+        let start = self.busy_until.max(now);
+        self.busy_until = start + (bytes.len() * 8) as f64 / self.config.bandwidth;
+        self.stats.sent += 1;
+        let seq = match bytes {
+            [_, _, a, b, ..] => u16::from_be_bytes([*a, *b]) & 0x3FFF,
+            _ => 0,
+        };
+        if self.rng.uniform() < self.config.loss {
+            self.stats.lost += 1;
+            self.damaged.push(seq);
+            return;
+        }
+        let mut b = bytes.to_vec();
+        let mut flipped = false;
+        if self.config.bit_error_rate > 0.0 {
+            for byte in &mut b {
+                for bit in 0..8 {
+                    if self.rng.uniform() < self.config.bit_error_rate {
+                        *byte ^= 1 << bit;
+                        flipped = true;
+                    }
+                }
+            }
+        }
+        if flipped {
+            self.stats.corrupted += 1;
+            self.damaged.push(seq);
+        }
+        self.in_flight
+            .push_back((self.busy_until + self.config.latency, b));
+    }
+
+    /// The next packet that has arrived by `now`.
+    pub fn receive(&mut self, now: f64) -> Option<Vec<u8>> {
+        if self.in_flight.front()?.0 <= now {
+            self.in_flight.pop_front().map(|(_, b)| b)
+        } else {
+            None
+        }
+    }
+
+    /// What it did so far.
+    pub fn stats(&self) -> ChannelStats {
+        self.stats
+    }
+
+    /// Sequence counts of the packets it lost or corrupted, in order.
+    pub fn damaged(&self) -> &[u16] {
+        &self.damaged
+    }
+}
+
+/// Both directions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkConfig {
+    /// Ground to flight.
+    pub uplink: ChannelConfig,
+    /// Flight to ground.
+    pub downlink: ChannelConfig,
+}
+
+/// A telecommand and what the ground has heard of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tracked {
+    /// The command.
+    pub command: Command,
+    /// Its bytes, as resent.
+    pub bytes: TcBytes,
+    /// When it was sent, and resent (s).
+    pub sent: Vec<f64>,
+    /// Acceptance report received (s).
+    pub accepted: Option<f64>,
+    /// Start report received (s).
+    pub started: Option<f64>,
+    /// Completion report received (s).
+    pub completed: Option<f64>,
+    /// A failure report received (s), and its reason.
+    pub failed: Option<(f64, Reject)>,
+    /// Its end was learnt from the refusal of a resend as a repeat.
+    pub by_repeat: bool,
+}
+
+impl Tracked {
+    /// Completed or failed: nothing more to wait for.
+    pub fn is_final(&self) -> bool {
+        self.completed.is_some() || self.failed.is_some()
+    }
+}
+
+/// The ground station.
+#[derive(Clone, Debug)]
+pub struct GroundStation {
+    next_seq: u16,
+    /// Telecommands by sequence count.
+    pub tracked: BTreeMap<u16, Tracked>,
+    /// Resend a telecommand not finally verified after this long (s).
+    pub timeout: f64,
+    /// Resends at most this many times.
+    pub max_resends: usize,
+    last_seq: Option<u16>,
+    /// Downlink packets missing from the sequence counts.
+    pub gaps: u32,
+    /// Downlink packets refused for their CRC.
+    pub bad_crc: u32,
+    /// Downlink packets refused otherwise.
+    pub undecodable: u32,
+    /// Refusals the flight software could not attribute to a telecommand (bad length or CRC).
+    pub unattributed: u32,
+    /// Events received.
+    pub events: Vec<Event>,
+    /// Each point's latest downlinked value and its time (s); `None` before one came.
+    pub points: [Option<(f64, f64)>; POINT_COUNT],
+    /// Housekeeping reports received.
+    pub hk_reports: u32,
+    /// Highest downlink sequence count received, unwrapped.
+    pub highest: Option<u64>,
+    wraps: u64,
+}
+
+impl GroundStation {
+    /// A station that has sent nothing; resends after `timeout` (s), at most `max_resends` times.
+    pub fn new(timeout: f64, max_resends: usize) -> Self {
+        Self {
+            next_seq: 1,
+            tracked: BTreeMap::new(),
+            timeout,
+            max_resends,
+            last_seq: None,
+            gaps: 0,
+            bad_crc: 0,
+            undecodable: 0,
+            unattributed: 0,
+            events: Vec::new(),
+            points: [None; POINT_COUNT],
+            hk_reports: 0,
+            highest: None,
+            wraps: 0,
+        }
+    }
+
+    /// Sends `cmd` at `now`; its sequence count.
+    pub fn send(&mut self, now: f64, cmd: &Command, up: &mut Channel) -> u16 {
+        let seq = self.next_seq;
+        self.next_seq = (self.next_seq + 1) % SEQ_MODULO;
+        let bytes = encode_tc(seq, cmd);
+        up.send(now, &bytes);
+        self.tracked.insert(
+            seq,
+            Tracked {
+                command: *cmd,
+                bytes,
+                sent: vec![now],
+                accepted: None,
+                started: None,
+                completed: None,
+                failed: None,
+                by_repeat: false,
+            },
+        );
+        seq
+    }
+
+    /// Resends every telecommand not finally verified within the timeout, up to the limit.
+    pub fn resend_due(&mut self, now: f64, up: &mut Channel) {
+        for t in self.tracked.values_mut() {
+            let last = t.sent.last().copied().unwrap_or(now);
+            if !t.is_final() && now - last >= self.timeout && t.sent.len() <= self.max_resends {
+                up.send(now, &t.bytes);
+                t.sent.push(now);
+            }
+        }
+    }
+
+    /// Reads one downlinked packet at `now`.
+    pub fn receive(&mut self, now: f64, bytes: &[u8]) {
+        let tm = match decode_tm(bytes) {
+            Ok(tm) => tm,
+            Err(TmError::BadCrc) => {
+                self.bad_crc += 1;
+                return;
+            }
+            Err(_) => {
+                self.undecodable += 1;
+                return;
+            }
+        };
+        if let Some(last) = self.last_seq {
+            let step = (tm.seq + SEQ_MODULO - last) % SEQ_MODULO;
+            self.gaps += u32::from(step.saturating_sub(1));
+            if tm.seq < last {
+                self.wraps += 1;
+            }
+        } else {
+            self.gaps += u32::from(tm.seq);
+        }
+        self.last_seq = Some(tm.seq);
+        self.highest = Some(self.wraps * u64::from(SEQ_MODULO) + u64::from(tm.seq));
+        match tm.report {
+            Report::Verification {
+                request,
+                stage,
+                result,
+            } => self.verification(now, request, stage, result),
+            Report::Event(e) => self.events.push(e),
+            Report::Housekeeping { sid, values } => {
+                self.hk_reports += 1;
+                let t = tm.time.as_secs_f64();
+                if let Some(s) = fsw::pus::HK_STRUCTURES.get(usize::from(sid)) {
+                    for (p, v) in s.points.iter().zip(values) {
+                        self.points[*p as usize] = Some((t, v));
+                    }
+                }
+            }
+            Report::Alive | Report::Parameter { .. } => {}
+        }
+    }
+
+    fn verification(
+        &mut self,
+        now: f64,
+        request: RequestId,
+        stage: Stage,
+        result: Result<(), Reject>,
+    ) {
+        if request == RequestId::NONE {
+            self.unattributed += 1;
+            return;
+        }
+        let Some(t) = self.tracked.get_mut(&request.seq()) else {
+            self.unattributed += 1;
+            return;
+        };
+        match (stage, result) {
+            (_, Err(Reject::Duplicate { failed })) => {
+                // The first one ran; its reports were lost. Close it as it ended.
+                t.by_repeat = true;
+                t.accepted.get_or_insert(now);
+                t.started.get_or_insert(now);
+                match failed {
+                    None => {
+                        t.completed.get_or_insert(now);
+                    }
+                    Some(_) => {
+                        t.failed.get_or_insert((now, Reject::Duplicate { failed }));
+                    }
+                }
+            }
+            (_, Err(r)) => {
+                t.failed.get_or_insert((now, r));
+            }
+            (Stage::Accepted, Ok(())) => {
+                t.accepted.get_or_insert(now);
+            }
+            (Stage::Started, Ok(())) => {
+                t.started.get_or_insert(now);
+            }
+            (Stage::Completed, Ok(())) => {
+                t.completed.get_or_insert(now);
+            }
+        }
+    }
+
+    /// A point's latest downlinked value.
+    pub fn point(&self, p: Point) -> Option<f64> {
+        self.points[p as usize].map(|(_, v)| v)
+    }
+}
+
+/// The simulation with the ground on the far end of a link.
+pub struct GroundLink {
+    /// The robot and its flight software.
+    pub sim: Simulation,
+    /// The ground station.
+    pub ground: GroundStation,
+    /// Ground to flight.
+    pub up: Channel,
+    /// Flight to ground.
+    pub down: Channel,
+}
+
+impl GroundLink {
+    /// Connects `sim` to `ground` through `link`, its random draws from `seed`.
+    pub fn new(sim: Simulation, ground: GroundStation, link: LinkConfig, seed: u64) -> Self {
+        Self {
+            sim,
+            ground,
+            up: Channel::new(link.uplink, seed),
+            down: Channel::new(link.downlink, seed ^ 0xD0_57_11_4E),
+        }
+    }
+
+    /// Sends `cmd` now.
+    pub fn send(&mut self, cmd: &Command) -> u16 {
+        let now = self.sim.time().as_secs_f64();
+        self.ground.send(now, cmd, &mut self.up)
+    }
+
+    /// One base tick: what has arrived goes up, the flight software ticks, the downlink takes
+    /// packets as fast as its bandwidth lets it, what has arrived comes down, and the ground
+    /// resends what is overdue.
+    pub fn step(&mut self) {
+        let now = self.sim.time().as_secs_f64();
+        while let Some(tc) = self.up.receive(now) {
+            self.sim.fsw.uplink(&tc);
+        }
+        self.sim.step();
+        let now = self.sim.time().as_secs_f64();
+        let mut buf = [0u8; TM_MAX_LEN];
+        while self.down.is_free(now) {
+            let Some(n) = self.sim.fsw.downlink(&mut buf) else {
+                break;
+            };
+            self.down.send(now, &buf[..n]);
+        }
+        while let Some(tm) = self.down.receive(now) {
+            self.ground.receive(now, &tm);
+        }
+        self.ground.resend_due(now, &mut self.up);
+    }
+
+    /// Steps until `t` (s, plant clock).
+    pub fn run_until(&mut self, t: f64) {
+        while self.sim.time().as_secs_f64() < t {
+            self.step();
+        }
+    }
+}

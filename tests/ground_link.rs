@@ -1,0 +1,131 @@
+//! The ground station at the far end of a lossy, noisy, narrow link: every telecommand executes
+//! exactly once with its whole verification trail, the downlink's gaps are what the channel
+//! lost or damaged, and housekeeping is thinned on board with the overflow counted and evented.
+
+use freeflyer::ground::{ChannelConfig, GroundLink, GroundStation, LinkConfig};
+use freeflyer::sim::Simulation;
+use fsw::cmd::Command;
+use fsw::events::EventArgs;
+use fsw::modes::Mode;
+use fsw::params::ParamId;
+use fsw::tlm::Point;
+use plant::{PlantConfig, RobotSpec, Scenario};
+
+#[test]
+fn every_command_executes_once_over_a_lossy_link() {
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let sim = Simulation::new(&spec, &Scenario::default(), &PlantConfig::default(), |c| c).unwrap();
+    let link = LinkConfig {
+        uplink: ChannelConfig {
+            bandwidth: 9600.0,
+            latency: 0.05,
+            loss: 0.3,
+            bit_error_rate: 1e-5,
+        },
+        // About 600 B/s: less than the default housekeeping wants.
+        downlink: ChannelConfig {
+            bandwidth: 4800.0,
+            latency: 0.05,
+            loss: 0.05,
+            bit_error_rate: 1e-5,
+        },
+    };
+    let mut g = GroundLink::new(sim, GroundStation::new(1.0, 8), link, 42);
+    let timeline = [
+        (0.2, Command::SetMode { mode: Mode::Idle }),
+        (0.5, Command::NoOp {}),
+        (
+            0.7,
+            Command::ReportParam {
+                param: ParamId::TorqueLimit,
+            },
+        ),
+        (
+            0.9,
+            Command::HkInterval {
+                structure: 2,
+                interval: 0.5,
+            },
+        ),
+        (
+            1.1,
+            Command::SetParam {
+                param: ParamId::GasLowPressure,
+                value: 4e5,
+            },
+        ),
+        (1.3, Command::NoOp {}),
+        (1.5, Command::HkDisable { structure: 2 }),
+        (1.7, Command::HkEnable { structure: 2 }),
+        (
+            2.0,
+            Command::SetStationPoint {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+            },
+        ),
+        (2.2, Command::ClearFaults {}),
+        (2.4, Command::ResetStats {}),
+    ];
+    for (t, c) in &timeline {
+        g.run_until(*t);
+        g.send(c);
+    }
+    g.run_until(14.0);
+
+    // On board, each ran once: the flight software's own count of executed telecommands.
+    let executed = g.sim.fsw.telemetry().get(Point::CmdAccepted);
+    assert_eq!(executed, timeline.len() as f64);
+    assert_eq!(g.sim.fsw.mode(), Mode::Idle);
+    assert_eq!(g.sim.fsw.params().get(ParamId::GasLowPressure), 4e5);
+    // The ground saw each one completed, after acceptance and start, and resent some.
+    let g_ = &g.ground;
+    assert_eq!(g_.tracked.len(), timeline.len());
+    for (seq, t) in &g_.tracked {
+        assert!(t.failed.is_none(), "{seq}: {t:?}");
+        let (a, s, c) = (
+            t.accepted.unwrap(),
+            t.started.unwrap(),
+            t.completed.unwrap(),
+        );
+        assert!(a <= s && s <= c && t.sent[0] < a, "{seq}: {t:?}");
+    }
+    let resent = g_.tracked.values().filter(|t| t.sent.len() > 1).count();
+    assert!(resent > 0, "a 30 % uplink loss forces resends");
+    assert!(g_.tracked.values().any(|t| t.by_repeat) || resent > 0);
+    // And its downlinked count agrees with the flight software's.
+    assert_eq!(g_.point(Point::CmdAccepted), Some(executed));
+
+    // Gaps: exactly the packets the downlink lost or damaged, below the last one received.
+    let highest = g_.highest.unwrap();
+    let damaged = g
+        .down
+        .damaged()
+        .iter()
+        .filter(|s| u64::from(**s) <= highest)
+        .count() as u32;
+    assert_eq!(g_.gaps, damaged);
+    let stats = g.down.stats();
+    assert!(stats.lost > 0, "{stats:?}");
+    // Housekeeping was thinned on board; the overflow is counted and its event came down.
+    let dropped = g.sim.fsw.downlink_dropped();
+    assert!(dropped > 0);
+    assert!(
+        g_.events
+            .iter()
+            .any(|e| matches!(e.args, EventArgs::DownlinkOverflow { .. }))
+    );
+    println!(
+        "ground link: {} TCs, {} resent; downlink {} sent, {} lost, {} corrupted, {} gaps, \
+         {} HK reports, {} dropped on board",
+        g_.tracked.len(),
+        resent,
+        stats.sent,
+        stats.lost,
+        stats.corrupted,
+        g_.gaps,
+        g_.hk_reports,
+        dropped
+    );
+}
