@@ -232,6 +232,10 @@ impl RunLog {
         issued: Option<&Issued>,
     ) {
         let (stage, reason) = match (stage, result) {
+            (_, Err(Reject::Duplicate { failed: None })) => (
+                CommandStage::Completed,
+                "completed; learnt from a resend's repeat".into(),
+            ),
             (_, Err(r)) => (CommandStage::Rejected, r.to_string()),
             (Stage::Completed, Ok(())) => (CommandStage::Completed, String::new()),
             (_, Ok(())) => (CommandStage::Accepted, String::new()),

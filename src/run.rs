@@ -13,6 +13,8 @@ use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
 use fsw::pus::{Report as Tm, Stage, TM_MAX_LEN, decode_tm};
+
+use crate::ground::{Channel, GroundStation};
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
@@ -230,6 +232,12 @@ pub fn describe(cmd: &Command) -> (&'static str, String) {
 pub struct Run {
     /// The simulation (plant and flight software).
     pub sim: Simulation,
+    /// The ground station at the far end of the scenario's link.
+    pub ground: GroundStation,
+    /// Ground to robot.
+    pub up: Channel,
+    /// Robot to ground.
+    pub down: Channel,
     /// The scenario.
     pub file: ScenarioFile,
     end: Instant,
@@ -362,8 +370,14 @@ impl Run {
         let sim = Simulation::new(spec, &file.plant, &config, |c| control_config(&file, c))
             .map_err(|e| sim_error(&file, spec, e))?;
         let i = file.plant.initial.base;
+        let link = file.link;
+        let channels = link.channels();
+        let seed = link.seed ^ opts.seed.rotate_left(17);
         Ok(Self {
             sim,
+            ground: GroundStation::new(link.resend_timeout, link.max_resends as usize),
+            up: Channel::new(channels.uplink, seed),
+            down: Channel::new(channels.downlink, seed ^ 0x5EED_D0E5),
             end: Instant::from_nanos((duration * 1e9).round() as u64),
             next_action: 0,
             station: Pose2 {
@@ -437,15 +451,28 @@ impl Run {
             self.send(&cmd);
             self.next_action += 1;
         }
+        let now_s = now.as_secs_f64();
+        while let Some(tc) = self.up.receive(now_s) {
+            self.sim.fsw.uplink(&tc);
+        }
         let k = self.sim.fsw.scheduler().next_tick();
         let took = self.sim.step_timed().as_secs_f64();
         self.account(k, took);
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
         // The downlink's packets, read with the dictionaries as the ground reads them.
+        // The link takes packets as fast as its bandwidth allows; what arrives is all the
+        // ground knows.
         let mut buf = [0u8; TM_MAX_LEN];
-        while let Some(n) = self.sim.fsw.downlink(&mut buf) {
-            let tm = match decode_tm(&buf[..n]) {
+        while self.down.is_free(t) {
+            let Some(n) = self.sim.fsw.downlink(&mut buf) else {
+                break;
+            };
+            self.down.send(t, &buf[..n]);
+        }
+        while let Some(bytes) = self.down.receive(t) {
+            self.ground.receive(t, &bytes);
+            let tm = match decode_tm(&bytes) {
                 Ok(tm) => tm,
                 Err(_) => {
                     self.undecodable += 1;
@@ -471,8 +498,19 @@ impl Run {
                     result,
                 } => {
                     let seq = request.seq();
+                    if !self.pending.contains_key(&seq) {
+                        // Already closed, or a packet refused before it could be told.
+                        if request == fsw::pus::RequestId::NONE {
+                            self.rejected += 1;
+                        }
+                        continue;
+                    }
                     let last = stage == Stage::Completed || result.is_err();
                     match (stage, result) {
+                        // A resend refused as a repeat: the first one's end, its reports lost.
+                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) => {
+                            self.accepted += 1
+                        }
                         (Stage::Completed, Ok(())) => self.accepted += 1,
                         (_, Err(_)) => self.rejected += 1,
                         _ => {}
@@ -491,6 +529,7 @@ impl Run {
                 _ => {}
             }
         }
+        self.ground.resend_due(t, &mut self.up);
         let tlm = *self.sim.fsw.controller().telemetry();
         if self.tick.is_multiple_of(SAMPLE_EVERY) {
             let truth = self.sim.plant.truth();
@@ -554,7 +593,7 @@ impl Run {
         if let Command::SetStationPoint { x, y, theta } = *cmd {
             self.station = Pose2 { x, y, theta };
         }
-        let seq = self.sim.command(cmd);
+        let seq = self.ground.send(t, cmd, &mut self.up);
         let (name, args) = describe(cmd);
         let issued = Issued { t, name, args };
         if let Some(log) = &self.log {

@@ -152,6 +152,82 @@ pub struct ControlOverrides {
     pub slew_duration: Option<f64>,
 }
 
+/// The radio link between the ground station and the robot ([`crate::ground`]). By default a
+/// fast, clean link: 1 Mbit/s each way, no latency, no loss, no bit errors.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkSpec {
+    /// Ground-to-robot bandwidth (bit/s).
+    pub uplink_bandwidth: f64,
+    /// Robot-to-ground bandwidth (bit/s).
+    pub downlink_bandwidth: f64,
+    /// One-way latency (s).
+    #[serde(deserialize_with = "units::s")]
+    pub latency: f64,
+    /// Probability that an uplinked packet is lost.
+    pub uplink_loss: f64,
+    /// Probability that a downlinked packet is lost.
+    pub downlink_loss: f64,
+    /// Probability that any one bit, either way, is flipped.
+    pub bit_error_rate: f64,
+    /// The ground resends a telecommand not finally verified after this long (s).
+    #[serde(deserialize_with = "units::s")]
+    pub resend_timeout: f64,
+    /// Resends of one telecommand at most.
+    pub max_resends: u32,
+    /// Seed of the link's random draws.
+    pub seed: u64,
+}
+
+impl Default for LinkSpec {
+    fn default() -> Self {
+        Self {
+            uplink_bandwidth: 1e6,
+            downlink_bandwidth: 1e6,
+            latency: 0.0,
+            uplink_loss: 0.0,
+            downlink_loss: 0.0,
+            bit_error_rate: 0.0,
+            resend_timeout: 2.0,
+            max_resends: 3,
+            seed: 1,
+        }
+    }
+}
+
+impl LinkSpec {
+    /// Each field against its declared range. Errors: (the key, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (key, v) in [
+            ("uplink_bandwidth", self.uplink_bandwidth),
+            ("downlink_bandwidth", self.downlink_bandwidth),
+            ("latency", self.latency),
+            ("uplink_loss", self.uplink_loss),
+            ("downlink_loss", self.downlink_loss),
+            ("bit_error_rate", self.bit_error_rate),
+            ("resend_timeout", self.resend_timeout),
+            ("max_resends", f64::from(self.max_resends)),
+        ] {
+            range(&format!("link.{key}"), v).map_err(|(_, r)| (key.to_string(), r))?;
+        }
+        Ok(())
+    }
+
+    /// The two channels.
+    pub fn channels(&self) -> crate::ground::LinkConfig {
+        let one = |bandwidth, loss| crate::ground::ChannelConfig {
+            bandwidth,
+            latency: self.latency,
+            loss,
+            bit_error_rate: self.bit_error_rate,
+        };
+        crate::ground::LinkConfig {
+            uplink: one(self.uplink_bandwidth, self.uplink_loss),
+            downlink: one(self.downlink_bandwidth, self.downlink_loss),
+        }
+    }
+}
+
 /// What a timeline entry does.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Action {
@@ -422,6 +498,8 @@ pub struct ScenarioFile {
     pub plant: Scenario,
     /// Controller settings for this run.
     pub control: ControlOverrides,
+    /// The link between the ground and the robot.
+    pub link: LinkSpec,
     /// Ground actions in time order.
     pub timeline: Vec<TimedAction>,
     /// Pass/fail criteria.
@@ -443,6 +521,8 @@ struct RawFile {
     plant: Scenario,
     #[serde(default)]
     control: ControlOverrides,
+    #[serde(default)]
+    link: LinkSpec,
     /// Timeline entries as tables: `at` and one action key, read against the command
     /// dictionary one by one.
     #[serde(default)]
@@ -522,6 +602,9 @@ impl ScenarioFile {
         raw.plant
             .validate()
             .map_err(|(f, r)| err(source, format!("plant.{f}"), r))?;
+        raw.link
+            .validate()
+            .map_err(|(f, r)| err(source, format!("link.{f}"), r))?;
         let mut timeline = Vec::with_capacity(raw.timeline.len());
         let mut last = 0.0;
         // The parameters as the flight software will hold them when each entry arrives, so that
@@ -570,6 +653,7 @@ impl ScenarioFile {
             duration: raw.duration,
             plant: raw.plant,
             control: raw.control,
+            link: raw.link,
             timeline,
             criteria,
             source: source.to_string(),
