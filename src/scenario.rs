@@ -106,6 +106,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),
+    (
+        "lossy-link",
+        include_str!("../assets/scenarios/lossy-link.toml"),
+    ),
 ];
 
 /// The scenario run when none is named.

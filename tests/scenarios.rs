@@ -53,6 +53,52 @@ fn every_shipped_scenario_builds() {
     }
 }
 
+/// Over the lossy link every timeline command executes exactly once, each with its whole
+/// verification trail as the ground heard it, and housekeeping is thinned on board.
+#[test]
+fn lossy_link_executes_every_command_once() {
+    let file = ScenarioFile::builtin("lossy-link").unwrap().unwrap();
+    let commands = file.timeline.len() as u32;
+    let mut run = Run::new(
+        file,
+        &spec(),
+        &RunOptions {
+            seed: 1,
+            duration: None,
+        },
+    )
+    .unwrap();
+    run.run_to_end();
+    assert_passes(&run.report(false));
+    let executed = run.sim.fsw.telemetry().get(fsw::tlm::Point::CmdAccepted);
+    assert_eq!(executed, f64::from(commands));
+    let g = &run.ground;
+    assert_eq!(g.tracked.len(), commands as usize);
+    for (seq, t) in &g.tracked {
+        assert!(t.failed.is_none() && t.completed.is_some(), "{seq}: {t:?}");
+        if !t.by_repeat {
+            let (a, s, c) = (
+                t.accepted.unwrap(),
+                t.started.unwrap(),
+                t.completed.unwrap(),
+            );
+            assert!(t.sent[0] < a && a <= s && s <= c, "{seq}: {t:?}");
+        }
+    }
+    assert_eq!(g.point(fsw::tlm::Point::CmdAccepted), Some(executed));
+    let dropped = run.sim.fsw.downlink_dropped();
+    assert!(dropped > 0, "the narrow downlink thins housekeeping");
+    let resent: usize = g.tracked.values().map(|t| t.sent.len() - 1).sum();
+    println!(
+        "lossy-link: {commands} commands, {resent} resends, {} gaps, {} HK reports, {dropped} \
+         dropped on board, uplink {:?}, downlink {:?}",
+        g.gaps,
+        g.hk_reports,
+        run.up.stats(),
+        run.down.stats()
+    );
+}
+
 #[test]
 fn station_keep_meets_its_criteria() {
     assert_passes(&fly("station-keep", None));
