@@ -372,7 +372,7 @@ impl Run {
         let i = file.plant.initial.base;
         let link = file.link;
         let channels = link.channels();
-        let seed = link.seed ^ opts.seed.rotate_left(17);
+        let seed = u64::from(link.seed) ^ opts.seed.rotate_left(17);
         Ok(Self {
             sim,
             ground: GroundStation::new(link.resend_timeout, link.max_resends as usize),

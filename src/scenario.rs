@@ -179,8 +179,8 @@ pub struct LinkSpec {
     pub resend_timeout: f64,
     /// Resends of one telecommand at most.
     pub max_resends: u32,
-    /// Seed of the link's random draws.
-    pub seed: u64,
+    /// Seed of the link's random draws (mixed with the run's seed).
+    pub seed: u32,
 }
 
 impl Default for LinkSpec {
