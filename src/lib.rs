@@ -6,6 +6,7 @@
 
 pub mod campaign;
 pub mod config;
+pub mod ground;
 pub mod inputs;
 pub mod link;
 pub mod logging;

@@ -3,8 +3,9 @@
 //! machine, at an address given by the user, or on the emulated Cortex-M7 over a pair of FIFOs.
 //!
 //! Every way answers the same [`FlightComputer::tick`]: the plant time of the base tick, the
-//! sensor frame (unless it was lost on the way), the commands uplinked since the last tick; it
-//! gives back the actuator frame, the flight side's [`TickReport`], its events and responses.
+//! sensor frame (unless it was lost on the way), the telecommands the radio received since the
+//! last tick and how many telemetry packets the radio takes in this one; it gives back the
+//! actuator frame, the flight side's [`TickReport`] and the telemetry packets.
 //! The plant owns time: the flight clock follows the stamp of each tick.
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -15,16 +16,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command as Process, Stdio};
 use std::time::Duration as WallDuration;
 
-use fsw::cmd::{PACKET_LEN, Response};
 use fsw::control::ArlController;
-use fsw::events::EVENT_LEN;
 use fsw::exec::FlightSoftware;
 use fsw::hw::{ACTUATOR_WIRE_LEN, ActuatorFrame, SENSOR_WIRE_LEN, SensorFrame};
 use fsw::node::{
-    BootError, FlightConfig, HEADER_LEN, MAX_MESSAGE, MAX_UPLINK, MessageError, RunSummary,
-    TickMessage, TickReport, Transport, declared_length, decode_ready, decode_reply, encode_stop,
-    responses,
+    BootError, FlightConfig, HEADER_LEN, MAX_DOWNLINK, MAX_MESSAGE, MAX_UPLINK, MessageError,
+    RunSummary, TickMessage, TickReport, Transport, declared_length, decode_ready, decode_reply,
+    encode_stop,
 };
+use fsw::pus::TM_MAX_LEN;
 use fsw::time::{Instant, LockstepClock};
 
 /// How long the plant side waits for the flight computer's answer before it gives up on it
@@ -93,23 +93,23 @@ pub struct TickOutput {
     pub actuators: Option<(ActuatorFrame, [u8; ACTUATOR_WIRE_LEN])>,
     /// The flight side's report.
     pub report: TickReport,
-    /// The events drained in the tick, in their downlink form.
-    pub events: Vec<[u8; EVENT_LEN]>,
-    /// The command responses drained in the tick; `None` for one that did not decode.
-    pub responses: Vec<Option<Response>>,
+    /// The telemetry packets the downlink gave in the tick (no more than the grant).
+    pub downlink: Vec<Vec<u8>>,
 }
 
 /// A flight computer, wherever it runs.
 pub trait FlightComputer {
     /// Runs one base tick at plant time `stamp` on `sensors` (the frame and its wire form;
-    /// `None` when the frame was lost), after the command packets in `uplink`. `Ok(false)`: no
-    /// answer by the real-time deadline ([`FlightComputer::set_deadline`]); `out` is then
-    /// untouched.
+    /// `None` when the frame was lost), after the telecommands in `uplink` (at most
+    /// [`MAX_UPLINK`]), and takes up to `grant` telemetry packets (at most [`MAX_DOWNLINK`])
+    /// from the downlink. `Ok(false)`: no answer by the real-time deadline
+    /// ([`FlightComputer::set_deadline`]); `out` is then untouched.
     fn tick(
         &mut self,
         stamp: Instant,
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
-        uplink: &[[u8; PACKET_LEN]],
+        uplink: &[Vec<u8>],
+        grant: u8,
         out: &mut TickOutput,
     ) -> Result<bool, LinkError>;
 
@@ -163,7 +163,8 @@ impl FlightComputer for InProcess {
         &mut self,
         stamp: Instant,
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
-        uplink: &[[u8; PACKET_LEN]],
+        uplink: &[Vec<u8>],
+        grant: u8,
         out: &mut TickOutput,
     ) -> Result<bool, LinkError> {
         for p in uplink {
@@ -180,13 +181,13 @@ impl FlightComputer for InProcess {
             .tick(&self.clock, &self.sensors)
             .map(|f| (f, f.to_wire(stamp)));
         out.report = TickReport::of(&self.fsw, k, due);
-        out.events.clear();
-        while let Some(e) = self.fsw.events_mut().pop() {
-            out.events.push(e.encode());
-        }
-        out.responses.clear();
-        while let Some(r) = self.fsw.pop_response() {
-            out.responses.push(Some(r));
+        out.downlink.clear();
+        let mut packet = [0u8; TM_MAX_LEN];
+        for _ in 0..usize::from(grant).min(MAX_DOWNLINK) {
+            let Some(n) = self.fsw.downlink(&mut packet) else {
+                break;
+            };
+            out.downlink.push(packet[..n].to_vec());
         }
         Ok(true)
     }
@@ -616,16 +617,16 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
         &mut self,
         stamp: Instant,
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
-        uplink: &[[u8; PACKET_LEN]],
+        uplink: &[Vec<u8>],
+        grant: u8,
         out: &mut TickOutput,
     ) -> Result<bool, LinkError> {
-        // More packets than one message carries go in the ticks after (the flight side holds
-        // no more than that between slow cycles anyway).
-        let uplink = &uplink[..uplink.len().min(MAX_UPLINK)];
+        let uplink: Vec<&[u8]> = uplink.iter().take(MAX_UPLINK).map(Vec::as_slice).collect();
         let n = TickMessage {
             stamp,
             sensors: sensors.map(|(_, b)| &b[..]),
-            uplink,
+            uplink: &uplink,
+            grant: grant.min(MAX_DOWNLINK as u8),
         }
         .encode(&mut self.tx)
         .map_err(LinkError::Message)?;
@@ -663,14 +664,8 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
         };
         out.actuators = frame;
         out.report = reply.report;
-        out.events.clear();
-        for e in reply.events.chunks(EVENT_LEN) {
-            let mut b = [0u8; EVENT_LEN];
-            b.copy_from_slice(e);
-            out.events.push(b);
-        }
-        out.responses.clear();
-        out.responses.extend(responses(reply.responses));
+        out.downlink.clear();
+        out.downlink.extend(reply.telemetry().map(<[u8]>::to_vec));
         Ok(true)
     }
 
@@ -766,10 +761,10 @@ impl Drop for ScratchDir {
     }
 }
 
-/// A flight computer on a datagram link, with what must live as long as it.
-struct WithScratch<F> {
-    inner: F,
-    _dir: Option<ScratchDir>,
+/// A flight computer on a link, with the directory its sockets or FIFOs are in.
+pub(crate) struct WithScratch<F> {
+    pub(crate) inner: F,
+    pub(crate) _dir: Option<ScratchDir>,
 }
 
 impl<F: FlightComputer> FlightComputer for WithScratch<F> {
@@ -777,10 +772,11 @@ impl<F: FlightComputer> FlightComputer for WithScratch<F> {
         &mut self,
         stamp: Instant,
         sensors: Option<(&SensorFrame, &[u8; SENSOR_WIRE_LEN])>,
-        uplink: &[[u8; PACKET_LEN]],
+        uplink: &[Vec<u8>],
+        grant: u8,
         out: &mut TickOutput,
     ) -> Result<bool, LinkError> {
-        self.inner.tick(stamp, sensors, uplink, out)
+        self.inner.tick(stamp, sensors, uplink, grant, out)
     }
     fn set_deadline(&mut self, d: Option<WallDuration>) -> Result<(), LinkError> {
         self.inner.set_deadline(d)

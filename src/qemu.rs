@@ -12,7 +12,9 @@ use std::time::Duration as WallDuration;
 
 use fsw::node::FlightConfig;
 
-use crate::link::{FlightComputer, LinkError, Linked, Owned, Placement, ScratchDir, Stream};
+use crate::link::{
+    FlightComputer, LinkError, Linked, Owned, Placement, ScratchDir, Stream, WithScratch,
+};
 
 /// The QEMU machine: an MPS2 board with the AN500 image, a Cortex-M7 with a double-precision
 /// FPU.
@@ -84,39 +86,6 @@ pub fn placement(firmware: Option<PathBuf>) -> Result<Placement, String> {
         None => build_firmware().map_err(|e| format!("--fsw qemu: {e}"))?,
     };
     Ok(Placement::Qemu { qemu, firmware })
-}
-
-/// The flight computer behind the FIFOs, with the directory that holds them.
-struct OnBoard {
-    inner: Linked<Stream<File, File>>,
-    _dir: ScratchDir,
-}
-
-impl FlightComputer for OnBoard {
-    fn tick(
-        &mut self,
-        stamp: fsw::time::Instant,
-        sensors: Option<(&fsw::hw::SensorFrame, &[u8; fsw::hw::SENSOR_WIRE_LEN])>,
-        uplink: &[[u8; fsw::cmd::PACKET_LEN]],
-        out: &mut crate::link::TickOutput,
-    ) -> Result<bool, LinkError> {
-        self.inner.tick(stamp, sensors, uplink, out)
-    }
-    fn set_deadline(&mut self, d: Option<WallDuration>) -> Result<(), LinkError> {
-        self.inner.set_deadline(d)
-    }
-    fn finish(&mut self) -> Result<Option<fsw::node::RunSummary>, LinkError> {
-        self.inner.finish()
-    }
-    fn local(&self) -> Option<&fsw::exec::FlightSoftware<fsw::control::ArlController>> {
-        None
-    }
-    fn describe(&self) -> String {
-        self.inner.describe()
-    }
-    fn pid(&self) -> Option<u32> {
-        self.inner.pid()
-    }
 }
 
 fn mkfifo(p: &Path) -> Result<(), LinkError> {
@@ -200,7 +169,11 @@ pub fn start(
         board.pid()
     );
     let inner = Linked::start(Stream { rx: r, tx: w }, config, what, Some(board))?;
-    Ok(Box::new(OnBoard { inner, _dir: dir }))
+    // The flight computer behind the FIFOs, with the directory that holds them.
+    Ok(Box::new(WithScratch {
+        inner,
+        _dir: Some(dir),
+    }))
 }
 
 /// Shares a standard stream as a child's.

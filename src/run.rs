@@ -5,16 +5,18 @@ use std::collections::BTreeMap;
 
 use dynamics::wrap_angle as wrap;
 
-use fsw::cmd::{Command, Response};
+use fsw::cmd::Command;
 use fsw::control::ControlConfig;
-use fsw::events::{Event, EventArgs, EventId, Severity};
+use fsw::events::{EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
+use fsw::pus::{Report as Tm, Stage, decode_tm};
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
+use crate::ground::{Channel, GroundStation, exchange};
 use crate::link::Placement;
 use crate::logging::RunLog;
 use crate::scenario::{
@@ -262,6 +264,12 @@ pub fn describe(cmd: &Command) -> (&'static str, String) {
 pub struct Run {
     /// The simulation (plant and flight software).
     pub sim: Simulation,
+    /// The ground station at the far end of the scenario's link.
+    pub ground: GroundStation,
+    /// Ground to robot.
+    pub up: Channel,
+    /// Robot to ground.
+    pub down: Channel,
     /// The scenario.
     pub file: ScenarioFile,
     end: Instant,
@@ -280,6 +288,8 @@ pub struct Run {
     rejected: u32,
     /// Downlinked events the dictionary could not read (a codec fault; counted, never seen).
     undecodable: u32,
+    /// Telemetry packets that came down in the current tick (kept to reuse its capacity).
+    arrived: Vec<Vec<u8>>,
     peak_cmd: [f64; JOINT_COUNT],
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
@@ -456,8 +466,14 @@ impl Run {
                 .collect(),
         );
         let i = file.plant.initial.base;
+        let link = file.ground_link;
+        let channels = link.channels();
+        let seed = u64::from(link.seed) ^ opts.seed.rotate_left(17);
         Ok(Self {
             sim,
+            ground: GroundStation::new(link.resend_timeout, link.max_resends as usize),
+            up: Channel::new(channels.uplink, seed),
+            down: Channel::new(channels.downlink, seed ^ 0x5EED_D0E5),
             end: Instant::from_nanos((duration * 1e9).round() as u64),
             next_action: 0,
             station: Pose2 {
@@ -477,6 +493,7 @@ impl Run {
             accepted: 0,
             rejected: 0,
             undecodable: 0,
+            arrived: Vec::new(),
             peak_cmd: [0.0; JOINT_COUNT],
             peak_applied: [0.0; JOINT_COUNT],
             timing: TickTiming::default(),
@@ -538,48 +555,80 @@ impl Run {
             self.send(&cmd);
             self.next_action += 1;
         }
-        let took = self.sim.step_timed().as_secs_f64();
+        let mut arrived = std::mem::take(&mut self.arrived);
+        arrived.clear();
+        let took = exchange(
+            &mut self.sim,
+            &mut self.ground,
+            &mut self.up,
+            &mut self.down,
+            &mut arrived,
+        )
+        .as_secs_f64();
         self.account(took);
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
-        for bytes in &self.sim.output().events {
-            // Through the downlink's bytes and back with the dictionary, as the ground sees it.
-            let e = match Event::decode(bytes) {
-                Ok(e) => e,
+        // The downlink's packets, read with the dictionaries as the ground reads them: what
+        // arrives is all the ground knows.
+        for bytes in &arrived {
+            let tm = match decode_tm(bytes) {
+                Ok(tm) => tm,
                 Err(_) => {
                     self.undecodable += 1;
                     continue;
                 }
             };
-            let seen = SeenEvent {
-                t: e.time.as_secs_f64(),
-                id: e.id(),
-                severity: e.severity(),
-                args: e.args,
-            };
-            if let Some(log) = &self.log {
-                log.event(&seen);
+            match tm.report {
+                Tm::Event(e) => {
+                    let seen = SeenEvent {
+                        t: e.time.as_secs_f64(),
+                        id: e.id(),
+                        severity: e.severity(),
+                        args: e.args,
+                    };
+                    if let Some(log) = &self.log {
+                        log.event(&seen);
+                    }
+                    self.events.push(seen);
+                }
+                Tm::Verification {
+                    request,
+                    stage,
+                    result,
+                } => {
+                    let seq = request.seq();
+                    if !self.pending.contains_key(&seq) {
+                        // Already closed, or a packet refused before it could be told.
+                        if request == fsw::pus::RequestId::NONE {
+                            self.rejected += 1;
+                        }
+                        continue;
+                    }
+                    let last = stage == Stage::Completed || result.is_err();
+                    match (stage, result) {
+                        // A resend refused as a repeat: the first one's end, its reports lost.
+                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) => {
+                            self.accepted += 1
+                        }
+                        (Stage::Completed, Ok(())) => self.accepted += 1,
+                        (_, Err(_)) => self.rejected += 1,
+                        _ => {}
+                    }
+                    let issued = if last {
+                        self.pending.remove(&seq)
+                    } else {
+                        self.pending.get(&seq).cloned()
+                    };
+                    if stage != Stage::Started
+                        && let Some(log) = &self.log
+                    {
+                        log.verification(t, seq, stage, result, issued.as_ref());
+                    }
+                }
+                _ => {}
             }
-            self.events.push(seen);
         }
-        for r in &self.sim.output().responses {
-            let Some(r) = *r else {
-                self.undecodable += 1;
-                continue;
-            };
-            match r {
-                Response::Ack { .. } => self.accepted += 1,
-                Response::Nak(_) => self.rejected += 1,
-            }
-            let seq = match r {
-                Response::Ack { seq, .. } => Some(seq),
-                Response::Nak(n) => n.seq,
-            };
-            let issued = seq.and_then(|s| self.pending.remove(&s));
-            if let Some(log) = &self.log {
-                log.response(t, &r, issued.as_ref());
-            }
-        }
+        self.arrived = arrived;
         let tlm = *self.sim.flight();
         if self.tick.is_multiple_of(SAMPLE_EVERY) {
             let truth = self.sim.plant.truth();
@@ -643,7 +692,7 @@ impl Run {
         if let Command::SetStationPoint { x, y, theta } = *cmd {
             self.station = Pose2 { x, y, theta };
         }
-        let seq = self.sim.command(cmd);
+        let seq = self.ground.send(t, cmd, &mut self.up);
         let (name, args) = describe(cmd);
         let issued = Issued { t, name, args };
         if let Some(log) = &self.log {

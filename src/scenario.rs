@@ -114,6 +114,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "link-loss",
         include_str!("../assets/scenarios/link-loss.toml"),
     ),
+    (
+        "lossy-link",
+        include_str!("../assets/scenarios/lossy-link.toml"),
+    ),
 ];
 
 /// The scenario run when none is named.
@@ -179,6 +183,82 @@ pub struct Dropout {
     /// First base tick with frames again (s).
     #[serde(deserialize_with = "units::s")]
     pub end: f64,
+}
+
+/// The radio link between the ground station and the robot ([`crate::ground`]). By default a
+/// fast, clean link: 1 Mbit/s each way, no latency, no loss, no bit errors.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkSpec {
+    /// Ground-to-robot bandwidth (bit/s).
+    pub uplink_bandwidth: f64,
+    /// Robot-to-ground bandwidth (bit/s).
+    pub downlink_bandwidth: f64,
+    /// One-way latency (s).
+    #[serde(deserialize_with = "units::s")]
+    pub latency: f64,
+    /// Probability that an uplinked packet is lost.
+    pub uplink_loss: f64,
+    /// Probability that a downlinked packet is lost.
+    pub downlink_loss: f64,
+    /// Probability that any one bit, either way, is flipped.
+    pub bit_error_rate: f64,
+    /// The ground resends a telecommand not finally verified after this long (s).
+    #[serde(deserialize_with = "units::s")]
+    pub resend_timeout: f64,
+    /// Resends of one telecommand at most.
+    pub max_resends: u32,
+    /// Seed of the link's random draws (mixed with the run's seed).
+    pub seed: u32,
+}
+
+impl Default for LinkSpec {
+    fn default() -> Self {
+        Self {
+            uplink_bandwidth: 1e6,
+            downlink_bandwidth: 1e6,
+            latency: 0.0,
+            uplink_loss: 0.0,
+            downlink_loss: 0.0,
+            bit_error_rate: 0.0,
+            resend_timeout: 2.0,
+            max_resends: 3,
+            seed: 1,
+        }
+    }
+}
+
+impl LinkSpec {
+    /// Each field against its declared range. Errors: (the key, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (key, v) in [
+            ("uplink_bandwidth", self.uplink_bandwidth),
+            ("downlink_bandwidth", self.downlink_bandwidth),
+            ("latency", self.latency),
+            ("uplink_loss", self.uplink_loss),
+            ("downlink_loss", self.downlink_loss),
+            ("bit_error_rate", self.bit_error_rate),
+            ("resend_timeout", self.resend_timeout),
+            ("max_resends", f64::from(self.max_resends)),
+        ] {
+            range(&format!("ground_link.{key}"), v).map_err(|(_, r)| (key.to_string(), r))?;
+        }
+        Ok(())
+    }
+
+    /// The two channels.
+    pub fn channels(&self) -> crate::ground::LinkConfig {
+        let one = |bandwidth, loss| crate::ground::ChannelConfig {
+            bandwidth,
+            latency: self.latency,
+            loss,
+            bit_error_rate: self.bit_error_rate,
+        };
+        crate::ground::LinkConfig {
+            uplink: one(self.uplink_bandwidth, self.uplink_loss),
+            downlink: one(self.downlink_bandwidth, self.downlink_loss),
+        }
+    }
 }
 
 /// What a timeline entry does.
@@ -453,6 +533,8 @@ pub struct ScenarioFile {
     pub control: ControlOverrides,
     /// Faults of the link to the flight software.
     pub link: LinkFaults,
+    /// The radio link between the ground and the robot (`[ground_link]`).
+    pub ground_link: LinkSpec,
     /// Ground actions in time order.
     pub timeline: Vec<TimedAction>,
     /// Pass/fail criteria.
@@ -476,6 +558,8 @@ struct RawFile {
     control: ControlOverrides,
     #[serde(default)]
     link: LinkFaults,
+    #[serde(default)]
+    ground_link: LinkSpec,
     /// Timeline entries as tables: `at` and one action key, read against the command
     /// dictionary one by one.
     #[serde(default)]
@@ -554,6 +638,9 @@ impl ScenarioFile {
         raw.plant
             .validate()
             .map_err(|(f, r)| err(source, format!("plant.{f}"), r))?;
+        raw.ground_link
+            .validate()
+            .map_err(|(f, r)| err(source, format!("ground_link.{f}"), r))?;
         let mut timeline = Vec::with_capacity(raw.timeline.len());
         let mut last = 0.0;
         // The parameters as the flight software will hold them when each entry arrives, so that
@@ -620,6 +707,7 @@ impl ScenarioFile {
             plant: raw.plant,
             control: raw.control,
             link: raw.link,
+            ground_link: raw.ground_link,
             timeline,
             criteria,
             source: source.to_string(),
@@ -1790,6 +1878,10 @@ mod tests {
              [[timeline]]\nat = 0.6\nset_squeeze = \"2000 mN\"\n\
              [[timeline]]\nat = 0.7\nclear_faults = true\n\
              [[timeline]]\nat = 0.8\nreset_stats = true\n\
+             [[timeline]]\nat = 0.81\nhk_enable = 2\n\
+             [[timeline]]\nat = 0.82\nhk_disable = { structure = 0 }\n\
+             [[timeline]]\nat = 0.83\nhk_interval = { structure = 1, interval = \"500 ms\" }\n\
+             [[timeline]]\nat = 0.84\nreport_param = \"TorqueLimit\"\n\
              [[timeline]]\nat = 0.9\nmove_object = { dx = \"5 cm\", dy = \"-3 cm\", dtheta = \"0.1 rad\", duration = \"6 s\" }\n\
              [[timeline]]\nat = 1.0\nhold_here = true\n\
              [[timeline]]\nat = 1.1\nset_mode = { mode = \"station_keep\" }\n",
@@ -1815,6 +1907,15 @@ mod tests {
             Action::Command(Command::SetSqueeze { force: 2.0 }),
             Action::Command(Command::ClearFaults {}),
             Action::Command(Command::ResetStats {}),
+            Action::Command(Command::HkEnable { structure: 2 }),
+            Action::Command(Command::HkDisable { structure: 0 }),
+            Action::Command(Command::HkInterval {
+                structure: 1,
+                interval: 0.5,
+            }),
+            Action::Command(Command::ReportParam {
+                param: ParamId::TorqueLimit,
+            }),
             Action::Command(Command::MoveObject {
                 dx: 0.05,
                 dy: -0.03,

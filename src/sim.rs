@@ -1,13 +1,14 @@
 //! One simulated robot: the rapier plant and the flight software in lockstep at the base tick,
 //! the flight software in this process or on the far side of a link ([`crate::link`]).
 
-use fsw::cmd::{Command, PACKET_LEN, encode};
+use fsw::cmd::Command;
 use fsw::control::{ArlController, ControlConfig, ControlError};
 use fsw::exec::{FlightSoftware, InitError};
 use fsw::fdir::FdirConfig;
 use fsw::hw::{ActuatorFrame, FrameDigest, SensorFrame};
 use fsw::node::{BootError, FlightConfig, RunSummary, TickReport, boot};
 use fsw::params::{ParamError, ParamId};
+use fsw::pus::{SEQ_MODULO, encode_tc};
 use fsw::thrusters::{GeometryError, Thruster, ThrusterGeometry};
 use fsw::time::Instant;
 use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
@@ -129,7 +130,8 @@ pub struct Simulation {
     sensors: SensorFrame,
     frame: ActuatorFrame,
     seq: u16,
-    uplink: Vec<[u8; PACKET_LEN]>,
+    uplink: Vec<Vec<u8>>,
+    grant: u8,
     digest: FrameDigest,
     dropouts: Vec<(Instant, Instant)>,
     stats: LinkStats,
@@ -193,6 +195,7 @@ impl Simulation {
             frame: ActuatorFrame::SAFE,
             seq: 0,
             uplink: Vec::new(),
+            grant: 0,
             digest: FrameDigest::new(),
             dropouts: Vec::new(),
             stats: LinkStats::default(),
@@ -220,7 +223,7 @@ impl Simulation {
         &self.out.report
     }
 
-    /// Everything the last tick gave: actuators, report, events, responses.
+    /// Everything the last tick gave: actuators, report, telemetry packets.
     pub fn output(&self) -> &TickOutput {
         &self.out
     }
@@ -271,12 +274,26 @@ impl Simulation {
         self.dropouts = windows;
     }
 
-    /// Uplinks a command; the flight software takes it at its next slow cycle. Returns the
-    /// sequence number used.
+    /// Uplinks a command as a PUS telecommand of this simulation's own sequence counts (a
+    /// driver without a ground station); the flight software takes it at its next slow cycle.
+    /// Returns the sequence count used (modulo 2¹⁴).
     pub fn command(&mut self, cmd: &Command) -> u16 {
-        self.seq = self.seq.wrapping_add(1);
-        self.uplink.push(encode(self.seq, cmd));
+        self.seq = (self.seq + 1) % SEQ_MODULO;
+        self.uplink(&encode_tc(self.seq, cmd));
         self.seq
+    }
+
+    /// Hands a telecommand, as the radio received it, to the flight computer with the next
+    /// tick (more than a tick carries go with the ticks after).
+    pub fn uplink(&mut self, tc: &[u8]) {
+        self.uplink.push(tc.to_vec());
+    }
+
+    /// The radio takes up to `packets` telemetry packets from the flight computer in each tick
+    /// from the next on (0 by default: the downlink queue holds, then overflows); they are in
+    /// [`Simulation::output`] after the tick.
+    pub fn grant_downlink(&mut self, packets: u8) {
+        self.grant = packets.min(fsw::node::MAX_DOWNLINK as u8);
     }
 
     /// One base tick: the flight software reads the latest sensor frame and writes actuators,
@@ -301,7 +318,9 @@ impl Simulation {
         };
         let took = if self.failed.is_none() {
             let start = std::time::Instant::now();
-            let r = self.flight.tick(now, sensors, &self.uplink, &mut self.out);
+            let r = self
+                .flight
+                .tick(now, sensors, &self.uplink, self.grant, &mut self.out);
             let took = start.elapsed();
             match r {
                 Ok(false) => {
@@ -310,8 +329,7 @@ impl Simulation {
                     let sent = self.uplink.len().min(fsw::node::MAX_UPLINK);
                     self.uplink.drain(..sent);
                     self.stats.lost += 1;
-                    self.out.events.clear();
-                    self.out.responses.clear();
+                    self.out.downlink.clear();
                 }
                 Ok(true) => {
                     let sent = self.uplink.len().min(fsw::node::MAX_UPLINK);
@@ -325,8 +343,7 @@ impl Simulation {
                     // Without a flight computer the plant's drivers fall back to everything off.
                     self.failed = Some(e);
                     self.frame = ActuatorFrame::SAFE;
-                    self.out.events.clear();
-                    self.out.responses.clear();
+                    self.out.downlink.clear();
                 }
             }
             took

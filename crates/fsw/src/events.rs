@@ -20,9 +20,15 @@ use core::fmt;
 use crate::cmd::{Opcode, REJECT_LEN, Reject};
 use crate::fdir::MonitorId;
 use crate::modes::{Mode, ModeReject};
-use crate::packet::crc16;
 use crate::params::ParamId;
 use crate::time::{Duration, Instant};
+
+const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
+
+/// CRC-16/CCITT-FALSE of `bytes`, the one PUS prescribes.
+fn crc16(bytes: &[u8]) -> u16 {
+    CRC16.checksum(bytes)
+}
 
 /// How serious an event is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -410,6 +416,9 @@ events! {
     ThrusterWeak = 20, "thruster_weak", Error, 1000 ms,
         "jet {thruster} gives {efficiency} of its thrust; the allocation now counts it so",
         { thruster: u8, efficiency: f32 };
+    /// The downlink queue was full: reports were dropped (the count so far).
+    DownlinkOverflow = 21, "downlink_overflow", Warning, 1000 ms,
+        "the downlink queue overflowed: {dropped} reports dropped so far", { dropped: u32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -663,7 +672,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 21] {
+    fn every_event() -> [EventArgs; 22] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -723,6 +732,7 @@ mod tests {
                 thruster: 7,
                 efficiency: 0.5,
             },
+            DownlinkOverflow { dropped: 12 },
         ]
     }
 

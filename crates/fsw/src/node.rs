@@ -12,8 +12,8 @@
 //! |---|---|---|
 //! | `C` config | plant side | [`FlightConfig`]: robot model, thrusters, calibration, joint limits, parameters, control settings, the known object |
 //! | `R` ready | flight side | 0 when the flight software started, else a [`BootError`] code and a parameter id |
-//! | `T` tick | plant side | flags (bit 0: a sensor frame follows), uplink packet count, the plant time of this base tick (ns), the sensor frame (wire form), the 16-byte command packets |
-//! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), event and response counts, the actuator frame (wire form), the [`TickReport`], the events (24 bytes each, [`Event::encode`]) and responses (10 bytes each, [`encode_response`]) |
+//! | `T` tick | plant side | flags (bit 0: a sensor frame follows), telecommand count, downlink grant (the telemetry packets the radio takes in this tick), the plant time of this base tick (ns), the sensor frame (wire form), the telecommands as received (each a u16 length, then its bytes) |
+//! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), telemetry packet count, the actuator frame (wire form), the [`TickReport`], the telemetry packets the downlink gave, at most the grant (each a u16 length, then its bytes) |
 //! | `Q` stop | plant side | — |
 //! | `D` done | flight side | ticks run, the flight side's own digest of the frames, sensor frames refused and lost, the [`Meter`]'s figures |
 //!
@@ -23,14 +23,12 @@
 
 use core::fmt;
 
-use crate::cmd::{Opcode, PACKET_LEN, REJECT_LEN, Reject, Rejection, Response};
 use crate::control::{
     ArlController, ControlConfig, ControlError, KnownObject, SlewProfile, TipCircle,
 };
 use crate::controller::BasePoint;
 use crate::estimator::VisionGains;
-use crate::events::{EVENT_LEN, Event};
-use crate::exec::{EVENT_QUEUE, FlightSoftware, FswConfig, InitError, RESPONSE_QUEUE};
+use crate::exec::{FlightSoftware, FswConfig, InitError};
 use crate::fdir::{FdirConfig, MONITOR_COUNT};
 use crate::hw::wire::{Reader, Writer, crc32, seal};
 use crate::hw::{
@@ -39,6 +37,7 @@ use crate::hw::{
 };
 use crate::modes::Mode;
 use crate::params::{PARAM_COUNT, ParamError, ParamId};
+use crate::pus::{TC_MAX_LEN, TM_MAX_LEN};
 use crate::sched::DueSet;
 use crate::thrusters::{GeometryError, Thruster, ThrusterGeometry, Wrench};
 use crate::time::{Duration, Instant, LockstepClock};
@@ -48,7 +47,7 @@ use dynamics::arl::{ArlParams, ArmParams, LinkParams};
 use dynamics::model::Inertial;
 
 /// Version of the message layouts.
-pub const LINK_VERSION: u8 = 1;
+pub const LINK_VERSION: u8 = 2;
 /// Kind byte of a config message.
 pub const MSG_CONFIG: u8 = b'C';
 /// Kind byte of a ready message.
@@ -63,23 +62,22 @@ pub const MSG_STOP: u8 = b'Q';
 pub const MSG_DONE: u8 = b'D';
 /// Header bytes before a message's body.
 pub const HEADER_LEN: usize = 4;
-/// The longest message (bytes): a reply with every queued event and response.
+/// The longest message (bytes): a tick with every telecommand, a reply with every granted
+/// telemetry packet.
 pub const MAX_MESSAGE: usize = 2048;
-/// Command packets one tick message may carry.
+/// Telecommands one tick message may carry.
 pub const MAX_UPLINK: usize = crate::exec::UPLINK_QUEUE;
+/// Telemetry packets one reply may carry: the most a tick's grant may ask for.
+pub const MAX_DOWNLINK: usize = 4;
 /// Length of a [`TickReport`] on the wire (bytes).
 pub const REPORT_LEN: usize = 16 + 23 * 8 + 4 * 24;
 
 const _: () = assert!(
-    HEADER_LEN
-        + 4
-        + ACTUATOR_WIRE_LEN
-        + REPORT_LEN
-        + EVENT_QUEUE * EVENT_LEN
-        + RESPONSE_QUEUE * RESPONSE_WIRE_LEN
-        + 4
+    HEADER_LEN + 4 + ACTUATOR_WIRE_LEN + REPORT_LEN + MAX_DOWNLINK * (2 + TM_MAX_LEN) + 4
         <= MAX_MESSAGE
 );
+const _: () =
+    assert!(HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + TC_MAX_LEN) + 4 <= MAX_MESSAGE);
 
 /// Why a message was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -526,25 +524,31 @@ pub struct TickMessage<'a> {
     pub stamp: Instant,
     /// The sensor frame's wire form, unless it was lost on the way.
     pub sensors: Option<&'a [u8]>,
-    /// Command packets uplinked since the last tick, each [`PACKET_LEN`] bytes.
-    pub uplink: &'a [[u8; PACKET_LEN]],
+    /// Telecommands received since the last tick, as received (at most [`MAX_UPLINK`], each
+    /// at most [`TC_MAX_LEN`] bytes: a longer one is cut there, and refused on board as too
+    /// short for its own header's length).
+    pub uplink: &'a [&'a [u8]],
+    /// Telemetry packets the radio takes in this tick (at most [`MAX_DOWNLINK`]).
+    pub grant: u8,
 }
 
 impl TickMessage<'_> {
     /// The tick message.
     pub fn encode(&self, buf: &mut [u8]) -> Result<usize, MessageError> {
-        if self.uplink.len() > MAX_UPLINK {
+        if self.uplink.len() > MAX_UPLINK || usize::from(self.grant) > MAX_DOWNLINK {
             return Err(MessageError::Body);
         }
         let mut w = begin(buf, MSG_TICK);
         w.u8(u8::from(self.sensors.is_some()));
         w.u8(self.uplink.len() as u8);
-        w.u16(0);
+        w.u16(u16::from(self.grant));
         w.u64(self.stamp.as_nanos());
         if let Some(s) = self.sensors {
             w.put(s);
         }
         for p in self.uplink {
+            let p = &p[..p.len().min(TC_MAX_LEN)];
+            w.u16(p.len() as u16);
             w.put(p);
         }
         finish(w)
@@ -558,8 +562,45 @@ pub struct ReceivedTick<'a> {
     pub stamp: Instant,
     /// The sensor frame's bytes, unless the plant side had none to send.
     pub sensors: Option<&'a [u8]>,
-    /// The command packets, [`PACKET_LEN`] bytes each.
+    /// The telecommands, each a u16 length and its bytes ([`ReceivedTick::telecommands`]).
     pub uplink: &'a [u8],
+    /// Telemetry packets the reply may carry.
+    pub grant: u8,
+}
+
+/// Packets each written as a little-endian u16 length and their bytes, in order; a length
+/// beyond the bytes left ends the walk (a checked message never has one).
+fn length_prefixed(mut b: &[u8]) -> impl Iterator<Item = &[u8]> {
+    core::iter::from_fn(move || {
+        let (head, rest) = b.split_first_chunk::<2>()?;
+        let n = usize::from(u16::from_le_bytes(*head));
+        let (p, rest) = rest.split_at_checked(n)?;
+        b = rest;
+        Some(p)
+    })
+}
+
+/// Reads `n` length-prefixed packets of at most `max` bytes each; their bytes together.
+fn read_packets<'a>(r: &mut Reader<'a>, n: usize, max: usize) -> Result<&'a [u8], MessageError> {
+    let start = r.position();
+    for _ in 0..n {
+        let len = usize::from(r.u16());
+        if len > max {
+            return Err(MessageError::Body);
+        }
+        let _ = r.slice(len);
+    }
+    if r.overrun() {
+        return Err(MessageError::Body);
+    }
+    Ok(r.between(start))
+}
+
+impl<'a> ReceivedTick<'a> {
+    /// The telecommands, in the order received.
+    pub fn telecommands(&self) -> impl Iterator<Item = &'a [u8]> + 'a {
+        length_prefixed(self.uplink)
+    }
 }
 
 /// Reads a tick message (the sensor frame inside is checked by its own decoder).
@@ -567,18 +608,19 @@ pub fn decode_tick(b: &[u8]) -> Result<ReceivedTick<'_>, MessageError> {
     let mut r = body(b, MSG_TICK)?;
     let flags = r.u8();
     let n = usize::from(r.u8());
-    let _ = r.u16();
+    let grant = r.u16();
     let stamp = Instant::from_nanos(r.u64());
-    if flags & !1 != 0 || n > MAX_UPLINK {
+    if flags & !1 != 0 || n > MAX_UPLINK || usize::from(grant) > MAX_DOWNLINK {
         return Err(MessageError::Body);
     }
     let sensors = (flags & 1 != 0).then(|| r.slice(SENSOR_WIRE_LEN));
-    let uplink = r.slice(n * PACKET_LEN);
+    let uplink = read_packets(&mut r, n, TC_MAX_LEN)?;
     done_reading(&r, b.len())?;
     Ok(ReceivedTick {
         stamp,
         sensors,
         uplink,
+        grant: grant as u8,
     })
 }
 
@@ -755,86 +797,36 @@ pub struct ReceivedReply<'a> {
     pub actuators: Option<&'a [u8]>,
     /// The report.
     pub report: TickReport,
-    /// Events drained in this tick, [`EVENT_LEN`] bytes each (the event dictionary reads them).
-    pub events: &'a [u8],
-    /// Responses drained in this tick, [`RESPONSE_WIRE_LEN`] bytes each ([`decode_response`]).
-    pub responses: &'a [u8],
+    /// The telemetry packets the downlink gave, each a u16 length and its bytes
+    /// ([`ReceivedReply::telemetry`]).
+    pub downlink: &'a [u8],
+}
+
+impl<'a> ReceivedReply<'a> {
+    /// The telemetry packets, in the order the downlink gave them.
+    pub fn telemetry(&self) -> impl Iterator<Item = &'a [u8]> + 'a {
+        length_prefixed(self.downlink)
+    }
 }
 
 /// Reads a reply message.
 pub fn decode_reply(b: &[u8]) -> Result<ReceivedReply<'_>, MessageError> {
     let mut r = body(b, MSG_REPLY)?;
     let flags = r.u8();
-    let events = usize::from(r.u8());
-    let responses = usize::from(r.u8());
-    let _ = r.u8();
-    if flags & !1 != 0 || events > EVENT_QUEUE || responses > RESPONSE_QUEUE {
+    let n = usize::from(r.u8());
+    let _ = r.u16();
+    if flags & !1 != 0 || n > MAX_DOWNLINK {
         return Err(MessageError::Body);
     }
     let actuators = (flags & 1 != 0).then(|| r.slice(ACTUATOR_WIRE_LEN));
     let report = TickReport::get(&mut r)?;
-    let events = r.slice(events * EVENT_LEN);
-    let responses = r.slice(responses * RESPONSE_WIRE_LEN);
+    let downlink = read_packets(&mut r, n, TM_MAX_LEN)?;
     done_reading(&r, b.len())?;
     Ok(ReceivedReply {
         actuators,
         report,
-        events,
-        responses,
+        downlink,
     })
-}
-
-/// Length of a command response in a reply (bytes).
-pub const RESPONSE_WIRE_LEN: usize = 2 + 2 + 2 + REJECT_LEN;
-
-/// A response in a reply: \[0\] 0x06 ack / 0x15 nak, \[1\] opcode (ack), \[2\] 1 if the
-/// sequence number is known, \[3\] 0, \[4..6\] sequence number u16, \[6..10\] the reason
-/// ([`Reject::encode`], nak) — the whole reason, where the ground's 8-byte form keeps its code.
-pub fn encode_response(r: &Response) -> [u8; RESPONSE_WIRE_LEN] {
-    let mut b = [0u8; RESPONSE_WIRE_LEN];
-    match r {
-        Response::Ack { seq, opcode } => {
-            b[0] = 0x06;
-            b[1] = *opcode as u8;
-            b[2] = 1;
-            b[4..6].copy_from_slice(&seq.to_le_bytes());
-        }
-        Response::Nak(n) => {
-            b[0] = 0x15;
-            b[2] = u8::from(n.seq.is_some());
-            b[4..6].copy_from_slice(&n.seq.unwrap_or(0).to_le_bytes());
-            b[6..10].copy_from_slice(&n.reason.encode());
-        }
-    }
-    b
-}
-
-/// Reads a response of a reply; `None` if it names nothing known.
-pub fn decode_response(b: &[u8]) -> Option<Response> {
-    if b.len() != RESPONSE_WIRE_LEN || b[3] != 0 {
-        return None;
-    }
-    let seq = u16::from_le_bytes([b[4], b[5]]);
-    match (b[0], b[2]) {
-        (0x06, 1) => Some(Response::Ack {
-            seq,
-            opcode: Opcode::from_u8(b[1])?,
-        }),
-        (0x15, known @ (0 | 1)) => {
-            let mut reason = [0u8; REJECT_LEN];
-            reason.copy_from_slice(&b[6..10]);
-            Some(Response::Nak(Rejection {
-                seq: (known == 1).then_some(seq),
-                reason: Reject::decode(&reason)?,
-            }))
-        }
-        _ => None,
-    }
-}
-
-/// The responses of a reply, in order; `None` for one that does not decode.
-pub fn responses(bytes: &[u8]) -> impl Iterator<Item = Option<Response>> + '_ {
-    bytes.chunks(RESPONSE_WIRE_LEN).map(decode_response)
 }
 
 /// What the flight side reports when a run stops.
@@ -1083,7 +1075,7 @@ impl Node {
             return Err(MessageError::Unexpected(MSG_TICK));
         };
         let t = decode_tick(&self.rx[..n])?;
-        for p in t.uplink.chunks(PACKET_LEN) {
+        for p in t.telecommands() {
             fsw.uplink(p);
         }
         if let Some(bytes) = t.sensors {
@@ -1108,40 +1100,30 @@ impl Node {
         let report = TickReport::of(fsw, k, due);
         let mut w = begin(&mut self.tx, MSG_REPLY);
         w.u8(u8::from(frame.is_some()));
-        let events_at = w.position();
+        let count_at = w.position();
         w.u8(0);
-        w.u8(0);
-        w.u8(0);
+        w.u16(0);
         if let Some(f) = frame {
             let bytes = f.to_wire(t.stamp);
             self.digest.add(&bytes);
             w.put(&bytes);
         }
         report.put(&mut w);
-        let mut events = 0u8;
-        while let Some(e) = fsw.events_mut().pop() {
-            w.put(&e.encode());
-            events += 1;
-        }
-        let mut responses = 0u8;
-        while let Some(r) = fsw.pop_response() {
-            w.put(&encode_response(&r));
-            responses += 1;
+        let mut sent = 0u8;
+        let mut packet = [0u8; TM_MAX_LEN];
+        while sent < t.grant {
+            let Some(len) = fsw.downlink(&mut packet) else {
+                break;
+            };
+            w.u16(len as u16);
+            w.put(&packet[..len]);
+            sent += 1;
         }
         let len = finish(w)?;
-        self.tx[events_at] = events;
-        self.tx[events_at + 1] = responses;
+        self.tx[count_at] = sent;
         seal(&mut self.tx[..len]);
         Ok(len)
     }
-}
-
-/// Reads the events of a reply with the event dictionary, in order; `Err` for one that does
-/// not decode.
-pub fn events(
-    bytes: &[u8],
-) -> impl Iterator<Item = Result<Event, crate::events::EventDecodeError>> + '_ {
-    bytes.chunks(EVENT_LEN).map(Event::decode)
 }
 
 #[cfg(test)]
@@ -1248,7 +1230,7 @@ mod tests {
             ..sensors
         }
         .to_wire();
-        let packet = crate::cmd::encode(1, &crate::cmd::Command::NoOp {});
+        let packet = crate::pus::encode_tc(1, &crate::cmd::Command::NoOp {});
         let mut link = Script {
             inbox: heapless::Deque::new(),
             outbox: heapless::Vec::new(),
@@ -1263,7 +1245,8 @@ mod tests {
                 TickMessage {
                     stamp: Instant::from_nanos(stamp),
                     sensors: frame,
-                    uplink: &[packet],
+                    uplink: &[&packet[..]],
+                    grant: 4,
                 }
                 .encode(b)
             }));
@@ -1275,9 +1258,17 @@ mod tests {
         assert_eq!(decode_ready(&link.outbox[0]).unwrap(), Ok(()));
         let mut digest = FrameDigest::new();
         let mut ticks = 0;
+        let mut trail = heapless::Vec::<_, 8>::new();
         for (i, m) in link.outbox[1..4].iter().enumerate() {
             let reply = decode_reply(m).unwrap();
             assert_eq!(reply.report.tick, i as u64);
+            assert!(reply.telemetry().count() <= 4, "no more than the grant");
+            for p in reply.telemetry() {
+                let tm = crate::pus::decode_tm(p).expect("the downlink's packets decode");
+                if let crate::pus::Report::Verification { request, stage, .. } = tm.report {
+                    let _ = trail.push((request.seq(), stage));
+                }
+            }
             if i < 2 {
                 digest.add(if i == 0 { &s } else { &later });
             }
@@ -1296,6 +1287,9 @@ mod tests {
             ticks += 1;
         }
         assert_eq!(ticks, 3);
+        // The no-op, taken at tick 0's slow cycle, verified over the granted downlink.
+        use crate::pus::Stage::{Accepted, Completed, Started};
+        assert_eq!(trail[..], [(1, Accepted), (1, Started), (1, Completed)]);
         assert_eq!(summary.digest, digest.value());
         assert_eq!(RunSummary::decode(&link.outbox[4]).unwrap(), summary);
     }
@@ -1338,6 +1332,52 @@ mod tests {
         assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + 4);
         let back = decode_reply(&buf[..n]).unwrap();
         assert_eq!(back.report, report);
-        assert!(back.actuators.is_none() && back.events.is_empty());
+        assert!(back.actuators.is_none() && back.downlink.is_empty());
+    }
+
+    /// Telecommands of different lengths travel as they were received; a length beyond the
+    /// message, a packet longer than a telecommand can be, or a grant above the most a reply
+    /// carries is refused.
+    #[test]
+    fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
+        let noop = crate::pus::encode_tc(1, &crate::cmd::Command::NoOp {});
+        let short = [0x18u8, 0x65, 0xC0];
+        let mut buf = [0u8; MAX_MESSAGE];
+        let tick = TickMessage {
+            stamp: Instant::from_nanos(7),
+            sensors: None,
+            uplink: &[&noop[..], &short[..], &[]],
+            grant: 3,
+        };
+        let n = tick.encode(&mut buf).unwrap();
+        let back = decode_tick(&buf[..n]).unwrap();
+        assert_eq!(back.grant, 3);
+        assert_eq!(back.stamp, Instant::from_nanos(7));
+        let tcs: heapless::Vec<&[u8], 4> = back.telecommands().collect();
+        assert_eq!(tcs[..], [&noop[..], &short[..], &[][..]]);
+        drop(tcs);
+        // The second packet's length claims one byte more than the message holds.
+        let at = HEADER_LEN + 12 + 2 + noop.len();
+        buf[at] += 1;
+        seal(&mut buf[..n]);
+        assert_eq!(decode_tick(&buf[..n]).unwrap_err(), MessageError::Body);
+        let over = TickMessage {
+            grant: MAX_DOWNLINK as u8 + 1,
+            ..tick
+        };
+        assert_eq!(over.encode(&mut buf).unwrap_err(), MessageError::Body);
+        // A packet longer than any telecommand goes cut at the longest one.
+        let long = [0u8; TC_MAX_LEN + 5];
+        let n = TickMessage {
+            uplink: &[&long[..]],
+            ..tick
+        }
+        .encode(&mut buf)
+        .unwrap();
+        let back = decode_tick(&buf[..n]).unwrap();
+        assert_eq!(
+            back.telecommands().next().map(<[u8]>::len),
+            Some(TC_MAX_LEN)
+        );
     }
 }

@@ -266,6 +266,10 @@ impl<'a> Reader<'a> {
     pub(crate) fn overrun(&self) -> bool {
         self.overrun
     }
+    /// The bytes read since `start` (empty after an overrun).
+    pub(crate) fn between(&self, start: usize) -> &'a [u8] {
+        self.b.get(start..self.at).unwrap_or(&[])
+    }
 }
 
 /// Length, CRC, kind, version and the reserved bytes 2..4, common to both frames.
