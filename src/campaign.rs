@@ -72,7 +72,7 @@ impl core::fmt::Display for CampaignError {
 impl std::error::Error for CampaignError {}
 
 /// SplitMix64's increment (the golden ratio's fraction in 64 bits).
-const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+pub(crate) const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// Xored into a run's seed to start its stream of draws, so that the draws are not the plant
 /// noise's seed fed to another generator.
