@@ -333,20 +333,32 @@ impl Guidance {
     pub fn on_grasp(&mut self, change: GraspChange, now: Instant, est: &Estimate) {
         match change {
             GraspChange::Took(config) => {
-                // Whatever was caught now moves with the robot: nothing more to chase. A
+                // Whatever was caught now moves with the robot: the base stops chasing it. A
                 // gripper already sent down stays down (the gripper manager's latch), so a
-                // two-cup object whose second plunger is on its way seats on both.
+                // two-cup object whose second plunger is on its way seats on both. Caught on
+                // one pin, the other tip goes on reaching for its cup, which now swings on
+                // that pin, slowly, relative to the base: it seats when it is over it.
+                let mut reaching = [false; 2];
                 if let Phase::Capture(plan) = &mut self.phase {
                     plan.holding = true;
                     plan.arrival = None;
-                    plan.reach = [None; 2];
+                    let free = match config {
+                        Configuration::OneArmHolding { arm } if arm < 2 => Some(1 - arm),
+                        _ => None,
+                    };
+                    for a in 0..2 {
+                        if Some(a) != free {
+                            plan.reach[a] = None;
+                        }
+                        reaching[a] = plan.reach[a].is_some();
+                    }
                 }
                 if self.phase != Phase::Off {
                     if self.base.is_some() {
                         let here = Vector3::from(est.pose);
                         self.fly_base_sized(now, est, Segment::hold(now, Frame::Table, here));
                     }
-                    self.hold_tips(now, est);
+                    self.hold_tips_but(now, est, reaching);
                 }
                 if let (Configuration::TwoArmHolding { .. }, Some((pose, _))) =
                     (config, est.object())
@@ -387,7 +399,7 @@ impl Guidance {
     /// the slew's end.
     pub fn step(&mut self, now: Instant, est: &Estimate, tracks: &Tracks) {
         match self.phase {
-            Phase::Capture(mut plan) if !plan.holding => {
+            Phase::Capture(mut plan) if !plan.holding || plan.reach.iter().any(Option::is_some) => {
                 self.follow_capture(&mut plan, now, est, tracks);
                 self.phase = Phase::Capture(plan);
             }
@@ -491,8 +503,16 @@ impl Guidance {
 
     /// Both tips held where they are relative to the base (transitions from what they flew).
     fn hold_tips(&mut self, now: Instant, est: &Estimate) {
+        self.hold_tips_but(now, est, [false; 2]);
+    }
+
+    /// As [`Guidance::hold_tips`], leaving the tips marked in `keep` on their references.
+    fn hold_tips_but(&mut self, now: Instant, est: &Estimate, keep: [bool; 2]) {
         let base = est.base();
         for a in 0..2 {
+            if keep[a] {
+                continue;
+            }
             let target = Segment::hold(now, Frame::Base, xy(est.tip_in_base_frame(a)));
             match &mut self.tips[a] {
                 Some(ch) => {
@@ -669,6 +689,10 @@ impl Guidance {
         }
         let base = est.base();
         for a in 0..2 {
+            // Something held: only a tip still reaching goes on.
+            if plan.holding && plan.reach[a].is_none() {
+                continue;
+            }
             let Some(cup) = self.cup_motion(plan, a, tracks) else {
                 continue;
             };
@@ -1037,6 +1061,109 @@ mod tests {
         }
         // Nothing asks to seat unless a tip is over its cup.
         assert_eq!(g.seat_request(&est, &gone(3.0)), 0);
+    }
+
+    /// Caught on one pin first, a two-cup object still gets its second gripper: the base stops
+    /// chasing and the seated tip is held, but the other tip goes on reaching for its cup and
+    /// asks to seat once over it; caught on both, nothing reaches any more.
+    #[test]
+    fn the_second_tip_goes_on_reaching_after_the_first_seats() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let cups = bar().params.cups;
+        let held = [est.tip_in_base_frame(0), est.tip_in_base_frame(1)];
+        // The bar turned so that its cups' line is the held tips' line, `off` m beyond them
+        // along x, drifting at 4 mm/s (or at rest).
+        let d = rotate_by(est.pose[2], &(held[1] - held[0]));
+        let theta =
+            libm::atan2(d.y, d.x) - libm::atan2(cups[1].y - cups[0].y, cups[1].x - cups[0].x);
+        let mid_tips = (est.tip(0) + est.tip(1)) / 2.0;
+        let mid_cups = rotate_by(theta, &((cups[0] + cups[1]) / 2.0));
+        let bar_at = |off: f64, vx: f64, t: f64| -> Tracks {
+            [
+                Some(Track {
+                    id: 0,
+                    pose: Pose2 {
+                        x: mid_tips.x - mid_cups.x + off + vx * t,
+                        y: mid_tips.y - mid_cups.y,
+                        theta,
+                    },
+                    velocity: [vx, 0.0, 0.0],
+                    seen: at(t),
+                }),
+                None,
+            ]
+        };
+        let start = |g: &mut Guidance| {
+            go(
+                g,
+                Mode::Idle,
+                Mode::StationKeep,
+                at(0.0),
+                &est,
+                &bar_at(0.05, 0.004, 0.0),
+            );
+            g.phase = Phase::Capture(CapturePlan {
+                cups: [Some(0), Some(1)],
+                held,
+                arrival: None,
+                reach: [None; 2],
+                holding: false,
+            });
+            g.hold_tips(at(0.0), &est);
+            g.step(at(0.0), &est, &bar_at(0.05, 0.004, 0.0));
+            let Phase::Capture(p) = g.phase else { panic!() };
+            assert!(p.reach.iter().all(Option::is_some), "both tips reach");
+        };
+        let mut g = guidance(Some(bar()));
+        start(&mut g);
+        // Tip 0 seats at 0.5 s.
+        let t1 = 0.5;
+        g.on_grasp(
+            GraspChange::Took(Configuration::OneArmHolding { arm: 0 }),
+            at(t1),
+            &est,
+        );
+        let Phase::Capture(p) = g.phase else { panic!() };
+        assert!(p.holding && p.arrival.is_none());
+        assert!(
+            p.reach[0].is_none() && p.reach[1].is_some(),
+            "{:?}",
+            p.reach
+        );
+        // The tip still reaching flies on: at its cup, with its velocity, 2 s later.
+        let mut t = t1;
+        while t < t1 + 2.0 {
+            t += 0.02;
+            g.step(at(t), &est, &bar_at(0.05, 0.004, t));
+        }
+        let refs = g.sample(at(t), &est);
+        let cup = g.cup_motion(&p, 1, &bar_at(0.05, 0.004, t)).unwrap();
+        let r1 = refs.tips[1].unwrap();
+        assert!(
+            libm::hypot(r1.p[0] - cup.p[0], r1.p[1] - cup.p[1]) < 1e-3,
+            "{r1:?} vs {cup:?}"
+        );
+        assert!(libm::hypot(r1.v[0] - cup.v[0], r1.v[1] - cup.v[1]) < 1e-3);
+        // The seated tip is held, at rest; so is the base (the estimate stands still here).
+        let r0 = refs.tips[0].unwrap();
+        assert!(libm::hypot(r0.v[0], r0.v[1]) < 1e-9, "{r0:?}");
+        assert!(refs.base.unwrap().r.v.norm() < 1e-9);
+        // Over its cup and moving with it, the tip asks to seat; the seated one does not.
+        let c1 = est.tip(1) - rotate_by(theta, &cups[1]);
+        let mut over = bar_at(0.0, 0.0, t);
+        if let Some(tr) = &mut over[0] {
+            (tr.pose.x, tr.pose.y) = (c1.x, c1.y);
+        }
+        assert_eq!(g.seat_request(&est, &over), 0b10);
+        // Both seated: nothing reaches, nothing asks.
+        g.on_grasp(
+            GraspChange::Took(Configuration::TwoArmHolding { first: 0 }),
+            at(t),
+            &est,
+        );
+        let Phase::Capture(p) = g.phase else { panic!() };
+        assert_eq!(p.reach, [None; 2]);
+        assert_eq!(g.seat_request(&est, &over), 0);
     }
 
     /// Every mode change re-plans from the references as they are: nothing steps in position,
