@@ -19,9 +19,11 @@
 //! # Base
 //! F = m (a_ref + k_p (p_ref − p) + k_d (v_ref − v)) on the base's origin, or on the system's
 //! centre of mass in a slew; T = I (α_ref + k_pθ e_θ + k_dθ (ω_ref − ω)) with I the system's
-//! inertia about its centre of mass. Holding an object, the attitude gains drop to a quarter
-//! (damping by its square root, keeping the damping ratio): every attitude pulse of the jets
-//! shakes the held object.
+//! inertia about its centre of mass. Holding an object, the gains drop — position stiffness to
+//! a sixteenth, attitude stiffness to a thirty-second, each damping by the square root, which
+//! keeps the damping ratio (bandwidths 0.5 and 0.35 rad/s): every pulse of the jets shakes the
+//! held object, and the pulses a stiff base law fires on the estimate's vision noise keep it
+//! moving relative to the robot. Where the base is while it holds matters less than that.
 
 // Index loops over 2- and 3-vectors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -57,8 +59,15 @@ const DLS_DAMPING: f64 = 0.05;
 const HOLD_STIFFNESS_SCALE: f64 = 0.1;
 const HOLD_DAMPING_SCALE: f64 = 0.3;
 
-/// Base attitude stiffness while holding an object, relative to station keeping.
-const HOLD_ATTITUDE_SCALE: f64 = 0.25;
+/// Base position and attitude stiffness while holding an object, relative to station keeping
+/// (damping by the square root). Over 40 runs of the capture-robustness campaign (the camera
+/// twice as noisy, the model 5 % off), the held bar's speed relative to the robot from 33 s on
+/// was above 5 mm/s in 33 runs with the attitude at a quarter and the position as in station
+/// keeping, in 15 with the position alone at a sixteenth, in 12 with the attitude alone at a
+/// thirty-second, in none with both (worst 3.3 mm/s).
+const HOLD_POSITION_SCALE: f64 = 1.0 / 16.0;
+/// See [`HOLD_POSITION_SCALE`].
+const HOLD_ATTITUDE_SCALE: f64 = 1.0 / 32.0;
 
 /// The row of J^S that the free pin's equation takes while one arm holds an object.
 const FREE_PIN_ROW: usize = 7;
@@ -161,12 +170,13 @@ pub fn base_wrench(est: &Estimate, r: &BaseReference, p: &Params) -> Wrench {
     let k = &est.kin;
     let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
     let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
-    let soft = if est.robot.held_object().is_some() {
-        HOLD_ATTITUDE_SCALE
+    let (soft, soft_att) = if est.robot.held_object().is_some() {
+        (HOLD_POSITION_SCALE, HOLD_ATTITUDE_SCALE)
     } else {
-        1.0
+        (1.0, 1.0)
     };
-    let (kpa, kda) = (soft * kpa, libm::sqrt(soft) * kda);
+    let (kp, kd) = (soft * kp, libm::sqrt(soft) * kd);
+    let (kpa, kda) = (soft_att * kpa, libm::sqrt(soft_att) * kda);
     let (pos, vel) = match r.point {
         BasePoint::Origin => (
             Vector2::new(est.pose[0], est.pose[1]),
@@ -883,5 +893,58 @@ mod tests {
             libm::hypot(w.fx, w.fy) < 1e-12 && w.tz.abs() < 1e-12,
             "{w:?}"
         );
+    }
+
+    /// Holding an object (on one pin or both), the base law is the station law with its
+    /// stiffnesses scaled and its dampings by their square roots; feed-forward unchanged.
+    #[test]
+    fn holding_softens_the_base_law_at_the_same_damping_ratio() {
+        let p = Params::new();
+        let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
+        let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
+        for config in [
+            Configuration::OneArmHolding { arm: 1 },
+            Configuration::TwoArmHolding { first: 0 },
+        ] {
+            let est = robot_in(config);
+            let (m, i) = (est.total_mass, est.system_inertia());
+            let at = |dp: [f64; 3], dv: [f64; 3], a: [f64; 3]| {
+                let r = BaseReference {
+                    point: BasePoint::Origin,
+                    r: Ref3 {
+                        p: Vector3::from(est.pose) + Vector3::from(dp),
+                        v: Vector3::from(est.velocity) + Vector3::from(dv),
+                        a: Vector3::from(a),
+                    },
+                };
+                let w = base_wrench(&est, &r, &p);
+                let f = rotate_by(est.pose[2], &Vector2::new(w.fx, w.fy));
+                [f.x, f.y, w.tz]
+            };
+            let close = |got: [f64; 3], want: [f64; 3]| {
+                (0..3).all(|k| (got[k] - want[k]).abs() < 1e-9 * (1.0 + want[k].abs()))
+            };
+            let ff = at([0.0; 3], [0.0; 3], [0.01, -0.02, 0.003]);
+            assert!(
+                close(ff, [0.01 * m, -0.02 * m, 0.003 * i]),
+                "{config:?} {ff:?}"
+            );
+            let stiff = at([0.01, 0.0, 0.02], [0.0; 3], [0.0; 3]);
+            let want = [
+                m * HOLD_POSITION_SCALE * kp * 0.01,
+                0.0,
+                i * HOLD_ATTITUDE_SCALE * kpa * 0.02,
+            ];
+            assert!(close(stiff, want), "{config:?} {stiff:?} vs {want:?}");
+            let damp = at([0.0; 3], [0.0, 0.004, 0.01], [0.0; 3]);
+            let want = [
+                0.0,
+                m * libm::sqrt(HOLD_POSITION_SCALE) * kd * 0.004,
+                i * libm::sqrt(HOLD_ATTITUDE_SCALE) * kda * 0.01,
+            ];
+            assert!(close(damp, want), "{config:?} {damp:?} vs {want:?}");
+            // Softer than station keeping, at the same damping ratio kd / (2√kp).
+            assert!(want[1] < m * kd * 0.004);
+        }
     }
 }
