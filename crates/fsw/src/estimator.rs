@@ -26,6 +26,7 @@ use dynamics::{
 };
 
 use crate::hw::{Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
+use crate::noise::NoiseMonitor;
 use crate::segment::{BaseState, Vector3};
 use crate::thrusters::Wrench;
 use crate::time::Instant;
@@ -64,6 +65,13 @@ pub struct VisionGains {
     /// On the angular rate.
     pub rate: f64,
 }
+
+/// The camera noise the gains are designed for (1σ per axis): position (m) and heading (rad).
+/// A camera found noisier than this through the innovations gets lower gains
+/// ([`crate::noise`]).
+pub const DESIGN_POSITION_NOISE: f64 = 1.0e-3;
+/// See [`DESIGN_POSITION_NOISE`].
+pub const DESIGN_HEADING_NOISE: f64 = 3.0e-3;
 
 impl VisionGains {
     /// Gains for 30 Hz vision with 1 mm and 3 mrad noise.
@@ -361,6 +369,8 @@ pub struct Estimator {
     vision_stamp: Option<Instant>,
     /// Last cycle's joint readings (rad, rad/s), once there has been one.
     last_joints: Option<([f64; JOINT_COUNT], [f64; JOINT_COUNT])>,
+    /// The camera's position and heading noise as the innovations show it.
+    noise: [NoiseMonitor; 2],
 }
 
 impl Estimator {
@@ -395,12 +405,22 @@ impl Estimator {
             history_head: 0,
             vision_stamp: None,
             last_joints: None,
+            noise: [
+                NoiseMonitor::new(DESIGN_POSITION_NOISE, cfg.gains.position),
+                NoiseMonitor::new(DESIGN_HEADING_NOISE, cfg.gains.heading),
+            ],
         })
     }
 
     /// The latest estimate.
     pub fn estimate(&self) -> &Estimate {
         &self.est
+    }
+
+    /// The camera's position and heading noise as the innovations show it, over the noise the
+    /// gains are designed for (1..[`crate::noise::MAX_RATIO`]; 1 at the design noise or below).
+    pub fn vision_noise(&self) -> [f64; 2] {
+        [self.noise[0].ratio(), self.noise[1].ratio()]
     }
 
     /// One fast cycle: joints, propagation with last cycle's thrust, the vision correction if a
@@ -498,7 +518,18 @@ impl Estimator {
         let then = self.pose_at(v.stamp).unwrap_or(self.est.pose);
         let e = [z.x - then[0], z.y - then[1], wrap_angle(z.theta - then[2])];
         self.est.innovation = libm::hypot(e[0], e[1]);
-        let g = self.cfg.gains;
+        // The gains for the noise the innovations show (never above the design's).
+        self.noise[0].update(&e[..2], period);
+        self.noise[1].update(&e[2..], period);
+        let (position, velocity) =
+            self.noise[0].scale(self.cfg.gains.position, self.cfg.gains.velocity);
+        let (heading, rate) = self.noise[1].scale(self.cfg.gains.heading, self.cfg.gains.rate);
+        let g = VisionGains {
+            position,
+            velocity,
+            heading,
+            rate,
+        };
         let d = [g.position * e[0], g.position * e[1], g.heading * e[2]];
         for i in 0..3 {
             self.est.pose[i] += d[i];
@@ -892,6 +923,22 @@ mod tests {
         // 1 mm of noise per packet, 33 ms late, filtered: within 2 mm throughout.
         assert!(worst < 2e-3, "worst {worst}");
         assert!(est.estimate().innovation < 5e-3);
+    }
+
+    /// A camera twice as noisy as the gains' design (2 mm and 6 mrad, 1σ) is found so through
+    /// the innovations, under thrust and 33 ms late; one quieter than the design leaves the
+    /// gains alone.
+    #[test]
+    fn a_noisier_camera_is_found_in_the_innovations() {
+        let thrust = Wrench::new(0.4, -0.2, 0.02);
+        // The test's noise is uniform on ±a: σ = a/√3, the heading's three times that.
+        let a = 2.0 * DESIGN_POSITION_NOISE * libm::sqrt(3.0);
+        let (_, est, _) = fly(20.0, thrust, 0.033, a);
+        let [p, h] = est.vision_noise();
+        assert!((1.7..2.4).contains(&p), "position {p}");
+        assert!((1.7..2.4).contains(&h), "heading {h}");
+        let (_, est, _) = fly(20.0, thrust, 0.033, 0.001);
+        assert_eq!(est.vision_noise(), [1.0, 1.0]);
     }
 
     #[test]

@@ -36,6 +36,7 @@ pub mod hw;
 pub mod jets;
 pub mod modes;
 pub mod node;
+pub mod noise;
 pub mod packet;
 pub mod params;
 pub mod sched;
