@@ -346,11 +346,11 @@ impl Guidance {
                         Configuration::OneArmHolding { arm } if arm < 2 => Some(1 - arm),
                         _ => None,
                     };
-                    for a in 0..2 {
+                    for (a, (reach, r)) in plan.reach.iter_mut().zip(&mut reaching).enumerate() {
                         if Some(a) != free {
-                            plan.reach[a] = None;
+                            *reach = None;
                         }
-                        reaching[a] = plan.reach[a].is_some();
+                        *r = reach.is_some();
                     }
                 }
                 if self.phase != Phase::Off {
@@ -509,8 +509,8 @@ impl Guidance {
     /// As [`Guidance::hold_tips`], leaving the tips marked in `keep` on their references.
     fn hold_tips_but(&mut self, now: Instant, est: &Estimate, keep: [bool; 2]) {
         let base = est.base();
-        for a in 0..2 {
-            if keep[a] {
+        for (a, kept) in keep.into_iter().enumerate() {
+            if kept {
                 continue;
             }
             let target = Segment::hold(now, Frame::Base, xy(est.tip_in_base_frame(a)));
