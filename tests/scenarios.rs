@@ -188,6 +188,15 @@ fn capture_meets_its_criteria() {
     passes_over_seeds("capture");
 }
 
+/// A seed on which the first gripper seated before the second was sent down: guidance used to
+/// stop every reach at the first grasp, and the bar stayed on one pin (Capture, never
+/// TwoArmCarry). The tip still reaching now goes on and seats.
+#[test]
+fn capture_seats_the_second_gripper_after_the_first() {
+    let seed = 3437518673575675991;
+    assert_passes(&fly("capture", seed), seed);
+}
+
 /// A two-cup bar on one gripper (the other misses) is held on that gripper's pin: the flight
 /// model is one arm holding an object, as for a one-cup puck, and the bar moves with the robot.
 #[test]
