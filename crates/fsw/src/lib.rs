@@ -38,6 +38,7 @@ pub mod hw;
 pub mod jets;
 pub mod modes;
 pub mod node;
+pub mod noise;
 pub mod params;
 pub mod pus;
 pub mod sched;
