@@ -107,6 +107,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/thruster-weak.toml"),
     ),
     (
+        "motor-dead",
+        include_str!("../assets/scenarios/motor-dead.toml"),
+    ),
+    (
         "gripper-miss",
         include_str!("../assets/scenarios/gripper-miss.toml"),
     ),

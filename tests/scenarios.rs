@@ -173,6 +173,62 @@ fn thruster_weak_is_isolated_and_the_slew_goes_on() {
     }
 }
 
+/// The dead motor is named — joint 3, arm 1 — once, on every seed; from the isolation on arm 1's
+/// motors are sent nothing, and the puck ends on arm 0's pin.
+#[test]
+fn motor_dead_is_isolated_and_the_other_arm_catches() {
+    for seed in SEEDS {
+        let mut run = build("motor-dead", seed);
+        let mut isolated_at = None;
+        let mut sent_after = 0.0f64;
+        while !run.done() {
+            run.step();
+            let t = run.sim.time().as_secs_f64();
+            let fsw = run.sim.local().expect("in process");
+            if isolated_at.is_none() && fsw.disabled_arms() != 0 {
+                isolated_at = Some(t);
+            }
+            // A fast cycle after the isolation the DAC counts are through.
+            if isolated_at.is_some_and(|t0| t > t0 + 0.01) {
+                let dac = run.sim.actuators().motor_dac;
+                sent_after = sent_after.max(f64::from(dac[2].abs().max(dac[3].abs())));
+            }
+        }
+        let fsw = run.sim.local().expect("in process");
+        assert_eq!(fsw.disabled_arms(), 0b10, "seed {seed}");
+        assert_eq!(fsw.controller().estimate().limp, [false, true]);
+        assert_eq!(
+            fsw.controller().estimate().robot.configuration(),
+            dynamics::Configuration::OneArmHolding { arm: 0 },
+            "seed {seed}"
+        );
+        assert_eq!(
+            sent_after, 0.0,
+            "seed {seed}: arm 1 sent torque after {isolated_at:?}"
+        );
+        let dead: Vec<_> = run
+            .events
+            .iter()
+            .filter_map(|e| match e.args {
+                fsw::events::EventArgs::MotorDead { joint, arm, lost } => {
+                    Some((e.t, joint, arm, lost))
+                }
+                _ => None,
+            })
+            .collect();
+        assert_eq!(dead.len(), 1, "seed {seed}: {dead:?}");
+        let (t, joint, arm, lost) = dead[0];
+        assert_eq!((joint, arm), (3, 1), "seed {seed}: at {t} s");
+        assert!(
+            lost > 0.5 && lost < 1.5,
+            "seed {seed}: lost {lost} at {t} s"
+        );
+        let report = run.report(false);
+        print_outcomes(&report, seed);
+        assert_passes(&report, seed);
+    }
+}
+
 #[test]
 fn grasp_one_meets_its_criteria() {
     passes_over_seeds("grasp-one");

@@ -216,6 +216,7 @@ impl Controller for ArlController {
             calibration: ctx.calibration,
             new_vision: ctx.new_vision,
             thrust: ctx.last_thrust,
+            torque: ctx.last_torque,
         };
         if let Some(change) = self.estimator.step(&input, self.tracker.tracks()) {
             self.guidance
@@ -248,6 +249,7 @@ impl Controller for ArlController {
                 est.total_mass * est.unmodelled[1],
                 est.unmodelled_torque,
             ],
+            motor_fit: est.motor_fit,
         }
     }
 
@@ -312,9 +314,17 @@ impl Controller for ArlController {
             .on_transition(t, ctx.now, self.estimator.estimate(), self.tracker.tracks());
     }
 
-    fn on_isolation(&mut self, i: &Isolation, _ctx: &FastContext<'_>) {
+    fn on_isolation(&mut self, i: &Isolation, ctx: &FastContext<'_>) {
         match *i {
             Isolation::RvdtStuck { joint } => self.estimator.distrust_rvdt(usize::from(joint)),
+            Isolation::MotorDead { joint } => {
+                self.estimator.disable_arm(usize::from(joint / 2));
+                self.guidance.on_arm_disabled(
+                    ctx.now,
+                    self.estimator.estimate(),
+                    self.tracker.tracks(),
+                );
+            }
         }
     }
 

@@ -13,6 +13,11 @@
 //! | one arm holds an object on its pin | tip 0, tip 1, L̇, Ḣ, and the pin's equation of motion M_pin·u̇ + C_pin = 0 |
 //! | both arms hold it (closed chain) | object position and heading (3), L̇, Ḣ, closure at the second grasp (2); the recursion splits the cut force so the passive pin carries no torque and the commanded squeeze acts along the grasp line |
 //!
+//! An arm FDIR has disabled for a dead motor ([`Estimate::limp`]) is passive: its two tip rows
+//! give way to its joints' equations of motion with zero torque (as the free pin's, paper §4),
+//! so the other tip and the momenta are solved with the limp arm swinging as the model says it
+//! will, and its joints are sent nothing in every law.
+//!
 //! Near a singularity (reciprocal condition below [`CONTROL_MIN_RCOND`]) the solve falls back to
 //! damped least squares and says so; a torque that is not finite is never sent.
 //!
@@ -198,7 +203,7 @@ pub fn arm_torques(
     thrust: &Wrench,
     p: &Params,
 ) -> ArmOutput {
-    match law {
+    let mut out = match law {
         ArmLaw::Limp => ArmOutput::default(),
         ArmLaw::Damp => ArmOutput {
             torque: core::array::from_fn(|j| -IDLE_DAMPING * est.qd[j]),
@@ -206,7 +211,19 @@ pub fn arm_torques(
         },
         ArmLaw::Tips => tips(est, refs, thrust, p),
         ArmLaw::Carry { squeeze } => carry(est, refs, thrust, p, squeeze),
+    };
+    for j in 0..JOINT_COUNT {
+        if est.limp[j / 2] {
+            out.torque[j] = 0.0;
+        }
     }
+    out
+}
+
+/// The reference a limp arm's tip reports: where it is, at rest (it flies none).
+fn limp_reference(est: &Estimate, a: usize) -> Ref3 {
+    let t = est.tip(a);
+    Ref3::at_rest(crate::segment::Vector3::new(t.x, t.y, 0.0))
 }
 
 /// The reference for tip `a`, or the tip held where it is if guidance gave none.
@@ -225,7 +242,13 @@ fn tips(est: &Estimate, refs: &References, thrust: &Wrench, p: &Params) -> ArmOu
         Configuration::OneArmHolding { arm } => robot.held_object().map(|(body, _, _)| (arm, body)),
         _ => None,
     };
-    let flown: [Ref3; 2] = core::array::from_fn(|a| tip_reference(est, refs, a));
+    let flown: [Ref3; 2] = core::array::from_fn(|a| {
+        if est.limp[a] {
+            limp_reference(est, a)
+        } else {
+            tip_reference(est, refs, a)
+        }
+    });
     let mut targets = V::zeros();
     for (a, r) in flown.iter().enumerate() {
         // The holding tip is softer: its damping term feeds joint-rate noise (≈3.5 mm/s at
@@ -255,7 +278,21 @@ fn tips(est: &Estimate, refs: &References, thrust: &Wrench, p: &Params) -> ArmOu
         tips_flown: Some(flown),
         ..ArmOutput::default()
     };
-    let passive = held.map(|_| FREE_PIN_ROW);
+    // (row, coordinate) of each passive equation: the held object's pin, a limp arm's joints
+    // in place of its tip's rows.
+    let mut passive = [(0, 0); 3];
+    let mut n = 0;
+    if held.is_some() {
+        passive[n] = (FREE_PIN_ROW, OBJECT_COORDINATE);
+        n += 1;
+    }
+    for a in 0..2 {
+        if est.limp[a] && n + 2 <= passive.len() {
+            passive[n] = (2 * a, 3 + 2 * a);
+            passive[n + 1] = (2 * a + 1, 4 + 2 * a);
+            n += 2;
+        }
+    }
     let Some((udot, jet)) = solve_accelerations(
         est,
         k,
@@ -263,7 +300,7 @@ fn tips(est: &Estimate, refs: &References, thrust: &Wrench, p: &Params) -> ArmOu
         &mut targets,
         4,
         rows,
-        passive,
+        &passive[..n],
         &mut out.diagnostics,
     ) else {
         return out;
@@ -313,7 +350,7 @@ fn carry(
         &mut targets,
         3,
         objectives.as_slice(),
-        None,
+        &[],
         &mut out.diagnostics,
     ) else {
         return out;
@@ -332,8 +369,9 @@ fn carry(
 /// Writes the momentum targets of this cycle's thrust at rows `row..row + 3` (L̇ = ΣF,
 /// Ḣ = ΣT + Σ r×F, paper §3), solves the augmented Jacobian of `objectives` for u̇ (damped
 /// least squares below [`CONTROL_MIN_RCOND`]), and returns u̇ with the thrust as a load on the
-/// base for the recursion. With `passive` = Some(r), row r is replaced by the held object's free
-/// pin: zero torque on it.
+/// base for the recursion. Each `(row, coordinate)` of `passive` replaces that row by the
+/// coordinate's equation of motion with zero torque on it (the held object's free pin, a limp
+/// arm's joints).
 #[allow(clippy::too_many_arguments)]
 fn solve_accelerations(
     est: &Estimate,
@@ -342,7 +380,7 @@ fn solve_accelerations(
     targets: &mut V,
     row: usize,
     objectives: &[Objective],
-    passive: Option<usize>,
+    passive: &[(usize, usize)],
     diag: &mut ArmDiagnostics,
 ) -> Option<(V, dynamics::ExternalLoad)> {
     let jet = est.thrust_load(thrust);
@@ -352,9 +390,12 @@ fn solve_accelerations(
     targets[row + 2] = h_dot;
     let m = &est.robot.model;
     let mut js = AugmentedJacobian::assemble(m, k, objectives).ok()?;
-    if let Some(p) = passive {
-        free_pin_row(m, k, &mut js, p);
-        targets[p] = 0.0;
+    if !passive.is_empty() {
+        let bias = inverse_dynamics(m, k, &V::zeros(), &[]).tau;
+        for &(r, c) in passive {
+            passive_row(m, k, &mut js, r, c, &bias);
+            targets[r] = 0.0;
+        }
     }
     let udot = match js.solve_with_rcond(targets, CONTROL_MIN_RCOND) {
         Ok((x, rcond)) => {
@@ -391,7 +432,7 @@ fn joint_torques(
 }
 
 /// The rows of one arm holding an object on its pin: both tips (rows 0–3), L̇ and Ḣ (4–6), and
-/// at [`FREE_PIN_ROW`] a placeholder whose place [`free_pin_row`] takes.
+/// at [`FREE_PIN_ROW`] a placeholder whose place [`passive_row`] takes.
 fn one_arm_objectives(robot: &ArlRobot, body: BodyId) -> [Objective; 5] {
     [
         Objective::PointAcceleration(robot.tips[0]),
@@ -402,24 +443,26 @@ fn one_arm_objectives(robot: &ArlRobot, body: BodyId) -> [Objective; 5] {
     ]
 }
 
-/// Writes at row `row` of J^S the held object's free pin (paper §4: a passive joint carries no
-/// torque): τ_pin = M_pin· u̇ + C_pin = 0, with b = C_pin. By symmetry of M the row is the
-/// column M·e_pin, which the O(n) recursion gives as τ(e_pin) − τ(0) at the current speeds; τ(0)
-/// is C. Loads on the base do not reach the pin's generalized force, so none are needed here.
-fn free_pin_row(
+/// Writes at row `row` of J^S the equation of motion of the passive coordinate `coord` (the held
+/// object's free pin, paper §4, or a limp arm's joint: no torque on it):
+/// τ_c = M_c· u̇ + C_c = 0, with b = C_c. By symmetry of M the row is the column M·e_c, which
+/// the O(n) recursion gives as τ(e_c) − τ(0) at the current speeds; τ(0) is C, `bias`. Loads on
+/// the base do not reach a joint's or the pin's generalized force, so none are needed here.
+fn passive_row(
     m: &dynamics::Model<ARL_CAPACITY>,
     k: &Kinematics<ARL_CAPACITY>,
     js: &mut AugmentedJacobian<ARL_CAPACITY>,
     row: usize,
+    coord: usize,
+    c: &V,
 ) {
-    let c = inverse_dynamics(m, k, &V::zeros(), &[]).tau;
     let mut e = V::zeros();
-    e[OBJECT_COORDINATE] = 1.0;
+    e[coord] = 1.0;
     let column = inverse_dynamics(m, k, &e, &[]).tau;
     for i in 0..ARL_CAPACITY {
         js.j[(row, i)] = column[i] - c[i];
     }
-    js.bias[row] = c[OBJECT_COORDINATE];
+    js.bias[row] = c[coord];
 }
 
 #[cfg(test)]
@@ -670,25 +713,93 @@ mod tests {
         }
     }
 
-    /// The free pin's row is the composite-rigid-body M's row and Kane's velocity terms.
+    /// A limp arm (a dead motor): its joints are sent nothing, and the torques on the other
+    /// arm, with the thrust, give the other tip the acceleration its law commands by the
+    /// mass-matrix forward dynamics with the limp joints free; free flying and with the healthy
+    /// arm holding an object on its pin (which is left free too). Without the passive rows the
+    /// limp arm's own torques would be needed for that: zeroing them afterwards misses it.
     #[test]
-    fn free_pin_row_is_the_mass_matrix_row_and_bias() {
+    fn a_limp_arm_is_sent_nothing_and_the_other_tip_still_gets_its_acceleration() {
+        for limp in [0, 1] {
+            let healthy = 1 - limp;
+            for config in [
+                Configuration::FreeFlying,
+                Configuration::OneArmHolding { arm: healthy },
+            ] {
+                let mut est = robot_in(config);
+                est.limp[limp] = true;
+                let p = Params::new();
+                let refs = tip_refs();
+                let thrust = Wrench::new(0.3, -0.4, 0.02);
+                let out = arm_torques(&est, ArmLaw::Tips, &refs, &thrust, &p);
+                assert_eq!(
+                    (out.torque[2 * limp], out.torque[2 * limp + 1]),
+                    (0.0, 0.0),
+                    "{config:?}"
+                );
+                assert!(out.torque[2 * healthy].abs() > 1e-3, "{:?}", out.torque);
+                assert!(out.diagnostics.passive_torque.abs() < 1e-12);
+                assert!(
+                    out.diagnostics.base_residual < 1e-10,
+                    "{:?}",
+                    out.diagnostics
+                );
+                let udot = forward_dynamics(
+                    &est.robot.model,
+                    &est.kin,
+                    &applied(&out.torque),
+                    &[est.thrust_load(&thrust)],
+                )
+                .unwrap();
+                let (kp, kd) = (p.get(ParamId::TipKp), p.get(ParamId::TipKd));
+                let gains = match config {
+                    Configuration::OneArmHolding { .. } => {
+                        (HOLD_STIFFNESS_SCALE * kp, HOLD_DAMPING_SCALE * kd)
+                    }
+                    _ => (kp, kd),
+                };
+                let want = wanted_tip_accel(&est, &refs, [gains; 2]);
+                let got = tip_accel_of(&est, &udot);
+                let h = 2 * healthy;
+                assert!(
+                    close(&got[h..h + 2], &want[h..h + 2], 1e-9),
+                    "limp {limp} {config:?}: {got:?} vs {want:?}"
+                );
+                // The limp tip is not flown: reported where it is.
+                let flown = out.tips_flown.unwrap()[limp];
+                let tip = est.tip(limp);
+                assert_eq!((flown.p[0], flown.p[1]), (tip.x, tip.y));
+                // The damping law sends the limp arm nothing either.
+                let damp = arm_torques(&est, ArmLaw::Damp, &refs, &thrust, &p);
+                assert_eq!(damp.torque[2 * limp..2 * limp + 2], [0.0, 0.0]);
+                assert!(damp.torque[2 * healthy] != 0.0);
+            }
+        }
+    }
+
+    /// A passive coordinate's row — the free pin's, a limp arm's joints' — is the
+    /// composite-rigid-body M's row and Kane's velocity terms.
+    #[test]
+    fn passive_rows_are_the_mass_matrix_rows_and_bias() {
         let est = robot_in(Configuration::OneArmHolding { arm: 0 });
         let robot = &est.robot;
         let m = &robot.model;
         let body = robot.held_object().unwrap().0;
         let mut js =
             AugmentedJacobian::assemble(m, &est.kin, &one_arm_objectives(robot, body)).unwrap();
-        free_pin_row(m, &est.kin, &mut js, FREE_PIN_ROW);
+        let bias = inverse_dynamics(m, &est.kin, &V::zeros(), &[]).tau;
         let mm = mass_matrix(m, &est.kin);
         let c = bias_forces(m, &est.kin);
         let scale = mm.abs().max();
-        for col in 0..m.dofs() {
-            let d = (js.j[(FREE_PIN_ROW, col)] - mm[(OBJECT_COORDINATE, col)]).abs();
-            assert!(d <= 1e-12 * scale, "column {col}: {d}");
+        for (row, coord) in [(FREE_PIN_ROW, OBJECT_COORDINATE), (2, 5), (3, 6)] {
+            passive_row(m, &est.kin, &mut js, row, coord, &bias);
+            for col in 0..m.dofs() {
+                let d = (js.j[(row, col)] - mm[(coord, col)]).abs();
+                assert!(d <= 1e-12 * scale, "row {row}, column {col}: {d}");
+            }
+            let d = (js.bias[row] - c[coord]).abs();
+            assert!(d <= 1e-12 * c.abs().max().max(1e-3), "row {row} bias: {d}");
         }
-        let d = (js.bias[FREE_PIN_ROW] - c[OBJECT_COORDINATE]).abs();
-        assert!(d <= 1e-12 * c.abs().max().max(1e-3), "bias: {d}");
     }
 
     /// Closed chain: the torques, the thrust and the loop's constraint force, solved together

@@ -48,6 +48,11 @@ const NOMINAL_PERIOD: f64 = 1.0 / 30.0;
 /// count or two does not add up to the limit.
 const RVDT_WINDOW: f64 = 3.0;
 
+/// Time constant of each motor's torque fit (s): long enough that the joint rates' noise
+/// (5 mrad/s, ≈ M·7 mrad/s / 0.5 s ≈ 3 mN·m on the torque it implies) averages out, short
+/// enough that a dead amplifier is judged within a second of the arm needing it.
+const MOTOR_WINDOW: f64 = 0.5;
+
 /// The held object's pin angle among the generalized coordinates: after the base (3) and the
 /// four arm joints.
 pub const OBJECT_COORDINATE: usize = 3 + JOINT_COUNT;
@@ -100,6 +105,19 @@ pub struct EstimatorInput<'a> {
     pub new_vision: bool,
     /// Mean wrench the valves made over the previous cycle (base frame: N, N, N·m).
     pub thrust: Wrench,
+    /// Joint torques sent over the previous cycle (N·m), after the limit and the DAC.
+    pub torque: [f64; JOINT_COUNT],
+}
+
+/// One motor's torque fit over [`MOTOR_WINDOW`]: how much of what was sent the joints' motion
+/// shows acting.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MotorFit {
+    /// Share of the sent torque that did not act (1): the residual's projection on the
+    /// command, ∑ρτ / ∑τ². 0 for a healthy motor, 1 for a dead amplifier.
+    pub lost: f64,
+    /// RMS torque sent over the window (N·m): below a few mN·m the share says nothing.
+    pub drive: f64,
 }
 
 /// A change of what the model holds, reported in the cycle it is made.
@@ -146,6 +164,11 @@ pub struct Estimate {
     pub rvdt_residual: [f64; JOINT_COUNT],
     /// Joints whose angle comes from their integrated rate, their RVDT judged stuck.
     pub angle_from_rate: [bool; JOINT_COUNT],
+    /// Each motor's torque fit: the torque sent against the torque the joints' motion implies
+    /// through the model (inverse dynamics at the measured accelerations).
+    pub motor_fit: [MotorFit; JOINT_COUNT],
+    /// Arms judged unable to act (a dead motor): their joints are passive, torques zero.
+    pub limp: [bool; 2],
     /// Kinematics at the estimate.
     pub kin: Kinematics<ARL_CAPACITY>,
     /// [J^L; J^H] at the estimate (it does not depend on the speeds); `None` if the model would
@@ -174,6 +197,8 @@ impl Estimate {
             unmodelled_torque: 0.0,
             rvdt_residual: [0.0; JOINT_COUNT],
             angle_from_rate: [false; JOINT_COUNT],
+            motor_fit: [MotorFit::default(); JOINT_COUNT],
+            limp: [false; 2],
             momentum_rows: None,
         };
         e.refresh();
@@ -361,6 +386,10 @@ pub struct Estimator {
     vision_stamp: Option<Instant>,
     /// Last cycle's joint readings (rad, rad/s), once there has been one.
     last_joints: Option<([f64; JOINT_COUNT], [f64; JOINT_COUNT])>,
+    /// Last cycle's speeds and the configuration they were of, for the motor fit.
+    last_speeds: Option<(V, Configuration)>,
+    /// Per motor, the leaking sums ∑ρτ dt (N²·m²·s) and ∑τ² dt (N²·m²·s).
+    motor_sums: [(f64, f64); JOINT_COUNT],
 }
 
 impl Estimator {
@@ -387,6 +416,8 @@ impl Estimator {
                 unmodelled_torque: 0.0,
                 rvdt_residual: [0.0; JOINT_COUNT],
                 angle_from_rate: [false; JOINT_COUNT],
+                motor_fit: [MotorFit::default(); JOINT_COUNT],
+                limp: [false; 2],
                 kin,
                 momentum_rows: None,
             },
@@ -395,6 +426,8 @@ impl Estimator {
             history_head: 0,
             vision_stamp: None,
             last_joints: None,
+            last_speeds: None,
+            motor_sums: [(0.0, 0.0); JOINT_COUNT],
         })
     }
 
@@ -419,8 +452,57 @@ impl Estimator {
             self.record(input.now);
         }
         self.est.refresh();
+        if self.est.initialized {
+            self.fit_motors(input);
+        }
         let engaged = core::array::from_fn(|g| input.sensors.grippers[g].engaged);
         self.follow_grasp(engaged, tracks)
+    }
+
+    /// Each motor's fit: the torque the model says the joints' motion took, by inverse
+    /// dynamics at the speeds' change over the cycle with the thrust the valves made, against
+    /// the torque sent. A healthy motor's residual ρ = τ_sent − τ_implied is noise; a dead
+    /// amplifier's is the whole command on its own joint (and on no other: in torque, unlike in
+    /// acceleration, the fault does not spread to the joints it is coupled to). Not judged in a
+    /// closed chain: the cut's force, which the tree's recursion does not see, acts on the
+    /// joints too; the sums start over on every change of what is held.
+    fn fit_motors(&mut self, input: &EstimatorInput<'_>) {
+        let e = &mut self.est;
+        let config = e.robot.configuration();
+        let (_, u) = e.state();
+        let last = self.last_speeds.replace((u, config));
+        let closed = matches!(config, Configuration::TwoArmHolding { .. });
+        let Some((u0, _)) = last.filter(|(_, c)| *c == config && !closed && input.dt > 0.0) else {
+            self.motor_sums = [(0.0, 0.0); JOINT_COUNT];
+            e.motor_fit = [MotorFit::default(); JOINT_COUNT];
+            return;
+        };
+        let udot = (u - u0) / input.dt;
+        let load = e.thrust_load(&input.thrust);
+        let implied = dynamics::inverse_dynamics(&e.robot.model, &e.kin, &udot, &[load]).tau;
+        let leak = 1.0 - (input.dt / MOTOR_WINDOW).min(1.0);
+        for j in 0..JOINT_COUNT {
+            let tau = input.torque[j];
+            let rho = tau - implied[3 + j];
+            if !rho.is_finite() || !tau.is_finite() {
+                continue;
+            }
+            let (rt, tt) = &mut self.motor_sums[j];
+            *rt = leak * *rt + rho * tau * input.dt;
+            *tt = leak * *tt + tau * tau * input.dt;
+            e.motor_fit[j] = MotorFit {
+                lost: if *tt > 0.0 { *rt / *tt } else { 0.0 },
+                drive: libm::sqrt(*tt / MOTOR_WINDOW),
+            };
+        }
+    }
+
+    /// FDIR judged a motor of arm `a` dead: the arm's joints are passive from now on (the
+    /// controller sends them nothing and counts them as free in its solve).
+    pub fn disable_arm(&mut self, a: usize) {
+        if let Some(l) = self.est.limp.get_mut(a) {
+            *l = true;
+        }
     }
 
     /// The joints from their RVDT and rate channels, and each pair's consistency: the angle's
@@ -705,6 +787,10 @@ mod tests {
         q: V,
         u: V,
         t: f64,
+        /// Torques held over the step instead of the swing (N·m), as a flight computer's DAC
+        /// holds them; the dead joint's motor gives none of its own.
+        held: Option<[f64; JOINT_COUNT]>,
+        dead: Option<usize>,
     }
 
     impl Truth {
@@ -717,6 +803,8 @@ mod tests {
                 q,
                 u,
                 t: 0.0,
+                held: None,
+                dead: None,
             }
         }
 
@@ -727,7 +815,11 @@ mod tests {
             let mut tau = V::zeros();
             for j in 0..JOINT_COUNT {
                 let swing = 0.2 * libm::sin(0.7 * t + j as f64);
-                tau[3 + j] = 0.1 * swing - 0.3 * (q[3 + j] - start[j]) - 0.1 * u[3 + j];
+                tau[3 + j] = match self.held {
+                    Some(_) if self.dead == Some(j) => 0.0,
+                    Some(h) => h[j],
+                    None => 0.1 * swing - 0.3 * (q[3 + j] - start[j]) - 0.1 * u[3 + j],
+                };
             }
             let f = rotate_by(q[2], &Vector2::new(w.fx, w.fy));
             let load = ExternalLoad {
@@ -843,6 +935,7 @@ mod tests {
                     calibration: &CAL,
                     new_vision: vision.seq != seen,
                     thrust: if flying { told } else { Wrench::ZERO },
+                    torque: [0.0; JOINT_COUNT],
                 };
                 seen = vision.seq;
                 est.step(&input, &tracks);
@@ -947,6 +1040,7 @@ mod tests {
                     calibration: &CAL,
                     new_vision: false,
                     thrust: Wrench::ZERO,
+                    torque: [0.0; JOINT_COUNT],
                 };
                 est.step(&input, &tracks);
                 let e = est.estimate();
@@ -978,6 +1072,107 @@ mod tests {
         // rate's counts are 1e-4 rad/s.
         // Measured: detected 436 ms after sticking, the angle within 1.5 mrad afterwards.
         assert!(after_worst < 3e-3, "angle off by {after_worst}");
+    }
+
+    /// Motors driven hard enough to judge (0.3 N·m swings), held over each 4 ms cycle, with
+    /// white rate noise of 5 mrad/s RMS and the base seen by vision at 30 Hz. Joint 2's
+    /// amplifier dies at 3 s: its fit's lost share climbs through `MotorLostLimit`'s 0.5 within
+    /// 0.6 s and ends near 1; every other motor's stays near 0, before and after (the fault
+    /// does not spread to the joints it is coupled to, as it would in acceleration).
+    #[test]
+    fn a_dead_motor_shows_in_its_own_fit_and_no_other() {
+        let mut truth = Truth::new();
+        let mut est = estimator();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let start = [-0.2, -1.2, 0.2, 1.2];
+        let thrust = Wrench::new(0.3, -0.2, 0.01);
+        let mut vision = VisionPacket::default();
+        let mut sent = [0.0; JOINT_COUNT];
+        let (mut healthy_worst, mut before_worst): (f64, f64) = (0.0, 0.0);
+        let mut least_drive = f64::INFINITY;
+        let mut crossed = None;
+        for k in 0..6000u32 {
+            let t = f64::from(k) * 1e-3;
+            let now = Instant::EPOCH + Duration::from_micros(u64::from(k) * 1000);
+            if k % 33 == 0 {
+                vision = VisionPacket {
+                    seq: vision.seq + 1,
+                    stamp: now,
+                    base: Some(Pose2 {
+                        x: truth.q[0],
+                        y: truth.q[1],
+                        theta: truth.q[2],
+                    }),
+                    objects: [None; 2],
+                };
+            }
+            if k == 3000 {
+                truth.dead = Some(2);
+            }
+            let flying = est.estimate().initialized;
+            if k % 4 == 0 {
+                let mut frame = truth.frame(now);
+                frame.vision = vision;
+                for r in frame.joint_rate_adc.iter_mut() {
+                    let n = 5e-3 * libm::sqrt(3.0) * rnd() / CAL.rate_rad_s_per_count;
+                    *r = r.saturating_add(n as i16);
+                }
+                let input = EstimatorInput {
+                    now,
+                    dt: 0.004,
+                    sensors: &frame,
+                    calibration: &CAL,
+                    new_vision: k % 33 < 4,
+                    thrust: if flying { thrust } else { Wrench::ZERO },
+                    torque: sent,
+                };
+                est.step(&input, &tracks);
+                let fit = est.estimate().motor_fit;
+                if t >= 1.0 {
+                    for j in 0..JOINT_COUNT {
+                        least_drive = least_drive.min(fit[j].drive);
+                        if j != 2 {
+                            healthy_worst = healthy_worst.max(fit[j].lost.abs());
+                        } else if t < 3.0 {
+                            before_worst = before_worst.max(fit[j].lost.abs());
+                        }
+                    }
+                    if crossed.is_none() && fit[2].lost > 0.5 {
+                        crossed = Some(t);
+                    }
+                }
+                sent = core::array::from_fn(|j| {
+                    let (q, u) = (truth.q[3 + j], truth.u[3 + j]);
+                    0.3 * libm::sin(2.0 * t + j as f64) - 1.0 * (q - start[j]) - 0.3 * u
+                });
+                truth.held = Some(sent);
+            }
+            truth.step(1e-3, &if flying { thrust } else { Wrench::ZERO });
+        }
+        let fit = est.estimate().motor_fit;
+        let crossed = crossed.expect("the dead motor's share passed 0.5");
+        std::println!(
+            "crossed at {crossed:.3} s; healthy worst {healthy_worst:.4}, joint 2 before \
+             {before_worst:.4}, least drive {least_drive:.3} N·m, end {fit:?}"
+        );
+        assert!(
+            (3.0..3.6).contains(&crossed),
+            "joint 2 judged at {crossed} s"
+        );
+        assert!(
+            healthy_worst < 0.1,
+            "a healthy motor's share {healthy_worst}"
+        );
+        assert!(before_worst < 0.1, "joint 2's share before {before_worst}");
+        assert!(least_drive > 0.05, "drive {least_drive}");
+        assert!((fit[2].lost - 1.0).abs() < 0.05, "{:?}", fit[2]);
     }
 
     fn puck() -> KnownObject {
@@ -1032,6 +1227,7 @@ mod tests {
                 calibration: &CAL,
                 new_vision: k == 0,
                 thrust: Wrench::ZERO,
+                torque: [0.0; JOINT_COUNT],
             };
             (e.step(&input, &tracks), e.estimate().robot.configuration())
         };
@@ -1115,6 +1311,7 @@ mod tests {
                 calibration: &CAL,
                 new_vision: k == 0,
                 thrust: Wrench::new(0.5, 0.0, 0.0),
+                torque: [0.0; JOINT_COUNT],
             }
         }
         for k in 0..50 {

@@ -410,6 +410,12 @@ events! {
     ThrusterWeak = 20, "thruster_weak", Error, 1000 ms,
         "jet {thruster} gives {efficiency} of its thrust; the allocation now counts it so",
         { thruster: u8, efficiency: f32 };
+    // 21 is downlink_overflow's, on the ground branch.
+    /// A joint's motor gives no torque (a dead amplifier): the share of its command that did not
+    /// act (1); its arm is limp from now on and the other arm goes on.
+    MotorDead = 22, "motor_dead", Error, 1000 ms,
+        "joint {joint}'s motor gives no torque ({lost} of its command lost); arm {arm} is limp",
+        { joint: u8, arm: u8, lost: f32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -663,7 +669,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 21] {
+    fn every_event() -> [EventArgs; 22] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -723,13 +729,21 @@ mod tests {
                 thruster: 7,
                 efficiency: 0.5,
             },
+            MotorDead {
+                joint: 3,
+                arm: 1,
+                lost: 0.97,
+            },
         ]
     }
 
     #[test]
     fn dictionary_is_consistent() {
+        // Ids run on from 0 in table order, but for those another branch holds.
+        const RESERVED: &[u8] = &[21];
+        let mut want = (0u8..).filter(|i| !RESERVED.contains(i));
         for (n, id) in EventId::ALL.iter().enumerate() {
-            assert_eq!(*id as usize, n);
+            assert_eq!(Some(*id as u8), want.next(), "{id:?}");
             assert_eq!(EventId::from_u8(*id as u8), Some(*id));
             let s = id.spec();
             assert_eq!((s.id, SPECS[n].id), (*id, *id));
@@ -765,6 +779,7 @@ mod tests {
             assert_eq!(named, s.args.len(), "{}: {}", s.name, s.format);
         }
         assert_eq!(EventId::from_u8(200), None);
+        assert_eq!(EventId::from_u8(21), None, "reserved");
         assert_eq!(EventId::from_name("explosion"), None);
         assert_eq!(every_event().len(), EventId::ALL.len());
         for (e, id) in every_event().iter().zip(EventId::ALL) {

@@ -18,11 +18,14 @@
 //!    latest fast cycle.
 //!
 //! Mode rules applied here: Safe writes [`ActuatorFrame::SAFE`] contents (valves shut, zero
-//! torque, grippers retracted); modes without thrust shut the valves; Idle and up power the arms.
+//! torque, grippers retracted); modes without thrust shut the valves; Idle and up power the arms,
+//! but for an arm FDIR disabled for a dead motor, whose motors get zero from the slow cycle that
+//! isolates it on (the other arm goes on; a two-arm carry cannot, and goes Safe).
 
 use crate::cmd::{
     Accepted, Command, CommandDecoder, ObjectMove, PACKET_LEN, Reject, Rejection, Response,
 };
+use crate::estimator::MotorFit;
 use crate::events::{EventArgs, EventLog, Sequence};
 use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
 use crate::grippers::{GripperInputs, GripperManager};
@@ -78,6 +81,9 @@ pub struct EstimatorStatus {
     pub rvdt_residual: [f64; JOINT_COUNT],
     /// Force and torque nobody commanded (N, N, N·m; table frame): the jet-health fit's input.
     pub unmodelled_wrench: [f64; 3],
+    /// Each motor's torque sent against the torque its joint's motion took: the dead-motor
+    /// monitor's input.
+    pub motor_fit: [MotorFit; JOINT_COUNT],
 }
 
 /// What the controller may read in the fast and medium groups.
@@ -101,6 +107,9 @@ pub struct FastContext<'a> {
     pub new_vision: bool,
     /// Mean base wrench (base frame) the valves made over the previous cycle.
     pub last_thrust: Wrench,
+    /// Joint torques sent over the previous cycle (N·m): after the limit and the DAC, zero
+    /// where the mode or a disabled arm left the motor off.
+    pub last_torque: [f64; JOINT_COUNT],
 }
 
 /// Arm commands from one fast cycle.
@@ -146,7 +155,7 @@ pub trait Controller {
     fn on_transition(&mut self, _t: &Transition, _ctx: &FastContext<'_>) {}
     /// A ground command for the controller.
     fn on_command(&mut self, _c: &ControllerCommand, _ctx: &FastContext<'_>) {}
-    /// FDIR isolated a failed sensor: carry on without it.
+    /// FDIR isolated a failed sensor or actuator: carry on without it.
     fn on_isolation(&mut self, _i: &Isolation, _ctx: &FastContext<'_>) {}
 }
 
@@ -155,6 +164,12 @@ pub trait Controller {
 pub enum Isolation {
     /// This joint's RVDT is stuck: its angle is to come from its rate.
     RvdtStuck {
+        /// Joint index.
+        joint: u8,
+    },
+    /// This joint's motor gives no torque: its arm is to go limp and leave its task to the
+    /// other.
+    MotorDead {
         /// Joint index.
         joint: u8,
     },
@@ -240,6 +255,8 @@ struct Inputs {
     new_vision: bool,
     /// Mean wrench of the current fast cycle's valve schedule (base frame).
     thrust: Wrench,
+    /// Joint torques of the current fast cycle's DAC counts (N·m).
+    torque: [f64; JOINT_COUNT],
 }
 
 impl Inputs {
@@ -254,6 +271,7 @@ impl Inputs {
             params: &self.params,
             new_vision: self.new_vision,
             last_thrust: self.thrust,
+            last_torque: self.torque,
         }
     }
 }
@@ -292,6 +310,8 @@ pub struct FlightSoftware<C: Controller> {
     slips_seen: u64,
     valve_slots: u64,
     uplink_dropped: u32,
+    /// Arms FDIR disabled for a dead motor (bit per arm): their motors get zero.
+    disabled_arms: u8,
 }
 
 /// The valve timing the parameters describe, in base ticks.
@@ -340,6 +360,7 @@ impl<C: Controller> FlightSoftware<C> {
                 fault_latched: false,
                 rvdt_stuck: None,
                 thruster_weak: None,
+                motor_dead: None,
             },
             controller,
             uplink: heapless::Deque::new(),
@@ -359,10 +380,12 @@ impl<C: Controller> FlightSoftware<C> {
                 params,
                 new_vision: false,
                 thrust: Wrench::ZERO,
+                torque: [0.0; JOINT_COUNT],
             },
             slips_seen: 0,
             valve_slots: 0,
             uplink_dropped: 0,
+            disabled_arms: 0,
         })
     }
 
@@ -415,6 +438,11 @@ impl<C: Controller> FlightSoftware<C> {
     /// The latest FDIR verdict.
     pub fn fdir_verdict(&self) -> &Verdict {
         &self.verdict
+    }
+
+    /// Arms disabled for a dead motor (bit per arm: joints 0, 1 are arm 0's).
+    pub fn disabled_arms(&self) -> u8 {
+        self.disabled_arms
     }
 
     /// The valve schedule of the current fast cycle.
@@ -588,12 +616,14 @@ impl<C: Controller> FlightSoftware<C> {
         let limit = self.io.params.get(ParamId::TorqueLimit);
         for j in 0..JOINT_COUNT {
             let t = arms.torque[j];
-            let t = if mode.arms_powered() && t.is_finite() {
+            let on = mode.arms_powered() && self.disabled_arms & (1 << (j / 2)) == 0;
+            let t = if on && t.is_finite() {
                 t.clamp(-limit, limit)
             } else {
                 0.0
             };
             self.frame.motor_dac[j] = self.io.calibration.dac_counts(j, t);
+            self.io.torque[j] = self.io.calibration.torque(j, self.frame.motor_dac[j]);
         }
         let grippers = self.grippers.step(&GripperInputs {
             mode,
@@ -659,7 +689,9 @@ impl<C: Controller> FlightSoftware<C> {
             grippers_engaged: engaged,
             target_tracked: self.status.target_tracked && vision_fresh,
             fault_latched: self.fault_latched,
-            safe_requested: self.verdict.response == FdirResponse::Safe,
+            // A closed-chain carry needs both arms: with one disabled there is no going on.
+            safe_requested: self.verdict.response == FdirResponse::Safe
+                || (self.disabled_arms != 0 && self.modes.mode() == Mode::TwoArmCarry),
             slew_complete: self.status.slew_complete,
             release_complete: self.status.release_complete,
         }
@@ -703,6 +735,7 @@ impl<C: Controller> FlightSoftware<C> {
             rvdt_residual: self.status.rvdt_residual,
             sensor_age: now.seconds_since(self.io.sensors.stamp),
             jet_suspect: self.jets.suspect(),
+            motor_fit: self.status.motor_fit,
         };
         self.slips_seen = slips;
         self.verdict = self
@@ -718,6 +751,14 @@ impl<C: Controller> FlightSoftware<C> {
         }
         if let Some((jet, efficiency)) = self.verdict.thruster_weak {
             self.derate(usize::from(jet), efficiency);
+        }
+        if let Some(joint) = self.verdict.motor_dead {
+            self.disabled_arms |= 1 << (joint / 2);
+            let ctx = self
+                .io
+                .context(now, self.sched.next_tick(), self.modes.mode());
+            self.controller
+                .on_isolation(&Isolation::MotorDead { joint }, &ctx);
         }
         let facts = self.facts(now);
         if let Some(t) = self.modes.step(&facts) {
@@ -883,6 +924,7 @@ impl<C: Controller> FlightSoftware<C> {
                     fault_latched: false,
                     rvdt_stuck: None,
                     thruster_weak: None,
+                    motor_dead: None,
                 };
             }
             Command::ResetStats {} => self.sched.reset_stats(),
@@ -967,6 +1009,57 @@ mod tests {
             let _ = out.push_back(f);
         }
         out.iter().copied().collect()
+    }
+
+    /// A motor fit that shows joint 1's torque not acting: after the monitor's three slow
+    /// samples the motor is evented dead and arm 0 (joints 0 and 1) is sent nothing from then
+    /// on, in every powered mode, while arm 1 keeps its torques and the mode stays; a ground
+    /// clear of the faults does not power the arm again.
+    #[test]
+    fn a_dead_motor_disables_its_arm_and_the_other_goes_on() {
+        let mut sick = healthy();
+        sick.status.motor_fit[1] = MotorFit {
+            lost: 0.9,
+            drive: 0.2,
+        };
+        let mut fsw = FlightSoftware::new(config(), sick).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
+        let keep = encode(
+            2,
+            &Command::SetMode {
+                mode: Mode::StationKeep,
+            },
+        );
+        // Idle at tick 150 (slow cycle 200), station keeping at 250 (slow cycle 300).
+        let frames = run(&mut fsw, &mut clock, 0, 250, &[(150, idle)]);
+        assert_eq!(fsw.mode(), Mode::Idle);
+        assert_eq!(
+            fsw.disabled_arms(),
+            0b01,
+            "three samples of the fit: 0, 100, 200"
+        );
+        assert_eq!(frames.last().unwrap().motor_dac, [0, 0, 2000, 0]);
+        let dead: heapless::Vec<_, 64> = core::iter::from_fn(|| fsw.events_mut().pop())
+            .filter(|e| e.id() == EventId::MotorDead)
+            .collect();
+        assert_eq!(dead.len(), 1);
+        assert_eq!(
+            dead[0].args,
+            EventArgs::MotorDead {
+                joint: 1,
+                arm: 0,
+                lost: 0.9
+            }
+        );
+        assert_eq!(dead[0].time, Instant::from_nanos(200_000_000));
+        let clear = encode(3, &Command::ClearFaults {});
+        let frames = run(&mut fsw, &mut clock, 250, 500, &[(250, keep), (350, clear)]);
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        for f in &frames {
+            assert_eq!(f.motor_dac, [0, 0, 2000, 0]);
+        }
+        assert_eq!(fsw.disabled_arms(), 0b01);
     }
 
     /// Sensor frames that stop coming: the actuators off from the first tick the frame is older

@@ -23,10 +23,12 @@
 //! | RVDT stuck | a joint's angle off its integrated rate by `> RvdtResidualLimit`; isolated to the joint furthest off | degrade: that joint's angle from its rate |
 //! | link loss | the sensor frame is older than `LinkTimeout` (frames missing or stale) | Safe |
 //! | thruster weak | the jet that best explains the acceleration residual ([`crate::jets`]) gives `< ThrusterWeakEfficiency` of its thrust but `≥ ThrusterDeadEfficiency`; isolated to that jet | degrade: the allocation counts the jet at its efficiency |
+//! | motor dead | of the motors sent `≥ MotorDriveMin` RMS over the fit's window, the one whose torque least acted lost `> MotorLostLimit` of it ([`MotorFit`]); isolated to that joint | degrade: its arm limp, the other arm on its task (a two-arm carry: Safe) |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
 
+use crate::estimator::MotorFit;
 use crate::events::{EventArgs, EventId, EventLog};
 use crate::hw::JOINT_COUNT;
 use crate::jets::JetSuspect;
@@ -158,10 +160,12 @@ pub enum MonitorId {
     LinkLoss = 9,
     /// A jet giving part of its thrust.
     ThrusterWeak = 10,
+    /// A motor giving no torque (a dead amplifier).
+    MotorDead = 11,
 }
 
 /// Number of monitors.
-pub const MONITOR_COUNT: usize = 11;
+pub const MONITOR_COUNT: usize = 12;
 
 impl MonitorId {
     /// Every monitor, in index order.
@@ -177,6 +181,7 @@ impl MonitorId {
         MonitorId::RvdtStuck,
         MonitorId::LinkLoss,
         MonitorId::ThrusterWeak,
+        MonitorId::MotorDead,
     ];
 
     /// The monitor for its index.
@@ -202,6 +207,7 @@ impl MonitorId {
             MonitorId::RvdtStuck => "rvdt_stuck",
             MonitorId::LinkLoss => "link_loss",
             MonitorId::ThrusterWeak => "thruster_weak",
+            MonitorId::MotorDead => "motor_dead",
         }
     }
 
@@ -219,6 +225,7 @@ impl MonitorId {
             MonitorId::RvdtStuck => EventId::RvdtStuck,
             MonitorId::LinkLoss => EventId::LinkLoss,
             MonitorId::ThrusterWeak => EventId::ThrusterWeak,
+            MonitorId::MotorDead => EventId::MotorDead,
         }
     }
 
@@ -255,8 +262,9 @@ impl FdirConfig {
     /// saturation 5 (0.5 s), estimator 3, gas 10 (1 s, latched), thruster anomaly 5 (latched),
     /// slips 3 (latched), battery 3 (latched: a brown-out is not trusted to recover by itself),
     /// RVDT 2 (latched: the joint stays on its rate until the ground clears it), link loss 1
-    /// (latched), thruster weak 3 (latched: the jet stays derated until the ground clears it);
-    /// the other degrade monitors clear after 5 good samples.
+    /// (latched), thruster weak 3 (latched: the jet stays derated until the ground clears it),
+    /// motor dead 3 (latched: the arm stays limp); the other degrade monitors clear after 5 good
+    /// samples.
     pub const fn with_joint_limits(joint_limits: [(f64, f64); JOINT_COUNT]) -> Self {
         Self {
             joint_limits,
@@ -271,6 +279,7 @@ impl FdirConfig {
                 (3, 0),
                 (2, 0),
                 (1, 0),
+                (3, 0),
                 (3, 0),
             ],
         }
@@ -306,6 +315,8 @@ pub struct FdirInputs {
     pub sensor_age: f64,
     /// The jet that best explains the acceleration residual, if one does.
     pub jet_suspect: Option<JetSuspect>,
+    /// Each motor's torque sent against the torque its joint's motion took, from the estimator.
+    pub motor_fit: [MotorFit; JOINT_COUNT],
 }
 
 /// The outcome of one FDIR sample.
@@ -321,6 +332,8 @@ pub struct Verdict {
     pub rvdt_stuck: Option<u8>,
     /// A jet judged weak on this sample and its efficiency (1) (isolation, reported once).
     pub thruster_weak: Option<(u8, f64)>,
+    /// A joint whose motor was judged dead on this sample (isolation, reported once).
+    pub motor_dead: Option<u8>,
 }
 
 impl Verdict {
@@ -461,6 +474,18 @@ impl Fdir {
                     efficiency: weak.map_or(1.0, |s| s.efficiency) as f32,
                 },
             ),
+            {
+                let (joint, lost) =
+                    least_acting(&x.motor_fit, p.get(ParamId::MotorDriveMin)).unwrap_or((0, 0.0));
+                (
+                    bad(lost, p.get(ParamId::MotorLostLimit)),
+                    EventArgs::MotorDead {
+                        joint,
+                        arm: joint / 2,
+                        lost: lost as f32,
+                    },
+                )
+            },
         ]
     }
 
@@ -478,6 +503,7 @@ impl Fdir {
         let mut fault_latched = false;
         let mut rvdt_stuck = None;
         let mut thruster_weak = None;
+        let mut motor_dead = None;
         for (i, id) in MonitorId::ALL.iter().enumerate() {
             let (violated, event) = v[i];
             let m = &mut self.monitors[i];
@@ -490,6 +516,7 @@ impl Fdir {
                             let eta = x.jet_suspect.map_or(1.0, |s| s.efficiency);
                             thruster_weak = Some((thruster, eta));
                         }
+                        EventArgs::MotorDead { joint, .. } => motor_dead = Some(joint),
                         _ => {}
                     }
                     events.emit(x.now, event);
@@ -513,8 +540,30 @@ impl Fdir {
             fault_latched,
             rvdt_stuck,
             thruster_weak,
+            motor_dead,
         }
     }
+}
+
+/// Of the motors sent at least `drive_min` RMS (N·m), the one whose torque least acted: the
+/// largest lost share (a non-finite one counts as the largest; the first of equals), and that
+/// share. `None` if no motor was driven enough to judge.
+fn least_acting(fits: &[MotorFit; JOINT_COUNT], drive_min: f64) -> Option<(u8, f64)> {
+    let mut worst: Option<(u8, f64)> = None;
+    for (j, f) in fits.iter().enumerate() {
+        // `!(a < b)` rather than `a >= b`: a non-finite drive is judged, not passed over.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let driven = !(f.drive < drive_min);
+        if !driven {
+            continue;
+        }
+        match worst {
+            Some((_, w)) if !w.is_finite() => break,
+            Some((_, w)) if f.lost.is_finite() && f.lost <= w => {}
+            _ => worst = Some((j as u8, f.lost)),
+        }
+    }
+    worst
 }
 
 /// The joint whose residual is largest in magnitude, and that residual (a non-finite one
@@ -551,6 +600,10 @@ mod tests {
             rvdt_residual: [0.001, -0.002, 0.0, 0.001],
             sensor_age: 0.0,
             jet_suspect: None,
+            motor_fit: [MotorFit {
+                lost: 0.02,
+                drive: 0.1,
+            }; JOINT_COUNT],
         }
     }
 
@@ -619,6 +672,7 @@ mod tests {
             (MonitorId::ThrusterWeak, |x| {
                 x.jet_suspect = Some(weak_jet(3, 0.5))
             }),
+            (MonitorId::MotorDead, |x| x.motor_fit[3].lost = 0.9),
         ];
         for (id, inject) in faults {
             let mut f = fdir();
@@ -642,6 +696,8 @@ mod tests {
                     isolated.then_some((3, 0.5)),
                     "{id:?} sample {k}"
                 );
+                let isolated = id == MonitorId::MotorDead && k == persistence;
+                assert_eq!(v.motor_dead, isolated.then_some(3), "{id:?} sample {k}");
             }
             let e = ev.pop().unwrap();
             assert_eq!(e.id(), id.event());
@@ -675,6 +731,16 @@ mod tests {
                     EventArgs::ThrusterWeak {
                         thruster: 3,
                         efficiency: 0.5
+                    }
+                );
+            }
+            if id == MonitorId::MotorDead {
+                assert_eq!(
+                    e.args,
+                    EventArgs::MotorDead {
+                        joint: 3,
+                        arm: 1,
+                        lost: 0.9
                     }
                 );
             }
@@ -751,6 +817,82 @@ mod tests {
         );
     }
 
+    /// The lost-share limit itself is good, just past it is not; a motor driven just under the
+    /// drive floor is not judged at all, one at the floor is; the event names the joint that
+    /// lost most, and its arm.
+    #[test]
+    fn motor_dead_at_its_thresholds_names_the_joint_and_arm() {
+        let p = Params::new();
+        let (limit, floor) = (
+            p.get(ParamId::MotorLostLimit),
+            p.get(ParamId::MotorDriveMin),
+        );
+        let judged = |fits: [(f64, f64); JOINT_COUNT]| {
+            let mut x = nominal();
+            x.motor_fit = fits.map(|(lost, drive)| MotorFit { lost, drive });
+            fdir().violations(&x, &p)[MonitorId::MotorDead as usize]
+        };
+        let ok = (0.0, 0.1);
+        assert!(!judged([ok, (limit, 0.1), ok, ok]).0);
+        let v = judged([ok, (limit + 1e-6, 0.1), ok, ok]);
+        assert!(v.0);
+        assert_eq!(
+            v.1,
+            EventArgs::MotorDead {
+                joint: 1,
+                arm: 0,
+                lost: (limit + 1e-6) as f32
+            }
+        );
+        assert!(!judged([ok, ok, (1.0, floor - 1e-6), ok]).0);
+        let v = judged([ok, ok, (1.0, floor), ok]);
+        assert!(v.0);
+        assert_eq!(
+            v.1,
+            EventArgs::MotorDead {
+                joint: 2,
+                arm: 1,
+                lost: 1.0
+            }
+        );
+        // The undriven joint's share, however large, does not name it.
+        let v = judged([(5.0, 0.0), (0.6, 0.1), ok, (0.9, 0.05)]);
+        assert_eq!(
+            v.1,
+            EventArgs::MotorDead {
+                joint: 3,
+                arm: 1,
+                lost: 0.9
+            }
+        );
+        assert!(!judged([(5.0, 0.0), ok, ok, ok]).0);
+        // A negative share (the joint moved more than sent) is no dead motor.
+        assert!(!judged([(-3.0, 0.5), ok, ok, ok]).0);
+    }
+
+    /// Of two motors that lost as much, the first is named; a non-finite share is named.
+    #[test]
+    fn motor_isolation_names_the_first_of_equals() {
+        let fit = |lost, drive| MotorFit { lost, drive };
+        let f = [fit(0.1, 1.0), fit(0.8, 1.0), fit(0.8, 1.0), fit(0.2, 1.0)];
+        assert_eq!(least_acting(&f, 0.02), Some((1, 0.8)));
+        let f = [
+            fit(0.1, 1.0),
+            fit(f64::NAN, 1.0),
+            fit(0.9, 1.0),
+            fit(0.2, 1.0),
+        ];
+        assert_eq!(least_acting(&f, 0.02).map(|w| w.0), Some(1));
+        let f = [
+            fit(0.1, 1.0),
+            fit(0.3, f64::NAN),
+            fit(0.2, 1.0),
+            fit(0.0, 0.0),
+        ];
+        assert_eq!(least_acting(&f, 0.02), Some((1, 0.3)));
+        assert_eq!(least_acting(&[fit(1.0, 0.01); JOINT_COUNT], 0.02), None);
+    }
+
     /// The brown-out limit itself is good; a millivolt below it is not.
     #[test]
     fn battery_low_at_its_threshold() {
@@ -773,9 +915,10 @@ mod tests {
         x.accel_observed = Some([f64::NAN, 0.0]);
         x.battery_voltage = f64::NAN;
         x.rvdt_residual[1] = f64::NAN;
+        x.motor_fit[2].lost = f64::NAN;
         let v = fdir().violations(&x, &Params::new());
         // Vision loss is judged on time stamps, not values.
-        for m in [0, 1, 2, 4, 5, 7, 8] {
+        for m in [0, 1, 2, 4, 5, 7, 8, 11] {
             assert!(v[m].0, "{m}: {v:?}");
         }
         assert_eq!(v[1].1, EventArgs::TorqueSaturation { joint: 3 });
@@ -948,6 +1091,7 @@ mod tests {
             "rvdt_stuck",
             "link_loss",
             "thruster_weak",
+            "motor_dead",
         ];
         for (i, m) in MonitorId::ALL.iter().enumerate() {
             assert_eq!(MonitorId::from_u8(i as u8), Some(*m));

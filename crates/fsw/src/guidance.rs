@@ -363,6 +363,21 @@ impl Guidance {
         }
     }
 
+    /// An arm disabled for a dead motor ([`Estimate::limp`]): in a Capture that holds nothing
+    /// yet, its cup goes to the other arm, the cups re-paired and the base's approach re-planned
+    /// from the tips' held places.
+    pub fn on_arm_disabled(&mut self, now: Instant, est: &Estimate, tracks: &Tracks) {
+        if let Phase::Capture(mut plan) = self.phase
+            && !plan.holding
+        {
+            plan.cups = self.capture_pairing(est, tracks, &plan.held);
+            plan.reach = [None; 2];
+            self.plan_approach(&mut plan, now, est, tracks);
+            self.follow_capture(&mut plan, now, est, tracks);
+            self.phase = Phase::Capture(plan);
+        }
+    }
+
     /// A new station point: held from now on where the mode holds the base there.
     pub fn set_station_point(&mut self, p: Pose2, now: Instant, est: &Estimate) {
         self.station = p;
@@ -417,7 +432,7 @@ impl Guidance {
         };
         let mut bits = 0;
         for a in 0..2 {
-            if plan.reach[a].is_none() {
+            if plan.reach[a].is_none() || est.limp[a] {
                 continue;
             }
             let Some(cup) = self.cup_motion(&plan, a, tracks) else {
@@ -538,7 +553,9 @@ impl Guidance {
 
     /// The cup each tip takes in Capture. Two cups: the pairing whose cup-to-cup line points
     /// the way the held tips' line does, so that one translation of the base brings both tips
-    /// onto their cups. One cup: the tip held nearer to it; the other stays held.
+    /// onto their cups. One cup: the tip held nearer to it; the other stays held. A limp arm
+    /// takes none: the other takes the one cup, or of two the nearer (and the object hangs on
+    /// its pin).
     fn capture_pairing(
         &self,
         est: &Estimate,
@@ -548,11 +565,28 @@ impl Guidance {
         let (Some(object), Some(track)) = (self.cfg.object, tracks[0]) else {
             return [None; 2];
         };
+        let held_at =
+            |a: usize| Vector2::new(est.pose[0], est.pose[1]) + rotate_by(est.pose[2], &held[a]);
+        if let Some(healthy) = match est.limp {
+            [false, false] => None,
+            [true, false] => Some(1),
+            [false, true] => Some(0),
+            [true, true] => return [None; 2],
+        } {
+            let cups = object.cups.clamp(1, 2);
+            let near = (0..cups)
+                .min_by(|&c, &d| {
+                    let dist =
+                        |c: usize| (track.point(&object.params.cups[c]) - held_at(healthy)).norm();
+                    dist(c).total_cmp(&dist(d))
+                })
+                .unwrap_or(0);
+            let mut out = [None; 2];
+            out[healthy] = Some(near);
+            return out;
+        }
         if object.cups < 2 {
             let cup = track.point(&object.params.cups[0]);
-            let held_at = |a: usize| {
-                Vector2::new(est.pose[0], est.pose[1]) + rotate_by(est.pose[2], &held[a])
-            };
             return if (cup - held_at(1)).norm() < (cup - held_at(0)).norm() {
                 [None, Some(0)]
             } else {

@@ -98,6 +98,12 @@ params! {
     /// Efficiency below which a jet is not weak but dead (a valve stuck shut): left to the
     /// thruster-anomaly monitor and Safe (1).
     ThrusterDeadEfficiency = 23, "1", 0.25, 0.0, 1.0;
+    /// Share of a motor's torque, fitted over the estimator's 0.5 s window, that may fail to act
+    /// before its amplifier is judged dead and its arm disabled (1).
+    MotorLostLimit = 24, "1", 0.5, 0.0, 1.0;
+    /// RMS torque a motor must have been sent over that window for its fit to be judged
+    /// (N·m): below it the joints' noise decides the share.
+    MotorDriveMin = 25, "N*m", 0.02, 0.0, 2.0;
 }
 
 /// Number of parameters.
