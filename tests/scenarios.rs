@@ -173,59 +173,86 @@ fn thruster_weak_is_isolated_and_the_slew_goes_on() {
     }
 }
 
-/// The dead motor is named — joint 3, arm 1 — once, on every seed; from the isolation on arm 1's
-/// motors are sent nothing, and the puck ends on arm 0's pin.
+/// Flies `run` with the motor of `joint` dead and checks the answer: that motor named once,
+/// with most of its command lost; from the isolation on its arm's motors are sent nothing; the
+/// puck ends on the other arm's pin; every criterion of the file passes.
+fn dead_motor_answered(mut run: Run, seed: u64, joint: u8) {
+    let (limp, healthy) = (usize::from(joint / 2), usize::from(1 - joint / 2));
+    let mut isolated_at = None;
+    let mut sent_after = 0i16;
+    while !run.done() {
+        run.step();
+        let t = run.sim.time().as_secs_f64();
+        let fsw = run.sim.local().expect("in process");
+        if isolated_at.is_none() && fsw.disabled_arms() != 0 {
+            isolated_at = Some(t);
+        }
+        // From the next fast cycle the DAC counts are through.
+        if isolated_at.is_some_and(|t0| t > t0 + 0.01) {
+            let dac = run.sim.actuators().motor_dac;
+            sent_after = sent_after
+                .max(dac[2 * limp].abs())
+                .max(dac[2 * limp + 1].abs());
+        }
+    }
+    let fsw = run.sim.local().expect("in process");
+    assert_eq!(fsw.disabled_arms(), 1 << limp, "seed {seed}");
+    let est = fsw.controller().estimate();
+    assert!(est.limp[limp] && !est.limp[healthy], "seed {seed}");
+    assert_eq!(
+        est.robot.configuration(),
+        dynamics::Configuration::OneArmHolding { arm: healthy },
+        "seed {seed}"
+    );
+    assert_eq!(sent_after, 0, "seed {seed}: torque after {isolated_at:?}");
+    let dead: Vec<_> = run
+        .events
+        .iter()
+        .filter_map(|e| match e.args {
+            fsw::events::EventArgs::MotorDead { joint, arm, lost } => Some((e.t, joint, arm, lost)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(dead.len(), 1, "seed {seed}: {dead:?}");
+    let (t, named, arm, lost) = dead[0];
+    assert_eq!((named, arm), (joint, joint / 2), "seed {seed}: at {t} s");
+    assert!(
+        lost > 0.5 && lost < 1.5,
+        "seed {seed}: lost {lost} at {t} s"
+    );
+    let report = run.report(false);
+    print_outcomes(&report, seed);
+    assert_passes(&report, seed);
+}
+
+/// Arm 1's elbow dies (the arm not doing the task): joint 3 named, arm 1 limp, arm 0 catches.
 #[test]
 fn motor_dead_is_isolated_and_the_other_arm_catches() {
     for seed in SEEDS {
-        let mut run = build("motor-dead", seed);
-        let mut isolated_at = None;
-        let mut sent_after = 0.0f64;
-        while !run.done() {
-            run.step();
-            let t = run.sim.time().as_secs_f64();
-            let fsw = run.sim.local().expect("in process");
-            if isolated_at.is_none() && fsw.disabled_arms() != 0 {
-                isolated_at = Some(t);
-            }
-            // A fast cycle after the isolation the DAC counts are through.
-            if isolated_at.is_some_and(|t0| t > t0 + 0.01) {
-                let dac = run.sim.actuators().motor_dac;
-                sent_after = sent_after.max(f64::from(dac[2].abs().max(dac[3].abs())));
-            }
-        }
-        let fsw = run.sim.local().expect("in process");
-        assert_eq!(fsw.disabled_arms(), 0b10, "seed {seed}");
-        assert_eq!(fsw.controller().estimate().limp, [false, true]);
-        assert_eq!(
-            fsw.controller().estimate().robot.configuration(),
-            dynamics::Configuration::OneArmHolding { arm: 0 },
-            "seed {seed}"
-        );
-        assert_eq!(
-            sent_after, 0.0,
-            "seed {seed}: arm 1 sent torque after {isolated_at:?}"
-        );
-        let dead: Vec<_> = run
-            .events
-            .iter()
-            .filter_map(|e| match e.args {
-                fsw::events::EventArgs::MotorDead { joint, arm, lost } => {
-                    Some((e.t, joint, arm, lost))
-                }
-                _ => None,
-            })
-            .collect();
-        assert_eq!(dead.len(), 1, "seed {seed}: {dead:?}");
-        let (t, joint, arm, lost) = dead[0];
-        assert_eq!((joint, arm), (3, 1), "seed {seed}: at {t} s");
-        assert!(
-            lost > 0.5 && lost < 1.5,
-            "seed {seed}: lost {lost} at {t} s"
-        );
-        let report = run.report(false);
-        print_outcomes(&report, seed);
-        assert_passes(&report, seed);
+        dead_motor_answered(build("motor-dead", seed), seed, 3);
+    }
+}
+
+/// The same file with arm 0's elbow dead instead (the arm that would have caught the puck):
+/// Capture gives the cup to arm 1, which reaches further and seats later (13.34–13.41 s over
+/// seeds 1–2 against the file's 13 s, so the variant's deadline is 14 s).
+#[test]
+fn motor_dead_on_the_catching_arm_moves_the_catch_to_the_other() {
+    let text = BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "motor-dead")
+        .expect("shipped")
+        .1
+        .replace("joint = 3 }", "joint = 1 }")
+        .replace("by = 13.0", "by = 14.0");
+    for seed in SEEDS {
+        let file = ScenarioFile::from_toml_str(&text, "motor-dead-arm0.toml").expect("parses");
+        let opts = RunOptions {
+            seed,
+            duration: None,
+        };
+        let run = Run::new(file, &spec(), &opts).expect("builds");
+        dead_motor_answered(run, seed, 1);
     }
 }
 

@@ -1052,7 +1052,8 @@ mod tests {
                 lost: 0.9
             }
         );
-        assert_eq!(dead[0].time, Instant::from_nanos(200_000_000));
+        // The slow group is released 2 ms into its period.
+        assert_eq!(dead[0].time, Instant::from_nanos(202_000_000));
         let clear = encode(3, &Command::ClearFaults {});
         let frames = run(&mut fsw, &mut clock, 250, 500, &[(250, keep), (350, clear)]);
         assert_eq!(fsw.mode(), Mode::StationKeep);
