@@ -280,7 +280,7 @@ fn tips(est: &Estimate, refs: &References, thrust: &Wrench, p: &Params) -> ArmOu
     };
     // (row, coordinate) of each passive equation: the held object's pin, a limp arm's joints
     // in place of its tip's rows.
-    let mut passive = [(0, 0); 3];
+    let mut passive = [(0, 0); 5];
     let mut n = 0;
     if held.is_some() {
         passive[n] = (FREE_PIN_ROW, OBJECT_COORDINATE);

@@ -689,9 +689,8 @@ impl<C: Controller> FlightSoftware<C> {
             grippers_engaged: engaged,
             target_tracked: self.status.target_tracked && vision_fresh,
             fault_latched: self.fault_latched,
-            // A closed-chain carry needs both arms: with one disabled there is no going on.
             safe_requested: self.verdict.response == FdirResponse::Safe
-                || (self.disabled_arms != 0 && self.modes.mode() == Mode::TwoArmCarry),
+                || arms_short(self.modes.mode(), self.disabled_arms),
             slew_complete: self.status.slew_complete,
             release_complete: self.status.release_complete,
         }
@@ -933,6 +932,16 @@ impl<C: Controller> FlightSoftware<C> {
     }
 }
 
+/// Whether `mode` cannot go on with the arms `disabled` leaves (bit per arm): a closed-chain
+/// carry needs both; Capture and EndpointTrack need one. Station keeping and slewing need none.
+fn arms_short(mode: Mode, disabled: u8) -> bool {
+    match mode {
+        Mode::TwoArmCarry => disabled & 0b11 != 0,
+        Mode::Capture | Mode::EndpointTrack => disabled & 0b11 == 0b11,
+        _ => false,
+    }
+}
+
 /// Representative calibration for tests and bring-up: 12-bit-ish scales (assumed values).
 pub const TEST_CALIBRATION: Calibration = Calibration {
     angle_rad_per_count: 1e-4,
@@ -1009,6 +1018,26 @@ mod tests {
             let _ = out.push_back(f);
         }
         out.iter().copied().collect()
+    }
+
+    /// The modes that cannot go on with the arms left: every mode and arm mask.
+    #[test]
+    fn the_modes_short_of_arms() {
+        for mode in Mode::ALL {
+            assert!(!arms_short(mode, 0), "{mode}");
+            for one in [0b01, 0b10] {
+                assert_eq!(
+                    arms_short(mode, one),
+                    mode == Mode::TwoArmCarry,
+                    "{mode} {one}"
+                );
+            }
+            let none_left = matches!(
+                mode,
+                Mode::TwoArmCarry | Mode::Capture | Mode::EndpointTrack
+            );
+            assert_eq!(arms_short(mode, 0b11), none_left, "{mode}");
+        }
     }
 
     /// A motor fit that shows joint 1's torque not acting: after the monitor's three slow

@@ -15,7 +15,8 @@
 //!
 //! With one arm disabled (FDIR's dead-motor monitor: that arm limp), every mode goes on with the
 //! other arm, in the same degraded way — Capture gives it the cup, an object hangs on its pin —
-//! except TwoArmCarry, which needs both: there the executive asks for Safe (rule 1 below).
+//! except TwoArmCarry, which needs both: there the executive asks for Safe (rule 1 below), as
+//! it does in Capture and EndpointTrack with both arms disabled.
 //!
 //! # Commanded transitions (from → to: guard)
 //!
@@ -37,7 +38,7 @@
 //!
 //! # Automatic transitions (checked in this order each slow cycle)
 //!
-//! 1. Not Safe, and FDIR requests Safe (or TwoArmCarry with an arm disabled) → Safe.
+//! 1. Not Safe, and FDIR requests Safe (or the mode is short of arms, above) → Safe.
 //! 2. A thrusting or estimator-driven mode (StationKeep, Slew, EndpointTrack, Capture, TwoArmCarry,
 //!    Release) with the estimator unhealthy → Safe.
 //! 3. StationKeep, Slew or Capture with gas not ok → Idle if nothing is held, else Release.
