@@ -226,10 +226,13 @@ impl<C: Controller> Harness<C> {
                     PACKET_LEN,
                 ),
             ),
-            // The stand-in world does not move with the thrust: let the estimator and the
-            // thruster monitor tolerate it, so the modes run their course.
+            // The stand-in world does not move with the thrust, nor its joints with the
+            // torques: let the estimator, the thruster monitor and the dead-motor monitor (which
+            // judges no motor driven below the full torque limit) tolerate it, so the modes run
+            // their course.
             at(70, param(8, ParamId::EstimatorInnovationLimit, 1.0)),
             at(80, param(9, ParamId::ThrusterAnomalyAccel, 1.0)),
+            at(90, param(10, ParamId::MotorDriveMin, 2.0)),
             at(150, mode(3, Mode::StationKeep)),
             at(1_000, mode(4, Mode::Capture)),
             at(
