@@ -390,6 +390,8 @@ pub struct Estimator {
     last_speeds: Option<(V, Configuration)>,
     /// Per motor, the leaking sums ∑ρτ dt (N²·m²·s) and ∑τ² dt (N²·m²·s).
     motor_sums: [(f64, f64); JOINT_COUNT],
+    /// Time the sums have run since they last started over (s).
+    motor_age: f64,
 }
 
 impl Estimator {
@@ -428,6 +430,7 @@ impl Estimator {
             last_joints: None,
             last_speeds: None,
             motor_sums: [(0.0, 0.0); JOINT_COUNT],
+            motor_age: 0.0,
         })
     }
 
@@ -465,7 +468,8 @@ impl Estimator {
     /// amplifier's is the whole command on its own joint (and on no other: in torque, unlike in
     /// acceleration, the fault does not spread to the joints it is coupled to). Not judged in a
     /// closed chain: the cut's force, which the tree's recursion does not see, acts on the
-    /// joints too; the sums start over on every change of what is held.
+    /// joints too; the sums start over on every change of what is held, and no motor is
+    /// reported driven until they have run a whole [`MOTOR_WINDOW`].
     fn fit_motors(&mut self, input: &EstimatorInput<'_>) {
         let e = &mut self.est;
         let config = e.robot.configuration();
@@ -474,9 +478,14 @@ impl Estimator {
         let closed = matches!(config, Configuration::TwoArmHolding { .. });
         let Some((u0, _)) = last.filter(|(_, c)| *c == config && !closed && input.dt > 0.0) else {
             self.motor_sums = [(0.0, 0.0); JOINT_COUNT];
+            self.motor_age = 0.0;
             e.motor_fit = [MotorFit::default(); JOINT_COUNT];
             return;
         };
+        self.motor_age += input.dt;
+        // A window not yet full is a few cycles' worth: the grasp's contact, the pin's first
+        // swing would decide it. Until it is, nothing is reported driven.
+        let settled = self.motor_age >= MOTOR_WINDOW;
         let udot = (u - u0) / input.dt;
         let load = e.thrust_load(&input.thrust);
         let implied = dynamics::inverse_dynamics(&e.robot.model, &e.kin, &udot, &[load]).tau;
@@ -492,7 +501,11 @@ impl Estimator {
             *tt = leak * *tt + tau * tau * input.dt;
             e.motor_fit[j] = MotorFit {
                 lost: if *tt > 0.0 { *rt / *tt } else { 0.0 },
-                drive: libm::sqrt(*tt / MOTOR_WINDOW),
+                drive: if settled {
+                    libm::sqrt(*tt / MOTOR_WINDOW)
+                } else {
+                    0.0
+                },
             };
         }
     }
@@ -1099,6 +1112,7 @@ mod tests {
         // Samples of healthy motors, and those driven past FDIR's 0.02 N·m floor.
         let (mut samples, mut judged) = (0u32, 0u32);
         let mut crossed = None;
+        let mut first_driven = None;
         for k in 0..6000u32 {
             let t = f64::from(k) * 1e-3;
             let now = Instant::EPOCH + Duration::from_micros(u64::from(k) * 1000);
@@ -1136,6 +1150,9 @@ mod tests {
                 };
                 est.step(&input, &tracks);
                 let fit = est.estimate().motor_fit;
+                if first_driven.is_none() && fit.iter().any(|f| f.drive > 0.0) {
+                    first_driven = Some(t);
+                }
                 if t >= 1.0 {
                     for j in 0..JOINT_COUNT {
                         let driven = fit[j].drive >= 0.02;
@@ -1166,6 +1183,13 @@ mod tests {
         std::println!(
             "crossed at {crossed:.3} s; healthy worst {healthy_worst:.4}, joint 2 before \
              {before_worst:.4}, judged {judged} of {samples}, end {fit:?}"
+        );
+        // The first vision fix at 0 s starts the estimator; the fit's first cycle is the next,
+        // and nothing is reported driven until its window has run whole.
+        let first_driven = first_driven.expect("driven");
+        assert!(
+            (0.5..0.51).contains(&first_driven),
+            "first driven at {first_driven} s"
         );
         assert!(
             (3.0..3.6).contains(&crossed),
