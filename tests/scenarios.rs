@@ -234,9 +234,9 @@ fn motor_dead_is_isolated_and_the_other_arm_catches() {
 }
 
 /// The same file with arm 0's elbow dead instead (the arm that would have caught the puck):
-/// Capture gives the cup to arm 1, which reaches further and seats later (13.33–13.41 s over
-/// seeds 1–5 against the file's 13 s, so the variant's deadline is 14 s; isolated at
-/// 3.80–4.40 s).
+/// Capture gives the cup to arm 1, which reaches further and seats later (13.27–13.53 s over
+/// seeds 1–10 against the file's 13 s, so the variant's deadline is 14 s; isolated at
+/// 3.60–4.40 s).
 #[test]
 fn motor_dead_on_the_catching_arm_moves_the_catch_to_the_other() {
     let text = BUILTIN
