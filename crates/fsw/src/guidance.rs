@@ -851,6 +851,48 @@ mod tests {
         ]
     }
 
+    /// A limp arm takes no cup: of a two-cup bar the healthy tip takes the cup nearer to where
+    /// it is held, whichever that is, and of a one-cup object the only cup, even when the limp
+    /// tip is the nearer; with both arms limp no tip takes any; with none, the pairing is the
+    /// two-arm one.
+    #[test]
+    fn a_limp_arm_takes_no_cup() {
+        // The base placed so that tip 0 is on cup 0 (and tip 1 near cup 1).
+        let tracks = bar_track(0.0, 0.0);
+        let cup0 = tracks[0].unwrap().point(&bar().params.cups[0]);
+        let off = cup0 - robot_at([0.3, 1.0, 0.0]).tip(0);
+        let mut est = robot_at([0.3 + off.x, 1.0 + off.y, 0.0]);
+        let held = core::array::from_fn(|a| est.tip_in_base_frame(a));
+        let g = guidance(Some(bar()));
+        let track = tracks[0].unwrap();
+        let tip_at = |est: &Estimate, a: usize| est.tip(a);
+        let nearer = |est: &Estimate, a: usize| {
+            let d = |c: usize| (track.point(&bar().params.cups[c]) - tip_at(est, a)).norm();
+            usize::from(d(1) < d(0))
+        };
+        let both = g.capture_pairing(&est, &tracks, &held);
+        assert!(both[0].is_some() && both[1].is_some(), "{both:?}");
+        for limp in [0, 1] {
+            est.limp = [limp == 0, limp == 1];
+            let healthy = 1 - limp;
+            let cups = g.capture_pairing(&est, &tracks, &held);
+            assert_eq!(cups[limp], None, "limp {limp}");
+            assert_eq!(cups[healthy], Some(nearer(&est, healthy)), "limp {limp}");
+        }
+        // The two tips prefer different cups here, so the check above tells them apart.
+        assert_ne!(nearer(&est, 0), nearer(&est, 1));
+        let one_cup = KnownObject { cups: 1, ..bar() };
+        let g = guidance(Some(one_cup));
+        for limp in [0, 1] {
+            est.limp = [limp == 0, limp == 1];
+            let cups = g.capture_pairing(&est, &tracks, &held);
+            assert_eq!(cups[limp], None);
+            assert_eq!(cups[1 - limp], Some(0));
+        }
+        est.limp = [true, true];
+        assert_eq!(g.capture_pairing(&est, &tracks, &held), [None, None]);
+    }
+
     fn base_ref(g: &Guidance, t: f64, est: &Estimate) -> Ref3 {
         g.sample(at(t), est).base.unwrap().r
     }
