@@ -419,6 +419,11 @@ events! {
     /// The downlink queue was full: reports were dropped (the count so far).
     DownlinkOverflow = 21, "downlink_overflow", Warning, 1000 ms,
         "the downlink queue overflowed: {dropped} reports dropped so far", { dropped: u32 };
+    /// A joint's motor gives no torque (a dead amplifier): the share of its command that did not
+    /// act (1); its arm is limp from now on and the other arm goes on.
+    MotorDead = 22, "motor_dead", Error, 1000 ms,
+        "joint {joint}'s motor gives no torque ({lost} of its command lost); arm {arm} is limp",
+        { joint: u8, arm: u8, lost: f32 };
 }
 
 /// Every event's dictionary entry, in id order.
@@ -672,7 +677,7 @@ mod tests {
     use crate::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
-    fn every_event() -> [EventArgs; 22] {
+    fn every_event() -> [EventArgs; 23] {
         use EventArgs::*;
         [
             CommandAccepted {
@@ -733,13 +738,20 @@ mod tests {
                 efficiency: 0.5,
             },
             DownlinkOverflow { dropped: 12 },
+            MotorDead {
+                joint: 3,
+                arm: 1,
+                lost: 0.97,
+            },
         ]
     }
 
     #[test]
     fn dictionary_is_consistent() {
+        // Ids run on from 0 in table order.
+        let mut want = 0u8..;
         for (n, id) in EventId::ALL.iter().enumerate() {
-            assert_eq!(*id as usize, n);
+            assert_eq!(Some(*id as u8), want.next(), "{id:?}");
             assert_eq!(EventId::from_u8(*id as u8), Some(*id));
             let s = id.spec();
             assert_eq!((s.id, SPECS[n].id), (*id, *id));
@@ -775,6 +787,7 @@ mod tests {
             assert_eq!(named, s.args.len(), "{}: {}", s.name, s.format);
         }
         assert_eq!(EventId::from_u8(200), None);
+        assert_eq!(EventId::from_u8(EventId::ALL.len() as u8), None);
         assert_eq!(EventId::from_name("explosion"), None);
         assert_eq!(every_event().len(), EventId::ALL.len());
         for (e, id) in every_event().iter().zip(EventId::ALL) {

@@ -375,6 +375,21 @@ impl Guidance {
         }
     }
 
+    /// An arm disabled for a dead motor ([`Estimate::limp`]): in a Capture that holds nothing
+    /// yet, its cup goes to the other arm, the cups re-paired and the base's approach re-planned
+    /// from the tips' held places.
+    pub fn on_arm_disabled(&mut self, now: Instant, est: &Estimate, tracks: &Tracks) {
+        if let Phase::Capture(mut plan) = self.phase
+            && !plan.holding
+        {
+            plan.cups = self.capture_pairing(est, tracks, &plan.held);
+            plan.reach = [None; 2];
+            self.plan_approach(&mut plan, now, est, tracks);
+            self.follow_capture(&mut plan, now, est, tracks);
+            self.phase = Phase::Capture(plan);
+        }
+    }
+
     /// A new station point: held from now on where the mode holds the base there.
     pub fn set_station_point(&mut self, p: Pose2, now: Instant, est: &Estimate) {
         self.station = p;
@@ -429,7 +444,7 @@ impl Guidance {
         };
         let mut bits = 0;
         for a in 0..2 {
-            if plan.reach[a].is_none() {
+            if plan.reach[a].is_none() || est.limp[a] {
                 continue;
             }
             let Some(cup) = self.cup_motion(&plan, a, tracks) else {
@@ -558,7 +573,9 @@ impl Guidance {
 
     /// The cup each tip takes in Capture. Two cups: the pairing whose cup-to-cup line points
     /// the way the held tips' line does, so that one translation of the base brings both tips
-    /// onto their cups. One cup: the tip held nearer to it; the other stays held.
+    /// onto their cups. One cup: the tip held nearer to it; the other stays held. A limp arm
+    /// takes none: the other takes the one cup, or of two the nearer (and the object hangs on
+    /// its pin).
     fn capture_pairing(
         &self,
         est: &Estimate,
@@ -568,11 +585,28 @@ impl Guidance {
         let (Some(object), Some(track)) = (self.cfg.object, tracks[0]) else {
             return [None; 2];
         };
+        let held_at =
+            |a: usize| Vector2::new(est.pose[0], est.pose[1]) + rotate_by(est.pose[2], &held[a]);
+        if let Some(healthy) = match est.limp {
+            [false, false] => None,
+            [true, false] => Some(1),
+            [false, true] => Some(0),
+            [true, true] => return [None; 2],
+        } {
+            let cups = object.cups.clamp(1, 2);
+            let near = (0..cups)
+                .min_by(|&c, &d| {
+                    let dist =
+                        |c: usize| (track.point(&object.params.cups[c]) - held_at(healthy)).norm();
+                    dist(c).total_cmp(&dist(d))
+                })
+                .unwrap_or(0);
+            let mut out = [None; 2];
+            out[healthy] = Some(near);
+            return out;
+        }
         if object.cups < 2 {
             let cup = track.point(&object.params.cups[0]);
-            let held_at = |a: usize| {
-                Vector2::new(est.pose[0], est.pose[1]) + rotate_by(est.pose[2], &held[a])
-            };
             return if (cup - held_at(1)).norm() < (cup - held_at(0)).norm() {
                 [None, Some(0)]
             } else {
@@ -839,6 +873,48 @@ mod tests {
             }),
             None,
         ]
+    }
+
+    /// A limp arm takes no cup: of a two-cup bar the healthy tip takes the cup nearer to where
+    /// it is held, whichever that is, and of a one-cup object the only cup, even when the limp
+    /// tip is the nearer; with both arms limp no tip takes any; with none, the pairing is the
+    /// two-arm one.
+    #[test]
+    fn a_limp_arm_takes_no_cup() {
+        // The base placed so that tip 0 is on cup 0 (and tip 1 near cup 1).
+        let tracks = bar_track(0.0, 0.0);
+        let cup0 = tracks[0].unwrap().point(&bar().params.cups[0]);
+        let off = cup0 - robot_at([0.3, 1.0, 0.0]).tip(0);
+        let mut est = robot_at([0.3 + off.x, 1.0 + off.y, 0.0]);
+        let held = core::array::from_fn(|a| est.tip_in_base_frame(a));
+        let g = guidance(Some(bar()));
+        let track = tracks[0].unwrap();
+        let tip_at = |est: &Estimate, a: usize| est.tip(a);
+        let nearer = |est: &Estimate, a: usize| {
+            let d = |c: usize| (track.point(&bar().params.cups[c]) - tip_at(est, a)).norm();
+            usize::from(d(1) < d(0))
+        };
+        let both = g.capture_pairing(&est, &tracks, &held);
+        assert!(both[0].is_some() && both[1].is_some(), "{both:?}");
+        for limp in [0, 1] {
+            est.limp = [limp == 0, limp == 1];
+            let healthy = 1 - limp;
+            let cups = g.capture_pairing(&est, &tracks, &held);
+            assert_eq!(cups[limp], None, "limp {limp}");
+            assert_eq!(cups[healthy], Some(nearer(&est, healthy)), "limp {limp}");
+        }
+        // The two tips prefer different cups here, so the check above tells them apart.
+        assert_ne!(nearer(&est, 0), nearer(&est, 1));
+        let one_cup = KnownObject { cups: 1, ..bar() };
+        let g = guidance(Some(one_cup));
+        for limp in [0, 1] {
+            est.limp = [limp == 0, limp == 1];
+            let cups = g.capture_pairing(&est, &tracks, &held);
+            assert_eq!(cups[limp], None);
+            assert_eq!(cups[1 - limp], Some(0));
+        }
+        est.limp = [true, true];
+        assert_eq!(g.capture_pairing(&est, &tracks, &held), [None, None]);
     }
 
     fn base_ref(g: &Guidance, t: f64, est: &Estimate) -> Ref3 {
