@@ -1877,4 +1877,89 @@ mod tests {
             )
             .unwrap();
     }
+
+    /// The flag's two values and nothing else: retract (0) is a value, not an unknown one.
+    #[test]
+    fn gripper_flag_decodes_both_values_and_refuses_others() {
+        let op = Opcode::Gripper as u8;
+        assert_eq!(
+            decode_args(op, &[1, 0], &p()),
+            Ok(Command::Gripper {
+                index: 1,
+                extend: false
+            })
+        );
+        assert_eq!(
+            decode_args(op, &[0, 1], &p()),
+            Ok(Command::Gripper {
+                index: 0,
+                extend: true
+            })
+        );
+        assert_eq!(
+            decode_args(op, &[0, 2], &p()),
+            Err(bad(Opcode::Gripper, 1, ArgError::Unknown))
+        );
+    }
+
+    /// An index's range is written from its count: two grippers are 0 and 1.
+    #[test]
+    fn index_range_text_is_zero_to_count_minus_one() {
+        assert_eq!(GRIPPER_COUNT, 2);
+        let index = &Opcode::Gripper.spec().args[0];
+        assert_eq!(index.name, "index");
+        assert_eq!(
+            index.range_text().map(|t| t.to_string()).as_deref(),
+            Some("0 to 1")
+        );
+        // The flag is not a range.
+        assert!(Opcode::Gripper.spec().args[1].range_text().is_none());
+    }
+
+    /// A command's name is its table entry's, written out.
+    #[test]
+    fn command_names_written_out() {
+        assert_eq!(Command::NoOp {}.name(), "noop");
+        assert_eq!(
+            Command::Gripper {
+                index: 0,
+                extend: true
+            }
+            .name(),
+            "gripper"
+        );
+        assert_eq!(
+            Command::move_object(ObjectMove {
+                dx: 0.0,
+                dy: 0.0,
+                dtheta: 0.0,
+                duration: 1.0
+            })
+            .name(),
+            "move_object"
+        );
+    }
+
+    /// Decimal places sampled on both sides of the 0.999 threshold and at the cap of nine.
+    #[test]
+    fn decimals_at_its_threshold_and_cap() {
+        assert_eq!(decimals(1.0), 0);
+        assert_eq!(decimals(0.999), 0);
+        assert_eq!(decimals(0.9989), 1);
+        assert_eq!(decimals(0.01), 2);
+        assert_eq!(decimals(1e-9), 9);
+        // Finer than a nanounit still shows nine places, never ten.
+        assert_eq!(decimals(1e-12), 9);
+        assert_eq!(decimals(0.0), 9);
+    }
+
+    /// Every downlink code of an argument error, written out, and the codes around them.
+    #[test]
+    fn arg_error_codes_written_out() {
+        assert_eq!(ArgError::from_u8(0), None);
+        assert_eq!(ArgError::from_u8(1), Some(ArgError::Unknown));
+        assert_eq!(ArgError::from_u8(2), Some(ArgError::NotFinite));
+        assert_eq!(ArgError::from_u8(3), Some(ArgError::OutOfRange));
+        assert_eq!(ArgError::from_u8(4), None);
+    }
 }
