@@ -884,4 +884,46 @@ mod tests {
             "{w:?}"
         );
     }
+
+    /// The attitude law's gains, one term at a time: a heading error alone asks I·k_pθ·e, a
+    /// rate error alone I·k_dθ·ė; holding an object they drop to a quarter and a half
+    /// (0.25 and √0.25), the damping ratio kept.
+    #[test]
+    fn attitude_gains_soften_to_a_quarter_and_a_half_while_holding() {
+        let p = Params::new();
+        let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
+        for (config, kp_scale, kd_scale) in [
+            (Configuration::FreeFlying, 1.0, 1.0),
+            (Configuration::OneArmHolding { arm: 0 }, 0.25, 0.5),
+        ] {
+            let est = robot_in(config);
+            assert_eq!(est.robot.held_object().is_some(), kp_scale < 1.0);
+            let at = Ref3 {
+                p: Vector3::from(est.pose),
+                v: Vector3::from(est.velocity),
+                a: Vector3::zeros(),
+            };
+            let inertia = est.system_inertia();
+            let mut r = BaseReference {
+                point: BasePoint::Origin,
+                r: at,
+            };
+            r.r.p[2] += 0.02;
+            let w = base_wrench(&est, &r, &p);
+            let want = inertia * kp_scale * kpa * 0.02;
+            assert!(
+                (w.tz - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{config:?}: {w:?}"
+            );
+            assert!(libm::hypot(w.fx, w.fy) < 1e-12);
+            r.r = at;
+            r.r.v[2] -= 0.03;
+            let w = base_wrench(&est, &r, &p);
+            let want = -inertia * kd_scale * kda * 0.03;
+            assert!(
+                (w.tz - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{config:?}: {w:?}"
+            );
+        }
+    }
 }
