@@ -926,4 +926,36 @@ mod tests {
             );
         }
     }
+
+    /// The position law with every term non-zero on both axes at once: m (a + k_p e + k_d ė),
+    /// the sum written out per axis, in the table frame.
+    #[test]
+    fn position_law_sums_every_term_on_both_axes() {
+        let est = robot_in(Configuration::FreeFlying);
+        let p = Params::new();
+        let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
+        assert!(kp > 0.0 && kd > 0.0);
+        let (a, e, ed) = ([0.01, -0.02], [0.03, -0.05], [0.007, 0.011]);
+        let r = BaseReference {
+            point: BasePoint::Origin,
+            r: Ref3 {
+                p: Vector3::new(est.pose[0] + e[0], est.pose[1] + e[1], est.pose[2]),
+                v: Vector3::new(
+                    est.velocity[0] + ed[0],
+                    est.velocity[1] + ed[1],
+                    est.velocity[2],
+                ),
+                a: Vector3::new(a[0], a[1], 0.0),
+            },
+        };
+        let w = base_wrench(&est, &r, &p);
+        let f = rotate_by(est.pose[2], &Vector2::new(w.fx, w.fy));
+        let m = est.total_mass;
+        let want = Vector2::new(
+            m * (a[0] + kp * e[0] + kd * ed[0]),
+            m * (a[1] + kp * e[1] + kd * ed[1]),
+        );
+        assert!((f - want).norm() < 1e-12 * want.norm(), "{f:?} {want:?}");
+        assert!(w.tz.abs() < 1e-12, "{w:?}");
+    }
 }
