@@ -958,4 +958,18 @@ mod tests {
         assert!((f - want).norm() < 1e-12 * want.norm(), "{f:?} {want:?}");
         assert!(w.tz.abs() < 1e-12, "{w:?}");
     }
+
+    /// Idle's law is joint damping alone, 0.3 N·m·s/rad against each joint's rate (the state's
+    /// joint rates are 0.2, −0.1, 0.15, 0.05 rad/s); Safe's is no torque at all.
+    #[test]
+    fn damp_opposes_each_joint_rate_and_limp_is_zero() {
+        let est = robot_in(Configuration::FreeFlying);
+        let (p, refs, thrust) = (Params::new(), tip_refs(), Wrench::default());
+        let out = arm_torques(&est, ArmLaw::Damp, &refs, &thrust, &p);
+        let want = [-0.06, 0.03, -0.045, -0.015];
+        assert!(close(&out.torque, &want, 1e-12), "{:?}", out.torque);
+        assert_eq!(out.tips_flown, None);
+        let out = arm_torques(&est, ArmLaw::Limp, &refs, &thrust, &p);
+        assert_eq!(out, ArmOutput::default());
+    }
 }
