@@ -972,4 +972,26 @@ mod tests {
         let out = arm_torques(&est, ArmLaw::Limp, &refs, &thrust, &p);
         assert_eq!(out, ArmOutput::default());
     }
+
+    /// Near a singularity (arm 0's elbow straight, its tip at full reach) the solve falls back
+    /// to damped least squares and reports the reciprocal condition it measured: positive, below
+    /// the threshold, not a zero standing in for it.
+    #[test]
+    fn a_stretched_arm_degrades_the_solve_and_reports_its_condition() {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.25, 0.0, 0.3, 1.3, 0.4]);
+        let u = V::from_column_slice(&[0.01, -0.02, 0.03, 0.2, -0.1, 0.15, 0.05, -0.3]);
+        let est = Estimate::at_state(robot, &q, &u);
+        let out = arm_torques(
+            &est,
+            ArmLaw::Tips,
+            &tip_refs(),
+            &Wrench::default(),
+            &Params::new(),
+        );
+        let d = out.diagnostics;
+        assert!(d.degraded, "{d:?}");
+        assert!(d.rcond > 0.0 && d.rcond < CONTROL_MIN_RCOND, "{d:?}");
+        assert!(out.torque.iter().all(|t| t.is_finite()));
+    }
 }
