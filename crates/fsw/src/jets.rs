@@ -293,4 +293,85 @@ mod tests {
         assert_eq!(h.suspect(), want);
         assert!(want.is_some());
     }
+
+    /// The averaged contribution written out from the layout at heading 0: a cycle as long as
+    /// the averaging time takes it whole, a quarter of one takes a quarter of it (from zero); an
+    /// index past the last jet reads the last jet's.
+    #[test]
+    fn the_regressor_is_each_jets_counted_contribution() {
+        let g = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
+        // The moment arm: the mean of |r × d| over the jets (all push with 1 N here).
+        let arm = g
+            .thrusters()
+            .iter()
+            .map(|t| libm::fabs(t.position[0] * t.direction[1] - t.position[1] * t.direction[0]))
+            .sum::<f64>()
+            / THRUSTER_COUNT as f64;
+        let flow: [f64; THRUSTER_COUNT] = core::array::from_fn(|i| 0.1 * (i + 1) as f64);
+        let want = |i: usize, share: f64| {
+            let t = g.thrusters()[i];
+            let tz = t.position[0] * t.direction[1] - t.position[1] * t.direction[0];
+            [
+                share * flow[i] * t.direction[0] * t.thrust,
+                share * flow[i] * t.direction[1] * t.thrust,
+                share * flow[i] * tz * t.thrust / arm,
+            ]
+        };
+        for (dt, share) in [(REGRESSOR_TIME, 1.0), (0.25 * REGRESSOR_TIME, 0.25)] {
+            let mut h = JetHealth::new(&g);
+            h.step(&g, &flow, 0.0, [0.0; 3], dt);
+            for i in 0..THRUSTER_COUNT {
+                let (got, w) = (h.regressor(i), want(i, share));
+                for k in 0..3 {
+                    assert!(
+                        (got[k] - w[k]).abs() < 1e-12,
+                        "jet {i} dt {dt}: {got:?} {w:?}"
+                    );
+                }
+                assert!(libm::hypot(got[0], got[1]) > 0.0);
+            }
+            assert_eq!(h.regressor(THRUSTER_COUNT), h.regressor(THRUSTER_COUNT - 1));
+            assert_eq!(h.regressor(200), h.regressor(THRUSTER_COUNT - 1));
+        }
+    }
+
+    /// The window fades: after n cycles of dt its weight is the geometric sum
+    /// Σ (1 − dt/4 s)^k = (1 − f^n) / (1 − f), below 4 s / dt however long it runs.
+    #[test]
+    fn the_window_weight_is_a_geometric_sum() {
+        let g = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
+        let mut h = JetHealth::new(&g);
+        let f: f64 = 0.999; // 1 − 0.004 / 4
+        for n in 1..=3000 {
+            h.step(&g, &[0.5; THRUSTER_COUNT], 0.3, [0.1, -0.2, 0.05], DT);
+            if n % 500 == 0 {
+                let want = (1.0 - f.powi(n)) / (1.0 - f);
+                assert!((h.w - want).abs() < 1e-6 * want, "{n}: {} {want}", h.w);
+                assert!(h.w < 1000.0);
+            }
+        }
+        assert!((h.age - 3000.0 * DT).abs() < 1e-9);
+    }
+
+    /// A cycle of no length (or negative) is no sample: the fit stays exactly as it was.
+    #[test]
+    fn a_cycle_of_no_length_is_ignored() {
+        let g = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
+        let mut h = fly(Some((2, 0.5)), 12.0, 0.3);
+        let (want, w, age) = (h.suspect(), h.w, h.age);
+        assert!(want.is_some());
+        for dt in [0.0, -DT] {
+            h.step(&g, &[1.0; THRUSTER_COUNT], 0.3, [5.0, -3.0, 1.0], dt);
+        }
+        assert_eq!((h.suspect(), h.w, h.age), (want, w, age));
+    }
+
+    /// Judging starts two seconds after a start: just past them a weak jet is already named
+    /// (and before them nothing, `nothing_is_judged_before_the_window_settles`).
+    #[test]
+    fn judging_starts_at_two_seconds() {
+        assert_eq!(SETTLE_TIME, 2.0);
+        let s = fly(Some((3, 0.5)), 2.0 + 0.3, 0.3).suspect();
+        assert_eq!(s.map(|s| s.thruster), Some(3), "{s:?}");
+    }
 }
