@@ -206,13 +206,18 @@ mod tests {
     /// jet `weak` at `eta` would leave, averaged over 1 s, plus a constant and a ±0.05 N
     /// wobble; returns the fit.
     fn fly(weak: Option<(usize, f64)>, seconds: f64, heading: f64) -> JetHealth {
+        fly_at(weak, seconds, heading, DT)
+    }
+
+    /// [`fly`] at a cycle of `dt`.
+    fn fly_at(weak: Option<(usize, f64)>, seconds: f64, heading: f64, dt: f64) -> JetHealth {
         let g = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
         let mut h = JetHealth::new(&g);
         let mut r = [0.0; 3];
         let (s, c) = (libm::sin(heading), libm::cos(heading));
-        let steps = (seconds / DT) as usize;
+        let steps = (seconds / dt) as usize;
         for k in 0..steps {
-            let t = k as f64 * DT;
+            let t = k as f64 * dt;
             let mut flow = [0.0; THRUSTER_COUNT];
             for (i, f) in flow.iter_mut().enumerate() {
                 let period = 3.0 + i as f64;
@@ -233,10 +238,10 @@ mod tests {
             }
             let wobble = 0.05 * libm::sin(2.0 * core::f64::consts::PI * t / 0.7);
             for k in 0..3 {
-                r[k] += DT / REGRESSOR_TIME * (missing[k] - r[k]);
+                r[k] += dt / REGRESSOR_TIME * (missing[k] - r[k]);
             }
             let y = [r[0] + 0.05 + wobble, r[1] - 0.03 - wobble, r[2] + 0.01];
-            h.step(&g, &flow, heading, y, DT);
+            h.step(&g, &flow, heading, y, dt);
         }
         h
     }
@@ -372,6 +377,15 @@ mod tests {
     fn judging_starts_at_two_seconds() {
         assert_eq!(SETTLE_TIME, 2.0);
         let s = fly(Some((3, 0.5)), 2.0 + 0.3, 0.3).suspect();
+        assert_eq!(s.map(|s| s.thruster), Some(3), "{s:?}");
+    }
+
+    /// At exactly two seconds (512 cycles of 1/256 s, a sum with no rounding) judging has begun.
+    #[test]
+    fn judging_starts_at_exactly_two_seconds() {
+        let h = fly_at(Some((3, 0.5)), 2.0, 0.3, 1.0 / 256.0);
+        assert_eq!(h.age, 2.0);
+        let s = h.suspect();
         assert_eq!(s.map(|s| s.thruster), Some(3), "{s:?}");
     }
 }
