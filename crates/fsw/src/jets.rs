@@ -388,4 +388,70 @@ mod tests {
         let s = h.suspect();
         assert_eq!(s.map(|s| s.thruster), Some(3), "{s:?}");
     }
+
+    /// Sums written by hand: weight `w`, the residual's mean zero and its variation `var_y`,
+    /// and for the jets listed a mean-zero contribution of variation `var_i` and covariance
+    /// `cov` with the residual; every other jet never varied.
+    fn sums(w: f64, var_y: f64, jets: &[(usize, f64, f64)]) -> JetHealth {
+        let g = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
+        let mut h = JetHealth::new(&g);
+        h.age = 10.0;
+        h.w = w;
+        h.syy = var_y;
+        for &(i, var_i, cov) in jets {
+            h.sii[i] = var_i;
+            h.siy[i] = cov;
+        }
+        h
+    }
+
+    /// The suspect's figures from the sums: explained = cov² / (var_i var_y), efficiency
+    /// 1 + cov / var_i; here 0.0009 / (0.04 · 0.03) = 0.75 and 1 − 0.75 = 0.25.
+    #[test]
+    fn the_suspects_figures_from_hand_written_sums() {
+        let s = sums(4.0, 0.03, &[(2, 0.04, -0.03)]).suspect().unwrap();
+        assert_eq!(s.thruster, 2);
+        assert!((s.explained - 0.75).abs() < 1e-12, "{s:?}");
+        assert!((s.efficiency - 0.25).abs() < 1e-12, "{s:?}");
+    }
+
+    /// A jet is judged from the least excitation on: its variation at exactly
+    /// MIN_EXCITATION² · w is judged, a hair below it is not.
+    #[test]
+    fn excitation_sampled_at_its_threshold() {
+        let w = 4.0;
+        let at = MIN_EXCITATION * MIN_EXCITATION * w;
+        // Explaining all of the residual's variation: var_y = cov² / var_i.
+        let (cov, below) = (0.5 * at, at * (1.0 - 1e-9));
+        let s = sums(w, cov * cov / at, &[(5, at, cov)]).suspect();
+        assert_eq!(s.map(|s| s.thruster), Some(5), "{s:?}");
+        assert_eq!(
+            sums(w, cov * cov / below, &[(5, below, cov)]).suspect(),
+            None
+        );
+    }
+
+    /// The jet explaining most is the suspect, wherever it sits; of two explaining the same,
+    /// the first.
+    #[test]
+    fn the_suspect_is_the_jet_explaining_most() {
+        // explained: 0.75, 0.9 and 0.8 (cov² = explained · var_i · var_y, var_y = 1).
+        let jets = [
+            (0, 1.0, libm::sqrt(0.75)),
+            (1, 1.0, libm::sqrt(0.9)),
+            (2, 1.0, libm::sqrt(0.8)),
+        ];
+        let s = sums(4.0, 1.0, &jets).suspect().unwrap();
+        assert_eq!(s.thruster, 1, "{s:?}");
+        assert!((s.explained - 0.9).abs() < 1e-12);
+        let s = sums(4.0, 1.0, &[(4, 1.0, 0.9), (6, 1.0, 0.9)])
+            .suspect()
+            .unwrap();
+        assert_eq!(s.thruster, 4, "{s:?}");
+        // Below the least share explained, nobody.
+        assert_eq!(
+            sums(4.0, 1.0, &[(3, 1.0, libm::sqrt(0.59))]).suspect(),
+            None
+        );
+    }
 }
