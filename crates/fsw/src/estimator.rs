@@ -1137,4 +1137,34 @@ mod tests {
             );
         }
     }
+
+    /// The base pose read back as a `Pose2`, and the system's inertia about its centre of mass
+    /// against the mass matrix (a second algorithm): the arms locked and the base moving at
+    /// (v, ω), the kinetic energy uᵀMu/2 is m|v_com|²/2 + Iω²/2.
+    #[test]
+    fn pose2_and_the_system_inertia_against_the_mass_matrix() {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+        let w = 0.3;
+        let u = V::from_column_slice(&[0.02, -0.01, w, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let est = Estimate::at_state(robot, &q, &u);
+        assert_eq!(
+            est.pose2(),
+            Pose2 {
+                x: 0.1,
+                y: -0.2,
+                theta: 0.3
+            }
+        );
+        let mm = dynamics::mass_matrix(&est.robot.model, &est.kin);
+        let twice_t = u.dot(&(mm * u));
+        let vc = est.kin.system_com_velocity;
+        let inertia = (twice_t - est.total_mass * vc.norm_squared()) / (w * w);
+        assert!(inertia > 0.1, "{inertia}");
+        assert!(
+            (est.system_inertia() - inertia).abs() < 1e-9 * inertia,
+            "{} {inertia}",
+            est.system_inertia()
+        );
+    }
 }
