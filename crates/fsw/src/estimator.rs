@@ -1167,4 +1167,49 @@ mod tests {
             est.system_inertia()
         );
     }
+
+    /// A base sighting stamped no later than the one before has no interval of its own: the
+    /// velocity correction takes vision's nominal 1/30 s, g_v e / (1/30 s) = 0.02 · 1 mm · 30.
+    #[test]
+    fn a_sighting_with_no_interval_takes_the_nominal_period() {
+        let mut est = estimator();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut frame = Truth::new().frame(Instant::EPOCH);
+        let input = |frame: &SensorFrame, k: u64| {
+            let mut f = *frame;
+            f.stamp = Instant::EPOCH + Duration::from_millis(4 * k);
+            f
+        };
+        let sighting = |x: f64| VisionPacket {
+            seq: 1,
+            stamp: Instant::EPOCH,
+            base: Some(Pose2 {
+                x,
+                y: 0.0,
+                theta: 0.0,
+            }),
+            objects: [None; 2],
+        };
+        for (k, x) in [(0, 0.0), (1, 0.001)] {
+            frame.vision = sighting(x);
+            let f = input(&frame, k);
+            est.step(
+                &EstimatorInput {
+                    now: f.stamp,
+                    dt: 0.004,
+                    sensors: &f,
+                    calibration: &CAL,
+                    new_vision: true,
+                    thrust: Wrench::default(),
+                },
+                &tracks,
+            );
+            if k == 0 {
+                assert_eq!(est.estimate().velocity, [0.0; 3]);
+            }
+        }
+        let vx = est.estimate().velocity[0];
+        let want = VisionGains::DEFAULT.velocity * 0.001 * 30.0;
+        assert!((vx - want).abs() < 1e-9, "{vx} {want}");
+    }
 }
