@@ -1169,7 +1169,9 @@ mod tests {
     }
 
     /// A base sighting stamped no later than the one before has no interval of its own: the
-    /// velocity correction takes vision's nominal 1/30 s, g_v e / (1/30 s) = 0.02 · 1 mm · 30.
+    /// velocity correction takes vision's nominal 1/30 s, g e / (1/30 s) on each axis
+    /// (0.02 · 1 mm · 30, 0.02 · −2 mm · 30, 0.01 · 3 mrad · 30); the momentum it adds, over
+    /// that period and averaged over 1 s (a share of 1/30), is the unmodelled force and torque.
     #[test]
     fn a_sighting_with_no_interval_takes_the_nominal_period() {
         let mut est = estimator();
@@ -1180,18 +1182,19 @@ mod tests {
             f.stamp = Instant::EPOCH + Duration::from_millis(4 * k);
             f
         };
-        let sighting = |x: f64| VisionPacket {
+        let sighting = |p: [f64; 3]| VisionPacket {
             seq: 1,
             stamp: Instant::EPOCH,
             base: Some(Pose2 {
-                x,
-                y: 0.0,
-                theta: 0.0,
+                x: p[0],
+                y: p[1],
+                theta: p[2],
             }),
             objects: [None; 2],
         };
-        for (k, x) in [(0, 0.0), (1, 0.001)] {
-            frame.vision = sighting(x);
+        let mut before = [0.0; 3];
+        for (k, p) in [(0, [0.0; 3]), (1, [0.001, -0.002, 0.003])] {
+            frame.vision = sighting(p);
             let f = input(&frame, k);
             est.step(
                 &EstimatorInput {
@@ -1206,10 +1209,29 @@ mod tests {
             );
             if k == 0 {
                 assert_eq!(est.estimate().velocity, [0.0; 3]);
+                before = est.estimate().momentum;
             }
         }
-        let vx = est.estimate().velocity[0];
-        let want = VisionGains::DEFAULT.velocity * 0.001 * 30.0;
-        assert!((vx - want).abs() < 1e-9, "{vx} {want}");
+        let e = est.estimate();
+        let g = VisionGains::DEFAULT;
+        let want = [
+            g.velocity * 0.001 * 30.0,
+            g.velocity * -0.002 * 30.0,
+            g.rate * 0.003 * 30.0,
+        ];
+        for i in 0..3 {
+            assert!(
+                (e.velocity[i] - want[i]).abs() < 1e-9,
+                "{i}: {:?}",
+                e.velocity
+            );
+        }
+        let dm: [f64; 3] = core::array::from_fn(|i| e.momentum[i] - before[i]);
+        assert!(dm.iter().all(|d| d.abs() > 1e-6), "{dm:?}");
+        for i in 0..2 {
+            let want = dm[i] / e.total_mass;
+            assert!((e.unmodelled[i] - want).abs() < 1e-9 * want.abs(), "{i}");
+        }
+        assert!((e.unmodelled_torque - dm[2]).abs() < 1e-9 * dm[2].abs());
     }
 }
