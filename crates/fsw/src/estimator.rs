@@ -1172,6 +1172,7 @@ mod tests {
     /// velocity correction takes vision's nominal 1/30 s, g e / (1/30 s) on each axis
     /// (0.02 · 1 mm · 30, 0.02 · −2 mm · 30, 0.01 · 3 mrad · 30); the momentum it adds, over
     /// that period and averaged over 1 s (a share of 1/30), is the unmodelled force and torque.
+    /// The correction moves the recorded past with it.
     #[test]
     fn a_sighting_with_no_interval_takes_the_nominal_period() {
         let mut est = estimator();
@@ -1233,5 +1234,23 @@ mod tests {
             assert!((e.unmodelled[i] - want).abs() < 1e-9 * want.abs(), "{i}");
         }
         assert!((e.unmodelled_torque - dm[2]).abs() < 1e-9 * dm[2].abs());
+        // The correction moved the recorded past with the estimate: the same sighting again,
+        // of the same instant, finds the past 15 % of the way there (g_p = 0.15).
+        let z = libm::hypot(0.001, 0.002);
+        assert!((e.innovation - z).abs() < 1e-12, "{}", e.innovation);
+        let f = input(&frame, 2);
+        est.step(
+            &EstimatorInput {
+                now: f.stamp,
+                dt: 0.004,
+                sensors: &f,
+                calibration: &CAL,
+                new_vision: true,
+                thrust: Wrench::default(),
+            },
+            &tracks,
+        );
+        let innovation = est.estimate().innovation;
+        assert!((innovation - 0.85 * z).abs() < 1e-12, "{innovation}");
     }
 }
