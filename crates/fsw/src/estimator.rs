@@ -1253,4 +1253,53 @@ mod tests {
         let innovation = est.estimate().innovation;
         assert!((innovation - 0.85 * z).abs() < 1e-12, "{innovation}");
     }
+
+    /// Both grippers seating at once close the chain with the object laid along the tips: the
+    /// line from the first tip (its pinned cup) to the cut cup is parallel to the line between
+    /// the tips, and the object turns at the rate that line turns, (d × ḋ) / |d|².
+    #[test]
+    fn a_chain_closed_by_both_tips_lies_along_them() {
+        let mut est = Estimator::new(EstimatorConfig {
+            model: ArlParams::representative(),
+            gains: VisionGains::DEFAULT,
+            object: Some(puck()),
+        })
+        .unwrap();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        for (k, engaged) in [(0, [false, false]), (1, [true, true])] {
+            let frame = switches(engaged);
+            let input = EstimatorInput {
+                now: Instant::EPOCH + Duration::from_millis(4 * k),
+                dt: 0.004,
+                sensors: &frame,
+                calibration: &CAL,
+                new_vision: k == 0,
+                thrust: Wrench::ZERO,
+            };
+            est.step(&input, &tracks);
+        }
+        let e = est.estimate();
+        assert_eq!(
+            e.robot.configuration(),
+            Configuration::TwoArmHolding { first: 0 }
+        );
+        let m = &e.robot.model;
+        let cut = e.robot.chain_cut().unwrap();
+        let cup = e.kin.point_position(m, cut.object_cup).unwrap();
+        let (a, b) = (e.tip(0), e.tip(1));
+        let (va, vb) = (e.tip_velocity(0), e.tip_velocity(1));
+        let (d, r) = (b - a, cup - a);
+        let cross = d.x * r.y - d.y * r.x;
+        assert!(cross.abs() < 1e-9 * d.norm() * r.norm(), "{d:?} {r:?}");
+        assert!(d.dot(&r) > 0.0);
+        let dd = vb - va;
+        let line_rate = (d.x * dd.y - d.y * dd.x) / d.norm_squared();
+        assert!(line_rate.abs() > 1e-3, "{line_rate}");
+        let (_, rate) = e.object().unwrap();
+        assert!(
+            (rate[2] - line_rate).abs() < 1e-9,
+            "{} {line_rate}",
+            rate[2]
+        );
+    }
 }
