@@ -1196,4 +1196,25 @@ mod tests {
             r.p
         );
     }
+
+    /// Backing off a let-go object: the unit vector from its tracked centre to the base
+    /// (base at (0.1, −0.2), object at (0.5, 0.1): (−0.8, −0.6)); untracked, or tracked on the
+    /// base's own centre, straight back along the base's −x (heading 0.3).
+    #[test]
+    fn backoff_is_away_from_the_object_or_straight_back() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let track = |x: f64, y: f64| Track {
+            id: 0,
+            pose: Pose2 { x, y, theta: 0.0 },
+            velocity: [0.0; 3],
+            seen: Instant::EPOCH,
+        };
+        let d = backoff_direction(&est, &[Some(track(0.5, 0.1)), None]);
+        assert!((d - Vector2::new(-0.8, -0.6)).norm() < 1e-12, "{d:?}");
+        let back = Vector2::new(-libm::cos(0.3), -libm::sin(0.3));
+        for tracks in [[None, None], [Some(track(0.1, -0.2)), None]] {
+            let d = backoff_direction(&est, &tracks);
+            assert!((d - back).norm() < 1e-12, "{d:?}");
+        }
+    }
 }
