@@ -629,4 +629,57 @@ mod tests {
         assert!(fast > 0.04);
         assert_eq!(settle_time(&from, &to, 0.0, 0.0, 1.0, 8.0), 8.0);
     }
+
+    /// An extrapolation 2 s on: p + 2v + 2a, v + 2a, a (written out).
+    #[test]
+    fn extrapolation_two_seconds_on() {
+        let r = Ref3 {
+            p: Vector3::new(1.0, 2.0, 0.5),
+            v: Vector3::new(0.1, -0.2, 0.05),
+            a: Vector3::new(0.04, 0.02, -0.01),
+        };
+        let got = Segment::extrapolation(at(1.0), Frame::Table, &r).at(at(3.0));
+        assert!(
+            (got.p - Vector3::new(1.28, 1.64, 0.58)).norm() < 1e-12,
+            "{got:?}"
+        );
+        assert!(
+            (got.v - Vector3::new(0.18, -0.16, 0.03)).norm() < 1e-12,
+            "{got:?}"
+        );
+        assert!((got.a - r.a).norm() < 1e-12, "{got:?}");
+    }
+
+    /// A circle of period 8 s ramped up over 3 s: at the end of the ramp it has turned
+    /// 3π/8 (half the steady rate times the ramp), on both sides of that instant; once ramped
+    /// up it repeats after a period and is opposite after half of one; in the ramp its velocity
+    /// is its position's rate (central differences).
+    #[test]
+    fn circle_phase_at_the_ramps_end_and_its_period() {
+        let c = Circle {
+            centre: Vector2::new(0.5, -0.3),
+            radius: 0.2,
+            period: 8.0,
+            ramp: 3.0,
+            sense: -1.0,
+        };
+        let phi = 3.0 * core::f64::consts::PI / 8.0;
+        let want = Vector3::new(0.5 + 0.2 * libm::cos(phi), -0.3 - 0.2 * libm::sin(phi), 0.0);
+        for tau in [3.0 - 1e-9, 3.0, 3.0 + 1e-9] {
+            let p = circle_at(&c, tau).p;
+            assert!((p - want).norm() < 1e-9, "{tau}: {p:?} {want:?}");
+        }
+        let centre = Vector3::new(0.5, -0.3, 0.0);
+        for tau in [3.5, 7.25] {
+            let p = circle_at(&c, tau).p;
+            assert!((circle_at(&c, tau + 8.0).p - p).norm() < 1e-12);
+            let opposite = circle_at(&c, tau + 4.0).p - centre;
+            assert!((opposite + (p - centre)).norm() < 1e-12, "{tau}");
+        }
+        let h = 1e-6;
+        for tau in [0.7, 2.2, 5.0] {
+            let fd = (circle_at(&c, tau + h).p - circle_at(&c, tau - h).p) / (2.0 * h);
+            assert!((fd - circle_at(&c, tau).v).norm() < 1e-8, "{tau}");
+        }
+    }
 }
