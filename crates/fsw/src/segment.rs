@@ -652,8 +652,8 @@ mod tests {
 
     /// A circle of period 8 s ramped up over 3 s: at the end of the ramp it has turned
     /// 3π/8 (half the steady rate times the ramp), on both sides of that instant; once ramped
-    /// up it repeats after a period and is opposite after half of one; in the ramp its velocity
-    /// is its position's rate (central differences).
+    /// up it repeats after a period and is opposite after half of one; its velocity and
+    /// acceleration are its position's and velocity's rates (central differences).
     #[test]
     fn circle_phase_at_the_ramps_end_and_its_period() {
         let c = Circle {
@@ -680,6 +680,8 @@ mod tests {
         for tau in [0.7, 2.2, 5.0] {
             let fd = (circle_at(&c, tau + h).p - circle_at(&c, tau - h).p) / (2.0 * h);
             assert!((fd - circle_at(&c, tau).v).norm() < 1e-8, "{tau}");
+            let fd = (circle_at(&c, tau + h).v - circle_at(&c, tau - h).v) / (2.0 * h);
+            assert!((fd - circle_at(&c, tau).a).norm() < 1e-8, "{tau}");
         }
     }
 }
