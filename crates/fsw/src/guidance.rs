@@ -1217,4 +1217,33 @@ mod tests {
             assert!((d - back).norm() < 1e-12, "{d:?}");
         }
     }
+
+    /// Station keeping entered from Idle flies to the station point set before; only a release
+    /// ending in station keeping holds the base where it is.
+    #[test]
+    fn station_keeping_from_idle_flies_to_the_station_point() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut g = guidance(None);
+        let station = Pose2 {
+            x: 0.4,
+            y: -0.3,
+            theta: 0.2,
+        };
+        g.set_station_point(station, at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &tracks,
+        );
+        let r = base_ref(&g, 200.0, &est);
+        assert!(
+            (r.p - Vector3::new(0.4, -0.3, 0.2)).norm() < 1e-9,
+            "{:?}",
+            r.p
+        );
+    }
 }
