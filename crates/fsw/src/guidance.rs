@@ -1246,4 +1246,36 @@ mod tests {
             r.p
         );
     }
+
+    /// Taking hold of something in station keeping holds the tips where they are: they stop
+    /// circling (without the grasp they are still on their circles).
+    #[test]
+    fn a_grasp_in_station_keeping_holds_the_tips() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut free = guidance(None);
+        go(
+            &mut free,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &tracks,
+        );
+        let mut g = free;
+        g.on_grasp(
+            GraspChange::Took(Configuration::OneArmHolding { arm: 0 }),
+            at(5.0),
+            &est,
+        );
+        for a in 0..2 {
+            let circling = free.sample(at(60.0), &est).tips[a].unwrap();
+            assert!(circling.v.norm() > 1e-3, "{a}: {circling:?}");
+            let held = g.sample(at(60.0), &est).tips[a].unwrap();
+            assert!(
+                held.v.norm() < 1e-9 && held.a.norm() < 1e-9,
+                "{a}: {held:?}"
+            );
+        }
+    }
 }
