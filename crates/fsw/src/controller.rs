@@ -1058,4 +1058,117 @@ mod tests {
             assert!(want[1] < m * kd * 0.004);
         }
     }
+    /// The attitude law's gains, one term at a time: a heading error alone asks I·k_pθ·e, a
+    /// rate error alone I·k_dθ·ė; holding an object they drop by the holding scale and its
+    /// square root, the damping ratio kept.
+    #[test]
+    fn attitude_gains_soften_by_the_holding_scale_one_term_at_a_time() {
+        let p = Params::new();
+        let (kpa, kda) = (p.get(ParamId::StationKpAtt), p.get(ParamId::StationKdAtt));
+        for (config, kp_scale, kd_scale) in [
+            (Configuration::FreeFlying, 1.0, 1.0),
+            (
+                Configuration::OneArmHolding { arm: 0 },
+                HOLD_ATTITUDE_SCALE,
+                libm::sqrt(HOLD_ATTITUDE_SCALE),
+            ),
+        ] {
+            let est = robot_in(config);
+            assert_eq!(est.robot.held_object().is_some(), kp_scale < 1.0);
+            let at = Ref3 {
+                p: Vector3::from(est.pose),
+                v: Vector3::from(est.velocity),
+                a: Vector3::zeros(),
+            };
+            let inertia = est.system_inertia();
+            let mut r = BaseReference {
+                point: BasePoint::Origin,
+                r: at,
+            };
+            r.r.p[2] += 0.02;
+            let w = base_wrench(&est, &r, &p);
+            let want = inertia * kp_scale * kpa * 0.02;
+            assert!(
+                (w.tz - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{config:?}: {w:?}"
+            );
+            assert!(libm::hypot(w.fx, w.fy) < 1e-12);
+            r.r = at;
+            r.r.v[2] -= 0.03;
+            let w = base_wrench(&est, &r, &p);
+            let want = -inertia * kd_scale * kda * 0.03;
+            assert!(
+                (w.tz - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{config:?}: {w:?}"
+            );
+        }
+    }
+
+    /// The position law with every term non-zero on both axes at once: m (a + k_p e + k_d ė),
+    /// the sum written out per axis, in the table frame.
+    #[test]
+    fn position_law_sums_every_term_on_both_axes() {
+        let est = robot_in(Configuration::FreeFlying);
+        let p = Params::new();
+        let (kp, kd) = (p.get(ParamId::StationKpPos), p.get(ParamId::StationKdPos));
+        assert!(kp > 0.0 && kd > 0.0);
+        let (a, e, ed) = ([0.01, -0.02], [0.03, -0.05], [0.007, 0.011]);
+        let r = BaseReference {
+            point: BasePoint::Origin,
+            r: Ref3 {
+                p: Vector3::new(est.pose[0] + e[0], est.pose[1] + e[1], est.pose[2]),
+                v: Vector3::new(
+                    est.velocity[0] + ed[0],
+                    est.velocity[1] + ed[1],
+                    est.velocity[2],
+                ),
+                a: Vector3::new(a[0], a[1], 0.0),
+            },
+        };
+        let w = base_wrench(&est, &r, &p);
+        let f = rotate_by(est.pose[2], &Vector2::new(w.fx, w.fy));
+        let m = est.total_mass;
+        let want = Vector2::new(
+            m * (a[0] + kp * e[0] + kd * ed[0]),
+            m * (a[1] + kp * e[1] + kd * ed[1]),
+        );
+        assert!((f - want).norm() < 1e-12 * want.norm(), "{f:?} {want:?}");
+        assert!(w.tz.abs() < 1e-12, "{w:?}");
+    }
+
+    /// Idle's law is joint damping alone, 0.3 N·m·s/rad against each joint's rate (the state's
+    /// joint rates are 0.2, −0.1, 0.15, 0.05 rad/s); Safe's is no torque at all.
+    #[test]
+    fn damp_opposes_each_joint_rate_and_limp_is_zero() {
+        let est = robot_in(Configuration::FreeFlying);
+        let (p, refs, thrust) = (Params::new(), tip_refs(), Wrench::default());
+        let out = arm_torques(&est, ArmLaw::Damp, &refs, &thrust, &p);
+        let want = [-0.06, 0.03, -0.045, -0.015];
+        assert!(close(&out.torque, &want, 1e-12), "{:?}", out.torque);
+        assert_eq!(out.tips_flown, None);
+        let out = arm_torques(&est, ArmLaw::Limp, &refs, &thrust, &p);
+        assert_eq!(out, ArmOutput::default());
+    }
+
+    /// Near a singularity (arm 0's elbow straight, its tip at full reach) the solve falls back
+    /// to damped least squares and reports the reciprocal condition it measured: positive, below
+    /// the threshold, not a zero standing in for it.
+    #[test]
+    fn a_stretched_arm_degrades_the_solve_and_reports_its_condition() {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.25, 0.0, 0.3, 1.3, 0.4]);
+        let u = V::from_column_slice(&[0.01, -0.02, 0.03, 0.2, -0.1, 0.15, 0.05, -0.3]);
+        let est = Estimate::at_state(robot, &q, &u);
+        let out = arm_torques(
+            &est,
+            ArmLaw::Tips,
+            &tip_refs(),
+            &Wrench::default(),
+            &Params::new(),
+        );
+        let d = out.diagnostics;
+        assert!(d.degraded, "{d:?}");
+        assert!(d.rcond > 0.0 && d.rcond < CONTROL_MIN_RCOND, "{d:?}");
+        assert!(out.torque.iter().all(|t| t.is_finite()));
+    }
 }

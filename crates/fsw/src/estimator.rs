@@ -1413,4 +1413,212 @@ mod tests {
             );
         }
     }
+
+    /// The base pose read back as a `Pose2`, and the system's inertia about its centre of mass
+    /// against the mass matrix (a second algorithm): the arms locked and the base moving at
+    /// (v, ω), the kinetic energy uᵀMu/2 is m|v_com|²/2 + Iω²/2.
+    #[test]
+    fn pose2_and_the_system_inertia_against_the_mass_matrix() {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+        let w = 0.3;
+        let u = V::from_column_slice(&[0.02, -0.01, w, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let est = Estimate::at_state(robot, &q, &u);
+        assert_eq!(
+            est.pose2(),
+            Pose2 {
+                x: 0.1,
+                y: -0.2,
+                theta: 0.3
+            }
+        );
+        let mm = dynamics::mass_matrix(&est.robot.model, &est.kin);
+        let twice_t = u.dot(&(mm * u));
+        let vc = est.kin.system_com_velocity;
+        let inertia = (twice_t - est.total_mass * vc.norm_squared()) / (w * w);
+        assert!(inertia > 0.1, "{inertia}");
+        assert!(
+            (est.system_inertia() - inertia).abs() < 1e-9 * inertia,
+            "{} {inertia}",
+            est.system_inertia()
+        );
+    }
+
+    /// A base sighting stamped no later than the one before has no interval of its own: the
+    /// velocity correction takes vision's nominal 1/30 s, g e / (1/30 s) on each axis
+    /// (0.02 · 1 mm · 30, 0.02 · −2 mm · 30, 0.01 · 3 mrad · 30, each gain as the camera-noise
+    /// monitor scaled it); the momentum it adds, over
+    /// that period and averaged over 1 s (a share of 1/30), is the unmodelled force and torque.
+    /// The correction moves the recorded past with it.
+    #[test]
+    fn a_sighting_with_no_interval_takes_the_nominal_period() {
+        let mut est = estimator();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut frame = Truth::new().frame(Instant::EPOCH);
+        let input = |frame: &SensorFrame, k: u64| {
+            let mut f = *frame;
+            f.stamp = Instant::EPOCH + Duration::from_millis(4 * k);
+            f
+        };
+        let sighting = |p: [f64; 3]| VisionPacket {
+            seq: 1,
+            stamp: Instant::EPOCH,
+            base: Some(Pose2 {
+                x: p[0],
+                y: p[1],
+                theta: p[2],
+            }),
+            objects: [None; 2],
+        };
+        let mut before = [0.0; 3];
+        for (k, p) in [(0, [0.0; 3]), (1, [0.001, -0.002, 0.003])] {
+            frame.vision = sighting(p);
+            let f = input(&frame, k);
+            est.step(
+                &EstimatorInput {
+                    now: f.stamp,
+                    dt: 0.004,
+                    sensors: &f,
+                    calibration: &CAL,
+                    new_vision: true,
+                    thrust: Wrench::default(),
+                    torque: [0.0; JOINT_COUNT],
+                },
+                &tracks,
+            );
+            if k == 0 {
+                assert_eq!(est.estimate().velocity, [0.0; 3]);
+                before = est.estimate().momentum;
+            }
+        }
+        let e = est.estimate();
+        let g = VisionGains::DEFAULT;
+        // The rate gains as the noise monitor left them after this innovation (β / k).
+        let [kp, kh] = est.vision_noise();
+        assert!(kp >= 1.0 && kh >= 1.0);
+        let want = [
+            g.velocity * 0.001 * 30.0 / kp,
+            g.velocity * -0.002 * 30.0 / kp,
+            g.rate * 0.003 * 30.0 / kh,
+        ];
+        for i in 0..3 {
+            assert!(
+                (e.velocity[i] - want[i]).abs() < 1e-9,
+                "{i}: {:?}",
+                e.velocity
+            );
+        }
+        let dm: [f64; 3] = core::array::from_fn(|i| e.momentum[i] - before[i]);
+        assert!(dm.iter().all(|d| d.abs() > 1e-6), "{dm:?}");
+        for i in 0..2 {
+            let want = dm[i] / e.total_mass;
+            assert!((e.unmodelled[i] - want).abs() < 1e-9 * want.abs(), "{i}");
+        }
+        assert!((e.unmodelled_torque - dm[2]).abs() < 1e-9 * dm[2].abs());
+        // The correction moved the recorded past with the estimate: the same sighting again,
+        // of the same instant, finds the past g_p of the way there (0.15 / √k as the noise
+        // monitor scaled it).
+        let z = libm::hypot(0.001, 0.002);
+        assert!((e.innovation - z).abs() < 1e-12, "{}", e.innovation);
+        let f = input(&frame, 2);
+        est.step(
+            &EstimatorInput {
+                now: f.stamp,
+                dt: 0.004,
+                sensors: &f,
+                calibration: &CAL,
+                new_vision: true,
+                thrust: Wrench::default(),
+                torque: [0.0; JOINT_COUNT],
+            },
+            &tracks,
+        );
+        let innovation = est.estimate().innovation;
+        let moved = g.position / libm::sqrt(kp);
+        assert!(
+            (innovation - (1.0 - moved) * z).abs() < 1e-12,
+            "{innovation}"
+        );
+    }
+
+    /// Both grippers seating at once close the chain with the object laid along the tips: the
+    /// line from the first tip (its pinned cup) to the cut cup is parallel to the line between
+    /// the tips, and the object turns at the rate that line turns, (d × ḋ) / |d|².
+    #[test]
+    fn a_chain_closed_by_both_tips_lies_along_them() {
+        let mut est = Estimator::new(EstimatorConfig {
+            model: ArlParams::representative(),
+            gains: VisionGains::DEFAULT,
+            object: Some(puck()),
+        })
+        .unwrap();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        for (k, engaged) in [(0, [false, false]), (1, [true, true])] {
+            let frame = switches(engaged);
+            let input = EstimatorInput {
+                now: Instant::EPOCH + Duration::from_millis(4 * k),
+                dt: 0.004,
+                sensors: &frame,
+                calibration: &CAL,
+                new_vision: k == 0,
+                thrust: Wrench::ZERO,
+                torque: [0.0; JOINT_COUNT],
+            };
+            est.step(&input, &tracks);
+        }
+        let e = est.estimate();
+        assert_eq!(
+            e.robot.configuration(),
+            Configuration::TwoArmHolding { first: 0 }
+        );
+        let m = &e.robot.model;
+        let cut = e.robot.chain_cut().unwrap();
+        let cup = e.kin.point_position(m, cut.object_cup).unwrap();
+        let (a, b) = (e.tip(0), e.tip(1));
+        let (va, vb) = (e.tip_velocity(0), e.tip_velocity(1));
+        let (d, r) = (b - a, cup - a);
+        let cross = d.x * r.y - d.y * r.x;
+        assert!(cross.abs() < 1e-9 * d.norm() * r.norm(), "{d:?} {r:?}");
+        assert!(d.dot(&r) > 0.0);
+        let dd = vb - va;
+        let line_rate = (d.x * dd.y - d.y * dd.x) / d.norm_squared();
+        assert!(line_rate.abs() > 1e-3, "{line_rate}");
+        let (_, rate) = e.object().unwrap();
+        assert!(
+            (rate[2] - line_rate).abs() < 1e-9,
+            "{} {line_rate}",
+            rate[2]
+        );
+    }
+
+    /// The nearer cup by the track: the object placed with cup 1 (then cup 0) exactly on tip
+    /// 0 picks that cup; untracked, cup 0.
+    #[test]
+    fn the_nearer_cup_by_the_track() {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+        let est = Estimate::at_state(robot, &q, &V::zeros());
+        let object = puck();
+        let tip = est.tip(0);
+        let on_tip = |cup: usize| {
+            let c = object.params.cups[cup];
+            crate::tracker::Track {
+                id: 0,
+                pose: Pose2 {
+                    x: tip.x - c.x,
+                    y: tip.y - c.y,
+                    theta: 0.0,
+                },
+                velocity: [0.0; 3],
+                seen: Instant::EPOCH,
+            }
+        };
+        for cup in [0, 1] {
+            assert_eq!(
+                nearer_cup(&est, &object, &[Some(on_tip(cup)), None], 0),
+                cup
+            );
+        }
+        assert_eq!(nearer_cup(&est, &object, &[None, None], 0), 0);
+    }
 }

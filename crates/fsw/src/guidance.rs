@@ -1399,4 +1399,86 @@ mod tests {
             r.p
         );
     }
+
+    /// Backing off a let-go object: the unit vector from its tracked centre to the base
+    /// (base at (0.1, −0.2), object at (0.5, 0.1): (−0.8, −0.6)); untracked, or tracked on the
+    /// base's own centre, straight back along the base's −x (heading 0.3).
+    #[test]
+    fn backoff_is_away_from_the_object_or_straight_back() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let track = |x: f64, y: f64| Track {
+            id: 0,
+            pose: Pose2 { x, y, theta: 0.0 },
+            velocity: [0.0; 3],
+            seen: Instant::EPOCH,
+        };
+        let d = backoff_direction(&est, &[Some(track(0.5, 0.1)), None]);
+        assert!((d - Vector2::new(-0.8, -0.6)).norm() < 1e-12, "{d:?}");
+        let back = Vector2::new(-libm::cos(0.3), -libm::sin(0.3));
+        for tracks in [[None, None], [Some(track(0.1, -0.2)), None]] {
+            let d = backoff_direction(&est, &tracks);
+            assert!((d - back).norm() < 1e-12, "{d:?}");
+        }
+    }
+
+    /// Station keeping entered from Idle flies to the station point set before; only a release
+    /// ending in station keeping holds the base where it is.
+    #[test]
+    fn station_keeping_from_idle_flies_to_the_station_point() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut g = guidance(None);
+        let station = Pose2 {
+            x: 0.4,
+            y: -0.3,
+            theta: 0.2,
+        };
+        g.set_station_point(station, at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &tracks,
+        );
+        let r = base_ref(&g, 200.0, &est);
+        assert!(
+            (r.p - Vector3::new(0.4, -0.3, 0.2)).norm() < 1e-9,
+            "{:?}",
+            r.p
+        );
+    }
+
+    /// Taking hold of something in station keeping holds the tips where they are: they stop
+    /// circling (without the grasp they are still on their circles).
+    #[test]
+    fn a_grasp_in_station_keeping_holds_the_tips() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut free = guidance(None);
+        go(
+            &mut free,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &tracks,
+        );
+        let mut g = free;
+        g.on_grasp(
+            GraspChange::Took(Configuration::OneArmHolding { arm: 0 }),
+            at(5.0),
+            &est,
+        );
+        for a in 0..2 {
+            let circling = free.sample(at(60.0), &est).tips[a].unwrap();
+            assert!(circling.v.norm() > 1e-3, "{a}: {circling:?}");
+            let held = g.sample(at(60.0), &est).tips[a].unwrap();
+            assert!(
+                held.v.norm() < 1e-9 && held.a.norm() < 1e-9,
+                "{a}: {held:?}"
+            );
+        }
+    }
 }
