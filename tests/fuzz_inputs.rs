@@ -751,6 +751,14 @@ fn judge_binary(scenario: &str, robot: Option<&Path>, library: &End) -> Result<(
         .spawn()
         .map_err(|e| format!("fsw-sim did not start: {e}"))?;
     let started = Instant::now();
+    // Read while it runs: a message longer than the pipe holds would otherwise stop it.
+    let reader = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = std::io::Read::read_to_string(&mut e, &mut text);
+            text
+        })
+    });
     let status = loop {
         if let Some(s) = child.try_wait().map_err(|e| e.to_string())? {
             break s;
@@ -762,10 +770,7 @@ fn judge_binary(scenario: &str, robot: Option<&Path>, library: &End) -> Result<(
         }
         std::thread::sleep(Duration::from_millis(5));
     };
-    let mut stderr = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
-    }
+    let stderr = reader.and_then(|r| r.join().ok()).unwrap_or_default();
     match (library, status.code()) {
         (_, None) => Err(format!("fsw-sim was killed: {status}; stderr: {stderr}")),
         (End::Refused { message, .. }, Some(2)) if stderr == format!("fsw-sim: {message}\n") => {
