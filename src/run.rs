@@ -389,7 +389,19 @@ impl Run {
         opts: &RunOptions,
         placement: &Placement,
     ) -> Result<Self, RunError> {
-        Self::build(file, spec, None, opts, placement)
+        Self::build(file, spec, None, opts, placement, PlantConfig::default())
+    }
+
+    /// As [`Run::new`], the plant integrated with `integration` (its seed replaced by the
+    /// options'): for the speed benchmark, which flies [`PlantConfig::reference`] beside the
+    /// default.
+    pub fn with_integration(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        opts: &RunOptions,
+        integration: &PlantConfig,
+    ) -> Result<Self, RunError> {
+        Self::build(file, spec, None, opts, &Placement::InProcess, *integration)
     }
 
     /// As [`Run::new`], with the flight software's model from `model` (its robot file and its
@@ -400,7 +412,14 @@ impl Run {
         model: (&ScenarioFile, &RobotSpec),
         opts: &RunOptions,
     ) -> Result<Self, RunError> {
-        Self::build(file, spec, Some(model), opts, &Placement::InProcess)
+        Self::build(
+            file,
+            spec,
+            Some(model),
+            opts,
+            &Placement::InProcess,
+            PlantConfig::default(),
+        )
     }
 
     fn build(
@@ -409,6 +428,7 @@ impl Run {
         model: Option<(&ScenarioFile, &RobotSpec)>,
         opts: &RunOptions,
         placement: &Placement,
+        integration: PlantConfig,
     ) -> Result<Self, RunError> {
         let duration = opts.duration.unwrap_or(file.duration);
         plant::ranges::check(plant::ranges::SCENARIO, "duration", duration).map_err(
@@ -422,7 +442,7 @@ impl Run {
         )?;
         let config = PlantConfig {
             seed: opts.seed,
-            ..PlantConfig::default()
+            ..integration
         };
         let mut sim = match model {
             None => Simulation::placed(

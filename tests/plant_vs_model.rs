@@ -2,7 +2,8 @@
 //! O(n) recursion computes for chosen accelerations u̇ make the plant accelerate by u̇.
 //!
 //! The figure is the plant's own limit: rapier's joint solve errs at first order in the substep
-//! length (worst 1.56 % at 16 substeps, 0.80 % at the default 32, 0.42 % at 64), and
+//! length (worst 1.56 % at 16 substeps, 0.80 % at 32, 0.42 % at 64 with rapier's
+//! stabilisation iteration, [`PlantConfig::reference`]; 0.82 % at the default 20 without it), and
 //! comparing with the model's own mean acceleration over the plant's step changes it little, so
 //! sampling is not the cause.
 
@@ -44,8 +45,8 @@ fn q_u(s: &GeneralizedState) -> (V, V) {
     (q, u)
 }
 
-#[test]
-fn plant_accelerates_as_the_model_commands() {
+/// Worst and mean relative error over the states, and the worst against the model's step mean.
+fn compare(config: &PlantConfig) -> (f64, f64, f64) {
     let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
     let robot = ArlRobot::new(&arl_params(&spec).unwrap(), BaseJoint::Free).unwrap();
     let m = &robot.model;
@@ -53,8 +54,7 @@ fn plant_accelerates_as_the_model_commands() {
         table: TableSpec::ideal(),
         ..Scenario::default()
     };
-    let config = PlantConfig::default();
-    let mut plant = Plant::new(&spec, &scenario, &config).unwrap();
+    let mut plant = Plant::new(&spec, &scenario, config).unwrap();
     let dt = plant.dt();
     let mut rng = Rng(0x9E37_79B9);
     let (mut worst, mut worst_mean, mut sum) = (0.0f64, 0.0f64, 0.0);
@@ -113,16 +113,28 @@ fn plant_accelerates_as_the_model_commands() {
         worst_mean = worst_mean.max(e_mean);
         sum += e;
     }
-    println!(
-        "plant vs model over {cases} states: worst |a_plant − u̇|∞/|u̇|∞ = {:.3} %, mean {:.3} %; \
-         against the model's own step-mean acceleration {:.3} %",
-        worst * 100.0,
-        sum / cases as f64 * 100.0,
-        worst_mean * 100.0
-    );
-    assert!(
-        worst <= 0.01,
-        "plant departs from the model by {:.3} %",
-        worst * 100.0
-    );
+    (worst, sum / cases as f64, worst_mean)
+}
+
+#[test]
+fn plant_accelerates_as_the_model_commands() {
+    for (name, config) in [
+        ("default", PlantConfig::default()),
+        ("reference", PlantConfig::reference()),
+    ] {
+        let (worst, mean, worst_mean) = compare(&config);
+        println!(
+            "plant ({name} integration, {} substeps) vs model: worst |a_plant − u̇|∞/|u̇|∞ = \
+             {:.3} %, mean {:.3} %; against the model's own step-mean acceleration {:.3} %",
+            config.substeps,
+            worst * 100.0,
+            mean * 100.0,
+            worst_mean * 100.0
+        );
+        assert!(
+            worst <= 0.01,
+            "{name}: plant departs from the model by {:.3} %",
+            worst * 100.0
+        );
+    }
 }

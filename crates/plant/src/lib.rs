@@ -45,8 +45,11 @@
 //!   the arms kept off their stops and ~1.3e-3 when they slam into them again and again, 32
 //!   substeps 9.9e-6 off the stops; the joint gap stays below 6e-8 m (stops: ~3e-5 m at
 //!   impact). The same first-order error shows in accelerations against the flight software's
-//!   model: 1.56 % worst at 16 substeps, 0.80 % at 32. Hence the default [`PlantConfig`]: 1 ms
-//!   step, 32 substeps (10 s of the momentum test take 0.4 s of wall time here).
+//!   model: 1.56 % worst at 16 substeps, 0.80 % at 32. Rapier's stabilisation iteration makes that
+//!   error larger (1.02 % at 16 substeps without it, 0.82 % at 20, 0.53 % at 32), and joint
+//!   stop rows change nothing away from the stops. Hence the default [`PlantConfig`]: 1 ms
+//!   step, 20 substeps, no stabilisation iteration, stop rows only near the stops;
+//!   [`PlantConfig::reference`] is the earlier 32 substeps with the iteration and every row.
 //! - Gripper pins are made where the plunger lands (within the capture radius of the cup
 //!   centre): a pin whose anchors start apart changes angular momentum through rapier's joint
 //!   correction. Capture then changes H by ~5e-10 kg·m²/s; the offset is in [`Truth`].
@@ -75,8 +78,8 @@ pub use noise::Noise;
 pub use plant::{BodyState, DOF, GeneralizedState, Momentum, Part, Plant, PlantError, Truth};
 pub use power::{Battery, GasTank};
 pub use scenario::{
-    CupSpec, Fault, InitialState, ObjectSpec, PlantConfig, PoseSpec, Scenario, ScheduledFault,
-    TableSpec, TwistSpec,
+    CupSpec, Fault, InitialState, LIMIT_ROW_MARGIN, LimitRows, ObjectSpec, PlantConfig, PoseSpec,
+    Scenario, ScheduledFault, TableSpec, TwistSpec,
 };
 pub use spec::{
     ArmSpec, BaseSpec, BatterySpec, GasSpec, GripperSpec, JointSpec, LinkSpec, RateSensorSpec,

@@ -12,7 +12,9 @@ use crate::G;
 use crate::gripper::{Gripper, GripperEvent, GripperState};
 use crate::noise::Noise;
 use crate::power::{Battery, GasTank};
-use crate::scenario::{Fault, ObjectSpec, PlantConfig, Scenario, TableSpec};
+use crate::scenario::{
+    Fault, LIMIT_ROW_MARGIN, LimitRows, ObjectSpec, PlantConfig, Scenario, TableSpec,
+};
 use crate::spec::RobotSpec;
 use crate::thrusters::{ThrusterBank, ValveFault};
 use dynamics::wrap_angle as wrap;
@@ -385,6 +387,8 @@ pub struct Plant {
     base: RigidBodyHandle,
     links: [RigidBodyHandle; JOINT_COUNT],
     joints: [ImpulseJointHandle; JOINT_COUNT],
+    /// Whether each arm joint's stop row is in the solver ([`LimitRows`]).
+    limit_rows: [bool; JOINT_COUNT],
     objects: Vec<ObjectBody>,
     pins: [Option<Pin>; GRIPPER_COUNT],
     thrusters: ThrusterBank,
@@ -463,6 +467,9 @@ impl Plant {
         if config.substeps == 0 || config.substeps > 1000 {
             return Err(err("substeps", "must be 1..=1000").in_part(Part::Config));
         }
+        if config.stabilization_iterations > 100 {
+            return Err(err("stabilization_iterations", "must be 0..=100").in_part(Part::Config));
+        }
         scenario
             .validate_for(spec)
             .map_err(|(f, r)| err(f, r).in_part(Part::Scenario))?;
@@ -496,6 +503,9 @@ impl Plant {
         world.gravity = v(t.tilt);
         world.integration_parameters.dt = config.step_ns as f64 * 1e-9;
         world.integration_parameters.num_solver_iterations = config.substeps;
+        world
+            .integration_parameters
+            .num_internal_stabilization_iterations = config.stabilization_iterations;
 
         // Edge walls: four fixed boxes just outside the table's top.
         let wall_body = world.insert_body(RigidBodyBuilder::fixed());
@@ -624,6 +634,7 @@ impl Plant {
             base,
             links,
             joints,
+            limit_rows: [true; JOINT_COUNT],
             objects,
             pins: [None; GRIPPER_COUNT],
             thrusters: ThrusterBank::new(&spec.thrusters),
@@ -728,7 +739,8 @@ impl Plant {
         let dt = self.dt();
         let t = self.now as f64 * 1e-9;
         self.update_faults();
-        let u0 = self.state().speeds();
+        let u0_state = self.state();
+        let u0 = u0_state.speeds();
         let powered = self.battery.alive();
 
         // Valves and grippers.
@@ -809,6 +821,9 @@ impl Plant {
             rb.add_torque(torque, false);
         }
         self.apply_drag_and_friction(dt);
+        if self.config.limit_rows == LimitRows::NearStops {
+            self.update_limit_rows(&u0_state, dt);
+        }
 
         self.world.step();
         self.now += self.config.step_ns;
@@ -845,6 +860,38 @@ impl Plant {
         }
         self.sample_sensors();
         self.frame
+    }
+
+    /// Puts each arm joint's stop row into the solver when the joint starts the step within
+    /// reach of a stop, and takes it out when it is well clear ([`LimitRows::NearStops`]).
+    /// Rapier bounds a stop row's impulse to zero at every substep that starts inside the
+    /// range, so a joint that cannot reach its stop within the step gets nothing from it. The
+    /// reach is [`LIMIT_ROW_MARGIN`] plus four steps at the joint's rate; the row goes out
+    /// again at twice that (hysteresis, so that a joint near the margin does not toggle it
+    /// each step: every change rebuilds rapier's joint assembly).
+    fn update_limit_rows(&mut self, s: &GeneralizedState, dt: f64) {
+        for j in 0..JOINT_COUNT {
+            let js = self.spec.joint(j);
+            let clearance = (s.q[j] - js.lower_limit).min(js.upper_limit - s.q[j]);
+            let reach = LIMIT_ROW_MARGIN + 4.0 * s.qd[j].abs() * dt;
+            let want = if self.limit_rows[j] {
+                clearance.is_nan() || clearance < 2.0 * reach
+            } else {
+                clearance.is_nan() || clearance < reach
+            };
+            if want == self.limit_rows[j] {
+                continue;
+            }
+            if let Some(joint) = self.world.impulse_joints.get_mut(self.joints[j], false) {
+                if want {
+                    joint.data.limit_axes.insert(JointAxesMask::ANG_X);
+                } else {
+                    joint.data.limit_axes.remove(JointAxesMask::ANG_X);
+                    joint.data.limits[JointAxis::AngX as usize].impulse = 0.0;
+                }
+                self.limit_rows[j] = want;
+            }
+        }
     }
 
     /// Air-film drag on every body, and Coulomb friction on the base once the gas is gone.
@@ -1211,6 +1258,11 @@ impl Plant {
             .chain(self.pins.iter().flatten().map(|p| &p.handle))
             .filter_map(|h| self.joint_gap_and_force(*h).map(|x| x.0))
             .fold(0.0, f64::max)
+    }
+
+    /// Which arm joints carry their stop row in the solver this step ([`LimitRows`]).
+    pub fn stop_rows(&self) -> [bool; JOINT_COUNT] {
+        self.limit_rows
     }
 
     /// Gripper states.

@@ -530,6 +530,25 @@ fn off_table(t: &TableSpec, x: f64, y: f64, radius: f64) -> Option<&'static str>
     }
 }
 
+/// Which angular-limit (joint stop) rows the arm joints hand rapier's solver.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitRows {
+    /// Every joint carries its stop row on every step.
+    Always,
+    /// A joint carries its stop row only on steps that start within reach of a stop
+    /// ([`LIMIT_ROW_MARGIN`] plus four steps at the joint's present rate). Rapier's row bounds
+    /// its impulse to zero while the joint is inside its range, so a row left out there would
+    /// have changed nothing; leaving it out saves its assembly, its `atan2` and its solve in
+    /// every substep (tests/plant_speed.rs: the same trajectory, bit for bit, as `Always`).
+    #[default]
+    NearStops,
+}
+
+/// Angle from a stop inside which a joint's stop row is always built (rad), see
+/// [`LimitRows::NearStops`].
+pub const LIMIT_ROW_MARGIN: f64 = 0.05;
+
 /// Integration settings.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -538,21 +557,47 @@ pub struct PlantConfig {
     pub step_ns: u64,
     /// Rapier solver substeps per step.
     pub substeps: usize,
+    /// Rapier's stabilisation (bias-free) iterations per substep.
+    #[serde(default)]
+    pub stabilization_iterations: usize,
+    /// Which joint-stop rows the solver gets.
+    #[serde(default)]
+    pub limit_rows: LimitRows,
     /// Seed of the sensor-noise generator.
     pub seed: u64,
 }
 
-impl Default for PlantConfig {
-    /// 1 kHz with 32 substeps. The joint solve's error is first order in the substep length:
-    /// against the flight software's model (tests/plant_vs_model.rs) the worst acceleration
-    /// departs by 1.56 % at 16 substeps, 0.80 % at 32, 0.42 % at 64; at 16 substeps
-    /// (tests/momentum.rs, 10 s of random arm torques, ideal table) linear momentum drifts
-    /// ~7e-14 relative, angular ~2e-5 with the arms off their stops and ~1.3e-3 when they slam
-    /// into the stops again and again, and both halve at 32.
-    fn default() -> Self {
+impl PlantConfig {
+    /// The integration the plant used up to issue 13 ("Speed"): 32 substeps, rapier's default
+    /// one stabilisation iteration per substep, every stop row on every step. Kept for the
+    /// speed benchmark and the fidelity tests that measure the default against it.
+    pub fn reference() -> Self {
         PlantConfig {
             step_ns: 1_000_000,
             substeps: 32,
+            stabilization_iterations: 1,
+            limit_rows: LimitRows::Always,
+            seed: 1,
+        }
+    }
+}
+
+impl Default for PlantConfig {
+    /// 1 kHz with 20 substeps, no stabilisation iterations, stop rows near the stops only.
+    ///
+    /// The joint solve's error is first order in the substep length. Rapier's stabilisation
+    /// iteration re-solves each substep's velocities without the position-correction bias;
+    /// on these joints that bias is what makes up, one substep late, for the centripetal
+    /// (J̇ u) term a velocity-level row leaves out, so removing it from the velocities makes
+    /// the error larger. Against the flight software's model (tests/plant_vs_model.rs) the
+    /// worst acceleration departs by 1.56 % at 16 substeps, 0.80 % at 32 with the iteration;
+    /// without it 1.02 % at 16, 0.82 % at 20, 0.69 % at 24, 0.53 % at 32.
+    fn default() -> Self {
+        PlantConfig {
+            step_ns: 1_000_000,
+            substeps: 20,
+            stabilization_iterations: 0,
+            limit_rows: LimitRows::NearStops,
             seed: 1,
         }
     }

@@ -87,7 +87,7 @@ fn momentum_drift_against_step_and_substeps() {
             let cfg = PlantConfig {
                 step_ns,
                 substeps,
-                seed: 1,
+                ..PlantConfig::default()
             };
             let t = std::time::Instant::now();
             let d = run(&cfg, 10.0, 0.5, true);
