@@ -149,7 +149,7 @@ impl Dim {
         let value: f64 = num
             .trim()
             .parse()
-            .map_err(|_| format!("`{text}` is not a number followed by a unit"))?;
+            .map_err(|_| format!("`{}` is not a number followed by a unit", quoted(text)))?;
         let unit = unit.trim();
         if unit.is_empty() {
             return Ok(value);
@@ -159,13 +159,24 @@ impl Dim {
             None => {
                 let known: Vec<&str> = self.units().iter().map(|(u, _)| *u).collect();
                 Err(format!(
-                    "unit `{unit}` is not {}: expected {} (or one of: {})",
+                    "unit `{}` is not {}: expected {} (or one of: {})",
+                    quoted(unit),
                     self.name(),
                     self.si(),
                     known.join(", ")
                 ))
             }
         }
+    }
+}
+
+/// `text` as an error message quotes it: whole up to 40 characters, else its first 40 and how
+/// long it is (a value of half a megabyte is not echoed back).
+fn quoted(text: &str) -> String {
+    const SHOWN: usize = 40;
+    match text.char_indices().nth(SHOWN) {
+        None => text.to_string(),
+        Some((at, _)) => format!("{}… ({} characters)", &text[..at], text.chars().count()),
     }
 }
 
@@ -338,5 +349,28 @@ mod tests {
         let e = Dim::Mass.parse("3 m").unwrap_err();
         assert!(e.contains("`m`") && e.contains("mass"), "{e}");
         assert!(Dim::Mass.parse("heavy").is_err());
+    }
+
+    /// A long value is quoted by its first 40 characters and its length, not echoed whole.
+    #[test]
+    fn a_long_value_is_quoted_short() {
+        let e = Dim::Length.parse(&"z".repeat(100_000)).unwrap_err();
+        assert_eq!(
+            e,
+            format!(
+                "`{}… (100000 characters)` is not a number followed by a unit",
+                "z".repeat(40)
+            )
+        );
+        let exact = "é".repeat(40);
+        let e = Dim::Length.parse(&exact).unwrap_err();
+        assert_eq!(e, format!("`{exact}` is not a number followed by a unit"));
+        let e = Dim::Mass
+            .parse(&format!("1 {}", "ü".repeat(41)))
+            .unwrap_err();
+        assert!(
+            e.starts_with(&format!("unit `{}… (41 characters)`", "ü".repeat(40))),
+            "{e}"
+        );
     }
 }
