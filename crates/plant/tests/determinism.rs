@@ -2,26 +2,14 @@
 
 mod common;
 
-use common::{TestRng, plant_with, scenario};
+use common::{TestRng, body_bits, plant_with, scenario};
 use fsw::hw::ActuatorFrame;
 use plant::{CupSpec, ObjectSpec, Plant, PlantConfig, PoseSpec, TableSpec};
 
 fn bits(p: &Plant) -> Vec<u64> {
-    p.bodies()
-        .iter()
-        .flat_map(|b| {
-            [
-                b.pose.x,
-                b.pose.y,
-                b.pose.theta,
-                b.velocity[0],
-                b.velocity[1],
-                b.omega,
-            ]
-        })
-        .chain([p.gas().mass, p.battery().energy])
-        .map(f64::to_bits)
-        .collect()
+    let mut b = body_bits(p);
+    b.extend([p.gas().mass, p.battery().energy].map(f64::to_bits));
+    b
 }
 
 fn run(seed: u64) -> (Vec<u64>, Vec<fsw::hw::SensorFrame>) {

@@ -3,27 +3,9 @@
 
 mod common;
 
-use common::{TestRng, plant_with, scenario};
+use common::{TestRng, body_bits, plant_with, scenario};
 use fsw::hw::ActuatorFrame;
 use plant::{LimitRows, Plant, PlantConfig};
-
-/// Every body's pose and velocity, bit for bit.
-fn bits(p: &Plant) -> Vec<u64> {
-    p.bodies()
-        .iter()
-        .flat_map(|b| {
-            [
-                b.pose.x,
-                b.pose.y,
-                b.pose.theta,
-                b.velocity[0],
-                b.velocity[1],
-                b.omega,
-            ]
-        })
-        .map(f64::to_bits)
-        .collect()
-}
 
 /// Random joint torques at 0.8 of the peak, held 50 ms, nothing pulling the arms back: they
 /// slam into their stops again and again. Calls `each` after every step.
@@ -55,12 +37,16 @@ fn stop_rows_near_the_stops_only_leave_the_trajectory_unchanged() {
     };
     let steps = 4000;
     let mut reference = Vec::with_capacity(steps);
-    slam(&always, steps, |p| reference.push(bits(p)));
+    slam(&always, steps, |p| reference.push(body_bits(p)));
     let spec = common::spec();
     let (mut at_stop, mut rows_out, mut rows_in) = (0usize, 0usize, 0usize);
     let mut k = 0;
     slam(&near, steps, |p| {
-        assert_eq!(bits(p), reference[k], "step {k}: the trajectories part");
+        assert_eq!(
+            body_bits(p),
+            reference[k],
+            "step {k}: the trajectories part"
+        );
         let s = p.state();
         for (j, on) in p.stop_rows().into_iter().enumerate() {
             let js = spec.joint(j);

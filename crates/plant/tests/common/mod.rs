@@ -38,3 +38,21 @@ impl TestRng {
         2.0 * self.next_f64() - 1.0
     }
 }
+
+/// Every body's pose and velocity, as bits: what "the same trajectory" compares.
+pub fn body_bits(p: &Plant) -> Vec<u64> {
+    p.bodies()
+        .iter()
+        .flat_map(|b| {
+            [
+                b.pose.x,
+                b.pose.y,
+                b.pose.theta,
+                b.velocity[0],
+                b.velocity[1],
+                b.omega,
+            ]
+        })
+        .map(f64::to_bits)
+        .collect()
+}
