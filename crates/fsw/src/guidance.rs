@@ -1231,6 +1231,30 @@ mod tests {
             (tr.pose.x, tr.pose.y) = (c1.x, c1.y);
         }
         assert_eq!(g.seat_request(&est, &over), 0b10);
+        // Within GRIP_DISTANCE of the cup and GRIP_SPEED of its speed, not at or beyond (the
+        // tip is at rest here, so the cup's own speed is the difference).
+        let shifted = |dx: f64, vy: f64| {
+            let mut o = over;
+            if let Some(tr) = &mut o[0] {
+                tr.pose.x += dx;
+                tr.velocity = [0.0, vy, 0.0];
+            }
+            o
+        };
+        for (dx, vy, want) in [
+            (0.99 * GRIP_DISTANCE, 0.0, 0b10),
+            (1.01 * GRIP_DISTANCE, 0.0, 0),
+            (-1.01 * GRIP_DISTANCE, 0.0, 0),
+            (0.0, 0.99 * GRIP_SPEED, 0b10),
+            (0.0, 1.01 * GRIP_SPEED, 0),
+            (0.0, -1.01 * GRIP_SPEED, 0),
+        ] {
+            assert_eq!(
+                g.seat_request(&est, &shifted(dx, vy)),
+                want,
+                "cup {dx} m off, {vy} m/s"
+            );
+        }
         // Both seated: nothing reaches, nothing asks.
         g.on_grasp(
             GraspChange::Took(Configuration::TwoArmHolding { first: 0 }),
