@@ -1266,6 +1266,67 @@ mod tests {
         assert_eq!(g.seat_request(&est, &over), 0);
     }
 
+    /// The cups the tips take. Two cups: the pairing whose cup line points the held tips' way
+    /// (turning the bar half a turn swaps it); one cup: the tip held nearer; a limp arm takes
+    /// none and the other takes the cup nearer to it; no track, no cups.
+    #[test]
+    fn capture_pairs_cups_by_the_tips_line_the_nearer_tip_and_the_healthy_arm() {
+        let mut est = robot_at([0.1, -0.2, 0.3]);
+        let held = [est.tip_in_base_frame(0), est.tip_in_base_frame(1)];
+        let two = bar();
+        let cups = two.params.cups;
+        let d = rotate_by(est.pose[2], &(held[1] - held[0]));
+        let along =
+            libm::atan2(d.y, d.x) - libm::atan2(cups[1].y - cups[0].y, cups[1].x - cups[0].x);
+        // The track placed so that the bar's cup `c`, turned by `theta`, sits on tip `a`.
+        let on_tip = |est: &Estimate, c: usize, a: usize, theta: f64| -> Tracks {
+            let at_tip = est.tip(a) - rotate_by(theta, &cups[c]);
+            [
+                Some(Track {
+                    id: 0,
+                    pose: Pose2 {
+                        x: at_tip.x,
+                        y: at_tip.y,
+                        theta,
+                    },
+                    velocity: [0.0; 3],
+                    seen: at(0.0),
+                }),
+                None,
+            ]
+        };
+        let g = guidance(Some(two));
+        let pair = |g: &Guidance, est: &Estimate, t: &Tracks| g.capture_pairing(est, t, &held);
+        assert_eq!(
+            pair(&g, &est, &on_tip(&est, 0, 0, along)),
+            [Some(0), Some(1)]
+        );
+        let turned = along + core::f64::consts::PI;
+        assert_eq!(
+            pair(&g, &est, &on_tip(&est, 0, 0, turned)),
+            [Some(1), Some(0)]
+        );
+        assert_eq!(pair(&g, &est, &[None, None]), [None; 2]);
+        // One cup: the tip it is on takes it.
+        let one = guidance(Some(KnownObject { cups: 1, ..two }));
+        assert_eq!(
+            pair(&one, &est, &on_tip(&est, 0, 1, along)),
+            [None, Some(0)]
+        );
+        assert_eq!(
+            pair(&one, &est, &on_tip(&est, 0, 0, along)),
+            [Some(0), None]
+        );
+        // Arm 0 limp: arm 1 takes whichever cup is on it; both limp, nothing.
+        est.limp = [true, false];
+        assert_eq!(pair(&g, &est, &on_tip(&est, 0, 1, along)), [None, Some(0)]);
+        assert_eq!(pair(&g, &est, &on_tip(&est, 1, 1, along)), [None, Some(1)]);
+        est.limp = [false, true];
+        assert_eq!(pair(&g, &est, &on_tip(&est, 1, 0, along)), [Some(1), None]);
+        est.limp = [true, true];
+        assert_eq!(pair(&g, &est, &on_tip(&est, 0, 0, along)), [None; 2]);
+    }
+
     /// Every mode change re-plans from the references as they are: nothing steps in position,
     /// velocity or acceleration, whichever mode follows which.
     #[test]
