@@ -1255,6 +1255,22 @@ mod tests {
                 "cup {dx} m off, {vy} m/s"
             );
         }
+        // The base drifting at 1 cm/s each way: a cup moving with the tip asks, one at rest
+        // (1.4 cm/s from it) does not.
+        let moving = {
+            let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+            let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+            let u = V::from_column_slice(&[0.01, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+            Estimate::at_state(robot, &q, &u)
+        };
+        let tv = moving.tip_velocity(1);
+        assert!(tv.x.abs() > 0.005 && tv.y.abs() > 0.005, "{tv:?}");
+        let mut with_tip = over;
+        if let Some(tr) = &mut with_tip[0] {
+            tr.velocity = [tv.x, tv.y, 0.0];
+        }
+        assert_eq!(g.seat_request(&moving, &with_tip), 0b10);
+        assert_eq!(g.seat_request(&moving, &over), 0);
         // Both seated: nothing reaches, nothing asks.
         g.on_grasp(
             GraspChange::Took(Configuration::TwoArmHolding { first: 0 }),
