@@ -1322,6 +1322,13 @@ mod tests {
             pair(&g, &est, &on_tip(&est, 0, 0, turned)),
             [Some(1), Some(0)]
         );
+        // Turned 1.4 rad back, the cup line still leans the tips' way (cos 1.4 > 0); the line
+        // through the cups' sum would not.
+        let leaning = along - 1.4;
+        assert_eq!(
+            pair(&g, &est, &on_tip(&est, 0, 0, leaning)),
+            [Some(0), Some(1)]
+        );
         assert_eq!(pair(&g, &est, &[None, None]), [None; 2]);
         // One cup: the tip it is on takes it.
         let one = guidance(Some(KnownObject { cups: 1, ..two }));
