@@ -1444,6 +1444,19 @@ mod tests {
         );
     }
 
+    /// One fast cycle of 4 ms on frame `f` with a new sighting, no thrust and no torque sent.
+    fn sighted(f: &SensorFrame) -> EstimatorInput<'_> {
+        EstimatorInput {
+            now: f.stamp,
+            dt: 0.004,
+            sensors: f,
+            calibration: &CAL,
+            new_vision: true,
+            thrust: Wrench::default(),
+            torque: [0.0; JOINT_COUNT],
+        }
+    }
+
     /// A base sighting stamped no later than the one before has no interval of its own: the
     /// velocity correction takes vision's nominal 1/30 s, g e / (1/30 s) on each axis
     /// (0.02 · 1 mm · 30, 0.02 · −2 mm · 30, 0.01 · 3 mrad · 30, each gain as the camera-noise
@@ -1474,18 +1487,7 @@ mod tests {
         for (k, p) in [(0, [0.0; 3]), (1, [0.001, -0.002, 0.003])] {
             frame.vision = sighting(p);
             let f = input(&frame, k);
-            est.step(
-                &EstimatorInput {
-                    now: f.stamp,
-                    dt: 0.004,
-                    sensors: &f,
-                    calibration: &CAL,
-                    new_vision: true,
-                    thrust: Wrench::default(),
-                    torque: [0.0; JOINT_COUNT],
-                },
-                &tracks,
-            );
+            est.step(&sighted(&f), &tracks);
             if k == 0 {
                 assert_eq!(est.estimate().velocity, [0.0; 3]);
                 before = est.estimate().momentum;
@@ -1521,18 +1523,7 @@ mod tests {
         let z = libm::hypot(0.001, 0.002);
         assert!((e.innovation - z).abs() < 1e-12, "{}", e.innovation);
         let f = input(&frame, 2);
-        est.step(
-            &EstimatorInput {
-                now: f.stamp,
-                dt: 0.004,
-                sensors: &f,
-                calibration: &CAL,
-                new_vision: true,
-                thrust: Wrench::default(),
-                torque: [0.0; JOINT_COUNT],
-            },
-            &tracks,
-        );
+        est.step(&sighted(&f), &tracks);
         let innovation = est.estimate().innovation;
         let moved = g.position / libm::sqrt(kp);
         assert!(
