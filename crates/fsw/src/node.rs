@@ -1335,6 +1335,50 @@ mod tests {
         assert!(back.actuators.is_none() && back.downlink.is_empty());
     }
 
+    /// The counts in a tick's and a reply's headers are held to what the messages carry: at
+    /// most [`MAX_UPLINK`] telecommands and [`MAX_DOWNLINK`] granted packets, only the sensor
+    /// flag set, each refused alone even when the body would read.
+    #[test]
+    fn tick_and_reply_headers_are_held_to_their_limits() {
+        let tick = |flags: u8, n: u8, grant: u16| {
+            let mut buf = [0u8; MAX_MESSAGE];
+            let mut w = begin(&mut buf, MSG_TICK);
+            w.u8(flags);
+            w.u8(n);
+            w.u16(grant);
+            w.u64(9);
+            for _ in 0..n {
+                w.u16(0);
+            }
+            let len = finish(w).unwrap();
+            decode_tick(&buf[..len]).map(|t| (t.telecommands().count(), t.grant))
+        };
+        let most = MAX_UPLINK as u8;
+        let grant = MAX_DOWNLINK as u16;
+        assert_eq!(tick(0, most, grant), Ok((MAX_UPLINK, grant as u8)));
+        assert_eq!(tick(0, most + 2, grant), Err(MessageError::Body));
+        assert_eq!(tick(2, most, grant), Err(MessageError::Body));
+        assert_eq!(tick(0, most, grant + 1), Err(MessageError::Body));
+        let empty: [&[u8]; MAX_UPLINK + 1] = [&[]; MAX_UPLINK + 1];
+        let mut buf = [0u8; MAX_MESSAGE];
+        let at = |n: usize| TickMessage {
+            stamp: Instant::from_nanos(9),
+            sensors: None,
+            uplink: &empty[..n],
+            grant: 0,
+        };
+        assert!(at(MAX_UPLINK).encode(&mut buf).is_ok());
+        assert_eq!(at(MAX_UPLINK + 1).encode(&mut buf), Err(MessageError::Body));
+        // A reply with a flag beyond the actuator frame's, its count within the limit.
+        let mut w = begin(&mut buf, MSG_REPLY);
+        w.u8(2);
+        w.u8(0);
+        w.u16(0);
+        TickReport::default().put(&mut w);
+        let len = finish(w).unwrap();
+        assert_eq!(decode_reply(&buf[..len]).unwrap_err(), MessageError::Body);
+    }
+
     /// Telecommands of different lengths travel as they were received; a length beyond the
     /// message, a packet longer than a telecommand can be, or a grant above the most a reply
     /// carries is refused.
