@@ -899,6 +899,29 @@ pub enum Reject {
         /// Message subtype.
         subtype: u8,
     },
+    /// The time-based schedule has no room for the activities of an insert (PUS 11,4).
+    ScheduleFull,
+    /// An activity's release time is not after the time the insert executes.
+    ReleasePast {
+        /// The activity's index in its insert.
+        index: u8,
+    },
+    /// An activity is itself a scheduling request (PUS 11).
+    Nested,
+    /// No activity of this request is in the schedule (PUS 11,5).
+    NotScheduled {
+        /// The request's sequence count.
+        seq: u16,
+    },
+    /// A scheduling request names no items, or more than it may carry.
+    BadCount(u8),
+    /// An activity of this request is already in the schedule, or twice in one insert.
+    AlreadyScheduled {
+        /// The request's sequence count.
+        seq: u16,
+    },
+    /// The activity came due while release was disabled (PUS 11,2): dropped, not executed.
+    ReleaseDisabled,
 }
 
 /// Length of an encoded [`Reject`] (bytes).
@@ -923,13 +946,21 @@ impl Reject {
             Reject::ArgsTooShort { .. } => 13,
             Reject::WrongApid(_) => 14,
             Reject::UnknownService { .. } => 15,
+            Reject::ScheduleFull => 16,
+            Reject::ReleasePast { .. } => 17,
+            Reject::Nested => 18,
+            Reject::NotScheduled { .. } => 19,
+            Reject::BadCount(_) => 20,
+            Reject::AlreadyScheduled { .. } => 21,
+            Reject::ReleaseDisabled => 22,
         }
     }
 
     /// Downlink form: \[0\] [`Reject::code`], \[1..4\] its detail: a length or an APID as
     /// u16 LE (saturated), the opcode byte, (opcode, argument index, [`ArgError`] code), the
-    /// mode's number, the [`ModeReject`] or [`ParamError`] code, (service, subtype), or (0
-    /// completed / 1 failed, the failure's code) of a repeat; zeros otherwise.
+    /// mode's number, the [`ModeReject`] or [`ParamError`] code, (service, subtype), (0
+    /// completed / 1 failed, the failure's code) of a repeat, an activity's index, a count, or a
+    /// sequence count as u16 LE; zeros otherwise.
     pub fn encode(&self) -> [u8; REJECT_LEN] {
         let mut b = [self.code(), 0, 0, 0];
         match *self {
@@ -957,7 +988,17 @@ impl Reject {
                     b[2] = code;
                 }
             }
-            Reject::BadCrc | Reject::BadHeader | Reject::UnusedArgsNonZero => {}
+            Reject::ReleasePast { index } => b[1] = index,
+            Reject::BadCount(n) => b[1] = n,
+            Reject::NotScheduled { seq } | Reject::AlreadyScheduled { seq } => {
+                b[1..3].copy_from_slice(&seq.to_le_bytes())
+            }
+            Reject::BadCrc
+            | Reject::BadHeader
+            | Reject::UnusedArgsNonZero
+            | Reject::ScheduleFull
+            | Reject::Nested
+            | Reject::ReleaseDisabled => {}
         }
         b
     }
@@ -999,6 +1040,17 @@ impl Reject {
                 service: b[1],
                 subtype: b[2],
             },
+            16 => Reject::ScheduleFull,
+            17 => Reject::ReleasePast { index: b[1] },
+            18 => Reject::Nested,
+            19 => Reject::NotScheduled {
+                seq: u16::from_le_bytes([b[1], b[2]]),
+            },
+            20 => Reject::BadCount(b[1]),
+            21 => Reject::AlreadyScheduled {
+                seq: u16::from_le_bytes([b[1], b[2]]),
+            },
+            22 => Reject::ReleaseDisabled,
             _ => return None,
         })
     }
@@ -1047,6 +1099,23 @@ impl fmt::Display for Reject {
                     "the argument field of {len} bytes is too short for the command"
                 )
             }
+            Reject::ScheduleFull => write!(f, "the time-based schedule has no room"),
+            Reject::ReleasePast { index } => write!(
+                f,
+                "the release time of activity {index} is not in the future"
+            ),
+            Reject::Nested => write!(f, "an activity is itself a scheduling request"),
+            Reject::NotScheduled { seq } => {
+                write!(f, "no activity of telecommand {seq} is scheduled")
+            }
+            Reject::BadCount(n) => write!(f, "a count of {n} items is not allowed"),
+            Reject::AlreadyScheduled { seq } => {
+                write!(f, "telecommand {seq} is already scheduled")
+            }
+            Reject::ReleaseDisabled => write!(
+                f,
+                "the activity came due while release was disabled; not executed"
+            ),
         }
     }
 }
@@ -1690,6 +1759,13 @@ mod tests {
                 service: 9,
                 subtype: 4,
             },
+            Reject::ScheduleFull,
+            Reject::ReleasePast { index: 3 },
+            Reject::Nested,
+            Reject::NotScheduled { seq: 0x3FFF },
+            Reject::BadCount(9),
+            Reject::AlreadyScheduled { seq: 77 },
+            Reject::ReleaseDisabled,
         ];
         for r in all {
             let back = Reject::decode(&r.encode()).unwrap();

@@ -12,7 +12,8 @@
 //!      grippers.
 //!    - **medium** (50 Hz): guidance ([`Controller::guidance`]).
 //!    - **slow** (10 Hz): telecommands (each verified on the downlink: accepted, started,
-//!      completed or failed), FDIR, automatic mode transitions, housekeeping reports of the
+//!      completed or failed), then the scheduled telecommands now due ([`crate::timetag`]),
+//!      executed the same way, FDIR, automatic mode transitions, housekeeping reports of the
 //!      structures due.
 //!    - **health** (1 Hz): heartbeat event, timing telemetry.
 //! 3. Queue the tick's events for the downlink ([`crate::pus::Downlink`]).
@@ -34,13 +35,17 @@ use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame, THR
 use crate::jets::JetHealth;
 use crate::modes::{Facts, Mode, ModeManager, Transition};
 use crate::params::{ParamError, ParamId, Params};
-use crate::pus::{Downlink, HK_COUNT, Housekeeping, RequestId, Stage, TC_MAX_LEN, Tc, TcDecoder};
+use crate::pus::{
+    Accepted, Downlink, HK_COUNT, Housekeeping, RequestId, ScheduleTc, Stage, Tc, TcDecoder,
+    UPLINK_MAX_LEN,
+};
 use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
 use crate::thrusters::{
     AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
     ValveSchedule, ValveTiming, Wrench,
 };
 use crate::time::{Clock, Instant};
+use crate::timetag::{Due, RELEASES_PER_CYCLE, TimeSchedule};
 use crate::tlm::{Point, Telemetry};
 
 /// The fast group (250 Hz).
@@ -244,8 +249,8 @@ impl core::error::Error for InitError {
 
 #[derive(Clone, Copy, Debug)]
 struct UplinkPacket {
-    bytes: [u8; TC_MAX_LEN],
-    /// Length as received (may exceed `TC_MAX_LEN`; then only the length matters).
+    bytes: [u8; UPLINK_MAX_LEN],
+    /// Length as received (may exceed `UPLINK_MAX_LEN`; then only the length matters).
     len: usize,
 }
 
@@ -302,6 +307,7 @@ pub struct FlightSoftware<C: Controller> {
     uplink: heapless::Deque<UplinkPacket, UPLINK_QUEUE>,
     downlink: Downlink<DOWNLINK_URGENT, DOWNLINK_HK>,
     hk: Housekeeping,
+    timetag: TimeSchedule,
     tm_dropped_seen: u32,
     schedule: ValveSchedule<SLOTS>,
     schedule_tick: u64,
@@ -372,6 +378,7 @@ impl<C: Controller> FlightSoftware<C> {
             uplink: heapless::Deque::new(),
             downlink: Downlink::new(),
             hk: Housekeeping::new(),
+            timetag: TimeSchedule::new(),
             tm_dropped_seen: 0,
             schedule: ValveSchedule::SHUT,
             schedule_tick: 0,
@@ -431,6 +438,11 @@ impl<C: Controller> FlightSoftware<C> {
     /// Which housekeeping structures are generated, and how often.
     pub fn housekeeping(&self) -> &Housekeeping {
         &self.hk
+    }
+
+    /// The time-based schedule (PUS 11).
+    pub fn time_schedule(&self) -> &TimeSchedule {
+        &self.timetag
     }
 
     /// The controller.
@@ -525,10 +537,10 @@ impl<C: Controller> FlightSoftware<C> {
     /// full.
     pub fn uplink(&mut self, bytes: &[u8]) -> bool {
         let mut p = UplinkPacket {
-            bytes: [0; TC_MAX_LEN],
+            bytes: [0; UPLINK_MAX_LEN],
             len: bytes.len(),
         };
-        let n = bytes.len().min(TC_MAX_LEN);
+        let n = bytes.len().min(UPLINK_MAX_LEN);
         p.bytes[..n].copy_from_slice(&bytes[..n]);
         if self.uplink.push_back(p).is_err() {
             self.uplink_dropped = self.uplink_dropped.saturating_add(1);
@@ -725,6 +737,24 @@ impl<C: Controller> FlightSoftware<C> {
             self.handle(&p, &facts, now);
             facts = self.facts(now);
         }
+        for _ in 0..RELEASES_PER_CYCLE {
+            match self.timetag.pop_due(now) {
+                Some(Due::Release(s)) => {
+                    let mut p = UplinkPacket {
+                        bytes: [0; UPLINK_MAX_LEN],
+                        len: s.packet().len(),
+                    };
+                    p.bytes[..p.len].copy_from_slice(s.packet());
+                    self.handle(&p, &facts, now);
+                    facts = self.facts(now);
+                }
+                Some(Due::Dropped(s)) => {
+                    self.decoder.note_rejected();
+                    self.refused(now, s.request, Reject::ReleaseDisabled);
+                }
+                None => break,
+            }
+        }
         let slips: u64 = (0..self.sched.len())
             .filter_map(|i| self.sched.stats(GroupId(i as u8)))
             .map(|s| s.slips)
@@ -856,12 +886,25 @@ impl<C: Controller> FlightSoftware<C> {
         self.controller.on_command(&c, &ctx);
     }
 
+    /// An acceptance failure: its report and event.
+    fn refused(&mut self, now: Instant, request: RequestId, reason: Reject) {
+        self.downlink
+            .verification(now, Stage::Accepted, request, Err(reason));
+        self.events.emit(
+            now,
+            EventArgs::CommandRejected {
+                reason,
+                seq: seq_of(request),
+            },
+        );
+    }
+
     /// Decodes, checks and executes one telecommand, reporting each stage of its verification.
     fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Instant) {
         let decoded = match p.bytes.get(..p.len) {
             Some(bytes) => self
                 .decoder
-                .decode(bytes, self.modes.mode(), &self.io.params),
+                .decode_request(bytes, self.modes.mode(), &self.io.params),
             None => {
                 self.decoder.note_rejected();
                 Err(crate::pus::TcRefusal {
@@ -870,46 +913,56 @@ impl<C: Controller> FlightSoftware<C> {
                 })
             }
         };
-        let seq = |r: RequestId| Sequence((r != RequestId::NONE).then_some(r.seq()));
         let tc = match decoded {
             Ok(tc) => tc,
-            Err(r) => {
-                self.downlink
-                    .verification(now, Stage::Accepted, r.request, Err(r.reason));
+            Err(r) => return self.refused(now, r.request, r.reason),
+        };
+        let request = tc.request();
+        self.downlink
+            .verification(now, Stage::Accepted, request, Ok(()));
+        self.downlink
+            .verification(now, Stage::Started, request, Ok(()));
+        let result = match tc {
+            Accepted::Command(tc) => self.execute(&tc, facts, now),
+            Accepted::Schedule { tc, .. } => self.schedule(&tc, now),
+        };
+        self.decoder.executed(request, result);
+        self.downlink
+            .verification(now, Stage::Completed, request, result);
+        match (result, tc) {
+            (Ok(()), Accepted::Command(tc)) => {
+                self.events.emit(
+                    now,
+                    EventArgs::CommandAccepted {
+                        opcode: tc.command.opcode(),
+                        seq: request.seq(),
+                    },
+                );
+            }
+            // A scheduling request has no opcode: its verification reports say it.
+            (Ok(()), Accepted::Schedule { .. }) => {}
+            (Err(reason), _) => {
                 self.events.emit(
                     now,
                     EventArgs::CommandRejected {
-                        reason: r.reason,
-                        seq: seq(r.request),
+                        reason,
+                        seq: seq_of(request),
                     },
                 );
-                return;
             }
-        };
-        self.downlink
-            .verification(now, Stage::Accepted, tc.request, Ok(()));
-        self.downlink
-            .verification(now, Stage::Started, tc.request, Ok(()));
-        let result = self.execute(&tc, facts, now);
-        self.decoder.executed(tc.request, result);
-        self.downlink
-            .verification(now, Stage::Completed, tc.request, result);
-        match result {
-            Ok(()) => self.events.emit(
-                now,
-                EventArgs::CommandAccepted {
-                    opcode: tc.command.opcode(),
-                    seq: tc.request.seq(),
-                },
-            ),
-            Err(reason) => self.events.emit(
-                now,
-                EventArgs::CommandRejected {
-                    reason,
-                    seq: seq(tc.request),
-                },
-            ),
-        };
+        }
+    }
+
+    /// Executes a scheduling request (PUS 11).
+    fn schedule(&mut self, tc: &ScheduleTc<'_>, now: Instant) -> Result<(), Reject> {
+        match tc {
+            ScheduleTc::Enable => self.timetag.set_enabled(true),
+            ScheduleTc::Disable => self.timetag.set_enabled(false),
+            ScheduleTc::Reset => self.timetag.reset(),
+            ScheduleTc::Insert(a) => self.timetag.insert(now, a)?,
+            ScheduleTc::Delete(r) => self.timetag.delete(r)?,
+        }
+        Ok(())
     }
 
     fn execute(&mut self, tc: &Tc, facts: &Facts, now: Instant) -> Result<(), Reject> {
@@ -986,6 +1039,11 @@ impl<C: Controller> FlightSoftware<C> {
         }
         Ok(())
     }
+}
+
+/// A request's sequence count for an event, unless it is no telecommand.
+fn seq_of(r: RequestId) -> Sequence {
+    Sequence((r != RequestId::NONE).then_some(r.seq()))
 }
 
 /// Whether `mode` cannot go on with the arms `disabled` leaves (bit per arm): a closed-chain

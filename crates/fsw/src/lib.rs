@@ -11,8 +11,10 @@
 //! - [`cmd`], [`events`], [`tlm`], [`params`]: the dictionaries (one table each) of commands with
 //!   their argument codec, throttled events with typed arguments, telemetry points, bounded
 //!   parameters; [`pus`]: the ground link, telecommands and telemetry as CCSDS Space Packets
-//!   with PUS-C services (verification, housekeeping, events, functions, test, parameters),
-//!   the on-board downlink queue and the telecommand sequence check.
+//!   with PUS-C services (verification, housekeeping, events, functions, scheduling, test,
+//!   parameters),
+//!   the on-board downlink queue and the telecommand sequence check; [`timetag`]: the
+//!   time-based schedule of telecommands uplinked ahead (PUS 11).
 //! - [`thrusters`]: 256-pattern allocation with sigma-delta modulation and minimum on-time, and
 //!   the pseudo-inverse + PWM baseline it is compared with.
 //! - [`fdir`]: persistence-counter monitors with events and responses; [`jets`]: each jet's
@@ -45,5 +47,6 @@ pub mod sched;
 pub mod segment;
 pub mod thrusters;
 pub mod time;
+pub mod timetag;
 pub mod tlm;
 pub mod tracker;

@@ -37,7 +37,7 @@ use crate::hw::{
 };
 use crate::modes::Mode;
 use crate::params::{PARAM_COUNT, ParamError, ParamId};
-use crate::pus::{TC_MAX_LEN, TM_MAX_LEN};
+use crate::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
 use crate::sched::DueSet;
 use crate::thrusters::{GeometryError, Thruster, ThrusterGeometry, Wrench};
 use crate::time::{Duration, Instant, LockstepClock};
@@ -77,7 +77,7 @@ const _: () = assert!(
         <= MAX_MESSAGE
 );
 const _: () =
-    assert!(HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + TC_MAX_LEN) + 4 <= MAX_MESSAGE);
+    assert!(HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + UPLINK_MAX_LEN) + 4 <= MAX_MESSAGE);
 
 /// Why a message was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -525,7 +525,7 @@ pub struct TickMessage<'a> {
     /// The sensor frame's wire form, unless it was lost on the way.
     pub sensors: Option<&'a [u8]>,
     /// Telecommands received since the last tick, as received (at most [`MAX_UPLINK`], each
-    /// at most [`TC_MAX_LEN`] bytes: a longer one is cut there, and refused on board as too
+    /// at most [`UPLINK_MAX_LEN`] bytes: a longer one is cut there, and refused on board as too
     /// short for its own header's length).
     pub uplink: &'a [&'a [u8]],
     /// Telemetry packets the radio takes in this tick (at most [`MAX_DOWNLINK`]).
@@ -547,7 +547,7 @@ impl TickMessage<'_> {
             w.put(s);
         }
         for p in self.uplink {
-            let p = &p[..p.len().min(TC_MAX_LEN)];
+            let p = &p[..p.len().min(UPLINK_MAX_LEN)];
             w.u16(p.len() as u16);
             w.put(p);
         }
@@ -614,7 +614,7 @@ pub fn decode_tick(b: &[u8]) -> Result<ReceivedTick<'_>, MessageError> {
         return Err(MessageError::Body);
     }
     let sensors = (flags & 1 != 0).then(|| r.slice(SENSOR_WIRE_LEN));
-    let uplink = read_packets(&mut r, n, TC_MAX_LEN)?;
+    let uplink = read_packets(&mut r, n, UPLINK_MAX_LEN)?;
     done_reading(&r, b.len())?;
     Ok(ReceivedTick {
         stamp,
@@ -1410,8 +1410,8 @@ mod tests {
             ..tick
         };
         assert_eq!(over.encode(&mut buf).unwrap_err(), MessageError::Body);
-        // A packet longer than any telecommand goes cut at the longest one.
-        let long = [0u8; TC_MAX_LEN + 5];
+        // A packet longer than any telecommand goes cut at the longest the uplink carries.
+        let long = [0u8; UPLINK_MAX_LEN + 5];
         let n = TickMessage {
             uplink: &[&long[..]],
             ..tick
@@ -1421,7 +1421,7 @@ mod tests {
         let back = decode_tick(&buf[..n]).unwrap();
         assert_eq!(
             back.telecommands().next().map(<[u8]>::len),
-            Some(TC_MAX_LEN)
+            Some(UPLINK_MAX_LEN)
         );
     }
 }

@@ -19,6 +19,10 @@
 //! | 3,25 | TM | housekeeping report | structure ID u8, its points in [`HK_STRUCTURES`] order |
 //! | 5,1 … 5,4 | TM | event: informative, low, medium, high severity | event id u8, arguments, suppressed u16 |
 //! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
+//! | 11,1 / 11,2 | TC | enable / disable the release of scheduled activities | none |
+//! | 11,3 | TC | reset the schedule: delete every activity | none |
+//! | 11,4 | TC | insert activities ([`crate::timetag`]) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
+//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::timetag::SCHEDULE_CAPACITY`]), request IDs u32 BE |
 //! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
 //! | 20,1 / 20,2 | TC / TM | report a parameter (`report_param`) / its value | param u16; value f64 |
 //! | 20,3 | TC | set a parameter (`set_param`) | the command's arguments |
@@ -33,6 +37,14 @@
 //! length against the primary header → CRC → header fields (version, type, secondary header,
 //! unsegmented, PUS-C) → APID → service and subtype (and the function's opcode) → repeated
 //! sequence count → the arguments ([`crate::cmd::decode_args`]) → allowed in the current mode.
+//!
+//! A TC(11,4) is longer than any other (at most [`UPLINK_MAX_LEN`]); its own arguments are its
+//! activities, each checked in order: the count → release time and packet present → the
+//! embedded packet through the same checks as a live one up to its arguments (not its sequence
+//! count nor the mode: those are checked when it is released) → not itself a scheduling request.
+//! The first failure is the insert's acceptance failure: an embedded packet's own reason (its bad
+//! CRC, its APID, its argument), or [`Reject::Nested`]. Whether its release time is still ahead
+//! and the schedule has room are checked when it executes ([`crate::timetag::TimeSchedule`]).
 
 use arbitrary_int::{u11, u14};
 pub use spacepackets::ecss::MessageTypeId;
@@ -63,6 +75,11 @@ const CRC_LEN: usize = 2;
 pub const TC_MIN_LEN: usize = PRIMARY_LEN + TC_SEC_LEN + CRC_LEN;
 /// Longest telecommand: a function's opcode and the longest argument field (bytes).
 pub const TC_MAX_LEN: usize = TC_MIN_LEN + 1 + ARGS_LEN;
+/// Activities one TC(11,4) may carry (as many as fit [`UPLINK_MAX_LEN`]).
+pub const INSERT_MAX: usize = 8;
+/// Longest telecommand the uplink carries (bytes): a TC(11,4) with four activities of the
+/// longest telecommand.
+pub const UPLINK_MAX_LEN: usize = TC_MIN_LEN + 1 + 4 * (TIMESTAMP_LEN + TC_MAX_LEN);
 /// Shortest telemetry packet: headers, timestamp and CRC (bytes).
 pub const TM_MIN_LEN: usize = PRIMARY_LEN + TM_SEC_LEN + TIMESTAMP_LEN + CRC_LEN;
 /// Longest telemetry source data (bytes): the largest housekeeping structure.
@@ -95,6 +112,8 @@ pub mod service {
     pub const TEST: u8 = 17;
     /// On-board parameter management.
     pub const PARAMETER: u8 = 20;
+    /// Time-based scheduling.
+    pub const SCHEDULING: u8 = 11;
 }
 
 /// The PUS message type that carries a command of the dictionary.
@@ -166,6 +185,18 @@ pub fn encode_tc(seq: u16, cmd: &Command) -> TcBytes {
 /// (truncated to the longest a telecommand carries).
 pub fn encode_tc_raw(apid: u16, seq: u16, msg: MessageTypeId, app_data: &[u8]) -> TcBytes {
     let app = &app_data[..app_data.len().min(TC_MAX_LEN - TC_MIN_LEN)];
+    let mut out = TcBytes::new();
+    let _ = out.extend_from_slice(&encode_uplink_raw(apid, seq, msg, app));
+    out
+}
+
+/// A telecommand as the uplink carries it: at most [`UPLINK_MAX_LEN`] bytes.
+pub type UplinkBytes = heapless::Vec<u8, UPLINK_MAX_LEN>;
+
+/// Ground side, and tests: a telecommand of any APID and message type around `app_data`
+/// (truncated to the longest the uplink carries).
+pub fn encode_uplink_raw(apid: u16, seq: u16, msg: MessageTypeId, app_data: &[u8]) -> UplinkBytes {
+    let app = &app_data[..app_data.len().min(UPLINK_MAX_LEN - TC_MIN_LEN)];
     let sp = SpHeader::new_for_unseg_tc(u11::new(apid & 0x7FF), u14::new(seq & 0x3FFF), 0);
     let tc = PusTcCreator::new(
         sp,
@@ -173,11 +204,66 @@ pub fn encode_tc_raw(apid: u16, seq: u16, msg: MessageTypeId, app_data: &[u8]) -
         app,
         CreatorConfig::default(),
     );
-    let mut buf = [0u8; TC_MAX_LEN];
+    let mut buf = [0u8; UPLINK_MAX_LEN];
     let n = tc.write_to_slice(&mut buf).unwrap_or(0);
-    let mut out = TcBytes::new();
+    let mut out = UplinkBytes::new();
     let _ = out.extend_from_slice(&buf[..n]);
     out
+}
+
+/// Ground side: TC(11,`subtype`) without data: 1 enable release, 2 disable release, 3 reset.
+pub fn encode_schedule(seq: u16, subtype: u8) -> TcBytes {
+    encode_tc_raw(
+        FSW_APID,
+        seq,
+        MessageTypeId::new(service::SCHEDULING, subtype),
+        &[],
+    )
+}
+
+/// Bytes one activity takes in a TC(11,4): its release time and its packet.
+pub const fn activity_len(packet: &[u8]) -> usize {
+    TIMESTAMP_LEN + packet.len()
+}
+
+/// Ground side: TC(11,4) inserting `activities` (release time, telecommand packet) in order;
+/// `None` when they do not fit one packet ([`INSERT_MAX`], [`UPLINK_MAX_LEN`]) or there are
+/// none. The flight software checks what it carries; this only lays it out.
+pub fn encode_insert(seq: u16, activities: &[(Instant, &[u8])]) -> Option<UplinkBytes> {
+    if activities.is_empty() || activities.len() > INSERT_MAX {
+        return None;
+    }
+    let mut app = heapless::Vec::<u8, { UPLINK_MAX_LEN - TC_MIN_LEN }>::new();
+    app.push(activities.len() as u8).ok()?;
+    for (t, p) in activities {
+        app.extend_from_slice(&cuc(*t)).ok()?;
+        app.extend_from_slice(p).ok()?;
+    }
+    Some(encode_uplink_raw(
+        FSW_APID,
+        seq,
+        MessageTypeId::new(service::SCHEDULING, 4),
+        &app,
+    ))
+}
+
+/// Ground side: TC(11,5) deleting the activities of `requests`; `None` when there are none or
+/// more than the schedule holds.
+pub fn encode_delete(seq: u16, requests: &[RequestId]) -> Option<UplinkBytes> {
+    if requests.is_empty() || requests.len() > crate::timetag::SCHEDULE_CAPACITY {
+        return None;
+    }
+    let mut app = heapless::Vec::<u8, { UPLINK_MAX_LEN - TC_MIN_LEN }>::new();
+    app.push(requests.len() as u8).ok()?;
+    for r in requests {
+        app.extend_from_slice(&r.0.to_be_bytes()).ok()?;
+    }
+    Some(encode_uplink_raw(
+        FSW_APID,
+        seq,
+        MessageTypeId::new(service::SCHEDULING, 5),
+        &app,
+    ))
 }
 
 /// A telecommand that passed acceptance.
@@ -198,11 +284,19 @@ pub struct TcRefusal {
     pub reason: Reject,
 }
 
+/// What a checked frame carries.
+#[derive(Clone, Copy)]
+enum Body<'a> {
+    /// A command of the dictionary: its opcode byte and argument field.
+    Command { opcode: u8, args: &'a [u8] },
+    /// A scheduling request (PUS 11): its subtype and application data.
+    Schedule { subtype: u8, data: &'a [u8] },
+}
+
 /// A telecommand whose frame (length, CRC, header, APID, type) checked out.
 struct Frame<'a> {
     request: RequestId,
-    opcode: u8,
-    args: &'a [u8],
+    body: Body<'a>,
 }
 
 fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
@@ -218,7 +312,7 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
     if n < declared {
         return Err(early(Reject::TooShort { len: n }));
     }
-    if n > declared {
+    if n > declared || n > UPLINK_MAX_LEN {
         return Err(early(Reject::TooLong { len: n }));
     }
     let tc = PusTcReader::new(bytes).map_err(|e| match e {
@@ -241,6 +335,21 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
     }
     let msg = tc.message_type_id();
     let app = tc.app_data();
+    if msg.type_id == service::SCHEDULING {
+        if !(1..=5).contains(&msg.subtype_id) {
+            return Err(refuse(Reject::UnknownService {
+                service: msg.type_id,
+                subtype: msg.subtype_id,
+            }));
+        }
+        return Ok(Frame {
+            request,
+            body: Body::Schedule {
+                subtype: msg.subtype_id,
+                data: app,
+            },
+        });
+    }
     if app.len() > 1 + ARGS_LEN {
         return Err(early(Reject::TooLong { len: n }));
     }
@@ -267,28 +376,229 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
     }
     Ok(Frame {
         request,
-        opcode,
-        args,
+        body: Body::Command { opcode, args },
     })
 }
 
-fn check_request(frame: &Frame<'_>, mode: Mode, params: &Params) -> Result<Tc, TcRefusal> {
+/// A scheduling telecommand (PUS 11) that passed acceptance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ScheduleTc<'a> {
+    /// 11,1: release activities at their times.
+    Enable,
+    /// 11,2: release nothing; activities that come due are dropped, each reported failed.
+    Disable,
+    /// 11,3: delete every activity.
+    Reset,
+    /// 11,4: insert these.
+    Insert(Activities<'a>),
+    /// 11,5: delete the activities of these requests.
+    Delete(Requests<'a>),
+}
+
+/// One activity of a TC(11,4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Activity<'a> {
+    /// When to release it (flight clock).
+    pub release: Instant,
+    /// Its telecommand's request ID.
+    pub request: RequestId,
+    /// Its telecommand packet: checked up to its arguments, at most [`TC_MAX_LEN`] bytes.
+    pub packet: &'a [u8],
+}
+
+/// The activities of an accepted TC(11,4), in the order sent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Activities<'a> {
+    count: usize,
+    data: &'a [u8],
+}
+
+impl<'a> Activities<'a> {
+    /// How many (1 to [`INSERT_MAX`]).
+    pub const fn len(&self) -> usize {
+        self.count
+    }
+
+    /// None (never so once accepted).
+    pub const fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// Each in the order sent.
+    pub fn iter(&self) -> impl Iterator<Item = Activity<'a>> + 'a {
+        let mut rest = self.data;
+        core::iter::from_fn(move || {
+            let (time, after) = rest.split_at_checked(TIMESTAMP_LEN)?;
+            let len = usize::from(u16::from_be_bytes([*after.get(4)?, *after.get(5)?]));
+            let (packet, next) = after.split_at_checked(len + PRIMARY_LEN + 1)?;
+            rest = next;
+            Some(Activity {
+                release: from_cuc(time),
+                request: RequestId::of(packet),
+                packet,
+            })
+        })
+        .take(self.count)
+    }
+}
+
+/// The request IDs of an accepted TC(11,5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Requests<'a> {
+    data: &'a [u8],
+}
+
+impl<'a> Requests<'a> {
+    /// Each in the order sent.
+    pub fn iter(&self) -> impl Iterator<Item = RequestId> + 'a {
+        self.data.chunks_exact(4).map(RequestId::of)
+    }
+}
+
+/// Checks the data of a TC(11,4): the count, then each activity (its embedded packet up to its
+/// arguments, under `params`; not a scheduling request).
+fn check_insert<'a>(data: &'a [u8], params: &Params) -> Result<Activities<'a>, Reject> {
+    let short = Reject::ArgsTooShort {
+        len: data.len().min(usize::from(u8::MAX)) as u8,
+    };
+    let (&n, mut rest) = data.split_first().ok_or(short)?;
+    if n == 0 || usize::from(n) > INSERT_MAX {
+        return Err(Reject::BadCount(n));
+    }
+    for _ in 0..n {
+        let after = rest.get(TIMESTAMP_LEN..).ok_or(short)?;
+        let header = after.get(..PRIMARY_LEN).ok_or(short)?;
+        let len = usize::from(u16::from_be_bytes([header[4], header[5]])) + PRIMARY_LEN + 1;
+        if len > TC_MAX_LEN {
+            return Err(Reject::TooLong { len });
+        }
+        let (packet, next) = after.split_at_checked(len).ok_or(short)?;
+        match check_frame(packet).map_err(|r| r.reason)?.body {
+            Body::Schedule { .. } => return Err(Reject::Nested),
+            Body::Command { opcode, args } => {
+                decode_args(opcode, args, params)?;
+            }
+        }
+        rest = next;
+    }
+    if !rest.is_empty() {
+        return Err(Reject::UnusedArgsNonZero);
+    }
+    Ok(Activities {
+        count: usize::from(n),
+        data: &data[1..],
+    })
+}
+
+fn check_schedule<'a>(
+    subtype: u8,
+    data: &'a [u8],
+    params: &Params,
+) -> Result<ScheduleTc<'a>, Reject> {
+    let short = Reject::ArgsTooShort {
+        len: data.len().min(usize::from(u8::MAX)) as u8,
+    };
+    match subtype {
+        1..=3 if !data.is_empty() => Err(Reject::UnusedArgsNonZero),
+        1 => Ok(ScheduleTc::Enable),
+        2 => Ok(ScheduleTc::Disable),
+        3 => Ok(ScheduleTc::Reset),
+        4 => check_insert(data, params).map(ScheduleTc::Insert),
+        5 => {
+            let (&n, ids) = data.split_first().ok_or(short)?;
+            if n == 0 || usize::from(n) > crate::timetag::SCHEDULE_CAPACITY {
+                return Err(Reject::BadCount(n));
+            }
+            match ids.len().cmp(&(4 * usize::from(n))) {
+                core::cmp::Ordering::Less => Err(short),
+                core::cmp::Ordering::Greater => Err(Reject::UnusedArgsNonZero),
+                core::cmp::Ordering::Equal => Ok(ScheduleTc::Delete(Requests { data: ids })),
+            }
+        }
+        _ => Err(Reject::UnknownService {
+            service: service::SCHEDULING,
+            subtype,
+        }),
+    }
+}
+
+/// A telecommand that passed acceptance, of any service.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Accepted<'a> {
+    /// A command of the dictionary.
+    Command(Tc),
+    /// A scheduling request: allowed in every mode.
+    Schedule {
+        /// Which telecommand.
+        request: RequestId,
+        /// What it asks.
+        tc: ScheduleTc<'a>,
+    },
+}
+
+impl Accepted<'_> {
+    /// Its request ID.
+    pub const fn request(&self) -> RequestId {
+        match self {
+            Accepted::Command(t) => t.request,
+            Accepted::Schedule { request, .. } => *request,
+        }
+    }
+}
+
+fn check_request<'a>(
+    frame: &Frame<'a>,
+    mode: Mode,
+    params: &Params,
+) -> Result<Accepted<'a>, TcRefusal> {
     let refuse = |reason| TcRefusal {
         request: frame.request,
         reason,
     };
-    let command = decode_args(frame.opcode, frame.args, params).map_err(refuse)?;
-    if !command.allowed_in(mode) {
-        return Err(refuse(Reject::NotInMode(mode)));
+    match frame.body {
+        Body::Command { opcode, args } => {
+            let command = decode_args(opcode, args, params).map_err(refuse)?;
+            if !command.allowed_in(mode) {
+                return Err(refuse(Reject::NotInMode(mode)));
+            }
+            Ok(Accepted::Command(Tc {
+                request: frame.request,
+                command,
+            }))
+        }
+        Body::Schedule { subtype, data } => Ok(Accepted::Schedule {
+            request: frame.request,
+            tc: check_schedule(subtype, data, params).map_err(refuse)?,
+        }),
     }
-    Ok(Tc {
-        request: frame.request,
-        command,
-    })
 }
 
-/// Validates a telecommand completely except for repeats (the [`TcDecoder`]'s business).
+/// A scheduling request where a command was expected.
+fn only_command(a: Accepted<'_>, bytes: &[u8]) -> Result<Tc, TcRefusal> {
+    match a {
+        Accepted::Command(t) => Ok(t),
+        Accepted::Schedule { request, .. } => Err(TcRefusal {
+            request,
+            reason: Reject::UnknownService {
+                service: service::SCHEDULING,
+                subtype: bytes.get(PRIMARY_LEN + 2).copied().unwrap_or(0),
+            },
+        }),
+    }
+}
+
+/// Validates a command's telecommand completely except for repeats (the [`TcDecoder`]'s
+/// business); a scheduling request is refused here ([`decode_request`] takes both).
 pub fn decode_tc(bytes: &[u8], mode: Mode, params: &Params) -> Result<Tc, TcRefusal> {
+    decode_request(bytes, mode, params).and_then(|a| only_command(a, bytes))
+}
+
+/// Validates a telecommand of any service completely except for repeats.
+pub fn decode_request<'a>(
+    bytes: &'a [u8],
+    mode: Mode,
+    params: &Params,
+) -> Result<Accepted<'a>, TcRefusal> {
     check_request(&check_frame(bytes)?, mode, params)
 }
 
@@ -325,10 +635,40 @@ impl TcDecoder {
         }
     }
 
-    /// Decodes and validates one telecommand. Report how its execution ended with
+    /// Decodes and validates one command's telecommand (a scheduling request is refused:
+    /// [`TcDecoder::decode_request`] takes both). Report how its execution ended with
     /// [`TcDecoder::executed`].
     pub fn decode(&mut self, bytes: &[u8], mode: Mode, params: &Params) -> Result<Tc, TcRefusal> {
-        let r = check_frame(bytes).and_then(|f| {
+        let r = self.check(bytes, mode, params);
+        let r = r.and_then(|a| only_command(a, bytes));
+        if r.is_err() {
+            self.rejected = self.rejected.wrapping_add(1);
+        }
+        r
+    }
+
+    /// Decodes and validates one telecommand of any service. Report how its execution ended
+    /// with [`TcDecoder::executed`].
+    pub fn decode_request<'a>(
+        &mut self,
+        bytes: &'a [u8],
+        mode: Mode,
+        params: &Params,
+    ) -> Result<Accepted<'a>, TcRefusal> {
+        let r = self.check(bytes, mode, params);
+        if r.is_err() {
+            self.rejected = self.rejected.wrapping_add(1);
+        }
+        r
+    }
+
+    fn check<'a>(
+        &self,
+        bytes: &'a [u8],
+        mode: Mode,
+        params: &Params,
+    ) -> Result<Accepted<'a>, TcRefusal> {
+        check_frame(bytes).and_then(|f| {
             let seq = f.request.seq();
             if let Some((_, failed)) = self.recent.iter().flatten().find(|(s, _)| *s == seq) {
                 return Err(TcRefusal {
@@ -337,11 +677,7 @@ impl TcDecoder {
                 });
             }
             check_request(&f, mode, params)
-        });
-        if r.is_err() {
-            self.rejected = self.rejected.wrapping_add(1);
-        }
-        r
+        })
     }
 
     /// Records how an accepted telecommand's execution ended.
@@ -729,8 +1065,9 @@ const fn event_subtype(s: Severity) -> u8 {
     }
 }
 
-/// CUC 4+4 of `t` since the flight epoch (seconds saturate at 2³² − 1).
-fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
+/// CUC 4+4 of `t` since the flight epoch (seconds saturate at 2³² − 1): the TM timestamp, and a
+/// TC(11,4)'s release time.
+pub fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
     let ns = t.as_nanos();
     let secs = (ns / 1_000_000_000).min(u64::from(u32::MAX)) as u32;
     // The fraction rounds down by less than 0.24 ns, so reading it back to the nearest
@@ -743,7 +1080,7 @@ fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
 }
 
 /// The instant a CUC 4+4 stamp names, to the nearest nanosecond.
-fn from_cuc(b: &[u8]) -> Instant {
+pub fn from_cuc(b: &[u8]) -> Instant {
     let word = |at: usize| {
         let mut w = [0u8; 4];
         if let Some(s) = b.get(at..at + 4) {
@@ -1140,14 +1477,24 @@ mod tests {
         let k = as_tm.len();
         as_tm[k - 2..].copy_from_slice(&crc.to_be_bytes());
         assert_eq!(reason(&as_tm).reason, Reject::BadHeader);
-        let svc = encode_tc_raw(FSW_APID, 5, MessageTypeId::new(11, 4), &[]);
+        for (service, subtype) in [(9, 4), (11, 0), (11, 6)] {
+            let svc = encode_tc_raw(FSW_APID, 5, MessageTypeId::new(service, subtype), &[]);
+            assert_eq!(
+                reason(&svc).reason,
+                Reject::UnknownService { service, subtype }
+            );
+        }
+        // A scheduling request is not a command: `decode_tc` refuses what `decode_request`
+        // takes.
+        let enable = encode_schedule(5, 1);
         assert_eq!(
-            reason(&svc).reason,
+            reason(&enable).reason,
             Reject::UnknownService {
                 service: 11,
-                subtype: 4
+                subtype: 1
             }
         );
+        assert!(decode_request(&enable, Mode::Safe, &p()).is_ok());
         let f = encode_tc_raw(FSW_APID, 6, MessageTypeId::new(8, 1), &[Opcode::NoOp as u8]);
         assert_eq!(reason(&f).reason, Reject::UnknownOpcode(Opcode::NoOp as u8));
         let f = encode_tc_raw(FSW_APID, 6, MessageTypeId::new(8, 1), &[]);
