@@ -76,8 +76,9 @@ const _: () = assert!(
     HEADER_LEN + 4 + ACTUATOR_WIRE_LEN + REPORT_LEN + MAX_DOWNLINK * (2 + TM_MAX_LEN) + 4
         <= MAX_MESSAGE
 );
-const _: () =
-    assert!(HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + UPLINK_MAX_LEN) + 4 <= MAX_MESSAGE);
+const _: () = assert!(
+    HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + UPLINK_MAX_LEN) + 4 <= MAX_MESSAGE
+);
 
 /// Why a message was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

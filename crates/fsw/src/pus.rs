@@ -75,8 +75,9 @@ const CRC_LEN: usize = 2;
 pub const TC_MIN_LEN: usize = PRIMARY_LEN + TC_SEC_LEN + CRC_LEN;
 /// Longest telecommand: a function's opcode and the longest argument field (bytes).
 pub const TC_MAX_LEN: usize = TC_MIN_LEN + 1 + ARGS_LEN;
-/// Activities one TC(11,4) may carry (as many as fit [`UPLINK_MAX_LEN`]).
-pub const INSERT_MAX: usize = 8;
+/// Activities one TC(11,4) may carry: as many of the shortest telecommand as fit
+/// [`UPLINK_MAX_LEN`].
+pub const INSERT_MAX: usize = (UPLINK_MAX_LEN - TC_MIN_LEN - 1) / (TIMESTAMP_LEN + TC_MIN_LEN);
 /// Longest telecommand the uplink carries (bytes): a TC(11,4) with four activities of the
 /// longest telecommand.
 pub const UPLINK_MAX_LEN: usize = TC_MIN_LEN + 1 + 4 * (TIMESTAMP_LEN + TC_MAX_LEN);
@@ -469,10 +470,8 @@ fn check_insert<'a>(data: &'a [u8], params: &Params) -> Result<Activities<'a>, R
         let after = rest.get(TIMESTAMP_LEN..).ok_or(short)?;
         let header = after.get(..PRIMARY_LEN).ok_or(short)?;
         let len = usize::from(u16::from_be_bytes([header[4], header[5]])) + PRIMARY_LEN + 1;
-        if len > TC_MAX_LEN {
-            return Err(Reject::TooLong { len });
-        }
         let (packet, next) = after.split_at_checked(len).ok_or(short)?;
+        // A command's frame is at most TC_MAX_LEN bytes, which the schedule holds.
         match check_frame(packet).map_err(|r| r.reason)?.body {
             Body::Schedule { .. } => return Err(Reject::Nested),
             Body::Command { opcode, args } => {
@@ -1555,6 +1554,248 @@ mod tests {
         assert_eq!(d.rejected(), 3);
     }
 
+    fn at(ms: u64) -> Instant {
+        Instant::from_nanos(ms * 1_000_000)
+    }
+
+    /// The scheduling request `b` decodes to, in any mode.
+    fn schedule_tc(b: &[u8]) -> ScheduleTc<'_> {
+        for m in Mode::ALL {
+            assert!(decode_request(b, m, &p()).is_ok(), "allowed in {m}");
+        }
+        match decode_request(b, Mode::Safe, &p()).unwrap() {
+            Accepted::Schedule { request, tc } => {
+                assert_eq!(request, RequestId::of(b));
+                tc
+            }
+            a => panic!("{a:?}"),
+        }
+    }
+
+    /// Each 11,x as `spacepackets` reads it back (its header, its data) and as the flight
+    /// software decodes it.
+    #[test]
+    fn every_scheduling_request_round_trips() {
+        for (sub, want) in [
+            (1, ScheduleTc::Enable),
+            (2, ScheduleTc::Disable),
+            (3, ScheduleTc::Reset),
+        ] {
+            let b = encode_schedule(20 + u16::from(sub), sub);
+            let r = PusTcReader::new(&b).unwrap();
+            assert_eq!(r.message_type_id(), MessageTypeId::new(11, sub));
+            assert_eq!(
+                (r.apid().value(), r.seq_count().value()),
+                (FSW_APID, 20 + u16::from(sub))
+            );
+            assert!(r.app_data().is_empty());
+            assert_eq!(schedule_tc(&b), want);
+        }
+        let mode = encode_tc(31, &Command::SetMode { mode: Mode::Idle });
+        let mv = encode_tc(
+            32,
+            &Command::MoveObject {
+                dx: 0.05,
+                dy: -0.0123,
+                dtheta: 0.1,
+                duration: 5.5,
+            },
+        );
+        let t0 = Instant::from_nanos(1_234_567_891);
+        let t1 = Instant::from_nanos(60_000_000_001);
+        let b = encode_insert(33, &[(t0, &mode), (t1, &mv)]).unwrap();
+        let r = PusTcReader::new(&b).unwrap();
+        assert_eq!(r.message_type_id(), MessageTypeId::new(11, 4));
+        let d = r.app_data();
+        assert_eq!(d[0], 2);
+        assert_eq!(&d[1..9], &cuc(t0));
+        assert_eq!(&d[9..9 + mode.len()], &mode[..]);
+        assert_eq!(&d[9 + mode.len()..17 + mode.len()], &cuc(t1));
+        assert_eq!(&d[17 + mode.len()..], &mv[..]);
+        let ScheduleTc::Insert(acts) = schedule_tc(&b) else {
+            panic!()
+        };
+        let got: std::vec::Vec<_> = acts.iter().collect();
+        assert_eq!(acts.len(), 2);
+        assert_eq!(
+            got,
+            [
+                Activity {
+                    release: t0,
+                    request: RequestId::of(&mode),
+                    packet: &mode
+                },
+                Activity {
+                    release: t1,
+                    request: RequestId::of(&mv),
+                    packet: &mv
+                }
+            ]
+        );
+        let ids = [RequestId::of(&mode), RequestId::of(&mv)];
+        let b = encode_delete(34, &ids).unwrap();
+        let r = PusTcReader::new(&b).unwrap();
+        assert_eq!(r.message_type_id(), MessageTypeId::new(11, 5));
+        assert_eq!(r.app_data()[0], 2);
+        let ScheduleTc::Delete(reqs) = schedule_tc(&b) else {
+            panic!()
+        };
+        assert_eq!(reqs.iter().collect::<std::vec::Vec<_>>(), ids);
+        // The insert's limits: none, more than INSERT_MAX, or more bytes than the uplink takes.
+        assert_eq!(encode_insert(1, &[]), None);
+        let noop = encode_tc(35, &Command::NoOp {});
+        let many = [(t0, &noop[..]); INSERT_MAX + 1];
+        assert_eq!(INSERT_MAX, 6);
+        assert_eq!(encode_insert(1, &many), None);
+        assert!(encode_insert(1, &many[..INSERT_MAX]).is_some());
+        // The longest telecommand: a function with a whole argument field (unused bytes zero).
+        let mut app = [0u8; 1 + ARGS_LEN];
+        app[0] = Opcode::ResetStats as u8;
+        let full = encode_tc_raw(FSW_APID, 36, MessageTypeId::new(8, 1), &app);
+        assert_eq!(full.len(), TC_MAX_LEN);
+        assert!(decode_tc(&full, Mode::Safe, &p()).is_ok());
+        let longest = [(t0, &full[..]); 5];
+        assert!(encode_insert(1, &longest[..4]).is_some_and(|b| b.len() == UPLINK_MAX_LEN));
+        assert_eq!(encode_insert(1, &longest), None);
+        assert_eq!(encode_delete(1, &[]), None);
+    }
+
+    /// An insert refused at acceptance names why: the embedded packet's own reason (its CRC,
+    /// its APID, its arguments, its length), a nested scheduling request, a bad count.
+    #[test]
+    fn an_insert_is_refused_for_any_bad_activity() {
+        let t = at(5_000);
+        let good = encode_tc(40, &Command::NoOp {});
+        let reason = |acts: &[(Instant, &[u8])]| {
+            let b = encode_insert(50, acts).unwrap();
+            let r = decode_request(&b, Mode::Idle, &p()).unwrap_err();
+            assert_eq!(r.request, RequestId::of(&b), "attributed to the insert");
+            r.reason
+        };
+        let mut crc = good.clone();
+        crc[7] ^= 0x01;
+        assert_eq!(reason(&[(t, &good), (t, &crc)]), Reject::BadCrc);
+        let apid = encode_tc_raw(0x066, 41, MessageTypeId::new(17, 1), &[]);
+        assert_eq!(reason(&[(t, &apid)]), Reject::WrongApid(0x066));
+        let nested = encode_insert(42, &[(t, &good)]).unwrap();
+        assert_eq!(reason(&[(t, &good), (t, &nested)]), Reject::Nested);
+        let enable = encode_schedule(43, 1);
+        assert_eq!(reason(&[(t, &enable)]), Reject::Nested);
+        let squeeze = encode_tc(44, &Command::SetSqueeze { force: 1e3 });
+        assert_eq!(
+            reason(&[(t, &squeeze)]),
+            Reject::BadArgument {
+                arg: ArgRef {
+                    opcode: Opcode::SetSqueeze,
+                    index: 0
+                },
+                why: ArgError::OutOfRange
+            }
+        );
+        let unknown = encode_tc_raw(FSW_APID, 45, MessageTypeId::new(8, 1), &[0x7F]);
+        assert_eq!(reason(&[(t, &unknown)]), Reject::UnknownOpcode(0x7F));
+        // The mode is not checked at insertion: a carry's command is scheduled from Idle.
+        let fits_later = encode_tc(46, &Command::SetSqueeze { force: 1.0 });
+        assert!(
+            decode_request(
+                &encode_insert(51, &[(t, &fits_later)]).unwrap(),
+                Mode::Idle,
+                &p()
+            )
+            .is_ok()
+        );
+        // Framing of the insert itself: a count of 0 or past INSERT_MAX, a truncated activity,
+        // bytes after the last one, an embedded packet longer than any telecommand.
+        let raw = |app: &[u8]| {
+            let b = encode_uplink_raw(FSW_APID, 52, MessageTypeId::new(11, 4), app);
+            decode_request(&b, Mode::Idle, &p()).unwrap_err().reason
+        };
+        let mut app = std::vec![1u8];
+        app.extend_from_slice(&cuc(t));
+        app.extend_from_slice(&good);
+        assert!(
+            decode_request(
+                &encode_uplink_raw(FSW_APID, 52, MessageTypeId::new(11, 4), &app),
+                Mode::Idle,
+                &p()
+            )
+            .is_ok()
+        );
+        let mut zero = app.clone();
+        zero[0] = 0;
+        assert_eq!(raw(&zero), Reject::BadCount(0));
+        let mut nine = app.clone();
+        nine[0] = INSERT_MAX as u8 + 1;
+        assert_eq!(raw(&nine), Reject::BadCount(INSERT_MAX as u8 + 1));
+        let mut two = app.clone();
+        two[0] = 2;
+        assert_eq!(
+            raw(&two),
+            Reject::ArgsTooShort {
+                len: app.len() as u8
+            }
+        );
+        assert_eq!(
+            raw(&app[..app.len() - 1]),
+            Reject::ArgsTooShort {
+                len: app.len() as u8 - 1
+            }
+        );
+        let mut tail = app.clone();
+        tail.push(0);
+        assert_eq!(raw(&tail), Reject::UnusedArgsNonZero);
+        let over = encode_uplink_raw(FSW_APID, 47, MessageTypeId::new(8, 1), &[1; 12]);
+        assert_eq!(over.len(), TC_MAX_LEN + 1);
+        assert_eq!(
+            reason(&[(t, &over)]),
+            Reject::TooLong {
+                len: TC_MAX_LEN + 1
+            }
+        );
+        // 11,1..3 carry nothing; 11,5 exactly its count of request IDs.
+        let b = encode_tc_raw(FSW_APID, 53, MessageTypeId::new(11, 2), &[0]);
+        assert_eq!(
+            decode_request(&b, Mode::Idle, &p()).unwrap_err().reason,
+            Reject::UnusedArgsNonZero
+        );
+        let del = |app: &[u8]| {
+            let b = encode_uplink_raw(FSW_APID, 54, MessageTypeId::new(11, 5), app);
+            decode_request(&b, Mode::Idle, &p())
+                .map(|_| ())
+                .map_err(|r| r.reason)
+        };
+        assert_eq!(del(&[1, 0, 0, 0, 7]), Ok(()));
+        assert_eq!(del(&[1, 0, 0, 7]), Err(Reject::ArgsTooShort { len: 4 }));
+        assert_eq!(del(&[1, 0, 0, 0, 7, 0]), Err(Reject::UnusedArgsNonZero));
+        assert_eq!(del(&[0]), Err(Reject::BadCount(0)));
+        assert_eq!(del(&[]), Err(Reject::ArgsTooShort { len: 0 }));
+    }
+
+    /// A resent insert is refused as a repeat, like any telecommand.
+    #[test]
+    fn a_resent_insert_is_a_repeat() {
+        let mut d = TcDecoder::new();
+        let noop = encode_tc(60, &Command::NoOp {});
+        let ins = encode_insert(61, &[(at(9_000), &noop)]).unwrap();
+        let a = d.decode_request(&ins, Mode::Safe, &p()).unwrap();
+        d.executed(a.request(), Ok(()));
+        let again = d.decode_request(&ins, Mode::Safe, &p()).unwrap_err();
+        assert_eq!(
+            (again.request, again.reason),
+            (RequestId::of(&ins), Reject::Duplicate { failed: None })
+        );
+        // `decode`, for commands only, refuses a scheduling request.
+        let en = encode_schedule(62, 1);
+        assert_eq!(
+            d.decode(&en, Mode::Safe, &p()).unwrap_err().reason,
+            Reject::UnknownService {
+                service: 11,
+                subtype: 1
+            }
+        );
+        assert_eq!((d.accepted(), d.rejected()), (1, 2));
+    }
+
     fn pop(q: &mut Downlink<4, 2>) -> Option<Tm> {
         let mut b = [0u8; TM_MAX_LEN];
         let n = q.pop_packet(&mut b)?;
@@ -1676,9 +1917,11 @@ mod tests {
         }
     }
 
-    /// 100 000 seeded random and corrupted packets: the decoder never panics, refuses every
-    /// one it does not accept with a reason whose PUS 1,2 report reads back the same, and
-    /// anything it accepts is a command that re-encodes to itself.
+    /// 100 000 seeded random and corrupted packets, commands and scheduling requests (PUS 11,
+    /// inserts of one to three commands among them): the decoder never panics, refuses every
+    /// one it does not accept with a reason whose PUS 1,2 report reads back the same, anything
+    /// it accepts re-encodes to itself, and the schedule fed the accepted requests keeps its
+    /// capacity and its order.
     #[test]
     fn random_and_corrupted_packets_never_panic() {
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
@@ -1692,18 +1935,44 @@ mod tests {
         let all = every_command();
         let mut d = TcDecoder::new();
         let mut q = Downlink::<1, 1>::new();
-        let (mut accepted, mut refused) = (0u32, 0u32);
+        let mut sched = crate::timetag::TimeSchedule::new();
+        let (mut accepted, mut refused, mut inserts) = (0u32, 0u32, 0u32);
         for i in 0..100_000u32 {
             let r = next();
-            let mut b = heapless::Vec::<u8, 40>::new();
+            let seq = i as u16;
+            let mut b = heapless::Vec::<u8, { UPLINK_MAX_LEN + 1 }>::new();
             if i % 4 == 0 {
                 // Pure noise, 0..40 bytes.
                 for _ in 0..(r % 41) {
                     let _ = b.push(next() as u8);
                 }
             } else {
-                let c = &all[(r % all.len() as u64) as usize];
-                let _ = b.extend_from_slice(&encode_tc(i as u16, c));
+                if (r >> 24) % 3 == 0 {
+                    match (r >> 28) % 5 {
+                        0..=1 => {
+                            let n = 1 + (next() % 3) as usize;
+                            let tcs: std::vec::Vec<TcBytes> = (0..n)
+                                .map(|k| {
+                                    let c = &all[(next() % all.len() as u64) as usize];
+                                    encode_tc(seq.wrapping_add(1 + k as u16), c)
+                                })
+                                .collect();
+                            let acts: std::vec::Vec<(Instant, &[u8])> =
+                                tcs.iter().map(|t| (at(next() % 100_000), &t[..])).collect();
+                            let _ = b.extend_from_slice(&encode_insert(seq, &acts).unwrap());
+                        }
+                        2 => {
+                            let ids = [RequestId(next() as u32), RequestId(next() as u32)];
+                            let _ = b.extend_from_slice(&encode_delete(seq, &ids).unwrap());
+                        }
+                        k => {
+                            let _ = b.extend_from_slice(&encode_schedule(seq, k as u8 - 2));
+                        }
+                    }
+                } else {
+                    let c = &all[(r % all.len() as u64) as usize];
+                    let _ = b.extend_from_slice(&encode_tc(seq, c));
+                }
                 match (r >> 8) % 4 {
                     0 => {
                         let n = b.len();
@@ -1725,12 +1994,57 @@ mod tests {
                 }
             }
             let mode = Mode::ALL[(r >> 16) as usize % Mode::ALL.len()];
-            match d.decode(&b, mode, &p()) {
-                Ok(t) => {
+            match d.decode_request(&b, mode, &p()) {
+                Ok(Accepted::Command(t)) => {
                     accepted += 1;
                     d.executed(t.request, Ok(()));
                     let again = decode_tc(&encode_tc(t.request.seq(), &t.command), mode, &p());
                     assert_eq!(again.map(|a| a.command), Ok(t.command));
+                }
+                Ok(Accepted::Schedule { request, tc }) => {
+                    accepted += 1;
+                    d.executed(request, Ok(()));
+                    let now = at(next() % 100_000);
+                    match tc {
+                        ScheduleTc::Insert(a) => {
+                            inserts += 1;
+                            let acts: std::vec::Vec<_> =
+                                a.iter().map(|x| (x.release, x.packet)).collect();
+                            // Equal up to the release times' fraction below a nanosecond.
+                            let again = encode_insert(request.seq(), &acts).unwrap();
+                            assert_eq!(again.len(), b.len());
+                            let Ok(Accepted::Schedule {
+                                tc: ScheduleTc::Insert(back),
+                                ..
+                            }) = decode_request(&again, mode, &p())
+                            else {
+                                panic!("{again:?}")
+                            };
+                            assert!(back.iter().eq(a.iter()));
+                            let before = sched.len();
+                            match sched.insert(now, &a) {
+                                Ok(()) => assert_eq!(sched.len(), before + a.len()),
+                                Err(_) => assert_eq!(sched.len(), before),
+                            }
+                        }
+                        ScheduleTc::Delete(r) => {
+                            let _ = sched.delete(&r);
+                        }
+                        ScheduleTc::Reset => sched.reset(),
+                        ScheduleTc::Enable => sched.set_enabled(true),
+                        ScheduleTc::Disable => sched.set_enabled(false),
+                    }
+                    let mut last = Instant::EPOCH;
+                    while let Some(
+                        crate::timetag::Due::Release(s) | crate::timetag::Due::Dropped(s),
+                    ) = sched.pop_due(now)
+                    {
+                        assert!(s.release <= now && s.release >= last);
+                        assert!(decode_tc(s.packet(), Mode::Idle, &p()).is_ok_or_mode());
+                        last = s.release;
+                    }
+                    assert!(sched.next_release().is_none_or(|t| t > now));
+                    assert!(sched.len() <= crate::timetag::SCHEDULE_CAPACITY);
                 }
                 Err(e) => {
                     refused += 1;
@@ -1750,8 +2064,27 @@ mod tests {
         }
         assert_eq!(accepted + refused, 100_000);
         // Most are refused; some corrupted arguments still make sense and pass.
-        assert!(refused > 90_000, "{refused}");
-        assert!(accepted > 0, "{accepted}");
+        assert!(refused > 85_000, "{refused}");
+        assert!(accepted > 0 && inserts > 100, "{accepted} {inserts}");
+    }
+
+    /// Accepted, or refused only for the mode (a scheduled command is checked against the mode
+    /// when it is released).
+    trait OkOrMode {
+        fn is_ok_or_mode(&self) -> bool;
+    }
+
+    impl OkOrMode for Result<Tc, TcRefusal> {
+        fn is_ok_or_mode(&self) -> bool {
+            matches!(
+                self,
+                Ok(_)
+                    | Err(TcRefusal {
+                        reason: Reject::NotInMode(_),
+                        ..
+                    })
+            )
+        }
     }
 
     fn pop1(q: &mut Downlink<1, 1>) -> Report {

@@ -87,10 +87,7 @@ impl TimeSchedule {
                     index: i.min(usize::from(u8::MAX)) as u8,
                 });
             }
-            let again = activities
-                .iter()
-                .take(i)
-                .any(|b| b.request == a.request);
+            let again = activities.iter().take(i).any(|b| b.request == a.request);
             if again || self.contains(a.request) {
                 return Err(Reject::AlreadyScheduled {
                     seq: a.request.seq(),
