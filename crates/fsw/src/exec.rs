@@ -1704,4 +1704,274 @@ mod tests {
         assert_eq!(fsw.modulator.min_on(), 4 + 8);
         assert_eq!(fsw.table.weights().gas, 3.0);
     }
+
+    fn ms(t: u64) -> Instant {
+        Instant::from_nanos(t * 1_000_000)
+    }
+
+    /// The verification reports of `request` among `r`, in order.
+    fn trail(r: &[Report], request: RequestId) -> std::vec::Vec<(Stage, Result<(), Reject>)> {
+        r.iter()
+            .filter_map(|x| match x {
+                Report::Verification {
+                    request: q,
+                    stage,
+                    result,
+                } if *q == request => Some((*stage, *result)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    const DONE: [(Stage, Result<(), Reject>); 3] = [
+        (Stage::Accepted, Ok(())),
+        (Stage::Started, Ok(())),
+        (Stage::Completed, Ok(())),
+    ];
+
+    fn insert(seq: u16, acts: &[(Instant, &[u8])]) -> crate::pus::UplinkBytes {
+        crate::pus::encode_insert(seq, acts).unwrap()
+    }
+
+    fn alive(r: &[Report]) -> usize {
+        r.iter().filter(|x| **x == Report::Alive).count()
+    }
+
+    /// A scheduled command takes effect in the slow cycle that reaches its release time, not
+    /// the one before, with its own verification trail: a mode change due exactly at a slow
+    /// cycle (1.002 s) and a parameter due 0.1 ms after one (executed at 1.102 s).
+    #[test]
+    fn a_scheduled_command_is_released_in_the_cycle_that_reaches_its_time() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = encode(11, &Command::SetMode { mode: Mode::Idle });
+        let kd = encode(
+            12,
+            &Command::SetParam {
+                param: ParamId::TipKd,
+                value: 12.5,
+            },
+        );
+        let before = fsw.params().get(ParamId::TipKd);
+        assert_ne!(before, 12.5);
+        let ins = insert(
+            10,
+            &[
+                (Instant::from_nanos(1_002_100_000), &kd),
+                (ms(1_002), &idle),
+            ],
+        );
+        fsw.uplink(&ins);
+        run(&mut fsw, &mut clock, 0, 1_002, &[]);
+        let r = reports(&mut fsw);
+        assert_eq!(trail(&r, RequestId::of(&ins)), DONE);
+        assert_eq!(fsw.time_schedule().len(), 2);
+        // Held in release order, whatever the insert's order.
+        assert_eq!(fsw.time_schedule().next_release(), Some(ms(1_002)));
+        assert_eq!(fsw.mode(), Mode::Safe, "not before its time");
+        assert!(trail(&r, RequestId::of(&idle)).is_empty());
+        run(&mut fsw, &mut clock, 1_002, 1_003, &[]);
+        assert_eq!(fsw.mode(), Mode::Idle, "in the cycle at its time");
+        let r = reports(&mut fsw);
+        assert_eq!(trail(&r, RequestId::of(&idle)), DONE);
+        run(&mut fsw, &mut clock, 1_003, 1_102, &[]);
+        assert_eq!(fsw.params().get(ParamId::TipKd), before);
+        run(&mut fsw, &mut clock, 1_102, 1_103, &[]);
+        assert_eq!(fsw.params().get(ParamId::TipKd), 12.5);
+        assert_eq!(trail(&reports(&mut fsw), RequestId::of(&kd)), DONE);
+        assert!(fsw.time_schedule().is_empty());
+        // The insert and both commands executed.
+        assert_eq!(fsw.telemetry().get(Point::CmdAccepted), 3.0);
+    }
+
+    /// A command scheduled from Safe for a mode the robot is not in when it comes due is
+    /// refused at release by the mode check, under its own request ID, and not executed.
+    #[test]
+    fn a_scheduled_command_that_no_longer_fits_the_mode_is_refused_at_release() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let squeeze = encode(21, &Command::SetSqueeze { force: 1.0 });
+        let ins = insert(20, &[(ms(502), &squeeze)]);
+        fsw.uplink(&ins);
+        run(&mut fsw, &mut clock, 0, 600, &[]);
+        let r = reports(&mut fsw);
+        assert_eq!(
+            trail(&r, RequestId::of(&ins)),
+            DONE,
+            "accepted at insertion"
+        );
+        assert_eq!(
+            trail(&r, RequestId::of(&squeeze)),
+            [(Stage::Accepted, Err(Reject::NotInMode(Mode::Safe)))]
+        );
+        let rejected: std::vec::Vec<_> = r
+            .iter()
+            .filter_map(|x| match x {
+                Report::Event(e) => Some(e.args),
+                _ => None,
+            })
+            .filter(|a| matches!(a, EventArgs::CommandRejected { .. }))
+            .collect();
+        assert_eq!(
+            rejected,
+            [EventArgs::CommandRejected {
+                reason: Reject::NotInMode(Mode::Safe),
+                seq: Sequence(Some(21)),
+            }]
+        );
+        assert_eq!(fsw.telemetry().get(Point::CmdRejected), 1.0);
+        assert!(fsw.time_schedule().is_empty());
+    }
+
+    /// An insert the schedule cannot take fails its completion and changes nothing: a release
+    /// time not after now, a request already scheduled, no room; an embedded packet that fails
+    /// its own checks fails the insert's acceptance.
+    #[test]
+    fn a_refused_insert_changes_nothing() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let noops: std::vec::Vec<TcBytes> =
+            (100..140).map(|s| encode(s, &Command::NoOp {})).collect();
+        // Executed at the slow cycle of 2 ms: 2 ms itself is not in the future.
+        let past = insert(1, &[(ms(5_000), &noops[0]), (ms(2), &noops[1])]);
+        let dup_inside = insert(2, &[(ms(5_000), &noops[2]), (ms(6_000), &noops[2])]);
+        let first = insert(3, &[(ms(5_000), &noops[3])]);
+        let again = insert(4, &[(ms(7_000), &noops[4]), (ms(8_000), &noops[3])]);
+        let mut crc = noops[5].clone();
+        crc[3] ^= 1;
+        let bad = insert(5, &[(ms(5_000), &noops[6]), (ms(5_000), &crc)]);
+        for p in [&past, &dup_inside, &first, &again, &bad] {
+            fsw.uplink(p);
+        }
+        run(&mut fsw, &mut clock, 0, 100, &[]);
+        let r = reports(&mut fsw);
+        let failed = |why| {
+            [
+                (Stage::Accepted, Ok(())),
+                (Stage::Started, Ok(())),
+                (Stage::Completed, Err(why)),
+            ]
+        };
+        assert_eq!(
+            trail(&r, RequestId::of(&past)),
+            failed(Reject::ReleasePast { index: 1 })
+        );
+        assert_eq!(
+            trail(&r, RequestId::of(&dup_inside)),
+            failed(Reject::AlreadyScheduled { seq: 102 })
+        );
+        assert_eq!(trail(&r, RequestId::of(&first)), DONE);
+        assert_eq!(
+            trail(&r, RequestId::of(&again)),
+            failed(Reject::AlreadyScheduled { seq: 103 })
+        );
+        assert_eq!(
+            trail(&r, RequestId::of(&bad)),
+            [(Stage::Accepted, Err(Reject::BadCrc))]
+        );
+        assert_eq!(fsw.time_schedule().len(), 1, "only the good insert went in");
+        // Fill it: 31 more in inserts of six (and one), then one that does not fit.
+        let (mut seq, mut k, mut t) = (10, 7, 100);
+        while fsw.time_schedule().len() < crate::timetag::SCHEDULE_CAPACITY {
+            let room = crate::timetag::SCHEDULE_CAPACITY - fsw.time_schedule().len();
+            let n = room.min(crate::pus::INSERT_MAX);
+            let acts: std::vec::Vec<(Instant, &[u8])> = (k..k + n)
+                .map(|i| (ms(9_000 + i as u64), &noops[i][..]))
+                .collect();
+            k += n;
+            fsw.uplink(&insert(seq, &acts));
+            seq += 1;
+            run(&mut fsw, &mut clock, t, t + 100, &[]);
+            t += 100;
+        }
+        let full = insert(seq, &[(ms(9_500), &noops[k])]);
+        fsw.uplink(&full);
+        run(&mut fsw, &mut clock, t, t + 100, &[]);
+        assert_eq!(
+            trail(&reports(&mut fsw), RequestId::of(&full)),
+            failed(Reject::ScheduleFull)
+        );
+        assert_eq!(fsw.time_schedule().len(), crate::timetag::SCHEDULE_CAPACITY);
+    }
+
+    /// Disabled, an activity that comes due is dropped and reported; enabled again, the next
+    /// is released; 11,5 deletes by request ID (a request not scheduled is refused) and 11,3
+    /// deletes everything.
+    #[test]
+    fn release_disabled_enabled_deleted_and_reset() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let n: std::vec::Vec<TcBytes> = (30..34).map(|s| encode(s, &Command::NoOp {})).collect();
+        let ins = insert(
+            29,
+            &[
+                (ms(502), &n[0]),
+                (ms(702), &n[1]),
+                (ms(902), &n[2]),
+                (ms(1_102), &n[3]),
+            ],
+        );
+        fsw.uplink(&ins);
+        fsw.uplink(&crate::pus::encode_schedule(40, 2));
+        run(&mut fsw, &mut clock, 0, 600, &[]);
+        assert!(!fsw.time_schedule().enabled());
+        let r = reports(&mut fsw);
+        assert_eq!(
+            trail(&r, RequestId::of(&n[0])),
+            [(Stage::Accepted, Err(Reject::ReleaseDisabled))]
+        );
+        assert_eq!(alive(&r), 0, "not executed");
+        fsw.uplink(&crate::pus::encode_schedule(41, 1));
+        run(&mut fsw, &mut clock, 600, 800, &[]);
+        let r = reports(&mut fsw);
+        assert_eq!(trail(&r, RequestId::of(&n[1])), DONE);
+        assert_eq!(alive(&r), 1);
+        let del = crate::pus::encode_delete(42, &[RequestId::of(&n[2])]).unwrap();
+        fsw.uplink(&del);
+        let del_again = crate::pus::encode_delete(43, &[RequestId::of(&n[2])]).unwrap();
+        run(&mut fsw, &mut clock, 800, 850, &[]);
+        fsw.uplink(&del_again);
+        run(&mut fsw, &mut clock, 850, 950, &[]);
+        let r = reports(&mut fsw);
+        assert_eq!(trail(&r, RequestId::of(&del)), DONE);
+        assert_eq!(
+            trail(&r, RequestId::of(&del_again)).last(),
+            Some(&(Stage::Completed, Err(Reject::NotScheduled { seq: 32 })))
+        );
+        assert!(
+            trail(&r, RequestId::of(&n[2])).is_empty(),
+            "deleted, never released"
+        );
+        assert_eq!(fsw.time_schedule().len(), 1);
+        fsw.uplink(&crate::pus::encode_schedule(44, 3));
+        run(&mut fsw, &mut clock, 950, 1_300, &[]);
+        let r = reports(&mut fsw);
+        assert!(fsw.time_schedule().is_empty());
+        assert!(trail(&r, RequestId::of(&n[3])).is_empty());
+        assert_eq!(alive(&r), 0);
+    }
+
+    /// A resent insert is refused as a repeat: its activities are inserted and executed once.
+    #[test]
+    fn a_resent_insert_executes_once() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let noop = encode(51, &Command::NoOp {});
+        let ins = insert(50, &[(ms(502), &noop)]);
+        fsw.uplink(&ins);
+        run(&mut fsw, &mut clock, 0, 100, &[]);
+        fsw.uplink(&ins);
+        run(&mut fsw, &mut clock, 100, 200, &[]);
+        assert_eq!(fsw.time_schedule().len(), 1);
+        fsw.uplink(&ins);
+        run(&mut fsw, &mut clock, 200, 700, &[]);
+        let r = reports(&mut fsw);
+        let mut want = DONE.to_vec();
+        want.push((Stage::Accepted, Err(Reject::Duplicate { failed: None })));
+        want.push((Stage::Accepted, Err(Reject::Duplicate { failed: None })));
+        assert_eq!(trail(&r, RequestId::of(&ins)), want);
+        assert_eq!(trail(&r, RequestId::of(&noop)), DONE);
+        assert_eq!(alive(&r), 1);
+        assert_eq!(fsw.telemetry().get(Point::CmdAccepted), 2.0);
+    }
 }
