@@ -6,6 +6,12 @@
 //! not finally verified within a timeout up to a limit, and counts the gaps in the downlink's
 //! sequence counts.
 //!
+//! A timeline can also go up ahead ([`GroundStation::upload`]): its commands as PUS 11,4 inserts,
+//! each command with its own sequence count and release time, as many to a packet as the
+//! uplink's packet limit takes. The ground tracks each scheduled command as it tracks a live one
+//! (its reports come down when the flight software releases it), and an insert like any
+//! telecommand: resent until verified; when it fails, so do the commands it carried.
+//!
 //! Each direction of the [`Link`] is a [`Channel`]: packets go out one after another at its
 //! bandwidth, arrive after its latency, are lost with its loss probability, and have each bit
 //! flipped with its bit-error rate (a corrupted packet then fails its CRC where it lands). The
@@ -15,7 +21,11 @@ use std::collections::{BTreeMap, VecDeque};
 
 use fsw::cmd::{Command, Reject};
 use fsw::events::Event;
-use fsw::pus::{Report, RequestId, SEQ_MODULO, Stage, TcBytes, TmError, decode_tm, encode_tc};
+use fsw::pus::{
+    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, TmError, UPLINK_MAX_LEN, UplinkBytes,
+    activity_len, decode_tm, encode_insert, encode_tc,
+};
+use fsw::time::Instant;
 use fsw::tlm::{POINT_COUNT, Point};
 
 use crate::sim::Simulation;
@@ -167,10 +177,13 @@ pub struct LinkConfig {
 /// A telecommand and what the ground has heard of it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tracked {
-    /// The command.
-    pub command: Command,
-    /// Its bytes, as resent.
-    pub bytes: TcBytes,
+    /// The command; `None` for a scheduling request (an insert).
+    pub command: Option<Command>,
+    /// A command scheduled on board: its release time (s, flight clock) and the sequence count
+    /// of the insert that carries it. Never sent alone.
+    pub scheduled: Option<(f64, u16)>,
+    /// Its bytes, as resent (empty for a scheduled command).
+    pub bytes: UplinkBytes,
     /// When it was sent, and resent (s).
     pub sent: Vec<f64>,
     /// Acceptance report received (s).
@@ -186,6 +199,25 @@ pub struct Tracked {
 }
 
 impl Tracked {
+    fn new(
+        command: Option<Command>,
+        scheduled: Option<(f64, u16)>,
+        bytes: UplinkBytes,
+        now: f64,
+    ) -> Self {
+        Self {
+            command,
+            scheduled,
+            bytes,
+            sent: vec![now],
+            accepted: None,
+            started: None,
+            completed: None,
+            failed: None,
+            by_repeat: false,
+        }
+    }
+
     /// Completed or failed: nothing more to wait for.
     pub fn is_final(&self) -> bool {
         self.completed.is_some() || self.failed.is_some()
@@ -247,29 +279,90 @@ impl GroundStation {
     pub fn send(&mut self, now: f64, cmd: &Command, up: &mut Channel) -> u16 {
         let seq = self.next_seq;
         self.next_seq = (self.next_seq + 1) % SEQ_MODULO;
-        let bytes = encode_tc(seq, cmd);
+        let mut bytes = UplinkBytes::new();
+        let _ = bytes.extend_from_slice(&encode_tc(seq, cmd));
         up.send(now, &bytes);
-        self.tracked.insert(
-            seq,
-            Tracked {
-                command: *cmd,
-                bytes,
-                sent: vec![now],
-                accepted: None,
-                started: None,
-                completed: None,
-                failed: None,
-                by_repeat: false,
-            },
-        );
+        self.tracked
+            .insert(seq, Tracked::new(Some(*cmd), None, bytes, now));
         seq
+    }
+
+    fn take_seq(&mut self) -> u16 {
+        let seq = self.next_seq;
+        self.next_seq = (self.next_seq + 1) % SEQ_MODULO;
+        seq
+    }
+
+    /// Uploads `timeline` ahead at `now`: each (release time in s on the flight clock, command)
+    /// in order, as TC(11,4) inserts of as many activities as fit the uplink's packet limit
+    /// ([`UPLINK_MAX_LEN`], at most [`INSERT_MAX`]). Returns each command's sequence count and
+    /// the insert's that carries it, in the timeline's order.
+    pub fn upload(
+        &mut self,
+        now: f64,
+        timeline: &[(f64, Command)],
+        up: &mut Channel,
+    ) -> Vec<(u16, u16)> {
+        let mut out = Vec::with_capacity(timeline.len());
+        let mut chunk: Vec<(f64, u16, Command, fsw::pus::TcBytes)> = Vec::new();
+        let mut len = UPLINK_MAX_LEN - fsw::pus::TC_MAX_LEN;
+        let header = fsw::pus::TC_MIN_LEN + 1;
+        let mut iter = timeline.iter().peekable();
+        while let Some((t, cmd)) = iter.next() {
+            let seq = self.take_seq();
+            let bytes = encode_tc(seq, cmd);
+            if chunk.is_empty() {
+                len = header;
+            }
+            len += activity_len(&bytes);
+            chunk.push((*t, seq, *cmd, bytes));
+            let next_fits = iter.peek().is_some_and(|(_, c)| {
+                let n = activity_len(&encode_tc(0, c));
+                chunk.len() < INSERT_MAX && len + n <= UPLINK_MAX_LEN
+            });
+            if !next_fits {
+                let insert = self.take_seq();
+                self.send_insert(now, insert, &chunk, up);
+                out.extend(chunk.iter().map(|(_, s, _, _)| (*s, insert)));
+                chunk.clear();
+            }
+        }
+        out
+    }
+
+    fn send_insert(
+        &mut self,
+        now: f64,
+        seq: u16,
+        chunk: &[(f64, u16, Command, fsw::pus::TcBytes)],
+        up: &mut Channel,
+    ) {
+        let acts: Vec<(Instant, &[u8])> = chunk
+            .iter()
+            .map(|(t, _, _, b)| (release_instant(*t), &b[..]))
+            .collect();
+        // Chunked to fit above, so the insert is never refused for its size here.
+        let bytes = encode_insert(seq, &acts).unwrap_or_default();
+        up.send(now, &bytes);
+        self.tracked
+            .insert(seq, Tracked::new(None, None, bytes, now));
+        for (t, s, c, _) in chunk {
+            self.tracked.insert(
+                *s,
+                Tracked::new(Some(*c), Some((*t, seq)), UplinkBytes::new(), now),
+            );
+        }
     }
 
     /// Resends every telecommand not finally verified within the timeout, up to the limit.
     pub fn resend_due(&mut self, now: f64, up: &mut Channel) {
         for t in self.tracked.values_mut() {
             let last = t.sent.last().copied().unwrap_or(now);
-            if !t.is_final() && now - last >= self.timeout && t.sent.len() <= self.max_resends {
+            if !t.is_final()
+                && t.scheduled.is_none()
+                && now - last >= self.timeout
+                && t.sent.len() <= self.max_resends
+            {
                 up.send(now, &t.bytes);
                 t.sent.push(now);
             }
@@ -363,12 +456,26 @@ impl GroundStation {
                 t.completed.get_or_insert(now);
             }
         }
+        if let (None, Some((_, r))) = (t.command, t.failed) {
+            // A failed insert: the commands it carried will not be released.
+            let insert = request.seq();
+            for c in self.tracked.values_mut() {
+                if c.scheduled.is_some_and(|(_, i)| i == insert) {
+                    c.failed.get_or_insert((now, r));
+                }
+            }
+        }
     }
 
     /// A point's latest downlinked value.
     pub fn point(&self, p: Point) -> Option<f64> {
         self.points[p as usize].map(|(_, v)| v)
     }
+}
+
+/// The flight-clock instant of a time in s (to the nearest nanosecond), as the timeline's.
+pub fn release_instant(t: f64) -> Instant {
+    Instant::from_nanos((t * 1e9).round() as u64)
 }
 
 /// The simulation with the ground on the far end of a link.

@@ -20,7 +20,7 @@ use crate::ground::{Channel, GroundStation, exchange};
 use crate::link::Placement;
 use crate::logging::RunLog;
 use crate::scenario::{
-    Action, Bound, BoundKey, Criterion, Kind, ScenarioError, ScenarioFile, Unit, Window,
+    Action, Bound, BoundKey, Criterion, Kind, ScenarioError, ScenarioFile, Unit, Upload, Window,
     WindowKeys, event_name, mode_name,
 };
 use crate::sim::{SimError, Simulation};
@@ -564,11 +564,23 @@ impl Run {
     /// One base tick: due ground actions, the simulation step, the downlink, the measurements.
     pub fn step(&mut self) {
         let now = self.sim.time();
+        let ahead = self.file.ground_link.upload == Upload::Ahead;
+        if ahead && self.tick == 0 {
+            self.upload_ahead();
+        }
         while let Some(a) = self.file.timeline.get(self.next_action) {
             if Instant::from_nanos((a.at * 1e9).round() as u64) > now {
                 break;
             }
             let cmd = match a.action {
+                // Uploaded at the start; its station point counts from its release.
+                Action::Command(c) if ahead => {
+                    if let Command::SetStationPoint { x, y, theta } = c {
+                        self.station = Pose2 { x, y, theta };
+                    }
+                    self.next_action += 1;
+                    continue;
+                }
                 Action::Command(c) => c,
                 Action::HoldHere => Command::set_station_point(self.sim.flight().base),
             };
@@ -719,6 +731,47 @@ impl Run {
             log.issued(t, seq, &issued);
         }
         self.pending.insert(seq, issued);
+    }
+
+    /// Uploads the timeline's commands now as PUS 11,4 inserts, each remembered for its
+    /// response like a live command; the inserts too, as `schedule_insert`.
+    fn upload_ahead(&mut self) {
+        let t = self.sim.time().as_secs_f64();
+        let list: Vec<(f64, Command)> = self
+            .file
+            .timeline
+            .iter()
+            .filter_map(|a| match a.action {
+                Action::Command(c) => Some((a.at, c)),
+                Action::HoldHere => None,
+            })
+            .collect();
+        let seqs = self.ground.upload(t, &list, &mut self.up);
+        let mut inserts: BTreeMap<u16, usize> = BTreeMap::new();
+        for ((seq, insert), (at, cmd)) in seqs.iter().zip(&list) {
+            *inserts.entry(*insert).or_default() += 1;
+            let (name, args) = describe(cmd);
+            let issued = Issued {
+                t,
+                name,
+                args: format!("{args} (scheduled for {at} s)").trim_start().to_string(),
+            };
+            if let Some(log) = &self.log {
+                log.issued(t, *seq, &issued);
+            }
+            self.pending.insert(*seq, issued);
+        }
+        for (insert, n) in inserts {
+            let issued = Issued {
+                t,
+                name: "schedule_insert",
+                args: format!("activities={n}"),
+            };
+            if let Some(log) = &self.log {
+                log.issued(t, insert, &issued);
+            }
+            self.pending.insert(insert, issued);
+        }
     }
 
     /// Runs to the end (no pacing, no interruption).

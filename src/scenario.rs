@@ -45,6 +45,15 @@
 //! parameter's unit); a gripper index is a whole number, a flag a boolean. Every argument is
 //! range-checked at load exactly as the flight software will check it on the link, and the
 //! error names the argument's field, its value and the range.
+//!
+//! # Uploading ahead
+//!
+//! With `upload = "ahead"` in `[ground_link]` the ground sends the timeline's commands at the
+//! start as PUS 11,4 inserts ([`fsw::timetag`]), each released on board at its `at`; a
+//! `hold_here` entry, which needs the estimate of its moment, still goes live at its time. At
+//! load, every command must come due later than the link's latency plus a slow cycle
+//! ([`AHEAD_LEAD`]) and the commands must fit the on-board schedule
+//! ([`fsw::timetag::SCHEDULE_CAPACITY`]); the error names the entry's `at` or `ground_link.upload`.
 
 use std::path::{Path, PathBuf};
 
@@ -121,6 +130,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
     (
         "lossy-link",
         include_str!("../assets/scenarios/lossy-link.toml"),
+    ),
+    (
+        "scheduled-timeline",
+        include_str!("../assets/scenarios/scheduled-timeline.toml"),
     ),
 ];
 
@@ -214,7 +227,26 @@ pub struct LinkSpec {
     pub max_resends: u32,
     /// Seed of the link's random draws (mixed with the run's seed).
     pub seed: u32,
+    /// How the timeline's commands go up: each at its time (`"live"`, the default), or all at
+    /// the start as PUS 11,4 inserts the flight software releases at their times (`"ahead"`).
+    pub upload: Upload,
 }
+
+/// How the ground sends the timeline's commands (`ground_link.upload`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Upload {
+    /// Each command at its time.
+    #[default]
+    Live,
+    /// Every command at the start, scheduled on board for its time (PUS 11). A `hold_here`
+    /// entry, which needs the estimate of its moment, still goes live at its time.
+    Ahead,
+}
+
+/// In an upload ahead, the earliest a command may be due: the first slow cycle after the inserts
+/// arrive is one period (s) after the link's latency.
+pub const AHEAD_LEAD: f64 = 0.1;
 
 impl Default for LinkSpec {
     fn default() -> Self {
@@ -228,6 +260,7 @@ impl Default for LinkSpec {
             resend_timeout: 2.0,
             max_resends: 3,
             seed: 1,
+            upload: Upload::Live,
         }
     }
 }
@@ -678,6 +711,7 @@ impl ScenarioFile {
             last = entry.at;
             timeline.push(entry);
         }
+        check_upload(&raw.ground_link, &timeline).map_err(|(f, r)| err(source, f, r))?;
         let objects = raw.plant.objects.len();
         let mut criteria = Vec::with_capacity(raw.criteria.len());
         for (i, table) in raw.criteria.into_iter().enumerate() {
@@ -718,6 +752,43 @@ impl ScenarioFile {
             text: text.to_string(),
         })
     }
+}
+
+/// A timeline uploaded ahead must fit the on-board schedule, and each command must come due
+/// after its insert can have arrived. Errors: (field, reason).
+fn check_upload(link: &LinkSpec, timeline: &[TimedAction]) -> Result<(), (String, String)> {
+    if link.upload != Upload::Ahead {
+        return Ok(());
+    }
+    let lead = link.latency + AHEAD_LEAD;
+    let mut scheduled = 0;
+    for (i, a) in timeline.iter().enumerate() {
+        if let Action::Command(_) = a.action {
+            scheduled += 1;
+            if a.at <= lead {
+                return Err((
+                    format!("timeline[{i}].at"),
+                    format!(
+                        "{} s: with `ground_link.upload = \"ahead\"` a command must come due after \
+                         its insert reaches the robot, later than the latency plus a slow cycle \
+                         ({lead} s)",
+                        a.at
+                    ),
+                ));
+            }
+        }
+    }
+    let cap = fsw::timetag::SCHEDULE_CAPACITY;
+    if scheduled > cap {
+        return Err((
+            "ground_link.upload".into(),
+            format!(
+                "\"ahead\" schedules the timeline's {scheduled} commands on board, which holds \
+                 {cap}: send them live, or fewer"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The longest scenario name: it names the log file.

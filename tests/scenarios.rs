@@ -147,6 +147,52 @@ fn lossy_link_executes_every_command_once() {
 }
 
 #[test]
+fn scheduled_timeline_meets_its_criteria() {
+    passes_over_seeds("scheduled-timeline");
+}
+
+/// Uploaded ahead, each scheduled command's verification comes down when the flight software
+/// releases it, not when it went up: the ground's trail of each, the squeeze's refusal for the
+/// mode at its release, the inserts verified at the start.
+#[test]
+fn a_timeline_uploaded_ahead_runs_at_its_times() {
+    let mut run = build("scheduled-timeline", 1);
+    run.run_to_end();
+    let g = &run.ground;
+    let scheduled: Vec<_> = g.tracked.values().filter(|t| t.scheduled.is_some()).collect();
+    let inserts: Vec<_> = g.tracked.values().filter(|t| t.command.is_none()).collect();
+    // Five commands; hold_here went live as a station point.
+    assert_eq!(scheduled.len(), 5);
+    assert!(!inserts.is_empty());
+    for i in &inserts {
+        assert!(i.completed.is_some_and(|c| c < 0.3), "{i:?}");
+    }
+    for t in &scheduled {
+        let (release, _) = t.scheduled.unwrap();
+        assert!(t.sent[0] < 0.01, "{t:?}");
+        let first = t.accepted.or(t.failed.map(|f| f.0)).expect("heard of");
+        // Released at the slow cycle that reaches its time; its report is down within 0.2 s.
+        assert!(first >= release && first < release + 0.2, "{t:?}");
+        match t.command {
+            Some(fsw::cmd::Command::SetSqueeze { .. }) => assert_eq!(
+                t.failed.map(|f| f.1),
+                Some(fsw::cmd::Reject::NotInMode(fsw::modes::Mode::StationKeep))
+            ),
+            _ => assert!(t.completed.is_some() && t.failed.is_none(), "{t:?}"),
+        }
+    }
+    // The inserts, the live station point, four released commands executed once each.
+    let executed = run
+        .sim
+        .local()
+        .expect("in process")
+        .telemetry()
+        .get(fsw::tlm::Point::CmdAccepted);
+    assert_eq!(executed, (inserts.len() + 1 + 4) as f64);
+    assert!(run.pending.is_empty(), "every trail closed: {:?}", run.pending);
+}
+
+#[test]
 fn station_keep_meets_its_criteria() {
     passes_over_seeds("station-keep");
 }
