@@ -141,3 +141,94 @@ fn every_command_executes_once_over_a_lossy_link() {
         dropped
     );
 }
+
+/// A timeline uploaded ahead over the same lossy link: the inserts are resent until verified
+/// and each executes once, so every scheduled command runs once, at its time.
+#[test]
+fn a_timeline_uploaded_ahead_executes_once_at_its_times() {
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let sim = Simulation::new(&spec, &Scenario::default(), &PlantConfig::default(), |c| c).unwrap();
+    let lossy = ChannelConfig {
+        bandwidth: 9600.0,
+        latency: 0.05,
+        loss: 0.3,
+        bit_error_rate: 1e-5,
+    };
+    let link = LinkConfig {
+        uplink: lossy,
+        downlink: ChannelConfig {
+            loss: 0.02,
+            ..lossy
+        },
+    };
+    let mut g = GroundLink::new(sim, GroundStation::new(1.0, 8), link, 42);
+    // Due from 4 s: after an insert lost on the way has been resent.
+    let timeline: Vec<(f64, Command)> = [
+        Command::SetMode { mode: Mode::Idle },
+        Command::NoOp {},
+        Command::SetParam {
+            param: ParamId::GasLowPressure,
+            value: 4e5,
+        },
+        Command::HkDisable { structure: 2 },
+        Command::HkEnable { structure: 2 },
+        Command::ReportParam {
+            param: ParamId::TorqueLimit,
+        },
+        Command::NoOp {},
+        Command::ClearFaults {},
+        Command::ResetStats {},
+        Command::NoOp {},
+    ]
+    .into_iter()
+    .enumerate()
+    .map(|(i, c)| (4.0 + 0.3 * i as f64, c))
+    .collect();
+    let seqs = g.ground.upload(0.0, &timeline, &mut g.up);
+    assert_eq!(seqs.len(), timeline.len());
+    let mut inserts: Vec<u16> = seqs.iter().map(|(_, i)| *i).collect();
+    inserts.dedup();
+    // Chunked to the uplink's packet limit: more than one insert, none over it.
+    assert!(inserts.len() > 1, "{inserts:?}");
+    for i in &inserts {
+        assert!(g.ground.tracked[i].bytes.len() <= fsw::pus::UPLINK_MAX_LEN);
+    }
+    g.run_until(4.0 - 0.01);
+    let fsw = g.sim.local().expect("in process");
+    assert_eq!(fsw.mode(), Mode::Safe, "nothing released before its time");
+    assert_eq!(fsw.time_schedule().len(), timeline.len());
+    g.run_until(12.0);
+    let fsw = g.sim.local().expect("in process");
+    // Each insert and each scheduled command executed once on board.
+    assert_eq!(
+        fsw.telemetry().get(Point::CmdAccepted),
+        (inserts.len() + timeline.len()) as f64
+    );
+    assert_eq!(fsw.mode(), Mode::Idle);
+    assert_eq!(fsw.params().get(ParamId::GasLowPressure), 4e5);
+    assert!(fsw.time_schedule().is_empty());
+    let resent: usize = inserts
+        .iter()
+        .map(|i| g.ground.tracked[i].sent.len() - 1)
+        .sum();
+    assert!(resent > 0, "a 30 % uplink loss forces an insert's resend");
+    for i in &inserts {
+        let t = &g.ground.tracked[i];
+        assert!(t.completed.is_some() && t.failed.is_none(), "{i}: {t:?}");
+    }
+    // The ground heard each scheduled command at its release, never before; none failed.
+    for ((seq, _), (at, _)) in seqs.iter().zip(&timeline) {
+        let t = &g.ground.tracked[seq];
+        assert_eq!(t.scheduled.map(|s| s.0), Some(*at));
+        assert_eq!(t.sent.len(), 1, "never sent alone");
+        let heard = [t.accepted, t.started, t.completed].into_iter().flatten();
+        let first = heard.fold(f64::INFINITY, f64::min);
+        assert!(first >= *at && first < at + 0.5, "{seq}: {t:?}");
+        assert!(t.failed.is_none(), "{seq}: {t:?}");
+    }
+    println!(
+        "upload ahead: {} commands in {} inserts, {resent} insert resends",
+        timeline.len(),
+        inserts.len()
+    );
+}
