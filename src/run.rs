@@ -754,7 +754,9 @@ impl Run {
             let issued = Issued {
                 t,
                 name,
-                args: format!("{args} (scheduled for {at} s)").trim_start().to_string(),
+                args: format!("{args} (scheduled for {at} s)")
+                    .trim_start()
+                    .to_string(),
             };
             if let Some(log) = &self.log {
                 log.issued(t, *seq, &issued);

@@ -760,7 +760,8 @@ fn check_upload(link: &LinkSpec, timeline: &[TimedAction]) -> Result<(), (String
     if link.upload != Upload::Ahead {
         return Ok(());
     }
-    let lead = link.latency + AHEAD_LEAD;
+    // To the nanosecond, so that the message reads 0.3 s rather than 0.30000000000000004 s.
+    let lead = ((link.latency + AHEAD_LEAD) * 1e9).round() / 1e9;
     let mut scheduled = 0;
     for (i, a) in timeline.iter().enumerate() {
         if let Action::Command(_) = a.action {

@@ -159,7 +159,11 @@ fn a_timeline_uploaded_ahead_runs_at_its_times() {
     let mut run = build("scheduled-timeline", 1);
     run.run_to_end();
     let g = &run.ground;
-    let scheduled: Vec<_> = g.tracked.values().filter(|t| t.scheduled.is_some()).collect();
+    let scheduled: Vec<_> = g
+        .tracked
+        .values()
+        .filter(|t| t.scheduled.is_some())
+        .collect();
     let inserts: Vec<_> = g.tracked.values().filter(|t| t.command.is_none()).collect();
     // Five commands; hold_here went live as a station point.
     assert_eq!(scheduled.len(), 5);
@@ -189,7 +193,11 @@ fn a_timeline_uploaded_ahead_runs_at_its_times() {
         .telemetry()
         .get(fsw::tlm::Point::CmdAccepted);
     assert_eq!(executed, (inserts.len() + 1 + 4) as f64);
-    assert!(run.pending.is_empty(), "every trail closed: {:?}", run.pending);
+    assert!(
+        run.pending.is_empty(),
+        "every trail closed: {:?}",
+        run.pending
+    );
 }
 
 #[test]
@@ -460,5 +468,59 @@ fn a_bad_scenario_names_file_field_and_reason() {
     assert!(
         e.contains("mine.toml") && e.contains("plant.initial"),
         "{e}"
+    );
+}
+
+/// `ground_link.upload` is `live` or `ahead`; uploaded ahead, a command due before its insert
+/// can arrive, or more commands than the on-board schedule holds, is refused at load, naming
+/// the file and the field.
+#[test]
+fn an_upload_ahead_that_cannot_work_is_refused_at_load() {
+    let head = "name = \"x\"\ndescription = \"d\"\nduration = 50.0\n";
+    let e = ScenarioFile::from_toml_str(
+        &format!("{head}[ground_link]\nupload = \"soon\"\n"),
+        "mine.toml",
+    )
+    .unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), e.field.as_str()),
+        ("mine.toml", "ground_link.upload")
+    );
+    assert!(
+        e.reason.contains("live") && e.reason.contains("ahead"),
+        "{e}"
+    );
+    let entry = |at: f64| format!("[[timeline]]\nat = {at}\nnoop = true\n");
+    let early = format!(
+        "{head}[ground_link]\nupload = \"ahead\"\nlatency = 0.2\n{}{}",
+        entry(0.25),
+        entry(1.0)
+    );
+    let e = ScenarioFile::from_toml_str(&early, "mine.toml").unwrap_err();
+    assert_eq!(e.field, "timeline[0].at", "{e}");
+    assert!(e.reason.contains("(0.3 s)"), "{e}");
+    // Live, the same entry is fine, and so is a hold_here at any time uploaded ahead.
+    let live = format!("{head}[ground_link]\nlatency = 0.2\n{}", entry(0.25));
+    assert!(ScenarioFile::from_toml_str(&live, "mine.toml").is_ok());
+    let hold = format!(
+        "{head}[ground_link]\nupload = \"ahead\"\n[[timeline]]\nat = 0.0\nhold_here = true\n"
+    );
+    assert!(ScenarioFile::from_toml_str(&hold, "mine.toml").is_ok());
+    let cap = fsw::timetag::SCHEDULE_CAPACITY;
+    let many: String = (0..=cap).map(|i| entry(1.0 + i as f64)).collect();
+    let e = ScenarioFile::from_toml_str(
+        &format!("{head}[ground_link]\nupload = \"ahead\"\n{many}"),
+        "mine.toml",
+    )
+    .unwrap_err();
+    assert_eq!(e.field, "ground_link.upload", "{e}");
+    assert!(e.reason.contains(&format!("{}", cap + 1)), "{e}");
+    let fits: String = (0..cap).map(|i| entry(1.0 + i as f64)).collect();
+    assert!(
+        ScenarioFile::from_toml_str(
+            &format!("{head}[ground_link]\nupload = \"ahead\"\n{fits}"),
+            "mine.toml"
+        )
+        .is_ok()
     );
 }
