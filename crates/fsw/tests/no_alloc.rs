@@ -29,8 +29,8 @@ use fsw::node::{
 };
 use fsw::params::ParamId;
 use fsw::pus::{
-    FSW_APID, MessageTypeId, Report, Stage, TC_MAX_LEN, TM_MAX_LEN, TcBytes, decode_tm,
-    encode_tc as encode, encode_tc_raw,
+    FSW_APID, MessageTypeId, Report, Stage, TC_MAX_LEN, TM_MAX_LEN, UPLINK_MAX_LEN, decode_tm,
+    encode_insert, encode_tc as encode, encode_tc_raw,
 };
 use fsw::thrusters::{ThrusterGeometry, Wrench};
 use fsw::time::{Clock, Instant, LockstepClock};
@@ -105,10 +105,11 @@ impl Controller for Stub {
     }
 }
 
-/// A telecommand in a 24-byte uplink buffer.
-fn pk(p: TcBytes) -> [u8; 24] {
-    let mut b = [0u8; 24];
-    b[..p.len()].copy_from_slice(&p);
+/// A telecommand in an uplink buffer of the longest the uplink carries.
+fn pk(p: impl AsRef<[u8]>) -> [u8; UPLINK_MAX_LEN] {
+    let p = p.as_ref();
+    let mut b = [0u8; UPLINK_MAX_LEN];
+    b[..p.len()].copy_from_slice(p);
     b
 }
 
@@ -123,7 +124,7 @@ struct Harness<C: Controller> {
     clock: LockstepClock,
     sensors: SensorFrame,
     /// Uplink script: (tick, packet, length sent).
-    script: Vec<(u64, [u8; 24], usize)>,
+    script: Vec<(u64, [u8; UPLINK_MAX_LEN], usize)>,
     /// An object for vision to see, and the ticks over which both grippers read seated.
     object: Option<(Pose2, core::ops::Range<u64>)>,
     /// Modes the flight software was in (bit per mode).
@@ -142,7 +143,7 @@ impl<C: Controller> Harness<C> {
     }
 
     /// Station keeping, a slew, malformed packets, parameters: the first run's script.
-    fn station_script() -> Vec<(u64, [u8; 24], usize)> {
+    fn station_script() -> Vec<(u64, [u8; UPLINK_MAX_LEN], usize)> {
         let mut bad_crc = encode(90, &Command::NoOp {});
         bad_crc[7] ^= 1;
         vec![
@@ -186,6 +187,19 @@ impl<C: Controller> Harness<C> {
             ),
             (180, pk(encode(5, &Command::NoOp {})), 10),
             (190, pk(encode(6, &Command::NoOp {})), 24),
+            // A noop scheduled on board for 2 s (PUS 11,4), released by the slow cycle.
+            (
+                1_000,
+                pk(encode_insert(
+                    12,
+                    &[(
+                        Instant::from_nanos(2_000_000_000),
+                        &encode(13, &Command::NoOp {}),
+                    )],
+                )
+                .unwrap()),
+                PACKET_LEN,
+            ),
             (
                 5_000,
                 pk(encode(
@@ -228,9 +242,9 @@ impl<C: Controller> Harness<C> {
     /// Capture, both grippers seated, TwoArmCarry with a squeeze and a move, Release: every
     /// component of the real controller (tracker, guidance's re-plans, the closed chain, the
     /// gripper manager) in the loop.
-    fn capture_script() -> Vec<(u64, [u8; 24], usize)> {
+    fn capture_script() -> Vec<(u64, [u8; UPLINK_MAX_LEN], usize)> {
         let mode = |seq, m| (pk(encode(seq, &Command::SetMode { mode: m })), PACKET_LEN);
-        let at = |t, (b, l): ([u8; 24], usize)| (t, b, l);
+        let at = |t, (b, l): ([u8; UPLINK_MAX_LEN], usize)| (t, b, l);
         let param = |seq, id, value| {
             (
                 pk(encode(seq, &Command::SetParam { param: id, value })),
@@ -283,7 +297,7 @@ impl<C: Controller> Harness<C> {
 
     fn with_script(
         controller: C,
-        script: Vec<(u64, [u8; 24], usize)>,
+        script: Vec<(u64, [u8; UPLINK_MAX_LEN], usize)>,
         object: Option<(Pose2, core::ops::Range<u64>)>,
     ) -> Self {
         let config = FswConfig {
@@ -378,7 +392,7 @@ impl<C: Controller> Harness<C> {
 struct ScriptedLink {
     config: [u8; MAX_MESSAGE],
     config_len: usize,
-    script: Vec<(u64, [u8; 24], usize)>,
+    script: Vec<(u64, [u8; UPLINK_MAX_LEN], usize)>,
     sent: u64,
     ticks: u64,
     replies: u64,
@@ -527,7 +541,7 @@ fn main() {
     let ok_stub = allocs == 0
         && fast.runs >= 10_000
         && h.valve_ticks > 0
-        && h.responses == 12
+        && h.responses == 14
         && h.undecodable == 0
         && h.fsw.mode() == Mode::Idle;
 
