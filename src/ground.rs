@@ -305,7 +305,7 @@ impl GroundStation {
     ) -> Vec<(u16, u16)> {
         let mut out = Vec::with_capacity(timeline.len());
         let mut chunk: Vec<(f64, u16, Command, fsw::pus::TcBytes)> = Vec::new();
-        let mut len = UPLINK_MAX_LEN - fsw::pus::TC_MAX_LEN;
+        let mut len = 0;
         let header = fsw::pus::TC_MIN_LEN + 1;
         let mut iter = timeline.iter().peekable();
         while let Some((t, cmd)) = iter.next() {
