@@ -14,3 +14,4 @@ pub mod qemu;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod view;

@@ -1,44 +1,53 @@
-//! The run's MCAP log through `tools`: transforms and the 3D scene at 50 Hz, telemetry for plots
-//! at 100 Hz, every event and command, the run's metadata and its files as attachments.
+//! The run's MCAP log through `tools`: what the ground received, and the plant's truth beside
+//! it, never mixed.
 //!
-//! Frames: `world` (table centre) → `table`, `base` (truth), `base_estimate` (the FSW's),
-//! `arm{a}.link{k}` (truth), `object{i}` (truth). Every scene entity is drawn in one of them.
+//! - The flight software's values come from the downlink alone, as the ground station decoded
+//!   them: each housekeeping structure on `/fsw/<structure>` (fields named, typed and unitised by
+//!   the point dictionary, stamped with the report's on-board time), `/events` from PUS 5,
+//!   `/commands` with each telecommand's PUS 1 verification trail.
+//! - The plant's truth, as a laboratory's motion capture and test equipment record it, on
+//!   `/truth/...` at 50 Hz; `/truth/tracking` and `/truth/estimate` hold the truth against each
+//!   downlinked reference and estimate, at the instant they are of.
+//! - `/tf` and `/scene` at 50 Hz for the 3D panel: frames `world` (table centre) → `table`,
+//!   `base` (truth), `base_estimate` (the downlinked estimate, at 10 Hz), `arm{a}.link{k}`
+//!   (truth), `object{i}` (truth).
 //!
-//! Every topic is a function of the simulated run alone, so the same seed gives the same
-//! messages, except `/telemetry/host_timing`: the flight software's tick measured on the wall
-//! clock of the machine that ran it.
+//! Log time is the scenario's epoch plus simulated time, so a log shows a date and the same
+//! seed still gives the same messages, except `/telemetry/host_timing`: the flight software's
+//! tick measured on the wall clock of the machine that ran it.
 
 use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
 
-use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by, wrap_angle as wrap};
+use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by};
 use fsw::cmd::Reject;
-use fsw::controller::BasePoint;
-use fsw::events::Severity as FswSeverity;
+use fsw::events::{EventArgs, Severity as FswSeverity};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, THRUSTER_COUNT};
 use fsw::modes::Mode;
-use fsw::pus::Stage;
+use fsw::pus::{HK_STRUCTURES, HkStructure, Stage};
+use fsw::tlm::Point;
 use plant::{GripperState, RobotSpec};
 use tools::{
     Arrow, ChannelOf, CommandRecord, CommandStage, Disk, FrameTransform, Label, LogError, LogEvent,
     LogStats, Logger, LoggerOptions, Overflow, Polyline, Rectangle, Rgba, RunMetadata, SceneEntity,
-    SceneUpdate, Severity, standard,
+    SceneUpdate, Severity, TelemetryChannel, TelemetrySpec, standard,
 };
 
-use crate::run::{Issued, Report, SeenEvent, TickTiming, Verdict};
+use crate::run::{Issued, Paired, Report, SeenEvent, TickTiming, Verdict};
 use crate::scenario::{ScenarioFile, event_name, mode_name};
 use crate::sim::Simulation;
+use crate::view::Housekeeping;
 
 /// Base ticks between two `/tf` and `/scene` messages (50 Hz).
 pub const SCENE_EVERY: u64 = 20;
-/// Base ticks between two telemetry samples (100 Hz).
-pub const TELEMETRY_EVERY: u64 = 10;
+/// Base ticks between two truth samples (50 Hz: the viewer asks for at most 60 Hz).
+pub const TELEMETRY_EVERY: u64 = 20;
 /// Base ticks between two redraws of the desired tip paths (5 Hz).
 const PATH_EVERY: u64 = 200;
 /// Base ticks between two re-sends of the static table (1 Hz), so that a seek finds it.
 const TABLE_EVERY: u64 = 1000;
-/// Points kept of each tip path (10 s at 50 Hz).
+/// Points kept of each tip path (50 s of 10 Hz references).
 const PATH_POINTS: usize = 500;
 /// Thruster plume length per newton of thrust (m/N).
 const PLUME_PER_NEWTON: f64 = 0.15;
@@ -46,18 +55,8 @@ const PLUME_PER_NEWTON: f64 = 0.15;
 pub const TOPIC_HOST_TIMING: &str = "/telemetry/host_timing";
 /// Topic of the flight software's round trips and losses, logged in real time only (wall clock).
 pub const TOPIC_LINK: &str = "/telemetry/link";
-
-fn ns(t: f64) -> u64 {
-    tools::ns_from_secs(t)
-}
-
-tools::telemetry_channel! {
-    /// `/telemetry/mode`: the FSW mode, an index into the mode names of [`Mode`].
-    pub struct ModeState = ("/telemetry/mode", "freeflyer.Mode") {
-        /// FSW mode
-        mode: enumeration[&Mode::NAMES], "";
-    }
-}
+/// Prefix of the housekeeping topics: `/fsw/control`, `/fsw/status`, …
+pub const HK_PREFIX: &str = "/fsw/";
 
 tools::telemetry_channel! {
     /// `/telemetry/host_timing`: the flight software's tick on the host's wall clock.
@@ -88,19 +87,64 @@ tools::telemetry_channel! {
     }
 }
 
+tools::telemetry_channel! {
+    /// `/truth/estimate`: the true base against each downlinked estimate, at its instant.
+    pub struct EstimateError = ("/truth/estimate", "freeflyer.truth.Estimate") {
+        /// estimated base position's distance from the true base
+        error: scalar, "m";
+        /// true minus estimated heading
+        angle_error: scalar, "rad";
+    }
+}
+
+/// The telemetry channel of a housekeeping structure: `/fsw/<name>`, one field per point with
+/// the point dictionary's name, unit and description; the mode as an enumeration of the modes'
+/// names.
+pub fn housekeeping_spec(s: &HkStructure) -> TelemetrySpec {
+    let mut spec = TelemetrySpec::new(
+        format!("{HK_PREFIX}{}", s.name),
+        format!("freeflyer.fsw.{}", s.name),
+    );
+    for p in s.points {
+        let d = p.spec();
+        spec = if *p == Point::Mode {
+            spec.enumeration(d.name, &Mode::NAMES, d.description)
+        } else {
+            // The dictionary writes `1` for a count, a code or a mask.
+            let unit = if d.unit == "1" { "" } else { d.unit };
+            spec.scalar(d.name, unit, d.description)
+        };
+    }
+    spec
+}
+
 struct Channels {
-    base: ChannelOf<standard::BaseState>,
-    joints: ChannelOf<standard::Joints<JOINT_COUNT>>,
-    tracking: ChannelOf<standard::Tracking<GRIPPER_COUNT>>,
-    momentum: ChannelOf<standard::Momentum>,
-    thrusters: ChannelOf<standard::Thrusters<THRUSTER_COUNT>>,
-    resources: ChannelOf<standard::Resources>,
-    mode: ChannelOf<ModeState>,
-    timing: ChannelOf<standard::RateGroups>,
+    base: ChannelOf<standard::TruthBase>,
+    joints: ChannelOf<standard::TruthJoints<JOINT_COUNT>>,
+    tracking: ChannelOf<standard::TruthTracking<GRIPPER_COUNT>>,
+    estimate: ChannelOf<EstimateError>,
+    momentum: ChannelOf<standard::TruthMomentum>,
+    thrusters: ChannelOf<standard::TruthThrusters<THRUSTER_COUNT>>,
+    resources: ChannelOf<standard::TruthResources>,
+    /// By structure ID.
+    housekeeping: Vec<TelemetryChannel>,
     host: ChannelOf<HostTiming>,
     /// Real time only: lockstep runs stay the same message for message.
     link: Option<ChannelOf<LinkTiming>>,
 }
+
+/// The jets over one truth sample's interval, summed each base tick.
+#[derive(Clone, Copy, Debug, Default)]
+struct JetSums {
+    thrust: [f64; THRUSTER_COUNT],
+    /// Base frame.
+    force: [f64; 2],
+    torque: f64,
+    ticks: u32,
+}
+
+/// The scenario epoch by default: 2026-01-01T00:00:00Z (ns since the Unix epoch).
+pub const DEFAULT_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
 
 /// The log of one run.
 pub struct RunLog {
@@ -108,11 +152,17 @@ pub struct RunLog {
     ch: Channels,
     spec: RobotSpec,
     error: Option<LogError>,
-    expected_momentum: Option<([f64; 2], f64)>,
+    /// Momentum from the jets' impulse, integrated every tick.
+    from_jets: Option<([f64; 2], f64)>,
+    jets: JetSums,
+    /// The mode as the downlink last told it.
+    mode: Mode,
     tip_paths: [Vec<[f64; 2]>; 2],
     object_radius: Vec<(f64, Vec<[f64; 2]>)>,
     /// Table extent along x and y (m).
     table: [f64; 2],
+    /// Log time of simulated time zero (ns since the Unix epoch).
+    epoch_ns: u64,
 }
 
 impl RunLog {
@@ -141,11 +191,14 @@ impl RunLog {
             base: logger.register_channel()?,
             joints: logger.register_channel()?,
             tracking: logger.register_channel()?,
+            estimate: logger.register_channel()?,
             momentum: logger.register_channel()?,
             thrusters: logger.register_channel()?,
             resources: logger.register_channel()?,
-            mode: logger.register_channel()?,
-            timing: logger.register_channel()?,
+            housekeeping: HK_STRUCTURES
+                .iter()
+                .map(|s| logger.register_telemetry(housekeeping_spec(s)))
+                .collect::<Result<_, _>>()?,
             host: logger.register_channel()?,
             link: if lockstep {
                 None
@@ -153,6 +206,7 @@ impl RunLog {
                 Some(logger.register_channel()?)
             },
         };
+        let epoch_ns = DEFAULT_EPOCH_NS;
         logger.write_run_metadata(&RunMetadata {
             scenario: file.name.clone(),
             seed,
@@ -164,15 +218,16 @@ impl RunLog {
         scenario_meta.insert("description".to_string(), file.description.clone());
         scenario_meta.insert("duration_s".to_string(), file.duration.to_string());
         scenario_meta.insert("source".to_string(), file.source.clone());
+        scenario_meta.insert("epoch_ns".to_string(), epoch_ns.to_string());
         logger.write_metadata("freeflyer.scenario", scenario_meta)?;
         logger.attach(
-            0,
+            epoch_ns,
             &format!("{}.toml", file.name),
             "application/toml",
             file.text.clone().into_bytes(),
         )?;
         logger.attach(
-            0,
+            epoch_ns,
             "robot.toml",
             "application/toml",
             robot_toml.as_bytes().to_vec(),
@@ -188,11 +243,24 @@ impl RunLog {
             ch,
             spec: spec.clone(),
             error: None,
-            expected_momentum: None,
+            from_jets: None,
+            jets: JetSums::default(),
+            mode: Mode::Safe,
             tip_paths: [Vec::new(), Vec::new()],
             object_radius,
             table: [file.plant.table.width, file.plant.table.length],
+            epoch_ns,
         })
+    }
+
+    /// Log time of simulated time `t` (s).
+    fn ns(&self, t: f64) -> u64 {
+        self.epoch_ns.saturating_add(tools::ns_from_secs(t))
+    }
+
+    /// Log time of simulated time zero (ns since the Unix epoch).
+    pub fn epoch_ns(&self) -> u64 {
+        self.epoch_ns
     }
 
     /// Writes a metadata record `name` (e.g. a campaign run's seed and drawn values).
@@ -203,7 +271,7 @@ impl RunLog {
     /// Attaches a file's bytes to the log (e.g. the flight model's robot file when it differs
     /// from the plant's).
     pub fn attach(&self, name: &str, media_type: &str, data: Vec<u8>) -> Result<(), LogError> {
-        self.logger.attach(0, name, media_type, data)
+        self.logger.attach(self.epoch_ns, name, media_type, data)
     }
 
     /// The log file, once finished.
@@ -229,8 +297,11 @@ impl RunLog {
         }
     }
 
-    /// An event from the flight software.
-    pub fn event(&self, e: &SeenEvent) {
+    /// An event as it came down (PUS 5); a mode change moves the scene's mode label.
+    pub fn event(&mut self, e: &SeenEvent) {
+        if let EventArgs::ModeChanged { to, .. } = e.args {
+            self.mode = to;
+        }
         let severity = match e.severity {
             FswSeverity::Debug => Severity::Debug,
             FswSeverity::Info => Severity::Info,
@@ -239,7 +310,7 @@ impl RunLog {
             FswSeverity::Critical => Severity::Fatal,
         };
         let _ = self.logger.log_event(
-            ns(e.t),
+            self.ns(e.t),
             LogEvent::new(severity, "fsw", format!("{}: {}", event_name(e.id), e.args)),
         );
     }
@@ -247,7 +318,7 @@ impl RunLog {
     /// A command as the ground sends it.
     pub fn issued(&self, t: f64, seq: u16, c: &Issued) {
         let _ = self.logger.log_command(
-            ns(t),
+            self.ns(t),
             CommandRecord {
                 sequence: u32::from(seq),
                 command: c.name.into(),
@@ -278,7 +349,7 @@ impl RunLog {
             (_, Ok(())) => (CommandStage::Accepted, String::new()),
         };
         let _ = self.logger.log_command(
-            ns(t),
+            self.ns(t),
             CommandRecord {
                 sequence: u32::from(seq),
                 command: issued.map_or("UNKNOWN", |i| i.name).into(),
@@ -289,34 +360,39 @@ impl RunLog {
         );
     }
 
-    /// Called after every base tick `tick` (1-based); logs at the channel rates.
-    pub fn tick(&mut self, tick: u64, sim: &Simulation, timing: &TickTiming) {
-        let t_ns = sim.time().as_nanos();
-        let truth = sim.plant.truth();
-        // The impulse the flight software believes it commanded, integrated every tick.
-        let dt = sim.plant.dt();
-        let thrust = sim.flight().thrust;
-        let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
-        let jet = ExternalLoad {
-            body: 0,
-            point: vec(truth.base.com),
-            force: rotate_by(truth.state.base.theta, &Vector2::new(thrust.fx, thrust.fy)),
-            torque: thrust.tz,
-        };
-        let (l_dot, h_dot) = momentum_rates_about(&vec(truth.momentum.com), &[jet]);
-        let (mut l, mut h) = self
-            .expected_momentum
-            .unwrap_or((truth.momentum.linear, truth.momentum.angular));
-        if self.expected_momentum.is_some() && sim.flight().mode.thrusters_enabled() {
-            l[0] += l_dot.x * dt;
-            l[1] += l_dot.y * dt;
-            h += h_dot * dt;
+    /// A housekeeping report as it came down, and what the ground measured of it against the
+    /// truth of its instant.
+    pub fn housekeeping(&mut self, hk: &Housekeeping, paired: Option<&Paired>) {
+        if let Some(ch) = self.ch.housekeeping.get(usize::from(hk.structure.sid)) {
+            let r = self.logger.log_telemetry(self.ns(hk.t), ch, hk.points());
+            self.keep(r);
         }
-        self.expected_momentum = Some((l, h));
-
-        let tlm = *sim.flight();
-        if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
-            if let Some(desired) = tlm.tip_desired {
+        if let Some(mode) = hk.mode() {
+            self.mode = mode;
+        }
+        let Some(p) = paired else { return };
+        let t_ns = self.ns(p.t);
+        if let Some(e) = p.estimate {
+            let r = self.logger.log_transforms(
+                t_ns,
+                vec![FrameTransform::new(
+                    "world",
+                    "base_estimate",
+                    e.pose.x,
+                    e.pose.y,
+                    e.pose.theta,
+                )],
+            );
+            self.keep(r);
+            let sample = EstimateError {
+                error: e.error,
+                angle_error: e.angle_error,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.estimate, &sample);
+            self.keep(r);
+        }
+        if let Some(c) = p.references {
+            if let Some(desired) = c.flown.tips {
                 for (path, d) in self.tip_paths.iter_mut().zip(desired) {
                     if path.len() == PATH_POINTS {
                         path.remove(0);
@@ -324,6 +400,55 @@ impl RunLog {
                     path.push(d);
                 }
             }
+            let tracking = standard::TruthTracking::<GRIPPER_COUNT> {
+                tip_error: c.tip_error,
+                object_error: c.object_error.0,
+                object_angle_error: c.object_error.1,
+                base_error: c.base_error.0,
+                base_angle_error: c.base_error.1,
+            };
+            let r = self.logger.log_sample(t_ns, &self.ch.tracking, &tracking);
+            self.keep(r);
+        }
+    }
+
+    /// Called after every base tick `tick` (1-based); logs the truth at the channel rates.
+    pub fn tick(&mut self, tick: u64, sim: &Simulation, timing: &TickTiming) {
+        let t_ns = self.ns(sim.time().as_secs_f64());
+        let truth = sim.plant.truth();
+        let dt = sim.plant.dt();
+        let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
+        // The momentum the jets' impulse alone would give, integrated every tick.
+        let jet = ExternalLoad {
+            body: 0,
+            point: vec(truth.base.com),
+            force: vec(truth.thrust_force),
+            torque: truth.thrust_torque,
+        };
+        let (l_dot, h_dot) = momentum_rates_about(&vec(truth.momentum.com), &[jet]);
+        let (mut l, mut h) = self
+            .from_jets
+            .unwrap_or((truth.momentum.linear, truth.momentum.angular));
+        if self.from_jets.is_some() {
+            l[0] += l_dot.x * dt;
+            l[1] += l_dot.y * dt;
+            h += h_dot * dt;
+        }
+        self.from_jets = Some((l, h));
+        let theta = truth.state.base.theta;
+        let body = rotate_by(-theta, &vec(truth.thrust_force));
+        let jets = &mut self.jets;
+        for (k, sum) in jets.thrust.iter_mut().enumerate() {
+            if truth.thrusters_firing & (1 << k) != 0 {
+                *sum += self.spec.thrusters[k].thrust;
+            }
+        }
+        jets.force[0] += body.x;
+        jets.force[1] += body.y;
+        jets.torque += truth.thrust_torque;
+        jets.ticks += 1;
+
+        if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
             let mut tf = vec![
                 FrameTransform::new("world", "table", 0.0, 0.0, 0.0),
                 FrameTransform::new(
@@ -332,13 +457,6 @@ impl RunLog {
                     truth.base.pose.x,
                     truth.base.pose.y,
                     truth.base.pose.theta,
-                ),
-                FrameTransform::new(
-                    "world",
-                    "base_estimate",
-                    tlm.base.x,
-                    tlm.base.y,
-                    tlm.base.theta,
                 ),
             ];
             for (j, link) in truth.links.iter().enumerate() {
@@ -361,7 +479,7 @@ impl RunLog {
             }
             let r = self.logger.log_transforms(t_ns, tf);
             self.keep(r);
-            let scene = self.scene(tick, sim, &truth);
+            let scene = self.scene(tick, &truth);
             let r = self.logger.log_scene(t_ns, scene);
             self.keep(r);
         }
@@ -370,117 +488,56 @@ impl RunLog {
             let sensors = sim.sensors();
             let b = truth.state.base;
             let bv = truth.state.base_velocity;
-            let base = standard::BaseState {
-                x_true: b.x,
-                y_true: b.y,
-                theta_true: b.theta,
-                x_est: tlm.base.x,
-                y_est: tlm.base.y,
-                theta_est: tlm.base.theta,
-                vx_true: bv[0],
-                vy_true: bv[1],
-                omega_true: bv[2],
-                vx_est: tlm.base_velocity[0],
-                vy_est: tlm.base_velocity[1],
-                omega_est: tlm.base_velocity[2],
+            let base = standard::TruthBase {
+                x: b.x,
+                y: b.y,
+                theta: b.theta,
+                vx: bv[0],
+                vy: bv[1],
+                omega: bv[2],
             };
             let r = self.logger.log_sample(t_ns, &self.ch.base, &base);
             self.keep(r);
 
-            let joints = standard::Joints::<JOINT_COUNT> {
-                q_true: truth.state.q,
-                q_meas: core::array::from_fn(|j| cal.angle(sensors.joint_angle_adc[j])),
-                rate_true: truth.state.qd,
-                rate_meas: core::array::from_fn(|j| cal.rate(sensors.joint_rate_adc[j])),
-                torque_cmd: tlm.torque,
-                torque_applied: truth.joint_torques,
+            let joints = standard::TruthJoints::<JOINT_COUNT> {
+                q: truth.state.q,
+                rate: truth.state.qd,
+                q_sensed: core::array::from_fn(|j| cal.angle(sensors.joint_angle_adc[j])),
+                rate_sensed: core::array::from_fn(|j| cal.rate(sensors.joint_rate_adc[j])),
+                torque: truth.joint_torques,
             };
             let r = self.logger.log_sample(t_ns, &self.ch.joints, &joints);
             self.keep(r);
 
-            // Each error against the reference the flight software flew this cycle; zero where
-            // it flew none. The carried object's reference point is its centre of mass.
-            let (object_error, object_angle_error) =
-                match (tlm.object_desired, truth.objects.first()) {
-                    (Some(d), Some(o)) => (dist(o.com, [d.x, d.y]), wrap(o.pose.theta - d.theta)),
-                    _ => (0.0, 0.0),
-                };
-            let (base_error, base_angle_error) = match tlm.base_desired {
-                Some((point, d)) => {
-                    let at = match point {
-                        BasePoint::Origin => [b.x, b.y],
-                        BasePoint::CentreOfMass => sim.plant.robot_momentum().com,
-                    };
-                    (dist(at, [d.x, d.y]), wrap(b.theta - d.theta))
-                }
-                None => (0.0, 0.0),
-            };
-            let tracking = standard::Tracking::<GRIPPER_COUNT> {
-                tip_error: core::array::from_fn(|a| {
-                    tlm.tip_desired.map_or(0.0, |d| dist(truth.tips[a], d[a]))
-                }),
-                object_error,
-                object_angle_error,
-                base_error,
-                base_angle_error,
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.tracking, &tracking);
-            self.keep(r);
-
-            let momentum = standard::Momentum {
+            let momentum = standard::TruthMomentum {
                 linear_x: truth.momentum.linear[0],
                 linear_y: truth.momentum.linear[1],
                 angular: truth.momentum.angular,
-                linear_x_expected: l[0],
-                linear_y_expected: l[1],
-                angular_expected: h,
+                linear_x_from_jets: l[0],
+                linear_y_from_jets: l[1],
+                angular_from_jets: h,
             };
             let r = self.logger.log_sample(t_ns, &self.ch.momentum, &momentum);
             self.keep(r);
 
-            let valves = sim.actuators().valves;
-            let thrusters = standard::Thrusters::<THRUSTER_COUNT> {
-                thrust: core::array::from_fn(|k| {
-                    if truth.thrusters_firing & (1 << k) != 0 {
-                        self.spec.thrusters[k].thrust
-                    } else {
-                        0.0
-                    }
-                }),
-                valve_cmd: core::array::from_fn(|k| f64::from((valves >> k) & 1)),
-                force_x: truth.thrust_force[0],
-                force_y: truth.thrust_force[1],
-                torque: truth.thrust_torque,
+            let sums = std::mem::take(&mut self.jets);
+            let n = f64::from(sums.ticks.max(1));
+            let thrusters = standard::TruthThrusters::<THRUSTER_COUNT> {
+                thrust: sums.thrust.map(|f| f / n),
+                force_x: sums.force[0] / n,
+                force_y: sums.force[1] / n,
+                torque: sums.torque / n,
             };
             let r = self.logger.log_sample(t_ns, &self.ch.thrusters, &thrusters);
             self.keep(r);
 
-            let resources = standard::Resources {
-                gas_pressure: cal.pressure(sensors.tank_pressure_adc),
+            let resources = standard::TruthResources {
+                gas_pressure: truth.gas_pressure,
                 gas_mass: truth.gas_mass,
                 battery_voltage: truth.battery_voltage,
                 battery_charge: truth.battery_energy / self.spec.battery.capacity,
             };
             let r = self.logger.log_sample(t_ns, &self.ch.resources, &resources);
-            self.keep(r);
-
-            let mode = ModeState {
-                mode: sim.flight().mode as usize,
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.mode, &mode);
-            self.keep(r);
-
-            // Fast, medium, slow.
-            let groups = &sim.flight().groups;
-            let stat = |f: &dyn Fn(&fsw::node::GroupTiming) -> f64| -> [f64; 3] {
-                core::array::from_fn(|g| f(&groups[g]))
-            };
-            let rate_groups = standard::RateGroups {
-                exec_time: stat(&|s| s.last_exec.as_secs_f64()),
-                exec_time_max: stat(&|s| s.max_exec.as_secs_f64()),
-                slips: stat(&|s| s.slips as f64),
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.timing, &rate_groups);
             self.keep(r);
 
             let host = HostTiming {
@@ -512,13 +569,13 @@ impl RunLog {
         }
     }
 
-    fn scene(&self, tick: u64, sim: &Simulation, truth: &plant::Truth) -> SceneUpdate {
+    fn scene(&self, tick: u64, truth: &plant::Truth) -> SceneUpdate {
         let spec = &self.spec;
         let mut entities = Vec::new();
         if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
             entities.push(table_entity(self.table[0], self.table[1]));
         }
-        let mode = sim.flight().mode;
+        let mode = self.mode;
         entities.push(
             SceneEntity::new("base", "base")
                 .with(Disk {
@@ -663,7 +720,7 @@ impl RunLog {
 
     /// The run's verdict as an event at the end.
     pub fn verdict(&self, report: &Report) {
-        let t = ns(report.simulated);
+        let t = self.ns(report.simulated);
         for o in &report.outcomes {
             let sev = match o.verdict {
                 Verdict::Pass => Severity::Info,
@@ -758,10 +815,6 @@ fn table_entity(w: f64, l: f64) -> SceneEntity {
         });
     }
     e
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 fn robot_metadata(spec: &RobotSpec) -> BTreeMap<String, String> {

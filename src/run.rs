@@ -7,6 +7,7 @@ use dynamics::wrap_angle as wrap;
 
 use fsw::cmd::Command;
 use fsw::control::ControlConfig;
+use fsw::controller::BasePoint;
 use fsw::events::{EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
@@ -24,6 +25,45 @@ use crate::scenario::{
     WindowKeys, event_name, mode_name,
 };
 use crate::sim::{SimError, Simulation};
+use crate::view::{Flown, GroundView, Housekeeping};
+
+/// What one estimate or references report measured against the truth of its instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Paired {
+    /// The instant (s).
+    pub t: f64,
+    /// From an estimate report.
+    pub estimate: Option<EstimateCheck>,
+    /// From a references report.
+    pub references: Option<ReferenceCheck>,
+}
+
+/// A downlinked estimate against the truth.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EstimateCheck {
+    /// The estimated base pose.
+    pub pose: Pose2,
+    /// Its velocity [vx, vy (m/s), ω (rad/s)].
+    pub velocity: [f64; 3],
+    /// Its position's distance from the true base (m).
+    pub error: f64,
+    /// True minus estimated heading (rad).
+    pub angle_error: f64,
+}
+
+/// Downlinked references against the truth: each error zero where the reference was not flown.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReferenceCheck {
+    /// The references.
+    pub flown: Flown,
+    /// Each true tip's distance from its reference (m).
+    pub tip_error: [f64; 2],
+    /// The carried object's distance from its reference (m) and heading error (rad).
+    pub object_error: (f64, f64),
+    /// The base's (or the centre of mass's) distance from its reference (m), heading error
+    /// (rad).
+    pub base_error: (f64, f64),
+}
 
 /// Base ticks between two samples of the measurements (4 ms: the fast rate group's period).
 const SAMPLE_EVERY: u64 = 4;
@@ -74,22 +114,25 @@ impl std::error::Error for RunError {}
 pub struct Sample {
     /// Time (s).
     pub t: f64,
-    /// FSW mode.
+    /// FSW mode, as the downlink told it (filled in when the run is judged).
     pub mode: Mode,
-    /// When the FSW entered `mode` (s).
+    /// When the FSW entered `mode` (s), as the downlink told it.
     pub mode_since: f64,
     /// True base pose.
     pub base: Pose2,
-    /// Estimated base pose.
-    pub estimate: Pose2,
+    /// The base estimate of this instant's fast cycle, when its housekeeping report came down.
+    pub estimate: Option<Pose2>,
     /// Station point last sent.
     pub station: Pose2,
     /// True system centre of mass (robot and objects held or not: robot only) (m).
     pub com: [f64; 2],
     /// True velocity of the robot's centre of mass (m/s).
     pub com_velocity: [f64; 2],
-    /// True tip distance from its desired point per arm (m), when the mode controls the tips.
-    pub tip_error: Option<[f64; 2]>,
+    /// True tip positions (m).
+    pub tips: [[f64; 2]; 2],
+    /// When this instant's references came down: each true tip's distance from its desired
+    /// point (m), if the tips were flown.
+    pub tip_error: Option<Option<[f64; 2]>>,
     /// True system linear momentum (N·s), objects included.
     pub linear: [f64; 2],
     /// True central angular momentum (N·m·s), objects included.
@@ -102,6 +145,8 @@ pub struct Sample {
     pub missed: [bool; GRIPPER_COUNT],
     /// Objects: centre-of-mass position (m) and velocity (m/s).
     pub objects: Vec<([f64; 2], [f64; 2])>,
+    /// The first object's heading (rad), if there is one.
+    pub object_theta: Option<f64>,
     /// Gripper solenoid bits the flight software writes.
     pub gripper_cmd: u8,
     /// Internal force between the two grasps when both grippers hold (N, compressive
@@ -185,13 +230,21 @@ pub struct Report {
     pub estimate_error_max: f64,
     /// Gas drawn by the jets (kg).
     pub gas_used: f64,
-    /// Largest commanded joint torque magnitude per joint (N·m).
+    /// Largest commanded joint torque magnitude per joint in housekeeping (N·m).
     pub peak_torque_cmd: [f64; JOINT_COUNT],
     /// Largest applied joint torque magnitude per joint (N·m).
     pub peak_torque_applied: [f64; JOINT_COUNT],
-    /// Per rate group (fast, medium, slow, health): scheduler's max execution time (s; zero
-    /// under the lockstep clock) and slips.
-    pub groups: [(&'static str, f64, u64); 4],
+    /// Per rate group (fast, medium, slow, health): the scheduler's longest execution time (s;
+    /// zero under the lockstep clock), from the last `timing` housekeeping report.
+    pub groups: [(&'static str, f64); 4],
+    /// Cycle slips and overruns, all groups, from the same report.
+    pub slips: u64,
+    /// Overruns, all groups.
+    pub overruns: u64,
+    /// Housekeeping reports received, per structure ID.
+    pub housekeeping: [u32; fsw::pus::HK_COUNT],
+    /// Estimate or references reports whose instant no sample held.
+    pub unpaired: u32,
     /// Driver-measured tick times.
     pub timing: TickTiming,
     /// Final mode.
@@ -276,8 +329,11 @@ pub struct Run {
     next_action: usize,
     station: Pose2,
     tick: u64,
-    /// The mode at the last sample and when it was entered (s).
-    mode: (Mode, f64),
+    /// What the downlink has told of the flight software.
+    pub view: GroundView,
+    /// Housekeeping reports whose instant no sample holds (none unless the sampling and the
+    /// fast cycle drift apart).
+    unpaired: u32,
     /// Measurements, one per sample.
     pub samples: Vec<Sample>,
     /// Events the flight software emitted.
@@ -290,7 +346,6 @@ pub struct Run {
     undecodable: u32,
     /// Telemetry packets that came down in the current tick (kept to reuse its capacity).
     arrived: Vec<Vec<u8>>,
-    peak_cmd: [f64; JOINT_COUNT],
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
     log: Option<RunLog>,
@@ -502,7 +557,8 @@ impl Run {
                 theta: i.theta,
             },
             tick: 0,
-            mode: (Mode::Safe, 0.0),
+            view: GroundView::default(),
+            unpaired: 0,
             // Grown as the run goes: a capacity from the duration alone would reserve for a run
             // that may be cut short (at most a minute's worth up front).
             samples: Vec::with_capacity(
@@ -514,7 +570,6 @@ impl Run {
             rejected: 0,
             undecodable: 0,
             arrived: Vec::new(),
-            peak_cmd: [0.0; JOINT_COUNT],
             peak_applied: [0.0; JOINT_COUNT],
             timing: TickTiming::default(),
             log: None,
@@ -570,7 +625,14 @@ impl Run {
             }
             let cmd = match a.action {
                 Action::Command(c) => c,
-                Action::HoldHere => Command::set_station_point(self.sim.flight().base),
+                // The pose the flight software last reported; none yet, nothing to hold.
+                Action::HoldHere => match self.view.latest_estimate() {
+                    Some(p) => Command::set_station_point(p),
+                    None => {
+                        self.next_action += 1;
+                        continue;
+                    }
+                },
             };
             self.send(&cmd);
             self.next_action += 1;
@@ -606,9 +668,10 @@ impl Run {
                         severity: e.severity(),
                         args: e.args,
                     };
-                    if let Some(log) = &self.log {
+                    if let Some(log) = &mut self.log {
                         log.event(&seen);
                     }
+                    self.view.event(seen.t, &seen.args);
                     self.events.push(seen);
                 }
                 Tm::Verification {
@@ -645,34 +708,38 @@ impl Run {
                         log.verification(t, seq, stage, result, issued.as_ref());
                     }
                 }
+                Tm::Housekeeping { sid, values } => {
+                    let Some(hk) = Housekeeping::new(tm.time.as_secs_f64(), sid, values) else {
+                        self.undecodable += 1;
+                        continue;
+                    };
+                    self.view.housekeeping(&hk);
+                    let paired = self.pair(&hk);
+                    if let Some(log) = &mut self.log {
+                        log.housekeeping(&hk, paired.as_ref());
+                    }
+                }
                 _ => {}
             }
         }
         self.arrived = arrived;
-        let tlm = *self.sim.flight();
         if self.tick.is_multiple_of(SAMPLE_EVERY) {
             let truth = self.sim.plant.truth();
             for j in 0..JOINT_COUNT {
-                self.peak_cmd[j] = self.peak_cmd[j].max(tlm.torque[j].abs());
                 self.peak_applied[j] = self.peak_applied[j].max(truth.joint_torques[j].abs());
-            }
-            let mode = self.sim.flight().mode;
-            if mode != self.mode.0 {
-                self.mode = (mode, t);
             }
             let robot = self.sim.plant.robot_momentum();
             let sample = Sample {
                 t,
-                mode,
-                mode_since: self.mode.1,
+                mode: Mode::Safe,
+                mode_since: 0.0,
                 base: truth.state.base,
-                estimate: tlm.base,
+                estimate: None,
                 station: self.station,
                 com: robot.com,
                 com_velocity: robot.com_velocity,
-                tip_error: tlm
-                    .tip_desired
-                    .map(|d| core::array::from_fn(|a| dist(truth.tips[a], d[a]))),
+                tips: truth.tips,
+                tip_error: None,
                 linear: truth.momentum.linear,
                 angular: truth.momentum.angular,
                 gas_used: truth.gas_used_by_thrusters,
@@ -683,6 +750,7 @@ impl Run {
                     .count() as u8,
                 missed: core::array::from_fn(|g| truth.grippers[g] == GripperState::Missed),
                 objects: truth.objects.iter().map(|o| (o.com, o.velocity)).collect(),
+                object_theta: truth.objects.first().map(|o| o.pose.theta),
                 gripper_cmd: self.sim.actuators().gripper_extend,
                 squeeze: squeeze(&truth),
             };
@@ -691,6 +759,89 @@ impl Run {
         if let Some(log) = &mut self.log {
             log.tick(self.tick, &self.sim, &self.timing);
         }
+    }
+
+    /// Puts a housekeeping report's estimate or references beside the truth of the instant
+    /// they are of; what it measured there, for the log.
+    fn pair(&mut self, hk: &Housekeeping) -> Option<Paired> {
+        let (estimate, flown) = (hk.estimate(), hk.references());
+        if estimate.is_none() && flown.is_none() {
+            return None;
+        }
+        let Some(at) = hk.fast_cycle_time() else {
+            self.unpaired += 1;
+            return None;
+        };
+        let i = self.samples.partition_point(|s| s.t < at - 0.5e-6);
+        let Some(s) = self
+            .samples
+            .get_mut(i)
+            .filter(|s| (s.t - at).abs() < 0.5e-6)
+        else {
+            self.unpaired += 1;
+            return None;
+        };
+        let mut paired = Paired {
+            t: at,
+            ..Paired::default()
+        };
+        if let Some((pose, velocity)) = estimate {
+            s.estimate = Some(pose);
+            paired.estimate = Some(EstimateCheck {
+                pose,
+                velocity,
+                error: dist(xy(&s.base), xy(&pose)),
+                angle_error: wrap(s.base.theta - pose.theta),
+            });
+        }
+        if let Some(flown) = flown {
+            let tips = flown
+                .tips
+                .map(|d| core::array::from_fn(|a| dist(s.tips[a], d[a])));
+            s.tip_error = Some(tips);
+            let object_error = match (flown.object, s.objects.first(), s.object_theta) {
+                (Some(d), Some(&(com, _)), Some(theta)) => {
+                    (dist(com, xy(&d)), wrap(theta - d.theta))
+                }
+                _ => (0.0, 0.0),
+            };
+            let base_error = match flown.base {
+                Some((point, d)) => {
+                    let at = match point {
+                        BasePoint::Origin => xy(&s.base),
+                        BasePoint::CentreOfMass => s.com,
+                    };
+                    (dist(at, xy(&d)), wrap(s.base.theta - d.theta))
+                }
+                None => (0.0, 0.0),
+            };
+            paired.references = Some(ReferenceCheck {
+                flown,
+                tip_error: tips.unwrap_or_default(),
+                object_error,
+                base_error,
+            });
+        }
+        Some(paired)
+    }
+
+    /// The samples with the mode the downlink told of at each.
+    fn judged_samples(&self) -> Vec<Sample> {
+        let timeline = self.view.mode_timeline();
+        let mut k = 0;
+        self.samples
+            .iter()
+            .map(|s| {
+                while k + 1 < timeline.len() && timeline[k + 1].0 <= s.t {
+                    k += 1;
+                }
+                Sample {
+                    mode: timeline[k].1,
+                    mode_since: timeline[k].0.max(0.0),
+                    ..s.clone()
+                }
+            })
+            .collect()
     }
 
     fn account(&mut self, took: f64) {
@@ -731,6 +882,7 @@ impl Run {
     /// The report of the run so far.
     pub fn report(&self, interrupted: bool) -> Report {
         let end = self.sim.time().as_secs_f64();
+        let samples = self.judged_samples();
         let outcomes = self
             .file
             .criteria
@@ -738,7 +890,7 @@ impl Run {
             .map(|c| {
                 evaluate_for(
                     c,
-                    &self.samples,
+                    &samples,
                     &self.events,
                     end,
                     self.file.duration,
@@ -749,38 +901,28 @@ impl Run {
         // Summary figures leave out the first second in each mode (the step of a new target)
         // and the estimate before its first vision fix.
         let settled = |s: &&Sample| s.t - s.mode_since >= 1.0;
-        let tip: Vec<f64> = self
-            .samples
+        let tip: Vec<f64> = samples
             .iter()
             .filter(settled)
-            .filter_map(|s| s.tip_error)
+            .filter_map(|s| s.tip_error.flatten())
             .flat_map(|e| e.into_iter())
             .collect();
         let tip_error_rms = (!tip.is_empty())
             .then(|| (tip.iter().map(|e| e * e).sum::<f64>() / tip.len() as f64).sqrt());
         let tip_error_max = tip.iter().copied().reduce(f64::max);
-        let base_error_max = self
-            .samples
+        let base_error_max = samples
             .iter()
             .filter(|s| s.mode == Mode::StationKeep)
             .filter(settled)
             .map(|s| dist([s.base.x, s.base.y], [s.station.x, s.station.y]))
             .reduce(f64::max);
-        let estimate_error_max = self
-            .samples
+        let estimate_error_max = samples
             .iter()
             .filter(|s| s.t >= 0.5)
-            .map(|s| dist([s.base.x, s.base.y], [s.estimate.x, s.estimate.y]))
+            .filter_map(|s| Some(dist(xy(&s.base), xy(&s.estimate?))))
             .fold(0.0, f64::max);
-        let flight = self.sim.flight();
-        let groups = core::array::from_fn(|i| {
-            let st = &flight.groups[i];
-            (
-                fsw::sched::ROBOT_GROUPS[i].name,
-                st.max_exec.as_secs_f64(),
-                st.slips,
-            )
-        });
+        let (max_exec, slips, overruns) = self.view.timing.unwrap_or_default();
+        let groups = core::array::from_fn(|i| (fsw::sched::ROBOT_GROUPS[i].name, max_exec[i]));
         let mut event_counts = BTreeMap::new();
         for e in &self.events {
             *event_counts.entry(event_name(e.id)).or_insert(0) += 1;
@@ -795,11 +937,15 @@ impl Run {
             base_error_max,
             estimate_error_max,
             gas_used: self.samples.last().map_or(0.0, |s| s.gas_used),
-            peak_torque_cmd: self.peak_cmd,
+            peak_torque_cmd: self.view.peak_torque,
             peak_torque_applied: self.peak_applied,
             groups,
+            slips,
+            overruns,
+            housekeeping: self.view.reports,
+            unpaired: self.unpaired,
             timing: self.timing,
-            final_mode: self.sim.flight().mode,
+            final_mode: self.view.final_mode(),
             event_counts,
             commands: (self.accepted, self.rejected),
             undecodable_events: self.undecodable,
@@ -905,7 +1051,7 @@ pub(crate) enum Family {
     /// The RMS of the per-sample values (one per arm) in the window against the bound; a sample
     /// without values fails the criterion, `missing` says why ([`rms`]).
     Rms {
-        values: fn(&Sample) -> Option<[f64; 2]>,
+        values: fn(&Sample) -> Option<Option<[f64; 2]>>,
         missing: &'static str,
     },
     /// The first sample at or after the window's start that meets the condition, against the
@@ -1015,7 +1161,7 @@ impl Kind {
             }),
             Kind::EstimateError => {
                 KindSpec::worst(Max, Unit::Metre, "base estimate error", |_, s| {
-                    Some(dist(xy(&s.base), xy(&s.estimate)))
+                    Some(dist(xy(&s.base), xy(&s.estimate?)))
                 })
             }
             Kind::TipErrorRms => KindSpec {
@@ -1029,7 +1175,7 @@ impl Kind {
                 },
             },
             Kind::TipErrorMax => KindSpec::worst(Max, Unit::Metre, "tip error, max", |_, s| {
-                s.tip_error.map(|e| e[0].max(e[1]))
+                s.tip_error.flatten().map(|e| e[0].max(e[1]))
             }),
             Kind::LinearMomentumDrift => KindSpec::worst(
                 Max,
@@ -1298,7 +1444,7 @@ fn worst(
 fn rms(
     j: Judged,
     samples: &[Sample],
-    values: fn(&Sample) -> Option<[f64; 2]>,
+    values: fn(&Sample) -> Option<Option<[f64; 2]>>,
     missing: &str,
 ) -> Outcome {
     let threshold = j.bound_text();
@@ -1308,11 +1454,13 @@ fn rms(
     let (mut sum, mut n, mut skipped) = (0.0, 0usize, 0usize);
     for s in samples.iter().filter(|s| j.window.contains(s.t)) {
         match values(s) {
-            Some(e) => {
+            // Nothing came down for this instant.
+            None => {}
+            Some(Some(e)) => {
                 sum += e[0] * e[0] + e[1] * e[1];
                 n += 2;
             }
-            None => skipped += 1,
+            Some(None) => skipped += 1,
         }
     }
     if n == 0 || skipped > 0 {
@@ -1465,17 +1613,19 @@ mod tests {
             mode: Mode::StationKeep,
             mode_since: 0.0,
             base: Pose2::default(),
-            estimate: Pose2::default(),
+            estimate: Some(Pose2::default()),
             station: Pose2::default(),
             com: [0.0; 2],
             com_velocity: [0.0; 2],
-            tip_error: Some([0.0; 2]),
+            tips: [[0.0; 2]; 2],
+            tip_error: Some(Some([0.0; 2])),
             linear: [0.0; 2],
             angular: 0.0,
             gas_used: 0.0,
             engaged: 0,
             missed: [false; GRIPPER_COUNT],
             objects: vec![([1.0, 0.0], [0.0; 2])],
+            object_theta: Some(0.0),
             gripper_cmd: 0,
             squeeze: None,
         }
@@ -1566,7 +1716,7 @@ mod tests {
 
     #[test]
     fn worst_fails_with_nothing_to_measure_and_is_na_past_the_end() {
-        let samples = run_of(|s, _| s.tip_error = None);
+        let samples = run_of(|s, _| s.tip_error = Some(None));
         let o = judge(Kind::TipErrorMax, 0.0, None, Bound::AtMost(1.0), &samples);
         assert_eq!((o.measured, o.verdict), (None, Verdict::Fail));
         assert!(o.note.contains("nothing to measure"), "{}", o.note);
@@ -1585,7 +1735,7 @@ mod tests {
     #[test]
     fn rms_over_both_arms_passes_at_the_bound_and_fails_on_a_sample_without_tips() {
         let samples = run_of(|s, i| {
-            s.tip_error = (i != 0).then_some([3e-3, 4e-3]);
+            s.tip_error = Some((i != 0).then_some([3e-3, 4e-3]));
         });
         let rms = (12.5e-6_f64).sqrt();
         let o = judge(Kind::TipErrorRms, 1.0, None, Bound::AtMost(rms), &samples);
@@ -1607,6 +1757,14 @@ mod tests {
         assert_eq!(o.note, "tips not under control in 1 samples of the window");
         let o = judge(Kind::TipErrorRms, 3.5, None, Bound::AtMost(1.0), &samples);
         assert_eq!(o.verdict, Verdict::NotApplicable);
+        // Instants for which nothing came down are not judged, neither for nor against.
+        let mut sparse = samples.clone();
+        sparse[0].tip_error = None;
+        let o = judge(Kind::TipErrorRms, 0.0, None, Bound::AtMost(rms), &sparse);
+        assert_eq!((o.verdict, o.note.as_str()), (Verdict::Pass, "3 samples"));
+        sparse.iter_mut().for_each(|s| s.estimate = None);
+        let o = judge(Kind::EstimateError, 0.0, None, Bound::AtMost(1.0), &sparse);
+        assert_eq!((o.measured, o.verdict), (None, Verdict::Fail));
     }
 
     #[test]

@@ -844,15 +844,24 @@ fn print_summary(r: &Report, wall_s: f64) {
         out!("{line}");
     }
     out!();
-    out!("  rate group   scheduler max exec   slips   fsw tick max (wall, measured)");
-    for (i, (name, max_exec, slips)) in r.groups.iter().enumerate() {
+    out!("  rate group   scheduler max exec (downlinked)   fsw tick max (wall, measured)");
+    for (i, (name, max_exec)) in r.groups.iter().enumerate() {
         out!(
-            "  {name:<12} {:>15.1} µs {:>7}   {:>10.1} µs",
+            "  {name:<12} {:>26.1} µs   {:>10.1} µs",
             max_exec * 1e6,
-            slips,
             r.timing.max_by_group[i] * 1e6
         );
     }
+    out!(
+        "  slips {}, overruns {} (all groups); housekeeping reports received by structure: {}",
+        r.slips,
+        r.overruns,
+        fsw::pus::HK_STRUCTURES
+            .iter()
+            .map(|s| format!("{} {}", s.name, r.housekeeping[usize::from(s.sid)]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     out!(
         "  (the lockstep clock reads zero execution time; the last column is the wall time of \
          ticks whose heaviest due group is that one; mean tick {:.1} µs over {} ticks)",

@@ -27,6 +27,7 @@ use crate::hw::{JOINT_COUNT, Pose2};
 use crate::modes::Transition;
 use crate::params::ParamId;
 use crate::thrusters::Wrench;
+use crate::tlm::{Point, Telemetry, ref_flags};
 use crate::tracker::{ObjectTracker, Tracks};
 
 pub use crate::controller::CONTROL_MIN_RCOND;
@@ -325,6 +326,51 @@ impl Controller for ArlController {
                     self.tracker.tracks(),
                 );
             }
+        }
+    }
+
+    fn housekeeping(&self, tlm: &mut Telemetry) {
+        let t = &self.tlm;
+        let mut flags = 0;
+        let tips = t.tip_desired.unwrap_or_default();
+        let base = match t.base_desired {
+            Some((point, p)) => {
+                flags |= ref_flags::BASE;
+                if point == BasePoint::CentreOfMass {
+                    flags |= ref_flags::BASE_AT_COM;
+                }
+                p
+            }
+            None => Pose2::default(),
+        };
+        if t.tip_desired.is_some() {
+            flags |= ref_flags::TIPS;
+        }
+        if t.object_desired.is_some() {
+            flags |= ref_flags::OBJECT;
+        }
+        let object = t.object_desired.unwrap_or_default();
+        let points = [
+            (Point::EstX, t.base.x),
+            (Point::EstY, t.base.y),
+            (Point::EstTheta, t.base.theta),
+            (Point::EstVx, t.base_velocity[0]),
+            (Point::EstVy, t.base_velocity[1]),
+            (Point::EstOmega, t.base_velocity[2]),
+            (Point::RefFlags, f64::from(flags)),
+            (Point::TipRef0X, tips[0][0]),
+            (Point::TipRef0Y, tips[0][1]),
+            (Point::TipRef1X, tips[1][0]),
+            (Point::TipRef1Y, tips[1][1]),
+            (Point::BaseRefX, base.x),
+            (Point::BaseRefY, base.y),
+            (Point::BaseRefTheta, base.theta),
+            (Point::ObjectRefX, object.x),
+            (Point::ObjectRefY, object.y),
+            (Point::ObjectRefTheta, object.theta),
+        ];
+        for (p, v) in points {
+            tlm.set(p, v);
         }
     }
 

@@ -161,6 +161,9 @@ pub trait Controller {
     fn on_command(&mut self, _c: &ControllerCommand, _ctx: &FastContext<'_>) {}
     /// FDIR isolated a failed sensor or actuator: carry on without it.
     fn on_isolation(&mut self, _i: &Isolation, _ctx: &FastContext<'_>) {}
+    /// Writes the controller's own housekeeping points (its estimate and the references it
+    /// flew this cycle), at the end of each fast cycle.
+    fn housekeeping(&self, _tlm: &mut Telemetry) {}
 }
 
 /// A failure FDIR has isolated, for the components to work around.
@@ -687,6 +690,8 @@ impl<C: Controller> FlightSoftware<C> {
         for (p, v) in points {
             self.tlm.set(p, v);
         }
+        self.tlm.set(Point::FastTick, tick as f64);
+        self.controller.housekeeping(&mut self.tlm);
         self.io.new_vision = false;
     }
 
@@ -826,6 +831,15 @@ impl<C: Controller> FlightSoftware<C> {
         if let Some(s) = self.sched.stats(FAST) {
             self.tlm.set(Point::FastMaxExec, s.max_exec.as_secs_f64());
             self.tlm.set(Point::FastLastExec, s.last_exec.as_secs_f64());
+        }
+        for (group, point) in [
+            (MEDIUM, Point::MediumMaxExec),
+            (SLOW, Point::SlowMaxExec),
+            (HEALTH, Point::HealthMaxExec),
+        ] {
+            if let Some(s) = self.sched.stats(group) {
+                self.tlm.set(point, s.max_exec.as_secs_f64());
+            }
         }
         self.events.emit(
             now,

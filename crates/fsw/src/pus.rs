@@ -467,10 +467,48 @@ pub const HK_STRUCTURES: &[HkStructure] = &[
         points: &[
             Point::FastMaxExec,
             Point::FastLastExec,
+            Point::MediumMaxExec,
+            Point::SlowMaxExec,
+            Point::HealthMaxExec,
             Point::Slips,
             Point::Overruns,
         ],
         interval: 10,
+        enabled: true,
+    },
+    HkStructure {
+        sid: 3,
+        name: "estimate",
+        points: &[
+            Point::FastTick,
+            Point::EstX,
+            Point::EstY,
+            Point::EstTheta,
+            Point::EstVx,
+            Point::EstVy,
+            Point::EstOmega,
+        ],
+        interval: 1,
+        enabled: true,
+    },
+    HkStructure {
+        sid: 4,
+        name: "references",
+        points: &[
+            Point::FastTick,
+            Point::RefFlags,
+            Point::TipRef0X,
+            Point::TipRef0Y,
+            Point::TipRef1X,
+            Point::TipRef1Y,
+            Point::BaseRefX,
+            Point::BaseRefY,
+            Point::BaseRefTheta,
+            Point::ObjectRefX,
+            Point::ObjectRefY,
+            Point::ObjectRefTheta,
+        ],
+        interval: 1,
         enabled: true,
     },
 ];
@@ -1315,13 +1353,13 @@ mod tests {
             }
         };
         run(&mut hk, 100, &mut count);
-        // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz.
-        assert_eq!(count, [100, 50, 10]);
+        // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz, 10 Hz, 10 Hz.
+        assert_eq!(count, [100, 50, 10, 100, 100]);
         hk.set_enabled(0, false);
         hk.set_interval(2, 4);
         count = [0; HK_COUNT];
         run(&mut hk, 100, &mut count);
-        assert_eq!(count, [0, 50, 25]);
+        assert_eq!(count, [0, 50, 25, 100, 100]);
         assert_eq!((hk.enabled(0), hk.interval(2)), (false, 4));
         // Every default at or below 10 Hz, every structure fits a packet.
         for s in HK_STRUCTURES {

@@ -135,6 +135,60 @@ points! {
     FdirTripped, "fdir_tripped", "1", U32;
     /// Telemetry reports dropped from a full downlink queue (count).
     TmDropped, "tm_dropped", "1", U32;
+    /// Base tick of the fast cycle the estimate and references are from (count).
+    FastTick, "fast_tick", "1", U32;
+    /// Estimated base position x (m, table frame).
+    EstX, "est_x", "m", F32;
+    /// Estimated base position y (m, table frame).
+    EstY, "est_y", "m", F32;
+    /// Estimated base heading (rad).
+    EstTheta, "est_theta", "rad", F32;
+    /// Estimated base velocity x (m/s).
+    EstVx, "est_vx", "m/s", F32;
+    /// Estimated base velocity y (m/s).
+    EstVy, "est_vy", "m/s", F32;
+    /// Estimated base angular rate (rad/s).
+    EstOmega, "est_omega", "rad/s", F32;
+    /// References flown this cycle (bit mask): 1 the tips, 2 the base, 4 the base's reference is for the system centre of mass, 8 the carried object.
+    RefFlags, "ref_flags", "1", U8;
+    /// Tip reference, arm 0, x (m, table frame).
+    TipRef0X, "tip_ref0_x", "m", F32;
+    /// Tip reference, arm 0, y (m, table frame).
+    TipRef0Y, "tip_ref0_y", "m", F32;
+    /// Tip reference, arm 1, x (m, table frame).
+    TipRef1X, "tip_ref1_x", "m", F32;
+    /// Tip reference, arm 1, y (m, table frame).
+    TipRef1Y, "tip_ref1_y", "m", F32;
+    /// Base reference x (m, table frame): the base origin or the centre of mass (`ref_flags`).
+    BaseRefX, "base_ref_x", "m", F32;
+    /// Base reference y (m, table frame).
+    BaseRefY, "base_ref_y", "m", F32;
+    /// Base reference heading (rad).
+    BaseRefTheta, "base_ref_theta", "rad", F32;
+    /// Carried object's reference x (m, table frame).
+    ObjectRefX, "object_ref_x", "m", F32;
+    /// Carried object's reference y (m, table frame).
+    ObjectRefY, "object_ref_y", "m", F32;
+    /// Carried object's reference heading (rad).
+    ObjectRefTheta, "object_ref_theta", "rad", F32;
+    /// Medium group: longest execution time (s).
+    MediumMaxExec, "medium_max_exec", "s", F32;
+    /// Slow group: longest execution time (s).
+    SlowMaxExec, "slow_max_exec", "s", F32;
+    /// Health group: longest execution time (s).
+    HealthMaxExec, "health_max_exec", "s", F32;
+}
+
+/// Bits of [`Point::RefFlags`].
+pub mod ref_flags {
+    /// The tips' references are flown.
+    pub const TIPS: u8 = 1;
+    /// A base reference is flown.
+    pub const BASE: u8 = 2;
+    /// The base reference is for the system centre of mass (else the base origin).
+    pub const BASE_AT_COM: u8 = 4;
+    /// The carried object's reference is flown.
+    pub const OBJECT: u8 = 8;
 }
 
 /// Number of points.

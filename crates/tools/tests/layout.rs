@@ -1,21 +1,9 @@
-//! The Foxglove layout in `assets/foxglove/layout.json` is well formed and plots only what the
-//! standard channels write.
-
-mod common;
+//! The Foxglove layout in `assets/foxglove/layout.json` is well formed. (That it plots only
+//! what a run writes is checked against a run's log, in the workspace's `tests/run_log.rs`.)
 
 use std::collections::BTreeSet;
 
-use common::{read_file, read_messages, scratch_dir};
 use serde_json::Value;
-use tools::{Channel, LogEvent, Logger, LoggerOptions, Severity, TelemetrySpec, standard};
-
-tools::telemetry_channel! {
-    /// `/telemetry/mode` as the binary declares it, with stand-in mode names.
-    struct ModeState = ("/telemetry/mode", "freeflyer.Mode") {
-        /// FSW mode
-        mode: enumeration[&["SAFE", "HOLD", "TRACK"]], "";
-    }
-}
 
 const LAYOUT: &str = include_str!("../../../assets/foxglove/layout.json");
 const PANEL_TYPES: [&str; 4] = ["3D", "Plot", "StateTransitions", "RosOut"];
@@ -65,76 +53,4 @@ fn layout_tree_and_panels_agree() {
         configs["RosOut!events"]["topicToRender"],
         tools::TOPIC_EVENTS
     );
-}
-
-/// Every message path a panel plots, as (topic, field path).
-fn plotted_paths() -> Vec<(String, String)> {
-    let layout = layout();
-    let mut out = Vec::new();
-    for (id, config) in layout["configById"].as_object().expect("configById") {
-        for path in config["paths"].as_array().into_iter().flatten() {
-            let value = path["value"].as_str().expect("path value");
-            // The topic ends at the first '.' after its last '/'.
-            let slash = value.rfind('/').expect("path starts with a topic");
-            let dot = slash + value[slash..].find('.').expect("path names a field");
-            out.push((value[..dot].to_owned(), value[dot + 1..].to_owned()));
-            assert!(id.starts_with("Plot!") || id.starts_with("StateTransitions!"));
-        }
-    }
-    out
-}
-
-/// Resolves `a.b[2]` in `value`.
-fn resolve<'a>(value: &'a Value, path: &str) -> Option<&'a Value> {
-    let mut v = value;
-    for part in path.split('.') {
-        let (name, index) = match part.split_once('[') {
-            Some((n, rest)) => (n, Some(rest.trim_end_matches(']').parse::<usize>().ok()?)),
-            None => (part, None),
-        };
-        v = v.get(name)?;
-        if let Some(i) = index {
-            v = v.get(i)?;
-        }
-    }
-    Some(v)
-}
-
-#[test]
-fn layout_plots_fields_the_standard_channels_write() {
-    let paths = plotted_paths();
-    assert!(paths.len() >= 10, "plots: {paths:?}");
-    let dir = scratch_dir("layout");
-    let file = dir.join("standard.mcap");
-    let logger = Logger::create(&file, LoggerOptions::default()).expect("create");
-    let specs: [TelemetrySpec; 8] = [
-        standard::BaseState::spec(),
-        standard::Joints::<4>::spec(),
-        standard::Tracking::<2>::spec(),
-        standard::Momentum::spec(),
-        standard::Thrusters::<8>::spec(),
-        standard::Resources::spec(),
-        ModeState::spec(),
-        standard::RateGroups::spec(),
-    ];
-    for spec in specs {
-        let len = spec.sample_len();
-        let channel = logger.register_telemetry(spec).expect("register");
-        let values: Vec<f64> = (0..len).map(|i| (i % 3) as f64).collect();
-        logger.log_telemetry(1, &channel, &values).expect("sample");
-    }
-    logger
-        .log_event(1, LogEvent::new(Severity::Info, "test", "start"))
-        .expect("event");
-    logger.finish().expect("finish");
-    let messages = read_messages(&read_file(&file));
-    for (topic, field) in &paths {
-        let message = messages
-            .iter()
-            .find(|m| &m.topic == topic)
-            .unwrap_or_else(|| panic!("layout plots {topic}, which no standard channel writes"));
-        let v = resolve(&message.json, field)
-            .unwrap_or_else(|| panic!("layout plots {topic}.{field}, which is not written"));
-        assert!(v.is_number() || v.is_string(), "{topic}.{field} = {v}");
-    }
 }
