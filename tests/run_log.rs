@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use freeflyer::logging::{RunLog, TOPIC_HOST_TIMING};
+use freeflyer::logging::{DEFAULT_EPOCH_NS, RunLog, TOPIC_HOST_TIMING};
 use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::ScenarioFile;
 use plant::RobotSpec;
@@ -107,14 +107,18 @@ fn the_log_reads_back_complete() {
         ("/scene", "foxglove.SceneUpdate"),
         ("/events", "foxglove.Log"),
         ("/commands", "freeflyer.CommandRecord"),
-        ("/telemetry/base", "freeflyer.BaseState"),
-        ("/telemetry/joints", "freeflyer.Joints"),
-        ("/telemetry/tracking", "freeflyer.Tracking"),
-        ("/telemetry/momentum", "freeflyer.Momentum"),
-        ("/telemetry/thrusters", "freeflyer.Thrusters"),
-        ("/telemetry/resources", "freeflyer.Resources"),
-        ("/telemetry/mode", "freeflyer.Mode"),
-        ("/telemetry/timing", "freeflyer.RateGroups"),
+        ("/truth/base", "freeflyer.truth.Base"),
+        ("/truth/joints", "freeflyer.truth.Joints"),
+        ("/truth/tracking", "freeflyer.truth.Tracking"),
+        ("/truth/estimate", "freeflyer.truth.Estimate"),
+        ("/truth/momentum", "freeflyer.truth.Momentum"),
+        ("/truth/thrusters", "freeflyer.truth.Thrusters"),
+        ("/truth/resources", "freeflyer.truth.Resources"),
+        ("/fsw/control", "freeflyer.fsw.control"),
+        ("/fsw/status", "freeflyer.fsw.status"),
+        ("/fsw/timing", "freeflyer.fsw.timing"),
+        ("/fsw/estimate", "freeflyer.fsw.estimate"),
+        ("/fsw/references", "freeflyer.fsw.references"),
         (TOPIC_HOST_TIMING, "freeflyer.HostTiming"),
     ] {
         let got = topics
@@ -192,17 +196,42 @@ fn the_log_reads_back_complete() {
     );
     assert!(events.iter().any(|e| e.contains("scenario station-keep")));
 
-    // The time span covers the run; the telemetry is at its rate.
+    // The time span covers the run from the scenario epoch; the telemetry is at its rate, every
+    // topic at most 60 Hz (the viewer's limit).
+    let epoch = DEFAULT_EPOCH_NS;
     let first = msgs.iter().map(|m| m.log_time).min().unwrap();
     let last = msgs.iter().map(|m| m.log_time).max().unwrap();
-    assert!(first <= 1_000_000, "first message at {first} ns");
     assert!(
-        last as f64 * 1e-9 >= end - 0.011,
+        (epoch..=epoch + 1_000_000).contains(&first),
+        "first message at {first} ns"
+    );
+    assert!(
+        (last - epoch) as f64 * 1e-9 >= end - 0.021,
         "last message at {last} ns"
     );
     assert!((end - duration).abs() < 1e-3);
-    let base = msgs.iter().filter(|m| m.topic == "/telemetry/base").count();
-    assert!((200..=202).contains(&base), "{base} base samples in 2 s");
+    let count = |topic: &str| msgs.iter().filter(|m| m.topic == topic).count();
+    let base = count("/truth/base");
+    assert!((100..=102).contains(&base), "{base} base samples in 2 s");
+    // Housekeeping at its structures' rates: 10 Hz, 5 Hz, 1 Hz.
+    assert!((19..=21).contains(&count("/fsw/estimate")));
+    assert!((19..=21).contains(&count("/fsw/references")));
+    assert!((9..=11).contains(&count("/fsw/status")));
+    assert!((1..=3).contains(&count("/fsw/timing")));
+    let mut per_topic: BTreeMap<&str, Vec<u64>> = BTreeMap::new();
+    for m in &msgs {
+        per_topic.entry(&m.topic).or_default().push(m.log_time);
+    }
+    for (topic, mut times) in per_topic {
+        times.sort_unstable();
+        times.dedup();
+        if let (Some(a), Some(b)) = (times.first(), times.last())
+            && times.len() > 2
+        {
+            let hz = (times.len() - 1) as f64 / ((b - a) as f64 * 1e-9);
+            assert!(hz <= 60.0, "{topic} at {hz:.1} Hz");
+        }
+    }
 
     // Metadata and attachments.
     let bytes = std::fs::read(&file.0).unwrap();
@@ -251,4 +280,80 @@ fn the_same_seed_gives_the_same_messages() {
         ma.iter().zip(&mc).any(|(x, y)| x.data != y.data),
         "seed had no effect"
     );
+}
+
+/// The value of `field` (`a.b[2]`) in a message.
+fn resolve<'a>(value: &'a Value, path: &str) -> Option<&'a Value> {
+    let mut v = value;
+    for part in path.split('.') {
+        let (name, index) = match part.split_once('[') {
+            Some((n, rest)) => (n, Some(rest.trim_end_matches(']').parse::<usize>().ok()?)),
+            None => (part, None),
+        };
+        v = v.get(name)?;
+        if let Some(i) = index {
+            v = v.get(i)?;
+        }
+    }
+    Some(v)
+}
+
+#[test]
+fn the_layout_plots_what_a_run_writes_and_the_downlink_carries_the_flight_values() {
+    let file = scratch("layout-log");
+    fly_logged("grasp-one", 3.0, 1, &file.0);
+    let msgs = read(&file.0);
+    let json = |m: &Msg| serde_json::from_slice::<Value>(&m.data).ok();
+    // Every path a panel of the shipped layout plots is a number or a name in the log.
+    let layout: Value =
+        serde_json::from_str(include_str!("../assets/foxglove/layout.json")).unwrap();
+    let mut plotted = 0;
+    for (id, config) in layout["configById"].as_object().unwrap() {
+        for path in config["paths"].as_array().into_iter().flatten() {
+            let value = path["value"].as_str().unwrap();
+            let slash = value.rfind('/').unwrap();
+            let dot = slash + value[slash..].find('.').unwrap();
+            let (topic, field) = (&value[..dot], &value[dot + 1..]);
+            let m = msgs
+                .iter()
+                .find(|m| m.topic == topic)
+                .unwrap_or_else(|| panic!("{id} plots {topic}, which the run does not write"));
+            let v = json(m).unwrap();
+            let got = resolve(&v, field)
+                .unwrap_or_else(|| panic!("{id} plots {topic}.{field}, which is not written"));
+            assert!(
+                got.is_number() || got.is_string(),
+                "{topic}.{field} = {got}"
+            );
+            plotted += 1;
+        }
+    }
+    assert!(plotted >= 10, "{plotted} paths plotted");
+    // The downlinked estimate is the flight software's: within millimetres of the true base at
+    // the same instant, and not the truth itself (the two topics come from different places).
+    let truth: BTreeMap<u64, (f64, f64)> = msgs
+        .iter()
+        .filter(|m| m.topic == "/truth/base")
+        .filter_map(|m| {
+            let v = json(m)?;
+            Some((m.log_time, (v["x"].as_f64()?, v["y"].as_f64()?)))
+        })
+        .collect();
+    let mut compared = 0;
+    for m in msgs.iter().filter(|m| m.topic == "/fsw/estimate") {
+        let v = json(m).unwrap();
+        let fast = DEFAULT_EPOCH_NS + v["fast_tick"].as_f64().unwrap() as u64 * 1_000_000;
+        let Some((x, y)) = truth.get(&fast) else {
+            continue;
+        };
+        let e = (v["est_x"].as_f64().unwrap() - x).hypot(v["est_y"].as_f64().unwrap() - y);
+        if fast >= DEFAULT_EPOCH_NS + 500_000_000 {
+            assert!(
+                e < 3e-3 && e > 0.0,
+                "estimate {e} m from the truth at {fast}"
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 5, "{compared} estimates compared");
 }
