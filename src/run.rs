@@ -193,6 +193,32 @@ pub struct Outcome {
     pub verdict: Verdict,
     /// A note (why n/a, why no value).
     pub note: String,
+    /// What it was judged from.
+    pub source: Source,
+}
+
+/// What a criterion is judged from: the plant's truth, the downlink, or the one against the
+/// other.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Source {
+    /// The plant's truth (and the ground's own commands).
+    #[default]
+    Truth,
+    /// What came down the link.
+    Downlink,
+    /// The truth against downlinked values at their instants.
+    TruthVsDownlink,
+}
+
+impl Source {
+    /// As the summary writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Truth => "truth",
+            Source::Downlink => "downlink",
+            Source::TruthVsDownlink => "truth/downlink",
+        }
+    }
 }
 
 /// Wall-clock cost of the flight software's ticks, measured by the driver.
@@ -1142,6 +1168,19 @@ impl KindSpec {
 }
 
 impl Kind {
+    /// What the kind is judged from.
+    pub fn source(&self) -> Source {
+        match self {
+            Kind::EstimateError | Kind::TipErrorRms | Kind::TipErrorMax => Source::TruthVsDownlink,
+            Kind::ModeReached { .. }
+            | Kind::ModeHeld { .. }
+            | Kind::EventSeen { .. }
+            | Kind::EventAbsent { .. }
+            | Kind::CommandsRejected => Source::Downlink,
+            _ => Source::Truth,
+        }
+    }
+
     /// What the kind measures and how it is judged: the one table of kinds.
     pub(crate) fn spec(&self) -> KindSpec {
         use BoundKey::{Max, Min};
@@ -1321,7 +1360,8 @@ pub fn evaluate_for(
         end,
     };
     let from = c.window.from;
-    match spec.family {
+    let source = c.kind.source();
+    let mut outcome = match spec.family {
         Family::Worst(measure) => worst(judged, samples, &*measure),
         Family::Rms { values, missing } => rms(judged, samples, values, missing),
         Family::FirstSample(condition) => {
@@ -1341,7 +1381,9 @@ pub fn evaluate_for(
             };
             run_total(judged, total(&totals), pro_rata.then_some(nominal))
         }
-    }
+    };
+    outcome.source = source;
+    outcome
 }
 
 /// A criterion being judged: what every family needs besides the measurements.
@@ -1375,6 +1417,7 @@ impl Judged {
             unit: self.unit,
             verdict,
             note,
+            source: Source::default(),
         }
     }
 

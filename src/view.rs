@@ -134,6 +134,8 @@ struct ModeFix {
 #[derive(Clone, Debug, Default)]
 pub struct GroundView {
     modes: Vec<ModeFix>,
+    /// The newest thing told of the mode, by on-board time.
+    latest_mode: Option<(f64, Mode)>,
     latest_estimate: Option<(f64, Pose2)>,
     /// Largest commanded joint torque magnitude in housekeeping (N·m).
     pub peak_torque: [f64; JOINT_COUNT],
@@ -161,7 +163,7 @@ impl GroundView {
             }
         }
         if let Some(mode) = hk.mode() {
-            self.modes.push(ModeFix {
+            self.fix(ModeFix {
                 t: hk.t,
                 mode,
                 before: None,
@@ -182,18 +184,38 @@ impl GroundView {
     /// Takes in an event stamped `t` (on board, s): mode changes and heartbeats tell the mode.
     pub fn event(&mut self, t: f64, args: &EventArgs) {
         match *args {
-            EventArgs::ModeChanged { from, to } => self.modes.push(ModeFix {
+            EventArgs::ModeChanged { from, to } => self.fix(ModeFix {
                 t,
                 mode: to,
                 before: Some(from),
             }),
-            EventArgs::Heartbeat { mode } => self.modes.push(ModeFix {
+            EventArgs::Heartbeat { mode } => self.fix(ModeFix {
                 t,
                 mode,
                 before: None,
             }),
             _ => {}
         }
+    }
+
+    /// Keeps a report of the mode, unless it only repeats the newest one (so that a long run's
+    /// timeline holds its changes, not every report).
+    fn fix(&mut self, f: ModeFix) {
+        let repeat = f.before.is_none()
+            && self
+                .latest_mode
+                .is_some_and(|(t, m)| f.t >= t && f.mode == m);
+        if self.latest_mode.is_none_or(|(t, _)| f.t >= t) {
+            self.latest_mode = Some((f.t, f.mode));
+        }
+        if !repeat {
+            self.modes.push(f);
+        }
+    }
+
+    /// The newest mode the downlink told of (Safe, the mode at boot, before any).
+    pub fn mode(&self) -> Mode {
+        self.latest_mode.map_or(Mode::Safe, |(_, m)| m)
     }
 
     /// The base pose of the newest estimate downlinked.
@@ -318,6 +340,19 @@ mod tests {
             ]
         );
         assert_eq!(v.final_mode(), Mode::Safe);
+        assert_eq!(v.mode(), Mode::Safe);
+        // Repeats of the newest mode are not kept; a change, and an older report, are.
+        let kept = v.modes.len();
+        v.housekeeping(&report(1, 3.2, &[(Point::Mode, Mode::Safe as u8 as f64)]));
+        v.event(4.0, &EventArgs::Heartbeat { mode: Mode::Safe });
+        assert_eq!(v.modes.len(), kept);
+        v.housekeeping(&report(
+            1,
+            1.0,
+            &[(Point::Mode, Mode::StationKeep as u8 as f64)],
+        ));
+        assert_eq!(v.modes.len(), kept + 1);
+        assert_eq!(v.mode(), Mode::Safe);
     }
 
     #[test]

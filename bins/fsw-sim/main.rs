@@ -688,7 +688,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         let t = run.sim.time();
         if t.as_nanos().is_multiple_of(100_000_000) {
             let frac = t.as_secs_f64() / run.end().as_secs_f64();
-            let mode = mode_name(run.sim.flight().mode);
+            let mode = mode_name(run.view.mode());
             match &bar {
                 Some(b) => {
                     b.set_position(t.as_nanos() / 1_000_000);
@@ -773,10 +773,11 @@ fn print_summary(r: &Report, wall_s: f64) {
     );
     out!();
     out!(
-        "  {:<52} {:>16} {:>22}  verdict",
+        "  {:<52} {:>16} {:>22}  {:<14}  verdict",
         "criterion",
         "measured",
-        "threshold"
+        "threshold",
+        "from"
     );
     for o in &r.outcomes {
         let verdict = match o.verdict {
@@ -790,10 +791,11 @@ fn print_summary(r: &Report, wall_s: f64) {
             format!("  ({})", o.note)
         };
         out!(
-            "  {:<52} {:>16} {:>22}  {verdict}{note}",
+            "  {:<52} {:>16} {:>22}  {:<14}  {verdict}{note}",
             o.label,
             fmt_value(o.measured, o.unit),
-            o.threshold
+            o.threshold,
+            o.source.name()
         );
     }
     out!();

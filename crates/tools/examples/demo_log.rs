@@ -262,11 +262,11 @@ fn run(path: &str) -> Result<(), tools::LogError> {
         "application/toml",
         b"name = \"demo\"\n".to_vec(),
     )?;
-    let base = logger.register_channel::<standard::BaseState>()?;
-    let joints = logger.register_channel::<standard::Joints<4>>()?;
-    let tracking = logger.register_channel::<standard::Tracking<2>>()?;
-    let momentum = logger.register_channel::<standard::Momentum>()?;
-    let thrusters = logger.register_channel::<standard::Thrusters<8>>()?;
+    let base = logger.register_channel::<standard::TruthBase>()?;
+    let joints = logger.register_channel::<standard::TruthJoints<4>>()?;
+    let tracking = logger.register_channel::<standard::TruthTracking<2>>()?;
+    let momentum = logger.register_channel::<standard::TruthMomentum>()?;
+    let thrusters = logger.register_channel::<standard::TruthThrusters<8>>()?;
     let mode = logger.register_channel::<ModeState>()?;
 
     let started = Instant::now();
@@ -283,43 +283,36 @@ fn run(path: &str) -> Result<(), tools::LogError> {
             logger.log_transforms(t_ns, transforms(&s))?;
             logger.log_scene(t_ns, scene(&s, t))?;
         }
-        let estimate_x = s.base[0] + 0.002 * (7.0 * t).sin();
-        let estimate_y = s.base[1] + 0.002 * (5.0 * t).cos();
-        let sample = standard::BaseState {
-            x_true: s.base[0],
-            y_true: s.base[1],
-            theta_true: s.base[2],
-            x_est: estimate_x,
-            y_est: estimate_y,
-            theta_est: s.base[2],
+        let sample = standard::TruthBase {
+            x: s.base[0],
+            y: s.base[1],
+            theta: s.base[2],
             ..Default::default()
         };
         logger.log_sample(t_ns, &base, &sample)?;
-        let sample = standard::Joints::<4> {
-            q_true: s.q,
-            q_meas: s.q.map(|q| q + 0.001),
-            torque_cmd: s.q.map(|q| -0.5 * q),
-            torque_applied: s.q.map(|q| (-0.5 * q).clamp(-0.4, 0.4)),
+        let sample = standard::TruthJoints::<4> {
+            q: s.q,
+            q_sensed: s.q.map(|q| q + 0.001),
+            torque: s.q.map(|q| (-0.5 * q).clamp(-0.4, 0.4)),
             ..Default::default()
         };
         logger.log_sample(t_ns, &joints, &sample)?;
         let e = 0.01 * (-0.3 * t).exp();
-        let sample = standard::Tracking::<2> {
+        let sample = standard::TruthTracking::<2> {
             tip_error: [e, 1.5 * e],
             base_error: 0.5 * e,
             ..Default::default()
         };
         logger.log_sample(t_ns, &tracking, &sample)?;
         let h = 0.05 * (t / duration);
-        let sample = standard::Momentum {
+        let sample = standard::TruthMomentum {
             angular: h,
-            angular_expected: h,
+            angular_from_jets: h,
             ..Default::default()
         };
         logger.log_sample(t_ns, &momentum, &sample)?;
-        let sample = standard::Thrusters::<8> {
+        let sample = standard::TruthThrusters::<8> {
             thrust: s.jets.map(|on| JET_THRUST * f64::from(u8::from(on))),
-            valve_cmd: s.jets.map(|on| f64::from(u8::from(on))),
             ..Default::default()
         };
         logger.log_sample(t_ns, &thrusters, &sample)?;
