@@ -143,8 +143,7 @@ struct JetSums {
     ticks: u32,
 }
 
-/// The scenario epoch by default: 2026-01-01T00:00:00Z (ns since the Unix epoch).
-pub const DEFAULT_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
+pub use crate::scenario::DEFAULT_EPOCH_NS;
 
 /// The log of one run.
 pub struct RunLog {
@@ -206,7 +205,7 @@ impl RunLog {
                 Some(logger.register_channel()?)
             },
         };
-        let epoch_ns = DEFAULT_EPOCH_NS;
+        let epoch_ns = file.epoch_ns;
         logger.write_run_metadata(&RunMetadata {
             scenario: file.name.clone(),
             seed,

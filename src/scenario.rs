@@ -5,6 +5,7 @@
 //! name = "station-keep"
 //! description = "Base held by the thrusters while both tips circle."
 //! duration = 30.0            # s
+//! epoch = 2026-01-01T00:00:00Z  # the log's time zero (optional; this is the default)
 //!
 //! [plant.initial]            # plant::Scenario: table, initial, objects, faults
 //! base = { x = 0.1, y = -0.2, theta = 0.3 }
@@ -531,6 +532,9 @@ pub struct ScenarioFile {
     pub description: String,
     /// Run length (s).
     pub duration: f64,
+    /// When simulated time zero is, for the log's timestamps (ns since the Unix epoch); the
+    /// file's `epoch`, or [`DEFAULT_EPOCH_NS`].
+    pub epoch_ns: u64,
     /// What the plant starts from.
     pub plant: Scenario,
     /// Controller settings for this run.
@@ -556,6 +560,9 @@ struct RawFile {
     description: String,
     #[serde(deserialize_with = "units::s")]
     duration: f64,
+    /// A TOML offset date-time, e.g. `2026-01-01T00:00:00Z`.
+    #[serde(default)]
+    epoch: Option<toml::value::Datetime>,
     #[serde(default)]
     plant: Scenario,
     #[serde(default)]
@@ -636,6 +643,10 @@ impl ScenarioFile {
     fn check(raw: RawFile, source: &str, text: &str) -> Result<Self, ScenarioError> {
         check_name(&raw.name).map_err(|r| err(source, "name", r))?;
         range("duration", raw.duration).map_err(|(f, r)| err(source, f, r))?;
+        let epoch_ns = match &raw.epoch {
+            None => DEFAULT_EPOCH_NS,
+            Some(d) => epoch_ns(d).map_err(|r| err(source, "epoch", r))?,
+        };
         raw.control
             .validate()
             .map_err(|(f, r)| err(source, format!("control.{f}"), r))?;
@@ -708,6 +719,7 @@ impl ScenarioFile {
             name: raw.name,
             description: raw.description,
             duration: raw.duration,
+            epoch_ns,
             plant: raw.plant,
             control: raw.control,
             link: raw.link,
@@ -718,6 +730,44 @@ impl ScenarioFile {
             text: text.to_string(),
         })
     }
+}
+
+/// The log's time zero unless a scenario says otherwise: 2026-01-01T00:00:00Z (ns since the
+/// Unix epoch). Fixed, so that the same seed gives the same log.
+pub const DEFAULT_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
+
+/// A scenario epoch in ns since the Unix epoch: a full offset date-time from 1970 to 2200.
+fn epoch_ns(d: &toml::value::Datetime) -> Result<u64, String> {
+    let (Some(date), Some(time), Some(offset)) = (d.date, d.time, d.offset) else {
+        return Err(format!(
+            "{d} is not a full date and time with its offset, e.g. 2026-01-01T00:00:00Z"
+        ));
+    };
+    if !(1970..=2200).contains(&date.year) {
+        return Err(format!("{d}: the year must be 1970 to 2200"));
+    }
+    // Days from 1970-01-01 to the civil date (proleptic Gregorian).
+    let (y, m) = if date.month <= 2 {
+        (i64::from(date.year) - 1, i64::from(date.month) + 9)
+    } else {
+        (i64::from(date.year), i64::from(date.month) - 3)
+    };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * m + 2) / 5 + i64::from(date.day) - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    let offset_min = match offset {
+        toml::value::Offset::Z => 0,
+        toml::value::Offset::Custom { minutes } => i64::from(minutes),
+    };
+    let secs = days * 86_400
+        + i64::from(time.hour) * 3600
+        + i64::from(time.minute) * 60
+        + i64::from(time.second.unwrap_or(0))
+        - offset_min * 60;
+    let ns = i128::from(secs) * 1_000_000_000 + i128::from(time.nanosecond.unwrap_or(0));
+    u64::try_from(ns).map_err(|_| format!("{d} is before 1970-01-01T00:00:00Z"))
 }
 
 /// The longest scenario name: it names the log file.
@@ -2049,5 +2099,39 @@ mod tests {
         assert!(e.reason.contains("station-keep"), "{e}");
         let e = ScenarioFile::resolve("missing/dir/x.toml").unwrap_err();
         assert!(e.reason.contains("cannot read"), "{e}");
+    }
+
+    #[test]
+    fn epoch_is_a_full_offset_date_time() {
+        assert_eq!(parse("").unwrap().epoch_ns, DEFAULT_EPOCH_NS);
+        let at = |text: &str| parse(text).map(|f| f.epoch_ns);
+        // Python's datetime agrees: 2026-01-01 is 1767225600 s, 2000-03-01T11:30Z 951910200 s,
+        // 2024-02-29T23:59:59Z 1709251199 s.
+        assert_eq!(
+            at("epoch = 2026-01-01T00:00:00Z\n").unwrap(),
+            DEFAULT_EPOCH_NS
+        );
+        assert_eq!(
+            at("epoch = 2000-03-01T12:30:00+01:00\n").unwrap(),
+            951_910_200_000_000_000
+        );
+        assert_eq!(
+            at("epoch = 2024-02-29T23:59:59.25Z\n").unwrap(),
+            1_709_251_199_250_000_000
+        );
+        for bad in [
+            "epoch = 2026-01-01\n",
+            "epoch = 2026-01-01T00:00:00\n",
+            "epoch = 1969-12-31T23:00:00Z\n",
+            "epoch = 2300-01-01T00:00:00Z\n",
+        ] {
+            let e = at(bad).unwrap_err();
+            assert_eq!(
+                (e.file.as_str(), e.field.as_str()),
+                ("bad.toml", "epoch"),
+                "{bad}"
+            );
+        }
+        assert!(at("epoch = \"yesterday\"\n").is_err());
     }
 }

@@ -94,14 +94,18 @@ fn every_command_executes_once_over_a_lossy_link() {
     // The ground saw each one completed, after acceptance and start, and resent some.
     let g_ = &g.ground;
     assert_eq!(g_.tracked.len(), timeline.len());
+    // A report the downlink lost is not sent again (PUS has no retransmission of telemetry):
+    // the completion, known directly or from a resend's repeat, implies the stages before it.
+    let mut missing = 0;
     for (seq, t) in &g_.tracked {
         assert!(t.failed.is_none(), "{seq}: {t:?}");
-        let (a, s, c) = (
-            t.accepted.unwrap(),
-            t.started.unwrap(),
-            t.completed.unwrap(),
-        );
+        let c = t
+            .completed
+            .unwrap_or_else(|| panic!("{seq} never completed: {t:?}"));
+        let a = t.accepted.unwrap_or(c);
+        let s = t.started.unwrap_or(c);
         assert!(a <= s && s <= c && t.sent[0] < a, "{seq}: {t:?}");
+        missing += usize::from(t.accepted.is_none()) + usize::from(t.started.is_none());
     }
     let resent = g_.tracked.values().filter(|t| t.sent.len() > 1).count();
     assert!(resent > 0, "a 30 % uplink loss forces resends");
@@ -118,6 +122,10 @@ fn every_command_executes_once_over_a_lossy_link() {
         .filter(|s| u64::from(**s) <= highest)
         .count() as u32;
     assert_eq!(g_.gaps, damaged);
+    assert!(
+        missing <= damaged as usize,
+        "{missing} reports missing, {damaged} packets damaged"
+    );
     let stats = g.down.stats();
     assert!(stats.lost > 0, "{stats:?}");
     // Housekeeping was thinned on board; the overflow is counted and its event came down.

@@ -604,8 +604,10 @@ struct Pending {
 
 /// The on-board downlink queue: reports wait as source data and become packets, numbered then,
 /// when the link takes them. Verification, events, pings and parameter reports (`HI` of them)
-/// go before housekeeping (`LO`). A full queue drops: the newest of the urgent reports, the
-/// oldest housekeeping report (a newer one says more); every drop is counted.
+/// go before housekeeping (`LO`). A housekeeping report replaces its structure's report still
+/// waiting, in its place in line (a newer one says more, and no structure is starved by the
+/// others' rates); a full queue drops the newest of the urgent reports, the oldest housekeeping
+/// report; every drop is counted.
 #[derive(Clone, Debug)]
 pub struct Downlink<const HI: usize, const LO: usize> {
     urgent: heapless::Deque<Pending, HI>,
@@ -645,6 +647,14 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
         p.data[..n].copy_from_slice(&data[..n]);
         p.len = n as u8;
         if service == service::HOUSEKEEPING {
+            // A structure has at most one report waiting: a newer one takes its place in
+            // line (it says more, and a frequent structure cannot push a rare one out).
+            let sid = p.data[0];
+            if let Some(q) = self.hk.iter_mut().find(|q| q.data[0] == sid) {
+                *q = p;
+                self.dropped = self.dropped.saturating_add(1);
+                return false;
+            }
             let mut ok = true;
             if self.hk.is_full() {
                 self.hk.pop_front();
@@ -1329,15 +1339,53 @@ mod tests {
         for k in 0..6 {
             assert_eq!(q.alive(at(k)), k < 4);
         }
+        // One structure: each report replaces the one waiting. Three: the queue (2) drops the
+        // oldest.
         for k in 0..5 {
-            assert_eq!(q.housekeeping(at(100 + k), 0, &tlm), k < 2);
+            assert_eq!(q.housekeeping(at(100 + k), 0, &tlm), k == 0);
         }
-        assert_eq!(q.dropped(), 2 + 3);
+        assert_eq!(q.dropped(), 2 + 4);
+        assert!(q.housekeeping(at(110), 1, &tlm));
+        assert!(!q.housekeeping(at(111), 2, &tlm));
+        assert_eq!(q.dropped(), 2 + 5);
         let times: std::vec::Vec<u64> = core::iter::from_fn(|| pop(&mut q))
             .map(|t| t.time.as_nanos() / 1_000_000)
             .collect();
-        // The first four pings, then the last two housekeeping reports.
-        assert_eq!(times, [0, 1, 2, 3, 103, 104]);
+        // The first four pings, then the two newest structures' reports.
+        assert_eq!(times, [0, 1, 2, 3, 110, 111]);
+    }
+
+    #[test]
+    fn a_thinned_downlink_starves_no_structure() {
+        // Five structures due every slow cycle (the status one every other), one packet a cycle
+        // taken: every structure still comes down in turn, each time its newest report.
+        let mut d: Downlink<4, 8> = Downlink::new();
+        let tlm = Telemetry::new();
+        let mut seen = [0u32; HK_COUNT];
+        let mut out = [0u8; TM_MAX_LEN];
+        for cycle in 0..400u64 {
+            let now = Instant::from_nanos(cycle * 100_000_000);
+            for sid in 0..HK_COUNT as u8 {
+                if sid != 1 || cycle % 2 == 0 {
+                    d.housekeeping(now, sid, &tlm);
+                }
+            }
+            let n = d.pop_packet(&mut out).unwrap();
+            let tm = decode_tm(&out[..n]).unwrap();
+            if let Report::Housekeeping { sid, .. } = tm.report {
+                seen[usize::from(sid)] += 1;
+                // Fresh: replaced while it waited, so at most a cycle old.
+                assert!(now.as_nanos() - tm.time.as_nanos() <= 100_000_000, "{tm:?}");
+            }
+        }
+        for (sid, n) in seen.iter().enumerate() {
+            assert!(
+                *n >= 70,
+                "structure {sid} came down {n} times in 400 cycles: {seen:?}"
+            );
+        }
+        assert!(d.dropped() > 1000);
+        assert!(d.len() <= HK_COUNT);
     }
 
     #[test]
