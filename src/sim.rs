@@ -218,7 +218,9 @@ impl Simulation {
         &self.sensors
     }
 
-    /// What the flight side reported after the last tick.
+    /// What the flight side reported after the last tick over the laboratory's link (which
+    /// groups were due, for the host's timing; the rest for white-box tests). The ground
+    /// station, the criteria and the log never read it: they know what came down the radio link.
     pub fn flight(&self) -> &TickReport {
         &self.out.report
     }
