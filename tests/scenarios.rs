@@ -135,12 +135,30 @@ fn lossy_link_executes_every_command_once() {
     assert_eq!(g.point(fsw::tlm::Point::CmdAccepted), Some(executed));
     let dropped = run.sim.local().expect("in process").downlink_dropped();
     assert!(dropped > 0, "the narrow downlink thins housekeeping");
+    // Every event came down: urgent reports go before housekeeping, none was dropped on board,
+    // and the ground holds as many as the flight software emitted (the throttled ones are
+    // counted in the next one's `suppressed`, not emitted).
+    let fsw = run.sim.local().expect("in process");
+    assert_eq!(fsw.events().dropped(), 0);
+    assert_eq!(run.events.len(), fsw.events().emitted() as usize);
+    // The status structure came down at its rate despite the thinning: no structure starved.
+    let report = run.report(false);
+    for s in fsw::pus::HK_STRUCTURES {
+        assert!(
+            report.housekeeping[usize::from(s.sid)] >= 10,
+            "{}: {:?}",
+            s.name,
+            report.housekeeping
+        );
+    }
     let resent: usize = g.tracked.values().map(|t| t.sent.len() - 1).sum();
     println!(
-        "lossy-link: {commands} commands, {resent} resends, {} gaps, {} HK reports, {dropped} \
-         dropped on board, uplink {:?}, downlink {:?}",
+        "lossy-link: {commands} commands, {resent} resends, {} gaps, {} HK reports ({:?} by \
+         structure), {dropped} dropped on board, {} events, uplink {:?}, downlink {:?}",
         g.gaps,
         g.hk_reports,
+        report.housekeeping,
+        run.events.len(),
         run.up.stats(),
         run.down.stats()
     );
