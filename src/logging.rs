@@ -10,6 +10,7 @@
 
 use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
+use std::net::SocketAddr;
 use std::path::Path;
 
 use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by, wrap_angle as wrap};
@@ -126,6 +127,20 @@ impl RunLog {
         seed: u64,
         lockstep: bool,
     ) -> Result<Self, LogError> {
+        Self::create_live(path, file, spec, robot_toml, seed, lockstep, None)
+    }
+
+    /// [`RunLog::create`], and with `live` also a Foxglove WebSocket server there that serves
+    /// every message as it is written ([`RunLog::live_addr`]); the file is the same either way.
+    pub fn create_live(
+        path: &Path,
+        file: &ScenarioFile,
+        spec: &RobotSpec,
+        robot_toml: &str,
+        seed: u64,
+        lockstep: bool,
+        live: Option<SocketAddr>,
+    ) -> Result<Self, LogError> {
         let logger = Logger::create(
             path,
             LoggerOptions {
@@ -134,6 +149,7 @@ impl RunLog {
                 } else {
                     Overflow::Drop
                 },
+                live,
                 ..LoggerOptions::default()
             },
         )?;
@@ -214,6 +230,11 @@ impl RunLog {
     /// The file being written until the log is finished.
     pub fn partial_path(&self) -> &Path {
         self.logger.partial_path()
+    }
+
+    /// Where the live view listens, if the log has one.
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.logger.live_addr()
     }
 
     /// Records dropped because the writer fell behind (only without lockstep).

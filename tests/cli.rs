@@ -215,13 +215,24 @@ fn a_sigkilled_log_is_recovered_complete_and_indexed() {
     let _ = std::fs::remove_file(&recovered);
     let summary = mcap::Summary::read(&bytes).unwrap().expect("indexed");
     let mut indexed = 0;
+    let mut scenes = 0;
+    let sdk = <foxglove::schemas::SceneUpdate as foxglove::Encode>::get_schema().unwrap();
     for chunk in &summary.chunk_indexes {
         for m in summary.stream_chunk(&bytes, chunk).unwrap() {
-            m.unwrap();
+            let m = m.unwrap();
             indexed += 1;
+            // The well-known channels keep Foxglove's schema and decode with it.
+            if m.channel.topic == "/scene" {
+                let schema = m.channel.schema.as_ref().unwrap();
+                assert_eq!((&schema.name, &schema.encoding), (&sdk.name, &sdk.encoding));
+                assert!(schema.data == sdk.data);
+                <foxglove::schemas::SceneUpdate as prost::Message>::decode(&m.data[..]).unwrap();
+                scenes += 1;
+            }
         }
     }
     assert_eq!(indexed, linear);
+    assert!(scenes > 10, "{scenes} /scene messages recovered");
     assert_eq!(summary.stats.unwrap().message_count, linear as u64);
     let attachments: Vec<&str> = summary
         .attachment_indexes

@@ -1,10 +1,12 @@
-//! The MCAP a run writes, read back: channels and schemas, decodable messages, transforms for
-//! every scene entity's frame, a time span covering the run, metadata and attachments, and the
-//! same messages from the same seed.
+//! The MCAP a run writes, read back: channels and schemas (the well-known ones Foxglove's own,
+//! from its SDK), decodable messages, transforms for every scene entity's frame, a time span
+//! covering the run, metadata and attachments, and the same messages from the same seed.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+use foxglove::Encode;
+use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, Timestamp};
 use freeflyer::logging::{RunLog, TOPIC_HOST_TIMING};
 use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::ScenarioFile;
@@ -54,8 +56,37 @@ struct Msg {
     topic: String,
     schema_name: String,
     schema_encoding: String,
+    schema: Vec<u8>,
+    message_encoding: String,
     log_time: u64,
     data: Vec<u8>,
+}
+
+/// The message as the SDK's `T`, once it is checked to validate against Foxglove's official
+/// schema: the schema written in the file is the SDK's (name, encoding, descriptor bytes), and
+/// the message decodes as `T` and encodes back to its own bytes (nothing the schema lacks).
+fn decode<T: Encode + prost::Message + Default>(m: &Msg) -> T {
+    let at = format!("{} at {} ns", m.topic, m.log_time);
+    let sdk = T::get_schema().expect("the SDK type has a schema");
+    assert_eq!(
+        (&m.schema_name, &m.schema_encoding, &m.message_encoding),
+        (&sdk.name, &sdk.encoding, &T::get_message_encoding()),
+        "{at}"
+    );
+    assert!(
+        m.schema == *sdk.data,
+        "{at}: schema bytes are not the SDK's"
+    );
+    let msg = T::decode(m.data.as_slice()).unwrap_or_else(|e| panic!("{at}: {e}"));
+    assert!(
+        msg.encode_to_vec() == m.data,
+        "{at}: bytes beyond the schema"
+    );
+    msg
+}
+
+fn ns(t: &Option<Timestamp>) -> u64 {
+    t.expect("timestamp").total_nanos()
 }
 
 fn read(path: &Path) -> Vec<Msg> {
@@ -73,6 +104,8 @@ fn read(path: &Path) -> Vec<Msg> {
                 topic: m.channel.topic.clone(),
                 schema_name: schema.name.clone(),
                 schema_encoding: schema.encoding.clone(),
+                schema: schema.data.to_vec(),
+                message_encoding: m.channel.message_encoding.clone(),
                 log_time: m.log_time,
                 data: m.data.to_vec(),
             }
@@ -106,6 +139,13 @@ fn the_log_reads_back_complete() {
         ("/tf", "foxglove.FrameTransforms"),
         ("/scene", "foxglove.SceneUpdate"),
         ("/events", "foxglove.Log"),
+    ] {
+        let got = topics
+            .get(topic)
+            .unwrap_or_else(|| panic!("no messages on {topic}"));
+        assert_eq!(*got, (schema, "protobuf"), "{topic}");
+    }
+    for (topic, schema) in [
         ("/commands", "freeflyer.CommandRecord"),
         ("/telemetry/base", "freeflyer.BaseState"),
         ("/telemetry/joints", "freeflyer.Joints"),
@@ -130,35 +170,47 @@ fn the_log_reads_back_complete() {
     let mut entity_ids: BTreeSet<String> = BTreeSet::new();
     let mut commands = Vec::new();
     let mut events = Vec::new();
+    let mut well_known = 0;
     for m in &msgs {
-        let v: Value = serde_json::from_slice(&m.data)
-            .unwrap_or_else(|e| panic!("{} at {}: {e}", m.topic, m.log_time));
         match m.topic.as_str() {
             "/tf" => {
-                for tf in v["transforms"].as_array().unwrap() {
-                    assert_eq!(timestamp_ns(&tf["timestamp"]), m.log_time);
-                    assert!(
-                        frames.contains(tf["parent_frame_id"].as_str().unwrap()),
-                        "parent before child"
-                    );
-                    frames.insert(tf["child_frame_id"].as_str().unwrap().to_string());
+                for tf in decode::<FrameTransforms>(m).transforms {
+                    assert_eq!(ns(&tf.timestamp), m.log_time);
+                    assert!(frames.contains(&tf.parent_frame_id), "parent before child");
+                    frames.insert(tf.child_frame_id);
                 }
+                well_known += 1;
             }
             "/scene" => {
-                for e in v["entities"].as_array().unwrap() {
-                    assert_eq!(timestamp_ns(&e["timestamp"]), m.log_time);
-                    scene_frames.insert(e["frame_id"].as_str().unwrap().to_string());
-                    entity_ids.insert(e["id"].as_str().unwrap().to_string());
+                let update = decode::<SceneUpdate>(m);
+                for d in &update.deletions {
+                    assert_eq!(ns(&d.timestamp), m.log_time);
+                }
+                for e in update.entities {
+                    assert_eq!(ns(&e.timestamp), m.log_time);
+                    scene_frames.insert(e.frame_id);
+                    entity_ids.insert(e.id);
+                }
+                well_known += 1;
+            }
+            "/events" => {
+                let event = decode::<Log>(m);
+                assert_eq!(ns(&event.timestamp), m.log_time);
+                events.push(event.message);
+                well_known += 1;
+            }
+            _ => {
+                let v: Value = serde_json::from_slice(&m.data)
+                    .unwrap_or_else(|e| panic!("{} at {}: {e}", m.topic, m.log_time));
+                assert_eq!(timestamp_ns(&v["timestamp"]), m.log_time, "{}", m.topic);
+                if m.topic == "/commands" {
+                    commands.push(v);
                 }
             }
-            "/commands" => commands.push(v),
-            "/events" => {
-                assert_eq!(timestamp_ns(&v["timestamp"]), m.log_time);
-                events.push(v["message"].as_str().unwrap().to_string());
-            }
-            _ => assert_eq!(timestamp_ns(&v["timestamp"]), m.log_time, "{}", m.topic),
         }
     }
+    // 2 s of /tf and /scene at 50 Hz, and the events: every one of them was checked.
+    assert!(well_known > 200, "{well_known} well-known messages");
     for f in &scene_frames {
         assert!(frames.contains(f), "scene frame {f} has no transform");
     }

@@ -16,27 +16,23 @@
 //! plus a metadata record per run ([`RunMetadata`]), attachments (scenario and robot files) and,
 //! on finishing, a `freeflyer.logger` metadata record with the message and drop counts.
 //!
-//! # Encoding: JSON with JSON Schema
+//! # Encoding: Foxglove's SDK for the well-known topics, JSON for the rest
 //!
-//! Every channel is `json` encoded with a `jsonschema` schema. Foxglove recognises its
-//! well-known schemas by name in any encoding, so `/tf`, `/scene` and `/events` drive the 3D and
-//! Log panels as the protobuf forms would. The embedded `foxglove.*` schemas are the subset of
-//! Foxglove's published JSON Schemas for the fields written (same names, types, enumeration
-//! values and required lists), and the tests check every message against them.
+//! `/tf`, `/scene` and `/events` are written as the `foxglove` crate's own types
+//! (`foxglove::schemas::*`): protobuf messages with the SDK's descriptors as their schemas, so
+//! they are Foxglove's official schemas and cannot drift from them (tested: every message of
+//! those channels decodes with the schema in the file, which is the SDK's). `/commands` and the
+//! telemetry channels are `json` with a `jsonschema` schema built from their declarations
+//! ([`schema`]), plottable by field name and readable with any text tool. Both are
+//! deterministic: the same input gives the same file.
 //!
-//! The other route, the `foxglove` crate 0.30 (default features off) for protobuf types and
-//! descriptors, was measured on the project's 2-core machine: cold `cargo build -j2` of a
-//! scratch crate with `mcap` (zstd) + `serde` + `serde_json`, against the same plus `foxglove`,
-//! twice each while other builds shared the machine (load average 2–8): 360 s and 612 s
-//! without, 513 s and 784 s with, i.e. +150–170 s wall (+30–40 %). `foxglove` adds 24 crates
-//! (prost, prost-derive, prost-types, tracing and its macros, parking_lot, indexmap, delegate,
-//! bytes, ...; some, such as smallvec and hashbrown, the workspace builds already), 32 build
-//! units and about 300 s of summed compile time. CI could afford it, but it buys nothing
-//! Foxglove needs here: it would add a second encoding next to the JSON telemetry channels, a
-//! protobuf decoder to every test that reads a log, and a fast-moving 0.x SDK to keep up with.
-//! JSON costs one small crate (`serde_json`), is deterministic (same run, same bytes; tested)
-//! and reads with any text tool. Files are larger before compression; zstd takes most of that
-//! back (a 3 s test run with every channel kind: 62 KB).
+//! # The live view
+//!
+//! With [`LoggerOptions::live`] the writer thread also serves each message it writes, once it is
+//! written, on the SDK's WebSocket server (one raw channel per file channel: same topic, schema,
+//! encoding and bytes), so Foxglove can watch the run as it flies. Publishing never waits: a
+//! client that falls behind loses messages, the file never does. The file is the same with or
+//! without it, and the server stops when the log finishes.
 //!
 //! # Never blocking the control loop
 //!
@@ -76,6 +72,7 @@
 //! by `killed_process_leaves_readable_chunks`). [`recover`] rewrites it into a complete, indexed
 //! file with everything up to the last whole chunk (`fsw-sim recover FILE`).
 
+mod live;
 mod logger;
 mod records;
 mod recover;

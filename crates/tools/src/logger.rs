@@ -5,6 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::fs::File;
 use std::io::BufWriter;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
@@ -16,9 +17,10 @@ use crate::telemetry::{Channel, ChannelOf};
 use mcap::records::MessageHeader;
 use mcap::{Attachment, McapError, WriteOptions, Writer};
 
+use crate::live::Live;
 use crate::records::{CommandRecord, LogEvent, RunMetadata};
 use crate::scene::{FrameTransform, SceneUpdate};
-use crate::schema;
+use crate::schema::{self, ChannelSchema};
 use crate::telemetry::{SpecError, TelemetryChannel, TelemetrySpec};
 use crate::wire;
 
@@ -61,6 +63,10 @@ pub struct LoggerOptions {
     pub chunk_span_ns: u64,
     /// zstd level, 1 (fast) ..= 19; 0 is zstd's default (3).
     pub compression_level: u32,
+    /// Also serve every message written, as it is written, on a Foxglove WebSocket server
+    /// listening here (port 0: one the OS picks, see [`Logger::live_addr`]). The file is the
+    /// same with or without it.
+    pub live: Option<SocketAddr>,
 }
 
 impl Default for LoggerOptions {
@@ -71,6 +77,7 @@ impl Default for LoggerOptions {
             chunk_bytes: 512 * 1024,
             chunk_span_ns: 1_000_000_000,
             compression_level: 0,
+            live: None,
         }
     }
 }
@@ -111,6 +118,8 @@ pub enum LogError {
     Spec { topic: String, source: SpecError },
     /// A topic was registered twice.
     DuplicateTopic(String),
+    /// The live view's server could not be started or could not serve a channel.
+    Live { addr: SocketAddr, reason: String },
     /// A telemetry sample had the wrong number of values.
     SampleLength {
         topic: String,
@@ -157,6 +166,7 @@ impl fmt::Display for LogError {
             }
             Self::Spec { topic, source } => write!(f, "telemetry channel {topic}: {source}"),
             Self::DuplicateTopic(topic) => write!(f, "topic {topic} is registered twice"),
+            Self::Live { addr, reason } => write!(f, "live view on {addr}: {reason}"),
             Self::SampleLength {
                 topic,
                 expected,
@@ -286,6 +296,7 @@ pub struct Logger {
     finished: AtomicBool,
     writer: Mutex<WriterState>,
     topics: Mutex<BTreeSet<String>>,
+    live_addr: Option<SocketAddr>,
 }
 
 enum WriterState {
@@ -326,6 +337,9 @@ impl Logger {
                 "it exists and is not a regular file",
             )));
         }
+        // Before the file, so that an address in use leaves nothing behind.
+        let mut live = options.live.map(Live::start).transpose()?;
+        let live_addr = live.as_ref().map(Live::addr);
         let partial = partial_path(&path).map_err(create_error)?;
         let file = File::create_new(&partial).map_err(create_error)?;
         let write_error = |e: McapError| LogError::Write {
@@ -351,21 +365,20 @@ impl Logger {
             .create(BufWriter::with_capacity(64 * 1024, file))
             .map_err(write_error)?;
         let mut channels = Vec::new();
-        for (topic, name, body) in [
-            (
-                TOPIC_TF,
-                schema::FRAME_TRANSFORMS,
-                schema::frame_transforms(),
-            ),
-            (TOPIC_SCENE, schema::SCENE_UPDATE, schema::scene_update()),
-            (TOPIC_EVENTS, schema::LOG, schema::log()),
+        for (topic, schema) in [
+            (TOPIC_TF, schema::frame_transforms()),
+            (TOPIC_SCENE, schema::scene_update()),
+            (TOPIC_EVENTS, schema::log()),
             (
                 TOPIC_COMMANDS,
-                schema::COMMAND_RECORD,
-                schema::command_record(),
+                ChannelSchema::json(schema::COMMAND_RECORD, &schema::command_record()),
             ),
         ] {
-            channels.push(add_channel(&mut mcap, topic, name, &body).map_err(write_error)?);
+            let id = add_channel(&mut mcap, topic, &schema).map_err(write_error)?;
+            if let Some(live) = &mut live {
+                live.add_channel(id, topic, &schema)?;
+            }
+            channels.push(id);
         }
         // The fixed channels' schemas and channels fill a first chunk of their own, closed and
         // flushed now, so even a file cut short early knows every fixed channel.
@@ -388,6 +401,7 @@ impl Logger {
             time_span_ns: None,
             dropped: Arc::clone(&dropped),
             error: None,
+            live,
         };
         let handle = std::thread::Builder::new()
             .name("mcap-writer".to_owned())
@@ -406,7 +420,13 @@ impl Logger {
             finished: AtomicBool::new(false),
             writer: Mutex::new(WriterState::Running(handle)),
             topics: Mutex::new(topics),
+            live_addr,
         })
+    }
+
+    /// Where the live view listens ([`LoggerOptions::live`], its port resolved), if it does.
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.live_addr
     }
 
     /// The log file, once finished.
@@ -641,12 +661,10 @@ impl Drop for Logger {
 fn add_channel(
     mcap: &mut Writer<BufWriter<File>>,
     topic: &str,
-    schema_name: &str,
-    body: &serde_json::Value,
+    schema: &ChannelSchema,
 ) -> Result<u16, McapError> {
-    let data = serde_json::to_vec(body).unwrap_or_default();
-    let schema_id = mcap.add_schema(schema_name, schema::SCHEMA_ENCODING, &data)?;
-    mcap.add_channel(schema_id, topic, schema::MESSAGE_ENCODING, &BTreeMap::new())
+    let schema_id = mcap.add_schema(&schema.name, &schema.encoding, &schema.data)?;
+    mcap.add_channel(schema_id, topic, &schema.message_encoding, &BTreeMap::new())
 }
 
 struct WriterThread {
@@ -667,6 +685,8 @@ struct WriterThread {
     dropped: Arc<AtomicU64>,
     /// The first write error; after it records are drained unwritten.
     error: Option<LogError>,
+    /// The live view, served each message once it is in the file.
+    live: Option<Live>,
 }
 
 impl WriterThread {
@@ -727,9 +747,14 @@ impl WriterThread {
                 self.message(channel, t, &data)
             }
             Record::RegisterTelemetry(spec) => {
-                let body = schema::telemetry(&spec);
-                let channel = add_channel(&mut self.mcap, &spec.topic, &spec.schema_name, &body)
+                let schema = ChannelSchema::json(&spec.schema_name, &schema::telemetry(&spec));
+                let channel = add_channel(&mut self.mcap, &spec.topic, &schema)
                     .map_err(|e| self.write_error(e))?;
+                if let Some(live) = &mut self.live {
+                    // Fails only for a topic served twice, which registration refuses; the file
+                    // goes on regardless.
+                    let _ = live.add_channel(channel, &spec.topic, &schema);
+                }
                 self.telemetry.push((spec, channel));
                 Ok(())
             }
@@ -781,6 +806,9 @@ impl WriterThread {
         self.mcap
             .write_to_known_channel(&header, data)
             .map_err(|e| self.write_error(e))?;
+        if let Some(live) = &self.live {
+            live.publish(channel, t_ns, data);
+        }
         self.messages += 1;
         self.time_span_ns = Some(match self.time_span_ns {
             None => (t_ns, t_ns),
@@ -802,6 +830,10 @@ impl WriterThread {
     }
 
     fn finish(mut self) -> Result<LogStats, LogError> {
+        // Every message is served: the live view ends with the run.
+        if let Some(live) = &mut self.live {
+            live.stop();
+        }
         let dropped = self.dropped.load(Ordering::Relaxed);
         let mut result = self.error.take().map_or(Ok(()), Err);
         if result.is_ok() {
@@ -903,11 +935,7 @@ mod tests {
         let first: Vec<String> = mcap::MessageStream::new(&bytes)
             .expect("stream")
             .take(1)
-            .map(|m| {
-                let v: serde_json::Value =
-                    serde_json::from_slice(&m.expect("message").data).expect("json");
-                v["message"].as_str().expect("text").to_owned()
-            })
+            .map(|m| event_text(&m.expect("message").data))
             .collect();
         assert_eq!(first, ["event 1000"]);
         let left: Vec<_> = std::fs::read_dir(&dir)
@@ -924,6 +952,13 @@ mod tests {
         // The control loop logs and a Ctrl-C handler finishes, from different threads.
         fn shared<T: Send + Sync>() {}
         shared::<Logger>();
+    }
+
+    /// The text of an `/events` message.
+    fn event_text(data: &[u8]) -> String {
+        <foxglove::schemas::Log as prost::Message>::decode(data)
+            .expect("foxglove.Log")
+            .message
     }
 
     fn event(i: usize) -> LogEvent {
@@ -959,11 +994,7 @@ mod tests {
         let bytes = std::fs::read(&path).expect("read log");
         let messages: Vec<String> = mcap::MessageStream::new(&bytes)
             .expect("stream")
-            .map(|m| {
-                let m = m.expect("message");
-                let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
-                v["message"].as_str().expect("message text").to_owned()
-            })
+            .map(|m| event_text(&m.expect("message").data))
             .collect();
         // The first two were kept: dropping refuses new records, it never evicts queued ones.
         assert_eq!(messages, ["event 0", "event 1"]);

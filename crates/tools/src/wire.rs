@@ -1,12 +1,19 @@
-//! JSON encoding of the input types, in the layout of the schemas in [`crate::schema`].
+//! Message encoding: the Foxglove well-known topics (`/tf`, `/scene`, `/events`) as the SDK's
+//! protobuf types, the project's own channels as JSON in the layout of [`crate::schema`].
 //!
 //! Every `timestamp` field is the message's log time: the caller never supplies one, so they
 //! cannot disagree.
 
+use foxglove::Encode;
+use foxglove::schemas::{
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, Duration, KeyValuePair, LinePrimitive,
+    Log, Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion, TextPrimitive, Timestamp,
+    Vector3, line_primitive, log, scene_entity_deletion,
+};
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
-use crate::records::{CommandRecord, LogEvent};
+use crate::records::{CommandRecord, LogEvent, Severity};
 use crate::scene::{FrameTransform, Primitive, Rgba, SceneUpdate};
 use crate::telemetry::{FieldKind, TelemetrySpec};
 
@@ -28,332 +35,190 @@ impl Time {
     }
 }
 
-#[derive(Serialize)]
-struct Duration {
-    sec: i64,
-    nsec: u32,
+/// Foxglove's timestamp of log time `t_ns`; past 2106 (u32 seconds) it saturates.
+fn timestamp(t_ns: u64) -> Timestamp {
+    let t = Time::from_ns(t_ns);
+    u32::try_from(t.sec)
+        .ok()
+        .and_then(|sec| Timestamp::new_checked(sec, t.nsec))
+        .unwrap_or(Timestamp::MAX)
 }
 
-#[derive(Serialize)]
-struct Vec3 {
-    x: f64,
-    y: f64,
-    z: f64,
+fn vector3(x: f64, y: f64, z: f64) -> Option<Vector3> {
+    Some(Vector3 { x, y, z })
 }
 
-#[derive(Serialize)]
-struct Quat {
-    x: f64,
-    y: f64,
-    z: f64,
-    w: f64,
+/// Rotation by `theta` (rad) about +z.
+fn yaw(theta: f64) -> Option<Quaternion> {
+    let half = 0.5 * theta;
+    Some(Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: half.sin(),
+        w: half.cos(),
+    })
 }
 
-impl Quat {
-    /// Rotation by `theta` (rad) about +z.
-    fn yaw(theta: f64) -> Self {
-        let half = 0.5 * theta;
-        Self {
-            x: 0.0,
-            y: 0.0,
-            z: half.sin(),
-            w: half.cos(),
-        }
+fn planar(p: [f64; 2], z: f64, theta: f64) -> Option<Pose> {
+    Some(Pose {
+        position: vector3(p[0], p[1], z),
+        orientation: yaw(theta),
+    })
+}
+
+fn color(c: Rgba) -> Option<Color> {
+    Some(Color {
+        r: c.r,
+        g: c.g,
+        b: c.b,
+        a: c.a,
+    })
+}
+
+/// The SDK's protobuf encoding of `msg`.
+fn protobuf<T: Encode>(msg: &T) -> Vec<u8> {
+    let mut buf = Vec::with_capacity(msg.encoded_len().unwrap_or(0));
+    // Encoding fails only for want of buffer space, which a Vec never lacks.
+    if msg.encode(&mut buf).is_err() {
+        buf.clear();
     }
-}
-
-#[derive(Serialize)]
-struct Pose {
-    position: Vec3,
-    orientation: Quat,
-}
-
-impl Pose {
-    fn planar(p: [f64; 2], z: f64, theta: f64) -> Self {
-        Self {
-            position: Vec3 {
-                x: p[0],
-                y: p[1],
-                z,
-            },
-            orientation: Quat::yaw(theta),
-        }
-    }
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Color {
-    r: f64,
-    g: f64,
-    b: f64,
-    a: f64,
-}
-
-impl From<Rgba> for Color {
-    fn from(c: Rgba) -> Self {
-        Self {
-            r: c.r,
-            g: c.g,
-            b: c.b,
-            a: c.a,
-        }
-    }
-}
-
-#[derive(Serialize)]
-struct FrameTransformsMsg<'a> {
-    transforms: Vec<FrameTransformMsg<'a>>,
-}
-
-#[derive(Serialize)]
-struct FrameTransformMsg<'a> {
-    timestamp: Time,
-    parent_frame_id: &'a str,
-    child_frame_id: &'a str,
-    translation: Vec3,
-    rotation: Quat,
+    buf
 }
 
 /// `foxglove.FrameTransforms` at log time `t_ns`.
 pub(crate) fn frame_transforms(t_ns: u64, transforms: &[FrameTransform]) -> Vec<u8> {
-    let timestamp = Time::from_ns(t_ns);
-    let msg = FrameTransformsMsg {
+    let timestamp = Some(timestamp(t_ns));
+    protobuf(&foxglove::schemas::FrameTransforms {
         transforms: transforms
             .iter()
-            .map(|tf| FrameTransformMsg {
+            .map(|tf| foxglove::schemas::FrameTransform {
                 timestamp,
-                parent_frame_id: &tf.parent,
-                child_frame_id: &tf.child,
-                translation: Vec3 {
-                    x: tf.x,
-                    y: tf.y,
-                    z: 0.0,
-                },
-                rotation: Quat::yaw(tf.theta),
+                parent_frame_id: tf.parent.to_string(),
+                child_frame_id: tf.child.to_string(),
+                translation: vector3(tf.x, tf.y, 0.0),
+                rotation: yaw(tf.theta),
             })
             .collect(),
-    };
-    to_json(&msg)
+    })
 }
 
-#[derive(Serialize)]
-struct SceneUpdateMsg<'a> {
-    deletions: Vec<DeletionMsg<'a>>,
-    entities: Vec<EntityMsg<'a>>,
-}
-
-#[derive(Serialize)]
-struct DeletionMsg<'a> {
-    timestamp: Time,
-    #[serde(rename = "type")]
-    kind: u8,
-    id: &'a str,
-}
-
-#[derive(Serialize)]
-struct KeyValue<'a> {
-    key: &'a str,
-    value: &'a str,
-}
-
-#[derive(Serialize)]
-struct ArrowMsg {
-    pose: Pose,
-    shaft_length: f64,
-    shaft_diameter: f64,
-    head_length: f64,
-    head_diameter: f64,
-    color: Color,
-}
-
-#[derive(Serialize)]
-struct CubeMsg {
-    pose: Pose,
-    size: Vec3,
-    color: Color,
-}
-
-#[derive(Serialize)]
-struct CylinderMsg {
-    pose: Pose,
-    size: Vec3,
-    bottom_scale: f64,
-    top_scale: f64,
-    color: Color,
-}
-
-#[derive(Serialize)]
-struct LineMsg {
-    #[serde(rename = "type")]
-    kind: u8,
-    pose: Pose,
-    thickness: f64,
-    scale_invariant: bool,
-    points: Vec<Vec3>,
-    color: Color,
-    colors: [Color; 0],
-    indices: [u32; 0],
-}
-
-#[derive(Serialize)]
-struct TextMsg<'a> {
-    pose: Pose,
-    billboard: bool,
-    font_size: f64,
-    scale_invariant: bool,
-    color: Color,
-    text: &'a str,
-}
-
-#[derive(Serialize)]
-struct EntityMsg<'a> {
-    timestamp: Time,
-    frame_id: &'a str,
-    id: &'a str,
-    lifetime: Duration,
-    frame_locked: bool,
-    metadata: Vec<KeyValue<'a>>,
-    arrows: Vec<ArrowMsg>,
-    cubes: Vec<CubeMsg>,
-    spheres: [CubeMsg; 0],
-    cylinders: Vec<CylinderMsg>,
-    lines: Vec<LineMsg>,
-    triangles: [u8; 0],
-    texts: Vec<TextMsg<'a>>,
-    models: [u8; 0],
-}
-
-/// Foxglove's `SceneEntityDeletionType.MATCHING_ID`.
-const DELETE_MATCHING_ID: u8 = 0;
-/// Foxglove's `LineType.LINE_STRIP` and `LINE_LOOP`.
-const LINE_STRIP: u8 = 0;
-const LINE_LOOP: u8 = 1;
 /// Arrow head length as a fraction of the whole arrow, so that short plumes stay arrows.
 const HEAD_FRACTION: f64 = 0.3;
 
 /// `foxglove.SceneUpdate` at log time `t_ns`.
 pub(crate) fn scene_update(t_ns: u64, update: &SceneUpdate) -> Vec<u8> {
-    let timestamp = Time::from_ns(t_ns);
+    let timestamp = Some(timestamp(t_ns));
     let mut entities = Vec::with_capacity(update.entities.len());
     for entity in &update.entities {
-        let mut msg = EntityMsg {
+        let mut msg = SceneEntity {
             timestamp,
-            frame_id: &entity.frame_id,
-            id: &entity.id,
+            frame_id: entity.frame_id.to_string(),
+            id: entity.id.to_string(),
             // Zero lifetime: shown until replaced by id, so a dropped update leaves the last one.
-            lifetime: Duration { sec: 0, nsec: 0 },
+            lifetime: Some(Duration::default()),
             frame_locked: true,
             metadata: entity
                 .metadata
                 .iter()
-                .map(|(k, v)| KeyValue { key: k, value: v })
+                .map(|(k, v)| KeyValuePair {
+                    key: k.to_string(),
+                    value: v.clone(),
+                })
                 .collect(),
-            arrows: Vec::new(),
-            cubes: Vec::new(),
-            spheres: [],
-            cylinders: Vec::new(),
-            lines: Vec::new(),
-            triangles: [],
-            texts: Vec::new(),
-            models: [],
+            ..SceneEntity::default()
         };
         for primitive in &entity.primitives {
             match primitive {
-                Primitive::Disk(d) => msg.cylinders.push(CylinderMsg {
-                    pose: Pose::planar(d.center, d.z + 0.5 * d.height, 0.0),
-                    size: Vec3 {
-                        x: 2.0 * d.radius,
-                        y: 2.0 * d.radius,
-                        z: d.height,
-                    },
+                Primitive::Disk(d) => msg.cylinders.push(CylinderPrimitive {
+                    pose: planar(d.center, d.z + 0.5 * d.height, 0.0),
+                    size: vector3(2.0 * d.radius, 2.0 * d.radius, d.height),
                     bottom_scale: 1.0,
                     top_scale: 1.0,
-                    color: d.color.into(),
+                    color: color(d.color),
                 }),
-                Primitive::Rectangle(r) => msg.cubes.push(CubeMsg {
-                    pose: Pose::planar(r.center, r.z + 0.5 * r.height, r.theta),
-                    size: Vec3 {
-                        x: r.length,
-                        y: r.width,
-                        z: r.height,
-                    },
-                    color: r.color.into(),
+                Primitive::Rectangle(r) => msg.cubes.push(CubePrimitive {
+                    pose: planar(r.center, r.z + 0.5 * r.height, r.theta),
+                    size: vector3(r.length, r.width, r.height),
+                    color: color(r.color),
                 }),
-                Primitive::Polyline(l) => msg.lines.push(LineMsg {
-                    kind: if l.closed { LINE_LOOP } else { LINE_STRIP },
-                    pose: Pose::planar([0.0, 0.0], 0.0, 0.0),
+                Primitive::Polyline(l) => msg.lines.push(LinePrimitive {
+                    r#type: if l.closed {
+                        line_primitive::Type::LineLoop
+                    } else {
+                        line_primitive::Type::LineStrip
+                    } as i32,
+                    pose: planar([0.0, 0.0], 0.0, 0.0),
                     thickness: l.thickness,
                     scale_invariant: false,
                     points: l
                         .points
                         .iter()
-                        .map(|p| Vec3 {
+                        .map(|p| Point3 {
                             x: p[0],
                             y: p[1],
                             z: l.z,
                         })
                         .collect(),
-                    color: l.color.into(),
-                    colors: [],
-                    indices: [],
+                    color: color(l.color),
+                    colors: Vec::new(),
+                    indices: Vec::new(),
                 }),
                 Primitive::Arrow(a) => {
                     let length = a.length.max(0.0);
                     let head_length = HEAD_FRACTION * length;
-                    msg.arrows.push(ArrowMsg {
-                        pose: Pose::planar(a.tail, a.z, a.theta),
+                    msg.arrows.push(ArrowPrimitive {
+                        pose: planar(a.tail, a.z, a.theta),
                         shaft_length: length - head_length,
                         shaft_diameter: a.diameter,
                         head_length,
                         head_diameter: 2.0 * a.diameter,
-                        color: a.color.into(),
+                        color: color(a.color),
                     });
                 }
-                Primitive::Label(l) => msg.texts.push(TextMsg {
-                    pose: Pose::planar(l.position, l.z, 0.0),
+                Primitive::Label(l) => msg.texts.push(TextPrimitive {
+                    pose: planar(l.position, l.z, 0.0),
                     billboard: true,
                     font_size: l.font_size,
                     scale_invariant: false,
-                    color: l.color.into(),
-                    text: &l.text,
+                    color: color(l.color),
+                    text: l.text.clone(),
                 }),
             }
         }
         entities.push(msg);
     }
-    let msg = SceneUpdateMsg {
+    protobuf(&foxglove::schemas::SceneUpdate {
         deletions: update
             .deletions
             .iter()
-            .map(|id| DeletionMsg {
+            .map(|id| SceneEntityDeletion {
                 timestamp,
-                kind: DELETE_MATCHING_ID,
-                id,
+                r#type: scene_entity_deletion::Type::MatchingId as i32,
+                id: id.to_string(),
             })
             .collect(),
         entities,
-    };
-    to_json(&msg)
+    })
 }
 
-#[derive(Serialize)]
-struct LogMsg<'a> {
-    timestamp: Time,
-    level: u8,
-    message: &'a str,
-    name: &'a str,
-    file: &'a str,
-    line: u32,
+fn level(severity: Severity) -> log::Level {
+    match severity {
+        Severity::Debug => log::Level::Debug,
+        Severity::Info => log::Level::Info,
+        Severity::Warning => log::Level::Warning,
+        Severity::Error => log::Level::Error,
+        Severity::Fatal => log::Level::Fatal,
+    }
 }
 
 /// `foxglove.Log` at log time `t_ns`.
 pub(crate) fn log(t_ns: u64, event: &LogEvent) -> Vec<u8> {
-    to_json(&LogMsg {
-        timestamp: Time::from_ns(t_ns),
-        level: event.severity.foxglove_level(),
-        message: &event.message,
-        name: &event.source,
-        file: "",
+    protobuf(&Log {
+        timestamp: Some(timestamp(t_ns)),
+        level: level(event.severity) as i32,
+        message: event.message.clone(),
+        name: event.source.to_string(),
+        file: String::new(),
         line: 0,
     })
 }
@@ -426,4 +291,29 @@ fn to_json<T: Serialize>(msg: &T) -> Vec<u8> {
     // Serializing these plain structs into a Vec cannot fail: no maps with non-string keys, no
     // I/O. Non-finite floats are written as null by serde_json.
     serde_json::to_vec(msg).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn severities_are_foxglove_levels() {
+        for s in [
+            Severity::Debug,
+            Severity::Info,
+            Severity::Warning,
+            Severity::Error,
+            Severity::Fatal,
+        ] {
+            assert_eq!(level(s) as i32, i32::from(s.foxglove_level()), "{s:?}");
+        }
+    }
+
+    #[test]
+    fn timestamps_split_log_time_and_saturate() {
+        let t = timestamp(3_000_000_007);
+        assert_eq!((t.sec(), t.nsec()), (3, 7));
+        assert_eq!(timestamp(u64::MAX), Timestamp::MAX);
+    }
 }

@@ -5,7 +5,11 @@ mod common;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use common::{published_fields, read_file, read_messages, scratch_dir, timestamps_ns, validate};
+use common::{
+    decode_as, read_file, read_messages, scratch_dir, timestamps_ns, validate,
+    well_known_timestamps,
+};
+use foxglove::schemas::{FrameTransforms, SceneUpdate as FoxgloveSceneUpdate, line_primitive};
 use serde_json::Value;
 use tools::{
     Arrow, CommandRecord, CommandStage, Disk, FrameTransform, Label, LogError, LogEvent, LogStats,
@@ -230,12 +234,19 @@ fn log_with_every_channel_kind_reads_back() {
         })
         .collect();
     let want = |name: &str| (name.to_owned(), "jsonschema".to_owned(), "json".to_owned());
+    let proto = |name: &str| {
+        (
+            name.to_owned(),
+            "protobuf".to_owned(),
+            "protobuf".to_owned(),
+        )
+    };
     assert_eq!(
         channels,
         BTreeMap::from([
-            ("/tf".to_owned(), want("foxglove.FrameTransforms")),
-            ("/scene".to_owned(), want("foxglove.SceneUpdate")),
-            ("/events".to_owned(), want("foxglove.Log")),
+            ("/tf".to_owned(), proto("foxglove.FrameTransforms")),
+            ("/scene".to_owned(), proto("foxglove.SceneUpdate")),
+            ("/events".to_owned(), proto("foxglove.Log")),
             ("/commands".to_owned(), want("freeflyer.CommandRecord")),
             (
                 "/telemetry/base".to_owned(),
@@ -249,16 +260,20 @@ fn log_with_every_channel_kind_reads_back() {
     );
     assert_eq!(summary.chunk_indexes.len() as u64, stats.chunks);
 
-    // Every message decodes, validates against its own embedded schema, and carries its log time
-    // in every timestamp field; log times never go back in file order.
+    // Every message decodes, validates against its own embedded schema (the well-known ones:
+    // Foxglove's, checked against its SDK), and carries its log time in every timestamp field;
+    // log times never go back in file order.
     let messages = read_messages(&bytes);
     let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
     let mut last = 0;
     let mut sequences: BTreeMap<String, u32> = BTreeMap::new();
     for m in &messages {
-        validate(&m.json, &m.schema, &m.topic)
-            .unwrap_or_else(|e| panic!("{} at {}: {e}", m.topic, m.log_time));
-        let stamps = timestamps_ns(&m.json);
+        let stamps = if m.message_encoding == "protobuf" {
+            well_known_timestamps(m)
+        } else {
+            validate(&m.json, &m.schema, &m.topic).map(|()| timestamps_ns(&m.json))
+        }
+        .unwrap_or_else(|e| panic!("{} at {}: {e}", m.topic, m.log_time));
         assert!(!stamps.is_empty(), "{} has no timestamp", m.topic);
         assert!(
             stamps.iter().all(|&t| t == m.log_time),
@@ -331,75 +346,83 @@ fn same_input_gives_identical_file() {
     assert!(read_file(&dir.join("a.mcap")) == read_file(&dir.join("b.mcap")));
 }
 
-/// Compares an embedded schema with the published field list: every field written is a
-/// published field of the same type, and every field the published schema requires (inside an
-/// object the embedded schema describes) is present and required here too, so a message valid
-/// against the embedded schema is valid against the published one.
-fn matches_published(name: &str, embedded: &Value) -> Result<(), String> {
-    if embedded["title"] != name {
-        return Err(format!("title {} is not {name}", embedded["title"]));
+#[test]
+fn well_known_channels_carry_the_sdk_schemas() {
+    let dir = scratch_dir("sdk-schemas");
+    let path = dir.join("sdk.mcap");
+    write_full_log(&path);
+    let summary = mcap::Summary::read(&read_file(&path))
+        .expect("summary")
+        .expect("present");
+    let by_topic = |topic: &str| {
+        let c = summary
+            .channels
+            .values()
+            .find(|c| c.topic == topic)
+            .unwrap_or_else(|| panic!("no {topic}"));
+        let s = c.schema.as_ref().expect("schema");
+        (s.name.clone(), s.encoding.clone(), s.data.to_vec())
+    };
+    for (topic, sdk) in [
+        ("/tf", schema::frame_transforms()),
+        ("/scene", schema::scene_update()),
+        ("/events", schema::log()),
+    ] {
+        assert_eq!(
+            by_topic(topic),
+            (sdk.name, sdk.encoding, sdk.data),
+            "{topic}"
+        );
     }
-    let ours = common::flatten_schema(embedded);
-    let theirs = published_fields(name);
-    if theirs.is_empty() {
-        return Err(format!("fixture has no {name}"));
+    // The drift that moved to the SDK: SceneUpdate's full descriptor names every primitive.
+    let scene = schema::scene_update();
+    for name in ["TriangleListPrimitive", "ModelPrimitive", "TextPrimitive"] {
+        let found = scene.data.windows(name.len()).any(|w| w == name.as_bytes());
+        assert!(found, "{name} missing from the SceneUpdate descriptor");
     }
-    for (path, field) in &ours {
-        let Some(published) = theirs.get(path) else {
-            return Err(format!("{name}: {path} is not a published field"));
-        };
-        if field.ty != published.ty {
-            return Err(format!(
-                "{name}: {path} is {}, published {}",
-                field.ty, published.ty
-            ));
-        }
-        if published.required && !field.required {
-            return Err(format!("{name}: {path} must be required"));
-        }
-    }
-    for (path, published) in &theirs {
-        let parent = path.rsplit_once('.').map_or("", |(p, _)| p);
-        let parent_described =
-            parent.is_empty() || ours.keys().any(|k| k.starts_with(&format!("{parent}.")));
-        if published.required && parent_described && !ours.contains_key(path) {
-            return Err(format!("{name}: required {path} missing"));
-        }
-    }
-    Ok(())
 }
 
 #[test]
-fn embedded_schemas_match_published_foxglove_fields() {
-    matches_published(schema::FRAME_TRANSFORMS, &schema::frame_transforms()).unwrap();
-    matches_published(schema::SCENE_UPDATE, &schema::scene_update()).unwrap();
-    matches_published(schema::LOG, &schema::log()).unwrap();
+fn the_sdk_check_catches_a_foreign_message() {
+    // The check in the other tests must be able to fail: wrong bytes, a wrong schema, or
+    // bytes the schema does not declare.
+    let dir = scratch_dir("sdk-check");
+    let path = dir.join("check.mcap");
+    write_full_log(&path);
+    let msgs = read_messages(&read_file(&path));
+    let tf = msgs
+        .iter()
+        .find(|m| m.topic == "/tf")
+        .expect("a /tf message");
+    decode_as::<FrameTransforms>(tf).expect("a good one passes");
+    assert!(decode_as::<FoxgloveSceneUpdate>(tf).is_err(), "wrong type");
+    let mut garbage = tf.clone();
+    garbage.data = vec![0xff; 7];
+    assert!(decode_as::<FrameTransforms>(&garbage).is_err(), "garbage");
+    let mut extra = tf.clone();
+    // Field 15, varint 1: not in FrameTransforms.
+    extra.data.extend_from_slice(&[0x78, 0x01]);
+    assert!(
+        decode_as::<FrameTransforms>(&extra).is_err(),
+        "unknown field"
+    );
+    let mut schema = tf.clone();
+    schema.schema_data.push(0);
+    assert!(
+        decode_as::<FrameTransforms>(&schema).is_err(),
+        "schema bytes"
+    );
 }
 
-#[test]
-fn published_check_catches_a_wrong_field() {
-    // The comparison above must be able to fail: a mistyped, missing or unknown field is caught.
-    let mut wrong = schema::frame_transforms();
-    let translation = &mut wrong["properties"]["transforms"]["items"]["properties"]["translation"];
-    translation["properties"]["x"]["type"] = Value::from("integer");
-    assert!(matches_published(schema::FRAME_TRANSFORMS, &wrong).is_err());
-
-    let mut missing = schema::log();
-    let properties = missing["properties"].as_object_mut().expect("properties");
-    properties.remove("line");
-    assert!(matches_published(schema::LOG, &missing).is_err());
-
-    let mut unknown = schema::log();
-    unknown["properties"]["severity"] = serde_json::json!({ "type": "integer" });
-    assert!(matches_published(schema::LOG, &unknown).is_err());
-}
-
-fn messages_on(path: &Path, topic: &str) -> Vec<Value> {
+fn raw_on(path: &Path, topic: &str) -> Vec<common::ReadMessage> {
     read_messages(&read_file(path))
         .into_iter()
         .filter(|m| m.topic == topic)
-        .map(|m| m.json)
         .collect()
+}
+
+fn messages_on(path: &Path, topic: &str) -> Vec<Value> {
+    raw_on(path, topic).into_iter().map(|m| m.json).collect()
 }
 
 #[test]
@@ -415,19 +438,19 @@ fn transforms_carry_the_planar_pose() {
         )
         .expect("tf");
     logger.finish().expect("finish");
-    let msgs = messages_on(&path, "/tf");
-    let tf = &msgs[0]["transforms"][0];
-    assert_eq!(tf["parent_frame_id"], "world");
-    assert_eq!(tf["child_frame_id"], "base");
-    assert_eq!(tf["timestamp"]["sec"], 1);
-    assert_eq!(tf["timestamp"]["nsec"], 500_000_000);
-    assert_eq!(tf["translation"]["x"], 1.25);
-    assert_eq!(tf["translation"]["y"], -0.5);
-    assert_eq!(tf["translation"]["z"], 0.0);
-    let q = &tf["rotation"];
-    assert!((q["z"].as_f64().unwrap() - (theta / 2.0).sin()).abs() < 1e-15);
-    assert!((q["w"].as_f64().unwrap() - (theta / 2.0).cos()).abs() < 1e-15);
-    assert_eq!(q["x"], 0.0);
+    let msgs = raw_on(&path, "/tf");
+    let tfs = decode_as::<FrameTransforms>(&msgs[0]).expect("FrameTransforms");
+    let tf = &tfs.transforms[0];
+    assert_eq!(tf.parent_frame_id, "world");
+    assert_eq!(tf.child_frame_id, "base");
+    let stamp = tf.timestamp.expect("timestamp");
+    assert_eq!((stamp.sec(), stamp.nsec()), (1, 500_000_000));
+    let p = tf.translation.expect("translation");
+    assert_eq!((p.x, p.y, p.z), (1.25, -0.5, 0.0));
+    let q = tf.rotation.expect("rotation");
+    assert!((q.z - (theta / 2.0).sin()).abs() < 1e-15);
+    assert!((q.w - (theta / 2.0).cos()).abs() < 1e-15);
+    assert_eq!(q.x, 0.0);
 }
 
 #[test]
@@ -438,45 +461,55 @@ fn scene_primitives_become_foxglove_primitives() {
     logger.log_scene(0, scene_at(1)).expect("scene");
     logger.log_scene(1, scene_at(30)).expect("scene");
     logger.finish().expect("finish");
-    let msgs = messages_on(&path, "/scene");
-    let entities = msgs[0]["entities"].as_array().expect("entities");
-    let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
+    let msgs: Vec<FoxgloveSceneUpdate> = raw_on(&path, "/scene")
+        .iter()
+        .map(|m| decode_as(m).expect("SceneUpdate"))
+        .collect();
+    let entities = &msgs[0].entities;
+    let ids: Vec<&str> = entities.iter().map(|e| e.id.as_str()).collect();
     assert_eq!(ids, ["table", "base", "arm0.gripper", "desired.tip0"]);
 
-    let table = &entities[0]["cubes"][0];
-    assert_eq!(table["size"]["x"], 3.658);
-    assert_eq!(table["size"]["y"], 2.743);
-    assert!((table["pose"]["position"]["z"].as_f64().unwrap() + 0.01).abs() < 1e-12);
+    let table = &entities[0].cubes[0];
+    let size = table.size.expect("size");
+    assert_eq!((size.x, size.y), (3.658, 2.743));
+    let z =
+        |pose: &Option<foxglove::schemas::Pose>| pose.and_then(|p| p.position).expect("position").z;
+    assert!((z(&table.pose) + 0.01).abs() < 1e-12);
 
     let base = &entities[1];
-    assert_eq!(base["frame_id"], "base");
-    assert_eq!(base["frame_locked"], true);
-    let disk = &base["cylinders"][0];
-    assert_eq!(disk["size"]["x"], 0.5);
-    assert_eq!(disk["size"]["z"], 0.65);
-    assert_eq!(disk["pose"]["position"]["z"], 0.325);
-    let plume = &base["arrows"][0];
-    let length = plume["shaft_length"].as_f64().unwrap() + plume["head_length"].as_f64().unwrap();
+    assert_eq!(base.frame_id, "base");
+    assert!(base.frame_locked);
+    let disk = &base.cylinders[0];
+    let size = disk.size.expect("size");
+    assert_eq!((size.x, size.z), (0.5, 0.65));
+    assert_eq!(z(&disk.pose), 0.325);
+    let plume = &base.arrows[0];
+    let length = plume.shaft_length + plume.head_length;
     assert!((length - 0.3 * 0.1).abs() < 1e-12, "plume length {length}");
-    assert_eq!(base["texts"][0]["text"], "STATION_KEEP");
+    assert_eq!(base.texts[0].text, "STATION_KEEP");
 
     let gripper = &entities[2];
-    assert_eq!(gripper["cylinders"][0]["color"]["r"], Rgba::RED.r);
-    assert_eq!(gripper["metadata"][0]["key"], "state");
-    assert_eq!(gripper["metadata"][0]["value"], "engaged");
+    assert_eq!(gripper.cylinders[0].color.expect("color").r, Rgba::RED.r);
+    assert_eq!(gripper.metadata[0].key, "state");
+    assert_eq!(gripper.metadata[0].value, "engaged");
 
-    let path_line = &entities[3]["lines"][0];
-    assert_eq!(path_line["type"], 0, "open polyline is a LINE_STRIP");
-    assert_eq!(path_line["points"].as_array().unwrap().len(), 3);
-    assert_eq!(path_line["points"][1]["z"], 0.01);
+    let path_line = &entities[3].lines[0];
+    assert_eq!(
+        path_line.r#type,
+        line_primitive::Type::LineStrip as i32,
+        "open polyline"
+    );
+    assert_eq!(path_line.points.len(), 3);
+    assert_eq!(path_line.points[1].z, 0.01);
 
     let later = &msgs[1];
     assert_eq!(
-        later["entities"][3]["lines"][0]["type"], 1,
-        "closed is a LINE_LOOP"
+        later.entities[3].lines[0].r#type,
+        line_primitive::Type::LineLoop as i32,
+        "closed polyline"
     );
-    assert_eq!(later["deletions"][0]["id"], "desired.tip0");
-    assert_eq!(later["deletions"][0]["type"], 0);
+    assert_eq!(later.deletions[0].id, "desired.tip0");
+    assert_eq!(later.deletions[0].r#type, 0, "MATCHING_ID");
 }
 
 tools::telemetry_channel! {
@@ -580,24 +613,24 @@ fn telemetry_values_land_in_named_fields() {
 #[test]
 fn validator_rejects_what_the_schema_forbids() {
     // The schema checks in the other tests must be able to fail.
-    let schema = schema::log();
+    let schema = schema::command_record();
     let good = serde_json::json!({
-        "timestamp": {"sec": 1, "nsec": 2}, "level": 2, "message": "m",
-        "name": "n", "file": "", "line": 0
+        "timestamp": {"sec": 1, "nsec": 2}, "sequence": 3, "command": "NOOP",
+        "arguments": "", "stage": 1, "stage_name": "ACCEPTED", "reason": ""
     });
-    validate(&good, &schema, "log").expect("good log");
-    let mut bad_level = good.clone();
-    bad_level["level"] = Value::from(9);
-    assert!(validate(&bad_level, &schema, "log").is_err());
+    validate(&good, &schema, "command").expect("good command");
+    let mut bad_stage = good.clone();
+    bad_stage["stage"] = Value::from(9);
+    assert!(validate(&bad_stage, &schema, "command").is_err());
     let mut missing = good.clone();
-    missing.as_object_mut().unwrap().remove("line");
-    assert!(validate(&missing, &schema, "log").is_err());
+    missing.as_object_mut().unwrap().remove("reason");
+    assert!(validate(&missing, &schema, "command").is_err());
     let mut extra = good.clone();
     extra["severity"] = Value::from(2);
-    assert!(validate(&extra, &schema, "log").is_err());
+    assert!(validate(&extra, &schema, "command").is_err());
     let mut bad_nsec = good;
     bad_nsec["timestamp"]["nsec"] = Value::from(1_000_000_000u64);
-    assert!(validate(&bad_nsec, &schema, "log").is_err());
+    assert!(validate(&bad_nsec, &schema, "command").is_err());
 }
 
 #[test]

@@ -1,9 +1,9 @@
 //! Shared checks for the logger tests: a JSON Schema validator for the keywords the embedded
-//! schemas use, a flattener for comparing schemas, and MCAP reading helpers.
+//! schemas use, a check of the well-known channels against Foxglove's SDK, and MCAP reading
+//! helpers.
 
 #![allow(dead_code)]
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
@@ -119,99 +119,22 @@ pub fn validate(value: &Value, schema: &Value, path: &str) -> Result<(), String>
     Ok(())
 }
 
-/// One flattened schema field: type (`object`, `number`, ..., or `enum(0,1)`) and whether its
-/// parent requires it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FieldLine {
-    pub ty: String,
-    pub required: bool,
-}
-
-/// Flattens a schema into `path → field`, paths as in the fixture (`a.b[].c`).
-pub fn flatten_schema(schema: &Value) -> BTreeMap<String, FieldLine> {
-    let mut out = BTreeMap::new();
-    flatten_into(schema, "", false, &mut out);
-    out
-}
-
-fn type_of(schema: &Value) -> String {
-    if let Some(options) = schema.get("oneOf").and_then(Value::as_array) {
-        let consts: Vec<String> = options
-            .iter()
-            .filter_map(|o| o.get("const"))
-            .map(Value::to_string)
-            .collect();
-        return format!("enum({})", consts.join(","));
-    }
-    schema
-        .get("type")
-        .and_then(Value::as_str)
-        .unwrap_or("untyped")
-        .to_owned()
-}
-
-fn flatten_into(schema: &Value, path: &str, required: bool, out: &mut BTreeMap<String, FieldLine>) {
-    if !path.is_empty() {
-        out.insert(
-            path.to_owned(),
-            FieldLine {
-                ty: type_of(schema),
-                required,
-            },
-        );
-    }
-    let required_keys: Vec<&str> = schema
-        .get("required")
-        .and_then(Value::as_array)
-        .map(|r| r.iter().filter_map(Value::as_str).collect())
-        .unwrap_or_default();
-    if let Some(properties) = schema.get("properties").and_then(Value::as_object) {
-        for (key, sub) in properties {
-            let p = if path.is_empty() {
-                key.clone()
-            } else {
-                format!("{path}.{key}")
-            };
-            flatten_into(sub, &p, required_keys.contains(&key.as_str()), out);
-        }
-    }
-    if let Some(items) = schema.get("items") {
-        flatten_into(items, &format!("{path}[]"), false, out);
-    }
-}
-
-/// The published field list for `schema_name`, from the fixture.
-pub fn published_fields(schema_name: &str) -> BTreeMap<String, FieldLine> {
-    let text = include_str!("../fixtures/foxglove_published_fields.tsv");
-    text.lines()
-        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        .filter_map(|l| {
-            let cols: Vec<&str> = l.split('\t').collect();
-            (cols.len() == 4 && cols[0] == schema_name).then(|| {
-                (
-                    cols[1].to_owned(),
-                    FieldLine {
-                        ty: cols[2].to_owned(),
-                        required: cols[3] == "required",
-                    },
-                )
-            })
-        })
-        .collect()
-}
-
 /// A message read back from a log.
 #[derive(Debug, Clone)]
 pub struct ReadMessage {
     pub topic: String,
     pub schema_name: String,
     pub schema_encoding: String,
+    /// The JSON Schema, parsed (`Null` for a protobuf channel).
     pub schema: Value,
+    pub schema_data: Vec<u8>,
     pub message_encoding: String,
     pub log_time: u64,
     pub publish_time: u64,
     pub sequence: u32,
+    /// The message, parsed (`Null` for a protobuf channel).
     pub json: Value,
+    pub data: Vec<u8>,
 }
 
 /// Reads every message of a complete log, failing on any error.
@@ -228,17 +151,84 @@ pub fn to_read_message(m: mcap::Message<'_>) -> ReadMessage {
         .schema
         .as_ref()
         .expect("every channel has a schema");
+    let json = m.channel.message_encoding == "json";
     ReadMessage {
         topic: m.channel.topic.clone(),
         schema_name: schema.name.clone(),
         schema_encoding: schema.encoding.clone(),
-        schema: serde_json::from_slice(&schema.data).expect("schema is JSON"),
+        schema: if schema.encoding == "jsonschema" {
+            serde_json::from_slice(&schema.data).expect("schema is JSON")
+        } else {
+            Value::Null
+        },
+        schema_data: schema.data.to_vec(),
         message_encoding: m.channel.message_encoding.clone(),
         log_time: m.log_time,
         publish_time: m.publish_time,
         sequence: m.sequence,
-        json: serde_json::from_slice(&m.data).expect("message is JSON"),
+        json: if json {
+            serde_json::from_slice(&m.data).expect("message is JSON")
+        } else {
+            Value::Null
+        },
+        data: m.data.to_vec(),
     }
+}
+
+/// The message as Foxglove's SDK type `T`, checked against the SDK: the channel's schema
+/// (name, encoding, descriptor bytes) and message encoding are `T`'s, and the message decodes
+/// as `T` and encodes back to the same bytes, so it holds nothing the schema does not declare.
+pub fn decode_as<T>(m: &ReadMessage) -> Result<T, String>
+where
+    T: foxglove::Encode + prost::Message + Default,
+{
+    let sdk = T::get_schema().ok_or("the SDK type has no schema")?;
+    if (m.schema_name.as_str(), m.schema_encoding.as_str()) != (&sdk.name, &sdk.encoding) {
+        return Err(format!(
+            "{}: schema {} ({}), the SDK's is {} ({})",
+            m.topic, m.schema_name, m.schema_encoding, sdk.name, sdk.encoding
+        ));
+    }
+    if m.schema_data != *sdk.data {
+        return Err(format!("{}: schema bytes are not the SDK's", m.topic));
+    }
+    if m.message_encoding != T::get_message_encoding() {
+        return Err(format!(
+            "{}: message encoding {}",
+            m.topic, m.message_encoding
+        ));
+    }
+    let msg = T::decode(m.data.as_slice()).map_err(|e| format!("{}: {e}", m.topic))?;
+    if msg.encode_to_vec() != m.data {
+        return Err(format!(
+            "{}: bytes the schema does not account for",
+            m.topic
+        ));
+    }
+    Ok(msg)
+}
+
+/// Checks a message of a well-known channel ([`decode_as`] the type its schema names) and
+/// returns every timestamp in it, as ns.
+pub fn well_known_timestamps(m: &ReadMessage) -> Result<Vec<u64>, String> {
+    use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
+    let ns = |t: &Option<foxglove::schemas::Timestamp>| t.map_or(u64::MAX, |t| t.total_nanos());
+    Ok(match m.schema_name.as_str() {
+        "foxglove.FrameTransforms" => decode_as::<FrameTransforms>(m)?
+            .transforms
+            .iter()
+            .map(|t| ns(&t.timestamp))
+            .collect(),
+        "foxglove.SceneUpdate" => {
+            let u = decode_as::<SceneUpdate>(m)?;
+            let entities = u.entities.iter().map(|e| ns(&e.timestamp));
+            entities
+                .chain(u.deletions.iter().map(|d| ns(&d.timestamp)))
+                .collect()
+        }
+        "foxglove.Log" => vec![ns(&decode_as::<Log>(m)?.timestamp)],
+        other => return Err(format!("{}: {other} is not a well-known schema", m.topic)),
+    })
 }
 
 /// Every `timestamp` object anywhere in `value`, as ns.
