@@ -38,6 +38,8 @@ const EXIT_LOG: u8 = 3;
 /// A signal's exit status is this plus its number, as a shell reports a process it killed.
 const EXIT_SIGNAL_BASE: u8 = 128;
 const EXIT_LINK: u8 = 4;
+/// Where `--live` alone serves: loopback only, Foxglove's usual port.
+const DEFAULT_LIVE: &str = "127.0.0.1:8765";
 
 /// Fly a scenario: flight software and simulated robot in lockstep at 1 kHz.
 ///
@@ -173,6 +175,17 @@ struct Args {
     /// Do not write a log.
     #[arg(long)]
     no_log: bool,
+
+    /// Serve the run live to Foxglove (Open connection → Foxglove WebSocket) on ADDR, default
+    /// 127.0.0.1:8765: the log's channels, message for message as they are written (port 0:
+    /// one the OS picks; the address is printed on stderr). Usually with --realtime.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_LIVE
+    )]
+    live: Option<String>,
 
     /// List the shipped scenarios and exit.
     #[arg(long)]
@@ -557,6 +570,16 @@ fn install_stop_signals() -> Arc<AtomicUsize> {
     signal
 }
 
+/// The address of `--live ADDR`: `HOST:PORT`, a host name resolved (its first address).
+fn live_addr(text: &str) -> Result<std::net::SocketAddr, String> {
+    use std::net::ToSocketAddrs;
+    let bad = |why: String| format!("--live {text}: {why} (give HOST:PORT, e.g. {DEFAULT_LIVE})");
+    text.to_socket_addrs()
+        .map_err(|e| bad(e.to_string()))?
+        .next()
+        .ok_or_else(|| bad("the name has no address".into()))
+}
+
 fn list() {
     out!("shipped scenarios (fsw-sim --scenario NAME):");
     for (name, _) in BUILTIN {
@@ -573,6 +596,17 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     if let Some(d) = args.duration {
         plant::ranges::check(plant::ranges::SCENARIO, "duration", d)
             .map_err(|(_, reason)| bad(format!("--duration {d}: {reason}")))?;
+    }
+    let live = args
+        .live
+        .as_deref()
+        .map(live_addr)
+        .transpose()
+        .map_err(bad)?;
+    if live.is_some() && args.no_log {
+        return Err(bad(
+            "--live serves what the log writes: it cannot go with --no-log".into(),
+        ));
     }
     let placement = flight::placement(
         args.fsw,
@@ -625,15 +659,25 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             }
         }
         check_replaceable(&path).map_err(|m| bad(format!("{flag}{}: {m}", path.display())))?;
-        let log = RunLog::create(
+        let log = RunLog::create_live(
             &path,
             &run.file,
             &spec,
             &robot_text,
             args.seed,
             !args.realtime,
+            live,
         )
-        .map_err(|e| (EXIT_LOG, e.to_string()))?;
+        .map_err(|e| match e {
+            // An address in use or not this machine's is a bad argument, not a log failure.
+            tools::LogError::Live { .. } => bad(format!("--live: {e}")),
+            e => (EXIT_LOG, e.to_string()),
+        })?;
+        if let Some(addr) = log.live_addr() {
+            eprintln!(
+                "fsw-sim: live view on ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
+            );
+        }
         let shown = std::path::absolute(&path).unwrap_or_else(|_| path.clone());
         out!(
             "logging to {} (written as {} until finished)",
