@@ -61,18 +61,18 @@ fn scratch(name: &str) -> Scratch {
 /// Starts `fsw-sim` flying station-keep for [`DURATION`] s paced by the wall clock, logging to
 /// `out`, with `extra` arguments; stderr's lines come through the receiver.
 fn start(out: &Path, extra: &[&str]) -> (Guard, mpsc::Receiver<String>) {
+    let mut args = vec!["--duration", DURATION, "--seed", SEED, "--realtime"];
+    args.extend_from_slice(extra);
+    spawn(&args, out)
+}
+
+/// Starts `fsw-sim` with `args`, logging to `out`; stderr's lines come through the receiver.
+fn spawn(args: &[&str], out: &Path) -> (Guard, mpsc::Receiver<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
         .current_dir(env!("CARGO_TARGET_TMPDIR"))
-        .args([
-            "--duration",
-            DURATION,
-            "--seed",
-            SEED,
-            "--realtime",
-            "--out",
-        ])
+        .args(args)
+        .arg("--out")
         .arg(out)
-        .args(extra)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -437,4 +437,59 @@ fn a_bad_live_address_is_refused_as_a_bad_argument() {
         .output()
         .expect("run fsw-sim");
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// SIGTERM mid-run with a client connected: the server closes the connection, the run ends
+/// with 128 + 15 within the test's patience, and the log is finished under its name.
+#[cfg(unix)]
+#[test]
+fn sigterm_closes_the_live_view_and_finishes_the_log() {
+    let log = scratch("sigterm");
+    let args = ["--duration", "30", "--realtime", "--live", "127.0.0.1:0"];
+    let (mut guard, stderr) = spawn(&args, &log.0);
+    let addr = bound_address(&stderr);
+    let mut socket = connect(addr);
+    // Connected once the server has said who it is.
+    let started = Instant::now();
+    loop {
+        assert!(started.elapsed() < PATIENCE, "no serverInfo");
+        if let Ok(Message::Text(text)) = socket.read()
+            && text.contains("serverInfo")
+        {
+            break;
+        }
+    }
+    let pid = guard.0.id().to_string();
+    let sent = Command::new("kill").args(["-TERM", &pid]).status();
+    assert!(sent.is_ok_and(|s| s.success()), "kill -TERM {pid}");
+    // The server ends the connection (a close frame or the stream's end), not a timeout.
+    let started = Instant::now();
+    let closed = loop {
+        assert!(started.elapsed() < PATIENCE, "the connection stayed open");
+        match socket.read() {
+            Ok(Message::Close(_)) => break true,
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => break true,
+        }
+    };
+    assert!(closed);
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = guard.0.try_wait().expect("poll fsw-sim") {
+            break status;
+        }
+        assert!(started.elapsed() < PATIENCE, "fsw-sim did not end");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(128 + 15));
+    let bytes = std::fs::read(&log.0).expect("the log is under its name");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("indexed");
+    assert!(summary.stats.expect("stats").message_count > 0);
 }

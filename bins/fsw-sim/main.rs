@@ -673,11 +673,6 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             tools::LogError::Live { .. } => bad(format!("--live: {e}")),
             e => (EXIT_LOG, e.to_string()),
         })?;
-        if let Some(addr) = log.live_addr() {
-            eprintln!(
-                "fsw-sim: live view on ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
-            );
-        }
         let shown = std::path::absolute(&path).unwrap_or_else(|_| path.clone());
         out!(
             "logging to {} (written as {} until finished)",
@@ -695,6 +690,12 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     }
 
     let signal = install_stop_signals();
+    // Told only now, so that whoever acts on it finds the signals handled.
+    if let Some(addr) = run.log().and_then(|l| l.live_addr()) {
+        eprintln!(
+            "fsw-sim: live view on ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
+        );
+    }
 
     out!(
         "flying {} ({}): {:.1} s simulated, seed {}, {}",
