@@ -278,7 +278,7 @@ enum Record {
 /// The `log_*` methods never block (with the default [`Overflow::Drop`]): they put the record on
 /// a bounded queue and return; when the queue is full the record is dropped and counted
 /// ([`Logger::dropped`]). With [`Overflow::Wait`] they wait for room instead. A writer thread
-/// encodes records as JSON and writes zstd chunks.
+/// encodes records (protobuf for the well-known topics, JSON for the rest) and writes zstd chunks.
 ///
 /// The file is finished (summary and footer written) by [`Logger::finish`], which may be called
 /// from any thread (e.g. a Ctrl-C handler) and more than once, and by `Drop`. A process killed

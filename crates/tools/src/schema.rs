@@ -15,8 +15,6 @@ use crate::telemetry::{FieldKind, TelemetrySpec};
 pub const SCHEMA_ENCODING: &str = "jsonschema";
 /// MCAP message encoding of the project's own channels.
 pub const MESSAGE_ENCODING: &str = "json";
-/// MCAP schema and message encoding of the well-known channels.
-pub const PROTOBUF: &str = "protobuf";
 
 /// Schema name of `/tf`.
 pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
