@@ -3,6 +3,9 @@
 //! flight software runs in this process or in `fsw-node` over a UDP or a Unix datagram socket on
 //! this machine; the flight computer's own digest agrees, and its process has ended.
 
+mod common;
+
+use common::Scratch;
 use std::path::{Path, PathBuf};
 
 use freeflyer::link::{LinkKind, Placement};
@@ -11,19 +14,8 @@ use freeflyer::run::{Report, Run, RunOptions};
 use freeflyer::scenario::ScenarioFile;
 use plant::RobotSpec;
 
-/// A scratch file under the target directory, removed on drop.
-struct Scratch(PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
 fn scratch(name: &str) -> Scratch {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let _ = std::fs::create_dir_all(&dir);
-    Scratch(dir.join(format!("hil-{name}-{}.mcap", std::process::id())))
+    common::scratch("hil-", name)
 }
 
 fn node() -> PathBuf {

@@ -2,10 +2,13 @@
 //! log's channels with the log's schemas, and messages that are the log's own bytes — and the
 //! log is the same as without `--live`.
 
+mod common;
+
+use common::Scratch;
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -44,19 +47,8 @@ impl Drop for Guard {
     }
 }
 
-/// A scratch file under the target directory, removed on drop.
-struct Scratch(PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
 fn scratch(name: &str) -> Scratch {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let _ = std::fs::create_dir_all(&dir);
-    Scratch(dir.join(format!("live-{name}-{}.mcap", std::process::id())))
+    common::scratch("live-", name)
 }
 
 /// Starts `fsw-sim` flying station-keep for [`DURATION`] s paced by the wall clock, logging to

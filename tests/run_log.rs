@@ -2,8 +2,11 @@
 //! from its SDK), decodable messages, transforms for every scene entity's frame, a time span
 //! covering the run, metadata and attachments, and the same messages from the same seed.
 
+mod common;
+
+use common::Scratch;
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, Timestamp};
@@ -13,19 +16,8 @@ use freeflyer::scenario::ScenarioFile;
 use plant::RobotSpec;
 use serde_json::Value;
 
-/// A scratch file under the target directory, removed on drop.
-struct Scratch(PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
 fn scratch(name: &str) -> Scratch {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let _ = std::fs::create_dir_all(&dir);
-    Scratch(dir.join(format!("{name}-{}.mcap", std::process::id())))
+    common::scratch("", name)
 }
 
 /// Flies `scenario` for `duration` s with a log at `path`; returns the simulated end (s).
