@@ -1755,6 +1755,31 @@ mod tests {
     /// the one before, with its own verification trail: a mode change due exactly at a slow
     /// cycle (1.002 s) and a parameter due 0.1 ms after one (executed at 1.102 s).
     #[test]
+    fn equal_release_times_go_in_the_order_inserted() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let set = |seq, value| {
+            encode(
+                seq,
+                &Command::SetParam {
+                    param: ParamId::TipKd,
+                    value,
+                },
+            )
+        };
+        let (first, second) = (set(11, 12.5), set(12, 13.5));
+        let ins = insert(10, &[(ms(1_002), &first), (ms(1_002), &second)]);
+        fsw.uplink(&ins);
+        run(&mut fsw, &mut clock, 0, 1_002, &[]);
+        assert_eq!(fsw.time_schedule().len(), 2);
+        assert!(!fsw.time_schedule().is_empty());
+        run(&mut fsw, &mut clock, 1_002, 1_003, &[]);
+        // Both released in the one cycle, the second inserted last: its value stands.
+        assert!(fsw.time_schedule().is_empty());
+        assert_eq!(fsw.params().get(ParamId::TipKd), 13.5);
+    }
+
+    #[test]
     fn a_scheduled_command_is_released_in_the_cycle_that_reaches_its_time() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
