@@ -1259,7 +1259,7 @@ impl Kind {
                 })
             }
             Kind::TipErrorRms => KindSpec {
-                window: WindowKeys::FromTo,
+                window: WindowKeys::FromToUntilGrasp,
                 bound: Max,
                 unit: Unit::Metre,
                 label: "tip error, RMS".into(),
@@ -1268,9 +1268,12 @@ impl Kind {
                     missing: "tips not under control",
                 },
             },
-            Kind::TipErrorMax => KindSpec::worst(Max, Unit::Metre, "tip error, max", |_, s| {
-                s.tip_error.flatten().map(|e| e[0].max(e[1]))
-            }),
+            Kind::TipErrorMax => KindSpec {
+                window: WindowKeys::FromToUntilGrasp,
+                ..KindSpec::worst(Max, Unit::Metre, "tip error, max", |_, s| {
+                    s.tip_error.flatten().map(|e| e[0].max(e[1]))
+                })
+            },
             Kind::LinearMomentumDrift => KindSpec::worst(
                 Max,
                 Unit::NewtonSecond,
@@ -1404,13 +1407,22 @@ pub fn evaluate_for(
     let spec = c.kind.spec();
     let label = match spec.window {
         WindowKeys::FromTo => format!("{} {}", spec.label, span(c.window.from, c.window.to)),
+        WindowKeys::FromToUntilGrasp if c.window.until_grasp => format!(
+            "{} {} until a grasp",
+            spec.label,
+            span(c.window.from, c.window.to)
+        ),
+        WindowKeys::FromToUntilGrasp => {
+            format!("{} {}", spec.label, span(c.window.from, c.window.to))
+        }
         WindowKeys::After => format!("{} after {} s", spec.label, c.window.from),
         WindowKeys::None => spec.label,
     };
+    let (window, closed_at) = closed_at_grasp(c.window, samples);
     let judged = Judged {
         label,
         unit: spec.unit.symbol(),
-        window: c.window,
+        window,
         bound: c.bound,
         end,
     };
@@ -1438,7 +1450,37 @@ pub fn evaluate_for(
         }
     };
     outcome.source = source;
+    if let Some(t) = closed_at {
+        let closed = format!("window closed by a grasp at {t:.3} s");
+        outcome.note = if outcome.note.is_empty() {
+            closed
+        } else {
+            format!("{}; {closed}", outcome.note)
+        };
+    }
     outcome
+}
+
+/// `w` as judged: a window `until_grasp` ends at the last sample before the first one with a
+/// gripper engaged, if that comes before its `to`; then also the time of that grasp (s).
+fn closed_at_grasp(w: Window, samples: &[Sample]) -> (Window, Option<f64>) {
+    if !w.until_grasp {
+        return (w, None);
+    }
+    let Some(i) = samples.iter().position(|s| s.engaged > 0) else {
+        return (w, None);
+    };
+    let before = i.checked_sub(1).map_or(f64::NEG_INFINITY, |p| samples[p].t);
+    match w.to {
+        Some(to) if to <= before => (w, None),
+        _ => (
+            Window {
+                to: Some(before),
+                ..w
+            },
+            Some(samples[i].t),
+        ),
+    }
 }
 
 /// A criterion being judged: what every family needs besides the measurements.
@@ -1560,6 +1602,10 @@ fn rms(
             }
             Some(None) => skipped += 1,
         }
+    }
+    if n == 0 && skipped == 0 {
+        let note = "nothing to measure in the window".to_string();
+        return j.outcome(threshold, None, Verdict::Fail, note);
     }
     if n == 0 || skipped > 0 {
         let partial = (n > 0).then(|| (sum / n as f64).sqrt());
@@ -1757,7 +1803,7 @@ mod tests {
     fn judge(kind: Kind, from: f64, to: Option<f64>, bound: Bound, samples: &[Sample]) -> Outcome {
         let c = Criterion {
             kind,
-            window: Window { from, to },
+            window: Window::span(from, to),
             bound,
         };
         evaluate(&c, samples, &[], 3.0, 0)
@@ -1866,6 +1912,68 @@ mod tests {
     }
 
     #[test]
+    fn a_window_until_grasp_closes_before_the_first_grasp() {
+        // Tips flown at 0, 1 and 2 s with 1, 2, 3 mm of error; gripper seated at 2 s, after
+        // which the tips are not flown.
+        let samples = run_of(|s, i| {
+            s.engaged = u8::from(i >= 2);
+            s.tip_error = Some((i < 2).then_some([(i + 1) as f64 * 1e-3; 2]));
+        });
+        let until_grasp = |kind, to| Criterion {
+            kind,
+            window: Window {
+                until_grasp: true,
+                ..Window::span(0.0, to)
+            },
+            bound: Bound::AtMost(1.6e-3),
+        };
+        // The plain window sees the unflown tips at 2 and 3 s and fails.
+        let plain = judge(
+            Kind::TipErrorRms,
+            0.0,
+            None,
+            Bound::AtMost(1.6e-3),
+            &samples,
+        );
+        assert_eq!(plain.verdict, Verdict::Fail);
+        let o = evaluate(&until_grasp(Kind::TipErrorRms, None), &samples, &[], 3.0, 0);
+        assert_eq!(o.label, "tip error, RMS 0 s–end until a grasp");
+        let rms = (2.5e-6_f64).sqrt();
+        assert!((o.measured.unwrap() - rms).abs() < 1e-15, "{o:?}");
+        assert_eq!(o.verdict, Verdict::Pass);
+        assert_eq!(o.note, "2 samples; window closed by a grasp at 2.000 s");
+        let o = evaluate(&until_grasp(Kind::TipErrorMax, None), &samples, &[], 3.0, 0);
+        assert_eq!((o.measured, o.verdict), (Some(2e-3), Verdict::Fail));
+        // A `to` before the grasp ends the window first, and no grasp is mentioned.
+        let o = evaluate(
+            &until_grasp(Kind::TipErrorMax, Some(0.5)),
+            &samples,
+            &[],
+            3.0,
+            0,
+        );
+        assert_eq!((o.measured, o.verdict), (Some(1e-3), Verdict::Pass));
+        assert_eq!(o.note, "1 samples");
+        // A window that opens after the grasp has nothing to measure.
+        let mut late = until_grasp(Kind::TipErrorRms, None);
+        late.window.from = 2.5;
+        let o = evaluate(&late, &samples, &[], 3.0, 0);
+        assert_eq!((o.measured, o.verdict), (None, Verdict::Fail));
+        assert!(o.note.starts_with("nothing to measure"), "{}", o.note);
+        // Without a grasp the window is the one written, and a sample without tips still fails.
+        let ungrasped = run_of(|s, i| s.tip_error = Some((i != 3).then_some([1e-3; 2])));
+        let o = evaluate(
+            &until_grasp(Kind::TipErrorRms, None),
+            &ungrasped,
+            &[],
+            3.0,
+            0,
+        );
+        assert_eq!(o.verdict, Verdict::Fail);
+        assert_eq!(o.note, "tips not under control in 1 samples of the window");
+    }
+
+    #[test]
     fn first_time_is_searched_from_after_and_judged_against_the_deadline() {
         // Idle at 1 s, StationKeep at 2 s, Idle again at 3 s.
         let samples = run_of(|s, i| {
@@ -1912,7 +2020,7 @@ mod tests {
             kind: Kind::EventSeen {
                 event: EventId::Heartbeat,
             },
-            window: Window { from, to: None },
+            window: Window::span(from, None),
             bound: Bound::AtMost(by),
         };
         let o = evaluate(&c(1.0, 1.0), &[], &events, 3.0, 0);
@@ -1968,7 +2076,7 @@ mod tests {
             kind: Kind::EventAbsent {
                 event: EventId::ThrusterAnomaly,
             },
-            window: Window { from, to },
+            window: Window::span(from, to),
             bound: Bound::AtMost(0.0),
         };
         let o = evaluate(&c(0.0, Some(1.0)), &[], &events, 3.0, 0);

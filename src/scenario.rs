@@ -334,13 +334,16 @@ pub struct Criterion {
 /// The part of the run a criterion looks at: samples and events at `from` ≤ t ≤ `to` (s), `to`
 /// absent meaning the end of the run. A deadline's window opens at its `after` (0 s if the kind
 /// has none) and runs to the end, so that a late first time is reported as late; a run total's
-/// window is the whole run.
+/// window is the whole run. A window `until_grasp` closes before the first sample with a gripper
+/// engaged, if that comes before `to`: a seated tip is no longer flown to a point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Window {
     /// Start (s).
     pub from: f64,
     /// End (s); the end of the run if absent.
     pub to: Option<f64>,
+    /// Whether the window also closes at the first grasp.
+    pub until_grasp: bool,
 }
 
 impl Window {
@@ -348,7 +351,17 @@ impl Window {
     pub const WHOLE_RUN: Window = Window {
         from: 0.0,
         to: None,
+        until_grasp: false,
     };
+
+    /// From `from` to `to` (s), `to` absent meaning the end of the run.
+    pub const fn span(from: f64, to: Option<f64>) -> Window {
+        Window {
+            from,
+            to,
+            until_grasp: false,
+        }
+    }
 
     /// Whether time `t` (s) lies in the window, its ends included.
     pub fn contains(&self, t: f64) -> bool {
@@ -479,6 +492,9 @@ pub enum Kind {
 pub enum WindowKeys {
     /// `from` (default 0 s) and `to` (default the end of the run).
     FromTo,
+    /// `from` and `to`, and `until_grasp` (default false): the window also closes at the first
+    /// grasp. For what is flown only until a gripper seats.
+    FromToUntilGrasp,
     /// `after` (default 0 s): where a deadline's search starts.
     After,
     /// None: a deadline counted from the start, or a run total.
@@ -1337,14 +1353,15 @@ fn criterion(mut table: toml::Table) -> Result<Criterion, FieldError> {
     let kind = read_kind(&mut fields)?;
     let spec = kind.spec();
     let window = match spec.window {
-        WindowKeys::FromTo => Window {
+        WindowKeys::FromTo | WindowKeys::FromToUntilGrasp => Window {
             from: fields.optional("from", units::s)?.unwrap_or(0.0),
             to: fields.optional("to", units::s)?,
+            until_grasp: spec.window == WindowKeys::FromToUntilGrasp
+                && fields
+                    .optional("until_grasp", bool::deserialize)?
+                    .unwrap_or(false),
         },
-        WindowKeys::After => Window {
-            from: fields.optional("after", units::s)?.unwrap_or(0.0),
-            to: None,
-        },
+        WindowKeys::After => Window::span(fields.optional("after", units::s)?.unwrap_or(0.0), None),
         WindowKeys::None => Window::WHOLE_RUN,
     };
     let limit = |fields: &mut Fields, key| fields.required(key, |v| spec.unit.read(v));
@@ -1411,7 +1428,7 @@ fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (
     }
     let spec = c.kind.spec();
     match spec.window {
-        WindowKeys::FromTo => {
+        WindowKeys::FromTo | WindowKeys::FromToUntilGrasp => {
             criterion_range("from", c.window.from)?;
             if let Some(to) = c.window.to {
                 criterion_range("to", to)?;
@@ -1443,7 +1460,10 @@ fn check_criterion(c: &Criterion, duration: f64, objects: usize) -> Result<(), (
         }
         _ => {}
     }
-    if spec.window == WindowKeys::FromTo {
+    if matches!(
+        spec.window,
+        WindowKeys::FromTo | WindowKeys::FromToUntilGrasp
+    ) {
         check_window(c.window.from, c.window.to, duration)?;
     }
     match spec.bound {
@@ -1698,10 +1718,7 @@ mod tests {
                 "kind = \"base_position_error\"\nfrom = 0.5\nto = \"1500 ms\"\nmax = \"5 mm\"",
                 Criterion {
                     kind: Kind::BasePositionError,
-                    window: Window {
-                        from: 0.5,
-                        to: Some(1.5),
-                    },
+                    window: Window::span(0.5, Some(1.5)),
                     bound: Bound::AtMost(0.005),
                 },
             ),
@@ -1717,10 +1734,7 @@ mod tests {
                 "kind = \"angular_momentum_drift\"\nfrom = 1\nmax = 1e-4",
                 Criterion {
                     kind: Kind::AngularMomentumDrift,
-                    window: Window {
-                        from: 1.0,
-                        to: None,
-                    },
+                    window: Window::span(1.0, None),
                     bound: Bound::AtMost(1e-4),
                 },
             ),
@@ -1729,10 +1743,7 @@ mod tests {
                 "kind = \"mode_reached\"\nmode = \"slew\"\nafter = 0.5\nby = 1.0",
                 Criterion {
                     kind: Kind::ModeReached { mode: Mode::Slew },
-                    window: Window {
-                        from: 0.5,
-                        to: None,
-                    },
+                    window: Window::span(0.5, None),
                     bound: Bound::AtMost(1.0),
                 },
             ),
@@ -1751,10 +1762,7 @@ mod tests {
                     kind: Kind::EventAbsent {
                         event: EventId::ThrusterAnomaly,
                     },
-                    window: Window {
-                        from: 0.0,
-                        to: Some(1.0),
-                    },
+                    window: Window::span(0.0, Some(1.0)),
                     bound: Bound::AtMost(0.0),
                 },
             ),
@@ -1846,8 +1854,22 @@ mod tests {
         assert_eq!(e.field, "criteria[0].bogus", "{e}");
         assert_eq!(
             e.reason,
-            "unknown field `bogus`, expected one of `from`, `to`, `max`"
+            "unknown field `bogus`, expected one of `from`, `to`, `until_grasp`, `max`"
         );
+        let c = one("kind = \"tip_error_max\"\nto = 1\nuntil_grasp = true\nmax = 1").unwrap();
+        assert_eq!(
+            c.window,
+            Window {
+                until_grasp: true,
+                ..Window::span(0.0, Some(1.0))
+            }
+        );
+        let e = one("kind = \"tip_error_rms\"\nuntil_grasp = 1\nmax = 1").unwrap_err();
+        assert_eq!(e.field, "criteria[0].until_grasp", "{e}");
+        assert!(e.reason.contains("bool"), "{e}");
+        // Only what is flown until a grasp takes the key.
+        let e = one("kind = \"base_position_error\"\nuntil_grasp = true\nmax = 1").unwrap_err();
+        assert_eq!(e.field, "criteria[0].until_grasp", "{e}");
         // A key of another kind: a mode is held with no bound, a total has no window.
         let e = one("kind = \"mode_held\"\nmode = \"idle\"\nmax = 1").unwrap_err();
         assert_eq!(e.field, "criteria[0].max", "{e}");

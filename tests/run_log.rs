@@ -401,3 +401,96 @@ fn the_layout_plots_what_a_run_writes_and_the_downlink_carries_the_flight_values
     }
     assert!(compared >= 5, "{compared} estimates compared");
 }
+
+/// `/truth/tracking` from `scenario` flown for `duration` s: (log time s, the message), with the
+/// downlinked references' flags and base reference and the true base at the same instants.
+fn tracking(scenario: &str, duration: f64) -> Vec<(f64, Value, Value, Value)> {
+    let file = scratch(&format!("tracking-{scenario}"));
+    fly_logged(scenario, duration, 1, &file.0);
+    let msgs = read(&file.0);
+    let json = |m: &Msg| serde_json::from_slice::<Value>(&m.data).unwrap();
+    let at = |topic: &str| -> BTreeMap<u64, Value> {
+        msgs.iter()
+            .filter(|m| m.topic == topic)
+            .map(|m| (m.log_time, json(m)))
+            .collect()
+    };
+    let base = at("/truth/base");
+    let refs: BTreeMap<u64, Value> = msgs
+        .iter()
+        .filter(|m| m.topic == "/fsw/references")
+        .map(|m| {
+            let v = json(m);
+            let fast = DEFAULT_EPOCH_NS + v["fast_tick"].as_f64().unwrap() as u64 * 1_000_000;
+            (fast, v)
+        })
+        .collect();
+    msgs.iter()
+        .filter(|m| m.topic == "/truth/tracking")
+        .filter_map(|m| {
+            let r = refs.get(&m.log_time)?.clone();
+            let b = base.get(&m.log_time)?.clone();
+            let t = (m.log_time - DEFAULT_EPOCH_NS) as f64 * 1e-9;
+            Some((t, json(m), r, b))
+        })
+        .collect()
+}
+
+/// The base's distance from its downlinked reference (m), as if the reference were for the base
+/// origin.
+fn origin_error(r: &Value, base: &Value) -> f64 {
+    let f = |v: &Value, k: &str| v[k].as_f64().unwrap();
+    (f(base, "x") - f(r, "base_ref_x")).hypot(f(base, "y") - f(r, "base_ref_y"))
+}
+
+fn flags(r: &Value) -> u8 {
+    r["ref_flags"].as_f64().unwrap() as u8
+}
+
+#[test]
+fn the_truth_is_held_against_each_reference_the_flight_software_says_it_flies() {
+    use fsw::tlm::ref_flags::{BASE, BASE_AT_COM, OBJECT, TIPS};
+    // Station keeping flies the base origin and the tips: the base error is the origin's.
+    let held = tracking("station-keep", 3.0);
+    let mut n = 0;
+    for (t, tr, r, b) in held.iter().filter(|x| x.0 >= 1.0) {
+        assert_eq!(flags(r), BASE | TIPS, "station-keep at {t} s");
+        let e = tr["base_error"].as_f64().unwrap();
+        assert!(e > 0.0 && e < 2e-3, "station-keep at {t} s: base {e} m off");
+        assert!((e - origin_error(r, b)).abs() < 1e-9, "at {t} s");
+        n += 1;
+    }
+    assert!(n >= 15, "{n} station-keep instants");
+    // A slew flies the system centre of mass: within millimetres of its reference, while the
+    // base origin is centimetres from it.
+    let slew = tracking("slew", 3.0);
+    let mut n = 0;
+    for (t, tr, r, b) in slew.iter().filter(|x| x.0 >= 1.0) {
+        assert_eq!(flags(r), BASE | BASE_AT_COM | TIPS, "slew at {t} s");
+        let e = tr["base_error"].as_f64().unwrap();
+        assert!(
+            e > 0.0 && e < 2e-3,
+            "slew at {t} s: centre of mass {e} m off"
+        );
+        assert!(
+            origin_error(r, b) > 0.02,
+            "slew at {t} s: origin on the reference"
+        );
+        n += 1;
+    }
+    assert!(n >= 15, "{n} slew instants");
+    // Carrying flies the object, not the tips.
+    let carry = tracking("two-arm-carry", 4.0);
+    let mut n = 0;
+    for (t, tr, r, _) in carry.iter().filter(|x| x.0 >= 2.0) {
+        assert_eq!(flags(r), BASE | OBJECT, "two-arm-carry at {t} s");
+        let e = tr["object_error"].as_f64().unwrap();
+        assert!(
+            e > 0.0 && e < 5e-3,
+            "two-arm-carry at {t} s: object {e} m off"
+        );
+        assert_eq!(tr["tip_error"], serde_json::json!([0.0, 0.0]), "at {t} s");
+        n += 1;
+    }
+    assert!(n >= 15, "{n} carry instants");
+}
