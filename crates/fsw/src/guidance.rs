@@ -1190,10 +1190,24 @@ mod tests {
             let Phase::Capture(p) = g.phase else { panic!() };
             assert!(p.reach.iter().all(Option::is_some), "both tips reach");
         };
+        let t1 = 0.5;
+        // Tip 1 seated first: tip 0 goes on reaching.
+        let mut g = guidance(Some(bar()));
+        start(&mut g);
+        g.on_grasp(
+            GraspChange::Took(Configuration::OneArmHolding { arm: 1 }),
+            at(t1),
+            &est,
+        );
+        let Phase::Capture(p) = g.phase else { panic!() };
+        assert!(
+            p.reach[1].is_none() && p.reach[0].is_some(),
+            "{:?}",
+            p.reach
+        );
         let mut g = guidance(Some(bar()));
         start(&mut g);
         // Tip 0 seats at 0.5 s.
-        let t1 = 0.5;
         g.on_grasp(
             GraspChange::Took(Configuration::OneArmHolding { arm: 0 }),
             at(t1),
@@ -1588,5 +1602,369 @@ mod tests {
                 "{a}: {held:?}"
             );
         }
+    }
+
+    const NO_TRACKS: Tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+
+    fn near(r: &Ref3, p: Pose2) -> bool {
+        (r.p - Vector3::new(p.x, p.y, p.theta)).norm() < 1e-9
+    }
+
+    /// A release ends with the base held where it backed away to: from Release, StationKeep
+    /// makes the estimate its station point; from any other mode, or from Release to any
+    /// other mode, the point set stays.
+    #[test]
+    fn after_a_release_the_station_point_is_where_the_base_is() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let station = Pose2 {
+            x: 0.4,
+            y: -0.3,
+            theta: 0.2,
+        };
+        for (from, want) in [
+            (Mode::Release, est.pose2()),
+            (Mode::Idle, station),
+            (Mode::EndpointTrack, station),
+        ] {
+            let mut g = guidance(None);
+            g.set_station_point(station, at(0.0), &est);
+            go(&mut g, from, Mode::StationKeep, at(0.0), &est, &NO_TRACKS);
+            let r = base_ref(&g, 200.0, &est);
+            assert!(near(&r, want), "from {from:?}: {:?}", r.p);
+        }
+        let mut g = guidance(None);
+        g.set_station_point(station, at(0.0), &est);
+        go(&mut g, Mode::Release, Mode::Idle, at(0.0), &est, &NO_TRACKS);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(1.0),
+            &est,
+            &NO_TRACKS,
+        );
+        let r = base_ref(&g, 200.0, &est);
+        assert!(near(&r, station), "{:?}", r.p);
+    }
+
+    /// A new station point is flown to at once in station keeping; in another mode it is kept
+    /// for the next station keeping, and the base is not flown for it.
+    #[test]
+    fn a_new_station_point_is_flown_only_in_station_keeping() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let p = Pose2 {
+            x: 0.4,
+            y: -0.3,
+            theta: 0.2,
+        };
+        let mut g = guidance(None);
+        g.set_station_point(est.pose2(), at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &NO_TRACKS,
+        );
+        g.set_station_point(p, at(1.0), &est);
+        assert!(near(&base_ref(&g, 200.0, &est), p));
+        let mut g = guidance(None);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::EndpointTrack,
+            at(0.0),
+            &est,
+            &NO_TRACKS,
+        );
+        g.set_station_point(p, at(1.0), &est);
+        assert!(g.sample(at(2.0), &est).base.is_none());
+        go(
+            &mut g,
+            Mode::EndpointTrack,
+            Mode::StationKeep,
+            at(2.0),
+            &est,
+            &NO_TRACKS,
+        );
+        assert!(near(&base_ref(&g, 200.0, &est), p));
+    }
+
+    /// The release backs away from where the base's reference is, not from the estimate: 10 cm
+    /// from the reference of the instant it starts, at that reference's heading.
+    #[test]
+    fn a_release_backs_away_from_the_reference() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let mut g = guidance(None);
+        g.set_station_point(
+            Pose2 {
+                x: 0.4,
+                y: -0.3,
+                theta: 0.0,
+            },
+            at(0.0),
+            &est,
+        );
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &NO_TRACKS,
+        );
+        let p0 = base_ref(&g, 3.0, &est).p;
+        let e = Vector3::from(est.pose);
+        assert!(
+            (p0 - e).norm() > 0.01,
+            "the reference is on its way: {p0:?}"
+        );
+        go(
+            &mut g,
+            Mode::StationKeep,
+            Mode::Release,
+            at(3.0),
+            &est,
+            &NO_TRACKS,
+        );
+        let end = base_ref(&g, 30.0, &est).p;
+        let backed = libm::hypot(end.x - p0.x, end.y - p0.y);
+        assert!(
+            (backed - RELEASE_BACKOFF).abs() < 1e-9,
+            "{backed} m from {p0:?}"
+        );
+        assert!((end.z - p0.z).abs() < 1e-9, "heading {} vs {}", end.z, p0.z);
+    }
+
+    /// The object's reference lives only while the chain is closed: a mode change with the
+    /// chain closed keeps it, one with the chain open drops it, and so does letting go to
+    /// fewer than both grippers.
+    #[test]
+    fn the_object_reference_lives_while_the_chain_is_closed() {
+        let mut robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        robot.grasp(0, 0, &bar().params).unwrap();
+        robot.close_chain().unwrap();
+        let mut q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+        q[OBJECT_COORDINATE] = 0.4;
+        let closed = Estimate::at_state(robot, &q, &V::zeros());
+        let open = robot_at([0.1, -0.2, 0.3]);
+        let carrying = || {
+            let mut g = guidance(Some(bar()));
+            g.phase = Phase::Carry;
+            g.on_grasp(
+                GraspChange::Took(Configuration::TwoArmHolding { first: 0 }),
+                at(0.0),
+                &closed,
+            );
+            assert!(g.sample_object(at(0.0), &closed).is_some());
+            g
+        };
+        let mut g = carrying();
+        go(
+            &mut g,
+            Mode::Capture,
+            Mode::TwoArmCarry,
+            at(1.0),
+            &closed,
+            &NO_TRACKS,
+        );
+        assert!(g.sample_object(at(1.0), &closed).is_some());
+        let mut g = carrying();
+        go(
+            &mut g,
+            Mode::TwoArmCarry,
+            Mode::Release,
+            at(1.0),
+            &open,
+            &NO_TRACKS,
+        );
+        assert!(g.sample_object(at(1.0), &open).is_none());
+        let mut g = carrying();
+        g.on_grasp(
+            GraspChange::LetGo(Configuration::OneArmHolding { arm: 1 }),
+            at(1.0),
+            &closed,
+        );
+        assert!(g.sample_object(at(1.0), &closed).is_none());
+        let mut g = carrying();
+        g.on_grasp(
+            GraspChange::LetGo(Configuration::TwoArmHolding { first: 0 }),
+            at(1.0),
+            &closed,
+        );
+        assert!(g.sample_object(at(1.0), &closed).is_some());
+    }
+
+    /// Entering Capture with a cup already within reach reaches for it in the same cycle.
+    #[test]
+    fn a_cup_in_reach_is_reached_for_on_entering_capture() {
+        let tracks = bar_track(0.0, 0.0);
+        let cup0 = tracks[0].unwrap().point(&bar().params.cups[0]);
+        let off = cup0 - robot_at([0.3, 1.0, 0.0]).tip(0);
+        let est = robot_at([0.3 + off.x, 1.0 + off.y, 0.0]);
+        let mut g = guidance(Some(bar()));
+        g.set_station_point(est.pose2(), at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &tracks,
+        );
+        go(
+            &mut g,
+            Mode::StationKeep,
+            Mode::Capture,
+            at(0.0),
+            &est,
+            &tracks,
+        );
+        let Phase::Capture(plan) = g.phase else {
+            panic!("not capturing")
+        };
+        assert!(plan.reach.iter().any(Option::is_some), "{:?}", plan.reach);
+    }
+
+    /// An arm disabled in a Capture that holds nothing gives up its cup and the other arm's
+    /// plan is made again; once something is held the plan stands.
+    #[test]
+    fn a_disabled_arm_gives_up_its_cup_until_something_is_held() {
+        let mut est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = bar_track(1.0, 0.0);
+        let capturing = |est: &Estimate| {
+            let mut g = guidance(Some(bar()));
+            g.set_station_point(est.pose2(), at(0.0), est);
+            go(&mut g, Mode::Idle, Mode::StationKeep, at(0.0), est, &tracks);
+            go(
+                &mut g,
+                Mode::StationKeep,
+                Mode::Capture,
+                at(1.0),
+                est,
+                &tracks,
+            );
+            let Phase::Capture(plan) = g.phase else {
+                panic!("not capturing")
+            };
+            assert!(plan.cups.iter().all(Option::is_some), "{:?}", plan.cups);
+            g
+        };
+        let mut g = capturing(&est);
+        est.limp = [true, false];
+        g.on_arm_disabled(at(1.1), &est, &tracks);
+        let Phase::Capture(plan) = g.phase else {
+            panic!("not capturing")
+        };
+        assert_eq!(plan.cups[0], None);
+        assert!(plan.cups[1].is_some());
+        est.limp = [false; 2];
+        let mut g = capturing(&est);
+        g.on_grasp(
+            GraspChange::Took(Configuration::OneArmHolding { arm: 1 }),
+            at(1.05),
+            &est,
+        );
+        let Phase::Capture(before) = g.phase else {
+            panic!("not capturing")
+        };
+        est.limp = [true, false];
+        g.on_arm_disabled(at(1.1), &est, &tracks);
+        assert_eq!(g.phase, Phase::Capture(before));
+    }
+
+    /// Station keeping circles each tip about a centre one radius to the −x side of where it
+    /// was, tip 0 counter-clockwise and tip 1 clockwise.
+    #[test]
+    fn station_keeping_circles_the_tips_each_its_own_way() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let mut g = guidance(None);
+        g.set_station_point(est.pose2(), at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &NO_TRACKS,
+        );
+        let c = GuidanceConfig::DEFAULT.circle;
+        for (a, sense) in [(0, 1.0), (1, -1.0)] {
+            let centre = est.tip(a) - Vector2::new(c.radius, 0.0);
+            for k in 0..16 {
+                let t = 100.0 + c.period * f64::from(k) / 16.0;
+                let r = g.sample(at(t), &est).tips[a].unwrap();
+                let p = Vector2::new(r.p[0], r.p[1]) - centre;
+                let v = Vector2::new(r.v[0], r.v[1]);
+                assert!(
+                    (p.norm() - c.radius).abs() < 1e-9,
+                    "tip {a} at {t} s: {p:?}"
+                );
+                let rate = (p.x * v.y - p.y * v.x) / (c.radius * c.radius);
+                let want = sense * 2.0 * core::f64::consts::PI / c.period;
+                assert!((rate - want).abs() < 1e-9, "tip {a}: {rate} rad/s");
+            }
+        }
+    }
+
+    /// A slew holds the tips where they are on the base: they stop circling.
+    #[test]
+    fn a_slew_holds_the_tips() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let mut g = guidance(None);
+        g.set_station_point(est.pose2(), at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &NO_TRACKS,
+        );
+        assert!(g.sample(at(40.0), &est).tips[0].unwrap().v.norm() > 1e-3);
+        go(
+            &mut g,
+            Mode::StationKeep,
+            Mode::Slew,
+            at(5.0),
+            &est,
+            &NO_TRACKS,
+        );
+        for a in 0..2 {
+            let r = g.sample(at(40.0), &est).tips[a].unwrap();
+            assert!(r.v.norm() < 1e-9 && r.a.norm() < 1e-9, "tip {a}: {r:?}");
+        }
+    }
+
+    /// A new station point while the base is on its way to another: the transition is sized
+    /// from where the reference is and how it moves, not from the estimate, so a point
+    /// where the base stands takes longer than the shortest transition to reach.
+    #[test]
+    fn a_transition_is_sized_from_the_moving_reference() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let mut g = guidance(None);
+        let far = Pose2 {
+            x: 0.7,
+            y: -0.2,
+            theta: 0.3,
+        };
+        g.set_station_point(far, at(0.0), &est);
+        go(
+            &mut g,
+            Mode::Idle,
+            Mode::StationKeep,
+            at(0.0),
+            &est,
+            &NO_TRACKS,
+        );
+        let t = 5.0;
+        let moving = base_ref(&g, t, &est);
+        assert!(moving.v.norm() > 0.01 && (moving.p - Vector3::from(est.pose)).norm() > 0.05);
+        g.set_station_point(est.pose2(), at(t), &est);
+        let shortest = base_ref(&g, t + BASE_SETTLE_MIN, &est);
+        assert!(!near(&shortest, est.pose2()), "{shortest:?}");
+        let later = base_ref(&g, t + BASE_SETTLE_MAX, &est);
+        assert!(near(&later, est.pose2()), "{later:?}");
     }
 }
