@@ -1967,4 +1967,55 @@ mod tests {
         let later = base_ref(&g, t + BASE_SETTLE_MAX, &est);
         assert!(near(&later, est.pose2()), "{later:?}");
     }
+
+    /// The intercept puts the base where the tips, held as they were at Capture entry, sit on
+    /// their cups: on the two cups' midpoint with both, on the one cup with one; moving with
+    /// the target's point there.
+    #[test]
+    fn the_intercept_sits_the_held_tips_on_their_cups() {
+        let est = robot_at([0.1, -0.2, 0.3]);
+        let tracks = bar_track(2.0, 0.0);
+        let track = tracks[0].unwrap();
+        let cups = bar().params.cups;
+        let held = [est.tip_in_base_frame(0), est.tip_in_base_frame(1)];
+        let g = guidance(Some(bar()));
+        let plan = |pairing: [Option<usize>; 2]| CapturePlan {
+            cups: pairing,
+            held,
+            arrival: None,
+            reach: [None; 2],
+            holding: false,
+        };
+        let (c, s) = (libm::cos(est.pose[2]), libm::sin(est.pose[2]));
+        let in_table = |v: Vector2<f64>| Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y);
+        let cases = [
+            (
+                [Some(0), Some(1)],
+                (held[0] + held[1]) / 2.0,
+                (cups[0] + cups[1]) / 2.0,
+            ),
+            (
+                [Some(1), Some(0)],
+                (held[0] + held[1]) / 2.0,
+                (cups[0] + cups[1]) / 2.0,
+            ),
+            ([Some(1), None], held[0], cups[1]),
+            ([None, Some(0)], held[1], cups[0]),
+        ];
+        for (pairing, tips, on) in cases {
+            let (p, v) = g.intercept(&plan(pairing), &est, &tracks).unwrap();
+            let want = track.point(&on);
+            let sits = p + in_table(tips);
+            assert!(
+                (sits - want).norm() < 1e-12,
+                "{pairing:?}: {sits:?} vs {want:?}"
+            );
+            let m = track.point_motion(&on);
+            assert!(
+                (v - Vector2::new(m.v[0], m.v[1])).norm() < 1e-12,
+                "{pairing:?}"
+            );
+        }
+        assert_eq!(g.intercept(&plan([None; 2]), &est, &tracks), None);
+    }
 }
