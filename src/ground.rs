@@ -22,13 +22,14 @@ use std::collections::{BTreeMap, VecDeque};
 use fsw::cmd::{Command, Reject};
 use fsw::events::Event;
 use fsw::pus::{
-    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, TmError, UPLINK_MAX_LEN, UplinkBytes,
+    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, Tm, TmError, UPLINK_MAX_LEN, UplinkBytes,
     activity_len, decode_tm, encode_insert, encode_tc,
 };
 use fsw::time::Instant;
 use fsw::tlm::{POINT_COUNT, Point};
 
 use crate::sim::Simulation;
+use crate::view::{GroundView, Housekeeping};
 
 /// One direction of the link.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -252,6 +253,8 @@ pub struct GroundStation {
     /// Highest downlink sequence count received, unwrapped.
     pub highest: Option<u64>,
     wraps: u64,
+    /// What the downlink has told of the flight software: modes, estimate, timing.
+    pub view: GroundView,
 }
 
 impl GroundStation {
@@ -272,6 +275,7 @@ impl GroundStation {
             hk_reports: 0,
             highest: None,
             wraps: 0,
+            view: GroundView::default(),
         }
     }
 
@@ -369,17 +373,18 @@ impl GroundStation {
         }
     }
 
-    /// Reads one downlinked packet at `now`.
-    pub fn receive(&mut self, now: f64, bytes: &[u8]) {
+    /// Reads one downlinked packet at `now`: the packet read back, for a driver that logs it,
+    /// unless it did not decode (counted).
+    pub fn receive(&mut self, now: f64, bytes: &[u8]) -> Option<Tm> {
         let tm = match decode_tm(bytes) {
             Ok(tm) => tm,
             Err(TmError::BadCrc) => {
                 self.bad_crc += 1;
-                return;
+                return None;
             }
             Err(_) => {
                 self.undecodable += 1;
-                return;
+                return None;
             }
         };
         if let Some(last) = self.last_seq {
@@ -399,18 +404,26 @@ impl GroundStation {
                 stage,
                 result,
             } => self.verification(now, request, stage, result),
-            Report::Event(e) => self.events.push(e),
+            Report::Event(e) => {
+                self.view.event(e.time.as_secs_f64(), &e.args);
+                self.events.push(e);
+            }
             Report::Housekeeping { sid, values } => {
                 self.hk_reports += 1;
                 let t = tm.time.as_secs_f64();
-                if let Some(s) = fsw::pus::HK_STRUCTURES.get(usize::from(sid)) {
-                    for (p, v) in s.points.iter().zip(values) {
-                        self.points[*p as usize] = Some((t, v));
+                match Housekeeping::new(t, sid, values) {
+                    Some(hk) => {
+                        for (p, v) in hk.structure.points.iter().zip(hk.points()) {
+                            self.points[*p as usize] = Some((t, *v));
+                        }
+                        self.view.housekeeping(&hk);
                     }
+                    None => self.undecodable += 1,
                 }
             }
             Report::Alive | Report::Parameter { .. } => {}
         }
+        Some(tm)
     }
 
     fn verification(
@@ -530,14 +543,15 @@ impl GroundLink {
 /// One base tick between a ground station and the robot: the telecommands that have arrived go
 /// up with the tick, the radio takes a telemetry packet if it is free by the tick's end (one at
 /// a time: the next waits for the last to go out at the link's bandwidth), the ground receives
-/// what has arrived by then (also appended to `arrived`, for a driver that logs it) and resends
+/// what has arrived by then (each packet decoded once, and appended to `arrived` read back for a
+/// driver that logs it) and resends
 /// what is overdue. Returns the wall time the flight software's tick took.
 pub fn exchange(
     sim: &mut Simulation,
     ground: &mut GroundStation,
     up: &mut Channel,
     down: &mut Channel,
-    arrived: &mut Vec<Vec<u8>>,
+    arrived: &mut Vec<Tm>,
 ) -> std::time::Duration {
     let now = sim.time().as_secs_f64();
     while let Some(tc) = up.receive(now) {
@@ -549,12 +563,8 @@ pub fn exchange(
     for p in &sim.output().downlink {
         down.send(now, p);
     }
-    let first = arrived.len();
-    while let Some(tm) = down.receive(now) {
-        arrived.push(tm);
-    }
-    for tm in &arrived[first..] {
-        ground.receive(now, tm);
+    while let Some(bytes) = down.receive(now) {
+        arrived.extend(ground.receive(now, &bytes));
     }
     ground.resend_due(now, up);
     took

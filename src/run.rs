@@ -13,7 +13,7 @@ use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
-use fsw::pus::{Report as Tm, Stage, decode_tm};
+use fsw::pus::{Report as Tm, Stage};
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
@@ -25,7 +25,7 @@ use crate::scenario::{
     WindowKeys, event_name, mode_name,
 };
 use crate::sim::{SimError, Simulation};
-use crate::view::{Flown, GroundView, Housekeeping};
+use crate::view::{Flown, Housekeeping};
 
 /// What one estimate or references report measured against the truth of its instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -355,8 +355,6 @@ pub struct Run {
     next_action: usize,
     station: Pose2,
     tick: u64,
-    /// What the downlink has told of the flight software.
-    pub view: GroundView,
     /// Housekeeping reports whose instant no sample holds (none unless the sampling and the
     /// fast cycle drift apart).
     unpaired: u32,
@@ -368,10 +366,9 @@ pub struct Run {
     pub pending: BTreeMap<u16, Issued>,
     accepted: u32,
     rejected: u32,
-    /// Downlinked events the dictionary could not read (a codec fault; counted, never seen).
-    undecodable: u32,
-    /// Telemetry packets that came down in the current tick (kept to reuse its capacity).
-    arrived: Vec<Vec<u8>>,
+    /// Telemetry packets that came down in the current tick, read back (kept to reuse its
+    /// capacity).
+    arrived: Vec<fsw::pus::Tm>,
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
     log: Option<RunLog>,
@@ -583,7 +580,6 @@ impl Run {
                 theta: i.theta,
             },
             tick: 0,
-            view: GroundView::default(),
             unpaired: 0,
             // Grown as the run goes: a capacity from the duration alone would reserve for a run
             // that may be cut short (at most a minute's worth up front).
@@ -594,7 +590,6 @@ impl Run {
             pending: BTreeMap::new(),
             accepted: 0,
             rejected: 0,
-            undecodable: 0,
             arrived: Vec::new(),
             peak_applied: [0.0; JOINT_COUNT],
             timing: TickTiming::default(),
@@ -664,7 +659,7 @@ impl Run {
                 }
                 Action::Command(c) => c,
                 // The pose the flight software last reported; none yet, nothing to hold.
-                Action::HoldHere => match self.view.latest_estimate() {
+                Action::HoldHere => match self.ground.view.latest_estimate() {
                     Some(p) => Command::set_station_point(p),
                     None => {
                         self.next_action += 1;
@@ -688,16 +683,9 @@ impl Run {
         self.account(took);
         self.tick += 1;
         let t = self.sim.time().as_secs_f64();
-        // The downlink's packets, read with the dictionaries as the ground reads them: what
+        // The downlink's packets as the ground station read them with the dictionaries: what
         // arrives is all the ground knows.
-        for bytes in &arrived {
-            let tm = match decode_tm(bytes) {
-                Ok(tm) => tm,
-                Err(_) => {
-                    self.undecodable += 1;
-                    continue;
-                }
-            };
+        for tm in &arrived {
             match tm.report {
                 Tm::Event(e) => {
                     let seen = SeenEvent {
@@ -709,7 +697,6 @@ impl Run {
                     if let Some(log) = &mut self.log {
                         log.event(&seen);
                     }
-                    self.view.event(seen.t, &seen.args);
                     self.events.push(seen);
                 }
                 Tm::Verification {
@@ -747,11 +734,10 @@ impl Run {
                     }
                 }
                 Tm::Housekeeping { sid, values } => {
+                    // A structure the dictionary lacks: counted by the ground station.
                     let Some(hk) = Housekeeping::new(tm.time.as_secs_f64(), sid, values) else {
-                        self.undecodable += 1;
                         continue;
                     };
-                    self.view.housekeeping(&hk);
                     let paired = self.pair(&hk);
                     if let Some(log) = &mut self.log {
                         log.housekeeping(&hk, paired.as_ref());
@@ -865,7 +851,7 @@ impl Run {
 
     /// The samples with the mode the downlink told of at each.
     fn judged_samples(&self) -> Vec<Sample> {
-        let timeline = self.view.mode_timeline();
+        let timeline = self.ground.view.mode_timeline();
         let mut k = 0;
         self.samples
             .iter()
@@ -1002,7 +988,7 @@ impl Run {
             .filter(|s| s.t >= 0.5)
             .filter_map(|s| Some(dist(xy(&s.base), xy(&s.estimate?))))
             .fold(0.0, f64::max);
-        let (max_exec, slips, overruns) = self.view.timing.unwrap_or_default();
+        let (max_exec, slips, overruns) = self.ground.view.timing.unwrap_or_default();
         let groups = core::array::from_fn(|i| (fsw::sched::ROBOT_GROUPS[i].name, max_exec[i]));
         let mut event_counts = BTreeMap::new();
         for e in &self.events {
@@ -1018,18 +1004,18 @@ impl Run {
             base_error_max,
             estimate_error_max,
             gas_used: self.samples.last().map_or(0.0, |s| s.gas_used),
-            peak_torque_cmd: self.view.peak_torque,
+            peak_torque_cmd: self.ground.view.peak_torque,
             peak_torque_applied: self.peak_applied,
             groups,
             slips,
             overruns,
-            housekeeping: self.view.reports,
+            housekeeping: self.ground.view.reports,
             unpaired: self.unpaired,
             timing: self.timing,
-            final_mode: self.view.final_mode(),
+            final_mode: self.ground.view.final_mode(),
             event_counts,
             commands: (self.accepted, self.rejected),
-            undecodable_events: self.undecodable,
+            undecodable_events: self.ground.bad_crc + self.ground.undecodable,
             placement: self.sim.placement(),
             digest: self.sim.digest(),
             remote: self.remote,

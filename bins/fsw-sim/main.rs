@@ -733,7 +733,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         let t = run.sim.time();
         if t.as_nanos().is_multiple_of(100_000_000) {
             let frac = t.as_secs_f64() / run.end().as_secs_f64();
-            let mode = mode_name(run.view.mode());
+            let mode = mode_name(run.ground.view.mode());
             match &bar {
                 Some(b) => {
                     b.set_position(t.as_nanos() / 1_000_000);
