@@ -977,8 +977,16 @@ mod tests {
             let Phase::Capture(plan) = g.phase else {
                 panic!("not capturing")
             };
+            // The cups are out of reach: no tip reaches yet.
+            assert_eq!(plan.reach, [None; 2]);
+            // The approach takes as long as a minimum-jerk move of its length at the plan's
+            // acceleration limit (5.77 d / T² at its peak).
             let arrival = plan.arrival.expect("an approach").seconds_since(at(0.0));
-            assert!(arrival > t0 + CAPTURE_MIN_DURATION, "{arrival}");
+            let (p, _) = g.intercept(&plan, &est, &bar_track(t0, noise)).unwrap();
+            let d = libm::hypot(p.x - est.pose[0], p.y - est.pose[1]);
+            let want = libm::sqrt(5.77 * d / BASE_ACCEL);
+            assert!(want > CAPTURE_MIN_DURATION && d > 0.5, "{want} s for {d} m");
+            assert!((arrival - t0 - want).abs() < 1e-6, "{arrival} vs {want}");
             let mut peak: f64 = 0.0;
             let mut on_arrival = None;
             let mut k = 0u32;
@@ -2017,5 +2025,58 @@ mod tests {
             );
         }
         assert_eq!(g.intercept(&plan([None; 2]), &est, &tracks), None);
+    }
+
+    /// A re-plan's horizon: the time left while more than the last call is, none inside the
+    /// last call, and the follower's own from the arrival on (the arrival instant included).
+    #[test]
+    fn the_horizon_is_the_time_left_then_none_then_the_followers() {
+        let due = at(2.0);
+        assert_eq!(horizon(at(1.0), due, 0.1, 0.3), Some(1.0));
+        assert_eq!(
+            horizon(at(1.9), due, 0.1, 0.3),
+            Some(due.seconds_since(at(1.9)))
+        );
+        assert_eq!(horizon(at(1.95), due, 0.1, 0.3), None);
+        assert_eq!(horizon(due, due, 0.1, 0.3), Some(0.3));
+        assert_eq!(horizon(at(2.5), due, 0.1, 0.3), Some(0.3));
+    }
+
+    /// An approach to an intercept close by takes the shortest capture duration.
+    #[test]
+    fn a_short_approach_takes_the_shortest_capture_duration() {
+        let tracks = bar_track(0.0, 0.0);
+        let capture = |est: &Estimate| {
+            let mut g = guidance(Some(bar()));
+            g.set_station_point(est.pose2(), at(0.0), est);
+            go(&mut g, Mode::Idle, Mode::StationKeep, at(0.0), est, &tracks);
+            go(
+                &mut g,
+                Mode::StationKeep,
+                Mode::Capture,
+                at(1.0),
+                est,
+                &tracks,
+            );
+            let Phase::Capture(plan) = g.phase else {
+                panic!("not capturing")
+            };
+            (g, plan)
+        };
+        // The intercept does not depend on where the base stands, only on its heading.
+        let (g, plan) = capture(&robot_at([0.3, 1.0, 0.0]));
+        let (p, _) = g
+            .intercept(&plan, &robot_at([0.3, 1.0, 0.0]), &tracks)
+            .unwrap();
+        let est = robot_at([p.x + 0.01, p.y, 0.0]);
+        let (g, plan) = capture(&est);
+        let (q, _) = g.intercept(&plan, &est, &tracks).unwrap();
+        let d = libm::hypot(q.x - est.pose[0], q.y - est.pose[1]);
+        assert!(
+            libm::sqrt(5.77 * d / BASE_ACCEL) < CAPTURE_MIN_DURATION,
+            "{d} m"
+        );
+        let arrival = plan.arrival.unwrap().seconds_since(at(1.0));
+        assert!((arrival - CAPTURE_MIN_DURATION).abs() < 1e-9, "{arrival}");
     }
 }
