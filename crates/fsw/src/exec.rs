@@ -1173,6 +1173,57 @@ mod tests {
         out.iter().copied().collect()
     }
 
+    /// A clock that moves on by a microsecond at every reading: each rate group's run, timed
+    /// from its begin to its end, lasts exactly one.
+    struct SteppingClock(core::cell::Cell<Instant>);
+
+    impl Clock for SteppingClock {
+        fn now(&self) -> Instant {
+            let t = self.0.get();
+            self.0.set(t + crate::time::Duration::from_micros(1));
+            t
+        }
+    }
+
+    /// The health cycle (1 Hz) writes every rate group's longest run into the timing points
+    /// and sends a heartbeat with the mode; before its first cycle neither is there.
+    #[test]
+    fn the_health_cycle_reports_each_groups_longest_run_and_a_heartbeat() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let clock = SteppingClock(core::cell::Cell::new(Instant::EPOCH));
+        let points = [
+            Point::FastMaxExec,
+            Point::FastLastExec,
+            Point::MediumMaxExec,
+            Point::SlowMaxExec,
+            Point::HealthMaxExec,
+        ];
+        let heartbeats = |fsw: &mut FlightSoftware<FixedController>| {
+            reports(fsw)
+                .iter()
+                .filter(|r| {
+                    matches!(r, Report::Event(e)
+                        if e.args == EventArgs::Heartbeat { mode: Mode::Safe })
+                })
+                .count()
+        };
+        for k in 0..1003 {
+            clock.0.set(fsw.next_release_time());
+            fsw.tick(&clock, &sensors(k)).unwrap();
+            if k == 2 {
+                for p in points {
+                    assert_eq!(fsw.telemetry().get(p), 0.0, "{p:?} before the health cycle");
+                }
+                assert_eq!(heartbeats(&mut fsw), 0);
+            }
+        }
+        // Points are kept as f32, the downlink's width.
+        for p in points {
+            assert_eq!(fsw.telemetry().get(p), f64::from(1e-6_f32), "{p:?}");
+        }
+        assert!(heartbeats(&mut fsw) >= 1);
+    }
+
     /// The modes that cannot go on with the arms left: every mode and arm mask.
     #[test]
     fn the_modes_short_of_arms() {
