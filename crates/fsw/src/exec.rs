@@ -1186,7 +1186,8 @@ mod tests {
     }
 
     /// The health cycle (1 Hz) writes every rate group's longest run into the timing points
-    /// and sends a heartbeat with the mode; before its first cycle neither is there.
+    /// and sends a heartbeat with the mode; before its first cycle neither is there. Its own
+    /// run is timed when it ends, so its figure comes a cycle later than the others'.
     #[test]
     fn the_health_cycle_reports_each_groups_longest_run_and_a_heartbeat() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
@@ -1207,7 +1208,7 @@ mod tests {
                 })
                 .count()
         };
-        for k in 0..1003 {
+        for k in 0..1004 {
             clock.0.set(fsw.next_release_time());
             fsw.tick(&clock, &sensors(k)).unwrap();
             if k == 2 {
@@ -1216,12 +1217,18 @@ mod tests {
                 }
                 assert_eq!(heartbeats(&mut fsw), 0);
             }
+            if k == 3 {
+                // The first health cycle.
+                assert_eq!(fsw.telemetry().get(Point::HealthMaxExec), 0.0);
+                assert_ne!(fsw.telemetry().get(Point::SlowMaxExec), 0.0);
+                assert_eq!(heartbeats(&mut fsw), 1);
+            }
         }
         // Points are kept as f32, the downlink's width.
         for p in points {
             assert_eq!(fsw.telemetry().get(p), f64::from(1e-6_f32), "{p:?}");
         }
-        assert!(heartbeats(&mut fsw) >= 1);
+        assert_eq!(heartbeats(&mut fsw), 1);
     }
 
     /// The modes that cannot go on with the arms left: every mode and arm mask.
