@@ -343,7 +343,7 @@ impl Guidance {
                     plan.holding = true;
                     plan.arrival = None;
                     let free = match config {
-                        Configuration::OneArmHolding { arm } if arm < 2 => Some(1 - arm),
+                        Configuration::OneArmHolding { arm } => 1usize.checked_sub(arm),
                         _ => None,
                     };
                     for (a, (reach, r)) in plan.reach.iter_mut().zip(&mut reaching).enumerate() {
@@ -414,7 +414,8 @@ impl Guidance {
     /// the slew's end.
     pub fn step(&mut self, now: Instant, est: &Estimate, tracks: &Tracks) {
         match self.phase {
-            Phase::Capture(mut plan) if !plan.holding || plan.reach.iter().any(Option::is_some) => {
+            // Once something is held and no tip reaches any more, this changes nothing.
+            Phase::Capture(mut plan) => {
                 self.follow_capture(&mut plan, now, est, tracks);
                 self.phase = Phase::Capture(plan);
             }
@@ -1302,6 +1303,10 @@ mod tests {
         let Phase::Capture(p) = g.phase else { panic!() };
         assert_eq!(p.reach, [None; 2]);
         assert_eq!(g.seat_request(&est, &over), 0);
+        // Nothing reaches and the base chases nothing: a guidance cycle changes nothing.
+        let (phase, later) = (g.phase, g.sample(at(t + 1.0), &est));
+        g.step(at(t + 0.02), &est, &bar_at(0.05, 0.004, t + 0.02));
+        assert_eq!((g.phase, g.sample(at(t + 1.0), &est)), (phase, later));
     }
 
     /// The cups the tips take. Two cups: the pairing whose cup line points the held tips' way
