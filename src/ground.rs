@@ -543,9 +543,9 @@ impl GroundLink {
 /// One base tick between a ground station and the robot: the telecommands that have arrived go
 /// up with the tick, the radio takes a telemetry packet if it is free by the tick's end (one at
 /// a time: the next waits for the last to go out at the link's bandwidth), the ground receives
-/// what has arrived by then (each packet decoded once, and appended to `arrived` read back for a
-/// driver that logs it) and resends
-/// what is overdue. Returns the wall time the flight software's tick took.
+/// what has arrived by then (each packet decoded once, by the station; what it read back is
+/// appended to `arrived` for a driver that logs it) and resends what is overdue. Returns the
+/// wall time the flight software's tick took.
 pub fn exchange(
     sim: &mut Simulation,
     ground: &mut GroundStation,

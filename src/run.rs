@@ -13,7 +13,7 @@ use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::params::ParamId;
-use fsw::pus::{Report as Tm, Stage};
+use fsw::pus::{Report as Downlinked, Stage};
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
@@ -687,7 +687,7 @@ impl Run {
         // arrives is all the ground knows.
         for tm in &arrived {
             match tm.report {
-                Tm::Event(e) => {
+                Downlinked::Event(e) => {
                     let seen = SeenEvent {
                         t: e.time.as_secs_f64(),
                         id: e.id(),
@@ -699,7 +699,7 @@ impl Run {
                     }
                     self.events.push(seen);
                 }
-                Tm::Verification {
+                Downlinked::Verification {
                     request,
                     stage,
                     result,
@@ -733,7 +733,7 @@ impl Run {
                         log.verification(t, seq, stage, result, issued.as_ref());
                     }
                 }
-                Tm::Housekeeping { sid, values } => {
+                Downlinked::Housekeeping { sid, values } => {
                     // A structure the dictionary lacks: counted by the ground station.
                     let Some(hk) = Housekeeping::new(tm.time.as_secs_f64(), sid, values) else {
                         continue;
