@@ -1612,4 +1612,54 @@ mod tests {
         }
         assert_eq!(nearer_cup(&est, &object, &[None, None], 0), 0);
     }
+
+    /// With an object on one pin the momenta count every speed of the model: the base's, the
+    /// four joints' and the pin's. Their linear part is the mass matrix's base rows times the
+    /// speeds; the base velocity read back from the momenta is the one they came from.
+    #[test]
+    fn the_momenta_count_the_joints_and_the_pin_of_a_held_object() {
+        let mut robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        robot.grasp(0, 0, &puck().params).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.4]);
+        let u = V::from_column_slice(&[0.02, -0.01, 0.05, 0.1, -0.2, 0.15, 0.3, -0.25]);
+        let mut est = Estimate::at_state(robot, &q, &u);
+        let v = [u[0], u[1], u[2]];
+        let p = est.momentum_for(v).unwrap();
+        let pm = dynamics::mass_matrix(&est.robot.model, &est.kin) * u;
+        for r in 0..2 {
+            assert!(
+                (p[r] - pm[r]).abs() < 1e-12,
+                "row {r}: {} vs {}",
+                p[r],
+                pm[r]
+            );
+        }
+        // The pin's speed counts: without it the momentum is another.
+        let mut still = u;
+        still[OBJECT_COORDINATE] = 0.0;
+        let pm_still = dynamics::mass_matrix(&est.robot.model, &est.kin) * still;
+        assert!((pm_still[0] - pm[0]).abs() + (pm_still[1] - pm[1]).abs() > 1e-4);
+        est.momentum = p;
+        let back = est.base_velocity_from_momentum().unwrap();
+        for k in 0..3 {
+            assert!((back[k] - v[k]).abs() < 1e-12, "{back:?} vs {v:?}");
+        }
+    }
+
+    /// The jets' force (base frame) accelerates the whole robot's mass (the mass matrix's
+    /// translational entry), turned into the table frame by the heading.
+    #[test]
+    fn thrust_accelerates_the_whole_robot_in_the_table_frame() {
+        let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+        let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
+        let est = Estimate::at_state(robot, &q, &V::zeros());
+        let mass = dynamics::mass_matrix(&est.robot.model, &est.kin)[(0, 0)];
+        let a = est.thrust_acceleration(&Wrench::new(2.0, -1.0, 0.3));
+        let (c, s) = (libm::cos(0.3), libm::sin(0.3));
+        let want = [(2.0 * c + s) / mass, (2.0 * s - c) / mass];
+        assert!(
+            (a[0] - want[0]).abs() < 1e-12 && (a[1] - want[1]).abs() < 1e-12,
+            "{a:?} vs {want:?}"
+        );
+    }
 }

@@ -1819,6 +1819,39 @@ mod tests {
         assert_eq!(del(&[]), Err(Reject::ArgsTooShort { len: 0 }));
     }
 
+    /// The ground's encoders keep to the uplink's limit: application data beyond it is cut,
+    /// the packet still whole; an insert is its header, its count and its activities' bytes,
+    /// up to exactly the limit; activities that do not fit one packet give no insert.
+    #[test]
+    fn the_ground_encoders_keep_to_the_uplink_limit() {
+        let long = encode_uplink_raw(FSW_APID, 5, MessageTypeId::new(8, 1), &[7; 400]);
+        assert_eq!(long.len(), UPLINK_MAX_LEN);
+        let r = PusTcReader::new(&long).unwrap();
+        assert_eq!(r.app_data(), &[7; UPLINK_MAX_LEN - TC_MIN_LEN][..]);
+        let longest = encode_uplink_raw(
+            FSW_APID,
+            6,
+            MessageTypeId::new(8, 1),
+            &[1; TC_MAX_LEN - TC_MIN_LEN],
+        );
+        assert_eq!(longest.len(), TC_MAX_LEN);
+        assert_eq!(activity_len(&longest), TIMESTAMP_LEN + TC_MAX_LEN);
+        let noop = encode_tc(7, &Command::NoOp {});
+        assert_eq!(activity_len(&noop), TIMESTAMP_LEN + noop.len());
+        let t = Instant::from_nanos(5_000_000_000);
+        let mixed = [(t, &noop[..]), (t, &longest[..])];
+        let ins = encode_insert(8, &mixed).unwrap();
+        assert_eq!(
+            ins.len(),
+            TC_MIN_LEN + 1 + activity_len(&noop) + activity_len(&longest)
+        );
+        let four = [(t, &longest[..]); 4];
+        assert_eq!(encode_insert(9, &four).unwrap().len(), UPLINK_MAX_LEN);
+        let five = [(t, &longest[..]); 5];
+        assert!(five.len() <= INSERT_MAX);
+        assert_eq!(encode_insert(10, &five), None);
+    }
+
     /// A resent insert is refused as a repeat, like any telecommand.
     #[test]
     fn a_resent_insert_is_a_repeat() {
