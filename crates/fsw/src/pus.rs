@@ -1850,6 +1850,14 @@ mod tests {
         let five = [(t, &longest[..]); 5];
         assert!(five.len() <= INSERT_MAX);
         assert_eq!(encode_insert(10, &five), None);
+        // A delete names up to the whole schedule, which fills the uplink's packet exactly.
+        let ids: std::vec::Vec<RequestId> = (1..=33).map(RequestId).collect();
+        let full = &ids[..crate::timetag::SCHEDULE_CAPACITY];
+        let del = encode_delete(11, full).unwrap();
+        assert_eq!(del.len(), TC_MIN_LEN + 1 + 4 * full.len());
+        assert_eq!(del.len(), UPLINK_MAX_LEN);
+        assert_eq!(encode_delete(12, &ids), None);
+        assert_eq!(encode_delete(13, &[]), None);
     }
 
     /// A resent insert is refused as a repeat, like any telecommand.
