@@ -1858,6 +1858,45 @@ mod tests {
         assert_eq!(del.len(), UPLINK_MAX_LEN);
         assert_eq!(encode_delete(12, &ids), None);
         assert_eq!(encode_delete(13, &[]), None);
+        // The uplink's limit itself: a packet of exactly UPLINK_MAX_LEN is read on, one byte
+        // more is refused as too long, its header and CRC good as they may be.
+        let at_limit = encode_insert(14, &four).unwrap();
+        let read = decode_request(&at_limit, Mode::Idle, &p()).map(|_| ());
+        assert_ne!(
+            read.map_err(|r| r.reason),
+            Err(Reject::TooLong {
+                len: UPLINK_MAX_LEN
+            })
+        );
+        let mut buf = [0u8; UPLINK_MAX_LEN + 8];
+        let app = [0u8; UPLINK_MAX_LEN - TC_MIN_LEN + 1];
+        let n = PusTcCreator::new(
+            SpHeader::new_for_unseg_tc(u11::new(FSW_APID), u14::new(15), 0),
+            PusTcSecondaryHeader::new_simple(MessageTypeId::new(11, 4)),
+            &app,
+            CreatorConfig::default(),
+        )
+        .write_to_slice(&mut buf)
+        .unwrap();
+        assert_eq!(n, UPLINK_MAX_LEN + 1);
+        assert_eq!(
+            decode_request(&buf[..n], Mode::Idle, &p())
+                .unwrap_err()
+                .reason,
+            Reject::TooLong { len: n }
+        );
+        // An insert's activities as accepted: as many as sent, so never none.
+        let noop2 = encode_tc(16, &Command::NoOp {});
+        let two = encode_insert(17, &[(t, &noop[..]), (t, &noop2[..])]).unwrap();
+        let ScheduleTc::Insert(acts) = schedule_tc(&two) else {
+            panic!("not an insert")
+        };
+        assert_eq!((acts.len(), acts.is_empty()), (2, false));
+        let none = Activities {
+            count: 0,
+            data: &[],
+        };
+        assert!(none.is_empty());
     }
 
     /// A resent insert is refused as a repeat, like any telecommand.
