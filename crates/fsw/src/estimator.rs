@@ -1252,6 +1252,21 @@ mod tests {
         assert!(before_worst < 0.2, "joint 2's share before {before_worst}");
         assert!(judged > samples * 9 / 10, "judged {judged} of {samples}");
         assert!((fit[2].lost - 1.0).abs() < 0.05, "{:?}", fit[2]);
+        // A cycle with no time since the last tells nothing of the motors: the fit starts over.
+        let now = Instant::EPOCH + Duration::from_secs(6);
+        let mut frame = truth.frame(now);
+        frame.vision = vision;
+        let input = EstimatorInput {
+            now,
+            dt: 0.0,
+            sensors: &frame,
+            calibration: &CAL,
+            new_vision: false,
+            thrust,
+            torque: sent,
+        };
+        est.step(&input, &tracks);
+        assert_eq!(est.estimate().motor_fit, [MotorFit::default(); JOINT_COUNT]);
     }
 
     fn puck() -> KnownObject {
