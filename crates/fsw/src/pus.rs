@@ -1817,6 +1817,12 @@ mod tests {
         assert_eq!(del(&[1, 0, 0, 0, 7, 0]), Err(Reject::UnusedArgsNonZero));
         assert_eq!(del(&[0]), Err(Reject::BadCount(0)));
         assert_eq!(del(&[]), Err(Reject::ArgsTooShort { len: 0 }));
+        // The whole schedule at once, and no more.
+        let mut all = std::vec![crate::timetag::SCHEDULE_CAPACITY as u8];
+        all.extend((1..=crate::timetag::SCHEDULE_CAPACITY as u32).flat_map(u32::to_be_bytes));
+        assert_eq!(del(&all), Ok(()));
+        all[0] += 1;
+        assert_eq!(del(&all), Err(Reject::BadCount(all[0])));
     }
 
     /// The ground's encoders keep to the uplink's limit: application data beyond it is cut,
