@@ -857,6 +857,15 @@ mod tests {
         );
     }
 
+    /// Guidance for `object` that went from Idle to station keeping at 0 s, its station point
+    /// where `est` stands.
+    fn keeping(object: Option<KnownObject>, est: &Estimate, tracks: &Tracks) -> Guidance {
+        let mut g = guidance(object);
+        g.set_station_point(est.pose2(), at(0.0), est);
+        go(&mut g, Mode::Idle, Mode::StationKeep, at(0.0), est, tracks);
+        g
+    }
+
     /// A bar drifting at a constant velocity, its track exact (or off by `noise` m).
     fn bar_track(t: f64, noise: f64) -> Tracks {
         let v = [-0.01, -0.015, 0.002];
@@ -1670,16 +1679,7 @@ mod tests {
             y: -0.3,
             theta: 0.2,
         };
-        let mut g = guidance(None);
-        g.set_station_point(est.pose2(), at(0.0), &est);
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
-            &est,
-            &NO_TRACKS,
-        );
+        let mut g = keeping(None, &est, &NO_TRACKS);
         g.set_station_point(p, at(1.0), &est);
         assert!(near(&base_ref(&g, 200.0, &est), p));
         let mut g = guidance(None);
@@ -1773,40 +1773,24 @@ mod tests {
             assert!(g.sample_object(at(0.0), &closed).is_some());
             g
         };
-        let mut g = carrying();
-        go(
-            &mut g,
-            Mode::Capture,
-            Mode::TwoArmCarry,
-            at(1.0),
-            &closed,
-            &NO_TRACKS,
-        );
-        assert!(g.sample_object(at(1.0), &closed).is_some());
-        let mut g = carrying();
-        go(
-            &mut g,
-            Mode::TwoArmCarry,
-            Mode::Release,
-            at(1.0),
-            &open,
-            &NO_TRACKS,
-        );
-        assert!(g.sample_object(at(1.0), &open).is_none());
-        let mut g = carrying();
-        g.on_grasp(
-            GraspChange::LetGo(Configuration::OneArmHolding { arm: 1 }),
-            at(1.0),
-            &closed,
-        );
-        assert!(g.sample_object(at(1.0), &closed).is_none());
-        let mut g = carrying();
-        g.on_grasp(
-            GraspChange::LetGo(Configuration::TwoArmHolding { first: 0 }),
-            at(1.0),
-            &closed,
-        );
-        assert!(g.sample_object(at(1.0), &closed).is_some());
+        for (from, to, est, kept) in [
+            (Mode::Capture, Mode::TwoArmCarry, &closed, true),
+            (Mode::TwoArmCarry, Mode::Release, &open, false),
+        ] {
+            let mut g = carrying();
+            go(&mut g, from, to, at(1.0), est, &NO_TRACKS);
+            let object = g.sample_object(at(1.0), est);
+            assert_eq!(object.is_some(), kept, "{from:?} → {to:?}");
+        }
+        for (left, kept) in [
+            (Configuration::OneArmHolding { arm: 1 }, false),
+            (Configuration::TwoArmHolding { first: 0 }, true),
+        ] {
+            let mut g = carrying();
+            g.on_grasp(GraspChange::LetGo(left), at(1.0), &closed);
+            let object = g.sample_object(at(1.0), &closed);
+            assert_eq!(object.is_some(), kept, "let go to {left:?}");
+        }
     }
 
     /// Entering Capture with a cup already within reach reaches for it in the same cycle.
@@ -1816,16 +1800,7 @@ mod tests {
         let cup0 = tracks[0].unwrap().point(&bar().params.cups[0]);
         let off = cup0 - robot_at([0.3, 1.0, 0.0]).tip(0);
         let est = robot_at([0.3 + off.x, 1.0 + off.y, 0.0]);
-        let mut g = guidance(Some(bar()));
-        g.set_station_point(est.pose2(), at(0.0), &est);
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
-            &est,
-            &tracks,
-        );
+        let mut g = keeping(Some(bar()), &est, &tracks);
         go(
             &mut g,
             Mode::StationKeep,
@@ -1847,9 +1822,7 @@ mod tests {
         let mut est = robot_at([0.1, -0.2, 0.3]);
         let tracks = bar_track(1.0, 0.0);
         let capturing = |est: &Estimate| {
-            let mut g = guidance(Some(bar()));
-            g.set_station_point(est.pose2(), at(0.0), est);
-            go(&mut g, Mode::Idle, Mode::StationKeep, at(0.0), est, &tracks);
+            let mut g = keeping(Some(bar()), est, &tracks);
             go(
                 &mut g,
                 Mode::StationKeep,
@@ -1892,16 +1865,7 @@ mod tests {
     #[test]
     fn station_keeping_circles_the_tips_each_its_own_way() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let mut g = guidance(None);
-        g.set_station_point(est.pose2(), at(0.0), &est);
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
-            &est,
-            &NO_TRACKS,
-        );
+        let g = keeping(None, &est, &NO_TRACKS);
         let c = GuidanceConfig::DEFAULT.circle;
         for (a, sense) in [(0, 1.0), (1, -1.0)] {
             let centre = est.tip(a) - Vector2::new(c.radius, 0.0);
@@ -1925,16 +1889,7 @@ mod tests {
     #[test]
     fn a_slew_holds_the_tips() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let mut g = guidance(None);
-        g.set_station_point(est.pose2(), at(0.0), &est);
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
-            &est,
-            &NO_TRACKS,
-        );
+        let mut g = keeping(None, &est, &NO_TRACKS);
         assert!(g.sample(at(40.0), &est).tips[0].unwrap().v.norm() > 1e-3);
         go(
             &mut g,
@@ -2052,9 +2007,7 @@ mod tests {
     fn a_short_approach_takes_the_shortest_capture_duration() {
         let tracks = bar_track(0.0, 0.0);
         let capture = |est: &Estimate| {
-            let mut g = guidance(Some(bar()));
-            g.set_station_point(est.pose2(), at(0.0), est);
-            go(&mut g, Mode::Idle, Mode::StationKeep, at(0.0), est, &tracks);
+            let mut g = keeping(Some(bar()), est, &tracks);
             go(
                 &mut g,
                 Mode::StationKeep,
