@@ -866,6 +866,17 @@ mod tests {
         g
     }
 
+    /// Guidance for the bar that went to Capture at `t` s from station keeping ([`keeping`]),
+    /// and its capture plan.
+    fn capturing(est: &Estimate, tracks: &Tracks, t: f64) -> (Guidance, CapturePlan) {
+        let mut g = keeping(Some(bar()), est, tracks);
+        go(&mut g, Mode::StationKeep, Mode::Capture, at(t), est, tracks);
+        let Phase::Capture(plan) = g.phase else {
+            panic!("not capturing")
+        };
+        (g, plan)
+    }
+
     /// A bar drifting at a constant velocity, its track exact (or off by `noise` m).
     fn bar_track(t: f64, noise: f64) -> Tracks {
         let v = [-0.01, -0.015, 0.002];
@@ -1800,18 +1811,7 @@ mod tests {
         let cup0 = tracks[0].unwrap().point(&bar().params.cups[0]);
         let off = cup0 - robot_at([0.3, 1.0, 0.0]).tip(0);
         let est = robot_at([0.3 + off.x, 1.0 + off.y, 0.0]);
-        let mut g = keeping(Some(bar()), &est, &tracks);
-        go(
-            &mut g,
-            Mode::StationKeep,
-            Mode::Capture,
-            at(0.0),
-            &est,
-            &tracks,
-        );
-        let Phase::Capture(plan) = g.phase else {
-            panic!("not capturing")
-        };
+        let (_, plan) = capturing(&est, &tracks, 0.0);
         assert!(plan.reach.iter().any(Option::is_some), "{:?}", plan.reach);
     }
 
@@ -1821,23 +1821,8 @@ mod tests {
     fn a_disabled_arm_gives_up_its_cup_until_something_is_held() {
         let mut est = robot_at([0.1, -0.2, 0.3]);
         let tracks = bar_track(1.0, 0.0);
-        let capturing = |est: &Estimate| {
-            let mut g = keeping(Some(bar()), est, &tracks);
-            go(
-                &mut g,
-                Mode::StationKeep,
-                Mode::Capture,
-                at(1.0),
-                est,
-                &tracks,
-            );
-            let Phase::Capture(plan) = g.phase else {
-                panic!("not capturing")
-            };
-            assert!(plan.cups.iter().all(Option::is_some), "{:?}", plan.cups);
-            g
-        };
-        let mut g = capturing(&est);
+        let (mut g, plan) = capturing(&est, &tracks, 1.0);
+        assert!(plan.cups.iter().all(Option::is_some), "{:?}", plan.cups);
         est.limp = [true, false];
         g.on_arm_disabled(at(1.1), &est, &tracks);
         let Phase::Capture(plan) = g.phase else {
@@ -1846,7 +1831,7 @@ mod tests {
         assert_eq!(plan.cups[0], None);
         assert!(plan.cups[1].is_some());
         est.limp = [false; 2];
-        let mut g = capturing(&est);
+        let (mut g, _) = capturing(&est, &tracks, 1.0);
         g.on_grasp(
             GraspChange::Took(Configuration::OneArmHolding { arm: 1 }),
             at(1.05),
@@ -2006,21 +1991,7 @@ mod tests {
     #[test]
     fn a_short_approach_takes_the_shortest_capture_duration() {
         let tracks = bar_track(0.0, 0.0);
-        let capture = |est: &Estimate| {
-            let mut g = keeping(Some(bar()), est, &tracks);
-            go(
-                &mut g,
-                Mode::StationKeep,
-                Mode::Capture,
-                at(1.0),
-                est,
-                &tracks,
-            );
-            let Phase::Capture(plan) = g.phase else {
-                panic!("not capturing")
-            };
-            (g, plan)
-        };
+        let capture = |est: &Estimate| capturing(est, &tracks, 1.0);
         // The intercept does not depend on where the base stands, only on its heading.
         let (g, plan) = capture(&robot_at([0.3, 1.0, 0.0]));
         let (p, _) = g
