@@ -860,8 +860,18 @@ mod tests {
     /// Guidance for `object` that went from Idle to station keeping at 0 s, its station point
     /// where `est` stands.
     fn keeping(object: Option<KnownObject>, est: &Estimate, tracks: &Tracks) -> Guidance {
+        keeping_at(object, est.pose2(), est, tracks)
+    }
+
+    /// As [`keeping`], the station point `station`.
+    fn keeping_at(
+        object: Option<KnownObject>,
+        station: Pose2,
+        est: &Estimate,
+        tracks: &Tracks,
+    ) -> Guidance {
         let mut g = guidance(object);
-        g.set_station_point(est.pose2(), at(0.0), est);
+        g.set_station_point(station, at(0.0), est);
         go(&mut g, Mode::Idle, Mode::StationKeep, at(0.0), est, tracks);
         g
     }
@@ -1582,21 +1592,12 @@ mod tests {
     fn station_keeping_from_idle_flies_to_the_station_point() {
         let est = robot_at([0.1, -0.2, 0.3]);
         let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
-        let mut g = guidance(None);
         let station = Pose2 {
             x: 0.4,
             y: -0.3,
             theta: 0.2,
         };
-        g.set_station_point(station, at(0.0), &est);
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
-            &est,
-            &tracks,
-        );
+        let g = keeping_at(None, station, &est, &tracks);
         let r = base_ref(&g, 200.0, &est);
         assert!(
             (r.p - Vector3::new(0.4, -0.3, 0.2)).norm() < 1e-9,
@@ -1720,21 +1721,13 @@ mod tests {
     #[test]
     fn a_release_backs_away_from_the_reference() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let mut g = guidance(None);
-        g.set_station_point(
+        let mut g = keeping_at(
+            None,
             Pose2 {
                 x: 0.4,
                 y: -0.3,
                 theta: 0.0,
             },
-            at(0.0),
-            &est,
-        );
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
             &est,
             &NO_TRACKS,
         );
@@ -1896,21 +1889,12 @@ mod tests {
     #[test]
     fn a_transition_is_sized_from_the_moving_reference() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let mut g = guidance(None);
         let far = Pose2 {
             x: 0.7,
             y: -0.2,
             theta: 0.3,
         };
-        g.set_station_point(far, at(0.0), &est);
-        go(
-            &mut g,
-            Mode::Idle,
-            Mode::StationKeep,
-            at(0.0),
-            &est,
-            &NO_TRACKS,
-        );
+        let mut g = keeping_at(None, far, &est, &NO_TRACKS);
         let t = 5.0;
         let moving = base_ref(&g, t, &est);
         assert!(moving.v.norm() > 0.01 && (moving.p - Vector3::from(est.pose)).norm() > 0.05);
