@@ -1173,6 +1173,54 @@ mod tests {
         out.iter().copied().collect()
     }
 
+    /// The fast cycle tells the controller its own period: four base ticks of 1 ms.
+    #[test]
+    fn the_controller_is_told_the_fast_cycles_period() {
+        struct Recording(FixedController, f64);
+        impl Controller for Recording {
+            fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
+                self.1 = ctx.dt;
+                self.0.estimate(ctx)
+            }
+            fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
+                self.0.base_wrench(ctx)
+            }
+            fn arms(&mut self, ctx: &FastContext<'_>, w: &Wrench) -> ArmCommand {
+                self.0.arms(ctx, w)
+            }
+        }
+        let mut fsw = FlightSoftware::new(config(), Recording(healthy(), 0.0)).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        for k in 0..8 {
+            clock.set(fsw.next_release_time());
+            fsw.tick(&clock, &sensors(k)).unwrap();
+        }
+        assert_eq!(fsw.controller().1, 0.004);
+    }
+
+    /// A start-up error says which part of the configuration is wrong, and keeps its cause.
+    #[test]
+    fn start_up_errors_say_what_is_wrong_and_keep_the_cause() {
+        use core::error::Error;
+        let e = InitError::Schedule(ScheduleError::NoGroups);
+        assert!(
+            e.to_string()
+                .starts_with("the rate-group schedule is invalid: "),
+            "{e}"
+        );
+        assert_eq!(
+            e.source().map(std::string::ToString::to_string),
+            Some(ScheduleError::NoGroups.to_string())
+        );
+        let e = InitError::Modulator(ModulatorError::ZeroMinOn);
+        assert!(
+            e.to_string()
+                .starts_with("the valve modulator settings are invalid: "),
+            "{e}"
+        );
+        assert!(e.source().is_some());
+    }
+
     /// A clock that moves on by a microsecond at every reading: each rate group's run, timed
     /// from its begin to its end, lasts exactly one.
     struct SteppingClock(core::cell::Cell<Instant>);
