@@ -1173,6 +1173,32 @@ mod tests {
         out.iter().copied().collect()
     }
 
+    /// The accessors read the live state: the housekeeping the ground commanded, and every
+    /// event queued, each of which came down.
+    #[test]
+    fn the_housekeeping_and_event_accessors_read_the_live_state() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let off = encode(1, &Command::HkDisable { structure: 1 });
+        let slower = encode(
+            2,
+            &Command::HkInterval {
+                structure: 0,
+                interval: 2.5,
+            },
+        );
+        run(&mut fsw, &mut clock, 0, 1100, &[(10, off), (20, slower)]);
+        let hk = fsw.housekeeping();
+        assert!(!hk.enabled(1) && hk.enabled(0));
+        assert_eq!(f64::from(hk.interval(0)) * HK_INTERVAL_S_PER_COUNT, 2.5);
+        let events = reports(&mut fsw)
+            .iter()
+            .filter(|r| matches!(r, Report::Event(_)))
+            .count();
+        assert!(events >= 2, "{events} events");
+        assert_eq!(fsw.events().emitted() as usize, events);
+    }
+
     /// The fast cycle tells the controller its own period: four base ticks of 1 ms.
     #[test]
     fn the_controller_is_told_the_fast_cycles_period() {
