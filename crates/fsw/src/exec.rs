@@ -1188,6 +1188,7 @@ mod tests {
             },
         );
         run(&mut fsw, &mut clock, 0, 1100, &[(10, off), (20, slower)]);
+        assert_eq!(fsw.disabled_arms(), 0, "both arms healthy");
         let hk = fsw.housekeeping();
         assert!(!hk.enabled(1) && hk.enabled(0));
         assert_eq!(f64::from(hk.interval(0)) * HK_INTERVAL_S_PER_COUNT, 2.5);

@@ -1856,6 +1856,13 @@ mod tests {
         let five = [(t, &longest[..]); 5];
         assert!(five.len() <= INSERT_MAX);
         assert_eq!(encode_insert(10, &five), None);
+        let mut over = [(t, &longest[..]); 5];
+        over[4].1 = &noop[..];
+        assert_eq!(
+            encode_insert(10, &over),
+            None,
+            "one short activity past the limit"
+        );
         // A delete names up to the whole schedule, which fills the uplink's packet exactly.
         let ids: std::vec::Vec<RequestId> = (1..=33).map(RequestId).collect();
         let full = &ids[..crate::timetag::SCHEDULE_CAPACITY];
