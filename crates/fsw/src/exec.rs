@@ -1203,11 +1203,14 @@ mod tests {
     /// The fast cycle tells the controller its own period: four base ticks of 1 ms.
     #[test]
     fn the_controller_is_told_the_fast_cycles_period() {
-        struct Recording(FixedController, f64);
+        struct Recording(FixedController, f64, u32);
         impl Controller for Recording {
             fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
                 self.1 = ctx.dt;
                 self.0.estimate(ctx)
+            }
+            fn guidance(&mut self, _: &FastContext<'_>) {
+                self.2 += 1;
             }
             fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
                 self.0.base_wrench(ctx)
@@ -1216,13 +1219,59 @@ mod tests {
                 self.0.arms(ctx, w)
             }
         }
-        let mut fsw = FlightSoftware::new(config(), Recording(healthy(), 0.0)).unwrap();
+        let mut fsw = FlightSoftware::new(config(), Recording(healthy(), 0.0, 0)).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
-        for k in 0..8 {
+        for k in 0..100 {
             clock.set(fsw.next_release_time());
             fsw.tick(&clock, &sensors(k)).unwrap();
         }
         assert_eq!(fsw.controller().1, 0.004);
+        // And guidance runs at 50 Hz: five times in 100 ms.
+        assert_eq!(fsw.controller().2, 5);
+    }
+
+    /// The gas spent is the valve model's flowing time over the valve commands sent (1 ms a
+    /// tick); the downlink's accessors count what waits and what was dropped.
+    #[test]
+    fn gas_is_the_valves_open_time_and_the_downlink_counts_what_waits() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
+        let keep = encode(
+            2,
+            &Command::SetMode {
+                mode: Mode::StationKeep,
+            },
+        );
+        // The valve model's own tests hold its delays; here a second one is fed the frames.
+        let mut model = ValveModel::new(*fsw.valves.timing());
+        let (mut open_ms, mut flow_ms) = (0u32, 0u32);
+        for k in 0..4000 {
+            match k {
+                150 => fsw.uplink(&idle),
+                250 => fsw.uplink(&keep),
+                _ => true,
+            };
+            clock.set(fsw.next_release_time());
+            let valves = fsw.tick(&clock, &sensors(k)).unwrap().valves;
+            open_ms += valves.count_ones();
+            flow_ms += model.step(valves).count_ones();
+        }
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        let flowed = fsw.gas_used();
+        assert!(
+            flowed > 1.0 && open_ms > 1000,
+            "{flowed} valve-s, {open_ms} ms commanded"
+        );
+        assert!(
+            (flowed - f64::from(flow_ms) * 1e-3).abs() < 1e-12,
+            "{flowed} vs {flow_ms} ms"
+        );
+        let waiting = fsw.downlink_len();
+        assert_eq!((reports(&mut fsw).len(), fsw.downlink_len()), (waiting, 0));
+        // Four seconds never drained: the full queue dropped reports, and says how many.
+        assert!(waiting > 0);
+        assert!(fsw.downlink_dropped() > 1, "{}", fsw.downlink_dropped());
     }
 
     /// A start-up error says which part of the configuration is wrong, and keeps its cause.
