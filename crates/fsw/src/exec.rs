@@ -1245,7 +1245,8 @@ mod tests {
         );
         // The valve model's own tests hold its delays; here a second one is fed the frames.
         let mut model = ValveModel::new(*fsw.valves.timing());
-        let (mut open_ms, mut flow_ms) = (0u32, 0u32);
+        let (mut open_ms, mut flow_ms, mut checked) = (0u32, 0u32, 0u32);
+        let mut cycle: Option<([f64; THRUSTER_COUNT], [f64; THRUSTER_COUNT])> = None;
         for k in 0..4000 {
             match k {
                 150 => fsw.uplink(&idle),
@@ -1255,8 +1256,31 @@ mod tests {
             clock.set(fsw.next_release_time());
             let valves = fsw.tick(&clock, &sensors(k)).unwrap().valves;
             open_ms += valves.count_ones();
-            flow_ms += model.step(valves).count_ones();
+            let flowing = model.step(valves);
+            flow_ms += flowing.count_ones();
+            // Each fast cycle's predicted share of its slots that each jet flows is what the
+            // valves then do in them.
+            if fsw.schedule_tick == k {
+                if let Some((predicted, seen)) = cycle
+                    && k >= 300
+                {
+                    let seen: [f64; THRUSTER_COUNT] = seen;
+                    assert_eq!(
+                        predicted,
+                        seen.map(|n| n / SLOTS as f64),
+                        "cycle before {k}"
+                    );
+                    checked += 1;
+                }
+                cycle = Some((fsw.flow, [0.0; THRUSTER_COUNT]));
+            }
+            if let Some((_, seen)) = &mut cycle {
+                for (i, n) in seen.iter_mut().enumerate() {
+                    *n += f64::from(flowing >> i & 1);
+                }
+            }
         }
+        assert!(checked > 900, "{checked} cycles checked");
         assert_eq!(fsw.mode(), Mode::StationKeep);
         let flowed = fsw.gas_used();
         assert!(
