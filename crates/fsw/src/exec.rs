@@ -1399,6 +1399,24 @@ mod tests {
         }
     }
 
+    /// The same for arm 1: joint 2's motor dead disables arm 1 alone.
+    #[test]
+    fn a_dead_motor_on_arm_1_disables_arm_1() {
+        let mut sick = healthy();
+        sick.status.motor_fit[2] = MotorFit {
+            lost: 0.9,
+            drive: 0.2,
+        };
+        let mut fsw = FlightSoftware::new(config(), sick).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
+        let frames = run(&mut fsw, &mut clock, 0, 250, &[(150, idle)]);
+        assert_eq!(fsw.disabled_arms(), 0b10);
+        let dac = frames.last().unwrap().motor_dac;
+        assert_eq!((dac[2], dac[3]), (0, 0));
+        assert!(dac[0] != 0 && dac[1] != 0, "{dac:?}");
+    }
+
     /// A motor fit that shows joint 1's torque not acting: after the monitor's three slow
     /// samples the motor is evented dead and arm 0 (joints 0 and 1) is sent nothing from then
     /// on, in every powered mode, while arm 1 keeps its torques and the mode stays; a ground
