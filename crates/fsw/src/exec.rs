@@ -1399,6 +1399,44 @@ mod tests {
         }
     }
 
+    /// Station keeping is refused as soon as the tank reads below the gas-low pressure, before
+    /// the gas-low monitor has judged it.
+    #[test]
+    fn a_low_tank_refuses_station_keeping_at_once() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
+        let keep = encode(
+            2,
+            &Command::SetMode {
+                mode: Mode::StationKeep,
+            },
+        );
+        for k in 0..320 {
+            match k {
+                150 => fsw.uplink(&idle),
+                295 => fsw.uplink(&keep),
+                _ => true,
+            };
+            let mut s = sensors(k);
+            if k >= 290 {
+                s.tank_pressure_adc = 0;
+            }
+            clock.set(fsw.next_release_time());
+            fsw.tick(&clock, &s).unwrap();
+        }
+        assert_eq!(fsw.mode(), Mode::Idle);
+        assert!(!fsw.verdict.is_tripped(MonitorId::GasLow));
+        // Accepted and started; refused by the mode logic at completion.
+        assert_eq!(
+            failures(&reports(&mut fsw)),
+            [(
+                Stage::Completed,
+                Reject::Mode(crate::modes::ModeReject::GasLow)
+            )]
+        );
+    }
+
     /// The same for arm 1: joint 2's motor dead disables arm 1 alone.
     #[test]
     fn a_dead_motor_on_arm_1_disables_arm_1() {
