@@ -1437,6 +1437,66 @@ mod tests {
         );
     }
 
+    /// Each enabled structure comes down once per interval of slow cycles, a disabled one
+    /// never; a drained link never tells of an overflow, and one left undrained does, with the
+    /// count dropped.
+    #[test]
+    fn housekeeping_comes_down_per_interval_and_an_overflow_is_told() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let defaults = Housekeeping::new();
+        let mut counts = [0u32; HK_COUNT];
+        let mut overflow_events = 0;
+        let slow_cycles = 200;
+        for k in 0..slow_cycles * 100 {
+            clock.set(fsw.next_release_time());
+            fsw.tick(&clock, &sensors(k)).unwrap();
+            for r in reports(&mut fsw) {
+                match r {
+                    Report::Housekeeping { sid, .. } => counts[usize::from(sid)] += 1,
+                    Report::Event(e) if e.id() == EventId::DownlinkOverflow => overflow_events += 1,
+                    _ => {}
+                }
+            }
+        }
+        for sid in 0..HK_COUNT as u8 {
+            let want = if defaults.enabled(sid) {
+                (slow_cycles as u32).div_ceil(u32::from(defaults.interval(sid)))
+            } else {
+                0
+            };
+            let got = counts[usize::from(sid)];
+            assert!(
+                got.abs_diff(want) <= 1,
+                "structure {sid}: {got} reports, {want} due"
+            );
+        }
+        assert!(counts.iter().filter(|&&n| n > 0).count() >= 2, "{counts:?}");
+        assert_eq!(overflow_events, 0, "a drained link overflowed");
+        assert_eq!(fsw.downlink_dropped(), 0);
+        // Four seconds undrained.
+        for k in slow_cycles * 100..slow_cycles * 100 + 4000 {
+            clock.set(fsw.next_release_time());
+            fsw.tick(&clock, &sensors(k)).unwrap();
+        }
+        let dropped = fsw.downlink_dropped();
+        let told: std::vec::Vec<u32> = reports(&mut fsw)
+            .iter()
+            .filter_map(|r| match r {
+                Report::Event(e) => match e.args {
+                    EventArgs::DownlinkOverflow { dropped } => Some(dropped),
+                    _ => None,
+                },
+                _ => None,
+            })
+            .collect();
+        assert!(!told.is_empty() && dropped > 0, "{told:?} of {dropped}");
+        assert!(
+            told.iter().all(|&n| n > 0 && n <= dropped),
+            "{told:?} of {dropped}"
+        );
+    }
+
     /// The same for arm 1: joint 2's motor dead disables arm 1 alone.
     #[test]
     fn a_dead_motor_on_arm_1_disables_arm_1() {
