@@ -1236,13 +1236,7 @@ mod tests {
     fn gas_is_the_valves_open_time_and_the_downlink_counts_what_waits() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
-        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
-        let keep = encode(
-            2,
-            &Command::SetMode {
-                mode: Mode::StationKeep,
-            },
-        );
+        let (idle, keep) = idle_and_keep();
         // The valve model's own tests hold its delays; here a second one is fed the frames.
         let mut model = ValveModel::new(*fsw.valves.timing());
         let (mut open_ms, mut flow_ms, mut checked) = (0u32, 0u32, 0u32);
@@ -1405,13 +1399,7 @@ mod tests {
     fn a_low_tank_refuses_station_keeping_at_once() {
         let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
         let mut clock = LockstepClock::new(Instant::EPOCH);
-        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
-        let keep = encode(
-            2,
-            &Command::SetMode {
-                mode: Mode::StationKeep,
-            },
-        );
+        let (idle, keep) = idle_and_keep();
         for k in 0..320 {
             match k {
                 150 => fsw.uplink(&idle),
@@ -1497,16 +1485,34 @@ mod tests {
         );
     }
 
-    /// The same for arm 1: joint 2's motor dead disables arm 1 alone.
-    #[test]
-    fn a_dead_motor_on_arm_1_disables_arm_1() {
+    /// The two commands that take the flight software from Safe to station keeping.
+    fn idle_and_keep() -> (TcBytes, TcBytes) {
+        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
+        let keep = encode(
+            2,
+            &Command::SetMode {
+                mode: Mode::StationKeep,
+            },
+        );
+        (idle, keep)
+    }
+
+    /// Flight software whose controller's motor fit shows `joint`'s torque not acting (0.9 of
+    /// its command lost), from the epoch.
+    fn with_dead_motor(joint: usize) -> (FlightSoftware<FixedController>, LockstepClock) {
         let mut sick = healthy();
-        sick.status.motor_fit[2] = MotorFit {
+        sick.status.motor_fit[joint] = MotorFit {
             lost: 0.9,
             drive: 0.2,
         };
-        let mut fsw = FlightSoftware::new(config(), sick).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let fsw = FlightSoftware::new(config(), sick).unwrap();
+        (fsw, LockstepClock::new(Instant::EPOCH))
+    }
+
+    /// The same for arm 1: joint 2's motor dead disables arm 1 alone.
+    #[test]
+    fn a_dead_motor_on_arm_1_disables_arm_1() {
+        let (mut fsw, mut clock) = with_dead_motor(2);
         let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
         let frames = run(&mut fsw, &mut clock, 0, 250, &[(150, idle)]);
         assert_eq!(fsw.disabled_arms(), 0b10);
@@ -1521,20 +1527,8 @@ mod tests {
     /// clear of the faults does not power the arm again.
     #[test]
     fn a_dead_motor_disables_its_arm_and_the_other_goes_on() {
-        let mut sick = healthy();
-        sick.status.motor_fit[1] = MotorFit {
-            lost: 0.9,
-            drive: 0.2,
-        };
-        let mut fsw = FlightSoftware::new(config(), sick).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
-        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
-        let keep = encode(
-            2,
-            &Command::SetMode {
-                mode: Mode::StationKeep,
-            },
-        );
+        let (mut fsw, mut clock) = with_dead_motor(1);
+        let (idle, keep) = idle_and_keep();
         // Idle at tick 150 (slow cycle 200), station keeping at 250 (slow cycle 300).
         let frames = run(&mut fsw, &mut clock, 0, 250, &[(150, idle)]);
         assert_eq!(fsw.mode(), Mode::Idle);
