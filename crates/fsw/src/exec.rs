@@ -600,10 +600,11 @@ impl<C: Controller> FlightSoftware<C> {
         if stale {
             self.frame.motor_dac = [0; JOINT_COUNT];
         }
-        let valves = if self.mode().thrusters_enabled() && slot < SLOTS as u64 && !stale {
-            self.schedule.slot(slot as usize)
-        } else {
-            0
+        // A slot past the cycle's last reads shut (`slot` is bounded; the conversion keeps a
+        // 32-bit target from wrapping a late tick into the cycle).
+        let valves = match usize::try_from(slot) {
+            Ok(s) if self.mode().thrusters_enabled() && !stale => self.schedule.slot(s),
+            _ => 0,
         };
         let flowing = self.valves.step(valves);
         self.valve_slots += u64::from(flowing.count_ones());
@@ -1565,6 +1566,173 @@ mod tests {
         assert_eq!(fsw.disabled_arms(), 0b01);
     }
 
+    /// The events of `id` among `r`, in order.
+    fn events_of(r: &[Report], id: EventId) -> std::vec::Vec<crate::events::Event> {
+        r.iter()
+            .filter_map(|r| match r {
+                Report::Event(e) if e.id() == id => Some(*e),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Releases lost at once are counted once: the slow sample after them sees four new slips and the next ones none, so the cycle-slip monitor (three samples in a row)
+    /// never trips and the mode stays; the slips telemetry keeps the total.
+    #[test]
+    fn a_burst_of_slips_is_counted_once() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (idle, keep) = idle_and_keep();
+        run(&mut fsw, &mut clock, 0, 400, &[(150, idle), (250, keep)]);
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        reports(&mut fsw);
+        // Ticks 400 to 404 are never polled, and with them four releases: the fast group's at
+        // 400 and 404, the medium group's at 401 and the slow group's at 402.
+        clock.set(Instant::from_nanos(405_000_000));
+        fsw.tick(&clock, &sensors(405)).unwrap();
+        run(&mut fsw, &mut clock, 406, 1000, &[]);
+        let r = reports(&mut fsw);
+        let slips = events_of(&r, EventId::CycleSlip);
+        // The first is evented; the event's rate limit holds back the rest of the burst.
+        assert_eq!(slips.len(), 1, "{slips:?}");
+        assert!(
+            matches!(slips[0].args, EventArgs::CycleSlip { group: 0, lost: 2 }),
+            "{:?}",
+            slips[0].args
+        );
+        assert_eq!(events_of(&r, EventId::SlipsPersistent), []);
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        assert_eq!(fsw.telemetry().get(Point::Slips), 4.0);
+    }
+
+    /// A plunger the ground drove out that reaches full stroke without seating is a miss: one
+    /// event naming that gripper, its drive off from the same cycle.
+    #[test]
+    fn a_gripper_that_finds_no_cup_is_evented_once_by_its_index() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
+        let out = encode(
+            2,
+            &Command::Gripper {
+                index: 1,
+                extend: true,
+            },
+        );
+        let frames = run(&mut fsw, &mut clock, 0, 350, &[(150, idle), (250, out)]);
+        assert_eq!(frames.last().unwrap().gripper_extend, 0b10);
+        reports(&mut fsw);
+        for k in 350..450 {
+            let mut s = sensors(k);
+            s.grippers[0].retracted = true;
+            // Full stroke from tick 372, a fast release.
+            s.grippers[1].extended = k >= 372;
+            clock.set(fsw.next_release_time());
+            let f = fsw.tick(&clock, &s).unwrap();
+            assert_eq!(f.gripper_extend, if k < 372 { 0b10 } else { 0 }, "tick {k}");
+        }
+        let missed = events_of(&reports(&mut fsw), EventId::GripperMiss);
+        assert_eq!(missed.len(), 1, "{missed:?}");
+        assert_eq!(missed[0].args, EventArgs::GripperMiss { gripper: 1 });
+        assert_eq!(missed[0].time, Instant::from_nanos(372_000_000));
+    }
+
+    /// The target is tracked only while vision is fresh: with the estimator still saying it
+    /// tracks, a camera silent for longer than the vision timeout (0.5 s) refuses Capture, and
+    /// the same request with fresh packets is taken.
+    #[test]
+    fn capture_needs_a_fresh_vision_packet_as_well_as_a_track() {
+        let capture = |seq| {
+            encode(
+                seq,
+                &Command::SetMode {
+                    mode: Mode::Capture,
+                },
+            )
+        };
+        for silent in [false, true] {
+            let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+            let mut clock = LockstepClock::new(Instant::EPOCH);
+            let (idle, keep) = idle_and_keep();
+            run(&mut fsw, &mut clock, 0, 400, &[(150, idle), (250, keep)]);
+            assert_eq!(fsw.mode(), Mode::StationKeep);
+            reports(&mut fsw);
+            for k in 400..1100 {
+                let mut s = sensors(k);
+                if silent {
+                    // The last packet came at tick 400.
+                    s.vision.seq = sensors(400).vision.seq;
+                }
+                if k == 1000 {
+                    fsw.uplink(&capture(3));
+                }
+                clock.set(fsw.next_release_time());
+                fsw.tick(&clock, &s).unwrap();
+            }
+            let refused = failures(&reports(&mut fsw));
+            if silent {
+                assert_eq!(fsw.mode(), Mode::StationKeep);
+                assert_eq!(
+                    refused,
+                    [(
+                        Stage::Completed,
+                        Reject::Mode(crate::modes::ModeReject::TargetNotTracked)
+                    )]
+                );
+            } else {
+                assert_eq!(fsw.mode(), Mode::Capture);
+                assert_eq!(refused, []);
+            }
+        }
+    }
+
+    /// A jet derated to half is counted at half from the next fast cycle, and the allocation
+    /// makes up for it: against valves whose jet really gives half (a model of its own, fed the
+    /// frames), the mean wrench misses the demand before the derating and meets it after.
+    #[test]
+    fn a_derated_jet_is_made_up_for_by_the_allocation() {
+        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (idle, keep) = idle_and_keep();
+        run(&mut fsw, &mut clock, 0, 400, &[(150, idle), (250, keep)]);
+        assert_eq!(fsw.mode(), Mode::StationKeep);
+        let mut valves = ValveModel::new(valve_timing(&Params::new()));
+        // Each jet's open ticks over 4 s (the minimum on-time makes a pattern that repeats
+        // only over seconds) and the mean wrench of `truth` over them.
+        let mut fly = |fsw: &mut FlightSoftware<FixedController>, from, truth: &PatternTable| {
+            let mut open = [0u32; 8];
+            let mut sum = Wrench::ZERO;
+            for k in from..from + 4000 {
+                clock.set(fsw.next_release_time());
+                let f = fsw.tick(&clock, &sensors(k)).unwrap();
+                for (j, n) in open.iter_mut().enumerate() {
+                    *n += u32::from(f.valves >> j & 1);
+                }
+                sum += truth.wrench(valves.step(f.valves)) * (1.0 / 4000.0);
+            }
+            (open, sum)
+        };
+        let w = weights(&Params::new());
+        let (open, _) = fly(&mut fsw, 400, &PatternTable::new(&config().geometry, w));
+        let jet = (0..8).max_by_key(|&j| open[j]).unwrap();
+        assert!(open[jet] > 400 && open[jet] < 2000, "{open:?}");
+        let weak = PatternTable::new(&config().geometry.derated(jet, 0.5).unwrap(), w);
+        let demand = healthy().wrench;
+        let off = |w: Wrench| {
+            let e = w - demand;
+            e.fx.hypot(e.fy)
+        };
+        let (_, before) = fly(&mut fsw, 4400, &weak);
+        assert!(
+            off(before) > 0.04,
+            "jet {jet} weak, not derated: {before:?}"
+        );
+        fsw.derate(jet, 0.5);
+        let (_, after) = fly(&mut fsw, 8400, &weak);
+        assert!(off(after) < 0.01, "jet {jet} weak and derated: {after:?}");
+        assert!((after.tz - demand.tz).abs() < 0.003, "{after:?}");
+    }
+
     /// Sensor frames that stop coming: the actuators off from the first tick the frame is older
     /// than the link timeout (20 ms), link loss evented and Safe at the next FDIR sample,
     /// latched; with the frames back, the ground clears the fault and the mode can be left.
@@ -1587,10 +1755,10 @@ mod tests {
         for k in 400..600 {
             clock.set(fsw.next_release_time());
             let f = fsw.tick(&clock, &last).unwrap();
-            if k <= 415 {
+            // Tick 419's frame is exactly the timeout old, still fresh; tick 420's is past it.
+            if k <= 419 {
                 assert_eq!(f.motor_dac, [500, -200, 2000, 0], "tick {k}: still fresh");
-            }
-            if k >= 425 {
+            } else {
                 assert_eq!((f.valves, f.motor_dac), (0, [0; 4]), "tick {k}: stale");
             }
             // The FDIR sample at tick 502 sees a frame 103 ms old.
