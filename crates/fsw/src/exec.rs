@@ -1178,8 +1178,7 @@ mod tests {
     /// event queued, each of which came down.
     #[test]
     fn the_housekeeping_and_event_accessors_read_the_live_state() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let off = encode(1, &Command::HkDisable { structure: 1 });
         let slower = encode(
             2,
@@ -1235,8 +1234,7 @@ mod tests {
     /// tick); the downlink's accessors count what waits and what was dropped.
     #[test]
     fn gas_is_the_valves_open_time_and_the_downlink_counts_what_waits() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let (idle, keep) = idle_and_keep();
         // The valve model's own tests hold its delays; here a second one is fed the frames.
         let mut model = ValveModel::new(*fsw.valves.timing());
@@ -1398,8 +1396,7 @@ mod tests {
     /// the gas-low monitor has judged it.
     #[test]
     fn a_low_tank_refuses_station_keeping_at_once() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let (idle, keep) = idle_and_keep();
         for k in 0..320 {
             match k {
@@ -1431,8 +1428,7 @@ mod tests {
     /// count dropped.
     #[test]
     fn housekeeping_comes_down_per_interval_and_an_overflow_is_told() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let defaults = Housekeeping::new();
         let mut counts = [0u32; HK_COUNT];
         let mut overflow_events = 0;
@@ -1484,6 +1480,12 @@ mod tests {
             told.iter().all(|&n| n > 0 && n <= dropped),
             "{told:?} of {dropped}"
         );
+    }
+
+    /// Healthy flight software at the epoch and its clock.
+    fn fresh() -> (FlightSoftware<FixedController>, LockstepClock) {
+        let fsw = FlightSoftware::new(config(), healthy()).unwrap();
+        (fsw, LockstepClock::new(Instant::EPOCH))
     }
 
     /// The two commands that take the flight software from Safe to station keeping.
@@ -1580,8 +1582,7 @@ mod tests {
     /// never trips and the mode stays; the slips telemetry keeps the total.
     #[test]
     fn a_burst_of_slips_is_counted_once() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let (idle, keep) = idle_and_keep();
         run(&mut fsw, &mut clock, 0, 400, &[(150, idle), (250, keep)]);
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -1609,8 +1610,7 @@ mod tests {
     /// event naming that gripper, its drive off from the same cycle.
     #[test]
     fn a_gripper_that_finds_no_cup_is_evented_once_by_its_index() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let idle = encode(1, &Command::SetMode { mode: Mode::Idle });
         let out = encode(
             2,
@@ -1651,8 +1651,7 @@ mod tests {
             )
         };
         for silent in [false, true] {
-            let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-            let mut clock = LockstepClock::new(Instant::EPOCH);
+            let (mut fsw, mut clock) = fresh();
             let (idle, keep) = idle_and_keep();
             run(&mut fsw, &mut clock, 0, 400, &[(150, idle), (250, keep)]);
             assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -1691,8 +1690,7 @@ mod tests {
     /// frames), the mean wrench misses the demand before the derating and meets it after.
     #[test]
     fn a_derated_jet_is_made_up_for_by_the_allocation() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let (idle, keep) = idle_and_keep();
         run(&mut fsw, &mut clock, 0, 400, &[(150, idle), (250, keep)]);
         assert_eq!(fsw.mode(), Mode::StationKeep);
@@ -1738,8 +1736,7 @@ mod tests {
     /// latched; with the frames back, the ground clears the fault and the mode can be left.
     #[test]
     fn a_lost_link_shuts_the_actuators_at_once_and_goes_safe_until_cleared() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let idle = |seq| encode(seq, &Command::SetMode { mode: Mode::Idle });
         let keep = encode(
             2,
@@ -1818,8 +1815,7 @@ mod tests {
 
     #[test]
     fn safe_until_commanded_then_thrusts_and_limits_torque() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let frames = run(&mut fsw, &mut clock, 0, 100, &[]);
         assert_eq!(fsw.mode(), Mode::Safe);
         assert!(
@@ -1883,8 +1879,7 @@ mod tests {
 
     #[test]
     fn commands_rejected_with_reasons_and_faults_go_safe() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let mut bad_crc = encode(5, &Command::NoOp {});
         bad_crc[3] ^= 0x10;
         run(
@@ -2168,8 +2163,7 @@ mod tests {
 
     #[test]
     fn parameter_changes_rebuild_allocation() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         run(
             &mut fsw,
             &mut clock,
@@ -2240,8 +2234,7 @@ mod tests {
     /// cycle (1.002 s) and a parameter due 0.1 ms after one (executed at 1.102 s).
     #[test]
     fn equal_release_times_go_in_the_order_inserted() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let set = |seq, value| {
             encode(
                 seq,
@@ -2265,8 +2258,7 @@ mod tests {
 
     #[test]
     fn a_scheduled_command_is_released_in_the_cycle_that_reaches_its_time() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let idle = encode(11, &Command::SetMode { mode: Mode::Idle });
         let kd = encode(
             12,
@@ -2311,8 +2303,7 @@ mod tests {
     /// refused at release by the mode check, under its own request ID, and not executed.
     #[test]
     fn a_scheduled_command_that_no_longer_fits_the_mode_is_refused_at_release() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let squeeze = encode(21, &Command::SetSqueeze { force: 1.0 });
         let ins = insert(20, &[(ms(502), &squeeze)]);
         fsw.uplink(&ins);
@@ -2351,8 +2342,7 @@ mod tests {
     /// its own checks fails the insert's acceptance.
     #[test]
     fn a_refused_insert_changes_nothing() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let noops: std::vec::Vec<TcBytes> =
             (100..140).map(|s| encode(s, &Command::NoOp {})).collect();
         // Executed at the slow cycle of 2 ms: 2 ms itself is not in the future.
@@ -2422,8 +2412,7 @@ mod tests {
     /// deletes everything.
     #[test]
     fn release_disabled_enabled_deleted_and_reset() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let n: std::vec::Vec<TcBytes> = (30..34).map(|s| encode(s, &Command::NoOp {})).collect();
         let ins = insert(
             29,
@@ -2477,8 +2466,7 @@ mod tests {
     /// A resent insert is refused as a repeat: its activities are inserted and executed once.
     #[test]
     fn a_resent_insert_executes_once() {
-        let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-        let mut clock = LockstepClock::new(Instant::EPOCH);
+        let (mut fsw, mut clock) = fresh();
         let noop = encode(51, &Command::NoOp {});
         let ins = insert(50, &[(ms(502), &noop)]);
         fsw.uplink(&ins);
