@@ -5,43 +5,9 @@ use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::{BUILTIN, ScenarioFile};
 use plant::RobotSpec;
 
-/// Every numeric leaf under `v`, with its path as written (`plant.objects[0].cups[1].position[0]`).
-fn numeric_leaves(v: &toml::Value, path: String, out: &mut Vec<String>) {
-    match v {
-        toml::Value::Table(t) => {
-            for (k, v) in t {
-                let p = if path.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{path}.{k}")
-                };
-                numeric_leaves(v, p, out);
-            }
-        }
-        toml::Value::Array(a) => {
-            for (i, v) in a.iter().enumerate() {
-                numeric_leaves(v, format!("{path}[{i}]"), out);
-            }
-        }
-        toml::Value::Integer(_) | toml::Value::Float(_) => out.push(path),
-        _ => {}
-    }
-}
-
-fn set_leaf(v: &mut toml::Value, path: &str, to: toml::Value) {
-    let mut cur = v;
-    for part in path.split('.') {
-        let (key, indices) = match part.find('[') {
-            Some(i) => (&part[..i], &part[i..]),
-            None => (part, ""),
-        };
-        cur = &mut cur[key];
-        for idx in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
-            cur = &mut cur[idx.parse::<usize>().unwrap()];
-        }
-    }
-    *cur = to;
-}
+#[path = "../crates/plant/tests/toml_paths/mod.rs"]
+mod toml_paths;
+use toml_paths::{numeric_leaves, set_leaf};
 
 /// Each numeric field of each shipped scenario, set to NaN, ±1e300 or a huge whole number, is
 /// refused at load (or, for a check against the robot, when the run is built) with an error

@@ -2,6 +2,9 @@
 
 use plant::RobotSpec;
 
+mod toml_paths;
+use toml_paths::{numeric_leaves, set_leaf};
+
 fn load(text: &str) -> Result<RobotSpec, plant::SpecError> {
     RobotSpec::from_toml_str(text, "robot.toml")
 }
@@ -198,45 +201,6 @@ fn duplicate_keys_and_deep_nesting_name_the_field_and_say_why() {
     let e = load(&deep).unwrap_err();
     assert!(e.reason.contains("nests arrays or tables deeper"), "{e}");
     assert_eq!(e.field, "battery.x", "{e}");
-}
-
-/// Every numeric leaf of the shipped file, with its path as written (`arms[1].fore.mass`,
-/// `base.com[0]`).
-fn numeric_leaves(v: &toml::Value, path: String, out: &mut Vec<String>) {
-    match v {
-        toml::Value::Table(t) => {
-            for (k, v) in t {
-                let p = if path.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{path}.{k}")
-                };
-                numeric_leaves(v, p, out);
-            }
-        }
-        toml::Value::Array(a) => {
-            for (i, v) in a.iter().enumerate() {
-                numeric_leaves(v, format!("{path}[{i}]"), out);
-            }
-        }
-        toml::Value::Integer(_) | toml::Value::Float(_) => out.push(path),
-        _ => {}
-    }
-}
-
-fn set_leaf(v: &mut toml::Value, path: &str, to: toml::Value) {
-    let mut cur = v;
-    for part in path.split('.') {
-        let (key, indices) = match part.find('[') {
-            Some(i) => (&part[..i], &part[i..]),
-            None => (part, ""),
-        };
-        cur = &mut cur[key];
-        for idx in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
-            cur = &mut cur[idx.parse::<usize>().unwrap()];
-        }
-    }
-    *cur = to;
 }
 
 /// Each numeric field of the shipped robot file, set to NaN, ±1e300 or a huge whole number, is
