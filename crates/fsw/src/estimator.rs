@@ -513,7 +513,9 @@ impl Estimator {
         for j in 0..JOINT_COUNT {
             let tau = input.torque[j];
             let rho = tau - implied[3 + j];
-            if !rho.is_finite() || !tau.is_finite() {
+            // A non-finite torque or model leaves the sums as they were (a non-finite τ makes
+            // ρ non-finite).
+            if !rho.is_finite() {
                 continue;
             }
             let (rt, tt) = &mut self.motor_sums[j];
@@ -1160,6 +1162,8 @@ mod tests {
         let (mut samples, mut judged) = (0u32, 0u32);
         let mut crossed = None;
         let mut first_driven = None;
+        // The torques sent in the last window's cycles, joint by joint.
+        let mut last_window = std::collections::VecDeque::new();
         for k in 0..6000u32 {
             let t = f64::from(k) * 1e-3;
             let now = Instant::EPOCH + Duration::from_micros(u64::from(k) * 1000);
@@ -1196,6 +1200,10 @@ mod tests {
                     torque: sent,
                 };
                 est.step(&input, &tracks);
+                last_window.push_back(sent);
+                if last_window.len() > (MOTOR_WINDOW / 0.004) as usize {
+                    last_window.pop_front();
+                }
                 let fit = est.estimate().motor_fit;
                 if first_driven.is_none() && fit.iter().any(|f| f.drive > 0.0) {
                     first_driven = Some(t);
@@ -1252,6 +1260,18 @@ mod tests {
         assert!(before_worst < 0.2, "joint 2's share before {before_worst}");
         assert!(judged > samples * 9 / 10, "judged {judged} of {samples}");
         assert!((fit[2].lost - 1.0).abs() < 0.05, "{:?}", fit[2]);
+        // The drive is the RMS torque sent over the window: the fading sums weigh the last
+        // 0.5 s as a boxcar over it would, for a command that changes over seconds. Measured:
+        // 0.93 to 1.04 of the boxcar's RMS.
+        for j in 0..JOINT_COUNT {
+            let n = last_window.len() as f64;
+            let rms = libm::sqrt(last_window.iter().map(|t| t[j] * t[j]).sum::<f64>() / n);
+            assert!(
+                (fit[j].drive / rms - 1.0).abs() < 0.1,
+                "joint {j}: drive {} against an RMS of {rms} N·m",
+                fit[j].drive
+            );
+        }
         // A cycle with no time since the last tells nothing of the motors: the fit starts over.
         let now = Instant::EPOCH + Duration::from_secs(6);
         let mut frame = truth.frame(now);
