@@ -927,6 +927,18 @@ mod tests {
         latency: f64,
         noise: f64,
     ) -> (f64, Estimator, Truth) {
+        fly_at(seconds, actual, told, latency, noise, 30.0)
+    }
+
+    /// As [`fly_told`], with images at `rate` Hz.
+    fn fly_at(
+        seconds: f64,
+        actual: Wrench,
+        told: Wrench,
+        latency: f64,
+        noise: f64,
+        rate: f64,
+    ) -> (f64, Estimator, Truth) {
         let mut truth = Truth::new();
         let mut est = estimator();
         let mut s = 0x9e37_79b9_7f4a_7c15u64;
@@ -961,7 +973,7 @@ mod tests {
                         objects: [None; 2],
                     },
                 ));
-                next_image += 1.0 / 30.0;
+                next_image += 1.0 / rate;
             }
             while pending.front().is_some_and(|(due, _)| *due <= t + 1e-9) {
                 if let Some((_, mut p)) = pending.pop_front() {
@@ -1047,6 +1059,93 @@ mod tests {
         assert!((1.7..2.4).contains(&h), "heading {h}");
         let (_, est, _) = fly(20.0, thrust, 0.033, 0.001);
         assert_eq!(est.vision_noise(), [1.0, 1.0]);
+    }
+
+    /// The innovations' mean square is averaged over time, not over packets: a camera twice
+    /// as noisy as the design, seen at 10 Hz or at 30 Hz, is found as far in the same 5 s (one
+    /// averaging time; a mean square 1 − 1/e of the way would give √(1 + 3·0.63) = 1.70).
+    /// Measured: 1.55 at 10 Hz, 1.64 at 30 Hz; counting every packet as a 30 Hz one leaves
+    /// the 10 Hz monitor at 1.32.
+    #[test]
+    fn the_camera_noise_is_averaged_over_time_at_any_frame_rate() {
+        let thrust = Wrench::new(0.4, -0.2, 0.02);
+        let a = 2.0 * DESIGN_POSITION_NOISE * libm::sqrt(3.0);
+        let found = |rate| {
+            let (_, est, _) = fly_at(crate::noise::NOISE_TIME, thrust, thrust, 0.033, a, rate);
+            est.vision_noise()[0]
+        };
+        let (slow, fast) = (found(10.0), found(30.0));
+        assert!((1.5..1.9).contains(&fast), "30 Hz: {fast}");
+        assert!((slow - fast).abs() < 0.12, "10 Hz: {slow}, 30 Hz: {fast}");
+    }
+
+    /// Motors sent nothing show nothing lost and no drive: an empty window is no evidence.
+    #[test]
+    fn motors_sent_nothing_show_nothing() {
+        let (_, est, _) = fly(2.0, Wrench::new(0.4, -0.2, 0.02), 0.0, 0.0);
+        assert!(est.estimate().initialized);
+        assert_eq!(est.estimate().motor_fit, [MotorFit::default(); JOINT_COUNT]);
+    }
+
+    /// An arm FDIR disables is limp in the estimate from then on; an index past the arms
+    /// changes nothing.
+    #[test]
+    fn a_disabled_arm_is_limp_in_the_estimate() {
+        let mut est = estimator();
+        est.disable_arm(2);
+        assert_eq!(est.estimate().limp, [false, false]);
+        est.disable_arm(1);
+        assert_eq!(est.estimate().limp, [false, true]);
+        est.disable_arm(0);
+        assert_eq!(est.estimate().limp, [true, true]);
+    }
+
+    /// A rate channel biased by two counts against a still joint: the RVDT residual is a leaky
+    /// sum that settles at the bias times its window (3 s), far below FDIR's stuck limit, and
+    /// does not grow on however long it runs.
+    #[test]
+    fn a_rate_bias_settles_in_the_rvdt_residual_at_the_window_s_worth() {
+        let mut truth = Truth::new();
+        truth.u = V::zeros();
+        let mut est = estimator();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let bias = 2.0 * CAL.rate_rad_s_per_count;
+        for k in 0..10_000u64 {
+            let now = Instant::EPOCH + Duration::from_micros(k * 4000);
+            let mut frame = truth.frame(now);
+            frame.joint_rate_adc[1] = frame.joint_rate_adc[1].saturating_add(2);
+            let input = EstimatorInput {
+                now,
+                dt: 0.004,
+                sensors: &frame,
+                calibration: &CAL,
+                new_vision: false,
+                thrust: Wrench::ZERO,
+                torque: [0.0; JOINT_COUNT],
+            };
+            est.step(&input, &tracks);
+        }
+        // 40 s, thirteen windows: settled to within e^-13.
+        let r = est.estimate().rvdt_residual;
+        let want = -bias * RVDT_WINDOW;
+        assert!((r[1] / want - 1.0).abs() < 1e-3, "{} against {want}", r[1]);
+        assert_eq!([r[0], r[2], r[3]], [0.0; 3]);
+    }
+
+    /// Distrusting an RVDT moves its angle back by the residual once: a second call (FDIR
+    /// judging it again) and a joint index past the last change nothing.
+    #[test]
+    fn an_rvdt_is_distrusted_once() {
+        let mut est = estimator();
+        est.est.rvdt_residual[2] = 0.01;
+        let q = est.estimate().q;
+        est.distrust_rvdt(JOINT_COUNT);
+        assert_eq!(est.estimate().q, q);
+        assert_eq!(est.estimate().angle_from_rate, [false; JOINT_COUNT]);
+        est.distrust_rvdt(2);
+        est.distrust_rvdt(2);
+        assert_eq!(est.estimate().q[2], q[2] - 0.01);
+        assert_eq!(est.estimate().angle_from_rate, [false, false, true, false]);
     }
 
     #[test]
