@@ -1666,6 +1666,59 @@ mod tests {
         );
     }
 
+    /// A sighting after a dropout longer than the averaging time (1.5 s against 1 s) is the
+    /// whole of the unmodelled figure: the momentum its correction adds, over its own 1.5 s.
+    #[test]
+    fn a_sighting_after_a_long_dropout_replaces_the_unmodelled_figure() {
+        let mut est = estimator();
+        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let mut frame = Truth::new().frame(Instant::EPOCH);
+        let mut before = [0.0; 3];
+        for (ms, p) in [(0, [0.0; 3]), (1500, [0.001, -0.002, 0.003])] {
+            let at = Instant::EPOCH + Duration::from_millis(ms);
+            frame.stamp = at;
+            frame.vision = VisionPacket {
+                seq: 1 + ms as u32,
+                stamp: at,
+                base: Some(Pose2 {
+                    x: p[0],
+                    y: p[1],
+                    theta: p[2],
+                }),
+                objects: [None; 2],
+            };
+            est.step(&sighted(&frame), &tracks);
+            if ms == 0 {
+                before = est.estimate().momentum;
+            }
+        }
+        let e = est.estimate();
+        let dm: [f64; 3] = core::array::from_fn(|i| e.momentum[i] - before[i]);
+        assert!(dm.iter().all(|d| d.abs() > 1e-6), "{dm:?}");
+        for i in 0..2 {
+            let want = dm[i] / (e.total_mass * 1.5);
+            assert!((e.unmodelled[i] - want).abs() < 1e-9 * want.abs(), "{i}");
+        }
+        let want = dm[2] / 1.5;
+        assert!((e.unmodelled_torque - want).abs() < 1e-9 * want.abs());
+    }
+
+    /// A torque nobody commanded (0.05 N·m more than the estimator is told) shows as the
+    /// unmodelled torque, the rate of the angular momentum the corrections add; told the
+    /// truth, it shows nothing like it.
+    #[test]
+    fn an_unmodelled_torque_shows_as_unmodelled_torque() {
+        let told = Wrench::new(0.4, -0.2, 0.02);
+        let actual = Wrench::new(0.4, -0.2, 0.07);
+        let (_, est, _) = fly_told(8.0, actual, told, 0.033, 0.0);
+        // Measured: 0.0499 N·m, and −7e-5 told the truth.
+        let t = est.estimate().unmodelled_torque;
+        assert!((t - 0.05).abs() < 0.1 * 0.05, "{t}");
+        let (_, est, _) = fly(8.0, actual, 0.033, 0.0);
+        let t = est.estimate().unmodelled_torque;
+        assert!(t.abs() < 0.01 * 0.05, "{t}");
+    }
+
     /// Both grippers seating at once close the chain with the object laid along the tips: the
     /// line from the first tip (its pinned cup) to the cut cup is parallel to the line between
     /// the tips, and the object turns at the rate that line turns, (d × ḋ) / |d|².
