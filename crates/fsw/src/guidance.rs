@@ -716,9 +716,10 @@ impl Guidance {
         est: &Estimate,
         tracks: &Tracks,
     ) {
-        if let (Some(arrival), Some(target)) =
-            (plan.arrival, self.intercept_target(plan, now, est, tracks))
+        // The intercept is worked out only when a re-plan is due.
+        if let Some(arrival) = plan.arrival
             && let Some(h) = horizon(now, arrival, BASE_LAST_CALL, BASE_FOLLOW)
+            && let Some(target) = self.intercept_target(plan, now, est, tracks)
         {
             self.fly_base(now, est, target, h);
         }
