@@ -698,7 +698,7 @@ impl Estimator {
         let object = self.cfg.object;
         let before = self.est.robot.configuration();
         let robot = &mut self.est.robot;
-        let changed = match (before, object) {
+        match (before, object) {
             (Configuration::TwoArmHolding { first }, Some(_)) if count < 2 => {
                 // The arm in the tree keeps the object if it still holds; else let go of it
                 // all (the other arm takes it next cycle, on its own pin).
@@ -706,20 +706,21 @@ impl Estimator {
                 if !engaged[first] {
                     let _ = robot.release();
                 }
-                true
             }
             (Configuration::OneArmHolding { arm }, _) if !engaged[arm] => {
                 let _ = robot.release();
-                true
             }
             (Configuration::OneArmHolding { arm }, Some(o)) if o.cups >= 2 && engaged[1 - arm] => {
-                robot.close_chain().is_ok()
+                let _ = robot.close_chain();
             }
             (Configuration::FreeFlying, Some(o)) if self.est.initialized && count > 0 => {
                 if o.cups >= 2 && count == 2 {
                     let cup0 = nearer_cup(&self.est, &o, tracks, 0);
                     let robot = &mut self.est.robot;
-                    robot.grasp(0, cup0, &o.params).is_ok() && robot.close_chain().is_ok()
+                    // A chain that will not close leaves arm 0 holding: reported as such.
+                    if robot.grasp(0, cup0, &o.params).is_ok() {
+                        let _ = robot.close_chain();
+                    }
                 } else {
                     let arm = usize::from(!engaged[0]);
                     let cup = if o.cups >= 2 {
@@ -727,11 +728,11 @@ impl Estimator {
                     } else {
                         0
                     };
-                    self.est.robot.grasp(arm, cup, &o.params).is_ok()
+                    let _ = self.est.robot.grasp(arm, cup, &o.params);
                 }
             }
-            _ => false,
-        };
+            _ => {}
+        }
         let after = self.est.robot.configuration();
         match after {
             Configuration::TwoArmHolding { .. } => self.object_from_tips(),
@@ -741,7 +742,7 @@ impl Estimator {
         if after != before || !matches!(after, Configuration::FreeFlying) {
             self.est.refresh();
         }
-        if !changed || after == before {
+        if after == before {
             return None;
         }
         // The momenta now count what is held, moving with what holds it.
@@ -1420,6 +1421,17 @@ mod tests {
         f
     }
 
+    /// What the controller reads after cycle `k` is the kinematics of the model as it now is.
+    fn kinematics_are_fresh(e: &Estimator, k: u64) {
+        let est = e.estimate();
+        let (q, u) = est.state();
+        let fresh = Kinematics::new(&est.robot.model, &q, &u);
+        let n = est.robot.model.n_bodies();
+        assert_eq!(est.kin.n_bodies(), n, "cycle {k}");
+        assert_eq!(est.kin.com[..n], fresh.com[..n], "cycle {k}");
+        assert_eq!(est.kin.omega[..n], fresh.omega[..n], "cycle {k}");
+    }
+
     /// The model follows the seat switches through every configuration, a two-cup object held
     /// by one gripper included, and the momenta are recounted at each change.
     #[test]
@@ -1442,7 +1454,9 @@ mod tests {
                 thrust: Wrench::ZERO,
                 torque: [0.0; JOINT_COUNT],
             };
-            (e.step(&input, &tracks), e.estimate().robot.configuration())
+            let change = e.step(&input, &tracks);
+            kinematics_are_fresh(e, k);
+            (change, e.estimate().robot.configuration())
         };
         use Configuration::*;
         assert_eq!(step(&mut est, [false, false], 0), (None, FreeFlying));
@@ -1467,6 +1481,10 @@ mod tests {
                 Some(GraspChange::Took(TwoArmHolding { first: 1 })),
                 TwoArmHolding { first: 1 }
             )
+        );
+        assert_eq!(
+            step(&mut est, [true, true], 4),
+            (None, TwoArmHolding { first: 1 })
         );
         // Gripper 0 lets go: arm 1 still holds.
         assert_eq!(
@@ -1502,6 +1520,74 @@ mod tests {
                 TwoArmHolding { first: 0 }
             )
         );
+    }
+
+    /// One gripper seating on a two-cup object takes the cup the track puts on its tip, and
+    /// while one arm holds, the object's angle on the pin is the track's heading less the
+    /// forearm's, cycle by cycle, in the kinematics the controller reads too.
+    #[test]
+    fn one_arm_takes_the_cup_on_its_tip_and_follows_the_track() {
+        let mut est = Estimator::new(EstimatorConfig {
+            model: ArlParams::representative(),
+            gains: VisionGains::DEFAULT,
+            object: Some(puck()),
+        })
+        .unwrap();
+        let object = puck();
+        let step = |e: &mut Estimator, engaged: [bool; 2], k: u64, tracks: &Tracks| {
+            let frame = switches(engaged);
+            let input = EstimatorInput {
+                now: Instant::EPOCH + Duration::from_millis(4 * k),
+                dt: 0.004,
+                sensors: &frame,
+                calibration: &CAL,
+                new_vision: k == 0,
+                thrust: Wrench::ZERO,
+                torque: [0.0; JOINT_COUNT],
+            };
+            let change = e.step(&input, tracks);
+            kinematics_are_fresh(e, k);
+            change
+        };
+        step(&mut est, [false, false], 0, &[None; 2]);
+        // Cup 1 on arm 1's tip, the object turned by `theta`.
+        let tip = est.estimate().tip(1);
+        let track = |theta: f64| {
+            let c = rotate_by(theta, &object.params.cups[1]);
+            crate::tracker::Track {
+                id: 0,
+                pose: Pose2 {
+                    x: tip.x - c.x,
+                    y: tip.y - c.y,
+                    theta,
+                },
+                velocity: [0.0, 0.0, 0.2],
+                seen: Instant::EPOCH,
+            }
+        };
+        let change = step(&mut est, [false, true], 1, &[Some(track(0.3)), None]);
+        assert_eq!(
+            change,
+            Some(GraspChange::Took(Configuration::OneArmHolding { arm: 1 }))
+        );
+        assert_eq!(est.estimate().robot.first_grasp(), Some((1, 1)));
+        for (k, theta) in [(1, 0.3), (2, 0.5), (3, -0.4)] {
+            if k > 1 {
+                assert_eq!(
+                    step(&mut est, [false, true], k, &[Some(track(theta)), None]),
+                    None
+                );
+            }
+            let e = est.estimate();
+            let forearm = e.robot.links[1][1];
+            let want = wrap_angle(theta - e.kin.angle[forearm]);
+            assert!(
+                (e.object_q - want).abs() < 1e-12,
+                "{k}: {} vs {want}",
+                e.object_q
+            );
+            assert!((e.object_u - (0.2 - e.kin.omega[forearm])).abs() < 1e-12);
+        }
     }
 
     /// The recount keeps the base velocity: taking the object changes the momenta, not the
