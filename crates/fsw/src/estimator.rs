@@ -1810,49 +1810,73 @@ mod tests {
     /// the tips, and the object turns at the rate that line turns, (d × ḋ) / |d|².
     #[test]
     fn a_chain_closed_by_both_tips_lies_along_them() {
-        let mut est = Estimator::new(EstimatorConfig {
-            model: ArlParams::representative(),
-            gains: VisionGains::DEFAULT,
-            object: Some(puck()),
-        })
-        .unwrap();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
-        for (k, engaged) in [(0, [false, false]), (1, [true, true])] {
-            let frame = switches(engaged);
-            let input = EstimatorInput {
-                now: Instant::EPOCH + Duration::from_millis(4 * k),
-                dt: 0.004,
-                sensors: &frame,
-                calibration: &CAL,
-                new_vision: k == 0,
-                thrust: Wrench::ZERO,
-                torque: [0.0; JOINT_COUNT],
-            };
-            est.step(&input, &tracks);
+        // Untracked, arm 0 takes cup 0; with a track putting cup 1 on tip 0, cup 1.
+        for first_cup in [0, 1] {
+            let mut est = Estimator::new(EstimatorConfig {
+                model: ArlParams::representative(),
+                gains: VisionGains::DEFAULT,
+                object: Some(puck()),
+            })
+            .unwrap();
+            let mut tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+            for (k, engaged) in [(0, [false, false]), (1, [true, true])] {
+                if k == 1 && first_cup == 1 {
+                    let tip = est.estimate().tip(0);
+                    let c = puck().params.cups[1];
+                    tracks[0] = Some(crate::tracker::Track {
+                        id: 0,
+                        pose: Pose2 {
+                            x: tip.x - c.x,
+                            y: tip.y - c.y,
+                            theta: 0.0,
+                        },
+                        velocity: [0.0; 3],
+                        seen: Instant::EPOCH,
+                    });
+                }
+                let mut frame = switches(engaged);
+                // The base turned, so that the tips' line is along neither axis.
+                frame.vision.base = Some(Pose2 {
+                    x: 0.0,
+                    y: 0.0,
+                    theta: 0.3,
+                });
+                let input = EstimatorInput {
+                    now: Instant::EPOCH + Duration::from_millis(4 * k),
+                    dt: 0.004,
+                    sensors: &frame,
+                    calibration: &CAL,
+                    new_vision: k == 0,
+                    thrust: Wrench::ZERO,
+                    torque: [0.0; JOINT_COUNT],
+                };
+                est.step(&input, &tracks);
+            }
+            let e = est.estimate();
+            assert_eq!(
+                e.robot.configuration(),
+                Configuration::TwoArmHolding { first: 0 }
+            );
+            assert_eq!(e.robot.first_grasp(), Some((0, first_cup)));
+            let m = &e.robot.model;
+            let cut = e.robot.chain_cut().unwrap();
+            let cup = e.kin.point_position(m, cut.object_cup).unwrap();
+            let (a, b) = (e.tip(0), e.tip(1));
+            let (va, vb) = (e.tip_velocity(0), e.tip_velocity(1));
+            let (d, r) = (b - a, cup - a);
+            let cross = d.x * r.y - d.y * r.x;
+            assert!(cross.abs() < 1e-9 * d.norm() * r.norm(), "{d:?} {r:?}");
+            assert!(d.dot(&r) > 0.0);
+            let dd = vb - va;
+            let line_rate = (d.x * dd.y - d.y * dd.x) / d.norm_squared();
+            assert!(line_rate.abs() > 1e-3, "{line_rate}");
+            let (_, rate) = e.object().unwrap();
+            assert!(
+                (rate[2] - line_rate).abs() < 1e-9,
+                "{} {line_rate}",
+                rate[2]
+            );
         }
-        let e = est.estimate();
-        assert_eq!(
-            e.robot.configuration(),
-            Configuration::TwoArmHolding { first: 0 }
-        );
-        let m = &e.robot.model;
-        let cut = e.robot.chain_cut().unwrap();
-        let cup = e.kin.point_position(m, cut.object_cup).unwrap();
-        let (a, b) = (e.tip(0), e.tip(1));
-        let (va, vb) = (e.tip_velocity(0), e.tip_velocity(1));
-        let (d, r) = (b - a, cup - a);
-        let cross = d.x * r.y - d.y * r.x;
-        assert!(cross.abs() < 1e-9 * d.norm() * r.norm(), "{d:?} {r:?}");
-        assert!(d.dot(&r) > 0.0);
-        let dd = vb - va;
-        let line_rate = (d.x * dd.y - d.y * dd.x) / d.norm_squared();
-        assert!(line_rate.abs() > 1e-3, "{line_rate}");
-        let (_, rate) = e.object().unwrap();
-        assert!(
-            (rate[2] - line_rate).abs() < 1e-9,
-            "{} {line_rate}",
-            rate[2]
-        );
     }
 
     /// The nearer cup by the track: the object placed with cup 1 (then cup 0) exactly on tip
