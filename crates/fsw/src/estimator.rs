@@ -1879,33 +1879,39 @@ mod tests {
         }
     }
 
-    /// The nearer cup by the track: the object placed with cup 1 (then cup 0) exactly on tip
-    /// 0 picks that cup; untracked, cup 0.
+    /// The nearer cup by the track: the object placed with cup 1 (then cup 0) exactly on a
+    /// tip, at any heading, picks that cup for that tip; untracked, cup 0.
     #[test]
     fn the_nearer_cup_by_the_track() {
         let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
         let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
         let est = Estimate::at_state(robot, &q, &V::zeros());
         let object = puck();
-        let tip = est.tip(0);
-        let on_tip = |cup: usize| {
-            let c = object.params.cups[cup];
-            crate::tracker::Track {
-                id: 0,
-                pose: Pose2 {
-                    x: tip.x - c.x,
-                    y: tip.y - c.y,
-                    theta: 0.0,
-                },
-                velocity: [0.0; 3],
-                seen: Instant::EPOCH,
+        // Either tip, the object at several headings.
+        for arm in [0, 1] {
+            let tip = est.tip(arm);
+            for theta in [0.0, 1.0, 2.5, -2.0] {
+                let on_tip = |cup: usize| {
+                    let c = rotate_by(theta, &object.params.cups[cup]);
+                    crate::tracker::Track {
+                        id: 0,
+                        pose: Pose2 {
+                            x: tip.x - c.x,
+                            y: tip.y - c.y,
+                            theta,
+                        },
+                        velocity: [0.0; 3],
+                        seen: Instant::EPOCH,
+                    }
+                };
+                for cup in [0, 1] {
+                    assert_eq!(
+                        nearer_cup(&est, &object, &[Some(on_tip(cup)), None], arm),
+                        cup,
+                        "arm {arm}, heading {theta}"
+                    );
+                }
             }
-        };
-        for cup in [0, 1] {
-            assert_eq!(
-                nearer_cup(&est, &object, &[Some(on_tip(cup)), None], 0),
-                cup
-            );
         }
         assert_eq!(nearer_cup(&est, &object, &[None, None], 0), 0);
     }
