@@ -806,6 +806,18 @@ mod tests {
             };
             let b = e.encode();
             assert_eq!(Event::decode(&b), Ok(e), "{args:?}");
+            // The dictionary's length is where the arguments end: bytes past it are never
+            // read, its last one always is.
+            let n = e.id().spec().args_len();
+            let a = args.encode();
+            let mut past = a;
+            past[n..].fill(0xA5);
+            assert_eq!(EventArgs::decode(e.id(), &past), Some(args), "{args:?}");
+            if n > 0 {
+                let mut last = a;
+                last[n - 1] ^= 0x01;
+                assert_ne!(EventArgs::decode(e.id(), &last), Some(args), "{args:?}");
+            }
             assert_eq!((b[0], b[1]), (e.id() as u8, e.severity() as u8));
             let text = std::format!("{args}");
             assert!(!text.contains('{') && !text.contains('}'), "{text}");
