@@ -591,7 +591,9 @@ impl Default for PlantConfig {
     /// (J̇ u) term a velocity-level row leaves out, so removing it from the velocities makes
     /// the error larger. Against the flight software's model (tests/plant_vs_model.rs) the
     /// worst acceleration departs by 1.56 % at 16 substeps, 0.80 % at 32 with the iteration;
-    /// without it 1.02 % at 16, 0.82 % at 20, 0.69 % at 24, 0.53 % at 32.
+    /// without it 1.02 % at 16, 0.82 % at 20, 0.69 % at 24, 0.53 % at 32. Warm-starting the
+    /// joints (`warmstart_joints`) or a second Gauss–Seidel pass per substep changes none of
+    /// these figures: the error is the substep's, not the solve's.
     fn default() -> Self {
         PlantConfig {
             step_ns: 1_000_000,
