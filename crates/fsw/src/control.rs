@@ -423,6 +423,11 @@ mod tests {
             Instant::from_nanos(self.k * 4_000_000)
         }
 
+        /// The release time of the cycle just run.
+        fn last(&self) -> Instant {
+            Instant::from_nanos(self.k.saturating_sub(1) * 4_000_000)
+        }
+
         fn ctx(&self) -> FastContext<'_> {
             FastContext {
                 now: self.now(),
@@ -664,6 +669,15 @@ mod tests {
         for _ in 0..500 {
             demand = b.cycle().1;
         }
+        // The tips flown are guidance's, on their circles by now, not where the tips are.
+        let e = b.ctl.estimate();
+        let want = b.ctl.guidance.sample_tips(b.io.last(), e);
+        let flown = b.ctl.telemetry().tip_desired.unwrap();
+        for a in 0..2 {
+            let r = want[a].unwrap();
+            assert_eq!(flown[a], [r.p[0], r.p[1]]);
+            assert!((e.tip(a) - Vector2::new(r.p[0], r.p[1])).norm() > 1e-3);
+        }
         assert!(b.housekeeping().get(Point::BaseRefX) > AT.x + 0.01);
         // Along +x of the table, which is the base's x turned by −θ.
         let want = rotate_by(-AT.theta, &Vector2::new(1.0, 0.0));
@@ -763,6 +777,28 @@ mod tests {
         let (pose, _) = b.ctl.estimate().object().unwrap();
         let want = t.object_desired.expect("the object's reference is flown");
         assert!((want.x - pose.x).abs() < 1e-6 && (want.theta - pose.z).abs() < 1e-6);
+        // Moved 5 cm along the base's x over 1 s: half way, the reference flown is guidance's,
+        // away from where the object is.
+        b.command(ControllerCommand::MoveObject(crate::cmd::ObjectMove {
+            dx: 0.05,
+            dy: 0.0,
+            dtheta: 0.0,
+            duration: 1.0,
+        }));
+        for _ in 0..125 {
+            b.cycle();
+        }
+        let e = b.ctl.estimate();
+        let r = b.ctl.guidance.sample_object(b.io.last(), e).unwrap();
+        let flown = b.ctl.telemetry().object_desired.unwrap();
+        assert_eq!((flown.x, flown.y, flown.theta), (r.p[0], r.p[1], r.p[2]));
+        let (pose, _) = e.object().unwrap();
+        assert!(
+            libm::hypot(flown.x - pose.x, flown.y - pose.y) > 0.01,
+            "{flown:?}"
+        );
+        let t = *b.ctl.telemetry();
+        let want = flown;
         let hk = b.housekeeping();
         assert_ne!(hk.get(Point::RefFlags) as u8 & OBJECT, 0);
         assert_eq!(
