@@ -876,6 +876,55 @@ mod tests {
         );
     }
 
+    /// The downlink form is the one the encoder's documentation gives the ground: 24 bytes,
+    /// the suppressed count at 18..20, two zero bytes, then the CRC of bytes 0..22 big-endian;
+    /// the ids and decode errors read as their names and reasons.
+    #[test]
+    fn the_event_layout_and_texts_are_the_documented_ones() {
+        let e = Event {
+            time: Instant::from_nanos(0x0102_0304_0506_0708),
+            args: EventArgs::CycleSlip { group: 2, lost: 7 },
+            suppressed: 0x1234,
+        };
+        let b = e.encode();
+        assert_eq!(b.len(), 24);
+        assert_eq!(b[..2], [EventId::CycleSlip as u8, Severity::Warning as u8]);
+        assert_eq!(b[2..10], 0x0102_0304_0506_0708u64.to_le_bytes());
+        assert_eq!(b[10..18], e.args.encode());
+        assert_eq!(b[18..22], [0x34, 0x12, 0, 0]);
+        // CRC-16/CCITT-FALSE's check value, then this event's.
+        assert_eq!(crc16(b"123456789"), 0x29B1);
+        assert_eq!(b[22..], crc16(&b[..22]).to_be_bytes());
+        assert_eq!(std::format!("{}", EventId::CycleSlip), "cycle_slip");
+        let text = |e: EventDecodeError| std::format!("{e}");
+        assert_eq!(
+            text(EventDecodeError::Length(3)),
+            "an event is 24 bytes, this one 3"
+        );
+        assert_eq!(
+            text(EventDecodeError::BadCrc),
+            "the event's CRC does not match"
+        );
+        assert_eq!(text(EventDecodeError::UnknownId(99)), "no event has id 99");
+        assert_eq!(
+            text(EventDecodeError::WrongSeverity(EventId::Overrun, 4)),
+            "event overrun came with severity 4, not its own"
+        );
+        assert!(text(EventDecodeError::BadArguments(EventId::Overrun)).contains("overrun"));
+    }
+
+    /// The queue's emptiness follows what it holds.
+    #[test]
+    fn the_log_is_empty_until_an_event_is_queued_and_after_it_is_taken() {
+        let mut log = EventLog::<4>::new();
+        assert!(log.is_empty());
+        assert_eq!(log.len(), 0);
+        log.emit(Instant::EPOCH, EventArgs::Overrun { group: 1 });
+        assert!(!log.is_empty() && log.len() == 1);
+        assert!(log.pop().is_some());
+        assert!(log.is_empty());
+    }
+
     #[test]
     fn throttle_per_id() {
         let mut log = EventLog::<8>::new();
