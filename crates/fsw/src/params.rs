@@ -264,6 +264,18 @@ mod tests {
         );
     }
 
+    /// Every parameter takes its own bounds and refuses the nearest values past them.
+    #[test]
+    fn each_parameter_takes_its_bounds_and_nothing_past_them() {
+        for &id in ParamId::ALL {
+            let s = id.spec();
+            assert_eq!(s.accepts(s.min), Ok(()), "{id:?}");
+            assert_eq!(s.accepts(s.max), Ok(()), "{id:?}");
+            assert_eq!(s.accepts(s.max.next_up()), Err(ParamError::OutOfBounds));
+            assert_eq!(s.accepts(s.min.next_down()), Err(ParamError::OutOfBounds));
+        }
+    }
+
     #[test]
     fn set_honours_bounds() {
         let mut p = Params::new();

@@ -627,7 +627,31 @@ mod tests {
             .map(|k| libm::hypot(s.at(at(t / 2.0 * f64::from(k) / 1000.0)).a[0], 0.0))
             .fold(0.0, f64::max);
         assert!(fast > 0.04);
+        // The durations tried are 1 s times powers of √2, and the one a rung shorter breaks
+        // the limit.
+        let rungs = libm::log(t) / libm::log(core::f64::consts::SQRT_2);
+        assert!(
+            (rungs - libm::round(rungs)).abs() < 1e-9 && rungs >= 1.0,
+            "{t} s"
+        );
+        let shorter = t / core::f64::consts::SQRT_2;
+        assert!(settle_time(&from, &to, 0.04, 0.02, shorter, shorter * 1.01) > shorter);
         assert_eq!(settle_time(&from, &to, 0.0, 0.0, 1.0, 8.0), 8.0);
+    }
+
+    /// A transition is under way up to its last nanosecond and over at its end, where the
+    /// target takes over.
+    #[test]
+    fn a_transition_ends_at_its_end_to_the_nanosecond() {
+        let base = BaseState::default();
+        let mut ch = Channel::new(Segment::hold(at(0.0), Frame::Table, Vector3::zeros()));
+        let target = Segment::hold(at(1.0), Frame::Table, Vector3::new(0.1, 0.0, 0.0));
+        ch.replan(at(1.0), &base, target, 0.5);
+        let end = at(1.5);
+        let before = Instant::from_nanos(end.as_nanos() - 1);
+        assert!(ch.settling(before) && !ch.settling(end));
+        assert_eq!(ch.local(end), ch.target().at(end));
+        assert_ne!(ch.local(before), ch.target().at(before));
     }
 
     /// An extrapolation 2 s on: p + 2v + 2a, v + 2a, a (written out).
