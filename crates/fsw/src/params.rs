@@ -264,6 +264,24 @@ mod tests {
         );
     }
 
+    /// Each reason's downlink code reads back as itself, and says what it is.
+    #[test]
+    fn param_errors_round_trip_their_codes_and_say_why() {
+        for e in [ParamError::NotFinite, ParamError::OutOfBounds] {
+            assert_eq!(ParamError::from_u8(e as u8), Some(e));
+        }
+        assert_eq!(ParamError::from_u8(0), None);
+        assert_eq!(ParamError::from_u8(3), None);
+        assert_eq!(
+            std::format!("{}", ParamError::NotFinite),
+            "the value is not a finite number"
+        );
+        assert_eq!(
+            std::format!("{}", ParamError::OutOfBounds),
+            "the value is outside the parameter's bounds"
+        );
+    }
+
     /// Every parameter takes its own bounds and refuses the nearest values past them.
     #[test]
     fn each_parameter_takes_its_bounds_and_nothing_past_them() {

@@ -550,6 +550,63 @@ mod tests {
     use super::*;
     use crate::time::{Clock, LockstepClock};
 
+    /// A due set holds what was put in it and nothing past the last group.
+    #[test]
+    fn a_due_set_holds_its_groups_and_nothing_past_the_last() {
+        let mut d = DueSet::EMPTY;
+        assert!(d.is_empty());
+        assert_eq!(d.len(), 0);
+        d.insert(0);
+        d.insert(31);
+        assert!(!d.is_empty() && d.len() == 2);
+        assert!(d.contains(GroupId(0)) && d.contains(GroupId(31)) && !d.contains(GroupId(1)));
+        assert!(!DueSet(u32::MAX).contains(GroupId(MAX_GROUPS as u8)));
+        assert!(!DueSet(u32::MAX).contains(GroupId(200)));
+    }
+
+    /// The set-up and protocol errors say what is wrong, naming the group.
+    #[test]
+    fn schedule_errors_say_what_is_wrong() {
+        let text = |e: &dyn core::fmt::Display| std::format!("{e}");
+        let g = GroupId(2);
+        assert_eq!(text(&ScheduleError::ZeroBaseRate), "the base rate is zero");
+        assert_eq!(
+            text(&ScheduleError::NoGroups),
+            "the schedule has no rate groups"
+        );
+        assert_eq!(
+            text(&ScheduleError::TooManyGroups {
+                given: 5,
+                capacity: 4
+            }),
+            "5 rate groups given, but the scheduler holds 4"
+        );
+        assert_eq!(
+            text(&ScheduleError::ZeroDivisor { group: g }),
+            "rate group 2 has a divisor of zero"
+        );
+        assert_eq!(
+            text(&ScheduleError::OffsetOutsidePeriod { group: g }),
+            "rate group 2's offset is not inside its period"
+        );
+        assert!(
+            text(&ScheduleError::HyperperiodTooLong { ticks: 7 })
+                .starts_with("the hyperperiod of 7 ticks exceeds ")
+        );
+        assert_eq!(
+            text(&GroupError::UnknownGroup(g)),
+            "there is no rate group 2"
+        );
+        assert_eq!(
+            text(&GroupError::NotStarted(g)),
+            "rate group 2 ended without having begun"
+        );
+        assert_eq!(
+            text(&GroupError::NeverReleased(g)),
+            "rate group 2 began before its first release"
+        );
+    }
+
     fn robot() -> Scheduler<4> {
         Scheduler::new(ROBOT_BASE_HZ, Instant::EPOCH, &ROBOT_GROUPS).unwrap()
     }
