@@ -564,6 +564,30 @@ mod tests {
         assert!(!DueSet(u32::MAX).contains(GroupId(200)));
     }
 
+    /// The robot's schedule reads back as built: 1 kHz, four groups with periods of 4, 20,
+    /// 100 and 1000 ms; resetting the statistics zeroes them and keeps the position.
+    #[test]
+    fn the_schedule_reads_back_and_its_statistics_reset() {
+        let mut s = robot();
+        assert_eq!((s.base_hz(), s.len(), s.is_empty()), (1000, 4, false));
+        let periods: std::vec::Vec<u64> = (0..4)
+            .map(|g| s.period(GroupId(g)).unwrap().as_nanos())
+            .collect();
+        assert_eq!(periods, [4_000_000, 20_000_000, 100_000_000, 1_000_000_000]);
+        assert_eq!(s.period(GroupId(4)), None);
+        let mut clock = LockstepClock::new(s.epoch());
+        clock.set(s.tick_time(7));
+        let r = s.poll(clock.now()).unwrap();
+        assert!(r.skipped_ticks > 0);
+        assert!(s.stats(GroupId(0)).unwrap().slips > 0);
+        let next = s.next_release_time();
+        s.reset_stats();
+        for g in 0..4 {
+            assert_eq!(*s.stats(GroupId(g)).unwrap(), GroupStats::default());
+        }
+        assert_eq!(s.next_release_time(), next);
+    }
+
     /// The set-up and protocol errors say what is wrong, naming the group.
     #[test]
     fn schedule_errors_say_what_is_wrong() {
