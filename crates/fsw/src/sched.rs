@@ -858,6 +858,11 @@ mod tests {
             );
         }
         assert_eq!(s.tick_at(Instant::EPOCH), 0);
+        // At the end of time at the fastest base rate the tick saturates one short of the
+        // largest, so that the next one is still a number.
+        let fast = Scheduler::<1>::new(u32::MAX, Instant::EPOCH, &[RateGroupSpec::new("x", 1, 0)])
+            .unwrap();
+        assert_eq!(fast.tick_at(Instant::from_nanos(u64::MAX)), u64::MAX - 1);
     }
 
     #[cfg(feature = "std")]
