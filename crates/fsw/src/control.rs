@@ -397,8 +397,6 @@ mod tests {
     use crate::modes::{Cause, Mode};
     use crate::params::Params;
     use crate::time::Instant;
-    use dynamics::Inertial;
-    use dynamics::arl::ObjectParams;
     use dynamics::{Vector2, rotate_by};
 
     /// The components and what the executive would hand them, cycle by cycle, on a robot that
@@ -445,20 +443,6 @@ mod tests {
     }
 
     const ARMS: [f64; JOINT_COUNT] = [-0.2, -1.2, 0.2, 1.2];
-
-    fn object() -> KnownObject {
-        KnownObject {
-            params: ObjectParams {
-                inertial: Inertial {
-                    mass: 4.0,
-                    com: Vector2::zeros(),
-                    inertia: 0.06,
-                },
-                cups: [Vector2::new(-0.1, 0.15), Vector2::new(0.0, -0.18)],
-            },
-            cups: 2,
-        }
-    }
 
     impl Bench {
         fn new(cfg: ControlConfig) -> Self {
@@ -752,7 +736,7 @@ mod tests {
     fn a_carry_flies_the_object_with_the_squeeze_commanded() {
         use crate::tlm::ref_flags::OBJECT;
         let mut cfg = ControlConfig::new(ArlParams::representative());
-        cfg.object = Some(object());
+        cfg.object = Some(crate::estimator::test_puck());
         let mut b = Bench::new(cfg);
         b.see(AT, &[]);
         b.cycle();

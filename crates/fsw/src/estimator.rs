@@ -809,12 +809,27 @@ fn nearer_cup(est: &Estimate, object: &KnownObject, tracks: &Tracks, arm: usize)
     usize::from(dist(1) < dist(0))
 }
 
+/// A 4 kg two-cup object for the tests of the components that hold it.
+#[cfg(test)]
+pub(crate) fn test_puck() -> KnownObject {
+    KnownObject {
+        params: ObjectParams {
+            inertial: dynamics::Inertial {
+                mass: 4.0,
+                com: Vector2::zeros(),
+                inertia: 0.06,
+            },
+            cups: [Vector2::new(-0.1, 0.15), Vector2::new(0.0, -0.18)],
+        },
+        cups: 2,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::hw::{GripperSwitches, VisionPacket};
     use crate::time::Duration;
-    use dynamics::Inertial;
 
     /// Calibration fine enough that quantisation is far below the figures tested.
     const CAL: Calibration = Calibration {
@@ -901,6 +916,19 @@ mod tests {
                 }),
                 ..SensorFrame::default()
             }
+        }
+    }
+
+    /// A cycle of 4 ms with no vision packet, thrust or torque.
+    fn quiet(now: Instant, frame: &SensorFrame) -> EstimatorInput<'_> {
+        EstimatorInput {
+            now,
+            dt: 0.004,
+            sensors: frame,
+            calibration: &CAL,
+            new_vision: false,
+            thrust: Wrench::ZERO,
+            torque: [0.0; JOINT_COUNT],
         }
     }
 
@@ -1115,15 +1143,7 @@ mod tests {
             let now = Instant::EPOCH + Duration::from_micros(k * 4000);
             let mut frame = truth.frame(now);
             frame.joint_rate_adc[1] = frame.joint_rate_adc[1].saturating_add(2);
-            let input = EstimatorInput {
-                now,
-                dt: 0.004,
-                sensors: &frame,
-                calibration: &CAL,
-                new_vision: false,
-                thrust: Wrench::ZERO,
-                torque: [0.0; JOINT_COUNT],
-            };
+            let input = quiet(now, &frame);
             est.step(&input, &tracks);
         }
         // 40 s, thirteen windows: settled to within e^-13.
@@ -1195,15 +1215,7 @@ mod tests {
                 } else {
                     frame.joint_angle_adc[1] = stuck_counts;
                 }
-                let input = EstimatorInput {
-                    now,
-                    dt: 0.004,
-                    sensors: &frame,
-                    calibration: &CAL,
-                    new_vision: false,
-                    thrust: Wrench::ZERO,
-                    torque: [0.0; JOINT_COUNT],
-                };
+                let input = quiet(now, &frame);
                 est.step(&input, &tracks);
                 let e = est.estimate();
                 for j in [0, 2, 3] {
@@ -1389,20 +1401,6 @@ mod tests {
         assert_eq!(est.estimate().motor_fit, [MotorFit::default(); JOINT_COUNT]);
     }
 
-    fn puck() -> KnownObject {
-        KnownObject {
-            params: ObjectParams {
-                inertial: Inertial {
-                    mass: 4.0,
-                    com: Vector2::zeros(),
-                    inertia: 0.06,
-                },
-                cups: [Vector2::new(-0.1, 0.15), Vector2::new(0.0, -0.18)],
-            },
-            cups: 2,
-        }
-    }
-
     fn switches(engaged: [bool; 2]) -> SensorFrame {
         let mut f = Truth::new().frame(Instant::EPOCH);
         for g in 0..2 {
@@ -1439,7 +1437,7 @@ mod tests {
         let mut est = Estimator::new(EstimatorConfig {
             model: ArlParams::representative(),
             gains: VisionGains::DEFAULT,
-            object: Some(puck()),
+            object: Some(test_puck()),
         })
         .unwrap();
         let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
@@ -1530,10 +1528,10 @@ mod tests {
         let mut est = Estimator::new(EstimatorConfig {
             model: ArlParams::representative(),
             gains: VisionGains::DEFAULT,
-            object: Some(puck()),
+            object: Some(test_puck()),
         })
         .unwrap();
-        let object = puck();
+        let object = test_puck();
         let step = |e: &mut Estimator, engaged: [bool; 2], k: u64, tracks: &Tracks| {
             let frame = switches(engaged);
             let input = EstimatorInput {
@@ -1597,7 +1595,7 @@ mod tests {
         let mut est = Estimator::new(EstimatorConfig {
             model: ArlParams::representative(),
             gains: VisionGains::DEFAULT,
-            object: Some(puck()),
+            object: Some(test_puck()),
         })
         .unwrap();
         let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
@@ -1815,14 +1813,14 @@ mod tests {
             let mut est = Estimator::new(EstimatorConfig {
                 model: ArlParams::representative(),
                 gains: VisionGains::DEFAULT,
-                object: Some(puck()),
+                object: Some(test_puck()),
             })
             .unwrap();
             let mut tracks = [None; crate::hw::MAX_VISION_OBJECTS];
             for (k, engaged) in [(0, [false, false]), (1, [true, true])] {
                 if k == 1 && first_cup == 1 {
                     let tip = est.estimate().tip(0);
-                    let c = puck().params.cups[1];
+                    let c = test_puck().params.cups[1];
                     tracks[0] = Some(crate::tracker::Track {
                         id: 0,
                         pose: Pose2 {
@@ -1886,7 +1884,7 @@ mod tests {
         let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
         let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.0]);
         let est = Estimate::at_state(robot, &q, &V::zeros());
-        let object = puck();
+        let object = test_puck();
         // Either tip, the object at several headings.
         for arm in [0, 1] {
             let tip = est.tip(arm);
@@ -1922,7 +1920,7 @@ mod tests {
     #[test]
     fn the_momenta_count_the_joints_and_the_pin_of_a_held_object() {
         let mut robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
-        robot.grasp(0, 0, &puck().params).unwrap();
+        robot.grasp(0, 0, &test_puck().params).unwrap();
         let q = V::from_column_slice(&[0.1, -0.2, 0.3, -0.2, -1.2, 0.2, 1.2, 0.4]);
         let u = V::from_column_slice(&[0.02, -0.01, 0.05, 0.1, -0.2, 0.15, 0.3, -0.25]);
         let mut est = Estimate::at_state(robot, &q, &u);
