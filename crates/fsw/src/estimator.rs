@@ -1419,6 +1419,22 @@ mod tests {
         f
     }
 
+    /// A quiet cycle `k` (4 ms each) with the seat switches `engaged`, the first one with the
+    /// base's fix: its grasp change, the kinematics checked fresh after it.
+    fn seat_cycle(
+        e: &mut Estimator,
+        engaged: [bool; 2],
+        k: u64,
+        tracks: &Tracks,
+    ) -> Option<GraspChange> {
+        let frame = switches(engaged);
+        let mut input = quiet(Instant::EPOCH + Duration::from_millis(4 * k), &frame);
+        input.new_vision = k == 0;
+        let change = e.step(&input, tracks);
+        kinematics_are_fresh(e, k);
+        change
+    }
+
     /// What the controller reads after cycle `k` is the kinematics of the model as it now is.
     fn kinematics_are_fresh(e: &Estimator, k: u64) {
         let est = e.estimate();
@@ -1442,18 +1458,7 @@ mod tests {
         .unwrap();
         let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
         let step = |e: &mut Estimator, engaged: [bool; 2], k: u64| {
-            let frame = switches(engaged);
-            let input = EstimatorInput {
-                now: Instant::EPOCH + Duration::from_millis(4 * k),
-                dt: 0.004,
-                sensors: &frame,
-                calibration: &CAL,
-                new_vision: k == 0,
-                thrust: Wrench::ZERO,
-                torque: [0.0; JOINT_COUNT],
-            };
-            let change = e.step(&input, &tracks);
-            kinematics_are_fresh(e, k);
+            let change = seat_cycle(e, engaged, k, &tracks);
             (change, e.estimate().robot.configuration())
         };
         use Configuration::*;
@@ -1532,21 +1537,7 @@ mod tests {
         })
         .unwrap();
         let object = test_puck();
-        let step = |e: &mut Estimator, engaged: [bool; 2], k: u64, tracks: &Tracks| {
-            let frame = switches(engaged);
-            let input = EstimatorInput {
-                now: Instant::EPOCH + Duration::from_millis(4 * k),
-                dt: 0.004,
-                sensors: &frame,
-                calibration: &CAL,
-                new_vision: k == 0,
-                thrust: Wrench::ZERO,
-                torque: [0.0; JOINT_COUNT],
-            };
-            let change = e.step(&input, tracks);
-            kinematics_are_fresh(e, k);
-            change
-        };
+        let step = seat_cycle;
         step(&mut est, [false, false], 0, &[None; 2]);
         // Cup 1 on arm 1's tip, the object turned by `theta`.
         let tip = est.estimate().tip(1);
