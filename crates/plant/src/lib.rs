@@ -43,12 +43,15 @@
 //! - Angular momentum about the system centre of mass drifts at first order in the substep
 //!   (joint-anchor gaps acting as couples): at 1 kHz, 16 substeps give ~2e-5 relative with
 //!   the arms kept off their stops and ~1.3e-3 when they slam into them again and again, 32
-//!   substeps 9.9e-6 off the stops; the joint gap stays below 6e-8 m (stops: ~3e-5 m at
-//!   impact). The same first-order error shows in accelerations against the flight software's
-//!   model: 1.56 % worst at 16 substeps, 0.80 % at 32. Rapier's stabilisation iteration makes that
-//!   error larger (1.02 % at 16 substeps without it, 0.82 % at 20, 0.53 % at 32), and joint
-//!   stop rows change nothing away from the stops. Hence the default [`PlantConfig`]: 1 ms
-//!   step, 20 substeps, no stabilisation iteration, stop rows only near the stops;
+//!   substeps 9.9e-6 off the stops, the default (6 substeps, no stabilisation iteration)
+//!   3.5e-6; the joint gap stays below 4e-7 m (stops: ~1e-5 m at impact). In flight, accelerations are the flight software's model's to 0.002 % at 6
+//!   substeps (tests/plant_vs_model.rs): rapier's velocity-level joint rows make up the
+//!   centripetal term one substep late, a lag the velocities carry, so only the step after a
+//!   placement errs at first order in the substep (2.7 % at 6 substeps, 1.3 % at 12).
+//!   Rapier's stabilisation iteration would remove that correction from the velocities, and
+//!   joint stop rows change nothing away from the stops. Hence the default [`PlantConfig`]:
+//!   1 ms step, 6 substeps, 20 on a step within reach of a joint stop (an impact, where the
+//!   substep does matter), no stabilisation iteration, stop rows only near the stops;
 //!   [`PlantConfig::reference`] is the earlier 32 substeps with the iteration and every row.
 //! - Gripper pins are made where the plunger lands (within the capture radius of the cup
 //!   centre): a pin whose anchors start apart changes angular momentum through rapier's joint
@@ -75,7 +78,9 @@ pub mod units;
 
 pub use gripper::{Gripper, GripperState};
 pub use noise::Noise;
-pub use plant::{BodyState, DOF, GeneralizedState, Momentum, Part, Plant, PlantError, Truth};
+pub use plant::{
+    BodyState, DOF, GeneralizedState, JetLoad, Momentum, Part, Plant, PlantError, Truth,
+};
 pub use power::{Battery, GasTank};
 pub use scenario::{
     CupSpec, Fault, InitialState, LIMIT_ROW_MARGIN, LimitRows, ObjectSpec, PlantConfig, PoseSpec,

@@ -169,6 +169,17 @@ impl Momentum {
     }
 }
 
+/// The jets' resultant over the last step: the part of [`Truth`] a log integrates every step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JetLoad {
+    /// Jets that had gas flowing (bit mask).
+    pub firing: u8,
+    /// Total jet force on the base, world frame (N).
+    pub force: [f64; 2],
+    /// Total jet torque on the base about the base's centre of mass (N·m).
+    pub torque: f64,
+}
+
 /// Everything the plant knows, for logs and tests.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Truth {
@@ -389,6 +400,10 @@ pub struct Plant {
     joints: [ImpulseJointHandle; JOINT_COUNT],
     /// Whether each arm joint's stop row is in the solver ([`LimitRows`]).
     limit_rows: [bool; JOINT_COUNT],
+    /// Whether each arm joint started the step within reach of a stop (with hysteresis).
+    near_stop: [bool; JOINT_COUNT],
+    /// [`Plant::state`] as the last step left it; `None` once bodies were placed by hand.
+    state_after_step: Option<GeneralizedState>,
     objects: Vec<ObjectBody>,
     pins: [Option<Pin>; GRIPPER_COUNT],
     thrusters: ThrusterBank,
@@ -467,6 +482,9 @@ impl Plant {
         if config.substeps == 0 || config.substeps > 1000 {
             return Err(err("substeps", "must be 1..=1000").in_part(Part::Config));
         }
+        if config.stop_substeps > 1000 {
+            return Err(err("stop_substeps", "must be 0..=1000").in_part(Part::Config));
+        }
         if config.stabilization_iterations > 100 {
             return Err(err("stabilization_iterations", "must be 0..=100").in_part(Part::Config));
         }
@@ -502,7 +520,8 @@ impl Plant {
         let mut world = PhysicsWorld::new();
         world.gravity = v(t.tilt);
         world.integration_parameters.dt = config.step_ns as f64 * 1e-9;
-        world.integration_parameters.num_solver_iterations = config.substeps;
+        world.integration_parameters.num_solver_iterations =
+            config.stop_substeps.max(config.substeps);
         world
             .integration_parameters
             .num_internal_stabilization_iterations = config.stabilization_iterations;
@@ -635,6 +654,8 @@ impl Plant {
             links,
             joints,
             limit_rows: [true; JOINT_COUNT],
+            near_stop: [true; JOINT_COUNT],
+            state_after_step: None,
             objects,
             pins: [None; GRIPPER_COUNT],
             thrusters: ThrusterBank::new(&spec.thrusters),
@@ -821,9 +842,13 @@ impl Plant {
             rb.add_torque(torque, false);
         }
         self.apply_drag_and_friction(dt);
-        if self.config.limit_rows == LimitRows::NearStops {
-            self.update_limit_rows(&u0_state, dt);
-        }
+        self.update_near_stops(&u0_state, dt);
+        self.world.integration_parameters.num_solver_iterations = if self.near_stop.contains(&true)
+        {
+            self.config.stop_substeps.max(self.config.substeps)
+        } else {
+            self.config.substeps
+        };
 
         self.world.step();
         self.now += self.config.step_ns;
@@ -854,7 +879,9 @@ impl Plant {
         }
         self.battery.draw(if powered { power } else { 0.0 }, dt);
 
-        let u1 = self.state().speeds();
+        let after = self.state_from_bodies();
+        self.state_after_step = Some(after);
+        let u1 = after.speeds();
         for k in 0..DOF {
             self.accelerations[k] = (u1[k] - u0[k]) / dt;
         }
@@ -862,34 +889,36 @@ impl Plant {
         self.frame
     }
 
-    /// Puts each arm joint's stop row into the solver when the joint starts the step within
-    /// reach of a stop, and takes it out when it is well clear ([`LimitRows::NearStops`]).
-    /// Rapier bounds a stop row's impulse to zero at every substep that starts inside the
-    /// range, so a joint that cannot reach its stop within the step gets nothing from it. The
-    /// reach is [`LIMIT_ROW_MARGIN`] plus four steps at the joint's rate; the row goes out
-    /// again at twice that (hysteresis, so that a joint near the margin does not toggle it
-    /// each step: every change rebuilds rapier's joint assembly).
-    fn update_limit_rows(&mut self, s: &GeneralizedState, dt: f64) {
+    /// Marks each arm joint that starts the step within reach of a stop, and with
+    /// [`LimitRows::NearStops`] puts its stop row into the solver then and takes it out when it
+    /// is well clear. Rapier bounds a stop row's impulse to zero at every substep that starts
+    /// inside the range, so a joint that cannot reach its stop within the step gets nothing
+    /// from it. The reach is [`LIMIT_ROW_MARGIN`] plus four steps at the joint's rate; a joint
+    /// leaves the mark again at twice that (hysteresis, so that a joint near the margin does
+    /// not toggle it each step: every row change rebuilds rapier's joint assembly). While any
+    /// joint is marked the step takes [`PlantConfig::stop_substeps`].
+    fn update_near_stops(&mut self, s: &GeneralizedState, dt: f64) {
         for j in 0..JOINT_COUNT {
             let js = self.spec.joint(j);
             let clearance = (s.q[j] - js.lower_limit).min(js.upper_limit - s.q[j]);
             let reach = LIMIT_ROW_MARGIN + 4.0 * s.qd[j].abs() * dt;
-            let want = if self.limit_rows[j] {
+            let near = if self.near_stop[j] {
                 clearance.is_nan() || clearance < 2.0 * reach
             } else {
                 clearance.is_nan() || clearance < reach
             };
-            if want == self.limit_rows[j] {
+            self.near_stop[j] = near;
+            if self.config.limit_rows != LimitRows::NearStops || near == self.limit_rows[j] {
                 continue;
             }
             if let Some(joint) = self.world.impulse_joints.get_mut(self.joints[j], false) {
-                if want {
+                if near {
                     joint.data.limit_axes.insert(JointAxesMask::ANG_X);
                 } else {
                     joint.data.limit_axes.remove(JointAxesMask::ANG_X);
                     joint.data.limits[JointAxis::AngX as usize].impulse = 0.0;
                 }
-                self.limit_rows[j] = want;
+                self.limit_rows[j] = near;
             }
         }
     }
@@ -901,9 +930,10 @@ impl Plant {
         let mu = self.spec.gas.grounded_friction;
         let base = self.base;
         let radius = self.spec.base.radius;
-        let mut bodies = vec![(self.base, self.spec.base.mass)];
-        bodies.extend((0..JOINT_COUNT).map(|j| (self.links[j], self.spec.link(j).mass)));
-        bodies.extend(self.objects.iter().map(|o| (o.handle, o.spec.mass)));
+        let (spec, links) = (&self.spec, &self.links);
+        let bodies = core::iter::once((base, spec.base.mass))
+            .chain((0..JOINT_COUNT).map(|j| (links[j], spec.link(j).mass)))
+            .chain(self.objects.iter().map(|o| (o.handle, o.spec.mass)));
         for (h, m) in bodies {
             let rb = &mut self.world.bodies[h];
             let vel = arr(rb.linvel());
@@ -920,7 +950,7 @@ impl Plant {
                     rb.add_force(Vector::new(-f * vel[0] / speed, -f * vel[1] / speed), false);
                 }
                 let w = rb.angvel();
-                let inertia = self.spec.base.inertia;
+                let inertia = spec.base.inertia;
                 // A uniform disc's friction torque: μ m g · 2r/3.
                 let tmax = mu * m * G * 2.0 * radius / 3.0;
                 let t = (tmax * (w / FRICTION_SPIN_SCALE).clamp(-1.0, 1.0))
@@ -1004,7 +1034,7 @@ impl Plant {
         let rb = &self.world.bodies[h];
         let p = rb.translation();
         let theta = rb.rotation().angle();
-        let c = rotate(theta, local_com);
+        let c = arr(rb.rotation().transform_vector(v(local_com)));
         BodyState {
             pose: Pose2 {
                 x: p.x,
@@ -1059,6 +1089,52 @@ impl Plant {
         out
     }
 
+    /// Centre of mass of robot and objects together (m): [`Plant::momentum`]'s `com`, to the
+    /// bit, without the rest of every body's state.
+    pub fn centre_of_mass(&self) -> [f64; 2] {
+        let at = |h: RigidBodyHandle, mass: f64, local: [f64; 2]| {
+            let rb = &self.world.bodies[h];
+            let c = rb.position().transform_point(v(local));
+            (mass, [c.x, c.y])
+        };
+        let base = at(self.base, self.spec.base.mass, self.spec.base.com);
+        let links = (0..JOINT_COUNT).map(|j| {
+            let l = self.spec.link(j);
+            at(self.links[j], l.mass, [l.com, 0.0])
+        });
+        let objects = self
+            .objects
+            .iter()
+            .map(|o| at(o.handle, o.spec.mass, [0.0, 0.0]));
+        let bodies = || {
+            core::iter::once(base)
+                .chain(links.clone())
+                .chain(objects.clone())
+        };
+        let mass: f64 = bodies().map(|b| b.0).sum();
+        let mut com = [0.0; 2];
+        for (m, c) in bodies() {
+            for k in 0..2 {
+                com[k] += m * c[k] / mass;
+            }
+        }
+        com
+    }
+
+    /// The jets' resultant over the last step ([`Truth`]'s `thrusters_firing`, `thrust_force`
+    /// and `thrust_torque`).
+    pub fn jet_load(&self) -> JetLoad {
+        JetLoad {
+            firing: if self.gas.has_gas() {
+                self.thrusters.flowing_mask()
+            } else {
+                0
+            },
+            force: self.thrust.0,
+            torque: self.thrust.1,
+        }
+    }
+
     /// Momentum of robot and objects together.
     pub fn momentum(&self) -> Momentum {
         Momentum::of(&self.bodies())
@@ -1071,6 +1147,11 @@ impl Plant {
 
     /// Generalized coordinates and speeds of the robot.
     pub fn state(&self) -> GeneralizedState {
+        self.state_after_step
+            .unwrap_or_else(|| self.state_from_bodies())
+    }
+
+    fn state_from_bodies(&self) -> GeneralizedState {
         let b = self.base_state();
         let r = [b.pose.x - b.com[0], b.pose.y - b.com[1]];
         let vo = spin(b.omega, r);
@@ -1126,6 +1207,7 @@ impl Plant {
                 ));
             }
         }
+        self.state_after_step = None;
         let bo = [s.base.x, s.base.y];
         let w0 = s.base_velocity[2];
         let vo = [s.base_velocity[0], s.base_velocity[1]];
@@ -1209,6 +1291,7 @@ impl Plant {
             .objects
             .get(i)
             .ok_or_else(|| err("object", "no such object"))?;
+        self.state_after_step = None;
         let rb = &mut self.world.bodies[o.handle];
         rb.set_position(Pose::new(Vector::new(pose.x, pose.y), pose.theta), false);
         rb.set_linvel(Vector::new(velocity[0], velocity[1]), false);
@@ -1228,7 +1311,7 @@ impl Plant {
             .transform_point(j.data.local_frame2.translation);
         let gap = (a1 - a2).length();
         let rot: Rotation = b1.rotation() * j.data.local_frame1.rotation;
-        let sub_dt = self.dt() / self.config.substeps as f64;
+        let sub_dt = self.dt() / self.last_substeps() as f64;
         let p1 = b1.mass_properties();
         let p2 = b2.mass_properties();
         let rows = JointRows {
@@ -1263,6 +1346,12 @@ impl Plant {
     /// Which arm joints carry their stop row in the solver this step ([`LimitRows`]).
     pub fn stop_rows(&self) -> [bool; JOINT_COUNT] {
         self.limit_rows
+    }
+
+    /// Rapier substeps of the last step: [`PlantConfig::stop_substeps`] while a joint was
+    /// within reach of a stop, else [`PlantConfig::substeps`].
+    pub fn last_substeps(&self) -> usize {
+        self.world.integration_parameters.num_solver_iterations
     }
 
     /// Gripper states.
@@ -1436,5 +1525,62 @@ impl Plant {
             battery_voltage_adc: volts.round().clamp(0.0, f64::from(u16::MAX)) as u16,
             vision: s.vision,
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flown_plant() -> Plant {
+        let spec = RobotSpec::from_toml_str(crate::ROBOT_TOML, "robot.toml").unwrap();
+        let mut scenario = Scenario::default();
+        scenario.initial.base_velocity.omega = 0.05;
+        scenario.initial.joint_rates = [0.1, -0.2, 0.3, -0.1];
+        Plant::new(&spec, &scenario, &PlantConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn the_state_kept_from_a_step_is_the_bodies_state() {
+        let mut p = flown_plant();
+        let fire = ActuatorFrame {
+            valves: 0b0000_0101,
+            ..ActuatorFrame::SAFE
+        };
+        for k in 0..200 {
+            let tau = [0.3, -0.2, 0.1, 0.25].map(|t| t * if k % 50 < 25 { 1.0 } else { -1.0 });
+            p.step_with_torques(tau, &fire);
+            assert!(p.state_after_step.is_some());
+            assert_eq!(p.state(), p.state_from_bodies(), "step {k}");
+        }
+        let mut placed = p.state();
+        placed.q[1] += 0.1;
+        p.set_state(&placed).unwrap();
+        assert!(
+            p.state_after_step.is_none(),
+            "a placement drops the kept state"
+        );
+        assert!((p.state().q[1] - placed.q[1]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_light_accessors_are_the_truths_figures() {
+        let mut p = flown_plant();
+        let fire = ActuatorFrame {
+            valves: 0b0001_0010,
+            ..ActuatorFrame::SAFE
+        };
+        let mut fired = 0;
+        for _ in 0..300 {
+            p.step_with_torques([0.2, -0.1, -0.2, 0.1], &fire);
+            let t = p.truth();
+            assert_eq!(p.centre_of_mass(), t.momentum.com);
+            let load = p.jet_load();
+            assert_eq!(load.firing, t.thrusters_firing);
+            assert_eq!(load.force, t.thrust_force);
+            assert_eq!(load.torque, t.thrust_torque);
+            fired += usize::from(load.firing != 0);
+        }
+        assert!(fired > 100, "the jets fired on {fired} steps only");
     }
 }

@@ -555,8 +555,12 @@ pub const LIMIT_ROW_MARGIN: f64 = 0.05;
 pub struct PlantConfig {
     /// Plant step (ns); at most 1 ms.
     pub step_ns: u64,
-    /// Rapier solver substeps per step.
+    /// Rapier solver substeps per step while every arm joint is clear of its stops.
     pub substeps: usize,
+    /// Rapier solver substeps per step while an arm joint is within reach of a stop (see
+    /// [`LimitRows::NearStops`] for the reach); never fewer than [`Self::substeps`].
+    #[serde(default)]
+    pub stop_substeps: usize,
     /// Rapier's stabilisation (bias-free) iterations per substep.
     #[serde(default)]
     pub stabilization_iterations: usize,
@@ -575,6 +579,7 @@ impl PlantConfig {
         PlantConfig {
             step_ns: 1_000_000,
             substeps: 32,
+            stop_substeps: 32,
             stabilization_iterations: 1,
             limit_rows: LimitRows::Always,
             seed: 1,
@@ -583,21 +588,28 @@ impl PlantConfig {
 }
 
 impl Default for PlantConfig {
-    /// 1 kHz with 20 substeps, no stabilisation iterations, stop rows near the stops only.
+    /// 1 kHz with 6 substeps in free flight and 20 within reach of a joint stop, no
+    /// stabilisation iterations, stop rows near the stops only.
     ///
-    /// The joint solve's error is first order in the substep length. Rapier's stabilisation
-    /// iteration re-solves each substep's velocities without the position-correction bias;
-    /// on these joints that bias is what makes up, one substep late, for the centripetal
-    /// (J̇ u) term a velocity-level row leaves out, so removing it from the velocities makes
-    /// the error larger. Against the flight software's model (tests/plant_vs_model.rs) the
-    /// worst acceleration departs by 1.56 % at 16 substeps, 0.80 % at 32 with the iteration;
-    /// without it 1.02 % at 16, 0.82 % at 20, 0.69 % at 24, 0.53 % at 32. Warm-starting the
-    /// joints (`warmstart_joints`) or a second Gauss–Seidel pass per substep changes none of
-    /// these figures: the error is the substep's, not the solve's.
+    /// In flight the joint solve's error does not grow with the substep length: rapier's
+    /// velocity-level rows leave out the centripetal term J̇u and its position correction makes
+    /// it up one substep late, so the velocities carry a lag of a_c·h (about 1e-6 m/s here)
+    /// and the accelerations are the model's: against the flight software's model
+    /// (tests/plant_vs_model.rs, the model's step mean) 0.0019 % worst at 6 substeps, 0.0010 %
+    /// for [`PlantConfig::reference`]. Only the step after a placement ([`Plant::set_state`])
+    /// builds the lag, and errs by a_c/n (2.7 % at 6 substeps, 1.3 % at 12). Rapier's
+    /// stabilisation iteration removes the correction from the velocities, so it is off.
+    /// A stop is an impact: there the error is the penetration per substep, so a step that
+    /// starts within reach of a stop takes 20 substeps (tests/plant_speed.rs: while slamming
+    /// the stops, joint gap 7.0e-6 m against the reference's 9.3e-6 m; 6 substeps throughout
+    /// gave 2.3e-4 m).
+    ///
+    /// [`Plant::set_state`]: crate::Plant::set_state
     fn default() -> Self {
         PlantConfig {
             step_ns: 1_000_000,
-            substeps: 20,
+            substeps: 6,
+            stop_substeps: 20,
             stabilization_iterations: 0,
             limit_rows: LimitRows::NearStops,
             seed: 1,

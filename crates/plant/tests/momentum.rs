@@ -87,6 +87,7 @@ fn momentum_drift_against_step_and_substeps() {
             let cfg = PlantConfig {
                 step_ns,
                 substeps,
+                stop_substeps: substeps,
                 ..PlantConfig::default()
             };
             let t = std::time::Instant::now();

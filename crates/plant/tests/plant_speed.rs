@@ -92,10 +92,34 @@ fn default_integration_holds_the_joints_as_the_reference_does() {
         "slamming the stops for 4 s: joint gap {gap:.2e} m (reference {gap_ref:.2e} m), \
          angular momentum drift {dh:.2e} (reference {dh_ref:.2e})"
     );
-    // Measured: gap 1.5e-5 m against 9.3e-6 m, drift 1.9e-3 against 7.1e-4. Without the
+    // Measured: gap 7.0e-6 m against 9.3e-6 m, drift 1.3e-3 against 7.1e-4 (with 6 substeps
+    // on every step, 2.3e-4 m and 5.8e-3: hence the fine substeps near the stops). Without the
     // stabilisation iteration the stops' position correction stays in the velocities (off the
     // stops that is what makes angular momentum drift less: tests/momentum.rs); at an impact
     // it acts as a couple for longer.
     assert!(gap <= 2.0 * gap_ref, "joint gap {gap:e} m");
     assert!(dh <= 3.0 * dh_ref, "angular momentum drift {dh:e}");
+}
+
+#[test]
+fn only_steps_within_reach_of_a_stop_take_the_fine_substeps() {
+    let config = PlantConfig::default();
+    assert!(config.stop_substeps > config.substeps);
+    let (mut fine, mut coarse) = (0usize, 0usize);
+    slam(&config, 4000, |p| {
+        let near = p.stop_rows().contains(&true);
+        let expected = if near {
+            config.stop_substeps
+        } else {
+            config.substeps
+        };
+        assert_eq!(p.last_substeps(), expected, "stop rows {:?}", p.stop_rows());
+        if near {
+            fine += 1;
+        } else {
+            coarse += 1;
+        }
+    });
+    println!("4000 steps slamming the stops: {fine} at the fine substeps, {coarse} at the coarse");
+    assert!(fine > 100 && coarse > 1000, "fine {fine}, coarse {coarse}");
 }

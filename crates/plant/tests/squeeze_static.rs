@@ -64,6 +64,7 @@ fn squeezed(substeps: usize, squeeze: f64, settle: usize) -> (Plant, [f64; 2]) {
     });
     let config = PlantConfig {
         substeps,
+        stop_substeps: substeps,
         ..PlantConfig::default()
     };
     let mut p = plant_with(&sc, &config);
