@@ -435,40 +435,54 @@ impl RunLog {
     /// Called after every base tick `tick` (1-based); logs the truth at the channel rates.
     pub fn tick(&mut self, tick: u64, sim: &Simulation, timing: &TickTiming) {
         let t_ns = self.ns(sim.time().as_secs_f64());
-        let truth = sim.plant.truth();
+        let scene = tick.is_multiple_of(SCENE_EVERY) || tick == 1;
+        let telemetry = tick.is_multiple_of(TELEMETRY_EVERY) || tick == 1;
+        // The whole truth only on the ticks that log it; every tick integrates the jets alone.
+        let truth = (scene || telemetry || self.from_jets.is_none()).then(|| sim.plant.truth());
         let dt = sim.plant.dt();
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
+        let load = sim.plant.jet_load();
+        let base = sim.plant.base_state();
         // The momentum the jets' impulse alone would give, integrated every tick.
         let jet = ExternalLoad {
             body: 0,
-            point: vec(truth.base.com),
-            force: vec(truth.thrust_force),
-            torque: truth.thrust_torque,
+            point: vec(base.com),
+            force: vec(load.force),
+            torque: load.torque,
         };
-        let (l_dot, h_dot) = momentum_rates_about(&vec(truth.momentum.com), &[jet]);
-        let (mut l, mut h) = self
-            .from_jets
-            .unwrap_or((truth.momentum.linear, truth.momentum.angular));
-        if self.from_jets.is_some() {
-            l[0] += l_dot.x * dt;
-            l[1] += l_dot.y * dt;
-            h += h_dot * dt;
-        }
+        let (l, h) = match self.from_jets {
+            Some((mut l, mut h)) => {
+                let com = sim.plant.centre_of_mass();
+                let (l_dot, h_dot) = momentum_rates_about(&vec(com), &[jet]);
+                l[0] += l_dot.x * dt;
+                l[1] += l_dot.y * dt;
+                h += h_dot * dt;
+                (l, h)
+            }
+            None => {
+                let m = truth
+                    .as_ref()
+                    .map_or_else(|| sim.plant.momentum(), |t| t.momentum);
+                (m.linear, m.angular)
+            }
+        };
         self.from_jets = Some((l, h));
-        let theta = truth.state.base.theta;
-        let body = rotate_by(-theta, &vec(truth.thrust_force));
+        let body = rotate_by(-base.pose.theta, &vec(load.force));
         let jets = &mut self.jets;
         for (k, sum) in jets.thrust.iter_mut().enumerate() {
-            if truth.thrusters_firing & (1 << k) != 0 {
+            if load.firing & (1 << k) != 0 {
                 *sum += self.spec.thrusters[k].thrust;
             }
         }
         jets.force[0] += body.x;
         jets.force[1] += body.y;
-        jets.torque += truth.thrust_torque;
+        jets.torque += load.torque;
         jets.ticks += 1;
+        let Some(truth) = truth else {
+            return;
+        };
 
-        if tick.is_multiple_of(SCENE_EVERY) || tick == 1 {
+        if scene {
             let mut tf = vec![
                 FrameTransform::new("world", "table", 0.0, 0.0, 0.0),
                 FrameTransform::new(
@@ -503,7 +517,7 @@ impl RunLog {
             let r = self.logger.log_scene(t_ns, scene);
             self.keep(r);
         }
-        if tick.is_multiple_of(TELEMETRY_EVERY) || tick == 1 {
+        if telemetry {
             let cal = sim.plant.calibration();
             let sensors = sim.sensors();
             let b = truth.state.base;
