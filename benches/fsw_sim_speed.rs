@@ -5,8 +5,8 @@
 //!
 //! `cargo bench --bench fsw_sim_speed [-- SECONDS]` (default: the scenario's 30 s). Each
 //! configuration is flown three times, alternating, and the best run is reported (the least
-//! disturbed by other work on the machine); the campaign (`assets/campaigns/smoke.toml`, 6
-//! runs, no logs) is flown twice with each job count, alternating. The machine's load average
+//! disturbed by other work on the machine); the campaign (`assets/campaigns/smoke.toml`, 24
+//! runs, no logs) is flown three times with each job count, alternating. The machine's load average
 //! is printed before and after.
 
 use std::path::PathBuf;
@@ -40,9 +40,11 @@ fn fly(duration: Option<f64>, log: bool, integration: &PlantConfig) -> (f64, f64
     (run.sim.time().as_secs_f64(), wall)
 }
 
-const CAMPAIGN_RUNS: u32 = 6;
+/// Enough runs that the campaign's own start and end do not decide the ratio (6 runs took 0.26 s
+/// with 2 jobs once the plant was fast, and gave 1.55 ×).
+const CAMPAIGN_RUNS: u32 = 24;
 
-/// Wall time of `fsw-sim campaign smoke.toml --runs 6 --jobs J --logs none` (s).
+/// Wall time of `fsw-sim campaign smoke.toml --runs 24 --jobs J --logs none` (s).
 fn campaign(jobs: u32) -> f64 {
     let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/campaigns/smoke.toml");
     let out = std::env::temp_dir().join(format!(
@@ -125,7 +127,7 @@ fn main() {
         best[1][1] / best[0][1]
     );
     let mut wall = [f64::INFINITY; 2];
-    for _ in 0..2 {
+    for _ in 0..3 {
         for (i, jobs) in [1, 2].into_iter().enumerate() {
             wall[i] = wall[i].min(campaign(jobs));
         }
