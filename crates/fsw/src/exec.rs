@@ -327,6 +327,8 @@ pub struct FlightSoftware<C: Controller> {
     uplink_dropped: u32,
     /// Arms FDIR disabled for a dead motor (bit per arm): their motors get zero.
     disabled_arms: u8,
+    /// Grippers whose switches read engaged at the last fast cycle.
+    engaged_seen: u8,
 }
 
 /// The valve timing the parameters describe, in base ticks.
@@ -404,6 +406,7 @@ impl<C: Controller> FlightSoftware<C> {
             valve_slots: 0,
             uplink_dropped: 0,
             disabled_arms: 0,
+            engaged_seen: 0,
         })
     }
 
@@ -706,16 +709,31 @@ impl<C: Controller> FlightSoftware<C> {
         self.tlm.set(Point::FastTick, tick as f64);
         self.controller.housekeeping(&mut self.tlm);
         self.io.new_vision = false;
+        // A grasp is an event: the mode machine hears of a gripper seating or letting go in the
+        // fast cycle its switch says so, not up to a slow period later (a capture completes
+        // into TwoArmCarry at once). Every rule is checked, in its order, on the same facts.
+        let engaged = self.engaged_count();
+        if engaged != self.engaged_seen {
+            self.engaged_seen = engaged;
+            let facts = self.facts(now);
+            if let Some(t) = self.modes.step(&facts) {
+                self.mode_changed(&t, now);
+            }
+        }
     }
 
-    fn facts(&self, now: Instant) -> Facts {
-        let engaged = self
-            .io
+    /// Grippers whose switches read engaged.
+    fn engaged_count(&self) -> u8 {
+        self.io
             .sensors
             .grippers
             .iter()
             .filter(|g| g.engaged)
-            .count() as u8;
+            .count() as u8
+    }
+
+    fn facts(&self, now: Instant) -> Facts {
+        let engaged = self.engaged_count();
         let pressure = self
             .io
             .calibration
@@ -1423,6 +1441,53 @@ mod tests {
         );
     }
 
+    /// A gripper's switch changing makes the mode machine look at once, but only then: a gas
+    /// low that comes later waits for the slow cycle, as every other automatic rule does.
+    #[test]
+    fn a_grasp_change_is_heard_in_its_fast_cycle_and_nothing_else_is() {
+        let (mut fsw, mut clock) = fresh();
+        let (idle, keep) = idle_and_keep();
+        let mut changes = std::vec::Vec::new();
+        let mut mode_at_seat = None;
+        for k in 0..420 {
+            match k {
+                150 => fsw.uplink(&idle),
+                295 => fsw.uplink(&keep),
+                _ => true,
+            };
+            let mut s = sensors(k);
+            s.grippers[0].engaged = k >= 320;
+            if k >= 330 {
+                s.tank_pressure_adc = 0;
+            }
+            clock.set(fsw.next_release_time());
+            fsw.tick(&clock, &s).unwrap();
+            if k == 325 {
+                mode_at_seat = Some(fsw.mode());
+            }
+            for r in reports(&mut fsw) {
+                if let Report::Event(e) = r
+                    && let EventArgs::ModeChanged { from, to } = e.args
+                {
+                    changes.push((from, to, e.time));
+                }
+            }
+        }
+        // The seat at 320 was looked at (nothing to do with the gas still there) ...
+        assert_eq!(mode_at_seat, Some(Mode::StationKeep));
+        let at = |ms: u64| Instant::EPOCH + crate::time::Duration::from_millis(ms);
+        // ... and the tank read low from 330 leaves station keeping at the slow cycle of 402,
+        // for Release since a gripper holds something.
+        assert_eq!(
+            changes,
+            [
+                (Mode::Safe, Mode::Idle, at(202)),
+                (Mode::Idle, Mode::StationKeep, at(302)),
+                (Mode::StationKeep, Mode::Release, at(402)),
+            ]
+        );
+    }
+
     /// Each enabled structure comes down once per interval of slow cycles, a disabled one
     /// never; a drained link never tells of an overflow, and one left undrained does, with the
     /// count dropped.
@@ -2045,7 +2110,7 @@ mod tests {
     }
 
     /// Every mode change — commanded or automatic — reaches the controller exactly once, in
-    /// the slow cycle it happens, with the new mode in its context; and matches the mode
+    /// the cycle it happens, with the new mode in its context; and matches the mode
     /// manager's own record (the ModeChanged events). Commands reach it as messages, once each,
     /// only when accepted.
     #[test]
@@ -2077,7 +2142,8 @@ mod tests {
             // Refused outside the carry: nothing delivered.
             (150, encode(4, &Command::move_object(mv))),
             (210, encode(5, &mode(Mode::Capture))),
-            // Both grippers seat from tick 350: Capture → TwoArmCarry at the slow cycle of 402.
+            // Both grippers seat from tick 350: Capture → TwoArmCarry in the fast cycle that
+            // reads it, 352 (the slow cycle would have been 402).
             (410, encode(6, &Command::move_object(mv))),
             (420, encode(7, &Command::SetSqueeze { force: 1.5 })),
             (550, encode(8, &mode(Mode::Release))),
@@ -2116,23 +2182,23 @@ mod tests {
             })
             .collect();
         assert_eq!(got, changes);
-        let slow = |ms: u64| Instant::EPOCH + crate::time::Duration::from_millis(ms);
+        let at = |ms: u64| Instant::EPOCH + crate::time::Duration::from_millis(ms);
         assert_eq!(
             got,
             [
-                (Mode::Safe, Mode::Idle, slow(102)),
-                (Mode::Idle, Mode::StationKeep, slow(202)),
-                (Mode::StationKeep, Mode::Capture, slow(302)),
-                (Mode::Capture, Mode::TwoArmCarry, slow(402)),
-                (Mode::TwoArmCarry, Mode::Release, slow(602)),
+                (Mode::Safe, Mode::Idle, at(102)),
+                (Mode::Idle, Mode::StationKeep, at(202)),
+                (Mode::StationKeep, Mode::Capture, at(302)),
+                (Mode::Capture, Mode::TwoArmCarry, at(352)),
+                (Mode::TwoArmCarry, Mode::Release, at(602)),
             ]
         );
         assert_eq!(
             fsw.controller().commands,
             [
-                (ControllerCommand::SetStationPoint(point), slow(102)),
-                (ControllerCommand::MoveObject(mv), slow(502)),
-                (ControllerCommand::SetSqueeze(1.5), slow(502)),
+                (ControllerCommand::SetStationPoint(point), at(102)),
+                (ControllerCommand::MoveObject(mv), at(502)),
+                (ControllerCommand::SetSqueeze(1.5), at(502)),
             ]
         );
         assert_eq!(

@@ -36,7 +36,8 @@
 //! - Release → Idle: no gripper engaged.
 //! - every other pair is not reachable; a command to the current mode is refused.
 //!
-//! # Automatic transitions (checked in this order each slow cycle)
+//! # Automatic transitions (checked in this order each slow cycle, and in the fast cycle a
+//! gripper's switch changes)
 //!
 //! 1. Not Safe, and FDIR requests Safe (or the mode is short of arms, above) → Safe.
 //! 2. A thrusting or estimator-driven mode (StationKeep, Slew, EndpointTrack, Capture, TwoArmCarry,
