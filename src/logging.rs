@@ -438,7 +438,7 @@ impl RunLog {
         let scene = tick.is_multiple_of(SCENE_EVERY) || tick == 1;
         let telemetry = tick.is_multiple_of(TELEMETRY_EVERY) || tick == 1;
         // The whole truth only on the ticks that log it; every tick integrates the jets alone.
-        let truth = (scene || telemetry || self.from_jets.is_none()).then(|| sim.plant.truth());
+        let truth = (scene || telemetry).then(|| sim.plant.truth());
         let dt = sim.plant.dt();
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
         let load = sim.plant.jet_load();
@@ -460,9 +460,7 @@ impl RunLog {
                 (l, h)
             }
             None => {
-                let m = truth
-                    .as_ref()
-                    .map_or_else(|| sim.plant.momentum(), |t| t.momentum);
+                let m = sim.plant.momentum();
                 (m.linear, m.angular)
             }
         };

@@ -327,7 +327,7 @@ pub struct FlightSoftware<C: Controller> {
     uplink_dropped: u32,
     /// Arms FDIR disabled for a dead motor (bit per arm): their motors get zero.
     disabled_arms: u8,
-    /// Grippers whose switches read engaged at the last fast cycle.
+    /// How many gripper switches read engaged at the last fast cycle.
     engaged_seen: u8,
 }
 
@@ -722,7 +722,7 @@ impl<C: Controller> FlightSoftware<C> {
         }
     }
 
-    /// Grippers whose switches read engaged.
+    /// How many gripper switches read engaged.
     fn engaged_count(&self) -> u8 {
         self.io
             .sensors

@@ -140,17 +140,26 @@ pub struct Momentum {
     pub angular: f64,
 }
 
+/// Total mass (kg) and centre of mass (m) of bodies given as (mass, centre of mass).
+fn mass_centre(bodies: impl Iterator<Item = (f64, [f64; 2])> + Clone) -> (f64, [f64; 2]) {
+    let mass: f64 = bodies.clone().map(|b| b.0).sum();
+    let mut com = [0.0; 2];
+    for (m, c) in bodies {
+        for k in 0..2 {
+            com[k] += m * c[k] / mass;
+        }
+    }
+    (mass, com)
+}
+
 impl Momentum {
     /// Momentum of `bodies`: L = Σ m v, H = Σ (I ω + m (r − r_cm) × v).
     pub fn of(bodies: &[BodyState]) -> Momentum {
-        let mass: f64 = bodies.iter().map(|b| b.mass).sum();
-        let mut com = [0.0; 2];
+        let (mass, com) = mass_centre(bodies.iter().map(|b| (b.mass, b.com)));
         let mut lin = [0.0; 2];
         for b in bodies {
-            for k in 0..2 {
-                com[k] += b.mass * b.com[k] / mass;
-                lin[k] += b.mass * b.velocity[k];
-            }
+            lin[0] += b.mass * b.velocity[0];
+            lin[1] += b.mass * b.velocity[1];
         }
         let angular = bodies
             .iter()
@@ -1106,19 +1115,7 @@ impl Plant {
             .objects
             .iter()
             .map(|o| at(o.handle, o.spec.mass, [0.0, 0.0]));
-        let bodies = || {
-            core::iter::once(base)
-                .chain(links.clone())
-                .chain(objects.clone())
-        };
-        let mass: f64 = bodies().map(|b| b.0).sum();
-        let mut com = [0.0; 2];
-        for (m, c) in bodies() {
-            for k in 0..2 {
-                com[k] += m * c[k] / mass;
-            }
-        }
-        com
+        mass_centre(core::iter::once(base).chain(links).chain(objects)).1
     }
 
     /// The jets' resultant over the last step ([`Truth`]'s `thrusters_firing`, `thrust_force`
