@@ -20,6 +20,7 @@ use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
 use std::net::SocketAddr;
 use std::path::Path;
+use std::sync::Arc;
 
 use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by};
 use fsw::cmd::Reject;
@@ -119,19 +120,275 @@ pub fn housekeeping_spec(s: &HkStructure) -> TelemetrySpec {
     spec
 }
 
+/// The channels logged as the ground hears the downlink.
 struct Channels {
-    base: ChannelOf<standard::TruthBase>,
-    joints: ChannelOf<standard::TruthJoints<JOINT_COUNT>>,
     tracking: ChannelOf<standard::TruthTracking<GRIPPER_COUNT>>,
     estimate: ChannelOf<EstimateError>,
+    /// By structure ID.
+    housekeeping: Vec<TelemetryChannel>,
+}
+
+/// The channels of the truth samples taken each [`TELEMETRY_EVERY`] ticks.
+struct TruthChannels {
+    base: ChannelOf<standard::TruthBase>,
+    joints: ChannelOf<standard::TruthJoints<JOINT_COUNT>>,
     momentum: ChannelOf<standard::TruthMomentum>,
     thrusters: ChannelOf<standard::TruthThrusters<THRUSTER_COUNT>>,
     resources: ChannelOf<standard::TruthResources>,
-    /// By structure ID.
-    housekeeping: Vec<TelemetryChannel>,
     host: ChannelOf<HostTiming>,
     /// Real time only: lockstep runs stay the same message for message.
     link: Option<ChannelOf<LinkTiming>>,
+}
+
+/// What the 3D view and the truth channels are built from beside each tick's truth, fixed for
+/// the run and shared with the log's writer thread.
+struct TruthView {
+    spec: RobotSpec,
+    ch: TruthChannels,
+    /// Radius and cup positions of each object (m).
+    object_radius: Vec<(f64, Vec<[f64; 2]>)>,
+    /// Table extent along x and y (m).
+    table: [f64; 2],
+    /// The estimate's outline, in its own frame (m).
+    estimate_outline: Vec<[f64; 2]>,
+}
+
+/// The truth samples of one telemetry tick.
+struct TruthSamples {
+    base: standard::TruthBase,
+    joints: standard::TruthJoints<JOINT_COUNT>,
+    momentum: standard::TruthMomentum,
+    thrusters: standard::TruthThrusters<THRUSTER_COUNT>,
+    resources: standard::TruthResources,
+    host: HostTiming,
+    link: Option<LinkTiming>,
+}
+
+/// The 3D view of one scene tick, beside the truth.
+struct SceneFrame {
+    tick: u64,
+    mode: Mode,
+    /// Desired tip paths, on the ticks that redraw them.
+    tip_paths: Option<[Vec<[f64; 2]>; 2]>,
+}
+
+/// One logged tick as the loop took it; the writer thread builds its `/tf`, `/scene` and truth
+/// messages ([`tools::Compose`]), so that the loop pays for a copy, not for the messages.
+struct TruthFrame {
+    view: Arc<TruthView>,
+    t_ns: u64,
+    truth: plant::Truth,
+    scene: Option<SceneFrame>,
+    samples: Option<TruthSamples>,
+}
+
+impl tools::Compose for TruthFrame {
+    fn compose(self: Box<Self>, out: &mut tools::Composer<'_>) -> Result<(), LogError> {
+        let Self {
+            view,
+            t_ns,
+            truth,
+            scene,
+            samples,
+        } = *self;
+        if let Some(scene) = scene {
+            out.transforms(t_ns, &transforms(&truth))?;
+            out.scene(t_ns, &view.scene(scene, &truth))?;
+        }
+        if let Some(s) = samples {
+            let ch = &view.ch;
+            out.sample(t_ns, &ch.base, &s.base)?;
+            out.sample(t_ns, &ch.joints, &s.joints)?;
+            out.sample(t_ns, &ch.momentum, &s.momentum)?;
+            out.sample(t_ns, &ch.thrusters, &s.thrusters)?;
+            out.sample(t_ns, &ch.resources, &s.resources)?;
+            out.sample(t_ns, &ch.host, &s.host)?;
+            if let (Some(ch), Some(link)) = (&ch.link, &s.link) {
+                out.sample(t_ns, ch, link)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl TruthView {
+    /// `/scene` of a scene tick.
+    fn scene(&self, frame: SceneFrame, truth: &plant::Truth) -> SceneUpdate {
+        let spec = &self.spec;
+        let tick = frame.tick;
+        let mut entities = Vec::new();
+        if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
+            entities.push(table_entity(self.table[0], self.table[1]));
+        }
+        let mode = frame.mode;
+        entities.push(
+            SceneEntity::new("base", "base")
+                .with(Disk {
+                    // The base frame's origin is the disk's geometric centre.
+                    center: [0.0, 0.0],
+                    radius: spec.base.radius,
+                    z: 0.0,
+                    height: 0.26,
+                    color: Rgba::BLUE.with_alpha(0.9),
+                })
+                // A heading mark: the base frame's +x.
+                .with(Rectangle {
+                    center: [0.5 * spec.base.radius, 0.0],
+                    theta: 0.0,
+                    length: spec.base.radius,
+                    width: 0.02,
+                    z: 0.26,
+                    height: 0.01,
+                    color: Rgba::WHITE,
+                })
+                .with(Label {
+                    position: [0.0, 0.0],
+                    z: 0.45,
+                    text: mode_name(mode).to_string(),
+                    font_size: 0.08,
+                    color: Rgba::WHITE,
+                })
+                .with_metadata("mode", mode_name(mode)),
+        );
+        entities.push(
+            SceneEntity::new("base_estimate", "base_estimate").with(Polyline {
+                points: self.estimate_outline.clone(),
+                closed: true,
+                z: 0.27,
+                thickness: 0.01,
+                color: Rgba::CYAN,
+            }),
+        );
+        for j in 0..JOINT_COUNT {
+            let l = spec.link(j);
+            entities.push(
+                SceneEntity::new(link_frame(j), link_frame(j)).with(Rectangle {
+                    center: [0.5 * l.length, 0.0],
+                    theta: 0.0,
+                    length: l.length,
+                    width: 0.05,
+                    z: 0.30 + 0.02 * (j % 2) as f64,
+                    height: 0.04,
+                    color: if j % 2 == 0 {
+                        Rgba::GREY
+                    } else {
+                        Rgba::new(0.7, 0.7, 0.7, 1.0)
+                    },
+                }),
+            );
+        }
+        for g in 0..GRIPPER_COUNT {
+            let state = truth.grippers[g];
+            let (color, name) = match state {
+                GripperState::Retracted => (Rgba::DARK_GREY, "retracted"),
+                GripperState::Extending { .. } => (Rgba::YELLOW, "extending"),
+                GripperState::Engaged { .. } => (Rgba::GREEN, "engaged"),
+                GripperState::Missed => (Rgba::RED, "missed"),
+                GripperState::Retracting { .. } => (Rgba::ORANGE, "retracting"),
+            };
+            let fore = spec.link(2 * g + 1);
+            entities.push(
+                SceneEntity::new(format!("gripper{g}"), link_frame(2 * g + 1))
+                    .with(Disk {
+                        center: [fore.length, 0.0],
+                        radius: 0.03,
+                        z: 0.28,
+                        height: 0.08,
+                        color,
+                    })
+                    .with_metadata("state", name),
+            );
+        }
+        let mut plumes = SceneEntity::new("thrusters", "base");
+        for (k, jet) in spec.thrusters.iter().enumerate() {
+            let on = truth.thrusters_firing & (1 << k) != 0;
+            // The plume leaves the nozzle opposite to the force on the base.
+            let theta = (-jet.direction[1]).atan2(-jet.direction[0]);
+            plumes = plumes.with(Arrow {
+                tail: jet.position,
+                theta,
+                length: if on {
+                    PLUME_PER_NEWTON * jet.thrust
+                } else {
+                    0.0
+                },
+                diameter: 0.02,
+                z: 0.1,
+                color: Rgba::ORANGE,
+            });
+        }
+        entities.push(plumes.with_metadata("firing", format!("{:08b}", truth.thrusters_firing)));
+        for (i, (radius, cups)) in self.object_radius.iter().enumerate() {
+            let mut e = SceneEntity::new(format!("object{i}"), format!("object{i}")).with(Disk {
+                center: [0.0, 0.0],
+                radius: *radius,
+                z: 0.0,
+                height: 0.2,
+                color: Rgba::MAGENTA.with_alpha(0.8),
+            });
+            for c in cups {
+                e = e.with(Disk {
+                    center: *c,
+                    radius: 0.02,
+                    z: 0.2,
+                    height: 0.02,
+                    color: Rgba::WHITE,
+                });
+            }
+            entities.push(e);
+        }
+        if let Some(tip_paths) = frame.tip_paths {
+            let mut paths = SceneEntity::new("tip_paths", "world");
+            for (a, path) in tip_paths.into_iter().enumerate() {
+                if path.len() >= 2 {
+                    paths = paths.with(Polyline {
+                        points: path,
+                        closed: false,
+                        z: 0.35,
+                        thickness: 0.005,
+                        color: if a == 0 { Rgba::GREEN } else { Rgba::YELLOW },
+                    });
+                }
+            }
+            entities.push(paths);
+        }
+        SceneUpdate {
+            entities,
+            deletions: Vec::new(),
+        }
+    }
+}
+
+/// `/tf` of a scene tick: the table, the base, the links and the objects in `world`.
+fn transforms(truth: &plant::Truth) -> Vec<FrameTransform> {
+    let mut tf = Vec::with_capacity(2 + truth.links.len() + truth.objects.len());
+    tf.push(FrameTransform::new("world", "table", 0.0, 0.0, 0.0));
+    tf.push(FrameTransform::new(
+        "world",
+        "base",
+        truth.base.pose.x,
+        truth.base.pose.y,
+        truth.base.pose.theta,
+    ));
+    for (j, link) in truth.links.iter().enumerate() {
+        tf.push(FrameTransform::new(
+            "world",
+            link_frame(j),
+            link.pose.x,
+            link.pose.y,
+            link.pose.theta,
+        ));
+    }
+    for (i, o) in truth.objects.iter().enumerate() {
+        tf.push(FrameTransform::new(
+            "world",
+            format!("object{i}"),
+            o.pose.x,
+            o.pose.y,
+            o.pose.theta,
+        ));
+    }
+    tf
 }
 
 /// The jets over one truth sample's interval, summed each base tick.
@@ -150,7 +407,7 @@ pub use crate::scenario::DEFAULT_EPOCH_NS;
 pub struct RunLog {
     logger: Logger,
     ch: Channels,
-    spec: RobotSpec,
+    view: Arc<TruthView>,
     error: Option<LogError>,
     /// Momentum from the jets' impulse, integrated every tick.
     from_jets: Option<([f64; 2], f64)>,
@@ -158,9 +415,6 @@ pub struct RunLog {
     /// The mode as the downlink last told it.
     mode: Mode,
     tip_paths: [Vec<[f64; 2]>; 2],
-    object_radius: Vec<(f64, Vec<[f64; 2]>)>,
-    /// Table extent along x and y (m).
-    table: [f64; 2],
     /// Log time of simulated time zero (ns since the Unix epoch).
     epoch_ns: u64,
 }
@@ -202,18 +456,28 @@ impl RunLog {
                 ..LoggerOptions::default()
             },
         )?;
+        // Registered in this order, which is the order of the file's channels.
+        let base = logger.register_channel()?;
+        let joints = logger.register_channel()?;
         let ch = Channels {
-            base: logger.register_channel()?,
-            joints: logger.register_channel()?,
             tracking: logger.register_channel()?,
             estimate: logger.register_channel()?,
-            momentum: logger.register_channel()?,
-            thrusters: logger.register_channel()?,
-            resources: logger.register_channel()?,
-            housekeeping: HK_STRUCTURES
-                .iter()
-                .map(|s| logger.register_telemetry(housekeeping_spec(s)))
-                .collect::<Result<_, _>>()?,
+            housekeeping: Vec::new(),
+        };
+        let momentum = logger.register_channel()?;
+        let thrusters = logger.register_channel()?;
+        let resources = logger.register_channel()?;
+        let housekeeping = HK_STRUCTURES
+            .iter()
+            .map(|s| logger.register_telemetry(housekeeping_spec(s)))
+            .collect::<Result<_, _>>()?;
+        let ch = Channels { housekeeping, ..ch };
+        let truth_channels = TruthChannels {
+            base,
+            joints,
+            momentum,
+            thrusters,
+            resources,
             host: logger.register_channel()?,
             link: if lockstep {
                 None
@@ -253,17 +517,28 @@ impl RunLog {
             .iter()
             .map(|o| (o.radius, o.cups.iter().map(|c| c.position).collect()))
             .collect();
+        let estimate_outline = (0..=32)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 32.0;
+                [spec.base.radius * a.cos(), spec.base.radius * a.sin()]
+            })
+            .collect();
+        let view = Arc::new(TruthView {
+            spec: spec.clone(),
+            ch: truth_channels,
+            object_radius,
+            table: [file.plant.table.width, file.plant.table.length],
+            estimate_outline,
+        });
         Ok(Self {
             logger,
             ch,
-            spec: spec.clone(),
+            view,
             error: None,
             from_jets: None,
             jets: JetSums::default(),
             mode: Mode::Safe,
             tip_paths: [Vec::new(), Vec::new()],
-            object_radius,
-            table: [file.plant.table.width, file.plant.table.length],
             epoch_ns,
         })
     }
@@ -437,8 +712,6 @@ impl RunLog {
         let t_ns = self.ns(sim.time().as_secs_f64());
         let scene = tick.is_multiple_of(SCENE_EVERY) || tick == 1;
         let telemetry = tick.is_multiple_of(TELEMETRY_EVERY) || tick == 1;
-        // The whole truth only on the ticks that log it; every tick integrates the jets alone.
-        let truth = (scene || telemetry).then(|| sim.plant.truth());
         let dt = sim.plant.dt();
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
         let load = sim.plant.jet_load();
@@ -469,110 +742,88 @@ impl RunLog {
         let jets = &mut self.jets;
         for (k, sum) in jets.thrust.iter_mut().enumerate() {
             if load.firing & (1 << k) != 0 {
-                *sum += self.spec.thrusters[k].thrust;
+                *sum += self.view.spec.thrusters[k].thrust;
             }
         }
         jets.force[0] += body.x;
         jets.force[1] += body.y;
         jets.torque += load.torque;
         jets.ticks += 1;
-        let Some(truth) = truth else {
+        if !(scene || telemetry) {
             return;
-        };
-
-        if scene {
-            let mut tf = vec![
-                FrameTransform::new("world", "table", 0.0, 0.0, 0.0),
-                FrameTransform::new(
-                    "world",
-                    "base",
-                    truth.base.pose.x,
-                    truth.base.pose.y,
-                    truth.base.pose.theta,
-                ),
-            ];
-            for (j, link) in truth.links.iter().enumerate() {
-                tf.push(FrameTransform::new(
-                    "world",
-                    link_frame(j),
-                    link.pose.x,
-                    link.pose.y,
-                    link.pose.theta,
-                ));
-            }
-            for (i, o) in truth.objects.iter().enumerate() {
-                tf.push(FrameTransform::new(
-                    "world",
-                    format!("object{i}"),
-                    o.pose.x,
-                    o.pose.y,
-                    o.pose.theta,
-                ));
-            }
-            let r = self.logger.log_transforms(t_ns, tf);
-            self.keep(r);
-            let scene = self.scene(tick, &truth);
-            let r = self.logger.log_scene(t_ns, scene);
-            self.keep(r);
         }
-        if telemetry {
-            let cal = sim.plant.calibration();
-            let sensors = sim.sensors();
-            let b = truth.state.base;
-            let bv = truth.state.base_velocity;
-            let base = standard::TruthBase {
+        // The whole truth only on the ticks that log it; the writer thread makes the messages.
+        let truth = sim.plant.truth();
+        let scene = scene.then(|| SceneFrame {
+            tick,
+            mode: self.mode,
+            tip_paths: (tick == 1 || tick.is_multiple_of(PATH_EVERY))
+                .then(|| self.tip_paths.clone()),
+        });
+        let samples = telemetry.then(|| self.samples(&truth, (l, h), sim, timing));
+        let frame = TruthFrame {
+            view: Arc::clone(&self.view),
+            t_ns,
+            truth,
+            scene,
+            samples,
+        };
+        let r = self.logger.log_composed(Box::new(frame));
+        self.keep(r);
+    }
+
+    /// The truth samples of a telemetry tick; `from_jets` is the momentum the jets alone give.
+    fn samples(
+        &mut self,
+        truth: &plant::Truth,
+        from_jets: ([f64; 2], f64),
+        sim: &Simulation,
+        timing: &TickTiming,
+    ) -> TruthSamples {
+        let cal = sim.plant.calibration();
+        let sensors = sim.sensors();
+        let b = truth.state.base;
+        let bv = truth.state.base_velocity;
+        let sums = std::mem::take(&mut self.jets);
+        let n = f64::from(sums.ticks.max(1));
+        let (l, h) = from_jets;
+        TruthSamples {
+            base: standard::TruthBase {
                 x: b.x,
                 y: b.y,
                 theta: b.theta,
                 vx: bv[0],
                 vy: bv[1],
                 omega: bv[2],
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.base, &base);
-            self.keep(r);
-
-            let joints = standard::TruthJoints::<JOINT_COUNT> {
+            },
+            joints: standard::TruthJoints::<JOINT_COUNT> {
                 q: truth.state.q,
                 rate: truth.state.qd,
                 q_sensed: core::array::from_fn(|j| cal.angle(sensors.joint_angle_adc[j])),
                 rate_sensed: core::array::from_fn(|j| cal.rate(sensors.joint_rate_adc[j])),
                 torque: truth.joint_torques,
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.joints, &joints);
-            self.keep(r);
-
-            let momentum = standard::TruthMomentum {
+            },
+            momentum: standard::TruthMomentum {
                 linear_x: truth.momentum.linear[0],
                 linear_y: truth.momentum.linear[1],
                 angular: truth.momentum.angular,
                 linear_x_from_jets: l[0],
                 linear_y_from_jets: l[1],
                 angular_from_jets: h,
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.momentum, &momentum);
-            self.keep(r);
-
-            let sums = std::mem::take(&mut self.jets);
-            let n = f64::from(sums.ticks.max(1));
-            let thrusters = standard::TruthThrusters::<THRUSTER_COUNT> {
+            },
+            thrusters: standard::TruthThrusters::<THRUSTER_COUNT> {
                 thrust: sums.thrust.map(|f| f / n),
                 force_x: sums.force[0] / n,
                 force_y: sums.force[1] / n,
                 torque: sums.torque / n,
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.thrusters, &thrusters);
-            self.keep(r);
-
-            let resources = standard::TruthResources {
+            },
+            resources: standard::TruthResources {
                 gas_pressure: truth.gas_pressure,
                 gas_mass: truth.gas_mass,
                 battery_voltage: truth.battery_voltage,
-                battery_charge: truth.battery_energy / self.spec.battery.capacity,
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.resources, &resources);
-            self.keep(r);
-
-            let host = HostTiming {
+                battery_charge: truth.battery_energy / self.view.spec.battery.capacity,
+            },
+            host: HostTiming {
                 fsw_tick: timing.last_by_group.iter().copied().fold(0.0, f64::max),
                 fsw_tick_max: timing.max_by_group,
                 fsw_tick_mean: if timing.ticks > 0 {
@@ -580,173 +831,19 @@ impl RunLog {
                 } else {
                     0.0
                 },
-            };
-            let r = self.logger.log_sample(t_ns, &self.ch.host, &host);
-            self.keep(r);
-
-            if let Some(ch) = &self.ch.link {
+            },
+            link: self.view.ch.link.as_ref().map(|_| {
                 let l = sim.link_stats();
                 let recent =
                     &l.round_trips[l.round_trips.len().saturating_sub(TELEMETRY_EVERY as usize)..];
-                let link = LinkTiming {
+                LinkTiming {
                     round_trip: recent.last().copied().unwrap_or(0.0),
                     round_trip_max: recent.iter().copied().fold(0.0, f64::max),
                     late: l.late as f64,
                     lost: l.lost as f64,
                     dropped: l.dropped as f64,
-                };
-                let r = self.logger.log_sample(t_ns, ch, &link);
-                self.keep(r);
-            }
-        }
-    }
-
-    fn scene(&self, tick: u64, truth: &plant::Truth) -> SceneUpdate {
-        let spec = &self.spec;
-        let mut entities = Vec::new();
-        if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
-            entities.push(table_entity(self.table[0], self.table[1]));
-        }
-        let mode = self.mode;
-        entities.push(
-            SceneEntity::new("base", "base")
-                .with(Disk {
-                    // The base frame's origin is the disk's geometric centre.
-                    center: [0.0, 0.0],
-                    radius: spec.base.radius,
-                    z: 0.0,
-                    height: 0.26,
-                    color: Rgba::BLUE.with_alpha(0.9),
-                })
-                // A heading mark: the base frame's +x.
-                .with(Rectangle {
-                    center: [0.5 * spec.base.radius, 0.0],
-                    theta: 0.0,
-                    length: spec.base.radius,
-                    width: 0.02,
-                    z: 0.26,
-                    height: 0.01,
-                    color: Rgba::WHITE,
-                })
-                .with(Label {
-                    position: [0.0, 0.0],
-                    z: 0.45,
-                    text: mode_name(mode).to_string(),
-                    font_size: 0.08,
-                    color: Rgba::WHITE,
-                })
-                .with_metadata("mode", mode_name(mode)),
-        );
-        entities.push(
-            SceneEntity::new("base_estimate", "base_estimate").with(Polyline {
-                points: (0..=32)
-                    .map(|k| {
-                        let a = k as f64 * std::f64::consts::TAU / 32.0;
-                        [spec.base.radius * a.cos(), spec.base.radius * a.sin()]
-                    })
-                    .collect(),
-                closed: true,
-                z: 0.27,
-                thickness: 0.01,
-                color: Rgba::CYAN,
-            }),
-        );
-        for j in 0..JOINT_COUNT {
-            let l = spec.link(j);
-            entities.push(
-                SceneEntity::new(link_frame(j), link_frame(j)).with(Rectangle {
-                    center: [0.5 * l.length, 0.0],
-                    theta: 0.0,
-                    length: l.length,
-                    width: 0.05,
-                    z: 0.30 + 0.02 * (j % 2) as f64,
-                    height: 0.04,
-                    color: if j % 2 == 0 {
-                        Rgba::GREY
-                    } else {
-                        Rgba::new(0.7, 0.7, 0.7, 1.0)
-                    },
-                }),
-            );
-        }
-        for g in 0..GRIPPER_COUNT {
-            let state = truth.grippers[g];
-            let (color, name) = match state {
-                GripperState::Retracted => (Rgba::DARK_GREY, "retracted"),
-                GripperState::Extending { .. } => (Rgba::YELLOW, "extending"),
-                GripperState::Engaged { .. } => (Rgba::GREEN, "engaged"),
-                GripperState::Missed => (Rgba::RED, "missed"),
-                GripperState::Retracting { .. } => (Rgba::ORANGE, "retracting"),
-            };
-            let fore = spec.link(2 * g + 1);
-            entities.push(
-                SceneEntity::new(format!("gripper{g}"), link_frame(2 * g + 1))
-                    .with(Disk {
-                        center: [fore.length, 0.0],
-                        radius: 0.03,
-                        z: 0.28,
-                        height: 0.08,
-                        color,
-                    })
-                    .with_metadata("state", name),
-            );
-        }
-        let mut plumes = SceneEntity::new("thrusters", "base");
-        for (k, jet) in spec.thrusters.iter().enumerate() {
-            let on = truth.thrusters_firing & (1 << k) != 0;
-            // The plume leaves the nozzle opposite to the force on the base.
-            let theta = (-jet.direction[1]).atan2(-jet.direction[0]);
-            plumes = plumes.with(Arrow {
-                tail: jet.position,
-                theta,
-                length: if on {
-                    PLUME_PER_NEWTON * jet.thrust
-                } else {
-                    0.0
-                },
-                diameter: 0.02,
-                z: 0.1,
-                color: Rgba::ORANGE,
-            });
-        }
-        entities.push(plumes.with_metadata("firing", format!("{:08b}", truth.thrusters_firing)));
-        for (i, (radius, cups)) in self.object_radius.iter().enumerate() {
-            let mut e = SceneEntity::new(format!("object{i}"), format!("object{i}")).with(Disk {
-                center: [0.0, 0.0],
-                radius: *radius,
-                z: 0.0,
-                height: 0.2,
-                color: Rgba::MAGENTA.with_alpha(0.8),
-            });
-            for c in cups {
-                e = e.with(Disk {
-                    center: *c,
-                    radius: 0.02,
-                    z: 0.2,
-                    height: 0.02,
-                    color: Rgba::WHITE,
-                });
-            }
-            entities.push(e);
-        }
-        if tick == 1 || tick.is_multiple_of(PATH_EVERY) {
-            let mut paths = SceneEntity::new("tip_paths", "world");
-            for (a, path) in self.tip_paths.iter().enumerate() {
-                if path.len() >= 2 {
-                    paths = paths.with(Polyline {
-                        points: path.clone(),
-                        closed: false,
-                        z: 0.35,
-                        thickness: 0.005,
-                        color: if a == 0 { Rgba::GREEN } else { Rgba::YELLOW },
-                    });
                 }
-            }
-            entities.push(paths);
-        }
-        SceneUpdate {
-            entities,
-            deletions: Vec::new(),
+            }),
         }
     }
 

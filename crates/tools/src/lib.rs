@@ -83,8 +83,8 @@ mod telemetry;
 mod wire;
 
 pub use logger::{
-    LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, Overflow, TOPIC_COMMANDS,
-    TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF, partial_path, partial_target,
+    Compose, Composer, LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, Overflow,
+    TOPIC_COMMANDS, TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF, partial_path, partial_target,
 };
 pub use records::{CommandRecord, CommandStage, LogEvent, RunMetadata, Severity};
 pub use recover::{RECOVERY_METADATA, RecoverError, Recovered, recover};

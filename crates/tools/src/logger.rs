@@ -256,6 +256,7 @@ enum Record {
     Event(u64, LogEvent),
     Command(u64, CommandRecord),
     Telemetry(u64, usize, Vec<f64>),
+    Compose(Box<dyn Compose>),
     RegisterTelemetry(TelemetrySpec),
     Metadata(String, BTreeMap<String, String>),
     Attachment {
@@ -271,6 +272,60 @@ enum Record {
         resume: Receiver<()>,
     },
     Finish,
+}
+
+/// Messages the writer thread builds ([`Logger::log_composed`]): the loop hands over the plain
+/// values they are made of, and their building (names, primitives, vectors, encoding) is done off
+/// the loop, which then pays for one move and one queue slot however many messages they make.
+pub trait Compose: Send + 'static {
+    /// Writes this record's messages through `out`, in non-decreasing log time.
+    fn compose(self: Box<Self>, out: &mut Composer<'_>) -> Result<(), LogError>;
+}
+
+/// The writer thread's side of [`Compose`]: each call encodes and writes one message, exactly
+/// as the matching `log_*` call would have.
+pub struct Composer<'a> {
+    writer: &'a mut WriterThread,
+}
+
+impl Composer<'_> {
+    /// Frame transforms on `/tf` at `t_ns` ([`Logger::log_transforms`]).
+    pub fn transforms(&mut self, t_ns: u64, transforms: &[FrameTransform]) -> Result<(), LogError> {
+        let tf = self.writer.fixed[0];
+        self.writer
+            .message(tf, t_ns, &wire::frame_transforms(t_ns, transforms))
+    }
+
+    /// A scene update on `/scene` at `t_ns` ([`Logger::log_scene`]).
+    pub fn scene(&mut self, t_ns: u64, update: &SceneUpdate) -> Result<(), LogError> {
+        let scene = self.writer.fixed[1];
+        self.writer
+            .message(scene, t_ns, &wire::scene_update(t_ns, update))
+    }
+
+    /// A typed sample of channel `C` at `t_ns` ([`Logger::log_sample`]).
+    pub fn sample<C: Channel>(
+        &mut self,
+        t_ns: u64,
+        channel: &ChannelOf<C>,
+        sample: &C,
+    ) -> Result<(), LogError> {
+        let ch = channel.untyped();
+        let mut values = std::mem::take(&mut self.writer.scratch);
+        values.clear();
+        sample.values(&mut values);
+        let written = if values.len() != ch.sample_len {
+            Err(LogError::SampleLength {
+                topic: ch.topic.clone(),
+                expected: ch.sample_len,
+                got: values.len(),
+            })
+        } else {
+            self.writer.telemetry_message(t_ns, ch.index, &values)
+        };
+        self.writer.scratch = values;
+        written
+    }
 }
 
 /// An MCAP logger for one run.
@@ -402,6 +457,7 @@ impl Logger {
             dropped: Arc::clone(&dropped),
             error: None,
             live,
+            scratch: Vec::new(),
         };
         let handle = std::thread::Builder::new()
             .name("mcap-writer".to_owned())
@@ -504,6 +560,12 @@ impl Logger {
             });
         }
         self.offer(Record::Telemetry(t_ns, ch.index, values))
+    }
+
+    /// Hands `job` to the writer thread, which builds and writes its messages ([`Compose`]);
+    /// a full queue drops it or waits, as for any record ([`LoggerOptions::overflow`]).
+    pub fn log_composed(&self, job: Box<dyn Compose>) -> Result<(), LogError> {
+        self.offer(Record::Compose(job))
     }
 
     /// Declares the typed telemetry channel `C` ([`Channel::spec`]). Waits for room in the
@@ -687,6 +749,8 @@ struct WriterThread {
     error: Option<LogError>,
     /// The live view, served each message once it is in the file.
     live: Option<Live>,
+    /// Values of a composed sample, kept between samples.
+    scratch: Vec<f64>,
 }
 
 impl WriterThread {
@@ -738,14 +802,8 @@ impl WriterThread {
             Record::Scene(t, update) => self.message(scene, t, &wire::scene_update(t, &update)),
             Record::Event(t, event) => self.message(events, t, &wire::log(t, &event)),
             Record::Command(t, record) => self.message(commands, t, &wire::command(t, &record)),
-            Record::Telemetry(t, index, values) => {
-                let Some((spec, channel)) = self.telemetry.get(index) else {
-                    return Ok(());
-                };
-                let data = wire::telemetry(t, spec, &values);
-                let channel = *channel;
-                self.message(channel, t, &data)
-            }
+            Record::Telemetry(t, index, values) => self.telemetry_message(t, index, &values),
+            Record::Compose(job) => job.compose(&mut Composer { writer: self }),
             Record::RegisterTelemetry(spec) => {
                 let schema = ChannelSchema::json(&spec.schema_name, &schema::telemetry(&spec));
                 let channel = add_channel(&mut self.mcap, &spec.topic, &schema)
@@ -787,6 +845,20 @@ impl WriterThread {
             #[cfg(test)]
             Record::Pause { .. } => Ok(()),
         }
+    }
+
+    fn telemetry_message(
+        &mut self,
+        t_ns: u64,
+        index: usize,
+        values: &[f64],
+    ) -> Result<(), LogError> {
+        let Some((spec, channel)) = self.telemetry.get(index) else {
+            return Ok(());
+        };
+        let data = wire::telemetry(t_ns, spec, values);
+        let channel = *channel;
+        self.message(channel, t_ns, &data)
     }
 
     fn message(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<(), LogError> {
@@ -1043,6 +1115,110 @@ mod tests {
         let stats = logger.finish().expect("finish");
         assert_eq!(stats.dropped, 0);
         assert_eq!(stats.messages, 2000);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A record composed on the writer thread: the transforms, a scene and a sample.
+    struct Tick {
+        t_ns: u64,
+        base: ChannelOf<crate::standard::TruthBase>,
+        x: f64,
+    }
+
+    impl Tick {
+        fn transforms(&self) -> Vec<FrameTransform> {
+            vec![FrameTransform::new("world", "base", self.x, 0.5, 0.25)]
+        }
+        fn scene(&self) -> SceneUpdate {
+            SceneUpdate {
+                entities: vec![crate::SceneEntity::new("base", "base").with(crate::Disk {
+                    center: [0.0, 0.0],
+                    radius: 0.25,
+                    z: 0.0,
+                    height: 0.2,
+                    color: crate::Rgba::BLUE,
+                })],
+                deletions: Vec::new(),
+            }
+        }
+        fn sample(&self) -> crate::standard::TruthBase {
+            crate::standard::TruthBase {
+                x: self.x,
+                y: 0.5,
+                theta: 0.25,
+                vx: 0.0,
+                vy: -1.0,
+                omega: 2.0,
+            }
+        }
+    }
+
+    impl Compose for Tick {
+        fn compose(self: Box<Self>, out: &mut Composer<'_>) -> Result<(), LogError> {
+            out.transforms(self.t_ns, &self.transforms())?;
+            out.scene(self.t_ns, &self.scene())?;
+            out.sample(self.t_ns, &self.base, &self.sample())
+        }
+    }
+
+    /// (topic, log time, sequence, bytes) of every message of the file at `path`.
+    fn messages_of(path: &Path) -> Vec<(String, u64, u32, Vec<u8>)> {
+        let bytes = std::fs::read(path).expect("log");
+        mcap::MessageStream::new(&bytes)
+            .expect("mcap")
+            .map(|m| {
+                let m = m.expect("message");
+                (
+                    m.channel.topic.clone(),
+                    m.log_time,
+                    m.sequence,
+                    m.data.into_owned(),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_composed_record_writes_what_the_direct_calls_write() {
+        let dir =
+            std::env::temp_dir().join(format!("freeflyer-tools-compose-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let write = |name: &str, composed: bool| {
+            let path = dir.join(name);
+            let logger = Logger::create(&path, LoggerOptions::default()).expect("create");
+            let base = logger.register_channel().expect("channel");
+            for k in 0..50u64 {
+                let tick = Tick {
+                    t_ns: 20_000_000 * k,
+                    base: base.clone(),
+                    x: 0.01 * k as f64,
+                };
+                if composed {
+                    logger.log_composed(Box::new(tick)).expect("composed");
+                } else {
+                    logger
+                        .log_transforms(tick.t_ns, tick.transforms())
+                        .expect("tf");
+                    logger.log_scene(tick.t_ns, tick.scene()).expect("scene");
+                    logger
+                        .log_sample(tick.t_ns, &base, &tick.sample())
+                        .expect("sample");
+                }
+            }
+            let stats = logger.finish().expect("finish");
+            assert_eq!(stats.messages, 150);
+            path
+        };
+        let direct = messages_of(&write("direct.mcap", false));
+        let composed = messages_of(&write("composed.mcap", true));
+        assert_eq!(direct.len(), 150);
+        let topics: BTreeSet<&str> = composed.iter().map(|m| m.0.as_str()).collect();
+        assert_eq!(
+            topics,
+            BTreeSet::from([TOPIC_TF, TOPIC_SCENE, "/truth/base"]),
+            "each of the three calls wrote its channel"
+        );
+        assert_eq!(composed, direct, "message for message, byte for byte");
         let _ = std::fs::remove_dir_all(&dir);
     }
 
