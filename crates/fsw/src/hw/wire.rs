@@ -66,7 +66,10 @@ pub const SENSOR_WIRE_LEN: usize = 132;
 /// Length of an encoded actuator frame (bytes).
 pub const ACTUATOR_WIRE_LEN: usize = 32;
 
-const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+/// Slice-by-16: every frame is sealed and checked each tick, and a byte at a time is a chain of
+/// dependent table loads; the 16 KiB table is small beside the firmware's 4 MiB of code.
+const CRC32: crc::Crc<u32, crc::Table<16>> =
+    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 
 /// CRC-32/ISO-HDLC of `bytes` (the Ethernet and zlib CRC).
 pub fn crc32(bytes: &[u8]) -> u32 {
