@@ -8,7 +8,7 @@ use std::io::BufWriter;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
@@ -32,6 +32,9 @@ pub const TOPIC_SCENE: &str = "/scene";
 pub const TOPIC_EVENTS: &str = "/events";
 /// Topic of command records (`freeflyer.CommandRecord`).
 pub const TOPIC_COMMANDS: &str = "/commands";
+/// How long the writer thread waits, once it has drained the queue, before it blocks on it (and
+/// needs waking by the next record).
+const LINGER: std::time::Duration = std::time::Duration::from_millis(2);
 /// Name of the metadata record the logger writes on finishing.
 pub const LOGGER_METADATA: &str = "freeflyer.logger";
 
@@ -757,7 +760,25 @@ impl WriterThread {
     fn run(mut self, inbox: Receiver<Record>) -> Result<LogStats, LogError> {
         // Ends on Finish, or when the Logger is gone without finishing (it always finishes in
         // Drop, so that is only a panic in progress).
-        while let Ok(record) = inbox.recv() {
+        loop {
+            // With the queue drained, linger once before blocking: records that come meanwhile
+            // wait in the queue, and a busy loop never pays a wake-up (a system call, and an
+            // interrupt to this core) for each record it hands over.
+            let record = match inbox.try_recv() {
+                Ok(record) => record,
+                Err(TryRecvError::Empty) => {
+                    std::thread::sleep(LINGER);
+                    match inbox.try_recv() {
+                        Ok(record) => record,
+                        Err(TryRecvError::Empty) => match inbox.recv() {
+                            Ok(record) => record,
+                            Err(_) => break,
+                        },
+                        Err(TryRecvError::Disconnected) => break,
+                    }
+                }
+                Err(TryRecvError::Disconnected) => break,
+            };
             if let Record::Finish = record {
                 break;
             }
