@@ -504,8 +504,11 @@ impl SequenceCheck {
     }
 }
 
-/// A 64-bit digest of a run's frames: FNV-1a over their wire bytes, in the order exchanged.
-/// Two runs that exchanged the same frames bit for bit have the same digest.
+/// A 64-bit digest of a run's frames, in the order exchanged: FNV-1a over each sealed frame's
+/// CRC-32 (its last four bytes), which stands for the bytes before it. Two runs that exchanged
+/// the same frames bit for bit have the same digest; a frame that differs anywhere changes its
+/// CRC (always, for a difference within 32 bits) and so the digest, at a twentieth of the cost of
+/// hashing every byte again.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FrameDigest(u64);
 
@@ -524,10 +527,11 @@ impl FrameDigest {
         Self(Self::OFFSET)
     }
 
-    /// Adds one frame's bytes.
-    pub fn add(&mut self, bytes: &[u8]) {
+    /// Adds one sealed frame (all of `frame` if shorter than a CRC).
+    pub fn add(&mut self, frame: &[u8]) {
+        let crc = &frame[frame.len().saturating_sub(4)..];
         let mut h = self.0;
-        for &b in bytes {
+        for &b in crc {
             h ^= u64::from(b);
             h = h.wrapping_mul(Self::PRIME);
         }
@@ -755,16 +759,47 @@ mod tests {
     }
 
     #[test]
-    fn the_digest_is_fnv1a_and_order_matters() {
+    fn the_digest_is_fnv1a_of_the_crcs_and_order_matters() {
         let mut d = FrameDigest::new();
         d.add(b"a");
         // FNV-1a 64 of "a", the published test vector.
         assert_eq!(d.value(), 0xaf63_dc4c_8601_ec8c);
+        // A frame counts by its CRC, its last four bytes, whatever comes before them: FNV-1a 64
+        // of "foob" as a separate implementation of the published algorithm gives it (the same
+        // one gives the published 0x85944171f73967e8 for "foobar").
+        let (mut frame, mut crc) = (FrameDigest::new(), FrameDigest::new());
+        frame.add(b"any frame's bytes, then foob");
+        crc.add(b"foob");
+        assert_eq!(frame.value(), crc.value());
+        assert_eq!(crc.value(), 0xdd12_0e79_0c25_12af);
         let (mut ab, mut ba) = (FrameDigest::new(), FrameDigest::new());
         ab.add(b"x");
         ab.add(b"y");
         ba.add(b"y");
         ba.add(b"x");
         assert_ne!(ab.value(), ba.value());
+    }
+
+    #[test]
+    fn a_change_to_any_byte_of_a_frame_changes_the_digest() {
+        let frame = SensorFrame {
+            seq: 7,
+            ..SensorFrame::default()
+        };
+        let wire = frame.to_wire();
+        let digest = |w: &[u8]| {
+            let mut d = FrameDigest::new();
+            d.add(w);
+            d.value()
+        };
+        let original = digest(&wire);
+        for i in 0..SENSOR_WIRE_LEN - 4 {
+            for flip in [0x01u8, 0x80, 0xff] {
+                let mut w = wire;
+                w[i] ^= flip;
+                seal(&mut w);
+                assert_ne!(digest(&w), original, "byte {i} ^ {flip:#04x}");
+            }
+        }
     }
 }
