@@ -154,15 +154,19 @@ fn mass_centre(bodies: impl Iterator<Item = (f64, [f64; 2])> + Clone) -> (f64, [
 
 impl Momentum {
     /// Momentum of `bodies`: L = Σ m v, H = Σ (I ω + m (r − r_cm) × v).
-    pub fn of(bodies: &[BodyState]) -> Momentum {
-        let (mass, com) = mass_centre(bodies.iter().map(|b| (b.mass, b.com)));
+    pub fn of<'a, I>(bodies: I) -> Momentum
+    where
+        I: IntoIterator<Item = &'a BodyState>,
+        I::IntoIter: Clone,
+    {
+        let bodies = bodies.into_iter();
+        let (mass, com) = mass_centre(bodies.clone().map(|b| (b.mass, b.com)));
         let mut lin = [0.0; 2];
-        for b in bodies {
+        for b in bodies.clone() {
             lin[0] += b.mass * b.velocity[0];
             lin[1] += b.mass * b.velocity[1];
         }
         let angular = bodies
-            .iter()
             .map(|b| {
                 let r = [b.com[0] - com[0], b.com[1] - com[1]];
                 b.inertia * b.omega + b.mass * (r[0] * b.velocity[1] - r[1] * b.velocity[0])
@@ -338,14 +342,9 @@ impl JointRows {
     /// axes and the limit impulse.
     fn linear_impulse(&self, lambda: [f64; 3]) -> [f64; 2] {
         // Each row: linear Jacobian, angular Jacobians on body 1 and body 2.
-        let mut rows: Vec<([f64; 2], f64, f64)> = self
-            .axes
-            .iter()
-            .map(|&e| (e, cross(self.r1, e), cross(self.r2, e)))
-            .collect();
-        if self.limited {
-            rows.push(([0.0; 2], 1.0, 1.0));
-        }
+        let lock = |e: [f64; 2]| (e, cross(self.r1, e), cross(self.r2, e));
+        let mut rows = [lock(self.axes[0]), lock(self.axes[1]), ([0.0; 2], 1.0, 1.0)];
+        let rows = &mut rows[..if self.limited { 3 } else { 2 }];
         let dot = |a: &([f64; 2], f64, f64), b: &([f64; 2], f64, f64)| {
             a.0[0] * self.inv_mass[0] * b.0[0]
                 + a.0[1] * self.inv_mass[1] * b.0[1]
@@ -1139,7 +1138,9 @@ impl Plant {
 
     /// Momentum of the robot alone (base and links), objects excluded.
     pub fn robot_momentum(&self) -> Momentum {
-        Momentum::of(&self.bodies()[..1 + JOINT_COUNT])
+        let base = self.base_state();
+        let links: [BodyState; JOINT_COUNT] = core::array::from_fn(|j| self.link_state(j));
+        Momentum::of(core::iter::once(&base).chain(&links))
     }
 
     /// Generalized coordinates and speeds of the robot.
@@ -1381,10 +1382,14 @@ impl Plant {
         let objects: Vec<BodyState> = (0..self.objects.len())
             .filter_map(|i| self.object_state(i))
             .collect();
+        let base = self.base_state();
+        let links: [BodyState; JOINT_COUNT] = core::array::from_fn(|j| self.link_state(j));
+        // The bodies' order of `bodies()`, so that the sums are `momentum()`'s to the bit.
+        let momentum = Momentum::of(core::iter::once(&base).chain(&links).chain(&objects));
         Truth {
             time: self.time(),
-            base: self.base_state(),
-            links: core::array::from_fn(|j| self.link_state(j)),
+            base,
+            links,
             objects,
             state: self.state(),
             accelerations: self.accelerations,
@@ -1405,7 +1410,7 @@ impl Plant {
             battery_voltage: self.battery_voltage(),
             grippers: self.grippers(),
             tips: core::array::from_fn(|g| self.tip(g)),
-            momentum: self.momentum(),
+            momentum,
             joint_forces: core::array::from_fn(|j| {
                 self.joint_gap_and_force(self.joints[j])
                     .map_or([0.0; 2], |x| x.1)
@@ -1572,6 +1577,9 @@ mod tests {
             p.step_with_torques([0.2, -0.1, -0.2, 0.1], &fire);
             let t = p.truth();
             assert_eq!(p.centre_of_mass(), t.momentum.com);
+            assert_eq!(p.momentum(), t.momentum);
+            let bodies = p.bodies();
+            assert_eq!(p.robot_momentum(), Momentum::of(&bodies[..1 + JOINT_COUNT]));
             let load = p.jet_load();
             assert_eq!(load.firing, t.thrusters_firing);
             assert_eq!(load.force, t.thrust_force);
