@@ -183,6 +183,15 @@ struct TruthFrame {
 }
 
 impl tools::Compose for TruthFrame {
+    fn messages(&self) -> u64 {
+        let scene = if self.scene.is_some() { 2 } else { 0 };
+        let samples = self
+            .samples
+            .as_ref()
+            .map_or(0, |s| 6 + u64::from(s.link.is_some()));
+        scene + samples
+    }
+
     fn compose(self: Box<Self>, out: &mut tools::Composer<'_>) -> Result<(), LogError> {
         let Self {
             view,
@@ -579,7 +588,7 @@ impl RunLog {
         self.logger.live_addr()
     }
 
-    /// Records dropped because the writer fell behind (only without lockstep).
+    /// Messages dropped because the writer fell behind (only without lockstep).
     pub fn dropped(&self) -> u64 {
         self.logger.dropped()
     }

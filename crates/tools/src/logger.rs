@@ -281,6 +281,8 @@ enum Record {
 /// values they are made of, and their building (names, primitives, vectors, encoding) is done off
 /// the loop, which then pays for one move and one queue slot however many messages they make.
 pub trait Compose: Send + 'static {
+    /// How many messages [`Compose::compose`] writes: what a full queue counts as dropped.
+    fn messages(&self) -> u64;
     /// Writes this record's messages through `out`, in non-decreasing log time.
     fn compose(self: Box<Self>, out: &mut Composer<'_>) -> Result<(), LogError>;
 }
@@ -499,7 +501,7 @@ impl Logger {
         &self.partial
     }
 
-    /// Records dropped so far because the queue was full.
+    /// Messages dropped so far because the queue was full.
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
     }
@@ -682,8 +684,12 @@ impl Logger {
         }
         match self.queue.try_send(record) {
             Ok(()) => Ok(()),
-            Err(TrySendError::Full(_)) => {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
+            Err(TrySendError::Full(record)) => {
+                let messages = match &record {
+                    Record::Compose(job) => job.messages(),
+                    _ => 1,
+                };
+                self.dropped.fetch_add(messages, Ordering::Relaxed);
                 Ok(())
             }
             Err(TrySendError::Disconnected(_)) => Err(self.stopped()),
@@ -1068,6 +1074,7 @@ mod tests {
             ..LoggerOptions::default()
         };
         let logger = Logger::create(&path, options).expect("create");
+        let base = logger.register_channel().expect("channel");
         // With the writer held, the queue takes exactly its capacity; the rest is dropped.
         let resume = logger.pause_writer();
         let start = std::time::Instant::now();
@@ -1079,9 +1086,17 @@ mod tests {
         // Ten offers against a stalled writer return at once (generous bound for a busy CI).
         assert!(start.elapsed() < std::time::Duration::from_secs(2));
         assert_eq!(logger.dropped(), 8);
+        // A composed record counts as the messages it would have made.
+        let tick = Tick {
+            t_ns: 20,
+            base,
+            x: 0.0,
+        };
+        logger.log_composed(Box::new(tick)).expect("never an error");
+        assert_eq!(logger.dropped(), 11);
         resume.send(()).expect("resume writer");
         let stats = logger.finish().expect("finish");
-        assert_eq!(stats.dropped, 8);
+        assert_eq!(stats.dropped, 11);
         assert_eq!(stats.messages, 2);
 
         let bytes = std::fs::read(&path).expect("read log");
@@ -1100,7 +1115,7 @@ mod tests {
             .find(|i| i.name == LOGGER_METADATA)
             .expect("logger metadata");
         let meta = mcap::read::metadata(&bytes, logger_meta).expect("metadata");
-        assert_eq!(meta.metadata["dropped_messages"], "8");
+        assert_eq!(meta.metadata["dropped_messages"], "11");
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -1175,6 +1190,9 @@ mod tests {
     }
 
     impl Compose for Tick {
+        fn messages(&self) -> u64 {
+            3
+        }
         fn compose(self: Box<Self>, out: &mut Composer<'_>) -> Result<(), LogError> {
             out.transforms(self.t_ns, &self.transforms())?;
             out.scene(self.t_ns, &self.scene())?;
