@@ -40,7 +40,12 @@
 //! drops the record and counts it ([`Logger::dropped`], [`LogStats::dropped`]). A lockstep run,
 //! which has no wall-clock deadline and may outrun the writer, should choose [`Overflow::Wait`]
 //! instead: nothing is dropped and the same run gives the same file. Encoding,
-//! compression and I/O happen on the writer thread. Setup calls (registering telemetry,
+//! compression and I/O happen on the writer thread, and so can the building of the messages
+//! themselves: [`Logger::log_composed`] takes one [`Compose`] value (plain data) that the writer
+//! turns into its messages through a [`Composer`], so a loop that logs a whole scene pays for one
+//! move and one queue slot instead of many small allocations freed on another thread. The
+//! writer lingers 2 ms on an empty queue before it blocks, so that a busy loop rarely has to
+//! wake it. Setup calls (registering telemetry,
 //! metadata, attachments, [`Logger::flush`], [`Logger::finish`]) wait for room instead, since
 //! they must not be lost.
 //!
