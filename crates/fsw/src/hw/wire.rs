@@ -745,6 +745,55 @@ mod tests {
     }
 
     #[test]
+    fn a_step_of_up_to_half_the_range_is_ahead_and_more_is_behind() {
+        let mut ahead = SequenceCheck::new();
+        assert_eq!(ahead.accept(0), Ok(0));
+        assert_eq!(ahead.accept(u32::MAX / 2), Ok(u32::MAX / 2 - 1));
+        let mut behind = SequenceCheck::new();
+        assert_eq!(behind.accept(0), Ok(0));
+        assert_eq!(
+            behind.accept(u32::MAX / 2 + 1),
+            Err(WireError::Sequence {
+                last: 0,
+                got: u32::MAX / 2 + 1
+            })
+        );
+    }
+
+    #[test]
+    fn sealing_writes_the_crc_of_all_but_the_last_four_bytes() {
+        // CRC-32/ISO-HDLC's published check value: 0xcbf43926 for "123456789".
+        let mut frame = *b"123456789\0\0\0\0";
+        seal(&mut frame);
+        assert_eq!(frame[9..], 0xcbf4_3926u32.to_le_bytes());
+        // Four bytes are all CRC, of nothing (0); fewer are left alone.
+        let mut four = [1u8, 2, 3, 4];
+        seal(&mut four);
+        assert_eq!(four, [0; 4]);
+        let mut three = [1u8, 2, 3];
+        seal(&mut three);
+        assert_eq!(three, [1, 2, 3]);
+    }
+
+    #[test]
+    fn a_read_past_the_end_gives_zeros_and_is_remembered() {
+        let b = [1u8, 2, 3];
+        let mut r = Reader::new(&b, 0);
+        assert_eq!(r.u16(), 0x0201);
+        assert!(!r.overrun());
+        assert_eq!(r.u16(), 0, "one byte left: zeros");
+        assert!(r.overrun());
+        // The position still advances, so a check of the length read sees it too.
+        assert_eq!(r.position(), 4);
+        assert_eq!(r.between(0), &[] as &[u8]);
+        let mut s = Reader::new(&b, 1);
+        assert_eq!(s.slice(2), &[2, 3]);
+        assert!(!s.overrun());
+        assert_eq!(s.slice(1), &[] as &[u8]);
+        assert!(s.overrun());
+    }
+
+    #[test]
     fn the_reasons_read_as_sentences() {
         let e = WireError::Sequence { last: 8, got: 5 };
         assert_eq!(
