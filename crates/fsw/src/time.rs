@@ -321,6 +321,36 @@ mod tests {
     }
 
     #[test]
+    fn conversions_and_checked_arithmetic_give_their_values() {
+        assert_eq!(Instant::from_nanos(1_500_000_000).as_secs_f64(), 1.5);
+        assert_eq!(Duration::from_nanos(2_250_000_000).as_secs_f64(), 2.25);
+        let t = Instant::from_nanos(5);
+        assert_eq!(
+            t.checked_add(Duration::from_nanos(2)),
+            Some(Instant::from_nanos(7))
+        );
+        assert_eq!(
+            t.checked_sub(Duration::from_nanos(2)),
+            Some(Instant::from_nanos(3))
+        );
+        assert_eq!(
+            Duration::from_nanos(5).checked_sub(Duration::from_nanos(2)),
+            Some(Duration::from_nanos(3))
+        );
+        assert_eq!(Duration::from_millis(4) * 3, Duration::from_millis(12));
+        assert_eq!(Duration::MAX * 2, Duration::MAX, "saturating");
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn the_wall_clock_sleeps_until_the_instant() {
+        let c = WallClock::new();
+        let t = c.now() + Duration::from_millis(20);
+        c.sleep_until(t);
+        assert!(c.now() >= t, "woke at {} for {t}", c.now());
+    }
+
+    #[test]
     fn durations_from_seconds_refuse_what_does_not_fit() {
         assert_eq!(
             Duration::from_secs_f64(0.0333),
