@@ -468,11 +468,8 @@ impl RunLog {
         // Registered in this order, which is the order of the file's channels.
         let base = logger.register_channel()?;
         let joints = logger.register_channel()?;
-        let ch = Channels {
-            tracking: logger.register_channel()?,
-            estimate: logger.register_channel()?,
-            housekeeping: Vec::new(),
-        };
+        let tracking = logger.register_channel()?;
+        let estimate = logger.register_channel()?;
         let momentum = logger.register_channel()?;
         let thrusters = logger.register_channel()?;
         let resources = logger.register_channel()?;
@@ -480,19 +477,25 @@ impl RunLog {
             .iter()
             .map(|s| logger.register_telemetry(housekeeping_spec(s)))
             .collect::<Result<_, _>>()?;
-        let ch = Channels { housekeeping, ..ch };
+        let host = logger.register_channel()?;
+        let link = if lockstep {
+            None
+        } else {
+            Some(logger.register_channel()?)
+        };
+        let ch = Channels {
+            tracking,
+            estimate,
+            housekeeping,
+        };
         let truth_channels = TruthChannels {
             base,
             joints,
             momentum,
             thrusters,
             resources,
-            host: logger.register_channel()?,
-            link: if lockstep {
-                None
-            } else {
-                Some(logger.register_channel()?)
-            },
+            host,
+            link,
         };
         let epoch_ns = file.epoch_ns;
         logger.write_run_metadata(&RunMetadata {

@@ -318,19 +318,28 @@ impl Composer<'_> {
         let ch = channel.untyped();
         let mut values = std::mem::take(&mut self.writer.scratch);
         values.clear();
-        sample.values(&mut values);
-        let written = if values.len() != ch.sample_len {
-            Err(LogError::SampleLength {
-                topic: ch.topic.clone(),
-                expected: ch.sample_len,
-                got: values.len(),
-            })
-        } else {
-            self.writer.telemetry_message(t_ns, ch.index, &values)
-        };
+        let written = sample_values(ch, sample, &mut values)
+            .and_then(|()| self.writer.telemetry_message(t_ns, ch.index, &values));
         self.writer.scratch = values;
         written
     }
+}
+
+/// Appends `sample`'s values to `values`, which must then hold exactly the channel's fields.
+fn sample_values<C: Channel>(
+    ch: &TelemetryChannel,
+    sample: &C,
+    values: &mut Vec<f64>,
+) -> Result<(), LogError> {
+    sample.values(values);
+    if values.len() != ch.sample_len {
+        return Err(LogError::SampleLength {
+            topic: ch.topic.clone(),
+            expected: ch.sample_len,
+            got: values.len(),
+        });
+    }
+    Ok(())
 }
 
 /// An MCAP logger for one run.
@@ -556,14 +565,7 @@ impl Logger {
     ) -> Result<(), LogError> {
         let ch = channel.untyped();
         let mut values = Vec::with_capacity(ch.sample_len);
-        sample.values(&mut values);
-        if values.len() != ch.sample_len {
-            return Err(LogError::SampleLength {
-                topic: ch.topic.clone(),
-                expected: ch.sample_len,
-                got: values.len(),
-            });
-        }
+        sample_values(ch, sample, &mut values)?;
         self.offer(Record::Telemetry(t_ns, ch.index, values))
     }
 
