@@ -95,6 +95,59 @@ fn every_shipped_scenario_builds() {
     }
 }
 
+/// The frame digest (FNV-1a over the CRC-32 of every sensor and actuator frame, both ways) of
+/// every shipped scenario at seed 1 over its own duration, in process.
+///
+/// The guard of every change that must not alter the flight (a refactor, a panic path removed,
+/// a host-side feature): the frames are the flight software's whole effect on the robot, so an
+/// equal digest is the same flight to the bit. A change that alters the frames on purpose
+/// updates this table and says why in its commit.
+const PINNED_DIGESTS: &[(&str, u64)] = &[
+    ("station-keep", 0x9b6d81ff26957fac),
+    ("free-float-track", 0xa07b4c030f2c6b6e),
+    ("slew", 0xba6492a6c799a656),
+    ("grasp-one", 0xc5148160c69cb010),
+    ("grasp-one-of-two", 0x2f2ec759ce06a11a),
+    ("two-arm-carry", 0x4db30398c7f34871),
+    ("capture", 0xbf5b98623b506b7c),
+    ("valve-stuck-open", 0x689cc859bf7e7bbc),
+    ("valve-stuck-shut", 0x4928aec07ae4dcf9),
+    ("vision-dropout", 0x1291dd933eeeb874),
+    ("gas-out", 0x10feb88e1eec336b),
+    ("brown-out", 0xe7ef404a72f2b9b3),
+    ("rvdt-stuck", 0xdef08811ce181e9e),
+    ("thruster-weak", 0x07b0e1186e234d79),
+    ("motor-dead", 0x5c173e6b9492d457),
+    ("gripper-miss", 0x98cbe31ff5db376f),
+    ("link-loss", 0xd9e05a8fb78287cf),
+    ("lossy-link", 0x4041117f2fb006f2),
+    ("scheduled-timeline", 0x77676647940cb2b8),
+];
+
+#[test]
+fn every_shipped_scenario_flies_its_pinned_digest() {
+    assert_eq!(
+        PINNED_DIGESTS.len(),
+        BUILTIN.len(),
+        "a shipped scenario without a pinned digest"
+    );
+    let changed: Vec<String> = PINNED_DIGESTS
+        .iter()
+        .filter_map(|&(name, pinned)| {
+            let mut run = build(name, 1);
+            run.run_to_end();
+            let digest = run.report(false).digest;
+            (digest != pinned)
+                .then(|| format!("{name}: digest {digest:016x}, pinned {pinned:016x}"))
+        })
+        .collect();
+    assert!(
+        changed.is_empty(),
+        "the flight changed:\n{}",
+        changed.join("\n")
+    );
+}
+
 /// Over the lossy link every timeline command executes exactly once, each with its whole
 /// verification trail as the ground heard it, and housekeeping is thinned on board.
 #[test]
