@@ -16,6 +16,20 @@
 //! quantities are SI and f64; vectors are in the world (table) frame unless said otherwise.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
+// Flight code has no panic of its own making (tests may): a failure is an `Option`, a
+// `Result` or a safe mode. What the optimiser cannot prove in bounds is counted on the firmware
+// (`.ci/panic-paths`).
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::todo,
+        clippy::unimplemented,
+        clippy::unreachable
+    )
+)]
 
 pub mod arl;
 pub mod inverse;

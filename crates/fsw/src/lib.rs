@@ -26,6 +26,20 @@
 //! - [`control`]: the momentum-based estimator and the computed-torque controller of the ARL
 //!   robot (augmented Jacobian, O(n) recursion).
 #![cfg_attr(not(feature = "std"), no_std)]
+// Flight code has no panic of its own making (tests may): a failure is an `Option`, a
+// `Result` or a safe mode. What the optimiser cannot prove in bounds is counted on the firmware
+// (`.ci/panic-paths`).
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::todo,
+        clippy::unimplemented,
+        clippy::unreachable
+    )
+)]
 
 pub mod cmd;
 pub mod control;
@@ -41,6 +55,7 @@ pub mod jets;
 pub mod modes;
 pub mod node;
 pub mod noise;
+pub mod num;
 pub mod params;
 pub mod pus;
 pub mod sched;
