@@ -262,8 +262,24 @@ fn main() -> ! {
     }
 }
 
+/// The firmware as flown: a panic, should one be reached, reports and ends the run.
+#[cfg(not(feature = "no-panic"))]
 #[panic_handler]
 fn panic(_: &PanicInfo) -> ! {
     semihosting::print(b"fsw-firmware: panic\n\0");
     semihosting::exit(false)
+}
+
+/// Panic-free by construction (`--features no-panic`): the handler calls a symbol that no
+/// object defines, so the image links only once the optimiser has removed every path to a
+/// panic. `.ci/panic-paths` counts the paths still left.
+#[cfg(feature = "no-panic")]
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    unsafe extern "C" {
+        /// Never defined: referenced only while a panic path is left in the image.
+        fn fsw_firmware_has_a_reachable_panic_path() -> !;
+    }
+    // SAFETY: the link fails while this call is reachable, so it never runs.
+    unsafe { fsw_firmware_has_a_reachable_panic_path() }
 }

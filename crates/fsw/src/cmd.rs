@@ -213,7 +213,7 @@ impl ArgKind {
                         if v < lo as f32 || v > hi as f32 {
                             return Err(ArgError::OutOfRange);
                         }
-                        Ok(ArgValue::Real(f64::from(v).clamp(lo, hi)))
+                        Ok(ArgValue::Real(crate::num::clamp(f64::from(v), lo, hi)))
                     }
                     RealWire::I16 { per_count } => {
                         let c = f64::from(i16::from_le_bytes([byte(0), byte(1)]));

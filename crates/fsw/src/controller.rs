@@ -350,7 +350,10 @@ fn carry(
     for i in 0..2 {
         targets[i] = r.a[i] + kp * (r.p[i] - pose[i]) + kd * (r.v[i] - rate[i]);
     }
-    targets[2] = r.a[2] + kp * wrap_angle(r.p[2] - k.angle[body]) + kd * (r.v[2] - k.omega[body]);
+    let (Some(&angle), Some(&omega)) = (k.angle.get(body), k.omega.get(body)) else {
+        return out;
+    };
+    targets[2] = r.a[2] + kp * wrap_angle(r.p[2] - angle) + kd * (r.v[2] - omega);
     // Rows 3..6: momentum; rows 6, 7: closure acceleration zero.
     let objectives = robot.objectives();
     let Some((udot, jet)) = solve_accelerations(
@@ -365,7 +368,7 @@ fn carry(
     ) else {
         return out;
     };
-    let squeeze = squeeze.clamp(0.0, p.get(ParamId::SqueezeMax));
+    let squeeze = crate::num::clamp(squeeze, 0.0, p.get(ParamId::SqueezeMax));
     let Ok(cc) = closed_chain_inverse_dynamics(&robot.model, k, &udot, &[jet], &cut, squeeze)
     else {
         return out;
@@ -404,7 +407,9 @@ fn solve_accelerations(
         let bias = inverse_dynamics(m, k, &V::zeros(), &[]).tau;
         for &(r, c) in passive {
             passive_row(m, k, &mut js, r, c, &bias);
-            targets[r] = 0.0;
+            if let Some(t) = targets.get_mut(r) {
+                *t = 0.0;
+            }
         }
     }
     let udot = match js.solve_with_rcond(targets, CONTROL_MIN_RCOND) {
@@ -466,6 +471,10 @@ fn passive_row(
     coord: usize,
     c: &V,
 ) {
+    // Both come from the model's own coordinates; out of range, nothing is written.
+    if coord >= ARL_CAPACITY || row >= ARL_CAPACITY {
+        return;
+    }
     let mut e = V::zeros();
     e[coord] = 1.0;
     let column = inverse_dynamics(m, k, &e, &[]).tau;

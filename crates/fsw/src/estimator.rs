@@ -261,8 +261,8 @@ impl Estimate {
         let p = self.kin.point_position(m, reference)?;
         let v = self.kin.point_velocity(m, reference)?;
         Some((
-            Vector3::new(p.x, p.y, self.kin.angle[body]),
-            Vector3::new(v.x, v.y, self.kin.omega[body]),
+            Vector3::new(p.x, p.y, *self.kin.angle.get(body)?),
+            Vector3::new(v.x, v.y, *self.kin.omega.get(body)?),
         ))
     }
 
@@ -671,7 +671,9 @@ impl Estimator {
     }
 
     fn record(&mut self, now: Instant) {
-        self.history[self.history_head] = (now, self.est.pose);
+        if let Some(slot) = self.history.get_mut(self.history_head) {
+            *slot = (now, self.est.pose);
+        }
         self.history_head = (self.history_head + 1) % HISTORY;
         self.history_len = (self.history_len + 1).min(HISTORY);
     }
@@ -763,9 +765,15 @@ impl Estimator {
             return;
         };
         let e = &mut self.est;
-        let forearm = e.robot.links[arm][1];
-        e.object_q = wrap_angle(track.pose.theta - e.kin.angle[forearm]);
-        e.object_u = track.velocity[2] - e.kin.omega[forearm];
+        let Some(&[_, forearm]) = e.robot.links.get(arm) else {
+            return;
+        };
+        let (Some(&angle), Some(&omega)) = (e.kin.angle.get(forearm), e.kin.omega.get(forearm))
+        else {
+            return;
+        };
+        e.object_q = wrap_angle(track.pose.theta - angle);
+        e.object_u = track.velocity[2] - omega;
     }
 
     /// Object angle (relative to the first arm's forearm) and rate from the two tip positions.
@@ -782,12 +790,24 @@ impl Estimator {
         let (va, vb) = if first_arm == 0 { (v0, v1) } else { (v1, v0) };
         let d = b - a;
         let dd = vb - va;
-        let c = object.params.cups[1 - first_cup] - object.params.cups[first_cup];
+        let (Some(&other), Some(&first)) = (
+            object.params.cups.get(1usize.wrapping_sub(first_cup)),
+            object.params.cups.get(first_cup),
+        ) else {
+            return;
+        };
+        let c = other - first;
         let heading = libm::atan2(d.y, d.x) - libm::atan2(c.y, c.x);
         let omega = (d.x * dd.y - d.y * dd.x) / d.norm_squared().max(1e-9);
-        let forearm = e.robot.links[first_arm][1];
-        e.object_q = wrap_angle(heading - e.kin.angle[forearm]);
-        e.object_u = omega - e.kin.omega[forearm];
+        let Some(&[_, forearm]) = e.robot.links.get(first_arm) else {
+            return;
+        };
+        let (Some(&angle), Some(&rate)) = (e.kin.angle.get(forearm), e.kin.omega.get(forearm))
+        else {
+            return;
+        };
+        e.object_q = wrap_angle(heading - angle);
+        e.object_u = omega - rate;
     }
 }
 

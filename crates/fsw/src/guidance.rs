@@ -586,8 +586,10 @@ impl Guidance {
         let (Some(object), Some(track)) = (self.cfg.object, tracks[0]) else {
             return [None; 2];
         };
-        let held_at =
-            |a: usize| Vector2::new(est.pose[0], est.pose[1]) + rotate_by(est.pose[2], &held[a]);
+        // `a` is an arm, 0 or 1; `& 1` says so to the optimiser (no bounds check left).
+        let held_at = |a: usize| {
+            Vector2::new(est.pose[0], est.pose[1]) + rotate_by(est.pose[2], &held[a & 1])
+        };
         if let Some(healthy) = match est.limp {
             [false, false] => None,
             [true, false] => Some(1),
@@ -603,7 +605,9 @@ impl Guidance {
                 })
                 .unwrap_or(0);
             let mut out = [None; 2];
-            out[healthy] = Some(near);
+            if let Some(slot) = out.get_mut(healthy) {
+                *slot = Some(near);
+            }
             return out;
         }
         if object.cups < 2 {
@@ -635,8 +639,8 @@ impl Guidance {
         let track = tracks[0]?;
         let (mut mid, mut held_mid, mut n) = (Vector2::zeros(), Vector2::zeros(), 0.0);
         for a in 0..2 {
-            if let Some(c) = plan.cups[a] {
-                mid += object.params.cups[c];
+            if let Some(cup) = plan.cups[a].and_then(|c| object.params.cups.get(c)) {
+                mid += cup;
                 held_mid += plan.held[a];
                 n += 1.0;
             }
@@ -701,7 +705,7 @@ impl Guidance {
     fn cup_motion(&self, plan: &CapturePlan, a: usize, tracks: &Tracks) -> Option<Ref3> {
         let object = self.cfg.object?;
         let track = tracks[0]?;
-        let mut m = track.point_motion(&object.params.cups[plan.cups[a]?]);
+        let mut m = track.point_motion(object.params.cups.get(plan.cups.get(a).copied()??)?);
         m.p[2] = 0.0;
         m.v[2] = 0.0;
         Some(m)

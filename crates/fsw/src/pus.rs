@@ -681,7 +681,9 @@ impl TcDecoder {
 
     /// Records how an accepted telecommand's execution ended.
     pub fn executed(&mut self, request: RequestId, result: Result<(), Reject>) {
-        self.recent[self.next] = Some((request.seq(), result.err().map(|r| r.code())));
+        if let Some(slot) = self.recent.get_mut(self.next) {
+            *slot = Some((request.seq(), result.err().map(|r| r.code())));
+        }
         self.next = (self.next + 1) % SEQ_WINDOW;
         match result {
             Ok(()) => self.accepted = self.accepted.wrapping_add(1),
@@ -1018,7 +1020,7 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
             p.service,
             p.subtype,
             p.time,
-            &p.data[..usize::from(p.len)],
+            p.data.get(..usize::from(p.len))?,
         )?;
         if self.urgent.pop_front().is_none() {
             self.hk.pop_front();

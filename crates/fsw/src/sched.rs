@@ -296,7 +296,12 @@ const fn gcd(mut a: u64, mut b: u64) -> u64 {
 
 /// Number of `r` with `r ≡ off (mod d)` and `0 ≤ r < x`: `⌈(x − off) / d⌉` for `x > off`, else 0.
 const fn releases_below(x: u64, d: u64, off: u64) -> u64 {
-    if x > off { (x - off).div_ceil(d) } else { 0 }
+    // `d` is never zero (`new` refuses it); the test keeps a division panic out of the image.
+    if x > off && d != 0 {
+        (x - off).div_ceil(d)
+    } else {
+        0
+    }
 }
 
 impl<const N: usize> Scheduler<N> {
