@@ -1019,7 +1019,7 @@ impl Node {
         self.fsw = None;
         loop {
             let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
-            let msg = &self.rx[..n.min(MAX_MESSAGE)];
+            let msg = self.rx.get(..n).unwrap_or(&self.rx);
             if check_message(msg) != Ok(MSG_CONFIG) {
                 continue;
             }
@@ -1031,7 +1031,8 @@ impl Node {
                 });
             let result = started.as_ref().map(|_| ()).map_err(|e| *e);
             let len = encode_ready(result, &mut self.tx).map_err(NodeError::Message)?;
-            link.send(&self.tx[..len]).map_err(NodeError::Transport)?;
+            link.send(encoded(&self.tx, len)?)
+                .map_err(NodeError::Transport)?;
             match started {
                 Ok(fsw) => {
                     self.fsw = Some(fsw);
@@ -1047,10 +1048,11 @@ impl Node {
         loop {
             let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
             let n = n.min(MAX_MESSAGE);
-            match check_message(&self.rx[..n]) {
+            match check_message(self.rx.get(..n).unwrap_or(&self.rx)) {
                 Ok(MSG_TICK) => {
                     let len = self.tick(n, meter).map_err(NodeError::Message)?;
-                    link.send(&self.tx[..len]).map_err(NodeError::Transport)?;
+                    link.send(encoded(&self.tx, len)?)
+                        .map_err(NodeError::Transport)?;
                 }
                 Ok(MSG_STOP) => {
                     let summary = RunSummary {
@@ -1061,7 +1063,8 @@ impl Node {
                         meter: meter.figures(),
                     };
                     let len = summary.encode(&mut self.tx).map_err(NodeError::Message)?;
-                    link.send(&self.tx[..len]).map_err(NodeError::Transport)?;
+                    link.send(encoded(&self.tx, len)?)
+                        .map_err(NodeError::Transport)?;
                     return Ok(summary);
                 }
                 Ok(k) => return Err(NodeError::Message(MessageError::Unexpected(k))),
@@ -1125,6 +1128,16 @@ impl Node {
         seal(&mut self.tx[..len]);
         Ok(len)
     }
+}
+
+/// The first `len` bytes of `tx`, an encoder's output; an encoder never reports more than it
+/// had room for, and a length past the buffer is refused rather than sliced.
+fn encoded<E>(tx: &[u8], len: usize) -> Result<&[u8], NodeError<E>> {
+    tx.get(..len)
+        .ok_or(NodeError::Message(MessageError::Length {
+            declared: len,
+            got: tx.len(),
+        }))
 }
 
 #[cfg(test)]

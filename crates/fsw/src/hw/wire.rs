@@ -66,14 +66,77 @@ pub const SENSOR_WIRE_LEN: usize = 132;
 /// Length of an encoded actuator frame (bytes).
 pub const ACTUATOR_WIRE_LEN: usize = 32;
 
-/// Slice-by-16: every frame is sealed and checked each tick, and a byte at a time is a chain of
-/// dependent table loads; the 16 KiB table is small beside the firmware's 4 MiB of code.
-const CRC32: crc::Crc<u32, crc::Table<16>> =
-    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
+/// CRC-32/ISO-HDLC's polynomial 0x04C11DB7, bit-reflected (the register shifts right).
+const CRC32_POLY_REFLECTED: u32 = 0xEDB8_8320;
 
-/// CRC-32/ISO-HDLC of `bytes` (the Ethernet and zlib CRC).
+/// Slice-by-16 tables: `T[0]` is the byte-at-a-time table, `T[k][b]` is `T[0][b]` carried
+/// through k more zero bytes. Every frame is sealed and checked each tick, and a byte at a time
+/// is a chain of dependent table loads; 16 KiB is small beside the firmware's code.
+static CRC32_TABLES: [[u32; 256]; 16] = crc32_tables();
+
+const fn crc32_tables() -> [[u32; 256]; 16] {
+    let mut t = [[0u32; 256]; 16];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = i as u32;
+        let mut bit = 0;
+        while bit < 8 {
+            c = if c & 1 != 0 {
+                (c >> 1) ^ CRC32_POLY_REFLECTED
+            } else {
+                c >> 1
+            };
+            bit += 1;
+        }
+        t[0][i] = c;
+        i += 1;
+    }
+    let mut k = 1;
+    while k < 16 {
+        let mut i = 0;
+        while i < 256 {
+            let prev = t[k - 1][i];
+            t[k][i] = (prev >> 8) ^ t[0][(prev & 0xff) as usize];
+            i += 1;
+        }
+        k += 1;
+    }
+    t
+}
+
+/// CRC-32/ISO-HDLC of `bytes` (the Ethernet and zlib CRC: reflected, initial and final XOR
+/// all ones), sixteen bytes a step.
+///
+/// Written out rather than taken from the `crc` crate (which the tests check it against): every
+/// index here is a `u8` into a 256-entry table or a constant into a 16-byte array, so the
+/// firmware keeps no bounds check, and so no panic path, in the code that seals every frame.
 pub fn crc32(bytes: &[u8]) -> u32 {
-    CRC32.checksum(bytes)
+    let t = &CRC32_TABLES;
+    let mut crc = !0u32;
+    let (blocks, tail) = bytes.as_chunks::<16>();
+    for b in blocks {
+        let x = crc ^ u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        crc = t[15][(x & 0xff) as usize]
+            ^ t[14][((x >> 8) & 0xff) as usize]
+            ^ t[13][((x >> 16) & 0xff) as usize]
+            ^ t[12][(x >> 24) as usize]
+            ^ t[11][usize::from(b[4])]
+            ^ t[10][usize::from(b[5])]
+            ^ t[9][usize::from(b[6])]
+            ^ t[8][usize::from(b[7])]
+            ^ t[7][usize::from(b[8])]
+            ^ t[6][usize::from(b[9])]
+            ^ t[5][usize::from(b[10])]
+            ^ t[4][usize::from(b[11])]
+            ^ t[3][usize::from(b[12])]
+            ^ t[2][usize::from(b[13])]
+            ^ t[1][usize::from(b[14])]
+            ^ t[0][usize::from(b[15])];
+    }
+    for &b in tail {
+        crc = (crc >> 8) ^ t[0][((crc ^ u32::from(b)) & 0xff) as usize];
+    }
+    !crc
 }
 
 /// Why an encoded frame was refused.
@@ -546,6 +609,28 @@ impl FrameDigest {
 
 #[cfg(test)]
 mod tests {
+
+    /// The slice-by-16 CRC against the `crc` crate's (an independent implementation) over
+    /// every length from 0 to 300 (every tail length, 0 to 18 blocks) of seeded bytes.
+    #[test]
+    fn crc32_equals_the_crc_crate_at_every_length() {
+        const REFERENCE: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let bytes: [u8; 300] = core::array::from_fn(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x as u8
+        });
+        for n in 0..=bytes.len() {
+            assert_eq!(
+                crc32(&bytes[..n]),
+                REFERENCE.checksum(&bytes[..n]),
+                "length {n}"
+            );
+        }
+        assert_eq!(crc32(&[0xff; 64]), REFERENCE.checksum(&[0xff; 64]));
+    }
     use super::*;
     use proptest::prelude::*;
 
