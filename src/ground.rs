@@ -92,6 +92,18 @@ pub struct Channel {
     stats: ChannelStats,
     /// Sequence counts of the packets lost or corrupted (read before the damage).
     damaged: Vec<u16>,
+    /// Copies of the packets sent and delivered, kept only once [`Channel::tap`] is called.
+    tapped: Option<Tapped>,
+}
+
+/// What a tapped channel carried since it was last drained: (time (s), packet) as it was sent,
+/// and as it arrived (after the link's loss, bit errors and latency).
+#[derive(Clone, Debug, Default)]
+pub struct Tapped {
+    /// Packets as the sender gave them, at the time given.
+    pub sent: Vec<(f64, Vec<u8>)>,
+    /// Packets as they arrived, at the time they were taken.
+    pub received: Vec<(f64, Vec<u8>)>,
 }
 
 impl Channel {
@@ -104,7 +116,18 @@ impl Channel {
             in_flight: VecDeque::new(),
             stats: ChannelStats::default(),
             damaged: Vec::new(),
+            tapped: None,
         }
+    }
+
+    /// Keeps a copy of every packet sent and received from now on (the radio's record).
+    pub fn tap(&mut self) {
+        self.tapped.get_or_insert_with(Tapped::default);
+    }
+
+    /// What was sent and received since the last call (empty unless tapped).
+    pub fn take_tapped(&mut self) -> Tapped {
+        self.tapped.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     /// Whether a packet given now would start at once (nothing still being sent).
@@ -114,6 +137,9 @@ impl Channel {
 
     /// Sends `bytes` at `now` (after what is still going out).
     pub fn send(&mut self, now: f64, bytes: &[u8]) {
+        if let Some(t) = &mut self.tapped {
+            t.sent.push((now, bytes.to_vec()));
+        }
         let start = self.busy_until.max(now);
         self.busy_until = start + (bytes.len() * 8) as f64 / self.config.bandwidth;
         self.stats.sent += 1;
@@ -149,7 +175,11 @@ impl Channel {
     /// The next packet that has arrived by `now`.
     pub fn receive(&mut self, now: f64) -> Option<Vec<u8>> {
         if self.in_flight.front()?.0 <= now {
-            self.in_flight.pop_front().map(|(_, b)| b)
+            let b = self.in_flight.pop_front().map(|(_, b)| b);
+            if let (Some(t), Some(b)) = (&mut self.tapped, &b) {
+                t.received.push((now, b.clone()));
+            }
+            b
         } else {
             None
         }
@@ -277,6 +307,12 @@ impl GroundStation {
             wraps: 0,
             view: GroundView::default(),
         }
+    }
+
+    /// Numbers the next telecommand `seq` (modulo 2¹⁴), e.g. to leave the counts below it to
+    /// another ground system on the same link.
+    pub fn start_sequence_at(&mut self, seq: u16) {
+        self.next_seq = seq % SEQ_MODULO;
     }
 
     /// Sends `cmd` at `now`; its sequence count.

@@ -6,11 +6,13 @@
 
 pub mod campaign;
 pub mod config;
+pub mod dictionary;
 pub mod ground;
 pub mod inputs;
 pub mod link;
 pub mod logging;
 pub mod qemu;
+pub mod radio;
 pub mod run;
 pub mod scenario;
 pub mod sim;

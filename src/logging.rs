@@ -126,6 +126,28 @@ struct Channels {
     estimate: ChannelOf<EstimateError>,
     /// By structure ID.
     housekeeping: Vec<TelemetryChannel>,
+    /// `/radio/tm` and `/radio/tc`: the raw packets.
+    radio: [TelemetryChannel; 2],
+}
+
+/// Topic of the raw telemetry packets as the ground received them.
+pub const TOPIC_RADIO_TM: &str = "/radio/tm";
+/// Topic of the raw telecommand packets as the ground sent them.
+pub const TOPIC_RADIO_TC: &str = "/radio/tc";
+/// Octets a `/radio/*` message holds: the longest packet either way.
+pub const RADIO_MAX: usize = fsw::pus::UPLINK_MAX_LEN;
+
+/// A raw packet channel: its on-board time, its length and its octets (zeros past the length),
+/// log time the ground's receive or transmit time.
+pub fn radio_spec(topic: &str, schema: &str, what: &str) -> TelemetrySpec {
+    TelemetrySpec::new(topic, schema)
+        .scalar(
+            "on_board_time",
+            "s",
+            "the packet's on-board time: a telemetry packet's CUC stamp; a telecommand's, the flight clock when it was sent",
+        )
+        .scalar("length", "", "octets of the packet")
+        .array("octets", RADIO_MAX, "", what)
 }
 
 /// The channels of the truth samples taken each [`TELEMETRY_EVERY`] ticks.
@@ -483,10 +505,23 @@ impl RunLog {
         } else {
             Some(logger.register_channel()?)
         };
+        let radio = [
+            logger.register_telemetry(radio_spec(
+                TOPIC_RADIO_TM,
+                "freeflyer.radio.Packet",
+                "the telemetry packet as received, CCSDS space packet with PUS-C header and CRC",
+            ))?,
+            logger.register_telemetry(radio_spec(
+                TOPIC_RADIO_TC,
+                "freeflyer.radio.Packet",
+                "the telecommand packet as sent, CCSDS space packet with PUS-C header and CRC",
+            ))?,
+        ];
         let ch = Channels {
             tracking,
             estimate,
             housekeeping,
+            radio,
         };
         let truth_channels = TruthChannels {
             base,
@@ -620,6 +655,20 @@ impl RunLog {
             self.ns(e.t),
             LogEvent::new(severity, "fsw", format!("{}: {}", event_name(e.id), e.args)),
         );
+    }
+
+    /// A raw packet: telemetry as the ground received it at `t` (s), or a telecommand as it
+    /// sent it; `on_board` is its on-board time (s).
+    pub fn radio(&mut self, tm: bool, t: f64, on_board: f64, packet: &[u8]) {
+        let n = packet.len().min(RADIO_MAX);
+        let mut values = Vec::with_capacity(2 + RADIO_MAX);
+        values.push(on_board);
+        values.push(n as f64);
+        values.extend(packet[..n].iter().map(|b| f64::from(*b)));
+        values.resize(2 + RADIO_MAX, 0.0);
+        let ch = &self.ch.radio[usize::from(!tm)];
+        let r = self.logger.log_telemetry(self.ns(t), ch, &values);
+        self.keep(r);
     }
 
     /// A command as the ground sends it.

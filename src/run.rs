@@ -373,6 +373,14 @@ pub struct Run {
     timing: TickTiming,
     log: Option<RunLog>,
     remote: Option<fsw::node::RunSummary>,
+    /// An outside ground system's endpoint (`--ground`).
+    radio: Option<crate::radio::Radio>,
+    /// `tm.bin` and `tc.bin` (`--packets`).
+    packets: Option<crate::radio::PacketFiles>,
+    /// Whether the scenario's timeline is flown (`--timeline off`: only outside commands).
+    timeline: bool,
+    /// Telecommands taken from the radio in the current tick (kept to reuse its capacity).
+    from_radio: Vec<Vec<u8>>,
 }
 
 /// The controller settings with the scenario's overrides.
@@ -595,8 +603,42 @@ impl Run {
             timing: TickTiming::default(),
             log: None,
             remote: None,
+            radio: None,
+            packets: None,
+            timeline: true,
+            from_radio: Vec::new(),
             file,
         })
+    }
+
+    /// Opens the radio to an outside ground system from now on: its telecommands go up through
+    /// the scenario's link, every telemetry packet the ground receives goes out to it. The
+    /// in-process ground station then numbers its own from [`crate::radio::INPROC_SEQ_START`].
+    pub fn attach_radio(&mut self, radio: crate::radio::Radio) {
+        self.ground
+            .start_sequence_at(crate::radio::INPROC_SEQ_START);
+        self.radio = Some(radio);
+    }
+
+    /// The outside ground system's endpoint, if one is open.
+    pub fn radio(&self) -> Option<&crate::radio::Radio> {
+        self.radio.as_ref()
+    }
+
+    /// Writes every packet to `files` from now on.
+    pub fn attach_packets(&mut self, files: crate::radio::PacketFiles) {
+        self.packets = Some(files);
+    }
+
+    /// Takes the packet files out (to finish them).
+    pub fn take_packets(&mut self) -> Option<crate::radio::PacketFiles> {
+        self.packets.take()
+    }
+
+    /// Flies the scenario's timeline (the default) or not: without it the robot is commanded
+    /// from outside alone.
+    pub fn set_timeline(&mut self, on: bool) {
+        self.timeline = on;
     }
 
     /// Logs the run to `log` from now on.
@@ -640,10 +682,19 @@ impl Run {
     /// One base tick: due ground actions, the simulation step, the downlink, the measurements.
     pub fn step(&mut self) {
         let now = self.sim.time();
+        let recording = self.radio.is_some() || self.packets.is_some() || self.log.is_some();
+        if recording && self.tick == 0 {
+            self.up.tap();
+            self.down.tap();
+        }
         let ahead = self.file.ground_link.upload == Upload::Ahead;
-        if ahead && self.tick == 0 {
+        if ahead && self.tick == 0 && self.timeline {
             self.upload_ahead();
         }
+        if !self.timeline {
+            self.next_action = self.file.timeline.len();
+        }
+        self.from_outside();
         while let Some(a) = self.file.timeline.get(self.next_action) {
             if Instant::from_nanos((a.at * 1e9).round() as u64) > now {
                 break;
@@ -682,6 +733,7 @@ impl Run {
         .as_secs_f64();
         self.account(took);
         self.tick += 1;
+        self.record_packets();
         let t = self.sim.time().as_secs_f64();
         // The downlink's packets as the ground station read them with the dictionaries: what
         // arrives is all the ground knows.
@@ -894,6 +946,62 @@ impl Run {
             log.issued(t, seq, &issued);
         }
         self.pending.insert(seq, issued);
+    }
+
+    /// Telecommands from the outside ground system onto the uplink, each remembered by its
+    /// sequence count for its verification like the ground station's own.
+    fn from_outside(&mut self) {
+        let Some(radio) = &mut self.radio else {
+            return;
+        };
+        let mut tcs = std::mem::take(&mut self.from_radio);
+        tcs.clear();
+        radio.poll_tc(&mut tcs);
+        let t = self.sim.time().as_secs_f64();
+        for tc in &tcs {
+            self.up.send(t, tc);
+            let seq = fsw::pus::RequestId::of(tc).seq();
+            let (name, args) = crate::radio::describe_tc(tc);
+            let issued = Issued {
+                t,
+                name,
+                args: format!("{args} (from outside)").trim_start().to_string(),
+            };
+            if let Some(log) = &self.log {
+                log.issued(t, seq, &issued);
+            }
+            self.pending.insert(seq, issued);
+        }
+        self.from_radio = tcs;
+    }
+
+    /// The packets of the tick just flown: telemetry as the ground received it out to the
+    /// outside ground system, both ways into the log and the packet files.
+    fn record_packets(&mut self) {
+        let down = self.down.take_tapped();
+        let up = self.up.take_tapped();
+        for (t, p) in &down.received {
+            if let Some(r) = &mut self.radio {
+                r.send_tm(p);
+            }
+            if let Some(f) = &mut self.packets {
+                f.tm(p);
+            }
+            if let Some(log) = &mut self.log {
+                let obt = p
+                    .get(13..13 + fsw::pus::TIMESTAMP_LEN)
+                    .map_or(0.0, |b| fsw::pus::from_cuc(b).as_secs_f64());
+                log.radio(true, *t, obt, p);
+            }
+        }
+        for (t, p) in &up.sent {
+            if let Some(f) = &mut self.packets {
+                f.tc(p);
+            }
+            if let Some(log) = &mut self.log {
+                log.radio(false, *t, *t, p);
+            }
+        }
     }
 
     /// Uploads the timeline's commands now as PUS 11,4 inserts, each remembered for its

@@ -85,6 +85,17 @@ enum Tool {
     /// summary.csv, summary.json and report.html. `campaign merge DIR` sums up the shards of a
     /// split campaign; `campaign replay DIR RUN` flies one run again, with its log.
     Campaign(CampaignCmd),
+    /// Write the flight software's dictionaries for a ground system, generated from its tables:
+    /// an XTCE 1.2 mission database (Yamcs loads it; ground/yamcs ships a copy), Yamcs's event
+    /// templates, or OpenC3 COSMOS command and telemetry definitions.
+    Dictionary {
+        /// What to write: xtce, yamcs-events (PusEventDecoder's templates) or cosmos.
+        #[arg(long, value_name = "FORMAT", default_value = "xtce", value_parser = ["xtce", "yamcs-events", "cosmos"])]
+        format: String,
+        /// Where to write it (default: standard output).
+        #[arg(long, short, value_name = "PATH")]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -216,6 +227,28 @@ struct Args {
     /// The firmware image for --fsw qemu (default: bins/fsw-firmware, built if needed).
     #[arg(long, value_name = "PATH")]
     firmware: Option<PathBuf>,
+
+    /// Open the radio to a ground system outside this process, e.g. Yamcs (ground/yamcs):
+    /// udp (telemetry datagrams to 127.0.0.1:10015, telecommands received on 127.0.0.1:10025),
+    /// udp:TM_ADDR,TC_ADDR, or tcp[:TM_ADDR,TC_ADDR] (served there, packets back to back).
+    /// Its telecommands go through the scenario's link like the timeline's; it gets every
+    /// telemetry packet the ground receives. Usually with --realtime.
+    #[arg(long, value_name = "ENDPOINT", num_args = 0..=1, default_missing_value = "udp")]
+    ground: Option<String>,
+
+    /// Allow --ground addresses that are not loopback.
+    #[arg(long, requires = "ground")]
+    ground_remote: bool,
+
+    /// Write every telemetry packet the ground received to DIR/tm.bin and every telecommand it
+    /// sent to DIR/tc.bin, back to back (a file to replay into a ground system).
+    #[arg(long, value_name = "DIR")]
+    packets: Option<PathBuf>,
+
+    /// Fly the scenario's command timeline (on, the default) or not (off: commands come only
+    /// from --ground).
+    #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
+    timeline: String,
 }
 
 fn main() -> ExitCode {
@@ -223,6 +256,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Some(Tool::Recover { file, out }) => recover(file, out.as_deref()),
         Some(Tool::Campaign(c)) => campaign(c),
+        Some(Tool::Dictionary { format, out }) => dictionary(format, out.as_deref()),
         None if cli.fly.list => {
             list();
             Ok(0)
@@ -236,6 +270,29 @@ fn main() -> ExitCode {
             ExitCode::from(code)
         }
     }
+}
+
+/// `fsw-sim dictionary [--format F] [-o PATH]`.
+fn dictionary(format: &str, out: Option<&Path>) -> Result<u8, (u8, String)> {
+    use freeflyer::dictionary;
+    let text = match format {
+        "cosmos" => dictionary::cosmos(),
+        "yamcs-events" => dictionary::yamcs_events(),
+        _ => dictionary::xtce(),
+    };
+    match out {
+        Some(path) => std::fs::write(path, text).map_err(|e| {
+            (
+                EXIT_LOG,
+                format!("-o {}: cannot write: {e}", path.display()),
+            )
+        })?,
+        None => {
+            use std::io::Write as _;
+            let _ = std::io::stdout().write_all(text.as_bytes());
+        }
+    }
+    Ok(0)
 }
 
 /// `fsw-sim recover FILE [-o OUT]`.
@@ -608,6 +665,12 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             "--live serves what the log writes: it cannot go with --no-log".into(),
         ));
     }
+    let ground = args
+        .ground
+        .as_deref()
+        .map(|g| freeflyer::radio::GroundEndpoint::parse(g, args.ground_remote))
+        .transpose()
+        .map_err(bad)?;
     let placement = flight::placement(
         args.fsw,
         args.link,
@@ -682,6 +745,15 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
         );
         run.attach_log(log);
+    }
+    run.set_timeline(args.timeline == "on");
+    if let Some(dir) = &args.packets {
+        run.attach_packets(freeflyer::radio::PacketFiles::create(dir).map_err(bad)?);
+    }
+    if let Some(g) = ground {
+        let radio = freeflyer::radio::Radio::open(g).map_err(|e| bad(format!("--ground: {e}")))?;
+        eprintln!("fsw-sim: radio open to the ground, {}", radio.endpoint());
+        run.attach_radio(radio);
     }
     if args.realtime {
         run.sim
@@ -773,6 +845,24 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     } else {
         EXIT_FAILED
     };
+    if let Some(r) = run.radio() {
+        let s = r.stats();
+        out!(
+            "radio: {} telemetry packets to the ground system ({} not taken), {} telecommands from it ({} dropped)",
+            s.tm_sent,
+            s.tm_unsent,
+            s.tc_received,
+            s.tc_dropped
+        );
+    }
+    if let Some(files) = run.take_packets() {
+        if let Err(e) = files.finish() {
+            eprintln!("fsw-sim: --packets: {e}");
+            code = EXIT_LOG;
+        } else if let Some(dir) = &args.packets {
+            out!("packets: {} (tm.bin, tc.bin)", dir.display());
+        }
+    }
     if let Some(log) = run.take_log() {
         log.verdict(&report);
         let dropped = log.dropped();
