@@ -17,7 +17,7 @@ use fsw::cmd::{self, ArgKind, ArgSpec, CommandSpec, Range, RealWire, Reject};
 use fsw::events::{self, EventArgSpec, EventSpec, Severity};
 use fsw::modes::{Mode, ModeReject};
 use fsw::params;
-use fsw::pus::{self, FSW_APID, HK_STRUCTURES, TIMESTAMP_LEN, service};
+use fsw::pus::{self, FSW_APID, HK_STRUCTURES, service};
 use fsw::tlm::{POINTS, PointType};
 
 /// The XTCE 1.2 namespace.
@@ -53,10 +53,6 @@ impl ByteOrder {
         }
     }
 }
-
-/// Octets before the application data of a telemetry packet: primary header, PUS-C TM
-/// secondary header (7) and the CUC time.
-const TM_DATA_AT: usize = 6 + 7 + TIMESTAMP_LEN;
 
 /// The flight clock's CUC 4+4 as Yamcs's packet preprocessor reads it: its implicit P-field
 /// (agency epoch, 4 coarse octets; Yamcs reads 2 fine octets at most, so 3 says as much as 4).
@@ -387,6 +383,17 @@ fn telemetry(x: &mut Xml) {
     x.close("DefaultCalibrator");
     x.close("IntegerDataEncoding");
     x.close("FloatParameterType");
+    // Unused argument octets of an event.
+    for n in 1..=events::EVENT_ARGS_LEN {
+        x.open(&format!("BinaryParameterType name=\"spare{n}_type\""));
+        x.empty("UnitSet");
+        x.open("BinaryDataEncoding");
+        x.open("SizeInBits");
+        x.text("FixedValue", &(8 * n).to_string());
+        x.close("SizeInBits");
+        x.close("BinaryDataEncoding");
+        x.close("BinaryParameterType");
+    }
     // One type per point: its unit and its wire form.
     for p in POINTS {
         let ty = point_type(p.name);
@@ -509,6 +516,14 @@ fn telemetry(x: &mut Xml) {
     ] {
         param(x, n, t, d);
     }
+    for n in 1..=events::EVENT_ARGS_LEN {
+        param(
+            x,
+            &format!("event_spare{n}"),
+            &format!("spare{n}_type"),
+            "unused argument octets (zero)",
+        );
+    }
     for p in POINTS {
         param(x, p.name, &point_type(p.name), p.description);
     }
@@ -522,11 +537,6 @@ fn telemetry(x: &mut Xml) {
     x.close("ParameterSet");
 
     x.open("ContainerSet");
-    let at = |x: &mut Xml, bits: usize| {
-        x.open("LocationInContainerInBits referenceLocation=\"containerStart\"");
-        x.text("FixedValue", &bits.to_string());
-        x.close("LocationInContainerInBits");
-    };
     let restrict = |x: &mut Xml, base: &str, cmp: &[(&str, String)]| {
         x.open(&format!("BaseContainer containerRef=\"{base}\""));
         x.open("RestrictionCriteria");
@@ -657,13 +667,12 @@ fn telemetry(x: &mut Xml) {
         x.close("SequenceContainer");
     }
 
-    // PUS 5: event id, arguments (their own layout), suppressed count.
+    // PUS 5: event id; then, by event, its arguments (their own layout), the unused argument
+    // octets and the suppressed count. Every entry follows the previous one, so a decoder that
+    // reads entries in order reads it too.
     x.open("SequenceContainer name=\"pus5\" shortDescription=\"event report: subtype 1 to 4 from the severity\"");
     x.open("EntryList");
     entries(x, &["event_id"]);
-    x.open("ParameterRefEntry parameterRef=\"event_suppressed\"");
-    at(x, 8 * (TM_DATA_AT + 1 + events::EVENT_ARGS_LEN));
-    x.close("ParameterRefEntry");
     x.close("EntryList");
     restrict(x, "pus_tm", &[("pus_service", service::EVENT.to_string())]);
     x.close("SequenceContainer");
@@ -674,19 +683,18 @@ fn telemetry(x: &mut Xml) {
             esc(e.description)
         ));
         x.open("EntryList");
-        let mut first = true;
         for a in e.args {
             for (n, _, _) in event_arg_params(e, a) {
-                if first {
-                    x.open(&format!("ParameterRefEntry parameterRef=\"{n}\""));
-                    at(x, 8 * (TM_DATA_AT + 1));
-                    x.close("ParameterRefEntry");
-                    first = false;
-                } else {
-                    x.empty(&format!("ParameterRefEntry parameterRef=\"{n}\""));
-                }
+                x.empty(&format!("ParameterRefEntry parameterRef=\"{n}\""));
             }
         }
+        let spare = events::EVENT_ARGS_LEN - e.args_len();
+        if spare > 0 {
+            x.empty(&format!(
+                "ParameterRefEntry parameterRef=\"event_spare{spare}\""
+            ));
+        }
+        entries(x, &["event_suppressed"]);
         x.close("EntryList");
         restrict(x, "pus5", &[("event_id", e.name.to_string())]);
         x.close("SequenceContainer");
@@ -766,11 +774,13 @@ fn arg_type(x: &mut Xml, c: &CommandSpec, a: &ArgSpec) {
                 RealWire::I16 { per_count } | RealWire::U16 { per_count } => {
                     let signed = matches!(wire, RealWire::I16 { .. });
                     x.open(&int_encoding(16, signed, APP_DATA_ORDER));
-                    // SI value = per_count × counts.
+                    // An argument's calibrator maps the engineering value to the raw one, as
+                    // Yamcs applies it: counts = SI value / per_count.
                     x.open("DefaultCalibrator");
                     x.open("PolynomialCalibrator");
                     x.empty(&format!(
-                        "Term coefficient=\"{per_count:e}\" exponent=\"1\""
+                        "Term coefficient=\"{}\" exponent=\"1\"",
+                        1.0 / per_count
                     ));
                     x.close("PolynomialCalibrator");
                     x.close("DefaultCalibrator");

@@ -229,6 +229,70 @@
           </DefaultCalibrator>
         </IntegerDataEncoding>
       </FloatParameterType>
+      <BinaryParameterType name="spare1_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>8</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare2_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>16</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare3_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>24</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare4_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>32</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare5_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>40</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare6_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>48</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare7_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>56</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
+      <BinaryParameterType name="spare8_type">
+        <UnitSet/>
+        <BinaryDataEncoding>
+          <SizeInBits>
+            <FixedValue>64</FixedValue>
+          </SizeInBits>
+        </BinaryDataEncoding>
+      </BinaryParameterType>
       <IntegerParameterType name="tick_type" signed="false" sizeInBits="32">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
@@ -511,6 +575,14 @@
       <Parameter name="event_suppressed" parameterTypeRef="u16_le" shortDescription="events of this id suppressed by the throttle since the previous one"/>
       <Parameter name="param_id" parameterTypeRef="param_id_type" shortDescription="reported parameter"/>
       <Parameter name="param_value" parameterTypeRef="f64_le" shortDescription="reported parameter&apos;s value, in its unit"/>
+      <Parameter name="event_spare1" parameterTypeRef="spare1_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare2" parameterTypeRef="spare2_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare3" parameterTypeRef="spare3_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare4" parameterTypeRef="spare4_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare5" parameterTypeRef="spare5_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare6" parameterTypeRef="spare6_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare7" parameterTypeRef="spare7_type" shortDescription="unused argument octets (zero)"/>
+      <Parameter name="event_spare8" parameterTypeRef="spare8_type" shortDescription="unused argument octets (zero)"/>
       <Parameter name="mode" parameterTypeRef="mode_type" shortDescription=" Current mode (its number)."/>
       <Parameter name="tick" parameterTypeRef="tick_type" shortDescription=" Base tick index."/>
       <Parameter name="fast_max_exec" parameterTypeRef="fast_max_exec_type" shortDescription=" Fast group: longest execution time (s)."/>
@@ -815,11 +887,6 @@
       <SequenceContainer name="pus5" shortDescription="event report: subtype 1 to 4 from the severity">
         <EntryList>
           <ParameterRefEntry parameterRef="event_id"/>
-          <ParameterRefEntry parameterRef="event_suppressed">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>240</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
         </EntryList>
         <BaseContainer containerRef="pus_tm">
           <RestrictionCriteria>
@@ -831,12 +898,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_command_accepted" shortDescription=" A ground command was accepted and executed.">
         <EntryList>
-          <ParameterRefEntry parameterRef="command_accepted_opcode">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="command_accepted_opcode"/>
           <ParameterRefEntry parameterRef="command_accepted_seq"/>
+          <ParameterRefEntry parameterRef="event_spare5"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -848,14 +913,12 @@
       </SequenceContainer>
       <SequenceContainer name="event_command_rejected" shortDescription=" A ground command was rejected.">
         <EntryList>
-          <ParameterRefEntry parameterRef="command_rejected_reason">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="command_rejected_reason"/>
           <ParameterRefEntry parameterRef="command_rejected_reason_detail"/>
           <ParameterRefEntry parameterRef="command_rejected_seq_known"/>
           <ParameterRefEntry parameterRef="command_rejected_seq"/>
+          <ParameterRefEntry parameterRef="event_spare1"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -867,12 +930,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_mode_changed" shortDescription=" The mode changed.">
         <EntryList>
-          <ParameterRefEntry parameterRef="mode_changed_from">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="mode_changed_from"/>
           <ParameterRefEntry parameterRef="mode_changed_to"/>
+          <ParameterRefEntry parameterRef="event_spare6"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -884,12 +945,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_mode_rejected" shortDescription=" A commanded transition was refused by its guard.">
         <EntryList>
-          <ParameterRefEntry parameterRef="mode_rejected_to">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="mode_rejected_to"/>
           <ParameterRefEntry parameterRef="mode_rejected_reason"/>
+          <ParameterRefEntry parameterRef="event_spare6"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -901,12 +960,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_parameter_set" shortDescription=" A parameter was set (the value in the parameter&apos;s unit).">
         <EntryList>
-          <ParameterRefEntry parameterRef="parameter_set_param">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="parameter_set_param"/>
           <ParameterRefEntry parameterRef="parameter_set_value"/>
+          <ParameterRefEntry parameterRef="event_spare2"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -918,11 +975,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_overrun" shortDescription=" A rate group&apos;s work ended after its deadline.">
         <EntryList>
-          <ParameterRefEntry parameterRef="overrun_group">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="overrun_group"/>
+          <ParameterRefEntry parameterRef="event_spare7"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -934,12 +989,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_cycle_slip" shortDescription=" A rate group lost releases (its count of lost releases so far).">
         <EntryList>
-          <ParameterRefEntry parameterRef="cycle_slip_group">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="cycle_slip_group"/>
           <ParameterRefEntry parameterRef="cycle_slip_lost"/>
+          <ParameterRefEntry parameterRef="event_spare3"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -951,11 +1004,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_joint_limit_approach" shortDescription=" A joint is near its limit.">
         <EntryList>
-          <ParameterRefEntry parameterRef="joint_limit_approach_joint">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="joint_limit_approach_joint"/>
+          <ParameterRefEntry parameterRef="event_spare7"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -967,11 +1018,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_torque_saturation" shortDescription=" A motor&apos;s torque command stayed at the torque limit.">
         <EntryList>
-          <ParameterRefEntry parameterRef="torque_saturation_joint">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="torque_saturation_joint"/>
+          <ParameterRefEntry parameterRef="event_spare7"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -983,11 +1032,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_estimator_divergence" shortDescription=" The estimator&apos;s position innovation diverged (m).">
         <EntryList>
-          <ParameterRefEntry parameterRef="estimator_divergence_innovation">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="estimator_divergence_innovation"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -999,6 +1046,8 @@
       </SequenceContainer>
       <SequenceContainer name="event_vision_loss" shortDescription=" No vision packet for longer than the timeout.">
         <EntryList>
+          <ParameterRefEntry parameterRef="event_spare8"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1010,11 +1059,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_gas_low" shortDescription=" Tank pressure below its threshold (Pa).">
         <EntryList>
-          <ParameterRefEntry parameterRef="gas_low_pressure">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="gas_low_pressure"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1026,11 +1073,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_thruster_anomaly" shortDescription=" Observed base acceleration does not match the thrusters commanded (the difference, m/s²).">
         <EntryList>
-          <ParameterRefEntry parameterRef="thruster_anomaly_accel_error">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="thruster_anomaly_accel_error"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1042,11 +1087,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_slips_persistent" shortDescription=" Cycle slips in too many samples in a row (the slips of the last one).">
         <EntryList>
-          <ParameterRefEntry parameterRef="slips_persistent_slips">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="slips_persistent_slips"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1058,11 +1101,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_monitor_cleared" shortDescription=" An FDIR monitor returned to nominal.">
         <EntryList>
-          <ParameterRefEntry parameterRef="monitor_cleared_monitor">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="monitor_cleared_monitor"/>
+          <ParameterRefEntry parameterRef="event_spare7"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1074,11 +1115,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_heartbeat" shortDescription=" Housekeeping heartbeat.">
         <EntryList>
-          <ParameterRefEntry parameterRef="heartbeat_mode">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="heartbeat_mode"/>
+          <ParameterRefEntry parameterRef="event_spare7"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1090,11 +1129,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_gripper_miss" shortDescription=" A gripper&apos;s plunger reached full stroke without seating in a cup; its drive was released.">
         <EntryList>
-          <ParameterRefEntry parameterRef="gripper_miss_gripper">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="gripper_miss_gripper"/>
+          <ParameterRefEntry parameterRef="event_spare7"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1106,11 +1143,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_battery_low" shortDescription=" The battery&apos;s voltage is below the brown-out limit (V).">
         <EntryList>
-          <ParameterRefEntry parameterRef="battery_low_voltage">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="battery_low_voltage"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1122,12 +1157,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_rvdt_stuck" shortDescription=" A joint&apos;s RVDT disagrees with its rate channel: judged stuck, the joint&apos;s angle is carried on from its rate (the disagreement, rad).">
         <EntryList>
-          <ParameterRefEntry parameterRef="rvdt_stuck_joint">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="rvdt_stuck_joint"/>
           <ParameterRefEntry parameterRef="rvdt_stuck_residual"/>
+          <ParameterRefEntry parameterRef="event_spare3"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1139,11 +1172,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_link_loss" shortDescription=" No fresh sensor frame from the I/O link for longer than the timeout (the frame&apos;s age, s).">
         <EntryList>
-          <ParameterRefEntry parameterRef="link_loss_age">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="link_loss_age"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1155,12 +1186,10 @@
       </SequenceContainer>
       <SequenceContainer name="event_thruster_weak" shortDescription=" A jet gives part of its thrust: judged from the acceleration residual, the allocation now counts it at its efficiency (1).">
         <EntryList>
-          <ParameterRefEntry parameterRef="thruster_weak_thruster">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="thruster_weak_thruster"/>
           <ParameterRefEntry parameterRef="thruster_weak_efficiency"/>
+          <ParameterRefEntry parameterRef="event_spare3"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1172,11 +1201,9 @@
       </SequenceContainer>
       <SequenceContainer name="event_downlink_overflow" shortDescription=" The downlink queue was full: reports were dropped (the count so far).">
         <EntryList>
-          <ParameterRefEntry parameterRef="downlink_overflow_dropped">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="downlink_overflow_dropped"/>
+          <ParameterRefEntry parameterRef="event_spare4"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1188,13 +1215,11 @@
       </SequenceContainer>
       <SequenceContainer name="event_motor_dead" shortDescription=" A joint&apos;s motor gives no torque (a dead amplifier): the share of its command that did not act (1); its arm is limp from now on and the other arm goes on.">
         <EntryList>
-          <ParameterRefEntry parameterRef="motor_dead_joint">
-            <LocationInContainerInBits referenceLocation="containerStart">
-              <FixedValue>176</FixedValue>
-            </LocationInContainerInBits>
-          </ParameterRefEntry>
+          <ParameterRefEntry parameterRef="motor_dead_joint"/>
           <ParameterRefEntry parameterRef="motor_dead_arm"/>
           <ParameterRefEntry parameterRef="motor_dead_lost"/>
+          <ParameterRefEntry parameterRef="event_spare2"/>
+          <ParameterRefEntry parameterRef="event_suppressed"/>
         </EntryList>
         <BaseContainer containerRef="pus5">
           <RestrictionCriteria>
@@ -1372,7 +1397,7 @@
         <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
           <DefaultCalibrator>
             <PolynomialCalibrator>
-              <Term coefficient="1e-4" exponent="1"/>
+              <Term coefficient="10000" exponent="1"/>
             </PolynomialCalibrator>
           </DefaultCalibrator>
         </IntegerDataEncoding>
@@ -1424,7 +1449,7 @@
         <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst">
           <DefaultCalibrator>
             <PolynomialCalibrator>
-              <Term coefficient="1e-1" exponent="1"/>
+              <Term coefficient="10" exponent="1"/>
             </PolynomialCalibrator>
           </DefaultCalibrator>
         </IntegerDataEncoding>
@@ -1439,7 +1464,7 @@
         <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
           <DefaultCalibrator>
             <PolynomialCalibrator>
-              <Term coefficient="1e-4" exponent="1"/>
+              <Term coefficient="10000" exponent="1"/>
             </PolynomialCalibrator>
           </DefaultCalibrator>
         </IntegerDataEncoding>
@@ -1454,7 +1479,7 @@
         <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
           <DefaultCalibrator>
             <PolynomialCalibrator>
-              <Term coefficient="1e-4" exponent="1"/>
+              <Term coefficient="10000" exponent="1"/>
             </PolynomialCalibrator>
           </DefaultCalibrator>
         </IntegerDataEncoding>
@@ -1469,7 +1494,7 @@
         <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
           <DefaultCalibrator>
             <PolynomialCalibrator>
-              <Term coefficient="1e-4" exponent="1"/>
+              <Term coefficient="10000" exponent="1"/>
             </PolynomialCalibrator>
           </DefaultCalibrator>
         </IntegerDataEncoding>
@@ -1484,7 +1509,7 @@
         <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst">
           <DefaultCalibrator>
             <PolynomialCalibrator>
-              <Term coefficient="1e-2" exponent="1"/>
+              <Term coefficient="100" exponent="1"/>
             </PolynomialCalibrator>
           </DefaultCalibrator>
         </IntegerDataEncoding>
