@@ -1,0 +1,477 @@
+//! The robot flown from the real Yamcs: the shipped instance (`ground/yamcs`, copied to a
+//! temporary directory with ports of its own and its data there) started with Maven, station
+//! keeping flown with `fsw-sim --ground udp --realtime --timeline off`, commanded only through
+//! Yamcs's HTTP API. Asserted: each command's Acceptance, Start and Completion in Yamcs's command
+//! history (OK, or NOK with the dictionary's reason), every housekeeping value Yamcs archived
+//! equal to the one the ground received at the same generation time (all points of all
+//! structures, counted), every event in Yamcs's event log with its severity, every packet taken
+//! by its link.
+//!
+//! Without `mvn` and `java` the test says it skipped and why, and passes; with
+//! `FREEFLYER_REQUIRE_YAMCS=1` (CI, once it installed them) it fails instead. Every process it
+//! starts is ended by its id (Maven and the Yamcs it forks, by their process group); loopback
+//! only. `FREEFLYER_MAVEN_REPO` names another local Maven repository.
+
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::net::{TcpStream, UdpSocket};
+use std::os::unix::process::CommandExt;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use fsw::pus::{HK_STRUCTURES, Report, decode_tm};
+use serde_json::Value;
+
+/// The instance's epoch for on-board time zero (ground/yamcs's `epochUTC`), in ms since 1970.
+const EPOCH_MS: i64 = 1_767_225_600_000;
+
+fn required() -> bool {
+    std::env::var("FREEFLYER_REQUIRE_YAMCS").is_ok_and(|v| v == "1")
+}
+
+fn skip(why: &str) {
+    assert!(!required(), "FREEFLYER_REQUIRE_YAMCS=1, but {why}");
+    println!("SKIPPED the Yamcs test: {why}");
+    eprintln!("SKIPPED the Yamcs test: {why}");
+}
+
+fn runs(cmd: &str, arg: &str) -> bool {
+    Command::new(cmd)
+        .arg(arg)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// A process and the group it leads, ended (TERM, then KILL) when dropped.
+struct Group(Child, bool);
+
+/// Signals the process group `pgid`.
+fn kill_group(signal: &str, pgid: u32) {
+    let _ = Command::new("kill")
+        .args([signal, "--", &format!("-{pgid}")])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status();
+}
+
+impl Group {
+    fn end(&mut self) {
+        if self.1 {
+            return;
+        }
+        self.1 = true;
+        let pgid = self.0.id();
+        kill_group("-TERM", pgid);
+        let until = Instant::now() + Duration::from_secs(20);
+        while Instant::now() < until {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        kill_group("-KILL", pgid);
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        self.end();
+    }
+}
+
+fn free_udp() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn free_tcp() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// An HTTP/1.0 exchange with Yamcs: the status and the JSON body.
+fn http(port: u16, method: &str, path: &str, body: Option<&str>) -> Option<(u16, Value)> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(30))).ok()?;
+    let body = body.unwrap_or("");
+    let req = format!(
+        "{method} {path} HTTP/1.0\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    s.write_all(req.as_bytes()).ok()?;
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).ok()?;
+    let text = String::from_utf8_lossy(&raw);
+    let (head, rest) = text.split_once("\r\n\r\n")?;
+    let status = head.split_whitespace().nth(1)?.parse().ok()?;
+    Some((status, serde_json::from_str(rest).unwrap_or(Value::Null)))
+}
+
+/// Copies the shipped instance into `dir` with its ports replaced.
+fn instance(dir: &Path, http: u16, tm: u16, tc: u16) {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("ground/yamcs");
+    std::fs::copy(src.join("pom.xml"), dir.join("pom.xml")).unwrap();
+    let copy = |rel: &str| {
+        let from = src.join(rel);
+        let to = dir.join(rel);
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        let text = std::fs::read_to_string(&from).unwrap();
+        let text = text
+            .replace("port: 8090", &format!("port: {http}"))
+            .replace("port: 10015", &format!("port: {tm}"))
+            .replace("port: 10025", &format!("port: {tc}"));
+        std::fs::write(to, text).unwrap();
+    };
+    for f in [
+        "src/main/yamcs/etc/yamcs.yaml",
+        "src/main/yamcs/etc/yamcs.freeflyer.yaml",
+        "src/main/yamcs/etc/processor.yaml",
+        "src/main/yamcs/mdb/freeflyer.xml",
+        "src/main/yamcs/mdb/freeflyer-events.json",
+    ] {
+        copy(f);
+    }
+}
+
+fn start_yamcs(dir: &Path) -> Group {
+    let mut mvn = Command::new("mvn");
+    mvn.current_dir(dir)
+        .args(["-B", "-q", "yamcs:run"])
+        .arg(format!("-Dyamcs.directory={}", dir.join("run").display()));
+    if let Ok(repo) = std::env::var("FREEFLYER_MAVEN_REPO") {
+        mvn.arg(format!("-Dmaven.repo.local={repo}"));
+    }
+    let log = std::fs::File::create(dir.join("yamcs.log")).unwrap();
+    mvn.stdout(log.try_clone().unwrap())
+        .stderr(log)
+        .stdin(Stdio::null())
+        .process_group(0);
+    Group(mvn.spawn().expect("mvn starts"), false)
+}
+
+fn wait_running(port: u16, dir: &Path) {
+    let until = Instant::now() + Duration::from_secs(600);
+    while Instant::now() < until {
+        if let Some((200, v)) = http(port, "GET", "/api/instances/freeflyer", None)
+            && v["state"] == "RUNNING"
+        {
+            // And its links up.
+            if let Some((200, l)) = http(port, "GET", "/api/links/freeflyer", None)
+                && l["links"]
+                    .as_array()
+                    .is_some_and(|ls| ls.iter().all(|x| x["status"] == "OK"))
+            {
+                return;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    panic!(
+        "Yamcs did not start: {}",
+        std::fs::read_to_string(dir.join("yamcs.log")).unwrap_or_default()
+    );
+}
+
+/// Sends `name` with `args` from Yamcs; its command id.
+fn send(port: u16, name: &str, args: &str) -> String {
+    let (status, v) = http(
+        port,
+        "POST",
+        &format!("/api/processors/freeflyer/realtime/commands/freeflyer/{name}"),
+        Some(&format!("{{\"args\": {args}}}")),
+    )
+    .expect("Yamcs answers");
+    assert_eq!(status, 200, "{name}: {v}");
+    v["id"].as_str().unwrap().to_string()
+}
+
+/// The command history's stages of command `id` once all three are final.
+fn stages(port: u16, id: &str) -> BTreeMap<String, String> {
+    let until = Instant::now() + Duration::from_secs(20);
+    loop {
+        let (_, v) = http(
+            port,
+            "GET",
+            &format!("/api/archive/freeflyer/commands/{id}"),
+            None,
+        )
+        .unwrap_or((0, Value::Null));
+        let mut out = BTreeMap::new();
+        for a in v["attr"].as_array().into_iter().flatten() {
+            let name = a["name"].as_str().unwrap_or("");
+            if let Some(stage) = name
+                .strip_prefix("Verifier_")
+                .and_then(|s| s.strip_suffix("_Status").or(s.strip_suffix("_Message")))
+            {
+                let key = if name.ends_with("_Message") {
+                    format!("{stage} message")
+                } else {
+                    stage.to_string()
+                };
+                out.insert(key, a["value"]["stringValue"].as_str().unwrap_or("").into());
+            }
+        }
+        let done = ["Acceptance", "Start", "Completion"]
+            .iter()
+            .all(|s| out.get(*s).is_some_and(|v| v != "PENDING"));
+        if done || Instant::now() > until {
+            return out;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+#[test]
+fn yamcs_flies_the_robot() {
+    let started = Instant::now();
+    if !runs("mvn", "-v") || !runs("java", "-version") {
+        return skip("mvn or java is not on the PATH");
+    }
+    let dir = std::env::temp_dir().join(format!("freeflyer-yamcs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (http_port, tm, tc) = (free_tcp(), free_udp(), free_udp());
+    instance(&dir, http_port, tm, tc);
+    let mut yamcs = start_yamcs(&dir);
+    wait_running(http_port, &dir);
+    let up = started.elapsed().as_secs_f64();
+
+    let duration = 30.0;
+    let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
+    robot
+        .args([
+            "--scenario",
+            "station-keep",
+            "--realtime",
+            "--timeline",
+            "off",
+        ])
+        .arg("--ground")
+        .arg(format!("udp:127.0.0.1:{tm},127.0.0.1:{tc}"))
+        .arg("-d")
+        .arg(duration.to_string())
+        .arg("--packets")
+        .arg(dir.join("packets"))
+        .arg("-o")
+        .arg(dir.join("run.mcap"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .stdin(Stdio::null())
+        .process_group(0);
+    let mut robot = Group(robot.spawn().unwrap(), false);
+    std::thread::sleep(Duration::from_secs(2));
+
+    // (command, arguments, expected stages: OK, or the dictionary's reason)
+    let plan: &[(&str, &str, &str)] = &[
+        ("set_mode", r#"{"mode": "idle"}"#, "OK"),
+        ("set_squeeze", r#"{"force": 1.0}"#, "not_in_mode"),
+        (
+            "set_station_point",
+            r#"{"x": 0.1, "y": -0.2, "theta": 0.5}"#,
+            "OK",
+        ),
+        ("set_mode", r#"{"mode": "station_keep"}"#, "OK"),
+        ("set_param", r#"{"param": "TipKp", "value": 90.0}"#, "OK"),
+        (
+            "set_param",
+            r#"{"param": "TipKp", "value": 9000.0}"#,
+            "bad_argument",
+        ),
+        ("noop", "{}", "OK"),
+    ];
+    for (name, args, want) in plan {
+        let id = send(http_port, name, args);
+        let s = stages(http_port, &id);
+        if *want == "OK" {
+            for st in ["Acceptance", "Start", "Completion"] {
+                assert_eq!(
+                    s.get(st).map(String::as_str),
+                    Some("OK"),
+                    "{name} {args}: {s:?}"
+                );
+            }
+        } else {
+            assert_eq!(
+                s.get("Acceptance").map(String::as_str),
+                Some("NOK"),
+                "{name}: {s:?}"
+            );
+            let msg = s.get("Acceptance message").cloned().unwrap_or_default();
+            assert!(
+                msg.starts_with(want),
+                "{name}: reason {msg}, expected {want}"
+            );
+        }
+        println!("yamcs: {name} {args}: {s:?}");
+    }
+
+    // The run to its end.
+    let status = robot.0.wait().unwrap();
+    let mut out = String::new();
+    let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
+    assert!(status.code().is_some(), "{out}");
+    assert!(out.contains("telecommands from it (0 dropped)"), "{out}");
+    std::thread::sleep(Duration::from_secs(3));
+
+    // What the ground received, as the ground station reads it.
+    let tm_bytes = std::fs::read(dir.join("packets/tm.bin")).unwrap();
+    let mut ours: BTreeMap<(String, i64), f64> = BTreeMap::new();
+    let mut events = Vec::new();
+    let mut at = 0;
+    let mut packets = 0;
+    let mut values_received = 0;
+    while at + 6 <= tm_bytes.len() {
+        let n = usize::from(u16::from_be_bytes([tm_bytes[at + 4], tm_bytes[at + 5]])) + 7;
+        let tm = decode_tm(&tm_bytes[at..at + n]).unwrap();
+        at += n;
+        packets += 1;
+        let ms = EPOCH_MS + (tm.time.as_secs_f64() * 1000.0).round() as i64;
+        match tm.report {
+            Report::Housekeeping { sid, values } => {
+                let s = &HK_STRUCTURES[usize::from(sid)];
+                for (p, v) in s.points.iter().zip(values) {
+                    ours.insert((p.spec().name.to_string(), ms), v);
+                    values_received += 1;
+                }
+            }
+            Report::Event(e) => events.push((ms, e)),
+            _ => {}
+        }
+    }
+
+    // Yamcs's archive, point by point.
+    let mut compared = 0;
+    let mut archived = 0;
+    for p in fsw::tlm::POINTS {
+        let mut next: Option<String> = None;
+        loop {
+            let mut path = format!(
+                "/api/archive/freeflyer/parameters/freeflyer/{}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc",
+                p.name
+            );
+            if let Some(t) = &next {
+                path.push_str(&format!("&next={t}"));
+            }
+            let (_, v) = http(http_port, "GET", &path, None).unwrap();
+            for s in v["parameter"].as_array().into_iter().flatten() {
+                archived += 1;
+                let generated = s["generationTime"].as_str().unwrap();
+                let ms = parse_ms(generated);
+                let Some(want) = ours.get(&(p.name.to_string(), ms)) else {
+                    panic!(
+                        "{} at {generated}: archived by Yamcs, not received by the ground",
+                        p.name
+                    );
+                };
+                let eng = &s["engValue"];
+                let got = match eng["type"].as_str() {
+                    Some("FLOAT") => eng["floatValue"].as_f64().unwrap() as f32 as f64,
+                    Some("UINT32") => eng["uint32Value"].as_f64().unwrap(),
+                    Some("ENUMERATED") => eng["sint64Value"].as_str().unwrap().parse().unwrap(),
+                    t => panic!("{}: a value of type {t:?}", p.name),
+                };
+                assert_eq!(got, *want as f32 as f64, "{} at {generated}", p.name);
+                compared += 1;
+            }
+            next = v["continuationToken"].as_str().map(str::to_string);
+            if next.is_none() {
+                break;
+            }
+        }
+    }
+    // Yamcs was up before the robot: it archived every value the ground received.
+    assert_eq!(compared, archived);
+    assert_eq!(
+        compared, values_received,
+        "values archived by Yamcs, received by the ground"
+    );
+
+    // Events, with their severity.
+    let (_, v) = http(
+        http_port,
+        "GET",
+        "/api/archive/freeflyer/events?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&source=",
+        None,
+    )
+    .unwrap();
+    let theirs: Vec<(i64, String, String)> = v["events"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|e| {
+            e["generationTime"]
+                .as_str()
+                .is_some_and(|g| g.starts_with("2026-01-01"))
+        })
+        .map(|e| {
+            (
+                parse_ms(e["generationTime"].as_str().unwrap()),
+                e["type"].as_str().unwrap_or("").to_string(),
+                e["severity"].as_str().unwrap_or("").to_string(),
+            )
+        })
+        .collect();
+    let mut matched = 0;
+    for (ms, e) in &events {
+        let severity = match freeflyer::dictionary::event_subtype(e.severity()) {
+            1 => "INFO",
+            2 => "WATCH",
+            3 => "DISTRESS",
+            _ => "CRITICAL",
+        };
+        if theirs
+            .iter()
+            .any(|(t, ty, sv)| t == ms && ty == e.id().name() && sv == severity)
+        {
+            matched += 1;
+        }
+    }
+    assert!(
+        matched == events.len() && matched > 0,
+        "{matched} of {} events in Yamcs's log",
+        events.len()
+    );
+
+    // Every packet the ground received reached Yamcs's link (it was up before the robot).
+    let (_, l) = http(http_port, "GET", "/api/links/freeflyer/tm_radio", None).unwrap();
+    let received: u64 = l["dataInCount"]
+        .as_str()
+        .and_then(|s| s.parse().ok())
+        .or(l["dataInCount"].as_u64())
+        .unwrap_or(0);
+    assert_eq!(received, packets, "{l}");
+
+    yamcs.end();
+    println!(
+        "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({} received); {matched} of {} events in its log; {packets} packets sent, {received} taken by its link; Yamcs up in {up:.0} s, {:.0} s in all",
+        plan.len(),
+        values_received,
+        events.len(),
+        started.elapsed().as_secs_f64()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Milliseconds since 1970 of an RFC 3339 UTC time Yamcs writes (`2026-01-01T00:00:19.202Z`).
+fn parse_ms(t: &str) -> i64 {
+    // Only 2026-01-01 dates come from this run (the instance's epoch).
+    let rest = t
+        .strip_prefix("2026-01-01T")
+        .expect("a time of the run's day");
+    let rest = rest.trim_end_matches('Z');
+    let mut it = rest.split(':');
+    let h: i64 = it.next().unwrap().parse().unwrap();
+    let m: i64 = it.next().unwrap().parse().unwrap();
+    let s: f64 = it.next().unwrap().parse().unwrap();
+    EPOCH_MS + (h * 3600 + m * 60) * 1000 + (s * 1000.0).round() as i64
+}
