@@ -1039,9 +1039,9 @@ pub fn yamcs_events() -> String {
             rest = &after[close + 1..];
         }
         t.push_str(rest);
-        let _ = write!(
+        let _ = writeln!(
             out,
-            "  {{ \"eventId\": {}, \"template\": {} }}{}\n",
+            "  {{ \"eventId\": {}, \"template\": {} }}{}",
             serde_json::Value::from(e.name),
             serde_json::Value::from(t),
             if i + 1 < events::SPECS.len() { "," } else { "" }

@@ -694,7 +694,7 @@ impl Run {
         if !self.timeline {
             self.next_action = self.file.timeline.len();
         }
-        self.from_outside();
+        self.take_outside_commands();
         while let Some(a) = self.file.timeline.get(self.next_action) {
             if Instant::from_nanos((a.at * 1e9).round() as u64) > now {
                 break;
@@ -950,7 +950,7 @@ impl Run {
 
     /// Telecommands from the outside ground system onto the uplink, each remembered by its
     /// sequence count for its verification like the ground station's own.
-    fn from_outside(&mut self) {
+    fn take_outside_commands(&mut self) {
         let Some(radio) = &mut self.radio else {
             return;
         };

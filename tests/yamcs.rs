@@ -182,6 +182,45 @@ fn wait_running(port: u16, dir: &Path) {
     );
 }
 
+/// Sends `name` with `args` from Yamcs and checks its stages: all OK, or acceptance NOK with
+/// the dictionary's reason `want`.
+fn command(port: u16, name: &str, args: &str, want: &str) {
+    let id = send(port, name, args);
+    let s = stages(port, &id);
+    if want == "OK" {
+        for st in ["Acceptance", "Start", "Completion"] {
+            assert_eq!(
+                s.get(st).map(String::as_str),
+                Some("OK"),
+                "{name} {args}: {s:?}"
+            );
+        }
+    } else {
+        assert_eq!(
+            s.get("Acceptance").map(String::as_str),
+            Some("NOK"),
+            "{name}: {s:?}"
+        );
+        let msg = s.get("Acceptance message").cloned().unwrap_or_default();
+        assert!(
+            msg.starts_with(want),
+            "{name}: reason {msg}, expected {want}"
+        );
+    }
+    println!("yamcs: {name} {args}: {s:?}");
+}
+
+/// Generation time (ms since 1970) of parameter `name`'s current value in Yamcs.
+fn current_ms(port: u16, name: &str) -> Option<i64> {
+    let (_, v) = http(
+        port,
+        "GET",
+        &format!("/api/processors/freeflyer/realtime/parameters/freeflyer/{name}"),
+        None,
+    )?;
+    v["generationTime"].as_str().map(parse_ms)
+}
+
 /// Sends `name` with `args` from Yamcs; its command id.
 fn send(port: u16, name: &str, args: &str) -> String {
     let (status, v) = http(
@@ -246,7 +285,7 @@ fn yamcs_flies_the_robot() {
     wait_running(http_port, &dir);
     let up = started.elapsed().as_secs_f64();
 
-    let duration = 30.0;
+    let duration = 80.0;
     let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
     robot
         .args([
@@ -290,30 +329,62 @@ fn yamcs_flies_the_robot() {
         ("noop", "{}", "OK"),
     ];
     for (name, args, want) in plan {
-        let id = send(http_port, name, args);
-        let s = stages(http_port, &id);
-        if *want == "OK" {
-            for st in ["Acceptance", "Start", "Completion"] {
-                assert_eq!(
-                    s.get(st).map(String::as_str),
-                    Some("OK"),
-                    "{name} {args}: {s:?}"
-                );
-            }
-        } else {
-            assert_eq!(
-                s.get("Acceptance").map(String::as_str),
-                Some("NOK"),
-                "{name}: {s:?}"
-            );
-            let msg = s.get("Acceptance message").cloned().unwrap_or_default();
-            assert!(
-                msg.starts_with(want),
-                "{name}: reason {msg}, expected {want}"
-            );
-        }
-        println!("yamcs: {name} {args}: {s:?}");
+        command(http_port, name, args, want);
     }
+
+    // Yamcs restarted mid-run. Its sequence count starts again at 0, which the flight software
+    // would refuse as repeats of the counts just used (its repeat window is keyed on the count
+    // alone): the operator moves it on with the link's action, then commands go on.
+    let stop_ms = current_ms(http_port, "tick").expect("a tick before the restart");
+    yamcs.end();
+    let mut yamcs = start_yamcs(&dir);
+    wait_running(http_port, &dir);
+    let resume_ms = loop {
+        match current_ms(http_port, "tick") {
+            Some(t) if t > stop_ms => break t,
+            _ => std::thread::sleep(Duration::from_millis(200)),
+        }
+    };
+    let moved = http(
+        http_port,
+        "POST",
+        "/api/links/freeflyer/tc_radio/actions/change-seq-count",
+        Some(r#"{"apid": 101, "seq-count": 100}"#),
+    )
+    .unwrap();
+    assert_eq!(moved.0, 200, "{moved:?}");
+    println!(
+        "yamcs: restarted; on-board time {:.1} s to {:.1} s without it",
+        (stop_ms - EPOCH_MS) as f64 / 1e3,
+        (resume_ms - EPOCH_MS) as f64 / 1e3
+    );
+    let after: &[(&str, &str, &str)] = &[
+        ("set_mode", r#"{"mode": "idle"}"#, "OK"),
+        (
+            "set_station_point",
+            r#"{"x": 0.0, "y": 0.0, "theta": 0.0}"#,
+            "OK",
+        ),
+        ("set_mode", r#"{"mode": "station_keep"}"#, "OK"),
+    ];
+    for (name, args, want) in after {
+        command(http_port, name, args, want);
+    }
+    // A resend: the same sequence count again is refused as a repeat, not executed twice.
+    let again = http(
+        http_port,
+        "POST",
+        "/api/links/freeflyer/tc_radio/actions/change-seq-count",
+        Some(r#"{"apid": 101, "seq-count": 102}"#),
+    )
+    .unwrap();
+    assert_eq!(again.0, 200, "{again:?}");
+    command(
+        http_port,
+        "set_mode",
+        r#"{"mode": "station_keep"}"#,
+        "duplicate",
+    );
 
     // The run to its end.
     let status = robot.0.wait().unwrap();
@@ -352,6 +423,7 @@ fn yamcs_flies_the_robot() {
     // Yamcs's archive, point by point.
     let mut compared = 0;
     let mut archived = 0;
+    let mut seen = std::collections::BTreeSet::new();
     for p in fsw::tlm::POINTS {
         let mut next: Option<String> = None;
         loop {
@@ -381,6 +453,7 @@ fn yamcs_flies_the_robot() {
                     t => panic!("{}: a value of type {t:?}", p.name),
                 };
                 assert_eq!(got, *want as f32 as f64, "{} at {generated}", p.name);
+                seen.insert((p.name.to_string(), ms));
                 compared += 1;
             }
             next = v["continuationToken"].as_str().map(str::to_string);
@@ -389,12 +462,17 @@ fn yamcs_flies_the_robot() {
             }
         }
     }
-    // Yamcs was up before the robot: it archived every value the ground received.
+    // Yamcs was up before the robot: it archived every value the ground received, but for
+    // those that came while it restarted.
     assert_eq!(compared, archived);
-    assert_eq!(
-        compared, values_received,
-        "values archived by Yamcs, received by the ground"
-    );
+    let missed: Vec<&(String, i64)> = ours.keys().filter(|k| !seen.contains(*k)).collect();
+    for (name, ms) in &missed {
+        assert!(
+            *ms > stop_ms && *ms <= resume_ms,
+            "{name} at {} s not archived by Yamcs, outside its restart",
+            (*ms - EPOCH_MS) as f64 / 1e3
+        );
+    }
 
     // Events, with their severity.
     let (_, v) = http(
@@ -422,6 +500,10 @@ fn yamcs_flies_the_robot() {
         })
         .collect();
     let mut matched = 0;
+    let events: Vec<_> = events
+        .into_iter()
+        .filter(|(ms, _)| *ms <= stop_ms || *ms > resume_ms)
+        .collect();
     for (ms, e) in &events {
         let severity = match freeflyer::dictionary::event_subtype(e.severity()) {
             1 => "INFO",
@@ -442,20 +524,20 @@ fn yamcs_flies_the_robot() {
         events.len()
     );
 
-    // Every packet the ground received reached Yamcs's link (it was up before the robot).
+    // Packets reached Yamcs's link since its restart (its count starts again there).
     let (_, l) = http(http_port, "GET", "/api/links/freeflyer/tm_radio", None).unwrap();
     let received: u64 = l["dataInCount"]
         .as_str()
         .and_then(|s| s.parse().ok())
         .or(l["dataInCount"].as_u64())
         .unwrap_or(0);
-    assert_eq!(received, packets, "{l}");
+    assert!(received > 0 && received < packets, "{l}");
 
     yamcs.end();
     println!(
-        "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({} received); {matched} of {} events in its log; {packets} packets sent, {received} taken by its link; Yamcs up in {up:.0} s, {:.0} s in all",
-        plan.len(),
-        values_received,
+        "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; Yamcs up in {up:.0} s, {:.0} s in all",
+        plan.len() + after.len() + 1,
+        missed.len(),
         events.len(),
         started.elapsed().as_secs_f64()
     );
