@@ -583,53 +583,53 @@
       <Parameter name="event_spare6" parameterTypeRef="spare6_type" shortDescription="unused argument octets (zero)"/>
       <Parameter name="event_spare7" parameterTypeRef="spare7_type" shortDescription="unused argument octets (zero)"/>
       <Parameter name="event_spare8" parameterTypeRef="spare8_type" shortDescription="unused argument octets (zero)"/>
-      <Parameter name="mode" parameterTypeRef="mode_type" shortDescription=" Current mode (its number)."/>
-      <Parameter name="tick" parameterTypeRef="tick_type" shortDescription=" Base tick index."/>
-      <Parameter name="fast_max_exec" parameterTypeRef="fast_max_exec_type" shortDescription=" Fast group: longest execution time (s)."/>
-      <Parameter name="fast_last_exec" parameterTypeRef="fast_last_exec_type" shortDescription=" Fast group: last execution time (s)."/>
-      <Parameter name="slips" parameterTypeRef="slips_type" shortDescription=" Cycle slips, all groups (count)."/>
-      <Parameter name="overruns" parameterTypeRef="overruns_type" shortDescription=" Overruns, all groups (count)."/>
-      <Parameter name="valves" parameterTypeRef="valves_type" shortDescription=" Valve pattern of the current slot (bit mask)."/>
-      <Parameter name="gas_used" parameterTypeRef="gas_used_type" shortDescription=" Valve-seconds spent since start (s)."/>
-      <Parameter name="demand_fx" parameterTypeRef="demand_fx_type" shortDescription=" Commanded base force x (N)."/>
-      <Parameter name="demand_fy" parameterTypeRef="demand_fy_type" shortDescription=" Commanded base force y (N)."/>
-      <Parameter name="demand_tz" parameterTypeRef="demand_tz_type" shortDescription=" Commanded base torque (N·m)."/>
-      <Parameter name="thrust_fx" parameterTypeRef="thrust_fx_type" shortDescription=" Mean wrench the valves make this cycle, x (N)."/>
-      <Parameter name="thrust_fy" parameterTypeRef="thrust_fy_type" shortDescription=" Mean wrench the valves make this cycle, y (N)."/>
-      <Parameter name="thrust_tz" parameterTypeRef="thrust_tz_type" shortDescription=" Mean wrench the valves make this cycle, torque (N·m)."/>
-      <Parameter name="torque0" parameterTypeRef="torque0_type" shortDescription=" Joint torque command, arm 0 shoulder (N·m)."/>
-      <Parameter name="torque1" parameterTypeRef="torque1_type" shortDescription=" Joint torque command, arm 0 elbow (N·m)."/>
-      <Parameter name="torque2" parameterTypeRef="torque2_type" shortDescription=" Joint torque command, arm 1 shoulder (N·m)."/>
-      <Parameter name="torque3" parameterTypeRef="torque3_type" shortDescription=" Joint torque command, arm 1 elbow (N·m)."/>
-      <Parameter name="tank_pressure" parameterTypeRef="tank_pressure_type" shortDescription=" Tank pressure (Pa)."/>
-      <Parameter name="battery" parameterTypeRef="battery_type" shortDescription=" Battery voltage (V)."/>
-      <Parameter name="grippers_engaged" parameterTypeRef="grippers_engaged_type" shortDescription=" Grippers engaged (count)."/>
-      <Parameter name="cmd_accepted" parameterTypeRef="cmd_accepted_type" shortDescription=" Commands accepted (count)."/>
-      <Parameter name="cmd_rejected" parameterTypeRef="cmd_rejected_type" shortDescription=" Commands rejected (count)."/>
-      <Parameter name="events_dropped" parameterTypeRef="events_dropped_type" shortDescription=" Events dropped from a full queue (count)."/>
-      <Parameter name="fdir_tripped" parameterTypeRef="fdir_tripped_type" shortDescription=" FDIR monitors tripped (bit mask)."/>
-      <Parameter name="tm_dropped" parameterTypeRef="tm_dropped_type" shortDescription=" Telemetry reports dropped from a full downlink queue (count)."/>
-      <Parameter name="fast_tick" parameterTypeRef="fast_tick_type" shortDescription=" Base tick of the fast cycle the estimate and references are from (count)."/>
-      <Parameter name="est_x" parameterTypeRef="est_x_type" shortDescription=" Estimated base position x (m, table frame)."/>
-      <Parameter name="est_y" parameterTypeRef="est_y_type" shortDescription=" Estimated base position y (m, table frame)."/>
-      <Parameter name="est_theta" parameterTypeRef="est_theta_type" shortDescription=" Estimated base heading (rad)."/>
-      <Parameter name="est_vx" parameterTypeRef="est_vx_type" shortDescription=" Estimated base velocity x (m/s)."/>
-      <Parameter name="est_vy" parameterTypeRef="est_vy_type" shortDescription=" Estimated base velocity y (m/s)."/>
-      <Parameter name="est_omega" parameterTypeRef="est_omega_type" shortDescription=" Estimated base angular rate (rad/s)."/>
-      <Parameter name="ref_flags" parameterTypeRef="ref_flags_type" shortDescription=" References flown this cycle (bit mask): 1 the tips, 2 the base, 4 the base&apos;s reference is for the system centre of mass, 8 the carried object."/>
-      <Parameter name="tip_ref0_x" parameterTypeRef="tip_ref0_x_type" shortDescription=" Tip reference, arm 0, x (m, table frame)."/>
-      <Parameter name="tip_ref0_y" parameterTypeRef="tip_ref0_y_type" shortDescription=" Tip reference, arm 0, y (m, table frame)."/>
-      <Parameter name="tip_ref1_x" parameterTypeRef="tip_ref1_x_type" shortDescription=" Tip reference, arm 1, x (m, table frame)."/>
-      <Parameter name="tip_ref1_y" parameterTypeRef="tip_ref1_y_type" shortDescription=" Tip reference, arm 1, y (m, table frame)."/>
-      <Parameter name="base_ref_x" parameterTypeRef="base_ref_x_type" shortDescription=" Base reference x (m, table frame): the base origin or the centre of mass (`ref_flags`)."/>
-      <Parameter name="base_ref_y" parameterTypeRef="base_ref_y_type" shortDescription=" Base reference y (m, table frame)."/>
-      <Parameter name="base_ref_theta" parameterTypeRef="base_ref_theta_type" shortDescription=" Base reference heading (rad)."/>
-      <Parameter name="object_ref_x" parameterTypeRef="object_ref_x_type" shortDescription=" Carried object&apos;s reference x (m, table frame)."/>
-      <Parameter name="object_ref_y" parameterTypeRef="object_ref_y_type" shortDescription=" Carried object&apos;s reference y (m, table frame)."/>
-      <Parameter name="object_ref_theta" parameterTypeRef="object_ref_theta_type" shortDescription=" Carried object&apos;s reference heading (rad)."/>
-      <Parameter name="medium_max_exec" parameterTypeRef="medium_max_exec_type" shortDescription=" Medium group: longest execution time (s)."/>
-      <Parameter name="slow_max_exec" parameterTypeRef="slow_max_exec_type" shortDescription=" Slow group: longest execution time (s)."/>
-      <Parameter name="health_max_exec" parameterTypeRef="health_max_exec_type" shortDescription=" Health group: longest execution time (s)."/>
+      <Parameter name="mode" parameterTypeRef="mode_type" shortDescription="Current mode (its number)."/>
+      <Parameter name="tick" parameterTypeRef="tick_type" shortDescription="Base tick index."/>
+      <Parameter name="fast_max_exec" parameterTypeRef="fast_max_exec_type" shortDescription="Fast group: longest execution time (s)."/>
+      <Parameter name="fast_last_exec" parameterTypeRef="fast_last_exec_type" shortDescription="Fast group: last execution time (s)."/>
+      <Parameter name="slips" parameterTypeRef="slips_type" shortDescription="Cycle slips, all groups (count)."/>
+      <Parameter name="overruns" parameterTypeRef="overruns_type" shortDescription="Overruns, all groups (count)."/>
+      <Parameter name="valves" parameterTypeRef="valves_type" shortDescription="Valve pattern of the current slot (bit mask)."/>
+      <Parameter name="gas_used" parameterTypeRef="gas_used_type" shortDescription="Valve-seconds spent since start (s)."/>
+      <Parameter name="demand_fx" parameterTypeRef="demand_fx_type" shortDescription="Commanded base force x (N)."/>
+      <Parameter name="demand_fy" parameterTypeRef="demand_fy_type" shortDescription="Commanded base force y (N)."/>
+      <Parameter name="demand_tz" parameterTypeRef="demand_tz_type" shortDescription="Commanded base torque (N·m)."/>
+      <Parameter name="thrust_fx" parameterTypeRef="thrust_fx_type" shortDescription="Mean wrench the valves make this cycle, x (N)."/>
+      <Parameter name="thrust_fy" parameterTypeRef="thrust_fy_type" shortDescription="Mean wrench the valves make this cycle, y (N)."/>
+      <Parameter name="thrust_tz" parameterTypeRef="thrust_tz_type" shortDescription="Mean wrench the valves make this cycle, torque (N·m)."/>
+      <Parameter name="torque0" parameterTypeRef="torque0_type" shortDescription="Joint torque command, arm 0 shoulder (N·m)."/>
+      <Parameter name="torque1" parameterTypeRef="torque1_type" shortDescription="Joint torque command, arm 0 elbow (N·m)."/>
+      <Parameter name="torque2" parameterTypeRef="torque2_type" shortDescription="Joint torque command, arm 1 shoulder (N·m)."/>
+      <Parameter name="torque3" parameterTypeRef="torque3_type" shortDescription="Joint torque command, arm 1 elbow (N·m)."/>
+      <Parameter name="tank_pressure" parameterTypeRef="tank_pressure_type" shortDescription="Tank pressure (Pa)."/>
+      <Parameter name="battery" parameterTypeRef="battery_type" shortDescription="Battery voltage (V)."/>
+      <Parameter name="grippers_engaged" parameterTypeRef="grippers_engaged_type" shortDescription="Grippers engaged (count)."/>
+      <Parameter name="cmd_accepted" parameterTypeRef="cmd_accepted_type" shortDescription="Commands accepted (count)."/>
+      <Parameter name="cmd_rejected" parameterTypeRef="cmd_rejected_type" shortDescription="Commands rejected (count)."/>
+      <Parameter name="events_dropped" parameterTypeRef="events_dropped_type" shortDescription="Events dropped from a full queue (count)."/>
+      <Parameter name="fdir_tripped" parameterTypeRef="fdir_tripped_type" shortDescription="FDIR monitors tripped (bit mask)."/>
+      <Parameter name="tm_dropped" parameterTypeRef="tm_dropped_type" shortDescription="Telemetry reports dropped from a full downlink queue (count)."/>
+      <Parameter name="fast_tick" parameterTypeRef="fast_tick_type" shortDescription="Base tick of the fast cycle the estimate and references are from (count)."/>
+      <Parameter name="est_x" parameterTypeRef="est_x_type" shortDescription="Estimated base position x (m, table frame)."/>
+      <Parameter name="est_y" parameterTypeRef="est_y_type" shortDescription="Estimated base position y (m, table frame)."/>
+      <Parameter name="est_theta" parameterTypeRef="est_theta_type" shortDescription="Estimated base heading (rad)."/>
+      <Parameter name="est_vx" parameterTypeRef="est_vx_type" shortDescription="Estimated base velocity x (m/s)."/>
+      <Parameter name="est_vy" parameterTypeRef="est_vy_type" shortDescription="Estimated base velocity y (m/s)."/>
+      <Parameter name="est_omega" parameterTypeRef="est_omega_type" shortDescription="Estimated base angular rate (rad/s)."/>
+      <Parameter name="ref_flags" parameterTypeRef="ref_flags_type" shortDescription="References flown this cycle (bit mask): 1 the tips, 2 the base, 4 the base&apos;s reference is for the system centre of mass, 8 the carried object."/>
+      <Parameter name="tip_ref0_x" parameterTypeRef="tip_ref0_x_type" shortDescription="Tip reference, arm 0, x (m, table frame)."/>
+      <Parameter name="tip_ref0_y" parameterTypeRef="tip_ref0_y_type" shortDescription="Tip reference, arm 0, y (m, table frame)."/>
+      <Parameter name="tip_ref1_x" parameterTypeRef="tip_ref1_x_type" shortDescription="Tip reference, arm 1, x (m, table frame)."/>
+      <Parameter name="tip_ref1_y" parameterTypeRef="tip_ref1_y_type" shortDescription="Tip reference, arm 1, y (m, table frame)."/>
+      <Parameter name="base_ref_x" parameterTypeRef="base_ref_x_type" shortDescription="Base reference x (m, table frame): the base origin or the centre of mass (`ref_flags`)."/>
+      <Parameter name="base_ref_y" parameterTypeRef="base_ref_y_type" shortDescription="Base reference y (m, table frame)."/>
+      <Parameter name="base_ref_theta" parameterTypeRef="base_ref_theta_type" shortDescription="Base reference heading (rad)."/>
+      <Parameter name="object_ref_x" parameterTypeRef="object_ref_x_type" shortDescription="Carried object&apos;s reference x (m, table frame)."/>
+      <Parameter name="object_ref_y" parameterTypeRef="object_ref_y_type" shortDescription="Carried object&apos;s reference y (m, table frame)."/>
+      <Parameter name="object_ref_theta" parameterTypeRef="object_ref_theta_type" shortDescription="Carried object&apos;s reference heading (rad)."/>
+      <Parameter name="medium_max_exec" parameterTypeRef="medium_max_exec_type" shortDescription="Medium group: longest execution time (s)."/>
+      <Parameter name="slow_max_exec" parameterTypeRef="slow_max_exec_type" shortDescription="Slow group: longest execution time (s)."/>
+      <Parameter name="health_max_exec" parameterTypeRef="health_max_exec_type" shortDescription="Health group: longest execution time (s)."/>
       <Parameter name="command_accepted_opcode" parameterTypeRef="opcode_type" shortDescription="command_accepted: opcode"/>
       <Parameter name="command_accepted_seq" parameterTypeRef="u16_le" shortDescription="command_accepted: seq"/>
       <Parameter name="command_rejected_reason" parameterTypeRef="reject_type" shortDescription="command_rejected: the reason"/>
@@ -896,7 +896,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_command_accepted" shortDescription=" A ground command was accepted and executed.">
+      <SequenceContainer name="event_command_accepted" shortDescription="A ground command was accepted and executed.">
         <EntryList>
           <ParameterRefEntry parameterRef="command_accepted_opcode"/>
           <ParameterRefEntry parameterRef="command_accepted_seq"/>
@@ -911,7 +911,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_command_rejected" shortDescription=" A ground command was rejected.">
+      <SequenceContainer name="event_command_rejected" shortDescription="A ground command was rejected.">
         <EntryList>
           <ParameterRefEntry parameterRef="command_rejected_reason"/>
           <ParameterRefEntry parameterRef="command_rejected_reason_detail"/>
@@ -928,7 +928,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_mode_changed" shortDescription=" The mode changed.">
+      <SequenceContainer name="event_mode_changed" shortDescription="The mode changed.">
         <EntryList>
           <ParameterRefEntry parameterRef="mode_changed_from"/>
           <ParameterRefEntry parameterRef="mode_changed_to"/>
@@ -943,7 +943,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_mode_rejected" shortDescription=" A commanded transition was refused by its guard.">
+      <SequenceContainer name="event_mode_rejected" shortDescription="A commanded transition was refused by its guard.">
         <EntryList>
           <ParameterRefEntry parameterRef="mode_rejected_to"/>
           <ParameterRefEntry parameterRef="mode_rejected_reason"/>
@@ -958,7 +958,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_parameter_set" shortDescription=" A parameter was set (the value in the parameter&apos;s unit).">
+      <SequenceContainer name="event_parameter_set" shortDescription="A parameter was set (the value in the parameter&apos;s unit).">
         <EntryList>
           <ParameterRefEntry parameterRef="parameter_set_param"/>
           <ParameterRefEntry parameterRef="parameter_set_value"/>
@@ -973,7 +973,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_overrun" shortDescription=" A rate group&apos;s work ended after its deadline.">
+      <SequenceContainer name="event_overrun" shortDescription="A rate group&apos;s work ended after its deadline.">
         <EntryList>
           <ParameterRefEntry parameterRef="overrun_group"/>
           <ParameterRefEntry parameterRef="event_spare7"/>
@@ -987,7 +987,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_cycle_slip" shortDescription=" A rate group lost releases (its count of lost releases so far).">
+      <SequenceContainer name="event_cycle_slip" shortDescription="A rate group lost releases (its count of lost releases so far).">
         <EntryList>
           <ParameterRefEntry parameterRef="cycle_slip_group"/>
           <ParameterRefEntry parameterRef="cycle_slip_lost"/>
@@ -1002,7 +1002,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_joint_limit_approach" shortDescription=" A joint is near its limit.">
+      <SequenceContainer name="event_joint_limit_approach" shortDescription="A joint is near its limit.">
         <EntryList>
           <ParameterRefEntry parameterRef="joint_limit_approach_joint"/>
           <ParameterRefEntry parameterRef="event_spare7"/>
@@ -1016,7 +1016,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_torque_saturation" shortDescription=" A motor&apos;s torque command stayed at the torque limit.">
+      <SequenceContainer name="event_torque_saturation" shortDescription="A motor&apos;s torque command stayed at the torque limit.">
         <EntryList>
           <ParameterRefEntry parameterRef="torque_saturation_joint"/>
           <ParameterRefEntry parameterRef="event_spare7"/>
@@ -1030,7 +1030,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_estimator_divergence" shortDescription=" The estimator&apos;s position innovation diverged (m).">
+      <SequenceContainer name="event_estimator_divergence" shortDescription="The estimator&apos;s position innovation diverged (m).">
         <EntryList>
           <ParameterRefEntry parameterRef="estimator_divergence_innovation"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1044,7 +1044,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_vision_loss" shortDescription=" No vision packet for longer than the timeout.">
+      <SequenceContainer name="event_vision_loss" shortDescription="No vision packet for longer than the timeout.">
         <EntryList>
           <ParameterRefEntry parameterRef="event_spare8"/>
           <ParameterRefEntry parameterRef="event_suppressed"/>
@@ -1057,7 +1057,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_gas_low" shortDescription=" Tank pressure below its threshold (Pa).">
+      <SequenceContainer name="event_gas_low" shortDescription="Tank pressure below its threshold (Pa).">
         <EntryList>
           <ParameterRefEntry parameterRef="gas_low_pressure"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1071,7 +1071,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_thruster_anomaly" shortDescription=" Observed base acceleration does not match the thrusters commanded (the difference, m/s²).">
+      <SequenceContainer name="event_thruster_anomaly" shortDescription="Observed base acceleration does not match the thrusters commanded (the difference, m/s²).">
         <EntryList>
           <ParameterRefEntry parameterRef="thruster_anomaly_accel_error"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1085,7 +1085,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_slips_persistent" shortDescription=" Cycle slips in too many samples in a row (the slips of the last one).">
+      <SequenceContainer name="event_slips_persistent" shortDescription="Cycle slips in too many samples in a row (the slips of the last one).">
         <EntryList>
           <ParameterRefEntry parameterRef="slips_persistent_slips"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1099,7 +1099,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_monitor_cleared" shortDescription=" An FDIR monitor returned to nominal.">
+      <SequenceContainer name="event_monitor_cleared" shortDescription="An FDIR monitor returned to nominal.">
         <EntryList>
           <ParameterRefEntry parameterRef="monitor_cleared_monitor"/>
           <ParameterRefEntry parameterRef="event_spare7"/>
@@ -1113,7 +1113,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_heartbeat" shortDescription=" Housekeeping heartbeat.">
+      <SequenceContainer name="event_heartbeat" shortDescription="Housekeeping heartbeat.">
         <EntryList>
           <ParameterRefEntry parameterRef="heartbeat_mode"/>
           <ParameterRefEntry parameterRef="event_spare7"/>
@@ -1127,7 +1127,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_gripper_miss" shortDescription=" A gripper&apos;s plunger reached full stroke without seating in a cup; its drive was released.">
+      <SequenceContainer name="event_gripper_miss" shortDescription="A gripper&apos;s plunger reached full stroke without seating in a cup; its drive was released.">
         <EntryList>
           <ParameterRefEntry parameterRef="gripper_miss_gripper"/>
           <ParameterRefEntry parameterRef="event_spare7"/>
@@ -1141,7 +1141,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_battery_low" shortDescription=" The battery&apos;s voltage is below the brown-out limit (V).">
+      <SequenceContainer name="event_battery_low" shortDescription="The battery&apos;s voltage is below the brown-out limit (V).">
         <EntryList>
           <ParameterRefEntry parameterRef="battery_low_voltage"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1155,7 +1155,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_rvdt_stuck" shortDescription=" A joint&apos;s RVDT disagrees with its rate channel: judged stuck, the joint&apos;s angle is carried on from its rate (the disagreement, rad).">
+      <SequenceContainer name="event_rvdt_stuck" shortDescription="A joint&apos;s RVDT disagrees with its rate channel: judged stuck, the joint&apos;s angle is carried on from its rate (the disagreement, rad).">
         <EntryList>
           <ParameterRefEntry parameterRef="rvdt_stuck_joint"/>
           <ParameterRefEntry parameterRef="rvdt_stuck_residual"/>
@@ -1170,7 +1170,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_link_loss" shortDescription=" No fresh sensor frame from the I/O link for longer than the timeout (the frame&apos;s age, s).">
+      <SequenceContainer name="event_link_loss" shortDescription="No fresh sensor frame from the I/O link for longer than the timeout (the frame&apos;s age, s).">
         <EntryList>
           <ParameterRefEntry parameterRef="link_loss_age"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1184,7 +1184,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_thruster_weak" shortDescription=" A jet gives part of its thrust: judged from the acceleration residual, the allocation now counts it at its efficiency (1).">
+      <SequenceContainer name="event_thruster_weak" shortDescription="A jet gives part of its thrust: judged from the acceleration residual, the allocation now counts it at its efficiency (1).">
         <EntryList>
           <ParameterRefEntry parameterRef="thruster_weak_thruster"/>
           <ParameterRefEntry parameterRef="thruster_weak_efficiency"/>
@@ -1199,7 +1199,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_downlink_overflow" shortDescription=" The downlink queue was full: reports were dropped (the count so far).">
+      <SequenceContainer name="event_downlink_overflow" shortDescription="The downlink queue was full: reports were dropped (the count so far).">
         <EntryList>
           <ParameterRefEntry parameterRef="downlink_overflow_dropped"/>
           <ParameterRefEntry parameterRef="event_spare4"/>
@@ -1213,7 +1213,7 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
-      <SequenceContainer name="event_motor_dead" shortDescription=" A joint&apos;s motor gives no torque (a dead amplifier): the share of its command that did not act (1); its arm is limp from now on and the other arm goes on.">
+      <SequenceContainer name="event_motor_dead" shortDescription="A joint&apos;s motor gives no torque (a dead amplifier): the share of its command that did not act (1); its arm is limp from now on and the other arm goes on.">
         <EntryList>
           <ParameterRefEntry parameterRef="motor_dead_joint"/>
           <ParameterRefEntry parameterRef="motor_dead_arm"/>
@@ -1591,8 +1591,8 @@
           </CompleteVerifier>
         </VerifierSet>
       </MetaCommand>
-      <MetaCommand name="noop" shortDescription=" Does nothing; checks the link.">
-        <LongDescription> Does nothing; checks the link. PUS 17,1. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="noop" shortDescription="Does nothing; checks the link.">
+        <LongDescription>Does nothing; checks the link. PUS 17,1. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1608,8 +1608,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="set_mode" shortDescription=" Requests a mode; the transition&apos;s guard is checked when it is executed.">
-        <LongDescription> Requests a mode; the transition&apos;s guard is checked when it is executed. PUS 8,1, opcode 0x02. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="set_mode" shortDescription="Requests a mode; the transition&apos;s guard is checked when it is executed.">
+        <LongDescription>Requests a mode; the transition&apos;s guard is checked when it is executed. PUS 8,1, opcode 0x02. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1620,7 +1620,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="mode" argumentTypeRef="mode_type" shortDescription=" The mode to go to."/>
+          <Argument name="mode" argumentTypeRef="mode_type" shortDescription="The mode to go to."/>
         </ArgumentList>
         <CommandContainer name="set_mode">
           <EntryList>
@@ -1630,8 +1630,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="set_param" shortDescription=" Sets a parameter, within its bounds.">
-        <LongDescription> Sets a parameter, within its bounds. PUS 20,3. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="set_param" shortDescription="Sets a parameter, within its bounds.">
+        <LongDescription>Sets a parameter, within its bounds. PUS 20,3. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1642,8 +1642,8 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="param" argumentTypeRef="param_id_type" shortDescription=" The parameter."/>
-          <Argument name="value" argumentTypeRef="set_param_value_type" shortDescription=" The new value, in the parameter&apos;s unit. (the parameter&apos;s bounds)"/>
+          <Argument name="param" argumentTypeRef="param_id_type" shortDescription="The parameter."/>
+          <Argument name="value" argumentTypeRef="set_param_value_type" shortDescription="The new value, in the parameter&apos;s unit. (the parameter&apos;s bounds)"/>
         </ArgumentList>
         <CommandContainer name="set_param">
           <EntryList>
@@ -1653,8 +1653,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="set_station_point" shortDescription=" Sets the station-keeping point (table frame).">
-        <LongDescription> Sets the station-keeping point (table frame). PUS 8,1, opcode 0x04. Allowed in: idle, station_keep.</LongDescription>
+      <MetaCommand name="set_station_point" shortDescription="Sets the station-keeping point (table frame).">
+        <LongDescription>Sets the station-keeping point (table frame). PUS 8,1, opcode 0x04. Allowed in: idle, station_keep.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">idle,station_keep</AncillaryData>
         </AncillaryDataSet>
@@ -1665,9 +1665,9 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="x" argumentTypeRef="set_station_point_x_type" shortDescription=" x from the table&apos;s centre. (±2 m)"/>
-          <Argument name="y" argumentTypeRef="set_station_point_y_type" shortDescription=" y from the table&apos;s centre. (±2 m)"/>
-          <Argument name="theta" argumentTypeRef="set_station_point_theta_type" shortDescription=" Heading. (±3.141592653589793 rad)"/>
+          <Argument name="x" argumentTypeRef="set_station_point_x_type" shortDescription="x from the table&apos;s centre. (±2 m)"/>
+          <Argument name="y" argumentTypeRef="set_station_point_y_type" shortDescription="y from the table&apos;s centre. (±2 m)"/>
+          <Argument name="theta" argumentTypeRef="set_station_point_theta_type" shortDescription="Heading. (±3.141592653589793 rad)"/>
         </ArgumentList>
         <CommandContainer name="set_station_point">
           <EntryList>
@@ -1679,8 +1679,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="gripper" shortDescription=" Extends or retracts a gripper&apos;s plunger. Not in Safe (the grippers stay retracted), not while carrying (go through Release).">
-        <LongDescription> Extends or retracts a gripper&apos;s plunger. Not in Safe (the grippers stay retracted), not while carrying (go through Release). PUS 8,1, opcode 0x05. Allowed in: idle, capture, release.</LongDescription>
+      <MetaCommand name="gripper" shortDescription="Extends or retracts a gripper&apos;s plunger. Not in Safe (the grippers stay retracted), not while carrying (go through Release).">
+        <LongDescription>Extends or retracts a gripper&apos;s plunger. Not in Safe (the grippers stay retracted), not while carrying (go through Release). PUS 8,1, opcode 0x05. Allowed in: idle, capture, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">idle,capture,release</AncillaryData>
         </AncillaryDataSet>
@@ -1691,8 +1691,8 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="index" argumentTypeRef="gripper_index_type" shortDescription=" The gripper (its arm&apos;s index). (0 to 1)"/>
-          <Argument name="extend" argumentTypeRef="flag_type" shortDescription=" Extend (`true`) or retract the plunger."/>
+          <Argument name="index" argumentTypeRef="gripper_index_type" shortDescription="The gripper (its arm&apos;s index). (0 to 1)"/>
+          <Argument name="extend" argumentTypeRef="flag_type" shortDescription="Extend (`true`) or retract the plunger."/>
         </ArgumentList>
         <CommandContainer name="gripper">
           <EntryList>
@@ -1703,8 +1703,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="set_squeeze" shortDescription=" Sets the squeeze on the object carried in TwoArmCarry.">
-        <LongDescription> Sets the squeeze on the object carried in TwoArmCarry. PUS 8,1, opcode 0x06. Allowed in: two_arm_carry.</LongDescription>
+      <MetaCommand name="set_squeeze" shortDescription="Sets the squeeze on the object carried in TwoArmCarry.">
+        <LongDescription>Sets the squeeze on the object carried in TwoArmCarry. PUS 8,1, opcode 0x06. Allowed in: two_arm_carry.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">two_arm_carry</AncillaryData>
         </AncillaryDataSet>
@@ -1715,7 +1715,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="force" argumentTypeRef="set_squeeze_force_type" shortDescription=" Internal force between the grasps, compressive positive. (0 N to the value of parameter SqueezeMax)"/>
+          <Argument name="force" argumentTypeRef="set_squeeze_force_type" shortDescription="Internal force between the grasps, compressive positive. (0 N to the value of parameter SqueezeMax)"/>
         </ArgumentList>
         <CommandContainer name="set_squeeze">
           <EntryList>
@@ -1725,8 +1725,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="clear_faults" shortDescription=" Clears latched faults.">
-        <LongDescription> Clears latched faults. PUS 8,1, opcode 0x07. Allowed in: safe, idle.</LongDescription>
+      <MetaCommand name="clear_faults" shortDescription="Clears latched faults.">
+        <LongDescription>Clears latched faults. PUS 8,1, opcode 0x07. Allowed in: safe, idle.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle</AncillaryData>
         </AncillaryDataSet>
@@ -1743,8 +1743,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="reset_stats" shortDescription=" Resets the scheduler&apos;s statistics.">
-        <LongDescription> Resets the scheduler&apos;s statistics. PUS 8,1, opcode 0x08. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="reset_stats" shortDescription="Resets the scheduler&apos;s statistics.">
+        <LongDescription>Resets the scheduler&apos;s statistics. PUS 8,1, opcode 0x08. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1761,8 +1761,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="hk_enable" shortDescription=" Starts generating a housekeeping structure (PUS 3,5).">
-        <LongDescription> Starts generating a housekeeping structure (PUS 3,5). PUS 3,5. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="hk_enable" shortDescription="Starts generating a housekeeping structure (PUS 3,5).">
+        <LongDescription>Starts generating a housekeeping structure (PUS 3,5). PUS 3,5. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1773,7 +1773,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription=" The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
         </ArgumentList>
         <CommandContainer name="hk_enable">
           <EntryList>
@@ -1782,8 +1782,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="hk_disable" shortDescription=" Stops generating a housekeeping structure (PUS 3,6).">
-        <LongDescription> Stops generating a housekeeping structure (PUS 3,6). PUS 3,6. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="hk_disable" shortDescription="Stops generating a housekeeping structure (PUS 3,6).">
+        <LongDescription>Stops generating a housekeeping structure (PUS 3,6). PUS 3,6. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1794,7 +1794,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription=" The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
         </ArgumentList>
         <CommandContainer name="hk_disable">
           <EntryList>
@@ -1803,8 +1803,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="hk_interval" shortDescription=" Sets a housekeeping structure&apos;s collection interval (PUS 3,31), in whole slow cycles.">
-        <LongDescription> Sets a housekeeping structure&apos;s collection interval (PUS 3,31), in whole slow cycles. PUS 3,31. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="hk_interval" shortDescription="Sets a housekeeping structure&apos;s collection interval (PUS 3,31), in whole slow cycles.">
+        <LongDescription>Sets a housekeeping structure&apos;s collection interval (PUS 3,31), in whole slow cycles. PUS 3,31. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1815,8 +1815,8 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription=" The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
-          <Argument name="interval" argumentTypeRef="hk_interval_interval_type" shortDescription=" Time between two reports. (0.1 to 60 s)"/>
+          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
+          <Argument name="interval" argumentTypeRef="hk_interval_interval_type" shortDescription="Time between two reports. (0.1 to 60 s)"/>
         </ArgumentList>
         <CommandContainer name="hk_interval">
           <EntryList>
@@ -1826,8 +1826,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="report_param" shortDescription=" Reports a parameter&apos;s value (PUS 20,1; the answer is a 20,2).">
-        <LongDescription> Reports a parameter&apos;s value (PUS 20,1; the answer is a 20,2). PUS 20,1. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+      <MetaCommand name="report_param" shortDescription="Reports a parameter&apos;s value (PUS 20,1; the answer is a 20,2).">
+        <LongDescription>Reports a parameter&apos;s value (PUS 20,1; the answer is a 20,2). PUS 20,1. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
         </AncillaryDataSet>
@@ -1838,7 +1838,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="param" argumentTypeRef="param_id_type" shortDescription=" The parameter."/>
+          <Argument name="param" argumentTypeRef="param_id_type" shortDescription="The parameter."/>
         </ArgumentList>
         <CommandContainer name="report_param">
           <EntryList>
@@ -1847,8 +1847,8 @@
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
       </MetaCommand>
-      <MetaCommand name="move_object" shortDescription=" Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base frame, on a minimum-jerk path.">
-        <LongDescription> Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base frame, on a minimum-jerk path. PUS 8,1, opcode 0x09. Allowed in: two_arm_carry.</LongDescription>
+      <MetaCommand name="move_object" shortDescription="Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base frame, on a minimum-jerk path.">
+        <LongDescription>Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base frame, on a minimum-jerk path. PUS 8,1, opcode 0x09. Allowed in: two_arm_carry.</LongDescription>
         <AncillaryDataSet>
           <AncillaryData name="allowed_modes">two_arm_carry</AncillaryData>
         </AncillaryDataSet>
@@ -1859,10 +1859,10 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="dx" argumentTypeRef="move_object_dx_type" shortDescription=" Along the base&apos;s x axis. (±0.15 m)"/>
-          <Argument name="dy" argumentTypeRef="move_object_dy_type" shortDescription=" Along the base&apos;s y axis. (±0.15 m)"/>
-          <Argument name="dtheta" argumentTypeRef="move_object_dtheta_type" shortDescription=" Rotation of the object. (±0.5 rad)"/>
-          <Argument name="duration" argumentTypeRef="move_object_duration_type" shortDescription=" Time the path takes. (1 to 60 s)"/>
+          <Argument name="dx" argumentTypeRef="move_object_dx_type" shortDescription="Along the base&apos;s x axis. (±0.15 m)"/>
+          <Argument name="dy" argumentTypeRef="move_object_dy_type" shortDescription="Along the base&apos;s y axis. (±0.15 m)"/>
+          <Argument name="dtheta" argumentTypeRef="move_object_dtheta_type" shortDescription="Rotation of the object. (±0.5 rad)"/>
+          <Argument name="duration" argumentTypeRef="move_object_duration_type" shortDescription="Time the path takes. (1 to 60 s)"/>
         </ArgumentList>
         <CommandContainer name="move_object">
           <EntryList>
