@@ -544,7 +544,7 @@ mod tests {
         let e = radio.endpoint();
         let mut tm = TcpStream::connect(e.tm).unwrap();
         let mut tc = TcpStream::connect(e.tc).unwrap();
-        let a = fsw::pus::encode_tc(1, &Command::NoOp);
+        let a = fsw::pus::encode_tc(1, &Command::NoOp {});
         let b = fsw::pus::encode_tc(2, &Command::SetMode { mode: Mode::Safe });
         let mut both = a.to_vec();
         both.extend_from_slice(&b);
