@@ -1191,10 +1191,8 @@ pub fn cosmos() -> String {
         if st % 2 == 0 {
             let _ = writeln!(o, "  APPEND_ITEM REASON 8 UINT \"why\"");
             states(&mut o, &rejects_enum());
-            let _ = writeln!(
-                o,
-                "  APPEND_ITEM DETAIL 24 UINT \"the reason's detail\" {app}"
-            );
+            // COSMOS reads a little-endian integer of 1, 2, 4 or 8 octets only.
+            let _ = writeln!(o, "  APPEND_ITEM DETAIL 24 BLOCK \"the reason's detail\"");
         }
         let _ = writeln!(o, "  APPEND_ITEM CRC 16 UINT \"CRC-16/CCITT-FALSE\"");
     }
@@ -1215,11 +1213,19 @@ pub fn cosmos() -> String {
         let mut used = 0;
         for a in e.args {
             let n = a.name.to_uppercase();
-            let (bits, ty) = match a.type_name {
-                "f32" => (32, "FLOAT"),
-                _ => (8 * a.width, "UINT"),
+            let bits = 8 * a.width;
+            let ty = match a.type_name {
+                "f32" => "FLOAT",
+                // A sequence: octets of its own layout (fsw::events).
+                _ if !matches!(a.width, 1 | 2 | 4 | 8) => "BLOCK",
+                _ => "UINT",
             };
-            let _ = writeln!(o, "  APPEND_ITEM {n} {bits} {ty} {} {app}", q(a.type_name));
+            let order = if ty == "BLOCK" { "" } else { app };
+            let _ = writeln!(
+                o,
+                "  APPEND_ITEM {n} {bits} {ty} {} {order}",
+                q(a.type_name)
+            );
             match a.type_name {
                 "Mode" => states(&mut o, &modes()),
                 "Opcode" => states(&mut o, &opcodes()),

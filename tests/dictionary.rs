@@ -240,3 +240,51 @@ fn a_second_decoder_reads_the_packets_with_the_xtce_as_the_ground_station_does()
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+const COSMOS: &str = r#"
+import sys
+from openc3.packets.packet_config import PacketConfig
+pc = PacketConfig()
+pc.process_file(sys.argv[1], "FREEFLYER")
+for w in pc.warnings:
+    print("WARNING", w)
+print(len(pc.telemetry["FREEFLYER"]), len(pc.commands["FREEFLYER"]))
+"#;
+
+#[test]
+fn openc3_reads_the_cosmos_definitions() {
+    // The `openc3` package is not installed by CI (heavy): skipped there, said so.
+    let py = std::env::var("FREEFLYER_PYTHON").unwrap_or_else(|_| "python3".into());
+    let has = Command::new(&py)
+        .args(["-c", "import openc3.packets.packet_config"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has {
+        println!("SKIPPED the COSMOS test: {py} cannot import openc3");
+        eprintln!("SKIPPED the COSMOS test: {py} cannot import openc3");
+        return;
+    }
+    let dir = scratch("cosmos");
+    let path = dir.join("cmd_tlm.txt");
+    std::fs::write(&path, dictionary::cosmos()).unwrap();
+    let out = Command::new(&py)
+        .args(["-c", COSMOS])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!text.contains("WARNING"), "{text}");
+    // Housekeeping structures, six verification reports, events, the parameter report; commands.
+    let tlm = fsw::pus::HK_STRUCTURES.len() + 6 + fsw::events::SPECS.len() + 1;
+    assert_eq!(
+        text.trim(),
+        format!("{tlm} {}", fsw::cmd::SPECS.len()),
+        "packets read by openc3"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
