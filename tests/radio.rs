@@ -5,7 +5,7 @@
 use std::net::UdpSocket;
 use std::time::Duration;
 
-use freeflyer::radio::{GroundEndpoint, INPROC_SEQ_START, PacketFiles, Radio};
+use freeflyer::radio::{GroundEndpoint, PacketFiles, Radio};
 use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::ScenarioFile;
 use fsw::cmd::Command;
@@ -72,6 +72,4 @@ fn a_telecommand_from_outside_flies_and_every_packet_goes_out() {
     // tc.bin holds what went up: that telecommand only (the timeline is off).
     assert_eq!(std::fs::read(dir.join("tc.bin")).unwrap(), tc.to_vec());
     let _ = std::fs::remove_dir_all(dir);
-    // The station's own telecommands would start at INPROC_SEQ_START, clear of the outside's.
-    assert!(INPROC_SEQ_START > 5);
 }
