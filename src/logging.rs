@@ -8,13 +8,18 @@
 //! - The plant's truth, as a laboratory's motion capture and test equipment record it, on
 //!   `/truth/...` at 50 Hz; `/truth/tracking` and `/truth/estimate` hold the truth against each
 //!   downlinked reference and estimate, at the instant they are of.
-//! - `/tf` and `/scene` at 50 Hz for the 3D panel: frames `world` (table centre) → `table`,
-//!   `base` (truth), `base_estimate` (the downlinked estimate, at 10 Hz), `arm{a}.link{k}`
-//!   (truth), `object{i}` (truth).
+//! - `/tf` and `/scene` at 50 Hz for the 3D panel, each `/tf` message with every truth frame of
+//!   its instant: `world` (table centre) → `table`, `base`, `arm{a}.link{k}`, `object{i}`;
+//!   `/tf/estimate` with `world` → `base_estimate`, the downlinked estimate, at its report's
+//!   rate (10 Hz); `/scene/table` (1 Hz) and `/scene/paths` (the desired tip paths, 5 Hz) on
+//!   their own topics, so that a viewer's seek, which replays the last message of each topic,
+//!   finds the whole scene.
 //!
-//! Log time is the scenario's epoch plus simulated time, so a log shows a date and the same
-//! seed still gives the same messages, except `/telemetry/host_timing`: the flight software's
-//! tick measured on the wall clock of the machine that ran it.
+//! Log time is when a message reached its recorder: the scenario's epoch plus the simulated time
+//! the ground received a downlinked report (its on-board time stays in its `timestamp`), or the
+//! instant the truth was taken. So every channel's log time is monotonic, a log shows a date,
+//! and the same seed still gives the same messages, except `/telemetry/host_timing`: the flight
+//! software's tick measured on the wall clock of the machine that ran it.
 
 use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
@@ -43,12 +48,21 @@ use crate::view::Housekeeping;
 
 /// Base ticks between two `/tf` and `/scene` messages (50 Hz).
 pub const SCENE_EVERY: u64 = 20;
-/// Base ticks between two truth samples (50 Hz: the viewer asks for at most 60 Hz).
+/// Base ticks between two truth samples (50 Hz: the README's rate, under the viewer's 60 Hz).
 pub const TELEMETRY_EVERY: u64 = 20;
-/// Base ticks between two redraws of the desired tip paths (5 Hz).
+/// Base ticks between two redraws of the desired tip paths on `/scene/paths` (5 Hz).
 const PATH_EVERY: u64 = 200;
-/// Base ticks between two re-sends of the static table (1 Hz), so that a seek finds it.
+/// Base ticks between two re-sends of the static table on `/scene/table` (1 Hz), so that a
+/// viewer joining a live run late finds it too.
 const TABLE_EVERY: u64 = 1000;
+/// Radius of the estimate's ring, a fraction of the base's.
+const ESTIMATE_RING: f64 = 0.6;
+/// Topic of the downlinked estimate's frame, `base_estimate`.
+pub const TOPIC_TF_ESTIMATE: &str = "/tf/estimate";
+/// Topic of the table and its edges.
+pub const TOPIC_SCENE_TABLE: &str = "/scene/table";
+/// Topic of the desired tip paths.
+pub const TOPIC_SCENE_PATHS: &str = "/scene/paths";
 /// Points kept of each tip path (50 s of 10 Hz references).
 const PATH_POINTS: usize = 500;
 /// Thruster plume length per newton of thrust (m/N).
@@ -122,6 +136,8 @@ pub fn housekeeping_spec(s: &HkStructure) -> TelemetrySpec {
 
 /// The channels logged as the ground hears the downlink.
 struct Channels {
+    /// `/tf/estimate`.
+    tf_estimate: tools::WellKnown,
     tracking: ChannelOf<standard::TruthTracking<GRIPPER_COUNT>>,
     estimate: ChannelOf<EstimateError>,
     /// By structure ID.
@@ -151,6 +167,9 @@ struct TruthView {
     table: [f64; 2],
     /// The estimate's outline, in its own frame (m).
     estimate_outline: Vec<[f64; 2]>,
+    /// `/scene/table` and `/scene/paths`.
+    scene_table: tools::WellKnown,
+    scene_paths: tools::WellKnown,
 }
 
 /// The truth samples of one telemetry tick.
@@ -166,8 +185,9 @@ struct TruthSamples {
 
 /// The 3D view of one scene tick, beside the truth.
 struct SceneFrame {
-    tick: u64,
     mode: Mode,
+    /// Whether the tick re-sends the table.
+    table: bool,
     /// Desired tip paths, on the ticks that redraw them.
     tip_paths: Option<[Vec<[f64; 2]>; 2]>,
 }
@@ -184,7 +204,9 @@ struct TruthFrame {
 
 impl tools::Compose for TruthFrame {
     fn messages(&self) -> u64 {
-        let scene = if self.scene.is_some() { 2 } else { 0 };
+        let scene = self.scene.as_ref().map_or(0, |s| {
+            2 + u64::from(s.table) + u64::from(s.tip_paths.is_some())
+        });
         let samples = self
             .samples
             .as_ref()
@@ -200,8 +222,16 @@ impl tools::Compose for TruthFrame {
             scene,
             samples,
         } = *self;
-        if let Some(scene) = scene {
+        if let Some(mut scene) = scene {
             out.transforms(t_ns, &transforms(&truth))?;
+            if scene.table {
+                let table = table_entity(view.table[0], view.table[1]);
+                out.scene_on(view.scene_table, t_ns, &SceneUpdate::of(vec![table]))?;
+            }
+            if let Some(tip_paths) = scene.tip_paths.take() {
+                let paths = SceneUpdate::of(vec![tip_paths_entity(tip_paths)]);
+                out.scene_on(view.scene_paths, t_ns, &paths)?;
+            }
             out.scene(t_ns, &view.scene(scene, &truth))?;
         }
         if let Some(s) = samples {
@@ -224,11 +254,7 @@ impl TruthView {
     /// `/scene` of a scene tick.
     fn scene(&self, frame: SceneFrame, truth: &plant::Truth) -> SceneUpdate {
         let spec = &self.spec;
-        let tick = frame.tick;
         let mut entities = Vec::new();
-        if tick == 1 || tick.is_multiple_of(TABLE_EVERY) {
-            entities.push(table_entity(self.table[0], self.table[1]));
-        }
         let mode = frame.mode;
         entities.push(
             SceneEntity::new("base", "base")
@@ -259,14 +285,26 @@ impl TruthView {
                 })
                 .with_metadata("mode", mode_name(mode)),
         );
+        // Inside the base's outline, two pixels wide at any zoom, so that it never reads as
+        // the base itself; a tick along its heading.
         entities.push(
-            SceneEntity::new("base_estimate", "base_estimate").with(Polyline {
-                points: self.estimate_outline.clone(),
-                closed: true,
-                z: 0.27,
-                thickness: 0.01,
-                color: Rgba::CYAN,
-            }),
+            SceneEntity::new("base_estimate", "base_estimate")
+                .with(Polyline {
+                    points: self.estimate_outline.clone(),
+                    closed: true,
+                    z: 0.27,
+                    thickness: 2.0,
+                    scale_invariant: true,
+                    color: Rgba::CYAN,
+                })
+                .with(Polyline {
+                    points: vec![[0.0, 0.0], [ESTIMATE_RING * spec.base.radius, 0.0]],
+                    closed: false,
+                    z: 0.27,
+                    thickness: 2.0,
+                    scale_invariant: true,
+                    color: Rgba::CYAN,
+                }),
         );
         for j in 0..JOINT_COUNT {
             let l = spec.link(j);
@@ -346,26 +384,29 @@ impl TruthView {
             }
             entities.push(e);
         }
-        if let Some(tip_paths) = frame.tip_paths {
-            let mut paths = SceneEntity::new("tip_paths", "world");
-            for (a, path) in tip_paths.into_iter().enumerate() {
-                if path.len() >= 2 {
-                    paths = paths.with(Polyline {
-                        points: path,
-                        closed: false,
-                        z: 0.35,
-                        thickness: 0.005,
-                        color: if a == 0 { Rgba::GREEN } else { Rgba::YELLOW },
-                    });
-                }
-            }
-            entities.push(paths);
-        }
         SceneUpdate {
             entities,
             deletions: Vec::new(),
         }
     }
+}
+
+/// The desired tip paths (arm 0 green, arm 1 yellow), two pixels wide at any zoom.
+fn tip_paths_entity(tip_paths: [Vec<[f64; 2]>; 2]) -> SceneEntity {
+    let mut paths = SceneEntity::new("tip_paths", "world");
+    for (a, path) in tip_paths.into_iter().enumerate() {
+        if path.len() >= 2 {
+            paths = paths.with(Polyline {
+                points: path,
+                closed: false,
+                z: 0.35,
+                thickness: 2.0,
+                scale_invariant: true,
+                color: if a == 0 { Rgba::GREEN } else { Rgba::YELLOW },
+            });
+        }
+    }
+    paths
 }
 
 /// `/tf` of a scene tick: the table, the base, the links and the objects in `world`.
@@ -483,7 +524,11 @@ impl RunLog {
         } else {
             Some(logger.register_channel()?)
         };
+        let tf_estimate = logger.register_transforms(TOPIC_TF_ESTIMATE)?;
+        let scene_table = logger.register_scene(TOPIC_SCENE_TABLE)?;
+        let scene_paths = logger.register_scene(TOPIC_SCENE_PATHS)?;
         let ch = Channels {
+            tf_estimate,
             tracking,
             estimate,
             housekeeping,
@@ -532,7 +577,8 @@ impl RunLog {
         let estimate_outline = (0..=32)
             .map(|k| {
                 let a = k as f64 * std::f64::consts::TAU / 32.0;
-                [spec.base.radius * a.cos(), spec.base.radius * a.sin()]
+                let r = ESTIMATE_RING * spec.base.radius;
+                [r * a.cos(), r * a.sin()]
             })
             .collect();
         let view = Arc::new(TruthView {
@@ -541,6 +587,8 @@ impl RunLog {
             object_radius,
             table: [file.plant.table.width, file.plant.table.length],
             estimate_outline,
+            scene_table,
+            scene_paths,
         });
         Ok(Self {
             logger,
@@ -604,8 +652,9 @@ impl RunLog {
         }
     }
 
-    /// An event as it came down (PUS 5); a mode change moves the scene's mode label.
-    pub fn event(&mut self, e: &SeenEvent) {
+    /// An event as it came down (PUS 5), received at simulated time `received` (s); a mode
+    /// change moves the scene's mode label.
+    pub fn event(&mut self, e: &SeenEvent, received: f64) {
         if let EventArgs::ModeChanged { to, .. } = e.args {
             self.mode = to;
         }
@@ -616,7 +665,8 @@ impl RunLog {
             FswSeverity::Error => Severity::Error,
             FswSeverity::Critical => Severity::Fatal,
         };
-        let _ = self.logger.log_event(
+        let _ = self.logger.log_event_stamped(
+            self.ns(received),
             self.ns(e.t),
             LogEvent::new(severity, "fsw", format!("{}: {}", event_name(e.id), e.args)),
         );
@@ -667,11 +717,14 @@ impl RunLog {
         );
     }
 
-    /// A housekeeping report as it came down, and what the ground measured of it against the
-    /// truth of its instant.
-    pub fn housekeeping(&mut self, hk: &Housekeeping, paired: Option<&Paired>) {
+    /// A housekeeping report as it came down, received at simulated time `received` (s), and
+    /// what the ground measured of it against the truth of its instant.
+    pub fn housekeeping(&mut self, hk: &Housekeeping, paired: Option<&Paired>, received: f64) {
+        let rx_ns = self.ns(received);
         if let Some(ch) = self.ch.housekeeping.get(usize::from(hk.structure.sid)) {
-            let r = self.logger.log_telemetry(self.ns(hk.t), ch, hk.points());
+            let r = self
+                .logger
+                .log_telemetry_stamped(rx_ns, self.ns(hk.t), ch, hk.points());
             self.keep(r);
         }
         if let Some(mode) = hk.mode() {
@@ -680,7 +733,9 @@ impl RunLog {
         let Some(p) = paired else { return };
         let t_ns = self.ns(p.t);
         if let Some(e) = p.estimate {
-            let r = self.logger.log_transforms(
+            let r = self.logger.log_transforms_stamped(
+                self.ch.tf_estimate,
+                rx_ns,
                 t_ns,
                 vec![FrameTransform::new(
                     "world",
@@ -695,7 +750,9 @@ impl RunLog {
                 error: e.error,
                 angle_error: e.angle_error,
             };
-            let r = self.logger.log_sample(t_ns, &self.ch.estimate, &sample);
+            let r = self
+                .logger
+                .log_sample_stamped(rx_ns, t_ns, &self.ch.estimate, &sample);
             self.keep(r);
         }
         if let Some(c) = p.references {
@@ -714,7 +771,9 @@ impl RunLog {
                 base_error: c.base_error.0,
                 base_angle_error: c.base_error.1,
             };
-            let r = self.logger.log_sample(t_ns, &self.ch.tracking, &tracking);
+            let r = self
+                .logger
+                .log_sample_stamped(rx_ns, t_ns, &self.ch.tracking, &tracking);
             self.keep(r);
         }
     }
@@ -722,8 +781,12 @@ impl RunLog {
     /// Called after every base tick `tick` (1-based); logs the truth at the channel rates.
     pub fn tick(&mut self, tick: u64, sim: &Simulation, timing: &TickTiming) {
         let t_ns = self.ns(sim.time().as_secs_f64());
-        let scene = tick.is_multiple_of(SCENE_EVERY) || tick == 1;
-        let telemetry = tick.is_multiple_of(TELEMETRY_EVERY) || tick == 1;
+        // Every SCENE_EVERY ticks and never between (50 Hz exactly, as a viewer counts it:
+        // messages less one over their span), on the same instants as the downlinked reports.
+        let scene = tick.is_multiple_of(SCENE_EVERY);
+        let telemetry = tick.is_multiple_of(TELEMETRY_EVERY);
+        // The slow topics start with the first scene, so that a log shows them at once.
+        let first = tick == SCENE_EVERY;
         let dt = sim.plant.dt();
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
         let load = sim.plant.jet_load();
@@ -767,10 +830,9 @@ impl RunLog {
         // The whole truth only on the ticks that log it; the writer thread makes the messages.
         let truth = sim.plant.truth();
         let scene = scene.then(|| SceneFrame {
-            tick,
             mode: self.mode,
-            tip_paths: (tick == 1 || tick.is_multiple_of(PATH_EVERY))
-                .then(|| self.tip_paths.clone()),
+            table: first || tick.is_multiple_of(TABLE_EVERY),
+            tip_paths: (first || tick.is_multiple_of(PATH_EVERY)).then(|| self.tip_paths.clone()),
         });
         let samples = telemetry.then(|| self.samples(&truth, (l, h), sim, timing));
         let frame = TruthFrame {
@@ -868,9 +930,8 @@ impl RunLog {
                 Verdict::Fail => Severity::Error,
                 Verdict::NotApplicable => Severity::Warning,
             };
-            let measured = o
-                .measured
-                .map_or("-".to_string(), |m| format!("{m:.6} {}", o.unit));
+            // In the criterion's own units, as the terminal summary prints it.
+            let measured = crate::run::display(o.measured, o.unit);
             let _ = self.logger.log_event(
                 t,
                 LogEvent::new(

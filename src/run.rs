@@ -695,7 +695,7 @@ impl Run {
                         args: e.args,
                     };
                     if let Some(log) = &mut self.log {
-                        log.event(&seen);
+                        log.event(&seen, t);
                     }
                     self.events.push(seen);
                 }
@@ -740,7 +740,7 @@ impl Run {
                     };
                     let paired = self.pair(&hk);
                     if let Some(log) = &mut self.log {
-                        log.housekeeping(&hk, paired.as_ref());
+                        log.housekeeping(&hk, paired.as_ref(), t);
                     }
                 }
                 _ => {}

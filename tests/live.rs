@@ -345,7 +345,11 @@ fn a_foxglove_client_watches_the_run_live_and_the_log_is_the_same_as_without() {
             let stamp = &v["timestamp"];
             let ns = stamp["sec"].as_u64().expect("sec") * 1_000_000_000
                 + stamp["nsec"].as_u64().expect("nsec");
-            assert_eq!(ns, *t, "the frame's log time is the sample's");
+            // Logged when the ground received it, stamped with its on-board time.
+            assert!(
+                ns <= *t && *t - ns < 1_000_000_000,
+                "stamped {ns} ns, received at {t} ns"
+            );
         }
     }
     assert!(bases > 0, "no /scene update held the base");

@@ -160,7 +160,29 @@ fn the_log_reads_back_complete() {
         assert_eq!(got.1, "jsonschema", "{topic}");
     }
 
-    // Every message decodes; its timestamp is its log time; transforms cover the scene.
+    // Every message decodes; its timestamp is its log time, or for what came down the link the
+    // on-board time, at most 1 s before its log time (when the ground received it); transforms
+    // cover the scene.
+    let stamped = |m: &Msg, stamp: u64| {
+        let downlinked = m.topic.starts_with("/fsw/")
+            || [
+                "/tf/estimate",
+                "/events",
+                "/truth/tracking",
+                "/truth/estimate",
+            ]
+            .contains(&m.topic.as_str());
+        if downlinked {
+            assert!(
+                stamp <= m.log_time && m.log_time - stamp < 1_000_000_000,
+                "{} stamped {stamp} ns, received at {} ns",
+                m.topic,
+                m.log_time
+            );
+        } else {
+            assert_eq!(stamp, m.log_time, "{}", m.topic);
+        }
+    };
     let mut frames: BTreeSet<String> = BTreeSet::from(["world".to_string()]);
     let mut scene_frames: BTreeSet<String> = BTreeSet::new();
     let mut entity_ids: BTreeSet<String> = BTreeSet::new();
@@ -169,15 +191,15 @@ fn the_log_reads_back_complete() {
     let mut well_known = 0;
     for m in &msgs {
         match m.topic.as_str() {
-            "/tf" => {
+            "/tf" | "/tf/estimate" => {
                 for tf in decode::<FrameTransforms>(m).transforms {
-                    assert_eq!(ns(&tf.timestamp), m.log_time);
+                    stamped(m, ns(&tf.timestamp));
                     assert!(frames.contains(&tf.parent_frame_id), "parent before child");
                     frames.insert(tf.child_frame_id);
                 }
                 well_known += 1;
             }
-            "/scene" => {
+            "/scene" | "/scene/table" | "/scene/paths" => {
                 let update = decode::<SceneUpdate>(m);
                 for d in &update.deletions {
                     assert_eq!(ns(&d.timestamp), m.log_time);
@@ -191,14 +213,14 @@ fn the_log_reads_back_complete() {
             }
             "/events" => {
                 let event = decode::<Log>(m);
-                assert_eq!(ns(&event.timestamp), m.log_time);
+                stamped(m, ns(&event.timestamp));
                 events.push(event.message);
                 well_known += 1;
             }
             _ => {
                 let v: Value = serde_json::from_slice(&m.data)
                     .unwrap_or_else(|e| panic!("{} at {}: {e}", m.topic, m.log_time));
-                assert_eq!(timestamp_ns(&v["timestamp"]), m.log_time, "{}", m.topic);
+                stamped(m, timestamp_ns(&v["timestamp"]));
                 if m.topic == "/commands" {
                     commands.push(v);
                 }
@@ -245,8 +267,10 @@ fn the_log_reads_back_complete() {
     let epoch = DEFAULT_EPOCH_NS;
     let first = msgs.iter().map(|m| m.log_time).min().unwrap();
     let last = msgs.iter().map(|m| m.log_time).max().unwrap();
+    // The truth from its first 50 Hz instant, 20 ms in (none at 1 ms: that would put the
+    // topics over 50 Hz as a viewer counts them).
     assert!(
-        (epoch..=epoch + 1_000_000).contains(&first),
+        (epoch..=epoch + 20_000_000).contains(&first),
         "first message at {first} ns"
     );
     assert!(
@@ -256,7 +280,7 @@ fn the_log_reads_back_complete() {
     assert!((end - duration).abs() < 1e-3);
     let count = |topic: &str| msgs.iter().filter(|m| m.topic == topic).count();
     let base = count("/truth/base");
-    assert!((100..=102).contains(&base), "{base} base samples in 2 s");
+    assert!((100..=101).contains(&base), "{base} base samples in 2 s");
     // Housekeeping at its structures' rates: 10 Hz, 5 Hz, 1 Hz.
     assert!((19..=21).contains(&count("/fsw/estimate")));
     assert!((19..=21).contains(&count("/fsw/references")));

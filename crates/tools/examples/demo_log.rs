@@ -222,6 +222,7 @@ fn scene(s: &State, t: f64) -> SceneUpdate {
         closed: true,
         z: 0.32,
         thickness: 0.005,
+        scale_invariant: false,
         color: Rgba::CYAN,
     }));
     SceneUpdate {

@@ -77,6 +77,7 @@
 //! by `killed_process_leaves_readable_chunks`). [`recover`] rewrites it into a complete, indexed
 //! file with everything up to the last whole chunk (`fsw-sim recover FILE`).
 
+pub mod chunks;
 mod live;
 mod logger;
 mod records;
@@ -89,7 +90,7 @@ mod wire;
 
 pub use logger::{
     Compose, Composer, LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, Overflow,
-    TOPIC_COMMANDS, TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF, partial_path, partial_target,
+    TOPIC_COMMANDS, TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF, WellKnown, partial_path, partial_target,
 };
 pub use records::{CommandRecord, CommandStage, LogEvent, RunMetadata, Severity};
 pub use recover::{RECOVERY_METADATA, RecoverError, Recovered, recover};

@@ -15,7 +15,9 @@ use std::thread::JoinHandle;
 use crate::telemetry::{Channel, ChannelOf};
 
 use mcap::records::MessageHeader;
-use mcap::{Attachment, McapError, WriteOptions, Writer};
+use mcap::{Attachment, McapError, WriteOptions};
+
+use crate::chunks::MessageChunks;
 
 use crate::live::Live;
 use crate::records::{CommandRecord, LogEvent, RunMetadata};
@@ -246,7 +248,7 @@ pub struct LogStats {
     pub messages: u64,
     /// Messages dropped because the queue was full.
     pub dropped: u64,
-    /// Chunks written (the first holds only the fixed channels' schemas and channels).
+    /// Chunks written (each holds at least one message).
     pub chunks: u64,
     /// Earliest and latest message log time (ns), if any message was written.
     pub time_span_ns: Option<(u64, u64)>,
@@ -254,11 +256,15 @@ pub struct LogStats {
 
 /// A record in the queue. Data records are dropped when the queue is full; control records wait.
 enum Record {
-    Transforms(u64, Vec<FrameTransform>),
-    Scene(u64, SceneUpdate),
-    Event(u64, LogEvent),
+    /// Log time, the message's own time, the channel (`None`: `/tf`), the transforms.
+    Transforms(u64, u64, Option<WellKnown>, Vec<FrameTransform>),
+    Scene(u64, Option<WellKnown>, SceneUpdate),
+    /// Log time, the event's own time, the event.
+    Event(u64, u64, LogEvent),
     Command(u64, CommandRecord),
-    Telemetry(u64, usize, Vec<f64>),
+    /// Log time, the sample's own time, the channel's index, the values.
+    Telemetry(u64, u64, usize, Vec<f64>),
+    RegisterWellKnown(String, WellKnownKind),
     Compose(Box<dyn Compose>),
     RegisterTelemetry(TelemetrySpec),
     Metadata(String, BTreeMap<String, String>),
@@ -287,6 +293,20 @@ pub trait Compose: Send + 'static {
     fn compose(self: Box<Self>, out: &mut Composer<'_>) -> Result<(), LogError>;
 }
 
+/// A channel of a well-known schema beside the fixed ones ([`Logger::register_transforms`],
+/// [`Logger::register_scene`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WellKnown {
+    index: usize,
+    kind: WellKnownKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WellKnownKind {
+    Transforms,
+    Scene,
+}
+
 /// The writer thread's side of [`Compose`]: each call encodes and writes one message, exactly
 /// as the matching `log_*` call would have.
 pub struct Composer<'a> {
@@ -308,6 +328,20 @@ impl Composer<'_> {
             .message(scene, t_ns, &wire::scene_update(t_ns, update))
     }
 
+    /// A scene update on `channel` at `t_ns` ([`Logger::log_scene_on`]).
+    pub fn scene_on(
+        &mut self,
+        channel: WellKnown,
+        t_ns: u64,
+        update: &SceneUpdate,
+    ) -> Result<(), LogError> {
+        let Some(id) = self.writer.well_known(channel, WellKnownKind::Scene) else {
+            return Ok(());
+        };
+        self.writer
+            .message(id, t_ns, &wire::scene_update(t_ns, update))
+    }
+
     /// A typed sample of channel `C` at `t_ns` ([`Logger::log_sample`]).
     pub fn sample<C: Channel>(
         &mut self,
@@ -319,7 +353,7 @@ impl Composer<'_> {
         let mut values = std::mem::take(&mut self.writer.scratch);
         values.clear();
         let written = sample_values(ch, sample, &mut values)
-            .and_then(|()| self.writer.telemetry_message(t_ns, ch.index, &values));
+            .and_then(|()| self.writer.telemetry_message(t_ns, t_ns, ch.index, &values));
         self.writer.scratch = values;
         written
     }
@@ -354,8 +388,10 @@ fn sample_values<C: Channel>(
 /// without either leaves a file whose complete chunks are readable by a linear reader
 /// (see the crate docs).
 ///
-/// Every message's `timestamp` field is its log time `t_ns` (ns of simulated time since the run
-/// start); give records to the logger in non-decreasing `t_ns`.
+/// Every message's log time is `t_ns`, when it reached the recorder (ns since the Unix epoch);
+/// give the records of each channel in non-decreasing `t_ns`. Its `timestamp` field is the same,
+/// except for the `*_stamped` calls, whose messages carry their own time (e.g. a downlinked
+/// report's on-board time) and are logged when they were received.
 pub struct Logger {
     path: PathBuf,
     partial: PathBuf,
@@ -365,6 +401,8 @@ pub struct Logger {
     finished: AtomicBool,
     writer: Mutex<WriterState>,
     topics: Mutex<BTreeSet<String>>,
+    /// Well-known channels registered beside the fixed ones.
+    well_known: Mutex<usize>,
     live_addr: Option<SocketAddr>,
 }
 
@@ -430,9 +468,13 @@ impl Logger {
             .disable_seeking(true)
             .profile("")
             .library(format!("freeflyer-tools {}", env!("CARGO_PKG_VERSION")));
-        let mut mcap = mcap_options
-            .create(BufWriter::with_capacity(64 * 1024, file))
-            .map_err(write_error)?;
+        // Schemas and channels are written beside the first message after them, so that no
+        // chunk lacks a message and every chunk index starts at a message's time.
+        let mut mcap = MessageChunks::new(
+            mcap_options
+                .create(BufWriter::with_capacity(64 * 1024, file))
+                .map_err(write_error)?,
+        );
         let mut channels = Vec::new();
         for (topic, schema) in [
             (TOPIC_TF, schema::frame_transforms()),
@@ -445,12 +487,14 @@ impl Logger {
         ] {
             let id = add_channel(&mut mcap, topic, &schema).map_err(write_error)?;
             if let Some(live) = &mut live {
-                live.add_channel(id, topic, &schema)?;
+                // A viewer joining late gets the start-up events and commands too.
+                let latched = topic == TOPIC_EVENTS || topic == TOPIC_COMMANDS;
+                live.add_channel(id, topic, &schema, latched)?;
             }
             channels.push(id);
         }
-        // The fixed channels' schemas and channels fill a first chunk of their own, closed and
-        // flushed now, so even a file cut short early knows every fixed channel.
+        // The header is on disk now; the fixed channels go into the first chunk, with the
+        // first message, so a file cut short after it knows every channel declared by then.
         mcap.flush().map_err(write_error)?;
 
         let overflow = options.overflow;
@@ -463,6 +507,7 @@ impl Logger {
             mcap,
             fixed: [channels[0], channels[1], channels[2], channels[3]],
             telemetry: Vec::new(),
+            well_known: Vec::new(),
             sequences: BTreeMap::new(),
             chunk_bytes: 0,
             chunk_start_ns: None,
@@ -490,6 +535,7 @@ impl Logger {
             finished: AtomicBool::new(false),
             writer: Mutex::new(WriterState::Running(handle)),
             topics: Mutex::new(topics),
+            well_known: Mutex::new(0),
             live_addr,
         })
     }
@@ -521,17 +567,85 @@ impl Logger {
         t_ns: u64,
         transforms: Vec<FrameTransform>,
     ) -> Result<(), LogError> {
-        self.offer(Record::Transforms(t_ns, transforms))
+        self.offer(Record::Transforms(t_ns, t_ns, None, transforms))
+    }
+
+    /// Logs frame transforms of instant `stamp_ns` on `channel` ([`Logger::register_transforms`])
+    /// at log time `t_ns`.
+    pub fn log_transforms_stamped(
+        &self,
+        channel: WellKnown,
+        t_ns: u64,
+        stamp_ns: u64,
+        transforms: Vec<FrameTransform>,
+    ) -> Result<(), LogError> {
+        self.offer(Record::Transforms(
+            t_ns,
+            stamp_ns,
+            Some(channel),
+            transforms,
+        ))
     }
 
     /// Logs a scene update on `/scene` at `t_ns`.
     pub fn log_scene(&self, t_ns: u64, update: SceneUpdate) -> Result<(), LogError> {
-        self.offer(Record::Scene(t_ns, update))
+        self.offer(Record::Scene(t_ns, None, update))
+    }
+
+    /// Logs a scene update on `channel` ([`Logger::register_scene`]) at `t_ns`.
+    pub fn log_scene_on(
+        &self,
+        channel: WellKnown,
+        t_ns: u64,
+        update: SceneUpdate,
+    ) -> Result<(), LogError> {
+        self.offer(Record::Scene(t_ns, Some(channel), update))
     }
 
     /// Logs an event on `/events` at `t_ns`.
     pub fn log_event(&self, t_ns: u64, event: LogEvent) -> Result<(), LogError> {
-        self.offer(Record::Event(t_ns, event))
+        self.offer(Record::Event(t_ns, t_ns, event))
+    }
+
+    /// Logs an event of instant `stamp_ns` (its `timestamp`) on `/events` at log time `t_ns`.
+    pub fn log_event_stamped(
+        &self,
+        t_ns: u64,
+        stamp_ns: u64,
+        event: LogEvent,
+    ) -> Result<(), LogError> {
+        self.offer(Record::Event(t_ns, stamp_ns, event))
+    }
+
+    /// Declares a `foxglove.FrameTransforms` channel on `topic`. Waits for room in the queue:
+    /// call it before the loop.
+    pub fn register_transforms(&self, topic: &str) -> Result<WellKnown, LogError> {
+        self.register_well_known(topic, WellKnownKind::Transforms)
+    }
+
+    /// Declares a `foxglove.SceneUpdate` channel on `topic`. Waits for room in the queue:
+    /// call it before the loop.
+    pub fn register_scene(&self, topic: &str) -> Result<WellKnown, LogError> {
+        self.register_well_known(topic, WellKnownKind::Scene)
+    }
+
+    fn register_well_known(&self, topic: &str, kind: WellKnownKind) -> Result<WellKnown, LogError> {
+        let mut topics = self.topics.lock().unwrap_or_else(PoisonError::into_inner);
+        if topics.contains(topic) {
+            return Err(LogError::DuplicateTopic(topic.to_owned()));
+        }
+        let mut well_known = self
+            .well_known
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        let channel = WellKnown {
+            index: *well_known,
+            kind,
+        };
+        self.send(Record::RegisterWellKnown(topic.to_owned(), kind))?;
+        *well_known += 1;
+        topics.insert(topic.to_owned());
+        Ok(channel)
     }
 
     /// Logs a command record on `/commands` at `t_ns`.
@@ -553,7 +667,12 @@ impl Logger {
                 got: values.len(),
             });
         }
-        self.offer(Record::Telemetry(t_ns, channel.index, values.to_vec()))
+        self.offer(Record::Telemetry(
+            t_ns,
+            t_ns,
+            channel.index,
+            values.to_vec(),
+        ))
     }
 
     /// Logs a typed sample of channel `C` at `t_ns`, its fields laid out by its declaration.
@@ -563,10 +682,45 @@ impl Logger {
         channel: &ChannelOf<C>,
         sample: &C,
     ) -> Result<(), LogError> {
+        self.log_sample_stamped(t_ns, t_ns, channel, sample)
+    }
+
+    /// Logs a typed sample of instant `stamp_ns` (its `timestamp`) at log time `t_ns`.
+    pub fn log_sample_stamped<C: Channel>(
+        &self,
+        t_ns: u64,
+        stamp_ns: u64,
+        channel: &ChannelOf<C>,
+        sample: &C,
+    ) -> Result<(), LogError> {
         let ch = channel.untyped();
         let mut values = Vec::with_capacity(ch.sample_len);
         sample_values(ch, sample, &mut values)?;
-        self.offer(Record::Telemetry(t_ns, ch.index, values))
+        self.offer(Record::Telemetry(t_ns, stamp_ns, ch.index, values))
+    }
+
+    /// [`Logger::log_telemetry`] of a sample of instant `stamp_ns` (its `timestamp`), at log
+    /// time `t_ns`.
+    pub fn log_telemetry_stamped(
+        &self,
+        t_ns: u64,
+        stamp_ns: u64,
+        channel: &TelemetryChannel,
+        values: &[f64],
+    ) -> Result<(), LogError> {
+        if values.len() != channel.sample_len {
+            return Err(LogError::SampleLength {
+                topic: channel.topic.clone(),
+                expected: channel.sample_len,
+                got: values.len(),
+            });
+        }
+        self.offer(Record::Telemetry(
+            t_ns,
+            stamp_ns,
+            channel.index,
+            values.to_vec(),
+        ))
     }
 
     /// Hands `job` to the writer thread, which builds and writes its messages ([`Compose`]);
@@ -592,7 +746,11 @@ impl Logger {
             return Err(LogError::DuplicateTopic(spec.topic));
         }
         // Indexes count the telemetry topics registered before this one.
-        let index = topics.len() - 4;
+        let well_known = *self
+            .well_known
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        let index = topics.len() - 4 - well_known;
         let channel = TelemetryChannel {
             index,
             sample_len: spec.sample_len(),
@@ -732,7 +890,7 @@ impl Drop for Logger {
 }
 
 fn add_channel(
-    mcap: &mut Writer<BufWriter<File>>,
+    mcap: &mut MessageChunks<BufWriter<File>>,
     topic: &str,
     schema: &ChannelSchema,
 ) -> Result<u16, McapError> {
@@ -744,10 +902,12 @@ struct WriterThread {
     path: PathBuf,
     partial: PathBuf,
     options: LoggerOptions,
-    mcap: Writer<BufWriter<File>>,
+    mcap: MessageChunks<BufWriter<File>>,
     /// Channel ids of `/tf`, `/scene`, `/events`, `/commands`.
     fixed: [u16; 4],
     telemetry: Vec<(TelemetrySpec, u16)>,
+    /// Channel ids of the well-known channels beside the fixed ones, and their kinds.
+    well_known: Vec<(u16, WellKnownKind)>,
     sequences: BTreeMap<u16, u32>,
     /// Message bytes in the open chunk.
     chunk_bytes: u64,
@@ -825,13 +985,44 @@ impl WriterThread {
         }
         let [tf, scene, events, commands] = self.fixed;
         match record {
-            Record::Transforms(t, transforms) => {
-                self.message(tf, t, &wire::frame_transforms(t, &transforms))
+            Record::Transforms(t, stamp, channel, transforms) => {
+                let id = match channel {
+                    None => Some(tf),
+                    Some(c) => self.well_known(c, WellKnownKind::Transforms),
+                };
+                match id {
+                    Some(id) => self.message(id, t, &wire::frame_transforms(stamp, &transforms)),
+                    None => Ok(()),
+                }
             }
-            Record::Scene(t, update) => self.message(scene, t, &wire::scene_update(t, &update)),
-            Record::Event(t, event) => self.message(events, t, &wire::log(t, &event)),
+            Record::Scene(t, channel, update) => {
+                let id = match channel {
+                    None => Some(scene),
+                    Some(c) => self.well_known(c, WellKnownKind::Scene),
+                };
+                match id {
+                    Some(id) => self.message(id, t, &wire::scene_update(t, &update)),
+                    None => Ok(()),
+                }
+            }
+            Record::Event(t, stamp, event) => self.message(events, t, &wire::log(stamp, &event)),
             Record::Command(t, record) => self.message(commands, t, &wire::command(t, &record)),
-            Record::Telemetry(t, index, values) => self.telemetry_message(t, index, &values),
+            Record::Telemetry(t, stamp, index, values) => {
+                self.telemetry_message(t, stamp, index, &values)
+            }
+            Record::RegisterWellKnown(topic, kind) => {
+                let schema = match kind {
+                    WellKnownKind::Transforms => schema::frame_transforms(),
+                    WellKnownKind::Scene => schema::scene_update(),
+                };
+                let channel = add_channel(&mut self.mcap, &topic, &schema)
+                    .map_err(|e| self.write_error(e))?;
+                if let Some(live) = &mut self.live {
+                    let _ = live.add_channel(channel, &topic, &schema, false);
+                }
+                self.well_known.push((channel, kind));
+                Ok(())
+            }
             Record::Compose(job) => job.compose(&mut Composer { writer: self }),
             Record::RegisterTelemetry(spec) => {
                 let schema = ChannelSchema::json(&spec.schema_name, &schema::telemetry(&spec));
@@ -840,7 +1031,7 @@ impl WriterThread {
                 if let Some(live) = &mut self.live {
                     // Fails only for a topic served twice, which registration refuses; the file
                     // goes on regardless.
-                    let _ = live.add_channel(channel, &spec.topic, &schema);
+                    let _ = live.add_channel(channel, &spec.topic, &schema, false);
                 }
                 self.telemetry.push((spec, channel));
                 Ok(())
@@ -876,16 +1067,25 @@ impl WriterThread {
         }
     }
 
+    /// The channel id of a well-known channel of `kind`.
+    fn well_known(&self, channel: WellKnown, kind: WellKnownKind) -> Option<u16> {
+        self.well_known
+            .get(channel.index)
+            .filter(|(_, k)| *k == kind && channel.kind == kind)
+            .map(|(id, _)| *id)
+    }
+
     fn telemetry_message(
         &mut self,
         t_ns: u64,
+        stamp_ns: u64,
         index: usize,
         values: &[f64],
     ) -> Result<(), LogError> {
         let Some((spec, channel)) = self.telemetry.get(index) else {
             return Ok(());
         };
-        let data = wire::telemetry(t_ns, spec, values);
+        let data = wire::telemetry(stamp_ns, spec, values);
         let channel = *channel;
         self.message(channel, t_ns, &data)
     }
@@ -907,7 +1107,7 @@ impl WriterThread {
         self.mcap
             .write_to_known_channel(&header, data)
             .map_err(|e| self.write_error(e))?;
-        if let Some(live) = &self.live {
+        if let Some(live) = &mut self.live {
             live.publish(channel, t_ns, data);
         }
         self.messages += 1;

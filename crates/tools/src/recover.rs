@@ -13,6 +13,7 @@ use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 use mcap::{Attachment, McapError, WriteOptions};
 
+use crate::chunks::MessageChunks;
 use crate::logger::{mcap_reason, partial_path};
 
 /// Name of the metadata record a recovered file gets, saying where it came from.
@@ -101,6 +102,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
     let partial = partial_path(output).map_err(io_error)?;
     let result = (|| {
         let file = File::create_new(&partial).map_err(io_error)?;
+        // Every chunk written holds a message (see `MessageChunks`), whatever the input's.
         let mut out = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .profile(header.profile.clone())
@@ -110,6 +112,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
                 header.library
             ))
             .create(BufWriter::new(file))
+            .map(MessageChunks::new)
             .map_err(write_error)?;
         let mut kept = Recovered {
             output: output.to_path_buf(),

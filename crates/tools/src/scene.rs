@@ -118,8 +118,9 @@ pub struct Polyline {
     pub closed: bool,
     /// Height above the plane (m).
     pub z: f64,
-    /// Line width (m).
+    /// Line width: m, or pixels when `scale_invariant` (the same width at any zoom).
     pub thickness: f64,
+    pub scale_invariant: bool,
     pub color: Rgba,
 }
 
@@ -235,4 +236,14 @@ pub struct SceneUpdate {
     pub entities: Vec<SceneEntity>,
     /// Ids of entities to remove (e.g. a released object's grasp marker).
     pub deletions: Vec<Name>,
+}
+
+impl SceneUpdate {
+    /// An update of `entities`, deleting none.
+    pub fn of(entities: Vec<SceneEntity>) -> Self {
+        Self {
+            entities,
+            deletions: Vec::new(),
+        }
+    }
 }

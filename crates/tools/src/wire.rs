@@ -149,7 +149,7 @@ pub(crate) fn scene_update(t_ns: u64, update: &SceneUpdate) -> Vec<u8> {
                     } as i32,
                     pose: planar([0.0, 0.0], 0.0, 0.0),
                     thickness: l.thickness,
-                    scale_invariant: false,
+                    scale_invariant: l.scale_invariant,
                     points: l
                         .points
                         .iter()

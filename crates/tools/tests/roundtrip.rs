@@ -94,6 +94,7 @@ fn scene_at(k: usize) -> SceneUpdate {
                 closed: k.is_multiple_of(3),
                 z: 0.01,
                 thickness: 0.005,
+                scale_invariant: false,
                 color: Rgba::CYAN.with_alpha(0.8),
             }),
         ],
