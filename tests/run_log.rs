@@ -449,13 +449,16 @@ fn tracking(scenario: &str, duration: f64) -> Vec<(f64, Value, Value, Value)> {
             (fast, v)
         })
         .collect();
+    // Each held at the instant it is of, its timestamp (logged when the reference came down).
     msgs.iter()
         .filter(|m| m.topic == "/truth/tracking")
         .filter_map(|m| {
-            let r = refs.get(&m.log_time)?.clone();
-            let b = base.get(&m.log_time)?.clone();
-            let t = (m.log_time - DEFAULT_EPOCH_NS) as f64 * 1e-9;
-            Some((t, json(m), r, b))
+            let v = json(m);
+            let of = timestamp_ns(&v["timestamp"]);
+            let r = refs.get(&of)?.clone();
+            let b = base.get(&of)?.clone();
+            let t = (of - DEFAULT_EPOCH_NS) as f64 * 1e-9;
+            Some((t, v, r, b))
         })
         .collect()
 }
