@@ -10,8 +10,8 @@
 //!   downlinked reference and estimate, at the instant they are of.
 //! - `/tf` and `/scene` at 50 Hz for the 3D panel, each `/tf` message with every truth frame of
 //!   its instant: `world` (table centre) → `table`, `base`, `arm{a}.link{k}`, `object{i}`;
-//!   `/tf/estimate` with `world` → `base_estimate`, the downlinked estimate, at its report's
-//!   rate (10 Hz); `/scene/table` (1 Hz) and `/scene/paths` (the desired tip paths, 5 Hz) on
+//!   `/tf/estimate` with `world` → `base_estimate`, the downlinked estimate, and
+//!   `/scene/estimate` with its ring, at its report's rate (10 Hz); `/scene/table` (1 Hz) and `/scene/paths` (the desired tip paths, 5 Hz) on
 //!   their own topics, so that a viewer's seek, which replays the last message of each topic,
 //!   finds the whole scene.
 //!
@@ -59,6 +59,8 @@ const TABLE_EVERY: u64 = 1000;
 const ESTIMATE_RING: f64 = 0.6;
 /// Topic of the downlinked estimate's frame, `base_estimate`.
 pub const TOPIC_TF_ESTIMATE: &str = "/tf/estimate";
+/// Topic of the downlinked estimate's ring.
+pub const TOPIC_SCENE_ESTIMATE: &str = "/scene/estimate";
 /// Topic of the table and its edges.
 pub const TOPIC_SCENE_TABLE: &str = "/scene/table";
 /// Topic of the desired tip paths.
@@ -136,8 +138,9 @@ pub fn housekeeping_spec(s: &HkStructure) -> TelemetrySpec {
 
 /// The channels logged as the ground hears the downlink.
 struct Channels {
-    /// `/tf/estimate`.
+    /// `/tf/estimate` and `/scene/estimate`.
     tf_estimate: tools::WellKnown,
+    scene_estimate: tools::WellKnown,
     tracking: ChannelOf<standard::TruthTracking<GRIPPER_COUNT>>,
     estimate: ChannelOf<EstimateError>,
     /// By structure ID.
@@ -285,27 +288,6 @@ impl TruthView {
                 })
                 .with_metadata("mode", mode_name(mode)),
         );
-        // Inside the base's outline, two pixels wide at any zoom, so that it never reads as
-        // the base itself; a tick along its heading.
-        entities.push(
-            SceneEntity::new("base_estimate", "base_estimate")
-                .with(Polyline {
-                    points: self.estimate_outline.clone(),
-                    closed: true,
-                    z: 0.27,
-                    thickness: 2.0,
-                    scale_invariant: true,
-                    color: Rgba::CYAN,
-                })
-                .with(Polyline {
-                    points: vec![[0.0, 0.0], [ESTIMATE_RING * spec.base.radius, 0.0]],
-                    closed: false,
-                    z: 0.27,
-                    thickness: 2.0,
-                    scale_invariant: true,
-                    color: Rgba::CYAN,
-                }),
-        );
         for j in 0..JOINT_COUNT {
             let l = spec.link(j);
             entities.push(
@@ -389,6 +371,29 @@ impl TruthView {
             deletions: Vec::new(),
         }
     }
+}
+
+/// The downlinked estimate's ring and heading tick, in its frame `base_estimate`; `radius` (m).
+fn estimate_entity(outline: &[[f64; 2]], radius: f64) -> SceneEntity {
+    // Inside the base's outline, two pixels wide at any zoom, so that it never reads as the
+    // base itself; a tick along its heading.
+    SceneEntity::new("base_estimate", "base_estimate")
+        .with(Polyline {
+            points: outline.to_vec(),
+            closed: true,
+            z: 0.27,
+            thickness: 2.0,
+            scale_invariant: true,
+            color: Rgba::CYAN,
+        })
+        .with(Polyline {
+            points: vec![[0.0, 0.0], [radius, 0.0]],
+            closed: false,
+            z: 0.27,
+            thickness: 2.0,
+            scale_invariant: true,
+            color: Rgba::CYAN,
+        })
 }
 
 /// The desired tip paths (arm 0 green, arm 1 yellow), two pixels wide at any zoom.
@@ -525,10 +530,12 @@ impl RunLog {
             Some(logger.register_channel()?)
         };
         let tf_estimate = logger.register_transforms(TOPIC_TF_ESTIMATE)?;
+        let scene_estimate = logger.register_scene(TOPIC_SCENE_ESTIMATE)?;
         let scene_table = logger.register_scene(TOPIC_SCENE_TABLE)?;
         let scene_paths = logger.register_scene(TOPIC_SCENE_PATHS)?;
         let ch = Channels {
             tf_estimate,
+            scene_estimate,
             tracking,
             estimate,
             housekeeping,
@@ -746,6 +753,17 @@ impl RunLog {
                 )],
             );
             self.keep(r);
+            // Its ring beside it, so that the scene never draws a frame not yet known.
+            let ring = estimate_entity(
+                &self.view.estimate_outline,
+                ESTIMATE_RING * self.view.spec.base.radius,
+            );
+            let r = self.logger.log_scene_on(
+                self.ch.scene_estimate,
+                rx_ns,
+                SceneUpdate::of(vec![ring]),
+            );
+            self.keep(r);
             let sample = EstimateError {
                 error: e.error,
                 angle_error: e.angle_error,
@@ -764,12 +782,20 @@ impl RunLog {
                     path.push(d);
                 }
             }
+            // What is not flown has nothing to measure: null in the log (NaN here), which a plot
+            // leaves out, rather than a zero it would draw.
+            let flown = |yes: bool, v: f64| if yes { v } else { f64::NAN };
+            let (tips, object, base) = (
+                c.flown.tips.is_some(),
+                c.flown.object.is_some(),
+                c.flown.base.is_some(),
+            );
             let tracking = standard::TruthTracking::<GRIPPER_COUNT> {
-                tip_error: c.tip_error,
-                object_error: c.object_error.0,
-                object_angle_error: c.object_error.1,
-                base_error: c.base_error.0,
-                base_angle_error: c.base_error.1,
+                tip_error: c.tip_error.map(|e| flown(tips, e)),
+                object_error: flown(object, c.object_error.0),
+                object_angle_error: flown(object, c.object_error.1),
+                base_error: flown(base, c.base_error.0),
+                base_angle_error: flown(base, c.base_error.1),
             };
             let r = self
                 .logger
@@ -778,7 +804,8 @@ impl RunLog {
         }
     }
 
-    /// Called after every base tick `tick` (1-based); logs the truth at the channel rates.
+    /// Called after every base tick `tick` (1-based), and with 0 before the first for the
+    /// initial state; logs the truth at the channel rates.
     pub fn tick(&mut self, tick: u64, sim: &Simulation, timing: &TickTiming) {
         let t_ns = self.ns(sim.time().as_secs_f64());
         // Every SCENE_EVERY ticks and never between (50 Hz exactly, as a viewer counts it:
@@ -786,7 +813,7 @@ impl RunLog {
         let scene = tick.is_multiple_of(SCENE_EVERY);
         let telemetry = tick.is_multiple_of(TELEMETRY_EVERY);
         // The slow topics start with the first scene, so that a log shows them at once.
-        let first = tick == SCENE_EVERY;
+        let first = tick == 0;
         let dt = sim.plant.dt();
         let vec = |v: [f64; 2]| Vector2::new(v[0], v[1]);
         let load = sim.plant.jet_load();

@@ -600,7 +600,12 @@ impl Run {
     }
 
     /// Logs the run to `log` from now on.
-    pub fn attach_log(&mut self, log: RunLog) {
+    pub fn attach_log(&mut self, mut log: RunLog) {
+        // Before the first tick, the initial state: the log starts with a whole scene, at its
+        // first instant, which is where a viewer opens it.
+        if self.tick == 0 {
+            log.tick(0, &self.sim, &self.timing);
+        }
         self.log = Some(log);
     }
 

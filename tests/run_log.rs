@@ -199,7 +199,7 @@ fn the_log_reads_back_complete() {
                 }
                 well_known += 1;
             }
-            "/scene" | "/scene/table" | "/scene/paths" => {
+            "/scene" | "/scene/table" | "/scene/paths" | "/scene/estimate" => {
                 let update = decode::<SceneUpdate>(m);
                 for d in &update.deletions {
                     assert_eq!(ns(&d.timestamp), m.log_time);
@@ -267,12 +267,8 @@ fn the_log_reads_back_complete() {
     let epoch = DEFAULT_EPOCH_NS;
     let first = msgs.iter().map(|m| m.log_time).min().unwrap();
     let last = msgs.iter().map(|m| m.log_time).max().unwrap();
-    // The truth from its first 50 Hz instant, 20 ms in (none at 1 ms: that would put the
-    // topics over 50 Hz as a viewer counts them).
-    assert!(
-        (epoch..=epoch + 20_000_000).contains(&first),
-        "first message at {first} ns"
-    );
+    // The truth from the initial state, at the epoch itself, every 20 ms from there.
+    assert!(first == epoch, "first message at {first} ns");
     assert!(
         (last - epoch) as f64 * 1e-9 >= end - 0.021,
         "last message at {last} ns"
@@ -375,28 +371,46 @@ fn the_layout_plots_what_a_run_writes_and_the_downlink_carries_the_flight_values
     // Every path a panel of the shipped layout plots is a number or a name in the log.
     let layout: Value =
         serde_json::from_str(include_str!("../assets/foxglove/layout.json")).unwrap();
-    let mut plotted = 0;
+    let (mut plotted, mut valued) = (0, 0);
     for (id, config) in layout["configById"].as_object().unwrap() {
         for path in config["paths"].as_array().into_iter().flatten() {
             let value = path["value"].as_str().unwrap();
             let slash = value.rfind('/').unwrap();
             let dot = slash + value[slash..].find('.').unwrap();
             let (topic, field) = (&value[..dot], &value[dot + 1..]);
-            let m = msgs
+            let of_topic: Vec<Value> = msgs
                 .iter()
-                .find(|m| m.topic == topic)
-                .unwrap_or_else(|| panic!("{id} plots {topic}, which the run does not write"));
-            let v = json(m).unwrap();
-            let got = resolve(&v, field)
-                .unwrap_or_else(|| panic!("{id} plots {topic}.{field}, which is not written"));
+                .filter(|m| m.topic == topic)
+                .map(|m| json(m).unwrap())
+                .collect();
             assert!(
-                got.is_number() || got.is_string(),
-                "{topic}.{field} = {got}"
+                !of_topic.is_empty(),
+                "{id} plots {topic}, which the run does not write"
             );
+            // Written in every message: a value, or null where there is nothing to measure
+            // (here: no object carried).
+            for v in &of_topic {
+                let got = resolve(v, field)
+                    .unwrap_or_else(|| panic!("{id} plots {topic}.{field}, which is not written"));
+                assert!(
+                    got.is_number() || got.is_string() || got.is_null(),
+                    "{topic}.{field} = {got}"
+                );
+            }
+            if of_topic
+                .iter()
+                .any(|v| resolve(v, field).is_some_and(|got| got.is_number() || got.is_string()))
+            {
+                valued += 1;
+            }
             plotted += 1;
         }
     }
     assert!(plotted >= 10, "{plotted} paths plotted");
+    assert!(
+        valued >= plotted - 1,
+        "{valued} of {plotted} paths with a value"
+    );
     // The downlinked estimate is the flight software's: within millimetres of the true base at
     // the same instant, and not the truth itself (the two topics come from different places).
     let truth: BTreeMap<u64, (f64, f64)> = msgs
@@ -516,7 +530,8 @@ fn the_truth_is_held_against_each_reference_the_flight_software_says_it_flies() 
             e > 0.0 && e < 5e-3,
             "two-arm-carry at {t} s: object {e} m off"
         );
-        assert_eq!(tr["tip_error"], serde_json::json!([0.0, 0.0]), "at {t} s");
+        // The tips are not flown: nothing to measure, null rather than a zero a plot draws.
+        assert_eq!(tr["tip_error"], serde_json::json!([null, null]), "at {t} s");
         n += 1;
     }
     assert!(n >= 15, "{n} carry instants");

@@ -263,3 +263,81 @@ fn a_recovered_log_and_a_campaign_log_are_too() {
     freeflyer::campaign::fly(&campaign, &draw, Some(&log)).unwrap();
     check(&log, "campaign run 0");
 }
+
+/// The checks catch what they are for: a log written by a plain `mcap` writer with a
+/// message-less chunk, a channel's time going back, and a `/tf` message short of a frame.
+#[test]
+fn the_checks_fail_on_the_defects_they_look_for() {
+    use foxglove::Encode;
+    use foxglove::schemas::FrameTransform;
+    let d = dir("defects");
+    let tf = |frames: &[&str]| FrameTransforms {
+        transforms: frames
+            .iter()
+            .map(|f| FrameTransform {
+                parent_frame_id: "world".into(),
+                child_frame_id: (*f).into(),
+                ..Default::default()
+            })
+            .collect(),
+    };
+    // (name, first chunk empty, times, frames of each message)
+    let cases: [(&str, bool, [u64; 3], [&[&str]; 3]); 4] = [
+        ("sound", false, [1, 2, 3], [&["a", "b"]; 3]),
+        ("empty-chunk", true, [1, 2, 3], [&["a", "b"]; 3]),
+        ("backwards", false, [1, 3, 2], [&["a", "b"]; 3]),
+        (
+            "incomplete",
+            false,
+            [1, 2, 3],
+            [&["a", "b"], &["a"], &["a", "b"]],
+        ),
+    ];
+    for (name, empty_chunk, times, frames) in cases {
+        let path = d.0.join(format!("{name}.mcap"));
+        let mut w = mcap::WriteOptions::new()
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(&path).unwrap(),
+            ))
+            .unwrap();
+        let schema = FrameTransforms::get_schema().unwrap();
+        let s = w
+            .add_schema(&schema.name, &schema.encoding, &schema.data)
+            .unwrap();
+        let c = w
+            .add_channel(s, "/tf", "protobuf", &BTreeMap::new())
+            .unwrap();
+        if empty_chunk {
+            w.flush().unwrap();
+        }
+        for (k, (t, f)) in times.iter().zip(frames).enumerate() {
+            let header = mcap::records::MessageHeader {
+                channel_id: c,
+                sequence: k as u32,
+                // 1 s apart: 1 Hz.
+                log_time: t * 1_000_000_000,
+                publish_time: t * 1_000_000_000,
+            };
+            w.write_to_known_channel(&header, &tf(f).encode_to_vec())
+                .unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        let what = name.to_owned();
+        // The layout's topics are not in these logs: the sound one fails there, the others
+        // before it.
+        let failure = std::panic::catch_unwind(|| check(&path, &what))
+            .expect_err("a log without the layout's topics fails");
+        let text = failure
+            .downcast_ref::<String>()
+            .cloned()
+            .unwrap_or_default();
+        let expected = match name {
+            "sound" => "the layout shows",
+            "empty-chunk" => "holds no message",
+            "backwards" => "goes back",
+            _ => "lacks",
+        };
+        assert!(text.contains(expected), "{name}: {text}");
+    }
+}

@@ -47,15 +47,15 @@ crate::telemetry_channel! {
     /// `/truth/tracking`: the truth against the flight software's downlinked references, at
     /// the instants they are of (each references report).
     pub struct TruthTracking<const A: usize> = ("/truth/tracking", "freeflyer.truth.Tracking") {
-        /// true tip's distance from its reference, per arm (0 where the tips are not flown)
+        /// true tip's distance from its reference, per arm (null where the tips are not flown)
         tip_error: array[A], "m";
-        /// carried object's distance from its reference (0 unless carrying)
+        /// carried object's distance from its reference (null unless carrying)
         object_error: scalar, "m";
-        /// carried object's heading error (0 unless carrying)
+        /// carried object's heading error (null unless carrying)
         object_angle_error: scalar, "rad";
-        /// base's distance from its reference (0 unless the jets fly one)
+        /// base's distance from its reference (null unless the jets fly one)
         base_error: scalar, "m";
-        /// base's heading error (0 unless the jets fly one)
+        /// base's heading error (null unless the jets fly one)
         base_angle_error: scalar, "rad";
     }
 }
