@@ -307,6 +307,8 @@ fn a_foxglove_client_watches_the_run_live_and_the_log_is_the_same_as_without() {
                     _ => {}
                 }
             }
+            // The server's time (opcode 2): the other test looks at it.
+            Message::Binary(data) if data.first() == Some(&2) => {}
             Message::Binary(data) => {
                 // Message data: opcode 1, subscription id (u32 LE), log time (u64 LE), payload.
                 assert!(data.len() >= 13, "short frame of {} bytes", data.len());
@@ -489,4 +491,183 @@ fn sigterm_closes_the_live_view_and_finishes_the_log() {
         .expect("summary")
         .expect("indexed");
     assert!(summary.stats.expect("stats").message_count > 0);
+}
+
+/// A viewer subscribed to `/events`: what it was sent.
+struct EventViewer {
+    socket: WebSocket<MaybeTlsStream<std::net::TcpStream>>,
+    info: Option<Value>,
+    subscribed: bool,
+    /// (log time, the event's bytes) as received.
+    events: Vec<(u64, Vec<u8>)>,
+    /// The server's time broadcasts (ns).
+    times: Vec<u64>,
+    closed: bool,
+}
+
+impl EventViewer {
+    fn new(addr: SocketAddr) -> Self {
+        Self {
+            socket: connect(addr),
+            info: None,
+            subscribed: false,
+            events: Vec::new(),
+            times: Vec::new(),
+            closed: false,
+        }
+    }
+
+    /// Reads one message (or times out after the socket's 500 ms).
+    fn pump(&mut self) {
+        if self.closed {
+            return;
+        }
+        let message = match self.socket.read() {
+            Ok(m) => m,
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                return;
+            }
+            Err(_) => {
+                self.closed = true;
+                return;
+            }
+        };
+        match message {
+            Message::Text(text) => {
+                let v: Value = serde_json::from_str(&text).expect("JSON");
+                match v["op"].as_str() {
+                    Some("serverInfo") => self.info = Some(v),
+                    Some("advertise") if !self.subscribed => {
+                        for c in v["channels"].as_array().expect("channels") {
+                            let (id, channel) = advertised(c);
+                            if channel.topic == "/events" {
+                                let subscribe = json!({
+                                    "op": "subscribe",
+                                    "subscriptions": [{ "id": 1, "channelId": id }]
+                                });
+                                self.socket
+                                    .send(Message::text(subscribe.to_string()))
+                                    .expect("subscribe");
+                                self.subscribed = true;
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Message::Binary(data) => match data.first() {
+                // Message data: opcode 1, subscription (u32), log time (u64), payload.
+                Some(1) if data.len() >= 13 => {
+                    let t = u64::from_le_bytes(data[5..13].try_into().expect("8 bytes"));
+                    self.events.push((t, data[13..].to_vec()));
+                }
+                // Time: opcode 2, the server's time (u64 ns).
+                Some(2) if data.len() >= 9 => {
+                    self.times
+                        .push(u64::from_le_bytes(data[1..9].try_into().expect("8 bytes")));
+                }
+                _ => {}
+            },
+            Message::Close(_) => self.closed = true,
+            _ => {}
+        }
+    }
+
+    fn texts(&self) -> Vec<String> {
+        self.events
+            .iter()
+            .map(|(_, e)| {
+                <foxglove::schemas::Log as prost::Message>::decode(e.as_slice())
+                    .expect("foxglove.Log")
+                    .message
+            })
+            .collect()
+    }
+}
+
+/// The run's end reaches every viewer before the server stops (it lingers, bounded, while
+/// clients are connected); a viewer that joins late is sent the start-up events it missed; the
+/// viewers' clock is the run's log time (the time capability), not the wall clock.
+#[test]
+fn every_viewer_gets_the_verdicts_and_a_late_one_the_start_up_events() {
+    let log = scratch("late");
+    let (guard, stderr) = start(&log.0, &["--live", "127.0.0.1:0"]);
+    let addr = bound_address(&stderr);
+    let mut early = EventViewer::new(addr);
+    // The late one joins a second and a half into the 3 s run.
+    let joins = Instant::now() + Duration::from_millis(1500);
+    let mut late: Option<EventViewer> = None;
+    let started = Instant::now();
+    while !(early.closed && late.as_ref().is_some_and(|l| l.closed)) {
+        assert!(started.elapsed() < PATIENCE, "the viewers stayed connected");
+        early.pump();
+        match &mut late {
+            Some(l) => l.pump(),
+            None if Instant::now() >= joins => late = Some(EventViewer::new(addr)),
+            None => {}
+        }
+    }
+    let late = late.expect("joined");
+    let (out, code) = finish(guard);
+    assert_eq!(code, Some(0), "{out}");
+
+    let logged: Vec<(u64, Vec<u8>)> = read_log(&log.0)
+        .messages
+        .into_iter()
+        .filter(|(topic, _, _)| topic == "/events")
+        .map(|(_, t, data)| (t, data))
+        .collect();
+    let verdict = "scenario station-keep passed";
+    for (who, viewer) in [("early", &early), ("late", &late)] {
+        let texts = viewer.texts();
+        assert!(
+            texts.iter().any(|t| t == verdict),
+            "{who} viewer: no verdict in {texts:?}"
+        );
+        let info = viewer.info.as_ref().expect("serverInfo");
+        assert!(
+            info["capabilities"]
+                .as_array()
+                .is_some_and(|c| c.iter().any(|c| c == "time")),
+            "{info}"
+        );
+        // Every event sent is the log's.
+        for e in &viewer.events {
+            assert!(logged.contains(e), "{who}: an event not in the log");
+        }
+    }
+    // The early viewer saw every event; the late one the first ones too, sent on joining.
+    assert_eq!(
+        early.events, logged,
+        "the early viewer's events are the log's"
+    );
+    let first_events = &logged[..logged.len().min(3)];
+    for e in first_events {
+        assert!(
+            late.events.contains(e),
+            "the late viewer lacks a start-up event"
+        );
+    }
+    // The clock: the run's log times, from its epoch, never going back.
+    let (first, last) = (logged[0].0, logged[logged.len() - 1].0);
+    assert!(
+        early.times.len() > 10,
+        "{} time broadcasts",
+        early.times.len()
+    );
+    assert!(early.times.windows(2).all(|w| w[0] <= w[1]));
+    assert!(
+        early
+            .times
+            .iter()
+            .all(|t| (freeflyer::logging::DEFAULT_EPOCH_NS..=last).contains(t)),
+        "times {:?}..{:?}, events {first}..{last}",
+        early.times.first(),
+        early.times.last()
+    );
 }
