@@ -281,8 +281,9 @@ fn the_checks_fail_on_the_defects_they_look_for() {
             })
             .collect(),
     };
-    // (name, first chunk empty, times, frames of each message)
-    let cases: [(&str, bool, [u64; 3], [&[&str]; 3]); 4] = [
+    /// (name, first chunk empty, times, frames of each message)
+    type Case<'a> = (&'a str, bool, [u64; 3], [&'a [&'a str]; 3]);
+    let cases: [Case; 4] = [
         ("sound", false, [1, 2, 3], [&["a", "b"]; 3]),
         ("empty-chunk", true, [1, 2, 3], [&["a", "b"]; 3]),
         ("backwards", false, [1, 3, 2], [&["a", "b"]; 3]),
