@@ -8,12 +8,13 @@
 //! | topic | schema | content |
 //! |---|---|---|
 //! | `/tf` | `foxglove.FrameTransforms` | world → table, base, links, objects |
-//! | `/scene` | `foxglove.SceneUpdate` | table, base, links, grippers, plumes, objects, paths |
+//! | `/scene` | `foxglove.SceneUpdate` | base, links, grippers, plumes, objects |
 //! | `/events` | `foxglove.Log` | mode changes, FDIR, verdicts, with severity |
 //! | `/commands` | `freeflyer.CommandRecord` | each command and its ack or rejection |
 //! | `/telemetry/...` | declared by [`telemetry_channel!`] | named f64 fields for plots |
 //!
-//! plus a metadata record per run ([`RunMetadata`]), attachments (scenario and robot files) and,
+//! and more channels of the well-known schemas ([`Logger::register_transforms`],
+//! [`Logger::register_scene`]), plus a metadata record per run ([`RunMetadata`]), attachments (scenario and robot files) and,
 //! on finishing, a `freeflyer.logger` metadata record with the message and drop counts.
 //!
 //! # Encoding: Foxglove's SDK for the well-known topics, JSON for the rest
@@ -67,9 +68,12 @@
 //! every *closed* chunk is complete on disk: the writer thread closes a chunk and flushes it to
 //! the OS whenever the chunk holds [`LoggerOptions::chunk_bytes`] of messages or spans
 //! [`LoggerOptions::chunk_span_ns`] of log time (default 512 KiB, 1 s), and before metadata and
-//! attachments; the fixed channels' schemas and channels fill a first chunk that is written when
-//! the logger is created. At the default policy a kill loses at most the last second (or
-//! 512 KiB) of data.
+//! attachments. At the default policy a kill loses at most the last second (or 512 KiB) of data.
+//!
+//! Every chunk holds a message ([`chunks::MessageChunks`]): schemas and channels are written
+//! beside the first message after them, never in a chunk of their own, whose index would say
+//! `message_start_time = 0` and make a viewer open the log at 1970. The same writer makes
+//! [`recover`]'s output.
 //!
 //! Such a file has no summary or footer: [`mcap::Summary::read`] finds none, so indexed readers
 //! refuse it, while [`mcap::MessageStream`] yields every message of every closed chunk in order

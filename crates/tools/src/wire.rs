@@ -1,8 +1,8 @@
 //! Message encoding: the Foxglove well-known topics (`/tf`, `/scene`, `/events`) as the SDK's
 //! protobuf types, the project's own channels as JSON in the layout of [`crate::schema`].
 //!
-//! Every `timestamp` field is the message's log time: the caller never supplies one, so they
-//! cannot disagree.
+//! Every `timestamp` field is the time the logger is given for it: the message's log time, or
+//! for a `*_stamped` call the message's own time (a downlinked report's on-board time).
 
 use foxglove::Encode;
 use foxglove::schemas::{
