@@ -642,7 +642,12 @@ impl Run {
     }
 
     /// Logs the run to `log` from now on.
-    pub fn attach_log(&mut self, log: RunLog) {
+    pub fn attach_log(&mut self, mut log: RunLog) {
+        // Before the first tick, the initial state: the log starts with a whole scene, at its
+        // first instant, which is where a viewer opens it.
+        if self.tick == 0 {
+            log.tick(0, &self.sim, &self.timing);
+        }
         self.log = Some(log);
     }
 
@@ -747,7 +752,7 @@ impl Run {
                         args: e.args,
                     };
                     if let Some(log) = &mut self.log {
-                        log.event(&seen);
+                        log.event(&seen, t);
                     }
                     self.events.push(seen);
                 }
@@ -792,7 +797,7 @@ impl Run {
                     };
                     let paired = self.pair(&hk);
                     if let Some(log) = &mut self.log {
-                        log.housekeeping(&hk, paired.as_ref());
+                        log.housekeeping(&hk, paired.as_ref(), t);
                     }
                 }
                 _ => {}

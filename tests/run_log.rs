@@ -160,7 +160,29 @@ fn the_log_reads_back_complete() {
         assert_eq!(got.1, "jsonschema", "{topic}");
     }
 
-    // Every message decodes; its timestamp is its log time; transforms cover the scene.
+    // Every message decodes; its timestamp is its log time, or for what came down the link the
+    // on-board time, at most 1 s before its log time (when the ground received it); transforms
+    // cover the scene.
+    let stamped = |m: &Msg, stamp: u64| {
+        let downlinked = m.topic.starts_with("/fsw/")
+            || [
+                "/tf/estimate",
+                "/events",
+                "/truth/tracking",
+                "/truth/estimate",
+            ]
+            .contains(&m.topic.as_str());
+        if downlinked {
+            assert!(
+                stamp <= m.log_time && m.log_time - stamp < 1_000_000_000,
+                "{} stamped {stamp} ns, received at {} ns",
+                m.topic,
+                m.log_time
+            );
+        } else {
+            assert_eq!(stamp, m.log_time, "{}", m.topic);
+        }
+    };
     let mut frames: BTreeSet<String> = BTreeSet::from(["world".to_string()]);
     let mut scene_frames: BTreeSet<String> = BTreeSet::new();
     let mut entity_ids: BTreeSet<String> = BTreeSet::new();
@@ -169,15 +191,15 @@ fn the_log_reads_back_complete() {
     let mut well_known = 0;
     for m in &msgs {
         match m.topic.as_str() {
-            "/tf" => {
+            "/tf" | "/tf/estimate" => {
                 for tf in decode::<FrameTransforms>(m).transforms {
-                    assert_eq!(ns(&tf.timestamp), m.log_time);
+                    stamped(m, ns(&tf.timestamp));
                     assert!(frames.contains(&tf.parent_frame_id), "parent before child");
                     frames.insert(tf.child_frame_id);
                 }
                 well_known += 1;
             }
-            "/scene" => {
+            "/scene" | "/scene/table" | "/scene/paths" | "/scene/estimate" => {
                 let update = decode::<SceneUpdate>(m);
                 for d in &update.deletions {
                     assert_eq!(ns(&d.timestamp), m.log_time);
@@ -191,14 +213,14 @@ fn the_log_reads_back_complete() {
             }
             "/events" => {
                 let event = decode::<Log>(m);
-                assert_eq!(ns(&event.timestamp), m.log_time);
+                stamped(m, ns(&event.timestamp));
                 events.push(event.message);
                 well_known += 1;
             }
             _ => {
                 let v: Value = serde_json::from_slice(&m.data)
                     .unwrap_or_else(|e| panic!("{} at {}: {e}", m.topic, m.log_time));
-                assert_eq!(timestamp_ns(&v["timestamp"]), m.log_time, "{}", m.topic);
+                stamped(m, timestamp_ns(&v["timestamp"]));
                 if m.topic == "/commands" {
                     commands.push(v);
                 }
@@ -245,10 +267,8 @@ fn the_log_reads_back_complete() {
     let epoch = DEFAULT_EPOCH_NS;
     let first = msgs.iter().map(|m| m.log_time).min().unwrap();
     let last = msgs.iter().map(|m| m.log_time).max().unwrap();
-    assert!(
-        (epoch..=epoch + 1_000_000).contains(&first),
-        "first message at {first} ns"
-    );
+    // The truth from the initial state, at the epoch itself, every 20 ms from there.
+    assert!(first == epoch, "first message at {first} ns");
     assert!(
         (last - epoch) as f64 * 1e-9 >= end - 0.021,
         "last message at {last} ns"
@@ -256,7 +276,7 @@ fn the_log_reads_back_complete() {
     assert!((end - duration).abs() < 1e-3);
     let count = |topic: &str| msgs.iter().filter(|m| m.topic == topic).count();
     let base = count("/truth/base");
-    assert!((100..=102).contains(&base), "{base} base samples in 2 s");
+    assert!((100..=101).contains(&base), "{base} base samples in 2 s");
     // Housekeeping at its structures' rates: 10 Hz, 5 Hz, 1 Hz.
     assert!((19..=21).contains(&count("/fsw/estimate")));
     assert!((19..=21).contains(&count("/fsw/references")));
@@ -351,28 +371,46 @@ fn the_layout_plots_what_a_run_writes_and_the_downlink_carries_the_flight_values
     // Every path a panel of the shipped layout plots is a number or a name in the log.
     let layout: Value =
         serde_json::from_str(include_str!("../assets/foxglove/layout.json")).unwrap();
-    let mut plotted = 0;
+    let (mut plotted, mut valued) = (0, 0);
     for (id, config) in layout["configById"].as_object().unwrap() {
         for path in config["paths"].as_array().into_iter().flatten() {
             let value = path["value"].as_str().unwrap();
             let slash = value.rfind('/').unwrap();
             let dot = slash + value[slash..].find('.').unwrap();
             let (topic, field) = (&value[..dot], &value[dot + 1..]);
-            let m = msgs
+            let of_topic: Vec<Value> = msgs
                 .iter()
-                .find(|m| m.topic == topic)
-                .unwrap_or_else(|| panic!("{id} plots {topic}, which the run does not write"));
-            let v = json(m).unwrap();
-            let got = resolve(&v, field)
-                .unwrap_or_else(|| panic!("{id} plots {topic}.{field}, which is not written"));
+                .filter(|m| m.topic == topic)
+                .map(|m| json(m).unwrap())
+                .collect();
             assert!(
-                got.is_number() || got.is_string(),
-                "{topic}.{field} = {got}"
+                !of_topic.is_empty(),
+                "{id} plots {topic}, which the run does not write"
             );
+            // Written in every message: a value, or null where there is nothing to measure
+            // (here: no object carried).
+            for v in &of_topic {
+                let got = resolve(v, field)
+                    .unwrap_or_else(|| panic!("{id} plots {topic}.{field}, which is not written"));
+                assert!(
+                    got.is_number() || got.is_string() || got.is_null(),
+                    "{topic}.{field} = {got}"
+                );
+            }
+            if of_topic
+                .iter()
+                .any(|v| resolve(v, field).is_some_and(|got| got.is_number() || got.is_string()))
+            {
+                valued += 1;
+            }
             plotted += 1;
         }
     }
     assert!(plotted >= 10, "{plotted} paths plotted");
+    assert!(
+        valued >= plotted - 1,
+        "{valued} of {plotted} paths with a value"
+    );
     // The downlinked estimate is the flight software's: within millimetres of the true base at
     // the same instant, and not the truth itself (the two topics come from different places).
     let truth: BTreeMap<u64, (f64, f64)> = msgs
@@ -425,13 +463,16 @@ fn tracking(scenario: &str, duration: f64) -> Vec<(f64, Value, Value, Value)> {
             (fast, v)
         })
         .collect();
+    // Each held at the instant it is of, its timestamp (logged when the reference came down).
     msgs.iter()
         .filter(|m| m.topic == "/truth/tracking")
         .filter_map(|m| {
-            let r = refs.get(&m.log_time)?.clone();
-            let b = base.get(&m.log_time)?.clone();
-            let t = (m.log_time - DEFAULT_EPOCH_NS) as f64 * 1e-9;
-            Some((t, json(m), r, b))
+            let v = json(m);
+            let of = timestamp_ns(&v["timestamp"]);
+            let r = refs.get(&of)?.clone();
+            let b = base.get(&of)?.clone();
+            let t = (of - DEFAULT_EPOCH_NS) as f64 * 1e-9;
+            Some((t, v, r, b))
         })
         .collect()
 }
@@ -489,7 +530,8 @@ fn the_truth_is_held_against_each_reference_the_flight_software_says_it_flies() 
             e > 0.0 && e < 5e-3,
             "two-arm-carry at {t} s: object {e} m off"
         );
-        assert_eq!(tr["tip_error"], serde_json::json!([0.0, 0.0]), "at {t} s");
+        // The tips are not flown: nothing to measure, null rather than a zero a plot draws.
+        assert_eq!(tr["tip_error"], serde_json::json!([null, null]), "at {t} s");
         n += 1;
     }
     assert!(n >= 15, "{n} carry instants");
