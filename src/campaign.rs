@@ -25,18 +25,22 @@
 //! the value the ones before it left.
 //!
 //! Every drawn value goes through the loaders' own range checks (a draw outside a field's
-//! declared range refuses the campaign, naming the run, the dispersion and the field), and
-//! every run is drawn and checked before the first one flies.
+//! declared range refuses the campaign, naming the run, the dispersion and the field). Runs
+//! are drawn as they are flown, so that a million runs start at once in flat memory; a shard's
+//! first run is drawn before any flies, so that a campaign whose draws are all refused stops at
+//! once.
 //!
 //! Seeds: run `i` (from 0) has seed [`run_seed`]`(master, i)`, the (i+1)-th output of
 //! SplitMix64 started at the master seed; it seeds both the plant's sensor noise and the
 //! run's draws (a SplitMix64 stream from the run seed xor [`DRAW_STREAM`]), so a run's seed and
 //! the campaign file give back the run alone, whatever the number of runs or shards.
 
+pub mod journal;
 pub mod report;
 pub mod summary;
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use plant::RobotSpec;
 use plant::ranges::{self, Quantity};
@@ -51,6 +55,9 @@ use summary::{RunRow, row_from_report};
 /// A problem with a campaign: which file, which field, and why.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CampaignError {
+    /// Whether results or logs could not be written (else the input is at fault): the
+    /// program's exit status 3 rather than 2.
+    pub write: bool,
     /// The campaign file.
     pub file: String,
     /// Dotted path of the offending field, e.g. `dispersions[2].normal.sigma`; empty if none.
@@ -242,12 +249,12 @@ impl Inputs {
     pub fn read(path: &Path) -> Result<Inputs, CampaignError> {
         let shown = path.display().to_string();
         let bad = |field: &str, reason: String| CampaignError {
+            write: false,
             file: shown.clone(),
             field: field.into(),
             reason,
         };
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| bad("", format!("cannot read the file: {e}")))?;
+        let text = plant::spec::read_text(path).map_err(|r| bad("", r))?;
         let raw = raw_campaign(&text, &shown)?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let (scenario_source, scenario_text) =
@@ -255,11 +262,11 @@ impl Inputs {
                 Some((n, t)) => (format!("assets/scenarios/{n}.toml"), t.to_string()),
                 None => {
                     let p = dir.join(&raw.scenario);
-                    let t = std::fs::read_to_string(&p).map_err(|e| {
+                    let t = plant::spec::read_text(&p).map_err(|e| {
                         bad(
                             "scenario",
                             format!(
-                                "`{}` is not a shipped scenario, and {} cannot be read: {e}",
+                                "`{}` is not a shipped scenario, and {}: {e}",
                                 raw.scenario,
                                 p.display()
                             ),
@@ -275,8 +282,8 @@ impl Inputs {
             ),
             Some(r) => {
                 let p = dir.join(r);
-                let t = std::fs::read_to_string(&p)
-                    .map_err(|e| bad("robot", format!("{} cannot be read: {e}", p.display())))?;
+                let t = plant::spec::read_text(&p)
+                    .map_err(|e| bad("robot", format!("{}: {e}", p.display())))?;
                 (p.display().to_string(), t)
             }
         };
@@ -331,6 +338,7 @@ fn raw_campaign(text: &str, source: &str) -> Result<RawCampaign, CampaignError> 
     let raw: RawCampaign = toml::from_str(text).map_err(|e| {
         let sp = plant::spec::toml_error(text, source, &e);
         CampaignError {
+            write: false,
             file: source.into(),
             field: sp.field,
             reason: sp.reason,
@@ -395,6 +403,7 @@ impl Campaign {
     pub fn from_inputs(inputs: Inputs) -> Result<Campaign, CampaignError> {
         let file = inputs.campaign_source.clone();
         let bad = |field: String, reason: String| CampaignError {
+            write: false,
             file: file.clone(),
             field,
             reason,
@@ -490,11 +499,13 @@ impl Campaign {
                         Root::Scenario => scenario,
                     };
                     let slot = lookup(doc, &t.steps).ok_or_else(|| CampaignError {
+                        write: false,
                         file: self.source().into(),
                         field: format!("dispersions[{k}]"),
                         reason: format!("{} is not in the file", t.path),
                     })?;
                     let now = number(slot, t.dim).map_err(|r| CampaignError {
+                        write: false,
                         file: self.source().into(),
                         field: format!("dispersions[{k}]"),
                         reason: format!("{}: {r}", t.path),
@@ -536,6 +547,7 @@ impl Campaign {
                 .find(|(p, _)| *p == full)
                 .map_or_else(String::new, |(_, k)| format!("dispersions[{k}]"));
             CampaignError {
+                write: false,
                 file: self.source().into(),
                 field: blame,
                 reason: format!("run {run} (seed {seed}) drew a {side} the files refuse: {e}"),
@@ -1102,6 +1114,19 @@ fn dispersion(
     })
 }
 
+/// The bytes of the regular file at `path`, refused if larger than `limit` (or not a regular
+/// file: a FIFO, a device); the error is the reason.
+pub fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    let bytes = plant::spec::read_regular(path, limit)?;
+    if bytes.len() as u64 > limit {
+        return Err(format!(
+            "the file is larger than {} MiB: is this the right path?",
+            limit >> 20
+        ));
+    }
+    Ok(bytes)
+}
+
 /// Which runs keep their MCAP log.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum KeepLogs {
@@ -1125,7 +1150,25 @@ pub fn fly(
     drawn: &Drawn,
     log: Option<&Path>,
 ) -> Result<RunRow, CampaignError> {
-    let err = |reason: String| CampaignError {
+    let never = AtomicUsize::new(0);
+    fly_until(campaign, drawn, log, &never)?.ok_or_else(|| CampaignError {
+        write: false,
+        file: campaign.source().into(),
+        field: String::new(),
+        reason: format!("run {} was abandoned", drawn.run),
+    })
+}
+
+/// As [`fly`], abandoned as soon as `stop` is not 0 (a signal asked the campaign to stop):
+/// `Ok(None)`, and its log, unfinished, removed.
+pub fn fly_until(
+    campaign: &Campaign,
+    drawn: &Drawn,
+    log: Option<&Path>,
+    stop: &AtomicUsize,
+) -> Result<Option<RunRow>, CampaignError> {
+    let err = |write: bool, reason: String| CampaignError {
+        write,
         file: campaign.source().into(),
         field: String::new(),
         reason: format!("run {} (seed {}): {reason}", drawn.run, drawn.seed),
@@ -1140,11 +1183,11 @@ pub fn fly(
         (&drawn.model_scenario, &drawn.model_robot),
         &opts,
     )
-    .map_err(|e| err(e.to_string()))?;
+    .map_err(|e| err(false, e.to_string()))?;
     if let Some(path) = log {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)
-                .map_err(|e| err(format!("cannot create {}: {e}", dir.display())))?;
+                .map_err(|e| err(true, format!("cannot create {}: {e}", dir.display())))?;
         }
         let l = RunLog::create(
             path,
@@ -1154,7 +1197,7 @@ pub fn fly(
             drawn.seed,
             true,
         )
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(|e| err(true, e.to_string()))?;
         let mut meta = std::collections::BTreeMap::new();
         meta.insert("campaign".to_string(), campaign.name.clone());
         meta.insert("campaign_file".to_string(), campaign.source().to_string());
@@ -1164,7 +1207,8 @@ pub fn fly(
         for (name, v) in &drawn.values {
             meta.insert(format!("drawn.{name}"), format!("{v:?}"));
         }
-        l.metadata("freeflyer.campaign", meta)
+        let written = l
+            .metadata("freeflyer.campaign", meta)
             .and_then(|_| {
                 l.attach(
                     "model-robot.toml",
@@ -1178,17 +1222,37 @@ pub fn fly(
                     "application/toml",
                     drawn.model_scenario.text.clone().into_bytes(),
                 )
-            })
-            .map_err(|e| err(e.to_string()))?;
+            });
+        if let Err(e) = written {
+            discard(l);
+            return Err(err(true, e.to_string()));
+        }
         run.attach_log(l);
     }
-    run.run_to_end();
+    while !run.done() {
+        if stop.load(Ordering::Relaxed) != 0 {
+            if let Some(l) = run.take_log() {
+                discard(l);
+            }
+            return Ok(None);
+        }
+        run.step();
+    }
     let report = run.report(false);
     if let Some(l) = run.take_log() {
         l.verdict(&report);
-        l.finish().map_err(|e| err(e.to_string()))?;
+        l.finish().map_err(|e| err(true, e.to_string()))?;
     }
-    Ok(row_from_report(campaign, drawn, &report))
+    Ok(Some(row_from_report(campaign, drawn, &report)))
+}
+
+/// Finishes a log that is not wanted (a run abandoned, or one whose log failed) and removes
+/// it, so that no half log is left behind.
+fn discard(l: RunLog) {
+    let (path, partial) = (l.path().to_path_buf(), l.partial_path().to_path_buf());
+    let _ = l.finish();
+    let _ = std::fs::remove_file(partial);
+    let _ = std::fs::remove_file(path);
 }
 
 /// A finished run, as a runner reports it.
@@ -1196,7 +1260,7 @@ pub fn fly(
 pub struct Progress<'a> {
     /// The run's row.
     pub row: &'a RunRow,
-    /// Runs of this shard finished so far, this one included.
+    /// Runs of this shard finished so far, this one included (and those resumed).
     pub done: usize,
     /// Runs of this shard.
     pub total: usize,
@@ -1204,9 +1268,37 @@ pub struct Progress<'a> {
     pub failed: usize,
 }
 
+/// How a shard is flown.
+#[derive(Clone, Copy, Debug)]
+pub struct ShardOptions<'a> {
+    /// Runs flown at a time.
+    pub jobs: usize,
+    /// Which logs are kept.
+    pub logs: KeepLogs,
+    /// Keep the runs an interrupted flight of this shard finished (its journal) and fly only
+    /// the others; without it a journal left by one is refused, so that nothing is lost.
+    pub resume: bool,
+    /// Not 0 once a signal asked the campaign to stop: runs under way are abandoned, no new one
+    /// starts, and the finished ones stay in the journal.
+    pub stop: &'a AtomicUsize,
+}
+
+/// How [`run_shard_with`] ended.
+#[derive(Clone, Debug)]
+pub enum ShardEnd {
+    /// Every run of the shard flew and its file is written.
+    Finished(summary::ShardFile),
+    /// Asked to stop: `done` of `total` runs are in the journal, the rest are for `--resume`.
+    Stopped {
+        /// Runs finished (journaled).
+        done: usize,
+        /// Runs of the shard.
+        total: usize,
+    },
+}
+
 /// Flies shard `shard` of `campaign` with `jobs` runs at a time, keeping logs as `logs` says
 /// under `dir`, and writes the shard's file there; `progress` hears of each finished run.
-/// Every run is drawn and checked first, so a refused draw stops the campaign before it flies.
 pub fn run_shard(
     campaign: &Campaign,
     dir: &Path,
@@ -1215,50 +1307,141 @@ pub fn run_shard(
     logs: KeepLogs,
     progress: impl Fn(Progress<'_>) + Sync,
 ) -> Result<summary::ShardFile, CampaignError> {
+    let never = AtomicUsize::new(0);
+    let opts = ShardOptions {
+        jobs,
+        logs,
+        resume: false,
+        stop: &never,
+    };
+    match run_shard_with(campaign, dir, shard, &opts, progress)? {
+        ShardEnd::Finished(f) => Ok(f),
+        ShardEnd::Stopped { done, total } => Err(CampaignError {
+            write: false,
+            file: campaign.source().into(),
+            field: String::new(),
+            reason: format!("stopped after {done} of {total} runs"),
+        }),
+    }
+}
+
+/// Flies shard `shard` of `campaign` as `opts` says. Runs are drawn as they are flown (run i's
+/// draw depends on i alone), so memory does not grow with the number of runs and the first
+/// run starts at once; a draw the files refuse stops the campaign when its run comes. Each
+/// finished run's row is synced to the shard's journal ([`journal`]) before the next is
+/// counted, so a stop, a crash or a write failure loses no finished run.
+pub fn run_shard_with(
+    campaign: &Campaign,
+    dir: &Path,
+    shard: Shard,
+    opts: &ShardOptions<'_>,
+    progress: impl Fn(Progress<'_>) + Sync,
+) -> Result<ShardEnd, CampaignError> {
     let started = std::time::Instant::now();
-    let indices: Vec<u64> = campaign.shard_runs(shard).collect();
-    let drawn: Vec<Drawn> = indices
-        .iter()
-        .map(|&i| campaign.draw(i))
-        .collect::<Result<_, _>>()?;
+    if shard.n > campaign.runs {
+        return Err(CampaignError {
+            write: false,
+            file: campaign.source().into(),
+            field: String::new(),
+            reason: format!(
+                "shard {shard}: a campaign of {} runs is split into at most {} shards",
+                campaign.runs, campaign.runs
+            ),
+        });
+    }
+    let total = campaign.shard_runs(shard).count();
+    if let Some(first) = campaign.shard_runs(shard).next() {
+        campaign.draw(first)?;
+    }
+    let fingerprint = campaign.inputs.fingerprint();
     summary::write_inputs(dir, &campaign.inputs)?;
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let jobs = jobs.clamp(1, drawn.len().max(1));
-    let (tx, rx) = std::sync::mpsc::channel::<Result<RunRow, CampaignError>>();
-    let mut rows: Vec<RunRow> = Vec::with_capacity(drawn.len());
+    let jpath = journal::journal_path(dir, shard);
+    let spath = summary::shard_path(dir, shard);
+    let heads = summary::heads(campaign);
+    let mut rows: Vec<RunRow> = Vec::new();
+    let mut appending = false;
+    if opts.resume {
+        if let Some(f) = summary::read_shard(&spath)?
+            && f.fingerprint == fingerprint
+            && f.shard == shard
+            && f.runs == campaign.runs
+        {
+            rows = f.rows;
+        }
+        if rows.is_empty()
+            && let Some(r) = journal::read(&jpath, &fingerprint, shard)?
+        {
+            rows = r;
+            appending = true;
+        }
+        rows.sort_by_key(|r| r.run);
+        for (i, r) in rows.iter().enumerate() {
+            summary::check_row(campaign, &heads, shard, r).map_err(|reason| CampaignError {
+                write: false,
+                file: jpath.display().to_string(),
+                field: String::new(),
+                reason: format!("cannot resume: {reason}"),
+            })?;
+            if i > 0 && rows[i - 1].run == r.run {
+                return Err(CampaignError {
+                    write: false,
+                    file: jpath.display().to_string(),
+                    field: String::new(),
+                    reason: format!("cannot resume: run {} is given twice", r.run),
+                });
+            }
+        }
+    } else if std::fs::symlink_metadata(&jpath).is_ok() {
+        return Err(CampaignError {
+            write: false,
+            file: jpath.display().to_string(),
+            field: String::new(),
+            reason: "holds the finished runs of an interrupted flight of this shard: give \
+                     --resume to fly only the others, or another --out"
+                .into(),
+        });
+    }
+    let done: Vec<u64> = rows.iter().map(|r| r.run).collect();
+    let mut journal = if appending {
+        journal::Journal::append(&jpath)?
+    } else {
+        journal::Journal::create(&jpath, &fingerprint, shard)?
+    };
+    if !appending {
+        // Rows taken from a finished shard file go into the new journal too.
+        for r in &rows {
+            journal.push(r)?;
+        }
+    }
+    let todo = total - done.len();
+    let next = AtomicUsize::new(0);
+    let halt = AtomicUsize::new(0);
+    let jobs = opts.jobs.clamp(1, todo.max(1));
+    let logs = opts.logs;
+    let (tx, rx) = std::sync::mpsc::channel::<Result<Option<RunRow>, CampaignError>>();
     let mut first_error = None;
+    let mut failed = rows.iter().filter(|r| !r.passed).count();
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (next, drawn) = (&next, &drawn);
+            let (next, done, halt, stop) = (&next, &done, &halt, opts.stop);
             scope.spawn(move || {
                 loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(d) = drawn.get(i) else { break };
-                    let path = log_path(dir, d.run);
-                    let mut row = fly(campaign, d, (logs == KeepLogs::All).then_some(&*path));
-                    // A failed run flies again with its log: the same seed and draw give the
-                    // same run, and the second flight's row must equal the first's.
-                    if logs == KeepLogs::Failed
-                        && let Ok(r) = &row
-                        && !r.passed
-                    {
-                        row = fly(campaign, d, Some(&path)).and_then(|again| {
-                            if again == *r {
-                                Ok(again)
-                            } else {
-                                Err(CampaignError {
-                                    file: campaign.source().into(),
-                                    field: String::new(),
-                                    reason: format!(
-                                        "run {} flown again with its log gave other results: \
-                                         the simulation is not deterministic",
-                                        d.run
-                                    ),
-                                })
-                            }
-                        });
+                    // A stop asked by a signal, or by the runner after an error.
+                    if stop.load(Ordering::Relaxed) != 0 || halt.load(Ordering::Relaxed) != 0 {
+                        break;
                     }
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= total {
+                        break;
+                    }
+                    let run = (shard.k - 1) + i as u64 * shard.n;
+                    if done.binary_search(&run).is_ok() {
+                        continue;
+                    }
+                    let row = campaign
+                        .draw(run)
+                        .and_then(|d| fly_shard_run(campaign, dir, &d, logs, stop));
                     if tx.send(row).is_err() {
                         break;
                     }
@@ -1266,24 +1449,34 @@ pub fn run_shard(
             });
         }
         drop(tx);
-        let mut failed = 0;
         for r in rx {
             match r {
-                Ok(row) => {
+                Ok(Some(row)) => {
+                    if first_error.is_some() {
+                        // Still journaled: a finished run is kept for the resume.
+                        let _ = journal.push(&row);
+                        continue;
+                    }
+                    if let Err(e) = journal.push(&row) {
+                        halt.store(1, Ordering::Relaxed);
+                        first_error = Some(e);
+                        continue;
+                    }
                     failed += usize::from(!row.passed);
                     rows.push(row);
                     if let Some(row) = rows.last() {
                         progress(Progress {
                             row,
                             done: rows.len(),
-                            total: drawn.len(),
+                            total,
                             failed,
                         });
                     }
                 }
+                Ok(None) => {}
                 Err(e) => {
                     // Stop handing out runs; those under way finish.
-                    next.store(usize::MAX / 2, std::sync::atomic::Ordering::Relaxed);
+                    halt.store(1, Ordering::Relaxed);
                     first_error.get_or_insert(e);
                 }
             }
@@ -1292,22 +1485,68 @@ pub fn run_shard(
     if let Some(e) = first_error {
         return Err(e);
     }
+    if rows.len() < total {
+        return Ok(ShardEnd::Stopped {
+            done: rows.len(),
+            total,
+        });
+    }
     rows.sort_by_key(|r| r.run);
     let file = summary::ShardFile {
         shard,
-        fingerprint: campaign.inputs.fingerprint(),
+        fingerprint,
         runs: campaign.runs,
-        criteria: summary::heads(campaign),
+        criteria: heads,
         wall_s: started.elapsed().as_secs_f64(),
         jobs,
         rows,
     };
-    let path = summary::shard_path(dir, shard);
     let json = serde_json::to_vec_pretty(&file).map_err(|e| CampaignError {
-        file: path.display().to_string(),
+        write: true,
+        file: spath.display().to_string(),
         field: String::new(),
         reason: format!("cannot encode: {e}"),
     })?;
-    summary::write_atomic(&path, &json)?;
-    Ok(file)
+    summary::write_atomic(&spath, &json)?;
+    drop(journal);
+    std::fs::remove_file(&jpath).map_err(|e| CampaignError {
+        write: true,
+        file: jpath.display().to_string(),
+        field: String::new(),
+        reason: format!("cannot remove the journal of a finished shard: {e}"),
+    })?;
+    Ok(ShardEnd::Finished(file))
+}
+
+/// One run of a shard, flown again with its log if it failed and failed runs keep theirs.
+fn fly_shard_run(
+    campaign: &Campaign,
+    dir: &Path,
+    d: &Drawn,
+    logs: KeepLogs,
+    stop: &AtomicUsize,
+) -> Result<Option<RunRow>, CampaignError> {
+    let path = log_path(dir, d.run);
+    let row = fly_until(campaign, d, (logs == KeepLogs::All).then_some(&*path), stop)?;
+    // A failed run flies again with its log: the same seed and draw give the same run, and
+    // the second flight's row must equal the first's.
+    match row {
+        Some(r) if logs == KeepLogs::Failed && !r.passed => {
+            match fly_until(campaign, d, Some(&path), stop)? {
+                None => Ok(None),
+                Some(again) if again == r => Ok(Some(again)),
+                Some(_) => Err(CampaignError {
+                    write: false,
+                    file: campaign.source().into(),
+                    field: String::new(),
+                    reason: format!(
+                        "run {} flown again with its log gave other results: the simulation \
+                         is not deterministic",
+                        d.run
+                    ),
+                }),
+            }
+        }
+        other => Ok(other),
+    }
 }

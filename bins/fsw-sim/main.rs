@@ -125,6 +125,11 @@ struct CampaignArgs {
     /// none.
     #[arg(long, value_name = "WHICH", default_value = "failed", value_parser = ["all", "failed", "none"])]
     logs: String,
+
+    /// Keep the runs an interrupted flight into DIR finished (signalled, killed, out of disk)
+    /// and fly only the others; the summary is the one an uninterrupted campaign writes.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -220,6 +225,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    ignore_file_size_signal();
     let result = match &cli.command {
         Some(Tool::Recover { file, out }) => recover(file, out.as_deref()),
         Some(Tool::Campaign(c)) => campaign(c),
@@ -284,7 +290,10 @@ fn recover(file: &Path, out: Option<&Path>) -> Result<u8, (u8, String)> {
 /// 3 when results or logs could not be written.
 fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
     use freeflyer::campaign::{self, Campaign, KeepLogs, Shard, summary};
-    let bad = |e: campaign::CampaignError| (EXIT_BAD_INPUT, e.to_string());
+    let bad = |e: campaign::CampaignError| {
+        let code = if e.write { EXIT_LOG } else { EXIT_BAD_INPUT };
+        (code, e.to_string())
+    };
     match &c.tool {
         Some(CampaignTool::Merge { dir }) => {
             let (s, shards) = summary::merge(dir).map_err(bad)?;
@@ -301,7 +310,24 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
         }
         Some(CampaignTool::Replay { dir, run, out }) => {
             let inputs = summary::read_inputs(dir).map_err(bad)?;
-            let camp = Campaign::from_inputs(inputs).map_err(bad)?;
+            let mut camp = Campaign::from_inputs(inputs).map_err(bad)?;
+            // The campaign's own row for this run (its summary's, or a shard's), and the
+            // shards' word on the inputs they were flown from.
+            let results = summary::recorded(dir, &camp).map_err(bad)?;
+            if let Some(runs) = results.runs {
+                camp.runs = runs;
+            }
+            if *run >= camp.runs {
+                return Err((
+                    EXIT_BAD_INPUT,
+                    format!(
+                        "run {run}: campaign {} in {} has runs 0 to {}",
+                        camp.name,
+                        dir.display(),
+                        camp.runs - 1
+                    ),
+                ));
+            }
             let drawn = camp.draw(*run).map_err(bad)?;
             let path = out
                 .clone()
@@ -328,10 +354,7 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                 );
             }
             out!("log: {}", path.display());
-            // The campaign's own row for this run, if it has been summed up or a shard has it.
-            let recorded = summary::read_summary(dir)
-                .ok()
-                .and_then(|s| s.rows.into_iter().find(|r| r.run == *run));
+            let recorded = results.rows.into_iter().find(|r| r.run == *run);
             match recorded {
                 Some(r) if r == row => out!("same results as the campaign's run {run}"),
                 Some(_) => {
@@ -340,7 +363,10 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                         format!("run {run} replayed gives other results than the campaign's"),
                     ));
                 }
-                None => out!("(no summary in {} to compare with)", dir.display()),
+                None => out!(
+                    "(run {run} has not flown in {}: no results to compare with)",
+                    dir.display()
+                ),
             }
             Ok(if row.passed { 0 } else { EXIT_FAILED })
         }
@@ -395,7 +421,23 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                 }
                 b
             });
-            let shard_file = campaign::run_shard(&camp, dir, shard, jobs, logs, |p| {
+            if shard.n > camp.runs {
+                return Err((
+                    EXIT_BAD_INPUT,
+                    format!(
+                        "--shard {shard}: a campaign of {} runs is split into at most {} shards",
+                        camp.runs, camp.runs
+                    ),
+                ));
+            }
+            let signal = install_stop_signals();
+            let opts = campaign::ShardOptions {
+                jobs,
+                logs,
+                resume: a.resume,
+                stop: &signal,
+            };
+            let end = campaign::run_shard_with(&camp, dir, shard, &opts, |p| {
                 let msg = format!("{} failed", p.failed);
                 match &bar {
                     Some(b) => {
@@ -415,17 +457,22 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                     }
                 }
             })
-            .map_err(|e| {
-                let code = if e.reason.starts_with("cannot ") {
-                    EXIT_LOG
-                } else {
-                    EXIT_BAD_INPUT
-                };
-                (code, e.to_string())
-            })?;
+            .map_err(bad);
             if let Some(b) = &bar {
                 b.finish_and_clear();
             }
+            let shard_file = match end? {
+                campaign::ShardEnd::Finished(f) => f,
+                campaign::ShardEnd::Stopped { done, total } => {
+                    let sig = signal.load(Ordering::SeqCst);
+                    out!(
+                        "stopped by signal {sig}: {done} of {total} runs finished and kept in {}; \
+                         to fly the others, give the same command with --resume",
+                        campaign::journal::journal_path(dir, shard).display(),
+                    );
+                    return Ok(EXIT_SIGNAL_BASE.saturating_add(sig.min(127) as u8));
+                }
+            };
             let wall = started.elapsed().as_secs_f64();
             let line = format!(
                 "{} runs in {wall:.1} s of wall time with {} jobs ({:.2} s per run)",
@@ -443,7 +490,7 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                 return Ok(0);
             }
             let (s, _) = summary::merge(dir).map_err(bad)?;
-            summary::write_summary(dir, &s, &line).map_err(|e| (EXIT_LOG, e.to_string()))?;
+            summary::write_summary(dir, &s, &line).map_err(bad)?;
             print_campaign(&s, dir);
             Ok(0)
         }
@@ -534,6 +581,18 @@ fn same_file(a: &Path, b: &Path) -> bool {
             }
         }
         _ => false,
+    }
+}
+
+/// A file grown past `ulimit -f` sends SIGXFSZ, which kills the process unhandled; handled, the
+/// write fails with EFBIG instead and is reported as a write failure (exit 3, the path named).
+fn ignore_file_size_signal() {
+    #[cfg(unix)]
+    {
+        let seen = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        if let Err(e) = signal_hook::flag::register(signal_hook::consts::SIGXFSZ, seen) {
+            eprintln!("fsw-sim: note: handler of SIGXFSZ not installed ({e})");
+        }
     }
 }
 

@@ -199,6 +199,7 @@ pub fn wilson(k: u64, n: u64) -> (f64, f64) {
 
 fn io(path: &Path, what: &str, e: impl core::fmt::Display) -> CampaignError {
     CampaignError {
+        write: !(what.starts_with("read") || what == "list"),
         file: path.display().to_string(),
         field: String::new(),
         reason: format!("cannot {what}: {e}"),
@@ -212,8 +213,119 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
         std::fs::create_dir_all(dir).map_err(|e| io(dir, "create the directory", e))?;
     }
     let tmp = path.with_extension(format!("tmp.{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| io(&tmp, "write", e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io(path, "rename into place", e))
+    let written = (|| {
+        use std::io::Write as _;
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        // On disk before the rename, so that a crash leaves the old file or the new one.
+        f.sync_data()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(&tmp, "write", e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(path, "rename into place", e)
+    })
+}
+
+/// The most an `inputs.json` may hold: three files of at most 1 MiB each, escaped.
+pub const MAX_INPUTS_BYTES: u64 = 8 << 20;
+
+/// The most a shard file or summary may hold: a row is under 64 KiB.
+pub const MAX_RESULTS_BYTES: u64 = 64 << 30;
+
+fn read_file(path: &Path, limit: u64) -> Result<Vec<u8>, CampaignError> {
+    super::read_bounded(path, limit).map_err(|r| CampaignError {
+        write: false,
+        file: path.display().to_string(),
+        field: String::new(),
+        reason: r,
+    })
+}
+
+/// Checks a row against the campaign it claims to be from: its run in `shard`'s share, its
+/// seed [`super::run_seed`]'s, its drawn values the ones its run draws (drawn again here), one
+/// result per criterion of `heads` with a known verdict, and `passed` exactly when none failed.
+/// The error says which.
+pub fn check_row(
+    campaign: &Campaign,
+    heads: &[CriterionHead],
+    shard: Shard,
+    row: &RunRow,
+) -> Result<(), String> {
+    let run = row.run;
+    if run >= campaign.runs {
+        return Err(format!(
+            "run {run} is not a run of the campaign (it has {} runs)",
+            campaign.runs
+        ));
+    }
+    if run % shard.n != shard.k - 1 {
+        return Err(format!(
+            "run {run} is not of shard {shard} (its runs are {} mod {})",
+            shard.k - 1,
+            shard.n
+        ));
+    }
+    let seed = super::run_seed(campaign.seed, run);
+    if row.seed != seed {
+        return Err(format!(
+            "run {run} has seed {}, but its seed is {seed}",
+            row.seed
+        ));
+    }
+    if row.criteria.len() != heads.len() {
+        return Err(format!(
+            "run {run} has {} criteria's results; the scenario has {} criteria",
+            row.criteria.len(),
+            heads.len()
+        ));
+    }
+    for (i, c) in row.criteria.iter().enumerate() {
+        if !matches!(c.verdict.as_str(), "pass" | "fail" | "n/a") {
+            return Err(format!(
+                "run {run}, criterion {i}: verdict `{}` is not pass, fail or n/a",
+                c.verdict
+            ));
+        }
+        if c.measured.is_some_and(|m| !m.is_finite()) {
+            return Err(format!("run {run}, criterion {i}: its value is not finite"));
+        }
+    }
+    let passed = row.criteria.iter().all(|c| c.verdict != "fail");
+    if row.passed != passed {
+        return Err(format!(
+            "run {run} says passed = {}, but {} of its criteria failed",
+            row.passed,
+            row.criteria.iter().filter(|c| c.verdict == "fail").count()
+        ));
+    }
+    let drawn = campaign.draw(run).map_err(|e| e.to_string())?;
+    let same = drawn.values.len() == row.drawn.len()
+        && drawn
+            .values
+            .iter()
+            .zip(&row.drawn)
+            .all(|((f, v), d)| *f == d.field && v.to_bits() == d.value.to_bits());
+    if !same {
+        return Err(format!(
+            "run {run}'s drawn values are not the ones its seed draws from the campaign"
+        ));
+    }
+    Ok(())
+}
+
+/// The shard file at `path`, if there is one.
+pub fn read_shard(path: &Path) -> Result<Option<ShardFile>, CampaignError> {
+    if std::fs::symlink_metadata(path).is_err() {
+        return Ok(None);
+    }
+    let text = read_file(path, MAX_RESULTS_BYTES)?;
+    serde_json::from_slice(&text)
+        .map(Some)
+        .map_err(|e| io(path, "read it as a shard's results", e))
 }
 
 /// Path of the inputs in a campaign directory.
@@ -231,10 +343,32 @@ pub fn shard_path(dir: &Path, s: Shard) -> PathBuf {
 /// refused, so that shards of two campaigns never mix.
 pub fn write_inputs(dir: &Path, inputs: &Inputs) -> Result<(), CampaignError> {
     let path = inputs_path(dir);
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, "create the directory", e))?;
+    // Held while the directory's inputs are read and written, so that two campaigns started
+    // into one directory at once cannot both find it free (the OS releases it if killed).
+    let lock_path = dir.join("inputs.lock");
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock_path)
+        .map_err(|e| io(&lock_path, "create", e))?;
+    lock.lock().map_err(|e| io(&lock_path, "lock", e))?;
+    if std::fs::symlink_metadata(&path).is_ok()
+        && let Err(e) = read_inputs(dir)
+    {
+        return Err(CampaignError {
+            write: false,
+            file: e.file,
+            field: String::new(),
+            reason: format!("{}; give another --out", e.reason),
+        });
+    }
     if let Ok(old) = read_inputs(dir)
         && old.fingerprint() != inputs.fingerprint()
     {
         return Err(CampaignError {
+            write: false,
             file: path.display().to_string(),
             field: String::new(),
             reason: format!(
@@ -251,7 +385,7 @@ pub fn write_inputs(dir: &Path, inputs: &Inputs) -> Result<(), CampaignError> {
 /// The inputs recorded in campaign directory `dir`.
 pub fn read_inputs(dir: &Path) -> Result<Inputs, CampaignError> {
     let path = inputs_path(dir);
-    let text = std::fs::read(&path).map_err(|e| io(&path, "read", e))?;
+    let text = read_file(&path, MAX_INPUTS_BYTES)?;
     serde_json::from_slice(&text).map_err(|e| io(&path, "read it as a campaign's inputs", e))
 }
 
@@ -269,13 +403,14 @@ pub fn merge(dir: &Path) -> Result<(Summary, Vec<ShardFile>), CampaignError> {
         .collect();
     names.sort();
     let bad = |p: &Path, reason: String| CampaignError {
+        write: false,
         file: p.display().to_string(),
         field: String::new(),
         reason,
     };
     let mut shards: Vec<ShardFile> = Vec::new();
     for p in &names {
-        let text = std::fs::read(p).map_err(|e| io(p, "read", e))?;
+        let text = read_file(p, MAX_RESULTS_BYTES)?;
         let s: ShardFile =
             serde_json::from_slice(&text).map_err(|e| io(p, "read it as a shard's results", e))?;
         if s.fingerprint != fingerprint {
@@ -306,15 +441,50 @@ pub fn merge(dir: &Path) -> Result<(Summary, Vec<ShardFile>), CampaignError> {
             ));
         }
     }
-    let have: Vec<u64> = shards.iter().map(|s| s.shard.k).collect();
-    let missing: Vec<String> = (1..=n)
-        .filter(|k| !have.contains(k))
-        .map(|k| format!("{k}/{n}"))
-        .collect();
+    if n > runs {
+        return Err(bad(
+            &names[0],
+            format!("is a shard of {n} of a campaign of {runs} runs: at most {runs} shards"),
+        ));
+    }
+    let mut campaign = campaign;
+    campaign.runs = runs;
+    let heads = heads(&campaign);
+    let mut have: Vec<u64> = Vec::with_capacity(shards.len());
+    for (s, p) in shards.iter().zip(&names) {
+        if *p != shard_path(dir, s.shard) {
+            return Err(bad(
+                p,
+                format!("holds shard {}: its name is not its own", s.shard),
+            ));
+        }
+        if s.criteria != heads {
+            return Err(bad(
+                p,
+                "its criteria are not the scenario's (labels, units or bounds differ)".into(),
+            ));
+        }
+        for r in &s.rows {
+            check_row(&campaign, &heads, s.shard, r).map_err(|reason| bad(p, reason))?;
+        }
+        have.push(s.shard.k);
+    }
+    have.sort_unstable();
+    let missing: Vec<u64> = (1..=n).filter(|k| have.binary_search(k).is_err()).collect();
     if !missing.is_empty() {
+        let first: Vec<String> = missing.iter().take(5).map(|k| format!("{k}/{n}")).collect();
+        let more = if missing.len() > first.len() {
+            format!(" and {} more", missing.len() - first.len())
+        } else {
+            String::new()
+        };
         return Err(bad(
             &shards_dir,
-            format!("shards {} have not finished", missing.join(", ")),
+            format!(
+                "{} of {n} shards have not finished: {}{more}",
+                missing.len(),
+                first.join(", ")
+            ),
         ));
     }
     let mut rows: Vec<RunRow> = shards.iter().flat_map(|s| s.rows.iter().cloned()).collect();
@@ -340,10 +510,94 @@ pub fn merge(dir: &Path) -> Result<(Summary, Vec<ShardFile>), CampaignError> {
         master_seed: campaign.seed,
         runs,
         passed: rows.iter().filter(|r| r.passed).count() as u64,
-        criteria: first.criteria.clone(),
+        criteria: heads,
         rows,
     };
     Ok((summary, shards))
+}
+
+/// What a campaign directory holds of its runs' results, for a replay to compare with.
+#[derive(Clone, Debug, Default)]
+pub struct Recorded {
+    /// Runs of the campaign as flown (`--runs`), if a shard or the summary says.
+    pub runs: Option<u64>,
+    /// The rows found: the summary's, else the shards' and their journals'.
+    pub rows: Vec<RunRow>,
+}
+
+/// The results recorded in `dir` for `campaign` (read from its `inputs.json`): the shards'
+/// files and journals must have been flown from these very inputs (an `inputs.json` edited
+/// since is refused), and a summary's rows must be the campaign's ([`check_row`]).
+pub fn recorded(dir: &Path, campaign: &Campaign) -> Result<Recorded, CampaignError> {
+    let fingerprint = campaign.inputs.fingerprint();
+    let changed = |p: &Path| CampaignError {
+        write: false,
+        file: inputs_path(dir).display().to_string(),
+        field: String::new(),
+        reason: format!(
+            "is not the inputs {} was flown from (its fingerprint differs): it was changed \
+             since",
+            p.display()
+        ),
+    };
+    let mut out = Recorded::default();
+    let shards_dir = dir.join("shards");
+    let mut names: Vec<PathBuf> = match std::fs::read_dir(&shards_dir) {
+        Ok(d) => d.filter_map(|e| e.ok().map(|e| e.path())).collect(),
+        Err(_) => Vec::new(),
+    };
+    names.sort();
+    for p in &names {
+        match p.extension().and_then(|x| x.to_str()) {
+            Some("json") => {
+                if let Some(f) = read_shard(p)? {
+                    if f.fingerprint != fingerprint {
+                        return Err(changed(p));
+                    }
+                    out.runs = Some(f.runs);
+                    out.rows.extend(f.rows);
+                }
+            }
+            Some("rows") => {
+                let Some(name) = p.file_stem().and_then(|n| n.to_str()) else {
+                    continue;
+                };
+                let Some(shard) = name
+                    .strip_prefix("shard-")
+                    .and_then(|r| r.split_once("-of-"))
+                    .and_then(|(k, n)| Shard::parse(&format!("{k}/{n}")).ok())
+                else {
+                    continue;
+                };
+                let rows = super::journal::read(p, &fingerprint, shard).map_err(|e| {
+                    if e.reason.contains("fingerprint") {
+                        changed(p)
+                    } else {
+                        e
+                    }
+                })?;
+                out.rows.extend(rows.unwrap_or_default());
+            }
+            _ => {}
+        }
+    }
+    if std::fs::symlink_metadata(dir.join("summary.json")).is_ok() {
+        let s = read_summary(dir)?;
+        let mut c = campaign.clone();
+        c.runs = s.runs;
+        let heads = heads(&c);
+        for r in &s.rows {
+            check_row(&c, &heads, Shard::ALL, r).map_err(|reason| CampaignError {
+                write: false,
+                file: dir.join("summary.json").display().to_string(),
+                field: String::new(),
+                reason: format!("is not this campaign's: {reason}"),
+            })?;
+        }
+        out.runs = Some(s.runs);
+        out.rows = s.rows;
+    }
+    Ok(out)
 }
 
 /// A CSV field, quoted if it must be.
@@ -408,7 +662,7 @@ pub fn write_summary(dir: &Path, s: &Summary, throughput: &str) -> Result<(), Ca
 /// Reads `summary.json` of `dir`.
 pub fn read_summary(dir: &Path) -> Result<Summary, CampaignError> {
     let path = dir.join("summary.json");
-    let text = std::fs::read(&path).map_err(|e| io(&path, "read", e))?;
+    let text = read_file(&path, MAX_RESULTS_BYTES)?;
     serde_json::from_slice(&text).map_err(|e| io(&path, "read it as a campaign summary", e))
 }
 

@@ -554,17 +554,64 @@ impl RobotSpec {
 /// larger than this is a wrong path (a log, a device) rather than a description to parse.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
+/// The bytes of the regular file at `path`, at most `limit + 1` of them read (more than `limit`
+/// tells the caller the file is too large, without reading it all). A FIFO, a device, a socket
+/// or a directory is refused before it is opened (opening a FIFO waits for a writer; a device
+/// such as `/dev/zero` never ends); the error is the reason.
+pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read as _;
+    let kind = |m: &std::fs::Metadata| -> Result<(), String> {
+        let t = m.file_type();
+        if t.is_file() {
+            return Ok(());
+        }
+        let what = if t.is_dir() {
+            "a directory"
+        } else {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::FileTypeExt as _;
+                if t.is_fifo() {
+                    "a FIFO (named pipe)"
+                } else if t.is_char_device() || t.is_block_device() {
+                    "a device"
+                } else if t.is_socket() {
+                    "a socket"
+                } else {
+                    "not a regular file"
+                }
+            }
+            #[cfg(not(unix))]
+            {
+                "not a regular file"
+            }
+        };
+        Err(format!(
+            "cannot read the file: it is {what}, not a regular file"
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read the file: {e}"))?;
+    kind(&meta)?;
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot read the file: {e}"))?;
+    // Checked again on the file opened, in case the path changed in between.
+    kind(
+        &file
+            .metadata()
+            .map_err(|e| format!("cannot read the file: {e}"))?,
+    )?;
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read the file: {e}"))?;
+    Ok(bytes)
+}
+
 /// The text of a robot or scenario file: at most [`MAX_FILE_BYTES`] read, UTF-8. The error is
 /// the reason, to go with the file's name: the OS's for a file that cannot be read, the size
 /// for one too large (read no further than the limit, so that a huge or endless file neither
 /// fills the memory nor hangs the reader), the line of the first byte that is not UTF-8.
 pub fn read_text(path: &Path) -> Result<String, String> {
-    use std::io::Read as _;
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot read the file: {e}"))?;
-    let mut bytes = Vec::new();
-    file.take(MAX_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| format!("cannot read the file: {e}"))?;
+    let bytes = read_regular(path, MAX_FILE_BYTES)?;
     if bytes.len() as u64 > MAX_FILE_BYTES {
         return Err(format!(
             "the file is larger than {} MiB: a robot or scenario file is a few kB of TOML, is \
