@@ -6,11 +6,11 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Read as _};
 use std::path::{Path, PathBuf};
 
-use mcap::read::{ChunkFlattener, Options};
-use mcap::records::Record;
+use mcap::records::{Record, op};
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::{Attachment, McapError, WriteOptions};
 
 use crate::logger::{mcap_reason, partial_path};
@@ -32,6 +32,13 @@ pub struct Recovered {
     pub metadata: usize,
     /// Messages of a channel never declared before them, dropped.
     pub orphans: u64,
+    /// Chunks skipped as damaged (they did not decompress, a record in them was cut, or their
+    /// CRC did not hold): their records are not in the output.
+    pub damaged_chunks: u64,
+    /// Records outside chunks (or in whole chunks) that did not parse, skipped.
+    pub damaged_records: u64,
+    /// The first damage met, if any.
+    pub damage: Option<String>,
     /// Why reading stopped before a data end record, if it did: the end of a killed log (it
     /// ends after its last whole chunk, or in the middle of a record) or damage.
     pub cut: Option<String>,
@@ -70,23 +77,44 @@ impl std::error::Error for RecoverError {}
 /// chunk (chunk CRCs checked), plus a [`RECOVERY_METADATA`] record. The output is written beside
 /// itself and renamed into place, so `output` may be `input`.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
-    let bytes = std::fs::read(input).map_err(|source| RecoverError::Read {
+    let read_error = |source: std::io::Error| RecoverError::Read {
         path: input.to_path_buf(),
         source,
-    })?;
+    };
     let not_mcap = |reason: String| RecoverError::NotMcap {
         path: input.to_path_buf(),
         reason,
     };
-    let mut records = ChunkFlattener::new_with_options(
-        &bytes,
-        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
-    )
-    .map_err(|e| not_mcap(mcap_reason(&e)))?;
-    let header = match records.next() {
-        Some(Ok(Record::Header(h))) => h,
+    let meta = std::fs::metadata(input).map_err(read_error)?;
+    if !meta.is_file() {
+        return Err(read_error(std::io::Error::other(
+            "it is not a regular file (a FIFO, a device or a directory): a log is a file",
+        )));
+    }
+    let file = File::open(input).map_err(read_error)?;
+    if !file.metadata().map_err(read_error)?.is_file() {
+        return Err(read_error(std::io::Error::other(
+            "it is not a regular file: a log is a file",
+        )));
+    }
+    let mut source = Source {
+        reader: LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(true)
+                .with_emit_chunks(true)
+                .with_record_length_limit(MAX_RECORD_BYTES),
+        ),
+        input: std::io::BufReader::new(file),
+    };
+    let header = match source.next() {
+        Some(Ok((op::HEADER, data))) => match mcap::parse_record(op::HEADER, &data) {
+            Ok(Record::Header(h)) => h,
+            Ok(_) => return Err(not_mcap("its header record does not parse".into())),
+            Err(e) => return Err(not_mcap(mcap_reason(&e))),
+        },
         Some(Ok(_)) => return Err(not_mcap("it does not begin with a header record".into())),
-        Some(Err(e)) => return Err(not_mcap(mcap_reason(&e))),
+        Some(Err(Failure::Read(e))) => return Err(read_error(e)),
+        Some(Err(Failure::Mcap(e))) => return Err(not_mcap(mcap_reason(&e))),
         None => return Err(not_mcap("it is empty".into())),
     };
 
@@ -119,17 +147,13 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
             attachments: 0,
             metadata: 0,
             orphans: 0,
+            damaged_chunks: 0,
+            damaged_records: 0,
+            damage: None,
             cut: None,
         };
         let mut finished = false;
-        for record in records {
-            let record = match record {
-                Ok(r) => r,
-                Err(e) => {
-                    kept.cut = Some(mcap_reason(&e));
-                    break;
-                }
-            };
+        let mut put = |record: Record<'_>, kept: &mut Recovered| -> Result<bool, RecoverError> {
             match record {
                 Record::Schema { header, data } => {
                     out.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
@@ -170,11 +194,62 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
                     kept.metadata += 1;
                 }
                 // The data section ends here; the summary that follows is written anew.
-                Record::DataEnd(_) | Record::Footer(_) => {
-                    finished = true;
+                Record::DataEnd(_) | Record::Footer(_) => return Ok(true),
+                _ => {}
+            }
+            Ok(false)
+        };
+        while let Some(next) = source.next() {
+            let (opcode, data) = match next {
+                Ok(r) => r,
+                Err(Failure::Read(e)) => return Err(read_error(e)),
+                Err(Failure::Mcap(e)) => {
+                    kept.cut = Some(mcap_reason(&e));
                     break;
                 }
-                _ => {}
+            };
+            if opcode == op::CHUNK {
+                // A chunk's records are kept only if all of it decompresses and its CRC holds.
+                match chunk_records(&data) {
+                    Ok(records) => {
+                        for (op, body) in &records {
+                            let record =
+                                mcap::parse_record(*op, body).map_err(|e| RecoverError::NotMcap {
+                                    path: input.to_path_buf(),
+                                    reason: mcap_reason(&e),
+                                });
+                            match record {
+                                Ok(r) => {
+                                    if put(r, &mut kept)? {
+                                        finished = true;
+                                    }
+                                }
+                                Err(_) => kept.damaged_records += 1,
+                            }
+                        }
+                    }
+                    Err(reason) => {
+                        kept.damaged_chunks += 1;
+                        kept.damage.get_or_insert(reason);
+                    }
+                }
+                if finished {
+                    break;
+                }
+                continue;
+            }
+            match mcap::parse_record(opcode, &data) {
+                Ok(r) => {
+                    if put(r, &mut kept)? {
+                        finished = true;
+                        break;
+                    }
+                }
+                // A record whose body does not parse is skipped: its length framed it.
+                Err(e) => {
+                    kept.damaged_records += 1;
+                    kept.damage.get_or_insert(mcap_reason(&e));
+                }
             }
         }
         if !finished && kept.cut.is_none() {
@@ -206,4 +281,94 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
         let _ = std::fs::remove_file(&partial);
     }
     result
+}
+
+/// The longest record read (256 MiB): a log's chunks are a few MiB; a length field beyond this
+/// is damage, and reading it would allocate whatever it says.
+pub const MAX_RECORD_BYTES: usize = 256 << 20;
+
+/// Why reading stopped.
+enum Failure {
+    Read(std::io::Error),
+    Mcap(McapError),
+}
+
+/// The file's top-level records (chunks not opened), read as the reader asks, never more than
+/// [`MAX_RECORD_BYTES`] at once.
+struct Source {
+    reader: LinearReader,
+    input: std::io::BufReader<File>,
+}
+
+impl Source {
+    fn next(&mut self) -> Option<Result<(u8, Vec<u8>), Failure>> {
+        loop {
+            match self.reader.next_event()? {
+                Ok(LinearReadEvent::ReadRequest(n)) => {
+                    let buf = self.reader.insert(n);
+                    let got = loop {
+                        match self.input.read(buf) {
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                            other => break other,
+                        }
+                    };
+                    match got {
+                        Ok(k) => self.reader.notify_read(k),
+                        Err(e) => return Some(Err(Failure::Read(e))),
+                    }
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(Ok((opcode, data.to_vec())));
+                }
+                Err(e) => return Some(Err(Failure::Mcap(e))),
+            }
+        }
+    }
+}
+
+/// The records of one chunk (its body as read), each as (opcode, body): all of them, or the
+/// reason the chunk is damaged. Decompression is bounded by the chunk's declared size and each
+/// record by [`MAX_RECORD_BYTES`], whatever its compressed bytes say.
+fn chunk_records(body: &[u8]) -> Result<Vec<(u8, Vec<u8>)>, String> {
+    let header = match mcap::parse_record(op::CHUNK, body) {
+        Ok(Record::Chunk { header, .. }) => header,
+        Ok(_) => return Err("a chunk that does not parse".into()),
+        Err(e) => return Err(mcap_reason(&e)),
+    };
+    if header.uncompressed_size > MAX_RECORD_BYTES as u64 {
+        return Err(format!(
+            "a chunk declares {} bytes uncompressed, more than {} MiB",
+            header.uncompressed_size,
+            MAX_RECORD_BYTES >> 20
+        ));
+    }
+    // The chunk alone, framed as a file's record, through a reader that opens chunks.
+    let mut framed = Vec::with_capacity(9 + body.len());
+    framed.push(op::CHUNK);
+    framed.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    framed.extend_from_slice(body);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(MAX_RECORD_BYTES),
+    );
+    let mut rest: &[u8] = &framed;
+    let mut records = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(n)) => {
+                let k = n.min(rest.len());
+                reader.insert(k).copy_from_slice(&rest[..k]);
+                reader.notify_read(k);
+                rest = &rest[k..];
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => {
+                records.push((opcode, data.to_vec()));
+            }
+            Err(e) => return Err(mcap_reason(&e)),
+        }
+    }
+    Ok(records)
 }
