@@ -1241,7 +1241,13 @@ pub fn fly_until(
     let report = run.report(false);
     if let Some(l) = run.take_log() {
         l.verdict(&report);
-        l.finish().map_err(|e| err(true, e.to_string()))?;
+        let (path, partial) = (l.path().to_path_buf(), l.partial_path().to_path_buf());
+        if let Err(e) = l.finish() {
+            // The run is flown again on resume: its half log is of no use.
+            let _ = std::fs::remove_file(partial);
+            let _ = std::fs::remove_file(path);
+            return Err(err(true, e.to_string()));
+        }
     }
     Ok(Some(row_from_report(campaign, drawn, &report)))
 }

@@ -426,6 +426,18 @@ pub fn merge(dir: &Path) -> Result<(Summary, Vec<ShardFile>), CampaignError> {
     };
     let (n, runs) = (first.shard.n, first.runs);
     for (s, p) in shards.iter().zip(&names) {
+        if !(1..=super::MAX_RUNS).contains(&s.runs) || s.shard.n > s.runs {
+            return Err(bad(
+                p,
+                format!(
+                    "is shard {} of a campaign of {} runs: a campaign has 1 to {} runs, split \
+                     at most that many ways",
+                    s.shard,
+                    s.runs,
+                    super::MAX_RUNS
+                ),
+            ));
+        }
         if s.shard.n != n || s.runs != runs {
             return Err(bad(
                 p,
@@ -440,12 +452,6 @@ pub fn merge(dir: &Path) -> Result<(Summary, Vec<ShardFile>), CampaignError> {
                 ),
             ));
         }
-    }
-    if n > runs {
-        return Err(bad(
-            &names[0],
-            format!("is a shard of {n} of a campaign of {runs} runs: at most {runs} shards"),
-        ));
     }
     let mut campaign = campaign;
     campaign.runs = runs;
