@@ -279,6 +279,11 @@ pub struct Report {
     pub event_counts: BTreeMap<String, u32>,
     /// Commands accepted and rejected.
     pub commands: (u32, u32),
+    /// Commands sent that neither completed nor failed by the end (no final PUS 1 report came
+    /// down: lost on the way, or dropped on board uncounted), oldest first: how many.
+    pub unfinished: usize,
+    /// The first few of them, as `seq N name(args) sent at T s`.
+    pub unfinished_first: Vec<String>,
     /// Downlinked events the event dictionary could not read and command responses that did
     /// not decode (0 unless a codec is broken).
     pub undecodable_events: u32,
@@ -1015,6 +1020,17 @@ impl Run {
             final_mode: self.ground.view.final_mode(),
             event_counts,
             commands: (self.accepted, self.rejected),
+            unfinished: self.pending.len(),
+            unfinished_first: {
+                let mut open: Vec<(&u16, &Issued)> = self.pending.iter().collect();
+                open.sort_by(|a, b| a.1.t.total_cmp(&b.1.t).then(a.0.cmp(b.0)));
+                open.iter()
+                    .take(5)
+                    .map(|(seq, c)| {
+                        format!("seq {seq} {}({}) sent at {:.3} s", c.name, c.args, c.t)
+                    })
+                    .collect()
+            },
             undecodable_events: self.ground.bad_crc + self.ground.undecodable,
             placement: self.sim.placement(),
             digest: self.sim.digest(),

@@ -1049,7 +1049,23 @@ fn argument(a: &ArgSpec, v: &toml::Value, param: Option<ParamId>) -> Result<ArgV
                 fsw::cmd::Range::OfParam => param.map_or("", |p| p.spec().unit),
                 _ => a.unit,
             };
-            quantity(v, unit).map(ArgValue::Real)
+            let x = quantity(v, unit)?;
+            // The range applies to the value written, not to the wire's rounding of it (0.05 s
+            // would go up as one count of 0.1 s and pass).
+            if let fsw::cmd::Range::Fixed { min, max } = range
+                && x.is_finite()
+                && !(min..=max).contains(&x)
+            {
+                let sp = if a.unit.is_empty() { "" } else { " " };
+                let u = a.unit;
+                let shown = if min == -max {
+                    format!("±{max}{sp}{u}")
+                } else {
+                    format!("{min} to {max}{sp}{u}")
+                };
+                return Err(format!("{x}{sp}{u} is outside the command's range {shown}"));
+            }
+            Ok(ArgValue::Real(x))
         }
         ArgKind::Mode => {
             let s = v.as_str().ok_or("must be a mode's name")?;
@@ -1975,6 +1991,18 @@ mod tests {
             ))
             .unwrap_err()
         };
+        // A value the wire would round into the range is refused as written.
+        let e = parse(
+            "[[timeline]]\nat = 1.0\nhk_interval = { structure = 1, interval = \"50 ms\" }\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "timeline[0].hk_interval.interval", "{e}");
+        assert_eq!(
+            e.reason, "0.05 s is outside the command's range 0.1 to 60 s",
+            "{e}"
+        );
+        let ok = "[[timeline]]\nat = 1.0\nhk_interval = { structure = 1, interval = \"100 ms\" }\n";
+        assert!(parse(ok).is_ok(), "{:?}", parse(ok));
         let e = bad("dx = \"1 m\", dy = 0, dtheta = 0, duration = \"5 s\"");
         assert_eq!(e.field, "timeline[1].move_object.dx", "{e}");
         assert_eq!(e.file, "bad.toml");

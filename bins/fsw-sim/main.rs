@@ -930,6 +930,18 @@ fn print_summary(r: &Report, wall_s: f64) {
         r.commands.1,
         mode_name(r.final_mode)
     );
+    if r.unfinished > 0 {
+        out!(
+            "  {} commands never completed or failed (no final report came down): {}{}",
+            r.unfinished,
+            r.unfinished_first.join("; "),
+            if r.unfinished > r.unfinished_first.len() {
+                "; ..."
+            } else {
+                ""
+            }
+        );
+    }
     if !r.event_counts.is_empty() {
         out!(
             "  events: {}",

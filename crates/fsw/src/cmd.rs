@@ -922,6 +922,9 @@ pub enum Reject {
     },
     /// The activity came due while release was disabled (PUS 11,2): dropped, not executed.
     ReleaseDisabled,
+    /// The uplink queue was full when the telecommand arrived (more than a slow cycle takes):
+    /// dropped, not executed.
+    UplinkFull,
 }
 
 /// Length of an encoded [`Reject`] (bytes).
@@ -953,6 +956,7 @@ impl Reject {
             Reject::BadCount(_) => 20,
             Reject::AlreadyScheduled { .. } => 21,
             Reject::ReleaseDisabled => 22,
+            Reject::UplinkFull => 23,
         }
     }
 
@@ -998,7 +1002,8 @@ impl Reject {
             | Reject::UnusedArgsNonZero
             | Reject::ScheduleFull
             | Reject::Nested
-            | Reject::ReleaseDisabled => {}
+            | Reject::ReleaseDisabled
+            | Reject::UplinkFull => {}
         }
         b
     }
@@ -1051,6 +1056,7 @@ impl Reject {
                 seq: u16::from_le_bytes([b[1], b[2]]),
             },
             22 => Reject::ReleaseDisabled,
+            23 => Reject::UplinkFull,
             _ => return None,
         })
     }
@@ -1116,6 +1122,9 @@ impl fmt::Display for Reject {
                 f,
                 "the activity came due while release was disabled; not executed"
             ),
+            Reject::UplinkFull => {
+                write!(f, "the uplink queue was full when it arrived; not executed")
+            }
         }
     }
 }
@@ -1766,6 +1775,7 @@ mod tests {
             Reject::BadCount(9),
             Reject::AlreadyScheduled { seq: 77 },
             Reject::ReleaseDisabled,
+            Reject::UplinkFull,
         ];
         for r in all {
             let back = Reject::decode(&r.encode()).unwrap();

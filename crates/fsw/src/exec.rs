@@ -62,6 +62,9 @@ pub const SLOTS: usize = ROBOT_GROUPS[0].divisor as usize;
 pub const EVENT_QUEUE: usize = 64;
 /// Uplink packets held between slow cycles.
 pub const UPLINK_QUEUE: usize = 8;
+
+/// Refusals of telecommands dropped from the full uplink queue held for the next slow cycle.
+pub const UPLINK_OVERFLOW: usize = 64;
 /// Verification, event, ping and parameter reports the downlink queue holds.
 pub const DOWNLINK_URGENT: usize = 32;
 /// Housekeeping reports the downlink queue holds.
@@ -325,6 +328,8 @@ pub struct FlightSoftware<C: Controller> {
     slips_seen: u64,
     valve_slots: u64,
     uplink_dropped: u32,
+    /// Telecommands dropped from the full uplink queue, to be refused at the next slow cycle.
+    overflowed: heapless::Deque<RequestId, UPLINK_OVERFLOW>,
     /// Arms FDIR disabled for a dead motor (bit per arm): their motors get zero.
     disabled_arms: u8,
     /// How many gripper switches read engaged at the last fast cycle.
@@ -405,6 +410,7 @@ impl<C: Controller> FlightSoftware<C> {
             slips_seen: 0,
             valve_slots: 0,
             uplink_dropped: 0,
+            overflowed: heapless::Deque::new(),
             disabled_arms: 0,
             engaged_seen: 0,
         })
@@ -539,8 +545,11 @@ impl<C: Controller> FlightSoftware<C> {
         self.downlink.dropped()
     }
 
-    /// Queues one uplinked packet for the next slow cycle; `false` (and counted) if the queue is
-    /// full.
+    /// Queues one uplinked packet for the next slow cycle; `false` if the queue is full: then
+    /// the packet is dropped, counted, and refused at the next slow cycle with a PUS 1,2
+    /// acceptance failure ([`Reject::UplinkFull`]) and a `command_rejected` event, so that the
+    /// ground hears of every command not executed (past [`UPLINK_OVERFLOW`] refusals waiting,
+    /// it is only counted: [`Fsw::uplink_dropped`]).
     pub fn uplink(&mut self, bytes: &[u8]) -> bool {
         let mut p = UplinkPacket {
             bytes: [0; UPLINK_MAX_LEN],
@@ -550,9 +559,15 @@ impl<C: Controller> FlightSoftware<C> {
         p.bytes[..n].copy_from_slice(&bytes[..n]);
         if self.uplink.push_back(p).is_err() {
             self.uplink_dropped = self.uplink_dropped.saturating_add(1);
+            let _ = self.overflowed.push_back(RequestId::of(bytes));
             return false;
         }
         true
+    }
+
+    /// Uplinked packets dropped from the full queue since start.
+    pub fn uplink_dropped(&self) -> u32 {
+        self.uplink_dropped
     }
 
     /// Runs one base tick if it is due at `clock.now()`, measuring the groups with `clock`.
@@ -756,6 +771,10 @@ impl<C: Controller> FlightSoftware<C> {
     }
 
     fn slow(&mut self, now: Instant) {
+        while let Some(request) = self.overflowed.pop_front() {
+            self.decoder.note_rejected();
+            self.refused(now, request, Reject::UplinkFull);
+        }
         let mut facts = self.facts(now);
         while let Some(p) = self.uplink.pop_front() {
             self.handle(&p, &facts, now);
