@@ -533,6 +533,28 @@ impl Run {
                 })
             },
         )?;
+        // A station point where the base cannot stand would drive it into the table's edge
+        // (and trip FDIR falsely); the command's own range is the whole table.
+        let (t, r) = (&file.plant.table, spec.base.radius);
+        for a in &file.timeline {
+            if let Action::Command(Command::SetStationPoint { x, y, .. }) = a.action
+                && (x.abs() + r > t.width / 2.0 || y.abs() + r > t.length / 2.0)
+            {
+                return Err(RunError::Scenario(ScenarioError {
+                    file: file.source.clone(),
+                    field: "timeline".into(),
+                    reason: format!(
+                        "set_station_point at {} s: the base (radius {r} m) at ({x}, {y}) m is \
+                         not on the {} m × {} m table (|x| ≤ {:.3} m, |y| ≤ {:.3} m)",
+                        a.at,
+                        t.width,
+                        t.length,
+                        t.width / 2.0 - r,
+                        t.length / 2.0 - r
+                    ),
+                }));
+            }
+        }
         let config = PlantConfig {
             seed: opts.seed,
             ..integration

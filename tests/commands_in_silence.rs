@@ -1,6 +1,7 @@
 //! No command lost in silence: a hundred telecommands at one instant overflow the on-board
 //! uplink queue (8 a slow cycle); each one dropped is refused with a PUS 1,2 failure
 //! (`uplink_full`), and whatever still has no final report at the end is reported unfinished.
+//! A station point where the base cannot stand on the table is refused before the run.
 
 use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::ScenarioFile;
@@ -45,4 +46,37 @@ fn an_overflowing_uplink_refuses_or_reports_every_command() {
         "{r:?}"
     );
     assert_eq!(r.unfinished_first.len(), r.unfinished.min(5));
+}
+
+#[test]
+fn a_station_point_the_base_cannot_stand_on_is_refused() {
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let half_width = {
+        let f = ScenarioFile::builtin("station-keep").unwrap().unwrap();
+        f.plant.table.width / 2.0
+    };
+    let build = |x: f64| {
+        let text = format!(
+            "name = \"edge\"\ndescription = \"a station point near the edge\"\nduration = 1.0\n\
+             [[timeline]]\nat = 0.5\nset_station_point = {{ x = {x}, y = 0.0, theta = 0.0 }}\n"
+        );
+        let file = ScenarioFile::from_toml_str(&text, "edge.toml").unwrap();
+        Run::new(
+            file,
+            &spec,
+            &RunOptions {
+                seed: 1,
+                duration: None,
+            },
+        )
+        .map(|_| ())
+    };
+    let r = spec.base.radius;
+    // Just inside: the base's edge 1 mm from the table's.
+    build(half_width - r - 1e-3).unwrap();
+    let e = build(half_width - r + 1e-3).unwrap_err().to_string();
+    assert!(
+        e.contains("set_station_point at 0.5 s") && e.contains("not on the"),
+        "{e}"
+    );
 }
