@@ -278,6 +278,14 @@ fn recover(file: &Path, out: Option<&Path>) -> Result<u8, (u8, String)> {
             if kept.orphans > 0 {
                 out!("  {} messages of undeclared channels dropped", kept.orphans);
             }
+            if kept.damaged_chunks + kept.damaged_records > 0 {
+                out!(
+                    "  {} damaged chunks and {} damaged records skipped (first: {})",
+                    kept.damaged_chunks,
+                    kept.damaged_records,
+                    kept.damage.as_deref().unwrap_or("?")
+                );
+            }
             Ok(0)
         }
         Err(e @ tools::RecoverError::Write { .. }) => Err((EXIT_LOG, e.to_string())),
