@@ -183,6 +183,7 @@
           <Enumeration value="20" label="bad_count"/>
           <Enumeration value="21" label="already_scheduled"/>
           <Enumeration value="22" label="release_disabled"/>
+          <Enumeration value="23" label="uplink_full"/>
         </EnumerationList>
       </EnumeratedParameterType>
       <EnumeratedParameterType name="mode_reject_type">
