@@ -26,6 +26,7 @@ pub mod mass_matrix;
 pub mod model;
 pub mod planar;
 pub mod rows;
+pub mod spatial;
 
 pub use arl::{ArlParams, ArlRobot, Configuration, ObjectParams};
 pub use inverse::{ChainCut, ClosedChainDynamics, InverseDynamics, inverse_dynamics};
