@@ -99,6 +99,22 @@ impl<const N: usize> AugmentedJacobian<N> {
         Ok(js)
     }
 
+    /// J^S and b^S built elsewhere (the spatial rows of [`crate::spatial::rows`]): `rows` ×
+    /// `cols` leading blocks of `j` and `bias`, the rest ignored. `None` if either exceeds `N`.
+    pub fn from_parts(
+        j: SMatrix<f64, N, N>,
+        bias: SVector<f64, N>,
+        rows: usize,
+        cols: usize,
+    ) -> Option<Self> {
+        (rows <= N && cols <= N).then_some(Self {
+            j,
+            bias,
+            rows,
+            cols,
+        })
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.rows

@@ -11,9 +11,11 @@
 //! (base to world).
 
 pub mod dynamics;
+pub mod freeflyer;
 pub mod kinematics;
 pub mod model;
 pub mod planar;
+pub mod rows;
 
 pub use dynamics::{
     ExternalWrench, SpatialInverseDynamics, spatial_bias_forces, spatial_forward_dynamics,
