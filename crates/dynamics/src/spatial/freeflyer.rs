@@ -48,6 +48,51 @@ const CHAIN: [([f64; 3], [f64; 3]); 7] = [
 /// Centre of mass of link k along its z (m): half-way to the next joint.
 const LINK_COM: [f64; 7] = [0.17, 0.0, 0.2, 0.0, 0.2, 0.0, 0.063];
 
+/// Appends one 7-DoF arm to body `parent` of `model`, its first joint at `mount` (z the first
+/// axis); returns the flange body and the first joint's speed index.
+pub fn add_arm<const N: usize>(
+    model: &mut SpatialModel<N>,
+    parent: usize,
+    mount: Isometry3<f64>,
+) -> Result<(usize, usize), SpatialModelError> {
+    let mut parent = parent;
+    let mut first = 0;
+    for (k, ((t, axis), (mass, com))) in CHAIN
+        .iter()
+        .zip(LINK_MASS.iter().zip(LINK_COM.iter()))
+        .enumerate()
+    {
+        let local = Isometry3::translation(t[0], t[1], t[2]);
+        let origin = if k == 0 { mount * local } else { local };
+        let r = 0.06;
+        let len = 2.0 * com.max(0.05);
+        let side_moment = mass * (3.0 * r * r + len * len) / 12.0;
+        let id = model.add_body(SpatialBody {
+            parent,
+            joint: Joint::revolute(origin, Vector3::new(axis[0], axis[1], axis[2])),
+            inertial: SpatialInertial::new(
+                *mass,
+                Vector3::new(0.0, 0.0, *com),
+                Vector3::new(side_moment, side_moment, 0.5 * mass * r * r),
+            ),
+        })?;
+        if k == 0 {
+            first = model.joint_dof(id).unwrap_or(0);
+        }
+        parent = id;
+    }
+    Ok((parent, first))
+}
+
+/// The 7-DoF arm alone on a fixed pedestal (identity pose), with its tool frame "tip".
+pub fn fixed_arm<const N: usize>() -> Result<(SpatialModel<N>, FrameId), SpatialModelError> {
+    let pedestal = SpatialInertial::new(10.0, Vector3::zeros(), Vector3::new(0.1, 0.1, 0.1));
+    let mut m = SpatialModel::<N>::new(SpatialBase::Fixed(Isometry3::identity()), pedestal)?;
+    let (flange, _) = add_arm(&mut m, 0, Isometry3::identity())?;
+    let tip = m.add_frame("tip", flange, Isometry3::translation(0.0, 0.0, 0.126))?;
+    Ok((m, tip))
+}
+
 impl DualArmFreeFlyer {
     /// Builds the robot: a 150 kg base (1.0 × 0.8 × 0.6 m box) with both arms' first joints on
     /// its front face at y = ±0.3 m, their z axes forward (+x).
@@ -73,31 +118,8 @@ impl DualArmFreeFlyer {
                 Vector3::new(0.5 * a, 0.3 * side, 0.0),
                 Vector3::new(0.0, core::f64::consts::FRAC_PI_2, 0.0),
             );
-            let mut parent = 0;
-            for (k, ((t, axis), (mass, com))) in CHAIN
-                .iter()
-                .zip(LINK_MASS.iter().zip(LINK_COM.iter()))
-                .enumerate()
-            {
-                let local = Isometry3::translation(t[0], t[1], t[2]);
-                let origin = if k == 0 { mount * local } else { local };
-                let r = 0.06;
-                let len = 2.0 * com.max(0.05);
-                let side_moment = mass * (3.0 * r * r + len * len) / 12.0;
-                let id = model.add_body(SpatialBody {
-                    parent,
-                    joint: Joint::revolute(origin, Vector3::new(axis[0], axis[1], axis[2])),
-                    inertial: SpatialInertial::new(
-                        *mass,
-                        Vector3::new(0.0, 0.0, *com),
-                        Vector3::new(side_moment, side_moment, 0.5 * mass * r * r),
-                    ),
-                })?;
-                if k == 0 {
-                    arm_speeds[arm] = model.joint_dof(id).unwrap_or(0);
-                }
-                parent = id;
-            }
+            let (parent, first) = add_arm(&mut model, 0, mount)?;
+            arm_speeds[arm] = first;
             let name = if arm == 0 { "tip0" } else { "tip1" };
             tips[arm] = model.add_frame(name, parent, Isometry3::translation(0.0, 0.0, 0.126))?;
         }

@@ -24,6 +24,6 @@ pub use dynamics::{
 };
 pub use kinematics::{SpatialKinematics, SpatialState};
 pub use model::{
-    Frame, FrameId, Joint, JointKind, SpatialBase, SpatialBody, SpatialInertial, SpatialModel,
-    SpatialModelError,
+    BodyId, Frame, FrameId, Joint, JointKind, SpatialBase, SpatialBody, SpatialInertial,
+    SpatialModel, SpatialModelError,
 };
