@@ -83,8 +83,8 @@ fn arm_and_free_flyer(c: &mut Criterion) {
         SpatialObjective::FrameAcceleration(ff.tips[1]),
         SpatialObjective::LinearMomentumRate,
         SpatialObjective::AngularMomentumRate,
-        SpatialObjective::SpeedRate(ff.arm_speeds[0] + 3),
-        SpatialObjective::SpeedRate(ff.arm_speeds[1] + 3),
+        SpatialObjective::SpeedRate(ff.arm_speeds[0] + 2),
+        SpatialObjective::SpeedRate(ff.arm_speeds[1] + 2),
     ];
     let mut target = SVector::<f64, FREE_FLYER_CAPACITY>::zeros();
     for r in 0..12 {

@@ -113,8 +113,8 @@ fn free_flyer_computed_torque_step_closes_through_the_mass_matrix() {
                 SpatialObjective::FrameAcceleration(ff.tips[1]),
                 SpatialObjective::LinearMomentumRate,
                 SpatialObjective::AngularMomentumRate,
-                SpatialObjective::SpeedRate(ff.arm_speeds[0] + 3),
-                SpatialObjective::SpeedRate(ff.arm_speeds[1] + 3),
+                SpatialObjective::SpeedRate(ff.arm_speeds[0] + 2),
+                SpatialObjective::SpeedRate(ff.arm_speeds[1] + 2),
             ];
             let js = spatial_augmented_jacobian(m, &k, &objectives).unwrap();
             assert_eq!((js.rows(), js.cols()), (20, 20));
@@ -411,8 +411,8 @@ fn thrusters_held_base_wrench_equals_the_momentum_targets() {
         SpatialObjective::FrameAcceleration(ff.tips[1]),
         SpatialObjective::LinearMomentumRate,
         SpatialObjective::AngularMomentumRate,
-        SpatialObjective::SpeedRate(ff.arm_speeds[0] + 3),
-        SpatialObjective::SpeedRate(ff.arm_speeds[1] + 3),
+        SpatialObjective::SpeedRate(ff.arm_speeds[0] + 2),
+        SpatialObjective::SpeedRate(ff.arm_speeds[1] + 2),
     ];
     let js = spatial_augmented_jacobian(m, &k, &objectives).unwrap();
     let mut target = V::zeros();
