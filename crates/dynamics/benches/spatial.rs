@@ -91,6 +91,20 @@ fn arm_and_free_flyer(c: &mut Criterion) {
         target[r] = 2.0 * rng.unit() - 1.0;
     }
     let m = &ff.model;
+    // The step's parts, to see where its time goes.
+    let mut g = c.benchmark_group("spatial_free_flyer20_parts");
+    g.bench_function("kinematics", |b| {
+        b.iter(|| SpatialKinematics::new(black_box(m), black_box(&s)))
+    });
+    let k = SpatialKinematics::new(m, &s);
+    g.bench_function("rows", |b| {
+        b.iter(|| spatial_augmented_jacobian(black_box(m), black_box(&k), &objectives).unwrap())
+    });
+    let js = spatial_augmented_jacobian(m, &k, &objectives).unwrap();
+    g.bench_function("solve", |b| {
+        b.iter(|| black_box(&js).solve(black_box(&target)).unwrap())
+    });
+    g.finish();
     let mut g = c.benchmark_group("spatial_free_flyer20_step");
     g.bench_function("recursion", |b| {
         b.iter(|| {
