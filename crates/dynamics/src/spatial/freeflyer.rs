@@ -17,11 +17,12 @@ pub const FREE_FLYER_CAPACITY: usize = 24;
 /// The free flyer's model type.
 pub type FreeFlyerModel = SpatialModel<FREE_FLYER_CAPACITY>;
 
-/// The robot with its named frames and speed indices.
+/// The robot with its named frames and speed indices, in a model of capacity `N` (20 fits the
+/// open chains; [`DualArmFreeFlyer`] has room for a held object).
 #[derive(Clone, Debug)]
-pub struct DualArmFreeFlyer {
+pub struct DualArm<const N: usize> {
     /// The tree.
-    pub model: FreeFlyerModel,
+    pub model: SpatialModel<N>,
     /// Tool frames of arm 0 and arm 1 (z out of the flange).
     pub tips: [FrameId; 2],
     /// The base's frame at its origin.
@@ -93,7 +94,10 @@ pub fn fixed_arm<const N: usize>() -> Result<(SpatialModel<N>, FrameId), Spatial
     Ok((m, tip))
 }
 
-impl DualArmFreeFlyer {
+/// The free flyer at [`FREE_FLYER_CAPACITY`].
+pub type DualArmFreeFlyer = DualArm<FREE_FLYER_CAPACITY>;
+
+impl<const N: usize> DualArm<N> {
     /// Builds the robot: a 150 kg base (1.0 × 0.8 × 0.6 m box) with both arms' first joints on
     /// its front face at y = ±0.3 m, their z axes forward (+x).
     pub fn new() -> Result<Self, SpatialModelError> {
@@ -108,7 +112,7 @@ impl DualArmFreeFlyer {
                 mb * (a * a + b * b) / 12.0,
             ),
         );
-        let mut model = FreeFlyerModel::new(SpatialBase::Free, base)?;
+        let mut model = SpatialModel::<N>::new(SpatialBase::Free, base)?;
         let base_frame = model.add_frame("base", 0, Isometry3::identity())?;
         let mut tips = [FrameId(0); 2];
         let mut arm_speeds = [0; 2];
@@ -133,7 +137,7 @@ impl DualArmFreeFlyer {
 
     /// A state at rest with both arms bent: elbows at 1.2 rad, wrists at −0.8 rad, shoulders
     /// at ∓0.4 rad (tips ahead of the base, apart).
-    pub fn bent() -> SpatialState<FREE_FLYER_CAPACITY> {
+    pub fn bent() -> SpatialState<N> {
         let mut s = SpatialState::at_rest(Isometry3::identity());
         for (arm, side) in [1.0, -1.0].iter().enumerate() {
             let k0 = 6 + 7 * arm;

@@ -1,0 +1,251 @@
+//! The spatial computed-torque step of the 20-DoF dual-arm free flyer (`dynamics::spatial`) on
+//! the Cortex-M7: kinematics, the 20 rows (both tool frames, L̇, Ḣ, the two upper-arm rolls),
+//! the LU solve with its reciprocal condition, and the O(n) recursion, counted in instructions
+//! the way the fast tick is (SysTick under QEMU's `-icount shift=0`).
+//!
+//! `cargo run --release --bin spatial_step` in this directory (QEMU `mps2-an500`); it prints
+//! the mean and the largest count over 20 steps and exits 0.
+
+#![no_std]
+#![no_main]
+
+use core::panic::PanicInfo;
+
+use cortex_m_rt::entry;
+use dynamics::spatial::freeflyer::DualArm;
+
+/// Capacity of the model flown: the 20 speeds of the open chains.
+const CAP: usize = 20;
+use dynamics::spatial::rows::{SpatialObjective, spatial_augmented_jacobian};
+use dynamics::spatial::{SpatialKinematics, spatial_inverse_dynamics};
+
+#[allow(dead_code)]
+mod semihosting {
+    //! The few ARM semihosting calls the firmware makes (`bkpt 0xAB`).
+
+    const SYS_OPEN: usize = 0x01;
+    const SYS_WRITE0: usize = 0x04;
+    const SYS_WRITE: usize = 0x05;
+    const SYS_READ: usize = 0x06;
+    const SYS_EXIT: usize = 0x18;
+    /// `ADP_Stopped_ApplicationExit`: QEMU exits with status 0.
+    const EXIT_OK: usize = 0x20026;
+    /// `ADP_Stopped_RunTimeErrorUnknown`: QEMU exits with status 1.
+    const EXIT_ERROR: usize = 0x20023;
+    /// fopen mode "rb".
+    pub const READ: usize = 1;
+    /// fopen mode "wb".
+    pub const WRITE: usize = 5;
+
+    fn call(op: usize, arg: usize) -> usize {
+        let mut r0 = op;
+        // SAFETY: the semihosting trap reads the block `arg` points to (valid for the call,
+        // built by the callers below) and returns in r0; it touches no other guest state.
+        unsafe {
+            core::arch::asm!("bkpt #0xab", inout("r0") r0, in("r1") arg, options(nostack));
+        }
+        r0
+    }
+
+    /// Opens the host file `path` (NUL-terminated) in `mode`; its handle, `None` if refused.
+    pub fn open(path: &[u8], mode: usize) -> Option<usize> {
+        let len = path.len().saturating_sub(1);
+        let args = [path.as_ptr() as usize, mode, len];
+        let h = call(SYS_OPEN, args.as_ptr() as usize);
+        (h as isize >= 0).then_some(h)
+    }
+
+    /// Writes all of `bytes` to `handle`; `false` if the host wrote less.
+    pub fn write(handle: usize, bytes: &[u8]) -> bool {
+        let args = [handle, bytes.as_ptr() as usize, bytes.len()];
+        call(SYS_WRITE, args.as_ptr() as usize) == 0
+    }
+
+    /// Reads exactly `buf.len()` bytes from `handle`; `false` at end of file or on error.
+    pub fn read_exact(handle: usize, buf: &mut [u8]) -> bool {
+        let mut at = 0;
+        while at < buf.len() {
+            let want = buf.len() - at;
+            let args = [handle, buf[at..].as_mut_ptr() as usize, want];
+            // The call returns the bytes it did not read; all of them means end of file.
+            let left = call(SYS_READ, args.as_ptr() as usize);
+            if left >= want {
+                return false;
+            }
+            at += want - left;
+        }
+        true
+    }
+
+    /// Prints a NUL-terminated message on the host's console.
+    pub fn print(message: &[u8]) {
+        call(SYS_WRITE0, message.as_ptr() as usize);
+    }
+
+    /// Ends the emulation: QEMU exits 0 when `ok`, 1 otherwise.
+    pub fn exit(ok: bool) -> ! {
+        loop {
+            call(SYS_EXIT, if ok { EXIT_OK } else { EXIT_ERROR });
+        }
+    }
+}
+
+mod systick {
+    //! SysTick as a free-running 24-bit down-counter on the processor clock.
+
+    const CSR: *mut u32 = 0xE000_E010 as *mut u32;
+    const RVR: *mut u32 = 0xE000_E014 as *mut u32;
+    const CVR: *mut u32 = 0xE000_E018 as *mut u32;
+    /// The counter's range.
+    pub const MASK: u32 = 0x00FF_FFFF;
+
+    /// Starts the counter: full range, processor clock, no interrupt.
+    pub fn start() {
+        // SAFETY: SysTick's architectural registers on every Armv7-M core; nothing else in
+        // this firmware uses SysTick.
+        unsafe {
+            RVR.write_volatile(MASK);
+            CVR.write_volatile(0);
+            CSR.write_volatile(0b101);
+        }
+    }
+
+    /// The current count.
+    pub fn now() -> u32 {
+        // SAFETY: as above; a read has no side effect.
+        unsafe { CVR.read_volatile() & MASK }
+    }
+
+    /// Counts from `earlier` to `later` (it counts down, and wraps).
+    pub fn elapsed(earlier: u32, later: u32) -> u32 {
+        earlier.wrapping_sub(later) & MASK
+    }
+}
+
+/// Instructions per SysTick count, from a loop of 2 000 000 instructions (`subs`, `bne`); 0
+/// when SysTick does not advance (no instruction counting).
+fn instructions_per_count() -> u64 {
+    const LOOPS: u32 = 1_000_000;
+    let start = systick::now();
+    // SAFETY: a register-only countdown loop.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, #1",
+            "bne 2b",
+            n = inout(reg) LOOPS => _,
+            options(nomem, nostack)
+        );
+    }
+    let counts = u64::from(systick::elapsed(start, systick::now()));
+    if counts == 0 {
+        return 0;
+    }
+    (2 * u64::from(LOOPS) + counts / 2) / counts
+}
+
+/// `n` in decimal followed by `tail`, NUL-terminated, into `buf`; the bytes used.
+fn decimal(mut n: u64, tail: &[u8], buf: &mut [u8; 64]) -> usize {
+    let mut digits = [0u8; 20];
+    let mut k = 0;
+    loop {
+        digits[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        k += 1;
+        if n == 0 {
+            break;
+        }
+    }
+    let mut at = 0;
+    while k > 0 {
+        k -= 1;
+        buf[at] = digits[k];
+        at += 1;
+    }
+    for &b in tail {
+        buf[at] = b;
+        at += 1;
+    }
+    buf[at] = 0;
+    at + 1
+}
+
+fn print_count(label: &[u8], n: u64) {
+    semihosting::print(label);
+    let mut buf = [0u8; 64];
+    decimal(n, b"\n", &mut buf);
+    semihosting::print(&buf);
+}
+
+#[entry]
+fn main() -> ! {
+    systick::start();
+    let per_count = instructions_per_count();
+    let Ok(ff) = DualArm::<CAP>::new() else {
+        semihosting::print(b"spatial_step: model refused\n\0");
+        semihosting::exit(false);
+    };
+    let m = &ff.model;
+    let mut s = DualArm::<CAP>::bent();
+    let objectives = [
+        SpatialObjective::FrameAcceleration(ff.tips[0]),
+        SpatialObjective::FrameAcceleration(ff.tips[1]),
+        SpatialObjective::LinearMomentumRate,
+        SpatialObjective::AngularMomentumRate,
+        SpatialObjective::SpeedRate(ff.arm_speeds[0] + 2),
+        SpatialObjective::SpeedRate(ff.arm_speeds[1] + 2),
+    ];
+    let mut target = nalgebra_free_target();
+    let (mut total, mut max, mut steps) = (0u64, 0u64, 0u64);
+    let mut check = 0.0f64;
+    for i in 0..20u32 {
+        // A different state and target each step: speeds and tip accelerations that vary.
+        let x = f64::from(i) * 0.01;
+        for k in 0..20 {
+            s.u[k] = 0.1 * x * (k as f64 - 10.0) / 10.0;
+        }
+        target[3] = 0.2 + x;
+        let start = systick::now();
+        let k = SpatialKinematics::new(m, &s);
+        let Ok(js) = spatial_augmented_jacobian(m, &k, &objectives) else {
+            semihosting::exit(false);
+        };
+        let Ok(udot) = js.solve(&target) else {
+            semihosting::print(b"spatial_step: singular\n\0");
+            semihosting::exit(false);
+        };
+        let tau = spatial_inverse_dynamics(m, &k, &udot, &[]).tau;
+        let counts = systick::elapsed(start, systick::now());
+        check += tau[6];
+        let n = u64::from(counts) * per_count;
+        total += n;
+        max = max.max(n);
+        steps += 1;
+    }
+    if per_count == 0 || !check.is_finite() {
+        semihosting::print(
+            b"spatial_step: no instruction counting (run under -icount shift=0)\n\0",
+        );
+        semihosting::exit(false);
+    }
+    print_count(
+        b"spatial_step: instructions per step, mean \0",
+        total / steps,
+    );
+    print_count(b"spatial_step: instructions per step, max \0", max);
+    semihosting::exit(true)
+}
+
+fn nalgebra_free_target() -> dynamics::SVector<f64, CAP> {
+    let mut t = dynamics::SVector::<f64, CAP>::zeros();
+    for r in 0..12 {
+        t[r] = 0.1 * (r as f64 - 6.0) / 6.0;
+    }
+    t
+}
+
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    semihosting::print(b"spatial_step: panic\n\0");
+    semihosting::exit(false)
+}
