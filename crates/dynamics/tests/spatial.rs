@@ -296,6 +296,8 @@ fn mass_matrix_gives_the_kinetic_energy() {
 /// instead, without the dexp correction, would be only second order), joint coordinates, speeds.
 #[derive(Clone, Copy)]
 struct Flat<const N: usize> {
+    /// Angular impulse of the external wrenches about the world origin so far (N·m·s).
+    imp: Vector3<f64>,
     p: Vector3<f64>,
     quat: nalgebra::Quaternion<f64>,
     q: SVector<f64, N>,
@@ -305,6 +307,7 @@ struct Flat<const N: usize> {
 impl<const N: usize> Flat<N> {
     fn of(s: &SpatialState<N>) -> Self {
         Self {
+            imp: Vector3::zeros(),
             p: s.base.translation.vector,
             quat: *s.base.rotation.quaternion(),
             q: s.q,
@@ -323,6 +326,7 @@ impl<const N: usize> Flat<N> {
     }
     fn axpy(&self, d: &Self, h: f64) -> Self {
         Self {
+            imp: self.imp + d.imp * h,
             p: self.p + d.p * h,
             quat: self.quat + d.quat * h,
             q: self.q + d.q * h,
@@ -337,17 +341,20 @@ fn rk4<const N: usize>(
     h: f64,
     tau: &SVector<f64, N>,
     wrench: &dyn Fn(&SpatialKinematics<N>) -> Vec<ExternalWrench>,
-) -> SpatialState<N> {
+) -> (SpatialState<N>, Vector3<f64>) {
     let rate = |x: &Flat<N>| -> Flat<N> {
         let st = x.state();
         let k = SpatialKinematics::new(m, &st);
-        let udot = spatial_forward_dynamics(m, &k, tau, &wrench(&k)).unwrap();
+        let ws = wrench(&k);
+        let udot = spatial_forward_dynamics(m, &k, tau, &ws).unwrap();
+        let moment: Vector3<f64> = ws.iter().map(|e| e.torque + e.point.cross(&e.force)).sum();
         let w = nalgebra::Quaternion::new(0.0, x.u[3], x.u[4], x.u[5]);
         let mut qd = x.u;
         for k in 0..6.min(m.base_dofs()) {
             qd[k] = 0.0;
         }
         Flat {
+            imp: moment,
             p: Vector3::new(x.u[0], x.u[1], x.u[2]),
             quat: w * x.quat * 0.5,
             q: qd,
@@ -359,15 +366,17 @@ fn rk4<const N: usize>(
     let k2 = rate(&x.axpy(&k1, 0.5 * h));
     let k3 = rate(&x.axpy(&k2, 0.5 * h));
     let k4 = rate(&x.axpy(&k3, h));
-    x.axpy(&k1, h / 6.0)
+    let next = x
+        .axpy(&k1, h / 6.0)
         .axpy(&k2, h / 3.0)
         .axpy(&k3, h / 3.0)
-        .axpy(&k4, h / 6.0)
-        .state()
+        .axpy(&k4, h / 6.0);
+    (next.state(), next.imp)
 }
 
 /// 10 s free-floating with internal torques only: L and H about the world origin conserved; then
-/// with a thruster on the base, ΔL equal to the thruster's impulse.
+/// with a thruster on the base, ΔL and ΔH equal to its impulse and angular impulse (the
+/// latter integrated alongside, ∫ r_jet(t) × F dt).
 #[test]
 fn free_floating_simulation_conserves_momentum() {
     const C: usize = 16;
@@ -394,7 +403,7 @@ fn free_floating_simulation_conserves_momentum() {
     let none = |_: &SpatialKinematics<C>| Vec::new();
     let mut st = s;
     for _ in 0..10_000 {
-        st = rk4(&m, &st, h, &tau, &none);
+        st = rk4(&m, &st, h, &tau, &none).0;
     }
     let k1 = SpatialKinematics::new(&m, &st);
     let dl = (k1.linear_momentum() - l0).norm() / scale;
@@ -412,13 +421,19 @@ fn free_floating_simulation_conserves_momentum() {
         }]
     };
     let mut st = s;
+    let mut angular_impulse = Vector3::zeros();
     for _ in 0..2_000 {
-        st = rk4(&m, &st, h, &SVector::zeros(), &jet);
+        let (next, imp) = rk4(&m, &st, h, &SVector::zeros(), &jet);
+        st = next;
+        angular_impulse += imp;
     }
     let k2 = SpatialKinematics::new(&m, &st);
     let e = (k2.linear_momentum() - l0 - f * 2.0).norm() / (f * 2.0).norm();
-    println!("2 s of thrust: |ΔL − F T| / |F T| = {e:.2e}");
+    let dh = k2.angular_momentum_about(&m, &Vector3::zeros()) - h0;
+    let eh = (dh - angular_impulse).norm() / angular_impulse.norm();
+    println!("2 s of thrust: |ΔL − F T| / |F T| = {e:.2e}, |ΔH − ∫r×F| / |∫r×F| = {eh:.2e}");
     assert!(e < 1e-10, "{e:e}");
+    assert!(eh < 1e-10, "{eh:e}");
 }
 
 /// The ARL robot built as a spatial model (z axes) gives the planar crate's τ, momenta and
