@@ -181,9 +181,9 @@ impl Log {
         w.add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())
             .expect("channel")
     }
-    fn new(path: &str) -> Self {
-        let mut w = mcap::Writer::new(BufWriter::new(File::create(path).expect("create log")))
-            .expect("mcap");
+    fn new(path: &str) -> Result<Self, String> {
+        let file = File::create(path).map_err(|e| format!("cannot create {path}: {e}"))?;
+        let mut w = mcap::Writer::new(BufWriter::new(file)).map_err(|e| format!("{path}: {e}"))?;
         let tf = Self::proto::<fx::FrameTransforms>(&mut w, "/tf");
         let scene = Self::proto::<fx::SceneUpdate>(&mut w, "/scene");
         let mut plots = BTreeMap::new();
@@ -196,13 +196,13 @@ impl Log {
                     .expect("channel"),
             );
         }
-        Self {
+        Ok(Self {
             w,
             tf,
             scene,
             plots,
             seq: 0,
-        }
+        })
     }
     fn write(&mut self, channel: u16, t: f64, data: &[u8]) {
         let ns = (t * 1e9).round() as u64;
@@ -403,7 +403,13 @@ fn main() {
             tangent * (radius * ddphi) - radial * (radius * dphi * dphi),
         )
     };
-    let mut log = Log::new(&out);
+    let mut log = match Log::new(&out) {
+        Ok(log) => log,
+        Err(e) => {
+            eprintln!("free_flyer_3d: {e}");
+            std::process::exit(2);
+        }
+    };
     let paths: [Vec<Vector3<f64>>; 2] = [0, 1].map(|a| {
         (0..=64)
             .map(|i| desired(a, ramp + i as f64 / 64.0 * 4.0).0)
