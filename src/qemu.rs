@@ -50,6 +50,10 @@ pub fn build_firmware() -> Result<PathBuf, String> {
             "build",
             "--release",
             "--locked",
+            // The flight computer's image alone: the crate has other binaries (the spatial
+            // step's count), and the artifact read below must be this one.
+            "--bin",
+            "fsw-firmware",
             "--message-format=json-render-diagnostics",
         ])
         .current_dir(&dir)
@@ -64,7 +68,7 @@ pub fn build_firmware() -> Result<PathBuf, String> {
             out.status
         ));
     }
-    // The one compiler artifact with an executable is the firmware's ELF.
+    // The one compiler artifact with an executable is the firmware's ELF (`--bin` above).
     let text = String::from_utf8_lossy(&out.stdout);
     text.lines()
         .filter(|l| l.contains("\"reason\":\"compiler-artifact\""))
