@@ -11,38 +11,8 @@ use freeflyer::campaign::{
     Campaign, KeepLogs, Shard, ShardEnd, ShardOptions, journal, run_shard, run_shard_with, summary,
 };
 
-const SCENARIO: &str = r#"
-name = "tiny"
-description = "A short run for campaign checks: to Idle, a drifting puck tracked."
-duration = 1.5
-
-[plant.initial]
-base = { x = 0.1, y = -0.2, theta = 0.3 }
-joint_angles = [-0.2, -1.2, 0.2, 1.2]
-
-[[plant.objects]]
-name = "puck"
-mass = 5.0
-inertia = 0.025
-radius = 0.1
-pose = { x = 1.2, y = 0.9, theta = 0.0 }
-velocity = { vx = 0.0, vy = 0.0 }
-cups = [{ position = [-0.08, 0.0] }]
-
-[[timeline]]
-at = 0.2
-set_mode = "idle"
-
-[[criteria]]
-kind = "mode_reached"
-mode = "idle"
-by = 1.0
-
-[[criteria]]
-kind = "estimate_error"
-from = 0.5
-max = "2 mm"
-"#;
+/// A 1.5 s scenario (to Idle, a drifting puck tracked), shared with the campaign fault tests.
+const SCENARIO: &str = include_str!("common/tiny-campaign-scenario.toml");
 
 const CAMPAIGN: &str = r#"
 name = "tiny-campaign"
