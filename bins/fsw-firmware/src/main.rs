@@ -73,28 +73,6 @@ impl Transport for Fifos {
 
 mod systick;
 
-/// Instructions per SysTick count, from a loop of 2 000 000 instructions (`subs`, `bne`); 0
-/// when SysTick does not advance (no instruction counting).
-fn instructions_per_count() -> u64 {
-    const LOOPS: u32 = 1_000_000;
-    let start = systick::now();
-    // SAFETY: a register-only countdown loop.
-    unsafe {
-        core::arch::asm!(
-            "2:",
-            "subs {n}, #1",
-            "bne 2b",
-            n = inout(reg) LOOPS => _,
-            options(nomem, nostack)
-        );
-    }
-    let counts = u64::from(systick::elapsed(start, systick::now()));
-    if counts == 0 {
-        return 0;
-    }
-    (2 * u64::from(LOOPS) + counts / 2) / counts
-}
-
 /// Instructions per base tick with the fast group due, from SysTick.
 struct TickMeter {
     per_count: u64,
@@ -135,7 +113,7 @@ static NODE: Slot = Slot(UnsafeCell::new(Node::new()));
 #[entry]
 fn main() -> ! {
     systick::start();
-    let per_count = instructions_per_count();
+    let per_count = systick::instructions_per_count();
     semihosting::print(b"fsw-firmware: Cortex-M7 up; opening fsw.in and fsw.out\n\0");
     let (Some(rx), Some(tx)) = (
         semihosting::open(b"fsw.in\0", semihosting::READ),

@@ -27,3 +27,25 @@ pub fn now() -> u32 {
 pub fn elapsed(earlier: u32, later: u32) -> u32 {
     earlier.wrapping_sub(later) & MASK
 }
+
+/// Instructions per SysTick count, from a loop of 2 000 000 instructions (`subs`, `bne`); 0
+/// when SysTick does not advance (no instruction counting).
+pub fn instructions_per_count() -> u64 {
+    const LOOPS: u32 = 1_000_000;
+    let start = now();
+    // SAFETY: a register-only countdown loop.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, #1",
+            "bne 2b",
+            n = inout(reg) LOOPS => _,
+            options(nomem, nostack)
+        );
+    }
+    let counts = u64::from(elapsed(start, now()));
+    if counts == 0 {
+        return 0;
+    }
+    (2 * u64::from(LOOPS) + counts / 2) / counts
+}

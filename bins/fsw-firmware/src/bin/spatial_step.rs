@@ -26,28 +26,6 @@ mod semihosting;
 #[path = "../systick.rs"]
 mod systick;
 
-/// Instructions per SysTick count, from a loop of 2 000 000 instructions (`subs`, `bne`); 0
-/// when SysTick does not advance (no instruction counting).
-fn instructions_per_count() -> u64 {
-    const LOOPS: u32 = 1_000_000;
-    let start = systick::now();
-    // SAFETY: a register-only countdown loop.
-    unsafe {
-        core::arch::asm!(
-            "2:",
-            "subs {n}, #1",
-            "bne 2b",
-            n = inout(reg) LOOPS => _,
-            options(nomem, nostack)
-        );
-    }
-    let counts = u64::from(systick::elapsed(start, systick::now()));
-    if counts == 0 {
-        return 0;
-    }
-    (2 * u64::from(LOOPS) + counts / 2) / counts
-}
-
 /// `n` in decimal followed by `tail`, NUL-terminated, into `buf`; the bytes used.
 fn decimal(mut n: u64, tail: &[u8], buf: &mut [u8; 64]) -> usize {
     let mut digits = [0u8; 20];
@@ -84,7 +62,7 @@ fn print_count(label: &[u8], n: u64) {
 #[entry]
 fn main() -> ! {
     systick::start();
-    let per_count = instructions_per_count();
+    let per_count = systick::instructions_per_count();
     let Ok(ff) = DualArm::<CAP>::new() else {
         semihosting::print(b"spatial_step: model refused\n\0");
         semihosting::exit(false);
