@@ -1364,6 +1364,10 @@ pub fn run_shard_with(
     let jpath = journal::journal_path(dir, shard);
     let spath = summary::shard_path(dir, shard);
     let heads = summary::heads(campaign);
+    // Held for the whole flight of the shard: a second process given the same shard and
+    // directory (the same command twice, a task requeued while its first attempt still runs)
+    // is refused before it reads or writes anything (the OS releases the lock if killed).
+    let _flying = lock_shard(&jpath, shard)?;
     let mut rows: Vec<RunRow> = Vec::new();
     let mut appending = false;
     if opts.resume {
@@ -1522,6 +1526,38 @@ pub fn run_shard_with(
         reason: format!("cannot remove the journal of a finished shard: {e}"),
     })?;
     Ok(ShardEnd::Finished(file))
+}
+
+/// Takes the lock that says shard `shard` is being flown into the directory of `journal`.
+fn lock_shard(journal: &Path, shard: Shard) -> Result<std::fs::File, CampaignError> {
+    let path = journal.with_extension("lock");
+    let err = |reason: String, write: bool| CampaignError {
+        write,
+        file: path.display().to_string(),
+        field: String::new(),
+        reason,
+    };
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)
+            .map_err(|e| err(format!("cannot create the directory: {e}"), true))?;
+    }
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| err(format!("cannot create: {e}"), true))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(err(
+            format!(
+                "shard {shard} is being flown into this directory by another process: wait \
+                 for it to end (then --resume if it was stopped), or give another --out"
+            ),
+            false,
+        )),
+        Err(std::fs::TryLockError::Error(e)) => Err(err(format!("cannot lock: {e}"), true)),
+    }
 }
 
 /// One run of a shard, flown again with its log if it failed and failed runs keep theirs.

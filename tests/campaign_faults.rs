@@ -504,3 +504,63 @@ fn two_campaigns_into_one_directory_cannot_both_start() {
     assert_eq!(wins, 5, "one of the two always runs");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_same_shard_cannot_be_flown_twice_at_once() {
+    // The same command given twice (or a task requeued while its first attempt still runs):
+    // the second is refused while the first flies, and the first ends as if alone.
+    let dir = scratch("twice");
+    let file = campaign_in(&dir);
+    let f = file.to_str().unwrap();
+    let (alone, out) = (dir.join("alone"), dir.join("out"));
+    let (code, text) = run(&[
+        "campaign",
+        f,
+        "--out",
+        alone.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--logs",
+        "none",
+        "--runs",
+        "64",
+    ]);
+    assert_eq!(code, Some(0), "{text}");
+    let o = out.to_str().unwrap();
+    let mut first = Command::new(exe())
+        .args(["campaign", f, "--out", o, "--jobs", "1", "--logs", "none"])
+        .args(["--runs", "64"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = std::io::BufReader::new(first.stdout.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        let n = std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
+        assert!(n > 0, "the campaign ended before its first run: {seen}");
+        seen.push_str(&line);
+        if line.contains("1/64 done") {
+            break;
+        }
+    }
+    let (code, text) = run(&[
+        "campaign", f, "--out", o, "--jobs", "1", "--logs", "none", "--runs", "64", "--resume",
+    ]);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    let status = first.wait().unwrap();
+    println!("second flight of the shard: exit {code:?}: {}", text.trim());
+    assert_eq!(code, Some(2), "{text}");
+    assert!(
+        text.contains("shard-1-of-1.lock") && text.contains("another process"),
+        "{text}"
+    );
+    assert!(status.success(), "{seen}{rest}");
+    assert_eq!(
+        std::fs::read(out.join("summary.json")).unwrap(),
+        std::fs::read(alone.join("summary.json")).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -502,8 +502,19 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                 resume: a.resume,
                 stop: &signal,
             };
+            // Runs a resumed shard found done: the time left is estimated from the runs flown
+            // now, not from those.
+            let resumed = std::sync::OnceLock::<usize>::new();
             let end = campaign::run_shard_with(&camp, dir, shard, &opts, |p| {
                 let msg = format!("{} failed", p.failed);
+                let before = *resumed.get_or_init(|| {
+                    let before = p.done.saturating_sub(1);
+                    if let Some(b) = &bar {
+                        b.set_position(before as u64);
+                        b.reset_eta();
+                    }
+                    before
+                });
                 match &bar {
                     Some(b) => {
                         b.set_position(p.done as u64);
@@ -511,7 +522,8 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                     }
                     None => {
                         let t = started.elapsed().as_secs_f64();
-                        let left = t / p.done as f64 * (p.total - p.done) as f64;
+                        let flown = p.done.saturating_sub(before).max(1);
+                        let left = t / flown as f64 * (p.total - p.done) as f64;
                         out!(
                             "  run {:>5} {}  ({}/{} done, {msg}, {t:.0} s, about {left:.0} s left)",
                             p.row.run,
@@ -539,12 +551,23 @@ fn campaign(c: &CampaignCmd) -> Result<u8, (u8, String)> {
                 }
             };
             let wall = started.elapsed().as_secs_f64();
-            let line = format!(
-                "{} runs in {wall:.1} s of wall time with {} jobs ({:.2} s per run)",
-                shard_file.rows.len(),
-                shard_file.jobs,
-                wall / shard_file.rows.len().max(1) as f64
-            );
+            let rows = shard_file.rows.len();
+            let kept = resumed.get().copied().unwrap_or(0).min(rows);
+            let line = if kept > 0 {
+                format!(
+                    "{rows} runs ({kept} kept from before, {} flown now in {wall:.1} s of wall time \
+                     with {} jobs, {:.2} s per run)",
+                    rows - kept,
+                    shard_file.jobs,
+                    wall / (rows - kept).max(1) as f64
+                )
+            } else {
+                format!(
+                    "{rows} runs in {wall:.1} s of wall time with {} jobs ({:.2} s per run)",
+                    shard_file.jobs,
+                    wall / rows.max(1) as f64
+                )
+            };
             out!("{line}");
             if a.shard.is_some() {
                 out!(
