@@ -61,6 +61,75 @@ fn the_shipped_mission_database_is_the_tables_of_today() {
     }
 }
 
+#[test]
+fn the_shipped_displays_and_stacks_name_what_the_database_has() {
+    // The operator's parameter tables and command stacks beside the instance name parameters,
+    // commands, arguments and enumeration values of today's tables (the Yamcs test checks Yamcs
+    // serves them); a renamed point or command must be renamed there too.
+    let xtce = dictionary::xtce();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("ground/yamcs/src/main/yamcs");
+    let has = |kind: &str, name: &str| xtce.contains(&format!("<{kind} name=\"{name}\""));
+    let mut checked = 0;
+    for bucket in ["displays", "stacks"] {
+        for e in std::fs::read_dir(root.join(bucket)).unwrap() {
+            let path = e.unwrap().path();
+            let file: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap())
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let local = |q: &str| {
+                q.strip_prefix("/freeflyer/")
+                    .unwrap_or_else(|| panic!("{}: {q} is not in /freeflyer", path.display()))
+                    .to_string()
+            };
+            let mut parameters: Vec<String> = Vec::new();
+            for p in file["parameters"].as_array().into_iter().flatten() {
+                parameters.push(local(p.as_str().unwrap()));
+            }
+            for step in file["steps"].as_array().into_iter().flatten() {
+                for p in step["parameters"].as_array().into_iter().flatten() {
+                    parameters.push(local(p["parameter"].as_str().unwrap()));
+                }
+                let Some(c) = step["name"].as_str() else {
+                    continue;
+                };
+                let c = local(c);
+                let start = xtce
+                    .find(&format!("<MetaCommand name=\"{c}\""))
+                    .unwrap_or_else(|| panic!("{}: no command {c}", path.display()));
+                let body = &xtce[start..start + xtce[start..].find("</MetaCommand>").unwrap()];
+                for a in step["arguments"].as_array().into_iter().flatten() {
+                    let name = a["name"].as_str().unwrap();
+                    assert!(
+                        body.contains(&format!("<Argument name=\"{name}\"")),
+                        "{}: {c} has no argument {name}",
+                        path.display()
+                    );
+                    if let Some(label) = a["value"].as_str() {
+                        assert!(
+                            xtce.contains(&format!("label=\"{label}\"")),
+                            "{}: {c}'s {name} = {label} is no enumeration value",
+                            path.display()
+                        );
+                    }
+                    checked += 1;
+                }
+                checked += 1;
+            }
+            assert!(
+                !parameters.is_empty() || checked > 0,
+                "{} names nothing",
+                path.display()
+            );
+            for p in parameters {
+                assert!(has("Parameter", &p), "{}: no parameter {p}", path.display());
+                checked += 1;
+            }
+        }
+    }
+    println!("displays and stacks: {checked} names, each in the database");
+    assert!(checked > 40, "{checked}");
+}
+
 fn required() -> bool {
     std::env::var("FREEFLYER_REQUIRE_XTCE").is_ok_and(|v| v == "1")
 }

@@ -141,6 +141,90 @@ fn instance(dir: &Path, http: u16, tm: u16, tc: u16) {
     ] {
         copy(f);
     }
+    for bucket in OPERATOR_BUCKETS {
+        for name in shipped_in(bucket) {
+            copy(&format!("src/main/yamcs/{bucket}/{name}"));
+        }
+    }
+}
+
+/// The buckets of the operator's displays and command stacks shipped with the instance.
+const OPERATOR_BUCKETS: [&str; 2] = ["displays", "stacks"];
+
+/// The files shipped in one of the instance's buckets.
+fn shipped_in(bucket: &str) -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("ground/yamcs/src/main/yamcs")
+        .join(bucket);
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Yamcs serves every shipped display and stack, and knows every parameter and command they
+/// name.
+fn check_operator_files(port: u16) -> usize {
+    let mut refs = 0;
+    for bucket in OPERATOR_BUCKETS {
+        let (status, v) = http(
+            port,
+            "GET",
+            &format!("/api/storage/buckets/{bucket}/objects"),
+            None,
+        )
+        .unwrap_or((0, Value::Null));
+        assert_eq!(status, 200, "bucket {bucket}: {v}");
+        let listed: Vec<&str> = v["objects"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|o| o["name"].as_str()).collect())
+            .unwrap_or_default();
+        for name in shipped_in(bucket) {
+            assert!(
+                listed.contains(&name.as_str()),
+                "{bucket}/{name} not served: {v}"
+            );
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("ground/yamcs/src/main/yamcs")
+                .join(bucket)
+                .join(&name);
+            let file: Value =
+                serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+            let mut names: Vec<(&str, String)> = Vec::new();
+            for p in file["parameters"].as_array().into_iter().flatten() {
+                names.push(("parameters", p.as_str().unwrap_or_default().to_string()));
+            }
+            for step in file["steps"].as_array().into_iter().flatten() {
+                if let Some(c) = step["name"].as_str() {
+                    names.push(("commands", c.to_string()));
+                }
+                for p in step["parameters"].as_array().into_iter().flatten() {
+                    names.push((
+                        "parameters",
+                        p["parameter"].as_str().unwrap_or_default().to_string(),
+                    ));
+                }
+            }
+            assert!(!names.is_empty(), "{bucket}/{name} names nothing");
+            for (kind, qualified) in names {
+                let (status, v) = http(
+                    port,
+                    "GET",
+                    &format!("/api/mdb/freeflyer/{kind}{qualified}"),
+                    None,
+                )
+                .unwrap_or((0, Value::Null));
+                assert_eq!(
+                    status, 200,
+                    "{bucket}/{name}: {qualified} unknown to Yamcs: {v}"
+                );
+                refs += 1;
+            }
+        }
+    }
+    refs
 }
 
 fn start_yamcs(dir: &Path) -> Group {
@@ -284,6 +368,7 @@ fn yamcs_flies_the_robot() {
     let mut yamcs = start_yamcs(&dir);
     wait_running(http_port, &dir);
     let up = started.elapsed().as_secs_f64();
+    let operator_refs = check_operator_files(http_port);
 
     let duration = 80.0;
     let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
@@ -535,7 +620,7 @@ fn yamcs_flies_the_robot() {
 
     yamcs.end();
     println!(
-        "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; Yamcs up in {up:.0} s, {:.0} s in all",
+        "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
         plan.len() + after.len() + 1,
         missed.len(),
         events.len(),

@@ -18,3 +18,11 @@ secretKey: freeflyer-loopback-only
 
 yamcs-web:
   tag: freeflyer
+
+# The operator's parameter tables (Telemetry > Displays: status, base, arms, timing) and the
+# station-keeping command stack (Commanding > Stacks), read from the files shipped beside etc/.
+buckets:
+  - name: displays
+    path: displays
+  - name: stacks
+    path: stacks
