@@ -174,15 +174,19 @@ impl Objectives {
     fn from(items: &[Objective]) -> Self {
         let mut o = Self {
             items: [Objective::LinearMomentumRate; 6],
-            len: items.len(),
+            len: 0,
         };
-        o.items[..items.len()].copy_from_slice(items);
+        // Every list below has at most 6 items; a longer one would be cut, never a panic.
+        for (dst, src) in o.items.iter_mut().zip(items) {
+            *dst = *src;
+            o.len += 1;
+        }
         o
     }
 
     /// The objectives, in row order.
     pub fn as_slice(&self) -> &[Objective] {
-        &self.items[..self.len]
+        self.items.get(..self.len).unwrap_or(&[])
     }
 
     /// Total rows.
@@ -395,7 +399,7 @@ impl ArlRobot {
             (Configuration::OneArmHolding { arm }, Some(h)) => Objectives::from(&[
                 PointAcceleration(h.reference),
                 BodyAngularAcceleration(h.body),
-                PointAcceleration(self.tips[1 - arm]),
+                PointAcceleration(self.tips[other(arm)]),
                 LinearMomentumRate,
                 AngularMomentumRate,
             ]),
@@ -404,7 +408,7 @@ impl ArlRobot {
                 BodyAngularAcceleration(h.body),
                 LinearMomentumRate,
                 AngularMomentumRate,
-                PinClosure(self.tips[1 - first], h.cups[1 - h.cup]),
+                PinClosure(self.tips[other(first)], h.cups[other(h.cup)]),
             ]),
             // `configuration()` reports holding only when `held` is set.
             _ => Objectives::from(&[]),
@@ -415,9 +419,16 @@ impl ArlRobot {
     pub fn chain_cut(&self) -> Option<ChainCut> {
         let h = self.held.filter(|h| h.closed)?;
         Some(ChainCut {
-            object_cup: h.cups[1 - h.cup],
-            tip: self.tips[1 - h.arm],
+            object_cup: h.cups[other(h.cup)],
+            tip: self.tips[other(h.arm)],
             passive_body: h.body,
         })
     }
+}
+
+/// The other of two arms or cups: 1 − i for i in {0, 1}, in a form the optimiser sees is an index
+/// of a pair.
+#[inline]
+const fn other(i: usize) -> usize {
+    if i == 0 { 1 } else { 0 }
 }

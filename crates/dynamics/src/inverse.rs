@@ -50,10 +50,19 @@ fn outward<const N: usize>(
         alpha[0] = udot[2];
     }
     for (i, b) in model.bodies().iter().enumerate() {
+        if i >= N {
+            break;
+        }
         if i > 0 {
             let p = b.parent;
+            let dof = model.joint_dof(i);
+            // Parents come first, every joint has its coordinate: the model refuses anything
+            // else, and the guard lets the optimiser drop the bounds checks.
+            if p >= i || p >= N || dof >= N {
+                continue;
+            }
             let d = kin.origin[i] - kin.origin[p];
-            alpha[i] = alpha[p] + udot[model.joint_dof(i)];
+            alpha[i] = alpha[p] + udot[dof];
             a[i] = a[p] + perp(&d) * alpha[p] - d * (kin.omega[p] * kin.omega[p]);
         }
         let c = kin.com[i] - kin.origin[i];
@@ -101,10 +110,13 @@ pub fn inverse_dynamics<const N: usize>(
     let mut m = [0.0; N];
     let bodies = model.bodies();
     outward(model, kin, udot, |i, alpha, a_com| {
-        let b = &bodies[i].inertial;
+        let (Some(b), Some(fi), Some(mi)) = (bodies.get(i), f.get_mut(i), m.get_mut(i)) else {
+            return;
+        };
+        let b = &b.inertial;
         let ma = a_com * b.mass;
-        f[i] = ma;
-        m[i] = b.inertia * alpha + cross(&(kin.com[i] - kin.origin[i]), &ma);
+        *fi = ma;
+        *mi = b.inertia * alpha + cross(&(kin.com[i] - kin.origin[i]), &ma);
     });
     add_loads(kin, loads, nb, &mut f, &mut m);
     inward(model, kin, f, m)
@@ -119,9 +131,12 @@ fn add_loads<const N: usize>(
     m: &mut [f64; N],
 ) {
     for e in loads {
-        if e.body < nb {
-            f[e.body] -= e.force;
-            m[e.body] -= e.torque + cross(&(e.point - kin.origin[e.body]), &e.force);
+        if e.body < nb
+            && let (Some(fb), Some(mb), Some(o)) =
+                (f.get_mut(e.body), m.get_mut(e.body), kin.origin.get(e.body))
+        {
+            *fb -= e.force;
+            *mb -= e.torque + cross(&(e.point - o), &e.force);
         }
     }
 }
@@ -134,9 +149,13 @@ fn inward<const N: usize>(
     mut m: [f64; N],
 ) -> InverseDynamics<N> {
     let mut tau = SVector::<f64, N>::zeros();
-    for i in (1..model.n_bodies()).rev() {
-        let p = model.bodies()[i].parent;
-        tau[model.joint_dof(i)] = m[i];
+    for (i, b) in model.bodies().iter().enumerate().skip(1).rev() {
+        let p = b.parent;
+        let dof = model.joint_dof(i);
+        if p >= i || i >= N || p >= N || dof >= N {
+            continue;
+        }
+        tau[dof] = m[i];
         let d = kin.origin[i] - kin.origin[p];
         let fi = f[i];
         f[p] += fi;
@@ -226,6 +245,12 @@ pub fn closed_chain_inverse_dynamics<const N: usize>(
     let r_cup = kin.world_point(cup.body, &cup.local);
     let r_tip = kin.world_point(tip.body, &tip.local);
     let passive = model.joint_dof(cut.passive_body);
+    let Some(&first_grasp) = kin.origin.get(cut.passive_body) else {
+        return Err(ClosedChainError::BadCut);
+    };
+    if passive >= N {
+        return Err(ClosedChainError::BadCut);
+    }
     let base = inverse_dynamics(model, kin, udot, loads);
     let tau0 = base.tau[passive];
     // g = ∂τ_passive/∂λ: the load +λ at the cup and −λ at the tip enter the recursion as
@@ -246,7 +271,6 @@ pub fn closed_chain_inverse_dynamics<const N: usize>(
         return Err(ClosedChainError::Degenerate);
     }
     let mut n = perp(&g) / libm::sqrt(g2);
-    let first_grasp = kin.origin[cut.passive_body];
     if n.dot(&(first_grasp - r_cup)) < 0.0 {
         n = -n;
     }
@@ -268,11 +292,21 @@ pub fn closed_chain_inverse_dynamics<const N: usize>(
     // τ is linear in the loads: add the cut loads' contribution to the free-chain torques.
     let cut_only = inverse_dynamics_loads_only(model, kin, &all);
     let mut dynamics = base;
-    for i in 0..model.dofs() {
-        dynamics.tau[i] += cut_only.tau[i];
+    for (t, c) in dynamics
+        .tau
+        .iter_mut()
+        .zip(&cut_only.tau)
+        .take(model.dofs())
+    {
+        *t += c;
     }
-    for i in 0..model.n_bodies() {
-        dynamics.joint_force[i] += cut_only.joint_force[i];
+    for (f, c) in dynamics
+        .joint_force
+        .iter_mut()
+        .zip(&cut_only.joint_force)
+        .take(model.n_bodies())
+    {
+        *f += c;
     }
     dynamics.base_moment += cut_only.base_moment;
     let passive_torque = dynamics.tau[passive];

@@ -86,9 +86,18 @@ impl<const N: usize> Kinematics<N> {
         // caller's place rather than copied there.
         let (mut total_mass, mut mass_com, mut mass_v_com) = (0.0, z, z);
         for (i, b) in model.bodies().iter().enumerate() {
+            // Parents come first, every joint has its coordinate and the bodies fit the
+            // capacity (the model refuses anything else): the guards only let the optimiser
+            // drop the bounds checks.
+            if i >= N {
+                break;
+            }
             if i > 0 {
                 let p = b.parent;
                 let dof = model.joint_dof(i);
+                if p >= i || p >= N || dof >= N {
+                    continue;
+                }
                 let d = rotate(k.rot[p], &b.joint);
                 k.angle[i] = k.angle[p] + b.joint_offset + q[dof];
                 k.origin[i] = k.origin[p] + d;
@@ -118,19 +127,35 @@ impl<const N: usize> Kinematics<N> {
         self.n_bodies
     }
 
-    /// World position of a body-fixed point given in body `i`'s frame (m).
+    /// World position of a body-fixed point given in body `i`'s frame (m); NaN for a body
+    /// past the capacity (never a panic).
     pub fn world_point(&self, i: BodyId, local: &Vector2<f64>) -> Vector2<f64> {
-        self.origin[i] + rotate(self.rot[i], local)
+        match (self.origin.get(i), self.rot.get(i)) {
+            (Some(o), Some(&r)) => o + rotate(r, local),
+            _ => Vector2::repeat(f64::NAN),
+        }
     }
 
-    /// Velocity of the point of body `i` at world position `r` (m/s).
+    /// Velocity of the point of body `i` at world position `r` (m/s); NaN for a body past the
+    /// capacity.
     pub fn velocity_at(&self, i: BodyId, r: &Vector2<f64>) -> Vector2<f64> {
-        self.v_origin[i] + perp(&(r - self.origin[i])) * self.omega[i]
+        match (self.v_origin.get(i), self.origin.get(i), self.omega.get(i)) {
+            (Some(v), Some(o), Some(&w)) => v + perp(&(r - o)) * w,
+            _ => Vector2::repeat(f64::NAN),
+        }
     }
 
-    /// Bias acceleration (u̇ = 0) of the point of body `i` at world position `r` (m/s²).
+    /// Bias acceleration (u̇ = 0) of the point of body `i` at world position `r` (m/s²); NaN
+    /// for a body past the capacity.
     pub fn bias_acceleration_at(&self, i: BodyId, r: &Vector2<f64>) -> Vector2<f64> {
-        self.a_origin_bias[i] - (r - self.origin[i]) * (self.omega[i] * self.omega[i])
+        match (
+            self.a_origin_bias.get(i),
+            self.origin.get(i),
+            self.omega.get(i),
+        ) {
+            (Some(a), Some(o), Some(&w)) => a - (r - o) * (w * w),
+            _ => Vector2::repeat(f64::NAN),
+        }
     }
 
     /// World position of a named point (m); `None` if the point is not in the model.
@@ -191,14 +216,23 @@ impl<const N: usize> Kinematics<N> {
 
     /// As [`Self::subtree_moments`], into `m` (entries past the model's bodies untouched).
     pub fn subtree_moments_into(&self, model: &Model<N>, m: &mut SubtreeMoments<N>) {
-        for (i, b) in model.bodies().iter().enumerate() {
+        let own = m
+            .mass
+            .iter_mut()
+            .zip(m.first.iter_mut())
+            .zip(m.second.iter_mut())
+            .zip(model.bodies().iter().zip(&self.com));
+        for (((mass, first), second), (b, com)) in own {
             let mi = b.inertial.mass;
-            m.mass[i] = mi;
-            m.first[i] = self.com[i] * mi;
-            m.second[i] = b.inertial.inertia + mi * self.com[i].norm_squared();
+            *mass = mi;
+            *first = com * mi;
+            *second = b.inertial.inertia + mi * com.norm_squared();
         }
-        for i in (1..model.n_bodies()).rev() {
-            let p = model.bodies()[i].parent;
+        for (i, b) in model.bodies().iter().enumerate().skip(1).rev() {
+            let p = b.parent;
+            if p >= i || i >= N || p >= N {
+                continue;
+            }
             m.mass[p] += m.mass[i];
             let f = m.first[i];
             m.first[p] += f;
@@ -221,14 +255,23 @@ impl<const N: usize> Kinematics<N> {
         mut f: impl FnMut(usize, Vector2<f64>, f64),
     ) {
         let mut j = i;
+        // Each step goes to a smaller index (parents come first), so the walk ends.
         while j > 0 {
-            f(model.joint_dof(j), perp(&(r_p - self.origin[j])), 1.0);
-            j = model.bodies()[j].parent;
+            let (Some(o), Some(b)) = (self.origin.get(j), model.bodies().get(j)) else {
+                return;
+            };
+            f(model.joint_dof(j), perp(&(r_p - o)), 1.0);
+            if b.parent >= j {
+                return;
+            }
+            j = b.parent;
         }
-        if model.base_dofs() == 3 {
+        if model.base_dofs() == 3
+            && let Some(o) = self.origin.first()
+        {
             f(0, Vector2::new(1.0, 0.0), 0.0);
             f(1, Vector2::new(0.0, 1.0), 0.0);
-            f(2, perp(&(r_p - self.origin[0])), 1.0);
+            f(2, perp(&(r_p - o)), 1.0);
         }
     }
 }

@@ -84,7 +84,10 @@ pub struct Point {
 impl Point {
     /// The point's name.
     pub fn name(&self) -> &str {
-        core::str::from_utf8(&self.name[..self.name_len as usize]).unwrap_or("")
+        self.name
+            .get(..usize::from(self.name_len))
+            .and_then(|n| core::str::from_utf8(n).ok())
+            .unwrap_or("")
     }
 }
 
@@ -245,7 +248,10 @@ impl<const N: usize> Model<N> {
         };
         check_inertial(0, &b0)?;
         let mut bodies = [Body::default(); N];
-        bodies[0] = b0;
+        // N ≥ 1 was checked above.
+        if let Some(first) = bodies.first_mut() {
+            *first = b0;
+        }
         Ok(Self {
             base,
             bodies,
@@ -285,7 +291,14 @@ impl<const N: usize> Model<N> {
                 capacity: N,
             });
         }
-        self.bodies[id] = body;
+        // id < needed ≤ N.
+        let Some(slot) = self.bodies.get_mut(id) else {
+            return Err(ModelError::CapacityExceeded {
+                requested: needed,
+                capacity: N,
+            });
+        };
+        *slot = body;
         self.n_bodies += 1;
         Ok(id)
     }
@@ -298,9 +311,12 @@ impl<const N: usize> Model<N> {
         }
         // The last body is always a leaf: children come after their parents.
         let mut kept = 0;
-        for i in 0..self.n_points {
-            if self.points[i].body != last {
-                self.points[kept] = self.points[i];
+        for i in 0..self.n_points.min(MAX_POINTS) {
+            if let Some(&p) = self.points.get(i)
+                && p.body != last
+                && let Some(slot) = self.points.get_mut(kept)
+            {
+                *slot = p;
                 kept += 1;
             }
         }
@@ -330,9 +346,14 @@ impl<const N: usize> Model<N> {
             local,
             ..Point::default()
         };
-        p.name[..name.len()].copy_from_slice(name.as_bytes());
+        if let Some(dst) = p.name.get_mut(..name.len()) {
+            dst.copy_from_slice(name.as_bytes());
+        }
         p.name_len = name.len() as u8;
-        self.points[self.n_points] = p;
+        let Some(slot) = self.points.get_mut(self.n_points) else {
+            return Err(ModelError::TooManyPoints);
+        };
+        *slot = p;
         self.n_points += 1;
         Ok(PointId(self.n_points - 1))
     }
@@ -370,7 +391,8 @@ impl<const N: usize> Model<N> {
 
     /// The bodies, base first.
     pub fn bodies(&self) -> &[Body] {
-        &self.bodies[..self.n_bodies]
+        // n_bodies ≤ N by construction; `get` so that no panic path is left.
+        self.bodies.get(..self.n_bodies).unwrap_or(&[])
     }
 
     /// Body `i`.
@@ -380,7 +402,7 @@ impl<const N: usize> Model<N> {
 
     /// The named points.
     pub fn points(&self) -> &[Point] {
-        &self.points[..self.n_points]
+        self.points.get(..self.n_points).unwrap_or(&[])
     }
 
     /// Point `p`.
@@ -403,12 +425,12 @@ impl<const N: usize> Model<N> {
         if i >= self.n_bodies {
             return Err(ModelError::NoSuchBody { body: i });
         }
-        let b = Body {
-            inertial,
-            ..self.bodies[i]
+        let Some(slot) = self.bodies.get_mut(i) else {
+            return Err(ModelError::NoSuchBody { body: i });
         };
+        let b = Body { inertial, ..*slot };
         check_inertial(i, &b)?;
-        self.bodies[i] = b;
+        *slot = b;
         Ok(())
     }
 }

@@ -93,13 +93,16 @@ fn add_point_rows<const N: usize>(
     // Column-major: rows `row`, `row + 1` of column s are adjacent.
     let cols = j.as_mut_slice();
     kin.for_each_partial(model, pt.body, &r, |s, v, _| {
-        let c = &mut cols[s * N + row..s * N + row + 2];
-        c[0] += sign * v.x;
-        c[1] += sign * v.y;
+        if let Some([x, y]) = cols.get_mut(s * N + row..s * N + row + 2) {
+            *x += sign * v.x;
+            *y += sign * v.y;
+        }
     });
     let a = kin.bias_acceleration_at(pt.body, &r);
-    b[row] += sign * a.x;
-    b[row + 1] += sign * a.y;
+    if let Some([x, y]) = b.as_mut_slice().get_mut(row..row + 2) {
+        *x += sign * a.x;
+        *y += sign * a.y;
+    }
     Ok(pt.body)
 }
 
@@ -112,12 +115,23 @@ fn add_angular_row<const N: usize>(
     j: &mut SMatrix<f64, N, N>,
 ) {
     let mut k = i;
+    // Each step goes to a smaller index (parents come first), so the walk ends.
     while k > 0 {
-        j[(row, model.joint_dof(k))] += sign;
-        k = model.bodies()[k].parent;
+        let Some(b) = model.bodies().get(k) else {
+            return;
+        };
+        if let Some(v) = j.get_mut((row, model.joint_dof(k))) {
+            *v += sign;
+        }
+        if b.parent >= k {
+            return;
+        }
+        k = b.parent;
     }
-    if model.base_dofs() == 3 {
-        j[(row, 2)] += sign;
+    if model.base_dofs() == 3
+        && let Some(v) = j.get_mut((row, 2))
+    {
+        *v += sign;
     }
 }
 
@@ -208,10 +222,10 @@ impl<const N: usize> MomentumTerms<N> {
         kin.subtree_moments_into(model, &mut self.sub);
         let c = kin.system_com;
         let (mut bl, mut bh) = (Vector2::zeros(), 0.0);
-        for (i, body) in model.bodies().iter().enumerate() {
-            let ma = kin.a_com_bias[i] * body.inertial.mass;
+        for ((body, a), com) in model.bodies().iter().zip(&kin.a_com_bias).zip(&kin.com) {
+            let ma = a * body.inertial.mass;
             bl += ma;
-            bh += cross(&(kin.com[i] - c), &ma);
+            bh += cross(&(com - c), &ma);
         }
         self.bias_l = bl;
         self.bias_h = bh;
@@ -241,32 +255,45 @@ fn write_momentum_rows<const N: usize>(
     let c = kin.system_com;
     let free = model.base_dofs() == 3;
     let cols = j.as_mut_slice();
-    for i in 0..model.n_bodies() {
+    let per_body = kin
+        .origin
+        .iter()
+        .zip(&sub.first)
+        .zip(&sub.mass)
+        .zip(&sub.second)
+        .take(model.n_bodies());
+    for (i, (((p, first), &mass), second)) in per_body.enumerate() {
         let dof = match (i, free) {
             (0, true) => 2,
             (0, false) => continue,
             _ => model.joint_dof(i),
         };
-        let p = kin.origin[i];
         if linear {
-            let v = perp(&(sub.first[i] - p * sub.mass[i]));
-            let col = &mut cols[dof * N + row..dof * N + row + 2];
-            col[0] += v.x;
-            col[1] += v.y;
-        } else {
-            cols[dof * N + row] +=
-                sub.second[i] - (c + p).dot(&sub.first[i]) + sub.mass[i] * c.dot(&p);
+            let v = perp(&(first - p * mass));
+            if let Some([x, y]) = cols.get_mut(dof * N + row..dof * N + row + 2) {
+                *x += v.x;
+                *y += v.y;
+            }
+        } else if let Some(x) = cols.get_mut(dof * N + row) {
+            *x += second - (c + p).dot(first) + mass * c.dot(p);
         }
     }
     if linear {
         if free {
-            j[(row, 0)] += sub.mass[0];
-            j[(row + 1, 1)] += sub.mass[0];
+            let m0 = sub.mass.first().copied().unwrap_or(0.0);
+            if let Some(x) = j.get_mut((row, 0)) {
+                *x += m0;
+            }
+            if let Some(y) = j.get_mut((row + 1, 1)) {
+                *y += m0;
+            }
         }
-        b[row] += terms.bias_l.x;
-        b[row + 1] += terms.bias_l.y;
-    } else {
-        b[row] += terms.bias_h;
+        if let Some([x, y]) = b.as_mut_slice().get_mut(row..row + 2) {
+            *x += terms.bias_l.x;
+            *y += terms.bias_l.y;
+        }
+    } else if let Some(x) = b.get_mut(row) {
+        *x += terms.bias_h;
     }
 }
 
@@ -335,7 +362,9 @@ pub fn generalized_loads<const N: usize>(
             continue;
         }
         kin.for_each_partial(model, e.body, &e.point, |s, v, w| {
-            q[s] += v.dot(&e.force) + w * e.torque;
+            if let Some(x) = q.get_mut(s) {
+                *x += v.dot(&e.force) + w * e.torque;
+            }
         });
     }
     q
