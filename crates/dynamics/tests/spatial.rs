@@ -8,17 +8,25 @@ mod common;
 use common::{Draws, runner};
 use dynamics::Kinematics;
 use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot};
-use dynamics::inverse_dynamics;
+use dynamics::inverse::closed_chain_inverse_dynamics;
+use dynamics::jacobian::AugmentedJacobian;
 use dynamics::mass_matrix::mass_matrix_method;
 use dynamics::model::BaseJoint;
 use dynamics::rows::ExternalLoad;
+use dynamics::rows::Objective;
 use dynamics::spatial::planar::{from_planar, planar_speed};
+use dynamics::spatial::rows::{
+    SpatialCut, SpatialObjective, spatial_closed_chain, write_spatial_objective,
+};
 use dynamics::spatial::{
     ExternalWrench, Joint, SpatialBase, SpatialBody, SpatialInertial, SpatialKinematics,
     SpatialModel, SpatialState, spatial_forward_dynamics, spatial_inverse_dynamics,
     spatial_mass_matrix, spatial_mass_matrix_method,
 };
-use nalgebra::{Isometry3, Matrix3, SVector, Translation3, UnitQuaternion, Vector2, Vector3};
+use dynamics::{Configuration, inverse_dynamics};
+use nalgebra::{
+    Isometry3, Matrix3, SMatrix, SVector, Translation3, UnitQuaternion, Vector2, Vector3,
+};
 use proptest::collection::vec;
 use proptest::prelude::*;
 use std::cell::Cell;
@@ -573,4 +581,215 @@ fn planar_robot_as_a_spatial_model_gives_the_planar_results() {
         })
         .unwrap();
     println!("planar equivalence: worst relative {:.2e}", worst.get());
+}
+
+/// The planar objective's spatial counterpart, and which of its rows (x, y or z) carry the
+/// planar rows, in order.
+fn spatial_counterpart(
+    pm: &dynamics::Model<ARL_CAPACITY>,
+    sm: &SpatialModel<12>,
+    o: Objective,
+) -> (SpatialObjective, &'static [usize]) {
+    let frame = |p: dynamics::PointId| {
+        sm.frame_by_name(pm.point(p).unwrap().name())
+            .unwrap_or_else(|| panic!("no frame for point {p:?}"))
+    };
+    match o {
+        Objective::PointAcceleration(p) => (SpatialObjective::PointAcceleration(frame(p)), &[0, 1]),
+        Objective::BodyAngularAcceleration(b) => {
+            // Any frame on the body: its angular acceleration is the body's.
+            let f = pm.points().iter().position(|p| p.body == b).unwrap();
+            (
+                SpatialObjective::AngularAcceleration(frame(dynamics::PointId(f))),
+                &[2],
+            )
+        }
+        Objective::LinearMomentumRate => (SpatialObjective::LinearMomentumRate, &[0, 1]),
+        Objective::AngularMomentumRate => (SpatialObjective::AngularMomentumRate, &[2]),
+        Objective::PinClosure(a, b) => (
+            SpatialObjective::SphericalClosure(frame(a), frame(b)),
+            &[0, 1],
+        ),
+        Objective::RigidClosure(..) => unreachable!("the ARL robot has no rigid closure"),
+    }
+}
+
+/// Item 7 of issue 26 in full: in every configuration the flight software flies — free arms
+/// with the base free or held, one arm holding an object (either arm), both arms on it (the
+/// chain cut at either arm) — the ARL robot built as a spatial model (z axes) gives the planar
+/// crate's rows J^S, b^S and the closed-chain split (τ with the cut force, the cut force itself,
+/// the squeeze met, the passive pin free) to 1e-12, and nothing out of the plane.
+#[test]
+fn planar_rows_and_closed_chain_squeeze_match_the_spatial_model() {
+    const S: usize = 12;
+    type P = SVector<f64, ARL_CAPACITY>;
+    let params = ArlParams::representative();
+    let obj = dynamics::arl::ObjectParams {
+        inertial: dynamics::model::Inertial {
+            mass: 3.0,
+            com: Vector2::new(0.01, -0.005),
+            inertia: 0.025,
+        },
+        cups: [Vector2::new(-0.15, 0.0), Vector2::new(0.15, 0.0)],
+    };
+    let mut robots = vec![
+        ArlRobot::new(&params, BaseJoint::Free).unwrap(),
+        ArlRobot::new(
+            &params,
+            BaseJoint::Fixed {
+                x: -0.4,
+                y: 0.7,
+                theta: -1.2,
+            },
+        )
+        .unwrap(),
+    ];
+    for arm in 0..2 {
+        let mut one = ArlRobot::new(&params, BaseJoint::Free).unwrap();
+        one.grasp(arm, arm, &obj).unwrap();
+        robots.push(one.clone());
+        one.close_chain().unwrap();
+        robots.push(one);
+    }
+    let configurations: Vec<_> = robots.iter().map(|r| r.configuration()).collect();
+    assert!(configurations.contains(&Configuration::FixedBase));
+    assert!(configurations.contains(&Configuration::FreeFlying));
+    for k in 0..2 {
+        assert!(configurations.contains(&Configuration::OneArmHolding { arm: k }));
+        assert!(configurations.contains(&Configuration::TwoArmHolding { first: k }));
+    }
+    let worst_rows = Cell::new(0.0f64);
+    let worst_split = Cell::new(0.0f64);
+    let squeezes = Cell::new(0usize);
+    runner(64, 11)
+        .run(&vec(0.0f64..1.0, 64), |unit| {
+            let mut d = Draws::new(&unit);
+            for robot in &robots {
+                let pm = &robot.model;
+                let sm = from_planar::<ARL_CAPACITY, S>(pm).unwrap();
+                let n = pm.dofs();
+                let (mut q, mut u, mut ud) = (P::zeros(), P::zeros(), P::zeros());
+                for i in 0..n {
+                    q[i] = d.next(-2.0, 2.0);
+                    u[i] = d.next(-1.0, 1.0);
+                    ud[i] = d.next(-3.0, 3.0);
+                }
+                let mut st = SpatialState::<S>::at_rest(Isometry3::identity());
+                let mut udot = SVector::<f64, S>::zeros();
+                if pm.base_dofs() == 3 {
+                    st.base =
+                        Isometry3::new(Vector3::new(q[0], q[1], 0.0), Vector3::new(0.0, 0.0, q[2]));
+                }
+                for i in 0..n {
+                    let j = planar_speed(pm, i);
+                    if j >= sm.base_dofs() {
+                        st.q[j] = q[i];
+                    }
+                    st.u[j] = u[i];
+                    udot[j] = ud[i];
+                }
+                let pk = Kinematics::new(pm, &q, &u);
+                let sk = SpatialKinematics::new(&sm, &st);
+                let in_plane: Vec<usize> = (0..n).map(|i| planar_speed(pm, i)).collect();
+
+                // Rows: each objective of the configuration, alone and stacked.
+                let objectives = robot.objectives();
+                let js = AugmentedJacobian::assemble(pm, &pk, objectives.as_slice()).unwrap();
+                prop_assert_eq!(js.rows(), n, "J^S is square");
+                let mut at = 0;
+                for &o in objectives.as_slice() {
+                    let (so, picks) = spatial_counterpart(pm, &sm, o);
+                    let mut jsp = SMatrix::<f64, S, S>::zeros();
+                    let mut bsp = SVector::<f64, S>::zeros();
+                    write_spatial_objective(&sm, &sk, so, 0, &mut jsp, &mut bsp).unwrap();
+                    for (k, &sr) in picks.iter().enumerate() {
+                        let r = at + k;
+                        let scale = (0..n)
+                            .map(|c| js.j[(r, c)].abs())
+                            .fold(js.bias[r].abs(), f64::max)
+                            .max(1.0);
+                        let mut e = (js.bias[r] - bsp[sr]).abs();
+                        for c in 0..n {
+                            e = e.max((js.j[(r, c)] - jsp[(sr, in_plane[c])]).abs());
+                        }
+                        // The out-of-plane speeds (base z, roll, pitch) move no in-plane row.
+                        for c in (0..sm.dofs()).filter(|c| !in_plane.contains(c)) {
+                            e = e.max(jsp[(sr, c)].abs());
+                        }
+                        let e = e / scale;
+                        worst_rows.set(worst_rows.get().max(e));
+                        prop_assert!(e < 1e-12, "{o:?} row {k}: {e:e}");
+                    }
+                    at += o.rows();
+                }
+
+                // The closed-chain split, with a jet firing and a commanded squeeze.
+                let Some(cut) = robot.chain_cut() else {
+                    continue;
+                };
+                let force = Vector2::new(d.next(-5.0, 5.0), d.next(-5.0, 5.0));
+                let loads = [ExternalLoad::at_point(pm, &pk, robot.thrusters[3], force).unwrap()];
+                let wr = [ExternalWrench {
+                    body: 0,
+                    point: Vector3::new(loads[0].point.x, loads[0].point.y, 0.0),
+                    force: Vector3::new(force.x, force.y, 0.0),
+                    torque: Vector3::zeros(),
+                }];
+                let squeeze = d.next(-20.0, 20.0);
+                let pc =
+                    closed_chain_inverse_dynamics(pm, &pk, &ud, &loads, &cut, squeeze).unwrap();
+                let (_, _, cups) = robot.held_object().unwrap();
+                let (_, first_cup) = robot.first_grasp().unwrap();
+                let frame =
+                    |p: dynamics::PointId| sm.frame_by_name(pm.point(p).unwrap().name()).unwrap();
+                // The first grasp's cup is the pin: the planar squeeze acts along the line from
+                // the cut cup to it, as the spatial one does.
+                let scut = SpatialCut {
+                    object_frame: frame(cut.object_cup),
+                    tip: frame(cut.tip),
+                    first_grasp: frame(cups[first_cup]),
+                    rigid: false,
+                };
+                let passive = [planar_speed(pm, pm.joint_dof(cut.passive_body))];
+                let sc =
+                    spatial_closed_chain(&sm, &sk, &udot, &wr, &scut, &passive, squeeze).unwrap();
+                let tp = pc.dynamics.tau;
+                let ts = sc.dynamics.tau;
+                let scale = tp.amax().max(pc.cut_force.amax()).max(1.0);
+                let mut e = 0.0f64;
+                for i in 0..n {
+                    e = e.max((ts[in_plane[i]] - tp[i]).abs());
+                }
+                for c in (0..sm.dofs()).filter(|c| !in_plane.contains(c)) {
+                    e = e.max(ts[c].abs());
+                }
+                e = e
+                    .max((sc.cut_force.x - pc.cut_force.x).abs())
+                    .max((sc.cut_force.y - pc.cut_force.y).abs())
+                    .max(sc.cut_force.z.abs())
+                    .max((sc.grasp_line.x - pc.grasp_line.x).abs() * scale)
+                    .max((sc.grasp_line.y - pc.grasp_line.y).abs() * scale)
+                    .max((sc.internal_force - pc.internal_force).abs())
+                    .max((sc.internal_force - squeeze).abs())
+                    .max(pc.passive_torque.abs())
+                    .max(sc.passive_residual);
+                let e = e / scale;
+                worst_split.set(worst_split.get().max(e));
+                squeezes.set(squeezes.get() + 1);
+                prop_assert!(e < 1e-12, "{:?}: split {e:e}", robot.configuration());
+            }
+            Ok(())
+        })
+        .unwrap();
+    assert!(
+        squeezes.get() >= 2 * 64,
+        "every case split both closed chains"
+    );
+    println!(
+        "planar equivalence: rows worst relative {:.2e}, closed-chain split worst relative {:.2e} \
+         ({} splits)",
+        worst_rows.get(),
+        worst_split.get(),
+        squeezes.get()
+    );
 }
