@@ -125,19 +125,11 @@ impl<const N: usize> AugmentedJacobian<N> {
         self.cols
     }
 
-    /// Rows and columns, each at most `N` (as every constructor ensures): in this form the
-    /// optimiser sees that loops to them stay in bounds, and leaves no panic path.
-    #[inline]
-    fn active(&self) -> (usize, usize) {
-        (self.rows.min(N), self.cols.min(N))
-    }
-
     /// The objectives' values J^S u̇ + b^S for given accelerations `udot`.
     pub fn evaluate(&self, udot: &SVector<f64, N>) -> SVector<f64, N> {
         let mut a = self.bias;
-        let (n_r, n_c) = self.active();
-        for r in 0..n_r {
-            for c in 0..n_c {
+        for r in 0..self.rows {
+            for c in 0..self.cols {
                 a[r] += self.j[(r, c)] * udot[c];
             }
         }
@@ -149,7 +141,7 @@ impl<const N: usize> AugmentedJacobian<N> {
     /// 1-norm.
     #[inline]
     fn equilibrate_into(&self, rows: &mut [[f64; N]; N]) -> Result<([f64; N], f64), SolveError> {
-        let (n_r, n_c) = self.active();
+        let (n_r, n_c) = (self.rows, self.cols);
         let j = &self.j;
         let mut scale = [0.0f64; N];
         // Transpose into the row-major storage, with each row's max-norm.
@@ -175,7 +167,7 @@ impl<const N: usize> AugmentedJacobian<N> {
             }
         }
         let mut norm = 0.0f64;
-        for &sum in &col_sums[..n_c] {
+        for &sum in col_sums.iter().take(n_c) {
             // Not max(): a NaN column sum must carry through.
             norm = if sum <= norm { norm } else { sum };
         }
@@ -236,15 +228,14 @@ impl<const N: usize> AugmentedJacobian<N> {
         let mut r = self.residual_targets(targets)?;
         let mut lu = Lu::empty();
         let (scale, norm) = self.factor_into(&mut lu)?;
-        let (n_r, n_c) = self.active();
-        for i in 0..n_r {
+        for i in 0..self.rows {
             r[i] *= scale[i];
         }
         let (x, rcond) = lu.solve_and_rcond(&r, norm);
         if rcond.is_nan() || rcond < min_rcond {
             return Err(SolveError::Singular { rcond });
         }
-        if x.iter().take(n_c).any(|v| !v.is_finite()) {
+        if (0..self.cols).any(|i| !x[i].is_finite()) {
             return Err(SolveError::Singular { rcond: 0.0 });
         }
         Ok((x, rcond))
@@ -273,7 +264,8 @@ impl<const N: usize> AugmentedJacobian<N> {
         let Equilibrated {
             rows: js, scale, ..
         } = self.equilibrated()?;
-        let (n_r, n_c) = self.active();
+        // At most N each, as every constructor ensures; in this form the optimiser sees it too.
+        let (n_r, n_c) = (self.rows.min(N), self.cols.min(N));
         let mut g = SMatrix::<f64, N, N>::zeros();
         for a in 0..n_r {
             for b in 0..=a {
@@ -312,9 +304,13 @@ impl<const N: usize> AugmentedJacobian<N> {
 
     fn residual_targets(&self, targets: &SVector<f64, N>) -> Result<SVector<f64, N>, SolveError> {
         let mut r = SVector::<f64, N>::zeros();
-        for i in 0..self.active().0 {
-            r[i] = targets[i] - self.bias[i];
-            if !r[i].is_finite() {
+        for i in 0..self.rows {
+            let (Some(ri), Some(t), Some(b)) = (r.get_mut(i), targets.get(i), self.bias.get(i))
+            else {
+                break;
+            };
+            *ri = t - b;
+            if !ri.is_finite() {
                 return Err(SolveError::NonFinite);
             }
         }

@@ -255,17 +255,23 @@ impl<const N: usize> Lu<N> {
     /// up to rounding, which grows like κ₁ u and only matters for matrices refused anyway; being
     /// exact it is never above the estimate, which can miss the largest column of A⁻¹.
     pub fn solve_and_rcond(&self, b: &SVector<f64, N>, anorm: f64) -> (SVector<f64, N>, f64) {
-        // n ≤ N as `factor` ensures; in this form the optimiser sees it too.
-        let n = self.n.min(N);
+        let n = self.n;
+        // Never so (`factor` refuses n > N): the guard only lets the optimiser see it.
+        if n > N {
+            return (SVector::zeros(), 0.0);
+        }
         // Forward: [y | Y] = L⁻¹ P [b | I]. Each row is built in a local array indexed only by
         // constants, which the compiler keeps in registers.
         let mut inv = [[0.0; N]; N];
         let mut x = [0.0; N];
         for i in 0..n {
-            // A permutation of 0..N: `get` only so that no panic path is left.
             let p = self.perm[i];
+            // A permutation of 0..N: the guard only lets the optimiser drop the bounds checks.
+            if p >= N {
+                break;
+            }
             let mut row = [0.0; N];
-            let mut acc = b.get(p).copied().unwrap_or(f64::NAN);
+            let mut acc = b[p];
             for ((&l, yj), &xj) in self.l[i][..i].iter().zip(&inv[..i]).zip(&x[..i]) {
                 if l != 0.0 {
                     acc -= l * xj;
@@ -275,10 +281,8 @@ impl<const N: usize> Lu<N> {
                 }
             }
             x[i] = acc;
-            if let Some(v) = row.get_mut(p) {
-                *v += 1.0;
-            }
             inv[i] = row;
+            inv[i][p] += 1.0;
         }
         // Back: [x | A⁻¹] = U⁻¹ [y | Y], with the column sums of |A⁻¹| on the way.
         let mut col_sums = [0.0; N];
