@@ -69,6 +69,18 @@ fn arl_benches(c: &mut Criterion) {
             inverse_dynamics(m, &k, &ud, &[]).tau
         })
     });
+    // The baseline in the same run: the step with the exact 1/κ₁ every time (what `solve` did
+    // before it decided on the bound; what the flight's arm law still calls, for its telemetry).
+    g.bench_function("computed_torque_step_exact_rcond", |b| {
+        b.iter(|| {
+            let k = Kinematics::new(m, black_box(&q), black_box(&u));
+            let js = AugmentedJacobian::assemble(m, &k, objectives.as_slice()).unwrap();
+            let (ud, _) = js
+                .solve_with_rcond(black_box(&targets), dynamics::jacobian::DEFAULT_MIN_RCOND)
+                .unwrap();
+            inverse_dynamics(m, &k, &ud, &[]).tau
+        })
+    });
 
     // Two arms on one object, chain cut at arm 1's grasp, with a squeeze.
     let mut closed = robot.clone();

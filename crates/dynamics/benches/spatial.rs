@@ -150,15 +150,26 @@ fn scaling_one<const N: usize>(
     n: usize,
     rng: &mut Seeded,
 ) {
+    scaling_at::<N>(g, n, &n.to_string(), rng);
+}
+
+/// As [`scaling_one`], named `label`: the same chain at a larger capacity tells the cost of the
+/// capacity (the fixed arrays' cache footprint) from that of the bodies.
+fn scaling_at<const N: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    n: usize,
+    label: &str,
+    rng: &mut Seeded,
+) {
     let m = chain::<N>(n);
     let mut s = SpatialState::<N>::at_rest(Isometry3::identity());
     let mut udot = SVector::<f64, N>::zeros();
     rng.fill(&mut s, &mut udot, m.dofs());
     let k = SpatialKinematics::new(&m, &s);
-    g.bench_with_input(BenchmarkId::new("recursion", n), &n, |b, _| {
+    g.bench_with_input(BenchmarkId::new("recursion", label), &n, |b, _| {
         b.iter(|| spatial_inverse_dynamics(black_box(&m), black_box(&k), black_box(&udot), &[]).tau)
     });
-    g.bench_with_input(BenchmarkId::new("mass_matrix", n), &n, |b, _| {
+    g.bench_with_input(BenchmarkId::new("mass_matrix", label), &n, |b, _| {
         b.iter(|| spatial_mass_matrix_method(black_box(&m), black_box(&k), black_box(&udot), &[]))
     });
 }
@@ -171,6 +182,9 @@ fn scaling(c: &mut Criterion) {
     scaling_one::<37>(&mut g, 32, &mut rng);
     scaling_one::<69>(&mut g, 64, &mut rng);
     scaling_one::<133>(&mut g, 128, &mut rng);
+    // 64 bodies at the capacity of 128, and 128 at twice that.
+    scaling_at::<133>(&mut g, 64, "64_at_capacity_133", &mut rng);
+    scaling_at::<261>(&mut g, 128, "128_at_capacity_261", &mut rng);
     g.finish();
 }
 

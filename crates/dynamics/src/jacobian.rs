@@ -210,12 +210,47 @@ impl<const N: usize> AugmentedJacobian<N> {
     }
 
     /// As [`Self::solve`], with the caller's conditioning limit `min_rcond`.
+    ///
+    /// The same decision and the same u̇ to the bit as [`Self::solve_with_rcond`], cheaper: when
+    /// the bound 1/κ₁ ≥ 1 / (‖J̃‖₁ · [`Lu::inverse_norm_bound`]) clears the limit twice over, the
+    /// exact figure, which is never below the bound, clears it too (the rounding of either is
+    /// some n·u relative, far below the factor 2), and u̇ comes from [`Lu::solve_as_with_rcond`],
+    /// O(n²), without the O(n³) inverse. Otherwise the exact figure decides.
     pub fn solve_with(
         &self,
         targets: &SVector<f64, N>,
         min_rcond: f64,
     ) -> Result<SVector<f64, N>, SolveError> {
-        self.solve_with_rcond(targets, min_rcond).map(|(x, _)| x)
+        let mut r = self.residual_targets(targets)?;
+        let mut lu = Lu::empty();
+        let (scale, norm) = self.factor_into(&mut lu)?;
+        for i in 0..self.rows {
+            r[i] *= scale[i];
+        }
+        let lower = 1.0 / (norm * lu.inverse_norm_bound());
+        let x = if lower.is_finite() && lower >= 2.0 * min_rcond {
+            lu.solve_as_with_rcond(&r)
+        } else {
+            let (x, rcond) = lu.solve_and_rcond(&r, norm);
+            if rcond.is_nan() || rcond < min_rcond {
+                return Err(SolveError::Singular { rcond });
+            }
+            x
+        };
+        if (0..self.cols).any(|i| !x[i].is_finite()) {
+            return Err(SolveError::Singular { rcond: 0.0 });
+        }
+        Ok(x)
+    }
+
+    /// A lower bound on [`Self::rcond`] in O(n²) from the factors ([`Lu::inverse_norm_bound`]);
+    /// 0 when J^S is singular or not square.
+    pub fn rcond_bound(&self) -> f64 {
+        let mut lu = Lu::empty();
+        self.factor_into(&mut lu).map_or(0.0, |(_, norm)| {
+            let b = 1.0 / (norm * lu.inverse_norm_bound());
+            if b.is_finite() { b } else { 0.0 }
+        })
     }
 
     /// As [`Self::solve_with`], also returning the reciprocal condition number of the one

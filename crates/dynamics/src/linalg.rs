@@ -233,6 +233,81 @@ impl<const N: usize> Lu<N> {
         x
     }
 
+    /// Solves A x = b by the operations of [`Self::solve_and_rcond`] in the same order, so to the
+    /// same bits, without carrying A⁻¹ along: O(n²) instead of O(n³).
+    pub fn solve_as_with_rcond(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let n = self.n;
+        let mut x = [0.0; N];
+        if n > N {
+            return SVector::from(x);
+        }
+        for i in 0..n {
+            let p = self.perm[i];
+            if p >= N {
+                break;
+            }
+            let mut acc = b[p];
+            for (&l, &xj) in self.l[i][..i].iter().zip(&x[..i]) {
+                if l != 0.0 {
+                    acc -= l * xj;
+                }
+            }
+            x[i] = acc;
+        }
+        for i in (0..n).rev() {
+            let u = &self.u[i];
+            let mut acc = x[i];
+            for (&uij, &xv) in u[i + 1..n].iter().zip(&x[i + 1..n]).rev() {
+                if uij != 0.0 {
+                    acc -= uij * xv;
+                }
+            }
+            x[i] = acc * self.inv_diag[i];
+        }
+        SVector::from(x)
+    }
+
+    /// An upper bound on ‖A⁻¹‖₁ from the factors, in O(n²): ∞ if a factor is not finite.
+    ///
+    /// With M(T) the comparison matrix of a triangle T (|tᵢᵢ| on the diagonal, −|tᵢⱼ| off it),
+    /// |T⁻¹| ≤ M(T)⁻¹ entry by entry (Higham, *Accuracy and Stability of Numerical Algorithms*,
+    /// 2nd ed., §8.2), so ‖A⁻¹‖₁ = ‖U⁻¹ L⁻¹ P‖₁ ≤ ‖M(U)⁻¹ M(L)⁻¹‖₁, and as both inverses are
+    /// nonnegative that norm is the largest entry of zᵀ = eᵀ M(U)⁻¹ M(L)⁻¹: two triangular
+    /// solves of sums of nonnegative terms (relative rounding below 2n·u).
+    pub fn inverse_norm_bound(&self) -> f64 {
+        let n = self.n;
+        if n > N {
+            return f64::INFINITY;
+        }
+        // M(U)ᵀ y = e, by rows of U: yᵢ = accᵢ / |uᵢᵢ|, then accⱼ += |uᵢⱼ| yᵢ for j > i.
+        let mut y = [1.0; N];
+        for i in 0..n {
+            let u = &self.u[i];
+            let yi = y[i] * self.inv_diag[i].abs();
+            y[i] = yi;
+            for (a, &uij) in y[i + 1..n].iter_mut().zip(&u[i + 1..n]) {
+                *a += uij.abs() * yi;
+            }
+        }
+        // M(L)ᵀ z = y (unit diagonal), by rows of L from the last: accⱼ += |lᵢⱼ| zᵢ for j < i.
+        for i in (1..n).rev() {
+            let zi = y[i];
+            for (a, &lij) in y[..i].iter_mut().zip(&self.l[i][..i]) {
+                *a += lij.abs() * zi;
+            }
+        }
+        let mut bound = 0.0f64;
+        for &z in y.iter().take(n) {
+            // Not max(): a NaN must carry through (as ∞ below).
+            bound = if z <= bound { bound } else { z };
+        }
+        if bound.is_finite() {
+            bound
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// The reciprocal 1-norm condition number 1 / (‖A‖₁ ‖A⁻¹‖₁) of the factored matrix `a`;
     /// zero means singular. See [`Self::solve_and_rcond`].
     pub fn rcond(&self, a: &SMatrix<f64, N, N>) -> f64 {
@@ -429,6 +504,65 @@ mod tests {
         (0..3)
             .map(|c| (0..3).map(|r| m[(r, c)].abs()).sum::<f64>())
             .fold(0.0, f64::max)
+    }
+
+    /// A seeded stream in [−1, 1) (SplitMix64).
+    fn draws(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            2.0 * (((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        }
+    }
+
+    /// The O(n²) solve gives the O(n³) one's x to the bit, and the bound on ‖A⁻¹‖₁ is never
+    /// below the exact norm from the inverse, on matrices from well to badly conditioned.
+    #[test]
+    fn bound_and_plain_solve_agree_with_the_exact_figures() {
+        let mut d = draws(26);
+        let (mut worst_ratio, mut best_ratio) = (1.0f64, f64::INFINITY);
+        for case in 0..2000 {
+            let n = 1 + case % 8;
+            let mut a = SMatrix::<f64, 8, 8>::zeros();
+            for r in 0..n {
+                for c in 0..n {
+                    // Sparse like J^S, some rows nearly dependent.
+                    a[(r, c)] = if d() > 0.6 { 0.0 } else { d() };
+                }
+            }
+            if n > 1 && case % 3 == 0 {
+                let eps = 10f64.powi(-((case % 13) as i32));
+                for c in 0..n {
+                    a[(n - 1, c)] = a[(0, c)] + eps * d();
+                }
+            }
+            let Ok(lu) = Lu::new(&a, n) else { continue };
+            let mut b = SVector::<f64, 8>::zeros();
+            for i in 0..n {
+                b[i] = d();
+            }
+            let anorm = norm1(&a, n);
+            let (x, rcond) = lu.solve_and_rcond(&b, anorm);
+            let y = lu.solve_as_with_rcond(&b);
+            for i in 0..8 {
+                assert_eq!(x[i].to_bits(), y[i].to_bits(), "case {case} x[{i}]");
+            }
+            if rcond > 0.0 {
+                let exact = 1.0 / (anorm * rcond);
+                let bound = lu.inverse_norm_bound();
+                assert!(
+                    bound >= exact * (1.0 - 1e-12),
+                    "case {case}: {bound} < {exact}"
+                );
+                worst_ratio = worst_ratio.max(bound / exact);
+                best_ratio = best_ratio.min(bound / exact);
+            }
+        }
+        // How loose the bound is on these matrices (printed for the docs).
+        std::println!("‖A⁻¹‖₁ bound / exact: {best_ratio:.3} to {worst_ratio:.3e}");
     }
 
     #[test]

@@ -224,3 +224,90 @@ fn momentum_rows_equal_direct_sums() {
         worst.get()
     );
 }
+
+/// `solve_with`, which decides on the O(n²) bound when it clears the limit twice over, gives
+/// `solve_with_rcond`'s decision and u̇ to the bit on the ARL robot's J^S, free and holding an
+/// object, from relaxed to stretched arms, at limits around the figures met.
+#[test]
+fn solve_on_the_bound_decides_as_the_exact_condition_does() {
+    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+    use dynamics::model::{BaseJoint, Inertial};
+    use dynamics::{SolveError, Vector2};
+    let params = ArlParams::representative();
+    let mut holding = ArlRobot::new(&params, BaseJoint::Free).unwrap();
+    let object = ObjectParams {
+        inertial: Inertial {
+            mass: 3.0,
+            com: Vector2::zeros(),
+            inertia: 0.03,
+        },
+        cups: [Vector2::new(-0.15, 0.0), Vector2::new(0.15, 0.0)],
+    };
+    holding.grasp(1, 0, &object).unwrap();
+    let robots = [ArlRobot::new(&params, BaseJoint::Free).unwrap(), holding];
+    let (mut on_bound, mut exact, mut refused) = (0, 0, 0);
+    let mut loosest = 1.0f64;
+    let mut state = 0x2026u64;
+    let mut draw = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for case in 0..3000 {
+        let robot = &robots[case % 2];
+        let m = &robot.model;
+        let n = m.dofs();
+        let mut q = SVector::<f64, ARL_CAPACITY>::zeros();
+        let mut u = SVector::<f64, ARL_CAPACITY>::zeros();
+        let mut t = SVector::<f64, ARL_CAPACITY>::zeros();
+        for i in 0..n {
+            q[i] = 4.0 * draw() - 2.0;
+            u[i] = 2.0 * draw() - 1.0;
+            t[i] = 2.0 * draw() - 1.0;
+        }
+        // Elbows (coordinates 4 and 6) from bent to straight, 1e-8 rad at the least.
+        let bend = 10f64.powf(-8.0 * draw());
+        q[4] = bend;
+        q[6] = -bend * draw();
+        let k = Kinematics::new(m, &q, &u);
+        let js = AugmentedJacobian::assemble(m, &k, robot.objectives().as_slice()).unwrap();
+        let rcond = js.rcond();
+        let bound = js.rcond_bound();
+        assert!(
+            bound <= rcond * (1.0 + 1e-12),
+            "case {case}: {bound} > {rcond}"
+        );
+        if bound > 0.0 {
+            loosest = loosest.max(rcond / bound);
+        }
+        // Limits at, around and far from this matrix's own figure, and the flight's.
+        let factor = 10f64.powf(4.0 * draw() - 2.0);
+        for limit in [rcond * factor, rcond, 2e-3, 1e-9] {
+            let a = js.solve_with(&t, limit);
+            let b = js.solve_with_rcond(&t, limit);
+            match (a, b) {
+                (Ok(x), Ok((y, _))) => {
+                    for i in 0..ARL_CAPACITY {
+                        assert_eq!(x[i].to_bits(), y[i].to_bits(), "case {case} u̇[{i}]");
+                    }
+                    if 2.0 * limit <= bound {
+                        on_bound += 1;
+                    } else {
+                        exact += 1;
+                    }
+                }
+                (Err(SolveError::Singular { .. }), Err(SolveError::Singular { .. })) => {
+                    refused += 1
+                }
+                (a, b) => panic!("case {case}, limit {limit:e}: {a:?} against {b:?}"),
+            }
+        }
+    }
+    println!(
+        "solve_with: {on_bound} accepted on the bound, {exact} on the exact figure, {refused} \
+         refused by both; exact 1/κ₁ at most {loosest:.1} × the bound"
+    );
+    assert!(on_bound > 1000 && exact > 1000 && refused > 1000);
+}
