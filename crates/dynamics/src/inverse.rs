@@ -58,7 +58,7 @@ fn outward<const N: usize>(
             let dof = model.joint_dof(i);
             // Parents come first, every joint has its coordinate: the model refuses anything
             // else, and the guard lets the optimiser drop the bounds checks.
-            if p >= i || p >= N || dof >= N {
+            if p >= N || dof >= N {
                 continue;
             }
             let d = kin.origin[i] - kin.origin[p];
@@ -152,7 +152,7 @@ fn inward<const N: usize>(
     for (i, b) in model.bodies().iter().enumerate().skip(1).rev() {
         let p = b.parent;
         let dof = model.joint_dof(i);
-        if p >= i || i >= N || p >= N || dof >= N {
+        if i >= N || p >= N || dof >= N {
             continue;
         }
         tau[dof] = m[i];

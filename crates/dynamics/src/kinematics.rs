@@ -95,7 +95,7 @@ impl<const N: usize> Kinematics<N> {
             if i > 0 {
                 let p = b.parent;
                 let dof = model.joint_dof(i);
-                if p >= i || p >= N || dof >= N {
+                if p >= N || dof >= N {
                     continue;
                 }
                 let d = rotate(k.rot[p], &b.joint);
@@ -230,7 +230,7 @@ impl<const N: usize> Kinematics<N> {
         }
         for (i, b) in model.bodies().iter().enumerate().skip(1).rev() {
             let p = b.parent;
-            if p >= i || i >= N || p >= N {
+            if i >= N || p >= N {
                 continue;
             }
             m.mass[p] += m.mass[i];

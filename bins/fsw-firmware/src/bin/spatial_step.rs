@@ -1,6 +1,6 @@
 //! The spatial computed-torque step of the 20-DoF dual-arm free flyer (`dynamics::spatial`) on
 //! the Cortex-M7: kinematics, the 20 rows (both tool frames, L̇, Ḣ, the two upper-arm rolls),
-//! the LU solve with its reciprocal condition, and the O(n) recursion, counted in instructions
+//! the LU solve with its conditioning check, and the O(n) recursion, counted in instructions
 //! the way the fast tick is (SysTick under QEMU's `-icount shift=0`).
 //!
 //! `cargo run --release --bin spatial_step` in this directory (QEMU `mps2-an500`); it prints
