@@ -167,7 +167,7 @@ impl<const N: usize> AugmentedJacobian<N> {
             }
         }
         let mut norm = 0.0f64;
-        for &sum in &col_sums[..n_c] {
+        for &sum in col_sums.iter().take(n_c) {
             // Not max(): a NaN column sum must carry through.
             norm = if sum <= norm { norm } else { sum };
         }
@@ -210,12 +210,47 @@ impl<const N: usize> AugmentedJacobian<N> {
     }
 
     /// As [`Self::solve`], with the caller's conditioning limit `min_rcond`.
+    ///
+    /// The same decision and the same u̇ to the bit as [`Self::solve_with_rcond`], cheaper: when
+    /// the bound 1/κ₁ ≥ 1 / (‖J̃‖₁ · [`Lu::inverse_norm_bound`]) clears the limit twice over, the
+    /// exact figure, which is never below the bound, clears it too (the rounding of either is
+    /// some n·u relative, far below the factor 2), and u̇ comes from [`Lu::solve_as_with_rcond`],
+    /// O(n²), without the O(n³) inverse. Otherwise the exact figure decides.
     pub fn solve_with(
         &self,
         targets: &SVector<f64, N>,
         min_rcond: f64,
     ) -> Result<SVector<f64, N>, SolveError> {
-        self.solve_with_rcond(targets, min_rcond).map(|(x, _)| x)
+        let mut r = self.residual_targets(targets)?;
+        let mut lu = Lu::empty();
+        let (scale, norm) = self.factor_into(&mut lu)?;
+        for i in 0..self.rows {
+            r[i] *= scale[i];
+        }
+        let lower = 1.0 / (norm * lu.inverse_norm_bound());
+        let x = if lower.is_finite() && lower >= 2.0 * min_rcond {
+            lu.solve_as_with_rcond(&r)
+        } else {
+            let (x, rcond) = lu.solve_and_rcond(&r, norm);
+            if rcond.is_nan() || rcond < min_rcond {
+                return Err(SolveError::Singular { rcond });
+            }
+            x
+        };
+        if (0..self.cols).any(|i| !x[i].is_finite()) {
+            return Err(SolveError::Singular { rcond: 0.0 });
+        }
+        Ok(x)
+    }
+
+    /// A lower bound on [`Self::rcond`] in O(n²) from the factors ([`Lu::inverse_norm_bound`]);
+    /// 0 when J^S is singular or not square.
+    pub fn rcond_bound(&self) -> f64 {
+        let mut lu = Lu::empty();
+        self.factor_into(&mut lu).map_or(0.0, |(_, norm)| {
+            let b = 1.0 / (norm * lu.inverse_norm_bound());
+            if b.is_finite() { b } else { 0.0 }
+        })
     }
 
     /// As [`Self::solve_with`], also returning the reciprocal condition number of the one
@@ -264,7 +299,8 @@ impl<const N: usize> AugmentedJacobian<N> {
         let Equilibrated {
             rows: js, scale, ..
         } = self.equilibrated()?;
-        let (n_r, n_c) = (self.rows, self.cols);
+        // At most N each, as every constructor ensures; in this form the optimiser sees it too.
+        let (n_r, n_c) = (self.rows.min(N), self.cols.min(N));
         let mut g = SMatrix::<f64, N, N>::zeros();
         for a in 0..n_r {
             for b in 0..=a {
@@ -304,8 +340,12 @@ impl<const N: usize> AugmentedJacobian<N> {
     fn residual_targets(&self, targets: &SVector<f64, N>) -> Result<SVector<f64, N>, SolveError> {
         let mut r = SVector::<f64, N>::zeros();
         for i in 0..self.rows {
-            r[i] = targets[i] - self.bias[i];
-            if !r[i].is_finite() {
+            let (Some(ri), Some(t), Some(b)) = (r.get_mut(i), targets.get(i), self.bias.get(i))
+            else {
+                break;
+            };
+            *ri = t - b;
+            if !ri.is_finite() {
                 return Err(SolveError::NonFinite);
             }
         }
