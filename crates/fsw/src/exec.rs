@@ -12,11 +12,11 @@
 //!      grippers.
 //!    - **medium** (50 Hz): guidance ([`Controller::guidance`]).
 //!    - **slow** (10 Hz): telecommands (each verified on the downlink: accepted, started,
-//!      completed or failed), then the scheduled telecommands now due ([`crate::timetag`]),
+//!      completed or failed), then the scheduled telecommands now due ([`crate::components::timetag`]),
 //!      executed the same way, FDIR, automatic mode transitions, housekeeping reports of the
 //!      structures due.
 //!    - **health** (1 Hz): heartbeat event, timing telemetry.
-//! 3. Queue the tick's events for the downlink ([`crate::pus::Downlink`]).
+//! 3. Queue the tick's events for the downlink ([`crate::protocol::pus::Downlink`]).
 //! 4. Write the actuator frame: the valve pattern of this tick's slot (shut outside a planned
 //!    cycle and whenever the mode does not allow thrust), the torques and gripper bits of the
 //!    latest fast cycle.
@@ -26,27 +26,33 @@
 //! but for an arm FDIR disabled for a dead motor, whose motors get zero from the slow cycle that
 //! isolates it on (the other arm goes on; a two-arm carry cannot, and goes Safe).
 
-use crate::cmd::{Command, HK_INTERVAL_S_PER_COUNT, ObjectMove, Reject};
-use crate::estimator::MotorFit;
-use crate::events::{EventArgs, EventLog, Sequence};
-use crate::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict};
-use crate::grippers::{GripperInputs, GripperManager};
-use crate::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame, THRUSTER_COUNT};
-use crate::jets::JetHealth;
-use crate::modes::{Facts, Mode, ModeManager, Transition};
-use crate::params::{ParamError, ParamId, Params};
-use crate::pus::{
-    Accepted, Downlink, HK_COUNT, Housekeeping, RequestId, ScheduleTc, Stage, Tc, TcDecoder,
-    UPLINK_MAX_LEN,
+pub mod control;
+
+use crate::base::hw::{
+    ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame, THRUSTER_COUNT,
 };
-use crate::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
-use crate::thrusters::{
+use crate::base::time::{Clock, Instant};
+use crate::components::estimator::MotorFit;
+use crate::components::fdir::{
+    Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict,
+};
+use crate::components::grippers::{GripperInputs, GripperManager};
+use crate::components::jets::JetHealth;
+use crate::components::modes::{Facts, Mode, ModeManager, Transition};
+use crate::components::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
+use crate::components::thrusters::{
     AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
     ValveSchedule, ValveTiming, Wrench,
 };
-use crate::time::{Clock, Instant};
-use crate::timetag::{Due, RELEASES_PER_CYCLE, TimeSchedule};
-use crate::tlm::{Point, Telemetry};
+use crate::components::timetag::{Due, RELEASES_PER_CYCLE, TimeSchedule};
+use crate::dict::cmd::{Command, HK_INTERVAL_S_PER_COUNT, ObjectMove, Reject};
+use crate::dict::events::{EventArgs, EventLog, Sequence};
+use crate::dict::params::{ParamError, ParamId, Params};
+use crate::dict::tlm::{Point, Telemetry};
+use crate::protocol::pus::{
+    Accepted, Downlink, HK_COUNT, Housekeeping, RequestId, ScheduleTc, Stage, Tc, TcDecoder,
+    UPLINK_MAX_LEN,
+};
 
 /// The fast group (250 Hz).
 pub const FAST: GroupId = GroupId(0);
@@ -529,7 +535,7 @@ impl<C: Controller> FlightSoftware<C> {
     }
 
     /// Takes the next telemetry packet for the link into `out` (at least
-    /// [`crate::pus::TM_MAX_LEN`] bytes): verification and events before housekeeping. Its
+    /// [`crate::protocol::pus::TM_MAX_LEN`] bytes): verification and events before housekeeping. Its
     /// length, or `None` when nothing waits.
     pub fn downlink(&mut self, out: &mut [u8]) -> Option<usize> {
         self.downlink.pop_packet(out)
@@ -959,7 +965,7 @@ impl<C: Controller> FlightSoftware<C> {
                 .decode_request(bytes, self.modes.mode(), &self.io.params),
             None => {
                 self.decoder.note_rejected();
-                Err(crate::pus::TcRefusal {
+                Err(crate::protocol::pus::TcRefusal {
                     request: RequestId::NONE,
                     reason: Reject::TooLong { len: p.len },
                 })
@@ -1120,9 +1126,9 @@ pub const TEST_CALIBRATION: Calibration = Calibration {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::events::EventId;
-    use crate::pus::{Report, TM_MAX_LEN, TcBytes, decode_tm, encode_tc as encode};
-    use crate::time::LockstepClock;
+    use crate::base::time::LockstepClock;
+    use crate::dict::events::EventId;
+    use crate::protocol::pus::{Report, TM_MAX_LEN, TcBytes, decode_tm, encode_tc as encode};
 
     /// Everything the downlink holds, read back as the ground reads it.
     fn reports(fsw: &mut FlightSoftware<impl Controller>) -> std::vec::Vec<Report> {
@@ -1358,7 +1364,7 @@ mod tests {
     impl Clock for SteppingClock {
         fn now(&self) -> Instant {
             let t = self.0.get();
-            self.0.set(t + crate::time::Duration::from_micros(1));
+            self.0.set(t + crate::base::time::Duration::from_micros(1));
             t
         }
     }
@@ -1455,7 +1461,7 @@ mod tests {
             failures(&reports(&mut fsw)),
             [(
                 Stage::Completed,
-                Reject::Mode(crate::modes::ModeReject::GasLow)
+                Reject::Mode(crate::components::modes::ModeReject::GasLow)
             )]
         );
     }
@@ -1494,7 +1500,7 @@ mod tests {
         }
         // The seat at 320 was looked at (nothing to do with the gas still there) ...
         assert_eq!(mode_at_seat, Some(Mode::StationKeep));
-        let at = |ms: u64| Instant::EPOCH + crate::time::Duration::from_millis(ms);
+        let at = |ms: u64| Instant::EPOCH + crate::base::time::Duration::from_millis(ms);
         // ... and the tank read low from 330 leaves station keeping at the slow cycle of 402,
         // for Release since a gripper holds something.
         assert_eq!(
@@ -1653,7 +1659,7 @@ mod tests {
     }
 
     /// The events of `id` among `r`, in order.
-    fn events_of(r: &[Report], id: EventId) -> std::vec::Vec<crate::events::Event> {
+    fn events_of(r: &[Report], id: EventId) -> std::vec::Vec<crate::dict::events::Event> {
         r.iter()
             .filter_map(|r| match r {
                 Report::Event(e) if e.id() == id => Some(*e),
@@ -1759,7 +1765,7 @@ mod tests {
                     refused,
                     [(
                         Stage::Completed,
-                        Reject::Mode(crate::modes::ModeReject::TargetNotTracked)
+                        Reject::Mode(crate::components::modes::ModeReject::TargetNotTracked)
                     )]
                 );
             } else {
@@ -1889,7 +1895,12 @@ mod tests {
         assert_eq!(
             ends,
             [
-                (3, Err(Reject::Mode(crate::modes::ModeReject::FaultLatched))),
+                (
+                    3,
+                    Err(Reject::Mode(
+                        crate::components::modes::ModeReject::FaultLatched
+                    ))
+                ),
                 (4, Ok(())),
                 (5, Ok(()))
             ]
@@ -1985,7 +1996,7 @@ mod tests {
                 // Accepted, then refused by the mode's guard when executed.
                 (
                     Stage::Completed,
-                    Reject::Mode(crate::modes::ModeReject::NotReachable)
+                    Reject::Mode(crate::components::modes::ModeReject::NotReachable)
                 ),
                 (Stage::Accepted, Reject::BadCrc),
                 (Stage::Accepted, Reject::NotInMode(Mode::Safe)),
@@ -2201,7 +2212,7 @@ mod tests {
             })
             .collect();
         assert_eq!(got, changes);
-        let at = |ms: u64| Instant::EPOCH + crate::time::Duration::from_millis(ms);
+        let at = |ms: u64| Instant::EPOCH + crate::base::time::Duration::from_millis(ms);
         assert_eq!(
             got,
             [
@@ -2306,8 +2317,8 @@ mod tests {
         (Stage::Completed, Ok(())),
     ];
 
-    fn insert(seq: u16, acts: &[(Instant, &[u8])]) -> crate::pus::UplinkBytes {
-        crate::pus::encode_insert(seq, acts).unwrap()
+    fn insert(seq: u16, acts: &[(Instant, &[u8])]) -> crate::protocol::pus::UplinkBytes {
+        crate::protocol::pus::encode_insert(seq, acts).unwrap()
     }
 
     fn alive(r: &[Report]) -> usize {
@@ -2470,9 +2481,9 @@ mod tests {
         assert_eq!(fsw.time_schedule().len(), 1, "only the good insert went in");
         // Fill it: 31 more in inserts of six (and one), then one that does not fit.
         let (mut seq, mut k, mut t) = (10, 7, 100);
-        while fsw.time_schedule().len() < crate::timetag::SCHEDULE_CAPACITY {
-            let room = crate::timetag::SCHEDULE_CAPACITY - fsw.time_schedule().len();
-            let n = room.min(crate::pus::INSERT_MAX);
+        while fsw.time_schedule().len() < crate::components::timetag::SCHEDULE_CAPACITY {
+            let room = crate::components::timetag::SCHEDULE_CAPACITY - fsw.time_schedule().len();
+            let n = room.min(crate::protocol::pus::INSERT_MAX);
             let acts: std::vec::Vec<(Instant, &[u8])> = (k..k + n)
                 .map(|i| (ms(9_000 + i as u64), &noops[i][..]))
                 .collect();
@@ -2489,7 +2500,10 @@ mod tests {
             trail(&reports(&mut fsw), RequestId::of(&full)),
             failed(Reject::ScheduleFull)
         );
-        assert_eq!(fsw.time_schedule().len(), crate::timetag::SCHEDULE_CAPACITY);
+        assert_eq!(
+            fsw.time_schedule().len(),
+            crate::components::timetag::SCHEDULE_CAPACITY
+        );
     }
 
     /// Disabled, an activity that comes due is dropped and reported; enabled again, the next
@@ -2509,7 +2523,7 @@ mod tests {
             ],
         );
         fsw.uplink(&ins);
-        fsw.uplink(&crate::pus::encode_schedule(40, 2));
+        fsw.uplink(&crate::protocol::pus::encode_schedule(40, 2));
         run(&mut fsw, &mut clock, 0, 600, &[]);
         assert!(!fsw.time_schedule().enabled());
         let r = reports(&mut fsw);
@@ -2518,14 +2532,14 @@ mod tests {
             [(Stage::Accepted, Err(Reject::ReleaseDisabled))]
         );
         assert_eq!(alive(&r), 0, "not executed");
-        fsw.uplink(&crate::pus::encode_schedule(41, 1));
+        fsw.uplink(&crate::protocol::pus::encode_schedule(41, 1));
         run(&mut fsw, &mut clock, 600, 800, &[]);
         let r = reports(&mut fsw);
         assert_eq!(trail(&r, RequestId::of(&n[1])), DONE);
         assert_eq!(alive(&r), 1);
-        let del = crate::pus::encode_delete(42, &[RequestId::of(&n[2])]).unwrap();
+        let del = crate::protocol::pus::encode_delete(42, &[RequestId::of(&n[2])]).unwrap();
         fsw.uplink(&del);
-        let del_again = crate::pus::encode_delete(43, &[RequestId::of(&n[2])]).unwrap();
+        let del_again = crate::protocol::pus::encode_delete(43, &[RequestId::of(&n[2])]).unwrap();
         run(&mut fsw, &mut clock, 800, 850, &[]);
         fsw.uplink(&del_again);
         run(&mut fsw, &mut clock, 850, 950, &[]);
@@ -2540,7 +2554,7 @@ mod tests {
             "deleted, never released"
         );
         assert_eq!(fsw.time_schedule().len(), 1);
-        fsw.uplink(&crate::pus::encode_schedule(44, 3));
+        fsw.uplink(&crate::protocol::pus::encode_schedule(44, 3));
         run(&mut fsw, &mut clock, 950, 1_300, &[]);
         let r = reports(&mut fsw);
         assert!(fsw.time_schedule().is_empty());

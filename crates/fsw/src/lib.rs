@@ -41,27 +41,19 @@
     )
 )]
 
-pub mod cmd;
-pub mod control;
-pub mod controller;
-pub mod estimator;
-pub mod events;
+pub mod base;
+pub mod components;
+pub mod dict;
 pub mod exec;
-pub mod fdir;
-pub mod grippers;
-pub mod guidance;
-pub mod hw;
-pub mod jets;
-pub mod modes;
 pub mod node;
-pub mod noise;
-pub mod num;
-pub mod params;
-pub mod pus;
-pub mod sched;
-pub mod segment;
-pub mod thrusters;
-pub mod time;
-pub mod timetag;
-pub mod tlm;
-pub mod tracker;
+pub mod protocol;
+
+// The public paths the host and the plant use, one name each as before the layers.
+pub use base::{hw, num, time};
+pub use components::{
+    controller, estimator, fdir, grippers, guidance, jets, modes, noise, sched, segment, thrusters,
+    timetag, tracker,
+};
+pub use dict::{cmd, events, params, tlm};
+pub use exec::control;
+pub use protocol::pus;

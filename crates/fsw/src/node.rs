@@ -23,24 +23,24 @@
 
 use core::fmt;
 
-use crate::control::{
-    ArlController, ControlConfig, ControlError, KnownObject, SlewProfile, TipCircle,
-};
-use crate::controller::BasePoint;
-use crate::estimator::VisionGains;
-use crate::exec::{FlightSoftware, FswConfig, InitError};
-use crate::fdir::{FdirConfig, MONITOR_COUNT};
-use crate::hw::wire::{Reader, Writer, crc32, seal};
-use crate::hw::{
+use crate::base::hw::wire::{Reader, Writer, crc32, seal};
+use crate::base::hw::{
     ACTUATOR_WIRE_LEN, Calibration, FrameDigest, JOINT_COUNT, Pose2, SENSOR_WIRE_LEN, SensorFrame,
     SequenceCheck, THRUSTER_COUNT, WireError,
 };
-use crate::modes::Mode;
-use crate::params::{PARAM_COUNT, ParamError, ParamId};
-use crate::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
-use crate::sched::DueSet;
-use crate::thrusters::{GeometryError, Thruster, ThrusterGeometry, Wrench};
-use crate::time::{Duration, Instant, LockstepClock};
+use crate::base::time::{Duration, Instant, LockstepClock};
+use crate::components::controller::BasePoint;
+use crate::components::estimator::VisionGains;
+use crate::components::fdir::{FdirConfig, MONITOR_COUNT};
+use crate::components::modes::Mode;
+use crate::components::sched::DueSet;
+use crate::components::thrusters::{GeometryError, Thruster, ThrusterGeometry, Wrench};
+use crate::dict::params::{PARAM_COUNT, ParamError, ParamId};
+use crate::exec::control::{
+    ArlController, ControlConfig, ControlError, KnownObject, SlewProfile, TipCircle,
+};
+use crate::exec::{FlightSoftware, FswConfig, InitError};
+use crate::protocol::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
 
 use dynamics::Vector2;
 use dynamics::arl::{ArlParams, ArmParams, LinkParams};
@@ -702,7 +702,7 @@ impl TickReport {
             object_desired: t.object_desired,
             groups: core::array::from_fn(|g| {
                 sched
-                    .stats(crate::sched::GroupId(g as u8))
+                    .stats(crate::components::sched::GroupId(g as u8))
                     .map_or(GroupTiming::default(), |s| GroupTiming {
                         last_exec: s.last_exec,
                         max_exec: s.max_exec,
@@ -979,18 +979,18 @@ impl Node {
                 stamp: Instant::EPOCH,
                 joint_angle_adc: [0; JOINT_COUNT],
                 joint_rate_adc: [0; JOINT_COUNT],
-                grippers: [crate::hw::GripperSwitches {
+                grippers: [crate::base::hw::GripperSwitches {
                     retracted: false,
                     extended: false,
                     engaged: false,
-                }; crate::hw::GRIPPER_COUNT],
+                }; crate::base::hw::GRIPPER_COUNT],
                 tank_pressure_adc: 0,
                 battery_voltage_adc: 0,
-                vision: crate::hw::VisionPacket {
+                vision: crate::base::hw::VisionPacket {
                     seq: 0,
                     stamp: Instant::EPOCH,
                     base: None,
-                    objects: [None; crate::hw::MAX_VISION_OBJECTS],
+                    objects: [None; crate::base::hw::MAX_VISION_OBJECTS],
                 },
             },
             sequence: SequenceCheck::new(),
@@ -1143,8 +1143,8 @@ fn encoded<E>(tx: &[u8], len: usize) -> Result<&[u8], NodeError<E>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::base::hw::ActuatorFrame;
     use crate::exec::TEST_CALIBRATION;
-    use crate::hw::ActuatorFrame;
 
     fn config() -> FlightConfig {
         let r = 0.25;
@@ -1244,7 +1244,7 @@ mod tests {
             ..sensors
         }
         .to_wire();
-        let packet = crate::pus::encode_tc(1, &crate::cmd::Command::NoOp {});
+        let packet = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
         let mut link = Script {
             inbox: heapless::Deque::new(),
             outbox: heapless::Vec::new(),
@@ -1278,8 +1278,9 @@ mod tests {
             assert_eq!(reply.report.tick, i as u64);
             assert!(reply.telemetry().count() <= 4, "no more than the grant");
             for p in reply.telemetry() {
-                let tm = crate::pus::decode_tm(p).expect("the downlink's packets decode");
-                if let crate::pus::Report::Verification { request, stage, .. } = tm.report {
+                let tm = crate::protocol::pus::decode_tm(p).expect("the downlink's packets decode");
+                if let crate::protocol::pus::Report::Verification { request, stage, .. } = tm.report
+                {
                     let _ = trail.push((request.seq(), stage));
                 }
             }
@@ -1302,7 +1303,7 @@ mod tests {
         }
         assert_eq!(ticks, 3);
         // The no-op, taken at tick 0's slow cycle, verified over the granted downlink.
-        use crate::pus::Stage::{Accepted, Completed, Started};
+        use crate::protocol::pus::Stage::{Accepted, Completed, Started};
         assert_eq!(trail[..], [(1, Accepted), (1, Started), (1, Completed)]);
         assert_eq!(summary.digest, digest.value());
         assert_eq!(RunSummary::decode(&link.outbox[4]).unwrap(), summary);
@@ -1398,7 +1399,7 @@ mod tests {
     /// carries is refused.
     #[test]
     fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
-        let noop = crate::pus::encode_tc(1, &crate::cmd::Command::NoOp {});
+        let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
         let short = [0x18u8, 0x65, 0xC0];
         let mut buf = [0u8; MAX_MESSAGE];
         let tick = TickMessage {

@@ -7,9 +7,9 @@
 
 use dynamics::{Vector2, rotate_by, wrap_angle};
 
-use crate::hw::{MAX_VISION_OBJECTS, Pose2, VisionPacket};
-use crate::segment::{Ref3, Vector3};
-use crate::time::Instant;
+use crate::base::hw::{MAX_VISION_OBJECTS, Pose2, VisionPacket};
+use crate::base::time::Instant;
+use crate::components::segment::{Ref3, Vector3};
 
 /// α-β gains per vision packet: position and velocity.
 const ALPHA: f64 = 0.2;
@@ -150,8 +150,8 @@ impl ObjectTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hw::ObjectSighting;
-    use crate::time::Duration;
+    use crate::base::hw::ObjectSighting;
+    use crate::base::time::Duration;
 
     /// A drifting, turning object seen at 30 Hz through 1 mm / 3 mrad noise, 33 ms late; the
     /// fast group predicts at 250 Hz.

@@ -7,7 +7,7 @@
 //!
 //! Joint order everywhere: arm 0 shoulder, arm 0 elbow, arm 1 shoulder, arm 1 elbow.
 
-use crate::time::Instant;
+use crate::base::time::Instant;
 
 pub mod wire;
 

@@ -22,18 +22,18 @@
 //! | battery low | battery voltage `< BatteryLowVoltage` (a brown-out) | Safe |
 //! | RVDT stuck | a joint's angle off its integrated rate by `> RvdtResidualLimit`; isolated to the joint furthest off | degrade: that joint's angle from its rate |
 //! | link loss | the sensor frame is older than `LinkTimeout` (frames missing or stale) | Safe |
-//! | thruster weak | the jet that best explains the acceleration residual ([`crate::jets`]) gives `< ThrusterWeakEfficiency` of its thrust but `≥ ThrusterDeadEfficiency`; isolated to that jet | degrade: the allocation counts the jet at its efficiency |
+//! | thruster weak | the jet that best explains the acceleration residual ([`crate::components::jets`]) gives `< ThrusterWeakEfficiency` of its thrust but `≥ ThrusterDeadEfficiency`; isolated to that jet | degrade: the allocation counts the jet at its efficiency |
 //! | motor dead | of the motors sent `≥ MotorDriveMin` RMS over the fit's window, the one whose torque least acted lost `> MotorLostLimit` of it ([`MotorFit`]); isolated to that joint | degrade: its arm limp, the other arm on its task (a two-arm carry: Safe) |
 //!
 //! They are pure logic: the caller measures, FDIR decides. A non-finite measurement counts as a
 //! violation.
 
-use crate::estimator::MotorFit;
-use crate::events::{EventArgs, EventId, EventLog};
-use crate::hw::JOINT_COUNT;
-use crate::jets::JetSuspect;
-use crate::params::{ParamId, Params};
-use crate::time::Instant;
+use crate::base::hw::JOINT_COUNT;
+use crate::base::time::Instant;
+use crate::components::estimator::MotorFit;
+use crate::components::jets::JetSuspect;
+use crate::dict::events::{EventArgs, EventId, EventLog};
+use crate::dict::params::{ParamId, Params};
 
 /// What a tripped monitor asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -703,8 +703,8 @@ mod tests {
             assert_eq!(e.id(), id.event());
             // Safe-response monitors raise a critical event, the others an error.
             let sev = match id.response() {
-                Response::Safe => crate::events::Severity::Critical,
-                _ => crate::events::Severity::Error,
+                Response::Safe => crate::dict::events::Severity::Critical,
+                _ => crate::dict::events::Severity::Error,
             };
             assert_eq!(e.severity(), sev, "{id:?}");
             if id == MonitorId::JointLimit {
@@ -1050,7 +1050,7 @@ mod tests {
                 monitor: MonitorId::JointLimit
             }
         );
-        assert_eq!(e.severity(), crate::events::Severity::Info);
+        assert_eq!(e.severity(), crate::dict::events::Severity::Info);
         assert!(ev.is_empty());
 
         let mut x = nominal();

@@ -11,8 +11,8 @@
 //! | plunger at full stroke and not seated | a miss: drive off, the ground's command and the seat latch dropped, reported once; a new seat request once the plunger is back tries again |
 //! | entering Safe | every drive off, every latch and ground command dropped |
 
-use crate::hw::{GRIPPER_COUNT, GripperSwitches};
-use crate::modes::{Mode, Transition};
+use crate::base::hw::{GRIPPER_COUNT, GripperSwitches};
+use crate::components::modes::{Mode, Transition};
 
 /// What the manager reads each fast cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,7 +116,7 @@ impl GripperManager {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::modes::Cause;
+    use crate::components::modes::Cause;
 
     fn sw(retracted: bool, extended: bool, engaged: bool) -> GripperSwitches {
         GripperSwitches {

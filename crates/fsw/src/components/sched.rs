@@ -21,7 +21,7 @@
 //! group is bracketed by [`Scheduler::begin`] and [`Scheduler::end`] with the clock's readings, which
 //! measure its execution time.
 
-use crate::time::{Duration, Instant};
+use crate::base::time::{Duration, Instant};
 
 /// Most rate groups one schedule can hold (the due sets are 32-bit masks).
 pub const MAX_GROUPS: usize = 32;
@@ -553,7 +553,7 @@ impl<const N: usize> Scheduler<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::time::{Clock, LockstepClock};
+    use crate::base::time::{Clock, LockstepClock};
 
     /// A due set holds what was put in it and nothing past the last group.
     #[test]
@@ -873,7 +873,7 @@ mod tests {
     #[cfg(feature = "std")]
     #[test]
     fn wall_clock_runner_sleeps_to_absolute_deadlines() {
-        use crate::time::WallClock;
+        use crate::base::time::WallClock;
         let clock = WallClock::new();
         let mut s = Scheduler::<4>::new(ROBOT_BASE_HZ, clock.now(), &ROBOT_GROUPS).unwrap();
         let mut served = 0;

@@ -2,7 +2,7 @@
 //! at its time.
 //!
 //! An insert (TC(11,4)) is checked whole before any of its activities goes in: each embedded
-//! packet at acceptance ([`crate::pus`]), then here, when it executes, that every release time is
+//! packet at acceptance ([`crate::protocol::pus`]), then here, when it executes, that every release time is
 //! after now, that no activity's request is already scheduled (or twice in the insert), and that
 //! the schedule has room for all of them. A refused insert changes nothing.
 //!
@@ -14,12 +14,12 @@
 //! one slow cycle; the rest go in the next ones, late.
 //!
 //! Release starts enabled. While it is disabled (TC(11,2)) an activity that comes due is dropped
-//! and reported failed ([`crate::cmd::Reject::ReleaseDisabled`]), so nothing runs late when
+//! and reported failed ([`crate::dict::cmd::Reject::ReleaseDisabled`]), so nothing runs late when
 //! release is enabled again (TC(11,1)).
 
-use crate::cmd::Reject;
-use crate::pus::{Activities, RequestId, Requests, TC_MAX_LEN};
-use crate::time::Instant;
+use crate::base::time::Instant;
+use crate::dict::cmd::Reject;
+use crate::protocol::pus::{Activities, RequestId, Requests, TC_MAX_LEN};
 
 /// Activities the schedule holds.
 pub const SCHEDULE_CAPACITY: usize = 32;

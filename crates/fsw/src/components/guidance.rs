@@ -20,14 +20,14 @@
 use dynamics::arl::Configuration;
 use dynamics::{Vector2, rotate_by};
 
-use crate::cmd::ObjectMove;
-use crate::controller::{BasePoint, BaseReference, References};
-use crate::estimator::{Estimate, GraspChange, KnownObject};
-use crate::hw::Pose2;
-use crate::modes::{Mode, Transition};
-use crate::segment::{self, Channel, Circle, Frame, Ref3, Segment, Vector3};
-use crate::time::{Duration, Instant};
-use crate::tracker::Tracks;
+use crate::base::hw::Pose2;
+use crate::base::time::{Duration, Instant};
+use crate::components::controller::{BasePoint, BaseReference, References};
+use crate::components::estimator::{Estimate, GraspChange, KnownObject};
+use crate::components::modes::{Mode, Transition};
+use crate::components::segment::{self, Channel, Circle, Frame, Ref3, Segment, Vector3};
+use crate::components::tracker::Tracks;
+use crate::dict::cmd::ObjectMove;
 
 /// Distance from a tip's held position within which Capture draws it onto its cup (m).
 pub const CAPTURE_REACH: f64 = 0.08;
@@ -809,9 +809,9 @@ fn backoff_direction(est: &Estimate, tracks: &Tracks) -> Vector2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimator::OBJECT_COORDINATE;
-    use crate::modes::Cause;
-    use crate::tracker::Track;
+    use crate::components::estimator::OBJECT_COORDINATE;
+    use crate::components::modes::Cause;
+    use crate::components::tracker::Track;
     use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
     use dynamics::{BaseJoint, Inertial, SVector};
 
@@ -1596,7 +1596,7 @@ mod tests {
     #[test]
     fn station_keeping_from_idle_flies_to_the_station_point() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let station = Pose2 {
             x: 0.4,
             y: -0.3,
@@ -1616,7 +1616,7 @@ mod tests {
     #[test]
     fn a_grasp_in_station_keeping_holds_the_tips() {
         let est = robot_at([0.1, -0.2, 0.3]);
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let mut free = guidance(None);
         go(
             &mut free,
@@ -1643,7 +1643,7 @@ mod tests {
         }
     }
 
-    const NO_TRACKS: Tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+    const NO_TRACKS: Tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
 
     fn near(r: &Ref3, p: Pose2) -> bool {
         (r.p - Vector3::new(p.x, p.y, p.theta)).norm() < 1e-9

@@ -13,7 +13,7 @@
 //!
 //! Arguments are packed in table order from byte 0, little-endian, each in its wire form
 //! ([`ArgKind::width`] bytes); the bytes after the last argument must be zero. The field is
-//! [`ARGS_LEN`] bytes at most. The packet around it is [`crate::pus`]'s business.
+//! [`ARGS_LEN`] bytes at most. The packet around it is [`crate::protocol::pus`]'s business.
 //!
 //! # Validation order of an argument field
 //!
@@ -21,13 +21,13 @@
 //! its range → unused bytes zero. The first failure is the reason, naming the argument. Ranges
 //! are compared in the link's own precision (f32, or whole counts rounded from the SI limits),
 //! so a limit itself can be sent. Mode transitions and parameter bounds are checked again where
-//! they are applied ([`crate::modes::ModeManager::command`], [`crate::params::Params::set`]).
+//! they are applied ([`crate::components::modes::ModeManager::command`], [`crate::dict::params::Params::set`]).
 
 use core::fmt;
 
-use crate::hw::{GRIPPER_COUNT, Pose2, quantize_signed};
-use crate::modes::{Mode, ModeReject, ModeSet};
-use crate::params::{ParamError, ParamId, Params};
+use crate::base::hw::{GRIPPER_COUNT, Pose2, quantize_signed};
+use crate::components::modes::{Mode, ModeReject, ModeSet};
+use crate::dict::params::{ParamError, ParamId, Params};
 
 /// Longest argument field of any command (bytes).
 pub const ARGS_LEN: usize = 10;
@@ -213,7 +213,11 @@ impl ArgKind {
                         if v < lo as f32 || v > hi as f32 {
                             return Err(ArgError::OutOfRange);
                         }
-                        Ok(ArgValue::Real(crate::num::clamp(f64::from(v), lo, hi)))
+                        Ok(ArgValue::Real(crate::base::num::clamp(
+                            f64::from(v),
+                            lo,
+                            hi,
+                        )))
                     }
                     RealWire::I16 { per_count } => {
                         let c = f64::from(i16::from_le_bytes([byte(0), byte(1)]));
@@ -558,18 +562,18 @@ commands! {
     ResetStats = 0x08, "reset_stats", modes: ModeSet::ALL, {};
     /// Starts generating a housekeeping structure (PUS 3,5).
     HkEnable = 0x0A, "hk_enable", modes: ModeSet::ALL, {
-        /// The structure ([`crate::pus::HK_STRUCTURES`]).
-        structure: u8 = ArgKind::Index { count: crate::pus::HK_COUNT as u8 }, "";
+        /// The structure ([`crate::protocol::pus::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::protocol::pus::HK_COUNT as u8 }, "";
     };
     /// Stops generating a housekeeping structure (PUS 3,6).
     HkDisable = 0x0B, "hk_disable", modes: ModeSet::ALL, {
-        /// The structure ([`crate::pus::HK_STRUCTURES`]).
-        structure: u8 = ArgKind::Index { count: crate::pus::HK_COUNT as u8 }, "";
+        /// The structure ([`crate::protocol::pus::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::protocol::pus::HK_COUNT as u8 }, "";
     };
     /// Sets a housekeeping structure's collection interval (PUS 3,31), in whole slow cycles.
     HkInterval = 0x0C, "hk_interval", modes: ModeSet::ALL, {
-        /// The structure ([`crate::pus::HK_STRUCTURES`]).
-        structure: u8 = ArgKind::Index { count: crate::pus::HK_COUNT as u8 }, "";
+        /// The structure ([`crate::protocol::pus::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::protocol::pus::HK_COUNT as u8 }, "";
         /// Time between two reports.
         interval: f64 = ArgKind::u16(HK_INTERVAL_S_PER_COUNT, Range::Fixed { min: 0.1, max: 60.0 }), "s";
     };
@@ -1137,7 +1141,7 @@ mod tests {
     use proptest::prelude::*;
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-    use crate::pus::{
+    use crate::protocol::pus::{
         FSW_APID, TcBytes, decode_tc, encode_tc, encode_tc_raw, is_function, tc_type,
     };
 
@@ -1180,7 +1184,8 @@ mod tests {
                 command: t.command,
             })
             .map_err(|r| Rejection {
-                seq: (r.request != crate::pus::RequestId::NONE).then_some(r.request.seq()),
+                seq: (r.request != crate::protocol::pus::RequestId::NONE)
+                    .then_some(r.request.seq()),
                 reason: r.reason,
             })
     }
@@ -1829,7 +1834,7 @@ mod tests {
                             prop_assert_eq!(again, Ok(a));
                         }
                         Err(r) => {
-                            if bytes.len() < crate::pus::TC_MIN_LEN {
+                            if bytes.len() < crate::protocol::pus::TC_MIN_LEN {
                                 prop_assert_eq!(r.reason, Reject::TooShort { len: bytes.len() });
                             }
                         }
@@ -1852,7 +1857,7 @@ mod tests {
                             prop_assert_eq!(decode_args(op, &args, &params), Ok(a.command));
                         }
                         Err(r) => {
-                            prop_assert_eq!(r.seq, Some(seq % crate::pus::SEQ_MODULO));
+                            prop_assert_eq!(r.seq, Some(seq % crate::protocol::pus::SEQ_MODULO));
                             let frame_error = matches!(
                                 r.reason,
                                 Reject::TooShort { .. } | Reject::TooLong { .. } | Reject::BadCrc

@@ -3,7 +3,7 @@
 //!
 //! | group | component | in | out |
 //! |---|---|---|---|
-//! | fast (250 Hz) | [`ObjectTracker`] | vision packets | [`Tracks`](crate::tracker::Tracks) |
+//! | fast (250 Hz) | [`ObjectTracker`] | vision packets | [`Tracks`](crate::components::tracker::Tracks) |
 //! | fast | [`Estimator`] | sensor frame, last cycle's thrust, tracks | [`Estimate`], grasp changes |
 //! | fast | guidance's segments, sampled | estimate | [`References`] |
 //! | fast | [`controller`] | estimate, references, this cycle's thrust | base wrench demand, arm torques, seat requests |
@@ -15,24 +15,26 @@
 
 use dynamics::arl::{ArlError, ArlParams, Configuration};
 
-use crate::controller::{
+use crate::base::hw::{JOINT_COUNT, Pose2};
+use crate::components::controller::{
     self, ArmDiagnostics, ArmLaw, BasePoint, BaseReference, References, arm_torques,
 };
-use crate::estimator::{Estimate, Estimator, EstimatorConfig, EstimatorInput, VisionGains};
+use crate::components::estimator::{
+    Estimate, Estimator, EstimatorConfig, EstimatorInput, VisionGains,
+};
+use crate::components::guidance::{Guidance, GuidanceConfig};
+use crate::components::modes::Transition;
+use crate::components::thrusters::Wrench;
+use crate::components::tracker::{ObjectTracker, Tracks};
+use crate::dict::params::ParamId;
+use crate::dict::tlm::{Point, Telemetry, ref_flags};
 use crate::exec::{
     ArmCommand, Controller, ControllerCommand, EstimatorStatus, FastContext, Isolation,
 };
-use crate::guidance::{Guidance, GuidanceConfig};
-use crate::hw::{JOINT_COUNT, Pose2};
-use crate::modes::Transition;
-use crate::params::ParamId;
-use crate::thrusters::Wrench;
-use crate::tlm::{Point, Telemetry, ref_flags};
-use crate::tracker::{ObjectTracker, Tracks};
 
-pub use crate::controller::CONTROL_MIN_RCOND;
-pub use crate::estimator::KnownObject;
-pub use crate::guidance::{SlewProfile, TipCircle};
+pub use crate::components::controller::CONTROL_MIN_RCOND;
+pub use crate::components::estimator::KnownObject;
+pub use crate::components::guidance::{SlewProfile, TipCircle};
 
 /// Fixed settings of the robot's estimation, guidance and control.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,7 +140,7 @@ pub struct ArlController {
     tlm: ControlTelemetry,
 }
 
-fn pose(r: &crate::segment::Ref3) -> Pose2 {
+fn pose(r: &crate::components::segment::Ref3) -> Pose2 {
     Pose2 {
         x: r.p[0],
         y: r.p[1],
@@ -391,12 +393,12 @@ impl Controller for ArlController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimator::MotorFit;
+    use crate::base::hw::{GripperSwitches, ObjectSighting, SensorFrame, VisionPacket};
+    use crate::base::time::Instant;
+    use crate::components::estimator::MotorFit;
+    use crate::components::modes::{Cause, Mode};
+    use crate::dict::params::Params;
     use crate::exec::TEST_CALIBRATION;
-    use crate::hw::{GripperSwitches, ObjectSighting, SensorFrame, VisionPacket};
-    use crate::modes::{Cause, Mode};
-    use crate::params::Params;
-    use crate::time::Instant;
     use dynamics::{Vector2, rotate_by};
 
     /// The components and what the executive would hand them, cycle by cycle, on a robot that
@@ -621,7 +623,7 @@ mod tests {
     /// tips alone (and no base demand stays on the books), Idle nothing.
     #[test]
     fn the_references_flown_come_down_with_their_flags() {
-        use crate::tlm::ref_flags::{BASE, BASE_AT_COM, OBJECT, TIPS};
+        use crate::dict::tlm::ref_flags::{BASE, BASE_AT_COM, OBJECT, TIPS};
         let mut b = Bench::arl();
         b.see(AT, &[]);
         b.cycle();
@@ -734,9 +736,9 @@ mod tests {
     /// reference (held where it was taken) with the squeeze the ground set.
     #[test]
     fn a_carry_flies_the_object_with_the_squeeze_commanded() {
-        use crate::tlm::ref_flags::OBJECT;
+        use crate::dict::tlm::ref_flags::OBJECT;
         let mut cfg = ControlConfig::new(ArlParams::representative());
-        cfg.object = Some(crate::estimator::test_puck());
+        cfg.object = Some(crate::components::estimator::test_puck());
         let mut b = Bench::new(cfg);
         b.see(AT, &[]);
         b.cycle();
@@ -763,12 +765,14 @@ mod tests {
         assert!((want.x - pose.x).abs() < 1e-6 && (want.theta - pose.z).abs() < 1e-6);
         // Moved 5 cm along the base's x over 1 s: half way, the reference flown is guidance's,
         // away from where the object is.
-        b.command(ControllerCommand::MoveObject(crate::cmd::ObjectMove {
-            dx: 0.05,
-            dy: 0.0,
-            dtheta: 0.0,
-            duration: 1.0,
-        }));
+        b.command(ControllerCommand::MoveObject(
+            crate::dict::cmd::ObjectMove {
+                dx: 0.05,
+                dy: 0.0,
+                dtheta: 0.0,
+                duration: 1.0,
+            },
+        ));
         for _ in 0..125 {
             b.cycle();
         }

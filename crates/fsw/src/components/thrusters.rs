@@ -48,7 +48,7 @@
 
 use core::ops::{Add, AddAssign, Mul, Sub};
 
-use crate::hw::THRUSTER_COUNT;
+use crate::base::hw::THRUSTER_COUNT;
 
 /// Number of valve patterns.
 pub const PATTERN_COUNT: usize = 1 << THRUSTER_COUNT;

@@ -53,7 +53,7 @@ use super::{
     ActuatorFrame, GRIPPER_COUNT, GripperSwitches, JOINT_COUNT, MAX_VISION_OBJECTS, ObjectSighting,
     Pose2, SensorFrame, VisionPacket,
 };
-use crate::time::Instant;
+use crate::base::time::Instant;
 
 /// Layout version of both frames.
 pub const WIRE_VERSION: u8 = 1;
@@ -381,7 +381,7 @@ const SWITCH_BITS: u8 = (1 << (3 * GRIPPER_COUNT)) - 1;
 const PRESENCE_BITS: u8 = (1 << (1 + MAX_VISION_OBJECTS)) - 1;
 
 impl SensorFrame {
-    /// The frame's wire form (layout in [`crate::hw::wire`]).
+    /// The frame's wire form (layout in [`crate::base::hw::wire`]).
     pub fn to_wire(&self) -> [u8; SENSOR_WIRE_LEN] {
         let mut b = [0u8; SENSOR_WIRE_LEN];
         let mut w = Writer::new(&mut b, 0);

@@ -42,12 +42,12 @@ use dynamics::{
     momentum_rates, rotate_by, wrap_angle,
 };
 
-use crate::estimator::{Estimate, OBJECT_COORDINATE};
-use crate::hw::JOINT_COUNT;
-use crate::modes::Mode;
-use crate::params::{ParamId, Params};
-use crate::segment::Ref3;
-use crate::thrusters::Wrench;
+use crate::base::hw::JOINT_COUNT;
+use crate::components::estimator::{Estimate, OBJECT_COORDINATE};
+use crate::components::modes::Mode;
+use crate::components::segment::Ref3;
+use crate::components::thrusters::Wrench;
+use crate::dict::params::{ParamId, Params};
 
 type V = SVector<f64, ARL_CAPACITY>;
 
@@ -233,14 +233,14 @@ pub fn arm_torques(
 /// The reference a limp arm's tip reports: where it is, at rest (it flies none).
 fn limp_reference(est: &Estimate, a: usize) -> Ref3 {
     let t = est.tip(a);
-    Ref3::at_rest(crate::segment::Vector3::new(t.x, t.y, 0.0))
+    Ref3::at_rest(crate::components::segment::Vector3::new(t.x, t.y, 0.0))
 }
 
 /// The reference for tip `a`, or the tip held where it is if guidance gave none.
 fn tip_reference(est: &Estimate, refs: &References, a: usize) -> Ref3 {
     refs.tips[a].unwrap_or_else(|| {
         let t = est.tip(a);
-        Ref3::at_rest(crate::segment::Vector3::new(t.x, t.y, 0.0))
+        Ref3::at_rest(crate::components::segment::Vector3::new(t.x, t.y, 0.0))
     })
 }
 
@@ -368,7 +368,7 @@ fn carry(
     ) else {
         return out;
     };
-    let squeeze = crate::num::clamp(squeeze, 0.0, p.get(ParamId::SqueezeMax));
+    let squeeze = crate::base::num::clamp(squeeze, 0.0, p.get(ParamId::SqueezeMax));
     let Ok(cc) = closed_chain_inverse_dynamics(&robot.model, k, &udot, &[jet], &cut, squeeze)
     else {
         return out;
@@ -487,7 +487,7 @@ fn passive_row(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::segment::Vector3;
+    use crate::components::segment::Vector3;
     use dynamics::arl::{ArlParams, ObjectParams};
     use dynamics::mass_matrix::bias_forces;
     use dynamics::rows::generalized_loads;

@@ -25,12 +25,12 @@ use dynamics::{
     BaseJoint, ExternalLoad, Kinematics, SVector, Vector2, momentum_rates, rotate_by, wrap_angle,
 };
 
-use crate::hw::{Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
-use crate::noise::NoiseMonitor;
-use crate::segment::{BaseState, Vector3};
-use crate::thrusters::Wrench;
-use crate::time::Instant;
-use crate::tracker::Tracks;
+use crate::base::hw::{Calibration, GRIPPER_COUNT, JOINT_COUNT, Pose2, SensorFrame};
+use crate::base::time::Instant;
+use crate::components::noise::NoiseMonitor;
+use crate::components::segment::{BaseState, Vector3};
+use crate::components::thrusters::Wrench;
+use crate::components::tracker::Tracks;
 
 type V = SVector<f64, ARL_CAPACITY>;
 
@@ -73,7 +73,7 @@ pub struct VisionGains {
 
 /// The camera noise the gains are designed for (1σ per axis): position (m) and heading (rad).
 /// A camera found noisier than this through the innovations gets lower gains
-/// ([`crate::noise`]).
+/// ([`crate::components::noise`]).
 pub const DESIGN_POSITION_NOISE: f64 = 1.0e-3;
 /// See [`DESIGN_POSITION_NOISE`].
 pub const DESIGN_HEADING_NOISE: f64 = 3.0e-3;
@@ -454,7 +454,7 @@ impl Estimator {
     }
 
     /// The camera's position and heading noise as the innovations show it, over the noise the
-    /// gains are designed for (1..[`crate::noise::MAX_RATIO`]; 1 at the design noise or below).
+    /// gains are designed for (1..[`crate::components::noise::MAX_RATIO`]; 1 at the design noise or below).
     pub fn vision_noise(&self) -> [f64; 2] {
         [self.noise[0].ratio(), self.noise[1].ratio()]
     }
@@ -848,8 +848,8 @@ pub(crate) fn test_puck() -> KnownObject {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hw::{GripperSwitches, VisionPacket};
-    use crate::time::Duration;
+    use crate::base::hw::{GripperSwitches, VisionPacket};
+    use crate::base::time::Duration;
 
     /// Calibration fine enough that quantisation is far below the figures tested.
     const CAL: Calibration = Calibration {
@@ -929,10 +929,10 @@ mod tests {
             SensorFrame {
                 stamp,
                 joint_angle_adc: core::array::from_fn(|j| {
-                    crate::hw::quantize_signed(self.q[3 + j] / CAL.angle_rad_per_count)
+                    crate::base::hw::quantize_signed(self.q[3 + j] / CAL.angle_rad_per_count)
                 }),
                 joint_rate_adc: core::array::from_fn(|j| {
-                    crate::hw::quantize_signed(self.u[3 + j] / CAL.rate_rad_s_per_count)
+                    crate::base::hw::quantize_signed(self.u[3 + j] / CAL.rate_rad_s_per_count)
                 }),
                 ..SensorFrame::default()
             }
@@ -997,7 +997,7 @@ mod tests {
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let mut vision = VisionPacket::default();
         let mut pending: heapless::Deque<(f64, VisionPacket), 8> = heapless::Deque::new();
         let mut next_image = 0.0;
@@ -1120,7 +1120,14 @@ mod tests {
         let thrust = Wrench::new(0.4, -0.2, 0.02);
         let a = 2.0 * DESIGN_POSITION_NOISE * libm::sqrt(3.0);
         let found = |rate| {
-            let (_, est, _) = fly_at(crate::noise::NOISE_TIME, thrust, thrust, 0.033, a, rate);
+            let (_, est, _) = fly_at(
+                crate::components::noise::NOISE_TIME,
+                thrust,
+                thrust,
+                0.033,
+                a,
+                rate,
+            );
             est.vision_noise()[0]
         };
         let (slow, fast) = (found(10.0), found(30.0));
@@ -1157,7 +1164,7 @@ mod tests {
         let mut truth = Truth::new();
         truth.u = V::zeros();
         let mut est = estimator();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let bias = 2.0 * CAL.rate_rad_s_per_count;
         for k in 0..10_000u64 {
             let now = Instant::EPOCH + Duration::from_micros(k * 4000);
@@ -1220,7 +1227,7 @@ mod tests {
     fn a_stuck_rvdt_shows_in_its_residual_and_the_rate_carries_the_angle() {
         let mut truth = Truth::new();
         let mut est = estimator();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let stuck_from = 3000u32;
         let mut stuck_counts = 0i16;
         let mut detected = None;
@@ -1277,7 +1284,7 @@ mod tests {
     fn a_dead_motor_shows_in_its_own_fit_and_no_other() {
         let mut truth = Truth::new();
         let mut est = estimator();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let mut s = 0x2545_f491_4f6c_dd1du64;
         let mut rnd = move || {
             s ^= s << 13;
@@ -1476,7 +1483,7 @@ mod tests {
             object: Some(test_puck()),
         })
         .unwrap();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let step = |e: &mut Estimator, engaged: [bool; 2], k: u64| {
             let change = seat_cycle(e, engaged, k, &tracks);
             (change, e.estimate().robot.configuration())
@@ -1563,7 +1570,7 @@ mod tests {
         let tip = est.estimate().tip(1);
         let track = |theta: f64| {
             let c = rotate_by(theta, &object.params.cups[1]);
-            crate::tracker::Track {
+            crate::components::tracker::Track {
                 id: 0,
                 pose: Pose2 {
                     x: tip.x - c.x,
@@ -1609,7 +1616,7 @@ mod tests {
             object: Some(test_puck()),
         })
         .unwrap();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let mut frame = switches([false, false]);
         fn input(frame: &SensorFrame, k: u64) -> EstimatorInput<'_> {
             EstimatorInput {
@@ -1695,7 +1702,7 @@ mod tests {
     #[test]
     fn a_sighting_with_no_interval_takes_the_nominal_period() {
         let mut est = estimator();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let mut frame = Truth::new().frame(Instant::EPOCH);
         let input = |frame: &SensorFrame, k: u64| {
             let mut f = *frame;
@@ -1766,7 +1773,7 @@ mod tests {
     #[test]
     fn a_sighting_after_a_long_dropout_replaces_the_unmodelled_figure() {
         let mut est = estimator();
-        let tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+        let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
         let mut frame = Truth::new().frame(Instant::EPOCH);
         let mut before = [0.0; 3];
         for (ms, p) in [(0, [0.0; 3]), (1500, [0.001, -0.002, 0.003])] {
@@ -1827,12 +1834,12 @@ mod tests {
                 object: Some(test_puck()),
             })
             .unwrap();
-            let mut tracks = [None; crate::hw::MAX_VISION_OBJECTS];
+            let mut tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
             for (k, engaged) in [(0, [false, false]), (1, [true, true])] {
                 if k == 1 && first_cup == 1 {
                     let tip = est.estimate().tip(0);
                     let c = test_puck().params.cups[1];
-                    tracks[0] = Some(crate::tracker::Track {
+                    tracks[0] = Some(crate::components::tracker::Track {
                         id: 0,
                         pose: Pose2 {
                             x: tip.x - c.x,
@@ -1902,7 +1909,7 @@ mod tests {
             for theta in [0.0, 1.0, 2.5, -2.0] {
                 let on_tip = |cup: usize| {
                     let c = rotate_by(theta, &object.params.cups[cup]);
-                    crate::tracker::Track {
+                    crate::components::tracker::Track {
                         id: 0,
                         pose: Pose2 {
                             x: tip.x - c.x,

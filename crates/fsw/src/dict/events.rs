@@ -17,11 +17,11 @@
 
 use core::fmt;
 
-use crate::cmd::{Opcode, REJECT_LEN, Reject};
-use crate::fdir::MonitorId;
-use crate::modes::{Mode, ModeReject};
-use crate::params::ParamId;
-use crate::time::{Duration, Instant};
+use crate::base::time::{Duration, Instant};
+use crate::components::fdir::MonitorId;
+use crate::components::modes::{Mode, ModeReject};
+use crate::dict::cmd::{Opcode, REJECT_LEN, Reject};
+use crate::dict::params::ParamId;
 
 const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
 
@@ -673,8 +673,8 @@ impl<const Q: usize> EventLog<Q> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cmd::ArgError;
-    use crate::cmd::ArgRef;
+    use crate::dict::cmd::ArgError;
+    use crate::dict::cmd::ArgRef;
 
     /// One of every event, with arguments that use their whole width.
     fn every_event() -> [EventArgs; 23] {

@@ -5,7 +5,7 @@
 //! 2¹⁴ (the ground numbers its telecommands, the flight software its telemetry when a packet
 //! leaves the [`Downlink`] queue), so a gap in either is a lost packet. Every packet ends in the
 //! CRC-16/CCITT-FALSE PUS prescribes. Application data is little-endian, in the dictionaries'
-//! own wire forms ([`crate::cmd`], [`crate::events`], [`crate::tlm`]).
+//! own wire forms ([`crate::dict::cmd`], [`crate::dict::events`], [`crate::dict::tlm`]).
 //!
 //! # Services
 //!
@@ -21,8 +21,8 @@
 //! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
 //! | 11,1 / 11,2 | TC | enable / disable the release of scheduled activities | none |
 //! | 11,3 | TC | reset the schedule: delete every activity | none |
-//! | 11,4 | TC | insert activities ([`crate::timetag`]) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
-//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::timetag::SCHEDULE_CAPACITY`]), request IDs u32 BE |
+//! | 11,4 | TC | insert activities ([`crate::components::timetag`]) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
+//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::components::timetag::SCHEDULE_CAPACITY`]), request IDs u32 BE |
 //! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
 //! | 20,1 / 20,2 | TC / TM | report a parameter (`report_param`) / its value | param u16; value f64 |
 //! | 20,3 | TC | set a parameter (`set_param`) | the command's arguments |
@@ -36,7 +36,7 @@
 //!
 //! length against the primary header → CRC → header fields (version, type, secondary header,
 //! unsegmented, PUS-C) → APID → service and subtype (and the function's opcode) → repeated
-//! sequence count → the arguments ([`crate::cmd::decode_args`]) → allowed in the current mode.
+//! sequence count → the arguments ([`crate::dict::cmd::decode_args`]) → allowed in the current mode.
 //!
 //! A TC(11,4) is longer than any other (at most [`UPLINK_MAX_LEN`]); its own arguments are its
 //! activities, each checked in order: the count → release time and packet present → the
@@ -44,7 +44,7 @@
 //! count nor the mode: those are checked when it is released) → not itself a scheduling request.
 //! The first failure is the insert's acceptance failure: an embedded packet's own reason (its bad
 //! CRC, its APID, its argument), or [`Reject::Nested`]. Whether its release time is still ahead
-//! and the schedule has room are checked when it executes ([`crate::timetag::TimeSchedule`]).
+//! and the schedule has room are checked when it executes ([`crate::components::timetag::TimeSchedule`]).
 
 use arbitrary_int::{u11, u14};
 pub use spacepackets::ecss::MessageTypeId;
@@ -53,12 +53,12 @@ use spacepackets::ecss::tm::{PusTmCreator, PusTmReader, PusTmSecondaryHeader};
 use spacepackets::ecss::{CreatorConfig, PusError, PusPacket};
 use spacepackets::{CcsdsPacket, PacketType, SequenceFlags, SpHeader};
 
-use crate::cmd::{ARGS_LEN, Command, Opcode, REJECT_LEN, Reject, decode_args};
-use crate::events::{EVENT_ARGS_LEN, Event, EventArgs, EventId, Severity};
-use crate::modes::Mode;
-use crate::params::{ParamId, Params};
-use crate::time::Instant;
-use crate::tlm::{Point, Telemetry};
+use crate::base::time::Instant;
+use crate::components::modes::Mode;
+use crate::dict::cmd::{ARGS_LEN, Command, Opcode, REJECT_LEN, Reject, decode_args};
+use crate::dict::events::{EVENT_ARGS_LEN, Event, EventArgs, EventId, Severity};
+use crate::dict::params::{ParamId, Params};
+use crate::dict::tlm::{Point, Telemetry};
 
 /// The flight software's application process ID.
 pub const FSW_APID: u16 = 0x065;
@@ -251,7 +251,7 @@ pub fn encode_insert(seq: u16, activities: &[(Instant, &[u8])]) -> Option<Uplink
 /// Ground side: TC(11,5) deleting the activities of `requests`; `None` when there are none or
 /// more than the schedule holds.
 pub fn encode_delete(seq: u16, requests: &[RequestId]) -> Option<UplinkBytes> {
-    if requests.is_empty() || requests.len() > crate::timetag::SCHEDULE_CAPACITY {
+    if requests.is_empty() || requests.len() > crate::components::timetag::SCHEDULE_CAPACITY {
         return None;
     }
     let mut app = heapless::Vec::<u8, { UPLINK_MAX_LEN - TC_MIN_LEN }>::new();
@@ -505,7 +505,7 @@ fn check_schedule<'a>(
         4 => check_insert(data, params).map(ScheduleTc::Insert),
         5 => {
             let (&n, ids) = data.split_first().ok_or(short)?;
-            if n == 0 || usize::from(n) > crate::timetag::SCHEDULE_CAPACITY {
+            if n == 0 || usize::from(n) > crate::components::timetag::SCHEDULE_CAPACITY {
                 return Err(Reject::BadCount(n));
             }
             match ids.len().cmp(&(4 * usize::from(n))) {
@@ -1362,8 +1362,8 @@ const _: () = {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cmd::{ArgError, ArgRef, SPECS};
-    use crate::events::Sequence;
+    use crate::dict::cmd::{ArgError, ArgRef, SPECS};
+    use crate::dict::events::Sequence;
 
     fn p() -> Params {
         Params::new()
@@ -1383,7 +1383,7 @@ mod tests {
             Command::SetStationPoint {
                 x: 0.5,
                 y: -1.25,
-                theta: 1234.0 * crate::cmd::THETA_RAD_PER_COUNT,
+                theta: 1234.0 * crate::dict::cmd::THETA_RAD_PER_COUNT,
             },
             Command::Gripper {
                 index: 1,
@@ -1584,7 +1584,7 @@ mod tests {
         // A repeat is told apart before the mode check: it says how the first one ended.
         let mode = encode_tc(43, &Command::SetMode { mode: Mode::Slew });
         let t = d.decode(&mode, Mode::Safe, &p()).unwrap();
-        let refused = Reject::Mode(crate::modes::ModeReject::NotReachable);
+        let refused = Reject::Mode(crate::components::modes::ModeReject::NotReachable);
         d.executed(t.request, Err(refused));
         assert_eq!(
             d.decode(&mode, Mode::Idle, &p()).unwrap_err().reason,
@@ -1820,8 +1820,10 @@ mod tests {
         assert_eq!(del(&[0]), Err(Reject::BadCount(0)));
         assert_eq!(del(&[]), Err(Reject::ArgsTooShort { len: 0 }));
         // The whole schedule at once, and no more.
-        let mut all = std::vec![crate::timetag::SCHEDULE_CAPACITY as u8];
-        all.extend((1..=crate::timetag::SCHEDULE_CAPACITY as u32).flat_map(u32::to_be_bytes));
+        let mut all = std::vec![crate::components::timetag::SCHEDULE_CAPACITY as u8];
+        all.extend(
+            (1..=crate::components::timetag::SCHEDULE_CAPACITY as u32).flat_map(u32::to_be_bytes),
+        );
         assert_eq!(del(&all), Ok(()));
         all[0] += 1;
         assert_eq!(del(&all), Err(Reject::BadCount(all[0])));
@@ -1867,7 +1869,7 @@ mod tests {
         );
         // A delete names up to the whole schedule, which fills the uplink's packet exactly.
         let ids: std::vec::Vec<RequestId> = (1..=33).map(RequestId).collect();
-        let full = &ids[..crate::timetag::SCHEDULE_CAPACITY];
+        let full = &ids[..crate::components::timetag::SCHEDULE_CAPACITY];
         let del = encode_delete(11, full).unwrap();
         assert_eq!(del.len(), TC_MIN_LEN + 1 + 4 * full.len());
         assert_eq!(del.len(), UPLINK_MAX_LEN);
@@ -2116,7 +2118,7 @@ mod tests {
         let all = every_command();
         let mut d = TcDecoder::new();
         let mut q = Downlink::<1, 1>::new();
-        let mut sched = crate::timetag::TimeSchedule::new();
+        let mut sched = crate::components::timetag::TimeSchedule::new();
         let (mut accepted, mut refused, mut inserts) = (0u32, 0u32, 0u32);
         for i in 0..100_000u32 {
             let r = next();
@@ -2217,7 +2219,8 @@ mod tests {
                     }
                     let mut last = Instant::EPOCH;
                     while let Some(
-                        crate::timetag::Due::Release(s) | crate::timetag::Due::Dropped(s),
+                        crate::components::timetag::Due::Release(s)
+                        | crate::components::timetag::Due::Dropped(s),
                     ) = sched.pop_due(now)
                     {
                         assert!(s.release <= now && s.release >= last);
@@ -2225,7 +2228,7 @@ mod tests {
                         last = s.release;
                     }
                     assert!(sched.next_release().is_none_or(|t| t > now));
-                    assert!(sched.len() <= crate::timetag::SCHEDULE_CAPACITY);
+                    assert!(sched.len() <= crate::components::timetag::SCHEDULE_CAPACITY);
                 }
                 Err(e) => {
                     refused += 1;

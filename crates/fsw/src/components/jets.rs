@@ -14,8 +14,8 @@
 //! torque as much as its force: two parallel jets on opposite edges push the same way and turn
 //! the base opposite ways, and only the torque tells them apart.
 
-use crate::hw::THRUSTER_COUNT;
-use crate::thrusters::ThrusterGeometry;
+use crate::base::hw::THRUSTER_COUNT;
+use crate::components::thrusters::ThrusterGeometry;
 
 /// Averaging time of the regressors (s): the estimator's unmodelled-acceleration average.
 pub const REGRESSOR_TIME: f64 = 1.0;

@@ -15,7 +15,7 @@
 
 use dynamics::{Reference, SVector, Vector2, rotate_by, wrap_angle};
 
-use crate::time::Instant;
+use crate::base::time::Instant;
 
 /// Three coordinates (m, m, rad).
 pub type Vector3 = SVector<f64, 3>;
@@ -213,7 +213,7 @@ impl Segment {
         Some(Self {
             start,
             frame,
-            end: Some(start + crate::time::Duration::from_secs_f64(duration)?),
+            end: Some(start + crate::base::time::Duration::from_secs_f64(duration)?),
             path: Path::Polynomial {
                 rest: polynomial(&c, duration).p,
                 c,
@@ -362,7 +362,8 @@ impl Channel {
         } else {
             base.into_frame(target.frame, &self.at(now, base))
         };
-        let Some(arrive) = crate::time::Duration::from_secs_f64(settle).map(|d| now + d) else {
+        let Some(arrive) = crate::base::time::Duration::from_secs_f64(settle).map(|d| now + d)
+        else {
             return;
         };
         let to = target.at(arrive);
@@ -411,7 +412,7 @@ pub fn settle_time(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::time::Duration;
+    use crate::base::time::Duration;
 
     fn at(s: f64) -> Instant {
         Instant::EPOCH + Duration::from_secs_f64(s).unwrap()

@@ -1,0 +1,11 @@
+//! The bottom layer: the units, the clock and the hardware frames, all the plant shares with the
+//! flight software.
+//!
+//! - [`time`]: the mission clock ([`time::Instant`], [`time::Duration`]) in integer ticks.
+//! - [`num`]: small numeric helpers.
+//! - [`hw`]: the frames of the flight computer's boards (ADC/DAC, valve drivers, vision link) and
+//!   their wire form.
+
+pub mod hw;
+pub mod num;
+pub mod time;

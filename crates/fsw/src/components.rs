@@ -1,0 +1,16 @@
+//! The flight software's components: each owns its state and is called by the executive's rate
+//! groups.
+
+pub mod controller;
+pub mod estimator;
+pub mod fdir;
+pub mod grippers;
+pub mod guidance;
+pub mod jets;
+pub mod modes;
+pub mod noise;
+pub mod sched;
+pub mod segment;
+pub mod thrusters;
+pub mod timetag;
+pub mod tracker;
