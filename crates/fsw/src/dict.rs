@@ -2,10 +2,16 @@
 //!
 //! - [`cmd`]: the telecommands with their argument codec and the failure codes of a refusal.
 //! - [`events`]: throttled events with typed arguments.
-//! - [`tlm`]: the telemetry points.
+//! - [`tlm`]: the telemetry points; [`hk`]: the housekeeping structures of them.
+//! - [`capacity`]: the queue sizes more than one layer shares.
 //! - [`params`]: the bounded parameters.
+//! - [`mode`], [`monitor`]: the operating modes' and the FDIR monitors' ids.
 
+pub mod capacity;
 pub mod cmd;
 pub mod events;
+pub mod hk;
+pub mod mode;
+pub mod monitor;
 pub mod params;
 pub mod tlm;

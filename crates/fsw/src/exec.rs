@@ -66,8 +66,7 @@ pub const HEALTH: GroupId = GroupId(3);
 pub const SLOTS: usize = ROBOT_GROUPS[0].divisor as usize;
 /// Capacity of the event queue.
 pub const EVENT_QUEUE: usize = 64;
-/// Uplink packets held between slow cycles.
-pub const UPLINK_QUEUE: usize = 8;
+pub use crate::dict::capacity::UPLINK_QUEUE;
 
 /// Refusals of telecommands dropped from the full uplink queue held for the next slow cycle.
 pub const UPLINK_OVERFLOW: usize = 64;

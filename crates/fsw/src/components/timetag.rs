@@ -21,11 +21,10 @@ use crate::base::time::Instant;
 use crate::dict::cmd::Reject;
 use crate::protocol::pus::{Activities, RequestId, Requests, TC_MAX_LEN};
 
-/// Activities the schedule holds.
-pub const SCHEDULE_CAPACITY: usize = 32;
+pub use crate::dict::capacity::SCHEDULE_CAPACITY;
 /// Activities released in one slow cycle at most: the uplink queue's worth, so that a cycle's
 /// verification reports fit the downlink queue.
-pub const RELEASES_PER_CYCLE: usize = crate::exec::UPLINK_QUEUE;
+pub const RELEASES_PER_CYCLE: usize = crate::dict::capacity::UPLINK_QUEUE;
 
 /// One scheduled telecommand.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

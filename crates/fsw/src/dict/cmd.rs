@@ -7,13 +7,13 @@
 //! the ground reads ([`SPECS`], [`CommandSpec`], [`ArgSpec`]), the argument codec
 //! ([`Command::encode_args`], [`decode_args`]), the mode check ([`Command::allowed_in`]) and the
 //! argument text ([`Command::args_text`]). What a command does is its arm in
-//! [`crate::exec`]'s `execute`; a command added to the table without one does not compile.
+//! the executive's `execute`; a command added to the table without one does not compile.
 //!
 //! # Argument field
 //!
 //! Arguments are packed in table order from byte 0, little-endian, each in its wire form
 //! ([`ArgKind::width`] bytes); the bytes after the last argument must be zero. The field is
-//! [`ARGS_LEN`] bytes at most. The packet around it is [`crate::protocol::pus`]'s business.
+//! [`ARGS_LEN`] bytes at most. The packet around it is the PUS protocol's business.
 //!
 //! # Validation order of an argument field
 //!
@@ -21,12 +21,12 @@
 //! its range → unused bytes zero. The first failure is the reason, naming the argument. Ranges
 //! are compared in the link's own precision (f32, or whole counts rounded from the SI limits),
 //! so a limit itself can be sent. Mode transitions and parameter bounds are checked again where
-//! they are applied ([`crate::components::modes::ModeManager::command`], [`crate::dict::params::Params::set`]).
+//! they are applied ([`crate::dict::mode::ModeManager::command`], [`crate::dict::params::Params::set`]).
 
 use core::fmt;
 
 use crate::base::hw::{GRIPPER_COUNT, Pose2, quantize_signed};
-use crate::components::modes::{Mode, ModeReject, ModeSet};
+use crate::dict::mode::{Mode, ModeReject, ModeSet};
 use crate::dict::params::{ParamError, ParamId, Params};
 
 /// Longest argument field of any command (bytes).
@@ -562,18 +562,18 @@ commands! {
     ResetStats = 0x08, "reset_stats", modes: ModeSet::ALL, {};
     /// Starts generating a housekeeping structure (PUS 3,5).
     HkEnable = 0x0A, "hk_enable", modes: ModeSet::ALL, {
-        /// The structure ([`crate::protocol::pus::HK_STRUCTURES`]).
-        structure: u8 = ArgKind::Index { count: crate::protocol::pus::HK_COUNT as u8 }, "";
+        /// The structure ([`crate::dict::hk::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::dict::hk::HK_COUNT as u8 }, "";
     };
     /// Stops generating a housekeeping structure (PUS 3,6).
     HkDisable = 0x0B, "hk_disable", modes: ModeSet::ALL, {
-        /// The structure ([`crate::protocol::pus::HK_STRUCTURES`]).
-        structure: u8 = ArgKind::Index { count: crate::protocol::pus::HK_COUNT as u8 }, "";
+        /// The structure ([`crate::dict::hk::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::dict::hk::HK_COUNT as u8 }, "";
     };
     /// Sets a housekeeping structure's collection interval (PUS 3,31), in whole slow cycles.
     HkInterval = 0x0C, "hk_interval", modes: ModeSet::ALL, {
-        /// The structure ([`crate::protocol::pus::HK_STRUCTURES`]).
-        structure: u8 = ArgKind::Index { count: crate::protocol::pus::HK_COUNT as u8 }, "";
+        /// The structure ([`crate::dict::hk::HK_STRUCTURES`]).
+        structure: u8 = ArgKind::Index { count: crate::dict::hk::HK_COUNT as u8 }, "";
         /// Time between two reports.
         interval: f64 = ArgKind::u16(HK_INTERVAL_S_PER_COUNT, Range::Fixed { min: 0.1, max: 60.0 }), "s";
     };

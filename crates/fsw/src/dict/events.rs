@@ -18,9 +18,9 @@
 use core::fmt;
 
 use crate::base::time::{Duration, Instant};
-use crate::components::fdir::MonitorId;
-use crate::components::modes::{Mode, ModeReject};
 use crate::dict::cmd::{Opcode, REJECT_LEN, Reject};
+use crate::dict::mode::{Mode, ModeReject};
+use crate::dict::monitor::MonitorId;
 use crate::dict::params::ParamId;
 
 const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);

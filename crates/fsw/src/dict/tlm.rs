@@ -3,7 +3,7 @@
 //! Every point is one entry of the table in `points!` below: its doc comment, name, SI unit
 //! and downlink type. The table generates [`Point`] and [`POINTS`] (the dictionary the ground
 //! reads: name, unit, type, description). Points travel in the housekeeping structures of
-//! [`crate::protocol::pus`], each little-endian in its [`PointType`].
+//! the PUS protocol, each little-endian in its [`PointType`].
 
 /// How a point travels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -21,8 +21,8 @@
 //! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
 //! | 11,1 / 11,2 | TC | enable / disable the release of scheduled activities | none |
 //! | 11,3 | TC | reset the schedule: delete every activity | none |
-//! | 11,4 | TC | insert activities ([`crate::components::timetag`]) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
-//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::components::timetag::SCHEDULE_CAPACITY`]), request IDs u32 BE |
+//! | 11,4 | TC | insert activities (the time-tag component) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
+//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::dict::capacity::SCHEDULE_CAPACITY`]), request IDs u32 BE |
 //! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
 //! | 20,1 / 20,2 | TC / TM | report a parameter (`report_param`) / its value | param u16; value f64 |
 //! | 20,3 | TC | set a parameter (`set_param`) | the command's arguments |
@@ -44,7 +44,7 @@
 //! count nor the mode: those are checked when it is released) → not itself a scheduling request.
 //! The first failure is the insert's acceptance failure: an embedded packet's own reason (its bad
 //! CRC, its APID, its argument), or [`Reject::Nested`]. Whether its release time is still ahead
-//! and the schedule has room are checked when it executes ([`crate::components::timetag::TimeSchedule`]).
+//! and the schedule has room are checked when it executes (the time-tag component's `TimeSchedule`).
 
 use arbitrary_int::{u11, u14};
 pub use spacepackets::ecss::MessageTypeId;
@@ -54,11 +54,11 @@ use spacepackets::ecss::{CreatorConfig, PusError, PusPacket};
 use spacepackets::{CcsdsPacket, PacketType, SequenceFlags, SpHeader};
 
 use crate::base::time::Instant;
-use crate::components::modes::Mode;
 use crate::dict::cmd::{ARGS_LEN, Command, Opcode, REJECT_LEN, Reject, decode_args};
 use crate::dict::events::{EVENT_ARGS_LEN, Event, EventArgs, EventId, Severity};
+use crate::dict::mode::Mode;
 use crate::dict::params::{ParamId, Params};
-use crate::dict::tlm::{Point, Telemetry};
+use crate::dict::tlm::Telemetry;
 
 /// The flight software's application process ID.
 pub const FSW_APID: u16 = 0x065;
@@ -251,7 +251,7 @@ pub fn encode_insert(seq: u16, activities: &[(Instant, &[u8])]) -> Option<Uplink
 /// Ground side: TC(11,5) deleting the activities of `requests`; `None` when there are none or
 /// more than the schedule holds.
 pub fn encode_delete(seq: u16, requests: &[RequestId]) -> Option<UplinkBytes> {
-    if requests.is_empty() || requests.len() > crate::components::timetag::SCHEDULE_CAPACITY {
+    if requests.is_empty() || requests.len() > crate::dict::capacity::SCHEDULE_CAPACITY {
         return None;
     }
     let mut app = heapless::Vec::<u8, { UPLINK_MAX_LEN - TC_MIN_LEN }>::new();
@@ -505,7 +505,7 @@ fn check_schedule<'a>(
         4 => check_insert(data, params).map(ScheduleTc::Insert),
         5 => {
             let (&n, ids) = data.split_first().ok_or(short)?;
-            if n == 0 || usize::from(n) > crate::components::timetag::SCHEDULE_CAPACITY {
+            if n == 0 || usize::from(n) > crate::dict::capacity::SCHEDULE_CAPACITY {
                 return Err(Reject::BadCount(n));
             }
             match ids.len().cmp(&(4 * usize::from(n))) {
@@ -729,128 +729,7 @@ impl Stage {
     }
 }
 
-/// One housekeeping structure: points collected together at one interval.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct HkStructure {
-    /// Structure ID.
-    pub sid: u8,
-    /// Name, as the ground writes it.
-    pub name: &'static str,
-    /// Its points, in report order.
-    pub points: &'static [Point],
-    /// Default collection interval (slow cycles of 0.1 s).
-    pub interval: u16,
-    /// Generated from start.
-    pub enabled: bool,
-}
-
-impl HkStructure {
-    /// Bytes of its report's source data.
-    pub const fn data_len(&self) -> usize {
-        let mut n = 1;
-        let mut i = 0;
-        while i < self.points.len() {
-            n += self.points[i].spec().kind.width();
-            i += 1;
-        }
-        n
-    }
-}
-
-/// The housekeeping structures, by structure ID. Default intervals keep every one at or below
-/// 10 Hz.
-pub const HK_STRUCTURES: &[HkStructure] = &[
-    HkStructure {
-        sid: 0,
-        name: "control",
-        points: &[
-            Point::Tick,
-            Point::Valves,
-            Point::DemandFx,
-            Point::DemandFy,
-            Point::DemandTz,
-            Point::ThrustFx,
-            Point::ThrustFy,
-            Point::ThrustTz,
-            Point::Torque0,
-            Point::Torque1,
-            Point::Torque2,
-            Point::Torque3,
-        ],
-        interval: 1,
-        enabled: true,
-    },
-    HkStructure {
-        sid: 1,
-        name: "status",
-        points: &[
-            Point::Mode,
-            Point::GasUsed,
-            Point::TankPressure,
-            Point::Battery,
-            Point::GrippersEngaged,
-            Point::CmdAccepted,
-            Point::CmdRejected,
-            Point::EventsDropped,
-            Point::TmDropped,
-            Point::FdirTripped,
-        ],
-        interval: 2,
-        enabled: true,
-    },
-    HkStructure {
-        sid: 2,
-        name: "timing",
-        points: &[
-            Point::FastMaxExec,
-            Point::FastLastExec,
-            Point::MediumMaxExec,
-            Point::SlowMaxExec,
-            Point::HealthMaxExec,
-            Point::Slips,
-            Point::Overruns,
-        ],
-        interval: 10,
-        enabled: true,
-    },
-    HkStructure {
-        sid: 3,
-        name: "estimate",
-        points: &[
-            Point::FastTick,
-            Point::EstX,
-            Point::EstY,
-            Point::EstTheta,
-            Point::EstVx,
-            Point::EstVy,
-            Point::EstOmega,
-        ],
-        interval: 1,
-        enabled: true,
-    },
-    HkStructure {
-        sid: 4,
-        name: "references",
-        points: &[
-            Point::FastTick,
-            Point::RefFlags,
-            Point::TipRef0X,
-            Point::TipRef0Y,
-            Point::TipRef1X,
-            Point::TipRef1Y,
-            Point::BaseRefX,
-            Point::BaseRefY,
-            Point::BaseRefTheta,
-            Point::ObjectRefX,
-            Point::ObjectRefY,
-            Point::ObjectRefTheta,
-        ],
-        interval: 1,
-        enabled: true,
-    },
-];
-/// Number of housekeeping structures.
-pub const HK_COUNT: usize = HK_STRUCTURES.len();
+pub use crate::dict::hk::{HK_COUNT, HK_STRUCTURES, HkStructure};
 
 /// Which structures are generated, and when: counted in slow cycles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -1364,6 +1243,7 @@ mod tests {
     use super::*;
     use crate::dict::cmd::{ArgError, ArgRef, SPECS};
     use crate::dict::events::Sequence;
+    use crate::dict::tlm::Point;
 
     fn p() -> Params {
         Params::new()
@@ -1584,7 +1464,7 @@ mod tests {
         // A repeat is told apart before the mode check: it says how the first one ended.
         let mode = encode_tc(43, &Command::SetMode { mode: Mode::Slew });
         let t = d.decode(&mode, Mode::Safe, &p()).unwrap();
-        let refused = Reject::Mode(crate::components::modes::ModeReject::NotReachable);
+        let refused = Reject::Mode(crate::dict::mode::ModeReject::NotReachable);
         d.executed(t.request, Err(refused));
         assert_eq!(
             d.decode(&mode, Mode::Idle, &p()).unwrap_err().reason,
@@ -1820,9 +1700,9 @@ mod tests {
         assert_eq!(del(&[0]), Err(Reject::BadCount(0)));
         assert_eq!(del(&[]), Err(Reject::ArgsTooShort { len: 0 }));
         // The whole schedule at once, and no more.
-        let mut all = std::vec![crate::components::timetag::SCHEDULE_CAPACITY as u8];
+        let mut all = std::vec![crate::dict::capacity::SCHEDULE_CAPACITY as u8];
         all.extend(
-            (1..=crate::components::timetag::SCHEDULE_CAPACITY as u32).flat_map(u32::to_be_bytes),
+            (1..=crate::dict::capacity::SCHEDULE_CAPACITY as u32).flat_map(u32::to_be_bytes),
         );
         assert_eq!(del(&all), Ok(()));
         all[0] += 1;
@@ -1869,7 +1749,7 @@ mod tests {
         );
         // A delete names up to the whole schedule, which fills the uplink's packet exactly.
         let ids: std::vec::Vec<RequestId> = (1..=33).map(RequestId).collect();
-        let full = &ids[..crate::components::timetag::SCHEDULE_CAPACITY];
+        let full = &ids[..crate::dict::capacity::SCHEDULE_CAPACITY];
         let del = encode_delete(11, full).unwrap();
         assert_eq!(del.len(), TC_MIN_LEN + 1 + 4 * full.len());
         assert_eq!(del.len(), UPLINK_MAX_LEN);
@@ -2228,7 +2108,7 @@ mod tests {
                         last = s.release;
                     }
                     assert!(sched.next_release().is_none_or(|t| t > now));
-                    assert!(sched.len() <= crate::components::timetag::SCHEDULE_CAPACITY);
+                    assert!(sched.len() <= crate::dict::capacity::SCHEDULE_CAPACITY);
                 }
                 Err(e) => {
                     refused += 1;
