@@ -1,0 +1,919 @@
+use super::*;
+use crate::dict::cmd::{ArgError, ArgRef, SPECS};
+use crate::dict::events::Sequence;
+use crate::dict::tlm::Point;
+
+fn p() -> Params {
+    Params::new()
+}
+
+/// Every command of the dictionary once, with values exact on the link.
+fn every_command() -> std::vec::Vec<Command> {
+    std::vec![
+        Command::NoOp {},
+        Command::SetMode {
+            mode: Mode::StationKeep
+        },
+        Command::SetParam {
+            param: ParamId::TipKd,
+            value: 12.5
+        },
+        Command::SetStationPoint {
+            x: 0.5,
+            y: -1.25,
+            theta: 1234.0 * crate::dict::cmd::THETA_RAD_PER_COUNT,
+        },
+        Command::Gripper {
+            index: 1,
+            extend: true
+        },
+        Command::SetSqueeze { force: 2.5 },
+        Command::ClearFaults {},
+        Command::ResetStats {},
+        Command::HkEnable { structure: 1 },
+        Command::HkDisable { structure: 2 },
+        Command::HkInterval {
+            structure: 0,
+            interval: 0.5
+        },
+        Command::ReportParam {
+            param: ParamId::TorqueLimit
+        },
+        Command::MoveObject {
+            dx: 0.05,
+            dy: -0.0123,
+            dtheta: 0.1,
+            duration: 5.5,
+        },
+    ]
+}
+
+fn home(c: &Command) -> Mode {
+    Mode::ALL.into_iter().find(|m| c.allowed_in(*m)).unwrap()
+}
+
+/// The CRC PUS prescribes, from the `crc` catalogue rather than the packet library.
+fn crc_ccitt_false(b: &[u8]) -> u16 {
+    crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740).checksum(b)
+}
+
+#[test]
+fn telecommand_bytes_are_ccsds_and_pus_c() {
+    let b = encode_tc(5, &Command::NoOp {});
+    // Packet ID: version 0, TC, secondary header, APID 0x065; unsegmented, count 5; data
+    // length = octets after the primary header − 1; PUS-C with every acknowledgement
+    // requested, service 17,1, source 0; CRC over all before it.
+    assert_eq!(&b[..11], &[0x18, 0x65, 0xC0, 5, 0, 6, 0x2F, 17, 1, 0, 0]);
+    assert_eq!(b.len(), TC_MIN_LEN);
+    assert_eq!(
+        u16::from_be_bytes([b[11], b[12]]),
+        crc_ccitt_false(&b[..11])
+    );
+    // A function carries its opcode before the arguments.
+    let g = encode_tc(
+        0x3FFF,
+        &Command::Gripper {
+            index: 1,
+            extend: true,
+        },
+    );
+    assert_eq!(&g[2..4], &[0xFF, 0xFF]);
+    assert_eq!(&g[7..9], &[8, 1]);
+    assert_eq!(&g[11..14], &[Opcode::Gripper as u8, 1, 1]);
+    // Counts wrap at 2¹⁴.
+    assert_eq!(
+        RequestId::of(&encode_tc(SEQ_MODULO + 3, &Command::NoOp {})).seq(),
+        3
+    );
+}
+
+#[test]
+fn every_command_round_trips() {
+    let all = every_command();
+    // Every opcode once.
+    assert_eq!(all.len(), SPECS.len());
+    for s in SPECS {
+        assert_eq!(all.iter().filter(|c| c.opcode() == s.opcode).count(), 1);
+    }
+    for (i, c) in all.iter().enumerate() {
+        let seq = 1000 + i as u16;
+        let b = encode_tc(seq, c);
+        let t = decode_tc(&b, home(c), &p()).unwrap();
+        assert_eq!((t.request.seq(), t.command), (seq, *c), "{c:?}");
+        assert_eq!(t.request, RequestId::of(&b));
+        assert_eq!(t.request.apid(), FSW_APID);
+        let want = tc_type(c.opcode());
+        assert_eq!((b[7], b[8]), (want.type_id, want.subtype_id), "{c:?}");
+        // Length: headers, the opcode of a function, exactly the arguments, CRC.
+        let n = TC_MIN_LEN + usize::from(is_function(c.opcode())) + c.spec().args_len();
+        assert_eq!(b.len(), n, "{c:?}");
+    }
+    // The services the issue names carry what they should.
+    assert_eq!(tc_type(Opcode::NoOp), MessageTypeId::new(17, 1));
+    assert_eq!(tc_type(Opcode::SetParam), MessageTypeId::new(20, 3));
+    assert_eq!(tc_type(Opcode::HkInterval), MessageTypeId::new(3, 31));
+    assert_eq!(tc_type(Opcode::MoveObject), MessageTypeId::new(8, 1));
+}
+
+#[test]
+fn corrupted_and_foreign_telecommands_refused() {
+    let good = encode_tc(9, &Command::SetMode { mode: Mode::Idle });
+    let reason = |b: &[u8]| decode_tc(b, Mode::Safe, &p()).unwrap_err();
+    // Every single-bit flip is refused; outside the length field, by the CRC.
+    for byte in 0..good.len() {
+        for bit in 0..8 {
+            let mut b = good.clone();
+            b[byte] ^= 1 << bit;
+            let r = reason(&b);
+            assert_eq!(r.request, RequestId::NONE, "byte {byte} bit {bit}");
+            if !(4..6).contains(&byte) {
+                assert_eq!(r.reason, Reject::BadCrc, "byte {byte} bit {bit}");
+            } else {
+                assert!(matches!(
+                    r.reason,
+                    Reject::TooShort { .. } | Reject::TooLong { .. }
+                ));
+            }
+        }
+    }
+    assert_eq!(reason(&good[..12]).reason, Reject::TooShort { len: 12 });
+    let mut long = good.clone();
+    long.push(0).unwrap();
+    assert_eq!(
+        reason(&long).reason,
+        Reject::TooLong {
+            len: good.len() + 1
+        }
+    );
+    // Well formed but not ours: another APID, a telemetry packet, an unknown service, a
+    // function that is not one, a service's command sent as a function.
+    let other = encode_tc_raw(0x066, 4, MessageTypeId::new(17, 1), &[]);
+    let r = reason(&other);
+    assert_eq!((r.request.seq(), r.reason), (4, Reject::WrongApid(0x066)));
+    let mut tm = [0u8; TM_MAX_LEN];
+    let n = write_tm(&mut tm, 4, 17, 2, Instant::EPOCH, &[]).unwrap();
+    // A telemetry packet's secondary header is two octets longer: resize the TC view.
+    let r = reason(&tm[..n]);
+    assert!(
+        matches!(r.reason, Reject::BadHeader | Reject::BadCrc),
+        "{r:?}"
+    );
+    let mut as_tm = good.clone();
+    as_tm[0] &= !0x10;
+    let crc = crc_ccitt_false(&as_tm[..as_tm.len() - 2]);
+    let k = as_tm.len();
+    as_tm[k - 2..].copy_from_slice(&crc.to_be_bytes());
+    assert_eq!(reason(&as_tm).reason, Reject::BadHeader);
+    for (service, subtype) in [(9, 4), (11, 0), (11, 6)] {
+        let svc = encode_tc_raw(FSW_APID, 5, MessageTypeId::new(service, subtype), &[]);
+        assert_eq!(
+            reason(&svc).reason,
+            Reject::UnknownService { service, subtype }
+        );
+    }
+    // A scheduling request is not a command: `decode_tc` refuses what `decode_request`
+    // takes.
+    let enable = encode_schedule(5, 1);
+    assert_eq!(
+        reason(&enable).reason,
+        Reject::UnknownService {
+            service: 11,
+            subtype: 1
+        }
+    );
+    assert!(decode_request(&enable, Mode::Safe, &p()).is_ok());
+    let f = encode_tc_raw(FSW_APID, 6, MessageTypeId::new(8, 1), &[Opcode::NoOp as u8]);
+    assert_eq!(reason(&f).reason, Reject::UnknownOpcode(Opcode::NoOp as u8));
+    let f = encode_tc_raw(FSW_APID, 6, MessageTypeId::new(8, 1), &[]);
+    assert_eq!(reason(&f).reason, Reject::ArgsTooShort { len: 0 });
+    // Past the frame: the dictionary's reasons, with the request.
+    let r = reason(&encode_tc_raw(
+        FSW_APID,
+        7,
+        MessageTypeId::new(8, 1),
+        &[2, 9],
+    ));
+    assert_eq!(
+        (r.request.seq(), r.reason),
+        (
+            7,
+            Reject::BadArgument {
+                arg: ArgRef {
+                    opcode: Opcode::SetMode,
+                    index: 0
+                },
+                why: ArgError::Unknown
+            }
+        )
+    );
+    let sq = encode_tc(8, &Command::SetSqueeze { force: 1.0 });
+    assert_eq!(reason(&sq).reason, Reject::NotInMode(Mode::Safe));
+}
+
+#[test]
+fn a_resent_telecommand_executes_once() {
+    let mut d = TcDecoder::new();
+    let noop = encode_tc(42, &Command::NoOp {});
+    let t = d.decode(&noop, Mode::Safe, &p()).unwrap();
+    d.executed(t.request, Ok(()));
+    let dup = d.decode(&noop, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(dup.reason, Reject::Duplicate { failed: None });
+    assert_eq!(dup.request, t.request);
+    // A repeat is told apart before the mode check: it says how the first one ended.
+    let mode = encode_tc(43, &Command::SetMode { mode: Mode::Slew });
+    let t = d.decode(&mode, Mode::Safe, &p()).unwrap();
+    let refused = Reject::Mode(crate::dict::mode::ModeReject::NotReachable);
+    d.executed(t.request, Err(refused));
+    assert_eq!(
+        d.decode(&mode, Mode::Idle, &p()).unwrap_err().reason,
+        Reject::Duplicate {
+            failed: Some(refused.code())
+        }
+    );
+    // The window: after SEQ_WINDOW others, 42 is forgotten.
+    for s in 100..100 + SEQ_WINDOW as u16 {
+        let t = d
+            .decode(&encode_tc(s, &Command::NoOp {}), Mode::Safe, &p())
+            .unwrap();
+        d.executed(t.request, Ok(()));
+    }
+    assert!(d.decode(&noop, Mode::Safe, &p()).is_ok());
+    assert_eq!(d.accepted(), 1 + SEQ_WINDOW as u32);
+    assert_eq!(d.rejected(), 3);
+}
+
+fn at(ms: u64) -> Instant {
+    Instant::from_nanos(ms * 1_000_000)
+}
+
+/// The scheduling request `b` decodes to, in any mode.
+fn schedule_tc(b: &[u8]) -> ScheduleTc<'_> {
+    for m in Mode::ALL {
+        assert!(decode_request(b, m, &p()).is_ok(), "allowed in {m}");
+    }
+    match decode_request(b, Mode::Safe, &p()).unwrap() {
+        Accepted::Schedule { request, tc } => {
+            assert_eq!(request, RequestId::of(b));
+            tc
+        }
+        a => panic!("{a:?}"),
+    }
+}
+
+/// Each 11,x as `spacepackets` reads it back (its header, its data) and as the flight
+/// software decodes it.
+#[test]
+fn every_scheduling_request_round_trips() {
+    for (sub, want) in [
+        (1, ScheduleTc::Enable),
+        (2, ScheduleTc::Disable),
+        (3, ScheduleTc::Reset),
+    ] {
+        let b = encode_schedule(20 + u16::from(sub), sub);
+        let r = PusTcReader::new(&b).unwrap();
+        assert_eq!(r.message_type_id(), MessageTypeId::new(11, sub));
+        assert_eq!(
+            (r.apid().value(), r.seq_count().value()),
+            (FSW_APID, 20 + u16::from(sub))
+        );
+        assert!(r.app_data().is_empty());
+        assert_eq!(schedule_tc(&b), want);
+    }
+    let mode = encode_tc(31, &Command::SetMode { mode: Mode::Idle });
+    let mv = encode_tc(
+        32,
+        &Command::MoveObject {
+            dx: 0.05,
+            dy: -0.0123,
+            dtheta: 0.1,
+            duration: 5.5,
+        },
+    );
+    let t0 = Instant::from_nanos(1_234_567_891);
+    let t1 = Instant::from_nanos(60_000_000_001);
+    let b = encode_insert(33, &[(t0, &mode), (t1, &mv)]).unwrap();
+    let r = PusTcReader::new(&b).unwrap();
+    assert_eq!(r.message_type_id(), MessageTypeId::new(11, 4));
+    let d = r.app_data();
+    assert_eq!(d[0], 2);
+    assert_eq!(&d[1..9], &cuc(t0));
+    assert_eq!(&d[9..9 + mode.len()], &mode[..]);
+    assert_eq!(&d[9 + mode.len()..17 + mode.len()], &cuc(t1));
+    assert_eq!(&d[17 + mode.len()..], &mv[..]);
+    let ScheduleTc::Insert(acts) = schedule_tc(&b) else {
+        panic!()
+    };
+    let got: std::vec::Vec<_> = acts.iter().collect();
+    assert_eq!(acts.len(), 2);
+    assert_eq!(
+        got,
+        [
+            Activity {
+                release: t0,
+                request: RequestId::of(&mode),
+                packet: &mode
+            },
+            Activity {
+                release: t1,
+                request: RequestId::of(&mv),
+                packet: &mv
+            }
+        ]
+    );
+    let ids = [RequestId::of(&mode), RequestId::of(&mv)];
+    let b = encode_delete(34, &ids).unwrap();
+    let r = PusTcReader::new(&b).unwrap();
+    assert_eq!(r.message_type_id(), MessageTypeId::new(11, 5));
+    assert_eq!(r.app_data()[0], 2);
+    let ScheduleTc::Delete(reqs) = schedule_tc(&b) else {
+        panic!()
+    };
+    assert_eq!(reqs.iter().collect::<std::vec::Vec<_>>(), ids);
+    // The insert's limits: none, more than INSERT_MAX, or more bytes than the uplink takes.
+    assert_eq!(encode_insert(1, &[]), None);
+    let noop = encode_tc(35, &Command::NoOp {});
+    let many = [(t0, &noop[..]); INSERT_MAX + 1];
+    assert_eq!(INSERT_MAX, 6);
+    assert_eq!(encode_insert(1, &many), None);
+    assert!(encode_insert(1, &many[..INSERT_MAX]).is_some());
+    // The longest telecommand: a function with a whole argument field (unused bytes zero).
+    let mut app = [0u8; 1 + ARGS_LEN];
+    app[0] = Opcode::ResetStats as u8;
+    let full = encode_tc_raw(FSW_APID, 36, MessageTypeId::new(8, 1), &app);
+    assert_eq!(full.len(), TC_MAX_LEN);
+    assert!(decode_tc(&full, Mode::Safe, &p()).is_ok());
+    let longest = [(t0, &full[..]); 5];
+    assert!(encode_insert(1, &longest[..4]).is_some_and(|b| b.len() == UPLINK_MAX_LEN));
+    assert_eq!(encode_insert(1, &longest), None);
+    assert_eq!(encode_delete(1, &[]), None);
+}
+
+/// An insert refused at acceptance names why: the embedded packet's own reason (its CRC,
+/// its APID, its arguments, its length), a nested scheduling request, a bad count.
+#[test]
+fn an_insert_is_refused_for_any_bad_activity() {
+    let t = at(5_000);
+    let good = encode_tc(40, &Command::NoOp {});
+    let reason = |acts: &[(Instant, &[u8])]| {
+        let b = encode_insert(50, acts).unwrap();
+        let r = decode_request(&b, Mode::Idle, &p()).unwrap_err();
+        assert_eq!(r.request, RequestId::of(&b), "attributed to the insert");
+        r.reason
+    };
+    let mut crc = good.clone();
+    crc[7] ^= 0x01;
+    assert_eq!(reason(&[(t, &good), (t, &crc)]), Reject::BadCrc);
+    let apid = encode_tc_raw(0x066, 41, MessageTypeId::new(17, 1), &[]);
+    assert_eq!(reason(&[(t, &apid)]), Reject::WrongApid(0x066));
+    let nested = encode_insert(42, &[(t, &good)]).unwrap();
+    assert_eq!(reason(&[(t, &good), (t, &nested)]), Reject::Nested);
+    let enable = encode_schedule(43, 1);
+    assert_eq!(reason(&[(t, &enable)]), Reject::Nested);
+    let squeeze = encode_tc(44, &Command::SetSqueeze { force: 1e3 });
+    assert_eq!(
+        reason(&[(t, &squeeze)]),
+        Reject::BadArgument {
+            arg: ArgRef {
+                opcode: Opcode::SetSqueeze,
+                index: 0
+            },
+            why: ArgError::OutOfRange
+        }
+    );
+    let unknown = encode_tc_raw(FSW_APID, 45, MessageTypeId::new(8, 1), &[0x7F]);
+    assert_eq!(reason(&[(t, &unknown)]), Reject::UnknownOpcode(0x7F));
+    // The mode is not checked at insertion: a carry's command is scheduled from Idle.
+    let fits_later = encode_tc(46, &Command::SetSqueeze { force: 1.0 });
+    assert!(
+        decode_request(
+            &encode_insert(51, &[(t, &fits_later)]).unwrap(),
+            Mode::Idle,
+            &p()
+        )
+        .is_ok()
+    );
+    // Framing of the insert itself: a count of 0 or past INSERT_MAX, a truncated activity,
+    // bytes after the last one, an embedded packet longer than any telecommand.
+    let raw = |app: &[u8]| {
+        let b = encode_uplink_raw(FSW_APID, 52, MessageTypeId::new(11, 4), app);
+        decode_request(&b, Mode::Idle, &p()).unwrap_err().reason
+    };
+    let mut app = std::vec![1u8];
+    app.extend_from_slice(&cuc(t));
+    app.extend_from_slice(&good);
+    assert!(
+        decode_request(
+            &encode_uplink_raw(FSW_APID, 52, MessageTypeId::new(11, 4), &app),
+            Mode::Idle,
+            &p()
+        )
+        .is_ok()
+    );
+    let mut zero = app.clone();
+    zero[0] = 0;
+    assert_eq!(raw(&zero), Reject::BadCount(0));
+    let mut nine = app.clone();
+    nine[0] = INSERT_MAX as u8 + 1;
+    assert_eq!(raw(&nine), Reject::BadCount(INSERT_MAX as u8 + 1));
+    let mut two = app.clone();
+    two[0] = 2;
+    assert_eq!(
+        raw(&two),
+        Reject::ArgsTooShort {
+            len: app.len() as u8
+        }
+    );
+    assert_eq!(
+        raw(&app[..app.len() - 1]),
+        Reject::ArgsTooShort {
+            len: app.len() as u8 - 1
+        }
+    );
+    let mut tail = app.clone();
+    tail.push(0);
+    assert_eq!(raw(&tail), Reject::UnusedArgsNonZero);
+    let over = encode_uplink_raw(FSW_APID, 47, MessageTypeId::new(8, 1), &[1; 12]);
+    assert_eq!(over.len(), TC_MAX_LEN + 1);
+    assert_eq!(
+        reason(&[(t, &over)]),
+        Reject::TooLong {
+            len: TC_MAX_LEN + 1
+        }
+    );
+    // 11,1..3 carry nothing; 11,5 exactly its count of request IDs.
+    let b = encode_tc_raw(FSW_APID, 53, MessageTypeId::new(11, 2), &[0]);
+    assert_eq!(
+        decode_request(&b, Mode::Idle, &p()).unwrap_err().reason,
+        Reject::UnusedArgsNonZero
+    );
+    let del = |app: &[u8]| {
+        let b = encode_uplink_raw(FSW_APID, 54, MessageTypeId::new(11, 5), app);
+        decode_request(&b, Mode::Idle, &p())
+            .map(|_| ())
+            .map_err(|r| r.reason)
+    };
+    assert_eq!(del(&[1, 0, 0, 0, 7]), Ok(()));
+    assert_eq!(del(&[1, 0, 0, 7]), Err(Reject::ArgsTooShort { len: 4 }));
+    assert_eq!(del(&[1, 0, 0, 0, 7, 0]), Err(Reject::UnusedArgsNonZero));
+    assert_eq!(del(&[0]), Err(Reject::BadCount(0)));
+    assert_eq!(del(&[]), Err(Reject::ArgsTooShort { len: 0 }));
+    // The whole schedule at once, and no more.
+    let mut all = std::vec![crate::dict::capacity::SCHEDULE_CAPACITY as u8];
+    all.extend((1..=crate::dict::capacity::SCHEDULE_CAPACITY as u32).flat_map(u32::to_be_bytes));
+    assert_eq!(del(&all), Ok(()));
+    all[0] += 1;
+    assert_eq!(del(&all), Err(Reject::BadCount(all[0])));
+}
+
+/// The ground's encoders keep to the uplink's limit: application data beyond it is cut,
+/// the packet still whole; an insert is its header, its count and its activities' bytes,
+/// up to exactly the limit; activities that do not fit one packet give no insert.
+#[test]
+fn the_ground_encoders_keep_to_the_uplink_limit() {
+    let long = encode_uplink_raw(FSW_APID, 5, MessageTypeId::new(8, 1), &[7; 400]);
+    assert_eq!(long.len(), UPLINK_MAX_LEN);
+    let r = PusTcReader::new(&long).unwrap();
+    assert_eq!(r.app_data(), &[7; UPLINK_MAX_LEN - TC_MIN_LEN][..]);
+    let longest = encode_uplink_raw(
+        FSW_APID,
+        6,
+        MessageTypeId::new(8, 1),
+        &[1; TC_MAX_LEN - TC_MIN_LEN],
+    );
+    assert_eq!(longest.len(), TC_MAX_LEN);
+    assert_eq!(activity_len(&longest), TIMESTAMP_LEN + TC_MAX_LEN);
+    let noop = encode_tc(7, &Command::NoOp {});
+    assert_eq!(activity_len(&noop), TIMESTAMP_LEN + noop.len());
+    let t = Instant::from_nanos(5_000_000_000);
+    let mixed = [(t, &noop[..]), (t, &longest[..])];
+    let ins = encode_insert(8, &mixed).unwrap();
+    assert_eq!(
+        ins.len(),
+        TC_MIN_LEN + 1 + activity_len(&noop) + activity_len(&longest)
+    );
+    let four = [(t, &longest[..]); 4];
+    assert_eq!(encode_insert(9, &four).unwrap().len(), UPLINK_MAX_LEN);
+    let five = [(t, &longest[..]); 5];
+    assert!(five.len() <= INSERT_MAX);
+    assert_eq!(encode_insert(10, &five), None);
+    let mut over = [(t, &longest[..]); 5];
+    over[4].1 = &noop[..];
+    assert_eq!(
+        encode_insert(10, &over),
+        None,
+        "one short activity past the limit"
+    );
+    // A delete names up to the whole schedule, which fills the uplink's packet exactly.
+    let ids: std::vec::Vec<RequestId> = (1..=33).map(RequestId).collect();
+    let full = &ids[..crate::dict::capacity::SCHEDULE_CAPACITY];
+    let del = encode_delete(11, full).unwrap();
+    assert_eq!(del.len(), TC_MIN_LEN + 1 + 4 * full.len());
+    assert_eq!(del.len(), UPLINK_MAX_LEN);
+    assert_eq!(encode_delete(12, &ids), None);
+    assert_eq!(encode_delete(13, &[]), None);
+    // The uplink's limit itself: a packet of exactly UPLINK_MAX_LEN is read on, one byte
+    // more is refused as too long, its header and CRC good as they may be.
+    let at_limit = encode_insert(14, &four).unwrap();
+    let read = decode_request(&at_limit, Mode::Idle, &p()).map(|_| ());
+    assert_ne!(
+        read.map_err(|r| r.reason),
+        Err(Reject::TooLong {
+            len: UPLINK_MAX_LEN
+        })
+    );
+    let mut buf = [0u8; UPLINK_MAX_LEN + 8];
+    let app = [0u8; UPLINK_MAX_LEN - TC_MIN_LEN + 1];
+    let n = PusTcCreator::new(
+        SpHeader::new_for_unseg_tc(u11::new(FSW_APID), u14::new(15), 0),
+        PusTcSecondaryHeader::new_simple(MessageTypeId::new(11, 4)),
+        &app,
+        CreatorConfig::default(),
+    )
+    .write_to_slice(&mut buf)
+    .unwrap();
+    assert_eq!(n, UPLINK_MAX_LEN + 1);
+    assert_eq!(
+        decode_request(&buf[..n], Mode::Idle, &p())
+            .unwrap_err()
+            .reason,
+        Reject::TooLong { len: n }
+    );
+    // An insert's activities as accepted: as many as sent, so never none.
+    let noop2 = encode_tc(16, &Command::NoOp {});
+    let two = encode_insert(17, &[(t, &noop[..]), (t, &noop2[..])]).unwrap();
+    let ScheduleTc::Insert(acts) = schedule_tc(&two) else {
+        panic!("not an insert")
+    };
+    assert_eq!((acts.len(), acts.is_empty()), (2, false));
+    let none = Activities {
+        count: 0,
+        data: &[],
+    };
+    assert!(none.is_empty());
+}
+
+/// A resent insert is refused as a repeat, like any telecommand.
+#[test]
+fn a_resent_insert_is_a_repeat() {
+    let mut d = TcDecoder::new();
+    let noop = encode_tc(60, &Command::NoOp {});
+    let ins = encode_insert(61, &[(at(9_000), &noop)]).unwrap();
+    let a = d.decode_request(&ins, Mode::Safe, &p()).unwrap();
+    d.executed(a.request(), Ok(()));
+    let again = d.decode_request(&ins, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (again.request, again.reason),
+        (RequestId::of(&ins), Reject::Duplicate { failed: None })
+    );
+    // `decode`, for commands only, refuses a scheduling request.
+    let en = encode_schedule(62, 1);
+    assert_eq!(
+        d.decode(&en, Mode::Safe, &p()).unwrap_err().reason,
+        Reject::UnknownService {
+            service: 11,
+            subtype: 1
+        }
+    );
+    assert_eq!((d.accepted(), d.rejected()), (1, 2));
+}
+
+fn pop(q: &mut Downlink<4, 2>) -> Option<Tm> {
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b)?;
+    Some(decode_tm(&b[..n]).unwrap())
+}
+
+#[test]
+fn telemetry_round_trips_in_priority_order() {
+    let mut q = Downlink::<4, 2>::new();
+    let t = Instant::from_nanos(3_456_789_123);
+    let mut tlm = Telemetry::new();
+    tlm.set(Point::Mode, 2.0);
+    tlm.set(Point::TankPressure, 6.5e5);
+    tlm.set(Point::FdirTripped, 5.0);
+    tlm.set(Point::TmDropped, 7.0);
+    assert!(q.housekeeping(t, 1, &tlm));
+    let req = RequestId::of(&encode_tc(77, &Command::NoOp {}));
+    let failure = Reject::NotInMode(Mode::Capture);
+    assert!(q.verification(t, Stage::Accepted, req, Err(failure)));
+    let e = Event {
+        time: t,
+        args: EventArgs::CommandRejected {
+            reason: Reject::BadCrc,
+            seq: Sequence(Some(77)),
+        },
+        suppressed: 3,
+    };
+    assert!(q.event(&e));
+    assert!(q.parameter(t, ParamId::SqueezeMax, 4.25));
+    assert!(q.alive(t));
+    assert_eq!(q.len(), 5);
+    // Urgent reports first, in the order queued; numbered as they leave.
+    let v = pop(&mut q).unwrap();
+    assert_eq!((v.seq, v.time), (0, t));
+    assert_eq!(
+        v.report,
+        Report::Verification {
+            request: req,
+            stage: Stage::Accepted,
+            result: Err(failure)
+        }
+    );
+    let ev = pop(&mut q).unwrap();
+    assert_eq!((ev.seq, ev.report), (1, Report::Event(e)));
+    assert_eq!(
+        pop(&mut q).unwrap().report,
+        Report::Parameter {
+            param: ParamId::SqueezeMax,
+            value: 4.25
+        }
+    );
+    assert_eq!(pop(&mut q).unwrap().report, Report::Alive);
+    let hk = pop(&mut q).unwrap();
+    assert_eq!(hk.seq, 4);
+    let Report::Housekeeping { sid: 1, values } = hk.report else {
+        panic!("{hk:?}")
+    };
+    let status = &HK_STRUCTURES[1];
+    for (v, pt) in values.iter().zip(status.points) {
+        assert_eq!(*v, tlm.get(*pt), "{}", pt.spec().name);
+    }
+    assert!(pop(&mut q).is_none());
+    // The event's subtype is its severity's: a warning is 5,2.
+    let mut b = [0u8; TM_MAX_LEN];
+    q.event(&e);
+    let n = q.pop_packet(&mut b).unwrap();
+    assert_eq!((b[7], b[8]), (5, 2));
+    // Every single-bit flip of a telemetry packet is caught.
+    for byte in 0..n {
+        let mut c = b;
+        c[byte] ^= 0x08;
+        assert!(decode_tm(&c[..n]).is_err(), "byte {byte}");
+    }
+}
+
+#[test]
+fn overflow_is_counted_and_keeps_the_newest_housekeeping() {
+    let mut q = Downlink::<4, 2>::new();
+    let tlm = Telemetry::new();
+    let at = |ms: u64| Instant::from_nanos(ms * 1_000_000);
+    for k in 0..6 {
+        assert_eq!(q.alive(at(k)), k < 4);
+    }
+    // One structure: each report replaces the one waiting. Three: the queue (2) drops the
+    // oldest.
+    for k in 0..5 {
+        assert_eq!(q.housekeeping(at(100 + k), 0, &tlm), k == 0);
+    }
+    assert_eq!(q.dropped(), 2 + 4);
+    assert!(q.housekeeping(at(110), 1, &tlm));
+    assert!(!q.housekeeping(at(111), 2, &tlm));
+    assert_eq!(q.dropped(), 2 + 5);
+    let times: std::vec::Vec<u64> = core::iter::from_fn(|| pop(&mut q))
+        .map(|t| t.time.as_nanos() / 1_000_000)
+        .collect();
+    // The first four pings, then the two newest structures' reports.
+    assert_eq!(times, [0, 1, 2, 3, 110, 111]);
+}
+
+#[test]
+fn a_thinned_downlink_starves_no_structure() {
+    // Five structures due every slow cycle (the status one every other), one packet a cycle
+    // taken: every structure still comes down in turn, each time its newest report.
+    let mut d: Downlink<4, 8> = Downlink::new();
+    let tlm = Telemetry::new();
+    let mut seen = [0u32; HK_COUNT];
+    let mut out = [0u8; TM_MAX_LEN];
+    for cycle in 0..400u64 {
+        let now = Instant::from_nanos(cycle * 100_000_000);
+        for sid in 0..HK_COUNT as u8 {
+            if sid != 1 || cycle % 2 == 0 {
+                d.housekeeping(now, sid, &tlm);
+            }
+        }
+        let n = d.pop_packet(&mut out).unwrap();
+        let tm = decode_tm(&out[..n]).unwrap();
+        if let Report::Housekeeping { sid, .. } = tm.report {
+            seen[usize::from(sid)] += 1;
+            // Fresh: replaced while it waited, so at most a cycle old.
+            assert!(now.as_nanos() - tm.time.as_nanos() <= 100_000_000, "{tm:?}");
+        }
+    }
+    for (sid, n) in seen.iter().enumerate() {
+        assert!(
+            *n >= 70,
+            "structure {sid} came down {n} times in 400 cycles: {seen:?}"
+        );
+    }
+    assert!(d.dropped() > 1000);
+    assert!(d.len() <= HK_COUNT);
+}
+
+#[test]
+fn housekeeping_intervals_enable_disable_and_retime() {
+    let mut hk = Housekeeping::new();
+    let mut count = [0u32; HK_COUNT];
+    let run = |hk: &mut Housekeeping, cycles: u32, count: &mut [u32; HK_COUNT]| {
+        for _ in 0..cycles {
+            let due = hk.step();
+            for (i, c) in count.iter_mut().enumerate() {
+                *c += (due >> i) & 1;
+            }
+        }
+    };
+    run(&mut hk, 100, &mut count);
+    // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz, 10 Hz, 10 Hz.
+    assert_eq!(count, [100, 50, 10, 100, 100]);
+    hk.set_enabled(0, false);
+    hk.set_interval(2, 4);
+    count = [0; HK_COUNT];
+    run(&mut hk, 100, &mut count);
+    assert_eq!(count, [0, 50, 25, 100, 100]);
+    assert_eq!((hk.enabled(0), hk.interval(2)), (false, 4));
+    // Every default at or below 10 Hz, every structure fits a packet.
+    for s in HK_STRUCTURES {
+        assert!(s.interval >= 1 && s.data_len() <= TM_DATA_MAX, "{}", s.name);
+    }
+}
+
+/// 100 000 seeded random and corrupted packets, commands and scheduling requests (PUS 11,
+/// inserts of one to three commands among them): the decoder never panics, refuses every
+/// one it does not accept with a reason whose PUS 1,2 report reads back the same, anything
+/// it accepts re-encodes to itself, and the schedule fed the accepted requests keeps its
+/// capacity and its order.
+#[test]
+fn random_and_corrupted_packets_never_panic() {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        // xorshift64*
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    };
+    let all = every_command();
+    let mut d = TcDecoder::new();
+    let mut q = Downlink::<1, 1>::new();
+    let mut sched = crate::components::timetag::TimeSchedule::new();
+    let (mut accepted, mut refused, mut inserts) = (0u32, 0u32, 0u32);
+    for i in 0..100_000u32 {
+        let r = next();
+        let seq = i as u16;
+        let mut b = heapless::Vec::<u8, { UPLINK_MAX_LEN + 1 }>::new();
+        if i % 4 == 0 {
+            // Pure noise, 0..40 bytes.
+            for _ in 0..(r % 41) {
+                let _ = b.push(next() as u8);
+            }
+        } else {
+            if (r >> 24) % 3 == 0 {
+                match (r >> 28) % 5 {
+                    0..=1 => {
+                        let n = 1 + (next() % 3) as usize;
+                        let tcs: std::vec::Vec<TcBytes> = (0..n)
+                            .map(|k| {
+                                let c = &all[(next() % all.len() as u64) as usize];
+                                encode_tc(seq.wrapping_add(1 + k as u16), c)
+                            })
+                            .collect();
+                        let acts: std::vec::Vec<(Instant, &[u8])> =
+                            tcs.iter().map(|t| (at(next() % 100_000), &t[..])).collect();
+                        let _ = b.extend_from_slice(&encode_insert(seq, &acts).unwrap());
+                    }
+                    2 => {
+                        let ids = [RequestId(next() as u32), RequestId(next() as u32)];
+                        let _ = b.extend_from_slice(&encode_delete(seq, &ids).unwrap());
+                    }
+                    k => {
+                        let _ = b.extend_from_slice(&encode_schedule(seq, k as u8 - 2));
+                    }
+                }
+            } else {
+                let c = &all[(r % all.len() as u64) as usize];
+                let _ = b.extend_from_slice(&encode_tc(seq, c));
+            }
+            match (r >> 8) % 4 {
+                0 => {
+                    let n = b.len();
+                    b[(next() % n as u64) as usize] ^= 1 << (next() % 8);
+                }
+                1 => b.truncate((next() % b.len() as u64) as usize),
+                2 => {
+                    let _ = b.push(next() as u8);
+                }
+                _ => {
+                    // CRC repaired after a flip past the primary header: the content
+                    // checks are what refuse it, if anything.
+                    let n = b.len();
+                    let at = 6 + (next() % (n as u64 - 8)) as usize;
+                    b[at] ^= 1 << (next() % 8);
+                    let crc = crc_ccitt_false(&b[..n - 2]);
+                    b[n - 2..].copy_from_slice(&crc.to_be_bytes());
+                }
+            }
+        }
+        let mode = Mode::ALL[(r >> 16) as usize % Mode::ALL.len()];
+        match d.decode_request(&b, mode, &p()) {
+            Ok(Accepted::Command(t)) => {
+                accepted += 1;
+                d.executed(t.request, Ok(()));
+                let again = decode_tc(&encode_tc(t.request.seq(), &t.command), mode, &p());
+                assert_eq!(again.map(|a| a.command), Ok(t.command));
+            }
+            Ok(Accepted::Schedule { request, tc }) => {
+                accepted += 1;
+                d.executed(request, Ok(()));
+                let now = at(next() % 100_000);
+                match tc {
+                    ScheduleTc::Insert(a) => {
+                        inserts += 1;
+                        let acts: std::vec::Vec<_> =
+                            a.iter().map(|x| (x.release, x.packet)).collect();
+                        // Equal up to the release times' fraction below a nanosecond.
+                        let again = encode_insert(request.seq(), &acts).unwrap();
+                        assert_eq!(again.len(), b.len());
+                        let Ok(Accepted::Schedule {
+                            tc: ScheduleTc::Insert(back),
+                            ..
+                        }) = decode_request(&again, mode, &p())
+                        else {
+                            panic!("{again:?}")
+                        };
+                        assert!(back.iter().eq(a.iter()));
+                        let before = sched.len();
+                        match sched.insert(now, &a) {
+                            Ok(()) => assert_eq!(sched.len(), before + a.len()),
+                            Err(_) => assert_eq!(sched.len(), before),
+                        }
+                    }
+                    ScheduleTc::Delete(r) => {
+                        let _ = sched.delete(&r);
+                    }
+                    ScheduleTc::Reset => sched.reset(),
+                    ScheduleTc::Enable => sched.set_enabled(true),
+                    ScheduleTc::Disable => sched.set_enabled(false),
+                }
+                let mut last = Instant::EPOCH;
+                while let Some(
+                    crate::components::timetag::Due::Release(s)
+                    | crate::components::timetag::Due::Dropped(s),
+                ) = sched.pop_due(now)
+                {
+                    assert!(s.release <= now && s.release >= last);
+                    assert!(decode_tc(s.packet(), Mode::Idle, &p()).is_ok_or_mode());
+                    last = s.release;
+                }
+                assert!(sched.next_release().is_none_or(|t| t > now));
+                assert!(sched.len() <= crate::dict::capacity::SCHEDULE_CAPACITY);
+            }
+            Err(e) => {
+                refused += 1;
+                assert!(!std::format!("{}", e.reason).is_empty());
+                q.verification(Instant::EPOCH, Stage::Accepted, e.request, Err(e.reason));
+                let back = pop1(&mut q);
+                assert_eq!(
+                    back,
+                    Report::Verification {
+                        request: e.request,
+                        stage: Stage::Accepted,
+                        result: Err(saturated(e.reason)),
+                    }
+                );
+            }
+        }
+    }
+    assert_eq!(accepted + refused, 100_000);
+    // Most are refused; some corrupted arguments still make sense and pass.
+    assert!(refused > 85_000, "{refused}");
+    assert!(accepted > 0 && inserts > 100, "{accepted} {inserts}");
+}
+
+/// Accepted, or refused only for the mode (a scheduled command is checked against the mode
+/// when it is released).
+trait OkOrMode {
+    fn is_ok_or_mode(&self) -> bool;
+}
+
+impl OkOrMode for Result<Tc, TcRefusal> {
+    fn is_ok_or_mode(&self) -> bool {
+        matches!(
+            self,
+            Ok(_)
+                | Err(TcRefusal {
+                    reason: Reject::NotInMode(_),
+                    ..
+                })
+        )
+    }
+}
+
+fn pop1(q: &mut Downlink<1, 1>) -> Report {
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b).unwrap();
+    decode_tm(&b[..n]).unwrap().report
+}
+
+/// A reason as the downlink carries it (lengths saturate at u16).
+fn saturated(r: Reject) -> Reject {
+    Reject::decode(&r.encode()).unwrap()
+}
