@@ -1,3 +1,4 @@
+use super::downlink::write_tm;
 use super::*;
 use crate::dict::cmd::{ArgError, ArgRef, SPECS};
 use crate::dict::events::Sequence;

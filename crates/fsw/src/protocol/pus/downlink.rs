@@ -1,0 +1,272 @@
+//! On board: the housekeeping scheduler and the downlink queue, which turns reports into packets.
+
+use super::*;
+
+/// Which structures are generated, and when: counted in slow cycles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Housekeeping {
+    enabled: [bool; HK_COUNT],
+    interval: [u16; HK_COUNT],
+    countdown: [u16; HK_COUNT],
+}
+
+impl Default for Housekeeping {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Housekeeping {
+    /// The structures' defaults.
+    pub const fn new() -> Self {
+        let mut enabled = [false; HK_COUNT];
+        let mut interval = [1; HK_COUNT];
+        let mut i = 0;
+        while i < HK_COUNT {
+            enabled[i] = HK_STRUCTURES[i].enabled;
+            interval[i] = HK_STRUCTURES[i].interval;
+            i += 1;
+        }
+        Self {
+            enabled,
+            interval,
+            countdown: [0; HK_COUNT],
+        }
+    }
+
+    /// Starts or stops generating structure `sid` (ignored if there is none).
+    pub fn set_enabled(&mut self, sid: u8, on: bool) {
+        if let Some(e) = self.enabled.get_mut(usize::from(sid)) {
+            *e = on;
+        }
+    }
+
+    /// Sets structure `sid`'s interval (slow cycles, at least 1); the next report is one
+    /// interval from now.
+    pub fn set_interval(&mut self, sid: u8, cycles: u16) {
+        let i = usize::from(sid);
+        if let (Some(v), Some(c)) = (self.interval.get_mut(i), self.countdown.get_mut(i)) {
+            *v = cycles.max(1);
+            *c = *v - 1;
+        }
+    }
+
+    /// Whether structure `sid` is generated.
+    pub fn enabled(&self, sid: u8) -> bool {
+        self.enabled.get(usize::from(sid)).copied().unwrap_or(false)
+    }
+
+    /// Structure `sid`'s interval (slow cycles).
+    pub fn interval(&self, sid: u8) -> u16 {
+        self.interval.get(usize::from(sid)).copied().unwrap_or(0)
+    }
+
+    /// Advances one slow cycle; the structures due now, as a bit mask by structure ID.
+    pub fn step(&mut self) -> u32 {
+        let mut due = 0;
+        for i in 0..HK_COUNT {
+            if !self.enabled[i] {
+                continue;
+            }
+            if self.countdown[i] == 0 {
+                due |= 1 << i;
+                self.countdown[i] = self.interval[i].max(1) - 1;
+            } else {
+                self.countdown[i] -= 1;
+            }
+        }
+        due
+    }
+}
+
+/// One report waiting for the downlink.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Pending {
+    service: u8,
+    subtype: u8,
+    time: Instant,
+    len: u8,
+    data: [u8; TM_DATA_MAX],
+}
+
+/// The on-board downlink queue: reports wait as source data and become packets, numbered then,
+/// when the link takes them. Verification, events, pings and parameter reports (`HI` of them)
+/// go before housekeeping (`LO`). A housekeeping report replaces its structure's report still
+/// waiting, in its place in line (a newer one says more, and no structure is starved by the
+/// others' rates); a full queue drops the newest of the urgent reports, the oldest housekeeping
+/// report; every drop is counted.
+#[derive(Clone, Debug)]
+pub struct Downlink<const HI: usize, const LO: usize> {
+    urgent: heapless::Deque<Pending, HI>,
+    hk: heapless::Deque<Pending, LO>,
+    seq: u16,
+    dropped: u32,
+}
+
+impl<const HI: usize, const LO: usize> Default for Downlink<HI, LO> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
+    /// Empty; the first packet is number 0.
+    pub const fn new() -> Self {
+        Self {
+            urgent: heapless::Deque::new(),
+            hk: heapless::Deque::new(),
+            seq: 0,
+            dropped: 0,
+        }
+    }
+
+    /// Queues a report of `service`, `subtype` stamped `time`; `false` if something was dropped
+    /// (this report, or the oldest housekeeping report).
+    pub fn push(&mut self, service: u8, subtype: u8, time: Instant, data: &[u8]) -> bool {
+        let mut p = Pending {
+            service,
+            subtype,
+            time,
+            len: 0,
+            data: [0; TM_DATA_MAX],
+        };
+        let n = data.len().min(TM_DATA_MAX);
+        p.data[..n].copy_from_slice(&data[..n]);
+        p.len = n as u8;
+        if service == service::HOUSEKEEPING {
+            // A structure has at most one report waiting: a newer one takes its place in
+            // line (it says more, and a frequent structure cannot push a rare one out).
+            let sid = p.data[0];
+            if let Some(q) = self.hk.iter_mut().find(|q| q.data[0] == sid) {
+                *q = p;
+                self.dropped = self.dropped.saturating_add(1);
+                return false;
+            }
+            let mut ok = true;
+            if self.hk.is_full() {
+                self.hk.pop_front();
+                ok = false;
+            }
+            let _ = self.hk.push_back(p);
+            if !ok {
+                self.dropped = self.dropped.saturating_add(1);
+            }
+            ok
+        } else if self.urgent.push_back(p).is_err() {
+            self.dropped = self.dropped.saturating_add(1);
+            false
+        } else {
+            true
+        }
+    }
+
+    /// Takes the next report as a packet into `out` (at least [`TM_MAX_LEN`] bytes); its length,
+    /// or `None` if nothing waits (or `out` is too short, the report then kept).
+    pub fn pop_packet(&mut self, out: &mut [u8]) -> Option<usize> {
+        let p = self.urgent.front().or(self.hk.front())?;
+        let n = write_tm(
+            out,
+            self.seq,
+            p.service,
+            p.subtype,
+            p.time,
+            p.data.get(..usize::from(p.len))?,
+        )?;
+        if self.urgent.pop_front().is_none() {
+            self.hk.pop_front();
+        }
+        self.seq = (self.seq + 1) % SEQ_MODULO;
+        Some(n)
+    }
+
+    /// Reports waiting.
+    pub fn len(&self) -> usize {
+        self.urgent.len() + self.hk.len()
+    }
+
+    /// Nothing waits.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Reports dropped from a full queue since start.
+    pub const fn dropped(&self) -> u32 {
+        self.dropped
+    }
+
+    /// Queues a verification report.
+    pub fn verification(
+        &mut self,
+        now: Instant,
+        stage: Stage,
+        request: RequestId,
+        result: Result<(), Reject>,
+    ) -> bool {
+        let mut d = [0u8; 4 + REJECT_LEN];
+        d[..4].copy_from_slice(&request.0.to_be_bytes());
+        let (ok, failed) = stage.subtypes();
+        match result {
+            Ok(()) => self.push(service::VERIFICATION, ok, now, &d[..4]),
+            Err(r) => {
+                d[4..].copy_from_slice(&r.encode());
+                self.push(service::VERIFICATION, failed, now, &d)
+            }
+        }
+    }
+
+    /// Queues an event report, its subtype from the event's severity.
+    pub fn event(&mut self, e: &Event) -> bool {
+        let mut d = [0u8; 1 + EVENT_ARGS_LEN + 2];
+        d[0] = e.id() as u8;
+        d[1..1 + EVENT_ARGS_LEN].copy_from_slice(&e.args.encode());
+        d[1 + EVENT_ARGS_LEN..].copy_from_slice(&e.suppressed.to_le_bytes());
+        self.push(service::EVENT, event_subtype(e.severity()), e.time, &d)
+    }
+
+    /// Queues a housekeeping report of structure `sid` from `tlm`.
+    pub fn housekeeping(&mut self, now: Instant, sid: u8, tlm: &Telemetry) -> bool {
+        let Some(s) = HK_STRUCTURES.get(usize::from(sid)) else {
+            return true;
+        };
+        let mut d = [0u8; TM_DATA_MAX];
+        d[0] = sid;
+        let mut at = 1;
+        for p in s.points {
+            let k = p.spec().kind;
+            if let Some(out) = d.get_mut(at..at + k.width()) {
+                k.put(tlm.get(*p), out);
+            }
+            at += k.width();
+        }
+        self.push(service::HOUSEKEEPING, 25, now, &d[..at.min(TM_DATA_MAX)])
+    }
+
+    /// Queues the answer to an are-you-alive.
+    pub fn alive(&mut self, now: Instant) -> bool {
+        self.push(service::TEST, 2, now, &[])
+    }
+
+    /// Queues a parameter value report.
+    pub fn parameter(&mut self, now: Instant, id: ParamId, value: f64) -> bool {
+        let mut d = [0u8; 10];
+        d[..2].copy_from_slice(&(id as u16).to_le_bytes());
+        d[2..].copy_from_slice(&value.to_le_bytes());
+        self.push(service::PARAMETER, 2, now, &d)
+    }
+}
+
+pub(super) fn write_tm(
+    out: &mut [u8],
+    seq: u16,
+    service: u8,
+    subtype: u8,
+    time: Instant,
+    data: &[u8],
+) -> Option<usize> {
+    let stamp = cuc(time);
+    let sp = SpHeader::new_for_unseg_tm(u11::new(FSW_APID), u14::new(seq & 0x3FFF), 0);
+    let sec = PusTmSecondaryHeader::new(MessageTypeId::new(service, subtype), 0, 0, &stamp);
+    PusTmCreator::new(sp, sec, data, CreatorConfig::default())
+        .write_to_slice(out)
+        .ok()
+}
