@@ -388,7 +388,54 @@ pub struct PatternTable {
     weights: AllocWeights,
     /// Largest |component| any pattern reaches, per axis (N, N, N·m).
     reach: Wrench,
+    /// `max_p |c(p)| + max_p ‖W(p)‖²_Q`: the scale of a cost's rounding error; `None` when the
+    /// weights or a pattern rule out the pruned search (a weight negative or not finite).
+    cost_scale: Option<f64>,
 }
+
+/// Every pattern in order of the valves it opens, then of its number: the pruned search meets
+/// the patterns that spend the least gas first.
+const BY_VALVES: [u8; PATTERN_COUNT] = {
+    let mut t = [0u8; PATTERN_COUNT];
+    let mut k = 0;
+    let mut n = 0;
+    while n <= THRUSTER_COUNT {
+        let mut p = 0;
+        while p < PATTERN_COUNT {
+            if (p as u8).count_ones() as usize == n {
+                t[k] = p as u8;
+                k += 1;
+            }
+            p += 1;
+        }
+        n += 1;
+    }
+    t
+};
+
+/// Where the patterns of `n` open valves start in [`BY_VALVES`], for `n` = 0 to 8, and its end.
+const VALVES_START: [usize; THRUSTER_COUNT + 2] = {
+    let mut t = [0usize; THRUSTER_COUNT + 2];
+    let mut n = 0;
+    while n <= THRUSTER_COUNT {
+        let mut count = 0;
+        let mut p = 0;
+        while p < PATTERN_COUNT {
+            if (p as u8).count_ones() as usize == n {
+                count += 1;
+            }
+            p += 1;
+        }
+        t[n + 1] = t[n] + count;
+        n += 1;
+    }
+    t
+};
+
+/// Relative allowance for the rounding of a computed cost and of its bound, far above the few
+/// units in the last place either carries, so that the pruned search drops only patterns that
+/// cannot win.
+const PRUNE_MARGIN: f64 = 1e-12;
 
 impl PatternTable {
     /// Precomputes every pattern's wrench and demand-free cost.
@@ -398,6 +445,7 @@ impl PatternTable {
             base_cost: 0.0,
         }; PATTERN_COUNT];
         let mut reach = Wrench::ZERO;
+        let (mut max_cost, mut max_norm) = (0.0f64, 0.0f64);
         for p in 0..PATTERN_COUNT {
             let w = g.pattern_wrench(p as u8);
             entries[p] = PatternEntry {
@@ -407,11 +455,20 @@ impl PatternTable {
             reach.fx = reach.fx.max(libm::fabs(w.fx));
             reach.fy = reach.fy.max(libm::fabs(w.fy));
             reach.tz = reach.tz.max(libm::fabs(w.tz));
+            max_cost = max_cost.max(libm::fabs(entries[p].base_cost));
+            max_norm = max_norm.max(weights.norm2(w));
         }
+        let cost_scale = max_cost + max_norm;
+        let prunable = weights.force >= 0.0
+            && weights.torque >= 0.0
+            && weights.gas > 0.0
+            && cost_scale.is_finite()
+            && weights.gas.is_finite();
         Self {
             entries,
             weights,
             reach,
+            cost_scale: prunable.then_some(cost_scale),
         }
     }
 
@@ -457,7 +514,73 @@ impl PatternTable {
     /// pattern number on a tie. Enumerates only those `2^|free|` patterns, with the precomputed
     /// form `J = c(p) − 2 W(p)ᵀ Q D + ‖D‖²_Q + gas_adjust · n(p)` (`gas_adjust` shifts the gas
     /// weight from the table's).
+    ///
+    /// Since `J(p) = ‖W(p) − D‖²_Q + (w_gas + gas_adjust) n(p) ≥ (w_gas + gas_adjust) n(p)`,
+    /// no pattern of `n` open valves beats a pattern found of cost `J*` once
+    /// `(w_gas + gas_adjust) n > J*`: the search takes the patterns by open valves
+    /// ([`BY_VALVES`]) and stops at the first count past that bound (less [`PRUNE_MARGIN`] of the
+    /// costs' scale, for rounding). Each candidate's cost is the same expression as in
+    /// [`Self::best_exhaustive`], and a tie goes to the lower pattern number, so the choice is
+    /// the exhaustive search's, bit for bit; the exhaustive search runs when the bound does not
+    /// hold (no gas weight, a demand not finite or too large).
     fn best_in(&self, demand: Wrench, base: u8, free: u8, gas_adjust: f64) -> Choice {
+        let q = &self.weights;
+        let gas = q.gas + gas_adjust;
+        let demand_norm = q.norm2(demand);
+        let Some(scale) = self.cost_scale else {
+            return self.best_exhaustive(demand, base, free, gas_adjust);
+        };
+        // A bound is only as good as the costs are finite and well scaled.
+        if !(gas > 0.0 && demand_norm < 1e100 && libm::fabs(gas_adjust) < 1e100) {
+            return self.best_exhaustive(demand, base, free, gas_adjust);
+        }
+        let margin = PRUNE_MARGIN
+            * (1.0
+                + scale
+                + demand_norm
+                + OPEN_VALVES[PATTERN_COUNT - 1] * (libm::fabs(gas_adjust) + gas));
+        let (dx, dy, dt) = (
+            2.0 * (q.force * demand.fx),
+            2.0 * (q.force * demand.fy),
+            2.0 * (q.torque * demand.tz),
+        );
+        let base = usize::from(base);
+        let free = usize::from(free) & !base;
+        let base_valves = OPEN_VALVES[base & (PATTERN_COUNT - 1)];
+        let (mut best_p, mut best_c) = (base, f64::INFINITY);
+        for (n, range) in VALVES_START.windows(2).enumerate() {
+            // Every pattern from here on opens `base_valves + n` valves or more.
+            if gas * (base_valves + n as f64) - demand_norm - margin > best_c {
+                break;
+            }
+            let (Some(&from), Some(&to)) = (range.first(), range.last()) else {
+                break;
+            };
+            for &sub in BY_VALVES.get(from..to).unwrap_or(&[]) {
+                let sub = usize::from(sub);
+                if sub & !free != 0 {
+                    continue;
+                }
+                let p = base | sub;
+                let e = &self.entries[p & (PATTERN_COUNT - 1)];
+                let w = &e.wrench;
+                let c = e.base_cost - (w.fx * dx + w.fy * dy + w.tz * dt)
+                    + gas_adjust * OPEN_VALVES[p & (PATTERN_COUNT - 1)];
+                if c < best_c || (c == best_c && p < best_p) {
+                    best_p = p;
+                    best_c = c;
+                }
+            }
+        }
+        Choice {
+            pattern: best_p as u8,
+            cost: best_c + demand_norm,
+        }
+    }
+
+    /// [`Self::best_in`] by enumerating every subset of `free`, in ascending order: the
+    /// reference the pruned search is proven equal to, and its fallback.
+    fn best_exhaustive(&self, demand: Wrench, base: u8, free: u8, gas_adjust: f64) -> Choice {
         let q = &self.weights;
         // Twice the weighted demand: `2 (a b) = (2 a) b` exactly in binary floating point, so
         // the cost is bit for bit `c(p) − 2 W(p)ᵀ Q D` with one multiplication less.

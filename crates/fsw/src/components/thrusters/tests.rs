@@ -594,3 +594,103 @@ fn pattern_search_beats_pinv_pwm_baseline() {
         assert!(ours.rms_hold_error < 0.5 * theirs.rms_hold_error);
     }
 }
+
+/// The pruned search chooses what the exhaustive one chooses, pattern and cost bit for bit, over
+/// random demands (in reach and far out of it), masks, gas shifts, weights and derated jets.
+#[test]
+fn pruned_search_equals_exhaustive_bit_for_bit() {
+    let mut rng = Rng(0xA110C);
+    let weights = [
+        AllocWeights::DEFAULT,
+        AllocWeights {
+            force: 3.0,
+            torque: 100.0,
+            gas: 0.5,
+        },
+        AllocWeights {
+            force: 1.0,
+            torque: 32.0,
+            gas: 1e-6,
+        },
+        AllocWeights {
+            force: 1.0,
+            torque: 1.0,
+            gas: 0.0,
+        },
+    ];
+    let mut pruned_runs = 0;
+    for (k, q) in weights.into_iter().enumerate() {
+        let mut g = geom();
+        if k == 1 {
+            g = g.derated(3, 0.4).unwrap();
+        }
+        let table = PatternTable::new(&g, q);
+        for i in 0..40_000 {
+            let reach = [0.05, 0.5, 2.5, 40.0][i % 4];
+            let d = Wrench::new(rng.sym(reach), rng.sym(reach), rng.sym(reach * 0.3));
+            let base = if i % 3 == 0 {
+                0
+            } else {
+                (rng.next_u64() & 0xFF) as u8
+            };
+            let free = if i % 5 == 0 {
+                0xFF
+            } else {
+                (rng.next_u64() & 0xFF) as u8
+            };
+            // What the committed search passes: g (h/h' − 1) for minimum pulses h of 1–20 slots
+            // and close-minus-open delays δ of −2 to 2.
+            let h = 1.0 + (rng.next_u64() % 20) as f64;
+            let delta = (rng.next_u64() % 5) as f64 - 2.0;
+            let gas_adjust = if i % 2 == 0 {
+                0.0
+            } else {
+                q.gas * (h / (h + delta).max(1.0) - 1.0)
+            };
+            let fast = table.best_in(d, base, free, gas_adjust);
+            let slow = table.best_exhaustive(d, base, free, gas_adjust);
+            assert_eq!(fast.pattern, slow.pattern, "{q:?} {d:?} {base:#x} {free:#x}");
+            assert_eq!(fast.cost.to_bits(), slow.cost.to_bits(), "{q:?} {d:?}");
+            pruned_runs += usize::from(table.cost_scale.is_some());
+        }
+    }
+    // Three of the four weightings have a gas cost, and are searched pruned.
+    assert_eq!(pruned_runs, 3 * 40_000);
+}
+
+/// Demands the bound cannot serve (not finite, huge) still get the exhaustive search's choice.
+#[test]
+fn pruned_search_falls_back_where_the_bound_fails() {
+    let table = PatternTable::new(&geom(), AllocWeights::DEFAULT);
+    for d in [
+        Wrench::new(f64::NAN, 0.0, 0.0),
+        Wrench::new(f64::INFINITY, -1.0, 0.0),
+        Wrench::new(1e200, 1e200, 1e150),
+        Wrench::new(-1e60, 3.0, 0.0),
+    ] {
+        let fast = table.best_in(d, 0, 0xFF, 0.0);
+        let slow = table.best_exhaustive(d, 0, 0xFF, 0.0);
+        assert_eq!(fast.pattern, slow.pattern, "{d:?}");
+        assert_eq!(fast.cost.to_bits(), slow.cost.to_bits(), "{d:?}");
+    }
+}
+
+/// The pattern orders of the pruned search: every pattern once, by open valves then number.
+#[test]
+fn patterns_by_valves_cover_each_pattern_once_in_order() {
+    let mut seen = [false; PATTERN_COUNT];
+    for w in BY_VALVES.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        assert!((a.count_ones(), a) < (b.count_ones(), b), "{a:#x} before {b:#x}");
+    }
+    for &p in &BY_VALVES {
+        seen[usize::from(p)] = true;
+    }
+    assert!(seen.iter().all(|s| *s));
+    for n in 0..=THRUSTER_COUNT {
+        for &p in &BY_VALVES[VALVES_START[n]..VALVES_START[n + 1]] {
+            assert_eq!(p.count_ones() as usize, n);
+        }
+    }
+    assert_eq!(VALVES_START[THRUSTER_COUNT + 1], PATTERN_COUNT);
+}
