@@ -9,6 +9,7 @@ pub mod guidance;
 pub mod jets;
 pub mod modes;
 pub mod noise;
+pub mod propulsion;
 pub mod sched;
 pub mod segment;
 pub mod thrusters;

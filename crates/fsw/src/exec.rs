@@ -28,22 +28,17 @@
 
 pub mod control;
 
-use crate::base::hw::{
-    ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame, THRUSTER_COUNT,
-};
+use crate::base::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
 use crate::base::time::{Clock, Instant};
 use crate::components::estimator::MotorFit;
 use crate::components::fdir::{
     Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict,
 };
 use crate::components::grippers::{GripperInputs, GripperManager};
-use crate::components::jets::JetHealth;
 use crate::components::modes::{Facts, Mode, ModeManager, Transition};
+use crate::components::propulsion::Propulsion;
 use crate::components::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
-use crate::components::thrusters::{
-    AllocWeights, Modulator, ModulatorError, PatternTable, ThrusterGeometry, ValveModel,
-    ValveSchedule, ValveTiming, Wrench,
-};
+use crate::components::thrusters::{ModulatorError, ThrusterGeometry, ValveSchedule, Wrench};
 use crate::components::timetag::{Due, RELEASES_PER_CYCLE, TimeSchedule};
 use crate::dict::cmd::{Command, HK_INTERVAL_S_PER_COUNT, ObjectMove, Reject};
 use crate::dict::events::{EventArgs, EventLog, Sequence};
@@ -62,8 +57,7 @@ pub const MEDIUM: GroupId = GroupId(1);
 pub const SLOW: GroupId = GroupId(2);
 /// The health group (1 Hz).
 pub const HEALTH: GroupId = GroupId(3);
-/// Valve slots per fast cycle: one per base tick.
-pub const SLOTS: usize = ROBOT_GROUPS[0].divisor as usize;
+pub use crate::components::propulsion::SLOTS;
 /// Capacity of the event queue.
 pub const EVENT_QUEUE: usize = 64;
 pub use crate::dict::capacity::UPLINK_QUEUE;
@@ -303,15 +297,7 @@ pub struct FlightSoftware<C: Controller> {
     decoder: TcDecoder,
     events: EventLog<EVENT_QUEUE>,
     tlm: Telemetry,
-    /// The layout the allocation counts on: the rated one, less any jet FDIR judged weak.
-    geometry: ThrusterGeometry,
-    rated: ThrusterGeometry,
-    table: PatternTable,
-    jets: JetHealth,
-    /// Share of the current fast cycle each jet is predicted to flow (1).
-    flow: [f64; THRUSTER_COUNT],
-    modulator: Modulator<SLOTS>,
-    valves: ValveModel,
+    propulsion: Propulsion,
     fdir: Fdir,
     verdict: Verdict,
     controller: C,
@@ -320,8 +306,6 @@ pub struct FlightSoftware<C: Controller> {
     hk: Housekeeping,
     timetag: TimeSchedule,
     tm_dropped_seen: u32,
-    schedule: ValveSchedule<SLOTS>,
-    schedule_tick: u64,
     frame: ActuatorFrame,
     torque_cmd: [f64; JOINT_COUNT],
     status: EstimatorStatus,
@@ -331,7 +315,6 @@ pub struct FlightSoftware<C: Controller> {
     vision_arrival: Option<Instant>,
     io: Inputs,
     slips_seen: u64,
-    valve_slots: u64,
     uplink_dropped: u32,
     /// Telecommands dropped from the full uplink queue, to be refused at the next slow cycle.
     overflowed: heapless::Deque<RequestId, UPLINK_OVERFLOW>,
@@ -341,45 +324,20 @@ pub struct FlightSoftware<C: Controller> {
     engaged_seen: u8,
 }
 
-/// The valve timing the parameters describe, in base ticks.
-fn valve_timing(p: &Params) -> ValveTiming {
-    ValveTiming::from_secs(
-        p.get(ParamId::ValveOpenDelay),
-        p.get(ParamId::ValveCloseDelay),
-        p.get(ParamId::ValveMinOn),
-        1.0 / f64::from(ROBOT_BASE_HZ),
-    )
-}
-
-fn weights(p: &Params) -> AllocWeights {
-    AllocWeights {
-        force: p.get(ParamId::AllocForceWeight),
-        torque: p.get(ParamId::AllocTorqueWeight),
-        gas: p.get(ParamId::AllocGasWeight),
-    }
-}
-
 impl<C: Controller> FlightSoftware<C> {
     /// Builds everything (the only place that sets up tables), starting in Safe.
     pub fn new(config: FswConfig, controller: C) -> Result<Self, InitError> {
         let params = Params::new();
         let sched = Scheduler::new(ROBOT_BASE_HZ, config.epoch, &ROBOT_GROUPS)
             .map_err(InitError::Schedule)?;
-        let timing = valve_timing(&params);
-        let modulator = Modulator::for_valves(&timing, true).map_err(InitError::Modulator)?;
+        let propulsion = Propulsion::new(config.geometry, &params).map_err(InitError::Modulator)?;
         Ok(Self {
             sched,
             modes: ModeManager::new(),
             decoder: TcDecoder::new(),
-            table: PatternTable::new(&config.geometry, weights(&params)),
             events: EventLog::new(),
             tlm: Telemetry::new(),
-            geometry: config.geometry,
-            rated: config.geometry,
-            jets: JetHealth::new(&config.geometry),
-            flow: [0.0; THRUSTER_COUNT],
-            modulator,
-            valves: ValveModel::new(timing),
+            propulsion,
             fdir: Fdir::new(config.fdir),
             verdict: Verdict {
                 tripped: 0,
@@ -395,8 +353,6 @@ impl<C: Controller> FlightSoftware<C> {
             hk: Housekeeping::new(),
             timetag: TimeSchedule::new(),
             tm_dropped_seen: 0,
-            schedule: ValveSchedule::SHUT,
-            schedule_tick: 0,
             frame: ActuatorFrame::SAFE,
             torque_cmd: [0.0; JOINT_COUNT],
             status: EstimatorStatus::default(),
@@ -413,7 +369,6 @@ impl<C: Controller> FlightSoftware<C> {
                 torque: [0.0; JOINT_COUNT],
             },
             slips_seen: 0,
-            valve_slots: 0,
             uplink_dropped: 0,
             overflowed: heapless::Deque::new(),
             disabled_arms: 0,
@@ -484,7 +439,7 @@ impl<C: Controller> FlightSoftware<C> {
 
     /// The valve schedule of the current fast cycle.
     pub fn valve_schedule(&self) -> &ValveSchedule<SLOTS> {
-        &self.schedule
+        self.propulsion.schedule()
     }
 
     /// Mean base wrench the valves are predicted to make over the current fast cycle (base
@@ -495,7 +450,7 @@ impl<C: Controller> FlightSoftware<C> {
 
     /// Valve-seconds of gas spent since start (s), as the valve model predicts them flowing.
     pub fn gas_used(&self) -> f64 {
-        self.valve_slots as f64 / f64::from(ROBOT_BASE_HZ)
+        self.propulsion.gas_used()
     }
 
     /// Sets a parameter as the ground command does (bounds checked), and rebuilds what depends
@@ -504,33 +459,8 @@ impl<C: Controller> FlightSoftware<C> {
     /// nothing.
     pub fn set_param(&mut self, id: ParamId, value: f64) -> Result<(), ParamError> {
         self.io.params.set(id, value)?;
-        match id {
-            ParamId::AllocForceWeight | ParamId::AllocTorqueWeight | ParamId::AllocGasWeight => {
-                self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
-            }
-            ParamId::ValveMinOn | ParamId::ValveOpenDelay | ParamId::ValveCloseDelay => {
-                let t = valve_timing(&self.io.params);
-                if t != *self.valves.timing()
-                    && let Ok(m) = Modulator::for_valves(&t, true)
-                {
-                    self.modulator = m;
-                    self.valves.set_timing(t);
-                }
-            }
-            _ => {}
-        }
+        self.propulsion.param_changed(id, &self.io.params);
         Ok(())
-    }
-
-    /// A jet FDIR judged weak: the allocation counts it at `efficiency` (1) from the next fast
-    /// cycle (a layout that would no longer make every wrench is not taken: the thruster-anomaly
-    /// monitor answers that one), and the jet-health fit starts over on the new layout.
-    fn derate(&mut self, jet: usize, efficiency: f64) {
-        if let Some(g) = self.geometry.derated(jet, efficiency) {
-            self.geometry = g;
-            self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
-            self.jets.derated(jet, efficiency);
-        }
     }
 
     /// Takes the next telemetry packet for the link into `out` (at least
@@ -615,7 +545,6 @@ impl<C: Controller> FlightSoftware<C> {
                 self.events.emit(now, EventArgs::Overrun { group: g.0 });
             }
         }
-        let slot = rel.tick.saturating_sub(self.schedule_tick);
         // A frame older than the link timeout is no ground to act on: valves shut and motors
         // at zero from this tick, before FDIR's next sample takes the mode to Safe.
         let stale =
@@ -623,14 +552,8 @@ impl<C: Controller> FlightSoftware<C> {
         if stale {
             self.frame.motor_dac = [0; JOINT_COUNT];
         }
-        // A slot past the cycle's last reads shut (`slot` is bounded; the conversion keeps a
-        // 32-bit target from wrapping a late tick into the cycle).
-        let valves = match usize::try_from(slot) {
-            Ok(s) if self.mode().thrusters_enabled() && !stale => self.schedule.slot(s),
-            _ => 0,
-        };
-        let flowing = self.valves.step(valves);
-        self.valve_slots += u64::from(flowing.count_ones());
+        let allowed = self.mode().thrusters_enabled() && !stale;
+        let valves = self.propulsion.valve_bits(rel.tick, allowed);
         self.frame.seq = self.frame.seq.wrapping_add(1);
         self.frame.valves = valves;
         self.tlm.set(Point::Tick, rel.tick as f64);
@@ -646,32 +569,19 @@ impl<C: Controller> FlightSoftware<C> {
         let ctx = self.io.context(now, tick, mode);
         self.status = self.controller.estimate(&ctx);
         // The residual the estimate reports is of the thrust of the cycle just gone.
-        self.jets.step(
-            &self.geometry,
-            &self.flow,
+        self.propulsion.observe(
             self.status.base.theta,
             self.status.unmodelled_wrench,
             ctx.dt,
         );
         let demand = if mode.thrusters_enabled() {
-            let d = self.controller.base_wrench(&ctx);
-            self.schedule = self.modulator.plan(&self.table, d);
-            d
+            Some(self.controller.base_wrench(&ctx))
         } else {
-            self.modulator.force_shut();
-            self.schedule = ValveSchedule::SHUT;
-            Wrench::ZERO
+            None
         };
-        self.schedule_tick = tick;
         // What the valves will actually push this cycle, delays and minimum on-time included.
-        let flowing = self.valves.predict(&self.schedule);
-        let thrust = flowing.mean_wrench(&self.table);
-        self.flow = core::array::from_fn(|i| {
-            (0..SLOTS)
-                .filter(|&k| flowing.slot(k) & (1 << i) != 0)
-                .count() as f64
-                / SLOTS as f64
-        });
+        let thrust = self.propulsion.plan(tick, demand);
+        let demand = demand.unwrap_or(Wrench::ZERO);
         let arms = self.controller.arms(&ctx, &thrust);
         self.io.thrust = thrust;
         self.torque_cmd = arms.torque;
@@ -830,7 +740,7 @@ impl<C: Controller> FlightSoftware<C> {
                 .battery_voltage(self.io.sensors.battery_voltage_adc),
             rvdt_residual: self.status.rvdt_residual,
             sensor_age: now.seconds_since(self.io.sensors.stamp),
-            jet_suspect: self.jets.suspect(),
+            jet_suspect: self.propulsion.jet_suspect(),
             motor_fit: self.status.motor_fit,
         };
         self.slips_seen = slips;
@@ -846,7 +756,8 @@ impl<C: Controller> FlightSoftware<C> {
                 .on_isolation(&Isolation::RvdtStuck { joint }, &ctx);
         }
         if let Some((jet, efficiency)) = self.verdict.thruster_weak {
-            self.derate(usize::from(jet), efficiency);
+            self.propulsion
+                .derate(usize::from(jet), efficiency, &self.io.params);
         }
         if let Some(joint) = self.verdict.motor_dead {
             self.disabled_arms |= 1 << (joint / 2);
@@ -1065,9 +976,7 @@ impl<C: Controller> FlightSoftware<C> {
             }
             Command::ClearFaults {} => {
                 self.fdir.clear_all();
-                self.geometry = self.rated;
-                self.table = PatternTable::new(&self.geometry, weights(&self.io.params));
-                self.jets.restart();
+                self.propulsion.restore(&self.io.params);
                 self.fault_latched = false;
                 self.verdict = Verdict {
                     tripped: 0,

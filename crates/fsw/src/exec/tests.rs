@@ -1,5 +1,8 @@
 use super::*;
+use crate::base::hw::THRUSTER_COUNT;
 use crate::base::time::LockstepClock;
+use crate::components::propulsion::{valve_timing, weights};
+use crate::components::thrusters::{PatternTable, ValveModel};
 use crate::dict::events::EventId;
 use crate::protocol::pus::{Report, TM_MAX_LEN, TcBytes, decode_tm, encode_tc as encode};
 
@@ -153,7 +156,7 @@ fn gas_is_the_valves_open_time_and_the_downlink_counts_what_waits() {
     let (mut fsw, mut clock) = fresh();
     let (idle, keep) = idle_and_keep();
     // The valve model's own tests hold its delays; here a second one is fed the frames.
-    let mut model = ValveModel::new(*fsw.valves.timing());
+    let mut model = ValveModel::new(*fsw.propulsion.valves().timing());
     let (mut open_ms, mut flow_ms, mut checked) = (0u32, 0u32, 0u32);
     let mut cycle: Option<([f64; THRUSTER_COUNT], [f64; THRUSTER_COUNT])> = None;
     for k in 0..4000 {
@@ -169,7 +172,7 @@ fn gas_is_the_valves_open_time_and_the_downlink_counts_what_waits() {
         flow_ms += flowing.count_ones();
         // Each fast cycle's predicted share of its slots that each jet flows is what the
         // valves then do in them.
-        if fsw.schedule_tick == k {
+        if fsw.propulsion.schedule_tick() == k {
             if let Some((predicted, seen)) = cycle
                 && k >= 300
             {
@@ -181,7 +184,7 @@ fn gas_is_the_valves_open_time_and_the_downlink_counts_what_waits() {
                 );
                 checked += 1;
             }
-            cycle = Some((fsw.flow, [0.0; THRUSTER_COUNT]));
+            cycle = Some((fsw.propulsion.flow(), [0.0; THRUSTER_COUNT]));
         }
         if let Some((_, seen)) = &mut cycle {
             for (i, n) in seen.iter_mut().enumerate() {
@@ -688,7 +691,7 @@ fn a_derated_jet_is_made_up_for_by_the_allocation() {
         off(before) > 0.04,
         "jet {jet} weak, not derated: {before:?}"
     );
-    fsw.derate(jet, 0.5);
+    fsw.propulsion.derate(jet, 0.5, &fsw.io.params);
     let (_, after) = fly(&mut fsw, 8400, &weak);
     assert!(off(after) < 0.01, "jet {jet} weak and derated: {after:?}");
     assert!((after.tz - demand.tz).abs() < 0.003, "{after:?}");
@@ -976,7 +979,7 @@ fn frames_honour_min_on_time_and_follow_demand() {
     }
     assert!(worst < 1e-12, "predicted thrust off by {worst}");
     // Commanded pulses: at least minimum open (12) + opening delay (8) ticks.
-    assert_eq!(fsw.modulator.min_on(), 20);
+    assert_eq!(fsw.propulsion.modulator().min_on(), 20);
     assert!((20..u32::MAX).contains(&shortest), "{shortest}");
     let mean = sum * (1.0 / n as f64);
     let e = mean - Wrench::new(0.15, -0.05, 0.01);
@@ -1122,7 +1125,7 @@ fn state_fits_in_32_kib() {
 fn set_param_directly() {
     let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
     assert_eq!(fsw.set_param(ParamId::ValveOpenDelay, 0.0), Ok(()));
-    assert_eq!(fsw.modulator.min_on(), 12);
+    assert_eq!(fsw.propulsion.modulator().min_on(), 12);
     assert_eq!(
         fsw.set_param(ParamId::ValveOpenDelay, 1.0),
         Err(ParamError::OutOfBounds)
@@ -1162,8 +1165,8 @@ fn parameter_changes_rebuild_allocation() {
         ],
     );
     assert!((fsw.params().get(ParamId::ValveMinOn) - 0.004).abs() < 1e-9);
-    assert_eq!(fsw.modulator.min_on(), 4 + 8);
-    assert_eq!(fsw.table.weights().gas, 3.0);
+    assert_eq!(fsw.propulsion.modulator().min_on(), 4 + 8);
+    assert_eq!(fsw.propulsion.table().weights().gas, 3.0);
 }
 
 fn ms(t: u64) -> Instant {

@@ -649,7 +649,10 @@ fn pruned_search_equals_exhaustive_bit_for_bit() {
             };
             let fast = table.best_in(d, base, free, gas_adjust);
             let slow = table.best_exhaustive(d, base, free, gas_adjust);
-            assert_eq!(fast.pattern, slow.pattern, "{q:?} {d:?} {base:#x} {free:#x}");
+            assert_eq!(
+                fast.pattern, slow.pattern,
+                "{q:?} {d:?} {base:#x} {free:#x}"
+            );
             assert_eq!(fast.cost.to_bits(), slow.cost.to_bits(), "{q:?} {d:?}");
             pruned_runs += usize::from(table.cost_scale.is_some());
         }
@@ -681,7 +684,10 @@ fn patterns_by_valves_cover_each_pattern_once_in_order() {
     let mut seen = [false; PATTERN_COUNT];
     for w in BY_VALVES.windows(2) {
         let (a, b) = (w[0], w[1]);
-        assert!((a.count_ones(), a) < (b.count_ones(), b), "{a:#x} before {b:#x}");
+        assert!(
+            (a.count_ones(), a) < (b.count_ones(), b),
+            "{a:#x} before {b:#x}"
+        );
     }
     for &p in &BY_VALVES {
         seen[usize::from(p)] = true;
