@@ -2,6 +2,7 @@
 //! groups.
 
 pub mod controller;
+pub mod dispatch;
 pub mod estimator;
 pub mod fdir;
 pub mod grippers;

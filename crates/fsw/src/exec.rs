@@ -30,6 +30,7 @@ pub mod control;
 
 use crate::base::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
 use crate::base::time::{Clock, Instant};
+use crate::components::dispatch::{Dispatch, Reports};
 use crate::components::estimator::MotorFit;
 use crate::components::fdir::{
     Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict,
@@ -39,15 +40,12 @@ use crate::components::modes::{Facts, Mode, ModeManager, Transition};
 use crate::components::propulsion::Propulsion;
 use crate::components::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
 use crate::components::thrusters::{ModulatorError, ThrusterGeometry, ValveSchedule, Wrench};
-use crate::components::timetag::{Due, RELEASES_PER_CYCLE, TimeSchedule};
+use crate::components::timetag::TimeSchedule;
 use crate::dict::cmd::{Command, HK_INTERVAL_S_PER_COUNT, ObjectMove, Reject};
-use crate::dict::events::{EventArgs, EventLog, Sequence};
+use crate::dict::events::{EventArgs, EventLog};
 use crate::dict::params::{ParamError, ParamId, Params};
 use crate::dict::tlm::{Point, Telemetry};
-use crate::protocol::pus::{
-    Accepted, Downlink, HK_COUNT, Housekeeping, RequestId, ScheduleTc, Stage, Tc, TcDecoder,
-    UPLINK_MAX_LEN,
-};
+use crate::protocol::pus::{Downlink, HK_COUNT, Housekeeping, Tc};
 
 /// The fast group (250 Hz).
 pub const FAST: GroupId = GroupId(0);
@@ -62,8 +60,7 @@ pub use crate::components::propulsion::SLOTS;
 pub const EVENT_QUEUE: usize = 64;
 pub use crate::dict::capacity::UPLINK_QUEUE;
 
-/// Refusals of telecommands dropped from the full uplink queue held for the next slow cycle.
-pub const UPLINK_OVERFLOW: usize = 64;
+pub use crate::components::dispatch::UPLINK_OVERFLOW;
 /// Verification, event, ping and parameter reports the downlink queue holds.
 pub const DOWNLINK_URGENT: usize = 32;
 /// Housekeeping reports the downlink queue holds.
@@ -252,13 +249,6 @@ impl core::error::Error for InitError {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct UplinkPacket {
-    bytes: [u8; UPLINK_MAX_LEN],
-    /// Length as received (may exceed `UPLINK_MAX_LEN`; then only the length matters).
-    len: usize,
-}
-
 /// What the controller sees, kept apart so it can be lent while the controller is borrowed.
 #[derive(Clone, Copy, Debug)]
 struct Inputs {
@@ -294,17 +284,15 @@ impl Inputs {
 pub struct FlightSoftware<C: Controller> {
     sched: Scheduler<4>,
     modes: ModeManager,
-    decoder: TcDecoder,
+    dispatch: Dispatch,
     events: EventLog<EVENT_QUEUE>,
     tlm: Telemetry,
     propulsion: Propulsion,
     fdir: Fdir,
     verdict: Verdict,
     controller: C,
-    uplink: heapless::Deque<UplinkPacket, UPLINK_QUEUE>,
     downlink: Downlink<DOWNLINK_URGENT, DOWNLINK_HK>,
     hk: Housekeeping,
-    timetag: TimeSchedule,
     tm_dropped_seen: u32,
     frame: ActuatorFrame,
     torque_cmd: [f64; JOINT_COUNT],
@@ -315,9 +303,6 @@ pub struct FlightSoftware<C: Controller> {
     vision_arrival: Option<Instant>,
     io: Inputs,
     slips_seen: u64,
-    uplink_dropped: u32,
-    /// Telecommands dropped from the full uplink queue, to be refused at the next slow cycle.
-    overflowed: heapless::Deque<RequestId, UPLINK_OVERFLOW>,
     /// Arms FDIR disabled for a dead motor (bit per arm): their motors get zero.
     disabled_arms: u8,
     /// How many gripper switches read engaged at the last fast cycle.
@@ -334,7 +319,7 @@ impl<C: Controller> FlightSoftware<C> {
         Ok(Self {
             sched,
             modes: ModeManager::new(),
-            decoder: TcDecoder::new(),
+            dispatch: Dispatch::new(),
             events: EventLog::new(),
             tlm: Telemetry::new(),
             propulsion,
@@ -348,10 +333,8 @@ impl<C: Controller> FlightSoftware<C> {
                 motor_dead: None,
             },
             controller,
-            uplink: heapless::Deque::new(),
             downlink: Downlink::new(),
             hk: Housekeeping::new(),
-            timetag: TimeSchedule::new(),
             tm_dropped_seen: 0,
             frame: ActuatorFrame::SAFE,
             torque_cmd: [0.0; JOINT_COUNT],
@@ -369,8 +352,6 @@ impl<C: Controller> FlightSoftware<C> {
                 torque: [0.0; JOINT_COUNT],
             },
             slips_seen: 0,
-            uplink_dropped: 0,
-            overflowed: heapless::Deque::new(),
             disabled_arms: 0,
             engaged_seen: 0,
         })
@@ -414,7 +395,7 @@ impl<C: Controller> FlightSoftware<C> {
 
     /// The time-based schedule (PUS 11).
     pub fn time_schedule(&self) -> &TimeSchedule {
-        &self.timetag
+        self.dispatch.time_schedule()
     }
 
     /// The controller.
@@ -486,23 +467,12 @@ impl<C: Controller> FlightSoftware<C> {
     /// ground hears of every command not executed (past [`UPLINK_OVERFLOW`] refusals waiting,
     /// it is only counted: [`Fsw::uplink_dropped`]).
     pub fn uplink(&mut self, bytes: &[u8]) -> bool {
-        let mut p = UplinkPacket {
-            bytes: [0; UPLINK_MAX_LEN],
-            len: bytes.len(),
-        };
-        let n = bytes.len().min(UPLINK_MAX_LEN);
-        p.bytes[..n].copy_from_slice(&bytes[..n]);
-        if self.uplink.push_back(p).is_err() {
-            self.uplink_dropped = self.uplink_dropped.saturating_add(1);
-            let _ = self.overflowed.push_back(RequestId::of(bytes));
-            return false;
-        }
-        true
+        self.dispatch.uplink(bytes)
     }
 
     /// Uplinked packets dropped from the full queue since start.
     pub fn uplink_dropped(&self) -> u32 {
-        self.uplink_dropped
+        self.dispatch.uplink_dropped()
     }
 
     /// Runs one base tick if it is due at `clock.now()`, measuring the groups with `clock`.
@@ -686,32 +656,26 @@ impl<C: Controller> FlightSoftware<C> {
     }
 
     fn slow(&mut self, now: Instant) {
-        while let Some(request) = self.overflowed.pop_front() {
-            self.decoder.note_rejected();
-            self.refused(now, request, Reject::UplinkFull);
-        }
         let mut facts = self.facts(now);
-        while let Some(p) = self.uplink.pop_front() {
-            self.handle(&p, &facts, now);
+        self.dispatch.begin_cycle();
+        loop {
+            let mut out = Reports {
+                downlink: &mut self.downlink,
+                events: &mut self.events,
+            };
+            let Some(tc) = self
+                .dispatch
+                .next(now, self.modes.mode(), &self.io.params, &mut out)
+            else {
+                break;
+            };
+            let result = self.execute(&tc, &facts, now);
+            let mut out = Reports {
+                downlink: &mut self.downlink,
+                events: &mut self.events,
+            };
+            self.dispatch.completed(&tc, result, now, &mut out);
             facts = self.facts(now);
-        }
-        for _ in 0..RELEASES_PER_CYCLE {
-            match self.timetag.pop_due(now) {
-                Some(Due::Release(s)) => {
-                    let mut p = UplinkPacket {
-                        bytes: [0; UPLINK_MAX_LEN],
-                        len: s.packet().len(),
-                    };
-                    p.bytes[..p.len].copy_from_slice(s.packet());
-                    self.handle(&p, &facts, now);
-                    facts = self.facts(now);
-                }
-                Some(Due::Dropped(s)) => {
-                    self.decoder.note_rejected();
-                    self.refused(now, s.request, Reject::ReleaseDisabled);
-                }
-                None => break,
-            }
         }
         let slips: u64 = (0..self.sched.len())
             .filter_map(|i| self.sched.stats(GroupId(i as u8)))
@@ -788,8 +752,8 @@ impl<C: Controller> FlightSoftware<C> {
                     .battery_voltage(self.io.sensors.battery_voltage_adc),
             ),
             (Point::GrippersEngaged, f64::from(facts.grippers_engaged)),
-            (Point::CmdAccepted, f64::from(self.decoder.accepted())),
-            (Point::CmdRejected, f64::from(self.decoder.rejected())),
+            (Point::CmdAccepted, f64::from(self.dispatch.accepted())),
+            (Point::CmdRejected, f64::from(self.dispatch.rejected())),
             (Point::EventsDropped, f64::from(self.events.dropped())),
             (Point::FdirTripped, f64::from(self.verdict.tripped)),
             (Point::TmDropped, f64::from(self.downlink.dropped())),
@@ -852,85 +816,6 @@ impl<C: Controller> FlightSoftware<C> {
             .io
             .context(now, self.sched.next_tick(), self.modes.mode());
         self.controller.on_command(&c, &ctx);
-    }
-
-    /// An acceptance failure: its report and event.
-    fn refused(&mut self, now: Instant, request: RequestId, reason: Reject) {
-        self.downlink
-            .verification(now, Stage::Accepted, request, Err(reason));
-        self.events.emit(
-            now,
-            EventArgs::CommandRejected {
-                reason,
-                seq: seq_of(request),
-            },
-        );
-    }
-
-    /// Decodes, checks and executes one telecommand, reporting each stage of its verification.
-    fn handle(&mut self, p: &UplinkPacket, facts: &Facts, now: Instant) {
-        let decoded = match p.bytes.get(..p.len) {
-            Some(bytes) => self
-                .decoder
-                .decode_request(bytes, self.modes.mode(), &self.io.params),
-            None => {
-                self.decoder.note_rejected();
-                Err(crate::protocol::pus::TcRefusal {
-                    request: RequestId::NONE,
-                    reason: Reject::TooLong { len: p.len },
-                })
-            }
-        };
-        let tc = match decoded {
-            Ok(tc) => tc,
-            Err(r) => return self.refused(now, r.request, r.reason),
-        };
-        let request = tc.request();
-        self.downlink
-            .verification(now, Stage::Accepted, request, Ok(()));
-        self.downlink
-            .verification(now, Stage::Started, request, Ok(()));
-        let result = match tc {
-            Accepted::Command(tc) => self.execute(&tc, facts, now),
-            Accepted::Schedule { tc, .. } => self.schedule(&tc, now),
-        };
-        self.decoder.executed(request, result);
-        self.downlink
-            .verification(now, Stage::Completed, request, result);
-        match (result, tc) {
-            (Ok(()), Accepted::Command(tc)) => {
-                self.events.emit(
-                    now,
-                    EventArgs::CommandAccepted {
-                        opcode: tc.command.opcode(),
-                        seq: request.seq(),
-                    },
-                );
-            }
-            // A scheduling request has no opcode: its verification reports say it.
-            (Ok(()), Accepted::Schedule { .. }) => {}
-            (Err(reason), _) => {
-                self.events.emit(
-                    now,
-                    EventArgs::CommandRejected {
-                        reason,
-                        seq: seq_of(request),
-                    },
-                );
-            }
-        }
-    }
-
-    /// Executes a scheduling request (PUS 11).
-    fn schedule(&mut self, tc: &ScheduleTc<'_>, now: Instant) -> Result<(), Reject> {
-        match tc {
-            ScheduleTc::Enable => self.timetag.set_enabled(true),
-            ScheduleTc::Disable => self.timetag.set_enabled(false),
-            ScheduleTc::Reset => self.timetag.reset(),
-            ScheduleTc::Insert(a) => self.timetag.insert(now, a)?,
-            ScheduleTc::Delete(r) => self.timetag.delete(r)?,
-        }
-        Ok(())
     }
 
     fn execute(&mut self, tc: &Tc, facts: &Facts, now: Instant) -> Result<(), Reject> {
@@ -1005,11 +890,6 @@ impl<C: Controller> FlightSoftware<C> {
         }
         Ok(())
     }
-}
-
-/// A request's sequence count for an event, unless it is no telecommand.
-fn seq_of(r: RequestId) -> Sequence {
-    Sequence((r != RequestId::NONE).then_some(r.seq()))
 }
 
 /// Whether `mode` cannot go on with the arms `disabled` leaves (bit per arm): a closed-chain

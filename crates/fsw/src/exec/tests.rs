@@ -4,7 +4,9 @@ use crate::base::time::LockstepClock;
 use crate::components::propulsion::{valve_timing, weights};
 use crate::components::thrusters::{PatternTable, ValveModel};
 use crate::dict::events::EventId;
+use crate::dict::events::Sequence;
 use crate::protocol::pus::{Report, TM_MAX_LEN, TcBytes, decode_tm, encode_tc as encode};
+use crate::protocol::pus::{RequestId, Stage};
 
 /// Everything the downlink holds, read back as the ground reads it.
 fn reports(fsw: &mut FlightSoftware<impl Controller>) -> std::vec::Vec<Report> {
