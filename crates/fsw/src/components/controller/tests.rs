@@ -330,6 +330,33 @@ fn passive_rows_are_the_mass_matrix_rows_and_bias() {
     }
 }
 
+/// A row or a coordinate out of range writes nothing (either alone is enough to refuse), so a
+/// bad index cannot corrupt the Jacobian or panic.
+#[test]
+fn passive_row_out_of_range_writes_nothing() {
+    let est = robot_in(Configuration::OneArmHolding { arm: 0 });
+    let robot = &est.robot;
+    let m = &robot.model;
+    let body = robot.held_object().unwrap().0;
+    let mut js =
+        AugmentedJacobian::assemble(m, &est.kin, &one_arm_objectives(robot, body)).unwrap();
+    let bias = inverse_dynamics(m, &est.kin, &V::zeros(), &[]).tau;
+    let (j, b) = (js.j, js.bias);
+    for (row, coord) in [
+        (FREE_PIN_ROW, ARL_CAPACITY),
+        (ARL_CAPACITY, OBJECT_COORDINATE),
+        (ARL_CAPACITY, ARL_CAPACITY),
+        (usize::MAX, 0),
+    ] {
+        passive_row(m, &est.kin, &mut js, row, coord, &bias);
+        assert_eq!(js.j, j, "row {row}, coordinate {coord}");
+        assert_eq!(js.bias, b, "row {row}, coordinate {coord}");
+    }
+    // In range, the row is written: the guard is what kept it.
+    passive_row(m, &est.kin, &mut js, FREE_PIN_ROW, OBJECT_COORDINATE, &bias);
+    assert_ne!(js.j, j);
+}
+
 /// Closed chain: the torques, the thrust and the loop's constraint force, solved together
 /// from M u̇ + C = τ + Q + J_cᵀ λ and J_c u̇ + b_c = 0 (mass matrix with Lagrange
 /// multipliers, independent of the recursion), give the object the commanded acceleration,
