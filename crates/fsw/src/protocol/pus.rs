@@ -1,0 +1,226 @@
+//! The ground link: telecommands up and telemetry down as CCSDS Space Packets (CCSDS 133.0-B-2)
+//! with ECSS PUS-C secondary headers (ECSS-E-ST-70-41C), built and parsed with `spacepackets`.
+//!
+//! One APID, [`FSW_APID`], carries both directions; each direction counts its packets modulo
+//! 2¹⁴ (the ground numbers its telecommands, the flight software its telemetry when a packet
+//! leaves the [`Downlink`] queue), so a gap in either is a lost packet. Every packet ends in the
+//! CRC-16/CCITT-FALSE PUS prescribes. Application data is little-endian, in the dictionaries'
+//! own wire forms ([`crate::dict::cmd`], [`crate::dict::events`], [`crate::dict::tlm`]).
+//!
+//! # Services
+//!
+//! | service, subtype | direction | what | data |
+//! |---|---|---|---|
+//! | 1,1 / 1,2 | TM | acceptance success / failure | request ID u32 BE; failure: [`Reject::encode`] |
+//! | 1,3 | TM | start of execution | request ID |
+//! | 1,7 / 1,8 | TM | completion success / failure | request ID; failure: [`Reject::encode`] |
+//! | 3,5 / 3,6 | TC | enable / disable a housekeeping structure (`hk_enable`, `hk_disable`) | the command's arguments |
+//! | 3,31 | TC | change a structure's collection interval (`hk_interval`) | the command's arguments |
+//! | 3,25 | TM | housekeeping report | structure ID u8, its points in [`HK_STRUCTURES`] order |
+//! | 5,1 … 5,4 | TM | event: informative, low, medium, high severity | event id u8, arguments, suppressed u16 |
+//! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
+//! | 11,1 / 11,2 | TC | enable / disable the release of scheduled activities | none |
+//! | 11,3 | TC | reset the schedule: delete every activity | none |
+//! | 11,4 | TC | insert activities (the time-tag component) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
+//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::dict::capacity::SCHEDULE_CAPACITY`]), request IDs u32 BE |
+//! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
+//! | 20,1 / 20,2 | TC / TM | report a parameter (`report_param`) / its value | param u16; value f64 |
+//! | 20,3 | TC | set a parameter (`set_param`) | the command's arguments |
+//!
+//! The request ID of a verification report is the first four octets of the telecommand's primary
+//! header (packet ID and sequence control). A packet refused before its CRC is checked (too short,
+//! too long, bad CRC) cannot be trusted to say which telecommand it was: its failure carries
+//! request ID 0, which no telecommand has (the packet-type bit of a TC is 1).
+//!
+//! # Validation order of a telecommand ([`TcDecoder::decode`])
+//!
+//! length against the primary header → CRC → header fields (version, type, secondary header,
+//! unsegmented, PUS-C) → APID → service and subtype (and the function's opcode) → repeated
+//! sequence count → the arguments ([`crate::dict::cmd::decode_args`]) → allowed in the current mode.
+//!
+//! A TC(11,4) is longer than any other (at most [`UPLINK_MAX_LEN`]); its own arguments are its
+//! activities, each checked in order: the count → release time and packet present → the
+//! embedded packet through the same checks as a live one up to its arguments (not its sequence
+//! count nor the mode: those are checked when it is released) → not itself a scheduling request.
+//! The first failure is the insert's acceptance failure: an embedded packet's own reason (its bad
+//! CRC, its APID, its argument), or [`Reject::Nested`]. Whether its release time is still ahead
+//! and the schedule has room are checked when it executes (the time-tag component's `TimeSchedule`).
+
+use arbitrary_int::{u11, u14};
+pub use spacepackets::ecss::MessageTypeId;
+use spacepackets::ecss::tc::{PusTcCreator, PusTcReader, PusTcSecondaryHeader};
+use spacepackets::ecss::tm::{PusTmCreator, PusTmReader, PusTmSecondaryHeader};
+use spacepackets::ecss::{CreatorConfig, PusError, PusPacket};
+use spacepackets::{CcsdsPacket, PacketType, SequenceFlags, SpHeader};
+
+use crate::base::time::Instant;
+use crate::dict::cmd::{ARGS_LEN, Command, Opcode, REJECT_LEN, Reject, decode_args};
+use crate::dict::events::{EVENT_ARGS_LEN, Event, EventArgs, EventId, Severity};
+use crate::dict::mode::Mode;
+use crate::dict::params::{ParamId, Params};
+use crate::dict::tlm::Telemetry;
+
+pub use crate::dict::hk::{HK_COUNT, HK_STRUCTURES, HkStructure};
+
+/// The flight software's application process ID.
+pub const FSW_APID: u16 = 0x065;
+/// Sequence counts run modulo this.
+pub const SEQ_MODULO: u16 = 1 << 14;
+/// Length of the telemetry timestamp: CCSDS CUC, 4 octets of seconds and 4 of fraction, P-field
+/// implicit (resolution 2⁻³² s, so a flight instant in nanoseconds comes back exact).
+pub const TIMESTAMP_LEN: usize = 8;
+const PRIMARY_LEN: usize = 6;
+const TC_SEC_LEN: usize = 5;
+const TM_SEC_LEN: usize = 7;
+const CRC_LEN: usize = 2;
+/// Shortest telecommand: headers and CRC, no application data (bytes).
+pub const TC_MIN_LEN: usize = PRIMARY_LEN + TC_SEC_LEN + CRC_LEN;
+/// Longest telecommand: a function's opcode and the longest argument field (bytes).
+pub const TC_MAX_LEN: usize = TC_MIN_LEN + 1 + ARGS_LEN;
+/// Activities one TC(11,4) may carry: as many of the shortest telecommand as fit
+/// [`UPLINK_MAX_LEN`].
+pub const INSERT_MAX: usize = (UPLINK_MAX_LEN - TC_MIN_LEN - 1) / (TIMESTAMP_LEN + TC_MIN_LEN);
+/// Longest telecommand the uplink carries (bytes): a TC(11,4) with four activities of the
+/// longest telecommand.
+pub const UPLINK_MAX_LEN: usize = TC_MIN_LEN + 1 + 4 * (TIMESTAMP_LEN + TC_MAX_LEN);
+/// Shortest telemetry packet: headers, timestamp and CRC (bytes).
+pub const TM_MIN_LEN: usize = PRIMARY_LEN + TM_SEC_LEN + TIMESTAMP_LEN + CRC_LEN;
+/// Longest telemetry source data (bytes): the largest housekeeping structure.
+pub const TM_DATA_MAX: usize = {
+    let mut max = 16;
+    let mut i = 0;
+    while i < HK_STRUCTURES.len() {
+        let n = HK_STRUCTURES[i].data_len();
+        if n > max {
+            max = n;
+        }
+        i += 1;
+    }
+    max
+};
+/// Longest telemetry packet (bytes).
+pub const TM_MAX_LEN: usize = TM_MIN_LEN + TM_DATA_MAX;
+
+/// Service type numbers.
+pub mod service {
+    /// Request verification.
+    pub const VERIFICATION: u8 = 1;
+    /// Housekeeping.
+    pub const HOUSEKEEPING: u8 = 3;
+    /// Event reporting.
+    pub const EVENT: u8 = 5;
+    /// Function management.
+    pub const FUNCTION: u8 = 8;
+    /// Test (are-you-alive).
+    pub const TEST: u8 = 17;
+    /// On-board parameter management.
+    pub const PARAMETER: u8 = 20;
+    /// Time-based scheduling.
+    pub const SCHEDULING: u8 = 11;
+}
+
+/// The PUS message type that carries a command of the dictionary.
+pub const fn tc_type(op: Opcode) -> MessageTypeId {
+    match op {
+        Opcode::NoOp => MessageTypeId::new(service::TEST, 1),
+        Opcode::SetParam => MessageTypeId::new(service::PARAMETER, 3),
+        Opcode::ReportParam => MessageTypeId::new(service::PARAMETER, 1),
+        Opcode::HkEnable => MessageTypeId::new(service::HOUSEKEEPING, 5),
+        Opcode::HkDisable => MessageTypeId::new(service::HOUSEKEEPING, 6),
+        Opcode::HkInterval => MessageTypeId::new(service::HOUSEKEEPING, 31),
+        _ => MessageTypeId::new(service::FUNCTION, 1),
+    }
+}
+
+/// Whether the command travels as a PUS 8 function (its opcode first in the application data).
+pub const fn is_function(op: Opcode) -> bool {
+    tc_type(op).type_id == service::FUNCTION
+}
+
+/// Identifies a telecommand in its verification reports: the first four octets of its primary
+/// header. 0 is no telecommand.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RequestId(pub u32);
+
+impl RequestId {
+    /// What no telecommand is: a packet that could not be attributed.
+    pub const NONE: RequestId = RequestId(0);
+
+    /// The telecommand's sequence count.
+    pub const fn seq(self) -> u16 {
+        (self.0 & 0x3FFF) as u16
+    }
+
+    /// The telecommand's APID.
+    pub const fn apid(self) -> u16 {
+        ((self.0 >> 16) & 0x7FF) as u16
+    }
+
+    /// The request ID of the packet starting with `bytes`.
+    pub fn of(bytes: &[u8]) -> RequestId {
+        match bytes {
+            [a, b, c, d, ..] => RequestId(u32::from_be_bytes([*a, *b, *c, *d])),
+            _ => RequestId::NONE,
+        }
+    }
+}
+
+/// The PUS 5 subtype of an event of severity `s`.
+const fn event_subtype(s: Severity) -> u8 {
+    match s {
+        Severity::Debug | Severity::Info => 1,
+        Severity::Warning => 2,
+        Severity::Error => 3,
+        Severity::Critical => 4,
+    }
+}
+
+mod check;
+mod decode;
+mod downlink;
+mod ground;
+
+pub use check::*;
+pub use decode::*;
+pub use downlink::*;
+pub use ground::*;
+
+/// CUC 4+4 of `t` since the flight epoch (seconds saturate at 2³² − 1): the TM timestamp, and a
+/// TC(11,4)'s release time.
+pub fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
+    let ns = t.as_nanos();
+    let secs = (ns / 1_000_000_000).min(u64::from(u32::MAX)) as u32;
+    // The fraction rounds down by less than 0.24 ns, so reading it back to the nearest
+    // nanosecond gives `ns` exactly.
+    let frac = (((ns % 1_000_000_000) << 32) / 1_000_000_000) as u32;
+    let mut b = [0u8; TIMESTAMP_LEN];
+    b[..4].copy_from_slice(&secs.to_be_bytes());
+    b[4..].copy_from_slice(&frac.to_be_bytes());
+    b
+}
+
+/// The instant a CUC 4+4 stamp names, to the nearest nanosecond.
+pub fn from_cuc(b: &[u8]) -> Instant {
+    let word = |at: usize| {
+        let mut w = [0u8; 4];
+        if let Some(s) = b.get(at..at + 4) {
+            w.copy_from_slice(s);
+        }
+        u64::from(u32::from_be_bytes(w))
+    };
+    let frac_ns = (word(4) * 1_000_000_000 + (1 << 31)) >> 32;
+    Instant::from_nanos(word(0) * 1_000_000_000 + frac_ns)
+}
+
+const _: () = {
+    let mut i = 0;
+    while i < HK_STRUCTURES.len() {
+        assert!(HK_STRUCTURES[i].sid as usize == i);
+        assert!(HK_STRUCTURES[i].points.len() <= MAX_HK_POINTS);
+        assert!(HK_STRUCTURES[i].data_len() <= 255);
+        i += 1;
+    }
+};
+
+#[cfg(test)]
+mod tests;
