@@ -78,19 +78,12 @@ impl core::fmt::Display for CampaignError {
 
 impl std::error::Error for CampaignError {}
 
-/// SplitMix64's increment (the golden ratio's fraction in 64 bits).
-pub(crate) const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
-
 /// Xored into a run's seed to start its stream of draws, so that the draws are not the plant
 /// noise's seed fed to another generator.
 pub const DRAW_STREAM: u64 = 0x6469_7370_6572_7365; // "disperse"
 
-/// SplitMix64's output function (Steele, Lea & Flood 2014).
-pub fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use crate::splitmix::mix64;
+use crate::splitmix::{GAMMA, SplitMix64};
 
 /// The seed of run `index` (from 0): the (index+1)-th output of SplitMix64 started at `master`.
 pub fn run_seed(master: u64, index: u64) -> u64 {
@@ -98,20 +91,15 @@ pub fn run_seed(master: u64, index: u64) -> u64 {
 }
 
 /// A run's stream of draws: SplitMix64, uniform and normal variates.
-struct Draws {
-    state: u64,
-}
+struct Draws(SplitMix64);
 
 impl Draws {
     fn new(seed: u64) -> Self {
-        Draws {
-            state: seed ^ DRAW_STREAM,
-        }
+        Draws(SplitMix64(seed ^ DRAW_STREAM))
     }
 
     fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(GAMMA);
-        mix64(self.state)
+        self.0.next_u64()
     }
 
     /// Uniform on (0, 1): 53 bits, offset by half a step so neither end is drawn.

@@ -28,7 +28,7 @@ use fsw::pus::{
 use fsw::time::Instant;
 use fsw::tlm::{POINT_COUNT, Point};
 
-use crate::sim::Simulation;
+use crate::splitmix::SplitMix64;
 use crate::view::{GroundView, Housekeeping};
 
 /// One direction of the link.
@@ -57,12 +57,11 @@ impl ChannelConfig {
 /// SplitMix64 (the campaigns' generator): small, seeded, good enough for drawing losses and
 /// bit errors.
 #[derive(Clone, Copy, Debug)]
-struct Rng(u64);
+struct Rng(SplitMix64);
 
 impl Rng {
     fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(crate::campaign::GAMMA);
-        crate::campaign::mix64(self.0)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1).
@@ -111,7 +110,7 @@ impl Channel {
     pub fn new(config: ChannelConfig, seed: u64) -> Self {
         Self {
             config,
-            rng: Rng(seed),
+            rng: Rng(SplitMix64(seed)),
             busy_until: 0.0,
             in_flight: VecDeque::new(),
             stats: ChannelStats::default(),
@@ -525,83 +524,4 @@ impl GroundStation {
 /// The flight-clock instant of a time in s (to the nearest nanosecond), as the timeline's.
 pub fn release_instant(t: f64) -> Instant {
     Instant::from_nanos((t * 1e9).round() as u64)
-}
-
-/// The simulation with the ground on the far end of a link.
-pub struct GroundLink {
-    /// The robot and its flight software.
-    pub sim: Simulation,
-    /// The ground station.
-    pub ground: GroundStation,
-    /// Ground to flight.
-    pub up: Channel,
-    /// Flight to ground.
-    pub down: Channel,
-}
-
-impl GroundLink {
-    /// Connects `sim` to `ground` through `link`, its random draws from `seed`.
-    pub fn new(sim: Simulation, ground: GroundStation, link: LinkConfig, seed: u64) -> Self {
-        Self {
-            sim,
-            ground,
-            up: Channel::new(link.uplink, seed),
-            down: Channel::new(link.downlink, seed ^ 0xD0_57_11_4E),
-        }
-    }
-
-    /// Sends `cmd` now.
-    pub fn send(&mut self, cmd: &Command) -> u16 {
-        let now = self.sim.time().as_secs_f64();
-        self.ground.send(now, cmd, &mut self.up)
-    }
-
-    /// One base tick ([`exchange`]); the ground reads what came down.
-    pub fn step(&mut self) {
-        let mut arrived = Vec::new();
-        exchange(
-            &mut self.sim,
-            &mut self.ground,
-            &mut self.up,
-            &mut self.down,
-            &mut arrived,
-        );
-    }
-
-    /// Steps until `t` (s, plant clock).
-    pub fn run_until(&mut self, t: f64) {
-        while self.sim.time().as_secs_f64() < t {
-            self.step();
-        }
-    }
-}
-
-/// One base tick between a ground station and the robot: the telecommands that have arrived go
-/// up with the tick, the radio takes a telemetry packet if it is free by the tick's end (one at
-/// a time: the next waits for the last to go out at the link's bandwidth), the ground receives
-/// what has arrived by then (each packet decoded once, by the station; what it read back is
-/// appended to `arrived` for a driver that logs it) and resends what is overdue. Returns the
-/// wall time the flight software's tick took.
-pub fn exchange(
-    sim: &mut Simulation,
-    ground: &mut GroundStation,
-    up: &mut Channel,
-    down: &mut Channel,
-    arrived: &mut Vec<Tm>,
-) -> std::time::Duration {
-    let now = sim.time().as_secs_f64();
-    while let Some(tc) = up.receive(now) {
-        sim.uplink(&tc);
-    }
-    sim.grant_downlink(u8::from(down.is_free(now + sim.plant.dt())));
-    let took = sim.step_timed();
-    let now = sim.time().as_secs_f64();
-    for p in &sim.output().downlink {
-        down.send(now, p);
-    }
-    while let Some(bytes) = down.receive(now) {
-        arrived.extend(ground.receive(now, &bytes));
-    }
-    ground.resend_due(now, up);
-    took
 }

@@ -16,4 +16,5 @@ pub mod radio;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod splitmix;
 pub mod view;

@@ -8,10 +8,7 @@
 //! actuator frame, the flight side's [`TickReport`] and the telemetry packets.
 //! The plant owns time: the flight clock follows the stamp of each tick.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{SocketAddr, UdpSocket};
-#[cfg(unix)]
-use std::os::unix::net::UnixDatagram;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command as Process, Stdio};
 use std::time::Duration as WallDuration;
@@ -20,71 +17,20 @@ use fsw::control::ArlController;
 use fsw::exec::FlightSoftware;
 use fsw::hw::{ACTUATOR_WIRE_LEN, ActuatorFrame, SENSOR_WIRE_LEN, SensorFrame};
 use fsw::node::{
-    BootError, FlightConfig, HEADER_LEN, MAX_DOWNLINK, MAX_MESSAGE, MAX_UPLINK, MessageError,
-    RunSummary, TickMessage, TickReport, Transport, declared_length, decode_ready, decode_reply,
-    encode_stop,
+    FlightConfig, MAX_DOWNLINK, MAX_MESSAGE, MAX_UPLINK, MessageError, NoMeter, Node, RunSummary,
+    Step, TickMessage, TickReport, Transport, decode_ready, decode_reply, encode_stop,
 };
-use fsw::pus::TM_MAX_LEN;
-use fsw::time::{Instant, LockstepClock};
+use fsw::time::Instant;
 
-/// How long the plant side waits for the flight computer's answer before it gives up on it
-/// (lockstep): long enough for a loaded 2-core machine, short enough to notice a dead one.
-pub const ANSWER_TIMEOUT: WallDuration = WallDuration::from_secs(20);
+// The transports, shared with the flight computer's own process (`fsw-node`).
+pub use ::link::{
+    ANSWER_TIMEOUT, Datagram, Endpoint, LISTENING, LinkError, Listening, Stream, Timed, io,
+};
 
 /// In real time, how long an answer may take before its tick is given up on (the actuators
 /// hold their last frame): five base ticks. An answer after the base tick but within this is
 /// late.
 pub const REALTIME_DEADLINE: WallDuration = WallDuration::from_millis(5);
-
-/// Why the link to the flight computer failed.
-#[derive(Debug)]
-pub enum LinkError {
-    /// A socket, pipe or process call failed (what was being done, the error).
-    Io(String, std::io::Error),
-    /// The flight computer sent something unreadable or unexpected.
-    Message(MessageError),
-    /// It did not answer in time.
-    Timeout(&'static str),
-    /// It refused the configuration.
-    Boot(BootError),
-    /// The flight computer could not be started or found (why).
-    Start(String),
-    /// An actuator frame that is not the answer to the tick just sent (why).
-    Stale(String),
-}
-
-impl core::fmt::Display for LinkError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            LinkError::Io(what, e) => write!(f, "{what}: {e}"),
-            LinkError::Message(e) => write!(f, "the flight computer's message was refused: {e}"),
-            LinkError::Timeout(what) => write!(
-                f,
-                "the flight computer did not answer {what} within {} s",
-                ANSWER_TIMEOUT.as_secs()
-            ),
-            LinkError::Boot(e) => write!(f, "{e}"),
-            LinkError::Start(why) => write!(f, "{why}"),
-            LinkError::Stale(why) => write!(f, "{why}"),
-        }
-    }
-}
-
-impl std::error::Error for LinkError {}
-
-fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> LinkError {
-    let what = what.into();
-    move |e| {
-        if matches!(
-            e.kind(),
-            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-        ) {
-            LinkError::Timeout("a message")
-        } else {
-            LinkError::Io(what, e)
-        }
-    }
-}
 
 /// What the flight side gave for one base tick.
 #[derive(Clone, Debug, Default)]
@@ -139,22 +85,86 @@ pub trait FlightComputer {
     }
 }
 
-/// The flight software in this process, called directly: today's path.
+/// A flight computer in memory: the node's own [`Node::step`] runs on each message as it is
+/// sent, and its answer is the next message received. The flight software in this process
+/// takes the very path of every other placement: the same messages, the same loop.
+pub struct InMemory {
+    node: Box<Node>,
+    answer: Option<usize>,
+}
+
+impl InMemory {
+    /// A flight computer waiting for its configuration.
+    pub fn new() -> Self {
+        Self {
+            node: Box::new(Node::new()),
+            answer: None,
+        }
+    }
+
+    /// The flight software, once configured (white-box: in this process only).
+    pub fn flight_software(&self) -> Option<&FlightSoftware<ArlController>> {
+        self.node.flight_software()
+    }
+}
+
+impl Default for InMemory {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Transport for InMemory {
+    type Error = LinkError;
+    fn send(&mut self, msg: &[u8]) -> Result<(), LinkError> {
+        let inbox = self.node.inbox();
+        let Some(to) = inbox.get_mut(..msg.len()) else {
+            return Err(LinkError::Message(MessageError::Length {
+                declared: msg.len(),
+                got: MAX_MESSAGE,
+            }));
+        };
+        to.copy_from_slice(msg);
+        self.answer = match self.node.step(msg.len(), &mut NoMeter) {
+            // Refused here with its own reason, not the ready message's code.
+            Ok(Step::Ready(_, Err(e))) => return Err(LinkError::Boot(e)),
+            Ok(Step::Ignored) => None,
+            Ok(Step::Ready(len, Ok(())) | Step::Reply(len) | Step::Done(len, _)) => Some(len),
+            Err(e) => return Err(LinkError::Message(e)),
+        };
+        Ok(())
+    }
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
+        let answer = self.answer.take().map(|len| self.node.outbox(len));
+        match answer.and_then(|a| Some((a, buf.get_mut(..a.len())?))) {
+            Some((a, to)) => {
+                to.copy_from_slice(a);
+                Ok(a.len())
+            }
+            None => Err(LinkError::Timeout("a message")),
+        }
+    }
+}
+
+impl Timed for InMemory {
+    fn set_timeout(&mut self, _: Option<WallDuration>) -> Result<(), LinkError> {
+        // Every answer is there the moment its message is sent.
+        Ok(())
+    }
+}
+
+/// The flight software in this process: the node in memory ([`InMemory`]) behind the same
+/// [`Linked`] as a flight computer process, and white-box access to its state.
 pub struct InProcess {
-    fsw: Box<FlightSoftware<ArlController>>,
-    clock: LockstepClock,
-    sensors: SensorFrame,
+    linked: Linked<InMemory>,
 }
 
 impl InProcess {
-    /// The flight software `fsw`, its clock starting at `epoch`, reading `sensors` until the
-    /// first tick brings a frame.
-    pub fn new(fsw: FlightSoftware<ArlController>, epoch: Instant, sensors: SensorFrame) -> Self {
-        Self {
-            fsw: Box::new(fsw),
-            clock: LockstepClock::new(epoch),
-            sensors,
-        }
+    /// The flight software configured with `config`, started and waiting for its first tick.
+    pub fn start(config: &FlightConfig) -> Result<Self, LinkError> {
+        Ok(Self {
+            linked: Linked::start(InMemory::new(), config, "in process".into(), None)?,
+        })
     }
 }
 
@@ -167,301 +177,20 @@ impl FlightComputer for InProcess {
         grant: u8,
         out: &mut TickOutput,
     ) -> Result<bool, LinkError> {
-        for p in uplink {
-            self.fsw.uplink(p);
-        }
-        if let Some((s, _)) = sensors {
-            self.sensors = *s;
-        }
-        self.clock.set(stamp);
-        let k = self.fsw.scheduler().next_tick();
-        let due = self.fsw.scheduler().due_at(k);
-        out.actuators = self
-            .fsw
-            .tick(&self.clock, &self.sensors)
-            .map(|f| (f, f.to_wire(stamp)));
-        out.report = TickReport::of(&self.fsw, k, due);
-        out.downlink.clear();
-        let mut packet = [0u8; TM_MAX_LEN];
-        for _ in 0..usize::from(grant).min(MAX_DOWNLINK) {
-            let Some(n) = self.fsw.downlink(&mut packet) else {
-                break;
-            };
-            out.downlink.push(packet[..n].to_vec());
-        }
-        Ok(true)
+        self.linked.tick(stamp, sensors, uplink, grant, out)
     }
 
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
+        // The host keeps the digest itself; the node's own summary is for a link's far side.
         Ok(None)
     }
 
     fn local(&self) -> Option<&FlightSoftware<ArlController>> {
-        Some(&self.fsw)
+        self.linked.link.flight_software()
     }
 
     fn describe(&self) -> String {
-        "in process".into()
-    }
-}
-
-/// An address a flight computer listens on: `udp:HOST:PORT` or `unix:PATH`.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Endpoint {
-    /// A UDP socket.
-    Udp(SocketAddr),
-    /// A Unix datagram socket at a path.
-    Unix(PathBuf),
-}
-
-impl std::str::FromStr for Endpoint {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        if let Some(a) = s.strip_prefix("udp:") {
-            return a
-                .parse()
-                .map(Endpoint::Udp)
-                .map_err(|e| format!("{s}: not a HOST:PORT address ({e})"));
-        }
-        if let Some(p) = s.strip_prefix("unix:") {
-            if p.is_empty() {
-                return Err(format!("{s}: the socket path is empty"));
-            }
-            return Ok(Endpoint::Unix(PathBuf::from(p)));
-        }
-        Err(format!(
-            "{s}: expected udp:HOST:PORT or unix:PATH (e.g. udp:127.0.0.1:4000)"
-        ))
-    }
-}
-
-impl core::fmt::Display for Endpoint {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Endpoint::Udp(a) => write!(f, "udp:{a}"),
-            Endpoint::Unix(p) => write!(f, "unix:{}", p.display()),
-        }
-    }
-}
-
-/// A datagram socket, one message per datagram. The flight side answers whoever wrote last.
-pub enum Datagram {
-    /// UDP.
-    Udp(UdpSocket),
-    /// Unix datagram; the path this end is bound to, removed on drop.
-    #[cfg(unix)]
-    Unix(UnixDatagram, Option<PathBuf>),
-}
-
-impl Datagram {
-    /// The flight computer's end: bound to `at`, answering whoever writes.
-    pub fn listen(at: &Endpoint) -> Result<Datagram, LinkError> {
-        match at {
-            Endpoint::Udp(a) => UdpSocket::bind(a)
-                .map(Datagram::Udp)
-                .map_err(io(format!("cannot listen on udp:{a}"))),
-            #[cfg(unix)]
-            Endpoint::Unix(p) => {
-                let _ = std::fs::remove_file(p);
-                UnixDatagram::bind(p)
-                    .map(|s| Datagram::Unix(s, Some(p.clone())))
-                    .map_err(io(format!("cannot listen on unix:{}", p.display())))
-            }
-            #[cfg(not(unix))]
-            Endpoint::Unix(_) => Err(LinkError::Start(
-                "Unix datagram sockets need a Unix system".into(),
-            )),
-        }
-    }
-
-    /// The plant's end, connected to the flight computer at `to`; a Unix socket binds its own
-    /// path beside `to`'s (a datagram's answer needs an address to go to).
-    pub fn connect(to: &Endpoint) -> Result<Datagram, LinkError> {
-        let d = match to {
-            Endpoint::Udp(a) => {
-                let local: SocketAddr = if a.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" }
-                    .parse()
-                    .map_err(|e| LinkError::Start(format!("{e}")))?;
-                let s = UdpSocket::bind(local).map_err(io("cannot open a UDP socket"))?;
-                s.connect(a).map_err(io(format!("cannot reach udp:{a}")))?;
-                Datagram::Udp(s)
-            }
-            #[cfg(unix)]
-            Endpoint::Unix(p) => {
-                let mine = p.with_extension(format!("plant-{}", std::process::id()));
-                let _ = std::fs::remove_file(&mine);
-                let s = UnixDatagram::bind(&mine)
-                    .map_err(io(format!("cannot bind unix:{}", mine.display())))?;
-                s.connect(p)
-                    .map_err(io(format!("cannot reach unix:{}", p.display())))?;
-                Datagram::Unix(s, Some(mine))
-            }
-            #[cfg(not(unix))]
-            Endpoint::Unix(_) => {
-                return Err(LinkError::Start(
-                    "Unix datagram sockets need a Unix system".into(),
-                ));
-            }
-        };
-        d.set_timeout(Some(ANSWER_TIMEOUT))?;
-        Ok(d)
-    }
-
-    /// Where this end listens.
-    pub fn local(&self) -> Result<Endpoint, LinkError> {
-        match self {
-            Datagram::Udp(s) => s
-                .local_addr()
-                .map(Endpoint::Udp)
-                .map_err(io("cannot read the socket's address")),
-            #[cfg(unix)]
-            Datagram::Unix(_, p) => p
-                .clone()
-                .map(Endpoint::Unix)
-                .ok_or_else(|| LinkError::Start("an unbound Unix socket".into())),
-        }
-    }
-
-    /// How long a receive waits (`None`: for ever).
-    pub fn set_timeout(&self, t: Option<WallDuration>) -> Result<(), LinkError> {
-        match self {
-            Datagram::Udp(s) => s.set_read_timeout(t),
-            #[cfg(unix)]
-            Datagram::Unix(s, _) => s.set_read_timeout(t),
-        }
-        .map_err(io("cannot set the socket's timeout"))
-    }
-}
-
-impl Drop for Datagram {
-    fn drop(&mut self) {
-        #[cfg(unix)]
-        if let Datagram::Unix(_, Some(p)) = self {
-            let _ = std::fs::remove_file(p);
-        }
-    }
-}
-
-/// The flight computer's side of a [`Datagram`]: answers the address of the last datagram.
-pub struct Listening {
-    socket: Datagram,
-    peer: Option<Peer>,
-}
-
-enum Peer {
-    Udp(SocketAddr),
-    #[cfg(unix)]
-    Unix(PathBuf),
-}
-
-impl Listening {
-    /// Listens on `at`.
-    pub fn new(at: &Endpoint) -> Result<Self, LinkError> {
-        Ok(Self {
-            socket: Datagram::listen(at)?,
-            peer: None,
-        })
-    }
-
-    /// Where it listens (the port a `:0` address was given).
-    pub fn local(&self) -> Result<Endpoint, LinkError> {
-        self.socket.local()
-    }
-
-    /// How long a receive waits.
-    pub fn set_timeout(&self, t: Option<WallDuration>) -> Result<(), LinkError> {
-        self.socket.set_timeout(t)
-    }
-}
-
-impl Transport for Listening {
-    type Error = LinkError;
-    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        match &self.socket {
-            Datagram::Udp(s) => {
-                let (n, from) = s.recv_from(buf).map_err(io("receive"))?;
-                self.peer = Some(Peer::Udp(from));
-                Ok(n)
-            }
-            #[cfg(unix)]
-            Datagram::Unix(s, _) => {
-                let (n, from) = s.recv_from(buf).map_err(io("receive"))?;
-                self.peer = from.as_pathname().map(|p| Peer::Unix(p.to_path_buf()));
-                Ok(n)
-            }
-        }
-    }
-    fn send(&mut self, msg: &[u8]) -> Result<(), LinkError> {
-        match (&self.socket, &self.peer) {
-            (Datagram::Udp(s), Some(Peer::Udp(to))) => {
-                s.send_to(msg, to).map(|_| ()).map_err(io("send"))
-            }
-            #[cfg(unix)]
-            (Datagram::Unix(s, _), Some(Peer::Unix(to))) => {
-                s.send_to(msg, to).map(|_| ()).map_err(io("send"))
-            }
-            _ => Err(LinkError::Start(
-                "no one to answer: the plant's socket has no address".into(),
-            )),
-        }
-    }
-}
-
-impl Transport for Datagram {
-    type Error = LinkError;
-    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        match self {
-            Datagram::Udp(s) => s.recv(buf),
-            #[cfg(unix)]
-            Datagram::Unix(s, _) => s.recv(buf),
-        }
-        .map_err(io("receive from the flight computer"))
-    }
-    fn send(&mut self, msg: &[u8]) -> Result<(), LinkError> {
-        match self {
-            Datagram::Udp(s) => s.send(msg),
-            #[cfg(unix)]
-            Datagram::Unix(s, _) => s.send(msg),
-        }
-        .map(|_| ())
-        .map_err(io("send to the flight computer"))
-    }
-}
-
-/// A byte stream each way (a pair of FIFOs to the emulated board), each message framed by the
-/// length in its header.
-pub struct Stream<R: Read, W: Write> {
-    /// Where the flight side's messages come from.
-    pub rx: R,
-    /// Where the plant side's messages go.
-    pub tx: W,
-}
-
-impl<R: Read, W: Write> Transport for Stream<R, W> {
-    type Error = LinkError;
-    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        let mut header = [0u8; HEADER_LEN];
-        self.rx
-            .read_exact(&mut header)
-            .map_err(io("read from the flight computer"))?;
-        let n = declared_length(&header);
-        if !(HEADER_LEN + 4..=buf.len()).contains(&n) {
-            return Err(LinkError::Message(MessageError::Length {
-                declared: n,
-                got: HEADER_LEN,
-            }));
-        }
-        buf[..HEADER_LEN].copy_from_slice(&header);
-        self.rx
-            .read_exact(&mut buf[HEADER_LEN..n])
-            .map_err(io("read from the flight computer"))?;
-        Ok(n)
-    }
-    fn send(&mut self, msg: &[u8]) -> Result<(), LinkError> {
-        self.tx
-            .write_all(msg)
-            .and_then(|_| self.tx.flush())
-            .map_err(io("write to the flight computer"))
+        self.linked.describe()
     }
 }
 
@@ -553,31 +282,6 @@ pub struct Linked<T: Transport<Error = LinkError>> {
     /// Real time: how long an answer may take.
     deadline: Option<WallDuration>,
     discarded: u64,
-}
-
-/// A transport whose receive can be given a timeout.
-pub trait Timed {
-    /// How long a receive waits (`None`: for ever).
-    fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError>;
-}
-
-impl Timed for Datagram {
-    fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError> {
-        Datagram::set_timeout(self, t)
-    }
-}
-
-impl<R: Read, W: Write> Timed for Stream<R, W> {
-    fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError> {
-        match t {
-            Some(t) if t < ANSWER_TIMEOUT => Err(LinkError::Start(
-                "the emulated board's FIFOs cannot be paced by the wall clock; fly it in \
-                 lockstep"
-                    .into(),
-            )),
-            _ => Ok(()),
-        }
-    }
 }
 
 impl<T: Transport<Error = LinkError>> Linked<T> {
@@ -798,9 +502,6 @@ impl<F: FlightComputer> FlightComputer for WithScratch<F> {
     }
 }
 
-/// The line `fsw-node` prints once it listens: `fsw-node: listening on udp:127.0.0.1:4000`.
-pub const LISTENING: &str = "fsw-node: listening on ";
-
 /// Reads the address a just-started `fsw-node` announces on its standard output.
 fn announced(out: ChildStdout) -> Result<Endpoint, LinkError> {
     let mut line = String::new();
@@ -819,55 +520,51 @@ fn announced(out: ChildStdout) -> Result<Endpoint, LinkError> {
         .map_err(LinkError::Start)
 }
 
-/// Starts the flight computer `placement` names, configured with `config`.
-pub fn start(
-    placement: &Placement,
+/// The flight computer listening at `at`, configured with `config`.
+pub fn connect(at: &Endpoint, config: &FlightConfig) -> Result<Box<dyn FlightComputer>, LinkError> {
+    let link = Datagram::connect(at)?;
+    let f = Linked::start(link, config, format!("flight computer at {at}"), None)?;
+    Ok(Box::new(f))
+}
+
+/// Starts the flight computer process `node` on a socket of kind `link`, configured with
+/// `config`.
+pub fn spawn(
+    link: LinkKind,
+    node: &Path,
     config: &FlightConfig,
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
-    match placement {
-        Placement::InProcess => Err(LinkError::Start(
-            "the in-process flight software is built by the simulation".into(),
-        )),
-        Placement::Connect(at) => {
-            let link = Datagram::connect(at)?;
-            let f = Linked::start(link, config, format!("flight computer at {at}"), None)?;
-            Ok(Box::new(f))
-        }
-        Placement::Process { link, node } => {
-            if !node.is_file() {
-                return Err(LinkError::Start(format!(
-                    "the flight computer program {} is not there: build it with \
-                     `cargo build --bin fsw-node` (or give --node PATH)",
-                    node.display()
-                )));
-            }
-            let (dir, listen) = match link {
-                LinkKind::Udp => (None, "udp:127.0.0.1:0".to_string()),
-                LinkKind::Unix => {
-                    let d = ScratchDir::new("link")?;
-                    let at = format!("unix:{}", d.0.join("fsw.sock").display());
-                    (Some(d), at)
-                }
-            };
-            let mut child = Process::new(node)
-                .args(["--listen", &listen, "--once", "--idle-timeout", "30"])
-                .stdin(Stdio::null())
-                .stdout(Stdio::piped())
-                .spawn()
-                .map_err(io(format!("cannot start {}", node.display())))?;
-            let out = child.stdout.take();
-            let owned = Owned::new(child, "flight computer process");
-            let at = announced(out.ok_or_else(|| LinkError::Start("no output".into()))?)?;
-            let what = format!("process {} over {at}", owned.pid());
-            let link = Datagram::connect(&at)?;
-            let f = Linked::start(link, config, what, Some(owned))?;
-            Ok(Box::new(WithScratch {
-                inner: f,
-                _dir: dir,
-            }))
-        }
-        Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config),
+    if !node.is_file() {
+        return Err(LinkError::Start(format!(
+            "the flight computer program {} is not there: build it with \
+             `cargo build --bin fsw-node` (or give --node PATH)",
+            node.display()
+        )));
     }
+    let (dir, listen) = match link {
+        LinkKind::Udp => (None, "udp:127.0.0.1:0".to_string()),
+        LinkKind::Unix => {
+            let d = ScratchDir::new("link")?;
+            let at = format!("unix:{}", d.0.join("fsw.sock").display());
+            (Some(d), at)
+        }
+    };
+    let mut child = Process::new(node)
+        .args(["--listen", &listen, "--once", "--idle-timeout", "30"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .map_err(io(format!("cannot start {}", node.display())))?;
+    let out = child.stdout.take();
+    let owned = Owned::new(child, "flight computer process");
+    let at = announced(out.ok_or_else(|| LinkError::Start("no output".into()))?)?;
+    let what = format!("process {} over {at}", owned.pid());
+    let link = Datagram::connect(&at)?;
+    let f = Linked::start(link, config, what, Some(owned))?;
+    Ok(Box::new(WithScratch {
+        inner: f,
+        _dir: dir,
+    }))
 }
 
 /// Where `fsw-node` is: beside the running executable (as cargo builds them), or `None`.

@@ -12,12 +12,13 @@ use fsw::events::{EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
+use fsw::node::BootError;
 use fsw::params::ParamId;
-use fsw::pus::{Report as Downlinked, Stage};
+use fsw::pus::{Report as Downlinked, Stage, Tm};
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
-use crate::ground::{Channel, GroundStation, exchange};
+use crate::ground::{Channel, GroundStation};
 use crate::link::Placement;
 use crate::logging::RunLog;
 use crate::scenario::{
@@ -450,12 +451,14 @@ fn sim_error(file: &ScenarioFile, spec: &RobotSpec, e: SimError) -> RunError {
         }
         SimError::Plant(p) if p.part == plant::Part::Robot => robot(p.field, p.reason),
         SimError::Config(c) => robot(c.field, c.reason),
-        SimError::Geometry(g) => robot(
+        SimError::Boot(BootError::Geometry(g)) => robot(
             "thrusters".into(),
             format!("the jets as laid out cannot be allocated: {g}"),
         ),
-        SimError::Control(c) => robot(String::new(), format!("no flight model: {c}")),
-        SimError::Param(id, e) => {
+        SimError::Boot(BootError::Control(c)) => {
+            robot(String::new(), format!("no flight model: {c}"))
+        }
+        SimError::Boot(BootError::Param(id, e)) => {
             let field = match id {
                 ParamId::ValveOpenDelay => "thrusters[0].open_delay",
                 ParamId::ValveCloseDelay => "thrusters[0].close_delay",
@@ -1851,6 +1854,36 @@ fn run_total(mut j: Judged, total: f64, nominal: Option<f64>) -> Outcome {
         _ => String::new(),
     };
     j.outcome(threshold, Some(total), verdict, note)
+}
+
+/// One base tick between a ground station and the robot: the telecommands that have arrived go
+/// up with the tick, the radio takes a telemetry packet if it is free by the tick's end (one at
+/// a time: the next waits for the last to go out at the link's bandwidth), the ground receives
+/// what has arrived by then (each packet decoded once, by the station; what it read back is
+/// appended to `arrived` for a driver that logs it) and resends what is overdue. Returns the
+/// wall time the flight software's tick took.
+pub fn exchange(
+    sim: &mut Simulation,
+    ground: &mut GroundStation,
+    up: &mut Channel,
+    down: &mut Channel,
+    arrived: &mut Vec<Tm>,
+) -> std::time::Duration {
+    let now = sim.time().as_secs_f64();
+    while let Some(tc) = up.receive(now) {
+        sim.uplink(&tc);
+    }
+    sim.grant_downlink(u8::from(down.is_free(now + sim.plant.dt())));
+    let took = sim.step_timed();
+    let now = sim.time().as_secs_f64();
+    for p in &sim.output().downlink {
+        down.send(now, p);
+    }
+    while let Some(bytes) = down.receive(now) {
+        arrived.extend(ground.receive(now, &bytes));
+    }
+    ground.resend_due(now, up);
+    took
 }
 
 #[cfg(test)]

@@ -2,19 +2,21 @@
 //! the flight software in this process or on the far side of a link ([`crate::link`]).
 
 use fsw::cmd::Command;
-use fsw::control::{ArlController, ControlConfig, ControlError};
-use fsw::exec::{FlightSoftware, InitError};
+use fsw::control::{ArlController, ControlConfig};
+use fsw::exec::FlightSoftware;
 use fsw::fdir::FdirConfig;
 use fsw::hw::{ActuatorFrame, FrameDigest, SensorFrame};
 use fsw::node::{BootError, FlightConfig, RunSummary, TickReport, boot};
-use fsw::params::{ParamError, ParamId};
+use fsw::params::ParamId;
 use fsw::pus::{SEQ_MODULO, encode_tc};
-use fsw::thrusters::{GeometryError, Thruster, ThrusterGeometry};
+use fsw::thrusters::{Thruster, ThrusterGeometry};
 use fsw::time::Instant;
 use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
 
 use crate::config::{ConfigError, arl_params};
-use crate::link::{FlightComputer, InProcess, LinkError, LinkStats, Placement, TickOutput, start};
+use crate::link::{
+    FlightComputer, InProcess, LinkError, LinkStats, Placement, TickOutput, connect, spawn,
+};
 
 /// Why a simulation could not be built.
 #[derive(Debug)]
@@ -23,14 +25,9 @@ pub enum SimError {
     Plant(PlantError),
     /// The robot file does not fit the flight model.
     Config(ConfigError),
-    /// The thruster layout is invalid.
-    Geometry(GeometryError),
-    /// The controller rejected the model.
-    Control(ControlError),
-    /// The flight software would not start.
-    Init(InitError),
-    /// A parameter from the robot file is out of the flight software's bounds.
-    Param(ParamId, ParamError),
+    /// The flight software would not start from the robot file (its thrusters, its model, a
+    /// parameter out of bounds).
+    Boot(BootError),
     /// The flight computer on the far side of the link could not be started or reached.
     Link(LinkError),
 }
@@ -40,16 +37,18 @@ impl core::fmt::Display for SimError {
         match self {
             SimError::Plant(e) => write!(f, "{e}"),
             SimError::Config(e) => write!(f, "{e}"),
-            SimError::Geometry(e) => write!(f, "the robot file's thrusters do not work: {e}"),
-            SimError::Control(e) => write!(f, "the flight model cannot be built: {e}"),
-            SimError::Init(e) => write!(f, "the flight software cannot start: {e}"),
-            SimError::Param(id, e) => write!(
+            // What came from the robot file says so.
+            SimError::Boot(BootError::Geometry(e)) => {
+                write!(f, "the robot file's thrusters do not work: {e}")
+            }
+            SimError::Boot(BootError::Param(id, e)) => write!(
                 f,
                 "parameter {id} from the robot file was refused: {e} (bounds {} to {} {})",
                 id.spec().min,
                 id.spec().max,
                 id.spec().unit
             ),
+            SimError::Boot(e) => write!(f, "{e}"),
             SimError::Link(e) => write!(f, "the flight computer: {e}"),
         }
     }
@@ -59,13 +58,34 @@ impl std::error::Error for SimError {}
 
 impl From<BootError> for SimError {
     fn from(e: BootError) -> Self {
+        SimError::Boot(e)
+    }
+}
+
+impl From<LinkError> for SimError {
+    /// A configuration refused in this process is the flight software's own refusal.
+    fn from(e: LinkError) -> Self {
         match e {
-            BootError::Geometry(e) => SimError::Geometry(e),
-            BootError::Control(e) => SimError::Control(e),
-            BootError::Init(e) => SimError::Init(e),
-            BootError::Param(id, e) => SimError::Param(id, e),
-            e => SimError::Link(LinkError::Boot(e)),
+            LinkError::Boot(e)
+                if !matches!(e, BootError::Remote(..) | BootError::Unreadable(_)) =>
+            {
+                SimError::Boot(e)
+            }
+            e => SimError::Link(e),
         }
+    }
+}
+
+/// Starts the flight computer `placement` names, configured with `config`.
+fn start(
+    placement: &Placement,
+    config: &FlightConfig,
+) -> Result<Box<dyn FlightComputer>, LinkError> {
+    match placement {
+        Placement::InProcess => Ok(Box::new(InProcess::start(config)?)),
+        Placement::Connect(at) => connect(at, config),
+        Placement::Process { link, node } => spawn(*link, node, config),
+        Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config),
     }
 }
 
@@ -83,7 +103,7 @@ fn jets(spec: &RobotSpec) -> [Thruster; 8] {
 
 /// The flight software's thruster layout from the robot file.
 pub fn thruster_geometry(spec: &RobotSpec) -> Result<ThrusterGeometry, SimError> {
-    ThrusterGeometry::new(jets(spec)).map_err(SimError::Geometry)
+    ThrusterGeometry::new(jets(spec)).map_err(|e| SimError::Boot(BootError::Geometry(e)))
 }
 
 /// Everything the flight software is built from, from the robot file and the controller
@@ -176,17 +196,13 @@ impl Simulation {
         let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
         let config = flight_config(spec, control(ControlConfig::new(model)), plant.time())?;
-        // Built here in every case: a configuration the flight software refuses is reported
-        // with its reason before any flight computer is started.
-        let fsw = boot(&config)?;
+        // A configuration the flight software refuses is reported with its reason before any
+        // flight computer is started (in this process, the node's own boot says why).
+        if *placement != Placement::InProcess {
+            boot(&config)?;
+        }
         let sensors = plant.sensor_frame();
-        let flight: Box<dyn FlightComputer> = match placement {
-            Placement::InProcess => Box::new(InProcess::new(fsw, plant.time(), sensors)),
-            other => {
-                drop(fsw);
-                start(other, &config).map_err(SimError::Link)?
-            }
-        };
+        let flight = start(placement, &config)?;
         Ok(Self {
             plant,
             flight,

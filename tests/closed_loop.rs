@@ -37,7 +37,11 @@ fn settle_to(sim: &mut Simulation, mode: Mode) {
     sim.command(&Command::set_station_point(start));
     sim.command(&Command::SetMode { mode });
     sim.run_until(Instant::EPOCH + Duration::from_millis(800));
-    assert_eq!(sim.flight().mode, mode, "mode reached");
+    assert_eq!(
+        sim.local().expect("in process").mode(),
+        mode,
+        "mode reached"
+    );
 }
 
 #[test]
@@ -75,7 +79,7 @@ fn station_keeping_holds_the_base_while_the_arms_move() {
         } * 1e3
     );
     assert_eq!(
-        sim.flight().mode,
+        sim.local().expect("in process").mode(),
         Mode::StationKeep,
         "no fault response on the way"
     );
@@ -124,7 +128,7 @@ fn free_floating_tips_track_circles() {
         worst * 1e3,
     );
     assert_eq!(
-        sim.flight().mode,
+        sim.local().expect("in process").mode(),
         Mode::EndpointTrack,
         "no fault response on the way"
     );
@@ -207,7 +211,11 @@ fn closed_chain_carry_squeezes_as_commanded() {
         mode: Mode::Capture,
     });
     sim.run_until(Instant::EPOCH + Duration::from_secs(4));
-    assert_eq!(sim.flight().mode, Mode::TwoArmCarry, "both grippers seated");
+    assert_eq!(
+        sim.local().expect("in process").mode(),
+        Mode::TwoArmCarry,
+        "both grippers seated"
+    );
     let squeeze = 2.0;
     sim.command(&Command::SetSqueeze { force: squeeze });
     let (mut sum, mut n, mut worst_passive) = (0.0, 0usize, 0.0f64);

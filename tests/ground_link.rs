@@ -2,7 +2,8 @@
 //! exactly once with its whole verification trail, the downlink's gaps are what the channel
 //! lost or damaged, and housekeeping is thinned on board with the overflow counted and evented.
 
-use freeflyer::ground::{ChannelConfig, GroundLink, GroundStation, LinkConfig};
+use freeflyer::ground::{Channel, ChannelConfig, GroundStation, LinkConfig};
+use freeflyer::run::exchange;
 use freeflyer::sim::Simulation;
 use fsw::cmd::Command;
 use fsw::events::EventArgs;
@@ -10,6 +11,55 @@ use fsw::modes::Mode;
 use fsw::params::ParamId;
 use fsw::tlm::Point;
 use plant::{PlantConfig, RobotSpec, Scenario};
+
+/// The simulation with the ground on the far end of a link.
+pub struct GroundLink {
+    /// The robot and its flight software.
+    pub sim: Simulation,
+    /// The ground station.
+    pub ground: GroundStation,
+    /// Ground to flight.
+    pub up: Channel,
+    /// Flight to ground.
+    pub down: Channel,
+}
+
+impl GroundLink {
+    /// Connects `sim` to `ground` through `link`, its random draws from `seed`.
+    pub fn new(sim: Simulation, ground: GroundStation, link: LinkConfig, seed: u64) -> Self {
+        Self {
+            sim,
+            ground,
+            up: Channel::new(link.uplink, seed),
+            down: Channel::new(link.downlink, seed ^ 0xD0_57_11_4E),
+        }
+    }
+
+    /// Sends `cmd` now.
+    pub fn send(&mut self, cmd: &Command) -> u16 {
+        let now = self.sim.time().as_secs_f64();
+        self.ground.send(now, cmd, &mut self.up)
+    }
+
+    /// One base tick ([`exchange`]); the ground reads what came down.
+    pub fn step(&mut self) {
+        let mut arrived = Vec::new();
+        exchange(
+            &mut self.sim,
+            &mut self.ground,
+            &mut self.up,
+            &mut self.down,
+            &mut arrived,
+        );
+    }
+
+    /// Steps until `t` (s, plant clock).
+    pub fn run_until(&mut self, t: f64) {
+        while self.sim.time().as_secs_f64() < t {
+            self.step();
+        }
+    }
+}
 
 #[test]
 fn every_command_executes_once_over_a_lossy_link() {

@@ -19,8 +19,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use freeflyer::link::{Endpoint, LISTENING, Listening};
 use fsw::node::{NoMeter, Node};
+use link::{Endpoint, LISTENING, Listening};
 
 /// The flight computer as a process: the flight software against a datagram socket.
 #[derive(Parser, Debug)]

@@ -13,7 +13,7 @@
 //! | `C` config | plant side | [`FlightConfig`]: robot model, thrusters, calibration, joint limits, parameters, control settings, the known object |
 //! | `R` ready | flight side | 0 when the flight software started, else a [`BootError`] code and a parameter id |
 //! | `T` tick | plant side | flags (bit 0: a sensor frame follows), telecommand count, downlink grant (the telemetry packets the radio takes in this tick), the plant time of this base tick (ns), the sensor frame (wire form), the telecommands as received (each a u16 length, then its bytes) |
-//! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), telemetry packet count, the actuator frame (wire form), the [`TickReport`], the telemetry packets the downlink gave, at most the grant (each a u16 length, then its bytes) |
+//! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), telemetry packet count, the actuator frame (wire form), the [`TickReport`] (the tick and the groups due in it), the telemetry packets the downlink gave, at most the grant (each a u16 length, then its bytes) |
 //! | `Q` stop | plant side | — |
 //! | `D` done | flight side | ticks run, the flight side's own digest of the frames, sensor frames refused and lost, the [`Meter`]'s figures |
 //!
@@ -26,28 +26,26 @@ use core::fmt;
 use crate::control::{
     ArlController, ControlConfig, ControlError, KnownObject, SlewProfile, TipCircle,
 };
-use crate::controller::BasePoint;
 use crate::estimator::VisionGains;
 use crate::exec::{FlightSoftware, FswConfig, InitError};
 use crate::fdir::{FdirConfig, MONITOR_COUNT};
 use crate::hw::wire::{Reader, Writer, crc32, seal};
 use crate::hw::{
-    ACTUATOR_WIRE_LEN, Calibration, FrameDigest, JOINT_COUNT, Pose2, SENSOR_WIRE_LEN, SensorFrame,
+    ACTUATOR_WIRE_LEN, Calibration, FrameDigest, JOINT_COUNT, SENSOR_WIRE_LEN, SensorFrame,
     SequenceCheck, THRUSTER_COUNT, WireError,
 };
-use crate::modes::Mode;
 use crate::params::{PARAM_COUNT, ParamError, ParamId};
 use crate::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
 use crate::sched::DueSet;
-use crate::thrusters::{GeometryError, Thruster, ThrusterGeometry, Wrench};
-use crate::time::{Duration, Instant, LockstepClock};
+use crate::thrusters::{GeometryError, Thruster, ThrusterGeometry};
+use crate::time::{Instant, LockstepClock};
 
 use dynamics::Vector2;
 use dynamics::arl::{ArlParams, ArmParams, LinkParams};
 use dynamics::model::Inertial;
 
 /// Version of the message layouts.
-pub const LINK_VERSION: u8 = 2;
+pub const LINK_VERSION: u8 = 3;
 /// Kind byte of a config message.
 pub const MSG_CONFIG: u8 = b'C';
 /// Kind byte of a ready message.
@@ -70,7 +68,7 @@ pub const MAX_UPLINK: usize = crate::exec::UPLINK_QUEUE;
 /// Telemetry packets one reply may carry: the most a tick's grant may ask for.
 pub const MAX_DOWNLINK: usize = 4;
 /// Length of a [`TickReport`] on the wire (bytes).
-pub const REPORT_LEN: usize = 16 + 23 * 8 + 4 * 24;
+pub const REPORT_LEN: usize = 12;
 
 const _: () = assert!(
     HEADER_LEN + 4 + ACTUATOR_WIRE_LEN + REPORT_LEN + MAX_DOWNLINK * (2 + TM_MAX_LEN) + 4
@@ -625,169 +623,29 @@ pub fn decode_tick(b: &[u8]) -> Result<ReceivedTick<'_>, MessageError> {
     })
 }
 
-/// Execution figures of one rate group, as the scheduler keeps them.
+/// What the flight side reports after each base tick besides the actuator frame and the
+/// downlink: which tick it was and which rate groups were due in it, all the plant side reads
+/// (for its own timing of the flight computer). Everything else of the flight state goes down
+/// the radio link, or, in this process, is read through the flight software itself.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct GroupTiming {
-    /// Execution time of its last run.
-    pub last_exec: Duration,
-    /// Its longest run.
-    pub max_exec: Duration,
-    /// Releases it lost.
-    pub slips: u64,
-}
-
-/// What the flight side reports after each base tick, besides the actuator frame: what the
-/// plant side's log and criteria read of the flight software.
-#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TickReport {
     /// The base tick this was.
     pub tick: u64,
     /// The groups due in it.
     pub due: DueSet,
-    /// The mode after it.
-    pub mode: Mode,
-    /// Mean base wrench the valves are predicted to make over the current fast cycle (base
-    /// frame).
-    pub thrust: Wrench,
-    /// Estimated base pose.
-    pub base: Pose2,
-    /// Estimated base velocity [vx, vy (m/s), ω (rad/s)].
-    pub base_velocity: [f64; 3],
-    /// Commanded joint torques (N·m).
-    pub torque: [f64; JOINT_COUNT],
-    /// The tips' references flown in the last fast cycle (m), when the arms fly the tips.
-    pub tip_desired: Option<[[f64; 2]; 2]>,
-    /// The base's reference flown: which point, and where it should be.
-    pub base_desired: Option<(BasePoint, Pose2)>,
-    /// The carried object's reference (table frame), while carrying.
-    pub object_desired: Option<Pose2>,
-    /// Fast, medium, slow and health groups' execution figures.
-    pub groups: [GroupTiming; 4],
-}
-
-impl Default for TickReport {
-    /// Before the first tick: Safe, nothing flown.
-    fn default() -> Self {
-        TickReport {
-            tick: 0,
-            due: DueSet::EMPTY,
-            mode: Mode::Safe,
-            thrust: Wrench::ZERO,
-            base: Pose2::default(),
-            base_velocity: [0.0; 3],
-            torque: [0.0; JOINT_COUNT],
-            tip_desired: None,
-            base_desired: None,
-            object_desired: None,
-            groups: [GroupTiming::default(); 4],
-        }
-    }
 }
 
 impl TickReport {
-    /// The report of `fsw` after running base tick `tick`, in which `due` were due.
-    pub fn of(fsw: &FlightSoftware<ArlController>, tick: u64, due: DueSet) -> TickReport {
-        let t = fsw.controller().telemetry();
-        let sched = fsw.scheduler();
-        TickReport {
-            tick,
-            due,
-            mode: fsw.mode(),
-            thrust: fsw.thrust(),
-            base: t.base,
-            base_velocity: t.base_velocity,
-            torque: t.torque,
-            tip_desired: t.tip_desired,
-            base_desired: t.base_desired,
-            object_desired: t.object_desired,
-            groups: core::array::from_fn(|g| {
-                sched
-                    .stats(crate::sched::GroupId(g as u8))
-                    .map_or(GroupTiming::default(), |s| GroupTiming {
-                        last_exec: s.last_exec,
-                        max_exec: s.max_exec,
-                        slips: s.slips,
-                    })
-            }),
-        }
-    }
-
     fn put(&self, w: &mut Writer<'_>) {
         w.u64(self.tick);
         w.u32(self.due.0);
-        w.u8(self.mode as u8);
-        let mut flags = 0u8;
-        flags |= u8::from(self.tip_desired.is_some());
-        flags |= u8::from(self.base_desired.is_some()) << 1;
-        flags |= u8::from(self.object_desired.is_some()) << 2;
-        flags |= u8::from(matches!(
-            self.base_desired,
-            Some((BasePoint::CentreOfMass, _))
-        )) << 3;
-        w.u8(flags);
-        w.u16(0);
-        for v in [self.thrust.fx, self.thrust.fy, self.thrust.tz] {
-            w.f64(v);
-        }
-        w.pose(Some(self.base));
-        for v in self.base_velocity {
-            w.f64(v);
-        }
-        for v in self.torque {
-            w.f64(v);
-        }
-        let tips = self.tip_desired.unwrap_or_default();
-        for v in [tips[0][0], tips[0][1], tips[1][0], tips[1][1]] {
-            w.f64(v);
-        }
-        w.pose(self.base_desired.map(|(_, p)| p));
-        w.pose(self.object_desired);
-        for g in &self.groups {
-            w.u64(g.last_exec.as_nanos());
-            w.u64(g.max_exec.as_nanos());
-            w.u64(g.slips);
-        }
     }
 
-    fn get(r: &mut Reader<'_>) -> Result<TickReport, MessageError> {
-        let tick = r.u64();
-        let due = DueSet(r.u32());
-        let mode = Mode::from_u8(r.u8()).ok_or(MessageError::Body)?;
-        let flags = r.u8();
-        let _ = r.u16();
-        if flags & !0x0f != 0 {
-            return Err(MessageError::Body);
+    fn get(r: &mut Reader<'_>) -> TickReport {
+        TickReport {
+            tick: r.u64(),
+            due: DueSet(r.u32()),
         }
-        let thrust = Wrench::new(r.f64(), r.f64(), r.f64());
-        let base = r.pose();
-        let base_velocity = core::array::from_fn(|_| r.f64());
-        let torque = core::array::from_fn(|_| r.f64());
-        let tips = [[r.f64(), r.f64()], [r.f64(), r.f64()]];
-        let base_desired = r.pose();
-        let object_desired = r.pose();
-        let groups = core::array::from_fn(|_| GroupTiming {
-            last_exec: Duration::from_nanos(r.u64()),
-            max_exec: Duration::from_nanos(r.u64()),
-            slips: r.u64(),
-        });
-        let point = if flags & 8 != 0 {
-            BasePoint::CentreOfMass
-        } else {
-            BasePoint::Origin
-        };
-        Ok(TickReport {
-            tick,
-            due,
-            mode,
-            thrust,
-            base,
-            base_velocity,
-            torque,
-            tip_desired: (flags & 1 != 0).then_some(tips),
-            base_desired: (flags & 2 != 0).then_some((point, base_desired)),
-            object_desired: (flags & 4 != 0).then_some(object_desired),
-            groups,
-        })
     }
 }
 
@@ -820,7 +678,7 @@ pub fn decode_reply(b: &[u8]) -> Result<ReceivedReply<'_>, MessageError> {
         return Err(MessageError::Body);
     }
     let actuators = (flags & 1 != 0).then(|| r.slice(ACTUATOR_WIRE_LEN));
-    let report = TickReport::get(&mut r)?;
+    let report = TickReport::get(&mut r);
     let downlink = read_packets(&mut r, n, TM_MAX_LEN)?;
     done_reading(&r, b.len())?;
     Ok(ReceivedReply {
@@ -948,6 +806,20 @@ impl<E: fmt::Debug> fmt::Display for NodeError<E> {
     }
 }
 
+/// What [`Node::step`] did with a message; each length is that of the answer in the
+/// [outbox](Node::outbox), to be sent back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Step {
+    /// Waited past, unanswered: anything but a config message outside a run.
+    Ignored,
+    /// A config message, answered with a ready message: whether the flight software started.
+    Ready(usize, Result<(), BootError>),
+    /// A tick message, answered with a reply.
+    Reply(usize),
+    /// A stop message, answered with a done message: the run's summary. The run is over.
+    Done(usize, RunSummary),
+}
+
 /// The buffers and state of one flight computer: its flight software once configured, the
 /// last sensor frame accepted, the message buffers. A board keeps it in a static.
 pub struct Node {
@@ -1007,21 +879,29 @@ impl Node {
         self.fsw.as_ref()
     }
 
-    /// Serves one run on `link`: waits for a config message (anything else is refused and
-    /// waited past), starts the flight software from it, answers every tick message with a
-    /// reply, and returns its summary after the stop message, which it answers with a done
-    /// message. Allocates nothing.
-    pub fn serve<T: Transport>(
-        &mut self,
-        link: &mut T,
-        meter: &mut impl Meter,
-    ) -> Result<RunSummary, NodeError<T::Error>> {
-        self.fsw = None;
-        loop {
-            let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
-            let msg = self.rx.get(..n).unwrap_or(&self.rx);
-            if check_message(msg) != Ok(MSG_CONFIG) {
-                continue;
+    /// The buffer the plant side's next message is received into, for [`Node::step`].
+    pub fn inbox(&mut self) -> &mut [u8; MAX_MESSAGE] {
+        &mut self.rx
+    }
+
+    /// The answer the last [`Node::step`] wrote, `len` bytes (empty for a length past the
+    /// buffer, which no step gives).
+    pub fn outbox(&self, len: usize) -> &[u8] {
+        self.tx.get(..len).unwrap_or(&[])
+    }
+
+    /// Takes the plant side's message in the first `n` bytes of the [inbox](Node::inbox) and
+    /// writes the answer, if it has one, to the [outbox](Node::outbox): one step of the loop
+    /// every flight computer runs, whatever carries its messages. Before a run (and after its
+    /// stop), anything but a config message is waited past; in a run, a tick message is
+    /// answered with a reply and a stop message with a done message. Allocates nothing.
+    pub fn step(&mut self, n: usize, meter: &mut impl Meter) -> Result<Step, MessageError> {
+        let n = n.min(MAX_MESSAGE);
+        let msg = self.rx.get(..n).unwrap_or(&self.rx);
+        let kind = check_message(msg);
+        if self.fsw.is_none() {
+            if kind != Ok(MSG_CONFIG) {
+                return Ok(Step::Ignored);
             }
             let started = FlightConfig::decode(msg)
                 .map_err(BootError::Unreadable)
@@ -1030,45 +910,56 @@ impl Node {
                     boot(&c)
                 });
             let result = started.as_ref().map(|_| ()).map_err(|e| *e);
-            let len = encode_ready(result, &mut self.tx).map_err(NodeError::Message)?;
-            link.send(encoded(&self.tx, len)?)
-                .map_err(NodeError::Transport)?;
-            match started {
-                Ok(fsw) => {
-                    self.fsw = Some(fsw);
-                    break;
-                }
-                Err(e) => return Err(NodeError::Boot(e)),
+            let len = encode_ready(result, &mut self.tx)?;
+            if let Ok(fsw) = started {
+                self.fsw = Some(fsw);
+                self.sequence = SequenceCheck::new();
+                self.digest = FrameDigest::new();
+                self.ticks = 0;
+                self.refused = 0;
             }
+            return Ok(Step::Ready(len, result));
         }
-        self.sequence = SequenceCheck::new();
-        self.digest = FrameDigest::new();
-        self.ticks = 0;
-        self.refused = 0;
+        match kind? {
+            MSG_TICK => self.tick(n, meter).map(Step::Reply),
+            MSG_STOP => {
+                let summary = RunSummary {
+                    ticks: self.ticks,
+                    digest: self.digest.value(),
+                    refused: self.refused,
+                    lost: self.sequence.lost(),
+                    meter: meter.figures(),
+                };
+                let len = summary.encode(&mut self.tx)?;
+                self.fsw = None;
+                Ok(Step::Done(len, summary))
+            }
+            k => Err(MessageError::Unexpected(k)),
+        }
+    }
+
+    /// Serves one run on `link`: waits for a config message (anything else is refused and
+    /// waited past), starts the flight software from it, answers every tick message with a
+    /// reply, and returns its summary after the stop message, which it answers with a done
+    /// message: [`Node::step`] for each message received. Allocates nothing.
+    pub fn serve<T: Transport>(
+        &mut self,
+        link: &mut T,
+        meter: &mut impl Meter,
+    ) -> Result<RunSummary, NodeError<T::Error>> {
+        self.fsw = None;
         loop {
             let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
-            let n = n.min(MAX_MESSAGE);
-            match check_message(self.rx.get(..n).unwrap_or(&self.rx)) {
-                Ok(MSG_TICK) => {
-                    let len = self.tick(n, meter).map_err(NodeError::Message)?;
-                    link.send(encoded(&self.tx, len)?)
-                        .map_err(NodeError::Transport)?;
-                }
-                Ok(MSG_STOP) => {
-                    let summary = RunSummary {
-                        ticks: self.ticks,
-                        digest: self.digest.value(),
-                        refused: self.refused,
-                        lost: self.sequence.lost(),
-                        meter: meter.figures(),
-                    };
-                    let len = summary.encode(&mut self.tx).map_err(NodeError::Message)?;
-                    link.send(encoded(&self.tx, len)?)
-                        .map_err(NodeError::Transport)?;
-                    return Ok(summary);
-                }
-                Ok(k) => return Err(NodeError::Message(MessageError::Unexpected(k))),
-                Err(e) => return Err(NodeError::Message(e)),
+            let (len, end) = match self.step(n, meter).map_err(NodeError::Message)? {
+                Step::Ignored => continue,
+                Step::Ready(len, Ok(())) | Step::Reply(len) => (len, None),
+                Step::Ready(len, Err(e)) => (len, Some(Err(NodeError::Boot(e)))),
+                Step::Done(len, summary) => (len, Some(Ok(summary))),
+            };
+            link.send(encoded(&self.tx, len)?)
+                .map_err(NodeError::Transport)?;
+            if let Some(end) = end {
+                return end;
             }
         }
     }
@@ -1101,7 +992,7 @@ impl Node {
         let frame = fsw.tick(&self.clock, &self.sensors);
         meter.stop(due);
         self.ticks += 1;
-        let report = TickReport::of(fsw, k, due);
+        let report = TickReport { tick: k, due };
         let mut w = begin(&mut self.tx, MSG_REPLY);
         w.u8(u8::from(frame.is_some()));
         let count_at = w.position();
@@ -1313,30 +1204,6 @@ mod tests {
         let report = TickReport {
             tick: 9,
             due: DueSet(0b101),
-            mode: Mode::TwoArmCarry,
-            thrust: Wrench::new(1.0, -2.0, 0.5),
-            base: Pose2 {
-                x: 0.1,
-                y: 0.2,
-                theta: 0.3,
-            },
-            base_velocity: [1.0, 2.0, 3.0],
-            torque: [0.1, 0.2, 0.3, 0.4],
-            tip_desired: Some([[1.0, 2.0], [3.0, 4.0]]),
-            base_desired: Some((
-                BasePoint::CentreOfMass,
-                Pose2 {
-                    x: 5.0,
-                    y: 6.0,
-                    theta: 7.0,
-                },
-            )),
-            object_desired: None,
-            groups: [GroupTiming {
-                last_exec: Duration::from_nanos(3),
-                max_exec: Duration::from_nanos(4),
-                slips: 5,
-            }; 4],
         };
         let mut buf = [0u8; MAX_MESSAGE];
         let mut w = begin(&mut buf, MSG_REPLY);
@@ -1347,6 +1214,68 @@ mod tests {
         let back = decode_reply(&buf[..n]).unwrap();
         assert_eq!(back.report, report);
         assert!(back.actuators.is_none() && back.downlink.is_empty());
+    }
+
+    /// One message at a time, as a transport in memory hands them over: outside a run only a
+    /// config is answered; in one, ticks and the stop; after the stop the node waits again.
+    #[test]
+    fn a_node_steps_one_message_at_a_time() {
+        let mut node = Box::new(Node::new());
+        let step = |node: &mut Node, msg: &[u8]| {
+            node.inbox()[..msg.len()].copy_from_slice(msg);
+            node.step(msg.len(), &mut NoMeter)
+        };
+        let tick = message(|b| {
+            TickMessage {
+                stamp: Instant::from_nanos(5),
+                sensors: None,
+                uplink: &[],
+                grant: 0,
+            }
+            .encode(b)
+        });
+        assert_eq!(step(&mut node, &tick), Ok(Step::Ignored), "no run yet");
+        assert_eq!(step(&mut node, &[1, 2, 3]), Ok(Step::Ignored));
+        let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &message(|b| config().encode(b))) else {
+            panic!("the config starts the flight software")
+        };
+        assert_eq!(decode_ready(node.outbox(len)), Ok(Ok(())));
+        assert!(node.flight_software().is_some());
+        let Ok(Step::Reply(len)) = step(&mut node, &tick) else {
+            panic!("a tick in a run is answered")
+        };
+        let reply = decode_reply(node.outbox(len)).unwrap();
+        assert_eq!(reply.report.tick, 0);
+        assert!(
+            reply.report.due.contains(crate::sched::GroupId(0)),
+            "the fast group"
+        );
+        let again = message(|b| config().encode(b));
+        assert_eq!(
+            step(&mut node, &again),
+            Err(MessageError::Unexpected(MSG_CONFIG)),
+            "a second config in a run"
+        );
+        let Ok(Step::Done(len, summary)) = step(&mut node, &message(encode_stop)) else {
+            panic!("the stop is answered")
+        };
+        assert_eq!(summary.ticks, 1);
+        assert_eq!(RunSummary::decode(node.outbox(len)), Ok(summary));
+        assert!(node.flight_software().is_none(), "the run is over");
+        assert_eq!(step(&mut node, &tick), Ok(Step::Ignored));
+        // A configuration the flight software refuses is answered, and says why.
+        let mut bad = config();
+        bad.params[0].1 = f64::NAN;
+        let Ok(Step::Ready(len, Err(BootError::Param(ParamId::TorqueLimit, _)))) =
+            step(&mut node, &message(|b| bad.encode(b)))
+        else {
+            panic!("a refused parameter")
+        };
+        assert!(matches!(
+            decode_ready(node.outbox(len)),
+            Ok(Err(BootError::Remote(4, _)))
+        ));
+        assert!(node.flight_software().is_none());
     }
 
     /// The counts in a tick's and a reply's headers are held to what the messages carry: at
