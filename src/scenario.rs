@@ -320,7 +320,7 @@ pub struct TimedAction {
 
 /// A pass/fail criterion as data: what is measured, over which part of the run, and the bound
 /// the measured value is held to. How each kind is judged (its family of evaluation, label,
-/// unit and per-sample measure) is declared in one place, `Kind::spec` in [`crate::run`].
+/// unit and per-sample measure) is declared in one place, `Kind::spec` in the run module.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Criterion {
     /// What is measured, with the kind's own parameters.
