@@ -13,7 +13,7 @@ use crate::gripper::{Gripper, GripperEvent, GripperState};
 use crate::noise::Noise;
 use crate::power::{Battery, GasTank};
 use crate::scenario::{
-    Fault, LIMIT_ROW_MARGIN, LimitRows, ObjectSpec, PlantConfig, Scenario, TableSpec,
+    Fault, InitialState, LIMIT_ROW_MARGIN, LimitRows, ObjectSpec, PlantConfig, Scenario, TableSpec,
 };
 use crate::spec::RobotSpec;
 use crate::thrusters::{ThrusterBank, ValveFault};
@@ -468,46 +468,39 @@ const ROBOT: Group = Group::GROUP_2;
 const OBJECTS: Group = Group::GROUP_3;
 const LINKS: Group = Group::GROUP_4;
 
-impl Plant {
-    /// Builds the table, the robot at its initial state and the objects.
-    pub fn new(
-        spec: &RobotSpec,
-        scenario: &Scenario,
-        config: &PlantConfig,
-    ) -> Result<Plant, PlantError> {
-        spec.validate()
-            .map_err(|(f, r)| err(f, r).in_part(Part::Robot))?;
-        // Jet directions are unit vectors whatever the caller built.
-        let mut spec = spec.clone();
-        for t in &mut spec.thrusters {
-            let n = t.direction[0].hypot(t.direction[1]);
-            t.direction = [t.direction[0] / n, t.direction[1] / n];
-        }
-        let spec = &spec;
-        if config.step_ns == 0 || config.step_ns > 1_000_000 {
-            return Err(err("step_ns", "plant step must be 1 ns ..= 1 ms").in_part(Part::Config));
-        }
-        if config.substeps == 0 || config.substeps > 1000 {
-            return Err(err("substeps", "must be 1..=1000").in_part(Part::Config));
-        }
-        if config.stop_substeps > 1000 {
-            return Err(err("stop_substeps", "must be 0..=1000").in_part(Part::Config));
-        }
-        if config.stabilization_iterations > 100 {
-            return Err(err("stabilization_iterations", "must be 0..=100").in_part(Part::Config));
-        }
-        scenario
-            .validate_for(spec)
-            .map_err(|(f, r)| err(f, r).in_part(Part::Scenario))?;
-        let t = &scenario.table;
-        let init = &scenario.initial;
-        let base_pose = Pose2 {
-            x: init.base.x,
-            y: init.base.y,
-            theta: init.base.theta,
-        };
+/// The robot file with every jet's direction made a unit vector, whatever the caller built.
+fn unit_jets(spec: &RobotSpec) -> RobotSpec {
+    let mut spec = spec.clone();
+    for t in &mut spec.thrusters {
+        let n = t.direction[0].hypot(t.direction[1]);
+        t.direction = [t.direction[0] / n, t.direction[1] / n];
+    }
+    spec
+}
+
+/// The integrator's settings, checked.
+fn check_config(config: &PlantConfig) -> Result<(), PlantError> {
+    if config.step_ns == 0 || config.step_ns > 1_000_000 {
+        return Err(err("step_ns", "plant step must be 1 ns ..= 1 ms").in_part(Part::Config));
+    }
+    if config.substeps == 0 || config.substeps > 1000 {
+        return Err(err("substeps", "must be 1..=1000").in_part(Part::Config));
+    }
+    if config.stop_substeps > 1000 {
+        return Err(err("stop_substeps", "must be 0..=1000").in_part(Part::Config));
+    }
+    if config.stabilization_iterations > 100 {
+        return Err(err("stabilization_iterations", "must be 0..=100").in_part(Part::Config));
+    }
+    Ok(())
+}
+
+impl Sensors {
+    /// The robot file's sensors before their first sample, the rate filters at the initial
+    /// joint rates.
+    fn new(spec: &RobotSpec, init: &InitialState) -> Result<Sensors, PlantError> {
         let s = &spec.sensors;
-        let sensors = Sensors {
+        Ok(Sensors {
             rvdt_period: hz_period(s.rvdt.sample_rate, "sensors.rvdt.sample_rate")?,
             rate_period: hz_period(s.rate.sample_rate, "sensors.rate.sample_rate")?,
             vision_period: hz_period(s.vision.rate, "sensors.vision.rate")?,
@@ -523,8 +516,24 @@ impl Plant {
             vision: VisionPacket::default(),
             vision_seq: 0,
             frame_seq: 0,
-        };
+        })
+    }
+}
 
+/// The rapier world and the handles of what is in it, in the order they were inserted (the
+/// order is part of the simulation: the solver visits bodies and joints in it).
+struct Bodies {
+    world: PhysicsWorld,
+    base: RigidBodyHandle,
+    links: [RigidBodyHandle; JOINT_COUNT],
+    joints: [ImpulseJointHandle; JOINT_COUNT],
+    objects: Vec<ObjectBody>,
+}
+
+impl Bodies {
+    /// The table's walls, the robot, then the objects, in a world stepped as `config` says.
+    fn build(spec: &RobotSpec, scenario: &Scenario, config: &PlantConfig) -> Bodies {
+        let t = &scenario.table;
         let mut world = PhysicsWorld::new();
         world.gravity = v(t.tilt);
         world.integration_parameters.dt = config.step_ns as f64 * 1e-9;
@@ -533,125 +542,179 @@ impl Plant {
         world
             .integration_parameters
             .num_internal_stabilization_iterations = config.stabilization_iterations;
-
-        // Edge walls: four fixed boxes just outside the table's top.
-        let wall_body = world.insert_body(RigidBodyBuilder::fixed());
-        let th = 0.05;
-        let (hw, hl) = (t.width / 2.0, t.length / 2.0);
-        for (cx, cy, hx, hy) in [
-            (hw + th, 0.0, th, hl + 2.0 * th),
-            (-hw - th, 0.0, th, hl + 2.0 * th),
-            (0.0, hl + th, hw + 2.0 * th, th),
-            (0.0, -hl - th, hw + 2.0 * th, th),
-        ] {
-            world.insert_collider(
-                ColliderBuilder::cuboid(hx, hy)
-                    .translation(Vector::new(cx, cy))
-                    .restitution(t.wall_restitution)
-                    .restitution_combine_rule(CoefficientCombineRule::Max)
-                    .friction(0.1)
-                    .collision_groups(InteractionGroups::new(
-                        WALLS,
-                        Group::ALL,
-                        InteractionTestMode::And,
-                    )),
-                Some(wall_body),
-            );
+        insert_walls(&mut world, t);
+        let (base, links, joints) = insert_robot(&mut world, spec);
+        let objects = insert_objects(&mut world, &scenario.objects);
+        Bodies {
+            world,
+            base,
+            links,
+            joints,
+            objects,
         }
+    }
+}
 
-        let robot_groups = InteractionGroups::new(ROBOT, WALLS | OBJECTS, InteractionTestMode::And);
-        // The arms ride above the objects (the plunger comes down into a cup on top of the
-        // object) and above the edge bumpers: links touch nothing.
-        let link_groups = InteractionGroups::new(LINKS, Group::NONE, InteractionTestMode::And);
-        let b = &spec.base;
-        let base = world.insert_body(
+/// Edge walls: four fixed boxes just outside the table's top.
+fn insert_walls(world: &mut PhysicsWorld, t: &TableSpec) {
+    let wall_body = world.insert_body(RigidBodyBuilder::fixed());
+    let th = 0.05;
+    let (hw, hl) = (t.width / 2.0, t.length / 2.0);
+    for (cx, cy, hx, hy) in [
+        (hw + th, 0.0, th, hl + 2.0 * th),
+        (-hw - th, 0.0, th, hl + 2.0 * th),
+        (0.0, hl + th, hw + 2.0 * th, th),
+        (0.0, -hl - th, hw + 2.0 * th, th),
+    ] {
+        world.insert_collider(
+            ColliderBuilder::cuboid(hx, hy)
+                .translation(Vector::new(cx, cy))
+                .restitution(t.wall_restitution)
+                .restitution_combine_rule(CoefficientCombineRule::Max)
+                .friction(0.1)
+                .collision_groups(InteractionGroups::new(
+                    WALLS,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                )),
+            Some(wall_body),
+        );
+    }
+}
+
+/// The base, its four links and their revolute joints (limited at the stops).
+fn insert_robot(
+    world: &mut PhysicsWorld,
+    spec: &RobotSpec,
+) -> (
+    RigidBodyHandle,
+    [RigidBodyHandle; JOINT_COUNT],
+    [ImpulseJointHandle; JOINT_COUNT],
+) {
+    let robot_groups = InteractionGroups::new(ROBOT, WALLS | OBJECTS, InteractionTestMode::And);
+    // The arms ride above the objects (the plunger comes down into a cup on top of the
+    // object) and above the edge bumpers: links touch nothing.
+    let link_groups = InteractionGroups::new(LINKS, Group::NONE, InteractionTestMode::And);
+    let b = &spec.base;
+    let base = world.insert_body(
+        RigidBodyBuilder::dynamic()
+            .can_sleep(false)
+            .additional_mass_properties(MassProperties::new(v(b.com), b.mass, b.inertia)),
+    );
+    world.insert_collider(
+        ColliderBuilder::ball(b.radius)
+            .density(0.0)
+            .friction(0.1)
+            .collision_groups(robot_groups),
+        Some(base),
+    );
+    let mut links = [base; JOINT_COUNT];
+    for (j, link) in links.iter_mut().enumerate() {
+        let l = spec.link(j);
+        let h = world.insert_body(
             RigidBodyBuilder::dynamic()
                 .can_sleep(false)
-                .additional_mass_properties(MassProperties::new(v(b.com), b.mass, b.inertia)),
+                .additional_mass_properties(MassProperties::new(
+                    Vector::new(l.com, 0.0),
+                    l.mass,
+                    l.inertia,
+                )),
         );
         world.insert_collider(
-            ColliderBuilder::ball(b.radius)
+            ColliderBuilder::capsule_x(l.length / 2.0, l.half_width)
+                .translation(Vector::new(l.length / 2.0, 0.0))
                 .density(0.0)
                 .friction(0.1)
-                .collision_groups(robot_groups),
-            Some(base),
+                .collision_groups(link_groups),
+            Some(h),
         );
-        let mut links = [base; JOINT_COUNT];
-        for (j, link) in links.iter_mut().enumerate() {
-            let l = spec.link(j);
-            let h = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .can_sleep(false)
-                    .additional_mass_properties(MassProperties::new(
-                        Vector::new(l.com, 0.0),
-                        l.mass,
-                        l.inertia,
-                    )),
-            );
-            world.insert_collider(
-                ColliderBuilder::capsule_x(l.length / 2.0, l.half_width)
-                    .translation(Vector::new(l.length / 2.0, 0.0))
-                    .density(0.0)
-                    .friction(0.1)
-                    .collision_groups(link_groups),
-                Some(h),
-            );
-            *link = h;
-        }
-        let mut joints = Vec::with_capacity(JOINT_COUNT);
-        for j in 0..JOINT_COUNT {
-            let arm = &spec.arms[j / 2];
-            let js = spec.joint(j);
-            let (parent, frame1) = if j.is_multiple_of(2) {
-                (base, Pose::new(v(arm.mount), arm.mount_angle))
-            } else {
-                (
-                    links[j - 1],
-                    Pose::new(Vector::new(arm.upper.length, 0.0), 0.0),
-                )
-            };
-            let mut g: GenericJoint = RevoluteJointBuilder::new()
-                .contacts_enabled(false)
-                .limits([js.lower_limit, js.upper_limit])
-                .into();
-            g.set_local_frame1(frame1);
-            g.set_limits(JointAxis::AngX, [js.lower_limit, js.upper_limit]);
-            joints.push(world.insert_impulse_joint(parent, links[j], g));
-        }
-        let joints: [ImpulseJointHandle; JOINT_COUNT] = core::array::from_fn(|j| joints[j]);
+        *link = h;
+    }
+    let mut joints = Vec::with_capacity(JOINT_COUNT);
+    for j in 0..JOINT_COUNT {
+        let arm = &spec.arms[j / 2];
+        let js = spec.joint(j);
+        let (parent, frame1) = if j.is_multiple_of(2) {
+            (base, Pose::new(v(arm.mount), arm.mount_angle))
+        } else {
+            (
+                links[j - 1],
+                Pose::new(Vector::new(arm.upper.length, 0.0), 0.0),
+            )
+        };
+        let mut g: GenericJoint = RevoluteJointBuilder::new()
+            .contacts_enabled(false)
+            .limits([js.lower_limit, js.upper_limit])
+            .into();
+        g.set_local_frame1(frame1);
+        g.set_limits(JointAxis::AngX, [js.lower_limit, js.upper_limit]);
+        joints.push(world.insert_impulse_joint(parent, links[j], g));
+    }
+    let joints: [ImpulseJointHandle; JOINT_COUNT] = core::array::from_fn(|j| joints[j]);
+    (base, links, joints)
+}
 
-        let mut objects = Vec::new();
-        for o in &scenario.objects {
-            let h = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .can_sleep(false)
-                    .additional_mass_properties(MassProperties::new(
-                        Vector::ZERO,
-                        o.mass,
-                        o.inertia,
-                    ))
-                    .translation(Vector::new(o.pose.x, o.pose.y))
-                    .rotation(o.pose.theta)
-                    .linvel(Vector::new(o.velocity.vx, o.velocity.vy))
-                    .angvel(o.velocity.omega),
-            );
-            world.insert_collider(
-                ColliderBuilder::ball(o.radius)
-                    .density(0.0)
-                    .friction(0.1)
-                    .collision_groups(InteractionGroups::new(
-                        OBJECTS,
-                        WALLS | ROBOT | OBJECTS,
-                        InteractionTestMode::And,
-                    )),
-                Some(h),
-            );
-            objects.push(ObjectBody {
-                spec: o.clone(),
-                handle: h,
-            });
-        }
+/// The scenario's objects, each a free disc.
+fn insert_objects(world: &mut PhysicsWorld, specs: &[ObjectSpec]) -> Vec<ObjectBody> {
+    let mut objects = Vec::new();
+    for o in specs {
+        let h = world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, o.mass, o.inertia))
+                .translation(Vector::new(o.pose.x, o.pose.y))
+                .rotation(o.pose.theta)
+                .linvel(Vector::new(o.velocity.vx, o.velocity.vy))
+                .angvel(o.velocity.omega),
+        );
+        world.insert_collider(
+            ColliderBuilder::ball(o.radius)
+                .density(0.0)
+                .friction(0.1)
+                .collision_groups(InteractionGroups::new(
+                    OBJECTS,
+                    WALLS | ROBOT | OBJECTS,
+                    InteractionTestMode::And,
+                )),
+            Some(h),
+        );
+        objects.push(ObjectBody {
+            spec: o.clone(),
+            handle: h,
+        });
+    }
+    objects
+}
 
+impl Plant {
+    /// Builds the table, the robot at its initial state and the objects.
+    pub fn new(
+        spec: &RobotSpec,
+        scenario: &Scenario,
+        config: &PlantConfig,
+    ) -> Result<Plant, PlantError> {
+        spec.validate()
+            .map_err(|(f, r)| err(f, r).in_part(Part::Robot))?;
+        let spec = &unit_jets(spec);
+        check_config(config)?;
+        scenario
+            .validate_for(spec)
+            .map_err(|(f, r)| err(f, r).in_part(Part::Scenario))?;
+        let t = &scenario.table;
+        let init = &scenario.initial;
+        let base_pose = Pose2 {
+            x: init.base.x,
+            y: init.base.y,
+            theta: init.base.theta,
+        };
+        let sensors = Sensors::new(spec, init)?;
+        let Bodies {
+            world,
+            base,
+            links,
+            joints,
+            objects,
+        } = Bodies::build(spec, scenario, config);
         let mut plant = Plant {
             calibration: spec.calibration(),
             table: t.clone(),
