@@ -21,7 +21,7 @@
 //! and the same seed still gives the same messages, except `/telemetry/host_timing`: the flight
 //! software's tick measured on the wall clock of the machine that ran it.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::f64::consts::FRAC_PI_2;
 use std::net::SocketAddr;
 use std::path::Path;
@@ -29,7 +29,7 @@ use std::sync::Arc;
 
 use dynamics::{ExternalLoad, Vector2, momentum_rates_about, rotate_by};
 use fsw::cmd::Reject;
-use fsw::events::{EventArgs, Severity as FswSeverity};
+use fsw::events::{EventArgs, EventId, Severity as FswSeverity};
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, THRUSTER_COUNT};
 use fsw::modes::Mode;
 use fsw::pus::{HK_STRUCTURES, HkStructure, Stage};
@@ -65,6 +65,14 @@ pub const TOPIC_SCENE_ESTIMATE: &str = "/scene/estimate";
 pub const TOPIC_SCENE_TABLE: &str = "/scene/table";
 /// Topic of the desired tip paths.
 pub const TOPIC_SCENE_PATHS: &str = "/scene/paths";
+/// Topic of the flight software's heartbeats (`foxglove.Log`), apart from the events an
+/// operator reads on `/events`.
+pub const TOPIC_HEARTBEAT: &str = "/events/heartbeat";
+/// Topic of the latest events before each instant (`freeflyer.EventHistory`): what a viewer
+/// shows after a seek, where `/events` gives only its last message.
+pub const TOPIC_EVENT_HISTORY: &str = "/events/history";
+/// Events an event history holds.
+pub const HISTORY_LEN: usize = 16;
 /// Points kept of each tip path (50 s of 10 Hz references).
 const PATH_POINTS: usize = 500;
 /// Thruster plume length per newton of thrust (m/N).
@@ -147,6 +155,9 @@ struct Channels {
     housekeeping: Vec<TelemetryChannel>,
     /// `/radio/tm` and `/radio/tc`: the raw packets.
     radio: [TelemetryChannel; 2],
+    /// `/events/heartbeat` and `/events/history`.
+    heartbeat: tools::WellKnown,
+    history: tools::WellKnown,
 }
 
 /// Topic of the raw telemetry packets as the ground received them.
@@ -494,6 +505,8 @@ pub struct RunLog {
     tip_paths: [Vec<[f64; 2]>; 2],
     /// Log time of simulated time zero (ns since the Unix epoch).
     epoch_ns: u64,
+    /// The latest [`HISTORY_LEN`] events on `/events`, each with its time (s).
+    history: VecDeque<(f64, LogEvent)>,
 }
 
 impl RunLog {
@@ -555,6 +568,8 @@ impl RunLog {
         let scene_estimate = logger.register_scene(TOPIC_SCENE_ESTIMATE)?;
         let scene_table = logger.register_scene(TOPIC_SCENE_TABLE)?;
         let scene_paths = logger.register_scene(TOPIC_SCENE_PATHS)?;
+        let heartbeat = logger.register_log(TOPIC_HEARTBEAT)?;
+        let history = logger.register_event_history(TOPIC_EVENT_HISTORY)?;
         let radio = [
             logger.register_telemetry(radio_spec(
                 TOPIC_RADIO_TM,
@@ -574,6 +589,8 @@ impl RunLog {
             estimate,
             housekeeping,
             radio,
+            heartbeat,
+            history,
         };
         let truth_channels = TruthChannels {
             base,
@@ -642,6 +659,7 @@ impl RunLog {
             mode: Mode::Safe,
             tip_paths: [Vec::new(), Vec::new()],
             epoch_ns,
+            history: VecDeque::with_capacity(HISTORY_LEN),
         })
     }
 
@@ -707,10 +725,18 @@ impl RunLog {
             FswSeverity::Error => Severity::Error,
             FswSeverity::Critical => Severity::Fatal,
         };
-        let _ = self.logger.log_event_stamped(
-            self.ns(received),
-            self.ns(e.t),
-            LogEvent::new(severity, "fsw", format!("{}: {}", event_name(e.id), e.args)),
+        let event = LogEvent::new(severity, "fsw", format!("{}: {}", event_name(e.id), e.args));
+        let (t, stamp) = (self.ns(received), self.ns(e.t));
+        if e.id == EventId::Heartbeat {
+            let _ = self.logger.log_event_on(self.ch.heartbeat, t, stamp, event);
+            return;
+        }
+        let _ = self.logger.log_event_stamped(t, stamp, event.clone());
+        push_history(&mut self.history, e.t, event);
+        let _ = self.logger.log_event_history(
+            self.ch.history,
+            t,
+            self.history.iter().cloned().collect(),
         );
     }
 
@@ -1000,6 +1026,17 @@ impl RunLog {
     /// The run's verdict as an event at the end.
     pub fn verdict(&self, report: &Report) {
         let t = self.ns(report.simulated);
+        // The history goes on with the verdicts; the run's own is not changed (it ends here).
+        let mut history = self.history.clone();
+        let mut log = |event: LogEvent| {
+            let _ = self.logger.log_event(t, event.clone());
+            push_history(&mut history, report.simulated, event);
+            let _ = self.logger.log_event_history(
+                self.ch.history,
+                t,
+                history.iter().cloned().collect(),
+            );
+        };
         for o in &report.outcomes {
             let sev = match o.verdict {
                 Verdict::Pass => Severity::Info,
@@ -1008,46 +1045,40 @@ impl RunLog {
             };
             // In the criterion's own units, as the terminal summary prints it.
             let measured = crate::run::display(o.measured, o.unit);
-            let _ = self.logger.log_event(
-                t,
-                LogEvent::new(
-                    sev,
-                    "scenario",
-                    format!(
-                        "{}: {}: {measured} ({})",
-                        match o.verdict {
-                            Verdict::Pass => "passed",
-                            Verdict::Fail => "failed",
-                            Verdict::NotApplicable => "not judged",
-                        },
-                        o.label,
-                        o.threshold
-                    ),
-                ),
-            );
-        }
-        let _ = self.logger.log_event(
-            t,
-            LogEvent::new(
-                if report.passed() {
-                    Severity::Info
-                } else {
-                    Severity::Error
-                },
+            log(LogEvent::new(
+                sev,
                 "scenario",
                 format!(
-                    "scenario {} {}",
-                    report.scenario,
-                    if report.outcomes.is_empty() {
-                        "has no criteria: not judged"
-                    } else if report.passed() {
-                        "passed"
-                    } else {
-                        "failed"
-                    }
+                    "{}: {}: {measured} ({})",
+                    match o.verdict {
+                        Verdict::Pass => "passed",
+                        Verdict::Fail => "failed",
+                        Verdict::NotApplicable => "not judged",
+                    },
+                    o.label,
+                    o.threshold
                 ),
+            ));
+        }
+        log(LogEvent::new(
+            if report.passed() {
+                Severity::Info
+            } else {
+                Severity::Error
+            },
+            "scenario",
+            format!(
+                "scenario {} {}",
+                report.scenario,
+                if report.outcomes.is_empty() {
+                    "has no criteria: not judged"
+                } else if report.passed() {
+                    "passed"
+                } else {
+                    "failed"
+                }
             ),
-        );
+        ));
     }
 
     /// Finishes the file; returns what it holds, or the first error met while logging.
@@ -1120,4 +1151,12 @@ fn robot_metadata(spec: &RobotSpec) -> BTreeMap<String, String> {
     }
     m.insert("gas.mass".into(), format!("{} kg", spec.gas.mass));
     m
+}
+
+/// `event` at `t` (s) as the newest of the history, the oldest dropped past [`HISTORY_LEN`].
+fn push_history(history: &mut VecDeque<(f64, LogEvent)>, t: f64, event: LogEvent) {
+    if history.len() == HISTORY_LEN {
+        history.pop_front();
+    }
+    history.push_back((t, event));
 }

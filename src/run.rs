@@ -1,7 +1,7 @@
 //! One scenario run: the simulation, the ground timeline, the measurements the criteria are
 //! judged by, and (optionally) the MCAP log.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 
 use dynamics::wrap_angle as wrap;
 
@@ -67,6 +67,11 @@ pub struct ReferenceCheck {
 
 /// Base ticks between two samples of the measurements (4 ms: the fast rate group's period).
 const SAMPLE_EVERY: u64 = 4;
+
+/// How long a sample waits before it is judged (s of simulated time): the downlink's estimate,
+/// references and mode reports of its instant come down well within this, and only this much of
+/// the run's samples is held, whatever its duration.
+const JUDGE_AFTER: f64 = 30.0;
 
 /// How to run a scenario.
 #[derive(Clone, Debug, PartialEq)]
@@ -363,8 +368,16 @@ pub struct Run {
     /// Housekeeping reports whose instant no sample holds (none unless the sampling and the
     /// fast cycle drift apart).
     unpaired: u32,
-    /// Measurements, one per sample.
-    pub samples: Vec<Sample>,
+    /// The newest samples, not yet judged: they wait [`JUDGE_AFTER`] for the downlink's reports
+    /// of their instants.
+    unjudged: VecDeque<Sample>,
+    /// The criteria and the summary's figures, judged sample by sample as the samples leave
+    /// `unjudged`.
+    judges: Judges,
+    /// Gas drawn by the jets at the newest sample (kg).
+    gas_used: f64,
+    /// Every judged sample, when kept ([`Run::keep_samples`]).
+    kept: Option<Vec<Sample>>,
     /// Events the flight software emitted.
     pub events: Vec<SeenEvent>,
     /// Commands awaiting a response, by sequence number.
@@ -616,11 +629,13 @@ impl Run {
             },
             tick: 0,
             unpaired: 0,
-            // Grown as the run goes: a capacity from the duration alone would reserve for a run
-            // that may be cut short (at most a minute's worth up front).
-            samples: Vec::with_capacity(
-                ((duration.min(60.0) * 1000.0 / SAMPLE_EVERY as f64) as usize) + 1,
+            // The samples of the judging delay and of the second judged at once.
+            unjudged: VecDeque::with_capacity(
+                ((JUDGE_AFTER + 2.0) * 1000.0 / SAMPLE_EVERY as f64) as usize,
             ),
+            judges: Judges::new(&file.criteria),
+            gas_used: 0.0,
+            kept: None,
             events: Vec::new(),
             pending: BTreeMap::new(),
             accepted: 0,
@@ -862,7 +877,16 @@ impl Run {
                 gripper_cmd: self.sim.actuators().gripper_extend,
                 squeeze: squeeze(&truth),
             };
-            self.samples.push(sample);
+            self.gas_used = sample.gas_used;
+            self.unjudged.push_back(sample);
+            // Once a second: a sample judged the downlink's mode timeline of its instant.
+            if self
+                .unjudged
+                .front()
+                .is_some_and(|s| s.t < t - JUDGE_AFTER - 1.0)
+            {
+                self.judge_before(t - JUDGE_AFTER);
+            }
         }
         if let Some(log) = &mut self.log {
             log.tick(self.tick, &self.sim, &self.timing);
@@ -880,9 +904,9 @@ impl Run {
             self.unpaired += 1;
             return None;
         };
-        let i = self.samples.partition_point(|s| s.t < at - 0.5e-6);
+        let i = self.unjudged.partition_point(|s| s.t < at - 0.5e-6);
         let Some(s) = self
-            .samples
+            .unjudged
             .get_mut(i)
             .filter(|s| (s.t - at).abs() < 0.5e-6)
         else {
@@ -933,23 +957,37 @@ impl Run {
         Some(paired)
     }
 
-    /// The samples with the mode the downlink told of at each.
-    fn judged_samples(&self) -> Vec<Sample> {
+    /// Judges the samples older than `t` (s) with the mode the downlink told of at each.
+    fn judge_before(&mut self, t: f64) {
         let timeline = self.ground.view.mode_timeline();
-        let mut k = 0;
-        self.samples
-            .iter()
-            .map(|s| {
-                while k + 1 < timeline.len() && timeline[k + 1].0 <= s.t {
-                    k += 1;
-                }
-                Sample {
-                    mode: timeline[k].1,
-                    mode_since: timeline[k].0.max(0.0),
-                    ..s.clone()
-                }
-            })
-            .collect()
+        let specs: Vec<KindSpec> = self.file.criteria.iter().map(|c| c.kind.spec()).collect();
+        while let Some(mut s) = self.unjudged.pop_front_if(|s| s.t < t) {
+            with_mode(&mut s, &timeline);
+            self.judges.take(&self.file.criteria, &specs, &s);
+            if let Some(kept) = &mut self.kept {
+                kept.push(s);
+            }
+        }
+    }
+
+    /// Keeps every sample once judged, with its mode, for [`Run::kept_samples`]: a check of the
+    /// judging as it goes against [`evaluate_for`] over the whole run. Memory grows with the
+    /// run then.
+    pub fn keep_samples(&mut self) {
+        self.kept.get_or_insert_with(Vec::new);
+    }
+
+    /// The samples judged so far and those waiting, with the mode the downlink told of at each,
+    /// when [`Run::keep_samples`] was called at the start.
+    pub fn kept_samples(&self) -> Option<Vec<Sample>> {
+        let timeline = self.ground.view.mode_timeline();
+        let kept = self.kept.as_ref()?;
+        let waiting = self.unjudged.iter().map(|s| {
+            let mut s = s.clone();
+            with_mode(&mut s, &timeline);
+            s
+        });
+        Some(kept.iter().cloned().chain(waiting).collect())
     }
 
     fn account(&mut self, took: f64) {
@@ -1089,45 +1127,29 @@ impl Run {
     /// The report of the run so far.
     pub fn report(&self, interrupted: bool) -> Report {
         let end = self.sim.time().as_secs_f64();
-        let samples = self.judged_samples();
-        let outcomes = self
-            .file
-            .criteria
-            .iter()
-            .map(|c| {
-                evaluate_for(
-                    c,
-                    &samples,
-                    &self.events,
-                    end,
-                    self.file.duration,
-                    self.rejected,
-                )
-            })
-            .collect();
-        // Summary figures leave out the first second in each mode (the step of a new target)
-        // and the estimate before its first vision fix.
-        let settled = |s: &&Sample| s.t - s.mode_since >= 1.0;
-        let tip: Vec<f64> = samples
-            .iter()
-            .filter(settled)
-            .filter_map(|s| s.tip_error.flatten())
-            .flat_map(|e| e.into_iter())
-            .collect();
-        let tip_error_rms = (!tip.is_empty())
-            .then(|| (tip.iter().map(|e| e * e).sum::<f64>() / tip.len() as f64).sqrt());
-        let tip_error_max = tip.iter().copied().reduce(f64::max);
-        let base_error_max = samples
-            .iter()
-            .filter(|s| s.mode == Mode::StationKeep)
-            .filter(settled)
-            .map(|s| dist([s.base.x, s.base.y], [s.station.x, s.station.y]))
-            .reduce(f64::max);
-        let estimate_error_max = samples
-            .iter()
-            .filter(|s| s.t >= 0.5)
-            .filter_map(|s| Some(dist(xy(&s.base), xy(&s.estimate?))))
-            .fold(0.0, f64::max);
+        // The waiting samples judged on a copy: the run may go on.
+        let timeline = self.ground.view.mode_timeline();
+        let specs: Vec<KindSpec> = self.file.criteria.iter().map(|c| c.kind.spec()).collect();
+        let mut judges = self.judges.clone();
+        for s in &self.unjudged {
+            let mut s = s.clone();
+            with_mode(&mut s, &timeline);
+            judges.take(&self.file.criteria, &specs, &s);
+        }
+        let outcomes = judges.outcomes(
+            &self.file.criteria,
+            &self.events,
+            Totals {
+                end,
+                nominal: self.file.duration,
+                gas_used: self.gas_used,
+                rejected: self.rejected,
+            },
+        );
+        let f = &judges.figures;
+        let tip_error_rms = (f.tip_n > 0).then(|| (f.tip_sum / f.tip_n as f64).sqrt());
+        let (tip_error_max, base_error_max, estimate_error_max) =
+            (f.tip_max, f.base_max, f.estimate_max);
         let (max_exec, slips, overruns) = self.ground.view.timing.unwrap_or_default();
         let groups = core::array::from_fn(|i| (fsw::sched::ROBOT_GROUPS[i].name, max_exec[i]));
         let mut event_counts = BTreeMap::new();
@@ -1143,7 +1165,7 @@ impl Run {
             tip_error_max,
             base_error_max,
             estimate_error_max,
-            gas_used: self.samples.last().map_or(0.0, |s| s.gas_used),
+            gas_used: self.gas_used,
             peak_torque_cmd: self.ground.view.peak_torque,
             peak_torque_applied: self.peak_applied,
             groups,
@@ -1542,40 +1564,23 @@ pub fn evaluate_for(
     rejected: u32,
 ) -> Outcome {
     let spec = c.kind.spec();
-    let label = match spec.window {
-        WindowKeys::FromTo => format!("{} {}", spec.label, span(c.window.from, c.window.to)),
-        WindowKeys::FromToUntilGrasp if c.window.until_grasp => format!(
-            "{} {} until a grasp",
-            spec.label,
-            span(c.window.from, c.window.to)
-        ),
-        WindowKeys::FromToUntilGrasp => {
-            format!("{} {}", spec.label, span(c.window.from, c.window.to))
-        }
-        WindowKeys::After => format!("{} after {} s", spec.label, c.window.from),
-        WindowKeys::None => spec.label,
-    };
     let (window, closed_at) = closed_at_grasp(c.window, samples);
     let judged = Judged {
-        label,
+        label: label_of(c, &spec),
         unit: spec.unit.symbol(),
         window,
         bound: c.bound,
         end,
     };
     let from = c.window.from;
-    let source = c.kind.source();
-    let mut outcome = match spec.family {
+    let outcome = match spec.family {
         Family::Worst(measure) => worst(judged, samples, &*measure),
         Family::Rms { values, missing } => rms(judged, samples, values, missing),
         Family::FirstSample(condition) => {
             let hit = samples.iter().find(|s| s.t >= from && condition(s));
             first_time(judged, hit.map(|s| s.t))
         }
-        Family::FirstEvent(id) => {
-            let hit = events.iter().find(|e| e.t >= from && e.id == id);
-            first_time(judged, hit.map(|e| e.t))
-        }
+        Family::FirstEvent(id) => first_event(judged, events, id),
         Family::TimeIn { state, what, note } => time_in(judged, samples, &*state, what, note),
         Family::EventCount(id) => event_count(judged, events, id),
         Family::Total { total, pro_rata } => {
@@ -1586,7 +1591,29 @@ pub fn evaluate_for(
             run_total(judged, total(&totals), pro_rata.then_some(nominal))
         }
     };
-    outcome.source = source;
+    finish(c, outcome, closed_at)
+}
+
+/// What `c` is called in the summary: the kind's label and its window.
+fn label_of(c: &Criterion, spec: &KindSpec) -> String {
+    match spec.window {
+        WindowKeys::FromTo => format!("{} {}", spec.label, span(c.window.from, c.window.to)),
+        WindowKeys::FromToUntilGrasp if c.window.until_grasp => format!(
+            "{} {} until a grasp",
+            spec.label,
+            span(c.window.from, c.window.to)
+        ),
+        WindowKeys::FromToUntilGrasp => {
+            format!("{} {}", spec.label, span(c.window.from, c.window.to))
+        }
+        WindowKeys::After => format!("{} after {} s", spec.label, c.window.from),
+        WindowKeys::None => spec.label.clone(),
+    }
+}
+
+/// `outcome` with its source and, for a window a grasp closed at `closed_at` (s), a note of it.
+fn finish(c: &Criterion, mut outcome: Outcome, closed_at: Option<f64>) -> Outcome {
+    outcome.source = c.kind.source();
     if let Some(t) = closed_at {
         let closed = format!("window closed by a grasp at {t:.3} s");
         outcome.note = if outcome.note.is_empty() {
@@ -1702,6 +1729,11 @@ fn worst(
             }
         }
     }
+    worst_of(j, threshold, found, n)
+}
+
+/// The worst value `found` over `n` samples, judged.
+fn worst_of(j: Judged, threshold: String, found: Option<f64>, n: usize) -> Outcome {
     match found {
         Some(w) => {
             let verdict = j.verdict(w);
@@ -1740,6 +1772,16 @@ fn rms(
             Some(None) => skipped += 1,
         }
     }
+    rms_of(j, threshold, (sum, n, skipped), missing)
+}
+
+/// The RMS of `n` values whose squares sum to `sum`, `skipped` samples without values, judged.
+fn rms_of(
+    j: Judged,
+    threshold: String,
+    (sum, n, skipped): (f64, usize, usize),
+    missing: &str,
+) -> Outcome {
     if n == 0 && skipped == 0 {
         let note = "nothing to measure in the window".to_string();
         return j.outcome(threshold, None, Verdict::Fail, note);
@@ -1790,14 +1832,22 @@ fn time_in(
         .filter(|s| j.window.contains(s.t) && state(s));
     let first = inside.next();
     let count = first.map_or(0, |_| 1 + inside.count());
+    time_in_of(j, threshold, count, first.map_or(String::new(), note))
+}
+
+/// `count` sample periods in the state, the first of them told of in `note`, judged.
+fn time_in_of(j: Judged, threshold: String, count: usize, note: String) -> Outcome {
     let time = count as f64 * SAMPLE_EVERY as f64 * 1e-3;
     let verdict = j.verdict(time);
-    j.outcome(
-        threshold,
-        Some(time),
-        verdict,
-        first.map_or(String::new(), note),
-    )
+    j.outcome(threshold, Some(time), verdict, note)
+}
+
+/// The first time (s) at or after the window's start that the flight software emits `id`,
+/// against the deadline.
+fn first_event(j: Judged, events: &[SeenEvent], id: EventId) -> Outcome {
+    let from = j.window.from;
+    let hit = events.iter().find(|e| e.t >= from && e.id == id);
+    first_time(j, hit.map(|e| e.t))
 }
 
 /// How many times the flight software emits `id` in the window, against the bound.
@@ -1851,6 +1901,256 @@ fn run_total(mut j: Judged, total: f64, nominal: Option<f64>) -> Outcome {
         _ => String::new(),
     };
     j.outcome(threshold, Some(total), verdict, note)
+}
+
+/// What [`Judges::outcomes`] needs of the run besides the samples and events.
+struct Totals {
+    /// Simulated time reached (s).
+    end: f64,
+    /// The scenario's own duration (s).
+    nominal: f64,
+    /// Gas drawn by the jets at the newest sample (kg).
+    gas_used: f64,
+    /// Ground commands the flight software rejected.
+    rejected: u32,
+}
+
+/// One criterion's running figure: what [`evaluate_for`] computes over the whole run, kept as
+/// the samples come (each family's running worst, sum of squares, first time or count), so
+/// that judging holds no sample.
+#[derive(Clone, Debug)]
+enum Running {
+    /// [`Family::Worst`]: the window's first sample (the measures' start), the worst value so
+    /// far, and the samples measured.
+    Worst {
+        first: Option<Box<Sample>>,
+        found: Option<f64>,
+        n: usize,
+    },
+    /// [`Family::Rms`]: the sum of squares, the values in it, the samples without values.
+    Rms { sum: f64, n: usize, skipped: usize },
+    /// [`Family::FirstSample`]: the time it first held.
+    First(Option<f64>),
+    /// [`Family::TimeIn`]: samples in the state, and the note on the first of them.
+    TimeIn { count: usize, note: Option<String> },
+    /// Judged at the end from the events or the run's totals, which are not samples.
+    AtEnd,
+}
+
+/// The summary's figures over the samples, kept as they come.
+#[derive(Clone, Debug, Default)]
+struct Figures {
+    /// Sum of squared tip errors (m²) and their count, samples settled in their mode.
+    tip_sum: f64,
+    tip_n: usize,
+    /// Largest tip error (m).
+    tip_max: Option<f64>,
+    /// Largest base error from the station point while station keeping, settled (m).
+    base_max: Option<f64>,
+    /// Largest estimate error from 0.5 s on (m).
+    estimate_max: f64,
+}
+
+/// The criteria judged sample by sample, in time order, with the figures of the summary.
+#[derive(Clone, Debug)]
+struct Judges {
+    /// Per criterion, in file order.
+    running: Vec<Running>,
+    /// The last sample judged before the first one with a gripper engaged, and that one's time
+    /// (s): where the windows `until_grasp` close.
+    grasp: Option<(f64, f64)>,
+    /// The time of the last sample judged (s).
+    last: Option<f64>,
+    figures: Figures,
+}
+
+impl Judges {
+    fn new(criteria: &[Criterion]) -> Self {
+        let running = criteria
+            .iter()
+            .map(|c| match c.kind.spec().family {
+                Family::Worst(_) => Running::Worst {
+                    first: None,
+                    found: None,
+                    n: 0,
+                },
+                Family::Rms { .. } => Running::Rms {
+                    sum: 0.0,
+                    n: 0,
+                    skipped: 0,
+                },
+                Family::FirstSample(_) => Running::First(None),
+                Family::TimeIn { .. } => Running::TimeIn {
+                    count: 0,
+                    note: None,
+                },
+                Family::FirstEvent(_) | Family::EventCount(_) | Family::Total { .. } => {
+                    Running::AtEnd
+                }
+            })
+            .collect();
+        Self {
+            running,
+            grasp: None,
+            last: None,
+            figures: Figures::default(),
+        }
+    }
+
+    /// Takes in the next sample, its mode filled in; `specs` are the criteria's, in order.
+    fn take(&mut self, criteria: &[Criterion], specs: &[KindSpec], s: &Sample) {
+        if s.engaged > 0 && self.grasp.is_none() {
+            self.grasp = Some((self.last.unwrap_or(f64::NEG_INFINITY), s.t));
+        }
+        self.last = Some(s.t);
+        for ((c, spec), running) in criteria.iter().zip(specs).zip(&mut self.running) {
+            // A window until a grasp holds the samples before the first one engaged.
+            let in_window =
+                c.window.contains(s.t) && !(c.window.until_grasp && self.grasp.is_some());
+            match (&spec.family, running) {
+                (Family::Worst(measure), Running::Worst { first, found, n }) if in_window => {
+                    let first = first.get_or_insert_with(|| Box::new(s.clone()));
+                    if let Some(v) = measure(first, s) {
+                        *n += 1;
+                        *found = Some(found.map_or(v, |w| match c.bound {
+                            Bound::AtMost(_) => w.max(v),
+                            Bound::AtLeast(_) => w.min(v),
+                        }));
+                    }
+                }
+                (Family::Rms { values, .. }, Running::Rms { sum, n, skipped }) if in_window => {
+                    match values(s) {
+                        None => {}
+                        Some(Some(e)) => {
+                            *sum += e[0] * e[0] + e[1] * e[1];
+                            *n += 2;
+                        }
+                        Some(None) => *skipped += 1,
+                    }
+                }
+                (Family::FirstSample(condition), Running::First(hit)) => {
+                    if hit.is_none() && s.t >= c.window.from && condition(s) {
+                        *hit = Some(s.t);
+                    }
+                }
+                (Family::TimeIn { state, note, .. }, Running::TimeIn { count, note: first })
+                    if in_window && state(s) =>
+                {
+                    first.get_or_insert_with(|| note(s));
+                    *count += 1;
+                }
+                _ => {}
+            }
+        }
+        // The summary leaves out the first second in each mode (the step of a new target) and
+        // the estimate before its first vision fix.
+        let f = &mut self.figures;
+        let settled = s.t - s.mode_since >= 1.0;
+        if settled && let Some(Some(e)) = s.tip_error {
+            for e in e {
+                f.tip_sum += e * e;
+                f.tip_n += 1;
+                f.tip_max = Some(f.tip_max.map_or(e, |m| m.max(e)));
+            }
+        }
+        if settled && s.mode == Mode::StationKeep {
+            let d = dist(xy(&s.base), xy(&s.station));
+            f.base_max = Some(f.base_max.map_or(d, |m| m.max(d)));
+        }
+        if s.t >= 0.5
+            && let Some(e) = s.estimate
+        {
+            f.estimate_max = f.estimate_max.max(dist(xy(&s.base), xy(&e)));
+        }
+    }
+
+    /// Every criterion's outcome, as [`evaluate_for`] gives it over the samples taken.
+    fn outcomes(&self, criteria: &[Criterion], events: &[SeenEvent], t: Totals) -> Vec<Outcome> {
+        criteria
+            .iter()
+            .zip(&self.running)
+            .map(|(c, running)| {
+                let spec = c.kind.spec();
+                let closed_at = match (c.window.until_grasp, self.grasp) {
+                    (true, Some((before, at))) => match c.window.to {
+                        Some(to) if to <= before => None,
+                        _ => Some((before, at)),
+                    },
+                    _ => None,
+                };
+                let window = match closed_at {
+                    Some((before, _)) => Window {
+                        to: Some(before),
+                        ..c.window
+                    },
+                    None => c.window,
+                };
+                let j = Judged {
+                    label: label_of(c, &spec),
+                    unit: spec.unit.symbol(),
+                    window,
+                    bound: c.bound,
+                    end: t.end,
+                };
+                let threshold = j.bound_text();
+                let outcome = match (spec.family, running) {
+                    (Family::Worst(_), Running::Worst { found, n, .. }) => {
+                        if j.unreached() {
+                            j.not_applicable(threshold)
+                        } else {
+                            worst_of(j, threshold, *found, *n)
+                        }
+                    }
+                    (Family::Rms { missing, .. }, Running::Rms { sum, n, skipped }) => {
+                        if j.unreached() {
+                            j.not_applicable(threshold)
+                        } else {
+                            rms_of(j, threshold, (*sum, *n, *skipped), missing)
+                        }
+                    }
+                    (Family::FirstSample(_), Running::First(hit)) => first_time(j, *hit),
+                    (Family::TimeIn { what, .. }, Running::TimeIn { count, note }) => {
+                        let threshold = format!("{} s {what}", j.bound.limit());
+                        if j.unreached() {
+                            j.not_applicable(threshold)
+                        } else {
+                            time_in_of(j, threshold, *count, note.clone().unwrap_or_default())
+                        }
+                    }
+                    (Family::FirstEvent(id), _) => first_event(j, events, id),
+                    (Family::EventCount(id), _) => event_count(j, events, id),
+                    (Family::Total { total, pro_rata }, _) => {
+                        let totals = RunTotals {
+                            gas_used: t.gas_used,
+                            commands_rejected: t.rejected,
+                        };
+                        run_total(j, total(&totals), pro_rata.then_some(t.nominal))
+                    }
+                    // A family and a running figure of another: the kinds' table changed under
+                    // a run (cannot happen, both come from it), nothing to judge.
+                    (_, _) => j.outcome(
+                        threshold,
+                        None,
+                        Verdict::Fail,
+                        "internal: the criterion's figure was not kept".into(),
+                    ),
+                };
+                finish(c, outcome, closed_at.map(|(_, at)| at))
+            })
+            .collect()
+    }
+}
+
+/// `s` with the mode the downlink told of at its instant, from the mode `timeline` (time from
+/// which, mode; in time order, the first from −∞).
+fn with_mode(s: &mut Sample, timeline: &[(f64, Mode)]) {
+    let k = timeline
+        .partition_point(|&(t, _)| t <= s.t)
+        .saturating_sub(1);
+    if let Some(&(since, mode)) = timeline.get(k) {
+        s.mode = mode;
+        s.mode_since = since.max(0.0);
+    }
 }
 
 #[cfg(test)]
@@ -2299,5 +2599,273 @@ mod tests {
         assert_eq!((o.measured, o.verdict), (Some(5e-3), Verdict::Pass));
         let o = judge(speed, 0.0, None, Bound::AtMost(5e-3), &samples);
         assert_eq!(o.verdict, Verdict::Fail);
+    }
+
+    /// A small generator for the random sample streams (xorshift64*).
+    struct Draw(u64);
+
+    impl Draw {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        }
+        /// Uniform in [0, 1).
+        fn unit(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+        fn below(&mut self, n: usize) -> usize {
+            (self.next() % n as u64) as usize
+        }
+        fn chance(&mut self, p: f64) -> bool {
+            self.unit() < p
+        }
+    }
+
+    const MODES: [Mode; 4] = [
+        Mode::Safe,
+        Mode::StationKeep,
+        Mode::Capture,
+        Mode::TwoArmCarry,
+    ];
+
+    /// A random run of `n` samples 4 ms apart: poses, estimates, tips and references that come
+    /// and go, modes that change, grippers that engage from a random sample, objects present or
+    /// not, and gas that only grows.
+    fn random_stream(d: &mut Draw, n: usize) -> Vec<Sample> {
+        let grasp_at = d.below(n + n / 2);
+        let (mut mode, mut since, mut gas) = (Mode::Safe, 0.0, 0.0);
+        (0..n)
+            .map(|i| {
+                let t = i as f64 * 0.004;
+                if d.chance(0.02) {
+                    mode = MODES[d.below(MODES.len())];
+                    since = t;
+                }
+                gas += d.range(0.0, 1e-5);
+                let pose = |d: &mut Draw| Pose2 {
+                    x: d.range(0.5, 0.6),
+                    y: d.range(0.5, 0.6),
+                    theta: d.range(-0.2, 0.2),
+                };
+                let pair = |d: &mut Draw| [d.range(-0.01, 0.01), d.range(-0.01, 0.01)];
+                let objects = (0..d.below(3)).map(|_| (pair(d), pair(d))).collect();
+                Sample {
+                    t,
+                    mode,
+                    mode_since: since,
+                    base: pose(d),
+                    estimate: d.chance(0.8).then(|| pose(d)),
+                    station: pose(d),
+                    com: pair(d),
+                    com_velocity: pair(d),
+                    tips: [pair(d), pair(d)],
+                    tip_error: match d.below(10) {
+                        0 => None,
+                        1 => Some(None),
+                        _ => Some(Some([d.range(0.0, 0.01), d.range(0.0, 0.01)])),
+                    },
+                    linear: pair(d),
+                    angular: d.range(-0.01, 0.01),
+                    gas_used: gas,
+                    engaged: if i >= grasp_at { d.below(3) as u8 } else { 0 },
+                    missed: [d.chance(0.01), d.chance(0.01)],
+                    objects,
+                    object_theta: d.chance(0.5).then(|| d.range(-1.0, 1.0)),
+                    gripper_cmd: d.below(4) as u8,
+                    squeeze: d.chance(0.7).then(|| d.range(0.0, 4.0)),
+                }
+            })
+            .collect()
+    }
+
+    /// Every kind of criterion, with parameters that the random streams meet at times.
+    fn every_kind() -> Vec<Kind> {
+        vec![
+            Kind::BasePositionError,
+            Kind::BaseAttitudeError,
+            Kind::ComError,
+            Kind::EstimateError,
+            Kind::TipErrorRms,
+            Kind::TipErrorMax,
+            Kind::LinearMomentumDrift,
+            Kind::AngularMomentumDrift,
+            Kind::ModeReached {
+                mode: Mode::Capture,
+            },
+            Kind::ModeHeld {
+                mode: Mode::StationKeep,
+            },
+            Kind::EventSeen {
+                event: EventId::ThrusterAnomaly,
+            },
+            Kind::EventAbsent {
+                event: EventId::Heartbeat,
+            },
+            Kind::GasUsed,
+            Kind::GrippersEngaged { count: 2 },
+            Kind::GripperMissed { gripper: 1 },
+            Kind::GripperRetracted { gripper: 0 },
+            Kind::SqueezeError { force: 2.0 },
+            Kind::NothingHeld,
+            Kind::ObjectClearance { object: 1 },
+            Kind::ObjectError {
+                object: 0,
+                x: 0.0,
+                y: 0.001,
+            },
+            Kind::RelativeSpeed { object: 0 },
+            Kind::CommandsRejected,
+        ]
+    }
+
+    /// The judging as the samples come ([`Judges`]) gives every criterion kind the outcome of
+    /// [`evaluate_for`] over the whole run, to the bit and the letter: over random streams,
+    /// windows (open, closed, until a grasp, past the end), bounds either way and events.
+    #[test]
+    fn judging_as_the_samples_come_equals_judging_the_whole_run() {
+        let mut d = Draw(0x9e37_79b9_7f4a_7c15);
+        let kinds = every_kind();
+        let mut judged = vec![0usize; kinds.len()];
+        for round in 0..60 {
+            let n = 200 + d.below(800);
+            let samples = random_stream(&mut d, n);
+            let last = samples.last().map_or(0.0, |s| s.t);
+            let events: Vec<SeenEvent> = (0..d.below(12))
+                .map(|_| {
+                    let id = [EventId::Heartbeat, EventId::ThrusterAnomaly][d.below(2)];
+                    event(d.range(0.0, last), id)
+                })
+                .collect::<Vec<_>>();
+            let mut events = events;
+            events.sort_by(|a, b| a.t.total_cmp(&b.t));
+            // The run ended at its last sample, or was cut (a window past it is n/a).
+            let end = if d.chance(0.8) { last } else { last * d.unit() };
+            let nominal = if d.chance(0.5) {
+                end
+            } else {
+                d.range(0.5, 2.0) * end
+            };
+            let rejected = d.below(3) as u32;
+            let criteria: Vec<Criterion> = kinds
+                .iter()
+                .map(|&kind| {
+                    let from = d.range(-0.2, last * 1.1);
+                    let to = d.chance(0.6).then(|| from + d.range(0.0, last));
+                    let until_grasp =
+                        matches!(kind, Kind::TipErrorRms | Kind::TipErrorMax) && d.chance(0.5);
+                    let limit = match kind.spec().unit {
+                        Unit::Metre | Unit::Radian => d.range(0.0, 0.02),
+                        Unit::Second => d.range(0.0, last),
+                        _ => d.range(0.0, 3.0),
+                    };
+                    let bound = match kind.spec().bound {
+                        BoundKey::Min => Bound::AtLeast(limit),
+                        BoundKey::Zero => Bound::AtMost(0.0),
+                        _ => Bound::AtMost(limit),
+                    };
+                    Criterion {
+                        kind,
+                        window: Window {
+                            from,
+                            to,
+                            until_grasp,
+                        },
+                        bound,
+                    }
+                })
+                .collect();
+            let specs: Vec<KindSpec> = criteria.iter().map(|c| c.kind.spec()).collect();
+            let mut judges = Judges::new(&criteria);
+            for s in &samples {
+                judges.take(&criteria, &specs, s);
+            }
+            let online = judges.outcomes(
+                &criteria,
+                &events,
+                Totals {
+                    end,
+                    nominal,
+                    gas_used: samples.last().map_or(0.0, |s| s.gas_used),
+                    rejected,
+                },
+            );
+            for (k, (c, o)) in criteria.iter().zip(&online).enumerate() {
+                let batch = evaluate_for(c, &samples, &events, end, nominal, rejected);
+                assert_eq!(o, &batch, "round {round}, {c:?}");
+                judged[k] += usize::from(o.verdict != Verdict::NotApplicable);
+            }
+        }
+        // Each kind was judged (not only found n/a) in most rounds.
+        assert!(judged.iter().all(|&n| n >= 20), "{judged:?}");
+    }
+
+    /// The summary's figures kept as the samples come equal the same figures over the whole
+    /// run (the settled tip errors' RMS and largest, the base's largest error while station
+    /// keeping, the estimate's largest error).
+    #[test]
+    fn summary_figures_as_the_samples_come_equal_those_of_the_whole_run() {
+        let mut d = Draw(7);
+        for _ in 0..40 {
+            let n = 1 + d.below(2000);
+            let samples = random_stream(&mut d, n);
+            let mut judges = Judges::new(&[]);
+            for s in &samples {
+                judges.take(&[], &[], s);
+            }
+            let settled = |s: &&Sample| s.t - s.mode_since >= 1.0;
+            let tip: Vec<f64> = samples
+                .iter()
+                .filter(settled)
+                .filter_map(|s| s.tip_error.flatten())
+                .flat_map(|e| e.into_iter())
+                .collect();
+            let f = &judges.figures;
+            let rms = (!tip.is_empty())
+                .then(|| (tip.iter().map(|e| e * e).sum::<f64>() / tip.len() as f64).sqrt());
+            assert_eq!(
+                (f.tip_n > 0).then(|| (f.tip_sum / f.tip_n as f64).sqrt()),
+                rms
+            );
+            assert_eq!(f.tip_max, tip.iter().copied().reduce(f64::max));
+            let base = samples
+                .iter()
+                .filter(|s| s.mode == Mode::StationKeep)
+                .filter(settled)
+                .map(|s| dist([s.base.x, s.base.y], [s.station.x, s.station.y]))
+                .reduce(f64::max);
+            assert_eq!(f.base_max, base);
+            let estimate = samples
+                .iter()
+                .filter(|s| s.t >= 0.5)
+                .filter_map(|s| Some(dist(xy(&s.base), xy(&s.estimate?))))
+                .fold(0.0, f64::max);
+            assert_eq!(f.estimate_max, estimate);
+        }
+    }
+
+    /// A sample takes the mode of the last timeline entry at or before it, its start clamped
+    /// at 0 s.
+    #[test]
+    fn a_sample_takes_the_mode_told_of_at_its_instant() {
+        let timeline = [
+            (f64::NEG_INFINITY, Mode::Safe),
+            (1.0, Mode::StationKeep),
+            (1.0, Mode::Capture),
+            (2.5, Mode::Safe),
+        ];
+        let mode_at = |t: f64| {
+            let mut s = at(t);
+            with_mode(&mut s, &timeline);
+            (s.mode, s.mode_since)
+        };
+        assert_eq!(mode_at(0.5), (Mode::Safe, 0.0));
+        assert_eq!(mode_at(1.0), (Mode::Capture, 1.0));
+        assert_eq!(mode_at(2.4), (Mode::Capture, 1.0));
+        assert_eq!(mode_at(2.5), (Mode::Safe, 2.5));
     }
 }

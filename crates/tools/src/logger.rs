@@ -259,8 +259,10 @@ enum Record {
     /// Log time, the message's own time, the channel (`None`: `/tf`), the transforms.
     Transforms(u64, u64, Option<WellKnown>, Vec<FrameTransform>),
     Scene(u64, Option<WellKnown>, SceneUpdate),
-    /// Log time, the event's own time, the event.
-    Event(u64, u64, LogEvent),
+    /// Log time, the event's own time, the channel (`None`: `/events`), the event.
+    Event(u64, u64, Option<WellKnown>, LogEvent),
+    /// Log time, the channel, the events (each with its time from the log's start, s).
+    History(u64, WellKnown, Vec<(f64, LogEvent)>),
     Command(u64, CommandRecord),
     /// Log time, the sample's own time, the channel's index, the values.
     Telemetry(u64, u64, usize, Vec<f64>),
@@ -305,6 +307,10 @@ pub struct WellKnown {
 enum WellKnownKind {
     Transforms,
     Scene,
+    /// `foxglove.Log`, as `/events`.
+    Log,
+    /// `freeflyer.EventHistory` ([`schema::event_history`]).
+    History,
 }
 
 /// The writer thread's side of [`Compose`]: each call encodes and writes one message, exactly
@@ -604,7 +610,7 @@ impl Logger {
 
     /// Logs an event on `/events` at `t_ns`.
     pub fn log_event(&self, t_ns: u64, event: LogEvent) -> Result<(), LogError> {
-        self.offer(Record::Event(t_ns, t_ns, event))
+        self.offer(Record::Event(t_ns, t_ns, None, event))
     }
 
     /// Logs an event of instant `stamp_ns` (its `timestamp`) on `/events` at log time `t_ns`.
@@ -614,7 +620,43 @@ impl Logger {
         stamp_ns: u64,
         event: LogEvent,
     ) -> Result<(), LogError> {
-        self.offer(Record::Event(t_ns, stamp_ns, event))
+        self.offer(Record::Event(t_ns, stamp_ns, None, event))
+    }
+
+    /// Logs an event of instant `stamp_ns` on `channel` ([`Logger::register_log`]) at log time
+    /// `t_ns`.
+    pub fn log_event_on(
+        &self,
+        channel: WellKnown,
+        t_ns: u64,
+        stamp_ns: u64,
+        event: LogEvent,
+    ) -> Result<(), LogError> {
+        self.offer(Record::Event(t_ns, stamp_ns, Some(channel), event))
+    }
+
+    /// Logs the latest events, oldest first, each with its time from the log's start (s), on
+    /// `channel` ([`Logger::register_event_history`]) at `t_ns`: the one message a viewer
+    /// shows after a seek holds the events before it.
+    pub fn log_event_history(
+        &self,
+        channel: WellKnown,
+        t_ns: u64,
+        events: Vec<(f64, LogEvent)>,
+    ) -> Result<(), LogError> {
+        self.offer(Record::History(t_ns, channel, events))
+    }
+
+    /// Declares a `foxglove.Log` channel on `topic` beside `/events`. Waits for room in the
+    /// queue: call it before the loop.
+    pub fn register_log(&self, topic: &str) -> Result<WellKnown, LogError> {
+        self.register_well_known(topic, WellKnownKind::Log)
+    }
+
+    /// Declares a `freeflyer.EventHistory` channel on `topic` ([`Logger::log_event_history`]).
+    /// Waits for room in the queue: call it before the loop.
+    pub fn register_event_history(&self, topic: &str) -> Result<WellKnown, LogError> {
+        self.register_well_known(topic, WellKnownKind::History)
     }
 
     /// Declares a `foxglove.FrameTransforms` channel on `topic`. Waits for room in the queue:
@@ -1005,7 +1047,22 @@ impl WriterThread {
                     None => Ok(()),
                 }
             }
-            Record::Event(t, stamp, event) => self.message(events, t, &wire::log(stamp, &event)),
+            Record::Event(t, stamp, channel, event) => {
+                let id = match channel {
+                    None => Some(events),
+                    Some(c) => self.well_known(c, WellKnownKind::Log),
+                };
+                match id {
+                    Some(id) => self.message(id, t, &wire::log(stamp, &event)),
+                    None => Ok(()),
+                }
+            }
+            Record::History(t, channel, list) => {
+                match self.well_known(channel, WellKnownKind::History) {
+                    Some(id) => self.message(id, t, &wire::event_history(t, &list)),
+                    None => Ok(()),
+                }
+            }
             Record::Command(t, record) => self.message(commands, t, &wire::command(t, &record)),
             Record::Telemetry(t, stamp, index, values) => {
                 self.telemetry_message(t, stamp, index, &values)
@@ -1014,11 +1071,17 @@ impl WriterThread {
                 let schema = match kind {
                     WellKnownKind::Transforms => schema::frame_transforms(),
                     WellKnownKind::Scene => schema::scene_update(),
+                    WellKnownKind::Log => schema::log(),
+                    WellKnownKind::History => {
+                        ChannelSchema::json(schema::EVENT_HISTORY, &schema::event_history())
+                    }
                 };
                 let channel = add_channel(&mut self.mcap, &topic, &schema)
                     .map_err(|e| self.write_error(e))?;
                 if let Some(live) = &mut self.live {
-                    let _ = live.add_channel(channel, &topic, &schema, false);
+                    // Events, as `/events`: a viewer joining late gets the first and latest.
+                    let latched = matches!(kind, WellKnownKind::Log | WellKnownKind::History);
+                    let _ = live.add_channel(channel, &topic, &schema, latched);
                 }
                 self.well_known.push((channel, kind));
                 Ok(())

@@ -24,6 +24,8 @@ pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 pub const LOG: &str = "foxglove.Log";
 /// Schema name of `/commands`.
 pub const COMMAND_RECORD: &str = "freeflyer.CommandRecord";
+/// Schema name of an event history ([`event_history`]).
+pub const EVENT_HISTORY: &str = "freeflyer.EventHistory";
 
 /// A channel's schema (name, encoding, bytes) and message encoding.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -137,6 +139,34 @@ pub fn command_record() -> Value {
     )
 }
 
+/// Schema of an event history: the latest events, oldest first, one row each (a viewer's table
+/// shows them as rows).
+pub fn event_history() -> Value {
+    object(
+        EVENT_HISTORY,
+        "The latest events before this instant, oldest first",
+        json!({
+            "timestamp": time("Log time of the latest event"),
+            "events": {
+                "type": "array",
+                "description": "The events, oldest first",
+                "items": object(
+                    "freeflyer.EventRow",
+                    "One event",
+                    json!({
+                        "time": { "type": "number", "description": "Time from the log's start [s]" },
+                        "level": { "type": "string", "enum": ["debug", "info", "warning", "error", "fatal"] },
+                        "source": { "type": "string", "description": "Who says it" },
+                        "message": { "type": "string", "description": "What it says" }
+                    }),
+                    &["time", "level", "source", "message"],
+                )
+            }
+        }),
+        &["timestamp", "events"],
+    )
+}
+
 /// Schema of a telemetry channel declared by `spec` (assumed valid).
 pub fn telemetry(spec: &TelemetrySpec) -> Value {
     let mut properties = serde_json::Map::new();
@@ -164,12 +194,15 @@ pub fn telemetry(spec: &TelemetrySpec) -> Value {
                     json!({ "type": "string", "enum": names, "description": description }),
                 );
                 required.push(Value::from(name_key));
-                json!({
-                    "type": "integer",
-                    "minimum": 0,
-                    "maximum": names.len() - 1,
-                    "description": description
-                })
+                // Each value a named constant: viewers label the number with its name (the
+                // State Transitions panel writes `station_keep (2)`) and colour it by the
+                // number, one colour per value.
+                let options: Vec<Value> = names
+                    .iter()
+                    .enumerate()
+                    .map(|(i, name)| json!({ "title": name, "const": i }))
+                    .collect();
+                json!({ "type": "integer", "description": description, "oneOf": options })
             }
         };
         properties.insert(field.name.clone(), value);

@@ -247,6 +247,42 @@ pub(crate) fn command(t_ns: u64, record: &CommandRecord) -> Vec<u8> {
     })
 }
 
+#[derive(Serialize)]
+struct EventRow<'a> {
+    time: f64,
+    level: &'static str,
+    source: String,
+    message: &'a str,
+}
+
+#[derive(Serialize)]
+struct EventHistoryMsg<'a> {
+    timestamp: Time,
+    events: Vec<EventRow<'a>>,
+}
+
+/// `freeflyer.EventHistory` at log time `t_ns`.
+pub(crate) fn event_history(t_ns: u64, events: &[(f64, LogEvent)]) -> Vec<u8> {
+    to_json(&EventHistoryMsg {
+        timestamp: Time::from_ns(t_ns),
+        events: events
+            .iter()
+            .map(|(time, e)| EventRow {
+                time: *time,
+                level: match e.severity {
+                    Severity::Debug => "debug",
+                    Severity::Info => "info",
+                    Severity::Warning => "warning",
+                    Severity::Error => "error",
+                    Severity::Fatal => "fatal",
+                },
+                source: e.source.to_string(),
+                message: &e.message,
+            })
+            .collect(),
+    })
+}
+
 /// A telemetry sample: `values` laid out as `spec.fields` (length checked by the caller).
 struct TelemetryMsg<'a> {
     t_ns: u64,
