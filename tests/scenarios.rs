@@ -5,7 +5,7 @@
 //! suite flies the first [`SEEDS`] of them, each run judged on its own, and a criterion left
 //! unjudged (n/a: its window or deadline past the run's end) fails as well.
 
-use freeflyer::run::{Report, Run, RunOptions, Verdict};
+use freeflyer::run::{Report, Run, RunOptions, Verdict, evaluate_for};
 use freeflyer::scenario::{BUILTIN, ScenarioFile};
 use plant::RobotSpec;
 
@@ -135,8 +135,20 @@ fn every_shipped_scenario_flies_its_pinned_digest() {
         .iter()
         .filter_map(|&(name, pinned)| {
             let mut run = build(name, 1);
+            run.keep_samples();
             run.run_to_end();
-            let digest = run.report(false).digest;
+            let report = run.report(false);
+            let digest = report.digest;
+            // The criteria judged as the samples came, against the same over the whole run.
+            let samples = run.kept_samples().unwrap();
+            let (end, nominal) = (report.simulated, run.file.duration);
+            for (c, o) in run.file.criteria.iter().zip(&report.outcomes) {
+                let batch = evaluate_for(c, &samples, &run.events, end, nominal, report.commands.1);
+                assert_eq!(
+                    o, &batch,
+                    "{name}: judged as it came and over the whole run"
+                );
+            }
             (digest != pinned)
                 .then(|| format!("{name}: digest {digest:016x}, pinned {pinned:016x}"))
         })

@@ -11,13 +11,16 @@
 //! - every topic at or under 50 Hz as the viewer counts it: messages less one over their span;
 //! - every topic the shipped layout shows is in the log, and every field it plots is in its
 //!   channel's schema.
+//! - heartbeats on `/events/heartbeat`, none on `/events`; each `/events/history` message the
+//!   latest 16 of `/events` so far (what a seek shows); the mode panel's field a named
+//!   enumeration (the viewer labels each value with its name, one colour per value).
 //!
 //! Generic over channels: a channel added later is held to the same.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use foxglove::schemas::{FrameTransforms, SceneUpdate};
+use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 use freeflyer::logging::RunLog;
 use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::{BUILTIN, ScenarioFile};
@@ -86,6 +89,13 @@ fn layout_references() -> (BTreeSet<String>, BTreeSet<(String, String)>) {
         if let Some(t) = config["topicToRender"].as_str() {
             topics.insert(t.to_owned());
         }
+        // A table's rows: `/events/history.events`.
+        if let Some(value) = config["topicPath"].as_str() {
+            let slash = value.rfind('/').unwrap();
+            let dot = slash + value[slash..].find('.').unwrap();
+            topics.insert(value[..dot].to_owned());
+            fields.insert((value[..dot].to_owned(), value[dot + 1..].to_owned()));
+        }
         for (t, shown) in config["topics"].as_object().into_iter().flatten() {
             if shown["visible"] == Value::Bool(true) {
                 topics.insert(t.clone());
@@ -93,6 +103,24 @@ fn layout_references() -> (BTreeSet<String>, BTreeSet<(String, String)>) {
         }
     }
     (topics, fields)
+}
+
+/// The (topic, field) of each state-transitions panel's path.
+fn state_transitions() -> Vec<(String, String)> {
+    let layout: Value =
+        serde_json::from_str(include_str!("../assets/foxglove/layout.json")).unwrap();
+    let mut out = Vec::new();
+    for (id, config) in layout["configById"].as_object().unwrap() {
+        if !id.starts_with("StateTransitions!") {
+            continue;
+        }
+        for path in config["paths"].as_array().into_iter().flatten() {
+            let (topic, field) = path["value"].as_str().unwrap().split_once('.').unwrap();
+            out.push((topic.to_owned(), field.to_owned()));
+        }
+    }
+    assert!(!out.is_empty(), "the layout has a mode panel");
+    out
 }
 
 /// Checks the log at `path` for what viewers rely on; `what` names it in failures. Returns the
@@ -128,9 +156,44 @@ fn check(path: &Path, what: &str) -> usize {
     let mut entity_frames = BTreeSet::new();
     let mut schemas: BTreeMap<String, Value> = BTreeMap::new();
     let (mut first, mut last, mut count) = (u64::MAX, 0, 0usize);
+    // `/events` so far, and the histories checked against it.
+    let (mut events, mut histories, mut heartbeats) = (Vec::<String>::new(), 0usize, 0usize);
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let topic = m.channel.topic.clone();
+        match topic.as_str() {
+            "/events" => {
+                let e = Log::decode(&m.data[..]).unwrap();
+                assert!(
+                    !e.message.starts_with("heartbeat"),
+                    "{what}: a heartbeat on /events: {}",
+                    e.message
+                );
+                events.push(e.message);
+            }
+            "/events/heartbeat" => {
+                let e = Log::decode(&m.data[..]).unwrap();
+                assert!(e.message.starts_with("heartbeat"), "{what}: {}", e.message);
+                heartbeats += 1;
+            }
+            // What a seek shows: the latest events before it, as `/events` had them.
+            "/events/history" => {
+                let h: Value = serde_json::from_slice(&m.data).unwrap();
+                let rows: Vec<&str> = h["events"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|r| r["message"].as_str().unwrap())
+                    .collect();
+                let latest: Vec<&str> = events[events.len().saturating_sub(16)..]
+                    .iter()
+                    .map(String::as_str)
+                    .collect();
+                assert_eq!(rows, latest, "{what}: /events/history at {} ns", m.log_time);
+                histories += 1;
+            }
+            _ => {}
+        }
         first = first.min(m.log_time);
         last = last.max(m.log_time);
         count += 1;
@@ -167,6 +230,8 @@ fn check(path: &Path, what: &str) -> usize {
         }
     }
     assert!(count > 0, "{what}: no message");
+    assert_eq!(histories, events.len(), "{what}: one history per event");
+    assert!(heartbeats > 0, "{what}: no heartbeat on /events/heartbeat");
     assert_eq!(
         (stats.message_start_time, stats.message_end_time),
         (first, last),
@@ -217,6 +282,28 @@ fn check(path: &Path, what: &str) -> usize {
         assert!(
             schema["properties"].get(f).is_some(),
             "{what}: the layout plots {t}.{f}, which its schema lacks"
+        );
+    }
+    // The mode panel's values are named constants: the viewer labels each with its name and
+    // colours it by its number, one colour per mode.
+    for (t, f) in state_transitions() {
+        let options = schemas[&t]["properties"][&f]["oneOf"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{what}: {t}.{f} is not a named enumeration"));
+        let consts: Vec<u64> = options
+            .iter()
+            .map(|o| o["const"].as_u64().unwrap())
+            .collect();
+        assert_eq!(
+            consts,
+            (0..options.len() as u64).collect::<Vec<_>>(),
+            "{what}: {t}.{f}"
+        );
+        assert!(
+            options
+                .iter()
+                .all(|o| o["title"].as_str().is_some_and(|n| !n.is_empty())),
+            "{what}: {t}.{f} has a value without a name"
         );
     }
     count

@@ -8,11 +8,17 @@
 //!   and a client that subscribes to one late is sent them, so it sees the start-up events too.
 //! - Stopping with clients connected lingers a bounded while first, so that the last messages
 //!   (the verdicts) leave the server's queues before the connections close.
+//! - A viewer costs the run little however many there are and however slow they read: each
+//!   channel is served at most [`LIVE_HZ`] messages per wall-clock second (a run faster than
+//!   real time is shown thinned, as no viewer could draw it faster; the latched channels are
+//!   served whole), and a viewer that stops reading is disconnected by the server once
+//!   [`BACKLOG`] messages wait for it on either of its queues.
 
+use std::collections::HashSet;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, PoisonError};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
 use foxglove::{
@@ -29,6 +35,15 @@ const STOP_TIMEOUT: Duration = Duration::from_secs(2);
 const LINGER: Duration = Duration::from_millis(750);
 /// Log time (ns) between two time broadcasts: the viewer's clock moves at 50 Hz.
 const TIME_EVERY_NS: u64 = 20_000_000;
+/// Messages per wall-clock second a channel is served at most (the viewer's own alert is above
+/// 60 Hz); a real-time run's channels, at 50 Hz or less, are served whole.
+const LIVE_HZ: f64 = 60.0;
+/// Messages a channel may be served at once beyond its rate (the writer thread's batches).
+const BURST: f64 = 8.0;
+/// Messages the server queues per viewer, data and control alike, before it drops the oldest
+/// data for it, or disconnects it when the control queue (the time broadcasts) is full: about
+/// 2 s of the time broadcasts, far more than a reading viewer falls behind.
+const BACKLOG: usize = 128;
 /// Messages a latched channel keeps from its start, and of its latest.
 const LATCHED_FIRST: usize = 64;
 const LATCHED_LAST: usize = 64;
@@ -87,8 +102,12 @@ pub(crate) struct Live {
     context: Arc<Context>,
     channels: BTreeMap<u16, Arc<RawChannel>>,
     latched: LatchedChannels,
-    /// Log time last broadcast as the server's time.
-    time_ns: Option<u64>,
+    /// Log time last broadcast as the server's time, and when (wall clock).
+    time_ns: Option<(u64, Instant)>,
+    /// The file's ids of the latched channels, served whole.
+    whole: HashSet<u16>,
+    /// Each other channel's allowance: messages it may be served now, and when it was counted.
+    allowance: HashMap<u16, (f64, Instant)>,
     addr: SocketAddr,
 }
 
@@ -115,6 +134,7 @@ impl Live {
                 WebSocketServer::new()
                     .name("freeflyer")
                     .capabilities([Capability::Time])
+                    .message_backlog_size(BACKLOG)
                     .listener(Arc::new(Replay(Arc::clone(&latched))))
                     .context(&context)
                     .tokio_runtime(runtime.handle())
@@ -130,6 +150,8 @@ impl Live {
             channels: BTreeMap::new(),
             latched,
             time_ns: None,
+            whole: HashSet::new(),
+            allowance: HashMap::new(),
             addr: bound,
         })
     }
@@ -163,6 +185,7 @@ impl Live {
                 reason: format!("cannot serve {topic}: {e}"),
             })?;
         if latched {
+            self.whole.insert(id);
             self.latched
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner)
@@ -178,6 +201,17 @@ impl Live {
         let Some(channel) = self.channels.get(&id) else {
             return;
         };
+        let now = Instant::now();
+        if !self.whole.contains(&id) {
+            // A token bucket: LIVE_HZ a second, BURST at most.
+            let (tokens, at) = self.allowance.entry(id).or_insert((BURST, now));
+            *tokens = (*tokens + now.duration_since(*at).as_secs_f64() * LIVE_HZ).min(BURST);
+            *at = now;
+            if *tokens < 1.0 {
+                return;
+            }
+            *tokens -= 1.0;
+        }
         channel.log_with_meta(
             data,
             PartialMetadata {
@@ -190,13 +224,14 @@ impl Live {
                 kept.push(t_ns, data);
             }
         }
-        if self
-            .time_ns
-            .is_none_or(|t| t_ns >= t.saturating_add(TIME_EVERY_NS))
-            && let Some(server) = &self.server
-        {
+        // Every 20 ms of log time, and no more often than LIVE_HZ on the wall clock.
+        let due = self.time_ns.is_none_or(|(t, at)| {
+            t_ns >= t.saturating_add(TIME_EVERY_NS)
+                && now.duration_since(at).as_secs_f64() >= 1.0 / LIVE_HZ
+        });
+        if due && let Some(server) = &self.server {
             server.broadcast_time(t_ns);
-            self.time_ns = Some(t_ns);
+            self.time_ns = Some((t_ns, now));
         }
     }
 
