@@ -68,8 +68,8 @@ pub const TOPIC_SCENE_PATHS: &str = "/scene/paths";
 /// Topic of the flight software's heartbeats (`foxglove.Log`), apart from the events an
 /// operator reads on `/events`.
 pub const TOPIC_HEARTBEAT: &str = "/events/heartbeat";
-/// Topic of the latest events before each instant (`freeflyer.EventHistory`): what a viewer
-/// shows after a seek, where `/events` gives only its last message.
+/// Topic of the latest events before each instant, newest first (`freeflyer.EventHistory`): what
+/// a viewer shows after a seek, where `/events` gives only its last message.
 pub const TOPIC_EVENT_HISTORY: &str = "/events/history";
 /// Events an event history holds.
 pub const HISTORY_LEN: usize = 16;
@@ -736,7 +736,7 @@ impl RunLog {
         let _ = self.logger.log_event_history(
             self.ch.history,
             t,
-            self.history.iter().cloned().collect(),
+            self.history.iter().rev().cloned().collect(),
         );
     }
 
@@ -1034,7 +1034,7 @@ impl RunLog {
             let _ = self.logger.log_event_history(
                 self.ch.history,
                 t,
-                history.iter().cloned().collect(),
+                history.iter().rev().cloned().collect(),
             );
         };
         for o in &report.outcomes {

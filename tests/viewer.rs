@@ -12,8 +12,8 @@
 //! - every topic the shipped layout shows is in the log, and every field it plots is in its
 //!   channel's schema.
 //! - heartbeats on `/events/heartbeat`, none on `/events`; each `/events/history` message the
-//!   latest 16 of `/events` so far (what a seek shows); the mode panel's field a named
-//!   enumeration (the viewer labels each value with its name, one colour per value).
+//!   latest 16 of `/events` so far, newest first (what a seek shows); the mode panel's field a
+//!   named enumeration (the viewer labels each value with its name, one colour per value).
 //!
 //! Generic over channels: a channel added later is held to the same.
 
@@ -185,8 +185,10 @@ fn check(path: &Path, what: &str) -> usize {
                     .iter()
                     .map(|r| r["message"].as_str().unwrap())
                     .collect();
+                // Newest first.
                 let latest: Vec<&str> = events[events.len().saturating_sub(16)..]
                     .iter()
+                    .rev()
                     .map(String::as_str)
                     .collect();
                 assert_eq!(rows, latest, "{what}: /events/history at {} ns", m.log_time);
@@ -230,8 +232,6 @@ fn check(path: &Path, what: &str) -> usize {
         }
     }
     assert!(count > 0, "{what}: no message");
-    assert_eq!(histories, events.len(), "{what}: one history per event");
-    assert!(heartbeats > 0, "{what}: no heartbeat on /events/heartbeat");
     assert_eq!(
         (stats.message_start_time, stats.message_end_time),
         (first, last),
@@ -284,6 +284,8 @@ fn check(path: &Path, what: &str) -> usize {
             "{what}: the layout plots {t}.{f}, which its schema lacks"
         );
     }
+    assert_eq!(histories, events.len(), "{what}: one history per event");
+    assert!(heartbeats > 0, "{what}: no heartbeat on /events/heartbeat");
     // The mode panel's values are named constants: the viewer labels each with its name and
     // colours it by its number, one colour per mode.
     for (t, f) in state_transitions() {

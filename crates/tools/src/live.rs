@@ -8,16 +8,21 @@
 //!   and a client that subscribes to one late is sent them, so it sees the start-up events too.
 //! - Stopping with clients connected lingers a bounded while first, so that the last messages
 //!   (the verdicts) leave the server's queues before the connections close.
-//! - A viewer costs the run little however many there are and however slow they read: each
-//!   channel is served at most [`LIVE_HZ`] messages per wall-clock second (a run faster than
-//!   real time is shown thinned, as no viewer could draw it faster; the latched channels are
-//!   served whole), and a viewer that stops reading is disconnected by the server once
-//!   [`BACKLOG`] messages wait for it on either of its queues.
+//! - Viewers cost the run little however many there are and however slowly they read: the
+//!   messages are fanned out to them on a thread of their own, fed through a bounded queue the
+//!   writer thread never waits on; each channel is served at most [`LIVE_HZ`] messages per
+//!   wall-clock second (a run faster than real time is shown thinned, as no viewer could draw
+//!   it faster; the latched channels are served whole), less when many viewers share
+//!   [`FANOUT_PER_S`]; and the server queues at most
+//!   [`BACKLOG`] messages for a viewer, dropping the oldest for one that falls behind.
 
 use std::collections::HashSet;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex, PoisonError};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
@@ -36,14 +41,23 @@ const LINGER: Duration = Duration::from_millis(750);
 /// Log time (ns) between two time broadcasts: the viewer's clock moves at 50 Hz.
 const TIME_EVERY_NS: u64 = 20_000_000;
 /// Messages per wall-clock second a channel is served at most (the viewer's own alert is above
-/// 60 Hz); a real-time run's channels, at 50 Hz or less, are served whole.
+/// 60 Hz); a real-time run's channels, at 50 Hz or less, are served whole to a few viewers.
 const LIVE_HZ: f64 = 60.0;
+/// Copies per wall-clock second the feeder thread makes at most, over every channel and viewer
+/// (a copy into each viewer's queue per message): with many viewers each channel's rate comes
+/// down from [`LIVE_HZ`] to this shared among them, at least one message a second. About a
+/// tenth of a core's time here.
+const FANOUT_PER_S: f64 = 20_000.0;
 /// Messages a channel may be served at once beyond its rate (the writer thread's batches).
 const BURST: f64 = 8.0;
 /// Messages the server queues per viewer, data and control alike, before it drops the oldest
-/// data for it, or disconnects it when the control queue (the time broadcasts) is full: about
-/// 2 s of the time broadcasts, far more than a reading viewer falls behind.
+/// data for it: its memory per viewer. (The SDK then means to disconnect a viewer whose control
+/// queue is full, but waits on its socket to tell it, which a viewer that never reads leaves
+/// full.)
 const BACKLOG: usize = 128;
+/// Messages the feeder thread's queue holds; past it, messages of the channels not latched are
+/// left out.
+const FEED_QUEUE: usize = 1024;
 /// Messages a latched channel keeps from its start, and of its latest.
 const LATCHED_FIRST: usize = 64;
 const LATCHED_LAST: usize = 64;
@@ -94,20 +108,92 @@ impl ServerListener for Replay {
     }
 }
 
-/// A running server and the channels it serves, keyed by their MCAP channel id.
-pub(crate) struct Live {
-    /// The server's own runtime, so that nothing outlives [`Live::stop`].
-    runtime: Option<tokio::runtime::Runtime>,
-    server: Option<WebSocketServerHandle>,
-    context: Arc<Context>,
+/// What the writer thread hands the feeder thread, in file order.
+enum Job {
+    /// The file's channel id, the SDK's channel, whether it is latched.
+    Channel(u16, Arc<RawChannel>, bool),
+    /// The file's channel id, log time (ns), bytes.
+    Message(u16, u64, Vec<u8>),
+}
+
+/// The feeder thread's side: the server and its channels. Fanning a message out to every viewer
+/// (a copy into each one's queue) is done here, off the writer thread, so that however many
+/// viewers there are, the writer (and a lockstep run waiting on it) never waits for them.
+struct Feed {
+    server: WebSocketServerHandle,
     channels: BTreeMap<u16, Arc<RawChannel>>,
     latched: LatchedChannels,
     /// Log time last broadcast as the server's time, and when (wall clock).
     time_ns: Option<(u64, Instant)>,
+    /// Viewers connected, as last counted, for the writer thread's rate.
+    viewers: Arc<AtomicUsize>,
+}
+
+impl Feed {
+    fn run(mut self, jobs: Receiver<Job>) -> Self {
+        for job in jobs {
+            match job {
+                Job::Channel(id, channel, latched) => {
+                    if latched {
+                        self.latched
+                            .lock()
+                            .unwrap_or_else(PoisonError::into_inner)
+                            .insert(channel.id(), (Arc::clone(&channel), Latched::default()));
+                    }
+                    self.channels.insert(id, channel);
+                }
+                Job::Message(id, t_ns, data) => self.publish(id, t_ns, &data),
+            }
+        }
+        self
+    }
+
+    fn publish(&mut self, id: u16, t_ns: u64, data: &[u8]) {
+        let Some(channel) = self.channels.get(&id) else {
+            return;
+        };
+        channel.log_with_meta(
+            data,
+            PartialMetadata {
+                log_time: Some(t_ns),
+            },
+        );
+        {
+            let mut latched = self.latched.lock().unwrap_or_else(PoisonError::into_inner);
+            if let Some((_, kept)) = latched.get_mut(&channel.id()) {
+                kept.push(t_ns, data);
+            }
+        }
+        self.viewers
+            .store(self.server.client_count(), Ordering::Relaxed);
+        // Every 20 ms of log time, and no more often than LIVE_HZ on the wall clock.
+        let now = Instant::now();
+        let due = self.time_ns.is_none_or(|(t, at)| {
+            t_ns >= t.saturating_add(TIME_EVERY_NS)
+                && now.duration_since(at).as_secs_f64() >= 1.0 / LIVE_HZ
+        });
+        if due {
+            self.server.broadcast_time(t_ns);
+            self.time_ns = Some((t_ns, now));
+        }
+    }
+}
+
+/// A running server and the channels it serves, keyed by their MCAP channel id.
+pub(crate) struct Live {
+    /// The server's own runtime, so that nothing outlives [`Live::stop`].
+    runtime: Option<tokio::runtime::Runtime>,
+    /// The feeder thread and its queue.
+    feed: Option<(SyncSender<Job>, JoinHandle<Feed>)>,
+    context: Arc<Context>,
     /// The file's ids of the latched channels, served whole.
     whole: HashSet<u16>,
     /// Each other channel's allowance: messages it may be served now, and when it was counted.
     allowance: HashMap<u16, (f64, Instant)>,
+    /// Channels served.
+    channels: usize,
+    /// Viewers connected, as the feeder thread last counted them.
+    viewers: Arc<AtomicUsize>,
     addr: SocketAddr,
 }
 
@@ -115,7 +201,7 @@ impl Live {
     /// Starts a server listening on `addr` (port 0: one the OS picks; [`Live::addr`] tells).
     pub(crate) fn start(addr: SocketAddr) -> Result<Self, LogError> {
         let error = |reason: String| LogError::Live { addr, reason };
-        // One worker: the server only forwards what the writer thread hands it.
+        // One worker: the server only forwards what the feeder thread hands it.
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .thread_name("live-view")
@@ -143,15 +229,27 @@ impl Live {
             )
             .map_err(|e| error(e.to_string()))?;
         let bound = SocketAddr::new(addr.ip(), server.port());
-        Ok(Self {
-            runtime: Some(runtime),
-            server: Some(server),
-            context,
+        let (tx, rx) = sync_channel(FEED_QUEUE);
+        let viewers = Arc::new(AtomicUsize::new(0));
+        let feed = Feed {
+            server,
             channels: BTreeMap::new(),
             latched,
             time_ns: None,
+            viewers: Arc::clone(&viewers),
+        };
+        let thread = std::thread::Builder::new()
+            .name("live-feed".into())
+            .spawn(move || feed.run(rx))
+            .map_err(|e| error(format!("cannot start its thread: {e}")))?;
+        Ok(Self {
+            runtime: Some(runtime),
+            feed: Some((tx, thread)),
+            context,
             whole: HashSet::new(),
             allowance: HashMap::new(),
+            channels: 0,
+            viewers,
             addr: bound,
         })
     }
@@ -186,74 +284,67 @@ impl Live {
             })?;
         if latched {
             self.whole.insert(id);
-            self.latched
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .insert(channel.id(), (Arc::clone(&channel), Latched::default()));
         }
-        self.channels.insert(id, channel);
+        self.channels += 1;
+        if let Some((tx, _)) = &self.feed {
+            // Waits for room: a channel is declared once.
+            let _ = tx.send(Job::Channel(id, channel, latched));
+        }
         Ok(())
     }
 
-    /// Sends a message of channel `id` at log time `t_ns` to the clients subscribed to it;
-    /// never waits (the server queues per client and drops for a client that falls behind).
+    /// Hands a message of channel `id` at log time `t_ns` to the feeder thread, which sends it to
+    /// the viewers subscribed to it; never waits but for a latched channel's (the server queues
+    /// per viewer and drops for one that falls behind). A channel over its rate, or a message
+    /// finding the feeder's queue full, is left out.
     pub(crate) fn publish(&mut self, id: u16, t_ns: u64, data: &[u8]) {
-        let Some(channel) = self.channels.get(&id) else {
+        let Some((tx, _)) = &self.feed else {
             return;
         };
+        if self.whole.contains(&id) {
+            let _ = tx.send(Job::Message(id, t_ns, data.to_vec()));
+            return;
+        }
+        // A token bucket: LIVE_HZ a second, or the fan-out's share, BURST at most.
+        let viewers = self.viewers.load(Ordering::Relaxed).max(1) as f64;
+        let hz = (FANOUT_PER_S / (viewers * self.channels.max(1) as f64)).clamp(1.0, LIVE_HZ);
         let now = Instant::now();
-        if !self.whole.contains(&id) {
-            // A token bucket: LIVE_HZ a second, BURST at most.
-            let (tokens, at) = self.allowance.entry(id).or_insert((BURST, now));
-            *tokens = (*tokens + now.duration_since(*at).as_secs_f64() * LIVE_HZ).min(BURST);
-            *at = now;
-            if *tokens < 1.0 {
-                return;
-            }
-            *tokens -= 1.0;
+        let (tokens, at) = self.allowance.entry(id).or_insert((BURST, now));
+        *tokens = (*tokens + now.duration_since(*at).as_secs_f64() * hz).min(BURST);
+        *at = now;
+        if *tokens < 1.0 {
+            return;
         }
-        channel.log_with_meta(
-            data,
-            PartialMetadata {
-                log_time: Some(t_ns),
-            },
-        );
-        {
-            let mut latched = self.latched.lock().unwrap_or_else(PoisonError::into_inner);
-            if let Some((_, kept)) = latched.get_mut(&channel.id()) {
-                kept.push(t_ns, data);
-            }
-        }
-        // Every 20 ms of log time, and no more often than LIVE_HZ on the wall clock.
-        let due = self.time_ns.is_none_or(|(t, at)| {
-            t_ns >= t.saturating_add(TIME_EVERY_NS)
-                && now.duration_since(at).as_secs_f64() >= 1.0 / LIVE_HZ
-        });
-        if due && let Some(server) = &self.server {
-            server.broadcast_time(t_ns);
-            self.time_ns = Some((t_ns, now));
-        }
+        *tokens -= 1.0;
+        let _ = tx.try_send(Job::Message(id, t_ns, data.to_vec()));
     }
 
     /// Closes every connection and stops the server and its runtime. Idempotent.
     pub(crate) fn stop(&mut self) {
-        if let Some(server) = &self.server
-            && server.client_count() > 0
-        {
+        // Everything handed over is served first.
+        let Some((tx, thread)) = self.feed.take() else {
+            return;
+        };
+        drop(tx);
+        let Ok(feed) = thread.join() else {
+            return;
+        };
+        let Feed {
+            server, channels, ..
+        } = feed;
+        if server.client_count() > 0 {
             std::thread::sleep(LINGER);
         }
-        for channel in std::mem::take(&mut self.channels).into_values() {
+        for channel in channels.into_values() {
             channel.close();
         }
         let Some(runtime) = self.runtime.take() else {
             return;
         };
-        if let Some(server) = self.server.take() {
-            let done = server.stop();
-            runtime.block_on(async {
-                let _ = tokio::time::timeout(STOP_TIMEOUT, done.wait()).await;
-            });
-        }
+        let done = server.stop();
+        runtime.block_on(async {
+            let _ = tokio::time::timeout(STOP_TIMEOUT, done.wait()).await;
+        });
         runtime.shutdown_timeout(STOP_TIMEOUT);
     }
 }

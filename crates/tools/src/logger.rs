@@ -635,7 +635,7 @@ impl Logger {
         self.offer(Record::Event(t_ns, stamp_ns, Some(channel), event))
     }
 
-    /// Logs the latest events, oldest first, each with its time from the log's start (s), on
+    /// Logs the latest events, newest first, each with its time from the log's start (s), on
     /// `channel` ([`Logger::register_event_history`]) at `t_ns`: the one message a viewer
     /// shows after a seek holds the events before it.
     pub fn log_event_history(

@@ -139,17 +139,17 @@ pub fn command_record() -> Value {
     )
 }
 
-/// Schema of an event history: the latest events, oldest first, one row each (a viewer's table
+/// Schema of an event history: the latest events, newest first, one row each (a viewer's table
 /// shows them as rows).
 pub fn event_history() -> Value {
     object(
         EVENT_HISTORY,
-        "The latest events before this instant, oldest first",
+        "The latest events before this instant, newest first",
         json!({
             "timestamp": time("Log time of the latest event"),
             "events": {
                 "type": "array",
-                "description": "The events, oldest first",
+                "description": "The events, newest first",
                 "items": object(
                     "freeflyer.EventRow",
                     "One event",
