@@ -961,7 +961,10 @@ impl Run {
     fn judge_before(&mut self, t: f64) {
         let timeline = self.ground.view.mode_timeline();
         let specs: Vec<KindSpec> = self.file.criteria.iter().map(|c| c.kind.spec()).collect();
-        while let Some(mut s) = self.unjudged.pop_front_if(|s| s.t < t) {
+        while self.unjudged.front().is_some_and(|s| s.t < t) {
+            let Some(mut s) = self.unjudged.pop_front() else {
+                break;
+            };
             with_mode(&mut s, &timeline);
             self.judges.take(&self.file.criteria, &specs, &s);
             if let Some(kept) = &mut self.kept {
@@ -2028,10 +2031,10 @@ impl Judges {
                         Some(None) => *skipped += 1,
                     }
                 }
-                (Family::FirstSample(condition), Running::First(hit)) => {
-                    if hit.is_none() && s.t >= c.window.from && condition(s) {
-                        *hit = Some(s.t);
-                    }
+                (Family::FirstSample(condition), Running::First(hit))
+                    if hit.is_none() && s.t >= c.window.from && condition(s) =>
+                {
+                    *hit = Some(s.t);
                 }
                 (Family::TimeIn { state, note, .. }, Running::TimeIn { count, note: first })
                     if in_window && state(s) =>
