@@ -6,7 +6,8 @@ use std::collections::BTreeSet;
 use serde_json::Value;
 
 const LAYOUT: &str = include_str!("../../../assets/foxglove/layout.json");
-const PANEL_TYPES: [&str; 4] = ["3D", "Plot", "StateTransitions", "RosOut"];
+/// The panel types of Foxglove and Lichtblick the layout uses (`Table`: the event history's rows).
+const PANEL_TYPES: [&str; 5] = ["3D", "Plot", "StateTransitions", "RosOut", "Table"];
 
 fn layout() -> Value {
     serde_json::from_str(LAYOUT).expect("layout.json is JSON")
