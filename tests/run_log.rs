@@ -168,6 +168,7 @@ fn the_log_reads_back_complete() {
             || [
                 "/tf/estimate",
                 "/events",
+                "/events/heartbeat",
                 "/truth/tracking",
                 "/truth/estimate",
             ]
@@ -211,7 +212,8 @@ fn the_log_reads_back_complete() {
                 }
                 well_known += 1;
             }
-            "/events" => {
+            // The heartbeats have their own topic, the same schema.
+            "/events" | "/events/heartbeat" => {
                 let event = decode::<Log>(m);
                 stamped(m, ns(&event.timestamp));
                 events.push(event.message);
