@@ -1248,7 +1248,10 @@ mod tests {
         let reply = decode_reply(node.outbox(len)).unwrap();
         assert_eq!(reply.report.tick, 0);
         assert!(
-            reply.report.due.contains(crate::components::sched::GroupId(0)),
+            reply
+                .report
+                .due
+                .contains(crate::components::sched::GroupId(0)),
             "the fast group"
         );
         let again = message(|b| config().encode(b));
