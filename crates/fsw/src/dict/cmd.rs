@@ -562,17 +562,17 @@ commands! {
     ResetStats = 0x08, "reset_stats", modes: ModeSet::ALL, {};
     /// Starts generating a housekeeping structure (PUS 3,5).
     HkEnable = 0x0A, "hk_enable", modes: ModeSet::ALL, {
-        /// The structure ([`crate::dict::hk::HK_STRUCTURES`]).
+        /// The housekeeping structure, by its number.
         structure: u8 = ArgKind::Index { count: crate::dict::hk::HK_COUNT as u8 }, "";
     };
     /// Stops generating a housekeeping structure (PUS 3,6).
     HkDisable = 0x0B, "hk_disable", modes: ModeSet::ALL, {
-        /// The structure ([`crate::dict::hk::HK_STRUCTURES`]).
+        /// The housekeeping structure, by its number.
         structure: u8 = ArgKind::Index { count: crate::dict::hk::HK_COUNT as u8 }, "";
     };
     /// Sets a housekeeping structure's collection interval (PUS 3,31), in whole slow cycles.
     HkInterval = 0x0C, "hk_interval", modes: ModeSet::ALL, {
-        /// The structure ([`crate::dict::hk::HK_STRUCTURES`]).
+        /// The housekeeping structure, by its number.
         structure: u8 = ArgKind::Index { count: crate::dict::hk::HK_COUNT as u8 }, "";
         /// Time between two reports.
         interval: f64 = ArgKind::u16(HK_INTERVAL_S_PER_COUNT, Range::Fixed { min: 0.1, max: 60.0 }), "s";

@@ -1774,7 +1774,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 4)"/>
         </ArgumentList>
         <CommandContainer name="hk_enable">
           <EntryList>
@@ -1795,7 +1795,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 4)"/>
         </ArgumentList>
         <CommandContainer name="hk_disable">
           <EntryList>
@@ -1816,7 +1816,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The structure ([`crate::pus::HK_STRUCTURES`]). (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 4)"/>
           <Argument name="interval" argumentTypeRef="hk_interval_interval_type" shortDescription="Time between two reports. (0.1 to 60 s)"/>
         </ArgumentList>
         <CommandContainer name="hk_interval">
