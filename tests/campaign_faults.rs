@@ -82,6 +82,20 @@ fn leftovers(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// The campaign's output up to its first line that holds `needle` (its first run's progress).
+fn read_until(out: &mut impl std::io::BufRead, needle: &str) -> String {
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        let n = out.read_line(&mut line).unwrap();
+        assert!(n > 0, "the campaign ended before its first run: {seen}");
+        seen.push_str(&line);
+        if line.contains(needle) {
+            return seen;
+        }
+    }
+}
+
 fn summed(dir: &Path) -> (Vec<u8>, Vec<u8>) {
     let (s, _) = summary::merge(dir).unwrap();
     summary::write_summary(dir, &s, "").unwrap();
@@ -357,16 +371,7 @@ fn the_command_line_survives_signals_size_limits_and_bad_inputs() {
         .spawn()
         .unwrap();
     let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
-    let mut seen = String::new();
-    loop {
-        let mut line = String::new();
-        let n = std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
-        assert!(n > 0, "the campaign ended before its first run: {seen}");
-        seen.push_str(&line);
-        if line.contains("1/8 done") {
-            break;
-        }
-    }
+    let seen = read_until(&mut stdout, "1/8 done");
     let killed = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -535,16 +540,7 @@ fn the_same_shard_cannot_be_flown_twice_at_once() {
         .spawn()
         .unwrap();
     let mut stdout = std::io::BufReader::new(first.stdout.take().unwrap());
-    let mut seen = String::new();
-    loop {
-        let mut line = String::new();
-        let n = std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
-        assert!(n > 0, "the campaign ended before its first run: {seen}");
-        seen.push_str(&line);
-        if line.contains("1/64 done") {
-            break;
-        }
-    }
+    let seen = read_until(&mut stdout, "1/64 done");
     let (code, text) = run(&[
         "campaign", f, "--out", o, "--jobs", "1", "--logs", "none", "--runs", "64", "--resume",
     ]);
