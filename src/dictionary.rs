@@ -7,9 +7,8 @@
 //! the flight software does.
 //!
 //! They describe the packets as they are on the link today ([`fsw::pus`]): CCSDS primary
-//! header and PUS-C secondary headers most significant octet first, as the standards lay them
-//! out; the application data in [`APP_DATA_ORDER`], the one place to change when the
-//! application data go most significant octet first.
+//! header, PUS-C secondary headers and application data most significant octet first, as the
+//! standards lay them out ([`APP_DATA_ORDER`] for the application data).
 
 use std::fmt::Write as _;
 
@@ -26,8 +25,12 @@ pub const XTCE_NS: &str = "http://www.omg.org/spec/XTCE/20180204";
 pub const SPACE_SYSTEM: &str = "freeflyer";
 
 /// Byte order of the application data (every field after the PUS secondary header's time):
-/// little-endian today, in the dictionaries' own wire forms.
-pub const APP_DATA_ORDER: ByteOrder = ByteOrder::LeastSignificantFirst;
+/// most significant octet first, as PUS-C's types are (the `*_app` types).
+pub const APP_DATA_ORDER: ByteOrder = ByteOrder::MostSignificantFirst;
+
+/// The source ID Yamcs's telecommands carry (the in-process ground station is
+/// [`pus::GROUND_SOURCE`]): the flight software's repeat check counts each source apart.
+pub const YAMCS_SOURCE: u16 = 2;
 
 /// A multi-octet field's byte order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -269,17 +272,17 @@ fn point_type(name: &str) -> String {
 /// The parameter type an event argument of Rust type `t` travels as, and its extra octets.
 fn event_arg_type(t: &str) -> Option<&'static str> {
     Some(match t {
-        "u8" => "u8_le",
-        "u16" => "u16_le",
-        "u32" => "u32_le",
-        "f32" => "f32_le",
+        "u8" => "u8_app",
+        "u16" => "u16_app",
+        "u32" => "u32_app",
+        "f32" => "f32_app",
         "Mode" => "mode_type",
         "Opcode" => "opcode_type",
         "ModeReject" => "mode_reject_type",
         "MonitorId" => "monitor_type",
         "ParamId" => "param_id_type",
         "Reject" => "reject_type",
-        "Sequence" => "u8_le",
+        "Sequence" => "u8_app",
         _ => return None,
     })
 }
@@ -297,7 +300,7 @@ fn event_arg_params(e: &EventSpec, a: &EventArgSpec) -> Vec<(String, &'static st
             ),
             (
                 format!("{name}_detail"),
-                "u24_le",
+                "u24_app",
                 "the reason's detail (fsw::cmd::Reject::encode)".into(),
             ),
         ],
@@ -305,14 +308,14 @@ fn event_arg_params(e: &EventSpec, a: &EventArgSpec) -> Vec<(String, &'static st
         "Sequence" => vec![
             (
                 format!("{name}_known"),
-                "u8_le",
+                "u8_app",
                 "1 when the sequence count is known".into(),
             ),
-            (name, "u16_le", "the telecommand's sequence count".into()),
+            (name, "u16_app", "the telecommand's sequence count".into()),
         ],
         t => vec![(
             name,
-            event_arg_type(t).unwrap_or("u8_le"),
+            event_arg_type(t).unwrap_or("u8_app"),
             format!("{}: {}", e.name, a.name),
         )],
     }
@@ -346,14 +349,23 @@ fn common_types(x: &mut Xml, set: &str) {
     for bits in [1usize, 2, 3, 4, 8, 11, 14, 16, 32] {
         uint_type(x, set, &format!("uint{bits}"), bits, be);
     }
-    for (name, bits) in [("u8_le", 8), ("u16_le", 16), ("u24_le", 24), ("u32_le", 32)] {
+    for (name, bits) in [
+        ("u8_app", 8),
+        ("u16_app", 16),
+        ("u24_app", 24),
+        ("u32_app", 32),
+    ] {
         uint_type(x, set, name, bits, APP_DATA_ORDER);
     }
-    x.open(&format!("Float{set}Type name=\"f32_le\" sizeInBits=\"32\""));
+    x.open(&format!(
+        "Float{set}Type name=\"f32_app\" sizeInBits=\"32\""
+    ));
     x.empty("UnitSet");
     x.empty(&float_encoding(32, APP_DATA_ORDER));
     x.close(&format!("Float{set}Type"));
-    x.open(&format!("Float{set}Type name=\"f64_le\" sizeInBits=\"64\""));
+    x.open(&format!(
+        "Float{set}Type name=\"f64_app\" sizeInBits=\"64\""
+    ));
     x.empty("UnitSet");
     x.empty(&float_encoding(64, APP_DATA_ORDER));
     x.close(&format!("Float{set}Type"));
@@ -499,20 +511,21 @@ fn telemetry(x: &mut Xml) {
         ("tc_failure", "reject_type", "why the telecommand failed"),
         (
             "tc_failure_detail",
-            "u24_le",
+            "u24_app",
             "the failure's detail (fsw::cmd::Reject::encode)",
         ),
         ("hk_sid", "uint8", "housekeeping structure ID"),
         ("event_id", "event_id_type", "event id"),
         (
             "event_suppressed",
-            "u16_le",
+            "u16_app",
             "events of this id suppressed by the throttle since the previous one",
         ),
+        ("param_count", "uint8", "parameters in the report, N (1)"),
         ("param_id", "param_id_type", "reported parameter"),
         (
             "param_value",
-            "f64_le",
+            "f64_app",
             "reported parameter's value, in its unit",
         ),
     ] {
@@ -715,7 +728,7 @@ fn telemetry(x: &mut Xml) {
     x.close("SequenceContainer");
     x.open("SequenceContainer name=\"pus20_2\" shortDescription=\"parameter value report\"");
     x.open("EntryList");
-    entries(x, &["param_id", "param_value"]);
+    entries(x, &["param_count", "param_id", "param_value"]);
     x.close("EntryList");
     restrict(
         x,
@@ -845,10 +858,11 @@ fn commands(x: &mut Xml) {
     x.open("ArgumentList");
     for (n, t, init) in [
         ("apid", "uint11", Some(FSW_APID.to_string())),
-        ("ack_flags", "uint4", Some("15".to_string())),
+        // Acceptance, start and completion: what the verifiers below wait for.
+        ("ack_flags", "uint4", Some(pus::Ack::STAGES.0.to_string())),
         ("service", "uint8", None),
         ("subtype", "uint8", None),
-        ("source_id", "uint16", Some("0".to_string())),
+        ("source_id", "uint16", Some(YAMCS_SOURCE.to_string())),
     ] {
         match init {
             Some(v) => x.empty(&format!(
@@ -967,6 +981,10 @@ fn commands(x: &mut Xml) {
         x.open("EntryList");
         if let Some(o) = op {
             fixed(x, "opcode", &format!("{o:02X}"), 8);
+        }
+        if pus::is_counted(c.opcode) {
+            // Services 3 and 20: N, one structure or parameter.
+            fixed(x, "count", "01", 8);
         }
         for a in c.args {
             x.empty(&format!("ArgumentRefEntry argumentRef=\"{}\"", a.name));
@@ -1191,7 +1209,7 @@ pub fn cosmos() -> String {
         if st % 2 == 0 {
             let _ = writeln!(o, "  APPEND_ITEM REASON 8 UINT \"why\"");
             states(&mut o, &rejects_enum());
-            // COSMOS reads a little-endian integer of 1, 2, 4 or 8 octets only.
+            // COSMOS reads an integer of 1, 2, 4 or 8 octets only: the 3-octet detail as a block.
             let _ = writeln!(o, "  APPEND_ITEM DETAIL 24 BLOCK \"the reason's detail\"");
         }
         let _ = writeln!(o, "  APPEND_ITEM CRC 16 UINT \"CRC-16/CCITT-FALSE\"");
@@ -1253,6 +1271,10 @@ pub fn cosmos() -> String {
         "\nTELEMETRY FREEFLYER PARAM_VALUE BIG_ENDIAN \"PUS 20,2\""
     );
     tm_header(&mut o, service::PARAMETER, Some(2));
+    let _ = writeln!(
+        o,
+        "  APPEND_ITEM COUNT 8 UINT \"N: parameters reported (1)\""
+    );
     let _ = writeln!(o, "  APPEND_ITEM PARAM 16 UINT \"parameter\" {app}");
     states(&mut o, &params_enum());
     let _ = writeln!(
@@ -1305,7 +1327,8 @@ pub fn cosmos() -> String {
         let _ = writeln!(o, "  APPEND_PARAMETER PUS_VERSION 4 UINT 2 2 2 \"PUS-C\"");
         let _ = writeln!(
             o,
-            "  APPEND_PARAMETER PUS_ACK 4 UINT 0 15 15 \"acknowledgement flags\""
+            "  APPEND_PARAMETER PUS_ACK 4 UINT 0 15 {} \"acknowledgement flags\"",
+            pus::Ack::STAGES.0
         );
         let _ = writeln!(
             o,
@@ -1317,13 +1340,16 @@ pub fn cosmos() -> String {
         );
         let _ = writeln!(
             o,
-            "  APPEND_PARAMETER PUS_SOURCE 16 UINT 0 65535 0 \"source ID\""
+            "  APPEND_PARAMETER PUS_SOURCE 16 UINT 0 65535 {YAMCS_SOURCE} \"source ID\""
         );
         if let Some(op) = op {
             let _ = writeln!(
                 o,
                 "  APPEND_ID_PARAMETER OPCODE 8 UINT {op} {op} {op} \"opcode\""
             );
+        }
+        if pus::is_counted(c.opcode) {
+            let _ = writeln!(o, "  APPEND_PARAMETER COUNT 8 UINT 1 1 1 \"N: one item\"");
         }
         for a in c.args {
             let n = a.name.to_uppercase();

@@ -682,7 +682,7 @@ impl<C: Controller> FlightSoftware<C> {
     fn execute(&mut self, tc: &Tc, facts: &Facts, now: Instant) -> Result<(), Reject> {
         match tc.command {
             Command::NoOp {} => {
-                self.downlink.alive(now);
+                self.downlink.alive(now, tc.source);
             }
             Command::SetMode { mode } => {
                 let t = self.modes.command(mode, facts).map_err(|reason| {
@@ -746,7 +746,7 @@ impl<C: Controller> FlightSoftware<C> {
             }
             Command::ReportParam { param } => {
                 self.downlink
-                    .parameter(now, param, self.io.params.get(param));
+                    .parameter(now, tc.source, param, self.io.params.get(param));
             }
         }
         Ok(())

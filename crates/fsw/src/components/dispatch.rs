@@ -11,6 +11,9 @@
 //! Order within a cycle: the refusals of packets dropped from the full queue, then the queued
 //! packets in arrival order, then up to [`RELEASES_PER_CYCLE`] activities of the schedule that
 //! came due. A command is decoded against the mode its predecessors left.
+//!
+//! Reports go to the telecommand's source. A failure is always reported; a success only when
+//! the telecommand's acknowledgement flags ask for it ([`Ack`]).
 
 use crate::base::time::Instant;
 use crate::components::timetag::{Due, RELEASES_PER_CYCLE, TimeSchedule};
@@ -20,7 +23,7 @@ use crate::dict::events::{EventArgs, EventLog, Sequence};
 use crate::dict::mode::Mode;
 use crate::dict::params::Params;
 use crate::protocol::pus::{
-    Accepted, Downlink, RequestId, ScheduleTc, Stage, Tc, TcDecoder, TcRefusal, UPLINK_MAX_LEN,
+    Accepted, Ack, Downlink, RequestId, ScheduleTc, Stage, Tc, TcDecoder, TcRefusal, UPLINK_MAX_LEN,
 };
 
 /// Refusals of telecommands dropped from the full uplink queue held for the next slow cycle.
@@ -60,8 +63,9 @@ pub struct Reports<'a, const E: usize, const HI: usize, const LO: usize> {
 pub struct Dispatch {
     decoder: TcDecoder,
     uplink: heapless::Deque<UplinkPacket, UPLINK_QUEUE>,
-    /// Telecommands dropped from the full uplink queue, to be refused at the next slow cycle.
-    overflowed: heapless::Deque<RequestId, UPLINK_OVERFLOW>,
+    /// Telecommands dropped from the full uplink queue, to be refused at the next slow cycle:
+    /// each one's request ID and source.
+    overflowed: heapless::Deque<(RequestId, u16), UPLINK_OVERFLOW>,
     uplink_dropped: u32,
     timetag: TimeSchedule,
     /// Activities taken from the schedule this cycle.
@@ -93,7 +97,9 @@ impl Dispatch {
     pub fn uplink(&mut self, bytes: &[u8]) -> bool {
         if self.uplink.push_back(UplinkPacket::of(bytes)).is_err() {
             self.uplink_dropped = self.uplink_dropped.saturating_add(1);
-            let _ = self.overflowed.push_back(RequestId::of(bytes));
+            let _ = self
+                .overflowed
+                .push_back((RequestId::of(bytes), source_of(bytes)));
             return false;
         }
         true
@@ -134,9 +140,9 @@ impl Dispatch {
         params: &Params,
         out: &mut Reports<'_, E, HI, LO>,
     ) -> Option<Tc> {
-        while let Some(request) = self.overflowed.pop_front() {
+        while let Some((request, source)) = self.overflowed.pop_front() {
             self.decoder.note_rejected();
-            refused(out, now, request, Reject::UplinkFull);
+            refused(out, now, request, source, Reject::UplinkFull);
         }
         loop {
             let p = match self.uplink.pop_front() {
@@ -147,7 +153,8 @@ impl Dispatch {
                         Some(Due::Release(s)) => UplinkPacket::of(s.packet()),
                         Some(Due::Dropped(s)) => {
                             self.decoder.note_rejected();
-                            refused(out, now, s.request, Reject::ReleaseDisabled);
+                            let source = source_of(s.packet());
+                            refused(out, now, s.request, source, Reject::ReleaseDisabled);
                             continue;
                         }
                         None => {
@@ -180,6 +187,7 @@ impl Dispatch {
                 self.decoder.note_rejected();
                 Err(TcRefusal {
                     request: RequestId::NONE,
+                    source: 0,
                     reason: Reject::TooLong { len: p.len },
                 })
             }
@@ -187,20 +195,22 @@ impl Dispatch {
         let tc = match decoded {
             Ok(tc) => tc,
             Err(r) => {
-                refused(out, now, r.request, r.reason);
+                refused(out, now, r.request, r.source, r.reason);
                 return None;
             }
         };
-        let request = tc.request();
-        out.downlink
-            .verification(now, Stage::Accepted, request, Ok(()));
-        out.downlink
-            .verification(now, Stage::Started, request, Ok(()));
+        let (request, source, ack) = (tc.request(), tc.source(), tc.ack());
+        for stage in [Stage::Accepted, Stage::Started] {
+            if ack.wants(stage) {
+                out.downlink
+                    .verification(now, stage, request, source, Ok(()));
+            }
+        }
         match tc {
             Accepted::Command(tc) => Some(tc),
             Accepted::Schedule { tc, .. } => {
                 let result = self.schedule(&tc, now);
-                self.close(out, now, request, None, result);
+                self.close(out, now, (request, source, ack), None, result);
                 None
             }
         }
@@ -227,20 +237,22 @@ impl Dispatch {
         now: Instant,
         out: &mut Reports<'_, E, HI, LO>,
     ) {
-        self.close(out, now, tc.request, Some(tc), result);
+        self.close(out, now, (tc.request, tc.source, tc.ack), Some(tc), result);
     }
 
     fn close<const E: usize, const HI: usize, const LO: usize>(
         &mut self,
         out: &mut Reports<'_, E, HI, LO>,
         now: Instant,
-        request: RequestId,
+        (request, source, ack): (RequestId, u16, Ack),
         command: Option<&Tc>,
         result: Result<(), Reject>,
     ) {
-        self.decoder.executed(request, result);
-        out.downlink
-            .verification(now, Stage::Completed, request, result);
+        self.decoder.executed(request, source, result);
+        if result.is_err() || ack.wants(Stage::Completed) {
+            out.downlink
+                .verification(now, Stage::Completed, request, source, result);
+        }
         match (result, command) {
             (Ok(()), Some(tc)) => {
                 out.events.emit(
@@ -271,10 +283,11 @@ fn refused<const E: usize, const HI: usize, const LO: usize>(
     out: &mut Reports<'_, E, HI, LO>,
     now: Instant,
     request: RequestId,
+    source: u16,
     reason: Reject,
 ) {
     out.downlink
-        .verification(now, Stage::Accepted, request, Err(reason));
+        .verification(now, Stage::Accepted, request, source, Err(reason));
     out.events.emit(
         now,
         EventArgs::CommandRejected {
@@ -282,6 +295,15 @@ fn refused<const E: usize, const HI: usize, const LO: usize>(
             seq: seq_of(request),
         },
     );
+}
+
+/// The source ID of the telecommand starting with `bytes` (0 if too short to say): where the
+/// failure report of a packet refused unread goes.
+fn source_of(bytes: &[u8]) -> u16 {
+    match bytes.get(9..11) {
+        Some(&[a, b]) => u16::from_be_bytes([a, b]),
+        _ => 0,
+    }
 }
 
 /// A request's sequence count for an event, unless it is no telecommand.

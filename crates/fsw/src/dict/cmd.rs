@@ -11,7 +11,8 @@
 //!
 //! # Argument field
 //!
-//! Arguments are packed in table order from byte 0, little-endian, each in its wire form
+//! Arguments are packed in table order from byte 0, most significant octet first (as PUS-C's
+//! types are), each in its wire form
 //! ([`ArgKind::width`] bytes); the bytes after the last argument must be zero. The field is
 //! [`ARGS_LEN`] bytes at most. The packet around it is the PUS protocol's business.
 //!
@@ -179,7 +180,7 @@ impl ArgKind {
         param: Option<ParamId>,
     ) -> Result<ArgValue, ArgError> {
         let byte = |i: usize| b.get(i).copied().unwrap_or(0);
-        let u16_at = || u16::from_le_bytes([byte(0), byte(1)]);
+        let u16_at = || u16::from_be_bytes([byte(0), byte(1)]);
         match *self {
             ArgKind::Mode => Mode::from_u8(byte(0))
                 .map(ArgValue::Mode)
@@ -203,7 +204,7 @@ impl ArgKind {
                 let (lo, hi) = range.bounds(params, param).ok_or(ArgError::OutOfRange)?;
                 match wire {
                     RealWire::F32 => {
-                        let v = f32::from_le_bytes([byte(0), byte(1), byte(2), byte(3)]);
+                        let v = f32::from_be_bytes([byte(0), byte(1), byte(2), byte(3)]);
                         if !v.is_finite() {
                             return Err(ArgError::NotFinite);
                         }
@@ -220,7 +221,7 @@ impl ArgKind {
                         )))
                     }
                     RealWire::I16 { per_count } => {
-                        let c = f64::from(i16::from_le_bytes([byte(0), byte(1)]));
+                        let c = f64::from(i16::from_be_bytes([byte(0), byte(1)]));
                         counts_in_range(c, lo, hi, per_count)
                     }
                     RealWire::U16 { per_count } => {
@@ -238,17 +239,17 @@ impl ArgKind {
         match (*self, v) {
             (ArgKind::Mode, ArgValue::Mode(m)) => b[0] = m as u8,
             (ArgKind::Param, ArgValue::Param(p)) => {
-                b[..2].copy_from_slice(&(p as u16).to_le_bytes())
+                b[..2].copy_from_slice(&(p as u16).to_be_bytes())
             }
             (ArgKind::Index { .. }, ArgValue::Index(i)) => b[0] = i,
             (ArgKind::Flag, ArgValue::Flag(f)) => b[0] = u8::from(f),
             (ArgKind::Real { wire, .. }, ArgValue::Real(x)) => match wire {
-                RealWire::F32 => b.copy_from_slice(&(x as f32).to_le_bytes()),
+                RealWire::F32 => b.copy_from_slice(&(x as f32).to_be_bytes()),
                 RealWire::I16 { per_count } => {
-                    b[..2].copy_from_slice(&quantize_signed(x / per_count).to_le_bytes())
+                    b[..2].copy_from_slice(&quantize_signed(x / per_count).to_be_bytes())
                 }
                 RealWire::U16 { per_count } => {
-                    b[..2].copy_from_slice(&quantize_unsigned(x / per_count).to_le_bytes())
+                    b[..2].copy_from_slice(&quantize_unsigned(x / per_count).to_be_bytes())
                 }
             },
             _ => {}

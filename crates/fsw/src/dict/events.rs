@@ -77,7 +77,7 @@ impl fmt::Display for Sequence {
 pub trait EventArg: Copy + fmt::Display {
     /// Bytes it takes.
     const WIDTH: usize;
-    /// Writes it into `out` (`WIDTH` bytes), little-endian.
+    /// Writes it into `out` (`WIDTH` bytes), most significant octet first (PUS-C).
     fn put(self, out: &mut [u8]);
     /// Reads it back; `None` if the bytes name nothing of its type.
     fn get(b: &[u8]) -> Option<Self>;
@@ -92,12 +92,12 @@ macro_rules! number_args {
         impl EventArg for $t {
             const WIDTH: usize = core::mem::size_of::<$t>();
             fn put(self, out: &mut [u8]) {
-                let b = self.to_le_bytes();
+                let b = self.to_be_bytes();
                 let n = b.len().min(out.len());
                 out[..n].copy_from_slice(&b[..n]);
             }
             fn get(b: &[u8]) -> Option<Self> {
-                bytes(b).map(<$t>::from_le_bytes)
+                bytes(b).map(<$t>::from_be_bytes)
             }
         }
     )*};
@@ -151,14 +151,14 @@ impl EventArg for Sequence {
     fn put(self, out: &mut [u8]) {
         if out.len() >= 3 {
             out[0] = u8::from(self.0.is_some());
-            out[1..3].copy_from_slice(&self.0.unwrap_or(0).to_le_bytes());
+            out[1..3].copy_from_slice(&self.0.unwrap_or(0).to_be_bytes());
         }
     }
     fn get(b: &[u8]) -> Option<Self> {
-        let [known, lo, hi] = bytes(b)?;
+        let [known, hi, lo] = bytes(b)?;
         match known {
             0 => Some(Sequence(None)),
-            1 => Some(Sequence(Some(u16::from_le_bytes([lo, hi])))),
+            1 => Some(Sequence(Some(u16::from_be_bytes([hi, lo])))),
             _ => None,
         }
     }
@@ -523,7 +523,8 @@ impl Event {
         self.id().severity()
     }
 
-    /// Downlink form, little-endian: \[0\] id, \[1\] severity, \[2..10\] time (ns) u64,
+    /// The lab link's record, its own fields little-endian (the arguments in their PUS form,
+    /// most significant octet first): \[0\] id, \[1\] severity, \[2..10\] time (ns) u64,
     /// \[10..18\] arguments ([`EventArgs::encode`]), \[18..20\] suppressed u16, \[20..22\] 0,
     /// \[22..24\] CRC-16/CCITT-FALSE of bytes 0..22, big-endian.
     pub fn encode(&self) -> [u8; EVENT_LEN] {

@@ -3,7 +3,7 @@
 //! Every point is one entry of the table in `points!` below: its doc comment, name, SI unit
 //! and downlink type. The table generates [`Point`] and [`POINTS`] (the dictionary the ground
 //! reads: name, unit, type, description). Points travel in the housekeeping structures of
-//! the PUS protocol, each little-endian in its [`PointType`].
+//! the PUS protocol, each most significant octet first in its [`PointType`].
 
 /// How a point travels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -28,8 +28,8 @@ impl PointType {
     pub(crate) fn put(self, v: f64, out: &mut [u8]) {
         // `as` saturates and takes NaN to 0, which is what a count on the downlink wants.
         let b: [u8; 4] = match self {
-            PointType::F32 => (v as f32).to_le_bytes(),
-            PointType::U32 => (v as u32).to_le_bytes(),
+            PointType::F32 => (v as f32).to_be_bytes(),
+            PointType::U32 => (v as u32).to_be_bytes(),
             PointType::U8 => [v as u8, 0, 0, 0],
         };
         let n = self.width().min(out.len());
@@ -40,8 +40,8 @@ impl PointType {
         let at = |i: usize| b.get(i).copied().unwrap_or(0);
         let four = [at(0), at(1), at(2), at(3)];
         match self {
-            PointType::F32 => f64::from(f32::from_le_bytes(four)),
-            PointType::U32 => f64::from(u32::from_le_bytes(four)),
+            PointType::F32 => f64::from(f32::from_be_bytes(four)),
+            PointType::U32 => f64::from(u32::from_be_bytes(four)),
             PointType::U8 => f64::from(at(0)),
         }
     }

@@ -4,28 +4,44 @@
 //! One APID, [`FSW_APID`], carries both directions; each direction counts its packets modulo
 //! 2¹⁴ (the ground numbers its telecommands, the flight software its telemetry when a packet
 //! leaves the [`Downlink`] queue), so a gap in either is a lost packet. Every packet ends in the
-//! CRC-16/CCITT-FALSE PUS prescribes. Application data is little-endian, in the dictionaries'
-//! own wire forms ([`crate::dict::cmd`], [`crate::dict::events`], [`crate::dict::tlm`]).
+//! CRC-16/CCITT-FALSE PUS prescribes. Application data is most significant octet first, as
+//! PUS-C's types are, in the dictionaries' own wire forms ([`crate::dict::cmd`],
+//! [`crate::dict::events`], [`crate::dict::tlm`]).
+//!
+//! # Headers
+//!
+//! A telecommand's secondary header names its source (the ground that sent it: the in-process
+//! ground station is [`GROUND_SOURCE`]) and the success reports it asks for ([`Ack`]): a
+//! failure is always reported, an acceptance, start or completion success only when its flag
+//! is set (the flight software has no progress stage: every command completes in the slow
+//! cycle that starts it). A telemetry packet's secondary header carries its destination (a
+//! verification, are-you-alive or parameter report goes to the telecommand's source; the rest
+//! to destination 0) and its message type counter, counted per message type and destination
+//! modulo 2¹⁶, the first 0 ([`MSG_COUNTERS`] pairs at most; past them a packet carries 0).
 //!
 //! # Services
 //!
 //! | service, subtype | direction | what | data |
 //! |---|---|---|---|
-//! | 1,1 / 1,2 | TM | acceptance success / failure | request ID u32 BE; failure: [`Reject::encode`] |
+//! | 1,1 / 1,2 | TM | acceptance success / failure | request ID u32; failure: [`Reject::encode`] |
 //! | 1,3 | TM | start of execution | request ID |
 //! | 1,7 / 1,8 | TM | completion success / failure | request ID; failure: [`Reject::encode`] |
-//! | 3,5 / 3,6 | TC | enable / disable a housekeeping structure (`hk_enable`, `hk_disable`) | the command's arguments |
-//! | 3,31 | TC | change a structure's collection interval (`hk_interval`) | the command's arguments |
+//! | 3,5 / 3,6 | TC | enable / disable housekeeping structures (`hk_enable`, `hk_disable`) | N u8 (1), the command's arguments |
+//! | 3,31 | TC | change structures' collection intervals (`hk_interval`) | N u8 (1), the command's arguments |
 //! | 3,25 | TM | housekeeping report | structure ID u8, its points in [`HK_STRUCTURES`] order |
 //! | 5,1 … 5,4 | TM | event: informative, low, medium, high severity | event id u8, arguments, suppressed u16 |
 //! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
 //! | 11,1 / 11,2 | TC | enable / disable the release of scheduled activities | none |
 //! | 11,3 | TC | reset the schedule: delete every activity | none |
 //! | 11,4 | TC | insert activities (the time-tag component) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
-//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::dict::capacity::SCHEDULE_CAPACITY`]), request IDs u32 BE |
+//! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::dict::capacity::SCHEDULE_CAPACITY`]), request IDs u32 |
 //! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
-//! | 20,1 / 20,2 | TC / TM | report a parameter (`report_param`) / its value | param u16; value f64 |
-//! | 20,3 | TC | set a parameter (`set_param`) | the command's arguments |
+//! | 20,1 / 20,2 | TC / TM | report parameters (`report_param`) / their values | N u8 (1), param u16; N u8 (1), param u16, value f64 |
+//! | 20,3 | TC | set parameters (`set_param`) | N u8 (1), the command's arguments |
+//!
+//! Services 3 and 20 put the count N before their list, as PUS-C lays them out; the flight
+//! software takes one structure or parameter per telecommand, so N is 1 and any other count is
+//! refused ([`Reject::BadCount`]).
 //!
 //! The request ID of a verification report is the first four octets of the telecommand's primary
 //! header (packet ID and sequence control). A packet refused before its CRC is checked (too short,
@@ -35,8 +51,19 @@
 //! # Validation order of a telecommand ([`TcDecoder::decode`])
 //!
 //! length against the primary header → CRC → header fields (version, type, secondary header,
-//! unsegmented, PUS-C) → APID → service and subtype (and the function's opcode) → repeated
-//! sequence count → the arguments ([`crate::dict::cmd::decode_args`]) → allowed in the current mode.
+//! unsegmented, PUS-C) → APID → service and subtype (and the function's opcode, or the count N)
+//! → repeated source and sequence count → the arguments ([`crate::dict::cmd::decode_args`]) →
+//! allowed in the current mode.
+//!
+//! # Repeats
+//!
+//! The decoder remembers the source ID and sequence count of the last [`SEQ_WINDOW`] executed
+//! telecommands; one that comes again from the same source is refused as a repeat. Sources
+//! count apart, so two grounds never trip each other. A ground numbers a session's
+//! telecommands from 0 (as Yamcs does after a restart): a telecommand with sequence count 0
+//! starts a new session of its source, and the decoder forgets what it remembered of that
+//! source before checking it. The price: a resent first telecommand of a session (count 0)
+//! executes again; every later one is caught.
 //!
 //! A TC(11,4) is longer than any other (at most [`UPLINK_MAX_LEN`]); its own arguments are its
 //! activities, each checked in order: the count → release time and packet present → the
@@ -46,9 +73,9 @@
 //! CRC, its APID, its argument), or [`Reject::Nested`]. Whether its release time is still ahead
 //! and the schedule has room are checked when it executes (the time-tag component's `TimeSchedule`).
 
-use arbitrary_int::{u11, u14};
+use arbitrary_int::{u4, u11, u14};
 pub use spacepackets::ecss::MessageTypeId;
-use spacepackets::ecss::tc::{PusTcCreator, PusTcReader, PusTcSecondaryHeader};
+use spacepackets::ecss::tc::{AckFlags, PusTcCreator, PusTcReader, PusTcSecondaryHeader};
 use spacepackets::ecss::tm::{PusTmCreator, PusTmReader, PusTmSecondaryHeader};
 use spacepackets::ecss::{CreatorConfig, PusError, PusPacket};
 use spacepackets::{CcsdsPacket, PacketType, SequenceFlags, SpHeader};
@@ -135,6 +162,40 @@ pub const fn tc_type(op: Opcode) -> MessageTypeId {
 /// Whether the command travels as a PUS 8 function (its opcode first in the application data).
 pub const fn is_function(op: Opcode) -> bool {
     tc_type(op).type_id == service::FUNCTION
+}
+
+/// Whether the command's application data starts with the count N (services 3 and 20).
+pub const fn is_counted(op: Opcode) -> bool {
+    let t = tc_type(op).type_id;
+    t == service::HOUSEKEEPING || t == service::PARAMETER
+}
+
+/// The source ID of the in-process ground station (and the scenario's timeline).
+pub const GROUND_SOURCE: u16 = 1;
+
+/// A telecommand's acknowledgement flags (ECSS-E-ST-70-41C 5.3.1, the TC secondary header's
+/// 4 bits): which success reports of its verification the ground asks for. Failures are
+/// reported whatever they say.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Ack(pub u8);
+
+impl Ack {
+    /// No success report.
+    pub const NONE: Ack = Ack(0);
+    /// Every stage the flight software reports: acceptance, start and completion (`1101`).
+    pub const STAGES: Ack = Ack(0b1101);
+    /// Every flag, progress too (`1111`).
+    pub const ALL: Ack = Ack(0b1111);
+
+    /// Whether the success of `stage` is to be reported.
+    pub const fn wants(self, stage: Stage) -> bool {
+        let bit = match stage {
+            Stage::Accepted => 0b1000,
+            Stage::Started => 0b0100,
+            Stage::Completed => 0b0001,
+        };
+        self.0 & bit != 0
+    }
 }
 
 /// Identifies a telecommand in its verification reports: the first four octets of its primary

@@ -169,3 +169,124 @@ fn releases_per_cycle_are_bounded() {
     assert_eq!(cycle(&mut d, &mut o, at, Ok(())).len(), RELEASES_PER_CYCLE);
     assert_eq!(cycle(&mut d, &mut o, at, Ok(())).len(), 2);
 }
+
+/// The acknowledgement flags choose the success reports; a failure is reported whatever they
+/// say, to the telecommand's source.
+#[test]
+fn success_reports_only_when_the_flags_ask_failures_always() {
+    use crate::protocol::pus::{Ack, Sender, encode_tc_from};
+    let from = |source, ack| Sender {
+        source,
+        ack: Ack(ack),
+    };
+    let now = Instant::EPOCH + Duration::from_millis(100);
+    // (flags, the stages reported of a command that completes).
+    for (ack, want) in [
+        (0b0000, &[][..]),
+        (0b1000, &[Stage::Accepted][..]),
+        (0b0100, &[Stage::Started][..]),
+        (0b0010, &[][..]),
+        (0b0001, &[Stage::Completed][..]),
+        (
+            0b1101,
+            &[Stage::Accepted, Stage::Started, Stage::Completed][..],
+        ),
+        (
+            0b1111,
+            &[Stage::Accepted, Stage::Started, Stage::Completed][..],
+        ),
+    ] {
+        let (mut d, mut o) = (Dispatch::new(), out());
+        let tc = encode_tc_from(from(7, ack), 3, &Command::NoOp {});
+        assert!(d.uplink(&tc));
+        let done = cycle(&mut d, &mut o, now, Ok(()));
+        assert_eq!((done[0].source, done[0].ack), (7, Ack(ack)));
+        let got: Vec<Stage> = reports(&mut o).iter().map(|r| r.1).collect();
+        assert_eq!(got, want, "flags {ack:04b}");
+        // The same command failing: its completion failure comes down with no flag set.
+        let (mut d, mut o) = (Dispatch::new(), out());
+        assert!(d.uplink(&tc));
+        cycle(&mut d, &mut o, now, Err(Reject::ReleaseDisabled));
+        let r = reports(&mut o);
+        assert_eq!(
+            r.last(),
+            Some(&(
+                RequestId::of(&tc),
+                Stage::Completed,
+                Err(Reject::ReleaseDisabled)
+            )),
+            "flags {ack:04b}"
+        );
+    }
+    // Refused at acceptance (not allowed in Idle) with no flag set: the failure, to source 9.
+    let (mut d, mut o) = (Dispatch::new(), out());
+    let squeeze = encode_tc_from(from(9, 0), 4, &Command::SetSqueeze { force: 1.0 });
+    assert!(d.uplink(&squeeze));
+    assert!(cycle(&mut d, &mut o, now, Ok(())).is_empty());
+    let mut buf = [0u8; TM_MAX_LEN];
+    let n = o.0.pop_packet(&mut buf).unwrap();
+    let tm = decode_tm(&buf[..n]).unwrap();
+    assert_eq!(tm.dest, 9);
+    assert_eq!(
+        tm.report,
+        Report::Verification {
+            request: RequestId::of(&squeeze),
+            stage: Stage::Accepted,
+            result: Err(Reject::NotInMode(Mode::Idle)),
+        }
+    );
+    assert!(o.0.pop_packet(&mut buf).is_none());
+}
+
+/// A restarted ground numbers from 0 again and is not refused; a resend still is; another
+/// source's counts do not collide.
+#[test]
+fn a_restarted_ground_is_not_refused_as_a_repeat() {
+    use crate::protocol::pus::{Sender, encode_tc_from};
+    let yamcs = Sender {
+        source: 2,
+        ..Sender::GROUND
+    };
+    let now = Instant::EPOCH + Duration::from_millis(100);
+    let (mut d, mut o) = (Dispatch::new(), out());
+    let noop = |s: Sender, seq| encode_tc_from(s, seq, &Command::NoOp {});
+    for seq in 0..5 {
+        assert!(d.uplink(&noop(yamcs, seq)));
+    }
+    assert_eq!(cycle(&mut d, &mut o, now, Ok(())).len(), 5);
+    // The in-process ground's own counts 1..4 meanwhile.
+    for seq in 1..5 {
+        assert!(d.uplink(&noop(Sender::GROUND, seq)));
+    }
+    assert_eq!(cycle(&mut d, &mut o, now, Ok(())).len(), 4);
+    // Restarted: 0, 1, 2 again execute; 2 resent is a repeat; so is the other ground's 3.
+    for seq in [0, 1, 2, 2] {
+        assert!(d.uplink(&noop(yamcs, seq)));
+    }
+    assert!(d.uplink(&noop(Sender::GROUND, 3)));
+    reports(&mut o);
+    let done = cycle(&mut d, &mut o, now, Ok(()));
+    assert_eq!(done.len(), 3);
+    let refused: Vec<_> = reports(&mut o)
+        .into_iter()
+        .filter(|r| r.2.is_err())
+        .collect();
+    assert_eq!(
+        refused,
+        [
+            (
+                RequestId::of(&noop(yamcs, 2)),
+                Stage::Accepted,
+                Err(Reject::Duplicate { failed: None })
+            ),
+            (
+                RequestId::of(&noop(Sender::GROUND, 3)),
+                Stage::Accepted,
+                Err(Reject::Duplicate { failed: None })
+            ),
+        ]
+    );
+    // The rule's price: a resent count 0 opens a session again and executes.
+    assert!(d.uplink(&noop(yamcs, 0)));
+    assert_eq!(cycle(&mut d, &mut o, now, Ok(())).len(), 1);
+}

@@ -96,7 +96,8 @@ pub enum Reject {
     NotInMode(Mode),
     /// The mode transition was refused.
     Mode(ModeReject),
-    /// The sequence count of a telecommand executed recently: a repeat, not executed again.
+    /// The source ID and sequence count of a telecommand executed recently: a repeat, not
+    /// executed again.
     Duplicate {
         /// How the first one ended: `None` completed, or its failure's [`Reject::code`].
         failed: Option<u8>,
@@ -129,7 +130,9 @@ pub enum Reject {
         /// The request's sequence count.
         seq: u16,
     },
-    /// A scheduling request names no items, or more than it may carry.
+    /// A request's count N names no items, or more than it may carry: a scheduling request's
+    /// activities or requests, or the N of services 3 and 20, which the flight software takes
+    /// as 1 (one structure or parameter per telecommand).
     BadCount(u8),
     /// An activity of this request is already in the schedule, or twice in one insert.
     AlreadyScheduled {
@@ -176,16 +179,16 @@ impl Reject {
         }
     }
 
-    /// Downlink form: \[0\] [`Reject::code`], \[1..4\] its detail: a length or an APID as
-    /// u16 LE (saturated), the opcode byte, (opcode, argument index, [`ArgError`] code), the
-    /// mode's number, the [`ModeReject`] or [`ParamError`] code, (service, subtype), (0
-    /// completed / 1 failed, the failure's code) of a repeat, an activity's index, a count, or a
-    /// sequence count as u16 LE; zeros otherwise.
+    /// Downlink form, integers most significant octet first: \[0\] [`Reject::code`], \[1..4\]
+    /// its detail: a length (u16, saturated) or an APID (u16), the opcode byte, (opcode,
+    /// argument index, [`ArgError`] code), the mode's number, the [`ModeReject`] or
+    /// [`ParamError`] code, (service, subtype), (0 completed / 1 failed, the failure's code) of a
+    /// repeat, an activity's index, a count, or a sequence count (u16); zeros otherwise.
     pub fn encode(&self) -> [u8; REJECT_LEN] {
         let mut b = [self.code(), 0, 0, 0];
         match *self {
             Reject::TooShort { len } | Reject::TooLong { len } => {
-                b[1..3].copy_from_slice(&(len.min(usize::from(u16::MAX)) as u16).to_le_bytes())
+                b[1..3].copy_from_slice(&(len.min(usize::from(u16::MAX)) as u16).to_be_bytes())
             }
             Reject::UnknownOpcode(op) => b[1] = op,
             Reject::BadArgument { arg, why } => {
@@ -197,7 +200,7 @@ impl Reject {
             Reject::NotInMode(m) => b[1] = m as u8,
             Reject::Mode(r) => b[1] = r as u8,
             Reject::ArgsTooShort { len } => b[1] = len,
-            Reject::WrongApid(a) => b[1..3].copy_from_slice(&a.to_le_bytes()),
+            Reject::WrongApid(a) => b[1..3].copy_from_slice(&a.to_be_bytes()),
             Reject::UnknownService { service, subtype } => {
                 b[1] = service;
                 b[2] = subtype;
@@ -211,7 +214,7 @@ impl Reject {
             Reject::ReleasePast { index } => b[1] = index,
             Reject::BadCount(n) => b[1] = n,
             Reject::NotScheduled { seq } | Reject::AlreadyScheduled { seq } => {
-                b[1..3].copy_from_slice(&seq.to_le_bytes())
+                b[1..3].copy_from_slice(&seq.to_be_bytes())
             }
             Reject::BadCrc
             | Reject::BadHeader
@@ -226,7 +229,7 @@ impl Reject {
 
     /// Ground side: reads an encoded reason back; `None` if it names nothing known.
     pub fn decode(b: &[u8; REJECT_LEN]) -> Option<Reject> {
-        let len = usize::from(u16::from_le_bytes([b[1], b[2]]));
+        let len = usize::from(u16::from_be_bytes([b[1], b[2]]));
         Some(match b[0] {
             1 => Reject::TooShort { len },
             2 => Reject::TooLong { len },
@@ -256,7 +259,7 @@ impl Reject {
                 },
             },
             13 => Reject::ArgsTooShort { len: b[1] },
-            14 => Reject::WrongApid(u16::from_le_bytes([b[1], b[2]])),
+            14 => Reject::WrongApid(u16::from_be_bytes([b[1], b[2]])),
             15 => Reject::UnknownService {
                 service: b[1],
                 subtype: b[2],
@@ -265,11 +268,11 @@ impl Reject {
             17 => Reject::ReleasePast { index: b[1] },
             18 => Reject::Nested,
             19 => Reject::NotScheduled {
-                seq: u16::from_le_bytes([b[1], b[2]]),
+                seq: u16::from_be_bytes([b[1], b[2]]),
             },
             20 => Reject::BadCount(b[1]),
             21 => Reject::AlreadyScheduled {
-                seq: u16::from_le_bytes([b[1], b[2]]),
+                seq: u16::from_be_bytes([b[1], b[2]]),
             },
             22 => Reject::ReleaseDisabled,
             23 => Reject::UplinkFull,

@@ -3,7 +3,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 use crate::protocol::pus::{
-    FSW_APID, TcBytes, decode_tc, encode_tc, encode_tc_raw, is_function, tc_type,
+    FSW_APID, TcBytes, decode_tc, encode_tc, encode_tc_raw, is_counted, is_function, tc_type,
 };
 
 /// A telecommand that decoded, as these tests look at it.
@@ -28,6 +28,13 @@ fn encode(seq: u16, c: &Command) -> TcBytes {
 /// would send it: a function's opcode first; an unknown opcode as a function.
 fn encode_raw(op: u8, seq: u16, args: [u8; ARGS_LEN]) -> TcBytes {
     match Opcode::from_u8(op) {
+        // Services 3 and 20: the count N (1) first.
+        Some(o) if is_counted(o) => {
+            let mut app = [0u8; 1 + ARGS_LEN];
+            app[0] = 1;
+            app[1..].copy_from_slice(&args);
+            encode_tc_raw(FSW_APID, seq, tc_type(o), &app)
+        }
         Some(o) if !is_function(o) => encode_tc_raw(FSW_APID, seq, tc_type(o), &args),
         _ => {
             let mut app = [0u8; 1 + ARGS_LEN];
@@ -188,10 +195,10 @@ fn round_trip_every_command() {
     }
     // A hand-packed field reads as documented (move: i16 10⁻⁴ m, 10⁻⁴ rad, u16 10 ms).
     let mut a = [0u8; ARGS_LEN];
-    a[0..2].copy_from_slice(&500i16.to_le_bytes());
-    a[2..4].copy_from_slice(&(-20i16).to_le_bytes());
-    a[4..6].copy_from_slice(&1000i16.to_le_bytes());
-    a[6..8].copy_from_slice(&600u16.to_le_bytes());
+    a[0..2].copy_from_slice(&500i16.to_be_bytes());
+    a[2..4].copy_from_slice(&(-20i16).to_be_bytes());
+    a[4..6].copy_from_slice(&1000i16.to_be_bytes());
+    a[6..8].copy_from_slice(&600u16.to_be_bytes());
     let Ok(Command::MoveObject {
         dx,
         dy,
@@ -304,7 +311,7 @@ fn malformed_arguments_rejected_with_reason() {
     let raw = |op: Opcode, a: [u8; ARGS_LEN]| encode_raw(op as u8, 1, a);
     let f32_at = |off: usize, v: f32| {
         let mut a = [0u8; ARGS_LEN];
-        a[off..off + 4].copy_from_slice(&v.to_le_bytes());
+        a[off..off + 4].copy_from_slice(&v.to_be_bytes());
         a
     };
     // Opcodes and unused bytes.
@@ -325,7 +332,7 @@ fn malformed_arguments_rejected_with_reason() {
         bad(Opcode::SetMode, 0, ArgError::Unknown)
     );
     let mut a = [0u8; ARGS_LEN];
-    a[0..2].copy_from_slice(&999u16.to_le_bytes());
+    a[0..2].copy_from_slice(&999u16.to_be_bytes());
     assert_eq!(
         reason(&raw(Opcode::SetParam, a), m),
         bad(Opcode::SetParam, 0, ArgError::Unknown)
@@ -333,7 +340,7 @@ fn malformed_arguments_rejected_with_reason() {
     // A parameter's value against its own bounds (TipKp: 0 to 2500).
     let tip_kp = |v: f32| {
         let mut a = f32_at(2, v);
-        a[0..2].copy_from_slice(&(ParamId::TipKp as u16).to_le_bytes());
+        a[0..2].copy_from_slice(&(ParamId::TipKp as u16).to_be_bytes());
         raw(Opcode::SetParam, a)
     };
     assert!(decode(&tip_kp(2500.0), m, &p()).is_ok());
@@ -362,7 +369,7 @@ fn malformed_arguments_rejected_with_reason() {
         (i16::MAX, false),
     ] {
         let mut a = [0u8; ARGS_LEN];
-        a[8..10].copy_from_slice(&th.to_le_bytes());
+        a[8..10].copy_from_slice(&th.to_be_bytes());
         match ok {
             true => assert!(decode(&sp(a), m, &p()).is_ok(), "{th}"),
             false => assert_eq!(
@@ -407,10 +414,10 @@ fn malformed_arguments_rejected_with_reason() {
     // Object moves: each field just past its limit, either sign, names its argument.
     let mv = |dx: i16, dy: i16, th: i16, dur: u16| {
         let mut a = [0u8; ARGS_LEN];
-        a[0..2].copy_from_slice(&dx.to_le_bytes());
-        a[2..4].copy_from_slice(&dy.to_le_bytes());
-        a[4..6].copy_from_slice(&th.to_le_bytes());
-        a[6..8].copy_from_slice(&dur.to_le_bytes());
+        a[0..2].copy_from_slice(&dx.to_be_bytes());
+        a[2..4].copy_from_slice(&dy.to_be_bytes());
+        a[4..6].copy_from_slice(&th.to_be_bytes());
+        a[6..8].copy_from_slice(&dur.to_be_bytes());
         a
     };
     let mvp = |a| raw(Opcode::MoveObject, a);
@@ -743,10 +750,10 @@ fn random_bytes_never_panic() {
             |(dx, dy, th, dur, mode)| {
                 let mode = Mode::from_u8(mode).unwrap();
                 let mut a = [0u8; ARGS_LEN];
-                a[0..2].copy_from_slice(&dx.to_le_bytes());
-                a[2..4].copy_from_slice(&dy.to_le_bytes());
-                a[4..6].copy_from_slice(&th.to_le_bytes());
-                a[6..8].copy_from_slice(&dur.to_le_bytes());
+                a[0..2].copy_from_slice(&dx.to_be_bytes());
+                a[2..4].copy_from_slice(&dy.to_be_bytes());
+                a[4..6].copy_from_slice(&th.to_be_bytes());
+                a[6..8].copy_from_slice(&dur.to_be_bytes());
                 let b = encode_raw(Opcode::MoveObject as u8, 9, a);
                 let first_bad = [
                     dx.abs() > 1500,

@@ -8,6 +8,10 @@ use super::*;
 pub struct Tc {
     /// Which telecommand.
     pub request: RequestId,
+    /// Who sent it: its secondary header's source ID, the destination of its reports.
+    pub source: u16,
+    /// The success reports it asks for.
+    pub ack: Ack,
     /// What it asks.
     pub command: Command,
 }
@@ -17,6 +21,9 @@ pub struct Tc {
 pub struct TcRefusal {
     /// [`RequestId::NONE`] when refused before the CRC was checked.
     pub request: RequestId,
+    /// Its source ID, the destination of the failure report; 0 when refused before the CRC
+    /// was checked.
+    pub source: u16,
     /// Why.
     pub reason: Reject,
 }
@@ -33,6 +40,8 @@ enum Body<'a> {
 /// A telecommand whose frame (length, CRC, header, APID, type) checked out.
 struct Frame<'a> {
     request: RequestId,
+    source: u16,
+    ack: Ack,
     body: Body<'a>,
 }
 
@@ -40,6 +49,7 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
     let n = bytes.len();
     let early = |reason| TcRefusal {
         request: RequestId::NONE,
+        source: 0,
         reason,
     };
     if n < TC_MIN_LEN {
@@ -57,7 +67,14 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
         _ => early(Reject::TooShort { len: n }),
     })?;
     let request = RequestId::of(bytes);
-    let refuse = |reason| TcRefusal { request, reason };
+    // The TC secondary header: version and ack flags, service, subtype, source ID.
+    let source = u16::from_be_bytes([bytes[PRIMARY_LEN + 3], bytes[PRIMARY_LEN + 4]]);
+    let ack = Ack(bytes[PRIMARY_LEN] & 0x0F);
+    let refuse = |reason| TcRefusal {
+        request,
+        source,
+        reason,
+    };
     if bytes[0] >> 5 != 0
         || tc.packet_type() != PacketType::Tc
         || !tc.sec_header_flag()
@@ -81,6 +98,8 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
         }
         return Ok(Frame {
             request,
+            source,
+            ack,
             body: Body::Schedule {
                 subtype: msg.subtype_id,
                 data: app,
@@ -106,13 +125,25 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
                 service: msg.type_id,
                 subtype: msg.subtype_id,
             }))?;
-        (*op as u8, app)
+        // Services 3 and 20: the count N first, one item per telecommand.
+        let args = if is_counted(*op) {
+            match app.split_first() {
+                Some((1, args)) => args,
+                Some((&n, _)) => return Err(refuse(Reject::BadCount(n))),
+                None => return Err(refuse(Reject::ArgsTooShort { len: 0 })),
+            }
+        } else {
+            app
+        };
+        (*op as u8, args)
     };
     if args.len() > ARGS_LEN {
         return Err(refuse(Reject::TooLong { len: n }));
     }
     Ok(Frame {
         request,
+        source,
+        ack,
         body: Body::Command { opcode, args },
     })
 }
@@ -266,6 +297,10 @@ pub enum Accepted<'a> {
     Schedule {
         /// Which telecommand.
         request: RequestId,
+        /// Who sent it.
+        source: u16,
+        /// The success reports it asks for.
+        ack: Ack,
         /// What it asks.
         tc: ScheduleTc<'a>,
     },
@@ -279,6 +314,22 @@ impl Accepted<'_> {
             Accepted::Schedule { request, .. } => *request,
         }
     }
+
+    /// Its source ID.
+    pub const fn source(&self) -> u16 {
+        match self {
+            Accepted::Command(t) => t.source,
+            Accepted::Schedule { source, .. } => *source,
+        }
+    }
+
+    /// The success reports it asks for.
+    pub const fn ack(&self) -> Ack {
+        match self {
+            Accepted::Command(t) => t.ack,
+            Accepted::Schedule { ack, .. } => *ack,
+        }
+    }
 }
 
 fn check_request<'a>(
@@ -288,6 +339,7 @@ fn check_request<'a>(
 ) -> Result<Accepted<'a>, TcRefusal> {
     let refuse = |reason| TcRefusal {
         request: frame.request,
+        source: frame.source,
         reason,
     };
     match frame.body {
@@ -298,11 +350,15 @@ fn check_request<'a>(
             }
             Ok(Accepted::Command(Tc {
                 request: frame.request,
+                source: frame.source,
+                ack: frame.ack,
                 command,
             }))
         }
         Body::Schedule { subtype, data } => Ok(Accepted::Schedule {
             request: frame.request,
+            source: frame.source,
+            ack: frame.ack,
             tc: check_schedule(subtype, data, params).map_err(refuse)?,
         }),
     }
@@ -312,8 +368,11 @@ fn check_request<'a>(
 fn only_command(a: Accepted<'_>, bytes: &[u8]) -> Result<Tc, TcRefusal> {
     match a {
         Accepted::Command(t) => Ok(t),
-        Accepted::Schedule { request, .. } => Err(TcRefusal {
+        Accepted::Schedule {
+            request, source, ..
+        } => Err(TcRefusal {
             request,
+            source,
             reason: Reject::UnknownService {
                 service: service::SCHEDULING,
                 subtype: bytes.get(PRIMARY_LEN + 2).copied().unwrap_or(0),
@@ -340,14 +399,23 @@ pub fn decode_request<'a>(
 /// Telecommands remembered for the repeat check.
 pub const SEQ_WINDOW: usize = 32;
 
-/// The flight side's telecommand decoder: [`decode_tc`] plus the sequence check that makes a
-/// resent telecommand execute once. The last [`SEQ_WINDOW`] executed telecommands are
-/// remembered with their outcome; one that comes again is refused as
-/// [`Reject::Duplicate`], naming how the first one ended, so the ground can close its
-/// verification even when the first reports were lost.
+/// An executed telecommand the repeat check remembers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Seen {
+    source: u16,
+    seq: u16,
+    /// How it ended: `None` completed, or its failure's code.
+    failed: Option<u8>,
+}
+
+/// The flight side's telecommand decoder: [`decode_tc`] plus the repeat check that makes a
+/// resent telecommand execute once (the module's "Repeats"). The last [`SEQ_WINDOW`] executed
+/// telecommands are remembered by source and sequence count with their outcome; one that comes
+/// again is refused as [`Reject::Duplicate`], naming how the first one ended, so the ground can
+/// close its verification even when the first reports were lost.
 #[derive(Clone, Copy, Debug)]
 pub struct TcDecoder {
-    recent: [Option<(u16, Option<u8>)>; SEQ_WINDOW],
+    recent: [Option<Seen>; SEQ_WINDOW],
     next: usize,
     accepted: u32,
     rejected: u32,
@@ -398,27 +466,48 @@ impl TcDecoder {
     }
 
     fn check<'a>(
-        &self,
+        &mut self,
         bytes: &'a [u8],
         mode: Mode,
         params: &Params,
     ) -> Result<Accepted<'a>, TcRefusal> {
-        check_frame(bytes).and_then(|f| {
-            let seq = f.request.seq();
-            if let Some((_, failed)) = self.recent.iter().flatten().find(|(s, _)| *s == seq) {
-                return Err(TcRefusal {
-                    request: f.request,
-                    reason: Reject::Duplicate { failed: *failed },
-                });
+        let f = check_frame(bytes)?;
+        let (source, seq) = (f.source, f.request.seq());
+        if seq == 0 {
+            // A new session of this source: its earlier counts say nothing of this one.
+            self.forget(source);
+        } else if let Some(s) = self
+            .recent
+            .iter()
+            .flatten()
+            .find(|s| s.source == source && s.seq == seq)
+        {
+            return Err(TcRefusal {
+                request: f.request,
+                source,
+                reason: Reject::Duplicate { failed: s.failed },
+            });
+        }
+        check_request(&f, mode, params)
+    }
+
+    /// Forgets what the repeat check remembers of `source`.
+    fn forget(&mut self, source: u16) {
+        for slot in &mut self.recent {
+            if slot.is_some_and(|s| s.source == source) {
+                *slot = None;
             }
-            check_request(&f, mode, params)
-        })
+        }
     }
 
     /// Records how an accepted telecommand's execution ended.
-    pub fn executed(&mut self, request: RequestId, result: Result<(), Reject>) {
+    pub fn executed(&mut self, request: RequestId, source: u16, result: Result<(), Reject>) {
         if let Some(slot) = self.recent.get_mut(self.next) {
-            *slot = Some((request.seq(), result.err().map(|r| r.code())));
+            *slot = Some(Seen {
+                source,
+                seq: request.seq(),
+                failed: result.err().map(|r| r.code()),
+            });
         }
         self.next = (self.next + 1) % SEQ_WINDOW;
         match result {

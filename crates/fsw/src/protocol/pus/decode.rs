@@ -42,6 +42,11 @@ pub const MAX_HK_POINTS: usize = 16;
 pub struct Tm {
     /// Its sequence count.
     pub seq: u16,
+    /// Its message type counter: packets of its message type to its destination before it,
+    /// modulo 2¹⁶.
+    pub counter: u16,
+    /// Its destination ID.
+    pub dest: u16,
     /// Its timestamp (flight clock).
     pub time: Instant,
     /// What it says.
@@ -164,7 +169,7 @@ pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
             Report::Event(Event {
                 time: from_cuc(tm.timestamp()),
                 args: EventArgs::decode(id, args).ok_or(bad)?,
-                suppressed: u16::from_le_bytes([d[1 + EVENT_ARGS_LEN], d[2 + EVENT_ARGS_LEN]]),
+                suppressed: u16::from_be_bytes([d[1 + EVENT_ARGS_LEN], d[2 + EVENT_ARGS_LEN]]),
             })
         }
         (service::TEST, 2) => {
@@ -174,21 +179,26 @@ pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
             Report::Alive
         }
         (service::PARAMETER, 2) => {
-            if d.len() != 10 {
+            // N = 1: the flight software reports one parameter per request.
+            if d.len() != PARAM_REPORT_LEN || d[0] != 1 {
                 return Err(bad);
             }
-            let param = ParamId::from_u16(u16::from_le_bytes([d[0], d[1]])).ok_or(bad)?;
+            let param = ParamId::from_u16(u16::from_be_bytes([d[1], d[2]])).ok_or(bad)?;
             let mut v = [0u8; 8];
-            v.copy_from_slice(&d[2..]);
+            v.copy_from_slice(&d[3..]);
             Report::Parameter {
                 param,
-                value: f64::from_le_bytes(v),
+                value: f64::from_be_bytes(v),
             }
         }
         _ => return Err(TmError::UnknownService(s, st)),
     };
     Ok(Tm {
         seq: tm.seq_count().value(),
+        // The TM secondary header: version and time reference, service, subtype, message type
+        // counter, destination ID, time.
+        counter: u16::from_be_bytes([bytes[PRIMARY_LEN + 3], bytes[PRIMARY_LEN + 4]]),
+        dest: u16::from_be_bytes([bytes[PRIMARY_LEN + 5], bytes[PRIMARY_LEN + 6]]),
         time: from_cuc(tm.timestamp()),
         report,
     })

@@ -84,6 +84,8 @@ impl Housekeeping {
 struct Pending {
     service: u8,
     subtype: u8,
+    /// Destination ID.
+    dest: u16,
     time: Instant,
     len: u8,
     data: [u8; TM_DATA_MAX],
@@ -100,7 +102,22 @@ pub struct Downlink<const HI: usize, const LO: usize> {
     urgent: heapless::Deque<Pending, HI>,
     hk: heapless::Deque<Pending, LO>,
     seq: u16,
+    counters: heapless::Vec<MsgCounter, MSG_COUNTERS>,
     dropped: u32,
+}
+
+/// Message types and destinations whose packets are counted apart (the flight software sends
+/// 16 message types; the rest are destinations).
+pub const MSG_COUNTERS: usize = 32;
+
+/// The message type counter of one message type to one destination.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct MsgCounter {
+    service: u8,
+    subtype: u8,
+    dest: u16,
+    /// The next packet's count.
+    next: u16,
 }
 
 impl<const HI: usize, const LO: usize> Default for Downlink<HI, LO> {
@@ -116,16 +133,25 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
             urgent: heapless::Deque::new(),
             hk: heapless::Deque::new(),
             seq: 0,
+            counters: heapless::Vec::new(),
             dropped: 0,
         }
     }
 
-    /// Queues a report of `service`, `subtype` stamped `time`; `false` if something was dropped
-    /// (this report, or the oldest housekeeping report).
-    pub fn push(&mut self, service: u8, subtype: u8, time: Instant, data: &[u8]) -> bool {
+    /// Queues a report of `service`, `subtype` to destination `dest`, stamped `time`; `false`
+    /// if something was dropped (this report, or the oldest housekeeping report).
+    pub fn push(
+        &mut self,
+        service: u8,
+        subtype: u8,
+        dest: u16,
+        time: Instant,
+        data: &[u8],
+    ) -> bool {
         let mut p = Pending {
             service,
             subtype,
+            dest,
             time,
             len: 0,
             data: [0; TM_DATA_MAX],
@@ -164,19 +190,46 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
     /// or `None` if nothing waits (or `out` is too short, the report then kept).
     pub fn pop_packet(&mut self, out: &mut [u8]) -> Option<usize> {
         let p = self.urgent.front().or(self.hk.front())?;
-        let n = write_tm(
-            out,
-            self.seq,
-            p.service,
-            p.subtype,
-            p.time,
-            p.data.get(..usize::from(p.len))?,
-        )?;
+        let mut header = TmHeader {
+            seq: self.seq,
+            counter: 0,
+            dest: p.dest,
+            service: p.service,
+            subtype: p.subtype,
+            time: p.time,
+        };
+        let (data, len) = (p.data, usize::from(p.len));
+        if let Some(c) = self.counter(header.service, header.subtype, header.dest) {
+            header.counter = c.next;
+        }
+        let n = write_tm(out, &header, data.get(..len)?)?;
+        if let Some(c) = self.counter(header.service, header.subtype, header.dest) {
+            c.next = c.next.wrapping_add(1);
+        }
         if self.urgent.pop_front().is_none() {
             self.hk.pop_front();
         }
         self.seq = (self.seq + 1) % SEQ_MODULO;
         Some(n)
+    }
+
+    /// The message type counter of `service`, `subtype` to `dest`, made at 0 if there is room.
+    fn counter(&mut self, service: u8, subtype: u8, dest: u16) -> Option<&mut MsgCounter> {
+        let key = |c: &MsgCounter| c.service == service && c.subtype == subtype && c.dest == dest;
+        let at = match self.counters.iter().position(key) {
+            Some(i) => i,
+            None => {
+                let c = MsgCounter {
+                    service,
+                    subtype,
+                    dest,
+                    next: 0,
+                };
+                self.counters.push(c).ok()?;
+                self.counters.len() - 1
+            }
+        };
+        self.counters.get_mut(at)
     }
 
     /// Reports waiting.
@@ -194,22 +247,23 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
         self.dropped
     }
 
-    /// Queues a verification report.
+    /// Queues a verification report to `dest` (the telecommand's source).
     pub fn verification(
         &mut self,
         now: Instant,
         stage: Stage,
         request: RequestId,
+        dest: u16,
         result: Result<(), Reject>,
     ) -> bool {
         let mut d = [0u8; 4 + REJECT_LEN];
         d[..4].copy_from_slice(&request.0.to_be_bytes());
         let (ok, failed) = stage.subtypes();
         match result {
-            Ok(()) => self.push(service::VERIFICATION, ok, now, &d[..4]),
+            Ok(()) => self.push(service::VERIFICATION, ok, dest, now, &d[..4]),
             Err(r) => {
                 d[4..].copy_from_slice(&r.encode());
-                self.push(service::VERIFICATION, failed, now, &d)
+                self.push(service::VERIFICATION, failed, dest, now, &d)
             }
         }
     }
@@ -219,8 +273,8 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
         let mut d = [0u8; 1 + EVENT_ARGS_LEN + 2];
         d[0] = e.id() as u8;
         d[1..1 + EVENT_ARGS_LEN].copy_from_slice(&e.args.encode());
-        d[1 + EVENT_ARGS_LEN..].copy_from_slice(&e.suppressed.to_le_bytes());
-        self.push(service::EVENT, event_subtype(e.severity()), e.time, &d)
+        d[1 + EVENT_ARGS_LEN..].copy_from_slice(&e.suppressed.to_be_bytes());
+        self.push(service::EVENT, event_subtype(e.severity()), 0, e.time, &d)
     }
 
     /// Queues a housekeeping report of structure `sid` from `tlm`.
@@ -238,34 +292,43 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
             }
             at += k.width();
         }
-        self.push(service::HOUSEKEEPING, 25, now, &d[..at.min(TM_DATA_MAX)])
+        self.push(service::HOUSEKEEPING, 25, 0, now, &d[..at.min(TM_DATA_MAX)])
     }
 
-    /// Queues the answer to an are-you-alive.
-    pub fn alive(&mut self, now: Instant) -> bool {
-        self.push(service::TEST, 2, now, &[])
+    /// Queues the answer to an are-you-alive to `dest` (the asking telecommand's source).
+    pub fn alive(&mut self, now: Instant, dest: u16) -> bool {
+        self.push(service::TEST, 2, dest, now, &[])
     }
 
-    /// Queues a parameter value report.
-    pub fn parameter(&mut self, now: Instant, id: ParamId, value: f64) -> bool {
-        let mut d = [0u8; 10];
-        d[..2].copy_from_slice(&(id as u16).to_le_bytes());
-        d[2..].copy_from_slice(&value.to_le_bytes());
-        self.push(service::PARAMETER, 2, now, &d)
+    /// Queues a parameter value report (TM(20,2): N = 1, the parameter, its value) to `dest`
+    /// (the asking telecommand's source).
+    pub fn parameter(&mut self, now: Instant, dest: u16, id: ParamId, value: f64) -> bool {
+        let mut d = [0u8; PARAM_REPORT_LEN];
+        d[0] = 1;
+        d[1..3].copy_from_slice(&(id as u16).to_be_bytes());
+        d[3..].copy_from_slice(&value.to_be_bytes());
+        self.push(service::PARAMETER, 2, dest, now, &d)
     }
 }
 
-pub(super) fn write_tm(
-    out: &mut [u8],
-    seq: u16,
-    service: u8,
-    subtype: u8,
-    time: Instant,
-    data: &[u8],
-) -> Option<usize> {
-    let stamp = cuc(time);
-    let sp = SpHeader::new_for_unseg_tm(u11::new(FSW_APID), u14::new(seq & 0x3FFF), 0);
-    let sec = PusTmSecondaryHeader::new(MessageTypeId::new(service, subtype), 0, 0, &stamp);
+/// Bytes of a TM(20,2)'s source data: N u8, parameter u16, value f64.
+pub const PARAM_REPORT_LEN: usize = 11;
+
+/// The fields of a telemetry packet's headers that vary.
+pub(super) struct TmHeader {
+    pub(super) seq: u16,
+    pub(super) counter: u16,
+    pub(super) dest: u16,
+    pub(super) service: u8,
+    pub(super) subtype: u8,
+    pub(super) time: Instant,
+}
+
+pub(super) fn write_tm(out: &mut [u8], h: &TmHeader, data: &[u8]) -> Option<usize> {
+    let stamp = cuc(h.time);
+    let sp = SpHeader::new_for_unseg_tm(u11::new(FSW_APID), u14::new(h.seq & 0x3FFF), 0);
+    let msg = MessageTypeId::new(h.service, h.subtype);
+    let sec = PusTmSecondaryHeader::new(msg, h.counter, h.dest, &stamp);
     PusTmCreator::new(sp, sec, data, CreatorConfig::default())
         .write_to_slice(out)
         .ok()

@@ -5,8 +5,32 @@ use super::*;
 /// A telecommand owned by the ground: its bytes (at most [`TC_MAX_LEN`]).
 pub type TcBytes = heapless::Vec<u8, TC_MAX_LEN>;
 
-/// Ground side: the telecommand for `cmd` with sequence count `seq` (taken modulo 2¹⁴).
+/// Who sends a telecommand and which success reports it asks for: its secondary header's
+/// source ID and acknowledgement flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sender {
+    /// Source ID.
+    pub source: u16,
+    /// Acknowledgement flags.
+    pub ack: Ack,
+}
+
+impl Sender {
+    /// The in-process ground station: every stage the flight software reports.
+    pub const GROUND: Sender = Sender {
+        source: GROUND_SOURCE,
+        ack: Ack::STAGES,
+    };
+}
+
+/// Ground side: the telecommand for `cmd` with sequence count `seq` (taken modulo 2¹⁴), from the
+/// in-process ground station ([`Sender::GROUND`]).
 pub fn encode_tc(seq: u16, cmd: &Command) -> TcBytes {
+    encode_tc_from(Sender::GROUND, seq, cmd)
+}
+
+/// Ground side: the telecommand for `cmd` with sequence count `seq` from `sender`.
+pub fn encode_tc_from(sender: Sender, seq: u16, cmd: &Command) -> TcBytes {
     let op = cmd.opcode();
     let args = cmd.encode_args();
     let n = op.spec().args_len();
@@ -15,18 +39,33 @@ pub fn encode_tc(seq: u16, cmd: &Command) -> TcBytes {
     if is_function(op) {
         app[0] = op as u8;
         len = 1;
+    } else if is_counted(op) {
+        // N: one structure or parameter.
+        app[0] = 1;
+        len = 1;
     }
     app[len..len + n].copy_from_slice(&args[..n]);
     len += n;
-    encode_tc_raw(FSW_APID, seq, tc_type(op), &app[..len])
+    encode_tc_raw_from(sender, FSW_APID, seq, tc_type(op), &app[..len])
 }
 
 /// Ground side, and tests: a telecommand of any APID and message type around `app_data`
-/// (truncated to the longest a telecommand carries).
+/// (truncated to the longest a telecommand carries), from the in-process ground station.
 pub fn encode_tc_raw(apid: u16, seq: u16, msg: MessageTypeId, app_data: &[u8]) -> TcBytes {
+    encode_tc_raw_from(Sender::GROUND, apid, seq, msg, app_data)
+}
+
+/// [`encode_tc_raw`] from `sender`.
+pub fn encode_tc_raw_from(
+    sender: Sender,
+    apid: u16,
+    seq: u16,
+    msg: MessageTypeId,
+    app_data: &[u8],
+) -> TcBytes {
     let app = &app_data[..app_data.len().min(TC_MAX_LEN - TC_MIN_LEN)];
     let mut out = TcBytes::new();
-    let _ = out.extend_from_slice(&encode_uplink_raw(apid, seq, msg, app));
+    let _ = out.extend_from_slice(&encode_uplink_from(sender, apid, seq, msg, app));
     out
 }
 
@@ -36,11 +75,23 @@ pub type UplinkBytes = heapless::Vec<u8, UPLINK_MAX_LEN>;
 /// Ground side, and tests: a telecommand of any APID and message type around `app_data`
 /// (truncated to the longest the uplink carries).
 pub fn encode_uplink_raw(apid: u16, seq: u16, msg: MessageTypeId, app_data: &[u8]) -> UplinkBytes {
+    encode_uplink_from(Sender::GROUND, apid, seq, msg, app_data)
+}
+
+/// [`encode_uplink_raw`] from `sender`.
+pub fn encode_uplink_from(
+    sender: Sender,
+    apid: u16,
+    seq: u16,
+    msg: MessageTypeId,
+    app_data: &[u8],
+) -> UplinkBytes {
     let app = &app_data[..app_data.len().min(UPLINK_MAX_LEN - TC_MIN_LEN)];
     let sp = SpHeader::new_for_unseg_tc(u11::new(apid & 0x7FF), u14::new(seq & 0x3FFF), 0);
+    let ack = AckFlags::new_with_raw_value(u4::new(sender.ack.0 & 0x0F));
     let tc = PusTcCreator::new(
         sp,
-        PusTcSecondaryHeader::new_simple(msg),
+        PusTcSecondaryHeader::new(msg, ack, sender.source),
         app,
         CreatorConfig::default(),
     );

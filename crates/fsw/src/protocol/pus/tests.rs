@@ -62,9 +62,10 @@ fn crc_ccitt_false(b: &[u8]) -> u16 {
 fn telecommand_bytes_are_ccsds_and_pus_c() {
     let b = encode_tc(5, &Command::NoOp {});
     // Packet ID: version 0, TC, secondary header, APID 0x065; unsegmented, count 5; data
-    // length = octets after the primary header − 1; PUS-C with every acknowledgement
-    // requested, service 17,1, source 0; CRC over all before it.
-    assert_eq!(&b[..11], &[0x18, 0x65, 0xC0, 5, 0, 6, 0x2F, 17, 1, 0, 0]);
+    // length = octets after the primary header − 1; PUS-C with acceptance, start and
+    // completion requested (1101), service 17,1, the in-process ground's source 1; CRC over
+    // all before it.
+    assert_eq!(&b[..11], &[0x18, 0x65, 0xC0, 5, 0, 6, 0x2D, 17, 1, 0, 1]);
     assert_eq!(b.len(), TC_MIN_LEN);
     assert_eq!(
         u16::from_be_bytes([b[11], b[12]]),
@@ -105,8 +106,10 @@ fn every_command_round_trips() {
         assert_eq!(t.request.apid(), FSW_APID);
         let want = tc_type(c.opcode());
         assert_eq!((b[7], b[8]), (want.type_id, want.subtype_id), "{c:?}");
-        // Length: headers, the opcode of a function, exactly the arguments, CRC.
-        let n = TC_MIN_LEN + usize::from(is_function(c.opcode())) + c.spec().args_len();
+        // Length: headers, the opcode of a function or the count N of services 3 and 20,
+        // exactly the arguments, CRC.
+        let op = c.opcode();
+        let n = TC_MIN_LEN + usize::from(is_function(op) || is_counted(op)) + c.spec().args_len();
         assert_eq!(b.len(), n, "{c:?}");
     }
     // The services the issue names carry what they should.
@@ -152,7 +155,15 @@ fn corrupted_and_foreign_telecommands_refused() {
     let r = reason(&other);
     assert_eq!((r.request.seq(), r.reason), (4, Reject::WrongApid(0x066)));
     let mut tm = [0u8; TM_MAX_LEN];
-    let n = write_tm(&mut tm, 4, 17, 2, Instant::EPOCH, &[]).unwrap();
+    let h = super::downlink::TmHeader {
+        seq: 4,
+        counter: 0,
+        dest: 0,
+        service: 17,
+        subtype: 2,
+        time: Instant::EPOCH,
+    };
+    let n = write_tm(&mut tm, &h, &[]).unwrap();
     // A telemetry packet's secondary header is two octets longer: resize the TC view.
     let r = reason(&tm[..n]);
     assert!(
@@ -216,7 +227,7 @@ fn a_resent_telecommand_executes_once() {
     let mut d = TcDecoder::new();
     let noop = encode_tc(42, &Command::NoOp {});
     let t = d.decode(&noop, Mode::Safe, &p()).unwrap();
-    d.executed(t.request, Ok(()));
+    d.executed(t.request, t.source, Ok(()));
     let dup = d.decode(&noop, Mode::Safe, &p()).unwrap_err();
     assert_eq!(dup.reason, Reject::Duplicate { failed: None });
     assert_eq!(dup.request, t.request);
@@ -224,7 +235,7 @@ fn a_resent_telecommand_executes_once() {
     let mode = encode_tc(43, &Command::SetMode { mode: Mode::Slew });
     let t = d.decode(&mode, Mode::Safe, &p()).unwrap();
     let refused = Reject::Mode(crate::dict::mode::ModeReject::NotReachable);
-    d.executed(t.request, Err(refused));
+    d.executed(t.request, t.source, Err(refused));
     assert_eq!(
         d.decode(&mode, Mode::Idle, &p()).unwrap_err().reason,
         Reject::Duplicate {
@@ -236,7 +247,7 @@ fn a_resent_telecommand_executes_once() {
         let t = d
             .decode(&encode_tc(s, &Command::NoOp {}), Mode::Safe, &p())
             .unwrap();
-        d.executed(t.request, Ok(()));
+        d.executed(t.request, t.source, Ok(()));
     }
     assert!(d.decode(&noop, Mode::Safe, &p()).is_ok());
     assert_eq!(d.accepted(), 1 + SEQ_WINDOW as u32);
@@ -253,7 +264,7 @@ fn schedule_tc(b: &[u8]) -> ScheduleTc<'_> {
         assert!(decode_request(b, m, &p()).is_ok(), "allowed in {m}");
     }
     match decode_request(b, Mode::Safe, &p()).unwrap() {
-        Accepted::Schedule { request, tc } => {
+        Accepted::Schedule { request, tc, .. } => {
             assert_eq!(request, RequestId::of(b));
             tc
         }
@@ -560,7 +571,7 @@ fn a_resent_insert_is_a_repeat() {
     let noop = encode_tc(60, &Command::NoOp {});
     let ins = encode_insert(61, &[(at(9_000), &noop)]).unwrap();
     let a = d.decode_request(&ins, Mode::Safe, &p()).unwrap();
-    d.executed(a.request(), Ok(()));
+    d.executed(a.request(), a.source(), Ok(()));
     let again = d.decode_request(&ins, Mode::Safe, &p()).unwrap_err();
     assert_eq!(
         (again.request, again.reason),
@@ -578,7 +589,7 @@ fn a_resent_insert_is_a_repeat() {
     assert_eq!((d.accepted(), d.rejected()), (1, 2));
 }
 
-fn pop(q: &mut Downlink<4, 2>) -> Option<Tm> {
+fn pop<const H: usize, const L: usize>(q: &mut Downlink<H, L>) -> Option<Tm> {
     let mut b = [0u8; TM_MAX_LEN];
     let n = q.pop_packet(&mut b)?;
     Some(decode_tm(&b[..n]).unwrap())
@@ -596,7 +607,7 @@ fn telemetry_round_trips_in_priority_order() {
     assert!(q.housekeeping(t, 1, &tlm));
     let req = RequestId::of(&encode_tc(77, &Command::NoOp {}));
     let failure = Reject::NotInMode(Mode::Capture);
-    assert!(q.verification(t, Stage::Accepted, req, Err(failure)));
+    assert!(q.verification(t, Stage::Accepted, req, 5, Err(failure)));
     let e = Event {
         time: t,
         args: EventArgs::CommandRejected {
@@ -606,8 +617,8 @@ fn telemetry_round_trips_in_priority_order() {
         suppressed: 3,
     };
     assert!(q.event(&e));
-    assert!(q.parameter(t, ParamId::SqueezeMax, 4.25));
-    assert!(q.alive(t));
+    assert!(q.parameter(t, 5, ParamId::SqueezeMax, 4.25));
+    assert!(q.alive(t, 5));
     assert_eq!(q.len(), 5);
     // Urgent reports first, in the order queued; numbered as they leave.
     let v = pop(&mut q).unwrap();
@@ -659,7 +670,7 @@ fn overflow_is_counted_and_keeps_the_newest_housekeeping() {
     let tlm = Telemetry::new();
     let at = |ms: u64| Instant::from_nanos(ms * 1_000_000);
     for k in 0..6 {
-        assert_eq!(q.alive(at(k)), k < 4);
+        assert_eq!(q.alive(at(k), 0), k < 4);
     }
     // One structure: each report replaces the one waiting. Three: the queue (2) drops the
     // oldest.
@@ -817,13 +828,18 @@ fn random_and_corrupted_packets_never_panic() {
         match d.decode_request(&b, mode, &p()) {
             Ok(Accepted::Command(t)) => {
                 accepted += 1;
-                d.executed(t.request, Ok(()));
+                d.executed(t.request, t.source, Ok(()));
                 let again = decode_tc(&encode_tc(t.request.seq(), &t.command), mode, &p());
                 assert_eq!(again.map(|a| a.command), Ok(t.command));
             }
-            Ok(Accepted::Schedule { request, tc }) => {
+            Ok(Accepted::Schedule {
+                request,
+                source,
+                tc,
+                ..
+            }) => {
                 accepted += 1;
-                d.executed(request, Ok(()));
+                d.executed(request, source, Ok(()));
                 let now = at(next() % 100_000);
                 match tc {
                     ScheduleTc::Insert(a) => {
@@ -870,7 +886,13 @@ fn random_and_corrupted_packets_never_panic() {
             Err(e) => {
                 refused += 1;
                 assert!(!std::format!("{}", e.reason).is_empty());
-                q.verification(Instant::EPOCH, Stage::Accepted, e.request, Err(e.reason));
+                q.verification(
+                    Instant::EPOCH,
+                    Stage::Accepted,
+                    e.request,
+                    e.source,
+                    Err(e.reason),
+                );
                 let back = pop1(&mut q);
                 assert_eq!(
                     back,
@@ -917,4 +939,150 @@ fn pop1(q: &mut Downlink<1, 1>) -> Report {
 /// A reason as the downlink carries it (lengths saturate at u16).
 fn saturated(r: Reject) -> Reject {
     Reject::decode(&r.encode()).unwrap()
+}
+
+/// Message type counters count per message type and destination; the sequence count counts
+/// every packet.
+#[test]
+fn message_type_counters_per_type_and_destination() {
+    let mut q = Downlink::<64, 2>::new();
+    let t = Instant::from_nanos(1_000);
+    let req = RequestId::of(&encode_tc(5, &Command::NoOp {}));
+    for dest in [1, 2, 1, 1, 2] {
+        assert!(q.verification(t, Stage::Accepted, req, dest, Ok(())));
+    }
+    assert!(q.verification(t, Stage::Started, req, 1, Ok(())));
+    assert!(q.alive(t, 1));
+    assert!(q.alive(t, 1));
+    let got: std::vec::Vec<(u16, u8, u16, u16)> = core::iter::from_fn(|| pop(&mut q))
+        .map(|tm| {
+            let sub = match tm.report {
+                Report::Verification { stage, .. } => stage.subtypes().0,
+                _ => 2,
+            };
+            (tm.seq, sub, tm.dest, tm.counter)
+        })
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (0, 1, 1, 0),
+            (1, 1, 2, 0),
+            (2, 1, 1, 1),
+            (3, 1, 1, 2),
+            (4, 1, 2, 1),
+            (5, 3, 1, 0),
+            (6, 2, 1, 0),
+            (7, 2, 1, 1),
+        ]
+    );
+    // Past MSG_COUNTERS pairs a packet carries 0; the counted ones go on.
+    let mut q = Downlink::<64, 2>::new();
+    for dest in 0..MSG_COUNTERS as u16 + 3 {
+        q.alive(t, dest);
+        assert_eq!(pop(&mut q).unwrap().counter, 0);
+    }
+    q.alive(t, MSG_COUNTERS as u16 + 1);
+    assert_eq!(pop(&mut q).unwrap().counter, 0);
+    q.alive(t, 5);
+    assert_eq!(pop(&mut q).unwrap().counter, 1);
+}
+
+/// The application data's integers and reals most significant octet first, written out here
+/// by hand from the standard library's big-endian forms, not by the codecs.
+#[test]
+fn application_data_is_most_significant_octet_first() {
+    // TC(20,3): N, parameter u16, value f32.
+    let b = encode_tc(
+        9,
+        &Command::SetParam {
+            param: ParamId::TipKp,
+            value: 90.0,
+        },
+    );
+    let id = (ParamId::TipKp as u16).to_be_bytes();
+    let v = 90.0f32.to_be_bytes();
+    assert_eq!(&b[11..18], &[1, id[0], id[1], v[0], v[1], v[2], v[3]]);
+    // TM(20,2): N, parameter u16, value f64.
+    let mut q = Downlink::<4, 2>::new();
+    q.parameter(Instant::EPOCH, 1, ParamId::SqueezeMax, 4.25);
+    let mut out = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut out).unwrap();
+    let d = &out[TM_MIN_LEN - CRC_LEN..n - CRC_LEN];
+    let mut want = std::vec![1u8];
+    want.extend_from_slice(&(ParamId::SqueezeMax as u16).to_be_bytes());
+    want.extend_from_slice(&4.25f64.to_be_bytes());
+    assert_eq!(d, &want[..]);
+    // A housekeeping report: the structure's first f32 point right after its ID.
+    let s = HK_STRUCTURES
+        .iter()
+        .find(|s| s.points[0].spec().kind == crate::dict::tlm::PointType::F32)
+        .unwrap();
+    let mut tlm = Telemetry::new();
+    tlm.set(s.points[0], 1.5);
+    q.housekeeping(Instant::EPOCH, s.sid, &tlm);
+    let n = q.pop_packet(&mut out).unwrap();
+    let d = &out[TM_MIN_LEN - CRC_LEN..n - CRC_LEN];
+    assert_eq!(&d[..5], &[&[s.sid][..], &1.5f32.to_be_bytes()].concat()[..]);
+    // An event's suppressed count, the last two octets.
+    let e = Event {
+        time: Instant::EPOCH,
+        args: EventArgs::CommandRejected {
+            reason: Reject::BadCrc,
+            seq: Sequence(Some(0x1234)),
+        },
+        suppressed: 0x0102,
+    };
+    q.event(&e);
+    let n = q.pop_packet(&mut out).unwrap();
+    let d = &out[TM_MIN_LEN - CRC_LEN..n - CRC_LEN];
+    assert_eq!(&d[d.len() - 2..], &[0x01, 0x02]);
+    // Its sequence argument after the reject's 4 octets: known, then 0x12 0x34.
+    assert_eq!(&d[1 + REJECT_LEN..1 + REJECT_LEN + 3], &[1, 0x12, 0x34]);
+}
+
+/// Services 3 and 20 carry the count N first; the flight software takes N = 1 and refuses
+/// any other count, and a report of another N does not decode.
+#[test]
+fn services_3_and_20_carry_the_count_n() {
+    for (op, args) in [
+        (Opcode::HkEnable, &[1u8][..]),
+        (Opcode::HkDisable, &[1][..]),
+        (Opcode::HkInterval, &[1, 0, 10][..]),
+        (Opcode::ReportParam, &[0, 3][..]),
+        (Opcode::SetParam, &[0, 3, 0x3F, 0x80, 0, 0][..]),
+    ] {
+        assert!(is_counted(op));
+        let msg = tc_type(op);
+        let with = |n: Option<u8>| {
+            let mut app = std::vec::Vec::from_iter(n);
+            app.extend_from_slice(args);
+            encode_tc_raw(FSW_APID, 11, msg, &app)
+        };
+        let mode = Mode::Idle;
+        let c = decode_tc(&with(Some(1)), mode, &p()).unwrap().command;
+        assert_eq!(c.opcode(), op);
+        assert_eq!(encode_tc(11, &c), with(Some(1)), "{op:?}");
+        for n in [0, 2, 255] {
+            assert_eq!(
+                decode_tc(&with(Some(n)), mode, &p()).unwrap_err().reason,
+                Reject::BadCount(n),
+                "{op:?} N = {n}"
+            );
+        }
+        let bare = encode_tc_raw(FSW_APID, 11, msg, &[]);
+        assert_eq!(
+            decode_tc(&bare, mode, &p()).unwrap_err().reason,
+            Reject::ArgsTooShort { len: 0 }
+        );
+    }
+    // TM(20,2) with N = 2 in its place: not the flight software's.
+    let mut q = Downlink::<4, 2>::new();
+    q.parameter(Instant::EPOCH, 1, ParamId::SqueezeMax, 4.25);
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b).unwrap();
+    b[TM_MIN_LEN - CRC_LEN] = 2;
+    let crc = crc_ccitt_false(&b[..n - 2]);
+    b[n - 2..n].copy_from_slice(&crc.to_be_bytes());
+    assert_eq!(decode_tm(&b[..n]), Err(TmError::BadData(20, 2)));
 }

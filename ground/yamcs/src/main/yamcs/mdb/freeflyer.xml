@@ -40,29 +40,29 @@
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
-      <IntegerParameterType name="u8_le" signed="false" sizeInBits="8">
+      <IntegerParameterType name="u8_app" signed="false" sizeInBits="8">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
       </IntegerParameterType>
-      <IntegerParameterType name="u16_le" signed="false" sizeInBits="16">
+      <IntegerParameterType name="u16_app" signed="false" sizeInBits="16">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="16" encoding="unsigned"/>
       </IntegerParameterType>
-      <IntegerParameterType name="u24_le" signed="false" sizeInBits="32">
+      <IntegerParameterType name="u24_app" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="24" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="24" encoding="unsigned"/>
       </IntegerParameterType>
-      <IntegerParameterType name="u32_le" signed="false" sizeInBits="32">
+      <IntegerParameterType name="u32_app" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
-      <FloatParameterType name="f32_le" sizeInBits="32">
+      <FloatParameterType name="f32_app" sizeInBits="32">
         <UnitSet/>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
-      <FloatParameterType name="f64_le" sizeInBits="64">
+      <FloatParameterType name="f64_app" sizeInBits="64">
         <UnitSet/>
-        <FloatDataEncoding sizeInBits="64" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="64" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <EnumeratedParameterType name="mode_type">
         <UnitSet/>
@@ -80,7 +80,7 @@
       </EnumeratedParameterType>
       <EnumeratedParameterType name="param_id_type">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="16" encoding="unsigned"/>
         <EnumerationList>
           <Enumeration value="0" label="StationKpPos"/>
           <Enumeration value="1" label="StationKdPos"/>
@@ -296,27 +296,27 @@
       </BinaryParameterType>
       <IntegerParameterType name="tick_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <FloatParameterType name="fast_max_exec_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="fast_last_exec_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <IntegerParameterType name="slips_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="overruns_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="valves_type" signed="false" sizeInBits="32">
         <UnitSet/>
@@ -326,79 +326,79 @@
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="demand_fx_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="demand_fy_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="demand_tz_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N*m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="thrust_fx_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="thrust_fy_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="thrust_tz_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N*m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="torque0_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N*m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="torque1_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N*m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="torque2_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N*m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="torque3_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">N*m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="tank_pressure_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">Pa</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="battery_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">V</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <IntegerParameterType name="grippers_engaged_type" signed="false" sizeInBits="32">
         <UnitSet/>
@@ -406,63 +406,63 @@
       </IntegerParameterType>
       <IntegerParameterType name="cmd_accepted_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="cmd_rejected_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="events_dropped_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="fdir_tripped_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="tm_dropped_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <IntegerParameterType name="fast_tick_type" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
       <FloatParameterType name="est_x_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="est_y_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="est_theta_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">rad</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="est_vx_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m/s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="est_vy_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m/s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="est_omega_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">rad/s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <IntegerParameterType name="ref_flags_type" signed="false" sizeInBits="32">
         <UnitSet/>
@@ -472,79 +472,79 @@
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="tip_ref0_y_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="tip_ref1_x_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="tip_ref1_y_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="base_ref_x_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="base_ref_y_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="base_ref_theta_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">rad</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="object_ref_x_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="object_ref_y_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="object_ref_theta_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">rad</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="medium_max_exec_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="slow_max_exec_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
       <FloatParameterType name="health_max_exec_type" sizeInBits="32">
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
     </ParameterTypeSet>
     <ParameterSet>
@@ -570,12 +570,13 @@
       <Parameter name="tc_seq_flags" parameterTypeRef="uint2" shortDescription="verified telecommand: sequence flags"/>
       <Parameter name="tc_seq_count" parameterTypeRef="uint14" shortDescription="verified telecommand: sequence count"/>
       <Parameter name="tc_failure" parameterTypeRef="reject_type" shortDescription="why the telecommand failed"/>
-      <Parameter name="tc_failure_detail" parameterTypeRef="u24_le" shortDescription="the failure&apos;s detail (fsw::cmd::Reject::encode)"/>
+      <Parameter name="tc_failure_detail" parameterTypeRef="u24_app" shortDescription="the failure&apos;s detail (fsw::cmd::Reject::encode)"/>
       <Parameter name="hk_sid" parameterTypeRef="uint8" shortDescription="housekeeping structure ID"/>
       <Parameter name="event_id" parameterTypeRef="event_id_type" shortDescription="event id"/>
-      <Parameter name="event_suppressed" parameterTypeRef="u16_le" shortDescription="events of this id suppressed by the throttle since the previous one"/>
+      <Parameter name="event_suppressed" parameterTypeRef="u16_app" shortDescription="events of this id suppressed by the throttle since the previous one"/>
+      <Parameter name="param_count" parameterTypeRef="uint8" shortDescription="parameters in the report, N (1)"/>
       <Parameter name="param_id" parameterTypeRef="param_id_type" shortDescription="reported parameter"/>
-      <Parameter name="param_value" parameterTypeRef="f64_le" shortDescription="reported parameter&apos;s value, in its unit"/>
+      <Parameter name="param_value" parameterTypeRef="f64_app" shortDescription="reported parameter&apos;s value, in its unit"/>
       <Parameter name="event_spare1" parameterTypeRef="spare1_type" shortDescription="unused argument octets (zero)"/>
       <Parameter name="event_spare2" parameterTypeRef="spare2_type" shortDescription="unused argument octets (zero)"/>
       <Parameter name="event_spare3" parameterTypeRef="spare3_type" shortDescription="unused argument octets (zero)"/>
@@ -632,39 +633,39 @@
       <Parameter name="slow_max_exec" parameterTypeRef="slow_max_exec_type" shortDescription="Slow group: longest execution time (s)."/>
       <Parameter name="health_max_exec" parameterTypeRef="health_max_exec_type" shortDescription="Health group: longest execution time (s)."/>
       <Parameter name="command_accepted_opcode" parameterTypeRef="opcode_type" shortDescription="command_accepted: opcode"/>
-      <Parameter name="command_accepted_seq" parameterTypeRef="u16_le" shortDescription="command_accepted: seq"/>
+      <Parameter name="command_accepted_seq" parameterTypeRef="u16_app" shortDescription="command_accepted: seq"/>
       <Parameter name="command_rejected_reason" parameterTypeRef="reject_type" shortDescription="command_rejected: the reason"/>
-      <Parameter name="command_rejected_reason_detail" parameterTypeRef="u24_le" shortDescription="the reason&apos;s detail (fsw::cmd::Reject::encode)"/>
-      <Parameter name="command_rejected_seq_known" parameterTypeRef="u8_le" shortDescription="1 when the sequence count is known"/>
-      <Parameter name="command_rejected_seq" parameterTypeRef="u16_le" shortDescription="the telecommand&apos;s sequence count"/>
+      <Parameter name="command_rejected_reason_detail" parameterTypeRef="u24_app" shortDescription="the reason&apos;s detail (fsw::cmd::Reject::encode)"/>
+      <Parameter name="command_rejected_seq_known" parameterTypeRef="u8_app" shortDescription="1 when the sequence count is known"/>
+      <Parameter name="command_rejected_seq" parameterTypeRef="u16_app" shortDescription="the telecommand&apos;s sequence count"/>
       <Parameter name="mode_changed_from" parameterTypeRef="mode_type" shortDescription="mode_changed: from"/>
       <Parameter name="mode_changed_to" parameterTypeRef="mode_type" shortDescription="mode_changed: to"/>
       <Parameter name="mode_rejected_to" parameterTypeRef="mode_type" shortDescription="mode_rejected: to"/>
       <Parameter name="mode_rejected_reason" parameterTypeRef="mode_reject_type" shortDescription="mode_rejected: reason"/>
       <Parameter name="parameter_set_param" parameterTypeRef="param_id_type" shortDescription="parameter_set: param"/>
-      <Parameter name="parameter_set_value" parameterTypeRef="f32_le" shortDescription="parameter_set: value"/>
-      <Parameter name="overrun_group" parameterTypeRef="u8_le" shortDescription="overrun: group"/>
-      <Parameter name="cycle_slip_group" parameterTypeRef="u8_le" shortDescription="cycle_slip: group"/>
-      <Parameter name="cycle_slip_lost" parameterTypeRef="u32_le" shortDescription="cycle_slip: lost"/>
-      <Parameter name="joint_limit_approach_joint" parameterTypeRef="u8_le" shortDescription="joint_limit_approach: joint"/>
-      <Parameter name="torque_saturation_joint" parameterTypeRef="u8_le" shortDescription="torque_saturation: joint"/>
-      <Parameter name="estimator_divergence_innovation" parameterTypeRef="f32_le" shortDescription="estimator_divergence: innovation"/>
-      <Parameter name="gas_low_pressure" parameterTypeRef="f32_le" shortDescription="gas_low: pressure"/>
-      <Parameter name="thruster_anomaly_accel_error" parameterTypeRef="f32_le" shortDescription="thruster_anomaly: accel_error"/>
-      <Parameter name="slips_persistent_slips" parameterTypeRef="u32_le" shortDescription="slips_persistent: slips"/>
+      <Parameter name="parameter_set_value" parameterTypeRef="f32_app" shortDescription="parameter_set: value"/>
+      <Parameter name="overrun_group" parameterTypeRef="u8_app" shortDescription="overrun: group"/>
+      <Parameter name="cycle_slip_group" parameterTypeRef="u8_app" shortDescription="cycle_slip: group"/>
+      <Parameter name="cycle_slip_lost" parameterTypeRef="u32_app" shortDescription="cycle_slip: lost"/>
+      <Parameter name="joint_limit_approach_joint" parameterTypeRef="u8_app" shortDescription="joint_limit_approach: joint"/>
+      <Parameter name="torque_saturation_joint" parameterTypeRef="u8_app" shortDescription="torque_saturation: joint"/>
+      <Parameter name="estimator_divergence_innovation" parameterTypeRef="f32_app" shortDescription="estimator_divergence: innovation"/>
+      <Parameter name="gas_low_pressure" parameterTypeRef="f32_app" shortDescription="gas_low: pressure"/>
+      <Parameter name="thruster_anomaly_accel_error" parameterTypeRef="f32_app" shortDescription="thruster_anomaly: accel_error"/>
+      <Parameter name="slips_persistent_slips" parameterTypeRef="u32_app" shortDescription="slips_persistent: slips"/>
       <Parameter name="monitor_cleared_monitor" parameterTypeRef="monitor_type" shortDescription="monitor_cleared: monitor"/>
       <Parameter name="heartbeat_mode" parameterTypeRef="mode_type" shortDescription="heartbeat: mode"/>
-      <Parameter name="gripper_miss_gripper" parameterTypeRef="u8_le" shortDescription="gripper_miss: gripper"/>
-      <Parameter name="battery_low_voltage" parameterTypeRef="f32_le" shortDescription="battery_low: voltage"/>
-      <Parameter name="rvdt_stuck_joint" parameterTypeRef="u8_le" shortDescription="rvdt_stuck: joint"/>
-      <Parameter name="rvdt_stuck_residual" parameterTypeRef="f32_le" shortDescription="rvdt_stuck: residual"/>
-      <Parameter name="link_loss_age" parameterTypeRef="f32_le" shortDescription="link_loss: age"/>
-      <Parameter name="thruster_weak_thruster" parameterTypeRef="u8_le" shortDescription="thruster_weak: thruster"/>
-      <Parameter name="thruster_weak_efficiency" parameterTypeRef="f32_le" shortDescription="thruster_weak: efficiency"/>
-      <Parameter name="downlink_overflow_dropped" parameterTypeRef="u32_le" shortDescription="downlink_overflow: dropped"/>
-      <Parameter name="motor_dead_joint" parameterTypeRef="u8_le" shortDescription="motor_dead: joint"/>
-      <Parameter name="motor_dead_arm" parameterTypeRef="u8_le" shortDescription="motor_dead: arm"/>
-      <Parameter name="motor_dead_lost" parameterTypeRef="f32_le" shortDescription="motor_dead: lost"/>
+      <Parameter name="gripper_miss_gripper" parameterTypeRef="u8_app" shortDescription="gripper_miss: gripper"/>
+      <Parameter name="battery_low_voltage" parameterTypeRef="f32_app" shortDescription="battery_low: voltage"/>
+      <Parameter name="rvdt_stuck_joint" parameterTypeRef="u8_app" shortDescription="rvdt_stuck: joint"/>
+      <Parameter name="rvdt_stuck_residual" parameterTypeRef="f32_app" shortDescription="rvdt_stuck: residual"/>
+      <Parameter name="link_loss_age" parameterTypeRef="f32_app" shortDescription="link_loss: age"/>
+      <Parameter name="thruster_weak_thruster" parameterTypeRef="u8_app" shortDescription="thruster_weak: thruster"/>
+      <Parameter name="thruster_weak_efficiency" parameterTypeRef="f32_app" shortDescription="thruster_weak: efficiency"/>
+      <Parameter name="downlink_overflow_dropped" parameterTypeRef="u32_app" shortDescription="downlink_overflow: dropped"/>
+      <Parameter name="motor_dead_joint" parameterTypeRef="u8_app" shortDescription="motor_dead: joint"/>
+      <Parameter name="motor_dead_arm" parameterTypeRef="u8_app" shortDescription="motor_dead: arm"/>
+      <Parameter name="motor_dead_lost" parameterTypeRef="f32_app" shortDescription="motor_dead: lost"/>
     </ParameterSet>
     <ContainerSet>
       <SequenceContainer name="ccsds" shortDescription="CCSDS space packet primary header">
@@ -1243,6 +1244,7 @@
       </SequenceContainer>
       <SequenceContainer name="pus20_2" shortDescription="parameter value report">
         <EntryList>
+          <ParameterRefEntry parameterRef="param_count"/>
           <ParameterRefEntry parameterRef="param_id"/>
           <ParameterRefEntry parameterRef="param_value"/>
         </EntryList>
@@ -1295,29 +1297,29 @@
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerArgumentType>
-      <IntegerArgumentType name="u8_le" signed="false" sizeInBits="8">
+      <IntegerArgumentType name="u8_app" signed="false" sizeInBits="8">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
       </IntegerArgumentType>
-      <IntegerArgumentType name="u16_le" signed="false" sizeInBits="16">
+      <IntegerArgumentType name="u16_app" signed="false" sizeInBits="16">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="16" encoding="unsigned"/>
       </IntegerArgumentType>
-      <IntegerArgumentType name="u24_le" signed="false" sizeInBits="32">
+      <IntegerArgumentType name="u24_app" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="24" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="24" encoding="unsigned"/>
       </IntegerArgumentType>
-      <IntegerArgumentType name="u32_le" signed="false" sizeInBits="32">
+      <IntegerArgumentType name="u32_app" signed="false" sizeInBits="32">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="32" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerArgumentType>
-      <FloatArgumentType name="f32_le" sizeInBits="32">
+      <FloatArgumentType name="f32_app" sizeInBits="32">
         <UnitSet/>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatArgumentType>
-      <FloatArgumentType name="f64_le" sizeInBits="64">
+      <FloatArgumentType name="f64_app" sizeInBits="64">
         <UnitSet/>
-        <FloatDataEncoding sizeInBits="64" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="64" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatArgumentType>
       <EnumeratedArgumentType name="mode_type">
         <UnitSet/>
@@ -1335,7 +1337,7 @@
       </EnumeratedArgumentType>
       <EnumeratedArgumentType name="param_id_type">
         <UnitSet/>
-        <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst"/>
+        <IntegerDataEncoding sizeInBits="16" encoding="unsigned"/>
         <EnumerationList>
           <Enumeration value="0" label="StationKpPos"/>
           <Enumeration value="1" label="StationKdPos"/>
@@ -1371,13 +1373,13 @@
       </BooleanArgumentType>
       <FloatArgumentType name="set_param_value_type" sizeInBits="64">
         <UnitSet/>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatArgumentType>
       <FloatArgumentType name="set_station_point_x_type" sizeInBits="64">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
         <ValidRangeSet validRangeAppliesToCalibrated="true">
           <ValidRange minInclusive="-2" maxInclusive="2"/>
         </ValidRangeSet>
@@ -1386,7 +1388,7 @@
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
         <ValidRangeSet validRangeAppliesToCalibrated="true">
           <ValidRange minInclusive="-2" maxInclusive="2"/>
         </ValidRangeSet>
@@ -1395,7 +1397,7 @@
         <UnitSet>
           <Unit form="calibrated">rad</Unit>
         </UnitSet>
-        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
+        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement">
           <DefaultCalibrator>
             <PolynomialCalibrator>
               <Term coefficient="10000" exponent="1"/>
@@ -1417,7 +1419,7 @@
         <UnitSet>
           <Unit form="calibrated">N</Unit>
         </UnitSet>
-        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="leastSignificantByteFirst"/>
+        <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
         <ValidRangeSet validRangeAppliesToCalibrated="true">
           <ValidRange minInclusive="0" maxInclusive="20"/>
         </ValidRangeSet>
@@ -1447,7 +1449,7 @@
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst">
+        <IntegerDataEncoding sizeInBits="16" encoding="unsigned">
           <DefaultCalibrator>
             <PolynomialCalibrator>
               <Term coefficient="10" exponent="1"/>
@@ -1462,7 +1464,7 @@
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
+        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement">
           <DefaultCalibrator>
             <PolynomialCalibrator>
               <Term coefficient="10000" exponent="1"/>
@@ -1477,7 +1479,7 @@
         <UnitSet>
           <Unit form="calibrated">m</Unit>
         </UnitSet>
-        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
+        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement">
           <DefaultCalibrator>
             <PolynomialCalibrator>
               <Term coefficient="10000" exponent="1"/>
@@ -1492,7 +1494,7 @@
         <UnitSet>
           <Unit form="calibrated">rad</Unit>
         </UnitSet>
-        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement" byteOrder="leastSignificantByteFirst">
+        <IntegerDataEncoding sizeInBits="16" encoding="twosComplement">
           <DefaultCalibrator>
             <PolynomialCalibrator>
               <Term coefficient="10000" exponent="1"/>
@@ -1507,7 +1509,7 @@
         <UnitSet>
           <Unit form="calibrated">s</Unit>
         </UnitSet>
-        <IntegerDataEncoding sizeInBits="16" encoding="unsigned" byteOrder="leastSignificantByteFirst">
+        <IntegerDataEncoding sizeInBits="16" encoding="unsigned">
           <DefaultCalibrator>
             <PolynomialCalibrator>
               <Term coefficient="100" exponent="1"/>
@@ -1523,10 +1525,10 @@
       <MetaCommand name="pus_tc" abstract="true" shortDescription="a PUS-C telecommand to the flight software">
         <ArgumentList>
           <Argument name="apid" argumentTypeRef="uint11" initialValue="101"/>
-          <Argument name="ack_flags" argumentTypeRef="uint4" initialValue="15"/>
+          <Argument name="ack_flags" argumentTypeRef="uint4" initialValue="13"/>
           <Argument name="service" argumentTypeRef="uint8"/>
           <Argument name="subtype" argumentTypeRef="uint8"/>
-          <Argument name="source_id" argumentTypeRef="uint16" initialValue="0"/>
+          <Argument name="source_id" argumentTypeRef="uint16" initialValue="2"/>
         </ArgumentList>
         <CommandContainer name="pus_tc">
           <EntryList>
@@ -1648,6 +1650,7 @@
         </ArgumentList>
         <CommandContainer name="set_param">
           <EntryList>
+            <FixedValueEntry name="count" binaryValue="01" sizeInBits="8"/>
             <ArgumentRefEntry argumentRef="param"/>
             <ArgumentRefEntry argumentRef="value"/>
           </EntryList>
@@ -1778,6 +1781,7 @@
         </ArgumentList>
         <CommandContainer name="hk_enable">
           <EntryList>
+            <FixedValueEntry name="count" binaryValue="01" sizeInBits="8"/>
             <ArgumentRefEntry argumentRef="structure"/>
           </EntryList>
           <BaseContainer containerRef="pus_tc"/>
@@ -1799,6 +1803,7 @@
         </ArgumentList>
         <CommandContainer name="hk_disable">
           <EntryList>
+            <FixedValueEntry name="count" binaryValue="01" sizeInBits="8"/>
             <ArgumentRefEntry argumentRef="structure"/>
           </EntryList>
           <BaseContainer containerRef="pus_tc"/>
@@ -1821,6 +1826,7 @@
         </ArgumentList>
         <CommandContainer name="hk_interval">
           <EntryList>
+            <FixedValueEntry name="count" binaryValue="01" sizeInBits="8"/>
             <ArgumentRefEntry argumentRef="structure"/>
             <ArgumentRefEntry argumentRef="interval"/>
           </EntryList>
@@ -1843,6 +1849,7 @@
         </ArgumentList>
         <CommandContainer name="report_param">
           <EntryList>
+            <FixedValueEntry name="count" binaryValue="01" sizeInBits="8"/>
             <ArgumentRefEntry argumentRef="param"/>
           </EntryList>
           <BaseContainer containerRef="pus_tc"/>
