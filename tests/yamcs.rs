@@ -417,9 +417,10 @@ fn yamcs_flies_the_robot() {
         command(http_port, name, args, want);
     }
 
-    // Yamcs restarted mid-run. Its sequence count starts again at 0, which the flight software
-    // would refuse as repeats of the counts just used (its repeat window is keyed on the count
-    // alone): the operator moves it on with the link's action, then commands go on.
+    // Yamcs restarted mid-run. Its sequence count starts again at 0: the flight software
+    // takes a count of 0 as a new session of Yamcs's source and forgets its earlier counts
+    // (the repeat check is keyed on source and count), so the commands after it execute
+    // with nothing moved by hand.
     let stop_ms = current_ms(http_port, "tick").expect("a tick before the restart");
     yamcs.end();
     let mut yamcs = start_yamcs(&dir);
@@ -430,14 +431,6 @@ fn yamcs_flies_the_robot() {
             _ => std::thread::sleep(Duration::from_millis(200)),
         }
     };
-    let moved = http(
-        http_port,
-        "POST",
-        "/api/links/freeflyer/tc_radio/actions/change-seq-count",
-        Some(r#"{"apid": 101, "seq-count": 100}"#),
-    )
-    .unwrap();
-    assert_eq!(moved.0, 200, "{moved:?}");
     println!(
         "yamcs: restarted; on-board time {:.1} s to {:.1} s without it",
         (stop_ms - EPOCH_MS) as f64 / 1e3,
@@ -460,7 +453,7 @@ fn yamcs_flies_the_robot() {
         http_port,
         "POST",
         "/api/links/freeflyer/tc_radio/actions/change-seq-count",
-        Some(r#"{"apid": 101, "seq-count": 102}"#),
+        Some(r#"{"apid": 101, "seq-count": 2}"#),
     )
     .unwrap();
     assert_eq!(again.0, 200, "{again:?}");
