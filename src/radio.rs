@@ -32,8 +32,9 @@ pub const DEFAULT_TC: &str = "127.0.0.1:10025";
 /// Telecommands taken from the endpoint in one base tick at most; the rest wait.
 pub const MAX_TC_PER_TICK: usize = 8;
 /// Sequence count the in-process ground station starts at when an outside ground shares the
-/// link: the counts below are left to the outside one (its own start at 0), so that neither
-/// repeats the other's within the flight software's repeat window.
+/// link: the counts below are left to the outside one (its own start at 0), so that `/commands`,
+/// which follows verifications by count, tells them apart (the flight software's repeat check
+/// counts each source apart).
 pub const INPROC_SEQ_START: u16 = 8192;
 
 /// How the endpoint talks.
