@@ -1,0 +1,822 @@
+use super::cop1::{
+    Alert, Clcw, Discard, Farm, FarmAction, FarmState, Fop, FopError, FopState, Transmit,
+};
+use super::sdls::{self, SaConfig, SdlsError, SecurityAssociation};
+use super::tc::{self, ControlCommand, FrameType, TcError, TcHeader};
+use super::tm::{self, DataField, TmError, TmFramer, TmHeader};
+use super::{FECF, FrameError, SPACECRAFT_ID};
+use crate::cmd::Command;
+use crate::modes::Mode;
+
+/// A clearly named test key: never a mission's.
+const TEST_KEY: [u8; 32] = *b"freeflyer TEST key, not a secret";
+
+fn sa_config(spi: u16) -> SaConfig {
+    SaConfig {
+        spi,
+        key: TEST_KEY,
+        iv_fixed: [0, 0, 0, spi as u8],
+        window: 16,
+    }
+}
+
+fn pair(spi: u16) -> (SecurityAssociation, SecurityAssociation) {
+    let c = sa_config(spi);
+    (
+        SecurityAssociation::new(&c, 1, None),
+        SecurityAssociation::new(&c, 1, None),
+    )
+}
+
+fn hex(s: &str) -> std::vec::Vec<u8> {
+    (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+        .collect()
+}
+
+#[test]
+fn fecf_is_crc16_ccitt_false() {
+    // The catalogue's check value of CRC-16/IBM-3740 (CCITT-FALSE), the code of 232.0-B-4 §4.1.4.2.
+    assert_eq!(FECF.checksum(b"123456789"), 0x29B1);
+}
+
+#[test]
+fn tc_primary_header_bits_are_the_standards() {
+    let h = TcHeader {
+        kind: FrameType::Bc,
+        scid: 0x2AB,
+        vcid: 0x15,
+        len: 0x1A6,
+        seq: 0x7E,
+    };
+    // 00 1 1 00 1010101011 | 010101 0110100101 | 01111110
+    assert_eq!(h.encode(), [0x32, 0xAB, 0x55, 0xA5, 0x7E]);
+    assert_eq!(TcHeader::decode(&h.encode()), Ok(h));
+    let ad = TcHeader {
+        kind: FrameType::Ad,
+        ..h
+    };
+    assert_eq!(ad.encode()[0], 0x02);
+    let bd = TcHeader {
+        kind: FrameType::Bd,
+        ..h
+    };
+    assert_eq!(bd.encode()[0], 0x22);
+    // Control command flag without bypass: no such frame type.
+    assert_eq!(
+        TcHeader::decode(&[0x12, 0xAB, 0x55, 0xA5, 0x7E]),
+        Err(FrameError::BadControl)
+    );
+    for v in [0x40, 0x80, 0xC0] {
+        assert_eq!(
+            TcHeader::decode(&[0x02 | v, 0xAB, 0x55, 0xA5, 0x7E]),
+            Err(FrameError::BadVersion)
+        );
+    }
+    assert_eq!(TcHeader::decode(&[0; 4]), Err(FrameError::TooShort));
+    // The largest frame: length field 1023.
+    let max = TcHeader { len: 1024, ..h };
+    assert_eq!(&max.encode()[2..4], &[0x57, 0xFF]);
+}
+
+#[test]
+fn control_commands_are_the_standards_octets() {
+    assert_eq!(ControlCommand::Unlock.encode(), ([0, 0, 0], 1));
+    assert_eq!(
+        ControlCommand::SetVr(0x9C).encode(),
+        ([0x82, 0x00, 0x9C], 3)
+    );
+    assert_eq!(ControlCommand::decode(&[0]), Ok(ControlCommand::Unlock));
+    assert_eq!(
+        ControlCommand::decode(&[0x82, 0, 7]),
+        Ok(ControlCommand::SetVr(7))
+    );
+    for bad in [
+        &[][..],
+        &[1],
+        &[0x82, 0],
+        &[0x82, 1, 7],
+        &[0x83, 0, 7],
+        &[0, 0],
+    ] {
+        assert_eq!(ControlCommand::decode(bad), Err(FrameError::BadControl));
+    }
+}
+
+#[test]
+fn tm_primary_header_bits_are_the_standards() {
+    let h = TmHeader {
+        scid: 0x2AB,
+        vcid: 5,
+        ocf: true,
+        mcfc: 0x12,
+        vcfc: 0x34,
+        fhp: 0x7FE,
+    };
+    // 00 1010101011 101 1 | mcfc | vcfc | 0 0 0 11 11111111110
+    assert_eq!(h.encode(), [0x2A, 0xBB, 0x12, 0x34, 0x1F, 0xFE]);
+    assert_eq!(TmHeader::decode(&h.encode()), Ok(h));
+    let z = TmHeader {
+        scid: 1,
+        vcid: 0,
+        ocf: false,
+        mcfc: 0,
+        vcfc: 0,
+        fhp: 0,
+    };
+    assert_eq!(z.encode(), [0x00, 0x10, 0, 0, 0x18, 0x00]);
+    assert_eq!(
+        TmHeader::decode(&[0x40, 0x10, 0, 0, 0x18, 0]),
+        Err(FrameError::BadVersion)
+    );
+}
+
+#[test]
+fn clcw_bits_are_the_standards() {
+    let c = Clcw {
+        status: 5,
+        vcid: 0x2A,
+        no_rf: true,
+        no_bit_lock: false,
+        lockout: true,
+        wait: false,
+        retransmit: true,
+        farm_b: 2,
+        report: 0xC3,
+    };
+    // 0 00 101 01 | 101010 00 | 1 0 1 0 1 10 0 | 11000011
+    assert_eq!(c.encode(), [0x15, 0xA8, 0xAC, 0xC3]);
+    assert_eq!(Clcw::decode(c.encode()), Some(c));
+    // One flag at a time lands on its own bit.
+    let one = |f: fn(&mut Clcw)| {
+        let mut c = Clcw::default();
+        f(&mut c);
+        u32::from_be_bytes(c.encode()) & !0x0100_0000
+    };
+    assert_eq!(one(|c| c.no_rf = true), 1 << 15);
+    assert_eq!(one(|c| c.no_bit_lock = true), 1 << 14);
+    assert_eq!(one(|c| c.lockout = true), 1 << 13);
+    assert_eq!(one(|c| c.wait = true), 1 << 12);
+    assert_eq!(one(|c| c.retransmit = true), 1 << 11);
+    assert_eq!(one(|c| c.farm_b = 1), 1 << 9);
+    // Not a CLCW: the type bit set, another version, another COP.
+    assert_eq!(Clcw::decode([0x81, 0, 0, 0]), None);
+    assert_eq!(Clcw::decode([0x21, 0, 0, 0]), None);
+    assert_eq!(Clcw::decode([0x02, 0, 0, 0]), None);
+    assert_eq!(Clcw::decode([0x00, 0, 0, 0]), None);
+}
+
+#[test]
+fn aes_gcm_matches_a_nist_vector() {
+    // NIST CAVP gcmEncryptExtIV256.rsp, a case with plaintext and AAD.
+    let key: [u8; 32] = hex("92e11dcdaa866f5ce790fd24501f92509aacf4cb8b1339d50c9c1240935dd08b")
+        .try_into()
+        .unwrap();
+    let iv: [u8; 12] = hex("ac93a1a6145299bde902f21a").try_into().unwrap();
+    let mut buf = hex("2d71bcfa914e4ac045b2aa60955fad24");
+    let tag = sdls::seal(
+        &key,
+        &iv,
+        &hex("1e0889016f67601c8ebea4943bc23ad6"),
+        &mut buf,
+    );
+    assert_eq!(buf, hex("8995ae2e6df3dbf96fac7b7137bae67f"));
+    assert_eq!(tag.to_vec(), hex("eca5aa77d51d4a0a14d9c51e1da474ab"));
+}
+
+#[test]
+fn sdls_layout_is_spi_iv_then_mac() {
+    let (mut tx, _) = pair(0x0102);
+    let mut f = [0u8; 5 + sdls::OVERHEAD + 4];
+    f[..5].copy_from_slice(b"HEADR");
+    f[5 + sdls::HEADER_LEN..][..4].copy_from_slice(b"data");
+    let end = tx.protect(&mut f, 5, 4).unwrap();
+    assert_eq!(end, f.len());
+    assert_eq!(&f[5..7], &[0x01, 0x02]);
+    // IV: the fixed field, then the ARSN 1 in eight octets.
+    assert_eq!(&f[7..19], &[0, 0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 1]);
+    assert_ne!(&f[19..23], b"data");
+    // The MAC is GCM's tag over the header and security header.
+    let mut again = *b"data";
+    let iv: [u8; 12] = f[7..19].try_into().unwrap();
+    let tag = sdls::seal(&TEST_KEY, &iv, &f[..19], &mut again);
+    assert_eq!(&f[19..23], &again);
+    assert_eq!(&f[23..], &tag);
+    assert_eq!(tx.next_arsn(), 2);
+}
+
+fn tc_frame(sa: &mut SecurityAssociation, kind: FrameType, seq: u8, data: &[u8]) -> Vec<u8> {
+    let mut out = [0u8; tc::FRAME_MAX];
+    let n = tc::write_secured(kind, seq, data, sa, &mut out).unwrap();
+    out[..n].to_vec()
+}
+
+#[test]
+fn tc_frames_round_trip_and_every_bit_flip_is_refused() {
+    let (mut tx, mut rx) = pair(1);
+    let packet = crate::pus::encode_tc(7, &Command::SetMode { mode: Mode::Idle });
+    let frame = tc_frame(&mut tx, FrameType::Ad, 9, &packet);
+    assert_eq!(frame.len(), 5 + 30 + packet.len() + 2);
+    let h = TcHeader::decode(&frame).unwrap();
+    assert_eq!(
+        (h.kind, h.scid, h.vcid, usize::from(h.len), h.seq),
+        (FrameType::Ad, SPACECRAFT_ID, tc::TC_VCID, frame.len(), 9)
+    );
+    for at in 0..frame.len() * 8 {
+        let mut bad = frame.clone();
+        bad[at / 8] ^= 0x80 >> (at % 8);
+        let e = tc::read_secured(&mut bad, &mut rx).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TcError::Frame(_) | TcError::Sdls(SdlsError::BadMac | SdlsError::UnknownSpi(_))
+            ),
+            "bit {at}: {e:?}"
+        );
+    }
+    // None of the refusals moved the anti-replay state: the genuine frame is taken.
+    let mut good = frame.clone();
+    let f = tc::read_secured(&mut good, &mut rx).unwrap();
+    assert_eq!(&good[f.data.0..f.data.1], &packet[..]);
+    // Taken once only.
+    let mut again = frame.clone();
+    assert_eq!(
+        tc::read_secured(&mut again, &mut rx),
+        Err(TcError::Sdls(SdlsError::Replay))
+    );
+}
+
+#[test]
+fn a_frame_with_a_changed_header_and_a_good_crc_fails_the_mac() {
+    let (mut tx, mut rx) = pair(1);
+    let mut frame = tc_frame(&mut tx, FrameType::Ad, 3, b"abc");
+    frame[4] = 4; // N(S) 3 → 4, the FECF recomputed: only SDLS can tell.
+    let n = frame.len() - 2;
+    let crc = FECF.checksum(&frame[..n]).to_be_bytes();
+    frame[n..].copy_from_slice(&crc);
+    assert_eq!(
+        tc::read_secured(&mut frame, &mut rx),
+        Err(TcError::Sdls(SdlsError::BadMac))
+    );
+    assert_eq!((rx.refused(), rx.bad_mac()), (1, 1));
+}
+
+#[test]
+fn tc_frames_refuse_their_length_spacecraft_and_channel() {
+    let (mut tx, mut rx) = pair(1);
+    let frame = tc_frame(&mut tx, FrameType::Ad, 0, b"abc");
+    let mut long = frame.clone();
+    long.push(0);
+    assert_eq!(
+        tc::read_secured(&mut long, &mut rx),
+        Err(TcError::Frame(FrameError::TooLong))
+    );
+    let mut short = frame[..frame.len() - 1].to_vec();
+    assert_eq!(
+        tc::read_secured(&mut short, &mut rx),
+        Err(TcError::Frame(FrameError::TooShort))
+    );
+    let rewrite = |f: &[u8], h: TcHeader| {
+        let mut g = f.to_vec();
+        g[..5].copy_from_slice(&h.encode());
+        let n = g.len() - 2;
+        let crc = FECF.checksum(&g[..n]).to_be_bytes();
+        g[n..].copy_from_slice(&crc);
+        g
+    };
+    let h = TcHeader::decode(&frame).unwrap();
+    let mut other = rewrite(&frame, TcHeader { scid: 0x0F2, ..h });
+    assert_eq!(
+        tc::read_secured(&mut other, &mut rx),
+        Err(TcError::Frame(FrameError::WrongSpacecraft))
+    );
+    let mut vc = rewrite(&frame, TcHeader { vcid: 1, ..h });
+    assert_eq!(
+        tc::read_secured(&mut vc, &mut rx),
+        Err(TcError::Frame(FrameError::WrongChannel))
+    );
+    assert!(
+        tc::write_secured(
+            FrameType::Ad,
+            0,
+            &[0; tc::DATA_MAX + 1],
+            &mut tx,
+            &mut [0; 2048]
+        )
+        .is_err()
+    );
+    assert_eq!(
+        tc::write_secured(FrameType::Ad, 0, b"abc", &mut tx, &mut [0; 20]),
+        Err(TcError::Frame(FrameError::NoRoom))
+    );
+}
+
+#[test]
+fn sdls_refuses_a_wrong_key_a_replay_and_a_jump_and_counts_them() {
+    let (mut tx, mut rx) = pair(1);
+    let mut forged_sa = SecurityAssociation::new(
+        &SaConfig {
+            key: [0x5A; 32],
+            ..sa_config(1)
+        },
+        1,
+        None,
+    );
+    let mut forged = tc_frame(&mut forged_sa, FrameType::Ad, 0, b"set_mode safe");
+    assert_eq!(
+        tc::read_secured(&mut forged, &mut rx),
+        Err(TcError::Sdls(SdlsError::BadMac))
+    );
+    let mut other_spi = SecurityAssociation::new(&sa_config(9), 1, None);
+    let mut f = tc_frame(&mut other_spi, FrameType::Ad, 0, b"x");
+    assert_eq!(
+        tc::read_secured(&mut f, &mut rx),
+        Err(TcError::Sdls(SdlsError::UnknownSpi(9)))
+    );
+    let f1 = tc_frame(&mut tx, FrameType::Ad, 0, b"one");
+    let f2 = tc_frame(&mut tx, FrameType::Ad, 1, b"two");
+    assert!(tc::read_secured(&mut f2.clone(), &mut rx).is_ok());
+    // Older than the last taken: a replay even if never seen.
+    assert_eq!(
+        tc::read_secured(&mut f1.clone(), &mut rx),
+        Err(TcError::Sdls(SdlsError::Replay))
+    );
+    // A jump beyond the window (16).
+    let mut far = SecurityAssociation::new(&sa_config(1), 2 + 17, None);
+    let mut f = tc_frame(&mut far, FrameType::Ad, 2, b"far");
+    assert_eq!(
+        tc::read_secured(&mut f, &mut rx),
+        Err(TcError::Sdls(SdlsError::OutOfWindow))
+    );
+    let mut near = SecurityAssociation::new(&sa_config(1), 2 + 16, None);
+    assert!(tc::read_secured(&mut tc_frame(&mut near, FrameType::Ad, 2, b"n"), &mut rx).is_ok());
+    assert_eq!(rx.last_arsn(), Some(18));
+    assert_eq!((rx.refused(), rx.bad_mac(), rx.replayed()), (4, 1, 2));
+}
+
+fn tm_packet(apid: u16, seq: u16, data_len: usize) -> Vec<u8> {
+    let n = (data_len - 1) as u16;
+    let mut p = vec![
+        (apid >> 8) as u8 | 0x08,
+        apid as u8,
+        0xC0 | (seq >> 8) as u8,
+        seq as u8,
+        (n >> 8) as u8,
+        n as u8,
+    ];
+    p.extend((0..data_len).map(|i| i as u8));
+    p
+}
+
+#[test]
+fn tm_frames_carry_whole_packets_idle_fill_and_the_clcw() {
+    let (mut tx, mut rx) = pair(2);
+    let mut framer = TmFramer::new();
+    let a = tm_packet(0x65, 1, 20);
+    let b = tm_packet(0x65, 2, 33);
+    let mut field = DataField::new();
+    assert!(field.push(&a) && field.push(&b));
+    let clcw = Farm::new(0, 64).clcw();
+    let mut out = [0u8; tm::TM_FRAME_LEN];
+    framer
+        .write(tm::vc::EVENTS, Some(&mut field), clcw, &mut tx, &mut out)
+        .unwrap();
+    let h = TmHeader::decode(&out).unwrap();
+    assert_eq!(
+        (h.scid, h.vcid, h.ocf, h.mcfc, h.vcfc, h.fhp),
+        (SPACECRAFT_ID, 1, true, 0, 0, 0)
+    );
+    let mut got = out;
+    let f = tm::read_secured(&mut got, &mut rx).unwrap();
+    assert_eq!(f.clcw, Some(clcw));
+    let packets: Vec<&[u8]> = tm::packets(&got[f.data.0..f.data.1]).collect();
+    assert_eq!(packets, vec![&a[..], &b[..]]);
+    // The idle packet fills the rest exactly.
+    let idle = f.data.0 + a.len() + b.len();
+    let declared = usize::from(u16::from_be_bytes([got[idle + 4], got[idle + 5]])) + 7;
+    assert_eq!(idle + declared, f.data.1);
+    assert_eq!(
+        u16::from_be_bytes([got[idle], got[idle + 1]]) & 0x7FF,
+        0x7FF
+    );
+
+    // An idle frame on its channel: the counters go on per channel and for the master channel.
+    framer
+        .write(tm::vc::IDLE, None, clcw, &mut tx, &mut out)
+        .unwrap();
+    let h = TmHeader::decode(&out).unwrap();
+    assert_eq!((h.vcid, h.mcfc, h.vcfc, h.fhp), (7, 1, 0, tm::FHP_IDLE));
+    let mut got = out;
+    let f = tm::read_secured(&mut got, &mut rx).unwrap();
+    assert_eq!(tm::packets(&got[f.data.0..f.data.1]).count(), 0);
+    framer
+        .write(
+            tm::vc::EVENTS,
+            Some(&mut DataField::new()),
+            clcw,
+            &mut tx,
+            &mut out,
+        )
+        .unwrap();
+    let h = TmHeader::decode(&out).unwrap();
+    assert_eq!((h.vcid, h.mcfc, h.vcfc), (1, 2, 1));
+
+    // Damage anywhere is refused: the CRC, or the MAC.
+    let mut bad = out;
+    bad[30] ^= 4;
+    assert_eq!(
+        tm::read_secured(&mut bad, &mut rx),
+        Err(TmError::Frame(FrameError::BadCrc))
+    );
+    let mut short = out[..tm::TM_FRAME_LEN - 1].to_vec();
+    assert_eq!(
+        tm::read_secured(&mut short, &mut rx),
+        Err(TmError::Frame(FrameError::TooShort))
+    );
+}
+
+#[test]
+fn a_data_field_leaves_room_for_an_idle_packet_or_none() {
+    let mut f = DataField::new();
+    let big = tm_packet(1, 0, tm::DATA_LEN - 6);
+    assert_eq!(big.len(), tm::DATA_LEN);
+    assert!(f.push(&big), "a packet filling the field exactly");
+    assert!(!f.push(&tm_packet(1, 0, 1)));
+    f.clear();
+    // A rest of 1 to 6 octets could hold no idle packet.
+    for short in 1..tm::IDLE_MIN {
+        let p = tm_packet(1, 0, tm::DATA_LEN - 6 - short);
+        assert!(!f.fits(p.len()), "{short}");
+        assert!(!f.push(&p));
+    }
+    let p = tm_packet(1, 0, tm::DATA_LEN - 6 - tm::IDLE_MIN);
+    assert!(f.push(&p));
+    let field = *f.finish();
+    assert_eq!(tm::packets(&field).collect::<Vec<_>>(), vec![&p[..]]);
+    // A length running past the field ends the walk.
+    let mut broken = field;
+    broken[5] = 0xFF;
+    broken[4] = 0xFF;
+    assert_eq!(tm::packets(&broken).count(), 0);
+}
+
+#[test]
+fn the_longest_frames_fit_the_standards_limits() {
+    const { assert!(tc::FRAME_MAX <= tc::MAX_FRAME_LEN) };
+    const { assert!(tm::DATA_LEN >= crate::pus::TM_MAX_LEN + tm::IDLE_MIN) };
+    // A TC(11,4) of the uplink's longest goes in one frame.
+    let (mut tx, mut rx) = pair(1);
+    let data = [0xA5u8; tc::DATA_MAX];
+    let mut f = tc_frame(&mut tx, FrameType::Ad, 0, &data);
+    assert_eq!(f.len(), tc::FRAME_MAX);
+    let r = tc::read_secured(&mut f, &mut rx).unwrap();
+    assert_eq!(&f[r.data.0..r.data.1], &data[..]);
+}
+
+#[test]
+fn farm_takes_frames_in_sequence_only() {
+    let mut farm = Farm::new(0, 64);
+    assert_eq!(farm.frame_ad(0, true), FarmAction::Accept);
+    assert_eq!(farm.frame_ad(1, true), FarmAction::Accept);
+    assert_eq!(farm.vr(), 2);
+    assert!(!farm.clcw().retransmit);
+    // A retransmission of one taken.
+    assert_eq!(farm.frame_ad(1, true), FarmAction::Discard(Discard::Behind));
+    assert!(!farm.clcw().retransmit);
+    // Frame 2 lost: 3 is ahead, and FOP-1 is told to go back.
+    assert_eq!(farm.frame_ad(3, true), FarmAction::Discard(Discard::Ahead));
+    let c = farm.clcw();
+    assert!(c.retransmit && !c.lockout && !c.wait);
+    assert_eq!(c.report, 2);
+    assert_eq!(farm.frame_ad(2, true), FarmAction::Accept);
+    assert!(!farm.clcw().retransmit);
+    assert_eq!(farm.state(), FarmState::Open);
+}
+
+#[test]
+fn farm_window_edges_and_wrap() {
+    // W = 64: PW = NW = 32. Ahead 1..=31 retransmit, behind 1..=32 discard, else lockout.
+    for (vr, ns, want) in [
+        (0u8, 31u8, Discard::Ahead),
+        (0, 32, Discard::Lockout),
+        (0, 224, Discard::Behind),
+        (0, 223, Discard::Lockout),
+        (250, 24, Discard::Ahead), // 250 + 30 wraps to 24
+        (250, 25, Discard::Ahead),
+        (250, 26, Discard::Lockout),
+        (5, 229, Discard::Behind), // 5 − 32
+        (5, 228, Discard::Lockout),
+    ] {
+        let mut farm = Farm::new(0, 64);
+        farm.control(ControlCommand::SetVr(vr));
+        assert_eq!(
+            farm.frame_ad(ns, true),
+            FarmAction::Discard(want),
+            "V(R) {vr}, N(S) {ns}"
+        );
+        assert_eq!(farm.state() == FarmState::Lockout, want == Discard::Lockout);
+    }
+    let mut farm = Farm::new(0, 64);
+    farm.control(ControlCommand::SetVr(255));
+    assert_eq!(farm.frame_ad(255, true), FarmAction::Accept);
+    assert_eq!(farm.vr(), 0);
+    assert_eq!(farm.frame_ad(0, true), FarmAction::Accept);
+    // An odd or too small window is made even and at least 2.
+    let mut narrow = Farm::new(0, 3);
+    assert_eq!(
+        narrow.frame_ad(1, true),
+        FarmAction::Discard(Discard::Lockout)
+    );
+    let mut narrow = Farm::new(0, 0);
+    assert_eq!(
+        narrow.frame_ad(255, true),
+        FarmAction::Discard(Discard::Behind)
+    );
+}
+
+#[test]
+fn farm_lockout_is_cleared_by_unlock_only() {
+    let mut farm = Farm::new(3, 64);
+    assert_eq!(
+        farm.frame_ad(100, true),
+        FarmAction::Discard(Discard::Lockout)
+    );
+    assert!(farm.clcw().lockout);
+    assert_eq!(farm.frame_ad(0, true), FarmAction::Discard(Discard::Locked));
+    assert_eq!(
+        farm.control(ControlCommand::SetVr(0)),
+        FarmAction::Discard(Discard::SetVrInLockout)
+    );
+    assert_eq!(farm.state(), FarmState::Lockout);
+    // Type-BD frames still go through, and count.
+    assert_eq!(farm.frame_bd(), FarmAction::Accept);
+    assert_eq!(farm.control(ControlCommand::Unlock), FarmAction::Control);
+    let c = farm.clcw();
+    assert!(!c.lockout && !c.retransmit && !c.wait);
+    assert_eq!((c.vcid, c.report, c.farm_b), (3, 0, 3));
+    assert_eq!(farm.frame_ad(0, true), FarmAction::Accept);
+    // Set V(R) when open moves V(R) and clears retransmit.
+    farm.frame_ad(5, true);
+    assert!(farm.clcw().retransmit);
+    assert_eq!(farm.control(ControlCommand::SetVr(40)), FarmAction::Control);
+    assert_eq!((farm.vr(), farm.clcw().retransmit), (40, false));
+    // Four Type-B frames so far (Set V(R) twice, BD, Unlock): the FARM-B counter is modulo 4.
+    assert_eq!(farm.clcw().farm_b, 0);
+    farm.frame_bd();
+    assert_eq!(farm.clcw().farm_b, 1);
+}
+
+#[test]
+fn farm_waits_without_room_until_released() {
+    let mut farm = Farm::new(0, 64);
+    assert_eq!(
+        farm.frame_ad(0, false),
+        FarmAction::Discard(Discard::NoBuffer)
+    );
+    let c = farm.clcw();
+    assert!(c.wait && c.retransmit);
+    assert_eq!(farm.state(), FarmState::Wait);
+    // Still waiting: even with room now, nothing until the buffer is released.
+    assert_eq!(
+        farm.frame_ad(0, true),
+        FarmAction::Discard(Discard::NoBuffer)
+    );
+    assert_eq!(farm.frame_ad(1, true), FarmAction::Discard(Discard::Ahead));
+    farm.buffer_released();
+    assert_eq!(farm.state(), FarmState::Open);
+    assert_eq!(farm.frame_ad(0, true), FarmAction::Accept);
+    assert!(!farm.clcw().retransmit && !farm.clcw().wait);
+    // An Unlock also clears a wait.
+    farm.frame_ad(1, false);
+    farm.control(ControlCommand::Unlock);
+    assert_eq!(farm.state(), FarmState::Open);
+}
+
+/// What one frame FOP-1 emitted does to FARM-1: `Some(data)` when taken.
+fn deliver(farm: &mut Farm, t: &Transmit<'_>) -> Option<Vec<u8>> {
+    match t.kind {
+        FrameType::Ad => {
+            (farm.frame_ad(t.seq, true) == FarmAction::Accept).then(|| t.data.to_vec())
+        }
+        FrameType::Bc => {
+            farm.control(ControlCommand::decode(t.data).unwrap());
+            None
+        }
+        FrameType::Bd => None,
+    }
+}
+
+#[test]
+fn fop_goes_back_on_the_retransmit_flag() {
+    let mut fop: Fop<8> = Fop::new(8, 2.0, 4);
+    let mut farm = Farm::new(0, 64);
+    fop.start_at(0);
+    for i in 0..5u8 {
+        assert_eq!(fop.send(0.0, &[i]), Ok(i));
+    }
+    let mut taken = Vec::new();
+    fop.transmit(|t| {
+        if t.seq != 2 {
+            taken.extend(deliver(&mut farm, &t));
+        }
+    });
+    assert_eq!(taken, vec![vec![0], vec![1]]);
+    fop.clcw(0.1, &farm.clcw());
+    assert_eq!(fop.state(), FopState::RetransmitWithoutWait);
+    assert_eq!(fop.outstanding(), 3);
+    // The flag stays up in every CLCW until frame 2 arrives: one go-back only.
+    fop.clcw(0.2, &farm.clcw());
+    let mut again = Vec::new();
+    fop.transmit(|t| {
+        assert!(t.retransmission);
+        again.push(t.seq);
+        taken.extend(deliver(&mut farm, &t));
+    });
+    assert_eq!(again, vec![2, 3, 4]);
+    fop.clcw(0.3, &farm.clcw());
+    assert_eq!(fop.state(), FopState::Active);
+    assert_eq!(fop.outstanding(), 0);
+    assert_eq!(taken, (0..5u8).map(|i| vec![i]).collect::<Vec<_>>());
+    let s = fop.stats();
+    assert_eq!((s.sent, s.retransmitted, s.acknowledged), (5, 3, 5));
+}
+
+#[test]
+fn fop_retransmits_on_its_timer_and_alerts_at_the_limit() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 3);
+    fop.start_at(10);
+    fop.send(0.0, b"x").unwrap();
+    let mut n = 0;
+    fop.transmit(|_| n += 1);
+    fop.tick(0.5);
+    fop.transmit(|_| n += 1);
+    assert_eq!(n, 1, "nothing again before T1");
+    fop.tick(1.0);
+    fop.transmit(|t| {
+        assert_eq!((t.seq, t.retransmission), (10, true));
+        n += 1;
+    });
+    assert_eq!(n, 2);
+    fop.tick(2.0);
+    fop.transmit(|_| n += 1);
+    assert_eq!(n, 3);
+    // Third expiry: the limit of three transmissions is spent.
+    fop.tick(3.0);
+    assert_eq!(fop.state(), FopState::Initial);
+    assert_eq!(fop.last_alert(), Some(Alert::Limit));
+    assert_eq!(fop.send(3.0, b"y"), Err(FopError::NotActive));
+    let s = fop.stats();
+    assert_eq!(
+        (s.sent, s.retransmitted, s.timeouts, s.alerts),
+        (1, 2, 3, 1)
+    );
+}
+
+#[test]
+fn fop_window_bounds_the_unacknowledged() {
+    let mut fop: Fop<4> = Fop::new(2, 1.0, 3);
+    assert_eq!(fop.send(0.0, b"a"), Err(FopError::NotActive));
+    fop.start_at(0);
+    fop.send(0.0, b"a").unwrap();
+    fop.send(0.0, b"b").unwrap();
+    assert!(!fop.ready());
+    assert_eq!(fop.send(0.0, b"c"), Err(FopError::WindowFull));
+    assert_eq!(
+        fop.send(0.0, &[0; tc::DATA_MAX + 1]),
+        Err(FopError::WindowFull)
+    );
+    let mut farm = Farm::new(0, 64);
+    fop.transmit(|t| {
+        deliver(&mut farm, &t);
+    });
+    fop.clcw(0.1, &farm.clcw());
+    assert!(fop.ready());
+    assert_eq!(
+        fop.send(0.2, &[0; tc::DATA_MAX + 1]),
+        Err(FopError::TooLong)
+    );
+}
+
+#[test]
+fn fop_alerts_on_lockout_and_is_restarted_by_unlock() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 3);
+    let mut farm = Farm::new(0, 64);
+    farm.frame_ad(99, true); // someone else's frame locked FARM-1 out
+    fop.start_at(0);
+    fop.send(0.0, b"a").unwrap();
+    fop.transmit(|t| {
+        deliver(&mut farm, &t);
+    });
+    fop.clcw(0.1, &farm.clcw());
+    assert_eq!(fop.last_alert(), Some(Alert::Lockout));
+    assert_eq!(fop.state(), FopState::Initial);
+    fop.start_with_unlock(1.0);
+    assert_eq!(fop.state(), FopState::InitialisingWithBc);
+    // The Unlock is lost once: T1 sends it again.
+    fop.transmit(|t| assert_eq!((t.kind, t.data), (FrameType::Bc, &[0u8][..])));
+    fop.clcw(1.1, &farm.clcw());
+    assert_eq!(fop.state(), FopState::InitialisingWithBc);
+    fop.tick(2.0);
+    fop.transmit(|t| {
+        deliver(&mut farm, &t);
+    });
+    fop.clcw(2.1, &farm.clcw());
+    assert_eq!(fop.state(), FopState::Active);
+    assert_eq!(fop.vs(), farm.vr());
+    let seq = fop.send(2.2, b"b").unwrap();
+    let mut taken = Vec::new();
+    fop.transmit(|t| taken.extend(deliver(&mut farm, &t)));
+    assert_eq!((seq, taken), (0, vec![b"b".to_vec()]));
+    assert_eq!(fop.stats().control, 2);
+}
+
+#[test]
+fn fop_starts_with_set_vr_and_refuses_an_impossible_report() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 3);
+    let mut farm = Farm::new(0, 64);
+    fop.start_with_set_vr(0.0, 200);
+    fop.transmit(|t| {
+        assert_eq!(t.data, &[0x82, 0, 200]);
+        deliver(&mut farm, &t);
+    });
+    fop.clcw(0.1, &farm.clcw());
+    assert_eq!((fop.state(), farm.vr()), (FopState::Active, 200));
+    fop.send(0.2, b"a").unwrap();
+    // A CLCW acknowledging two frames when one was sent.
+    let mut c = farm.clcw();
+    c.report = 202;
+    fop.clcw(0.3, &c);
+    assert_eq!(fop.last_alert(), Some(Alert::BadReport));
+}
+
+#[test]
+fn fop_holds_while_farm_waits() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 5);
+    let mut farm = Farm::new(0, 64);
+    fop.start_at(0);
+    fop.send(0.0, b"a").unwrap();
+    fop.transmit(|t| {
+        assert_eq!(
+            farm.frame_ad(t.seq, false),
+            FarmAction::Discard(Discard::NoBuffer)
+        )
+    });
+    fop.clcw(0.1, &farm.clcw());
+    assert_eq!(fop.state(), FopState::RetransmitWithWait);
+    fop.tick(1.0);
+    let mut n = 0;
+    fop.transmit(|_| n += 1);
+    assert_eq!(n, 0, "nothing goes out while FARM-1 waits");
+    farm.buffer_released();
+    fop.clcw(1.1, &farm.clcw());
+    assert_eq!(fop.state(), FopState::RetransmitWithoutWait);
+    let mut taken = Vec::new();
+    fop.transmit(|t| taken.extend(deliver(&mut farm, &t)));
+    assert_eq!(taken, vec![b"a".to_vec()]);
+    fop.clcw(1.2, &farm.clcw());
+    assert_eq!(fop.state(), FopState::Active);
+}
+
+#[test]
+fn cop1_delivers_everything_once_in_order_over_a_lossy_link() {
+    // Losses both ways (frames up, CLCWs down), a seeded generator: what FARM-1 hands on must be
+    // exactly what FOP-1 was given, each once, in order.
+    for seed in 1..=20u64 {
+        let mut rng = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mut lost = move |p: u64| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            rng % 100 < p
+        };
+        let mut fop: Fop<16> = Fop::new(10, 0.5, 1000);
+        let mut farm = Farm::new(0, 64);
+        fop.start_at(0);
+        let mut next = 0u32;
+        let mut taken: Vec<u32> = Vec::new();
+        let mut t = 0.0;
+        while taken.len() < 300 && t < 1000.0 {
+            while next < 300 && fop.ready() {
+                fop.send(t, &next.to_be_bytes()).unwrap();
+                next += 1;
+            }
+            fop.transmit(|f| {
+                if !lost(30)
+                    && let Some(d) = deliver(&mut farm, &f)
+                {
+                    taken.push(u32::from_be_bytes(d.try_into().unwrap()));
+                }
+            });
+            if !lost(30) {
+                fop.clcw(t, &farm.clcw());
+            }
+            t += 0.1;
+            fop.tick(t);
+        }
+        assert_eq!(taken, (0..300).collect::<Vec<_>>(), "seed {seed}");
+        let s = fop.stats();
+        assert_eq!(s.sent, 300);
+        assert!(s.retransmitted > 0 && s.alerts == 0, "seed {seed}: {s:?}");
+    }
+}
