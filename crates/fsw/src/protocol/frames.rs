@@ -32,6 +32,7 @@
 //! header, so a changed header fails the MAC as a changed data field does.
 
 pub mod cop1;
+pub mod onboard;
 pub mod sdls;
 pub mod tc;
 pub mod tm;

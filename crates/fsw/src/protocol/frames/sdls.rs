@@ -247,21 +247,22 @@ impl SecurityAssociation {
         let mut counter = [0u8; 8];
         counter.copy_from_slice(&iv[IV_FIXED_LEN..]);
         let arsn = u64::from_be_bytes(counter);
-        // The window first (cheap); the state moves only once the MAC has verified.
+        let data = at + HEADER_LEN..end - MAC_LEN;
+        let mut tag = [0u8; MAC_LEN];
+        tag.copy_from_slice(&frame[data.end..end]);
+        let (aad, rest) = frame.split_at_mut(data.start);
+        let buf = &mut rest[..data.len()];
+        // The MAC first: a forgery is counted as one whatever ARSN it claims; the state moves
+        // only once both have passed.
+        self.cipher
+            .decrypt_inout_detached(&Nonce::from(iv), aad, buf.into(), &Tag::from(tag))
+            .map_err(|_| SdlsError::BadMac)?;
         match self.last {
             Some(last) if arsn <= last => return Err(SdlsError::Replay),
             Some(last) if arsn - last > self.window => return Err(SdlsError::OutOfWindow),
             None if arsn == 0 => return Err(SdlsError::Replay),
             _ => {}
         }
-        let data = at + HEADER_LEN..end - MAC_LEN;
-        let mut tag = [0u8; MAC_LEN];
-        tag.copy_from_slice(&frame[data.end..end]);
-        let (aad, rest) = frame.split_at_mut(data.start);
-        let buf = &mut rest[..data.len()];
-        self.cipher
-            .decrypt_inout_detached(&Nonce::from(iv), aad, buf.into(), &Tag::from(tag))
-            .map_err(|_| SdlsError::BadMac)?;
         self.last = Some(arsn);
         Ok(data)
     }

@@ -820,3 +820,78 @@ fn cop1_delivers_everything_once_in_order_over_a_lossy_link() {
         assert!(s.retransmitted > 0 && s.alerts == 0, "seed {seed}: {s:?}");
     }
 }
+
+#[test]
+fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
+    use super::onboard::{OnboardLink, vc_of};
+    let up = sa_config(1);
+    let down = sa_config(2);
+    let mut robot = OnboardLink::new(&up, &down, 1);
+    let mut ground = SecurityAssociation::new(&up, 1, None);
+    let packet = crate::pus::encode_tc(1, &Command::NoOp {});
+    let f0 = tc_frame(&mut ground, FrameType::Ad, 0, &packet);
+    assert_eq!(robot.receive(&f0, true), Some(&packet[..]));
+    // The same frame again: a replay for SDLS.
+    assert_eq!(robot.receive(&f0, true), None);
+    // A forged frame (another key), a damaged one, one far too long.
+    let mut forger = SecurityAssociation::new(&SaConfig { key: [7; 32], ..up }, 50, None);
+    assert_eq!(
+        robot.receive(&tc_frame(&mut forger, FrameType::Ad, 1, &packet), true),
+        None
+    );
+    let mut damaged = tc_frame(&mut ground, FrameType::Ad, 1, &packet);
+    damaged[9] ^= 1;
+    assert_eq!(robot.receive(&damaged, true), None);
+    assert_eq!(robot.receive(&[0u8; tc::FRAME_MAX + 1], true), None);
+    // Authentic but out of sequence: FARM-1 discards it and asks for a retransmission.
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Ad, 2, &packet), true),
+        None
+    );
+    assert!(robot.clcw().retransmit);
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Ad, 1, &packet), true),
+        Some(&packet[..])
+    );
+    // Far outside the window: lockout, then an Unlock.
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Ad, 150, &packet), true),
+        None
+    );
+    assert_eq!(robot.farm_state(), FarmState::Lockout);
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Bc, 0, &[0]), true),
+        None
+    );
+    assert_eq!(robot.farm_state(), FarmState::Open);
+    let s = robot.stats();
+    assert_eq!(
+        (
+            s.tc_frames,
+            s.accepted,
+            s.bad_auth,
+            s.bad_frame,
+            s.replayed,
+            s.farm_discarded,
+            s.control
+        ),
+        (9, 2, 1, 2, 1, 2, 1)
+    );
+    // Telemetry: the CLCW goes down in the OCF, under the downlink's association.
+    let mut rx = SecurityAssociation::new(&down, 1, None);
+    let hk = [0x08, 0x65, 0xC0, 0, 0, 2, 0x20, 3, 25];
+    assert_eq!(vc_of(&hk), tm::vc::HOUSEKEEPING);
+    assert_eq!(
+        vc_of(&[0x08, 0x65, 0xC0, 0, 0, 2, 0x20, 5, 1]),
+        tm::vc::EVENTS
+    );
+    let mut field = DataField::new();
+    assert!(field.push(&hk));
+    let mut out = [0u8; tm::TM_FRAME_LEN];
+    robot.send(vc_of(&hk), Some(&mut field), &mut out).unwrap();
+    let f = tm::read_secured(&mut out, &mut rx).unwrap();
+    assert_eq!(f.clcw, Some(robot.clcw()));
+    assert_eq!(f.clcw.unwrap().report, 2);
+    assert_eq!(tm::packets(&out[f.data.0..f.data.1]).next(), Some(&hk[..]));
+    assert_eq!(robot.stats().tm_frames, 1);
+}
