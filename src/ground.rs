@@ -195,6 +195,19 @@ impl Channel {
     }
 }
 
+/// Where the ground station's telecommand packets go: straight onto a [`Channel`], or into the
+/// space link's frames ([`crate::spacelink::SpaceLink`]).
+pub trait Uplink {
+    /// Sends `bytes` at `now` (s).
+    fn send(&mut self, now: f64, bytes: &[u8]);
+}
+
+impl Uplink for Channel {
+    fn send(&mut self, now: f64, bytes: &[u8]) {
+        Channel::send(self, now, bytes);
+    }
+}
+
 /// Both directions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinkConfig {
@@ -315,7 +328,7 @@ impl GroundStation {
     }
 
     /// Sends `cmd` at `now`; its sequence count.
-    pub fn send(&mut self, now: f64, cmd: &Command, up: &mut Channel) -> u16 {
+    pub fn send(&mut self, now: f64, cmd: &Command, up: &mut dyn Uplink) -> u16 {
         let seq = self.next_seq;
         self.next_seq = (self.next_seq + 1) % SEQ_MODULO;
         let mut bytes = UplinkBytes::new();
@@ -340,7 +353,7 @@ impl GroundStation {
         &mut self,
         now: f64,
         timeline: &[(f64, Command)],
-        up: &mut Channel,
+        up: &mut dyn Uplink,
     ) -> Vec<(u16, u16)> {
         let mut out = Vec::with_capacity(timeline.len());
         let mut chunk: Vec<(f64, u16, Command, fsw::pus::TcBytes)> = Vec::new();
@@ -374,7 +387,7 @@ impl GroundStation {
         now: f64,
         seq: u16,
         chunk: &[(f64, u16, Command, fsw::pus::TcBytes)],
-        up: &mut Channel,
+        up: &mut dyn Uplink,
     ) {
         let acts: Vec<(Instant, &[u8])> = chunk
             .iter()
@@ -394,7 +407,7 @@ impl GroundStation {
     }
 
     /// Resends every telecommand not finally verified within the timeout, up to the limit.
-    pub fn resend_due(&mut self, now: f64, up: &mut Channel) {
+    pub fn resend_due(&mut self, now: f64, up: &mut dyn Uplink) {
         for t in self.tracked.values_mut() {
             let last = t.sent.last().copied().unwrap_or(now);
             if !t.is_final()

@@ -16,5 +16,6 @@ pub mod radio;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod spacelink;
 pub mod splitmix;
 pub mod view;

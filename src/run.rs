@@ -400,6 +400,8 @@ pub struct Run {
     timeline: bool,
     /// Telecommands taken from the radio in the current tick (kept to reuse its capacity).
     from_radio: Vec<Vec<u8>>,
+    /// The space link's frames, COP-1 and SDLS (`ground_link.space_link = "frames"`).
+    space: Option<crate::spacelink::SpaceLink>,
 }
 
 /// The controller settings with the scenario's overrides.
@@ -652,8 +654,35 @@ impl Run {
             packets: None,
             timeline: true,
             from_radio: Vec::new(),
+            space: (link.space_link == crate::scenario::SpaceLinkMode::Frames)
+                .then(|| crate::spacelink::SpaceLink::new(&crate::spacelink::TEST_KEY, 1)),
             file,
         })
+    }
+
+    /// Keys the space link with `key` (when the scenario flies frames), its senders' first
+    /// anti-replay sequence number `first_arsn`; call before the first step.
+    pub fn set_sdls_key(
+        &mut self,
+        key: &[u8; fsw::protocol::frames::sdls::KEY_LEN],
+        first_arsn: u64,
+    ) {
+        if self.space.is_some() {
+            self.space = Some(crate::spacelink::SpaceLink::new(key, first_arsn));
+        }
+    }
+
+    /// The space link, when the scenario flies frames.
+    pub fn space_link(&self) -> Option<&crate::spacelink::SpaceLink> {
+        self.space.as_ref()
+    }
+
+    /// Where telecommand packets go: the space link's frames, or straight onto the uplink.
+    fn uplink(&mut self) -> &mut dyn crate::ground::Uplink {
+        match &mut self.space {
+            Some(s) => s,
+            None => &mut self.up,
+        }
     }
 
     /// Opens the radio to an outside ground system from now on: its telecommands go up through
@@ -736,6 +765,9 @@ impl Run {
         if recording && self.tick == 0 {
             self.up.tap();
             self.down.tap();
+            if let Some(s) = &mut self.space {
+                s.tap();
+            }
         }
         let ahead = self.file.ground_link.upload == Upload::Ahead;
         if ahead && self.tick == 0 && self.timeline {
@@ -773,13 +805,22 @@ impl Run {
         }
         let mut arrived = std::mem::take(&mut self.arrived);
         arrived.clear();
-        let took = exchange(
-            &mut self.sim,
-            &mut self.ground,
-            &mut self.up,
-            &mut self.down,
-            &mut arrived,
-        )
+        let took = match &mut self.space {
+            None => exchange(
+                &mut self.sim,
+                &mut self.ground,
+                &mut self.up,
+                &mut self.down,
+                &mut arrived,
+            ),
+            Some(space) => exchange_framed(
+                &mut self.sim,
+                &mut self.ground,
+                space,
+                (&mut self.up, &mut self.down),
+                &mut arrived,
+            ),
+        }
         .as_secs_f64();
         self.account(took);
         self.tick += 1;
@@ -1015,7 +1056,11 @@ impl Run {
         if let Command::SetStationPoint { x, y, theta } = *cmd {
             self.station = Pose2 { x, y, theta };
         }
-        let seq = self.ground.send(t, cmd, &mut self.up);
+        let up: &mut dyn crate::ground::Uplink = match &mut self.space {
+            Some(s) => s,
+            None => &mut self.up,
+        };
+        let seq = self.ground.send(t, cmd, up);
         let (name, args) = describe(cmd);
         let issued = Issued { t, name, args };
         if let Some(log) = &self.log {
@@ -1035,7 +1080,7 @@ impl Run {
         radio.poll_tc(&mut tcs);
         let t = self.sim.time().as_secs_f64();
         for tc in &tcs {
-            self.up.send(t, tc);
+            self.uplink().send(t, tc);
             let seq = fsw::pus::RequestId::of(tc).seq();
             let (name, args) = crate::radio::describe_tc(tc);
             let issued = Issued {
@@ -1054,8 +1099,14 @@ impl Run {
     /// The packets of the tick just flown: telemetry as the ground received it out to the
     /// outside ground system, both ways into the log and the packet files.
     fn record_packets(&mut self) {
-        let down = self.down.take_tapped();
-        let up = self.up.take_tapped();
+        let (mut down, mut up) = (self.down.take_tapped(), self.up.take_tapped());
+        if let Some(s) = &mut self.space {
+            // The frames were tapped above; the record keeps the packets in them.
+            (down.received, up.sent) = {
+                let t = s.take_tapped();
+                (t.received, t.sent)
+            };
+        }
         for (t, p) in &down.received {
             if let Some(r) = &mut self.radio {
                 r.send_tm(p);
@@ -1093,7 +1144,11 @@ impl Run {
                 Action::HoldHere => None,
             })
             .collect();
-        let seqs = self.ground.upload(t, &list, &mut self.up);
+        let up: &mut dyn crate::ground::Uplink = match &mut self.space {
+            Some(s) => s,
+            None => &mut self.up,
+        };
+        let seqs = self.ground.upload(t, &list, up);
         let mut inserts: BTreeMap<u16, usize> = BTreeMap::new();
         for ((seq, insert), (at, cmd)) in seqs.iter().zip(&list) {
             *inserts.entry(*insert).or_default() += 1;
@@ -1936,6 +1991,39 @@ pub fn exchange(
         arrived.extend(ground.receive(now, &bytes));
     }
     ground.resend_due(now, up);
+    took
+}
+
+/// [`exchange`] over the space link: the frames that have arrived go through the robot's end
+/// (SDLS, FARM-1) to the flight software, its telemetry goes down in TM frames, the ground's
+/// end reads them (the CLCW to FOP-1) and FOP-1 sends what is due, new or again.
+pub fn exchange_framed(
+    sim: &mut Simulation,
+    ground: &mut GroundStation,
+    space: &mut crate::spacelink::SpaceLink,
+    (up, down): (&mut Channel, &mut Channel),
+    arrived: &mut Vec<Tm>,
+) -> std::time::Duration {
+    let now = sim.time().as_secs_f64();
+    space.pump(now, up);
+    while let Some(frame) = up.receive(now) {
+        if let Some(tc) = space.on_board(&frame) {
+            sim.uplink(&tc);
+        }
+    }
+    sim.grant_downlink(u8::from(down.is_free(now + sim.plant.dt())));
+    let took = sim.step_timed();
+    let now = sim.time().as_secs_f64();
+    space.downlink(now, sim.output().downlink.iter().map(|p| &p[..]), down);
+    let mut packets = Vec::new();
+    while let Some(frame) = down.receive(now) {
+        space.on_ground(now, &frame, &mut packets);
+    }
+    for p in &packets {
+        arrived.extend(ground.receive(now, p));
+    }
+    ground.resend_due(now, space);
+    space.pump(now, up);
     took
 }
 

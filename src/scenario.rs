@@ -231,6 +231,20 @@ pub struct LinkSpec {
     /// How the timeline's commands go up: each at its time (`"live"`, the default), or all at
     /// the start as PUS 11,4 inserts the flight software releases at their times (`"ahead"`).
     pub upload: Upload,
+    /// What the radio carries: bare space packets (`"packets"`, the default), or TC and TM
+    /// transfer frames with COP-1 and SDLS (`"frames"`, [`crate::spacelink`]).
+    pub space_link: SpaceLinkMode,
+}
+
+/// What the radio carries (`ground_link.space_link`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpaceLinkMode {
+    /// Bare space packets: no frame, no authentication, no COP-1.
+    #[default]
+    Packets,
+    /// Secured TC and TM transfer frames, COP-1 retransmitting.
+    Frames,
 }
 
 /// How the ground sends the timeline's commands (`ground_link.upload`).
@@ -262,6 +276,7 @@ impl Default for LinkSpec {
             max_resends: 3,
             seed: 1,
             upload: Upload::Live,
+            space_link: SpaceLinkMode::Packets,
         }
     }
 }

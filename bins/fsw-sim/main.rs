@@ -250,6 +250,12 @@ struct Args {
     #[arg(long, value_name = "DIR")]
     packets: Option<PathBuf>,
 
+    /// The SDLS key of a scenario that flies frames (`ground_link.space_link = "frames"`): a
+    /// file of 64 hex digits (AES-256), mode 0600. Without it the built-in test key is used,
+    /// which is public.
+    #[arg(long, value_name = "FILE")]
+    sdls_key_file: Option<PathBuf>,
+
     /// Fly the scenario's command timeline (on, the default) or not (off: commands come only
     /// from --ground).
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
@@ -837,6 +843,25 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         run.attach_log(log);
     }
     run.set_timeline(args.timeline == "on");
+    if run.space_link().is_some() {
+        match &args.sdls_key_file {
+            Some(path) => {
+                let key = freeflyer::spacelink::read_key_file(path).map_err(bad)?;
+                // Above any number an earlier run with this key used: the IVs never repeat.
+                let arsn = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(1, |d| d.as_micros() as u64);
+                run.set_sdls_key(&key, arsn);
+            }
+            None => eprintln!(
+                "fsw-sim: the space link is secured with the built-in TEST key, which is public (give --sdls-key-file for a secret one)"
+            ),
+        }
+    } else if args.sdls_key_file.is_some() {
+        eprintln!(
+            "fsw-sim: --sdls-key-file: this scenario's link carries bare packets (ground_link.space_link = \"packets\"); the key is not used"
+        );
+    }
     if let Some(dir) = &args.packets {
         run.attach_packets(freeflyer::radio::PacketFiles::create(dir).map_err(bad)?);
     }
@@ -943,6 +968,37 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             s.tm_unsent,
             s.tc_received,
             s.tc_dropped
+        );
+    }
+    if let Some(l) = run.space_link() {
+        let s = l.stats();
+        out!(
+            "space link: TC frames {} sent, {} retransmitted, {} acknowledged, {} control; COP-1 timeouts {}, alerts {}",
+            s.fop.sent,
+            s.fop.retransmitted,
+            s.fop.acknowledged,
+            s.fop.control,
+            s.fop.timeouts,
+            s.fop.alerts
+        );
+        let o = s.onboard;
+        out!(
+            "  on board: {} TC frames in, {} telecommands taken, refused {} damaged, {} unauthenticated, {} replayed, {} out of sequence",
+            o.tc_frames,
+            o.accepted,
+            o.bad_frame,
+            o.bad_auth,
+            o.replayed,
+            o.farm_discarded
+        );
+        out!(
+            "  on ground: {} TM frames sent ({} idle), {} taken, refused {} damaged, {} unauthenticated, {} replayed",
+            o.tm_frames,
+            s.idle_frames,
+            s.tm_frames,
+            s.tm_bad_frame,
+            s.tm_bad_auth,
+            s.tm_replayed
         );
     }
     if let Some(files) = run.take_packets() {
