@@ -2011,7 +2011,8 @@ pub fn exchange_framed(
             sim.uplink(&tc);
         }
     }
-    sim.grant_downlink(u8::from(down.is_free(now + sim.plant.dt())));
+    // The radio fills frames while the link is busy: it takes packets while none waits.
+    sim.grant_downlink(space.grant());
     let took = sim.step_timed();
     let now = sim.time().as_secs_f64();
     space.downlink(now, sim.output().downlink.iter().map(|p| &p[..]), down);

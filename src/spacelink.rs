@@ -38,6 +38,9 @@ pub const FOP_LIMIT: u32 = 8;
 /// With nothing else going down, an idle frame carries the CLCW at least this often (s), and at
 /// once when it changes.
 pub const CLCW_EVERY: f64 = 0.5;
+/// Telemetry packets the radio takes from the flight software in a tick when the downlink is
+/// free: as many as a frame's data field holds of the shortest.
+pub const PACKETS_PER_FRAME: u8 = 4;
 /// Telecommand packets waiting for FOP-1's window at most; more are dropped and counted.
 pub const BACKLOG_MAX: usize = 256;
 
@@ -122,6 +125,10 @@ pub struct SpaceLink {
     tm_sa: SecurityAssociation,
     onboard: OnboardLink,
     backlog: VecDeque<Vec<u8>>,
+    /// The frames being filled: housekeeping's and events'.
+    fields: [DataField; 2],
+    /// Telemetry packets taken from the flight software, not yet in a frame.
+    pending: VecDeque<Vec<u8>>,
     last_tm: f64,
     last_clcw: Option<Clcw>,
     tapped: Option<Tapped>,
@@ -142,6 +149,8 @@ impl SpaceLink {
             tm_sa: SecurityAssociation::new(&down, 1, None),
             onboard: OnboardLink::new(&up, &down, first_arsn),
             backlog: VecDeque::new(),
+            fields: [DataField::new(), DataField::new()],
+            pending: VecDeque::new(),
             last_tm: f64::NEG_INFINITY,
             last_clcw: None,
             tapped: None,
@@ -213,46 +222,65 @@ impl SpaceLink {
         self.onboard.receive(frame, true).map(<[u8]>::to_vec)
     }
 
-    /// The robot's end: the flight software's telemetry packets of this tick into TM frames on
-    /// `down` (consecutive packets of one virtual channel share a frame), or an idle frame
-    /// carrying the CLCW when nothing else goes and the link is free.
+    /// How many telemetry packets the radio takes from the flight software this tick: none
+    /// while packets that did not fit a frame wait, else a frame's worth.
+    pub fn grant(&self) -> u8 {
+        if self.pending.is_empty() {
+            PACKETS_PER_FRAME
+        } else {
+            0
+        }
+    }
+
+    /// The robot's end: the flight software's telemetry packets of this tick into the frame
+    /// being filled for their virtual channel (a packet that does not fit waits for the next);
+    /// when `down` is free, the events' frame goes if it holds anything, else the
+    /// housekeeping's, else (no more often than [`CLCW_EVERY`] unless the CLCW changed) an idle
+    /// frame carrying the CLCW.
     pub fn downlink<'a>(
         &mut self,
         now: f64,
         packets: impl IntoIterator<Item = &'a [u8]>,
         down: &mut Channel,
     ) {
-        let mut out = [0u8; TM_FRAME_LEN];
-        let mut field = DataField::new();
-        let mut vc = None;
-        let mut sent = false;
         for p in packets {
             // The flight software's packets are never longer; anything else is not sent.
-            if p.len() > fsw::pus::TM_MAX_LEN {
-                continue;
+            if p.len() <= fsw::pus::TM_MAX_LEN {
+                self.pending.push_back(p.to_vec());
             }
-            let v = vc_of(p);
-            if vc.is_some_and(|c| c != v) || !field.fits(p.len()) {
-                if let Some(c) = vc {
-                    self.send_tm(now, c, Some(&mut field), &mut out, down);
-                    sent = true;
+        }
+        self.fill();
+        if !down.is_free(now) {
+            return;
+        }
+        let mut out = [0u8; TM_FRAME_LEN];
+        let vc = [tm::vc::EVENTS, tm::vc::HOUSEKEEPING]
+            .into_iter()
+            .find(|&v| !self.fields[usize::from(v)].is_empty());
+        match vc {
+            Some(v) => {
+                let mut field = std::mem::take(&mut self.fields[usize::from(v)]);
+                self.send_tm(now, v, Some(&mut field), &mut out, down);
+                self.fill();
+            }
+            None => {
+                let clcw = self.onboard.clcw();
+                if self.last_clcw != Some(clcw) || now - self.last_tm >= CLCW_EVERY {
+                    self.send_tm(now, tm::vc::IDLE, None, &mut out, down);
+                    self.stats.idle_frames += 1;
                 }
-                field.clear();
             }
-            vc = Some(v);
-            field.push(p);
         }
-        if let Some(c) = vc {
-            self.send_tm(now, c, Some(&mut field), &mut out, down);
-            sent = true;
-        }
-        let clcw = self.onboard.clcw();
-        if !sent
-            && down.is_free(now)
-            && (self.last_clcw != Some(clcw) || now - self.last_tm >= CLCW_EVERY)
-        {
-            self.send_tm(now, tm::vc::IDLE, None, &mut out, down);
-            self.stats.idle_frames += 1;
+    }
+
+    /// Moves waiting packets into their channel's field while they fit, in order.
+    fn fill(&mut self) {
+        while let Some(p) = self.pending.front() {
+            let f = &mut self.fields[usize::from(vc_of(p))];
+            if !f.push(p) {
+                break;
+            }
+            self.pending.pop_front();
         }
     }
 

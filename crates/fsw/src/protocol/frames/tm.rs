@@ -23,8 +23,9 @@ pub const OCF_LEN: usize = 4;
 pub const FECF_LEN: usize = 2;
 /// Shortest space packet, the smallest idle packet (octets).
 pub const IDLE_MIN: usize = 7;
-/// Data field (octets): the longest telemetry packet and room for an idle packet after it.
-pub const DATA_LEN: usize = TM_MAX_LEN + IDLE_MIN;
+/// Data field (octets): two of the longest telemetry packets and room for an idle packet after
+/// them, so that the frame's overhead (42 octets) is shared.
+pub const DATA_LEN: usize = 2 * TM_MAX_LEN + IDLE_MIN;
 /// Every TM frame of this link (octets).
 pub const TM_FRAME_LEN: usize =
     PRIMARY_LEN + SEC_HEADER_LEN + DATA_LEN + MAC_LEN + OCF_LEN + FECF_LEN;
