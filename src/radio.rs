@@ -12,6 +12,11 @@
 //!   packets back to back, delimited by their primary header's length, as Yamcs's TCP links
 //!   read and write them.
 //!
+//! The endpoint carries bare space packets, with no frame, no authentication and no
+//! retransmission protocol: it is for development and for a ground system on the same machine,
+//! and can be named so (`udp-insecure`, `tcp-insecure`). The scenario's own link can be the
+//! secured one meanwhile ([`crate::spacelink`], `ground_link.space_link = "frames"`).
+//!
 //! What arrives is untrusted: a datagram or framed packet shorter than a telecommand's headers
 //! or longer than the uplink carries is dropped and counted, at most [`MAX_TC_PER_TICK`] are
 //! taken a base tick, and a TCP client that sends an impossible length is disconnected.
@@ -69,9 +74,10 @@ impl GroundEndpoint {
             Some((k, rest)) => (k, Some(rest)),
             None => (text, None),
         };
+        // The endpoint carries bare packets: `-insecure` says so, the short names stay.
         let transport = match kind {
-            "udp" => Transport::Udp,
-            "tcp" => Transport::Tcp,
+            "udp" | "udp-insecure" => Transport::Udp,
+            "tcp" | "tcp-insecure" => Transport::Tcp,
             other => return Err(bad(format!("unknown transport `{other}`"))),
         };
         let (tm, tc) = match addrs {
@@ -488,6 +494,13 @@ mod tests {
         assert_eq!(e.transport, Transport::Udp);
         assert_eq!(e.tm.to_string(), DEFAULT_TM);
         assert_eq!(e.tc.to_string(), DEFAULT_TC);
+        let e = GroundEndpoint::parse("udp-insecure", false).unwrap();
+        assert_eq!(
+            (e.transport, e.tm.to_string()),
+            (Transport::Udp, DEFAULT_TM.into())
+        );
+        let e = GroundEndpoint::parse("tcp-insecure:127.0.0.1:1,127.0.0.1:2", false).unwrap();
+        assert_eq!((e.transport, e.tc.port()), (Transport::Tcp, 2));
         let e = GroundEndpoint::parse("tcp:127.0.0.1:1,127.0.0.1:2", false).unwrap();
         assert_eq!(
             (e.transport, e.tm.port(), e.tc.port()),
@@ -495,6 +508,7 @@ mod tests {
         );
         for bad in [
             "udpx",
+            "udp-secure",
             "udp:127.0.0.1:1",
             "tcp:nowhere,127.0.0.1:2",
             "serial:1,2",

@@ -236,6 +236,7 @@ struct Args {
     /// Open the radio to a ground system outside this process, e.g. Yamcs (ground/yamcs):
     /// udp (telemetry datagrams to 127.0.0.1:10015, telecommands received on 127.0.0.1:10025),
     /// udp:TM_ADDR,TC_ADDR, or tcp[:TM_ADDR,TC_ADDR] (served there, packets back to back).
+    /// Bare packets, unauthenticated: `udp-insecure` and `tcp-insecure` are the same endpoints.
     /// Its telecommands go through the scenario's link like the timeline's; it gets every
     /// telemetry packet the ground receives. Usually with --realtime.
     #[arg(long, value_name = "ENDPOINT", num_args = 0..=1, default_missing_value = "udp")]
@@ -867,7 +868,10 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     }
     if let Some(g) = ground {
         let radio = freeflyer::radio::Radio::open(g).map_err(|e| bad(format!("--ground: {e}")))?;
-        eprintln!("fsw-sim: radio open to the ground, {}", radio.endpoint());
+        eprintln!(
+            "fsw-sim: radio open to the ground, {} (bare packets: no frame, no authentication; insecure, for development)",
+            radio.endpoint()
+        );
         run.attach_radio(radio);
     }
     if args.realtime {

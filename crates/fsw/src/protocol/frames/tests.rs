@@ -463,6 +463,9 @@ fn a_data_field_leaves_room_for_an_idle_packet_or_none() {
 
 #[test]
 fn the_longest_frames_fit_the_standards_limits() {
+    // The layouts the README states: 6 + 14 + 145 + 16 + 4 + 2, and 5 + 14 + 142 + 16 + 2.
+    assert_eq!((tm::DATA_LEN, tm::TM_FRAME_LEN), (145, 187));
+    assert_eq!(tc::FRAME_MAX, 179);
     const { assert!(tc::FRAME_MAX <= tc::MAX_FRAME_LEN) };
     const { assert!(tm::DATA_LEN >= crate::pus::TM_MAX_LEN + tm::IDLE_MIN) };
     // A TC(11,4) of the uplink's longest goes in one frame.
