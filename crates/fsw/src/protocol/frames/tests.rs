@@ -898,3 +898,39 @@ fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
     assert_eq!(tm::packets(&out[f.data.0..f.data.1]).next(), Some(&hk[..]));
     assert_eq!(robot.stats().tm_frames, 1);
 }
+
+mod untrusted {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Whatever arrives, the robot's end refuses it without a panic and hands nothing on.
+        #[test]
+        fn arbitrary_bytes_are_refused(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+            let mut robot = super::super::onboard::OnboardLink::new(&sa_config(1), &sa_config(2), 1);
+            prop_assert_eq!(robot.receive(&bytes, true), None);
+            let mut rx = SecurityAssociation::new(&sa_config(2), 1, None);
+            let mut b = bytes.clone();
+            prop_assert!(tm::read_secured(&mut b, &mut rx).is_err());
+            // The packet walk ends, and every packet it yields lies within the field.
+            prop_assert!(tm::packets(&bytes).map(<[u8]>::len).sum::<usize>() <= bytes.len());
+        }
+
+        /// A genuine frame with any octets changed is refused: the CRC or the MAC catches it.
+        #[test]
+        fn changed_frames_are_refused(
+            changes in proptest::collection::vec((any::<usize>(), 1u8..=255), 1..6)
+        ) {
+            let (mut tx, mut rx) = pair(1);
+            let packet = crate::pus::encode_tc(3, &Command::NoOp {});
+            let mut f = tc_frame(&mut tx, FrameType::Ad, 0, &packet);
+            for (at, x) in &changes {
+                let n = f.len();
+                f[at % n] ^= x;
+            }
+            if f != tc_frame(&mut pair(1).0, FrameType::Ad, 0, &packet) {
+                prop_assert!(tc::read_secured(&mut f, &mut rx).is_err());
+            }
+        }
+    }
+}
