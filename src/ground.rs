@@ -196,7 +196,7 @@ impl Channel {
 }
 
 /// Where the ground station's telecommand packets go: straight onto a [`Channel`], or into the
-/// space link's frames ([`crate::spacelink::SpaceLink`]).
+/// space link's frames (the `spacelink` module's FOP-1).
 pub trait Uplink {
     /// Sends `bytes` at `now` (s).
     fn send(&mut self, now: f64, bytes: &[u8]);
