@@ -12,13 +12,13 @@
 //! key file (`fsw-sim --sdls-key-file`: 64 hex digits, mode 0600) or else the built-in
 //! [`TEST_KEY`], which is public and named so.
 //!
-//! The ground restarts COP-1 by itself after an alert (Unlock after a lockout, Set V(R) after
-//! the transmission limit): the frames purged are the ones the ground station's own resends
+//! The ground restarts COP-1 by itself after an alert (lockout, transmission limit) with an
+//! Unlock, going on from the V(R) the CLCW reports: the frames purged are the ones the ground station's own resends
 //! (PUS level, [`crate::ground::GroundStation::resend_due`]) recover.
 
 use std::collections::VecDeque;
 
-use fsw::protocol::frames::cop1::{Alert, Clcw, Fop, FopState, FopStats};
+use fsw::protocol::frames::cop1::{Clcw, Fop, FopState, FopStats};
 use fsw::protocol::frames::onboard::{OnboardLink, OnboardStats, vc_of};
 use fsw::protocol::frames::sdls::{KEY_LEN, SaConfig, SdlsError, SecurityAssociation};
 use fsw::protocol::frames::tc;
@@ -194,13 +194,9 @@ impl SpaceLink {
         }
         self.fop.tick(now);
         if self.fop.state() == FopState::Initial {
-            match self.fop.last_alert() {
-                Some(Alert::Lockout) => self.fop.start_with_unlock(now),
-                _ => {
-                    let vs = self.fop.vs();
-                    self.fop.start_with_set_vr(now, vs);
-                }
-            }
+            // After any alert: an Unlock clears a lockout and a wait alike, and FOP-1 goes on
+            // from the V(R) the CLCW then reports.
+            self.fop.start_with_unlock(now);
         }
         while self.fop.ready() {
             let Some(p) = self.backlog.pop_front() else {
@@ -408,5 +404,63 @@ mod tests {
         let n = tc::write_secured(tc::FrameType::Ad, 1, &tc, &mut forger, &mut f).unwrap();
         assert_eq!(link.on_board(&f[..n]), None);
         assert_eq!(link.stats().onboard.bad_auth, 1);
+    }
+
+    #[test]
+    fn the_ground_unlocks_a_locked_out_farm_and_goes_on() {
+        use crate::ground::ChannelConfig;
+        let mut link = SpaceLink::new(&TEST_KEY, 1);
+        let mut up = Channel::new(ChannelConfig::IDEAL, 1);
+        let mut down = Channel::new(ChannelConfig::IDEAL, 2);
+        let tc = fsw::pus::encode_tc(1, &fsw::cmd::Command::NoOp {});
+        let (mut on_board, mut on_ground) = (Vec::new(), Vec::new());
+        let mut t = 0.0;
+        let mut locked = false;
+        while t < 5.0 {
+            link.pump(t, &mut up);
+            while let Some(fr) = up.receive(t) {
+                on_board.extend(link.on_board(&fr));
+            }
+            if !locked && link.fop_state() == FopState::Active {
+                // A frame under the ground's own association (a second console, a ground
+                // fault) numbered far outside FARM-1's window: lockout.
+                let mut f = [0u8; tc::FRAME_MAX];
+                let n = tc::write_secured(tc::FrameType::Ad, 128, b"x", &mut link.tc_sa, &mut f)
+                    .unwrap();
+                assert_eq!(link.on_board(&f[..n]), None);
+                assert_eq!(
+                    link.onboard.farm_state(),
+                    fsw::protocol::frames::cop1::FarmState::Lockout
+                );
+                locked = true;
+                Uplink::send(&mut link, t, &tc);
+            }
+            link.downlink(t, [], &mut down);
+            while let Some(fr) = down.receive(t) {
+                link.on_ground(t, &fr, &mut on_ground);
+            }
+            t += 0.01;
+        }
+        let s = link.stats();
+        assert!(locked);
+        // The telecommand in flight when the lockout came is purged with the alert; the ground
+        // station's own resend (not in this test) would send it again.
+        assert_eq!(s.fop.alerts, 1, "{s:?}");
+        assert_eq!(link.fop_state(), FopState::Active);
+        assert_eq!(s.fop.control, 2, "Set V(R) at the start, then the Unlock");
+        // After the Unlock the link carries telecommands again.
+        Uplink::send(&mut link, t, &tc);
+        for _ in 0..100 {
+            link.pump(t, &mut up);
+            while let Some(fr) = up.receive(t) {
+                on_board.extend(link.on_board(&fr));
+            }
+            link.downlink(t, [], &mut down);
+            while let Some(fr) = down.receive(t) {
+                link.on_ground(t, &fr, &mut on_ground);
+            }
+            t += 0.01;
+        }
+        assert_eq!(on_board.last(), Some(&tc.to_vec()));
     }
 }
