@@ -1,0 +1,337 @@
+use super::*;
+use crate::base::hw::ActuatorFrame;
+use crate::exec::TEST_CALIBRATION;
+
+fn config() -> FlightConfig {
+    let r = 0.25;
+    let jets = core::array::from_fn(|k| {
+        let a = core::f64::consts::FRAC_PI_4 * k as f64;
+        let (s, c) = (libm::sin(a), libm::cos(a));
+        Thruster {
+            position: [r * c, r * s],
+            direction: if k % 2 == 0 { [-s, c] } else { [s, -c] },
+            thrust: 1.0,
+        }
+    });
+    let mut params = heapless::Vec::new();
+    params.push((ParamId::TorqueLimit, 1.5)).unwrap();
+    let mut control = ControlConfig::new(ArlParams::representative());
+    control.object = Some(KnownObject {
+        params: dynamics::ObjectParams {
+            inertial: Inertial {
+                mass: 2.0,
+                com: Vector2::zeros(),
+                inertia: 0.1,
+            },
+            cups: [Vector2::new(-0.2, 0.0), Vector2::new(0.2, 0.0)],
+        },
+        cups: 2,
+    });
+    FlightConfig {
+        epoch: Instant::from_nanos(5),
+        jets,
+        calibration: TEST_CALIBRATION,
+        fdir: FdirConfig::with_joint_limits([(-3.0, 3.0); JOINT_COUNT]),
+        params,
+        control,
+    }
+}
+
+#[test]
+fn a_config_round_trips_and_boots() {
+    let c = config();
+    let mut buf = [0u8; MAX_MESSAGE];
+    let n = c.encode(&mut buf).unwrap();
+    let back = FlightConfig::decode(&buf[..n]).unwrap();
+    assert_eq!(back, c);
+    let fsw = boot(&back).unwrap();
+    assert_eq!(fsw.params().get(ParamId::TorqueLimit), 1.5);
+    buf[10] ^= 1;
+    assert_eq!(
+        FlightConfig::decode(&buf[..n]).unwrap_err(),
+        MessageError::Crc
+    );
+    assert!(matches!(
+        FlightConfig::decode(&buf[..n - 1]),
+        Err(MessageError::Length { .. })
+    ));
+}
+
+/// An in-memory link: the plant side's messages queued, the flight side's replies kept.
+struct Script {
+    inbox: heapless::Deque<heapless::Vec<u8, MAX_MESSAGE>, 8>,
+    outbox: heapless::Vec<heapless::Vec<u8, MAX_MESSAGE>, 8>,
+}
+
+impl Transport for Script {
+    type Error = ();
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, ()> {
+        let m = self.inbox.pop_front().ok_or(())?;
+        buf[..m.len()].copy_from_slice(&m);
+        Ok(m.len())
+    }
+    fn send(&mut self, msg: &[u8]) -> Result<(), ()> {
+        self.outbox
+            .push(heapless::Vec::from_slice(msg).map_err(|_| ())?)
+            .map_err(|_| ())
+    }
+}
+
+fn message(
+    f: impl FnOnce(&mut [u8]) -> Result<usize, MessageError>,
+) -> heapless::Vec<u8, MAX_MESSAGE> {
+    let mut buf = [0u8; MAX_MESSAGE];
+    let n = f(&mut buf).unwrap();
+    heapless::Vec::from_slice(&buf[..n]).unwrap()
+}
+
+#[test]
+fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
+    let c = config();
+    let sensors = SensorFrame {
+        seq: 1,
+        stamp: Instant::from_nanos(5),
+        ..SensorFrame::default()
+    };
+    let s = sensors.to_wire();
+    let later = SensorFrame {
+        seq: 2,
+        stamp: Instant::from_nanos(1_000_005),
+        ..sensors
+    }
+    .to_wire();
+    let packet = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
+    let mut link = Script {
+        inbox: heapless::Deque::new(),
+        outbox: heapless::Vec::new(),
+    };
+    let _ = link.inbox.push_back(message(|b| c.encode(b)));
+    for (stamp, frame) in [
+        (5, Some(&s[..])),
+        (1_000_005, Some(&later[..])),
+        (2_000_005, None),
+    ] {
+        let _ = link.inbox.push_back(message(|b| {
+            TickMessage {
+                stamp: Instant::from_nanos(stamp),
+                sensors: frame,
+                uplink: &[&packet[..]],
+                grant: 4,
+            }
+            .encode(b)
+        }));
+    }
+    let _ = link.inbox.push_back(message(encode_stop));
+    let mut node = Box::new(Node::new());
+    let summary = node.serve(&mut link, &mut NoMeter).unwrap();
+    assert_eq!(summary.ticks, 3);
+    assert_eq!(decode_ready(&link.outbox[0]).unwrap(), Ok(()));
+    let mut digest = FrameDigest::new();
+    let mut ticks = 0;
+    let mut trail = heapless::Vec::<_, 8>::new();
+    for (i, m) in link.outbox[1..4].iter().enumerate() {
+        let reply = decode_reply(m).unwrap();
+        assert_eq!(reply.report.tick, i as u64);
+        assert!(reply.telemetry().count() <= 4, "no more than the grant");
+        for p in reply.telemetry() {
+            let tm = crate::protocol::pus::decode_tm(p).expect("the downlink's packets decode");
+            if let crate::protocol::pus::Report::Verification { request, stage, .. } = tm.report {
+                let _ = trail.push((request.seq(), stage));
+            }
+        }
+        if i < 2 {
+            digest.add(if i == 0 { &s } else { &later });
+        }
+        let a = reply.actuators.expect("a frame every tick");
+        let (frame, stamp) = ActuatorFrame::from_wire(a).unwrap();
+        assert_eq!(
+            frame,
+            ActuatorFrame {
+                seq: i as u32 + 1,
+                ..ActuatorFrame::SAFE
+            },
+            "Safe"
+        );
+        assert_eq!(stamp.as_nanos(), 5 + 1_000_000 * i as u64);
+        digest.add(a);
+        ticks += 1;
+    }
+    assert_eq!(ticks, 3);
+    // The no-op, taken at tick 0's slow cycle, verified over the granted downlink.
+    use crate::protocol::pus::Stage::{Accepted, Completed, Started};
+    assert_eq!(trail[..], [(1, Accepted), (1, Started), (1, Completed)]);
+    assert_eq!(summary.digest, digest.value());
+    assert_eq!(RunSummary::decode(&link.outbox[4]).unwrap(), summary);
+}
+
+#[test]
+fn a_reply_round_trips_its_report() {
+    let report = TickReport {
+        tick: 9,
+        due: DueSet(0b101),
+    };
+    let mut buf = [0u8; MAX_MESSAGE];
+    let mut w = begin(&mut buf, MSG_REPLY);
+    w.put(&[0, 0, 0, 0]);
+    report.put(&mut w);
+    let n = finish(w).unwrap();
+    assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + 4);
+    let back = decode_reply(&buf[..n]).unwrap();
+    assert_eq!(back.report, report);
+    assert!(back.actuators.is_none() && back.downlink.is_empty());
+}
+
+/// One message at a time, as a transport in memory hands them over: outside a run only a
+/// config is answered; in one, ticks and the stop; after the stop the node waits again.
+#[test]
+fn a_node_steps_one_message_at_a_time() {
+    let mut node = Box::new(Node::new());
+    let step = |node: &mut Node, msg: &[u8]| {
+        node.inbox()[..msg.len()].copy_from_slice(msg);
+        node.step(msg.len(), &mut NoMeter)
+    };
+    let tick = message(|b| {
+        TickMessage {
+            stamp: Instant::from_nanos(5),
+            sensors: None,
+            uplink: &[],
+            grant: 0,
+        }
+        .encode(b)
+    });
+    assert_eq!(step(&mut node, &tick), Ok(Step::Ignored), "no run yet");
+    assert_eq!(step(&mut node, &[1, 2, 3]), Ok(Step::Ignored));
+    let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &message(|b| config().encode(b))) else {
+        panic!("the config starts the flight software")
+    };
+    assert_eq!(decode_ready(node.outbox(len)), Ok(Ok(())));
+    assert!(node.flight_software().is_some());
+    let Ok(Step::Reply(len)) = step(&mut node, &tick) else {
+        panic!("a tick in a run is answered")
+    };
+    let reply = decode_reply(node.outbox(len)).unwrap();
+    assert_eq!(reply.report.tick, 0);
+    assert!(
+        reply
+            .report
+            .due
+            .contains(crate::components::sched::GroupId(0)),
+        "the fast group"
+    );
+    let again = message(|b| config().encode(b));
+    assert_eq!(
+        step(&mut node, &again),
+        Err(MessageError::Unexpected(MSG_CONFIG)),
+        "a second config in a run"
+    );
+    let Ok(Step::Done(len, summary)) = step(&mut node, &message(encode_stop)) else {
+        panic!("the stop is answered")
+    };
+    assert_eq!(summary.ticks, 1);
+    assert_eq!(RunSummary::decode(node.outbox(len)), Ok(summary));
+    assert!(node.flight_software().is_none(), "the run is over");
+    assert_eq!(step(&mut node, &tick), Ok(Step::Ignored));
+    // A configuration the flight software refuses is answered, and says why.
+    let mut bad = config();
+    bad.params[0].1 = f64::NAN;
+    let Ok(Step::Ready(len, Err(BootError::Param(ParamId::TorqueLimit, _)))) =
+        step(&mut node, &message(|b| bad.encode(b)))
+    else {
+        panic!("a refused parameter")
+    };
+    assert!(matches!(
+        decode_ready(node.outbox(len)),
+        Ok(Err(BootError::Remote(4, _)))
+    ));
+    assert!(node.flight_software().is_none());
+}
+
+/// The counts in a tick's and a reply's headers are held to what the messages carry: at
+/// most [`MAX_UPLINK`] telecommands and [`MAX_DOWNLINK`] granted packets, only the sensor
+/// flag set, each refused alone even when the body would read.
+#[test]
+fn tick_and_reply_headers_are_held_to_their_limits() {
+    let tick = |flags: u8, n: u8, grant: u16| {
+        let mut buf = [0u8; MAX_MESSAGE];
+        let mut w = begin(&mut buf, MSG_TICK);
+        w.u8(flags);
+        w.u8(n);
+        w.u16(grant);
+        w.u64(9);
+        for _ in 0..n {
+            w.u16(0);
+        }
+        let len = finish(w).unwrap();
+        decode_tick(&buf[..len]).map(|t| (t.telecommands().count(), t.grant))
+    };
+    let most = MAX_UPLINK as u8;
+    let grant = MAX_DOWNLINK as u16;
+    assert_eq!(tick(0, most, grant), Ok((MAX_UPLINK, grant as u8)));
+    assert_eq!(tick(0, most + 2, grant), Err(MessageError::Body));
+    assert_eq!(tick(2, most, grant), Err(MessageError::Body));
+    assert_eq!(tick(0, most, grant + 1), Err(MessageError::Body));
+    let empty: [&[u8]; MAX_UPLINK + 1] = [&[]; MAX_UPLINK + 1];
+    let mut buf = [0u8; MAX_MESSAGE];
+    let at = |n: usize| TickMessage {
+        stamp: Instant::from_nanos(9),
+        sensors: None,
+        uplink: &empty[..n],
+        grant: 0,
+    };
+    assert!(at(MAX_UPLINK).encode(&mut buf).is_ok());
+    assert_eq!(at(MAX_UPLINK + 1).encode(&mut buf), Err(MessageError::Body));
+    // A reply with a flag beyond the actuator frame's, its count within the limit.
+    let mut w = begin(&mut buf, MSG_REPLY);
+    w.u8(2);
+    w.u8(0);
+    w.u16(0);
+    TickReport::default().put(&mut w);
+    let len = finish(w).unwrap();
+    assert_eq!(decode_reply(&buf[..len]).unwrap_err(), MessageError::Body);
+}
+
+/// Telecommands of different lengths travel as they were received; a length beyond the
+/// message, a packet longer than a telecommand can be, or a grant above the most a reply
+/// carries is refused.
+#[test]
+fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
+    let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
+    let short = [0x18u8, 0x65, 0xC0];
+    let mut buf = [0u8; MAX_MESSAGE];
+    let tick = TickMessage {
+        stamp: Instant::from_nanos(7),
+        sensors: None,
+        uplink: &[&noop[..], &short[..], &[]],
+        grant: 3,
+    };
+    let n = tick.encode(&mut buf).unwrap();
+    let back = decode_tick(&buf[..n]).unwrap();
+    assert_eq!(back.grant, 3);
+    assert_eq!(back.stamp, Instant::from_nanos(7));
+    let tcs: heapless::Vec<&[u8], 4> = back.telecommands().collect();
+    assert_eq!(tcs[..], [&noop[..], &short[..], &[][..]]);
+    drop(tcs);
+    // The second packet's length claims one byte more than the message holds.
+    let at = HEADER_LEN + 12 + 2 + noop.len();
+    buf[at] += 1;
+    seal(&mut buf[..n]);
+    assert_eq!(decode_tick(&buf[..n]).unwrap_err(), MessageError::Body);
+    let over = TickMessage {
+        grant: MAX_DOWNLINK as u8 + 1,
+        ..tick
+    };
+    assert_eq!(over.encode(&mut buf).unwrap_err(), MessageError::Body);
+    // A packet longer than any telecommand goes cut at the longest the uplink carries.
+    let long = [0u8; UPLINK_MAX_LEN + 5];
+    let n = TickMessage {
+        uplink: &[&long[..]],
+        ..tick
+    }
+    .encode(&mut buf)
+    .unwrap();
+    let back = decode_tick(&buf[..n]).unwrap();
+    assert_eq!(
+        back.telecommands().next().map(<[u8]>::len),
+        Some(UPLINK_MAX_LEN)
+    );
+}
