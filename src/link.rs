@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command as Process, Stdio};
 use std::time::Duration as WallDuration;
 
-use fsw::control::ArlController;
 use fsw::exec::FlightSoftware;
+use fsw::gnc::ArlGnc;
 use fsw::hw::{ACTUATOR_WIRE_LEN, ActuatorFrame, SENSOR_WIRE_LEN, SensorFrame};
 use fsw::node::{
     FlightConfig, MAX_DOWNLINK, MAX_MESSAGE, MAX_UPLINK, MessageError, NoMeter, Node, RunSummary,
@@ -74,7 +74,7 @@ pub trait FlightComputer {
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError>;
 
     /// The flight software itself, when it runs in this process.
-    fn local(&self) -> Option<&FlightSoftware<ArlController>>;
+    fn local(&self) -> Option<&FlightSoftware<ArlGnc>>;
 
     /// What it is, for the summary (`in process`, `process over udp:127.0.0.1:4000`).
     fn describe(&self) -> String;
@@ -103,7 +103,7 @@ impl InMemory {
     }
 
     /// The flight software, once configured (white-box: in this process only).
-    pub fn flight_software(&self) -> Option<&FlightSoftware<ArlController>> {
+    pub fn flight_software(&self) -> Option<&FlightSoftware<ArlGnc>> {
         self.node.flight_software()
     }
 }
@@ -185,7 +185,7 @@ impl FlightComputer for InProcess {
         Ok(None)
     }
 
-    fn local(&self) -> Option<&FlightSoftware<ArlController>> {
+    fn local(&self) -> Option<&FlightSoftware<ArlGnc>> {
         self.linked.link.flight_software()
     }
 
@@ -397,7 +397,7 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
         Ok(Some(summary))
     }
 
-    fn local(&self) -> Option<&FlightSoftware<ArlController>> {
+    fn local(&self) -> Option<&FlightSoftware<ArlGnc>> {
         None
     }
 
@@ -491,7 +491,7 @@ impl<F: FlightComputer> FlightComputer for WithScratch<F> {
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
         self.inner.finish()
     }
-    fn local(&self) -> Option<&FlightSoftware<ArlController>> {
+    fn local(&self) -> Option<&FlightSoftware<ArlGnc>> {
         self.inner.local()
     }
     fn describe(&self) -> String {

@@ -6,10 +6,10 @@ use std::collections::{BTreeMap, VecDeque};
 use dynamics::wrap_angle as wrap;
 
 use fsw::cmd::Command;
-use fsw::control::ControlConfig;
 use fsw::controller::BasePoint;
 use fsw::events::{EventArgs, EventId, Severity};
 use fsw::exec::{FAST, HEALTH, MEDIUM, SLOW};
+use fsw::gnc::GncConfig;
 use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::node::BootError;
@@ -403,7 +403,7 @@ pub struct Run {
 }
 
 /// The controller settings with the scenario's overrides.
-pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfig {
+pub fn control_config(file: &ScenarioFile, mut c: GncConfig) -> GncConfig {
     let o = &file.control;
     if let Some(r) = o.circle_radius {
         c.circle.radius = r;
@@ -426,7 +426,7 @@ pub fn control_config(file: &ScenarioFile, mut c: ControlConfig) -> ControlConfi
         .find(|obj| !obj.cups.is_empty())
         .map(|obj| {
             let cups = obj.cups.len().min(2);
-            fsw::control::KnownObject {
+            fsw::gnc::KnownObject {
                 params: dynamics::ObjectParams {
                     inertial: dynamics::Inertial {
                         mass: obj.mass,

@@ -164,7 +164,7 @@ impl core::fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// Optional overrides of the controller's fixed settings ([`fsw::control::ControlConfig`]).
+/// Optional overrides of the controller's fixed settings ([`fsw::gnc::GncConfig`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControlOverrides {

@@ -2,9 +2,9 @@
 //! the flight software in this process or on the far side of a link ([`crate::link`]).
 
 use fsw::cmd::Command;
-use fsw::control::{ArlController, ControlConfig};
 use fsw::exec::FlightSoftware;
 use fsw::fdir::FdirConfig;
+use fsw::gnc::{ArlGnc, GncConfig};
 use fsw::hw::{ActuatorFrame, FrameDigest, SensorFrame};
 use fsw::node::{BootError, FlightConfig, RunSummary, TickReport, boot};
 use fsw::params::ParamId;
@@ -110,7 +110,7 @@ pub fn thruster_geometry(spec: &RobotSpec) -> Result<ThrusterGeometry, SimError>
 /// settings: what a flight computer is sent at start.
 pub fn flight_config(
     spec: &RobotSpec,
-    control: ControlConfig,
+    control: GncConfig,
     epoch: Instant,
 ) -> Result<FlightConfig, SimError> {
     let limits = core::array::from_fn(|j| {
@@ -165,7 +165,7 @@ impl Simulation {
         spec: &RobotSpec,
         scenario: &Scenario,
         plant_config: &PlantConfig,
-        control: impl FnOnce(ControlConfig) -> ControlConfig,
+        control: impl FnOnce(GncConfig) -> GncConfig,
     ) -> Result<Self, SimError> {
         Self::placed(spec, scenario, plant_config, control, &Placement::InProcess)
     }
@@ -175,7 +175,7 @@ impl Simulation {
         spec: &RobotSpec,
         scenario: &Scenario,
         plant_config: &PlantConfig,
-        control: impl FnOnce(ControlConfig) -> ControlConfig,
+        control: impl FnOnce(GncConfig) -> GncConfig,
         placement: &Placement,
     ) -> Result<Self, SimError> {
         Self::with_model(spec, scenario, plant_config, spec, control, placement)
@@ -189,13 +189,13 @@ impl Simulation {
         scenario: &Scenario,
         plant_config: &PlantConfig,
         model_spec: &RobotSpec,
-        control: impl FnOnce(ControlConfig) -> ControlConfig,
+        control: impl FnOnce(GncConfig) -> GncConfig,
         placement: &Placement,
     ) -> Result<Self, SimError> {
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
         let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
-        let config = flight_config(spec, control(ControlConfig::new(model)), plant.time())?;
+        let config = flight_config(spec, control(GncConfig::new(model)), plant.time())?;
         // A configuration the flight software refuses is reported with its reason before any
         // flight computer is started (in this process, the node's own boot says why).
         if *placement != Placement::InProcess {
@@ -247,7 +247,7 @@ impl Simulation {
     }
 
     /// The flight software itself, when it runs in this process.
-    pub fn local(&self) -> Option<&FlightSoftware<ArlController>> {
+    pub fn local(&self) -> Option<&FlightSoftware<ArlGnc>> {
         self.flight.local()
     }
 

@@ -24,7 +24,7 @@ fn scenario() -> Scenario {
 }
 
 /// The flight software, which these tests fly in this process.
-fn fsw(sim: &Simulation) -> &fsw::exec::FlightSoftware<fsw::control::ArlController> {
+fn fsw(sim: &Simulation) -> &fsw::exec::FlightSoftware<fsw::gnc::ArlGnc> {
     sim.local()
         .expect("the flight software runs in this process")
 }
@@ -60,12 +60,12 @@ fn station_keeping_holds_the_base_while_the_arms_move() {
             let b = truth.state.base;
             worst_p = worst_p.max((b.x - goal.x).hypot(b.y - goal.y));
             worst_th = worst_th.max(wrap(b.theta - goal.theta).abs());
-            let est = fsw(&sim).controller().telemetry().base;
+            let est = fsw(&sim).gnc().telemetry().base;
             worst_est = worst_est.max((est.x - b.x).hypot(est.y - b.y));
         }
     }
     let truth = sim.plant.truth();
-    let tlm = fsw(&sim).controller().telemetry();
+    let tlm = fsw(&sim).gnc().telemetry();
     println!(
         "station keeping, 5–30 s: base within {:.2} mm and {:.3}°, estimate within {:.2} mm; \
          gas {:.4} kg; tip error at the end {:.2} mm",
@@ -109,7 +109,7 @@ fn free_floating_tips_track_circles() {
         n += 1;
         if sim.time() >= Instant::EPOCH + Duration::from_secs(5) && n % 4 == 0 {
             let truth = sim.plant.truth();
-            let tlm = fsw(&sim).controller().telemetry();
+            let tlm = fsw(&sim).gnc().telemetry();
             for a in 0..2 {
                 let d = tlm.tip_desired.expect("tips flown");
                 let e = (truth.tips[a][0] - d[a][0]).hypot(truth.tips[a][1] - d[a][1]);
@@ -165,7 +165,7 @@ fn vision_tracks_a_drifting_object() {
         n += 1;
         if sim.time() >= Instant::EPOCH + Duration::from_secs(3) && n % 10 == 0 {
             let truth = sim.plant.object_state(0).unwrap();
-            let track = fsw(&sim).controller().telemetry().objects[0].expect("object tracked");
+            let track = fsw(&sim).gnc().telemetry().objects[0].expect("object tracked");
             let p = track.pose;
             worst_p = worst_p.max((p.x - truth.pose.x).hypot(p.y - truth.pose.y));
             worst_v = worst_v.max(
@@ -232,7 +232,7 @@ fn closed_chain_carry_squeezes_as_commanded() {
                 worst_at = t.time.as_secs_f64();
             }
             n += 1;
-            let c = fsw(&sim).controller().telemetry();
+            let c = fsw(&sim).gnc().telemetry();
             assert!(c.holding);
             assert!(
                 (c.arms.internal_force - squeeze).abs() < 1e-9,

@@ -385,7 +385,7 @@ fn dead_motor_answered(mut run: Run, seed: u64, joint: u8) {
     }
     let fsw = run.sim.local().expect("in process");
     assert_eq!(fsw.disabled_arms(), 1 << limp, "seed {seed}");
-    let est = fsw.controller().estimate();
+    let est = fsw.gnc().estimate();
     assert!(est.limp[limp] && !est.limp[healthy], "seed {seed}");
     assert_eq!(
         est.robot.configuration(),
@@ -483,7 +483,7 @@ fn a_two_cup_object_on_one_gripper_hangs_on_its_pin() {
                 .sim
                 .local()
                 .expect("in process")
-                .controller()
+                .gnc()
                 .estimate()
                 .robot
                 .configuration();

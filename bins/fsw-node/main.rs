@@ -1,4 +1,4 @@
-//! `fsw-node`: the flight computer as a process. It runs the same `FlightSoftware<ArlController>`
+//! `fsw-node`: the flight computer as a process. It runs the same `FlightSoftware<ArlGnc>`
 //! as the simulator's in-process path, the same loop as the firmware ([`fsw::node::Node`]),
 //! against a datagram socket: it listens, takes its configuration from the first message of a
 //! run (robot model, calibration, the scenario's control settings and known object), answers

@@ -1,4 +1,4 @@
-//! The flight computer on a board: the same `FlightSoftware<ArlController>` and the same loop
+//! The flight computer on a board: the same `FlightSoftware<ArlGnc>` and the same loop
 //! as `fsw-node` ([`fsw::node::Node`]), built for the Cortex-M7 (`thumbv7em-none-eabihf`,
 //! `-C target-cpu=cortex-m7`: double precision in the FPU), booting on QEMU's `mps2-an500`.
 //!

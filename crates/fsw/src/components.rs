@@ -7,6 +7,7 @@ pub mod estimator;
 pub mod fdir;
 pub mod grippers;
 pub mod guidance;
+pub mod housekeeping;
 pub mod jets;
 pub mod modes;
 pub mod noise;

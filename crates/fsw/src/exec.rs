@@ -1,51 +1,50 @@
-//! The flight executive: the rate groups wired to modes, commands, FDIR, telemetry and thruster
-//! allocation, with the estimator and controller plugged in through [`Controller`].
+//! The flight executive: the topology. Each rate group is one ordered list of component calls,
+//! each taking the typed outputs of the ones before; every command goes to the component the
+//! command table names its owner ([`crate::dict::cmd::Owner`]).
 //!
 //! # One base tick ([`FlightSoftware::tick`])
 //!
 //! 1. Poll the scheduler; lost releases raise [`EventArgs::CycleSlip`].
 //! 2. Run the groups due, each bracketed by execution-time measurement; an overrun raises
 //!    [`EventArgs::Overrun`]:
-//!    - **fast** (250 Hz): estimate → base wrench demand → 256-pattern allocation and sigma-delta
-//!      modulation into one valve pattern per base tick → arm torques given the thrust the valve
-//!      model predicts for this cycle (delays included) → DAC counts (limited to `TorqueLimit`),
-//!      grippers.
-//!    - **medium** (50 Hz): guidance ([`Controller::guidance`]).
-//!    - **slow** (10 Hz): telecommands (each verified on the downlink: accepted, started,
-//!      completed or failed), then the scheduled telecommands now due ([`crate::components::timetag`]),
-//!      executed the same way, FDIR, automatic mode transitions, housekeeping reports of the
-//!      structures due.
+//!    - **fast** (250 Hz): GNC ([`Gnc::fast`]: tracker → estimator → guidance sample → base law
+//!      → propulsion → arm law) → motor drive (limit, DAC) → grippers → actuator frame →
+//!      telemetry; a gripper seating or letting go is handed to the modes at once.
+//!    - **medium** (50 Hz): guidance ([`Gnc::guidance`]).
+//!    - **slow** (10 Hz): dispatch (each command to its owner, verified on the downlink) → FDIR
+//!      (isolations to GNC and propulsion) → modes (automatic transitions) → housekeeping.
 //!    - **health** (1 Hz): heartbeat event, timing telemetry.
-//! 3. Queue the tick's events for the downlink ([`crate::protocol::pus::Downlink`]).
-//! 4. Write the actuator frame: the valve pattern of this tick's slot (shut outside a planned
-//!    cycle and whenever the mode does not allow thrust), the torques and gripper bits of the
-//!    latest fast cycle.
+//! 3. Write the actuator frame: the valve bits of this tick's slot from propulsion (shut outside
+//!    a planned cycle and whenever the mode does not allow thrust), the torques and gripper bits
+//!    of the latest fast cycle; propulsion's housekeeping points; the tick's events to the
+//!    downlink.
 //!
 //! Mode rules applied here: Safe writes [`ActuatorFrame::SAFE`] contents (valves shut, zero
 //! torque, grippers retracted); modes without thrust shut the valves; Idle and up power the arms,
 //! but for an arm FDIR disabled for a dead motor, whose motors get zero from the slow cycle that
 //! isolates it on (the other arm goes on; a two-arm carry cannot, and goes Safe).
 
-pub mod control;
+pub mod gnc;
 
 use crate::base::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
 use crate::base::time::{Clock, Instant};
 use crate::components::dispatch::{Dispatch, Reports};
+pub use crate::components::estimator::Cycle;
 use crate::components::estimator::MotorFit;
-use crate::components::fdir::{
-    Fdir, FdirConfig, FdirInputs, MonitorId, Response as FdirResponse, Verdict,
-};
+use crate::components::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response, Verdict};
 use crate::components::grippers::{GripperInputs, GripperManager};
+use crate::components::housekeeping::Housekeeper;
+pub use crate::components::housekeeping::{DOWNLINK_HK, DOWNLINK_URGENT};
 use crate::components::modes::{Facts, Mode, ModeManager, Transition};
 use crate::components::propulsion::Propulsion;
 use crate::components::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
 use crate::components::thrusters::{ModulatorError, ThrusterGeometry, ValveSchedule, Wrench};
 use crate::components::timetag::TimeSchedule;
-use crate::dict::cmd::{Command, HK_INTERVAL_S_PER_COUNT, ObjectMove, Reject};
+use crate::dict::cmd::{Command, ObjectMove, Owner, Reject};
 use crate::dict::events::{EventArgs, EventLog};
 use crate::dict::params::{ParamError, ParamId, Params};
 use crate::dict::tlm::{Point, Telemetry};
-use crate::protocol::pus::{Downlink, HK_COUNT, Housekeeping, Tc};
+use crate::protocol::pus::{Housekeeping, Tc};
 
 /// The fast group (250 Hz).
 pub const FAST: GroupId = GroupId(0);
@@ -58,13 +57,8 @@ pub const HEALTH: GroupId = GroupId(3);
 pub use crate::components::propulsion::SLOTS;
 /// Capacity of the event queue.
 pub const EVENT_QUEUE: usize = 64;
-pub use crate::dict::capacity::UPLINK_QUEUE;
-
 pub use crate::components::dispatch::UPLINK_OVERFLOW;
-/// Verification, event, ping and parameter reports the downlink queue holds.
-pub const DOWNLINK_URGENT: usize = 32;
-/// Housekeeping reports the downlink queue holds.
-pub const DOWNLINK_HK: usize = 16;
+pub use crate::dict::capacity::UPLINK_QUEUE;
 
 mod plugin;
 
@@ -109,13 +103,16 @@ impl core::error::Error for InitError {
         }
     }
 }
-
-/// What the controller sees, kept apart so it can be lent while the controller is borrowed.
+/// What the components read: the latest sensor frame, the live parameters, and what the last
+/// fast cycle sent. Kept apart so it can be lent while a component is borrowed.
 #[derive(Clone, Copy, Debug)]
 struct Inputs {
     sensors: SensorFrame,
     calibration: Calibration,
     params: Params,
+    /// The vision packet last seen, and when it arrived.
+    vision_seq: Option<u32>,
+    vision_arrival: Option<Instant>,
     /// The sensor frame carries a vision packet not yet shown to the fast group.
     new_vision: bool,
     /// Mean wrench of the current fast cycle's valve schedule (base frame).
@@ -125,8 +122,8 @@ struct Inputs {
 }
 
 impl Inputs {
-    fn context(&self, now: Instant, tick: u64, mode: Mode) -> FastContext<'_> {
-        FastContext {
+    fn cycle(&self, now: Instant, tick: u64, mode: Mode) -> Cycle<'_> {
+        Cycle {
             now,
             tick,
             dt: SLOTS as f64 / f64::from(ROBOT_BASE_HZ),
@@ -139,82 +136,84 @@ impl Inputs {
             last_torque: self.torque,
         }
     }
+
+    fn pressure(&self) -> f64 {
+        self.calibration.pressure(self.sensors.tank_pressure_adc)
+    }
+
+    fn battery(&self) -> f64 {
+        self.calibration
+            .battery_voltage(self.sensors.battery_voltage_adc)
+    }
+
+    /// How many gripper switches read engaged.
+    fn engaged(&self) -> u8 {
+        self.sensors.grippers.iter().filter(|g| g.engaged).count() as u8
+    }
 }
 
-/// The flight software.
-pub struct FlightSoftware<C: Controller> {
-    sched: Scheduler<4>,
-    modes: ModeManager,
-    dispatch: Dispatch,
-    events: EventLog<EVENT_QUEUE>,
-    tlm: Telemetry,
-    propulsion: Propulsion,
-    fdir: Fdir,
-    verdict: Verdict,
-    controller: C,
-    downlink: Downlink<DOWNLINK_URGENT, DOWNLINK_HK>,
-    hk: Housekeeping,
-    tm_dropped_seen: u32,
+/// What the latest fast cycle produced, for the frame of each tick and the slow group.
+#[derive(Clone, Copy, Debug)]
+struct Outputs {
     frame: ActuatorFrame,
-    torque_cmd: [f64; JOINT_COUNT],
+    /// The estimator's report.
     status: EstimatorStatus,
-    grippers: GripperManager,
-    fault_latched: bool,
-    vision_seq: Option<u32>,
-    vision_arrival: Option<Instant>,
-    io: Inputs,
-    slips_seen: u64,
-    /// Arms FDIR disabled for a dead motor (bit per arm): their motors get zero.
-    disabled_arms: u8,
-    /// How many gripper switches read engaged at the last fast cycle.
-    engaged_seen: u8,
+    /// The arm law's torques, before the limit (N·m).
+    torque_cmd: [f64; JOINT_COUNT],
+    /// Gripper switches engaged at the last fast cycle.
+    engaged: u8,
 }
 
-impl<C: Controller> FlightSoftware<C> {
+/// The flight software: its components and their wiring.
+pub struct FlightSoftware<G: Gnc> {
+    sched: Scheduler<4>,
+    io: Inputs,
+    gnc: G,
+    propulsion: Propulsion,
+    grippers: GripperManager,
+    out: Outputs,
+    dispatch: Dispatch,
+    fdir: Fdir,
+    modes: ModeManager,
+    hk: Housekeeper,
+    tlm: Telemetry,
+    events: EventLog<EVENT_QUEUE>,
+}
+
+impl<G: Gnc> FlightSoftware<G> {
     /// Builds everything (the only place that sets up tables), starting in Safe.
-    pub fn new(config: FswConfig, controller: C) -> Result<Self, InitError> {
+    pub fn new(config: FswConfig, gnc: G) -> Result<Self, InitError> {
         let params = Params::new();
         let sched = Scheduler::new(ROBOT_BASE_HZ, config.epoch, &ROBOT_GROUPS)
             .map_err(InitError::Schedule)?;
         let propulsion = Propulsion::new(config.geometry, &params).map_err(InitError::Modulator)?;
         Ok(Self {
             sched,
-            modes: ModeManager::new(),
-            dispatch: Dispatch::new(),
-            events: EventLog::new(),
-            tlm: Telemetry::new(),
-            propulsion,
-            fdir: Fdir::new(config.fdir),
-            verdict: Verdict {
-                tripped: 0,
-                response: FdirResponse::None,
-                fault_latched: false,
-                rvdt_stuck: None,
-                thruster_weak: None,
-                motor_dead: None,
-            },
-            controller,
-            downlink: Downlink::new(),
-            hk: Housekeeping::new(),
-            tm_dropped_seen: 0,
-            frame: ActuatorFrame::SAFE,
-            torque_cmd: [0.0; JOINT_COUNT],
-            status: EstimatorStatus::default(),
-            grippers: GripperManager::new(),
-            fault_latched: false,
-            vision_seq: None,
-            vision_arrival: None,
             io: Inputs {
                 sensors: SensorFrame::default(),
                 calibration: config.calibration,
                 params,
+                vision_seq: None,
+                vision_arrival: None,
                 new_vision: false,
                 thrust: Wrench::ZERO,
                 torque: [0.0; JOINT_COUNT],
             },
-            slips_seen: 0,
-            disabled_arms: 0,
-            engaged_seen: 0,
+            gnc,
+            propulsion,
+            grippers: GripperManager::new(),
+            out: Outputs {
+                frame: ActuatorFrame::SAFE,
+                status: EstimatorStatus::default(),
+                torque_cmd: [0.0; JOINT_COUNT],
+                engaged: 0,
+            },
+            dispatch: Dispatch::new(),
+            fdir: Fdir::new(config.fdir),
+            modes: ModeManager::new(),
+            hk: Housekeeper::new(),
+            tlm: Telemetry::new(),
+            events: EventLog::new(),
         })
     }
 
@@ -251,7 +250,7 @@ impl<C: Controller> FlightSoftware<C> {
 
     /// Which housekeeping structures are generated, and how often.
     pub fn housekeeping(&self) -> &Housekeeping {
-        &self.hk
+        self.hk.schedule()
     }
 
     /// The time-based schedule (PUS 11).
@@ -259,24 +258,24 @@ impl<C: Controller> FlightSoftware<C> {
         self.dispatch.time_schedule()
     }
 
-    /// The controller.
-    pub fn controller(&self) -> &C {
-        &self.controller
+    /// The GNC.
+    pub fn gnc(&self) -> &G {
+        &self.gnc
     }
 
-    /// The controller, mutably (for a test or the simulator to steer a stand-in).
-    pub fn controller_mut(&mut self) -> &mut C {
-        &mut self.controller
+    /// The GNC, mutably (for a test or the simulator to steer a stand-in).
+    pub fn gnc_mut(&mut self) -> &mut G {
+        &mut self.gnc
     }
 
     /// The latest FDIR verdict.
     pub fn fdir_verdict(&self) -> &Verdict {
-        &self.verdict
+        self.fdir.verdict()
     }
 
     /// Arms disabled for a dead motor (bit per arm: joints 0, 1 are arm 0's).
     pub fn disabled_arms(&self) -> u8 {
-        self.disabled_arms
+        self.fdir.disabled_arms()
     }
 
     /// The valve schedule of the current fast cycle.
@@ -309,24 +308,24 @@ impl<C: Controller> FlightSoftware<C> {
     /// [`crate::protocol::pus::TM_MAX_LEN`] bytes): verification and events before housekeeping. Its
     /// length, or `None` when nothing waits.
     pub fn downlink(&mut self, out: &mut [u8]) -> Option<usize> {
-        self.downlink.pop_packet(out)
+        self.hk.downlink_mut().pop_packet(out)
     }
 
     /// Reports waiting for the link.
     pub fn downlink_len(&self) -> usize {
-        self.downlink.len()
+        self.hk.downlink().len()
     }
 
     /// Reports dropped from the full downlink queue since start.
     pub fn downlink_dropped(&self) -> u32 {
-        self.downlink.dropped()
+        self.hk.downlink().dropped()
     }
 
     /// Queues one uplinked packet for the next slow cycle; `false` if the queue is full: then
     /// the packet is dropped, counted, and refused at the next slow cycle with a PUS 1,2
     /// acceptance failure ([`Reject::UplinkFull`]) and a `command_rejected` event, so that the
     /// ground hears of every command not executed (past [`UPLINK_OVERFLOW`] refusals waiting,
-    /// it is only counted: [`Fsw::uplink_dropped`]).
+    /// it is only counted: [`FlightSoftware::uplink_dropped`]).
     pub fn uplink(&mut self, bytes: &[u8]) -> bool {
         self.dispatch.uplink(bytes)
     }
@@ -342,20 +341,16 @@ impl<C: Controller> FlightSoftware<C> {
         let now = clock.now();
         let rel = self.sched.poll(now)?;
         self.io.sensors = *sensors;
-        if self.vision_seq != Some(sensors.vision.seq) {
-            self.vision_seq = Some(sensors.vision.seq);
-            self.vision_arrival = Some(now);
+        if self.io.vision_seq != Some(sensors.vision.seq) {
+            self.io.vision_seq = Some(sensors.vision.seq);
+            self.io.vision_arrival = Some(now);
             self.io.new_vision = true;
         }
         for g in rel.slipped {
             let lost = self.sched.stats(g).map_or(0, |s| s.slips);
-            self.events.emit(
-                now,
-                EventArgs::CycleSlip {
-                    group: g.0,
-                    lost: lost.min(u64::from(u32::MAX)) as u32,
-                },
-            );
+            let lost = lost.min(u64::from(u32::MAX)) as u32;
+            self.events
+                .emit(now, EventArgs::CycleSlip { group: g.0, lost });
         }
         for g in rel.due {
             // `g` came from this scheduler, so begin/end cannot fail; ignore rather than panic.
@@ -363,8 +358,8 @@ impl<C: Controller> FlightSoftware<C> {
             match g {
                 FAST => self.fast(rel.time, rel.tick),
                 MEDIUM => {
-                    let ctx = self.io.context(rel.time, rel.tick, self.modes.mode());
-                    self.controller.guidance(&ctx);
+                    let cycle = self.io.cycle(rel.time, rel.tick, self.modes.mode());
+                    self.gnc.guidance(&cycle);
                 }
                 SLOW => self.slow(rel.time),
                 HEALTH => self.health(rel.time),
@@ -380,222 +375,143 @@ impl<C: Controller> FlightSoftware<C> {
         // at zero from this tick, before FDIR's next sample takes the mode to Safe.
         let stale =
             now.seconds_since(self.io.sensors.stamp) > self.io.params.get(ParamId::LinkTimeout);
+        let frame = &mut self.out.frame;
         if stale {
-            self.frame.motor_dac = [0; JOINT_COUNT];
+            frame.motor_dac = [0; JOINT_COUNT];
         }
-        let allowed = self.mode().thrusters_enabled() && !stale;
-        let valves = self.propulsion.valve_bits(rel.tick, allowed);
-        self.frame.seq = self.frame.seq.wrapping_add(1);
-        self.frame.valves = valves;
+        let allowed = self.modes.mode().thrusters_enabled() && !stale;
+        frame.valves = self.propulsion.valve_bits(rel.tick, allowed);
+        frame.seq = frame.seq.wrapping_add(1);
         self.tlm.set(Point::Tick, rel.tick as f64);
-        self.tlm.set(Point::Valves, f64::from(valves));
-        while let Some(e) = self.events.pop() {
-            self.downlink.event(&e);
-        }
-        Some(self.frame)
+        self.propulsion.housekeeping(&mut self.tlm);
+        self.hk.send_events(&mut self.events);
+        Some(self.out.frame)
     }
 
+    /// The fast group: GNC → motor drive → grippers → actuator frame → telemetry.
     fn fast(&mut self, now: Instant, tick: u64) {
         let mode = self.modes.mode();
-        let ctx = self.io.context(now, tick, mode);
-        self.status = self.controller.estimate(&ctx);
-        // The residual the estimate reports is of the thrust of the cycle just gone.
-        self.propulsion.observe(
-            self.status.base.theta,
-            self.status.unmodelled_wrench,
-            ctx.dt,
-        );
-        let demand = if mode.thrusters_enabled() {
-            Some(self.controller.base_wrench(&ctx))
-        } else {
-            None
-        };
-        // What the valves will actually push this cycle, delays and minimum on-time included.
-        let thrust = self.propulsion.plan(tick, demand);
-        let demand = demand.unwrap_or(Wrench::ZERO);
-        let arms = self.controller.arms(&ctx, &thrust);
-        self.io.thrust = thrust;
-        self.torque_cmd = arms.torque;
+        let cycle = self.io.cycle(now, tick, mode);
+        let gnc = self.gnc.fast(&cycle, &mut self.propulsion, &mut self.tlm);
+        self.out.status = gnc.status;
+        self.io.thrust = gnc.thrust;
+        self.out.torque_cmd = gnc.arms.torque;
         let limit = self.io.params.get(ParamId::TorqueLimit);
+        let disabled = self.fdir.disabled_arms();
+        let frame = &mut self.out.frame;
         for j in 0..JOINT_COUNT {
-            let t = arms.torque[j];
-            let on = mode.arms_powered() && self.disabled_arms & (1 << (j / 2)) == 0;
+            let t = gnc.arms.torque[j];
+            let on = mode.arms_powered() && disabled & (1 << (j / 2)) == 0;
             let t = if on && t.is_finite() {
                 t.clamp(-limit, limit)
             } else {
                 0.0
             };
-            self.frame.motor_dac[j] = self.io.calibration.dac_counts(j, t);
-            self.io.torque[j] = self.io.calibration.torque(j, self.frame.motor_dac[j]);
+            frame.motor_dac[j] = self.io.calibration.dac_counts(j, t);
+            self.io.torque[j] = self.io.calibration.torque(j, frame.motor_dac[j]);
         }
         let grippers = self.grippers.step(&GripperInputs {
             mode,
             switches: self.io.sensors.grippers,
-            seat_request: arms.seat_request,
+            seat_request: gnc.arms.seat_request,
         });
-        for g in 0..8u32 {
+        for g in 0..8u8 {
             if grippers.missed & (1 << g) != 0 {
-                self.events
-                    .emit(now, EventArgs::GripperMiss { gripper: g as u8 });
+                self.events.emit(now, EventArgs::GripperMiss { gripper: g });
             }
         }
-        self.frame.gripper_extend = grippers.extend;
+        frame.gripper_extend = grippers.extend;
+        let demand = gnc.demand.unwrap_or(Wrench::ZERO);
+        let (thrust, torque) = (gnc.thrust, self.io.torque);
         let points = [
             (Point::DemandFx, demand.fx),
             (Point::DemandFy, demand.fy),
             (Point::DemandTz, demand.tz),
-            (Point::ThrustFx, self.io.thrust.fx),
-            (Point::ThrustFy, self.io.thrust.fy),
-            (Point::ThrustTz, self.io.thrust.tz),
-            (
-                Point::Torque0,
-                self.io.calibration.torque(0, self.frame.motor_dac[0]),
-            ),
-            (
-                Point::Torque1,
-                self.io.calibration.torque(1, self.frame.motor_dac[1]),
-            ),
-            (
-                Point::Torque2,
-                self.io.calibration.torque(2, self.frame.motor_dac[2]),
-            ),
-            (
-                Point::Torque3,
-                self.io.calibration.torque(3, self.frame.motor_dac[3]),
-            ),
+            (Point::ThrustFx, thrust.fx),
+            (Point::ThrustFy, thrust.fy),
+            (Point::ThrustTz, thrust.tz),
+            (Point::Torque0, torque[0]),
+            (Point::Torque1, torque[1]),
+            (Point::Torque2, torque[2]),
+            (Point::Torque3, torque[3]),
+            (Point::FastTick, tick as f64),
         ];
         for (p, v) in points {
             self.tlm.set(p, v);
         }
-        self.tlm.set(Point::FastTick, tick as f64);
-        self.controller.housekeeping(&mut self.tlm);
         self.io.new_vision = false;
         // A grasp is an event: the mode machine hears of a gripper seating or letting go in the
         // fast cycle its switch says so, not up to a slow period later (a capture completes
         // into TwoArmCarry at once). Every rule is checked, in its order, on the same facts.
-        let engaged = self.engaged_count();
-        if engaged != self.engaged_seen {
-            self.engaged_seen = engaged;
-            let facts = self.facts(now);
-            if let Some(t) = self.modes.step(&facts) {
-                self.mode_changed(&t, now);
-            }
+        let engaged = self.io.engaged();
+        if engaged != self.out.engaged {
+            self.out.engaged = engaged;
+            self.automatic_transition(now);
         }
-    }
-
-    /// How many gripper switches read engaged.
-    fn engaged_count(&self) -> u8 {
-        self.io
-            .sensors
-            .grippers
-            .iter()
-            .filter(|g| g.engaged)
-            .count() as u8
     }
 
     fn facts(&self, now: Instant) -> Facts {
-        let engaged = self.engaged_count();
-        let pressure = self
-            .io
-            .calibration
-            .pressure(self.io.sensors.tank_pressure_adc);
+        let (status, verdict) = (&self.out.status, self.fdir.verdict());
+        let vision_timeout = self.io.params.get(ParamId::VisionTimeout);
         let vision_fresh = self
+            .io
             .vision_arrival
-            .is_some_and(|t| now.seconds_since(t) <= self.io.params.get(ParamId::VisionTimeout));
+            .is_some_and(|t| now.seconds_since(t) <= vision_timeout);
         Facts {
-            estimator_healthy: self.status.healthy,
-            gas_ok: pressure >= self.io.params.get(ParamId::GasLowPressure)
-                && !self.verdict.is_tripped(MonitorId::GasLow),
-            grippers_engaged: engaged,
-            target_tracked: self.status.target_tracked && vision_fresh,
-            fault_latched: self.fault_latched,
-            safe_requested: self.verdict.response == FdirResponse::Safe
-                || arms_short(self.modes.mode(), self.disabled_arms),
-            slew_complete: self.status.slew_complete,
-            release_complete: self.status.release_complete,
+            estimator_healthy: status.healthy,
+            gas_ok: self.io.pressure() >= self.io.params.get(ParamId::GasLowPressure)
+                && !verdict.is_tripped(MonitorId::GasLow),
+            grippers_engaged: self.io.engaged(),
+            target_tracked: status.target_tracked && vision_fresh,
+            fault_latched: self.fdir.fault_latched(),
+            safe_requested: verdict.response == Response::Safe
+                || arms_short(self.modes.mode(), self.fdir.disabled_arms()),
+            slew_complete: status.slew_complete,
+            release_complete: status.release_complete,
         }
     }
 
+    /// The slow group: dispatch → FDIR → modes → housekeeping.
     fn slow(&mut self, now: Instant) {
-        let mut facts = self.facts(now);
         self.dispatch.begin_cycle();
         loop {
             let mut out = Reports {
-                downlink: &mut self.downlink,
+                downlink: self.hk.downlink_mut(),
                 events: &mut self.events,
             };
-            let Some(tc) = self
-                .dispatch
-                .next(now, self.modes.mode(), &self.io.params, &mut out)
-            else {
+            let mode = self.modes.mode();
+            let Some(tc) = self.dispatch.next(now, mode, &self.io.params, &mut out) else {
                 break;
             };
-            let result = self.execute(&tc, &facts, now);
+            let result = self.route(&tc, now);
             let mut out = Reports {
-                downlink: &mut self.downlink,
+                downlink: self.hk.downlink_mut(),
                 events: &mut self.events,
             };
             self.dispatch.completed(&tc, result, now, &mut out);
-            facts = self.facts(now);
         }
         let slips: u64 = (0..self.sched.len())
             .filter_map(|i| self.sched.stats(GroupId(i as u8)))
             .map(|s| s.slips)
             .sum();
-        let inputs = FdirInputs {
-            now,
-            joint_angle: core::array::from_fn(|j| {
-                self.io
-                    .calibration
-                    .angle(self.io.sensors.joint_angle_adc[j])
-            }),
-            joint_torque_cmd: self.torque_cmd,
-            innovation: self.status.innovation,
-            last_vision: self.vision_arrival,
-            tank_pressure: self
-                .io
-                .calibration
-                .pressure(self.io.sensors.tank_pressure_adc),
-            accel_expected: self.status.accel_expected,
-            accel_observed: self.status.accel_observed,
-            new_slips: slips - self.slips_seen.min(slips),
-            battery_voltage: self
-                .io
-                .calibration
-                .battery_voltage(self.io.sensors.battery_voltage_adc),
-            rvdt_residual: self.status.rvdt_residual,
-            sensor_age: now.seconds_since(self.io.sensors.stamp),
-            jet_suspect: self.propulsion.jet_suspect(),
-            motor_fit: self.status.motor_fit,
-        };
-        self.slips_seen = slips;
-        self.verdict = self
-            .fdir
-            .evaluate(&inputs, &self.io.params, &mut self.events);
-        self.fault_latched |= self.verdict.fault_latched;
-        if let Some(joint) = self.verdict.rvdt_stuck {
-            let ctx = self
-                .io
-                .context(now, self.sched.next_tick(), self.modes.mode());
-            self.controller
-                .on_isolation(&Isolation::RvdtStuck { joint }, &ctx);
+        let inputs = self.fdir_inputs(now, slips);
+        let verdict = self.fdir.sample(&inputs, &self.io.params, &mut self.events);
+        let cycle = self
+            .io
+            .cycle(now, self.sched.next_tick(), self.modes.mode());
+        if let Some(joint) = verdict.rvdt_stuck {
+            self.gnc
+                .on_isolation(&Isolation::RvdtStuck { joint }, &cycle);
         }
-        if let Some((jet, efficiency)) = self.verdict.thruster_weak {
+        if let Some((jet, efficiency)) = verdict.thruster_weak {
             self.propulsion
                 .derate(usize::from(jet), efficiency, &self.io.params);
         }
-        if let Some(joint) = self.verdict.motor_dead {
-            self.disabled_arms |= 1 << (joint / 2);
-            let ctx = self
-                .io
-                .context(now, self.sched.next_tick(), self.modes.mode());
-            self.controller
-                .on_isolation(&Isolation::MotorDead { joint }, &ctx);
+        if let Some(joint) = verdict.motor_dead {
+            self.gnc
+                .on_isolation(&Isolation::MotorDead { joint }, &cycle);
         }
-        let facts = self.facts(now);
-        if let Some(t) = self.modes.step(&facts) {
-            self.mode_changed(&t, now);
-        }
+        self.automatic_transition(now);
         let overruns: u64 = (0..self.sched.len())
             .filter_map(|i| self.sched.stats(GroupId(i as u8)))
             .map(|s| s.overruns)
@@ -604,35 +520,41 @@ impl<C: Controller> FlightSoftware<C> {
             (Point::Mode, f64::from(self.modes.mode() as u8)),
             (Point::Slips, slips as f64),
             (Point::Overruns, overruns as f64),
-            (Point::GasUsed, self.gas_used()),
             (Point::TankPressure, inputs.tank_pressure),
-            (
-                Point::Battery,
-                self.io
-                    .calibration
-                    .battery_voltage(self.io.sensors.battery_voltage_adc),
-            ),
-            (Point::GrippersEngaged, f64::from(facts.grippers_engaged)),
+            (Point::Battery, inputs.battery_voltage),
+            (Point::GrippersEngaged, f64::from(self.io.engaged())),
             (Point::CmdAccepted, f64::from(self.dispatch.accepted())),
             (Point::CmdRejected, f64::from(self.dispatch.rejected())),
             (Point::EventsDropped, f64::from(self.events.dropped())),
-            (Point::FdirTripped, f64::from(self.verdict.tripped)),
-            (Point::TmDropped, f64::from(self.downlink.dropped())),
+            (Point::FdirTripped, f64::from(self.fdir.verdict().tripped)),
+            (Point::TmDropped, f64::from(self.hk.downlink().dropped())),
         ];
         for (p, v) in points {
             self.tlm.set(p, v);
         }
-        let due = self.hk.step();
-        for sid in 0..HK_COUNT as u8 {
-            if due & (1 << sid) != 0 {
-                self.downlink.housekeeping(now, sid, &self.tlm);
-            }
-        }
-        let dropped = self.downlink.dropped();
-        if dropped > self.tm_dropped_seen {
-            self.tm_dropped_seen = dropped;
-            self.events
-                .emit(now, EventArgs::DownlinkOverflow { dropped });
+        self.hk.report(now, &self.tlm, &mut self.events);
+    }
+
+    /// One FDIR sample's measurements, `slips` the cycle slips of all groups so far.
+    fn fdir_inputs(&mut self, now: Instant, slips: u64) -> FdirInputs {
+        let (io, status) = (&self.io, &self.out.status);
+        FdirInputs {
+            now,
+            joint_angle: core::array::from_fn(|j| {
+                io.calibration.angle(io.sensors.joint_angle_adc[j])
+            }),
+            joint_torque_cmd: self.out.torque_cmd,
+            innovation: status.innovation,
+            last_vision: io.vision_arrival,
+            tank_pressure: io.pressure(),
+            accel_expected: status.accel_expected,
+            accel_observed: status.accel_observed,
+            new_slips: self.fdir.new_slips(slips),
+            battery_voltage: io.battery(),
+            rvdt_residual: status.rvdt_residual,
+            sensor_age: now.seconds_since(io.sensors.stamp),
+            jet_suspect: self.propulsion.jet_suspect(),
+            motor_fit: status.motor_fit,
         }
     }
 
@@ -650,104 +572,62 @@ impl<C: Controller> FlightSoftware<C> {
                 self.tlm.set(point, s.max_exec.as_secs_f64());
             }
         }
-        self.events.emit(
-            now,
-            EventArgs::Heartbeat {
-                mode: self.modes.mode(),
-            },
-        );
+        let mode = self.modes.mode();
+        self.events.emit(now, EventArgs::Heartbeat { mode });
+    }
+
+    /// The modes' automatic transition due on the facts now, if any, delivered.
+    fn automatic_transition(&mut self, now: Instant) {
+        let facts = self.facts(now);
+        if let Some(t) = self.modes.step(&facts) {
+            self.mode_changed(&t, now);
+        }
     }
 
     /// Delivers a mode change, once, to every component that acts on it.
     fn mode_changed(&mut self, t: &Transition, now: Instant) {
         self.grippers.on_transition(t);
-        let ctx = self.io.context(now, self.sched.next_tick(), t.to);
-        self.controller.on_transition(t, &ctx);
-        self.events.emit(
-            now,
-            EventArgs::ModeChanged {
-                from: t.from,
-                to: t.to,
-            },
-        );
+        let cycle = self.io.cycle(now, self.sched.next_tick(), t.to);
+        self.gnc.on_transition(t, &cycle);
+        let (from, to) = (t.from, t.to);
+        self.events.emit(now, EventArgs::ModeChanged { from, to });
     }
 
-    fn deliver(&mut self, c: ControllerCommand, now: Instant) {
-        let ctx = self
-            .io
-            .context(now, self.sched.next_tick(), self.modes.mode());
-        self.controller.on_command(&c, &ctx);
-    }
-
-    fn execute(&mut self, tc: &Tc, facts: &Facts, now: Instant) -> Result<(), Reject> {
-        match tc.command {
-            Command::NoOp {} => {
-                self.downlink.alive(now);
+    /// Routes a telecommand to the component that owns its command, which handles it.
+    fn route(&mut self, tc: &Tc, now: Instant) -> Result<(), Reject> {
+        let c = &tc.command;
+        match c.owner() {
+            Owner::Modes => {
+                let facts = self.facts(now);
+                let t = self.modes.handle(c, &facts, now, &mut self.events)?;
+                if let Some(t) = t {
+                    self.mode_changed(&t, now);
+                }
             }
-            Command::SetMode { mode } => {
-                let t = self.modes.command(mode, facts).map_err(|reason| {
+            Owner::Parameters => {
+                if let Command::SetParam { param, value } = *c {
+                    self.set_param(param, value).map_err(Reject::Param)?;
+                    let value = value as f32;
                     self.events
-                        .emit(now, EventArgs::ModeRejected { to: mode, reason });
-                    Reject::Mode(reason)
-                })?;
-                self.mode_changed(&t, now);
+                        .emit(now, EventArgs::ParameterSet { param, value });
+                }
             }
-            Command::SetParam { param: id, value } => {
-                self.set_param(id, value).map_err(Reject::Param)?;
-                let value = value as f32;
-                self.events
-                    .emit(now, EventArgs::ParameterSet { param: id, value });
+            Owner::Gnc => {
+                if let Some(m) = GncCommand::of(c) {
+                    let cycle = self
+                        .io
+                        .cycle(now, self.sched.next_tick(), self.modes.mode());
+                    self.gnc.on_command(&m, &cycle);
+                }
             }
-            Command::SetStationPoint { x, y, theta } => self.deliver(
-                ControllerCommand::SetStationPoint(Pose2 { x, y, theta }),
-                now,
-            ),
-            Command::Gripper { index, extend } => self.grippers.command(index, extend),
-            Command::SetSqueeze { force } => {
-                self.deliver(ControllerCommand::SetSqueeze(force), now)
-            }
-            Command::MoveObject {
-                dx,
-                dy,
-                dtheta,
-                duration,
-            } => {
-                let m = ObjectMove {
-                    dx,
-                    dy,
-                    dtheta,
-                    duration,
-                };
-                self.deliver(ControllerCommand::MoveObject(m), now)
-            }
-            Command::ClearFaults {} => {
-                self.fdir.clear_all();
+            Owner::Grippers => self.grippers.handle(c)?,
+            Owner::Fdir => {
+                self.fdir.handle(c)?;
+                // Faults cleared: the allocation counts on the rated layout again.
                 self.propulsion.restore(&self.io.params);
-                self.fault_latched = false;
-                self.verdict = Verdict {
-                    tripped: 0,
-                    response: FdirResponse::None,
-                    fault_latched: false,
-                    rvdt_stuck: None,
-                    thruster_weak: None,
-                    motor_dead: None,
-                };
             }
-            Command::ResetStats {} => self.sched.reset_stats(),
-            Command::HkEnable { structure } => self.hk.set_enabled(structure, true),
-            Command::HkDisable { structure } => self.hk.set_enabled(structure, false),
-            Command::HkInterval {
-                structure,
-                interval,
-            } => {
-                // The dictionary holds the interval to 0.1..60 s, so the count fits.
-                let cycles = libm::round(interval / HK_INTERVAL_S_PER_COUNT) as u16;
-                self.hk.set_interval(structure, cycles);
-            }
-            Command::ReportParam { param } => {
-                self.downlink
-                    .parameter(now, param, self.io.params.get(param));
-            }
+            Owner::Scheduler => self.sched.handle(c)?,
+            Owner::Housekeeping => self.hk.handle(c, now, &self.io.params)?,
         }
         Ok(())
     }

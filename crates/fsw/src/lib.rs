@@ -51,9 +51,9 @@ pub mod protocol;
 // The public paths the host and the plant use, one name each as before the layers.
 pub use base::{hw, num, time};
 pub use components::{
-    controller, estimator, fdir, grippers, guidance, jets, modes, noise, sched, segment, thrusters,
-    timetag, tracker,
+    controller, estimator, fdir, grippers, guidance, jets, modes, noise, propulsion, sched,
+    segment, thrusters, timetag, tracker,
 };
 pub use dict::{cmd, events, params, tlm};
-pub use exec::control;
+pub use exec::gnc;
 pub use protocol::pus;

@@ -34,9 +34,7 @@ use crate::components::fdir::{FdirConfig, MONITOR_COUNT};
 use crate::components::sched::DueSet;
 use crate::components::thrusters::{GeometryError, Thruster, ThrusterGeometry};
 use crate::dict::params::{PARAM_COUNT, ParamError, ParamId};
-use crate::exec::control::{
-    ArlController, ControlConfig, ControlError, KnownObject, SlewProfile, TipCircle,
-};
+use crate::exec::gnc::{ArlGnc, GncConfig, GncError, KnownObject, SlewProfile, TipCircle};
 use crate::exec::{FlightSoftware, FswConfig, InitError};
 use crate::protocol::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
 
@@ -208,7 +206,7 @@ pub struct FlightConfig {
     /// torque limit).
     pub params: heapless::Vec<(ParamId, f64), PARAM_COUNT>,
     /// The robot model and the estimation, guidance and control settings.
-    pub control: ControlConfig,
+    pub control: GncConfig,
 }
 
 /// Why the flight software would not start from a configuration.
@@ -217,7 +215,7 @@ pub enum BootError {
     /// The thruster layout is invalid.
     Geometry(GeometryError),
     /// The controller rejected the model.
-    Control(ControlError),
+    Control(GncError),
     /// The executive would not start.
     Init(InitError),
     /// A parameter was refused.
@@ -279,9 +277,9 @@ impl BootError {
 
 /// Builds the flight software from `c`, starting in Safe: the one way every flight computer
 /// (in the simulator's process, in `fsw-node`, on the board) starts.
-pub fn boot(c: &FlightConfig) -> Result<FlightSoftware<ArlController>, BootError> {
+pub fn boot(c: &FlightConfig) -> Result<FlightSoftware<ArlGnc>, BootError> {
     let geometry = ThrusterGeometry::new(c.jets).map_err(BootError::Geometry)?;
-    let controller = ArlController::new(c.control).map_err(BootError::Control)?;
+    let controller = ArlGnc::new(c.control).map_err(BootError::Control)?;
     let config = FswConfig {
         epoch: c.epoch,
         geometry,
@@ -468,7 +466,7 @@ impl FlightConfig {
                 persistence,
             },
             params,
-            control: ControlConfig {
+            control: GncConfig {
                 model: ArlParams {
                     base,
                     arms,
@@ -823,7 +821,7 @@ pub enum Step {
 /// The buffers and state of one flight computer: its flight software once configured, the
 /// last sensor frame accepted, the message buffers. A board keeps it in a static.
 pub struct Node {
-    fsw: Option<FlightSoftware<ArlController>>,
+    fsw: Option<FlightSoftware<ArlGnc>>,
     clock: LockstepClock,
     sensors: SensorFrame,
     sequence: SequenceCheck,
@@ -875,7 +873,7 @@ impl Node {
     }
 
     /// The flight software, once configured.
-    pub fn flight_software(&self) -> Option<&FlightSoftware<ArlController>> {
+    pub fn flight_software(&self) -> Option<&FlightSoftware<ArlGnc>> {
         self.fsw.as_ref()
     }
 

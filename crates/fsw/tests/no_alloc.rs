@@ -9,18 +9,17 @@
 //! Runs without the libtest harness so that no other thread allocates while it counts.
 //!
 //! To extend the loop (e.g. with the real estimator and controller), replace `Stub` in
-//! [`Harness`] with the new [`Controller`] and add any per-tick work to [`Harness::step`].
+//! [`Harness`] with the new [`Gnc`] and add any per-tick work to [`Harness::step`].
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use fsw::cmd::Command;
-use fsw::control::{ArlController, ControlConfig, KnownObject};
 use fsw::exec::{
-    ArmCommand, Controller, EstimatorStatus, FastContext, FlightSoftware, FswConfig,
-    TEST_CALIBRATION,
+    ArmCommand, Cycle, EstimatorStatus, FlightSoftware, FswConfig, Gnc, GncOutput, TEST_CALIBRATION,
 };
 use fsw::fdir::FdirConfig;
+use fsw::gnc::{ArlGnc, GncConfig, KnownObject};
 use fsw::hw::{GripperSwitches, JOINT_COUNT, ObjectSighting, Pose2, SensorFrame};
 use fsw::modes::Mode;
 use fsw::node::{
@@ -28,12 +27,14 @@ use fsw::node::{
     encode_stop,
 };
 use fsw::params::ParamId;
+use fsw::propulsion::Propulsion;
 use fsw::pus::{
     FSW_APID, MessageTypeId, Report, Stage, TC_MAX_LEN, TM_MAX_LEN, UPLINK_MAX_LEN, decode_tm,
     encode_insert, encode_tc as encode, encode_tc_raw,
 };
 use fsw::thrusters::{ThrusterGeometry, Wrench};
 use fsw::time::{Clock, Instant, LockstepClock};
+use fsw::tlm::Telemetry;
 
 struct Counting;
 
@@ -68,8 +69,28 @@ static GLOBAL: Counting = Counting;
 /// error from the vision packet, and torques that sweep with time.
 struct Stub;
 
-impl Controller for Stub {
-    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
+impl Gnc for Stub {
+    fn fast(
+        &mut self,
+        ctx: &Cycle<'_>,
+        propulsion: &mut Propulsion,
+        _: &mut Telemetry,
+    ) -> GncOutput {
+        let status = Stub::estimate(ctx);
+        propulsion.observe(status.base.theta, status.unmodelled_wrench, ctx.dt);
+        let demand = ctx.mode.thrusters_enabled().then(|| Stub::base_wrench(ctx));
+        let thrust = propulsion.plan(ctx.tick, demand);
+        GncOutput {
+            status,
+            demand,
+            thrust,
+            arms: Stub::arms(ctx, &thrust),
+        }
+    }
+}
+
+impl Stub {
+    fn estimate(ctx: &Cycle<'_>) -> EstimatorStatus {
         EstimatorStatus {
             healthy: true,
             innovation: 1e-3,
@@ -81,7 +102,7 @@ impl Controller for Stub {
         }
     }
 
-    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
+    fn base_wrench(ctx: &Cycle<'_>) -> Wrench {
         let kp = ctx.params.get(ParamId::StationKpPos);
         let pose = ctx.sensors.vision.base.unwrap_or_default();
         let e = Pose2 {
@@ -92,7 +113,7 @@ impl Controller for Stub {
         Wrench::new(50.0 * kp * e.x, 50.0 * kp * e.y, 2.0 * e.theta)
     }
 
-    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
+    fn arms(ctx: &Cycle<'_>, thrust: &Wrench) -> ArmCommand {
         let t = ctx.now.as_secs_f64();
         let mut torque = [0.0; JOINT_COUNT];
         for (j, tq) in torque.iter_mut().enumerate() {
@@ -119,7 +140,7 @@ const PACKET_LEN: usize = 0;
 const _: () = assert!(TC_MAX_LEN == 24);
 
 /// The loop under test.
-struct Harness<C: Controller> {
+struct Harness<C: Gnc> {
     fsw: FlightSoftware<C>,
     clock: LockstepClock,
     sensors: SensorFrame,
@@ -137,7 +158,7 @@ struct Harness<C: Controller> {
     undecodable: u64,
 }
 
-impl<C: Controller> Harness<C> {
+impl<C: Gnc> Harness<C> {
     fn new(controller: C) -> Self {
         Self::with_script(controller, Self::station_script(), None)
     }
@@ -476,12 +497,12 @@ fn count_node_allocations() -> (usize, ScriptedLink, RunSummary) {
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
         params: heapless::Vec::new(),
-        control: ControlConfig::new(dynamics::arl::ArlParams::representative()),
+        control: GncConfig::new(dynamics::arl::ArlParams::representative()),
     };
     let mut link = ScriptedLink {
         config: [0; MAX_MESSAGE],
         config_len: 0,
-        script: Harness::<ArlController>::station_script(),
+        script: Harness::<ArlGnc>::station_script(),
         sent: 0,
         ticks: 40_000,
         replies: 0,
@@ -500,10 +521,7 @@ fn count_node_allocations() -> (usize, ScriptedLink, RunSummary) {
 }
 
 /// Runs 40 000 base ticks with the counter on; returns the allocations seen.
-fn count_allocations<C: Controller>(
-    h: &mut Harness<C>,
-    mut each: impl FnMut(&Harness<C>),
-) -> usize {
+fn count_allocations<C: Gnc>(h: &mut Harness<C>, mut each: impl FnMut(&Harness<C>)) -> usize {
     // Warm-up outside the count: anything lazily set up by the test process itself.
     h.step(0);
     ALLOCS.store(0, Ordering::SeqCst);
@@ -547,11 +565,11 @@ fn main() {
 
     // The real estimator and computed-torque controller (augmented Jacobian, recursion).
     let model = dynamics::arl::ArlParams::representative();
-    let arl = ArlController::new(ControlConfig::new(model)).unwrap();
+    let arl = ArlGnc::new(GncConfig::new(model)).unwrap();
     let mut h = Harness::new(arl);
     let mut solves = 0u64;
     let allocs_arl = count_allocations(&mut h, |h| {
-        if h.fsw.controller().telemetry().arms.rcond > 0.0 {
+        if h.fsw.gnc().telemetry().arms.rcond > 0.0 {
             solves += 1;
         }
     });
@@ -567,7 +585,7 @@ fn main() {
 
     // The same components through Capture, the closed-chain carry and Release, with a bar in
     // view and both grippers seated from 3 s to 26 s.
-    let mut cfg = ControlConfig::new(model);
+    let mut cfg = GncConfig::new(model);
     cfg.object = Some(KnownObject {
         params: dynamics::arl::ObjectParams {
             inertial: dynamics::Inertial {
@@ -588,8 +606,8 @@ fn main() {
         theta: 0.0,
     };
     let mut h = Harness::with_script(
-        ArlController::new(cfg).unwrap(),
-        Harness::<ArlController>::capture_script(),
+        ArlGnc::new(cfg).unwrap(),
+        Harness::<ArlGnc>::capture_script(),
         Some((bar, 3_000..26_000)),
     );
     let allocs_capture = count_allocations(&mut h, |_| {});

@@ -2,8 +2,8 @@
 //! release instant. Reports the measured execution times; asserts only what jitter cannot break.
 
 use fsw::exec::{
-    ArmCommand, EstimatorStatus, FAST, FixedController, FlightSoftware, FswConfig, HEALTH, MEDIUM,
-    SLOW, TEST_CALIBRATION,
+    ArmCommand, EstimatorStatus, FAST, FixedGnc, FlightSoftware, FswConfig, HEALTH, MEDIUM, SLOW,
+    TEST_CALIBRATION,
 };
 use fsw::fdir::FdirConfig;
 use fsw::hw::{JOINT_COUNT, SensorFrame};
@@ -19,7 +19,7 @@ fn runs_against_the_wall_clock() {
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
     };
-    let controller = FixedController {
+    let controller = FixedGnc {
         status: EstimatorStatus {
             healthy: true,
             ..EstimatorStatus::default()

@@ -31,6 +31,8 @@ use crate::components::noise::NoiseMonitor;
 use crate::components::segment::{BaseState, Vector3};
 use crate::components::thrusters::Wrench;
 use crate::components::tracker::Tracks;
+use crate::dict::mode::Mode;
+use crate::dict::params::Params;
 
 type V = SVector<f64, ARL_CAPACITY>;
 
@@ -98,23 +100,31 @@ pub struct KnownObject {
     pub cups: usize,
 }
 
-/// What the fast group hands the estimator each cycle.
+/// What one fast cycle starts from: the estimator's input, and what every later component of
+/// the cycle (guidance, the base and arm laws) reads.
 #[derive(Clone, Copy, Debug)]
-pub struct EstimatorInput<'a> {
+pub struct Cycle<'a> {
     /// Release time of this cycle.
     pub now: Instant,
+    /// Base tick of this cycle.
+    pub tick: u64,
     /// Cycle period (s).
     pub dt: f64,
+    /// Current mode.
+    pub mode: Mode,
     /// The sensor frame.
     pub sensors: &'a SensorFrame,
     /// Counts ↔ units.
     pub calibration: &'a Calibration,
+    /// Live parameters (gains, limits).
+    pub params: &'a Params,
     /// The frame carries a vision packet not seen before.
     pub new_vision: bool,
     /// Mean wrench the valves made over the previous cycle (base frame: N, N, N·m).
-    pub thrust: Wrench,
-    /// Joint torques sent over the previous cycle (N·m), after the limit and the DAC.
-    pub torque: [f64; JOINT_COUNT],
+    pub last_thrust: Wrench,
+    /// Joint torques sent over the previous cycle (N·m): after the limit and the DAC, zero
+    /// where the mode or a disabled arm left the motor off.
+    pub last_torque: [f64; JOINT_COUNT],
 }
 
 /// One motor's torque fit over [`MOTOR_WINDOW`]: how much of what was sent the joints' motion
@@ -231,7 +241,7 @@ impl Estimator {
     /// One fast cycle: joints, propagation with last cycle's thrust, the vision correction if a
     /// packet came, and the model following the grippers (`tracks` give a one-arm object's
     /// angle). Returns the change of what is held, if any.
-    pub fn step(&mut self, input: &EstimatorInput<'_>, tracks: &Tracks) -> Option<GraspChange> {
+    pub fn step(&mut self, input: &Cycle<'_>, tracks: &Tracks) -> Option<GraspChange> {
         self.read_joints(input);
         if self.est.initialized {
             self.est.refresh();
@@ -259,7 +269,7 @@ impl Estimator {
     /// closed chain: the cut's force, which the tree's recursion does not see, acts on the
     /// joints too; the sums start over on every change of what is held, and no motor is
     /// reported driven until they have run a whole [`MOTOR_WINDOW`].
-    fn fit_motors(&mut self, input: &EstimatorInput<'_>) {
+    fn fit_motors(&mut self, input: &Cycle<'_>) {
         let e = &mut self.est;
         let config = e.robot.configuration();
         let (_, u) = e.state();
@@ -276,11 +286,11 @@ impl Estimator {
         // swing would decide it. Until it is, nothing is reported driven.
         let settled = self.motor_age >= MOTOR_WINDOW;
         let udot = (u - u0) / input.dt;
-        let load = e.thrust_load(&input.thrust);
+        let load = e.thrust_load(&input.last_thrust);
         let implied = dynamics::inverse_dynamics(&e.robot.model, &e.kin, &udot, &[load]).tau;
         let leak = 1.0 - (input.dt / MOTOR_WINDOW).min(1.0);
         for j in 0..JOINT_COUNT {
-            let tau = input.torque[j];
+            let tau = input.last_torque[j];
             let rho = tau - implied[3 + j];
             // A non-finite torque or model leaves the sums as they were (a non-finite τ makes
             // ρ non-finite).
@@ -312,7 +322,7 @@ impl Estimator {
     /// The joints from their RVDT and rate channels, and each pair's consistency: the angle's
     /// change against the rate integrated over the cycle (trapezoid). A joint whose RVDT FDIR
     /// has judged stuck takes its angle from its rate.
-    fn read_joints(&mut self, input: &EstimatorInput<'_>) {
+    fn read_joints(&mut self, input: &Cycle<'_>) {
         let (s, c) = (input.sensors, input.calibration);
         let angle: [f64; JOINT_COUNT] = core::array::from_fn(|j| c.angle(s.joint_angle_adc[j]));
         let rate: [f64; JOINT_COUNT] = core::array::from_fn(|j| c.rate(s.joint_rate_adc[j]));
@@ -346,9 +356,9 @@ impl Estimator {
     }
 
     /// Propagates the base over one cycle with the thrust the valves made.
-    fn propagate(&mut self, input: &EstimatorInput<'_>) {
+    fn propagate(&mut self, input: &Cycle<'_>) {
         let e = &mut self.est;
-        let (l_dot, h_dot) = momentum_rates(&e.kin, &[e.thrust_load(&input.thrust)]);
+        let (l_dot, h_dot) = momentum_rates(&e.kin, &[e.thrust_load(&input.last_thrust)]);
         e.momentum[0] += l_dot.x * input.dt;
         e.momentum[1] += l_dot.y * input.dt;
         e.momentum[2] += h_dot * input.dt;
@@ -361,7 +371,7 @@ impl Estimator {
     }
 
     /// Folds in the new vision packet's base sighting.
-    fn correct(&mut self, input: &EstimatorInput<'_>) {
+    fn correct(&mut self, input: &Cycle<'_>) {
         let v = &input.sensors.vision;
         let Some(z) = v.base else {
             return;

@@ -32,6 +32,7 @@ use crate::base::hw::JOINT_COUNT;
 use crate::base::time::Instant;
 use crate::components::estimator::MotorFit;
 use crate::components::jets::JetSuspect;
+use crate::dict::cmd::{Command, Reject};
 use crate::dict::events::{EventArgs, EventId, EventLog};
 pub use crate::dict::monitor::{MONITOR_COUNT, MonitorId};
 use crate::dict::params::{ParamId, Params};
@@ -256,17 +257,34 @@ pub struct Verdict {
 }
 
 impl Verdict {
+    /// Nothing tripped, nothing isolated.
+    pub const NONE: Verdict = Verdict {
+        tripped: 0,
+        response: Response::None,
+        fault_latched: false,
+        rvdt_stuck: None,
+        thruster_weak: None,
+        motor_dead: None,
+    };
+
     /// Whether monitor `m` is tripped.
     pub const fn is_tripped(&self, m: MonitorId) -> bool {
         self.tripped & (1 << m as u16) != 0
     }
 }
 
-/// All the monitors.
+/// All the monitors, the latest verdict and what FDIR has isolated.
 #[derive(Clone, Copy, Debug)]
 pub struct Fdir {
     config: FdirConfig,
     monitors: [Monitor; MONITOR_COUNT],
+    verdict: Verdict,
+    /// A Safe-response fault has latched since the last `clear_faults`.
+    latched: bool,
+    /// Arms disabled for a dead motor (bit per arm): their motors get zero.
+    disabled_arms: u8,
+    /// Cycle slips of all groups as last sampled.
+    slips_seen: u64,
 }
 
 impl Fdir {
@@ -276,7 +294,64 @@ impl Fdir {
         for (m, (p, c)) in monitors.iter_mut().zip(config.persistence) {
             *m = Monitor::new(p, c);
         }
-        Self { config, monitors }
+        Self {
+            config,
+            monitors,
+            verdict: Verdict::NONE,
+            latched: false,
+            disabled_arms: 0,
+            slips_seen: 0,
+        }
+    }
+
+    /// The latest sample's verdict.
+    pub fn verdict(&self) -> &Verdict {
+        &self.verdict
+    }
+
+    /// Whether a Safe-response fault has latched since faults were last cleared.
+    pub fn fault_latched(&self) -> bool {
+        self.latched
+    }
+
+    /// Arms disabled for a dead motor (bit per arm: joints 0, 1 are arm 0's).
+    pub fn disabled_arms(&self) -> u8 {
+        self.disabled_arms
+    }
+
+    /// Slips since the previous call, of the `total` counted so far (all groups).
+    pub fn new_slips(&mut self, total: u64) -> u64 {
+        let new = total - self.slips_seen.min(total);
+        self.slips_seen = total;
+        new
+    }
+
+    /// One slow cycle's sample ([`Fdir::evaluate`]), kept as the latest verdict; a latched
+    /// fault stays latched and a dead motor's arm stays disabled.
+    pub fn sample<const Q: usize>(
+        &mut self,
+        x: &FdirInputs,
+        p: &Params,
+        events: &mut EventLog<Q>,
+    ) -> Verdict {
+        let v = self.evaluate(x, p, events);
+        self.verdict = v;
+        self.latched |= v.fault_latched;
+        if let Some(joint) = v.motor_dead {
+            self.disabled_arms |= 1 << (joint / 2);
+        }
+        v
+    }
+
+    /// Handles a command it owns: `clear_faults` clears every monitor, the latch and the
+    /// verdict (an arm disabled for a dead motor stays disabled). Others change nothing.
+    pub fn handle(&mut self, c: &Command) -> Result<(), Reject> {
+        if let Command::ClearFaults {} = c {
+            self.clear_all();
+            self.latched = false;
+            self.verdict = Verdict::NONE;
+        }
+        Ok(())
     }
 
     /// Monitor `m`.

@@ -13,6 +13,7 @@
 
 use crate::base::hw::{GRIPPER_COUNT, GripperSwitches};
 use crate::components::modes::{Mode, Transition};
+use crate::dict::cmd::{Command, Reject};
 
 /// What the manager reads each fast cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,6 +70,15 @@ impl GripperManager {
         } else {
             self.ground &= !bit;
         }
+    }
+
+    /// Handles a command it owns: `gripper` ([`GripperManager::command`]). Others change
+    /// nothing.
+    pub fn handle(&mut self, c: &Command) -> Result<(), Reject> {
+        if let Command::Gripper { index, extend } = *c {
+            self.command(index, extend);
+        }
+        Ok(())
     }
 
     /// A mode change, in the slow cycle it happens.

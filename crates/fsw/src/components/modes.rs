@@ -48,6 +48,9 @@
 //!    the base then is); with gas not ok → Idle without waiting.
 //! 6. Slew with the slew complete → StationKeep.
 
+use crate::base::time::Instant;
+use crate::dict::cmd::{Command, Reject};
+use crate::dict::events::{EventArgs, EventLog};
 pub use crate::dict::mode::{Mode, ModeReject, ModeSet};
 
 /// What the guards look at, sampled each cycle by the caller.
@@ -205,6 +208,27 @@ impl ModeManager {
     pub fn command(&mut self, to: Mode, f: &Facts) -> Result<Transition, ModeReject> {
         check_transition(self.mode, to, f)?;
         Ok(self.go(to, Cause::Commanded))
+    }
+
+    /// Handles a command it owns: `set_mode`, whose guard is checked on `f`; a refusal raises
+    /// `mode_rejected` and fails the command with its reason. The transition made, if any.
+    pub fn handle<const Q: usize>(
+        &mut self,
+        c: &Command,
+        f: &Facts,
+        now: Instant,
+        events: &mut EventLog<Q>,
+    ) -> Result<Option<Transition>, Reject> {
+        let Command::SetMode { mode } = *c else {
+            return Ok(None);
+        };
+        match self.command(mode, f) {
+            Ok(t) => Ok(Some(t)),
+            Err(reason) => {
+                events.emit(now, EventArgs::ModeRejected { to: mode, reason });
+                Err(Reject::Mode(reason))
+            }
+        }
     }
 
     /// Applies the automatic transition due now, if any (at most one per call).

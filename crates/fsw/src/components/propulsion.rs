@@ -3,7 +3,8 @@
 //! In: the base wrench demand of the base law (N, N, N·m, base frame) or none when the mode
 //! allows no thrust; the estimate's unmodelled wrench for the jet-health fit; FDIR's derating of
 //! a weak jet. Out: the planned mean wrench of the fast cycle ([`Propulsion::plan`]) and the
-//! valve bits of each base tick ([`Propulsion::valve_bits`]).
+//! valve bits of each base tick ([`Propulsion::valve_bits`]); its housekeeping points, the
+//! valve bits and the gas used ([`Propulsion::housekeeping`]).
 //!
 //! It owns the allocation (the pattern table of [`crate::components::thrusters`] on the layout
 //! in use), the sigma-delta modulation and minimum on-time ([`Modulator`]), the valves' timing
@@ -18,6 +19,7 @@ use crate::components::thrusters::{
     ValveSchedule, ValveTiming, Wrench,
 };
 use crate::dict::params::{ParamId, Params};
+use crate::dict::tlm::{Point, Telemetry};
 
 /// Valve slots per fast cycle: one per base tick.
 pub const SLOTS: usize = ROBOT_GROUPS[0].divisor as usize;
@@ -59,6 +61,8 @@ pub struct Propulsion {
     schedule_tick: u64,
     /// Valve-slots flowing since start.
     valve_slots: u64,
+    /// The valve bits last written.
+    valves_out: u8,
 }
 
 impl Propulsion {
@@ -77,6 +81,7 @@ impl Propulsion {
             schedule: ValveSchedule::SHUT,
             schedule_tick: 0,
             valve_slots: 0,
+            valves_out: 0,
         })
     }
 
@@ -161,7 +166,15 @@ impl Propulsion {
         };
         let flowing = self.valves.step(valves);
         self.valve_slots += u64::from(flowing.count_ones());
+        self.valves_out = valves;
         valves
+    }
+
+    /// Writes its housekeeping points, once a base tick after the valve bits: the bits written
+    /// and the gas spent.
+    pub fn housekeeping(&self, tlm: &mut Telemetry) {
+        tlm.set(Point::Valves, f64::from(self.valves_out));
+        tlm.set(Point::GasUsed, self.gas_used());
     }
 
     /// The valve schedule of the current fast cycle.

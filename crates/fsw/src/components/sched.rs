@@ -22,6 +22,7 @@
 //! measure its execution time.
 
 use crate::base::time::{Duration, Instant};
+use crate::dict::cmd::{Command, Reject};
 
 /// Most rate groups one schedule can hold (the due sets are 32-bit masks).
 pub const MAX_GROUPS: usize = 32;
@@ -413,6 +414,14 @@ impl<const N: usize> Scheduler<N> {
         for g in self.groups.iter_mut() {
             g.stats = GroupStats::default();
         }
+    }
+
+    /// Handles a command it owns: `reset_stats`. Others change nothing.
+    pub fn handle(&mut self, c: &Command) -> Result<(), Reject> {
+        if let Command::ResetStats {} = c {
+            self.reset_stats();
+        }
+        Ok(())
     }
 
     /// Duration of `ticks` ticks from tick 0 (ns): `⌊ticks · 10⁹ / base_hz⌋`.

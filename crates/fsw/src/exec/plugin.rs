@@ -1,5 +1,5 @@
-//! The estimator, guidance and controller's plug-in interface to the rate groups, and what
-//! crosses it.
+//! Guidance, navigation and control's plug-in interface to the rate groups, and what crosses
+//! it.
 
 use super::*;
 
@@ -31,32 +31,6 @@ pub struct EstimatorStatus {
     pub motor_fit: [MotorFit; JOINT_COUNT],
 }
 
-/// What the controller may read in the fast and medium groups.
-#[derive(Clone, Copy, Debug)]
-pub struct FastContext<'a> {
-    /// Release time of this cycle.
-    pub now: Instant,
-    /// Base tick of this cycle.
-    pub tick: u64,
-    /// Control period (s).
-    pub dt: f64,
-    /// Current mode.
-    pub mode: Mode,
-    /// Latest sensor frame.
-    pub sensors: &'a SensorFrame,
-    /// Counts ↔ units.
-    pub calibration: &'a Calibration,
-    /// Live parameters (gains, limits).
-    pub params: &'a Params,
-    /// The sensor frame carries a vision packet not seen before.
-    pub new_vision: bool,
-    /// Mean base wrench (base frame) the valves made over the previous cycle.
-    pub last_thrust: Wrench,
-    /// Joint torques sent over the previous cycle (N·m): after the limit and the DAC, zero
-    /// where the mode or a disabled arm left the motor off.
-    pub last_torque: [f64; JOINT_COUNT],
-}
-
 /// Arm commands from one fast cycle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ArmCommand {
@@ -67,10 +41,10 @@ pub struct ArmCommand {
     pub seat_request: u8,
 }
 
-/// A ground command for the controller's components, delivered as a message in the slow cycle
-/// that accepts it.
+/// A ground command for guidance, navigation and control, delivered as a message in the slow
+/// cycle that accepts it (the commands the table gives [`Owner::Gnc`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ControllerCommand {
+pub enum GncCommand {
     /// A new station point (table frame).
     SetStationPoint(Pose2),
     /// The squeeze for a carry (N).
@@ -79,32 +53,71 @@ pub enum ControllerCommand {
     MoveObject(ObjectMove),
 }
 
-/// The estimator, guidance and controller, plugged into the rate groups.
+impl GncCommand {
+    /// The GNC's message for `c`, if `c` is one of its commands.
+    pub const fn of(c: &Command) -> Option<GncCommand> {
+        match *c {
+            Command::SetStationPoint { x, y, theta } => {
+                Some(GncCommand::SetStationPoint(Pose2 { x, y, theta }))
+            }
+            Command::SetSqueeze { force } => Some(GncCommand::SetSqueeze(force)),
+            Command::MoveObject {
+                dx,
+                dy,
+                dtheta,
+                duration,
+            } => Some(GncCommand::MoveObject(ObjectMove {
+                dx,
+                dy,
+                dtheta,
+                duration,
+            })),
+            _ => None,
+        }
+    }
+}
+
+/// What the GNC's fast cycle gives the rest of it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GncOutput {
+    /// The estimator's report, for FDIR and the modes.
+    pub status: EstimatorStatus,
+    /// The base wrench demanded (base frame), none when the mode allows no thrust.
+    pub demand: Option<Wrench>,
+    /// The mean wrench the valves are predicted to make over this cycle (base frame).
+    pub thrust: Wrench,
+    /// The arm law's torques and seat requests.
+    pub arms: ArmCommand,
+}
+
+/// Guidance, navigation and control: the plug-in point of the fast rate group.
 ///
-/// Call order each fast cycle: [`Controller::estimate`], then (if the mode allows thrust)
-/// [`Controller::base_wrench`], then [`Controller::arms`] with the mean wrench the valves will
-/// actually make this cycle, so the arm controller's momentum targets use the thrust commanded in
-/// the same cycle. [`Controller::guidance`] runs in the medium group. A mode transition is
-/// delivered once, in the slow cycle it happens ([`Controller::on_transition`]); a command for
-/// the controller likewise ([`Controller::on_command`]).
-pub trait Controller {
-    /// Sense and estimate.
-    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus;
-    /// Base wrench demand (N, N, N·m; base frame).
-    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench;
-    /// Arm torques given the thrust this cycle (base frame).
-    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand;
+/// The fast cycle enters it once ([`Gnc::fast`]). The allocation sits between the base law and
+/// the arm law (the arm law's momentum targets use the thrust the valves will make in the same
+/// cycle), so the GNC is handed [`Propulsion`] and calls it in its place: a different controller
+/// is a different implementor, and the executive's rate groups do not change. Guidance
+/// re-plans in the medium group ([`Gnc::guidance`]); a mode transition, a command of its own and
+/// an isolation are delivered once, in the slow cycle they happen.
+pub trait Gnc {
+    /// One fast cycle, in this order: sense and estimate; the jet-health fit on the cycle just
+    /// gone ([`Propulsion::observe`]); guidance's references sampled; the base law's wrench
+    /// demand, if `cycle.mode` allows thrust; the allocation and modulation
+    /// ([`Propulsion::plan`], with no demand otherwise); the arm law given the planned thrust;
+    /// the GNC's own telemetry points into `tlm`.
+    fn fast(
+        &mut self,
+        cycle: &Cycle<'_>,
+        propulsion: &mut Propulsion,
+        tlm: &mut Telemetry,
+    ) -> GncOutput;
     /// Guidance, in the medium group.
-    fn guidance(&mut self, _ctx: &FastContext<'_>) {}
-    /// The mode changed (`ctx.mode` is the new one): entry and exit actions.
-    fn on_transition(&mut self, _t: &Transition, _ctx: &FastContext<'_>) {}
-    /// A ground command for the controller.
-    fn on_command(&mut self, _c: &ControllerCommand, _ctx: &FastContext<'_>) {}
+    fn guidance(&mut self, _cycle: &Cycle<'_>) {}
+    /// The mode changed (`cycle.mode` is the new one): entry and exit actions.
+    fn on_transition(&mut self, _t: &Transition, _cycle: &Cycle<'_>) {}
+    /// A ground command of its own.
+    fn on_command(&mut self, _c: &GncCommand, _cycle: &Cycle<'_>) {}
     /// FDIR isolated a failed sensor or actuator: carry on without it.
-    fn on_isolation(&mut self, _i: &Isolation, _ctx: &FastContext<'_>) {}
-    /// Writes the controller's own housekeeping points (its estimate and the references it
-    /// flew this cycle), at the end of each fast cycle.
-    fn housekeeping(&self, _tlm: &mut Telemetry) {}
+    fn on_isolation(&mut self, _i: &Isolation, _cycle: &Cycle<'_>) {}
 }
 
 /// A failure FDIR has isolated, for the components to work around.
@@ -123,9 +136,11 @@ pub enum Isolation {
     },
 }
 
-/// A stand-in controller: fixed outputs, for tests and bring-up.
+/// A stand-in GNC: fixed outputs, for tests and bring-up. It drives propulsion as
+/// [`Gnc::fast`] says: the jet-health fit on its status, then the allocation of its wrench when
+/// the mode allows thrust.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FixedController {
+pub struct FixedGnc {
     /// Status reported every cycle.
     pub status: EstimatorStatus,
     /// Wrench demanded every cycle.
@@ -134,14 +149,15 @@ pub struct FixedController {
     pub arms: ArmCommand,
 }
 
-impl Controller for FixedController {
-    fn estimate(&mut self, _: &FastContext<'_>) -> EstimatorStatus {
-        self.status
-    }
-    fn base_wrench(&mut self, _: &FastContext<'_>) -> Wrench {
-        self.wrench
-    }
-    fn arms(&mut self, _: &FastContext<'_>, _: &Wrench) -> ArmCommand {
-        self.arms
+impl Gnc for FixedGnc {
+    fn fast(&mut self, c: &Cycle<'_>, propulsion: &mut Propulsion, _: &mut Telemetry) -> GncOutput {
+        propulsion.observe(self.status.base.theta, self.status.unmodelled_wrench, c.dt);
+        let demand = c.mode.thrusters_enabled().then_some(self.wrench);
+        GncOutput {
+            status: self.status,
+            demand,
+            thrust: propulsion.plan(c.tick, demand),
+            arms: self.arms,
+        }
     }
 }

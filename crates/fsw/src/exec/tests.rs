@@ -3,13 +3,15 @@ use crate::base::hw::THRUSTER_COUNT;
 use crate::base::time::LockstepClock;
 use crate::components::propulsion::{valve_timing, weights};
 use crate::components::thrusters::{PatternTable, ValveModel};
+use crate::dict::cmd::HK_INTERVAL_S_PER_COUNT;
 use crate::dict::events::EventId;
 use crate::dict::events::Sequence;
+use crate::dict::hk::HK_COUNT;
 use crate::protocol::pus::{Report, TM_MAX_LEN, TcBytes, decode_tm, encode_tc as encode};
 use crate::protocol::pus::{RequestId, Stage};
 
 /// Everything the downlink holds, read back as the ground reads it.
-fn reports(fsw: &mut FlightSoftware<impl Controller>) -> std::vec::Vec<Report> {
+fn reports(fsw: &mut FlightSoftware<impl Gnc>) -> std::vec::Vec<Report> {
     let mut buf = [0u8; TM_MAX_LEN];
     let mut out = std::vec::Vec::new();
     while let Some(n) = fsw.downlink(&mut buf) {
@@ -42,8 +44,8 @@ fn config() -> FswConfig {
     }
 }
 
-fn healthy() -> FixedController {
-    FixedController {
+fn healthy() -> FixedGnc {
+    FixedGnc {
         status: EstimatorStatus {
             healthy: true,
             target_tracked: true,
@@ -74,7 +76,7 @@ fn sensors(k: u64) -> SensorFrame {
 /// Runs ticks until `until` (exclusive), uplinking `cmds` at their ticks; returns the frames
 /// of the last 64 ticks.
 fn run(
-    fsw: &mut FlightSoftware<FixedController>,
+    fsw: &mut FlightSoftware<FixedGnc>,
     clock: &mut LockstepClock,
     from: u64,
     until: u64,
@@ -124,20 +126,14 @@ fn the_housekeeping_and_event_accessors_read_the_live_state() {
 /// The fast cycle tells the controller its own period: four base ticks of 1 ms.
 #[test]
 fn the_controller_is_told_the_fast_cycles_period() {
-    struct Recording(FixedController, f64, u32);
-    impl Controller for Recording {
-        fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
-            self.1 = ctx.dt;
-            self.0.estimate(ctx)
+    struct Recording(FixedGnc, f64, u32);
+    impl Gnc for Recording {
+        fn fast(&mut self, c: &Cycle<'_>, p: &mut Propulsion, t: &mut Telemetry) -> GncOutput {
+            self.1 = c.dt;
+            self.0.fast(c, p, t)
         }
-        fn guidance(&mut self, _: &FastContext<'_>) {
+        fn guidance(&mut self, _: &Cycle<'_>) {
             self.2 += 1;
-        }
-        fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
-            self.0.base_wrench(ctx)
-        }
-        fn arms(&mut self, ctx: &FastContext<'_>, w: &Wrench) -> ArmCommand {
-            self.0.arms(ctx, w)
         }
     }
     let mut fsw = FlightSoftware::new(config(), Recording(healthy(), 0.0, 0)).unwrap();
@@ -146,9 +142,9 @@ fn the_controller_is_told_the_fast_cycles_period() {
         clock.set(fsw.next_release_time());
         fsw.tick(&clock, &sensors(k)).unwrap();
     }
-    assert_eq!(fsw.controller().1, 0.004);
+    assert_eq!(fsw.gnc().1, 0.004);
     // And guidance runs at 50 Hz: five times in 100 ms.
-    assert_eq!(fsw.controller().2, 5);
+    assert_eq!(fsw.gnc().2, 5);
 }
 
 /// The gas spent is the valve model's flowing time over the valve commands sent (1 ms a
@@ -261,7 +257,7 @@ fn the_health_cycle_reports_each_groups_longest_run_and_a_heartbeat() {
         Point::SlowMaxExec,
         Point::HealthMaxExec,
     ];
-    let heartbeats = |fsw: &mut FlightSoftware<FixedController>| {
+    let heartbeats = |fsw: &mut FlightSoftware<FixedGnc>| {
         reports(fsw)
             .iter()
             .filter(|r| {
@@ -333,7 +329,7 @@ fn a_low_tank_refuses_station_keeping_at_once() {
         fsw.tick(&clock, &s).unwrap();
     }
     assert_eq!(fsw.mode(), Mode::Idle);
-    assert!(!fsw.verdict.is_tripped(MonitorId::GasLow));
+    assert!(!fsw.fdir.verdict().is_tripped(MonitorId::GasLow));
     // Accepted and started; refused by the mode logic at completion.
     assert_eq!(
         failures(&reports(&mut fsw)),
@@ -451,7 +447,7 @@ fn housekeeping_comes_down_per_interval_and_an_overflow_is_told() {
 }
 
 /// Healthy flight software at the epoch and its clock.
-fn fresh() -> (FlightSoftware<FixedController>, LockstepClock) {
+fn fresh() -> (FlightSoftware<FixedGnc>, LockstepClock) {
     let fsw = FlightSoftware::new(config(), healthy()).unwrap();
     (fsw, LockstepClock::new(Instant::EPOCH))
 }
@@ -470,7 +466,7 @@ fn idle_and_keep() -> (TcBytes, TcBytes) {
 
 /// Flight software whose controller's motor fit shows `joint`'s torque not acting (0.9 of
 /// its command lost), from the epoch.
-fn with_dead_motor(joint: usize) -> (FlightSoftware<FixedController>, LockstepClock) {
+fn with_dead_motor(joint: usize) -> (FlightSoftware<FixedGnc>, LockstepClock) {
     let mut sick = healthy();
     sick.status.motor_fit[joint] = MotorFit {
         lost: 0.9,
@@ -665,7 +661,7 @@ fn a_derated_jet_is_made_up_for_by_the_allocation() {
     let mut valves = ValveModel::new(valve_timing(&Params::new()));
     // Each jet's open ticks over 4 s (the minimum on-time makes a pattern that repeats
     // only over seconds) and the mean wrench of `truth` over them.
-    let mut fly = |fsw: &mut FlightSoftware<FixedController>, from, truth: &PatternTable| {
+    let mut fly = |fsw: &mut FlightSoftware<FixedGnc>, from, truth: &PatternTable| {
         let mut open = [0u32; 8];
         let mut sum = Wrench::ZERO;
         for k in from..from + 4000 {
@@ -901,7 +897,7 @@ fn commands_rejected_with_reasons_and_faults_go_safe() {
         ],
     );
     assert_eq!(fsw.mode(), Mode::StationKeep);
-    fsw.controller_mut().status.healthy = false;
+    fsw.gnc_mut().status.healthy = false;
     let frames = run(&mut fsw, &mut clock, 410, 510, &[]);
     assert_eq!(fsw.mode(), Mode::Safe);
     let last = frames.last().unwrap();
@@ -924,7 +920,7 @@ fn commands_rejected_with_reasons_and_faults_go_safe() {
 #[test]
 fn frames_honour_min_on_time_and_follow_demand() {
     let mut fsw = FlightSoftware::new(config(), healthy()).unwrap();
-    fsw.controller_mut().wrench = Wrench::new(0.15, -0.05, 0.01);
+    fsw.gnc_mut().wrench = Wrench::new(0.15, -0.05, 0.01);
     let mut clock = LockstepClock::new(Instant::EPOCH);
     run(
         &mut fsw,
@@ -994,25 +990,19 @@ fn frames_honour_min_on_time_and_follow_demand() {
 /// A stand-in that records every transition and command delivered to it, with the
 /// instant of delivery.
 struct Recorder {
-    inner: FixedController,
+    inner: FixedGnc,
     transitions: heapless::Vec<(Transition, Instant, Mode), 16>,
-    commands: heapless::Vec<(ControllerCommand, Instant), 16>,
+    commands: heapless::Vec<(GncCommand, Instant), 16>,
 }
 
-impl Controller for Recorder {
-    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
-        self.inner.estimate(ctx)
+impl Gnc for Recorder {
+    fn fast(&mut self, c: &Cycle<'_>, p: &mut Propulsion, t: &mut Telemetry) -> GncOutput {
+        self.inner.fast(c, p, t)
     }
-    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
-        self.inner.base_wrench(ctx)
-    }
-    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
-        self.inner.arms(ctx, thrust)
-    }
-    fn on_transition(&mut self, t: &Transition, ctx: &FastContext<'_>) {
+    fn on_transition(&mut self, t: &Transition, ctx: &Cycle<'_>) {
         let _ = self.transitions.push((*t, ctx.now, ctx.mode));
     }
-    fn on_command(&mut self, c: &ControllerCommand, ctx: &FastContext<'_>) {
+    fn on_command(&mut self, c: &GncCommand, ctx: &Cycle<'_>) {
         let _ = self.commands.push((*c, ctx.now));
     }
 }
@@ -1081,7 +1071,7 @@ fn every_transition_and_command_is_delivered_once() {
     }
     // Release with nothing engaged, back-away not reported done: stays in Release.
     let got: heapless::Vec<(Mode, Mode, Instant), 16> = fsw
-        .controller()
+        .gnc()
         .transitions
         .iter()
         .map(|(t, at, mode)| {
@@ -1102,11 +1092,11 @@ fn every_transition_and_command_is_delivered_once() {
         ]
     );
     assert_eq!(
-        fsw.controller().commands,
+        fsw.gnc().commands,
         [
-            (ControllerCommand::SetStationPoint(point), at(102)),
-            (ControllerCommand::MoveObject(mv), at(502)),
-            (ControllerCommand::SetSqueeze(1.5), at(502)),
+            (GncCommand::SetStationPoint(point), at(102)),
+            (GncCommand::MoveObject(mv), at(502)),
+            (GncCommand::SetSqueeze(1.5), at(502)),
         ]
     );
     assert_eq!(
@@ -1118,8 +1108,8 @@ fn every_transition_and_command_is_delivered_once() {
 /// The whole flight state is one fixed-size value; keep it within a small RAM budget.
 #[test]
 fn state_fits_in_32_kib() {
-    let n = core::mem::size_of::<FlightSoftware<FixedController>>();
-    std::println!("FlightSoftware<FixedController>: {n} bytes");
+    let n = core::mem::size_of::<FlightSoftware<FixedGnc>>();
+    std::println!("FlightSoftware<FixedGnc>: {n} bytes");
     assert!(n < 32 * 1024, "{n}");
 }
 

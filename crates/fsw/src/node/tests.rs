@@ -15,7 +15,7 @@ fn config() -> FlightConfig {
     });
     let mut params = heapless::Vec::new();
     params.push((ParamId::TorqueLimit, 1.5)).unwrap();
-    let mut control = ControlConfig::new(ArlParams::representative());
+    let mut control = GncConfig::new(ArlParams::representative());
     control.object = Some(KnownObject {
         params: dynamics::ObjectParams {
             inertial: Inertial {

@@ -121,15 +121,8 @@ pub mod service {
 
 /// The PUS message type that carries a command of the dictionary.
 pub const fn tc_type(op: Opcode) -> MessageTypeId {
-    match op {
-        Opcode::NoOp => MessageTypeId::new(service::TEST, 1),
-        Opcode::SetParam => MessageTypeId::new(service::PARAMETER, 3),
-        Opcode::ReportParam => MessageTypeId::new(service::PARAMETER, 1),
-        Opcode::HkEnable => MessageTypeId::new(service::HOUSEKEEPING, 5),
-        Opcode::HkDisable => MessageTypeId::new(service::HOUSEKEEPING, 6),
-        Opcode::HkInterval => MessageTypeId::new(service::HOUSEKEEPING, 31),
-        _ => MessageTypeId::new(service::FUNCTION, 1),
-    }
+    let (service, subtype) = op.spec().pus;
+    MessageTypeId::new(service, subtype)
 }
 
 /// Whether the command travels as a PUS 8 function (its opcode first in the application data).

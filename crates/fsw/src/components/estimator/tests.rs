@@ -2,6 +2,9 @@ use super::*;
 use crate::base::hw::{GripperSwitches, VisionPacket};
 use crate::base::time::Duration;
 
+/// Parameters at their defaults, for the cycles the tests build.
+static PARAMS: std::sync::LazyLock<Params> = std::sync::LazyLock::new(Params::new);
+
 /// Calibration fine enough that quantisation is far below the figures tested.
 const CAL: Calibration = Calibration {
     angle_rad_per_count: 1e-4,
@@ -91,15 +94,18 @@ impl Truth {
 }
 
 /// A cycle of 4 ms with no vision packet, thrust or torque.
-fn quiet(now: Instant, frame: &SensorFrame) -> EstimatorInput<'_> {
-    EstimatorInput {
+fn quiet(now: Instant, frame: &SensorFrame) -> Cycle<'_> {
+    Cycle {
         now,
+        tick: 0,
         dt: 0.004,
+        mode: Mode::Safe,
+        params: &PARAMS,
         sensors: frame,
         calibration: &CAL,
         new_vision: false,
-        thrust: Wrench::ZERO,
-        torque: [0.0; JOINT_COUNT],
+        last_thrust: Wrench::ZERO,
+        last_torque: [0.0; JOINT_COUNT],
     }
 }
 
@@ -186,14 +192,17 @@ fn fly_at(
         if k % 4 == 0 {
             let mut frame = truth.frame(now);
             frame.vision = vision;
-            let input = EstimatorInput {
+            let input = Cycle {
                 now,
+                tick: 0,
                 dt: 0.004,
+                mode: Mode::Safe,
+                params: &PARAMS,
                 sensors: &frame,
                 calibration: &CAL,
                 new_vision: vision.seq != seen,
-                thrust: if flying { told } else { Wrench::ZERO },
-                torque: [0.0; JOINT_COUNT],
+                last_thrust: if flying { told } else { Wrench::ZERO },
+                last_torque: [0.0; JOINT_COUNT],
             };
             seen = vision.seq;
             est.step(&input, &tracks);
@@ -480,14 +489,17 @@ fn a_dead_motor_shows_in_its_own_fit_and_no_other() {
                 let n = 5e-3 * libm::sqrt(3.0) * rnd() / CAL.rate_rad_s_per_count;
                 *r = r.saturating_add(n as i16);
             }
-            let input = EstimatorInput {
+            let input = Cycle {
                 now,
+                tick: 0,
                 dt: 0.004,
+                mode: Mode::Safe,
+                params: &PARAMS,
                 sensors: &frame,
                 calibration: &CAL,
                 new_vision: k % 33 < 4,
-                thrust: if flying { thrust } else { Wrench::ZERO },
-                torque: sent,
+                last_thrust: if flying { thrust } else { Wrench::ZERO },
+                last_torque: sent,
             };
             est.step(&input, &tracks);
             last_window.push_back(sent);
@@ -566,14 +578,17 @@ fn a_dead_motor_shows_in_its_own_fit_and_no_other() {
     let now = Instant::EPOCH + Duration::from_secs(6);
     let mut frame = truth.frame(now);
     frame.vision = vision;
-    let input = EstimatorInput {
+    let input = Cycle {
         now,
+        tick: 0,
         dt: 0.0,
+        mode: Mode::Safe,
+        params: &PARAMS,
         sensors: &frame,
         calibration: &CAL,
         new_vision: false,
-        thrust,
-        torque: sent,
+        last_thrust: thrust,
+        last_torque: sent,
     };
     est.step(&input, &tracks);
     assert_eq!(est.estimate().motor_fit, [MotorFit::default(); JOINT_COUNT]);
@@ -769,15 +784,18 @@ fn a_grasp_recounts_the_momenta_not_the_velocity() {
     .unwrap();
     let tracks = [None; crate::base::hw::MAX_VISION_OBJECTS];
     let mut frame = switches([false, false]);
-    fn input(frame: &SensorFrame, k: u64) -> EstimatorInput<'_> {
-        EstimatorInput {
+    fn input(frame: &SensorFrame, k: u64) -> Cycle<'_> {
+        Cycle {
             now: Instant::EPOCH + Duration::from_millis(4 * k),
+            tick: 0,
             dt: 0.004,
+            mode: Mode::Safe,
+            params: &PARAMS,
             sensors: frame,
             calibration: &CAL,
             new_vision: k == 0,
-            thrust: Wrench::new(0.5, 0.0, 0.0),
-            torque: [0.0; JOINT_COUNT],
+            last_thrust: Wrench::new(0.5, 0.0, 0.0),
+            last_torque: [0.0; JOINT_COUNT],
         }
     }
     for k in 0..50 {
@@ -832,15 +850,18 @@ fn pose2_and_the_system_inertia_against_the_mass_matrix() {
 }
 
 /// One fast cycle of 4 ms on frame `f` with a new sighting, no thrust and no torque sent.
-fn sighted(f: &SensorFrame) -> EstimatorInput<'_> {
-    EstimatorInput {
+fn sighted(f: &SensorFrame) -> Cycle<'_> {
+    Cycle {
         now: f.stamp,
+        tick: 0,
         dt: 0.004,
+        mode: Mode::Safe,
+        params: &PARAMS,
         sensors: f,
         calibration: &CAL,
         new_vision: true,
-        thrust: Wrench::default(),
-        torque: [0.0; JOINT_COUNT],
+        last_thrust: Wrench::default(),
+        last_torque: [0.0; JOINT_COUNT],
     }
 }
 
@@ -1008,14 +1029,17 @@ fn a_chain_closed_by_both_tips_lies_along_them() {
                 y: 0.0,
                 theta: 0.3,
             });
-            let input = EstimatorInput {
+            let input = Cycle {
                 now: Instant::EPOCH + Duration::from_millis(4 * k),
+                tick: 0,
                 dt: 0.004,
+                mode: Mode::Safe,
+                params: &PARAMS,
                 sensors: &frame,
                 calibration: &CAL,
                 new_vision: k == 0,
-                thrust: Wrench::ZERO,
-                torque: [0.0; JOINT_COUNT],
+                last_thrust: Wrench::ZERO,
+                last_torque: [0.0; JOINT_COUNT],
             };
             est.step(&input, &tracks);
         }

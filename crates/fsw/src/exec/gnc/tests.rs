@@ -10,7 +10,7 @@ use dynamics::{Vector2, rotate_by};
 /// The components and what the executive would hand them, cycle by cycle, on a robot that
 /// stays where its sensors say: joints at `ARMS`, the base where vision last saw it.
 struct Bench {
-    ctl: ArlController,
+    ctl: ArlGnc,
     io: Io,
 }
 
@@ -34,8 +34,8 @@ impl Io {
         Instant::from_nanos(self.k.saturating_sub(1) * 4_000_000)
     }
 
-    fn ctx(&self) -> FastContext<'_> {
-        FastContext {
+    fn ctx(&self) -> Cycle<'_> {
+        Cycle {
             now: self.now(),
             tick: self.k * 4,
             dt: 0.004,
@@ -53,13 +53,13 @@ impl Io {
 const ARMS: [f64; JOINT_COUNT] = [-0.2, -1.2, 0.2, 1.2];
 
 impl Bench {
-    fn new(cfg: ControlConfig) -> Self {
+    fn new(cfg: GncConfig) -> Self {
         let mut frame = SensorFrame::default();
         for (adc, q) in frame.joint_angle_adc.iter_mut().zip(ARMS) {
             *adc = (q / TEST_CALIBRATION.angle_rad_per_count).round() as i16;
         }
         Self {
-            ctl: ArlController::new(cfg).unwrap(),
+            ctl: ArlGnc::new(cfg).unwrap(),
             io: Io {
                 frame,
                 params: Params::new(),
@@ -72,7 +72,7 @@ impl Bench {
     }
 
     fn arl() -> Self {
-        Self::new(ControlConfig::new(ArlParams::representative()))
+        Self::new(GncConfig::new(ArlParams::representative()))
     }
 
     /// A vision packet taken now: the base at `base`, the objects at `objects`.
@@ -98,13 +98,13 @@ impl Bench {
     fn cycle(&mut self) -> (EstimatorStatus, Wrench, ArmCommand) {
         self.io.frame.stamp = self.io.now();
         let ctx = self.io.ctx();
-        let status = Controller::estimate(&mut self.ctl, &ctx);
+        let status = self.ctl.navigate(&ctx);
         let demand = if self.io.mode.thrusters_enabled() {
-            self.ctl.base_wrench(&ctx)
+            self.ctl.base_law(&ctx)
         } else {
             Wrench::ZERO
         };
-        let arms = self.ctl.arms(&ctx, &demand);
+        let arms = self.ctl.arm_law(&ctx, &demand);
         if self.io.k.is_multiple_of(5) {
             self.ctl.guidance(&ctx);
         }
@@ -123,7 +123,7 @@ impl Bench {
         self.ctl.on_transition(&t, &self.io.ctx());
     }
 
-    fn command(&mut self, c: ControllerCommand) {
+    fn command(&mut self, c: GncCommand) {
         self.ctl.on_command(&c, &self.io.ctx());
     }
 
@@ -256,7 +256,7 @@ fn the_references_flown_come_down_with_their_flags() {
         x: AT.x + 0.1,
         ..AT
     };
-    b.command(ControllerCommand::SetStationPoint(far));
+    b.command(GncCommand::SetStationPoint(far));
     let mut demand = Wrench::ZERO;
     for _ in 0..500 {
         demand = b.cycle().1;
@@ -292,13 +292,13 @@ fn the_references_flown_come_down_with_their_flags() {
 /// cycle finds it.
 #[test]
 fn a_slew_completes_in_the_guidance_cycle_after_its_end() {
-    let mut cfg = ControlConfig::new(ArlParams::representative());
+    let mut cfg = GncConfig::new(ArlParams::representative());
     cfg.slew = SlewProfile { duration: 0.1 };
     let mut b = Bench::new(cfg);
     b.see(AT, &[]);
     b.cycle();
     let c = b.ctl.estimate().kin.system_com;
-    b.command(ControllerCommand::SetStationPoint(Pose2 {
+    b.command(GncCommand::SetStationPoint(Pose2 {
         x: c.x,
         y: c.y,
         theta: AT.theta,
@@ -343,7 +343,7 @@ fn isolations_reach_the_estimator() {
 #[test]
 fn a_carry_flies_the_object_with_the_squeeze_commanded() {
     use crate::dict::tlm::ref_flags::OBJECT;
-    let mut cfg = ControlConfig::new(ArlParams::representative());
+    let mut cfg = GncConfig::new(ArlParams::representative());
     cfg.object = Some(crate::components::estimator::test_puck());
     let mut b = Bench::new(cfg);
     b.see(AT, &[]);
@@ -361,7 +361,7 @@ fn a_carry_flies_the_object_with_the_squeeze_commanded() {
     b.cycle();
     assert!(b.ctl.telemetry().holding);
     b.enter(Mode::TwoArmCarry);
-    b.command(ControllerCommand::SetSqueeze(3.0));
+    b.command(GncCommand::SetSqueeze(3.0));
     for _ in 0..3 {
         b.cycle();
     }
@@ -371,14 +371,12 @@ fn a_carry_flies_the_object_with_the_squeeze_commanded() {
     assert!((want.x - pose.x).abs() < 1e-6 && (want.theta - pose.z).abs() < 1e-6);
     // Moved 5 cm along the base's x over 1 s: half way, the reference flown is guidance's,
     // away from where the object is.
-    b.command(ControllerCommand::MoveObject(
-        crate::dict::cmd::ObjectMove {
-            dx: 0.05,
-            dy: 0.0,
-            dtheta: 0.0,
-            duration: 1.0,
-        },
-    ));
+    b.command(GncCommand::MoveObject(crate::dict::cmd::ObjectMove {
+        dx: 0.05,
+        dy: 0.0,
+        dtheta: 0.0,
+        duration: 1.0,
+    }));
     for _ in 0..125 {
         b.cycle();
     }
@@ -412,7 +410,7 @@ fn a_carry_flies_the_object_with_the_squeeze_commanded() {
 fn a_bad_model_is_refused_with_its_reason() {
     let mut p = ArlParams::representative();
     p.base.mass = -1.0;
-    let Err(e) = ArlController::new(ControlConfig::new(p)) else {
+    let Err(e) = ArlGnc::new(GncConfig::new(p)) else {
         panic!("a negative base mass made a controller");
     };
     assert!(

@@ -1,5 +1,5 @@
-//! The ARL robot's estimation, guidance and control, plugged into the executive through
-//! [`Controller`]: the components wired in their rate groups.
+//! The ARL robot's guidance, navigation and control, plugged into the executive through
+//! [`Gnc`]: the components wired in their rate groups.
 //!
 //! | group | component | in | out |
 //! |---|---|---|---|
@@ -10,7 +10,7 @@
 //! | medium (50 Hz) | [`Guidance`] | estimate, tracks | re-planned segments |
 //! | slow (10 Hz), as they happen | mode transitions, commands | — | entry and exit actions |
 //!
-//! Telemetry ([`ControlTelemetry`]) is written from the components' outputs; nothing reads its
+//! Telemetry ([`GncTelemetry`]) is written from the components' outputs; nothing reads its
 //! state back from it.
 
 use dynamics::arl::{ArlError, ArlParams, Configuration};
@@ -19,18 +19,15 @@ use crate::base::hw::{JOINT_COUNT, Pose2};
 use crate::components::controller::{
     self, ArmDiagnostics, ArmLaw, BasePoint, BaseReference, References, arm_torques,
 };
-use crate::components::estimator::{
-    Estimate, Estimator, EstimatorConfig, EstimatorInput, VisionGains,
-};
+use crate::components::estimator::{Cycle, Estimate, Estimator, EstimatorConfig, VisionGains};
 use crate::components::guidance::{Guidance, GuidanceConfig};
 use crate::components::modes::Transition;
+use crate::components::propulsion::Propulsion;
 use crate::components::thrusters::Wrench;
 use crate::components::tracker::{ObjectTracker, Tracks};
 use crate::dict::params::ParamId;
 use crate::dict::tlm::{Point, Telemetry, ref_flags};
-use crate::exec::{
-    ArmCommand, Controller, ControllerCommand, EstimatorStatus, FastContext, Isolation,
-};
+use crate::exec::{ArmCommand, EstimatorStatus, Gnc, GncCommand, GncOutput, Isolation};
 
 pub use crate::components::controller::CONTROL_MIN_RCOND;
 pub use crate::components::estimator::KnownObject;
@@ -38,7 +35,7 @@ pub use crate::components::guidance::{SlewProfile, TipCircle};
 
 /// Fixed settings of the robot's estimation, guidance and control.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControlConfig {
+pub struct GncConfig {
     /// The robot's rigid-body parameters.
     pub model: ArlParams,
     /// Tip circles.
@@ -51,7 +48,7 @@ pub struct ControlConfig {
     pub object: Option<KnownObject>,
 }
 
-impl ControlConfig {
+impl GncConfig {
     /// Defaults for `model`: guidance's defaults, observer gains for 30 Hz vision with 1 mm and
     /// 3 mrad noise, no object.
     pub fn new(model: ArlParams) -> Self {
@@ -68,7 +65,7 @@ impl ControlConfig {
 
 /// What the components report each fast cycle, for telemetry and the ground.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ControlTelemetry {
+pub struct GncTelemetry {
     /// Estimated base pose (m, m, rad).
     pub base: Pose2,
     /// Estimated base velocity [vx, vy (m/s), ω (rad/s)].
@@ -107,29 +104,29 @@ pub struct ControlTelemetry {
 
 /// Why the controller could not be built.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ControlError {
+pub enum GncError {
     /// The model rejected the robot parameters.
     Model(ArlError),
 }
 
-impl core::fmt::Display for ControlError {
+impl core::fmt::Display for GncError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            ControlError::Model(e) => write!(f, "the robot parameters do not make a model: {e}"),
+            GncError::Model(e) => write!(f, "the robot parameters do not make a model: {e}"),
         }
     }
 }
 
-impl core::error::Error for ControlError {
+impl core::error::Error for GncError {
     fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
         match self {
-            ControlError::Model(e) => Some(e),
+            GncError::Model(e) => Some(e),
         }
     }
 }
 
 /// The ARL robot's components.
-pub struct ArlController {
+pub struct ArlGnc {
     tracker: ObjectTracker,
     estimator: Estimator,
     guidance: Guidance,
@@ -137,7 +134,7 @@ pub struct ArlController {
     squeeze: f64,
     /// This fast cycle's base reference, when the base law flew one.
     base_ref: Option<BaseReference>,
-    tlm: ControlTelemetry,
+    tlm: GncTelemetry,
 }
 
 fn pose(r: &crate::components::segment::Ref3) -> Pose2 {
@@ -148,15 +145,15 @@ fn pose(r: &crate::components::segment::Ref3) -> Pose2 {
     }
 }
 
-impl ArlController {
+impl ArlGnc {
     /// The components for the robot of `cfg`, the estimator waiting for its first vision fix.
-    pub fn new(cfg: ControlConfig) -> Result<Self, ControlError> {
+    pub fn new(cfg: GncConfig) -> Result<Self, GncError> {
         let estimator = Estimator::new(EstimatorConfig {
             model: cfg.model,
             gains: cfg.vision,
             object: cfg.object,
         })
-        .map_err(ControlError::Model)?;
+        .map_err(GncError::Model)?;
         Ok(Self {
             tracker: ObjectTracker::new(),
             estimator,
@@ -167,12 +164,12 @@ impl ArlController {
             }),
             squeeze: 0.0,
             base_ref: None,
-            tlm: ControlTelemetry::default(),
+            tlm: GncTelemetry::default(),
         })
     }
 
     /// The latest telemetry.
-    pub fn telemetry(&self) -> &ControlTelemetry {
+    pub fn telemetry(&self) -> &GncTelemetry {
         &self.tlm
     }
 
@@ -206,22 +203,14 @@ impl ArlController {
     }
 }
 
-impl Controller for ArlController {
-    fn estimate(&mut self, ctx: &FastContext<'_>) -> EstimatorStatus {
+impl ArlGnc {
+    /// Tracker and estimator: the estimate of this cycle, and what it tells FDIR and the modes.
+    fn navigate(&mut self, ctx: &Cycle<'_>) -> EstimatorStatus {
         self.tracker.predict(ctx.dt);
         if ctx.new_vision {
             self.tracker.update(&ctx.sensors.vision, ctx.now);
         }
-        let input = EstimatorInput {
-            now: ctx.now,
-            dt: ctx.dt,
-            sensors: ctx.sensors,
-            calibration: ctx.calibration,
-            new_vision: ctx.new_vision,
-            thrust: ctx.last_thrust,
-            torque: ctx.last_torque,
-        };
-        if let Some(change) = self.estimator.step(&input, self.tracker.tracks()) {
+        if let Some(change) = self.estimator.step(ctx, self.tracker.tracks()) {
             self.guidance
                 .on_grasp(change, ctx.now, self.estimator.estimate());
         }
@@ -256,7 +245,8 @@ impl Controller for ArlController {
         }
     }
 
-    fn base_wrench(&mut self, ctx: &FastContext<'_>) -> Wrench {
+    /// Guidance's base reference sampled, and the base law's wrench demand (base frame).
+    fn base_law(&mut self, ctx: &Cycle<'_>) -> Wrench {
         let est = self.estimator.estimate();
         self.base_ref = self.guidance.sample_base(ctx.now, est);
         let demand = match &self.base_ref {
@@ -267,7 +257,9 @@ impl Controller for ArlController {
         demand
     }
 
-    fn arms(&mut self, ctx: &FastContext<'_>, thrust: &Wrench) -> ArmCommand {
+    /// The arm law for the mode and grasp, given the thrust planned for this cycle, on the
+    /// references it flies.
+    fn arm_law(&mut self, ctx: &Cycle<'_>, thrust: &Wrench) -> ArmCommand {
         let est = self.estimator.estimate();
         if !ctx.mode.thrusters_enabled() {
             self.tlm.demand = Wrench::ZERO;
@@ -307,30 +299,7 @@ impl Controller for ArlController {
         }
     }
 
-    fn guidance(&mut self, ctx: &FastContext<'_>) {
-        self.guidance
-            .step(ctx.now, self.estimator.estimate(), self.tracker.tracks());
-    }
-
-    fn on_transition(&mut self, t: &Transition, ctx: &FastContext<'_>) {
-        self.guidance
-            .on_transition(t, ctx.now, self.estimator.estimate(), self.tracker.tracks());
-    }
-
-    fn on_isolation(&mut self, i: &Isolation, ctx: &FastContext<'_>) {
-        match *i {
-            Isolation::RvdtStuck { joint } => self.estimator.distrust_rvdt(usize::from(joint)),
-            Isolation::MotorDead { joint } => {
-                self.estimator.disable_arm(usize::from(joint / 2));
-                self.guidance.on_arm_disabled(
-                    ctx.now,
-                    self.estimator.estimate(),
-                    self.tracker.tracks(),
-                );
-            }
-        }
-    }
-
+    /// Writes its housekeeping points: its estimate and the references it flew this cycle.
     fn housekeeping(&self, tlm: &mut Telemetry) {
         let t = &self.tlm;
         let mut flags = 0;
@@ -375,15 +344,61 @@ impl Controller for ArlController {
             tlm.set(p, v);
         }
     }
+}
 
-    fn on_command(&mut self, c: &ControllerCommand, ctx: &FastContext<'_>) {
+impl Gnc for ArlGnc {
+    fn fast(
+        &mut self,
+        cycle: &Cycle<'_>,
+        propulsion: &mut Propulsion,
+        tlm: &mut Telemetry,
+    ) -> GncOutput {
+        let status = self.navigate(cycle);
+        // The residual the estimate reports is of the thrust of the cycle just gone.
+        propulsion.observe(status.base.theta, status.unmodelled_wrench, cycle.dt);
+        let demand = cycle.mode.thrusters_enabled().then(|| self.base_law(cycle));
+        // What the valves will actually push this cycle, delays and minimum on-time included.
+        let thrust = propulsion.plan(cycle.tick, demand);
+        let arms = self.arm_law(cycle, &thrust);
+        self.housekeeping(tlm);
+        GncOutput {
+            status,
+            demand,
+            thrust,
+            arms,
+        }
+    }
+
+    fn guidance(&mut self, ctx: &Cycle<'_>) {
+        self.guidance
+            .step(ctx.now, self.estimator.estimate(), self.tracker.tracks());
+    }
+
+    fn on_transition(&mut self, t: &Transition, ctx: &Cycle<'_>) {
+        self.guidance
+            .on_transition(t, ctx.now, self.estimator.estimate(), self.tracker.tracks());
+    }
+
+    fn on_isolation(&mut self, i: &Isolation, ctx: &Cycle<'_>) {
+        match *i {
+            Isolation::RvdtStuck { joint } => self.estimator.distrust_rvdt(usize::from(joint)),
+            Isolation::MotorDead { joint } => {
+                self.estimator.disable_arm(usize::from(joint / 2));
+                self.guidance.on_arm_disabled(
+                    ctx.now,
+                    self.estimator.estimate(),
+                    self.tracker.tracks(),
+                );
+            }
+        }
+    }
+
+    fn on_command(&mut self, c: &GncCommand, ctx: &Cycle<'_>) {
         let est = self.estimator.estimate();
         match *c {
-            ControllerCommand::SetStationPoint(p) => {
-                self.guidance.set_station_point(p, ctx.now, est)
-            }
-            ControllerCommand::SetSqueeze(f) => self.squeeze = f,
-            ControllerCommand::MoveObject(m) => {
+            GncCommand::SetStationPoint(p) => self.guidance.set_station_point(p, ctx.now, est),
+            GncCommand::SetSqueeze(f) => self.squeeze = f,
+            GncCommand::MoveObject(m) => {
                 self.guidance.move_object(&m, ctx.now, est);
             }
         }

@@ -1,0 +1,108 @@
+//! Housekeeping: the slow rate group's last component, and the downlink's owner.
+//!
+//! It owns the downlink queue ([`Downlink`]: verification, events, pings and parameter reports
+//! ahead of housekeeping), the collection schedule of the housekeeping structures
+//! ([`Housekeeping`], PUS 3) and the overflow report. In: the telemetry points as the cycle left
+//! them, the tick's events. Out: packets for the link ([`Housekeeper::downlink_mut`]).
+//!
+//! Commands it handles: `noop` (PUS 17,1: answered 17,2), `hk_enable`, `hk_disable`,
+//! `hk_interval` (PUS 3,5 / 3,6 / 3,31) and `report_param` (PUS 20,1: answered 20,2).
+
+use crate::base::time::Instant;
+use crate::dict::cmd::{Command, HK_INTERVAL_S_PER_COUNT, Reject};
+use crate::dict::events::{EventArgs, EventLog};
+use crate::dict::hk::HK_COUNT;
+use crate::dict::params::Params;
+use crate::dict::tlm::Telemetry;
+use crate::protocol::pus::{Downlink, Housekeeping};
+
+/// Verification, event, ping and parameter reports the downlink queue holds.
+pub const DOWNLINK_URGENT: usize = 32;
+/// Housekeeping reports the downlink queue holds.
+pub const DOWNLINK_HK: usize = 16;
+
+/// The downlink queue of the flight software.
+pub type FswDownlink = Downlink<DOWNLINK_URGENT, DOWNLINK_HK>;
+
+/// The downlink queue, the housekeeping schedule and the overflow count last reported.
+#[derive(Clone, Debug, Default)]
+pub struct Housekeeper {
+    downlink: FswDownlink,
+    schedule: Housekeeping,
+    /// Reports dropped from the full queue as last evented.
+    dropped_seen: u32,
+}
+
+impl Housekeeper {
+    /// An empty queue, every structure at its default interval.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The downlink queue.
+    pub fn downlink(&self) -> &FswDownlink {
+        &self.downlink
+    }
+
+    /// The downlink queue, for the link to take packets from and the dispatcher to verify into.
+    pub fn downlink_mut(&mut self) -> &mut FswDownlink {
+        &mut self.downlink
+    }
+
+    /// Which structures are generated, and how often.
+    pub fn schedule(&self) -> &Housekeeping {
+        &self.schedule
+    }
+
+    /// Handles a command it owns (others are not routed here and change nothing).
+    pub fn handle(&mut self, c: &Command, now: Instant, params: &Params) -> Result<(), Reject> {
+        match *c {
+            Command::NoOp {} => {
+                self.downlink.alive(now);
+            }
+            Command::HkEnable { structure } => self.schedule.set_enabled(structure, true),
+            Command::HkDisable { structure } => self.schedule.set_enabled(structure, false),
+            Command::HkInterval {
+                structure,
+                interval,
+            } => {
+                // The dictionary holds the interval to 0.1..60 s, so the count fits.
+                let cycles = libm::round(interval / HK_INTERVAL_S_PER_COUNT) as u16;
+                self.schedule.set_interval(structure, cycles);
+            }
+            Command::ReportParam { param } => {
+                self.downlink.parameter(now, param, params.get(param));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// One slow cycle: the reports of the structures due, sampled from `tlm`, then a
+    /// `downlink_overflow` event if reports were dropped since the last one.
+    pub fn report<const Q: usize>(
+        &mut self,
+        now: Instant,
+        tlm: &Telemetry,
+        events: &mut EventLog<Q>,
+    ) {
+        let due = self.schedule.step();
+        for sid in 0..HK_COUNT as u8 {
+            if due & (1 << sid) != 0 {
+                self.downlink.housekeeping(now, sid, tlm);
+            }
+        }
+        let dropped = self.downlink.dropped();
+        if dropped > self.dropped_seen {
+            self.dropped_seen = dropped;
+            events.emit(now, EventArgs::DownlinkOverflow { dropped });
+        }
+    }
+
+    /// Queues the tick's events for the link, oldest first, emptying `events`.
+    pub fn send_events<const Q: usize>(&mut self, events: &mut EventLog<Q>) {
+        while let Some(e) = events.pop() {
+            self.downlink.event(&e);
+        }
+    }
+}
