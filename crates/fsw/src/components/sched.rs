@@ -409,6 +409,16 @@ impl<const N: usize> Scheduler<N> {
         self.spec(g).map(|s| self.span(u64::from(s.divisor)))
     }
 
+    /// Cycle slips of all groups since start.
+    pub fn total_slips(&self) -> u64 {
+        self.groups.iter().map(|g| g.stats.slips).sum()
+    }
+
+    /// Overruns of all groups since start.
+    pub fn total_overruns(&self) -> u64 {
+        self.groups.iter().map(|g| g.stats.overruns).sum()
+    }
+
     /// Resets every group's statistics (for a ground command); keeps the schedule's position.
     pub fn reset_stats(&mut self) {
         for g in self.groups.iter_mut() {

@@ -3,6 +3,55 @@
 
 use super::*;
 
+/// What the components read: the latest sensor frame, the live parameters, and what the last
+/// fast cycle sent. Kept apart so it can be lent while a component is borrowed.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Inputs {
+    pub(super) sensors: SensorFrame,
+    pub(super) calibration: Calibration,
+    pub(super) params: Params,
+    /// The vision packet last seen, and when it arrived.
+    pub(super) vision_seq: Option<u32>,
+    pub(super) vision_arrival: Option<Instant>,
+    /// The sensor frame carries a vision packet not yet shown to the fast group.
+    pub(super) new_vision: bool,
+    /// Mean wrench of the current fast cycle's valve schedule (base frame).
+    pub(super) thrust: Wrench,
+    /// Joint torques of the current fast cycle's DAC counts (N·m).
+    pub(super) torque: [f64; JOINT_COUNT],
+}
+
+impl Inputs {
+    pub(super) fn cycle(&self, now: Instant, tick: u64, mode: Mode) -> Cycle<'_> {
+        Cycle {
+            now,
+            tick,
+            dt: SLOTS as f64 / f64::from(ROBOT_BASE_HZ),
+            mode,
+            sensors: &self.sensors,
+            calibration: &self.calibration,
+            params: &self.params,
+            new_vision: self.new_vision,
+            last_thrust: self.thrust,
+            last_torque: self.torque,
+        }
+    }
+
+    pub(super) fn pressure(&self) -> f64 {
+        self.calibration.pressure(self.sensors.tank_pressure_adc)
+    }
+
+    pub(super) fn battery(&self) -> f64 {
+        self.calibration
+            .battery_voltage(self.sensors.battery_voltage_adc)
+    }
+
+    /// How many gripper switches read engaged.
+    pub(super) fn engaged(&self) -> u8 {
+        self.sensors.grippers.iter().filter(|g| g.engaged).count() as u8
+    }
+}
+
 /// What the estimator reports each fast cycle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EstimatorStatus {
