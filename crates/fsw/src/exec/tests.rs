@@ -1,9 +1,11 @@
 use super::*;
-use crate::base::hw::THRUSTER_COUNT;
+use crate::base::hw::{GRIPPER_COUNT, GripperSwitches, THRUSTER_COUNT};
 use crate::base::time::LockstepClock;
+use crate::components::housekeeping::Housekeeper;
 use crate::components::propulsion::{valve_timing, weights};
 use crate::components::thrusters::{PatternTable, ValveModel};
 use crate::dict::cmd::HK_INTERVAL_S_PER_COUNT;
+use crate::dict::cmd::Opcode;
 use crate::dict::events::EventId;
 use crate::dict::events::Sequence;
 use crate::dict::hk::HK_COUNT;
@@ -1450,4 +1452,124 @@ fn a_resent_insert_executes_once() {
     assert_eq!(trail(&r, RequestId::of(&noop)), DONE);
     assert_eq!(alive(&r), 1);
     assert_eq!(fsw.telemetry().get(Point::CmdAccepted), 2.0);
+}
+
+/// One command of every opcode.
+fn one_of_each() -> std::vec::Vec<Command> {
+    let all = std::vec![
+        Command::NoOp {},
+        Command::SetMode { mode: Mode::Idle },
+        Command::SetParam {
+            param: ParamId::TorqueLimit,
+            value: 1.0,
+        },
+        Command::SetStationPoint {
+            x: 0.1,
+            y: 0.2,
+            theta: 0.3,
+        },
+        Command::Gripper {
+            index: 1,
+            extend: true,
+        },
+        Command::SetSqueeze { force: 2.0 },
+        Command::ClearFaults {},
+        Command::ResetStats {},
+        Command::HkEnable { structure: 1 },
+        Command::HkDisable { structure: 1 },
+        Command::HkInterval {
+            structure: 1,
+            interval: 2.0,
+        },
+        Command::ReportParam {
+            param: ParamId::TorqueLimit,
+        },
+        Command::MoveObject {
+            dx: 0.01,
+            dy: 0.0,
+            dtheta: 0.0,
+            duration: 2.0,
+        },
+    ];
+    let ops: std::vec::Vec<_> = all.iter().map(Command::opcode).collect();
+    for op in Opcode::ALL {
+        assert!(ops.contains(op), "{op:?} missing");
+    }
+    all
+}
+
+/// The command table and the GNC's messages agree: a command is the GNC's to handle exactly
+/// when the table names the GNC its owner, and its message carries the command's arguments.
+#[test]
+fn the_gnc_gets_exactly_the_commands_the_table_gives_it() {
+    for c in one_of_each() {
+        let m = GncCommand::of(&c);
+        assert_eq!(m.is_some(), c.owner() == Owner::Gnc, "{c:?}");
+    }
+    assert_eq!(
+        GncCommand::of(&Command::SetStationPoint {
+            x: 0.1,
+            y: 0.2,
+            theta: 0.3
+        }),
+        Some(GncCommand::SetStationPoint(Pose2 {
+            x: 0.1,
+            y: 0.2,
+            theta: 0.3
+        }))
+    );
+    assert_eq!(
+        GncCommand::of(&Command::SetSqueeze { force: 2.0 }),
+        Some(GncCommand::SetSqueeze(2.0))
+    );
+}
+
+/// Each owner's handler acts on its own commands only: handed any other command, it changes
+/// nothing and succeeds.
+#[test]
+fn an_owner_handed_another_owners_command_changes_nothing() {
+    let now = Instant::EPOCH;
+    let params = Params::new();
+    let facts = Facts {
+        estimator_healthy: true,
+        gas_ok: true,
+        grippers_engaged: 0,
+        target_tracked: true,
+        fault_latched: false,
+        safe_requested: false,
+        slew_complete: false,
+        release_complete: false,
+    };
+    for c in one_of_each() {
+        let mut modes = ModeManager::new();
+        let mut events = EventLog::<8>::new();
+        let t = modes.handle(&c, &facts, now, &mut events);
+        if c.owner() == Owner::Modes {
+            assert_eq!(t.map(|t| t.map(|t| t.to)), Ok(Some(Mode::Idle)));
+        } else {
+            assert_eq!(t, Ok(None), "{c:?}");
+            assert_eq!(modes.mode(), Mode::Safe);
+        }
+        // From structure 1 on and off, so that enabling and disabling both show.
+        let mut changed = false;
+        for on in [true, false] {
+            let mut hk = Housekeeper::new();
+            let _ = hk.handle(&Command::HkEnable { structure: 1 }, now, &params);
+            if !on {
+                let _ = hk.handle(&Command::HkDisable { structure: 1 }, now, &params);
+            }
+            let before = *hk.schedule();
+            assert_eq!(hk.handle(&c, now, &params), Ok(()));
+            changed |= *hk.schedule() != before || !hk.downlink().is_empty();
+        }
+        assert_eq!(changed, c.owner() == Owner::Housekeeping, "{c:?}");
+        let mut g = GripperManager::new();
+        assert_eq!(g.handle(&c), Ok(()));
+        let out = g.step(&GripperInputs {
+            mode: Mode::Idle,
+            switches: [GripperSwitches::default(); GRIPPER_COUNT],
+            seat_request: 0,
+        });
+        assert_eq!(out.extend != 0, c.owner() == Owner::Grippers, "{c:?}");
+    }
 }

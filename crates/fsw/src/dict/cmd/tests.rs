@@ -857,3 +857,36 @@ fn arg_error_codes_written_out() {
     assert_eq!(ArgError::from_u8(3), Some(ArgError::OutOfRange));
     assert_eq!(ArgError::from_u8(4), None);
 }
+
+/// The command table's PUS column: the standard's services and subtypes for the commands that
+/// have one (test 17,1; housekeeping 3,5 / 3,6 / 3,31; parameters 20,1 / 20,3), a function
+/// (8,1) for the rest; no two non-function commands share a type, so the uplink's type alone
+/// names the command.
+#[test]
+fn each_command_has_its_pus_type_in_the_table() {
+    let standard = [
+        (Opcode::NoOp, (17, 1)),
+        (Opcode::HkEnable, (3, 5)),
+        (Opcode::HkDisable, (3, 6)),
+        (Opcode::HkInterval, (3, 31)),
+        (Opcode::ReportParam, (20, 1)),
+        (Opcode::SetParam, (20, 3)),
+    ];
+    for op in Opcode::ALL {
+        let want = standard
+            .iter()
+            .find(|(o, _)| o == op)
+            .map_or((8, 1), |(_, t)| *t);
+        assert_eq!(op.spec().pus, want, "{op:?}");
+        let t = tc_type(*op);
+        assert_eq!((t.type_id, t.subtype_id), want, "{op:?}");
+        assert_eq!(is_function(*op), want == (8, 1), "{op:?}");
+    }
+    for a in Opcode::ALL {
+        for b in Opcode::ALL {
+            if a != b && !is_function(*a) {
+                assert_ne!(a.spec().pus, b.spec().pus, "{a:?} and {b:?}");
+            }
+        }
+    }
+}
