@@ -27,6 +27,7 @@
 pub mod gnc;
 
 use crate::base::hw::{ActuatorFrame, Calibration, JOINT_COUNT, Pose2, SensorFrame};
+use crate::base::num::clamp;
 use crate::base::time::{Clock, Instant};
 use crate::components::dispatch::{Dispatch, Reports};
 pub use crate::components::estimator::Cycle;
@@ -199,7 +200,7 @@ impl<G: Gnc> FlightSoftware<G> {
             let t = gnc.arms.torque[j];
             let on = mode.arms_powered() && disabled & (1 << (j / 2)) == 0;
             let t = if on && t.is_finite() {
-                t.clamp(-limit, limit)
+                clamp(t, -limit, limit)
             } else {
                 0.0
             };

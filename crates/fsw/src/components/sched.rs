@@ -436,8 +436,9 @@ impl<const N: usize> Scheduler<N> {
 
     /// Duration of `ticks` ticks from tick 0 (ns): `⌊ticks · 10⁹ / base_hz⌋`.
     fn span(&self, ticks: u64) -> Duration {
-        let ns = u128::from(ticks) * 1_000_000_000 / u128::from(self.base_hz);
-        Duration::from_nanos(u64::try_from(ns).unwrap_or(u64::MAX))
+        // The base rate is never zero (`new` refuses it); `checked_div` keeps the panic out.
+        let ns = (u128::from(ticks) * 1_000_000_000).checked_div(u128::from(self.base_hz));
+        Duration::from_nanos(ns.and_then(|ns| u64::try_from(ns).ok()).unwrap_or(u64::MAX))
     }
 
     /// Absolute start of tick `k`: `epoch + ⌊k · 10⁹ / base_hz⌋` (ns), exact integer arithmetic.
@@ -475,7 +476,9 @@ impl<const N: usize> Scheduler<N> {
     pub fn due_at(&self, k: u64) -> DueSet {
         let mut due = DueSet::EMPTY;
         for (i, g) in self.groups.iter().enumerate() {
-            if k % u64::from(g.spec.divisor) == u64::from(g.spec.offset) {
+            // `checked_rem`: a divisor is never zero (`new` refuses it), and no division panic
+            // is left in the image.
+            if k.checked_rem(u64::from(g.spec.divisor)) == Some(u64::from(g.spec.offset)) {
                 due.insert(i);
             }
         }

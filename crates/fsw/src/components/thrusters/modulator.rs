@@ -2,6 +2,7 @@
 //! minimum on-time.
 
 use super::*;
+use crate::base::num::clamp;
 
 /// Most valve slots one control cycle may hold.
 pub const MAX_SLOTS: usize = 16;
@@ -165,9 +166,9 @@ impl<const S: usize> Modulator<S> {
             let e =
                 self.err + demand - table.wrench(p) - table.wrench(rising) * f64::from(self.delta);
             self.err = Wrench::new(
-                e.fx.clamp(-reach.fx, reach.fx),
-                e.fy.clamp(-reach.fy, reach.fy),
-                e.tz.clamp(-reach.tz, reach.tz),
+                clamp(e.fx, -reach.fx, reach.fx),
+                clamp(e.fy, -reach.fy, reach.fy),
+                clamp(e.tz, -reach.tz, reach.tz),
             );
             for (i, r) in self.on_run.iter_mut().enumerate() {
                 *r = if p & (1 << i) != 0 {
