@@ -139,8 +139,15 @@ fn finish(w: Writer<'_>) -> Result<usize, MessageError> {
     if overrun || len > buf.len() || len > usize::from(u16::MAX) {
         return Err(MessageError::Body);
     }
-    buf[2..4].copy_from_slice(&(len as u16).to_le_bytes());
-    seal(&mut buf[..len]);
+    // `len <= buf.len()` was checked; `get_mut` keeps the bounds panics out of the image.
+    let (Some(head), true) = (buf.get_mut(2..4), len >= 4) else {
+        return Err(MessageError::Body);
+    };
+    head.copy_from_slice(&(len as u16).to_le_bytes());
+    let Some(message) = buf.get_mut(..len) else {
+        return Err(MessageError::Body);
+    };
+    seal(message);
     Ok(len)
 }
 
@@ -1005,16 +1012,23 @@ impl Node {
         let mut sent = 0u8;
         let mut packet = [0u8; TM_MAX_LEN];
         while sent < t.grant {
-            let Some(len) = fsw.downlink(&mut packet) else {
+            let Some(p) = fsw.downlink(&mut packet).and_then(|n| packet.get(..n)) else {
                 break;
             };
-            w.u16(len as u16);
-            w.put(&packet[..len]);
+            w.u16(p.len() as u16);
+            w.put(p);
             sent += 1;
         }
         let len = finish(w)?;
-        self.tx[count_at] = sent;
-        seal(&mut self.tx[..len]);
+        // `finish` checked `len` against the buffer; `get_mut` keeps the panics out.
+        let Some(message) = self.tx.get_mut(..len) else {
+            return Err(MessageError::Body);
+        };
+        let Some(count) = message.get_mut(count_at) else {
+            return Err(MessageError::Body);
+        };
+        *count = sent;
+        seal(message);
         Ok(len)
     }
 }

@@ -476,6 +476,8 @@ impl Estimator {
         tracks: &Tracks,
     ) -> Option<GraspChange> {
         let count = engaged.iter().filter(|&&e| e).count();
+        // An arm index from the configuration is 0 or 1; `get` keeps the bounds panic out.
+        let holds = |arm: usize| engaged.get(arm).copied().unwrap_or(false);
         let object = self.cfg.object;
         let before = self.est.robot.configuration();
         let robot = &mut self.est.robot;
@@ -484,14 +486,14 @@ impl Estimator {
                 // The arm in the tree keeps the object if it still holds; else let go of it
                 // all (the other arm takes it next cycle, on its own pin).
                 let _ = robot.open_chain();
-                if !engaged[first] {
+                if !holds(first) {
                     let _ = robot.release();
                 }
             }
-            (Configuration::OneArmHolding { arm }, _) if !engaged[arm] => {
+            (Configuration::OneArmHolding { arm }, _) if !holds(arm) => {
                 let _ = robot.release();
             }
-            (Configuration::OneArmHolding { arm }, Some(o)) if o.cups >= 2 && engaged[1 - arm] => {
+            (Configuration::OneArmHolding { arm }, Some(o)) if o.cups >= 2 && holds(arm ^ 1) => {
                 let _ = robot.close_chain();
             }
             (Configuration::FreeFlying, Some(o)) if self.est.initialized && count > 0 => {

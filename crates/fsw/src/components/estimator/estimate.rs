@@ -204,8 +204,8 @@ impl Estimate {
     /// Base velocity from the momenta and the internal speeds.
     pub(super) fn base_velocity_from_momentum(&self) -> Option<[f64; 3]> {
         let js = self.momentum_rows.as_ref()?;
-        let mut a = dynamics::SMatrix::<f64, 3, 3>::zeros();
-        let mut b = SVector::<f64, 3>::zeros();
+        let mut a = [[0.0; 3]; 3];
+        let mut b = [0.0; 3];
         let (w, n) = self.internal_speeds();
         for r in 0..3 {
             let mut s = self.momentum[r];
@@ -214,11 +214,10 @@ impl Estimate {
             }
             b[r] = s;
             for c in 0..3 {
-                a[(r, c)] = js.j[(r, c)];
+                a[r][c] = js.j[(r, c)];
             }
         }
-        let v = a.lu().solve(&b)?;
-        Some([v[0], v[1], v[2]])
+        crate::base::num::solve3(a, b)
     }
 
     /// The momenta that make the base move at `v` with the current internal speeds.
