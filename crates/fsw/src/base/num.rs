@@ -44,13 +44,13 @@ pub fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
         }
         a.swap(i, piv);
         let inv = 1.0 / diag;
-        for r in i + 1..3 {
-            a[r][i] *= inv;
+        for row in a.iter_mut().skip(i + 1) {
+            row[i] *= inv;
         }
         for k in i + 1..3 {
             let p = a[i][k];
-            for r in i + 1..3 {
-                a[r][k] += -p * a[r][i];
+            for row in a.iter_mut().skip(i + 1) {
+                row[k] += -p * row[i];
             }
         }
     }
