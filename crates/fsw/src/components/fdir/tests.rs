@@ -542,3 +542,47 @@ fn safe_faults_latch_and_clear_by_command() {
     let v = f.evaluate(&nominal(), &Params::new(), &mut ev);
     assert_eq!((v.tripped, v.fault_latched), (0, false));
 }
+
+/// The slips FDIR samples are those since its last sample, of the running total; a total that
+/// went down (the statistics reset) counts none, and the count goes on from there.
+#[test]
+fn new_slips_are_those_since_the_last_sample() {
+    let mut f = fdir();
+    assert_eq!(f.new_slips(3), 3);
+    assert_eq!(f.new_slips(3), 0);
+    assert_eq!(f.new_slips(5), 2);
+    assert_eq!(f.new_slips(1), 0);
+    assert_eq!(f.new_slips(4), 3);
+}
+
+/// A sample's verdict is kept; a latched fault and a dead motor's arm outlive the sample that
+/// found them, and `clear_faults` clears the latch and the verdict but not the arm.
+#[test]
+fn the_verdict_latch_and_disabled_arms_are_kept_until_cleared() {
+    let mut f = fdir();
+    let p = Params::new();
+    let mut events = EventLog::<64>::new();
+    let mut x = nominal();
+    x.battery_voltage = 0.0;
+    let mut latched = false;
+    for _ in 0..20 {
+        let v = f.sample(&x, &p, &mut events);
+        assert_eq!(f.verdict(), &v);
+        latched |= v.fault_latched;
+    }
+    assert!(
+        f.verdict().is_tripped(MonitorId::BatteryLow),
+        "{:?}",
+        f.verdict()
+    );
+    assert_eq!(f.fault_latched(), latched);
+    assert!(f.fault_latched(), "brown-out latches");
+    let v = f.sample(&nominal(), &p, &mut events);
+    assert!(f.fault_latched(), "the latch outlives the fault: {v:?}");
+    assert_eq!(f.handle(&Command::ResetStats {}), Ok(()));
+    assert!(f.fault_latched(), "another owner's command clears nothing");
+    assert_eq!(f.handle(&Command::ClearFaults {}), Ok(()));
+    assert!(!f.fault_latched());
+    assert_eq!(f.verdict(), &Verdict::NONE);
+    assert_eq!(f.disabled_arms(), 0);
+}
