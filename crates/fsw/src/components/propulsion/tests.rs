@@ -36,6 +36,13 @@ fn a_demand_opens_the_valves_and_the_gas_is_what_flows() {
     }
     assert!(flowed > 0);
     assert_eq!(p.gas_used(), f64::from(flowed) / f64::from(ROBOT_BASE_HZ));
+    // Its housekeeping points: the bits last written and the gas used.
+    let mut tlm = Telemetry::new();
+    let last = p.valve_bits(tick - 1, true);
+    p.housekeeping(&mut tlm);
+    assert_eq!(tlm.get(Point::Valves), f64::from(last));
+    assert!(tlm.get(Point::GasUsed) > 0.0);
+    assert_eq!(tlm.get(Point::GasUsed), p.gas_used() as f32 as f64);
     // Past the start, the mean of the planned wrenches follows the demand.
     let mean = sum * (1.0 / 400.0);
     assert!((mean.fx - demand.fx).abs() < 0.01, "{mean:?}");

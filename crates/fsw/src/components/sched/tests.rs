@@ -235,6 +235,8 @@ fn measures_exec_time_and_counts_injected_overrun() {
     assert_eq!(st.last_exec, Duration::from_micros(6300));
     assert_eq!(st.mean_exec(), Duration::from_micros(3900));
     assert_eq!(s.stats(GroupId(1)).unwrap().slips, 0);
+    // The totals over the groups are the fast group's alone.
+    assert_eq!((s.total_overruns(), s.total_slips()), (1, 1));
     // Deadlines stay on the absolute grid after the slip.
     assert_eq!(s.next_release_time(), Instant::from_nanos(11_000_000));
 }
