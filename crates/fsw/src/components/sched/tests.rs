@@ -210,6 +210,7 @@ fn measures_exec_time_and_counts_injected_overrun() {
     let c = s.end(fast, clock.now()).unwrap();
     assert_eq!(c.exec, Duration::from_micros(1500));
     assert!(!c.overrun);
+    assert_eq!(s.total_overruns(), 0);
     // Serve ticks up to 4 with no work.
     while s.next_tick() <= 4 {
         clock.set(s.next_release_time());
