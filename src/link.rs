@@ -8,23 +8,25 @@
 //! actuator frame, the flight side's [`TickReport`] and the telemetry packets.
 //! The plant owns time: the flight clock follows the stamp of each tick.
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command as Process, Stdio};
-use std::time::Duration as WallDuration;
+use std::time::{Duration as WallDuration, Instant as WallInstant};
 
 use fsw::control::ArlController;
 use fsw::exec::FlightSoftware;
 use fsw::hw::{ACTUATOR_WIRE_LEN, ActuatorFrame, SENSOR_WIRE_LEN, SensorFrame};
 use fsw::node::{
-    FlightConfig, MAX_DOWNLINK, MAX_MESSAGE, MAX_UPLINK, MessageError, NoMeter, Node, RunSummary,
-    Step, TickMessage, TickReport, Transport, decode_ready, decode_reply, encode_stop,
+    FlightConfig, LinkKey, MAX_DOWNLINK, MAX_MESSAGE, MAX_UPLINK, MSG_DONE, MSG_READY, MSG_REPLY,
+    MessageError, NoMeter, Node, RunSummary, Step, TickMessage, TickReport, Trailer, Transport,
+    check_message, decode_ready, decode_reply, encode_stop,
 };
 use fsw::time::Instant;
 
 // The transports, shared with the flight computer's own process (`fsw-node`).
 pub use ::link::{
-    ANSWER_TIMEOUT, Datagram, Endpoint, LISTENING, LinkError, Listening, Stream, Timed, io,
+    ANSWER_TIMEOUT, Datagram, Endpoint, LINK_WATCHDOG, LISTENING, LinkError, Listening, Stream,
+    Timed, fresh_key, io, key_text, random_u64, read_key_file, write_key_file,
 };
 
 /// In real time, how long an answer may take before its tick is given up on (the actuators
@@ -70,6 +72,17 @@ pub trait FlightComputer {
         0
     }
 
+    /// Messages from the flight side's address dropped: failing their MAC, session, counter or
+    /// layout (forged, replayed, or altered on the way).
+    fn dropped(&self) -> u64 {
+        0
+    }
+
+    /// Tick messages sent.
+    fn sent(&self) -> u64 {
+        0
+    }
+
     /// Ends the run: the flight side's summary, when it keeps one.
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError>;
 
@@ -94,23 +107,16 @@ pub struct InMemory {
 }
 
 impl InMemory {
-    /// A flight computer waiting for its configuration.
-    pub fn new() -> Self {
-        Self {
-            node: Box::new(Node::new()),
-            answer: None,
-        }
+    /// A flight computer with the run's key, waiting for its configuration.
+    pub fn new(key: LinkKey) -> Self {
+        let mut node = Box::new(Node::new());
+        node.set_key(key, 0);
+        Self { node, answer: None }
     }
 
     /// The flight software, once configured (white-box: in this process only).
     pub fn flight_software(&self) -> Option<&FlightSoftware<ArlController>> {
         self.node.flight_software()
-    }
-}
-
-impl Default for InMemory {
-    fn default() -> Self {
-        Self::new()
     }
 }
 
@@ -128,7 +134,7 @@ impl Transport for InMemory {
         self.answer = match self.node.step(msg.len(), &mut NoMeter) {
             // Refused here with its own reason, not the ready message's code.
             Ok(Step::Ready(_, Err(e))) => return Err(LinkError::Boot(e)),
-            Ok(Step::Ignored) => None,
+            Ok(Step::Dropped(_)) => None,
             Ok(Step::Ready(len, Ok(())) | Step::Reply(len) | Step::Done(len, _)) => Some(len),
             Err(e) => return Err(LinkError::Message(e)),
         };
@@ -162,8 +168,16 @@ pub struct InProcess {
 impl InProcess {
     /// The flight software configured with `config`, started and waiting for its first tick.
     pub fn start(config: &FlightConfig) -> Result<Self, LinkError> {
+        // A key of the run's own, as every placement has: the same messages, the same checks.
+        let key = LinkKey::new(&fresh_key()?);
         Ok(Self {
-            linked: Linked::start(InMemory::new(), config, "in process".into(), None)?,
+            linked: Linked::start(
+                InMemory::new(key.clone()),
+                key,
+                config,
+                "in process".into(),
+                None,
+            )?,
         })
     }
 }
@@ -270,7 +284,9 @@ impl LinkStats {
     }
 }
 
-/// The flight software on the far side of a [`Transport`].
+/// The flight software on the far side of a [`Transport`]: every message sealed with the run's
+/// key, session and counter; every answer checked, and dropped and counted when it fails; a
+/// watchdog on the answers.
 pub struct Linked<T: Transport<Error = LinkError>> {
     link: T,
     what: String,
@@ -282,28 +298,48 @@ pub struct Linked<T: Transport<Error = LinkError>> {
     /// Real time: how long an answer may take.
     deadline: Option<WallDuration>,
     discarded: u64,
+    key: LinkKey,
+    session: u64,
+    counter: u32,
+    dropped: u64,
+    /// No valid answer for this long: the link is lost.
+    watchdog: WallDuration,
+    last_valid: WallInstant,
 }
 
-impl<T: Transport<Error = LinkError>> Linked<T> {
-    /// Configures the flight computer on `link` with `config` and waits until it is ready.
+/// What one answer was, once read.
+enum Answer {
+    /// This one: the message is in `rx[..len]`.
+    Valid(usize),
+    /// The answer to an earlier message (real time: a late one).
+    Earlier,
+    /// Dropped: it failed a check.
+    Dropped,
+}
+
+impl<T: Transport<Error = LinkError> + Timed> Linked<T> {
+    /// Configures the flight computer on `link` with `config`, sealed with `key`, and waits
+    /// until it is ready (answers that fail their checks are dropped, counted and waited past).
     pub fn start(
         mut link: T,
+        key: LinkKey,
         config: &FlightConfig,
         what: String,
         child: Option<Owned>,
     ) -> Result<Self, LinkError> {
         let mut tx = vec![0u8; MAX_MESSAGE];
-        let mut rx = vec![0u8; MAX_MESSAGE];
+        let rx = vec![0u8; MAX_MESSAGE];
+        let proposal = random_u64()?;
         let n = config.encode(&mut tx).map_err(LinkError::Message)?;
+        key.seal(
+            &mut tx[..n],
+            Trailer {
+                session: proposal,
+                counter: 0,
+            },
+        );
         link.send(&tx[..n])?;
-        let m = link.recv(&mut rx).map_err(|e| match e {
-            LinkError::Timeout(_) => LinkError::Timeout("its configuration"),
-            e => e,
-        })?;
-        decode_ready(&rx[..m])
-            .map_err(LinkError::Message)?
-            .map_err(LinkError::Boot)?;
-        Ok(Self {
+        let mut me = Self {
             link,
             what,
             tx,
@@ -312,7 +348,80 @@ impl<T: Transport<Error = LinkError>> Linked<T> {
             finished: false,
             deadline: None,
             discarded: 0,
-        })
+            key,
+            session: proposal,
+            counter: 0,
+            dropped: 0,
+            watchdog: LINK_WATCHDOG,
+            last_valid: WallInstant::now(),
+        };
+        let until = WallInstant::now() + ANSWER_TIMEOUT;
+        let len = loop {
+            match me.answer(MSG_READY, until) {
+                Ok(Answer::Valid(len)) => break len,
+                Ok(Answer::Earlier | Answer::Dropped) => {}
+                Err(LinkError::Timeout(_)) if me.dropped > 0 => {
+                    return Err(LinkError::Start(format!(
+                        "the flight computer did not answer its configuration within {} s; {} \
+                         answers failed their checks (was it given another key?)",
+                        ANSWER_TIMEOUT.as_secs(),
+                        me.dropped
+                    )));
+                }
+                Err(LinkError::Timeout(_)) => return Err(LinkError::Timeout("its configuration")),
+                Err(e) => return Err(e),
+            }
+        };
+        let (result, session) = decode_ready(&me.rx[..len]).map_err(LinkError::Message)?;
+        result.map_err(LinkError::Boot)?;
+        me.session = session;
+        me.last_valid = WallInstant::now();
+        Ok(me)
+    }
+
+    /// Seals the message in `tx[..n]` with the run's session and the next counter, and sends
+    /// it.
+    fn send_next(&mut self, n: usize) -> Result<(), LinkError> {
+        self.counter = self.counter.wrapping_add(1);
+        self.key.seal(
+            &mut self.tx[..n],
+            Trailer {
+                session: self.session,
+                counter: self.counter,
+            },
+        );
+        self.link.send(&self.tx[..n])
+    }
+
+    /// Receives one message by `until` and checks it is the flight side's answer of `kind` to
+    /// the last message sent: its length, version, MAC, session and counter.
+    fn answer(&mut self, kind: u8, until: WallInstant) -> Result<Answer, LinkError> {
+        let left = until.saturating_duration_since(WallInstant::now());
+        if left.is_zero() {
+            return Err(LinkError::Timeout("a message"));
+        }
+        self.link.set_timeout(Some(left))?;
+        let m = self.link.recv(&mut self.rx)?;
+        let msg = &self.rx[..m];
+        let checked = check_message(msg).and_then(|k| Ok((k, self.key.open(msg)?)));
+        let Ok((k, t)) = checked else {
+            self.dropped += 1;
+            return Ok(Answer::Dropped);
+        };
+        if k != kind || t.session != self.session || t.counter > self.counter {
+            self.dropped += 1;
+            return Ok(Answer::Dropped);
+        }
+        if t.counter < self.counter {
+            return Ok(Answer::Earlier);
+        }
+        Ok(Answer::Valid(m))
+    }
+
+    /// The watchdog's verdict, after no answer came by a deadline: lost once no valid answer
+    /// has come for the watchdog's bound.
+    fn lost(&self) -> LinkError {
+        LinkError::Lost(self.last_valid.elapsed(), self.dropped)
     }
 }
 
@@ -334,38 +443,59 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
         }
         .encode(&mut self.tx)
         .map_err(LinkError::Message)?;
-        self.link.send(&self.tx[..n])?;
-        let (frame, reply) = loop {
-            let m = match self.link.recv(&mut self.rx) {
-                Ok(m) => m,
-                Err(LinkError::Timeout(_)) if self.deadline.is_some() => return Ok(false),
-                Err(e) => return Err(e),
-            };
-            let reply = decode_reply(&self.rx[..m]).map_err(LinkError::Message)?;
-            let frame = match reply.actuators {
-                None => None,
-                Some(bytes) => {
-                    let (frame, echoed) = ActuatorFrame::from_wire(bytes)
-                        .map_err(|e| LinkError::Message(MessageError::Frame(e)))?;
-                    if echoed < stamp && self.deadline.is_some() {
+        let sent = WallInstant::now();
+        self.send_next(n)?;
+        // Lockstep waits for the answer up to the watchdog; real time up to the tick's
+        // deadline, and declares the link lost once the watchdog's bound has passed since the
+        // last valid answer.
+        let until = match self.deadline {
+            None => sent + self.watchdog,
+            Some(d) => sent + d.min(self.watchdog),
+        };
+        let len = loop {
+            match self.answer(MSG_REPLY, until) {
+                Ok(Answer::Valid(len)) => break len,
+                Ok(Answer::Dropped) => {}
+                Ok(Answer::Earlier) => {
+                    if self.deadline.is_some() {
                         // The late answer to a tick already given up on.
                         self.discarded += 1;
-                        continue;
+                    } else {
+                        self.dropped += 1;
                     }
-                    if echoed != stamp {
-                        return Err(LinkError::Stale(format!(
-                            "an actuator frame for {} ns in answer to the tick at {} ns",
-                            echoed.as_nanos(),
-                            stamp.as_nanos()
-                        )));
-                    }
-                    let mut wire = [0u8; ACTUATOR_WIRE_LEN];
-                    wire.copy_from_slice(bytes);
-                    Some((frame, wire))
                 }
-            };
-            break (frame, reply);
+                Err(LinkError::Timeout(_)) => {
+                    if self.deadline.is_some() && self.last_valid.elapsed() < self.watchdog {
+                        return Ok(false);
+                    }
+                    return Err(self.lost());
+                }
+                Err(e) => return Err(e),
+            }
         };
+        let Ok(reply) = decode_reply(&self.rx[..len]) else {
+            // Sealed with the key yet not a reply's layout: not the flight computer's answer.
+            self.dropped += 1;
+            return Err(LinkError::Message(MessageError::Body));
+        };
+        let frame = match reply.actuators {
+            None => None,
+            Some(bytes) => {
+                let (frame, echoed) = ActuatorFrame::from_wire(bytes)
+                    .map_err(|e| LinkError::Message(MessageError::Frame(e)))?;
+                if echoed != stamp {
+                    return Err(LinkError::Stale(format!(
+                        "an actuator frame for {} ns in answer to the tick at {} ns",
+                        echoed.as_nanos(),
+                        stamp.as_nanos()
+                    )));
+                }
+                let mut wire = [0u8; ACTUATOR_WIRE_LEN];
+                wire.copy_from_slice(bytes);
+                Some((frame, wire))
+            }
+        };
+        self.last_valid = WallInstant::now();
         out.actuators = frame;
         out.report = reply.report;
         out.downlink.clear();
@@ -374,12 +504,28 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
     }
 
     fn set_deadline(&mut self, deadline: Option<WallDuration>) -> Result<(), LinkError> {
+        if deadline.is_some() && !self.link.paced() {
+            return Err(LinkError::Start(
+                "the emulated board's FIFOs cannot be paced by the wall clock; fly it in \
+                 lockstep"
+                    .into(),
+            ));
+        }
         self.deadline = deadline;
-        self.link.set_timeout(deadline.or(Some(ANSWER_TIMEOUT)))
+        Ok(())
     }
 
     fn discarded(&self) -> u64 {
         self.discarded
+    }
+
+    fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    fn sent(&self) -> u64 {
+        // Every message after the config but the stop is a tick.
+        u64::from(self.counter) - u64::from(self.finished)
     }
 
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
@@ -388,8 +534,16 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
         }
         self.finished = true;
         let n = encode_stop(&mut self.tx).map_err(LinkError::Message)?;
-        self.link.send(&self.tx[..n])?;
-        let m = self.link.recv(&mut self.rx)?;
+        self.send_next(n)?;
+        let until = WallInstant::now() + self.watchdog;
+        let m = loop {
+            match self.answer(MSG_DONE, until) {
+                Ok(Answer::Valid(m)) => break m,
+                Ok(Answer::Earlier | Answer::Dropped) => {}
+                Err(LinkError::Timeout(_)) => return Err(self.lost()),
+                Err(e) => return Err(e),
+            }
+        };
         let summary = RunSummary::decode(&self.rx[..m]).map_err(LinkError::Message)?;
         if let Some(c) = &mut self.child {
             c.end(WallDuration::from_secs(5));
@@ -433,8 +587,9 @@ pub enum Placement {
         /// Its executable.
         node: PathBuf,
     },
-    /// In a flight computer someone else started, listening at this address.
-    Connect(Endpoint),
+    /// In a flight computer someone else started, listening at this address, with the key in
+    /// this file.
+    Connect(Endpoint, PathBuf),
     /// On the emulated Cortex-M7: QEMU's `mps2-an500` booting `firmware`, over FIFOs.
     Qemu {
         /// The `qemu-system-arm` executable.
@@ -488,6 +643,12 @@ impl<F: FlightComputer> FlightComputer for WithScratch<F> {
     fn discarded(&self) -> u64 {
         self.inner.discarded()
     }
+    fn dropped(&self) -> u64 {
+        self.inner.dropped()
+    }
+    fn sent(&self) -> u64 {
+        self.inner.sent()
+    }
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
         self.inner.finish()
     }
@@ -520,10 +681,16 @@ fn announced(out: ChildStdout) -> Result<Endpoint, LinkError> {
         .map_err(LinkError::Start)
 }
 
-/// The flight computer listening at `at`, configured with `config`.
-pub fn connect(at: &Endpoint, config: &FlightConfig) -> Result<Box<dyn FlightComputer>, LinkError> {
+/// The flight computer listening at `at`, configured with `config`, with the key in the file
+/// `key`.
+pub fn connect(
+    at: &Endpoint,
+    key: &Path,
+    config: &FlightConfig,
+) -> Result<Box<dyn FlightComputer>, LinkError> {
+    let key = read_key_file(key).map_err(|e| LinkError::Start(format!("--key-file {e}")))?;
     let link = Datagram::connect(at)?;
-    let f = Linked::start(link, config, format!("flight computer at {at}"), None)?;
+    let f = Linked::start(link, key, config, format!("flight computer at {at}"), None)?;
     Ok(Box::new(f))
 }
 
@@ -549,18 +716,25 @@ pub fn spawn(
             (Some(d), at)
         }
     };
+    // The run's key goes to the node out of band: down a pipe, its standard input.
+    let key = fresh_key()?;
     let mut child = Process::new(node)
         .args(["--listen", &listen, "--once", "--idle-timeout", "30"])
-        .stdin(Stdio::null())
+        .args(["--key-file", "-"])
+        .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
         .map_err(io(format!("cannot start {}", node.display())))?;
+    if let Some(mut pipe) = child.stdin.take() {
+        pipe.write_all(key_text(&key).as_bytes())
+            .map_err(io("cannot hand the flight computer its key"))?;
+    }
     let out = child.stdout.take();
     let owned = Owned::new(child, "flight computer process");
     let at = announced(out.ok_or_else(|| LinkError::Start("no output".into()))?)?;
     let what = format!("process {} over {at}", owned.pid());
     let link = Datagram::connect(&at)?;
-    let f = Linked::start(link, config, what, Some(owned))?;
+    let f = Linked::start(link, LinkKey::new(&key), config, what, Some(owned))?;
     Ok(Box::new(WithScratch {
         inner: f,
         _dir: dir,

@@ -1,7 +1,8 @@
 //! The flight software on the emulated Cortex-M7: the firmware (`bins/fsw-firmware`, its own
 //! workspace, built for `thumbv7em-none-eabihf` with `-C target-cpu=cortex-m7`) booted on
 //! QEMU's `mps2-an500`, talking over semihosting file I/O on two FIFOs in a scratch directory
-//! (`fsw.in` to the board, `fsw.out` from it). QEMU runs with `-icount shift=0`: the board's
+//! (`fsw.in` to the board, `fsw.out` from it), and the run's link key in `fsw.key` (mode 600,
+//! removed once the board has started). QEMU runs with `-icount shift=0`: the board's
 //! virtual time is its instruction count, which the firmware reads back as its cost per tick.
 
 use std::fs::{File, OpenOptions};
@@ -10,10 +11,11 @@ use std::process::{Command as Process, Stdio};
 use std::sync::mpsc;
 use std::time::Duration as WallDuration;
 
-use fsw::node::FlightConfig;
+use fsw::node::{FlightConfig, LinkKey};
 
 use crate::link::{
     FlightComputer, LinkError, Linked, Owned, Placement, ScratchDir, Stream, WithScratch,
+    fresh_key, write_key_file,
 };
 
 /// The QEMU machine: an MPS2 board with the AN500 image, a Cortex-M7 with a double-precision
@@ -117,6 +119,11 @@ pub fn start(
     let (to_board, from_board) = (dir.0.join("fsw.in"), dir.0.join("fsw.out"));
     mkfifo(&to_board)?;
     mkfifo(&from_board)?;
+    // The run's key, out of band: a file only this user can read, in this side's own
+    // directory, read by the firmware before it opens its link.
+    let key = fresh_key()?;
+    let key_file = dir.0.join("fsw.key");
+    write_key_file(&key_file, &key)?;
     // The board's console (semihosting) goes to our standard error.
     let console = std::io::stderr()
         .lock()
@@ -172,7 +179,15 @@ pub fn start(
         "QEMU {MACHINE} (Cortex-M7, pid {}) over semihosting FIFOs",
         board.pid()
     );
-    let inner = Linked::start(Stream { rx: r, tx: w }, config, what, Some(board))?;
+    let inner = Linked::start(
+        Stream::new(r, w),
+        LinkKey::new(&key),
+        config,
+        what,
+        Some(board),
+    );
+    let _ = std::fs::remove_file(&key_file);
+    let inner = inner?;
     // The flight computer behind the FIFOs, with the directory that holds them.
     Ok(Box::new(WithScratch {
         inner,

@@ -83,7 +83,7 @@ fn start(
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
     match placement {
         Placement::InProcess => Ok(Box::new(InProcess::start(config)?)),
-        Placement::Connect(at) => connect(at, config),
+        Placement::Connect(at, key) => connect(at, key, config),
         Placement::Process { link, node } => spawn(*link, node, config),
         Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config),
     }

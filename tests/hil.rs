@@ -226,8 +226,9 @@ fn a_real_time_run_over_udp_reports_its_round_trips() {
     );
 }
 
-/// A flight computer someone else started: `fsw-node --listen` serves two runs of
-/// `fsw-sim --connect` in a row, each with the in-process digest; the test ends it by its pid.
+/// A flight computer someone else started: `fsw-node --listen --key-file` serves two runs of
+/// `fsw-sim --connect --key-file` in a row, each with the in-process digest; the test ends it by
+/// its pid.
 #[test]
 fn fsw_sim_connects_to_a_flight_computer_started_by_someone_else() {
     use std::io::BufRead;
@@ -239,8 +240,11 @@ fn fsw_sim_connects_to_a_flight_computer_started_by_someone_else() {
             let _ = self.0.wait();
         }
     }
+    let key = scratch("connect-key");
+    freeflyer::link::write_key_file(&key.0, &[0x5a; fsw::node::KEY_LEN]).unwrap();
+    let key_file = key.0.to_str().unwrap().to_string();
     let node = std::process::Command::new(node())
-        .args(["--listen", "udp:127.0.0.1:0"])
+        .args(["--listen", "udp:127.0.0.1:0", "--key-file", &key_file])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -268,8 +272,8 @@ fn fsw_sim_connects_to_a_flight_computer_started_by_someone_else() {
             .unwrap_or_else(|| panic!("no digest:\n{text}"))
     };
     let inproc = digest(&[]);
-    let first = digest(&["--connect", &at]);
-    let second = digest(&["--connect", &at]);
+    let first = digest(&["--connect", &at, "--key-file", &key_file]);
+    let second = digest(&["--connect", &at, "--key-file", &key_file]);
     let pid = node.0.id();
     let still_serving = node.0.try_wait().unwrap().is_none();
     drop(node);

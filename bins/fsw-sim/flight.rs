@@ -30,12 +30,29 @@ pub fn placement(
     fsw: Where,
     link: Link,
     connect: Option<&str>,
+    key_file: Option<PathBuf>,
     node: Option<PathBuf>,
     firmware: Option<PathBuf>,
 ) -> Result<Placement, String> {
     if let Some(at) = connect {
         let at: Endpoint = at.parse().map_err(|e| format!("--connect {e}"))?;
-        return Ok(Placement::Connect(at));
+        let key = key_file.ok_or(
+            "--connect needs --key-file FILE: the key the flight computer was started with \
+             (fsw-node --key-file FILE)",
+        )?;
+        freeflyer::link::read_key_file(&key).map_err(|e| format!("--key-file {e}"))?;
+        if let Endpoint::Udp(a) = &at
+            && !a.ip().is_loopback()
+        {
+            eprintln!(
+                "fsw-sim: warning: --connect {a} is not loopback: the link leaves this machine \
+                 (authenticated, not encrypted)"
+            );
+        }
+        return Ok(Placement::Connect(at, key));
+    }
+    if key_file.is_some() {
+        return Err("--key-file goes with --connect (every other placement makes its own key)".into());
     }
     Ok(match fsw {
         Where::Inproc => Placement::InProcess,

@@ -225,6 +225,11 @@ struct Args {
     #[arg(long, value_name = "ADDR")]
     connect: Option<String>,
 
+    /// The link key for --connect: the file the flight computer was started with (64
+    /// hexadecimal digits, mode 600).
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
+
     /// The fsw-node executable for --fsw process (default: beside fsw-sim).
     #[arg(long, value_name = "PATH")]
     node: Option<PathBuf>,
@@ -765,6 +770,7 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         args.fsw,
         args.link,
         args.connect.as_deref(),
+        args.key_file.clone(),
         args.node.clone(),
         args.firmware.clone(),
     )

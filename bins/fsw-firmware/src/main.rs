@@ -3,7 +3,9 @@
 //! `-C target-cpu=cortex-m7`: double precision in the FPU), booting on QEMU's `mps2-an500`.
 //!
 //! The link is semihosting file I/O on two host FIFOs, `fsw.in` (the plant's messages) and
-//! `fsw.out` (the flight computer's), opened relative to QEMU's working directory. A semihosting
+//! `fsw.out` (the flight computer's), opened relative to QEMU's working directory; the run's
+//! link key is read first from `fsw.key` (64 hexadecimal digits, written by the plant side for
+//! this boot alone). A semihosting
 //! call stops the guest until the host answers, so each tick waits for its sensor frame:
 //! lockstep with no clock of its own.
 //!
@@ -20,7 +22,7 @@ use core::panic::PanicInfo;
 
 use cortex_m_rt::entry;
 use fsw::exec::FAST;
-use fsw::node::{Meter, MeterFigures, Node, Transport};
+use fsw::node::{KEY_LEN, LinkKey, Meter, MeterFigures, Node, Transport};
 use fsw::sched::DueSet;
 
 mod semihosting;
@@ -114,7 +116,15 @@ static NODE: Slot = Slot(UnsafeCell::new(Node::new()));
 fn main() -> ! {
     systick::start();
     let per_count = systick::instructions_per_count();
-    semihosting::print(b"fsw-firmware: Cortex-M7 up; opening fsw.in and fsw.out\n\0");
+    semihosting::print(b"fsw-firmware: Cortex-M7 up; reading fsw.key, opening fsw.in and fsw.out\n\0");
+    let mut hex = [0u8; 2 * KEY_LEN];
+    let key = semihosting::open(b"fsw.key\0", semihosting::READ)
+        .filter(|&k| semihosting::read_exact(k, &mut hex))
+        .and_then(|_| LinkKey::from_hex(&hex).ok());
+    let Some(key) = key else {
+        semihosting::print(b"fsw-firmware: no link key in fsw.key\n\0");
+        semihosting::exit(false);
+    };
     let (Some(rx), Some(tx)) = (
         semihosting::open(b"fsw.in\0", semihosting::READ),
         semihosting::open(b"fsw.out\0", semihosting::WRITE),
@@ -124,6 +134,8 @@ fn main() -> ! {
     };
     // SAFETY: the only reference to NODE, taken once here.
     let node = unsafe { &mut *NODE.0.get() };
+    // The key is this boot's alone: a nonce of 0 keeps the plant's proposed session.
+    node.set_key(key, 0);
     let mut link = Fifos { rx, tx };
     let mut meter = TickMeter {
         per_count,

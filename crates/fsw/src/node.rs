@@ -4,31 +4,41 @@
 //!
 //! # Messages
 //!
-//! Every message is `[kind u8][version u8][length u16][body][CRC-32]`, little-endian; the
-//! length counts the whole message and the CRC-32 (ISO-HDLC) covers everything before it. On a
-//! datagram socket one message is one datagram; on a byte stream the header's length frames it.
+//! Every message is `[kind u8][version u8][length u16][body][session u64][counter u32][tag]`,
+//! little-endian; the length counts the whole message and the tag, a MAC keyed with the run's
+//! key, covers everything before it ([`auth`]). On a datagram socket one message is one
+//! datagram; on a byte stream the header's length frames it. A message that fails any check
+//! (length, version, tag, session, counter, kind, layout) is dropped and counted: it never ends
+//! a run, never moves the clock or a sequence.
 //!
 //! | kind | from | body |
 //! |---|---|---|
 //! | `C` config | plant side | [`FlightConfig`]: robot model, thrusters, calibration, joint limits, parameters, control settings, the known object |
-//! | `R` ready | flight side | 0 when the flight software started, else a [`BootError`] code and a parameter id |
+//! | `R` ready | flight side | 0 when the flight software started, else a [`BootError`] code and a parameter id; the run's session |
 //! | `T` tick | plant side | flags (bit 0: a sensor frame follows), telecommand count, downlink grant (the telemetry packets the radio takes in this tick), the plant time of this base tick (ns), the sensor frame (wire form), the telecommands as received (each a u16 length, then its bytes) |
 //! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), telemetry packet count, the actuator frame (wire form), the [`TickReport`] (the tick and the groups due in it), the telemetry packets the downlink gave, at most the grant (each a u16 length, then its bytes) |
 //! | `Q` stop | plant side | — |
-//! | `D` done | flight side | ticks run, the flight side's own digest of the frames, sensor frames refused and lost, the [`Meter`]'s figures |
+//! | `D` done | flight side | ticks run, the flight side's own digest of the frames, sensor frames refused and lost, the [`Meter`]'s figures, messages dropped |
 //!
 //! The plant side owns time: the flight clock is set to each tick message's stamp. A tick
 //! without a sensor frame (the plant's frame was lost on the way) still advances the clock, so
 //! the flight software sees its sensor frame grow stale, as it would on its own oscillator.
+//! A stamp is taken only if it follows the last one by at most [`MAX_STAMP_STEP`] per message
+//! counted since, and a sensor frame's number only if it follows the last one by at most the
+//! ticks since: never a jump.
+
+pub mod auth;
 
 use core::fmt;
 
-use crate::base::hw::wire::{Reader, Writer, crc32, seal};
+pub use auth::{KEY_LEN, KeyError, LinkKey, TRAILER_LEN, Trailer};
+
+use crate::base::hw::wire::{Reader, Writer};
 use crate::base::hw::{
     ACTUATOR_WIRE_LEN, Calibration, FrameDigest, JOINT_COUNT, SENSOR_WIRE_LEN, SensorFrame,
     SequenceCheck, THRUSTER_COUNT, WireError,
 };
-use crate::base::time::{Instant, LockstepClock};
+use crate::base::time::{Clock, Instant, LockstepClock};
 use crate::components::estimator::VisionGains;
 use crate::components::fdir::{FdirConfig, MONITOR_COUNT};
 use crate::components::sched::DueSet;
@@ -45,7 +55,7 @@ use dynamics::arl::{ArlParams, ArmParams, LinkParams};
 use dynamics::model::Inertial;
 
 /// Version of the message layouts.
-pub const LINK_VERSION: u8 = 3;
+pub const LINK_VERSION: u8 = 4;
 /// Kind byte of a config message.
 pub const MSG_CONFIG: u8 = b'C';
 /// Kind byte of a ready message.
@@ -63,6 +73,9 @@ pub const HEADER_LEN: usize = 4;
 /// The longest message (bytes): a tick with every telecommand, a reply with every granted
 /// telemetry packet.
 pub const MAX_MESSAGE: usize = 2048;
+/// The most plant time one tick message may move the flight clock past the last one, per
+/// message counted since (ns): a stamp further ahead is a jump, and refused.
+pub const MAX_STAMP_STEP: u64 = 1_000_000_000;
 /// Telecommands one tick message may carry.
 pub const MAX_UPLINK: usize = crate::exec::UPLINK_QUEUE;
 /// Telemetry packets one reply may carry: the most a tick's grant may ask for.
@@ -71,11 +84,12 @@ pub const MAX_DOWNLINK: usize = 4;
 pub const REPORT_LEN: usize = 12;
 
 const _: () = assert!(
-    HEADER_LEN + 4 + ACTUATOR_WIRE_LEN + REPORT_LEN + MAX_DOWNLINK * (2 + TM_MAX_LEN) + 4
+    HEADER_LEN + 4 + ACTUATOR_WIRE_LEN + REPORT_LEN + MAX_DOWNLINK * (2 + TM_MAX_LEN) + TRAILER_LEN
         <= MAX_MESSAGE
 );
 const _: () = assert!(
-    HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + UPLINK_MAX_LEN) + 4 <= MAX_MESSAGE
+    HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + UPLINK_MAX_LEN) + TRAILER_LEN
+        <= MAX_MESSAGE
 );
 
 /// Why a message was refused.
@@ -88,8 +102,24 @@ pub enum MessageError {
         /// Bytes received.
         got: usize,
     },
-    /// The CRC does not match.
-    Crc,
+    /// The MAC does not match: another key, or an altered message.
+    Auth,
+    /// Not this run's session (a message from another run).
+    Session(u64),
+    /// Not the expected next counter, nor within the window after it (a replay or a jump).
+    Counter {
+        /// The last counter taken.
+        last: u32,
+        /// The one received.
+        got: u32,
+    },
+    /// A stamp that does not follow the last one, or jumps past it (ns).
+    Stamp {
+        /// The last stamp taken.
+        last: u64,
+        /// The one received.
+        got: u64,
+    },
     /// A layout version this build does not read.
     Version(u8),
     /// A kind of message not expected here (its kind byte).
@@ -109,7 +139,21 @@ impl fmt::Display for MessageError {
                     "a message of {got} bytes where its header says {declared}"
                 )
             }
-            MessageError::Crc => write!(f, "the message's CRC does not match"),
+            MessageError::Auth => write!(
+                f,
+                "the message's MAC does not match (another key, or an altered message)"
+            ),
+            MessageError::Session(s) => {
+                write!(f, "session {s:016x} is not this run's (a message from another run)")
+            }
+            MessageError::Counter { last, got } => write!(
+                f,
+                "counter {got} after {last}: a replay or a jump, not the expected next one"
+            ),
+            MessageError::Stamp { last, got } => write!(
+                f,
+                "stamp {got} ns after {last} ns: a step back or a jump, not the next tick"
+            ),
             MessageError::Version(v) => write!(
                 f,
                 "message layout version {v}, this build reads version {LINK_VERSION}"
@@ -125,7 +169,8 @@ impl fmt::Display for MessageError {
 
 impl core::error::Error for MessageError {}
 
-/// Starts a message of `kind` in `buf`; [`finish`] writes its length and CRC.
+/// Starts a message of `kind` in `buf`; [`finish`] writes its length and leaves its trailer for
+/// [`LinkKey::seal`].
 fn begin(buf: &mut [u8], kind: u8) -> Writer<'_> {
     let mut w = Writer::new(buf, 0);
     w.u8(kind);
@@ -134,21 +179,23 @@ fn begin(buf: &mut [u8], kind: u8) -> Writer<'_> {
     w
 }
 
-/// Writes the length and CRC of the message `w` wrote; its length, or `Body` if it did not fit.
+/// Writes the length of the message `w` wrote and zeroes its trailer; its length, or `Body` if
+/// it did not fit. The message is sent once [`LinkKey::seal`] has signed it.
 fn finish(w: Writer<'_>) -> Result<usize, MessageError> {
     let (buf, at, overrun) = w.into_parts();
-    let len = at + 4;
+    let len = at + TRAILER_LEN;
     if overrun || len > buf.len() || len > usize::from(u16::MAX) {
         return Err(MessageError::Body);
     }
     buf[2..4].copy_from_slice(&(len as u16).to_le_bytes());
-    seal(&mut buf[..len]);
+    buf[at..len].fill(0);
     Ok(len)
 }
 
-/// The kind of a well-formed message, after its length, CRC and version are checked.
+/// The kind of a well-formed message, after its length and version are checked (its tag is
+/// checked by [`LinkKey::open`]).
 pub fn check_message(b: &[u8]) -> Result<u8, MessageError> {
-    if b.len() < HEADER_LEN + 4 {
+    if b.len() < HEADER_LEN + TRAILER_LEN {
         return Err(MessageError::Length {
             declared: 0,
             got: b.len(),
@@ -160,10 +207,6 @@ pub fn check_message(b: &[u8]) -> Result<u8, MessageError> {
             declared,
             got: b.len(),
         });
-    }
-    let n = b.len() - 4;
-    if crc32(&b[..n]) != u32::from_le_bytes([b[n], b[n + 1], b[n + 2], b[n + 3]]) {
-        return Err(MessageError::Crc);
     }
     if b[1] != LINK_VERSION {
         return Err(MessageError::Version(b[1]));
@@ -182,12 +225,12 @@ fn body(b: &[u8], kind: u8) -> Result<Reader<'_>, MessageError> {
     if k != kind {
         return Err(MessageError::Unexpected(k));
     }
-    Ok(Reader::new(&b[..b.len() - 4], HEADER_LEN))
+    Ok(Reader::new(&b[..b.len() - TRAILER_LEN], HEADER_LEN))
 }
 
 /// A reader that must have read its body exactly.
 fn done_reading(r: &Reader<'_>, len: usize) -> Result<(), MessageError> {
-    if r.overrun() || r.position() != len - 4 {
+    if r.overrun() || r.position() != len - TRAILER_LEN {
         return Err(MessageError::Body);
     }
     Ok(())
@@ -224,6 +267,8 @@ pub enum BootError {
     Param(ParamId, ParamError),
     /// The flight computer could not read the configuration.
     Unreadable(MessageError),
+    /// The flight computer is serving another run (it serves one peer at a time).
+    Busy,
     /// The flight computer refused it for a reason this side cannot decode (code, detail).
     Remote(u8, u16),
 }
@@ -242,6 +287,11 @@ impl fmt::Display for BootError {
                 id.spec().unit
             ),
             BootError::Unreadable(e) => write!(f, "the configuration could not be read: {e}"),
+            BootError::Busy => write!(
+                f,
+                "the flight computer is serving another run (it serves one at a time); try \
+                 again when that run has ended"
+            ),
             BootError::Remote(code, detail) => {
                 let why = match code {
                     1 => "the thrusters do not work",
@@ -249,6 +299,7 @@ impl fmt::Display for BootError {
                     3 => "the flight software cannot start",
                     4 => "a parameter was refused",
                     5 => "it could not read the message (a build of another layout?)",
+                    6 => "it is serving another run (it serves one at a time)",
                     _ => "a reason this build does not know",
                 };
                 write!(f, "the flight computer refused its configuration: {why}")?;
@@ -272,6 +323,7 @@ impl BootError {
             BootError::Init(_) => (3, 0),
             BootError::Param(id, _) => (4, id as u16),
             BootError::Unreadable(_) => (5, 0),
+            BootError::Busy => (6, 0),
             BootError::Remote(c, d) => (c, d),
         }
     }
@@ -483,8 +535,13 @@ impl FlightConfig {
     }
 }
 
-/// A ready message: `Ok` or the reason the flight software did not start.
-pub fn encode_ready(result: Result<(), BootError>, buf: &mut [u8]) -> Result<usize, MessageError> {
+/// A ready message: `Ok` or the reason the flight software did not start, and the run's
+/// session.
+pub fn encode_ready(
+    result: Result<(), BootError>,
+    session: u64,
+    buf: &mut [u8],
+) -> Result<usize, MessageError> {
     let mut w = begin(buf, MSG_READY);
     let (code, detail) = match result {
         Ok(()) => (0, 0),
@@ -493,21 +550,24 @@ pub fn encode_ready(result: Result<(), BootError>, buf: &mut [u8]) -> Result<usi
     w.u8(code);
     w.u8(0);
     w.u16(detail);
+    w.u64(session);
     finish(w)
 }
 
-/// Reads a ready message.
-pub fn decode_ready(b: &[u8]) -> Result<Result<(), BootError>, MessageError> {
+/// Reads a ready message: whether the flight software started, and the run's session.
+pub fn decode_ready(b: &[u8]) -> Result<(Result<(), BootError>, u64), MessageError> {
     let mut r = body(b, MSG_READY)?;
     let code = r.u8();
     let _ = r.u8();
     let detail = r.u16();
+    let session = r.u64();
     done_reading(&r, b.len())?;
-    Ok(if code == 0 {
-        Ok(())
-    } else {
-        Err(BootError::Remote(code, detail))
-    })
+    let result = match code {
+        0 => Ok(()),
+        6 => Err(BootError::Busy),
+        _ => Err(BootError::Remote(code, detail)),
+    };
+    Ok((result, session))
 }
 
 /// A stop message.
@@ -702,6 +762,9 @@ pub struct RunSummary {
     pub lost: u64,
     /// The [`Meter`]'s figures.
     pub meter: MeterFigures,
+    /// Messages dropped: failing a check (length, version, MAC, session, counter, stamp, kind,
+    /// layout), from a run's start to its stop.
+    pub dropped: u64,
 }
 
 /// Cost figures a [`Meter`] keeps: total and largest over the ticks it measured.
@@ -727,6 +790,7 @@ impl RunSummary {
             self.meter.ticks,
             self.meter.total,
             self.meter.max,
+            self.dropped,
         ] {
             w.u64(v);
         }
@@ -746,6 +810,7 @@ impl RunSummary {
                 total: r.u64(),
                 max: r.u64(),
             },
+            dropped: r.u64(),
         };
         done_reading(&r, b.len())?;
         Ok(s)
@@ -810,8 +875,9 @@ impl<E: fmt::Debug> fmt::Display for NodeError<E> {
 /// [outbox](Node::outbox), to be sent back.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Step {
-    /// Waited past, unanswered: anything but a config message outside a run.
-    Ignored,
+    /// Dropped unanswered, and counted ([`Node::dropped`]): a message failing a check, or
+    /// anything but a config message outside a run. Nothing of the run moved.
+    Dropped(MessageError),
     /// A config message, answered with a ready message: whether the flight software started.
     Ready(usize, Result<(), BootError>),
     /// A tick message, answered with a reply.
@@ -830,6 +896,16 @@ pub struct Node {
     digest: FrameDigest,
     ticks: u64,
     refused: u64,
+    key: Option<LinkKey>,
+    nonce: u64,
+    /// The run's session, and the last counter and stamp taken in it.
+    session: u64,
+    counter: u32,
+    stamp: Option<Instant>,
+    /// The counter of the tick whose sensor frame was last accepted.
+    frame_counter: Option<u32>,
+    dropped: u64,
+    busy: u64,
     rx: [u8; MAX_MESSAGE],
     tx: [u8; MAX_MESSAGE],
 }
@@ -841,7 +917,7 @@ impl Default for Node {
 }
 
 impl Node {
-    /// A flight computer waiting for its configuration.
+    /// A flight computer waiting for its key ([`Node::set_key`]) and its configuration.
     pub const fn new() -> Self {
         Self {
             fsw: None,
@@ -869,14 +945,56 @@ impl Node {
             digest: FrameDigest::new(),
             ticks: 0,
             refused: 0,
+            key: None,
+            nonce: 0,
+            session: 0,
+            counter: 0,
+            stamp: None,
+            frame_counter: None,
+            dropped: 0,
+            busy: 0,
             rx: [0; MAX_MESSAGE],
             tx: [0; MAX_MESSAGE],
         }
     }
 
+    /// The run's key, and this flight computer's nonce for the next run's session: a new one
+    /// per run where the key serves several (a random number), any where the key is the run's
+    /// alone. Without a key every message is dropped.
+    pub fn set_key(&mut self, key: LinkKey, nonce: u64) {
+        self.key = Some(key);
+        self.nonce = nonce;
+    }
+
+    /// The nonce for the next run's session (see [`Node::set_key`]).
+    pub fn set_nonce(&mut self, nonce: u64) {
+        self.nonce = nonce;
+    }
+
     /// The flight software, once configured.
     pub fn flight_software(&self) -> Option<&FlightSoftware<ArlController>> {
         self.fsw.as_ref()
+    }
+
+    /// Messages dropped since the run started (before one, since the last run started).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// Configurations from a second peer refused while serving a run ([`Node::refuse`]).
+    pub fn busy(&self) -> u64 {
+        self.busy
+    }
+
+    /// Whether a run is being served.
+    pub fn in_run(&self) -> bool {
+        self.fsw.is_some()
+    }
+
+    /// Gives up the run being served (its peer went silent): the next run starts afresh.
+    pub fn abandon(&mut self) {
+        self.fsw = None;
+        self.session = 0;
     }
 
     /// The buffer the plant side's next message is received into, for [`Node::step`].
@@ -890,38 +1008,122 @@ impl Node {
         self.tx.get(..len).unwrap_or(&[])
     }
 
+    /// The length, version and tag of the message in the first `n` bytes of the inbox: its
+    /// kind and trailer.
+    fn open(&self, n: usize) -> Result<(u8, Trailer), MessageError> {
+        let msg = self.rx.get(..n).unwrap_or(&self.rx);
+        let kind = check_message(msg)?;
+        let key = self.key.as_ref().ok_or(MessageError::Auth)?;
+        Ok((kind, key.open(msg)?))
+    }
+
+    fn seal(&mut self, len: usize, trailer: Trailer) {
+        if let (Some(key), Some(msg)) = (self.key.as_ref(), self.tx.get_mut(..len)) {
+            key.seal(msg, trailer);
+        }
+    }
+
+    /// A message in the first `n` bytes of the inbox from someone other than the run's peer,
+    /// while a run is served: a configuration that carries this key's tag is answered with a
+    /// ready message saying the flight computer is busy (its length in the outbox); anything
+    /// else is dropped and counted. The run is untouched.
+    pub fn refuse(&mut self, n: usize) -> Option<usize> {
+        match self.open(n) {
+            Ok((MSG_CONFIG, t)) if self.in_run() => {
+                let len = encode_ready(Err(BootError::Busy), 0, &mut self.tx).ok()?;
+                self.seal(
+                    len,
+                    Trailer {
+                        session: t.session,
+                        counter: 0,
+                    },
+                );
+                self.busy += 1;
+                Some(len)
+            }
+            _ => {
+                self.dropped += 1;
+                None
+            }
+        }
+    }
+
     /// Takes the plant side's message in the first `n` bytes of the [inbox](Node::inbox) and
     /// writes the answer, if it has one, to the [outbox](Node::outbox): one step of the loop
     /// every flight computer runs, whatever carries its messages. Before a run (and after its
-    /// stop), anything but a config message is waited past; in a run, a tick message is
-    /// answered with a reply and a stop message with a done message. Allocates nothing.
+    /// stop), anything but a config message is dropped; in a run, a tick message is answered
+    /// with a reply and a stop message with a done message, each only if it carries this run's
+    /// tag, session and the next counter. Allocates nothing; `Err` only if an answer could not
+    /// be written.
     pub fn step(&mut self, n: usize, meter: &mut impl Meter) -> Result<Step, MessageError> {
         let n = n.min(MAX_MESSAGE);
-        let msg = self.rx.get(..n).unwrap_or(&self.rx);
-        let kind = check_message(msg);
-        if self.fsw.is_none() {
-            if kind != Ok(MSG_CONFIG) {
-                return Ok(Step::Ignored);
+        match self.take(n, meter) {
+            Ok(Ok(step)) => Ok(step),
+            Ok(Err(dropped)) => {
+                self.dropped += 1;
+                Ok(Step::Dropped(dropped))
             }
-            let started = FlightConfig::decode(msg)
-                .map_err(BootError::Unreadable)
-                .and_then(|c| {
-                    self.clock = LockstepClock::new(c.epoch);
-                    boot(&c)
-                });
+            Err(e) => Err(e),
+        }
+    }
+
+    /// [`Node::step`]: the inner `Err` is a message dropped, the outer an answer not written.
+    fn take(
+        &mut self,
+        n: usize,
+        meter: &mut impl Meter,
+    ) -> Result<Result<Step, MessageError>, MessageError> {
+        let (kind, t) = match self.open(n) {
+            Ok(k) => k,
+            Err(e) => return Ok(Err(e)),
+        };
+        if self.fsw.is_none() {
+            if kind != MSG_CONFIG {
+                return Ok(Err(MessageError::Unexpected(kind)));
+            }
+            let msg = self.rx.get(..n).unwrap_or(&self.rx);
+            let config = match FlightConfig::decode(msg) {
+                Ok(c) => c,
+                Err(e) => return Ok(Err(e)),
+            };
+            self.clock = LockstepClock::new(config.epoch);
+            let started = boot(&config);
             let result = started.as_ref().map(|_| ()).map_err(|e| *e);
-            let len = encode_ready(result, &mut self.tx)?;
+            let session = t.session ^ self.nonce;
+            let len = encode_ready(result, session, &mut self.tx)?;
+            self.seal(len, t);
             if let Ok(fsw) = started {
                 self.fsw = Some(fsw);
                 self.sequence = SequenceCheck::new();
                 self.digest = FrameDigest::new();
                 self.ticks = 0;
                 self.refused = 0;
+                self.dropped = 0;
+                self.session = session;
+                self.counter = 0;
+                self.stamp = None;
+                self.frame_counter = None;
             }
-            return Ok(Step::Ready(len, result));
+            return Ok(Ok(Step::Ready(len, result)));
         }
-        match kind? {
-            MSG_TICK => self.tick(n, meter).map(Step::Reply),
+        if t.session != self.session {
+            return Ok(Err(MessageError::Session(t.session)));
+        }
+        if !auth::next_in_window(self.counter, t.counter) {
+            return Ok(Err(MessageError::Counter {
+                last: self.counter,
+                got: t.counter,
+            }));
+        }
+        match kind {
+            MSG_TICK => match self.tick(n, t.counter, meter) {
+                Ok(len) => {
+                    self.counter = t.counter;
+                    self.seal(len, t);
+                    Ok(Ok(Step::Reply(len)))
+                }
+                Err(e) => Ok(Err(e)),
+            },
             MSG_STOP => {
                 let summary = RunSummary {
                     ticks: self.ticks,
@@ -929,19 +1131,23 @@ impl Node {
                     refused: self.refused,
                     lost: self.sequence.lost(),
                     meter: meter.figures(),
+                    dropped: self.dropped,
                 };
                 let len = summary.encode(&mut self.tx)?;
+                self.seal(len, t);
                 self.fsw = None;
-                Ok(Step::Done(len, summary))
+                self.session = 0;
+                Ok(Ok(Step::Done(len, summary)))
             }
-            k => Err(MessageError::Unexpected(k)),
+            k => Ok(Err(MessageError::Unexpected(k))),
         }
     }
 
-    /// Serves one run on `link`: waits for a config message (anything else is refused and
+    /// Serves one run on `link`: waits for a config message (anything else is dropped and
     /// waited past), starts the flight software from it, answers every tick message with a
     /// reply, and returns its summary after the stop message, which it answers with a done
-    /// message: [`Node::step`] for each message received. Allocates nothing.
+    /// message: [`Node::step`] for each message received. A message that fails a check is
+    /// dropped and counted, never the end of the run. Allocates nothing.
     pub fn serve<T: Transport>(
         &mut self,
         link: &mut T,
@@ -951,7 +1157,7 @@ impl Node {
         loop {
             let n = link.recv(&mut self.rx).map_err(NodeError::Transport)?;
             let (len, end) = match self.step(n, meter).map_err(NodeError::Message)? {
-                Step::Ignored => continue,
+                Step::Dropped(_) => continue,
                 Step::Ready(len, Ok(())) | Step::Reply(len) => (len, None),
                 Step::Ready(len, Err(e)) => (len, Some(Err(NodeError::Boot(e)))),
                 Step::Done(len, summary) => (len, Some(Ok(summary))),
@@ -964,23 +1170,45 @@ impl Node {
         }
     }
 
-    /// Runs the tick message in `rx[..n]`; the reply's length in `tx`.
-    fn tick(&mut self, n: usize, meter: &mut impl Meter) -> Result<usize, MessageError> {
+    /// Runs the tick message in `rx[..n]`, numbered `counter`; the reply's length in `tx`
+    /// (its trailer left to seal). Refused before anything of the run moves: a layout that is
+    /// not a tick's, a stamp that is not the next one's.
+    fn tick(&mut self, n: usize, counter: u32, meter: &mut impl Meter) -> Result<usize, MessageError> {
         let Some(fsw) = self.fsw.as_mut() else {
             return Err(MessageError::Unexpected(MSG_TICK));
         };
         let t = decode_tick(&self.rx[..n])?;
+        // Counted messages since the last tick: each may move the clock by a bounded step.
+        let steps = u64::from(counter.saturating_sub(self.counter));
+        let (last, fresh) = match self.stamp {
+            None => (self.clock.now(), t.stamp >= self.clock.now()),
+            Some(last) => (last, t.stamp > last),
+        };
+        let step = t.stamp.as_nanos().saturating_sub(last.as_nanos());
+        if !fresh || step > steps.saturating_mul(MAX_STAMP_STEP) {
+            return Err(MessageError::Stamp {
+                last: last.as_nanos(),
+                got: t.stamp.as_nanos(),
+            });
+        }
+        self.stamp = Some(t.stamp);
         for p in t.telecommands() {
             fsw.uplink(p);
         }
         if let Some(bytes) = t.sensors {
-            // A refused frame is as good as lost: the flight software keeps the last one and
-            // sees it age.
-            match SensorFrame::from_wire(bytes).and_then(|f| self.sequence.accept(f.seq).map(|_| f))
+            // A frame's number may move on by one per tick message counted since the last
+            // frame taken, no more. A refused frame is as good as lost: the flight software
+            // keeps the last one and sees it age.
+            let within = self
+                .frame_counter
+                .map_or(u32::MAX, |c| counter.saturating_sub(c));
+            match SensorFrame::from_wire(bytes)
+                .and_then(|f| self.sequence.accept_within(f.seq, within).map(|_| f))
             {
                 Ok(f) => {
                     self.sensors = f;
                     self.digest.add(bytes);
+                    self.frame_counter = Some(counter);
                 }
                 Err(_) => self.refused += 1,
             }
@@ -1016,7 +1244,6 @@ impl Node {
         }
         let len = finish(w)?;
         self.tx[count_at] = sent;
-        seal(&mut self.tx[..len]);
         Ok(len)
     }
 }
@@ -1081,11 +1308,14 @@ mod tests {
         assert_eq!(back, c);
         let fsw = boot(&back).unwrap();
         assert_eq!(fsw.params().get(ParamId::TorqueLimit), 1.5);
+        let trailer = Trailer {
+            session: 1,
+            counter: 0,
+        };
+        key().seal(&mut buf[..n], trailer);
+        assert_eq!(key().open(&buf[..n]), Ok(trailer));
         buf[10] ^= 1;
-        assert_eq!(
-            FlightConfig::decode(&buf[..n]).unwrap_err(),
-            MessageError::Crc
-        );
+        assert_eq!(key().open(&buf[..n]), Err(MessageError::Auth));
         assert!(matches!(
             FlightConfig::decode(&buf[..n - 1]),
             Err(MessageError::Length { .. })
@@ -1112,12 +1342,34 @@ mod tests {
         }
     }
 
-    fn message(
+    fn key() -> LinkKey {
+        LinkKey::new(&[7; KEY_LEN])
+    }
+
+    /// The session the plant side proposes in these tests (the node's nonce is 0: the run's).
+    const SESSION: u64 = 0x5e55_1011;
+
+    /// A plant-side message, sealed with the test key, the test session and `counter`.
+    fn sealed(
+        counter: u32,
         f: impl FnOnce(&mut [u8]) -> Result<usize, MessageError>,
     ) -> heapless::Vec<u8, MAX_MESSAGE> {
         let mut buf = [0u8; MAX_MESSAGE];
         let n = f(&mut buf).unwrap();
+        key().seal(
+            &mut buf[..n],
+            Trailer {
+                session: SESSION,
+                counter,
+            },
+        );
         heapless::Vec::from_slice(&buf[..n]).unwrap()
+    }
+
+    fn keyed() -> Box<Node> {
+        let mut node = Box::new(Node::new());
+        node.set_key(key(), 0);
+        node
     }
 
     #[test]
@@ -1140,13 +1392,13 @@ mod tests {
             inbox: heapless::Deque::new(),
             outbox: heapless::Vec::new(),
         };
-        let _ = link.inbox.push_back(message(|b| c.encode(b)));
-        for (stamp, frame) in [
+        let _ = link.inbox.push_back(sealed(0, |b| c.encode(b)));
+        for (counter, (stamp, frame)) in (1..).zip([
             (5, Some(&s[..])),
             (1_000_005, Some(&later[..])),
             (2_000_005, None),
-        ] {
-            let _ = link.inbox.push_back(message(|b| {
+        ]) {
+            let _ = link.inbox.push_back(sealed(counter, |b| {
                 TickMessage {
                     stamp: Instant::from_nanos(stamp),
                     sensors: frame,
@@ -1156,11 +1408,11 @@ mod tests {
                 .encode(b)
             }));
         }
-        let _ = link.inbox.push_back(message(encode_stop));
-        let mut node = Box::new(Node::new());
+        let _ = link.inbox.push_back(sealed(4, encode_stop));
+        let mut node = keyed();
         let summary = node.serve(&mut link, &mut NoMeter).unwrap();
         assert_eq!(summary.ticks, 3);
-        assert_eq!(decode_ready(&link.outbox[0]).unwrap(), Ok(()));
+        assert_eq!(decode_ready(&link.outbox[0]).unwrap(), (Ok(()), SESSION));
         let mut digest = FrameDigest::new();
         let mut ticks = 0;
         let mut trail = heapless::Vec::<_, 8>::new();
@@ -1211,7 +1463,7 @@ mod tests {
         w.put(&[0, 0, 0, 0]);
         report.put(&mut w);
         let n = finish(w).unwrap();
-        assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + 4);
+        assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + TRAILER_LEN);
         let back = decode_reply(&buf[..n]).unwrap();
         assert_eq!(back.report, report);
         assert!(back.actuators.is_none() && back.downlink.is_empty());
@@ -1221,12 +1473,12 @@ mod tests {
     /// config is answered; in one, ticks and the stop; after the stop the node waits again.
     #[test]
     fn a_node_steps_one_message_at_a_time() {
-        let mut node = Box::new(Node::new());
+        let mut node = keyed();
         let step = |node: &mut Node, msg: &[u8]| {
             node.inbox()[..msg.len()].copy_from_slice(msg);
             node.step(msg.len(), &mut NoMeter)
         };
-        let tick = message(|b| {
+        let tick = sealed(1, |b| {
             TickMessage {
                 stamp: Instant::from_nanos(5),
                 sensors: None,
@@ -1235,12 +1487,20 @@ mod tests {
             }
             .encode(b)
         });
-        assert_eq!(step(&mut node, &tick), Ok(Step::Ignored), "no run yet");
-        assert_eq!(step(&mut node, &[1, 2, 3]), Ok(Step::Ignored));
-        let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &message(|b| config().encode(b))) else {
+        assert_eq!(
+            step(&mut node, &tick),
+            Ok(Step::Dropped(MessageError::Unexpected(MSG_TICK))),
+            "no run yet"
+        );
+        assert!(matches!(
+            step(&mut node, &[1, 2, 3]),
+            Ok(Step::Dropped(MessageError::Length { .. }))
+        ));
+        let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &sealed(0, |b| config().encode(b)))
+        else {
             panic!("the config starts the flight software")
         };
-        assert_eq!(decode_ready(node.outbox(len)), Ok(Ok(())));
+        assert_eq!(decode_ready(node.outbox(len)), Ok((Ok(()), SESSION)));
         assert!(node.flight_software().is_some());
         let Ok(Step::Reply(len)) = step(&mut node, &tick) else {
             panic!("a tick in a run is answered")
@@ -1254,30 +1514,33 @@ mod tests {
                 .contains(crate::components::sched::GroupId(0)),
             "the fast group"
         );
-        let again = message(|b| config().encode(b));
+        let again = sealed(2, |b| config().encode(b));
         assert_eq!(
             step(&mut node, &again),
-            Err(MessageError::Unexpected(MSG_CONFIG)),
+            Ok(Step::Dropped(MessageError::Unexpected(MSG_CONFIG))),
             "a second config in a run"
         );
-        let Ok(Step::Done(len, summary)) = step(&mut node, &message(encode_stop)) else {
+        let Ok(Step::Done(len, summary)) = step(&mut node, &sealed(2, encode_stop)) else {
             panic!("the stop is answered")
         };
-        assert_eq!(summary.ticks, 1);
+        assert_eq!((summary.ticks, summary.dropped), (1, 1));
         assert_eq!(RunSummary::decode(node.outbox(len)), Ok(summary));
         assert!(node.flight_software().is_none(), "the run is over");
-        assert_eq!(step(&mut node, &tick), Ok(Step::Ignored));
+        assert_eq!(
+            step(&mut node, &tick),
+            Ok(Step::Dropped(MessageError::Unexpected(MSG_TICK)))
+        );
         // A configuration the flight software refuses is answered, and says why.
         let mut bad = config();
         bad.params[0].1 = f64::NAN;
         let Ok(Step::Ready(len, Err(BootError::Param(ParamId::TorqueLimit, _)))) =
-            step(&mut node, &message(|b| bad.encode(b)))
+            step(&mut node, &sealed(0, |b| bad.encode(b)))
         else {
             panic!("a refused parameter")
         };
         assert!(matches!(
             decode_ready(node.outbox(len)),
-            Ok(Err(BootError::Remote(4, _)))
+            Ok((Err(BootError::Remote(4, _)), SESSION))
         ));
         assert!(node.flight_software().is_none());
     }
@@ -1350,7 +1613,6 @@ mod tests {
         // The second packet's length claims one byte more than the message holds.
         let at = HEADER_LEN + 12 + 2 + noop.len();
         buf[at] += 1;
-        seal(&mut buf[..n]);
         assert_eq!(decode_tick(&buf[..n]).unwrap_err(), MessageError::Body);
         let over = TickMessage {
             grant: MAX_DOWNLINK as u8 + 1,

@@ -7,14 +7,24 @@ use std::io::{Read, Write};
 use std::net::{SocketAddr, UdpSocket};
 #[cfg(unix)]
 use std::os::unix::net::UnixDatagram;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
 use std::time::Duration as WallDuration;
 
-use fsw::node::{BootError, HEADER_LEN, MessageError, Transport, declared_length};
+use fsw::node::{
+    BootError, HEADER_LEN, KEY_LEN, LinkKey, MAX_MESSAGE, MessageError, TRAILER_LEN, Transport,
+    declared_length,
+};
 
-/// How long the plant side waits for the flight computer's answer before it gives up on it
-/// (lockstep): long enough for a loaded 2-core machine, short enough to notice a dead one.
+/// How long the plant side waits for the flight computer to start (its ready message): long
+/// enough for a loaded 2-core machine booting the emulated board.
 pub const ANSWER_TIMEOUT: WallDuration = WallDuration::from_secs(20);
+
+/// The plant side's watchdog: in a run, the link is declared lost when no valid answer has
+/// come for this long (lockstep and real time alike), and the run ends within a second of the
+/// flight computer's last answer. A tick's answer takes 20–60 µs over a socket and under 1 ms
+/// on the emulated board; this leaves a loaded machine's scheduling hiccups room.
+pub const LINK_WATCHDOG: WallDuration = WallDuration::from_millis(500);
 
 /// Why the link to the flight computer failed.
 #[derive(Debug)]
@@ -31,6 +41,9 @@ pub enum LinkError {
     Start(String),
     /// An actuator frame that is not the answer to the tick just sent (why).
     Stale(String),
+    /// No valid answer within the watchdog's bound (how long it waited, messages dropped in
+    /// that time).
+    Lost(WallDuration, u64),
 }
 
 impl core::fmt::Display for LinkError {
@@ -46,6 +59,18 @@ impl core::fmt::Display for LinkError {
             LinkError::Boot(e) => write!(f, "{e}"),
             LinkError::Start(why) => write!(f, "{why}"),
             LinkError::Stale(why) => write!(f, "{why}"),
+            LinkError::Lost(waited, dropped) => {
+                write!(
+                    f,
+                    "the link to the flight computer is lost: no valid answer for {:.3} s \
+                     (watchdog); the actuators were put safe (valves shut, motors zero)",
+                    waited.as_secs_f64()
+                )?;
+                if *dropped > 0 {
+                    write!(f, "; {dropped} messages dropped in that time")?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -124,7 +149,7 @@ impl Datagram {
                 .map_err(io(format!("cannot listen on udp:{a}"))),
             #[cfg(unix)]
             Endpoint::Unix(p) => {
-                let _ = std::fs::remove_file(p);
+                remove_stale_socket(p)?;
                 UnixDatagram::bind(p)
                     .map(|s| Datagram::Unix(s, Some(p.clone())))
                     .map_err(io(format!("cannot listen on unix:{}", p.display())))
@@ -141,8 +166,14 @@ impl Datagram {
     pub fn connect(to: &Endpoint) -> Result<Datagram, LinkError> {
         let d = match to {
             Endpoint::Udp(a) => {
-                let local: SocketAddr = if a.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" }
-                    .parse()
+                // Loopback to loopback: nothing else on the machine's networks reaches this end.
+                let local: SocketAddr = match (a.is_ipv4(), a.ip().is_loopback()) {
+                    (true, true) => "127.0.0.1:0",
+                    (true, false) => "0.0.0.0:0",
+                    (false, true) => "[::1]:0",
+                    (false, false) => "[::]:0",
+                }
+                .parse()
                     .map_err(|e| LinkError::Start(format!("{e}")))?;
                 let s = UdpSocket::bind(local).map_err(io("cannot open a UDP socket"))?;
                 s.connect(a).map_err(io(format!("cannot reach udp:{a}")))?;
@@ -195,6 +226,24 @@ impl Datagram {
     }
 }
 
+/// Removes a socket left at `p` by an earlier run; anything else there is left alone and
+/// refused.
+#[cfg(unix)]
+fn remove_stale_socket(p: &Path) -> Result<(), LinkError> {
+    use std::os::unix::fs::FileTypeExt;
+    match std::fs::symlink_metadata(p) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(LinkError::Io(format!("cannot look at {}", p.display()), e)),
+        Ok(m) if m.file_type().is_socket() => std::fs::remove_file(p)
+            .map_err(|e| LinkError::Io(format!("cannot remove the old socket {}", p.display()), e)),
+        Ok(_) => Err(LinkError::Start(format!(
+            "cannot listen on unix:{}: a file that is not a socket is there (it is left as it \
+             is; give another path)",
+            p.display()
+        ))),
+    }
+}
+
 impl Drop for Datagram {
     fn drop(&mut self) {
         #[cfg(unix)]
@@ -204,16 +253,32 @@ impl Drop for Datagram {
     }
 }
 
-/// The flight computer's side of a [`Datagram`]: answers the address of the last datagram.
+/// The flight computer's side of a [`Datagram`]: each datagram with the address it came from,
+/// each answer to an address. The caller keeps to one peer (`fsw-node` serves one run at a time).
 pub struct Listening {
     socket: Datagram,
-    peer: Option<Peer>,
 }
 
-enum Peer {
+/// The address a datagram came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Peer {
+    /// A UDP address.
     Udp(SocketAddr),
+    /// A Unix socket's path; `None` for an unbound socket (which cannot be answered).
     #[cfg(unix)]
-    Unix(PathBuf),
+    Unix(Option<PathBuf>),
+}
+
+impl core::fmt::Display for Peer {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Peer::Udp(a) => write!(f, "udp:{a}"),
+            #[cfg(unix)]
+            Peer::Unix(Some(p)) => write!(f, "unix:{}", p.display()),
+            #[cfg(unix)]
+            Peer::Unix(None) => write!(f, "an unbound Unix socket"),
+        }
+    }
 }
 
 impl Listening {
@@ -221,7 +286,6 @@ impl Listening {
     pub fn new(at: &Endpoint) -> Result<Self, LinkError> {
         Ok(Self {
             socket: Datagram::listen(at)?,
-            peer: None,
         })
     }
 
@@ -234,37 +298,36 @@ impl Listening {
     pub fn set_timeout(&self, t: Option<WallDuration>) -> Result<(), LinkError> {
         self.socket.set_timeout(t)
     }
-}
 
-impl Transport for Listening {
-    type Error = LinkError;
-    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
+    /// The next datagram into `buf` (at most its length: a longer one is cut, and refused by
+    /// its length check), and who sent it.
+    pub fn recv_from(&mut self, buf: &mut [u8]) -> Result<(usize, Peer), LinkError> {
         match &self.socket {
             Datagram::Udp(s) => {
                 let (n, from) = s.recv_from(buf).map_err(io("receive"))?;
-                self.peer = Some(Peer::Udp(from));
-                Ok(n)
+                Ok((n, Peer::Udp(from)))
             }
             #[cfg(unix)]
             Datagram::Unix(s, _) => {
                 let (n, from) = s.recv_from(buf).map_err(io("receive"))?;
-                self.peer = from.as_pathname().map(|p| Peer::Unix(p.to_path_buf()));
-                Ok(n)
+                Ok((n, Peer::Unix(from.as_pathname().map(Path::to_path_buf))))
             }
         }
     }
-    fn send(&mut self, msg: &[u8]) -> Result<(), LinkError> {
-        match (&self.socket, &self.peer) {
-            (Datagram::Udp(s), Some(Peer::Udp(to))) => {
+
+    /// Sends `msg` to `to`.
+    pub fn send_to(&self, msg: &[u8], to: &Peer) -> Result<(), LinkError> {
+        match (&self.socket, to) {
+            (Datagram::Udp(s), Peer::Udp(to)) => {
                 s.send_to(msg, to).map(|_| ()).map_err(io("send"))
             }
             #[cfg(unix)]
-            (Datagram::Unix(s, _), Some(Peer::Unix(to))) => {
+            (Datagram::Unix(s, _), Peer::Unix(Some(to))) => {
                 s.send_to(msg, to).map(|_| ()).map_err(io("send"))
             }
-            _ => Err(LinkError::Start(
-                "no one to answer: the plant's socket has no address".into(),
-            )),
+            _ => Err(LinkError::Start(format!(
+                "cannot answer {to}: not an address of this socket's kind"
+            ))),
         }
     }
 }
@@ -291,33 +354,80 @@ impl Transport for Datagram {
 }
 
 /// A byte stream each way (a pair of FIFOs to the emulated board), each message framed by the
-/// length in its header.
-pub struct Stream<R: Read, W: Write> {
-    /// Where the flight side's messages come from.
-    pub rx: R,
+/// length in its header. A thread reads the flight side's stream, so that a receive can be given
+/// a timeout (a FIFO's read has none): the watchdog's.
+pub struct Stream<W: Write> {
+    rx: mpsc::Receiver<Result<Vec<u8>, LinkError>>,
     /// Where the plant side's messages go.
-    pub tx: W,
+    tx: W,
+    timeout: Option<WallDuration>,
 }
 
-impl<R: Read, W: Write> Transport for Stream<R, W> {
+impl<W: Write> Stream<W> {
+    /// Reads messages from `rx` in a thread of its own (it ends when `rx` ends or fails, or
+    /// gives a length that is not a message's), writes them to `tx`.
+    pub fn new<R: Read + Send + 'static>(mut rx: R, tx: W) -> Self {
+        let (to, from) = mpsc::sync_channel(4);
+        std::thread::spawn(move || {
+            loop {
+                let m = read_message(&mut rx);
+                let end = m.is_err();
+                if to.send(m).is_err() || end {
+                    return;
+                }
+            }
+        });
+        Self {
+            rx: from,
+            tx,
+            timeout: Some(ANSWER_TIMEOUT),
+        }
+    }
+}
+
+/// One message from a byte stream, framed by its header's length.
+fn read_message(rx: &mut impl Read) -> Result<Vec<u8>, LinkError> {
+    let mut header = [0u8; HEADER_LEN];
+    rx.read_exact(&mut header)
+        .map_err(io("read from the flight computer"))?;
+    let n = declared_length(&header);
+    if !(HEADER_LEN + TRAILER_LEN..=MAX_MESSAGE).contains(&n) {
+        return Err(LinkError::Message(MessageError::Length {
+            declared: n,
+            got: HEADER_LEN,
+        }));
+    }
+    let mut m = vec![0u8; n];
+    m[..HEADER_LEN].copy_from_slice(&header);
+    rx.read_exact(&mut m[HEADER_LEN..])
+        .map_err(io("read from the flight computer"))?;
+    Ok(m)
+}
+
+impl<W: Write> Transport for Stream<W> {
     type Error = LinkError;
     fn recv(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        let mut header = [0u8; HEADER_LEN];
-        self.rx
-            .read_exact(&mut header)
-            .map_err(io("read from the flight computer"))?;
-        let n = declared_length(&header);
-        if !(HEADER_LEN + 4..=buf.len()).contains(&n) {
-            return Err(LinkError::Message(MessageError::Length {
-                declared: n,
-                got: HEADER_LEN,
-            }));
-        }
-        buf[..HEADER_LEN].copy_from_slice(&header);
-        self.rx
-            .read_exact(&mut buf[HEADER_LEN..n])
-            .map_err(io("read from the flight computer"))?;
-        Ok(n)
+        let m = match self.timeout {
+            Some(t) => self.rx.recv_timeout(t).map_err(|e| match e {
+                mpsc::RecvTimeoutError::Timeout => LinkError::Timeout("a message"),
+                mpsc::RecvTimeoutError::Disconnected => {
+                    LinkError::Start("the flight computer's stream has ended".into())
+                }
+            })?,
+            None => self
+                .rx
+                .recv()
+                .map_err(|_| LinkError::Start("the flight computer's stream has ended".into()))?,
+        }?;
+        let room = buf.len();
+        let to = buf
+            .get_mut(..m.len())
+            .ok_or(LinkError::Message(MessageError::Length {
+                declared: m.len(),
+                got: room,
+            }))?;
+        to.copy_from_slice(&m);
+        Ok(m.len())
     }
     fn send(&mut self, msg: &[u8]) -> Result<(), LinkError> {
         self.tx
@@ -331,6 +441,12 @@ impl<R: Read, W: Write> Transport for Stream<R, W> {
 pub trait Timed {
     /// How long a receive waits (`None`: for ever).
     fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError>;
+
+    /// Whether its far side can be paced by the wall clock (real time); the emulated board
+    /// cannot: its time is its instruction count.
+    fn paced(&self) -> bool {
+        true
+    }
 }
 
 impl Timed for Datagram {
@@ -339,17 +455,78 @@ impl Timed for Datagram {
     }
 }
 
-impl<R: Read, W: Write> Timed for Stream<R, W> {
+impl<W: Write> Timed for Stream<W> {
     fn set_timeout(&mut self, t: Option<WallDuration>) -> Result<(), LinkError> {
-        match t {
-            Some(t) if t < ANSWER_TIMEOUT => Err(LinkError::Start(
-                "the emulated board's FIFOs cannot be paced by the wall clock; fly it in \
-                 lockstep"
-                    .into(),
-            )),
-            _ => Ok(()),
+        self.timeout = t;
+        Ok(())
+    }
+
+    fn paced(&self) -> bool {
+        false
+    }
+}
+
+/// A fresh random link key's bytes, from the operating system.
+pub fn fresh_key() -> Result<[u8; KEY_LEN], LinkError> {
+    let mut k = [0u8; KEY_LEN];
+    getrandom::fill(&mut k).map_err(|e| LinkError::Start(format!("no random key: {e}")))?;
+    Ok(k)
+}
+
+/// A random number (a session proposal or nonce), from the operating system.
+pub fn random_u64() -> Result<u64, LinkError> {
+    let mut b = [0u8; 8];
+    getrandom::fill(&mut b).map_err(|e| LinkError::Start(format!("no random number: {e}")))?;
+    Ok(u64::from_le_bytes(b))
+}
+
+/// A key's text as a key file holds it: 64 hexadecimal digits and a newline.
+pub fn key_text(k: &[u8; KEY_LEN]) -> String {
+    let mut s: String = k.iter().map(|b| format!("{b:02x}")).collect();
+    s.push('\n');
+    s
+}
+
+/// Reads a key file (64 hexadecimal digits): refused, with the file and the reason, when it
+/// cannot be read, is readable by its group or others (it must be mode 600 or stricter), or does
+/// not hold a key.
+pub fn read_key_file(path: &Path) -> Result<LinkKey, String> {
+    let shown = path.display();
+    let meta = std::fs::metadata(path).map_err(|e| format!("{shown}: {e}"))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = meta.permissions().mode() & 0o777;
+        if mode & 0o077 != 0 {
+            return Err(format!(
+                "{shown}: the key file is readable by others (mode {mode:03o}); make it the \
+                 owner's alone: chmod 600 {shown}"
+            ));
         }
     }
+    if !meta.is_file() || meta.len() > 256 {
+        return Err(format!(
+            "{shown}: not a key file (64 hexadecimal digits and a newline)"
+        ));
+    }
+    let text = std::fs::read(path).map_err(|e| format!("{shown}: {e}"))?;
+    LinkKey::from_hex(&text).map_err(|e| format!("{shown}: not a link key: {e}"))
+}
+
+/// Writes `k` to a new key file at `path`, mode 600 from its creation.
+pub fn write_key_file(path: &Path, k: &[u8; KEY_LEN]) -> Result<(), LinkError> {
+    let mut o = std::fs::OpenOptions::new();
+    o.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.mode(0o600);
+    }
+    let mut f = o
+        .open(path)
+        .map_err(io(format!("cannot create the key file {}", path.display())))?;
+    f.write_all(key_text(k).as_bytes())
+        .map_err(io(format!("cannot write the key file {}", path.display())))
 }
 
 /// The line `fsw-node` prints once it listens: `fsw-node: listening on udp:127.0.0.1:4000`.

@@ -556,6 +556,18 @@ impl SequenceCheck {
         Ok(skipped)
     }
 
+    /// As [`SequenceCheck::accept`], and only if `seq` is at most `max_step` past the last one
+    /// (the frames that can have been sent since): a jump further ahead is refused, and the
+    /// check is left as it was.
+    pub fn accept_within(&mut self, seq: u32, max_step: u32) -> Result<u32, WireError> {
+        if let Some(last) = self.last
+            && seq.wrapping_sub(last) > max_step
+        {
+            return Err(WireError::Sequence { last, got: seq });
+        }
+        self.accept(seq)
+    }
+
     /// The last number accepted.
     pub const fn last(&self) -> Option<u32> {
         self.last
