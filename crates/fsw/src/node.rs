@@ -188,7 +188,9 @@ fn finish(w: Writer<'_>) -> Result<usize, MessageError> {
         return Err(MessageError::Body);
     }
     buf[2..4].copy_from_slice(&(len as u16).to_le_bytes());
-    buf[at..len].fill(0);
+    if let Some(trailer) = buf.get_mut(at..len) {
+        trailer.fill(0);
+    }
     Ok(len)
 }
 
