@@ -273,6 +273,10 @@ pub struct GroundStation {
     pub undecodable: u32,
     /// Refusals the flight software could not attribute to a telecommand (bad length or CRC).
     pub unattributed: u32,
+    /// Verification reports of commands this ground never sent: a request number it never
+    /// used, or a repeat refusal of one it sent once (what ran on board under that number was
+    /// someone else's).
+    pub foreign: u32,
     /// Events received.
     pub events: Vec<Event>,
     /// Each point's latest downlinked value and its time (s); `None` before one came.
@@ -299,6 +303,7 @@ impl GroundStation {
             bad_crc: 0,
             undecodable: 0,
             unattributed: 0,
+            foreign: 0,
             events: Vec::new(),
             points: [None; POINT_COUNT],
             hk_reports: 0,
@@ -474,9 +479,16 @@ impl GroundStation {
         }
         let Some(t) = self.tracked.get_mut(&request.seq()) else {
             self.unattributed += 1;
+            self.foreign += 1;
             return;
         };
         match (stage, result) {
+            (_, Err(r @ Reject::Duplicate { .. })) if t.sent.len() < 2 => {
+                // Sent once, yet refused as a repeat: the number was taken on board by a
+                // command this ground did not send. Not this command's end.
+                self.foreign += 1;
+                t.failed.get_or_insert((now, r));
+            }
             (_, Err(Reject::Duplicate { failed })) => {
                 // The first one ran; its reports were lost. Close it as it ended.
                 t.by_repeat = true;

@@ -418,10 +418,14 @@ impl<T: Transport<Error = LinkError> + Timed> Linked<T> {
         Ok(Answer::Valid(m))
     }
 
-    /// The watchdog's verdict, after no answer came by a deadline: lost once no valid answer
-    /// has come for the watchdog's bound.
-    fn lost(&self) -> LinkError {
-        LinkError::Lost(self.last_valid.elapsed(), self.dropped)
+    /// The watchdog's verdict, after no answer came by a deadline: the link is lost. A process
+    /// this side started is ended at once by its pid (it is hung: no grace to wait out).
+    fn lost(&mut self) -> LinkError {
+        let e = LinkError::Lost(self.last_valid.elapsed(), self.dropped);
+        if let Some(c) = &mut self.child {
+            c.end(WallDuration::ZERO);
+        }
+        e
     }
 }
 

@@ -305,6 +305,10 @@ pub struct Report {
     pub link: LinkFigures,
     /// Why the link to the flight computer failed, if it did.
     pub link_error: Option<String>,
+    /// What says the run cannot be trusted, each in a line of its own: a link failure, the two
+    /// sides' digests or tick counts apart, messages dropped on the link, commands run on board
+    /// that this ground never sent. Any fails the run, whatever its criteria say.
+    pub integrity: Vec<String>,
 }
 
 /// Round-trip and loss figures of the flight software's ticks.
@@ -327,10 +331,63 @@ pub struct LinkFigures {
 }
 
 impl Report {
-    /// Whether every judged criterion passed (n/a ones do not count).
+    /// Whether every judged criterion passed (n/a ones do not count) and nothing says the run
+    /// cannot be trusted ([`Report::integrity`]).
     pub fn passed(&self) -> bool {
-        self.outcomes.iter().all(|o| o.verdict != Verdict::Fail)
+        self.integrity.is_empty() && self.outcomes.iter().all(|o| o.verdict != Verdict::Fail)
     }
+}
+
+/// The integrity lines of a run: see [`Report::integrity`].
+fn integrity(
+    link_error: Option<&str>,
+    digest: u64,
+    sent: u64,
+    remote: Option<&fsw::node::RunSummary>,
+    link: &LinkFigures,
+    dropped: u64,
+    foreign: u32,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(e) = link_error {
+        out.push(format!("link failure: {e}"));
+    }
+    if let Some(s) = remote {
+        // In real time an answer past its deadline is thrown away here and counted there: the
+        // digests then differ by those frames, and the summary says so.
+        if s.digest != digest && link.lost == 0 {
+            out.push(format!(
+                "the two sides' frame digests differ: {digest:016x} here, {:016x} on the flight \
+                 computer",
+                s.digest
+            ));
+        }
+        if s.ticks != sent {
+            out.push(format!(
+                "the flight computer ran {} ticks, {sent} were sent",
+                s.ticks
+            ));
+        }
+        if s.dropped > 0 {
+            out.push(format!(
+                "the flight computer dropped {} messages (forged, replayed or altered on the way)",
+                s.dropped
+            ));
+        }
+    }
+    if dropped > 0 {
+        out.push(format!(
+            "{dropped} messages from the flight computer's side were dropped (forged, replayed or \
+             altered on the way)"
+        ));
+    }
+    if foreign > 0 {
+        out.push(format!(
+            "{foreign} verification reports of commands this ground never sent (run on board, or \
+             refused as repeats of them)"
+        ));
+    }
+    out
 }
 
 /// A command the ground has issued, remembered until its response comes down.
@@ -815,10 +872,22 @@ impl Run {
                         continue;
                     }
                     let last = stage == Stage::Completed || result.is_err();
+                    // A repeat refusal is the first one's end only if this was a resend: this
+                    // ground's own record says how often it sent the number.
+                    let resent = self
+                        .ground
+                        .tracked
+                        .get(&seq)
+                        .is_some_and(|c| c.sent.len() > 1);
                     match (stage, result) {
                         // A resend refused as a repeat: the first one's end, its reports lost.
-                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) => {
+                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) if resent => {
                             self.accepted += 1
+                        }
+                        // Sent once and refused as a repeat: counted by the ground station as
+                        // a command it never sent.
+                        (_, Err(fsw::cmd::Reject::Duplicate { .. })) if !resent => {
+                            self.rejected += 1
                         }
                         (Stage::Completed, Ok(())) => self.accepted += 1,
                         (_, Err(_)) => self.rejected += 1,
@@ -1162,7 +1231,7 @@ impl Run {
         for e in &self.events {
             *event_counts.entry(event_name(e.id)).or_insert(0) += 1;
         }
-        Report {
+        let mut report = Report {
             scenario: self.file.name.clone(),
             simulated: end,
             interrupted,
@@ -1211,7 +1280,18 @@ impl Run {
                 }
             },
             link_error: self.sim.link_error().map(|e| e.to_string()),
-        }
+            integrity: Vec::new(),
+        };
+        report.integrity = integrity(
+            report.link_error.as_deref(),
+            report.digest,
+            self.sim.ticks_sent(),
+            report.remote.as_ref(),
+            &report.link,
+            self.sim.link_dropped(),
+            self.ground.foreign,
+        );
+        report
     }
 }
 

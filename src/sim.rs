@@ -286,6 +286,17 @@ impl Simulation {
         self.flight.discarded()
     }
 
+    /// Messages from the flight computer's side dropped so far: failing their MAC, session,
+    /// counter or layout.
+    pub fn link_dropped(&self) -> u64 {
+        self.flight.dropped()
+    }
+
+    /// Tick messages sent to the flight computer so far.
+    pub fn ticks_sent(&self) -> u64 {
+        self.flight.sent()
+    }
+
     /// Sensor frames are lost on the way to the flight software in each `[from, to)` window
     /// (plant clock).
     pub fn set_dropouts(&mut self, windows: Vec<(Instant, Instant)>) {

@@ -75,7 +75,8 @@ fn key(args: &Args) -> Result<LinkKey, String> {
             .take(256)
             .read_to_end(&mut text)
             .map_err(|e| format!("standard input: {e}"))?;
-        return LinkKey::from_hex(&text).map_err(|e| format!("standard input: not a link key: {e}"));
+        return LinkKey::from_hex(&text)
+            .map_err(|e| format!("standard input: not a link key: {e}"));
     }
     read_key_file(&args.key_file)
 }

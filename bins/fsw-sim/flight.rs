@@ -52,7 +52,9 @@ pub fn placement(
         return Ok(Placement::Connect(at, key));
     }
     if key_file.is_some() {
-        return Err("--key-file goes with --connect (every other placement makes its own key)".into());
+        return Err(
+            "--key-file goes with --connect (every other placement makes its own key)".into(),
+        );
     }
     Ok(match fsw {
         Where::Inproc => Placement::InProcess,
@@ -86,8 +88,8 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
         };
         out.push(format!(
             "  the flight computer ran {} ticks and computed {agrees} ({:016x}); sensor frames \
-             it refused {}, lost on the way {}",
-            s.ticks, s.digest, s.refused, s.lost
+             it refused {}, lost on the way {}; link messages it dropped {}",
+            s.ticks, s.digest, s.refused, s.lost, s.dropped
         ));
         if s.meter.ticks > 0 {
             let mean = s.meter.total as f64 / s.meter.ticks as f64;

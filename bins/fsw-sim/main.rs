@@ -4,7 +4,9 @@
 //!
 //! Exit status: 0 no criterion failed; 1 a criterion failed; 2 bad arguments, scenario or robot
 //! file; 3 the log could not be written (whatever the criteria); 4 the flight computer could not
-//! be started or its link failed; 128 + the signal's number after SIGINT (130), SIGTERM (143) or
+//! be started or its link failed (its watchdog included); 5 the run cannot be trusted (the two
+//! sides' digests or tick counts differ, messages were dropped on the link, or commands the
+//! ground never sent ran on board); 128 + the signal's number after SIGINT (130), SIGTERM (143) or
 //! SIGHUP (129), the log finished cleanly.
 
 mod flight;
@@ -38,6 +40,9 @@ const EXIT_LOG: u8 = 3;
 /// A signal's exit status is this plus its number, as a shell reports a process it killed.
 const EXIT_SIGNAL_BASE: u8 = 128;
 const EXIT_LINK: u8 = 4;
+/// The run cannot be trusted: the two sides disagree, messages were dropped on the link, or the
+/// flight software ran commands the ground never sent (the summary's INTEGRITY lines).
+const EXIT_INTEGRITY: u8 = 5;
 /// Where `--live` alone serves: loopback only, Foxglove's usual port.
 const DEFAULT_LIVE: &str = "127.0.0.1:8765";
 
@@ -51,7 +56,9 @@ const DEFAULT_LIVE: &str = "127.0.0.1:8765";
 ///
 /// Exit status: 0 no criterion failed, 1 a criterion failed, 2 bad arguments or files,
 /// 3 log write error (whatever the criteria), 4 the flight computer could not be started or its
-/// link failed, 128 + the signal after SIGINT (130), SIGTERM (143) or SIGHUP (129); the log is
+/// link failed (no valid answer within the watchdog's 0.5 s included), 5 the run cannot be
+/// trusted (digests or tick counts differ, messages dropped on the link, commands run on board
+/// that the ground never sent), 128 + the signal after SIGINT (130), SIGTERM (143) or SIGHUP (129); the log is
 /// then finished cleanly.
 #[derive(Parser, Debug)]
 #[command(
@@ -936,6 +943,8 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     } else if interrupted {
         let sig = signal.load(Ordering::SeqCst);
         EXIT_SIGNAL_BASE.saturating_add(u8::try_from(sig).unwrap_or(0))
+    } else if !report.integrity.is_empty() {
+        EXIT_INTEGRITY
     } else if report.passed() {
         0
     } else {
@@ -1129,8 +1138,19 @@ fn print_summary(r: &Report, wall_s: f64) {
         .iter()
         .filter(|o| o.verdict == Verdict::NotApplicable)
         .count();
+    for line in &r.integrity {
+        out!("INTEGRITY: {line}");
+    }
     if r.interrupted {
         out!("INTERRUPTED: criteria judged on the part that ran");
+    } else if !r.integrity.is_empty() {
+        out!(
+            "FAILED: the run cannot be trusted ({} integrity failures above); {} of {} criteria \
+             failed on what was seen",
+            r.integrity.len(),
+            failed.len(),
+            r.outcomes.len()
+        );
     } else if r.outcomes.is_empty() {
         out!("NOT JUDGED: the scenario has no criteria");
     } else if failed.is_empty() && unjudged == r.outcomes.len() {

@@ -28,6 +28,8 @@
 //! ticks since: never a jump.
 
 pub mod auth;
+#[cfg(test)]
+mod hostile;
 
 use core::fmt;
 
@@ -144,7 +146,10 @@ impl fmt::Display for MessageError {
                 "the message's MAC does not match (another key, or an altered message)"
             ),
             MessageError::Session(s) => {
-                write!(f, "session {s:016x} is not this run's (a message from another run)")
+                write!(
+                    f,
+                    "session {s:016x} is not this run's (a message from another run)"
+                )
             }
             MessageError::Counter { last, got } => write!(
                 f,
@@ -1175,7 +1180,12 @@ impl Node {
     /// Runs the tick message in `rx[..n]`, numbered `counter`; the reply's length in `tx`
     /// (its trailer left to seal). Refused before anything of the run moves: a layout that is
     /// not a tick's, a stamp that is not the next one's.
-    fn tick(&mut self, n: usize, counter: u32, meter: &mut impl Meter) -> Result<usize, MessageError> {
+    fn tick(
+        &mut self,
+        n: usize,
+        counter: u32,
+        meter: &mut impl Meter,
+    ) -> Result<usize, MessageError> {
         let Some(fsw) = self.fsw.as_mut() else {
             return Err(MessageError::Unexpected(MSG_TICK));
         };

@@ -174,7 +174,7 @@ impl Datagram {
                     (false, false) => "[::]:0",
                 }
                 .parse()
-                    .map_err(|e| LinkError::Start(format!("{e}")))?;
+                .map_err(|e| LinkError::Start(format!("{e}")))?;
                 let s = UdpSocket::bind(local).map_err(io("cannot open a UDP socket"))?;
                 s.connect(a).map_err(io(format!("cannot reach udp:{a}")))?;
                 Datagram::Udp(s)
@@ -318,9 +318,7 @@ impl Listening {
     /// Sends `msg` to `to`.
     pub fn send_to(&self, msg: &[u8], to: &Peer) -> Result<(), LinkError> {
         match (&self.socket, to) {
-            (Datagram::Udp(s), Peer::Udp(to)) => {
-                s.send_to(msg, to).map(|_| ()).map_err(io("send"))
-            }
+            (Datagram::Udp(s), Peer::Udp(to)) => s.send_to(msg, to).map(|_| ()).map_err(io("send")),
             #[cfg(unix)]
             (Datagram::Unix(s, _), Peer::Unix(Some(to))) => {
                 s.send_to(msg, to).map(|_| ()).map_err(io("send"))

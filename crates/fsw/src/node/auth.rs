@@ -197,7 +197,11 @@ mod tests {
         let mut m = Blake2sMac::<blake2::digest::consts::U32>::new_from_slice(&k).unwrap();
         m.update(b"");
         let t32: [u8; 32] = m.finalize().into_bytes().into();
-        assert_eq!(&t32[..4], &[0x48, 0xa8, 0x99, 0x7d], "the RFC's keyed vector");
+        assert_eq!(
+            &t32[..4],
+            &[0x48, 0xa8, 0x99, 0x7d],
+            "the RFC's keyed vector"
+        );
         assert_ne!(&t16[..], &t32[..16]);
     }
 
