@@ -1060,6 +1060,13 @@ impl RunLog {
                 ),
             ));
         }
+        for line in &report.integrity {
+            log(LogEvent::new(
+                Severity::Error,
+                "scenario",
+                format!("failed: the run cannot be trusted: {line}"),
+            ));
+        }
         log(LogEvent::new(
             if report.passed() {
                 Severity::Info

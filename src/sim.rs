@@ -67,7 +67,10 @@ impl From<LinkError> for SimError {
     fn from(e: LinkError) -> Self {
         match e {
             LinkError::Boot(e)
-                if !matches!(e, BootError::Remote(..) | BootError::Unreadable(_)) =>
+                if !matches!(
+                    e,
+                    BootError::Remote(..) | BootError::Unreadable(_) | BootError::Busy
+                ) =>
             {
                 SimError::Boot(e)
             }

@@ -299,3 +299,310 @@ fn a_flight_computer_that_is_not_there_is_reported_not_waited_for() {
         "{e}"
     );
 }
+
+/// Ends a process by its pid however the test ends.
+struct Ended(std::process::Child);
+
+impl Drop for Ended {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// `fsw-node --listen udp:127.0.0.1:0 --key-file KEY`, and the address it announced.
+fn node_by_hand(key: &Path) -> (Ended, String) {
+    use std::io::BufRead;
+    let node = std::process::Command::new(node())
+        .args(["--listen", "udp:127.0.0.1:0", "--key-file"])
+        .arg(key)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut node = Ended(node);
+    let mut line = String::new();
+    std::io::BufReader::new(node.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let at = line
+        .trim()
+        .strip_prefix(freeflyer::link::LISTENING)
+        .unwrap_or_else(|| panic!("{line:?}"))
+        .to_string();
+    (node, at)
+}
+
+/// The datagrams a local user without the key sends to the flight computer's socket: each
+/// attack by name. `captured` is a genuine tick sealed with the run's key (as if recorded), sent
+/// from the attacker's own address.
+fn attacks(captured: Vec<u8>) -> Vec<(&'static str, Vec<u8>)> {
+    use fsw::node::{LinkKey, TickMessage, Trailer, encode_stop};
+    let theirs = LinkKey::new(&[0xa7; fsw::node::KEY_LEN]);
+    let seal = |f: &dyn Fn(&mut [u8]) -> usize, counter: u32| {
+        let mut b = vec![0u8; fsw::node::MAX_MESSAGE];
+        let n = f(&mut b);
+        theirs.seal(
+            &mut b[..n],
+            Trailer {
+                session: 1,
+                counter,
+            },
+        );
+        b.truncate(n);
+        b
+    };
+    let tick = |stamp: u64, seq: u32, uplink: &[&[u8]]| {
+        let frame = fsw::hw::SensorFrame {
+            seq,
+            stamp: fsw::time::Instant::from_nanos(stamp),
+            ..Default::default()
+        }
+        .to_wire();
+        let uplink: Vec<Vec<u8>> = uplink.iter().map(|p| p.to_vec()).collect();
+        move |b: &mut [u8]| {
+            let refs: Vec<&[u8]> = uplink.iter().map(Vec::as_slice).collect();
+            TickMessage {
+                stamp: fsw::time::Instant::from_nanos(stamp),
+                sensors: Some(&frame),
+                uplink: &refs,
+                grant: 4,
+            }
+            .encode(b)
+            .unwrap()
+        }
+    };
+    let safe = fsw::pus::encode_tc(
+        5,
+        &fsw::cmd::Command::SetMode {
+            mode: fsw::dict::mode::Mode::Safe,
+        },
+    );
+    let gas_off = fsw::pus::encode_tc(
+        6,
+        &fsw::cmd::Command::SetParam {
+            param: fsw::params::ParamId::GasLowPressure,
+            value: 0.0,
+        },
+    );
+    let mut forged_crc = captured.clone();
+    let n = forged_crc.len();
+    forged_crc[n - 20] ^= 1;
+    vec![
+        (
+            "garbage",
+            (0..200u32).map(|i| (i * 97 % 251) as u8).collect(),
+        ),
+        ("empty", Vec::new()),
+        (
+            "forged CRC / MAC (a bit of a genuine tick flipped)",
+            forged_crc,
+        ),
+        ("forged stop", seal(&|b| encode_stop(b).unwrap(), 2)),
+        (
+            "far-future stamp (10^6 s)",
+            seal(&tick(1_000_000_000_000_000, 3, &[]), 2),
+        ),
+        (
+            "huge sequence number (2^30)",
+            seal(&tick(1_000_000, 1 << 30, &[]), 1 << 30),
+        ),
+        ("replayed tick (genuine, from another address)", captured),
+        (
+            "forged telecommands (set_mode safe, GasLowPressure = 0)",
+            seal(&tick(1_000_000, 2, &[&safe[..], &gas_off[..]]), 2),
+        ),
+    ]
+}
+
+/// A run of `station-keep` against a flight computer started by hand, logged to `log`; with
+/// `attack`, at tick 2000 a local process without the key sends every attack to the flight
+/// computer's socket and a second `fsw-sim --connect` asks for a run. Returns the report and
+/// the attacks sent (name, datagrams).
+fn fly_attacked(at: &str, key: &Path, log: &Path, attack: bool) -> (Report, Vec<&'static str>) {
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let file = ScenarioFile::builtin("station-keep").unwrap().unwrap();
+    let opts = RunOptions {
+        seed: 1,
+        duration: None,
+    };
+    let endpoint: freeflyer::link::Endpoint = at.parse().unwrap();
+    let placement = Placement::Connect(endpoint, key.to_path_buf());
+    let run_log = RunLog::create(log, &file, &spec, plant::ROBOT_TOML, 1, true).unwrap();
+    let mut run = Run::placed(file, &spec, &opts, &placement).unwrap();
+    run.attach_log(run_log);
+    let mut names = Vec::new();
+    let mut tick = 0u64;
+    while !run.done() {
+        run.step();
+        tick += 1;
+        if attack && tick == 2000 {
+            // A tick as the run's key seals it, as if recorded from this run.
+            let k = freeflyer::link::read_key_file(key).unwrap();
+            let mut captured = vec![0u8; fsw::node::MAX_MESSAGE];
+            let n = fsw::node::TickMessage {
+                stamp: fsw::time::Instant::from_nanos(1_999_000_000),
+                sensors: None,
+                uplink: &[],
+                grant: 0,
+            }
+            .encode(&mut captured)
+            .unwrap();
+            k.seal(
+                &mut captured[..n],
+                fsw::node::Trailer {
+                    session: 0,
+                    counter: 2000,
+                },
+            );
+            captured.truncate(n);
+            let attacker = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+            let to: std::net::SocketAddr = at.strip_prefix("udp:").unwrap().parse().unwrap();
+            for (name, datagram) in attacks(captured) {
+                attacker.send_to(&datagram, to).unwrap();
+                names.push(name);
+            }
+            // A second client with the key: refused, clearly, and the run goes on.
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
+                .args(["--no-log", "--duration", "1", "--connect", at, "--key-file"])
+                .arg(key)
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(4), "{text}");
+            assert!(text.contains("serving another run"), "{text}");
+        }
+    }
+    run.finish().unwrap();
+    let report = run.report(false);
+    let log = run.take_log().unwrap();
+    log.verdict(&report);
+    assert_eq!(log.finish().unwrap().dropped, 0);
+    (report, names)
+}
+
+/// Item 6 of the link's hardening: a local process without the key (a test thread with its own
+/// loopback socket) sends garbage, an empty datagram, a forged CRC, a forged stop, a far-future
+/// stamp, a huge sequence number, a replayed tick and forged telecommands to a flight computer
+/// in a run, and a second client asks for a run: each datagram is dropped and counted, the
+/// second client is refused with a clear message, and the run's digest, log and criteria are
+/// the unattacked run's; the counted drops fail the run's integrity (never PASSED).
+#[test]
+fn a_hostile_local_peer_is_dropped_and_counted_and_the_run_is_the_unattacked_one() {
+    let key = scratch("hostile-key");
+    let _ = std::fs::remove_file(&key.0);
+    freeflyer::link::write_key_file(&key.0, &[0x3c; fsw::node::KEY_LEN]).unwrap();
+    let (node, at) = node_by_hand(&key.0);
+    let plain_log = scratch("hostile-plain");
+    let (plain, _) = fly_attacked(&at, &key.0, &plain_log.0, false);
+    let attacked_log = scratch("hostile-attacked");
+    let (attacked, names) = fly_attacked(&at, &key.0, &attacked_log.0, true);
+    assert!(node.0.id() > 0);
+    drop(node);
+    assert!(plain.passed(), "{:?}", plain.integrity);
+    assert!(plain.integrity.is_empty(), "{:?}", plain.integrity);
+    let (p, a) = (plain.remote.unwrap(), attacked.remote.unwrap());
+    assert_eq!(p.dropped, 0);
+    assert_eq!(
+        a.dropped,
+        names.len() as u64,
+        "every attack dropped and counted"
+    );
+    assert_eq!(
+        format!("{:016x}", attacked.digest),
+        format!("{:016x}", plain.digest)
+    );
+    assert_eq!(
+        (a.digest, a.ticks, a.refused),
+        (p.digest, p.ticks, p.refused)
+    );
+    assert_eq!(attacked.outcomes, plain.outcomes, "the criteria's verdicts");
+    assert_eq!(attacked.commands, plain.commands);
+    // The log, message for message, but for the verdict's events at the end: the attacked
+    // run's say why it cannot be trusted.
+    let (got, expected) = (messages(&attacked_log.0), messages(&plain_log.0));
+    let end = expected.iter().map(|m| m.1).max().unwrap();
+    let verdict = |m: &&(String, u64, Vec<u8>)| m.1 == end && m.0.starts_with("/events");
+    let body = |v: &[(String, u64, Vec<u8>)]| {
+        v.iter()
+            .filter(|m| !verdict(m))
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(got.len(), expected.len() + 2, "two more verdict events");
+    assert!(body(&got) == body(&expected), "the log but its verdict");
+    let said = got
+        .iter()
+        .filter(|m| verdict(m))
+        .any(|m| String::from_utf8_lossy(&m.2).contains("cannot be trusted"));
+    assert!(said, "the attacked run's log says it cannot be trusted");
+    assert!(!attacked.passed(), "counted drops are never PASSED");
+    assert!(
+        attacked
+            .integrity
+            .iter()
+            .any(|l| l.contains(&format!("dropped {} messages", names.len()))),
+        "{:?}",
+        attacked.integrity
+    );
+    println!("attack                                                   | after");
+    for n in &names {
+        println!("{n:<56} | dropped, counted; run unchanged");
+    }
+    println!(
+        "{:<56} | refused (busy), exit 4; run unchanged",
+        "a second client (fsw-sim --connect, the key)"
+    );
+}
+
+/// A hung flight computer process (SIGSTOP) is caught by the plant's watchdog within a second,
+/// in lockstep as in real time: the run ends with the link lost, the actuators safe (valves
+/// shut, motors zero), and the stopped process ended by its pid.
+#[test]
+fn a_stopped_flight_computer_process_is_caught_within_a_second_with_the_actuators_safe() {
+    for deadline in [None, Some(freeflyer::link::REALTIME_DEADLINE)] {
+        let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+        let file = ScenarioFile::builtin("station-keep").unwrap().unwrap();
+        let placement = Placement::Process {
+            link: LinkKind::Udp,
+            node: node(),
+        };
+        let mut run = Run::placed(file, &spec, &RunOptions::default(), &placement).unwrap();
+        run.sim.set_deadline(deadline).unwrap();
+        let pid = run.sim.flight_pid().unwrap();
+        for _ in 0..300 {
+            run.step();
+        }
+        let stopped = std::process::Command::new("kill")
+            .args(["-STOP", &pid.to_string()])
+            .status()
+            .unwrap();
+        assert!(stopped.success());
+        let t0 = std::time::Instant::now();
+        while !run.done() {
+            run.step();
+        }
+        let caught = t0.elapsed();
+        let e = run.sim.link_error().expect("the link is lost").to_string();
+        assert!(e.contains("watchdog"), "{e}");
+        assert!(caught < std::time::Duration::from_secs(1), "{caught:?}");
+        assert_eq!(*run.sim.actuators(), fsw::hw::ActuatorFrame::SAFE);
+        let report = run.report(false);
+        assert!(!report.passed() && !report.integrity.is_empty());
+        println!(
+            "fsw-node SIGSTOP ({}): caught in {:.3} s",
+            if deadline.is_some() {
+                "real time"
+            } else {
+                "lockstep"
+            },
+            caught.as_secs_f64()
+        );
+        drop(run);
+        #[cfg(target_os = "linux")]
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "the stopped flight computer process {pid} was ended"
+        );
+    }
+}
