@@ -86,3 +86,57 @@ fn station_keep_on_the_emulated_cortex_m7_gives_the_in_process_frames() {
     assert!((10_000..1_000_000).contains(&mean), "mean {mean}");
     assert!(m.max >= mean && m.max < 2_000_000, "max {}", m.max);
 }
+
+/// A hung board (QEMU stopped by SIGSTOP) is caught by the plant's watchdog within a second:
+/// the FIFOs' reads are timed by a reader thread, the run ends with the link lost, the
+/// actuators safe (valves shut, motors zero), and QEMU ended by its pid.
+#[test]
+fn a_stopped_board_is_caught_within_a_second_with_the_actuators_safe() {
+    let Some(qemu) = find_qemu() else {
+        skip("qemu-system-arm is not on the PATH (Debian: apt-get install qemu-system-arm)");
+        return;
+    };
+    let firmware = match build_firmware() {
+        Ok(f) => f,
+        Err(e) => {
+            skip(&format!(
+                "the firmware did not build ({e}; rustup target add thumbv7em-none-eabihf)"
+            ));
+            return;
+        }
+    };
+    let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+    let file = ScenarioFile::builtin("station-keep").unwrap().unwrap();
+    let placement = Placement::Qemu { qemu, firmware };
+    let mut run = Run::placed(file, &spec, &RunOptions::default(), &placement).unwrap();
+    let pid = run.sim.flight_pid().unwrap();
+    for _ in 0..300 {
+        run.step();
+    }
+    let stopped = std::process::Command::new("kill")
+        .args(["-STOP", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(stopped.success());
+    let t0 = std::time::Instant::now();
+    while !run.done() {
+        run.step();
+    }
+    let caught = t0.elapsed();
+    let e = run.sim.link_error().expect("the link is lost").to_string();
+    assert!(e.contains("watchdog"), "{e}");
+    assert!(caught < std::time::Duration::from_secs(1), "{caught:?}");
+    assert_eq!(
+        *run.sim.actuators(),
+        fsw::hw::ActuatorFrame::SAFE,
+        "valves shut, motors zero"
+    );
+    assert!(!run.report(false).passed());
+    println!("QEMU SIGSTOP: caught in {:.3} s", caught.as_secs_f64());
+    drop(run);
+    #[cfg(target_os = "linux")]
+    assert!(
+        !Path::new(&format!("/proc/{pid}")).exists(),
+        "the stopped QEMU {pid} was ended"
+    );
+}

@@ -116,7 +116,9 @@ static NODE: Slot = Slot(UnsafeCell::new(Node::new()));
 fn main() -> ! {
     systick::start();
     let per_count = systick::instructions_per_count();
-    semihosting::print(b"fsw-firmware: Cortex-M7 up; reading fsw.key, opening fsw.in and fsw.out\n\0");
+    semihosting::print(
+        b"fsw-firmware: Cortex-M7 up; reading fsw.key, opening fsw.in and fsw.out\n\0",
+    );
     let mut hex = [0u8; 2 * KEY_LEN];
     let key = semihosting::open(b"fsw.key\0", semihosting::READ)
         .filter(|&k| semihosting::read_exact(k, &mut hex))

@@ -1,0 +1,125 @@
+//! The laboratory link's MAC on the Cortex-M7 (`fsw::node::auth`, keyed BLAKE2s-128), counted in
+//! instructions the way the fast tick is (SysTick under QEMU's `-icount shift=0`): checking a
+//! tick message as the flight side receives it (a sensor frame, no telecommand: 176 bytes), and
+//! sealing a reply without telemetry (80 bytes) and one with a housekeeping packet's worth
+//! (300 bytes). The flight side does one check and one seal per base tick.
+//!
+//! Built and run as CI does for `spatial_step`: `cargo build --release --bin link_mac` here,
+//! then QEMU `mps2-an500` with `-icount shift=0`; it prints the counts and exits 0.
+
+#![no_std]
+#![no_main]
+
+use core::panic::PanicInfo;
+
+use cortex_m_rt::entry;
+use fsw::node::{KEY_LEN, LinkKey, Trailer};
+
+#[allow(dead_code)]
+#[path = "../semihosting.rs"]
+mod semihosting;
+
+#[path = "../systick.rs"]
+mod systick;
+
+/// `n` in decimal followed by `tail`, NUL-terminated, into `buf`; the bytes used.
+fn decimal(mut n: u64, tail: &[u8], buf: &mut [u8; 64]) -> usize {
+    let mut digits = [0u8; 20];
+    let mut k = 0;
+    loop {
+        digits[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        k += 1;
+        if n == 0 {
+            break;
+        }
+    }
+    let mut at = 0;
+    while k > 0 {
+        k -= 1;
+        buf[at] = digits[k];
+        at += 1;
+    }
+    for &b in tail {
+        buf[at] = b;
+        at += 1;
+    }
+    buf[at] = 0;
+    at + 1
+}
+
+fn print_count(label: &[u8], n: u64) {
+    semihosting::print(label);
+    let mut buf = [0u8; 64];
+    decimal(n, b"\n", &mut buf);
+    semihosting::print(&buf);
+}
+
+/// The largest count over 20 runs of `f` (instructions).
+fn count(per_count: u64, mut f: impl FnMut(u32) -> bool) -> u64 {
+    let mut max = 0;
+    for i in 0..20 {
+        let start = systick::now();
+        let ok = f(i);
+        let n = u64::from(systick::elapsed(start, systick::now())) * per_count;
+        if !ok {
+            semihosting::print(b"link_mac: a sealed message did not open\n\0");
+            semihosting::exit(false);
+        }
+        max = max.max(n);
+    }
+    max
+}
+
+#[entry]
+fn main() -> ! {
+    systick::start();
+    let per_count = systick::instructions_per_count();
+    if per_count == 0 {
+        semihosting::print(b"link_mac: no instruction counting (run under -icount shift=0)\n\0");
+        semihosting::exit(false);
+    }
+    let key = LinkKey::new(&[0x5a; KEY_LEN]);
+    let mut tick = [0u8; 176];
+    let mut reply = [0u8; 300];
+    for (i, b) in tick.iter_mut().chain(reply.iter_mut()).enumerate() {
+        *b = i as u8;
+    }
+    let trailer = |counter| Trailer {
+        session: 0x0123_4567_89ab_cdef,
+        counter,
+    };
+    key.seal(&mut tick, trailer(1));
+    let open = count(per_count, |_| key.open(&tick).is_ok());
+    let seal_short = count(per_count, |i| {
+        key.seal(&mut reply[..80], trailer(i));
+        true
+    });
+    let seal_long = count(per_count, |i| {
+        key.seal(&mut reply, trailer(i));
+        true
+    });
+    if key.open(&reply) != Ok(trailer(19)) || key.open(&tick) != Ok(trailer(1)) {
+        semihosting::print(b"link_mac: a sealed message did not open\n\0");
+        semihosting::exit(false);
+    }
+    print_count(
+        b"link_mac: instructions to check a 176-byte tick, max \0",
+        open,
+    );
+    print_count(
+        b"link_mac: instructions to seal an 80-byte reply, max \0",
+        seal_short,
+    );
+    print_count(
+        b"link_mac: instructions to seal a 300-byte reply, max \0",
+        seal_long,
+    );
+    semihosting::exit(true)
+}
+
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    semihosting::print(b"link_mac: panic\n\0");
+    semihosting::exit(false)
+}
