@@ -606,3 +606,59 @@ fn a_stopped_flight_computer_process_is_caught_within_a_second_with_the_actuator
         );
     }
 }
+
+/// `fsw-node`'s bad input, each refused with exit 2 and a reason before it listens: an idle
+/// timeout that is not a number of seconds above 0 and at most a day, a key file its group or
+/// others can read or that holds no key, a Unix socket path where a regular file is (left as it
+/// is).
+#[test]
+fn fsw_node_refuses_bad_timeouts_loose_key_files_and_a_regular_file_as_its_socket() {
+    use std::os::unix::fs::PermissionsExt;
+    let key = scratch("cli-key");
+    let _ = std::fs::remove_file(&key.0);
+    freeflyer::link::write_key_file(&key.0, &[0x11; fsw::node::KEY_LEN]).unwrap();
+    let mode = std::fs::metadata(&key.0).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o600, "a key file is written the owner's alone");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(node())
+            .args(args)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let k = key.0.to_str().unwrap();
+    for bad in ["nan", "inf", "0", "-1", "1e20", "soon"] {
+        let arg = format!("--idle-timeout={bad}");
+        let (code, err) = run(&["--once", "--key-file", k, &arg]);
+        assert_eq!(code, Some(2), "--idle-timeout {bad}: {err}");
+        assert!(err.contains("--idle-timeout"), "{err}");
+    }
+    let loose = scratch("cli-loose-key");
+    std::fs::write(&loose.0, std::fs::read(&key.0).unwrap()).unwrap();
+    std::fs::set_permissions(&loose.0, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let (code, err) = run(&["--key-file", loose.0.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("readable by others") && err.contains("chmod 600"),
+        "{err}"
+    );
+    std::fs::write(&loose.0, "not a key\n").unwrap();
+    std::fs::set_permissions(&loose.0, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let (code, err) = run(&["--key-file", loose.0.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("not a link key"), "{err}");
+    let (code, err) = run(&["--listen", "udp:127.0.0.1:0"]);
+    assert_eq!(code, Some(2), "no key: {err}");
+    assert!(err.contains("--key-file"), "{err}");
+    let regular = scratch("cli-regular-file");
+    std::fs::write(&regular.0, "keep me").unwrap();
+    let at = format!("unix:{}", regular.0.display());
+    let (code, err) = run(&["--once", "--key-file", k, "--listen", &at]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("not a socket"), "{err}");
+    assert_eq!(std::fs::read_to_string(&regular.0).unwrap(), "keep me");
+}
