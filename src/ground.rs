@@ -537,3 +537,30 @@ impl GroundStation {
 pub fn release_instant(t: f64) -> Instant {
     Instant::from_nanos((t * 1e9).round() as u64)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A repeat refusal closes a command as completed only when this ground resent it; of one
+    /// it sent once, the number was taken on board by a command it never sent: counted as
+    /// foreign, the command failed. A report of a number it never used is foreign too.
+    #[test]
+    fn a_repeat_refusal_completes_only_a_resent_command_and_foreign_ones_are_counted() {
+        let mut ground = GroundStation::new(1.0, 4);
+        let mut up = Channel::new(ChannelConfig::IDEAL, 1);
+        let once = ground.send(0.0, &Command::NoOp {}, &mut up);
+        let twice = ground.send(0.0, &Command::NoOp {}, &mut up);
+        ground.tracked.get_mut(&twice).unwrap().sent.push(1.0);
+        let id = |seq: u16| RequestId::of(&encode_tc(seq, &Command::NoOp {}));
+        let repeat = Err(Reject::Duplicate { failed: None });
+        ground.verification(2.0, id(once), Stage::Accepted, repeat);
+        ground.verification(2.0, id(twice), Stage::Accepted, repeat);
+        let (a, b) = (&ground.tracked[&once], &ground.tracked[&twice]);
+        assert!(a.completed.is_none() && a.failed.is_some() && !a.by_repeat);
+        assert!(b.completed.is_some() && b.by_repeat);
+        assert_eq!(ground.foreign, 1);
+        ground.verification(2.0, id(77), Stage::Completed, Ok(()));
+        assert_eq!((ground.foreign, ground.unattributed), (2, 1));
+    }
+}
