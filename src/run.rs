@@ -2270,6 +2270,52 @@ fn with_mode(s: &mut Sample, timeline: &[(f64, Mode)]) {
 }
 
 #[cfg(test)]
+mod integrity_tests {
+    use super::*;
+
+    /// Each reason a run cannot be trusted gives its own line; an agreeing link gives none.
+    #[test]
+    fn each_broken_promise_of_the_link_is_its_own_line_and_agreement_is_none() {
+        let remote = fsw::node::RunSummary {
+            ticks: 100,
+            digest: 7,
+            ..Default::default()
+        };
+        let ok = LinkFigures::default();
+        assert!(integrity(None, 7, 100, Some(&remote), &ok, 0, 0).is_empty());
+        assert!(
+            integrity(None, 7, 0, None, &ok, 0, 0).is_empty(),
+            "in process"
+        );
+        let lines = |v: Vec<String>| v.join(" | ");
+        let digest = lines(integrity(None, 8, 100, Some(&remote), &ok, 0, 0));
+        assert!(digest.contains("digests differ"), "{digest}");
+        let lost = LinkFigures { lost: 3, ..ok };
+        assert!(
+            integrity(None, 8, 100, Some(&remote), &lost, 0, 0).is_empty(),
+            "real time: frames of answers past their deadline are the difference"
+        );
+        let ticks = lines(integrity(None, 7, 130, Some(&remote), &ok, 0, 0));
+        assert!(ticks.contains("ran 100 ticks, 130 were sent"), "{ticks}");
+        let dropped_there = fsw::node::RunSummary {
+            dropped: 4,
+            ..remote
+        };
+        let there = lines(integrity(None, 7, 100, Some(&dropped_there), &ok, 0, 0));
+        assert!(there.contains("dropped 4 messages"), "{there}");
+        let here = lines(integrity(None, 7, 100, Some(&remote), &ok, 2, 0));
+        assert!(
+            here.contains("2 messages from the flight computer's side"),
+            "{here}"
+        );
+        let foreign = lines(integrity(None, 7, 100, Some(&remote), &ok, 0, 3));
+        assert!(foreign.contains("3 verification reports"), "{foreign}");
+        let link = integrity(Some("no valid answer"), 7, 100, None, &ok, 0, 0);
+        assert_eq!(link, ["link failure: no valid answer"]);
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use fsw::cmd::ObjectMove;
