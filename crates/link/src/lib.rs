@@ -182,7 +182,7 @@ impl Datagram {
             #[cfg(unix)]
             Endpoint::Unix(p) => {
                 let mine = p.with_extension(format!("plant-{}", std::process::id()));
-                let _ = std::fs::remove_file(&mine);
+                remove_stale_socket(&mine)?;
                 let s = UnixDatagram::bind(&mine)
                     .map_err(io(format!("cannot bind unix:{}", mine.display())))?;
                 s.connect(p)
