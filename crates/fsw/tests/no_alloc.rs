@@ -24,8 +24,8 @@ use fsw::fdir::FdirConfig;
 use fsw::hw::{GripperSwitches, JOINT_COUNT, ObjectSighting, Pose2, SensorFrame};
 use fsw::modes::Mode;
 use fsw::node::{
-    FlightConfig, MAX_MESSAGE, NoMeter, Node, RunSummary, TickMessage, Transport, decode_reply,
-    encode_stop,
+    FlightConfig, KEY_LEN, LinkKey, MAX_MESSAGE, NoMeter, Node, RunSummary, TickMessage, Trailer,
+    Transport, decode_reply, encode_stop,
 };
 use fsw::params::ParamId;
 use fsw::pus::{
@@ -399,11 +399,36 @@ struct ScriptedLink {
     frames: u64,
     events: u64,
     done: bool,
+    key: LinkKey,
 }
+
+/// The session the script proposes; the node's nonce is 0, so it is the run's.
+const SESSION: u64 = 1;
 
 impl Transport for ScriptedLink {
     type Error = ();
     fn recv(&mut self, buf: &mut [u8]) -> Result<usize, ()> {
+        // Each message sealed as the plant side seals it: config 0, ticks 1.., the stop last.
+        let n = self.message(buf)?;
+        let counter = u32::try_from(self.sent - 1).map_err(|_| ())?;
+        self.key.seal(
+            buf.get_mut(..n).ok_or(())?,
+            Trailer {
+                session: SESSION,
+                counter,
+            },
+        );
+        Ok(n)
+    }
+    fn send(&mut self, msg: &[u8]) -> Result<(), ()> {
+        self.answered(msg);
+        Ok(())
+    }
+}
+
+impl ScriptedLink {
+    /// The next message of the script, unsealed; `Err` past the stop.
+    fn message(&mut self, buf: &mut [u8]) -> Result<usize, ()> {
         if self.sent == 0 {
             self.sent = 1;
             buf[..self.config_len].copy_from_slice(&self.config[..self.config_len]);
@@ -413,6 +438,9 @@ impl Transport for ScriptedLink {
         self.sent += 1;
         if k == self.ticks {
             return encode_stop(buf).map_err(|_| ());
+        }
+        if k > self.ticks {
+            return Err(());
         }
         let stamp = Instant::from_nanos(k * 1_000_000);
         let mut sensors = SensorFrame {
@@ -450,7 +478,8 @@ impl Transport for ScriptedLink {
         .encode(buf)
         .map_err(|_| ())
     }
-    fn send(&mut self, msg: &[u8]) -> Result<(), ()> {
+
+    fn answered(&mut self, msg: &[u8]) {
         if let Ok(r) = decode_reply(msg) {
             self.replies += 1;
             self.frames += u64::from(r.actuators.is_some());
@@ -462,7 +491,6 @@ impl Transport for ScriptedLink {
         } else if RunSummary::decode(msg).is_ok() {
             self.done = true;
         }
-        Ok(())
     }
 }
 
@@ -488,9 +516,11 @@ fn count_node_allocations() -> (usize, ScriptedLink, RunSummary) {
         frames: 0,
         events: 0,
         done: false,
+        key: LinkKey::new(&[0x42; KEY_LEN]),
     };
     link.config_len = config.encode(&mut link.config).unwrap();
     let mut node = Box::new(Node::new());
+    node.set_key(LinkKey::new(&[0x42; KEY_LEN]), 0);
     ALLOCS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     let summary = node.serve(&mut link, &mut NoMeter);
