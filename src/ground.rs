@@ -286,6 +286,10 @@ pub struct GroundStation {
     pub undecodable: u32,
     /// Refusals the flight software could not attribute to a telecommand (bad length or CRC).
     pub unattributed: u32,
+    /// Verification reports of commands this ground never sent: a request number it never
+    /// used, or a repeat refusal of one it sent once (what ran on board under that number was
+    /// someone else's).
+    pub foreign: u32,
     /// Events received.
     pub events: Vec<Event>,
     /// Each point's latest downlinked value and its time (s); `None` before one came.
@@ -312,6 +316,7 @@ impl GroundStation {
             bad_crc: 0,
             undecodable: 0,
             unattributed: 0,
+            foreign: 0,
             events: Vec::new(),
             points: [None; POINT_COUNT],
             hk_reports: 0,
@@ -487,9 +492,16 @@ impl GroundStation {
         }
         let Some(t) = self.tracked.get_mut(&request.seq()) else {
             self.unattributed += 1;
+            self.foreign += 1;
             return;
         };
         match (stage, result) {
+            (_, Err(r @ Reject::Duplicate { .. })) if t.sent.len() < 2 => {
+                // Sent once, yet refused as a repeat: the number was taken on board by a
+                // command this ground did not send. Not this command's end.
+                self.foreign += 1;
+                t.failed.get_or_insert((now, r));
+            }
             (_, Err(Reject::Duplicate { failed })) => {
                 // The first one ran; its reports were lost. Close it as it ended.
                 t.by_repeat = true;
@@ -537,4 +549,31 @@ impl GroundStation {
 /// The flight-clock instant of a time in s (to the nearest nanosecond), as the timeline's.
 pub fn release_instant(t: f64) -> Instant {
     Instant::from_nanos((t * 1e9).round() as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A repeat refusal closes a command as completed only when this ground resent it; of one
+    /// it sent once, the number was taken on board by a command it never sent: counted as
+    /// foreign, the command failed. A report of a number it never used is foreign too.
+    #[test]
+    fn a_repeat_refusal_completes_only_a_resent_command_and_foreign_ones_are_counted() {
+        let mut ground = GroundStation::new(1.0, 4);
+        let mut up = Channel::new(ChannelConfig::IDEAL, 1);
+        let once = ground.send(0.0, &Command::NoOp {}, &mut up);
+        let twice = ground.send(0.0, &Command::NoOp {}, &mut up);
+        ground.tracked.get_mut(&twice).unwrap().sent.push(1.0);
+        let id = |seq: u16| RequestId::of(&encode_tc(seq, &Command::NoOp {}));
+        let repeat = Err(Reject::Duplicate { failed: None });
+        ground.verification(2.0, id(once), Stage::Accepted, repeat);
+        ground.verification(2.0, id(twice), Stage::Accepted, repeat);
+        let (a, b) = (&ground.tracked[&once], &ground.tracked[&twice]);
+        assert!(a.completed.is_none() && a.failed.is_some() && !a.by_repeat);
+        assert!(b.completed.is_some() && b.by_repeat);
+        assert_eq!(ground.foreign, 1);
+        ground.verification(2.0, id(77), Stage::Completed, Ok(()));
+        assert_eq!((ground.foreign, ground.unattributed), (2, 1));
+    }
 }

@@ -305,6 +305,10 @@ pub struct Report {
     pub link: LinkFigures,
     /// Why the link to the flight computer failed, if it did.
     pub link_error: Option<String>,
+    /// What says the run cannot be trusted, each in a line of its own: a link failure, the two
+    /// sides' digests or tick counts apart, messages dropped on the link, commands run on board
+    /// that this ground never sent. Any fails the run, whatever its criteria say.
+    pub integrity: Vec<String>,
 }
 
 /// Round-trip and loss figures of the flight software's ticks.
@@ -327,10 +331,63 @@ pub struct LinkFigures {
 }
 
 impl Report {
-    /// Whether every judged criterion passed (n/a ones do not count).
+    /// Whether every judged criterion passed (n/a ones do not count) and nothing says the run
+    /// cannot be trusted ([`Report::integrity`]).
     pub fn passed(&self) -> bool {
-        self.outcomes.iter().all(|o| o.verdict != Verdict::Fail)
+        self.integrity.is_empty() && self.outcomes.iter().all(|o| o.verdict != Verdict::Fail)
     }
+}
+
+/// The integrity lines of a run: see [`Report::integrity`].
+fn integrity(
+    link_error: Option<&str>,
+    digest: u64,
+    sent: u64,
+    remote: Option<&fsw::node::RunSummary>,
+    link: &LinkFigures,
+    dropped: u64,
+    foreign: u32,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(e) = link_error {
+        out.push(format!("link failure: {e}"));
+    }
+    if let Some(s) = remote {
+        // In real time an answer past its deadline is thrown away here and counted there: the
+        // digests then differ by those frames, and the summary says so.
+        if s.digest != digest && link.lost == 0 {
+            out.push(format!(
+                "the two sides' frame digests differ: {digest:016x} here, {:016x} on the flight \
+                 computer",
+                s.digest
+            ));
+        }
+        if s.ticks != sent {
+            out.push(format!(
+                "the flight computer ran {} ticks, {sent} were sent",
+                s.ticks
+            ));
+        }
+        if s.dropped > 0 {
+            out.push(format!(
+                "the flight computer dropped {} messages (forged, replayed or altered on the way)",
+                s.dropped
+            ));
+        }
+    }
+    if dropped > 0 {
+        out.push(format!(
+            "{dropped} messages from the flight computer's side were dropped (forged, replayed or \
+             altered on the way)"
+        ));
+    }
+    if foreign > 0 {
+        out.push(format!(
+            "{foreign} verification reports of commands this ground never sent (run on board, or \
+             refused as repeats of them)"
+        ));
+    }
+    out
 }
 
 /// A command the ground has issued, remembered until its response comes down.
@@ -856,10 +913,22 @@ impl Run {
                         continue;
                     }
                     let last = stage == Stage::Completed || result.is_err();
+                    // A repeat refusal is the first one's end only if this was a resend: this
+                    // ground's own record says how often it sent the number.
+                    let resent = self
+                        .ground
+                        .tracked
+                        .get(&seq)
+                        .is_some_and(|c| c.sent.len() > 1);
                     match (stage, result) {
                         // A resend refused as a repeat: the first one's end, its reports lost.
-                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) => {
+                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) if resent => {
                             self.accepted += 1
+                        }
+                        // Sent once and refused as a repeat: counted by the ground station as
+                        // a command it never sent.
+                        (_, Err(fsw::cmd::Reject::Duplicate { .. })) if !resent => {
+                            self.rejected += 1
                         }
                         (Stage::Completed, Ok(())) => self.accepted += 1,
                         (_, Err(_)) => self.rejected += 1,
@@ -1217,7 +1286,7 @@ impl Run {
         for e in &self.events {
             *event_counts.entry(event_name(e.id)).or_insert(0) += 1;
         }
-        Report {
+        let mut report = Report {
             scenario: self.file.name.clone(),
             simulated: end,
             interrupted,
@@ -1266,7 +1335,18 @@ impl Run {
                 }
             },
             link_error: self.sim.link_error().map(|e| e.to_string()),
-        }
+            integrity: Vec::new(),
+        };
+        report.integrity = integrity(
+            report.link_error.as_deref(),
+            report.digest,
+            self.sim.ticks_sent(),
+            report.remote.as_ref(),
+            &report.link,
+            self.sim.link_dropped(),
+            self.ground.foreign,
+        );
+        report
     }
 }
 
@@ -2275,6 +2355,52 @@ fn with_mode(s: &mut Sample, timeline: &[(f64, Mode)]) {
     if let Some(&(since, mode)) = timeline.get(k) {
         s.mode = mode;
         s.mode_since = since.max(0.0);
+    }
+}
+
+#[cfg(test)]
+mod integrity_tests {
+    use super::*;
+
+    /// Each reason a run cannot be trusted gives its own line; an agreeing link gives none.
+    #[test]
+    fn each_broken_promise_of_the_link_is_its_own_line_and_agreement_is_none() {
+        let remote = fsw::node::RunSummary {
+            ticks: 100,
+            digest: 7,
+            ..Default::default()
+        };
+        let ok = LinkFigures::default();
+        assert!(integrity(None, 7, 100, Some(&remote), &ok, 0, 0).is_empty());
+        assert!(
+            integrity(None, 7, 0, None, &ok, 0, 0).is_empty(),
+            "in process"
+        );
+        let lines = |v: Vec<String>| v.join(" | ");
+        let digest = lines(integrity(None, 8, 100, Some(&remote), &ok, 0, 0));
+        assert!(digest.contains("digests differ"), "{digest}");
+        let lost = LinkFigures { lost: 3, ..ok };
+        assert!(
+            integrity(None, 8, 100, Some(&remote), &lost, 0, 0).is_empty(),
+            "real time: frames of answers past their deadline are the difference"
+        );
+        let ticks = lines(integrity(None, 7, 130, Some(&remote), &ok, 0, 0));
+        assert!(ticks.contains("ran 100 ticks, 130 were sent"), "{ticks}");
+        let dropped_there = fsw::node::RunSummary {
+            dropped: 4,
+            ..remote
+        };
+        let there = lines(integrity(None, 7, 100, Some(&dropped_there), &ok, 0, 0));
+        assert!(there.contains("dropped 4 messages"), "{there}");
+        let here = lines(integrity(None, 7, 100, Some(&remote), &ok, 2, 0));
+        assert!(
+            here.contains("2 messages from the flight computer's side"),
+            "{here}"
+        );
+        let foreign = lines(integrity(None, 7, 100, Some(&remote), &ok, 0, 3));
+        assert!(foreign.contains("3 verification reports"), "{foreign}");
+        let link = integrity(Some("no valid answer"), 7, 100, None, &ok, 0, 0);
+        assert_eq!(link, ["link failure: no valid answer"]);
     }
 }
 

@@ -67,7 +67,10 @@ impl From<LinkError> for SimError {
     fn from(e: LinkError) -> Self {
         match e {
             LinkError::Boot(e)
-                if !matches!(e, BootError::Remote(..) | BootError::Unreadable(_)) =>
+                if !matches!(
+                    e,
+                    BootError::Remote(..) | BootError::Unreadable(_) | BootError::Busy
+                ) =>
             {
                 SimError::Boot(e)
             }
@@ -83,7 +86,7 @@ fn start(
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
     match placement {
         Placement::InProcess => Ok(Box::new(InProcess::start(config)?)),
-        Placement::Connect(at) => connect(at, config),
+        Placement::Connect(at, key) => connect(at, key, config),
         Placement::Process { link, node } => spawn(*link, node, config),
         Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config),
     }
@@ -284,6 +287,17 @@ impl Simulation {
     /// Late answers thrown away so far (real time over a link).
     pub fn discarded(&self) -> u64 {
         self.flight.discarded()
+    }
+
+    /// Messages from the flight computer's side dropped so far: failing their MAC, session,
+    /// counter or layout.
+    pub fn link_dropped(&self) -> u64 {
+        self.flight.dropped()
+    }
+
+    /// Tick messages sent to the flight computer so far.
+    pub fn ticks_sent(&self) -> u64 {
+        self.flight.sent()
     }
 
     /// Sensor frames are lost on the way to the flight software in each `[from, to)` window

@@ -46,11 +46,14 @@ fn a_config_round_trips_and_boots() {
     assert_eq!(back, c);
     let fsw = boot(&back).unwrap();
     assert_eq!(fsw.params().get(ParamId::TorqueLimit), 1.5);
+    let trailer = Trailer {
+        session: 1,
+        counter: 0,
+    };
+    key().seal(&mut buf[..n], trailer);
+    assert_eq!(key().open(&buf[..n]), Ok(trailer));
     buf[10] ^= 1;
-    assert_eq!(
-        FlightConfig::decode(&buf[..n]).unwrap_err(),
-        MessageError::Crc
-    );
+    assert_eq!(key().open(&buf[..n]), Err(MessageError::Auth));
     assert!(matches!(
         FlightConfig::decode(&buf[..n - 1]),
         Err(MessageError::Length { .. })
@@ -77,12 +80,34 @@ impl Transport for Script {
     }
 }
 
-fn message(
+fn key() -> LinkKey {
+    LinkKey::new(&[7; KEY_LEN])
+}
+
+/// The session the plant side proposes in these tests (the node's nonce is 0: the run's).
+const SESSION: u64 = 0x5e55_1011;
+
+/// A plant-side message, sealed with the test key, the test session and `counter`.
+fn sealed(
+    counter: u32,
     f: impl FnOnce(&mut [u8]) -> Result<usize, MessageError>,
 ) -> heapless::Vec<u8, MAX_MESSAGE> {
     let mut buf = [0u8; MAX_MESSAGE];
     let n = f(&mut buf).unwrap();
+    key().seal(
+        &mut buf[..n],
+        Trailer {
+            session: SESSION,
+            counter,
+        },
+    );
     heapless::Vec::from_slice(&buf[..n]).unwrap()
+}
+
+fn keyed() -> Box<Node> {
+    let mut node = Box::new(Node::new());
+    node.set_key(key(), 0);
+    node
 }
 
 #[test]
@@ -105,13 +130,13 @@ fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
         inbox: heapless::Deque::new(),
         outbox: heapless::Vec::new(),
     };
-    let _ = link.inbox.push_back(message(|b| c.encode(b)));
-    for (stamp, frame) in [
+    let _ = link.inbox.push_back(sealed(0, |b| c.encode(b)));
+    for (counter, (stamp, frame)) in (1..).zip([
         (5, Some(&s[..])),
         (1_000_005, Some(&later[..])),
         (2_000_005, None),
-    ] {
-        let _ = link.inbox.push_back(message(|b| {
+    ]) {
+        let _ = link.inbox.push_back(sealed(counter, |b| {
             TickMessage {
                 stamp: Instant::from_nanos(stamp),
                 sensors: frame,
@@ -121,11 +146,11 @@ fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
             .encode(b)
         }));
     }
-    let _ = link.inbox.push_back(message(encode_stop));
-    let mut node = Box::new(Node::new());
+    let _ = link.inbox.push_back(sealed(4, encode_stop));
+    let mut node = keyed();
     let summary = node.serve(&mut link, &mut NoMeter).unwrap();
     assert_eq!(summary.ticks, 3);
-    assert_eq!(decode_ready(&link.outbox[0]).unwrap(), Ok(()));
+    assert_eq!(decode_ready(&link.outbox[0]).unwrap(), (Ok(()), SESSION));
     let mut digest = FrameDigest::new();
     let mut ticks = 0;
     let mut trail = heapless::Vec::<_, 8>::new();
@@ -175,7 +200,7 @@ fn a_reply_round_trips_its_report() {
     w.put(&[0, 0, 0, 0]);
     report.put(&mut w);
     let n = finish(w).unwrap();
-    assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + 4);
+    assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + TRAILER_LEN);
     let back = decode_reply(&buf[..n]).unwrap();
     assert_eq!(back.report, report);
     assert!(back.actuators.is_none() && back.downlink.is_empty());
@@ -185,12 +210,12 @@ fn a_reply_round_trips_its_report() {
 /// config is answered; in one, ticks and the stop; after the stop the node waits again.
 #[test]
 fn a_node_steps_one_message_at_a_time() {
-    let mut node = Box::new(Node::new());
+    let mut node = keyed();
     let step = |node: &mut Node, msg: &[u8]| {
         node.inbox()[..msg.len()].copy_from_slice(msg);
         node.step(msg.len(), &mut NoMeter)
     };
-    let tick = message(|b| {
+    let tick = sealed(1, |b| {
         TickMessage {
             stamp: Instant::from_nanos(5),
             sensors: None,
@@ -199,12 +224,19 @@ fn a_node_steps_one_message_at_a_time() {
         }
         .encode(b)
     });
-    assert_eq!(step(&mut node, &tick), Ok(Step::Ignored), "no run yet");
-    assert_eq!(step(&mut node, &[1, 2, 3]), Ok(Step::Ignored));
-    let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &message(|b| config().encode(b))) else {
+    assert_eq!(
+        step(&mut node, &tick),
+        Ok(Step::Dropped(MessageError::Unexpected(MSG_TICK))),
+        "no run yet"
+    );
+    assert!(matches!(
+        step(&mut node, &[1, 2, 3]),
+        Ok(Step::Dropped(MessageError::Length { .. }))
+    ));
+    let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &sealed(0, |b| config().encode(b))) else {
         panic!("the config starts the flight software")
     };
-    assert_eq!(decode_ready(node.outbox(len)), Ok(Ok(())));
+    assert_eq!(decode_ready(node.outbox(len)), Ok((Ok(()), SESSION)));
     assert!(node.flight_software().is_some());
     let Ok(Step::Reply(len)) = step(&mut node, &tick) else {
         panic!("a tick in a run is answered")
@@ -218,30 +250,33 @@ fn a_node_steps_one_message_at_a_time() {
             .contains(crate::components::sched::GroupId(0)),
         "the fast group"
     );
-    let again = message(|b| config().encode(b));
+    let again = sealed(2, |b| config().encode(b));
     assert_eq!(
         step(&mut node, &again),
-        Err(MessageError::Unexpected(MSG_CONFIG)),
+        Ok(Step::Dropped(MessageError::Unexpected(MSG_CONFIG))),
         "a second config in a run"
     );
-    let Ok(Step::Done(len, summary)) = step(&mut node, &message(encode_stop)) else {
+    let Ok(Step::Done(len, summary)) = step(&mut node, &sealed(2, encode_stop)) else {
         panic!("the stop is answered")
     };
-    assert_eq!(summary.ticks, 1);
+    assert_eq!((summary.ticks, summary.dropped), (1, 1));
     assert_eq!(RunSummary::decode(node.outbox(len)), Ok(summary));
     assert!(node.flight_software().is_none(), "the run is over");
-    assert_eq!(step(&mut node, &tick), Ok(Step::Ignored));
+    assert_eq!(
+        step(&mut node, &tick),
+        Ok(Step::Dropped(MessageError::Unexpected(MSG_TICK)))
+    );
     // A configuration the flight software refuses is answered, and says why.
     let mut bad = config();
     bad.params[0].1 = f64::NAN;
     let Ok(Step::Ready(len, Err(BootError::Param(ParamId::TorqueLimit, _)))) =
-        step(&mut node, &message(|b| bad.encode(b)))
+        step(&mut node, &sealed(0, |b| bad.encode(b)))
     else {
         panic!("a refused parameter")
     };
     assert!(matches!(
         decode_ready(node.outbox(len)),
-        Ok(Err(BootError::Remote(4, _)))
+        Ok((Err(BootError::Remote(4, _)), SESSION))
     ));
     assert!(node.flight_software().is_none());
 }
@@ -314,7 +349,6 @@ fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
     // The second packet's length claims one byte more than the message holds.
     let at = HEADER_LEN + 12 + 2 + noop.len();
     buf[at] += 1;
-    seal(&mut buf[..n]);
     assert_eq!(decode_tick(&buf[..n]).unwrap_err(), MessageError::Body);
     let over = TickMessage {
         grant: MAX_DOWNLINK as u8 + 1,
