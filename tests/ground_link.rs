@@ -204,6 +204,26 @@ fn every_command_executes_once_over_a_lossy_link() {
 /// and each executes once, so every scheduled command runs once, at its time.
 #[test]
 fn a_timeline_uploaded_ahead_executes_once_at_its_times() {
+    // Which inserts a 30 % loss takes depends on the draws, and so on every byte of the
+    // packets: fly seeds until one loses an insert (about two in three do), each seed checked
+    // in full, so the resend path is always exercised.
+    let resent_by_seed: Vec<usize> = (42..52)
+        .scan(false, |seen, seed| {
+            (!*seen).then(|| {
+                let resent = fly_a_timeline_uploaded_ahead(seed);
+                *seen = resent > 0;
+                resent
+            })
+        })
+        .collect();
+    assert!(
+        resent_by_seed.last().is_some_and(|&r| r > 0),
+        "no insert lost over ten seeds of a 30 % uplink loss: {resent_by_seed:?}"
+    );
+}
+
+/// One upload-ahead run on `seed`'s draws; the inserts it had to resend.
+fn fly_a_timeline_uploaded_ahead(seed: u64) -> usize {
     let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
     let sim = Simulation::new(&spec, &Scenario::default(), &PlantConfig::default(), |c| c).unwrap();
     let lossy = ChannelConfig {
@@ -219,7 +239,7 @@ fn a_timeline_uploaded_ahead_executes_once_at_its_times() {
             ..lossy
         },
     };
-    let mut g = GroundLink::new(sim, GroundStation::new(1.0, 8), link, 42);
+    let mut g = GroundLink::new(sim, GroundStation::new(1.0, 8), link, seed);
     // Due from 4 s: after an insert lost on the way has been resent.
     let timeline: Vec<(f64, Command)> = [
         Command::SetMode { mode: Mode::Idle },
@@ -269,7 +289,6 @@ fn a_timeline_uploaded_ahead_executes_once_at_its_times() {
         .iter()
         .map(|i| g.ground.tracked[i].sent.len() - 1)
         .sum();
-    assert!(resent > 0, "a 30 % uplink loss forces an insert's resend");
     for i in &inserts {
         let t = &g.ground.tracked[i];
         assert!(t.completed.is_some() && t.failed.is_none(), "{i}: {t:?}");
@@ -285,8 +304,9 @@ fn a_timeline_uploaded_ahead_executes_once_at_its_times() {
         assert!(t.failed.is_none(), "{seq}: {t:?}");
     }
     println!(
-        "upload ahead: {} commands in {} inserts, {resent} insert resends",
+        "upload ahead, seed {seed}: {} commands in {} inserts, {resent} insert resends",
         timeline.len(),
         inserts.len()
     );
+    resent
 }
