@@ -258,11 +258,23 @@ impl Drop for Owned {
     }
 }
 
-/// Round-trip and loss figures of a link, for the summary and `/telemetry/link`.
-#[derive(Clone, Debug, Default)]
+/// Round trips the log's link telemetry looks back over (ticks).
+pub const RECENT_ROUND_TRIPS: usize = 64;
+
+/// The slowest round trip a [`LinkStats`] resolves (ns): longer ones count as this long.
+const ROUND_TRIP_CEILING_NS: u64 = 3_600_000_000_000;
+
+/// Round-trip and loss figures of a link, for the summary and `/telemetry/link`. Fixed memory
+/// however long the run: the round trips go into an HDR histogram (1 ns to an hour, three
+/// significant digits, allocated once), the latest few into a ring.
+#[derive(Clone, Debug)]
 pub struct LinkStats {
-    /// Every tick's round trip (s), in order.
-    pub round_trips: Vec<f64>,
+    round_trips: hdrhistogram::Histogram<u64>,
+    /// The latest round trips (s), oldest first from `recent_at`.
+    recent: [f64; RECENT_ROUND_TRIPS],
+    recent_at: usize,
+    /// The largest round trip (s), exactly.
+    max: f64,
     /// Ticks whose answer took longer than the base tick.
     pub late: u64,
     /// Ticks with no answer by the real-time deadline (the actuators held their last frame).
@@ -271,16 +283,58 @@ pub struct LinkStats {
     pub dropped: u64,
 }
 
+impl Default for LinkStats {
+    fn default() -> Self {
+        LinkStats {
+            round_trips: hdrhistogram::Histogram::new_with_bounds(1, ROUND_TRIP_CEILING_NS, 3)
+                .expect("1 ns to an hour at three significant digits is a valid histogram"),
+            recent: [0.0; RECENT_ROUND_TRIPS],
+            recent_at: 0,
+            max: 0.0,
+            late: 0,
+            lost: 0,
+            dropped: 0,
+        }
+    }
+}
+
 impl LinkStats {
-    /// The `q` quantile (0–1) of the round trips (s), nearest rank.
+    /// Records one tick's round trip `t` (s).
+    pub fn record(&mut self, t: f64) {
+        let ns = (t * 1e9).round();
+        // A zero round trip (no flight computer answered) counts in the lowest bucket.
+        self.round_trips
+            .saturating_record(if ns >= 1.0 { ns as u64 } else { 1 });
+        self.recent[self.recent_at % RECENT_ROUND_TRIPS] = t;
+        self.recent_at += 1;
+        self.max = self.max.max(t);
+    }
+
+    /// Round trips recorded.
+    pub fn count(&self) -> u64 {
+        self.round_trips.len()
+    }
+
+    /// The `q` quantile (0–1) of the round trips (s), nearest rank to three significant digits;
+    /// `None` before the first.
     pub fn quantile(&self, q: f64) -> Option<f64> {
         if self.round_trips.is_empty() {
             return None;
         }
-        let mut v = self.round_trips.clone();
-        v.sort_by(f64::total_cmp);
-        let i = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-        Some(v[i])
+        let ns = self.round_trips.value_at_quantile(q.clamp(0.0, 1.0));
+        // The histogram answers a bucket's top: never above the largest seen.
+        Some((ns as f64 * 1e-9).min(self.max))
+    }
+
+    /// The largest round trip (s), 0 before the first.
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// The latest `n` round trips (s, at most [`RECENT_ROUND_TRIPS`]), oldest first.
+    pub fn recent(&self, n: usize) -> impl Iterator<Item = f64> + '_ {
+        let n = n.min(RECENT_ROUND_TRIPS).min(self.recent_at);
+        (self.recent_at - n..self.recent_at).map(|i| self.recent[i % RECENT_ROUND_TRIPS])
     }
 }
 
@@ -757,4 +811,64 @@ pub fn node_beside_me() -> PathBuf {
 /// Whether `p` names a file that exists.
 pub fn exists(p: &Path) -> bool {
     p.is_file()
+}
+
+#[cfg(test)]
+mod round_trip_tests {
+    use super::*;
+    use crate::splitmix::SplitMix64;
+
+    /// The exact nearest-rank quantile of `v` (sorted).
+    fn nearest_rank(v: &[f64], q: f64) -> f64 {
+        let i = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+        v[i]
+    }
+
+    #[test]
+    fn quantiles_match_the_sorted_round_trips_to_three_digits() {
+        // Log-uniform from 10 µs to 50 ms: the spread of a loaded machine's socket round trips.
+        let mut rng = SplitMix64(7);
+        let mut stats = LinkStats::default();
+        let mut all = Vec::new();
+        for _ in 0..200_000 {
+            let u = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+            let t = 1e-5 * (5e3f64).powf(u);
+            stats.record(t);
+            all.push(t);
+        }
+        all.sort_by(f64::total_cmp);
+        assert_eq!(stats.count(), 200_000);
+        for q in [0.0, 0.01, 0.5, 0.9, 0.99, 0.999, 1.0] {
+            let exact = nearest_rank(&all, q);
+            let got = stats.quantile(q).unwrap();
+            assert!(
+                ((got - exact) / exact).abs() <= 1e-3,
+                "q {q}: {got} against {exact}"
+            );
+        }
+        assert_eq!(stats.max(), *all.last().unwrap(), "the largest is exact");
+    }
+
+    #[test]
+    fn the_recent_round_trips_are_the_latest_in_order() {
+        let mut stats = LinkStats::default();
+        assert_eq!(stats.quantile(0.5), None);
+        assert_eq!(stats.recent(20).count(), 0);
+        for k in 1..=5 {
+            stats.record(k as f64 * 1e-3);
+        }
+        let few: Vec<f64> = stats.recent(20).collect();
+        assert_eq!(few, [1e-3, 2e-3, 3e-3, 4e-3, 5e-3]);
+        for k in 6..=1000 {
+            stats.record(k as f64 * 1e-3);
+        }
+        let last: Vec<f64> = stats.recent(3).collect();
+        assert_eq!(last, [998e-3, 999e-3, 1.0]);
+        assert_eq!(stats.recent(1000).count(), RECENT_ROUND_TRIPS);
+        // No answer (a zero round trip) and an absurd one are both counted, neither panics.
+        stats.record(0.0);
+        stats.record(1e9);
+        assert_eq!(stats.count(), 1002);
+        assert_eq!(stats.max(), 1e9);
+    }
 }

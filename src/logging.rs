@@ -1010,11 +1010,10 @@ impl RunLog {
             },
             link: self.view.ch.link.as_ref().map(|_| {
                 let l = sim.link_stats();
-                let recent =
-                    &l.round_trips[l.round_trips.len().saturating_sub(TELEMETRY_EVERY as usize)..];
+                let recent = || l.recent(TELEMETRY_EVERY as usize);
                 LinkTiming {
-                    round_trip: recent.last().copied().unwrap_or(0.0),
-                    round_trip_max: recent.iter().copied().fold(0.0, f64::max),
+                    round_trip: recent().last().unwrap_or(0.0),
+                    round_trip_max: recent().fold(0.0, f64::max),
                     late: l.late as f64,
                     lost: l.lost as f64,
                     dropped: l.dropped as f64,

@@ -1327,7 +1327,7 @@ impl Run {
                 LinkFigures {
                     p50: l.quantile(0.5).unwrap_or(0.0),
                     p99: l.quantile(0.99).unwrap_or(0.0),
-                    max: l.round_trips.iter().copied().fold(0.0, f64::max),
+                    max: l.max(),
                     late: l.late,
                     lost: l.lost,
                     discarded: self.sim.discarded(),

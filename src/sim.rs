@@ -383,7 +383,7 @@ impl Simulation {
             std::time::Duration::ZERO
         };
         let t = took.as_secs_f64();
-        self.stats.round_trips.push(t);
+        self.stats.record(t);
         if t > self.plant.dt() {
             self.stats.late += 1;
         }
