@@ -7,16 +7,7 @@ use crate::base::hw::ActuatorFrame;
 use crate::exec::TEST_CALIBRATION;
 
 fn config() -> FlightConfig {
-    let r = 0.25;
-    let jets = core::array::from_fn(|k| {
-        let a = core::f64::consts::FRAC_PI_4 * k as f64;
-        let (s, c) = (libm::sin(a), libm::cos(a));
-        Thruster {
-            position: [r * c, r * s],
-            direction: if k % 2 == 0 { [-s, c] } else { [s, -c] },
-            thrust: 1.0,
-        }
-    });
+    let jets = super::tests::jets();
     FlightConfig {
         epoch: Instant::from_nanos(5),
         jets,

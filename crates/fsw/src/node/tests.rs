@@ -2,9 +2,10 @@ use super::*;
 use crate::base::hw::ActuatorFrame;
 use crate::exec::TEST_CALIBRATION;
 
-fn config() -> FlightConfig {
+/// Eight 1 N jets on a 0.25 m circle, alternately turning each way (the robot's layout).
+pub(super) fn jets() -> [Thruster; THRUSTER_COUNT] {
     let r = 0.25;
-    let jets = core::array::from_fn(|k| {
+    core::array::from_fn(|k| {
         let a = core::f64::consts::FRAC_PI_4 * k as f64;
         let (s, c) = (libm::sin(a), libm::cos(a));
         Thruster {
@@ -12,7 +13,11 @@ fn config() -> FlightConfig {
             direction: if k % 2 == 0 { [-s, c] } else { [s, -c] },
             thrust: 1.0,
         }
-    });
+    })
+}
+
+fn config() -> FlightConfig {
+    let jets = jets();
     let mut params = heapless::Vec::new();
     params.push((ParamId::TorqueLimit, 1.5)).unwrap();
     let mut control = GncConfig::new(ArlParams::representative());
