@@ -4,6 +4,8 @@
 //! this machine; the flight computer's own digest agrees, and its process has ended.
 
 mod common;
+#[path = "common/watchdog.rs"]
+mod watchdog;
 
 use common::Scratch;
 use std::path::{Path, PathBuf};
@@ -569,26 +571,7 @@ fn a_stopped_flight_computer_process_is_caught_within_a_second_with_the_actuator
         };
         let mut run = Run::placed(file, &spec, &RunOptions::default(), &placement).unwrap();
         run.sim.set_deadline(deadline).unwrap();
-        let pid = run.sim.flight_pid().unwrap();
-        for _ in 0..300 {
-            run.step();
-        }
-        let stopped = std::process::Command::new("kill")
-            .args(["-STOP", &pid.to_string()])
-            .status()
-            .unwrap();
-        assert!(stopped.success());
-        let t0 = std::time::Instant::now();
-        while !run.done() {
-            run.step();
-        }
-        let caught = t0.elapsed();
-        let e = run.sim.link_error().expect("the link is lost").to_string();
-        assert!(e.contains("watchdog"), "{e}");
-        assert!(caught < std::time::Duration::from_secs(1), "{caught:?}");
-        assert_eq!(*run.sim.actuators(), fsw::hw::ActuatorFrame::SAFE);
-        let report = run.report(false);
-        assert!(!report.passed() && !report.integrity.is_empty());
+        let caught = watchdog::stop_and_catch(run, "flight computer process");
         println!(
             "fsw-node SIGSTOP ({}): caught in {:.3} s",
             if deadline.is_some() {
@@ -597,12 +580,6 @@ fn a_stopped_flight_computer_process_is_caught_within_a_second_with_the_actuator
                 "lockstep"
             },
             caught.as_secs_f64()
-        );
-        drop(run);
-        #[cfg(target_os = "linux")]
-        assert!(
-            !Path::new(&format!("/proc/{pid}")).exists(),
-            "the stopped flight computer process {pid} was ended"
         );
     }
 }

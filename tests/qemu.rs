@@ -9,6 +9,9 @@
 
 use std::path::Path;
 
+#[path = "common/watchdog.rs"]
+mod watchdog;
+
 use freeflyer::link::Placement;
 use freeflyer::qemu::{build_firmware, find_qemu};
 use freeflyer::run::{Report, Run, RunOptions};
@@ -108,35 +111,7 @@ fn a_stopped_board_is_caught_within_a_second_with_the_actuators_safe() {
     let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
     let file = ScenarioFile::builtin("station-keep").unwrap().unwrap();
     let placement = Placement::Qemu { qemu, firmware };
-    let mut run = Run::placed(file, &spec, &RunOptions::default(), &placement).unwrap();
-    let pid = run.sim.flight_pid().unwrap();
-    for _ in 0..300 {
-        run.step();
-    }
-    let stopped = std::process::Command::new("kill")
-        .args(["-STOP", &pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(stopped.success());
-    let t0 = std::time::Instant::now();
-    while !run.done() {
-        run.step();
-    }
-    let caught = t0.elapsed();
-    let e = run.sim.link_error().expect("the link is lost").to_string();
-    assert!(e.contains("watchdog"), "{e}");
-    assert!(caught < std::time::Duration::from_secs(1), "{caught:?}");
-    assert_eq!(
-        *run.sim.actuators(),
-        fsw::hw::ActuatorFrame::SAFE,
-        "valves shut, motors zero"
-    );
-    assert!(!run.report(false).passed());
+    let run = Run::placed(file, &spec, &RunOptions::default(), &placement).unwrap();
+    let caught = watchdog::stop_and_catch(run, "QEMU");
     println!("QEMU SIGSTOP: caught in {:.3} s", caught.as_secs_f64());
-    drop(run);
-    #[cfg(target_os = "linux")]
-    assert!(
-        !Path::new(&format!("/proc/{pid}")).exists(),
-        "the stopped QEMU {pid} was ended"
-    );
 }
