@@ -235,12 +235,24 @@ fn start_yamcs(dir: &Path) -> Group {
     if let Ok(repo) = std::env::var("FREEFLYER_MAVEN_REPO") {
         mvn.arg(format!("-Dmaven.repo.local={repo}"));
     }
-    let log = std::fs::File::create(dir.join("yamcs.log")).unwrap();
+    // Appended to, so that the log of a Yamcs restarted mid-run keeps its first life.
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("yamcs.log"))
+        .unwrap();
     mvn.stdout(log.try_clone().unwrap())
         .stderr(log)
         .stdin(Stdio::null())
         .process_group(0);
     Group(mvn.spawn().expect("mvn starts"), false)
+}
+
+/// The last `n` lines of Yamcs's log in `dir`.
+fn log_tail(dir: &Path, n: usize) -> String {
+    let log = std::fs::read_to_string(dir.join("yamcs.log")).unwrap_or_default();
+    let lines: Vec<&str> = log.lines().collect();
+    lines[lines.len().saturating_sub(n)..].join("\n")
 }
 
 fn wait_running(port: u16, dir: &Path) {
@@ -498,7 +510,10 @@ fn yamcs_flies_the_robot() {
         }
     }
 
-    // Yamcs's archive, point by point.
+    // Yamcs's archive, point by point: replayed from the packets Yamcs archived and decoded
+    // by its MDB. (`source=replay`: the default source merges the parameter archive, its
+    // back-filler and the processor's cache, whose coverage after a restart is Yamcs's own
+    // business; one CI run lost a single parameter's first sample there.)
     let mut compared = 0;
     let mut archived = 0;
     let mut seen = std::collections::BTreeSet::new();
@@ -506,7 +521,7 @@ fn yamcs_flies_the_robot() {
         let mut next: Option<String> = None;
         loop {
             let mut path = format!(
-                "/api/archive/freeflyer/parameters/freeflyer/{}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc",
+                "/api/archive/freeflyer/parameters/freeflyer/{}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc&source=replay",
                 p.name
             );
             if let Some(t) = &next {
@@ -543,14 +558,22 @@ fn yamcs_flies_the_robot() {
     // Yamcs was up before the robot: it archived every value the ground received, but for
     // those that came while it restarted.
     assert_eq!(compared, archived);
-    let missed: Vec<&(String, i64)> = ours.keys().filter(|k| !seen.contains(*k)).collect();
-    for (name, ms) in &missed {
-        assert!(
-            *ms > stop_ms && *ms <= resume_ms,
-            "{name} at {} s not archived by Yamcs, outside its restart",
-            (*ms - EPOCH_MS) as f64 / 1e3
-        );
-    }
+    let lost: Vec<String> = ours
+        .keys()
+        .filter(|k| {
+            let while_restarting = k.1 > stop_ms && k.1 <= resume_ms;
+            !seen.contains(*k) && !while_restarting
+        })
+        .map(|(name, ms)| format!("{name} at {} s", (*ms - EPOCH_MS) as f64 / 1e3))
+        .collect();
+    assert!(
+        lost.is_empty(),
+        "{} values received by the ground outside Yamcs's restart are not in its archive \
+         (first: {:?}); Yamcs's log ends:\n{}",
+        lost.len(),
+        &lost[..lost.len().min(8)],
+        log_tail(&dir, 40)
+    );
 
     // Events, with their severity.
     let (_, v) = http(
@@ -615,7 +638,7 @@ fn yamcs_flies_the_robot() {
     println!(
         "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
         plan.len() + after.len() + 1,
-        missed.len(),
+        ours.len() - seen.len(),
         events.len(),
         started.elapsed().as_secs_f64()
     );
