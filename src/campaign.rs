@@ -419,7 +419,7 @@ impl Campaign {
         }
         let scenario = ScenarioFile::from_toml_str(&inputs.scenario_text, &inputs.scenario_source)
             .map_err(|e| bad("scenario".into(), e.to_string()))?;
-        let robot = RobotSpec::from_toml_str(&inputs.robot_text, &inputs.robot_source)
+        let robot = crate::config::robot_for_flight(&inputs.robot_text, &inputs.robot_source)
             .map_err(|e| bad("robot".into(), e.to_string()))?;
         let nominal_robot: toml::Table =
             toml::from_str(&inputs.robot_text).map_err(|e| bad("robot".into(), e.to_string()))?;
@@ -551,7 +551,7 @@ impl Campaign {
                 self.inputs.robot_text.clone()
             };
             let robot = if touched[s][Root::Robot as usize] {
-                RobotSpec::from_toml_str(&robot_text, &self.inputs.robot_source)
+                crate::config::robot_for_flight(&robot_text, &self.inputs.robot_source)
                     .map_err(|e| refused(side, e.to_string(), &e.field, "robot"))?
             } else {
                 self.robot.clone()
@@ -802,12 +802,12 @@ fn expand(path: &str, robot: &toml::Table, scenario: &toml::Table) -> Result<Vec
     if found.is_empty() {
         return Err(format!("`{path}` matches no field (an empty array)"));
     }
-    let table = match root {
-        Root::Robot => ranges::ROBOT,
-        Root::Scenario => ranges::SCENARIO,
-    };
     let rel: String = path.split_once('.').map_or("", |(_, r)| r).to_string();
-    let range = ranges::find(table, &rel).ok_or_else(|| {
+    let range = match root {
+        Root::Robot => ranges::find(ranges::ROBOT, &rel),
+        Root::Scenario => crate::scenario::ranges::find(&rel),
+    }
+    .ok_or_else(|| {
         format!(
             "`{path}` is not a numeric field of the file (no declared range; see docs/ranges.md)"
         )

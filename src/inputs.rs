@@ -60,7 +60,8 @@ impl Inputs<'_> {
             }
             None => (plant::ROBOT_TOML.to_string(), BUILTIN_ROBOT.to_string()),
         };
-        let spec = RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(RunError::Robot)?;
+        let spec =
+            crate::config::robot_for_flight(&robot_text, &robot_name).map_err(RunError::Robot)?;
         let file = ScenarioFile::resolve(self.scenario).map_err(RunError::Scenario)?;
         let run = Run::placed(file, &spec, &self.options, placement)?;
         Ok(Loaded {

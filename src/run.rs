@@ -607,15 +607,13 @@ impl Run {
         integration: PlantConfig,
     ) -> Result<Self, RunError> {
         let duration = opts.duration.unwrap_or(file.duration);
-        plant::ranges::check(plant::ranges::SCENARIO, "duration", duration).map_err(
-            |(field, reason)| {
-                RunError::Scenario(ScenarioError {
-                    file: file.source.clone(),
-                    field,
-                    reason,
-                })
-            },
-        )?;
+        crate::scenario::ranges::check("duration", duration).map_err(|(field, reason)| {
+            RunError::Scenario(ScenarioError {
+                file: file.source.clone(),
+                field,
+                reason,
+            })
+        })?;
         // A station point where the base cannot stand would drive it into the table's edge
         // (and trip FDIR falsely); the command's own range is the whole table.
         let (t, r) = (&file.plant.table, spec.base.radius);

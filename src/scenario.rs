@@ -66,6 +66,8 @@ use plant::Scenario;
 use plant::units;
 use serde::{Deserialize, Deserializer};
 
+pub mod ranges;
+
 /// The shipped scenario files, embedded so that the binary runs from any directory:
 /// (name, file text). The first is the default.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -907,10 +909,10 @@ fn check_name(name: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// `value` of the scenario field at `path` against its declared range
-/// ([`plant::ranges::SCENARIO`]). Errors: (path, reason).
+/// `value` of the scenario field at `path` against its declared range ([`ranges`]). Errors:
+/// (path, reason).
 fn range(path: &str, value: f64) -> Result<(), (String, String)> {
-    plant::ranges::check(plant::ranges::SCENARIO, path, value)
+    ranges::check(path, value)
 }
 
 impl ControlOverrides {

@@ -1,5 +1,5 @@
 //! Every numeric field of the shipped scenario files is range-checked at load, through the same
-//! entry points as `fsw-sim`, and the README lists the declared ranges as `plant::ranges` has them.
+//! entry points as `fsw-sim`, and docs/ranges.md lists the declared ranges as they are declared.
 
 use freeflyer::run::{Run, RunOptions};
 use freeflyer::scenario::{BUILTIN, ScenarioFile};
@@ -56,13 +56,15 @@ fn the_reference_page_lists_the_declared_ranges() {
     let page = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/ranges.md"))
         .unwrap_or_default();
     let generated = format!(
-        "<!-- generated from plant::ranges (tests/input_ranges.rs checks it): edit the \
-         declarations, not this table -->\n\n\
+        "<!-- generated from plant::ranges and freeflyer::scenario::ranges (tests/input_ranges.rs \
+         checks it): edit the declarations, not this table -->\n\n\
          ## Robot file (`assets/robot.toml`)\n\n{}\n\
          ## Scenario file (`assets/scenarios/*.toml`)\n\n{}\n\
+         ### Its `plant` table\n\n{}\n\
          <!-- end of the generated tables -->\n",
         plant::ranges::markdown(plant::ranges::ROBOT),
-        plant::ranges::markdown(plant::ranges::SCENARIO),
+        plant::ranges::markdown(freeflyer::scenario::ranges::SCENARIO),
+        plant::ranges::markdown(plant::ranges::SCENARIO_PLANT),
     );
     assert!(
         page.contains(&generated),

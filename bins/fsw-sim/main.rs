@@ -760,7 +760,7 @@ fn list() {
 fn fly(args: &Args) -> Result<u8, (u8, String)> {
     let bad = |m: String| (EXIT_BAD_INPUT, m);
     if let Some(d) = args.duration {
-        plant::ranges::check(plant::ranges::SCENARIO, "duration", d)
+        freeflyer::scenario::ranges::check("duration", d)
             .map_err(|(_, reason)| bad(format!("--duration {d}: {reason}")))?;
     }
     let live = args

@@ -1,13 +1,16 @@
-//! The declared range of every numeric field of the robot file and of the scenario file (its
-//! `plant` part, its `control` overrides, its duration, timeline times and criteria), with the
-//! field's unit and why the range is what it is. This is the one place the ranges are declared:
-//! the loaders check every field against its entry here ([`check`]), and the README's range
-//! table is generated from it ([`markdown`]).
+//! The declared range of every numeric field of the robot file and of the scenario file's
+//! `plant` table, with the field's unit and why the range is what it is; and the machinery
+//! ([`FieldRange`], [`check`], [`Checker`], [`markdown`]) with which the simulator declares the
+//! rest of the scenario file's fields where it reads them. The loaders check every field
+//! against its entry ([`check`]), and the range tables of docs/ranges.md are generated from
+//! the declarations ([`markdown`]).
 //!
 //! Ranges are static: what any robot or run of this kind can make sense of. Checks between
 //! fields (a joint's lower stop below its upper one, the base and the objects on the table, a
 //! criterion's window inside the run, the initial joint angles within the stops) are made where
-//! both fields are known, and the entries here say so in their reason.
+//! both fields are known, and the entries here say so in their reason. The valve timings'
+//! ranges are the flight software's parameter bounds written out (the plant does not read the
+//! flight parameter table; the simulator's tests hold the two equal).
 //!
 //! A field is named by its path as written in its file, array indices as `[]`:
 //! `thrusters[].thrust`, `plant.objects[].cups[].position[]`.
@@ -15,7 +18,6 @@
 use core::f64::consts::PI;
 
 use crate::units::Dim;
-use fsw::params::{ParamId, SPECS as PARAMS};
 
 /// One end of a range.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -274,15 +276,14 @@ impl Checker {
     }
 }
 
-const fn param_low(id: ParamId) -> End {
-    End::Closed(PARAMS[id as usize].min)
-}
-
-const fn param_high(id: ParamId) -> End {
-    End::Closed(PARAMS[id as usize].max)
-}
-
-const fn real(path: &'static str, dim: Dim, low: End, high: End, why: &'static str) -> FieldRange {
+/// A real-valued field's range.
+pub const fn real(
+    path: &'static str,
+    dim: Dim,
+    low: End,
+    high: End,
+    why: &'static str,
+) -> FieldRange {
     FieldRange {
         path,
         quantity: Quantity::Real(dim),
@@ -292,7 +293,8 @@ const fn real(path: &'static str, dim: Dim, low: End, high: End, why: &'static s
     }
 }
 
-const fn whole(path: &'static str, low: f64, high: f64, why: &'static str) -> FieldRange {
+/// A whole-numbered field's range (both ends closed).
+pub const fn whole(path: &'static str, low: f64, high: f64, why: &'static str) -> FieldRange {
     FieldRange {
         path,
         quantity: Quantity::Whole,
@@ -320,7 +322,8 @@ const SPEED: &str = "a body drifting on the table: at most 1 m/s";
 const SPIN: &str = "a body turning on the table: at most one turn per second";
 const JOINT_ANGLE: &str = "a joint angle strictly within a half turn, and within the joint's stops";
 const JOINT_RATE: &str = "a joint rate within the rate sensor's reach";
-const RUN_TIME: &str = "a time in the run: at most the run's duration";
+/// Why a time of a run is bounded so.
+pub const RUN_TIME: &str = "a time in the run: at most the run's duration";
 
 /// The robot file (`assets/robot.toml`).
 pub const ROBOT: &[FieldRange] = &[
@@ -370,23 +373,23 @@ pub const ROBOT: &[FieldRange] = &[
     real(
         "thrusters[].open_delay",
         Dim::Time,
-        param_low(ParamId::ValveOpenDelay),
-        param_high(ParamId::ValveOpenDelay),
+        Closed(0.0),
+        Closed(0.05),
         "the flight software's ValveOpenDelay bounds; every jet must have the same value, \
          since the flight software models all valves with one",
     ),
     real(
         "thrusters[].close_delay",
         Dim::Time,
-        param_low(ParamId::ValveCloseDelay),
-        param_high(ParamId::ValveCloseDelay),
+        Closed(0.0),
+        Closed(0.05),
         "the flight software's ValveCloseDelay bounds; every jet must have the same value",
     ),
     real(
         "thrusters[].min_on_time",
         Dim::Time,
-        param_low(ParamId::ValveMinOn),
-        param_high(ParamId::ValveMinOn),
+        Closed(0.001),
+        Closed(0.05),
         "the flight software's ValveMinOn bounds; every jet must have the same value",
     ),
     real(
@@ -740,106 +743,9 @@ pub const ROBOT: &[FieldRange] = &[
 /// minute), and a full tank floats the robot for 37 minutes.
 pub const MAX_DURATION: f64 = 3600.0;
 
-/// A scenario file (`assets/scenarios/*.toml`).
-pub const SCENARIO: &[FieldRange] = &[
-    real(
-        "duration",
-        Dim::Time,
-        Open(0.0),
-        Closed(MAX_DURATION),
-        "samples are kept in memory for the criteria, and a full tank floats the robot for \
-         37 minutes",
-    ),
-    real(
-        "timeline[].at",
-        Dim::Time,
-        Closed(0.0),
-        Closed(MAX_DURATION),
-        RUN_TIME,
-    ),
-    real(
-        "control.circle_radius",
-        Dim::Length,
-        Open(0.0),
-        Closed(0.2),
-        "the tips' circles stay within the arms' reach around their held points",
-    ),
-    real(
-        "control.circle_period",
-        Dim::Time,
-        Closed(1.0),
-        Closed(600.0),
-        "a revolution the arms can follow",
-    ),
-    real(
-        "control.circle_ramp",
-        Dim::Time,
-        Closed(0.0),
-        Closed(600.0),
-        "the time the circles' rate takes to build up",
-    ),
-    real(
-        "control.slew_duration",
-        Dim::Time,
-        Closed(1.0),
-        Closed(600.0),
-        "a slew the jets can fly",
-    ),
-    real(
-        "ground_link.uplink_bandwidth",
-        Dim::Frequency,
-        Closed(100.0),
-        Closed(1e9),
-        "bits per second: at least a telecommand in a quarter of a second",
-    ),
-    real(
-        "ground_link.downlink_bandwidth",
-        Dim::Frequency,
-        Closed(100.0),
-        Closed(1e9),
-        "bits per second: at least a report in a quarter of a second",
-    ),
-    real(
-        "ground_link.latency",
-        Dim::Time,
-        Closed(0.0),
-        Closed(10.0),
-        "one way; the ground's resend timeout should exceed twice it",
-    ),
-    real(
-        "ground_link.uplink_loss",
-        Dim::Ratio,
-        Closed(0.0),
-        Open(1.0),
-        "a probability; at 1 nothing would arrive",
-    ),
-    real(
-        "ground_link.downlink_loss",
-        Dim::Ratio,
-        Closed(0.0),
-        Open(1.0),
-        "a probability; at 1 nothing would arrive",
-    ),
-    real(
-        "ground_link.bit_error_rate",
-        Dim::Ratio,
-        Closed(0.0),
-        Closed(1e-3),
-        "a probability per bit; past 1e-3 hardly a packet passes its CRC",
-    ),
-    real(
-        "ground_link.resend_timeout",
-        Dim::Time,
-        Open(0.0),
-        Closed(600.0),
-        "the wait for a telecommand's final verification before it is sent again",
-    ),
-    whole(
-        "ground_link.max_resends",
-        0.0,
-        100.0,
-        "resends of one telecommand",
-    ),
+/// The scenario file's `plant` table (`assets/scenarios/*.toml`): the fields the plant reads.
+/// The rest of the scenario file is declared where it is read (the simulator's `scenario`).
+pub const SCENARIO_PLANT: &[FieldRange] = &[
     real(
         "plant.table.width",
         Dim::Length,
@@ -1002,20 +908,6 @@ pub const SCENARIO: &[FieldRange] = &[
         "a cup on the object, in its frame; the cup must also lie on the table",
     ),
     real(
-        "link.dropouts[].start",
-        Dim::Time,
-        Closed(0.0),
-        Closed(MAX_DURATION),
-        "a time in the run: every sensor frame is lost from here",
-    ),
-    real(
-        "link.dropouts[].end",
-        Dim::Time,
-        Open(0.0),
-        Closed(MAX_DURATION),
-        "a time in the run, after `start`, at most the run's duration",
-    ),
-    real(
         "plant.faults[].start",
         Dim::Time,
         Closed(0.0),
@@ -1067,87 +959,6 @@ pub const SCENARIO: &[FieldRange] = &[
         Closed(0.0),
         Closed(50.0),
         "the battery's lost voltage",
-    ),
-    real(
-        "criteria[].from",
-        Dim::Time,
-        Closed(0.0),
-        Open(MAX_DURATION),
-        "a time in the run, before its end",
-    ),
-    real(
-        "criteria[].to",
-        Dim::Time,
-        Open(0.0),
-        Closed(MAX_DURATION),
-        "a time in the run, after `from`",
-    ),
-    real(
-        "criteria[].after",
-        Dim::Time,
-        Closed(0.0),
-        Open(MAX_DURATION),
-        "a time in the run, before `by`",
-    ),
-    real(
-        "criteria[].by",
-        Dim::Time,
-        Open(0.0),
-        Closed(MAX_DURATION),
-        "a deadline in the run",
-    ),
-    FieldRange {
-        path: "criteria[].max",
-        quantity: Quantity::KindUnit,
-        low: Closed(0.0),
-        high: Closed(1e6),
-        why: "a bound in the kind's SI unit; a larger one would pass any run",
-    },
-    FieldRange {
-        path: "criteria[].min",
-        quantity: Quantity::KindUnit,
-        low: Closed(0.0),
-        high: Closed(1e6),
-        why: "a bound in the kind's SI unit; a larger one would pass any run",
-    },
-    real(
-        "criteria[].force",
-        Dim::Force,
-        Closed(0.0),
-        Closed(PARAMS[ParamId::SqueezeMax as usize].max),
-        "a squeeze the flight software can be asked for (SqueezeMax's bounds)",
-    ),
-    real(
-        "criteria[].x",
-        Dim::Length,
-        Closed(-10.0),
-        Closed(10.0),
-        "a goal on a table of at most 20 m",
-    ),
-    real(
-        "criteria[].y",
-        Dim::Length,
-        Closed(-10.0),
-        Closed(10.0),
-        "a goal on a table of at most 20 m",
-    ),
-    whole(
-        "criteria[].count",
-        1.0,
-        fsw::hw::GRIPPER_COUNT as f64,
-        "grippers engaged",
-    ),
-    whole(
-        "criteria[].gripper",
-        0.0,
-        (fsw::hw::GRIPPER_COUNT - 1) as f64,
-        "a gripper's index",
-    ),
-    whole(
-        "criteria[].object",
-        0.0,
-        255.0,
-        "an index into `plant.objects`; the object must exist",
     ),
 ];
 
@@ -1204,7 +1015,7 @@ mod tests {
             "{}",
             e.1
         );
-        let e = check(SCENARIO, "plant.initial.base.theta", 1e300).unwrap_err();
+        let e = check(SCENARIO_PLANT, "plant.initial.base.theta", 1e300).unwrap_err();
         assert!(e.1.contains("must be ±2π rad"), "{}", e.1);
         let e = check(ROBOT, "gas.full_pressure", 2e9).unwrap_err();
         assert!(e.1.contains("at most 1e9 Pa"), "{}", e.1);
@@ -1213,21 +1024,8 @@ mod tests {
     }
 
     #[test]
-    fn valve_ranges_are_the_flight_softwares_parameter_bounds() {
-        for (path, id) in [
-            ("thrusters[0].open_delay", ParamId::ValveOpenDelay),
-            ("thrusters[7].close_delay", ParamId::ValveCloseDelay),
-            ("thrusters[2].min_on_time", ParamId::ValveMinOn),
-        ] {
-            let r = find(ROBOT, path).unwrap();
-            assert_eq!(r.low, End::Closed(id.spec().min), "{path}");
-            assert_eq!(r.high, End::Closed(id.spec().max), "{path}");
-        }
-    }
-
-    #[test]
     fn every_path_is_declared_once() {
-        for table in [ROBOT, SCENARIO] {
+        for table in [ROBOT, SCENARIO_PLANT] {
             let mut paths: Vec<&str> = table.iter().map(|f| f.path).collect();
             let n = paths.len();
             paths.sort_unstable();

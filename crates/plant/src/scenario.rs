@@ -385,11 +385,11 @@ impl Scenario {
         Ok(s)
     }
 
-    /// Checks every field against its declared range ([`crate::ranges::SCENARIO`], under
+    /// Checks every field against its declared range ([`crate::ranges::SCENARIO_PLANT`], under
     /// `plant.`) and the table, the base, the objects, their cups and the faults against each
     /// other. Errors: (the field's path in this table, reason).
     pub fn validate(&self) -> Result<(), (String, String)> {
-        let mut c = Checker::new(ranges::SCENARIO, "plant.");
+        let mut c = Checker::new(ranges::SCENARIO_PLANT, "plant.");
         let t = &self.table;
         c.range("table.width", t.width);
         c.range("table.length", t.length);

@@ -18,7 +18,6 @@ use serde::Deserialize;
 use crate::ranges::{self, Checker};
 use crate::units;
 use fsw::hw::{Calibration, GRIPPER_COUNT, JOINT_COUNT, THRUSTER_COUNT};
-use fsw::params::ParamId;
 
 /// A problem with a spec file: which file, which field (dotted path), and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -444,28 +443,6 @@ impl RobotSpec {
             c.range(&p("gripper.stroke_time"), a.gripper.stroke_time);
             c.range(&p("gripper.capture_radius"), a.gripper.capture_radius);
             c.range(&p("gripper.solenoid_power"), a.gripper.solenoid_power);
-        }
-        // The flight software limits every joint to the weakest joint's peak torque.
-        if !c.failed() && self.arms.len() * 2 == JOINT_COUNT {
-            let limit = ParamId::TorqueLimit.spec();
-            let (weakest, torque) = (0..JOINT_COUNT)
-                .map(|j| (j, self.joint(j).max_joint_torque()))
-                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-            if limit.accepts(torque).is_err() {
-                let name = if weakest % 2 == 0 {
-                    "shoulder"
-                } else {
-                    "elbow"
-                };
-                c.fail(
-                    &format!("arms[{}].{name}.motor_max_torque", weakest / 2),
-                    format!(
-                        "the weakest joint's peak torque, motor_max_torque × drive_ratio = {torque} \
-                         N·m, is outside the flight software's TorqueLimit bounds, {} to {} N·m",
-                        limit.min, limit.max
-                    ),
-                );
-            }
         }
         let s = &self.sensors;
         c.whole("sensors.rvdt.adc_bits", s.rvdt.adc_bits);

@@ -166,18 +166,6 @@ fn absurd_thrusts_and_directions_are_refused() {
 }
 
 #[test]
-fn the_weakest_joint_must_fit_the_torque_limit() {
-    let mut text = plant::ROBOT_TOML.to_string();
-    for _ in 0..4 {
-        text = text.replacen("motor_max_torque = 3.0 ", "motor_max_torque = 20.0 ", 1);
-        text = text.replacen("motor_max_torque = 1.0 ", "motor_max_torque = 20.0 ", 1);
-    }
-    let e = load(&text).unwrap_err();
-    assert_eq!(e.field, "arms[0].shoulder.motor_max_torque", "{e}");
-    assert!(e.reason.contains("TorqueLimit bounds, 0 to 10 N·m"), "{e}");
-}
-
-#[test]
 fn sample_rates_are_refused_in_the_robot_file() {
     let e = refused("sample_rate = 1000.0", "sample_rate = 1e12", 0);
     assert_eq!(e.file, "robot.toml");
