@@ -115,7 +115,8 @@ impl Draws {
 }
 
 /// Which copy of the files a dispersion changes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(try_from = "String")]
 pub enum Side {
     /// The simulated robot and world.
     Plant,
@@ -123,6 +124,18 @@ pub enum Side {
     Model,
     /// Both, with the same draw.
     Both,
+}
+
+impl TryFrom<String> for Side {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        match s.as_str() {
+            "plant" => Ok(Side::Plant),
+            "model" => Ok(Side::Model),
+            "both" => Ok(Side::Both),
+            other => Err(format!("`{other}`: expected plant, model or both")),
+        }
+    }
 }
 
 impl Side {
@@ -136,7 +149,8 @@ impl Side {
 }
 
 /// What a draw does to a field's value.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(try_from = "String")]
 pub enum Op {
     /// value × draw.
     Multiply,
@@ -144,6 +158,28 @@ pub enum Op {
     Add,
     /// draw.
     Set,
+}
+
+impl TryFrom<String> for Op {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        match s.as_str() {
+            "multiply" => Ok(Op::Multiply),
+            "add" => Ok(Op::Add),
+            "set" => Ok(Op::Set),
+            other => Err(format!("`{other}`: expected multiply, add or set")),
+        }
+    }
+}
+
+impl Op {
+    fn name(self) -> &'static str {
+        match self {
+            Op::Multiply => "multiply",
+            Op::Add => "add",
+            Op::Set => "set",
+        }
+    }
 }
 
 /// The distribution a dispersion draws from (parameters in SI, or pure numbers for
@@ -316,7 +352,42 @@ struct RawCampaign {
     runs: u64,
     seed: u64,
     #[serde(default)]
-    dispersions: Vec<toml::Table>,
+    dispersions: Vec<RawDispersion>,
+}
+
+/// One `[[dispersions]]` table as written; [`dispersion`] checks it against the files. A
+/// quantity is a number or a string with its unit (`"5 mm"`), read once the field's dimension
+/// is known.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDispersion {
+    to: Side,
+    op: Op,
+    #[serde(default)]
+    shared: bool,
+    field: Option<String>,
+    fields: Option<Vec<String>>,
+    normal: Option<RawNormal>,
+    uniform: Option<RawBounds>,
+    value: Option<toml::Value>,
+    polar: Option<RawBounds>,
+}
+
+/// A normal draw's parameters as written.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNormal {
+    mean: Option<toml::Value>,
+    sigma: toml::Value,
+    truncate: Option<toml::Value>,
+}
+
+/// A uniform or polar draw's ends as written.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBounds {
+    min: toml::Value,
+    max: toml::Value,
 }
 
 /// The most runs a campaign may ask for.
@@ -850,89 +921,25 @@ fn step_text(s: &Step) -> String {
     }
 }
 
-/// Reads one `[[dispersions]]` table. Errors: (the key after the entry, reason).
+/// Checks one `[[dispersions]]` table against the files it acts on. Errors: (the key after
+/// the entry, reason).
 fn dispersion(
-    t: &toml::Table,
+    t: &RawDispersion,
     robot: &toml::Table,
     scenario: &toml::Table,
 ) -> Result<Dispersion, (String, String)> {
-    const KEYS: &[&str] = &[
-        "to", "field", "fields", "op", "shared", "normal", "uniform", "value", "polar",
-    ];
-    for k in t.keys() {
-        if !KEYS.contains(&k.as_str()) {
-            return Err((
-                format!(".{k}"),
-                format!("unknown key: expected one of {}", KEYS.join(", ")),
-            ));
-        }
-    }
-    let string = |k: &str| -> Result<&str, (String, String)> {
-        t.get(k)
-            .ok_or_else(|| (format!(".{k}"), "missing".to_string()))?
-            .as_str()
-            .ok_or_else(|| (format!(".{k}"), "must be a string".to_string()))
-    };
-    let side = match string("to")? {
-        "plant" => Side::Plant,
-        "model" => Side::Model,
-        "both" => Side::Both,
-        other => {
-            return Err((
-                ".to".into(),
-                format!("`{other}`: expected plant, model or both"),
-            ));
-        }
-    };
-    let op = match string("op")? {
-        "multiply" => Op::Multiply,
-        "add" => Op::Add,
-        "set" => Op::Set,
-        other => {
-            return Err((
-                ".op".into(),
-                format!("`{other}`: expected multiply, add or set"),
-            ));
-        }
-    };
-    let shared = match t.get("shared") {
-        None => false,
-        Some(v) => v
-            .as_bool()
-            .ok_or_else(|| (".shared".to_string(), "must be true or false".to_string()))?,
-    };
-    let (key, paths): (&str, Vec<String>) = match (t.get("field"), t.get("fields")) {
+    let (key, paths): (&str, Vec<String>) = match (&t.field, &t.fields) {
         (Some(_), Some(_)) => {
             return Err((
                 ".fields".into(),
                 "give `field` or `fields`, not both".into(),
             ));
         }
-        (Some(v), None) => (
-            "field",
-            vec![
-                v.as_str()
-                    .ok_or_else(|| (".field".to_string(), "must be a string".to_string()))?
-                    .to_string(),
-            ],
-        ),
-        (None, Some(v)) => {
-            let arr = v
-                .as_array()
-                .ok_or_else(|| (".fields".to_string(), "must be an array of strings".into()))?;
-            let mut out = Vec::new();
-            for (i, p) in arr.iter().enumerate() {
-                out.push(
-                    p.as_str()
-                        .ok_or_else(|| (format!(".fields[{i}]"), "must be a string".to_string()))?
-                        .to_string(),
-                );
-            }
-            if out.is_empty() {
-                return Err((".fields".into(), "names no field".into()));
-            }
-            ("fields", out)
+        (Some(f), None) => ("field", vec![f.clone()]),
+        (None, Some(fs)) if fs.is_empty() => {
+            return Err((".fields".into(), "names no field".into()));
         }
+        (None, Some(fs)) => ("fields", fs.clone()),
         (None, None) => return Err((".field".into(), "missing".into())),
     };
     let mut targets: Vec<Target> = Vec::new();
@@ -944,6 +951,7 @@ fn dispersion(
         };
         targets.extend(expand(p, robot, scenario).map_err(|r| (at, r))?);
     }
+    let op = t.op;
     let dim = targets[0].dim;
     if op != Op::Multiply
         && let Some(other) = targets.iter().find(|x| x.dim != dim)
@@ -956,18 +964,21 @@ fn dispersion(
                 dim.si(),
                 other.path,
                 other.dim.si(),
-                string("op")?
+                op.name()
             ),
         ));
     }
     // A factor is a pure number; an addend or a value is in the field's unit.
     let param_dim = if op == Op::Multiply { Dim::Ratio } else { dim };
-    let names: Vec<&str> = ["normal", "uniform", "value", "polar"]
-        .into_iter()
-        .filter(|k| t.contains_key(*k))
-        .collect();
-    let which = match names.as_slice() {
-        [one] => *one,
+    let given = [
+        ("normal", t.normal.is_some()),
+        ("uniform", t.uniform.is_some()),
+        ("value", t.value.is_some()),
+        ("polar", t.polar.is_some()),
+    ];
+    let names: Vec<&str> = given.iter().filter(|g| g.1).map(|g| g.0).collect();
+    match names.as_slice() {
+        [_] => {}
         [] => {
             return Err((
                 String::new(),
@@ -980,123 +991,110 @@ fn dispersion(
                 format!("one distribution per entry, not {}", many.join(" and ")),
             ));
         }
-    };
-    if which == "polar" && op == Op::Multiply {
+    }
+    if t.polar.is_some() && op == Op::Multiply {
         return Err((
             ".op".into(),
             "a polar draw is a vector: op is add or set".into(),
         ));
     }
-    let q = |v: &toml::Value, at: String| -> Result<f64, (String, String)> {
-        let x = number(v, param_dim).map_err(|r| (at.clone(), r))?;
+    let q = |v: &toml::Value, at: &str| -> Result<f64, (String, String)> {
+        let x = number(v, param_dim).map_err(|r| (at.to_string(), r))?;
         if x.is_finite() {
             Ok(x)
         } else {
-            Err((at, format!("{x} is not a finite number")))
+            Err((at.to_string(), format!("{x} is not a finite number")))
         }
     };
-    let params = |allowed: &[&str]| -> Result<&toml::Table, (String, String)> {
-        let tab = t[which]
-            .as_table()
-            .ok_or_else(|| (format!(".{which}"), "must be a table".to_string()))?;
-        for k in tab.keys() {
-            if !allowed.contains(&k.as_str()) {
-                return Err((
-                    format!(".{which}.{k}"),
-                    format!("unknown key: expected {}", allowed.join(", ")),
-                ));
-            }
+    let bounds = |b: &RawBounds, which: &str| -> Result<(f64, f64), (String, String)> {
+        let (min, max) = (
+            q(&b.min, &format!(".{which}.min"))?,
+            q(&b.max, &format!(".{which}.max"))?,
+        );
+        if min > max {
+            return Err((
+                format!(".{which}.max"),
+                format!("{max} is below min ({min})"),
+            ));
         }
-        Ok(tab)
+        Ok((min, max))
     };
-    let need = |tab: &toml::Table, k: &str| -> Result<f64, (String, String)> {
-        let v = tab
-            .get(k)
-            .ok_or_else(|| (format!(".{which}.{k}"), "missing".to_string()))?;
-        q(v, format!(".{which}.{k}"))
-    };
-    let distribution = match which {
-        "normal" => {
-            let tab = params(&["mean", "sigma", "truncate"])?;
-            let mean = match tab.get("mean") {
-                Some(v) => q(v, ".normal.mean".into())?,
-                None => match op {
-                    Op::Multiply => 1.0,
-                    Op::Add => 0.0,
-                    Op::Set => {
-                        return Err((
-                            ".normal.mean".into(),
-                            "missing: a value set from a normal draw needs its mean".into(),
-                        ));
-                    }
-                },
-            };
-            let sigma = need(tab, "sigma")?;
-            if sigma < 0.0 {
-                return Err((
-                    ".normal.sigma".into(),
-                    format!("{sigma} is negative: a standard deviation is at least 0"),
-                ));
-            }
-            let truncate = match tab.get("truncate") {
-                None => None,
-                Some(v) => {
-                    let k = number(v, Dim::Ratio).map_err(|r| (".normal.truncate".into(), r))?;
-                    if !(0.5..=10.0).contains(&k) {
-                        return Err((
-                            ".normal.truncate".into(),
-                            format!(
-                                "{k} is outside the field's range: must be 0.5 to 10 (standard \
-                                 deviations from the mean; below 0.5 most draws are redrawn)"
-                            ),
-                        ));
-                    }
-                    Some(k)
-                }
-            };
-            Distribution::Normal {
-                mean,
-                sigma,
-                truncate,
-            }
-        }
-        "uniform" | "polar" => {
-            let tab = params(&["min", "max"])?;
-            let (min, max) = (need(tab, "min")?, need(tab, "max")?);
-            if min > max {
-                return Err((
-                    format!(".{which}.max"),
-                    format!("{max} is below min ({min})"),
-                ));
-            }
-            if which == "uniform" {
-                Distribution::Uniform { min, max }
-            } else {
-                if min < 0.0 {
+    let distribution = if let Some(n) = &t.normal {
+        let mean = match &n.mean {
+            Some(v) => q(v, ".normal.mean")?,
+            None => match op {
+                Op::Multiply => 1.0,
+                Op::Add => 0.0,
+                Op::Set => {
                     return Err((
-                        ".polar.min".into(),
-                        format!("{min} is negative: a vector's length is at least 0"),
+                        ".normal.mean".into(),
+                        "missing: a value set from a normal draw needs its mean".into(),
                     ));
                 }
-                if targets.len() != 2 {
+            },
+        };
+        let sigma = q(&n.sigma, ".normal.sigma")?;
+        if sigma < 0.0 {
+            return Err((
+                ".normal.sigma".into(),
+                format!("{sigma} is negative: a standard deviation is at least 0"),
+            ));
+        }
+        let truncate = match &n.truncate {
+            None => None,
+            Some(v) => {
+                let k = number(v, Dim::Ratio).map_err(|r| (".normal.truncate".into(), r))?;
+                if !(0.5..=10.0).contains(&k) {
                     return Err((
-                        format!(".{key}"),
+                        ".normal.truncate".into(),
                         format!(
-                            "a polar draw sets two fields (x, y); these name {}",
-                            targets.len()
+                            "{k} is outside the field's range: must be 0.5 to 10 (standard \
+                             deviations from the mean; below 0.5 most draws are redrawn)"
                         ),
                     ));
                 }
-                Distribution::Polar { min, max }
+                Some(k)
             }
+        };
+        Distribution::Normal {
+            mean,
+            sigma,
+            truncate,
         }
-        _ => Distribution::Value(q(&t["value"], ".value".into())?),
+    } else if let Some(u) = &t.uniform {
+        let (min, max) = bounds(u, "uniform")?;
+        Distribution::Uniform { min, max }
+    } else if let Some(p) = &t.polar {
+        let (min, max) = bounds(p, "polar")?;
+        if min < 0.0 {
+            return Err((
+                ".polar.min".into(),
+                format!("{min} is negative: a vector's length is at least 0"),
+            ));
+        }
+        if targets.len() != 2 {
+            return Err((
+                format!(".{key}"),
+                format!(
+                    "a polar draw sets two fields (x, y); these name {}",
+                    targets.len()
+                ),
+            ));
+        }
+        Distribution::Polar { min, max }
+    } else {
+        // Exactly one distribution is given, checked above.
+        let v = t
+            .value
+            .as_ref()
+            .ok_or((String::new(), "no value".to_string()))?;
+        Distribution::Value(q(v, ".value")?)
     };
     Ok(Dispersion {
-        side,
+        side: t.to,
         op,
         distribution,
-        shared,
+        shared: t.shared,
         targets,
         written: paths.join(","),
     })
