@@ -13,6 +13,7 @@ pub mod link;
 pub mod logging;
 pub mod qemu;
 pub mod radio;
+pub mod record;
 pub mod run;
 pub mod scenario;
 pub mod sim;

@@ -41,7 +41,7 @@ use tools::{
     SceneUpdate, Severity, TelemetryChannel, TelemetrySpec, standard,
 };
 
-use crate::run::{Issued, Paired, Report, SeenEvent, TickTiming, Verdict};
+use crate::record::{Issued, Paired, Report, SeenEvent, TickTiming, Verdict};
 use crate::scenario::{ScenarioFile, event_name, mode_name};
 use crate::sim::Simulation;
 use crate::view::Housekeeping;
@@ -1043,7 +1043,7 @@ impl RunLog {
                 Verdict::NotApplicable => Severity::Warning,
             };
             // In the criterion's own units, as the terminal summary prints it.
-            let measured = crate::run::display(o.measured, o.unit);
+            let measured = crate::record::display(o.measured, o.unit);
             log(LogEvent::new(
                 sev,
                 "scenario",
