@@ -59,6 +59,16 @@ impl core::fmt::Display for SolveError {
 
 impl core::error::Error for SolveError {}
 
+/// The reciprocal condition a solve decided on ([`AugmentedJacobian::solve_with_conditioning`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Conditioning {
+    /// 1/κ₁ of the row-equilibrated J^S if `exact`, else a proven lower bound on it (the exact
+    /// figure is at least this; up to about 600 times it on the ARL robot's J^S).
+    pub rcond: f64,
+    /// `rcond` is the exact figure, computed because the bound did not clear the limit twice.
+    pub exact: bool,
+}
+
 /// Row-equilibrated J^S: row-major in the leading rows × cols block (the rest zero), and the
 /// row scales.
 struct Equilibrated<const N: usize> {
@@ -211,16 +221,32 @@ impl<const N: usize> AugmentedJacobian<N> {
 
     /// As [`Self::solve`], with the caller's conditioning limit `min_rcond`.
     ///
-    /// The same decision and the same u̇ to the bit as [`Self::solve_with_rcond`], cheaper: when
-    /// the bound 1/κ₁ ≥ 1 / (‖J̃‖₁ · [`Lu::inverse_norm_bound`]) clears the limit twice over, the
-    /// exact figure, which is never below the bound, clears it too (the rounding of either is
-    /// some n·u relative, far below the factor 2), and u̇ comes from [`Lu::solve_as_with_rcond`],
-    /// O(n²), without the O(n³) inverse. Otherwise the exact figure decides.
+    /// The same decision and the same u̇ to the bit as [`Self::solve_with_rcond`], cheaper: see
+    /// [`Self::solve_with_conditioning`].
     pub fn solve_with(
         &self,
         targets: &SVector<f64, N>,
         min_rcond: f64,
     ) -> Result<SVector<f64, N>, SolveError> {
+        self.solve_with_conditioning(targets, min_rcond)
+            .map(|(x, _)| x)
+    }
+
+    /// As [`Self::solve_with`], also returning the reciprocal condition the decision was made
+    /// on: the exact 1/κ₁ only when it was needed.
+    ///
+    /// When the bound 1/κ₁ ≥ 1 / (‖J̃‖₁ · [`Lu::inverse_norm_bound`]) clears `min_rcond` twice
+    /// over, the exact figure, which is never below the bound, clears it too (the rounding of
+    /// either is some n·u relative, far below the factor 2), and u̇ comes from
+    /// [`Lu::solve_as_with_rcond`], O(n²), without the O(n³) inverse; the bound is returned
+    /// ([`Conditioning::exact`] false). Otherwise the exact figure of [`Self::solve_with_rcond`]
+    /// decides and is returned. u̇ and the decision are those of [`Self::solve_with_rcond`] to
+    /// the bit.
+    pub fn solve_with_conditioning(
+        &self,
+        targets: &SVector<f64, N>,
+        min_rcond: f64,
+    ) -> Result<(SVector<f64, N>, Conditioning), SolveError> {
         let mut r = self.residual_targets(targets)?;
         let mut lu = Lu::empty();
         let (scale, norm) = self.factor_into(&mut lu)?;
@@ -228,19 +254,23 @@ impl<const N: usize> AugmentedJacobian<N> {
             r[i] *= scale[i];
         }
         let lower = 1.0 / (norm * lu.inverse_norm_bound());
-        let x = if lower.is_finite() && lower >= 2.0 * min_rcond {
-            lu.solve_as_with_rcond(&r)
+        let (x, conditioning) = if lower.is_finite() && lower >= 2.0 * min_rcond {
+            let bound = Conditioning {
+                rcond: lower,
+                exact: false,
+            };
+            (lu.solve_as_with_rcond(&r), bound)
         } else {
             let (x, rcond) = lu.solve_and_rcond(&r, norm);
             if rcond.is_nan() || rcond < min_rcond {
                 return Err(SolveError::Singular { rcond });
             }
-            x
+            (x, Conditioning { rcond, exact: true })
         };
         if (0..self.cols).any(|i| !x[i].is_finite()) {
             return Err(SolveError::Singular { rcond: 0.0 });
         }
-        Ok(x)
+        Ok((x, conditioning))
     }
 
     /// A lower bound on [`Self::rcond`] in O(n²) from the factors ([`Lu::inverse_norm_bound`]);

@@ -227,7 +227,8 @@ fn momentum_rows_equal_direct_sums() {
 
 /// `solve_with`, which decides on the O(n²) bound when it clears the limit twice over, gives
 /// `solve_with_rcond`'s decision and u̇ to the bit on the ARL robot's J^S, free and holding an
-/// object, from relaxed to stretched arms, at limits around the figures met.
+/// object, from relaxed to stretched arms, at limits around the figures met; and
+/// `solve_with_conditioning` the same u̇ with the figure it decided on.
 #[test]
 fn solve_on_the_bound_decides_as_the_exact_condition_does() {
     use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
@@ -287,10 +288,25 @@ fn solve_on_the_bound_decides_as_the_exact_condition_does() {
         for limit in [rcond * factor, rcond, 2e-3, 1e-9] {
             let a = js.solve_with(&t, limit);
             let b = js.solve_with_rcond(&t, limit);
+            let c = js.solve_with_conditioning(&t, limit);
+            assert_eq!(
+                a.map(|x| x.map(f64::to_bits)),
+                c.map(|(x, _)| x.map(f64::to_bits))
+            );
             match (a, b) {
-                (Ok(x), Ok((y, _))) => {
+                (Ok(x), Ok((y, exact_rcond))) => {
                     for i in 0..ARL_CAPACITY {
                         assert_eq!(x[i].to_bits(), y[i].to_bits(), "case {case} u̇[{i}]");
+                    }
+                    // The figure decided on: the exact one, or a bound on it clearing 2 × limit.
+                    let (_, d) = c.unwrap();
+                    if d.exact {
+                        assert_eq!(d.rcond, exact_rcond, "case {case}");
+                    } else {
+                        assert!(
+                            d.rcond <= exact_rcond && d.rcond >= 2.0 * limit,
+                            "case {case}"
+                        );
                     }
                     if 2.0 * limit <= bound {
                         on_bound += 1;

@@ -145,8 +145,14 @@ impl ArmLaw {
 /// What the arm law reports besides its torques.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ArmDiagnostics {
-    /// Reciprocal condition of the last J^S.
+    /// Reciprocal condition of the last row-equilibrated J^S as its solve decided on it: while
+    /// the O(n²) bound clears twice [`CONTROL_MIN_RCOND`], that proven lower bound on 1/κ₁ (the
+    /// exact figure is at least this), otherwise the exact 1/κ₁ (`rcond_exact`). Near the limit,
+    /// where it matters, and whenever the solve damps, it is exact; the O(n³) exact figure every
+    /// cycle is not paid for a value only read as a margin.
     pub rcond: f64,
+    /// `rcond` is the exact 1/κ₁, not the bound.
+    pub rcond_exact: bool,
     /// The last solve used damped least squares.
     pub degraded: bool,
     /// Base residual of the recursion: ‖(F, M)‖ (N, N·m), the consistency check.
@@ -412,9 +418,12 @@ fn solve_accelerations(
             }
         }
     }
-    let udot = match js.solve_with_rcond(targets, CONTROL_MIN_RCOND) {
-        Ok((x, rcond)) => {
-            diag.rcond = rcond;
+    // The decision and u̇ are the exact figure's to the bit; the figure is exact only near the
+    // limit (`AugmentedJacobian::solve_with_conditioning`).
+    let udot = match js.solve_with_conditioning(targets, CONTROL_MIN_RCOND) {
+        Ok((x, c)) => {
+            diag.rcond = c.rcond;
+            diag.rcond_exact = c.exact;
             diag.degraded = false;
             x
         }
@@ -423,6 +432,7 @@ fn solve_accelerations(
                 SolveError::Singular { rcond } => rcond,
                 _ => 0.0,
             };
+            diag.rcond_exact = true;
             diag.degraded = true;
             js.solve_damped(targets, DLS_DAMPING).ok()?
         }

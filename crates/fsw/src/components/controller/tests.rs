@@ -181,12 +181,26 @@ fn open_chain_torques_give_the_commanded_tip_accelerations() {
     let thrust = Wrench::new(0.6, -0.3, 0.05);
     let out = arm_torques(&est, ArmLaw::Tips, &refs, &thrust, &p);
     assert!(!out.diagnostics.degraded && out.diagnostics.rcond > CONTROL_MIN_RCOND);
+    // The figure reported: the exact 1/κ₁ of the J^S flown, or a lower bound on it that clears
+    // twice the limit.
+    let m = &est.robot.model;
+    let exact = AugmentedJacobian::assemble(m, &est.kin, est.robot.objectives().as_slice())
+        .unwrap()
+        .rcond();
+    let d = out.diagnostics;
+    if d.rcond_exact {
+        assert_eq!(d.rcond, exact);
+    } else {
+        assert!(
+            d.rcond <= exact && d.rcond >= 2.0 * CONTROL_MIN_RCOND,
+            "{d:?} {exact}"
+        );
+    }
     assert!(
         out.diagnostics.base_residual < 1e-10,
         "{:?}",
         out.diagnostics
     );
-    let m = &est.robot.model;
     let udot = forward_dynamics(
         m,
         &est.kin,
@@ -711,5 +725,7 @@ fn a_stretched_arm_degrades_the_solve_and_reports_its_condition() {
     let d = out.diagnostics;
     assert!(d.degraded, "{d:?}");
     assert!(d.rcond > 0.0 && d.rcond < CONTROL_MIN_RCOND, "{d:?}");
+    // Damped: the exact figure decided, and is reported.
+    assert!(d.rcond_exact, "{d:?}");
     assert!(out.torque.iter().all(|t| t.is_finite()));
 }
