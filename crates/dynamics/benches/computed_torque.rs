@@ -70,7 +70,8 @@ fn arl_benches(c: &mut Criterion) {
         })
     });
     // The baseline in the same run: the step with the exact 1/κ₁ every time (what `solve` did
-    // before it decided on the bound; what the flight's arm law still calls, for its telemetry).
+    // before it decided on the bound, and what the flight's arm law did until it reported the
+    // figure the decision was made on).
     g.bench_function("computed_torque_step_exact_rcond", |b| {
         b.iter(|| {
             let k = Kinematics::new(m, black_box(&q), black_box(&u));
