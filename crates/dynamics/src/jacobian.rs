@@ -14,6 +14,12 @@ use crate::rows::{MomentumTerms, Objective, RowError, write_objective_with};
 /// Smallest reciprocal condition number [`AugmentedJacobian::solve`] accepts by default.
 pub const DEFAULT_MIN_RCOND: f64 = 1e-9;
 
+/// How far the O(n²) bound on 1/κ₁ must clear a limit for a solve to decide on it rather than
+/// on the exact figure: 10 %, against rounding some n·u relative. (2 until issue 26's third
+/// round; the ARL robot's J^S in station keeping has the bound at 2.5e-3 to 5.7e-3, below
+/// twice the arm law's 2e-3 at times.)
+pub const BOUND_MARGIN: f64 = 1.1;
+
 /// Why the joint accelerations could not be solved for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SolveError {
@@ -65,7 +71,8 @@ pub struct Conditioning {
     /// 1/κ₁ of the row-equilibrated J^S if `exact`, else a proven lower bound on it (the exact
     /// figure is at least this; up to about 600 times it on the ARL robot's J^S).
     pub rcond: f64,
-    /// `rcond` is the exact figure, computed because the bound did not clear the limit twice.
+    /// `rcond` is the exact figure, computed because the bound did not clear the limit by
+    /// [`BOUND_MARGIN`].
     pub exact: bool,
 }
 
@@ -235,9 +242,10 @@ impl<const N: usize> AugmentedJacobian<N> {
     /// As [`Self::solve_with`], also returning the reciprocal condition the decision was made
     /// on: the exact 1/κ₁ only when it was needed.
     ///
-    /// When the bound 1/κ₁ ≥ 1 / (‖J̃‖₁ · [`Lu::inverse_norm_bound`]) clears `min_rcond` twice
-    /// over, the exact figure, which is never below the bound, clears it too (the rounding of
-    /// either is some n·u relative, far below the factor 2), and u̇ comes from
+    /// When the bound 1/κ₁ ≥ 1 / (‖J̃‖₁ · [`Lu::inverse_norm_bound`]) clears `min_rcond` by
+    /// [`BOUND_MARGIN`], the exact figure, which is never below the bound, clears it too (both
+    /// come from the same factors; their rounding is some n·u relative, times the factors'
+    /// growth for the exact one, far below the margin's 10 % for any limit down to 1e-12), and u̇ comes from
     /// [`Lu::solve_as_with_rcond`], O(n²), without the O(n³) inverse; the bound is returned
     /// ([`Conditioning::exact`] false). Otherwise the exact figure of [`Self::solve_with_rcond`]
     /// decides and is returned. u̇ and the decision are those of [`Self::solve_with_rcond`] to
@@ -254,7 +262,7 @@ impl<const N: usize> AugmentedJacobian<N> {
             r[i] *= scale[i];
         }
         let lower = 1.0 / (norm * lu.inverse_norm_bound());
-        let (x, conditioning) = if lower.is_finite() && lower >= 2.0 * min_rcond {
+        let (x, conditioning) = if lower.is_finite() && lower >= BOUND_MARGIN * min_rcond {
             let bound = Conditioning {
                 rcond: lower,
                 exact: false,

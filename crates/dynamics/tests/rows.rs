@@ -225,13 +225,14 @@ fn momentum_rows_equal_direct_sums() {
     );
 }
 
-/// `solve_with`, which decides on the O(n²) bound when it clears the limit twice over, gives
+/// `solve_with`, which decides on the O(n²) bound when it clears the limit by `BOUND_MARGIN`, gives
 /// `solve_with_rcond`'s decision and u̇ to the bit on the ARL robot's J^S, free and holding an
 /// object, from relaxed to stretched arms, at limits around the figures met; and
 /// `solve_with_conditioning` the same u̇ with the figure it decided on.
 #[test]
 fn solve_on_the_bound_decides_as_the_exact_condition_does() {
     use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+    use dynamics::jacobian::BOUND_MARGIN;
     use dynamics::model::{BaseJoint, Inertial};
     use dynamics::{SolveError, Vector2};
     let params = ArlParams::representative();
@@ -304,11 +305,11 @@ fn solve_on_the_bound_decides_as_the_exact_condition_does() {
                         assert_eq!(d.rcond, exact_rcond, "case {case}");
                     } else {
                         assert!(
-                            d.rcond <= exact_rcond && d.rcond >= 2.0 * limit,
+                            d.rcond <= exact_rcond && d.rcond >= BOUND_MARGIN * limit,
                             "case {case}"
                         );
                     }
-                    if 2.0 * limit <= bound {
+                    if BOUND_MARGIN * limit <= bound {
                         on_bound += 1;
                     } else {
                         exact += 1;

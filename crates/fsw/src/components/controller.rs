@@ -146,7 +146,7 @@ impl ArmLaw {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ArmDiagnostics {
     /// Reciprocal condition of the last row-equilibrated J^S as its solve decided on it: while
-    /// the O(n²) bound clears twice [`CONTROL_MIN_RCOND`], that proven lower bound on 1/κ₁ (the
+    /// the O(n²) bound clears [`CONTROL_MIN_RCOND`] by 10 %, that proven lower bound on 1/κ₁ (the
     /// exact figure is at least this), otherwise the exact 1/κ₁ (`rcond_exact`). Near the limit,
     /// where it matters, and whenever the solve damps, it is exact; the O(n³) exact figure every
     /// cycle is not paid for a value only read as a margin.

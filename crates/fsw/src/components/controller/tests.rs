@@ -1,6 +1,7 @@
 use super::*;
 use crate::components::segment::Vector3;
 use dynamics::arl::{ArlParams, ObjectParams};
+use dynamics::jacobian::BOUND_MARGIN;
 use dynamics::mass_matrix::bias_forces;
 use dynamics::rows::generalized_loads;
 use dynamics::{BaseJoint, Inertial, SMatrix, forward_dynamics, mass_matrix};
@@ -182,7 +183,7 @@ fn open_chain_torques_give_the_commanded_tip_accelerations() {
     let out = arm_torques(&est, ArmLaw::Tips, &refs, &thrust, &p);
     assert!(!out.diagnostics.degraded && out.diagnostics.rcond > CONTROL_MIN_RCOND);
     // The figure reported: the exact 1/κ₁ of the J^S flown, or a lower bound on it that clears
-    // twice the limit.
+    // the limit by the margin.
     let m = &est.robot.model;
     let exact = AugmentedJacobian::assemble(m, &est.kin, est.robot.objectives().as_slice())
         .unwrap()
@@ -192,7 +193,7 @@ fn open_chain_torques_give_the_commanded_tip_accelerations() {
         assert_eq!(d.rcond, exact);
     } else {
         assert!(
-            d.rcond <= exact && d.rcond >= 2.0 * CONTROL_MIN_RCOND,
+            d.rcond <= exact && d.rcond >= BOUND_MARGIN * CONTROL_MIN_RCOND,
             "{d:?} {exact}"
         );
     }
