@@ -328,3 +328,31 @@ fn solve_on_the_bound_decides_as_the_exact_condition_does() {
     );
     assert!(on_bound > 1000 && exact > 1000 && refused > 1000);
 }
+
+/// The ARL robot's free-flying J^S in station keeping's configurations (elbows bent ±0.8 to
+/// ±1.5 rad, shoulders ∓0.2): the O(n²) bound clears the flight's arm-law limit (2e-3, crates/fsw
+/// `CONTROL_MIN_RCOND`) by `BOUND_MARGIN`, so the flight's solve there needs no exact figure.
+#[test]
+fn station_keeping_clears_the_arm_laws_limit_on_the_bound() {
+    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot};
+    use dynamics::jacobian::BOUND_MARGIN;
+    use dynamics::model::BaseJoint;
+    let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+    let m = &robot.model;
+    for elbow in [0.8, 1.0, 1.2, 1.5] {
+        let q = SVector::<f64, ARL_CAPACITY>::from_column_slice(&[
+            0.0, 0.0, 0.0, -0.2, -elbow, 0.2, elbow, 0.0,
+        ]);
+        let k = Kinematics::new(m, &q, &SVector::zeros());
+        let js = AugmentedJacobian::assemble(m, &k, robot.objectives().as_slice()).unwrap();
+        let (exact, bound) = (js.rcond(), js.rcond_bound());
+        println!(
+            "elbows ±{elbow} rad: 1/κ₁ {exact:.3e}, bound {bound:.3e} ({:.1} × below)",
+            exact / bound
+        );
+        assert!(
+            bound <= exact && bound >= BOUND_MARGIN * 2e-3,
+            "{bound:e} {exact:e}"
+        );
+    }
+}
