@@ -225,12 +225,14 @@ fn momentum_rows_equal_direct_sums() {
     );
 }
 
-/// `solve_with`, which decides on the O(n²) bound when it clears the limit twice over, gives
+/// `solve_with`, which decides on the O(n²) bound when it clears the limit by `BOUND_MARGIN`, gives
 /// `solve_with_rcond`'s decision and u̇ to the bit on the ARL robot's J^S, free and holding an
-/// object, from relaxed to stretched arms, at limits around the figures met.
+/// object, from relaxed to stretched arms, at limits around the figures met; and
+/// `solve_with_conditioning` the same u̇ with the figure it decided on.
 #[test]
 fn solve_on_the_bound_decides_as_the_exact_condition_does() {
     use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+    use dynamics::jacobian::BOUND_MARGIN;
     use dynamics::model::{BaseJoint, Inertial};
     use dynamics::{SolveError, Vector2};
     let params = ArlParams::representative();
@@ -287,12 +289,27 @@ fn solve_on_the_bound_decides_as_the_exact_condition_does() {
         for limit in [rcond * factor, rcond, 2e-3, 1e-9] {
             let a = js.solve_with(&t, limit);
             let b = js.solve_with_rcond(&t, limit);
+            let c = js.solve_with_conditioning(&t, limit);
+            assert_eq!(
+                a.map(|x| x.map(f64::to_bits)),
+                c.map(|(x, _)| x.map(f64::to_bits))
+            );
             match (a, b) {
-                (Ok(x), Ok((y, _))) => {
+                (Ok(x), Ok((y, exact_rcond))) => {
                     for i in 0..ARL_CAPACITY {
                         assert_eq!(x[i].to_bits(), y[i].to_bits(), "case {case} u̇[{i}]");
                     }
-                    if 2.0 * limit <= bound {
+                    // The figure decided on: the exact one, or a bound on it clearing 2 × limit.
+                    let (_, d) = c.unwrap();
+                    if d.exact {
+                        assert_eq!(d.rcond, exact_rcond, "case {case}");
+                    } else {
+                        assert!(
+                            d.rcond <= exact_rcond && d.rcond >= BOUND_MARGIN * limit,
+                            "case {case}"
+                        );
+                    }
+                    if BOUND_MARGIN * limit <= bound {
                         on_bound += 1;
                     } else {
                         exact += 1;
@@ -310,4 +327,32 @@ fn solve_on_the_bound_decides_as_the_exact_condition_does() {
          refused by both; exact 1/κ₁ at most {loosest:.1} × the bound"
     );
     assert!(on_bound > 1000 && exact > 1000 && refused > 1000);
+}
+
+/// The ARL robot's free-flying J^S in station keeping's configurations (elbows bent ±0.8 to
+/// ±1.5 rad, shoulders ∓0.2): the O(n²) bound clears the flight's arm-law limit (2e-3, crates/fsw
+/// `CONTROL_MIN_RCOND`) by `BOUND_MARGIN`, so the flight's solve there needs no exact figure.
+#[test]
+fn station_keeping_clears_the_arm_laws_limit_on_the_bound() {
+    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot};
+    use dynamics::jacobian::BOUND_MARGIN;
+    use dynamics::model::BaseJoint;
+    let robot = ArlRobot::new(&ArlParams::representative(), BaseJoint::Free).unwrap();
+    let m = &robot.model;
+    for elbow in [0.8, 1.0, 1.2, 1.5] {
+        let q = SVector::<f64, ARL_CAPACITY>::from_column_slice(&[
+            0.0, 0.0, 0.0, -0.2, -elbow, 0.2, elbow, 0.0,
+        ]);
+        let k = Kinematics::new(m, &q, &SVector::zeros());
+        let js = AugmentedJacobian::assemble(m, &k, robot.objectives().as_slice()).unwrap();
+        let (exact, bound) = (js.rcond(), js.rcond_bound());
+        println!(
+            "elbows ±{elbow} rad: 1/κ₁ {exact:.3e}, bound {bound:.3e} ({:.1} × below)",
+            exact / bound
+        );
+        assert!(
+            bound <= exact && bound >= BOUND_MARGIN * 2e-3,
+            "{bound:e} {exact:e}"
+        );
+    }
 }
