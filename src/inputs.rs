@@ -46,6 +46,16 @@ impl Inputs<'_> {
     /// As [`Inputs::load`], the flight software where `placement` says; a flight computer that
     /// cannot be started or reached is a [`RunError::Sim`].
     pub fn load_placed(&self, placement: &Placement) -> Result<Loaded, RunError> {
+        self.load_keyed(placement, None)
+    }
+
+    /// As [`Inputs::load_placed`], the space link (when the scenario flies frames) keyed with
+    /// `space` rather than the public test key.
+    pub fn load_keyed(
+        &self,
+        placement: &Placement,
+        space: Option<&crate::link::SpaceKey>,
+    ) -> Result<Loaded, RunError> {
         let (robot_text, robot_name) = match self.robot {
             Some(p) => {
                 let name = p.display().to_string();
@@ -62,7 +72,10 @@ impl Inputs<'_> {
         };
         let spec = RobotSpec::from_toml_str(&robot_text, &robot_name).map_err(RunError::Robot)?;
         let file = ScenarioFile::resolve(self.scenario).map_err(RunError::Scenario)?;
-        let run = Run::placed(file, &spec, &self.options, placement)?;
+        let run = match space {
+            Some(k) => Run::placed_keyed(file, &spec, &self.options, placement, k)?,
+            None => Run::placed(file, &spec, &self.options, placement)?,
+        };
         Ok(Loaded {
             run,
             spec,

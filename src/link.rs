@@ -34,6 +34,37 @@ pub use ::link::{
 /// late.
 pub const REALTIME_DEADLINE: WallDuration = WallDuration::from_millis(5);
 
+/// The space link's key as the flight computer is given it, out of band as the laboratory
+/// link's key (in process directly, down the key pipe of a process this side starts, in a
+/// mode-600 file for the emulated board): the AES-256 key and the first anti-replay sequence
+/// number of the flight computer's TM frames.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct SpaceKey {
+    /// The AES-256 key both directions' associations use.
+    pub key: [u8; fsw::node::spacelink::KEY_LEN],
+    /// The first TM frame's anti-replay sequence number (above any an earlier run used with
+    /// this key, so that an IV never repeats).
+    pub first_arsn: u64,
+}
+
+impl core::fmt::Debug for SpaceKey {
+    // The key never goes into a log.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "SpaceKey(.., first ARSN {})", self.first_arsn)
+    }
+}
+
+impl SpaceKey {
+    /// Its text, as [`fsw::node::spacelink::parse_space_key`] reads it: 64 hexadecimal
+    /// digits, a space, the first ARSN in 16.
+    pub fn text(&self) -> String {
+        let mut t = key_text(&self.key);
+        t.pop();
+        t.push_str(&format!(" {:016x}\n", self.first_arsn));
+        t
+    }
+}
+
 /// What the flight side gave for one base tick.
 #[derive(Clone, Debug, Default)]
 pub struct TickOutput {
@@ -41,7 +72,8 @@ pub struct TickOutput {
     pub actuators: Option<(ActuatorFrame, [u8; ACTUATOR_WIRE_LEN])>,
     /// The flight side's report.
     pub report: TickReport,
-    /// The telemetry packets the downlink gave in the tick (no more than the grant).
+    /// The telemetry packets the downlink gave in the tick (no more than the grant); TM
+    /// transfer frames when the link carries frames ([`FlightComputer::set_frames`]).
     pub downlink: Vec<Vec<u8>>,
 }
 
@@ -60,6 +92,10 @@ pub trait FlightComputer {
         grant: u8,
         out: &mut TickOutput,
     ) -> Result<bool, LinkError>;
+
+    /// From the next tick on, the uplink carries TC transfer frames to the flight computer's
+    /// space link end and the downlink TM frames from it (`on`), or bare packets.
+    fn set_frames(&mut self, on: bool);
 
     /// Paced by the wall clock: an answer later than `deadline` is lost to its tick (and
     /// thrown away when it comes); `None`: wait for every answer (lockstep).
@@ -166,18 +202,17 @@ pub struct InProcess {
 }
 
 impl InProcess {
-    /// The flight software configured with `config`, started and waiting for its first tick.
-    pub fn start(config: &FlightConfig) -> Result<Self, LinkError> {
+    /// The flight software configured with `config`, started and waiting for its first tick;
+    /// its space link keyed with `space`, if given.
+    pub fn start(config: &FlightConfig, space: Option<&SpaceKey>) -> Result<Self, LinkError> {
         // A key of the run's own, as every placement has: the same messages, the same checks.
         let key = LinkKey::new(&fresh_key()?);
+        let mut node = InMemory::new(key.clone());
+        if let Some(k) = space {
+            node.node.set_space_link(&k.key, k.first_arsn);
+        }
         Ok(Self {
-            linked: Linked::start(
-                InMemory::new(key.clone()),
-                key,
-                config,
-                "in process".into(),
-                None,
-            )?,
+            linked: Linked::start(node, key, config, "in process".into(), None)?,
         })
     }
 }
@@ -192,6 +227,10 @@ impl FlightComputer for InProcess {
         out: &mut TickOutput,
     ) -> Result<bool, LinkError> {
         self.linked.tick(stamp, sensors, uplink, grant, out)
+    }
+
+    fn set_frames(&mut self, on: bool) {
+        self.linked.set_frames(on);
     }
 
     fn finish(&mut self) -> Result<Option<RunSummary>, LinkError> {
@@ -359,6 +398,8 @@ pub struct Linked<T: Transport<Error = LinkError>> {
     /// No valid answer for this long: the link is lost.
     watchdog: WallDuration,
     last_valid: WallInstant,
+    /// The link carries space link frames.
+    frames: bool,
 }
 
 /// What one answer was, once read.
@@ -408,6 +449,7 @@ impl<T: Transport<Error = LinkError> + Timed> Linked<T> {
             dropped: 0,
             watchdog: LINK_WATCHDOG,
             last_valid: WallInstant::now(),
+            frames: false,
         };
         let until = WallInstant::now() + ANSWER_TIMEOUT;
         let len = loop {
@@ -498,6 +540,7 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
             sensors: sensors.map(|(_, b)| &b[..]),
             uplink: &uplink,
             grant: grant.min(MAX_DOWNLINK as u8),
+            frames: self.frames,
         }
         .encode(&mut self.tx)
         .map_err(LinkError::Message)?;
@@ -531,7 +574,14 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
                 Err(e) => return Err(e),
             }
         };
-        let Ok(reply) = decode_reply(&self.rx[..len]) else {
+        let Ok(reply) = decode_reply(&self.rx[..len]).and_then(|r| {
+            // Frames asked for and packets given, or the other way: not this link's answer.
+            if r.frames == self.frames {
+                Ok(r)
+            } else {
+                Err(MessageError::Body)
+            }
+        }) else {
             // Sealed with the key yet not a reply's layout: not the flight computer's answer.
             self.dropped += 1;
             return Err(LinkError::Message(MessageError::Body));
@@ -559,6 +609,10 @@ impl<T: Transport<Error = LinkError> + Timed> FlightComputer for Linked<T> {
         out.downlink.clear();
         out.downlink.extend(reply.telemetry().map(<[u8]>::to_vec));
         Ok(true)
+    }
+
+    fn set_frames(&mut self, on: bool) {
+        self.frames = on;
     }
 
     fn set_deadline(&mut self, deadline: Option<WallDuration>) -> Result<(), LinkError> {
@@ -695,6 +749,9 @@ impl<F: FlightComputer> FlightComputer for WithScratch<F> {
     ) -> Result<bool, LinkError> {
         self.inner.tick(stamp, sensors, uplink, grant, out)
     }
+    fn set_frames(&mut self, on: bool) {
+        self.inner.set_frames(on);
+    }
     fn set_deadline(&mut self, d: Option<WallDuration>) -> Result<(), LinkError> {
         self.inner.set_deadline(d)
     }
@@ -758,6 +815,7 @@ pub fn spawn(
     link: LinkKind,
     node: &Path,
     config: &FlightConfig,
+    space: Option<&SpaceKey>,
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
     if !node.is_file() {
         return Err(LinkError::Start(format!(
@@ -774,17 +832,24 @@ pub fn spawn(
             (Some(d), at)
         }
     };
-    // The run's key goes to the node out of band: down a pipe, its standard input.
+    // The run's key goes to the node out of band: down a pipe, its standard input, and the
+    // space link's after it on the next line.
     let key = fresh_key()?;
-    let mut child = Process::new(node)
-        .args(["--listen", &listen, "--once", "--idle-timeout", "30"])
-        .args(["--key-file", "-"])
+    let mut keys = key_text(&key);
+    let mut cmd = Process::new(node);
+    cmd.args(["--listen", &listen, "--once", "--idle-timeout", "30"])
+        .args(["--key-file", "-"]);
+    if let Some(k) = space {
+        cmd.args(["--sdls-key-file", "-"]);
+        keys.push_str(&k.text());
+    }
+    let mut child = cmd
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
         .map_err(io(format!("cannot start {}", node.display())))?;
     if let Some(mut pipe) = child.stdin.take() {
-        pipe.write_all(key_text(&key).as_bytes())
+        pipe.write_all(keys.as_bytes())
             .map_err(io("cannot hand the flight computer its key"))?;
     }
     let out = child.stdout.take();

@@ -2,7 +2,7 @@
 //! workspace, built for `thumbv7em-none-eabihf` with `-C target-cpu=cortex-m7`) booted on
 //! QEMU's `mps2-an500`, talking over semihosting file I/O on two FIFOs in a scratch directory
 //! (`fsw.in` to the board, `fsw.out` from it), and the run's link key in `fsw.key` (mode 600,
-//! removed once the board has started). QEMU runs with `-icount shift=0`: the board's
+//! removed once the board has started; the space link's in `sdls.key` likewise). QEMU runs with `-icount shift=0`: the board's
 //! virtual time is its instruction count, which the firmware reads back as its cost per tick.
 
 use std::fs::{File, OpenOptions};
@@ -114,6 +114,7 @@ pub fn start(
     qemu: &Path,
     firmware: &Path,
     config: &FlightConfig,
+    space: Option<&crate::link::SpaceKey>,
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
     let dir = ScratchDir::new("qemu")?;
     let (to_board, from_board) = (dir.0.join("fsw.in"), dir.0.join("fsw.out"));
@@ -124,6 +125,11 @@ pub fn start(
     let key = fresh_key()?;
     let key_file = dir.0.join("fsw.key");
     write_key_file(&key_file, &key)?;
+    // The space link's, the same way (`sdls.key`); without it the board flies bare packets.
+    let sdls_file = dir.0.join("sdls.key");
+    if let Some(k) = space {
+        write_private(&sdls_file, &k.text())?;
+    }
     // The board's console (semihosting) goes to our standard error.
     let console = std::io::stderr()
         .lock()
@@ -187,6 +193,7 @@ pub fn start(
         Some(board),
     );
     let _ = std::fs::remove_file(&key_file);
+    let _ = std::fs::remove_file(&sdls_file);
     let inner = inner?;
     // The flight computer behind the FIFOs, with the directory that holds them.
     Ok(Box::new(WithScratch {
@@ -206,4 +213,19 @@ impl AsFdClone for std::io::StderrLock<'_> {
         use std::os::fd::AsFd;
         Ok(Stdio::from(self.as_fd().try_clone_to_owned()?))
     }
+}
+
+/// Writes `text` to a new file `path` that only this user can read (mode 600).
+fn write_private(path: &Path, text: &str) -> Result<(), LinkError> {
+    use std::io::Write;
+    let mut o = OpenOptions::new();
+    o.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.mode(0o600);
+    }
+    o.open(path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .map_err(|e| LinkError::Io(format!("cannot write the key file {}", path.display()), e))
 }

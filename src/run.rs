@@ -565,7 +565,35 @@ impl Run {
         opts: &RunOptions,
         placement: &Placement,
     ) -> Result<Self, RunError> {
-        Self::build(file, spec, None, opts, placement, PlantConfig::default())
+        Self::build(
+            file,
+            spec,
+            None,
+            opts,
+            placement,
+            PlantConfig::default(),
+            None,
+        )
+    }
+
+    /// As [`Run::placed`], the space link (when the scenario flies frames) keyed with `space`
+    /// at both ends instead of the public [`crate::spacelink::TEST_KEY`].
+    pub fn placed_keyed(
+        file: ScenarioFile,
+        spec: &RobotSpec,
+        opts: &RunOptions,
+        placement: &Placement,
+        space: &crate::link::SpaceKey,
+    ) -> Result<Self, RunError> {
+        Self::build(
+            file,
+            spec,
+            None,
+            opts,
+            placement,
+            PlantConfig::default(),
+            Some(space),
+        )
     }
 
     /// As [`Run::new`], the plant integrated with `integration` (its seed replaced by the
@@ -577,7 +605,15 @@ impl Run {
         opts: &RunOptions,
         integration: &PlantConfig,
     ) -> Result<Self, RunError> {
-        Self::build(file, spec, None, opts, &Placement::InProcess, *integration)
+        Self::build(
+            file,
+            spec,
+            None,
+            opts,
+            &Placement::InProcess,
+            *integration,
+            None,
+        )
     }
 
     /// As [`Run::new`], with the flight software's model from `model` (its robot file and its
@@ -595,6 +631,7 @@ impl Run {
             opts,
             &Placement::InProcess,
             PlantConfig::default(),
+            None,
         )
     }
 
@@ -605,7 +642,15 @@ impl Run {
         opts: &RunOptions,
         placement: &Placement,
         integration: PlantConfig,
+        space: Option<&crate::link::SpaceKey>,
     ) -> Result<Self, RunError> {
+        let frames = file.ground_link.space_link == crate::scenario::SpaceLinkMode::Frames;
+        let space = frames.then(|| {
+            space.copied().unwrap_or(crate::link::SpaceKey {
+                key: crate::spacelink::TEST_KEY,
+                first_arsn: 1,
+            })
+        });
         let duration = opts.duration.unwrap_or(file.duration);
         plant::ranges::check(plant::ranges::SCENARIO, "duration", duration).map_err(
             |(field, reason)| {
@@ -643,21 +688,24 @@ impl Run {
             ..integration
         };
         let mut sim = match model {
-            None => Simulation::placed(
+            None => Simulation::with_space_link(
                 spec,
                 &file.plant,
                 &config,
+                spec,
                 |c| control_config(&file, c),
                 placement,
+                space.as_ref(),
             )
             .map_err(|e| sim_error(&file, spec, e))?,
-            Some((mfile, mspec)) => Simulation::with_model(
+            Some((mfile, mspec)) => Simulation::with_space_link(
                 spec,
                 &file.plant,
                 &config,
                 mspec,
                 |c| control_config(mfile, c),
                 placement,
+                space.as_ref(),
             )
             // A plant error is the plant's files'; every other is the model's.
             .map_err(|e| match e {
@@ -711,22 +759,9 @@ impl Run {
             packets: None,
             timeline: true,
             from_radio: Vec::new(),
-            space: (link.space_link == crate::scenario::SpaceLinkMode::Frames)
-                .then(|| crate::spacelink::SpaceLink::new(&crate::spacelink::TEST_KEY, 1)),
+            space: space.map(|k| crate::spacelink::SpaceLink::new(&k.key, k.first_arsn)),
             file,
         })
-    }
-
-    /// Keys the space link with `key` (when the scenario flies frames), its senders' first
-    /// anti-replay sequence number `first_arsn`; call before the first step.
-    pub fn set_sdls_key(
-        &mut self,
-        key: &[u8; fsw::protocol::frames::sdls::KEY_LEN],
-        first_arsn: u64,
-    ) {
-        if self.space.is_some() {
-            self.space = Some(crate::spacelink::SpaceLink::new(key, first_arsn));
-        }
     }
 
     /// The space link, when the scenario flies frames.
@@ -2074,9 +2109,10 @@ pub fn exchange(
     took
 }
 
-/// [`exchange`] over the space link: the frames that have arrived go through the robot's end
-/// (SDLS, FARM-1) to the flight software, its telemetry goes down in TM frames, the ground's
-/// end reads them (the CLCW to FOP-1) and FOP-1 sends what is due, new or again.
+/// [`exchange`] over the space link: the TC frames that have arrived go as received to the
+/// flight computer, whose space link end (SDLS, FARM-1) hands their telecommands to dispatch;
+/// the radio takes a TM frame from it when the downlink is free by the tick's end; the
+/// ground's end reads them (the CLCW to FOP-1) and FOP-1 sends what is due, new or again.
 pub fn exchange_framed(
     sim: &mut Simulation,
     ground: &mut GroundStation,
@@ -2087,15 +2123,14 @@ pub fn exchange_framed(
     let now = sim.time().as_secs_f64();
     space.pump(now, up);
     while let Some(frame) = up.receive(now) {
-        if let Some(tc) = space.on_board(&frame) {
-            sim.uplink(&tc);
-        }
+        sim.uplink(&frame);
     }
-    // The radio fills frames while the link is busy: it takes packets while none waits.
-    sim.grant_downlink(space.grant());
+    sim.grant_downlink(u8::from(down.is_free(now + sim.plant.dt())));
     let took = sim.step_timed();
     let now = sim.time().as_secs_f64();
-    space.downlink(now, sim.output().downlink.iter().map(|p| &p[..]), down);
+    for f in &sim.output().downlink {
+        down.send(now, f);
+    }
     let mut packets = Vec::new();
     while let Some(frame) = down.receive(now) {
         space.on_ground(now, &frame, &mut packets);

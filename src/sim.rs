@@ -15,7 +15,8 @@ use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
 
 use crate::config::{ConfigError, arl_params};
 use crate::link::{
-    FlightComputer, InProcess, LinkError, LinkStats, Placement, TickOutput, connect, spawn,
+    FlightComputer, InProcess, LinkError, LinkStats, Placement, SpaceKey, TickOutput, connect,
+    spawn,
 };
 
 /// Why a simulation could not be built.
@@ -79,16 +80,18 @@ impl From<LinkError> for SimError {
     }
 }
 
-/// Starts the flight computer `placement` names, configured with `config`.
+/// Starts the flight computer `placement` names, configured with `config`, its space link
+/// keyed with `space` (a flight computer someone else started has its own key file).
 fn start(
     placement: &Placement,
     config: &FlightConfig,
+    space: Option<&SpaceKey>,
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
     match placement {
-        Placement::InProcess => Ok(Box::new(InProcess::start(config)?)),
+        Placement::InProcess => Ok(Box::new(InProcess::start(config, space)?)),
         Placement::Connect(at, key) => connect(at, key, config),
-        Placement::Process { link, node } => spawn(*link, node, config),
-        Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config),
+        Placement::Process { link, node } => spawn(*link, node, config, space),
+        Placement::Qemu { qemu, firmware } => crate::qemu::start(qemu, firmware, config, space),
     }
 }
 
@@ -195,6 +198,29 @@ impl Simulation {
         control: impl FnOnce(GncConfig) -> GncConfig,
         placement: &Placement,
     ) -> Result<Self, SimError> {
+        Self::with_space_link(
+            spec,
+            scenario,
+            plant_config,
+            model_spec,
+            control,
+            placement,
+            None,
+        )
+    }
+
+    /// As [`Simulation::with_model`], the flight computer's space link keyed with `space`:
+    /// the radio then carries TC and TM transfer frames to and from it
+    /// ([`Simulation::uplink`] takes frames, [`Simulation::output`] gives them).
+    pub fn with_space_link(
+        spec: &RobotSpec,
+        scenario: &Scenario,
+        plant_config: &PlantConfig,
+        model_spec: &RobotSpec,
+        control: impl FnOnce(GncConfig) -> GncConfig,
+        placement: &Placement,
+        space: Option<&SpaceKey>,
+    ) -> Result<Self, SimError> {
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
         let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
@@ -205,7 +231,8 @@ impl Simulation {
             boot(&config)?;
         }
         let sensors = plant.sensor_frame();
-        let flight = start(placement, &config)?;
+        let mut flight = start(placement, &config, space)?;
+        flight.set_frames(space.is_some());
         Ok(Self {
             plant,
             flight,

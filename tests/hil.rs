@@ -369,6 +369,7 @@ fn attacks(captured: Vec<u8>) -> Vec<(&'static str, Vec<u8>)> {
                 sensors: Some(&frame),
                 uplink: &refs,
                 grant: 4,
+                frames: false,
             }
             .encode(b)
             .unwrap()
@@ -447,6 +448,7 @@ fn fly_attacked(at: &str, key: &Path, log: &Path, attack: bool) -> (Report, Vec<
                 sensors: None,
                 uplink: &[],
                 grant: 0,
+                frames: false,
             }
             .encode(&mut captured)
             .unwrap();

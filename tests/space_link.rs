@@ -3,7 +3,7 @@
 
 use freeflyer::run::{Run, RunOptions, Verdict};
 use freeflyer::scenario::{ScenarioFile, SpaceLinkMode};
-use freeflyer::spacelink::{TEST_KEY, uplink_sa};
+use freeflyer::spacelink::{TEST_KEY, onboard_counts, uplink_sa};
 use fsw::protocol::frames::sdls::SecurityAssociation;
 use fsw::protocol::frames::tc::{self, FrameType};
 use plant::RobotSpec;
@@ -44,12 +44,11 @@ fn lossy_link_over_cop1_executes_every_command_once() {
     framed.run_to_end();
     let commands = framed.file.timeline.len();
     let s = framed.space_link().unwrap().stats();
+    // The robot's end counts on the flight computer; the ground knows them from housekeeping.
+    let o = onboard_counts(&framed.ground).expect("space_link housekeeping came down");
     // Frames were lost on the uplink and COP-1 sent them again; nothing was forged.
-    assert_eq!(
-        (s.onboard.bad_auth, s.onboard.replayed, s.fop.alerts),
-        (0, 0, 0)
-    );
-    assert_eq!(s.onboard.accepted as usize, s.fop.acknowledged as usize);
+    assert_eq!((o.bad_auth, o.replayed, s.fop.alerts), (0, 0, 0));
+    assert_eq!(o.accepted as usize, s.fop.acknowledged as usize);
     // Over more seeds, frames are lost and COP-1 goes back for them; every run passes.
     let mut lost_and_resent = 0;
     for seed in 2..=6 {
@@ -58,6 +57,7 @@ fn lossy_link_over_cop1_executes_every_command_once() {
         assert!(run.report(false).passed(), "seed {seed}");
         assert_eq!(completed(&run), commands, "seed {seed}");
         let s = run.space_link().unwrap().stats();
+        let o = onboard_counts(&run.ground).unwrap();
         println!(
             "lossy-link, frames, seed {seed}: {} TC frames up ({} lost), {} retransmitted, {} \
              COP-1 timeouts, {} out of sequence on board",
@@ -65,7 +65,7 @@ fn lossy_link_over_cop1_executes_every_command_once() {
             run.up.stats().lost,
             s.fop.retransmitted,
             s.fop.timeouts,
-            s.onboard.farm_discarded
+            o.farm_discarded
         );
         if run.up.stats().lost > 0 && s.fop.retransmitted > 0 {
             lost_and_resent += 1;
@@ -95,10 +95,10 @@ fn lossy_link_over_cop1_executes_every_command_once() {
         s.fop.control,
         resends(&framed),
         s.fop.timeouts,
-        s.onboard.accepted,
-        s.onboard.bad_frame,
-        s.onboard.farm_discarded,
-        s.onboard.tm_frames,
+        o.accepted,
+        o.bad_frame,
+        o.farm_discarded,
+        o.tm_frames,
         s.idle_frames,
         s.tm_bad_frame,
         framed.ground.hk_reports
@@ -157,8 +157,16 @@ fn a_forged_and_a_replayed_frame_are_refused_and_change_nothing() {
         }
         attacked.step();
     }
-    let s = attacked.space_link().unwrap().stats();
-    assert_eq!((s.onboard.bad_auth, s.onboard.replayed), (1, 1), "{s:?}");
+    // The ground hears of both from the flight computer's housekeeping.
+    let o = onboard_counts(&attacked.ground).unwrap();
+    assert_eq!((o.bad_auth, o.replayed), (1, 1), "{o:?}");
+    let before = onboard_counts(&clean.ground).unwrap();
+    assert_eq!((before.bad_auth, before.replayed), (0, 0), "{before:?}");
+    assert_eq!(
+        attacked.report(false).passed(),
+        clean.report(false).passed(),
+        "the verdict is the unattacked run's"
+    );
     assert_eq!(
         attacked.sim.digest(),
         clean.sim.digest(),

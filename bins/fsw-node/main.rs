@@ -15,6 +15,12 @@
 //! check is dropped and counted. The node serves one peer at a time: while a run is served, a
 //! second client's configuration is answered "busy" and the run is untouched.
 //!
+//! A run that flies the space link's frames (`ground_link.space_link = "frames"`) has its TC
+//! frames checked, decrypted and sequenced here (SDLS, FARM-1) and its TM frames built here,
+//! under the key of `--sdls-key-file` (64 hexadecimal digits, mode 600, optionally followed by
+//! the first TM frame's anti-replay number in hexadecimal; `-`: the line after the link key on
+//! standard input). Without it the public test key is used, as `fsw-sim` does without one.
+//!
 //! Its first line on standard output says where it listens (`fsw-node: listening on ADDR`, with
 //! the port a `:0` address was given); everything after goes to standard error. Exit status: 0
 //! after the runs asked for, 1 when a run failed with `--once`, 2 for bad arguments, a key file
@@ -46,6 +52,13 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     key_file: PathBuf,
 
+    /// The space link's SDLS key: a file of 64 hexadecimal digits (AES-256), mode 600,
+    /// optionally followed by the first TM frame's anti-replay sequence number (hexadecimal);
+    /// `-` reads it from standard input, on the line after the link key. Default: the public
+    /// test key.
+    #[arg(long, value_name = "FILE")]
+    sdls_key_file: Option<PathBuf>,
+
     /// Serve one run, then exit.
     #[arg(long)]
     once: bool,
@@ -68,17 +81,84 @@ fn idle_seconds(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
-fn key(args: &Args) -> Result<LinkKey, String> {
+/// Standard input's lines, read once: the keys given as `-`.
+fn stdin_lines(args: &Args) -> Result<Vec<Vec<u8>>, String> {
+    let wanted = usize::from(args.key_file.as_os_str() == "-")
+        + usize::from(
+            args.sdls_key_file
+                .as_ref()
+                .is_some_and(|f| f.as_os_str() == "-"),
+        );
+    if wanted == 0 {
+        return Ok(Vec::new());
+    }
+    let mut text = Vec::new();
+    std::io::stdin()
+        .take(512)
+        .read_to_end(&mut text)
+        .map_err(|e| format!("standard input: {e}"))?;
+    Ok(text.split(|&c| c == b'\n').map(<[u8]>::to_vec).collect())
+}
+
+fn key(args: &Args, lines: &[Vec<u8>]) -> Result<LinkKey, String> {
     if args.key_file.as_os_str() == "-" {
-        let mut text = Vec::new();
-        std::io::stdin()
-            .take(256)
-            .read_to_end(&mut text)
-            .map_err(|e| format!("standard input: {e}"))?;
-        return LinkKey::from_hex(&text)
-            .map_err(|e| format!("standard input: not a link key: {e}"));
+        let text = lines.first().map_or(&[][..], Vec::as_slice);
+        return LinkKey::from_hex(text).map_err(|e| format!("standard input: not a link key: {e}"));
     }
     read_key_file(&args.key_file)
+}
+
+/// The space link's key and first TM anti-replay number (from the clock when not given).
+fn space_key(args: &Args, lines: &[Vec<u8>]) -> Result<([u8; 32], u64), String> {
+    let (text, shown) = match &args.sdls_key_file {
+        None => {
+            eprintln!(
+                "fsw-node: the space link (for runs that fly frames) is keyed with the built-in                  TEST key, which is public (give --sdls-key-file for a secret one)"
+            );
+            return Ok((fsw::node::spacelink::TEST_KEY, clock_arsn()));
+        }
+        Some(f) if f.as_os_str() == "-" => {
+            // The link key's line first when it came this way too.
+            let at = usize::from(args.key_file.as_os_str() == "-");
+            (
+                lines.get(at).cloned().unwrap_or_default(),
+                "standard input".to_string(),
+            )
+        }
+        Some(f) => {
+            let shown = f.display().to_string();
+            let meta = std::fs::metadata(f).map_err(|e| format!("{shown}: {e}"))?;
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                let mode = meta.permissions().mode() & 0o777;
+                if mode & 0o077 != 0 {
+                    return Err(format!(
+                        "{shown}: the key file is readable by others (mode {mode:03o}); make it \
+                         the owner's alone: chmod 600 {shown}"
+                    ));
+                }
+            }
+            if meta.len() > 256 {
+                return Err(format!("{shown}: longer than a key file"));
+            }
+            (
+                std::fs::read(f).map_err(|e| format!("{shown}: {e}"))?,
+                shown,
+            )
+        }
+    };
+    let (key, arsn) = fsw::node::spacelink::parse_space_key(&text)
+        .map_err(|e| format!("{shown}: not a space link key: {e}"))?;
+    Ok((key, arsn.unwrap_or_else(clock_arsn)))
+}
+
+/// A first anti-replay number above any an earlier run on this machine used: microseconds
+/// since 1970.
+fn clock_arsn() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_micros() as u64)
 }
 
 fn main() -> ExitCode {
@@ -90,10 +170,24 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let key = match key(&args) {
+    let lines = match stdin_lines(&args) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("fsw-node: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let key = match key(&args, &lines) {
         Ok(k) => k,
         Err(e) => {
             eprintln!("fsw-node: --key-file {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let space = match space_key(&args, &lines) {
+        Ok(k) => k,
+        Err(e) => {
+            eprintln!("fsw-node: --sdls-key-file {e}");
             return ExitCode::from(2);
         }
     };
@@ -130,6 +224,7 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     };
     node.set_key(key, nonce);
+    node.set_space_link(&space.0, space.1);
     let mut peer: Option<Peer> = None;
     loop {
         let (n, from) = match link.recv_from(node.inbox()) {

@@ -264,8 +264,9 @@ struct Args {
     packets: Option<PathBuf>,
 
     /// The SDLS key of a scenario that flies frames (`ground_link.space_link = "frames"`): a
-    /// file of 64 hex digits (AES-256), mode 0600. Without it the built-in test key is used,
-    /// which is public.
+    /// file of 64 hex digits (AES-256), mode 0600. The flight computer this run starts is given
+    /// it too (one started by hand takes its own `fsw-node --sdls-key-file`). Without it the
+    /// built-in test key is used, which is public.
     #[arg(long, value_name = "FILE")]
     sdls_key_file: Option<PathBuf>,
 
@@ -797,16 +798,33 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             duration: args.duration,
         },
     };
+    // The space link's key, read before the flight computer starts: it is given it too.
+    let space = args
+        .sdls_key_file
+        .as_deref()
+        .map(|path| {
+            freeflyer::spacelink::read_key_file(path).map(|key| freeflyer::link::SpaceKey {
+                key,
+                // Above any number an earlier run with this key used: the IVs never repeat.
+                first_arsn: std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(1, |d| d.as_micros() as u64),
+            })
+        })
+        .transpose()
+        .map_err(bad)?;
     let Loaded {
         mut run,
         spec,
         robot_text,
-    } = inputs.load_placed(&placement).map_err(|e| match e {
-        freeflyer::run::RunError::Sim(freeflyer::sim::SimError::Link(l)) => {
-            (EXIT_LINK, format!("the flight computer: {l}"))
-        }
-        e => bad(e.to_string()),
-    })?;
+    } = inputs
+        .load_keyed(&placement, space.as_ref())
+        .map_err(|e| match e {
+            freeflyer::run::RunError::Sim(freeflyer::sim::SimError::Link(l)) => {
+                (EXIT_LINK, format!("the flight computer: {l}"))
+            }
+            e => bad(e.to_string()),
+        })?;
     // The files this run reads, which its log must not replace.
     let builtin = BUILTIN.iter().any(|(n, _)| *n == args.scenario);
     let inputs: Vec<(&str, PathBuf)> = [
@@ -858,15 +876,8 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     }
     run.set_timeline(args.timeline == "on");
     if run.space_link().is_some() {
-        match &args.sdls_key_file {
-            Some(path) => {
-                let key = freeflyer::spacelink::read_key_file(path).map_err(bad)?;
-                // Above any number an earlier run with this key used: the IVs never repeat.
-                let arsn = std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(1, |d| d.as_micros() as u64);
-                run.set_sdls_key(&key, arsn);
-            }
+        match &space {
+            Some(_) => {}
             None => eprintln!(
                 "fsw-sim: the space link is secured with the built-in TEST key, which is public (give --sdls-key-file for a secret one)"
             ),
@@ -1000,21 +1011,26 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
             s.fop.timeouts,
             s.fop.alerts
         );
-        let o = s.onboard;
+        // The robot's end counts on the flight computer; the ground knows them from
+        // housekeeping (structure space_link), as of its last report.
+        match freeflyer::spacelink::onboard_counts(&run.ground) {
+            Some(o) => out!(
+                "  on board (housekeeping): {} TC frames in, {} telecommands taken, refused {} damaged, {} unauthenticated, {} replayed, {} by FARM-1 ({} lockouts); {} TM frames sent",
+                o.tc_frames,
+                o.accepted,
+                o.bad_frame,
+                o.bad_auth,
+                o.replayed,
+                o.farm_discarded,
+                o.lockouts,
+                o.tm_frames
+            ),
+            None => out!("  on board: no space_link housekeeping report came down"),
+        }
         out!(
-            "  on board: {} TC frames in, {} telecommands taken, refused {} damaged, {} unauthenticated, {} replayed, {} out of sequence",
-            o.tc_frames,
-            o.accepted,
-            o.bad_frame,
-            o.bad_auth,
-            o.replayed,
-            o.farm_discarded
-        );
-        out!(
-            "  on ground: {} TM frames sent ({} idle), {} taken, refused {} damaged, {} unauthenticated, {} replayed",
-            o.tm_frames,
-            s.idle_frames,
+            "  on ground: {} TM frames taken ({} idle), refused {} damaged, {} unauthenticated, {} replayed",
             s.tm_frames,
+            s.idle_frames,
             s.tm_bad_frame,
             s.tm_bad_auth,
             s.tm_replayed

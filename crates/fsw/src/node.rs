@@ -30,6 +30,7 @@
 pub mod auth;
 #[cfg(test)]
 mod hostile;
+pub mod spacelink;
 
 use core::fmt;
 
@@ -48,6 +49,7 @@ use crate::components::thrusters::{GeometryError, Thruster, ThrusterGeometry};
 use crate::dict::params::{PARAM_COUNT, ParamError, ParamId};
 use crate::exec::gnc::{ArlGnc, GncConfig, GncError, KnownObject, SlewProfile, TipCircle};
 use crate::exec::{FlightSoftware, FswConfig, InitError};
+use crate::protocol::frames::{tc::FRAME_MAX as TC_FRAME_MAX, tm::TM_FRAME_LEN};
 use crate::protocol::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
 
 use dynamics::Vector2;
@@ -88,9 +90,24 @@ const _: () = assert!(
         <= MAX_MESSAGE
 );
 const _: () = assert!(
-    HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + UPLINK_MAX_LEN) + TRAILER_LEN
+    HEADER_LEN + 12 + SENSOR_WIRE_LEN + MAX_UPLINK * (2 + TC_FRAME_MAX) + TRAILER_LEN
         <= MAX_MESSAGE
 );
+const _: () = assert!(TC_FRAME_MAX >= UPLINK_MAX_LEN && TM_FRAME_LEN >= TM_MAX_LEN);
+const _: () = assert!(
+    HEADER_LEN
+        + 4
+        + ACTUATOR_WIRE_LEN
+        + REPORT_LEN
+        + MAX_DOWNLINK * (2 + TM_FRAME_LEN)
+        + TRAILER_LEN
+        <= MAX_MESSAGE
+);
+/// Tick flag: a sensor frame follows.
+const TICK_SENSORS: u8 = 1;
+/// Tick and reply flag: the uplink holds TC transfer frames and the downlink TM transfer
+/// frames ([`spacelink`]), not bare packets.
+pub const FLAG_FRAMES: u8 = 2;
 
 /// Why a message was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -596,8 +613,12 @@ pub struct TickMessage<'a> {
     /// at most [`UPLINK_MAX_LEN`] bytes: a longer one is cut there, and refused on board as too
     /// short for its own header's length).
     pub uplink: &'a [&'a [u8]],
-    /// Telemetry packets the radio takes in this tick (at most [`MAX_DOWNLINK`]).
+    /// Telemetry packets the radio takes in this tick (at most [`MAX_DOWNLINK`]); TM frames
+    /// with `frames`.
     pub grant: u8,
+    /// The uplink holds TC transfer frames (each at most [`TC_FRAME_MAX`] bytes) for the
+    /// flight computer's space link end, and the reply is to carry TM frames.
+    pub frames: bool,
 }
 
 impl TickMessage<'_> {
@@ -607,7 +628,12 @@ impl TickMessage<'_> {
             return Err(MessageError::Body);
         }
         let mut w = begin(buf, MSG_TICK);
-        w.u8(u8::from(self.sensors.is_some()));
+        let max = if self.frames {
+            TC_FRAME_MAX
+        } else {
+            UPLINK_MAX_LEN
+        };
+        w.u8(u8::from(self.sensors.is_some()) | (u8::from(self.frames) * FLAG_FRAMES));
         w.u8(self.uplink.len() as u8);
         w.u16(u16::from(self.grant));
         w.u64(self.stamp.as_nanos());
@@ -615,7 +641,7 @@ impl TickMessage<'_> {
             w.put(s);
         }
         for p in self.uplink {
-            let p = &p[..p.len().min(UPLINK_MAX_LEN)];
+            let p = &p[..p.len().min(max)];
             w.u16(p.len() as u16);
             w.put(p);
         }
@@ -632,8 +658,10 @@ pub struct ReceivedTick<'a> {
     pub sensors: Option<&'a [u8]>,
     /// The telecommands, each a u16 length and its bytes ([`ReceivedTick::telecommands`]).
     pub uplink: &'a [u8],
-    /// Telemetry packets the reply may carry.
+    /// Telemetry packets (TM frames with `frames`) the reply may carry.
     pub grant: u8,
+    /// The uplink holds TC frames, and the reply is to carry TM frames.
+    pub frames: bool,
 }
 
 /// Packets each written as a little-endian u16 length and their bytes, in order; a length
@@ -678,17 +706,23 @@ pub fn decode_tick(b: &[u8]) -> Result<ReceivedTick<'_>, MessageError> {
     let n = usize::from(r.u8());
     let grant = r.u16();
     let stamp = Instant::from_nanos(r.u64());
-    if flags & !1 != 0 || n > MAX_UPLINK || usize::from(grant) > MAX_DOWNLINK {
+    if flags & !(TICK_SENSORS | FLAG_FRAMES) != 0
+        || n > MAX_UPLINK
+        || usize::from(grant) > MAX_DOWNLINK
+    {
         return Err(MessageError::Body);
     }
-    let sensors = (flags & 1 != 0).then(|| r.slice(SENSOR_WIRE_LEN));
-    let uplink = read_packets(&mut r, n, UPLINK_MAX_LEN)?;
+    let frames = flags & FLAG_FRAMES != 0;
+    let sensors = (flags & TICK_SENSORS != 0).then(|| r.slice(SENSOR_WIRE_LEN));
+    let max = if frames { TC_FRAME_MAX } else { UPLINK_MAX_LEN };
+    let uplink = read_packets(&mut r, n, max)?;
     done_reading(&r, b.len())?;
     Ok(ReceivedTick {
         stamp,
         sensors,
         uplink,
         grant: grant as u8,
+        frames,
     })
 }
 
@@ -725,9 +759,11 @@ pub struct ReceivedReply<'a> {
     pub actuators: Option<&'a [u8]>,
     /// The report.
     pub report: TickReport,
-    /// The telemetry packets the downlink gave, each a u16 length and its bytes
-    /// ([`ReceivedReply::telemetry`]).
+    /// The telemetry packets the downlink gave (TM frames with `frames`), each a u16 length
+    /// and its bytes ([`ReceivedReply::telemetry`]).
     pub downlink: &'a [u8],
+    /// The downlink holds TM transfer frames.
+    pub frames: bool,
 }
 
 impl<'a> ReceivedReply<'a> {
@@ -743,17 +779,20 @@ pub fn decode_reply(b: &[u8]) -> Result<ReceivedReply<'_>, MessageError> {
     let flags = r.u8();
     let n = usize::from(r.u8());
     let _ = r.u16();
-    if flags & !1 != 0 || n > MAX_DOWNLINK {
+    if flags & !(1 | FLAG_FRAMES) != 0 || n > MAX_DOWNLINK {
         return Err(MessageError::Body);
     }
+    let frames = flags & FLAG_FRAMES != 0;
     let actuators = (flags & 1 != 0).then(|| r.slice(ACTUATOR_WIRE_LEN));
     let report = TickReport::get(&mut r);
-    let downlink = read_packets(&mut r, n, TM_MAX_LEN)?;
+    let max = if frames { TM_FRAME_LEN } else { TM_MAX_LEN };
+    let downlink = read_packets(&mut r, n, max)?;
     done_reading(&r, b.len())?;
     Ok(ReceivedReply {
         actuators,
         report,
         downlink,
+        frames,
     })
 }
 
@@ -915,6 +954,8 @@ pub struct Node {
     frame_counter: Option<u32>,
     dropped: u64,
     busy: u64,
+    /// The space link's end, once keyed ([`Node::set_space_link`]).
+    space: Option<spacelink::SpaceLinkEnd>,
     rx: [u8; MAX_MESSAGE],
     tx: [u8; MAX_MESSAGE],
 }
@@ -962,6 +1003,7 @@ impl Node {
             frame_counter: None,
             dropped: 0,
             busy: 0,
+            space: None,
             rx: [0; MAX_MESSAGE],
             tx: [0; MAX_MESSAGE],
         }
@@ -973,6 +1015,18 @@ impl Node {
     pub fn set_key(&mut self, key: LinkKey, nonce: u64) {
         self.key = Some(key);
         self.nonce = nonce;
+    }
+
+    /// The space link's key, and the first anti-replay sequence number of its TM frames:
+    /// from now on a tick that carries frames goes through the space link's end
+    /// ([`spacelink`]). Without it such a tick is dropped.
+    pub fn set_space_link(&mut self, key: &[u8; spacelink::KEY_LEN], first_arsn: u64) {
+        self.space = Some(spacelink::SpaceLinkEnd::new(key, first_arsn));
+    }
+
+    /// What the space link's end did in this run, once keyed.
+    pub fn space_link(&self) -> Option<crate::protocol::frames::onboard::OnboardStats> {
+        self.space.as_ref().map(spacelink::SpaceLinkEnd::stats)
     }
 
     /// The nonce for the next run's session (see [`Node::set_key`]).
@@ -1112,6 +1166,9 @@ impl Node {
                 self.counter = 0;
                 self.stamp = None;
                 self.frame_counter = None;
+                if let Some(s) = &mut self.space {
+                    s.restart();
+                }
             }
             return Ok(Ok(Step::Ready(len, result)));
         }
@@ -1192,6 +1249,10 @@ impl Node {
             return Err(MessageError::Unexpected(MSG_TICK));
         };
         let t = decode_tick(&self.rx[..n])?;
+        if t.frames && self.space.is_none() {
+            // Frames without the space link's key: nothing on board can read them.
+            return Err(MessageError::Body);
+        }
         // Counted messages since the last tick: each may move the clock by a bounded step.
         let steps = u64::from(counter.saturating_sub(self.counter));
         let (last, fresh) = match self.stamp {
@@ -1206,8 +1267,13 @@ impl Node {
             });
         }
         self.stamp = Some(t.stamp);
-        for p in t.telecommands() {
-            fsw.uplink(p);
+        match (&mut self.space, t.frames) {
+            (Some(space), true) => space.receive(t.telecommands(), fsw),
+            _ => {
+                for p in t.telecommands() {
+                    fsw.uplink(p);
+                }
+            }
         }
         if let Some(bytes) = t.sensors {
             // A frame's number may move on by one per tick message counted since the last
@@ -1236,7 +1302,7 @@ impl Node {
         self.ticks += 1;
         let report = TickReport { tick: k, due };
         let mut w = begin(&mut self.tx, MSG_REPLY);
-        w.u8(u8::from(frame.is_some()));
+        w.u8(u8::from(frame.is_some()) | (u8::from(t.frames) * FLAG_FRAMES));
         let count_at = w.position();
         w.u8(0);
         w.u16(0);
@@ -1248,7 +1314,10 @@ impl Node {
         report.put(&mut w);
         let mut sent = 0u8;
         let mut packet = [0u8; TM_MAX_LEN];
-        while sent < t.grant {
+        if let (Some(space), true) = (&mut self.space, t.frames) {
+            sent = space.send(fsw, t.stamp.as_nanos(), t.grant, &mut w);
+        }
+        while sent < t.grant && !t.frames {
             let Some(p) = fsw.downlink(&mut packet).and_then(|n| packet.get(..n)) else {
                 break;
             };

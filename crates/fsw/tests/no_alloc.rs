@@ -495,6 +495,7 @@ impl ScriptedLink {
             sensors: (k % 500 != 499).then_some(&wire[..]),
             uplink: &uplink[..n],
             grant: 1,
+            frames: false,
         }
         .encode(buf)
         .map_err(|_| ())

@@ -49,6 +49,12 @@ impl Housekeeper {
         &mut self.downlink
     }
 
+    /// Starts generating structure `sid` (as `hk_enable` does), for a report whose points
+    /// exist only in some configurations (the space link's).
+    pub fn enable(&mut self, sid: u8) {
+        self.schedule.set_enabled(sid, true);
+    }
+
     /// Which structures are generated, and how often.
     pub fn schedule(&self) -> &Housekeeping {
         &self.schedule

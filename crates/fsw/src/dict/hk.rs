@@ -121,6 +121,16 @@ pub const HK_STRUCTURES: &[HkStructure] = &[
         interval: 1,
         enabled: true,
     },
+    HkStructure {
+        sid: SPACE_LINK_SID,
+        name: "space_link",
+        points: &crate::dict::tlm::SPACE_LINK_POINTS,
+        interval: 10,
+        // Off over bare packets: on from the first tick that carries frames.
+        enabled: false,
+    },
 ];
+/// The structure of the space link's counts, generated once the link carries frames.
+pub const SPACE_LINK_SID: u8 = 5;
 /// Number of housekeeping structures.
 pub const HK_COUNT: usize = HK_STRUCTURES.len();

@@ -177,7 +177,36 @@ points! {
     SlowMaxExec, "slow_max_exec", "s", F32;
     /// Health group: longest execution time (s).
     HealthMaxExec, "health_max_exec", "s", F32;
+    /// Space link: TC transfer frames received on board (count).
+    SlTcFrames, "sl_tc_frames", "1", U32;
+    /// Space link: telecommands FARM-1 took from the frames (count).
+    SlTcAccepted, "sl_tc_accepted", "1", U32;
+    /// Space link: frames refused before SDLS for their length, CRC or header (count).
+    SlBadFrame, "sl_bad_frame", "1", U32;
+    /// Space link: frames refused by SDLS for their MAC or security parameter index: forged, or damaged past the CRC (count).
+    SlBadAuth, "sl_bad_auth", "1", U32;
+    /// Space link: frames refused by SDLS as replays or outside the anti-replay window (count).
+    SlReplayed, "sl_replayed", "1", U32;
+    /// Space link: authentic frames FARM-1 discarded (out of sequence, in lockout) (count).
+    SlFarmDiscarded, "sl_farm_discarded", "1", U32;
+    /// Space link: FARM-1's entries into lockout (count).
+    SlLockouts, "sl_lockouts", "1", U32;
+    /// Space link: TM transfer frames sent, idle frames included (count).
+    SlTmFrames, "sl_tm_frames", "1", U32;
 }
+
+/// The space link's points, in the order the flight computer's link end reports them
+/// ([`crate::exec::FlightSoftware::space_link_counts`]).
+pub const SPACE_LINK_POINTS: [Point; 8] = [
+    Point::SlTcFrames,
+    Point::SlTcAccepted,
+    Point::SlBadFrame,
+    Point::SlBadAuth,
+    Point::SlReplayed,
+    Point::SlFarmDiscarded,
+    Point::SlLockouts,
+    Point::SlTmFrames,
+];
 
 /// Bits of [`Point::RefFlags`].
 pub mod ref_flags {

@@ -2,6 +2,8 @@
 //! loop and the link read and write, and the white-box views the tests and the host use.
 
 use super::*;
+use crate::dict::hk::SPACE_LINK_SID;
+use crate::dict::tlm::SPACE_LINK_POINTS;
 
 /// What the flight software is built from.
 #[derive(Clone, Copy, Debug)]
@@ -159,6 +161,20 @@ impl<G: Gnc> FlightSoftware<G> {
     /// Uplinked packets dropped from the full queue since start.
     pub fn uplink_dropped(&self) -> u32 {
         self.dispatch.uplink_dropped()
+    }
+
+    /// The on-board space link's counts into their points, in the order of
+    /// [`SPACE_LINK_POINTS`]: the flight computer's link end reports them each tick it carries
+    /// frames. With `first` (its first such tick in the run) their housekeeping structure
+    /// ([`SPACE_LINK_SID`]) is switched on, as `hk_enable` would; over bare packets it is never
+    /// called and the structure stays off.
+    pub fn space_link_counts(&mut self, counts: [u32; SPACE_LINK_POINTS.len()], first: bool) {
+        for (p, c) in SPACE_LINK_POINTS.into_iter().zip(counts) {
+            self.tlm.set(p, f64::from(c));
+        }
+        if first {
+            self.hk.enable(SPACE_LINK_SID);
+        }
     }
 }
 

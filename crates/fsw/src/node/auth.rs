@@ -64,6 +64,35 @@ impl core::fmt::Display for KeyError {
 
 impl core::error::Error for KeyError {}
 
+/// The bytes of a key written as 64 hexadecimal digits, optionally followed by white space (a
+/// key file's text): the laboratory link's and the space link's keys alike.
+pub fn key_from_hex(text: &[u8]) -> Result<[u8; KEY_LEN], KeyError> {
+    let mut bytes = [0u8; KEY_LEN];
+    let mut digits = 0usize;
+    for (at, &c) in text.iter().enumerate() {
+        let v = match c {
+            b'0'..=b'9' => c - b'0',
+            b'a'..=b'f' => c - b'a' + 10,
+            b'A'..=b'F' => c - b'A' + 10,
+            b' ' | b'\t' | b'\r' | b'\n' if digits == 2 * KEY_LEN => continue,
+            _ if digits >= 2 * KEY_LEN => return Err(KeyError::Length(digits + 1)),
+            _ => return Err(KeyError::Digit(at)),
+        };
+        if digits >= 2 * KEY_LEN {
+            return Err(KeyError::Length(digits + 1));
+        }
+        let Some(b) = bytes.get_mut(digits / 2) else {
+            return Err(KeyError::Length(digits));
+        };
+        *b = (*b << 4) | v;
+        digits += 1;
+    }
+    if digits != 2 * KEY_LEN {
+        return Err(KeyError::Length(digits));
+    }
+    Ok(bytes)
+}
+
 /// A run's link key, ready to tag and check messages.
 #[derive(Clone)]
 pub struct LinkKey {
@@ -92,30 +121,7 @@ impl LinkKey {
     /// A key written as 64 hexadecimal digits, optionally followed by white space (a key
     /// file's text).
     pub fn from_hex(text: &[u8]) -> Result<Self, KeyError> {
-        let mut bytes = [0u8; KEY_LEN];
-        let mut digits = 0usize;
-        for (at, &c) in text.iter().enumerate() {
-            let v = match c {
-                b'0'..=b'9' => c - b'0',
-                b'a'..=b'f' => c - b'a' + 10,
-                b'A'..=b'F' => c - b'A' + 10,
-                b' ' | b'\t' | b'\r' | b'\n' if digits == 2 * KEY_LEN => continue,
-                _ if digits >= 2 * KEY_LEN => return Err(KeyError::Length(digits + 1)),
-                _ => return Err(KeyError::Digit(at)),
-            };
-            if digits >= 2 * KEY_LEN {
-                return Err(KeyError::Length(digits + 1));
-            }
-            let Some(b) = bytes.get_mut(digits / 2) else {
-                return Err(KeyError::Length(digits));
-            };
-            *b = (*b << 4) | v;
-            digits += 1;
-        }
-        if digits != 2 * KEY_LEN {
-            return Err(KeyError::Length(digits));
-        }
-        Ok(Self::new(&bytes))
+        key_from_hex(text).map(|b| Self::new(&b))
     }
 
     #[cfg(test)]

@@ -57,6 +57,7 @@ fn tick_at(
             sensors: Some(&frame),
             uplink: &refs,
             grant: 2,
+            frames: false,
         }
         .encode(b)
     }

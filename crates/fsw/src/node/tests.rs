@@ -147,6 +147,7 @@ fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
                 sensors: frame,
                 uplink: &[&packet[..]],
                 grant: 4,
+                frames: false,
             }
             .encode(b)
         }));
@@ -226,6 +227,7 @@ fn a_node_steps_one_message_at_a_time() {
             sensors: None,
             uplink: &[],
             grant: 0,
+            frames: false,
         }
         .encode(b)
     });
@@ -288,7 +290,7 @@ fn a_node_steps_one_message_at_a_time() {
 
 /// The counts in a tick's and a reply's headers are held to what the messages carry: at
 /// most [`MAX_UPLINK`] telecommands and [`MAX_DOWNLINK`] granted packets, only the sensor
-/// flag set, each refused alone even when the body would read.
+/// and frames flags set, each refused alone even when the body would read.
 #[test]
 fn tick_and_reply_headers_are_held_to_their_limits() {
     let tick = |flags: u8, n: u8, grant: u16| {
@@ -308,7 +310,13 @@ fn tick_and_reply_headers_are_held_to_their_limits() {
     let grant = MAX_DOWNLINK as u16;
     assert_eq!(tick(0, most, grant), Ok((MAX_UPLINK, grant as u8)));
     assert_eq!(tick(0, most + 2, grant), Err(MessageError::Body));
-    assert_eq!(tick(2, most, grant), Err(MessageError::Body));
+    assert_eq!(
+        tick(FLAG_FRAMES, most, grant),
+        Ok((MAX_UPLINK, grant as u8))
+    );
+    for flag in [4, 8, 0x80] {
+        assert_eq!(tick(flag, most, grant), Err(MessageError::Body), "{flag}");
+    }
     assert_eq!(tick(0, most, grant + 1), Err(MessageError::Body));
     let empty: [&[u8]; MAX_UPLINK + 1] = [&[]; MAX_UPLINK + 1];
     let mut buf = [0u8; MAX_MESSAGE];
@@ -317,17 +325,23 @@ fn tick_and_reply_headers_are_held_to_their_limits() {
         sensors: None,
         uplink: &empty[..n],
         grant: 0,
+        frames: false,
     };
     assert!(at(MAX_UPLINK).encode(&mut buf).is_ok());
     assert_eq!(at(MAX_UPLINK + 1).encode(&mut buf), Err(MessageError::Body));
-    // A reply with a flag beyond the actuator frame's, its count within the limit.
-    let mut w = begin(&mut buf, MSG_REPLY);
-    w.u8(2);
-    w.u8(0);
-    w.u16(0);
-    TickReport::default().put(&mut w);
-    let len = finish(w).unwrap();
-    assert_eq!(decode_reply(&buf[..len]).unwrap_err(), MessageError::Body);
+    // A reply with a flag beyond the actuator frame's and the frames', its count within the
+    // limit; the frames flag alone reads.
+    for (flag, ok) in [(4u8, false), (0x40, false), (FLAG_FRAMES, true)] {
+        let mut w = begin(&mut buf, MSG_REPLY);
+        w.u8(flag);
+        w.u8(0);
+        w.u16(0);
+        TickReport::default().put(&mut w);
+        let len = finish(w).unwrap();
+        let r = decode_reply(&buf[..len]);
+        assert_eq!(r.is_ok(), ok, "{flag}");
+        assert_eq!(r.map(|r| r.frames).unwrap_or(ok), ok);
+    }
 }
 
 /// Telecommands of different lengths travel as they were received; a length beyond the
@@ -343,6 +357,7 @@ fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
         sensors: None,
         uplink: &[&noop[..], &short[..], &[]],
         grant: 3,
+        frames: false,
     };
     let n = tick.encode(&mut buf).unwrap();
     let back = decode_tick(&buf[..n]).unwrap();
@@ -373,4 +388,119 @@ fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
         back.telecommands().next().map(<[u8]>::len),
         Some(UPLINK_MAX_LEN)
     );
+}
+
+/// The space link's end on the flight computer: TC frames as the radio received them go
+/// through SDLS and FARM-1 to dispatch, the reply carries secured TM frames with the CLCW, and
+/// a forged and a replayed frame are refused and counted in the `space_link` housekeeping
+/// report the ground reads out of those frames.
+#[test]
+fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
+    use crate::dict::hk::SPACE_LINK_SID;
+    use crate::protocol::frames::onboard::{downlink_sa, uplink_sa};
+    use crate::protocol::frames::sdls::SecurityAssociation;
+    use crate::protocol::frames::tc::{self, FrameType};
+    use crate::protocol::frames::tm;
+    use crate::protocol::pus::{Report, decode_tm};
+
+    let sdls = [0x33; 32];
+    let mut node = keyed();
+    node.set_space_link(&sdls, 1);
+    let c = config();
+    let cfg = sealed(0, |b| c.encode(b));
+    node.inbox()[..cfg.len()].copy_from_slice(&cfg);
+    assert!(matches!(
+        node.step(cfg.len(), &mut NoMeter),
+        Ok(Step::Ready(_, Ok(())))
+    ));
+    let mut ground = SecurityAssociation::new(&uplink_sa(&sdls), 1, None);
+    let mut forger = SecurityAssociation::new(&uplink_sa(&[0x44; 32]), 1, None);
+    let mut tm_sa = SecurityAssociation::new(&downlink_sa(&sdls), 1, None);
+    let frame = |kind, seq, data: &[u8], sa: &mut SecurityAssociation| {
+        let mut f = [0u8; tc::FRAME_MAX];
+        let n = tc::write_secured(kind, seq, data, sa, &mut f).unwrap();
+        heapless::Vec::<u8, { tc::FRAME_MAX }>::from_slice(&f[..n]).unwrap()
+    };
+    let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
+    let set_vr = frame(FrameType::Bc, 0, &[0x82, 0, 0], &mut ground);
+    let ad = frame(FrameType::Ad, 0, &noop, &mut ground);
+    let forged = frame(FrameType::Bd, 0, &noop, &mut forger);
+    let mut damaged = frame(FrameType::Ad, 1, &noop, &mut ground);
+    damaged[9] ^= 0x10;
+    let (mut alive, mut hk, mut frames_down) = (0, None, 0);
+    for k in 1..=1500u32 {
+        let uplink: heapless::Vec<&[u8], 4> = match k {
+            1 => heapless::Vec::from_slice(&[&set_vr[..], &ad[..]]).unwrap(),
+            // The forged frame, the Set V(R) again bit for bit, a frame with a flipped bit.
+            300 => heapless::Vec::from_slice(&[&forged[..], &set_vr[..], &damaged[..]]).unwrap(),
+            _ => heapless::Vec::new(),
+        };
+        let msg = sealed(k, |b| {
+            TickMessage {
+                stamp: Instant::from_nanos(5 + u64::from(k - 1) * 1_000_000),
+                sensors: None,
+                uplink: &uplink,
+                grant: 1,
+                frames: true,
+            }
+            .encode(b)
+        });
+        node.inbox()[..msg.len()].copy_from_slice(&msg);
+        let Ok(Step::Reply(len)) = node.step(msg.len(), &mut NoMeter) else {
+            panic!("tick {k} not answered");
+        };
+        let reply = decode_reply(node.outbox(len)).unwrap();
+        assert!(reply.frames);
+        for f in reply.telemetry() {
+            assert_eq!(f.len(), tm::TM_FRAME_LEN);
+            let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
+                heapless::Vec::from_slice(f).unwrap();
+            let t = tm::read_secured(&mut f, &mut tm_sa).unwrap();
+            frames_down += 1;
+            assert_eq!(t.clcw.map(|c| c.lockout), Some(false));
+            for p in tm::packets(&f[t.data.0..t.data.1]) {
+                match decode_tm(p).unwrap().report {
+                    Report::Alive => alive += 1,
+                    Report::Housekeeping { sid, values } if sid == SPACE_LINK_SID => {
+                        hk = Some(values)
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    assert_eq!(alive, 1, "the noop ran once, from its frame");
+    // About 36 housekeeping reports a second at two or three a frame, and idle frames.
+    assert!(frames_down > 20, "{frames_down}");
+    // In SPACE_LINK_POINTS order: frames in, taken, damaged, forged, replayed, FARM-1
+    // discards, lockouts, TM frames.
+    let v = hk.expect("a space_link report came down");
+    assert_eq!(&v[..7], &[5.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0]);
+    assert!(v[7] > 10.0 && v[7] <= f64::from(frames_down), "{v:?}");
+    let s = node.space_link().unwrap();
+    assert_eq!(
+        (s.bad_auth, s.replayed, s.bad_frame, s.accepted),
+        (1, 1, 1, 1)
+    );
+
+    // Frames to a flight computer without the space link's key: dropped, nothing run.
+    let mut bare = keyed();
+    bare.inbox()[..cfg.len()].copy_from_slice(&cfg);
+    assert!(bare.step(cfg.len(), &mut NoMeter).is_ok());
+    let msg = sealed(1, |b| {
+        TickMessage {
+            stamp: Instant::from_nanos(5),
+            sensors: None,
+            uplink: &[&ad[..]],
+            grant: 1,
+            frames: true,
+        }
+        .encode(b)
+    });
+    bare.inbox()[..msg.len()].copy_from_slice(&msg);
+    assert_eq!(
+        bare.step(msg.len(), &mut NoMeter),
+        Ok(Step::Dropped(MessageError::Body))
+    );
+    assert_eq!(bare.dropped(), 1);
 }

@@ -10,6 +10,34 @@ use super::cop1::{Clcw, Farm, FarmAction, FarmState};
 use super::sdls::{SaConfig, SdlsError, SecurityAssociation};
 use super::tc::{self, ControlCommand, FrameType, TcError};
 use super::tm::{self, DataField, TM_FRAME_LEN, TmError, TmFramer};
+use crate::protocol::pus::TM_MAX_LEN;
+
+/// With nothing else going down, an idle frame carries the CLCW at least this often (ns), and
+/// at once when it changes.
+pub const CLCW_EVERY_NS: u64 = 500_000_000;
+/// Telemetry packets the robot's end takes from the flight software in a tick at most: as many
+/// as a frame's data field holds of the shortest.
+pub const PACKETS_PER_TICK: u8 = 4;
+
+/// The uplink's association (ground to robot), SPI 1, under `key`.
+pub const fn uplink_sa(key: &[u8; super::sdls::KEY_LEN]) -> SaConfig {
+    SaConfig {
+        spi: 1,
+        key: *key,
+        iv_fixed: *b"TC\0\x01",
+        window: 64,
+    }
+}
+
+/// The downlink's association (robot to ground), SPI 2, under `key`.
+pub const fn downlink_sa(key: &[u8; super::sdls::KEY_LEN]) -> SaConfig {
+    SaConfig {
+        spi: 2,
+        key: *key,
+        iv_fixed: *b"TM\0\x02",
+        window: 1 << 16,
+    }
+}
 
 /// What the robot's end of the link did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -28,11 +56,16 @@ pub struct OnboardStats {
     pub replayed: u32,
     /// Authentic, discarded by FARM-1 (out of sequence, lockout, no room).
     pub farm_discarded: u32,
+    /// FARM-1's entries into lockout.
+    pub lockouts: u32,
     /// TM frames sent (idle frames included).
     pub tm_frames: u32,
+    /// Idle frames sent to carry the CLCW.
+    pub idle_frames: u32,
 }
 
-/// The robot's end: FARM-1, the two security associations and the TM frame counters.
+/// The robot's end: FARM-1, the two security associations, the TM frame counters and the
+/// frames being filled (housekeeping's and events', with at most one packet waiting for room).
 #[derive(Clone, Debug)]
 pub struct OnboardLink {
     farm: Farm,
@@ -41,6 +74,13 @@ pub struct OnboardLink {
     framer: TmFramer,
     stats: OnboardStats,
     rx: [u8; tc::FRAME_MAX],
+    fields: [DataField; 2],
+    held: [u8; TM_MAX_LEN],
+    /// Octets of the packet in `held` (0: none waits).
+    held_len: usize,
+    /// When the last TM frame went (ns), and the CLCW it carried.
+    last_tm: Option<u64>,
+    last_clcw: Option<Clcw>,
 }
 
 impl OnboardLink {
@@ -55,12 +95,22 @@ impl OnboardLink {
             framer: TmFramer::new(),
             stats: OnboardStats::default(),
             rx: [0; tc::FRAME_MAX],
+            fields: [DataField::new(), DataField::new()],
+            held: [0; TM_MAX_LEN],
+            held_len: 0,
+            last_tm: None,
+            last_clcw: None,
         }
     }
 
     /// What it did so far.
     pub const fn stats(&self) -> OnboardStats {
         self.stats
+    }
+
+    /// The anti-replay sequence number the next TM frame carries.
+    pub const fn next_tm_arsn(&self) -> u64 {
+        self.tm_sa.next_arsn()
     }
 
     /// FARM-1's report.
@@ -100,7 +150,8 @@ impl OnboardLink {
                 return None;
             }
         };
-        let data = &self.rx[f.data.0..f.data.1];
+        let data = self.rx.get(f.data.0..f.data.1).unwrap_or(&[]);
+        let locked = self.farm.state() == FarmState::Lockout;
         let action = match f.header.kind {
             FrameType::Ad => self.farm.frame_ad(f.header.seq, room),
             FrameType::Bd => self.farm.frame_bd(),
@@ -112,6 +163,9 @@ impl OnboardLink {
                 }
             },
         };
+        if !locked && self.farm.state() == FarmState::Lockout {
+            self.stats.lockouts = self.stats.lockouts.saturating_add(1);
+        }
         match action {
             FarmAction::Accept => {
                 self.stats.accepted = self.stats.accepted.saturating_add(1);
@@ -140,6 +194,87 @@ impl OnboardLink {
         self.framer.write(vcid, field, clcw, &mut self.tm_sa, out)?;
         self.stats.tm_frames = self.stats.tm_frames.saturating_add(1);
         Ok(())
+    }
+}
+
+impl OnboardLink {
+    /// Whether it takes another telemetry packet now (none waits for room).
+    pub const fn wants_packet(&self) -> bool {
+        self.held_len == 0
+    }
+
+    /// A telemetry packet into the frame being filled for its virtual channel; one that does
+    /// not fit waits for the next frame of its channel, and until then [`Self::wants_packet`]
+    /// is false. A packet longer than the flight software writes is not sent: `false`.
+    pub fn take(&mut self, packet: &[u8]) -> bool {
+        if packet.len() > TM_MAX_LEN || !self.wants_packet() {
+            return false;
+        }
+        let vc = usize::from(vc_of(packet));
+        if let Some(f) = self.fields.get_mut(vc)
+            && f.push(packet)
+        {
+            return true;
+        }
+        if let Some(h) = self.held.get_mut(..packet.len()) {
+            h.copy_from_slice(packet);
+            self.held_len = packet.len();
+        }
+        true
+    }
+
+    /// The TM frame to send at `now` (ns) when the radio takes one: the events' frame if it
+    /// holds anything, else the housekeeping's, else, no more often than [`CLCW_EVERY_NS`]
+    /// unless the CLCW changed, an idle frame carrying the CLCW. Its virtual channel, or
+    /// `None` when nothing is due.
+    pub fn next_frame(&mut self, now: u64, out: &mut [u8; TM_FRAME_LEN]) -> Option<u8> {
+        let vc = [tm::vc::EVENTS, tm::vc::HOUSEKEEPING]
+            .into_iter()
+            .find(|&v| {
+                self.fields
+                    .get(usize::from(v))
+                    .is_some_and(|f| !f.is_empty())
+            });
+        let sent = match vc {
+            Some(v) => {
+                let mut field = self
+                    .fields
+                    .get_mut(usize::from(v))
+                    .map(core::mem::take)
+                    .unwrap_or_default();
+                let sent = self.send(v, Some(&mut field), out).ok().map(|()| v);
+                // Room again on this channel: the packet waiting goes in first.
+                let (held, n) = (self.held, self.held_len);
+                self.held_len = 0;
+                if let Some(p) = held.get(..n).filter(|_| n > 0) {
+                    self.take(p);
+                }
+                sent
+            }
+            None => {
+                let clcw = self.farm.clcw();
+                let due = match self.last_tm {
+                    None => true,
+                    Some(t) => now.saturating_sub(t) >= CLCW_EVERY_NS,
+                };
+                if self.last_clcw == Some(clcw) && !due {
+                    return None;
+                }
+                let sent = self
+                    .send(tm::vc::IDLE, None, out)
+                    .ok()
+                    .map(|()| tm::vc::IDLE);
+                if sent.is_some() {
+                    self.stats.idle_frames = self.stats.idle_frames.saturating_add(1);
+                }
+                sent
+            }
+        };
+        if sent.is_some() {
+            self.last_tm = Some(now);
+            self.last_clcw = Some(self.farm.clcw());
+        }
+        sent
     }
 }
 

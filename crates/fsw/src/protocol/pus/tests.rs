@@ -690,7 +690,7 @@ fn overflow_is_counted_and_keeps_the_newest_housekeeping() {
 
 #[test]
 fn a_thinned_downlink_starves_no_structure() {
-    // Five structures due every slow cycle (the status one every other), one packet a cycle
+    // Every structure due every slow cycle (the status one every other), one packet a cycle
     // taken: every structure still comes down in turn, each time its newest report.
     let mut d: Downlink<4, 8> = Downlink::new();
     let tlm = Telemetry::new();
@@ -711,9 +711,11 @@ fn a_thinned_downlink_starves_no_structure() {
             assert!(now.as_nanos() - tm.time.as_nanos() <= 100_000_000, "{tm:?}");
         }
     }
+    // A fair share is 400 / HK_COUNT (66 of six); the status structure's skipped cycles move
+    // a few to the others.
     for (sid, n) in seen.iter().enumerate() {
         assert!(
-            *n >= 70,
+            *n >= 400 / (HK_COUNT as u32 + 1),
             "structure {sid} came down {n} times in 400 cycles: {seen:?}"
         );
     }
@@ -734,13 +736,15 @@ fn housekeeping_intervals_enable_disable_and_retime() {
         }
     };
     run(&mut hk, 100, &mut count);
-    // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz, 10 Hz, 10 Hz.
-    assert_eq!(count, [100, 50, 10, 100, 100]);
+    // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz, 10 Hz, 10 Hz, and the space
+    // link's off until a framed tick turns it on.
+    assert_eq!(count, [100, 50, 10, 100, 100, 0]);
     hk.set_enabled(0, false);
     hk.set_interval(2, 4);
+    hk.set_enabled(5, true);
     count = [0; HK_COUNT];
     run(&mut hk, 100, &mut count);
-    assert_eq!(count, [0, 50, 25, 100, 100]);
+    assert_eq!(count, [0, 50, 25, 100, 100, 10]);
     assert_eq!((hk.enabled(0), hk.interval(2)), (false, 4));
     // Every default at or below 10 Hz, every structure fits a packet.
     for s in HK_STRUCTURES {
