@@ -5,7 +5,9 @@
 //! The link is semihosting file I/O on two host FIFOs, `fsw.in` (the plant's messages) and
 //! `fsw.out` (the flight computer's), opened relative to QEMU's working directory; the run's
 //! link key is read first from `fsw.key` (64 hexadecimal digits, written by the plant side for
-//! this boot alone). A semihosting
+//! this boot alone), then the space link's from `sdls.key` if the run flies frames (64
+//! hexadecimal digits, a space, the first TM frame's anti-replay number in 16: the robot's
+//! end of the link, SDLS, FARM-1 and TM framing, then runs here). A semihosting
 //! call stops the guest until the host answers, so each tick waits for its sensor frame:
 //! lockstep with no clock of its own.
 //!
@@ -138,6 +140,25 @@ fn main() -> ! {
     let node = unsafe { &mut *NODE.0.get() };
     // The key is this boot's alone: a nonce of 0 keeps the plant's proposed session.
     node.set_key(key, 0);
+    // The space link's key and first TM sequence number, when the run flies frames.
+    let mut text = [0u8; 2 * KEY_LEN + 1 + 16];
+    if let Some(f) = semihosting::open(b"sdls.key\0", semihosting::READ) {
+        match semihosting::read_exact(f, &mut text)
+            .then(|| fsw::node::spacelink::parse_space_key(&text).ok())
+            .flatten()
+        {
+            Some((k, arsn)) => {
+                if node.set_space_link(&k, arsn.unwrap_or(1)) {
+                    semihosting::print(b"fsw-firmware: space link keyed from sdls.key\n\0");
+                } else {
+                    semihosting::print(
+                        b"fsw-firmware: this image has no space link (build it with --features space-link)\n\0",
+                    );
+                }
+            }
+            None => semihosting::print(b"fsw-firmware: sdls.key holds no space link key\n\0"),
+        }
+    }
     let mut link = Fifos { rx, tx };
     let mut meter = TickMeter {
         per_count,

@@ -1019,9 +1019,11 @@ impl Node {
 
     /// The space link's key, and the first anti-replay sequence number of its TM frames:
     /// from now on a tick that carries frames goes through the space link's end
-    /// ([`spacelink`]). Without it such a tick is dropped.
-    pub fn set_space_link(&mut self, key: &[u8; spacelink::KEY_LEN], first_arsn: u64) {
-        self.space = Some(spacelink::SpaceLinkEnd::new(key, first_arsn));
+    /// ([`spacelink`]). Without it (or in a build without the `space-link` feature) such a
+    /// tick is dropped. Whether the end was keyed.
+    pub fn set_space_link(&mut self, key: &[u8; spacelink::KEY_LEN], first_arsn: u64) -> bool {
+        self.space = spacelink::SpaceLinkEnd::keyed(key, first_arsn);
+        self.space.is_some()
     }
 
     /// What the space link's end did in this run, once keyed.
@@ -1314,16 +1316,18 @@ impl Node {
         report.put(&mut w);
         let mut sent = 0u8;
         let mut packet = [0u8; TM_MAX_LEN];
-        if let (Some(space), true) = (&mut self.space, t.frames) {
-            sent = space.send(fsw, t.stamp.as_nanos(), t.grant, &mut w);
-        }
-        while sent < t.grant && !t.frames {
-            let Some(p) = fsw.downlink(&mut packet).and_then(|n| packet.get(..n)) else {
-                break;
-            };
-            w.u16(p.len() as u16);
-            w.put(p);
-            sent += 1;
+        match (&mut self.space, t.frames) {
+            (Some(space), true) => sent = space.send(fsw, t.stamp.as_nanos(), t.grant, &mut w),
+            _ => {
+                while sent < t.grant {
+                    let Some(p) = fsw.downlink(&mut packet).and_then(|n| packet.get(..n)) else {
+                        break;
+                    };
+                    w.u16(p.len() as u16);
+                    w.put(p);
+                    sent += 1;
+                }
+            }
         }
         let len = finish(w)?;
         // `finish` checked `len` against the buffer; `get_mut` keeps the panics out.

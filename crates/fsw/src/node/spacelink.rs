@@ -11,16 +11,22 @@
 //!
 //! The key reaches the flight computer as the laboratory link's does, out of band: a key file
 //! of mode 600 or the key pipe ([`parse_space_key`]), never a message.
+//!
+//! Built with the crate's `space-link` feature; without it [`SpaceLinkEnd`] is a type with no
+//! value, a flight computer cannot be keyed, and a tick carrying frames is refused (the
+//! firmware's default image, which must hold no panic path).
 
 use super::auth::{KeyError, key_from_hex};
 use crate::base::hw::wire::Writer;
 use crate::exec::FlightSoftware;
 use crate::exec::gnc::ArlGnc;
-use crate::protocol::frames::onboard::{
-    OnboardLink, OnboardStats, PACKETS_PER_TICK, downlink_sa, uplink_sa,
-};
+use crate::protocol::frames::onboard::OnboardStats;
+#[cfg(feature = "space-link")]
+use crate::protocol::frames::onboard::{OnboardLink, PACKETS_PER_TICK, downlink_sa, uplink_sa};
 pub use crate::protocol::frames::sdls::KEY_LEN;
+#[cfg(feature = "space-link")]
 use crate::protocol::frames::tm::TM_FRAME_LEN;
+#[cfg(feature = "space-link")]
 use crate::protocol::pus::TM_MAX_LEN;
 
 /// The built-in key: public, for tests and development only. Any link that matters takes a key
@@ -64,6 +70,7 @@ pub fn parse_space_key(text: &[u8]) -> Result<([u8; KEY_LEN], Option<u64>), KeyE
 /// The flight computer's end: the key, the robot's link end of the run, and the frame being
 /// written.
 #[derive(Clone, Debug)]
+#[cfg(feature = "space-link")]
 pub struct SpaceLinkEnd {
     key: [u8; KEY_LEN],
     link: OnboardLink,
@@ -72,7 +79,14 @@ pub struct SpaceLinkEnd {
     frame: [u8; TM_FRAME_LEN],
 }
 
+#[cfg(feature = "space-link")]
 impl SpaceLinkEnd {
+    /// The end keyed with `key`, its first TM frame numbered `first_arsn` (`None` only in a
+    /// build without the `space-link` feature).
+    pub fn keyed(key: &[u8; KEY_LEN], first_arsn: u64) -> Option<Self> {
+        Some(Self::new(key, first_arsn))
+    }
+
     /// The end keyed with `key`, its first TM frame numbered `first_arsn`.
     pub fn new(key: &[u8; KEY_LEN], first_arsn: u64) -> Self {
         Self {
@@ -156,5 +170,49 @@ impl SpaceLinkEnd {
             sent += 1;
         }
         sent
+    }
+}
+
+/// Without the `space-link` feature: no end can be made, so every use of one is unreachable
+/// and none of the space link's code is linked.
+#[cfg(not(feature = "space-link"))]
+#[derive(Clone, Debug)]
+pub enum SpaceLinkEnd {}
+
+#[cfg(not(feature = "space-link"))]
+impl SpaceLinkEnd {
+    /// `None`: this build has no space link.
+    pub fn keyed(_key: &[u8; KEY_LEN], _first_arsn: u64) -> Option<Self> {
+        None
+    }
+
+    /// Unreachable: there is no end.
+    pub fn restart(&mut self) {
+        match *self {}
+    }
+
+    /// Unreachable: there is no end.
+    pub fn stats(&self) -> OnboardStats {
+        match *self {}
+    }
+
+    /// Unreachable: there is no end.
+    pub fn receive<'a>(
+        &mut self,
+        _frames: impl Iterator<Item = &'a [u8]>,
+        _fsw: &mut FlightSoftware<ArlGnc>,
+    ) {
+        match *self {}
+    }
+
+    /// Unreachable: there is no end.
+    pub(crate) fn send(
+        &mut self,
+        _fsw: &mut FlightSoftware<ArlGnc>,
+        _now: u64,
+        _grant: u8,
+        _w: &mut Writer<'_>,
+    ) -> u8 {
+        match *self {}
     }
 }

@@ -325,11 +325,19 @@ pub(super) struct TmHeader {
 }
 
 pub(super) fn write_tm(out: &mut [u8], h: &TmHeader, data: &[u8]) -> Option<usize> {
+    // Written into a buffer of the longest packet's size, with the data held to its limit,
+    // so that the optimiser proves every index in the encoder (no panic path on board).
+    if data.len() > TM_DATA_MAX {
+        return None;
+    }
+    let mut packet = [0u8; TM_MAX_LEN];
     let stamp = cuc(h.time);
     let sp = SpHeader::new_for_unseg_tm(u11::new(FSW_APID), u14::new(h.seq & 0x3FFF), 0);
     let msg = MessageTypeId::new(h.service, h.subtype);
     let sec = PusTmSecondaryHeader::new(msg, h.counter, h.dest, &stamp);
-    PusTmCreator::new(sp, sec, data, CreatorConfig::default())
-        .write_to_slice(out)
-        .ok()
+    let n = PusTmCreator::new(sp, sec, data, CreatorConfig::default())
+        .write_to_slice(&mut packet)
+        .ok()?;
+    out.get_mut(..n)?.copy_from_slice(packet.get(..n)?);
+    Some(n)
 }
