@@ -39,6 +39,17 @@ pub fn find_qemu() -> Option<PathBuf> {
 
 /// Builds the firmware (a no-op when it is up to date) and returns its ELF image.
 pub fn build_firmware() -> Result<PathBuf, String> {
+    build_image(false)
+}
+
+/// Builds the firmware image with the space link's end on board (`fsw-firmware-space-link`,
+/// `--features space-link`: SDLS, FARM-1 and TM framing for a run that flies frames) and
+/// returns its ELF image. It also flies bare packets.
+pub fn build_firmware_space_link() -> Result<PathBuf, String> {
+    build_image(true)
+}
+
+fn build_image(space_link: bool) -> Result<PathBuf, String> {
     let dir = firmware_dir();
     if !dir.join("Cargo.toml").is_file() {
         return Err(format!(
@@ -55,7 +66,13 @@ pub fn build_firmware() -> Result<PathBuf, String> {
             // The flight computer's image alone: the crate has other binaries (the spatial
             // step's count), and the artifact read below must be this one.
             "--bin",
-            "fsw-firmware",
+            if space_link {
+                "fsw-firmware-space-link"
+            } else {
+                "fsw-firmware"
+            },
+            "--features",
+            if space_link { "space-link" } else { "" },
             "--message-format=json-render-diagnostics",
         ])
         .current_dir(&dir)
@@ -82,14 +99,15 @@ pub fn build_firmware() -> Result<PathBuf, String> {
         .ok_or_else(|| "cargo built the firmware but named no executable".to_string())
 }
 
-/// The placement `--fsw qemu` asks for: QEMU found, the firmware built.
+/// The placement `--fsw qemu` asks for: QEMU found, the firmware built (the image with the
+/// space link on board, which flies bare packets and frames alike).
 pub fn placement(firmware: Option<PathBuf>) -> Result<Placement, String> {
     let qemu = find_qemu().ok_or(
         "--fsw qemu: qemu-system-arm is not on the PATH (Debian: apt-get install qemu-system-arm)",
     )?;
     let firmware = match firmware {
         Some(f) => f,
-        None => build_firmware().map_err(|e| format!("--fsw qemu: {e}"))?,
+        None => build_firmware_space_link().map_err(|e| format!("--fsw qemu: {e}"))?,
     };
     Ok(Placement::Qemu { qemu, firmware })
 }

@@ -115,3 +115,58 @@ fn a_stopped_board_is_caught_within_a_second_with_the_actuators_safe() {
     let caught = watchdog::stop_and_catch(run, "QEMU");
     println!("QEMU SIGSTOP: caught in {:.3} s", caught.as_secs_f64());
 }
+
+/// The space link's end on the board: lossy-link (TC and TM frames, COP-1, SDLS) flown on the
+/// image with the space link gives the in-process frames and the same on-board counts in
+/// housekeeping, and its instructions per fast tick are reported beside the bare packets'.
+#[test]
+fn lossy_link_over_frames_on_the_emulated_cortex_m7_gives_the_in_process_frames() {
+    let Some(qemu) = find_qemu() else {
+        skip("qemu-system-arm is not on the PATH (Debian: apt-get install qemu-system-arm)");
+        return;
+    };
+    let firmware = match freeflyer::qemu::build_firmware_space_link() {
+        Ok(f) => f,
+        Err(e) => {
+            skip(&format!(
+                "the firmware did not build ({e}; rustup target add thumbv7em-none-eabihf)"
+            ));
+            return;
+        }
+    };
+    let fly = |placement: &Placement| {
+        let spec = RobotSpec::from_toml_str(plant::ROBOT_TOML, "robot.toml").unwrap();
+        let file = ScenarioFile::builtin("lossy-link").unwrap().unwrap();
+        assert_eq!(
+            file.ground_link.space_link,
+            freeflyer::scenario::SpaceLinkMode::Frames
+        );
+        let opts = RunOptions {
+            seed: 1,
+            // Half the scenario: its commands and a COP-1 retransmission or two.
+            duration: Some(10.0),
+        };
+        let mut run = Run::placed(file, &spec, &opts, placement).unwrap();
+        run.run_to_end();
+        run.finish().unwrap();
+        let counts = freeflyer::spacelink::onboard_counts(&run.ground).expect("space_link HK");
+        (run.report(false), counts)
+    };
+    let (inproc, inproc_counts) = fly(&Placement::InProcess);
+    let (board, counts) = fly(&Placement::Qemu { qemu, firmware });
+    assert_eq!(
+        format!("{:016x}", board.digest),
+        format!("{:016x}", inproc.digest),
+        "the same frames"
+    );
+    assert_eq!(board.outcomes, inproc.outcomes);
+    assert_eq!(counts, inproc_counts, "the same on-board counts");
+    assert!(counts.accepted > 0 && counts.tm_frames > 0, "{counts:?}");
+    let m = board.remote.expect("the board's summary").meter;
+    let mean = m.total / m.ticks;
+    println!(
+        "lossy-link (frames, 10 s) on QEMU mps2-an500: digest {:016x}; instructions per fast \
+         tick mean {mean}, max {}; on board {counts:?}",
+        board.digest, m.max
+    );
+}
