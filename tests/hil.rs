@@ -149,6 +149,14 @@ fn two_arm_carry_flies_the_same_in_process_and_over_udp_and_unix_sockets() {
     same_run_every_way("two-arm-carry");
 }
 
+/// lossy-link flies the space link: its TC frames go as received to `fsw-node`, whose space
+/// link end (SDLS, FARM-1, TM framing) is keyed down the key pipe; the run and its log are the
+/// in-process one's to the message.
+#[test]
+fn lossy_link_over_frames_flies_the_same_in_process_and_over_udp_and_unix_sockets() {
+    same_run_every_way("lossy-link");
+}
+
 #[test]
 fn link_loss_over_udp_is_the_in_process_run_and_the_flight_computer_counts_the_lost_frames() {
     let here = scratch("link-loss-inproc");
