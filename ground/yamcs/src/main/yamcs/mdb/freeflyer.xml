@@ -546,6 +546,38 @@
         </UnitSet>
         <FloatDataEncoding sizeInBits="32" encoding="IEEE754_1985" byteOrder="mostSignificantByteFirst"/>
       </FloatParameterType>
+      <IntegerParameterType name="sl_tc_frames_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_tc_accepted_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_bad_frame_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_bad_auth_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_replayed_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_farm_discarded_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_lockouts_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="sl_tm_frames_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
     </ParameterTypeSet>
     <ParameterSet>
       <Parameter name="ccsds_version" parameterTypeRef="uint3" shortDescription="CCSDS packet version number (0)"/>
@@ -632,6 +664,14 @@
       <Parameter name="medium_max_exec" parameterTypeRef="medium_max_exec_type" shortDescription="Medium group: longest execution time (s)."/>
       <Parameter name="slow_max_exec" parameterTypeRef="slow_max_exec_type" shortDescription="Slow group: longest execution time (s)."/>
       <Parameter name="health_max_exec" parameterTypeRef="health_max_exec_type" shortDescription="Health group: longest execution time (s)."/>
+      <Parameter name="sl_tc_frames" parameterTypeRef="sl_tc_frames_type" shortDescription="Space link: TC transfer frames received on board (count)."/>
+      <Parameter name="sl_tc_accepted" parameterTypeRef="sl_tc_accepted_type" shortDescription="Space link: telecommands FARM-1 took from the frames (count)."/>
+      <Parameter name="sl_bad_frame" parameterTypeRef="sl_bad_frame_type" shortDescription="Space link: frames refused before SDLS for their length, CRC or header (count)."/>
+      <Parameter name="sl_bad_auth" parameterTypeRef="sl_bad_auth_type" shortDescription="Space link: frames refused by SDLS for their MAC or security parameter index: forged, or damaged past the CRC (count)."/>
+      <Parameter name="sl_replayed" parameterTypeRef="sl_replayed_type" shortDescription="Space link: frames refused by SDLS as replays or outside the anti-replay window (count)."/>
+      <Parameter name="sl_farm_discarded" parameterTypeRef="sl_farm_discarded_type" shortDescription="Space link: authentic frames FARM-1 discarded (out of sequence, in lockout) (count)."/>
+      <Parameter name="sl_lockouts" parameterTypeRef="sl_lockouts_type" shortDescription="Space link: FARM-1&apos;s entries into lockout (count)."/>
+      <Parameter name="sl_tm_frames" parameterTypeRef="sl_tm_frames_type" shortDescription="Space link: TM transfer frames sent, idle frames included (count)."/>
       <Parameter name="command_accepted_opcode" parameterTypeRef="opcode_type" shortDescription="command_accepted: opcode"/>
       <Parameter name="command_accepted_seq" parameterTypeRef="u16_app" shortDescription="command_accepted: seq"/>
       <Parameter name="command_rejected_reason" parameterTypeRef="reject_type" shortDescription="command_rejected: the reason"/>
@@ -882,6 +922,28 @@
           <RestrictionCriteria>
             <ComparisonList>
               <Comparison parameterRef="hk_sid" value="4" comparisonOperator="=="/>
+            </ComparisonList>
+          </RestrictionCriteria>
+        </BaseContainer>
+      </SequenceContainer>
+      <SequenceContainer name="hk_space_link" shortDescription="housekeeping structure 5 (space_link), every 1 s by default">
+        <AncillaryDataSet>
+          <AncillaryData name="Yamcs">UseAsArchivingPartition</AncillaryData>
+        </AncillaryDataSet>
+        <EntryList>
+          <ParameterRefEntry parameterRef="sl_tc_frames"/>
+          <ParameterRefEntry parameterRef="sl_tc_accepted"/>
+          <ParameterRefEntry parameterRef="sl_bad_frame"/>
+          <ParameterRefEntry parameterRef="sl_bad_auth"/>
+          <ParameterRefEntry parameterRef="sl_replayed"/>
+          <ParameterRefEntry parameterRef="sl_farm_discarded"/>
+          <ParameterRefEntry parameterRef="sl_lockouts"/>
+          <ParameterRefEntry parameterRef="sl_tm_frames"/>
+        </EntryList>
+        <BaseContainer containerRef="pus3_25">
+          <RestrictionCriteria>
+            <ComparisonList>
+              <Comparison parameterRef="hk_sid" value="5" comparisonOperator="=="/>
             </ComparisonList>
           </RestrictionCriteria>
         </BaseContainer>
@@ -1428,21 +1490,21 @@
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
         <ValidRangeSet>
-          <ValidRange minInclusive="0" maxInclusive="4"/>
+          <ValidRange minInclusive="0" maxInclusive="5"/>
         </ValidRangeSet>
       </IntegerArgumentType>
       <IntegerArgumentType name="hk_disable_structure_type" signed="false" sizeInBits="8">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
         <ValidRangeSet>
-          <ValidRange minInclusive="0" maxInclusive="4"/>
+          <ValidRange minInclusive="0" maxInclusive="5"/>
         </ValidRangeSet>
       </IntegerArgumentType>
       <IntegerArgumentType name="hk_interval_structure_type" signed="false" sizeInBits="8">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
         <ValidRangeSet>
-          <ValidRange minInclusive="0" maxInclusive="4"/>
+          <ValidRange minInclusive="0" maxInclusive="5"/>
         </ValidRangeSet>
       </IntegerArgumentType>
       <FloatArgumentType name="hk_interval_interval_type" sizeInBits="64">
@@ -1777,7 +1839,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 5)"/>
         </ArgumentList>
         <CommandContainer name="hk_enable">
           <EntryList>
@@ -1799,7 +1861,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 5)"/>
         </ArgumentList>
         <CommandContainer name="hk_disable">
           <EntryList>
@@ -1821,7 +1883,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 4)"/>
+          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 5)"/>
           <Argument name="interval" argumentTypeRef="hk_interval_interval_type" shortDescription="Time between two reports. (0.1 to 60 s)"/>
         </ArgumentList>
         <CommandContainer name="hk_interval">
