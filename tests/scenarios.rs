@@ -120,7 +120,10 @@ const PINNED_DIGESTS: &[(&str, u64)] = &[
     ("motor-dead", 0x5c173e6b9492d457),
     ("gripper-miss", 0x98cbe31ff5db376f),
     ("link-loss", 0xd9e05a8fb78287cf),
-    ("lossy-link", 0x4041117f2fb006f2),
+    // Flown on the space link's frames since issue 27 (COP-1, SDLS, the robot's end on the
+    // flight computer): the commands' arrival ticks are the frames', so the flight differs from
+    // the bare packets' 0x4041117f2fb006f2.
+    ("lossy-link", 0x847f14e2981a7501),
     ("scheduled-timeline", 0x77676647940cb2b8),
 ];
 
@@ -206,11 +209,13 @@ fn lossy_link_executes_every_command_once() {
     let fsw = run.sim.local().expect("in process");
     assert_eq!(fsw.events().dropped(), 0);
     assert_eq!(run.events.len(), fsw.events().emitted() as usize);
-    // The status structure came down at its rate despite the thinning: no structure starved.
+    // No structure starved despite the thinning. Over the space link's fixed 187-octet frames
+    // about half as many reports come down as over bare packets (96 against 203 in 20 s), so
+    // the bound is 5 each where bare packets gave 10 (the 1 Hz timing structure: 9).
     let report = run.report(false);
     for s in fsw::pus::HK_STRUCTURES {
         assert!(
-            report.housekeeping[usize::from(s.sid)] >= 10,
+            report.housekeeping[usize::from(s.sid)] >= 5,
             "{}: {:?}",
             s.name,
             report.housekeeping
