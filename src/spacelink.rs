@@ -13,7 +13,7 @@
 //! Keys: one AES-256 key for both directions, each with its own SPI and IV fixed field, from a
 //! key file (`fsw-sim --sdls-key-file`: 64 hex digits, mode 0600) or else the built-in
 //! [`TEST_KEY`], which is public and named so. The flight computer is given the same key out of
-//! band, as the laboratory link's ([`crate::link::SpaceKey`]).
+//! band, as the laboratory link's (the harness's `SpaceKey`).
 //!
 //! The ground restarts COP-1 by itself after an alert (lockout, transmission limit) with an
 //! Unlock, going on from the V(R) the CLCW reports: the frames purged are the ones the ground station's own resends

@@ -196,7 +196,7 @@ points! {
 }
 
 /// The space link's points, in the order the flight computer's link end reports them
-/// ([`crate::exec::FlightSoftware::space_link_counts`]).
+/// (`FlightSoftware::space_link_counts` in the executive).
 pub const SPACE_LINK_POINTS: [Point; 8] = [
     Point::SlTcFrames,
     Point::SlTcAccepted,
