@@ -2,7 +2,7 @@
 //! workspace, built for `thumbv7em-none-eabihf` with `-C target-cpu=cortex-m7`) booted on
 //! QEMU's `mps2-an500`, talking over semihosting file I/O on two FIFOs in a scratch directory
 //! (`fsw.in` to the board, `fsw.out` from it), and the run's link key in `fsw.key` (mode 600,
-//! removed once the board has started). QEMU runs with `-icount shift=0`: the board's
+//! removed once the board has started; the space link's in `sdls.key` likewise). QEMU runs with `-icount shift=0`: the board's
 //! virtual time is its instruction count, which the firmware reads back as its cost per tick.
 
 use std::fs::{File, OpenOptions};
@@ -39,6 +39,17 @@ pub fn find_qemu() -> Option<PathBuf> {
 
 /// Builds the firmware (a no-op when it is up to date) and returns its ELF image.
 pub fn build_firmware() -> Result<PathBuf, String> {
+    build_image(false)
+}
+
+/// Builds the firmware image with the space link's end on board (`fsw-firmware-space-link`,
+/// `--features space-link`: SDLS, FARM-1 and TM framing for a run that flies frames) and
+/// returns its ELF image. It also flies bare packets.
+pub fn build_firmware_space_link() -> Result<PathBuf, String> {
+    build_image(true)
+}
+
+fn build_image(space_link: bool) -> Result<PathBuf, String> {
     let dir = firmware_dir();
     if !dir.join("Cargo.toml").is_file() {
         return Err(format!(
@@ -55,7 +66,13 @@ pub fn build_firmware() -> Result<PathBuf, String> {
             // The flight computer's image alone: the crate has other binaries (the spatial
             // step's count), and the artifact read below must be this one.
             "--bin",
-            "fsw-firmware",
+            if space_link {
+                "fsw-firmware-space-link"
+            } else {
+                "fsw-firmware"
+            },
+            "--features",
+            if space_link { "space-link" } else { "" },
             "--message-format=json-render-diagnostics",
         ])
         .current_dir(&dir)
@@ -82,14 +99,15 @@ pub fn build_firmware() -> Result<PathBuf, String> {
         .ok_or_else(|| "cargo built the firmware but named no executable".to_string())
 }
 
-/// The placement `--fsw qemu` asks for: QEMU found, the firmware built.
+/// The placement `--fsw qemu` asks for: QEMU found, the firmware built (the image with the
+/// space link on board, which flies bare packets and frames alike).
 pub fn placement(firmware: Option<PathBuf>) -> Result<Placement, String> {
     let qemu = find_qemu().ok_or(
         "--fsw qemu: qemu-system-arm is not on the PATH (Debian: apt-get install qemu-system-arm)",
     )?;
     let firmware = match firmware {
         Some(f) => f,
-        None => build_firmware().map_err(|e| format!("--fsw qemu: {e}"))?,
+        None => build_firmware_space_link().map_err(|e| format!("--fsw qemu: {e}"))?,
     };
     Ok(Placement::Qemu { qemu, firmware })
 }
@@ -114,6 +132,7 @@ pub fn start(
     qemu: &Path,
     firmware: &Path,
     config: &FlightConfig,
+    space: Option<&crate::link::SpaceKey>,
 ) -> Result<Box<dyn FlightComputer>, LinkError> {
     let dir = ScratchDir::new("qemu")?;
     let (to_board, from_board) = (dir.0.join("fsw.in"), dir.0.join("fsw.out"));
@@ -124,6 +143,11 @@ pub fn start(
     let key = fresh_key()?;
     let key_file = dir.0.join("fsw.key");
     write_key_file(&key_file, &key)?;
+    // The space link's, the same way (`sdls.key`); without it the board flies bare packets.
+    let sdls_file = dir.0.join("sdls.key");
+    if let Some(k) = space {
+        write_private(&sdls_file, &k.text())?;
+    }
     // The board's console (semihosting) goes to our standard error.
     let console = std::io::stderr()
         .lock()
@@ -187,6 +211,7 @@ pub fn start(
         Some(board),
     );
     let _ = std::fs::remove_file(&key_file);
+    let _ = std::fs::remove_file(&sdls_file);
     let inner = inner?;
     // The flight computer behind the FIFOs, with the directory that holds them.
     Ok(Box::new(WithScratch {
@@ -206,4 +231,19 @@ impl AsFdClone for std::io::StderrLock<'_> {
         use std::os::fd::AsFd;
         Ok(Stdio::from(self.as_fd().try_clone_to_owned()?))
     }
+}
+
+/// Writes `text` to a new file `path` that only this user can read (mode 600).
+fn write_private(path: &Path, text: &str) -> Result<(), LinkError> {
+    use std::io::Write;
+    let mut o = OpenOptions::new();
+    o.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.mode(0o600);
+    }
+    o.open(path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .map_err(|e| LinkError::Io(format!("cannot write the key file {}", path.display()), e))
 }
