@@ -426,6 +426,34 @@ impl GroundStation {
         }
     }
 
+    /// Counts `seq` into the gaps. A count ahead of the highest one (by less than half the
+    /// counter's range) leaves the counts between it and the highest as gaps; one behind it is
+    /// a packet that arrived out of order (the space link sends events and verification on
+    /// their own virtual channel, ahead of housekeeping) and fills a gap counted before; the
+    /// same count again is a duplicate.
+    fn sequence(&mut self, seq: u16) {
+        let Some(last) = self.last_seq else {
+            self.gaps += u32::from(seq);
+            self.last_seq = Some(seq);
+            self.highest = Some(u64::from(seq));
+            return;
+        };
+        let ahead = (seq + SEQ_MODULO - last) % SEQ_MODULO;
+        if ahead == 0 {
+            return;
+        }
+        if ahead < SEQ_MODULO / 2 {
+            self.gaps += u32::from(ahead - 1);
+            if seq < last {
+                self.wraps += 1;
+            }
+            self.last_seq = Some(seq);
+            self.highest = Some(self.wraps * u64::from(SEQ_MODULO) + u64::from(seq));
+        } else {
+            self.gaps = self.gaps.saturating_sub(1);
+        }
+    }
+
     /// Reads one downlinked packet at `now`: the packet read back, for a driver that logs it,
     /// unless it did not decode (counted).
     pub fn receive(&mut self, now: f64, bytes: &[u8]) -> Option<Tm> {
@@ -440,17 +468,7 @@ impl GroundStation {
                 return None;
             }
         };
-        if let Some(last) = self.last_seq {
-            let step = (tm.seq + SEQ_MODULO - last) % SEQ_MODULO;
-            self.gaps += u32::from(step.saturating_sub(1));
-            if tm.seq < last {
-                self.wraps += 1;
-            }
-        } else {
-            self.gaps += u32::from(tm.seq);
-        }
-        self.last_seq = Some(tm.seq);
-        self.highest = Some(self.wraps * u64::from(SEQ_MODULO) + u64::from(tm.seq));
+        self.sequence(tm.seq);
         match tm.report {
             Report::Verification {
                 request,
@@ -575,5 +593,29 @@ mod tests {
         assert_eq!(ground.foreign, 1);
         ground.verification(2.0, id(77), Stage::Completed, Ok(()));
         assert_eq!((ground.foreign, ground.unattributed), (2, 1));
+    }
+
+    /// Gaps are the counts not received, whatever the order: a late packet fills the gap it
+    /// left, a duplicate counts nothing, and the counter's wrap is followed.
+    #[test]
+    fn gaps_count_the_missing_packets_out_of_order_and_across_the_wrap() {
+        let mut g = GroundStation::new(1.0, 4);
+        // 0, 1, 4 (2 and 3 missing), 2 late, 4 again, 5.
+        for seq in [0, 1, 4, 2, 4, 5] {
+            g.sequence(seq);
+        }
+        assert_eq!(g.gaps, 1);
+        assert_eq!(g.highest, Some(5));
+        // Up to the end of the counter and past it: 16 383 then 0 and 2 (1 missing).
+        let mut g = GroundStation::new(1.0, 4);
+        for seq in [SEQ_MODULO - 2, SEQ_MODULO - 1, 0, 2] {
+            g.sequence(seq);
+        }
+        assert_eq!(g.highest, Some(u64::from(SEQ_MODULO) + 2));
+        assert_eq!(g.gaps, u32::from(SEQ_MODULO - 2) + 1);
+        // A late packet from before the wrap is not a wrap.
+        g.sequence(SEQ_MODULO - 3);
+        assert_eq!(g.highest, Some(u64::from(SEQ_MODULO) + 2));
+        assert_eq!(g.gaps, u32::from(SEQ_MODULO - 2));
     }
 }
