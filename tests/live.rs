@@ -3,6 +3,10 @@
 //! log is the same as without `--live`.
 
 mod common;
+// Shared with `benches/live_viewers.rs`, which opens many.
+#[allow(dead_code)]
+#[path = "common/viewers.rs"]
+mod viewers;
 
 use common::Scratch;
 use std::collections::BTreeMap;
@@ -670,4 +674,58 @@ fn every_viewer_gets_the_verdicts_and_a_late_one_the_start_up_events() {
         early.times.first(),
         early.times.last()
     );
+}
+
+/// A viewer that subscribes to every channel and then never reads is disconnected once its
+/// socket has stayed full for the live view's bound, and counted; one that reads every channel
+/// all along is served to the end. (Real time, so that the run outlasts the bound whatever the
+/// machine's load: the silent viewer's buffers fill within seconds at the live rate, and the
+/// kernel ends it about 1.3 × `tools::LIVE_STALL` later.)
+#[test]
+fn a_viewer_that_never_reads_is_disconnected_and_one_that_reads_is_kept() {
+    let log = scratch("silent");
+    let stall = tools::LIVE_STALL.as_secs_f64();
+    let duration = (stall * 3.0).ceil() + 6.0;
+    let (guard, stderr) = spawn(
+        &[
+            "--duration",
+            &duration.to_string(),
+            "--seed",
+            SEED,
+            "--realtime",
+            "--live",
+            "127.0.0.1:0",
+        ],
+        &log.0,
+    );
+    let addr = bound_address(&stderr);
+    let silent = viewers::Silent::open(addr, PATIENCE).expect("silent viewer");
+    let mut reader = viewers::Silent::open(addr, PATIENCE).expect("reading viewer");
+    assert!(silent.channels > 10, "{} channels", silent.channels);
+    // The reader reads until the server closes the connection, keeping its data's log times.
+    let started = Instant::now();
+    let mut times = Vec::new();
+    while let Some(data) = reader.read() {
+        assert!(started.elapsed() < PATIENCE, "the reader stayed connected");
+        times.extend(data);
+    }
+    let (out, code) = finish(guard);
+    assert_eq!(code, Some(0), "{out}");
+    // The server counted one viewer gone before the end; the reader was served to the end of
+    // the run (the last second of its log time), so it is the silent one.
+    assert!(
+        out.contains("live view: 2 viewers, 1 gone before the end"),
+        "{out}"
+    );
+    let epoch = freeflyer::logging::DEFAULT_EPOCH_NS;
+    let last = times
+        .iter()
+        .max()
+        .map_or(0.0, |t| (t - epoch) as f64 * 1e-9);
+    assert!(
+        times.len() > 1000 && last > duration - 1.0,
+        "the reader got {} messages, the last at {last:.2} s of {duration} s",
+        times.len()
+    );
+    drop(silent);
 }

@@ -1040,6 +1040,14 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
                     stats.dropped.max(dropped),
                     std::fs::metadata(&stats.path).map_or(0.0, |m| m.len() as f64 / 1e6)
                 );
+                if let Some(live) = stats.live {
+                    out!(
+                        "live view: {} viewers, {} gone before the end (left, or read nothing for {} s and were disconnected)",
+                        live.viewers,
+                        live.left_early,
+                        tools::LIVE_STALL.as_secs()
+                    );
+                }
             }
             Err(e) => {
                 // A broken log goes unnoticed otherwise: its status wins over the verdict's.

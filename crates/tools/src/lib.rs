@@ -92,6 +92,7 @@ pub mod standard;
 mod telemetry;
 mod wire;
 
+pub use live::{LiveStats, STALL as LIVE_STALL};
 pub use logger::{
     Compose, Composer, LOGGER_METADATA, LogError, LogStats, Logger, LoggerOptions, Overflow,
     TOPIC_COMMANDS, TOPIC_EVENTS, TOPIC_SCENE, TOPIC_TF, WellKnown, partial_path, partial_target,

@@ -8,18 +8,24 @@
 //!   and a client that subscribes to one late is sent them, so it sees the start-up events too.
 //! - Stopping with clients connected lingers a bounded while first, so that the last messages
 //!   (the verdicts) leave the server's queues before the connections close.
-//! - Viewers cost the run little however many there are and however slowly they read: the
-//!   messages are fanned out to them on a thread of their own, fed through a bounded queue the
-//!   writer thread never waits on; each channel is served at most [`LIVE_HZ`] messages per
-//!   wall-clock second (a run faster than real time is shown thinned, as no viewer could draw
-//!   it faster; the latched channels are served whole), less when many viewers share
-//!   [`FANOUT_PER_S`]; and the server queues at most
-//!   [`BACKLOG`] messages for a viewer, dropping the oldest for one that falls behind.
+//! - Viewers cost the run little however many there are and however slowly they read:
+//!   - the messages are fanned out to them on a thread of their own, fed through a bounded
+//!     queue the writer thread never waits on;
+//!   - every copy to a viewer (a message, or the clock) comes out of one budget,
+//!     [`FANOUT_PER_S`] copies per wall-clock second: a channel is served at most [`LIVE_HZ`]
+//!     messages a second and less when many viewers share the budget (a run faster than real
+//!     time is shown thinned, as no viewer could draw it faster; the latched channels are
+//!     served whole), and so is the clock;
+//!   - the server queues at most [`BACKLOG`] messages for a viewer, dropping the oldest for one
+//!     that falls behind, and the kernel at most [`SEND_BUFFER`] bytes;
+//!   - a viewer that reads nothing for [`STALL`] (its socket's window closed all that while) is
+//!     disconnected by the kernel (`TCP_USER_TIMEOUT`), which also ends the server's wait on its
+//!     socket; the viewers that left before the end are counted ([`LiveStats`]).
 
 use std::collections::HashSet;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
@@ -40,14 +46,25 @@ const STOP_TIMEOUT: Duration = Duration::from_secs(2);
 const LINGER: Duration = Duration::from_millis(750);
 /// Log time (ns) between two time broadcasts: the viewer's clock moves at 50 Hz.
 const TIME_EVERY_NS: u64 = 20_000_000;
-/// Messages per wall-clock second a channel is served at most (the viewer's own alert is above
-/// 60 Hz); a real-time run's channels, at 50 Hz or less, are served whole to a few viewers.
-const LIVE_HZ: f64 = 60.0;
-/// Copies per wall-clock second the feeder thread makes at most, over every channel and viewer
-/// (a copy into each viewer's queue per message): with many viewers each channel's rate comes
-/// down from [`LIVE_HZ`] to this shared among them, at least one message a second. About a
-/// tenth of a core's time here.
-const FANOUT_PER_S: f64 = 20_000.0;
+/// Messages per wall-clock second a channel (and the clock) is served at most (the viewer's own
+/// alert is above 60 Hz); a real-time run's channels, at 50 Hz or less, are served whole.
+pub(crate) const LIVE_HZ: f64 = 60.0;
+/// Copies per wall-clock second made at most, over every channel, the clock and every viewer
+/// (a message or a time broadcast to each viewer subscribed is a copy): one viewer is served
+/// every channel at [`LIVE_HZ`]; with more, each channel's rate and the clock's come down to
+/// this shared among them. A copy costs the server about 10 µs of CPU (its framing, a send,
+/// the loopback), so this is about 2 % of a core however many viewers.
+pub(crate) const FANOUT_PER_S: f64 = 2_000.0;
+/// The kernel's send buffer for each viewer (bytes; Linux doubles it for its bookkeeping): what
+/// a viewer that stops reading is sent before its socket is full, and its kernel memory
+/// (4 MiB each by the system's autotuning otherwise). Far more than a LAN viewer needs at the
+/// [`FANOUT_PER_S`] rate.
+const SEND_BUFFER: usize = 64 * 1024;
+/// How long a viewer's socket may stay full (it reads nothing) before the kernel ends its
+/// connection (the kernel checks at its window probes, so it ends within about 1.3× this): a
+/// viewer that pauses stays, as its own kernel keeps reading for it meanwhile (its receive
+/// buffer grows to megabytes for a reader), and one that never reads goes.
+pub const STALL: Duration = Duration::from_secs(5);
 /// Messages a channel may be served at once beyond its rate (the writer thread's batches).
 const BURST: f64 = 8.0;
 /// Messages the server queues per viewer, data and control alike, before it drops the oldest
@@ -85,10 +102,39 @@ impl Latched {
 /// The latched channels by the SDK's channel id, shared with the server's listener.
 type LatchedChannels = Arc<Mutex<HashMap<ChannelId, (Arc<RawChannel>, Latched)>>>;
 
-/// Sends a latched channel's messages to a client that subscribes to it.
-struct Replay(LatchedChannels);
+/// What the live view tells of its viewers at the end of the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LiveStats {
+    /// Viewers that connected.
+    pub viewers: usize,
+    /// Of them, those whose connection ended before the run did: they left, or read nothing
+    /// for [`STALL`] and were disconnected.
+    pub left_early: usize,
+}
+
+/// Viewers connected and gone, counted by the server's listener.
+#[derive(Default)]
+struct Counts {
+    connected: AtomicUsize,
+    left_early: AtomicUsize,
+    /// Set once the run has ended: the connections closed from then on are the server's.
+    ending: AtomicBool,
+}
+
+/// Sends a latched channel's messages to a client that subscribes to it, and counts viewers.
+struct Replay(LatchedChannels, Arc<Counts>);
 
 impl ServerListener for Replay {
+    fn on_client_connect(&self) {
+        self.1.connected.fetch_add(1, Ordering::Relaxed);
+    }
+
+    fn on_client_disconnect(&self) {
+        if !self.1.ending.load(Ordering::Relaxed) {
+            self.1.left_early.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
     fn on_subscribe(&self, client: Client, channel: ChannelView) {
         let Some(sink) = client.sink_id() else {
             return;
@@ -164,19 +210,74 @@ impl Feed {
                 kept.push(t_ns, data);
             }
         }
-        self.viewers
-            .store(self.server.client_count(), Ordering::Relaxed);
-        // Every 20 ms of log time, and no more often than LIVE_HZ on the wall clock.
+        let viewers = self.server.client_count();
+        self.viewers.store(viewers, Ordering::Relaxed);
+        // Every 20 ms of log time, and no more often than the clock's share of the budget
+        // (a broadcast is a copy to each viewer).
+        let hz = share(viewers, self.channels.len());
         let now = Instant::now();
         let due = self.time_ns.is_none_or(|(t, at)| {
             t_ns >= t.saturating_add(TIME_EVERY_NS)
-                && now.duration_since(at).as_secs_f64() >= 1.0 / LIVE_HZ
+                && now.duration_since(at).as_secs_f64() * hz >= 1.0
         });
         if due {
             self.server.broadcast_time(t_ns);
             self.time_ns = Some((t_ns, now));
         }
     }
+}
+
+/// Messages a second each channel not latched, and the clock, may be served with `viewers`
+/// connected and `channels` served: [`LIVE_HZ`], or their share of [`FANOUT_PER_S`] (the clock
+/// counted as one more channel).
+fn share(viewers: usize, channels: usize) -> f64 {
+    let copies_per_message = viewers.max(1) as f64 * (channels + 1) as f64;
+    (FANOUT_PER_S / copies_per_message).min(LIVE_HZ)
+}
+
+/// This process's sockets' descriptors (Linux: `/proc/self/fd`, each link `socket:[inode]`).
+#[cfg(target_os = "linux")]
+fn sockets() -> Vec<i32> {
+    let Ok(dir) = std::fs::read_dir("/proc/self/fd") else {
+        return Vec::new();
+    };
+    dir.filter_map(|e| {
+        let e = e.ok()?;
+        let link = std::fs::read_link(e.path()).ok()?;
+        link.to_str()?.starts_with("socket:").then_some(())?;
+        e.file_name().to_str()?.parse().ok()
+    })
+    .collect()
+}
+
+/// Bounds what each viewer may hold of the kernel and how long it may read nothing: sets
+/// [`SEND_BUFFER`] and [`STALL`] (`SO_SNDBUF`, `TCP_USER_TIMEOUT`) on the server's listening
+/// socket, which every accepted connection inherits. The SDK binds the socket itself and does
+/// not hand it out, so it is found among this process's sockets: the one listening on `addr`'s
+/// port. Whether it was found and set.
+#[cfg(target_os = "linux")]
+fn bound_viewers(addr: SocketAddr) -> bool {
+    use std::os::fd::BorrowedFd;
+    for fd in sockets() {
+        // SAFETY: `fd` was listed just now among this process's open sockets, and is only
+        // borrowed for the calls below. Another thread may close it meanwhile: the queries then
+        // fail (EBADF) and it is passed over, or find another socket there, which the checks
+        // tell apart. Only the one listening on `addr`'s port is changed: the server's, which
+        // it closes only when stopped (`Live::stop`, after this has returned).
+        let fd = unsafe { BorrowedFd::borrow_raw(fd) };
+        let socket = socket2::SockRef::from(&fd);
+        let listening = socket.is_listener().unwrap_or(false);
+        let here = socket
+            .local_addr()
+            .ok()
+            .and_then(|a| a.as_socket())
+            .is_some_and(|a| a.port() == addr.port());
+        if listening && here {
+            return socket.set_send_buffer_size(SEND_BUFFER).is_ok()
+                && socket.set_tcp_user_timeout(Some(STALL)).is_ok();
+        }
+    }
+    false
 }
 
 /// A running server and the channels it serves, keyed by their MCAP channel id.
@@ -194,6 +295,8 @@ pub(crate) struct Live {
     channels: usize,
     /// Viewers connected, as the feeder thread last counted them.
     viewers: Arc<AtomicUsize>,
+    /// Viewers connected and gone, counted by the server.
+    counts: Arc<Counts>,
     addr: SocketAddr,
 }
 
@@ -215,13 +318,14 @@ impl Live {
             SocketAddr::V6(a) => format!("[{}]", a.ip()),
         };
         let latched = LatchedChannels::default();
+        let counts = Arc::new(Counts::default());
         let server = runtime
             .block_on(
                 WebSocketServer::new()
                     .name("freeflyer")
                     .capabilities([Capability::Time])
                     .message_backlog_size(BACKLOG)
-                    .listener(Arc::new(Replay(Arc::clone(&latched))))
+                    .listener(Arc::new(Replay(Arc::clone(&latched), Arc::clone(&counts))))
                     .context(&context)
                     .tokio_runtime(runtime.handle())
                     .bind(host, addr.port())
@@ -229,6 +333,12 @@ impl Live {
             )
             .map_err(|e| error(e.to_string()))?;
         let bound = SocketAddr::new(addr.ip(), server.port());
+        #[cfg(target_os = "linux")]
+        if !bound_viewers(bound) {
+            return Err(error(
+                "cannot bound its viewers' sockets (the listening socket was not found)".into(),
+            ));
+        }
         let (tx, rx) = sync_channel(FEED_QUEUE);
         let viewers = Arc::new(AtomicUsize::new(0));
         let feed = Feed {
@@ -250,6 +360,7 @@ impl Live {
             allowance: HashMap::new(),
             channels: 0,
             viewers,
+            counts,
             addr: bound,
         })
     }
@@ -306,8 +417,7 @@ impl Live {
             return;
         }
         // A token bucket: LIVE_HZ a second, or the fan-out's share, BURST at most.
-        let viewers = self.viewers.load(Ordering::Relaxed).max(1) as f64;
-        let hz = (FANOUT_PER_S / (viewers * self.channels.max(1) as f64)).clamp(1.0, LIVE_HZ);
+        let hz = share(self.viewers.load(Ordering::Relaxed), self.channels);
         let now = Instant::now();
         let (tokens, at) = self.allowance.entry(id).or_insert((BURST, now));
         *tokens = (*tokens + now.duration_since(*at).as_secs_f64() * hz).min(BURST);
@@ -319,15 +429,22 @@ impl Live {
         let _ = tx.try_send(Job::Message(id, t_ns, data.to_vec()));
     }
 
-    /// Closes every connection and stops the server and its runtime. Idempotent.
-    pub(crate) fn stop(&mut self) {
+    /// Closes every connection and stops the server and its runtime; what it tells of its
+    /// viewers. Idempotent.
+    pub(crate) fn stop(&mut self) -> LiveStats {
+        let stats = |counts: &Counts| LiveStats {
+            viewers: counts.connected.load(Ordering::Relaxed),
+            left_early: counts.left_early.load(Ordering::Relaxed),
+        };
+        // The run has ended: connections closed from now on are not counted as left early.
+        self.counts.ending.store(true, Ordering::Relaxed);
         // Everything handed over is served first.
         let Some((tx, thread)) = self.feed.take() else {
-            return;
+            return stats(&self.counts);
         };
         drop(tx);
         let Ok(feed) = thread.join() else {
-            return;
+            return stats(&self.counts);
         };
         let Feed {
             server, channels, ..
@@ -339,18 +456,44 @@ impl Live {
             channel.close();
         }
         let Some(runtime) = self.runtime.take() else {
-            return;
+            return stats(&self.counts);
         };
         let done = server.stop();
         runtime.block_on(async {
             let _ = tokio::time::timeout(STOP_TIMEOUT, done.wait()).await;
         });
         runtime.shutdown_timeout(STOP_TIMEOUT);
+        stats(&self.counts)
     }
 }
 
 impl Drop for Live {
     fn drop(&mut self) {
-        self.stop();
+        let _ = self.stop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// However many viewers and channels, the copies made per second (each channel's rate and
+    /// the clock's, to every viewer) stay within the budget, and one viewer of the log's
+    /// channels is served each at the full rate.
+    #[test]
+    fn the_viewers_share_one_budget() {
+        for viewers in 0..=1000 {
+            for channels in 1..=64 {
+                let hz = share(viewers, channels);
+                let copies = hz * viewers as f64 * (channels + 1) as f64;
+                assert!(
+                    copies <= FANOUT_PER_S * (1.0 + 1e-12),
+                    "{viewers} × {channels}"
+                );
+                assert!(hz > 0.0 && hz <= LIVE_HZ);
+            }
+        }
+        assert_eq!(share(1, 25), LIVE_HZ);
+        assert!(share(2, 25) < LIVE_HZ);
     }
 }

@@ -19,7 +19,7 @@ use mcap::{Attachment, McapError, WriteOptions};
 
 use crate::chunks::MessageChunks;
 
-use crate::live::Live;
+use crate::live::{Live, LiveStats};
 use crate::records::{CommandRecord, LogEvent, RunMetadata};
 use crate::scene::{FrameTransform, SceneUpdate};
 use crate::schema::{self, ChannelSchema};
@@ -252,6 +252,8 @@ pub struct LogStats {
     pub chunks: u64,
     /// Earliest and latest message log time (ns), if any message was written.
     pub time_span_ns: Option<(u64, u64)>,
+    /// What the live view tells of its viewers, if the log had one.
+    pub live: Option<LiveStats>,
 }
 
 /// A record in the queue. Data records are dropped when the queue is full; control records wait.
@@ -1195,9 +1197,7 @@ impl WriterThread {
 
     fn finish(mut self) -> Result<LogStats, LogError> {
         // Every message is served: the live view ends with the run.
-        if let Some(live) = &mut self.live {
-            live.stop();
-        }
+        let live = self.live.as_mut().map(Live::stop);
         let dropped = self.dropped.load(Ordering::Relaxed);
         let mut result = self.error.take().map_or(Ok(()), Err);
         if result.is_ok() {
@@ -1243,6 +1243,7 @@ impl WriterThread {
             dropped,
             chunks: summary.chunk_indexes.len() as u64,
             time_span_ns: self.time_span_ns,
+            live,
         })
     }
 }
