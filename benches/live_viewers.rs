@@ -7,8 +7,9 @@
 //! simulated time, 200 viewers, 3 rounds). CPU time is the run process's, user and system, read
 //! from `/proc/PID/stat` once it has exited and before it is reaped (so every thread's time is
 //! in it); the peak RSS is its `VmHWM`. Each configuration's least CPU time is reported (the
-//! least disturbed by other work on the machine), with the ratio. Linux only (it reads `/proc`);
-//! elsewhere it says so and does nothing.
+//! least disturbed by other work on the machine), with the ratio. `FREEFLYER_FSW_SIM=PATH`
+//! measures another build of `fsw-sim` instead (an older one, for a before and after). Linux
+//! only (it reads `/proc`); elsewhere it says so and does nothing.
 
 // Shared with `tests/live.rs`, which also reads with one.
 #[allow(dead_code)]
@@ -74,7 +75,9 @@ fn peak_rss_kb(pid: u32) -> Option<u64> {
 
 fn fly(seconds: &str, viewers: usize, out: &std::path::Path) -> Flight {
     let started = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
+    let exe = std::env::var_os("FREEFLYER_FSW_SIM")
+        .map_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_fsw-sim")), PathBuf::from);
+    let mut child = Command::new(exe)
         .args([
             "--scenario",
             "station-keep",
