@@ -75,8 +75,10 @@ fn peak_rss_kb(pid: u32) -> Option<u64> {
 
 fn fly(seconds: &str, viewers: usize, out: &std::path::Path) -> Flight {
     let started = Instant::now();
-    let exe = std::env::var_os("FREEFLYER_FSW_SIM")
-        .map_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_fsw-sim")), PathBuf::from);
+    let exe = std::env::var_os("FREEFLYER_FSW_SIM").map_or_else(
+        || PathBuf::from(env!("CARGO_BIN_EXE_fsw-sim")),
+        PathBuf::from,
+    );
     let mut child = Command::new(exe)
         .args([
             "--scenario",

@@ -52,8 +52,9 @@ pub(crate) const LIVE_HZ: f64 = 60.0;
 /// Copies per wall-clock second made at most, over every channel, the clock and every viewer
 /// (a message or a time broadcast to each viewer subscribed is a copy): one viewer is served
 /// every channel at [`LIVE_HZ`]; with more, each channel's rate and the clock's come down to
-/// this shared among them. A copy costs the server about 10 µs of CPU (its framing, a send,
-/// the loopback), so this is about 2 % of a core however many viewers.
+/// this shared among them. A copy costs the server about 10 µs of CPU (tungstenite zero-fills
+/// its 128 KiB read buffer each time the connection's task wakes, then the framing, a send, the
+/// loopback), so this is about 2 % of a core however many viewers.
 pub(crate) const FANOUT_PER_S: f64 = 2_000.0;
 /// The kernel's send buffer for each viewer (bytes; Linux doubles it for its bookkeeping): what
 /// a viewer that stops reading is sent before its socket is full, and its kernel memory
