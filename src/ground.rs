@@ -22,8 +22,8 @@ use std::collections::{BTreeMap, VecDeque};
 use fsw::cmd::{Command, Reject};
 use fsw::events::Event;
 use fsw::pus::{
-    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, Tm, TmError, UPLINK_MAX_LEN, UplinkBytes,
-    activity_len, decode_tm, encode_insert, encode_tc,
+    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, TimeOrigin, Tm, TmError, UPLINK_MAX_LEN,
+    UplinkBytes, activity_len, decode_tm, encode_insert, encode_tc,
 };
 use fsw::time::Instant;
 use fsw::tlm::{POINT_COUNT, Point};
@@ -301,6 +301,14 @@ pub struct GroundStation {
     wraps: u64,
     /// What the downlink has told of the flight software: modes, estimate, timing.
     pub view: GroundView,
+    /// Where the flight clock sits on the mission's time scale: on-board times read back with
+    /// it, release times sent with it.
+    pub origin: TimeOrigin,
+    /// Time reports (TM(9,2)) received.
+    pub time_reports: u32,
+    /// The last time report: when it reached the ground (s, simulated time) and the on-board
+    /// time it carried, the pair a time correlation is fitted to.
+    pub last_time_report: Option<(f64, Instant)>,
 }
 
 impl GroundStation {
@@ -323,7 +331,17 @@ impl GroundStation {
             highest: None,
             wraps: 0,
             view: GroundView::default(),
+            origin: TimeOrigin(0),
+            time_reports: 0,
+            last_time_report: None,
         }
+    }
+
+    /// The same, reading on-board times with the run's `origin` (the flight software's
+    /// configuration carries the same).
+    pub fn with_origin(mut self, origin: TimeOrigin) -> Self {
+        self.origin = origin;
+        self
     }
 
     /// Numbers the next telecommand `seq` (modulo 2¹⁴), e.g. to leave the counts below it to
@@ -399,7 +417,7 @@ impl GroundStation {
             .map(|(t, _, _, b)| (release_instant(*t), &b[..]))
             .collect();
         // Chunked to fit above, so the insert is never refused for its size here.
-        let bytes = encode_insert(seq, &acts).unwrap_or_default();
+        let bytes = encode_insert(seq, self.origin, &acts).unwrap_or_default();
         up.send(now, &bytes);
         self.tracked
             .insert(seq, Tracked::new(None, None, bytes, now));
@@ -429,7 +447,7 @@ impl GroundStation {
     /// Reads one downlinked packet at `now`: the packet read back, for a driver that logs it,
     /// unless it did not decode (counted).
     pub fn receive(&mut self, now: f64, bytes: &[u8]) -> Option<Tm> {
-        let tm = match decode_tm(bytes) {
+        let tm = match decode_tm(bytes, self.origin) {
             Ok(tm) => tm,
             Err(TmError::BadCrc) => {
                 self.bad_crc += 1;
@@ -473,6 +491,10 @@ impl GroundStation {
                     }
                     None => self.undecodable += 1,
                 }
+            }
+            Report::Time { obt, .. } => {
+                self.time_reports += 1;
+                self.last_time_report = Some((now, obt));
             }
             Report::Alive | Report::Parameter { .. } => {}
         }

@@ -642,6 +642,8 @@ impl Run {
             seed: opts.seed,
             ..integration
         };
+        // The flight clock on the mission's time scale, from the scenario's epoch.
+        let origin = crate::sim::time_origin(file.epoch_ns);
         let mut sim = match model {
             None => Simulation::placed(
                 spec,
@@ -649,6 +651,7 @@ impl Run {
                 &config,
                 |c| control_config(&file, c),
                 placement,
+                origin,
             )
             .map_err(|e| sim_error(&file, spec, e))?,
             Some((mfile, mspec)) => Simulation::with_model(
@@ -658,6 +661,7 @@ impl Run {
                 mspec,
                 |c| control_config(mfile, c),
                 placement,
+                origin,
             )
             // A plant error is the plant's files'; every other is the model's.
             .map_err(|e| match e {
@@ -679,7 +683,8 @@ impl Run {
         let seed = u64::from(link.seed) ^ opts.seed.rotate_left(17);
         Ok(Self {
             sim,
-            ground: GroundStation::new(link.resend_timeout, link.max_resends as usize),
+            ground: GroundStation::new(link.resend_timeout, link.max_resends as usize)
+                .with_origin(origin),
             up: Channel::new(channels.uplink, seed),
             down: Channel::new(channels.downlink, seed ^ 0x5EED_D0E5),
             end: Instant::from_nanos((duration * 1e9).round() as u64),
@@ -1184,9 +1189,12 @@ impl Run {
                 f.tm(p);
             }
             if let Some(log) = &mut self.log {
+                // On the flight clock, as the run's other times (the packet holds TAI).
+                let origin = self.sim.time_origin();
                 let obt = p
                     .get(13..13 + fsw::pus::TIMESTAMP_LEN)
-                    .map_or(0.0, |b| fsw::pus::from_cuc(b).as_secs_f64());
+                    .and_then(|b| origin.flight(fsw::pus::from_cuc(b)))
+                    .map_or(0.0, |t| t.as_secs_f64());
                 log.radio(true, *t, obt, p);
             }
         }

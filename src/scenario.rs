@@ -837,7 +837,7 @@ fn check_upload(link: &LinkSpec, timeline: &[TimedAction]) -> Result<(), (String
 
 /// The log's time zero unless a scenario says otherwise: 2026-01-01T00:00:00Z (ns since the
 /// Unix epoch). Fixed, so that the same seed gives the same log.
-pub const DEFAULT_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
+pub const DEFAULT_EPOCH_NS: u64 = crate::sim::DEFAULT_EPOCH_NS;
 
 /// A scenario epoch in ns since the Unix epoch: a full offset date-time from 1970 to 2200.
 fn epoch_ns(d: &toml::value::Datetime) -> Result<u64, String> {

@@ -8,7 +8,7 @@ use fsw::gnc::{ArlGnc, GncConfig};
 use fsw::hw::{ActuatorFrame, FrameDigest, SensorFrame};
 use fsw::node::{BootError, FlightConfig, RunSummary, TickReport, boot};
 use fsw::params::ParamId;
-use fsw::pus::{SEQ_MODULO, encode_tc};
+use fsw::pus::{SEQ_MODULO, TimeOrigin, encode_tc};
 use fsw::thrusters::{Thruster, ThrusterGeometry};
 use fsw::time::Instant;
 use plant::{Plant, PlantConfig, PlantError, RobotSpec, Scenario};
@@ -109,12 +109,73 @@ pub fn thruster_geometry(spec: &RobotSpec) -> Result<ThrusterGeometry, SimError>
     ThrusterGeometry::new(jets(spec)).map_err(|e| SimError::Boot(BootError::Geometry(e)))
 }
 
+/// Simulated time zero unless a scenario says otherwise: 2026-01-01T00:00:00Z (ns since the
+/// Unix epoch).
+pub const DEFAULT_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
+
+/// TAI − UTC from each date on (Unix seconds of the UTC midnight it starts at, seconds): every
+/// leap second since 1972 (IERS Bulletin C; none announced after 2017-01-01 as of this table).
+const TAI_MINUS_UTC: [(u64, u64); 28] = [
+    (63_072_000, 10),    // 1972-01-01
+    (78_796_800, 11),    // 1972-07-01
+    (94_694_400, 12),    // 1973-01-01
+    (126_230_400, 13),   // 1974-01-01
+    (157_766_400, 14),   // 1975-01-01
+    (189_302_400, 15),   // 1976-01-01
+    (220_924_800, 16),   // 1977-01-01
+    (252_460_800, 17),   // 1978-01-01
+    (283_996_800, 18),   // 1979-01-01
+    (315_532_800, 19),   // 1980-01-01
+    (362_793_600, 20),   // 1981-07-01
+    (394_329_600, 21),   // 1982-07-01
+    (425_865_600, 22),   // 1983-07-01
+    (489_024_000, 23),   // 1985-07-01
+    (567_993_600, 24),   // 1988-01-01
+    (631_152_000, 25),   // 1990-01-01
+    (662_688_000, 26),   // 1991-01-01
+    (709_948_800, 27),   // 1992-07-01
+    (741_484_800, 28),   // 1993-07-01
+    (773_020_800, 29),   // 1994-07-01
+    (820_454_400, 30),   // 1996-01-01
+    (867_715_200, 31),   // 1997-07-01
+    (915_148_800, 32),   // 1999-01-01
+    (1_136_073_600, 33), // 2006-01-01
+    (1_230_768_000, 34), // 2009-01-01
+    (1_341_100_800, 35), // 2012-07-01
+    (1_435_708_800, 36), // 2015-07-01
+    (1_483_228_800, 37), // 2017-01-01
+];
+
+/// TAI − UTC at `unix_s` (s): 0 before 1972, when UTC had no whole leap seconds (Yamcs counts
+/// so too).
+fn tai_minus_utc(unix_s: u64) -> u64 {
+    TAI_MINUS_UTC
+        .iter()
+        .take_while(|(from, _)| *from <= unix_s)
+        .last()
+        .map_or(0, |(_, d)| *d)
+}
+
+/// Where a run's flight clock sits on the mission's time scale: the on-board time (TAI since
+/// 1970-01-01T00:00:00 TAI, [`fsw::pus::MISSION_EPOCH`]) of simulated time zero, the
+/// scenario's epoch `epoch_ns` (ns of UTC since the Unix epoch) plus TAI − UTC then.
+pub fn time_origin(epoch_ns: u64) -> TimeOrigin {
+    let leap = tai_minus_utc(epoch_ns / 1_000_000_000);
+    TimeOrigin(epoch_ns.saturating_add(leap * 1_000_000_000))
+}
+
+/// The time reports' rate a run's flight software boots with: a TM(9,2) every 2⁴ slow cycles
+/// (1.6 s at 10 Hz).
+pub const TIME_REPORT_EXPONENT: u8 = 4;
+
 /// Everything the flight software is built from, from the robot file and the controller
-/// settings: what a flight computer is sent at start.
+/// settings: what a flight computer is sent at start; `origin` places its clock on the mission's
+/// time scale ([`time_origin`]).
 pub fn flight_config(
     spec: &RobotSpec,
     control: GncConfig,
     epoch: Instant,
+    origin: TimeOrigin,
 ) -> Result<FlightConfig, SimError> {
     let limits = core::array::from_fn(|j| {
         let js = spec.joint(j);
@@ -136,6 +197,8 @@ pub fn flight_config(
     let _ = params.push((ParamId::TorqueLimit, torque));
     Ok(FlightConfig {
         epoch,
+        origin,
+        time_reports: TIME_REPORT_EXPONENT,
         jets: jets(spec),
         calibration: spec.calibration(),
         fdir: FdirConfig::with_joint_limits(limits),
@@ -159,29 +222,48 @@ pub struct Simulation {
     dropouts: Vec<(Instant, Instant)>,
     stats: LinkStats,
     failed: Option<LinkError>,
+    origin: TimeOrigin,
 }
 
 impl Simulation {
-    /// Builds both sides from one robot file and scenario, the flight software in this process;
-    /// it starts in Safe.
+    /// Builds both sides from one robot file and scenario, the flight software in this process
+    /// with its clock at the default epoch ([`DEFAULT_EPOCH_NS`]); it starts in Safe.
     pub fn new(
         spec: &RobotSpec,
         scenario: &Scenario,
         plant_config: &PlantConfig,
         control: impl FnOnce(GncConfig) -> GncConfig,
     ) -> Result<Self, SimError> {
-        Self::placed(spec, scenario, plant_config, control, &Placement::InProcess)
+        let origin = time_origin(DEFAULT_EPOCH_NS);
+        Self::placed(
+            spec,
+            scenario,
+            plant_config,
+            control,
+            &Placement::InProcess,
+            origin,
+        )
     }
 
-    /// As [`Simulation::new`], the flight software where `placement` says.
+    /// As [`Simulation::new`], the flight software where `placement` says, its clock at
+    /// `origin` on the mission's time scale.
     pub fn placed(
         spec: &RobotSpec,
         scenario: &Scenario,
         plant_config: &PlantConfig,
         control: impl FnOnce(GncConfig) -> GncConfig,
         placement: &Placement,
+        origin: TimeOrigin,
     ) -> Result<Self, SimError> {
-        Self::with_model(spec, scenario, plant_config, spec, control, placement)
+        Self::with_model(
+            spec,
+            scenario,
+            plant_config,
+            spec,
+            control,
+            placement,
+            origin,
+        )
     }
 
     /// As [`Simulation::placed`], with the plant built from `spec` and the flight software from
@@ -194,11 +276,12 @@ impl Simulation {
         model_spec: &RobotSpec,
         control: impl FnOnce(GncConfig) -> GncConfig,
         placement: &Placement,
+        origin: TimeOrigin,
     ) -> Result<Self, SimError> {
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
         let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
-        let config = flight_config(spec, control(GncConfig::new(model)), plant.time())?;
+        let config = flight_config(spec, control(GncConfig::new(model)), plant.time(), origin)?;
         // A configuration the flight software refuses is reported with its reason before any
         // flight computer is started (in this process, the node's own boot says why).
         if *placement != Placement::InProcess {
@@ -219,7 +302,14 @@ impl Simulation {
             dropouts: Vec::new(),
             stats: LinkStats::default(),
             failed: None,
+            origin,
         })
+    }
+
+    /// Where the flight clock sits on the mission's time scale: what the packets' on-board
+    /// times are read back with.
+    pub fn time_origin(&self) -> TimeOrigin {
+        self.origin
     }
 
     /// Simulated time (plant clock).

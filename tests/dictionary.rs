@@ -262,7 +262,13 @@ fn a_second_decoder_reads_the_packets_with_the_xtce_as_the_ground_station_does()
     let mut at = 0;
     while at + 6 <= tm.len() {
         let n = usize::from(u16::from_be_bytes([tm[at + 4], tm[at + 5]])) + 7;
-        ours.push(decode_tm(&tm[at..at + n]).unwrap());
+        ours.push(
+            decode_tm(
+                &tm[at..at + n],
+                freeflyer::sim::time_origin(freeflyer::sim::DEFAULT_EPOCH_NS),
+            )
+            .unwrap(),
+        );
         at += n;
     }
     assert_eq!(at, tm.len());
@@ -271,8 +277,14 @@ fn a_second_decoder_reads_the_packets_with_the_xtce_as_the_ground_station_does()
     let (mut values, mut events, mut verifications) = (0, 0, 0);
     for (t, o) in theirs.iter().zip(&ours) {
         assert_eq!(t["ccsds_seq_count"], u64::from(o.seq), "{t}");
-        let secs = t["obt_seconds"].as_f64().unwrap() + t["obt_fraction"].as_f64().unwrap();
-        assert!((secs - o.time.as_secs_f64()).abs() < 1e-9, "{t}");
+        // On-board time, TAI since 1970: whole seconds exact, the fraction to a nanosecond.
+        let ns = o.obt.as_nanos();
+        assert_eq!(t["obt_seconds"].as_u64(), Some(ns / 1_000_000_000), "{t}");
+        let frac = (ns % 1_000_000_000) as f64 / 1e9;
+        assert!(
+            (t["obt_fraction"].as_f64().unwrap() - frac).abs() < 1e-9,
+            "{t}"
+        );
         match o.report {
             Report::Housekeeping { sid, values: v } => {
                 assert_eq!(t["hk_sid"], u64::from(sid));

@@ -27,6 +27,7 @@ pub struct GroundLink {
 impl GroundLink {
     /// Connects `sim` to `ground` through `link`, its random draws from `seed`.
     pub fn new(sim: Simulation, ground: GroundStation, link: LinkConfig, seed: u64) -> Self {
+        let ground = ground.with_origin(sim.time_origin());
         Self {
             sim,
             ground,

@@ -56,13 +56,21 @@ fn a_telecommand_from_outside_flies_and_every_packet_goes_out() {
     // Its verification came down: accepted, started, completed, under its own count.
     let stages: Vec<Stage> = out
         .iter()
-        .filter_map(|p| match decode_tm(p).unwrap().report {
-            Report::Verification {
-                request,
-                stage,
-                result: Ok(()),
-            } if request.seq() == 5 => Some(stage),
-            _ => None,
+        .filter_map(|p| {
+            match decode_tm(
+                p,
+                freeflyer::sim::time_origin(freeflyer::sim::DEFAULT_EPOCH_NS),
+            )
+            .unwrap()
+            .report
+            {
+                Report::Verification {
+                    request,
+                    stage,
+                    result: Ok(()),
+                } if request.seq() == 5 => Some(stage),
+                _ => None,
+            }
         })
         .collect();
     assert_eq!(stages, [Stage::Accepted, Stage::Started, Stage::Completed]);

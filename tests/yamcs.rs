@@ -472,7 +472,9 @@ fn yamcs_flies_the_robot() {
     assert!(out.contains("telecommands from it (0 dropped)"), "{out}");
     std::thread::sleep(Duration::from_secs(3));
 
-    // What the ground received, as the ground station reads it.
+    // What the ground received, as the ground station reads it: on-board time back to the
+    // flight clock with the run's origin (the scenario's default epoch).
+    let origin = freeflyer::sim::time_origin(freeflyer::sim::DEFAULT_EPOCH_NS);
     let tm_bytes = std::fs::read(dir.join("packets/tm.bin")).unwrap();
     let mut ours: BTreeMap<(String, i64), f64> = BTreeMap::new();
     let mut events = Vec::new();
@@ -481,7 +483,7 @@ fn yamcs_flies_the_robot() {
     let mut values_received = 0;
     while at + 6 <= tm_bytes.len() {
         let n = usize::from(u16::from_be_bytes([tm_bytes[at + 4], tm_bytes[at + 5]])) + 7;
-        let tm = decode_tm(&tm_bytes[at..at + n]).unwrap();
+        let tm = decode_tm(&tm_bytes[at..at + n], origin).unwrap();
         at += n;
         packets += 1;
         let ms = EPOCH_MS + (tm.time.as_secs_f64() * 1000.0).round() as i64;

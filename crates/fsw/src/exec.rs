@@ -35,7 +35,7 @@ use crate::components::estimator::MotorFit;
 use crate::components::fdir::{Fdir, FdirConfig, FdirInputs, MonitorId, Response, Verdict};
 use crate::components::grippers::{GripperInputs, GripperManager};
 use crate::components::housekeeping::Housekeeper;
-pub use crate::components::housekeeping::{DOWNLINK_HK, DOWNLINK_URGENT};
+pub use crate::components::housekeeping::{DOWNLINK_HK, DOWNLINK_URGENT, TIME_REPORTS_OFF};
 use crate::components::modes::{Facts, Mode, ModeManager, Transition};
 use crate::components::propulsion::Propulsion;
 use crate::components::sched::{GroupId, ROBOT_BASE_HZ, ROBOT_GROUPS, ScheduleError, Scheduler};
@@ -45,7 +45,7 @@ use crate::dict::cmd::{Command, ObjectMove, Owner, Reject};
 use crate::dict::events::{EventArgs, EventLog};
 use crate::dict::params::{ParamError, ParamId, Params};
 use crate::dict::tlm::{Point, Telemetry};
-use crate::protocol::pus::{Housekeeping, Tc};
+use crate::protocol::pus::{Housekeeping, Tc, TimeOrigin};
 
 /// The fast group (250 Hz).
 pub const FAST: GroupId = GroupId(0);
@@ -123,10 +123,10 @@ impl<G: Gnc> FlightSoftware<G> {
                 torque_cmd: [0.0; JOINT_COUNT],
                 engaged: 0,
             },
-            dispatch: Dispatch::new(),
+            dispatch: Dispatch::new(config.origin),
             fdir: Fdir::new(config.fdir),
             modes: ModeManager::new(),
-            hk: Housekeeper::new(),
+            hk: Housekeeper::new(config.origin, config.time_reports),
             tlm: Telemetry::new(),
             events: EventLog::new(),
         })

@@ -13,7 +13,7 @@
 //!
 //! | kind | from | body |
 //! |---|---|---|
-//! | `C` config | plant side | [`FlightConfig`]: robot model, thrusters, calibration, joint limits, parameters, control settings, the known object |
+//! | `C` config | plant side | [`FlightConfig`]: the flight clock's origin on the mission's time scale and the time reports' rate, robot model, thrusters, calibration, joint limits, parameters, control settings, the known object |
 //! | `R` ready | flight side | 0 when the flight software started, else a [`BootError`] code and a parameter id; the run's session |
 //! | `T` tick | plant side | flags (bit 0: a sensor frame follows), telecommand count, downlink grant (the telemetry packets the radio takes in this tick), the plant time of this base tick (ns), the sensor frame (wire form), the telecommands as received (each a u16 length, then its bytes) |
 //! | `Y` reply | flight side | flags (bit 0: an actuator frame follows), telemetry packet count, the actuator frame (wire form), the [`TickReport`] (the tick and the groups due in it), the telemetry packets the downlink gave, at most the grant (each a u16 length, then its bytes) |
@@ -48,14 +48,14 @@ use crate::components::thrusters::{GeometryError, Thruster, ThrusterGeometry};
 use crate::dict::params::{PARAM_COUNT, ParamError, ParamId};
 use crate::exec::gnc::{ArlGnc, GncConfig, GncError, KnownObject, SlewProfile, TipCircle};
 use crate::exec::{FlightSoftware, FswConfig, InitError};
-use crate::protocol::pus::{TM_MAX_LEN, UPLINK_MAX_LEN};
+use crate::protocol::pus::{TM_MAX_LEN, TimeOrigin, UPLINK_MAX_LEN};
 
 use dynamics::Vector2;
 use dynamics::arl::{ArlParams, ArmParams, LinkParams};
 use dynamics::model::Inertial;
 
 /// Version of the message layouts.
-pub const LINK_VERSION: u8 = 4;
+pub const LINK_VERSION: u8 = 5;
 /// Kind byte of a config message.
 pub const MSG_CONFIG: u8 = b'C';
 /// Kind byte of a ready message.
@@ -250,6 +250,13 @@ fn done_reading(r: &Reader<'_>, len: usize) -> Result<(), MessageError> {
 pub struct FlightConfig {
     /// Instant of base tick 0 (plant clock).
     pub epoch: Instant,
+    /// Where the flight clock sits on the mission's time scale: the on-board time (ns of TAI
+    /// since [`crate::protocol::pus::MISSION_EPOCH`]) of flight-clock instant 0, from the
+    /// scenario's epoch.
+    pub origin: TimeOrigin,
+    /// Time reports (PUS 9,2): one every 2ⁿ slow cycles (n at most
+    /// [`crate::dict::capacity::TIME_RATE_MAX`]), or none ([`crate::exec::TIME_REPORTS_OFF`]).
+    pub time_reports: u8,
     /// The thruster layout.
     pub jets: [Thruster; THRUSTER_COUNT],
     /// Counts ↔ units.
@@ -345,6 +352,8 @@ pub fn boot(c: &FlightConfig) -> Result<FlightSoftware<ArlGnc>, BootError> {
     let controller = ArlGnc::new(c.control).map_err(BootError::Control)?;
     let config = FswConfig {
         epoch: c.epoch,
+        origin: c.origin,
+        time_reports: c.time_reports,
         geometry,
         calibration: c.calibration,
         fdir: c.fdir,
@@ -380,6 +389,8 @@ impl FlightConfig {
     pub fn encode(&self, buf: &mut [u8]) -> Result<usize, MessageError> {
         let mut w = begin(buf, MSG_CONFIG);
         w.u64(self.epoch.as_nanos());
+        w.u64(self.origin.0);
+        w.u8(self.time_reports);
         for j in &self.jets {
             for v in [
                 j.position[0],
@@ -465,6 +476,8 @@ impl FlightConfig {
     pub fn decode(b: &[u8]) -> Result<FlightConfig, MessageError> {
         let mut r = body(b, MSG_CONFIG)?;
         let epoch = Instant::from_nanos(r.u64());
+        let origin = TimeOrigin(r.u64());
+        let time_reports = r.u8();
         let jets = core::array::from_fn(|_| Thruster {
             position: [r.f64(), r.f64()],
             direction: [r.f64(), r.f64()],
@@ -522,6 +535,8 @@ impl FlightConfig {
         done_reading(&r, b.len())?;
         Ok(FlightConfig {
             epoch,
+            origin,
+            time_reports,
             jets,
             calibration,
             fdir: FdirConfig {

@@ -29,8 +29,8 @@ use fsw::node::{
 use fsw::params::ParamId;
 use fsw::propulsion::Propulsion;
 use fsw::pus::{
-    FSW_APID, MessageTypeId, Report, Stage, TC_MAX_LEN, TM_MAX_LEN, UPLINK_MAX_LEN, decode_tm,
-    encode_insert, encode_tc as encode, encode_tc_raw,
+    FSW_APID, MessageTypeId, Report, Stage, TC_MAX_LEN, TM_MAX_LEN, TimeOrigin, UPLINK_MAX_LEN,
+    decode_tm, encode_insert, encode_tc as encode, encode_tc_raw,
 };
 use fsw::thrusters::{ThrusterGeometry, Wrench};
 use fsw::time::{Clock, Instant, LockstepClock};
@@ -213,6 +213,7 @@ impl<C: Gnc> Harness<C> {
                 1_000,
                 pk(encode_insert(
                     12,
+                    TimeOrigin(0),
                     &[(
                         Instant::from_nanos(2_000_000_000),
                         &encode(13, &Command::NoOp {}),
@@ -323,6 +324,8 @@ impl<C: Gnc> Harness<C> {
     ) -> Self {
         let config = FswConfig {
             epoch: Instant::EPOCH,
+            origin: TimeOrigin(1_767_225_637_000_000_000),
+            time_reports: 0,
             geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
             calibration: TEST_CALIBRATION,
             fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
@@ -394,7 +397,7 @@ impl<C: Gnc> Harness<C> {
         let mut buf = [0u8; TM_MAX_LEN];
         while let Some(n) = self.fsw.downlink(&mut buf) {
             self.tlm_bytes += n as u64;
-            match decode_tm(&buf[..n]).map(|t| t.report) {
+            match decode_tm(&buf[..n], TimeOrigin(0)).map(|t| t.report) {
                 Ok(Report::Event(_)) => self.events += 1,
                 Ok(Report::Verification {
                     stage: Stage::Accepted,
@@ -505,7 +508,7 @@ impl ScriptedLink {
             self.replies += 1;
             self.frames += u64::from(r.actuators.is_some());
             for p in r.telemetry() {
-                if let Ok(Report::Event(_)) = decode_tm(p).map(|t| t.report) {
+                if let Ok(Report::Event(_)) = decode_tm(p, TimeOrigin(0)).map(|t| t.report) {
                     self.events += 1;
                 }
             }
@@ -521,6 +524,8 @@ fn count_node_allocations() -> (usize, ScriptedLink, RunSummary) {
     let geometry = ThrusterGeometry::square_pairs(0.25, 1.0).unwrap();
     let config = FlightConfig {
         epoch: Instant::EPOCH,
+        origin: TimeOrigin(0),
+        time_reports: 0,
         jets: *geometry.thrusters(),
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),

@@ -15,6 +15,8 @@ fn runs_against_the_wall_clock() {
     let clock = WallClock::new();
     let config = FswConfig {
         epoch: clock.now() + Duration::from_millis(1),
+        origin: fsw::pus::TimeOrigin(0),
+        time_reports: fsw::exec::TIME_REPORTS_OFF,
         geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),

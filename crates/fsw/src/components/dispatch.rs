@@ -23,7 +23,8 @@ use crate::dict::events::{EventArgs, EventLog, Sequence};
 use crate::dict::mode::Mode;
 use crate::dict::params::Params;
 use crate::protocol::pus::{
-    Accepted, Ack, Downlink, RequestId, ScheduleTc, Stage, Tc, TcDecoder, TcRefusal, UPLINK_MAX_LEN,
+    Accepted, Ack, Downlink, RequestId, ScheduleTc, Stage, Tc, TcDecoder, TcRefusal, TimeOrigin,
+    UPLINK_MAX_LEN,
 };
 
 /// Refusals of telecommands dropped from the full uplink queue held for the next slow cycle.
@@ -70,17 +71,15 @@ pub struct Dispatch {
     timetag: TimeSchedule,
     /// Activities taken from the schedule this cycle.
     released: usize,
-}
-
-impl Default for Dispatch {
-    fn default() -> Self {
-        Self::new()
-    }
+    /// Where the flight clock sits on the mission's time scale (release times are on-board
+    /// time).
+    origin: TimeOrigin,
 }
 
 impl Dispatch {
-    /// An empty queue and schedule.
-    pub fn new() -> Self {
+    /// An empty queue and schedule; release times are read as on-board time, the flight clock
+    /// plus `origin`.
+    pub fn new(origin: TimeOrigin) -> Self {
         Self {
             decoder: TcDecoder::new(),
             uplink: heapless::Deque::new(),
@@ -88,6 +87,7 @@ impl Dispatch {
             uplink_dropped: 0,
             timetag: TimeSchedule::new(),
             released: 0,
+            origin,
         }
     }
 
@@ -222,7 +222,7 @@ impl Dispatch {
             ScheduleTc::Enable => self.timetag.set_enabled(true),
             ScheduleTc::Disable => self.timetag.set_enabled(false),
             ScheduleTc::Reset => self.timetag.reset(),
-            ScheduleTc::Insert(a) => self.timetag.insert(now, a)?,
+            ScheduleTc::Insert(a) => self.timetag.insert(now, self.origin, a)?,
             ScheduleTc::Delete(r) => self.timetag.delete(r)?,
         }
         Ok(())

@@ -6,7 +6,12 @@
 //! them, the tick's events. Out: packets for the link ([`Housekeeper::downlink_mut`]).
 //!
 //! Commands it handles: `noop` (PUS 17,1: answered 17,2), `hk_enable`, `hk_disable`,
-//! `hk_interval` (PUS 3,5 / 3,6 / 3,31) and `report_param` (PUS 20,1: answered 20,2).
+//! `hk_interval` (PUS 3,5 / 3,6 / 3,31), `report_param` (PUS 20,1: answered 20,2) and
+//! `time_report_rate` (PUS 9,1).
+//!
+//! Time reports (PUS 9,2, for the ground's time correlation) go out every 2ⁿ slow cycles, n the
+//! rate exponent the configuration sets ([`TIME_REPORTS_OFF`]: none) and `time_report_rate`
+//! changes; the first in the slow cycle the rate is set, then every 2ⁿ cycles.
 
 use crate::base::time::Instant;
 use crate::dict::cmd::{Command, HK_INTERVAL_S_PER_COUNT, Reject};
@@ -14,7 +19,11 @@ use crate::dict::events::{EventArgs, EventLog};
 use crate::dict::hk::HK_COUNT;
 use crate::dict::params::Params;
 use crate::dict::tlm::Telemetry;
-use crate::protocol::pus::{Downlink, Housekeeping};
+use crate::protocol::pus::{Downlink, Housekeeping, TimeOrigin};
+
+/// The time report rate exponent that sends no time reports.
+pub const TIME_REPORTS_OFF: u8 = u8::MAX;
+pub use crate::dict::capacity::TIME_RATE_MAX;
 
 /// Verification, event, ping and parameter reports the downlink queue holds.
 pub const DOWNLINK_URGENT: usize = 32;
@@ -25,18 +34,47 @@ pub const DOWNLINK_HK: usize = 16;
 pub type FswDownlink = Downlink<DOWNLINK_URGENT, DOWNLINK_HK>;
 
 /// The downlink queue, the housekeeping schedule and the overflow count last reported.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Housekeeper {
     downlink: FswDownlink,
     schedule: Housekeeping,
     /// Reports dropped from the full queue as last evented.
     dropped_seen: u32,
+    /// Time reports: their rate exponent, or [`TIME_REPORTS_OFF`].
+    time_rate: u8,
+    /// Slow cycles until the next time report.
+    time_countdown: u16,
+}
+
+impl Default for Housekeeper {
+    fn default() -> Self {
+        Self::new(TimeOrigin(0), TIME_REPORTS_OFF)
+    }
 }
 
 impl Housekeeper {
-    /// An empty queue, every structure at its default interval.
-    pub fn new() -> Self {
-        Self::default()
+    /// An empty queue stamping on-board time (the flight clock plus `origin`), every structure
+    /// at its default interval, a time report every 2^`time_rate` slow cycles (an exponent
+    /// above [`TIME_RATE_MAX`]: none).
+    pub fn new(origin: TimeOrigin, time_rate: u8) -> Self {
+        let mut downlink = FswDownlink::new();
+        downlink.set_origin(origin);
+        Self {
+            downlink,
+            schedule: Housekeeping::new(),
+            dropped_seen: 0,
+            time_rate: if time_rate <= TIME_RATE_MAX {
+                time_rate
+            } else {
+                TIME_REPORTS_OFF
+            },
+            time_countdown: 0,
+        }
+    }
+
+    /// The time report rate exponent, or [`TIME_REPORTS_OFF`].
+    pub fn time_rate(&self) -> u8 {
+        self.time_rate
     }
 
     /// The downlink queue.
@@ -81,6 +119,12 @@ impl Housekeeper {
                 self.downlink
                     .parameter(now, source, param, params.get(param));
             }
+            Command::TimeReportRate { exponent } => {
+                // The dictionary holds the exponent to 0..=TIME_RATE_MAX; the first report is
+                // this cycle's.
+                self.time_rate = exponent.min(TIME_RATE_MAX);
+                self.time_countdown = 0;
+            }
             _ => {}
         }
         Ok(())
@@ -94,6 +138,14 @@ impl Housekeeper {
         tlm: &Telemetry,
         events: &mut EventLog<Q>,
     ) {
+        if self.time_rate <= TIME_RATE_MAX {
+            if self.time_countdown == 0 {
+                self.downlink.time_report(now, self.time_rate);
+                self.time_countdown = (1u16 << self.time_rate) - 1;
+            } else {
+                self.time_countdown -= 1;
+            }
+        }
         let due = self.schedule.step();
         for sid in 0..HK_COUNT as u8 {
             if due & (1 << sid) != 0 {

@@ -19,7 +19,7 @@
 
 use crate::base::time::Instant;
 use crate::dict::cmd::Reject;
-use crate::protocol::pus::{Activities, RequestId, Requests, TC_MAX_LEN};
+use crate::protocol::pus::{Activities, RequestId, Requests, TC_MAX_LEN, TimeOrigin};
 
 pub use crate::dict::capacity::SCHEDULE_CAPACITY;
 /// Activities released in one slow cycle at most: the uplink queue's worth, so that a cycle's
@@ -75,13 +75,19 @@ impl TimeSchedule {
         }
     }
 
-    /// Inserts every activity of an accepted TC(11,4) executed at `now`, or none.
-    pub fn insert(&mut self, now: Instant, activities: &Activities<'_>) -> Result<(), Reject> {
+    /// Inserts every activity of an accepted TC(11,4) executed at `now`, or none; the
+    /// activities' release times are on-board time, brought to the flight clock by `origin`.
+    pub fn insert(
+        &mut self,
+        now: Instant,
+        origin: TimeOrigin,
+        activities: &Activities<'_>,
+    ) -> Result<(), Reject> {
         if self.entries.len() + activities.len() > SCHEDULE_CAPACITY {
             return Err(Reject::ScheduleFull);
         }
         for (i, a) in activities.iter().enumerate() {
-            if a.release <= now {
+            if origin.flight(a.release).is_none_or(|t| t <= now) {
                 return Err(Reject::ReleasePast {
                     index: i.min(usize::from(u8::MAX)) as u8,
                 });
@@ -94,8 +100,11 @@ impl TimeSchedule {
             }
         }
         for a in activities.iter() {
+            let Some(release) = origin.flight(a.release) else {
+                continue; // not reached: checked above
+            };
             let mut s = Scheduled {
-                release: a.release,
+                release,
                 request: a.request,
                 len: 0,
                 bytes: [0; TC_MAX_LEN],
@@ -106,7 +115,7 @@ impl TimeSchedule {
             let at = self
                 .entries
                 .iter()
-                .position(|e| e.release > a.release)
+                .position(|e| e.release > release)
                 .unwrap_or(self.entries.len());
             // Room was checked for all of them above.
             let _ = self.entries.insert(at, s);

@@ -8,6 +8,12 @@ use super::*;
 pub struct FswConfig {
     /// Instant of base tick 0.
     pub epoch: Instant,
+    /// Where the flight clock sits on the mission's time scale: the on-board time the packets
+    /// carry is the flight clock plus this.
+    pub origin: TimeOrigin,
+    /// Time reports (PUS 9,2): one every 2ⁿ slow cycles, or none ([`TIME_REPORTS_OFF`]) until
+    /// a `time_report_rate` command.
+    pub time_reports: u8,
     /// Thruster layout.
     pub geometry: ThrusterGeometry,
     /// Counts ↔ units.

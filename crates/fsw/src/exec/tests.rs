@@ -17,7 +17,8 @@ fn reports(fsw: &mut FlightSoftware<impl Gnc>) -> std::vec::Vec<Report> {
     let mut buf = [0u8; TM_MAX_LEN];
     let mut out = std::vec::Vec::new();
     while let Some(n) = fsw.downlink(&mut buf) {
-        let tm = decode_tm(&buf[..n]).expect("the flight software's own packets decode");
+        let tm =
+            decode_tm(&buf[..n], TimeOrigin(0)).expect("the flight software's own packets decode");
         out.push(tm.report);
     }
     out
@@ -40,6 +41,8 @@ fn failures(r: &[Report]) -> std::vec::Vec<(Stage, Reject)> {
 fn config() -> FswConfig {
     FswConfig {
         epoch: Instant::EPOCH,
+        origin: TimeOrigin(0),
+        time_reports: crate::exec::TIME_REPORTS_OFF,
         geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
@@ -1188,7 +1191,7 @@ const DONE: [(Stage, Result<(), Reject>); 3] = [
 ];
 
 fn insert(seq: u16, acts: &[(Instant, &[u8])]) -> crate::protocol::pus::UplinkBytes {
-    crate::protocol::pus::encode_insert(seq, acts).unwrap()
+    crate::protocol::pus::encode_insert(seq, TimeOrigin(0), acts).unwrap()
 }
 
 fn alive(r: &[Report]) -> usize {
@@ -1484,6 +1487,7 @@ fn one_of_each() -> std::vec::Vec<Command> {
         Command::ReportParam {
             param: ParamId::TorqueLimit,
         },
+        Command::TimeReportRate { exponent: 2 },
         Command::MoveObject {
             dx: 0.01,
             dy: 0.0,
@@ -1553,14 +1557,15 @@ fn an_owner_handed_another_owners_command_changes_nothing() {
         // From structure 1 on and off, so that enabling and disabling both show.
         let mut changed = false;
         for on in [true, false] {
-            let mut hk = Housekeeper::new();
+            let mut hk = Housekeeper::default();
             let _ = hk.handle(&Command::HkEnable { structure: 1 }, 1, now, &params);
             if !on {
                 let _ = hk.handle(&Command::HkDisable { structure: 1 }, 1, now, &params);
             }
-            let before = *hk.schedule();
+            let (before, rate) = (*hk.schedule(), hk.time_rate());
             assert_eq!(hk.handle(&c, 1, now, &params), Ok(()));
-            changed |= *hk.schedule() != before || !hk.downlink().is_empty();
+            changed |=
+                *hk.schedule() != before || !hk.downlink().is_empty() || hk.time_rate() != rate;
         }
         assert_eq!(changed, c.owner() == Owner::Housekeeping, "{c:?}");
         let mut g = GripperManager::new();

@@ -10,6 +10,8 @@ fn config() -> FlightConfig {
     let jets = super::tests::jets();
     FlightConfig {
         epoch: Instant::from_nanos(5),
+        origin: TimeOrigin(1_767_225_637_000_000_000),
+        time_reports: 3,
         jets,
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-3.0, 3.0); JOINT_COUNT]),

@@ -34,6 +34,8 @@ fn config() -> FlightConfig {
     });
     FlightConfig {
         epoch: Instant::from_nanos(5),
+        origin: TimeOrigin(1_767_225_637_000_000_000),
+        time_reports: 3,
         jets,
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-3.0, 3.0); JOINT_COUNT]),
@@ -164,7 +166,8 @@ fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
         assert_eq!(reply.report.tick, i as u64);
         assert!(reply.telemetry().count() <= 4, "no more than the grant");
         for p in reply.telemetry() {
-            let tm = crate::protocol::pus::decode_tm(p).expect("the downlink's packets decode");
+            let tm = crate::protocol::pus::decode_tm(p, TimeOrigin(0))
+                .expect("the downlink's packets decode");
             if let crate::protocol::pus::Report::Verification { request, stage, .. } = tm.report {
                 let _ = trail.push((request.seq(), stage));
             }

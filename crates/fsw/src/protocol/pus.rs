@@ -94,8 +94,22 @@ pub const FSW_APID: u16 = 0x065;
 /// Sequence counts run modulo this.
 pub const SEQ_MODULO: u16 = 1 << 14;
 /// Length of the telemetry timestamp: CCSDS CUC, 4 octets of seconds and 4 of fraction, P-field
-/// implicit (resolution 2⁻³² s, so a flight instant in nanoseconds comes back exact).
+/// implicit ([`OBT_PFIELD`]; resolution 2⁻³² s, so an instant in nanoseconds comes back exact).
 pub const TIMESTAMP_LEN: usize = 8;
+/// The on-board time's CUC P-field (CCSDS 301.0-B-4 §3.2.2), implicit in the TM secondary header
+/// and explicit before a TC(11,4)'s release time: extension `1`, time code ID `010` (level 2,
+/// the agency-defined epoch [`MISSION_EPOCH`]), 4 coarse octets, 3 fine octets; second octet: no
+/// more coarse, 1 more fine octet (4 in all).
+pub const OBT_PFIELD: [u8; 2] = [0xAF, 0x04];
+/// The mission epoch of on-board time: 1970-01-01T00:00:00 TAI. On-board time counts TAI
+/// seconds from it (leap seconds included: at UTC 2017-01-01 and since, on-board seconds run
+/// 37 s ahead of Unix time), as Linux's `CLOCK_TAI` and Yamcs's instants do, so Yamcs decodes
+/// and encodes it with no correlation (its `CUSTOM` epoch `1970-01-01T00:00:00Z` with leap
+/// seconds). Text only: the flight software learns where its clock sits on this scale from its
+/// configuration ([`TimeOrigin`]).
+pub const MISSION_EPOCH: &str = "1970-01-01T00:00:00 TAI";
+/// Longest release time of a TC(11,4): a two-octet P-field and CUC 4+4.
+pub const RELEASE_TIME_MAX_LEN: usize = 2 + TIMESTAMP_LEN;
 const PRIMARY_LEN: usize = 6;
 const TC_SEC_LEN: usize = 5;
 const TM_SEC_LEN: usize = 7;
@@ -105,11 +119,17 @@ pub const TC_MIN_LEN: usize = PRIMARY_LEN + TC_SEC_LEN + CRC_LEN;
 /// Longest telecommand: a function's opcode and the longest argument field (bytes).
 pub const TC_MAX_LEN: usize = TC_MIN_LEN + 1 + ARGS_LEN;
 /// Activities one TC(11,4) may carry: as many of the shortest telecommand as fit
-/// [`UPLINK_MAX_LEN`].
-pub const INSERT_MAX: usize = (UPLINK_MAX_LEN - TC_MIN_LEN - 1) / (TIMESTAMP_LEN + TC_MIN_LEN);
-/// Longest telecommand the uplink carries (bytes): a TC(11,4) with four activities of the
-/// longest telecommand.
-pub const UPLINK_MAX_LEN: usize = TC_MIN_LEN + 1 + 4 * (TIMESTAMP_LEN + TC_MAX_LEN);
+/// [`UPLINK_MAX_LEN`] with the longest release time.
+pub const INSERT_MAX: usize =
+    (UPLINK_MAX_LEN - TC_MIN_LEN - 2) / (RELEASE_TIME_MAX_LEN + TC_MIN_LEN);
+/// Longest telecommand the uplink carries (bytes), what the TC frames are sized for: a TC(11,4)
+/// (sub-schedule ID, N) of it holds three activities of the longest telecommand and release
+/// time, or four of shorter ones.
+pub const UPLINK_MAX_LEN: usize = 142;
+const _: () = assert!(TC_MIN_LEN + 2 + 3 * (RELEASE_TIME_MAX_LEN + TC_MAX_LEN) <= UPLINK_MAX_LEN);
+/// The sub-schedule a TC(11,4) inserts into: the flight software keeps one schedule, number 1
+/// (what Yamcs's post-processor writes).
+pub const SUB_SCHEDULE: u8 = 1;
 /// Shortest telemetry packet: headers, timestamp and CRC (bytes).
 pub const TM_MIN_LEN: usize = PRIMARY_LEN + TM_SEC_LEN + TIMESTAMP_LEN + CRC_LEN;
 /// Longest telemetry source data (bytes): the largest housekeeping structure.
@@ -134,6 +154,8 @@ pub mod service {
     pub const VERIFICATION: u8 = 1;
     /// Housekeeping.
     pub const HOUSEKEEPING: u8 = 3;
+    /// Time management.
+    pub const TIME: u8 = 9;
     /// Event reporting.
     pub const EVENT: u8 = 5;
     /// Function management.
@@ -239,8 +261,60 @@ pub use decode::*;
 pub use downlink::*;
 pub use ground::*;
 
-/// CUC 4+4 of `t` since the flight epoch (seconds saturate at 2³² − 1): the TM timestamp, and a
-/// TC(11,4)'s release time.
+/// Where the flight clock sits on the mission's time scale: the on-board time (ns of TAI since
+/// [`MISSION_EPOCH`]) of flight-clock instant 0, set at boot from the configuration. Packets
+/// carry on-board time; the flight software's own instants stay on the flight clock.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct TimeOrigin(pub u64);
+
+impl TimeOrigin {
+    /// The on-board time of flight-clock instant `t` (saturating).
+    pub const fn obt(self, t: Instant) -> Instant {
+        Instant::from_nanos(self.0.saturating_add(t.as_nanos()))
+    }
+
+    /// The flight-clock instant of on-board time `obt`; `None` before the clock's zero.
+    pub const fn flight(self, obt: Instant) -> Option<Instant> {
+        match obt.as_nanos().checked_sub(self.0) {
+            Some(ns) => Some(Instant::from_nanos(ns)),
+            None => None,
+        }
+    }
+}
+
+/// Reads a CUC time with its explicit P-field (CCSDS 301.0-B-4 §3.2: 1 to 4 coarse octets, 0 to
+/// 4 fine octets, time code ID `010`, the mission epoch) at the start of `b`: the on-board time
+/// to the nearest nanosecond (a fraction of fewer octets is exact in ns only to its resolution)
+/// and the octets read. `None` if `b` is too short; `Err` with the first P-field octet if it
+/// names another epoch or a layout the flight clock cannot hold.
+pub fn read_cuc_pfield(b: &[u8]) -> Option<Result<(Instant, usize), u8>> {
+    let p1 = *b.first()?;
+    let (mut coarse, mut fine) = (usize::from((p1 >> 2) & 3) + 1, usize::from(p1 & 3));
+    let mut at = 1;
+    if p1 & 0x80 != 0 {
+        let p2 = *b.get(1)?;
+        // A third P-field octet, or reserved bits, are nothing this clock has.
+        if p2 & 0x83 != 0 {
+            return Some(Err(p1));
+        }
+        coarse += usize::from((p2 >> 5) & 3);
+        fine += usize::from((p2 >> 2) & 7);
+        at = 2;
+    }
+    if (p1 >> 4) & 7 != 0b010 || coarse > 4 || fine > 4 {
+        return Some(Err(p1));
+    }
+    let t = b.get(at..at + coarse + fine)?;
+    let (secs, frac) = t.split_at(coarse);
+    let secs = secs.iter().fold(0u64, |a, &o| (a << 8) | u64::from(o));
+    // The fraction as 2⁻³² s, then to the nearest nanosecond.
+    let frac = frac.iter().fold(0u64, |a, &o| (a << 8) | u64::from(o)) << (8 * (4 - fine));
+    let ns = secs * 1_000_000_000 + ((frac * 1_000_000_000 + (1 << 31)) >> 32);
+    Some(Ok((Instant::from_nanos(ns), at + coarse + fine)))
+}
+
+/// CUC 4+4 of on-board time `t` (seconds since [`MISSION_EPOCH`], saturating at 2³² − 1): the
+/// TM timestamp, and after [`OBT_PFIELD`] a TC(11,4)'s release time.
 pub fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
     let ns = t.as_nanos();
     let secs = (ns / 1_000_000_000).min(u64::from(u32::MAX)) as u32;
@@ -253,7 +327,7 @@ pub fn cuc(t: Instant) -> [u8; TIMESTAMP_LEN] {
     b
 }
 
-/// The instant a CUC 4+4 stamp names, to the nearest nanosecond.
+/// The on-board time a CUC 4+4 stamp names, to the nearest nanosecond.
 pub fn from_cuc(b: &[u8]) -> Instant {
     let word = |at: usize| {
         let mut w = [0u8; 4];

@@ -10,8 +10,14 @@ use crate::protocol::pus::{Report, TM_MAX_LEN, decode_tm, encode_insert, encode_
 
 type Out = (Downlink<32, 16>, EventLog<64>);
 
+/// On-board time of flight-clock zero: 2026-01-01T00:00:00Z in TAI since 1970 (37 leap
+/// seconds), as a default scenario's; release times travel as on-board time.
+const ORIGIN: TimeOrigin = TimeOrigin(1_767_225_637_000_000_000);
+
 fn out() -> Out {
-    (Downlink::new(), EventLog::new())
+    let mut d = Downlink::new();
+    d.set_origin(ORIGIN);
+    (d, EventLog::new())
 }
 
 /// Every command of the cycle, each completed with `result`.
@@ -42,7 +48,7 @@ fn reports(o: &mut Out) -> Vec<(RequestId, Stage, Result<(), Reject>)> {
             request,
             stage,
             result,
-        } = decode_tm(&buf[..n]).unwrap().report
+        } = decode_tm(&buf[..n], ORIGIN).unwrap().report
         {
             v.push((request, stage, result));
         }
@@ -58,7 +64,7 @@ fn events(o: &mut Out) -> Vec<Event> {
 /// event says so. A failed one is reported failed with the owner's reason.
 #[test]
 fn a_command_is_accepted_started_and_closed_with_its_owners_result() {
-    let (mut d, mut o) = (Dispatch::new(), out());
+    let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
     let noop = encode_tc(1, &Command::NoOp {});
     let clear = encode_tc(2, &Command::ClearFaults {});
     assert!(d.uplink(&noop) && d.uplink(&clear));
@@ -90,7 +96,7 @@ fn a_command_is_accepted_started_and_closed_with_its_owners_result() {
 /// packet too long for the uplink and one that fails its checks are refused, never delivered.
 #[test]
 fn overflow_and_bad_packets_are_refused_not_delivered() {
-    let (mut d, mut o) = (Dispatch::new(), out());
+    let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
     let tcs: Vec<_> = (0..UPLINK_QUEUE as u16 + 1)
         .map(|s| encode_tc(s, &Command::NoOp {}))
         .collect();
@@ -130,10 +136,10 @@ fn overflow_and_bad_packets_are_refused_not_delivered() {
 /// out as a command in the cycle that reaches its release time, not before.
 #[test]
 fn a_scheduled_command_is_released_at_its_time() {
-    let (mut d, mut o) = (Dispatch::new(), out());
+    let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
     let at = Instant::EPOCH + Duration::from_millis(500);
     let inner = encode_tc(7, &Command::ResetStats {});
-    let insert = encode_insert(8, &[(at, &inner[..])]).unwrap();
+    let insert = encode_insert(8, ORIGIN, &[(at, &inner[..])]).unwrap();
     assert!(d.uplink(&insert));
     assert!(cycle(&mut d, &mut o, Instant::EPOCH, Ok(())).is_empty());
     assert_eq!(d.time_schedule().len(), 1);
@@ -154,7 +160,7 @@ fn a_scheduled_command_is_released_at_its_time() {
 /// At most [`RELEASES_PER_CYCLE`] activities leave the schedule in one cycle; the rest wait.
 #[test]
 fn releases_per_cycle_are_bounded() {
-    let (mut d, mut o) = (Dispatch::new(), out());
+    let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
     let at = Instant::EPOCH + Duration::from_millis(100);
     let n = RELEASES_PER_CYCLE + 2;
     let inner: Vec<_> = (0..n as u16)
@@ -162,7 +168,7 @@ fn releases_per_cycle_are_bounded() {
         .collect();
     for (seq, chunk) in inner.chunks(2).enumerate() {
         let acts: Vec<_> = chunk.iter().map(|p| (at, &p[..])).collect();
-        assert!(d.uplink(&encode_insert(200 + seq as u16, &acts).unwrap()));
+        assert!(d.uplink(&encode_insert(200 + seq as u16, ORIGIN, &acts).unwrap()));
         assert!(cycle(&mut d, &mut o, Instant::EPOCH, Ok(())).is_empty());
     }
     assert_eq!(d.time_schedule().len(), n);
@@ -196,7 +202,7 @@ fn success_reports_only_when_the_flags_ask_failures_always() {
             &[Stage::Accepted, Stage::Started, Stage::Completed][..],
         ),
     ] {
-        let (mut d, mut o) = (Dispatch::new(), out());
+        let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
         let tc = encode_tc_from(from(7, ack), 3, &Command::NoOp {});
         assert!(d.uplink(&tc));
         let done = cycle(&mut d, &mut o, now, Ok(()));
@@ -204,7 +210,7 @@ fn success_reports_only_when_the_flags_ask_failures_always() {
         let got: Vec<Stage> = reports(&mut o).iter().map(|r| r.1).collect();
         assert_eq!(got, want, "flags {ack:04b}");
         // The same command failing: its completion failure comes down with no flag set.
-        let (mut d, mut o) = (Dispatch::new(), out());
+        let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
         assert!(d.uplink(&tc));
         cycle(&mut d, &mut o, now, Err(Reject::ReleaseDisabled));
         let r = reports(&mut o);
@@ -219,13 +225,13 @@ fn success_reports_only_when_the_flags_ask_failures_always() {
         );
     }
     // Refused at acceptance (not allowed in Idle) with no flag set: the failure, to source 9.
-    let (mut d, mut o) = (Dispatch::new(), out());
+    let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
     let squeeze = encode_tc_from(from(9, 0), 4, &Command::SetSqueeze { force: 1.0 });
     assert!(d.uplink(&squeeze));
     assert!(cycle(&mut d, &mut o, now, Ok(())).is_empty());
     let mut buf = [0u8; TM_MAX_LEN];
     let n = o.0.pop_packet(&mut buf).unwrap();
-    let tm = decode_tm(&buf[..n]).unwrap();
+    let tm = decode_tm(&buf[..n], ORIGIN).unwrap();
     assert_eq!(tm.dest, 9);
     assert_eq!(
         tm.report,
@@ -248,7 +254,7 @@ fn a_restarted_ground_is_not_refused_as_a_repeat() {
         ..Sender::GROUND
     };
     let now = Instant::EPOCH + Duration::from_millis(100);
-    let (mut d, mut o) = (Dispatch::new(), out());
+    let (mut d, mut o) = (Dispatch::new(ORIGIN), out());
     let noop = |s: Sender, seq| encode_tc_from(s, seq, &Command::NoOp {});
     for seq in 0..5 {
         assert!(d.uplink(&noop(yamcs, seq)));

@@ -144,6 +144,12 @@ pub enum Reject {
     /// The uplink queue was full when the telecommand arrived (more than a slow cycle takes):
     /// dropped, not executed.
     UplinkFull,
+    /// A TC(11,4) names a sub-schedule the flight software does not keep (it keeps one,
+    /// [`crate::protocol::pus::SUB_SCHEDULE`]).
+    NoSubSchedule(u8),
+    /// A release time's P-field (its first octet here) names another epoch than the mission's,
+    /// or a CUC layout the flight clock cannot hold.
+    BadTimeCode(u8),
 }
 
 /// Length of an encoded [`Reject`] (bytes).
@@ -176,6 +182,8 @@ impl Reject {
             Reject::AlreadyScheduled { .. } => 21,
             Reject::ReleaseDisabled => 22,
             Reject::UplinkFull => 23,
+            Reject::NoSubSchedule(_) => 24,
+            Reject::BadTimeCode(_) => 25,
         }
     }
 
@@ -212,7 +220,7 @@ impl Reject {
                 }
             }
             Reject::ReleasePast { index } => b[1] = index,
-            Reject::BadCount(n) => b[1] = n,
+            Reject::BadCount(n) | Reject::NoSubSchedule(n) | Reject::BadTimeCode(n) => b[1] = n,
             Reject::NotScheduled { seq } | Reject::AlreadyScheduled { seq } => {
                 b[1..3].copy_from_slice(&seq.to_be_bytes())
             }
@@ -276,6 +284,8 @@ impl Reject {
             },
             22 => Reject::ReleaseDisabled,
             23 => Reject::UplinkFull,
+            24 => Reject::NoSubSchedule(b[1]),
+            25 => Reject::BadTimeCode(b[1]),
             _ => return None,
         })
     }
@@ -344,6 +354,14 @@ impl fmt::Display for Reject {
             Reject::UplinkFull => {
                 write!(f, "the uplink queue was full when it arrived; not executed")
             }
+            Reject::NoSubSchedule(n) => write!(
+                f,
+                "there is no sub-schedule {n} (the flight software keeps sub-schedule 1)"
+            ),
+            Reject::BadTimeCode(p) => write!(
+                f,
+                "the release time's P-field 0x{p:02x} is not CUC of the mission epoch (time code 010, at most 4+4 octets)"
+            ),
         }
     }
 }

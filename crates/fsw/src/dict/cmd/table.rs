@@ -66,6 +66,12 @@ commands! {
         /// The parameter.
         param: ParamId = ArgKind::Param, "";
     };
+    /// Sets the time reports' rate (PUS 9,1): a CUC time report (9,2) every 2ⁿ slow cycles,
+    /// the first in the cycle it executes.
+    TimeReportRate = 0x0E, "time_report_rate", pus: (9, 1), owner: Housekeeping, modes: ModeSet::ALL, {
+        /// The rate exponent n (0 to 15).
+        exponent: u8 = ArgKind::Index { count: crate::dict::capacity::TIME_RATE_MAX + 1 }, "";
+    };
     /// Moves the object held in TwoArmCarry by (dx, dy, dθ) from where it is now, in the base
     /// frame, on a minimum-jerk path.
     MoveObject = 0x09, "move_object", pus: (8, 1), owner: Gnc, modes: ModeSet::of(&[Mode::TwoArmCarry]), {

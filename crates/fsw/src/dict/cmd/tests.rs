@@ -81,7 +81,7 @@ fn home(c: &Command) -> Mode {
 }
 
 /// Every command once, with values that are exact on the link.
-fn every_command() -> [Command; 13] {
+fn every_command() -> [Command; 14] {
     [
         Command::NoOp {},
         Command::SetMode {
@@ -112,6 +112,7 @@ fn every_command() -> [Command; 13] {
         Command::ReportParam {
             param: ParamId::SqueezeMax,
         },
+        Command::TimeReportRate { exponent: 15 },
         Command::MoveObject {
             dx: 500.0 * OBJECT_MOVE_M_PER_COUNT,
             dy: -1234.0 * OBJECT_MOVE_M_PER_COUNT,
@@ -315,7 +316,7 @@ fn malformed_arguments_rejected_with_reason() {
         a
     };
     // Opcodes and unused bytes.
-    for op in [0x00, 0x0E, 0x7F, 0xFF] {
+    for op in [0x00, 0x0F, 0x7F, 0xFF] {
         assert_eq!(
             reason(&encode_raw(op, 1, [0; ARGS_LEN]), m),
             Reject::UnknownOpcode(op)
@@ -476,6 +477,7 @@ fn commands_allowed_by_mode() {
         (Opcode::HkDisable, "YYYYYYYY"),
         (Opcode::HkInterval, "YYYYYYYY"),
         (Opcode::ReportParam, "YYYYYYYY"),
+        (Opcode::TimeReportRate, "YYYYYYYY"),
         (Opcode::MoveObject, "NNNNNNYN"),
     ];
     assert_eq!(rows.len(), SPECS.len());
@@ -645,6 +647,8 @@ fn rejections_encode_and_read_as_sentences() {
         Reject::AlreadyScheduled { seq: 77 },
         Reject::ReleaseDisabled,
         Reject::UplinkFull,
+        Reject::NoSubSchedule(2),
+        Reject::BadTimeCode(0x1F),
     ];
     for r in all {
         let back = Reject::decode(&r.encode()).unwrap();
@@ -877,6 +881,7 @@ fn each_command_has_its_pus_type_in_the_table() {
         (Opcode::HkDisable, (3, 6)),
         (Opcode::HkInterval, (3, 31)),
         (Opcode::ReportParam, (20, 1)),
+        (Opcode::TimeReportRate, (9, 1)),
         (Opcode::SetParam, (20, 3)),
     ];
     for op in Opcode::ALL {

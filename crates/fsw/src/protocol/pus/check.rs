@@ -166,7 +166,7 @@ pub enum ScheduleTc<'a> {
 /// One activity of a TC(11,4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Activity<'a> {
-    /// When to release it (flight clock).
+    /// When to release it: on-board time (ns of TAI since [`MISSION_EPOCH`]).
     pub release: Instant,
     /// Its telecommand's request ID.
     pub request: RequestId,
@@ -196,12 +196,13 @@ impl<'a> Activities<'a> {
     pub fn iter(&self) -> impl Iterator<Item = Activity<'a>> + 'a {
         let mut rest = self.data;
         core::iter::from_fn(move || {
-            let (time, after) = rest.split_at_checked(TIMESTAMP_LEN)?;
+            let (release, n) = read_cuc_pfield(rest)?.ok()?;
+            let after = rest.get(n..)?;
             let len = usize::from(u16::from_be_bytes([*after.get(4)?, *after.get(5)?]));
             let (packet, next) = after.split_at_checked(len + PRIMARY_LEN + 1)?;
             rest = next;
             Some(Activity {
-                release: from_cuc(time),
+                release,
                 request: RequestId::of(packet),
                 packet,
             })
@@ -223,18 +224,26 @@ impl<'a> Requests<'a> {
     }
 }
 
-/// Checks the data of a TC(11,4): the count, then each activity (its embedded packet up to its
-/// arguments, under `params`; not a scheduling request).
+/// Checks the data of a TC(11,4): the sub-schedule, the count, then each activity (its release
+/// time's P-field, its embedded packet up to its arguments, under `params`; not a scheduling
+/// request).
 fn check_insert<'a>(data: &'a [u8], params: &Params) -> Result<Activities<'a>, Reject> {
     let short = Reject::ArgsTooShort {
         len: data.len().min(usize::from(u8::MAX)) as u8,
     };
+    let (&sub, data) = data.split_first().ok_or(short)?;
+    if sub != SUB_SCHEDULE {
+        return Err(Reject::NoSubSchedule(sub));
+    }
     let (&n, mut rest) = data.split_first().ok_or(short)?;
     if n == 0 || usize::from(n) > INSERT_MAX {
         return Err(Reject::BadCount(n));
     }
     for _ in 0..n {
-        let after = rest.get(TIMESTAMP_LEN..).ok_or(short)?;
+        let (_, time_len) = read_cuc_pfield(rest)
+            .ok_or(short)?
+            .map_err(Reject::BadTimeCode)?;
+        let after = rest.get(time_len..).ok_or(short)?;
         let header = after.get(..PRIMARY_LEN).ok_or(short)?;
         let len = usize::from(u16::from_be_bytes([header[4], header[5]])) + PRIMARY_LEN + 1;
         let (packet, next) = after.split_at_checked(len).ok_or(short)?;

@@ -25,6 +25,16 @@ pub enum Report {
     Event(Event),
     /// The answer to an are-you-alive.
     Alive,
+    /// A time report (TM(9,2)): the on-board time when it was generated, for the ground to
+    /// correlate with its own clock.
+    Time {
+        /// The generation rate's exponent: a report every 2ⁿ slow cycles.
+        rate_exponent: u8,
+        /// The on-board time it carries (ns of TAI since [`MISSION_EPOCH`]).
+        obt: Instant,
+        /// Its time reference status.
+        status: u8,
+    },
     /// A parameter's value.
     Parameter {
         /// Which.
@@ -47,8 +57,10 @@ pub struct Tm {
     pub counter: u16,
     /// Its destination ID.
     pub dest: u16,
-    /// Its timestamp (flight clock).
+    /// Its timestamp on the flight clock (its on-board time less the run's [`TimeOrigin`]).
     pub time: Instant,
+    /// Its timestamp: on-board time (ns of TAI since [`MISSION_EPOCH`]).
+    pub obt: Instant,
     /// What it says.
     pub report: Report,
 }
@@ -68,6 +80,8 @@ pub enum TmError {
     UnknownService(u8, u8),
     /// The source data do not decode with the dictionaries.
     BadData(u8, u8),
+    /// Stamped before the flight clock's zero: not this run's packet.
+    BeforeOrigin,
 }
 
 impl core::fmt::Display for TmError {
@@ -82,14 +96,19 @@ impl core::fmt::Display for TmError {
             TmError::WrongApid(a) => write!(f, "APID {a} is not the flight software's"),
             TmError::UnknownService(s, t) => write!(f, "no telemetry of service {s},{t}"),
             TmError::BadData(s, t) => write!(f, "the data of a {s},{t} report do not decode"),
+            TmError::BeforeOrigin => write!(
+                f,
+                "the packet's on-board time is before the run's flight clock started"
+            ),
         }
     }
 }
 
 impl core::error::Error for TmError {}
 
-/// Ground side: reads a telemetry packet with the dictionaries.
-pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
+/// Ground side: reads a telemetry packet with the dictionaries; its on-board time goes back to
+/// the flight clock through `origin` (the run's, from its configuration).
+pub fn decode_tm(bytes: &[u8], origin: TimeOrigin) -> Result<Tm, TmError> {
     let n = bytes.len();
     if n < TM_MIN_LEN
         || usize::from(u16::from_be_bytes([bytes[4], bytes[5]])) + PRIMARY_LEN + 1 != n
@@ -116,6 +135,8 @@ pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
     let (s, st) = (tm.service_type_id(), tm.message_subtype_id());
     let d = tm.source_data();
     let bad = TmError::BadData(s, st);
+    let obt = from_cuc(tm.timestamp());
+    let time = origin.flight(obt).ok_or(TmError::BeforeOrigin)?;
     let report = match (s, st) {
         (service::VERIFICATION, 1 | 2 | 3 | 4 | 7 | 8) => {
             let request = RequestId(u32::from_be_bytes(
@@ -167,7 +188,7 @@ pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
             let args: &[u8; EVENT_ARGS_LEN] =
                 d[1..1 + EVENT_ARGS_LEN].try_into().map_err(|_| bad)?;
             Report::Event(Event {
-                time: from_cuc(tm.timestamp()),
+                time,
                 args: EventArgs::decode(id, args).ok_or(bad)?,
                 suppressed: u16::from_be_bytes([d[1 + EVENT_ARGS_LEN], d[2 + EVENT_ARGS_LEN]]),
             })
@@ -191,6 +212,19 @@ pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
                 value: f64::from_be_bytes(v),
             }
         }
+        (service::TIME, 2) => {
+            let [rate_exponent, p1, p2, t @ .., status] = d else {
+                return Err(bad);
+            };
+            if [*p1, *p2] != OBT_PFIELD || t.len() != TIMESTAMP_LEN {
+                return Err(bad);
+            }
+            Report::Time {
+                rate_exponent: *rate_exponent,
+                obt: from_cuc(t),
+                status: *status,
+            }
+        }
         _ => return Err(TmError::UnknownService(s, st)),
     };
     Ok(Tm {
@@ -199,7 +233,8 @@ pub fn decode_tm(bytes: &[u8]) -> Result<Tm, TmError> {
         // counter, destination ID, time.
         counter: u16::from_be_bytes([bytes[PRIMARY_LEN + 3], bytes[PRIMARY_LEN + 4]]),
         dest: u16::from_be_bytes([bytes[PRIMARY_LEN + 5], bytes[PRIMARY_LEN + 6]]),
-        time: from_cuc(tm.timestamp()),
+        time,
+        obt,
         report,
     })
 }

@@ -104,6 +104,7 @@ pub struct Downlink<const HI: usize, const LO: usize> {
     seq: u16,
     counters: heapless::Vec<MsgCounter, MSG_COUNTERS>,
     dropped: u32,
+    origin: TimeOrigin,
 }
 
 /// Message types and destinations whose packets are counted apart (the flight software sends
@@ -135,7 +136,19 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
             seq: 0,
             counters: heapless::Vec::new(),
             dropped: 0,
+            origin: TimeOrigin(0),
         }
+    }
+
+    /// Sets where the flight clock sits on the mission's time scale: packets are stamped with
+    /// on-board time, the flight instant plus `origin` (set at boot; 0 until then).
+    pub fn set_origin(&mut self, origin: TimeOrigin) {
+        self.origin = origin;
+    }
+
+    /// Where the flight clock sits on the mission's time scale.
+    pub const fn origin(&self) -> TimeOrigin {
+        self.origin
     }
 
     /// Queues a report of `service`, `subtype` to destination `dest`, stamped `time`; `false`
@@ -196,7 +209,7 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
             dest: p.dest,
             service: p.service,
             subtype: p.subtype,
-            time: p.time,
+            time: self.origin.obt(p.time),
         };
         let (data, len) = (p.data, usize::from(p.len));
         if let Some(c) = self.counter(header.service, header.subtype, header.dest) {
@@ -311,6 +324,27 @@ impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
     }
 }
 
+impl<const HI: usize, const LO: usize> Downlink<HI, LO> {
+    /// Queues a CUC time report (TM(9,2)) of flight instant `now`: the rate exponent, the
+    /// on-board time with its P-field ([`OBT_PFIELD`], CUC 4+4) and the time reference status
+    /// ([`TIME_STATUS_FREE`]). Its packet's own stamp is the same time.
+    pub fn time_report(&mut self, now: Instant, rate_exponent: u8) -> bool {
+        let mut d = [0u8; TIME_REPORT_LEN];
+        d[0] = rate_exponent;
+        d[1..3].copy_from_slice(&OBT_PFIELD);
+        d[3..3 + TIMESTAMP_LEN].copy_from_slice(&cuc(self.origin.obt(now)));
+        d[3 + TIMESTAMP_LEN] = TIME_STATUS_FREE;
+        self.push(service::TIME, 2, 0, now, &d)
+    }
+}
+
+/// Bytes of a TM(9,2)'s source data: rate exponent u8, P-field (2 octets), CUC 4+4, time
+/// reference status u8.
+pub const TIME_REPORT_LEN: usize = 1 + 2 + TIMESTAMP_LEN + 1;
+/// The time reference status a time report carries: 0, the flight clock free-running from the
+/// time its configuration set (nothing on board synchronises it).
+pub const TIME_STATUS_FREE: u8 = 0;
+
 /// Bytes of a TM(20,2)'s source data: N u8, parameter u16, value f64.
 pub const PARAM_REPORT_LEN: usize = 11;
 
@@ -321,6 +355,7 @@ pub(super) struct TmHeader {
     pub(super) dest: u16,
     pub(super) service: u8,
     pub(super) subtype: u8,
+    /// On-board time.
     pub(super) time: Instant,
 }
 

@@ -112,22 +112,31 @@ pub fn encode_schedule(seq: u16, subtype: u8) -> TcBytes {
     )
 }
 
-/// Bytes one activity takes in a TC(11,4): its release time and its packet.
+/// Bytes one activity takes in a TC(11,4): its release time (P-field and CUC 4+4) and its
+/// packet.
 pub const fn activity_len(packet: &[u8]) -> usize {
-    TIMESTAMP_LEN + packet.len()
+    RELEASE_TIME_MAX_LEN + packet.len()
 }
 
-/// Ground side: TC(11,4) inserting `activities` (release time, telecommand packet) in order;
-/// `None` when they do not fit one packet ([`INSERT_MAX`], [`UPLINK_MAX_LEN`]) or there are
-/// none. The flight software checks what it carries; this only lays it out.
-pub fn encode_insert(seq: u16, activities: &[(Instant, &[u8])]) -> Option<UplinkBytes> {
+/// Ground side: TC(11,4) inserting `activities` (release time on the flight clock, telecommand
+/// packet) in order into [`SUB_SCHEDULE`], each release time as on-board time (`origin`, the
+/// run's) with its P-field ([`OBT_PFIELD`]); `None` when they do not fit one packet
+/// ([`INSERT_MAX`], [`UPLINK_MAX_LEN`]) or there are none. The flight software checks what it
+/// carries; this only lays it out.
+pub fn encode_insert(
+    seq: u16,
+    origin: TimeOrigin,
+    activities: &[(Instant, &[u8])],
+) -> Option<UplinkBytes> {
     if activities.is_empty() || activities.len() > INSERT_MAX {
         return None;
     }
     let mut app = heapless::Vec::<u8, { UPLINK_MAX_LEN - TC_MIN_LEN }>::new();
+    app.push(SUB_SCHEDULE).ok()?;
     app.push(activities.len() as u8).ok()?;
     for (t, p) in activities {
-        app.extend_from_slice(&cuc(*t)).ok()?;
+        app.extend_from_slice(&OBT_PFIELD).ok()?;
+        app.extend_from_slice(&cuc(origin.obt(*t))).ok()?;
         app.extend_from_slice(p).ok()?;
     }
     Some(encode_uplink_raw(

@@ -40,6 +40,7 @@ fn every_command() -> std::vec::Vec<Command> {
         Command::ReportParam {
             param: ParamId::TorqueLimit
         },
+        Command::TimeReportRate { exponent: 4 },
         Command::MoveObject {
             dx: 0.05,
             dy: -0.0123,
@@ -303,15 +304,19 @@ fn every_scheduling_request_round_trips() {
     );
     let t0 = Instant::from_nanos(1_234_567_891);
     let t1 = Instant::from_nanos(60_000_000_001);
-    let b = encode_insert(33, &[(t0, &mode), (t1, &mv)]).unwrap();
+    let b = encode_insert(33, TimeOrigin(0), &[(t0, &mode), (t1, &mv)]).unwrap();
     let r = PusTcReader::new(&b).unwrap();
     assert_eq!(r.message_type_id(), MessageTypeId::new(11, 4));
+    // Sub-schedule 1, N = 2, then per activity: P-field, CUC 4+4, the packet.
     let d = r.app_data();
-    assert_eq!(d[0], 2);
-    assert_eq!(&d[1..9], &cuc(t0));
-    assert_eq!(&d[9..9 + mode.len()], &mode[..]);
-    assert_eq!(&d[9 + mode.len()..17 + mode.len()], &cuc(t1));
-    assert_eq!(&d[17 + mode.len()..], &mv[..]);
+    assert_eq!(d[..2], [SUB_SCHEDULE, 2]);
+    assert_eq!(d[2..4], [0xAF, 0x04]);
+    assert_eq!(&d[4..12], &cuc(t0));
+    assert_eq!(&d[12..12 + mode.len()], &mode[..]);
+    let at = 12 + mode.len();
+    assert_eq!(d[at..at + 2], OBT_PFIELD);
+    assert_eq!(&d[at + 2..at + 10], &cuc(t1));
+    assert_eq!(&d[at + 10..], &mv[..]);
     let ScheduleTc::Insert(acts) = schedule_tc(&b) else {
         panic!()
     };
@@ -342,12 +347,12 @@ fn every_scheduling_request_round_trips() {
     };
     assert_eq!(reqs.iter().collect::<std::vec::Vec<_>>(), ids);
     // The insert's limits: none, more than INSERT_MAX, or more bytes than the uplink takes.
-    assert_eq!(encode_insert(1, &[]), None);
+    assert_eq!(encode_insert(1, TimeOrigin(0), &[]), None);
     let noop = encode_tc(35, &Command::NoOp {});
     let many = [(t0, &noop[..]); INSERT_MAX + 1];
-    assert_eq!(INSERT_MAX, 6);
-    assert_eq!(encode_insert(1, &many), None);
-    assert!(encode_insert(1, &many[..INSERT_MAX]).is_some());
+    assert_eq!(INSERT_MAX, 5);
+    assert_eq!(encode_insert(1, TimeOrigin(0), &many), None);
+    assert!(encode_insert(1, TimeOrigin(0), &many[..INSERT_MAX]).is_some());
     // The longest telecommand: a function with a whole argument field (unused bytes zero).
     let mut app = [0u8; 1 + ARGS_LEN];
     app[0] = Opcode::ResetStats as u8;
@@ -355,8 +360,11 @@ fn every_scheduling_request_round_trips() {
     assert_eq!(full.len(), TC_MAX_LEN);
     assert!(decode_tc(&full, Mode::Safe, &p()).is_ok());
     let longest = [(t0, &full[..]); 5];
-    assert!(encode_insert(1, &longest[..4]).is_some_and(|b| b.len() == UPLINK_MAX_LEN));
-    assert_eq!(encode_insert(1, &longest), None);
+    assert!(
+        encode_insert(1, TimeOrigin(0), &longest[..3])
+            .is_some_and(|b| b.len() == TC_MIN_LEN + 2 + 3 * activity_len(&full))
+    );
+    assert_eq!(encode_insert(1, TimeOrigin(0), &longest[..4]), None);
     assert_eq!(encode_delete(1, &[]), None);
 }
 
@@ -367,7 +375,7 @@ fn an_insert_is_refused_for_any_bad_activity() {
     let t = at(5_000);
     let good = encode_tc(40, &Command::NoOp {});
     let reason = |acts: &[(Instant, &[u8])]| {
-        let b = encode_insert(50, acts).unwrap();
+        let b = encode_insert(50, TimeOrigin(0), acts).unwrap();
         let r = decode_request(&b, Mode::Idle, &p()).unwrap_err();
         assert_eq!(r.request, RequestId::of(&b), "attributed to the insert");
         r.reason
@@ -377,7 +385,7 @@ fn an_insert_is_refused_for_any_bad_activity() {
     assert_eq!(reason(&[(t, &good), (t, &crc)]), Reject::BadCrc);
     let apid = encode_tc_raw(0x066, 41, MessageTypeId::new(17, 1), &[]);
     assert_eq!(reason(&[(t, &apid)]), Reject::WrongApid(0x066));
-    let nested = encode_insert(42, &[(t, &good)]).unwrap();
+    let nested = encode_insert(42, TimeOrigin(0), &[(t, &good)]).unwrap();
     assert_eq!(reason(&[(t, &good), (t, &nested)]), Reject::Nested);
     let enable = encode_schedule(43, 1);
     assert_eq!(reason(&[(t, &enable)]), Reject::Nested);
@@ -398,7 +406,7 @@ fn an_insert_is_refused_for_any_bad_activity() {
     let fits_later = encode_tc(46, &Command::SetSqueeze { force: 1.0 });
     assert!(
         decode_request(
-            &encode_insert(51, &[(t, &fits_later)]).unwrap(),
+            &encode_insert(51, TimeOrigin(0), &[(t, &fits_later)]).unwrap(),
             Mode::Idle,
             &p()
         )
@@ -410,7 +418,8 @@ fn an_insert_is_refused_for_any_bad_activity() {
         let b = encode_uplink_raw(FSW_APID, 52, MessageTypeId::new(11, 4), app);
         decode_request(&b, Mode::Idle, &p()).unwrap_err().reason
     };
-    let mut app = std::vec![1u8];
+    let mut app = std::vec![SUB_SCHEDULE, 1u8];
+    app.extend_from_slice(&OBT_PFIELD);
     app.extend_from_slice(&cuc(t));
     app.extend_from_slice(&good);
     assert!(
@@ -421,14 +430,34 @@ fn an_insert_is_refused_for_any_bad_activity() {
         )
         .is_ok()
     );
+    let mut sub = app.clone();
+    sub[0] = 2;
+    assert_eq!(raw(&sub), Reject::NoSubSchedule(2));
+    // A release time of another epoch (CCSDS level 1, TAI 1958), a third P-field octet, more
+    // than 4 coarse or fine octets: refused naming the first octet.
+    for (p1, p2) in [
+        (0x1F, None),
+        (0xAF, Some(0x84)),
+        (0xAF, Some(0x20)),
+        (0xAF, Some(0x08)),
+    ] {
+        let mut bad = app.clone();
+        bad[2] = p1;
+        if let Some(p2) = p2 {
+            bad[3] = p2;
+        } else {
+            bad.remove(3);
+        }
+        assert_eq!(raw(&bad), Reject::BadTimeCode(p1), "{p1:#x} {p2:?}");
+    }
     let mut zero = app.clone();
-    zero[0] = 0;
+    zero[1] = 0;
     assert_eq!(raw(&zero), Reject::BadCount(0));
     let mut nine = app.clone();
-    nine[0] = INSERT_MAX as u8 + 1;
+    nine[1] = INSERT_MAX as u8 + 1;
     assert_eq!(raw(&nine), Reject::BadCount(INSERT_MAX as u8 + 1));
     let mut two = app.clone();
-    two[0] = 2;
+    two[1] = 2;
     assert_eq!(
         raw(&two),
         Reject::ArgsTooShort {
@@ -493,25 +522,32 @@ fn the_ground_encoders_keep_to_the_uplink_limit() {
         &[1; TC_MAX_LEN - TC_MIN_LEN],
     );
     assert_eq!(longest.len(), TC_MAX_LEN);
-    assert_eq!(activity_len(&longest), TIMESTAMP_LEN + TC_MAX_LEN);
+    assert_eq!(activity_len(&longest), 2 + TIMESTAMP_LEN + TC_MAX_LEN);
     let noop = encode_tc(7, &Command::NoOp {});
-    assert_eq!(activity_len(&noop), TIMESTAMP_LEN + noop.len());
+    assert_eq!(activity_len(&noop), 2 + TIMESTAMP_LEN + noop.len());
     let t = Instant::from_nanos(5_000_000_000);
     let mixed = [(t, &noop[..]), (t, &longest[..])];
-    let ins = encode_insert(8, &mixed).unwrap();
+    let ins = encode_insert(8, TimeOrigin(0), &mixed).unwrap();
     assert_eq!(
         ins.len(),
-        TC_MIN_LEN + 1 + activity_len(&noop) + activity_len(&longest)
+        TC_MIN_LEN + 2 + activity_len(&noop) + activity_len(&longest)
     );
+    // Four of the longest make 15 + 4 · 34 = 151 octets, more than the uplink takes; three of
+    // them and a noop (15 + 3 · 34 + 23 = 140) fit.
     let four = [(t, &longest[..]); 4];
-    assert_eq!(encode_insert(9, &four).unwrap().len(), UPLINK_MAX_LEN);
-    let five = [(t, &longest[..]); 5];
-    assert!(five.len() <= INSERT_MAX);
-    assert_eq!(encode_insert(10, &five), None);
+    assert!(four.len() <= INSERT_MAX);
+    assert_eq!(encode_insert(10, TimeOrigin(0), &four), None);
+    let mut fits = four;
+    fits[3].1 = &noop[..];
+    assert_eq!(
+        encode_insert(10, TimeOrigin(0), &fits).map(|b| b.len()),
+        Some(140)
+    );
     let mut over = [(t, &longest[..]); 5];
+    over[3].1 = &noop[..];
     over[4].1 = &noop[..];
     assert_eq!(
-        encode_insert(10, &over),
+        encode_insert(10, TimeOrigin(0), &over),
         None,
         "one short activity past the limit"
     );
@@ -525,7 +561,7 @@ fn the_ground_encoders_keep_to_the_uplink_limit() {
     assert_eq!(encode_delete(13, &[]), None);
     // The uplink's limit itself: a packet of exactly UPLINK_MAX_LEN is read on, one byte
     // more is refused as too long, its header and CRC good as they may be.
-    let at_limit = encode_insert(14, &four).unwrap();
+    let at_limit = del.clone();
     let read = decode_request(&at_limit, Mode::Idle, &p()).map(|_| ());
     assert_ne!(
         read.map_err(|r| r.reason),
@@ -552,7 +588,7 @@ fn the_ground_encoders_keep_to_the_uplink_limit() {
     );
     // An insert's activities as accepted: as many as sent, so never none.
     let noop2 = encode_tc(16, &Command::NoOp {});
-    let two = encode_insert(17, &[(t, &noop[..]), (t, &noop2[..])]).unwrap();
+    let two = encode_insert(17, TimeOrigin(0), &[(t, &noop[..]), (t, &noop2[..])]).unwrap();
     let ScheduleTc::Insert(acts) = schedule_tc(&two) else {
         panic!("not an insert")
     };
@@ -569,7 +605,7 @@ fn the_ground_encoders_keep_to_the_uplink_limit() {
 fn a_resent_insert_is_a_repeat() {
     let mut d = TcDecoder::new();
     let noop = encode_tc(60, &Command::NoOp {});
-    let ins = encode_insert(61, &[(at(9_000), &noop)]).unwrap();
+    let ins = encode_insert(61, TimeOrigin(0), &[(at(9_000), &noop)]).unwrap();
     let a = d.decode_request(&ins, Mode::Safe, &p()).unwrap();
     d.executed(a.request(), a.source(), Ok(()));
     let again = d.decode_request(&ins, Mode::Safe, &p()).unwrap_err();
@@ -592,7 +628,7 @@ fn a_resent_insert_is_a_repeat() {
 fn pop<const H: usize, const L: usize>(q: &mut Downlink<H, L>) -> Option<Tm> {
     let mut b = [0u8; TM_MAX_LEN];
     let n = q.pop_packet(&mut b)?;
-    Some(decode_tm(&b[..n]).unwrap())
+    Some(decode_tm(&b[..n], TimeOrigin(0)).unwrap())
 }
 
 #[test]
@@ -660,7 +696,7 @@ fn telemetry_round_trips_in_priority_order() {
     for byte in 0..n {
         let mut c = b;
         c[byte] ^= 0x08;
-        assert!(decode_tm(&c[..n]).is_err(), "byte {byte}");
+        assert!(decode_tm(&c[..n], TimeOrigin(0)).is_err(), "byte {byte}");
     }
 }
 
@@ -704,7 +740,7 @@ fn a_thinned_downlink_starves_no_structure() {
             }
         }
         let n = d.pop_packet(&mut out).unwrap();
-        let tm = decode_tm(&out[..n]).unwrap();
+        let tm = decode_tm(&out[..n], TimeOrigin(0)).unwrap();
         if let Report::Housekeeping { sid, .. } = tm.report {
             seen[usize::from(sid)] += 1;
             // Fresh: replaced while it waited, so at most a cycle old.
@@ -790,7 +826,8 @@ fn random_and_corrupted_packets_never_panic() {
                             .collect();
                         let acts: std::vec::Vec<(Instant, &[u8])> =
                             tcs.iter().map(|t| (at(next() % 100_000), &t[..])).collect();
-                        let _ = b.extend_from_slice(&encode_insert(seq, &acts).unwrap());
+                        let _ =
+                            b.extend_from_slice(&encode_insert(seq, TimeOrigin(0), &acts).unwrap());
                     }
                     2 => {
                         let ids = [RequestId(next() as u32), RequestId(next() as u32)];
@@ -847,7 +884,7 @@ fn random_and_corrupted_packets_never_panic() {
                         let acts: std::vec::Vec<_> =
                             a.iter().map(|x| (x.release, x.packet)).collect();
                         // Equal up to the release times' fraction below a nanosecond.
-                        let again = encode_insert(request.seq(), &acts).unwrap();
+                        let again = encode_insert(request.seq(), TimeOrigin(0), &acts).unwrap();
                         assert_eq!(again.len(), b.len());
                         let Ok(Accepted::Schedule {
                             tc: ScheduleTc::Insert(back),
@@ -858,7 +895,7 @@ fn random_and_corrupted_packets_never_panic() {
                         };
                         assert!(back.iter().eq(a.iter()));
                         let before = sched.len();
-                        match sched.insert(now, &a) {
+                        match sched.insert(now, TimeOrigin(0), &a) {
                             Ok(()) => assert_eq!(sched.len(), before + a.len()),
                             Err(_) => assert_eq!(sched.len(), before),
                         }
@@ -933,7 +970,7 @@ impl OkOrMode for Result<Tc, TcRefusal> {
 fn pop1(q: &mut Downlink<1, 1>) -> Report {
     let mut b = [0u8; TM_MAX_LEN];
     let n = q.pop_packet(&mut b).unwrap();
-    decode_tm(&b[..n]).unwrap().report
+    decode_tm(&b[..n], TimeOrigin(0)).unwrap().report
 }
 
 /// A reason as the downlink carries it (lengths saturate at u16).
@@ -1084,5 +1121,74 @@ fn services_3_and_20_carry_the_count_n() {
     b[TM_MIN_LEN - CRC_LEN] = 2;
     let crc = crc_ccitt_false(&b[..n - 2]);
     b[n - 2..n].copy_from_slice(&crc.to_be_bytes());
-    assert_eq!(decode_tm(&b[..n]), Err(TmError::BadData(20, 2)));
+    assert_eq!(
+        decode_tm(&b[..n], TimeOrigin(0)),
+        Err(TmError::BadData(20, 2))
+    );
+}
+
+/// Release times with their P-field: ours (CUC 4+4, `AF 04`) and Yamcs's (`2F`, CUC 4+3) read
+/// to the on-board time they name, computed here from the octets by hand.
+#[test]
+fn release_times_are_read_with_their_p_field() {
+    // 2026-01-01T00:00:00Z + 37 s of TAI, + 0.25 s.
+    let secs: u32 = 1_767_225_637;
+    let want = Instant::from_nanos(u64::from(secs) * 1_000_000_000 + 250_000_000);
+    let mut ours = std::vec::Vec::from(OBT_PFIELD);
+    ours.extend_from_slice(&cuc(want));
+    ours.push(0xEE); // what follows is not read
+    assert_eq!(read_cuc_pfield(&ours), Some(Ok((want, 10))));
+    let mut yamcs = std::vec![0x2F];
+    yamcs.extend_from_slice(&secs.to_be_bytes());
+    yamcs.extend_from_slice(&[0x40, 0, 0]); // 0.25 s in 2⁻²⁴ s
+    assert_eq!(read_cuc_pfield(&yamcs), Some(Ok((want, 8))));
+    // Two coarse octets, no fraction: 0x2400 s.
+    assert_eq!(
+        read_cuc_pfield(&[0x24, 0x24, 0x00]),
+        Some(Ok((Instant::from_nanos(0x2400 * 1_000_000_000), 3)))
+    );
+    assert_eq!(read_cuc_pfield(&yamcs[..7]), None);
+    assert_eq!(read_cuc_pfield(&[0xAF]), None);
+    assert_eq!(read_cuc_pfield(&[]), None);
+    // Level 1 (1958 TAI) is another epoch.
+    assert_eq!(
+        read_cuc_pfield(&[0x1F, 0, 0, 0, 0, 0, 0, 0]),
+        Some(Err(0x1F))
+    );
+}
+
+/// Packets carry on-board time, the flight clock plus the origin; the ground reads them back
+/// to the flight clock, and refuses a stamp before the origin. A time report carries the same
+/// on-board time in its data, after its P-field.
+#[test]
+fn packets_carry_on_board_time_and_time_reports_correlate_it() {
+    let origin = TimeOrigin(1_767_225_637_000_000_000);
+    let mut d = Downlink::<4, 4>::new();
+    d.set_origin(origin);
+    let now = Instant::from_nanos(12_300_000_000);
+    assert!(d.time_report(now, 5));
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = d.pop_packet(&mut b).unwrap();
+    let obt = Instant::from_nanos(origin.0 + now.as_nanos());
+    // The header's stamp: CUC 4+4 of the on-board time.
+    assert_eq!(b[13..21], cuc(obt));
+    let tm = decode_tm(&b[..n], origin).unwrap();
+    assert_eq!((tm.time, tm.obt), (now, obt));
+    assert_eq!(
+        tm.report,
+        Report::Time {
+            rate_exponent: 5,
+            obt,
+            status: TIME_STATUS_FREE
+        }
+    );
+    assert_eq!(
+        b[14 + 7..n - 2],
+        [[5, 0xAF, 0x04].as_slice(), &cuc(obt), &[0]].concat()[..]
+    );
+    // Another run's origin later than this stamp: not this run's packet.
+    assert_eq!(
+        decode_tm(&b[..n], TimeOrigin(origin.0 + 13_000_000_000)),
+        Err(TmError::BeforeOrigin)
+    );
 }
