@@ -479,7 +479,7 @@ fn telemetry(x: &mut Xml) {
         (
             "obt_seconds",
             "uint32",
-            "on-board time, CUC coarse: seconds since the flight clock's epoch (the start of the run)",
+            "on-board time, CUC coarse: TAI seconds since the mission epoch 1970-01-01T00:00:00 TAI (leap seconds counted)",
         ),
         (
             "obt_fraction",
@@ -520,6 +520,31 @@ fn telemetry(x: &mut Xml) {
             "event_suppressed",
             "u16_app",
             "events of this id suppressed by the throttle since the previous one",
+        ),
+        (
+            "time_rate_exponent",
+            "uint8",
+            "time reports' rate: one every 2^n slow cycles",
+        ),
+        (
+            "time_pfield",
+            "uint16",
+            "the time report's CUC P-field (0xAF04: mission epoch, 4+4 octets)",
+        ),
+        (
+            "time_report_seconds",
+            "uint32",
+            "time report: on-board TAI seconds since 1970-01-01T00:00:00 TAI",
+        ),
+        (
+            "time_report_fraction",
+            "obt_fraction_type",
+            "time report: fraction of the on-board second",
+        ),
+        (
+            "time_status",
+            "uint8",
+            "time reference status (0: free-running from its boot configuration)",
         ),
         ("param_count", "uint8", "parameters in the report, N (1)"),
         ("param_id", "param_id_type", "reported parameter"),
@@ -722,6 +747,28 @@ fn telemetry(x: &mut Xml) {
         "pus_tm",
         &[
             ("pus_service", service::TEST.to_string()),
+            ("pus_subtype", "2".into()),
+        ],
+    );
+    x.close("SequenceContainer");
+    x.open("SequenceContainer name=\"pus9_2\" shortDescription=\"CUC time report, for time correlation\"");
+    x.open("EntryList");
+    entries(
+        x,
+        &[
+            "time_rate_exponent",
+            "time_pfield",
+            "time_report_seconds",
+            "time_report_fraction",
+            "time_status",
+        ],
+    );
+    x.close("EntryList");
+    restrict(
+        x,
+        "pus_tm",
+        &[
+            ("pus_service", service::TIME.to_string()),
             ("pus_subtype", "2".into()),
         ],
     );
@@ -1282,6 +1329,21 @@ pub fn cosmos() -> String {
         "  APPEND_ITEM VALUE 64 FLOAT \"value, in its unit\" {app}"
     );
     let _ = writeln!(o, "  APPEND_ITEM CRC 16 UINT \"CRC-16/CCITT-FALSE\"");
+    let _ = writeln!(
+        o,
+        "\nTELEMETRY FREEFLYER TIME_REPORT BIG_ENDIAN \"PUS 9,2: CUC time report\""
+    );
+    tm_header(&mut o, service::TIME, Some(2));
+    for item in [
+        "RATE_EXPONENT 8 UINT \"a report every 2^n slow cycles\"",
+        "PFIELD 16 UINT \"CUC P-field (0xAF04)\"",
+        "OBT_SECONDS 32 UINT \"on-board TAI seconds since 1970-01-01T00:00:00 TAI\"",
+        "OBT_FRACTION 32 UINT \"on-board time, 2^-32 s\"",
+        "TIME_STATUS 8 UINT \"time reference status\"",
+        "CRC 16 UINT \"CRC-16/CCITT-FALSE\"",
+    ] {
+        let _ = writeln!(o, "  APPEND_ITEM {item}");
+    }
 
     for c in cmd::SPECS {
         let (svc, st, op) = tc_route(c);

@@ -472,7 +472,8 @@ pub fn describe_tc(packet: &[u8]) -> (&'static str, String) {
             (service::SCHEDULING, 3) => ("schedule_reset", String::new()),
             (service::SCHEDULING, 4) => (
                 "schedule_insert",
-                format!("activities={}", data.first().copied().unwrap_or(0)),
+                // After the sub-schedule ID: N.
+                format!("activities={}", data.get(1).copied().unwrap_or(0)),
             ),
             (service::SCHEDULING, 5) => ("schedule_delete", String::new()),
             _ => (

@@ -23,7 +23,8 @@ use std::time::{Duration, Instant};
 use fsw::pus::{HK_STRUCTURES, Report, decode_tm};
 use serde_json::Value;
 
-/// The instance's epoch for on-board time zero (ground/yamcs's `epochUTC`), in ms since 1970.
+/// The run's epoch (the station-keep scenario's default: 2026-01-01T00:00:00Z), in ms since
+/// 1970. Yamcs needs no such epoch: the on-board time is TAI on the mission epoch.
 const EPOCH_MS: i64 = 1_767_225_600_000;
 
 fn required() -> bool {
@@ -417,6 +418,23 @@ fn yamcs_flies_the_robot() {
         command(http_port, name, args, want);
     }
 
+    // PUS 11 from Yamcs: a noop time-tagged 3 s ahead of the latest on-board time Yamcs knows.
+    // Its post-processor wraps it in a TC(11,4) (sub-schedule 1, N = 1, the release time as CUC
+    // of its instant: TAI since 1970, the on-board time); its verification comes when released.
+    let tag_ms = current_ms(http_port, "tick").expect("a tick before the time tag") + 3000;
+    let (tagged, tagged_stages, tagged_seq, insert_seq) = time_tagged(http_port, "noop", tag_ms);
+    for st in ["Acceptance", "Start", "Completion"] {
+        assert_eq!(
+            tagged_stages.get(st).map(String::as_str),
+            Some("OK"),
+            "time-tagged noop {tagged}: {tagged_stages:?}"
+        );
+    }
+    println!(
+        "yamcs: noop time-tagged for {} (PUS 11,4 seq {insert_seq}, its noop seq {tagged_seq}): {tagged_stages:?}",
+        utc_of_ms(tag_ms)
+    );
+
     // Yamcs restarted mid-run. Its sequence count starts again at 0: the flight software
     // takes a count of 0 as a new session of Yamcs's source and forgets its earlier counts
     // (the repeat check is keyed on source and count), so the commands after it execute
@@ -478,6 +496,10 @@ fn yamcs_flies_the_robot() {
     let tm_bytes = std::fs::read(dir.join("packets/tm.bin")).unwrap();
     let mut ours: BTreeMap<(String, i64), f64> = BTreeMap::new();
     let mut events = Vec::new();
+    // Verification reports by (sequence count, stage): success, on-board time (ms since 1970).
+    let mut verified: BTreeMap<(u16, fsw::pus::Stage), (bool, i64)> = BTreeMap::new();
+    let mut time_reports = 0;
+    let mut time_secs: BTreeMap<i64, u64> = BTreeMap::new();
     let mut at = 0;
     let mut packets = 0;
     let mut values_received = 0;
@@ -496,9 +518,57 @@ fn yamcs_flies_the_robot() {
                 }
             }
             Report::Event(e) => events.push((ms, e)),
+            Report::Verification {
+                request,
+                stage,
+                result,
+            } => {
+                verified.insert((request.seq(), stage), (result.is_ok(), ms));
+            }
+            Report::Time { obt, .. } => {
+                // The on-board time it carries is its packet's, on the mission epoch.
+                assert_eq!(obt, tm.obt);
+                time_reports += 1;
+                time_secs.insert(ms, obt.as_nanos() / 1_000_000_000);
+            }
             _ => {}
         }
     }
+    // The time-tagged noop ran on board at its time: released by the first slow cycle at or
+    // after the tag (10 Hz), its completion stamped there; the insert itself completed at once.
+    use fsw::pus::Stage;
+    let done = verified.get(&(tagged_seq, Stage::Completed));
+    let (ok, at_ms) = *done.expect("the time-tagged noop's completion came down");
+    assert!(ok, "time-tagged noop failed on board");
+    assert!(
+        (tag_ms..=tag_ms + 100).contains(&at_ms),
+        "time-tagged noop completed at {} for {}",
+        utc_of_ms(at_ms),
+        utc_of_ms(tag_ms)
+    );
+    let inserted = verified.get(&(insert_seq, Stage::Completed));
+    assert!(
+        inserted.is_some_and(|(ok, t)| *ok && *t < tag_ms),
+        "the TC(11,4) {inserted:?}"
+    );
+    assert!(time_reports > 0, "no time report came down");
+    // Yamcs decoded the time reports with the MDB: each one's on-board seconds, at its
+    // generation time, as the ground read them.
+    let (_, v) = http(
+        http_port,
+        "GET",
+        "/api/archive/freeflyer/parameters/freeflyer/time_report_seconds?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc",
+        None,
+    )
+    .unwrap();
+    let mut time_compared = 0;
+    for s in v["parameter"].as_array().into_iter().flatten() {
+        let ms = parse_ms(s["generationTime"].as_str().unwrap());
+        let got = s["engValue"]["uint32Value"].as_u64();
+        assert_eq!(got, time_secs.get(&ms).copied(), "time report at {ms}: {s}");
+        time_compared += 1;
+    }
+    assert!(time_compared > 0, "Yamcs archived no time report: {v}");
 
     // Yamcs's archive, point by point.
     let mut compared = 0;
@@ -615,13 +685,69 @@ fn yamcs_flies_the_robot() {
 
     yamcs.end();
     println!(
-        "yamcs: {} commands verified; {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
-        plan.len() + after.len() + 1,
+        "yamcs: {} commands verified (one time-tagged, PUS 11, executed {} ms after its tag); {time_reports} time reports ({time_compared} archived by Yamcs, equal); {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
+        plan.len() + after.len() + 2,
+        at_ms - tag_ms,
         missed.len(),
         events.len(),
         started.elapsed().as_secs_f64()
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Sends `name` (no arguments) from Yamcs time-tagged for `tag_ms` (ms since 1970, UTC):
+/// its command id, its final stages, its own sequence count and its TC(11,4)'s.
+fn time_tagged(port: u16, name: &str, tag_ms: i64) -> (String, BTreeMap<String, String>, u16, u16) {
+    let body = format!(
+        r#"{{"args": {{}}, "extra": {{"pus11ScheduleAt": {{"type": "STRING", "stringValue": "{}"}}}}}}"#,
+        utc_of_ms(tag_ms)
+    );
+    let (status, v) = http(
+        port,
+        "POST",
+        &format!("/api/processors/freeflyer/realtime/commands/freeflyer/{name}"),
+        Some(&body),
+    )
+    .expect("Yamcs answers");
+    assert_eq!(status, 200, "{name} time-tagged: {v}");
+    let id = v["id"].as_str().unwrap().to_string();
+    let s = stages(port, &id);
+    let (_, h) = http(
+        port,
+        "GET",
+        &format!("/api/archive/freeflyer/commands/{id}"),
+        None,
+    )
+    .unwrap_or((0, Value::Null));
+    let attr = |n: &str| -> u16 {
+        h["attr"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .find(|a| a["name"] == n)
+            .and_then(|a| {
+                let v = &a["value"];
+                v["sint32Value"]
+                    .as_i64()
+                    .or(v["uint32Value"].as_i64())
+                    .or(v["sint64Value"].as_str().and_then(|t| t.parse().ok()))
+            })
+            .unwrap_or_else(|| panic!("{n} not in the command history: {h}")) as u16
+    };
+    (id, s, attr("ccsds-seqcount"), attr("pus11-ccsds-seqcount"))
+}
+
+/// An RFC 3339 UTC time of the run's day for `ms` since 1970.
+fn utc_of_ms(ms: i64) -> String {
+    let t = ms - EPOCH_MS;
+    assert!((0..86_400_000).contains(&t), "{ms} is not on the run's day");
+    format!(
+        "2026-01-01T{:02}:{:02}:{:02}.{:03}Z",
+        t / 3_600_000,
+        t / 60_000 % 60,
+        t / 1000 % 60,
+        t % 1000
+    )
 }
 
 /// Milliseconds since 1970 of an RFC 3339 UTC time Yamcs writes (`2026-01-01T00:00:19.202Z`).

@@ -126,6 +126,7 @@
           <Enumeration value="11" label="hk_disable"/>
           <Enumeration value="12" label="hk_interval"/>
           <Enumeration value="13" label="report_param"/>
+          <Enumeration value="14" label="time_report_rate"/>
           <Enumeration value="9" label="move_object"/>
         </EnumerationList>
       </EnumeratedParameterType>
@@ -184,6 +185,8 @@
           <Enumeration value="21" label="already_scheduled"/>
           <Enumeration value="22" label="release_disabled"/>
           <Enumeration value="23" label="uplink_full"/>
+          <Enumeration value="24" label="no_sub_schedule"/>
+          <Enumeration value="25" label="bad_time_code"/>
         </EnumerationList>
       </EnumeratedParameterType>
       <EnumeratedParameterType name="mode_reject_type">
@@ -561,7 +564,7 @@
       <Parameter name="pus_subtype" parameterTypeRef="uint8" shortDescription="message subtype ID"/>
       <Parameter name="pus_counter" parameterTypeRef="uint16" shortDescription="message type counter"/>
       <Parameter name="pus_destination" parameterTypeRef="uint16" shortDescription="destination ID"/>
-      <Parameter name="obt_seconds" parameterTypeRef="uint32" shortDescription="on-board time, CUC coarse: seconds since the flight clock&apos;s epoch (the start of the run)"/>
+      <Parameter name="obt_seconds" parameterTypeRef="uint32" shortDescription="on-board time, CUC coarse: TAI seconds since the mission epoch 1970-01-01T00:00:00 TAI (leap seconds counted)"/>
       <Parameter name="obt_fraction" parameterTypeRef="obt_fraction_type" shortDescription="on-board time, CUC fine: fraction of a second"/>
       <Parameter name="tc_version" parameterTypeRef="uint3" shortDescription="verified telecommand: packet version"/>
       <Parameter name="tc_type" parameterTypeRef="uint1" shortDescription="verified telecommand: packet type"/>
@@ -574,6 +577,11 @@
       <Parameter name="hk_sid" parameterTypeRef="uint8" shortDescription="housekeeping structure ID"/>
       <Parameter name="event_id" parameterTypeRef="event_id_type" shortDescription="event id"/>
       <Parameter name="event_suppressed" parameterTypeRef="u16_app" shortDescription="events of this id suppressed by the throttle since the previous one"/>
+      <Parameter name="time_rate_exponent" parameterTypeRef="uint8" shortDescription="time reports&apos; rate: one every 2^n slow cycles"/>
+      <Parameter name="time_pfield" parameterTypeRef="uint16" shortDescription="the time report&apos;s CUC P-field (0xAF04: mission epoch, 4+4 octets)"/>
+      <Parameter name="time_report_seconds" parameterTypeRef="uint32" shortDescription="time report: on-board TAI seconds since 1970-01-01T00:00:00 TAI"/>
+      <Parameter name="time_report_fraction" parameterTypeRef="obt_fraction_type" shortDescription="time report: fraction of the on-board second"/>
+      <Parameter name="time_status" parameterTypeRef="uint8" shortDescription="time reference status (0: free-running from its boot configuration)"/>
       <Parameter name="param_count" parameterTypeRef="uint8" shortDescription="parameters in the report, N (1)"/>
       <Parameter name="param_id" parameterTypeRef="param_id_type" shortDescription="reported parameter"/>
       <Parameter name="param_value" parameterTypeRef="f64_app" shortDescription="reported parameter&apos;s value, in its unit"/>
@@ -1242,6 +1250,23 @@
           </RestrictionCriteria>
         </BaseContainer>
       </SequenceContainer>
+      <SequenceContainer name="pus9_2" shortDescription="CUC time report, for time correlation">
+        <EntryList>
+          <ParameterRefEntry parameterRef="time_rate_exponent"/>
+          <ParameterRefEntry parameterRef="time_pfield"/>
+          <ParameterRefEntry parameterRef="time_report_seconds"/>
+          <ParameterRefEntry parameterRef="time_report_fraction"/>
+          <ParameterRefEntry parameterRef="time_status"/>
+        </EntryList>
+        <BaseContainer containerRef="pus_tm">
+          <RestrictionCriteria>
+            <ComparisonList>
+              <Comparison parameterRef="pus_service" value="9" comparisonOperator="=="/>
+              <Comparison parameterRef="pus_subtype" value="2" comparisonOperator="=="/>
+            </ComparisonList>
+          </RestrictionCriteria>
+        </BaseContainer>
+      </SequenceContainer>
       <SequenceContainer name="pus20_2" shortDescription="parameter value report">
         <EntryList>
           <ParameterRefEntry parameterRef="param_count"/>
@@ -1460,6 +1485,13 @@
           <ValidRange minInclusive="0.1" maxInclusive="60"/>
         </ValidRangeSet>
       </FloatArgumentType>
+      <IntegerArgumentType name="time_report_rate_exponent_type" signed="false" sizeInBits="8">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
+        <ValidRangeSet>
+          <ValidRange minInclusive="0" maxInclusive="15"/>
+        </ValidRangeSet>
+      </IntegerArgumentType>
       <FloatArgumentType name="move_object_dx_type" sizeInBits="64">
         <UnitSet>
           <Unit form="calibrated">m</Unit>
@@ -1851,6 +1883,27 @@
           <EntryList>
             <FixedValueEntry name="count" binaryValue="01" sizeInBits="8"/>
             <ArgumentRefEntry argumentRef="param"/>
+          </EntryList>
+          <BaseContainer containerRef="pus_tc"/>
+        </CommandContainer>
+      </MetaCommand>
+      <MetaCommand name="time_report_rate" shortDescription="Sets the time reports&apos; rate (PUS 9,1): a CUC time report (9,2) every 2ⁿ slow cycles, the first in the cycle it executes.">
+        <LongDescription>Sets the time reports&apos; rate (PUS 9,1): a CUC time report (9,2) every 2ⁿ slow cycles, the first in the cycle it executes. PUS 9,1. Allowed in: safe, idle, station_keep, slew, endpoint_track, capture, two_arm_carry, release.</LongDescription>
+        <AncillaryDataSet>
+          <AncillaryData name="allowed_modes">safe,idle,station_keep,slew,endpoint_track,capture,two_arm_carry,release</AncillaryData>
+        </AncillaryDataSet>
+        <BaseMetaCommand metaCommandRef="pus_tc">
+          <ArgumentAssignmentList>
+            <ArgumentAssignment argumentName="service" argumentValue="9"/>
+            <ArgumentAssignment argumentName="subtype" argumentValue="1"/>
+          </ArgumentAssignmentList>
+        </BaseMetaCommand>
+        <ArgumentList>
+          <Argument name="exponent" argumentTypeRef="time_report_rate_exponent_type" shortDescription="The rate exponent n (0 to 15). (0 to 15)"/>
+        </ArgumentList>
+        <CommandContainer name="time_report_rate">
+          <EntryList>
+            <ArgumentRefEntry argumentRef="exponent"/>
           </EntryList>
           <BaseContainer containerRef="pus_tc"/>
         </CommandContainer>
