@@ -1578,3 +1578,41 @@ fn an_owner_handed_another_owners_command_changes_nothing() {
         assert_eq!(out.extend != 0, c.owner() == Owner::Grippers, "{c:?}");
     }
 }
+
+/// Time reports (PUS 9,2) at the configuration's rate, every 2² slow cycles from the first,
+/// then at every cycle after a `time_report_rate` of 0 (TC(9,1)), the first in the cycle it
+/// executes; each carries its packet's on-board time, the slow cycle's flight time plus the
+/// configured origin.
+#[test]
+fn time_reports_come_at_the_configured_rate_and_the_commanded_one() {
+    let origin = TimeOrigin(1_767_225_637_000_000_000);
+    let config = FswConfig {
+        origin,
+        time_reports: 2,
+        ..config()
+    };
+    let mut fsw = FlightSoftware::new(config, healthy()).unwrap();
+    let mut clock = LockstepClock::new(Instant::EPOCH);
+    let rate = encode(1, &Command::TimeReportRate { exponent: 0 });
+    let mut at = std::vec::Vec::new();
+    let mut buf = [0u8; TM_MAX_LEN];
+    for k in 0..2000u64 {
+        let _ = run(&mut fsw, &mut clock, k, k + 1, &[(1250, rate.clone())]);
+        while let Some(n) = fsw.downlink(&mut buf) {
+            let tm = decode_tm(&buf[..n], origin).unwrap();
+            if let Report::Time {
+                rate_exponent, obt, ..
+            } = tm.report
+            {
+                assert_eq!(obt, tm.obt);
+                assert_eq!(obt.as_nanos(), origin.0 + tm.time.as_nanos());
+                at.push((tm.time.as_nanos() / 1_000_000, rate_exponent));
+            }
+        }
+    }
+    // Slow cycles every 100 ms from 2 ms (the group's phase): reports at cycles 0, 4, 8, 12,
+    // then the command (uplinked at 1250 ms) executes at 1302 ms and every cycle reports.
+    let mut want: std::vec::Vec<(u64, u8)> = [2, 402, 802, 1202].map(|t| (t, 2)).into();
+    want.extend((1302..2000).step_by(100).map(|t| (t, 0)));
+    assert_eq!(at, want);
+}
