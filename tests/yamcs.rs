@@ -371,7 +371,9 @@ fn yamcs_flies_the_robot() {
     let up = started.elapsed().as_secs_f64();
     let operator_refs = check_operator_files(http_port);
 
-    let duration = 80.0;
+    // Long enough that the commands after a slow restart (under load Yamcs takes 40 s to start)
+    // still find the robot flying.
+    let duration = 100.0;
     let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
     robot
         .args([

@@ -8,6 +8,16 @@
 //! PUS-C's types are, in the dictionaries' own wire forms ([`crate::dict::cmd`],
 //! [`crate::dict::events`], [`crate::dict::tlm`]).
 //!
+//! # On-board time
+//!
+//! Every packet's time is on-board time: TAI seconds since the mission epoch
+//! [`MISSION_EPOCH`] (1970-01-01T00:00:00 TAI), CCSDS CUC 4+4 (301.0-B-4 §3.2, level 2: an
+//! agency-defined epoch), implicit P-field [`OBT_PFIELD`] in the TM header. The flight
+//! software's own instants count from its clock's zero; the configuration says where that zero
+//! sits on the mission's scale ([`TimeOrigin`], from the scenario's epoch and the leap seconds
+//! then), so a ground system dates packets, and writes release times, without the scenario.
+//! Time reports (9,2) carry the same time for time correlation.
+//!
 //! # Headers
 //!
 //! A telecommand's secondary header names its source (the ground that sent it: the in-process
@@ -31,9 +41,11 @@
 //! | 3,25 | TM | housekeeping report | structure ID u8, its points in [`HK_STRUCTURES`] order |
 //! | 5,1 … 5,4 | TM | event: informative, low, medium, high severity | event id u8, arguments, suppressed u16 |
 //! | 8,1 | TC | perform a function: the robot's commands | opcode u8, the command's arguments |
+//! | 9,1 | TC | set the time reports' rate (`time_report_rate`) | rate exponent u8 (0 to 15: a report every 2ⁿ slow cycles) |
+//! | 9,2 | TM | CUC time report | rate exponent u8, P-field ([`OBT_PFIELD`]), on-board time CUC 4+4, time reference status u8 |
 //! | 11,1 / 11,2 | TC | enable / disable the release of scheduled activities | none |
 //! | 11,3 | TC | reset the schedule: delete every activity | none |
-//! | 11,4 | TC | insert activities (the time-tag component) | count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC 4+4, as the TM timestamps), the telecommand packet |
+//! | 11,4 | TC | insert activities (the time-tag component) | sub-schedule ID u8 ([`SUB_SCHEDULE`]), count u8 (1 to [`INSERT_MAX`]), then per activity: release time (CUC after its explicit P-field: time code `010`, 1 to 4 coarse and 0 to 4 fine octets; ours `AF 04` and 4+4, Yamcs's `2F` and 4+3), the telecommand packet |
 //! | 11,5 | TC | delete activities by request ID | count u8 (1 to [`crate::dict::capacity::SCHEDULE_CAPACITY`]), request IDs u32 |
 //! | 17,1 / 17,2 | TC / TM | are-you-alive (`noop`) / its answer | none |
 //! | 20,1 / 20,2 | TC / TM | report parameters (`report_param`) / their values | N u8 (1), param u16; N u8 (1), param u16, value f64 |

@@ -145,7 +145,7 @@ pub enum Reject {
     /// dropped, not executed.
     UplinkFull,
     /// A TC(11,4) names a sub-schedule the flight software does not keep (it keeps one,
-    /// [`crate::protocol::pus::SUB_SCHEDULE`]).
+    /// number 1).
     NoSubSchedule(u8),
     /// A release time's P-field (its first octet here) names another epoch than the mission's,
     /// or a CUC layout the flight clock cannot hold.
