@@ -141,7 +141,8 @@ impl Housekeeper {
         if self.time_rate <= TIME_RATE_MAX {
             if self.time_countdown == 0 {
                 self.downlink.time_report(now, self.time_rate);
-                self.time_countdown = (1u16 << self.time_rate) - 1;
+                // time_rate ≤ 15 (TIME_RATE_MAX): 2ⁿ − 1 slow cycles to the next.
+                self.time_countdown = (1u16 << (self.time_rate & 15)).wrapping_sub(1);
             } else {
                 self.time_countdown -= 1;
             }

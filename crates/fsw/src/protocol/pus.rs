@@ -316,8 +316,7 @@ pub fn read_cuc_pfield(b: &[u8]) -> Option<Result<(Instant, usize), u8>> {
     if (p1 >> 4) & 7 != 0b010 || coarse > 4 || fine > 4 {
         return Some(Err(p1));
     }
-    let t = b.get(at..at + coarse + fine)?;
-    let (secs, frac) = t.split_at(coarse);
+    let (secs, frac) = b.get(at..at + coarse + fine)?.split_at_checked(coarse)?;
     let secs = secs.iter().fold(0u64, |a, &o| (a << 8) | u64::from(o));
     // The fraction as 2⁻³² s, then to the nearest nanosecond.
     let frac = frac.iter().fold(0u64, |a, &o| (a << 8) | u64::from(o)) << (8 * (4 - fine));
