@@ -381,7 +381,8 @@ impl GroundStation {
         let mut out = Vec::with_capacity(timeline.len());
         let mut chunk: Vec<(f64, u16, Command, fsw::pus::TcBytes)> = Vec::new();
         let mut len = 0;
-        let header = fsw::pus::TC_MIN_LEN + 1;
+        // The insert's headers, sub-schedule ID and N.
+        let header = fsw::pus::TC_MIN_LEN + 2;
         let mut iter = timeline.iter().peekable();
         while let Some((t, cmd)) = iter.next() {
             let seq = self.take_seq();

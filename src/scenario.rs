@@ -2073,6 +2073,7 @@ mod tests {
              [[timeline]]\nat = 0.82\nhk_disable = { structure = 0 }\n\
              [[timeline]]\nat = 0.83\nhk_interval = { structure = 1, interval = \"500 ms\" }\n\
              [[timeline]]\nat = 0.84\nreport_param = \"TorqueLimit\"\n\
+             [[timeline]]\nat = 0.85\ntime_report_rate = 3\n\
              [[timeline]]\nat = 0.9\nmove_object = { dx = \"5 cm\", dy = \"-3 cm\", dtheta = \"0.1 rad\", duration = \"6 s\" }\n\
              [[timeline]]\nat = 1.0\nhold_here = true\n\
              [[timeline]]\nat = 1.1\nset_mode = { mode = \"station_keep\" }\n",
@@ -2107,6 +2108,7 @@ mod tests {
             Action::Command(Command::ReportParam {
                 param: ParamId::TorqueLimit,
             }),
+            Action::Command(Command::TimeReportRate { exponent: 3 }),
             Action::Command(Command::MoveObject {
                 dx: 0.05,
                 dy: -0.03,

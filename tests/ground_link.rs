@@ -153,8 +153,9 @@ fn every_command_executes_once_over_a_lossy_link() {
         let c = t
             .completed
             .unwrap_or_else(|| panic!("{seq} never completed: {t:?}"));
-        let a = t.accepted.unwrap_or(c);
+        // A lost stage's report is implied by the next one that came.
         let s = t.started.unwrap_or(c);
+        let a = t.accepted.unwrap_or(s);
         assert!(a <= s && s <= c && t.sent[0] < a, "{seq}: {t:?}");
         missing += usize::from(t.accepted.is_none()) + usize::from(t.started.is_none());
     }
