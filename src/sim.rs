@@ -164,9 +164,11 @@ pub fn time_origin(epoch_ns: u64) -> TimeOrigin {
     TimeOrigin(epoch_ns.saturating_add(leap * 1_000_000_000))
 }
 
-/// The time reports' rate a run's flight software boots with: a TM(9,2) every 2⁴ slow cycles
-/// (1.6 s at 10 Hz).
-pub const TIME_REPORT_EXPONENT: u8 = 4;
+/// The time reports' rate a run's flight software boots with: none, until a ground asks with
+/// `time_report_rate` (TC(9,1)). Reports on by default would add packets to every run's
+/// downlink, and over a lossy link what the ground loses, resends and so flies follows the
+/// packets (the lossy-link scenario's flight changed with them).
+pub const TIME_REPORT_EXPONENT: u8 = fsw::exec::TIME_REPORTS_OFF;
 
 /// Everything the flight software is built from, from the robot file and the controller
 /// settings: what a flight computer is sent at start; `origin` places its clock on the mission's

@@ -400,6 +400,8 @@ fn yamcs_flies_the_robot() {
 
     // (command, arguments, expected stages: OK, or the dictionary's reason)
     let plan: &[(&str, &str, &str)] = &[
+        // Time reports (PUS 9,2) every 2³ slow cycles, asked for with a TC(9,1).
+        ("time_report_rate", r#"{"exponent": 3}"#, "OK"),
         ("set_mode", r#"{"mode": "idle"}"#, "OK"),
         ("set_squeeze", r#"{"force": 1.0}"#, "not_in_mode"),
         (
