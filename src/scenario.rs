@@ -839,7 +839,7 @@ fn check_upload(link: &LinkSpec, timeline: &[TimedAction]) -> Result<(), (String
 
 /// The log's time zero unless a scenario says otherwise: 2026-01-01T00:00:00Z (ns since the
 /// Unix epoch). Fixed, so that the same seed gives the same log.
-pub const DEFAULT_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
+pub const DEFAULT_EPOCH_NS: u64 = crate::sim::DEFAULT_EPOCH_NS;
 
 /// A scenario epoch in ns since the Unix epoch: a full offset date-time from 1970 to 2200.
 fn epoch_ns(d: &toml::value::Datetime) -> Result<u64, String> {
@@ -2075,6 +2075,7 @@ mod tests {
              [[timeline]]\nat = 0.82\nhk_disable = { structure = 0 }\n\
              [[timeline]]\nat = 0.83\nhk_interval = { structure = 1, interval = \"500 ms\" }\n\
              [[timeline]]\nat = 0.84\nreport_param = \"TorqueLimit\"\n\
+             [[timeline]]\nat = 0.85\ntime_report_rate = 3\n\
              [[timeline]]\nat = 0.9\nmove_object = { dx = \"5 cm\", dy = \"-3 cm\", dtheta = \"0.1 rad\", duration = \"6 s\" }\n\
              [[timeline]]\nat = 1.0\nhold_here = true\n\
              [[timeline]]\nat = 1.1\nset_mode = { mode = \"station_keep\" }\n",
@@ -2109,6 +2110,7 @@ mod tests {
             Action::Command(Command::ReportParam {
                 param: ParamId::TorqueLimit,
             }),
+            Action::Command(Command::TimeReportRate { exponent: 3 }),
             Action::Command(Command::MoveObject {
                 dx: 0.05,
                 dy: -0.03,

@@ -17,7 +17,8 @@ fn reports(fsw: &mut FlightSoftware<impl Gnc>) -> std::vec::Vec<Report> {
     let mut buf = [0u8; TM_MAX_LEN];
     let mut out = std::vec::Vec::new();
     while let Some(n) = fsw.downlink(&mut buf) {
-        let tm = decode_tm(&buf[..n]).expect("the flight software's own packets decode");
+        let tm =
+            decode_tm(&buf[..n], TimeOrigin(0)).expect("the flight software's own packets decode");
         out.push(tm.report);
     }
     out
@@ -40,6 +41,8 @@ fn failures(r: &[Report]) -> std::vec::Vec<(Stage, Reject)> {
 fn config() -> FswConfig {
     FswConfig {
         epoch: Instant::EPOCH,
+        origin: TimeOrigin(0),
+        time_reports: crate::exec::TIME_REPORTS_OFF,
         geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-2.5, 2.5); JOINT_COUNT]),
@@ -1188,7 +1191,7 @@ const DONE: [(Stage, Result<(), Reject>); 3] = [
 ];
 
 fn insert(seq: u16, acts: &[(Instant, &[u8])]) -> crate::protocol::pus::UplinkBytes {
-    crate::protocol::pus::encode_insert(seq, acts).unwrap()
+    crate::protocol::pus::encode_insert(seq, TimeOrigin(0), acts).unwrap()
 }
 
 fn alive(r: &[Report]) -> usize {
@@ -1484,6 +1487,7 @@ fn one_of_each() -> std::vec::Vec<Command> {
         Command::ReportParam {
             param: ParamId::TorqueLimit,
         },
+        Command::TimeReportRate { exponent: 2 },
         Command::MoveObject {
             dx: 0.01,
             dy: 0.0,
@@ -1553,14 +1557,15 @@ fn an_owner_handed_another_owners_command_changes_nothing() {
         // From structure 1 on and off, so that enabling and disabling both show.
         let mut changed = false;
         for on in [true, false] {
-            let mut hk = Housekeeper::new();
+            let mut hk = Housekeeper::default();
             let _ = hk.handle(&Command::HkEnable { structure: 1 }, 1, now, &params);
             if !on {
                 let _ = hk.handle(&Command::HkDisable { structure: 1 }, 1, now, &params);
             }
-            let before = *hk.schedule();
+            let (before, rate) = (*hk.schedule(), hk.time_rate());
             assert_eq!(hk.handle(&c, 1, now, &params), Ok(()));
-            changed |= *hk.schedule() != before || !hk.downlink().is_empty();
+            changed |=
+                *hk.schedule() != before || !hk.downlink().is_empty() || hk.time_rate() != rate;
         }
         assert_eq!(changed, c.owner() == Owner::Housekeeping, "{c:?}");
         let mut g = GripperManager::new();
@@ -1572,4 +1577,42 @@ fn an_owner_handed_another_owners_command_changes_nothing() {
         });
         assert_eq!(out.extend != 0, c.owner() == Owner::Grippers, "{c:?}");
     }
+}
+
+/// Time reports (PUS 9,2) at the configuration's rate, every 2² slow cycles from the first,
+/// then at every cycle after a `time_report_rate` of 0 (TC(9,1)), the first in the cycle it
+/// executes; each carries its packet's on-board time, the slow cycle's flight time plus the
+/// configured origin.
+#[test]
+fn time_reports_come_at_the_configured_rate_and_the_commanded_one() {
+    let origin = TimeOrigin(1_767_225_637_000_000_000);
+    let config = FswConfig {
+        origin,
+        time_reports: 2,
+        ..config()
+    };
+    let mut fsw = FlightSoftware::new(config, healthy()).unwrap();
+    let mut clock = LockstepClock::new(Instant::EPOCH);
+    let rate = encode(1, &Command::TimeReportRate { exponent: 0 });
+    let mut at = std::vec::Vec::new();
+    let mut buf = [0u8; TM_MAX_LEN];
+    for k in 0..2000u64 {
+        let _ = run(&mut fsw, &mut clock, k, k + 1, &[(1250, rate.clone())]);
+        while let Some(n) = fsw.downlink(&mut buf) {
+            let tm = decode_tm(&buf[..n], origin).unwrap();
+            if let Report::Time {
+                rate_exponent, obt, ..
+            } = tm.report
+            {
+                assert_eq!(obt, tm.obt);
+                assert_eq!(obt.as_nanos(), origin.0 + tm.time.as_nanos());
+                at.push((tm.time.as_nanos() / 1_000_000, rate_exponent));
+            }
+        }
+    }
+    // Slow cycles every 100 ms from 2 ms (the group's phase): reports at cycles 0, 4, 8, 12,
+    // then the command (uplinked at 1250 ms) executes at 1302 ms and every cycle reports.
+    let mut want: std::vec::Vec<(u64, u8)> = [2, 402, 802, 1202].map(|t| (t, 2)).into();
+    want.extend((1302..2000).step_by(100).map(|t| (t, 0)));
+    assert_eq!(at, want);
 }

@@ -34,6 +34,8 @@ fn config() -> FlightConfig {
     });
     FlightConfig {
         epoch: Instant::from_nanos(5),
+        origin: TimeOrigin(1_767_225_637_000_000_000),
+        time_reports: 3,
         jets,
         calibration: TEST_CALIBRATION,
         fdir: FdirConfig::with_joint_limits([(-3.0, 3.0); JOINT_COUNT]),
@@ -165,7 +167,8 @@ fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
         assert_eq!(reply.report.tick, i as u64);
         assert!(reply.telemetry().count() <= 4, "no more than the grant");
         for p in reply.telemetry() {
-            let tm = crate::protocol::pus::decode_tm(p).expect("the downlink's packets decode");
+            let tm = crate::protocol::pus::decode_tm(p, TimeOrigin(0))
+                .expect("the downlink's packets decode");
             if let crate::protocol::pus::Report::Verification { request, stage, .. } = tm.report {
                 let _ = trail.push((request.seq(), stage));
             }
@@ -459,7 +462,7 @@ fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
             frames_down += 1;
             assert_eq!(t.clcw.map(|c| c.lockout), Some(false));
             for p in tm::packets(&f[t.data.0..t.data.1]) {
-                match decode_tm(p).unwrap().report {
+                match decode_tm(p, TimeOrigin(0)).unwrap().report {
                     Report::Alive => alive += 1,
                     Report::Housekeeping { sid, values } if sid == SPACE_LINK_SID => {
                         hk = Some(values)
