@@ -36,6 +36,10 @@ use fsw::thrusters::{ThrusterGeometry, Wrench};
 use fsw::time::{Clock, Instant, LockstepClock};
 use fsw::tlm::Telemetry;
 
+/// The flight clock's origin on the mission's time scale (2026-01-01 in TAI since 1970): the
+/// stand-in run's and its scheduled command's.
+const ORIGIN: TimeOrigin = TimeOrigin(1_767_225_637_000_000_000);
+
 struct Counting;
 
 static COUNTING: AtomicBool = AtomicBool::new(false);
@@ -213,7 +217,7 @@ impl<C: Gnc> Harness<C> {
                 1_000,
                 pk(encode_insert(
                     12,
-                    TimeOrigin(0),
+                    ORIGIN,
                     &[(
                         Instant::from_nanos(2_000_000_000),
                         &encode(13, &Command::NoOp {}),
@@ -324,7 +328,7 @@ impl<C: Gnc> Harness<C> {
     ) -> Self {
         let config = FswConfig {
             epoch: Instant::EPOCH,
-            origin: TimeOrigin(1_767_225_637_000_000_000),
+            origin: ORIGIN,
             time_reports: 0,
             geometry: ThrusterGeometry::square_pairs(0.25, 1.0).unwrap(),
             calibration: TEST_CALIBRATION,
