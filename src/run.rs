@@ -473,8 +473,10 @@ impl Run {
                 spec,
                 |c| control_config(&file, c),
                 placement,
-                space.as_ref(),
-                origin,
+                crate::sim::FlightBoot {
+                    space: space.as_ref(),
+                    origin,
+                },
             )
             .map_err(|e| sim_error(&file, spec, e))?,
             Some((mfile, mspec)) => Simulation::with_space_link(
@@ -484,8 +486,10 @@ impl Run {
                 mspec,
                 |c| control_config(mfile, c),
                 placement,
-                space.as_ref(),
-                origin,
+                crate::sim::FlightBoot {
+                    space: space.as_ref(),
+                    origin,
+                },
             )
             // A plant error is the plant's files'; every other is the model's.
             .map_err(|e| match e {

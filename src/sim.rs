@@ -230,6 +230,16 @@ pub struct Simulation {
     origin: TimeOrigin,
 }
 
+/// What the flight computer is booted with besides its configuration: its clock's origin on
+/// the mission's time scale and, when the space link flies frames, its SDLS key.
+#[derive(Clone, Copy, Debug)]
+pub struct FlightBoot<'a> {
+    /// The space link's key; `None`: bare packets.
+    pub space: Option<&'a SpaceKey>,
+    /// The flight clock's zero on the mission's time scale.
+    pub origin: TimeOrigin,
+}
+
 impl Simulation {
     /// Builds both sides from one robot file and scenario, the flight software in this process
     /// with its clock at the default epoch ([`DEFAULT_EPOCH_NS`]); it starts in Safe.
@@ -290,15 +300,16 @@ impl Simulation {
             model_spec,
             control,
             placement,
-            None,
-            origin,
+            FlightBoot {
+                space: None,
+                origin,
+            },
         )
     }
 
-    /// As [`Simulation::with_model`], the flight computer's space link keyed with `space`, its
-    /// clock at `origin`:
-    /// the radio then carries TC and TM transfer frames to and from it
-    /// ([`Simulation::uplink`] takes frames, [`Simulation::output`] gives them).
+    /// As [`Simulation::with_model`], the flight computer's clock at `flight.origin` and its
+    /// space link keyed with `flight.space`: the radio then carries TC and TM transfer frames to
+    /// and from it ([`Simulation::uplink`] takes frames, [`Simulation::output`] gives them).
     pub fn with_space_link(
         spec: &RobotSpec,
         scenario: &Scenario,
@@ -306,9 +317,9 @@ impl Simulation {
         model_spec: &RobotSpec,
         control: impl FnOnce(GncConfig) -> GncConfig,
         placement: &Placement,
-        space: Option<&SpaceKey>,
-        origin: TimeOrigin,
+        flight: FlightBoot<'_>,
     ) -> Result<Self, SimError> {
+        let FlightBoot { space, origin } = flight;
         let plant = Plant::new(spec, scenario, plant_config).map_err(SimError::Plant)?;
         let spec = model_spec;
         let model = arl_params(spec).map_err(SimError::Config)?;
