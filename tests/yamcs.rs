@@ -249,6 +249,23 @@ fn start_yamcs(dir: &Path) -> Group {
     Group(mvn.spawn().expect("mvn starts"), false)
 }
 
+/// GET `path` from Yamcs's archive, the JSON body of its 200. A replay behind the archive's
+/// parameter queries now and then fails inside Yamcs (`Expected the service … ArchiveRetrieval
+/// to be TERMINATED, but the service has FAILED`, HTTP 500): such an answer is asked again, at
+/// most five times, and a query that never answers fails the test with Yamcs's reason, instead
+/// of reading as no data.
+fn archive(port: u16, path: &str) -> Value {
+    let mut last = None;
+    for _ in 0..5 {
+        match http(port, "GET", path, None) {
+            Some((200, v)) => return v,
+            other => last = other,
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    panic!("{path}: Yamcs answered {last:?} five times")
+}
+
 /// The last `n` lines of Yamcs's log in `dir`.
 fn log_tail(dir: &Path, n: usize) -> String {
     let log = std::fs::read_to_string(dir.join("yamcs.log")).unwrap_or_default();
@@ -459,9 +476,15 @@ fn yamcs_flies_the_robot() {
     yamcs.end();
     let mut yamcs = start_yamcs(&dir);
     wait_running(http_port, &dir);
+    let back = Instant::now() + Duration::from_secs(60);
     let resume_ms = loop {
         match current_ms(http_port, "tick") {
             Some(t) if t > stop_ms => break t,
+            _ if Instant::now() > back => panic!(
+                "no housekeeping reached the restarted Yamcs within 60 s of its start; its log \
+                 ends:\n{}",
+                log_tail(&dir, 40)
+            ),
             _ => std::thread::sleep(Duration::from_millis(200)),
         }
     };
@@ -570,13 +593,10 @@ fn yamcs_flies_the_robot() {
     assert!(time_reports > 0, "no time report came down");
     // Yamcs decoded the time reports with the MDB: each one's on-board seconds, at its
     // generation time, as the ground read them.
-    let (_, v) = http(
+    let v = archive(
         http_port,
-        "GET",
-        "/api/archive/freeflyer/parameters/freeflyer/time_report_seconds?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc",
-        None,
-    )
-    .unwrap();
+        "/api/archive/freeflyer/parameters/freeflyer/time_report_seconds?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc&source=replay",
+    );
     let mut time_compared = 0;
     for s in v["parameter"].as_array().into_iter().flatten() {
         let ms = parse_ms(s["generationTime"].as_str().unwrap());
@@ -587,9 +607,7 @@ fn yamcs_flies_the_robot() {
     assert!(time_compared > 0, "Yamcs archived no time report: {v}");
 
     // Yamcs's archive, point by point: replayed from the packets Yamcs archived and decoded
-    // by its MDB. (`source=replay`: the default source merges the parameter archive, its
-    // back-filler and the processor's cache, whose coverage after a restart is Yamcs's own
-    // business; one CI run lost a single parameter's first sample there.)
+    // by its MDB (`source=replay`, not the merge of its parameter archive and caches).
     let mut compared = 0;
     let mut archived = 0;
     let mut seen = std::collections::BTreeSet::new();
@@ -603,7 +621,7 @@ fn yamcs_flies_the_robot() {
             if let Some(t) = &next {
                 path.push_str(&format!("&next={t}"));
             }
-            let (_, v) = http(http_port, "GET", &path, None).unwrap();
+            let v = archive(http_port, &path);
             for s in v["parameter"].as_array().into_iter().flatten() {
                 archived += 1;
                 let generated = s["generationTime"].as_str().unwrap();
@@ -652,13 +670,10 @@ fn yamcs_flies_the_robot() {
     );
 
     // Events, with their severity.
-    let (_, v) = http(
+    let v = archive(
         http_port,
-        "GET",
         "/api/archive/freeflyer/events?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&source=",
-        None,
-    )
-    .unwrap();
+    );
     let theirs: Vec<(i64, String, String)> = v["events"]
         .as_array()
         .into_iter()
