@@ -120,6 +120,28 @@ fn http(port: u16, method: &str, path: &str, body: Option<&str>) -> Option<(u16,
 
 /// Copies the shipped instance into `dir` with its ports replaced.
 fn instance(dir: &Path, http: u16, tm: u16, tc: u16) {
+    instance_with(dir, http, tm, tc, |t| t)
+}
+
+/// The shipped instance with its radio links on TCP, as the README tells a user to set them
+/// for `fsw-sim --ground tcp`: Yamcs's TCP links are clients of the robot's two servers.
+fn instance_over_tcp(dir: &Path, http: u16, tm: u16, tc: u16) {
+    instance_with(dir, http, tm, tc, |t| {
+        t.replace(
+            "class: org.yamcs.tctm.UdpTmDataLink\n    stream: tm_realtime\n",
+            "class: org.yamcs.tctm.TcpTmDataLink\n    stream: tm_realtime\n    host: 127.0.0.1\n",
+        )
+        .replace("    maxLength: 2048\n", "")
+        .replace(
+            "class: org.yamcs.tctm.UdpTcDataLink",
+            "class: org.yamcs.tctm.TcpTcDataLink",
+        )
+    })
+}
+
+/// Copies the shipped instance into `dir` with its ports replaced and its texts passed
+/// through `edit`.
+fn instance_with(dir: &Path, http: u16, tm: u16, tc: u16, edit: impl Fn(String) -> String) {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("ground/yamcs");
     std::fs::copy(src.join("pom.xml"), dir.join("pom.xml")).unwrap();
     let copy = |rel: &str| {
@@ -127,7 +149,7 @@ fn instance(dir: &Path, http: u16, tm: u16, tc: u16) {
         let to = dir.join(rel);
         std::fs::create_dir_all(to.parent().unwrap()).unwrap();
         let text = std::fs::read_to_string(&from).unwrap();
-        let text = text
+        let text = edit(text)
             .replace("port: 8090", &format!("port: {http}"))
             .replace("port: 10015", &format!("port: {tm}"))
             .replace("port: 10025", &format!("port: {tc}"));
@@ -384,8 +406,14 @@ fn stages(port: u16, id: &str) -> BTreeMap<String, String> {
     }
 }
 
+/// One Yamcs at a time: the tests fly in real time and each starts a JVM.
+static ONE_YAMCS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn yamcs_flies_the_robot() {
+    let _one = ONE_YAMCS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let started = Instant::now();
     if !runs("mvn", "-v") || !runs("java", "-version") {
         return skip("mvn or java is not on the PATH");
@@ -804,4 +832,111 @@ fn parse_ms(t: &str) -> i64 {
     let m: i64 = it.next().unwrap().parse().unwrap();
     let s: f64 = it.next().unwrap().parse().unwrap();
     EPOCH_MS + (h * 3600 + m * 60) * 1000 + (s * 1000.0).round() as i64
+}
+
+/// `fsw-sim --ground tcp` against Yamcs's TCP links (packets back to back, each read by its
+/// CCSDS length): the robot serves both; Yamcs connects to them, commands are verified and
+/// every housekeeping value it archived is the ground's, none missing after the first.
+#[test]
+fn yamcs_flies_the_robot_over_tcp() {
+    let _one = ONE_YAMCS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if !runs("mvn", "-v") || !runs("java", "-version") {
+        return skip("mvn or java is not on the PATH");
+    }
+    let dir = std::env::temp_dir().join(format!("freeflyer-yamcs-tcp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (http_port, tm, tc) = (free_tcp(), free_tcp(), free_tcp());
+    instance_over_tcp(&dir, http_port, tm, tc);
+    // The robot first: Yamcs's links are its clients.
+    let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
+    robot
+        .args([
+            "--scenario",
+            "station-keep",
+            "--realtime",
+            "--timeline",
+            "off",
+        ])
+        .arg("--ground")
+        .arg(format!("tcp:127.0.0.1:{tm},127.0.0.1:{tc}"))
+        .args(["-d", "60", "--no-log"])
+        .arg("--packets")
+        .arg(dir.join("packets"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .stdin(Stdio::null())
+        .process_group(0);
+    let mut robot = Group(robot.spawn().unwrap(), false);
+    let mut yamcs = start_yamcs(&dir);
+    wait_running(http_port, &dir);
+    command(http_port, "set_mode", r#"{"mode": "idle"}"#, "OK");
+    command(http_port, "set_squeeze", r#"{"force": 1.0}"#, "not_in_mode");
+    command(http_port, "set_mode", r#"{"mode": "station_keep"}"#, "OK");
+
+    let status = robot.0.wait().unwrap();
+    let mut out = String::new();
+    let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
+    assert!(status.code().is_some(), "{out}");
+    std::thread::sleep(Duration::from_secs(3));
+
+    let tm_bytes = std::fs::read(dir.join("packets/tm.bin")).unwrap();
+    let origin = freeflyer::sim::time_origin(freeflyer::sim::DEFAULT_EPOCH_NS);
+    let mut ours: BTreeMap<(String, i64), f64> = BTreeMap::new();
+    let mut at = 0;
+    while at + 6 <= tm_bytes.len() {
+        let n = usize::from(u16::from_be_bytes([tm_bytes[at + 4], tm_bytes[at + 5]])) + 7;
+        let tm = decode_tm(&tm_bytes[at..at + n], origin).unwrap();
+        at += n;
+        if let Report::Housekeeping { sid, values } = tm.report {
+            let ms = EPOCH_MS + (tm.time.as_secs_f64() * 1000.0).round() as i64;
+            for (p, v) in HK_STRUCTURES[usize::from(sid)].points.iter().zip(values) {
+                ours.insert((p.spec().name.to_string(), ms), v);
+            }
+        }
+    }
+    let (mut compared, mut first) = (0, i64::MAX);
+    let mut seen = std::collections::BTreeSet::new();
+    for name in ["tick", "mode", "est_x", "battery"] {
+        let path = format!(
+            "/api/archive/freeflyer/parameters/freeflyer/{name}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc&source=replay"
+        );
+        let v = archive(http_port, &path);
+        for s in v["parameter"].as_array().into_iter().flatten() {
+            let ms = parse_ms(s["generationTime"].as_str().unwrap());
+            let want = ours
+                .get(&(name.to_string(), ms))
+                .unwrap_or_else(|| panic!("{name} at {ms}: archived, not received by the ground"));
+            let eng = &s["engValue"];
+            let got = match eng["type"].as_str() {
+                Some("FLOAT") => eng["floatValue"].as_f64().unwrap() as f32 as f64,
+                Some("UINT32") => eng["uint32Value"].as_f64().unwrap(),
+                Some("ENUMERATED") => eng["sint64Value"].as_str().unwrap().parse().unwrap(),
+                t => panic!("{name}: a value of type {t:?}"),
+            };
+            assert_eq!(got, *want as f32 as f64, "{name} at {ms}");
+            first = first.min(ms);
+            seen.insert((name.to_string(), ms));
+            compared += 1;
+        }
+    }
+    // Yamcs connected a moment after the robot started: from then on nothing is missing.
+    let missing = ours
+        .keys()
+        .filter(|k| ["tick", "mode", "est_x", "battery"].contains(&k.0.as_str()))
+        .filter(|k| k.1 >= first && !seen.contains(*k))
+        .count();
+    assert!(
+        compared > 100 && missing == 0,
+        "{compared} compared, {missing} missing"
+    );
+    yamcs.end();
+    println!(
+        "yamcs over TCP: 3 commands verified; {compared} archived values equal to the ground's, \
+         none missing after Yamcs connected at {:.1} s",
+        (first - EPOCH_MS) as f64 / 1e3
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
