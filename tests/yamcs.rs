@@ -288,6 +288,18 @@ fn archive(port: u16, path: &str) -> Value {
     panic!("{path}: Yamcs answered {last:?} five times")
 }
 
+/// The engineering value of an archived sample of parameter `name`, as the f32 or integer
+/// the packet carried.
+fn eng_value(sample: &Value, name: &str) -> f64 {
+    let eng = &sample["engValue"];
+    match eng["type"].as_str() {
+        Some("FLOAT") => eng["floatValue"].as_f64().unwrap() as f32 as f64,
+        Some("UINT32") => eng["uint32Value"].as_f64().unwrap(),
+        Some("ENUMERATED") => eng["sint64Value"].as_str().unwrap().parse().unwrap(),
+        t => panic!("{name}: a value of type {t:?}"),
+    }
+}
+
 /// The last `n` lines of Yamcs's log in `dir`.
 fn log_tail(dir: &Path, n: usize) -> String {
     let log = std::fs::read_to_string(dir.join("yamcs.log")).unwrap_or_default();
@@ -660,13 +672,7 @@ fn yamcs_flies_the_robot() {
                         p.name
                     );
                 };
-                let eng = &s["engValue"];
-                let got = match eng["type"].as_str() {
-                    Some("FLOAT") => eng["floatValue"].as_f64().unwrap() as f32 as f64,
-                    Some("UINT32") => eng["uint32Value"].as_f64().unwrap(),
-                    Some("ENUMERATED") => eng["sint64Value"].as_str().unwrap().parse().unwrap(),
-                    t => panic!("{}: a value of type {t:?}", p.name),
-                };
+                let got = eng_value(s, p.name);
                 assert_eq!(got, *want as f32 as f64, "{} at {generated}", p.name);
                 seen.insert((p.name.to_string(), ms));
                 compared += 1;
@@ -909,13 +915,7 @@ fn yamcs_flies_the_robot_over_tcp() {
             let want = ours
                 .get(&(name.to_string(), ms))
                 .unwrap_or_else(|| panic!("{name} at {ms}: archived, not received by the ground"));
-            let eng = &s["engValue"];
-            let got = match eng["type"].as_str() {
-                Some("FLOAT") => eng["floatValue"].as_f64().unwrap() as f32 as f64,
-                Some("UINT32") => eng["uint32Value"].as_f64().unwrap(),
-                Some("ENUMERATED") => eng["sint64Value"].as_str().unwrap().parse().unwrap(),
-                t => panic!("{name}: a value of type {t:?}"),
-            };
+            let got = eng_value(s, name);
             assert_eq!(got, *want as f32 as f64, "{name} at {ms}");
             first = first.min(ms);
             seen.insert((name.to_string(), ms));
