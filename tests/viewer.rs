@@ -192,6 +192,13 @@ fn check(path: &Path, what: &str) -> usize {
                     .map(String::as_str)
                     .collect();
                 assert_eq!(rows, latest, "{what}: /events/history at {} ns", m.log_time);
+                // A table prints the number as it is: at most six decimals (µs), not the
+                // 12.556000000000001 of a tick count times the period.
+                for r in h["events"].as_array().unwrap() {
+                    let t = r["time"].to_string();
+                    let decimals = t.split_once('.').map_or(0, |(_, d)| d.len());
+                    assert!(decimals <= 6, "{what}: /events/history row time {t}");
+                }
                 histories += 1;
             }
             _ => {}

@@ -268,7 +268,7 @@ pub(crate) fn event_history(t_ns: u64, events: &[(f64, LogEvent)]) -> Vec<u8> {
         events: events
             .iter()
             .map(|(time, e)| EventRow {
-                time: *time,
+                time: to_microsecond(*time),
                 level: match e.severity {
                     Severity::Debug => "debug",
                     Severity::Info => "info",
@@ -281,6 +281,13 @@ pub(crate) fn event_history(t_ns: u64, events: &[(f64, LogEvent)]) -> Vec<u8> {
             })
             .collect(),
     })
+}
+
+/// `t` (s) rounded to the microsecond: a table shows 12.556 for an event at tick 12 556, not the
+/// 12.556000000000001 that the tick times the period leaves (the on-board clock counts in µs at
+/// best).
+fn to_microsecond(t: f64) -> f64 {
+    (t * 1e6).round() / 1e6
 }
 
 /// A telemetry sample: `values` laid out as `spec.fields` (length checked by the caller).
@@ -351,5 +358,17 @@ mod tests {
         let t = timestamp(3_000_000_007);
         assert_eq!((t.sec(), t.nsec()), (3, 7));
         assert_eq!(timestamp(u64::MAX), Timestamp::MAX);
+    }
+
+    #[test]
+    fn history_rows_show_their_time_to_the_microsecond() {
+        let t = 12_556.0 * 0.001;
+        assert_ne!(t.to_string(), "12.556", "the product itself is not 12.556");
+        let event = LogEvent::new(Severity::Info, "fsw", "mode_changed");
+        let json: serde_json::Value =
+            serde_json::from_slice(&event_history(0, &[(t, event)])).unwrap();
+        assert_eq!(json["events"][0]["time"].to_string(), "12.556");
+        assert_eq!(to_microsecond(1.000_000_4), 1.0);
+        assert_eq!(to_microsecond(1.000_000_6), 1.000_001);
     }
 }
