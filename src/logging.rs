@@ -568,7 +568,7 @@ impl RunLog {
         let scene_estimate = logger.register_scene(TOPIC_SCENE_ESTIMATE)?;
         let scene_table = logger.register_scene(TOPIC_SCENE_TABLE)?;
         let scene_paths = logger.register_scene(TOPIC_SCENE_PATHS)?;
-        let heartbeat = logger.register_log(TOPIC_HEARTBEAT)?;
+        let heartbeat = logger.register_beacon_log(TOPIC_HEARTBEAT)?;
         let history = logger.register_event_history(TOPIC_EVENT_HISTORY)?;
         let radio = [
             logger.register_telemetry(radio_spec(

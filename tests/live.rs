@@ -497,9 +497,10 @@ fn sigterm_closes_the_live_view_and_finishes_the_log() {
     assert!(summary.stats.expect("stats").message_count > 0);
 }
 
-/// A viewer subscribed to `/events`: what it was sent.
+/// A viewer subscribed to one topic (`/events` unless told): what it was sent.
 struct EventViewer {
     socket: WebSocket<MaybeTlsStream<std::net::TcpStream>>,
+    topic: &'static str,
     info: Option<Value>,
     subscribed: bool,
     /// (log time, the event's bytes) as received.
@@ -511,8 +512,13 @@ struct EventViewer {
 
 impl EventViewer {
     fn new(addr: SocketAddr) -> Self {
+        Self::on(addr, "/events")
+    }
+
+    fn on(addr: SocketAddr, topic: &'static str) -> Self {
         Self {
             socket: connect(addr),
+            topic,
             info: None,
             subscribed: false,
             events: Vec::new(),
@@ -549,7 +555,7 @@ impl EventViewer {
                     Some("advertise") if !self.subscribed => {
                         for c in v["channels"].as_array().expect("channels") {
                             let (id, channel) = advertised(c);
-                            if channel.topic == "/events" {
+                            if channel.topic == self.topic {
                                 let subscribe = json!({
                                     "op": "subscribe",
                                     "subscriptions": [{ "id": 1, "channelId": id }]
@@ -603,31 +609,52 @@ fn every_viewer_gets_the_verdicts_and_a_late_one_the_start_up_events() {
     let (guard, stderr) = start(&log.0, &["--live", "127.0.0.1:0"]);
     let addr = bound_address(&stderr);
     let mut early = EventViewer::new(addr);
-    // The late one joins a second and a half into the 3 s run.
+    // The late ones join a second and a half into the 3 s run: on the events, the event
+    // history and the heartbeats.
     let joins = Instant::now() + Duration::from_millis(1500);
-    let mut late: Option<EventViewer> = None;
+    let mut late: Vec<EventViewer> = Vec::new();
     let started = Instant::now();
-    while !(early.closed && late.as_ref().is_some_and(|l| l.closed)) {
+    while !(early.closed && !late.is_empty() && late.iter().all(|l| l.closed)) {
         assert!(started.elapsed() < PATIENCE, "the viewers stayed connected");
         early.pump();
-        match &mut late {
-            Some(l) => l.pump(),
-            None if Instant::now() >= joins => late = Some(EventViewer::new(addr)),
-            None => {}
+        late.iter_mut().for_each(EventViewer::pump);
+        if late.is_empty() && Instant::now() >= joins {
+            late = ["/events", "/events/history", "/events/heartbeat"]
+                .map(|topic| EventViewer::on(addr, topic))
+                .into();
         }
     }
-    let late = late.expect("joined");
     let (out, code) = finish(guard);
     assert_eq!(code, Some(0), "{out}");
 
-    let logged: Vec<(u64, Vec<u8>)> = read_log(&log.0)
-        .messages
-        .into_iter()
-        .filter(|(topic, _, _)| topic == "/events")
-        .map(|(_, t, data)| (t, data))
-        .collect();
+    let messages = read_log(&log.0).messages;
+    let on = |name: &str| -> Vec<(u64, Vec<u8>)> {
+        messages
+            .iter()
+            .filter(|(topic, _, _)| topic == name)
+            .map(|(_, t, data)| (*t, data.clone()))
+            .collect()
+    };
+    let logged = on("/events");
+    // The history is sent its latest message on joining (it holds the events before it), not
+    // the older ones; the heartbeats nothing from before: each a later part of the log's.
+    for viewer in &late[1..] {
+        let all = on(viewer.topic);
+        let got = &viewer.events;
+        // The history is always sent one; the heartbeats may all have been before.
+        let some = viewer.topic == "/events/heartbeat" || !got.is_empty();
+        assert!(
+            some && got.len() < all.len(),
+            "{}: {} of {} sent to the late viewer",
+            viewer.topic,
+            got.len(),
+            all.len()
+        );
+        assert_eq!(got[..], all[all.len() - got.len()..], "{}", viewer.topic);
+    }
+    let late = &late[0];
     let verdict = "scenario station-keep passed";
-    for (who, viewer) in [("early", &early), ("late", &late)] {
+    for (who, viewer) in [("early", &early), ("late", late)] {
         let texts = viewer.texts();
         assert!(
             texts.iter().any(|t| t == verdict),

@@ -5,7 +5,8 @@
 //! - The server has the time capability and broadcasts the log time as it goes, so the viewer's
 //!   clock reads the run's time (its epoch plus simulated time), not the browser's.
 //! - The latched channels (the events and the commands) keep their first and latest messages,
-//!   and a client that subscribes to one late is sent them, so it sees the start-up events too.
+//!   and a client that subscribes to one late is sent them, so it sees the start-up events too;
+//!   the event history keeps its latest, which holds the events before it.
 //! - Stopping with clients connected lingers a bounded while first, so that the last messages
 //!   (the verdicts) leave the server's queues before the connections close.
 //! - Viewers cost the run little however many there are and however slowly they read:
@@ -14,8 +15,10 @@
 //!   - every copy to a viewer (a message, or the clock) comes out of one budget,
 //!     [`FANOUT_PER_S`] copies per wall-clock second: a channel is served at most [`LIVE_HZ`]
 //!     messages a second and less when many viewers share the budget (a run faster than real
-//!     time is shown thinned, as no viewer could draw it faster; the latched channels are
-//!     served whole), and so is the clock;
+//!     time is shown thinned, as no viewer could draw it faster), and so is the clock;
+//!   - the latched channels are served whole (they are rare: events, commands), and their copies
+//!     and a joining viewer's replay are paid from the same budget: until they are, the other
+//!     channels and the clock wait ([`Budget`]);
 //!   - the server queues at most [`BACKLOG`] messages for a viewer, dropping the oldest for one
 //!     that falls behind, and the kernel at most [`SEND_BUFFER`] bytes;
 //!   - a viewer that reads nothing for [`STALL`] (its socket's window closed all that while) is
@@ -76,27 +79,107 @@ const BACKLOG: usize = 128;
 /// Messages the feeder thread's queue holds; past it, messages of the channels not latched are
 /// left out.
 const FEED_QUEUE: usize = 1024;
-/// Messages a latched channel keeps from its start, and of its latest.
+/// Messages a [`Latch::FirstAndLatest`] channel keeps from its start, and of its latest.
 const LATCHED_FIRST: usize = 64;
 const LATCHED_LAST: usize = 64;
+/// Copies the latched channels may run ahead of the budget before the other channels wait
+/// (0.1 s of the budget).
+const DEBT_FREE: f64 = FANOUT_PER_S / 10.0;
+
+/// How a channel is served to the viewers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Latch {
+    /// Within its share of the budget (thinned when the viewers are many or the run is fast),
+    /// nothing kept for a viewer joining late.
+    Thinned,
+    /// Whole; a viewer that subscribes late is sent its first and latest messages.
+    FirstAndLatest,
+    /// Whole; a viewer that subscribes late is sent its latest message.
+    Latest,
+}
 
 /// A latched channel's messages: (log time, bytes), its first and its latest.
-#[derive(Default)]
 struct Latched {
     first: Vec<(u64, Vec<u8>)>,
     last: VecDeque<(u64, Vec<u8>)>,
+    /// Messages kept from the start, and of the latest.
+    first_len: usize,
+    last_len: usize,
 }
 
 impl Latched {
+    fn new(latch: Latch) -> Self {
+        let (first_len, last_len) = match latch {
+            Latch::Thinned => (0, 0),
+            Latch::FirstAndLatest => (LATCHED_FIRST, LATCHED_LAST),
+            Latch::Latest => (0, 1),
+        };
+        Self {
+            first: Vec::new(),
+            last: VecDeque::new(),
+            first_len,
+            last_len,
+        }
+    }
+
     fn push(&mut self, t_ns: u64, data: &[u8]) {
-        if self.first.len() < LATCHED_FIRST {
+        if self.first.len() < self.first_len {
             self.first.push((t_ns, data.to_vec()));
             return;
         }
-        if self.last.len() == LATCHED_LAST {
+        if self.last_len == 0 {
+            return;
+        }
+        if self.last.len() == self.last_len {
             self.last.pop_front();
         }
         self.last.push_back((t_ns, data.to_vec()));
+    }
+
+    /// What a viewer subscribing now is sent, oldest first.
+    fn kept(&self) -> impl Iterator<Item = &(u64, Vec<u8>)> {
+        self.first.iter().chain(self.last.iter())
+    }
+}
+
+/// The copies made outside the channels' shares (the latched channels' and the replays to
+/// joining viewers), owed to the budget: paid back at [`FANOUT_PER_S`] copies a second, during
+/// which the shared channels and the clock are not served. So the copies of a run, whatever its
+/// events and its viewers' comings, stay [`FANOUT_PER_S`] a second plus [`DEBT_FREE`].
+#[derive(Debug)]
+pub(crate) struct Budget {
+    /// Copies owed, and when last paid down.
+    owed: Mutex<(f64, Option<Instant>)>,
+}
+
+impl Budget {
+    fn new() -> Self {
+        Self {
+            owed: Mutex::new((0.0, None)),
+        }
+    }
+
+    /// `copies` made at `now` outside the shares.
+    fn charge(&self, copies: usize, now: Instant) {
+        let mut owed = self.owed.lock().unwrap_or_else(PoisonError::into_inner);
+        Self::pay(&mut owed, now);
+        owed.0 += copies as f64;
+    }
+
+    /// Whether the shared channels and the clock must wait at `now`: more than [`DEBT_FREE`]
+    /// copies still owed.
+    fn in_debt(&self, now: Instant) -> bool {
+        let mut owed = self.owed.lock().unwrap_or_else(PoisonError::into_inner);
+        Self::pay(&mut owed, now);
+        owed.0 > DEBT_FREE
+    }
+
+    fn pay(owed: &mut (f64, Option<Instant>), now: Instant) {
+        if let Some(at) = owed.1 {
+            let paid = now.saturating_duration_since(at).as_secs_f64() * FANOUT_PER_S;
+            owed.0 = (owed.0 - paid).max(0.0);
+        }
+        owed.1 = Some(now);
     }
 }
 
@@ -122,8 +205,9 @@ struct Counts {
     ending: AtomicBool,
 }
 
-/// Sends a latched channel's messages to a client that subscribes to it, and counts viewers.
-struct Replay(LatchedChannels, Arc<Counts>);
+/// Sends a latched channel's messages to a client that subscribes to it (charged to the
+/// budget), and counts viewers.
+struct Replay(LatchedChannels, Arc<Counts>, Arc<Budget>);
 
 impl ServerListener for Replay {
     fn on_client_connect(&self) {
@@ -142,7 +226,8 @@ impl ServerListener for Replay {
         };
         let latched = self.0.lock().unwrap_or_else(PoisonError::into_inner);
         if let Some((raw, kept)) = latched.get(&channel.id()) {
-            for (t_ns, data) in kept.first.iter().chain(kept.last.iter()) {
+            let mut copies = 0;
+            for (t_ns, data) in kept.kept() {
                 raw.log_with_meta_to_sink(
                     data,
                     PartialMetadata {
@@ -150,15 +235,17 @@ impl ServerListener for Replay {
                     },
                     Some(sink),
                 );
+                copies += 1;
             }
+            self.2.charge(copies, Instant::now());
         }
     }
 }
 
 /// What the writer thread hands the feeder thread, in file order.
 enum Job {
-    /// The file's channel id, the SDK's channel, whether it is latched.
-    Channel(u16, Arc<RawChannel>, bool),
+    /// The file's channel id, the SDK's channel, how it is latched.
+    Channel(u16, Arc<RawChannel>, Latch),
     /// The file's channel id, log time (ns), bytes.
     Message(u16, u64, Vec<u8>),
 }
@@ -174,18 +261,19 @@ struct Feed {
     time_ns: Option<(u64, Instant)>,
     /// Viewers connected, as last counted, for the writer thread's rate.
     viewers: Arc<AtomicUsize>,
+    budget: Arc<Budget>,
 }
 
 impl Feed {
     fn run(mut self, jobs: Receiver<Job>) -> Self {
         for job in jobs {
             match job {
-                Job::Channel(id, channel, latched) => {
-                    if latched {
+                Job::Channel(id, channel, latch) => {
+                    if latch != Latch::Thinned {
                         self.latched
                             .lock()
                             .unwrap_or_else(PoisonError::into_inner)
-                            .insert(channel.id(), (Arc::clone(&channel), Latched::default()));
+                            .insert(channel.id(), (Arc::clone(&channel), Latched::new(latch)));
                     }
                     self.channels.insert(id, channel);
                 }
@@ -205,21 +293,24 @@ impl Feed {
                 log_time: Some(t_ns),
             },
         );
+        let viewers = self.server.client_count();
+        self.viewers.store(viewers, Ordering::Relaxed);
+        let now = Instant::now();
         {
             let mut latched = self.latched.lock().unwrap_or_else(PoisonError::into_inner);
             if let Some((_, kept)) = latched.get_mut(&channel.id()) {
                 kept.push(t_ns, data);
+                // Served whole, outside the shares: owed.
+                self.budget.charge(viewers, now);
             }
         }
-        let viewers = self.server.client_count();
-        self.viewers.store(viewers, Ordering::Relaxed);
         // Every 20 ms of log time, and no more often than the clock's share of the budget
-        // (a broadcast is a copy to each viewer).
+        // (a broadcast is a copy to each viewer), nor while the latched channels' copies are owed.
         let hz = share(viewers, self.channels.len());
-        let now = Instant::now();
         let due = self.time_ns.is_none_or(|(t, at)| {
             t_ns >= t.saturating_add(TIME_EVERY_NS)
                 && now.duration_since(at).as_secs_f64() * hz >= 1.0
+                && !self.budget.in_debt(now)
         });
         if due {
             self.server.broadcast_time(t_ns);
@@ -290,6 +381,8 @@ pub(crate) struct Live {
     context: Arc<Context>,
     /// The file's ids of the latched channels, served whole.
     whole: HashSet<u16>,
+    /// What the latched channels' copies owe, shared with the feeder thread and the listener.
+    budget: Arc<Budget>,
     /// Each other channel's allowance: messages it may be served now, and when it was counted.
     allowance: HashMap<u16, (f64, Instant)>,
     /// Channels served.
@@ -320,13 +413,18 @@ impl Live {
         };
         let latched = LatchedChannels::default();
         let counts = Arc::new(Counts::default());
+        let budget = Arc::new(Budget::new());
         let server = runtime
             .block_on(
                 WebSocketServer::new()
                     .name("freeflyer")
                     .capabilities([Capability::Time])
                     .message_backlog_size(BACKLOG)
-                    .listener(Arc::new(Replay(Arc::clone(&latched), Arc::clone(&counts))))
+                    .listener(Arc::new(Replay(
+                        Arc::clone(&latched),
+                        Arc::clone(&counts),
+                        Arc::clone(&budget),
+                    )))
                     .context(&context)
                     .tokio_runtime(runtime.handle())
                     .bind(host, addr.port())
@@ -348,6 +446,7 @@ impl Live {
             latched,
             time_ns: None,
             viewers: Arc::clone(&viewers),
+            budget: Arc::clone(&budget),
         };
         let thread = std::thread::Builder::new()
             .name("live-feed".into())
@@ -358,6 +457,7 @@ impl Live {
             feed: Some((tx, thread)),
             context,
             whole: HashSet::new(),
+            budget,
             allowance: HashMap::new(),
             channels: 0,
             viewers,
@@ -371,14 +471,14 @@ impl Live {
         self.addr
     }
 
-    /// Serves the file's channel `id` on `topic` with `schema`; a `latched` one's first and
-    /// latest messages are also sent to each client that subscribes later.
+    /// Serves the file's channel `id` on `topic` with `schema`, as `latch` says: a latched
+    /// one's kept messages are also sent to each client that subscribes later.
     pub(crate) fn add_channel(
         &mut self,
         id: u16,
         topic: &str,
         schema: &ChannelSchema,
-        latched: bool,
+        latch: Latch,
     ) -> Result<(), LogError> {
         let channel = self
             .context
@@ -394,13 +494,13 @@ impl Live {
                 addr: self.addr,
                 reason: format!("cannot serve {topic}: {e}"),
             })?;
-        if latched {
+        if latch != Latch::Thinned {
             self.whole.insert(id);
         }
         self.channels += 1;
         if let Some((tx, _)) = &self.feed {
             // Waits for room: a channel is declared once.
-            let _ = tx.send(Job::Channel(id, channel, latched));
+            let _ = tx.send(Job::Channel(id, channel, latch));
         }
         Ok(())
     }
@@ -417,9 +517,13 @@ impl Live {
             let _ = tx.send(Job::Message(id, t_ns, data.to_vec()));
             return;
         }
-        // A token bucket: LIVE_HZ a second, or the fan-out's share, BURST at most.
+        // A token bucket: LIVE_HZ a second, or the fan-out's share, BURST at most; nothing
+        // while the latched channels' copies are owed.
         let hz = share(self.viewers.load(Ordering::Relaxed), self.channels);
         let now = Instant::now();
+        if self.budget.in_debt(now) {
+            return;
+        }
         let (tokens, at) = self.allowance.entry(id).or_insert((BURST, now));
         *tokens = (*tokens + now.duration_since(*at).as_secs_f64() * hz).min(BURST);
         *at = now;
@@ -496,5 +600,52 @@ mod tests {
         }
         assert_eq!(share(1, 25), LIVE_HZ);
         assert!(share(2, 25) < LIVE_HZ);
+    }
+
+    /// Copies made outside the shares are paid back at the budget's rate, the shared channels
+    /// waiting meanwhile, and [`DEBT_FREE`] copies never make them wait.
+    #[test]
+    fn latched_copies_are_paid_from_the_budget() {
+        let t0 = Instant::now();
+        let budget = Budget::new();
+        assert!(!budget.in_debt(t0));
+        budget.charge(DEBT_FREE as usize, t0);
+        assert!(!budget.in_debt(t0), "within the free allowance");
+        // 200 viewers joining, each replayed 20 messages: 4 000 copies, 2 s of the budget.
+        budget.charge(4_000, t0);
+        let at = |s: f64| t0 + Duration::from_secs_f64(s);
+        assert!(budget.in_debt(at(0.5)));
+        assert!(budget.in_debt(at(1.9)));
+        // Owed 4 200 at t0; 2 000 a second paid: 200 (the free allowance) left at 2.0 s.
+        assert!(!budget.in_debt(at(2.0 + 1e-6)));
+        // Paid down is not credit: a later charge is owed in full.
+        budget.charge(4_000, at(10.0));
+        assert!(budget.in_debt(at(10.5)));
+    }
+
+    /// The history keeps only its latest (it holds the events before it); the events their
+    /// first and latest; a shared channel nothing.
+    #[test]
+    fn each_latch_keeps_what_a_late_viewer_needs() {
+        let kept = |latch: Latch, n: u64| {
+            let mut l = Latched::new(latch);
+            for t in 0..n {
+                l.push(t, &t.to_le_bytes());
+            }
+            l.kept().map(|(t, _)| *t).collect::<Vec<u64>>()
+        };
+        assert_eq!(kept(Latch::Latest, 300), vec![299]);
+        assert_eq!(kept(Latch::Thinned, 300), Vec::<u64>::new());
+        let events = kept(Latch::FirstAndLatest, 300);
+        assert_eq!(events.len(), LATCHED_FIRST + LATCHED_LAST);
+        assert_eq!(events[..LATCHED_FIRST], (0..64).collect::<Vec<u64>>()[..]);
+        assert_eq!(
+            events[LATCHED_FIRST..],
+            (236..300).collect::<Vec<u64>>()[..]
+        );
+        assert_eq!(
+            kept(Latch::FirstAndLatest, 10),
+            (0..10).collect::<Vec<u64>>()
+        );
     }
 }

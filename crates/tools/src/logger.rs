@@ -19,7 +19,7 @@ use mcap::{Attachment, McapError, WriteOptions};
 
 use crate::chunks::MessageChunks;
 
-use crate::live::{Live, LiveStats};
+use crate::live::{Latch, Live, LiveStats};
 use crate::records::{CommandRecord, LogEvent, RunMetadata};
 use crate::scene::{FrameTransform, SceneUpdate};
 use crate::schema::{self, ChannelSchema};
@@ -311,6 +311,9 @@ enum WellKnownKind {
     Scene,
     /// `foxglove.Log`, as `/events`.
     Log,
+    /// `foxglove.Log` sent again and again (heartbeats): live, thinned to the viewers' budget
+    /// like telemetry and not replayed to a viewer that joins late.
+    Beacon,
     /// `freeflyer.EventHistory` ([`schema::event_history`]).
     History,
 }
@@ -496,8 +499,12 @@ impl Logger {
             let id = add_channel(&mut mcap, topic, &schema).map_err(write_error)?;
             if let Some(live) = &mut live {
                 // A viewer joining late gets the start-up events and commands too.
-                let latched = topic == TOPIC_EVENTS || topic == TOPIC_COMMANDS;
-                live.add_channel(id, topic, &schema, latched)?;
+                let latch = if topic == TOPIC_EVENTS || topic == TOPIC_COMMANDS {
+                    Latch::FirstAndLatest
+                } else {
+                    Latch::Thinned
+                };
+                live.add_channel(id, topic, &schema, latch)?;
             }
             channels.push(id);
         }
@@ -653,6 +660,14 @@ impl Logger {
     /// queue: call it before the loop.
     pub fn register_log(&self, topic: &str) -> Result<WellKnown, LogError> {
         self.register_well_known(topic, WellKnownKind::Log)
+    }
+
+    /// Declares a `foxglove.Log` channel on `topic` for messages repeated at a rate (heartbeats):
+    /// in the file as [`Logger::register_log`]'s, but a live viewer is served them within its
+    /// budget and not sent the old ones when it joins. Waits for room in the queue: call it
+    /// before the loop.
+    pub fn register_beacon_log(&self, topic: &str) -> Result<WellKnown, LogError> {
+        self.register_well_known(topic, WellKnownKind::Beacon)
     }
 
     /// Declares a `freeflyer.EventHistory` channel on `topic` ([`Logger::log_event_history`]).
@@ -1052,7 +1067,9 @@ impl WriterThread {
             Record::Event(t, stamp, channel, event) => {
                 let id = match channel {
                     None => Some(events),
-                    Some(c) => self.well_known(c, WellKnownKind::Log),
+                    Some(c) => self
+                        .well_known(c, WellKnownKind::Log)
+                        .or_else(|| self.well_known(c, WellKnownKind::Beacon)),
                 };
                 match id {
                     Some(id) => self.message(id, t, &wire::log(stamp, &event)),
@@ -1073,7 +1090,7 @@ impl WriterThread {
                 let schema = match kind {
                     WellKnownKind::Transforms => schema::frame_transforms(),
                     WellKnownKind::Scene => schema::scene_update(),
-                    WellKnownKind::Log => schema::log(),
+                    WellKnownKind::Log | WellKnownKind::Beacon => schema::log(),
                     WellKnownKind::History => {
                         ChannelSchema::json(schema::EVENT_HISTORY, &schema::event_history())
                     }
@@ -1081,9 +1098,16 @@ impl WriterThread {
                 let channel = add_channel(&mut self.mcap, &topic, &schema)
                     .map_err(|e| self.write_error(e))?;
                 if let Some(live) = &mut self.live {
-                    // Events, as `/events`: a viewer joining late gets the first and latest.
-                    let latched = matches!(kind, WellKnownKind::Log | WellKnownKind::History);
-                    let _ = live.add_channel(channel, &topic, &schema, latched);
+                    let latch = match kind {
+                        // Events, as `/events`: a viewer joining late gets the first and latest.
+                        WellKnownKind::Log => Latch::FirstAndLatest,
+                        // Each holds the events before it: the latest is all a late one needs.
+                        WellKnownKind::History => Latch::Latest,
+                        WellKnownKind::Transforms
+                        | WellKnownKind::Scene
+                        | WellKnownKind::Beacon => Latch::Thinned,
+                    };
+                    let _ = live.add_channel(channel, &topic, &schema, latch);
                 }
                 self.well_known.push((channel, kind));
                 Ok(())
@@ -1096,7 +1120,7 @@ impl WriterThread {
                 if let Some(live) = &mut self.live {
                     // Fails only for a topic served twice, which registration refuses; the file
                     // goes on regardless.
-                    let _ = live.add_channel(channel, &spec.topic, &schema, false);
+                    let _ = live.add_channel(channel, &spec.topic, &schema, Latch::Thinned);
                 }
                 self.telemetry.push((spec, channel));
                 Ok(())
