@@ -135,6 +135,9 @@ impl OnboardLink {
             return None;
         };
         buf.copy_from_slice(frame);
+        if frame.len() <= tc::CLEAR_CONTROL_MAX {
+            return self.receive_clear_control(frame);
+        }
         let f = match tc::read_secured(buf, &mut self.tc_sa) {
             Ok(f) => f,
             Err(TcError::Frame(_)) | Err(TcError::Sdls(SdlsError::TooShort)) => {
@@ -180,6 +183,25 @@ impl OnboardLink {
                 None
             }
         }
+    }
+
+    /// A control command frame sent in the clear ([`tc::read_clear_control`]): carried out, or
+    /// refused and counted as a bad frame.
+    fn receive_clear_control(&mut self, frame: &[u8]) -> Option<&[u8]> {
+        let locked = self.farm.state() == FarmState::Lockout;
+        match tc::read_clear_control(frame) {
+            Ok(c) => match self.farm.control(c) {
+                FarmAction::Discard(_) => {
+                    self.stats.farm_discarded = self.stats.farm_discarded.saturating_add(1);
+                }
+                _ => self.stats.control = self.stats.control.saturating_add(1),
+            },
+            Err(_) => self.stats.bad_frame = self.stats.bad_frame.saturating_add(1),
+        }
+        if !locked && self.farm.state() == FarmState::Lockout {
+            self.stats.lockouts = self.stats.lockouts.saturating_add(1);
+        }
+        None
     }
 
     /// The next TM frame of virtual channel `vcid` with `field` (`None`: an idle frame) and

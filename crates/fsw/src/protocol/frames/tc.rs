@@ -23,6 +23,8 @@ pub const FRAME_MAX: usize = PRIMARY_LEN + OVERHEAD + DATA_MAX + FECF_LEN;
 pub const FRAME_MIN: usize = PRIMARY_LEN + OVERHEAD + 1 + FECF_LEN;
 /// The virtual channel telecommands go up on.
 pub const TC_VCID: u8 = 0;
+/// Longest control command frame sent in the clear: a Set V(R) (octets).
+pub const CLEAR_CONTROL_MAX: usize = PRIMARY_LEN + 3 + FECF_LEN;
 
 const _: () = assert!(FRAME_MAX <= MAX_FRAME_LEN);
 
@@ -209,4 +211,53 @@ pub fn read_secured(frame: &mut [u8], sa: &mut SecurityAssociation) -> Result<Tc
         header,
         data: (r.start, r.end),
     })
+}
+
+/// Builds a Type-BC frame carrying `cmd` in the clear (no security header or trailer), as
+/// Yamcs's FOP-1 sends its control commands; its length.
+pub fn write_clear_control(cmd: ControlCommand, out: &mut [u8]) -> Result<usize, FrameError> {
+    let (data, n) = cmd.encode();
+    let len = PRIMARY_LEN + n + FECF_LEN;
+    let header = TcHeader {
+        kind: FrameType::Bc,
+        scid: SPACECRAFT_ID,
+        vcid: TC_VCID,
+        len: len as u16,
+        seq: 0,
+    };
+    let frame = out.get_mut(..len).ok_or(FrameError::NoRoom)?;
+    frame[..PRIMARY_LEN].copy_from_slice(&header.encode());
+    frame[PRIMARY_LEN..PRIMARY_LEN + n].copy_from_slice(&data[..n]);
+    put_fecf(out, PRIMARY_LEN + n)
+}
+
+/// Reads a Type-BC frame sent in the clear (at most [`CLEAR_CONTROL_MAX`] octets: shorter than
+/// any secured frame, so the two cannot be taken for each other): the length, the FECF, the
+/// header fields, then the control command. A clear frame of another type is refused.
+///
+/// SDLS (CCSDS 355.0-B-2) secures the frames that carry data; Yamcs 5.13.2 sends COP-1's
+/// control commands unsecured. Such a frame can only unlock FARM-1 or set V(R): it cannot put
+/// a telecommand on board.
+pub fn read_clear_control(frame: &[u8]) -> Result<ControlCommand, FrameError> {
+    let header = TcHeader::decode(frame)?;
+    let n = usize::from(header.len);
+    if frame.len() < n || n < PRIMARY_LEN + 1 + FECF_LEN {
+        return Err(FrameError::TooShort);
+    }
+    if frame.len() > n || n > CLEAR_CONTROL_MAX {
+        return Err(FrameError::TooLong);
+    }
+    if !fecf_ok(frame) {
+        return Err(FrameError::BadCrc);
+    }
+    if header.scid != SPACECRAFT_ID {
+        return Err(FrameError::WrongSpacecraft);
+    }
+    if header.vcid != TC_VCID {
+        return Err(FrameError::WrongChannel);
+    }
+    if header.kind != FrameType::Bc {
+        return Err(FrameError::BadControl);
+    }
+    ControlCommand::decode(frame.get(PRIMARY_LEN..n - FECF_LEN).unwrap_or(&[]))
 }

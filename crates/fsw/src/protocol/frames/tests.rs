@@ -899,6 +899,76 @@ fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
     assert_eq!(robot.stats().tm_frames, 1);
 }
 
+#[test]
+fn clear_control_frames_as_yamcs_sends_them_unlock_and_set_vr_only() {
+    use super::onboard::OnboardLink;
+    let up = sa_config(1);
+    let mut robot = OnboardLink::new(&up, &sa_config(2), 1);
+    let mut ground = SecurityAssociation::new(&up, 1, None);
+    let packet = crate::pus::encode_tc(1, &Command::NoOp {});
+    // Yamcs's Unlock: `30 F1 00 07 00 00` and the FECF, 8 octets (bypass and control flags set).
+    let mut unlock = [0u8; tc::CLEAR_CONTROL_MAX];
+    let n = tc::write_clear_control(ControlCommand::Unlock, &mut unlock).unwrap();
+    assert_eq!(
+        (n, &unlock[..6]),
+        (8, &[0x30, 0xF1, 0x00, 0x07, 0x00, 0x00][..])
+    );
+    assert_eq!(
+        tc::read_clear_control(&unlock[..n]),
+        Ok(ControlCommand::Unlock)
+    );
+    let mut set_vr = [0u8; tc::CLEAR_CONTROL_MAX];
+    let m = tc::write_clear_control(ControlCommand::SetVr(7), &mut set_vr).unwrap();
+    assert_eq!((m, &set_vr[5..8]), (10, &[0x82, 0x00, 0x07][..]));
+    // Lockout, then a clear Unlock opens FARM-1 again.
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Ad, 150, &packet), true),
+        None
+    );
+    assert_eq!(robot.farm_state(), FarmState::Lockout);
+    // Set V(R) is refused in lockout (FARM-1's E8), the Unlock is not.
+    assert_eq!(robot.receive(&set_vr[..m], true), None);
+    assert_eq!(robot.farm_state(), FarmState::Lockout);
+    assert_eq!(robot.receive(&unlock[..n], true), None);
+    assert_eq!(robot.farm_state(), FarmState::Open);
+    // Set V(R) 7: the next frame taken is N(S) 7.
+    assert_eq!(robot.receive(&set_vr[..m], true), None);
+    assert_eq!(robot.clcw().report, 7);
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Ad, 7, &packet), true),
+        Some(&packet[..])
+    );
+    // Damaged, of another type, too long, for another channel: each a bad frame, no change.
+    let mut bad = set_vr;
+    bad[7] = 9;
+    assert_eq!(tc::read_clear_control(&bad[..m]), Err(FrameError::BadCrc));
+    assert_eq!(robot.receive(&bad[..m], true), None);
+    let mut bd = unlock;
+    bd[0] = 0x20;
+    super::put_fecf(&mut bd, 6).unwrap();
+    assert_eq!(
+        tc::read_clear_control(&bd[..n]),
+        Err(FrameError::BadControl)
+    );
+    assert_eq!(robot.receive(&bd[..n], true), None);
+    let mut vc = unlock;
+    vc[2] |= 0x04;
+    super::put_fecf(&mut vc, 6).unwrap();
+    assert_eq!(
+        tc::read_clear_control(&vc[..n]),
+        Err(FrameError::WrongChannel)
+    );
+    let mut long = [0u8; tc::CLEAR_CONTROL_MAX + 2];
+    long[..n].copy_from_slice(&unlock[..n]);
+    assert_eq!(tc::read_clear_control(&long), Err(FrameError::TooLong));
+    assert_eq!(robot.clcw().report, 8);
+    let s = robot.stats();
+    assert_eq!(
+        (s.control, s.farm_discarded, s.bad_frame, s.accepted),
+        (2, 2, 2, 1)
+    );
+}
+
 mod untrusted {
     use super::*;
     use proptest::prelude::*;
