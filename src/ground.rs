@@ -350,6 +350,17 @@ impl GroundStation {
         self.next_seq = seq % SEQ_MODULO;
     }
 
+    /// Takes into its record a telecommand packet an outside ground system (Yamcs, through
+    /// `fsw-sim --ground`) sent at `now`, so that its verification reports are known, not
+    /// foreign. It is never resent from here: its sender keeps its own record.
+    pub fn track_outside(&mut self, now: f64, packet: &[u8]) {
+        let seq = RequestId::of(packet).seq();
+        self.tracked
+            .entry(seq)
+            .and_modify(|t| t.sent.push(now))
+            .or_insert_with(|| Tracked::new(None, None, UplinkBytes::new(), now));
+    }
+
     /// Sends `cmd` at `now`; its sequence count.
     pub fn send(&mut self, now: f64, cmd: &Command, up: &mut dyn Uplink) -> u16 {
         let seq = self.next_seq;
@@ -434,8 +445,10 @@ impl GroundStation {
     pub fn resend_due(&mut self, now: f64, up: &mut dyn Uplink) {
         for t in self.tracked.values_mut() {
             let last = t.sent.last().copied().unwrap_or(now);
+            // A scheduled command or an outside ground's has no bytes of its own to resend.
             if !t.is_final()
                 && t.scheduled.is_none()
+                && !t.bytes.is_empty()
                 && now - last >= self.timeout
                 && t.sent.len() <= self.max_resends
             {

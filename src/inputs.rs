@@ -56,6 +56,17 @@ impl Inputs<'_> {
         placement: &Placement,
         space: Option<&crate::link::SpaceKey>,
     ) -> Result<Loaded, RunError> {
+        self.load_linked(placement, space, None)
+    }
+
+    /// As [`Inputs::load_keyed`], the radio carrying `link` (`fsw-sim --space-link`) instead of
+    /// the scenario's `ground_link.space_link`, when given.
+    pub fn load_linked(
+        &self,
+        placement: &Placement,
+        space: Option<&crate::link::SpaceKey>,
+        link: Option<crate::scenario::SpaceLinkMode>,
+    ) -> Result<Loaded, RunError> {
         let (robot_text, robot_name) = match self.robot {
             Some(p) => {
                 let name = p.display().to_string();
@@ -72,7 +83,10 @@ impl Inputs<'_> {
         };
         let spec =
             crate::config::robot_for_flight(&robot_text, &robot_name).map_err(RunError::Robot)?;
-        let file = ScenarioFile::resolve(self.scenario).map_err(RunError::Scenario)?;
+        let mut file = ScenarioFile::resolve(self.scenario).map_err(RunError::Scenario)?;
+        if let Some(l) = link {
+            file.ground_link.space_link = l;
+        }
         let run = match space {
             Some(k) => Run::placed_keyed(file, &spec, &self.options, placement, k)?,
             None => Run::placed(file, &spec, &self.options, placement)?,

@@ -28,6 +28,7 @@ use std::time::Duration;
 
 use fsw::cmd::decode_args;
 use fsw::params::Params;
+use fsw::protocol::frames::tc;
 use fsw::pus::{TC_MIN_LEN, UPLINK_MAX_LEN, service};
 
 /// Where the ground system's telemetry goes by default (Yamcs's usual TM port).
@@ -158,7 +159,18 @@ pub struct Radio {
     endpoint: GroundEndpoint,
     sockets: Sockets,
     stats: RadioStats,
+    /// Whether it carries transfer frames (the space link's) instead of bare packets.
+    framed: bool,
 }
+
+/// Shortest TC frame taken from the endpoint: a control command in the clear (octets).
+pub const TC_FRAME_MIN: usize = tc::PRIMARY_LEN + 1 + tc::FECF_LEN;
+/// The receive buffer: the longest TC frame or packet, and one octet to see a longer one.
+const RX_LEN: usize = 1 + if tc::FRAME_MAX > UPLINK_MAX_LEN {
+    tc::FRAME_MAX
+} else {
+    UPLINK_MAX_LEN
+};
 
 fn io_err(what: String) -> impl FnOnce(std::io::Error) -> String {
     move |e| format!("{what}: {e}")
@@ -214,7 +226,30 @@ impl Radio {
             endpoint,
             sockets,
             stats: RadioStats::default(),
+            framed: false,
         })
+    }
+
+    /// Opens a UDP endpoint that carries the space link's frames: each TM frame the ground
+    /// receives is one datagram to `TM_ADDR`, each datagram on `TC_ADDR` one TC frame (8 to
+    /// [`tc::FRAME_MAX`] octets; others are dropped and counted), as Yamcs's `UdpTmFrameLink`
+    /// and `UdpTcFrameLink` send and receive them. Yamcs 5.13.2 has no TCP frame link, so
+    /// neither has this.
+    pub fn open_framed(endpoint: GroundEndpoint) -> Result<Radio, String> {
+        if endpoint.transport != Transport::Udp {
+            return Err(
+                "transfer frames go by UDP (udp[:TM_ADDR,TC_ADDR]), as Yamcs's frame links do"
+                    .into(),
+            );
+        }
+        let mut r = Radio::open(endpoint)?;
+        r.framed = true;
+        Ok(r)
+    }
+
+    /// Whether it carries transfer frames.
+    pub fn is_framed(&self) -> bool {
+        self.framed
     }
 
     /// The endpoint as opened (port 0 replaced by the one the system chose).
@@ -278,12 +313,17 @@ impl Radio {
 
     /// Telecommands received since the last call, at most [`MAX_TC_PER_TICK`].
     pub fn poll_tc(&mut self, out: &mut Vec<Vec<u8>>) {
-        let mut buf = [0u8; UPLINK_MAX_LEN + 1];
+        let mut buf = [0u8; RX_LEN];
+        let sizes = if self.framed {
+            TC_FRAME_MIN..=tc::FRAME_MAX
+        } else {
+            TC_MIN_LEN..=UPLINK_MAX_LEN
+        };
         match &mut self.sockets {
             Sockets::Udp { tc, .. } => {
                 while out.len() < MAX_TC_PER_TICK {
                     match tc.recv_from(&mut buf) {
-                        Ok((n, _)) if (TC_MIN_LEN..=UPLINK_MAX_LEN).contains(&n) => {
+                        Ok((n, _)) if sizes.contains(&n) => {
                             self.stats.tc_received += 1;
                             out.push(buf[..n].to_vec());
                         }

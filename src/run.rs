@@ -565,9 +565,18 @@ impl Run {
     /// Opens the radio to an outside ground system from now on: its telecommands go up through
     /// the scenario's link, every telemetry packet the ground receives goes out to it. The
     /// in-process ground station then numbers its own from [`crate::radio::INPROC_SEQ_START`].
+    ///
+    /// A framed radio ([`crate::radio::Radio::open_framed`]) on a run that flies frames hands
+    /// the space link to the outside ground system ([`crate::spacelink::SpaceLink::serve_outside`]):
+    /// its TC frames go up as they are, every TM frame goes out to it.
     pub fn attach_radio(&mut self, radio: crate::radio::Radio) {
         self.ground
             .start_sequence_at(crate::radio::INPROC_SEQ_START);
+        if radio.is_framed()
+            && let Some(s) = &mut self.space
+        {
+            s.serve_outside();
+        }
         self.radio = Some(radio);
     }
 
@@ -968,8 +977,26 @@ impl Run {
         tcs.clear();
         radio.poll_tc(&mut tcs);
         let t = self.sim.time().as_secs_f64();
-        for tc in &tcs {
-            self.uplink().send(t, tc);
+        let outside = self.space.as_ref().is_some_and(|s| s.is_outside());
+        for unit in &tcs {
+            let packet;
+            let tc = if outside {
+                // A TC frame, through the link model as it came; the robot judges it. The
+                // record keeps the telecommand in it, when the ground can read it.
+                self.up.send(t, unit);
+                let read = self.space.as_mut().and_then(|s| s.read_outside_tc(t, unit));
+                match read {
+                    Some(p) => {
+                        packet = p;
+                        &packet[..]
+                    }
+                    None => continue,
+                }
+            } else {
+                self.uplink().send(t, unit);
+                &unit[..]
+            };
+            self.ground.track_outside(t, tc);
             let seq = fsw::pus::RequestId::of(tc).seq();
             let (name, args) = crate::radio::describe_tc(tc);
             let issued = Issued {
@@ -995,9 +1022,18 @@ impl Run {
                 let t = s.take_tapped();
                 (t.received, t.sent)
             };
+            // An outside ground flying the link gets the TM frames themselves.
+            for f in s.take_outside_frames() {
+                if let Some(r) = &mut self.radio {
+                    r.send_tm(&f);
+                }
+            }
         }
+        let framed = self.radio.as_ref().is_some_and(|r| r.is_framed());
         for (t, p) in &down.received {
-            if let Some(r) = &mut self.radio {
+            if let Some(r) = &mut self.radio
+                && !framed
+            {
                 r.send_tm(p);
             }
             if let Some(f) = &mut self.packets {

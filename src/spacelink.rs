@@ -24,7 +24,7 @@ use std::collections::VecDeque;
 use fsw::protocol::frames::cop1::{Fop, FopState, FopStats};
 use fsw::protocol::frames::onboard::OnboardStats;
 pub use fsw::protocol::frames::onboard::{downlink_sa, uplink_sa};
-use fsw::protocol::frames::sdls::{KEY_LEN, SdlsError, SecurityAssociation};
+use fsw::protocol::frames::sdls::{KEY_LEN, SaConfig, SdlsError, SecurityAssociation};
 use fsw::protocol::frames::tc;
 use fsw::protocol::frames::tm::{self, TmError};
 use fsw::tlm::Point;
@@ -32,6 +32,9 @@ use fsw::tlm::Point;
 use crate::ground::{Channel, GroundStation, Tapped, Uplink};
 
 pub use fsw::node::spacelink::TEST_KEY;
+/// The telecommand packet's error control (PUS-C: CRC-16/CCITT-FALSE).
+const PACKET_CRC: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
+
 /// Frames FOP-1 keeps unacknowledged at most (below FARM-1's positive window half).
 pub const FOP_WINDOW: usize = 8;
 /// FOP-1's timer T1 (s): above the round trip of the slowest shipped link.
@@ -58,7 +61,9 @@ pub fn onboard_counts(ground: &GroundStation) -> Option<OnboardStats> {
     })
 }
 
-/// Reads a key file: 64 hex digits (whitespace around them allowed), readable by its owner only.
+/// Reads a key file, readable by its owner only: 64 hex digits (whitespace around them
+/// allowed), or the key's 32 octets themselves, as Yamcs's SDLS `keyFile` holds it (so that
+/// one file keys both ends).
 pub fn read_key_file(path: &std::path::Path) -> Result<[u8; KEY_LEN], String> {
     let bad = |why: String| format!("--sdls-key-file {}: {why}", path.display());
     let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
@@ -75,7 +80,23 @@ pub fn read_key_file(path: &std::path::Path) -> Result<[u8; KEY_LEN], String> {
     if meta.len() > 1024 {
         return Err(bad("longer than a key file (64 hex digits)".into()));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+    // Yamcs's form: the 32 octets themselves (its `keyFile`), unless they read as text.
+    if bytes.len() == KEY_LEN
+        && !bytes
+            .iter()
+            .all(|b| b.is_ascii_hexdigit() || b.is_ascii_whitespace())
+    {
+        let mut key = [0u8; KEY_LEN];
+        key.copy_from_slice(&bytes);
+        return Ok(key);
+    }
+    let text = String::from_utf8(bytes).map_err(|_| {
+        bad(format!(
+            "neither {} hex digits nor {KEY_LEN} octets (AES-256)",
+            2 * KEY_LEN
+        ))
+    })?;
     let hex = text.trim();
     if hex.len() != 2 * KEY_LEN || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
         return Err(bad(format!(
@@ -108,6 +129,21 @@ pub struct SpaceLinkStats {
     pub idle_frames: u32,
     /// Telecommand packets dropped from a full backlog.
     pub backlog_dropped: u32,
+    /// An outside ground's TC frames whose telecommand the ground read (for its record).
+    pub outside_read: u32,
+    /// An outside ground's TC frames the ground could not read: control commands, and frames
+    /// damaged or under another key (they go up all the same: the robot judges them).
+    pub outside_unread: u32,
+}
+
+/// An outside ground system (Yamcs) flying the link through the radio: its TC frames go up as
+/// they are, and the ground station keeps a reader of them for its record.
+struct Outside {
+    /// A receiver of the uplink's association, to read the telecommands in the frames.
+    reader: SecurityAssociation,
+    /// TM frames received since the last [`SpaceLink::take_outside_frames`].
+    frames: Vec<Vec<u8>>,
+    buf: Vec<u8>,
 }
 
 /// The ground's end of the space link.
@@ -120,6 +156,8 @@ pub struct SpaceLink {
     stats: SpaceLinkStats,
     started: bool,
     buf: Vec<u8>,
+    uplink: SaConfig,
+    outside: Option<Outside>,
 }
 
 impl SpaceLink {
@@ -137,7 +175,69 @@ impl SpaceLink {
             stats: SpaceLinkStats::default(),
             started: false,
             buf: vec![0; tc::FRAME_MAX],
+            uplink: up,
+            outside: None,
         }
+    }
+
+    /// Hands the link to an outside ground system from now on (`fsw-sim --ground ...
+    /// --space-link frames`): its FOP-1 (Yamcs's COP-1) flies the uplink, so this end's FOP-1
+    /// stays idle and its own telecommands are dropped and counted; every TM frame received is
+    /// kept for the radio ([`SpaceLink::take_outside_frames`]) as well as read here.
+    pub fn serve_outside(&mut self) {
+        // A reader, not a gate: the robot judges every frame; a wide window keeps the record
+        // whole after losses.
+        let config = SaConfig {
+            window: u64::MAX,
+            ..self.uplink
+        };
+        self.outside.get_or_insert_with(|| Outside {
+            reader: SecurityAssociation::new(&config, 1, None),
+            frames: Vec::new(),
+            buf: vec![0; tc::FRAME_MAX],
+        });
+    }
+
+    /// Whether an outside ground system flies the link.
+    pub fn is_outside(&self) -> bool {
+        self.outside.is_some()
+    }
+
+    /// The TM frames received since the last call, for the outside ground system.
+    pub fn take_outside_frames(&mut self) -> Vec<Vec<u8>> {
+        self.outside
+            .as_mut()
+            .map(|o| std::mem::take(&mut o.frames))
+            .unwrap_or_default()
+    }
+
+    /// The telecommand in an outside ground system's TC frame, for the ground's record (`None`:
+    /// a control command, or a frame this end cannot read: damaged, replayed, another key).
+    pub fn read_outside_tc(&mut self, now: f64, frame: &[u8]) -> Option<Vec<u8>> {
+        let o = self.outside.as_mut()?;
+        let buf = o.buf.get_mut(..frame.len())?;
+        buf.copy_from_slice(frame);
+        let packet = match tc::read_secured(buf, &mut o.reader) {
+            Ok(f) if f.header.kind != tc::FrameType::Bc => buf.get(f.data.0..f.data.1),
+            _ => None,
+        }
+        // A telecommand whose CRC holds (Yamcs 5.13.2 seals a COP-1 retransmission over the
+        // first transmission's ciphertext: the MAC verifies, the plaintext is not the packet).
+        .filter(|p| {
+            p.len() >= 2 && {
+                let (body, crc) = p.split_at(p.len() - 2);
+                PACKET_CRC.checksum(body).to_be_bytes() == crc
+            }
+        });
+        let Some(p) = packet else {
+            self.stats.outside_unread += 1;
+            return None;
+        };
+        self.stats.outside_read += 1;
+        if let Some(tap) = &mut self.tapped {
+            tap.sent.push((now, p.to_vec()));
+        }
+        Some(p.to_vec())
     }
 
     /// What it did so far.
@@ -167,6 +267,9 @@ impl SpaceLink {
     /// an alert, feeds FOP-1 from the backlog, checks its timer, and puts every frame due on
     /// `up`.
     pub fn pump(&mut self, now: f64, up: &mut Channel) {
+        if self.outside.is_some() {
+            return;
+        }
         if !self.started {
             self.started = true;
             self.fop.start_with_set_vr(now, 0);
@@ -194,6 +297,9 @@ impl SpaceLink {
 
     /// A TM frame arrived at `now`; its CLCW goes to FOP-1, its packets are appended to `out`.
     pub fn on_ground(&mut self, now: f64, frame: &[u8], out: &mut Vec<Vec<u8>>) {
+        if let Some(o) = &mut self.outside {
+            o.frames.push(frame.to_vec());
+        }
         let mut f = frame.to_vec();
         match tm::read_secured(&mut f, &mut self.tm_sa) {
             Ok(t) => {
@@ -228,7 +334,10 @@ impl Uplink for SpaceLink {
         if let Some(tap) = &mut self.tapped {
             tap.sent.push((now, packet.to_vec()));
         }
-        if packet.len() > tc::DATA_MAX || self.backlog.len() >= BACKLOG_MAX {
+        if packet.len() > tc::DATA_MAX
+            || self.backlog.len() >= BACKLOG_MAX
+            || self.outside.is_some()
+        {
             self.stats.backlog_dropped += 1;
             return;
         }
@@ -263,6 +372,15 @@ mod tests {
         assert!(e.contains("64 hex digits") && e.contains("short"), "{e}");
         let bad = write("bad", &hex.replace('a', "g"), 0o600);
         assert!(read_key_file(&bad).unwrap_err().contains("hex digits"));
+        // Yamcs's form, the 32 octets.
+        let raw: Vec<u8> = (0..32u8).map(|i| i.wrapping_mul(37) ^ 0xA5).collect();
+        let rawp = dir.join("raw");
+        std::fs::write(&rawp, &raw).unwrap();
+        std::fs::set_permissions(&rawp, std::fs::Permissions::from_mode(0o600)).unwrap();
+        assert_eq!(read_key_file(&rawp).unwrap().to_vec(), raw);
+        std::fs::write(&rawp, [0xFFu8; 33]).unwrap();
+        let e = read_key_file(&rawp).unwrap_err();
+        assert!(e.contains("32 octets"), "{e}");
         let e = read_key_file(&dir.join("missing")).unwrap_err();
         assert!(e.contains("missing"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();

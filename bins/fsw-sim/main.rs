@@ -270,6 +270,14 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     sdls_key_file: Option<PathBuf>,
 
+    /// What the radio carries, instead of the scenario's `ground_link.space_link`: bare space
+    /// packets, or TC and TM transfer frames with COP-1 and SDLS. With --ground, `frames` hands
+    /// the secured link to the outside ground system (Yamcs's frame links, ground/yamcs's
+    /// `frames` profile): its TC frames go up as they are, every TM frame goes out to it; give
+    /// --timeline off, as its COP-1 alone flies the uplink.
+    #[arg(long, value_name = "packets|frames", value_parser = ["packets", "frames"])]
+    space_link: Option<String>,
+
     /// Fly the scenario's command timeline (on, the default) or not (off: commands come only
     /// from --ground).
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
@@ -813,12 +821,23 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         })
         .transpose()
         .map_err(bad)?;
+    let link = args.space_link.as_deref().map(|m| match m {
+        "frames" => freeflyer::scenario::SpaceLinkMode::Frames,
+        _ => freeflyer::scenario::SpaceLinkMode::Packets,
+    });
+    // The outside ground flies the secured link itself.
+    let framed_radio = ground.is_some() && link == Some(freeflyer::scenario::SpaceLinkMode::Frames);
+    if framed_radio && args.timeline == "on" {
+        return Err(bad(
+            "--ground with --space-link frames: the outside ground's COP-1 flies the uplink alone; give --timeline off".into(),
+        ));
+    }
     let Loaded {
         mut run,
         spec,
         robot_text,
     } = inputs
-        .load_keyed(&placement, space.as_ref())
+        .load_linked(&placement, space.as_ref(), link)
         .map_err(|e| match e {
             freeflyer::run::RunError::Sim(freeflyer::sim::SimError::Link(l)) => {
                 (EXIT_LINK, format!("the flight computer: {l}"))
@@ -891,11 +910,22 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
         run.attach_packets(freeflyer::radio::PacketFiles::create(dir).map_err(bad)?);
     }
     if let Some(g) = ground {
-        let radio = freeflyer::radio::Radio::open(g).map_err(|e| bad(format!("--ground: {e}")))?;
-        eprintln!(
-            "fsw-sim: radio open to the ground, {} (bare packets: no frame, no authentication; insecure, for development)",
-            radio.endpoint()
-        );
+        let radio = if framed_radio {
+            let r = freeflyer::radio::Radio::open_framed(g)
+                .map_err(|e| bad(format!("--ground: {e}")))?;
+            eprintln!(
+                "fsw-sim: radio open to the ground, {} (TC and TM transfer frames, COP-1, SDLS AES-256-GCM)",
+                r.endpoint()
+            );
+            r
+        } else {
+            let r = freeflyer::radio::Radio::open(g).map_err(|e| bad(format!("--ground: {e}")))?;
+            eprintln!(
+                "fsw-sim: radio open to the ground, {} (bare packets: no frame, no authentication; insecure, for development)",
+                r.endpoint()
+            );
+            r
+        };
         run.attach_radio(radio);
     }
     if args.realtime {
@@ -992,8 +1022,13 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     };
     if let Some(r) = run.radio() {
         let s = r.stats();
+        let (tm, tc) = if r.is_framed() {
+            ("TM frames", "TC frames")
+        } else {
+            ("telemetry packets", "telecommands")
+        };
         out!(
-            "radio: {} telemetry packets to the ground system ({} not taken), {} telecommands from it ({} dropped)",
+            "radio: {} {tm} to the ground system ({} not taken), {} {tc} from it ({} dropped)",
             s.tm_sent,
             s.tm_unsent,
             s.tc_received,
@@ -1002,15 +1037,23 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     }
     if let Some(l) = run.space_link() {
         let s = l.stats();
-        out!(
-            "space link: TC frames {} sent, {} retransmitted, {} acknowledged, {} control; COP-1 timeouts {}, alerts {}",
-            s.fop.sent,
-            s.fop.retransmitted,
-            s.fop.acknowledged,
-            s.fop.control,
-            s.fop.timeouts,
-            s.fop.alerts
-        );
+        if l.is_outside() {
+            out!(
+                "space link: flown by the outside ground's COP-1; its TC frames read here {}, not readable {} (control commands, damaged or under another key: the robot judges them)",
+                s.outside_read,
+                s.outside_unread
+            );
+        } else {
+            out!(
+                "space link: TC frames {} sent, {} retransmitted, {} acknowledged, {} control; COP-1 timeouts {}, alerts {}",
+                s.fop.sent,
+                s.fop.retransmitted,
+                s.fop.acknowledged,
+                s.fop.control,
+                s.fop.timeouts,
+                s.fop.alerts
+            );
+        }
         // The robot's end counts on the flight computer; the ground knows them from
         // housekeeping (structure space_link), as of its last report.
         match freeflyer::spacelink::onboard_counts(&run.ground) {

@@ -42,4 +42,27 @@
       </plugin>
     </plugins>
   </build>
+
+  <profiles>
+    <!-- `mvn yamcs:run -Pframes -DsdlsKeyFile=FILE`: the instance freeflyer-frames, flying the
+         robot over the secured space link (TC/TM frames, COP-1, SDLS) with the AES-256 key in
+         FILE (32 octets, mode 0600; the file fsw-sim's sdls-key-file reads too). -->
+    <profile>
+      <id>frames</id>
+      <build>
+        <plugins>
+          <plugin>
+            <groupId>org.yamcs</groupId>
+            <artifactId>yamcs-maven-plugin</artifactId>
+            <configuration>
+              <jvmArgs>
+                <jvmArg>-Dfreeflyer.instance=freeflyer-frames</jvmArg>
+                <jvmArg>-Dfreeflyer.sdlsKeyFile=${sdlsKeyFile}</jvmArg>
+              </jvmArgs>
+            </configuration>
+          </plugin>
+        </plugins>
+      </build>
+    </profile>
+  </profiles>
 </project>

@@ -6,8 +6,10 @@ services:
       address: 127.0.0.1
       port: 8090
 
+# `freeflyer` flies bare packets; `mvn yamcs:run -Pframes` (pom.xml) selects `freeflyer-frames`,
+# the secured space link (yamcs.freeflyer-frames.yaml).
 instances:
-  - freeflyer
+  - ${freeflyer.instance:freeflyer}
 
 # Relative to the directory Yamcs runs in (target/yamcs under `mvn yamcs:run`); the CI test
 # points it at a temporary directory with -Dyamcs.dataDir... see ground/yamcs/README.md.
