@@ -135,8 +135,10 @@ dataLinks:
         useCop1: true
         clcwStream: clcw
         initialClcwWait: -1
-        # FOP-1's timer T1 (s), transmission limit and window, as fsw-sim's own FOP-1's.
-        cop1T1: 1
+        # FOP-1's timer T1 (s), transmission limit and window. T1 is Yamcs's default, 3 s, not
+        # fsw-sim's 1 s: a busy Yamcs reads the CLCW a second or more late, and a retransmission
+        # it seals anew goes over the first one's ciphertext (see docs/spacelink.md).
+        cop1T1: 3
         cop1TxLimit: 8
         slidingWindowWidth: 8
 
