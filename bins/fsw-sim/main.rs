@@ -264,7 +264,7 @@ struct Args {
     packets: Option<PathBuf>,
 
     /// The SDLS key of a scenario that flies frames (`ground_link.space_link = "frames"`): a
-    /// file of 64 hex digits (AES-256), mode 0600. The flight computer this run starts is given
+    /// file of 64 hex digits (AES-256), or the key's 32 octets (Yamcs's keyFile), mode 0600. The flight computer this run starts is given
     /// it too (one started by hand takes its own `fsw-node --sdls-key-file`). Without it the
     /// built-in test key is used, which is public.
     #[arg(long, value_name = "FILE")]
