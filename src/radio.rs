@@ -594,6 +594,36 @@ mod tests {
     }
 
     #[test]
+    fn a_framed_endpoint_takes_tc_frames_by_their_bounds_and_only_over_udp() {
+        let tcp = GroundEndpoint::parse("tcp:127.0.0.1:0,127.0.0.1:0", false).unwrap();
+        let e = Radio::open_framed(tcp).err().unwrap();
+        assert!(e.contains("UDP"), "{e}");
+        let ground = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let spec = format!("udp:{},127.0.0.1:0", ground.local_addr().unwrap());
+        let mut radio = Radio::open_framed(GroundEndpoint::parse(&spec, false).unwrap()).unwrap();
+        assert!(radio.is_framed());
+        let tc_addr = radio.endpoint().tc;
+        // A clear Unlock (8 octets) and the longest secured frame are taken; one octet less,
+        // or one more, is dropped. A packet-sized datagram is a frame's size too: taken.
+        let mut unlock = [0u8; tc::CLEAR_CONTROL_MAX];
+        let n = tc::write_clear_control(tc::ControlCommand::Unlock, &mut unlock).unwrap();
+        ground.send_to(&unlock[..n - 1], tc_addr).unwrap();
+        ground.send_to(&unlock[..n], tc_addr).unwrap();
+        ground.send_to(&[7u8; tc::FRAME_MAX], tc_addr).unwrap();
+        ground.send_to(&[7u8; tc::FRAME_MAX + 1], tc_addr).unwrap();
+        let mut got = Vec::new();
+        for _ in 0..200 {
+            radio.poll_tc(&mut got);
+            if radio.stats().tc_dropped == 2 && got.len() == 2 {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert_eq!(got, vec![unlock[..n].to_vec(), vec![7u8; tc::FRAME_MAX]]);
+        assert_eq!(radio.stats().tc_dropped, 2);
+    }
+
+    #[test]
     fn tcp_frames_packets_by_their_length() {
         let spec = "tcp:127.0.0.1:0,127.0.0.1:0";
         let mut radio = Radio::open(GroundEndpoint::parse(spec, false).unwrap()).unwrap();

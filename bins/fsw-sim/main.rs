@@ -827,6 +827,11 @@ fn fly(args: &Args) -> Result<u8, (u8, String)> {
     });
     // The outside ground flies the secured link itself.
     let framed_radio = ground.is_some() && link == Some(freeflyer::scenario::SpaceLinkMode::Frames);
+    if framed_radio && ground.is_some_and(|g| g.transport != freeflyer::radio::Transport::Udp) {
+        return Err(bad(
+            "--ground with --space-link frames: transfer frames go by UDP (udp[:TM_ADDR,TC_ADDR]), as Yamcs's frame links do".into(),
+        ));
+    }
     if framed_radio && args.timeline == "on" {
         return Err(bad(
             "--ground with --space-link frames: the outside ground's COP-1 flies the uplink alone; give --timeline off".into(),
