@@ -251,7 +251,7 @@ impl SecurityAssociation {
         let mut tag = [0u8; MAC_LEN];
         tag.copy_from_slice(&frame[data.end..end]);
         let (aad, rest) = frame.split_at_mut(data.start);
-        let buf = &mut rest[..data.len()];
+        let buf = rest.get_mut(..data.len()).ok_or(SdlsError::TooShort)?;
         // The MAC first: a forgery is counted as one whatever ARSN it claims; the state moves
         // only once both have passed.
         self.cipher

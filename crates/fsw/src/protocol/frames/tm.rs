@@ -139,7 +139,11 @@ impl DataField {
         if packet.is_empty() || !self.fits(packet.len()) {
             return false;
         }
-        self.buf[self.len..self.len + packet.len()].copy_from_slice(packet);
+        // `fits` has bounded it; `get_mut` keeps the flight code free of a panic path.
+        match self.buf.get_mut(self.len..self.len + packet.len()) {
+            Some(room) => room.copy_from_slice(packet),
+            None => return false,
+        }
         self.len += packet.len();
         true
     }
@@ -152,8 +156,14 @@ impl DataField {
             // Version 0, TM, no secondary header, APID 2047, unsegmented, count 0.
             let id = IDLE_APID.to_be_bytes();
             let n = ((rest - 7) as u16).to_be_bytes();
-            self.buf[at..at + 6].copy_from_slice(&[id[0], id[1], 0xC0, 0x00, n[0], n[1]]);
-            self.buf[at + 6..].fill(IDLE_OCTET);
+            if let Some((header, fill)) = self
+                .buf
+                .get_mut(at..)
+                .and_then(|tail| tail.split_first_chunk_mut::<6>())
+            {
+                *header = [id[0], id[1], 0xC0, 0x00, n[0], n[1]];
+                fill.fill(IDLE_OCTET);
+            }
         }
         &self.buf
     }
