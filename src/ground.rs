@@ -17,7 +17,7 @@
 //! flipped with its bit-error rate (a corrupted packet then fails its CRC where it lands). The
 //! random draws come from a seeded generator, so a run is repeatable.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use fsw::cmd::{Command, Reject};
 use fsw::events::Event;
@@ -273,6 +273,10 @@ pub struct GroundStation {
     next_seq: u16,
     /// Telecommands by sequence count.
     pub tracked: BTreeMap<u16, Tracked>,
+    /// Sequence counts of telecommands an outside ground system sent through the radio
+    /// ([`crate::radio`]): sent by this ground segment, so their reports are not foreign; not
+    /// tracked nor resent here, the outside ground verifies its own.
+    pub outside: BTreeSet<u16>,
     /// Resend a telecommand not finally verified after this long (s).
     pub timeout: f64,
     /// Resends at most this many times.
@@ -317,6 +321,7 @@ impl GroundStation {
         Self {
             next_seq: 1,
             tracked: BTreeMap::new(),
+            outside: BTreeSet::new(),
             timeout,
             max_resends,
             last_seq: None,
@@ -532,6 +537,9 @@ impl GroundStation {
             return;
         }
         let Some(t) = self.tracked.get_mut(&request.seq()) else {
+            if self.outside.contains(&request.seq()) {
+                return;
+            }
             self.unattributed += 1;
             self.foreign += 1;
             return;

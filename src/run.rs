@@ -971,6 +971,7 @@ impl Run {
         for tc in &tcs {
             self.uplink().send(t, tc);
             let seq = fsw::pus::RequestId::of(tc).seq();
+            self.ground.outside.insert(seq);
             let (name, args) = crate::radio::describe_tc(tc);
             let issued = Issued {
                 t,

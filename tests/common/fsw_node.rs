@@ -1,0 +1,38 @@
+//! The `fsw-node` executable for the tests that start a flight computer process.
+
+use std::path::PathBuf;
+
+/// The `fsw-node` executable, built once for this test binary: it is a package of its own
+/// (the flight computer's process links no simulator crate), so cargo does not hand its path to
+/// this package's tests; this builds it as a user would, `cargo build -p fsw-node`, in this
+/// test's profile and target directory, and takes the path cargo reports.
+pub fn node() -> PathBuf {
+    static NODE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    NODE.get_or_init(|| {
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let mut build = std::process::Command::new(cargo);
+        build
+            .args(["build", "--locked", "-p", "fsw-node", "--bin", "fsw-node"])
+            .arg("--message-format=json-render-diagnostics")
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdin(std::process::Stdio::null());
+        if !cfg!(debug_assertions) {
+            build.arg("--release");
+        }
+        let out = build.output().expect("cargo runs");
+        assert!(
+            out.status.success(),
+            "cargo build -p fsw-node failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|l| l.contains("\"compiler-artifact\"") && l.contains("\"fsw-node\""))
+            .find_map(|l| {
+                let v: serde_json::Value = serde_json::from_str(l).ok()?;
+                v["executable"].as_str().map(PathBuf::from)
+            })
+            .expect("cargo names the fsw-node executable it built")
+    })
+    .clone()
+}
