@@ -196,6 +196,8 @@ fn fly_sim(args: &[&str], via: Via, commands: &[TcBytes]) -> Flown {
     });
     let mut tm = Vec::new();
     let mut tcp_tm = None;
+    // The telecommand client, kept open to the run's end: a closed client is a lost one.
+    let mut tc_client = None;
     if via != Via::Off {
         let line = addr_rx
             .recv_timeout(Duration::from_secs(60))
@@ -225,8 +227,7 @@ fn fly_sim(args: &[&str], via: Via, commands: &[TcBytes]) -> Flown {
             for c in commands {
                 tc_conn.write_all(c).unwrap();
             }
-            // Kept open to the run's end: a closed client is a lost one.
-            std::mem::forget(tc_conn);
+            tc_client = Some(tc_conn);
         }
     }
     if via == Via::Udp {
@@ -241,6 +242,7 @@ fn fly_sim(args: &[&str], via: Via, commands: &[TcBytes]) -> Flown {
         }
     }
     let status = child.0.wait().unwrap();
+    drop(tc_client);
     let stdout = out.join().unwrap();
     let stderr = err.join().unwrap();
     if let Some(t) = tcp_tm {
@@ -258,6 +260,11 @@ fn fly_sim(args: &[&str], via: Via, commands: &[TcBytes]) -> Flown {
         .lines()
         .find_map(|l| l.split("frame digest ").nth(1).map(str::to_string))
         .unwrap_or_else(|| panic!("no digest:\n{stdout}\n{stderr}"));
+    // Every packet the radio handed over reached the test's ground.
+    if via != Via::Off {
+        let sent = format!("radio: {} telemetry packets to the ground system", tm.len());
+        assert!(stdout.contains(&sent), "{} received:\n{stdout}", tm.len());
+    }
     Flown {
         code: status.code(),
         stdout,
