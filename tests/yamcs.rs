@@ -513,6 +513,8 @@ fn yamcs_flies_the_robot() {
     // (the repeat check is keyed on source and count), so the commands after it execute
     // with nothing moved by hand.
     let stop_ms = current_ms(http_port, "tick").expect("a tick before the restart");
+    // Yamcs's own clock as it stops: what the restarted one receives is stamped later.
+    let cut = mission_time(http_port);
     yamcs.end();
     let mut yamcs = start_yamcs(&dir);
     wait_running(http_port, &dir);
@@ -750,18 +752,39 @@ fn yamcs_flies_the_robot() {
         events.len()
     );
 
-    // Packets reached Yamcs's link since its restart (its count starts again there).
-    let (_, l) = http(http_port, "GET", "/api/links/freeflyer/tm_radio", None).unwrap();
-    let received: u64 = l["dataInCount"]
-        .as_str()
-        .and_then(|s| s.parse().ok())
-        .or(l["dataInCount"].as_u64())
-        .unwrap_or(0);
-    assert!(received > 0 && received < packets, "{l}");
+    // No packet was invalid: since its restart (its counts start again there) Yamcs's link
+    // took in every packet the radio sent after the link was up, and its PUS preprocessor
+    // passed every one on; the archive holds them all.
+    let (received, passed) = tm_counts(http_port, "tm_radio");
+    let since_restart = received_after(http_port, cut, stop_ms - 10_000);
+    let first = since_restart
+        .first()
+        .expect("packets archived after the restart");
+    let sent = sent_from(&tm_bytes, origin, first.1, first.2);
+    assert_eq!(
+        (received, passed, since_restart.len() as u64),
+        (sent, sent, sent),
+        "radio packets after Yamcs's restart, taken by its link, passed by its preprocessor, archived"
+    );
+    // The check can fail: the last packet again with one bit of its data flipped (its CRC
+    // no longer matches) is taken in by the link and refused by the preprocessor.
+    let mut bad = split_packets(&tm_bytes).last().unwrap().to_vec();
+    let k = bad.len() - 3;
+    bad[k] ^= 0x01;
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .send_to(&bad, ("127.0.0.1", tm))
+        .unwrap();
+    let counts = wait_counts(http_port, "tm_radio", received + 1);
+    assert_eq!(
+        counts,
+        (received + 1, passed),
+        "a corrupted packet taken in, refused"
+    );
 
     yamcs.end();
     println!(
-        "yamcs: {} commands verified (one time-tagged, PUS 11, executed {} ms after its tag); {time_reports} time reports ({time_compared} archived by Yamcs, equal); {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
+        "yamcs: {} commands verified (one time-tagged, PUS 11, executed {} ms after its tag); {time_reports} time reports ({time_compared} archived by Yamcs, equal); {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {sent} after its restart, {received} taken by its link and {passed} passed by its PUS preprocessor (a corrupted one then refused); the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
         plan.len() + after.len() + 2,
         at_ms - tag_ms,
         ours.len() - seen.len(),
@@ -932,11 +955,144 @@ fn yamcs_flies_the_robot_over_tcp() {
         compared > 100 && missing == 0,
         "{compared} compared, {missing} missing"
     );
+    // No packet was invalid: the link took in every packet the radio handed it (from the
+    // moment it connected) and its PUS preprocessor passed them all on.
+    let sent = out
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("radio: ")?
+                .split(' ')
+                .next()?
+                .parse::<u64>()
+                .ok()
+        })
+        .unwrap_or_else(|| panic!("no radio line:\n{out}"));
+    let (received, passed) = tm_counts(http_port, "tm_radio");
+    assert_eq!(
+        (received, passed),
+        (sent, sent),
+        "packets the radio handed Yamcs, taken by its link, passed by its preprocessor"
+    );
     yamcs.end();
     println!(
         "yamcs over TCP: 3 commands verified; {compared} archived values equal to the ground's, \
-         none missing after Yamcs connected at {:.1} s",
+         none missing after Yamcs connected at {:.1} s; {sent} packets handed to Yamcs, \
+         {received} taken by its link, {passed} passed by its PUS preprocessor",
         (first - EPOCH_MS) as f64 / 1e3
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The space packets of a file written back to back (`--packets DIR`'s tm.bin).
+fn split_packets(bytes: &[u8]) -> Vec<&[u8]> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while at + 6 <= bytes.len() {
+        let n = usize::from(u16::from_be_bytes([bytes[at + 4], bytes[at + 5]])) + 7;
+        out.push(&bytes[at..(at + n).min(bytes.len())]);
+        at += n;
+    }
+    out
+}
+
+/// An int64 of Yamcs's JSON (written as a string), 0 when absent.
+fn int64(v: &Value) -> u64 {
+    v.as_str()
+        .and_then(|s| s.parse().ok())
+        .or(v.as_u64())
+        .unwrap_or(0)
+}
+
+/// What Yamcs's TM link `link` took in and what its PUS preprocessor passed on: the link's
+/// `dataInCount` (`/api/links/freeflyer/{link}`: every datagram or framed packet, counted
+/// before the preprocessor) and the `tm_realtime` stream's `dataCount`
+/// (`/api/archive/freeflyer/streams/tm_realtime`: the packets the link emitted). A packet the
+/// preprocessor refuses (shorter than its headers, no secondary header: dropped; a CRC that
+/// does not match: invalid, which the link drops by default) is taken in and not passed on.
+fn tm_counts(port: u16, link: &str) -> (u64, u64) {
+    let (_, l) = http(port, "GET", &format!("/api/links/freeflyer/{link}"), None).unwrap();
+    let (_, st) = http(
+        port,
+        "GET",
+        "/api/archive/freeflyer/streams/tm_realtime",
+        None,
+    )
+    .unwrap();
+    (int64(&l["dataInCount"]), int64(&st["dataCount"]))
+}
+
+/// [`tm_counts`] once the link has taken in `received` packets (at most 10 s).
+fn wait_counts(port: u16, link: &str, received: u64) -> (u64, u64) {
+    let until = Instant::now() + Duration::from_secs(10);
+    loop {
+        let c = tm_counts(port, link);
+        if c.0 >= received || Instant::now() > until {
+            return c;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// A time Yamcs writes (RFC 3339, UTC), comparable: its date, then seconds into the day.
+fn yamcs_time(t: &str) -> (String, f64) {
+    let (date, clock) = t.split_once('T').unwrap_or_else(|| panic!("time {t:?}"));
+    let mut it = clock.trim_end_matches('Z').split(':');
+    let mut next = || -> f64 { it.next().and_then(|x| x.parse().ok()).unwrap() };
+    let (h, m, s) = (next(), next(), next());
+    (date.to_string(), h * 3600.0 + m * 60.0 + s)
+}
+
+/// Yamcs's clock now (the instance's `missionTime`, wall time here).
+fn mission_time(port: u16) -> (String, f64) {
+    let (_, v) = http(port, "GET", "/api/instances/freeflyer", None).unwrap();
+    yamcs_time(
+        v["missionTime"]
+            .as_str()
+            .expect("the instance's missionTime"),
+    )
+}
+
+/// The packets Yamcs archived that it received after `cut` (its clock), generated from
+/// `from_ms` on: (reception time, generation time in ms since 1970, sequence count), first
+/// received first.
+fn received_after(port: u16, cut: (String, f64), from_ms: i64) -> Vec<((String, f64), i64, u16)> {
+    let mut out = Vec::new();
+    let mut next: Option<String> = None;
+    loop {
+        let mut path = format!(
+            "/api/archive/freeflyer/packets?start={}&stop=2026-01-02T00:00:00Z&limit=1000&order=asc",
+            utc_of_ms(from_ms.max(EPOCH_MS))
+        );
+        if let Some(t) = &next {
+            path.push_str(&format!("&next={t}"));
+        }
+        let v = archive(port, &path);
+        for p in v["packet"].as_array().into_iter().flatten() {
+            let r = yamcs_time(p["receptionTime"].as_str().unwrap());
+            if r > cut {
+                let ms = parse_ms(p["generationTime"].as_str().unwrap());
+                out.push((r, ms, p["sequenceNumber"].as_u64().unwrap() as u16));
+            }
+        }
+        next = v["continuationToken"].as_str().map(str::to_string);
+        if next.is_none() {
+            break;
+        }
+    }
+    out.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+    out
+}
+
+/// How many packets of tm.bin the radio sent from the one generated at `ms` with sequence
+/// count `seq` on, that one included.
+fn sent_from(tm_bytes: &[u8], origin: fsw::pus::TimeOrigin, ms: i64, seq: u16) -> u64 {
+    let packets = split_packets(tm_bytes);
+    let at = packets
+        .iter()
+        .position(|p| {
+            let tm = decode_tm(p, origin).unwrap();
+            tm.seq == seq && EPOCH_MS + (tm.time.as_secs_f64() * 1000.0).round() as i64 == ms
+        })
+        .unwrap_or_else(|| panic!("the packet of count {seq} at {ms} is not in tm.bin"));
+    (packets.len() - at) as u64
 }
