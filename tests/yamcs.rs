@@ -513,9 +513,12 @@ fn yamcs_flies_the_robot() {
     // (the repeat check is keyed on source and count), so the commands after it execute
     // with nothing moved by hand.
     let stop_ms = current_ms(http_port, "tick").expect("a tick before the restart");
-    // Yamcs's own clock as it stops: what the restarted one receives is stamped later.
-    let cut = mission_time(http_port);
     yamcs.end();
+    // Yamcs's clock is this machine's: what the restarted one receives is stamped later.
+    let cut = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
     let mut yamcs = start_yamcs(&dir);
     wait_running(http_port, &dir);
     let back = Instant::now() + Duration::from_secs(60);
@@ -1033,29 +1036,32 @@ fn wait_counts(port: u16, link: &str, received: u64) -> (u64, u64) {
     }
 }
 
-/// A time Yamcs writes (RFC 3339, UTC), comparable: its date, then seconds into the day.
-fn yamcs_time(t: &str) -> (String, f64) {
+/// Seconds since 1970 of a time Yamcs writes (RFC 3339, UTC, e.g. its reception times).
+fn unix_secs(t: &str) -> f64 {
     let (date, clock) = t.split_once('T').unwrap_or_else(|| panic!("time {t:?}"));
-    let mut it = clock.trim_end_matches('Z').split(':');
-    let mut next = || -> f64 { it.next().and_then(|x| x.parse().ok()).unwrap() };
-    let (h, m, s) = (next(), next(), next());
-    (date.to_string(), h * 3600.0 + m * 60.0 + s)
+    let num = |x: Option<&str>| -> i64 { x.and_then(|x| x.parse().ok()).unwrap() };
+    let mut d = date.split('-');
+    let (y, m, day) = (num(d.next()), num(d.next()), num(d.next()));
+    // Days from 1970-01-01 of a proleptic Gregorian date (H. Hinnant's days_from_civil).
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (if m > 2 { m - 3 } else { m + 9 }) + 2) / 5 + day - 1;
+    let days = era * 146_097 + yoe * 365 + yoe / 4 - yoe / 100 + doy - 719_468;
+    let mut c = clock.trim_end_matches('Z').split(':');
+    let (h, mi) = (num(c.next()), num(c.next()));
+    let s: f64 = c.next().and_then(|x| x.parse().ok()).unwrap();
+    (days * 86_400 + h * 3600 + mi * 60) as f64 + s
 }
 
-/// Yamcs's clock now (the instance's `missionTime`, wall time here).
-fn mission_time(port: u16) -> (String, f64) {
-    let (_, v) = http(port, "GET", "/api/instances/freeflyer", None).unwrap();
-    yamcs_time(
-        v["missionTime"]
-            .as_str()
-            .expect("the instance's missionTime"),
-    )
-}
-
-/// The packets Yamcs archived that it received after `cut` (its clock), generated from
+/// The packets Yamcs archived that it received after `cut` (s since 1970), generated from
 /// `from_ms` on: (reception time, generation time in ms since 1970, sequence count), first
 /// received first.
-fn received_after(port: u16, cut: (String, f64), from_ms: i64) -> Vec<((String, f64), i64, u16)> {
+fn received_after(port: u16, cut: f64, from_ms: i64) -> Vec<(f64, i64, u16)> {
+    assert_eq!(
+        unix_secs("2026-01-01T00:00:00.5Z"),
+        EPOCH_MS as f64 / 1e3 + 0.5
+    );
     let mut out = Vec::new();
     let mut next: Option<String> = None;
     loop {
@@ -1068,10 +1074,12 @@ fn received_after(port: u16, cut: (String, f64), from_ms: i64) -> Vec<((String, 
         }
         let v = archive(port, &path);
         for p in v["packet"].as_array().into_iter().flatten() {
-            let r = yamcs_time(p["receptionTime"].as_str().unwrap());
+            let r = unix_secs(p["receptionTime"].as_str().unwrap());
             if r > cut {
                 let ms = parse_ms(p["generationTime"].as_str().unwrap());
-                out.push((r, ms, p["sequenceNumber"].as_u64().unwrap() as u16));
+                // Yamcs keeps the primary header's sequence field: flags, then the count.
+                let seq = p["sequenceNumber"].as_u64().unwrap() as u16 & 0x3FFF;
+                out.push((r, ms, seq));
             }
         }
         next = v["continuationToken"].as_str().map(str::to_string);
@@ -1079,7 +1087,7 @@ fn received_after(port: u16, cut: (String, f64), from_ms: i64) -> Vec<((String, 
             break;
         }
     }
-    out.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
     out
 }
 
