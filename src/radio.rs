@@ -484,6 +484,41 @@ pub fn describe_tc(packet: &[u8]) -> (&'static str, String) {
     }
 }
 
+/// The telecommands a TC(11,4) from outside carries (sub-schedule ID, N, then per activity
+/// its release time with its P-field and its packet), in order; none for any other packet.
+/// What is untrusted is read only as far as it parses: a cut or malformed activity ends the
+/// list (the flight software refuses such an insert whole).
+pub fn activities(packet: &[u8]) -> Vec<&[u8]> {
+    let mut out = Vec::new();
+    let n = packet.len();
+    if n < TC_MIN_LEN || (packet[7], packet[8]) != (service::SCHEDULING, 4) {
+        return out;
+    }
+    let data = &packet[11..n - 2];
+    let Some(&count) = data.get(1) else {
+        return out;
+    };
+    let mut at = 2;
+    for _ in 0..count {
+        let Some(Ok((_, time_len))) = data.get(at..).and_then(fsw::pus::read_cuc_pfield) else {
+            break;
+        };
+        at += time_len;
+        let Some(len) = data
+            .get(at + 4..at + 6)
+            .map(|l| usize::from(u16::from_be_bytes([l[0], l[1]])) + 7)
+        else {
+            break;
+        };
+        let Some(tc) = data.get(at..at + len) else {
+            break;
+        };
+        out.push(tc);
+        at += len;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -596,5 +631,23 @@ mod tests {
         tm.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
         tm.read_exact(&mut three).unwrap();
         assert_eq!(three, [9, 8, 7]);
+    }
+
+    #[test]
+    fn a_schedule_insert_from_outside_gives_its_telecommands() {
+        use fsw::pus::{TimeOrigin, encode_insert};
+        use fsw::time::Instant;
+        let a = fsw::pus::encode_tc(7, &Command::NoOp {});
+        let b = fsw::pus::encode_tc(8, &Command::SetMode { mode: Mode::Idle });
+        let at = Instant::from_nanos(3_000_000_000);
+        let insert = encode_insert(9, TimeOrigin(0), &[(at, &a[..]), (at, &b[..])]).unwrap();
+        assert_eq!(activities(&insert), vec![&a[..], &b[..]]);
+        assert_eq!(describe_tc(&insert).1, "activities=2");
+        // Any other telecommand carries none; a cut insert gives what is whole (its CRC no
+        // longer matters here: the flight software refuses it).
+        assert!(activities(&a).is_empty());
+        let cut = &insert[..insert.len() - b.len()];
+        assert_eq!(activities(cut), vec![&a[..]]);
+        assert!(activities(&insert[..TC_MIN_LEN - 1]).is_empty());
     }
 }

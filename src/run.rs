@@ -970,18 +970,25 @@ impl Run {
         let t = self.sim.time().as_secs_f64();
         for tc in &tcs {
             self.uplink().send(t, tc);
-            let seq = fsw::pus::RequestId::of(tc).seq();
-            self.ground.outside.insert(seq);
-            let (name, args) = crate::radio::describe_tc(tc);
-            let issued = Issued {
-                t,
-                name,
-                args: format!("{args} (from outside)").trim_start().to_string(),
-            };
-            if let Some(log) = &self.log {
-                log.issued(t, seq, &issued);
+            // A schedule insert's commands are verified on board under their own counts
+            // when released: remembered like the insert.
+            let inside = crate::radio::activities(tc);
+            for (packet, how) in core::iter::once((&tc[..], "from outside"))
+                .chain(inside.into_iter().map(|p| (p, "from outside, scheduled")))
+            {
+                let seq = fsw::pus::RequestId::of(packet).seq();
+                self.ground.outside.insert(seq);
+                let (name, args) = crate::radio::describe_tc(packet);
+                let issued = Issued {
+                    t,
+                    name,
+                    args: format!("{args} ({how})").trim_start().to_string(),
+                };
+                if let Some(log) = &self.log {
+                    log.issued(t, seq, &issued);
+                }
+                self.pending.insert(seq, issued);
             }
-            self.pending.insert(seq, issued);
         }
         self.from_radio = tcs;
     }

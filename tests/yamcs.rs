@@ -572,6 +572,9 @@ fn yamcs_flies_the_robot() {
     let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
     assert!(status.code().is_some(), "{out}");
     assert!(out.contains("telecommands from it (0 dropped)"), "{out}");
+    // Yamcs's commands are the ground segment's: their reports are not taken for those of
+    // commands nobody sent.
+    assert!(!out.contains("INTEGRITY"), "{out}");
     std::thread::sleep(Duration::from_secs(3));
 
     // What the ground received, as the ground station reads it: on-board time back to the
@@ -912,6 +915,7 @@ fn yamcs_flies_the_robot_over_tcp() {
     let mut out = String::new();
     let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
     assert!(status.code().is_some(), "{out}");
+    assert!(!out.contains("INTEGRITY"), "{out}");
     std::thread::sleep(Duration::from_secs(3));
 
     let tm_bytes = std::fs::read(dir.join("packets/tm.bin")).unwrap();
