@@ -274,7 +274,7 @@ pub struct GroundStation {
     /// Telecommands by sequence count.
     pub tracked: BTreeMap<u16, Tracked>,
     /// Sequence counts of telecommands an outside ground system sent through the radio
-    /// ([`crate::radio`]): sent by this ground segment, so their reports are not foreign; not
+    /// endpoint (`--ground`): sent by this ground segment, so their reports are not foreign; not
     /// tracked nor resent here, the outside ground verifies its own.
     pub outside: BTreeSet<u16>,
     /// Resend a telecommand not finally verified after this long (s).
