@@ -217,6 +217,11 @@ fn yamcs_flies_the_robot() {
     // with nothing moved by hand.
     let stop_ms = current_ms(http_port, "tick").expect("a tick before the restart");
     yamcs.end();
+    // Yamcs's clock is this machine's: what the restarted one receives is stamped later.
+    let cut = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
     let mut yamcs = start_yamcs(&dir);
     wait_running(http_port, &dir);
     let back = Instant::now() + Duration::from_secs(60);
@@ -270,6 +275,9 @@ fn yamcs_flies_the_robot() {
     let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
     assert!(status.code().is_some(), "{out}");
     assert!(out.contains("telecommands from it (0 dropped)"), "{out}");
+    // Yamcs's commands are the ground segment's: their reports are not taken for those of
+    // commands nobody sent.
+    assert!(!out.contains("INTEGRITY"), "{out}");
     std::thread::sleep(Duration::from_secs(3));
 
     // What the ground received, as the ground station reads it: on-board time back to the
@@ -453,18 +461,39 @@ fn yamcs_flies_the_robot() {
         events.len()
     );
 
-    // Packets reached Yamcs's link since its restart (its count starts again there).
-    let (_, l) = http(http_port, "GET", "/api/links/freeflyer/tm_radio", None).unwrap();
-    let received: u64 = l["dataInCount"]
-        .as_str()
-        .and_then(|s| s.parse().ok())
-        .or(l["dataInCount"].as_u64())
-        .unwrap_or(0);
-    assert!(received > 0 && received < packets, "{l}");
+    // No packet was invalid: since its restart (its counts start again there) Yamcs's link
+    // took in every packet the radio sent after the link was up, and its PUS preprocessor
+    // passed every one on; the archive holds them all.
+    let (received, passed) = tm_counts(http_port, "tm_radio");
+    let since_restart = received_after(http_port, cut, stop_ms - 10_000);
+    let first = since_restart
+        .first()
+        .expect("packets archived after the restart");
+    let sent = sent_from(&tm_bytes, origin, first.1, first.2);
+    assert_eq!(
+        (received, passed, since_restart.len() as u64),
+        (sent, sent, sent),
+        "radio packets after Yamcs's restart, taken by its link, passed by its preprocessor, archived"
+    );
+    // The check can fail: the last packet again with one bit of its data flipped (its CRC
+    // no longer matches) is taken in by the link and refused by the preprocessor.
+    let mut bad = split_packets(&tm_bytes).last().unwrap().to_vec();
+    let k = bad.len() - 3;
+    bad[k] ^= 0x01;
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .send_to(&bad, ("127.0.0.1", tm))
+        .unwrap();
+    let counts = wait_counts(http_port, "tm_radio", received + 1);
+    assert_eq!(
+        counts,
+        (received + 1, passed),
+        "a corrupted packet taken in, refused"
+    );
 
     yamcs.end();
     println!(
-        "yamcs: {} commands verified (one time-tagged, PUS 11, executed {} ms after its tag); {time_reports} time reports ({time_compared} archived by Yamcs, equal); {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {received} taken by its link since the restart; the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
+        "yamcs: {} commands verified (one time-tagged, PUS 11, executed {} ms after its tag); {time_reports} time reports ({time_compared} archived by Yamcs, equal); {compared} housekeeping values archived by Yamcs, all equal to the ground's ({values_received} received, {} missed while it restarted); {matched} of {} events in its log outside the restart; {packets} packets sent, {sent} after its restart, {received} taken by its link and {passed} passed by its PUS preprocessor (a corrupted one then refused); the shipped displays and stacks served, their {operator_refs} parameters and commands known to Yamcs; Yamcs up in {up:.0} s, {:.0} s in all",
         plan.len() + after.len() + 2,
         at_ms - tag_ms,
         ours.len() - seen.len(),
@@ -545,7 +574,16 @@ fn yamcs_flies_the_robot_over_tcp() {
     std::fs::create_dir_all(&dir).unwrap();
     let (http_port, tm, tc) = (free_tcp(), free_tcp(), free_tcp());
     instance_over_tcp(&dir, http_port, tm, tc);
-    // The robot first: Yamcs's links are its clients.
+    // Yamcs first (it may take a minute to come up under load), then the robot: Yamcs's TCP
+    // links are its clients and connect again every 10 s until it serves.
+    let mut yamcs = start_yamcs(&dir);
+    let until = Instant::now() + Duration::from_secs(600);
+    while !http(http_port, "GET", "/api/instances/freeflyer", None)
+        .is_some_and(|(code, v)| code == 200 && v["state"] == "RUNNING")
+    {
+        assert!(Instant::now() < until, "Yamcs did not start");
+        std::thread::sleep(Duration::from_millis(500));
+    }
     let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
     robot
         .args([
@@ -565,7 +603,6 @@ fn yamcs_flies_the_robot_over_tcp() {
         .stdin(Stdio::null())
         .process_group(0);
     let mut robot = Group(robot.spawn().unwrap(), false);
-    let mut yamcs = start_yamcs(&dir);
     wait_running(http_port, &dir);
     command(http_port, "set_mode", r#"{"mode": "idle"}"#, "OK");
     command(http_port, "set_squeeze", r#"{"force": 1.0}"#, "not_in_mode");
@@ -575,6 +612,7 @@ fn yamcs_flies_the_robot_over_tcp() {
     let mut out = String::new();
     let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
     assert!(status.code().is_some(), "{out}");
+    assert!(!out.contains("INTEGRITY"), "{out}");
     std::thread::sleep(Duration::from_secs(3));
 
     let tm_bytes = std::fs::read(dir.join("packets/tm.bin")).unwrap();
@@ -621,11 +659,149 @@ fn yamcs_flies_the_robot_over_tcp() {
         compared > 100 && missing == 0,
         "{compared} compared, {missing} missing"
     );
+    // No packet was invalid: the link took in every packet the radio handed it (from the
+    // moment it connected) and its PUS preprocessor passed them all on.
+    let sent = out
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("radio: ")?
+                .split(' ')
+                .next()?
+                .parse::<u64>()
+                .ok()
+        })
+        .unwrap_or_else(|| panic!("no radio line:\n{out}"));
+    let (received, passed) = tm_counts(http_port, "tm_radio");
+    assert_eq!(
+        (received, passed),
+        (sent, sent),
+        "packets the radio handed Yamcs, taken by its link, passed by its preprocessor"
+    );
     yamcs.end();
     println!(
         "yamcs over TCP: 3 commands verified; {compared} archived values equal to the ground's, \
-         none missing after Yamcs connected at {:.1} s",
+         none missing after Yamcs connected at {:.1} s; {sent} packets handed to Yamcs, \
+         {received} taken by its link, {passed} passed by its PUS preprocessor",
         (first - EPOCH_MS) as f64 / 1e3
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The space packets of a file written back to back (`--packets DIR`'s tm.bin).
+fn split_packets(bytes: &[u8]) -> Vec<&[u8]> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while at + 6 <= bytes.len() {
+        let n = usize::from(u16::from_be_bytes([bytes[at + 4], bytes[at + 5]])) + 7;
+        out.push(&bytes[at..(at + n).min(bytes.len())]);
+        at += n;
+    }
+    out
+}
+
+/// An int64 of Yamcs's JSON (written as a string), 0 when absent.
+fn int64(v: &Value) -> u64 {
+    v.as_str()
+        .and_then(|s| s.parse().ok())
+        .or(v.as_u64())
+        .unwrap_or(0)
+}
+
+/// What Yamcs's TM link `link` took in and what its PUS preprocessor passed on: the link's
+/// `dataInCount` (`/api/links/freeflyer/{link}`: every datagram or framed packet, counted
+/// before the preprocessor) and the `tm_realtime` stream's `dataCount`
+/// (`/api/archive/freeflyer/streams/tm_realtime`: the packets the link emitted). A packet the
+/// preprocessor refuses (shorter than its headers, no secondary header: dropped; a CRC that
+/// does not match: invalid, which the link drops by default) is taken in and not passed on.
+fn tm_counts(port: u16, link: &str) -> (u64, u64) {
+    let (_, l) = http(port, "GET", &format!("/api/links/freeflyer/{link}"), None).unwrap();
+    let (_, st) = http(
+        port,
+        "GET",
+        "/api/archive/freeflyer/streams/tm_realtime",
+        None,
+    )
+    .unwrap();
+    (int64(&l["dataInCount"]), int64(&st["dataCount"]))
+}
+
+/// [`tm_counts`] once the link has taken in `received` packets (at most 10 s).
+fn wait_counts(port: u16, link: &str, received: u64) -> (u64, u64) {
+    let until = Instant::now() + Duration::from_secs(10);
+    loop {
+        let c = tm_counts(port, link);
+        if c.0 >= received || Instant::now() > until {
+            return c;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// Seconds since 1970 of a time Yamcs writes (RFC 3339, UTC, e.g. its reception times).
+fn unix_secs(t: &str) -> f64 {
+    let (date, clock) = t.split_once('T').unwrap_or_else(|| panic!("time {t:?}"));
+    let num = |x: Option<&str>| -> i64 { x.and_then(|x| x.parse().ok()).unwrap() };
+    let mut d = date.split('-');
+    let (y, m, day) = (num(d.next()), num(d.next()), num(d.next()));
+    // Days from 1970-01-01 of a proleptic Gregorian date (H. Hinnant's days_from_civil).
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (if m > 2 { m - 3 } else { m + 9 }) + 2) / 5 + day - 1;
+    let days = era * 146_097 + yoe * 365 + yoe / 4 - yoe / 100 + doy - 719_468;
+    let mut c = clock.trim_end_matches('Z').split(':');
+    let (h, mi) = (num(c.next()), num(c.next()));
+    let s: f64 = c.next().and_then(|x| x.parse().ok()).unwrap();
+    (days * 86_400 + h * 3600 + mi * 60) as f64 + s
+}
+
+/// The packets Yamcs archived that it received after `cut` (s since 1970), generated from
+/// `from_ms` on: (reception time, generation time in ms since 1970, sequence count), first
+/// received first.
+fn received_after(port: u16, cut: f64, from_ms: i64) -> Vec<(f64, i64, u16)> {
+    assert_eq!(
+        unix_secs("2026-01-01T00:00:00.5Z"),
+        EPOCH_MS as f64 / 1e3 + 0.5
+    );
+    let mut out = Vec::new();
+    let mut next: Option<String> = None;
+    loop {
+        let mut path = format!(
+            "/api/archive/freeflyer/packets?start={}&stop=2026-01-02T00:00:00Z&limit=1000&order=asc",
+            utc_of_ms(from_ms.max(EPOCH_MS))
+        );
+        if let Some(t) = &next {
+            path.push_str(&format!("&next={t}"));
+        }
+        let v = archive(port, &path);
+        for p in v["packet"].as_array().into_iter().flatten() {
+            let r = unix_secs(p["receptionTime"].as_str().unwrap());
+            if r > cut {
+                let ms = parse_ms(p["generationTime"].as_str().unwrap());
+                // Yamcs keeps the primary header's sequence field: flags, then the count.
+                let seq = p["sequenceNumber"].as_u64().unwrap() as u16 & 0x3FFF;
+                out.push((r, ms, seq));
+            }
+        }
+        next = v["continuationToken"].as_str().map(str::to_string);
+        if next.is_none() {
+            break;
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+/// How many packets of tm.bin the radio sent from the one generated at `ms` with sequence
+/// count `seq` on, that one included.
+fn sent_from(tm_bytes: &[u8], origin: fsw::pus::TimeOrigin, ms: i64, seq: u16) -> u64 {
+    let packets = split_packets(tm_bytes);
+    let at = packets
+        .iter()
+        .position(|p| {
+            let tm = decode_tm(p, origin).unwrap();
+            tm.seq == seq && EPOCH_MS + (tm.time.as_secs_f64() * 1000.0).round() as i64 == ms
+        })
+        .unwrap_or_else(|| panic!("the packet of count {seq} at {ms} is not in tm.bin"));
+    (packets.len() - at) as u64
 }
