@@ -4,7 +4,13 @@
 
 use super::*;
 use crate::base::hw::ActuatorFrame;
+use crate::base::hw::{JOINT_COUNT, SensorFrame};
+use crate::base::time::Instant;
+use crate::components::fdir::FdirConfig;
 use crate::exec::TEST_CALIBRATION;
+use crate::exec::gnc::GncConfig;
+use crate::protocol::pus::TimeOrigin;
+use dynamics::arl::ArlParams;
 
 fn config() -> FlightConfig {
     let jets = super::tests::jets();

@@ -1,6 +1,17 @@
 use super::*;
 use crate::base::hw::ActuatorFrame;
+use crate::base::hw::{FrameDigest, JOINT_COUNT, SensorFrame, THRUSTER_COUNT};
+use crate::base::time::Instant;
+use crate::components::fdir::FdirConfig;
+use crate::components::sched::DueSet;
+use crate::components::thrusters::Thruster;
+use crate::dict::params::ParamId;
 use crate::exec::TEST_CALIBRATION;
+use crate::exec::gnc::{GncConfig, KnownObject};
+use crate::protocol::pus::TimeOrigin;
+use dynamics::Vector2;
+use dynamics::arl::ArlParams;
+use dynamics::model::Inertial;
 
 /// Eight 1 N jets on a 0.25 m circle, alternately turning each way (the robot's layout).
 pub(super) fn jets() -> [Thruster; THRUSTER_COUNT] {
