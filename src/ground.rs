@@ -4,7 +4,9 @@
 //! the downlink with the flight software's dictionaries, tracks each telecommand's verification
 //! (accepted, started, completed or failed, with the times the reports came down), resends one
 //! not finally verified within a timeout up to a limit, and counts the gaps in the downlink's
-//! sequence counts.
+//! sequence counts. It is the host's only reader of the downlink: what a packet told it goes on
+//! as a typed [`Record`] (an event, a verification report, a housekeeping report) to the run and
+//! the log, which never decode a packet themselves.
 //!
 //! A timeline can also go up ahead ([`GroundStation::upload`]): its commands as PUS 11,4 inserts,
 //! each command with its own sequence count and release time, as many to a packet as the
@@ -22,8 +24,8 @@ use std::collections::{BTreeMap, VecDeque};
 use fsw::cmd::{Command, Reject};
 use fsw::events::Event;
 use fsw::pus::{
-    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, TimeOrigin, Tm, TmError, UPLINK_MAX_LEN,
-    UplinkBytes, activity_len, decode_tm, encode_insert, encode_tc,
+    INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, TIMESTAMP_LEN, TimeOrigin, TmError,
+    UPLINK_MAX_LEN, UplinkBytes, activity_len, decode_tm, encode_insert, encode_tc, from_cuc,
 };
 use fsw::time::Instant;
 use fsw::tlm::{POINT_COUNT, Point};
@@ -267,6 +269,40 @@ impl Tracked {
     }
 }
 
+/// What one downlinked packet told the ground station, read with the flight software's
+/// dictionaries: the records it hands to the run and the log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Record {
+    /// An event.
+    Event(Event),
+    /// A verification report: one step of a telecommand's trail ([`GroundStation::tracked`]
+    /// holds the whole trail).
+    Verification {
+        /// The telecommand it is of ([`RequestId::NONE`] when the flight software could not
+        /// tell).
+        request: RequestId,
+        /// Acceptance, start or completion.
+        stage: Stage,
+        /// Success, or the reason it failed.
+        result: Result<(), Reject>,
+    },
+    /// A housekeeping report of a structure the dictionary knows.
+    Housekeeping(Housekeeping),
+}
+
+/// The on-board time a downlinked packet carries in its secondary header, on the flight clock
+/// (s), read with `origin`; 0 when the packet is too short for one or it is before the flight
+/// clock's origin. Read whether or not the packet passes its CRC, for the record of the
+/// packets as they arrived.
+pub fn packet_time(packet: &[u8], origin: TimeOrigin) -> f64 {
+    // The time field follows the primary header (6 octets) and the PUS-C TM header's first
+    // 7 octets.
+    packet
+        .get(13..13 + TIMESTAMP_LEN)
+        .and_then(|b| origin.flight(from_cuc(b)))
+        .map_or(0.0, |t| t.as_secs_f64())
+}
+
 /// The ground station.
 #[derive(Clone, Debug)]
 pub struct GroundStation {
@@ -473,9 +509,9 @@ impl GroundStation {
         }
     }
 
-    /// Reads one downlinked packet at `now`: the packet read back, for a driver that logs it,
-    /// unless it did not decode (counted).
-    pub fn receive(&mut self, now: f64, bytes: &[u8]) -> Option<Tm> {
+    /// Reads one downlinked packet at `now`: what it told, for a driver that records it, unless
+    /// it did not decode (counted) or told nothing but the time or that the robot is alive.
+    pub fn receive(&mut self, now: f64, bytes: &[u8]) -> Option<Record> {
         let tm = match decode_tm(bytes, self.origin) {
             Ok(tm) => tm,
             Err(TmError::BadCrc) => {
@@ -493,31 +529,39 @@ impl GroundStation {
                 request,
                 stage,
                 result,
-            } => self.verification(now, request, stage, result),
+            } => {
+                self.verification(now, request, stage, result);
+                Some(Record::Verification {
+                    request,
+                    stage,
+                    result,
+                })
+            }
             Report::Event(e) => {
                 self.view.event(e.time.as_secs_f64(), &e.args);
                 self.events.push(e);
+                Some(Record::Event(e))
             }
             Report::Housekeeping { sid, values } => {
                 self.hk_reports += 1;
                 let t = tm.time.as_secs_f64();
-                match Housekeeping::new(t, sid, values) {
-                    Some(hk) => {
-                        for (p, v) in hk.structure.points.iter().zip(hk.points()) {
-                            self.points[*p as usize] = Some((t, *v));
-                        }
-                        self.view.housekeeping(&hk);
-                    }
-                    None => self.undecodable += 1,
+                let Some(hk) = Housekeeping::new(t, sid, values) else {
+                    self.undecodable += 1;
+                    return None;
+                };
+                for (p, v) in hk.structure.points.iter().zip(hk.points()) {
+                    self.points[*p as usize] = Some((t, *v));
                 }
+                self.view.housekeeping(&hk);
+                Some(Record::Housekeeping(hk))
             }
             Report::Time { obt, .. } => {
                 self.time_reports += 1;
                 self.last_time_report = Some((now, obt));
+                None
             }
-            Report::Alive | Report::Parameter { .. } => {}
+            Report::Alive | Report::Parameter { .. } => None,
         }
-        Some(tm)
     }
 
     fn verification(

@@ -14,11 +14,11 @@ use fsw::hw::{GRIPPER_COUNT, JOINT_COUNT, Pose2};
 use fsw::modes::Mode;
 use fsw::node::BootError;
 use fsw::params::ParamId;
-use fsw::pus::{Report as Downlinked, Stage, Tm};
+use fsw::pus::Stage;
 use fsw::time::Instant;
 use plant::{GripperState, PlantConfig, RobotSpec};
 
-use crate::ground::{Channel, GroundStation};
+use crate::ground::{Channel, GroundStation, Record, packet_time};
 use crate::link::Placement;
 use crate::logging::RunLog;
 use crate::scenario::{
@@ -222,7 +222,7 @@ pub struct Run {
     rejected: u32,
     /// Telemetry packets that came down in the current tick, read back (kept to reuse its
     /// capacity).
-    arrived: Vec<fsw::pus::Tm>,
+    arrived: Vec<Record>,
     peak_applied: [f64; JOINT_COUNT],
     timing: TickTiming,
     log: Option<RunLog>,
@@ -703,11 +703,10 @@ impl Run {
         self.tick += 1;
         self.record_packets();
         let t = self.sim.time().as_secs_f64();
-        // The downlink's packets as the ground station read them with the dictionaries: what
-        // arrives is all the ground knows.
-        for tm in &arrived {
-            match tm.report {
-                Downlinked::Event(e) => {
+        // What the ground station read in the downlink's packets: all the ground knows.
+        for record in &arrived {
+            match *record {
+                Record::Event(e) => {
                     let seen = SeenEvent {
                         t: e.time.as_secs_f64(),
                         id: e.id(),
@@ -719,7 +718,7 @@ impl Run {
                     }
                     self.events.push(seen);
                 }
-                Downlinked::Verification {
+                Record::Verification {
                     request,
                     stage,
                     result,
@@ -765,17 +764,12 @@ impl Run {
                         log.verification(t, seq, stage, result, issued.as_ref());
                     }
                 }
-                Downlinked::Housekeeping { sid, values } => {
-                    // A structure the dictionary lacks: counted by the ground station.
-                    let Some(hk) = Housekeeping::new(tm.time.as_secs_f64(), sid, values) else {
-                        continue;
-                    };
+                Record::Housekeeping(hk) => {
                     let paired = self.pair(&hk);
                     if let Some(log) = &mut self.log {
                         log.housekeeping(&hk, paired.as_ref(), t);
                     }
                 }
-                _ => {}
             }
         }
         self.arrived = arrived;
@@ -1005,11 +999,7 @@ impl Run {
             }
             if let Some(log) = &mut self.log {
                 // On the flight clock, as the run's other times (the packet holds TAI).
-                let origin = self.sim.time_origin();
-                let obt = p
-                    .get(13..13 + fsw::pus::TIMESTAMP_LEN)
-                    .and_then(|b| origin.flight(fsw::pus::from_cuc(b)))
-                    .map_or(0.0, |t| t.as_secs_f64());
+                let obt = packet_time(p, self.sim.time_origin());
                 log.radio(true, *t, obt, p);
             }
         }
@@ -1852,15 +1842,16 @@ fn run_total(mut j: Judged, total: f64, nominal: Option<f64>) -> Outcome {
 /// One base tick between a ground station and the robot: the telecommands that have arrived go
 /// up with the tick, the radio takes a telemetry packet if it is free by the tick's end (one at
 /// a time: the next waits for the last to go out at the link's bandwidth), the ground receives
-/// what has arrived by then (each packet decoded once, by the station; what it read back is
-/// appended to `arrived` for a driver that logs it) and resends what is overdue. Returns the
+/// what has arrived by then (each packet decoded once, by the station, the downlink's only
+/// reader; the [`Record`] of what it told is appended to `arrived` for a driver that logs it)
+/// and resends what is overdue. Returns the
 /// wall time the flight software's tick took.
 pub fn exchange(
     sim: &mut Simulation,
     ground: &mut GroundStation,
     up: &mut Channel,
     down: &mut Channel,
-    arrived: &mut Vec<Tm>,
+    arrived: &mut Vec<Record>,
 ) -> std::time::Duration {
     let now = sim.time().as_secs_f64();
     while let Some(tc) = up.receive(now) {
@@ -1888,7 +1879,7 @@ pub fn exchange_framed(
     ground: &mut GroundStation,
     space: &mut crate::spacelink::SpaceLink,
     (up, down): (&mut Channel, &mut Channel),
-    arrived: &mut Vec<Tm>,
+    arrived: &mut Vec<Record>,
 ) -> std::time::Duration {
     let now = sim.time().as_secs_f64();
     space.pump(now, up);
