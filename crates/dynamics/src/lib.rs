@@ -18,7 +18,8 @@
 #![warn(missing_docs)]
 // Flight code has no panic of its own making (tests may): a failure is an `Option`, a
 // `Result` or a safe mode. What the optimiser cannot prove in bounds is counted on the firmware
-// (`.ci/panic-paths`).
+// (`.ci/panic-paths`). Indexing and slicing are denied too, but in the modules that allow
+// them, each saying why.
 #![cfg_attr(
     not(test),
     deny(
@@ -27,19 +28,48 @@
         clippy::panic,
         clippy::todo,
         clippy::unimplemented,
-        clippy::unreachable
+        clippy::unreachable,
+        clippy::indexing_slicing
     )
 )]
 
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the two-arm model indexes its arms and links (10 sites)"
+)]
 pub mod arl;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the inverse dynamics index joints and matrix entries (20 sites)"
+)]
 pub mod inverse;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the Jacobians are built entry by entry (13 sites)"
+)]
 pub mod jacobian;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the chain's kinematics index links and joints (22 sites)"
+)]
 pub mod kinematics;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the dense factorisations index matrix entries (50 sites)"
+)]
 pub mod linalg;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the mass matrix is built entry by entry (17 sites)"
+)]
 pub mod mass_matrix;
 pub mod model;
 pub mod planar;
 pub mod rows;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the spatial recursions index bodies and joints (105 sites)"
+)]
 pub mod spatial;
 
 pub use arl::{ArlParams, ArlRobot, Configuration, ObjectParams};

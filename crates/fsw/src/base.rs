@@ -7,5 +7,9 @@
 //!   their wire form.
 
 pub mod hw;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the fixed-size linear algebra indexes its rows and columns (14 sites)"
+)]
 pub mod num;
 pub mod time;

@@ -9,6 +9,10 @@
 
 pub mod capacity;
 pub mod cmd;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the event dictionary packs and unpacks its arguments by offset (21 sites)"
+)]
 pub mod events;
 pub mod hk;
 pub mod mode;

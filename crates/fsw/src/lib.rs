@@ -28,7 +28,8 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 // Flight code has no panic of its own making (tests may): a failure is an `Option`, a
 // `Result` or a safe mode. What the optimiser cannot prove in bounds is counted on the firmware
-// (`.ci/panic-paths`).
+// (`.ci/panic-paths`). Indexing and slicing are denied too, but in the modules that allow
+// them, each saying why.
 #![cfg_attr(
     not(test),
     deny(
@@ -37,13 +38,18 @@
         clippy::panic,
         clippy::todo,
         clippy::unimplemented,
-        clippy::unreachable
+        clippy::unreachable,
+        clippy::indexing_slicing
     )
 )]
 
 pub mod base;
 pub mod components;
 pub mod dict;
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the fast cycle's joint loops index the joint arrays (8 sites); rewritten only with the M7 counts measured"
+)]
 pub mod exec;
 pub mod node;
 pub mod protocol;

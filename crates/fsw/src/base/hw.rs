@@ -9,6 +9,10 @@
 
 use crate::base::time::Instant;
 
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the wire layouts are byte offsets into fixed frames (34 sites)"
+)]
 pub mod wire;
 
 pub use wire::{ACTUATOR_WIRE_LEN, FrameDigest, SENSOR_WIRE_LEN, SequenceCheck, WireError};
@@ -161,13 +165,18 @@ impl Calibration {
 
     /// Motor torque (N·m) that `counts` command on joint `j`.
     pub fn torque(&self, j: usize, counts: i16) -> f64 {
-        f64::from(counts) * self.motor_nm_per_count[j]
+        // A joint past the table has no motor: no torque.
+        self.motor_nm_per_count
+            .get(j)
+            .map_or(0.0, |k| f64::from(counts) * k)
     }
 
     /// DAC counts for torque `nm` (N·m) on joint `j`, rounded to nearest and clamped to the DAC's
     /// range; a non-finite torque gives zero counts.
     pub fn dac_counts(&self, j: usize, nm: f64) -> i16 {
-        quantize_signed(nm / self.motor_nm_per_count[j])
+        self.motor_nm_per_count
+            .get(j)
+            .map_or(0, |k| quantize_signed(nm / k))
     }
 }
 

@@ -40,7 +40,9 @@ pub struct Scheduled {
 impl Scheduled {
     /// Its telecommand packet.
     pub fn packet(&self) -> &[u8] {
-        &self.bytes[..usize::from(self.len).min(TC_MAX_LEN)]
+        self.bytes
+            .get(..usize::from(self.len))
+            .unwrap_or(&self.bytes)
     }
 }
 
@@ -110,7 +112,9 @@ impl TimeSchedule {
                 bytes: [0; TC_MAX_LEN],
             };
             let n = a.packet.len().min(TC_MAX_LEN);
-            s.bytes[..n].copy_from_slice(&a.packet[..n]);
+            for (to, from) in s.bytes.iter_mut().zip(a.packet) {
+                *to = *from;
+            }
             s.len = n as u8;
             let at = self
                 .entries

@@ -123,8 +123,10 @@ impl ObjectTracker {
                 .iter()
                 .position(|t| t.is_some_and(|t| t.id == seen.id))
                 .or_else(|| self.tracks.iter().position(|t| t.is_none()));
-            let Some(k) = slot else { continue };
-            match &mut self.tracks[k] {
+            let Some(track) = slot.and_then(|k| self.tracks.get_mut(k)) else {
+                continue;
+            };
+            match track {
                 Some(t) => t.update(seen.pose, packet.stamp, age, period),
                 empty => {
                     *empty = Some(Track {

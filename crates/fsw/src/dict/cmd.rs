@@ -254,8 +254,9 @@ impl ArgKind {
             },
             _ => {}
         }
-        let n = self.width().min(out.len());
-        out[..n].copy_from_slice(&b[..n]);
+        for (o, x) in out.iter_mut().zip(b.iter().take(self.width())) {
+            *o = *x;
+        }
     }
 }
 
@@ -375,11 +376,10 @@ pub enum Owner {
 impl CommandSpec {
     /// Bytes its arguments take.
     pub const fn args_len(&self) -> usize {
-        let mut n = 0;
-        let mut i = 0;
-        while i < self.args.len() {
-            n += self.args[i].kind.width();
-            i += 1;
+        let (mut n, mut rest) = (0, self.args);
+        while let [first, tail @ ..] = rest {
+            n += first.kind.width();
+            rest = tail;
         }
         n
     }

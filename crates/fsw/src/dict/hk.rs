@@ -20,11 +20,10 @@ pub struct HkStructure {
 impl HkStructure {
     /// Bytes of its report's source data.
     pub const fn data_len(&self) -> usize {
-        let mut n = 1;
-        let mut i = 0;
-        while i < self.points.len() {
-            n += self.points[i].spec().kind.width();
-            i += 1;
+        let (mut n, mut rest) = (1, self.points);
+        while let [first, tail @ ..] = rest {
+            n += first.spec().kind.width();
+            rest = tail;
         }
         n
     }

@@ -37,6 +37,10 @@ impl Mode {
     ];
 
     /// The mode for its link number.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "checked against the table's length just above"
+    )]
     pub const fn from_u8(v: u8) -> Option<Mode> {
         if (v as usize) < Self::ALL.len() {
             Some(Self::ALL[v as usize])
@@ -76,6 +80,10 @@ impl Mode {
     ];
 
     /// Its name (`two_arm_carry`).
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub const fn name(self) -> &'static str {
         Self::NAMES[self as usize]
     }
@@ -102,11 +110,10 @@ impl ModeSet {
 
     /// The set of `modes`.
     pub const fn of(modes: &[Mode]) -> ModeSet {
-        let mut bits = 0u8;
-        let mut i = 0;
-        while i < modes.len() {
-            bits |= 1 << modes[i] as u8;
-            i += 1;
+        let (mut bits, mut rest) = (0u8, modes);
+        while let [first, tail @ ..] = rest {
+            bits |= 1 << *first as u8;
+            rest = tail;
         }
         ModeSet(bits)
     }

@@ -51,6 +51,10 @@ impl MonitorId {
     ];
 
     /// The monitor for its index.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "checked against the table's length just above"
+    )]
     pub const fn from_u8(v: u8) -> Option<MonitorId> {
         if (v as usize) < MONITOR_COUNT {
             Some(Self::ALL[v as usize])

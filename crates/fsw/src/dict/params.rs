@@ -143,6 +143,10 @@ impl ParamSpec {
 
 impl ParamId {
     /// This parameter's spec.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub fn spec(self) -> &'static ParamSpec {
         // SPECS is in id order with ids 0..PARAM_COUNT (checked by a test).
         &SPECS[self as usize]
@@ -220,11 +224,19 @@ impl Params {
     }
 
     /// The current value of `id` (in its unit).
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub fn get(&self, id: ParamId) -> f64 {
         self.values[id as usize]
     }
 
     /// Sets `id` to `v` if its spec accepts it.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub fn set(&mut self, id: ParamId, v: f64) -> Result<(), ParamError> {
         id.spec().accepts(v)?;
         self.values[id as usize] = v;

@@ -32,8 +32,9 @@ impl PointType {
             PointType::U32 => (v as u32).to_be_bytes(),
             PointType::U8 => [v as u8, 0, 0, 0],
         };
-        let n = self.width().min(out.len());
-        out[..n].copy_from_slice(&b[..n]);
+        for (o, x) in out.iter_mut().zip(b.iter().take(self.width())) {
+            *o = *x;
+        }
     }
 
     pub(crate) fn get(self, b: &[u8]) -> f64 {
@@ -224,6 +225,10 @@ pub mod ref_flags {
 pub const POINT_COUNT: usize = POINTS.len();
 impl Point {
     /// Its dictionary entry.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub const fn spec(self) -> &'static PointSpec {
         // POINTS is in discriminant order (checked by a test).
         &POINTS[self as usize]
@@ -256,6 +261,10 @@ impl Telemetry {
     }
 
     /// Sets a point (in its unit), narrowed to its downlink type.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub fn set(&mut self, p: Point, v: f64) {
         let mut b = [0u8; 4];
         let kind = p.spec().kind;
@@ -264,6 +273,10 @@ impl Telemetry {
     }
 
     /// A point's value, as the downlink carries it.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "indexed by its own discriminant, in bounds by construction"
+    )]
     pub fn get(&self, p: Point) -> f64 {
         self.values[p as usize]
     }

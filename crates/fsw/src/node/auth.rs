@@ -167,10 +167,12 @@ impl LinkKey {
         m.update(covered);
         m.verify_slice(tag).map_err(|_| MessageError::Auth)?;
         let fields = covered.get(covered.len() - 12..).ok_or(short)?;
-        let mut session = [0u8; 8];
-        session.copy_from_slice(&fields[..8]);
-        let mut counter = [0u8; 4];
-        counter.copy_from_slice(&fields[8..]);
+        let (Some(session), Some(counter)) = (
+            fields.first_chunk::<8>().copied(),
+            fields.last_chunk::<4>().copied(),
+        ) else {
+            return Err(short);
+        };
         Ok(Trailer {
             session: u64::from_le_bytes(session),
             counter: u32::from_le_bytes(counter),

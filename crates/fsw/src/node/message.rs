@@ -128,23 +128,23 @@ pub(super) fn finish(w: Writer<'_>) -> Result<usize, MessageError> {
 /// The kind of a well-formed message, after its length and version are checked (its tag is
 /// checked by [`LinkKey::open`](super::LinkKey::open)).
 pub fn check_message(b: &[u8]) -> Result<u8, MessageError> {
-    if b.len() < HEADER_LEN + TRAILER_LEN {
+    let (&[kind, version, l0, l1, ..], true) = (b, b.len() >= HEADER_LEN + TRAILER_LEN) else {
         return Err(MessageError::Length {
             declared: 0,
             got: b.len(),
         });
-    }
-    let declared = usize::from(u16::from_le_bytes([b[2], b[3]]));
+    };
+    let declared = usize::from(u16::from_le_bytes([l0, l1]));
     if declared != b.len() {
         return Err(MessageError::Length {
             declared,
             got: b.len(),
         });
     }
-    if b[1] != LINK_VERSION {
-        return Err(MessageError::Version(b[1]));
+    if version != LINK_VERSION {
+        return Err(MessageError::Version(version));
     }
-    Ok(b[0])
+    Ok(kind)
 }
 
 /// The length a stream reader must read in all, from a message's first [`HEADER_LEN`] bytes.
@@ -158,7 +158,9 @@ pub(super) fn body(b: &[u8], kind: u8) -> Result<Reader<'_>, MessageError> {
     if k != kind {
         return Err(MessageError::Unexpected(k));
     }
-    Ok(Reader::new(&b[..b.len() - TRAILER_LEN], HEADER_LEN))
+    // `check_message` checked the length covers the header and the trailer.
+    let covered = b.get(..b.len() - TRAILER_LEN).ok_or(MessageError::Body)?;
+    Ok(Reader::new(covered, HEADER_LEN))
 }
 
 /// A reader that must have read its body exactly.
@@ -249,7 +251,7 @@ impl TickMessage<'_> {
             w.put(s);
         }
         for p in self.uplink {
-            let p = &p[..p.len().min(max)];
+            let p = p.get(..max).unwrap_or(p);
             w.u16(p.len() as u16);
             w.put(p);
         }

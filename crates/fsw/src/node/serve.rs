@@ -403,7 +403,7 @@ impl Node {
         let Some(fsw) = self.fsw.as_mut() else {
             return Err(MessageError::Unexpected(MSG_TICK));
         };
-        let t = decode_tick(&self.rx[..n])?;
+        let t = decode_tick(self.rx.get(..n).unwrap_or(&self.rx))?;
         if t.frames && self.space.is_none() {
             // Frames without the space link's key: nothing on board can read them.
             return Err(MessageError::Body);
