@@ -223,6 +223,46 @@ fn corrupted_and_foreign_telecommands_refused() {
     assert_eq!(reason(&sq).reason, Reject::NotInMode(Mode::Safe));
 }
 
+/// `b` with its CRC made right again after an edit.
+fn resealed(mut b: TcBytes) -> TcBytes {
+    let k = b.len();
+    let crc = crc_ccitt_false(&b[..k - 2]);
+    b[k - 2..].copy_from_slice(&crc.to_be_bytes());
+    b
+}
+
+/// Each header field that makes a packet not a PUS-C telecommand of ours is refused on its own,
+/// with its CRC right (CCSDS 133.0-B-2 §4.1.3: version 0, type 1, secondary header present,
+/// unsegmented; ECSS-E-ST-70-41C 7.4.3.1: PUS version 2); an APID past 8 bits is an APID.
+#[test]
+fn every_header_field_is_checked_on_its_own() {
+    let good = encode_tc(9, &Command::NoOp {});
+    let reason = |b: &TcBytes| decode_tc(b, Mode::Safe, &p()).map(|_| ()).unwrap_err();
+    assert!(decode_tc(&good, Mode::Safe, &p()).is_ok());
+    let edits: [(&str, fn(&mut TcBytes)); 7] = [
+        ("version 1", |b| b[0] |= 0x20),
+        ("version 4", |b| b[0] |= 0x80),
+        ("telemetry type", |b| b[0] &= !0x10),
+        ("no secondary header", |b| b[0] &= !0x08),
+        ("first segment", |b| b[2] = (b[2] & 0x3F) | 0x40),
+        ("continuation segment", |b| b[2] &= 0x3F),
+        ("PUS version 1", |b| b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | 0x10),
+    ];
+    for (what, edit) in edits {
+        let mut b = good.clone();
+        edit(&mut b);
+        let r = reason(&resealed(b));
+        assert_eq!(r.reason, Reject::BadHeader, "{what}");
+        assert_eq!(r.request.seq(), 9, "{what}: refused after the CRC, so attributed");
+    }
+    // The APID's high three bits sit in the version's octet: they are the APID's, not the
+    // version's.
+    for apid in [0x100, 0x465, 0x7FF] {
+        let r = reason(&encode_tc_raw(apid, 3, MessageTypeId::new(17, 1), &[]));
+        assert_eq!(r.reason, Reject::WrongApid(apid), "APID {apid:#x}");
+    }
+}
+
 #[test]
 fn a_resent_telecommand_executes_once() {
     let mut d = TcDecoder::new();
@@ -1195,4 +1235,119 @@ fn packets_carry_on_board_time_and_time_reports_correlate_it() {
         decode_tm(&b[..n], TimeOrigin(origin.0 + 13_000_000_000)),
         Err(TmError::BeforeOrigin)
     );
+}
+
+/// A small deterministic generator for test inputs (64-bit LCG, Knuth's constants).
+fn lcg(state: &mut u64) -> u64 {
+    *state = state
+        .wrapping_mul(6_364_136_223_846_793_005)
+        .wrapping_add(1_442_695_040_888_963_407);
+    *state >> 11
+}
+
+/// Every P-field layout CCSDS 301.0-B-4 §3.2.2 allows (1 to 4 coarse octets and 0 to 3 fine in the
+/// first octet, up to 3 more coarse and 7 more fine in the second), read against the standard's
+/// own arithmetic done here in 128 bits: seconds = the coarse octets as an integer, the fraction
+/// = the fine octets over 256^fine, rounded half up to the nanosecond. A layout past 4 + 4, a time
+/// code other than `010`, a reserved bit or a third P-field octet is refused with the first
+/// octet.
+#[test]
+fn every_p_field_layout_reads_as_the_standard_says() {
+    let mut seed = 0x5eed_c0c0_u64;
+    let mut layouts = 0;
+    for p1_lo in 0..=0x0Fu8 {
+        for p2 in [None, Some(0u8)].into_iter().chain((0..=0x7Fu8).map(Some)) {
+            let p1 = 0x20 | p1_lo | if p2.is_some() { 0x80 } else { 0 };
+            let mut coarse = usize::from(p1_lo >> 2) + 1;
+            let mut fine = usize::from(p1_lo & 3);
+            let mut ok = true;
+            if let Some(p2) = p2 {
+                coarse += usize::from(p2 >> 5);
+                fine += usize::from((p2 >> 2) & 7);
+                ok = p2 & 0x03 == 0;
+            }
+            ok &= coarse <= 4 && fine <= 4;
+            let mut b = std::vec![p1];
+            b.extend(p2);
+            let head = b.len();
+            for _ in 0..coarse + fine {
+                b.push(lcg(&mut seed) as u8);
+            }
+            b.push(0xEE); // what follows is not read
+            let got = read_cuc_pfield(&b);
+            if !ok {
+                assert_eq!(got, Some(Err(p1)), "{b:02x?}");
+                continue;
+            }
+            layouts += 1;
+            let octets = |s: &[u8]| s.iter().fold(0u128, |a, &o| a * 256 + u128::from(o));
+            let secs = octets(&b[head..head + coarse]);
+            let frac = octets(&b[head + coarse..head + coarse + fine]);
+            let scale = 1u128 << (8 * fine);
+            let ns = secs * 1_000_000_000 + (frac * 2_000_000_000 + scale) / (2 * scale);
+            let want = (Instant::from_nanos(ns as u64), head + coarse + fine);
+            assert_eq!(got, Some(Ok(want)), "{b:02x?}");
+            // One octet short of the layout: not there yet.
+            assert_eq!(read_cuc_pfield(&b[..head + coarse + fine - 1]), None, "{b:02x?}");
+        }
+    }
+    // 1..4 coarse × 0..4 fine, each reachable in several ways.
+    assert!(layouts > 20, "{layouts}");
+    // Other time codes (level 1's 1958 epoch `001`, `011`, `100`…) are another epoch.
+    for code in [0u8, 1, 3, 4, 5, 6, 7] {
+        let p1 = (code << 4) | 0x0F;
+        assert_eq!(read_cuc_pfield(&[p1, 0, 0, 0, 0, 0, 0, 0, 0]), Some(Err(p1)));
+    }
+    // A third P-field octet (the second's extension bit) is nothing this clock has.
+    assert_eq!(
+        read_cuc_pfield(&[0xAF, 0x84, 0, 0, 0, 0, 0, 0, 0, 0]),
+        Some(Err(0xAF))
+    );
+}
+
+/// CUC 4+4 of on-board time: the seconds as a 32-bit count (saturating), the fraction in 2⁻³² s
+/// rounded down (never more than the instant), and read back to the same nanosecond.
+#[test]
+fn cuc_stamps_round_down_and_read_back_exact() {
+    let mut seed = 7u64;
+    for i in 0..2000 {
+        let ns = match i {
+            0 => 0,
+            1 => 999_999_999,
+            2 => u64::from(u32::MAX) * 1_000_000_000 + 999_999_999,
+            _ => lcg(&mut seed) % (u64::from(u32::MAX) * 1_000_000_000),
+        };
+        let b = cuc(Instant::from_nanos(ns));
+        let secs = u64::from(u32::from_be_bytes([b[0], b[1], b[2], b[3]]));
+        let frac = u128::from(u32::from_be_bytes([b[4], b[5], b[6], b[7]]));
+        assert_eq!(secs, ns / 1_000_000_000, "{ns}");
+        // frac / 2³² ≤ sub-second part < (frac + 1) / 2³², in units of 1 ns · 2³².
+        let sub = u128::from(ns % 1_000_000_000) << 32;
+        assert!(frac * 1_000_000_000 <= sub, "{ns}");
+        assert!(sub < (frac + 1) * 1_000_000_000, "{ns}");
+        assert_eq!(from_cuc(&b), Instant::from_nanos(ns), "{ns}");
+    }
+    // Past 2³² − 1 s the seconds saturate.
+    let late = cuc(Instant::from_nanos(u64::from(u32::MAX) * 2_000_000_000));
+    assert_eq!(late[..4], u32::MAX.to_be_bytes());
+    // A stamp cut short reads its missing octets as zero, never past the slice.
+    assert_eq!(
+        from_cuc(&[0, 0, 0, 3]),
+        Instant::from_nanos(3_000_000_000)
+    );
+    assert_eq!(from_cuc(&[]), Instant::EPOCH);
+}
+
+/// A request ID is the packet's first four octets: its sequence count the low 14 bits, its
+/// APID the 11 bits under the version, type and secondary-header flag.
+#[test]
+fn request_ids_name_the_apid_and_sequence_count() {
+    for (apid, seq) in [(0x7FF, 0x3FFF), (0x123, 0x2AAA), (0x400, 1), (0, 0x1555)] {
+        let b = encode_tc_raw(apid, seq, MessageTypeId::new(17, 1), &[]);
+        let r = RequestId::of(&b);
+        assert_eq!((r.apid(), r.seq()), (apid, seq));
+        assert_eq!(r.0, u32::from_be_bytes([b[0], b[1], b[2], b[3]]));
+    }
+    assert_eq!(RequestId::of(&[1, 2, 3]), RequestId::NONE);
+    assert_eq!(RequestId::of(&[1, 2, 3, 4, 5]), RequestId(0x0102_0304));
 }
