@@ -246,14 +246,20 @@ fn every_header_field_is_checked_on_its_own() {
         ("no secondary header", |b| b[0] &= !0x08),
         ("first segment", |b| b[2] = (b[2] & 0x3F) | 0x40),
         ("continuation segment", |b| b[2] &= 0x3F),
-        ("PUS version 1", |b| b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | 0x10),
+        ("PUS version 1", |b| {
+            b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | 0x10
+        }),
     ];
     for (what, edit) in edits {
         let mut b = good.clone();
         edit(&mut b);
         let r = reason(&resealed(b));
         assert_eq!(r.reason, Reject::BadHeader, "{what}");
-        assert_eq!(r.request.seq(), 9, "{what}: refused after the CRC, so attributed");
+        assert_eq!(
+            r.request.seq(),
+            9,
+            "{what}: refused after the CRC, so attributed"
+        );
     }
     // The APID's high three bits sit in the version's octet: they are the APID's, not the
     // version's.
@@ -1288,7 +1294,11 @@ fn every_p_field_layout_reads_as_the_standard_says() {
             let want = (Instant::from_nanos(ns as u64), head + coarse + fine);
             assert_eq!(got, Some(Ok(want)), "{b:02x?}");
             // One octet short of the layout: not there yet.
-            assert_eq!(read_cuc_pfield(&b[..head + coarse + fine - 1]), None, "{b:02x?}");
+            assert_eq!(
+                read_cuc_pfield(&b[..head + coarse + fine - 1]),
+                None,
+                "{b:02x?}"
+            );
         }
     }
     // 1..4 coarse × 0..4 fine, each reachable in several ways.
@@ -1296,7 +1306,10 @@ fn every_p_field_layout_reads_as_the_standard_says() {
     // Other time codes (level 1's 1958 epoch `001`, `011`, `100`…) are another epoch.
     for code in [0u8, 1, 3, 4, 5, 6, 7] {
         let p1 = (code << 4) | 0x0F;
-        assert_eq!(read_cuc_pfield(&[p1, 0, 0, 0, 0, 0, 0, 0, 0]), Some(Err(p1)));
+        assert_eq!(
+            read_cuc_pfield(&[p1, 0, 0, 0, 0, 0, 0, 0, 0]),
+            Some(Err(p1))
+        );
     }
     // A third P-field octet (the second's extension bit) is nothing this clock has.
     assert_eq!(
@@ -1331,10 +1344,7 @@ fn cuc_stamps_round_down_and_read_back_exact() {
     let late = cuc(Instant::from_nanos(u64::from(u32::MAX) * 2_000_000_000));
     assert_eq!(late[..4], u32::MAX.to_be_bytes());
     // A stamp cut short reads its missing octets as zero, never past the slice.
-    assert_eq!(
-        from_cuc(&[0, 0, 0, 3]),
-        Instant::from_nanos(3_000_000_000)
-    );
+    assert_eq!(from_cuc(&[0, 0, 0, 3]), Instant::from_nanos(3_000_000_000));
     assert_eq!(from_cuc(&[]), Instant::EPOCH);
 }
 
@@ -1350,4 +1360,166 @@ fn request_ids_name_the_apid_and_sequence_count() {
     }
     assert_eq!(RequestId::of(&[1, 2, 3]), RequestId::NONE);
     assert_eq!(RequestId::of(&[1, 2, 3, 4, 5]), RequestId(0x0102_0304));
+}
+
+/// A telecommand's secondary header says who sent it and which success reports it wants; both
+/// travel with it whatever its service, and a refusal after the CRC names its sender.
+#[test]
+fn a_telecommand_names_its_sender_and_the_reports_it_wants() {
+    let sender = Sender {
+        source: 0xBEEF,
+        ack: Ack(0b0101),
+    };
+    let squeeze = Command::SetSqueeze { force: 1.5 };
+    let b = encode_tc_from(sender, 12, &squeeze);
+    let t = decode_tc(&b, home(&squeeze), &p()).unwrap();
+    assert_eq!(
+        (t.source, t.ack, t.request),
+        (0xBEEF, sender.ack, RequestId::of(&b))
+    );
+    let a = decode_request(&b, home(&squeeze), &p()).unwrap();
+    assert_eq!(
+        (a.request(), a.source(), a.ack()),
+        (t.request, 0xBEEF, sender.ack)
+    );
+    let s = encode_tc_raw_from(sender, FSW_APID, 13, MessageTypeId::new(11, 3), &[]);
+    let a = decode_request(&s, Mode::Safe, &p()).unwrap();
+    assert!(matches!(
+        a,
+        Accepted::Schedule {
+            tc: ScheduleTc::Reset,
+            ..
+        }
+    ));
+    assert_eq!(
+        (a.request(), a.source(), a.ack()),
+        (RequestId::of(&s), 0xBEEF, sender.ack)
+    );
+    // Refused after the CRC (not in this mode, another APID): the failure goes to its sender.
+    let r = decode_tc(&b, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.source, r.reason),
+        (0xBEEF, Reject::NotInMode(Mode::Safe))
+    );
+    let other = encode_tc_raw_from(sender, FSW_APID, 14, MessageTypeId::new(17, 1), &[]);
+    let mut other = other.clone();
+    other[1] = 0x66;
+    let r = decode_tc(&resealed(other), Mode::Safe, &p()).unwrap_err();
+    assert_eq!((r.source, r.reason), (0xBEEF, Reject::WrongApid(0x066)));
+    // A scheduling request's subtype, named when `decode_tc` refuses it.
+    let r = decode_tc(&s, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.source, r.reason),
+        (
+            0xBEEF,
+            Reject::UnknownService {
+                service: 11,
+                subtype: 3
+            }
+        )
+    );
+}
+
+/// The longest packet the uplink carries is taken to its checks, one octet more is too long;
+/// a command's application data past its opcode and longest arguments is too long.
+#[test]
+fn the_uplink_and_command_length_limits_are_exact() {
+    // A TC(11,4) of exactly UPLINK_MAX_LEN octets: the frame passes, its (wrong) sub-schedule
+    // is what is refused.
+    let mut app = std::vec![0u8; UPLINK_MAX_LEN - TC_MIN_LEN];
+    app[0] = 2;
+    let full = encode_uplink_raw(FSW_APID, 3, MessageTypeId::new(11, 4), &app);
+    assert_eq!(full.len(), UPLINK_MAX_LEN);
+    let r = decode_request(&full, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.request, r.reason),
+        (RequestId::of(&full), Reject::NoSubSchedule(2))
+    );
+    // One octet more, its length field and CRC right.
+    let mut over = std::vec::Vec::from(&full[..full.len() - 2]);
+    over.push(0);
+    let len = (over.len() + 2 - PRIMARY_LEN - 1) as u16;
+    over[4..6].copy_from_slice(&len.to_be_bytes());
+    let crc = crc_ccitt_false(&over);
+    over.extend_from_slice(&crc.to_be_bytes());
+    let r = decode_request(&over, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        r.reason,
+        Reject::TooLong {
+            len: UPLINK_MAX_LEN + 1
+        }
+    );
+    // An are-you-alive with ARGS_LEN + 1 octets of data: a command's longest frame, refused as
+    // too long for its arguments after its header was read (so attributed).
+    let noop = |n: usize| encode_tc_raw(FSW_APID, 4, MessageTypeId::new(17, 1), &[0xFFu8; 12][..n]);
+    let r = decode_tc(&noop(ARGS_LEN + 1), Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.request, r.reason),
+        (
+            RequestId::of(&noop(ARGS_LEN + 1)),
+            Reject::TooLong { len: TC_MAX_LEN }
+        )
+    );
+    // One more (as the uplink carries it): past the longest command.
+    let long = encode_uplink_raw(FSW_APID, 4, MessageTypeId::new(17, 1), &[0u8; ARGS_LEN + 2]);
+    let r = decode_tc(&long, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        r.reason,
+        Reject::TooLong {
+            len: TC_MAX_LEN + 1
+        }
+    );
+    // ARGS_LEN octets: the frame passes, the are-you-alive's (empty) arguments refuse them.
+    let r = decode_tc(&noop(ARGS_LEN), Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.request, r.reason),
+        (RequestId::of(&noop(ARGS_LEN)), Reject::UnusedArgsNonZero)
+    );
+}
+
+/// The repeat check remembers exactly the last SEQ_WINDOW executed telecommands, by source and
+/// count; a count of 0 forgets its own source's and no other's; a packet refused before the
+/// decoder is counted as refused.
+#[test]
+fn the_repeat_window_is_full_width_and_per_source() {
+    let from = |source: u16, seq: u16| {
+        encode_tc_from(
+            Sender {
+                source,
+                ack: Ack::NONE,
+            },
+            seq,
+            &Command::NoOp {},
+        )
+    };
+    let mut d = TcDecoder::new();
+    let run = |d: &mut TcDecoder, source: u16, seq: u16| {
+        let t = d.decode(&from(source, seq), Mode::Safe, &p())?;
+        d.executed(t.request, t.source, Ok(()));
+        Ok::<(), TcRefusal>(())
+    };
+    for seq in 1..=SEQ_WINDOW as u16 {
+        run(&mut d, 1, seq).unwrap();
+    }
+    // Every one of them is remembered.
+    for seq in 1..=SEQ_WINDOW as u16 {
+        let r = d.decode(&from(1, seq), Mode::Safe, &p()).unwrap_err();
+        assert_eq!(r.reason, Reject::Duplicate { failed: None }, "seq {seq}");
+    }
+    // Another source's same counts are its own.
+    run(&mut d, 2, 5).unwrap();
+    // That one pushed out the oldest (1, 1) only.
+    run(&mut d, 1, 1).unwrap();
+    assert!(d.decode(&from(1, 3), Mode::Safe, &p()).is_err());
+    // Source 2 starts a session: its counts are forgotten, source 1's are kept.
+    run(&mut d, 2, 0).unwrap();
+    run(&mut d, 2, 5).unwrap();
+    assert_eq!(
+        d.decode(&from(1, 7), Mode::Safe, &p()).unwrap_err().reason,
+        Reject::Duplicate { failed: None }
+    );
+    let before = d.rejected();
+    d.note_rejected();
+    assert_eq!(d.rejected(), before + 1);
+    assert_eq!(d.accepted(), SEQ_WINDOW as u32 + 4);
 }
