@@ -1523,3 +1523,136 @@ fn the_repeat_window_is_full_width_and_per_source() {
     assert_eq!(d.rejected(), before + 1);
     assert_eq!(d.accepted(), SEQ_WINDOW as u32 + 4);
 }
+
+/// A telemetry packet written with `write_tm` around `data` (any length the headers carry).
+fn tm_packet(service: u8, subtype: u8, data: &[u8]) -> std::vec::Vec<u8> {
+    let h = super::downlink::TmHeader {
+        seq: 21,
+        counter: 0x1234,
+        dest: 0xABCD,
+        service,
+        subtype,
+        time: Instant::from_nanos(5_000_000_000),
+    };
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = write_tm(&mut b, &h, data).unwrap();
+    std::vec::Vec::from(&b[..n])
+}
+
+/// `b` with its CRC made right again after an edit.
+fn resealed_tm(mut b: std::vec::Vec<u8>) -> std::vec::Vec<u8> {
+    let k = b.len();
+    let crc = crc_ccitt_false(&b[..k - 2]);
+    b[k - 2..].copy_from_slice(&crc.to_be_bytes());
+    b
+}
+
+/// The ground refuses telemetry that is not the flight software's, field by field with its CRC
+/// right: each header field (CCSDS 133.0-B-2 §4.1.3, PUS-C), the APID (its high bits too), the
+/// length, and each report's data that is not the length or form its service lays down.
+#[test]
+fn the_ground_checks_every_telemetry_field() {
+    let o = TimeOrigin(0);
+    let alive = tm_packet(17, 2, &[]);
+    let tm = decode_tm(&alive, o).unwrap();
+    assert_eq!(
+        (tm.seq, tm.counter, tm.dest, tm.report),
+        (21, 0x1234, 0xABCD, Report::Alive)
+    );
+    let edits: [(&str, fn(&mut std::vec::Vec<u8>)); 5] = [
+        ("version 1", |b| b[0] |= 0x20),
+        ("telecommand type", |b| b[0] |= 0x10),
+        ("no secondary header", |b| b[0] &= !0x08),
+        ("first segment", |b| b[2] = (b[2] & 0x3F) | 0x40),
+        ("PUS version 1", |b| {
+            b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | 0x10
+        }),
+    ];
+    for (what, edit) in edits {
+        let mut b = alive.clone();
+        edit(&mut b);
+        assert_eq!(
+            decode_tm(&resealed_tm(b), o),
+            Err(TmError::BadHeader),
+            "{what}"
+        );
+    }
+    for apid in [0x066u16, 0x165, 0x7FF] {
+        let mut b = alive.clone();
+        b[0] = (b[0] & 0xF8) | (apid >> 8) as u8;
+        b[1] = apid as u8;
+        assert_eq!(decode_tm(&resealed_tm(b), o), Err(TmError::WrongApid(apid)));
+    }
+    // Length: shorter than any packet, or not what the header declares.
+    assert_eq!(
+        decode_tm(&alive[..TM_MIN_LEN - 1], o),
+        Err(TmError::Length(TM_MIN_LEN - 1))
+    );
+    let mut long = alive.clone();
+    long.push(0);
+    assert_eq!(decode_tm(&long, o), Err(TmError::Length(TM_MIN_LEN + 1)));
+    // Reports whose data are not their service's.
+    let req = 0x1865_C005u32.to_be_bytes();
+    let reject = Reject::BadCrc.encode();
+    let failure = [&req[..], &reject[..]].concat();
+    let mut event = std::vec![0u8; 1 + EVENT_ARGS_LEN + 2];
+    let mut q = Downlink::<2, 2>::new();
+    let e = Event {
+        time: Instant::from_nanos(5_000_000_000),
+        args: EventArgs::CommandRejected {
+            reason: Reject::BadCrc,
+            seq: Sequence(Some(5)),
+        },
+        suppressed: 0,
+    };
+    assert!(q.event(&e));
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b).unwrap();
+    event.copy_from_slice(&b[TM_MIN_LEN - CRC_LEN..n - CRC_LEN]);
+    let sub = event_subtype(e.args.id().severity());
+    assert!(decode_tm(&tm_packet(5, sub, &event), o).is_ok());
+    let mut time = std::vec![3, 0xAF, 0x04];
+    time.extend_from_slice(&cuc(Instant::from_nanos(7)));
+    time.push(0);
+    assert!(decode_tm(&tm_packet(9, 2, &time), o).is_ok());
+    let mut yamcs_p = time.clone();
+    yamcs_p[1] = 0x2F;
+    let bad: [(u8, u8, &[u8]); 14] = [
+        (1, 1, &req[..3]),
+        (1, 1, &failure[..5]),
+        (1, 7, &failure),
+        (1, 2, &req),
+        (1, 8, &failure[..failure.len() - 1]),
+        (5, 1 + sub % 4, &event),
+        (5, sub, &event[..event.len() - 1]),
+        (17, 2, &[0]),
+        (20, 2, &[1, 0, 1, 0, 0, 0, 0, 0, 0, 0]),
+        (9, 2, &yamcs_p),
+        (9, 2, &time[..time.len() - 1]),
+        (9, 2, &[time.as_slice(), &[0]].concat()),
+        (3, 25, &[HK_COUNT as u8]),
+        (3, 25, &[0]),
+    ];
+    for (s, st, d) in bad {
+        assert_eq!(
+            decode_tm(&tm_packet(s, st, d), o),
+            Err(TmError::BadData(s, st)),
+            "{s},{st} {d:02x?}"
+        );
+    }
+    for (s, st) in [
+        (1, 5),
+        (1, 9),
+        (3, 26),
+        (5, 5),
+        (9, 1),
+        (17, 1),
+        (20, 3),
+        (11, 1),
+    ] {
+        assert_eq!(
+            decode_tm(&tm_packet(s, st, &[]), o),
+            Err(TmError::UnknownService(s, st))
+        );
+    }
+}
