@@ -279,6 +279,66 @@ mod tests {
         assert_eq!(LinkKey::from_hex(b"").unwrap_err(), KeyError::Length(0));
     }
 
+    /// White space ends a key file's key; it is not a separator inside it, and nothing but white
+    /// space may follow the 64 digits.
+    #[test]
+    fn white_space_only_after_the_key() {
+        let hex = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+        for ws in [" ", "\t", "\r\n", "\n\n  "] {
+            assert!(
+                key_from_hex(format!("{hex}{ws}").as_bytes()).is_ok(),
+                "{ws:?}"
+            );
+        }
+        for (at, ws) in [(0, " "), (8, " "), (31, "\t"), (63, "\n")] {
+            let split = format!("{}{ws}{}", &hex[..at], &hex[at..]);
+            assert_eq!(
+                key_from_hex(split.as_bytes()).unwrap_err(),
+                KeyError::Digit(at),
+                "{ws:?} at {at}"
+            );
+        }
+        for tail in [" x", "\n0", "z", "\n\n1"] {
+            assert_eq!(
+                key_from_hex(format!("{hex}{tail}").as_bytes()).unwrap_err(),
+                KeyError::Length(65),
+                "{tail:?}"
+            );
+        }
+        // Each digit's value lands in its nibble, most significant first.
+        let k = key_from_hex(b"0123456789abcdefABCDEF0000000000000000000000000000000000000000fF")
+            .unwrap();
+        assert_eq!(
+            &k[..11],
+            &[
+                0x01, 0x23, 0x45, 0x67, 0x89, 0xab, 0xcd, 0xef, 0xab, 0xcd, 0xef
+            ]
+        );
+        assert_eq!(k[31], 0xff);
+    }
+
+    /// The trailer's wire form: session then counter, little-endian, then the tag over all before
+    /// it; the shortest message (a header and a trailer) opens, a message too short for a
+    /// trailer is left unsealed.
+    #[test]
+    fn the_trailer_is_laid_out_as_documented() {
+        let len = HEADER_LEN + TRAILER_LEN;
+        let mut m = message(len);
+        let t = Trailer {
+            session: 0x0102_0304_0506_0708,
+            counter: 0x0a0b_0c0d,
+        };
+        key(3).seal(&mut m[..len], t);
+        let f = &m[HEADER_LEN..len];
+        assert_eq!(&f[..8], &t.session.to_le_bytes());
+        assert_eq!(&f[8..12], &t.counter.to_le_bytes());
+        assert_eq!(&f[12..], &key(3).tag(&m[..len - TAG_LEN]));
+        assert_eq!(key(3).open(&m[..len]), Ok(t));
+        let mut short = [0xA5u8; TRAILER_LEN - 1];
+        key(3).seal(&mut short, t);
+        assert_eq!(short, [0xA5u8; TRAILER_LEN - 1]);
+    }
+
     #[test]
     fn the_counter_window_takes_the_next_few_and_refuses_repeats_and_jumps() {
         assert!(next_in_window(0, 1));
