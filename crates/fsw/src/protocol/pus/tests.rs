@@ -1656,3 +1656,26 @@ fn the_ground_checks_every_telemetry_field() {
         );
     }
 }
+
+/// Telemetry packets are numbered as they leave, modulo 2¹⁴ (CCSDS 133.0-B-2 §4.1.3.4.2.2):
+/// after 16 383 comes 0. A buffer too short for the next packet leaves it waiting.
+#[test]
+fn telemetry_counts_wrap_at_2_14_and_a_short_buffer_keeps_the_report() {
+    let mut q = Downlink::<2, 2>::new();
+    let t = Instant::from_nanos(1_000);
+    let mut b = [0u8; TM_MAX_LEN];
+    for i in 0..u32::from(SEQ_MODULO) + 2 {
+        assert!(q.alive(t, 1));
+        let n = q.pop_packet(&mut b).unwrap();
+        let tm = decode_tm(&b[..n], TimeOrigin(0)).unwrap();
+        assert_eq!(u32::from(tm.seq), i % u32::from(SEQ_MODULO));
+    }
+    assert!(q.alive(t, 1));
+    let mut short = [0u8; TM_MIN_LEN - 1];
+    assert_eq!(q.pop_packet(&mut short), None);
+    assert_eq!(q.len(), 1);
+    let n = q.pop_packet(&mut b).unwrap();
+    assert_eq!(decode_tm(&b[..n], TimeOrigin(0)).unwrap().seq, 2);
+    assert!(q.is_empty());
+    assert_eq!(q.pop_packet(&mut b), None);
+}
