@@ -277,6 +277,16 @@ mod tests {
             KeyError::Digit(63)
         );
         assert_eq!(LinkKey::from_hex(b"").unwrap_err(), KeyError::Length(0));
+        // The errors say what was wrong; a key's Debug never shows its bytes.
+        assert_eq!(
+            KeyError::Length(63).to_string(),
+            "a link key is 64 hexadecimal digits, this one has 63"
+        );
+        assert_eq!(
+            KeyError::Digit(7).to_string(),
+            "byte 7 is not a hexadecimal digit"
+        );
+        assert_eq!(format!("{a:?}"), "LinkKey(..)");
     }
 
     /// White space ends a key file's key; it is not a separator inside it, and nothing but white
