@@ -234,6 +234,17 @@ fn start_up_errors_say_what_is_wrong_and_keep_the_cause() {
         "{e}"
     );
     assert!(e.source().is_some());
+    // The controller's: the model's reason, kept as the cause.
+    let cause = dynamics::arl::ArlError::NoSuchArm(2);
+    let e = gnc::GncError::Model(cause);
+    assert_eq!(
+        e.to_string(),
+        std::format!("the robot parameters do not make a model: {cause}")
+    );
+    assert_eq!(
+        e.source().map(std::string::ToString::to_string),
+        Some(cause.to_string())
+    );
 }
 
 /// A clock that moves on by a microsecond at every reading: each rate group's run, timed
