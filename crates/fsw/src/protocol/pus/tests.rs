@@ -223,6 +223,9 @@ fn corrupted_and_foreign_telecommands_refused() {
     assert_eq!(reason(&sq).reason, Reject::NotInMode(Mode::Safe));
 }
 
+/// An edit of a packet's header, named.
+type Edit<B> = (&'static str, fn(&mut B));
+
 /// `b` with its CRC made right again after an edit.
 fn resealed(mut b: TcBytes) -> TcBytes {
     let k = b.len();
@@ -239,7 +242,7 @@ fn every_header_field_is_checked_on_its_own() {
     let good = encode_tc(9, &Command::NoOp {});
     let reason = |b: &TcBytes| decode_tc(b, Mode::Safe, &p()).map(|_| ()).unwrap_err();
     assert!(decode_tc(&good, Mode::Safe, &p()).is_ok());
-    let edits: [(&str, fn(&mut TcBytes)); 7] = [
+    let edits: [Edit<TcBytes>; 7] = [
         ("version 1", |b| b[0] |= 0x20),
         ("version 4", |b| b[0] |= 0x80),
         ("telemetry type", |b| b[0] &= !0x10),
@@ -1559,7 +1562,7 @@ fn the_ground_checks_every_telemetry_field() {
         (tm.seq, tm.counter, tm.dest, tm.report),
         (21, 0x1234, 0xABCD, Report::Alive)
     );
-    let edits: [(&str, fn(&mut std::vec::Vec<u8>)); 5] = [
+    let edits: [Edit<std::vec::Vec<u8>>; 5] = [
         ("version 1", |b| b[0] |= 0x20),
         ("telecommand type", |b| b[0] |= 0x10),
         ("no secondary header", |b| b[0] &= !0x08),
