@@ -223,6 +223,55 @@ fn corrupted_and_foreign_telecommands_refused() {
     assert_eq!(reason(&sq).reason, Reject::NotInMode(Mode::Safe));
 }
 
+/// An edit of a packet's header, named.
+type Edit<B> = (&'static str, fn(&mut B));
+
+/// `b` with its CRC made right again after an edit.
+fn resealed(mut b: TcBytes) -> TcBytes {
+    let k = b.len();
+    let crc = crc_ccitt_false(&b[..k - 2]);
+    b[k - 2..].copy_from_slice(&crc.to_be_bytes());
+    b
+}
+
+/// Each header field that makes a packet not a PUS-C telecommand of ours is refused on its own,
+/// with its CRC right (CCSDS 133.0-B-2 §4.1.3: version 0, type 1, secondary header present,
+/// unsegmented; ECSS-E-ST-70-41C 7.4.3.1: PUS version 2); an APID past 8 bits is an APID.
+#[test]
+fn every_header_field_is_checked_on_its_own() {
+    let good = encode_tc(9, &Command::NoOp {});
+    let reason = |b: &TcBytes| decode_tc(b, Mode::Safe, &p()).map(|_| ()).unwrap_err();
+    assert!(decode_tc(&good, Mode::Safe, &p()).is_ok());
+    let edits: [Edit<TcBytes>; 7] = [
+        ("version 1", |b| b[0] |= 0x20),
+        ("version 4", |b| b[0] |= 0x80),
+        ("telemetry type", |b| b[0] &= !0x10),
+        ("no secondary header", |b| b[0] &= !0x08),
+        ("first segment", |b| b[2] = (b[2] & 0x3F) | 0x40),
+        ("continuation segment", |b| b[2] &= 0x3F),
+        ("PUS version 1", |b| {
+            b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | 0x10
+        }),
+    ];
+    for (what, edit) in edits {
+        let mut b = good.clone();
+        edit(&mut b);
+        let r = reason(&resealed(b));
+        assert_eq!(r.reason, Reject::BadHeader, "{what}");
+        assert_eq!(
+            r.request.seq(),
+            9,
+            "{what}: refused after the CRC, so attributed"
+        );
+    }
+    // The APID's high three bits sit in the version's octet: they are the APID's, not the
+    // version's.
+    for apid in [0x100, 0x465, 0x7FF] {
+        let r = reason(&encode_tc_raw(apid, 3, MessageTypeId::new(17, 1), &[]));
+        assert_eq!(r.reason, Reject::WrongApid(apid), "APID {apid:#x}");
+    }
+}
+
 #[test]
 fn a_resent_telecommand_executes_once() {
     let mut d = TcDecoder::new();
@@ -1195,4 +1244,441 @@ fn packets_carry_on_board_time_and_time_reports_correlate_it() {
         decode_tm(&b[..n], TimeOrigin(origin.0 + 13_000_000_000)),
         Err(TmError::BeforeOrigin)
     );
+}
+
+/// A small deterministic generator for test inputs (64-bit LCG, Knuth's constants).
+fn lcg(state: &mut u64) -> u64 {
+    *state = state
+        .wrapping_mul(6_364_136_223_846_793_005)
+        .wrapping_add(1_442_695_040_888_963_407);
+    *state >> 11
+}
+
+/// Every P-field layout CCSDS 301.0-B-4 §3.2.2 allows (1 to 4 coarse octets and 0 to 3 fine in the
+/// first octet, up to 3 more coarse and 7 more fine in the second), read against the standard's
+/// own arithmetic done here in 128 bits: seconds = the coarse octets as an integer, the fraction
+/// = the fine octets over 256^fine, rounded half up to the nanosecond. A layout past 4 + 4, a time
+/// code other than `010`, a reserved bit or a third P-field octet is refused with the first
+/// octet.
+#[test]
+fn every_p_field_layout_reads_as_the_standard_says() {
+    let mut seed = 0x5eed_c0c0_u64;
+    let mut layouts = 0;
+    for p1_lo in 0..=0x0Fu8 {
+        for p2 in [None, Some(0u8)].into_iter().chain((0..=0x7Fu8).map(Some)) {
+            let p1 = 0x20 | p1_lo | if p2.is_some() { 0x80 } else { 0 };
+            let mut coarse = usize::from(p1_lo >> 2) + 1;
+            let mut fine = usize::from(p1_lo & 3);
+            let mut ok = true;
+            if let Some(p2) = p2 {
+                coarse += usize::from(p2 >> 5);
+                fine += usize::from((p2 >> 2) & 7);
+                ok = p2 & 0x03 == 0;
+            }
+            ok &= coarse <= 4 && fine <= 4;
+            let mut b = std::vec![p1];
+            b.extend(p2);
+            let head = b.len();
+            for _ in 0..coarse + fine {
+                b.push(lcg(&mut seed) as u8);
+            }
+            b.push(0xEE); // what follows is not read
+            let got = read_cuc_pfield(&b);
+            if !ok {
+                assert_eq!(got, Some(Err(p1)), "{b:02x?}");
+                continue;
+            }
+            layouts += 1;
+            let octets = |s: &[u8]| s.iter().fold(0u128, |a, &o| a * 256 + u128::from(o));
+            let secs = octets(&b[head..head + coarse]);
+            let frac = octets(&b[head + coarse..head + coarse + fine]);
+            let scale = 1u128 << (8 * fine);
+            let ns = secs * 1_000_000_000 + (frac * 2_000_000_000 + scale) / (2 * scale);
+            let want = (Instant::from_nanos(ns as u64), head + coarse + fine);
+            assert_eq!(got, Some(Ok(want)), "{b:02x?}");
+            // One octet short of the layout: not there yet.
+            assert_eq!(
+                read_cuc_pfield(&b[..head + coarse + fine - 1]),
+                None,
+                "{b:02x?}"
+            );
+        }
+    }
+    // 1..4 coarse × 0..4 fine, each reachable in several ways.
+    assert!(layouts > 20, "{layouts}");
+    // Other time codes (level 1's 1958 epoch `001`, `011`, `100`…) are another epoch.
+    for code in [0u8, 1, 3, 4, 5, 6, 7] {
+        let p1 = (code << 4) | 0x0F;
+        assert_eq!(
+            read_cuc_pfield(&[p1, 0, 0, 0, 0, 0, 0, 0, 0]),
+            Some(Err(p1))
+        );
+    }
+    // A third P-field octet (the second's extension bit) is nothing this clock has.
+    assert_eq!(
+        read_cuc_pfield(&[0xAF, 0x84, 0, 0, 0, 0, 0, 0, 0, 0]),
+        Some(Err(0xAF))
+    );
+}
+
+/// CUC 4+4 of on-board time: the seconds as a 32-bit count (saturating), the fraction in 2⁻³² s
+/// rounded down (never more than the instant), and read back to the same nanosecond.
+#[test]
+fn cuc_stamps_round_down_and_read_back_exact() {
+    let mut seed = 7u64;
+    for i in 0..2000 {
+        let ns = match i {
+            0 => 0,
+            1 => 999_999_999,
+            2 => u64::from(u32::MAX) * 1_000_000_000 + 999_999_999,
+            _ => lcg(&mut seed) % (u64::from(u32::MAX) * 1_000_000_000),
+        };
+        let b = cuc(Instant::from_nanos(ns));
+        let secs = u64::from(u32::from_be_bytes([b[0], b[1], b[2], b[3]]));
+        let frac = u128::from(u32::from_be_bytes([b[4], b[5], b[6], b[7]]));
+        assert_eq!(secs, ns / 1_000_000_000, "{ns}");
+        // frac / 2³² ≤ sub-second part < (frac + 1) / 2³², in units of 1 ns · 2³².
+        let sub = u128::from(ns % 1_000_000_000) << 32;
+        assert!(frac * 1_000_000_000 <= sub, "{ns}");
+        assert!(sub < (frac + 1) * 1_000_000_000, "{ns}");
+        assert_eq!(from_cuc(&b), Instant::from_nanos(ns), "{ns}");
+    }
+    // Past 2³² − 1 s the seconds saturate.
+    let late = cuc(Instant::from_nanos(u64::from(u32::MAX) * 2_000_000_000));
+    assert_eq!(late[..4], u32::MAX.to_be_bytes());
+    // A stamp cut short reads its missing octets as zero, never past the slice.
+    assert_eq!(from_cuc(&[0, 0, 0, 3]), Instant::from_nanos(3_000_000_000));
+    assert_eq!(from_cuc(&[]), Instant::EPOCH);
+}
+
+/// A request ID is the packet's first four octets: its sequence count the low 14 bits, its
+/// APID the 11 bits under the version, type and secondary-header flag.
+#[test]
+fn request_ids_name_the_apid_and_sequence_count() {
+    for (apid, seq) in [(0x7FF, 0x3FFF), (0x123, 0x2AAA), (0x400, 1), (0, 0x1555)] {
+        let b = encode_tc_raw(apid, seq, MessageTypeId::new(17, 1), &[]);
+        let r = RequestId::of(&b);
+        assert_eq!((r.apid(), r.seq()), (apid, seq));
+        assert_eq!(r.0, u32::from_be_bytes([b[0], b[1], b[2], b[3]]));
+    }
+    assert_eq!(RequestId::of(&[1, 2, 3]), RequestId::NONE);
+    assert_eq!(RequestId::of(&[1, 2, 3, 4, 5]), RequestId(0x0102_0304));
+}
+
+/// A telecommand's secondary header says who sent it and which success reports it wants; both
+/// travel with it whatever its service, and a refusal after the CRC names its sender.
+#[test]
+fn a_telecommand_names_its_sender_and_the_reports_it_wants() {
+    let sender = Sender {
+        source: 0xBEEF,
+        ack: Ack(0b0101),
+    };
+    let squeeze = Command::SetSqueeze { force: 1.5 };
+    let b = encode_tc_from(sender, 12, &squeeze);
+    let t = decode_tc(&b, home(&squeeze), &p()).unwrap();
+    assert_eq!(
+        (t.source, t.ack, t.request),
+        (0xBEEF, sender.ack, RequestId::of(&b))
+    );
+    let a = decode_request(&b, home(&squeeze), &p()).unwrap();
+    assert_eq!(
+        (a.request(), a.source(), a.ack()),
+        (t.request, 0xBEEF, sender.ack)
+    );
+    let s = encode_tc_raw_from(sender, FSW_APID, 13, MessageTypeId::new(11, 3), &[]);
+    let a = decode_request(&s, Mode::Safe, &p()).unwrap();
+    assert!(matches!(
+        a,
+        Accepted::Schedule {
+            tc: ScheduleTc::Reset,
+            ..
+        }
+    ));
+    assert_eq!(
+        (a.request(), a.source(), a.ack()),
+        (RequestId::of(&s), 0xBEEF, sender.ack)
+    );
+    // Refused after the CRC (not in this mode, another APID): the failure goes to its sender.
+    let r = decode_tc(&b, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.source, r.reason),
+        (0xBEEF, Reject::NotInMode(Mode::Safe))
+    );
+    let other = encode_tc_raw_from(sender, FSW_APID, 14, MessageTypeId::new(17, 1), &[]);
+    let mut other = other.clone();
+    other[1] = 0x66;
+    let r = decode_tc(&resealed(other), Mode::Safe, &p()).unwrap_err();
+    assert_eq!((r.source, r.reason), (0xBEEF, Reject::WrongApid(0x066)));
+    // A scheduling request's subtype, named when `decode_tc` refuses it.
+    let r = decode_tc(&s, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.source, r.reason),
+        (
+            0xBEEF,
+            Reject::UnknownService {
+                service: 11,
+                subtype: 3
+            }
+        )
+    );
+}
+
+/// The longest packet the uplink carries is taken to its checks, one octet more is too long;
+/// a command's application data past its opcode and longest arguments is too long.
+#[test]
+fn the_uplink_and_command_length_limits_are_exact() {
+    // A TC(11,4) of exactly UPLINK_MAX_LEN octets: the frame passes, its (wrong) sub-schedule
+    // is what is refused.
+    let mut app = std::vec![0u8; UPLINK_MAX_LEN - TC_MIN_LEN];
+    app[0] = 2;
+    let full = encode_uplink_raw(FSW_APID, 3, MessageTypeId::new(11, 4), &app);
+    assert_eq!(full.len(), UPLINK_MAX_LEN);
+    let r = decode_request(&full, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.request, r.reason),
+        (RequestId::of(&full), Reject::NoSubSchedule(2))
+    );
+    // One octet more, its length field and CRC right.
+    let mut over = std::vec::Vec::from(&full[..full.len() - 2]);
+    over.push(0);
+    let len = (over.len() + 2 - PRIMARY_LEN - 1) as u16;
+    over[4..6].copy_from_slice(&len.to_be_bytes());
+    let crc = crc_ccitt_false(&over);
+    over.extend_from_slice(&crc.to_be_bytes());
+    let r = decode_request(&over, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        r.reason,
+        Reject::TooLong {
+            len: UPLINK_MAX_LEN + 1
+        }
+    );
+    // An are-you-alive with ARGS_LEN + 1 octets of data: a command's longest frame, refused as
+    // too long for its arguments after its header was read (so attributed).
+    let noop = |n: usize| encode_tc_raw(FSW_APID, 4, MessageTypeId::new(17, 1), &[0xFFu8; 12][..n]);
+    let r = decode_tc(&noop(ARGS_LEN + 1), Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.request, r.reason),
+        (
+            RequestId::of(&noop(ARGS_LEN + 1)),
+            Reject::TooLong { len: TC_MAX_LEN }
+        )
+    );
+    // One more (as the uplink carries it): past the longest command.
+    let long = encode_uplink_raw(FSW_APID, 4, MessageTypeId::new(17, 1), &[0u8; ARGS_LEN + 2]);
+    let r = decode_tc(&long, Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        r.reason,
+        Reject::TooLong {
+            len: TC_MAX_LEN + 1
+        }
+    );
+    // ARGS_LEN octets: the frame passes, the are-you-alive's (empty) arguments refuse them.
+    let r = decode_tc(&noop(ARGS_LEN), Mode::Safe, &p()).unwrap_err();
+    assert_eq!(
+        (r.request, r.reason),
+        (RequestId::of(&noop(ARGS_LEN)), Reject::UnusedArgsNonZero)
+    );
+}
+
+/// The repeat check remembers exactly the last SEQ_WINDOW executed telecommands, by source and
+/// count; a count of 0 forgets its own source's and no other's; a packet refused before the
+/// decoder is counted as refused.
+#[test]
+fn the_repeat_window_is_full_width_and_per_source() {
+    let from = |source: u16, seq: u16| {
+        encode_tc_from(
+            Sender {
+                source,
+                ack: Ack::NONE,
+            },
+            seq,
+            &Command::NoOp {},
+        )
+    };
+    let mut d = TcDecoder::new();
+    let run = |d: &mut TcDecoder, source: u16, seq: u16| {
+        let t = d.decode(&from(source, seq), Mode::Safe, &p())?;
+        d.executed(t.request, t.source, Ok(()));
+        Ok::<(), TcRefusal>(())
+    };
+    for seq in 1..=SEQ_WINDOW as u16 {
+        run(&mut d, 1, seq).unwrap();
+    }
+    // Every one of them is remembered.
+    for seq in 1..=SEQ_WINDOW as u16 {
+        let r = d.decode(&from(1, seq), Mode::Safe, &p()).unwrap_err();
+        assert_eq!(r.reason, Reject::Duplicate { failed: None }, "seq {seq}");
+    }
+    // Another source's same counts are its own.
+    run(&mut d, 2, 5).unwrap();
+    // That one pushed out the oldest (1, 1) only.
+    run(&mut d, 1, 1).unwrap();
+    assert!(d.decode(&from(1, 3), Mode::Safe, &p()).is_err());
+    // Source 2 starts a session: its counts are forgotten, source 1's are kept.
+    run(&mut d, 2, 0).unwrap();
+    run(&mut d, 2, 5).unwrap();
+    assert_eq!(
+        d.decode(&from(1, 7), Mode::Safe, &p()).unwrap_err().reason,
+        Reject::Duplicate { failed: None }
+    );
+    let before = d.rejected();
+    d.note_rejected();
+    assert_eq!(d.rejected(), before + 1);
+    assert_eq!(d.accepted(), SEQ_WINDOW as u32 + 4);
+}
+
+/// A telemetry packet written with `write_tm` around `data` (any length the headers carry).
+fn tm_packet(service: u8, subtype: u8, data: &[u8]) -> std::vec::Vec<u8> {
+    let h = super::downlink::TmHeader {
+        seq: 21,
+        counter: 0x1234,
+        dest: 0xABCD,
+        service,
+        subtype,
+        time: Instant::from_nanos(5_000_000_000),
+    };
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = write_tm(&mut b, &h, data).unwrap();
+    std::vec::Vec::from(&b[..n])
+}
+
+/// `b` with its CRC made right again after an edit.
+fn resealed_tm(mut b: std::vec::Vec<u8>) -> std::vec::Vec<u8> {
+    let k = b.len();
+    let crc = crc_ccitt_false(&b[..k - 2]);
+    b[k - 2..].copy_from_slice(&crc.to_be_bytes());
+    b
+}
+
+/// The ground refuses telemetry that is not the flight software's, field by field with its CRC
+/// right: each header field (CCSDS 133.0-B-2 §4.1.3, PUS-C), the APID (its high bits too), the
+/// length, and each report's data that is not the length or form its service lays down.
+#[test]
+fn the_ground_checks_every_telemetry_field() {
+    let o = TimeOrigin(0);
+    let alive = tm_packet(17, 2, &[]);
+    let tm = decode_tm(&alive, o).unwrap();
+    assert_eq!(
+        (tm.seq, tm.counter, tm.dest, tm.report),
+        (21, 0x1234, 0xABCD, Report::Alive)
+    );
+    let edits: [Edit<std::vec::Vec<u8>>; 5] = [
+        ("version 1", |b| b[0] |= 0x20),
+        ("telecommand type", |b| b[0] |= 0x10),
+        ("no secondary header", |b| b[0] &= !0x08),
+        ("first segment", |b| b[2] = (b[2] & 0x3F) | 0x40),
+        ("PUS version 1", |b| {
+            b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | 0x10
+        }),
+    ];
+    for (what, edit) in edits {
+        let mut b = alive.clone();
+        edit(&mut b);
+        assert_eq!(
+            decode_tm(&resealed_tm(b), o),
+            Err(TmError::BadHeader),
+            "{what}"
+        );
+    }
+    for apid in [0x066u16, 0x165, 0x7FF] {
+        let mut b = alive.clone();
+        b[0] = (b[0] & 0xF8) | (apid >> 8) as u8;
+        b[1] = apid as u8;
+        assert_eq!(decode_tm(&resealed_tm(b), o), Err(TmError::WrongApid(apid)));
+    }
+    // Length: shorter than any packet, or not what the header declares.
+    assert_eq!(
+        decode_tm(&alive[..TM_MIN_LEN - 1], o),
+        Err(TmError::Length(TM_MIN_LEN - 1))
+    );
+    let mut long = alive.clone();
+    long.push(0);
+    assert_eq!(decode_tm(&long, o), Err(TmError::Length(TM_MIN_LEN + 1)));
+    // Reports whose data are not their service's.
+    let req = 0x1865_C005u32.to_be_bytes();
+    let reject = Reject::BadCrc.encode();
+    let failure = [&req[..], &reject[..]].concat();
+    let mut event = std::vec![0u8; 1 + EVENT_ARGS_LEN + 2];
+    let mut q = Downlink::<2, 2>::new();
+    let e = Event {
+        time: Instant::from_nanos(5_000_000_000),
+        args: EventArgs::CommandRejected {
+            reason: Reject::BadCrc,
+            seq: Sequence(Some(5)),
+        },
+        suppressed: 0,
+    };
+    assert!(q.event(&e));
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b).unwrap();
+    event.copy_from_slice(&b[TM_MIN_LEN - CRC_LEN..n - CRC_LEN]);
+    let sub = event_subtype(e.args.id().severity());
+    assert!(decode_tm(&tm_packet(5, sub, &event), o).is_ok());
+    let mut time = std::vec![3, 0xAF, 0x04];
+    time.extend_from_slice(&cuc(Instant::from_nanos(7)));
+    time.push(0);
+    assert!(decode_tm(&tm_packet(9, 2, &time), o).is_ok());
+    let mut yamcs_p = time.clone();
+    yamcs_p[1] = 0x2F;
+    let bad: [(u8, u8, &[u8]); 14] = [
+        (1, 1, &req[..3]),
+        (1, 1, &failure[..5]),
+        (1, 7, &failure),
+        (1, 2, &req),
+        (1, 8, &failure[..failure.len() - 1]),
+        (5, 1 + sub % 4, &event),
+        (5, sub, &event[..event.len() - 1]),
+        (17, 2, &[0]),
+        (20, 2, &[1, 0, 1, 0, 0, 0, 0, 0, 0, 0]),
+        (9, 2, &yamcs_p),
+        (9, 2, &time[..time.len() - 1]),
+        (9, 2, &[time.as_slice(), &[0]].concat()),
+        (3, 25, &[HK_COUNT as u8]),
+        (3, 25, &[0]),
+    ];
+    for (s, st, d) in bad {
+        assert_eq!(
+            decode_tm(&tm_packet(s, st, d), o),
+            Err(TmError::BadData(s, st)),
+            "{s},{st} {d:02x?}"
+        );
+    }
+    for (s, st) in [
+        (1, 5),
+        (1, 9),
+        (3, 26),
+        (5, 5),
+        (9, 1),
+        (17, 1),
+        (20, 3),
+        (11, 1),
+    ] {
+        assert_eq!(
+            decode_tm(&tm_packet(s, st, &[]), o),
+            Err(TmError::UnknownService(s, st))
+        );
+    }
+}
+
+/// Telemetry packets are numbered as they leave, modulo 2¹⁴ (CCSDS 133.0-B-2 §4.1.3.4.2.2):
+/// after 16 383 comes 0. A buffer too short for the next packet leaves it waiting.
+#[test]
+fn telemetry_counts_wrap_at_2_14_and_a_short_buffer_keeps_the_report() {
+    let mut q = Downlink::<2, 2>::new();
+    let t = Instant::from_nanos(1_000);
+    let mut b = [0u8; TM_MAX_LEN];
+    for i in 0..u32::from(SEQ_MODULO) + 2 {
+        assert!(q.alive(t, 1));
+        let n = q.pop_packet(&mut b).unwrap();
+        let tm = decode_tm(&b[..n], TimeOrigin(0)).unwrap();
+        assert_eq!(u32::from(tm.seq), i % u32::from(SEQ_MODULO));
+    }
+    assert!(q.alive(t, 1));
+    let mut short = [0u8; TM_MIN_LEN - 1];
+    assert_eq!(q.pop_packet(&mut short), None);
+    assert_eq!(q.len(), 1);
+    let n = q.pop_packet(&mut b).unwrap();
+    assert_eq!(decode_tm(&b[..n], TimeOrigin(0)).unwrap().seq, 2);
+    assert!(q.is_empty());
+    assert_eq!(q.pop_packet(&mut b), None);
 }
