@@ -694,9 +694,13 @@ impl RunLog {
         self.logger.partial_path()
     }
 
-    /// Where the live view listens, if the log has one.
+    /// Where the live view listens, if the log has one, once every channel declared so far is
+    /// served (a viewer connecting then is advertised them all).
     pub fn live_addr(&self) -> Option<SocketAddr> {
-        self.logger.live_addr()
+        let addr = self.logger.live_addr()?;
+        // A writer that has stopped has its error reported where the run writes.
+        let _ = self.logger.settle();
+        Some(addr)
     }
 
     /// Messages dropped because the writer fell behind (only without lockstep).

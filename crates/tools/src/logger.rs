@@ -279,6 +279,8 @@ enum Record {
         data: Vec<u8>,
     },
     Flush(SyncSender<Result<(), LogError>>),
+    /// Answered once every record before it is handled.
+    Barrier(SyncSender<()>),
     #[cfg(test)]
     Pause {
         paused: SyncSender<()>,
@@ -865,6 +867,16 @@ impl Logger {
         self.attach(t_ns, &name, media_type, data)
     }
 
+    /// Waits until the writer has handled every record logged before (the channels declared
+    /// so far are then in the file and served live), writing nothing of its own: so that a
+    /// live viewer told the address afterwards is advertised every channel at once. Not for
+    /// the control loop.
+    pub fn settle(&self) -> Result<(), LogError> {
+        let (done, wait) = mpsc::sync_channel(1);
+        self.send(Record::Barrier(done))?;
+        wait.recv().map_err(|_| self.stopped())
+    }
+
     /// Closes the current chunk and hands it to the OS, waiting until done: what was logged
     /// before survives a kill. Not for the control loop.
     pub fn flush(&self) -> Result<(), LogError> {
@@ -1025,6 +1037,10 @@ impl WriterThread {
     }
 
     fn handle(&mut self, record: Record) -> Result<(), LogError> {
+        if let Record::Barrier(done) = record {
+            let _ = done.send(());
+            return Ok(());
+        }
         if let Record::Flush(done) = record {
             let result = match &self.error {
                 Some(e) => Err(e.clone()),
@@ -1150,7 +1166,7 @@ impl WriterThread {
                     })
                     .map_err(|e| self.write_error(e))
             }
-            Record::Flush(_) | Record::Finish => Ok(()),
+            Record::Flush(_) | Record::Barrier(_) | Record::Finish => Ok(()),
             #[cfg(test)]
             Record::Pause { .. } => Ok(()),
         }
