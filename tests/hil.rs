@@ -209,7 +209,6 @@ fn a_real_time_run_over_udp_reports_its_round_trips() {
 /// its pid.
 #[test]
 fn fsw_sim_connects_to_a_flight_computer_started_by_someone_else() {
-    use std::io::BufRead;
     /// Ends the node by its pid however the test ends.
     struct Ended(std::process::Child);
     impl Drop for Ended {
@@ -228,15 +227,7 @@ fn fsw_sim_connects_to_a_flight_computer_started_by_someone_else() {
         .spawn()
         .unwrap();
     let mut node = Ended(node);
-    let mut line = String::new();
-    std::io::BufReader::new(node.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let at = line
-        .trim()
-        .strip_prefix(freeflyer::link::LISTENING)
-        .unwrap_or_else(|| panic!("{line:?}"))
-        .to_string();
+    let at = fsw_node::listening_at(&mut node.0);
     let digest = |extra: &[&str]| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_fsw-sim"))
             .args(["--no-log", "--duration", "1"])
@@ -290,7 +281,6 @@ impl Drop for Ended {
 
 /// `fsw-node --listen udp:127.0.0.1:0 --key-file KEY`, and the address it announced.
 fn node_by_hand(key: &Path) -> (Ended, String) {
-    use std::io::BufRead;
     let node = std::process::Command::new(node())
         .args(["--listen", "udp:127.0.0.1:0", "--key-file"])
         .arg(key)
@@ -299,15 +289,7 @@ fn node_by_hand(key: &Path) -> (Ended, String) {
         .spawn()
         .unwrap();
     let mut node = Ended(node);
-    let mut line = String::new();
-    std::io::BufReader::new(node.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let at = line
-        .trim()
-        .strip_prefix(freeflyer::link::LISTENING)
-        .unwrap_or_else(|| panic!("{line:?}"))
-        .to_string();
+    let at = fsw_node::listening_at(&mut node.0);
     (node, at)
 }
 

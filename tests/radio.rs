@@ -476,15 +476,7 @@ fn the_radio_endpoint_flies_against_a_flight_computer_started_by_hand() {
         .spawn()
         .unwrap();
     let mut node = Ended(node);
-    let mut line = String::new();
-    BufReader::new(node.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let at = line
-        .trim()
-        .strip_prefix(freeflyer::link::LISTENING)
-        .unwrap_or_else(|| panic!("{line:?}"))
-        .to_string();
+    let at = fsw_node::listening_at(&mut node.0);
     let t = std::time::Instant::now();
     let placement = ["--connect", &at, "--key-file", key.to_str().unwrap()];
     commanded_over_udp("connect", &placement);

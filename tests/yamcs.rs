@@ -630,35 +630,11 @@ fn yamcs_flies_the_robot_over_tcp() {
             }
         }
     }
-    let (mut compared, mut first) = (0, i64::MAX);
-    let mut seen = std::collections::BTreeSet::new();
-    for name in ["tick", "mode", "est_x", "battery"] {
-        let path = format!(
-            "/api/archive/freeflyer/parameters/freeflyer/{name}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc&source=replay"
-        );
-        let v = archive(http_port, &path);
-        for s in v["parameter"].as_array().into_iter().flatten() {
-            let ms = parse_ms(s["generationTime"].as_str().unwrap());
-            let want = ours
-                .get(&(name.to_string(), ms))
-                .unwrap_or_else(|| panic!("{name} at {ms}: archived, not received by the ground"));
-            let got = eng_value(s, name);
-            assert_eq!(got, *want as f32 as f64, "{name} at {ms}");
-            first = first.min(ms);
-            seen.insert((name.to_string(), ms));
-            compared += 1;
-        }
-    }
     // Yamcs connected a moment after the robot started: from then on nothing is missing.
-    let missing = ours
-        .keys()
-        .filter(|k| ["tick", "mode", "est_x", "battery"].contains(&k.0.as_str()))
-        .filter(|k| k.1 >= first && !seen.contains(*k))
-        .count();
-    assert!(
-        compared > 100 && missing == 0,
-        "{compared} compared, {missing} missing"
-    );
+    let names = ["tick", "mode", "est_x", "battery"];
+    let (samples, first) = archived_equal_to_ours(http_port, "freeflyer", &names, &ours);
+    let compared: usize = samples.values().map(Vec::len).sum();
+    assert!(compared > 100, "{compared} compared");
     // No packet was invalid: the link took in every packet the radio handed it (from the
     // moment it connected) and its PUS preprocessor passed them all on.
     let sent = out

@@ -18,7 +18,7 @@
 //! `FREEFLYER_REQUIRE_YAMCS=1` (CI) it fails instead. Maven and the Yamcs it forks are ended by
 //! their process group, the robot by its pid; loopback only.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::net::UdpSocket;
 use std::os::unix::fs::OpenOptionsExt;
@@ -353,38 +353,10 @@ fn yamcs_flies_the_robot_over_the_secured_space_link() {
         "sl_tc_accepted",
         "sl_bad_auth",
     ];
-    let (mut compared, mut first) = (0, i64::MAX);
-    let mut seen = BTreeSet::new();
-    let mut bad_auth = Vec::new();
-    for name in names {
-        let path = format!(
-            "/api/archive/{INSTANCE}/parameters/freeflyer/{name}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc&source=replay"
-        );
-        let v = archive(http_port, &path);
-        for s in v["parameter"].as_array().into_iter().flatten() {
-            let ms = parse_ms(s["generationTime"].as_str().unwrap());
-            let want = ours
-                .get(&(name.to_string(), ms))
-                .unwrap_or_else(|| panic!("{name} at {ms}: archived, not received by the ground"));
-            let got = eng_value(s, name);
-            assert_eq!(got, *want as f32 as f64, "{name} at {ms}");
-            if name == "sl_bad_auth" {
-                bad_auth.push(got);
-            }
-            first = first.min(ms);
-            seen.insert((name.to_string(), ms));
-            compared += 1;
-        }
-    }
-    let missing = ours
-        .keys()
-        .filter(|k| names.contains(&k.0.as_str()))
-        .filter(|k| k.1 >= first && !seen.contains(*k))
-        .count();
-    assert!(
-        compared > 200 && missing == 0,
-        "{compared} compared, {missing} missing"
-    );
+    let (samples, first) = archived_equal_to_ours(http_port, INSTANCE, &names, &ours);
+    let compared: usize = samples.values().map(Vec::len).sum();
+    assert!(compared > 200, "{compared} compared");
+    let bad_auth = samples.get("sl_bad_auth").cloned().unwrap_or_default();
     // sl_bad_auth: 0 until the forged frame, then 1, never more.
     assert_eq!(bad_auth.first(), Some(&0.0), "{bad_auth:?}");
     assert_eq!(bad_auth.last(), Some(&1.0), "{bad_auth:?}");

@@ -36,3 +36,16 @@ pub fn node() -> PathBuf {
     })
     .clone()
 }
+
+/// The address a started `fsw-node --listen …` serves on, read from its first line of output.
+pub fn listening_at(node: &mut std::process::Child) -> String {
+    use std::io::BufRead;
+    let mut line = String::new();
+    std::io::BufReader::new(node.stdout.take().expect("fsw-node's stdout piped"))
+        .read_line(&mut line)
+        .expect("fsw-node's first line");
+    line.trim()
+        .strip_prefix(freeflyer::link::LISTENING)
+        .unwrap_or_else(|| panic!("{line:?}"))
+        .to_string()
+}

@@ -202,6 +202,59 @@ pub fn archive(port: u16, path: &str) -> Value {
     panic!("{path}: Yamcs answered {last:?} five times")
 }
 
+/// Yamcs's archived samples of the points `names` in `instance` (its own decoding of the
+/// packets it archived, `source=replay`), each equal to the ground's value in `ours` at the same
+/// generation time (ms since 1970), and none of the ground's values missing from the first
+/// archived on. The samples by point in time order, and the first archived time.
+pub fn archived_equal_to_ours(
+    port: u16,
+    instance: &str,
+    names: &[&str],
+    ours: &BTreeMap<(String, i64), f64>,
+) -> (BTreeMap<String, Vec<f64>>, i64) {
+    let (mut samples, mut first) = (BTreeMap::<String, Vec<f64>>::new(), i64::MAX);
+    let mut seen = std::collections::BTreeSet::new();
+    for name in names {
+        let mut next: Option<String> = None;
+        loop {
+            let mut path = format!(
+                "/api/archive/{instance}/parameters/freeflyer/{name}?start=2026-01-01T00:00:00Z&stop=2026-01-02T00:00:00Z&limit=1000&order=asc&source=replay"
+            );
+            if let Some(t) = &next {
+                path.push_str(&format!("&next={t}"));
+            }
+            let v = archive(port, &path);
+            for s in v["parameter"].as_array().into_iter().flatten() {
+                let ms = parse_ms(s["generationTime"].as_str().unwrap());
+                let want = ours.get(&(name.to_string(), ms)).unwrap_or_else(|| {
+                    panic!("{name} at {ms}: archived, not received by the ground")
+                });
+                let got = eng_value(s, name);
+                assert_eq!(got, *want as f32 as f64, "{name} at {ms}");
+                first = first.min(ms);
+                seen.insert((name.to_string(), ms));
+                samples.entry(name.to_string()).or_default().push(got);
+            }
+            next = v["continuationToken"].as_str().map(str::to_string);
+            if next.is_none() {
+                break;
+            }
+        }
+    }
+    let missing: Vec<&(String, i64)> = ours
+        .keys()
+        .filter(|k| names.contains(&k.0.as_str()))
+        .filter(|k| k.1 >= first && !seen.contains(*k))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "{} of the ground's values after Yamcs's first not archived, the first {:?}",
+        missing.len(),
+        missing.first()
+    );
+    (samples, first)
+}
+
 /// The engineering value of an archived sample of parameter `name`, as the f32 or integer
 /// the packet carried.
 pub fn eng_value(sample: &Value, name: &str) -> f64 {
