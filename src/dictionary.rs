@@ -1501,7 +1501,10 @@ mod tests {
         for r in [
             Reject::BadCrc,
             Reject::NotInMode(Mode::Safe),
-            Reject::Duplicate { failed: None },
+            Reject::Duplicate {
+                failed: None,
+                first: 0,
+            },
             Reject::ReleaseDisabled,
             Reject::Mode(ModeReject::GasLow),
         ] {

@@ -26,6 +26,7 @@ use fsw::events::Event;
 use fsw::pus::{
     INSERT_MAX, Report, RequestId, SEQ_MODULO, Stage, TIMESTAMP_LEN, TimeOrigin, TmError,
     UPLINK_MAX_LEN, UplinkBytes, activity_len, decode_tm, encode_insert, encode_tc, from_cuc,
+    packet_crc,
 };
 use fsw::time::Instant;
 use fsw::tlm::{POINT_COUNT, Point};
@@ -229,6 +230,9 @@ pub struct Tracked {
     pub scheduled: Option<(f64, u16)>,
     /// Its bytes, as resent (empty for a scheduled command).
     pub bytes: UplinkBytes,
+    /// Its packet error control (CRC-16, the packet's last two octets), scheduled and outside
+    /// commands included: what a repeat refusal is checked against ([`Reject::Duplicate`]).
+    pub crc: Option<u16>,
     /// When it was sent, and resent (s).
     pub sent: Vec<f64>,
     /// Acceptance report received (s).
@@ -247,13 +251,14 @@ impl Tracked {
     fn new(
         command: Option<Command>,
         scheduled: Option<(f64, u16)>,
-        bytes: UplinkBytes,
+        (bytes, crc): (UplinkBytes, Option<u16>),
         now: f64,
     ) -> Self {
         Self {
             command,
             scheduled,
             bytes,
+            crc,
             sent: vec![now],
             accepted: None,
             started: None,
@@ -266,6 +271,13 @@ impl Tracked {
     /// Completed or failed: nothing more to wait for.
     pub fn is_final(&self) -> bool {
         self.completed.is_some() || self.failed.is_some()
+    }
+
+    /// Whether a refusal as a repeat of the telecommand whose CRC is `first` tells how this
+    /// one ended: it was sent more than once (a first that ran, its reports lost), and the one
+    /// that ran on board is this one, not another sender's under the same count.
+    pub fn is_repeat_of_own(&self, first: u16) -> bool {
+        self.sent.len() > 1 && self.crc == Some(first)
     }
 }
 
@@ -394,7 +406,9 @@ impl GroundStation {
         self.tracked
             .entry(seq)
             .and_modify(|t| t.sent.push(now))
-            .or_insert_with(|| Tracked::new(None, None, UplinkBytes::new(), now));
+            .or_insert_with(|| {
+                Tracked::new(None, None, (UplinkBytes::new(), packet_crc(packet)), now)
+            });
     }
 
     /// Sends `cmd` at `now`; its sequence count.
@@ -404,8 +418,9 @@ impl GroundStation {
         let mut bytes = UplinkBytes::new();
         let _ = bytes.extend_from_slice(&encode_tc(seq, cmd));
         up.send(now, &bytes);
+        let crc = packet_crc(&bytes);
         self.tracked
-            .insert(seq, Tracked::new(Some(*cmd), None, bytes, now));
+            .insert(seq, Tracked::new(Some(*cmd), None, (bytes, crc), now));
         seq
     }
 
@@ -467,12 +482,18 @@ impl GroundStation {
         // Chunked to fit above, so the insert is never refused for its size here.
         let bytes = encode_insert(seq, self.origin, &acts).unwrap_or_default();
         up.send(now, &bytes);
+        let crc = packet_crc(&bytes);
         self.tracked
-            .insert(seq, Tracked::new(None, None, bytes, now));
-        for (t, s, c, _) in chunk {
+            .insert(seq, Tracked::new(None, None, (bytes, crc), now));
+        for (t, s, c, b) in chunk {
             self.tracked.insert(
                 *s,
-                Tracked::new(Some(*c), Some((*t, seq)), UplinkBytes::new(), now),
+                Tracked::new(
+                    Some(*c),
+                    Some((*t, seq)),
+                    (UplinkBytes::new(), packet_crc(b)),
+                    now,
+                ),
             );
         }
     }
@@ -594,13 +615,13 @@ impl GroundStation {
             return;
         };
         match (stage, result) {
-            (_, Err(r @ Reject::Duplicate { .. })) if t.sent.len() < 2 => {
-                // Sent once, yet refused as a repeat: the number was taken on board by a
-                // command this ground did not send. Not this command's end.
+            (_, Err(r @ Reject::Duplicate { first, .. })) if !t.is_repeat_of_own(first) => {
+                // Sent once, or the one that ran is not what this ground sent: the number was
+                // taken on board by a command this ground did not send. Not this command's end.
                 self.foreign += 1;
                 t.failed.get_or_insert((now, r));
             }
-            (_, Err(Reject::Duplicate { failed })) => {
+            (_, Err(Reject::Duplicate { failed, first })) => {
                 // The first one ran; its reports were lost. Close it as it ended.
                 t.by_repeat = true;
                 t.accepted.get_or_insert(now);
@@ -610,7 +631,8 @@ impl GroundStation {
                         t.completed.get_or_insert(now);
                     }
                     Some(_) => {
-                        t.failed.get_or_insert((now, Reject::Duplicate { failed }));
+                        t.failed
+                            .get_or_insert((now, Reject::Duplicate { failed, first }));
                     }
                 }
             }
@@ -652,27 +674,48 @@ pub fn release_instant(t: f64) -> Instant {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fsw::modes::Mode;
 
-    /// A repeat refusal closes a command as completed only when this ground resent it; of one
-    /// it sent once, the number was taken on board by a command it never sent: counted as
-    /// foreign, the command failed. A report of a number it never used is foreign too.
+    /// A repeat refusal closes a command as completed only when this ground resent it and the
+    /// one that ran on board is its own (the refusal's CRC); of one it sent once, or one whose
+    /// count another sender's command took first, the number was taken on board by a command
+    /// it never sent: counted as foreign, the command failed. A report of a number it never
+    /// used is foreign too.
     #[test]
-    fn a_repeat_refusal_completes_only_a_resent_command_and_foreign_ones_are_counted() {
+    fn a_repeat_refusal_completes_only_a_resent_command_of_its_own_and_foreign_ones_are_counted() {
         let mut ground = GroundStation::new(1.0, 4);
         let mut up = Channel::new(ChannelConfig::IDEAL, 1);
         let once = ground.send(0.0, &Command::NoOp {}, &mut up);
         let twice = ground.send(0.0, &Command::NoOp {}, &mut up);
-        ground.tracked.get_mut(&twice).unwrap().sent.push(1.0);
+        let taken = ground.send(0.0, &Command::NoOp {}, &mut up);
+        for seq in [twice, taken] {
+            ground.tracked.get_mut(&seq).unwrap().sent.push(1.0);
+        }
         let id = |seq: u16| RequestId::of(&encode_tc(seq, &Command::NoOp {}));
-        let repeat = Err(Reject::Duplicate { failed: None });
-        ground.verification(2.0, id(once), Stage::Accepted, repeat);
-        ground.verification(2.0, id(twice), Stage::Accepted, repeat);
-        let (a, b) = (&ground.tracked[&once], &ground.tracked[&twice]);
+        let crc = |seq: u16| packet_crc(&encode_tc(seq, &Command::NoOp {})).unwrap();
+        let repeat = |first| {
+            Err(Reject::Duplicate {
+                failed: None,
+                first,
+            })
+        };
+        ground.verification(2.0, id(once), Stage::Accepted, repeat(crc(once)));
+        ground.verification(2.0, id(twice), Stage::Accepted, repeat(crc(twice)));
+        // Resent, yet what ran under its count was another telecommand (another CRC).
+        let other = packet_crc(&encode_tc(taken, &Command::SetMode { mode: Mode::Safe })).unwrap();
+        assert_ne!(other, crc(taken));
+        ground.verification(2.0, id(taken), Stage::Accepted, repeat(other));
+        let (a, b, c) = (
+            &ground.tracked[&once],
+            &ground.tracked[&twice],
+            &ground.tracked[&taken],
+        );
         assert!(a.completed.is_none() && a.failed.is_some() && !a.by_repeat);
         assert!(b.completed.is_some() && b.by_repeat);
-        assert_eq!(ground.foreign, 1);
+        assert!(c.completed.is_none() && c.failed.is_some() && !c.by_repeat);
+        assert_eq!(ground.foreign, 2);
         ground.verification(2.0, id(77), Stage::Completed, Ok(()));
-        assert_eq!((ground.foreign, ground.unattributed), (2, 1));
+        assert_eq!((ground.foreign, ground.unattributed), (3, 1));
     }
 
     /// Gaps are the counts not received, whatever the order: a late packet fills the gap it

@@ -773,19 +773,27 @@ impl RunLog {
     }
 
     /// A stage of a command's verification as it comes down (PUS 1): accepted, completed, or
-    /// refused with its reason.
+    /// refused with its reason. `own_repeat`: a refusal as a repeat is of this ground's own
+    /// resend ([`crate::ground::Tracked::is_repeat_of_own`]), so it tells how the first ended.
     pub fn verification(
         &self,
         t: f64,
         seq: u16,
         stage: Stage,
         result: Result<(), Reject>,
+        own_repeat: bool,
         issued: Option<&Issued>,
     ) {
         let (stage, reason) = match (stage, result) {
-            (_, Err(Reject::Duplicate { failed: None })) => (
+            (_, Err(Reject::Duplicate { failed: None, .. })) if own_repeat => (
                 CommandStage::Completed,
                 "completed; learnt from a resend's repeat".into(),
+            ),
+            (_, Err(r @ Reject::Duplicate { .. })) => (
+                CommandStage::Rejected,
+                format!(
+                    "{r}: its count was taken on board by a telecommand this ground did not send"
+                ),
             ),
             (_, Err(r)) => (CommandStage::Rejected, r.to_string()),
             (Stage::Completed, Ok(())) => (CommandStage::Completed, String::new()),

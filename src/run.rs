@@ -743,19 +743,25 @@ impl Run {
                     let last = stage == Stage::Completed || result.is_err();
                     // A repeat refusal is the first one's end only if this was a resend: this
                     // ground's own record says how often it sent the number.
-                    let resent = self
-                        .ground
-                        .tracked
-                        .get(&seq)
-                        .is_some_and(|c| c.sent.len() > 1);
+                    let own_repeat = match result {
+                        Err(fsw::cmd::Reject::Duplicate { first, .. }) => self
+                            .ground
+                            .tracked
+                            .get(&seq)
+                            .is_some_and(|c| c.is_repeat_of_own(first)),
+                        _ => false,
+                    };
                     match (stage, result) {
-                        // A resend refused as a repeat: the first one's end, its reports lost.
-                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None })) if resent => {
+                        // A resend refused as a repeat of itself: the first one's end, its
+                        // reports lost.
+                        (_, Err(fsw::cmd::Reject::Duplicate { failed: None, .. }))
+                            if own_repeat =>
+                        {
                             self.accepted += 1
                         }
-                        // Sent once and refused as a repeat: counted by the ground station as
-                        // a command it never sent.
-                        (_, Err(fsw::cmd::Reject::Duplicate { .. })) if !resent => {
+                        // Sent once, or another sender's command ran under its count: counted
+                        // by the ground station as a command it never sent.
+                        (_, Err(fsw::cmd::Reject::Duplicate { .. })) if !own_repeat => {
                             self.rejected += 1
                         }
                         (Stage::Completed, Ok(())) => self.accepted += 1,
@@ -770,7 +776,7 @@ impl Run {
                     if stage != Stage::Started
                         && let Some(log) = &self.log
                     {
-                        log.verification(t, seq, stage, result, issued.as_ref());
+                        log.verification(t, seq, stage, result, own_repeat, issued.as_ref());
                     }
                 }
                 Record::Housekeeping(hk) => {

@@ -199,7 +199,7 @@ impl Dispatch {
                 return None;
             }
         };
-        let (request, source, ack) = (tc.request(), tc.source(), tc.ack());
+        let (request, source, ack, crc) = (tc.request(), tc.source(), tc.ack(), tc.crc());
         for stage in [Stage::Accepted, Stage::Started] {
             if ack.wants(stage) {
                 out.downlink
@@ -210,7 +210,7 @@ impl Dispatch {
             Accepted::Command(tc) => Some(tc),
             Accepted::Schedule { tc, .. } => {
                 let result = self.schedule(&tc, now);
-                self.close(out, now, (request, source, ack), None, result);
+                self.close(out, now, (request, source, ack, crc), None, result);
                 None
             }
         }
@@ -237,18 +237,24 @@ impl Dispatch {
         now: Instant,
         out: &mut Reports<'_, E, HI, LO>,
     ) {
-        self.close(out, now, (tc.request, tc.source, tc.ack), Some(tc), result);
+        self.close(
+            out,
+            now,
+            (tc.request, tc.source, tc.ack, tc.crc),
+            Some(tc),
+            result,
+        );
     }
 
     fn close<const E: usize, const HI: usize, const LO: usize>(
         &mut self,
         out: &mut Reports<'_, E, HI, LO>,
         now: Instant,
-        (request, source, ack): (RequestId, u16, Ack),
+        (request, source, ack, crc): (RequestId, u16, Ack, u16),
         command: Option<&Tc>,
         result: Result<(), Reject>,
     ) {
-        self.decoder.executed(request, source, result);
+        self.decoder.executed(request, source, crc, result);
         if result.is_err() || ack.wants(Stage::Completed) {
             out.downlink
                 .verification(now, Stage::Completed, request, source, result);

@@ -1460,8 +1460,12 @@ fn a_resent_insert_executes_once() {
     run(&mut fsw, &mut clock, 200, 700, &[]);
     let r = reports(&mut fsw);
     let mut want = DONE.to_vec();
-    want.push((Stage::Accepted, Err(Reject::Duplicate { failed: None })));
-    want.push((Stage::Accepted, Err(Reject::Duplicate { failed: None })));
+    let repeat = Reject::Duplicate {
+        failed: None,
+        first: crate::protocol::pus::packet_crc(&ins).unwrap(),
+    };
+    want.push((Stage::Accepted, Err(repeat)));
+    want.push((Stage::Accepted, Err(repeat)));
     assert_eq!(trail(&r, RequestId::of(&ins)), want);
     assert_eq!(trail(&r, RequestId::of(&noop)), DONE);
     assert_eq!(alive(&r), 1);

@@ -62,6 +62,12 @@ fn a_config_round_trips_and_boots() {
     let n = c.encode(&mut buf).unwrap();
     let back = FlightConfig::decode(&buf[..n]).unwrap();
     assert_eq!(back, c);
+    // A robot that knows no object reads back knowing none.
+    let mut bare = config();
+    bare.control.object = None;
+    let mut b = [0u8; MAX_MESSAGE];
+    let m = bare.encode(&mut b).unwrap();
+    assert_eq!(FlightConfig::decode(&b[..m]).unwrap(), bare);
     let fsw = boot(&back).unwrap();
     assert_eq!(fsw.params().get(ParamId::TorqueLimit), 1.5);
     let trailer = Trailer {
@@ -517,4 +523,69 @@ fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
         Ok(Step::Dropped(MessageError::Body))
     );
     assert_eq!(bare.dropped(), 1);
+}
+
+/// A boot refusal the plant side decodes from the ready message says what the flight computer
+/// said: each code its own reason (none of them the unknown one), the same words as the
+/// flight computer's own message where this side can build that error, and a parameter named
+/// only when a parameter was refused.
+#[test]
+fn a_refused_boot_reads_on_the_plant_side_as_on_the_flight_computer() {
+    let unknown = BootError::Remote(99, 0).to_string();
+    let reasons: Vec<String> = (1..=6)
+        .map(|c| BootError::Remote(c, 0).to_string())
+        .collect();
+    for (c, r) in (1..).zip(&reasons) {
+        assert_ne!(*r, unknown, "code {c}");
+        assert!(
+            r.starts_with("the flight computer refused its configuration: "),
+            "{r}"
+        );
+    }
+    let mut distinct = reasons.clone();
+    distinct.sort();
+    distinct.dedup();
+    assert_eq!(distinct.len(), reasons.len(), "{reasons:?}");
+    // The words both sides use, checked on the flight computer's own message where this side
+    // can build the error.
+    let words = [
+        (1, "the thrusters do not work", None),
+        (2, "the flight model cannot be built", None),
+        (3, "the flight software cannot start", None),
+        (
+            4,
+            "was refused",
+            Some(BootError::Param(
+                ParamId::TorqueLimit,
+                crate::dict::params::ParamError::OutOfBounds,
+            )),
+        ),
+        (5, "read", Some(BootError::Unreadable(MessageError::Auth))),
+        (6, "serving another run", Some(BootError::Busy)),
+    ];
+    for (code, w, own) in words {
+        assert!(
+            reasons[code - 1].contains(w),
+            "{code}: {}",
+            reasons[code - 1]
+        );
+        if let Some(e) = own {
+            assert_eq!(usize::from(e.code().0), code, "{e:?}");
+            assert!(e.to_string().contains(w), "{e}");
+        }
+    }
+    // Only a refused parameter's detail names the parameter.
+    let id = ParamId::TorqueLimit as u16;
+    let named = BootError::Remote(4, id).to_string();
+    assert!(
+        named.ends_with(&format!(" ({})", ParamId::TorqueLimit)),
+        "{named}"
+    );
+    for c in [1, 2, 3, 5, 6] {
+        let r = BootError::Remote(c, id).to_string();
+        assert!(!r.contains(&ParamId::TorqueLimit.to_string()), "{r}");
+    }
+    // No parameter has that number: nothing named.
+    let r = BootError::Remote(4, u16::MAX).to_string();
+    assert!(r.ends_with("a parameter was refused"), "{r}");
 }

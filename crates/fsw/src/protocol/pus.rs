@@ -70,7 +70,9 @@
 //! # Repeats
 //!
 //! The decoder remembers the source ID and sequence count of the last [`SEQ_WINDOW`] executed
-//! telecommands; one that comes again from the same source is refused as a repeat. Sources
+//! telecommands; one that comes again from the same source is refused as a repeat, the refusal
+//! naming how the first one ended and its CRC ([`packet_crc`]), so that a ground closes its
+//! command from a repeat only when what ran was the command it sent. Sources
 //! count apart, so two grounds never trip each other. A ground numbers a session's
 //! telecommands from 0 (as Yamcs does after a restart): a telecommand with sequence count 0
 //! starts a new session of its source, and the decoder forgets what it remembered of that
@@ -250,6 +252,16 @@ impl RequestId {
             [a, b, c, d, ..] => RequestId(u32::from_be_bytes([*a, *b, *c, *d])),
             _ => RequestId::NONE,
         }
+    }
+}
+
+/// A packet's packet error control (its CRC-16, the last two octets); `None` for a packet
+/// shorter than that. What a repeat refusal names the telecommand that ran by
+/// ([`Reject::Duplicate`]).
+pub fn packet_crc(bytes: &[u8]) -> Option<u16> {
+    match bytes {
+        [.., hi, lo] => Some(u16::from_be_bytes([*hi, *lo])),
+        _ => None,
     }
 }
 

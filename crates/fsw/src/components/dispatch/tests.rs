@@ -283,12 +283,18 @@ fn a_restarted_ground_is_not_refused_as_a_repeat() {
             (
                 RequestId::of(&noop(yamcs, 2)),
                 Stage::Accepted,
-                Err(Reject::Duplicate { failed: None })
+                Err(Reject::Duplicate {
+                    failed: None,
+                    first: crate::protocol::pus::packet_crc(&noop(yamcs, 2)).unwrap(),
+                })
             ),
             (
                 RequestId::of(&noop(Sender::GROUND, 3)),
                 Stage::Accepted,
-                Err(Reject::Duplicate { failed: None })
+                Err(Reject::Duplicate {
+                    failed: None,
+                    first: crate::protocol::pus::packet_crc(&noop(Sender::GROUND, 3)).unwrap(),
+                })
             ),
         ]
     );

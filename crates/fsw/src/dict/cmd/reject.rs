@@ -101,6 +101,9 @@ pub enum Reject {
     Duplicate {
         /// How the first one ended: `None` completed, or its failure's [`Reject::code`].
         failed: Option<u8>,
+        /// The first one's packet error control (its CRC-16): which telecommand ran under this
+        /// source and count, so that the ground can tell its own from another sender's.
+        first: u16,
     },
     /// The argument field is shorter than the command's arguments.
     ArgsTooShort {
@@ -190,8 +193,9 @@ impl Reject {
     /// Downlink form, integers most significant octet first: \[0\] [`Reject::code`], \[1..4\]
     /// its detail: a length (u16, saturated) or an APID (u16), the opcode byte, (opcode,
     /// argument index, [`ArgError`] code), the mode's number, the [`ModeReject`] or
-    /// [`ParamError`] code, (service, subtype), (0 completed / 1 failed, the failure's code) of a
-    /// repeat, an activity's index, a count, or a sequence count (u16); zeros otherwise.
+    /// [`ParamError`] code, (service, subtype), (0 completed or the failure's code, the first
+    /// one's CRC as a u16) of a repeat, an activity's index, a count, or a sequence count (u16);
+    /// zeros otherwise.
     pub fn encode(&self) -> [u8; REJECT_LEN] {
         let mut b = [self.code(), 0, 0, 0];
         match *self {
@@ -213,11 +217,10 @@ impl Reject {
                 b[1] = service;
                 b[2] = subtype;
             }
-            Reject::Duplicate { failed } => {
-                if let Some(code) = failed {
-                    b[1] = 1;
-                    b[2] = code;
-                }
+            Reject::Duplicate { failed, first } => {
+                // Every reason's code is nonzero, so 0 says "completed".
+                b[1] = failed.unwrap_or(0);
+                b[2..4].copy_from_slice(&first.to_be_bytes());
             }
             Reject::ReleasePast { index } => b[1] = index,
             Reject::BadCount(n) | Reject::NoSubSchedule(n) | Reject::BadTimeCode(n) => b[1] = n,
@@ -260,11 +263,8 @@ impl Reject {
             10 => Reject::NotInMode(Mode::from_u8(b[1])?),
             11 => Reject::Mode(ModeReject::from_u8(b[1])?),
             12 => Reject::Duplicate {
-                failed: match b[1] {
-                    0 => None,
-                    1 => Some(b[2]),
-                    _ => return None,
-                },
+                failed: (b[1] != 0).then_some(b[1]),
+                first: u16::from_be_bytes([b[2], b[3]]),
             },
             13 => Reject::ArgsTooShort { len: b[1] },
             14 => Reject::WrongApid(u16::from_be_bytes([b[1], b[2]])),
@@ -320,13 +320,19 @@ impl fmt::Display for Reject {
             Reject::Param(e) => write!(f, "the parameter was not set: {e}"),
             Reject::NotInMode(m) => write!(f, "the command is not allowed in mode {m}"),
             Reject::Mode(r) => write!(f, "the mode change was refused: {r}"),
-            Reject::Duplicate { failed: None } => write!(
+            Reject::Duplicate {
+                failed: None,
+                first,
+            } => write!(
                 f,
-                "the sequence count repeats a telecommand that completed; not executed again"
+                "the sequence count repeats a telecommand (CRC 0x{first:04x}) that completed; not executed again"
             ),
-            Reject::Duplicate { failed: Some(c) } => write!(
+            Reject::Duplicate {
+                failed: Some(c),
+                first,
+            } => write!(
                 f,
-                "the sequence count repeats a telecommand that failed (reason {c}); not executed again"
+                "the sequence count repeats a telecommand (CRC 0x{first:04x}) that failed (reason {c}); not executed again"
             ),
             Reject::ArgsTooShort { len } => {
                 write!(

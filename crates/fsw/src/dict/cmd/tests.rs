@@ -631,8 +631,18 @@ fn rejections_encode_and_read_as_sentences() {
         Reject::Param(ParamError::OutOfBounds),
         Reject::NotInMode(Mode::Capture),
         Reject::Mode(ModeReject::GasLow),
-        Reject::Duplicate { failed: None },
-        Reject::Duplicate { failed: Some(11) },
+        Reject::Duplicate {
+            failed: None,
+            first: 0,
+        },
+        Reject::Duplicate {
+            failed: Some(11),
+            first: 0xBEEF,
+        },
+        Reject::Duplicate {
+            failed: None,
+            first: 0xFFFF,
+        },
         Reject::ArgsTooShort { len: 2 },
         Reject::WrongApid(0x7FF),
         Reject::UnknownService {

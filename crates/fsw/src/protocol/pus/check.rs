@@ -14,6 +14,9 @@ pub struct Tc {
     pub ack: Ack,
     /// What it asks.
     pub command: Command,
+    /// Its packet error control (CRC-16): what tells it from another telecommand of the same
+    /// source and count, in the repeat check's refusal ([`Reject::Duplicate`]).
+    pub crc: u16,
 }
 
 /// A refused telecommand: which one, if it could be told, and why.
@@ -42,6 +45,7 @@ struct Frame<'a> {
     request: RequestId,
     source: u16,
     ack: Ack,
+    crc: u16,
     body: Body<'a>,
 }
 
@@ -67,6 +71,8 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
         _ => early(Reject::TooShort { len: n }),
     })?;
     let request = RequestId::of(bytes);
+    // Checked above by the reader.
+    let crc = super::packet_crc(bytes).unwrap_or(0);
     // The TC secondary header: version and ack flags, service, subtype, source ID.
     let source = u16::from_be_bytes([bytes[PRIMARY_LEN + 3], bytes[PRIMARY_LEN + 4]]);
     let ack = Ack(bytes[PRIMARY_LEN] & 0x0F);
@@ -100,6 +106,7 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
             request,
             source,
             ack,
+            crc,
             body: Body::Schedule {
                 subtype: msg.subtype_id,
                 data: app,
@@ -144,6 +151,7 @@ fn check_frame(bytes: &[u8]) -> Result<Frame<'_>, TcRefusal> {
         request,
         source,
         ack,
+        crc,
         body: Body::Command { opcode, args },
     })
 }
@@ -310,6 +318,8 @@ pub enum Accepted<'a> {
         source: u16,
         /// The success reports it asks for.
         ack: Ack,
+        /// Its packet error control (CRC-16).
+        crc: u16,
         /// What it asks.
         tc: ScheduleTc<'a>,
     },
@@ -339,6 +349,14 @@ impl Accepted<'_> {
             Accepted::Schedule { ack, .. } => *ack,
         }
     }
+
+    /// Its packet error control (CRC-16).
+    pub const fn crc(&self) -> u16 {
+        match self {
+            Accepted::Command(t) => t.crc,
+            Accepted::Schedule { crc, .. } => *crc,
+        }
+    }
 }
 
 fn check_request<'a>(
@@ -362,12 +380,14 @@ fn check_request<'a>(
                 source: frame.source,
                 ack: frame.ack,
                 command,
+                crc: frame.crc,
             }))
         }
         Body::Schedule { subtype, data } => Ok(Accepted::Schedule {
             request: frame.request,
             source: frame.source,
             ack: frame.ack,
+            crc: frame.crc,
             tc: check_schedule(subtype, data, params).map_err(refuse)?,
         }),
     }
@@ -413,6 +433,8 @@ pub const SEQ_WINDOW: usize = 32;
 struct Seen {
     source: u16,
     seq: u16,
+    /// Its packet error control, told in the refusal of a repeat.
+    crc: u16,
     /// How it ended: `None` completed, or its failure's code.
     failed: Option<u8>,
 }
@@ -420,8 +442,9 @@ struct Seen {
 /// The flight side's telecommand decoder: [`decode_tc`] plus the repeat check that makes a
 /// resent telecommand execute once (the module's "Repeats"). The last [`SEQ_WINDOW`] executed
 /// telecommands are remembered by source and sequence count with their outcome; one that comes
-/// again is refused as [`Reject::Duplicate`], naming how the first one ended, so the ground can
-/// close its verification even when the first reports were lost.
+/// again is refused as [`Reject::Duplicate`], naming how the first one ended and its CRC, so the
+/// ground can close its verification even when the first reports were lost, and only when the
+/// one that ran was its own.
 #[derive(Clone, Copy, Debug)]
 pub struct TcDecoder {
     recent: [Option<Seen>; SEQ_WINDOW],
@@ -494,7 +517,10 @@ impl TcDecoder {
             return Err(TcRefusal {
                 request: f.request,
                 source,
-                reason: Reject::Duplicate { failed: s.failed },
+                reason: Reject::Duplicate {
+                    failed: s.failed,
+                    first: s.crc,
+                },
             });
         }
         check_request(&f, mode, params)
@@ -509,12 +535,20 @@ impl TcDecoder {
         }
     }
 
-    /// Records how an accepted telecommand's execution ended.
-    pub fn executed(&mut self, request: RequestId, source: u16, result: Result<(), Reject>) {
+    /// Records how an accepted telecommand's execution ended (`crc`: its packet error control,
+    /// [`Tc::crc`]).
+    pub fn executed(
+        &mut self,
+        request: RequestId,
+        source: u16,
+        crc: u16,
+        result: Result<(), Reject>,
+    ) {
         if let Some(slot) = self.recent.get_mut(self.next) {
             *slot = Some(Seen {
                 source,
                 seq: request.seq(),
+                crc,
                 failed: result.err().map(|r| r.code()),
             });
         }

@@ -277,19 +277,37 @@ fn a_resent_telecommand_executes_once() {
     let mut d = TcDecoder::new();
     let noop = encode_tc(42, &Command::NoOp {});
     let t = d.decode(&noop, Mode::Safe, &p()).unwrap();
-    d.executed(t.request, t.source, Ok(()));
+    assert_eq!(Some(t.crc), packet_crc(&noop));
+    d.executed(t.request, t.source, t.crc, Ok(()));
     let dup = d.decode(&noop, Mode::Safe, &p()).unwrap_err();
-    assert_eq!(dup.reason, Reject::Duplicate { failed: None });
+    assert_eq!(
+        dup.reason,
+        Reject::Duplicate {
+            failed: None,
+            first: t.crc
+        }
+    );
     assert_eq!(dup.request, t.request);
+    // Another telecommand under the same source and count is refused naming the one that ran.
+    let other = encode_tc(42, &Command::SetMode { mode: Mode::Idle });
+    assert_ne!(packet_crc(&other), Some(t.crc));
+    assert_eq!(
+        d.decode(&other, Mode::Safe, &p()).unwrap_err().reason,
+        Reject::Duplicate {
+            failed: None,
+            first: t.crc
+        }
+    );
     // A repeat is told apart before the mode check: it says how the first one ended.
     let mode = encode_tc(43, &Command::SetMode { mode: Mode::Slew });
     let t = d.decode(&mode, Mode::Safe, &p()).unwrap();
     let refused = Reject::Mode(crate::dict::mode::ModeReject::NotReachable);
-    d.executed(t.request, t.source, Err(refused));
+    d.executed(t.request, t.source, t.crc, Err(refused));
     assert_eq!(
         d.decode(&mode, Mode::Idle, &p()).unwrap_err().reason,
         Reject::Duplicate {
-            failed: Some(refused.code())
+            failed: Some(refused.code()),
+            first: t.crc
         }
     );
     // The window: after SEQ_WINDOW others, 42 is forgotten.
@@ -297,11 +315,12 @@ fn a_resent_telecommand_executes_once() {
         let t = d
             .decode(&encode_tc(s, &Command::NoOp {}), Mode::Safe, &p())
             .unwrap();
-        d.executed(t.request, t.source, Ok(()));
+        d.executed(t.request, t.source, t.crc, Ok(()));
     }
     assert!(d.decode(&noop, Mode::Safe, &p()).is_ok());
     assert_eq!(d.accepted(), 1 + SEQ_WINDOW as u32);
-    assert_eq!(d.rejected(), 3);
+    // The two repeats of 42, the repeat of 43 and 43's own failure.
+    assert_eq!(d.rejected(), 4);
 }
 
 fn at(ms: u64) -> Instant {
@@ -656,11 +675,18 @@ fn a_resent_insert_is_a_repeat() {
     let noop = encode_tc(60, &Command::NoOp {});
     let ins = encode_insert(61, TimeOrigin(0), &[(at(9_000), &noop)]).unwrap();
     let a = d.decode_request(&ins, Mode::Safe, &p()).unwrap();
-    d.executed(a.request(), a.source(), Ok(()));
+    assert_eq!(Some(a.crc()), packet_crc(&ins));
+    d.executed(a.request(), a.source(), a.crc(), Ok(()));
     let again = d.decode_request(&ins, Mode::Safe, &p()).unwrap_err();
     assert_eq!(
         (again.request, again.reason),
-        (RequestId::of(&ins), Reject::Duplicate { failed: None })
+        (
+            RequestId::of(&ins),
+            Reject::Duplicate {
+                failed: None,
+                first: a.crc()
+            }
+        )
     );
     // `decode`, for commands only, refuses a scheduling request.
     let en = encode_schedule(62, 1);
@@ -918,18 +944,19 @@ fn random_and_corrupted_packets_never_panic() {
         match d.decode_request(&b, mode, &p()) {
             Ok(Accepted::Command(t)) => {
                 accepted += 1;
-                d.executed(t.request, t.source, Ok(()));
+                d.executed(t.request, t.source, t.crc, Ok(()));
                 let again = decode_tc(&encode_tc(t.request.seq(), &t.command), mode, &p());
                 assert_eq!(again.map(|a| a.command), Ok(t.command));
             }
             Ok(Accepted::Schedule {
                 request,
                 source,
+                crc,
                 tc,
                 ..
             }) => {
                 accepted += 1;
-                d.executed(request, source, Ok(()));
+                d.executed(request, source, crc, Ok(()));
                 let now = at(next() % 100_000);
                 match tc {
                     ScheduleTc::Insert(a) => {
@@ -1498,7 +1525,7 @@ fn the_repeat_window_is_full_width_and_per_source() {
     let mut d = TcDecoder::new();
     let run = |d: &mut TcDecoder, source: u16, seq: u16| {
         let t = d.decode(&from(source, seq), Mode::Safe, &p())?;
-        d.executed(t.request, t.source, Ok(()));
+        d.executed(t.request, t.source, t.crc, Ok(()));
         Ok::<(), TcRefusal>(())
     };
     for seq in 1..=SEQ_WINDOW as u16 {
@@ -1507,7 +1534,10 @@ fn the_repeat_window_is_full_width_and_per_source() {
     // Every one of them is remembered.
     for seq in 1..=SEQ_WINDOW as u16 {
         let r = d.decode(&from(1, seq), Mode::Safe, &p()).unwrap_err();
-        assert_eq!(r.reason, Reject::Duplicate { failed: None }, "seq {seq}");
+        assert!(
+            matches!(r.reason, Reject::Duplicate { failed: None, first } if Some(first) == packet_crc(&from(1, seq))),
+            "seq {seq}: {r:?}"
+        );
     }
     // Another source's same counts are its own.
     run(&mut d, 2, 5).unwrap();
@@ -1519,7 +1549,10 @@ fn the_repeat_window_is_full_width_and_per_source() {
     run(&mut d, 2, 5).unwrap();
     assert_eq!(
         d.decode(&from(1, 7), Mode::Safe, &p()).unwrap_err().reason,
-        Reject::Duplicate { failed: None }
+        Reject::Duplicate {
+            failed: None,
+            first: packet_crc(&from(1, 7)).unwrap()
+        }
     );
     let before = d.rejected();
     d.note_rejected();
