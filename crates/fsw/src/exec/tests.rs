@@ -1631,3 +1631,15 @@ fn time_reports_come_at_the_configured_rate_and_the_commanded_one() {
     want.extend((1302..2000).step_by(100).map(|t| (t, 0)));
     assert_eq!(at, want);
 }
+
+/// The packets a full uplink queue could not take are counted where the host reads them.
+#[test]
+fn the_uplink_queue_counts_the_packets_it_could_not_take() {
+    let (mut fsw, _clock) = fresh();
+    let cap = crate::dict::capacity::UPLINK_QUEUE as u16;
+    assert_eq!(fsw.uplink_dropped(), 0);
+    for seq in 0..cap + 2 {
+        assert_eq!(fsw.uplink(&encode(seq + 1, &Command::NoOp {})), seq < cap);
+    }
+    assert_eq!(fsw.uplink_dropped(), 2);
+}
