@@ -229,7 +229,73 @@ fn a_reply_round_trips_its_report() {
     assert_eq!(n, HEADER_LEN + 4 + REPORT_LEN + TRAILER_LEN);
     let back = decode_reply(&buf[..n]).unwrap();
     assert_eq!(back.report, report);
-    assert!(back.actuators.is_none() && back.downlink.is_empty());
+    assert!(back.actuators.is_none() && back.downlink.is_empty() && !back.frames);
+    // A stream reader takes the length to read from the header.
+    let header: [u8; HEADER_LEN] = buf[..HEADER_LEN].try_into().unwrap();
+    assert_eq!(declared_length(&header), n);
+    // A buffer of exactly the message's length holds it; one octet less does not.
+    let mut exact = vec![0u8; n];
+    let mut w = begin(&mut exact, MSG_REPLY);
+    w.put(&[0, 0, 0, 0]);
+    report.put(&mut w);
+    assert_eq!(finish(w), Ok(n));
+    let mut short = vec![0u8; n - 1];
+    let mut w = begin(&mut short, MSG_REPLY);
+    w.put(&[0, 0, 0, 0]);
+    report.put(&mut w);
+    assert_eq!(finish(w), Err(MessageError::Body));
+    // A body longer than its layout, its length right, is refused.
+    let mut w = begin(&mut buf, MSG_REPLY);
+    w.put(&[0, 0, 0, 0]);
+    report.put(&mut w);
+    w.u8(0);
+    let n = finish(w).unwrap();
+    assert!(matches!(decode_reply(&buf[..n]), Err(MessageError::Body)));
+}
+
+/// The ready message carries the flight computer's answer: started, busy (read back as such,
+/// so the plant side can say another run holds it), or the code and detail of a refusal.
+#[test]
+fn a_ready_message_round_trips_each_answer() {
+    let mut buf = [0u8; MAX_MESSAGE];
+    let param = BootError::Param(
+        ParamId::TorqueLimit,
+        crate::dict::params::ParamError::OutOfBounds,
+    );
+    for (sent, back) in [
+        (Ok(()), Ok(())),
+        (Err(BootError::Busy), Err(BootError::Busy)),
+        (
+            Err(param),
+            Err(BootError::Remote(4, ParamId::TorqueLimit as u16)),
+        ),
+    ] {
+        let n = encode_ready(sent, 0x0123_4567_89AB_CDEF, &mut buf).unwrap();
+        assert_eq!(decode_ready(&buf[..n]), Ok((back, 0x0123_4567_89AB_CDEF)));
+    }
+}
+
+/// Every refusal of a message says something of its own.
+#[test]
+fn each_message_error_has_its_own_text() {
+    let errors = [
+        MessageError::Length {
+            declared: 10,
+            got: 9,
+        },
+        MessageError::Auth,
+        MessageError::Session(7),
+        MessageError::Counter { last: 1, got: 9 },
+        MessageError::Stamp { last: 1, got: 9 },
+        MessageError::Version(1),
+        MessageError::Unexpected(9),
+        MessageError::Body,
+    ];
+    let mut texts: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+    assert!(texts.iter().all(|t| t.len() > 10), "{texts:?}");
+    texts.sort();
+    texts.dedup();
+    assert_eq!(texts.len(), errors.len());
 }
 
 /// One message at a time, as a transport in memory hands them over: outside a run only a
@@ -588,4 +654,56 @@ fn a_refused_boot_reads_on_the_plant_side_as_on_the_flight_computer() {
     // No parameter has that number: nothing named.
     let r = BootError::Remote(4, u16::MAX).to_string();
     assert!(r.ends_with("a parameter was refused"), "{r}");
+}
+
+/// While a run is served, a configuration from a second peer is answered busy and the run goes
+/// on; anything else from elsewhere is dropped and counted. Outside a run nothing is answered
+/// busy. Once the run is abandoned a configuration starts a new one, in the session the node's
+/// nonce makes.
+#[test]
+fn a_second_peer_is_refused_busy_and_an_abandoned_run_starts_afresh() {
+    let mut node = keyed();
+    let step = |node: &mut Node, msg: &[u8]| {
+        node.inbox()[..msg.len()].copy_from_slice(msg);
+        node.step(msg.len(), &mut NoMeter)
+    };
+    let refuse = |node: &mut Node, msg: &[u8]| {
+        node.inbox()[..msg.len()].copy_from_slice(msg);
+        node.refuse(msg.len())
+    };
+    let cfg = sealed(0, |b| config().encode(b));
+    assert!(!node.in_run());
+    assert_eq!(refuse(&mut node, &cfg), None, "no run to be busy with");
+    assert_eq!((node.busy(), node.dropped()), (0, 1));
+    let Ok(Step::Ready(_, Ok(()))) = step(&mut node, &cfg) else {
+        panic!("the config starts the flight software")
+    };
+    assert!(node.in_run());
+    let dropped = node.dropped();
+    let Some(len) = refuse(&mut node, &cfg) else {
+        panic!("a second peer's configuration is answered")
+    };
+    assert_eq!(
+        decode_ready(node.outbox(len)),
+        Ok((Err(BootError::Busy), 0))
+    );
+    assert_eq!(
+        key().open(node.outbox(len)).map(|t| t.session),
+        Ok(SESSION),
+        "sealed for the peer that asked"
+    );
+    assert_eq!((node.busy(), node.dropped()), (1, dropped));
+    assert_eq!(refuse(&mut node, &[1, 2, 3]), None);
+    assert_eq!((node.busy(), node.dropped()), (1, dropped + 1));
+    assert!(node.in_run(), "the run is untouched");
+    node.abandon();
+    assert!(!node.in_run());
+    node.set_nonce(0x55);
+    let Ok(Step::Ready(len, Ok(()))) = step(&mut node, &cfg) else {
+        panic!("an abandoned run's flight computer starts again")
+    };
+    assert_eq!(
+        decode_ready(node.outbox(len)).map(|(_, s)| s),
+        Ok(SESSION ^ 0x55)
+    );
 }
