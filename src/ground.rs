@@ -401,14 +401,22 @@ impl GroundStation {
     /// Takes into its record a telecommand packet an outside ground system (Yamcs, through
     /// `fsw-sim --ground`) sent at `now`, so that its verification reports are known, not
     /// foreign. It is never resent from here: its sender keeps its own record.
+    ///
+    /// The same packet again is a resend. Another packet under a count already recorded is a
+    /// new command under a reused count (the outside ground started a new session, as a
+    /// restarted Yamcs does), and it replaces the record.
     pub fn track_outside(&mut self, now: f64, packet: &[u8]) {
         let seq = RequestId::of(packet).seq();
-        self.tracked
-            .entry(seq)
-            .and_modify(|t| t.sent.push(now))
-            .or_insert_with(|| {
-                Tracked::new(None, None, (UplinkBytes::new(), packet_crc(packet)), now)
-            });
+        let crc = packet_crc(packet);
+        match self.tracked.get_mut(&seq) {
+            Some(t) if t.crc == crc => t.sent.push(now),
+            _ => {
+                self.tracked.insert(
+                    seq,
+                    Tracked::new(None, None, (UplinkBytes::new(), crc), now),
+                );
+            }
+        }
     }
 
     /// Sends `cmd` at `now`; its sequence count.
@@ -716,6 +724,30 @@ mod tests {
         assert_eq!(ground.foreign, 2);
         ground.verification(2.0, id(77), Stage::Completed, Ok(()));
         assert_eq!((ground.foreign, ground.unattributed), (3, 1));
+    }
+
+    /// An outside ground's resend (the same packet) adds to its record; another packet under a
+    /// count already recorded (a new session of that ground) starts a record of its own, whose
+    /// resend a repeat refusal then closes.
+    #[test]
+    fn an_outside_command_under_a_reused_count_is_a_new_record() {
+        let mut ground = GroundStation::new(1.0, 4);
+        let first = encode_tc(2, &Command::NoOp {});
+        let other = encode_tc(2, &Command::SetMode { mode: Mode::Idle });
+        ground.track_outside(0.0, &first);
+        ground.track_outside(1.0, &first);
+        assert_eq!(ground.tracked[&2].sent, [0.0, 1.0]);
+        ground.track_outside(5.0, &other);
+        assert_eq!(ground.tracked[&2].sent, [5.0]);
+        assert_eq!(ground.tracked[&2].crc, packet_crc(&other));
+        ground.track_outside(6.0, &other);
+        let repeat = Err(Reject::Duplicate {
+            failed: None,
+            first: packet_crc(&other).unwrap(),
+        });
+        ground.verification(7.0, RequestId::of(&other), Stage::Accepted, repeat);
+        assert!(ground.tracked[&2].completed.is_some() && ground.tracked[&2].by_repeat);
+        assert_eq!(ground.foreign, 0);
     }
 
     /// Gaps are the counts not received, whatever the order: a late packet fills the gap it
