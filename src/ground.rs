@@ -251,7 +251,8 @@ impl Tracked {
     fn new(
         command: Option<Command>,
         scheduled: Option<(f64, u16)>,
-        (bytes, crc): (UplinkBytes, Option<u16>),
+        bytes: UplinkBytes,
+        crc: Option<u16>,
         now: f64,
     ) -> Self {
         Self {
@@ -297,6 +298,9 @@ pub enum Record {
         stage: Stage,
         /// Success, or the reason it failed.
         result: Result<(), Reject>,
+        /// A refusal as a repeat of this ground's own resend
+        /// ([`Tracked::is_repeat_of_own`]): it tells how the first one ended.
+        own_repeat: bool,
     },
     /// A housekeeping report of a structure the dictionary knows.
     Housekeeping(Housekeeping),
@@ -411,10 +415,8 @@ impl GroundStation {
         match self.tracked.get_mut(&seq) {
             Some(t) if t.crc == crc => t.sent.push(now),
             _ => {
-                self.tracked.insert(
-                    seq,
-                    Tracked::new(None, None, (UplinkBytes::new(), crc), now),
-                );
+                self.tracked
+                    .insert(seq, Tracked::new(None, None, UplinkBytes::new(), crc, now));
             }
         }
     }
@@ -428,7 +430,7 @@ impl GroundStation {
         up.send(now, &bytes);
         let crc = packet_crc(&bytes);
         self.tracked
-            .insert(seq, Tracked::new(Some(*cmd), None, (bytes, crc), now));
+            .insert(seq, Tracked::new(Some(*cmd), None, bytes, crc, now));
         seq
     }
 
@@ -492,14 +494,15 @@ impl GroundStation {
         up.send(now, &bytes);
         let crc = packet_crc(&bytes);
         self.tracked
-            .insert(seq, Tracked::new(None, None, (bytes, crc), now));
+            .insert(seq, Tracked::new(None, None, bytes, crc, now));
         for (t, s, c, b) in chunk {
             self.tracked.insert(
                 *s,
                 Tracked::new(
                     Some(*c),
                     Some((*t, seq)),
-                    (UplinkBytes::new(), packet_crc(b)),
+                    UplinkBytes::new(),
+                    packet_crc(b),
                     now,
                 ),
             );
@@ -572,11 +575,12 @@ impl GroundStation {
                 stage,
                 result,
             } => {
-                self.verification(now, request, stage, result);
+                let own_repeat = self.verification(now, request, stage, result);
                 Some(Record::Verification {
                     request,
                     stage,
                     result,
+                    own_repeat,
                 })
             }
             Report::Event(e) => {
@@ -606,24 +610,28 @@ impl GroundStation {
         }
     }
 
+    /// Takes one verification report into the record; whether it was a refusal as a repeat of
+    /// this ground's own resend.
     fn verification(
         &mut self,
         now: f64,
         request: RequestId,
         stage: Stage,
         result: Result<(), Reject>,
-    ) {
+    ) -> bool {
         if request == RequestId::NONE {
             self.unattributed += 1;
-            return;
+            return false;
         }
         let Some(t) = self.tracked.get_mut(&request.seq()) else {
             self.unattributed += 1;
             self.foreign += 1;
-            return;
+            return false;
         };
+        let own_repeat =
+            matches!(result, Err(Reject::Duplicate { first, .. }) if t.is_repeat_of_own(first));
         match (stage, result) {
-            (_, Err(r @ Reject::Duplicate { first, .. })) if !t.is_repeat_of_own(first) => {
+            (_, Err(r @ Reject::Duplicate { .. })) if !own_repeat => {
                 // Sent once, or the one that ran is not what this ground sent: the number was
                 // taken on board by a command this ground did not send. Not this command's end.
                 self.foreign += 1;
@@ -666,6 +674,7 @@ impl GroundStation {
                 }
             }
         }
+        own_repeat
     }
 
     /// A point's latest downlinked value.

@@ -731,6 +731,7 @@ impl Run {
                     request,
                     stage,
                     result,
+                    own_repeat,
                 } => {
                     let seq = request.seq();
                     if !self.pending.contains_key(&seq) {
@@ -741,16 +742,8 @@ impl Run {
                         continue;
                     }
                     let last = stage == Stage::Completed || result.is_err();
-                    // A repeat refusal is the first one's end only if this was a resend: this
-                    // ground's own record says how often it sent the number.
-                    let own_repeat = match result {
-                        Err(fsw::cmd::Reject::Duplicate { first, .. }) => self
-                            .ground
-                            .tracked
-                            .get(&seq)
-                            .is_some_and(|c| c.is_repeat_of_own(first)),
-                        _ => false,
-                    };
+                    // A repeat refusal is the first one's end only if it is of this ground's
+                    // own resend: the ground station said so (`own_repeat`).
                     match (stage, result) {
                         // A resend refused as a repeat of itself: the first one's end, its
                         // reports lost.

@@ -128,6 +128,12 @@ fn sealed(
     heapless::Vec::from_slice(&buf[..n]).unwrap()
 }
 
+/// Hands `msg` to `node` as its transport would, and steps it.
+fn step(node: &mut Node, msg: &[u8]) -> Result<Step, MessageError> {
+    node.inbox()[..msg.len()].copy_from_slice(msg);
+    node.step(msg.len(), &mut NoMeter)
+}
+
 fn keyed() -> Box<Node> {
     let mut node = Box::new(Node::new());
     node.set_key(key(), 0);
@@ -303,10 +309,6 @@ fn each_message_error_has_its_own_text() {
 #[test]
 fn a_node_steps_one_message_at_a_time() {
     let mut node = keyed();
-    let step = |node: &mut Node, msg: &[u8]| {
-        node.inbox()[..msg.len()].copy_from_slice(msg);
-        node.step(msg.len(), &mut NoMeter)
-    };
     let tick = sealed(1, |b| {
         TickMessage {
             stamp: Instant::from_nanos(5),
@@ -663,10 +665,6 @@ fn a_refused_boot_reads_on_the_plant_side_as_on_the_flight_computer() {
 #[test]
 fn a_second_peer_is_refused_busy_and_an_abandoned_run_starts_afresh() {
     let mut node = keyed();
-    let step = |node: &mut Node, msg: &[u8]| {
-        node.inbox()[..msg.len()].copy_from_slice(msg);
-        node.step(msg.len(), &mut NoMeter)
-    };
     let refuse = |node: &mut Node, msg: &[u8]| {
         node.inbox()[..msg.len()].copy_from_slice(msg);
         node.refuse(msg.len())
