@@ -480,18 +480,54 @@ fn a_hostile_local_peer_is_dropped_and_counted_and_the_run_is_the_unattacked_one
     );
     assert_eq!(attacked.outcomes, plain.outcomes, "the criteria's verdicts");
     assert_eq!(attacked.commands, plain.commands);
-    // The log, message for message, but for the verdict's events at the end: the attacked
-    // run's say why it cannot be trusted.
+    // The log, message for message, but for the verdict's events at the end (the attacked
+    // run's say why it cannot be trusted) and the laboratory link's housekeeping, which only
+    // the attacked run sends down (the flight computer's own count of what it dropped): its
+    // reports and their raw packets, whose sequence counts the packets after them move on by.
     let (got, expected) = (messages(&attacked_log.0), messages(&plain_log.0));
     let end = expected.iter().map(|m| m.1).max().unwrap();
-    let verdict = |m: &&(String, u64, Vec<u8>)| m.1 == end && m.0.starts_with("/events");
+    let lab_link = "/fsw/lab_link";
+    let verdict = |m: &(String, u64, Vec<u8>)| m.1 == end && m.0.starts_with("/events");
     let body = |v: &[(String, u64, Vec<u8>)]| {
         v.iter()
-            .filter(|m| !verdict(m))
-            .cloned()
+            .filter(|m| !verdict(m) && m.0 != lab_link)
+            .filter_map(|m| {
+                if m.0 != freeflyer::logging::TOPIC_RADIO_TM {
+                    return Some(m.clone());
+                }
+                let json: serde_json::Value = serde_json::from_slice(&m.2).unwrap();
+                let n = json["length"].as_f64().unwrap() as usize;
+                let octets: Vec<u8> = json["octets"].as_array().unwrap()[..n]
+                    .iter()
+                    .map(|o| o.as_f64().unwrap() as u8)
+                    .collect();
+                let mut tm = fsw::pus::decode_tm(&octets, fsw::pus::TimeOrigin(0)).unwrap();
+                if let fsw::pus::Report::Housekeeping { sid, .. } = tm.report
+                    && sid == fsw::dict::hk::LAB_LINK_SID
+                {
+                    return None;
+                }
+                (tm.seq, tm.counter) = (0, 0);
+                Some((m.0.clone(), m.1, format!("{tm:?}").into_bytes()))
+            })
             .collect::<Vec<_>>()
     };
-    assert_eq!(got.len(), expected.len() + 2, "two more verdict events");
+    let reports: Vec<serde_json::Value> = got
+        .iter()
+        .filter(|m| m.0 == lab_link)
+        .map(|m| serde_json::from_slice(&m.2).unwrap())
+        .collect();
+    assert!(
+        expected.iter().all(|m| m.0 != lab_link),
+        "a clean link sends no lab_link report"
+    );
+    let last = reports.last().expect("the attacks in housekeeping");
+    assert_eq!(
+        last["ll_dropped"].as_f64(),
+        Some(names.len() as f64),
+        "{last}"
+    );
+    assert_eq!(got.len(), expected.len() + 2 + 2 * reports.len());
     assert!(body(&got) == body(&expected), "the log but its verdict");
     let said = got
         .iter()

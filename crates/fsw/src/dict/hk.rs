@@ -128,8 +128,19 @@ pub const HK_STRUCTURES: &[HkStructure] = &[
         // Off over bare packets: on from the first tick that carries frames.
         enabled: false,
     },
+    HkStructure {
+        sid: LAB_LINK_SID,
+        name: "lab_link",
+        points: &crate::dict::tlm::LAB_LINK_POINTS,
+        interval: 10,
+        // Off while the link is clean, so that a run nobody attacks downlinks what it always
+        // did: on from the first message dropped.
+        enabled: false,
+    },
 ];
 /// The structure of the space link's counts, generated once the link carries frames.
 pub const SPACE_LINK_SID: u8 = 5;
+/// The structure of the laboratory link's refusals, generated from the first one.
+pub const LAB_LINK_SID: u8 = 6;
 /// Number of housekeeping structures.
 pub const HK_COUNT: usize = HK_STRUCTURES.len();

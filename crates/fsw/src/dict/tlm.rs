@@ -194,6 +194,12 @@ points! {
     SlLockouts, "sl_lockouts", "1", U32;
     /// Space link: TM transfer frames sent, idle frames included (count).
     SlTmFrames, "sl_tm_frames", "1", U32;
+    /// Laboratory link: messages the flight computer dropped in this run for failing a check (MAC, session, counter, stamp, layout) or arriving out of turn (count).
+    LlDropped, "ll_dropped", "1", U32;
+    /// Laboratory link: sensor frames refused in this run, unreadable or numbered past the window of lost frames (count).
+    LlFramesRefused, "ll_frames_refused", "1", U32;
+    /// Laboratory link: configurations from a second peer refused busy while a run was served (count).
+    LlBusy, "ll_busy", "1", U32;
 }
 
 /// The space link's points, in the order the flight computer's link end reports them
@@ -208,6 +214,10 @@ pub const SPACE_LINK_POINTS: [Point; 8] = [
     Point::SlLockouts,
     Point::SlTmFrames,
 ];
+
+/// The laboratory link's points, in the order the flight computer's node reports them
+/// (`FlightSoftware::lab_link_counts` in the executive).
+pub const LAB_LINK_POINTS: [Point; 3] = [Point::LlDropped, Point::LlFramesRefused, Point::LlBusy];
 
 /// Bits of [`Point::RefFlags`].
 pub mod ref_flags {

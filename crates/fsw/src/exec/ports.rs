@@ -2,8 +2,8 @@
 //! loop and the link read and write, and the white-box views the tests and the host use.
 
 use super::*;
-use crate::dict::hk::SPACE_LINK_SID;
-use crate::dict::tlm::SPACE_LINK_POINTS;
+use crate::dict::hk::{LAB_LINK_SID, SPACE_LINK_SID};
+use crate::dict::tlm::{LAB_LINK_POINTS, SPACE_LINK_POINTS};
 
 /// What the flight software is built from.
 #[derive(Clone, Copy, Debug)]
@@ -180,6 +180,20 @@ impl<G: Gnc> FlightSoftware<G> {
         }
         if first {
             self.hk.enable(SPACE_LINK_SID);
+        }
+    }
+
+    /// The laboratory link's refusals into their points, in the order of [`LAB_LINK_POINTS`]:
+    /// the flight computer's node reports them before each tick it runs. Their housekeeping
+    /// structure ([`LAB_LINK_SID`]) is switched on when the first count leaves zero, as
+    /// `hk_enable` would (the ground may switch it off again); a clean link never sends it.
+    pub fn lab_link_counts(&mut self, counts: [u32; LAB_LINK_POINTS.len()]) {
+        let clean = LAB_LINK_POINTS.iter().all(|&p| self.tlm.get(p) == 0.0);
+        for (p, c) in LAB_LINK_POINTS.into_iter().zip(counts) {
+            self.tlm.set(p, f64::from(c));
+        }
+        if clean && counts.iter().any(|&c| c > 0) {
+            self.hk.enable(LAB_LINK_SID);
         }
     }
 }

@@ -1,6 +1,7 @@
 //! A flight computer under attack by a peer holding the key or not: every message that fails a
 //! check (tag, session, counter, stamp, kind, layout) is dropped and counted, and the run is
-//! the unattacked run's to the bit (ticks, digest, replies).
+//! the unattacked run's to the bit (ticks, digest, actuator frames, every telemetry packet but
+//! their counts), with the laboratory link's housekeeping report telling of the attacks.
 
 use super::*;
 use crate::base::hw::ActuatorFrame;
@@ -204,7 +205,19 @@ fn every_attack_is_dropped_and_counted_and_the_run_is_the_unattacked_one() {
         summaries[attacked] = Some(s);
     }
     let (plain, attacked) = (summaries[0].unwrap(), summaries[1].unwrap());
-    assert_eq!(replies[0], replies[1], "the same answers, byte for byte");
+    // The same answers but for the laboratory link's housekeeping, which reports the attacks.
+    let (plain_says, attacked_says) = (says(&replies[0]), says(&replies[1]));
+    assert_eq!(plain_says.0, attacked_says.0, "the same answers");
+    assert!(
+        plain_says.1.is_empty(),
+        "a clean link sends no lab_link report"
+    );
+    let reported = attacked_says.1.last().copied();
+    assert!(
+        reported.is_some_and(|r| r[0] > 0.0 && r[0] <= dropped as f64 && r[1] == 0.0),
+        "the attacks in housekeeping: {:?}",
+        attacked_says.1
+    );
     assert_eq!(
         (attacked.ticks, attacked.digest),
         (plain.ticks, plain.digest)
@@ -218,6 +231,45 @@ fn every_attack_is_dropped_and_counted_and_the_run_is_the_unattacked_one() {
     let a = decode_reply(&replies[1][39]).unwrap();
     let (frame, _) = ActuatorFrame::from_wire(a.actuators.unwrap()).unwrap();
     assert_eq!(frame.valves, ActuatorFrame::SAFE.valves);
+}
+
+/// What a run's replies say, less what only an attacked run says: each reply's actuator frame
+/// and report, and its telemetry packets less their counts (the sequence count and message type
+/// counter move on by the packets sent before); and apart, the laboratory link's housekeeping
+/// values (`ll_dropped`, `ll_frames_refused`, `ll_busy`) in each of its reports.
+#[allow(clippy::type_complexity)]
+fn says(
+    replies: &[std::vec::Vec<u8>],
+) -> (
+    std::vec::Vec<(
+        std::vec::Vec<u8>,
+        TickReport,
+        std::vec::Vec<crate::protocol::pus::Tm>,
+    )>,
+    std::vec::Vec<[f64; 3]>,
+) {
+    use crate::protocol::pus::{Report, decode_tm};
+    let mut lab = std::vec::Vec::new();
+    let answers = replies
+        .iter()
+        .map(|r| {
+            let reply = decode_reply(r).unwrap();
+            let mut packets = std::vec::Vec::new();
+            for p in reply.telemetry() {
+                let mut tm = decode_tm(p, TimeOrigin(0)).unwrap();
+                if let Report::Housekeeping { sid, values } = tm.report
+                    && sid == crate::dict::hk::LAB_LINK_SID
+                {
+                    lab.push([values[0], values[1], values[2]]);
+                    continue;
+                }
+                (tm.seq, tm.counter) = (0, 0);
+                packets.push(tm);
+            }
+            (reply.actuators.unwrap().to_vec(), reply.report, packets)
+        })
+        .collect();
+    (answers, lab)
 }
 
 /// With the key and the next counter, a sensor frame numbered far ahead of the ticks since the

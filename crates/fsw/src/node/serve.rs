@@ -107,6 +107,8 @@ pub struct Node {
     frame_counter: Option<u32>,
     dropped: u64,
     busy: u64,
+    /// Peers refused busy since this run's config.
+    busy_in_run: u64,
     /// The space link's end, once keyed ([`Node::set_space_link`]).
     space: Option<spacelink::SpaceLinkEnd>,
     rx: [u8; MAX_MESSAGE],
@@ -156,6 +158,7 @@ impl Node {
             frame_counter: None,
             dropped: 0,
             busy: 0,
+            busy_in_run: 0,
             space: None,
             rx: [0; MAX_MESSAGE],
             tx: [0; MAX_MESSAGE],
@@ -257,6 +260,7 @@ impl Node {
                     },
                 );
                 self.busy += 1;
+                self.busy_in_run += 1;
                 Some(len)
             }
             _ => {
@@ -317,6 +321,7 @@ impl Node {
                 self.ticks = 0;
                 self.refused = 0;
                 self.dropped = 0;
+                self.busy_in_run = 0;
                 self.session = session;
                 self.counter = 0;
                 self.stamp = None;
@@ -448,6 +453,13 @@ impl Node {
                 Err(_) => self.refused += 1,
             }
         }
+        // This run's refusals, into housekeeping before the tick that reports them.
+        let count = |n: u64| u32::try_from(n).unwrap_or(u32::MAX);
+        fsw.lab_link_counts([
+            count(self.dropped),
+            count(self.refused),
+            count(self.busy_in_run),
+        ]);
         self.clock.set(t.stamp);
         let k = fsw.scheduler().next_tick();
         let due = fsw.scheduler().due_at(k);

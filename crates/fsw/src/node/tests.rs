@@ -188,7 +188,11 @@ fn a_node_serves_a_run_and_its_digest_covers_the_frames() {
     for (i, m) in link.outbox[1..4].iter().enumerate() {
         let reply = decode_reply(m).unwrap();
         assert_eq!(reply.report.tick, i as u64);
-        assert!(reply.telemetry().count() <= 4, "no more than the grant");
+        // Tick 0's slow cycle queues more than the grant: it takes the grant, no more.
+        let sent = reply.telemetry().count();
+        eprintln!("reply {i}: {sent}");
+        eprintln!("reply {i}: {sent}");
+        assert!(sent <= 4, "{sent} for a grant of 4");
         for p in reply.telemetry() {
             let tm = crate::protocol::pus::decode_tm(p, TimeOrigin(0))
                 .expect("the downlink's packets decode");
@@ -338,6 +342,9 @@ fn a_node_steps_one_message_at_a_time() {
     };
     let reply = decode_reply(node.outbox(len)).unwrap();
     assert_eq!(reply.report.tick, 0);
+    assert!(!reply.frames, "bare packets answered as such");
+    assert!(reply.actuators.is_some(), "a frame every tick");
+    assert_eq!(reply.telemetry().count(), 0, "a grant of 0");
     assert!(
         reply
             .report
@@ -704,4 +711,143 @@ fn a_second_peer_is_refused_busy_and_an_abandoned_run_starts_afresh() {
         decode_ready(node.outbox(len)).map(|(_, s)| s),
         Ok(SESSION ^ 0x55)
     );
+}
+
+/// A tick's stamp must move on: the first may equal the epoch, each later one must pass the
+/// last, by at most [`MAX_STAMP_STEP`] for each counted message since it. A refused stamp
+/// moves nothing, so the counter may be taken again.
+#[test]
+fn a_tick_stamp_moves_forward_by_no_more_than_its_counted_steps() {
+    let mut node = keyed();
+    let epoch = config().epoch.as_nanos();
+    assert!(matches!(
+        step(&mut node, &sealed(0, |b| config().encode(b))),
+        Ok(Step::Ready(_, Ok(())))
+    ));
+    let tick = |counter: u32, stamp: u64| {
+        sealed(counter, |b| {
+            TickMessage {
+                stamp: Instant::from_nanos(stamp),
+                sensors: None,
+                uplink: &[],
+                grant: 0,
+                frames: false,
+            }
+            .encode(b)
+        })
+    };
+    let stamp = |last, got| Ok(Step::Dropped(MessageError::Stamp { last, got }));
+    assert_eq!(
+        step(&mut node, &tick(1, epoch - 1)),
+        stamp(epoch, epoch - 1),
+        "before the epoch"
+    );
+    assert!(
+        matches!(step(&mut node, &tick(1, epoch)), Ok(Step::Reply(_))),
+        "the epoch itself is the first tick's stamp"
+    );
+    assert_eq!(
+        step(&mut node, &tick(2, epoch)),
+        stamp(epoch, epoch),
+        "the same stamp twice"
+    );
+    let one = epoch + MAX_STAMP_STEP;
+    assert!(
+        matches!(step(&mut node, &tick(2, one)), Ok(Step::Reply(_))),
+        "a whole step for one message"
+    );
+    assert_eq!(
+        step(&mut node, &tick(4, one + 2 * MAX_STAMP_STEP + 1)),
+        stamp(one, one + 2 * MAX_STAMP_STEP + 1),
+        "past two steps for two messages"
+    );
+    assert!(
+        matches!(
+            step(&mut node, &tick(4, one + 2 * MAX_STAMP_STEP)),
+            Ok(Step::Reply(_))
+        ),
+        "two steps for two messages"
+    );
+    let Ok(Step::Done(_, summary)) = step(&mut node, &sealed(5, encode_stop)) else {
+        panic!("the stop is answered")
+    };
+    assert_eq!((summary.ticks, summary.dropped), (3, 3));
+}
+
+/// Why a served run ended reads as the link, the message or the boot refusal.
+#[test]
+fn a_node_error_names_what_ended_the_run() {
+    let texts = [
+        NodeError::<&str>::Transport("reset").to_string(),
+        NodeError::<&str>::Message(MessageError::Auth).to_string(),
+        NodeError::<&str>::Boot(BootError::Busy).to_string(),
+    ];
+    assert!(
+        texts[0].contains("link failed") && texts[0].contains("reset"),
+        "{texts:?}"
+    );
+    assert_eq!(texts[1], MessageError::Auth.to_string());
+    assert_eq!(texts[2], BootError::Busy.to_string());
+}
+
+/// The node's refusals in a run reach housekeeping: their structure stays off while the link
+/// is clean and comes on with the first refusal, each kind in its own point.
+#[test]
+fn the_lab_links_refusals_reach_housekeeping_from_the_first() {
+    use crate::dict::hk::LAB_LINK_SID;
+    use crate::dict::tlm::Point;
+    let mut node = keyed();
+    let epoch = config().epoch.as_nanos();
+    let cfg = sealed(0, |b| config().encode(b));
+    assert!(matches!(step(&mut node, &cfg), Ok(Step::Ready(_, Ok(())))));
+    let tick = |counter: u32, seq: u32| {
+        let frame = SensorFrame {
+            seq,
+            stamp: Instant::from_nanos(epoch),
+            ..SensorFrame::default()
+        }
+        .to_wire();
+        sealed(counter, |b| {
+            TickMessage {
+                stamp: Instant::from_nanos(epoch + u64::from(counter) * 1_000_000),
+                sensors: Some(&frame[..]),
+                uplink: &[],
+                grant: 0,
+                frames: false,
+            }
+            .encode(b)
+        })
+    };
+    let counts = |node: &Node| {
+        let fsw = node.flight_software().unwrap();
+        (
+            [Point::LlDropped, Point::LlFramesRefused, Point::LlBusy]
+                .map(|p| fsw.telemetry().get(p)),
+            fsw.housekeeping().enabled(LAB_LINK_SID),
+        )
+    };
+    assert!(matches!(step(&mut node, &tick(1, 1)), Ok(Step::Reply(_))));
+    assert_eq!(counts(&node), ([0.0; 3], false), "a clean link");
+    // A forged tick (its MAC broken), a frame numbered past the window, a second peer.
+    let mut forged = tick(2, 2);
+    let last = forged.len() - 1;
+    forged[last] ^= 1;
+    assert_eq!(
+        step(&mut node, &forged),
+        Ok(Step::Dropped(MessageError::Auth))
+    );
+    assert!(matches!(
+        step(&mut node, &tick(2, 1000)),
+        Ok(Step::Reply(_))
+    ));
+    assert_eq!(counts(&node), ([1.0, 1.0, 0.0], true), "on from the first");
+    node.inbox()[..cfg.len()].copy_from_slice(&cfg);
+    assert!(node.refuse(cfg.len()).is_some());
+    assert!(matches!(step(&mut node, &tick(3, 3)), Ok(Step::Reply(_))));
+    assert_eq!(counts(&node), ([1.0, 1.0, 1.0], true));
+    // A new run counts afresh, and starts with the structure off.
+    node.abandon();
+    assert!(matches!(step(&mut node, &cfg), Ok(Step::Ready(_, Ok(())))));
+    assert!(matches!(step(&mut node, &tick(1, 1)), Ok(Step::Reply(_))));
+    assert_eq!(counts(&node), ([0.0; 3], false));
 }

@@ -847,15 +847,15 @@ fn housekeeping_intervals_enable_disable_and_retime() {
         }
     };
     run(&mut hk, 100, &mut count);
-    // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz, 10 Hz, 10 Hz, and the space
-    // link's off until a framed tick turns it on.
-    assert_eq!(count, [100, 50, 10, 100, 100, 0]);
+    // 10 s of slow cycles at the defaults: 10 Hz, 5 Hz, 1 Hz, 10 Hz, 10 Hz; the space link's
+    // off until a framed tick turns it on, the laboratory link's until its first refusal.
+    assert_eq!(count, [100, 50, 10, 100, 100, 0, 0]);
     hk.set_enabled(0, false);
     hk.set_interval(2, 4);
     hk.set_enabled(5, true);
     count = [0; HK_COUNT];
     run(&mut hk, 100, &mut count);
-    assert_eq!(count, [0, 50, 25, 100, 100, 10]);
+    assert_eq!(count, [0, 50, 25, 100, 100, 10, 0]);
     assert_eq!((hk.enabled(0), hk.interval(2)), (false, 4));
     // Every default at or below 10 Hz, every structure fits a packet.
     for s in HK_STRUCTURES {

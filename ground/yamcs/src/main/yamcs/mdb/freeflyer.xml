@@ -581,6 +581,18 @@
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
       </IntegerParameterType>
+      <IntegerParameterType name="ll_dropped_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="ll_frames_refused_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
+      <IntegerParameterType name="ll_busy_type" signed="false" sizeInBits="32">
+        <UnitSet/>
+        <IntegerDataEncoding sizeInBits="32" encoding="unsigned"/>
+      </IntegerParameterType>
     </ParameterTypeSet>
     <ParameterSet>
       <Parameter name="ccsds_version" parameterTypeRef="uint3" shortDescription="CCSDS packet version number (0)"/>
@@ -680,6 +692,9 @@
       <Parameter name="sl_farm_discarded" parameterTypeRef="sl_farm_discarded_type" shortDescription="Space link: authentic frames FARM-1 discarded (out of sequence, in lockout) (count)."/>
       <Parameter name="sl_lockouts" parameterTypeRef="sl_lockouts_type" shortDescription="Space link: FARM-1&apos;s entries into lockout (count)."/>
       <Parameter name="sl_tm_frames" parameterTypeRef="sl_tm_frames_type" shortDescription="Space link: TM transfer frames sent, idle frames included (count)."/>
+      <Parameter name="ll_dropped" parameterTypeRef="ll_dropped_type" shortDescription="Laboratory link: messages the flight computer dropped in this run for failing a check (MAC, session, counter, stamp, layout) or arriving out of turn (count)."/>
+      <Parameter name="ll_frames_refused" parameterTypeRef="ll_frames_refused_type" shortDescription="Laboratory link: sensor frames refused in this run, unreadable or numbered past the window of lost frames (count)."/>
+      <Parameter name="ll_busy" parameterTypeRef="ll_busy_type" shortDescription="Laboratory link: configurations from a second peer refused busy while a run was served (count)."/>
       <Parameter name="command_accepted_opcode" parameterTypeRef="opcode_type" shortDescription="command_accepted: opcode"/>
       <Parameter name="command_accepted_seq" parameterTypeRef="u16_app" shortDescription="command_accepted: seq"/>
       <Parameter name="command_rejected_reason" parameterTypeRef="reject_type" shortDescription="command_rejected: the reason"/>
@@ -952,6 +967,23 @@
           <RestrictionCriteria>
             <ComparisonList>
               <Comparison parameterRef="hk_sid" value="5" comparisonOperator="=="/>
+            </ComparisonList>
+          </RestrictionCriteria>
+        </BaseContainer>
+      </SequenceContainer>
+      <SequenceContainer name="hk_lab_link" shortDescription="housekeeping structure 6 (lab_link), every 1 s by default">
+        <AncillaryDataSet>
+          <AncillaryData name="Yamcs">UseAsArchivingPartition</AncillaryData>
+        </AncillaryDataSet>
+        <EntryList>
+          <ParameterRefEntry parameterRef="ll_dropped"/>
+          <ParameterRefEntry parameterRef="ll_frames_refused"/>
+          <ParameterRefEntry parameterRef="ll_busy"/>
+        </EntryList>
+        <BaseContainer containerRef="pus3_25">
+          <RestrictionCriteria>
+            <ComparisonList>
+              <Comparison parameterRef="hk_sid" value="6" comparisonOperator="=="/>
             </ComparisonList>
           </RestrictionCriteria>
         </BaseContainer>
@@ -1515,21 +1547,21 @@
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
         <ValidRangeSet>
-          <ValidRange minInclusive="0" maxInclusive="5"/>
+          <ValidRange minInclusive="0" maxInclusive="6"/>
         </ValidRangeSet>
       </IntegerArgumentType>
       <IntegerArgumentType name="hk_disable_structure_type" signed="false" sizeInBits="8">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
         <ValidRangeSet>
-          <ValidRange minInclusive="0" maxInclusive="5"/>
+          <ValidRange minInclusive="0" maxInclusive="6"/>
         </ValidRangeSet>
       </IntegerArgumentType>
       <IntegerArgumentType name="hk_interval_structure_type" signed="false" sizeInBits="8">
         <UnitSet/>
         <IntegerDataEncoding sizeInBits="8" encoding="unsigned"/>
         <ValidRangeSet>
-          <ValidRange minInclusive="0" maxInclusive="5"/>
+          <ValidRange minInclusive="0" maxInclusive="6"/>
         </ValidRangeSet>
       </IntegerArgumentType>
       <FloatArgumentType name="hk_interval_interval_type" sizeInBits="64">
@@ -1871,7 +1903,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 5)"/>
+          <Argument name="structure" argumentTypeRef="hk_enable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 6)"/>
         </ArgumentList>
         <CommandContainer name="hk_enable">
           <EntryList>
@@ -1893,7 +1925,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 5)"/>
+          <Argument name="structure" argumentTypeRef="hk_disable_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 6)"/>
         </ArgumentList>
         <CommandContainer name="hk_disable">
           <EntryList>
@@ -1915,7 +1947,7 @@
           </ArgumentAssignmentList>
         </BaseMetaCommand>
         <ArgumentList>
-          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 5)"/>
+          <Argument name="structure" argumentTypeRef="hk_interval_structure_type" shortDescription="The housekeeping structure, by its number. (0 to 6)"/>
           <Argument name="interval" argumentTypeRef="hk_interval_interval_type" shortDescription="Time between two reports. (0.1 to 60 s)"/>
         </ArgumentList>
         <CommandContainer name="hk_interval">
