@@ -214,6 +214,11 @@ fn lossy_link_executes_every_command_once() {
     // the bound is 5 each where bare packets gave 10 (the 1 Hz timing structure: 9).
     let report = run.report(false);
     for s in fsw::pus::HK_STRUCTURES {
+        if s.sid == fsw::dict::hk::LAB_LINK_SID {
+            // Generated only once the laboratory link refuses something: never here.
+            assert_eq!(report.housekeeping[usize::from(s.sid)], 0, "a clean link");
+            continue;
+        }
         assert!(
             report.housekeeping[usize::from(s.sid)] >= 5,
             "{}: {:?}",
