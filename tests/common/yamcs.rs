@@ -204,8 +204,8 @@ pub fn archive(port: u16, path: &str) -> Value {
 
 /// Yamcs's archived samples of the points `names` in `instance` (its own decoding of the
 /// packets it archived, `source=replay`), each equal to the ground's value in `ours` at the same
-/// generation time (ms since 1970), and none of the ground's values missing from the first
-/// archived on. The samples by point in time order, and the first archived time.
+/// generation time (ms since 1970), and none of the ground's values missing after the first
+/// archived instant. The samples by point in time order, and the first archived time.
 pub fn archived_equal_to_ours(
     port: u16,
     instance: &str,
@@ -241,14 +241,17 @@ pub fn archived_equal_to_ours(
             }
         }
     }
+    // From the first archived instant on, strictly: the structures of one slow cycle share
+    // their generation time and go down one after another, so Yamcs's link may connect
+    // between two of them, and the cycle's packets sent before it never reached Yamcs.
     let missing: Vec<&(String, i64)> = ours
         .keys()
         .filter(|k| names.contains(&k.0.as_str()))
-        .filter(|k| k.1 >= first && !seen.contains(*k))
+        .filter(|k| k.1 > first && !seen.contains(*k))
         .collect();
     assert!(
         missing.is_empty(),
-        "{} of the ground's values after Yamcs's first not archived, the first {:?}",
+        "{} of the ground's values after Yamcs's first ({first} ms) not archived, the first {:?}",
         missing.len(),
         missing.first()
     );
