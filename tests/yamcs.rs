@@ -236,6 +236,21 @@ fn yamcs_flies_the_robot() {
             _ => std::thread::sleep(Duration::from_millis(200)),
         }
     };
+    // A JVM just started compiles its hot paths for seconds (on 2 cores, beside the real-time
+    // robot): commanding waits until the restarted Yamcs has kept up with 3 s of housekeeping,
+    // so that its reports are not read by a Yamcs still catching its breath.
+    let settled = Instant::now() + Duration::from_secs(30);
+    while current_ms(http_port, "tick").is_none_or(|t| t < resume_ms + 3000) {
+        assert!(
+            Instant::now() < settled,
+            "the restarted Yamcs did not keep up: on-board time {:?} ms 30 s after {resume_ms} \
+             ms ({}); its log ends:\n{}",
+            current_ms(http_port, "tick"),
+            udp_drops_note(),
+            log_tail(&dir, 40)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
     println!(
         "yamcs: restarted; on-board time {:.1} s to {:.1} s without it",
         (stop_ms - EPOCH_MS) as f64 / 1e3,
@@ -473,7 +488,9 @@ fn yamcs_flies_the_robot() {
     assert_eq!(
         (received, passed, since_restart.len() as u64),
         (sent, sent, sent),
-        "radio packets after Yamcs's restart, taken by its link, passed by its preprocessor, archived"
+        "radio packets after Yamcs's restart, taken by its link, passed by its preprocessor, \
+         archived ({})",
+        udp_drops_note()
     );
     // The check can fail: the last packet again with one bit of its data flipped (its CRC
     // no longer matches) is taken in by the link and refused by the preprocessor.

@@ -162,8 +162,38 @@ pub fn start_yamcs(dir: &Path) -> Group {
     start_yamcs_with(dir, &[])
 }
 
+/// Datagrams this machine's kernel dropped since boot because a UDP socket's receive buffer
+/// was full (`RcvbufErrors` of `/proc/net/snmp`); `None` where there is no such file.
+pub fn udp_receive_drops() -> Option<u64> {
+    let snmp = std::fs::read_to_string("/proc/net/snmp").ok()?;
+    let mut rows = snmp.lines().filter(|l| l.starts_with("Udp:"));
+    let (names, values) = (rows.next()?, rows.next()?);
+    let at = names.split_whitespace().position(|n| n == "RcvbufErrors")?;
+    values.split_whitespace().nth(at)?.parse().ok()
+}
+
+/// The kernel's UDP receive-buffer drops when the first Yamcs of the test binary started.
+static UDP_DROPS_AT_START: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+
+/// What a lost report may be down to, for a failure's message: the kernel's UDP
+/// receive-buffer drops since the first Yamcs started (over loopback nothing else drops a
+/// datagram; a Yamcs that stalls for seconds overflows its socket's buffer).
+pub fn udp_drops_note() -> String {
+    match (
+        UDP_DROPS_AT_START.get().copied().flatten(),
+        udp_receive_drops(),
+    ) {
+        (Some(a), Some(b)) => format!(
+            "the kernel dropped {} UDP datagrams to full receive buffers since Yamcs started",
+            b.saturating_sub(a)
+        ),
+        _ => "the kernel's UDP drop count is not readable here".into(),
+    }
+}
+
 /// As [`start_yamcs`], with more Maven arguments (e.g. `-Pframes`, `-DsdlsKeyFile=...`).
 pub fn start_yamcs_with(dir: &Path, extra: &[String]) -> Group {
+    UDP_DROPS_AT_START.get_or_init(udp_receive_drops);
     let mut mvn = Command::new("mvn");
     mvn.current_dir(dir)
         .args(["-B", "-q", "yamcs:run"])
@@ -326,14 +356,16 @@ pub fn command_in(
             assert_eq!(
                 s.get(st).map(String::as_str),
                 Some("OK"),
-                "{name} {args}: {s:?}"
+                "{name} {args}: {s:?} ({})",
+                udp_drops_note()
             );
         }
     } else {
         assert_eq!(
             s.get("Acceptance").map(String::as_str),
             Some("NOK"),
-            "{name}: {s:?}"
+            "{name}: {s:?} ({})",
+            udp_drops_note()
         );
         let msg = s.get("Acceptance message").cloned().unwrap_or_default();
         assert!(
