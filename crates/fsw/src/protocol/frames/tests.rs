@@ -312,6 +312,89 @@ fn tc_frames_refuse_their_length_spacecraft_and_channel() {
     );
 }
 
+/// The security header and trailer's bounds to the octet, a fresh association's counts, and
+/// ARSN 0, which no sender uses: refused as a replay by a fresh receiver, its MAC right.
+#[test]
+fn sdls_bounds_to_the_octet_and_arsn_zero() {
+    let c = sa_config(7);
+    let mut tx = SecurityAssociation::new(&c, 1, None);
+    let mut rx = SecurityAssociation::new(&c, 1, None);
+    assert_eq!(tx.spi(), 7);
+    assert_eq!((rx.refused(), rx.bad_mac(), rx.replayed()), (0, 0, 0));
+    // A 5-octet frame header, the security header, 3 octets of data and the MAC, filling the
+    // buffer exactly.
+    let (at, n) = (5, 3);
+    let mut f = vec![0xAB; at + sdls::OVERHEAD + n];
+    let end = tx.protect(&mut f, at, n).unwrap();
+    assert_eq!(end, f.len());
+    assert_eq!(
+        rx.unprotect(&mut f.clone(), at, end + 1),
+        Err(SdlsError::TooShort),
+        "past the buffer"
+    );
+    assert_eq!(
+        rx.unprotect(&mut f.clone(), at, at + sdls::OVERHEAD - 1),
+        Err(SdlsError::TooShort),
+        "short of the header and trailer"
+    );
+    let data = at + sdls::HEADER_LEN;
+    assert_eq!(rx.unprotect(&mut f, at, end), Ok(data..data + n));
+    // An empty data field: the header and trailer exactly.
+    let mut e = vec![0; at + sdls::OVERHEAD];
+    let end = tx.protect(&mut e, at, 0).unwrap();
+    assert_eq!(rx.unprotect(&mut e, at, end), Ok(data..data));
+    assert_eq!(
+        (rx.refused(), rx.bad_mac(), rx.last_arsn()),
+        (2, 0, Some(2))
+    );
+    // ARSN 0, sealed by hand with the right key.
+    let mut fresh = SecurityAssociation::new(&c, 1, None);
+    let mut z = vec![0u8; at + sdls::OVERHEAD + n];
+    let mut iv = [0u8; sdls::IV_LEN];
+    iv[..sdls::IV_FIXED_LEN].copy_from_slice(&c.iv_fixed);
+    z[at..at + sdls::SPI_LEN].copy_from_slice(&7u16.to_be_bytes());
+    z[at + sdls::SPI_LEN..data].copy_from_slice(&iv);
+    let (aad, rest) = z.split_at_mut(data);
+    let mac = sdls::seal(&TEST_KEY, &iv, aad, &mut rest[..n]);
+    rest[n..].copy_from_slice(&mac);
+    let end = z.len();
+    assert_eq!(
+        fresh.unprotect(&mut z.clone(), at, end),
+        Err(SdlsError::Replay)
+    );
+    assert_eq!((fresh.replayed(), fresh.bad_mac()), (1, 0));
+    // The refusal left the anti-replay state as it was.
+    assert_eq!(fresh.last_arsn(), None);
+}
+
+/// Each refusal says what failed in its own words; a configuration's and an association's
+/// debug output name the SPI and the counters, never the key.
+#[test]
+fn sdls_errors_say_what_failed_and_debug_output_leaves_the_key_out() {
+    let all = [
+        SdlsError::TooShort,
+        SdlsError::UnknownSpi(3),
+        SdlsError::Replay,
+        SdlsError::OutOfWindow,
+        SdlsError::BadMac,
+        SdlsError::Exhausted,
+    ];
+    let texts: std::collections::BTreeSet<&str> = all.iter().map(|e| e.text()).collect();
+    assert_eq!(texts.len(), all.len(), "{texts:?}");
+    assert!(SdlsError::BadMac.text().contains("MAC"));
+    assert!(SdlsError::Replay.text().contains("replay"));
+    assert!(SdlsError::TooShort.text().contains("too short"));
+    let c = sa_config(7);
+    let d = format!("{c:?}");
+    assert!(d.contains("spi: 7") && d.contains("window: 16"), "{d}");
+    let key_bytes = format!("{:?}", TEST_KEY);
+    assert!(!d.contains("key") && !d.contains(&key_bytes[1..20]), "{d}");
+    let sa = SecurityAssociation::new(&c, 5, None);
+    let d = format!("{sa:?}");
+    assert!(d.contains("spi: 7") && d.contains("next: 5"), "{d}");
+    assert!(!d.contains(&key_bytes[1..20]), "{d}");
+}
+
 #[test]
 fn sdls_refuses_a_wrong_key_a_replay_and_a_jump_and_counts_them() {
     let (mut tx, mut rx) = pair(1);
@@ -779,6 +862,186 @@ fn fop_holds_while_farm_waits() {
     assert_eq!(taken, vec![b"a".to_vec()]);
     fop.clcw(1.2, &farm.clcw());
     assert_eq!(fop.state(), FopState::Active);
+}
+
+/// T1 runs from each instant it is set: a control command's from its start and from each
+/// resend, and the transmission limit counts the resends.
+#[test]
+fn fop_resends_a_control_command_on_its_timer_and_gives_up_at_the_limit() {
+    let mut fop: Fop<4> = Fop::new(4, 2.0, 3);
+    fop.start_with_set_vr(10.0, 7);
+    let mut sent = 0;
+    fop.transmit(|t| {
+        assert_eq!((t.kind, t.data), (FrameType::Bc, &[0x82, 0, 7][..]));
+        sent += 1;
+    });
+    for (now, resends, timeouts) in [
+        (11.9, 1, 0),
+        (12.0, 2, 1),
+        (13.9, 2, 1),
+        (14.0, 3, 2),
+        (15.9, 3, 2),
+    ] {
+        fop.tick(now);
+        fop.transmit(|_| sent += 1);
+        assert_eq!(
+            (sent, fop.stats().timeouts, fop.state()),
+            (resends, timeouts, FopState::InitialisingWithBc),
+            "at {now} s"
+        );
+    }
+    // Three transmissions are the limit: the third expiry is an alert.
+    fop.tick(16.0);
+    assert_eq!(
+        (fop.state(), fop.last_alert(), fop.stats().control),
+        (FopState::Initial, Some(Alert::Limit), 3)
+    );
+}
+
+/// A go-back restarts T1 from its own instant, an acknowledgement restarts it and the count
+/// of transmissions.
+#[test]
+fn fop_timer_restarts_at_a_go_back_and_at_an_acknowledgement() {
+    let mut fop: Fop<8> = Fop::new(8, 2.0, 2);
+    let mut farm = Farm::new(0, 64);
+    fop.start_at(0);
+    for i in 0..3u8 {
+        fop.send(0.0, &[i]).unwrap();
+    }
+    // Frame 0 is lost: FARM-1 discards 1 and 2 as ahead and raises the flag.
+    fop.transmit(|t| {
+        if t.seq != 0 {
+            deliver(&mut farm, &t);
+        }
+    });
+    fop.clcw(0.5, &farm.clcw());
+    assert_eq!(fop.state(), FopState::RetransmitWithoutWait);
+    // The go-back: 0 and 1 arrive, 2 is lost again.
+    let mut taken = Vec::new();
+    fop.transmit(|t| {
+        if t.seq != 2 {
+            taken.extend(deliver(&mut farm, &t));
+        }
+    });
+    assert_eq!(taken, vec![vec![0], vec![1]]);
+    fop.tick(2.4);
+    assert_eq!(fop.stats().timeouts, 0, "T1 runs from the go-back at 0.5 s");
+    // Two acknowledged at 2.45 s: T1 from there, and the count back to one transmission, so
+    // that the expiry at 4.45 s is a go-back, not the limit.
+    fop.clcw(2.45, &farm.clcw());
+    assert_eq!((fop.outstanding(), fop.state()), (1, FopState::Active));
+    fop.tick(4.4);
+    assert_eq!(fop.stats().timeouts, 0, "T1 runs from the acknowledgement");
+    fop.tick(4.45);
+    let mut again = Vec::new();
+    fop.transmit(|t| again.push((t.seq, t.retransmission)));
+    assert_eq!(
+        (again, fop.stats().timeouts, fop.last_alert()),
+        (vec![(2, true)], 1, None)
+    );
+}
+
+/// The retransmit flag stays up until the missing frame comes: one go-back per loss, and a
+/// new one when, with frames acknowledged since, the flag is up again.
+#[test]
+fn fop_goes_back_once_per_loss_and_again_for_a_new_loss() {
+    let mut fop: Fop<8> = Fop::new(8, 10.0, 2);
+    let mut farm = Farm::new(0, 64);
+    fop.start_at(0);
+    for i in 0..5u8 {
+        fop.send(0.0, &[i]).unwrap();
+    }
+    // Frame 1 is lost: 0 taken, 2 to 4 discarded ahead.
+    fop.transmit(|t| {
+        if t.seq != 1 {
+            deliver(&mut farm, &t);
+        }
+    });
+    fop.clcw(0.1, &farm.clcw());
+    // The same report again, nothing new acknowledged: no second go-back, which at a limit of
+    // two transmissions would be an alert.
+    fop.clcw(0.2, &farm.clcw());
+    assert_eq!(fop.last_alert(), None);
+    // The go-back: 1 and 2 arrive, 3 is lost again and 4 discarded ahead.
+    let mut resent = Vec::new();
+    fop.transmit(|t| {
+        resent.push(t.seq);
+        if t.seq != 3 {
+            deliver(&mut farm, &t);
+        }
+    });
+    assert_eq!(resent, vec![1, 2, 3, 4]);
+    fop.clcw(0.3, &farm.clcw());
+    let mut again = Vec::new();
+    fop.transmit(|t| again.push(t.seq));
+    assert_eq!((again, fop.last_alert()), (vec![3, 4], None));
+    assert_eq!((fop.vs(), fop.outstanding()), (5, 2));
+}
+
+/// A report that acknowledges everything with the flag still up leaves nothing to go back to:
+/// no go-back, so no transmission counted (at a limit of one it would be an alert).
+#[test]
+fn fop_does_not_go_back_with_nothing_outstanding() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 1);
+    fop.start_at(0);
+    fop.send(0.0, b"a").unwrap();
+    fop.transmit(|_| {});
+    fop.clcw(
+        0.1,
+        &Clcw {
+            report: 1,
+            retransmit: true,
+            ..Clcw::default()
+        },
+    );
+    assert_eq!(
+        (fop.outstanding(), fop.last_alert()),
+        (0, None),
+        "nothing outstanding"
+    );
+    fop.tick(5.0);
+    assert_eq!(fop.stats().timeouts, 0, "and no timer running");
+}
+
+/// While FARM-1 waits, each expiry of T1 counts as a transmission and sends nothing; the limit
+/// ends it.
+#[test]
+fn fop_counts_its_timer_while_farm_waits_and_gives_up_at_the_limit() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 3);
+    let mut farm = Farm::new(0, 64);
+    fop.start_at(0);
+    fop.send(0.0, b"a").unwrap();
+    fop.transmit(|t| {
+        farm.frame_ad(t.seq, false);
+    });
+    fop.clcw(0.1, &farm.clcw());
+    for (now, timeouts) in [(0.9, 0), (1.0, 1), (1.9, 1), (2.0, 2), (2.9, 2)] {
+        fop.tick(now);
+        assert_eq!(
+            (fop.stats().timeouts, fop.state()),
+            (timeouts, FopState::RetransmitWithWait),
+            "at {now} s"
+        );
+    }
+    fop.tick(3.0);
+    assert_eq!(fop.last_alert(), Some(Alert::Limit));
+}
+
+/// Started again, FOP-1 forgets the frames it had and its timer, and numbers from the new V(S).
+#[test]
+fn fop_started_again_forgets_what_it_had_sent() {
+    let mut fop: Fop<4> = Fop::new(4, 1.0, 3);
+    fop.start_at(0);
+    fop.send(0.0, b"a").unwrap();
+    fop.send(0.0, b"b").unwrap();
+    assert_eq!((fop.outstanding(), fop.vs()), (2, 2));
+    fop.start_at(40);
+    assert_eq!((fop.outstanding(), fop.vs()), (0, 40));
+    let mut n = 0;
+    fop.transmit(|_| n += 1);
+    fop.tick(5.0);
+    assert_eq!((n, fop.stats().timeouts), (0, 0));
+    assert_eq!(fop.send(5.0, b"c"), Ok(40));
 }
 
 #[test]
