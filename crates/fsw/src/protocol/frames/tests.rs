@@ -875,6 +875,21 @@ fn fop_resends_a_control_command_on_its_timer_and_gives_up_at_the_limit() {
         assert_eq!((t.kind, t.data), (FrameType::Bc, &[0x82, 0, 7][..]));
         sent += 1;
     });
+    // Done only when a CLCW shows V(R) = 7 and no lockout: neither alone.
+    for c in [
+        Clcw {
+            report: 0,
+            ..Clcw::default()
+        },
+        Clcw {
+            report: 7,
+            lockout: true,
+            ..Clcw::default()
+        },
+    ] {
+        fop.clcw(10.5, &c);
+        assert_eq!(fop.state(), FopState::InitialisingWithBc, "{c:?}");
+    }
     for (now, resends, timeouts) in [
         (11.9, 1, 0),
         (12.0, 2, 1),
