@@ -45,39 +45,69 @@ pub struct Clcw {
     pub report: u8,
 }
 
+/// A CLCW field: its lowest bit in the word (bit 0 the least significant) and its width.
+type ClcwField = (u32, u32);
+const CLCW_TYPE: ClcwField = (31, 1);
+const CLCW_VERSION: ClcwField = (29, 2);
+const CLCW_STATUS: ClcwField = (26, 3);
+const CLCW_COP: ClcwField = (24, 2);
+const CLCW_VCID: ClcwField = (18, 6);
+const CLCW_NO_RF: ClcwField = (15, 1);
+const CLCW_NO_BIT_LOCK: ClcwField = (14, 1);
+const CLCW_LOCKOUT: ClcwField = (13, 1);
+const CLCW_WAIT: ClcwField = (12, 1);
+const CLCW_RETRANSMIT: ClcwField = (11, 1);
+const CLCW_FARM_B: ClcwField = (9, 2);
+const CLCW_REPORT: ClcwField = (0, 8);
+/// COP in effect: COP-1.
+const COP_1: u32 = 0b01;
+
+/// `word` with `field` set to `value` (cut to the field's width).
+const fn put(word: u32, (at, width): ClcwField, value: u32) -> u32 {
+    word | ((value & ((1 << width) - 1)) << at)
+}
+
+/// `field` of `word`.
+const fn get(word: u32, (at, width): ClcwField) -> u32 {
+    (word >> at) & ((1 << width) - 1)
+}
+
 impl Clcw {
     /// The four octets.
     pub fn encode(&self) -> [u8; 4] {
-        let w: u32 = (u32::from(self.status & 0x7) << 26)
-            | (0b01 << 24)
-            | (u32::from(self.vcid & 0x3F) << 18)
-            | (u32::from(self.no_rf) << 15)
-            | (u32::from(self.no_bit_lock) << 14)
-            | (u32::from(self.lockout) << 13)
-            | (u32::from(self.wait) << 12)
-            | (u32::from(self.retransmit) << 11)
-            | (u32::from(self.farm_b & 0x3) << 9)
-            | u32::from(self.report);
+        let fields = [
+            (CLCW_STATUS, u32::from(self.status)),
+            (CLCW_COP, COP_1),
+            (CLCW_VCID, u32::from(self.vcid)),
+            (CLCW_NO_RF, u32::from(self.no_rf)),
+            (CLCW_NO_BIT_LOCK, u32::from(self.no_bit_lock)),
+            (CLCW_LOCKOUT, u32::from(self.lockout)),
+            (CLCW_WAIT, u32::from(self.wait)),
+            (CLCW_RETRANSMIT, u32::from(self.retransmit)),
+            (CLCW_FARM_B, u32::from(self.farm_b)),
+            (CLCW_REPORT, u32::from(self.report)),
+        ];
+        let w = fields.iter().fold(0, |w, &(f, v)| put(w, f, v));
         w.to_be_bytes()
     }
 
     /// Reads four octets; `None` unless a version-0 CLCW of COP-1.
     pub fn decode(b: [u8; 4]) -> Option<Clcw> {
         let w = u32::from_be_bytes(b);
-        if w >> 31 != 0 || (w >> 29) & 0x3 != 0 || (w >> 24) & 0x3 != 0b01 {
+        if get(w, CLCW_TYPE) != 0 || get(w, CLCW_VERSION) != 0 || get(w, CLCW_COP) != COP_1 {
             return None;
         }
-        let bit = |n: u32| (w >> n) & 1 == 1;
+        let bit = |f: ClcwField| get(w, f) == 1;
         Some(Clcw {
-            status: ((w >> 26) & 0x7) as u8,
-            vcid: ((w >> 18) & 0x3F) as u8,
-            no_rf: bit(15),
-            no_bit_lock: bit(14),
-            lockout: bit(13),
-            wait: bit(12),
-            retransmit: bit(11),
-            farm_b: ((w >> 9) & 0x3) as u8,
-            report: (w & 0xFF) as u8,
+            status: get(w, CLCW_STATUS) as u8,
+            vcid: get(w, CLCW_VCID) as u8,
+            no_rf: bit(CLCW_NO_RF),
+            no_bit_lock: bit(CLCW_NO_BIT_LOCK),
+            lockout: bit(CLCW_LOCKOUT),
+            wait: bit(CLCW_WAIT),
+            retransmit: bit(CLCW_RETRANSMIT),
+            farm_b: get(w, CLCW_FARM_B) as u8,
+            report: get(w, CLCW_REPORT) as u8,
         })
     }
 }

@@ -160,9 +160,21 @@ fn clcw_bits_are_the_standards() {
     assert_eq!(one(|c| c.wait = true), 1 << 12);
     assert_eq!(one(|c| c.retransmit = true), 1 << 11);
     assert_eq!(one(|c| c.farm_b = 1), 1 << 9);
+    // A value wider than its field is cut to it, and touches no other field.
+    let wide = Clcw {
+        status: 0xFF,
+        vcid: 0xFF,
+        farm_b: 0xFF,
+        ..Clcw::default()
+    };
+    assert_eq!(
+        u32::from_be_bytes(wide.encode()),
+        (7 << 26) | (1 << 24) | (0x3F << 18) | (3 << 9)
+    );
     // Not a CLCW: the type bit set, another version, another COP.
     assert_eq!(Clcw::decode([0x81, 0, 0, 0]), None);
     assert_eq!(Clcw::decode([0x21, 0, 0, 0]), None);
+    assert_eq!(Clcw::decode([0x41, 0, 0, 0]), None);
     assert_eq!(Clcw::decode([0x02, 0, 0, 0]), None);
     assert_eq!(Clcw::decode([0x00, 0, 0, 0]), None);
 }
