@@ -187,8 +187,9 @@ impl OnboardLink {
 
     /// A control command frame sent in the clear ([`tc::read_clear_control`]): carried out, or
     /// refused and counted as a bad frame.
+    /// No control command enters lockout (Unlock leaves it, Set V(R) is refused in it), so
+    /// none is counted here.
     fn receive_clear_control(&mut self, frame: &[u8]) -> Option<&[u8]> {
-        let locked = self.farm.state() == FarmState::Lockout;
         match tc::read_clear_control(frame) {
             Ok(c) => match self.farm.control(c) {
                 FarmAction::Discard(_) => {
@@ -197,9 +198,6 @@ impl OnboardLink {
                 _ => self.stats.control = self.stats.control.saturating_add(1),
             },
             Err(_) => self.stats.bad_frame = self.stats.bad_frame.saturating_add(1),
-        }
-        if !locked && self.farm.state() == FarmState::Lockout {
-            self.stats.lockouts = self.stats.lockouts.saturating_add(1);
         }
         None
     }

@@ -324,6 +324,46 @@ fn tc_frames_refuse_their_length_spacecraft_and_channel() {
     );
 }
 
+/// The downlink's anti-replay window outlasts a long gap: telemetry frames lost by the
+/// ten thousand (a pass missed) do not lock the ground out, and one beyond the window does.
+#[test]
+fn the_downlinks_window_outlasts_a_gap_in_telemetry() {
+    let c = super::onboard::downlink_sa(&TEST_KEY);
+    let mut rx = SecurityAssociation::new(&c, 1, None);
+    let frame = |first_arsn: u64| {
+        let mut tx = SecurityAssociation::new(&c, first_arsn, None);
+        let mut f = vec![0x5A; 5 + sdls::OVERHEAD + 3];
+        let end = tx.protect(&mut f, 5, 3).unwrap();
+        (f, end)
+    };
+    let (mut f, end) = frame(1);
+    assert!(rx.unprotect(&mut f, 5, end).is_ok());
+    let (mut f, end) = frame(1 + 60_000);
+    assert!(rx.unprotect(&mut f, 5, end).is_ok(), "60 000 frames lost");
+    let (mut f, end) = frame(60_001 + (1 << 16) + 1);
+    assert_eq!(rx.unprotect(&mut f, 5, end), Err(SdlsError::OutOfWindow));
+}
+
+/// Each frame refusal says what failed in its own words.
+#[test]
+fn frame_errors_say_what_failed() {
+    let all = [
+        FrameError::TooShort,
+        FrameError::TooLong,
+        FrameError::BadCrc,
+        FrameError::BadVersion,
+        FrameError::WrongSpacecraft,
+        FrameError::WrongChannel,
+        FrameError::BadControl,
+        FrameError::NoRoom,
+    ];
+    let texts: std::collections::BTreeSet<&str> = all.iter().map(|e| e.text()).collect();
+    assert_eq!(texts.len(), all.len(), "{texts:?}");
+    assert!(FrameError::BadCrc.text().contains("CRC"));
+    assert!(FrameError::WrongSpacecraft.text().contains("spacecraft"));
+    assert!(FrameError::TooShort.text().contains("short"));
+}
+
 /// The security header and trailer's bounds to the octet, a fresh association's counts, and
 /// ARSN 0, which no sender uses: refused as a replay by a fresh receiver, its MAC right.
 #[test]
@@ -570,6 +610,9 @@ fn the_longest_frames_fit_the_standards_limits() {
     assert_eq!(f.len(), tc::FRAME_MAX);
     let r = tc::read_secured(&mut f, &mut rx).unwrap();
     assert_eq!(&f[r.data.0..r.data.1], &data[..]);
+    // The shortest secured frame: an Unlock, one octet of data, 5 + 14 + 1 + 16 + 2.
+    let unlock = tc_frame(&mut tx, FrameType::Bc, 0, &[0]);
+    assert_eq!((unlock.len(), tc::FRAME_MIN), (38, 38));
 }
 
 #[test]
@@ -1152,6 +1195,13 @@ fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
         None
     );
     assert_eq!(robot.farm_state(), FarmState::Lockout);
+    assert_eq!(robot.stats().lockouts, 1);
+    // Another far one while locked out is no second lockout.
+    assert_eq!(
+        robot.receive(&tc_frame(&mut ground, FrameType::Ad, 151, &packet), true),
+        None
+    );
+    assert_eq!(robot.stats().lockouts, 1);
     assert_eq!(
         robot.receive(&tc_frame(&mut ground, FrameType::Bc, 0, &[0]), true),
         None
@@ -1168,7 +1218,7 @@ fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
             s.farm_discarded,
             s.control
         ),
-        (9, 2, 1, 2, 1, 2, 1)
+        (10, 2, 1, 2, 1, 3, 1)
     );
     // Telemetry: the CLCW goes down in the OCF, under the downlink's association.
     let mut rx = SecurityAssociation::new(&down, 1, None);
@@ -1187,6 +1237,64 @@ fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
     assert_eq!(f.clcw.unwrap().report, 2);
     assert_eq!(tm::packets(&out[f.data.0..f.data.1]).next(), Some(&hk[..]));
     assert_eq!(robot.stats().tm_frames, 1);
+}
+
+/// The robot's telemetry: the downlink's ARSN goes on from the one it was given; an idle frame
+/// carries the CLCW at once, again when it changes, otherwise no more often than
+/// `CLCW_EVERY_NS`; the longest packet the flight software writes is taken, a longer one is
+/// not, and one that does not fit waits for its channel's next frame with nothing else taken.
+#[test]
+fn the_robots_telemetry_waits_for_room_and_idles_at_the_clcws_pace() {
+    use super::onboard::{CLCW_EVERY_NS, OnboardLink};
+    use crate::pus::TM_MAX_LEN;
+    let up = sa_config(1);
+    let mut robot = OnboardLink::new(&up, &sa_config(2), 500);
+    assert_eq!(robot.next_tm_arsn(), 500);
+    let mut out = [0u8; tm::TM_FRAME_LEN];
+    assert_eq!(robot.next_frame(0, &mut out), Some(tm::vc::IDLE));
+    assert_eq!(robot.next_tm_arsn(), 501);
+    assert_eq!(robot.next_frame(CLCW_EVERY_NS - 1, &mut out), None);
+    assert_eq!(
+        robot.next_frame(CLCW_EVERY_NS, &mut out),
+        Some(tm::vc::IDLE)
+    );
+    // A telecommand taken moves V(R): the CLCW goes down at once.
+    let mut ground = SecurityAssociation::new(&up, 1, None);
+    let packet = crate::pus::encode_tc(1, &Command::NoOp {});
+    let f = tc_frame(&mut ground, FrameType::Ad, 0, &packet);
+    assert!(robot.receive(&f, true).is_some());
+    assert_eq!(
+        robot.next_frame(CLCW_EVERY_NS + 1, &mut out),
+        Some(tm::vc::IDLE)
+    );
+    assert_eq!(robot.stats().idle_frames, 3);
+    // Housekeeping packets of `len` octets.
+    let hk = |len: usize| {
+        let mut p = vec![0u8; len];
+        p[..9].copy_from_slice(&[0x08, 0x65, 0xC0, 0, 0, 2, 0x20, 3, 25]);
+        p
+    };
+    assert!(!robot.take(&hk(TM_MAX_LEN + 1)), "longer than the longest");
+    assert!(robot.wants_packet());
+    // The longest, until one does not fit the frame and waits.
+    let fit = (tm::DATA_LEN - tm::IDLE_MIN) / TM_MAX_LEN;
+    for _ in 0..fit {
+        assert!(robot.take(&hk(TM_MAX_LEN)));
+        assert!(robot.wants_packet());
+    }
+    assert!(robot.take(&hk(TM_MAX_LEN)));
+    assert!(!robot.wants_packet());
+    assert!(!robot.take(&hk(20)), "one waits already");
+    assert_eq!(
+        robot.next_frame(CLCW_EVERY_NS + 2, &mut out),
+        Some(tm::vc::HOUSEKEEPING)
+    );
+    assert!(robot.wants_packet(), "the waiting one is in the next frame");
+    assert_eq!(
+        robot.next_frame(CLCW_EVERY_NS + 3, &mut out),
+        Some(tm::vc::HOUSEKEEPING)
+    );
+    assert_eq!(robot.next_frame(CLCW_EVERY_NS + 4, &mut out), None);
 }
 
 #[test]
@@ -1210,6 +1318,8 @@ fn clear_control_frames_as_yamcs_sends_them_unlock_and_set_vr_only() {
     let mut set_vr = [0u8; tc::CLEAR_CONTROL_MAX];
     let m = tc::write_clear_control(ControlCommand::SetVr(7), &mut set_vr).unwrap();
     assert_eq!((m, &set_vr[5..8]), (10, &[0x82, 0x00, 0x07][..]));
+    // The longest control command frame in the clear is the Set V(R).
+    assert_eq!(m, tc::CLEAR_CONTROL_MAX);
     // Lockout, then a clear Unlock opens FARM-1 again.
     assert_eq!(
         robot.receive(&tc_frame(&mut ground, FrameType::Ad, 150, &packet), true),
