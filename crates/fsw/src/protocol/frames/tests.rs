@@ -1239,6 +1239,34 @@ fn the_robots_end_takes_genuine_frames_once_and_counts_every_refusal() {
     assert_eq!(robot.stats().tm_frames, 1);
 }
 
+/// A clear control frame is too short without one octet of command, whatever its CRC, and
+/// when cut short of the length its header says.
+#[test]
+fn a_clear_control_frame_needs_its_command_octet_and_its_whole_length() {
+    let header = TcHeader {
+        kind: FrameType::Bc,
+        scid: SPACECRAFT_ID,
+        vcid: tc::TC_VCID,
+        len: 7,
+        seq: 0,
+    };
+    let mut f = [0u8; 7];
+    f[..5].copy_from_slice(&header.encode());
+    let crc = FECF.checksum(&f[..5]);
+    f[5..].copy_from_slice(&crc.to_be_bytes());
+    assert_eq!(tc::read_clear_control(&f), Err(FrameError::TooShort));
+    let mut unlock = [0u8; tc::CLEAR_CONTROL_MAX];
+    let n = tc::write_clear_control(ControlCommand::Unlock, &mut unlock).unwrap();
+    assert_eq!(
+        tc::read_clear_control(&unlock[..n]),
+        Ok(ControlCommand::Unlock)
+    );
+    assert_eq!(
+        tc::read_clear_control(&unlock[..n - 1]),
+        Err(FrameError::TooShort)
+    );
+}
+
 /// The robot's telemetry: the downlink's ARSN goes on from the one it was given; an idle frame
 /// carries the CLCW at once, again when it changes, otherwise no more often than
 /// `CLCW_EVERY_NS`; the longest packet the flight software writes is taken, a longer one is
