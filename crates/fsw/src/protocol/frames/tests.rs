@@ -750,18 +750,8 @@ fn deliver(farm: &mut Farm, t: &Transmit<'_>) -> Option<Vec<u8>> {
 
 #[test]
 fn fop_goes_back_on_the_retransmit_flag() {
-    let mut fop: Fop<8> = Fop::new(8, 2.0, 4);
-    let mut farm = Farm::new(0, 64);
-    fop.start_at(0);
-    for i in 0..5u8 {
-        assert_eq!(fop.send(0.0, &[i]), Ok(i));
-    }
-    let mut taken = Vec::new();
-    fop.transmit(|t| {
-        if t.seq != 2 {
-            taken.extend(deliver(&mut farm, &t));
-        }
-    });
+    let (mut fop, mut farm) = fop_sending(2.0, 4, 5);
+    let (_, mut taken) = transmit_losing(&mut fop, &mut farm, 2);
     assert_eq!(taken, vec![vec![0], vec![1]]);
     fop.clcw(0.1, &farm.clcw());
     assert_eq!(fop.state(), FopState::RetransmitWithoutWait);
@@ -919,6 +909,29 @@ fn fop_holds_while_farm_waits() {
     assert_eq!(fop.state(), FopState::Active);
 }
 
+/// FOP-1 with a window of 8, timer `t1` (s) and transmission limit `limit`, started at
+/// V(S) 0 with `n` one-octet frames (0, 1, …) queued at 0 s, and a FARM-1 expecting them.
+fn fop_sending(t1: f64, limit: u32, n: u8) -> (Fop<8>, Farm) {
+    let mut fop = Fop::new(8, t1, limit);
+    fop.start_at(0);
+    for i in 0..n {
+        assert_eq!(fop.send(0.0, &[i]), Ok(i), "numbered from V(S)");
+    }
+    (fop, Farm::new(0, 64))
+}
+
+/// Hands FOP-1's due frames to FARM-1, all but N(S) `lost`: the N(S) sent, the data taken.
+fn transmit_losing(fop: &mut Fop<8>, farm: &mut Farm, lost: u8) -> (Vec<u8>, Vec<Vec<u8>>) {
+    let (mut sent, mut taken) = (Vec::new(), Vec::new());
+    fop.transmit(|t| {
+        sent.push(t.seq);
+        if t.seq != lost {
+            taken.extend(deliver(farm, &t));
+        }
+    });
+    (sent, taken)
+}
+
 /// T1 runs from each instant it is set: a control command's from its start and from each
 /// resend, and the transmission limit counts the resends.
 #[test]
@@ -972,27 +985,13 @@ fn fop_resends_a_control_command_on_its_timer_and_gives_up_at_the_limit() {
 /// of transmissions.
 #[test]
 fn fop_timer_restarts_at_a_go_back_and_at_an_acknowledgement() {
-    let mut fop: Fop<8> = Fop::new(8, 2.0, 2);
-    let mut farm = Farm::new(0, 64);
-    fop.start_at(0);
-    for i in 0..3u8 {
-        fop.send(0.0, &[i]).unwrap();
-    }
+    let (mut fop, mut farm) = fop_sending(2.0, 2, 3);
     // Frame 0 is lost: FARM-1 discards 1 and 2 as ahead and raises the flag.
-    fop.transmit(|t| {
-        if t.seq != 0 {
-            deliver(&mut farm, &t);
-        }
-    });
+    transmit_losing(&mut fop, &mut farm, 0);
     fop.clcw(0.5, &farm.clcw());
     assert_eq!(fop.state(), FopState::RetransmitWithoutWait);
     // The go-back: 0 and 1 arrive, 2 is lost again.
-    let mut taken = Vec::new();
-    fop.transmit(|t| {
-        if t.seq != 2 {
-            taken.extend(deliver(&mut farm, &t));
-        }
-    });
+    let (_, taken) = transmit_losing(&mut fop, &mut farm, 2);
     assert_eq!(taken, vec![vec![0], vec![1]]);
     fop.tick(2.4);
     assert_eq!(fop.stats().timeouts, 0, "T1 runs from the go-back at 0.5 s");
@@ -1015,31 +1014,16 @@ fn fop_timer_restarts_at_a_go_back_and_at_an_acknowledgement() {
 /// new one when, with frames acknowledged since, the flag is up again.
 #[test]
 fn fop_goes_back_once_per_loss_and_again_for_a_new_loss() {
-    let mut fop: Fop<8> = Fop::new(8, 10.0, 2);
-    let mut farm = Farm::new(0, 64);
-    fop.start_at(0);
-    for i in 0..5u8 {
-        fop.send(0.0, &[i]).unwrap();
-    }
+    let (mut fop, mut farm) = fop_sending(10.0, 2, 5);
     // Frame 1 is lost: 0 taken, 2 to 4 discarded ahead.
-    fop.transmit(|t| {
-        if t.seq != 1 {
-            deliver(&mut farm, &t);
-        }
-    });
+    transmit_losing(&mut fop, &mut farm, 1);
     fop.clcw(0.1, &farm.clcw());
     // The same report again, nothing new acknowledged: no second go-back, which at a limit of
     // two transmissions would be an alert.
     fop.clcw(0.2, &farm.clcw());
     assert_eq!(fop.last_alert(), None);
     // The go-back: 1 and 2 arrive, 3 is lost again and 4 discarded ahead.
-    let mut resent = Vec::new();
-    fop.transmit(|t| {
-        resent.push(t.seq);
-        if t.seq != 3 {
-            deliver(&mut farm, &t);
-        }
-    });
+    let (resent, _) = transmit_losing(&mut fop, &mut farm, 3);
     assert_eq!(resent, vec![1, 2, 3, 4]);
     fop.clcw(0.3, &farm.clcw());
     let mut again = Vec::new();
