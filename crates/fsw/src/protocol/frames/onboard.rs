@@ -187,6 +187,7 @@ impl OnboardLink {
 
     /// A control command frame sent in the clear ([`tc::read_clear_control`]): carried out, or
     /// refused and counted as a bad frame.
+    ///
     /// No control command enters lockout (Unlock leaves it, Set V(R) is refused in it), so
     /// none is counted here.
     fn receive_clear_control(&mut self, frame: &[u8]) -> Option<&[u8]> {
