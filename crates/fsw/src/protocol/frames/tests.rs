@@ -555,7 +555,8 @@ fn tm_frames_carry_whole_packets_idle_fill_and_the_clcw() {
         )
         .unwrap();
     let h = TmHeader::decode(&out).unwrap();
-    assert_eq!((h.vcid, h.mcfc, h.vcfc), (1, 2, 1));
+    // A field with no packet makes an idle frame, on whichever channel it goes.
+    assert_eq!((h.vcid, h.mcfc, h.vcfc, h.fhp), (1, 2, 1, tm::FHP_IDLE));
 
     // Damage anywhere is refused: the CRC, or the MAC.
     let mut bad = out;
@@ -568,6 +569,12 @@ fn tm_frames_carry_whole_packets_idle_fill_and_the_clcw() {
     assert_eq!(
         tm::read_secured(&mut short, &mut rx),
         Err(TmError::Frame(FrameError::TooShort))
+    );
+    let mut long = out.to_vec();
+    long.push(0);
+    assert_eq!(
+        tm::read_secured(&mut long, &mut rx),
+        Err(TmError::Frame(FrameError::TooLong))
     );
 }
 
@@ -594,6 +601,56 @@ fn a_data_field_leaves_room_for_an_idle_packet_or_none() {
     broken[5] = 0xFF;
     broken[4] = 0xFF;
     assert_eq!(tm::packets(&broken).count(), 0);
+}
+
+#[test]
+fn a_partly_filled_data_field_counts_its_room_from_what_it_holds() {
+    let mut f = DataField::new();
+    assert_eq!((f.len(), f.is_empty()), (0, true));
+    let a = tm_packet(1, 0, 20);
+    assert!(f.push(&a));
+    assert_eq!((f.len(), f.is_empty()), (a.len(), false));
+    let rest = tm::DATA_LEN - a.len();
+    assert!(f.fits(rest), "the rest exactly");
+    assert!(!f.fits(rest + 1), "one octet past the rest");
+    for short in 1..tm::IDLE_MIN {
+        assert!(
+            !f.fits(rest - short),
+            "{short} octets left, too few for an idle packet"
+        );
+    }
+    assert!(f.fits(rest - tm::IDLE_MIN));
+    let b = tm_packet(1, 1, rest - 6);
+    assert!(f.push(&b));
+    assert_eq!(f.len(), tm::DATA_LEN);
+    assert!(!f.fits(1));
+    f.clear();
+    assert_eq!((f.len(), f.is_empty()), (0, true));
+}
+
+#[test]
+fn the_packet_walk_takes_packets_to_the_fields_last_octet_and_leaves_out_only_idle_ones() {
+    // One packet filling the field exactly.
+    let big = tm_packet(1, 0, tm::DATA_LEN - 6);
+    assert_eq!(tm::packets(&big).collect::<Vec<_>>(), vec![&big[..]]);
+    // The shortest packet (7 octets) as the field's last; its header has no flag set, so only
+    // its APID (0x065, not idle) says what it is.
+    let first = tm_packet(0x65, 0, 30);
+    let mut shortest = tm_packet(0x65, 1, 1);
+    shortest[0] = 0;
+    let field = [first.clone(), shortest.clone()].concat();
+    assert_eq!(
+        tm::packets(&field).collect::<Vec<_>>(),
+        vec![&first[..], &shortest[..]]
+    );
+    // An idle packet is left out whatever its flags, and the walk goes on past it.
+    let mut idle = tm_packet(tm::IDLE_APID, 0, 3);
+    assert_eq!(idle[0] & 0x08, 0x08, "its secondary header flag is set");
+    let field = [idle.clone(), first.clone()].concat();
+    assert_eq!(tm::packets(&field).collect::<Vec<_>>(), vec![&first[..]]);
+    idle[0] &= 0x07;
+    let field = [idle, first.clone()].concat();
+    assert_eq!(tm::packets(&field).collect::<Vec<_>>(), vec![&first[..]]);
 }
 
 #[test]
