@@ -1693,6 +1693,58 @@ fn the_ground_checks_every_telemetry_field() {
     }
 }
 
+/// What `spacepackets` refuses before the ground's own checks keeps its meaning: a damaged
+/// packet of the right length is a bad CRC, a PUS version it has no name for a bad header; an
+/// event's suppressed count is read from its last two octets; every error says what it is.
+#[test]
+fn the_ground_names_a_bad_crc_an_unknown_pus_version_and_an_events_suppressed_count() {
+    let o = TimeOrigin(0);
+    let alive = tm_packet(17, 2, &[]);
+    for at in [0, PRIMARY_LEN + 1, alive.len() - 3, alive.len() - 1] {
+        let mut b = alive.clone();
+        b[at] ^= 0x04;
+        assert_eq!(decode_tm(&b, o), Err(TmError::BadCrc), "octet {at}");
+    }
+    for version in [0u8, 3, 7, 15] {
+        let mut b = alive.clone();
+        b[PRIMARY_LEN] = (b[PRIMARY_LEN] & 0x0F) | (version << 4);
+        assert_eq!(
+            decode_tm(&resealed_tm(b), o),
+            Err(TmError::BadHeader),
+            "PUS version {version}"
+        );
+    }
+    let mut q = Downlink::<2, 2>::new();
+    let e = Event {
+        time: Instant::from_nanos(5_000_000_000),
+        args: EventArgs::CommandRejected {
+            reason: Reject::BadCrc,
+            seq: Sequence(Some(5)),
+        },
+        suppressed: 0x0102,
+    };
+    assert!(q.event(&e));
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b).unwrap();
+    match decode_tm(&b[..n], o).map(|tm| tm.report) {
+        Ok(Report::Event(got)) => assert_eq!(got, e),
+        other => panic!("{other:?}"),
+    }
+    let errors = [
+        (TmError::Length(9), "9 bytes"),
+        (TmError::BadCrc, "CRC"),
+        (TmError::BadHeader, "PUS-C"),
+        (TmError::WrongApid(0x66), "APID 102"),
+        (TmError::UnknownService(3, 26), "service 3,26"),
+        (TmError::BadData(5, 1), "5,1 report"),
+        (TmError::BeforeOrigin, "before the run's flight clock"),
+    ];
+    for (e, says) in errors {
+        let text = std::format!("{e}");
+        assert!(text.contains(says), "{e:?}: {text}");
+    }
+}
+
 /// Telemetry packets are numbered as they leave, modulo 2¹⁴ (CCSDS 133.0-B-2 §4.1.3.4.2.2):
 /// after 16 383 comes 0. A buffer too short for the next packet leaves it waiting.
 #[test]
