@@ -1490,6 +1490,15 @@ fn the_uplink_and_command_length_limits_are_exact() {
             Reject::TooLong { len: TC_MAX_LEN }
         )
     );
+    // The ground's command encoder cuts longer data to that longest frame.
+    let cut = encode_tc_raw(
+        FSW_APID,
+        4,
+        MessageTypeId::new(17, 1),
+        &[0xFFu8; ARGS_LEN + 5],
+    );
+    assert_eq!(cut, noop(ARGS_LEN + 1));
+    assert_eq!(cut.len(), TC_MAX_LEN);
     // One more (as the uplink carries it): past the longest command.
     let long = encode_uplink_raw(FSW_APID, 4, MessageTypeId::new(17, 1), &[0u8; ARGS_LEN + 2]);
     let r = decode_tc(&long, Mode::Safe, &p()).unwrap_err();
