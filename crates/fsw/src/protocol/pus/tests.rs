@@ -1592,6 +1592,23 @@ fn resealed_tm(mut b: std::vec::Vec<u8>) -> std::vec::Vec<u8> {
     b
 }
 
+/// A command-rejected event with its suppressed count, and the packet the downlink makes of it.
+fn rejection_event(suppressed: u16) -> (Event, std::vec::Vec<u8>) {
+    let mut q = Downlink::<2, 2>::new();
+    let e = Event {
+        time: Instant::from_nanos(5_000_000_000),
+        args: EventArgs::CommandRejected {
+            reason: Reject::BadCrc,
+            seq: Sequence(Some(5)),
+        },
+        suppressed,
+    };
+    assert!(q.event(&e));
+    let mut b = [0u8; TM_MAX_LEN];
+    let n = q.pop_packet(&mut b).unwrap();
+    (e, std::vec::Vec::from(&b[..n]))
+}
+
 /// The ground refuses telemetry that is not the flight software's, field by field with its CRC
 /// right: each header field (CCSDS 133.0-B-2 §4.1.3, PUS-C), the APID (its high bits too), the
 /// length, and each report's data that is not the length or form its service lays down.
@@ -1640,20 +1657,9 @@ fn the_ground_checks_every_telemetry_field() {
     let req = 0x1865_C005u32.to_be_bytes();
     let reject = Reject::BadCrc.encode();
     let failure = [&req[..], &reject[..]].concat();
-    let mut event = std::vec![0u8; 1 + EVENT_ARGS_LEN + 2];
-    let mut q = Downlink::<2, 2>::new();
-    let e = Event {
-        time: Instant::from_nanos(5_000_000_000),
-        args: EventArgs::CommandRejected {
-            reason: Reject::BadCrc,
-            seq: Sequence(Some(5)),
-        },
-        suppressed: 0,
-    };
-    assert!(q.event(&e));
-    let mut b = [0u8; TM_MAX_LEN];
-    let n = q.pop_packet(&mut b).unwrap();
-    event.copy_from_slice(&b[TM_MIN_LEN - CRC_LEN..n - CRC_LEN]);
+    let (e, packet) = rejection_event(0);
+    let event = &packet[TM_MIN_LEN - CRC_LEN..packet.len() - CRC_LEN];
+    assert_eq!(event.len(), 1 + EVENT_ARGS_LEN + 2);
     let sub = event_subtype(e.args.id().severity());
     assert!(decode_tm(&tm_packet(5, sub, &event), o).is_ok());
     let mut time = std::vec![3, 0xAF, 0x04];
@@ -1723,19 +1729,8 @@ fn the_ground_names_a_bad_crc_an_unknown_pus_version_and_an_events_suppressed_co
             "PUS version {version}"
         );
     }
-    let mut q = Downlink::<2, 2>::new();
-    let e = Event {
-        time: Instant::from_nanos(5_000_000_000),
-        args: EventArgs::CommandRejected {
-            reason: Reject::BadCrc,
-            seq: Sequence(Some(5)),
-        },
-        suppressed: 0x0102,
-    };
-    assert!(q.event(&e));
-    let mut b = [0u8; TM_MAX_LEN];
-    let n = q.pop_packet(&mut b).unwrap();
-    match decode_tm(&b[..n], o).map(|tm| tm.report) {
+    let (e, packet) = rejection_event(0x0102);
+    match decode_tm(&packet, o).map(|tm| tm.report) {
         Ok(Report::Event(got)) => assert_eq!(got, e),
         other => panic!("{other:?}"),
     }
