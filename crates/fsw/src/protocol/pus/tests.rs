@@ -1661,7 +1661,7 @@ fn the_ground_checks_every_telemetry_field() {
     let event = &packet[TM_MIN_LEN - CRC_LEN..packet.len() - CRC_LEN];
     assert_eq!(event.len(), 1 + EVENT_ARGS_LEN + 2);
     let sub = event_subtype(e.args.id().severity());
-    assert!(decode_tm(&tm_packet(5, sub, &event), o).is_ok());
+    assert!(decode_tm(&tm_packet(5, sub, event), o).is_ok());
     let mut time = std::vec![3, 0xAF, 0x04];
     time.extend_from_slice(&cuc(Instant::from_nanos(7)));
     time.push(0);
@@ -1674,7 +1674,7 @@ fn the_ground_checks_every_telemetry_field() {
         (1, 7, &failure),
         (1, 2, &req),
         (1, 8, &failure[..failure.len() - 1]),
-        (5, 1 + sub % 4, &event),
+        (5, 1 + sub % 4, event),
         (5, sub, &event[..event.len() - 1]),
         (17, 2, &[0]),
         (20, 2, &[1, 0, 1, 0, 0, 0, 0, 0, 0, 0]),
