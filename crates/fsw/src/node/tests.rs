@@ -851,3 +851,41 @@ fn the_lab_links_refusals_reach_housekeeping_from_the_first() {
     assert!(matches!(step(&mut node, &tick(1, 1)), Ok(Step::Reply(_))));
     assert_eq!(counts(&node), ([0.0; 3], false));
 }
+
+/// A space link key file: 64 hexadecimal digits, then, after white space, at most 16 more for
+/// the downlink's first anti-replay sequence number; anything else is refused with where.
+#[test]
+fn a_space_key_file_is_the_key_and_an_optional_first_sequence_number() {
+    use super::auth::KeyError;
+    use super::spacelink::{KEY_LEN, parse_space_key};
+    let key: [u8; KEY_LEN] = core::array::from_fn(|i| (i * 37 + 5) as u8);
+    let hex: std::string::String = key.iter().map(|b| std::format!("{b:02x}")).collect();
+    let parse = |text: &str| parse_space_key(text.as_bytes());
+    assert_eq!(parse(&hex), Ok((key, None)));
+    assert_eq!(parse(&std::format!("{hex}\n")), Ok((key, None)));
+    assert_eq!(
+        parse(&std::format!("{hex}\n \t00aB9f\n")),
+        Ok((key, Some(0xAB9F)))
+    );
+    assert_eq!(
+        parse(&std::format!("{hex} ffffffffffffffff")),
+        Ok((key, Some(u64::MAX))),
+        "16 digits, the most"
+    );
+    assert_eq!(
+        parse(&std::format!("{hex} 1ffffffffffffffff")),
+        Err(KeyError::Length(2 * KEY_LEN + 17)),
+        "17 digits"
+    );
+    assert_eq!(
+        parse(&std::format!("{hex} 12g4")),
+        Err(KeyError::Digit(2 * KEY_LEN + 1 + 2))
+    );
+    assert_eq!(
+        parse(&std::format!("{hex} 1 2")),
+        Err(KeyError::Length(2 * KEY_LEN + 17)),
+        "a third word"
+    );
+    assert_eq!(parse(""), Err(KeyError::Length(0)));
+    assert_eq!(parse(&hex[..62]), Err(KeyError::Length(62)));
+}
