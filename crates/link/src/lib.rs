@@ -529,3 +529,102 @@ pub fn write_key_file(path: &Path, k: &[u8; KEY_LEN]) -> Result<(), LinkError> {
 
 /// The line `fsw-node` prints once it listens: `fsw-node: listening on udp:127.0.0.1:4000`.
 pub const LISTENING: &str = "fsw-node: listening on ";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A directory of this test's own, removed first.
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("freeflyer-link-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_key_is_written_mode_600_as_64_digits_and_read_back() {
+        let k: [u8; KEY_LEN] = core::array::from_fn(|i| (i * 29 + 3) as u8);
+        let text = key_text(&k);
+        assert_eq!(text.len(), 2 * KEY_LEN + 1);
+        assert!(text.ends_with('\n'));
+        assert_eq!(&text[..4], "0320");
+        assert!(
+            text[..2 * KEY_LEN]
+                .bytes()
+                .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
+        );
+        let d = scratch("key");
+        let path = d.join("run.key");
+        write_key_file(&path, &k).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o600);
+        }
+        assert!(read_key_file(&path).is_ok());
+        // A key file is never overwritten.
+        assert!(matches!(write_key_file(&path, &k), Err(LinkError::Io(..))));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_key_file_is_refused_with_its_name_and_the_reason() {
+        let d = scratch("bad-keys");
+        let k = [7u8; KEY_LEN];
+        let refused = |path: &Path| read_key_file(path).err().unwrap_or_default();
+        let missing = d.join("missing.key");
+        assert!(refused(&missing).starts_with(&missing.display().to_string()));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let open = d.join("open.key");
+            write_key_file(&open, &k).unwrap();
+            for mode in [0o640, 0o604, 0o610] {
+                std::fs::set_permissions(&open, std::fs::Permissions::from_mode(mode)).unwrap();
+                let e = refused(&open);
+                assert!(
+                    e.contains(&format!("mode {mode:03o}")) && e.contains("chmod 600"),
+                    "{e}"
+                );
+            }
+            std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o400)).unwrap();
+            assert!(read_key_file(&open).is_ok(), "read-only to its owner");
+            let dir = d.join("dir.key");
+            std::fs::create_dir(&dir).unwrap();
+            std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+            assert!(refused(&dir).contains("not a key file"));
+        }
+        let write600 = |name: &str, body: &[u8]| {
+            let p = d.join(name);
+            let mut o = std::fs::OpenOptions::new();
+            o.write(true).create_new(true);
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::OpenOptionsExt;
+                o.mode(0o600);
+            }
+            o.open(&p).unwrap().write_all(body).unwrap();
+            p
+        };
+        let just = write600(
+            "256.key",
+            &[&key_text(&k).into_bytes()[..], &[b' '; 256 - 65]].concat(),
+        );
+        assert!(read_key_file(&just).is_ok(), "256 octets, the most");
+        let long = write600("257.key", &[b' '; 257]);
+        assert!(refused(&long).contains("not a key file"));
+        let junk = write600("junk.key", &[b'z'; 64]);
+        assert!(refused(&junk).contains("not a link key"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn fresh_keys_and_numbers_differ() {
+        let (a, b) = (fresh_key().unwrap(), fresh_key().unwrap());
+        assert_ne!(a, b);
+        assert_ne!(random_u64().unwrap(), random_u64().unwrap());
+    }
+}
