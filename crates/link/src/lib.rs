@@ -597,16 +597,11 @@ mod tests {
             std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
             assert!(refused(&dir).contains("not a key file"));
         }
+        // A file made mode 600 by `write_key_file`, then given `body`.
         let write600 = |name: &str, body: &[u8]| {
             let p = d.join(name);
-            let mut o = std::fs::OpenOptions::new();
-            o.write(true).create_new(true);
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::OpenOptionsExt;
-                o.mode(0o600);
-            }
-            o.open(&p).unwrap().write_all(body).unwrap();
+            write_key_file(&p, &k).unwrap();
+            std::fs::write(&p, body).unwrap();
             p
         };
         let just = write600(
