@@ -617,6 +617,302 @@ mod tests {
     }
 
     #[test]
+    fn each_link_error_says_what_failed() {
+        let e = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        let io_text = LinkError::Io("cannot open a UDP socket".into(), e).to_string();
+        assert!(
+            io_text.starts_with("cannot open a UDP socket: "),
+            "{io_text}"
+        );
+        let m = LinkError::Message(MessageError::Auth).to_string();
+        assert!(
+            m.starts_with("the flight computer's message was refused: ")
+                && m.ends_with(&MessageError::Auth.to_string()),
+            "{m}"
+        );
+        assert_eq!(
+            LinkError::Timeout("its ready message").to_string(),
+            "the flight computer did not answer its ready message within 20 s"
+        );
+        assert_eq!(
+            LinkError::Boot(BootError::Busy).to_string(),
+            BootError::Busy.to_string()
+        );
+        assert_eq!(LinkError::Start("no QEMU".into()).to_string(), "no QEMU");
+        assert_eq!(LinkError::Stale("tick 3".into()).to_string(), "tick 3");
+        let quiet = LinkError::Lost(WallDuration::from_millis(512), 0).to_string();
+        assert!(
+            quiet.contains("no valid answer for 0.512 s (watchdog)")
+                && quiet.ends_with("(valves shut, motors zero)"),
+            "{quiet}"
+        );
+        let noisy = LinkError::Lost(WallDuration::from_millis(500), 7).to_string();
+        assert!(
+            noisy.starts_with("the link to the flight computer is lost")
+                && noisy.ends_with("; 7 messages dropped in that time"),
+            "{noisy}"
+        );
+    }
+
+    #[test]
+    fn a_receive_that_times_out_is_a_timeout_and_any_other_failure_names_the_call() {
+        for kind in [std::io::ErrorKind::WouldBlock, std::io::ErrorKind::TimedOut] {
+            let e = io("receive")(std::io::Error::from(kind));
+            assert!(
+                matches!(e, LinkError::Timeout("a message")),
+                "{kind:?}: {e}"
+            );
+        }
+        let e =
+            io(String::from("send"))(std::io::Error::from(std::io::ErrorKind::ConnectionRefused));
+        assert!(
+            matches!(&e, LinkError::Io(what, _) if what == "send"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn an_endpoint_is_read_from_its_text_and_written_back_the_same() {
+        for text in ["udp:127.0.0.1:4000", "udp:[::1]:9", "unix:/run/fsw.sock"] {
+            let e: Endpoint = text.parse().unwrap();
+            assert_eq!(e.to_string(), text);
+        }
+        assert_eq!(
+            "unix:rel/path".parse::<Endpoint>(),
+            Ok(Endpoint::Unix(PathBuf::from("rel/path")))
+        );
+        assert_eq!(
+            "udp:127.0.0.1:4000".parse::<Endpoint>(),
+            Ok(Endpoint::Udp(SocketAddr::from(([127, 0, 0, 1], 4000))))
+        );
+        let bad = "udp:localhost".parse::<Endpoint>().unwrap_err();
+        assert!(
+            bad.starts_with("udp:localhost: not a HOST:PORT address ("),
+            "{bad}"
+        );
+        assert_eq!(
+            "unix:".parse::<Endpoint>(),
+            Err("unix:: the socket path is empty".into())
+        );
+        let other = "tcp:127.0.0.1:1".parse::<Endpoint>().unwrap_err();
+        assert!(
+            other.starts_with("tcp:127.0.0.1:1: expected udp:HOST:PORT or unix:PATH"),
+            "{other}"
+        );
+    }
+
+    #[test]
+    fn a_peer_is_shown_as_an_endpoint_is() {
+        let a = SocketAddr::from(([127, 0, 0, 1], 4001));
+        assert_eq!(Peer::Udp(a).to_string(), "udp:127.0.0.1:4001");
+        #[cfg(unix)]
+        {
+            assert_eq!(
+                Peer::Unix(Some(PathBuf::from("/tmp/x"))).to_string(),
+                "unix:/tmp/x"
+            );
+            assert_eq!(Peer::Unix(None).to_string(), "an unbound Unix socket");
+        }
+    }
+
+    /// Each end's messages reach the other over `to`, answered to whoever wrote; a receive with
+    /// nothing sent ends at its timeout; an answer to a peer of the other kind is refused.
+    fn round_trip(to: &Endpoint) -> (Peer, Endpoint) {
+        let mut node = Listening::new(to).unwrap();
+        let at = node.local().unwrap();
+        let mut plant = Datagram::connect(&at).unwrap();
+        assert!(Timed::paced(&plant));
+        plant.send(b"tick 1").unwrap();
+        let mut buf = [0u8; 64];
+        let (n, from) = node.recv_from(&mut buf).unwrap();
+        assert_eq!(&buf[..n], b"tick 1");
+        node.send_to(b"reply 1", &from).unwrap();
+        assert_eq!(plant.recv(&mut buf).unwrap(), 7);
+        assert_eq!(&buf[..7], b"reply 1");
+        // A datagram longer than the buffer is cut to it.
+        plant.send(&[9u8; 40]).unwrap();
+        let mut small = [0u8; 16];
+        assert_eq!(node.recv_from(&mut small).unwrap().0, 16);
+        node.set_timeout(Some(WallDuration::from_millis(20)))
+            .unwrap();
+        assert!(matches!(
+            node.recv_from(&mut buf),
+            Err(LinkError::Timeout(_))
+        ));
+        Timed::set_timeout(&mut plant, Some(WallDuration::from_millis(20))).unwrap();
+        assert!(matches!(plant.recv(&mut buf), Err(LinkError::Timeout(_))));
+        let other = match from {
+            Peer::Udp(_) => {
+                #[cfg(unix)]
+                {
+                    Peer::Unix(Some(PathBuf::from("/nonexistent")))
+                }
+                #[cfg(not(unix))]
+                {
+                    return (from, at);
+                }
+            }
+            #[cfg(unix)]
+            Peer::Unix(_) => Peer::Udp(SocketAddr::from(([127, 0, 0, 1], 9))),
+        };
+        let e = node.send_to(b"x", &other).unwrap_err().to_string();
+        assert!(e.contains("not an address of this socket's kind"), "{e}");
+        (from, at)
+    }
+
+    #[test]
+    fn udp_ends_talk_over_loopback_from_loopback() {
+        let (from, at) = round_trip(&"udp:127.0.0.1:0".parse().unwrap());
+        let Endpoint::Udp(a) = at else { panic!("{at}") };
+        assert!(a.ip().is_loopback() && a.port() != 0, "{a}");
+        // The plant's end is bound to loopback, not to every interface.
+        assert!(
+            matches!(from, Peer::Udp(p) if p.ip().is_loopback()),
+            "{from}"
+        );
+        let taken = Listening::new(&"udp:127.0.0.1:0".parse().unwrap()).unwrap();
+        let at = taken.local().unwrap();
+        let e = Datagram::listen(&at).err().map(|e| e.to_string());
+        assert!(
+            e.as_deref()
+                .is_some_and(|e| e.starts_with(&format!("cannot listen on {at}: "))),
+            "{e:?}"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn unix_ends_talk_and_leave_no_socket_behind() {
+        let d = scratch("unix");
+        let path = d.join("node.sock");
+        let at = Endpoint::Unix(path.clone());
+        let (from, local) = round_trip(&at);
+        assert_eq!(local, at);
+        let plant = path.with_extension(format!("plant-{}", std::process::id()));
+        assert_eq!(from, Peer::Unix(Some(plant.clone())));
+        // Both ends are dropped: their paths are gone.
+        assert!(!path.exists() && !plant.exists());
+        // A socket an earlier run left is taken over.
+        drop(std::os::unix::net::UnixDatagram::bind(&path).unwrap());
+        assert!(path.exists());
+        let again = Listening::new(&at).unwrap();
+        assert_eq!(again.local().unwrap(), at);
+        drop(again);
+        assert!(!path.exists());
+        // Anything else there is refused and left as it is.
+        std::fs::write(&path, b"notes").unwrap();
+        let e = Listening::new(&at).err().map(|e| e.to_string());
+        assert!(
+            e.as_deref().is_some_and(|e| e.contains("not a socket")),
+            "{e:?}"
+        );
+        assert_eq!(std::fs::read(&path).unwrap(), b"notes");
+        let e = Datagram::connect(&Endpoint::Unix(d.join("nobody.sock")))
+            .err()
+            .map(|e| e.to_string());
+        assert!(
+            e.as_deref()
+                .is_some_and(|e| e.starts_with("cannot reach unix:")),
+            "{e:?}"
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A message of `n` octets as the stream frames it: its header's length, then filler.
+    fn framed(n: usize, fill: u8) -> Vec<u8> {
+        let mut m = vec![fill; n];
+        m[..HEADER_LEN].copy_from_slice(&[1, 1, n as u8, (n >> 8) as u8]);
+        m
+    }
+
+    /// What the plant side writes, and how often it was flushed.
+    #[derive(Clone, Default)]
+    struct Sink(std::sync::Arc<std::sync::Mutex<(Vec<u8>, usize)>>);
+
+    impl Write for Sink {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().0.extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            self.0.lock().unwrap().1 += 1;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_stream_carries_messages_framed_by_their_length_and_reports_its_end() {
+        let shortest = HEADER_LEN + TRAILER_LEN;
+        let input = [
+            framed(shortest, 0xa1),
+            framed(MAX_MESSAGE, 0xb2),
+            framed(40, 0xc3),
+            framed(shortest, 0xd4)[..10].to_vec(),
+        ]
+        .concat();
+        let sink = Sink::default();
+        let mut s = Stream::new(std::io::Cursor::new(input), sink.clone());
+        assert!(!s.paced());
+        let mut buf = vec![0u8; MAX_MESSAGE];
+        assert_eq!(s.recv(&mut buf).unwrap(), shortest);
+        assert_eq!(buf[..shortest], framed(shortest, 0xa1)[..]);
+        assert_eq!(s.recv(&mut buf).unwrap(), MAX_MESSAGE);
+        assert_eq!(buf, framed(MAX_MESSAGE, 0xb2));
+        // A message longer than the buffer is refused with both lengths.
+        let mut small = [0u8; 39];
+        assert!(matches!(
+            s.recv(&mut small),
+            Err(LinkError::Message(MessageError::Length {
+                declared: 40,
+                got: 39
+            }))
+        ));
+        // A message cut short by the stream's end fails its read; then the stream has ended.
+        assert!(matches!(s.recv(&mut buf), Err(LinkError::Io(..))));
+        let e = s.recv(&mut buf).unwrap_err().to_string();
+        assert_eq!(e, "the flight computer's stream has ended");
+        s.set_timeout(None).unwrap();
+        let e = s.recv(&mut buf).unwrap_err().to_string();
+        assert_eq!(e, "the flight computer's stream has ended");
+        s.send(b"tick").unwrap();
+        s.send(b" two").unwrap();
+        assert_eq!(*sink.0.lock().unwrap(), (b"tick two".to_vec(), 2));
+    }
+
+    #[test]
+    fn a_stream_refuses_a_length_no_message_has() {
+        for n in [0, HEADER_LEN + TRAILER_LEN - 1, MAX_MESSAGE + 1, 0xffff] {
+            let mut header = [1u8, 1, n as u8, (n >> 8) as u8].to_vec();
+            header.resize(MAX_MESSAGE + 8, 0);
+            let mut s = Stream::new(std::io::Cursor::new(header), Sink::default());
+            let mut buf = vec![0u8; 2 * MAX_MESSAGE];
+            assert!(
+                matches!(
+                    s.recv(&mut buf),
+                    Err(LinkError::Message(MessageError::Length { declared, got: HEADER_LEN }))
+                        if declared == n
+                ),
+                "{n}"
+            );
+            // The reader stopped there.
+            assert!(matches!(s.recv(&mut buf), Err(LinkError::Start(_))), "{n}");
+        }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_silent_stream_times_out_at_its_timeout() {
+        let (r, w) = std::os::unix::net::UnixStream::pair().unwrap();
+        let mut s = Stream::new(r, Sink::default());
+        s.set_timeout(Some(WallDuration::from_millis(30))).unwrap();
+        let t = std::time::Instant::now();
+        let mut buf = [0u8; 64];
+        assert!(matches!(s.recv(&mut buf), Err(LinkError::Timeout(_))));
+        assert!(t.elapsed() >= WallDuration::from_millis(30));
+        drop(w);
+    }
+
+    #[test]
     fn fresh_keys_and_numbers_differ() {
         let (a, b) = (fresh_key().unwrap(), fresh_key().unwrap());
         assert_ne!(a, b);
