@@ -485,6 +485,20 @@ fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
     );
 }
 
+/// A TC transfer frame of `kind` numbered `seq`, carrying `data`, secured with `sa`.
+#[cfg(feature = "space-link")]
+fn tc_frame(
+    kind: crate::protocol::frames::tc::FrameType,
+    seq: u8,
+    data: &[u8],
+    sa: &mut crate::protocol::frames::sdls::SecurityAssociation,
+) -> heapless::Vec<u8, { crate::protocol::frames::tc::FRAME_MAX }> {
+    use crate::protocol::frames::tc;
+    let mut f = [0u8; tc::FRAME_MAX];
+    let n = tc::write_secured(kind, seq, data, sa, &mut f).unwrap();
+    heapless::Vec::from_slice(&f[..n]).unwrap()
+}
+
 /// The space link's end on the flight computer: TC frames as the radio received them go
 /// through SDLS and FARM-1 to dispatch, the reply carries secured TM frames with the CLCW, and
 /// a forged and a replayed frame are refused and counted in the `space_link` housekeeping
@@ -494,7 +508,7 @@ fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
     use crate::dict::hk::SPACE_LINK_SID;
     use crate::protocol::frames::onboard::{downlink_sa, uplink_sa};
     use crate::protocol::frames::sdls::SecurityAssociation;
-    use crate::protocol::frames::tc::{self, FrameType};
+    use crate::protocol::frames::tc::FrameType;
     use crate::protocol::frames::tm;
     use crate::protocol::pus::{Report, decode_tm};
 
@@ -511,11 +525,7 @@ fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
     let mut ground = SecurityAssociation::new(&uplink_sa(&sdls), 1, None);
     let mut forger = SecurityAssociation::new(&uplink_sa(&[0x44; 32]), 1, None);
     let mut tm_sa = SecurityAssociation::new(&downlink_sa(&sdls), 1, None);
-    let frame = |kind, seq, data: &[u8], sa: &mut SecurityAssociation| {
-        let mut f = [0u8; tc::FRAME_MAX];
-        let n = tc::write_secured(kind, seq, data, sa, &mut f).unwrap();
-        heapless::Vec::<u8, { tc::FRAME_MAX }>::from_slice(&f[..n]).unwrap()
-    };
+    let frame = tc_frame;
     let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
     let set_vr = frame(FrameType::Bc, 0, &[0x82, 0, 0], &mut ground);
     let ad = frame(FrameType::Ad, 0, &noop, &mut ground);
@@ -888,4 +898,114 @@ fn a_space_key_file_is_the_key_and_an_optional_first_sequence_number() {
     );
     assert_eq!(parse(""), Err(KeyError::Length(0)));
     assert_eq!(parse(&hex[..62]), Err(KeyError::Length(62)));
+}
+
+/// The space link's end alone, under a booted flight software: it counts a run's frames into
+/// their points and switches their report on at the run's first tick; it takes at most
+/// [`PACKETS_PER_TICK`](crate::protocol::frames::onboard::PACKETS_PER_TICK) packets a tick and
+/// writes at most the frames the radio grants, one; a new run counts from zero again while its
+/// TM frames' sequence numbers go on from the last run's.
+#[cfg(feature = "space-link")]
+#[test]
+fn the_space_link_end_counts_each_run_and_sends_what_the_radio_takes() {
+    use super::spacelink::{MAX_TM_FRAMES, SpaceLinkEnd};
+    use crate::base::hw::wire::Writer;
+    use crate::base::time::{Clock, LockstepClock};
+    use crate::dict::hk::SPACE_LINK_SID;
+    use crate::dict::tlm::SPACE_LINK_POINTS;
+    use crate::exec::FlightSoftware;
+    use crate::exec::gnc::ArlGnc;
+    use crate::protocol::frames::onboard::{
+        OnboardStats, PACKETS_PER_TICK, downlink_sa, uplink_sa,
+    };
+    use crate::protocol::frames::sdls::SecurityAssociation;
+    use crate::protocol::frames::tc::FrameType;
+    use crate::protocol::frames::tm;
+
+    let sdls = [0x5a; 32];
+    let mut end = SpaceLinkEnd::keyed(&sdls, 0).unwrap();
+    let mut fsw = boot(&config()).unwrap();
+    assert_eq!(end.stats(), OnboardStats::default());
+    assert!(!fsw.housekeeping().enabled(SPACE_LINK_SID));
+    let mut ground = SecurityAssociation::new(&uplink_sa(&sdls), 1, None);
+    let mut tm_sa = SecurityAssociation::new(&downlink_sa(&sdls), 1, None);
+    let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
+    let set_vr = tc_frame(FrameType::Bc, 0, &[0x82, 0, 0], &mut ground);
+    let ad = tc_frame(FrameType::Ad, 0, &noop, &mut ground);
+    // A Set V(R), a noop, the noop again (an SDLS replay), a frame with no header.
+    end.receive(
+        [&set_vr[..], &ad[..], &ad[..], &[0u8; 3][..]].into_iter(),
+        &mut fsw,
+    );
+    let s = end.stats();
+    assert_eq!(
+        (s.tc_frames, s.control, s.accepted, s.replayed, s.bad_frame),
+        (4, 1, 1, 1, 1)
+    );
+    let points = |fsw: &FlightSoftware<ArlGnc>| SPACE_LINK_POINTS.map(|p| fsw.telemetry().get(p));
+    assert_eq!(points(&fsw), [4.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    assert!(
+        fsw.housekeeping().enabled(SPACE_LINK_SID),
+        "on from the first tick"
+    );
+
+    // Ticks whose packets nobody takes: the downlink queue fills.
+    let mut clock = LockstepClock::new(Instant::from_nanos(5));
+    let quiet = SensorFrame::default();
+    for _ in 0..600 {
+        clock.advance(crate::base::time::Duration::from_millis(1));
+        fsw.tick(&clock, &quiet);
+    }
+    let queued = fsw.downlink_len();
+    assert!(queued > 2 * usize::from(PACKETS_PER_TICK), "{queued}");
+    let now = clock.now().as_nanos();
+    let mut reply = [0u8; 4 * tm::TM_FRAME_LEN];
+    // No frame granted: packets go into the frames being filled, none is written.
+    let mut w = Writer::new(&mut reply, 0);
+    assert_eq!(end.send(&mut fsw, now, 0, &mut w), 0);
+    assert_eq!(w.position(), 0);
+    let taken = queued - fsw.downlink_len();
+    assert!(
+        (1..=usize::from(PACKETS_PER_TICK)).contains(&taken),
+        "{taken} of {queued}"
+    );
+    // Granted more than one: one frame, its length first, that the ground reads.
+    let mut frames_read = 0;
+    for grant in [3, 1, u8::MAX] {
+        let before = fsw.downlink_len();
+        let mut w = Writer::new(&mut reply, 0);
+        assert_eq!(end.send(&mut fsw, now, grant, &mut w), MAX_TM_FRAMES);
+        assert_eq!(w.position(), 2 + tm::TM_FRAME_LEN);
+        assert!(before - fsw.downlink_len() <= usize::from(PACKETS_PER_TICK));
+        assert_eq!(
+            usize::from(u16::from_le_bytes([reply[0], reply[1]])),
+            tm::TM_FRAME_LEN
+        );
+        let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
+            heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
+        tm::read_secured(&mut f, &mut tm_sa).unwrap();
+        frames_read += 1;
+    }
+    // Each call took at most its share: the queue is not yet empty.
+    assert!(fsw.downlink_len() > 0);
+    assert_eq!(end.stats().tm_frames, frames_read);
+
+    // A new run: nothing counted yet, its first tick's counts from zero; its frames numbered
+    // on from the last run's, so the ground's association reads them as the next ones.
+    end.restart();
+    assert_eq!(end.stats(), OnboardStats::default());
+    end.receive(core::iter::empty(), &mut fsw);
+    assert_eq!(points(&fsw), [0.0; 8]);
+    let mut w = Writer::new(&mut reply, 0);
+    assert_eq!(end.send(&mut fsw, now, 1, &mut w), 1);
+    let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
+        heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
+    assert!(tm::read_secured(&mut f, &mut tm_sa).is_ok());
+    // A run keyed afresh numbers its frames from 1 again: the ground refuses them as replays.
+    let mut fresh = SpaceLinkEnd::keyed(&sdls, 1).unwrap();
+    let mut w = Writer::new(&mut reply, 0);
+    assert_eq!(fresh.send(&mut fsw, now, 1, &mut w), 1);
+    let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
+        heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
+    assert!(tm::read_secured(&mut f, &mut tm_sa).is_err());
 }
