@@ -874,8 +874,8 @@ fn a_space_key_file_is_the_key_and_an_optional_first_sequence_number() {
     assert_eq!(parse(&hex), Ok((key, None)));
     assert_eq!(parse(&std::format!("{hex}\n")), Ok((key, None)));
     assert_eq!(
-        parse(&std::format!("{hex}\n \t00aB9f\n")),
-        Ok((key, Some(0xAB9F)))
+        parse(&std::format!("{hex}\n \t00aE9f\n")),
+        Ok((key, Some(0xAE9F)))
     );
     assert_eq!(
         parse(&std::format!("{hex} ffffffffffffffff")),
