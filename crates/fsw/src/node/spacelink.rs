@@ -179,7 +179,10 @@ impl SpaceLinkEnd {
 #[derive(Clone, Debug)]
 pub enum SpaceLinkEnd {}
 
+// No value of the type exists, so no test of any build can run these bodies: a mutant of one
+// changes nothing that can be observed.
 #[cfg(not(feature = "space-link"))]
+#[cfg_attr(test, mutants::skip)]
 impl SpaceLinkEnd {
     /// `None`: this build has no space link.
     pub fn keyed(_key: &[u8; KEY_LEN], _first_arsn: u64) -> Option<Self> {

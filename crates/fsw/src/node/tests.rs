@@ -8,6 +8,8 @@ use crate::components::thrusters::Thruster;
 use crate::dict::params::ParamId;
 use crate::exec::TEST_CALIBRATION;
 use crate::exec::gnc::{GncConfig, KnownObject};
+#[cfg(feature = "space-link")]
+use crate::protocol::frames::tests::tc_frame;
 use crate::protocol::pus::TimeOrigin;
 use dynamics::Vector2;
 use dynamics::arl::ArlParams;
@@ -485,24 +487,11 @@ fn a_tick_carries_telecommands_as_received_and_refuses_bad_lengths() {
     );
 }
 
-/// A TC transfer frame of `kind` numbered `seq`, carrying `data`, secured with `sa`.
-#[cfg(feature = "space-link")]
-fn tc_frame(
-    kind: crate::protocol::frames::tc::FrameType,
-    seq: u8,
-    data: &[u8],
-    sa: &mut crate::protocol::frames::sdls::SecurityAssociation,
-) -> heapless::Vec<u8, { crate::protocol::frames::tc::FRAME_MAX }> {
-    use crate::protocol::frames::tc;
-    let mut f = [0u8; tc::FRAME_MAX];
-    let n = tc::write_secured(kind, seq, data, sa, &mut f).unwrap();
-    heapless::Vec::from_slice(&f[..n]).unwrap()
-}
-
 /// The space link's end on the flight computer: TC frames as the radio received them go
 /// through SDLS and FARM-1 to dispatch, the reply carries secured TM frames with the CLCW, and
 /// a forged and a replayed frame are refused and counted in the `space_link` housekeeping
 /// report the ground reads out of those frames.
+#[cfg(feature = "space-link")]
 #[test]
 fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
     use crate::dict::hk::SPACE_LINK_SID;
@@ -525,12 +514,11 @@ fn a_framed_tick_runs_the_space_link_on_board_and_reports_its_refusals() {
     let mut ground = SecurityAssociation::new(&uplink_sa(&sdls), 1, None);
     let mut forger = SecurityAssociation::new(&uplink_sa(&[0x44; 32]), 1, None);
     let mut tm_sa = SecurityAssociation::new(&downlink_sa(&sdls), 1, None);
-    let frame = tc_frame;
     let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
-    let set_vr = frame(FrameType::Bc, 0, &[0x82, 0, 0], &mut ground);
-    let ad = frame(FrameType::Ad, 0, &noop, &mut ground);
-    let forged = frame(FrameType::Bd, 0, &noop, &mut forger);
-    let mut damaged = frame(FrameType::Ad, 1, &noop, &mut ground);
+    let set_vr = tc_frame(&mut ground, FrameType::Bc, 0, &[0x82, 0, 0]);
+    let ad = tc_frame(&mut ground, FrameType::Ad, 0, &noop);
+    let forged = tc_frame(&mut forger, FrameType::Bd, 0, &noop);
+    let mut damaged = tc_frame(&mut ground, FrameType::Ad, 1, &noop);
     damaged[9] ^= 0x10;
     let (mut alive, mut hk, mut frames_down) = (0, None, 0);
     for k in 1..=1500u32 {
@@ -930,8 +918,8 @@ fn the_space_link_end_counts_each_run_and_sends_what_the_radio_takes() {
     let mut ground = SecurityAssociation::new(&uplink_sa(&sdls), 1, None);
     let mut tm_sa = SecurityAssociation::new(&downlink_sa(&sdls), 1, None);
     let noop = crate::protocol::pus::encode_tc(1, &crate::dict::cmd::Command::NoOp {});
-    let set_vr = tc_frame(FrameType::Bc, 0, &[0x82, 0, 0], &mut ground);
-    let ad = tc_frame(FrameType::Ad, 0, &noop, &mut ground);
+    let set_vr = tc_frame(&mut ground, FrameType::Bc, 0, &[0x82, 0, 0]);
+    let ad = tc_frame(&mut ground, FrameType::Ad, 0, &noop);
     // A Set V(R), a noop, the noop again (an SDLS replay), a frame with no header.
     end.receive(
         [&set_vr[..], &ad[..], &ad[..], &[0u8; 3][..]].into_iter(),

@@ -38,7 +38,7 @@ pub mod tc;
 pub mod tm;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 /// The robot's spacecraft id (10 bits) in every frame.
 pub const SPACECRAFT_ID: u16 = 0x0F1;

@@ -218,7 +218,13 @@ fn sdls_layout_is_spi_iv_then_mac() {
     assert_eq!(tx.next_arsn(), 2);
 }
 
-fn tc_frame(sa: &mut SecurityAssociation, kind: FrameType, seq: u8, data: &[u8]) -> Vec<u8> {
+/// A TC transfer frame of `kind` numbered `seq`, carrying `data`, secured with `sa`.
+pub(crate) fn tc_frame(
+    sa: &mut SecurityAssociation,
+    kind: FrameType,
+    seq: u8,
+    data: &[u8],
+) -> Vec<u8> {
     let mut out = [0u8; tc::FRAME_MAX];
     let n = tc::write_secured(kind, seq, data, sa, &mut out).unwrap();
     out[..n].to_vec()
