@@ -715,12 +715,26 @@ mod tests {
         }
     }
 
+    /// How long a receive on `d` waits, as its socket says.
+    fn read_timeout(d: &Datagram) -> Option<WallDuration> {
+        match d {
+            Datagram::Udp(s) => s.read_timeout(),
+            #[cfg(unix)]
+            Datagram::Unix(s, _) => s.read_timeout(),
+        }
+        .unwrap()
+    }
+
     /// Each end's messages reach the other over `to`, answered to whoever wrote; a receive with
     /// nothing sent ends at its timeout; an answer to a peer of the other kind is refused.
     fn round_trip(to: &Endpoint) -> (Peer, Endpoint) {
         let mut node = Listening::new(to).unwrap();
+        // A lost message fails the test rather than hanging it.
+        node.set_timeout(Some(WallDuration::from_secs(5))).unwrap();
+        assert_eq!(read_timeout(&node.socket), Some(WallDuration::from_secs(5)));
         let at = node.local().unwrap();
         let mut plant = Datagram::connect(&at).unwrap();
+        assert_eq!(read_timeout(&plant), Some(ANSWER_TIMEOUT));
         assert!(Timed::paced(&plant));
         plant.send(b"tick 1").unwrap();
         let mut buf = [0u8; 64];
@@ -740,6 +754,7 @@ mod tests {
             Err(LinkError::Timeout(_))
         ));
         Timed::set_timeout(&mut plant, Some(WallDuration::from_millis(20))).unwrap();
+        assert_eq!(read_timeout(&plant), Some(WallDuration::from_millis(20)));
         assert!(matches!(plant.recv(&mut buf), Err(LinkError::Timeout(_))));
         let other = match from {
             Peer::Udp(_) => {
@@ -799,6 +814,15 @@ mod tests {
         assert_eq!(again.local().unwrap(), at);
         drop(again);
         assert!(!path.exists());
+        // A path that cannot be looked at is refused as such.
+        let under_file = Endpoint::Unix(d.join("notes").join("node.sock"));
+        std::fs::write(d.join("notes"), b"notes").unwrap();
+        let e = Listening::new(&under_file).err().map(|e| e.to_string());
+        assert!(
+            e.as_deref()
+                .is_some_and(|e| e.starts_with("cannot look at ")),
+            "{e:?}"
+        );
         // Anything else there is refused and left as it is.
         std::fs::write(&path, b"notes").unwrap();
         let e = Listening::new(&at).err().map(|e| e.to_string());
@@ -853,6 +877,7 @@ mod tests {
         let sink = Sink::default();
         let mut s = Stream::new(std::io::Cursor::new(input), sink.clone());
         assert!(!s.paced());
+        assert_eq!(s.timeout, Some(ANSWER_TIMEOUT));
         let mut buf = vec![0u8; MAX_MESSAGE];
         assert_eq!(s.recv(&mut buf).unwrap(), shortest);
         assert_eq!(buf[..shortest], framed(shortest, 0xa1)[..]);
@@ -872,6 +897,7 @@ mod tests {
         let e = s.recv(&mut buf).unwrap_err().to_string();
         assert_eq!(e, "the flight computer's stream has ended");
         s.set_timeout(None).unwrap();
+        assert_eq!(s.timeout, None);
         let e = s.recv(&mut buf).unwrap_err().to_string();
         assert_eq!(e, "the flight computer's stream has ended");
         s.send(b"tick").unwrap();
@@ -905,6 +931,7 @@ mod tests {
         let (r, w) = std::os::unix::net::UnixStream::pair().unwrap();
         let mut s = Stream::new(r, Sink::default());
         s.set_timeout(Some(WallDuration::from_millis(30))).unwrap();
+        assert_eq!(s.timeout, Some(WallDuration::from_millis(30)));
         let t = std::time::Instant::now();
         let mut buf = [0u8; 64];
         assert!(matches!(s.recv(&mut buf), Err(LinkError::Timeout(_))));
