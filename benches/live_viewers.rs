@@ -4,10 +4,15 @@
 //! is measured under the same load.
 //!
 //! `cargo bench --bench live_viewers [-- SECONDS [VIEWERS [ROUNDS]]]` (default: 300 s of
-//! simulated time, 200 viewers, 3 rounds). CPU time is the run process's, user and system, read
+//! simulated time, 200 viewers, 5 rounds). CPU time is the run process's, user and system, read
 //! from `/proc/PID/stat` once it has exited and before it is reaped (so every thread's time is
 //! in it); the peak RSS is its `VmHWM`. Each configuration's least CPU time is reported (the
-//! least disturbed by other work on the machine), with the ratio. `FREEFLYER_FSW_SIM=PATH`
+//! least disturbed by other work on the machine), with the ratio. The live view's own threads
+//! (the server's `live-view` and the `live-feed`) are polled apart, every 20 ms from
+//! `/proc/PID/task`: their share of the run's CPU is the direct cost of the viewers, which a
+//! machine's noise (the whole run's CPU varies by tens of percent between identical flights on a
+//! shared VM) does not blur; the rest of the ratio is what the run's other threads lose to
+//! sharing the cores, the caches and the loopback with the viewers' sockets. `FREEFLYER_FSW_SIM=PATH`
 //! measures another build of `fsw-sim` instead (an older one, for a before and after). Linux
 //! only (it reads `/proc`); elsewhere it says so and does nothing.
 
@@ -16,6 +21,7 @@
 #[path = "../tests/common/viewers.rs"]
 mod viewers;
 
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -38,6 +44,10 @@ struct Flight {
     wall: f64,
     /// Peak resident set (MB).
     peak_rss_mb: f64,
+    /// CPU time of the live view's own threads (`live-view`, the server's, and `live-feed`),
+    /// as last polled (s): what serving the viewers costs directly, apart from what the rest of
+    /// the run loses to sharing the machine with them.
+    live_cpu: f64,
     /// What the run said of its live view (its viewers, and how many went before the end).
     said: Vec<String>,
 }
@@ -56,14 +66,40 @@ impl Drop for Guard {
 
 /// Fields of `/proc/PID/stat` after the command name: (state, utime + stime in ticks).
 fn stat(pid: u32) -> Option<(char, u64)> {
-    let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    parse_stat(&std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?).map(|(_, s, t)| (s, t))
+}
+
+/// A `stat` file's (command name, state, utime + stime in ticks).
+fn parse_stat(text: &str) -> Option<(String, char, u64)> {
+    let name = text.get(text.find('(')? + 1..text.rfind(')')?)?.to_owned();
     let rest = &text[text.rfind(')')? + 2..];
     let fields: Vec<&str> = rest.split_whitespace().collect();
     // After the name: state is field 3, utime 14 and stime 15 (1-based, man proc).
     let state = fields.first()?.chars().next()?;
     let utime: u64 = fields.get(11)?.parse().ok()?;
     let stime: u64 = fields.get(12)?.parse().ok()?;
-    Some((state, utime + stime))
+    Some((name, state, utime + stime))
+}
+
+/// Each live thread of `pid`, its name and CPU ticks so far, into `seen` by thread id. A
+/// thread's last reading before it ends is what is kept: up to one poll's CPU of each is lost.
+fn poll_threads(pid: u32, seen: &mut BTreeMap<u32, (String, u64)>) {
+    let Ok(dir) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return;
+    };
+    for e in dir.flatten() {
+        let Some(tid) = e.file_name().to_str().and_then(|t| t.parse().ok()) else {
+            continue;
+        };
+        let Some((name, _, ticks)) = std::fs::read_to_string(e.path().join("stat"))
+            .ok()
+            .and_then(|t| parse_stat(&t))
+        else {
+            continue;
+        };
+        let entry = seen.entry(tid).or_insert((name, 0));
+        entry.1 = entry.1.max(ticks);
+    }
 }
 
 /// `VmHWM` of `/proc/PID/status` (kB), while the process lives.
@@ -124,6 +160,7 @@ fn fly(seconds: &str, viewers: usize, out: &std::path::Path) -> Flight {
     let silent = Silent::open_many(addr, viewers, PATIENCE).expect("viewers");
     // Waits for the exit without reaping, so that /proc still holds the process's times.
     let mut peak = 0;
+    let mut threads = BTreeMap::new();
     let ticks = loop {
         assert!(started.elapsed() < PATIENCE * 10, "fsw-sim did not end");
         let (state, ticks) = stat(pid).expect("/proc/PID/stat");
@@ -133,6 +170,7 @@ fn fly(seconds: &str, viewers: usize, out: &std::path::Path) -> Flight {
         if let Some(kb) = peak_rss_kb(pid) {
             peak = peak.max(kb);
         }
+        poll_threads(pid, &mut threads);
         std::thread::sleep(Duration::from_millis(20));
     };
     let wall = started.elapsed().as_secs_f64();
@@ -143,10 +181,16 @@ fn fly(seconds: &str, viewers: usize, out: &std::path::Path) -> Flight {
         .into_iter()
         .chain(summary.join().unwrap_or_default())
         .collect();
+    let live_ticks: u64 = threads
+        .values()
+        .filter(|(name, _)| name.starts_with("live-"))
+        .map(|(_, t)| t)
+        .sum();
     Flight {
         cpu: ticks as f64 / TICKS_PER_S,
         wall,
         peak_rss_mb: peak as f64 / 1024.0,
+        live_cpu: live_ticks as f64 / TICKS_PER_S,
         said,
     }
 }
@@ -168,7 +212,7 @@ fn main() {
         .collect();
     let seconds = args.first().map_or("300", String::as_str).to_owned();
     let viewers: usize = args.get(1).map_or(200, |n| n.parse().expect("VIEWERS"));
-    let rounds: usize = args.get(2).map_or(3, |n| n.parse().expect("ROUNDS"));
+    let rounds: usize = args.get(2).map_or(5, |n| n.parse().expect("ROUNDS"));
     let out: PathBuf =
         std::env::temp_dir().join(format!("live-viewers-{}.mcap", std::process::id()));
     println!(
@@ -176,13 +220,22 @@ fn main() {
         load()
     );
     let mut best: [Option<Flight>; 2] = [None, None];
+    // The live view's threads' share of each run with viewers.
+    let mut shares = Vec::new();
     for round in 0..rounds {
         for (k, n) in [0, viewers].into_iter().enumerate() {
             let f = fly(&seconds, n, &out);
             println!(
-                "  round {round}, {n:>4} viewers: CPU {:6.2} s, wall {:6.2} s, peak RSS {:6.1} MB",
-                f.cpu, f.wall, f.peak_rss_mb
+                "  round {round}, {n:>4} viewers: CPU {:6.2} s (live view's threads {:5.2} s, {:4.1} %), wall {:6.2} s, peak RSS {:6.1} MB",
+                f.cpu,
+                f.live_cpu,
+                100.0 * f.live_cpu / f.cpu,
+                f.wall,
+                f.peak_rss_mb
             );
+            if n > 0 {
+                shares.push(f.live_cpu / f.cpu);
+            }
             for line in f.said.iter().filter(|l| l.contains("live view")) {
                 println!("      {line}");
             }
@@ -206,4 +259,14 @@ fn main() {
         many.peak_rss_mb,
         load()
     );
+    shares.sort_by(f64::total_cmp);
+    if let Some(median) = shares.get(shares.len() / 2) {
+        println!(
+            "live_viewers: the live view's own threads, with {viewers} viewers: {:.1} % of the run's CPU (median of {}; least {:.1} %, most {:.1} %)",
+            100.0 * median,
+            shares.len(),
+            100.0 * shares[0],
+            100.0 * shares[shares.len() - 1]
+        );
+    }
 }
