@@ -888,6 +888,15 @@ fn a_space_key_file_is_the_key_and_an_optional_first_sequence_number() {
     assert_eq!(parse(&hex[..62]), Err(KeyError::Length(62)));
 }
 
+/// Whether the ground's association reads the TM frame after the length in `reply`.
+#[cfg(feature = "space-link")]
+fn ground_reads(reply: &[u8], sa: &mut crate::protocol::frames::sdls::SecurityAssociation) -> bool {
+    use crate::protocol::frames::tm;
+    let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
+        heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
+    tm::read_secured(&mut f, sa).is_ok()
+}
+
 /// The space link's end alone, under a booted flight software: it counts a run's frames into
 /// their points and switches their report on at the run's first tick; it takes at most
 /// [`PACKETS_PER_TICK`](crate::protocol::frames::onboard::PACKETS_PER_TICK) packets a tick and
@@ -969,9 +978,7 @@ fn the_space_link_end_counts_each_run_and_sends_what_the_radio_takes() {
             usize::from(u16::from_le_bytes([reply[0], reply[1]])),
             tm::TM_FRAME_LEN
         );
-        let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
-            heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
-        tm::read_secured(&mut f, &mut tm_sa).unwrap();
+        assert!(ground_reads(&reply, &mut tm_sa));
         frames_read += 1;
     }
     // Each call took at most its share: the queue is not yet empty.
@@ -986,14 +993,10 @@ fn the_space_link_end_counts_each_run_and_sends_what_the_radio_takes() {
     assert_eq!(points(&fsw), [0.0; 8]);
     let mut w = Writer::new(&mut reply, 0);
     assert_eq!(end.send(&mut fsw, now, 1, &mut w), 1);
-    let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
-        heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
-    assert!(tm::read_secured(&mut f, &mut tm_sa).is_ok());
+    assert!(ground_reads(&reply, &mut tm_sa));
     // A run keyed afresh numbers its frames from 1 again: the ground refuses them as replays.
     let mut fresh = SpaceLinkEnd::keyed(&sdls, 1).unwrap();
     let mut w = Writer::new(&mut reply, 0);
     assert_eq!(fresh.send(&mut fsw, now, 1, &mut w), 1);
-    let mut f: heapless::Vec<u8, { tm::TM_FRAME_LEN }> =
-        heapless::Vec::from_slice(&reply[2..2 + tm::TM_FRAME_LEN]).unwrap();
-    assert!(tm::read_secured(&mut f, &mut tm_sa).is_err());
+    assert!(!ground_reads(&reply, &mut tm_sa));
 }
