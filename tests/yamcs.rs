@@ -144,7 +144,7 @@ fn yamcs_flies_the_robot() {
     let operator_refs = check_operator_files(http_port);
 
     // Long enough that the commands after a slow restart (under load Yamcs takes 40 s to start)
-    // still find the robot flying.
+    // still find the robot flying; the run is stopped once they are done.
     let duration = 100.0;
     let mut robot = Command::new(env!("CARGO_BIN_EXE_fsw-sim"));
     robot
@@ -284,11 +284,14 @@ fn yamcs_flies_the_robot() {
         "duplicate",
     );
 
-    // The run to its end.
+    // The commands are done: the run is stopped as an operator stops one, by SIGINT, rather
+    // than flown to the end of the margin its duration leaves for a slow restart. It ends
+    // cleanly, judged on the part that ran, with 128 + 2.
+    kill_group("-INT", robot.0.id());
     let status = robot.0.wait().unwrap();
     let mut out = String::new();
     let _ = robot.0.stdout.take().unwrap().read_to_string(&mut out);
-    assert!(status.code().is_some(), "{out}");
+    assert_eq!(status.code(), Some(130), "{out}");
     assert!(out.contains("telecommands from it (0 dropped)"), "{out}");
     // Yamcs's commands are the ground segment's: their reports are not taken for those of
     // commands nobody sent.
