@@ -7,7 +7,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::Kinematics;
-use crate::linalg::{Cholesky, FactorError, Lu};
+use crate::linalg::{Cholesky, FactorError, Lu, fixed};
 use crate::model::Model;
 use crate::rows::{MomentumTerms, Objective, RowError, write_objective_with};
 
@@ -161,6 +161,20 @@ impl<const N: usize> AugmentedJacobian<N> {
         let (n_r, n_c) = (self.rows, self.cols);
         let j = &self.j;
         let mut scale = [0.0f64; N];
+        if let (Some(j8), Some(rows8), Some(scale8)) = (
+            <&[f64; 64]>::try_from(j.as_slice()).ok(),
+            fixed::rows8(rows),
+            fixed::array8(scale.as_mut_slice()),
+        ) {
+            let (zero_row, norm) = fixed::equilibrate8(j8, n_r, n_c, rows8, scale8);
+            if norm.is_nan() {
+                return Err(SolveError::NonFinite);
+            }
+            if zero_row {
+                return Err(SolveError::Singular { rcond: 0.0 });
+            }
+            return Ok((scale, norm));
+        }
         // Transpose into the row-major storage, with each row's max-norm.
         for (r, (row, s)) in rows.iter_mut().zip(scale.iter_mut()).take(n_r).enumerate() {
             let mut m = 0.0f64;

@@ -7,8 +7,258 @@
 //! the innermost loops, no work on unused rows. The Cholesky embeds the active block in an N × N
 //! matrix padded with the identity, diag(A, I), and runs its loops to the compile-time N; the
 //! padding changes neither the solution nor definiteness. No heap is touched.
+//!
+//! For the planar robot's capacity, N = 8, the LU's kernels (and the solve's equilibration) run
+//! in [`fixed`]: the same operations in the same order with every loop bound a constant, so
+//! that the loop control is unrolled away; any other capacity runs the loops to n.
 
 use nalgebra::{SMatrix, SVector};
+
+/// The kernels of [`Lu`] for the planar robot's capacity, N = 8, every loop bound a constant
+/// and the run-time size a mask: the same operations in the same order as the loops to n, so
+/// the same bits (`the_fixed_kernels_give_the_bits_of_the_run_time_ones`), with the loop
+/// control unrolled away.
+pub(crate) mod fixed {
+    use super::FactorError;
+
+    pub(crate) type Rows8 = [[f64; 8]; 8];
+
+    /// `a` as 8 × 8 rows when N is 8; `None` for any other capacity.
+    #[inline(always)]
+    pub(crate) fn rows8<const N: usize>(a: &mut [[f64; N]; N]) -> Option<&mut Rows8> {
+        let (chunks, rest) = a.as_flattened_mut().as_chunks_mut::<8>();
+        if !rest.is_empty() {
+            return None;
+        }
+        <&mut Rows8>::try_from(chunks).ok()
+    }
+
+    #[inline(always)]
+    pub(super) fn rows8_ref<const N: usize>(a: &[[f64; N]; N]) -> Option<&Rows8> {
+        let (chunks, rest) = a.as_flattened().as_chunks::<8>();
+        if !rest.is_empty() {
+            return None;
+        }
+        <&Rows8>::try_from(chunks).ok()
+    }
+
+    #[inline(always)]
+    pub(crate) fn array8<T>(a: &mut [T]) -> Option<&mut [T; 8]> {
+        <&mut [T; 8]>::try_from(a).ok()
+    }
+
+    #[inline(always)]
+    pub(crate) fn array8_ref<T>(a: &[T]) -> Option<&[T; 8]> {
+        <&[T; 8]>::try_from(a).ok()
+    }
+
+    /// [`super::Lu::factor`]'s elimination of the leading `n` × `n` block.
+    #[inline(always)]
+    // The last step's row loops, `8..8`, are empty: nothing is below the last pivot.
+    #[allow(clippy::reversed_empty_ranges)]
+    pub(super) fn factor8(
+        u: &mut Rows8,
+        l: &mut Rows8,
+        perm: &mut [usize; 8],
+        inv_diag: &mut [f64; 8],
+        n: usize,
+    ) -> Result<(), FactorError> {
+        macro_rules! eliminate {
+            ($k:literal) => {{
+                const K: usize = $k;
+                if K >= n {
+                    return Ok(());
+                }
+                let mut piv = K;
+                let mut best = u[K][K].abs();
+                for r in K + 1..8 {
+                    if r >= n {
+                        break;
+                    }
+                    let v = u[r][K].abs();
+                    if v > best {
+                        best = v;
+                        piv = r;
+                    }
+                }
+                if best == 0.0 || !best.is_finite() {
+                    return Err(FactorError::Singular);
+                }
+                if piv != K {
+                    u.swap(K, piv);
+                    l.swap(K, piv);
+                    perm.swap(K, piv);
+                }
+                let pivot_row = u[K];
+                let inv = 1.0 / pivot_row[K];
+                inv_diag[K] = inv;
+                for r in K + 1..8 {
+                    if r >= n {
+                        break;
+                    }
+                    let row = &mut u[r];
+                    let f = row[K] * inv;
+                    if f != 0.0 {
+                        l[r][K] = f;
+                        for (x, y) in row.iter_mut().zip(&pivot_row) {
+                            *x -= f * y;
+                        }
+                        row[K] = 0.0;
+                    }
+                }
+            }};
+        }
+        eliminate!(0);
+        eliminate!(1);
+        eliminate!(2);
+        eliminate!(3);
+        eliminate!(4);
+        eliminate!(5);
+        eliminate!(6);
+        eliminate!(7);
+        Ok(())
+    }
+
+    /// [`super::Lu::solve_as_with_rcond`]'s substitutions into `x` (zero on entry).
+    #[inline(always)]
+    pub(super) fn solve8(
+        u: &Rows8,
+        l: &Rows8,
+        perm: &[usize; 8],
+        inv_diag: &[f64; 8],
+        n: usize,
+        b: &[f64; 8],
+        x: &mut [f64; 8],
+    ) {
+        for i in 0..8 {
+            if i >= n {
+                break;
+            }
+            let mut acc = b[perm[i] & 7];
+            for j in 0..8 {
+                if j >= i {
+                    break;
+                }
+                let lij = l[i][j];
+                if lij != 0.0 {
+                    acc -= lij * x[j];
+                }
+            }
+            x[i] = acc;
+        }
+        for i in (0..8).rev() {
+            if i >= n {
+                continue;
+            }
+            let mut acc = x[i];
+            for j in (0..8).rev() {
+                if j <= i {
+                    break;
+                }
+                if j >= n {
+                    continue;
+                }
+                let uij = u[i][j];
+                if uij != 0.0 {
+                    acc -= uij * x[j];
+                }
+            }
+            x[i] = acc * inv_diag[i];
+        }
+    }
+
+    /// The row equilibration of `AugmentedJacobian::equilibrate_into`: the leading `rows` ×
+    /// `cols` block of the column-major `j` into `out` (zero on entry) as rows scaled to a
+    /// max-norm of 1, their reciprocal scales, whether a row is zero, and the scaled 1-norm.
+    #[inline(always)]
+    pub(crate) fn equilibrate8(
+        j: &[f64; 64],
+        rows: usize,
+        cols: usize,
+        out: &mut Rows8,
+        scale: &mut [f64; 8],
+    ) -> (bool, f64) {
+        for (r, (row, s)) in out.iter_mut().zip(scale.iter_mut()).enumerate() {
+            if r >= rows {
+                break;
+            }
+            let mut m = 0.0f64;
+            for (c, v) in row.iter_mut().enumerate() {
+                if c >= cols {
+                    break;
+                }
+                *v = j[c * 8 + r];
+                let a = v.abs();
+                m = if a > m { a } else { m };
+            }
+            *s = m;
+        }
+        let mut zero_row = false;
+        let mut col_sums = [0.0; 8];
+        for (r, (row, s)) in out.iter_mut().zip(scale.iter_mut()).enumerate() {
+            if r >= rows {
+                break;
+            }
+            zero_row |= *s == 0.0;
+            *s = if *s > 0.0 { 1.0 / *s } else { 0.0 };
+            for (v, sum) in row.iter_mut().zip(col_sums.iter_mut()) {
+                *v *= *s;
+                *sum += v.abs();
+            }
+        }
+        let mut norm = 0.0f64;
+        for (c, &sum) in col_sums.iter().enumerate() {
+            if c >= cols {
+                break;
+            }
+            norm = if sum <= norm { norm } else { sum };
+        }
+        (zero_row, norm)
+    }
+
+    /// [`super::Lu::inverse_norm_bound`].
+    #[inline(always)]
+    pub(super) fn bound8(u: &Rows8, l: &Rows8, inv_diag: &[f64; 8], n: usize) -> f64 {
+        let mut y = [1.0; 8];
+        for i in 0..8 {
+            if i >= n {
+                break;
+            }
+            let yi = y[i] * inv_diag[i].abs();
+            y[i] = yi;
+            for j in 0..8 {
+                if j > i && j < n {
+                    y[j] += u[i][j].abs() * yi;
+                }
+            }
+        }
+        for i in (1..8).rev() {
+            if i >= n {
+                continue;
+            }
+            let zi = y[i];
+            for j in 0..8 {
+                if j >= i {
+                    break;
+                }
+                y[j] += l[i][j].abs() * zi;
+            }
+        }
+        let mut bound = 0.0f64;
+        for (i, &z) in y.iter().enumerate() {
+            if i >= n {
+                break;
+            }
+            // Not max(): a NaN must carry through (as ∞ below).
+            bound = if z <= bound { bound } else { z };
+        }
+        if bound.is_finite() {
+            bound
+        } else {
+            f64::INFINITY
+        }
+    }
+}
 
 /// An LU factorization P A = L U with partial (row) pivoting, of the leading n × n block.
 ///
@@ -150,6 +400,14 @@ impl<const N: usize> Lu<N> {
         for (i, p) in self.perm.iter_mut().enumerate() {
             *p = i;
         }
+        if let (Some(u), Some(l), Some(perm), Some(inv_diag)) = (
+            fixed::rows8(&mut self.u),
+            fixed::rows8(&mut self.l),
+            fixed::array8(&mut self.perm),
+            fixed::array8(&mut self.inv_diag),
+        ) {
+            return fixed::factor8(u, l, perm, inv_diag, n);
+        }
         for k in 0..n {
             let mut piv = k;
             let mut best = self.u[k][k].abs();
@@ -241,6 +499,17 @@ impl<const N: usize> Lu<N> {
         if n > N {
             return SVector::from(x);
         }
+        if let (Some(u), Some(l), Some(perm), Some(inv_diag), Some(b8), Some(x8)) = (
+            fixed::rows8_ref(&self.u),
+            fixed::rows8_ref(&self.l),
+            fixed::array8_ref(&self.perm),
+            fixed::array8_ref(&self.inv_diag),
+            fixed::array8_ref(b.as_slice()),
+            fixed::array8(x.as_mut_slice()),
+        ) {
+            fixed::solve8(u, l, perm, inv_diag, n, b8, x8);
+            return SVector::from(x);
+        }
         for i in 0..n {
             let p = self.perm[i];
             if p >= N {
@@ -278,6 +547,13 @@ impl<const N: usize> Lu<N> {
         let n = self.n;
         if n > N {
             return f64::INFINITY;
+        }
+        if let (Some(u), Some(l), Some(inv_diag)) = (
+            fixed::rows8_ref(&self.u),
+            fixed::rows8_ref(&self.l),
+            fixed::array8_ref(&self.inv_diag),
+        ) {
+            return fixed::bound8(u, l, inv_diag, n);
         }
         // M(U)ᵀ y = e, by rows of U: yᵢ = accᵢ / |uᵢᵢ|, then accⱼ += |uᵢⱼ| yᵢ for j > i.
         let mut y = [1.0; N];

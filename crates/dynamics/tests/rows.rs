@@ -356,3 +356,165 @@ fn station_keeping_clears_the_arm_laws_limit_on_the_bound() {
         );
     }
 }
+
+/// The solve's kernels for the ARL robot's capacity (N = 8: loops unrolled to constant bounds,
+/// the size a mask) give the bits of the run-time loops, which a capacity of 12 runs: the
+/// same J^S and targets in both, every decision, u̇, 1/κ₁ figure and error equal. The
+/// matrices are the robot's J^S free and holding an object, dense random ones of every size up
+/// to 8 with rows scaled over 16 decades, and ones made singular, with a zero row, or with an
+/// entry ∞ or NaN.
+#[test]
+fn the_fixed_kernels_give_the_bits_of_the_run_time_ones() {
+    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+    use dynamics::model::{BaseJoint, Inertial};
+    use dynamics::{SMatrix, Vector2};
+    type Wide = AugmentedJacobian<12>;
+    fn widen(
+        js: &AugmentedJacobian<ARL_CAPACITY>,
+        t: &SVector<f64, ARL_CAPACITY>,
+    ) -> (Wide, SVector<f64, 12>) {
+        let (mut j, mut b, mut tw) = (
+            SMatrix::<f64, 12, 12>::zeros(),
+            SVector::<f64, 12>::zeros(),
+            SVector::<f64, 12>::zeros(),
+        );
+        for r in 0..ARL_CAPACITY {
+            b[r] = js.bias[r];
+            tw[r] = t[r];
+            for c in 0..ARL_CAPACITY {
+                j[(r, c)] = js.j[(r, c)];
+            }
+        }
+        (Wide::from_parts(j, b, js.rows(), js.cols()).unwrap(), tw)
+    }
+    fn bits<const M: usize>(x: &SVector<f64, M>) -> Vec<u64> {
+        x.iter().map(|v| v.to_bits()).collect()
+    }
+    fn err_bits(e: &dynamics::SolveError) -> String {
+        match e {
+            dynamics::SolveError::Singular { rcond } => format!("Singular {:x}", rcond.to_bits()),
+            other => format!("{other:?}"),
+        }
+    }
+    let params = ArlParams::representative();
+    let mut holding = ArlRobot::new(&params, BaseJoint::Free).unwrap();
+    let object = ObjectParams {
+        inertial: Inertial {
+            mass: 3.0,
+            com: Vector2::zeros(),
+            inertia: 0.03,
+        },
+        cups: [Vector2::new(-0.15, 0.0), Vector2::new(0.15, 0.0)],
+    };
+    holding.grasp(1, 0, &object).unwrap();
+    let robots = [ArlRobot::new(&params, BaseJoint::Free).unwrap(), holding];
+    let mut state = 0x0008_2026u64;
+    let mut draw = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut solved, mut refused) = (0, 0);
+    for case in 0..6000 {
+        let mut t = SVector::<f64, ARL_CAPACITY>::zeros();
+        for v in t.iter_mut() {
+            *v = 2.0 * draw() - 1.0;
+        }
+        let js = if case % 3 < 2 {
+            let robot = &robots[case % 2];
+            let m = &robot.model;
+            let (mut q, mut u) = (
+                SVector::<f64, ARL_CAPACITY>::zeros(),
+                SVector::<f64, ARL_CAPACITY>::zeros(),
+            );
+            for i in 0..m.dofs() {
+                q[i] = 4.0 * draw() - 2.0;
+                u[i] = 2.0 * draw() - 1.0;
+            }
+            let bend = 10f64.powf(-8.0 * draw());
+            q[4] = bend;
+            q[6] = -bend * draw();
+            let k = Kinematics::new(m, &q, &u);
+            AugmentedJacobian::assemble(m, &k, robot.objectives().as_slice()).unwrap()
+        } else {
+            let n = 1 + (draw() * 8.0) as usize % 8;
+            let mut j = SMatrix::<f64, ARL_CAPACITY, ARL_CAPACITY>::zeros();
+            for r in 0..n {
+                let row_scale = 10f64.powf(16.0 * draw() - 8.0);
+                for c in 0..n {
+                    // A sparse matrix now and then, as J^S is: zeros skip row operations.
+                    j[(r, c)] = if draw() < 0.2 {
+                        0.0
+                    } else {
+                        row_scale * (2.0 * draw() - 1.0)
+                    };
+                }
+            }
+            match (case / 3) % 8 {
+                0 if n > 1 => {
+                    let src = j.row(0).into_owned();
+                    j.set_row(n - 1, &src);
+                }
+                1 => j.row_mut(n - 1).fill(0.0),
+                2 => j[(n - 1, 0)] = f64::INFINITY,
+                3 => j[(0, n - 1)] = f64::NAN,
+                _ => {}
+            }
+            AugmentedJacobian::from_parts(j, SVector::zeros(), n, n).unwrap()
+        };
+        let (wide, tw) = widen(&js, &t);
+        let n = js.cols();
+        assert_eq!(
+            js.rcond().to_bits(),
+            wide.rcond().to_bits(),
+            "case {case}: 1/κ₁"
+        );
+        assert_eq!(
+            js.rcond_bound().to_bits(),
+            wide.rcond_bound().to_bits(),
+            "case {case}: bound"
+        );
+        for limit in [1e-9, 2e-3, js.rcond()] {
+            match (
+                js.solve_with_conditioning(&t, limit),
+                wide.solve_with_conditioning(&tw, limit),
+            ) {
+                (Ok((x, cx)), Ok((y, cy))) => {
+                    assert_eq!(bits(&x), bits(&y)[..ARL_CAPACITY], "case {case}: u̇");
+                    assert!(y.iter().skip(n).all(|v| *v == 0.0));
+                    assert_eq!(
+                        (cx.rcond.to_bits(), cx.exact),
+                        (cy.rcond.to_bits(), cy.exact),
+                        "case {case}"
+                    );
+                    solved += 1;
+                }
+                (Err(a), Err(b)) => {
+                    assert_eq!(err_bits(&a), err_bits(&b), "case {case}");
+                    refused += 1;
+                }
+                (a, b) => panic!("case {case}: {a:?} against {b:?}"),
+            }
+            match (
+                js.solve_with_rcond(&t, limit),
+                wide.solve_with_rcond(&tw, limit),
+            ) {
+                (Ok((x, rx)), Ok((y, ry))) => {
+                    assert_eq!(bits(&x), bits(&y)[..ARL_CAPACITY], "case {case}: u̇ exact");
+                    assert_eq!(rx.to_bits(), ry.to_bits(), "case {case}");
+                }
+                (Err(a), Err(b)) => assert_eq!(err_bits(&a), err_bits(&b), "case {case}"),
+                (a, b) => panic!("case {case}: {a:?} against {b:?}"),
+            }
+        }
+    }
+    println!(
+        "fixed against run-time kernels: {solved} solves equal to the bit, {refused} refusals equal"
+    );
+    assert!(
+        solved > 10_000 && refused > 500,
+        "{solved} solved, {refused} refused"
+    );
+}
