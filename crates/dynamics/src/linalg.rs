@@ -8,9 +8,10 @@
 //! matrix padded with the identity, diag(A, I), and runs its loops to the compile-time N; the
 //! padding changes neither the solution nor definiteness. No heap is touched.
 //!
-//! For the planar robot's capacity, N = 8, the LU's kernels (and the solve's equilibration) run
-//! in the private module `fixed`: the same operations in the same order with every loop bound a constant, so
-//! that the loop control is unrolled away; any other capacity runs the loops to n.
+//! For the planar robot's capacity, N = 8, the LU's kernels (and the solve's equilibration)
+//! run in the private module `fixed`: the same operations in the same order with every loop
+//! bound a constant, so that the loop control is unrolled away; any other capacity runs the
+//! loops to n.
 
 use nalgebra::{SMatrix, SVector};
 
