@@ -231,32 +231,13 @@ fn momentum_rows_equal_direct_sums() {
 /// `solve_with_conditioning` the same u̇ with the figure it decided on.
 #[test]
 fn solve_on_the_bound_decides_as_the_exact_condition_does() {
-    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
+    use dynamics::SolveError;
+    use dynamics::arl::ARL_CAPACITY;
     use dynamics::jacobian::BOUND_MARGIN;
-    use dynamics::model::{BaseJoint, Inertial};
-    use dynamics::{SolveError, Vector2};
-    let params = ArlParams::representative();
-    let mut holding = ArlRobot::new(&params, BaseJoint::Free).unwrap();
-    let object = ObjectParams {
-        inertial: Inertial {
-            mass: 3.0,
-            com: Vector2::zeros(),
-            inertia: 0.03,
-        },
-        cups: [Vector2::new(-0.15, 0.0), Vector2::new(0.15, 0.0)],
-    };
-    holding.grasp(1, 0, &object).unwrap();
-    let robots = [ArlRobot::new(&params, BaseJoint::Free).unwrap(), holding];
+    let robots = free_and_holding();
     let (mut on_bound, mut exact, mut refused) = (0, 0, 0);
     let mut loosest = 1.0f64;
-    let mut state = 0x2026u64;
-    let mut draw = move || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut draw = splitmix(0x2026);
     for case in 0..3000 {
         let robot = &robots[case % 2];
         let m = &robot.model;
@@ -365,9 +346,8 @@ fn station_keeping_clears_the_arm_laws_limit_on_the_bound() {
 /// entry ∞ or NaN.
 #[test]
 fn the_fixed_kernels_give_the_bits_of_the_run_time_ones() {
-    use dynamics::arl::{ARL_CAPACITY, ArlParams, ArlRobot, ObjectParams};
-    use dynamics::model::{BaseJoint, Inertial};
-    use dynamics::{SMatrix, Vector2};
+    use dynamics::SMatrix;
+    use dynamics::arl::ARL_CAPACITY;
     type Wide = AugmentedJacobian<12>;
     fn widen(
         js: &AugmentedJacobian<ARL_CAPACITY>,
@@ -396,26 +376,8 @@ fn the_fixed_kernels_give_the_bits_of_the_run_time_ones() {
             other => format!("{other:?}"),
         }
     }
-    let params = ArlParams::representative();
-    let mut holding = ArlRobot::new(&params, BaseJoint::Free).unwrap();
-    let object = ObjectParams {
-        inertial: Inertial {
-            mass: 3.0,
-            com: Vector2::zeros(),
-            inertia: 0.03,
-        },
-        cups: [Vector2::new(-0.15, 0.0), Vector2::new(0.15, 0.0)],
-    };
-    holding.grasp(1, 0, &object).unwrap();
-    let robots = [ArlRobot::new(&params, BaseJoint::Free).unwrap(), holding];
-    let mut state = 0x0008_2026u64;
-    let mut draw = move || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let robots = free_and_holding();
+    let mut draw = splitmix(0x0008_2026);
     let (mut solved, mut refused) = (0, 0);
     for case in 0..6000 {
         let mut t = SVector::<f64, ARL_CAPACITY>::zeros();

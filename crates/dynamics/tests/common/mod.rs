@@ -96,6 +96,34 @@ pub fn object() -> ObjectParams {
     }
 }
 
+/// The representative ARL robot free-flying, and again holding a 3 kg object (its centre of
+/// mass between the cups) with arm 1's tip on cup 0.
+pub fn free_and_holding() -> [ArlRobot; 2] {
+    let mut holding = arl();
+    let object = ObjectParams {
+        inertial: Inertial {
+            mass: 3.0,
+            com: Vector2::zeros(),
+            inertia: 0.03,
+        },
+        cups: [Vector2::new(-0.15, 0.0), Vector2::new(0.15, 0.0)],
+    };
+    holding.grasp(1, 0, &object).unwrap();
+    [arl(), holding]
+}
+
+/// SplitMix64 from `seed`: uniform draws in [0, 1).
+pub fn splitmix(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// Relative infinity-norm difference ‖a − b‖∞ / max(‖b‖∞, floor) over the first `n` entries.
 pub fn rel_diff<const N: usize>(
     a: &SVector<f64, N>,
