@@ -113,6 +113,25 @@ fn main() {
     let objectives = objectives.as_slice();
     let targets = rng.vec(4, 0.2);
 
+    // `time`: the step's wall time instead, the least mean over repeated batches (ns).
+    if std::env::args().nth(1).as_deref() == Some("time") {
+        let mut best = f64::INFINITY;
+        for _ in 0..40 {
+            let start = std::time::Instant::now();
+            for _ in 0..20_000 {
+                black_box(step(
+                    m,
+                    objectives,
+                    black_box(&q),
+                    black_box(&u),
+                    black_box(&targets),
+                ));
+            }
+            best = best.min(start.elapsed().as_secs_f64() * 1e9 / 20_000.0);
+        }
+        println!("step {best:.1} ns (least of 40 means of 20 000 calls)");
+        return;
+    }
     // A part's name as the argument runs that part alone (its lines then annotate alone).
     let only = std::env::args().nth(1);
     let runs = |part: &str| only.as_deref().is_none_or(|o| o == part);

@@ -54,6 +54,10 @@ pub(crate) mod fixed {
     }
 
     /// [`super::Lu::factor`]'s elimination of the leading `n` × `n` block.
+    ///
+    /// The same operations on every entry that is read later: columns before K of rows K.. of
+    /// U are zero (and are never read), so a swap moves U's columns K.. and L's columns ..K,
+    /// and an update touches columns K + 1.. of the row.
     #[inline(always)]
     // The last step's row loops, `8..8`, are empty: nothing is below the last pivot.
     #[allow(clippy::reversed_empty_ranges)]
@@ -86,23 +90,26 @@ pub(crate) mod fixed {
                     return Err(FactorError::Singular);
                 }
                 if piv != K {
-                    u.swap(K, piv);
-                    l.swap(K, piv);
+                    let (above, below) = u.split_at_mut(piv);
+                    above[K][K..].swap_with_slice(&mut below[0][K..]);
+                    let (above, below) = l.split_at_mut(piv);
+                    above[K][..K].swap_with_slice(&mut below[0][..K]);
                     perm.swap(K, piv);
                 }
-                let pivot_row = u[K];
+                let (top, rest) = u.split_at_mut(K + 1);
+                let pivot_row = &top[K];
                 let inv = 1.0 / pivot_row[K];
                 inv_diag[K] = inv;
-                for r in K + 1..8 {
+                for (i, row) in rest.iter_mut().enumerate() {
+                    let r = K + 1 + i;
                     if r >= n {
                         break;
                     }
-                    let row = &mut u[r];
                     let f = row[K] * inv;
                     if f != 0.0 {
                         l[r][K] = f;
-                        for (x, y) in row.iter_mut().zip(&pivot_row) {
-                            *x -= f * y;
+                        for c in K + 1..8 {
+                            row[c] -= f * pivot_row[c];
                         }
                         row[K] = 0.0;
                     }
@@ -120,7 +127,8 @@ pub(crate) mod fixed {
         Ok(())
     }
 
-    /// [`super::Lu::solve_as_with_rcond`]'s substitutions into `x` (zero on entry).
+    /// [`super::Lu::solve_as_with_rcond`]'s substitutions into `x` (zero on entry), row by row
+    /// with constant bounds.
     #[inline(always)]
     pub(super) fn solve8(
         u: &Rows8,
@@ -131,41 +139,55 @@ pub(crate) mod fixed {
         b: &[f64; 8],
         x: &mut [f64; 8],
     ) {
-        for i in 0..8 {
-            if i >= n {
-                break;
-            }
-            let mut acc = b[perm[i] & 7];
-            for j in 0..8 {
-                if j >= i {
-                    break;
+        macro_rules! forward {
+            ($i:literal) => {{
+                const I: usize = $i;
+                if I < n {
+                    // `& 7`: perm is a permutation of 0..8, and the mask spares a bounds check.
+                    let mut acc = b[perm[I] & 7];
+                    for j in 0..I {
+                        let lij = l[I][j];
+                        if lij != 0.0 {
+                            acc -= lij * x[j];
+                        }
+                    }
+                    x[I] = acc;
                 }
-                let lij = l[i][j];
-                if lij != 0.0 {
-                    acc -= lij * x[j];
-                }
-            }
-            x[i] = acc;
+            }};
         }
-        for i in (0..8).rev() {
-            if i >= n {
-                continue;
-            }
-            let mut acc = x[i];
-            for j in (0..8).rev() {
-                if j <= i {
-                    break;
+        macro_rules! back {
+            ($i:literal) => {{
+                const I: usize = $i;
+                if I < n {
+                    let mut acc = x[I];
+                    for j in (I + 1..8).rev() {
+                        if j < n {
+                            let uij = u[I][j];
+                            if uij != 0.0 {
+                                acc -= uij * x[j];
+                            }
+                        }
+                    }
+                    x[I] = acc * inv_diag[I];
                 }
-                if j >= n {
-                    continue;
-                }
-                let uij = u[i][j];
-                if uij != 0.0 {
-                    acc -= uij * x[j];
-                }
-            }
-            x[i] = acc * inv_diag[i];
+            }};
         }
+        forward!(0);
+        forward!(1);
+        forward!(2);
+        forward!(3);
+        forward!(4);
+        forward!(5);
+        forward!(6);
+        forward!(7);
+        back!(7);
+        back!(6);
+        back!(5);
+        back!(4);
+        back!(3);
+        back!(2);
+        back!(1);
+        back!(0);
     }
 
     /// The row equilibration of `AugmentedJacobian::equilibrate_into`: the leading `rows` ×
