@@ -197,12 +197,13 @@ impl<const N: usize> AugmentedJacobian<N> {
                 *sum += v.abs();
             }
         }
-        let mut norm = 0.0f64;
+        let (mut norm, mut total) = (0.0f64, 0.0f64);
         for &sum in col_sums.iter().take(n_c) {
-            // Not max(): a NaN column sum must carry through.
             norm = if sum <= norm { norm } else { sum };
+            total += sum;
         }
-        if norm.is_nan() {
+        // A NaN column sum can be lost to a later column's larger one, never to the total.
+        if total.is_nan() {
             return Err(SolveError::NonFinite);
         }
         if zero_row {

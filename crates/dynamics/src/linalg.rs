@@ -130,6 +130,8 @@ pub(crate) mod fixed {
     /// [`super::Lu::solve_as_with_rcond`]'s substitutions into `x` (zero on entry), row by row
     /// with constant bounds.
     #[inline(always)]
+    // The first row's loop, `0..0`, is empty: nothing is before it.
+    #[allow(clippy::reversed_empty_ranges)]
     pub(super) fn solve8(
         u: &Rows8,
         l: &Rows8,
@@ -229,14 +231,16 @@ pub(crate) mod fixed {
                 *sum += v.abs();
             }
         }
-        let mut norm = 0.0f64;
+        let (mut norm, mut total) = (0.0f64, 0.0f64);
         for (c, &sum) in col_sums.iter().enumerate() {
             if c >= cols {
                 break;
             }
             norm = if sum <= norm { norm } else { sum };
+            total += sum;
         }
-        (zero_row, norm)
+        // A NaN column sum can be lost to a later column's larger one, never to the total.
+        (zero_row, if total.is_nan() { total } else { norm })
     }
 
     /// [`super::Lu::inverse_norm_bound`].
@@ -267,15 +271,16 @@ pub(crate) mod fixed {
                 y[j] += l[i][j].abs() * zi;
             }
         }
-        let mut bound = 0.0f64;
+        let (mut bound, mut total) = (0.0f64, 0.0f64);
         for (i, &z) in y.iter().enumerate() {
             if i >= n {
                 break;
             }
-            // Not max(): a NaN must carry through (as ∞ below).
             bound = if z <= bound { bound } else { z };
+            total += z;
         }
-        if bound.is_finite() {
+        // A NaN can be lost to a later entry's larger value, never to the total.
+        if total.is_finite() {
             bound
         } else {
             f64::INFINITY
@@ -595,12 +600,13 @@ impl<const N: usize> Lu<N> {
                 *a += lij.abs() * zi;
             }
         }
-        let mut bound = 0.0f64;
+        let (mut bound, mut total) = (0.0f64, 0.0f64);
         for &z in y.iter().take(n) {
-            // Not max(): a NaN must carry through (as ∞ below).
             bound = if z <= bound { bound } else { z };
+            total += z;
         }
-        if bound.is_finite() {
+        // A NaN can be lost to a later entry's larger value, never to the total.
+        if total.is_finite() {
             bound
         } else {
             f64::INFINITY
@@ -692,7 +698,7 @@ impl<const N: usize> Lu<N> {
         }
         let mut inv_norm = 0.0f64;
         for &s in &col_sums[..n] {
-            // Not max(): a NaN column sum must carry through.
+            // Not max(), and a NaN kept once met: it must carry through to the refusal.
             inv_norm = if s <= inv_norm { inv_norm } else { s };
         }
         if anorm == 0.0 || !anorm.is_finite() || !inv_norm.is_finite() || inv_norm == 0.0 {

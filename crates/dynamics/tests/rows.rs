@@ -480,3 +480,52 @@ fn the_fixed_kernels_give_the_bits_of_the_run_time_ones() {
         "{solved} solved, {refused} refused"
     );
 }
+
+/// A NaN or ∞ anywhere in J^S is refused as `NonFinite` by every solve, at the ARL capacity
+/// (the fixed kernels) and at a wider one (the loops to n): a non-finite entry in one column
+/// must not be lost to a later column's finite sum.
+#[test]
+fn a_non_finite_entry_anywhere_in_js_is_refused() {
+    use dynamics::arl::ARL_CAPACITY;
+    use dynamics::{SMatrix, SolveError};
+    fn check<const N: usize>(js: &AugmentedJacobian<ARL_CAPACITY>, at: (usize, usize), bad: f64) {
+        let (mut j, mut b) = (SMatrix::<f64, N, N>::zeros(), SVector::<f64, N>::zeros());
+        for r in 0..js.rows() {
+            b[r] = js.bias[r];
+            for c in 0..js.cols() {
+                j[(r, c)] = js.j[(r, c)];
+            }
+        }
+        j[at] = bad;
+        let js = AugmentedJacobian::from_parts(j, b, js.rows(), js.cols()).unwrap();
+        let t = SVector::<f64, N>::zeros();
+        let case = format!("capacity {N}, {bad} at {at:?}");
+        assert_eq!(js.solve(&t), Err(SolveError::NonFinite), "solve, {case}");
+        assert_eq!(
+            js.solve_with_rcond(&t, 1e-12),
+            Err(SolveError::NonFinite),
+            "solve_with_rcond, {case}"
+        );
+        assert_eq!(
+            js.solve_damped(&t, 1e-2),
+            Err(SolveError::NonFinite),
+            "solve_damped, {case}"
+        );
+        assert_eq!(js.rcond(), 0.0, "rcond, {case}");
+        assert_eq!(js.rcond_bound(), 0.0, "rcond_bound, {case}");
+    }
+    for robot in free_and_holding() {
+        let m = &robot.model;
+        let q = SVector::<f64, ARL_CAPACITY>::from_fn(|i, _| 0.3 + 0.1 * i as f64);
+        let k = Kinematics::new(m, &q, &SVector::zeros());
+        let js = AugmentedJacobian::assemble(m, &k, robot.objectives().as_slice()).unwrap();
+        for r in 0..js.rows() {
+            for c in 0..js.cols() {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    check::<ARL_CAPACITY>(&js, (r, c), bad);
+                    check::<12>(&js, (r, c), bad);
+                }
+            }
+        }
+    }
+}
