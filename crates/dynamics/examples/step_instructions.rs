@@ -113,23 +113,42 @@ fn main() {
     let objectives = objectives.as_slice();
     let targets = rng.vec(4, 0.2);
 
-    // `time`: the step's wall time instead, the least mean over repeated batches (ns).
+    // `time`: wall times instead, each the least mean over repeated batches (ns).
     if std::env::args().nth(1).as_deref() == Some("time") {
-        let mut best = f64::INFINITY;
-        for _ in 0..40 {
-            let start = std::time::Instant::now();
-            for _ in 0..20_000 {
-                black_box(step(
-                    m,
-                    objectives,
-                    black_box(&q),
-                    black_box(&u),
-                    black_box(&targets),
-                ));
+        let k = Kinematics::new(m, &q, &u);
+        let js = AugmentedJacobian::assemble(m, &k, objectives).unwrap();
+        let ud = js.solve(&targets).unwrap();
+        let time = |part: &str, f: &mut dyn FnMut() -> f64| {
+            let mut best = f64::INFINITY;
+            for _ in 0..40 {
+                let start = std::time::Instant::now();
+                for _ in 0..20_000 {
+                    black_box(f());
+                }
+                best = best.min(start.elapsed().as_secs_f64() * 1e9 / 20_000.0);
             }
-            best = best.min(start.elapsed().as_secs_f64() * 1e9 / 20_000.0);
-        }
-        println!("step {best:.1} ns (least of 40 means of 20 000 calls)");
+            println!("{part:<12} {best:7.1} ns");
+        };
+        time("kinematics", &mut || {
+            kinematics(m, black_box(&q), black_box(&u)).system_com.x
+        });
+        time("rows", &mut || rows(m, black_box(&k), objectives).bias[0]);
+        time("solve", &mut || {
+            solve(black_box(&js), black_box(&targets))[0]
+        });
+        time("recursion", &mut || {
+            recursion(m, black_box(&k), black_box(&ud))[3]
+        });
+        time("step", &mut || {
+            step(
+                m,
+                objectives,
+                black_box(&q),
+                black_box(&u),
+                black_box(&targets),
+            )[3]
+        });
+        println!("(each the least of 40 means of 20 000 calls)");
         return;
     }
     // A part's name as the argument runs that part alone (its lines then annotate alone).
