@@ -161,49 +161,17 @@ impl<const N: usize> AugmentedJacobian<N> {
         let (n_r, n_c) = (self.rows, self.cols);
         let j = &self.j;
         let mut scale = [0.0f64; N];
-        if let (Some(j8), Some(rows8), Some(scale8)) = (
+        let (zero_row, norm) = if let (Some(j8), Some(rows8), Some(scale8)) = (
             <&[f64; 64]>::try_from(j.as_slice()).ok(),
             fixed::rows8(rows),
             fixed::array8(scale.as_mut_slice()),
         ) {
-            let (zero_row, norm) = fixed::equilibrate8(j8, n_r, n_c, rows8, scale8);
-            if norm.is_nan() {
-                return Err(SolveError::NonFinite);
-            }
-            if zero_row {
-                return Err(SolveError::Singular { rcond: 0.0 });
-            }
-            return Ok((scale, norm));
-        }
-        // Transpose into the row-major storage, with each row's max-norm.
-        for (r, (row, s)) in rows.iter_mut().zip(scale.iter_mut()).take(n_r).enumerate() {
-            let mut m = 0.0f64;
-            for (c, v) in row.iter_mut().enumerate().take(n_c) {
-                *v = j[(r, c)];
-                let a = v.abs();
-                m = if a > m { a } else { m };
-            }
-            *s = m;
-        }
-        // Scale the rows, whole width (the rest of each row is zero), summing the columns.
-        // A zero row scales by 0 for now, so that only NaN and ∞ entries make NaN below.
-        let mut zero_row = false;
-        let mut col_sums = [0.0; N];
-        for (row, s) in rows.iter_mut().zip(scale.iter_mut()).take(n_r) {
-            zero_row |= *s == 0.0;
-            *s = if *s > 0.0 { 1.0 / *s } else { 0.0 };
-            for (v, sum) in row.iter_mut().zip(col_sums.iter_mut()) {
-                *v *= *s;
-                *sum += v.abs();
-            }
-        }
-        let (mut norm, mut total) = (0.0f64, 0.0f64);
-        for &sum in col_sums.iter().take(n_c) {
-            norm = if sum <= norm { norm } else { sum };
-            total += sum;
-        }
-        // A NaN column sum can be lost to a later column's larger one, never to the total.
-        if total.is_nan() {
+            fixed::equilibrate8(j8, n_r, n_c, rows8, scale8)
+        } else {
+            equilibrate_loops(j, n_r, n_c, rows, &mut scale)
+        };
+        // The scaled 1-norm is NaN exactly when an entry is NaN or ∞.
+        if norm.is_nan() {
             return Err(SolveError::NonFinite);
         }
         if zero_row {
@@ -404,4 +372,45 @@ impl<const N: usize> AugmentedJacobian<N> {
         }
         Ok(r)
     }
+}
+
+/// [`AugmentedJacobian::equilibrate_into`] for any capacity: the leading `n_r` × `n_c` block of
+/// `j` into the row-major `rows` (zero on entry) as rows scaled to a max-norm of 1, their
+/// reciprocal scales, whether a row is zero, and the scaled 1-norm (NaN if an entry is NaN or ∞).
+fn equilibrate_loops<const N: usize>(
+    j: &SMatrix<f64, N, N>,
+    n_r: usize,
+    n_c: usize,
+    rows: &mut [[f64; N]; N],
+    scale: &mut [f64; N],
+) -> (bool, f64) {
+    // Transpose into the row-major storage, with each row's max-norm.
+    for (r, (row, s)) in rows.iter_mut().zip(scale.iter_mut()).take(n_r).enumerate() {
+        let mut m = 0.0f64;
+        for (c, v) in row.iter_mut().enumerate().take(n_c) {
+            *v = j[(r, c)];
+            let a = v.abs();
+            m = if a > m { a } else { m };
+        }
+        *s = m;
+    }
+    // Scale the rows, whole width (the rest of each row is zero), summing the columns.
+    // A zero row scales by 0 for now, so that only NaN and ∞ entries make NaN below.
+    let mut zero_row = false;
+    let mut col_sums = [0.0; N];
+    for (row, s) in rows.iter_mut().zip(scale.iter_mut()).take(n_r) {
+        zero_row |= *s == 0.0;
+        *s = if *s > 0.0 { 1.0 / *s } else { 0.0 };
+        for (v, sum) in row.iter_mut().zip(col_sums.iter_mut()) {
+            *v *= *s;
+            *sum += v.abs();
+        }
+    }
+    let (mut norm, mut total) = (0.0f64, 0.0f64);
+    for &sum in col_sums.iter().take(n_c) {
+        norm = if sum <= norm { norm } else { sum };
+        total += sum;
+    }
+    // A NaN column sum can be lost to a later column's larger one, never to the total.
+    (zero_row, if total.is_nan() { total } else { norm })
 }
