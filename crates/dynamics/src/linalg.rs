@@ -127,6 +127,14 @@ pub(crate) mod fixed {
         Ok(())
     }
 
+    /// a · b, or +0 when a is ±0: `acc - skip_zero(a, b)` is `if a != 0 { acc - a b } else
+    /// { acc }` for every acc and b (+0 subtracted leaves even −0 as it is), with no branch.
+    #[inline(always)]
+    pub(super) fn skip_zero(a: f64, b: f64) -> f64 {
+        let keep = if a != 0.0 { u64::MAX } else { 0 };
+        f64::from_bits((a * b).to_bits() & keep)
+    }
+
     /// [`super::Lu::solve_as_with_rcond`]'s substitutions into `x` (zero on entry), row by row
     /// with constant bounds.
     #[inline(always)]
@@ -148,10 +156,7 @@ pub(crate) mod fixed {
                     // `& 7`: perm is a permutation of 0..8, and the mask spares a bounds check.
                     let mut acc = b[perm[I] & 7];
                     for j in 0..I {
-                        let lij = l[I][j];
-                        if lij != 0.0 {
-                            acc -= lij * x[j];
-                        }
+                        acc -= skip_zero(l[I][j], x[j]);
                     }
                     x[I] = acc;
                 }
@@ -164,10 +169,7 @@ pub(crate) mod fixed {
                     let mut acc = x[I];
                     for j in (I + 1..8).rev() {
                         if j < n {
-                            let uij = u[I][j];
-                            if uij != 0.0 {
-                                acc -= uij * x[j];
-                            }
+                            acc -= skip_zero(u[I][j], x[j]);
                         }
                     }
                     x[I] = acc * inv_diag[I];
@@ -761,6 +763,33 @@ impl<const N: usize> Cholesky<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn skip_zero_subtracts_as_the_branch_does() {
+        let special = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.25,
+            5e-324,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for a in special {
+            for b in special {
+                for acc in special {
+                    let branch = if a != 0.0 { acc - a * b } else { acc };
+                    let masked = acc - fixed::skip_zero(a, b);
+                    assert!(
+                        masked.to_bits() == branch.to_bits() || masked.is_nan() && branch.is_nan(),
+                        "a {a:e}, b {b:e}, acc {acc:e}: {masked:e} against {branch:e}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn lu_solves_and_estimates_condition() {
