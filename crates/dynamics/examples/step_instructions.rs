@@ -113,12 +113,17 @@ fn main() {
     let objectives = objectives.as_slice();
     let targets = rng.vec(4, 0.2);
 
-    // `time`: wall times instead, each the least mean over repeated batches (ns).
+    // `time [part]`: wall times instead (of one part, or of each), each the least mean over
+    // repeated batches (ns).
     if std::env::args().nth(1).as_deref() == Some("time") {
+        let only = std::env::args().nth(2);
         let k = Kinematics::new(m, &q, &u);
         let js = AugmentedJacobian::assemble(m, &k, objectives).unwrap();
         let ud = js.solve(&targets).unwrap();
         let time = |part: &str, f: &mut dyn FnMut() -> f64| {
+            if only.as_deref().is_some_and(|o| o != part) {
+                return;
+            }
             let mut best = f64::INFINITY;
             for _ in 0..40 {
                 let start = std::time::Instant::now();
