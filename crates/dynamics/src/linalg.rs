@@ -698,12 +698,13 @@ impl<const N: usize> Lu<N> {
         if n == 0 {
             return (x, 1.0);
         }
-        let mut inv_norm = 0.0f64;
+        let (mut inv_norm, mut total) = (0.0f64, 0.0f64);
         for &s in &col_sums[..n] {
-            // Not max(), and a NaN kept once met: it must carry through to the refusal.
             inv_norm = if s <= inv_norm { inv_norm } else { s };
+            total += s;
         }
-        if anorm == 0.0 || !anorm.is_finite() || !inv_norm.is_finite() || inv_norm == 0.0 {
+        // A NaN column sum can be lost to a later column's larger one, never to the total.
+        if anorm == 0.0 || !anorm.is_finite() || !total.is_finite() || inv_norm == 0.0 {
             return (x, 0.0);
         }
         (x, 1.0 / (anorm * inv_norm))
