@@ -90,11 +90,20 @@ pub(crate) mod fixed {
                     return Err(FactorError::Singular);
                 }
                 if piv != K {
-                    let (above, below) = u.split_at_mut(piv);
-                    above[K][K..].swap_with_slice(&mut below[0][K..]);
-                    let (above, below) = l.split_at_mut(piv);
-                    above[K][..K].swap_with_slice(&mut below[0][..K]);
-                    perm.swap(K, piv);
+                    // `& 7`: piv is a row K + 1..8 (the search's), and the mask spares the
+                    // bounds checks, which the flight image may not carry.
+                    let p = piv & 7;
+                    for c in K..8 {
+                        let t = u[K][c];
+                        u[K][c] = u[p][c];
+                        u[p][c] = t;
+                    }
+                    for c in 0..K {
+                        let t = l[K][c];
+                        l[K][c] = l[p][c];
+                        l[p][c] = t;
+                    }
+                    perm.swap(K, p);
                 }
                 let (top, rest) = u.split_at_mut(K + 1);
                 let pivot_row = &top[K];
