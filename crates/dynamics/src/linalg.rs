@@ -775,6 +775,22 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_exact_reciprocal_condition_is_zero_for_a_bad_norm_or_a_non_finite_inverse() {
+        let a = SMatrix::<f64, 2, 2>::from_row_slice(&[2.0, 1.0, 1.0, 3.0]);
+        let lu = Lu::new(&a, 2).unwrap();
+        // ‖A‖₁ = 4, ‖A⁻¹‖₁ = 4/5: 1/κ₁ = 5/16.
+        assert!((lu.rcond_with_norm(4.0) - 5.0 / 16.0).abs() < 1e-15);
+        for bad in [0.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(lu.rcond_with_norm(bad), 0.0, "‖A‖₁ = {bad}");
+        }
+        // The last pivot is subnormal: factored, but 1/u₁₁ overflows, and A⁻¹'s row from it is
+        // (∞, ∞ × 0 = NaN), so that neither column sum is finite.
+        let tiny = SMatrix::<f64, 2, 2>::from_row_slice(&[0.0, 1e-320, 1.0, 0.0]);
+        let lu = Lu::new(&tiny, 2).unwrap();
+        assert_eq!(lu.rcond_with_norm(1.0), 0.0);
+    }
+
+    #[test]
     fn skip_zero_subtracts_as_the_branch_does() {
         let special = [
             0.0,
