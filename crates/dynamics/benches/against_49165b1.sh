@@ -67,6 +67,19 @@ impl Seeded {
     }
 }
 
+// `here` builds J^S in place (`assemble_in`, as the flight's step does); 49165b1 has only
+// `assemble`.
+macro_rules! rows_of {
+    (base, $m:expr, $k:expr, $o:expr) => {
+        base::AugmentedJacobian::assemble($m, $k, $o).unwrap()
+    };
+    (here, $m:expr, $k:expr, $o:expr) => {{
+        let mut js = here::AugmentedJacobian::empty();
+        js.assemble_in($m, $k, $o).unwrap();
+        js
+    }};
+}
+
 macro_rules! step_of {
     ($krate:ident) => {{
         let robot = $krate::ArlRobot::new(
@@ -87,7 +100,7 @@ macro_rules! step_of {
         move || -> [f64; 8] {
             let m = &robot.model;
             let k = $krate::Kinematics::new(m, black_box(&q), black_box(&u));
-            let js = $krate::AugmentedJacobian::assemble(m, &k, objectives.as_slice()).unwrap();
+            let js = rows_of!($krate, m, &k, objectives.as_slice());
             let ud = js.solve(black_box(&targets)).unwrap();
             let tau = $krate::inverse_dynamics(m, &k, &ud, &[]).tau;
             let mut out = [0.0; 8];

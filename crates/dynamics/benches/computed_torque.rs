@@ -64,7 +64,8 @@ fn arl_benches(c: &mut Criterion) {
     g.bench_function("computed_torque_step", |b| {
         b.iter(|| {
             let k = Kinematics::new(m, black_box(&q), black_box(&u));
-            let js = AugmentedJacobian::assemble(m, &k, objectives.as_slice()).unwrap();
+            let mut js = AugmentedJacobian::empty();
+            js.assemble_in(m, &k, objectives.as_slice()).unwrap();
             let ud = js.solve(black_box(&targets)).unwrap();
             inverse_dynamics(m, &k, &ud, &[]).tau
         })
@@ -75,7 +76,8 @@ fn arl_benches(c: &mut Criterion) {
     g.bench_function("computed_torque_step_exact_rcond", |b| {
         b.iter(|| {
             let k = Kinematics::new(m, black_box(&q), black_box(&u));
-            let js = AugmentedJacobian::assemble(m, &k, objectives.as_slice()).unwrap();
+            let mut js = AugmentedJacobian::empty();
+            js.assemble_in(m, &k, objectives.as_slice()).unwrap();
             let (ud, _) = js
                 .solve_with_rcond(black_box(&targets), dynamics::jacobian::DEFAULT_MIN_RCOND)
                 .unwrap();
@@ -113,7 +115,8 @@ fn arl_benches(c: &mut Criterion) {
             t[3] = ld.x;
             t[4] = ld.y;
             t[5] = hd;
-            let js = AugmentedJacobian::assemble(cm, &k, objectives.as_slice()).unwrap();
+            let mut js = AugmentedJacobian::empty();
+            js.assemble_in(cm, &k, objectives.as_slice()).unwrap();
             let ud = js.solve(&t).unwrap();
             closed_chain_inverse_dynamics(cm, &k, &ud, &loads, &cut, 5.0)
                 .unwrap()

@@ -58,8 +58,10 @@ fn rows(
     m: &Model<ARL_CAPACITY>,
     k: &Kinematics<ARL_CAPACITY>,
     objectives: &[Objective],
-) -> AugmentedJacobian<ARL_CAPACITY> {
-    AugmentedJacobian::assemble(m, k, objectives).unwrap()
+    js: &mut AugmentedJacobian<ARL_CAPACITY>,
+) -> f64 {
+    js.assemble_in(m, k, objectives).unwrap();
+    js.bias[0]
 }
 
 #[inline(never)]
@@ -80,7 +82,8 @@ fn recursion(m: &Model<ARL_CAPACITY>, k: &Kinematics<ARL_CAPACITY>, udot: &Arl) 
 #[inline(never)]
 fn step(m: &Model<ARL_CAPACITY>, objectives: &[Objective], q: &Arl, u: &Arl, t: &Arl) -> Arl {
     let k = Kinematics::new(m, q, u);
-    let js = AugmentedJacobian::assemble(m, &k, objectives).unwrap();
+    let mut js = AugmentedJacobian::empty();
+    js.assemble_in(m, &k, objectives).unwrap();
     let ud = js.solve(t).unwrap();
     inverse_dynamics(m, &k, &ud, &[]).tau
 }
@@ -94,7 +97,8 @@ fn step_exact_rcond(
     t: &Arl,
 ) -> Arl {
     let k = Kinematics::new(m, q, u);
-    let js = AugmentedJacobian::assemble(m, &k, objectives).unwrap();
+    let mut js = AugmentedJacobian::empty();
+    js.assemble_in(m, &k, objectives).unwrap();
     let (ud, _) = js.solve_with_rcond(t, DEFAULT_MIN_RCOND).unwrap();
     inverse_dynamics(m, &k, &ud, &[]).tau
 }
@@ -137,7 +141,8 @@ fn main() {
         time("kinematics", &mut || {
             kinematics(m, black_box(&q), black_box(&u)).system_com.x
         });
-        time("rows", &mut || rows(m, black_box(&k), objectives).bias[0]);
+        let mut out = AugmentedJacobian::empty();
+        time("rows", &mut || rows(m, black_box(&k), objectives, &mut out));
         time("solve", &mut || {
             solve(black_box(&js), black_box(&targets))[0]
         });
@@ -166,8 +171,9 @@ fn main() {
         sum += k.system_com.x;
     }
     let k = Kinematics::new(m, &q, &u);
+    let mut out = AugmentedJacobian::empty();
     for _ in 0..calls("rows") {
-        sum += rows(m, black_box(&k), objectives).bias[0];
+        sum += rows(m, black_box(&k), objectives, &mut out);
     }
     let js = AugmentedJacobian::assemble(m, &k, objectives).unwrap();
     for _ in 0..calls("solve") {

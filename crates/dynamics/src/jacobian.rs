@@ -101,19 +101,49 @@ impl<const N: usize> AugmentedJacobian<N> {
         kin: &Kinematics<N>,
         objectives: &[Objective],
     ) -> Result<Self, RowError> {
-        // Filled in place: one copy into the result, not one per field.
-        let mut js = Self {
+        let mut js = Self::empty();
+        js.assemble_in(model, kin, objectives)?;
+        Ok(js)
+    }
+
+    /// No rows and no speeds: storage for [`Self::assemble_in`].
+    pub fn empty() -> Self {
+        Self {
             j: SMatrix::zeros(),
             bias: SVector::zeros(),
             rows: 0,
-            cols: model.dofs(),
-        };
-        let mut terms = MomentumTerms::new();
-        for &o in objectives {
-            write_objective_with(model, kin, o, js.rows, &mut js.j, &mut js.bias, &mut terms)?;
-            js.rows += o.rows();
+            cols: 0,
         }
-        Ok(js)
+    }
+
+    /// As [`Self::assemble`], in `self`'s storage, whose rows it replaces; on an error `self`
+    /// is left with no rows. The flight's step builds J^S this way in its own frame: a
+    /// `Result<Self, _>` costs two N × N copies on the way out (one into the `Ok`, one out of
+    /// it).
+    pub fn assemble_in(
+        &mut self,
+        model: &Model<N>,
+        kin: &Kinematics<N>,
+        objectives: &[Objective],
+    ) -> Result<(), RowError> {
+        // Slices: nalgebra's `fill` goes element by element.
+        self.j.as_mut_slice().fill(0.0);
+        self.bias.as_mut_slice().fill(0.0);
+        self.rows = 0;
+        self.cols = model.dofs();
+        let mut terms = MomentumTerms::new();
+        let mut rows = 0;
+        for &o in objectives {
+            if let Err(e) =
+                write_objective_with(model, kin, o, rows, &mut self.j, &mut self.bias, &mut terms)
+            {
+                self.cols = 0;
+                return Err(e);
+            }
+            rows += o.rows();
+        }
+        self.rows = rows;
+        Ok(())
     }
 
     /// J^S and b^S built elsewhere (the spatial rows of [`crate::spatial::rows`]): `rows` ×
@@ -166,7 +196,11 @@ impl<const N: usize> AugmentedJacobian<N> {
             fixed::rows8(rows),
             fixed::array8(scale.as_mut_slice()),
         ) {
-            fixed::equilibrate8(j8, n_r, n_c, rows8, scale8)
+            if n_r == n_c {
+                fixed::with_size(n_r, |n| fixed::equilibrate8(j8, n, n, rows8, scale8))
+            } else {
+                fixed::equilibrate8(j8, n_r, n_c, rows8, scale8)
+            }
         } else {
             equilibrate_loops(j, n_r, n_c, rows, &mut scale)
         };
@@ -241,8 +275,8 @@ impl<const N: usize> AugmentedJacobian<N> {
         let mut r = self.residual_targets(targets)?;
         let mut lu = Lu::empty();
         let (scale, norm) = self.factor_into(&mut lu)?;
-        for i in 0..self.rows {
-            r[i] *= scale[i];
+        for (ri, s) in r.iter_mut().zip(&scale).take(self.rows) {
+            *ri *= s;
         }
         let lower = 1.0 / (norm * lu.inverse_norm_bound());
         let (x, conditioning) = if lower.is_finite() && lower >= BOUND_MARGIN * min_rcond {
@@ -258,7 +292,7 @@ impl<const N: usize> AugmentedJacobian<N> {
             }
             (x, Conditioning { rcond, exact: true })
         };
-        if (0..self.cols).any(|i| !x[i].is_finite()) {
+        if x.iter().take(self.cols).any(|v| !v.is_finite()) {
             return Err(SolveError::Singular { rcond: 0.0 });
         }
         Ok((x, conditioning))
@@ -284,14 +318,14 @@ impl<const N: usize> AugmentedJacobian<N> {
         let mut r = self.residual_targets(targets)?;
         let mut lu = Lu::empty();
         let (scale, norm) = self.factor_into(&mut lu)?;
-        for i in 0..self.rows {
-            r[i] *= scale[i];
+        for (ri, s) in r.iter_mut().zip(&scale).take(self.rows) {
+            *ri *= s;
         }
         let (x, rcond) = lu.solve_and_rcond(&r, norm);
         if rcond.is_nan() || rcond < min_rcond {
             return Err(SolveError::Singular { rcond });
         }
-        if (0..self.cols).any(|i| !x[i].is_finite()) {
+        if x.iter().take(self.cols).any(|v| !v.is_finite()) {
             return Err(SolveError::Singular { rcond: 0.0 });
         }
         Ok((x, rcond))

@@ -10,7 +10,8 @@
 //!
 //! For the planar robot's capacity, N = 8, the LU's kernels (and the solve's equilibration)
 //! run in the private module `fixed`: the same operations in the same order with every loop
-//! bound a constant, so that the loop control is unrolled away; any other capacity runs the
+//! bound a constant, so that the loop control is unrolled away, and a copy of each for the
+//! robot's two sizes, 7 and 8, in which the masks on n fold too; any other capacity runs the
 //! loops to n.
 
 use nalgebra::{SMatrix, SVector};
@@ -51,6 +52,17 @@ pub(crate) mod fixed {
     #[inline(always)]
     pub(crate) fn array8_ref<T>(a: &[T]) -> Option<&[T; 8]> {
         <&[T; 8]>::try_from(a).ok()
+    }
+
+    /// `f(n)`, inlined with n a constant for the ARL robot's two sizes (7 free-flying, 8
+    /// holding an object): the kernels' masks on n then fold away.
+    #[inline(always)]
+    pub(crate) fn with_size<R>(n: usize, f: impl FnOnce(usize) -> R) -> R {
+        match n {
+            7 => f(7),
+            8 => f(8),
+            _ => f(n),
+        }
     }
 
     /// [`super::Lu::factor`]'s elimination of the leading `n` × `n` block.
@@ -445,7 +457,7 @@ impl<const N: usize> Lu<N> {
             fixed::array8(&mut self.perm),
             fixed::array8(&mut self.inv_diag),
         ) {
-            return fixed::factor8(u, l, perm, inv_diag, n);
+            return fixed::with_size(n, |n| fixed::factor8(u, l, perm, inv_diag, n));
         }
         for k in 0..n {
             let mut piv = k;
@@ -546,7 +558,7 @@ impl<const N: usize> Lu<N> {
             fixed::array8_ref(b.as_slice()),
             fixed::array8(x.as_mut_slice()),
         ) {
-            fixed::solve8(u, l, perm, inv_diag, n, b8, x8);
+            fixed::with_size(n, |n| fixed::solve8(u, l, perm, inv_diag, n, b8, x8));
             return SVector::from(x);
         }
         for i in 0..n {
@@ -592,7 +604,7 @@ impl<const N: usize> Lu<N> {
             fixed::rows8_ref(&self.l),
             fixed::array8_ref(&self.inv_diag),
         ) {
-            return fixed::bound8(u, l, inv_diag, n);
+            return fixed::with_size(n, |n| fixed::bound8(u, l, inv_diag, n));
         }
         // M(U)ᵀ y = e, by rows of U: yᵢ = accᵢ / |uᵢᵢ|, then accⱼ += |uᵢⱼ| yᵢ for j > i.
         let mut y = [1.0; N];

@@ -529,3 +529,52 @@ fn a_non_finite_entry_anywhere_in_js_is_refused() {
         }
     }
 }
+
+/// `assemble_in` on storage that held other rows gives `assemble`'s J^S and b^S to the bit, with
+/// nothing left of what was there; an objective it cannot build leaves it with no rows.
+#[test]
+fn assembly_in_place_replaces_the_rows_it_held() {
+    let robots = free_and_holding();
+    let mut draw = splitmix(0x0026_1225);
+    let mut js = AugmentedJacobian::empty();
+    assert_eq!((js.rows(), js.cols()), (0, 0));
+    for case in 0..200 {
+        let robot = &robots[case % 2];
+        let m = &robot.model;
+        let (mut q, mut u) = (
+            SVector::<f64, { dynamics::arl::ARL_CAPACITY }>::zeros(),
+            SVector::<f64, { dynamics::arl::ARL_CAPACITY }>::zeros(),
+        );
+        for i in 0..m.dofs() {
+            q[i] = 4.0 * draw() - 2.0;
+            u[i] = 2.0 * draw() - 1.0;
+        }
+        let k = Kinematics::new(m, &q, &u);
+        let all = robot.objectives();
+        // Fewer rows than the last case now and then: the rows past them must be cleared.
+        let objectives = &all.as_slice()[..all.as_slice().len() - case % 3];
+        js.assemble_in(m, &k, objectives).unwrap();
+        let fresh = AugmentedJacobian::assemble(m, &k, objectives).unwrap();
+        assert_eq!((js.rows(), js.cols()), (fresh.rows(), fresh.cols()));
+        let bits = |a: &AugmentedJacobian<{ dynamics::arl::ARL_CAPACITY }>| {
+            (a.j.iter().chain(a.bias.iter()))
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&js), bits(&fresh), "case {case}");
+    }
+    let k = Kinematics::new(&robots[0].model, &SVector::zeros(), &SVector::zeros());
+    let missing = dynamics::model::PointId(99);
+    assert_eq!(
+        js.assemble_in(
+            &robots[0].model,
+            &k,
+            &[
+                Objective::LinearMomentumRate,
+                Objective::PointAcceleration(missing)
+            ]
+        ),
+        Err(dynamics::rows::RowError::NoSuchPoint(missing))
+    );
+    assert_eq!((js.rows(), js.cols()), (0, 0));
+}

@@ -408,7 +408,9 @@ fn solve_accelerations(
     targets[row + 1] = l_dot.y;
     targets[row + 2] = h_dot;
     let m = &est.robot.model;
-    let mut js = AugmentedJacobian::assemble(m, k, objectives).ok()?;
+    // Built in this frame rather than moved out of a `Result`.
+    let mut js = AugmentedJacobian::empty();
+    js.assemble_in(m, k, objectives).ok()?;
     if !passive.is_empty() {
         let bias = inverse_dynamics(m, k, &V::zeros(), &[]).tau;
         for &(r, c) in passive {
