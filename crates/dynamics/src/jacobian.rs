@@ -7,7 +7,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::Kinematics;
-use crate::linalg::{Cholesky, FactorError, Lu, fixed};
+use crate::linalg::{Cholesky, FactorError, Lu, fixed, max_keeping_nan};
 use crate::model::Model;
 use crate::rows::{MomentumTerms, Objective, RowError, write_objective_with};
 
@@ -440,11 +440,5 @@ fn equilibrate_loops<const N: usize>(
             *sum += v.abs();
         }
     }
-    let (mut norm, mut total) = (0.0f64, 0.0f64);
-    for &sum in col_sums.iter().take(n_c) {
-        norm = if sum <= norm { norm } else { sum };
-        total += sum;
-    }
-    // A NaN column sum can be lost to a later column's larger one, never to the total.
-    (zero_row, if total.is_nan() { total } else { norm })
+    (zero_row, max_keeping_nan(col_sums.iter().take(n_c)))
 }

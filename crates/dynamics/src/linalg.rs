@@ -254,16 +254,7 @@ pub(crate) mod fixed {
                 *sum += v.abs();
             }
         }
-        let (mut norm, mut total) = (0.0f64, 0.0f64);
-        for (c, &sum) in col_sums.iter().enumerate() {
-            if c >= cols {
-                break;
-            }
-            norm = if sum <= norm { norm } else { sum };
-            total += sum;
-        }
-        // A NaN column sum can be lost to a later column's larger one, never to the total.
-        (zero_row, if total.is_nan() { total } else { norm })
+        (zero_row, super::max_keeping_nan(col_sums.iter().take(cols)))
     }
 
     /// [`super::Lu::inverse_norm_bound`].
@@ -294,16 +285,8 @@ pub(crate) mod fixed {
                 y[j] += l[i][j].abs() * zi;
             }
         }
-        let (mut bound, mut total) = (0.0f64, 0.0f64);
-        for (i, &z) in y.iter().enumerate() {
-            if i >= n {
-                break;
-            }
-            bound = if z <= bound { bound } else { z };
-            total += z;
-        }
-        // A NaN can be lost to a later entry's larger value, never to the total.
-        if total.is_finite() {
+        let bound = super::max_keeping_nan(y.iter().take(n));
+        if bound.is_finite() {
             bound
         } else {
             f64::INFINITY
@@ -378,6 +361,20 @@ fn padded_rows<const N: usize>(a: &SMatrix<f64, N, N>, n: usize) -> [[f64; N]; N
         }
     }
     r
+}
+
+/// The largest of the nonnegative `values` (0 for none), NaN if one of them is NaN.
+///
+/// A maximum alone (`if v <= max { max } else { v }`) loses a NaN to any later value it is then
+/// compared with; the values' sum keeps it (they are ≥ 0, so it is NaN exactly when one is).
+#[inline(always)]
+pub(crate) fn max_keeping_nan<'a>(values: impl Iterator<Item = &'a f64>) -> f64 {
+    let (mut max, mut total) = (0.0f64, 0.0f64);
+    for &v in values {
+        max = if v <= max { max } else { v };
+        total += v;
+    }
+    if total.is_nan() { total } else { max }
 }
 
 /// Σ a_k b_k.
@@ -623,13 +620,8 @@ impl<const N: usize> Lu<N> {
                 *a += lij.abs() * zi;
             }
         }
-        let (mut bound, mut total) = (0.0f64, 0.0f64);
-        for &z in y.iter().take(n) {
-            bound = if z <= bound { bound } else { z };
-            total += z;
-        }
-        // A NaN can be lost to a later entry's larger value, never to the total.
-        if total.is_finite() {
+        let bound = max_keeping_nan(y.iter().take(n));
+        if bound.is_finite() {
             bound
         } else {
             f64::INFINITY
@@ -719,13 +711,8 @@ impl<const N: usize> Lu<N> {
         if n == 0 {
             return (x, 1.0);
         }
-        let (mut inv_norm, mut total) = (0.0f64, 0.0f64);
-        for &s in &col_sums[..n] {
-            inv_norm = if s <= inv_norm { inv_norm } else { s };
-            total += s;
-        }
-        // A NaN column sum can be lost to a later column's larger one, never to the total.
-        if anorm == 0.0 || !anorm.is_finite() || !total.is_finite() || inv_norm == 0.0 {
+        let inv_norm = max_keeping_nan(col_sums.iter().take(n));
+        if anorm == 0.0 || !anorm.is_finite() || !inv_norm.is_finite() || inv_norm == 0.0 {
             return (x, 0.0);
         }
         (x, 1.0 / (anorm * inv_norm))
@@ -800,6 +787,23 @@ mod tests {
         let tiny = SMatrix::<f64, 2, 2>::from_row_slice(&[0.0, 1e-320, 1.0, 0.0]);
         let lu = Lu::new(&tiny, 2).unwrap();
         assert_eq!(lu.rcond_with_norm(1.0), 0.0);
+    }
+
+    #[test]
+    fn the_maximum_keeps_a_nan_wherever_it_stands() {
+        assert_eq!(max_keeping_nan([].iter()), 0.0);
+        let values = [0.5, 3.0, 0.0, 2.0, 1e300, 7.0];
+        assert_eq!(max_keeping_nan(values.iter()), 1e300);
+        assert_eq!(max_keeping_nan(values[..4].iter()), 3.0);
+        for i in 0..values.len() {
+            let mut v = values;
+            v[i] = f64::NAN;
+            assert!(max_keeping_nan(v.iter()).is_nan(), "NaN at {i}");
+            v[i] = f64::INFINITY;
+            assert_eq!(max_keeping_nan(v.iter()), f64::INFINITY, "∞ at {i}");
+        }
+        // Finite values whose sum overflows: the maximum is still theirs.
+        assert_eq!(max_keeping_nan([f64::MAX, f64::MAX].iter()), f64::MAX);
     }
 
     #[test]
