@@ -68,8 +68,8 @@ pub(crate) mod fixed {
     /// [`super::Lu::factor`]'s elimination of the leading `n` × `n` block.
     ///
     /// The same operations on every entry that is read later: columns before K of rows K.. of
-    /// U are zero (and are never read), so a swap moves U's columns K.. and L's columns ..K,
-    /// and an update touches columns K + 1.. of the row.
+    /// U are zero (and are never read), and so are its columns from n on, so a swap moves U's
+    /// columns K..n and L's columns ..K, and an update touches columns K + 1..n of the row.
     #[inline(always)]
     // The last step's row loops, `8..8`, are empty: nothing is below the last pivot.
     #[allow(clippy::reversed_empty_ranges)]
@@ -106,6 +106,9 @@ pub(crate) mod fixed {
                     // bounds checks, which the flight image may not carry.
                     let p = piv & 7;
                     for c in K..8 {
+                        if c >= n {
+                            break;
+                        }
                         let t = u[K][c];
                         u[K][c] = u[p][c];
                         u[p][c] = t;
@@ -130,6 +133,9 @@ pub(crate) mod fixed {
                     if f != 0.0 {
                         l[r][K] = f;
                         for c in K + 1..8 {
+                            if c >= n {
+                                break;
+                            }
                             row[c] -= f * pivot_row[c];
                         }
                         row[K] = 0.0;
@@ -249,7 +255,7 @@ pub(crate) mod fixed {
             }
             zero_row |= *s == 0.0;
             *s = if *s > 0.0 { 1.0 / *s } else { 0.0 };
-            for (v, sum) in row.iter_mut().zip(col_sums.iter_mut()) {
+            for (v, sum) in row.iter_mut().zip(col_sums.iter_mut()).take(cols) {
                 *v *= *s;
                 *sum += v.abs();
             }
