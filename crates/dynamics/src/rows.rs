@@ -77,13 +77,13 @@ impl core::fmt::Display for RowError {
 
 impl core::error::Error for RowError {}
 
-/// Adds `sign` × (the point's partial velocities) into rows `row`, `row + 1` of `j` and its bias
-/// acceleration into `b`; `row + 1 < N`.
-fn add_point_rows<const N: usize>(
+/// Adds (`NEGATIVE`: subtracts) the point's partial velocities into rows `row`, `row + 1` of `j`
+/// and its bias acceleration into `b`; `row + 1 < N`. A subtraction, not a product with −1: the
+/// same bits (x − v is x + (−v)), without a multiply per entry.
+fn add_point_rows<const N: usize, const NEGATIVE: bool>(
     model: &Model<N>,
     kin: &Kinematics<N>,
     p: PointId,
-    sign: f64,
     row: usize,
     j: &mut SMatrix<f64, N, N>,
     b: &mut SVector<f64, N>,
@@ -94,16 +94,26 @@ fn add_point_rows<const N: usize>(
     let cols = j.as_mut_slice();
     kin.for_each_partial(model, pt.body, &r, |s, v, _| {
         if let Some([x, y]) = cols.get_mut(s * N + row..s * N + row + 2) {
-            *x += sign * v.x;
-            *y += sign * v.y;
+            add::<NEGATIVE>(x, v.x);
+            add::<NEGATIVE>(y, v.y);
         }
     });
     let a = kin.bias_acceleration_at(pt.body, &r);
     if let Some([x, y]) = b.as_mut_slice().get_mut(row..row + 2) {
-        *x += sign * a.x;
-        *y += sign * a.y;
+        add::<NEGATIVE>(x, a.x);
+        add::<NEGATIVE>(y, a.y);
     }
     Ok(pt.body)
+}
+
+/// `x += v`, or `x -= v` when `NEGATIVE`.
+#[inline(always)]
+fn add<const NEGATIVE: bool>(x: &mut f64, v: f64) {
+    if NEGATIVE {
+        *x -= v;
+    } else {
+        *x += v;
+    }
 }
 
 /// Adds `sign` × body `i`'s partial angular velocities into row `row` (bias: zero in the plane).
@@ -166,7 +176,7 @@ pub(crate) fn write_objective_with<const N: usize>(
     }
     match obj {
         Objective::PointAcceleration(p) => {
-            add_point_rows(model, kin, p, 1.0, row, j, b)?;
+            add_point_rows::<N, false>(model, kin, p, row, j, b)?;
         }
         Objective::BodyAngularAcceleration(i) => {
             if i >= model.n_bodies() {
@@ -179,8 +189,8 @@ pub(crate) fn write_objective_with<const N: usize>(
             write_momentum_rows(model, kin, linear, row, j, b, terms);
         }
         Objective::PinClosure(p1, p2) | Objective::RigidClosure(p1, p2) => {
-            let b1 = add_point_rows(model, kin, p1, 1.0, row, j, b)?;
-            let b2 = add_point_rows(model, kin, p2, -1.0, row, j, b)?;
+            let b1 = add_point_rows::<N, false>(model, kin, p1, row, j, b)?;
+            let b2 = add_point_rows::<N, true>(model, kin, p2, row, j, b)?;
             if matches!(obj, Objective::RigidClosure(..)) {
                 add_angular_row(model, b1, 1.0, row + 2, j);
                 add_angular_row(model, b2, -1.0, row + 2, j);
