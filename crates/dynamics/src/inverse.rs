@@ -98,8 +98,6 @@ pub fn accelerations<const N: usize>(
 /// Fⁱ = mⁱ aⁱ* − F^ext + Σ_c F^c,
 /// Nⁱ = Iⁱ αⁱ + (rⁱ* − rⁱ) × mⁱ aⁱ* − M^ext + Σ_c (N^c + (r^c − rⁱ) × F^c),
 /// and the joint torque is Tⁱ·λⁱ = Nⁱ. Cost: one pass each way, O(ν).
-// Inlined into the computed-torque step, after the solve (28 instructions fewer on the host).
-#[inline(always)]
 pub fn inverse_dynamics<const N: usize>(
     model: &Model<N>,
     kin: &Kinematics<N>,

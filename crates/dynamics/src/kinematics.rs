@@ -53,9 +53,6 @@ pub struct Kinematics<const N: usize> {
 impl<const N: usize> Kinematics<N> {
     /// One outward pass over the tree at coordinates `q` and speeds `u` (first `model.dofs()`
     /// entries used).
-    // Inlined: the computed-torque step builds it in its own frame, with no call between
-    // its passes (the planar step 98 instructions fewer on the host).
-    #[inline(always)]
     pub fn new(model: &Model<N>, q: &SVector<f64, N>, u: &SVector<f64, N>) -> Self {
         let z = Vector2::zeros();
         let mut k = Self {

@@ -490,16 +490,10 @@ fn passive_row(
     let mut e = V::zeros();
     e[coord] = 1.0;
     let column = inverse_dynamics(m, k, &e, &[]).tau;
-    // `get_mut`: with the recursion inlined here the optimiser no longer carries the guard to
-    // these indices, and the flight image may hold no panic path.
-    for (i, (t, b)) in column.iter().zip(c.iter()).enumerate() {
-        if let Some(v) = js.j.get_mut((row, i)) {
-            *v = t - b;
-        }
+    for i in 0..ARL_CAPACITY {
+        js.j[(row, i)] = column[i] - c[i];
     }
-    if let (Some(b), Some(&cc)) = (js.bias.get_mut(row), c.get(coord)) {
-        *b = cc;
-    }
+    js.bias[row] = c[coord];
 }
 
 #[cfg(test)]
