@@ -578,3 +578,58 @@ fn assembly_in_place_replaces_the_rows_it_held() {
     );
     assert_eq!((js.rows(), js.cols()), (0, 0));
 }
+
+/// Damped least squares on a J^S with fewer rows than speeds (the tips and L̇ of the free robot:
+/// 6 × 7) against the formula in nalgebra's own matrices: u̇ = J̃ᵀ (J̃ J̃ᵀ + μ² I)⁻¹ D (a − b),
+/// with D the rows' reciprocal max-norms and J̃ = D J.
+#[test]
+fn damped_least_squares_with_fewer_rows_than_speeds_meets_its_formula() {
+    use dynamics::SMatrix;
+    let robot = arl();
+    let m = &robot.model;
+    let objectives = [
+        Objective::PointAcceleration(robot.tips[0]),
+        Objective::PointAcceleration(robot.tips[1]),
+        Objective::LinearMomentumRate,
+    ];
+    let mut draw = splitmix(0x0026_d1e5);
+    let mu = 0.05;
+    for case in 0..100 {
+        let (mut q, mut u, mut t) = (
+            SVector::<f64, { dynamics::arl::ARL_CAPACITY }>::zeros(),
+            SVector::<f64, { dynamics::arl::ARL_CAPACITY }>::zeros(),
+            SVector::<f64, { dynamics::arl::ARL_CAPACITY }>::zeros(),
+        );
+        for i in 0..m.dofs() {
+            q[i] = 4.0 * draw() - 2.0;
+            u[i] = 2.0 * draw() - 1.0;
+        }
+        for v in t.iter_mut().take(6) {
+            *v = 2.0 * draw() - 1.0;
+        }
+        let k = Kinematics::new(m, &q, &u);
+        let js = AugmentedJacobian::assemble(m, &k, &objectives).unwrap();
+        assert_eq!((js.rows(), js.cols()), (6, 7));
+        let x = js.solve_damped(&t, mu).unwrap();
+        let (mut jt, mut rhs) = (SMatrix::<f64, 6, 7>::zeros(), SVector::<f64, 6>::zeros());
+        for r in 0..6 {
+            let s = (0..7).map(|c| js.j[(r, c)].abs()).fold(0.0, f64::max);
+            for c in 0..7 {
+                jt[(r, c)] = js.j[(r, c)] / s;
+            }
+            rhs[r] = (t[r] - js.bias[r]) / s;
+        }
+        let g = jt * jt.transpose() + SMatrix::<f64, 6, 6>::identity() * (mu * mu);
+        let reference = jt.transpose() * g.cholesky().unwrap().solve(&rhs);
+        let scale = reference.amax().max(1.0);
+        for c in 0..7 {
+            assert!(
+                (x[c] - reference[c]).abs() <= 1e-12 * scale,
+                "case {case}, speed {c}: {} against {}",
+                x[c],
+                reference[c]
+            );
+        }
+        assert_eq!(x[7], 0.0, "case {case}: past the speeds");
+    }
+}
