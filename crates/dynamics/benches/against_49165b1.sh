@@ -3,6 +3,11 @@
 # of this tree against the one issue 26 quotes at 623 ns: commit 49165b1 (2026-12-15).
 #
 #   sh crates/dynamics/benches/against_49165b1.sh [rounds]
+#   BASE=<commit> sh crates/dynamics/benches/against_49165b1.sh [rounds]
+#
+# `BASE` times this tree against another commit instead (one whose `dynamics` has the same
+# `ArlRobot`, `Kinematics`, `AugmentedJacobian::assemble` and `inverse_dynamics`): a change
+# against its parent, say.
 #
 # Both builds of `dynamics` are linked into one program (the old one renamed by its version)
 # and timed in alternating batches of 2 000 steps, so that the machine's changes of speed, large
@@ -12,6 +17,7 @@
 # it removes with the worktree it adds.
 set -eu
 rounds=${1:-400}
+base=${BASE:-49165b1}
 root=$(git rev-parse --show-toplevel)
 work=$(mktemp -d)
 cleanup() {
@@ -19,7 +25,7 @@ cleanup() {
     rm -rf "$work"
 }
 trap cleanup EXIT INT TERM
-git -C "$root" worktree add -q --detach "$work/base" 49165b1
+git -C "$root" worktree add -q --detach "$work/base" "$base"
 # Two packages of one name and version cannot share a lock file: the old one is 0.0.1 here.
 sed -i 's/^version.workspace = true/version = "0.0.1"/' "$work/base/crates/dynamics/Cargo.toml"
 mkdir -p "$work/pair/src"
@@ -67,8 +73,8 @@ impl Seeded {
     }
 }
 
-// `here` builds J^S in place (`assemble_in`, as the flight's step does); 49165b1 has only
-// `assemble`.
+// `here` builds J^S in place (`assemble_in`, as the flight's step does); the base with
+// `assemble`, which every commit has.
 macro_rules! rows_of {
     (base, $m:expr, $k:expr, $o:expr) => {
         base::AugmentedJacobian::assemble($m, $k, $o).unwrap()
@@ -120,6 +126,7 @@ fn batch(f: &mut dyn FnMut() -> [f64; 8], calls: u32) -> f64 {
 
 fn main() {
     let rounds: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(400);
+    let name = std::env::args().nth(2).unwrap_or_else(|| "base".into());
     let mut base = step_of!(base);
     let mut here = step_of!(here);
     let bits = |t: [f64; 8]| t.map(f64::to_bits);
@@ -144,10 +151,10 @@ fn main() {
     ratios.sort_by(f64::total_cmp);
     let q = |p: f64| ratios[((ratios.len() - 1) as f64 * p).round() as usize];
     println!("the same τ to the bit; {rounds} rounds of 2 000 calls of each, in turns");
-    println!("least batch mean: 49165b1 {best_base:.1} ns, this tree {best_here:.1} ns, ratio {:.3}", best_here / best_base);
+    println!("least batch mean: {name} {best_base:.1} ns, this tree {best_here:.1} ns, ratio {:.3}", best_here / best_base);
     println!("ratio of the rounds: median {:.3}, quartiles {:.3} to {:.3}", q(0.5), q(0.25), q(0.75));
 }
 RS
-echo "building 49165b1 and this tree into one program (release, fat LTO)"
+echo "building $base and this tree into one program (release, fat LTO)"
 (cd "$work/pair" && CARGO_TARGET_DIR="$work/target" cargo build -q --release)
-"$work/target/release/step-pair" "$rounds"
+"$work/target/release/step-pair" "$rounds" "$base"
