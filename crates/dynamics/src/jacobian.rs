@@ -129,20 +129,15 @@ impl<const N: usize> AugmentedJacobian<N> {
         // Slices: nalgebra's `fill` goes element by element.
         self.j.as_mut_slice().fill(0.0);
         self.bias.as_mut_slice().fill(0.0);
-        self.rows = 0;
-        self.cols = model.dofs();
+        // No rows until every objective is written.
+        (self.rows, self.cols) = (0, 0);
         let mut terms = MomentumTerms::new();
         let mut rows = 0;
         for &o in objectives {
-            if let Err(e) =
-                write_objective_with(model, kin, o, rows, &mut self.j, &mut self.bias, &mut terms)
-            {
-                self.cols = 0;
-                return Err(e);
-            }
+            write_objective_with(model, kin, o, rows, &mut self.j, &mut self.bias, &mut terms)?;
             rows += o.rows();
         }
-        self.rows = rows;
+        (self.rows, self.cols) = (rows, model.dofs());
         Ok(())
     }
 
